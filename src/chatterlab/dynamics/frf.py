@@ -1,0 +1,330 @@
+"""Frequency response functions (paper eq. 15) and the :class:`FRF` result.
+
+Time convention ``e^{+jωt}``: an SDOF receptance is ``1/(k - mω² + jcω)`` and its imaginary part
+is negative at resonance.  FRF arrays are always 3-D, ``(n_outputs, n_inputs, n_freq)``.
+
+Forms (``u`` displacement, ``F`` force):
+
+* ``receptance`` ``G = u/F`` in m/N,
+* ``mobility``  ``jω G`` in m/(s·N),
+* ``inertance`` ``-ω² G`` in m/(s²·N) (the paper's Figs. 6–8).
+
+Two paths compute ``C (jωI - A)⁻¹ B + D``:
+
+* ``method="modal"`` (default): superposition of the complex modes of the first-order form,
+  ``Σ_k (C v_k)(w_kᵀ B)/(jω - λ_k)`` — one eigen-decomposition, then O(n) work per frequency;
+* ``method="direct"``: a linear solve of ``(K - ω²M + jωD) X = Pᵀ`` (or ``(jωI - A) X = B``)
+  at every frequency — slow, obvious, the reference of the tests.
+
+The modal path checks itself against a direct solve at six frequencies and falls back to the
+direct path, with a warning, when they differ by more than 1e-10 (a nearly defective system).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+from chatterlab import _validation as v
+from chatterlab.dynamics._eigen import eig, first_order
+from chatterlab.dynamics.statespace import StateSpace
+from chatterlab.dynamics.structure import Structure
+from chatterlab.errors import ModelError
+
+__all__ = ["FRF", "Form", "frf", "FORM_UNITS"]
+
+Form = Literal["receptance", "mobility", "inertance"]
+FORM_UNITS: dict[str, str] = {"receptance": "m/N", "mobility": "m/(s·N)", "inertance": "m/(s²·N)"}
+_POWER = {"receptance": 0, "mobility": 1, "inertance": 2}  # power of jω relative to receptance
+
+
+@dataclass(frozen=True, eq=False)
+class FRF:
+    """Frequency response data.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (n_freq,)
+        Strictly increasing frequencies, Hz (≥ 0).
+    values : ndarray, shape (n_outputs, n_inputs, n_freq), complex
+        Response per unit input, in the unit of ``form``.
+    form : {"receptance", "mobility", "inertance"}
+    outputs, inputs : tuple of str
+        Channel names, e.g. ``("tool.u",)``.
+    """
+
+    freq_hz: np.ndarray
+    values: np.ndarray
+    form: Form = "receptance"
+    outputs: tuple[str, ...] = ()
+    inputs: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        f = v.increasing_grid(self.freq_hz, "freq_hz")
+        if f[0] < 0:
+            raise ModelError(f"freq_hz: frequencies must be >= 0 Hz, got {f[0]:.6g}")
+        vals = np.asarray(self.values, dtype=complex)
+        if vals.ndim != 3:
+            raise ModelError(f"values: expected shape (n_outputs, n_inputs, n_freq), got {vals.shape}")
+        if vals.shape[2] != f.size:
+            raise ModelError(f"values: last axis must match freq_hz ({f.size}), got {vals.shape}")
+        if not np.all(np.isfinite(vals)):
+            raise ModelError("values: contains NaN or infinite entries")
+        if self.form not in _POWER:
+            raise ModelError(f"form: expected one of {list(_POWER)}, got {self.form!r}")
+        outs = tuple(self.outputs) or tuple(f"y{i + 1}" for i in range(vals.shape[0]))
+        ins = tuple(self.inputs) or tuple(f"u{i + 1}" for i in range(vals.shape[1]))
+        if len(outs) != vals.shape[0] or len(ins) != vals.shape[1]:
+            raise ModelError(
+                f"outputs/inputs: expected {vals.shape[0]} output and {vals.shape[1]} input names, "
+                f"got {len(outs)} and {len(ins)}"
+            )
+        object.__setattr__(self, "freq_hz", v.as_readonly(f))
+        object.__setattr__(self, "values", v.as_readonly(vals))
+        object.__setattr__(self, "outputs", outs)
+        object.__setattr__(self, "inputs", ins)
+
+    # ----------------------------------------------------------------- properties
+    @property
+    def omega(self) -> np.ndarray:
+        """Angular frequencies, rad/s."""
+        return 2.0 * np.pi * self.freq_hz
+
+    @property
+    def unit(self) -> str:
+        return FORM_UNITS[self.form]
+
+    def __getitem__(self, key: tuple[str, str]) -> np.ndarray:
+        """``frf["tool.u", "tool.u"]`` → the complex response, shape (n_freq,)."""
+        out, inp = key
+        return self.values[self._index(self.outputs, out, "output"), self._index(self.inputs, inp, "input")]
+
+    @staticmethod
+    def _index(names: tuple[str, ...], name: str, what: str) -> int:
+        try:
+            return names.index(name)
+        except ValueError:
+            raise ModelError(f"unknown FRF {what} {name!r}; expected one of {list(names)}") from None
+
+    # ----------------------------------------------------------------- conversions
+    def to(self, form: Form) -> "FRF":
+        """The same data as ``form``; multiplies by ``(jω)^Δ``.
+
+        Converting mobility or inertance *to* receptance divides by ``jω`` or ``-ω²``, undefined at
+        0 Hz: frequencies at 0 Hz are dropped with a warning.
+        """
+        if form not in _POWER:
+            raise ModelError(f"form: expected one of {list(_POWER)}, got {form!r}")
+        delta = _POWER[form] - _POWER[self.form]
+        if delta == 0:
+            return self
+        f = self.freq_hz
+        vals = self.values
+        if delta < 0 and f[0] == 0.0:
+            warnings.warn(f"FRF.to({form!r}): the 0 Hz point cannot be converted and is dropped", stacklevel=2)
+            f, vals = f[1:], vals[..., 1:]
+            if f.size == 0:
+                raise ModelError("FRF.to: no frequencies left above 0 Hz")
+        jw = 2j * np.pi * f
+        return replace(self, freq_hz=f, values=vals * jw**delta, form=form)
+
+    def select(self, *, outputs: Sequence[str] | None = None, inputs: Sequence[str] | None = None) -> "FRF":
+        """A subset of outputs and inputs."""
+        oo = [self._index(self.outputs, o, "output") for o in outputs] if outputs is not None else list(range(len(self.outputs)))
+        ii = [self._index(self.inputs, i, "input") for i in inputs] if inputs is not None else list(range(len(self.inputs)))
+        return replace(
+            self,
+            values=self.values[np.ix_(oo, ii)],
+            outputs=tuple(self.outputs[o] for o in oo),
+            inputs=tuple(self.inputs[i] for i in ii),
+        )
+
+    def to_dict(self) -> dict:
+        """Plain-Python form: frequencies and real/imaginary parts as nested lists."""
+        return {
+            "form": self.form,
+            "unit": self.unit,
+            "outputs": list(self.outputs),
+            "inputs": list(self.inputs),
+            "freq_hz": self.freq_hz.tolist(),
+            "real": self.values.real.tolist(),
+            "imag": self.values.imag.tolist(),
+        }
+
+    # ----------------------------------------------------------------- plotting
+    def plot(self, ax=None, *, kind: Literal["re_im", "bode"] = "re_im", output: str | None = None, input: str | None = None):
+        """Plot one response: real and imaginary parts (as the paper's Figs. 6–8) or magnitude/phase.
+
+        Returns an array of two axes.
+        """
+        import matplotlib.pyplot as plt
+
+        o = self._index(self.outputs, output, "output") if output else 0
+        i = self._index(self.inputs, input, "input") if input else 0
+        h = self.values[o, i]
+        if ax is None:
+            _, ax = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+        ax = np.atleast_1d(ax)
+        label = f"{self.outputs[o]} / {self.inputs[i]}"
+        if kind == "re_im":
+            ax[0].plot(self.freq_hz, h.real, label=label)
+            ax[0].set_ylabel(f"Re [{self.unit}]")
+            ax[1].plot(self.freq_hz, h.imag, label=label)
+            ax[1].set_ylabel(f"Im [{self.unit}]")
+        elif kind == "bode":
+            ax[0].semilogy(self.freq_hz, np.abs(h), label=label)
+            ax[0].set_ylabel(f"|H| [{self.unit}]")
+            ax[1].plot(self.freq_hz, np.degrees(np.angle(h)), label=label)
+            ax[1].set_ylabel("phase [deg]")
+        else:
+            raise ModelError(f"kind: expected 're_im' or 'bode', got {kind!r}")
+        ax[-1].set_xlabel("frequency [Hz]")
+        for a in ax:
+            a.grid(True, alpha=0.3)
+        ax[0].legend(loc="best", fontsize="small")
+        return ax
+
+
+# --------------------------------------------------------------------- computation
+_CHUNK = 256  # frequencies per batched solve: bounds memory at 256·n² complex numbers
+
+
+def _ports(system, outputs, inputs):
+    """Channel names and the selection used by :func:`first_order`."""
+    if isinstance(system, Structure):
+        outs = tuple(outputs) if outputs is not None else system.default_channels()
+        ins = tuple(inputs) if inputs is not None else system.default_channels()
+        return outs, ins, system.selection(ins), system.selection(outs)
+    if isinstance(system, StateSpace):
+        outs = tuple(outputs) if outputs is not None else system.outputs
+        ins = tuple(inputs) if inputs is not None else system.inputs
+        return outs, ins, np.array(system.input_index(ins), dtype=int), np.array(system.output_index(outs), dtype=int)
+    raise ModelError(f"system: expected a Structure or StateSpace, got {type(system).__name__}")
+
+
+def _direct(system, Pin, Pout, omega: np.ndarray) -> np.ndarray:
+    """Reference: one linear solve per frequency, shape (n_out, n_in, n_freq)."""
+    out = np.empty((len(Pout), len(Pin), omega.size), dtype=complex)
+    if isinstance(system, Structure):
+        M, D, K = system.M, system.D, system.K
+        rhs = Pin.T.astype(complex)
+        for s in range(0, omega.size, _CHUNK):
+            w = omega[s : s + _CHUNK, None, None]
+            Z = K[None] - w**2 * M[None] + 1j * w * D[None]
+            X = np.linalg.solve(Z, np.broadcast_to(rhs, (Z.shape[0],) + rhs.shape))
+            out[..., s : s + _CHUNK] = np.einsum("on,fni->oif", Pout, X)
+        return out
+    A, B, C, Dd = system.A, system.B[:, Pin], system.C[Pout], system.D[np.ix_(Pout, Pin)]
+    eye = np.eye(A.shape[0])
+    for s in range(0, omega.size, _CHUNK):
+        w = omega[s : s + _CHUNK, None, None]
+        X = np.linalg.solve(1j * w * eye[None] - A[None], np.broadcast_to(B.astype(complex), (w.shape[0],) + B.shape))
+        out[..., s : s + _CHUNK] = np.einsum("on,fni->oif", C, X) + Dd[..., None]
+    return out
+
+
+def _pole_sum(residues: np.ndarray, lam: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """``Σ_k residues[..., k] / (jω - λ_k)``, shape ``residues.shape[:-1] + (n_freq,)``.
+
+    ``1/(jω - λ)`` is formed from real arrays (``(x - jy)/(x² + y²)``, ``x = -Re λ``,
+    ``y = ω - Im λ``) in blocks of frequencies that stay in cache: numpy's complex division and
+    large temporaries are each several times slower.
+    """
+    flat = residues.reshape(-1, lam.size)
+    c_re, c_im = np.ascontiguousarray(flat.real), np.ascontiguousarray(flat.imag)
+    x = -lam.real[:, None]
+    x2 = x * x
+    out = np.empty((flat.shape[0], omega.size), dtype=complex)
+    for s in range(0, omega.size, _CHUNK):
+        y = omega[None, s : s + _CHUNK] - lam.imag[:, None]
+        inv = y * y
+        inv += x2
+        np.reciprocal(inv, out=inv)
+        re = x * inv
+        im = y * inv
+        im *= -1.0
+        out[:, s : s + _CHUNK] = (c_re @ re - c_im @ im) + 1j * (c_re @ im + c_im @ re)
+    return out.reshape(residues.shape[:-1] + (omega.size,))
+
+
+def _modal(fo, omega: np.ndarray) -> np.ndarray:
+    """Complex-mode superposition ``C V (jωI - Λ)⁻¹ V⁻¹ B + D``, shape (n_out, n_in, n_freq)."""
+    lam, V = eig(fo.A)
+    V = V / np.linalg.norm(V, axis=0)
+    left = np.linalg.solve(V, fo.B.astype(complex))  # (n, n_in) = V⁻¹ B
+    right = fo.C @ V  # (n_out, n)
+    residues = right[:, None, :] * left.T[None, :, :]  # (n_out, n_in, n)
+    return _pole_sum(residues, lam, omega) + fo.D[..., None]
+
+
+def _spot_check_indices(omega: np.ndarray, n: int = 6) -> np.ndarray:
+    return np.unique(np.linspace(0, omega.size - 1, min(n, omega.size)).astype(int))
+
+
+def frf(
+    system: Structure | StateSpace,
+    freq_hz,
+    *,
+    outputs: Sequence[str] | None = None,
+    inputs: Sequence[str] | None = None,
+    form: Form = "receptance",
+    method: Literal["modal", "direct"] = "modal",
+) -> FRF:
+    """Frequency response of ``system`` (eq. 15) at ``freq_hz``.
+
+    Parameters
+    ----------
+    system : Structure or StateSpace
+    freq_hz : array_like, shape (n_freq,)
+        Strictly increasing frequencies, Hz, ≥ 0.
+    outputs, inputs : sequence of str, optional
+        Channels (``"tool.u"`` or DOF labels for a Structure; port names for a StateSpace).
+        Default: every point channel (Structure) or every port (StateSpace).
+    form : {"receptance", "mobility", "inertance"}
+    method : {"modal", "direct"}
+        Fast complex-mode superposition or the direct-solve reference.
+
+    Returns
+    -------
+    FRF
+        ``values`` of shape (n_outputs, n_inputs, n_freq).
+
+    Examples
+    --------
+    >>> s = Structure.from_modal([100.0], [0.05], k=[1e7])
+    >>> g = frf(s, [100.0])
+    >>> round(g.values[0, 0, 0].imag * 1e7, 6)   # -1/(2ζk) at resonance
+    -10.0
+    """
+    f = v.increasing_grid(freq_hz, "freq_hz")
+    if f[0] < 0:
+        raise ModelError(f"freq_hz: frequencies must be >= 0 Hz, got {f[0]:.6g}")
+    if form not in _POWER:
+        raise ModelError(f"form: expected one of {list(_POWER)}, got {form!r}")
+    outs, ins, Pin, Pout = _ports(system, outputs, inputs)
+    omega = 2.0 * np.pi * f
+    if method == "direct":
+        vals = _direct(system, Pin, Pout, omega)
+    elif method == "modal":
+        fo = first_order(system, Pin, Pout)
+        vals = _modal(fo, omega)
+        # The modal sum loses accuracy as cond(V) grows (nearly defective systems); its error is
+        # global, so a direct solve at a few frequencies measures it.
+        idx = _spot_check_indices(omega)
+        ref = _direct(system, Pin, Pout, omega[idx])
+        err = np.max(np.abs(vals[..., idx] - ref)) / max(np.max(np.abs(ref)), np.finfo(float).tiny)
+        if err > 1e-10:
+            warnings.warn(
+                f"frf: the modal superposition is inaccurate here (relative error {err:.2g}, "
+                "nearly defective eigenvectors); using the direct solve",
+                stacklevel=2,
+            )
+            vals = _direct(system, Pin, Pout, omega)
+    else:
+        raise ModelError(f"method: expected 'modal' or 'direct', got {method!r}")
+    result = FRF(f, vals, "receptance", outs, ins)
+    return result.to(form) if form != "receptance" else result

@@ -1,0 +1,162 @@
+"""Natural frequencies, damping ratios and mode shapes for any viscous damping (paper eqs. 23–24).
+
+The roots λ of ``det(λ²M + λD + K) = 0`` come in complex pairs ``λ = -α ± jβ`` (under-damped
+modes) or are real (over-damped roots, e.g. of heavily damped guideways).  For a pair:
+
+* undamped natural frequency ``ω_n = |λ|`` — reported as ``freq_hz = ω_n/2π``;
+* damping ratio ``ζ = α/|λ|``;
+* damped natural frequency ``β`` — the paper's ``Ω₀ = β/2π`` (eq. 24), ``damped_freq_hz``.
+
+Roots that are zero up to rounding are rigid-body roots (see :func:`_rigid_threshold`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+from scipy import linalg
+
+from chatterlab.dynamics._eigen import eig, first_order
+from chatterlab.dynamics.statespace import StateSpace
+from chatterlab.dynamics.structure import Structure
+
+__all__ = ["Modes", "modes"]
+
+_RIGID_TOL = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class Modes:
+    """Result of :func:`modes`, under-damped modes ascending by natural frequency.
+
+    Attributes
+    ----------
+    freq_hz : ndarray, shape (n_modes,)
+        Undamped natural frequencies ``|λ|/2π``, Hz.
+    damped_freq_hz : ndarray, shape (n_modes,)
+        Damped natural frequencies ``Im λ/2π`` (paper eq. 24), Hz.
+    zeta : ndarray, shape (n_modes,)
+        Damping ratios ``-Re λ/|λ|``.
+    eigenvalues : ndarray, shape (n_modes,), complex
+        The roots ``λ`` with positive imaginary part, rad/s.
+    shapes : ndarray, shape (n_coordinates, n_modes), complex
+        Mode shapes in the system's coordinates (DOFs of a Structure, outputs of a StateSpace),
+        each scaled so that its largest component is 1.
+    coordinates : tuple of str
+        Labels of the rows of ``shapes``.
+    point_shapes : mapping of str to ndarray (n_directions, n_modes)
+        Mode shapes at the structure's named points (empty for a StateSpace).
+    overdamped_roots : ndarray, shape (n_real,)
+        Real non-zero roots, rad/s, ascending by magnitude.
+    n_rigid_body : int
+        Number of zero roots (two per free rigid-body motion without a damper).
+    max_real_part : float
+        Largest real part among non-zero roots, 1/s.
+    stable : bool
+        True when every root has a negative real part (a free-floating system is not).
+    """
+
+    freq_hz: np.ndarray
+    damped_freq_hz: np.ndarray
+    zeta: np.ndarray
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    coordinates: tuple[str, ...]
+    overdamped_roots: np.ndarray
+    n_rigid_body: int
+    max_real_part: float
+    stable: bool
+    point_shapes: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return self.freq_hz.size
+
+    def to_dict(self) -> dict:
+        """Plain-Python summary (JSON-ready)."""
+        return {
+            "freq_hz": self.freq_hz.tolist(),
+            "damped_freq_hz": self.damped_freq_hz.tolist(),
+            "zeta": self.zeta.tolist(),
+            "overdamped_roots_per_s": self.overdamped_roots.tolist(),
+            "n_rigid_body": self.n_rigid_body,
+            "max_real_part_per_s": self.max_real_part,
+            "stable": self.stable,
+        }
+
+    def plot(self, ax=None):
+        """Damping ratio (%) against natural frequency (Hz); returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        ax.stem(self.freq_hz, 100.0 * self.zeta)
+        ax.set_xlabel("natural frequency [Hz]")
+        ax.set_ylabel("damping ratio [%]")
+        ax.grid(True, alpha=0.3)
+        return ax
+
+
+def _normalise(shapes: np.ndarray) -> np.ndarray:
+    if shapes.size == 0:
+        return shapes
+    idx = np.argmax(np.abs(shapes), axis=0)
+    ref = shapes[idx, np.arange(shapes.shape[1])]
+    ref = np.where(ref == 0, 1.0, ref)
+    return shapes / ref
+
+
+def _rigid_threshold(system: Structure | StateSpace, lam: np.ndarray) -> float:
+    """|λ| below which a root counts as a rigid-body (zero) root, rad/s.
+
+    For a structure: 1e-6 of its highest undamped frequency sqrt(max eig M⁻¹K), which heavy
+    dampers do not inflate.  For a state space: 1e-8 of the largest root (a double zero root is
+    only found to about sqrt(eps)·|A|).
+    """
+    if isinstance(system, Structure):
+        k_max = float(np.max(linalg.eigvalsh(system.K, system.M))) if system.n_dof else 0.0
+        return _RIGID_TOL * np.sqrt(max(k_max, 0.0))
+    return 1e-8 * (float(np.max(np.abs(lam))) if lam.size else 0.0)
+
+
+def modes(system: Structure | StateSpace) -> Modes:
+    """Modal analysis of a structure or a state space (eqs. 23–24).
+
+    Works for non-proportional and very heavy damping: the roots are those of the well-scaled
+    first-order matrix of :mod:`chatterlab.dynamics._eigen`.
+    """
+    fo = first_order(system, None, None)
+    lam, V = eig(fo.A)
+    rigid = np.abs(lam) <= _rigid_threshold(system, lam)
+    pair = (lam.imag > 0) & ~rigid
+    real = (lam.imag == 0) & ~rigid
+    order = np.argsort(np.abs(lam[pair]))
+    lam_p = lam[pair][order]
+    shapes = _normalise(fo.to_coordinates @ V[:, pair][:, order])
+    omega_n = np.abs(lam_p)
+    zeta = -lam_p.real / omega_n
+    over = np.sort(lam[real].real)[::-1]
+    nonzero = lam[~rigid]
+    max_re = float(np.max(nonzero.real)) if nonzero.size else 0.0
+    n_rigid = int(np.count_nonzero(rigid))
+    if isinstance(system, Structure):
+        coords = system.dofs
+        pshapes = {name: p.matrix @ shapes for name, p in system.points.items()}
+    else:
+        coords = system.outputs
+        pshapes = {}
+    return Modes(
+        freq_hz=omega_n / (2 * np.pi),
+        damped_freq_hz=lam_p.imag / (2 * np.pi),
+        zeta=zeta,
+        eigenvalues=lam_p,
+        shapes=shapes,
+        coordinates=coords,
+        overdamped_roots=over,
+        n_rigid_body=n_rigid,
+        max_real_part=max_re,
+        stable=bool(max_re < 0 and n_rigid == 0),
+        point_shapes=MappingProxyType(pshapes),
+    )
