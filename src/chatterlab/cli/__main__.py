@@ -1,0 +1,5 @@
+import sys
+
+from chatterlab.cli import main
+
+sys.exit(main())

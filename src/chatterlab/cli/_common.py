@@ -1,0 +1,80 @@
+"""Helpers shared by the sub-commands: ranges, atomic writes, JSON."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from chatterlab.errors import ConfigError
+
+__all__ = ["parse_range", "atomic_write", "write_json", "to_jsonable"]
+
+
+def parse_range(text: str, option: str, *, with_step: bool = False) -> tuple[float, ...]:
+    """``"MIN:MAX"`` (or ``"MIN:MAX:STEP"`` when ``with_step``) → floats; MIN < MAX, STEP > 0."""
+    parts = text.split(":")
+    want = 3 if with_step else 2
+    form = "MIN:MAX:STEP" if with_step else "MIN:MAX"
+    if len(parts) != want:
+        raise ConfigError(f"{option}: expected {form}, got {text!r}")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise ConfigError(f"{option}: expected numbers in {form}, got {text!r}") from None
+    if not all(math.isfinite(x) for x in values):
+        raise ConfigError(f"{option}: expected finite numbers, got {text!r}")
+    if values[0] < 0 or values[1] <= values[0]:
+        raise ConfigError(f"{option}: expected 0 <= MIN < MAX, got {text!r}")
+    if with_step and values[2] <= 0:
+        raise ConfigError(f"{option}: expected STEP > 0, got {text!r}")
+    return values
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
+    """Call ``write(tmp_path)`` on a temporary file next to ``path``, then rename it to ``path``.
+
+    A failure leaves no file at ``path`` (and no temporary file behind).
+    """
+    target = Path(path)
+    if target.parent and not target.parent.exists():
+        raise ConfigError(f"output {str(target)!r}: folder {str(target.parent)!r} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=target.parent or ".")
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        write(tmp_path)
+        os.replace(tmp_path, target)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+    return target
+
+
+def to_jsonable(obj):
+    """numpy scalars/arrays → Python numbers/lists, recursively; non-finite floats → None."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def write_json(path: str | os.PathLike, data: dict) -> Path:
+    """Write ``data`` as indented JSON, atomically."""
+    text = json.dumps(to_jsonable(data), indent=2)
+    return atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
