@@ -78,3 +78,26 @@ def write_json(path: str | os.PathLike, data: dict) -> Path:
     """Write ``data`` as indented JSON, atomically."""
     text = json.dumps(to_jsonable(data), indent=2)
     return atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
+
+
+def add_drive_options(parser) -> None:
+    """``--with-drive`` / ``--without-drive`` (default: with the drives when the model has any)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--with-drive", dest="with_drive", action="store_true", default=True,
+                       help="couple the model's feed drives to the structure (default when it has drives)")
+    group.add_argument("--without-drive", dest="with_drive", action="store_false",
+                       help="the structure alone, drives removed")
+
+
+def load_system(path: str, *, with_drive: bool):
+    """Load a model file; returns ``(model, system)`` with the drives coupled or not."""
+    from chatterlab.io import load_model
+
+    model = load_model(path)
+    return model, model.system(with_drive=with_drive)
+
+
+def save_figure(path: str | os.PathLike, figure) -> Path:
+    """Save a matplotlib figure atomically; the format follows the suffix."""
+    fmt = Path(path).suffix.lstrip(".") or "png"
+    return atomic_write(path, lambda p: figure.savefig(p, format=fmt, dpi=150, bbox_inches="tight"))
