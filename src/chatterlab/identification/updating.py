@@ -1,0 +1,538 @@
+"""Model updating: fit chosen model parameters to measured natural frequencies and damping ratios.
+
+Bounded non-linear least squares (``scipy.optimize.least_squares``, trust-region reflective) on
+the residual vector
+
+* ``w_f · (f_r − f_t)/f_t`` for every target natural frequency ``f_t`` (Hz),
+* ``w_ζ · (ζ_r − ζ_t)/ζ_t`` for every target damping ratio ``ζ_t`` (fraction of critical),
+* ``w_b · (b − b_t)/b_t`` for an optional target limit width ``b_t`` (m), with
+  ``b = −1/(2 C0 min_ω Re G_y(jω))`` (paper eq. 7) of the oriented FRF of an :class:`OrthogonalCut`,
+
+where ``r`` is the computed mode paired with the target, by MAC with a given target shape, by the
+dominant direction of the mode at a point, or by the nearest frequency (see :func:`pair_modes`).
+Parameters are optimised as ``ln p`` (``log=True``) or as ``p/|p₀|``, so that stiffnesses spanning
+decades and lengths in millimetres are equally well conditioned.  The reported sensitivities are
+``∂r_i/∂ln p_j`` (the change of each residual per relative change of each parameter).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from scipy import optimize
+
+from chatterlab import _validation as v
+from chatterlab.dynamics import FRF, StateSpace, Structure, frf, modes
+from chatterlab.errors import ConfigError, ModelError
+from chatterlab.process.cut import OrthogonalCut
+
+__all__ = [
+    "Parameter",
+    "ModeTarget",
+    "BLimTarget",
+    "UpdateResult",
+    "update_model",
+    "pair_modes",
+    "b_lim_min",
+    "set_path",
+    "builder_from_data",
+]
+
+System = Structure | StateSpace
+Pairing = Literal["auto", "mac", "direction", "frequency"]
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A model parameter to fit.
+
+    Parameters
+    ----------
+    name : str
+        Name passed to the build function (for :func:`builder_from_data`: a dotted path into
+        the model data, e.g. ``"structure.seating.k"``; integers index lists).
+    initial, lower, upper : float
+        Start value and bounds, ``lower <= initial <= upper``, in the parameter's own unit.
+    log : bool
+        Optimise ``ln p`` (requires ``lower > 0``); use it for stiffnesses, masses, dampings.
+    """
+
+    name: str
+    initial: float
+    lower: float
+    upper: float
+    log: bool = False
+
+    def __post_init__(self) -> None:
+        for attr in ("initial", "lower", "upper"):
+            value = getattr(self, attr)
+            if not np.isfinite(float(value)):
+                raise ConfigError(f"parameter {self.name!r}: {attr} must be finite, got {value!r}")
+            object.__setattr__(self, attr, float(value))
+        if not self.lower < self.upper:
+            raise ConfigError(f"parameter {self.name!r}: expected lower < upper, got [{self.lower}, {self.upper}]")
+        if not self.lower <= self.initial <= self.upper:
+            raise ConfigError(
+                f"parameter {self.name!r}: initial {self.initial:g} is outside its bounds [{self.lower:g}, {self.upper:g}]"
+            )
+        if self.log and self.lower <= 0:
+            raise ConfigError(f"parameter {self.name!r}: log scaling needs lower > 0, got {self.lower:g}")
+        if not self.log and self.initial == 0:
+            raise ConfigError(f"parameter {self.name!r}: initial must be non-zero (it sets the scale), or use log=True")
+
+    def to_internal(self, value: float) -> float:
+        return float(np.log(value)) if self.log else value / abs(self.initial)
+
+    def to_physical(self, x: float) -> float:
+        return float(np.exp(x)) if self.log else x * abs(self.initial)
+
+
+@dataclass(frozen=True)
+class ModeTarget:
+    """A target mode: natural frequency (Hz), optionally damping ratio, shape or direction.
+
+    Parameters
+    ----------
+    freq_hz : float
+        Target undamped natural frequency, Hz.
+    zeta : float, optional
+        Target damping ratio (fraction of critical, e.g. 0.026 for 2.6 %).
+    freq_weight, zeta_weight : float
+        Weights of the two residuals (>= 0).
+    shape : array_like, shape (n_channels,), optional
+        Target mode shape at ``shape_channels`` (pairing by MAC).
+    shape_channels : tuple of str
+        Channels (``"point.direction"`` or DOF labels) of ``shape``.
+    direction : str, optional
+        The direction in which the mode dominates at the point of :func:`update_model`.
+    label : str
+        Name of the mode in tables.
+    """
+
+    freq_hz: float
+    zeta: float | None = None
+    freq_weight: float = 1.0
+    zeta_weight: float = 1.0
+    shape: np.ndarray | None = None
+    shape_channels: tuple[str, ...] = ()
+    direction: str | None = None
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        v.positive_scalar(self.freq_hz, f"target {self.label or self.freq_hz}: freq_hz", "Hz")
+        if self.zeta is not None:
+            v.positive_scalar(self.zeta, f"target {self.label or self.freq_hz}: zeta")
+        v.nonnegative_scalar(self.freq_weight, "freq_weight")
+        v.nonnegative_scalar(self.zeta_weight, "zeta_weight")
+        if self.shape is not None:
+            shape = np.asarray(self.shape, dtype=complex).ravel()
+            if shape.size != len(self.shape_channels) or shape.size == 0:
+                raise ConfigError(
+                    f"target {self.label or self.freq_hz}: shape has {shape.size} entries but "
+                    f"{len(self.shape_channels)} shape_channels"
+                )
+            object.__setattr__(self, "shape", shape)
+
+
+@dataclass(frozen=True)
+class BLimTarget:
+    """Target minimum limit width b_lim,min (m) of a cut at a point (paper eq. 7).
+
+    ``freq_hz`` is the frequency grid (Hz) on which ``min Re G_y`` is searched; it must resolve
+    the resonances (a few points per half-power bandwidth).
+    """
+
+    b_lim_m: float
+    cut: OrthogonalCut
+    freq_hz: np.ndarray
+    point: str = "tool"
+    weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        v.positive_scalar(self.b_lim_m, "b_lim_m", "m")
+        v.nonnegative_scalar(self.weight, "weight")
+        object.__setattr__(self, "freq_hz", v.as_readonly(v.increasing_grid(self.freq_hz, "freq_hz")))
+
+
+@dataclass(frozen=True, eq=False)
+class UpdateResult:
+    """Outcome of :func:`update_model`.
+
+    Attributes
+    ----------
+    parameters : tuple of Parameter
+    values : dict of str to float
+        Fitted parameter values.
+    initial_residuals, residuals : ndarray, shape (n_residuals,)
+        Weighted residuals at the start and at the optimum (see the module docstring).
+    residual_names : tuple of str
+        What each residual measures, e.g. ``"mode 1 f"``.
+    sensitivity : ndarray, shape (n_residuals, n_parameters)
+        ``∂r_i/∂ln p_j`` at the optimum.
+    freq_hz, zeta : ndarray, shape (n_targets,)
+        Paired computed natural frequencies (Hz) and damping ratios at the optimum.
+    mode_index : ndarray of int, shape (n_targets,)
+        Index of the paired mode in ``modes(system)``.
+    b_lim_m : float or None
+        Computed b_lim,min at the optimum, m (when a target was given).
+    n_evaluations : int
+        Number of model evaluations (including the finite-difference Jacobians).
+    success : bool
+    message : str
+    """
+
+    parameters: tuple[Parameter, ...]
+    values: dict[str, float]
+    targets: tuple[ModeTarget, ...]
+    initial_residuals: np.ndarray
+    residuals: np.ndarray
+    residual_names: tuple[str, ...]
+    sensitivity: np.ndarray
+    freq_hz: np.ndarray
+    zeta: np.ndarray
+    mode_index: np.ndarray
+    b_lim_m: float | None
+    b_lim_target_m: float | None
+    n_evaluations: int
+    success: bool
+    message: str
+
+    @property
+    def active_bounds(self) -> dict[str, str]:
+        """``{name: "lower" | "upper"}`` for parameters that ended on a bound (to 1e-6 relative)."""
+        out = {}
+        for p in self.parameters:
+            x = self.values[p.name]
+            tol = 1e-6 * max(abs(p.upper - p.lower), abs(x))
+            if abs(x - p.lower) <= tol:
+                out[p.name] = "lower"
+            elif abs(x - p.upper) <= tol:
+                out[p.name] = "upper"
+        return out
+
+    def to_dict(self) -> dict:
+        """Plain-Python summary (JSON-ready)."""
+        active = self.active_bounds
+        return {
+            "parameters": [
+                {
+                    "name": p.name,
+                    "initial": p.initial,
+                    "value": self.values[p.name],
+                    "lower": p.lower,
+                    "upper": p.upper,
+                    "log": p.log,
+                    "active_bound": active.get(p.name),
+                }
+                for p in self.parameters
+            ],
+            "modes": [
+                {
+                    "label": t.label or f"mode {i + 1}",
+                    "target_freq_hz": t.freq_hz,
+                    "freq_hz": float(self.freq_hz[i]),
+                    "target_zeta": t.zeta,
+                    "zeta": float(self.zeta[i]),
+                    "mode_index": int(self.mode_index[i]),
+                }
+                for i, t in enumerate(self.targets)
+            ],
+            "b_lim_target_m": self.b_lim_target_m,
+            "b_lim_m": self.b_lim_m,
+            "residual_names": list(self.residual_names),
+            "initial_residuals": self.initial_residuals.tolist(),
+            "residuals": self.residuals.tolist(),
+            "sensitivity": self.sensitivity.tolist(),
+            "n_evaluations": self.n_evaluations,
+            "success": self.success,
+            "message": self.message,
+        }
+
+    def table(self) -> str:
+        """A readable plain-text summary: parameters, then targets against computed values."""
+        active = self.active_bounds
+        lines = [f"{'parameter':<40} {'initial':>12} {'fitted':>12} {'lower':>12} {'upper':>12}  bound"]
+        for p in self.parameters:
+            lines.append(
+                f"{p.name:<40} {p.initial:>12.5g} {self.values[p.name]:>12.5g} {p.lower:>12.5g} "
+                f"{p.upper:>12.5g}  {active.get(p.name, '')}"
+            )
+        lines.append("")
+        lines.append(f"{'mode':<12} {'target f':>10} {'f [Hz]':>10} {'target ζ':>10} {'ζ [%]':>8}")
+        for i, t in enumerate(self.targets):
+            tz = f"{100 * t.zeta:.2f}" if t.zeta is not None else "-"
+            lines.append(
+                f"{t.label or f'mode {i + 1}':<12} {t.freq_hz:>10.2f} {self.freq_hz[i]:>10.2f} {tz:>10} "
+                f"{100 * self.zeta[i]:>8.2f}"
+            )
+        if self.b_lim_target_m is not None:
+            lines.append(f"b_lim,min: target {1e3 * self.b_lim_target_m:.2f} mm, fitted {1e3 * self.b_lim_m:.2f} mm")
+        lines.append(f"{self.n_evaluations} model evaluations; {self.message}")
+        return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- helpers
+def set_path(data: Mapping, path: str, value) -> dict:
+    """A deep copy of nested ``data`` with the entry at dotted ``path`` set to ``value``.
+
+    Integer path components index lists: ``"bodies.2.mass"``.
+    """
+    out = copy.deepcopy(dict(data))
+    keys = path.split(".")
+    node = out
+    for depth, key in enumerate(keys):
+        last = depth == len(keys) - 1
+        if isinstance(node, list):
+            try:
+                index = int(key)
+                node[index]
+            except (ValueError, IndexError):
+                raise ConfigError(f"path {path!r}: {key!r} is not an index of a list of {len(node)}") from None
+            if last:
+                node[index] = value
+            else:
+                node = node[index]
+        elif isinstance(node, dict):
+            if key not in node:
+                raise ConfigError(f"path {path!r}: no key {key!r}; expected one of {sorted(node)}")
+            if last:
+                node[key] = value
+            else:
+                node = node[key]
+        else:
+            raise ConfigError(f"path {path!r}: {'.'.join(keys[:depth])!r} is a value, not a table")
+    return out
+
+
+def builder_from_data(data: Mapping, make_system: Callable[[dict], System]) -> Callable[[Mapping[str, float]], System]:
+    """A build function for :func:`update_model` that sets parameters by path in ``data``.
+
+    ``make_system(data)`` builds the system from the (modified) nested data, e.g. a parsed model
+    file; the parameter names are dotted paths (see :func:`set_path`).
+    """
+
+    def build(values: Mapping[str, float]) -> System:
+        d = dict(data)
+        for path, value in values.items():
+            d = set_path(d, path, value)
+        return make_system(d)
+
+    return build
+
+
+def _mac(a: np.ndarray, b: np.ndarray) -> float:
+    """Modal assurance criterion |aᴴb|²/((aᴴa)(bᴴb))."""
+    den = np.vdot(a, a).real * np.vdot(b, b).real
+    return float(abs(np.vdot(a, b)) ** 2 / den) if den > 0 else 0.0
+
+
+def _shapes_at(system: System, mds, channels: Sequence[str]) -> np.ndarray:
+    """Mode shapes at ``channels``, shape (len(channels), n_modes)."""
+    if isinstance(system, Structure):
+        return system.selection(channels) @ mds.shapes
+    idx = [mds.coordinates.index(c) if c in mds.coordinates else -1 for c in channels]
+    if min(idx) < 0:
+        missing = [c for c, i in zip(channels, idx) if i < 0]
+        raise ModelError(f"channels {missing} are not outputs of the state space {list(mds.coordinates)}")
+    return mds.shapes[idx]
+
+
+def _point_channels(system: System, point: str) -> tuple[str, ...]:
+    if isinstance(system, Structure):
+        return tuple(f"{point}.{d}" for d in system.point(point).directions)
+    chans = tuple(c for c in system.outputs if c.startswith(point + "."))
+    if not chans:
+        raise ModelError(f"point {point!r}: the state space has no outputs {point}.<direction>")
+    return chans
+
+
+def pair_modes(
+    system: System,
+    targets: Sequence[ModeTarget],
+    *,
+    point: str = "tool",
+    pairing: Pairing = "auto",
+    mds=None,
+) -> np.ndarray:
+    """Index of the computed mode paired with each target (no mode is used twice).
+
+    ``pairing``: ``"mac"`` — largest MAC with the target shape; ``"direction"`` — among modes whose
+    largest displacement at ``point`` is in the target's direction, the nearest in frequency;
+    ``"frequency"`` — nearest in ``|ln(f/f_t)|``; ``"auto"`` — per target, MAC if it has a shape,
+    direction if it has a direction, else frequency.
+    """
+    mds = modes(system) if mds is None else mds
+    if len(mds) < len(targets):
+        raise ModelError(f"the system has {len(mds)} under-damped modes, fewer than the {len(targets)} targets")
+    logf = np.log(mds.freq_hz)
+    taken: set[int] = set()
+    chans = dirs = dominant = None
+    out = []
+    for t in targets:
+        how = pairing
+        if how == "auto":
+            how = "mac" if t.shape is not None else "direction" if t.direction else "frequency"
+        distance = np.abs(logf - np.log(t.freq_hz))
+        if how == "mac":
+            if t.shape is None:
+                raise ConfigError(f"pairing 'mac': target {t.label or t.freq_hz} has no shape")
+            shapes = _shapes_at(system, mds, t.shape_channels)
+            score = -np.array([_mac(t.shape, shapes[:, r]) for r in range(len(mds))])
+        elif how == "direction":
+            if not t.direction:
+                raise ConfigError(f"pairing 'direction': target {t.label or t.freq_hz} has no direction")
+            if dominant is None:
+                chans = _point_channels(system, point)
+                dirs = [c.split(".", 1)[1] for c in chans]
+                dominant = np.argmax(np.abs(_shapes_at(system, mds, chans)), axis=0)
+            if t.direction not in dirs:
+                raise ConfigError(f"target {t.label or t.freq_hz}: direction {t.direction!r} is not one of {dirs}")
+            score = distance + np.where(dominant == dirs.index(t.direction), 0.0, np.inf)
+        elif how == "frequency":
+            score = distance
+        else:
+            raise ConfigError(f"pairing: expected 'auto', 'mac', 'direction' or 'frequency', got {pairing!r}")
+        score = np.where([r in taken for r in range(len(mds))], np.inf, score)
+        if not np.isfinite(score).any():
+            raise ModelError(f"target {t.label or t.freq_hz}: no computed mode is left to pair with ({how})")
+        r = int(np.argmin(score))
+        taken.add(r)
+        out.append(r)
+    return np.array(out, dtype=int)
+
+
+def b_lim_min(system: System, cut: OrthogonalCut, freq_hz, *, point: str = "tool") -> float:
+    """Minimum limit width ``b_lim,min = −1/(2 C0 min Re G_y)`` (paper eq. 7), m.
+
+    ``G_y`` is the oriented receptance of ``cut`` at ``point`` on the grid ``freq_hz`` (Hz).
+    Returns ``inf`` when ``Re G_y`` is nowhere negative (unconditionally stable).
+    """
+    chans = cut.channels(point)
+    g: FRF = frf(system, freq_hz, outputs=chans, inputs=chans)
+    re_min = float(np.min(cut.oriented(g, point=point).values.real))
+    return -1.0 / (2.0 * cut.c0 * re_min) if re_min < 0 else float("inf")
+
+
+# --------------------------------------------------------------------------- the fit
+def update_model(
+    build: Callable[[Mapping[str, float]], System],
+    parameters: Sequence[Parameter],
+    targets: Sequence[ModeTarget],
+    *,
+    b_lim: BLimTarget | None = None,
+    point: str = "tool",
+    pairing: Pairing = "auto",
+    max_evaluations: int = 400,
+    tolerance: float = 1e-10,
+) -> UpdateResult:
+    """Fit ``parameters`` so that the modes of ``build(values)`` match ``targets``.
+
+    Parameters
+    ----------
+    build : callable
+        ``build({name: value}) -> Structure | StateSpace``; see :func:`builder_from_data` to set
+        values by path in a model file's data.
+    parameters : sequence of Parameter
+        The parameters to fit, with bounds.
+    targets : sequence of ModeTarget
+        Target modes (natural frequency, damping ratio, shape or direction).
+    b_lim : BLimTarget, optional
+        A target b_lim,min (eq. 7) of a cut.
+    point : str
+        Point used by direction pairing.
+    pairing : {"auto", "mac", "direction", "frequency"}
+        How computed modes are paired with targets (re-done at every evaluation).
+    max_evaluations : int
+        Budget of residual evaluations of ``least_squares``.
+    tolerance : float
+        ``ftol`` = ``xtol`` = ``gtol`` of ``least_squares``.
+
+    Returns
+    -------
+    UpdateResult
+    """
+    params = tuple(parameters)
+    tgts = tuple(targets)
+    if not params:
+        raise ConfigError("parameters: give at least one parameter to fit")
+    if not tgts and b_lim is None:
+        raise ConfigError("targets: give at least one mode target or a b_lim target")
+    names = [p.name for p in params]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"parameters: names must be unique, got {names}")
+    residual_names = []
+    for i, t in enumerate(tgts):
+        label = t.label or f"mode {i + 1}"
+        residual_names.append(f"{label} f")
+        if t.zeta is not None:
+            residual_names.append(f"{label} zeta")
+    if b_lim is not None:
+        residual_names.append("b_lim,min")
+    n_res = len(residual_names)
+    if n_res < 1:
+        raise ConfigError("targets: nothing to fit")
+    evaluations = 0
+
+    def values_of(x: np.ndarray) -> dict[str, float]:
+        return {p.name: float(np.clip(p.to_physical(xi), p.lower, p.upper)) for p, xi in zip(params, x)}
+
+    def evaluate(x: np.ndarray):
+        nonlocal evaluations
+        evaluations += 1
+        system = build(values_of(x))
+        mds = modes(system)
+        index = pair_modes(system, tgts, point=point, pairing=pairing, mds=mds) if tgts else np.zeros(0, int)
+        f, z = mds.freq_hz[index], mds.zeta[index]
+        res = []
+        for t, fi, zi in zip(tgts, f, z):
+            res.append(t.freq_weight * (fi - t.freq_hz) / t.freq_hz)
+            if t.zeta is not None:
+                res.append(t.zeta_weight * (zi - t.zeta) / t.zeta)
+        b = None
+        if b_lim is not None:
+            b = b_lim_min(system, b_lim.cut, b_lim.freq_hz, point=b_lim.point)
+            # An unconditionally stable model gets a large finite residual, so the fit can recover.
+            res.append(b_lim.weight * (min(b, 1e3 * b_lim.b_lim_m) - b_lim.b_lim_m) / b_lim.b_lim_m)
+        return np.array(res), f, z, index, b
+
+    x0 = np.array([p.to_internal(p.initial) for p in params])
+    lo = np.array([p.to_internal(p.lower) for p in params])
+    hi = np.array([p.to_internal(p.upper) for p in params])
+    r0 = evaluate(x0)[0]
+    fit = optimize.least_squares(
+        lambda x: evaluate(x)[0],
+        x0,
+        bounds=(lo, hi),
+        method="trf",
+        x_scale=1.0,
+        diff_step=1e-6,
+        ftol=tolerance,
+        xtol=tolerance,
+        gtol=tolerance,
+        max_nfev=max_evaluations,
+    )
+    values = values_of(fit.x)
+    res, f, z, index, b = evaluate(fit.x)
+    # ∂r/∂ln p = ∂r/∂x · ∂x/∂ln p, with ∂x/∂ln p = 1 (log) or p/|p₀| (linear).
+    dx_dlnp = np.array([1.0 if p.log else values[p.name] / abs(p.initial) for p in params])
+    return UpdateResult(
+        parameters=params,
+        values=values,
+        targets=tgts,
+        initial_residuals=r0,
+        residuals=res,
+        residual_names=tuple(residual_names),
+        sensitivity=np.asarray(fit.jac) * dx_dlnp[None, :],
+        freq_hz=f,
+        zeta=z,
+        mode_index=index,
+        b_lim_m=b,
+        b_lim_target_m=None if b_lim is None else b_lim.b_lim_m,
+        n_evaluations=evaluations,
+        success=bool(fit.success),
+        message=str(fit.message),
+    )
