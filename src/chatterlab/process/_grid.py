@@ -1,0 +1,67 @@
+"""Frequency grid that resolves every mode of a system, for the lobes of a computed FRF.
+
+The limit width (eq. 7) is smallest just above a resonance (at ``f_n·√(1 + 2ζ)`` for one mode),
+within a half-power bandwidth ``Δf = 2ζ f_n`` of the peak, so a uniform grid coarse enough to
+span the whole band misses lightly damped modes.  The grid here is a uniform base grid plus,
+around each mode of :func:`chatterlab.dynamics.modes`, ``points_per_bandwidth`` points per
+bandwidth within ±4 bandwidths and a sparser skirt out to ±40 bandwidths.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chatterlab import _validation as v
+from chatterlab.dynamics import StateSpace, Structure, modes
+from chatterlab.errors import ModelError
+
+__all__ = ["frequency_grid"]
+
+_CORE_HALF_WIDTH = 4.0  # bandwidths each side of a mode sampled densely
+_SKIRT_HALF_WIDTH = 40.0  # bandwidths each side sampled at a quarter of the density
+_MIN_RELATIVE_BANDWIDTH = 1e-5  # floor of Δf/f_n, for undamped modes
+
+
+def frequency_grid(
+    system: Structure | StateSpace,
+    *,
+    freq_max_hz: float | None = None,
+    points_per_bandwidth: int = 16,
+    n_base: int = 2000,
+) -> np.ndarray:
+    """Strictly increasing frequencies, Hz, in (0, freq_max_hz], dense around every mode.
+
+    Parameters
+    ----------
+    system : Structure or StateSpace
+    freq_max_hz : float, optional
+        Upper end of the grid, Hz; default 2.5 × the highest undamped natural frequency.
+    points_per_bandwidth : int
+        Points per half-power bandwidth ``2ζ f_n`` near each mode (≥ 2).
+    n_base : int
+        Points of the uniform base grid (≥ 2).
+    """
+    if int(points_per_bandwidth) < 2 or int(n_base) < 2:
+        raise ModelError(
+            f"points_per_bandwidth and n_base: expected integers >= 2, got {points_per_bandwidth} and {n_base}"
+        )
+    m = modes(system)
+    if freq_max_hz is None:
+        if len(m) == 0:
+            raise ModelError("system: has no oscillating modes; give freq_max_hz for its frequency grid")
+        top = 2.5 * float(np.max(m.freq_hz))
+    else:
+        top = v.positive_scalar(freq_max_hz, "freq_max_hz", "Hz")
+    parts = [np.linspace(top / n_base, top, int(n_base))]
+    for fn, zeta in zip(m.freq_hz, m.zeta):
+        if fn > top:
+            continue
+        bw = max(2.0 * zeta, _MIN_RELATIVE_BANDWIDTH) * fn
+        n_core = int(np.ceil(2 * _CORE_HALF_WIDTH * points_per_bandwidth))
+        n_skirt = int(np.ceil(2 * _SKIRT_HALF_WIDTH * points_per_bandwidth / 4))
+        parts.append(fn + bw * np.linspace(-_CORE_HALF_WIDTH, _CORE_HALF_WIDTH, n_core + 1))
+        parts.append(fn + bw * np.linspace(-_SKIRT_HALF_WIDTH, _SKIRT_HALF_WIDTH, n_skirt + 1))
+    grid = np.unique(np.concatenate(parts))
+    grid = grid[(grid > 0) & (grid <= top)]
+    keep = np.concatenate([[True], np.diff(grid) > 1e-12 * grid[1:]])
+    return grid[keep]

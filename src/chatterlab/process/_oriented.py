@@ -1,0 +1,93 @@
+"""The oriented transfer ``G_y(s) = factor · nᵀ G(s) f`` of a system as a single-input state space.
+
+The cut's force direction f and chip-thickness normal n turn the point channels of a
+:class:`~chatterlab.dynamics.Structure` or :class:`~chatterlab.dynamics.StateSpace` into one input
+``b = B f`` (force along f) and one output ``c = factor · nᵀ C`` (displacement along n), so that
+``G_y(s) = c (sI - A)⁻¹ b + d``.  Its poles and residues,
+``G_y(s) = Σ_k r_k / (s - λ_k) + d``, evaluate G_y and its derivative at any complex s — on the
+imaginary axis for the lobes, off it for the characteristic roots of the delay equation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+
+from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.process.cut import OrthogonalCut
+
+
+@dataclass(frozen=True, eq=False)
+class OrientedSystem:
+    """``x' = A x + b F``, ``y = c x + d F``: force F along f (N), displacement y along n (m).
+
+    Attributes
+    ----------
+    A : ndarray, shape (n_states, n_states)
+    b : ndarray, shape (n_states,)
+    c : ndarray, shape (n_states,)
+    d : float
+        Feedthrough, m/N.
+    poles : ndarray, shape (n_states,), complex
+        Eigenvalues λ_k of A, 1/s.
+    residues : ndarray, shape (n_states,), complex
+        Residues r_k of G_y at λ_k, m/(N·s).
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: float
+    poles: np.ndarray
+    residues: np.ndarray
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    def __call__(self, s) -> np.ndarray:
+        """``G_y(s)``, m/N, for complex ``s`` (any shape), from the pole–residue sum."""
+        s = np.asarray(s, dtype=complex)
+        flat = s.reshape(-1)
+        out = np.empty(flat.shape, dtype=complex)
+        for start in range(0, flat.size, 512):  # bounds the (chunk, n_states) temporary
+            block = flat[start : start + 512, None]
+            out[start : start + 512] = (self.residues / (block - self.poles)).sum(axis=1)
+        return out.reshape(s.shape) + self.d
+
+    def derivative(self, s) -> np.ndarray:
+        """``dG_y/ds``, m/(N·s⁻¹), at complex ``s`` (scalar or small array)."""
+        s = np.asarray(s, dtype=complex)
+        return -(self.residues / (s[..., None] - self.poles) ** 2).sum(axis=-1)
+
+    def direct(self, s: complex) -> complex:
+        """``G_y(s)`` by a linear solve of ``(sI - A) x = b`` — the reference for the residues."""
+        x = np.linalg.solve(s * np.eye(self.n_states) - self.A, self.b.astype(complex))
+        return complex(self.c @ x + self.d)
+
+
+def oriented_system(system: Structure | StateSpace, cut: OrthogonalCut, *, point: str | None) -> OrientedSystem:
+    """The oriented single-input, single-output form of ``system`` for ``cut`` at ``point``."""
+    channels = cut.channels(point)
+    if isinstance(system, Structure):
+        ss = system.to_state_space(inputs=channels, outputs=channels)
+    elif isinstance(system, StateSpace):
+        missing = [ch for ch in channels if ch not in system.inputs or ch not in system.outputs]
+        if missing:
+            raise ModelError(
+                f"system: the cut needs the channels {list(channels)} as inputs and outputs; missing {missing} "
+                f"(inputs {list(system.inputs)}, outputs {list(system.outputs)})"
+            )
+        ss = system.select(inputs=channels, outputs=channels)
+    else:
+        raise ModelError(f"system: expected a Structure or StateSpace, got {type(system).__name__}")
+    b = ss.B @ cut.force
+    c = cut.factor * (cut.normal @ ss.C)
+    d = float(cut.factor * (cut.normal @ ss.D @ cut.force))
+    lam, V = linalg.eig(ss.A, check_finite=False)
+    left = np.linalg.solve(V, b.astype(complex))
+    residues = (c @ V) * left
+    return OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues)

@@ -1,0 +1,326 @@
+"""Stability lobes (paper Chapter II, steps 1–4 after eq. 8) and their lower envelope.
+
+1. The oriented receptance G_y (eq. 2) on a frequency grid — a measured FRF's own frequencies,
+   or, for a system, a grid that resolves every mode (:func:`frequency_grid`).  Each local
+   minimum of the limit width is refined: exactly for a system (bounded minimisation of
+   ``Re G_y``), by a local parabola for a measured FRF; the refined points join the grid.
+2. ``b_lim(f)`` from eq. 7 where ``Re G_y < 0`` and, for N = 0…N_max, the speed ``n_N(f)``
+   from eq. 8 (:mod:`chatterlab.process.limit`).
+3. Each lobe is cut into *pieces* that are monotonic in speed, so that ``np.interp`` gives
+   ``b_lim`` of every piece on the speed grid; the envelope is their minimum.
+4. The grid is refined: the exact lobe-minimum speeds are inserted, and where the lobe forming
+   the envelope changes between two grid points the crossing (the envelope's peak) is located
+   on the pieces and inserted too.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from chatterlab import _validation as v
+from chatterlab.dynamics import FRF, StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.process._grid import frequency_grid
+from chatterlab.process._oriented import oriented_system
+from chatterlab.process.cut import OrthogonalCut
+from chatterlab.process.diagram import Lobe, LobeDiagram
+from chatterlab.process.limit import b_lim, lobe_speed_rpm
+
+__all__ = ["lobes", "oriented_receptance", "speed_grid"]
+
+_MAX_LOBES = 2000
+_RELEVANT_WIDTH = 100.0  # frequencies where b_lim <= this × b_lim,min decide the default N_max
+
+
+def speed_grid(speed_rpm, n_speeds: int | None = None) -> np.ndarray:
+    """The spindle-speed grid, rpm: ``speed_rpm`` itself, or ``n_speeds`` points over (min, max)."""
+    if n_speeds is not None:
+        pair = v.finite_array(speed_rpm, "speed_rpm", ndim=1)
+        if pair.size != 2:
+            raise ModelError(f"speed_rpm: with n_speeds, expected (min, max), got {pair.tolist()}")
+        if int(n_speeds) < 2:
+            raise ModelError(f"n_speeds: expected an integer >= 2, got {n_speeds}")
+        grid = np.linspace(pair[0], pair[1], int(n_speeds))
+    else:
+        grid = np.atleast_1d(v.finite_array(speed_rpm, "speed_rpm"))
+    grid = v.increasing_grid(grid, "speed_rpm")
+    if grid[0] <= 0:
+        raise ModelError(f"speed_rpm: spindle speeds must be > 0 rpm, got {grid[0]:.6g}")
+    return grid
+
+
+@dataclass(frozen=True)
+class _Oriented:
+    """G_y on a frequency grid, and an exact evaluator when the source is a system."""
+
+    freq_hz: np.ndarray
+    gy: np.ndarray
+    exact: Callable[[np.ndarray], np.ndarray] | None
+
+
+def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Oriented:
+    if not isinstance(cut, OrthogonalCut):
+        raise ModelError(f"cut: expected an OrthogonalCut, got {type(cut).__name__}")
+    if isinstance(source, FRF):
+        if freq_hz is not None:
+            raise ModelError("freq_hz: applies to a Structure or StateSpace; a measured FRF keeps its own frequencies")
+        g = cut.oriented(source, point=point)
+        return _Oriented(g.freq_hz, g.values[0, 0], None)
+    if isinstance(source, (Structure, StateSpace)):
+        osys = oriented_system(source, cut, point=point)
+        f = frequency_grid(source) if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
+
+        def exact(freq):
+            return osys(2j * np.pi * np.asarray(freq, dtype=float))
+
+        return _Oriented(f, exact(f), exact)
+    raise ModelError(f"source: expected an FRF, Structure or StateSpace, got {type(source).__name__}")
+
+
+def oriented_receptance(source, cut: OrthogonalCut, *, point: str | None = "tool", freq_hz=None) -> FRF:
+    """Oriented receptance G_y (eq. 2) of a measured FRF or of a system, shape (1, 1, n_freq).
+
+    For a system the frequencies are ``freq_hz`` or :func:`frequency_grid`.
+    """
+    o = _oriented(source, cut, point, freq_hz)
+    return FRF(o.freq_hz, o.gy[None, None, :], "receptance", ("oriented",), ("cutting force",))
+
+
+def _local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Indices i with valid neighbours where ``Re G_y`` is a local minimum (b_lim a local minimum)."""
+    inner = valid[1:-1] & valid[:-2] & valid[2:]
+    is_min = inner & (re[1:-1] <= re[:-2]) & (re[1:-1] < re[2:])
+    return np.flatnonzero(is_min) + 1
+
+
+def _refine_minima(o: _Oriented, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies and G_y at the refined minima of ``Re G_y`` near the grid indices ``idx``."""
+    f, g = o.freq_hz, o.gy
+    f_min = np.empty(idx.size)
+    g_min = np.empty(idx.size, dtype=complex)
+    for k, i in enumerate(idx):
+        lo, hi = f[i - 1], f[i + 1]
+        if o.exact is not None:
+            res = minimize_scalar(lambda x: float(o.exact(np.array([x]))[0].real), bounds=(lo, hi),
+                                  method="bounded", options={"xatol": 1e-10 * f[i]})
+            f_min[k] = res.x
+            g_min[k] = o.exact(np.array([res.x]))[0]
+        else:
+            # Parabola through the three points for Re G_y; Lagrange interpolation of G_y at its vertex.
+            x = f[i - 1 : i + 2]
+            y = g[i - 1 : i + 2]
+            a, b, _ = np.polyfit(x - x[1], y.real, 2)
+            xv = x[1] + (-b / (2 * a) if a > 0 else 0.0)
+            xv = float(np.clip(xv, lo, hi))
+            weights = np.array([np.prod([(xv - x[m]) / (x[j] - x[m]) for m in range(3) if m != j]) for j in range(3)])
+            f_min[k] = xv
+            g_min[k] = weights @ y
+    return f_min, g_min
+
+
+def _merge(f: np.ndarray, g: np.ndarray, f_new: np.ndarray, g_new: np.ndarray):
+    """``f ∪ f_new`` sorted, with the new points replacing grid points they coincide with."""
+    keep = ~np.isin(f, f_new)
+    f_all = np.concatenate([f[keep], f_new])
+    g_all = np.concatenate([g[keep], g_new])
+    order = np.argsort(f_all, kind="stable")
+    f_all, g_all = f_all[order], g_all[order]
+    distinct = np.concatenate([[True], np.diff(f_all) > 0])
+    return f_all[distinct], g_all[distinct]
+
+
+@dataclass(frozen=True)
+class _Piece:
+    """A stretch of one lobe that is monotonic in speed: speeds ascending, with b and f alike."""
+
+    lobe: int
+    speed: np.ndarray
+    b: np.ndarray
+    freq: np.ndarray
+
+    def at(self, s: np.ndarray) -> np.ndarray:
+        """b_lim of the piece at speeds ``s``, inf outside its speed range."""
+        return np.interp(s, self.speed, self.b, left=np.inf, right=np.inf)
+
+
+def _pieces(lobe_numbers: np.ndarray, speed: np.ndarray, b: np.ndarray, f: np.ndarray,
+            joined: np.ndarray) -> list[_Piece]:
+    """Cut every lobe (rows of ``speed``) into pieces monotonic in speed.
+
+    ``joined[t]`` tells whether the valid points t and t+1 are neighbours on the frequency grid
+    (same band of ``Re G_y < 0``).  Turning points belong to both pieces they separate.
+    """
+    pieces = []
+    for row, n in enumerate(lobe_numbers):
+        step = np.diff(speed[row])
+        key = np.where(joined, np.where(step >= 0, 1, -1), 0)
+        starts = np.flatnonzero((key != 0) & np.concatenate([[True], key[1:] != key[:-1]]))
+        ends = np.flatnonzero((key != 0) & np.concatenate([key[1:] != key[:-1], [True]]))
+        for t0, t1 in zip(starts, ends):
+            sl = slice(t0, t1 + 2)
+            s, bb, ff = speed[row, sl], b[sl], f[sl]
+            if key[t0] < 0:
+                s, bb, ff = s[::-1], bb[::-1], ff[::-1]
+            pieces.append(_Piece(int(n), s, bb, ff))
+    return pieces
+
+
+def _envelope(pieces: list[_Piece], grid: np.ndarray):
+    """Minimum over the pieces on ``grid``: b (inf where none), index of the active piece (-1)."""
+    env = np.full(grid.size, np.inf)
+    active = np.full(grid.size, -1)
+    for k, p in enumerate(pieces):
+        i0 = np.searchsorted(grid, p.speed[0], side="left")
+        i1 = np.searchsorted(grid, p.speed[-1], side="right")
+        if i1 <= i0:
+            continue
+        vals = np.interp(grid[i0:i1], p.speed, p.b)
+        lower = vals < env[i0:i1]
+        env[i0:i1][lower] = vals[lower]
+        active[i0:i1][lower] = k
+    return env, active
+
+
+def _crossings(pieces: list[_Piece], grid: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """Speeds where the piece forming the envelope hands over to the next, between grid points."""
+    out = []
+    for i in np.flatnonzero((active[:-1] != active[1:]) & (active[:-1] >= 0) & (active[1:] >= 0)):
+        a, b = pieces[active[i]], pieces[active[i + 1]]
+        lo, hi = grid[i], grid[i + 1]
+        inside = [p.speed[(p.speed > lo) & (p.speed < hi)] for p in (a, b)]
+        s = np.unique(np.concatenate([[lo, hi], *inside]))
+        diff = a.at(s) - b.at(s)  # <= 0 while a is lower
+        j = int(np.argmax(diff > 0))
+        if j == 0:
+            continue
+        d0, d1 = diff[j - 1], diff[j]
+        if math.isfinite(d0) and math.isfinite(d1):
+            out.append(s[j - 1] + (s[j] - s[j - 1]) * (-d0) / (d1 - d0))
+        else:
+            out.append(s[j] if not math.isfinite(d0) else s[j - 1])
+    return np.asarray(out, dtype=float)
+
+
+def _runs(mask: np.ndarray, joined: np.ndarray) -> list[slice]:
+    """Slices of the maximal runs of True in ``mask`` whose neighbours are ``joined``."""
+    links = mask[:-1] & mask[1:] & joined
+    starts = np.flatnonzero(mask & np.concatenate([[True], ~links]))
+    stops = np.flatnonzero(mask & np.concatenate([~links, [True]])) + 1
+    return [slice(a, b) for a, b in zip(starts, stops)]
+
+
+def lobes(
+    source: FRF | Structure | StateSpace,
+    cut: OrthogonalCut,
+    *,
+    speed_rpm,
+    n_speeds: int | None = None,
+    n_lobes: int | None = None,
+    point: str | None = "tool",
+    freq_hz=None,
+) -> LobeDiagram:
+    """Stability lobe diagram of a cut on a measured FRF or a system (eqs. 7–8, Fig. 9).
+
+    Parameters
+    ----------
+    source : FRF, Structure or StateSpace
+        A measured or computed point FRF holding the cut's channels (a 1×1 FRF for a
+        single-direction cut), or a system whose FRF is computed here.
+    cut : OrthogonalCut
+        Cutting force constant C0, normal and force directions (G_y = factor · nᵀ G f).
+    speed_rpm : array_like
+        Spindle-speed grid, rpm, strictly increasing and > 0 — or (min, max) with ``n_speeds``.
+    n_speeds : int, optional
+        Number of evenly spaced speeds over ``speed_rpm = (min, max)``.
+    n_lobes : int, optional
+        Highest lobe number N_max (lobes N = 0…N_max); default: enough lobes to reach the lowest
+        speed at every frequency where ``b_lim`` is within 100× its minimum.
+    point : str or None
+        Tool point whose channels ``point.direction`` the cut refers to (None: bare directions).
+    freq_hz : array_like, optional
+        Frequencies, Hz, for a system (default :func:`frequency_grid`).
+
+    Returns
+    -------
+    LobeDiagram
+    """
+    grid = speed_grid(speed_rpm, n_speeds)
+    o = _oriented(source, cut, point, freq_hz)
+    re = o.gy.real
+    valid = (re < 0) & (o.freq_hz > 0)
+    if not valid.any():
+        raise ModelError(
+            "source: Re G_y >= 0 at every frequency, so no width of cut chatters; check the cut's "
+            "normal/force directions and the sign convention of the FRF (e^{+jωt}: Im < 0 at resonance)"
+        )
+    minima = _local_minima(re, valid)
+    f_refined, g_refined = _refine_minima(o, minima)
+    f, g = _merge(o.freq_hz, o.gy, f_refined, g_refined)
+    valid = (g.real < 0) & (f > 0)
+    b_all = b_lim(g, cut.c0)
+    i_min = int(np.argmin(np.where(valid, b_all, np.inf)))
+    b_min, f_at_min = float(b_all[i_min]), float(f[i_min])
+
+    if n_lobes is None:
+        relevant = valid & (b_all <= _RELEVANT_WIDTH * b_min)
+        n_max = int(np.ceil(60.0 * np.max(f[relevant]) / grid[0]))
+        if n_max > _MAX_LOBES:
+            warnings.warn(f"lobes: the speed range down to {grid[0]:g} rpm needs {n_max} lobes; "
+                          f"computing N = 0…{_MAX_LOBES} only", stacklevel=2)
+            n_max = _MAX_LOBES
+    else:
+        n_max = int(n_lobes)
+        if n_max < 0 or n_max != n_lobes:
+            raise ModelError(f"n_lobes: expected an integer >= 0 (highest lobe number), got {n_lobes!r}")
+    numbers = np.arange(n_max + 1)
+
+    idx = np.flatnonzero(valid)
+    fv, gv, bv = f[idx], g[idx], b_all[idx]
+    speeds = lobe_speed_rpm(fv, gv, numbers[:, None])  # (n_lobes, n_valid)
+    pieces = _pieces(numbers, speeds, bv, fv, np.diff(idx) == 1)
+
+    # The refined minima are grid points of every lobe: insert their speeds, then the crossings.
+    min_speeds = speeds[:, np.isin(fv, f_refined)].ravel()
+    inside = (min_speeds > grid[0]) & (min_speeds < grid[-1])
+    refined = np.union1d(grid, min_speeds[inside])
+    _, active = _envelope(pieces, refined)
+    refined = np.union1d(refined, _crossings(pieces, refined, active))
+    env, active = _envelope(pieces, refined)
+    has = active >= 0
+    env_freq = np.full(refined.size, np.nan)
+    env_lobe = np.full(refined.size, -1)
+    for k in np.unique(active[has]):
+        at = active == k
+        env_freq[at] = np.interp(refined[at], pieces[k].speed, pieces[k].freq)
+        env_lobe[at] = pieces[k].lobe
+
+    touching = np.flatnonzero(env <= b_min * (1 + 1e-9))
+    if touching.size:
+        speed_at_min = float(refined[touching[-1]])
+    else:
+        speed_at_min = float(refined[np.argmin(env)]) if np.isfinite(env).any() else math.nan
+
+    joined = np.diff(idx) == 1
+    branches = [
+        Lobe(int(n), speeds[row, run], bv[run], fv[run])
+        for row, n in enumerate(numbers)
+        for run in _runs((speeds[row] >= grid[0]) & (speeds[row] <= grid[-1]), joined)
+        if run.stop - run.start >= 2
+    ]
+    return LobeDiagram(
+        speed_rpm=refined,
+        b_lim_envelope_m=env,
+        chatter_freq_hz_envelope=env_freq,
+        lobe_envelope=env_lobe,
+        lobes=tuple(branches),
+        b_lim_min_m=b_min,
+        chatter_freq_hz_at_min=f_at_min,
+        speed_rpm_at_min=speed_at_min,
+        c0=cut.c0,
+    )
