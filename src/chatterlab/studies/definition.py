@@ -1,0 +1,377 @@
+"""A parameter study (``Sweep``) defined in TOML: base model, varied parameters, what to record.
+
+Format (see ``docs/studies.md`` for a worked example)::
+
+    [study]
+    name = "sdof damping"
+    model = "sdof_model.toml"        # file relative to this study file, or a built-in name
+    combination = "grid"             # "grid" (full factorial) | "one_at_a_time" | "monte_carlo"
+    samples = 1000                   # monte_carlo only
+    seed = 7                         # monte_carlo only (required: results must reproduce)
+
+    [[parameters]]
+    path = "cut.c0"                  # a number in the model's TOML (see chatterlab.studies.paths)
+    unit = "N/m^2"                   # label for tables and figures (optional)
+    linspace = [1e9, 3e9, 5]         # or values = [...], logspace = [first, last, n] (geometric)
+                                     # or distribution = "uniform" (low, high) | "normal" (mean, std)
+                                     #    | "lognormal" (median, sigma of ln x)
+    [record]
+    outputs = ["b_lim_min", "chatter_freq_hz", "envelope", "natural_freq_hz", "damping_ratio"]
+    speed_rpm = [300, 3000, 541]     # linspace of the lobe / envelope speeds, rpm
+    n_modes = 3
+
+Point order is deterministic: C order over the grids (last parameter fastest) for ``grid``; the
+parameters one after the other, the others at their base value, for ``one_at_a_time``; the
+draws of ``numpy.random.default_rng(seed)``, parameter by parameter, for ``monte_carlo``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from chatterlab.errors import ConfigError, ModelError
+from chatterlab.studies.evaluate import OUTPUT_UNITS, Record
+from chatterlab.studies.paths import get_path, set_path
+
+__all__ = ["Combination", "Distribution", "Parameter", "Sweep"]
+
+Combination = Literal["grid", "one_at_a_time", "monte_carlo"]
+_COMBINATIONS = ("grid", "one_at_a_time", "monte_carlo")
+_DISTRIBUTION_ARGS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "lognormal": ("median", "sigma")}
+_GRID_KEYS = ("values", "linspace", "logspace")
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A seeded random parameter: ``kind`` with its two numbers ``a``, ``b``.
+
+    uniform(low=a, high=b); normal(mean=a, std=b); lognormal(median=a, sigma=b), i.e. ln x is
+    normal with mean ln a and standard deviation b.
+    """
+
+    kind: Literal["uniform", "normal", "lognormal"]
+    a: float
+    b: float
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        if self.kind == "uniform":
+            return rng.uniform(self.a, self.b, n)
+        if self.kind == "normal":
+            return rng.normal(self.a, self.b, n)
+        return rng.lognormal(np.log(self.a), self.b, n)
+
+
+@dataclass(frozen=True, eq=False)
+class Parameter:
+    """One varied number of the model.
+
+    Attributes
+    ----------
+    path : str
+        Its address in the model's TOML, e.g. ``"structure.modes[0].zeta"``.
+    base : float
+        Its value in the base model.
+    unit : str
+        Display unit (free text, e.g. ``"N/m^2"``).
+    grid : ndarray, shape (n_values,), or None
+        The values of a grid parameter.
+    distribution : Distribution or None
+        The law of a Monte Carlo parameter.
+    """
+
+    path: str
+    base: float
+    unit: str = ""
+    grid: np.ndarray | None = None
+    distribution: Distribution | None = None
+
+    def to_dict(self) -> dict:
+        return {
+            "path": self.path,
+            "base": self.base,
+            "unit": self.unit,
+            "grid": None if self.grid is None else self.grid.tolist(),
+            "distribution": None if self.distribution is None else vars(self.distribution),
+        }
+
+
+def _number(value, where: str, expected: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise ConfigError(f"{where}: expected {expected}, got {value!r}")
+    return float(value)
+
+
+def _spacing(value, where: str, geometric: bool) -> np.ndarray:
+    form = "[first, last, n] with first, last > 0" if geometric else "[first, last, n]"
+    if not isinstance(value, list) or len(value) != 3:
+        raise ConfigError(f"{where}: expected {form}, got {value!r}")
+    first = _number(value[0], where, form)
+    last = _number(value[1], where, form)
+    n = value[2]
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"{where}: the count n must be an integer >= 1, got {n!r}")
+    if geometric:
+        if first <= 0 or last <= 0:
+            raise ConfigError(f"{where}: expected {form}, got {value!r}")
+        return np.geomspace(first, last, n)
+    return np.linspace(first, last, n)
+
+
+def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Parameter:
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"{where}: expected a table with 'path' and a grid or a distribution")
+    known = {"path", "unit", "distribution", *_GRID_KEYS, *(k for a in _DISTRIBUTION_ARGS.values() for k in a)}
+    extra = sorted(set(table) - known)
+    if extra:
+        raise ConfigError(f"{where}: unknown key(s) {extra}; expected some of {sorted(known)}")
+    path = table.get("path")
+    if not isinstance(path, str):
+        raise ConfigError(f"{where}.path: expected a string such as 'cut.c0', got {path!r}")
+    try:
+        base = get_path(model_data, path)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}.path (model {model_name}): {exc}") from None
+    unit = table.get("unit", "")
+    if not isinstance(unit, str):
+        raise ConfigError(f"{where}.unit: expected a string, got {unit!r}")
+    grids = [k for k in _GRID_KEYS if k in table]
+    has_dist = "distribution" in table
+    if len(grids) + has_dist != 1:
+        raise ConfigError(
+            f"{where}: expected exactly one of values, linspace, logspace or distribution, got {grids + ['distribution'] * has_dist}"
+        )
+    if has_dist:
+        kind = table["distribution"]
+        if kind not in _DISTRIBUTION_ARGS:
+            raise ConfigError(f"{where}.distribution: expected one of {list(_DISTRIBUTION_ARGS)}, got {kind!r}")
+        names = _DISTRIBUTION_ARGS[kind]
+        for key in (k for a in _DISTRIBUTION_ARGS.values() for k in a):
+            if key in table and key not in names:
+                raise ConfigError(f"{where}.{key}: not an argument of a {kind} distribution; it takes {list(names)}")
+        a, b = (_number(table.get(k), f"{where}.{k}", f"a number ({kind} needs {names[0]} and {names[1]})") for k in names)
+        if kind == "uniform" and not b > a:
+            raise ConfigError(f"{where}: uniform needs low < high, got low={a:g}, high={b:g}")
+        if kind != "uniform" and b <= 0:
+            raise ConfigError(f"{where}.{names[1]}: expected a number > 0, got {b:g}")
+        if kind == "lognormal" and a <= 0:
+            raise ConfigError(f"{where}.median: expected a number > 0, got {a:g}")
+        return Parameter(path, base, unit, distribution=Distribution(kind, a, b))
+    key = grids[0]
+    if key == "values":
+        values = table["values"]
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where}.values: expected a non-empty list of numbers, got {values!r}")
+        grid = np.array([_number(x, f"{where}.values", "numbers") for x in values])
+    else:
+        grid = _spacing(table[key], f"{where}.{key}", geometric=key == "logspace")
+    grid.setflags(write=False)
+    return Parameter(path, base, unit, grid=grid)
+
+
+def _canonical_hash(obj) -> str:
+    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class Sweep:
+    """A parameter study: a base model, the parameters varied over it, and what to record.
+
+    Build it with :meth:`from_toml` (or :meth:`from_dict`).  ``points()`` is the array of every
+    point's parameter values, shape (n_points, n_parameters), in a fixed order; point ``i`` is
+    the model ``set_path(model_data, {path_j: points()[i, j]})``.
+    """
+
+    name: str
+    model: str
+    model_data: Mapping
+    parameters: tuple[Parameter, ...]
+    record: Record
+    combination: Combination = "grid"
+    samples: int = 0
+    seed: int | None = None
+    source: str = "<dict>"
+    model_source: str = "<dict>"
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "Sweep":
+        """Read a study file; a relative ``model`` path is taken from the study file's folder."""
+        file = Path(path)
+        try:
+            with open(file, "rb") as fh:
+                data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{file}: not valid TOML: {exc}") from None
+        return cls.from_dict(data, source=str(file), base_dir=file.parent)
+
+    @classmethod
+    def from_dict(cls, data: Mapping, *, source: str = "<dict>", base_dir: str | Path = ".") -> "Sweep":
+        """A study from its parsed TOML ``data`` (errors name ``source``, the table and the key)."""
+        try:
+            return cls._from_dict(data, source, Path(base_dir))
+        except ConfigError as exc:
+            message = str(exc)
+            raise ConfigError(message if message.startswith(source) else f"{source}: {message}") from None
+
+    @classmethod
+    def _from_dict(cls, data: Mapping, source: str, base_dir: Path) -> "Sweep":
+        extra = sorted(set(data) - {"study", "parameters", "record"})
+        if extra:
+            raise ConfigError(f"unknown table(s) {extra}; expected [study], [[parameters]], [record]")
+        study = data.get("study")
+        if not isinstance(study, Mapping):
+            raise ConfigError("[study]: missing table; it needs at least model = 'FILE.toml' or a built-in name")
+        known = {"name", "model", "combination", "samples", "seed"}
+        if sorted(set(study) - known):
+            raise ConfigError(f"[study]: unknown key(s) {sorted(set(study) - known)}; expected some of {sorted(known)}")
+        model_ref = study.get("model")
+        if not isinstance(model_ref, str) or not model_ref:
+            raise ConfigError(f"[study].model: expected a model file path or a built-in name, got {model_ref!r}")
+        model_data, model_source = _load_base_model(model_ref, base_dir)
+        combination = study.get("combination", "grid")
+        if combination not in _COMBINATIONS:
+            raise ConfigError(f"[study].combination: expected one of {list(_COMBINATIONS)}, got {combination!r}")
+        tables = data.get("parameters")
+        if not isinstance(tables, list) or not tables:
+            raise ConfigError("[[parameters]]: expected at least one [[parameters]] table")
+        params = tuple(_parameter(t, f"[[parameters]][{i}]", model_data, model_source) for i, t in enumerate(tables))
+        paths = [p.path for p in params]
+        if len(set(paths)) != len(paths):
+            raise ConfigError(f"[[parameters]]: each path may appear once, got {paths}")
+        samples, seed = 0, None
+        if combination == "monte_carlo":
+            gridded = [p.path for p in params if p.distribution is None]
+            if gridded:
+                raise ConfigError(f"[[parameters]]: a monte_carlo study needs a distribution for every parameter; {gridded} have grids")
+            samples, seed = study.get("samples"), study.get("seed")
+            if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+                raise ConfigError(f"[study].samples: expected an integer >= 1 for monte_carlo, got {samples!r}")
+            if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+                raise ConfigError(f"[study].seed: expected an integer >= 0 for monte_carlo (results must reproduce), got {seed!r}")
+        else:
+            random = [p.path for p in params if p.grid is None]
+            if random:
+                raise ConfigError(f"[[parameters]]: a {combination} study needs values/linspace/logspace; {random} have distributions")
+            for key in ("samples", "seed"):
+                if key in study:
+                    raise ConfigError(f"[study].{key}: only used by combination = 'monte_carlo'")
+        record_table = data.get("record", {})
+        if not isinstance(record_table, Mapping):
+            raise ConfigError("[record]: expected a table")
+        record = _record(record_table)
+        name = study.get("name", Path(source).stem)
+        if not isinstance(name, str):
+            raise ConfigError(f"[study].name: expected a string, got {name!r}")
+        return cls(name, model_ref, model_data, params, record, combination, samples, seed, source, model_source)
+
+    # ------------------------------------------------------------------ points
+    @property
+    def paths(self) -> tuple[str, ...]:
+        return tuple(p.path for p in self.parameters)
+
+    @cached_property
+    def _point_array(self) -> np.ndarray:
+        if self.combination == "grid":
+            pts = np.array(list(itertools.product(*(p.grid for p in self.parameters))), dtype=float)
+        elif self.combination == "one_at_a_time":
+            base = np.array([p.base for p in self.parameters])
+            rows = []
+            for j, p in enumerate(self.parameters):
+                for value in p.grid:
+                    row = base.copy()
+                    row[j] = value
+                    rows.append(row)
+            pts = np.array(rows)
+        else:
+            rng = np.random.default_rng(self.seed)
+            pts = np.column_stack([p.distribution.sample(rng, self.samples) for p in self.parameters])
+        pts = pts.reshape(-1, len(self.parameters))
+        pts.setflags(write=False)
+        return pts
+
+    def points(self) -> np.ndarray:
+        """Parameter values of every point, shape (n_points, n_parameters), read-only."""
+        return self._point_array
+
+    @property
+    def n_points(self) -> int:
+        return self._point_array.shape[0]
+
+    def model_data_at(self, values) -> dict:
+        """The model data of a point: a copy of ``model_data`` with the parameters set to ``values``."""
+        return set_path(self.model_data, dict(zip(self.paths, (float(x) for x in values))))
+
+    # ------------------------------------------------------------------ identity
+    def to_dict(self) -> dict:
+        """The study definition (without the model data), JSON-ready."""
+        return {
+            "name": self.name,
+            "model": self.model,
+            "combination": self.combination,
+            "samples": self.samples,
+            "seed": self.seed,
+            "parameters": [p.to_dict() for p in self.parameters],
+            "record": self.record.to_dict(),
+            "units": {o: OUTPUT_UNITS[o] for o in self.record.outputs},
+        }
+
+    @cached_property
+    def model_hash(self) -> str:
+        """SHA-256 of the base model's parsed TOML (canonical JSON)."""
+        return _canonical_hash(self.model_data)
+
+    @cached_property
+    def study_hash(self) -> str:
+        """SHA-256 of what determines the results: the definition (not its name) and the model."""
+        definition = self.to_dict()
+        definition.pop("name")
+        return _canonical_hash({"definition": definition, "model": self.model_hash})
+
+
+def _record(table: Mapping) -> Record:
+    known = {"outputs", "speed_rpm", "n_modes", "with_drive"}
+    if sorted(set(table) - known):
+        raise ConfigError(f"[record]: unknown key(s) {sorted(set(table) - known)}; expected some of {sorted(known)}")
+    speed = table.get("speed_rpm")
+    if speed is not None:
+        speed = _spacing(speed, "[record].speed_rpm", geometric=False)
+    outputs = table.get("outputs", ["b_lim_min", "chatter_freq_hz"])
+    if not isinstance(outputs, list):
+        raise ConfigError(f"[record].outputs: expected a list of names from {list(OUTPUT_UNITS)}, got {outputs!r}")
+    try:
+        return Record(tuple(outputs), speed, table.get("n_modes", 3), table.get("with_drive", True))
+    except ModelError as exc:  # the speed grid, checked by chatterlab._validation
+        raise ConfigError(f"[record]: {exc}") from None
+
+
+def _load_base_model(ref: str, base_dir: Path) -> tuple[dict, str]:
+    """The parsed TOML of the base model and a name for messages.
+
+    A reference ending in ``.toml`` is a file relative to the study's folder; anything else names
+    a built-in model of :mod:`chatterlab.models` (a function returning a MachineModel).
+    """
+    if ref.endswith(".toml"):
+        file = Path(ref) if Path(ref).is_absolute() else base_dir / ref
+        if not file.is_file():
+            raise ConfigError(f"[study].model: model file {str(file)!r} does not exist")
+        from chatterlab.io import load_model
+
+        return dict(load_model(file).data), str(file)
+    import chatterlab.models as builtin
+
+    builder = getattr(builtin, ref, None)
+    if builder is None or not callable(builder):
+        names = sorted(n for n in getattr(builtin, "__all__", ()) if callable(getattr(builtin, n, None)))
+        raise ConfigError(f"[study].model: {ref!r} is neither a .toml file nor a built-in model; built-ins are {names}")
+    return dict(builder().data), f"built-in {ref!r}"

@@ -1,0 +1,368 @@
+"""Running a study on any ``concurrent.futures.Executor``: local processes or a Dask cluster.
+
+``run_sweep`` evaluates every unfinished point of a :class:`~chatterlab.studies.Sweep` and writes
+each batch to the study's store as soon as it returns (see :mod:`chatterlab.studies.store`):
+
+* **executor** — ``ProcessPoolExecutor`` (spawned workers) by default; ``workers=0`` evaluates in
+  the calling process; ``scheduler="tcp://HOST:PORT"`` (or the environment variable
+  ``DASK_SCHEDULER_ADDRESS``) runs on an existing Dask cluster through
+  ``distributed.Client(address).get_executor()``; or pass any ``executor=``.
+* **batching** — the first pending points are evaluated in the calling process to measure the
+  cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
+  most a quarter of each worker's share, so that the load stays balanced.
+* **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
+  already imported numpy when its initialiser runs (unpickling the task imports chatterlab), and
+  OpenBLAS/MKL read their thread count only when they load; therefore the runner sets
+  ``OMP_NUM_THREADS=1`` etc. in the environment the local workers are *spawned* with, and each
+  worker also calls ``threadpoolctl.threadpool_limits(1)`` when threadpoolctl is installed (it
+  changes the running library).  Dask's nanny spawns its workers with these variables set to 1
+  already (config ``distributed.nanny.pre-spawn-environ``).
+* **failures** — an exception of a point is stored as that point's error; a lost worker
+  (``BrokenProcessPool``, Dask's ``KilledWorker``) re-runs the batch, up to ``max_retries``
+  times, on a fresh pool for local processes; Dask reschedules tasks of a lost worker itself.
+* **progress** — a bar with rate and ETA on stderr when it is a terminal (``progress=None``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from chatterlab.errors import ConfigError
+from chatterlab.studies.evaluate import Record, evaluate_model
+from chatterlab.studies.paths import set_path
+from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
+
+__all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES"]
+
+BLAS_THREAD_VARIABLES = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "BLIS_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+)
+Evaluator = Callable[..., dict]
+
+
+def pin_blas_threads() -> None:
+    """Limit this process's BLAS/OpenMP to one thread (worker initialiser; idempotent).
+
+    The environment variables reach libraries loaded later and child processes; threadpoolctl,
+    if installed, also limits the libraries already loaded.
+    """
+    for name in BLAS_THREAD_VARIABLES:
+        os.environ[name] = "1"
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return
+    threadpool_limits(1)
+
+
+@contextlib.contextmanager
+def _single_thread_environment() -> Iterator[None]:
+    """Set the BLAS thread variables to 1 while local workers are spawned; restore them after."""
+    saved = {name: os.environ.get(name) for name in BLAS_THREAD_VARIABLES}
+    os.environ.update({name: "1" for name in BLAS_THREAD_VARIABLES})
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+@dataclass(frozen=True, eq=False)
+class _Task:
+    """A batch of points and everything a worker needs to evaluate them (pickled)."""
+
+    model_data: dict
+    paths: tuple[str, ...]
+    record: Record
+    source: str
+    evaluate: Evaluator
+    indices: tuple[int, ...]
+    values: np.ndarray  # (n_batch, n_parameters)
+
+
+def _evaluate_batch(task: _Task) -> list[PointResult]:
+    """Evaluate the points of ``task``; an exception of one point becomes its error message."""
+    pin_blas_threads()
+    results = []
+    for index, values in zip(task.indices, task.values):
+        start = time.perf_counter()
+        try:
+            data = set_path(task.model_data, dict(zip(task.paths, values.tolist())))
+            outputs = task.evaluate(data, task.record, source=f"{task.source} [point {index}]")
+            results.append(PointResult(index, outputs, "", time.perf_counter() - start))
+        except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
+            message = f"{type(exc).__name__}: {exc}" or type(exc).__name__
+            results.append(PointResult(index, {}, message, time.perf_counter() - start))
+    return results
+
+
+class _InlineExecutor(Executor):
+    """Runs each task at submission, in the calling process (``workers=0``)."""
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # noqa: BLE001 - delivered through the future
+            future.set_exception(exc)
+        return future
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What one call of :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    store : Path — the study's HDF5 store
+    n_points : int — points of the study
+    n_already : int — points finished before this run (not recomputed)
+    n_computed : int — points evaluated by this run (finished or failed)
+    n_failed : int — points of this run that raised (their messages are in the store)
+    n_retried_batches : int — batches re-run after a lost worker
+    batch_size : int — points per task
+    seconds : float — wall time of the run, s
+    """
+
+    store: Path
+    n_points: int
+    n_already: int
+    n_computed: int
+    n_failed: int
+    n_retried_batches: int
+    batch_size: int
+    seconds: float
+
+    @property
+    def points_per_s(self) -> float:
+        return self.n_computed / self.seconds if self.seconds > 0 else math.nan
+
+    def to_dict(self) -> dict:
+        out = dict(vars(self))
+        out["store"] = str(self.store)
+        out["points_per_s"] = self.points_per_s
+        return out
+
+
+class _Progress:
+    """``[#####.....] 1200/5000  85.3 pt/s  ETA 44 s`` on stderr, redrawn at most 10 times a second."""
+
+    def __init__(self, total: int, done: int, enabled: bool) -> None:
+        self.total, self.done, self.enabled = total, done, enabled
+        self._start_done, self._start, self._last = done, time.perf_counter(), 0.0
+
+    def advance(self, n: int) -> None:
+        self.done += n
+        now = time.perf_counter()
+        if self.enabled and (now - self._last > 0.1 or self.done >= self.total):
+            self._last = now
+            rate = (self.done - self._start_done) / max(now - self._start, 1e-9)
+            eta = (self.total - self.done) / rate if rate > 0 else math.inf
+            filled = int(30 * self.done / max(self.total, 1))
+            sys.stderr.write(
+                f"\r[{'#' * filled}{'.' * (30 - filled)}] {self.done}/{self.total}  {rate:.1f} pt/s  ETA {_duration(eta)} "
+            )
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    if seconds < 3600:
+        return f"{seconds // 60:.0f} min {seconds % 60:02.0f} s"
+    return f"{seconds // 3600:.0f} h {seconds % 3600 // 60:02.0f} min"
+
+
+def _local_pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=pin_blas_threads)
+
+
+@contextlib.contextmanager
+def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[Executor, int, Callable | None]]:
+    """(executor, number of workers, factory of a fresh executor or None) for the options."""
+    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    if address:
+        if workers is not None:
+            raise ConfigError("--workers and --scheduler: give one (the cluster has its own workers)")
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ConfigError("--scheduler: needs dask.distributed: pip install 'chatterlab[cluster]'") from None
+        with Client(address, set_as_default=False) as client:
+            n = max(1, len(client.scheduler_info().get("workers", {})))
+            yield client.get_executor(pure=False), n, None
+        return
+    n = (os.cpu_count() or 1) if workers is None else workers
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise ConfigError(f"--workers: expected an integer >= 0 (0: in this process), got {workers!r}")
+    if n == 0:
+        yield _InlineExecutor(), 1, None
+        return
+    with _single_thread_environment():
+        pool = _local_pool(n)
+        holder = {"pool": pool}
+
+        def fresh() -> Executor:
+            holder["pool"].shutdown(wait=False, cancel_futures=True)
+            holder["pool"] = _local_pool(n)
+            return holder["pool"]
+
+        try:
+            yield pool, n, fresh
+        finally:
+            holder["pool"].shutdown(wait=True, cancel_futures=True)
+
+
+def _lost_worker(exc: BaseException) -> bool:
+    """True for failures of the infrastructure, not of a point (those are caught in the batch)."""
+    return isinstance(exc, BrokenProcessPool) or type(exc).__name__ in {"KilledWorker", "CommClosedError", "CancelledError"}
+
+
+def run_sweep(
+    sweep,
+    out_dir: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    executor: Executor | None = None,
+    batch_size: int | None = None,
+    target_task_s: float = 1.0,
+    max_retries: int = 3,
+    progress: bool | None = None,
+    on_batch: Callable[[int, int], None] | None = None,
+    evaluate: Evaluator = evaluate_model,
+) -> RunSummary:
+    """Evaluate every unfinished point of ``sweep``, storing results in ``out_dir/study.h5``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    out_dir : path — folder of the store (created if missing); re-running resumes.
+    workers : int, optional — local worker processes (default: CPU count; 0: this process).
+    scheduler : str, optional — Dask scheduler address (default ``$DASK_SCHEDULER_ADDRESS``).
+    executor : Executor, optional — use this executor as is (then ``workers``/``scheduler`` unused).
+    batch_size : int, optional — points per task (default: measured, see module docstring).
+    target_task_s : float — aimed duration of one task, s.
+    max_retries : int — re-runs of a batch whose worker was lost before its points count as failed.
+    progress : bool, optional — draw the progress bar (default: when stderr is a terminal).
+    on_batch : callable(n_done, n_points), optional — called after each stored batch (an
+        exception raised there stops the run; the store stays consistent and resumable).
+    evaluate : callable(data, record, *, source) -> dict — a point's evaluation (picklable).
+    """
+    start = time.perf_counter()
+    folder = Path(out_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
+        raise ConfigError(f"batch_size: expected an integer >= 1, got {batch_size!r}")
+    points = sweep.points()
+    with SweepStore(folder / STORE_NAME, sweep) as store:
+        pending = store.pending()
+        n_already = sweep.n_points - pending.size
+        show = sys.stderr.isatty() if progress is None else bool(progress)
+        bar = _Progress(sweep.n_points, n_already, show and pending.size > 0)
+        counts = {"computed": 0, "failed": 0, "retried": 0}
+
+        def make_task(indices: Sequence[int]) -> _Task:
+            idx = tuple(int(i) for i in indices)
+            return _Task(dict(sweep.model_data), sweep.paths, sweep.record, sweep.source, evaluate, idx, points[list(idx)])
+
+        def store_batch(results: list[PointResult]) -> None:
+            store.write(results)
+            counts["computed"] += len(results)
+            counts["failed"] += sum(1 for r in results if r.error)
+            bar.advance(len(results))
+            if on_batch is not None:
+                on_batch(n_already + counts["computed"], sweep.n_points)
+
+        # Measure a point's cost in this process (the second point: the first pays for imports).
+        probe = pending[: min(2, pending.size)]
+        for i in probe:
+            t0 = time.perf_counter()
+            store_batch(_evaluate_batch(make_task([i])))
+            cost = time.perf_counter() - t0
+        pending = pending[probe.size :]
+        size = batch_size or 1
+        try:
+            if pending.size:
+                with contextlib.ExitStack() as stack:
+                    if executor is None:
+                        pool, n_workers, fresh = stack.enter_context(_executor_for(workers, scheduler))
+                    else:
+                        pool, n_workers, fresh = executor, max(1, workers or 1), None
+                    if batch_size is None:
+                        by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
+                        size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
+                    batches = [pending[k : k + size] for k in range(0, pending.size, size)]
+                    _drive(pool, fresh, batches, make_task, store_batch, counts, 2 * n_workers + 1, max_retries)
+        finally:
+            bar.close()
+    return RunSummary(
+        folder / STORE_NAME, sweep.n_points, int(n_already), counts["computed"], counts["failed"],
+        counts["retried"], int(size), time.perf_counter() - start,
+    )
+
+
+def _drive(pool, fresh, batches, make_task, store_batch, counts, max_in_flight: int, max_retries: int) -> None:
+    """Keep up to ``max_in_flight`` batches submitted; store each as it completes."""
+    queue = list(reversed(batches))
+    in_flight: dict[Future, tuple[np.ndarray, int]] = {}
+    try:
+        while queue or in_flight:
+            while queue and len(in_flight) < max_in_flight:
+                batch = queue.pop()
+                in_flight[pool.submit(_evaluate_batch, make_task(batch))] = (batch, 0)
+            done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            for future in done:
+                if future not in in_flight:  # already resubmitted after a broken pool
+                    continue
+                batch, tries = in_flight.pop(future)
+                exc = future.exception()
+                if exc is None:
+                    store_batch(future.result())
+                    continue
+                if not _lost_worker(exc):
+                    raise exc
+                if isinstance(exc, BrokenProcessPool) and fresh is not None:
+                    # Every batch of a broken pool fails; resubmit them all to a fresh pool.
+                    pool = fresh()
+                    resubmit = [(b, t) for b, t in in_flight.values()] + [(batch, tries)]
+                    in_flight.clear()
+                else:
+                    resubmit = [(batch, tries)]
+                for b, t in resubmit:
+                    counts["retried"] += 1
+                    if t + 1 > max_retries:
+                        message = f"{type(exc).__name__}: worker lost {max_retries + 1} times on this batch"
+                        store_batch([PointResult(int(i), {}, message) for i in b])
+                    else:
+                        in_flight[pool.submit(_evaluate_batch, make_task(b))] = (b, t + 1)
+    finally:
+        for future in in_flight:
+            future.cancel()

@@ -1,0 +1,82 @@
+"""Parameter paths: the address of one number in a model's parsed TOML.
+
+A path is a dotted sequence of table keys with optional list indices, as the TOML reads:
+``"cut.c0"``, ``"structure.modes[0].zeta"``, ``"structure.elements[2].delta"``,
+``"structure.freq_hz[1]"`` (the second entry of an array).  A study changes the value at a path
+in a copy of the model data and rebuilds the model from it; the base data is never modified.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+from collections.abc import Mapping
+
+from chatterlab.errors import ConfigError
+
+__all__ = ["parse_path", "get_path", "set_path"]
+
+_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_\-]*)((?:\[\d+\])*)")
+_INDEX = re.compile(r"\[(\d+)\]")
+
+
+def parse_path(path: str) -> tuple[str | int, ...]:
+    """Split ``"a.b[2].c"`` into ``("a", "b", 2, "c")``; raise ConfigError if malformed."""
+    if not isinstance(path, str) or not path:
+        raise ConfigError(f"parameter path: expected a string such as 'cut.c0', got {path!r}")
+    steps: list[str | int] = []
+    for part in path.split("."):
+        match = _TOKEN.fullmatch(part)
+        if match is None:
+            raise ConfigError(
+                f"parameter path {path!r}: bad part {part!r}; expected key or key[index], e.g. 'modes[0]'"
+            )
+        steps.append(match.group(1))
+        steps.extend(int(i) for i in _INDEX.findall(match.group(2)))
+    return tuple(steps)
+
+
+def _format(steps: tuple[str | int, ...]) -> str:
+    text = ""
+    for step in steps:
+        text += f"[{step}]" if isinstance(step, int) else (f".{step}" if text else step)
+    return text
+
+
+def _descend(node, step: str | int, done: tuple, path: str):
+    where = _format(done) or "the model"
+    if isinstance(step, int):
+        if not isinstance(node, list):
+            raise ConfigError(f"parameter path {path!r}: {where} is not a list, cannot take [{step}]")
+        if step >= len(node):
+            raise ConfigError(f"parameter path {path!r}: {where} has {len(node)} entries, no index {step}")
+        return node[step]
+    if not isinstance(node, Mapping):
+        raise ConfigError(f"parameter path {path!r}: {where} is not a table, cannot take key {step!r}")
+    if step not in node:
+        raise ConfigError(f"parameter path {path!r}: {where} has no key {step!r}; keys are {sorted(node)}")
+    return node[step]
+
+
+def get_path(data: Mapping, path: str) -> float:
+    """The number at ``path`` in ``data``; ConfigError if it is missing or not a number."""
+    steps = parse_path(path)
+    node = data
+    for i, step in enumerate(steps):
+        node = _descend(node, step, steps[:i], path)
+    if isinstance(node, bool) or not isinstance(node, (int, float)):
+        raise ConfigError(f"parameter path {path!r}: expected a number in the model, found {node!r:.60}")
+    return float(node)
+
+
+def set_path(data: Mapping, assignments: Mapping[str, float]) -> dict:
+    """A deep copy of ``data`` with each ``path: value`` of ``assignments`` set (data untouched)."""
+    out = copy.deepcopy(dict(data))
+    for path, value in assignments.items():
+        get_path(out, path)  # the path must already address a number
+        steps = parse_path(path)
+        node = out
+        for step in steps[:-1]:
+            node = node[step]
+        node[steps[-1]] = float(value)
+    return out
