@@ -1,0 +1,346 @@
+"""Model files (TOML): a machine's structure, its cut and its feed drives → :class:`MachineModel`.
+
+A model file is data, never code: it is parsed with :mod:`tomllib` and checked strictly — an
+unknown key, a missing key, a wrong type or a value out of range is a
+:class:`~chatterlab.errors.ConfigError` naming the file, table, key and the expected value, e.g.
+``model.toml: [structure.modes][2].freq_hz: expected a number > 0 Hz, got -5``.
+
+Structure forms (``[structure] kind = ...``; the schema is in ``docs/model-file.md``):
+
+* ``"modal"``    — modes at the tool point (f_r, ζ_r, modal stiffness k_r or mass m_r, direction
+  d_r) → :meth:`Structure.from_modal`;
+* ``"matrices"`` — ``dofs``, ``M``, ``D``, ``K`` (eq. 22) and optional ``[structure.points.NAME]``;
+* ``"assembly"`` — a multibody assembly, parsed by :func:`chatterlab.mechanics.assembly_from_dict`
+  and linearised.
+
+``[cut]`` gives an :class:`~chatterlab.process.OrthogonalCut` (vectors, or the paper's β);
+``[[drives]]`` tables are parsed by :func:`chatterlab.drive.drives_from_dict`.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import re
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from chatterlab.dynamics import Point, StateSpace, Structure
+from chatterlab.errors import ConfigError, ModelError
+from chatterlab.io import _toml_writer
+from chatterlab.io._fields import Table
+from chatterlab.process import OrthogonalCut
+
+__all__ = ["MachineModel", "load_model", "model_from_dict", "model_data", "model_to_toml", "dump_model"]
+
+_KINDS = ("modal", "matrices", "assembly")
+_ROOT_KEYS = ("structure", "cut", "drives")
+_MODAL_KEYS = ("kind", "point", "directions", "modes")
+_MODE_KEYS = ("freq_hz", "zeta", "k", "m", "direction")
+_MATRIX_KEYS = ("kind", "point", "dofs", "M", "D", "K", "points")
+_POINT_KEYS = ("dofs", "directions", "matrix")
+_CUT_KEYS = ("c0", "normal", "force", "beta_deg", "tangent", "directions", "factor")
+_LOADER_KEYS = ("kind", "point")  # read here, not passed on to assembly_from_dict
+
+
+@dataclass(frozen=True, eq=False)
+class MachineModel:
+    """A machine as described by a model file.
+
+    Parameters
+    ----------
+    structure : Structure
+        The linear(ised) mechanical system (M, D, K and points).
+    cut : OrthogonalCut or None
+        The cut, if the file has a ``[cut]`` table; its directions are the tool point's.
+    point : str
+        Name of the tool point (default ``"tool"``); FRF channels ``"tool.<direction>"``.
+    drives : tuple
+        Feed drives (:mod:`chatterlab.drive`), possibly empty.
+    assembly : chatterlab.mechanics.Assembly or None
+        The multibody assembly the structure was linearised from (``kind = "assembly"``).
+    data : mapping
+        The parsed file (a private deep copy; treat it as read-only — change a value with
+        :meth:`with_value`, which rebuilds the model).
+    source : str
+        The file name, or ``"<dict>"``.
+    """
+
+    structure: Structure
+    cut: OrthogonalCut | None = None
+    point: str = "tool"
+    drives: tuple = ()
+    assembly: object | None = None
+    data: Mapping = field(default_factory=dict)
+    source: str = "<dict>"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.structure, Structure):
+            raise ModelError(f"structure: expected a Structure, got {type(self.structure).__name__}")
+        tool = self.structure.point(self.point)
+        if self.cut is not None:
+            missing = [d for d in self.cut.directions if d not in tool.directions]
+            if missing:
+                raise ModelError(
+                    f"cut: directions {missing} are not directions of point {self.point!r} {list(tool.directions)}"
+                )
+        object.__setattr__(self, "drives", tuple(self.drives))
+
+    def system(self, *, with_drive: bool = True) -> Structure | StateSpace:
+        """The structure, or — when the model has drives and ``with_drive`` — the coupled state space.
+
+        The coupled system (:func:`chatterlab.drive.couple`) keeps the structure's point channels
+        as force inputs and displacement outputs, so ``frf(model.system(), f, outputs=["tool.u"],
+        inputs=["tool.u"])`` is the total dynamic compliance of the paper's Chapter III.
+        """
+        if with_drive and self.drives:
+            from chatterlab.drive import couple
+
+            return couple(self.structure, self.drives)
+        return self.structure
+
+    def with_value(self, path: str, value) -> "MachineModel":
+        """A new model with one value of the file changed, e.g. ``"structure.modes[0].freq_hz"``."""
+        data = copy.deepcopy(dict(self.data))
+        _set_path(data, path, value)
+        return model_from_dict(data, source=self.source)
+
+
+# ----------------------------------------------------------------------------- structure forms
+def _modal_structure(table: Table) -> tuple[Structure, str]:
+    """``kind = "modal"``: modes at one point (textbook / CutPro form) → Structure.from_modal."""
+    point = table.string("point", default="tool")
+    directions = table.names("directions")
+    freq, zeta, stiffness, vectors = [], [], [], []
+    for mode in table.tables("modes", _MODE_KEYS):
+        f = mode.number("freq_hz", minimum=0.0, unit="Hz")
+        freq.append(f)
+        zeta.append(mode.number("zeta", minimum=0.0, strict=False))
+        if ("k" in mode) == ("m" in mode):
+            raise ConfigError(f"{mode.where}: give exactly one of 'k' (modal stiffness, N/m) or 'm' (modal mass, kg)")
+        if "k" in mode:
+            stiffness.append(mode.number("k", minimum=0.0, unit="N/m"))
+        else:
+            stiffness.append(mode.number("m", minimum=0.0, unit="kg") * (2.0 * np.pi * f) ** 2)
+        if "direction" in mode:
+            vectors.append(mode.vector("direction", len(directions), labels=directions))
+        elif len(directions) == 1:
+            vectors.append(np.ones(1))
+        else:
+            raise ConfigError(f"{mode.where}: missing required key 'direction' (a vector in {list(directions)})")
+    structure = Structure.from_modal(
+        freq, zeta, k=stiffness, mode_directions=np.array(vectors), directions=directions, point=point
+    )
+    return structure, point
+
+
+def _point(table: Table, name: str, dofs: tuple[str, ...]) -> Point:
+    if "dofs" in table:
+        if "directions" in table or "matrix" in table:
+            raise ConfigError(f"{table.where}: give either 'dofs' or 'directions' and 'matrix', not both")
+        mapping = table.raw("dofs")
+        if not isinstance(mapping, Mapping) or not mapping:
+            raise table.fail("dofs", "a table of direction = DOF label, e.g. { x = \"x1\" }", mapping)
+        for direction, dof in mapping.items():
+            if dof not in dofs:
+                raise ConfigError(f"{table.at('dofs')}.{direction}: expected one of the DOFs {list(dofs)}, got {dof!r}")
+        return Point.from_dofs(name, dict(mapping), dofs)
+    directions = table.names("directions")
+    return Point(name, directions, table.matrix("matrix", (len(directions), len(dofs))))
+
+
+def _matrix_structure(table: Table) -> tuple[Structure, str]:
+    """``kind = "matrices"``: M, D, K with DOF labels (eq. 22) and the points on them."""
+    point = table.string("point", default="tool")
+    dofs = table.names("dofs")
+    n = len(dofs)
+    M, D, K = (table.matrix(key, (n, n)) for key in ("M", "D", "K"))
+    if "points" in table:
+        names = table.raw("points")
+        if not isinstance(names, Mapping) or not names:
+            raise table.fail("points", "a table of point tables, [structure.points.NAME]", names)
+        points_table = table.table("points", list(names))
+        points = {name: _point(points_table.table(name, _POINT_KEYS), name, dofs) for name in names}
+        if point not in points:
+            raise ConfigError(f"{table.at('point')}: the tool point {point!r} is not one of the points {list(points)}")
+    else:
+        points = {point: Point(point, dofs, np.eye(n))}
+    return Structure.from_matrices(M, D, K, dofs=dofs, points=points), point
+
+
+def _assembly_structure(data: Mapping, source: str):
+    """``kind = "assembly"``: the mechanics package parses and linearises the assembly."""
+    from chatterlab.mechanics import assembly_from_dict
+
+    rest = {k: v for k, v in data.items() if k not in _LOADER_KEYS}
+    assembly = assembly_from_dict(rest, where=f"{source}: [structure]")
+    return assembly, assembly.linearize()
+
+
+# ----------------------------------------------------------------------------- cut, drives
+def _cut(table: Table, tool: Point) -> OrthogonalCut:
+    """``[cut]``: C0 and the normal / force vectors, or the paper's β from the tangent axis."""
+    c0 = table.number("c0", minimum=0.0, unit="N/m²")
+    if "directions" in table:
+        directions = table.names("directions")
+        missing = [d for d in directions if d not in tool.directions]
+        if missing:
+            raise table.fail("directions", f"directions of point {tool.name!r} {list(tool.directions)}", missing)
+    else:
+        directions = tool.directions
+    factor = table.number("factor", default=1.0)
+    if factor == 0:
+        raise table.fail("factor", "a non-zero number", 0)
+    if "beta_deg" in table:
+        if "force" in table:
+            raise ConfigError(f"{table.where}: give either 'beta_deg' with 'normal' and 'tangent' names or a 'force' vector")
+        beta = table.number("beta_deg", unit="degrees")
+        normal = table.string("normal", choices=directions)
+        tangent = table.string("tangent", choices=directions)
+        if normal == tangent:
+            raise table.fail("tangent", f"a direction other than the normal {normal!r}", tangent)
+        cut = OrthogonalCut.from_beta(c0, beta, normal=normal, tangent=tangent, directions=directions)
+        return replace(cut, factor=factor)
+    if "tangent" in table:
+        raise ConfigError(f"{table.where}: 'tangent' goes with 'beta_deg'; with vectors give 'normal' and 'force'")
+    normal = table.vector("normal", len(directions), labels=directions)
+    force = table.vector("force", len(directions), labels=directions)
+    return OrthogonalCut(c0, normal, force, directions, factor)
+
+
+def _drives(tables, source: str) -> tuple:
+    where = f"{source}: [[drives]]"
+    if not isinstance(tables, list) or not all(isinstance(t, Mapping) for t in tables):
+        raise ConfigError(f"{where}: expected an array of tables ([[drives]]), got {type(tables).__name__}")
+    from chatterlab.drive import drives_from_dict
+
+    return tuple(drives_from_dict(tables, where=where))
+
+
+# ----------------------------------------------------------------------------- entry points
+def model_from_dict(data: Mapping, *, source: str = "<dict>") -> MachineModel:
+    """Build a :class:`MachineModel` from parsed model-file data (see the module docstring)."""
+    root = Table(data, source, "", _ROOT_KEYS)
+    raw_structure = root.raw("structure")
+    if not isinstance(raw_structure, Mapping):
+        raise root.fail("structure", "a table [structure]", raw_structure)
+    header = Table(raw_structure, source, "structure", tuple(raw_structure))  # each form checks its keys
+    kind = header.string("kind", choices=_KINDS)
+    assembly = None
+    try:
+        if kind == "modal":
+            structure, point = _modal_structure(root.table("structure", _MODAL_KEYS))
+        elif kind == "matrices":
+            structure, point = _matrix_structure(root.table("structure", _MATRIX_KEYS))
+        else:
+            point = header.string("point", default="tool")
+            assembly, structure = _assembly_structure(raw_structure, source)
+    except ConfigError:
+        raise
+    except ModelError as exc:
+        raise ConfigError(f"{source}: [structure]: {exc}") from exc
+    if point not in structure.points:
+        raise ConfigError(f"{source}: [structure].point: {point!r} is not a point of the structure {sorted(structure.points)}")
+    tool = structure.point(point)
+    cut = None
+    if "cut" in root:
+        try:
+            cut = _cut(root.table("cut", _CUT_KEYS), tool)
+        except ConfigError:
+            raise
+        except ModelError as exc:
+            raise ConfigError(f"{source}: [cut]: {exc}") from exc
+    drives = _drives(root.raw("drives"), source) if "drives" in root else ()
+    return MachineModel(structure, cut, point, drives, assembly, copy.deepcopy(dict(data)), source)
+
+
+def load_model(path: str | os.PathLike) -> MachineModel:
+    """Read a model file (TOML) and build its :class:`MachineModel`.
+
+    A TOML syntax error is reported with tomllib's line and column.
+    """
+    source = os.fspath(path)
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{source}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: invalid TOML: {exc}") from None
+    return model_from_dict(data, source=source)
+
+
+# ----------------------------------------------------------------------------- writing
+def model_data(structure: Structure, *, cut: OrthogonalCut | None = None, point: str = "tool") -> dict:
+    """Model-file data of any structure in the ``"matrices"`` form (and its cut, as vectors).
+
+    Every point is written as a ``directions`` + ``matrix`` table, so the data rebuilds the same
+    Structure exactly: ``model_from_dict(model_data(s)).structure``.
+    """
+    points = {
+        name: {"directions": list(p.directions), "matrix": p.matrix.tolist()} for name, p in structure.points.items()
+    }
+    table: dict = {"kind": "matrices", "point": point, "dofs": list(structure.dofs)}
+    table.update(M=structure.M.tolist(), D=structure.D.tolist(), K=structure.K.tolist())
+    if points:
+        table["points"] = points
+    data: dict = {"structure": table}
+    if cut is not None:
+        data["cut"] = {
+            "c0": cut.c0,
+            "directions": list(cut.directions),
+            "normal": cut.normal.tolist(),
+            "force": cut.force.tolist(),
+            "factor": cut.factor,
+        }
+    return data
+
+
+def model_to_toml(model: MachineModel | Mapping) -> str:
+    """TOML text of a model (its :attr:`~MachineModel.data`) or of model-file data."""
+    data = model.data if isinstance(model, MachineModel) else model
+    return _toml_writer.dumps(data)
+
+
+def dump_model(path: str | os.PathLike, model: MachineModel | Mapping) -> None:
+    """Write a model (or model-file data) as a TOML model file that :func:`load_model` reads back."""
+    text = model_to_toml(model)
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(text)
+
+
+# ----------------------------------------------------------------------------- value paths
+_STEP = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+
+
+def _set_path(data: dict, path: str, value) -> None:
+    """Set ``data[...]`` at a path such as ``"structure.modes[0].freq_hz"``."""
+    steps = [name if name else int(index) for name, index in _STEP.findall(path)]
+    if not steps or "".join(f".{s}" if isinstance(s, str) else f"[{s}]" for s in steps).lstrip(".") != path:
+        raise ConfigError(f"path {path!r}: expected keys and [indices], e.g. 'structure.modes[0].freq_hz'")
+    node = data
+    for depth, step in enumerate(steps[:-1]):
+        node = _step(node, step, path, depth)
+    last = steps[-1]
+    if isinstance(last, int):
+        _step(node, last, path, len(steps) - 1)
+    elif not isinstance(node, dict):
+        raise ConfigError(f"path {path!r}: the value before {last!r} is not a table")
+    node[last] = value
+
+
+def _step(node, step, path: str, depth: int):
+    try:
+        if isinstance(step, int) and isinstance(node, list):
+            return node[step]
+        if isinstance(step, str) and isinstance(node, dict):
+            return node[step]
+    except (IndexError, KeyError):
+        pass
+    where = f"[{step}]" if isinstance(step, int) else repr(step)
+    raise ConfigError(f"path {path!r}: the model data has no {where} at step {depth + 1}")
+
