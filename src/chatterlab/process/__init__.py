@@ -1,17 +1,25 @@
-"""The cutting process: orthogonal cut, oriented FRF, limit width, speed equation, lobes (eqs. 1–8)."""
+"""The cutting process: orthogonal cut, oriented FRF, limit width, speed equation, lobes (eqs. 1–8),
+and the exact characteristic roots of the regenerative delay equation."""
 
 from chatterlab.process._grid import frequency_grid
 from chatterlab.process.cut import OrthogonalCut
+from chatterlab.process.delay import CharacteristicRoots, characteristic_roots, chebyshev_generator
 from chatterlab.process.diagram import Lobe, LobeDiagram
 from chatterlab.process.limit import b_lim, lobe_speed_rpm, phase_shift
 from chatterlab.process.lobes import lobes, oriented_receptance, speed_grid
+from chatterlab.process.stability import closed_loop, is_stable
 
 __all__ = [
+    "CharacteristicRoots",
     "Lobe",
     "LobeDiagram",
     "OrthogonalCut",
     "b_lim",
+    "characteristic_roots",
+    "chebyshev_generator",
+    "closed_loop",
     "frequency_grid",
+    "is_stable",
     "lobe_speed_rpm",
     "lobes",
     "oriented_receptance",

@@ -1,0 +1,326 @@
+"""Exact stability of the regenerative cut: the rightmost roots of its delay equation.
+
+With the cut's force input ``b_f = B f`` and displacement output ``c_n = factor · nᵀ C`` at the tool
+point (eqs. 1–4), the linear system obeys the retarded delay-differential equation
+
+    x'(t) = (A - k b_f c_nᵀ) x(t) + k b_f c_nᵀ x(t - T),     k = C0·b,   T = 60 / speed_rpm,
+
+whose characteristic roots λ are the zeros of the denominator of eq. 6,
+
+    χ(λ) = 1 + C0·b·G_y(λ)·(1 - e^{-λT}) = 0,      G_y(λ) = c_nᵀ (λI - A)⁻¹ b_f.
+
+The cut is stable when every root has a negative real part.  The roots are found in two steps:
+
+1. Spectral collocation of the infinitesimal generator of the delay equation on M + 1 Chebyshev
+   nodes of [-T, 0] (Breda, Maset & Vermiglio, SIAM J. Sci. Comput. 27, 2005): the eigenvalues of
+   an n(M+1) matrix approximate the rightmost roots.  M starts from the delay measured in periods
+   of the fastest relevant mode and is doubled until the rightmost roots agree.
+2. Newton's method on the scalar χ(λ), with G_y and dG_y/dλ from the poles and residues of the
+   full system, polishes every root to machine precision.
+
+For systems with many states (the cross slide has hundreds), step 1 runs on a reduced system —
+the modes of G_y with the largest peak ``|r_k / Re λ_k|`` (and every mode with ``Re λ_k >= 0``)
+— and step 2 on the full χ.  Modes of the system that the cut neither excites nor observes
+(zero residue) are not zeros of χ; :attr:`CharacteristicRoots.stable` checks them separately.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy import linalg
+
+from chatterlab import _validation as v
+from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.process._oriented import OrientedSystem, oriented_system
+from chatterlab.process.cut import OrthogonalCut
+
+__all__ = ["CharacteristicRoots", "characteristic_roots", "chebyshev_generator"]
+
+Method = Literal["auto", "full", "reduced"]
+
+_FULL_STATES = 24  # collocate the full system up to this many states ("auto")
+_MAX_REDUCED_MODES = 12  # complex-conjugate pairs kept by the reduction
+_DOMINANCE = 1e-3  # keep modes whose peak is at least this fraction of the largest
+_MAX_MATRIX = 4000  # largest collocation matrix n(M+1) tried
+_MATCH_RTOL = 1e-6  # collocation roots at M and 2M nodes agree to this (of their scale)
+
+
+@dataclass(frozen=True, eq=False)
+class CharacteristicRoots:
+    """Rightmost characteristic roots of the regenerative cut at one (speed, b).
+
+    Attributes
+    ----------
+    roots : ndarray, shape (n_roots,), complex
+        Zeros of χ with ``Im λ >= 0``, 1/s, sorted by real part (rightmost first).
+    residual : ndarray, shape (n_roots,)
+        ``|χ(λ)|`` at each root after Newton polishing.
+    speed_rpm, b_m, delay_s : float
+        Spindle speed (rpm), width of cut (m), delay T = 60/speed_rpm (s).
+    n_nodes : int
+        Chebyshev nodes M of the collocation whose roots agreed with those at M/2.
+    method : {"full", "reduced"}
+        Collocation on the full system or on its dominant modes.
+    converged : bool
+        True when the collocation roots converged and every root was polished.
+    uncoupled_max_real : float
+        Largest real part among the system's poles that G_y does not see (−inf if none), 1/s.
+    """
+
+    roots: np.ndarray
+    residual: np.ndarray
+    speed_rpm: float
+    b_m: float
+    delay_s: float
+    n_nodes: int
+    method: str
+    converged: bool
+    uncoupled_max_real: float
+
+    @property
+    def rightmost_real(self) -> float:
+        """Largest real part among the roots, 1/s (negative: stable)."""
+        return float(self.roots[0].real) if self.roots.size else -math.inf
+
+    @property
+    def chatter_freq_hz(self) -> float:
+        """Imaginary part of the rightmost root / 2π, Hz: the frequency that grows or decays slowest."""
+        return float(self.roots[0].imag / (2 * np.pi)) if self.roots.size else math.nan
+
+    @property
+    def stable(self) -> bool:
+        """Every root, and every pole the cut does not see, has a negative real part."""
+        return self.rightmost_real < 0 and self.uncoupled_max_real < 0
+
+    def to_dict(self) -> dict:
+        return {
+            "speed_rpm": self.speed_rpm,
+            "b_m": self.b_m,
+            "delay_s": self.delay_s,
+            "roots_real_per_s": self.roots.real.tolist(),
+            "roots_imag_rad_per_s": self.roots.imag.tolist(),
+            "rightmost_real_per_s": self.rightmost_real,
+            "chatter_freq_hz": self.chatter_freq_hz,
+            "stable": self.stable,
+            "n_nodes": self.n_nodes,
+            "method": self.method,
+            "converged": self.converged,
+        }
+
+
+def _chebyshev_differentiation(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes ``x_j = cos(πj/m)``, j = 0…m, on [-1, 1] and the differentiation matrix (m+1, m+1).
+
+    Trefethen, *Spectral Methods in MATLAB* (2000), program ``cheb``.
+    """
+    j = np.arange(m + 1)
+    x = np.cos(np.pi * j / m)
+    c = np.where((j == 0) | (j == m), 2.0, 1.0) * (-1.0) ** j
+    dx = x[:, None] - x[None, :]
+    D = np.outer(c, 1.0 / c) / (dx + np.eye(m + 1))
+    D -= np.diag(D.sum(axis=1))
+    return x, D
+
+
+def chebyshev_generator(A0: np.ndarray, A1: np.ndarray, delay_s: float, n_nodes: int) -> np.ndarray:
+    """Collocation of the infinitesimal generator of ``x' = A0 x(t) + A1 x(t - T)``.
+
+    The state is the history on the nodes ``θ_j = T(x_j - 1)/2`` (θ_0 = 0, θ_M = -T); rows 1…M
+    differentiate it (Chebyshev matrix × 2/T), row 0 is the equation ``A0 u_0 + A1 u_M``.
+
+    Returns
+    -------
+    ndarray, shape (n(M+1), n(M+1))
+        Its eigenvalues approximate the characteristic roots (Breda, Maset & Vermiglio 2005).
+    """
+    n = A0.shape[0]
+    _, D = _chebyshev_differentiation(n_nodes)
+    gen = np.kron(D * (2.0 / delay_s), np.eye(n)).astype(np.result_type(A0, A1, float))
+    gen[:n, :] = 0.0
+    gen[:n, :n] = A0
+    gen[:n, n * n_nodes :] = A1
+    return gen
+
+
+def _dominant(osys: OrientedSystem) -> np.ndarray:
+    """Indices of the poles kept by the reduction: the largest peaks, every unstable one, conjugates."""
+    lam, r = osys.poles, osys.residues
+    peak = np.abs(r) / np.maximum(np.abs(lam.real), 1e-12 * np.maximum(np.abs(lam), 1.0))
+    upper = np.flatnonzero(lam.imag >= 0)
+    order = upper[np.argsort(peak[upper])[::-1]]
+    keep = [k for k in order[:_MAX_REDUCED_MODES] if peak[k] >= _DOMINANCE * peak[order[0]]]
+    keep += [k for k in np.flatnonzero(lam.real >= 0) if k not in keep]
+    pairs = []
+    for k in keep:
+        pairs.append(k)
+        if lam[k].imag > 0:
+            pairs.append(int(np.argmin(np.abs(lam - np.conj(lam[k])))))
+    return np.unique(pairs)
+
+
+def _delay_matrices(osys: OrientedSystem, k: float, method: str) -> tuple[np.ndarray, np.ndarray]:
+    """``A0 = A - k b cᵀ`` and ``A1 = k b cᵀ`` of the full or the reduced (modal) system."""
+    if method == "full":
+        bc = np.outer(osys.b, osys.c)
+        return osys.A - k * bc, k * bc
+    keep = _dominant(osys)
+    bc = np.outer(osys.residues[keep], np.ones(keep.size))  # modal form: b = residues, c = 1
+    return np.diag(osys.poles[keep]) - k * bc, k * bc
+
+
+def _chi(osys: OrientedSystem, k: float, T: float, lam: complex) -> tuple[complex, complex]:
+    """χ(λ) and χ'(λ)."""
+    g = complex(osys(lam))
+    dg = complex(osys.derivative(lam))
+    e = np.exp(-lam * T)
+    return 1.0 + k * g * (1.0 - e), k * (dg * (1.0 - e) + g * T * e)
+
+
+def _polish(osys: OrientedSystem, k: float, T: float, lam: complex) -> tuple[complex, float, bool]:
+    """Newton on χ from ``lam``; the root, |χ| there, and whether it converged."""
+    with np.errstate(all="ignore"):
+        for _ in range(50):
+            chi, dchi = _chi(osys, k, T, lam)
+            step = chi / dchi if dchi != 0 else complex(np.nan)
+            # A start far from any root can run off into the left half-plane, where e^{-λT} overflows.
+            if not np.isfinite(step) or (lam - step).real * T < -700.0:
+                return lam, math.inf, False
+            lam -= step
+            if abs(step) <= 1e-14 * max(abs(lam), 1.0):
+                break
+        chi, _ = _chi(osys, k, T, lam)
+    return lam, abs(chi), abs(chi) < 1e-8
+
+
+def _collocation_roots(A0, A1, T: float, m: int) -> np.ndarray:
+    lam = linalg.eigvals(chebyshev_generator(A0, A1, T, m), check_finite=False)
+    return lam[np.isfinite(lam)]
+
+
+def _rightmost(lam: np.ndarray, scale: float, count: int) -> np.ndarray:
+    """Up to ``count`` roots with Im >= 0 (conjugates folded up), rightmost first."""
+    upper = lam[lam.imag >= -1e-9 * scale]
+    upper = np.where(upper.imag < 0, upper.conj(), upper)
+    return upper[np.argsort(-upper.real)][:count]
+
+
+def _agree(coarse: np.ndarray, fine: np.ndarray, scale: float) -> bool:
+    """Every root of ``fine`` has a root of ``coarse`` within the match tolerance."""
+    if coarse.size < fine.size:
+        return False
+    return all(np.min(np.abs(coarse - z)) <= _MATCH_RTOL * max(abs(z), scale) for z in fine)
+
+
+def characteristic_roots(
+    system: Structure | StateSpace,
+    cut: OrthogonalCut,
+    *,
+    speed_rpm: float,
+    b: float,
+    point: str | None = "tool",
+    n_roots: int = 6,
+    method: Method = "auto",
+    n_nodes: int | None = None,
+) -> CharacteristicRoots:
+    """Rightmost roots of the characteristic equation χ(λ) = 0 of the cut at (speed_rpm, b).
+
+    Parameters
+    ----------
+    system : Structure or StateSpace
+        Holds the cut's channels ``point.direction`` as force inputs and displacement outputs.
+    cut : OrthogonalCut
+    speed_rpm : float
+        Spindle speed, rpm (> 0); the delay is T = 60/speed_rpm s.
+    b : float
+        Width of cut, m (>= 0).
+    n_roots : int
+        Number of rightmost roots returned (>= 1).
+    method : {"auto", "full", "reduced"}
+        Collocate the full system or its dominant modes; "auto": full up to 24 states.
+    n_nodes : int, optional
+        Starting number M of Chebyshev nodes (default from the delay and the fastest relevant mode).
+    """
+    speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
+    width = v.nonnegative_scalar(b, "b", "m")
+    if int(n_roots) < 1:
+        raise ModelError(f"n_roots: expected an integer >= 1, got {n_roots!r}")
+    if method not in ("auto", "full", "reduced"):
+        raise ModelError(f"method: expected 'auto', 'full' or 'reduced', got {method!r}")
+    osys = oriented_system(system, cut, point=point)
+    if osys.d != 0.0:
+        raise ModelError("system: the displacement along the normal has a direct feedthrough of the force; "
+                         "the delay equation would be of neutral type, which is not supported")
+    T = 60.0 / speed
+    k = cut.c0 * width
+    chosen = method if method != "auto" else ("full" if osys.n_states <= _FULL_STATES else "reduced")
+    A0, A1 = _delay_matrices(osys, k, chosen)
+    coupled = np.abs(osys.residues) > 1e-12 * max(np.max(np.abs(osys.residues)), np.finfo(float).tiny)
+    uncoupled = osys.poles[~coupled]
+    scale = float(np.max(np.abs(osys.poles))) if osys.poles.size else 1.0
+
+    # Chebyshev interpolation resolves e^{λθ} on [-T, 0] once M exceeds about |λ|T/2.
+    fastest = float(np.max(np.abs(osys.poles[_dominant(osys)])))
+    m = int(n_nodes) if n_nodes is not None else int(np.ceil(0.5 * fastest * T)) + 16
+    if m < 4:
+        raise ModelError(f"n_nodes: expected an integer >= 4, got {n_nodes!r}")
+    n = A0.shape[0]
+    coarse = _rightmost(_collocation_roots(A0, A1, T, m), scale, int(n_roots) + 2)
+    converged = False
+    while n * (2 * m + 1) <= _MAX_MATRIX:
+        m *= 2
+        fine = _rightmost(_collocation_roots(A0, A1, T, m), scale, int(n_roots) + 2)
+        if _agree(coarse, fine[: int(n_roots)], scale):
+            converged = True
+            break
+        coarse = fine
+    else:
+        fine = coarse
+    if not converged:
+        warnings.warn(f"characteristic_roots: the collocation roots did not converge with {m} nodes "
+                      f"({n} states); the rightmost roots may be inaccurate", stacklevel=2)
+
+    starts = list(fine)
+    n_collocated = len(starts)
+    if chosen == "reduced":
+        # Roots near the omitted (weakly coupled) poles: one perturbation step from each pole.
+        omitted = np.setdiff1d(np.flatnonzero(coupled & (osys.poles.imag >= 0)), _dominant(osys))
+        lam_p = osys.poles[omitted]
+        starts += list(lam_p - k * osys.residues[omitted] * (1.0 - np.exp(-lam_p * T)))
+    polished, residual = [], []
+    all_ok = True
+    for i, z in enumerate(starts):
+        root, res, ok = _polish(osys, k, T, complex(z))
+        if not ok:
+            if i < n_collocated:
+                all_ok = all_ok and _is_uncoupled(z, uncoupled, scale)
+            continue
+        if root.imag < 0:
+            root = root.conjugate()
+        if any(abs(root - p) <= 1e-8 * max(abs(root), 1.0) for p in polished):
+            continue
+        polished.append(root)
+        residual.append(res)
+    order = np.argsort(-np.real(polished))[: int(n_roots)]
+    roots = np.asarray(polished, dtype=complex)[order]
+    return CharacteristicRoots(
+        roots=roots,
+        residual=np.asarray(residual, dtype=float)[order],
+        speed_rpm=speed,
+        b_m=width,
+        delay_s=T,
+        n_nodes=m,
+        method=chosen,
+        converged=converged and all_ok,
+        uncoupled_max_real=float(np.max(uncoupled.real)) if uncoupled.size else -math.inf,
+    )
+
+
+def _is_uncoupled(z: complex, uncoupled: np.ndarray, scale: float) -> bool:
+    """Whether a collocation root is a pole that G_y does not see (Newton on χ cannot find it)."""
+    return bool(uncoupled.size) and float(np.min(np.abs(uncoupled - z))) <= 1e-6 * max(abs(z), scale)

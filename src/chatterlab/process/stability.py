@@ -1,0 +1,69 @@
+"""Closed-loop transfer of the regenerative cut (eq. 6) and the stability verdict at (speed, b).
+
+``G_celk(jω) = y/y0 = -C0·b·G_y / (1 + C0·b·G_y·(1 - e^{-jωT}))``, T = 60/speed_rpm s (eq. 6).
+
+The verdict uses the exact characteristic roots of the delay equation
+(:func:`~chatterlab.process.characteristic_roots`) when a system is given, and the lobe
+envelope (eqs. 7–8) for a measured FRF — whose poles are unknown.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chatterlab import _validation as v
+from chatterlab.dynamics import FRF, StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.process.cut import OrthogonalCut
+from chatterlab.process.delay import characteristic_roots
+from chatterlab.process.lobes import lobes, oriented_receptance
+
+__all__ = ["closed_loop", "is_stable"]
+
+
+def closed_loop(
+    source: FRF | Structure | StateSpace,
+    cut: OrthogonalCut,
+    *,
+    speed_rpm: float,
+    b: float,
+    point: str | None = "tool",
+    freq_hz=None,
+) -> FRF:
+    """Closed-loop transfer ``y/y0`` of eq. 6 at width ``b`` (m) and ``speed_rpm``, shape (1, 1, n_freq).
+
+    The values are dimensionless (tool displacement along the normal per unit of the nominal chip
+    thickness); the returned FRF carries them under the form label "receptance".  Frequencies:
+    the FRF's own, or for a system ``freq_hz`` or :func:`~chatterlab.process.frequency_grid`.
+    """
+    speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
+    width = v.nonnegative_scalar(b, "b", "m")
+    gy = oriented_receptance(source, cut, point=point, freq_hz=freq_hz)
+    g = gy.values[0, 0]
+    k = cut.c0 * width
+    delay = np.exp(-1j * gy.omega * (60.0 / speed))
+    values = -k * g / (1.0 + k * g * (1.0 - delay))
+    return FRF(gy.freq_hz, values[None, None, :], "receptance", ("y",), ("y0",))
+
+
+def is_stable(
+    source: FRF | Structure | StateSpace,
+    cut: OrthogonalCut,
+    *,
+    speed_rpm: float,
+    b: float,
+    point: str | None = "tool",
+) -> bool:
+    """Whether cutting at width ``b`` (m) and ``speed_rpm`` is free of chatter.
+
+    A system: every characteristic root has a negative real part.  A measured FRF: ``b`` lies
+    below the lobe envelope at that speed.
+    """
+    speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
+    width = v.nonnegative_scalar(b, "b", "m")
+    if isinstance(source, (Structure, StateSpace)):
+        return characteristic_roots(source, cut, speed_rpm=speed, b=width, point=point).stable
+    if isinstance(source, FRF):
+        diagram = lobes(source, cut, speed_rpm=[speed], point=point)
+        return bool(width < diagram.b_lim_envelope_m[0])
+    raise ModelError(f"source: expected an FRF, Structure or StateSpace, got {type(source).__name__}")
