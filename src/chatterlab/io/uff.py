@@ -90,12 +90,12 @@ def _record_grid(dset: dict, where: str) -> np.ndarray:
     if not np.all(np.isfinite(freq)):
         raise DataFormatError(f"{where}: the frequencies contain NaN or infinite values")
     if freq[0] < 0:
-        raise DataFormatError(f"{where}: point 1: frequency {freq[0]!r} Hz is negative")
+        raise DataFormatError(f"{where}: point 1: frequency {float(freq[0])!r} Hz is negative")
     bad = np.flatnonzero(np.diff(freq) <= 0)
     if bad.size:
         k = int(bad[0]) + 1
         raise DataFormatError(
-            f"{where}: point {k + 1}: frequency {freq[k]!r} Hz is not above the previous {freq[k - 1]!r} Hz"
+            f"{where}: point {k + 1}: frequency {float(freq[k])!r} Hz is not above the previous {float(freq[k - 1])!r} Hz"
         )
     return freq
 
