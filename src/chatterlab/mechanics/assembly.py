@@ -1,0 +1,402 @@
+"""The assembly of bodies, connectors, joints and machine elements, and its linearization.
+
+Coordinates ``q`` (dimension ``r``) are the bodies' coordinates stacked in body order, labelled
+``"<body>.<coordinate>"``.  The assembly builds the matrices of eq. 12:
+
+* ``M`` block-diagonal from the bodies, ``D`` and ``K`` from flexible bodies and connectors
+  (``Σ Wᵀ k W``, see :mod:`.connectors`);
+* ``J`` (``s × r``) from the joints (eq. 13).
+
+:meth:`Assembly.linearize` eliminates the constraints by the null-space basis ``N`` of
+:mod:`._constraints` (``q = N q_r``; ``M_r = Nᵀ M N``, ``D_r = Nᵀ D N``, ``K_r = Nᵀ K N``) and
+returns a :class:`~chatterlab.dynamics.Structure` of ``i = r − s`` DOFs whose points
+(:class:`Marker`) map ``q_r`` to world displacements, ``P_r = P N``.  :meth:`Assembly.equations`
+returns eq. 12 itself for the time domain.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+
+import numpy as np
+
+from chatterlab import _validation as v
+from chatterlab.dynamics import Point, Structure, modes
+from chatterlab.errors import ModelError
+from chatterlab.mechanics._constraints import eliminate, redundant_rows
+from chatterlab.mechanics._kinematics import vector3
+from chatterlab.mechanics.bodies import FRAME, FlexibleBody, Frame, RigidBody
+from chatterlab.mechanics.joints import Joint
+
+__all__ = ["Marker", "Assembly", "Equations", "AssemblySummary"]
+
+
+@dataclass(frozen=True, eq=False)
+class Marker:
+    """A named point of a body whose displacement is an output (and force an input), e.g. the tool.
+
+    Parameters
+    ----------
+    body : str
+        The body the point moves with.
+    position : array_like, shape (3,)
+        World position, m.
+    directions : tuple of str
+        Labels of the point's directions, default ``("u", "v", "w")``.
+    axes : array_like, shape (n_directions, 3), optional
+        Rows are the world unit vectors of the directions (default: world x, y, z).
+    """
+
+    body: str
+    position: np.ndarray
+    directions: tuple[str, ...] = ("u", "v", "w")
+    axes: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        dirs = tuple(str(d) for d in self.directions)
+        axes = np.eye(3)[: len(dirs)] if self.axes is None else v.finite_array(self.axes, "marker axes", ndim=2)
+        if axes.shape != (len(dirs), 3):
+            raise ModelError(f"marker on {self.body!r} axes: expected shape ({len(dirs)}, 3), one row per direction, got {axes.shape}")
+        norms = np.linalg.norm(axes, axis=1)
+        if np.any(norms == 0):
+            raise ModelError(f"marker on {self.body!r} axes: a direction vector is zero")
+        object.__setattr__(self, "body", str(self.body))
+        object.__setattr__(self, "position", v.as_readonly(vector3(self.position, f"marker on {self.body!r} position")))
+        object.__setattr__(self, "directions", dirs)
+        object.__setattr__(self, "axes", v.as_readonly(axes / norms[:, None]))
+
+
+@dataclass(frozen=True, eq=False)
+class Equations:
+    """Eq. 12 at the operating point: ``[[M, −Jᵀ], [J, 0]] [q̈; λ] = [p₁ − D q̇ − K q; p₂]``.
+
+    Attributes
+    ----------
+    M, D, K : ndarray, shape (r, r)
+        Mass, damping and stiffness of the unconstrained coordinates.
+    J : ndarray, shape (s, r)
+        Constraint Jacobian (eq. 13), all rows including redundant ones.
+    coordinates : tuple of str
+        Labels of ``q``.
+    constraints : tuple of str
+        Labels ``"<joint>.<row>"`` of the rows of ``J``.
+    redundant : tuple of str
+        Labels of redundant rows (left out when the system is solved).
+    points : mapping of str to ndarray (n_directions, r)
+        Displacement of each marker per coordinate; a force ``F`` at a marker is ``Q = Pᵀ F``.
+    point_directions : mapping of str to tuple of str
+        Direction labels of each marker (the rows of ``points[name]``).
+
+    Notes
+    -----
+    About a fixed operating pose with constant linear constraints, eq. 14 reduces to
+    ``p₁ = Q`` (``Ṁ = 0``, ``∂M/∂q = 0`` at first order; gravity ``f^g`` is balanced by the static
+    preload that defines the operating point) and ``p₂ = 0`` (``J`` constant, no explicit time).
+    """
+
+    M: np.ndarray
+    D: np.ndarray
+    K: np.ndarray
+    J: np.ndarray
+    coordinates: tuple[str, ...]
+    constraints: tuple[str, ...]
+    redundant: tuple[str, ...]
+    points: Mapping[str, np.ndarray]
+    point_directions: Mapping[str, tuple[str, ...]]
+
+    def generalized_force(self, forces: Mapping[str, float]) -> np.ndarray:
+        """``Q`` (r,) of point forces given by channel, e.g. ``{"tool.u": 50.0}`` (N)."""
+        Q = np.zeros(len(self.coordinates))
+        for channel, value in forces.items():
+            name, _, direction = channel.partition(".")
+            if name not in self.points:
+                raise ModelError(f"force channel {channel!r}: unknown point {name!r}; points are {sorted(self.points)}")
+            marker_dirs = self.point_directions[name]
+            if direction not in marker_dirs:
+                raise ModelError(f"force channel {channel!r}: unknown direction {direction!r}; expected {list(marker_dirs)}")
+            Q += self.points[name][marker_dirs.index(direction)] * float(value)
+        return Q
+
+    def p1(self, Q: np.ndarray) -> np.ndarray:
+        """``p₁`` of eq. 14 at the operating point: the applied generalized force ``Q`` (r,)."""
+        return np.asarray(Q, dtype=float)
+
+    def p2(self) -> np.ndarray:
+        """``p₂`` of eq. 14 for constant linear constraints: zeros (s,)."""
+        return np.zeros(self.J.shape[0])
+
+    def accelerations(self, q, qd, Q) -> tuple[np.ndarray, np.ndarray]:
+        """Solve eq. 12 for ``q̈`` (r,) and the multipliers ``λ`` (s,) (zero on redundant rows)."""
+        r = len(self.coordinates)
+        keep = [k for k, label in enumerate(self.constraints) if label not in set(self.redundant)]
+        Jk = self.J[keep]
+        A = np.block([[self.M, -Jk.T], [Jk, np.zeros((len(keep), len(keep)))]])
+        rhs = np.concatenate([self.p1(Q) - self.D @ np.asarray(qd) - self.K @ np.asarray(q), self.p2()[keep]])
+        sol = np.linalg.solve(A, rhs)
+        lam = np.zeros(self.J.shape[0])
+        lam[keep] = sol[r:]
+        return sol[:r], lam
+
+
+@dataclass(frozen=True, eq=False)
+class AssemblySummary:
+    """What an assembly contains: bodies, elements, coordinates, constraints, mass, lowest modes."""
+
+    bodies: tuple[tuple[str, str, int], ...]  # (name, kind, n_coordinates)
+    elements: tuple[tuple[str, str], ...]  # (name, kind)
+    n_connectors: int
+    n_joints: int
+    n_coordinates: int  # r
+    n_constraints: int  # rows of J
+    redundant: tuple[str, ...]
+    n_dof: int  # i = r - (independent constraints)
+    total_mass: float  # kg
+    lowest_freq_hz: tuple[float, ...]
+    n_rigid_body: int
+
+    def to_dict(self) -> dict:
+        return {
+            "bodies": [{"name": n, "kind": k, "coordinates": c} for n, k, c in self.bodies],
+            "elements": [{"name": n, "kind": k} for n, k in self.elements],
+            "connectors": self.n_connectors,
+            "joints": self.n_joints,
+            "coordinates": self.n_coordinates,
+            "constraints": self.n_constraints,
+            "redundant_constraints": list(self.redundant),
+            "dof": self.n_dof,
+            "total_mass_kg": self.total_mass,
+            "lowest_freq_hz": list(self.lowest_freq_hz),
+            "rigid_body_roots": self.n_rigid_body,
+        }
+
+    def format(self) -> str:
+        """A plain-text report, one fact per line."""
+        lines = [f"bodies: {len(self.bodies)}"]
+        lines += [f"  {n:<24s} {k:<9s} {c:4d} coordinates" for n, k, c in self.bodies]
+        lines.append(f"elements: {len(self.elements)}")
+        lines += [f"  {n:<24s} {k}" for n, k in self.elements]
+        lines.append(f"connectors: {self.n_connectors}, joints: {self.n_joints}")
+        lines.append(f"coordinates r = {self.n_coordinates}, constraints s = {self.n_constraints}, "
+                     f"DOF i = r - s = {self.n_dof}")
+        lines.append("redundant constraints: " + (", ".join(self.redundant) if self.redundant else "none"))
+        lines.append(f"total mass: {self.total_mass:.6g} kg")
+        lines.append("lowest natural frequencies [Hz]: " + ", ".join(f"{f:.4g}" for f in self.lowest_freq_hz))
+        lines.append(f"rigid-body (zero) roots: {self.n_rigid_body}")
+        return "\n".join(lines)
+
+
+Body = RigidBody | FlexibleBody | Frame
+
+
+@dataclass(frozen=True, eq=False)
+class Assembly:
+    """A multibody model: bodies joined by connectors and joints, with machine elements and markers.
+
+    Parameters
+    ----------
+    bodies : sequence of RigidBody or FlexibleBody
+        The bodies (the ground ``"frame"`` is implicit).
+    connectors : sequence
+        :class:`SpringDamper`, :class:`Damper`, :class:`TorsionSpring`, :class:`Bushing`.
+    joints : sequence of Joint
+        Constraints (:class:`Rigid`, :class:`Prismatic`, :class:`Revolute`, :class:`Cylindrical`,
+        :class:`Screw`).
+    points : mapping of str to Marker
+        Named points, e.g. ``{"tool": Marker("slide", (0, 0, 0.1))}``.
+    elements : sequence
+        Machine elements (:class:`BallScrew`, :class:`DovetailSlide`); each contributes its own
+        bodies, connectors and joints, named ``"<element>.<part>"``.
+    keep : sequence of str
+        Coordinates to keep as DOFs of the linearized model where the joints allow a choice (e.g. a
+        rotor angle a drive acts on); the ball screws' ``"<name>.rotor.rz"`` are added automatically.
+    """
+
+    bodies: Sequence[Body]
+    connectors: Sequence = ()
+    joints: Sequence[Joint] = ()
+    points: Mapping[str, Marker] = field(default_factory=dict)
+    elements: Sequence = ()
+    keep: Sequence[str] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "bodies", tuple(self.bodies))
+        object.__setattr__(self, "connectors", tuple(self.connectors))
+        object.__setattr__(self, "joints", tuple(self.joints))
+        object.__setattr__(self, "elements", tuple(self.elements))
+        object.__setattr__(self, "points", MappingProxyType(dict(self.points)))
+        bodies, connectors, joints = list(self.bodies), list(self.connectors), list(self.joints)
+        for element in self.elements:
+            b, c, j = element.parts()
+            bodies += b
+            connectors += c
+            joints += j
+        by_name: dict[str, Body] = {FRAME: Frame()}
+        for body in bodies:
+            if not isinstance(body, (RigidBody, FlexibleBody)):
+                raise ModelError(f"bodies: expected RigidBody or FlexibleBody, got {type(body).__name__}")
+            if body.name in by_name:
+                raise ModelError(f"body {body.name!r}: the name is used twice (the ground is {FRAME!r})")
+            by_name[body.name] = body
+        for kind, items in (("connector", connectors), ("joint", joints)):
+            names = [item.name for item in items]
+            dup = sorted({n for n in names if names.count(n) > 1})
+            if dup:
+                raise ModelError(f"{kind} names must be unique, repeated: {dup}")
+            for item in items:
+                for side in ("body_a", "body_b"):
+                    if getattr(item, side) not in by_name:
+                        raise ModelError(
+                            f"{kind} {item.name!r} {side}: unknown body {getattr(item, side)!r}; "
+                            f"bodies are {sorted(by_name)}"
+                        )
+        for name, marker in self.points.items():
+            if not isinstance(marker, Marker):
+                raise ModelError(f"points[{name!r}]: expected a Marker, got {type(marker).__name__}")
+            if marker.body not in by_name or marker.body == FRAME:
+                raise ModelError(
+                    f"point {name!r}: on unknown body {marker.body!r}; a point must move with one of "
+                    f"{sorted(set(by_name) - {FRAME})}"
+                )
+        offsets, labels, start = {}, [], 0
+        for body in by_name.values():
+            offsets[body.name] = start
+            labels += [f"{body.name}.{c}" for c in body.coordinates]
+            start += len(body.coordinates)
+        object.__setattr__(self, "_all_bodies", tuple(by_name.values()))
+        object.__setattr__(self, "_by_name", MappingProxyType(by_name))
+        object.__setattr__(self, "_all_connectors", tuple(connectors))
+        object.__setattr__(self, "_all_joints", tuple(joints))
+        object.__setattr__(self, "_offsets", MappingProxyType(offsets))
+        object.__setattr__(self, "_labels", tuple(labels))
+        keep = list(dict.fromkeys([str(k) for k in self.keep] + [k for e in self.elements for k in e.keep]))
+        unknown = [k for k in keep if k not in set(labels)]
+        if unknown:
+            raise ModelError(f"keep: unknown coordinate(s) {unknown}; coordinates are '<body>.<coordinate>'")
+        object.__setattr__(self, "keep", tuple(keep))
+
+    # ------------------------------------------------------------------ assembly
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """Labels of the unconstrained coordinates ``q`` (length r)."""
+        return self._labels
+
+    def _attach(self, body: str, position, components, where: str) -> np.ndarray:
+        b = self._by_name[body]
+        local = b.attachment(position, components=components, where=where)
+        out = np.zeros((6, len(self._labels)))
+        start = self._offsets[body]
+        out[:, start:start + local.shape[1]] = local
+        return out
+
+    def _marker_matrix(self, marker: Marker) -> np.ndarray:
+        return marker.axes @ self._attach(marker.body, marker.position, (0, 1, 2), f"marker on {marker.body!r}")[:3]
+
+    def equations(self) -> Equations:
+        """The unconstrained matrices, the Jacobian and the point maps of eq. 12."""
+        r = len(self._labels)
+        M, D, K = np.zeros((r, r)), np.zeros((r, r)), np.zeros((r, r))
+        for body in self._all_bodies:
+            s = slice(self._offsets[body.name], self._offsets[body.name] + len(body.coordinates))
+            Mb, Db, Kb = body.matrices()
+            M[s, s] += Mb
+            D[s, s] += Db
+            K[s, s] += Kb
+        for connector in self._all_connectors:
+            W, k, d = connector.terms(self._attach)
+            K += W.T @ k @ W
+            D += W.T @ d @ W
+        rows, labels = [], []
+        for joint in self._all_joints:
+            Jj, lab = joint.rows(self._attach)
+            rows.append(Jj)
+            labels += lab
+        J = np.vstack(rows) if rows else np.zeros((0, r))
+        redundant, _ = redundant_rows(J)
+        points = {name: self._marker_matrix(m) for name, m in self.points.items()}
+        eq = Equations(
+            0.5 * (M + M.T), 0.5 * (D + D.T), 0.5 * (K + K.T), J, self._labels, tuple(labels),
+            tuple(labels[k] for k in redundant), MappingProxyType(points),
+            MappingProxyType({n: m.directions for n, m in self.points.items()}),
+        )
+        return eq
+
+    def _dependency_preference(self) -> list[int]:
+        """Coordinates in the order they should be eliminated: second bodies of joints first."""
+        order: list[str] = []
+        for side in ("body_b", "body_a"):
+            for joint in self._all_joints:
+                name = getattr(joint, side)
+                if name not in order:
+                    order.append(name)
+        order += [b.name for b in self._all_bodies if b.name not in order]
+        prefs: list[int] = []
+        for name in order:
+            start = self._offsets[name]
+            prefs += list(range(start, start + len(self._by_name[name].coordinates)))
+        kept = {self._labels.index(k) for k in self.keep}
+        return [p for p in prefs if p not in kept] + [p for p in prefs if p in kept]
+
+    def linearize(self) -> Structure:
+        """The constrained model as a Structure of ``i = r − s`` DOFs with the markers as points."""
+        eq = self.equations()
+        elim = eliminate(eq.J, self._dependency_preference())
+        N = elim.N
+        dofs = tuple(self._labels[k] for k in elim.independent)
+        if not dofs:
+            raise ModelError("assembly: the joints leave no degree of freedom (everything is fixed to the frame)")
+        Mr, Dr, Kr = N.T @ eq.M @ N, N.T @ eq.D @ N, N.T @ eq.K @ N
+        diag = np.diag(Mr)
+        if np.min(diag) <= 1e-12 * np.max(diag):
+            k = int(np.argmin(diag))
+            raise ModelError(
+                f"assembly: DOF {dofs[k]!r} has no inertia after the joints were applied "
+                f"(mass matrix entry {diag[k]:.3g}); give that body mass/inertia or constrain the coordinate"
+            )
+        points = {
+            name: Point(name, marker.directions, eq.points[name] @ N) for name, marker in self.points.items()
+        }
+        return Structure(Mr, Dr, Kr, dofs, points)
+
+    # ------------------------------------------------------------------ reporting
+    def total_mass(self) -> float:
+        """Sum of the body masses, kg."""
+        return float(sum(b.mass for b in self._all_bodies))
+
+    def summary(self, *, n_modes: int = 6) -> AssemblySummary:
+        """Bodies, elements, DOFs, constraints (redundant ones named), mass and the lowest modes."""
+        eq = self.equations()
+        structure = self.linearize()
+        m = modes(structure)
+        kinds = {RigidBody: "rigid", FlexibleBody: "flexible"}
+        return AssemblySummary(
+            bodies=tuple((b.name, kinds[type(b)], len(b.coordinates)) for b in self._all_bodies if b.name != FRAME),
+            elements=tuple((e.name, type(e).__name__) for e in self.elements),
+            n_connectors=len(self._all_connectors),
+            n_joints=len(self._all_joints),
+            n_coordinates=len(self._labels),
+            n_constraints=eq.J.shape[0],
+            redundant=eq.redundant,
+            n_dof=structure.n_dof,
+            total_mass=self.total_mass(),
+            lowest_freq_hz=tuple(float(f) for f in m.freq_hz[:n_modes]),
+            n_rigid_body=m.n_rigid_body,
+        )
+
+    def moved(self, rotation, translation=(0.0, 0.0, 0.0)) -> "Assembly":
+        """The same machine after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        R = v.square_matrix(rotation, "rotation", 3)
+        if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+            raise ModelError("rotation: expected an orthonormal matrix with determinant +1")
+        t = vector3(translation, "translation")
+        return Assembly(
+            bodies=[b.moved(R, t) for b in self.bodies],
+            connectors=[c.moved(R, t) for c in self.connectors],
+            joints=[j.moved(R, t) for j in self.joints],
+            points={
+                n: replace(m, position=R @ m.position + t, axes=m.axes @ R.T) for n, m in self.points.items()
+            },
+            elements=[e.moved(R, t) for e in self.elements],
+            keep=[k for k in self.keep if k not in {k2 for e in self.elements for k2 in e.keep}],
+        )

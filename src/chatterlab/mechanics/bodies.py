@@ -1,0 +1,288 @@
+"""Bodies of a multibody model, linearized about the operating point (paper Ch. IV A).
+
+The paper writes a body's coordinates as ``q_i = [r_i, p_i, q_ei]`` with Euler parameters ``p_i``
+for its orientation (finite rotations).  Chatter is a small vibration about a fixed operating
+pose (the slide stands at its position, the feed is slow against the vibration), so each body
+here carries *small* coordinates about that pose: three translations of a reference point and
+three small rotations, plus elastic coordinates for a flexible body.  Linearizing the Euler
+parameter form about the pose gives exactly these coordinates to first order: small rotations
+commute to first order and the rotation matrix becomes ``I + [θ]×``, so nothing of eq. 10 is
+lost in a linear analysis — second-order terms (gyroscopic ``Ṁq̇``, ``∂M/∂q``) vanish at rest.
+
+All positions and directions are given in world coordinates at the operating point; a body's
+:class:`~chatterlab.mechanics._kinematics.Pose` chooses its reference point and the axes of its
+coordinates.  Body coordinates are labelled ``"<body>.<coordinate>"`` in the assembled model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+
+import numpy as np
+
+from chatterlab import _validation as v
+from chatterlab.errors import ModelError
+from chatterlab.mechanics._kinematics import COMPONENTS as COMPONENT_NAMES
+from chatterlab.mechanics._kinematics import Pose, rigid_attachment, skew, vector3
+
+__all__ = ["FRAME", "Frame", "RigidBody", "FlexibleBody", "RIGID_COORDINATES"]
+
+#: Name of the ground body; it has no coordinates.
+FRAME = "frame"
+
+#: Local coordinate names of a rigid body: translations of the reference point and small
+#: rotations, both along the body axes of its pose.
+RIGID_COORDINATES = ("x", "y", "z", "rx", "ry", "rz")
+
+_POSITION_TOL = 1e-6  # m: how close a position must be to a flexible body's interface node
+
+
+def _check_name(name: str, what: str) -> str:
+    name = str(name)
+    if not name or any(c.isspace() for c in name):
+        raise ModelError(f"{what} name {name!r}: expected a non-empty name without spaces")
+    return name
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """The ground (the paper's body 1): fixed, no coordinates."""
+
+    name: str = FRAME
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        return ()
+
+    @property
+    def mass(self) -> float:
+        return 0.0
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        empty = np.zeros((0, 0))
+        return empty, empty, empty
+
+    def attachment(self, position, *, components=range(6), where: str = "") -> np.ndarray:
+        """A ground point does not move: zeros of shape (6, 0)."""
+        return np.zeros((6, 0))
+
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Frame":
+        return self
+
+
+@dataclass(frozen=True, eq=False)
+class RigidBody:
+    """A rigid body with six small coordinates (body-axis translations ``x, y, z`` and rotations ``rx, ry, rz``).
+
+    Parameters
+    ----------
+    name : str
+        Body name, unique in the assembly.
+    mass : float
+        Mass, kg (> 0).
+    com : array_like, shape (3,)
+        World position of the centre of mass, m.
+    inertia : array_like, shape (3, 3)
+        Inertia tensor about the centre of mass in world axes, kg·m²: symmetric, positive definite,
+        principal moments satisfying the triangle inequalities ``I₁ + I₂ ≥ I₃``.
+    pose : Pose, optional
+        Reference point and coordinate axes; default the centre of mass and the world axes.
+
+    Notes
+    -----
+    With ``c = com − origin`` and ``T = diag(R, R)`` the mass matrix in the body's coordinates is
+    ``M = Tᵀ [[m I, −m[c]×], [m[c]×, I_c − m[c]×[c]×]] T`` (Huygens–Steiner in matrix form).
+    """
+
+    name: str
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    pose: Pose | None = None
+
+    def __post_init__(self) -> None:
+        name = _check_name(self.name, "body")
+        if name == FRAME:
+            raise ModelError(f"body name {FRAME!r} is reserved for the ground")
+        mass = v.positive_scalar(self.mass, f"body {name!r} mass", "kg")
+        com = vector3(self.com, f"body {name!r} com")
+        inertia = v.symmetric(v.square_matrix(self.inertia, f"body {name!r} inertia", 3), f"body {name!r} inertia")
+        v.positive_definite(inertia, f"body {name!r} inertia")
+        principal = np.linalg.eigvalsh(inertia)
+        # A real mass distribution has I_a + I_b >= I_c for its principal moments.
+        slack = principal[0] + principal[1] - principal[2]
+        if slack < -1e-9 * principal[2]:
+            raise ModelError(
+                f"body {name!r} inertia: principal moments {principal.tolist()} kg·m² violate the triangle "
+                f"inequality I1 + I2 >= I3 (no real body has them)"
+            )
+        pose = self.pose if self.pose is not None else Pose(com, np.eye(3))
+        if not isinstance(pose, Pose):
+            raise ModelError(f"body {name!r} pose: expected a Pose, got {type(pose).__name__}")
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "mass", mass)
+        object.__setattr__(self, "com", v.as_readonly(com))
+        object.__setattr__(self, "inertia", v.as_readonly(inertia))
+        object.__setattr__(self, "pose", pose)
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        return RIGID_COORDINATES
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(M, D, K)`` of the free body in its coordinates, shape (6, 6) each; D = K = 0."""
+        c = self.com - self.pose.origin
+        C = skew(c)
+        world = np.zeros((6, 6))
+        world[:3, :3] = self.mass * np.eye(3)
+        world[:3, 3:] = -self.mass * C
+        world[3:, :3] = self.mass * C
+        world[3:, 3:] = self.inertia - self.mass * C @ C
+        T = np.zeros((6, 6))
+        T[:3, :3] = T[3:, 3:] = self.pose.rotation
+        M = T.T @ world @ T
+        return 0.5 * (M + M.T), np.zeros((6, 6)), np.zeros((6, 6))
+
+    def attachment(self, position, *, components=range(6), where: str = "") -> np.ndarray:
+        """Displacement ``[u_P; θ_P]`` (world) of the body's point at ``position`` per coordinate, (6, 6)."""
+        return rigid_attachment(self.pose, vector3(position, f"{where or self.name} position"))
+
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "RigidBody":
+        """The same body after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        return replace(
+            self,
+            com=rotation @ self.com + translation,
+            inertia=rotation @ self.inertia @ rotation.T,
+            pose=self.pose.moved(rotation, translation),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class FlexibleBody:
+    """A flexible body reduced by Craig–Bampton: interface DOFs and fixed-interface modes as coordinates.
+
+    Parameters
+    ----------
+    name : str
+        Body name, unique in the assembly.
+    reduction : chatterlab.fe.CraigBampton
+        The reduced model: ``M``, ``K`` (n_red × n_red); the first ``n_static`` coordinates are the
+        physical interface DOFs ``reduction.interface_dofs`` (FE axes), the last ``n_dynamic`` the
+        fixed-interface modal coordinates.
+    nodes : mapping of int to array_like (3,)
+        Coordinates of (at least) the interface nodes in the FE model's axes, m.
+    zeta : float or array_like, shape (n_dynamic,)
+        Modal damping ratio of each fixed-interface mode (the paper's Table II ``b_ri``, a fraction:
+        0.10 for 10 %).
+    pose : Pose, optional
+        Placement of the FE model's coordinate system in the world (default: coincident).
+
+    Notes
+    -----
+    Damping is applied to the modal block only, ``D = diag(0, …, 0, 2 ζ_k ω_k)`` (the modes are
+    mass-normalised and the modal block of ``M`` is ``I``; see
+    :meth:`chatterlab.fe.CraigBampton.damping`); the static (interface) block is left undamped — the
+    damping of the joints between bodies comes from their connectors.  Connectors and joints attach
+    at interface nodes only; there the node's FE DOFs, rotated into world axes, are the point's
+    displacement.  Coordinates are labelled ``n<node>.<ux…rz>`` and ``mode<k>``.
+    """
+
+    name: str
+    reduction: object
+    nodes: Mapping[int, np.ndarray]
+    zeta: float | np.ndarray = 0.0
+    pose: Pose = field(default_factory=Pose)
+
+    def __post_init__(self) -> None:
+        from chatterlab.fe import CraigBampton
+
+        name = _check_name(self.name, "body")
+        if name == FRAME:
+            raise ModelError(f"body name {FRAME!r} is reserved for the ground")
+        red = self.reduction
+        if not isinstance(red, CraigBampton):
+            raise ModelError(f"body {name!r} reduction: expected a chatterlab.fe.CraigBampton, got {type(red).__name__}")
+        zeta = np.broadcast_to(v.finite_array(self.zeta, f"body {name!r} zeta"), (red.n_dynamic,)).astype(float)
+        if np.any(zeta < 0):
+            raise ModelError(f"body {name!r} zeta: modal damping ratios must be >= 0, got {zeta.tolist()}")
+        nodes = {}
+        for node in red.interface_nodes:
+            if node not in self.nodes:
+                raise ModelError(f"body {name!r} nodes: no coordinates for interface node {node}")
+            nodes[int(node)] = v.as_readonly(vector3(self.nodes[node], f"body {name!r} nodes[{node}]"))
+        if not isinstance(self.pose, Pose):
+            raise ModelError(f"body {name!r} pose: expected a Pose, got {type(self.pose).__name__}")
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "zeta", v.as_readonly(zeta))
+        object.__setattr__(self, "nodes", MappingProxyType(nodes))
+
+    @classmethod
+    def from_model(cls, name: str, model, interface_nodes, n_modes: int, *, zeta=0.0, pose: Pose | None = None):
+        """Reduce the FE ``model`` (:class:`chatterlab.fe.FEModel`) by Craig–Bampton and make it a body."""
+        from chatterlab.fe import craig_bampton
+
+        reduction = craig_bampton(model, interface_nodes, n_modes)
+        return cls(name, reduction, dict(model.nodes), zeta, pose if pose is not None else Pose())
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        from chatterlab.fe import DOF_NAMES
+
+        static = tuple(f"n{node}.{DOF_NAMES[dof]}" for node, dof in self.reduction.interface_dofs)
+        return static + tuple(f"mode{k + 1}" for k in range(self.reduction.n_dynamic))
+
+    @property
+    def mass(self) -> float:
+        """Translational mass, kg: ``eᵀ M e`` for a rigid translation ``e`` along the FE x axis.
+
+        The static modes reproduce rigid-body motion exactly, so ``e`` is 1 on the interface ``ux``
+        DOFs and 0 elsewhere (0 if the interface carries no ``ux``).
+        """
+        e = np.array([1.0 if dof == 1 else 0.0 for _, dof in self.reduction.interface_dofs]
+                     + [0.0] * self.reduction.n_dynamic)
+        return float(e @ np.asarray(self.reduction.M) @ e)
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(M, D, K)`` in the body's coordinates (n_red × n_red), modal damping on the modal block."""
+        red = self.reduction
+        return np.asarray(red.M, dtype=float), red.damping(self.zeta), np.asarray(red.K, dtype=float)
+
+    def node_position(self, node: int) -> np.ndarray:
+        """World position of interface node ``node`` at the operating point, m."""
+        return self.pose.origin + self.pose.rotation @ self.nodes[int(node)]
+
+    def attachment(self, position, *, components=range(6), where: str = "") -> np.ndarray:
+        """Displacement ``[u_P; θ_P]`` (world) at the interface node located at ``position``, (6, n_red).
+
+        Raises ModelError when no interface node lies within 1 µm of ``position`` or when the node
+        lacks a DOF among the requested ``components`` (0–2 translations, 3–5 rotations).
+        """
+        what = where or f"body {self.name!r}"
+        pos = vector3(position, f"{what} position")
+        nodes = list(self.nodes)
+        dist = [float(np.linalg.norm(self.node_position(n) - pos)) for n in nodes]
+        k = int(np.argmin(dist))
+        if dist[k] > _POSITION_TOL:
+            raise ModelError(
+                f"{what}: position {pos.tolist()} m is not at an interface node of flexible body {self.name!r}; "
+                f"the nearest is node {nodes[k]} at {self.node_position(nodes[k]).tolist()} ({dist[k]:.3g} m away)"
+            )
+        node = nodes[k]
+        local = np.zeros((6, len(self.coordinates)))
+        for col, (n, dof) in enumerate(self.reduction.interface_dofs):
+            if n == node:
+                local[dof - 1, col] = 1.0
+        missing = [c for c in components if not np.any(local[c])]
+        if missing:
+            raise ModelError(
+                f"{what}: interface node {node} of flexible body {self.name!r} has no DOF(s) "
+                f"{[COMPONENT_NAMES[c] for c in missing]} needed here"
+            )
+        R = self.pose.rotation
+        return np.vstack([R @ local[:3], R @ local[3:]])
+
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "FlexibleBody":
+        """The same body after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        return replace(self, pose=self.pose.moved(rotation, translation))
