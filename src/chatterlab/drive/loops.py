@@ -55,14 +55,17 @@ _MEASURED = {"current": "current", "speed": "rotor_speed", "position": "position
 def loop_plant(structure: Structure, drives, drive: str, loop: str) -> StateSpace:
     """SISO plant ``G_X`` seen by the controller of ``loop`` of ``drive`` (see the module table).
 
+    The loops inside ``loop`` must be closed; ``loop``'s own controller is not used.
+
     Returns a StateSpace with one input, named ``"<drive>.<loop>_command"``, and one output, the
     measured quantity ``"<drive>.current" | ".rotor_speed" | ".position"``.
     """
     _check_loop(loop)
     drives = tuple(drives)
     index, d = find_drive(drives, drive)
-    if d.cascade.controllers()[loop] is None:
-        raise ModelError(f"drive {drive!r}: the {loop} loop is open in its cascade; nothing to analyse")
+    inner = LOOPS[: LOOPS.index(loop)]
+    if any(d.cascade.controllers()[name] is None for name in inner):
+        raise ModelError(f"drive {drive!r}: the loops inside the {loop} loop ({list(inner)}) must be closed")
     opened = _with_cascade(drives, index, d.cascade.opened_from(loop))
     reference = f"{drive}.{opened[index].cascade.reference_input}"
     system = couple(structure, opened, inputs=[reference], outputs=[f"{drive}.{_MEASURED[loop]}"])
