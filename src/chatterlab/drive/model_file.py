@@ -92,7 +92,10 @@ def _controller(table, where: str) -> Controller | None:
     if missing:
         raise ConfigError(f"{where}: missing key {missing[0]!r} of a {kind} controller")
     params = {key: _number(raw, key, where) for key in allowed if key in raw}
-    return _CONTROLLER_TYPES[kind](**params)
+    try:
+        return _CONTROLLER_TYPES[kind](**params)
+    except ModelError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
 
 
 def _drive(table, where: str) -> FeedDrive:
