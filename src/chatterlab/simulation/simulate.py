@@ -1,0 +1,360 @@
+"""Time simulation of a linear system with delay and nonlinear forces at named channels.
+
+Scheme (one step ``h`` from ``t_k`` to ``t_{k+1}``):
+
+* the linear part ``x' = A x + B u`` advances *exactly* (:mod:`.discretize`); external inputs are
+  held (ZOH) or interpolated (FOH) between their samples;
+* every friction force is evaluated from the state at ``t_k`` and held over the step — an
+  explicit coupling, first order in ``h``.  It is stable while the friction's steepest slope
+  ``c = dF/dv`` (``F_S/v_reg`` near ``v = 0``) changes the velocity by less than itself in one
+  step: ``c · h · |c_v B_f| ≤ 1`` (``c_v B_f`` the reciprocal apparent mass at the channel);
+* the regenerative cut (eq. 4) is split: its instantaneous part ``−C0·b·y(t)`` is a stiffness
+  folded into the exact propagator (two propagators, in and out of the cut), and only the
+  delayed surface ``s(t − T_d)`` is an input, interpolated linearly between its stored samples
+  (both ends are known, since ``T_d ≥ 2h``).  The linear delay equation is therefore integrated
+  to second order in ``h``; with loss of contact the in/out decision is taken at ``t_k`` for the
+  whole step (first order at the instants of contact change).
+
+The exponential is unconditionally stable: the step limit comes only from what must be
+*resolved*.  An under-damped mode must be resolved when its natural frequency is at most
+``resolve_hz`` (default: every under-damped mode); it needs ``steps_per_period`` steps per damped
+period.  Over-damped real roots, however fast, are integrated exactly anyway.  A step too coarse
+for a resolved mode, for the friction coupling or for the delay is refused (``ModelError``,
+``on_coarse="raise"``) or divided into sub-steps with a warning (``on_coarse="substep"``).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from typing import Literal
+
+import numpy as np
+
+from chatterlab import _validation as v
+from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.simulation.discretize import Hold, discretize, modal_discretize, modal_response
+from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut, delay_weights
+from chatterlab.simulation.response import TimeResponse
+
+__all__ = ["simulate", "linear_part", "static_state"]
+
+Signal = np.ndarray | Callable[[np.ndarray], np.ndarray]
+ForceElement = GuidewayFriction | RegenerativeCut
+
+
+def linear_part(system: Structure | StateSpace) -> StateSpace:
+    """The state space that is simulated: forces at every point channel in, displacements out."""
+    if isinstance(system, Structure):
+        return system.to_state_space()
+    if isinstance(system, StateSpace):
+        return system
+    raise ModelError(f"system: expected a Structure or StateSpace, got {type(system).__name__}")
+
+
+def _velocity_rows(ss: StateSpace, channel: str) -> tuple[np.ndarray, np.ndarray]:
+    """Displacement row ``c`` and velocity row ``c A`` of an output channel (requires ``c B = 0``)."""
+    c = ss.C[ss.output_index([channel])[0]]
+    cb = c @ ss.B
+    if np.max(np.abs(cb)) > 1e-9 * max(np.max(np.abs(c)) * np.max(np.abs(ss.B)), np.finfo(float).tiny):
+        raise ModelError(f"output {channel!r} responds to the inputs without delay (C B ≠ 0): not a displacement")
+    return c, c @ ss.A
+
+
+def _force_column(ss: StateSpace, cut: RegenerativeCut) -> tuple[np.ndarray, np.ndarray]:
+    """Input column ``b_f`` of a unit cutting force and the normal-displacement row ``c_n``."""
+    chans = cut.channels
+    b_f = ss.B[:, ss.input_index(chans)] @ (cut.cut.factor * cut.cut.force)
+    c_n = cut.cut.normal @ ss.C[ss.output_index(chans)]
+    return b_f, c_n
+
+
+def static_state(ss: StateSpace, force_column: np.ndarray, force_n: float) -> np.ndarray:
+    """Equilibrium ``x = −A⁻¹ b F`` under a constant force F (N) through the input column ``b``."""
+    try:
+        return -np.linalg.solve(ss.A, force_column * force_n)
+    except np.linalg.LinAlgError:
+        raise ModelError("the system has no static equilibrium (A is singular: a free rigid-body motion)") from None
+
+
+def _step_limits(
+    ss: StateSpace,
+    *,
+    resolve_hz: float | None,
+    steps_per_period: float,
+    frictions: Sequence[tuple[GuidewayFriction, float]],
+    cut: RegenerativeCut | None,
+) -> list[tuple[float, str]]:
+    """Largest admissible step for each thing that must be resolved, with the reason."""
+    limits = []
+    lam = np.linalg.eigvals(ss.A)
+    pairs = lam[lam.imag > 0]
+    if resolve_hz is not None:
+        pairs = pairs[np.abs(pairs) / (2 * np.pi) <= resolve_hz]
+    if pairs.size:
+        fastest = pairs[np.argmax(pairs.imag)]
+        f_d = fastest.imag / (2 * np.pi)
+        zeta = -fastest.real / abs(fastest)
+        limits.append(
+            (1.0 / (steps_per_period * f_d), f"the mode at {f_d:.6g} Hz (ζ = {zeta:.3g}) with {steps_per_period:g} steps per period")
+        )
+    for fr, inv_mass in frictions:
+        if inv_mass > 0:
+            limits.append(
+                (1.0 / (fr.max_damping_n_s_m * inv_mass), f"the explicit friction at {fr.channel!r} (slope {fr.max_damping_n_s_m:.3g} N·s/m)")
+            )
+    if cut is not None:
+        limits.append((cut.delay_s / 2.0, f"the delay T_d = {cut.delay_s:.6g} s (at least 2 steps)"))
+    return limits
+
+
+def _samples(inputs: Mapping[str, Signal], ss: StateSpace, t_out: np.ndarray, t_int: np.ndarray) -> np.ndarray:
+    """External inputs on the internal grid, shape (n_inputs, n_internal)."""
+    U = np.zeros((len(ss.inputs), t_int.size))
+    for channel, sig in inputs.items():
+        idx = ss.input_index([channel])[0]
+        if callable(sig):
+            vals = np.asarray(sig(t_int), dtype=float)
+            if vals.shape != t_int.shape:
+                raise ModelError(f"inputs[{channel!r}]: the function returned shape {vals.shape}, expected {t_int.shape}")
+        else:
+            arr = v.finite_array(sig, f"inputs[{channel!r}]", ndim=1)
+            if arr.size != t_out.size:
+                raise ModelError(f"inputs[{channel!r}]: expected {t_out.size} samples (one per output step), got {arr.size}")
+            vals = arr if t_int.size == t_out.size else np.interp(t_int, t_out, arr)
+        if not np.all(np.isfinite(vals)):
+            raise ModelError(f"inputs[{channel!r}]: contains NaN or infinite values")
+        U[idx] += vals
+    return U
+
+
+def simulate(
+    system: Structure | StateSpace,
+    *,
+    duration_s: float,
+    dt_s: float,
+    inputs: Mapping[str, Signal] | None = None,
+    forces: Sequence[ForceElement] = (),
+    x0=None,
+    outputs: Sequence[str] | None = None,
+    hold: Hold = "foh",
+    method: Literal["auto", "modal", "dense"] = "auto",
+    resolve_hz: float | None = None,
+    steps_per_period: float = 10.0,
+    on_coarse: Literal["raise", "substep"] = "raise",
+) -> TimeResponse:
+    """Simulate ``system`` for ``duration_s`` with step ``dt_s`` (see the module doc for the scheme).
+
+    Parameters
+    ----------
+    system : Structure or StateSpace
+        A Structure is simulated with forces at, and displacements of, all its point channels;
+        a StateSpace (e.g. structure coupled with feed drives) with its own inputs and outputs.
+    duration_s, dt_s : float
+        Simulated time and output step, s (> 0).
+    inputs : mapping of channel to signal
+        External forces (N): an array of ``round(duration_s/dt_s) + 1`` samples at the output
+        times, or a function of the time array (s), e.g. :func:`~chatterlab.simulation.chirp`.
+    forces : sequence of GuidewayFriction / RegenerativeCut
+        Nonlinear force elements (at most one cut).
+    x0 : array_like, shape (n_states,), optional
+        Initial state; default rest, or the static equilibrium of the steady cut when a cut with
+        feed is present.  The cut's surface of the previous revolution is that steady surface.
+    outputs : sequence of str, optional
+        Output channels to record (default all).
+    hold : {"zoh", "foh"}
+        How external inputs vary between samples.
+    method : {"auto", "modal", "dense"}
+        Without force elements, "modal" filters the complex modes (fast, pure numpy/scipy) and
+        "dense" steps the full exponential; "auto" takes the modal path when it is accurate.
+        With force elements the dense propagator is stepped.
+    resolve_hz : float, optional
+        Under-damped modes above this natural frequency need not be resolved (default: all).
+    steps_per_period : float
+        Steps per damped period of the fastest resolved mode (default 10).
+    on_coarse : {"raise", "substep"}
+        What to do with a step too coarse: refuse, or divide it into sub-steps with a warning.
+
+    Returns
+    -------
+    TimeResponse
+    """
+    T = v.positive_scalar(duration_s, "duration_s", "s")
+    h = v.positive_scalar(dt_s, "dt_s", "s")
+    if h > T:
+        raise ModelError(f"dt_s: the step {h:g} s is longer than duration_s = {T:g} s")
+    if hold not in ("zoh", "foh"):
+        raise ModelError(f"hold: expected 'zoh' or 'foh', got {hold!r}")
+    if method not in ("auto", "modal", "dense"):
+        raise ModelError(f"method: expected 'auto', 'modal' or 'dense', got {method!r}")
+    if on_coarse not in ("raise", "substep"):
+        raise ModelError(f"on_coarse: expected 'raise' or 'substep', got {on_coarse!r}")
+    steps = v.positive_scalar(steps_per_period, "steps_per_period")
+    f_res = None if resolve_hz is None else v.positive_scalar(resolve_hz, "resolve_hz", "Hz")
+    ss = linear_part(system)
+    out_names = tuple(outputs) if outputs is not None else ss.outputs
+    out_idx = ss.output_index(out_names)
+
+    cuts = [f for f in forces if isinstance(f, RegenerativeCut)]
+    frictions = [f for f in forces if isinstance(f, GuidewayFriction)]
+    for f in forces:
+        if not isinstance(f, (RegenerativeCut, GuidewayFriction)):
+            raise ModelError(f"forces: expected GuidewayFriction or RegenerativeCut elements, got {type(f).__name__}")
+    if len(cuts) > 1:
+        raise ModelError(f"forces: at most one RegenerativeCut, got {len(cuts)}")
+    cut = cuts[0] if cuts else None
+
+    friction_rows = []
+    for fr in frictions:
+        c, c_vel = _velocity_rows(ss, fr.channel)
+        j = ss.input_index([fr.channel])[0]
+        friction_rows.append((fr, c, c_vel, j, abs(float(c_vel @ ss.B[:, j]))))
+
+    limits = _step_limits(
+        ss, resolve_hz=f_res, steps_per_period=steps, frictions=[(r[0], r[4]) for r in friction_rows], cut=cut
+    )
+    n_sub = 1
+    if limits:
+        h_max, reason = min(limits)
+        if h > h_max * (1 + 1e-12):
+            if on_coarse == "raise":
+                raise ModelError(
+                    f"dt_s: the step {h:.6g} s is too coarse for {reason}: need dt_s <= {h_max:.6g} s "
+                    "(or on_coarse='substep', or resolve_hz to leave fast modes unresolved)"
+                )
+            n_sub = int(np.ceil(h / h_max))
+            warnings.warn(f"simulate: dt_s = {h:.6g} s is too coarse for {reason}; using {n_sub} sub-steps", stacklevel=2)
+    n_t = int(round(T / h)) + 1
+    hs = h / n_sub
+    t_out = np.arange(n_t) * h
+    t_int = np.arange((n_t - 1) * n_sub + 1) * hs
+    U = _samples(dict(inputs or {}), ss, t_out, t_int)
+
+    info = {"dt_s": h, "substeps": n_sub, "hold": hold}
+    if cut is None and not frictions:
+        x_init = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
+        Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
+        info["method"] = used
+        return TimeResponse(t_out, out_names, Y[:, ::n_sub], ("m",) * len(out_names) if isinstance(system, Structure) else ("",) * len(out_names), info)
+
+    info["method"] = "dense"
+    names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut)
+    out_units = ("m",) * len(out_names) if isinstance(system, Structure) else ("",) * len(out_names)
+    return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
+
+
+def _initial(x0, ss: StateSpace) -> np.ndarray:
+    x = v.finite_array(x0, "x0", ndim=1)
+    if x.size != ss.n_states:
+        raise ModelError(f"x0: expected {ss.n_states} states ({list(ss.states[:4])}...), got {x.size}")
+    return x
+
+
+def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
+    """Linear run with known inputs: modal filtering, or dense stepping (the reference)."""
+    C = ss.C[out_idx]
+    Dff = ss.D[out_idx]
+    if method in ("auto", "modal"):
+        try:
+            disc = modal_discretize(ss.A, ss.B, hs, hold=hold)
+        except ModelError:
+            if method == "modal":
+                raise
+        else:
+            return modal_response(disc, C, x_init, U) + Dff @ U, "modal"
+    disc = discretize(ss.A, ss.B, hs, hold=hold)
+    n = U.shape[1]
+    X = np.empty((ss.n_states, n))
+    X[:, 0] = x_init
+    drive = disc.G_now @ U[:, :-1] + disc.G_next @ U[:, 1:]
+    x = x_init.copy()
+    for k in range(n - 1):
+        x = disc.Phi @ x + drive[:, k]
+        X[:, k + 1] = x
+    return C @ X + Dff @ U, "dense"
+
+
+def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
+    """Step loop with explicit friction and the split regenerative cut (see module doc)."""
+    n_st, n_in = ss.n_states, len(ss.inputs)
+    n = U.shape[1]
+    C = ss.C[out_idx]
+    B_ext = np.asarray(ss.B)
+    has_ext = bool(np.any(U))
+    if cut is not None:
+        b_f, c_n = _force_column(ss, cut)
+        k_c = cut.stiffness_n_m
+        B_aug = np.hstack([B_ext, b_f[:, None]])
+        free = discretize(ss.A, B_aug, hs, hold=hold)
+        cutting = discretize(ss.A - k_c * np.outer(b_f, c_n), B_aug, hs, hold="foh")
+        delay_steps = cut.delay_s / hs
+        lag, weights = delay_weights(delay_steps, cut.interpolation)
+        n_hist = lag + weights.size + 1
+        steady_force = k_c * cut.feed_m
+        x_static = static_state(ss, b_f, steady_force) if cut.feed_m > 0 else np.zeros(n_st)
+        s_steady = float(c_n @ x_static)
+        # surface[k + n_hist] is s(t_k); the prefix is the steady surface of previous revolutions
+        surface = np.full(n + n_hist, s_steady)
+        ext_free = free.G_now[:, :n_in], free.G_next[:, :n_in], free.G_held[:, :n_in]
+        ext_cut = cutting.G_now[:, :n_in], cutting.G_next[:, :n_in], cutting.G_held[:, :n_in]
+        w_cut = cutting.G_now[:, n_in], cutting.G_next[:, n_in]
+        x = x_static.copy() if x0 is None else _initial(x0, ss)
+    else:
+        free = discretize(ss.A, B_ext, hs, hold=hold)
+        ext_free = free.G_now, free.G_next, free.G_held
+        x = np.zeros(n_st) if x0 is None else _initial(x0, ss)
+
+    Y = np.empty((len(out_idx), n))
+    fr_force = np.zeros((len(friction_rows), n))
+    fr_vel = np.zeros((len(friction_rows), n))
+    if cut is not None:
+        chip = np.empty(n)
+        cut_force = np.empty(n)
+        in_cut = np.empty(n, dtype=bool)
+        s_del_next = float(weights @ surface[n_hist - lag - np.arange(weights.size)])
+    u_fric = np.zeros(n_in)
+    for k in range(n):
+        Y[:, k] = C @ x
+        u_fric[:] = 0.0
+        for i, (fr, _, c_vel, j, _) in enumerate(friction_rows):
+            vel = float(c_vel @ x)
+            force = float(fr.force(vel))
+            fr_vel[i, k], fr_force[i, k] = vel, force
+            u_fric[j] += force
+        Phi, (G_now, G_next, G_held) = free.Phi, ext_free
+        contact = False
+        if cut is not None:
+            s_del = s_del_next
+            y_n = float(c_n @ x)
+            y_chip = -cut.feed_m + y_n - s_del
+            contact = (y_chip < 0.0) or not cut.loss_of_contact
+            chip[k], in_cut[k] = y_chip, contact
+            cut_force[k] = -k_c * y_chip if contact else 0.0
+            surface[k + n_hist] = y_n if contact else s_del + cut.feed_m
+            if k + 1 < n:
+                base = k + 1 + n_hist - lag
+                s_del_next = float(weights @ surface[base - np.arange(weights.size)])
+            if contact:
+                Phi, (G_now, G_next, G_held) = cutting.Phi, ext_cut
+        if k + 1 == n:
+            break
+        x_new = Phi @ x
+        if has_ext:
+            x_new += G_now @ U[:, k] + G_next @ U[:, k + 1]
+        if friction_rows:
+            x_new += G_held @ u_fric
+        if contact:
+            x_new += w_cut[0] * (k_c * (s_del + cut.feed_m)) + w_cut[1] * (k_c * (s_del_next + cut.feed_m))
+        x = x_new
+
+    names, units, rows = [], [], [Y]
+    for i, (fr, *_rest) in enumerate(friction_rows):
+        names += [f"friction[{fr.channel}].force_n", f"friction[{fr.channel}].velocity_m_s"]
+        units += ["N", "m/s"]
+        rows += [fr_force[i : i + 1], fr_vel[i : i + 1]]
+    if cut is not None:
+        names += ["cut.chip_thickness_m", "cut.force_n", "cut.in_cut", "cut.surface_m"]
+        units += ["m", "N", "1", "m"]
+        rows += [chip[None], cut_force[None], in_cut[None].astype(float), surface[None, n_hist:]]
+    return tuple(names), tuple(units), np.vstack(rows)
