@@ -342,3 +342,28 @@ def test_the_machine_model_checks_its_tool_point_and_cut():
     with pytest.raises(ModelError, match=r"cut: directions \['x'\] are not directions of point 'tool'"):
         MachineModel(s, cut=OrthogonalCut(1e9, [1.0], [1.0], ("x",)))
     assert copy.copy(MachineModel(s)).system() is s
+
+
+def test_a_real_feed_drive_is_coupled_through_the_model_file():
+    """Contract with chatterlab.drive: [[drives]] → couple(); the servo holds the slide at 0.1 Hz."""
+    pytest.importorskip("chatterlab.drive", reason="integration with the drive package")
+    lead = 0.005  # m/rev; slide x = r·θ with r = lead/2π, screw stiffness k between them
+    r, k = lead / (2 * np.pi), 5e8
+    data = {
+        "structure": {
+            "kind": "matrices",
+            "dofs": ["theta", "x"],
+            "M": [[2e-4, 0.0], [0.0, 50.0]],
+            "D": [[1e-3, 0.0], [0.0, 2000.0]],
+            "K": (k * np.array([[r * r, -r], [-r, 1.0]])).tolist(),
+            "points": {"tool": {"dofs": {"x": "x"}}},
+        },
+        "drives": [{"name": "X", "rotor_dof": "theta", "axis": "tool.x", "lead_m": lead}],
+    }
+    model = model_from_dict(data)
+    assert [d.name for d in model.drives] == ["X"]
+    coupled = frf(model.system(), [0.1], outputs=["tool.x"], inputs=["tool.x"]).values[0, 0, 0]
+    alone = frf(model.system(with_drive=False), [0.1], outputs=["tool.x"], inputs=["tool.x"]).values[0, 0, 0]
+    # without the drive the slide is a free rigid body: |G| ≈ 1/(m ω²) = 5.1e-2 m/N at 0.1 Hz (with damping 4.4e-4)
+    assert abs(alone) > 1e-4
+    assert abs(coupled) < 1e-7
