@@ -3,7 +3,7 @@
 1. The oriented receptance G_y (eq. 2) on a frequency grid — a measured FRF's own frequencies,
    or, for a system, a grid that resolves every mode (:func:`frequency_grid`).  Each local
    minimum of the limit width is refined: exactly for a system (bounded minimisation of
-   ``Re G_y``), by a local parabola for a measured FRF; the refined points join the grid.
+   ``Re G_y``), through a local quadratic of ``1/G_y`` for a measured FRF; the refined points join the grid.
 2. ``b_lim(f)`` from eq. 7 where ``Re G_y < 0`` and, for N = 0…N_max, the speed ``n_N(f)``
    from eq. 8 (:mod:`chatterlab.process.limit`).
 3. Each lobe is cut into *pieces* that are monotonic in speed, so that ``np.interp`` gives
@@ -100,7 +100,10 @@ def _local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
 
 
 def _refine_minima(o: _Oriented, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Frequencies and G_y at the refined minima of ``Re G_y`` near the grid indices ``idx``."""
+    """Frequencies and G_y at the refined minima of ``Re G_y`` near the grid indices ``idx``.
+
+    A system is evaluated exactly; a measured FRF through a local quadratic of its inverse.
+    """
     f, g = o.freq_hz, o.gy
     f_min = np.empty(idx.size)
     g_min = np.empty(idx.size, dtype=complex)
@@ -112,15 +115,19 @@ def _refine_minima(o: _Oriented, idx: np.ndarray) -> tuple[np.ndarray, np.ndarra
             f_min[k] = res.x
             g_min[k] = o.exact(np.array([res.x]))[0]
         else:
-            # Parabola through the three points for Re G_y; Lagrange interpolation of G_y at its vertex.
+            # The dynamic stiffness 1/G_y of a mode is a quadratic in f (k(1 - r² + 2jζr)), so a
+            # quadratic through three points of 1/G_y is exact for an isolated mode.
             x = f[i - 1 : i + 2]
-            y = g[i - 1 : i + 2]
-            a, b, _ = np.polyfit(x - x[1], y.real, 2)
-            xv = x[1] + (-b / (2 * a) if a > 0 else 0.0)
-            xv = float(np.clip(xv, lo, hi))
-            weights = np.array([np.prod([(xv - x[m]) / (x[j] - x[m]) for m in range(3) if m != j]) for j in range(3)])
-            f_min[k] = xv
-            g_min[k] = weights @ y
+            z = 1.0 / g[i - 1 : i + 2]
+
+            def interpolated(xv, x=x, z=z):
+                w = [np.prod([(xv - x[m]) / (x[j] - x[m]) for m in range(3) if m != j]) for j in range(3)]
+                return 1.0 / (np.dot(w, z))
+
+            res = minimize_scalar(lambda xv: interpolated(xv).real, bounds=(lo, hi), method="bounded",
+                                  options={"xatol": 1e-10 * f[i]})
+            f_min[k] = res.x
+            g_min[k] = interpolated(res.x)
     return f_min, g_min
 
 
