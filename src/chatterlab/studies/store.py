@@ -5,17 +5,20 @@ Layout of ``study.h5`` (h5py, imported lazily; the ``store`` extra)::
     attrs      format, study_hash, model_hash, study (JSON definition), model (JSON model data), source
     parameters (n_points, n_parameters) float   every planned point, written at creation
     status     (n_points,) int8                 0 pending, 1 finished, 2 failed — the truth
-    error      (n_points,) str                  message of a failed point
+    error      (n_points,) bytes (UTF-8, ≤ 500) message of a failed point
     seconds    (n_points,) float                evaluation time of the point, s
     outputs/NAME (n_points, *shape) float       NaN until finished; attrs["unit"]
     speed_rpm  (n_speed,) float                 speeds of ``outputs/envelope`` (if recorded)
 
-Crash safety: a point's outputs are written before its status, and the file is flushed after
-each batch; only finished points (status ≠ 0) count, so a study killed at any moment resumes
+Crash safety: the file is created complete — every dataset contiguous, fixed-size and filled
+(NaN, 0, empty messages) — in a temporary file renamed into place, so afterwards a run only
+overwrites raw data in place and never changes HDF5 metadata; a process killed at any moment
+leaves a readable file.  A point's outputs are written before its status and the file is
+flushed after each batch; only finished points (status ≠ 0) count, so a killed study resumes
 with exactly the unfinished points, and a point is never stored twice (its row is its index).
-The file is written in HDF5's single-writer/multiple-reader mode (``libver="latest"``), whose
-ordered metadata flushes keep the file readable if the writer dies; only the main process of
-a study writes.
+Only the main process of a study writes.  (HDF5's SWMR mode is not used: a writer that dies
+leaves SWMR's consistency flags set, and the file cannot be reopened for writing without
+``h5clear``.)
 """
 
 from __future__ import annotations
@@ -35,6 +38,12 @@ __all__ = ["PENDING", "FINISHED", "FAILED", "PointResult", "SweepStore", "SweepR
 STORE_NAME = "study.h5"
 FORMAT = "chatterlab-sweep/1"
 PENDING, FINISHED, FAILED = 0, 1, 2
+ERROR_BYTES = 500  # longest stored error message, bytes of UTF-8
+
+
+def _message_bytes(message: str) -> bytes:
+    """``message`` as UTF-8 cut to ERROR_BYTES without splitting a character."""
+    return message.encode("utf-8")[:ERROR_BYTES].decode("utf-8", errors="ignore").encode("utf-8")
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,6 +64,29 @@ def _h5py():
     return h5py
 
 
+def _create(f, sweep) -> None:
+    """Every dataset of the store, contiguous and filled (see the module docstring)."""
+    n = sweep.n_points
+    f.attrs["format"] = FORMAT
+    f.attrs["study_hash"] = sweep.study_hash
+    f.attrs["model_hash"] = sweep.model_hash
+    f.attrs["study"] = json.dumps(sweep.to_dict())
+    f.attrs["model"] = json.dumps(sweep.model_data, default=str)
+    f.attrs["source"] = sweep.source
+    params = f.create_dataset("parameters", data=np.asarray(sweep.points(), dtype=float))
+    params.attrs["paths"] = json.dumps(list(sweep.paths))
+    params.attrs["units"] = json.dumps([p.unit for p in sweep.parameters])
+    f.create_dataset("status", data=np.full(n, PENDING, dtype=np.int8))
+    f.create_dataset("error", data=np.zeros(n, dtype=f"S{ERROR_BYTES}"))
+    f.create_dataset("seconds", data=np.full(n, np.nan))
+    group = f.create_group("outputs")
+    for name, unit in sweep.to_dict()["units"].items():
+        ds = group.create_dataset(name, data=np.full((n, *sweep.record.shape(name)), np.nan))
+        ds.attrs["unit"] = unit
+    if sweep.record.speed_rpm is not None:
+        f.create_dataset("speed_rpm", data=sweep.record.speed_rpm)
+
+
 class SweepStore:
     """Open (or create) the store of ``sweep`` at ``path`` for writing; use as a context manager.
 
@@ -64,43 +96,20 @@ class SweepStore:
     def __init__(self, path: str | os.PathLike, sweep) -> None:
         h5py = _h5py()
         self.path = Path(path)
-        if self.path.exists():
-            self._file = h5py.File(self.path, "r+", libver="latest")
-            found = self._file.attrs.get("study_hash", "")
-            if found != sweep.study_hash:
-                self._file.close()
-                raise ConfigError(
-                    f"{self.path}: holds another study (hash {str(found)[:12]}…, this one {sweep.study_hash[:12]}…); "
-                    "choose another --out folder or delete the file"
-                )
-        else:
-            self._file = h5py.File(self.path, "w", libver="latest")
-            self._create(sweep)
-        self._file.swmr_mode = True
+        if not self.path.exists():
+            tmp = self.path.with_name(f".{self.path.name}.creating")
+            with h5py.File(tmp, "w") as f:
+                _create(f, sweep)
+            os.replace(tmp, self.path)
+        self._file = h5py.File(self.path, "r+")
+        found = self._file.attrs.get("study_hash", "")
+        if found != sweep.study_hash:
+            self._file.close()
+            raise ConfigError(
+                f"{self.path}: holds another study (hash {str(found)[:12]}…, this one {sweep.study_hash[:12]}…); "
+                "choose another --out folder or delete the file"
+            )
         self._outputs = {name: self._file["outputs"][name] for name in self._file["outputs"]}
-
-    def _create(self, sweep) -> None:
-        h5py = _h5py()
-        f, n = self._file, sweep.n_points
-        f.attrs["format"] = FORMAT
-        f.attrs["study_hash"] = sweep.study_hash
-        f.attrs["model_hash"] = sweep.model_hash
-        f.attrs["study"] = json.dumps(sweep.to_dict())
-        f.attrs["model"] = json.dumps(sweep.model_data, default=str)
-        f.attrs["source"] = sweep.source
-        params = f.create_dataset("parameters", data=np.asarray(sweep.points(), dtype=float))
-        params.attrs["paths"] = json.dumps(list(sweep.paths))
-        params.attrs["units"] = json.dumps([p.unit for p in sweep.parameters])
-        f.create_dataset("status", shape=(n,), dtype=np.int8, fillvalue=PENDING)
-        f.create_dataset("error", shape=(n,), dtype=h5py.string_dtype())
-        f.create_dataset("seconds", shape=(n,), dtype=float, fillvalue=np.nan)
-        group = f.create_group("outputs")
-        for name, unit in sweep.to_dict()["units"].items():
-            ds = group.create_dataset(name, shape=(n, *sweep.record.shape(name)), dtype=float, fillvalue=np.nan)
-            ds.attrs["unit"] = unit
-        if sweep.record.speed_rpm is not None:
-            f.create_dataset("speed_rpm", data=sweep.record.speed_rpm)
-        f.flush()
 
     def status(self) -> np.ndarray:
         """Status of every point, shape (n_points,): PENDING, FINISHED or FAILED."""
@@ -126,7 +135,8 @@ class SweepStore:
                     rows[k] = r.outputs[name]
             ds[index] = rows
         if np.any(failed):
-            self._file["error"][index[failed]] = [r.error for r in results if r.error]
+            messages = [_message_bytes(r.error) for r in results if r.error]
+            self._file["error"][index[failed]] = np.array(messages, dtype=f"S{ERROR_BYTES}")
         self._file["seconds"][index] = [r.seconds for r in results]
         self._file["status"][index] = np.where(failed, FAILED, FINISHED).astype(np.int8)
         self._file.flush()
@@ -214,7 +224,9 @@ def read_store(path: str | os.PathLike) -> SweepResults:
         file = file / STORE_NAME
     if not file.is_file():
         raise ConfigError(f"{file}: no study store here (run `chatterlab sweep STUDY.toml --out DIR` first)")
-    with h5py.File(file, "r", libver="latest", swmr=True) as f:
+    # No file lock: a running study holds the file open for writing; what is read is the state
+    # of its last flush (the metadata never changes after creation).
+    with h5py.File(file, "r", locking=False) as f:
         if f.attrs.get("format") != FORMAT:
             raise DataFormatError(f"{file}: not a chatterlab study store (format {f.attrs.get('format')!r}, expected {FORMAT!r})")
         outputs = {name: ds[:] for name, ds in f["outputs"].items()}
@@ -227,7 +239,7 @@ def read_store(path: str | os.PathLike) -> SweepResults:
             outputs=outputs,
             output_units=units,
             status=f["status"][:],
-            errors=f["error"].asstr()[:],
+            errors=np.array([e.decode("utf-8") for e in f["error"][:]], dtype=object),
             seconds=f["seconds"][:],
             speed_rpm=f["speed_rpm"][:] if "speed_rpm" in f else None,
             study_hash=str(f.attrs["study_hash"]),

@@ -1,0 +1,153 @@
+"""Running studies on local executors: closed-form results, failures, interruption and resume."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from chatterlab.errors import ConfigError
+from chatterlab.studies import Sweep, read_store, run_sweep
+from chatterlab.studies.store import FAILED, FINISHED
+
+STUDY = """
+[study]
+model = "sdof_model.toml"
+combination = "grid"
+[[parameters]]
+path = "structure.modes[0].zeta"
+linspace = [0.01, 0.1, {n_zeta}]
+[[parameters]]
+path = "cut.c0"
+values = [1e9, 2e9, 5e9]
+[record]
+outputs = ["b_lim_min", "chatter_freq_hz", "envelope", "natural_freq_hz", "damping_ratio"]
+speed_rpm = [2000, 9000, 8]
+n_modes = 2
+"""
+
+
+def _check_closed_form(results, closed_form_b_lim_min):
+    zeta, c0 = results.parameters.T
+    assert_array_equal(results.status, FINISHED)
+    assert_allclose(results.outputs["b_lim_min"], closed_form_b_lim_min(zeta, c0), rtol=1e-9)
+    assert_allclose(results.outputs["damping_ratio"][:, 0], zeta, rtol=1e-9)
+    assert_allclose(results.outputs["natural_freq_hz"][:, 0], 150.0, rtol=1e-12)
+    assert np.all(np.isnan(results.outputs["natural_freq_hz"][:, 1]))  # one mode: padded
+    # chatter at b_lim,min is above the natural frequency: f = f_n·sqrt(1 + 2ζ) for the SDOF minimum
+    assert_allclose(results.outputs["chatter_freq_hz"], 150.0 * np.sqrt(1.0 + 2.0 * zeta), rtol=1e-6)
+    env = results.outputs["envelope"]
+    assert env.shape == (zeta.size, 8)
+    assert np.all(env >= results.outputs["b_lim_min"][:, None] * (1.0 - 1e-9))
+
+
+@pytest.mark.parametrize("workers", [0, 2])
+def test_sdof_study_matches_the_closed_form_point_by_point(write_study, tmp_path, workers, closed_form_b_lim_min):
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=10)))
+    summary = run_sweep(sweep, tmp_path / "out", workers=workers, progress=False)
+    assert (summary.n_points, summary.n_computed, summary.n_failed, summary.n_already) == (30, 30, 0, 0)
+    results = read_store(tmp_path / "out")
+    _check_closed_form(results, closed_form_b_lim_min)
+    assert results.output_units == {
+        "b_lim_min": "m", "chatter_freq_hz": "Hz", "envelope": "m", "natural_freq_hz": "Hz", "damping_ratio": "1",
+    }
+    assert results.study_hash == sweep.study_hash and results.model_hash == sweep.model_hash
+    assert_allclose(results.speed_rpm, np.linspace(2000, 9000, 8), rtol=0)
+    # a finished study computes nothing when run again
+    again = run_sweep(sweep, tmp_path / "out", workers=workers, progress=False)
+    assert (again.n_computed, again.n_already) == (0, 30)
+
+
+def test_a_failing_point_is_recorded_and_the_study_goes_on(write_study, tmp_path, closed_form_b_lim_min):
+    text = STUDY.format(n_zeta=3).replace("linspace = [0.01, 0.1, 3]", "values = [0.02, -0.01, 0.05]")
+    sweep = Sweep.from_toml(write_study(text))
+    summary = run_sweep(sweep, tmp_path / "out", workers=0, batch_size=2, progress=False)
+    assert (summary.n_computed, summary.n_failed) == (9, 3)
+    results = read_store(tmp_path / "out")
+    bad = results.parameters[:, 0] < 0
+    assert_array_equal(results.status[bad], FAILED)
+    assert_array_equal(results.status[~bad], FINISHED)
+    for message in results.errors[bad]:
+        assert "ConfigError" in message and "zeta" in message and "point" in message
+    assert np.all(np.isnan(results.outputs["b_lim_min"][bad]))
+    zeta, c0 = results.parameters[~bad].T
+    assert_allclose(results.outputs["b_lim_min"][~bad], closed_form_b_lim_min(zeta, c0), rtol=1e-9)
+    # failed points count as done: a re-run does not retry them
+    assert run_sweep(sweep, tmp_path / "out", workers=0, progress=False).n_computed == 0
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_interrupted_study_resumes_without_losing_or_repeating_points(write_study, tmp_path, closed_form_b_lim_min):
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=10)))
+
+    def stop_after_three_batches(n_done, n_points):
+        calls.append(n_done)
+        if len(calls) == 3:
+            raise _Stop
+
+    calls: list[int] = []
+    with pytest.raises(_Stop):
+        run_sweep(sweep, tmp_path / "out", workers=0, batch_size=4, progress=False, on_batch=stop_after_three_batches)
+    first = read_store(tmp_path / "out")
+    done = first.status == FINISHED
+    # two single probe points, then one batch of 4
+    assert calls == [1, 2, 6] and int(done.sum()) == 6
+    assert np.all(np.isnan(first.outputs["b_lim_min"][~done]))
+
+    summary = run_sweep(sweep, tmp_path / "out", workers=2, progress=False)
+    assert (summary.n_already, summary.n_computed) == (6, 24)
+    final = read_store(tmp_path / "out")
+    _check_closed_form(final, closed_form_b_lim_min)
+    assert_array_equal(final.seconds[done], first.seconds[done])  # finished points were not recomputed
+
+
+def test_killed_process_resumes(write_study, tmp_path, closed_form_b_lim_min):
+    """SIGKILL the `chatterlab sweep` process once it has stored points; the store resumes."""
+    sweep_file = write_study(STUDY.format(n_zeta=200))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "chatterlab.cli", "sweep", str(sweep_file), "--out", str(out),
+           "--workers", "0", "--batch-size", "20", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    finished = 0
+    deadline = time.monotonic() + 60
+    while finished < 100 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+        if (out / "study.h5").exists():
+            try:
+                with h5py.File(out / "study.h5", "r", locking=False) as f:
+                    finished = int(np.sum(f["status"][:] == FINISHED))
+            except OSError:  # the file is being created
+                pass
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    stored = read_store(out)
+    n_done = int(np.sum(stored.status == FINISHED))
+    assert 100 <= n_done < 600, "the study should have been killed midway"
+    summary = run_sweep(Sweep.from_toml(sweep_file), out, workers=2, progress=False)
+    assert summary.n_already == n_done and summary.n_computed == 600 - n_done
+    _check_closed_form(read_store(out), closed_form_b_lim_min)
+
+
+def test_store_of_another_study_is_refused(write_study, tmp_path):
+    run_sweep(Sweep.from_toml(write_study(STUDY.format(n_zeta=2), "a.toml")), tmp_path / "out", workers=0, progress=False)
+    other = Sweep.from_toml(write_study(STUDY.format(n_zeta=3), "b.toml"))
+    with pytest.raises(ConfigError, match=r"study.h5: holds another study \(hash [0-9a-f]{12}…, this one"):
+        run_sweep(other, tmp_path / "out", workers=0, progress=False)
+
+
+def test_bad_runner_options(write_study, tmp_path):
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=2)))
+    with pytest.raises(ConfigError, match=r"batch_size: expected an integer >= 1, got 0"):
+        run_sweep(sweep, tmp_path / "a", batch_size=0)
+    with pytest.raises(ConfigError, match=r"--workers: expected an integer >= 0"):
+        run_sweep(sweep, tmp_path / "b", workers=-1, progress=False)
+    with pytest.raises(ConfigError, match=r"no study store here"):
+        read_store(tmp_path / "nowhere")
