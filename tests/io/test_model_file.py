@@ -346,7 +346,6 @@ def test_the_machine_model_checks_its_tool_point_and_cut():
 
 def test_a_real_feed_drive_is_coupled_through_the_model_file():
     """Contract with chatterlab.drive: [[drives]] → couple(); the servo holds the slide at 0.1 Hz."""
-    pytest.importorskip("chatterlab.drive", reason="integration with the drive package")
     lead = 0.005  # m/rev; slide x = r·θ with r = lead/2π, screw stiffness k between them
     r, k = lead / (2 * np.pi), 5e8
     data = {
@@ -364,6 +363,22 @@ def test_a_real_feed_drive_is_coupled_through_the_model_file():
     assert [d.name for d in model.drives] == ["X"]
     coupled = frf(model.system(), [0.1], outputs=["tool.x"], inputs=["tool.x"]).values[0, 0, 0]
     alone = frf(model.system(with_drive=False), [0.1], outputs=["tool.x"], inputs=["tool.x"]).values[0, 0, 0]
-    # without the drive the slide is a free rigid body: |G| ≈ 1/(m ω²) = 5.1e-2 m/N at 0.1 Hz (with damping 4.4e-4)
+    # without the drive the slide floats on its damper (|G| ≈ 1/(cω) ~ 1e-3 m/N at 0.1 Hz); the servo holds it
     assert abs(alone) > 1e-4
     assert abs(coupled) < 1e-7
+
+
+def test_the_worked_examples_of_the_documentation_load():
+    import pathlib
+    import re
+    import tomllib
+
+    doc = pathlib.Path(__file__).parents[2] / "docs" / "model-file.md"
+    blocks = re.findall(r"```toml\n(.*?)```", doc.read_text(encoding="utf-8"), flags=re.S)
+    assert len(blocks) == 2
+    first, second = (model_from_dict(tomllib.loads(b), source="model-file.md") for b in blocks)
+    # the matrices example is the modal one with numbers shortened to 6 digits: same receptance to 2e-3
+    g1 = frf(first.structure, FREQ).values
+    g2 = frf(second.structure, FREQ).values
+    assert_allclose(g2, g1, rtol=2e-3, atol=2e-3 * np.abs(g1).max())
+    assert_allclose(second.cut.force, [np.cos(np.radians(22.5)), np.sin(np.radians(22.5))], rtol=1e-15)
