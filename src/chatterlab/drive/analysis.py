@@ -387,17 +387,29 @@ def _inverse(compliance: float) -> float:
 
 
 def to_control(system: StateSpace):
-    """The state space as a python-control ``StateSpace`` (needs the ``control`` extra)."""
+    """The state space as a python-control ``StateSpace`` (needs the ``control`` extra).
+
+    python-control reserves ``'.'`` in signal names (``"system.signal"``), so every ``'.'`` of a
+    port or state name becomes ``'_'``: ``"tool.u"`` → ``"tool_u"``, ``"U.position_ref"`` →
+    ``"U_position_ref"``.  Names that would then collide raise ModelError.
+    """
     try:
         import control
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ModelError("to_control: python-control is not installed (pip install 'chatterlab[control]')") from exc
+
+    def renamed(names, what):
+        out = [name.replace(".", "_") for name in names]
+        if len(set(out)) != len(out):
+            raise ModelError(f"to_control: {what} names collide once '.' becomes '_': {list(names)}")
+        return out
+
     return control.ss(
         np.array(system.A),
         np.array(system.B),
         np.array(system.C),
         np.array(system.D),
-        inputs=list(system.inputs),
-        outputs=list(system.outputs),
-        states=list(system.states),
+        inputs=renamed(system.inputs, "input"),
+        outputs=renamed(system.outputs, "output"),
+        states=renamed(system.states, "state"),
     )
