@@ -16,7 +16,8 @@ Scheme (one step ``h`` from ``t_k`` to ``t_{k+1}``):
   whole step (first order at the instants of contact change).
 
 The exponential is unconditionally stable: the step limit comes only from what must be
-*resolved*.  An under-damped mode must be resolved when its natural frequency is at most
+*resolved* when force elements couple explicitly (a linear run is exact for any step; only the
+hold of its inputs approximates).  An under-damped mode must be resolved when its natural frequency is at most
 ``resolve_hz`` (default: every under-damped mode); it needs ``steps_per_period`` steps per damped
 period.  Over-damped real roots, however fast, are integrated exactly anyway.  A step too coarse
 for a resolved mode, for the friction coupling or for the delay is refused (``ModelError``,
@@ -211,8 +212,11 @@ def simulate(
         j = ss.input_index([fr.channel])[0]
         friction_rows.append((fr, c, c_vel, j, abs(float(c_vel @ ss.B[:, j]))))
 
-    limits = _step_limits(
-        ss, resolve_hz=f_res, steps_per_period=steps, frictions=[(r[0], r[4]) for r in friction_rows], cut=cut
+    # Without force elements the recursion is exact whatever the step: only the input hold errs.
+    limits = (
+        _step_limits(ss, resolve_hz=f_res, steps_per_period=steps, frictions=[(r[0], r[4]) for r in friction_rows], cut=cut)
+        if forces
+        else []
     )
     n_sub = 1
     if limits:

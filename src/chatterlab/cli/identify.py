@@ -1,0 +1,58 @@
+"""``chatterlab identify``: the paper's swept-sine identification of a model's point FRF (eqs. 20–21, 26)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chatterlab.cli._common import add_drive_options, load_system
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "identify",
+        help="swept-sine identification of a point FRF, simulated in time",
+        description="Excite the model with A·sin(π f0 t²) (eq. 26) at a point and direction, simulate the response "
+        "and estimate the FRF by FFT division or the H1 estimator.",
+    )
+    p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML)")
+    p.add_argument("--point", default=None, help="point name (default: the model's tool point)")
+    p.add_argument("--direction", required=True, help="direction of force and response, e.g. u")
+    p.add_argument("--amplitude", type=float, default=50.0, metavar="N", help="chirp amplitude A, N (default 50)")
+    p.add_argument("--rate", type=float, default=400.0, metavar="HZ_PER_S", help="sweep rate f0, Hz/s (default 400)")
+    p.add_argument("--max-freq-hz", type=float, default=1000.0, metavar="HZ", help="end of the sweep, Hz (default 1000)")
+    p.add_argument("--method", choices=("fft", "h1"), default="fft", help="FFT division (default) or H1")
+    p.add_argument("--form", choices=("receptance", "mobility", "inertance"), default="inertance",
+                   help="form of the estimate (default inertance, as the paper's Figs. 6–8)")
+    p.add_argument("--dt", type=float, default=None, metavar="S", help="time step, s (default 1/(20·max freq))")
+    p.add_argument("--out", metavar="FILE", help="write the estimated FRF (.csv, .frf, .uff)")
+    add_drive_options(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from chatterlab.identification import identify_swept_sine
+    from chatterlab.io import write_frf
+
+    model, system = load_system(args.model, with_drive=args.with_drive)
+    channel = f"{args.point or model.point}.{args.direction}"
+    estimate = identify_swept_sine(
+        system,
+        channel=channel,
+        amplitude=args.amplitude,
+        rate_hz_per_s=args.rate,
+        max_freq_hz=args.max_freq_hz,
+        dt_s=args.dt,
+        method=args.method,
+        form=args.form,
+    )
+    result = estimate.frf
+    if args.out:
+        write_frf(args.out, result)
+    h = result.values[0, 0]
+    peak = int(np.argmax(np.abs(h)))
+    print(
+        f"{result.form} {channel}/{channel} by {estimate.method}: {result.freq_hz.size} frequencies "
+        f"{result.freq_hz[0]:.4g}–{result.freq_hz[-1]:.4g} Hz; largest |H| = {np.abs(h[peak]):.4g} {result.unit} "
+        f"at {result.freq_hz[peak]:.2f} Hz" + (f" → {args.out}" if args.out else "")
+    )
+    return 0

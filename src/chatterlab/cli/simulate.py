@@ -1,0 +1,75 @@
+"""``chatterlab simulate``: the regenerative cut in time from a small disturbance (eq. 4)."""
+
+from __future__ import annotations
+
+from chatterlab.cli._common import add_drive_options, load_system, save_figure, write_json
+from chatterlab.errors import ConfigError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "simulate",
+        help="simulate a regenerative cut in time: does it chatter?",
+        description="Time simulation of the cut (eq. 4) with loss of contact, from a small disturbance; "
+        "reports the envelope growth rate, the chatter frequency and, with loss of contact, the bounded amplitude.",
+    )
+    p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML) with a [cut] table")
+    p.add_argument("--speed-rpm", required=True, type=float, metavar="N", help="spindle speed, rev/min")
+    p.add_argument("--width-mm", required=True, type=float, metavar="B", help="chip width b, mm")
+    p.add_argument("--duration", type=float, default=2.0, metavar="S", help="simulated time, s (default 2)")
+    p.add_argument("--feed-mm", type=float, default=0.1, metavar="F", help="feed per revolution, mm (default 0.1)")
+    p.add_argument("--no-loss-of-contact", dest="loss_of_contact", action="store_false",
+                   help="keep the tool in the cut: the linear delay equation")
+    p.add_argument("--dt", type=float, default=None, metavar="S",
+                   help="time step, s (default: 40 steps per period of the fastest mode)")
+    p.add_argument("--resolve-hz", type=float, default=None, metavar="HZ",
+                   help="modes above this natural frequency need not be resolved by the step")
+    p.add_argument("--disturbance-um", type=float, default=1.0, metavar="UM",
+                   help="initial displacement along the cut normal, µm (default 1)")
+    p.add_argument("--json", metavar="OUT", help="write the summary as JSON")
+    p.add_argument("--plot", metavar="OUT.png", help="plot the vibration and its envelope")
+    add_drive_options(p)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from chatterlab.simulation.chatter import simulate_chatter
+
+    model, system = load_system(args.model, with_drive=args.with_drive)
+    if model.cut is None:
+        raise ConfigError(f"--model {args.model}: the model has no [cut] table")
+    result = simulate_chatter(
+        system,
+        model.cut,
+        point=model.point,
+        speed_rpm=args.speed_rpm,
+        width_m=1e-3 * args.width_mm,
+        feed_m=1e-3 * args.feed_mm,
+        duration_s=args.duration,
+        loss_of_contact=args.loss_of_contact,
+        disturbance_m=1e-6 * args.disturbance_um,
+        dt_s=args.dt,
+        resolve_hz=args.resolve_hz,
+    )
+    summary = result.to_dict()
+    if args.json:
+        write_json(args.json, summary)
+    if args.plot:
+        import matplotlib.pyplot as plt
+
+        ax = result.plot()
+        save_figure(args.plot, ax.figure)
+        plt.close(ax.figure)
+    verdict = "stable" if result.stable else "chatter"
+    line = (
+        f"{args.speed_rpm:g} rpm, b = {args.width_mm:g} mm: {verdict}; growth rate "
+        f"{summary['growth_rate_per_s']:.4g} 1/s at {summary['chatter_frequency_hz']:.2f} Hz, "
+        f"max amplitude {1e6 * summary['max_amplitude_m']:.4g} µm"
+    )
+    if result.loss_of_contact and summary["fraction_out_of_cut"] > 0:
+        line += (
+            f", bounded chatter {1e6 * summary['chatter_amplitude_m']:.4g} µm, "
+            f"out of cut {100 * summary['fraction_out_of_cut']:.1f} % of the time"
+        )
+    print(line)
+    return 0

@@ -1,0 +1,184 @@
+"""Regenerative chatter in time: a cut started from a small disturbance, and what became of it.
+
+The run starts at the static equilibrium of the steady cut (nominal force ``C0·b·h`` along the
+cut's force direction, the surface of the previous revolution at the same static deflection),
+displaced by ``disturbance_m`` along the cut normal in the shape of the static response to a
+force along f.  The vibration ``y(t) − y_static`` along the normal is then judged over the later
+half of the run:
+
+* ``growth_rate_per_s`` — σ of its envelope (:func:`~chatterlab.simulation.fit_growth`);
+* ``chatter_frequency_hz`` — its dominant frequency;
+* ``fraction_out_of_cut`` — the share of that window during which the tool left the cut;
+* ``stable`` — the envelope decays and the tool never left the cut in that window.  With loss
+  of contact an unstable cut does not grow without bound: it settles to a limit cycle whose
+  amplitude (``chatter_amplitude_m``, half the peak-to-peak of the last tenth) is reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from chatterlab import _validation as v
+from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.process.cut import OrthogonalCut
+from chatterlab.simulation.forces import RegenerativeCut
+from chatterlab.simulation.growth import GrowthFit, fit_growth
+from chatterlab.simulation.response import TimeResponse
+from chatterlab.simulation.simulate import _force_column, linear_part, simulate, static_state
+
+__all__ = ["ChatterRun", "simulate_chatter", "default_step"]
+
+_STEPS_PER_PERIOD = 40  # of the fastest resolved mode: keeps the delay-equation growth rate to ~0.01 1/s
+
+
+@dataclass(frozen=True, eq=False)
+class ChatterRun:
+    """Result of :func:`simulate_chatter` (see the module doc for the quantities)."""
+
+    response: TimeResponse
+    vibration_m: np.ndarray
+    growth: GrowthFit
+    speed_rpm: float
+    width_m: float
+    feed_m: float
+    loss_of_contact: bool
+    stable: bool
+    max_amplitude_m: float
+    chatter_amplitude_m: float
+    fraction_out_of_cut: float
+
+    def to_dict(self) -> dict:
+        """The summary (JSON-ready), without the time signals."""
+        return {
+            "speed_rpm": self.speed_rpm,
+            "width_mm": 1e3 * self.width_m,
+            "feed_mm": 1e3 * self.feed_m,
+            "loss_of_contact": self.loss_of_contact,
+            "duration_s": float(self.response.t[-1]),
+            "dt_s": self.response.dt_s,
+            "growth_rate_per_s": self.growth.growth_rate_per_s,
+            "chatter_frequency_hz": self.growth.frequency_hz,
+            "stable": self.stable,
+            "max_amplitude_m": self.max_amplitude_m,
+            "chatter_amplitude_m": self.chatter_amplitude_m,
+            "fraction_out_of_cut": self.fraction_out_of_cut,
+            "fit_window_s": list(self.growth.window_s),
+        }
+
+    def plot(self, ax=None):
+        """Vibration along the cut normal (µm) with the fitted envelope; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(7, 3.5))
+        t = self.response.t
+        ax.plot(t, 1e6 * self.vibration_m, lw=0.6, label="vibration along the normal")
+        t0, t1 = self.growth.window_s
+        tw = np.linspace(t0, t1, 50)
+        env = self.growth.envelope_start_m * np.exp(self.growth.growth_rate_per_s * (tw - t0))
+        ax.plot(tw, 1e6 * env, "r--", lw=1.0, label=f"envelope, σ = {self.growth.growth_rate_per_s:.3g} 1/s")
+        ax.plot(tw, -1e6 * env, "r--", lw=1.0)
+        state = "stable" if self.stable else "chatter"
+        ax.set_title(
+            f"{self.speed_rpm:g} rpm, b = {1e3 * self.width_m:g} mm: {state} at {self.growth.frequency_hz:.1f} Hz",
+            fontsize="medium",
+        )
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("y − y_static [µm]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+        return ax
+
+
+def default_step(system: Structure | StateSpace, speed_rpm: float, *, resolve_hz: float | None = None) -> float:
+    """A step with 40 steps per damped period of the fastest resolved mode and ≥ 2 per delay, s."""
+    ss = linear_part(system)
+    lam = np.linalg.eigvals(ss.A)
+    pairs = lam[lam.imag > 0]
+    if resolve_hz is not None:
+        pairs = pairs[np.abs(pairs) / (2 * np.pi) <= resolve_hz]
+    delay = 60.0 / v.positive_scalar(speed_rpm, "speed_rpm", "rev/min")
+    h = delay / 2.0
+    if pairs.size:
+        h = min(h, 2 * np.pi / (_STEPS_PER_PERIOD * float(np.max(pairs.imag))))
+    return h
+
+
+def simulate_chatter(
+    system: Structure | StateSpace,
+    cut: OrthogonalCut,
+    *,
+    speed_rpm: float,
+    width_m: float,
+    duration_s: float,
+    point: str = "tool",
+    feed_m: float = 0.0,
+    loss_of_contact: bool = True,
+    disturbance_m: float = 1e-6,
+    dt_s: float | None = None,
+    resolve_hz: float | None = None,
+) -> ChatterRun:
+    """Simulate the regenerative cut (eq. 4) from a small disturbance and judge its stability.
+
+    Parameters
+    ----------
+    system : Structure or StateSpace
+        The machine (with drives, if coupled) with the tool channels ``point.direction``.
+    cut : OrthogonalCut
+    speed_rpm : float
+        Spindle speed, rev/min.
+    width_m : float
+        Chip width b, m.
+    duration_s : float
+        Simulated time, s.
+    feed_m : float
+        Feed per revolution h, m (needed for loss of contact to matter: the tool leaves the cut
+        when the vibration exceeds the chip).
+    loss_of_contact : bool
+        False: the linear delay equation.
+    disturbance_m : float
+        Initial displacement along the normal, m.
+    dt_s : float, optional
+        Step, s; default :func:`default_step`.
+    resolve_hz : float, optional
+        Modes above this natural frequency need not be resolved (see :func:`simulate`).
+    """
+    regen = RegenerativeCut(cut, width_m, speed_rpm, feed_m, point, loss_of_contact, "cubic")
+    disturbance = v.positive_scalar(disturbance_m, "disturbance_m", "m")
+    ss = linear_part(system)
+    b_f, c_n = _force_column(ss, regen)
+    unit = static_state(ss, b_f, 1.0)
+    y_unit = float(c_n @ unit)
+    if y_unit == 0.0:
+        raise ModelError("cut: a static force along the cut's force direction does not move the tool along its normal")
+    x_static = unit * (regen.stiffness_n_m * regen.feed_m)
+    x0 = x_static + unit * (disturbance / y_unit)
+    run_s = v.positive_scalar(duration_s, "duration_s", "s")
+    if dt_s is None:
+        n_steps = int(np.ceil(run_s / default_step(ss, speed_rpm, resolve_hz=resolve_hz)))
+        h = run_s / n_steps  # a whole number of steps: the run ends at duration_s
+    else:
+        h = dt_s
+    response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen], x0=x0, resolve_hz=resolve_hz)
+    normal = np.array([response[ch] for ch in regen.channels])
+    vibration = cut.normal @ normal - float(c_n @ x_static)
+    growth = fit_growth(response.t, vibration, start_fraction=0.5)
+    late = response.t >= growth.window_s[0]
+    out_of_cut = float(np.mean(response["cut.in_cut"][late] < 0.5))
+    last = response.t >= response.t[-1] - 0.1 * (response.t[-1] - response.t[0])
+    return ChatterRun(
+        response=response,
+        vibration_m=vibration,
+        growth=growth,
+        speed_rpm=regen.speed_rpm,
+        width_m=regen.width_m,
+        feed_m=regen.feed_m,
+        loss_of_contact=regen.loss_of_contact,
+        stable=bool(growth.growth_rate_per_s < 0 and out_of_cut == 0.0),
+        max_amplitude_m=float(np.max(np.abs(vibration))),
+        chatter_amplitude_m=float(0.5 * np.ptp(vibration[last])),
+        fraction_out_of_cut=out_of_cut,
+    )
