@@ -60,6 +60,20 @@ def test_ball_screw_axial_compliance_is_the_series_of_its_springs():
     assert_allclose(compliance, expected, rtol=1e-9)
 
 
+def test_positive_rotor_angle_drives_the_carriage_forward_by_lead_over_2pi():
+    _, assembly = _carriage_on_screw(hold=0.0, support_stiffness=1e15, nut_stiffness=1e15,
+                                     axial_rigidity=1e15, torsional_rigidity=1e12, coupling_stiffness=1e12,
+                                     screw_mass=0.4)
+    s = assembly.linearize()
+    # a slow rotor turn is the rigid-body mode: in it the tool moves lead/2π per rotor radian
+    result = modes(s)
+    lam, vec = np.linalg.eig(np.linalg.solve(s.M, s.K))
+    rigid = vec[:, np.argmin(np.abs(lam))].real
+    ratio = (s.point("tool").row("w") @ rigid) / rigid[s.dofs.index("u.rotor.rz")]
+    assert result.n_rigid_body == 2
+    assert_allclose(ratio, 0.005 / (2 * np.pi), rtol=1e-6)
+
+
 def test_ball_screw_damping_is_stiffness_proportional_as_in_the_paper():
     screw, _ = _carriage_on_screw()
     _, connectors, _ = screw.parts()

@@ -26,6 +26,7 @@ from chatterlab.mechanics.elements import (
     squeeze_film_delta,
 )
 from chatterlab.mechanics.joints import Cylindrical, Joint, Prismatic, Revolute, Rigid, Screw
+from chatterlab.mechanics.model_file import assembly_from_dict
 
 __all__ = [
     "FRAME",
@@ -55,5 +56,6 @@ __all__ = [
     "Screw",
     "SpringDamper",
     "TorsionSpring",
+    "assembly_from_dict",
     "squeeze_film_delta",
 ]

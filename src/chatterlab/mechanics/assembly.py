@@ -348,7 +348,7 @@ class Assembly:
             raise ModelError("assembly: the joints leave no degree of freedom (everything is fixed to the frame)")
         Mr, Dr, Kr = N.T @ eq.M @ N, N.T @ eq.D @ N, N.T @ eq.K @ N
         diag = np.diag(Mr)
-        if np.min(diag) <= 1e-12 * np.max(diag):
+        if np.min(diag) <= 1e-15 * np.max(diag):
             k = int(np.argmin(diag))
             raise ModelError(
                 f"assembly: DOF {dofs[k]!r} has no inertia after the joints were applied "

@@ -126,8 +126,10 @@ class BallScrew:
 
     Notes
     -----
-    The drive acts on the rotor angle, DOF ``"<name>.rotor.rz"`` (rotation about ``axis``), which
-    the assembly keeps as a coordinate.  The screw is laterally rigid (cylindrical guides at the
+    The drive acts on the rotor angle, DOF ``"<name>.rotor.rz"``, which the assembly keeps as a
+    coordinate.  Its sign: a positive rotor angle moves the nut by ``+lead/2π`` per radian along
+    ``axis`` (the rotor's z axis is ``−axis`` and the thread is right-handed, see
+    :class:`~chatterlab.mechanics.Screw`).  The screw is laterally rigid (cylindrical guides at the
     support and at the nut): the paper gives only its axial and torsional stiffness.
     """
 
@@ -207,7 +209,9 @@ class BallScrew:
         radius = np.sqrt(self.axial_rigidity / _STEEL_E / np.pi)
         half = 0.5 * m_screw
         bodies = [
-            RigidBody(f"{n}.rotor", self.rotor_mass, sup, self.rotor_inertia * np.eye(3), Pose(sup, R)),
+            # The rotor's z axis points from the nut back to the motor: with a right-hand thread a
+            # positive rotor angle then drives the nut along +axis (the feed drive's convention).
+            RigidBody(f"{n}.rotor", self.rotor_mass, sup, self.rotor_inertia * np.eye(3), Pose(sup, rotation_with_z(-ax))),
             RigidBody(f"{n}.screw", half, sup, _cylinder_inertia(half, radius, 0.5 * self.nut_distance, R), Pose(sup, R)),
             RigidBody(f"{n}.shaft", half, nut, _cylinder_inertia(half, radius, 0.5 * self.nut_distance, R), Pose(nut, R)),
             RigidBody(f"{n}.nut", self.nut_mass, nut, _cylinder_inertia(self.nut_mass, 2 * radius, 2 * radius, R), Pose(nut, R)),

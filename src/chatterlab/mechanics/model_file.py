@@ -1,0 +1,336 @@
+"""The ``kind = "assembly"`` structure of a model file (TOML), see ``docs/mechanics.md``.
+
+:func:`assembly_from_dict` turns the ``[structure]`` table (already parsed by tomllib, without the
+loader's ``kind`` and ``point`` keys) into an :class:`~chatterlab.mechanics.Assembly`::
+
+    [[structure.bodies]]      kind = "rigid" (mass, com, inertia) or "flexible" (beam / matrices / npz)
+    [[structure.connectors]]  type = "spring" | "damper" | "torsion" | "bushing"
+    [[structure.joints]]      type = "rigid" | "prismatic" | "revolute" | "cylindrical" | "screw"
+    [[structure.elements]]    type = "ball_screw" | "dovetail"
+    [structure.points.NAME]   body, position, directions, axes
+    keep = ["<body>.<coordinate>", ...]   (optional)
+
+Every error is a :class:`~chatterlab.errors.ConfigError` naming the table (e.g.
+``[structure] bodies[2] ('carriage')``), the key and the expected value.  Paths of matrix files are
+relative to ``base_dir`` (the model file's folder).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from chatterlab.errors import ChatterlabError, ConfigError
+from chatterlab.mechanics._kinematics import Pose
+from chatterlab.mechanics.assembly import Assembly, Marker
+from chatterlab.mechanics.bodies import FlexibleBody, RigidBody
+from chatterlab.mechanics.connectors import Bushing, Damper, SpringDamper, TorsionSpring
+from chatterlab.mechanics.elements import BallScrew, DovetailSlide, GuideSurface
+from chatterlab.mechanics.joints import Cylindrical, Prismatic, Revolute, Rigid, Screw
+
+__all__ = ["assembly_from_dict"]
+
+_MISSING = object()
+
+
+class _Table:
+    """A TOML table with its location for messages; refuses keys outside ``allowed``."""
+
+    def __init__(self, data, where: str, allowed: tuple[str, ...]):
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{where}: expected a table, got {type(data).__name__}")
+        self.data, self.where = data, where
+        unknown = sorted(set(data) - set(allowed))
+        if unknown:
+            raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed keys are {sorted(allowed)}")
+
+    def fail(self, key: str, expected: str, value) -> ConfigError:
+        return ConfigError(f"{self.where}.{key}: expected {expected}, got {value!r:.80}")
+
+    def raw(self, key: str, default=_MISSING):
+        if key in self.data:
+            return self.data[key]
+        if default is _MISSING:
+            raise ConfigError(f"{self.where}: missing required key {key!r}")
+        return default
+
+    def string(self, key: str, default=_MISSING, *, choices: tuple[str, ...] | None = None) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str) or (choices is not None and value not in choices):
+            raise self.fail(key, f"one of {list(choices)}" if choices else "a string", value)
+        return value
+
+    def number(self, key: str, default=_MISSING) -> float | None:
+        value = self.raw(key, default)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(key, "a number", value)
+        return float(value)
+
+    def integer(self, key: str, default=_MISSING) -> int:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(key, "an integer", value)
+        return value
+
+    def array(self, key: str, shape: tuple[int, ...] | None, default=_MISSING):
+        value = self.raw(key, default)
+        if value is None:
+            return None
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise self.fail(key, f"an array of numbers{f' of shape {shape}' if shape else ''}", value) from None
+        if shape is not None and arr.shape != shape:
+            raise self.fail(key, f"an array of shape {shape}", value)
+        return arr
+
+    def vector(self, key: str, default=_MISSING):
+        return self.array(key, (3,), default)
+
+    def table(self, key: str, allowed: tuple[str, ...]) -> "_Table":
+        return _Table(self.raw(key), f"{self.where}.{key}", allowed)
+
+    def tables(self, key: str) -> list:
+        value = self.raw(key, [])
+        if not isinstance(value, list) or not all(isinstance(t, Mapping) for t in value):
+            raise self.fail(key, f"an array of tables [[{key}]]", value)
+        return value
+
+
+def _build(where: str, make):
+    """Run a constructor, turning its ModelError into a ConfigError that names the table."""
+    try:
+        return make()
+    except ConfigError:
+        raise
+    except ChatterlabError as exc:
+        raise ConfigError(f"{where}: {exc}") from exc
+
+
+def _pose(t: _Table, default_origin) -> Pose | None:
+    origin = t.vector("origin", None)
+    axes = t.array("axes", (3, 3), None)
+    if origin is None and axes is None:
+        return None if default_origin is None else Pose(default_origin, np.eye(3))
+    origin = origin if origin is not None else (default_origin if default_origin is not None else np.zeros(3))
+    # In the file, rows are the body's x, y, z axes; Pose wants them as columns.
+    return _build(t.where, lambda: Pose(origin, np.eye(3) if axes is None else axes.T))
+
+
+def _inertia(t: _Table) -> np.ndarray:
+    value = t.raw("inertia")
+    arr = t.array("inertia", None)
+    if arr.shape == (3,):
+        return np.diag(arr)
+    if arr.shape == (3, 3):
+        return arr
+    raise t.fail("inertia", "3 principal moments [Ixx, Iyy, Izz] or a 3×3 tensor, kg·m²", value)
+
+
+_RIGID_KEYS = ("name", "kind", "mass", "com", "inertia", "origin", "axes")
+_FLEX_KEYS = ("name", "kind", "interface", "modes", "zeta", "origin", "axes", "beam", "matrices", "npz")
+_BEAM_KEYS = ("start", "end", "elements", "section", "diameter", "outer_diameter", "inner_diameter",
+              "width_y", "height_z", "E", "rho", "nu", "shear", "orientation")
+_MATRIX_KEYS = ("mass", "stiffness", "dofs", "nodes", "format")
+
+
+def _beam_model(t: _Table):
+    from chatterlab.fe import Material, Section, beam_mesh
+
+    E, rho, nu = t.number("E", 210e9), t.number("rho", 7850.0), t.number("nu", 0.3)
+    kind = t.string("section", choices=("circle", "tube", "rectangle"))
+    material = _build(t.where, lambda: Material(E=E, rho=rho, nu=nu))
+    if kind == "circle":
+        d = t.number("diameter")
+        section = _build(t.where, lambda: Section.solid_circle(d, nu=nu))
+    elif kind == "tube":
+        do, di = t.number("outer_diameter"), t.number("inner_diameter")
+        section = _build(t.where, lambda: Section.tube(do, di, nu=nu))
+    else:
+        wy, hz = t.number("width_y"), t.number("height_z")
+        section = _build(t.where, lambda: Section.rectangle(wy, hz, nu=nu))
+    shear = t.raw("shear", True)
+    if not isinstance(shear, bool):
+        raise t.fail("shear", "true (Timoshenko) or false (Euler–Bernoulli)", shear)
+    if not shear:
+        section = section.euler_bernoulli()
+    start, end, n = t.vector("start"), t.vector("end"), t.integer("elements")
+    orientation = t.vector("orientation", None)
+    return _build(t.where, lambda: beam_mesh(start, end, n, section, material, orientation=orientation))
+
+
+def _resolve(base_dir: Path, name) -> Path:
+    path = Path(name)
+    return path if path.is_absolute() else base_dir / path
+
+
+def _fe_model(t: _Table, base_dir: Path):
+    from chatterlab.fe import read_matrices, read_npz
+
+    sources = [k for k in ("beam", "matrices", "npz") if k in t.data]
+    if len(sources) != 1:
+        raise ConfigError(f"{t.where}: give exactly one FE source of 'beam', 'matrices' or 'npz', got {sources}")
+    if sources[0] == "beam":
+        return _beam_model(t.table("beam", _BEAM_KEYS))
+    if sources[0] == "npz":
+        path = _resolve(base_dir, t.string("npz"))
+        return _build(t.where + ".npz", lambda: read_npz(path))
+    m = t.table("matrices", _MATRIX_KEYS)
+    mass, stiff = _resolve(base_dir, m.string("mass")), _resolve(base_dir, m.string("stiffness"))
+    dofs = m.raw("dofs", None)
+    dofs = _resolve(base_dir, dofs) if isinstance(dofs, str) else dofs
+    nodes = m.raw("nodes", None)
+    nodes = _resolve(base_dir, nodes) if isinstance(nodes, str) else (
+        {int(k): v for k, v in nodes.items()} if isinstance(nodes, Mapping) else nodes
+    )
+    fmt = m.string("format", "auto")
+    return _build(m.where, lambda: read_matrices(mass, stiff, dofs=dofs, nodes=nodes, format=fmt))
+
+
+def _body(data, where: str, base_dir: Path):
+    kind = data.get("kind", "rigid") if isinstance(data, Mapping) else None
+    if kind == "flexible":
+        t = _Table(data, where, _FLEX_KEYS)
+        name = t.string("name")
+        model = _fe_model(t, base_dir)
+        interface = t.raw("interface")
+        if not isinstance(interface, list) or not all(isinstance(n, int) and not isinstance(n, bool) for n in interface):
+            raise t.fail("interface", "a list of FE node ids (integers)", interface)
+        n_modes = t.integer("modes")
+        zeta = t.raw("zeta", 0.0)
+        pose = _pose(t, None) or Pose()
+        return _build(where, lambda: FlexibleBody.from_model(name, model, interface, n_modes, zeta=zeta, pose=pose))
+    if kind != "rigid":
+        raise ConfigError(f"{where}.kind: expected 'rigid' or 'flexible', got {kind!r}")
+    t = _Table(data, where, _RIGID_KEYS)
+    name, mass, com, inertia = t.string("name"), t.number("mass"), t.vector("com"), _inertia(t)
+    pose = _pose(t, com)
+    return _build(where, lambda: RigidBody(name, mass, com, inertia, pose))
+
+
+_LINK_KEYS = ("type", "name", "body_a", "body_b", "position", "position_b")
+_CONNECTOR_KEYS = {
+    "spring": _LINK_KEYS + ("direction", "k", "d", "d_per_k"),
+    "damper": _LINK_KEYS + ("direction", "d"),
+    "torsion": _LINK_KEYS + ("axis", "k", "d", "d_per_k"),
+    "bushing": _LINK_KEYS + ("K", "D", "axes"),
+}
+
+
+def _connector(data, where: str):
+    kind = data.get("type") if isinstance(data, Mapping) else None
+    if kind not in _CONNECTOR_KEYS:
+        raise ConfigError(f"{where}.type: expected one of {list(_CONNECTOR_KEYS)}, got {kind!r}")
+    t = _Table(data, where, _CONNECTOR_KEYS[kind])
+    common = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
+                  position=t.vector("position"), position_b=t.vector("position_b", None))
+    if kind == "spring":
+        return _build(where, lambda: SpringDamper(direction=t.vector("direction"), k=t.number("k"),
+                                                  d=t.number("d", None), d_per_k=t.number("d_per_k", None), **common))
+    if kind == "damper":
+        return _build(where, lambda: Damper(direction=t.vector("direction"), d=t.number("d"), **common))
+    if kind == "torsion":
+        return _build(where, lambda: TorsionSpring(axis=t.vector("axis"), k=t.number("k"),
+                                                   d=t.number("d", None), d_per_k=t.number("d_per_k", None), **common))
+    return _build(where, lambda: Bushing(K=t.array("K", (6, 6)), D=t.array("D", (6, 6), None),
+                                         axes=t.array("axes", (3, 3), None), **common))
+
+
+_JOINT_TYPES = {"rigid": Rigid, "prismatic": Prismatic, "revolute": Revolute, "cylindrical": Cylindrical, "screw": Screw}
+
+
+def _joint(data, where: str):
+    kind = data.get("type") if isinstance(data, Mapping) else None
+    if kind not in _JOINT_TYPES:
+        raise ConfigError(f"{where}.type: expected one of {list(_JOINT_TYPES)}, got {kind!r}")
+    keys = ("type", "name", "body_a", "body_b", "position")
+    keys += () if kind == "rigid" else ("axis",)
+    keys += ("lead",) if kind == "screw" else ()
+    t = _Table(data, where, keys)
+    args = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"), position=t.vector("position"))
+    if kind != "rigid":
+        args["axis"] = t.vector("axis")
+    if kind == "screw":
+        args["lead"] = t.number("lead")
+    return _build(where, lambda: _JOINT_TYPES[kind](**args))
+
+
+_SCREW_NUMBERS = ("nut_distance", "rotor_inertia", "lead", "coupling_stiffness", "support_stiffness",
+                  "nut_stiffness", "axial_rigidity", "torsional_rigidity", "screw_mass", "nut_mass",
+                  "rotor_mass", "d_per_k_axial", "d_per_k_torsion")
+_SURFACE_KEYS = ("label", "centre", "normal", "length", "width")
+
+
+def _element(data, where: str):
+    kind = data.get("type") if isinstance(data, Mapping) else None
+    if kind == "ball_screw":
+        t = _Table(data, where, ("type", "name", "carriage", "housing", "support", "axis") + _SCREW_NUMBERS)
+        numbers = {k: t.number(k) for k in _SCREW_NUMBERS if k in t.data}
+        return _build(where, lambda: BallScrew(
+            name=t.string("name"), carriage=t.string("carriage"), housing=t.string("housing", "frame"),
+            support=t.vector("support"), axis=t.vector("axis"), **numbers))
+    if kind == "dovetail":
+        t = _Table(data, where, ("type", "name", "slide", "guide", "axis", "delta", "contact_stiffness", "surfaces"))
+        surfaces = []
+        for k, s in enumerate(t.tables("surfaces")):
+            st = _Table(s, f"{where}.surfaces[{k}]", _SURFACE_KEYS)
+            surfaces.append(_build(st.where, lambda st=st: GuideSurface(
+                st.string("label"), st.vector("centre"), st.vector("normal"), st.number("length"), st.number("width"))))
+        return _build(where, lambda: DovetailSlide(
+            t.string("name"), t.string("slide"), t.string("guide"), t.vector("axis"), surfaces,
+            delta=t.number("delta", 5e10), contact_stiffness=t.number("contact_stiffness", None)))
+    raise ConfigError(f"{where}.type: expected 'ball_screw' or 'dovetail', got {kind!r}")
+
+
+def _marker(data, where: str):
+    t = _Table(data, where, ("body", "position", "directions", "axes"))
+    directions = t.raw("directions", ["u", "v", "w"])
+    if not isinstance(directions, list) or not all(isinstance(d, str) for d in directions) or not directions:
+        raise t.fail("directions", "a list of direction names such as ['u', 'v', 'w']", directions)
+    axes = t.array("axes", (len(directions), 3), None)
+    return _build(where, lambda: Marker(t.string("body"), t.vector("position"), tuple(directions), axes))
+
+
+def assembly_from_dict(table: Mapping, *, where: str = "[structure]", base_dir: str | os.PathLike | None = None) -> Assembly:
+    """An :class:`Assembly` from the ``[structure]`` table of a model file (``kind = "assembly"``).
+
+    Parameters
+    ----------
+    table : mapping
+        The parsed table: ``bodies``, ``connectors``, ``joints``, ``elements`` (arrays of tables),
+        ``points`` (a table of tables) and ``keep`` (optional); a ``kind`` key, if present, must be
+        ``"assembly"``.
+    where : str
+        Location for messages, e.g. ``"machine.toml: [structure]"``.
+    base_dir : path, optional
+        Folder against which relative matrix file paths are resolved (default: the current folder).
+    """
+    data = dict(table)
+    if data.pop("kind", "assembly") != "assembly":
+        raise ConfigError(f"{where}.kind: expected 'assembly' for assembly_from_dict")
+    t = _Table(data, where, ("bodies", "connectors", "joints", "elements", "points", "keep"))
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+
+    def label(kind: str, k: int, item) -> str:
+        name = item.get("name") if isinstance(item, Mapping) else None
+        return f"{where} {kind}[{k}]" + (f" ({name!r})" if name else "")
+
+    bodies = [_body(b, label("bodies", k, b), base) for k, b in enumerate(t.tables("bodies"))]
+    if not bodies:
+        raise ConfigError(f"{where}: an assembly needs at least one [[structure.bodies]] table")
+    connectors = [_connector(c, label("connectors", k, c)) for k, c in enumerate(t.tables("connectors"))]
+    joints = [_joint(j, label("joints", k, j)) for k, j in enumerate(t.tables("joints"))]
+    elements = [_element(e, label("elements", k, e)) for k, e in enumerate(t.tables("elements"))]
+    raw_points = t.raw("points", {})
+    if not isinstance(raw_points, Mapping):
+        raise t.fail("points", "a table of point tables, e.g. [structure.points.tool]", raw_points)
+    points = {name: _marker(p, f"{where}.points.{name}") for name, p in raw_points.items()}
+    keep = t.raw("keep", [])
+    if not isinstance(keep, list) or not all(isinstance(k, str) for k in keep):
+        raise t.fail("keep", "a list of coordinate labels '<body>.<coordinate>'", keep)
+    return _build(where, lambda: Assembly(bodies, connectors, joints, points, elements, keep))
