@@ -21,6 +21,9 @@ Local axes: ``x`` from node 1 to node 2, ``y`` and ``z`` the section's principal
   the Euler–Bernoulli element with rotary inertia.  In the x–z plane the rotation ``ry = −dw/dx``,
   which flips the signs of the coupling terms.
 
+Convergence of the frequencies (consistent mass, so from above): O(h⁴) for slender beams; where shear
+deformation matters O(h²), because the element's shear strain is constant along it.
+
 Element matrices are rotated to global axes with ``k_g = Tᵀ k T``, ``T = diag(Λ, Λ, Λ, Λ)``, the rows
 of ``Λ`` being the local axes in global coordinates.
 """
