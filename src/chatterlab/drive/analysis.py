@@ -180,10 +180,10 @@ def analyze_loop(
     plant = loop_plant(structure, drives, drive, loop)
     controller = find_drive(drives, drive)[1].cascade.controllers()[loop]
     closed = closed_loop(structure, drives, drive, loop)
-    # With its loops open the axis is free: a double (defective) root at 0, where the modal
+    # With its outer loops open the axis is free: a double (defective) root at 0, where the modal
     # superposition of ``frf`` cannot be used.
     L = controller.response(2j * np.pi * f) * frf(plant, f, method="direct").values[0, 0]
-    T = frf(closed, f).values[0, 0]
+    T = frf(closed, f, method="direct").values[0, 0]
     gm, f_p, pm, f_c = _margins(plant, controller, f, L)
     stable = modes(closed).max_real_part < 0
     if not stable:
