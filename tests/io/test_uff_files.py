@@ -140,5 +140,33 @@ def test_empty_or_foreign_files_are_refused(tmp_path):
         read_frf(empty)
     text = tmp_path / "notes.uff"
     text.write_text("freq_hz,re,im\n1,2,3\n")
-    with pytest.raises(DataFormatError, match=r"notes\.uff: the file is empty \(no universal data sets"):
+    with pytest.raises(DataFormatError, match=r"notes\.uff: no universal data sets \(blocks between lines of -1\)"):
         read_frf(text)
+
+
+def test_a_corrupt_data_set_is_refused(tmp_path):
+    path = tmp_path / "corrupt.uff"
+    write_frf(path, model_frf())
+    lines = path.read_text().splitlines()
+    lines[20] = lines[20][:20] + "   not-a-number    " + lines[20][39:]
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DataFormatError, match=r"corrupt\.uff: data set 1 \(UFF 58\): cannot be read"):
+        read_frf(path)
+
+
+def test_a_conjugated_driving_point_frf_warns(tmp_path):
+    path = tmp_path / "conj.uff"
+    g = model_frf()
+    write_frf(path, FRF(g.freq_hz, g.values.conj(), "receptance", g.outputs, g.inputs), format="uff58b")
+    with pytest.warns(UserWarning, match=r"conj\.uff: the receptance (tool\.u/tool\.u|tool\.w/tool\.w) has a positive") as record:
+        read_frf(path)
+    assert len(record) == 2  # both driving points; the cross FRFs are not checked
+
+
+def test_non_si_units_data_set_warns(tmp_path):
+    path = tmp_path / "mm.uff"
+    units = {"type": 164, "units_code": 3, "units_description": "mm newton", "temp_mode": 1,
+             "length": 1000.0, "force": 1.0, "temp": 1.0, "temp_offset": 273.15}
+    write_records(path, [units, pyuff_record()])
+    with pytest.warns(UserWarning, match=r"mm\.uff: data set 1 \(units\) declares units code 3 \(mm newton\)"):
+        read_frf(path)

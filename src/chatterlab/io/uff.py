@@ -123,7 +123,9 @@ def read_uff(path: str | os.PathLike) -> FRF:
     except Exception as exc:  # pyuff raises bare Exception for any unreadable file
         raise DataFormatError(f"{source}: not a readable universal file ({exc})") from None
     if not types:
-        raise DataFormatError(f"{source}: the file is empty (no universal data sets between -1 delimiters)")
+        if os.path.getsize(source) == 0:
+            raise DataFormatError(f"{source}: the file is empty")
+        raise DataFormatError(f"{source}: no universal data sets (blocks between lines of -1) in the file")
     _warn_units(uff, types, source)
     records: list[tuple[str, str, str, np.ndarray, np.ndarray, str]] = []
     skipped = []
