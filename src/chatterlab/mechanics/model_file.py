@@ -271,6 +271,9 @@ def _element(data, where: str):
     if kind == "ball_screw":
         t = _Table(data, where, ("type", "name", "carriage", "housing", "support", "axis") + _SCREW_NUMBERS)
         numbers = {k: t.number(k) for k in _SCREW_NUMBERS if k in t.data}
+        for required in ("nut_distance", "rotor_inertia"):
+            if required not in numbers:
+                raise ConfigError(f"{where}: missing required key {required!r} (m and kg·m²)")
         return _build(where, lambda: BallScrew(
             name=t.string("name"), carriage=t.string("carriage"), housing=t.string("housing", "frame"),
             support=t.vector("support"), axis=t.vector("axis"), **numbers))
