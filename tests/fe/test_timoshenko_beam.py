@@ -89,22 +89,7 @@ def bending_xy_hz(model, n):
     return frequencies(model, clamped=[1], only=(2, 6), n=n)
 
 
-def rigid_body_modes(model):
-    """The six rigid-body displacement fields ``u = t + θ × x`` of a beam model, shape (n_dof, 6)."""
-    modes = np.zeros((model.n_dof, 6))
-    for row, (node, dof) in enumerate(model.dofs):
-        x = model.nodes[node]
-        for k in range(3):
-            t = np.eye(3)[k]
-            if dof <= 3:
-                modes[row, k] = t[dof - 1]
-                modes[row, 3 + k] = np.cross(t, x)[dof - 1]
-            else:
-                modes[row, 3 + k] = t[dof - 4]
-    return modes
-
-
-def test_free_beam_has_six_rigid_body_modes_then_the_free_free_bending_pair():
+def test_free_beam_has_six_rigid_body_modes_then_the_free_free_bending_pair(rigid_body_modes):
     sec = fe.Section.rectangle(0.004, 0.002, nu=0.3)
     R = rotation([0.3, 1.0, -0.5], 0.8)
     model = fe.beam_mesh([0.1, 0.2, 0.3], R @ [1.0, 0, 0] + [0.1, 0.2, 0.3], 20, sec, STEEL)
