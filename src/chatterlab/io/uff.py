@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import re
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -56,6 +57,18 @@ def _pyuff():
 
 
 # ----------------------------------------------------------------------------- reading
+@dataclass(frozen=True)
+class _Record:
+    """One FRF data set of a file: where it is, its channels, grid (Hz), values and form."""
+
+    where: str
+    output: str
+    input: str
+    freq_hz: np.ndarray
+    values: np.ndarray
+    form: str
+
+
 def _channel(dset: dict, node_key: str, dir_key: str, id_key: str, tag: str) -> str:
     label = str(dset.get(id_key, "")).strip()
     if label.startswith(tag):
@@ -127,7 +140,7 @@ def read_uff(path: str | os.PathLike) -> FRF:
             raise DataFormatError(f"{source}: the file is empty")
         raise DataFormatError(f"{source}: no universal data sets (blocks between lines of -1) in the file")
     _warn_units(uff, types, source)
-    records: list[tuple[str, str, str, np.ndarray, np.ndarray, str]] = []
+    records: list[_Record] = []
     skipped = []
     for index in (i for i, t in enumerate(types) if t == 58):
         where = f"{source}: data set {index + 1} (UFF 58)"
@@ -145,35 +158,36 @@ def read_uff(path: str | os.PathLike) -> FRF:
             raise DataFormatError(f"{where}: expected {freq.size} finite complex ordinate values")
         out = _channel(dset, "rsp_node", "rsp_dir", "id4", _RESPONSE_TAG)
         inp = _channel(dset, "ref_node", "ref_dir", "id5", _REFERENCE_TAG)
-        records.append((where, out, inp, freq, values, form))
+        records.append(_Record(where, out, inp, freq, values, form))
     if skipped:
         warnings.warn(f"{source}: skipped data sets that are not FRFs (function type 4): {', '.join(skipped)}", stacklevel=3)
     if not records:
         raise DataFormatError(f"{source}: no FRF data set (UFF 58 with function type 4) in the file")
-    return _assemble(records)
+    return _assemble(records, source)
 
 
-def _assemble(records) -> FRF:
-    """One FRF from records (where, output, input, freq, values, form) on a common grid."""
-    first_where, _, _, grid, _, form = records[0]
-    outputs = list(dict.fromkeys(r[1] for r in records))
-    inputs = list(dict.fromkeys(r[2] for r in records))
+def _assemble(records: list[_Record], source: str) -> FRF:
+    """One FRF of all records, which must share the grid and the form."""
+    first = records[0]
+    grid, form = first.freq_hz, first.form
+    outputs = list(dict.fromkeys(r.output for r in records))
+    inputs = list(dict.fromkeys(r.input for r in records))
     values = np.zeros((len(outputs), len(inputs), grid.size), dtype=complex)
     filled = np.zeros((len(outputs), len(inputs)), dtype=bool)
-    for where, out, inp, freq, data, rec_form in records:
-        if rec_form != form:
-            raise DataFormatError(f"{where}: form {rec_form}, but {first_where} is a {form}; one file, one form")
-        if freq.shape != grid.shape or not np.allclose(freq, grid, rtol=1e-9, atol=0.0):
-            raise DataFormatError(f"{where}: its frequency grid differs from that of {first_where}")
-        o, i = outputs.index(out), inputs.index(inp)
+    for r in records:
+        if r.form != form:
+            raise DataFormatError(f"{r.where}: form {r.form}, but {first.where} is a {form}; one file, one form")
+        if r.freq_hz.shape != grid.shape or not np.allclose(r.freq_hz, grid, rtol=1e-9, atol=0.0):
+            raise DataFormatError(f"{r.where}: its frequency grid differs from that of {first.where}")
+        o, i = outputs.index(r.output), inputs.index(r.input)
         if filled[o, i]:
-            raise DataFormatError(f"{where}: a second FRF of response {out} to reference {inp}")
-        values[o, i] = data
+            raise DataFormatError(f"{r.where}: a second FRF of response {r.output} to reference {r.input}")
+        values[o, i] = r.values
         filled[o, i] = True
     if not filled.all():
         o, i = (int(k[0]) for k in np.nonzero(~filled))
         raise DataFormatError(
-            f"{first_where}: the file has no FRF of response {outputs[o]} to reference {inputs[i]}; "
+            f"{source}: the file has no FRF of response {outputs[o]} to reference {inputs[i]}; "
             "a multi-channel FRF needs every response/reference pair"
         )
     return FRF(grid, values, form, tuple(outputs), tuple(inputs))
