@@ -178,7 +178,9 @@ class AssemblySummary:
         lines.append(f"elements: {len(self.elements)}")
         lines += [f"  {n:<24s} {k}" for n, k in self.elements]
         lines.append(f"connectors: {self.n_connectors}, joints: {self.n_joints}")
-        lines.append(f"coordinates r = {self.n_coordinates}, constraints s = {self.n_constraints}, "
+        independent = self.n_constraints - len(self.redundant)
+        lines.append(f"coordinates r = {self.n_coordinates}, constraint rows {self.n_constraints} "
+                     f"({len(self.redundant)} redundant), independent s = {independent}, "
                      f"DOF i = r - s = {self.n_dof}")
         lines.append("redundant constraints: " + (", ".join(self.redundant) if self.redundant else "none"))
         lines.append(f"total mass: {self.total_mass:.6g} kg")

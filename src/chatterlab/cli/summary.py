@@ -1,0 +1,46 @@
+"""``chatterlab summary``: what a model contains — bodies, elements, DOFs, constraints, mass, lowest modes."""
+
+from __future__ import annotations
+
+from chatterlab.cli._common import write_json
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "summary", help="bodies, elements, DOFs, constraints, mass and lowest modes of a model",
+        description="Model summary. For a multibody assembly: bodies, machine elements, coordinates, "
+                    "constraints (redundant ones by name), DOFs i = r - s, total mass and lowest modes.",
+    )
+    p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML)")
+    p.add_argument("--count", type=int, default=6, metavar="N", help="lowest natural frequencies to list (default 6)")
+    p.add_argument("--json", metavar="OUT", help="write the summary as JSON")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from chatterlab.dynamics import modes
+    from chatterlab.errors import ConfigError
+    from chatterlab.io import load_model
+
+    if args.count < 1:
+        raise ConfigError(f"--count: expected an integer >= 1, got {args.count}")
+    model = load_model(args.model)
+    print(f"model: {model.source}")
+    if model.assembly is not None:
+        summary = model.assembly.summary(n_modes=args.count)
+        print(summary.format())
+        data = summary.to_dict()
+    else:
+        structure = model.structure
+        result = modes(structure)
+        lowest = [float(f) for f in result.freq_hz[: args.count]]
+        print(f"structure: {structure.n_dof} DOFs, points {sorted(structure.points)}")
+        print("lowest natural frequencies [Hz]: " + ", ".join(f"{f:.4g}" for f in lowest))
+        print(f"rigid-body (zero) roots: {result.n_rigid_body}")
+        data = {"dof": structure.n_dof, "points": sorted(structure.points), "lowest_freq_hz": lowest,
+                "rigid_body_roots": result.n_rigid_body}
+    print(f"drives: {len(model.drives)}")
+    data["drives"] = len(model.drives)
+    if args.json:
+        write_json(args.json, data)
+    return 0

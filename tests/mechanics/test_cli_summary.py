@@ -1,0 +1,39 @@
+"""``chatterlab summary --model FILE`` on the documented worked example."""
+
+import json
+import re
+from pathlib import Path
+
+from chatterlab.cli import main
+
+DOC = Path(__file__).parents[2] / "docs" / "mechanics.md"
+
+
+def _write_example(folder: Path) -> Path:
+    block = re.search(r"```toml\n(.*?)```", DOC.read_text(encoding="utf-8"), re.S).group(1)
+    path = folder / "carriage.toml"
+    path.write_text(block, encoding="utf-8")
+    return path
+
+
+def test_summary_prints_bodies_elements_dofs_constraints_mass_and_modes(tmp_path, capsys):
+    path = _write_example(tmp_path)
+    out_json = tmp_path / "summary.json"
+    assert main(["summary", "--model", str(path), "--json", str(out_json)]) == 0
+    text = capsys.readouterr().out
+    assert "w_screw.rotor            rigid" in text
+    assert "holder                   flexible" in text
+    assert "w_guide                  DovetailSlide" in text
+    assert "redundant constraints: none" in text
+    assert re.search(r"DOF i = r - s = 21\n", text)
+    data = json.loads(out_json.read_text())
+    assert data["dof"] == 21 and data["coordinates"] == 46 and data["rigid_body_roots"] == 2
+    assert len(data["lowest_freq_hz"]) == 6 and data["drives"] == 0
+
+
+def test_summary_of_a_bad_model_exits_2_with_one_line(tmp_path, capsys):
+    path = _write_example(tmp_path)
+    path.write_text(path.read_text().replace("mass = 40.0", "mass = -40.0"))
+    assert main(["summary", "--model", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "mass: expected a number > 0 kg, got -40.0" in err[0]
