@@ -133,6 +133,7 @@ def test_hash_follows_the_definition_and_the_model(write_study, tmp_path):
         (("values = [0.01, 0.02]", "values = [0.01]\nlinspace = [1, 2, 2]"), r"\[\[parameters\]\]\[0\]: expected exactly one of values, linspace, logspace or distribution"),
         (('"b_lim_min"', '"b_lim_max"'), r"record.outputs: expected distinct names from"),
         (("speed_rpm = [1000, 5000, 5]", ""), r"record.speed_rpm: required to record lobe outputs"),
+        (("[record]", "[record]\ncuts = [\"grooving\"]"), r"\[record\].cuts: expected a list of the model's cuts \['cut'\], got \['grooving'\]"),
         (("[record]", "[records]"), r"unknown table\(s\) \['records'\]"),
     ],
 )

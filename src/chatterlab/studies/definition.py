@@ -21,13 +21,15 @@ Format (see ``docs/studies.md`` for a worked example)::
     n_modes = 3
 
 Point order is deterministic: C order over the grids (last parameter fastest) for ``grid``; the
-parameters one after the other, the others at their base value, for ``one_at_a_time``; the
-draws of ``numpy.random.default_rng(seed)``, parameter by parameter, for ``monte_carlo``.
+parameters one after the other, the others at their base value, for ``one_at_a_time``; for
+``monte_carlo``, parameter j draws from its own stream, ``SeedSequence(seed).spawn(n)[j]``, so a
+study with more samples begins with the same points.
 """
 
 from __future__ import annotations
 
 import hashlib
+import inspect
 import itertools
 import json
 import tomllib
@@ -40,7 +42,7 @@ from typing import Literal
 import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.studies.evaluate import OUTPUT_UNITS, Record
+from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, Record, build_model, model_cuts
 from chatterlab.studies.paths import get_path, set_path
 
 __all__ = ["Combination", "Distribution", "Parameter", "Sweep"]
@@ -202,6 +204,7 @@ class Sweep:
     seed: int | None = None
     source: str = "<dict>"
     model_source: str = "<dict>"
+    builder: str = FILE_MODEL
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -238,7 +241,7 @@ class Sweep:
         model_ref = study.get("model")
         if not isinstance(model_ref, str) or not model_ref:
             raise ConfigError(f"[study].model: expected a model file path or a built-in name, got {model_ref!r}")
-        model_data, model_source = _load_base_model(model_ref, base_dir)
+        model_data, model_source, builder, cuts = _load_base_model(model_ref, base_dir)
         combination = study.get("combination", "grid")
         if combination not in _COMBINATIONS:
             raise ConfigError(f"[study].combination: expected one of {list(_COMBINATIONS)}, got {combination!r}")
@@ -269,11 +272,11 @@ class Sweep:
         record_table = data.get("record", {})
         if not isinstance(record_table, Mapping):
             raise ConfigError("[record]: expected a table")
-        record = _record(record_table)
+        record = _record(record_table, cuts)
         name = study.get("name", Path(source).stem)
         if not isinstance(name, str):
             raise ConfigError(f"[study].name: expected a string, got {name!r}")
-        return cls(name, model_ref, model_data, params, record, combination, samples, seed, source, model_source)
+        return cls(name, model_ref, model_data, params, record, combination, samples, seed, source, model_source, builder)
 
     # ------------------------------------------------------------------ points
     @property
@@ -294,8 +297,10 @@ class Sweep:
                     rows.append(row)
             pts = np.array(rows)
         else:
-            rng = np.random.default_rng(self.seed)
-            pts = np.column_stack([p.distribution.sample(rng, self.samples) for p in self.parameters])
+            streams = np.random.SeedSequence(self.seed).spawn(len(self.parameters))
+            pts = np.column_stack(
+                [p.distribution.sample(np.random.default_rng(s), self.samples) for p, s in zip(self.parameters, streams)]
+            )
         pts = pts.reshape(-1, len(self.parameters))
         pts.setflags(write=False)
         return pts
@@ -323,7 +328,7 @@ class Sweep:
             "seed": self.seed,
             "parameters": [p.to_dict() for p in self.parameters],
             "record": self.record.to_dict(),
-            "units": {o: OUTPUT_UNITS[o] for o in self.record.outputs},
+            "units": self.record.units(),
         }
 
     @cached_property
@@ -339,8 +344,8 @@ class Sweep:
         return _canonical_hash({"definition": definition, "model": self.model_hash})
 
 
-def _record(table: Mapping) -> Record:
-    known = {"outputs", "speed_rpm", "n_modes", "with_drive"}
+def _record(table: Mapping, model_cut_names: tuple[str, ...]) -> Record:
+    known = {"outputs", "speed_rpm", "n_modes", "with_drive", "cuts"}
     if sorted(set(table) - known):
         raise ConfigError(f"[record]: unknown key(s) {sorted(set(table) - known)}; expected some of {sorted(known)}")
     speed = table.get("speed_rpm")
@@ -349,17 +354,32 @@ def _record(table: Mapping) -> Record:
     outputs = table.get("outputs", ["b_lim_min", "chatter_freq_hz"])
     if not isinstance(outputs, list):
         raise ConfigError(f"[record].outputs: expected a list of names from {list(OUTPUT_UNITS)}, got {outputs!r}")
+    cuts = table.get("cuts", list(model_cut_names))
+    if not isinstance(cuts, list) or any(c not in model_cut_names for c in cuts):
+        raise ConfigError(f"[record].cuts: expected a list of the model's cuts {list(model_cut_names)}, got {cuts!r}")
+    if any(o in LOBE_OUTPUTS for o in outputs) and not cuts:
+        raise ConfigError("[record].outputs: lobe outputs need a cut, and the model has none (add a [cut] table)")
     try:
-        return Record(tuple(outputs), speed, table.get("n_modes", 3), table.get("with_drive", True))
+        return Record(tuple(outputs), speed, table.get("n_modes", 3), table.get("with_drive", True), tuple(cuts))
     except ModelError as exc:  # the speed grid, checked by chatterlab._validation
         raise ConfigError(f"[record]: {exc}") from None
 
 
-def _load_base_model(ref: str, base_dir: Path) -> tuple[dict, str]:
-    """The parsed TOML of the base model and a name for messages.
+def _is_model_builder(obj) -> bool:
+    """A built-in model is a function with a keyword-only ``data`` parameter (``cross_slide(data=...)``)."""
+    if not inspect.isfunction(obj):
+        return False
+    parameter = inspect.signature(obj).parameters.get("data")
+    return parameter is not None and parameter.kind is inspect.Parameter.KEYWORD_ONLY
 
-    A reference ending in ``.toml`` is a file relative to the study's folder; anything else names
-    a built-in model of :mod:`chatterlab.models` (a function returning a MachineModel).
+
+def _load_base_model(ref: str, base_dir: Path) -> tuple[dict, str, str, tuple[str, ...]]:
+    """The base model's parsed TOML, a name for messages, its builder and the names of its cuts.
+
+    A reference ending in ``.toml`` is a model file relative to the study's folder, read by
+    :func:`chatterlab.io.load_model`; anything else names a built-in model of
+    :mod:`chatterlab.models` (a function returning the model, called again with ``data=`` for
+    each point).  Building the base model here checks it before any point runs.
     """
     if ref.endswith(".toml"):
         file = Path(ref) if Path(ref).is_absolute() else base_dir / ref
@@ -367,11 +387,16 @@ def _load_base_model(ref: str, base_dir: Path) -> tuple[dict, str]:
             raise ConfigError(f"[study].model: model file {str(file)!r} does not exist")
         from chatterlab.io import load_model
 
-        return dict(load_model(file).data), str(file)
-    import chatterlab.models as builtin
-
-    builder = getattr(builtin, ref, None)
-    if builder is None or not callable(builder):
-        names = sorted(n for n in getattr(builtin, "__all__", ()) if callable(getattr(builtin, n, None)))
+        model = load_model(file)
+        return dict(model.data), str(file), FILE_MODEL, tuple(model_cuts(model))
+    try:
+        import chatterlab.models as builtin
+    except ImportError as exc:
+        raise ConfigError(f"[study].model: the built-in models cannot be loaded ({exc})") from None
+    names = sorted(n for n in getattr(builtin, "__all__", ()) if _is_model_builder(getattr(builtin, n)))
+    if ref not in names:
         raise ConfigError(f"[study].model: {ref!r} is neither a .toml file nor a built-in model; built-ins are {names}")
-    return dict(builder().data), f"built-in {ref!r}"
+    model = getattr(builtin, ref)()
+    data = dict(model.data)
+    model = build_model(data, builder=ref)  # the data alone must rebuild the model
+    return data, f"built-in {ref!r}", ref, tuple(model_cuts(model))

@@ -1,10 +1,11 @@
 """What a study records per point, and the evaluation of one point.
 
-Evaluating a point is the library's own chain, nothing study-specific:
-``io.model_from_dict(data)`` → ``model.system()`` → ``process.lobes`` (limit width, eq. 7; speed
-equation, eq. 8; lower envelope) and ``dynamics.modes`` (eqs. 23–24) → the recorded numbers.
+Evaluating a point is the library's own chain, nothing study-specific: build the model from its
+parsed TOML (``io.model_from_dict`` for a model file; ``chatterlab.models.<name>(data=...)`` for
+a built-in), take ``model.system(with_drive=...)``, then ``process.lobes`` for each cut (limit
+width, eq. 7; speed equation, eq. 8; lower envelope) and ``dynamics.modes`` (eqs. 23–24).
 
-Recorded outputs (all SI, the unit is stored next to each one):
+Recorded outputs (all SI; the unit is stored next to each one):
 
 ==================  ===========  =====  ===============================================
 name                shape        unit   meaning
@@ -15,6 +16,10 @@ name                shape        unit   meaning
 ``natural_freq_hz`` (n_modes,)   Hz     lowest undamped natural frequencies (NaN-padded)
 ``damping_ratio``   (n_modes,)   1      their damping ratios ζ (NaN-padded)
 ==================  ===========  =====  ===============================================
+
+The three lobe outputs are recorded for every cut of the model.  A model file has one cut
+(``[cut]``), whose columns carry the bare names; a built-in model with named cuts (the cross
+slide's ``grooving`` and ``turning``) gets one column per cut, ``"b_lim_min.grooving"``.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import numpy as np
 from chatterlab import _validation as v
 from chatterlab.errors import ConfigError, ModelError
 
-__all__ = ["OUTPUT_UNITS", "Record", "evaluate_model"]
+__all__ = ["OUTPUT_UNITS", "FILE_MODEL", "Record", "build_model", "model_cuts", "evaluate_model"]
 
 OUTPUT_UNITS: dict[str, str] = {
     "b_lim_min": "m",
@@ -36,8 +41,10 @@ OUTPUT_UNITS: dict[str, str] = {
     "natural_freq_hz": "Hz",
     "damping_ratio": "1",
 }
-_NEEDS_LOBES = ("b_lim_min", "chatter_freq_hz", "envelope")
-_NEEDS_MODES = ("natural_freq_hz", "damping_ratio")
+LOBE_OUTPUTS = ("b_lim_min", "chatter_freq_hz", "envelope")
+MODE_OUTPUTS = ("natural_freq_hz", "damping_ratio")
+FILE_MODEL = "file"  # builder name of a model file read by chatterlab.io
+SINGLE_CUT = "cut"  # the one cut of a model file
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,18 +56,21 @@ class Record:
     outputs : tuple of str
         Names from :data:`OUTPUT_UNITS`.
     speed_rpm : ndarray, shape (n_speed,), optional
-        Spindle speeds of the lobe computation and of ``envelope``, rpm (strictly increasing);
+        Spindle speeds of the lobes and of ``envelope``, rpm (strictly increasing, > 0);
         required when a lobe output is recorded.
     n_modes : int
         Number of modes kept in ``natural_freq_hz`` / ``damping_ratio`` (default 3).
     with_drive : bool
-        Evaluate the structure coupled to its feed drives (default True; see ``MachineModel.system``).
+        Evaluate the structure coupled to its feed drives (default True; ``model.system``).
+    cuts : tuple of str
+        Names of the model's cuts evaluated for the lobe outputs (``("cut",)`` for a model file).
     """
 
     outputs: tuple[str, ...] = ("b_lim_min", "chatter_freq_hz")
     speed_rpm: np.ndarray | None = None
     n_modes: int = 3
     with_drive: bool = True
+    cuts: tuple[str, ...] = (SINGLE_CUT,)
 
     def __post_init__(self) -> None:
         outputs = tuple(self.outputs)
@@ -72,20 +82,40 @@ class Record:
             speed = v.as_readonly(v.increasing_grid(self.speed_rpm, "record.speed_rpm"))
             if speed[0] <= 0:
                 raise ConfigError(f"record.speed_rpm: speeds must be > 0 rpm, got {speed[0]:.6g}")
-        elif any(o in _NEEDS_LOBES for o in outputs):
+        elif any(o in LOBE_OUTPUTS for o in outputs):
             raise ConfigError("record.speed_rpm: required to record lobe outputs, e.g. speed_rpm = [300, 3000, 541]")
         if isinstance(self.n_modes, bool) or not isinstance(self.n_modes, (int, np.integer)) or self.n_modes < 1:
             raise ConfigError(f"record.n_modes: expected an integer >= 1, got {self.n_modes!r}")
+        cuts = tuple(str(c) for c in self.cuts)
+        if any(o in LOBE_OUTPUTS for o in outputs) and not cuts:
+            raise ConfigError("record.cuts: lobe outputs need at least one cut of the model")
         object.__setattr__(self, "outputs", outputs)
         object.__setattr__(self, "speed_rpm", speed)
         object.__setattr__(self, "n_modes", int(self.n_modes))
         object.__setattr__(self, "with_drive", bool(self.with_drive))
+        object.__setattr__(self, "cuts", cuts)
 
-    def shape(self, name: str) -> tuple[int, ...]:
-        """Shape of output ``name`` at one point."""
+    def columns(self) -> dict[str, tuple[str, str | None]]:
+        """Stored column name → (output, cut or None), in a fixed order."""
+        out: dict[str, tuple[str, str | None]] = {}
+        for name in self.outputs:
+            if name in LOBE_OUTPUTS:
+                for cut in self.cuts:
+                    out[name if self.cuts == (SINGLE_CUT,) else f"{name}.{cut}"] = (name, cut)
+            else:
+                out[name] = (name, None)
+        return out
+
+    def units(self) -> dict[str, str]:
+        """Unit of each column."""
+        return {column: OUTPUT_UNITS[name] for column, (name, _) in self.columns().items()}
+
+    def shape(self, column: str) -> tuple[int, ...]:
+        """Shape of a column at one point."""
+        name, _ = self.columns()[column]
         if name == "envelope":
             return (self.speed_rpm.size,)
-        if name in _NEEDS_MODES:
+        if name in MODE_OUTPUTS:
             return (self.n_modes,)
         return ()
 
@@ -95,7 +125,31 @@ class Record:
             "speed_rpm": None if self.speed_rpm is None else self.speed_rpm.tolist(),
             "n_modes": self.n_modes,
             "with_drive": self.with_drive,
+            "cuts": list(self.cuts),
         }
+
+
+def build_model(data: Mapping, *, builder: str = FILE_MODEL, source: str = "<study point>"):
+    """The model of parsed ``data``: a MachineModel (``builder="file"``) or a built-in model.
+
+    A built-in builder is a function of :mod:`chatterlab.models` called as ``builder(data=data)``;
+    its result offers ``system(with_drive=...)``, ``point`` and ``cuts`` (or ``cut``).
+    """
+    if builder == FILE_MODEL:
+        from chatterlab.io import model_from_dict
+
+        return model_from_dict(data, source=source)
+    import chatterlab.models as builtin
+
+    return getattr(builtin, builder)(data=data)
+
+
+def model_cuts(model) -> dict:
+    """The named cuts of a model: its ``cuts`` mapping, or ``{"cut": model.cut}``."""
+    cuts = getattr(model, "cuts", None)
+    if cuts is not None:
+        return dict(cuts)
+    return {} if model.cut is None else {SINGLE_CUT: model.cut}
 
 
 def _padded(values: np.ndarray, n: int) -> np.ndarray:
@@ -105,36 +159,38 @@ def _padded(values: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def evaluate_model(data: Mapping, record: Record, *, source: str = "<study point>") -> dict[str, np.ndarray]:
-    """Build the model from its parsed TOML ``data`` and return the outputs of ``record``.
+def evaluate_model(
+    data: Mapping, record: Record, *, builder: str = FILE_MODEL, source: str = "<study point>"
+) -> dict[str, np.ndarray]:
+    """Build the model of ``data`` and return every column of ``record`` (shape :meth:`Record.shape`).
 
-    Each value has the shape :meth:`Record.shape`.  Raises the library's errors unchanged (the
-    runner records them per point).
+    The library's errors pass unchanged (the runner stores them as the point's error).
     """
     from chatterlab.dynamics import modes
-    from chatterlab.io import model_from_dict
 
-    model = model_from_dict(data, source=source)
+    model = build_model(data, builder=builder, source=source)
     system = model.system(with_drive=record.with_drive)
+    cuts = model_cuts(model)
+    columns = record.columns()
     out: dict[str, np.ndarray] = {}
-    if any(o in _NEEDS_LOBES for o in record.outputs):
+    diagrams = {}
+    if any(name in LOBE_OUTPUTS for name, _ in columns.values()):
         from chatterlab.process import lobes
 
-        if model.cut is None:
-            raise ModelError(f"{source}: the model has no [cut]; lobe outputs need one")
-        diagram = lobes(system, model.cut, speed_rpm=record.speed_rpm, point=model.point)
-        values = {
-            "b_lim_min": diagram.b_lim_min_m,
-            "chatter_freq_hz": diagram.chatter_freq_hz_at_min,
-            "envelope": diagram.envelope_at(record.speed_rpm),
-        }
-        for name in _NEEDS_LOBES:
-            if name in record.outputs:
-                out[name] = np.asarray(values[name], dtype=float)
-    if any(o in _NEEDS_MODES for o in record.outputs):
-        m = modes(system)
-        if "natural_freq_hz" in record.outputs:
-            out["natural_freq_hz"] = _padded(m.freq_hz, record.n_modes)
-        if "damping_ratio" in record.outputs:
-            out["damping_ratio"] = _padded(m.zeta, record.n_modes)
+        for cut in record.cuts:
+            if cut not in cuts:
+                raise ModelError(f"{source}: the model has no cut {cut!r}; its cuts are {sorted(cuts)}")
+            diagrams[cut] = lobes(system, cuts[cut], speed_rpm=record.speed_rpm, point=model.point)
+    found_modes = modes(system) if any(name in MODE_OUTPUTS for name, _ in columns.values()) else None
+    for column, (name, cut) in columns.items():
+        if name == "b_lim_min":
+            out[column] = np.asarray(diagrams[cut].b_lim_min_m, dtype=float)
+        elif name == "chatter_freq_hz":
+            out[column] = np.asarray(diagrams[cut].chatter_freq_hz_at_min, dtype=float)
+        elif name == "envelope":
+            out[column] = diagrams[cut].envelope_at(record.speed_rpm)
+        elif name == "natural_freq_hz":
+            out[column] = _padded(found_modes.freq_hz, record.n_modes)
+        else:
+            out[column] = _padded(found_modes.zeta, record.n_modes)
     return out

@@ -95,6 +95,7 @@ class _Task:
     paths: tuple[str, ...]
     record: Record
     source: str
+    builder: str
     evaluate: Evaluator
     indices: tuple[int, ...]
     values: np.ndarray  # (n_batch, n_parameters)
@@ -108,7 +109,7 @@ def _evaluate_batch(task: _Task) -> list[PointResult]:
         start = time.perf_counter()
         try:
             data = set_path(task.model_data, dict(zip(task.paths, values.tolist())))
-            outputs = task.evaluate(data, task.record, source=f"{task.source} [point {index}]")
+            outputs = task.evaluate(data, task.record, builder=task.builder, source=f"{task.source} [point {index}]")
             results.append(PointResult(index, outputs, "", time.perf_counter() - start))
         except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
             message = f"{type(exc).__name__}: {exc}" or type(exc).__name__
@@ -274,7 +275,7 @@ def run_sweep(
     progress : bool, optional — draw the progress bar (default: when stderr is a terminal).
     on_batch : callable(n_done, n_points), optional — called after each stored batch (an
         exception raised there stops the run; the store stays consistent and resumable).
-    evaluate : callable(data, record, *, source) -> dict — a point's evaluation (picklable).
+    evaluate : callable(data, record, *, builder, source) -> dict — a point's evaluation (picklable).
     """
     start = time.perf_counter()
     folder = Path(out_dir)
@@ -291,7 +292,9 @@ def run_sweep(
 
         def make_task(indices: Sequence[int]) -> _Task:
             idx = tuple(int(i) for i in indices)
-            return _Task(dict(sweep.model_data), sweep.paths, sweep.record, sweep.source, evaluate, idx, points[list(idx)])
+            return _Task(
+                dict(sweep.model_data), sweep.paths, sweep.record, sweep.source, sweep.builder, evaluate, idx, points[list(idx)]
+            )
 
         def store_batch(results: list[PointResult]) -> None:
             store.write(results)

@@ -98,16 +98,24 @@ def tornado(results: SweepResults, output: str = "b_lim_min") -> list[TornadoBar
     return sorted(bars, key=lambda b: -b.swing)
 
 
-def stability_probability(results: SweepResults, width_m) -> np.ndarray:
+def _envelope_columns(results: SweepResults) -> list[str]:
+    return [c for c in results.outputs if c == "envelope" or c.startswith("envelope.")]
+
+
+def stability_probability(results: SweepResults, width_m, *, column: str = "envelope") -> np.ndarray:
     """P(stable) at each (width, speed), shape (n_width, n_speed), over the finished points.
 
     ``width_m`` : array_like, shape (n_width,) — widths of cut b, m.  Speeds are the study's
-    ``speed_rpm``.  A sample whose envelope is NaN at a speed (failed, or outside the lobes)
+    ``speed_rpm``; ``column`` is the envelope of one cut (``"envelope.grooving"`` for a model
+    with named cuts).  A sample whose envelope is NaN at a speed (failed, or outside the lobes)
     does not count at that speed.
     """
-    if "envelope" not in results.outputs:
-        raise ConfigError("stability probability: the study did not record 'envelope' (add it to [record].outputs)")
-    env = results.outputs["envelope"][results.finished]  # (n_ok, n_speed)
+    if column not in results.outputs:
+        raise ConfigError(
+            f"stability probability: the study did not record {column!r} (add 'envelope' to [record].outputs); "
+            f"it has {sorted(results.outputs)}"
+        )
+    env = results.outputs[column][results.finished]  # (n_ok, n_speed)
     b = np.asarray(width_m, dtype=float)
     known = np.isfinite(env) | np.isposinf(env)
     stable = (env[None, :, :] > b[:, None, None]) & known[None]
@@ -168,21 +176,21 @@ def tornado_figure(results: SweepResults, output: str = "b_lim_min"):
     return fig
 
 
-def probability_figure(results: SweepResults, width_m=None):
+def probability_figure(results: SweepResults, width_m=None, *, column: str = "envelope"):
     """Map of P(stable) over (speed, width) (:func:`stability_probability`); returns the figure.
 
     ``width_m`` default: 200 widths from 0 to 1.5 × the largest finite envelope value.
     """
     import matplotlib.pyplot as plt
 
-    if results.speed_rpm is None or "envelope" not in results.outputs:
-        raise ConfigError("stability probability: the study did not record 'envelope' on a speed grid")
+    if results.speed_rpm is None or column not in results.outputs:
+        raise ConfigError(f"stability probability: the study did not record {column!r} on a speed grid")
     if width_m is None:
-        env = results.outputs["envelope"][results.finished]
+        env = results.outputs[column][results.finished]
         top = np.max(env[np.isfinite(env)]) if np.isfinite(env).any() else 1e-3
         width_m = np.linspace(0.0, 1.5 * top, 200)
     width_m = np.asarray(width_m, dtype=float)
-    p = stability_probability(results, width_m)
+    p = stability_probability(results, width_m, column=column)
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     mesh = ax.pcolormesh(results.speed_rpm, 1e3 * width_m, p, shading="nearest", vmin=0.0, vmax=1.0, cmap="RdYlGn")
     contours = ax.contour(results.speed_rpm, 1e3 * width_m, p, levels=[0.05, 0.5, 0.95], colors="k", linewidths=0.8)
@@ -190,7 +198,9 @@ def probability_figure(results: SweepResults, width_m=None):
     fig.colorbar(mesh, ax=ax, label="probability of a stable cut")
     ax.set_xlabel("spindle speed [rpm]")
     ax.set_ylabel("width of cut b [mm]")
-    ax.set_title(f"{results.study['name']}: stability probability ({int(results.finished.sum())} samples)")
+    cut = column.partition(".")[2]
+    ax.set_title(f"{results.study['name']}{': ' + cut if cut else ''}: stability probability "
+                 f"({int(results.finished.sum())} samples)")
     fig.tight_layout()
     return fig
 
@@ -205,6 +215,8 @@ def report_figures(results: SweepResults) -> dict:
         if values.ndim == 1:
             figures[f"sensitivity_{name}"] = sensitivity_figure(results, name)
             figures[f"tornado_{name}"] = tornado_figure(results, name)
-    if "envelope" in results.outputs and results.study["combination"] == "monte_carlo":
-        figures["stability_probability"] = probability_figure(results)
+    if results.study["combination"] == "monte_carlo":
+        for column in _envelope_columns(results):
+            stem = "stability_probability" + column.removeprefix("envelope").replace(".", "_")
+            figures[stem] = probability_figure(results, column=column)
     return figures

@@ -80,7 +80,7 @@ def _create(f, sweep) -> None:
     f.create_dataset("error", data=np.zeros(n, dtype=f"S{ERROR_BYTES}"))
     f.create_dataset("seconds", data=np.full(n, np.nan))
     group = f.create_group("outputs")
-    for name, unit in sweep.to_dict()["units"].items():
+    for name, unit in sweep.record.units().items():
         ds = group.create_dataset(name, data=np.full((n, *sweep.record.shape(name)), np.nan))
         ds.attrs["unit"] = unit
     if sweep.record.speed_rpm is not None:
