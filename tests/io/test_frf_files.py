@@ -202,5 +202,15 @@ def test_format_from_suffix_or_given(tmp_path):
 
 def test_a_multichannel_frf_does_not_fit_a_csv(tmp_path):
     two = FRF(FREQ, np.stack([sdof(FREQ), sdof(FREQ)])[:, None, :])
-    with pytest.raises(DataFormatError, match=r"one response, got 2 outputs × 1 inputs"):
+    with pytest.raises(DataFormatError, match=r"two\.csv: a CSV file holds one response, got 2 outputs × 1 inputs"):
         write_frf(tmp_path / "two.csv", two)
+    assert list(tmp_path.iterdir()) == []  # written whole or not at all
+
+
+def test_a_failed_write_leaves_the_old_file(tmp_path):
+    path = tmp_path / "keep.frf"
+    write_frf(path, sdof_frf(FREQ))
+    before = path.read_bytes()
+    with pytest.raises(DataFormatError):
+        write_frf(path, FRF(FREQ, np.ones((2, 2, FREQ.size))))
+    assert path.read_bytes() == before and len(list(tmp_path.iterdir())) == 1

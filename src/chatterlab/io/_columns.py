@@ -220,20 +220,25 @@ def _single(frf: FRF, target: str, what: str) -> np.ndarray:
     return frf.values[0, 0]
 
 
-def write_csv(path: str | os.PathLike, frf: FRF) -> None:
-    """Write a one-response FRF as CSV in its own form and SI unit, values to 17 digits."""
-    target = os.fspath(path)
-    h = _single(frf, target, "CSV")
+def write_csv(path: str | os.PathLike, frf: FRF, *, target: str | None = None) -> None:
+    """Write a one-response FRF as CSV in its own form and SI unit, values to 17 digits.
+
+    ``target`` is the file name for messages (when ``path`` is a temporary file).
+    """
+    h = _single(frf, target or os.fspath(path), "CSV")
     head = [f"# form={frf.form} unit={frf.unit}", f"# output={frf.outputs[0]} input={frf.inputs[0]}", "freq_hz,re,im"]
     body = (f"{f!r},{z.real!r},{z.imag!r}" for f, z in zip(frf.freq_hz.tolist(), h.tolist()))
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("\n".join([*head, *body]) + "\n")
 
 
-def write_cutpro(path: str | os.PathLike, frf: FRF) -> None:
-    """Write a one-response FRF as CutPro ``.frf``: tab-separated Hz, Re, Im of the receptance (m/N)."""
-    target = os.fspath(path)
+def write_cutpro(path: str | os.PathLike, frf: FRF, *, target: str | None = None) -> None:
+    """Write a one-response FRF as CutPro ``.frf``: tab-separated Hz, Re, Im of the receptance (m/N).
+
+    ``target`` is the file name for messages (when ``path`` is a temporary file).
+    """
+    _single(frf, target or os.fspath(path), ".frf")
     g = frf.to("receptance")
-    h = _single(g, target, ".frf")
+    h = g.values[0, 0]
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("".join(f"{f!r}\t{z.real!r}\t{z.imag!r}\n" for f, z in zip(g.freq_hz.tolist(), h.tolist())))

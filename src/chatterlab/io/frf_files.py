@@ -24,6 +24,7 @@ import numpy as np
 from chatterlab.dynamics import FRF, Form
 from chatterlab.errors import ConfigError
 from chatterlab.io import _columns, uff
+from chatterlab.io._atomic import write_atomically
 
 __all__ = ["FileFormat", "read_frf", "write_frf", "check_sign_convention"]
 
@@ -117,7 +118,8 @@ def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = 
     """Write ``frf`` to ``path`` in its own form (``.frf`` always holds a receptance).
 
     ``format`` defaults to the suffix's; ``"uff58b"`` writes binary UFF.  CSV and ``.frf`` hold
-    one response (a 1×1 FRF); UFF writes one data set per output/input pair.  Numbers are
+    one response (a 1×1 FRF); UFF writes one data set per output/input pair.  The file is
+    written whole or not at all (a temporary file renamed into place).  Numbers are
     written to 17 significant digits (CSV, ``.frf``), 12 (ASCII UFF ordinates; frequencies 6)
     or exactly (58b).
     """
@@ -125,8 +127,8 @@ def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = 
         raise ConfigError(f"frf: expected an FRF, got {type(frf).__name__}")
     fmt = _format(path, format)
     if fmt == "csv":
-        _columns.write_csv(path, frf)
+        write_atomically(path, lambda tmp: _columns.write_csv(tmp, frf, target=os.fspath(path)))
     elif fmt == "frf":
-        _columns.write_cutpro(path, frf)
+        write_atomically(path, lambda tmp: _columns.write_cutpro(tmp, frf, target=os.fspath(path)))
     else:
-        uff.write_uff(path, frf, binary=fmt == "uff58b")
+        write_atomically(path, lambda tmp: uff.write_uff(tmp, frf, binary=fmt == "uff58b", target=os.fspath(path)))

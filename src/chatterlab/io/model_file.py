@@ -25,12 +25,14 @@ import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
 from chatterlab.dynamics import Point, StateSpace, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
+from chatterlab.io._atomic import write_atomically
 from chatterlab.io._fields import Table
 from chatterlab.process import OrthogonalCut
 
@@ -309,8 +311,7 @@ def model_to_toml(model: MachineModel | Mapping) -> str:
 def dump_model(path: str | os.PathLike, model: MachineModel | Mapping) -> None:
     """Write a model (or model-file data) as a TOML model file that :func:`load_model` reads back."""
     text = model_to_toml(model)
-    with open(path, "w", encoding="utf-8", newline="\n") as fh:
-        fh.write(text)
+    write_atomically(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8", newline="\n"))
 
 
 # ----------------------------------------------------------------------------- value paths

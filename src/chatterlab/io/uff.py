@@ -228,15 +228,18 @@ def _ascii_rounds(freq: np.ndarray) -> bool:
     return any(float(f"{f:13.5e}") != f for f in freq.tolist())
 
 
-def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False) -> None:
-    """Write ``frf`` as UFF 58 (``binary=False``) or 58b: one data set per output/input pair."""
+def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False, target: str | None = None) -> None:
+    """Write ``frf`` as UFF 58 (``binary=False``) or 58b: one data set per output/input pair.
+
+    ``target`` is the file name for messages (when ``path`` is a temporary file).
+    """
     pyuff = _pyuff()
-    target = os.fspath(path)
+    target = target or os.fspath(path)
     if not binary and _ascii_rounds(frf.freq_hz):
         warnings.warn(
             f"{target}: ASCII UFF 58 stores frequencies to 6 significant digits, which rounds this grid; "
             "use format='uff58b' to keep it exactly",
-            stacklevel=3,
+            stacklevel=5,  # write_uff ← write_atomically ← write_frf ← caller
         )
     if frf.freq_hz.size < 2:
         raise DataFormatError(f"{target}: UFF 58 needs at least 2 frequencies, got {frf.freq_hz.size}")
@@ -275,9 +278,9 @@ def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False) -> Non
             )
     # pyuff's "overwrite" mode truncates the file again before the first binary data block,
     # losing that data set's header; start from an empty file and append instead.
-    with open(target, "w", encoding="utf-8"):
+    with open(path, "w", encoding="utf-8"):
         pass
     try:
-        pyuff.UFF(target).write_sets(dsets, mode="add")
+        pyuff.UFF(os.fspath(path)).write_sets(dsets, mode="add")
     except Exception as exc:  # pyuff raises bare Exception
         raise DataFormatError(f"{target}: pyuff could not write the data sets ({exc})") from None
