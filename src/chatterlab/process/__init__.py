@@ -3,7 +3,12 @@ and the exact characteristic roots of the regenerative delay equation."""
 
 from chatterlab.process._grid import frequency_grid
 from chatterlab.process.cut import OrthogonalCut
-from chatterlab.process.delay import CharacteristicRoots, characteristic_roots, chebyshev_generator
+from chatterlab.process.delay import (
+    CharacteristicRoots,
+    characteristic_roots,
+    chebyshev_generator,
+    output_history_generator,
+)
 from chatterlab.process.diagram import Lobe, LobeDiagram
 from chatterlab.process.limit import b_lim, lobe_speed_rpm, phase_shift
 from chatterlab.process.lobes import lobes, oriented_receptance, speed_grid
@@ -23,6 +28,7 @@ __all__ = [
     "lobe_speed_rpm",
     "lobes",
     "oriented_receptance",
+    "output_history_generator",
     "phase_shift",
     "speed_grid",
 ]

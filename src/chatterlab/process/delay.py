@@ -12,9 +12,12 @@ whose characteristic roots λ are the zeros of the denominator of eq. 6,
 The cut is stable when every root has a negative real part.  The roots are found in two steps:
 
 1. Spectral collocation of the infinitesimal generator of the delay equation on M + 1 Chebyshev
-   nodes of [-T, 0] (Breda, Maset & Vermiglio, SIAM J. Sci. Comput. 27, 2005): the eigenvalues of
-   an n(M+1) matrix approximate the rightmost roots.  M starts from the delay measured in periods
-   of the fastest relevant mode and is doubled until the rightmost roots agree.
+   nodes of [-T, 0] (Breda, Maset & Vermiglio, SIAM J. Sci. Comput. 27, 2005): its eigenvalues
+   approximate the rightmost roots.  The delay enters only through the scalar output
+   ``y = c_nᵀx``, so only the history of y is collocated — a matrix of n + M rows instead of
+   n(M + 1), without the spurious eigenvalues of histories that never feed back.  M starts from
+   the delay measured in periods of the fastest relevant mode and is doubled until the rightmost
+   roots agree.
 2. Newton's method on the scalar χ(λ), with G_y and dG_y/dλ from the poles and residues of the
    full system, polishes every root to machine precision.
 
@@ -40,15 +43,15 @@ from chatterlab.errors import ModelError
 from chatterlab.process._oriented import OrientedSystem, oriented_system
 from chatterlab.process.cut import OrthogonalCut
 
-__all__ = ["CharacteristicRoots", "characteristic_roots", "chebyshev_generator"]
+__all__ = ["CharacteristicRoots", "characteristic_roots", "chebyshev_generator", "output_history_generator"]
 
 Method = Literal["auto", "full", "reduced"]
 
-_FULL_STATES = 24  # collocate the full system up to this many states ("auto")
+_FULL_STATES = 40  # collocate the full system up to this many states ("auto")
 _MAX_REDUCED_MODES = 12  # complex-conjugate pairs kept by the reduction
 _DOMINANCE = 1e-3  # keep modes whose peak is at least this fraction of the largest
-_MAX_MATRIX = 4000  # largest collocation matrix n(M+1) tried
-_MATCH_RTOL = 1e-6  # collocation roots at M and 2M nodes agree to this (of their scale)
+_MAX_MATRIX = 3000  # largest collocation matrix n + M tried
+_MATCH_RTOL = 1e-5  # collocation roots at M and 2M nodes agree to this (Newton polishes further)
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +70,8 @@ class CharacteristicRoots:
         Chebyshev nodes M of the collocation whose roots agreed with those at M/2.
     method : {"full", "reduced"}
         Collocation on the full system or on its dominant modes.
+    n_states_collocated : int
+        States of the collocated system (all of them, or twice the dominant pairs kept).
     converged : bool
         True when the collocation roots converged and every root was polished.
     uncoupled_max_real : float
@@ -80,6 +85,7 @@ class CharacteristicRoots:
     delay_s: float
     n_nodes: int
     method: str
+    n_states_collocated: int
     converged: bool
     uncoupled_max_real: float
 
@@ -110,6 +116,7 @@ class CharacteristicRoots:
             "stable": self.stable,
             "n_nodes": self.n_nodes,
             "method": self.method,
+            "n_states_collocated": self.n_states_collocated,
             "converged": self.converged,
         }
 
@@ -148,6 +155,30 @@ def chebyshev_generator(A0: np.ndarray, A1: np.ndarray, delay_s: float, n_nodes:
     return gen
 
 
+def output_history_generator(A0: np.ndarray, b1: np.ndarray, c: np.ndarray, delay_s: float,
+                             n_nodes: int) -> np.ndarray:
+    """Collocation of the generator of ``x' = A0 x(t) + b1 · cᵀx(t - T)`` — a rank-one delay.
+
+    Only the delayed output ``y = cᵀx`` needs a history, so the state is ``x(t)`` and y on the
+    nodes θ_1…θ_M (y at θ_0 = 0 is ``cᵀx``).  The eigenvalues are those of
+    :func:`chebyshev_generator` with ``A1 = b1 cᵀ`` less the spurious ones of the histories
+    that never feed back, and the matrix has n + M rows instead of n(M + 1).
+
+    Returns
+    -------
+    ndarray, shape (n + M, n + M)
+    """
+    n = A0.shape[0]
+    _, D = _chebyshev_differentiation(n_nodes)
+    D = D * (2.0 / delay_s)
+    gen = np.zeros((n + n_nodes, n + n_nodes), dtype=np.result_type(A0, b1, c, float))
+    gen[:n, :n] = A0
+    gen[:n, -1] = b1
+    gen[n:, :n] = np.outer(D[1:, 0], c)
+    gen[n:, n:] = D[1:, 1:]
+    return gen
+
+
 def _dominant(osys: OrientedSystem) -> np.ndarray:
     """Indices of the poles kept by the reduction: the largest peaks, every unstable one, conjugates."""
     lam, r = osys.poles, osys.residues
@@ -164,14 +195,14 @@ def _dominant(osys: OrientedSystem) -> np.ndarray:
     return np.unique(pairs)
 
 
-def _delay_matrices(osys: OrientedSystem, k: float, method: str) -> tuple[np.ndarray, np.ndarray]:
-    """``A0 = A - k b cᵀ`` and ``A1 = k b cᵀ`` of the full or the reduced (modal) system."""
+def _delay_matrices(osys: OrientedSystem, k: float, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``A0 = A - k b cᵀ``, the delayed input ``k b`` and the output ``c`` (full or modal reduced)."""
     if method == "full":
-        bc = np.outer(osys.b, osys.c)
-        return osys.A - k * bc, k * bc
+        return osys.A - k * np.outer(osys.b, osys.c), k * osys.b, osys.c
     keep = _dominant(osys)
-    bc = np.outer(osys.residues[keep], np.ones(keep.size))  # modal form: b = residues, c = 1
-    return np.diag(osys.poles[keep]) - k * bc, k * bc
+    r = osys.residues[keep]  # modal form: b = residues, c = 1
+    ones = np.ones(keep.size)
+    return np.diag(osys.poles[keep]) - k * np.outer(r, ones), k * r, ones
 
 
 def _chi(osys: OrientedSystem, k: float, T: float, lam: complex) -> tuple[complex, complex]:
@@ -198,8 +229,8 @@ def _polish(osys: OrientedSystem, k: float, T: float, lam: complex) -> tuple[com
     return lam, abs(chi), abs(chi) < 1e-8
 
 
-def _collocation_roots(A0, A1, T: float, m: int) -> np.ndarray:
-    lam = linalg.eigvals(chebyshev_generator(A0, A1, T, m), check_finite=False)
+def _collocation_roots(A0, b1, c, T: float, m: int) -> np.ndarray:
+    lam = linalg.eigvals(output_history_generator(A0, b1, c, T, m), check_finite=False)
     return lam[np.isfinite(lam)]
 
 
@@ -242,7 +273,7 @@ def characteristic_roots(
     n_roots : int
         Number of rightmost roots returned (>= 1).
     method : {"auto", "full", "reduced"}
-        Collocate the full system or its dominant modes; "auto": full up to 24 states.
+        Collocate the full system or its dominant modes; "auto": full up to 40 states.
     n_nodes : int, optional
         Starting number M of Chebyshev nodes (default from the delay and the fastest relevant mode).
     """
@@ -258,23 +289,29 @@ def characteristic_roots(
                          "the delay equation would be of neutral type, which is not supported")
     T = 60.0 / speed
     k = cut.c0 * width
-    chosen = method if method != "auto" else ("full" if osys.n_states <= _FULL_STATES else "reduced")
-    A0, A1 = _delay_matrices(osys, k, chosen)
     coupled = np.abs(osys.residues) > 1e-12 * max(np.max(np.abs(osys.residues)), np.finfo(float).tiny)
     uncoupled = osys.poles[~coupled]
+    uncoupled_max_real = float(np.max(uncoupled.real)) if uncoupled.size else -math.inf
+    if k == 0.0:  # no cut: χ ≡ 1, the roots are the poles of G_y
+        poles = _rightmost(osys.poles[coupled], 1.0, int(n_roots))
+        return CharacteristicRoots(poles, np.zeros(poles.size), speed, width, T, 0, "full", 0, True,
+                                   uncoupled_max_real)
+    chosen = method if method != "auto" else ("full" if osys.n_states <= _FULL_STATES else "reduced")
+    A0, b1, c = _delay_matrices(osys, k, chosen)
     scale = float(np.max(np.abs(osys.poles))) if osys.poles.size else 1.0
 
-    # Chebyshev interpolation resolves e^{λθ} on [-T, 0] once M exceeds about |λ|T/2.
+    # Chebyshev interpolation resolves e^{λθ} on [-T, 0] once M exceeds about |λ|T/2; the
+    # rightmost roots lie somewhat above the fastest dominant mode.
     fastest = float(np.max(np.abs(osys.poles[_dominant(osys)])))
-    m = int(n_nodes) if n_nodes is not None else int(np.ceil(0.5 * fastest * T)) + 16
+    m = int(n_nodes) if n_nodes is not None else int(np.ceil(0.75 * fastest * T)) + 20
     if m < 4:
         raise ModelError(f"n_nodes: expected an integer >= 4, got {n_nodes!r}")
     n = A0.shape[0]
-    coarse = _rightmost(_collocation_roots(A0, A1, T, m), scale, int(n_roots) + 2)
+    coarse = _rightmost(_collocation_roots(A0, b1, c, T, m), scale, int(n_roots) + 2)
     converged = False
-    while n * (2 * m + 1) <= _MAX_MATRIX:
+    while n + 2 * m <= _MAX_MATRIX:
         m *= 2
-        fine = _rightmost(_collocation_roots(A0, A1, T, m), scale, int(n_roots) + 2)
+        fine = _rightmost(_collocation_roots(A0, b1, c, T, m), scale, int(n_roots) + 2)
         if _agree(coarse, fine[: int(n_roots)], scale):
             converged = True
             break
@@ -316,8 +353,9 @@ def characteristic_roots(
         delay_s=T,
         n_nodes=m,
         method=chosen,
+        n_states_collocated=n,
         converged=converged and all_ok,
-        uncoupled_max_real=float(np.max(uncoupled.real)) if uncoupled.size else -math.inf,
+        uncoupled_max_real=uncoupled_max_real,
     )
 
 
