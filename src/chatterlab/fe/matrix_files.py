@@ -168,8 +168,9 @@ def read_matrices(
     if dof_map is None:
         needs_map = [p for p, layout in zip(paths, layouts) if layout != "abaqus" or abaqus[p].coordinate]
         if needs_map:
+            kind = {"matrix-market": "Matrix Market", "harwell-boeing": "Harwell-Boeing", "abaqus": "Abaqus coordinate-layout"}
             raise DataFormatError(
-                f"{needs_map[0]}: this {layouts[paths.index(needs_map[0])]} file carries no DOF map; pass "
+                f"{needs_map[0]}: this {kind[layouts[paths.index(needs_map[0])]]} file carries no DOF map; pass "
                 "dofs=[(node, dof), ...] or dofs='<DOF-map file>' (lines 'node, dof', one per matrix row)"
             )
         dof_map = tuple(sorted(abaqus[paths[0]].dofs() | abaqus[paths[1]].dofs()))
