@@ -69,6 +69,9 @@ class MachineModel:
         :meth:`with_value`, which rebuilds the model).
     source : str
         The file name, or ``"<dict>"``.
+    base_dir : str or None
+        Folder that relative file names in the data (an assembly's matrix files) refer to; the
+        model file's folder for :func:`load_model`, else the current folder.
     """
 
     structure: Structure
@@ -78,6 +81,7 @@ class MachineModel:
     assembly: object | None = None
     data: Mapping = field(default_factory=dict)
     source: str = "<dict>"
+    base_dir: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.structure, Structure):
@@ -108,7 +112,7 @@ class MachineModel:
         """A new model with one value of the file changed, e.g. ``"structure.modes[0].freq_hz"``."""
         data = copy.deepcopy(dict(self.data))
         _set_path(data, path, value)
-        return model_from_dict(data, source=self.source)
+        return model_from_dict(data, source=self.source, base_dir=self.base_dir)
 
 
 # ----------------------------------------------------------------------------- structure forms
@@ -173,12 +177,12 @@ def _matrix_structure(table: Table) -> tuple[Structure, str]:
     return Structure.from_matrices(M, D, K, dofs=dofs, points=points), point
 
 
-def _assembly_structure(data: Mapping, source: str):
+def _assembly_structure(data: Mapping, source: str, base_dir: str | None):
     """``kind = "assembly"``: the mechanics package parses and linearises the assembly."""
     from chatterlab.mechanics import assembly_from_dict
 
     rest = {k: v for k, v in data.items() if k not in _LOADER_KEYS}
-    assembly = assembly_from_dict(rest, where=f"{source}: [structure]")
+    assembly = assembly_from_dict(rest, where=f"{source}: [structure]", base_dir=base_dir)
     return assembly, assembly.linearize()
 
 
@@ -223,8 +227,13 @@ def _drives(tables, source: str) -> tuple:
 
 
 # ----------------------------------------------------------------------------- entry points
-def model_from_dict(data: Mapping, *, source: str = "<dict>") -> MachineModel:
-    """Build a :class:`MachineModel` from parsed model-file data (see the module docstring)."""
+def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os.PathLike | None = None) -> MachineModel:
+    """Build a :class:`MachineModel` from parsed model-file data (see the module docstring).
+
+    ``source`` starts every error message; ``base_dir`` is the folder relative file names in the
+    data refer to (default: the current folder).
+    """
+    base_dir = os.fspath(base_dir) if base_dir is not None else None
     root = Table(data, source, "", _ROOT_KEYS)
     raw_structure = root.raw("structure")
     if not isinstance(raw_structure, Mapping):
@@ -239,7 +248,7 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>") -> MachineModel:
             structure, point = _matrix_structure(root.table("structure", _MATRIX_KEYS))
         else:
             point = header.string("point", default="tool")
-            assembly, structure = _assembly_structure(raw_structure, source)
+            assembly, structure = _assembly_structure(raw_structure, source, base_dir)
     except ConfigError:
         raise
     except ModelError as exc:
@@ -256,7 +265,7 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>") -> MachineModel:
         except ModelError as exc:
             raise ConfigError(f"{source}: [cut]: {exc}") from exc
     drives = _drives(root.raw("drives"), source) if "drives" in root else ()
-    return MachineModel(structure, cut, point, drives, assembly, copy.deepcopy(dict(data)), source)
+    return MachineModel(structure, cut, point, drives, assembly, copy.deepcopy(dict(data)), source, base_dir)
 
 
 def load_model(path: str | os.PathLike) -> MachineModel:
@@ -273,7 +282,7 @@ def load_model(path: str | os.PathLike) -> MachineModel:
         raise ConfigError(f"{source}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: invalid TOML: {exc}") from None
-    return model_from_dict(data, source=source)
+    return model_from_dict(data, source=source, base_dir=os.path.dirname(os.path.abspath(source)))
 
 
 # ----------------------------------------------------------------------------- writing

@@ -196,8 +196,8 @@ def test_the_parsed_data_is_a_private_copy():
 
 # ----------------------------------------------------------------------------- dispatch
 class _FakeAssembly:
-    def __init__(self, table, where):
-        self.table, self.where = table, where
+    def __init__(self, table, where, base_dir):
+        self.table, self.where, self.base_dir = table, where, base_dir
 
     def linearize(self):
         return Structure.from_modal([300.0], [0.05], k=[1e8], directions=("u", "v", "w"), mode_directions=[[1, 0, 0]])
@@ -205,7 +205,7 @@ class _FakeAssembly:
 
 def test_assembly_kind_dispatches_to_mechanics(monkeypatch):
     fake = types.ModuleType("chatterlab.mechanics")
-    fake.assembly_from_dict = lambda table, *, where: _FakeAssembly(table, where)
+    fake.assembly_from_dict = lambda table, *, where, base_dir: _FakeAssembly(table, where, base_dir)
     monkeypatch.setitem(sys.modules, "chatterlab.mechanics", fake)
     data = {
         "structure": {"kind": "assembly", "bodies": [{"name": "slide", "mass": 10.0}]},
@@ -215,6 +215,7 @@ def test_assembly_kind_dispatches_to_mechanics(monkeypatch):
     assert isinstance(model.assembly, _FakeAssembly)
     assert model.assembly.table == {"bodies": [{"name": "slide", "mass": 10.0}]}  # kind/point are the loader's
     assert model.assembly.where == "cross.toml: [structure]"
+    assert model.assembly.base_dir is None  # relative files: the current folder
     assert model.structure.points["tool"].directions == ("u", "v", "w")
     assert model.cut.directions == ("u", "v", "w")
 
@@ -382,3 +383,16 @@ def test_the_worked_examples_of_the_documentation_load():
     g2 = frf(second.structure, FREQ).values
     assert_allclose(g2, g1, rtol=2e-3, atol=2e-3 * np.abs(g1).max())
     assert_allclose(second.cut.force, [np.cos(np.radians(22.5)), np.sin(np.radians(22.5))], rtol=1e-15)
+
+
+def test_an_assembly_file_resolves_relative_files_next_to_itself(tmp_path, monkeypatch):
+    fake = types.ModuleType("chatterlab.mechanics")
+    fake.assembly_from_dict = lambda table, *, where, base_dir: _FakeAssembly(table, where, base_dir)
+    monkeypatch.setitem(sys.modules, "chatterlab.mechanics", fake)
+    folder = tmp_path / "machines"
+    folder.mkdir()
+    path = write(folder, '[structure]\nkind = "assembly"\npoint = "tool"\nbodies = []\n', "slide.toml")
+    model = load_model(path)
+    assert model.assembly.base_dir == str(folder) and model.base_dir == str(folder)
+    assert model.assembly.table == {"bodies": []}
+    assert model.with_value("structure.bodies", [{"name": "b"}]).assembly.base_dir == str(folder)
