@@ -9,7 +9,7 @@ from scipy import linalg, optimize
 
 from chatterlab import fe
 from chatterlab.errors import ModelError
-from chatterlab.fe.timoshenko import _bending_matrices, bending_shape_functions
+from chatterlab.fe.beam import _bending_matrices, bending_shape_functions
 
 STEEL = fe.Material.steel()
 # Clamped-free roots β_n L of cos βL cosh βL = -1, and free-free of cos βL cosh βL = 1 (Blevins,

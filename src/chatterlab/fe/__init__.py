@@ -7,7 +7,7 @@ assembly (:mod:`chatterlab.mechanics`) uses.
 """
 
 from chatterlab.fe.abaqus import read_abaqus_matrix
-from chatterlab.fe.timoshenko import beam, beam_mesh, element_matrices, local_axes
+from chatterlab.fe.beam import beam, beam_mesh, element_matrices, local_axes
 from chatterlab.fe.craig_bampton import CraigBampton, craig_bampton
 from chatterlab.fe.harwell_boeing import read_harwell_boeing
 from chatterlab.fe.matrix_files import (
