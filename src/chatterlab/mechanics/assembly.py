@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 import numpy as np
+import scipy.sparse as sp
 
 from chatterlab import _validation as v
 from chatterlab.dynamics import Point, Structure, modes
@@ -305,10 +306,12 @@ class Assembly:
             M[s, s] += Mb
             D[s, s] += Db
             K[s, s] += Kb
-        for connector in self._all_connectors:
-            W, k, d = connector.terms(self._attach)
-            K += W.T @ k @ W
-            D += W.T @ d @ W
+        if self._all_connectors:
+            # One sparse product for all connectors: W stacks their deformation maps.
+            terms = [connector.terms(self._attach) for connector in self._all_connectors]
+            W = sp.csr_array(np.vstack([t[0] for t in terms]))
+            K += (W.T @ sp.block_diag([t[1] for t in terms], format="csr") @ W).toarray()
+            D += (W.T @ sp.block_diag([t[2] for t in terms], format="csr") @ W).toarray()
         rows, labels = [], []
         for joint in self._all_joints:
             Jj, lab = joint.rows(self._attach)
@@ -344,11 +347,11 @@ class Assembly:
         """The constrained model as a Structure of ``i = r − s`` DOFs with the markers as points."""
         eq = self.equations()
         elim = eliminate(eq.J, self._dependency_preference())
-        N = elim.N
+        N = sp.csr_array(elim.N)  # identity rows for the kept coordinates: very sparse
         dofs = tuple(self._labels[k] for k in elim.independent)
         if not dofs:
             raise ModelError("assembly: the joints leave no degree of freedom (everything is fixed to the frame)")
-        Mr, Dr, Kr = N.T @ eq.M @ N, N.T @ eq.D @ N, N.T @ eq.K @ N
+        Mr, Dr, Kr = ((N.T @ (N.T @ A).T).T for A in (eq.M, eq.D, eq.K))
         diag = np.diag(Mr)
         if np.min(diag) <= 1e-15 * np.max(diag):
             k = int(np.argmin(diag))
@@ -357,7 +360,7 @@ class Assembly:
                 f"(mass matrix entry {diag[k]:.3g}); give that body mass/inertia or constrain the coordinate"
             )
         points = {
-            name: Point(name, marker.directions, eq.points[name] @ N) for name, marker in self.points.items()
+            name: Point(name, marker.directions, (N.T @ eq.points[name].T).T) for name, marker in self.points.items()
         }
         return Structure(Mr, Dr, Kr, dofs, points)
 
