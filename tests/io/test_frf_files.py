@@ -125,6 +125,13 @@ def test_bad_csv_is_refused_naming_file_and_line(tmp_path, text, message):
         read_frf(path)
 
 
+def test_an_inertance_at_0_hz_only_has_no_receptance(tmp_path):
+    path = tmp_path / "dc.csv"
+    path.write_text("# form=inertance\nfreq_hz,re,im\n0,1,0\n")
+    with pytest.warns(UserWarning, match="0 Hz point"), pytest.raises(DataFormatError, match=r"dc\.csv: .*no frequencies left above 0 Hz"):
+        read_frf(path)
+
+
 def test_cutpro_round_trip_is_exact_and_tab_separated(tmp_path):
     original = sdof_frf(FREQ)
     path = tmp_path / "tool.frf"

@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 
 from chatterlab.dynamics import FRF, Form
-from chatterlab.errors import ConfigError
+from chatterlab.errors import ConfigError, DataFormatError, ModelError
 from chatterlab.io import _columns, uff
 from chatterlab.io._atomic import write_atomically
 
@@ -57,6 +57,8 @@ def check_sign_convention(frf: FRF, source: str) -> None:
     ``e^{+jωt}`` convention of chatterlab.
     """
     positive = frf.freq_hz > 0  # the 0 Hz point of a mobility or inertance has no receptance
+    if not positive.any():
+        return
     jw = 2j * np.pi * frf.freq_hz[positive]
     power = {"receptance": 0, "mobility": 1, "inertance": 2}[frf.form]
     g = replace(frf, freq_hz=frf.freq_hz[positive], values=frf.values[..., positive] / jw**power, form="receptance")
@@ -111,7 +113,10 @@ def read_frf(path: str | os.PathLike, *, format: FileFormat | None = None, form:
     else:
         stored = uff.read_uff(path)
     check_sign_convention(stored, source)
-    return stored.to(target_form)
+    try:
+        return stored.to(target_form)
+    except ModelError as exc:  # e.g. an inertance measured at 0 Hz only
+        raise DataFormatError(f"{source}: {exc}") from None
 
 
 def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = None) -> None:
