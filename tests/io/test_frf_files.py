@@ -47,6 +47,14 @@ def test_csv_round_trip_is_exact_in_every_form(tmp_path, form):
     assert_allclose(back.values, original.values, rtol=1e-15, atol=0)
 
 
+def test_csv_keeps_channel_names_with_spaces(tmp_path):
+    path = tmp_path / "oriented.csv"
+    write_frf(path, FRF(FREQ, sdof(FREQ)[None, None, :], "receptance", ("oriented",), ("cutting force",)))
+    path.write_text("# it's measured on the lathe\n" + path.read_text())
+    g = read_frf(path)
+    assert g.outputs == ("oriented",) and g.inputs == ("cutting force",)
+
+
 def test_csv_inertance_is_converted_to_the_analytic_receptance_and_0_hz_dropped(tmp_path):
     path = tmp_path / "acc.csv"
     write_frf(path, sdof_frf(FREQ, "inertance"))

@@ -2,7 +2,7 @@
 
 CSV
     Comment lines start with ``#``; ``key=value`` words in them declare ``form``, ``unit``,
-    ``output`` and ``input`` (other words are ignored).  The first other line is the header,
+    ``output`` and ``input`` (other words are ignored; a value with spaces is quoted, shell-like).  The first other line is the header,
     which must name the columns ``freq_hz``, ``re`` and ``im`` (any order; extra columns such as a
     coherence are ignored).  Without declarations the data is a receptance in m/N.
 CutPro ``.frf``
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import shlex
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,7 +79,11 @@ class _Declarations:
     input: str | None = None
 
     def read(self, comment: str, where: str, lineno: int) -> None:
-        for word in comment.split():
+        try:
+            words = shlex.split(comment)  # a channel name with spaces is written quoted
+        except ValueError:  # an unbalanced quote in free text
+            words = comment.split()
+        for word in words:
             key, sep, value = word.partition("=")
             if not sep:
                 continue
@@ -226,7 +231,8 @@ def write_csv(path: str | os.PathLike, frf: FRF, *, target: str | None = None) -
     ``target`` is the file name for messages (when ``path`` is a temporary file).
     """
     h = _single(frf, target or os.fspath(path), "CSV")
-    head = [f"# form={frf.form} unit={frf.unit}", f"# output={frf.outputs[0]} input={frf.inputs[0]}", "freq_hz,re,im"]
+    names = f"# output={shlex.quote(frf.outputs[0])} input={shlex.quote(frf.inputs[0])}"
+    head = [f"# form={frf.form} unit={frf.unit}", names, "freq_hz,re,im"]
     body = (f"{f!r},{z.real!r},{z.imag!r}" for f, z in zip(frf.freq_hz.tolist(), h.tolist()))
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("\n".join([*head, *body]) + "\n")
