@@ -26,13 +26,6 @@ def sdof_frf(freq_hz, form="receptance", name="tool.y"):
     return FRF(freq_hz, sdof(freq_hz, form)[None, None, :], form, (name,), (name,))
 
 
-def no_warnings():
-    ctx = warnings.catch_warnings()
-    ctx.__enter__()
-    warnings.simplefilter("error")
-    return ctx
-
-
 FREQ = np.linspace(0.0, 400.0, 801)
 
 
@@ -196,11 +189,9 @@ def test_a_receptance_in_the_other_time_convention_warns(tmp_path):
 def test_a_receptance_in_chatterlab_convention_reads_without_warning(tmp_path):
     path = tmp_path / "ok.csv"
     write_frf(path, sdof_frf(FREQ))
-    ctx = no_warnings()
-    try:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         read_frf(path)
-    finally:
-        ctx.__exit__(None, None, None)
 
 
 def test_format_from_suffix_or_given(tmp_path):
