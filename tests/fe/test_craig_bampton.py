@@ -108,6 +108,9 @@ def test_describe_and_labels_report_what_was_kept_in_order(free_beam):
     assert cb.labels[:7] == ("1:ux", "1:uy", "1:uz", "1:rx", "1:ry", "1:rz", "31:ux") and cb.labels[-1] == "mode8"
     assert cb.interface_dofs[6] == (31, 1) and cb.interface_nodes == (1, 31)
     assert fe.craig_bampton(free_beam, [16], 0).describe() == "6 interface DOFs (node 16 × 6) + 0 fixed-interface modes"
+    summary = cb.to_dict()
+    assert summary["description"] == text and summary["n_static"] == 12 and summary["interface_dofs"][6] == [31, 1]
+    assert_allclose(summary["fixed_interface_freq_hz"], cb.fixed_interface_freq_hz, rtol=0)
 
 
 def test_modal_damping_of_the_fixed_interface_modes(free_beam):

@@ -177,6 +177,7 @@ def test_bad_matrix_market_files_name_file_and_line(tmp_path, text, match):
         ("1,1, 1,1, 2.0\n1,1, 1,1, 2.0\n", r"entry \(node 1 ux, node 1 ux\) is given twice, lines 1 and 2"),
         ("** only comments\n", r"K\.inp: no matrix entries found"),
         ("1,1, 1,1, abc\n", r"K\.inp:1: expected integer labels and a number"),
+        ("%%MatrixMarket matrix coordinate real symmetric\n1 1 1\n1 1 2\n", r"K\.inp:1: this is a Matrix Market file"),
     ],
 )
 def test_bad_abaqus_files_name_file_and_line(tmp_path, text, match):

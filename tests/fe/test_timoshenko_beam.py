@@ -259,6 +259,7 @@ def test_section_properties_against_published_values():
     assert_allclose([rect.Iy, rect.Iz], [0.02 * 0.01**3 / 12, 0.01 * 0.02**3 / 12], rtol=1e-14)
     eb = rect.euler_bernoulli()
     assert eb.shear_area_y is None and eb.shear_area_z is None and eb.Iy == rect.Iy
+    assert fe.Section(1e-4, 1e-9, 1e-9, 2e-9, math.inf, math.inf) == fe.Section(1e-4, 1e-9, 1e-9, 2e-9)
 
 
 def test_material_relates_nu_and_g():
@@ -286,6 +287,10 @@ def test_material_relates_nu_and_g():
         (
             lambda: fe.beam([[0, 0, 0], [1, 0, 0]], section=fe.Section.solid_circle(0.01, nu=0.3), material=STEEL, node_ids=[1]),
             "node_ids: expected 2",
+        ),
+        (
+            lambda: fe.beam([[0, 0, 0], [1, 0, 0], [1, 1, 0]], section=fe.Section.solid_circle(0.01, nu=0.3), material=STEEL, node_ids=[4, 5, 4]),
+            r"node_ids: node id\(s\) \[4\] repeated",
         ),
     ],
 )

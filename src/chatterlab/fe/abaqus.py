@@ -127,6 +127,8 @@ def read_abaqus_file(path) -> AbaqusMatrix:
     cols: list = []
     values: list[float] = []
     lines: list[int] = []
+    if text.startswith("%%MatrixMarket"):
+        raise DataFormatError(f"{path}:1: this is a Matrix Market file, not Abaqus text; read it with format='auto'")
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line or line.startswith("**"):

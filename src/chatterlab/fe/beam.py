@@ -200,6 +200,9 @@ def beam(
     ids = list(range(1, n_nodes + 1)) if node_ids is None else [int(i) for i in node_ids]
     if len(ids) != n_nodes:
         raise ModelError(f"node_ids: expected {n_nodes} ids (one per node), got {len(ids)}")
+    repeated = sorted({i for i in ids if ids.count(i) > 1})
+    if repeated:
+        raise ModelError(f"node_ids: node id(s) {repeated} repeated; a closed loop needs two beams sharing a node")
     n = 6 * n_nodes
     K = np.zeros((n, n))
     M = np.zeros((n, n))

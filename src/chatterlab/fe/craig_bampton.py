@@ -110,6 +110,16 @@ class CraigBampton:
         D[self.n_static :, self.n_static :] = np.diag(2.0 * z * omega)
         return D
 
+    def to_dict(self) -> dict:
+        """A JSON-ready summary: what was kept, in order, and the fixed-interface frequencies (Hz)."""
+        return {
+            "description": self.describe(),
+            "n_static": self.n_static,
+            "n_dynamic": self.n_dynamic,
+            "interface_dofs": [list(pair) for pair in self.interface_dofs],
+            "fixed_interface_freq_hz": self.fixed_interface_freq_hz.tolist(),
+        }
+
     def describe(self) -> str:
         """What was kept, in order, e.g. ``"12 interface DOFs (nodes 1, 7 × 6) + 8 fixed-interface modes (312–4180 Hz)"``."""
         per_node = {node: 0 for node in self.interface_nodes}
@@ -181,7 +191,7 @@ def craig_bampton(
     if n_interior == 0:
         psi, phi, omega2 = np.zeros((0, b.size)), np.zeros((0, 0)), np.zeros(0)
         M_full, K_full = model.dense()
-    elif use_sparse and n_modes < n_interior - 1:
+    elif use_sparse and n_modes < n_interior - 1:  # Lanczos (eigsh) needs fewer modes than n - 1
         M_full, K_full = sp.csr_array(model.M), sp.csr_array(model.K)
         psi, phi, omega2 = _interior_sparse(M_full, K_full, b, interior, n_modes)
     else:

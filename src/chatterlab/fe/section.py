@@ -89,8 +89,8 @@ class Section:
     J : float
         Saint-Venant torsion constant, m⁴ (torsional stiffness ``G J``).
     shear_area_y, shear_area_z : float or None
-        Effective shear areas ``κ A`` for shear along local y and z, m².  ``None`` means rigid in
-        shear: the element is then the Euler–Bernoulli (Rayleigh, with rotary inertia) element.
+        Effective shear areas ``κ A`` for shear along local y and z, m².  ``None`` (or ``math.inf``)
+        means rigid in shear: the element is then the Euler–Bernoulli element (with rotary inertia).
     Ip : float or None
         Polar moment of area ``∫ (y² + z²) dA`` for the torsional rotary inertia ``ρ Ip``, m⁴;
         default ``Iy + Iz``.
@@ -109,8 +109,10 @@ class Section:
         for name in ("Iy", "Iz", "J"):
             object.__setattr__(self, name, v.positive_scalar(getattr(self, name), name, "m⁴"))
         for name in ("shear_area_y", "shear_area_z"):
-            if getattr(self, name) is not None:
-                object.__setattr__(self, name, v.positive_scalar(getattr(self, name), name, "m²"))
+            value = getattr(self, name)
+            if value is not None and value == math.inf:
+                value = None  # an infinite shear area is rigid in shear: the Euler–Bernoulli limit
+            object.__setattr__(self, name, None if value is None else v.positive_scalar(value, name, "m²"))
         Ip = self.Iy + self.Iz if self.Ip is None else v.positive_scalar(self.Ip, "Ip", "m⁴")
         object.__setattr__(self, "Ip", Ip)
 
