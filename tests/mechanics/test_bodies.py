@@ -90,3 +90,21 @@ def test_flexible_body_attaches_only_at_interface_nodes():
         FlexibleBody("arm", red, {1: (0, 0, 0)})
     with pytest.raises(ModelError, match="zeta: modal damping ratios must be >= 0"):
         FlexibleBody("arm", red, dict(model.nodes), zeta=-0.1)
+
+
+def test_body_mode_damping_gives_every_elastic_mode_of_a_free_body_its_ratio():
+    from chatterlab.dynamics import modes
+    from chatterlab.mechanics import Assembly
+
+    model, red = _reduced_beam(n_modes=6)
+    free = FlexibleBody("arm", red, dict(model.nodes), zeta=0.03, damping="body_modes")
+    result = modes(Assembly([free]).linearize())
+    assert result.n_rigid_body == 12  # six free motions, double zero roots
+    assert_allclose(result.zeta, 0.03, rtol=1e-6)
+    # fixed-interface damping leaves the interface-dominated free-free modes nearly undamped
+    fixed = modes(Assembly([FlexibleBody("arm", red, dict(model.nodes), zeta=0.03)]).linearize())
+    assert fixed.zeta.min() < 0.01
+    with pytest.raises(ModelError, match="damping: expected 'fixed_interface' or 'body_modes'"):
+        FlexibleBody("arm", red, dict(model.nodes), damping="rayleigh")
+    with pytest.raises(ModelError, match="zeta: expected one ratio or 6"):
+        FlexibleBody("arm", red, dict(model.nodes), zeta=[0.1, 0.2])

@@ -18,9 +18,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from typing import Literal
 from types import MappingProxyType
 
 import numpy as np
+from scipy import linalg
 
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
@@ -173,18 +175,29 @@ class FlexibleBody:
         fixed-interface modal coordinates.
     nodes : mapping of int to array_like (3,)
         Coordinates of (at least) the interface nodes in the FE model's axes, m.
-    zeta : float or array_like, shape (n_dynamic,)
-        Modal damping ratio of each fixed-interface mode (the paper's Table II ``b_ri``, a fraction:
-        0.10 for 10 %).
+    zeta : float or array_like
+        Modal damping ratio (the paper's Table II ``b_ri``, a fraction: 0.10 for 10 %): one value,
+        or one per fixed-interface mode (``damping="fixed_interface"``, shape (n_dynamic,)) or per
+        elastic body mode (``damping="body_modes"``, shape (n_reduced − n_rigid,)).
     pose : Pose, optional
         Placement of the FE model's coordinate system in the world (default: coincident).
+    damping : {"fixed_interface", "body_modes"}
+        Which modes the ratios damp (see Notes).
 
     Notes
     -----
-    Damping is applied to the modal block only, ``D = diag(0, …, 0, 2 ζ_k ω_k)`` (the modes are
-    mass-normalised and the modal block of ``M`` is ``I``; see
-    :meth:`chatterlab.fe.CraigBampton.damping`); the static (interface) block is left undamped — the
-    damping of the joints between bodies comes from their connectors.  Connectors and joints attach
+    ``damping="fixed_interface"`` (default): ``D = diag(0, …, 0, 2 ζ_k ω_k)`` on the modal block
+    (the fixed-interface modes are mass-normalised and the modal block of ``M`` is ``I``; see
+    :meth:`chatterlab.fe.CraigBampton.damping`); the static (interface) block is left undamped.
+    A mode dominated by interface DOFs — e.g. the bending of a cantilever whose tip is an
+    interface node — then gets almost no damping of its own.
+
+    ``damping="body_modes"``: the ratios damp the modes of the free reduced body, as multibody
+    codes do after orthonormalizing the Craig–Bampton basis: with ``K φ_k = ω_k² M φ_k``,
+    ``φ_kᵀ M φ_k = 1``, ``D = Σ_k 2 ζ_k ω_k (M φ_k)(M φ_k)ᵀ`` over the elastic modes
+    (ω_k > 1e-6·ω_max); rigid-body motions stay undamped.
+
+    Either way, the damping of the joints between bodies comes from their connectors.  Connectors and joints attach
     at interface nodes only; there the node's FE DOFs, rotated into world axes, are the point's
     displacement.  Coordinates are labelled ``n<node>.<ux…rz>`` and ``mode<k>``.
     """
@@ -194,6 +207,7 @@ class FlexibleBody:
     nodes: Mapping[int, np.ndarray]
     zeta: float | np.ndarray = 0.0
     pose: Pose = field(default_factory=Pose)
+    damping: Literal["fixed_interface", "body_modes"] = "fixed_interface"
 
     def __post_init__(self) -> None:
         from chatterlab.fe import CraigBampton
@@ -204,7 +218,16 @@ class FlexibleBody:
         red = self.reduction
         if not isinstance(red, CraigBampton):
             raise ModelError(f"body {name!r} reduction: expected a chatterlab.fe.CraigBampton, got {type(red).__name__}")
-        zeta = np.broadcast_to(v.finite_array(self.zeta, f"body {name!r} zeta"), (red.n_dynamic,)).astype(float)
+        if self.damping not in ("fixed_interface", "body_modes"):
+            raise ModelError(f"body {name!r} damping: expected 'fixed_interface' or 'body_modes', got {self.damping!r}")
+        n_damped = red.n_dynamic if self.damping == "fixed_interface" else self._body_modes(red)[0].size
+        raw = v.finite_array(self.zeta, f"body {name!r} zeta")
+        if raw.ndim > 1 or raw.size not in (1, n_damped):
+            raise ModelError(
+                f"body {name!r} zeta: expected one ratio or {n_damped} (one per {self.damping.replace('_', '-')} mode), "
+                f"got {raw.size}"
+            )
+        zeta = np.broadcast_to(raw.reshape(-1), (n_damped,)).astype(float)
         if np.any(zeta < 0):
             raise ModelError(f"body {name!r} zeta: modal damping ratios must be >= 0, got {zeta.tolist()}")
         nodes = {}
@@ -219,12 +242,21 @@ class FlexibleBody:
         object.__setattr__(self, "nodes", MappingProxyType(nodes))
 
     @classmethod
-    def from_model(cls, name: str, model, interface_nodes, n_modes: int, *, zeta=0.0, pose: Pose | None = None):
+    def from_model(cls, name: str, model, interface_nodes, n_modes: int, *, zeta=0.0, pose: Pose | None = None,
+                   damping: Literal["fixed_interface", "body_modes"] = "fixed_interface"):
         """Reduce the FE ``model`` (:class:`chatterlab.fe.FEModel`) by Craig–Bampton and make it a body."""
         from chatterlab.fe import craig_bampton
 
         reduction = craig_bampton(model, interface_nodes, n_modes)
-        return cls(name, reduction, dict(model.nodes), zeta, pose if pose is not None else Pose())
+        return cls(name, reduction, dict(model.nodes), zeta, pose if pose is not None else Pose(), damping)
+
+    @staticmethod
+    def _body_modes(reduction) -> tuple[np.ndarray, np.ndarray]:
+        """Elastic modes of the free reduced body: ``ω`` (n_el,) rad/s and mass-normalised ``φ`` (n_red, n_el)."""
+        omega2, phi = linalg.eigh(np.asarray(reduction.K), np.asarray(reduction.M))
+        omega = np.sqrt(np.clip(omega2, 0.0, None))
+        elastic = omega > 1e-6 * max(float(omega[-1]), np.finfo(float).tiny)
+        return omega[elastic], phi[:, elastic]
 
     @property
     def coordinates(self) -> tuple[str, ...]:
@@ -247,7 +279,13 @@ class FlexibleBody:
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(M, D, K)`` in the body's coordinates (n_red × n_red), modal damping on the modal block."""
         red = self.reduction
-        return np.asarray(red.M, dtype=float), red.damping(self.zeta), np.asarray(red.K, dtype=float)
+        M, K = np.asarray(red.M, dtype=float), np.asarray(red.K, dtype=float)
+        if self.damping == "fixed_interface":
+            return M, red.damping(self.zeta), K
+        omega, phi = self._body_modes(red)
+        Mphi = M @ phi
+        D = (Mphi * (2.0 * self.zeta * omega)) @ Mphi.T
+        return M, 0.5 * (D + D.T), K
 
     def node_position(self, node: int) -> np.ndarray:
         """World position of interface node ``node`` at the operating point, m."""

@@ -133,7 +133,7 @@ def _inertia(t: _Table) -> np.ndarray:
 
 
 _RIGID_KEYS = ("name", "kind", "mass", "com", "inertia", "origin", "axes")
-_FLEX_KEYS = ("name", "kind", "interface", "modes", "zeta", "origin", "axes", "beam", "matrices", "npz")
+_FLEX_KEYS = ("name", "kind", "interface", "modes", "zeta", "damping", "origin", "axes", "beam", "matrices", "npz")
 _BEAM_KEYS = ("start", "end", "elements", "section", "diameter", "outer_diameter", "inner_diameter",
               "width_y", "height_z", "E", "rho", "nu", "shear", "orientation")
 _MATRIX_KEYS = ("mass", "stiffness", "dofs", "nodes", "format")
@@ -203,8 +203,10 @@ def _body(data, where: str, base_dir: Path):
             raise t.fail("interface", "a list of FE node ids (integers)", interface)
         n_modes = t.integer("modes")
         zeta = t.raw("zeta", 0.0)
+        damping = t.string("damping", "fixed_interface", choices=("fixed_interface", "body_modes"))
         pose = _pose(t, None) or Pose()
-        return _build(where, lambda: FlexibleBody.from_model(name, model, interface, n_modes, zeta=zeta, pose=pose))
+        return _build(where, lambda: FlexibleBody.from_model(name, model, interface, n_modes, zeta=zeta, pose=pose,
+                                                             damping=damping))
     if kind != "rigid":
         raise ConfigError(f"{where}.kind: expected 'rigid' or 'flexible', got {kind!r}")
     t = _Table(data, where, _RIGID_KEYS)
