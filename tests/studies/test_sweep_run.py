@@ -151,3 +151,33 @@ def test_bad_runner_options(write_study, tmp_path):
         run_sweep(sweep, tmp_path / "b", workers=-1, progress=False)
     with pytest.raises(ConfigError, match=r"no study store here"):
         read_store(tmp_path / "nowhere")
+
+
+def blas_threads(data, record, *, builder, source):
+    """An evaluation that records the number of BLAS threads of the process that runs it."""
+    from threadpoolctl import threadpool_info
+
+    n = float(max(i["num_threads"] for i in threadpool_info()))
+    return {column: np.full(record.shape(column), n) for column in record.columns()}
+
+
+def test_one_blas_thread_per_worker_and_the_caller_untouched(write_study, tmp_path):
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    before = [i["num_threads"] for i in threadpoolctl.threadpool_info()]
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=4)))
+    for workers in (0, 2):
+        run_sweep(sweep, tmp_path / f"w{workers}", workers=workers, batch_size=2, progress=False, evaluate=blas_threads)
+        assert_array_equal(read_store(tmp_path / f"w{workers}").outputs["b_lim_min"], 1.0)
+    assert [i["num_threads"] for i in threadpoolctl.threadpool_info()] == before
+
+
+def test_an_output_of_the_wrong_shape_fails_that_point_only(write_study, tmp_path):
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=2)))
+    run_sweep(sweep, tmp_path / "out", workers=0, progress=False, evaluate=scalar_envelope)
+    results = read_store(tmp_path / "out")
+    assert_array_equal(results.status, FAILED)
+    assert "ModelError: evaluation: output 'envelope' has shape (), expected (8,)" in results.errors[0]
+
+
+def scalar_envelope(data, record, *, builder, source):
+    return {column: np.zeros(()) if column == "envelope" else np.zeros(record.shape(column)) for column in record.columns()}

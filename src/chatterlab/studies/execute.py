@@ -11,12 +11,13 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
   most a quarter of each worker's share, so that the load stays balanced.
 * **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
-  already imported numpy when its initialiser runs (unpickling the task imports chatterlab), and
-  OpenBLAS/MKL read their thread count only when they load; therefore the runner sets
-  ``OMP_NUM_THREADS=1`` etc. in the environment the local workers are *spawned* with, and each
-  worker also calls ``threadpoolctl.threadpool_limits(1)`` when threadpoolctl is installed (it
-  changes the running library).  Dask's nanny spawns its workers with these variables set to 1
-  already (config ``distributed.nanny.pre-spawn-environ``).
+  already imported numpy when its initialiser runs (unpickling the initialiser imports
+  chatterlab), and OpenBLAS/MKL read their thread count only when they load; therefore the
+  runner sets ``OMP_NUM_THREADS=1`` etc. in the environment the local workers are *spawned*
+  with, and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes the
+  loaded library) when threadpoolctl is installed.  Dask's nanny spawns its workers with these
+  variables set to 1 already (config ``distributed.nanny.pre-spawn-environ``).  Points
+  evaluated in the calling process run inside ``threadpool_limits(1)``, restored afterwards.
 * **failures** — an exception of a point is stored as that point's error; a lost worker
   (``BrokenProcessPool``, Dask's ``KilledWorker``) re-runs the batch, up to ``max_retries``
   times, on a fresh pool for local processes; Dask reschedules tasks of a lost worker itself.
@@ -39,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chatterlab.errors import ConfigError
+from chatterlab.errors import ConfigError, ModelError
 from chatterlab.studies.evaluate import Record, evaluate_model
 from chatterlab.studies.paths import set_path
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
@@ -58,7 +59,7 @@ Evaluator = Callable[..., dict]
 
 
 def pin_blas_threads() -> None:
-    """Limit this process's BLAS/OpenMP to one thread (worker initialiser; idempotent).
+    """Limit this process's BLAS/OpenMP to one thread for good (the local workers' initialiser).
 
     The environment variables reach libraries loaded later and child processes; threadpoolctl,
     if installed, also limits the libraries already loaded.
@@ -70,6 +71,18 @@ def pin_blas_threads() -> None:
     except ImportError:
         return
     threadpool_limits(1)
+
+
+@contextlib.contextmanager
+def _single_blas_thread_here() -> Iterator[None]:
+    """One BLAS thread in the calling process while the block runs (when threadpoolctl is installed)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        yield
+        return
+    with threadpool_limits(1):
+        yield
 
 
 @contextlib.contextmanager
@@ -101,16 +114,28 @@ class _Task:
     values: np.ndarray  # (n_batch, n_parameters)
 
 
+def _checked(outputs: dict, record: Record) -> dict[str, np.ndarray]:
+    """The outputs as float arrays of the record's shapes; ModelError if one is missing or misshapen."""
+    checked = {}
+    for column in record.columns():
+        if column not in outputs:
+            raise ModelError(f"evaluation: output {column!r} missing; got {sorted(outputs)}")
+        value = np.asarray(outputs[column], dtype=float)
+        if value.shape != record.shape(column):
+            raise ModelError(f"evaluation: output {column!r} has shape {value.shape}, expected {record.shape(column)}")
+        checked[column] = value
+    return checked
+
+
 def _evaluate_batch(task: _Task) -> list[PointResult]:
     """Evaluate the points of ``task``; an exception of one point becomes its error message."""
-    pin_blas_threads()
     results = []
     for index, values in zip(task.indices, task.values):
         start = time.perf_counter()
         try:
             data = set_path(task.model_data, dict(zip(task.paths, values.tolist())))
             outputs = task.evaluate(data, task.record, builder=task.builder, source=f"{task.source} [point {index}]")
-            results.append(PointResult(index, outputs, "", time.perf_counter() - start))
+            results.append(PointResult(index, _checked(outputs, task.record), "", time.perf_counter() - start))
         except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
             message = f"{type(exc).__name__}: {exc}" or type(exc).__name__
             results.append(PointResult(index, {}, message, time.perf_counter() - start))
@@ -224,7 +249,8 @@ def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[
     if isinstance(n, bool) or not isinstance(n, int) or n < 0:
         raise ConfigError(f"--workers: expected an integer >= 0 (0: in this process), got {workers!r}")
     if n == 0:
-        yield _InlineExecutor(), 1, None
+        with _single_blas_thread_here():
+            yield _InlineExecutor(), 1, None
         return
     with _single_thread_environment():
         pool = _local_pool(n)
@@ -308,8 +334,10 @@ def run_sweep(
         probe = pending[: min(2, pending.size)]
         for i in probe:
             t0 = time.perf_counter()
-            store_batch(_evaluate_batch(make_task([i])))
+            with _single_blas_thread_here():
+                results = _evaluate_batch(make_task([i]))
             cost = time.perf_counter() - t0
+            store_batch(results)
         pending = pending[probe.size :]
         size = batch_size or 1
         try:
