@@ -37,3 +37,18 @@ def test_summary_of_a_bad_model_exits_2_with_one_line(tmp_path, capsys):
     assert main(["summary", "--model", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "mass: expected a number > 0 kg, got -40.0" in err[0]
+
+
+def test_modes_frf_and_lobes_commands_accept_assembly_models(tmp_path, capsys):
+    path = _write_example(tmp_path)
+    assert main(["modes", "--model", str(path), "--count", "3"]) == 0
+    assert "rigid-body roots: 2" in capsys.readouterr().out
+    out = tmp_path / "tool.csv"
+    assert main(["frf", "--model", str(path), "--freq-hz", "100:2000:50", "--out", str(out),
+                 "--output", "tool.u", "--input", "tool.u"]) == 0
+    assert out.exists()
+    lobes_json = tmp_path / "lobes.json"
+    assert main(["lobes", "--model", str(path), "--point", "tool", "--speed-rpm", "2000:3000",
+                 "--speed-points", "40", "--json", str(lobes_json)]) == 0
+    data = json.loads(lobes_json.read_text())
+    assert data["b_lim_min_m"] > 0

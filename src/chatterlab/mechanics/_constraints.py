@@ -20,11 +20,13 @@ found from the rank (SVD, tolerance ``1e-9·σ_max·max(r, s)``) and named by a 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg
+
+from chatterlab.errors import ModelError
 
 _RANK_RTOL = 1e-9
 
@@ -95,6 +97,11 @@ def eliminate(J: np.ndarray, preference: Sequence[int]) -> Elimination:
         others = others[others != row]
         A[others] -= np.outer(A[others, col], A[row])
         dependent.append(col)
+    if len(dependent) != A.shape[0]:
+        raise ModelError(
+            f"constraint Jacobian: {A.shape[0]} independent rows but only {len(dependent)} pivots above the "
+            f"tolerance {tol:.3g}; the joints are nearly dependent — check their axes and positions"
+        )
     independent = sorted(set(range(n)) - set(dependent))
     Jd = np.asarray(J[keep_rows])[:, dependent]
     Ji = np.asarray(J[keep_rows])[:, independent]

@@ -14,7 +14,7 @@ Damping is given directly or proportional to stiffness, ``d = d_per_k · k``; th
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -79,8 +79,6 @@ class _TwoPointLink:
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray):
         """The connector after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
-        from dataclasses import replace
-
         changes = {"position": rotation @ self.position + translation}
         if self.position_b is not None:
             changes["position_b"] = rotation @ self.position_b + translation

@@ -19,7 +19,7 @@ joint          constrained relative motion                             rows
 
 from __future__ import annotations
 
-from abc import abstractmethod
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -32,7 +32,7 @@ __all__ = ["Joint", "Rigid", "Prismatic", "Revolute", "Cylindrical", "Screw"]
 
 
 @dataclass(frozen=True, eq=False)
-class Joint:
+class Joint(ABC):
     """Base of the joints: a name, two bodies and a position (world, m)."""
 
     name: str
