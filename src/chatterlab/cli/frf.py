@@ -16,8 +16,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="FILE", help="output file: .csv, .frf (one response) or .uff/.unv")
     p.add_argument("--form", choices=("receptance", "mobility", "inertance"), default="receptance")
     p.add_argument("--output", metavar="CHANNEL", action="append",
-                   help="response channel, e.g. tool.u (repeatable; default: the tool point's first direction, "
-                        "or all its directions for UFF)")
+                   help="response channel, e.g. tool.u (repeatable; default: the cut's normal direction at the tool "
+                        "point, else its first direction; all its directions for UFF)")
     p.add_argument("--input", metavar="CHANNEL", action="append", help="force channel (as --output)")
     add_drive_options(p)
     p.set_defaults(run=run)
@@ -37,8 +37,14 @@ def run(args) -> int:
     point = structure.point(model.point) if structure is not None else None
     channels = tuple(f"{point.name}.{d}" for d in point.directions) if point else ()
     multi = args.out.lower().endswith((".uff", ".unv"))
-    outputs = args.output or (list(channels) if multi else list(channels[:1]))
-    inputs = args.input or (list(channels) if multi else list(channels[:1]))
+    default = list(channels) if multi else list(channels[:1])
+    if not multi and model.cut is not None and point is not None:
+        # one response: the direct FRF along the chip-thickness normal, what `lobes --frf` expects
+        main = model.cut.directions[int(np.argmax(np.abs(model.cut.normal)))]
+        if main in point.directions:
+            default = [f"{point.name}.{main}"]
+    outputs = args.output or default
+    inputs = args.input or default
     if not outputs or not inputs:
         raise ConfigError("--output/--input: the model has no tool point; name the channels")
     if not multi and (len(outputs) > 1 or len(inputs) > 1):
