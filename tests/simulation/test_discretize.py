@@ -7,6 +7,7 @@ from numpy.testing import assert_allclose
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.simulation import discretize, modal_discretize, simulate
+from chatterlab.simulation.discretize import lifted_response
 
 F_N, ZETA, K = 100.0, 0.02, 1e7
 WN = 2 * np.pi * F_N
@@ -26,14 +27,14 @@ def homogeneous(t, x0, v0):
     return np.exp(-SIGMA * t) * (x0 * np.cos(WD * t) + b * np.sin(WD * t))
 
 
-@pytest.mark.parametrize("method", ["modal", "dense"])
+@pytest.mark.parametrize("method", ["lifted", "modal", "dense"])
 def test_free_response_is_exact(method):
     r = simulate(sdof(), duration_s=0.2, dt_s=1e-3, x0=[2e-6, 1e-3], method=method)
     assert r.info["method"] == method
     assert_allclose(r["tool.u"], homogeneous(r.t, 2e-6, 1e-3), rtol=0, atol=1e-9 * 2e-6)
 
 
-@pytest.mark.parametrize("method", ["modal", "dense"])
+@pytest.mark.parametrize("method", ["lifted", "modal", "dense"])
 def test_step_response_with_zoh_is_exact_for_a_coarse_step(method):
     # ZOH of a constant force is exact whatever the step: 4 steps per period here.
     t = np.arange(101) * 2.5e-3
@@ -42,7 +43,7 @@ def test_step_response_with_zoh_is_exact_for_a_coarse_step(method):
     assert_allclose(r["tool.u"], expected, rtol=0, atol=1e-9 * 100.0 / K)
 
 
-@pytest.mark.parametrize("method", ["modal", "dense"])
+@pytest.mark.parametrize("method", ["lifted", "modal", "dense"])
 def test_ramp_response_with_foh_is_exact(method):
     a = 1e4  # N/s
     r = simulate(sdof(), duration_s=0.1, dt_s=1e-3, inputs={"tool.u": lambda t: a * t}, hold="foh", method=method)
@@ -90,10 +91,29 @@ def test_tiny_and_zero_roots_use_the_series():
         modal_discretize(A, B, 0.1)
 
 
-def test_long_chunked_modal_run_matches_dense():
-    """Runs longer than one filtering chunk join exactly across chunks."""
+@pytest.mark.parametrize("method", ["lifted", "modal"])
+def test_long_runs_match_dense_stepping(method):
+    """Runs longer than one filtering chunk (modal) or many blocks (lifted) join exactly."""
     t = np.arange(40001) * 1e-4
     force = np.sin(2 * np.pi * 37 * t) * 10.0
-    a = simulate(sdof(), duration_s=4.0, dt_s=1e-4, inputs={"tool.u": force}, method="modal")
+    a = simulate(sdof(), duration_s=4.0, dt_s=1e-4, inputs={"tool.u": force}, method=method)
     b = simulate(sdof(), duration_s=4.0, dt_s=1e-4, inputs={"tool.u": force}, method="dense")
     assert_allclose(a["tool.u"], b["tool.u"], rtol=0, atol=1e-9 * np.max(np.abs(b["tool.u"])))
+
+
+def test_lifted_blocks_match_stepping_for_several_inputs_and_outputs():
+    rng = np.random.default_rng(5)
+    ss = Structure.from_modal([80.0, 130.0, 300.0], [0.03, 0.02, 0.05], k=[1e7, 2e7, 3e7],
+                              mode_directions=[[1, 0], [0.6, 0.8], [0, 1]], directions=("u", "v")).to_state_space()
+    d = discretize(ss.A, ss.B, 2e-4, hold="foh")
+    U = rng.standard_normal((2, 777))
+    x0 = 1e-7 * rng.standard_normal(ss.n_states)
+    x, expected = x0.copy(), []
+    for k in range(U.shape[1]):
+        expected.append(ss.C @ x)
+        if k + 1 < U.shape[1]:
+            x = d.Phi @ x + d.G_now @ U[:, k] + d.G_next @ U[:, k + 1]
+    expected = np.array(expected).T
+    for block in (1, 5, 64, 1000):
+        got = lifted_response(d, ss.C, np.zeros((2, 2)), x0, U, block=block)
+        assert_allclose(got, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)))

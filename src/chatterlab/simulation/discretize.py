@@ -32,7 +32,15 @@ from scipy import linalg, signal
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
 
-__all__ = ["Hold", "Discretization", "ModalDiscretization", "discretize", "modal_discretize", "modal_response"]
+__all__ = [
+    "Hold",
+    "Discretization",
+    "ModalDiscretization",
+    "discretize",
+    "lifted_response",
+    "modal_discretize",
+    "modal_response",
+]
 
 Hold = Literal["zoh", "foh"]
 
@@ -220,3 +228,81 @@ def modal_response(disc: ModalDiscretization, C, x0, U) -> np.ndarray:
             state[i] = s_out[0]
         Y[:, start : start + _TIME_CHUNK] = (CV @ Z).real
     return Y
+
+
+def lifted_response(disc: Discretization, C, D, x0, U, *, block: int | None = None) -> np.ndarray:
+    """Outputs ``y_k = C x_k + D u_k`` of the dense recursion for a known input, by blocks of samples.
+
+    The recursion ``x_{k+1} = Φ x_k + G_now u_k + G_next u_{k+1}`` is *lifted* over blocks of ``L``
+    samples (Bamieh & Pearson 1992): with ``Ψ_d = C Φ^d``, the outputs of a block starting at
+    ``k₀`` and the state after it are
+
+        y_{k₀+j} = Ψ_j x_{k₀} + Σ_i T_{ji} u_{k₀+i},     x_{k₀+L} = Φ^L x_{k₀} + Σ_i R_i u_{k₀+i},
+
+        T_{ji} = Ψ_{j−1−i} G_now [i < j] + Ψ_{j−i} G_next [1 ≤ i ≤ j] + D [i = j],
+        R_i    = Φ^{L−1−i} G_now [i < L] + Φ^{L−i} G_next [i ≥ 1],     i = 0 … L.
+
+    Only the block-to-block state recursion is sequential (``n_t/L`` products with ``Φ^L``); every
+    output comes from a few large matrix products.  Same result as stepping, to rounding.
+
+    Parameters
+    ----------
+    disc : Discretization
+    C : array_like, shape (n_out, n)
+    D : array_like, shape (n_out, m)
+    x0 : array_like, shape (n,)
+    U : array_like, shape (m, n_t)
+    block : int, optional
+        Block length L (default: the number of states, at least 32).
+
+    Returns
+    -------
+    ndarray, shape (n_out, n_t)
+    """
+    C = np.asarray(C, dtype=float)
+    D = np.asarray(D, dtype=float)
+    U = np.asarray(U, dtype=float)
+    n, (m, n_t) = disc.Phi.shape[0], U.shape
+    p = C.shape[0]
+    L = int(block) if block is not None else max(32, n)
+    n_blocks = -(-(n_t - 1) // L) if n_t > 1 else 0
+    # Ψ_d = C Φ^d, d = 0 … L (rows), and Φ^d G for both input matrices, by repeated products
+    psi = np.empty((L + 1, p, n))
+    psi[0] = C
+    for d in range(1, L + 1):
+        psi[d] = psi[d - 1] @ disc.Phi
+    # Φ^d [G_now, G_next], d = 0 … L
+    powers = np.empty((L + 1, n, 2 * m))
+    powers[0] = np.hstack([disc.G_now, disc.G_next])
+    for d in range(1, L + 1):
+        powers[d] = disc.Phi @ powers[d - 1]
+    pow_now, pow_next = powers[..., :m], powers[..., m:]
+    phi_L = np.linalg.matrix_power(disc.Phi, L)
+    markov_now = psi[:L] @ disc.G_now  # (L, p, m): Ψ_d G_now
+    markov_next = psi[: L + 1] @ disc.G_next  # (L+1, p, m): Ψ_d G_next
+    T = np.zeros((L, p, L + 1, m))
+    j, i = np.tril_indices(L, -1)
+    T[j, :, i] += markov_now[j - 1 - i]
+    j, i = np.tril_indices(L, 0)
+    T[j[i >= 1], :, i[i >= 1]] += markov_next[(j - i)[i >= 1]]
+    diag = np.arange(L)
+    T[diag, :, diag] += D
+    R = np.zeros((n, L + 1, m))
+    R[:, :L] += pow_now[L - 1 - np.arange(L)].transpose(1, 0, 2)
+    R[:, 1:] += pow_next[L - np.arange(1, L + 1)].transpose(1, 0, 2)
+    # inputs of every block, L+1 samples each (one shared with the next block), zero-padded at the end
+    padded = np.zeros((m, n_blocks * L + 1))
+    padded[:, :n_t] = U
+    idx = np.arange(n_blocks)[:, None] * L + np.arange(L + 1)[None, :]
+    blocks = padded[:, idx].transpose(1, 2, 0).reshape(n_blocks, (L + 1) * m)  # (n_blocks, (L+1)·m)
+    carry = blocks @ R.reshape(n, (L + 1) * m).T  # (n_blocks, n): Σ R_i u_i of every block
+    starts = np.empty((n_blocks + 1, n))
+    starts[0] = np.asarray(x0, dtype=float)
+    for b in range(n_blocks):
+        starts[b + 1] = phi_L @ starts[b] + carry[b]
+    free = (starts[:n_blocks] @ psi[:L].reshape(L * p, n).T).reshape(n_blocks, L, p)
+    forced = (blocks @ T.reshape(L * p, (L + 1) * m).T).reshape(n_blocks, L, p)
+    Y = np.empty((p, n_blocks * L + 1))
+    Y[:, : n_blocks * L] = (free + forced).reshape(n_blocks * L, p).T
+    Y[:, -1] = C @ starts[-1] + D @ padded[:, n_blocks * L]
+    return Y[:, :n_t]

@@ -35,7 +35,7 @@ import numpy as np
 from chatterlab import _validation as v
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
-from chatterlab.simulation.discretize import Hold, discretize, modal_discretize, modal_response
+from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
 from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut, delay_weights
 from chatterlab.simulation.response import TimeResponse
 
@@ -140,7 +140,7 @@ def simulate(
     x0=None,
     outputs: Sequence[str] | None = None,
     hold: Hold = "foh",
-    method: Literal["auto", "modal", "dense"] = "auto",
+    method: Literal["auto", "lifted", "modal", "dense"] = "auto",
     resolve_hz: float | None = None,
     steps_per_period: float = 10.0,
     on_coarse: Literal["raise", "substep"] = "raise",
@@ -166,10 +166,11 @@ def simulate(
         Output channels to record (default all).
     hold : {"zoh", "foh"}
         How external inputs vary between samples.
-    method : {"auto", "modal", "dense"}
-        Without force elements, "modal" filters the complex modes (fast, pure numpy/scipy) and
-        "dense" steps the full exponential; "auto" takes the modal path when it is accurate.
-        With force elements the dense propagator is stepped.
+    method : {"auto", "lifted", "modal", "dense"}
+        Without force elements: "lifted" (= "auto") computes blocks of samples by matrix
+        products (:func:`~.discretize.lifted_response`, the fast path), "modal" filters the complex
+        modes one by one, "dense" steps the full exponential (the reference).  All three are the
+        same exact recursion.  With force elements the dense propagator is stepped.
     resolve_hz : float, optional
         Under-damped modes above this natural frequency need not be resolved (default: all).
     steps_per_period : float
@@ -187,8 +188,8 @@ def simulate(
         raise ModelError(f"dt_s: the step {h:g} s is longer than duration_s = {T:g} s")
     if hold not in ("zoh", "foh"):
         raise ModelError(f"hold: expected 'zoh' or 'foh', got {hold!r}")
-    if method not in ("auto", "modal", "dense"):
-        raise ModelError(f"method: expected 'auto', 'modal' or 'dense', got {method!r}")
+    if method not in ("auto", "lifted", "modal", "dense"):
+        raise ModelError(f"method: expected 'auto', 'lifted', 'modal' or 'dense', got {method!r}")
     if on_coarse not in ("raise", "substep"):
         raise ModelError(f"on_coarse: expected 'raise' or 'substep', got {on_coarse!r}")
     steps = v.positive_scalar(steps_per_period, "steps_per_period")
@@ -256,18 +257,21 @@ def _initial(x0, ss: StateSpace) -> np.ndarray:
 
 
 def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
-    """Linear run with known inputs: modal filtering, or dense stepping (the reference)."""
+    """Linear run with known inputs: lifted blocks, modal filtering, or dense stepping (reference)."""
+    # inputs that carry no signal need neither discretising nor lifting
+    used = np.flatnonzero(np.any(U != 0.0, axis=1))
+    if used.size == 0:
+        used = np.array([0])
+    U = U[used]
+    B = ss.B[:, used]
     C = ss.C[out_idx]
-    Dff = ss.D[out_idx]
-    if method in ("auto", "modal"):
-        try:
-            disc = modal_discretize(ss.A, ss.B, hs, hold=hold)
-        except ModelError:
-            if method == "modal":
-                raise
-        else:
-            return modal_response(disc, C, x_init, U) + Dff @ U, "modal"
-    disc = discretize(ss.A, ss.B, hs, hold=hold)
+    Dff = ss.D[np.ix_(out_idx, used)]
+    if method == "modal":
+        disc = modal_discretize(ss.A, B, hs, hold=hold)
+        return modal_response(disc, C, x_init, U) + Dff @ U, "modal"
+    disc = discretize(ss.A, B, hs, hold=hold)
+    if method in ("auto", "lifted"):
+        return lifted_response(disc, C, Dff, x_init, U), "lifted"
     n = U.shape[1]
     X = np.empty((ss.n_states, n))
     X[:, 0] = x_init
