@@ -124,6 +124,11 @@ def test_redundant_constraints_are_detected_and_named():
     assert summary.n_constraints == 10 and summary.n_dof == 1
     assert "redundant constraints: rail2.u_perp1" in summary.format()
     assert_allclose(summary.lowest_freq_hz, [np.sqrt(1e6 / 10.0) / (2 * np.pi)], rtol=1e-10)
+    # eq. 12 stays solvable: the redundant rows are left out, their multipliers are zero
+    eq = a.equations()
+    qdd, lam = eq.accelerations(np.zeros(6), np.zeros(6), np.array([1.0, 0, 0, 0, 0, 0]))
+    assert_allclose(qdd[0], 1.0 / 10.0, rtol=1e-12)
+    assert_allclose(lam[5:], 0.0, atol=0.0)
 
 
 def _spatial_model():

@@ -23,6 +23,7 @@ def test_summary_prints_bodies_elements_dofs_constraints_mass_and_modes(tmp_path
     text = capsys.readouterr().out
     assert "w_screw.rotor            rigid" in text
     assert "holder                   flexible" in text
+    assert "12 interface DOFs (nodes 1, 5 × 6) + 4 fixed-interface modes" in text
     assert "w_guide                  DovetailSlide" in text
     assert "redundant constraints: none" in text
     assert re.search(r"DOF i = r - s = 21\n", text)

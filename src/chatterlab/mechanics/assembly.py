@@ -146,6 +146,7 @@ class AssemblySummary:
     """What an assembly contains: bodies, elements, coordinates, constraints, mass, lowest modes."""
 
     bodies: tuple[tuple[str, str, int], ...]  # (name, kind, n_coordinates)
+    reductions: tuple[tuple[str, str], ...]  # (flexible body, what its Craig–Bampton basis kept)
     elements: tuple[tuple[str, str], ...]  # (name, kind)
     n_connectors: int
     n_joints: int
@@ -160,6 +161,7 @@ class AssemblySummary:
     def to_dict(self) -> dict:
         return {
             "bodies": [{"name": n, "kind": k, "coordinates": c} for n, k, c in self.bodies],
+            "reductions": {n: text for n, text in self.reductions},
             "elements": [{"name": n, "kind": k} for n, k in self.elements],
             "connectors": self.n_connectors,
             "joints": self.n_joints,
@@ -175,7 +177,11 @@ class AssemblySummary:
     def format(self) -> str:
         """A plain-text report, one fact per line."""
         lines = [f"bodies: {len(self.bodies)}"]
-        lines += [f"  {n:<24s} {k:<9s} {c:4d} coordinates" for n, k, c in self.bodies]
+        kept = dict(self.reductions)
+        for n, k, c in self.bodies:
+            lines.append(f"  {n:<24s} {k:<9s} {c:4d} coordinates")
+            if n in kept:
+                lines.append(f"    {kept[n]}")
         lines.append(f"elements: {len(self.elements)}")
         lines += [f"  {n:<24s} {k}" for n, k in self.elements]
         lines.append(f"connectors: {self.n_connectors}, joints: {self.n_joints}")
@@ -377,6 +383,10 @@ class Assembly:
         kinds = {RigidBody: "rigid", FlexibleBody: "flexible"}
         return AssemblySummary(
             bodies=tuple((b.name, kinds[type(b)], len(b.coordinates)) for b in self._all_bodies if b.name != FRAME),
+            reductions=tuple(
+                (b.name, f"{b.reduction.describe()}; damping {b.damping}")
+                for b in self._all_bodies if isinstance(b, FlexibleBody)
+            ),
             elements=tuple((e.name, type(e).__name__) for e in self.elements),
             n_connectors=len(self._all_connectors),
             n_joints=len(self._all_joints),
