@@ -5,12 +5,11 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from chatterlab._files import atomic_write
 from chatterlab.errors import ConfigError
 
 __all__ = ["parse_range", "atomic_write", "write_json", "to_jsonable"]
@@ -34,26 +33,6 @@ def parse_range(text: str, option: str, *, with_step: bool = False) -> tuple[flo
     if with_step and values[2] <= 0:
         raise ConfigError(f"{option}: expected STEP > 0, got {text!r}")
     return values
-
-
-def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp_path)`` on a temporary file next to ``path``, then rename it to ``path``.
-
-    A failure leaves no file at ``path`` (and no temporary file behind).
-    """
-    target = Path(path)
-    if target.parent and not target.parent.exists():
-        raise ConfigError(f"output {str(target)!r}: folder {str(target.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=target.parent or ".")
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        write(tmp_path)
-        os.replace(tmp_path, target)
-    finally:
-        if tmp_path.exists():
-            tmp_path.unlink()
-    return target
 
 
 def to_jsonable(obj):

@@ -24,7 +24,7 @@ import numpy as np
 from chatterlab.dynamics import FRF, Form
 from chatterlab.errors import ConfigError, DataFormatError, ModelError
 from chatterlab.io import _columns, uff
-from chatterlab.io._atomic import write_atomically
+from chatterlab._files import atomic_write
 
 __all__ = ["FileFormat", "read_frf", "write_frf", "check_sign_convention"]
 
@@ -132,8 +132,8 @@ def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = 
         raise ConfigError(f"frf: expected an FRF, got {type(frf).__name__}")
     fmt = _format(path, format)
     if fmt == "csv":
-        write_atomically(path, lambda tmp: _columns.write_csv(tmp, frf, target=os.fspath(path)))
+        atomic_write(path, lambda tmp: _columns.write_csv(tmp, frf, target=os.fspath(path)))
     elif fmt == "frf":
-        write_atomically(path, lambda tmp: _columns.write_cutpro(tmp, frf, target=os.fspath(path)))
+        atomic_write(path, lambda tmp: _columns.write_cutpro(tmp, frf, target=os.fspath(path)))
     else:
-        write_atomically(path, lambda tmp: uff.write_uff(tmp, frf, binary=fmt == "uff58b", target=os.fspath(path)))
+        atomic_write(path, lambda tmp: uff.write_uff(tmp, frf, binary=fmt == "uff58b", target=os.fspath(path)))

@@ -32,7 +32,7 @@ import numpy as np
 from chatterlab.dynamics import Point, StateSpace, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
-from chatterlab.io._atomic import write_atomically
+from chatterlab._files import atomic_write
 from chatterlab.io._fields import Table
 from chatterlab.process import OrthogonalCut
 
@@ -320,7 +320,7 @@ def model_to_toml(model: MachineModel | Mapping) -> str:
 def dump_model(path: str | os.PathLike, model: MachineModel | Mapping) -> None:
     """Write a model (or model-file data) as a TOML model file that :func:`load_model` reads back."""
     text = model_to_toml(model)
-    write_atomically(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8", newline="\n"))
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8", newline="\n"))
 
 
 # ----------------------------------------------------------------------------- value paths

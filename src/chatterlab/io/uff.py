@@ -239,7 +239,7 @@ def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False, target
         warnings.warn(
             f"{target}: ASCII UFF 58 stores frequencies to 6 significant digits, which rounds this grid; "
             "use format='uff58b' to keep it exactly",
-            stacklevel=5,  # write_uff ← write_atomically ← write_frf ← caller
+            stacklevel=5,  # write_uff ← atomic_write ← write_frf ← caller
         )
     if frf.freq_hz.size < 2:
         raise DataFormatError(f"{target}: UFF 58 needs at least 2 frequencies, got {frf.freq_hz.size}")
