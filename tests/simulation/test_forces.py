@@ -29,6 +29,8 @@ def test_stribeck_curve_values_and_sign():
     assert_allclose(fr.force(1e-3), -(100.0 + 100.0 * np.exp(-1.0)) - 0.05, rtol=1e-12)
     v = np.linspace(-0.1, 0.1, 20001)
     assert np.all(fr.force(v) * v <= 0.0)
+    law = fr.force_law()  # the scalar form used in the step loop
+    assert_allclose([law(x) for x in v[::500]], fr.force(v[::500]), rtol=1e-14, atol=1e-12)
     assert fr.max_damping_n_s_m == pytest.approx(200.0 / 1e-5 + 50.0)
     pre = GuidewayFriction.from_preload("tool.u", preload_n=500.0, supported_mass_kg=20.0, mu=0.1)
     assert_allclose(pre.normal_load_n, 500.0 + 20.0 * GRAVITY_M_S2, rtol=1e-15)

@@ -28,6 +28,8 @@ Without loss of contact ``s = y`` always and the force may pull (the linear dela
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -129,6 +131,16 @@ class GuidewayFriction:
             -((vel / self.stribeck_velocity_m_s) ** 2)
         )
         return -level * np.tanh(vel / self.regularization_velocity_m_s) - self.viscous_n_s_m * vel
+
+    def force_law(self) -> Callable[[float], float]:
+        """F(v) for one velocity (a float), as :meth:`force` — the fast form for a step loop."""
+        f_c, dip = self.coulomb_force_n, self.static_force_n - self.coulomb_force_n
+        v_st, v_reg, c_v = self.stribeck_velocity_m_s, self.regularization_velocity_m_s, self.viscous_n_s_m
+
+        def law(vel: float) -> float:
+            return -(f_c + dip * math.exp(-((vel / v_st) ** 2))) * math.tanh(vel / v_reg) - c_v * vel
+
+        return law
 
 
 @dataclass(frozen=True, eq=False)

@@ -313,36 +313,51 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
         ext_free = free.G_now, free.G_next, free.G_held
         x = np.zeros(n_st) if x0 is None else _initial(x0, ss)
 
-    Y = np.empty((len(out_idx), n))
-    fr_force = np.zeros((len(friction_rows), n))
-    fr_vel = np.zeros((len(friction_rows), n))
+    # one product per step gives every probed quantity: outputs, normal displacement, velocities
+    n_out, n_fr = len(out_idx), len(friction_rows)
+    probe_rows = [C] + ([c_n[None]] if cut is not None else []) + [r[2][None] for r in friction_rows]
+    probes = np.vstack(probe_rows)
+    Y = np.empty((n_out, n))
+    fr_force = np.zeros((n_fr, n))
+    fr_vel = np.zeros((n_fr, n))
+    fr_laws = [(r[0].force_law(), r[3]) for r in friction_rows]
+    u_fric = np.zeros(n_in)
     if cut is not None:
         chip = np.empty(n)
         cut_force = np.empty(n)
         in_cut = np.empty(n, dtype=bool)
-        s_del_next = float(weights @ surface[n_hist - lag - np.arange(weights.size)])
-    u_fric = np.zeros(n_in)
+        feed, keep_contact = cut.feed_m, not cut.loss_of_contact
+        w_list = weights.tolist()
+        taps = range(len(w_list))
+
+        def delayed(k: int) -> float:
+            """s(t_k − T_d) from the stored surface."""
+            base = k + n_hist - lag
+            return sum(w_list[j] * surface[base - j] for j in taps)
+
+        s_del_next = delayed(0)
     for k in range(n):
-        Y[:, k] = C @ x
-        u_fric[:] = 0.0
-        for i, (fr, _, c_vel, j, _) in enumerate(friction_rows):
-            vel = float(c_vel @ x)
-            force = float(fr.force(vel))
-            fr_vel[i, k], fr_force[i, k] = vel, force
-            u_fric[j] += force
+        probed = probes @ x
+        Y[:, k] = probed[:n_out]
+        if n_fr:
+            u_fric[:] = 0.0
+            for i, (law, j) in enumerate(fr_laws):
+                vel = probed[-n_fr + i]
+                force = law(vel)
+                fr_vel[i, k], fr_force[i, k] = vel, force
+                u_fric[j] += force
         Phi, (G_now, G_next, G_held) = free.Phi, ext_free
         contact = False
         if cut is not None:
             s_del = s_del_next
-            y_n = float(c_n @ x)
-            y_chip = -cut.feed_m + y_n - s_del
-            contact = (y_chip < 0.0) or not cut.loss_of_contact
+            y_n = probed[n_out]
+            y_chip = y_n - s_del - feed
+            contact = keep_contact or y_chip < 0.0
             chip[k], in_cut[k] = y_chip, contact
             cut_force[k] = -k_c * y_chip if contact else 0.0
-            surface[k + n_hist] = y_n if contact else s_del + cut.feed_m
+            surface[k + n_hist] = y_n if contact else s_del + feed
             if k + 1 < n:
-                base = k + 1 + n_hist - lag
-                s_del_next = float(weights @ surface[base - np.arange(weights.size)])
+                s_del_next = delayed(k + 1)
             if contact:
                 Phi, (G_now, G_next, G_held) = cutting.Phi, ext_cut
         if k + 1 == n:
@@ -350,10 +365,10 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
         x_new = Phi @ x
         if has_ext:
             x_new += G_now @ U[:, k] + G_next @ U[:, k + 1]
-        if friction_rows:
+        if n_fr:
             x_new += G_held @ u_fric
         if contact:
-            x_new += w_cut[0] * (k_c * (s_del + cut.feed_m)) + w_cut[1] * (k_c * (s_del_next + cut.feed_m))
+            x_new += w_cut[0] * (k_c * (s_del + feed)) + w_cut[1] * (k_c * (s_del_next + feed))
         x = x_new
 
     names, units, rows = [], [], [Y]
