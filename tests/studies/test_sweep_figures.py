@@ -132,3 +132,23 @@ def test_sweep_command_errors(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_cross_slide_example_addresses_the_paper_parameters(tmp_path):
+    """The δ study of the built-in cross slide: paths, bases, one column per cut, one point evaluated."""
+    sweep = Sweep.from_toml(EXAMPLES / "study_cross_slide_delta.toml")
+    assert sweep.builder == "cross_slide" and sweep.n_points == 14
+    assert_allclose([p.base for p in sweep.parameters], [5e10, 5e10, 2e9, 22.5], rtol=0)  # paper Ch. V
+    assert list(sweep.record.columns())[:4] == [
+        "b_lim_min.grooving", "b_lim_min.turning", "chatter_freq_hz.grooving", "chatter_freq_hz.turning",
+    ]
+    one_point = dataclasses.replace(
+        sweep,
+        parameters=(dataclasses.replace(sweep.parameters[0], grid=np.array([1e11])),),
+        record=dataclasses.replace(sweep.record, outputs=("b_lim_min",), cuts=("grooving",)),
+    )
+    summary = run_sweep(one_point, tmp_path / "cs", workers=0, progress=False)
+    results = read_store(tmp_path / "cs")
+    assert summary.n_computed == 1 and results.status[0] == FINISHED, results.errors[0]
+    assert list(results.outputs) == ["b_lim_min.grooving"]
+    assert 1e-4 < results.outputs["b_lim_min.grooving"][0] < 0.1  # a width of cut of mm to cm

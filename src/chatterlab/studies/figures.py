@@ -146,6 +146,8 @@ def sensitivity_figure(results: SweepResults, output: str = "b_lim_min"):
         else:
             ax.plot(x, scale * y, ".", alpha=0.4)
         ax.axvline(results.base[j], color="k", lw=0.8, ls="--")
+        if np.min(x) > 0 and np.max(x) >= 10 * np.min(x):  # a decade or more: logspace-like values
+            ax.set_xscale("log")
         unit_j = results.parameter_units[j]
         ax.set_xlabel(f"{path}" + (f" [{unit_j}]" if unit_j else ""))
         ax.grid(True, alpha=0.3)
@@ -213,8 +215,9 @@ def report_figures(results: SweepResults) -> dict:
         return figures
     for name, values in results.outputs.items():
         if values.ndim == 1:
-            figures[f"sensitivity_{name}"] = sensitivity_figure(results, name)
-            figures[f"tornado_{name}"] = tornado_figure(results, name)
+            stem = name.replace(".", "_")  # "b_lim_min.grooving" → "b_lim_min_grooving"
+            figures[f"sensitivity_{stem}"] = sensitivity_figure(results, name)
+            figures[f"tornado_{stem}"] = tornado_figure(results, name)
     if results.study["combination"] == "monte_carlo":
         for column in _envelope_columns(results):
             stem = "stability_probability" + column.removeprefix("envelope").replace(".", "_")
