@@ -136,6 +136,7 @@ def test_sweep_command_errors(argv, message, capsys, tmp_path, monkeypatch):
 
 def test_cross_slide_example_addresses_the_paper_parameters(tmp_path):
     """The δ study of the built-in cross slide: paths, bases, one column per cut, one point evaluated."""
+    pytest.importorskip("chatterlab.models")
     sweep = Sweep.from_toml(EXAMPLES / "study_cross_slide_delta.toml")
     assert sweep.builder == "cross_slide" and sweep.n_points == 14
     assert_allclose([p.base for p in sweep.parameters], [5e10, 5e10, 2e9, 22.5], rtol=0)  # paper Ch. V
