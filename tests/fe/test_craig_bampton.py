@@ -98,6 +98,26 @@ def test_sparse_path_agrees_with_dense(free_beam):
     assert_allclose(eigenfrequencies(sparse.M, sparse.K)[6:], eigenfrequencies(dense.M, dense.K)[6:], rtol=1e-8)
 
 
+def test_large_beam_takes_the_sparse_path_and_matches_clamped_clamped_closed_form():
+    """Interface at both ends: the fixed-interface modes are those of a clamped-clamped beam,
+    β_n L = 4.7300, 7.8532, 10.9956 (Blevins, Table 8-1).  2,106 DOFs: "auto" goes sparse."""
+    section = fe.Section.solid_circle(0.004, nu=0.3).euler_bernoulli()  # slender: rotary inertia < 1e-5
+    bar = fe.beam_mesh([0, 0, 0], [2.0, 0, 0], 350, section, STEEL, sparse=True)
+    cb = fe.craig_bampton(bar, [1, 351], 6)
+    beta_l = np.array([4.730040744862704, 7.853204624095838, 10.99560783800167])
+    expected = beta_l**2 / (2 * np.pi * 2.0**2) * np.sqrt(STEEL.E * section.Iz / (STEEL.rho * section.area))
+    assert_allclose(cb.fixed_interface_freq_hz[::2], expected, rtol=1e-4)
+    assert_allclose(cb.fixed_interface_freq_hz[1::2], expected, rtol=1e-4)  # the circle's twin plane
+
+
+def test_sparse_beam_assembly_equals_dense():
+    dense = fe.beam_mesh([0, 0, 0], [1, 1, 0], 5, SECTION, STEEL)
+    sparse = fe.beam_mesh([0, 0, 0], [1, 1, 0], 5, SECTION, STEEL, sparse=True)
+    assert sparse.is_sparse and not dense.is_sparse
+    assert_allclose(sparse.K.toarray(), dense.K, rtol=0, atol=0)
+    assert_allclose(sparse.M.toarray(), dense.M, rtol=0, atol=0)
+
+
 def test_describe_and_labels_report_what_was_kept_in_order(free_beam):
     cb = fe.craig_bampton(free_beam, [1, 31], 8)
     assert (cb.n_static, cb.n_dynamic, cb.n_reduced) == (12, 8, 20)

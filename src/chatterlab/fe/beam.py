@@ -33,6 +33,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import scipy.sparse as sp
 
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
@@ -165,6 +166,7 @@ def beam(
     material: Material,
     orientation=None,
     node_ids: Sequence[int] | None = None,
+    sparse: bool = False,
 ) -> FEModel:
     """A beam of Timoshenko elements through consecutive nodes (straight or a polyline).
 
@@ -181,11 +183,13 @@ def beam(
         sections with ``Iy ≠ Iz``.
     node_ids : sequence of int, optional
         Node ids, default ``1 … n_nodes``.
+    sparse : bool
+        Return ``M``, ``K`` as ``scipy.sparse.csr_array`` (for long meshes) instead of dense arrays.
 
     Returns
     -------
     FEModel
-        Dense ``M``, ``K`` of shape (6 n_nodes, 6 n_nodes), DOFs ordered node by node
+        ``M``, ``K`` of shape (6 n_nodes, 6 n_nodes), DOFs ordered node by node
         ``(id, 1) … (id, 6)``, node coordinates included.  No supports are applied: the free beam
         has six rigid-body modes.
     """
@@ -200,17 +204,23 @@ def beam(
     ids = list(range(1, n_nodes + 1)) if node_ids is None else [int(i) for i in node_ids]
     if len(ids) != n_nodes:
         raise ModelError(f"node_ids: expected {n_nodes} ids (one per node), got {len(ids)}")
-    repeated = sorted({i for i in ids if ids.count(i) > 1})
-    if repeated:
+    if len(set(ids)) != n_nodes:
+        repeated = sorted({i for i in ids if ids.count(i) > 1})
         raise ModelError(f"node_ids: node id(s) {repeated} repeated; a closed loop needs two beams sharing a node")
+    n_elements = n_nodes - 1
+    k_blocks = np.empty((n_elements, 12, 12))
+    m_blocks = np.empty((n_elements, 12, 12))
+    for e in range(n_elements):
+        k_blocks[e], m_blocks[e] = element_matrices(xyz[e], xyz[e + 1], section, material, orientation=orientation)
+    # Element e couples global rows 6e … 6e + 11; duplicate COO entries are summed on conversion.
+    local = np.arange(12)
+    rows = (6 * np.arange(n_elements)[:, None, None] + local[None, :, None]) * np.ones((1, 1, 12), dtype=int)
+    cols = np.swapaxes(rows, 1, 2)
     n = 6 * n_nodes
-    K = np.zeros((n, n))
-    M = np.zeros((n, n))
-    for e in range(n_nodes - 1):
-        ke, me = element_matrices(xyz[e], xyz[e + 1], section, material, orientation=orientation)
-        rows = slice(6 * e, 6 * e + 12)
-        K[rows, rows] += ke
-        M[rows, rows] += me
+    K = sp.coo_array((k_blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(n, n)).tocsr()
+    M = sp.coo_array((m_blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(n, n)).tocsr()
+    if not sparse:
+        K, M = K.toarray(), M.toarray()
     dofs = tuple((node, dof) for node in ids for dof in range(1, 7))
     return FEModel(M, K, dofs, {node: xyz[i] for i, node in enumerate(ids)})
 
@@ -224,6 +234,7 @@ def beam_mesh(
     *,
     orientation=None,
     first_node: int = 1,
+    sparse: bool = False,
 ) -> FEModel:
     """A straight beam from ``start`` to ``end`` (m) in ``n_elements`` equal elements.
 
@@ -235,4 +246,4 @@ def beam_mesh(
     p2 = v.finite_array(end, "end", ndim=1)
     xi = np.linspace(0.0, 1.0, int(n_elements) + 1)[:, None]
     ids = range(int(first_node), int(first_node) + int(n_elements) + 1)
-    return beam(p1 + xi * (p2 - p1), section=section, material=material, orientation=orientation, node_ids=ids)
+    return beam(p1 + xi * (p2 - p1), section=section, material=material, orientation=orientation, node_ids=ids, sparse=sparse)

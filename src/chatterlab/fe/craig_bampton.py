@@ -43,7 +43,7 @@ __all__ = ["CraigBampton", "craig_bampton"]
 
 Solver = Literal["auto", "dense", "sparse"]
 
-#: Interior size above which a sparse model is reduced with sparse factorisation and Lanczos.
+#: Interior size above which a sparse-in-fact model is reduced with sparse LU and Lanczos.
 SPARSE_THRESHOLD = 2000
 # A pivot of K_ii below this fraction of its largest diagonal entry means K_ii is singular.
 _SINGULAR_PIVOT = 1e-12
@@ -158,8 +158,9 @@ def craig_bampton(
     n_modes : int
         Number of fixed-interface normal modes, ``0 <= n_modes <= n_interior``.
     solver : {"auto", "dense", "sparse"}
-        ``"auto"``: sparse factorisation and Lanczos for sparse models with more than
-        :data:`SPARSE_THRESHOLD` interior DOFs, dense otherwise.
+        ``"auto"``: sparse factorisation and Lanczos when there are more than
+        :data:`SPARSE_THRESHOLD` interior DOFs and ``K`` is sparse in fact (under 5 % non-zeros,
+        whether stored dense or sparse), dense LAPACK otherwise.
 
     Raises
     ------
@@ -187,12 +188,12 @@ def craig_bampton(
     if solver not in ("auto", "dense", "sparse"):
         raise ModelError(f"solver: expected 'auto', 'dense' or 'sparse', got {solver!r}")
     b = np.asarray(boundary, dtype=int)
-    use_sparse = solver == "sparse" or (solver == "auto" and model.is_sparse and n_interior > SPARSE_THRESHOLD)
+    use_sparse = solver == "sparse" or (solver == "auto" and n_interior > SPARSE_THRESHOLD and _is_sparse_enough(model))
     if n_interior == 0:
         psi, phi, omega2 = np.zeros((0, b.size)), np.zeros((0, 0)), np.zeros(0)
         M_full, K_full = model.dense()
     elif use_sparse and n_modes < n_interior - 1:  # Lanczos (eigsh) needs fewer modes than n - 1
-        M_full, K_full = sp.csr_array(model.M), sp.csr_array(model.K)
+        M_full, K_full = sp.csr_array(model.M), sp.csr_array(model.K)  # no copy if already CSR
         psi, phi, omega2 = _interior_sparse(M_full, K_full, b, interior, n_modes)
     else:
         M_full, K_full = model.dense()
@@ -228,6 +229,12 @@ def craig_bampton(
         n_dynamic=n_modes,
         fixed_interface_freq_hz=v.as_readonly(np.sqrt(omega2) / (2.0 * np.pi)),
     )
+
+
+def _is_sparse_enough(model: FEModel) -> bool:
+    """True when ``K`` has under 5 % non-zeros, as assembled FE matrices do (dense input included)."""
+    nnz = model.K.nnz if model.is_sparse else np.count_nonzero(model.K)
+    return nnz < 0.05 * model.n_dof**2
 
 
 def _block(matrix, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
