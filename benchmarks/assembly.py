@@ -52,7 +52,7 @@ def build(n_rigid: int, n_flexible: int, n_modes: int) -> Assembly:
         root = np.array([0.1 * host, 0.0, 0.0])
         fe = beam_mesh(root, root + (0.0, 1.2, 0.0), 60, section, steel)
         red = craig_bampton(fe, [1, 61], n_modes)
-        bodies.append(FlexibleBody(f"beam{j}", red, dict(fe.nodes), zeta=0.02))
+        bodies.append(FlexibleBody(f"beam{j}", red, zeta=0.02, nodes=dict(fe.nodes)))
         joints.append(Rigid(f"clamp{j}", f"b{host}", f"beam{j}", root))
         connectors.append(Bushing(f"tip{j}", "frame", f"beam{j}", root + (0.0, 1.2, 0.0), 0.1 * K6))
     points = {"tool": Marker(f"b{n_rigid - 1}", (0.1 * (n_rigid - 1), 0.0, 0.0))}

@@ -67,7 +67,7 @@ def _reduced_beam(n_modes=4):
 
 def test_flexible_body_coordinates_damping_and_mass():
     model, red = _reduced_beam()
-    body = FlexibleBody("arm", red, dict(model.nodes), zeta=0.1)
+    body = FlexibleBody("arm", red, nodes=dict(model.nodes), zeta=0.1)
     assert body.coordinates[:2] == ("n1.ux", "n1.uy")
     assert body.coordinates[-1] == "mode4"
     _, D, _ = body.matrices()
@@ -80,16 +80,18 @@ def test_flexible_body_coordinates_damping_and_mass():
 
 def test_flexible_body_attaches_only_at_interface_nodes():
     model, red = _reduced_beam()
-    body = FlexibleBody("arm", red, dict(model.nodes), pose=Pose((1.0, 0.0, 0.0), np.eye(3)))
+    body = FlexibleBody("arm", red, nodes=dict(model.nodes), pose=Pose((1.0, 0.0, 0.0), np.eye(3)))
     a = body.attachment((1.5, 0.0, 0.0))
     assert a.shape == (6, len(body.coordinates))
     assert_allclose(a[:, 6:12], np.eye(6), atol=0.0)
     with pytest.raises(ModelError, match="not at an interface node .* nearest is node 11"):
         body.attachment((1.3, 0.0, 0.0))
+    with pytest.raises(ModelError, match="nodes: the interface node coordinates are required"):
+        FlexibleBody("arm", red)
     with pytest.raises(ModelError, match="no coordinates for interface node 11"):
-        FlexibleBody("arm", red, {1: (0, 0, 0)})
+        FlexibleBody("arm", red, nodes={1: (0, 0, 0)})
     with pytest.raises(ModelError, match="zeta: modal damping ratios must be >= 0"):
-        FlexibleBody("arm", red, dict(model.nodes), zeta=-0.1)
+        FlexibleBody("arm", red, nodes=dict(model.nodes), zeta=-0.1)
 
 
 def test_body_mode_damping_gives_every_elastic_mode_of_a_free_body_its_ratio():
@@ -97,14 +99,14 @@ def test_body_mode_damping_gives_every_elastic_mode_of_a_free_body_its_ratio():
     from chatterlab.mechanics import Assembly
 
     model, red = _reduced_beam(n_modes=6)
-    free = FlexibleBody("arm", red, dict(model.nodes), zeta=0.03, damping="body_modes")
+    free = FlexibleBody("arm", red, nodes=dict(model.nodes), zeta=0.03, damping="body_modes")
     result = modes(Assembly([free]).linearize())
     assert result.n_rigid_body == 12  # six free motions, double zero roots
     assert_allclose(result.zeta, 0.03, rtol=1e-6)
     # fixed-interface damping leaves the interface-dominated free-free modes nearly undamped
-    fixed = modes(Assembly([FlexibleBody("arm", red, dict(model.nodes), zeta=0.03)]).linearize())
+    fixed = modes(Assembly([FlexibleBody("arm", red, nodes=dict(model.nodes), zeta=0.03)]).linearize())
     assert fixed.zeta.min() < 0.01
     with pytest.raises(ModelError, match="damping: expected 'fixed_interface' or 'body_modes'"):
-        FlexibleBody("arm", red, dict(model.nodes), damping="rayleigh")
+        FlexibleBody("arm", red, nodes=dict(model.nodes), damping="rayleigh")
     with pytest.raises(ModelError, match="zeta: expected one ratio or 6"):
-        FlexibleBody("arm", red, dict(model.nodes), zeta=[0.1, 0.2])
+        FlexibleBody("arm", red, nodes=dict(model.nodes), zeta=[0.1, 0.2])

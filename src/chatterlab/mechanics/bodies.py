@@ -173,14 +173,15 @@ class FlexibleBody:
         The reduced model: ``M``, ``K`` (n_red × n_red); the first ``n_static`` coordinates are the
         physical interface DOFs ``reduction.interface_dofs`` (FE axes), the last ``n_dynamic`` the
         fixed-interface modal coordinates.
-    nodes : mapping of int to array_like (3,)
-        Coordinates of (at least) the interface nodes in the FE model's axes, m.
     zeta : float or array_like
         Modal damping ratio (the paper's Table II ``b_ri``, a fraction: 0.10 for 10 %): one value,
         or one per fixed-interface mode (``damping="fixed_interface"``, shape (n_dynamic,)) or per
         elastic body mode (``damping="body_modes"``, shape (n_reduced − n_rigid,)).
     pose : Pose, optional
         Placement of the FE model's coordinate system in the world (default: coincident).
+    nodes : mapping of int to array_like (3,)
+        Coordinates of (at least) the interface nodes in the FE model's axes, m — required (the
+        reduction does not carry them; :meth:`from_model` takes them from the FE model).
     damping : {"fixed_interface", "body_modes"}
         Which modes the ratios damp (see Notes).
 
@@ -204,9 +205,9 @@ class FlexibleBody:
 
     name: str
     reduction: object
-    nodes: Mapping[int, np.ndarray]
     zeta: float | np.ndarray = 0.0
     pose: Pose = field(default_factory=Pose)
+    nodes: Mapping[int, np.ndarray] | None = None
     damping: Literal["fixed_interface", "body_modes"] = "fixed_interface"
 
     def __post_init__(self) -> None:
@@ -230,6 +231,11 @@ class FlexibleBody:
         zeta = np.broadcast_to(raw.reshape(-1), (n_damped,)).astype(float)
         if np.any(zeta < 0):
             raise ModelError(f"body {name!r} zeta: modal damping ratios must be >= 0, got {zeta.tolist()}")
+        if self.nodes is None:
+            raise ModelError(
+                f"body {name!r} nodes: the interface node coordinates are required (FE axes, m); "
+                "FlexibleBody.from_model takes them from the FE model"
+            )
         nodes = {}
         for node in red.interface_nodes:
             if node not in self.nodes:
@@ -248,7 +254,7 @@ class FlexibleBody:
         from chatterlab.fe import craig_bampton
 
         reduction = craig_bampton(model, interface_nodes, n_modes)
-        return cls(name, reduction, dict(model.nodes), zeta, pose if pose is not None else Pose(), damping)
+        return cls(name, reduction, zeta, pose if pose is not None else Pose(), dict(model.nodes), damping)
 
     @staticmethod
     def _body_modes(reduction) -> tuple[np.ndarray, np.ndarray]:
