@@ -1,5 +1,6 @@
 """Running studies on local executors: closed-form results, failures, interruption and resume."""
 
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -181,3 +182,28 @@ def test_an_output_of_the_wrong_shape_fails_that_point_only(write_study, tmp_pat
 
 def scalar_envelope(data, record, *, builder, source):
     return {column: np.zeros(()) if column == "envelope" else np.zeros(record.shape(column)) for column in record.columns()}
+
+
+def test_killed_local_worker_breaks_the_pool_and_the_study_completes(write_study, tmp_path, closed_form_b_lim_min):
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=20)))
+    killed = []
+
+    def kill_a_worker_once(n_done, n_points):
+        children = multiprocessing.active_children()
+        if n_done > 10 and not killed and children:
+            os.kill(children[0].pid, signal.SIGKILL)
+            killed.append(children[0].pid)
+
+    summary = run_sweep(sweep, tmp_path / "out", workers=2, batch_size=3, progress=False, on_batch=kill_a_worker_once)
+    assert killed and summary.n_retried_batches >= 1
+    assert summary.n_computed == 60 and summary.n_failed == 0
+    _check_closed_form(read_store(tmp_path / "out"), closed_form_b_lim_min)
+
+
+def test_progress_bar_shows_rate_and_eta(write_study, tmp_path, capsys):
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=2)))
+    run_sweep(sweep, tmp_path / "out", workers=0, batch_size=2, progress=True)
+    err = capsys.readouterr().err
+    assert "] 6/6 " in err and " pt/s  ETA " in err
+    run_sweep(sweep, tmp_path / "quiet", workers=0, progress=False)
+    assert capsys.readouterr().err == ""

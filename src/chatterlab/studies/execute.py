@@ -33,7 +33,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
@@ -269,7 +269,9 @@ def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[
 
 def _lost_worker(exc: BaseException) -> bool:
     """True for failures of the infrastructure, not of a point (those are caught in the batch)."""
-    return isinstance(exc, BrokenProcessPool) or type(exc).__name__ in {"KilledWorker", "CommClosedError", "CancelledError"}
+    if isinstance(exc, (BrokenProcessPool, CancelledError)):
+        return True
+    return type(exc).__name__ in {"KilledWorker", "CommClosedError"}  # dask.distributed, not imported here
 
 
 def run_sweep(
@@ -374,13 +376,18 @@ def _drive(pool, fresh, batches, make_task, store_batch, counts, max_in_flight: 
                 if future not in in_flight:  # already resubmitted after a broken pool
                     continue
                 batch, tries = in_flight.pop(future)
-                exc = future.exception()
+                try:
+                    exc = future.exception()
+                except CancelledError as cancelled:  # e.g. Dask cancelled it: run it again
+                    exc = cancelled
                 if exc is None:
                     store_batch(future.result())
                     continue
                 if not _lost_worker(exc):
                     raise exc
-                if isinstance(exc, BrokenProcessPool) and fresh is not None:
+                if isinstance(exc, BrokenProcessPool):
+                    if fresh is None:  # a caller's executor: the caller owns its repair
+                        raise exc
                     # Every batch of a broken pool fails; resubmit them all to a fresh pool.
                     pool = fresh()
                     resubmit = [(b, t) for b, t in in_flight.values()] + [(batch, tries)]
