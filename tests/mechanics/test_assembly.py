@@ -72,6 +72,24 @@ def test_slider_on_an_inclined_guide_feels_the_projected_spring():
     assert_allclose(s.point("tool").matrix[:, 0] / s.point("tool").matrix[0, 0], [1.0, 1.0, 0.0], atol=1e-12)
 
 
+def test_revolute_arm_on_a_torsion_spring_swings_about_its_axis():
+    # Arm with its centre of mass 0.3 m from a revolute axis (world y) through the origin:
+    # ω² = k / (I_yy,c + m r²), and its tip point moves perpendicular to the arm.
+    m, r, I_c, k = 2.0, 0.3, 0.01, 5e3
+    arm = RigidBody("arm", m, (r, 0, 0), np.diag([0.004, I_c, 0.012]))
+    a = Assembly(
+        [arm],
+        [TorsionSpring("spring", "frame", "arm", (0, 0, 0), Y, k)],
+        [Revolute("hinge", "frame", "arm", (0, 0, 0), axis=Y)],
+        {"tip": Marker("arm", (0.5, 0, 0))},
+    )
+    s = a.linearize()
+    assert s.n_dof == 1
+    assert_allclose(modes(s).freq_hz, [np.sqrt(k / (I_c + m * r * r)) / (2 * np.pi)], rtol=1e-10)
+    tip = s.point("tip").matrix[:, 0]
+    assert_allclose(tip[[0, 1]], 0.0, atol=1e-15)  # a rotation about y moves the tip along z only
+
+
 def _screw_carriage(J=2e-3, lead=0.01, m=50.0, k=1e7):
     rotor = RigidBody("rotor", 1.0, (0, 0, 0), np.diag([1e-3, 1e-3, J]))
     carriage = RigidBody("carriage", m, (0, 0, 0.2), np.eye(3))

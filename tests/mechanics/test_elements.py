@@ -129,6 +129,23 @@ def test_dovetail_places_six_dampers_per_surface_and_sums_their_damping():
     assert_allclose(s.D[0, 0], 0.0, atol=1e-6)  # no damping along the motion
 
 
+def test_symmetric_dovetail_builds_the_four_surfaces_of_the_cross_section():
+    dovetail = DovetailSlide.symmetric(
+        "w", "slide", "frame", centre=(0, 0, 0.1), axis=(0, 0, 1), up=(1, 0, 0), length=0.304,
+        horizontal_width=0.0403, inclined_width=0.02354, horizontal_offset=0.09, inclined_offset=0.06,
+        inclined_height=-0.01, flank_angle_deg=60.0,
+    )
+    by_label = {s.label: s for s in dovetail.surfaces}
+    assert sorted(by_label) == ["h_left", "h_right", "s_left", "s_right"]
+    assert_allclose(by_label["h_right"].centre, [0.0, -0.09, 0.1], atol=1e-15)  # lat = up × axis = −y
+    assert_allclose(by_label["s_left"].normal, [0.5, -np.sqrt(3) / 2, 0.0], atol=1e-15)
+    assert_allclose(by_label["s_right"].centre, [-0.01, -0.06, 0.1], atol=1e-15)
+    assert_allclose([dovetail.damper_coefficient(s) / 1e7 for s in dovetail.surfaces], [5.1, 5.1, 3.0, 3.0], atol=0.05)
+    with pytest.raises(ModelError, match="up: must not be parallel to the axis"):
+        DovetailSlide.symmetric("w", "slide", "frame", centre=(0, 0, 0), axis=Z, up=Z, length=0.3,
+                                horizontal_width=0.04, inclined_width=0.02, horizontal_offset=0.1, inclined_offset=0.05)
+
+
 def test_squeeze_film_formula_and_the_paper_delta():
     # μ W²/h³ with μ = 0.25 Pa·s, h = 10 µm: the paper's 5e10 needs W = √2·10 mm
     assert_allclose(squeeze_film_delta(0.25, 10e-6, np.sqrt(2) * 0.01), 5e10, rtol=1e-12)

@@ -72,6 +72,23 @@ def test_flexible_body_from_an_npz_file_relative_to_the_model(tmp_path):
     assert first < euler_bernoulli
 
 
+def test_dovetail_from_its_cross_section_in_a_model_file():
+    table = _structure_table()
+    table["elements"][1] = {
+        "type": "dovetail", "name": "w_guide", "slide": "carriage", "guide": "frame", "contact_stiffness": 2e8,
+        "centre": [0.0, 0.0, 0.125], "axis": [0.0, 0.0, 1.0], "up": [1.0, 0.0, 0.0], "length": 0.26,
+        "horizontal_width": 0.03529, "inclined_width": 0.01903, "horizontal_offset": 0.08,
+        "inclined_offset": 0.05, "inclined_height": -0.01, "flank_angle_deg": 60.0,
+    }
+    explicit = assembly_from_dict(_structure_table()).linearize()
+    symmetric = assembly_from_dict(table).linearize()
+    # the documented example lists the same four surfaces explicitly (up to the left/right labels)
+    assert_allclose(modes(symmetric).freq_hz, modes(explicit).freq_hz, rtol=1e-6)  # 0.8660254 ≈ √3/2
+    table["elements"][1]["flank_angle_deg"] = 95.0
+    with pytest.raises(ConfigError, match=r"elements\[1\] \('w_guide'\): .*flank_angle_deg: expected an angle"):
+        assembly_from_dict(table)
+
+
 def _with(change):
     table = _structure_table()
     change(table)

@@ -344,6 +344,69 @@ class DovetailSlide:
                 self, "contact_stiffness", v.nonnegative_scalar(self.contact_stiffness, f"{what} contact_stiffness", "N/m")
             )
 
+    @classmethod
+    def symmetric(
+        cls,
+        name: str,
+        slide: str,
+        guide: str,
+        *,
+        centre,
+        axis,
+        up,
+        length: float,
+        horizontal_width: float,
+        inclined_width: float,
+        horizontal_offset: float,
+        inclined_offset: float,
+        inclined_height: float = 0.0,
+        flank_angle_deg: float = 55.0,
+        delta: float = PAPER_DELTA,
+        contact_stiffness: float | None = None,
+    ) -> "DovetailSlide":
+        r"""A dovetail of two horizontal and two inclined surfaces, mirror-symmetric about its centre plane.
+
+        Cross-section (looking along ``axis``; ``lat = up × axis``)::
+
+                 h_left              h_right         normal up, centres at ∓horizontal_offset·lat
+            ─────────────┐        ┌─────────────
+                  s_left  \      /  s_right         normal cos α·up ± sin α·lat (α = flank angle
+                           \____/                    to the horizontal), centres at ∓inclined_offset·lat
+                                                     + inclined_height·up
+
+        Parameters
+        ----------
+        centre : array_like (3,) — world point on the centre plane, at the middle of the length, m.
+        axis, up : array_like (3,) — direction of motion and normal of the horizontal surfaces.
+        length : float — ``l_v`` of all four surfaces, m.
+        horizontal_width, inclined_width : float — ``d_v`` of the horizontal and inclined surfaces, m.
+        horizontal_offset, inclined_offset : float — lateral distance of the surface centres, m.
+        inclined_height : float — height of the inclined surfaces' centres above ``centre``, m.
+        flank_angle_deg : float — angle between an inclined surface and the horizontal, degrees.
+        delta, contact_stiffness : as the class.
+        """
+        what = f"dovetail slide {name!r}"
+        ax = unit_vector(axis, f"{what} axis")
+        up_vec = unit_vector(up, f"{what} up")
+        up_vec = up_vec - (up_vec @ ax) * ax
+        if np.linalg.norm(up_vec) < 1e-9:
+            raise ModelError(f"{what} up: must not be parallel to the axis {ax.tolist()}")
+        up_vec /= np.linalg.norm(up_vec)
+        lat = np.cross(up_vec, ax)
+        c = vector3(centre, f"{what} centre")
+        alpha = np.radians(float(flank_angle_deg))
+        if not 0.0 < alpha < np.pi / 2:
+            raise ModelError(f"{what} flank_angle_deg: expected an angle in (0, 90) degrees, got {flank_angle_deg!r}")
+        h_off, s_off = float(horizontal_offset), float(inclined_offset)
+        s_centre = c + float(inclined_height) * up_vec
+        surfaces = [
+            GuideSurface("h_left", c - h_off * lat, up_vec, length, horizontal_width),
+            GuideSurface("h_right", c + h_off * lat, up_vec, length, horizontal_width),
+            GuideSurface("s_left", s_centre - s_off * lat, np.cos(alpha) * up_vec + np.sin(alpha) * lat, length, inclined_width),
+            GuideSurface("s_right", s_centre + s_off * lat, np.cos(alpha) * up_vec - np.sin(alpha) * lat, length, inclined_width),
+        ]
+        return cls(name, slide, guide, ax, surfaces, delta=delta, contact_stiffness=contact_stiffness)
+
     def damper_coefficient(self, surface: GuideSurface) -> float:
         """``b_v = δ·l_v·d_v/12`` of one damper of ``surface`` (eq. 25), N·s/m."""
         return self.delta * surface.length * surface.width / 12.0

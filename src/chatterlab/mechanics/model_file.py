@@ -266,6 +266,10 @@ _SCREW_NUMBERS = ("nut_distance", "rotor_inertia", "lead", "coupling_stiffness",
                   "nut_stiffness", "axial_rigidity", "torsional_rigidity", "screw_mass", "nut_mass",
                   "rotor_mass", "d_per_k_axial", "d_per_k_torsion")
 _SURFACE_KEYS = ("label", "centre", "normal", "length", "width")
+_SYMMETRIC_NUMBERS = ("length", "horizontal_width", "inclined_width", "horizontal_offset", "inclined_offset",
+                      "inclined_height", "flank_angle_deg")
+_SYMMETRIC_OPTIONAL = ("inclined_height", "flank_angle_deg")
+_SYMMETRIC_KEYS = ("centre", "axis", "up") + _SYMMETRIC_NUMBERS
 
 
 def _element(data, where: str):
@@ -279,6 +283,13 @@ def _element(data, where: str):
         return _build(where, lambda: BallScrew(
             name=t.string("name"), carriage=t.string("carriage"), housing=t.string("housing", "frame"),
             support=t.vector("support"), axis=t.vector("axis"), **numbers))
+    if kind == "dovetail" and "surfaces" not in data:
+        t = _Table(data, where, ("type", "name", "slide", "guide", "delta", "contact_stiffness") + _SYMMETRIC_KEYS)
+        vectors = {k: t.vector(k) for k in ("centre", "axis", "up")}
+        numbers = {k: t.number(k) for k in _SYMMETRIC_NUMBERS if k in t.data or k not in _SYMMETRIC_OPTIONAL}
+        return _build(where, lambda: DovetailSlide.symmetric(
+            t.string("name"), t.string("slide"), t.string("guide"), **vectors, **numbers,
+            delta=t.number("delta", 5e10), contact_stiffness=t.number("contact_stiffness", None)))
     if kind == "dovetail":
         t = _Table(data, where, ("type", "name", "slide", "guide", "axis", "delta", "contact_stiffness", "surfaces"))
         surfaces = []
