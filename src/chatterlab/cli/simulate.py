@@ -50,6 +50,7 @@ def run(args) -> int:
         disturbance_m=1e-6 * args.disturbance_um,
         dt_s=args.dt,
         resolve_hz=args.resolve_hz,
+        drives=model.drives if args.with_drive else (),
     )
     summary = result.to_dict()
     if args.json:

@@ -27,6 +27,7 @@ from chatterlab.process.cut import OrthogonalCut
 from chatterlab.simulation.forces import RegenerativeCut
 from chatterlab.simulation.growth import GrowthFit, fit_growth
 from chatterlab.simulation.response import TimeResponse
+from chatterlab.simulation.saturation import DriveSaturation
 from chatterlab.simulation.simulate import _force_column, linear_part, simulate, static_state
 
 __all__ = ["ChatterRun", "simulate_chatter", "default_step"]
@@ -120,6 +121,7 @@ def simulate_chatter(
     disturbance_m: float = 1e-6,
     dt_s: float | None = None,
     resolve_hz: float | None = None,
+    drives: tuple = (),
 ) -> ChatterRun:
     """Simulate the regenerative cut (eq. 4) from a small disturbance and judge its stability.
 
@@ -145,6 +147,8 @@ def simulate_chatter(
         Step, s; default :func:`default_step`.
     resolve_hz : float, optional
         Modes above this natural frequency need not be resolved (see :func:`simulate`).
+    drives : tuple of FeedDrive
+        Drives coupled in ``system`` whose current/voltage limits apply (those with any limit set).
     """
     regen = RegenerativeCut(cut, width_m, speed_rpm, feed_m, point, loss_of_contact, "cubic")
     disturbance = v.positive_scalar(disturbance_m, "disturbance_m", "m")
@@ -162,7 +166,12 @@ def simulate_chatter(
         h = run_s / n_steps  # a whole number of steps: the run ends at duration_s
     else:
         h = dt_s
-    response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen], x0=x0, resolve_hz=resolve_hz)
+    limited = [
+        DriveSaturation(d)
+        for d in drives
+        if d.saturation_limits().current_a is not None or d.saturation_limits().voltage_v is not None
+    ]
+    response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz)
     normal = np.array([response[ch] for ch in regen.channels])
     vibration = cut.normal @ normal - float(c_n @ x_static)
     growth = fit_growth(response.t, vibration, start_fraction=0.5)

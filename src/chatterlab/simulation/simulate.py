@@ -38,11 +38,12 @@ from chatterlab.errors import ModelError
 from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
 from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut, delay_weights
 from chatterlab.simulation.response import TimeResponse
+from chatterlab.simulation.saturation import BoundSaturation, DriveSaturation
 
 __all__ = ["simulate", "linear_part", "static_state"]
 
 Signal = np.ndarray | Callable[[np.ndarray], np.ndarray]
-ForceElement = GuidewayFriction | RegenerativeCut
+ForceElement = GuidewayFriction | RegenerativeCut | DriveSaturation
 
 
 def linear_part(system: Structure | StateSpace) -> StateSpace:
@@ -86,6 +87,7 @@ def _step_limits(
     steps_per_period: float,
     frictions: Sequence[tuple[GuidewayFriction, float]],
     cut: RegenerativeCut | None,
+    saturations: Sequence[DriveSaturation] = (),
 ) -> list[tuple[float, str]]:
     """Largest admissible step for each thing that must be resolved, with the reason."""
     limits = []
@@ -107,6 +109,8 @@ def _step_limits(
             )
     if cut is not None:
         limits.append((cut.delay_s / 2.0, f"the delay T_d = {cut.delay_s:.6g} s (at least 2 steps)"))
+    for sat in saturations:
+        limits.append((sat.max_step_s(), f"the explicit voltage limit of drive {sat.name!r} (L_s/K_I)"))
     return limits
 
 
@@ -157,8 +161,8 @@ def simulate(
     inputs : mapping of channel to signal
         External forces (N): an array of ``round(duration_s/dt_s) + 1`` samples at the output
         times, or a function of the time array (s), e.g. :func:`~chatterlab.simulation.chirp`.
-    forces : sequence of GuidewayFriction / RegenerativeCut
-        Nonlinear force elements (at most one cut).
+    forces : sequence of GuidewayFriction / RegenerativeCut / DriveSaturation
+        Nonlinear elements (at most one cut; drive limits need the coupled system).
     x0 : array_like, shape (n_states,), optional
         Initial state; default rest, or the static equilibrium of the steady cut when a cut with
         feed is present.  The cut's surface of the previous revolution is that steady surface.
@@ -201,8 +205,11 @@ def simulate(
     cuts = [f for f in forces if isinstance(f, RegenerativeCut)]
     frictions = [f for f in forces if isinstance(f, GuidewayFriction)]
     for f in forces:
-        if not isinstance(f, (RegenerativeCut, GuidewayFriction)):
-            raise ModelError(f"forces: expected GuidewayFriction or RegenerativeCut elements, got {type(f).__name__}")
+        if not isinstance(f, (RegenerativeCut, GuidewayFriction, DriveSaturation)):
+            raise ModelError(
+                f"forces: expected GuidewayFriction, RegenerativeCut or DriveSaturation elements, got {type(f).__name__}"
+            )
+    saturations = [f.bind(ss) for f in forces if isinstance(f, DriveSaturation)]
     if len(cuts) > 1:
         raise ModelError(f"forces: at most one RegenerativeCut, got {len(cuts)}")
     cut = cuts[0] if cuts else None
@@ -215,7 +222,14 @@ def simulate(
 
     # Without force elements the recursion is exact whatever the step: only the input hold errs.
     limits = (
-        _step_limits(ss, resolve_hz=f_res, steps_per_period=steps, frictions=[(r[0], r[4]) for r in friction_rows], cut=cut)
+        _step_limits(
+            ss,
+            resolve_hz=f_res,
+            steps_per_period=steps,
+            frictions=[(r[0], r[4]) for r in friction_rows],
+            cut=cut,
+            saturations=[f for f in forces if isinstance(f, DriveSaturation)],
+        )
         if forces
         else []
     )
@@ -237,14 +251,14 @@ def simulate(
     U = _samples(dict(inputs or {}), ss, t_out, t_int)
 
     info = {"dt_s": h, "substeps": n_sub, "hold": hold}
-    if cut is None and not frictions:
+    if not forces:
         x_init = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
         Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
         info["method"] = used
         return TimeResponse(t_out, out_names, Y[:, ::n_sub], ("m",) * len(out_names) if isinstance(system, Structure) else ("",) * len(out_names), info)
 
     info["method"] = "dense"
-    names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut)
+    names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations)
     out_units = ("m",) * len(out_names) if isinstance(system, Structure) else ("",) * len(out_names)
     return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
 
@@ -283,13 +297,19 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
     return C @ X + Dff @ U, "dense"
 
 
-def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
-    """Step loop with explicit friction and the split regenerative cut (see module doc)."""
+def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations: Sequence[BoundSaturation]):
+    """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc)."""
     n_st, n_in = ss.n_states, len(ss.inputs)
     n = U.shape[1]
     C = ss.C[out_idx]
-    B_ext = np.asarray(ss.B)
     has_ext = bool(np.any(U))
+    # drive limits correct the derivatives of a few states: unit input columns on those states
+    corr_targets = [j for sat in saturations for j in sat.targets]
+    B_corr = np.zeros((n_st, len(corr_targets)))
+    B_corr[corr_targets, np.arange(len(corr_targets))] = 1.0
+    B_ext = np.hstack([np.asarray(ss.B), B_corr])
+    n_in_all = B_ext.shape[1]
+    U = np.vstack([U, np.zeros((len(corr_targets), n))])
     if cut is not None:
         b_f, c_n = _force_column(ss, cut)
         k_c = cut.stiffness_n_m
@@ -304,9 +324,9 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
         s_steady = float(c_n @ x_static)
         # surface[k + n_hist] is s(t_k); the prefix is the steady surface of previous revolutions
         surface = np.full(n + n_hist, s_steady)
-        ext_free = free.G_now[:, :n_in], free.G_next[:, :n_in], free.G_held[:, :n_in]
-        ext_cut = cutting.G_now[:, :n_in], cutting.G_next[:, :n_in], cutting.G_held[:, :n_in]
-        w_cut = cutting.G_now[:, n_in], cutting.G_next[:, n_in]
+        ext_free = free.G_now[:, :n_in_all], free.G_next[:, :n_in_all], free.G_held[:, :n_in_all]
+        ext_cut = cutting.G_now[:, :n_in_all], cutting.G_next[:, :n_in_all], cutting.G_held[:, :n_in_all]
+        w_cut = cutting.G_now[:, n_in_all], cutting.G_next[:, n_in_all]
         x = x_static.copy() if x0 is None else _initial(x0, ss)
     else:
         free = discretize(ss.A, B_ext, hs, hold=hold)
@@ -321,7 +341,10 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
     fr_force = np.zeros((n_fr, n))
     fr_vel = np.zeros((n_fr, n))
     fr_laws = [(r[0].force_law(), r[3]) for r in friction_rows]
-    u_fric = np.zeros(n_in)
+    u_held = np.zeros(n_in_all)  # friction forces and drive-limit corrections, held over the step
+    n_sat = len(saturations)
+    sat_cols = np.cumsum([0] + [len(sat.targets) for sat in saturations])
+    sat_log = np.zeros((n_sat, 3, n))  # limited current command, voltage, saturated flag
     if cut is not None:
         chip = np.empty(n)
         cut_force = np.empty(n)
@@ -339,13 +362,17 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
     for k in range(n):
         probed = probes @ x
         Y[:, k] = probed[:n_out]
-        if n_fr:
-            u_fric[:] = 0.0
+        if n_fr or n_sat:
+            u_held[:] = 0.0
             for i, (law, j) in enumerate(fr_laws):
                 vel = probed[-n_fr + i]
                 force = law(vel)
                 fr_vel[i, k], fr_force[i, k] = vel, force
-                u_fric[j] += force
+                u_held[j] += force
+            for i, sat in enumerate(saturations):
+                delta, i_cmd, volt, hit = sat.corrections(x, U[:n_in, k] + u_held[:n_in])
+                u_held[n_in + sat_cols[i] : n_in + sat_cols[i + 1]] = delta
+                sat_log[i, :, k] = i_cmd, volt, hit
         Phi, (G_now, G_next, G_held) = free.Phi, ext_free
         contact = False
         if cut is not None:
@@ -364,9 +391,9 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
             break
         x_new = Phi @ x
         if has_ext:
-            x_new += G_now @ U[:, k] + G_next @ U[:, k + 1]
-        if n_fr:
-            x_new += G_held @ u_fric
+            x_new += G_now[:, :n_in] @ U[:n_in, k] + G_next[:, :n_in] @ U[:n_in, k + 1]
+        if n_fr or n_sat:
+            x_new += G_held @ u_held
         if contact:
             x_new += w_cut[0] * (k_c * (s_del + feed)) + w_cut[1] * (k_c * (s_del_next + feed))
         x = x_new
@@ -376,6 +403,10 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut):
         names += [f"friction[{fr.channel}].force_n", f"friction[{fr.channel}].velocity_m_s"]
         units += ["N", "m/s"]
         rows += [fr_force[i : i + 1], fr_vel[i : i + 1]]
+    for i, sat in enumerate(saturations):
+        names += [f"{sat.name}.current_command_limited", f"{sat.name}.voltage_limited", f"{sat.name}.saturated"]
+        units += ["A", "V", "1"]
+        rows += [sat_log[i]]
     if cut is not None:
         names += ["cut.chip_thickness_m", "cut.force_n", "cut.in_cut", "cut.surface_m"]
         units += ["m", "N", "1", "m"]
