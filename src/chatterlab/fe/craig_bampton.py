@@ -205,8 +205,9 @@ def craig_bampton(
     T[interior, :nb] = psi
     T[interior, nb:] = phi
 
-    M_bb, M_bi, M_ii = _block(M_full, b, b), _block(M_full, b, interior), _block(M_full, interior, interior)
-    K_bb, K_bi = _block(K_full, b, b), _block(K_full, b, interior)
+    # Interior blocks stay sparse for sparse models: only products with Ψ and Φ are formed densely.
+    M_bb, K_bb = _dense(_block(M_full, b, b)), _dense(_block(K_full, b, b))
+    M_bi, K_bi, M_ii = _block(M_full, b, interior), _block(K_full, b, interior), _block(M_full, interior, interior)
     M_ii_psi = M_ii @ psi
     M_red = np.zeros((n_red, n_red))
     M_red[:nb, :nb] = M_bb + M_bi @ psi + (M_bi @ psi).T + psi.T @ M_ii_psi
@@ -237,11 +238,15 @@ def _is_sparse_enough(model: FEModel) -> bool:
     return nnz < 0.05 * model.n_dof**2
 
 
-def _block(matrix, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """Dense sub-matrix ``matrix[rows][:, cols]`` of a dense or sparse matrix."""
+def _block(matrix, rows: np.ndarray, cols: np.ndarray):
+    """Sub-matrix ``matrix[rows][:, cols]``, sparse (CSR) for a sparse matrix, dense otherwise."""
     if sp.issparse(matrix):
-        return matrix[rows][:, cols].toarray()
+        return matrix[rows][:, cols]
     return matrix[np.ix_(rows, cols)]
+
+
+def _dense(block) -> np.ndarray:
+    return block.toarray() if sp.issparse(block) else np.asarray(block)
 
 
 def _singular_interior(pivots: np.ndarray, diag: np.ndarray) -> ModelError | None:

@@ -70,7 +70,7 @@ class FEModel:
     M, K : ndarray or scipy.sparse array, shape (n, n)
         Mass (kg, kg·m²) and stiffness (N/m, N·m/rad) matrices in the rows of ``dofs``.  Dense
         arrays are stored read-only; sparse input is stored as ``scipy.sparse.csr_array`` (the file
-        readers return sparse, :func:`~chatterlab.fe.beam` returns dense).  Validated: finite,
+        readers return sparse, :func:`~chatterlab.fe.beam` dense unless ``sparse=True``).  Validated: finite,
         square, symmetric (to 1e-9 of the largest entry), non-negative diagonal.  Definiteness is
         not checked here: a free body has a singular ``K``, and the reduction
         (:func:`~chatterlab.fe.craig_bampton`) reports a singular partition where it matters.
