@@ -199,6 +199,12 @@ class AssemblySummary:
 Body = RigidBody | FlexibleBody | Frame
 
 
+def _congruence(N: sp.csr_array, A: np.ndarray) -> np.ndarray:
+    """``Nᵀ A N`` (dense, i × i) for a sparse basis ``N`` (r × i) and a dense symmetric ``A`` (r × r)."""
+    AN = (N.T @ A).T  # = A N, as A is symmetric
+    return np.asarray(N.T @ AN)
+
+
 @dataclass(frozen=True, eq=False)
 class Assembly:
     """A multibody model: bodies joined by connectors and joints, with machine elements and markers.
@@ -351,13 +357,15 @@ class Assembly:
 
     def linearize(self) -> Structure:
         """The constrained model as a Structure of ``i = r − s`` DOFs with the markers as points."""
-        eq = self.equations()
+        return self._reduce(self.equations())
+
+    def _reduce(self, eq: Equations) -> Structure:
         elim = eliminate(eq.J, self._dependency_preference())
         N = sp.csr_array(elim.N)  # identity rows for the kept coordinates: very sparse
         dofs = tuple(self._labels[k] for k in elim.independent)
         if not dofs:
             raise ModelError("assembly: the joints leave no degree of freedom (everything is fixed to the frame)")
-        Mr, Dr, Kr = ((N.T @ (N.T @ A).T).T for A in (eq.M, eq.D, eq.K))
+        Mr, Dr, Kr = (_congruence(N, A) for A in (eq.M, eq.D, eq.K))
         diag = np.diag(Mr)
         if np.min(diag) <= 1e-15 * np.max(diag):
             k = int(np.argmin(diag))
@@ -378,7 +386,7 @@ class Assembly:
     def summary(self, *, n_modes: int = 6) -> AssemblySummary:
         """Bodies, elements, DOFs, constraints (redundant ones named), mass and the lowest modes."""
         eq = self.equations()
-        structure = self.linearize()
+        structure = self._reduce(eq)
         m = modes(structure)
         kinds = {RigidBody: "rigid", FlexibleBody: "flexible"}
         return AssemblySummary(
