@@ -21,9 +21,10 @@ The cut is stable when every root has a negative real part.  The roots are found
 2. Newton's method on the scalar χ(λ), with G_y and dG_y/dλ from the poles and residues of the
    full system, polishes every root to machine precision.
 
-For systems with many states (the cross slide has hundreds), step 1 runs on a reduced system —
-the modes of G_y with the largest peak ``|r_k / Re λ_k|`` (and every mode with ``Re λ_k >= 0``)
-— and step 2 on the full χ.  Modes of the system that the cut neither excites nor observes
+For systems with many states, step 1 can run on a reduced, modal system — the poles of G_y
+with the largest peaks ``|r_k / Re λ_k|`` and every pole with ``Re λ_k >= 0`` — enlarged by every
+weakly coupled pole that lies right of (or near) the n-th root found, since a root may sit next
+to it; step 2 always uses the full χ.  Modes of the system that the cut neither excites nor observes
 (zero residue) are not zeros of χ; :attr:`CharacteristicRoots.stable` checks them separately.
 """
 
@@ -47,10 +48,11 @@ __all__ = ["CharacteristicRoots", "characteristic_roots", "chebyshev_generator",
 
 Method = Literal["auto", "full", "reduced"]
 
-_FULL_STATES = 40  # collocate the full system up to this many states ("auto")
-_MAX_REDUCED_MODES = 12  # complex-conjugate pairs kept by the reduction
+_FULL_STATES = 400  # collocate the full system up to this many states ("auto")
+_MAX_REDUCED_MODES = 40  # complex-conjugate pairs kept by the reduction
 _DOMINANCE = 1e-3  # keep modes whose peak is at least this fraction of the largest
 _MAX_MATRIX = 3000  # largest collocation matrix n + M tried
+_START_DOMINANCE = 1e-2  # modes this strong set the starting number of nodes
 _MATCH_RTOL = 1e-5  # collocation roots at M and 2M nodes agree to this (Newton polishes further)
 
 
@@ -179,28 +181,40 @@ def output_history_generator(A0: np.ndarray, b1: np.ndarray, c: np.ndarray, dela
     return gen
 
 
+def _peaks(osys: OrientedSystem) -> np.ndarray:
+    """Peak magnitude ``|r_k / Re λ_k|`` of each pole's term of G_y at its resonance, m/N."""
+    lam = osys.poles
+    return np.abs(osys.residues) / np.maximum(np.abs(lam.real), 1e-12 * np.maximum(np.abs(lam), 1.0))
+
+
+def _with_conjugates(poles: np.ndarray, idx) -> np.ndarray:
+    """``idx`` and the index of the conjugate of each complex pole among them, sorted."""
+    out = set(int(i) for i in idx)
+    for i in list(out):
+        if poles[i].imag != 0:
+            out.add(int(np.argmin(np.abs(poles - np.conj(poles[i])))))
+    return np.array(sorted(out), dtype=int)
+
+
 def _dominant(osys: OrientedSystem) -> np.ndarray:
     """Indices of the poles kept by the reduction: the largest peaks, every unstable one, conjugates."""
-    lam, r = osys.poles, osys.residues
-    peak = np.abs(r) / np.maximum(np.abs(lam.real), 1e-12 * np.maximum(np.abs(lam), 1.0))
+    lam = osys.poles
+    peak = _peaks(osys)
     upper = np.flatnonzero(lam.imag >= 0)
     order = upper[np.argsort(peak[upper])[::-1]]
     keep = [k for k in order[:_MAX_REDUCED_MODES] if peak[k] >= _DOMINANCE * peak[order[0]]]
     keep += [k for k in np.flatnonzero(lam.real >= 0) if k not in keep]
-    pairs = []
-    for k in keep:
-        pairs.append(k)
-        if lam[k].imag > 0:
-            pairs.append(int(np.argmin(np.abs(lam - np.conj(lam[k])))))
-    return np.unique(pairs)
+    return _with_conjugates(lam, keep)
 
 
-def _delay_matrices(osys: OrientedSystem, k: float, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``A0 = A - k b cᵀ``, the delayed input ``k b`` and the output ``c`` (full or modal reduced)."""
-    if method == "full":
+def _delay_matrices(osys: OrientedSystem, k: float, keep: np.ndarray | None):
+    """``A0 = A - k b cᵀ``, the delayed input ``k b`` and the output ``c``.
+
+    ``keep`` None: the full system; else the modal form ``diag(λ_keep)``, b = residues, c = 1.
+    """
+    if keep is None:
         return osys.A - k * np.outer(osys.b, osys.c), k * osys.b, osys.c
-    keep = _dominant(osys)
-    r = osys.residues[keep]  # modal form: b = residues, c = 1
+    r = osys.residues[keep]
     ones = np.ones(keep.size)
     return np.diag(osys.poles[keep]) - k * np.outer(r, ones), k * r, ones
 
@@ -227,6 +241,20 @@ def _polish(osys: OrientedSystem, k: float, T: float, lam: complex) -> tuple[com
                 break
         chi, _ = _chi(osys, k, T, lam)
     return lam, abs(chi), abs(chi) < 1e-8
+
+
+def _near_pole(osys: OrientedSystem, k: float, T: float, p: int) -> complex:
+    """First-order root of χ next to the weakly coupled pole λ_p (a start for Newton).
+
+    With ``G_y = r_p/(λ - λ_p) + G_rest``, χ = 0 gives
+    ``λ - λ_p ≈ -k r_p (1 - e^{-λ_p T}) / (1 + k (1 - e^{-λ_p T}) G_rest(λ_p))``.
+    """
+    lam_p, r_p = osys.poles[p], osys.residues[p]
+    others = np.arange(osys.poles.size) != p
+    g_rest = np.sum(osys.residues[others] / (lam_p - osys.poles[others])) + osys.d
+    with np.errstate(all="ignore"):
+        lag = 1.0 - np.exp(-lam_p * T)
+        return complex(lam_p - k * r_p * lag / (1.0 + k * lag * g_rest))
 
 
 def _collocation_roots(A0, b1, c, T: float, m: int) -> np.ndarray:
@@ -273,7 +301,7 @@ def characteristic_roots(
     n_roots : int
         Number of rightmost roots returned (>= 1).
     method : {"auto", "full", "reduced"}
-        Collocate the full system or its dominant modes; "auto": full up to 40 states.
+        Collocate the full system or its dominant modes; "auto": full up to 400 states.
     n_nodes : int, optional
         Starting number M of Chebyshev nodes (default from the delay and the fastest relevant mode).
     """
@@ -297,66 +325,92 @@ def characteristic_roots(
         return CharacteristicRoots(poles, np.zeros(poles.size), speed, width, T, 0, "full", 0, True,
                                    uncoupled_max_real)
     chosen = method if method != "auto" else ("full" if osys.n_states <= _FULL_STATES else "reduced")
-    A0, b1, c = _delay_matrices(osys, k, chosen)
     scale = float(np.max(np.abs(osys.poles))) if osys.poles.size else 1.0
-
     # Chebyshev interpolation resolves e^{λθ} on [-T, 0] once M exceeds about |λ|T/2; the
-    # rightmost roots lie somewhat above the fastest dominant mode.
-    fastest = float(np.max(np.abs(osys.poles[_dominant(osys)])))
-    m = int(n_nodes) if n_nodes is not None else int(np.ceil(0.75 * fastest * T)) + 20
-    if m < 4:
+    # rightmost roots lie near (somewhat above) the modes with the largest peaks.
+    peak = _peaks(osys)
+    fastest = float(np.max(np.abs(osys.poles[peak >= _START_DOMINANCE * np.max(peak)])))
+    m0 = int(n_nodes) if n_nodes is not None else int(np.ceil(0.75 * fastest * T)) + 20
+    if m0 < 4:
         raise ModelError(f"n_nodes: expected an integer >= 4, got {n_nodes!r}")
-    n = A0.shape[0]
-    coarse = _rightmost(_collocation_roots(A0, b1, c, T, m), scale, int(n_roots) + 2)
-    converged = False
-    while n + 2 * m <= _MAX_MATRIX:
-        m *= 2
-        fine = _rightmost(_collocation_roots(A0, b1, c, T, m), scale, int(n_roots) + 2)
-        if _agree(coarse, fine[: int(n_roots)], scale):
-            converged = True
-            break
-        coarse = fine
+    count = int(n_roots)
+    solver = _RootSolver(osys, k, T, count, scale, uncoupled)
+    if chosen == "full":
+        roots, residual, m, n, converged = solver.solve(None, m0)
     else:
-        fine = coarse
-    if not converged:
-        warnings.warn(f"characteristic_roots: the collocation roots did not converge with {m} nodes "
-                      f"({n} states); the rightmost roots may be inaccurate", stacklevel=2)
-
-    starts = list(fine)
-    n_collocated = len(starts)
-    if chosen == "reduced":
-        # Roots near the omitted (weakly coupled) poles: one perturbation step from each pole.
-        omitted = np.setdiff1d(np.flatnonzero(coupled & (osys.poles.imag >= 0)), _dominant(osys))
-        lam_p = osys.poles[omitted]
-        starts += list(lam_p - k * osys.residues[omitted] * (1.0 - np.exp(-lam_p * T)))
-    polished, residual = [], []
-    all_ok = True
-    for i, z in enumerate(starts):
-        root, res, ok = _polish(osys, k, T, complex(z))
-        if not ok:
-            if i < n_collocated:
-                all_ok = all_ok and _is_uncoupled(z, uncoupled, scale)
-            continue
-        if root.imag < 0:
-            root = root.conjugate()
-        if any(abs(root - p) <= 1e-8 * max(abs(root), 1.0) for p in polished):
-            continue
-        polished.append(root)
-        residual.append(res)
-    order = np.argsort(-np.real(polished))[: int(n_roots)]
-    roots = np.asarray(polished, dtype=complex)[order]
+        # Collocate the dominant modes; then add every weakly coupled pole that lies right of
+        # (or near) the n-th root found — a root may sit next to it — and collocate again.
+        candidates = coupled & (osys.poles.imag >= 0)
+        keep = _dominant(osys)
+        for _ in range(4):
+            roots, residual, m, n, converged = solver.solve(keep, m0)
+            edge = roots[count - 1].real if roots.size >= count else -math.inf
+            extra = np.setdiff1d(np.flatnonzero(candidates & (osys.poles.real >= edge - abs(edge))), keep)
+            if extra.size == 0:
+                break
+            keep = _with_conjugates(osys.poles, np.concatenate([keep, extra]))
     return CharacteristicRoots(
         roots=roots,
-        residual=np.asarray(residual, dtype=float)[order],
+        residual=residual,
         speed_rpm=speed,
         b_m=width,
         delay_s=T,
         n_nodes=m,
         method=chosen,
         n_states_collocated=n,
-        converged=converged and all_ok,
+        converged=converged,
         uncoupled_max_real=uncoupled_max_real,
     )
+
+
+class _RootSolver:
+    """Collocation with node doubling, then Newton polishing on the full χ."""
+
+    def __init__(self, osys: OrientedSystem, k: float, T: float, count: int, scale: float,
+                 uncoupled: np.ndarray) -> None:
+        self.osys, self.k, self.T, self.count, self.scale, self.uncoupled = osys, k, T, count, scale, uncoupled
+
+    def collocate(self, keep: np.ndarray | None, m: int) -> tuple[np.ndarray, int, int, bool]:
+        """Rightmost collocation roots once M and 2M agree: (roots, M, n_states, converged)."""
+        A0, b1, c = _delay_matrices(self.osys, self.k, keep)
+        n, wanted = A0.shape[0], 2 * self.count + 4
+
+        def roots_at(nodes):
+            return _rightmost(_collocation_roots(A0, b1, c, self.T, nodes), self.scale, wanted)
+
+        coarse = roots_at(m)
+        while n + 2 * m <= _MAX_MATRIX:
+            m *= 2
+            fine = roots_at(m)
+            if _agree(coarse, fine[: self.count], self.scale):
+                return fine, m, n, True
+            coarse = fine
+        warnings.warn(f"characteristic_roots: the collocation roots did not converge with {m} nodes "
+                      f"({n} states); the rightmost roots may be inaccurate", stacklevel=4)
+        return coarse, m, n, False
+
+    def solve(self, keep: np.ndarray | None, m0: int):
+        """Polished rightmost roots: (roots, residuals, M, n_states, converged)."""
+        osys, k, T = self.osys, self.k, self.T
+        starts, m, n, converged = self.collocate(keep, m0)
+        if keep is not None:
+            omitted = np.setdiff1d(np.flatnonzero(osys.poles.imag >= 0), keep)
+            starts = list(starts) + [_near_pole(osys, k, T, p) for p in omitted
+                                     if abs(osys.residues[p]) > 0]
+        polished, residual = [], []
+        for i, z in enumerate(starts):
+            root, res, ok = _polish(osys, k, T, complex(z))
+            if not ok:
+                # A matched collocation root that Newton cannot polish must be a pole χ does not see.
+                converged = converged and (i >= self.count or _is_uncoupled(z, self.uncoupled, self.scale))
+                continue
+            root = root.conjugate() if root.imag < 0 else root
+            if all(abs(root - p) > 1e-8 * max(abs(root), 1.0) for p in polished):
+                polished.append(root)
+                residual.append(res)
+        order = np.argsort(-np.real(polished))[: self.count]
+        return (np.asarray(polished, dtype=complex)[order], np.asarray(residual, dtype=float)[order],
+                m, n, converged)
 
 
 def _is_uncoupled(z: complex, uncoupled: np.ndarray, scale: float) -> bool:
