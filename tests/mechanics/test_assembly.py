@@ -233,6 +233,17 @@ def test_bad_assemblies_are_refused_with_a_clear_error(build, match):
         build()
 
 
+def test_a_kept_coordinate_that_the_joints_fix_is_reported():
+    a = Assembly(
+        [RigidBody("a", 1.0, (0, 0, 0), SMALL)],
+        [SpringDamper("k", "frame", "a", (0, 0, 0), X, 1e4)],
+        [Prismatic("guide", "frame", "a", (0, 0, 0), axis=X)],
+        keep=["a.rz"],
+    )
+    with pytest.warns(UserWarning, match=r"\['a.rz'\] asked to be kept are fixed"):
+        assert a.linearize().dofs == ("a.x",)
+
+
 def test_a_fully_fixed_model_is_refused():
     a = Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], joints=[Rigid("weld", "frame", "a", (0, 0, 0))])
     with pytest.raises(ModelError, match="leave no degree of freedom"):

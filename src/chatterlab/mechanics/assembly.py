@@ -16,6 +16,7 @@ returns eq. 12 itself for the time domain.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
@@ -363,6 +364,13 @@ class Assembly:
         elim = eliminate(eq.J, self._dependency_preference())
         N = sp.csr_array(elim.N)  # identity rows for the kept coordinates: very sparse
         dofs = tuple(self._labels[k] for k in elim.independent)
+        lost = [k for k in self.keep if k not in dofs]
+        if lost:
+            warnings.warn(
+                f"assembly: coordinate(s) {lost} asked to be kept are fixed or determined by the joints; "
+                "they are not DOFs of the linearized model",
+                stacklevel=2,
+            )
         if not dofs:
             raise ModelError("assembly: the joints leave no degree of freedom (everything is fixed to the frame)")
         Mr, Dr, Kr = (_congruence(N, A) for A in (eq.M, eq.D, eq.K))
