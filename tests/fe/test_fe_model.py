@@ -30,6 +30,8 @@ def test_dof_map_queries():
 def test_sparse_matrices_are_kept_sparse_and_symmetrised():
     model = fe.FEModel(sp.csr_array(M), sp.coo_array(K), DOFS)
     assert model.is_sparse and sp.issparse(model.K)
+    with pytest.raises(ValueError, match="read-only"):
+        model.K.data[0] = 5.0
     dense_M, dense_K = model.dense()
     assert_allclose(dense_K, K, atol=0)
     assert_allclose(dense_M, M, atol=0)

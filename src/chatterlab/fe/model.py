@@ -68,8 +68,8 @@ class FEModel:
     Parameters
     ----------
     M, K : ndarray or scipy.sparse array, shape (n, n)
-        Mass (kg, kg·m²) and stiffness (N/m, N·m/rad) matrices in the rows of ``dofs``.  Dense
-        arrays are stored read-only; sparse input is stored as ``scipy.sparse.csr_array`` (the file
+        Mass (kg, kg·m²) and stiffness (N/m, N·m/rad) matrices in the rows of ``dofs``, stored
+        read-only: dense as NumPy arrays, sparse input as ``scipy.sparse.csr_array`` (the file
         readers return sparse, :func:`~chatterlab.fe.beam` dense unless ``sparse=True``).  Validated: finite,
         square, symmetric (to 1e-9 of the largest entry), non-negative diagonal.  Definiteness is
         not checked here: a free body has a singular ``K``, and the reduction
@@ -121,7 +121,12 @@ class FEModel:
             if missing:
                 raise ModelError(f"nodes: no coordinates for node(s) {missing[:10]} used in dofs")
         for name, mat in (("M", M), ("K", K)):
-            object.__setattr__(self, name, mat if sp.issparse(mat) else v.as_readonly(mat))
+            if sp.issparse(mat):
+                for part in (mat.data, mat.indices, mat.indptr):
+                    part.setflags(write=False)
+            else:
+                mat = v.as_readonly(mat)
+            object.__setattr__(self, name, mat)
         object.__setattr__(self, "dofs", tuple(dofs))
         object.__setattr__(self, "nodes", MappingProxyType(nodes))
         object.__setattr__(self, "_index", index)
