@@ -116,3 +116,18 @@ def _with(change):
 def test_bad_model_files_are_refused_naming_table_and_key(change, match):
     with pytest.raises(ConfigError, match=match):
         assembly_from_dict(_with(change), where="carriage.toml: [structure]")
+
+
+def test_feed_drive_on_the_ball_screw_rotor_holds_the_carriage_with_a_linear_scale():
+    # The drive package's convention: a positive rotor angle moves the slide along +axis.  A scale
+    # loop on the carriage is then negative feedback (stable); a left-hand thread would invert it.
+    from chatterlab.drive import PMSM, Cascade, FeedDrive, couple
+
+    drive = FeedDrive("W", PMSM.paper_table_iv(J=1.3e-3), Cascade.paper_table_iv(), rotor_dof="w_screw.rotor.rz",
+                      axis="carriage.z", lead_m=0.005, feedback="scale")
+    right_hand = modes(couple(assembly_from_dict(_structure_table()).linearize(), [drive]))
+    assert right_hand.stable and right_hand.n_rigid_body == 0
+    table = _structure_table()
+    table["elements"][0]["lead"] = -0.005
+    left_hand = modes(couple(assembly_from_dict(table).linearize(), [drive]))
+    assert not left_hand.stable
