@@ -5,7 +5,7 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
 
 * **executor** — ``ProcessPoolExecutor`` (spawned workers) by default; ``workers=0`` evaluates in
   the calling process; ``scheduler="tcp://HOST:PORT"`` (or the environment variable
-  ``DASK_SCHEDULER_ADDRESS``) runs on an existing Dask cluster through
+  ``DASK_SCHEDULER_ADDRESS`` when ``workers`` is not given) runs on an existing Dask cluster through
   ``distributed.Client(address).get_executor()``; or pass any ``executor=``.
 * **batching** — the first pending points are evaluated in the calling process to measure the
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
@@ -233,10 +233,11 @@ def _local_pool(workers: int) -> ProcessPoolExecutor:
 @contextlib.contextmanager
 def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[Executor, int, Callable | None]]:
     """(executor, number of workers, factory of a fresh executor or None) for the options."""
-    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    if scheduler and workers is not None:
+        raise ConfigError("--workers and --scheduler: give one (the cluster has its own workers)")
+    # An explicit number of local workers wins over the environment's scheduler.
+    address = scheduler or (os.environ.get("DASK_SCHEDULER_ADDRESS") if workers is None else None)
     if address:
-        if workers is not None:
-            raise ConfigError("--workers and --scheduler: give one (the cluster has its own workers)")
         try:
             from distributed import Client
         except ImportError:
