@@ -18,16 +18,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from typing import Literal
 from types import MappingProxyType
+from typing import Literal
 
 import numpy as np
 from scipy import linalg
 
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
-from chatterlab.mechanics._kinematics import COMPONENTS as COMPONENT_NAMES
-from chatterlab.mechanics._kinematics import Pose, rigid_attachment, skew, vector3
+from chatterlab.fe import DOF_NAMES, CraigBampton, craig_bampton
+from chatterlab.mechanics._kinematics import COMPONENTS, Pose, rigid_attachment, skew, vector3
 
 __all__ = ["FRAME", "Frame", "RigidBody", "FlexibleBody", "RIGID_COORDINATES"]
 
@@ -198,21 +198,19 @@ class FlexibleBody:
     ``φ_kᵀ M φ_k = 1``, ``D = Σ_k 2 ζ_k ω_k (M φ_k)(M φ_k)ᵀ`` over the elastic modes
     (ω_k > 1e-6·ω_max); rigid-body motions stay undamped.
 
-    Either way, the damping of the joints between bodies comes from their connectors.  Connectors and joints attach
-    at interface nodes only; there the node's FE DOFs, rotated into world axes, are the point's
-    displacement.  Coordinates are labelled ``n<node>.<ux…rz>`` and ``mode<k>``.
+    Either way, the damping of the joints between bodies comes from their connectors.  Connectors,
+    joints and markers attach at interface nodes only; there the node's FE DOFs, rotated into world
+    axes, are the point's displacement.  Coordinates are labelled ``n<node>.<ux…rz>`` and ``mode<k>``.
     """
 
     name: str
-    reduction: object
+    reduction: CraigBampton
     zeta: float | np.ndarray = 0.0
     pose: Pose = field(default_factory=Pose)
     nodes: Mapping[int, np.ndarray] | None = None
     damping: Literal["fixed_interface", "body_modes"] = "fixed_interface"
 
     def __post_init__(self) -> None:
-        from chatterlab.fe import CraigBampton
-
         name = _check_name(self.name, "body")
         if name == FRAME:
             raise ModelError(f"body name {FRAME!r} is reserved for the ground")
@@ -251,8 +249,6 @@ class FlexibleBody:
     def from_model(cls, name: str, model, interface_nodes, n_modes: int, *, zeta=0.0, pose: Pose | None = None,
                    damping: Literal["fixed_interface", "body_modes"] = "fixed_interface"):
         """Reduce the FE ``model`` (:class:`chatterlab.fe.FEModel`) by Craig–Bampton and make it a body."""
-        from chatterlab.fe import craig_bampton
-
         reduction = craig_bampton(model, interface_nodes, n_modes)
         return cls(name, reduction, zeta, pose if pose is not None else Pose(), dict(model.nodes), damping)
 
@@ -266,8 +262,6 @@ class FlexibleBody:
 
     @property
     def coordinates(self) -> tuple[str, ...]:
-        from chatterlab.fe import DOF_NAMES
-
         static = tuple(f"n{node}.{DOF_NAMES[dof]}" for node, dof in self.reduction.interface_dofs)
         return static + tuple(f"mode{k + 1}" for k in range(self.reduction.n_dynamic))
 
@@ -322,7 +316,7 @@ class FlexibleBody:
         if missing:
             raise ModelError(
                 f"{what}: interface node {node} of flexible body {self.name!r} has no DOF(s) "
-                f"{[COMPONENT_NAMES[c] for c in missing]} needed here"
+                f"{[COMPONENTS[c] for c in missing]} needed here"
             )
         R = self.pose.rotation
         return np.vstack([R @ local[:3], R @ local[3:]])
