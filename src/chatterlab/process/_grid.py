@@ -15,7 +15,7 @@ from chatterlab import _validation as v
 from chatterlab.dynamics import StateSpace, Structure, modes
 from chatterlab.errors import ModelError
 
-__all__ = ["frequency_grid"]
+__all__ = ["frequency_grid", "grid_around"]
 
 _CORE_HALF_WIDTH = 4.0  # bandwidths each side of a mode sampled densely
 _SKIRT_HALF_WIDTH = 40.0  # bandwidths each side sampled at a quarter of the density
@@ -41,22 +41,29 @@ def frequency_grid(
     n_base : int
         Points of the uniform base grid (≥ 2).
     """
+    m = modes(system)
+    return grid_around(m.freq_hz, m.zeta, freq_max_hz=freq_max_hz, points_per_bandwidth=points_per_bandwidth,
+                       n_base=n_base)
+
+
+def grid_around(freq_hz: np.ndarray, zeta: np.ndarray, *, freq_max_hz: float | None = None,
+                points_per_bandwidth: int = 16, n_base: int = 2000) -> np.ndarray:
+    """The grid of :func:`frequency_grid` for modes given by ``freq_hz`` (Hz) and ``zeta``."""
     if int(points_per_bandwidth) < 2 or int(n_base) < 2:
         raise ModelError(
             f"points_per_bandwidth and n_base: expected integers >= 2, got {points_per_bandwidth} and {n_base}"
         )
-    m = modes(system)
     if freq_max_hz is None:
-        if len(m) == 0:
+        if len(freq_hz) == 0:
             raise ModelError("system: has no oscillating modes; give freq_max_hz for its frequency grid")
-        top = 2.5 * float(np.max(m.freq_hz))
+        top = 2.5 * float(np.max(freq_hz))
     else:
         top = v.positive_scalar(freq_max_hz, "freq_max_hz", "Hz")
     parts = [np.linspace(top / n_base, top, int(n_base))]
-    for fn, zeta in zip(m.freq_hz, m.zeta):
+    for fn, z in zip(freq_hz, zeta):
         if fn > top:
             continue
-        bw = max(2.0 * zeta, _MIN_RELATIVE_BANDWIDTH) * fn
+        bw = max(2.0 * z, _MIN_RELATIVE_BANDWIDTH) * fn
         n_core = int(np.ceil(2 * _CORE_HALF_WIDTH * points_per_bandwidth))
         n_skirt = int(np.ceil(2 * _SKIRT_HALF_WIDTH * points_per_bandwidth / 4))
         parts.append(fn + bw * np.linspace(-_CORE_HALF_WIDTH, _CORE_HALF_WIDTH, n_core + 1))

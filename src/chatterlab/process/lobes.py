@@ -1,7 +1,7 @@
 """Stability lobes (paper Chapter II, steps 1–4 after eq. 8) and their lower envelope.
 
 1. The oriented receptance G_y (eq. 2) on a frequency grid — a measured FRF's own frequencies,
-   or, for a system, a grid that resolves every mode (:func:`frequency_grid`).  Each local
+   or, for a system, a grid that resolves every mode G_y sees (:func:`frequency_grid`).  Each local
    minimum of the limit width is refined: exactly for a system (bounded minimisation of
    ``Re G_y``), through a local quadratic of ``1/G_y`` for a measured FRF; the refined points join the grid.
 2. ``b_lim(f)`` from eq. 7 where ``Re G_y < 0`` and, for N = 0…N_max, the speed ``n_N(f)``
@@ -26,7 +26,7 @@ from scipy.optimize import minimize_scalar
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, StateSpace, Structure
 from chatterlab.errors import ModelError
-from chatterlab.process._grid import frequency_grid
+from chatterlab.process._grid import grid_around
 from chatterlab.process._oriented import oriented_system
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.diagram import Lobe, LobeDiagram
@@ -74,7 +74,12 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Orient
         return _Oriented(g.freq_hz, g.values[0, 0], None)
     if isinstance(source, (Structure, StateSpace)):
         osys = oriented_system(source, cut, point=point)
-        f = frequency_grid(source) if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
+        if freq_hz is None:
+            # The modes that G_y sees, from the poles already at hand (no second eigensolution).
+            lam = osys.poles[(osys.poles.imag > 0) & (np.abs(osys.residues) > 1e-12 * np.max(np.abs(osys.residues)))]
+            f = grid_around(np.abs(lam) / (2 * np.pi), -lam.real / np.abs(lam))
+        else:
+            f = v.increasing_grid(freq_hz, "freq_hz")
 
         def exact(freq):
             return osys(2j * np.pi * np.asarray(freq, dtype=float))
@@ -251,7 +256,8 @@ def lobes(
     point : str or None
         Tool point whose channels ``point.direction`` the cut refers to (None: bare directions).
     freq_hz : array_like, optional
-        Frequencies, Hz, for a system (default :func:`frequency_grid`).
+        Frequencies, Hz, for a system (default: the grid of :func:`frequency_grid` around the
+        modes that G_y sees).
 
     Returns
     -------
