@@ -60,3 +60,45 @@ def test_bad_models_are_refused(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ModelError, match=match):
         fe.FEModel(**args)
+
+
+def test_merge_sums_matrices_on_shared_nodes_like_one_mesh():
+    """A bar meshed in one go equals two halves merged at their common node."""
+    steel, section = fe.Material.steel(), fe.Section.rectangle(0.02, 0.01, nu=0.3)
+    whole = fe.beam_mesh([0, 0, 0], [1.0, 0, 0], 6, section, steel)
+    left = fe.beam_mesh([0, 0, 0], [0.5, 0, 0], 3, section, steel)
+    right = fe.beam_mesh([0.5, 0, 0], [1.0, 0, 0], 3, section, steel, first_node=4, sparse=True)
+    merged = fe.merge(left, right)
+    assert merged.dofs == whole.dofs and merged.is_sparse
+    assert_allclose(merged.K.toarray(), whole.K, rtol=1e-13, atol=1e-13 * np.abs(whole.K).max())
+    assert_allclose(merged.M.toarray(), whole.M, rtol=1e-13, atol=1e-13 * np.abs(whole.M).max())
+    assert_allclose(merged.nodes[7], [1.0, 0, 0])
+    # a stepped cantilever under a tip load: the element is exact in statics, so the tip deflection is
+    # P/3E [(L³ − (L−a)³)/I₁ + (L−a)³/I₂] + P a/κGA₁ + P (L−a)/κGA₂ (virtual work)
+    slim = fe.Section.rectangle(0.01, 0.01, nu=0.3)
+    stepped = fe.merge(left, fe.beam_mesh([0.5, 0, 0], [1.0, 0, 0], 3, slim, steel, first_node=4))
+    _, Ks = stepped.dense()
+    free = [r for r in range(stepped.n_dof) if r not in stepped.node_dofs(1)]
+    load = np.zeros(stepped.n_dof)
+    load[stepped.index(7, 2)] = 100.0
+    tip = np.linalg.solve(Ks[np.ix_(free, free)], load[free])[free.index(stepped.index(7, 2))]
+    a, L = 0.5, 1.0
+    expected = 100.0 / (3 * steel.E) * ((L**3 - (L - a) ** 3) / section.Iz + (L - a) ** 3 / slim.Iz)
+    expected += 100.0 * a / (steel.G * section.shear_area_y) + 100.0 * (L - a) / (steel.G * slim.shear_area_y)
+    assert_allclose(tip, expected, rtol=1e-10)
+
+
+def test_merge_refuses_nodes_that_do_not_coincide_and_warns_when_coordinates_are_lost():
+    steel, section = fe.Material.steel(), fe.Section.rectangle(0.02, 0.01, nu=0.3)
+    left = fe.beam_mesh([0, 0, 0], [0.5, 0, 0], 3, section, steel)
+    shifted = fe.beam_mesh([0.6, 0, 0], [1.0, 0, 0], 3, section, steel, first_node=4)
+    with pytest.raises(ModelError, match=r"merge: node 4 of model 2 lies at \[0\.6, 0\.0, 0\.0\] m"):
+        fe.merge(left, shifted)
+    with pytest.raises(ModelError, match="merge: give at least one FEModel"):
+        fe.merge()
+    with pytest.raises(ModelError, match="argument 2 is a tuple"):
+        fe.merge(left, (M, K))
+    spring = fe.FEModel(np.eye(2), np.array([[1.0, -1.0], [-1.0, 1.0]]), ((4, 1), (99, 1)))
+    with pytest.warns(UserWarning, match=r"node coordinates dropped, because node\(s\) \[99\]"):
+        joined = fe.merge(left, spring)
+    assert len(joined.nodes) == 0 and joined.index(99, 1) == 24

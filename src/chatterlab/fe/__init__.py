@@ -20,7 +20,7 @@ from chatterlab.fe.matrix_files import (
     write_npz,
 )
 from chatterlab.fe.matrix_market import read_matrix_market
-from chatterlab.fe.model import DOF_NAMES, FEModel
+from chatterlab.fe.model import DOF_NAMES, FEModel, merge
 from chatterlab.fe.section import Material, Section
 
 __all__ = [
@@ -36,6 +36,7 @@ __all__ = [
     "detect_format",
     "element_matrices",
     "local_axes",
+    "merge",
     "read_abaqus_matrix",
     "read_dof_map",
     "read_harwell_boeing",

@@ -10,10 +10,14 @@ Nastran::
 
 A node need not carry all six (solid elements have only 1–3).  Damping is not part of an FE model:
 it is given per body as modal damping ratios after reduction (the paper's Table II).
+
+:func:`merge` joins FE models that share nodes (a stepped shaft, a frame of several beams) by
+summing their matrices on the shared DOFs — the usual finite-element assembly.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -24,7 +28,7 @@ import scipy.sparse as sp
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
 
-__all__ = ["DOF_NAMES", "FEModel"]
+__all__ = ["DOF_NAMES", "FEModel", "merge"]
 
 #: Names of the local DOFs 1..6 (index 0 unused), for messages and labels.
 DOF_NAMES = ("", "ux", "uy", "uz", "rx", "ry", "rz")
@@ -167,3 +171,55 @@ class FEModel:
         if self.is_sparse:
             return self.M.toarray(), self.K.toarray()
         return np.asarray(self.M), np.asarray(self.K)
+
+
+# Shared nodes of merged models must coincide to within this distance, m.
+_NODE_TOLERANCE = 1e-9
+
+
+def merge(*models: FEModel) -> FEModel:
+    """One FE model from several that share nodes: matrices summed on common ``(node, DOF)`` rows.
+
+    Rows are ordered by first appearance (all of the first model's, then the new ones of the
+    second, …).  The result is sparse if any part is.  Node coordinates are united; a node known to
+    two parts must lie at the same place (within 1 nm).
+
+    Example: a stepped shaft ``merge(beam_mesh(a, b, 4, thick, steel), beam_mesh(b, c, 6, thin,
+    steel, first_node=5))`` shares node 5 at ``b``.
+    """
+    if not models:
+        raise ModelError("merge: give at least one FEModel")
+    for k, model in enumerate(models):
+        if not isinstance(model, FEModel):
+            raise ModelError(f"merge: argument {k + 1} is a {type(model).__name__}, expected a chatterlab.fe.FEModel")
+    index: dict[tuple[int, int], int] = {}
+    nodes: dict[int, np.ndarray] = {}
+    for k, model in enumerate(models):
+        for key in model.dofs:
+            index.setdefault(key, len(index))
+        for node, xyz in model.nodes.items():
+            if node in nodes and np.linalg.norm(nodes[node] - xyz) > _NODE_TOLERANCE:
+                raise ModelError(
+                    f"merge: node {node} of model {k + 1} lies at {xyz.tolist()} m, but an earlier model has it at "
+                    f"{nodes[node].tolist()} m"
+                )
+            nodes.setdefault(node, xyz)
+    n = len(index)
+    merged = []
+    for which in ("M", "K"):
+        total = sp.csr_array((n, n))
+        for model in models:
+            rows = np.array([index[key] for key in model.dofs])
+            part = sp.coo_array(getattr(model, which))
+            total = total + sp.csr_array((part.data, (rows[part.row], rows[part.col])), shape=(n, n))
+        merged.append(total)
+    if not any(model.is_sparse for model in models):
+        merged = [matrix.toarray() for matrix in merged]
+    missing = sorted({node for node, _ in index} - set(nodes))
+    if nodes and missing:
+        warnings.warn(
+            f"merge: node coordinates dropped, because node(s) {missing[:10]} have none in any part",
+            stacklevel=2,
+        )
+        nodes = {}
+    return FEModel(merged[0], merged[1], tuple(index), nodes)
