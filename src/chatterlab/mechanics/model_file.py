@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab.errors import ChatterlabError, ConfigError
+from chatterlab.fe import Material, Section, beam_mesh, read_matrices, read_npz
 from chatterlab.mechanics._kinematics import Pose
 from chatterlab.mechanics.assembly import Assembly, Marker
 from chatterlab.mechanics.bodies import FlexibleBody, RigidBody
@@ -140,8 +141,6 @@ _MATRIX_KEYS = ("mass", "stiffness", "dofs", "nodes", "format")
 
 
 def _beam_model(t: _Table):
-    from chatterlab.fe import Material, Section, beam_mesh
-
     E, rho, nu = t.number("E", 210e9), t.number("rho", 7850.0), t.number("nu", 0.3)
     kind = t.string("section", choices=("circle", "tube", "rectangle"))
     material = _build(t.where, lambda: Material(E=E, rho=rho, nu=nu))
@@ -170,8 +169,6 @@ def _resolve(base_dir: Path, name) -> Path:
 
 
 def _fe_model(t: _Table, base_dir: Path):
-    from chatterlab.fe import read_matrices, read_npz
-
     sources = [k for k in ("beam", "matrices", "npz") if k in t.data]
     if len(sources) != 1:
         raise ConfigError(f"{t.where}: give exactly one FE source of 'beam', 'matrices' or 'npz', got {sources}")
