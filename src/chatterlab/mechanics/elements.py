@@ -49,7 +49,7 @@ __all__ = [
 #: same to 0.05 %.
 TABLE_I_AXIAL_RIGIDITY = 688e6 * 0.125
 #: G·J_p of the screw implied by Table I: 17620 N·m/rad × 0.125 m, N·m².  For the 22.8 mm core
-#: this means G = 82.6 GPa (ν = 0.27 with E = 210 GPa) — consistent with steel.
+#: this means G = 82.5 GPa (ν = 0.27 with E = 210 GPa) — consistent with steel.
 TABLE_I_TORSIONAL_RIGIDITY = 17620.0 * 0.125
 #: Specific damping coefficient of the dovetail oil film used in the paper, N·s/m³.
 PAPER_DELTA = 5e10
