@@ -34,6 +34,8 @@ def test_ball_screw_stiffness_reproduces_table_I(nut_distance, k_axial, k_torsio
     # the implied steel core: E·A/l with E = 210 GPa → d = 22.8 mm
     area = screw.axial_rigidity / 210e9
     assert_allclose(np.sqrt(4 * area / np.pi), 0.02283, rtol=1e-3)
+    # ... whose polar moment J_p = A²/2π needs G = 82.5 GPa for G·J_p (steel, ν ≈ 0.27)
+    assert_allclose(screw.torsional_rigidity / (area**2 / (2 * np.pi)), 82.5e9, rtol=1e-3)
 
 
 def _carriage_on_screw(hold=1e4, **kwargs):
