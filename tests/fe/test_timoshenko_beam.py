@@ -134,7 +134,7 @@ def test_exact_reference_reduces_to_euler_bernoulli_without_shear_and_rotary_ine
 )
 def test_bending_frequency_error_rate_as_the_mesh_refines(shear, meshes, rate):
     """Consistent-mass cubic Hermite element: eigenvalue error O(h^{2(p+1-m)}) = O(h⁴) with p = 3,
-    m = 2 (Strang & Fix, An Analysis of the Finite Element Method, §6.3).  Where shear matters the
+    m = 2 (Strang & Fix, An Analysis of the Finite Element Method, ch. 6).  Where shear matters the
     interdependent element's shear strain is constant per element, so the error is O(h²)."""
     length, diameter = (0.3, 0.05) if shear else (1.0, 2e-3)
     sec = fe.Section.solid_circle(diameter, nu=0.3)
@@ -253,7 +253,7 @@ def test_section_properties_against_published_values():
     assert_allclose(rect.shear_area_z / rect.area, 0.850, atol=5e-4)
     thin = fe.Section.tube(1.0, 0.9999, nu=0.3)
     assert_allclose(thin.shear_area_y / thin.area, 2 * 1.3 / 4.9, rtol=1e-6)
-    # Saint-Venant torsion (Timoshenko & Goodier §109 table): J = k1 a c³, k1 = 0.141 (a/c = 1), 0.312 (a/c = 10)
+    # Saint-Venant torsion (Timoshenko & Goodier, Theory of Elasticity, ch. 10, table): J = k1 a c³, k1 = 0.141 (a/c = 1), 0.312 (a/c = 10)
     assert_allclose(fe.Section.rectangle(0.01, 0.01, nu=0.3).J / 0.01**4, 0.1406, atol=1e-4)
     assert_allclose(fe.Section.rectangle(0.001, 0.01, nu=0.3).J / (0.01 * 0.001**3), 0.312, atol=1e-3)
     assert_allclose([rect.Iy, rect.Iz], [0.02 * 0.01**3 / 12, 0.01 * 0.02**3 / 12], rtol=1e-14)

@@ -9,7 +9,7 @@ Local axes: ``x`` from node 1 to node 2, ``y`` and ``z`` the section's principal
   improved two-node Timoshenko beam finite element", Computers & Structures 47 (1993) 473–481 —
   cubic deflection and quadratic rotation that solve the static Timoshenko equations exactly.  With
   the shear parameter ``Φ = 12 E I / (κ G A L²)`` the stiffness is (Przemieniecki, *Theory of Matrix
-  Structural Analysis*, 1968, §5.6), for ``(v1, θ1, v2, θ2)`` with ``θ = dv/dx`` when ``Φ = 0``::
+  Structural Analysis*, 1968, ch. 5), for ``(v1, θ1, v2, θ2)`` with ``θ = dv/dx`` when ``Φ = 0``::
 
       k = E I / ((1 + Φ) L³) · [[ 12,        6L,  -12,        6L],
                                 [ 6L, (4 + Φ)L²,  -6L, (2 - Φ)L²],

@@ -4,10 +4,10 @@ Section axes are the element's local axes: ``x`` along the beam, ``y`` and ``z``
 the section.  ``Iy = ∫ z² dA`` resists bending in the x–z plane, ``Iz = ∫ y² dA`` bending in the x–y
 plane.  Formulas and sources:
 
-* areas and second moments: elementary (e.g. Roark's Formulas for Stress and Strain, 8th ed., Table A.1);
+* areas and second moments: elementary (any strength-of-materials text);
 * torsion constant of a circle and a tube: the polar moment ``J = π (D⁴ − d⁴)/32`` (exact);
-  of a rectangle: the Saint-Venant series of Timoshenko & Goodier, *Theory of Elasticity*, 3rd ed., §109,
-  ``J = a c³/3 · [1 − 192 c/(π⁵ a) Σ_{n odd} tanh(nπa/2c)/n⁵]`` with ``a ≥ c`` (0.1406 a⁴ for a square);
+  of a rectangle: the Saint-Venant series of Timoshenko & Goodier, *Theory of Elasticity*, 3rd ed.,
+  ch. 10 (torsion), ``J = a c³/3 · [1 − 192 c/(π⁵ a) Σ_{n odd} tanh(nπa/2c)/n⁵]`` with ``a ≥ c`` (0.1406 a⁴ for a square);
 * shear coefficients ``κ`` (shear area ``κ A``): G. R. Cowper, "The shear coefficient in Timoshenko's
   beam theory", J. Appl. Mech. 33 (1966) 335–340:
   solid circle ``6(1+ν)/(7+6ν)``; tube ``6(1+ν)(1+m²)² / ((7+6ν)(1+m²)² + (20+12ν)m²)``, ``m = d/D``;
@@ -154,7 +154,7 @@ class Section:
 
 
 def _rectangle_torsion(b: float, h: float) -> float:
-    """Saint-Venant torsion constant of a ``b × h`` rectangle (Timoshenko & Goodier §109), m⁴."""
+    """Saint-Venant torsion constant of a ``b × h`` rectangle (Timoshenko & Goodier, ch. 10), m⁴."""
     a, c = max(b, h), min(b, h)
     series = 0.0
     n = 1
