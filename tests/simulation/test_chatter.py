@@ -47,7 +47,7 @@ def newton_rightmost_root(b, speed_rpm):
                 break
         if abs(step) < 1e-9 * abs(lam) and (best is None or lam.real > best.real):
             best = lam
-    return best
+    return complex(best.real, abs(best.imag))  # of a conjugate pair, the one with Im λ > 0
 
 
 def linear_run(structure, b, speed_rpm, dt_s, duration_s=1.5):
@@ -76,7 +76,8 @@ def test_sdof_growth_rate_matches_the_rightmost_characteristic_root():
         for factor in (0.9, 1.1):
             b = factor * b_l
             roots = characteristic_roots(sdof(), CUT, speed_rpm=speed, b=b, point="tool").roots
-            root = roots[0]
+            # conjugate pairs: compare the root with Im λ > 0
+            root = complex(roots[0].real, abs(roots[0].imag))
             assert root.real - roots[1].real > 1.0
             check = newton_rightmost_root(b, speed)
             assert_allclose(root, check, rtol=1e-8)

@@ -58,9 +58,9 @@ def run(args) -> int:
     if args.plot:
         import matplotlib.pyplot as plt
 
-        ax = result.plot()
-        save_figure(args.plot, ax.figure)
-        plt.close(ax.figure)
+        axes = result.plot()
+        save_figure(args.plot, axes[0].figure)
+        plt.close(axes[0].figure)
     verdict = "stable" if result.stable else "chatter"
     line = (
         f"{args.speed_rpm:g} rpm, b = {args.width_mm:g} mm: {verdict}; growth rate "

@@ -3,15 +3,20 @@
 The run starts at the static equilibrium of the steady cut (nominal force ``C0·b·h`` along the
 cut's force direction, the surface of the previous revolution at the same static deflection),
 displaced by ``disturbance_m`` along the cut normal in the shape of the static response to a
-force along f.  The vibration ``y(t) − y_static`` along the normal is then judged over the later
-half of the run:
+force along f.  The run is judged over its later half:
 
-* ``growth_rate_per_s`` — σ of its envelope (:func:`~chatterlab.simulation.fit_growth`);
+* ``growth_rate_per_s`` — σ of the envelope (:func:`~chatterlab.simulation.fit_growth`) of the
+  chip-thickness variation ``y_N + h = y(t) − s(t − T_d)``.  For a linear run it grows with every
+  characteristic root as the vibration does (the factor ``1 − e^{−λT_d}`` changes amplitudes, not
+  rates), but slow non-oscillating motions — a feed drive's position loop settling — hardly
+  change the chip and so do not mask the chatter root;
 * ``chatter_frequency_hz`` — its dominant frequency;
 * ``fraction_out_of_cut`` — the share of that window during which the tool left the cut;
 * ``stable`` — the envelope decays and the tool never left the cut in that window.  With loss
   of contact an unstable cut does not grow without bound: it settles to a limit cycle whose
-  amplitude (``chatter_amplitude_m``, half the peak-to-peak of the last tenth) is reported.
+  amplitude (``chatter_amplitude_m``, half the peak-to-peak of the vibration ``y − y_static``
+  along the normal over the last tenth of the run) is reported, with ``max_amplitude_m``, the
+  largest ``|y − y_static|``.
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ class ChatterRun:
 
     response: TimeResponse
     vibration_m: np.ndarray
+    chip_variation_m: np.ndarray
     growth: GrowthFit
     speed_rpm: float
     width_m: float
@@ -70,27 +76,34 @@ class ChatterRun:
         }
 
     def plot(self, ax=None):
-        """Vibration along the cut normal (µm) with the fitted envelope; returns the axes."""
+        """Tool vibration along the normal and chip-thickness variation with its fitted envelope (µm).
+
+        Returns the two axes.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
-            _, ax = plt.subplots(figsize=(7, 3.5))
+            _, ax = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+        ax = np.atleast_1d(ax)
         t = self.response.t
-        ax.plot(t, 1e6 * self.vibration_m, lw=0.6, label="vibration along the normal")
+        ax[0].plot(t, 1e6 * self.vibration_m, lw=0.6)
+        ax[0].set_ylabel("y − y_static [µm]")
+        ax[1].plot(t, 1e6 * self.chip_variation_m, lw=0.6, label="chip-thickness variation")
         t0, t1 = self.growth.window_s
         tw = np.linspace(t0, t1, 50)
         env = self.growth.envelope_start_m * np.exp(self.growth.growth_rate_per_s * (tw - t0))
-        ax.plot(tw, 1e6 * env, "r--", lw=1.0, label=f"envelope, σ = {self.growth.growth_rate_per_s:.3g} 1/s")
-        ax.plot(tw, -1e6 * env, "r--", lw=1.0)
+        ax[1].plot(tw, 1e6 * env, "r--", lw=1.0, label=f"envelope, σ = {self.growth.growth_rate_per_s:.3g} 1/s")
+        ax[1].plot(tw, -1e6 * env, "r--", lw=1.0)
+        ax[1].set_ylabel("y_N + h [µm]")
+        ax[1].set_xlabel("time [s]")
         state = "stable" if self.stable else "chatter"
-        ax.set_title(
+        ax[0].set_title(
             f"{self.speed_rpm:g} rpm, b = {1e3 * self.width_m:g} mm: {state} at {self.growth.frequency_hz:.1f} Hz",
             fontsize="medium",
         )
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("y − y_static [µm]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
+        for a in ax:
+            a.grid(True, alpha=0.3)
+        ax[1].legend(loc="best", fontsize="small")
         return ax
 
 
@@ -174,13 +187,15 @@ def simulate_chatter(
     response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz)
     normal = np.array([response[ch] for ch in regen.channels])
     vibration = cut.normal @ normal - float(c_n @ x_static)
-    growth = fit_growth(response.t, vibration, start_fraction=0.5)
+    chip_variation = response["cut.chip_thickness_m"] + regen.feed_m
+    growth = fit_growth(response.t, chip_variation, start_fraction=0.5)
     late = response.t >= growth.window_s[0]
     out_of_cut = float(np.mean(response["cut.in_cut"][late] < 0.5))
     last = response.t >= response.t[-1] - 0.1 * (response.t[-1] - response.t[0])
     return ChatterRun(
         response=response,
         vibration_m=vibration,
+        chip_variation_m=chip_variation,
         growth=growth,
         speed_rpm=regen.speed_rpm,
         width_m=regen.width_m,
