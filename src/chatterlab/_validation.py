@@ -83,15 +83,25 @@ def positive_definite(arr: np.ndarray, name: str) -> None:
 
 
 def positive_semidefinite(arr: np.ndarray, name: str, *, rtol: float = 1e-10) -> None:
-    """Raise unless the symmetric matrix ``arr`` is positive semi-definite (to ``rtol`` of its norm)."""
+    """Raise unless the symmetric matrix ``arr`` is positive semi-definite (to ``rtol`` of its norm).
+
+    The test is a Cholesky factorization of ``arr + τI`` with ``τ = rtol·‖arr‖∞`` (≥ the largest
+    eigenvalue's magnitude): a third of the cost of an eigenvalue solve, which matters for
+    thousand-DOF assemblies.  Only a failing matrix pays for the eigenvalues named in the message.
+    """
     if arr.size == 0:
         return
-    lo, scale = _min_eigenvalue(arr)
-    if lo < -rtol * scale:
+    tau = rtol * float(np.max(np.sum(np.abs(arr), axis=1)))
+    if tau == 0.0:
+        return  # the zero matrix
+    try:
+        np.linalg.cholesky(arr + tau * np.eye(arr.shape[0]))
+    except np.linalg.LinAlgError:
+        lo, scale = _min_eigenvalue(arr)
         raise ModelError(
             f"{name}: must be positive semi-definite, smallest eigenvalue is {lo:.6g} "
             f"(largest {scale:.6g})"
-        )
+        ) from None
 
 
 def positive_scalar(value, name: str, unit: str = "") -> float:
