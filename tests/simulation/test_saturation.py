@@ -74,3 +74,22 @@ def test_limits_need_the_coupled_system():
         simulate(axis_structure(), duration_s=0.01, dt_s=DT, forces=[DriveSaturation(drive)])
     with pytest.raises(ModelError, match="FeedDrive"):
         DriveSaturation("U")
+
+
+def test_chatter_of_the_drive_coupled_axis_grows_at_the_exact_root():
+    """Structure + feed drive (coupled state space): time-domain growth vs the exact characteristic root."""
+    from chatterlab.process import OrthogonalCut, characteristic_roots, lobes
+    from chatterlab.simulation import simulate_chatter
+
+    drive = FeedDrive("U", PMSM.paper_table_iv(), Cascade.paper_table_iv(), "rotor.rz", "tool.u", LEAD)
+    ss = couple(axis_structure(), [drive])
+    cut = OrthogonalCut.single(2e9, direction="u")
+    speed = 4800.0
+    b = 1.2 * lobes(ss, cut, speed_rpm=(4000.0, 5000.0), n_speeds=201).envelope_at(speed)
+    root = characteristic_roots(ss, cut, speed_rpm=speed, b=b, point="tool").roots[0]
+    run = simulate_chatter(ss, cut, speed_rpm=speed, width_m=b, feed_m=1e-4, duration_s=1.0, dt_s=2e-5,
+                           loss_of_contact=False, drives=(drive,), resolve_hz=3000.0)
+    assert root.real > 0 and not run.stable
+    # the next root (474 Hz) is 1.6 1/s to the left: one second lets the rightmost one dominate
+    assert_allclose(run.growth.growth_rate_per_s, root.real, rtol=0, atol=0.1)
+    assert_allclose(run.growth.frequency_hz, abs(root.imag) / (2 * np.pi), rtol=2e-3)
