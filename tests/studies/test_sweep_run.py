@@ -132,7 +132,7 @@ def test_killed_process_resumes(write_study, tmp_path, closed_form_b_lim_min):
     stored = read_store(out)
     n_done = int(np.sum(stored.status == FINISHED))
     assert 100 <= n_done < 600, "the study should have been killed midway"
-    summary = run_sweep(Sweep.from_toml(sweep_file), out, workers=2, progress=False)
+    summary = run_sweep(Sweep.from_toml(sweep_file), out, workers=0, progress=False)
     assert summary.n_already == n_done and summary.n_computed == 600 - n_done
     _check_closed_form(read_store(out), closed_form_b_lim_min)
 

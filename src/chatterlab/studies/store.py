@@ -128,17 +128,20 @@ class SweepStore:
         if np.any(np.diff(index) == 0):
             raise DataFormatError(f"{self.path}: a batch holds point {int(index[np.argmax(np.diff(index) == 0)])} twice")
         failed = np.array([bool(r.error) for r in results])
+        # A batch is usually a run of consecutive points: a slice is much faster than a point list.
+        consecutive = index[-1] - index[0] + 1 == index.size
+        rows_at = slice(int(index[0]), int(index[-1]) + 1) if consecutive else index
         for name, ds in self._outputs.items():
             rows = np.full((len(results), *ds.shape[1:]), np.nan)
             for k, r in enumerate(results):
                 if not r.error:
                     rows[k] = r.outputs[name]
-            ds[index] = rows
+            ds[rows_at] = rows
         if np.any(failed):
             messages = [_message_bytes(r.error) for r in results if r.error]
             self._file["error"][index[failed]] = np.array(messages, dtype=f"S{ERROR_BYTES}")
-        self._file["seconds"][index] = [r.seconds for r in results]
-        self._file["status"][index] = np.where(failed, FAILED, FINISHED).astype(np.int8)
+        self._file["seconds"][rows_at] = np.array([r.seconds for r in results])
+        self._file["status"][rows_at] = np.where(failed, FAILED, FINISHED).astype(np.int8)
         self._file.flush()
 
     def close(self) -> None:
