@@ -135,7 +135,8 @@ def test_quadrant_case_flips_where_imaginary_part_is_positive():
 def test_uncoupled_pole_is_not_a_root_but_counts_for_stability():
     M, K = np.eye(2), np.diag([1e7, 4e7])
     D = np.diag([2 * 0.05 * np.sqrt(1e7), 2 * 0.01 * np.sqrt(4e7)])
-    s = Structure.from_matrices(M, D, K, dofs=["a", "b"], points={"tool": Point.from_dofs("tool", {"y": "a"}, ["a", "b"])})
+    tool = Point.from_dofs("tool", {"y": "a"}, ["a", "b"])  # DOF "b" is neither excited nor seen
+    s = Structure.from_matrices(M, D, K, dofs=["a", "b"], points={"tool": tool})
     res = characteristic_roots(s, CUT, speed_rpm=3000.0, b=1e-5)
     assert_allclose(res.uncoupled_max_real, -0.01 * np.sqrt(4e7), rtol=1e-9)
     assert np.all(np.abs(res.roots - (-0.01 * np.sqrt(4e7) + 1j * np.sqrt(4e7 * (1 - 1e-4)))) > 1.0)

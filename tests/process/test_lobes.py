@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 
 from chatterlab.dynamics import FRF, Point, Structure, frf
 from chatterlab.errors import ModelError
-from chatterlab.process import LobeDiagram, OrthogonalCut, frequency_grid, lobe_speed_rpm, lobes
+from chatterlab.process import LobeDiagram, OrthogonalCut, frequency_grid, lobes
 
 FN, ZETA, K, C0 = 500.0, 0.03, 2.0e7, 1.0e9
 B_MIN = 2 * K * ZETA * (1 + ZETA) / C0

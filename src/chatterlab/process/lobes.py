@@ -104,35 +104,30 @@ def _local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return np.flatnonzero(is_min) + 1
 
 
-def _refine_minima(o: _Oriented, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Frequencies and G_y at the refined minima of ``Re G_y`` near the grid indices ``idx``.
+def _inverse_quadratic(f: np.ndarray, g: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """G_y between three measured points, through a quadratic of the dynamic stiffness 1/G_y.
 
-    A system is evaluated exactly; a measured FRF through a local quadratic of its inverse.
+    A mode's dynamic stiffness ``k(1 - r² + 2jζr)`` is a quadratic in f, so this is exact for an
+    isolated mode and far better than interpolating G_y itself across a resonance.
+    """
+    coeffs = np.polyfit(f - f[1], 1.0 / g, 2)
+    return lambda x: 1.0 / np.polyval(coeffs, np.asarray(x, dtype=float) - f[1])
+
+
+def _refine_minima(o: _Oriented, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies and G_y at the minima of ``Re G_y`` between the neighbours of grid indices ``idx``.
+
+    A system is evaluated exactly; a measured FRF through :func:`_inverse_quadratic`.
     """
     f, g = o.freq_hz, o.gy
     f_min = np.empty(idx.size)
     g_min = np.empty(idx.size, dtype=complex)
     for k, i in enumerate(idx):
-        lo, hi = f[i - 1], f[i + 1]
-        if o.exact is not None:
-            res = minimize_scalar(lambda x: float(o.exact(np.array([x]))[0].real), bounds=(lo, hi),
-                                  method="bounded", options={"xatol": 1e-10 * f[i]})
-            f_min[k] = res.x
-            g_min[k] = o.exact(np.array([res.x]))[0]
-        else:
-            # The dynamic stiffness 1/G_y of a mode is a quadratic in f (k(1 - r² + 2jζr)), so a
-            # quadratic through three points of 1/G_y is exact for an isolated mode.
-            x = f[i - 1 : i + 2]
-            z = 1.0 / g[i - 1 : i + 2]
-
-            def interpolated(xv, x=x, z=z):
-                w = [np.prod([(xv - x[m]) / (x[j] - x[m]) for m in range(3) if m != j]) for j in range(3)]
-                return 1.0 / (np.dot(w, z))
-
-            res = minimize_scalar(lambda xv: interpolated(xv).real, bounds=(lo, hi), method="bounded",
-                                  options={"xatol": 1e-10 * f[i]})
-            f_min[k] = res.x
-            g_min[k] = interpolated(res.x)
+        evaluate = o.exact if o.exact is not None else _inverse_quadratic(f[i - 1 : i + 2], g[i - 1 : i + 2])
+        res = minimize_scalar(lambda x: float(evaluate(np.array([x]))[0].real), bounds=(f[i - 1], f[i + 1]),
+                              method="bounded", options={"xatol": 1e-10 * f[i]})
+        f_min[k] = res.x
+        g_min[k] = evaluate(np.array([res.x]))[0]
     return f_min, g_min
 
 
@@ -227,6 +222,32 @@ def _runs(mask: np.ndarray, joined: np.ndarray) -> list[slice]:
     return [slice(a, b) for a, b in zip(starts, stops)]
 
 
+def _highest_lobe(n_lobes, f_valid: np.ndarray, b_valid: np.ndarray, b_min: float, lowest_rpm: float) -> int:
+    """N_max: as given, or enough lobes to reach ``lowest_rpm`` wherever b_lim ≤ 100 · b_lim,min."""
+    if n_lobes is not None:
+        if not isinstance(n_lobes, (int, np.integer)) or n_lobes < 0:
+            raise ModelError(f"n_lobes: expected an integer >= 0 (highest lobe number), got {n_lobes!r}")
+        return int(n_lobes)
+    f_hi = float(np.max(f_valid[b_valid <= _RELEVANT_WIDTH * b_min]))
+    n_max = int(np.ceil(60.0 * f_hi / lowest_rpm))
+    if n_max > _MAX_LOBES:
+        warnings.warn(f"lobes: the speed range down to {lowest_rpm:g} rpm needs {n_max} lobes; "
+                      f"computing N = 0…{_MAX_LOBES} only", stacklevel=3)
+        n_max = _MAX_LOBES
+    return n_max
+
+
+def _envelope_lobes(pieces: list[_Piece], grid: np.ndarray, active: np.ndarray):
+    """Chatter frequency (Hz, NaN) and lobe number (-1) of the piece forming the envelope."""
+    freq = np.full(grid.size, np.nan)
+    lobe = np.full(grid.size, -1)
+    for k in np.unique(active[active >= 0]):
+        at = active == k
+        freq[at] = np.interp(grid[at], pieces[k].speed, pieces[k].freq)
+        lobe[at] = pieces[k].lobe
+    return freq, lobe
+
+
 def lobes(
     source: FRF | Structure | StateSpace,
     cut: OrthogonalCut,
@@ -280,17 +301,7 @@ def lobes(
     i_min = int(np.argmin(np.where(valid, b_all, np.inf)))
     b_min, f_at_min = float(b_all[i_min]), float(f[i_min])
 
-    if n_lobes is None:
-        relevant = valid & (b_all <= _RELEVANT_WIDTH * b_min)
-        n_max = int(np.ceil(60.0 * np.max(f[relevant]) / grid[0]))
-        if n_max > _MAX_LOBES:
-            warnings.warn(f"lobes: the speed range down to {grid[0]:g} rpm needs {n_max} lobes; "
-                          f"computing N = 0…{_MAX_LOBES} only", stacklevel=2)
-            n_max = _MAX_LOBES
-    else:
-        n_max = int(n_lobes)
-        if n_max < 0 or n_max != n_lobes:
-            raise ModelError(f"n_lobes: expected an integer >= 0 (highest lobe number), got {n_lobes!r}")
+    n_max = _highest_lobe(n_lobes, f[valid], b_all[valid], b_min, grid[0])
     numbers = np.arange(n_max + 1)
 
     idx = np.flatnonzero(valid)
@@ -305,14 +316,7 @@ def lobes(
     _, active = _envelope(pieces, refined)
     refined = np.union1d(refined, _crossings(pieces, refined, active))
     env, active = _envelope(pieces, refined)
-    has = active >= 0
-    env_freq = np.full(refined.size, np.nan)
-    env_lobe = np.full(refined.size, -1)
-    for k in np.unique(active[has]):
-        at = active == k
-        env_freq[at] = np.interp(refined[at], pieces[k].speed, pieces[k].freq)
-        env_lobe[at] = pieces[k].lobe
-
+    env_freq, env_lobe = _envelope_lobes(pieces, refined, active)
     touching = np.flatnonzero(env <= b_min * (1 + 1e-9))
     if touching.size:
         speed_at_min = float(refined[touching[-1]])
