@@ -5,13 +5,14 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.special import lambertw
 
-from chatterlab.dynamics import Point, StateSpace, Structure
+from chatterlab.dynamics import Point, StateSpace, Structure, frf
 from chatterlab.errors import ModelError
 from chatterlab.process import (
     OrthogonalCut,
     characteristic_roots,
     chebyshev_generator,
     lobes,
+    oriented_receptance,
     output_history_generator,
 )
 
@@ -141,6 +142,26 @@ def test_uncoupled_pole_is_not_a_root_but_counts_for_stability():
     assert_allclose(res.uncoupled_max_real, -0.01 * np.sqrt(4e7), rtol=1e-9)
     assert np.all(np.abs(res.roots - (-0.01 * np.sqrt(4e7) + 1j * np.sqrt(4e7 * (1 - 1e-4)))) > 1.0)
     assert res.stable
+
+
+def test_oriented_transfer_from_residues_matches_direct_solve():
+    """Non-proportional damping with two guideway-like dampers hundreds of times critical."""
+    rng = np.random.default_rng(4)
+    n = 12
+    A, B = rng.normal(size=(n, n)), rng.normal(size=(n, n))
+    M = A @ A.T / n + np.eye(n)
+    K = 1e6 * (B @ B.T / n + 0.1 * np.eye(n))
+    D = np.diag(rng.uniform(1.0, 30.0, n))
+    D[0, 0] += 4e5
+    D[5, 5] += 1e5
+    P = np.zeros((3, n))
+    P[0, 1], P[1, 2], P[2, 3], P[0, 0] = 1.0, 1.0, 1.0, 0.5
+    s = Structure(M, D, K, points={"tool": Point("tool", ("u", "v", "w"), P)})
+    cut = OrthogonalCut.from_beta(C0, 22.5, normal="u", tangent="v", directions=("u", "v", "w"))
+    f = np.array([0.5, 3.0, 40.0, 170.0])
+    direct = cut.oriented(frf(s, f, method="direct"), point="tool").values[0, 0]
+    computed = oriented_receptance(s, cut, freq_hz=f).values[0, 0]
+    assert_allclose(computed, direct, rtol=1e-9)
 
 
 def test_bad_input_refused(sdof):

@@ -10,6 +10,7 @@ imaginary axis for the lobes, off it for the characteristic roots of the delay e
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,4 +91,15 @@ def oriented_system(system: Structure | StateSpace, cut: OrthogonalCut, *, point
     lam, V = linalg.eig(ss.A, check_finite=False)
     left = np.linalg.solve(V, b.astype(complex))
     residues = (c @ V) * left
-    return OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues)
+    out = OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues)
+    # The residues lose accuracy as cond(V) grows (nearly defective systems): measure it at a few
+    # natural frequencies against a direct solve.
+    probe = np.unique(np.abs(lam[np.abs(lam) > 0]))
+    for omega in probe[np.linspace(0, probe.size - 1, min(3, probe.size)).astype(int)] if probe.size else []:
+        ref = out.direct(1j * omega)
+        err = abs(complex(out(1j * omega)) - ref) / max(abs(ref), np.finfo(float).tiny)
+        if err > 1e-8:
+            warnings.warn(f"oriented_system: the pole-residue form of G_y is inaccurate (relative error "
+                          f"{err:.2g} at {omega / (2 * np.pi):.4g} Hz; nearly defective eigenvectors)", stacklevel=3)
+            break
+    return out
