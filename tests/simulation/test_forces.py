@@ -155,3 +155,14 @@ def test_a_linear_run_takes_any_step():
     """Without force elements the recursion is exact: a step of half a period is accepted."""
     r = simulate(undamped(), duration_s=0.1, dt_s=5e-3, x0=[1e-6, 0.0])
     assert_allclose(r["tool.u"], 1e-6 * np.cos(2 * np.pi * F_N * r.t), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("hold", ["zoh", "foh"])
+def test_the_step_loop_holds_external_inputs_as_the_linear_path(hold):
+    """A friction element too weak to matter: the nonlinear loop reproduces the exact linear run."""
+    s = Structure.from_modal([F_N], [0.02], k=[K], directions=("u",))
+    force = 30.0 * np.sin(2 * np.pi * 60.0 * np.arange(1001) * 1e-4)
+    linear = simulate(s, duration_s=0.1, dt_s=1e-4, inputs={"tool.u": force}, hold=hold)
+    weak = GuidewayFriction("tool.u", normal_load_n=1e-9, mu=1e-3)
+    stepped = simulate(s, duration_s=0.1, dt_s=1e-4, inputs={"tool.u": force}, hold=hold, forces=[weak])
+    assert_allclose(stepped["tool.u"], linear["tool.u"], rtol=0, atol=1e-9 * np.max(np.abs(linear["tool.u"])))

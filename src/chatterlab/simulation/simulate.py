@@ -8,6 +8,8 @@ Scheme (one step ``h`` from ``t_k`` to ``t_{k+1}``):
   explicit coupling, first order in ``h``.  It is stable while the friction's steepest slope
   ``c = dF/dv`` (``F_S/v_reg`` near ``v = 0``) changes the velocity by less than itself in one
   step: ``c · h · |c_v B_f| ≤ 1`` (``c_v B_f`` the reciprocal apparent mass at the channel);
+* a drive's current and voltage limits (:mod:`.saturation`) likewise correct a few state
+  derivatives, evaluated at ``t_k`` and held;
 * the regenerative cut (eq. 4) is split: its instantaneous part ``−C0·b·y(t)`` is a stiffness
   folded into the exact propagator (two propagators, in and out of the cut), and only the
   delayed surface ``s(t − T_d)`` is an input, interpolated linearly between its stored samples
@@ -17,18 +19,19 @@ Scheme (one step ``h`` from ``t_k`` to ``t_{k+1}``):
 
 The exponential is unconditionally stable: the step limit comes only from what must be
 *resolved* when force elements couple explicitly (a linear run is exact for any step; only the
-hold of its inputs approximates).  An under-damped mode must be resolved when its natural frequency is at most
-``resolve_hz`` (default: every under-damped mode); it needs ``steps_per_period`` steps per damped
-period.  Over-damped real roots, however fast, are integrated exactly anyway.  A step too coarse
-for a resolved mode, for the friction coupling or for the delay is refused (``ModelError``,
-``on_coarse="raise"``) or divided into sub-steps with a warning (``on_coarse="substep"``).
+hold of its inputs approximates).  An under-damped mode must be resolved when its natural
+frequency is at most ``resolve_hz`` (default: every under-damped mode); it needs
+``steps_per_period`` steps per damped period.  Over-damped real roots, however fast, are
+integrated exactly anyway.  A step too coarse for a resolved mode, for the friction coupling, for
+a drive limit or for the delay is refused (``ModelError``, ``on_coarse="raise"``) or divided into
+sub-steps with a warning (``on_coarse="substep"``).
 """
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -55,13 +58,25 @@ def linear_part(system: Structure | StateSpace) -> StateSpace:
     raise ModelError(f"system: expected a Structure or StateSpace, got {type(system).__name__}")
 
 
-def _velocity_rows(ss: StateSpace, channel: str) -> tuple[np.ndarray, np.ndarray]:
-    """Displacement row ``c`` and velocity row ``c A`` of an output channel (requires ``c B = 0``)."""
+class _FrictionPort(NamedTuple):
+    """A friction element resolved against the state space."""
+
+    element: GuidewayFriction
+    velocity_row: np.ndarray  # c A: velocity of the channel per state
+    input_index: int  # where its force enters
+    inverse_mass: float  # |c A b|: velocity change per unit force and second
+
+
+def _friction_port(ss: StateSpace, friction: GuidewayFriction) -> _FrictionPort:
+    """The velocity ``c A x`` of a displacement output ``c x`` (requires ``c B = 0``) and its input."""
+    channel = friction.channel
     c = ss.C[ss.output_index([channel])[0]]
+    j = ss.input_index([channel])[0]
     cb = c @ ss.B
     if np.max(np.abs(cb)) > 1e-9 * max(np.max(np.abs(c)) * np.max(np.abs(ss.B)), np.finfo(float).tiny):
         raise ModelError(f"output {channel!r} responds to the inputs without delay (C B ≠ 0): not a displacement")
-    return c, c @ ss.A
+    velocity = c @ ss.A
+    return _FrictionPort(friction, velocity, j, abs(float(velocity @ ss.B[:, j])))
 
 
 def _force_column(ss: StateSpace, cut: RegenerativeCut) -> tuple[np.ndarray, np.ndarray]:
@@ -214,11 +229,7 @@ def simulate(
         raise ModelError(f"forces: at most one RegenerativeCut, got {len(cuts)}")
     cut = cuts[0] if cuts else None
 
-    friction_rows = []
-    for fr in frictions:
-        c, c_vel = _velocity_rows(ss, fr.channel)
-        j = ss.input_index([fr.channel])[0]
-        friction_rows.append((fr, c, c_vel, j, abs(float(c_vel @ ss.B[:, j]))))
+    friction_ports = [_friction_port(ss, fr) for fr in frictions]
 
     # Without force elements the recursion is exact whatever the step: only the input hold errs.
     limits = (
@@ -226,7 +237,7 @@ def simulate(
             ss,
             resolve_hz=f_res,
             steps_per_period=steps,
-            frictions=[(r[0], r[4]) for r in friction_rows],
+            frictions=[(p.element, p.inverse_mass) for p in friction_ports],
             cut=cut,
             saturations=[f for f in forces if isinstance(f, DriveSaturation)],
         )
@@ -251,15 +262,16 @@ def simulate(
     U = _samples(dict(inputs or {}), ss, t_out, t_int)
 
     info = {"dt_s": h, "substeps": n_sub, "hold": hold}
+    # a Structure's outputs are displacements; a state space's outputs carry their own units
+    out_units = ("m" if isinstance(system, Structure) else "",) * len(out_names)
     if not forces:
         x_init = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
         Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
         info["method"] = used
-        return TimeResponse(t_out, out_names, Y[:, ::n_sub], ("m",) * len(out_names) if isinstance(system, Structure) else ("",) * len(out_names), info)
+        return TimeResponse(t_out, out_names, Y[:, ::n_sub], out_units, info)
 
     info["method"] = "dense"
-    names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations)
-    out_units = ("m",) * len(out_names) if isinstance(system, Structure) else ("",) * len(out_names)
+    names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations)
     return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
 
 
@@ -297,7 +309,8 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
     return C @ X + Dff @ U, "dense"
 
 
-def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations: Sequence[BoundSaturation]):
+def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionPort], cut,
+               saturations: Sequence[BoundSaturation]):
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc)."""
     n_st, n_in = ss.n_states, len(ss.inputs)
     n = U.shape[1]
@@ -309,12 +322,13 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations: Se
     B_corr[corr_targets, np.arange(len(corr_targets))] = 1.0
     B_ext = np.hstack([np.asarray(ss.B), B_corr])
     n_in_all = B_ext.shape[1]
-    U = np.vstack([U, np.zeros((len(corr_targets), n))])
+    # Both propagators are built for FOH; an input held constant (ZOH) uses G_held = G_now + G_next.
+    foh = hold == "foh"
     if cut is not None:
         b_f, c_n = _force_column(ss, cut)
         k_c = cut.stiffness_n_m
         B_aug = np.hstack([B_ext, b_f[:, None]])
-        free = discretize(ss.A, B_aug, hs, hold=hold)
+        free = discretize(ss.A, B_aug, hs, hold="foh")
         cutting = discretize(ss.A - k_c * np.outer(b_f, c_n), B_aug, hs, hold="foh")
         delay_steps = cut.delay_s / hs
         lag, weights = delay_weights(delay_steps, cut.interpolation)
@@ -329,18 +343,18 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations: Se
         w_cut = cutting.G_now[:, n_in_all], cutting.G_next[:, n_in_all]
         x = x_static.copy() if x0 is None else _initial(x0, ss)
     else:
-        free = discretize(ss.A, B_ext, hs, hold=hold)
+        free = discretize(ss.A, B_ext, hs, hold="foh")
         ext_free = free.G_now, free.G_next, free.G_held
         x = np.zeros(n_st) if x0 is None else _initial(x0, ss)
 
     # one product per step gives every probed quantity: outputs, normal displacement, velocities
-    n_out, n_fr = len(out_idx), len(friction_rows)
-    probe_rows = [C] + ([c_n[None]] if cut is not None else []) + [r[2][None] for r in friction_rows]
+    n_out, n_fr = len(out_idx), len(friction_ports)
+    probe_rows = [C] + ([c_n[None]] if cut is not None else []) + [p.velocity_row[None] for p in friction_ports]
     probes = np.vstack(probe_rows)
     Y = np.empty((n_out, n))
     fr_force = np.zeros((n_fr, n))
     fr_vel = np.zeros((n_fr, n))
-    fr_laws = [(r[0].force_law(), r[3]) for r in friction_rows]
+    fr_laws = [(p.element.force_law(), p.input_index) for p in friction_ports]
     u_held = np.zeros(n_in_all)  # friction forces and drive-limit corrections, held over the step
     n_sat = len(saturations)
     sat_cols = np.cumsum([0] + [len(sat.targets) for sat in saturations])
@@ -370,7 +384,7 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations: Se
                 fr_vel[i, k], fr_force[i, k] = vel, force
                 u_held[j] += force
             for i, sat in enumerate(saturations):
-                delta, i_cmd, volt, hit = sat.corrections(x, U[:n_in, k] + u_held[:n_in])
+                delta, i_cmd, volt, hit = sat.corrections(x, U[:, k] + u_held[:n_in])
                 u_held[n_in + sat_cols[i] : n_in + sat_cols[i + 1]] = delta
                 sat_log[i, :, k] = i_cmd, volt, hit
         Phi, (G_now, G_next, G_held) = free.Phi, ext_free
@@ -390,8 +404,10 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations: Se
         if k + 1 == n:
             break
         x_new = Phi @ x
-        if has_ext:
-            x_new += G_now[:, :n_in] @ U[:n_in, k] + G_next[:, :n_in] @ U[:n_in, k + 1]
+        if has_ext and foh:
+            x_new += G_now[:, :n_in] @ U[:, k] + G_next[:, :n_in] @ U[:, k + 1]
+        elif has_ext:
+            x_new += G_held[:, :n_in] @ U[:, k]
         if n_fr or n_sat:
             x_new += G_held @ u_held
         if contact:
@@ -399,8 +415,9 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_rows, cut, saturations: Se
         x = x_new
 
     names, units, rows = [], [], [Y]
-    for i, (fr, *_rest) in enumerate(friction_rows):
-        names += [f"friction[{fr.channel}].force_n", f"friction[{fr.channel}].velocity_m_s"]
+    for i, port in enumerate(friction_ports):
+        channel = port.element.channel
+        names += [f"friction[{channel}].force_n", f"friction[{channel}].velocity_m_s"]
         units += ["N", "m/s"]
         rows += [fr_force[i : i + 1], fr_vel[i : i + 1]]
     for i, sat in enumerate(saturations):
