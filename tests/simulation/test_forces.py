@@ -166,3 +166,23 @@ def test_the_step_loop_holds_external_inputs_as_the_linear_path(hold):
     weak = GuidewayFriction("tool.u", normal_load_n=1e-9, mu=1e-3)
     stepped = simulate(s, duration_s=0.1, dt_s=1e-4, inputs={"tool.u": force}, hold=hold, forces=[weak])
     assert_allclose(stepped["tool.u"], linear["tool.u"], rtol=0, atol=1e-9 * np.max(np.abs(linear["tool.u"])))
+
+
+def test_the_stribeck_dip_drives_stick_slip_and_coulomb_does_not():
+    """A slide pulled through a spring whose far end moves at v_d (a ramp force k·v_d·t)."""
+    from chatterlab.dynamics import Point
+
+    m, k, v_d = 10.0, 1e5, 5e-3
+    s = Structure.from_matrices([[m]], [[2 * 0.01 * np.sqrt(k * m)]], [[k]], dofs=("x",),
+                                points={"slide": Point("slide", ("u",), np.array([[1.0]]))})
+    late = {}
+    for mu_static in (0.15, 0.10):
+        fr = GuidewayFriction("slide.u", normal_load_n=1000.0, mu=0.10, mu_static=mu_static,
+                              stribeck_velocity_m_s=1e-3, regularization_velocity_m_s=2e-4)
+        r = simulate(s, duration_s=0.6, dt_s=1e-5, inputs={"slide.u": lambda t: k * v_d * t}, forces=[fr])
+        late[mu_static] = r["friction[slide.u].velocity_m_s"][r.t > 0.3]
+    stick_slip, sliding = late[0.15], late[0.10]
+    assert np.mean(np.abs(stick_slip) < 0.1 * v_d) > 0.5  # mostly stuck ...
+    assert np.max(stick_slip) > 5 * v_d  # ... with fast slips
+    assert np.min(sliding) > 0.1 * v_d  # Coulomb alone: the slide keeps sliding
+    assert_allclose(np.mean(sliding), v_d, rtol=0.05)
