@@ -121,6 +121,23 @@ def _rigid_threshold(system: Structure | StateSpace, lam: np.ndarray) -> float:
     return 1e-8 * (float(np.max(np.abs(lam))) if lam.size else 0.0)
 
 
+def _at_most_two_per_null_vector(A: np.ndarray, lam: np.ndarray, rigid: np.ndarray) -> np.ndarray:
+    """Keep as zero roots only the smallest ``2 × nullity(A)`` of the candidates ``rigid``.
+
+    A stiff state space (heavy dampers: max |λ| ~ 1e8 rad/s) has genuine slow roots below the
+    relative threshold; a zero root needs a singular A, whose null vectors (singular values at
+    rounding level, 1e-14 of the largest) number the rigid-body motions — each gives at most two
+    zero roots (an undamped rigid-body mode).
+    """
+    sv = linalg.svdvals(A)
+    nullity = int(np.count_nonzero(sv <= 1e-14 * sv[0])) if sv.size else 0
+    candidates = np.flatnonzero(rigid)
+    keep = candidates[np.argsort(np.abs(lam[candidates]))][: 2 * nullity]
+    out = np.zeros_like(rigid)
+    out[keep] = True
+    return out
+
+
 def modes(system: Structure | StateSpace) -> Modes:
     """Modal analysis of a structure or a state space (eqs. 23–24).
 
@@ -130,6 +147,8 @@ def modes(system: Structure | StateSpace) -> Modes:
     fo = first_order(system, None, None)
     lam, V = eig(fo.A)
     rigid = np.abs(lam) <= _rigid_threshold(system, lam)
+    if isinstance(system, StateSpace) and np.any(rigid):
+        rigid = _at_most_two_per_null_vector(fo.A, lam, rigid)
     pair = (lam.imag > 0) & ~rigid
     real = (lam.imag == 0) & ~rigid
     order = np.argsort(np.abs(lam[pair]))
