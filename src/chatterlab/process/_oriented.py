@@ -98,7 +98,7 @@ def oriented_system(system: Structure | StateSpace, cut: OrthogonalCut, *, point
     for omega in probe[np.linspace(0, probe.size - 1, min(3, probe.size)).astype(int)] if probe.size else []:
         ref = out.direct(1j * omega)
         err = abs(complex(out(1j * omega)) - ref) / max(abs(ref), np.finfo(float).tiny)
-        if err > 1e-8:
+        if err > 1e-6:  # ample for a limit width; the roots are polished on this form too
             warnings.warn(f"oriented_system: the pole-residue form of G_y is inaccurate (relative error "
                           f"{err:.2g} at {omega / (2 * np.pi):.4g} Hz; nearly defective eigenvectors)", stacklevel=3)
             break
