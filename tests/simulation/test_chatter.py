@@ -116,3 +116,13 @@ def test_a_stable_cut_stays_stable_with_loss_of_contact():
     run = simulate_chatter(sdof(), CUT, speed_rpm=SPEEDS_RPM[2], width_m=b, feed_m=1e-4, duration_s=1.5)
     assert run.stable and run.fraction_out_of_cut == 0.0
     assert run.growth.growth_rate_per_s < 0
+
+
+def test_a_run_that_dies_out_into_rounding_is_judged_before_it_did():
+    """A strongly damped cut decays to rounding noise long before the end of a long run."""
+    b = 0.3 * envelope(sdof())[2]
+    short = simulate_chatter(sdof(), CUT, speed_rpm=SPEEDS_RPM[2], width_m=b, feed_m=1e-4, duration_s=1.0)
+    long = simulate_chatter(sdof(), CUT, speed_rpm=SPEEDS_RPM[2], width_m=b, feed_m=1e-4, duration_s=6.0)
+    assert long.stable and short.stable
+    assert long.growth.window_s[1] < 3.0
+    assert_allclose(long.growth.growth_rate_per_s, short.growth.growth_rate_per_s, rtol=0, atol=0.05)

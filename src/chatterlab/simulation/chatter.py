@@ -38,6 +38,7 @@ from chatterlab.simulation.simulate import _force_column, linear_part, simulate,
 __all__ = ["ChatterRun", "simulate_chatter", "default_step"]
 
 _STEPS_PER_PERIOD = 40  # of the fastest resolved mode: keeps the delay-equation growth rate to ~0.01 1/s
+_DEAD_BELOW = 1e-9  # a vibration this far below its peak has died out (rounding noise remains)
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,6 +106,17 @@ class ChatterRun:
             a.grid(True, alpha=0.3)
         ax[1].legend(loc="best", fontsize="small")
         return ax
+
+
+def _judge(t: np.ndarray, chip_variation: np.ndarray) -> GrowthFit:
+    """Growth fit over the later half — or, when the vibration died out into rounding noise
+    (nine decades below its peak) before that, over the later half of the part before it did."""
+    floor = _DEAD_BELOW * float(np.max(np.abs(chip_variation)))
+    alive = np.flatnonzero(np.abs(chip_variation) > floor)
+    end = int(alive[-1]) + 1 if alive.size else t.size
+    if end < t.size // 2:
+        return fit_growth(t[:end], chip_variation[:end], start_fraction=0.5, floor=floor)
+    return fit_growth(t, chip_variation, start_fraction=0.5, floor=floor)
 
 
 def default_step(system: Structure | StateSpace, speed_rpm: float, *, resolve_hz: float | None = None) -> float:
@@ -188,7 +200,7 @@ def simulate_chatter(
     normal = np.array([response[ch] for ch in regen.channels])
     vibration = cut.normal @ normal - float(c_n @ x_static)
     chip_variation = response["cut.chip_thickness_m"] + regen.feed_m
-    growth = fit_growth(response.t, chip_variation, start_fraction=0.5)
+    growth = _judge(response.t, chip_variation)
     late = response.t >= growth.window_s[0]
     out_of_cut = float(np.mean(response["cut.in_cut"][late] < 0.5))
     last = response.t >= response.t[-1] - 0.1 * (response.t[-1] - response.t[0])

@@ -14,11 +14,11 @@ The three blocks come from one matrix exponential of the augmented matrix (Van L
 ``h``: it is unconditionally stable, even for heavily over-damped fast roots, and has no error of
 its own beyond the hold of the inputs.
 
-For large systems the same recursion is diagonal in the complex modes ``A = V Λ V⁻¹``
-(:func:`modal_discretize`): each mode ``z' = λ z + g`` advances with ``φ = e^{λh}``,
-``γ₀ = h E₁(λh)``, ``γ₁ = h² E₂(λh)``, ``E₁(x) = (eˣ−1)/x``, ``E₂(x) = (eˣ−1−x)/x²``.  A known input
-sequence is then filtered mode by mode (:func:`modal_response`), the fast path of
-:func:`~chatterlab.simulation.simulate` for linear runs.
+A known input sequence is propagated either block by block with matrix products
+(:func:`lifted_response`, the fast path of :func:`~chatterlab.simulation.simulate` for linear
+runs), or in the complex modes ``A = V Λ V⁻¹`` (:func:`modal_discretize`, :func:`modal_response`):
+each mode ``z' = λ z + g`` advances with ``φ = e^{λh}``, ``γ₀ = h E₁(λh)``, ``γ₁ = h² E₂(λh)``,
+``E₁(x) = (eˣ−1)/x``, ``E₂(x) = (eˣ−1−x)/x²``, and is filtered on its own.
 """
 
 from __future__ import annotations

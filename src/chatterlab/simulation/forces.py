@@ -199,10 +199,6 @@ class RegenerativeCut:
         """The tool channels ``point.direction`` of the cut's directions."""
         return self.cut.channels(self.point)
 
-    def chip_thickness(self, y_m, surface_delayed_m):
-        """y_N = −h + y − s(t − T_d), m (negative while cutting)."""
-        return -self.feed_m + np.asarray(y_m) - np.asarray(surface_delayed_m)
-
 
 def delay_weights(delay_steps: float, interpolation: str) -> tuple[int, np.ndarray]:
     """Stencil reading ``s(t_k − T_d)`` from stored samples: ``Σ_j w_j s[k − lag − j]``.

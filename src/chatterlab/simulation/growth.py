@@ -98,7 +98,7 @@ def dominant_frequency(t, y, *, start_fraction: float = 0.5) -> float:
     return float(k / (n_fft * dt))
 
 
-def fit_growth(t, y, *, start_fraction: float = 0.5, trim_fraction: float = 0.0) -> GrowthFit:
+def fit_growth(t, y, *, start_fraction: float = 0.5, trim_fraction: float = 0.0, floor: float = 0.0) -> GrowthFit:
     """Fit ``|y| ≈ a·e^{σt}`` over the later part of a vibration (see module doc).
 
     Parameters
@@ -111,6 +111,8 @@ def fit_growth(t, y, *, start_fraction: float = 0.5, trim_fraction: float = 0.0)
         The fit starts after this fraction of the run.
     trim_fraction : float
         Fraction of the extrema dropped at each end of the window.
+    floor : float
+        Extrema with ``|y| ≤ floor`` (rounding noise of a vibration that has died out) are ignored.
     """
     if not 0.0 <= trim_fraction < 0.5:
         raise ModelError(f"trim_fraction: expected 0 <= value < 0.5, got {trim_fraction!r}")
@@ -118,9 +120,11 @@ def fit_growth(t, y, *, start_fraction: float = 0.5, trim_fraction: float = 0.0)
     t_peak, y_peak = _extrema(t[sel], y[sel])
     n_trim = int(trim_fraction * t_peak.size)
     ts, env = t_peak[n_trim : t_peak.size - n_trim], np.abs(y_peak[n_trim : t_peak.size - n_trim])
-    if ts.size < _MIN_EXTREMA or np.any(env <= 0):
+    above = env > max(float(floor), 0.0)
+    ts, env = ts[above], env[above]
+    if ts.size < _MIN_EXTREMA:
         raise ModelError(
-            f"y: fewer than {_MIN_EXTREMA} non-zero extrema in the fitted window; lengthen the run"
+            f"y: fewer than {_MIN_EXTREMA} extrema above {floor:g} in the fitted window; lengthen the run"
         )
     slope, intercept = np.polyfit(ts - ts[0], np.log(env), 1)
     return GrowthFit(
