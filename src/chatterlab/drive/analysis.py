@@ -21,7 +21,7 @@ import numpy as np
 from scipy import linalg, optimize
 
 from chatterlab.drive.controllers import P
-from chatterlab.drive.coupling import FeedDrive, _current_dc_ratio, couple, position_row
+from chatterlab.drive.coupling import FeedDrive, couple, position_row
 from chatterlab.drive.loops import closed_loop, find_drive, loop_plant, siso_response
 from chatterlab.dynamics import StateSpace, Structure, frf, modes
 from chatterlab.errors import ModelError
@@ -274,10 +274,13 @@ def step_response(
     if y_end == 0:
         raise ModelError(f"drive {drive!r} {loop} loop: the step response ends at 0")
     overshoot = 100.0 * max(float(np.max(y)) - y_end, 0.0) / abs(y_end)
-    above = lambda level: t[int(np.argmax(y / y_end >= level))]  # noqa: E731 - local shorthand
+
+    def first_reaching(level: float) -> float:
+        return float(t[int(np.argmax(y / y_end >= level))])
+
     outside = np.flatnonzero(np.abs(y - y_end) > 0.02 * abs(y_end))
     settling = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else 0.0
-    return StepResponse(drive, loop, t, y, overshoot, float(above(0.9) - above(0.1)), settling)
+    return StepResponse(drive, loop, t, y, overshoot, first_reaching(0.9) - first_reaching(0.1), settling)
 
 
 # ---------------------------------------------------------------------- static stiffness
