@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chatterlab.drive import FeedDrive
+from chatterlab.dynamics import StateSpace
 from chatterlab.errors import ModelError
 
 __all__ = ["DriveSaturation"]
@@ -41,11 +43,9 @@ class DriveSaturation:
         ``drive.saturation_limits()``.
     """
 
-    drive: object
+    drive: FeedDrive
 
     def __post_init__(self) -> None:
-        from chatterlab.drive import FeedDrive
-
         if not isinstance(self.drive, FeedDrive):
             raise ModelError(f"drive: expected a FeedDrive, got {type(self.drive).__name__}")
 
@@ -62,7 +62,7 @@ class DriveSaturation:
         current = self.drive.cascade.controllers()["current"]
         return self.drive.motor.L_s / current.K if current is not None else np.inf
 
-    def bind(self, ss) -> "BoundSaturation":
+    def bind(self, ss: StateSpace) -> "BoundSaturation":
         """Rows and columns of this drive in the coupled state space ``ss``."""
         return BoundSaturation(self, ss)
 
@@ -70,7 +70,7 @@ class DriveSaturation:
 class BoundSaturation:
     """:class:`DriveSaturation` resolved against one state space: what the step loop evaluates."""
 
-    def __init__(self, element: DriveSaturation, ss) -> None:
+    def __init__(self, element: DriveSaturation, ss: StateSpace) -> None:
         name, lim = element.name, element.limits
         ctrl = element.drive.cascade.controllers()
         states = ss.states
@@ -116,7 +116,11 @@ class BoundSaturation:
     def corrections(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, float, float, bool]:
         """Derivative corrections on :attr:`targets`, the limited ``i*`` (A), ``U`` (V), saturated?"""
         delta = dict.fromkeys(self.targets, 0.0)
-        rate = lambda j: float(self.A_rows[j] @ x + self.B_rows[j] @ u)  # noqa: E731 - d(state j)/dt
+
+        def rate(j: int) -> float:
+            """d(state j)/dt of the linear system."""
+            return float(self.A_rows[j] @ x + self.B_rows[j] @ u)
+
         e_current = rate(self.current_integral)
         i_cmd = float(x[self.i_state]) + e_current
         saturated = False
