@@ -52,7 +52,7 @@ _FULL_STATES = 400  # collocate the full system up to this many states ("auto")
 _MAX_REDUCED_MODES = 40  # complex-conjugate pairs kept by the reduction
 _DOMINANCE = 1e-3  # keep modes whose peak is at least this fraction of the largest
 _MAX_MATRIX = 3000  # largest collocation matrix n + M tried
-_START_DOMINANCE = 1e-2  # modes this strong set the starting number of nodes
+_START_DOMINANCE = 0.1  # modes this strong (peak vs the largest) set the starting number of nodes
 _MATCH_RTOL = 1e-5  # collocation roots at M and 2M nodes agree to this (Newton polishes further)
 
 
