@@ -302,8 +302,16 @@ def characteristic_roots(
         Number of rightmost roots returned (>= 1).
     method : {"auto", "full", "reduced"}
         Collocate the full system or its dominant modes; "auto": full up to 400 states.
+    point : str or None
+        Tool point of the cut's channels.
     n_nodes : int, optional
         Starting number M of Chebyshev nodes (default from the delay and the fastest relevant mode).
+
+    Returns
+    -------
+    CharacteristicRoots
+        E.g. an SDOF (500 Hz, ζ = 0.03, k = 2·10⁷ N/m, C0 = 10⁹ N/m²) at a lobe minimum and
+        b = 2kζ(1+ζ)/C0 has its rightmost root at ``j·2π·514.78`` 1/s (on the stability limit).
     """
     speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
     width = v.nonnegative_scalar(b, "b", "m")
