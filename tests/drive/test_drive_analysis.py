@@ -45,6 +45,8 @@ def test_bandwidth_is_the_minus_3_db_point(loop):
     T = frf(closed_loop(s, drives, "U", loop), [result.freq_hz[0], result.bandwidth_hz], method="direct").values[0, 0]
     assert_allclose(abs(T[1]) / abs(T[0]), 1 / np.sqrt(2), rtol=1e-9)
     assert np.all(np.abs(result.closed_loop[result.freq_hz < result.bandwidth_hz]) >= abs(T[0]) / np.sqrt(2))
+    coupled = frf(closed_loop(s, drives, "U", loop), result.freq_hz, method="direct").values[0, 0]
+    assert_allclose(result.closed_loop, coupled, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("loop, t_end", [("current", 0.05), ("speed", 0.2), ("position", 2.0)])

@@ -36,7 +36,7 @@ __all__ = [
     "to_control",
 ]
 
-_DEFAULT_GRID_HZ = np.logspace(-2, 4, 1500)
+_DEFAULT_GRID_HZ = np.logspace(-2, 4, 601)  # 100 points per decade; crossings are refined
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,7 +171,7 @@ def analyze_loop(
         Name of the drive.
     loop : {"current", "speed", "position"}
     freq_hz : array_like, optional
-        Strictly increasing grid, Hz (> 0); default 0.01 Hz … 10 kHz, 1500 points, logarithmic.
+        Strictly increasing grid, Hz (> 0); default 0.01 Hz … 10 kHz, 100 points per decade.
     """
     f = _DEFAULT_GRID_HZ if freq_hz is None else np.asarray(freq_hz, dtype=float)
     if f.ndim != 1 or f.size < 2 or f[0] <= 0:
@@ -183,7 +183,7 @@ def analyze_loop(
     # With its outer loops open the axis is free: a double (defective) root at 0, where the modal
     # superposition of ``frf`` cannot be used.
     L = controller.response(2j * np.pi * f) * frf(plant, f, method="direct").values[0, 0]
-    T = frf(closed, f, method="direct").values[0, 0]
+    T = L / (1.0 + L)  # the closed loop, as couple() builds it (checked against it in the tests)
     gm, f_p, pm, f_c = _margins(plant, controller, f, L)
     stable = modes(closed).max_real_part < 0
     if not stable:
