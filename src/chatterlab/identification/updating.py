@@ -405,16 +405,22 @@ def pair_modes(
     return np.array(out, dtype=int)
 
 
-def b_lim_min(system: System, cut: OrthogonalCut, freq_hz, *, point: str = "tool") -> float:
+def b_lim_min(system: System, cut: OrthogonalCut, freq_hz=None, *, point: str = "tool") -> float:
     """Minimum limit width ``b_lim,min = −1/(2 C0 min Re G_y)`` (paper eq. 7), m.
 
-    ``G_y`` is the oriented receptance of ``cut`` at ``point`` on the grid ``freq_hz`` (Hz).
+    ``G_y`` is the oriented receptance of ``cut`` at ``point``, sampled on ``freq_hz`` (Hz; default
+    a grid around the modes) with its minima refined, as :func:`chatterlab.process.lobes` does.
     Returns ``inf`` when ``Re G_y`` is nowhere negative (unconditionally stable).
     """
-    chans = cut.channels(point)
-    g: FRF = frf(system, freq_hz, outputs=chans, inputs=chans)
-    re_min = float(np.min(cut.oriented(g, point=point).values.real))
-    return -1.0 / (2.0 * cut.c0 * re_min) if re_min < 0 else float("inf")
+    from chatterlab.process import lobes
+
+    try:
+        # b_lim,min does not depend on the spindle speed: a short speed grid keeps this cheap.
+        return float(lobes(system, cut, speed_rpm=(100.0, 1000.0), n_speeds=8, point=point, freq_hz=freq_hz).b_lim_min_m)
+    except ModelError as exc:
+        if "Re G_y >= 0" in str(exc):
+            return float("inf")
+        raise
 
 
 # --------------------------------------------------------------------------- the fit

@@ -1,0 +1,92 @@
+"""Calibration of the built-in cross slide to the paper's calculated Table V and b_lim,min.
+
+The paper gives no masses, geometry, screw lead or joint stiffness of the tool block; those are
+*assumed* in ``data/cross_slide.toml``.  A subset of them (:data:`FITTED`) is fitted with
+:func:`chatterlab.identification.update_model` so that the model with its feed drives coupled has
+
+* the three natural frequencies and damping ratios of Table V (118.6, 160.0, 252.0 Hz;
+  1.4, 2.6, 2.6 %), modes paired by their dominant direction at the tool (w, u, v), and
+* the grooving b_lim,min of Ch. VI, 18.9 mm (eq. 7).
+
+The fit runs offline once (:func:`calibrate`, about a minute); its result is stored in the model
+file under ``[calibration]`` and in the fitted entries (``source = "calibrated"``).  The tests
+re-check that the stored model meets the targets.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from chatterlab.identification import BLimTarget, ModeTarget, Parameter, UpdateResult, update_model
+from chatterlab.identification.updating import builder_from_data, set_path
+from chatterlab.models.cross_slide import cross_slide, value
+
+__all__ = ["FITTED", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply"]
+
+#: Fitted assumed parameters: (path of the value in the model data, lower, upper bound, log scaling).
+FITTED: tuple[tuple[str, float, float, bool], ...] = (
+    ("fe_bodies.1.mass_scale.value", 0.3, 4.0, True),
+    ("fe_bodies.2.mass_scale.value", 0.3, 4.0, True),
+    ("tool_holder.bolt_stiffness.value", 3e7, 5e9, True),
+    ("tool_holder.bolt_d_per_k.value", 1e-7, 1e-3, True),
+    ("ball_screw.U.lead.value", 2.0, 20.0, True),
+    ("ball_screw.W.lead.value", 2.0, 20.0, True),
+    ("tool_holder.tool.value.0", 0.21, 0.34, False),
+    ("tool_holder.tool.value.1", 0.36, 0.48, False),
+)
+
+#: Direction at the tool in which each Table V mode dominates (assumed: the paper does not say).
+TARGET_DIRECTIONS = ("w", "u", "v")
+
+
+def _paper(data: Mapping, key: str):
+    return value(data["paper_results"][key], f"paper_results.{key}")
+
+
+def targets(data: Mapping) -> list[ModeTarget]:
+    """The three calculated modes of Table V, as targets paired by direction."""
+    f = _paper(data, "calculated_freq_hz")
+    zeta = _paper(data, "calculated_damping")
+    return [
+        ModeTarget(float(fi), float(zi), direction=d, label=f"mode {i + 1}")
+        for i, (fi, zi, d) in enumerate(zip(f, zeta, TARGET_DIRECTIONS))
+    ]
+
+
+def b_lim_target(data: Mapping) -> BLimTarget:
+    """The grooving b_lim,min of Ch. VI (18.9 mm) on a grid covering Table V's modes."""
+    import numpy as np
+
+    model = cross_slide(data=data)
+    return BLimTarget(_paper(data, "b_lim_min_grooving"), model.cuts["grooving"], np.linspace(50.0, 600.0, 300), point=model.point)
+
+
+def _get(data: Mapping, path: str) -> float:
+    node = data
+    for key in path.split("."):
+        node = node[int(key)] if isinstance(node, list) else node[key]
+    return float(node)
+
+
+def calibrate(data: Mapping, *, with_b_lim: bool = True, max_evaluations: int = 300) -> UpdateResult:
+    """Fit :data:`FITTED` (starting from the values in ``data``) to Table V and b_lim,min."""
+    params = []
+    for path, lo, hi, log in FITTED:
+        start = min(max(_get(data, path), lo), hi)
+        params.append(Parameter(path, start, lo, hi, log=log))
+    build = builder_from_data(data, lambda d: cross_slide(data=d).system(with_drive=True))
+    return update_model(
+        build,
+        params,
+        targets(data),
+        b_lim=b_lim_target(data) if with_b_lim else None,
+        max_evaluations=max_evaluations,
+    )
+
+
+def apply(data: Mapping, result: UpdateResult) -> dict:
+    """``data`` with the fitted values of ``result`` set."""
+    out = dict(data)
+    for path, x in result.values.items():
+        out = set_path(out, path, x)
+    return out
