@@ -137,7 +137,7 @@ def _evaluate_batch(task: _Task) -> list[PointResult]:
             outputs = task.evaluate(data, task.record, builder=task.builder, source=f"{task.source} [point {index}]")
             results.append(PointResult(index, _checked(outputs, task.record), "", time.perf_counter() - start))
         except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
-            message = f"{type(exc).__name__}: {exc}" or type(exc).__name__
+            message = f"{type(exc).__name__}: {exc}"
             results.append(PointResult(index, {}, message, time.perf_counter() - start))
     return results
 
