@@ -90,8 +90,9 @@ def run(args) -> int:
     print(f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
           f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz")
     env = diagram.b_lim_envelope_m
+    ns = [lobe.N for lobe in diagram.lobes]
     print(f"envelope over {lo:g}–{hi:g} rpm: {np.min(env) * 1e3:.3f} … {np.max(env) * 1e3:.3f} mm "
-          f"({len(diagram.lobes)} lobes)")
+          f"(lobes N = {min(ns)}…{max(ns)})")
     if args.json:
         write_json(args.json, diagram.to_dict())
     if args.csv:
