@@ -75,14 +75,23 @@ class UltimateGain:
 
 
 def _frequency_span_hz(plant: StateSpace, delay_s: float) -> tuple[float, float]:
+    """Search span: 10⁻³ of the slowest root to 10³ of the fastest one, in Hz.
+
+    Real roots more than 10⁶ times faster than every oscillatory one (heavy dovetail dampers,
+    ~10⁸ rad/s) add phase only where the loop gain is negligible and do not widen the span.
+    """
     lam = np.linalg.eigvals(plant.A)
+    lam = lam[np.abs(lam) > 1e-9 * max(float(np.abs(lam).max(initial=0.0)), 1.0)]  # drop zero roots
     size = np.abs(lam)
-    nonzero = size[size > 1e-9 * max(float(size.max(initial=0.0)), 1.0)]
-    lo = float(nonzero.min()) if nonzero.size else 1.0
-    hi = float(nonzero.max()) if nonzero.size else 1.0
+    if lam.size == 0:
+        return 1e-3, 1e3
+    oscillatory = np.abs(lam.imag) > 1e-3 * size
+    hi_osc = float(size[oscillatory].max()) if np.any(oscillatory) else 0.0
+    hi_real = float(size[~oscillatory].max()) if np.any(~oscillatory) else 0.0
+    hi = hi_osc if hi_osc > 0 and hi_real > 1e6 * hi_osc else max(hi_osc, hi_real)
     if delay_s > 0:
         hi = max(hi, 1.0 / delay_s)
-    return 1e-3 * lo / (2 * np.pi), 1e3 * hi / (2 * np.pi)
+    return 1e-3 * float(size.min()) / (2 * np.pi), 1e3 * hi / (2 * np.pi)
 
 
 def _closed_loop_max_real(plant: StateSpace, K: float) -> float:
