@@ -243,11 +243,11 @@ def couple(
     for k in range(n):
         derivative[k] = rows.state(n + k)
 
-    P_in = structure.selection(channels)
-    generalized_force = [rows.on_states(-structure.K[k], 0) - rows.on_states(structure.D[k], n) for k in range(n)]
-    for k in range(n):
-        for j in range(len(channels)):
-            generalized_force[k] = generalized_force[k] + P_in[j, k] * rows.input(j)
+    # Generalized forces -K q - D q' + Pᵀ F (+ motor torques below), rows over [state, input].
+    generalized_force = np.zeros((n, rows.n_states + rows.n_inputs))
+    generalized_force[:, :n] = -structure.K
+    generalized_force[:, n : 2 * n] = -structure.D
+    generalized_force[:, rows.n_states : rows.n_states + len(channels)] = structure.selection(channels).T
 
     out_rows = [rows.on_states(row, 0) for row in structure.selection(channels)]
     start = 2 * n
@@ -280,7 +280,7 @@ def couple(
         generalized_force[rotor] = generalized_force[rotor] + m.K_T_total * rows.state(current_state)
         out_rows += [speed, rows.state(current_state), voltage, position]
 
-    acceleration = np.linalg.solve(structure.M, np.array(generalized_force))
+    acceleration = np.linalg.solve(structure.M, generalized_force)
     for k in range(n):
         derivative[n + k] = acceleration[k]
     system = np.array(derivative)
