@@ -370,7 +370,7 @@ def static_stiffness(structure: Structure, drives, channel: str, *, low_freq_hz:
     system = couple(structure, drives, inputs=[channel], outputs=[channel])
     if modes(system).max_real_part >= 0:
         raise ModelError("static stiffness: the coupled system is unstable, it has no static equilibrium")
-    g = frf(system, [float(low_freq_hz)]).values[0, 0, 0]
+    g = frf(system, [float(low_freq_hz)], method="direct").values[0, 0, 0]
     servo = {}
     for d in drives:
         gain = _proportional(d).servo_torsional_stiffness
