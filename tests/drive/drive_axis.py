@@ -60,3 +60,35 @@ def table_iv_drive(cascade: Cascade | None = None, **kw) -> FeedDrive:
     return FeedDrive(
         "U", PMSM.paper_table_iv(), cascade or Cascade.paper_table_iv(), "rotor.rz", "tool.u", LEAD, **kw
     )
+
+
+def _toml_matrix(A) -> str:
+    return "[" + ", ".join("[" + ", ".join(repr(float(x)) for x in row) + "]" for row in A) + "]"
+
+
+def model_toml(path, extra=""):
+    """Write the axis as a model file (kind = "matrices") with one Table IV [[drives]] table."""
+    M, D, K = axis_matrices()
+    path.write_text(
+        f"""
+[structure]
+kind = "matrices"
+dofs = ["rotor.rz", "slide.x", "tool.x"]
+M = {_toml_matrix(M)}
+D = {_toml_matrix(D)}
+K = {_toml_matrix(K)}
+[structure.points.tool]
+dofs = {{ u = "tool.x" }}
+[structure.points.slide]
+dofs = {{ u = "slide.x" }}
+
+[[drives]]
+name = "U"
+rotor_dof = "rotor.rz"
+axis = "tool.u"
+lead_m = 0.005
+{extra}
+""",
+        encoding="utf-8",
+    )
+    return path

@@ -3,14 +3,14 @@
 import json
 
 import pytest
-from test_drive_model_file import _model_toml
+from drive_axis import model_toml
 
 from chatterlab.cli import main
 
 
 def test_drive_command_prints_and_writes(tmp_path, capsys):
     pytest.importorskip("chatterlab.io")
-    model = _model_toml(tmp_path / "axis.toml")
+    model = model_toml(tmp_path / "axis.toml")
     out = tmp_path / "plots"
     out.mkdir()
     code = main(["drive", "--model", str(model), "--out", str(out), "--json", str(tmp_path / "drive.json")])

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from drive_axis import axis_matrices
+from drive_axis import axis_matrices, model_toml
 from numpy.testing import assert_allclose
 
 from chatterlab.drive import PID, Cascade, P, PMSM, drives_from_dict
@@ -65,39 +65,11 @@ def test_duplicate_names_are_refused():
         drives_from_dict([BASE, BASE])
 
 
-def _model_toml(path, extra=""):
-    M, D, K = axis_matrices()
-    rows = lambda A: "[" + ", ".join("[" + ", ".join(repr(float(x)) for x in r) + "]" for r in A) + "]"  # noqa: E731
-    path.write_text(
-        f"""
-[structure]
-kind = "matrices"
-dofs = ["rotor.rz", "slide.x", "tool.x"]
-M = {rows(M)}
-D = {rows(D)}
-K = {rows(K)}
-[structure.points.tool]
-dofs = {{ u = "tool.x" }}
-[structure.points.slide]
-dofs = {{ u = "slide.x" }}
-
-[[drives]]
-name = "U"
-rotor_dof = "rotor.rz"
-axis = "tool.u"
-lead_m = 0.005
-{extra}
-""",
-        encoding="utf-8",
-    )
-    return path
-
-
 def test_model_file_round_trip_through_io(tmp_path):
     pytest.importorskip("chatterlab.io")
     from chatterlab.io import load_model
 
-    model = load_model(_model_toml(tmp_path / "axis.toml", "[drives.position]\nkind = \"P\"\nK = 8.0"))
+    model = load_model(model_toml(tmp_path / "axis.toml", "[drives.position]\nkind = \"P\"\nK = 8.0"))
     (drive,) = model.drives
     assert drive.cascade.position == P(8.0)
     coupled = model.system(with_drive=True)
