@@ -175,3 +175,15 @@ def test_bad_drive_fields_are_refused(kw, match):
     args.update(kw)
     with pytest.raises(ModelError, match=match):
         FeedDrive(**args)
+
+
+def test_drive_is_transparent_above_its_bandwidth_and_adds_a_servo_mode():
+    # Above the ~45 Hz speed-loop bandwidth the rotor is held by its inertia only: the axial mode
+    # of the coupled axis is the free-rotor one (472.90 Hz), not the rotor-clamped one (467.4 Hz);
+    # below, the closed position/speed loop adds a servo mode on the axis' total reflected inertia.
+    coupled = modes(couple(axis_structure(), [table_iv_drive()]))
+    free = modes(axis_structure())
+    clamped = modes(clamped_structure())
+    assert_allclose(coupled.freq_hz[1:], free.freq_hz, rtol=2e-4)
+    assert abs(coupled.freq_hz[1] - clamped.freq_hz[0]) > 5.0
+    assert 20.0 < coupled.freq_hz[0] < 50.0  # servo mode near the speed-loop bandwidth
