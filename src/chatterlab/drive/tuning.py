@@ -198,8 +198,9 @@ def tune_cascade(
     """ZN-tune the current, speed and position loops of ``drive`` on the coupled model, inside out.
 
     Other drives keep their cascades (they load the same structure).  ``kinds`` maps each loop to
-    ``"P" | "PI" | "PID"`` (default PI, PI, P as in Table IV); ``delay_s`` is the delay of every loop.
-    Warns if the fully tuned cascade is unstable (ZN rules do not guarantee stability in a cascade).
+    ``"P" | "PI" | "PID"`` (default PI, PI, P as in Table IV); ``delay_s`` is the delay of every loop,
+    used in the ultimate-gain search only (the coupled model itself has no delay).  Warns if the
+    tuned cascade is unstable on the delay-free model (ZN rules do not guarantee stability).
     """
     kinds = dict(_DEFAULT_KINDS, **(kinds or {}))
     unknown = set(kinds) - set(LOOPS)
