@@ -416,7 +416,7 @@ def b_lim_min(system: System, cut: OrthogonalCut, freq_hz=None, *, point: str = 
 
     try:
         # b_lim,min does not depend on the spindle speed: a short speed grid keeps this cheap.
-        return float(lobes(system, cut, speed_rpm=(100.0, 1000.0), n_speeds=8, point=point, freq_hz=freq_hz).b_lim_min_m)
+        return float(lobes(system, cut, speed_rpm=(2000.0, 3000.0), n_speeds=4, point=point, freq_hz=freq_hz).b_lim_min_m)
     except ModelError as exc:
         if "Re G_y >= 0" in str(exc):
             return float("inf")

@@ -1,0 +1,133 @@
+"""Figures of the paper report, each from a :class:`~chatterlab.report.paper.PaperResults`.
+
+Every function returns a new matplotlib ``Figure`` (never shown; works headless with
+``MPLBACKEND=Agg``); :func:`all_figures` returns them by file name.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chatterlab.report.paper import DIRECTIONS, OPERATIONS, PaperResults
+
+__all__ = ["table_v", "inertance", "lobe_diagram", "delta_sensitivity", "stroke", "all_figures"]
+
+_PAPER_FIG = {"u": 6, "v": 7, "w": 8}
+
+
+def _figure(*args, **kwargs):
+    from matplotlib.figure import Figure
+
+    return Figure(*args, **kwargs)
+
+
+def table_v(results: PaperResults):
+    """Table V side by side: measured, paper-calculated and chatterlab frequencies and damping."""
+    t = results.table_v
+    fig = _figure(figsize=(8, 3.4), layout="constrained")
+    ax_f, ax_z = fig.subplots(1, 2)
+    x = np.arange(len(t["freq_hz"]))
+    for k, (label, f, z) in enumerate(
+        (
+            ("measured", t["measured_freq_hz"], t["measured_damping"]),
+            ("paper, calculated", t["paper_freq_hz"], t["paper_damping"]),
+            ("chatterlab", t["freq_hz"], t["damping"]),
+        )
+    ):
+        ax_f.bar(x + (k - 1) * 0.27, f, width=0.27, label=label)
+        ax_z.bar(x + (k - 1) * 0.27, 100 * np.asarray(z), width=0.27, label=label)
+    names = [f"mode {i + 1} ({d})" for i, d in enumerate(t["directions"])]
+    for ax, ylabel in ((ax_f, "natural frequency [Hz]"), (ax_z, "modal damping [%]")):
+        ax.set_xticks(x, names)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, axis="y", alpha=0.3)
+    ax_f.legend(fontsize="small")
+    fig.suptitle("Table V: natural frequencies and modal damping")
+    return fig
+
+
+def inertance(results: PaperResults, direction: str):
+    """Real and imaginary inertance at the tool in ``direction`` (the paper's Figs. 6–8)."""
+    fig = _figure(figsize=(8, 5), layout="constrained")
+    ax_re, ax_im = fig.subplots(2, 1, sharex=True)
+    f = results.freq_hz
+    for key, label, style in ((direction, "drives coupled", "-"), (f"{direction} (no drives)", "rotors held", "--")):
+        h = results.inertance[key]
+        ax_re.plot(f, h.real, style, label=label)
+        ax_im.plot(f, h.imag, style, label=label)
+    for fi in results.table_v["paper_freq_hz"]:
+        for ax in (ax_re, ax_im):
+            ax.axvline(fi, color="0.7", lw=0.8, zorder=0)
+    ax_re.set_ylabel("Re [m/(s²·N)]")
+    ax_im.set_ylabel("Im [m/(s²·N)]")
+    ax_im.set_xlabel("frequency [Hz]  (grey: Table V, paper)")
+    for ax in (ax_re, ax_im):
+        ax.grid(True, alpha=0.3)
+    ax_re.legend(fontsize="small")
+    fig.suptitle(f"Inertance at the tool, {direction} direction (cf. paper Fig. {_PAPER_FIG.get(direction, '')})")
+    return fig
+
+
+def lobe_diagram(results: PaperResults, operation: str):
+    """Lobe diagram (Fig. 9) of ``operation`` with the drives coupled, and the envelope without them."""
+    fig = _figure(figsize=(8, 4.5), layout="constrained")
+    ax = fig.subplots()
+    with_drive = results.lobes[(operation, True)]
+    without = results.lobes[(operation, False)]
+    with_drive.plot(ax=ax)
+    ax.plot(without.speed_rpm, 1e3 * without.b_lim_envelope_m, "--", color="tab:red", lw=1.2, label="envelope, rotors held")
+    b_min = 1e3 * with_drive.b_lim_min_m
+    ax.axhline(b_min, color="k", lw=0.8, ls=":")
+    ax.annotate(f"b_lim,min = {b_min:.1f} mm", (ax.get_xlim()[0], b_min), xytext=(6, 4), textcoords="offset points")
+    if operation == "grooving":
+        paper = 1e3 * results.summary()["paper_b_lim_min_grooving_m"]
+        ax.axhline(paper, color="tab:green", lw=1.0, ls="-.", label=f"paper: {paper:.1f} mm")
+    ax.legend(fontsize="small", loc="upper right")
+    ax.set_title(f"Lobe diagram, {operation} ({'u' if operation == 'grooving' else 'w'} direction), drives coupled")
+    return fig
+
+
+def delta_sensitivity(results: PaperResults):
+    """b_lim,min and the u inertance for δ = 10⁹ … 10¹¹ N·s/m³ (the paper's Ch. VII conclusion)."""
+    fig = _figure(figsize=(10, 4), layout="constrained")
+    ax_b, ax_h = fig.subplots(1, 2)
+    for op in OPERATIONS:
+        ax_b.semilogx(results.delta, 1e3 * results.delta_b_lim_m[op], "o-", label=op)
+    ax_b.set_xlabel("specific damping coefficient δ [N·s/m³]")
+    ax_b.set_ylabel("b_lim,min [mm]")
+    ax_b.grid(True, which="both", alpha=0.3)
+    ax_b.legend(fontsize="small")
+    for dv, h in zip(results.delta, results.delta_inertance_u):
+        ax_h.plot(results.freq_hz, np.abs(h), label=f"δ = {dv:.0e}")
+    ax_h.set_xlabel("frequency [Hz]")
+    ax_h.set_ylabel("|inertance u| [m/(s²·N)]")
+    ax_h.grid(True, alpha=0.3)
+    ax_h.legend(fontsize="x-small")
+    fig.suptitle("Sensitivity to the dovetail oil-film damping δ (paper: 5·10¹⁰)")
+    return fig
+
+
+def stroke(results: PaperResults):
+    """b_lim,min as the nuts travel: grooving against the U nut, turning against the W nut."""
+    fig = _figure(figsize=(8, 3.6), layout="constrained")
+    ax = fig.subplots()
+    for axis, op in (("U", "grooving"), ("W", "turning")):
+        ax.plot(results.stroke_mm[axis], 1e3 * results.stroke_b_lim_m[axis], "o-", label=f"{op} vs. {axis}-nut distance")
+    ax.set_xlabel("nut distance from the screw support l [mm]")
+    ax.set_ylabel("b_lim,min [mm]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    ax.set_title("b_lim,min along the strokes (screw stiffness ∝ 1/l)")
+    return fig
+
+
+def all_figures(results: PaperResults) -> dict:
+    """All report figures by file stem."""
+    out = {"table_v": table_v(results)}
+    for d in DIRECTIONS:
+        out[f"inertance_{d}"] = inertance(results, d)
+    for op in OPERATIONS:
+        out[f"lobes_{op}"] = lobe_diagram(results, op)
+    out["delta_sensitivity"] = delta_sensitivity(results)
+    out["stroke"] = stroke(results)
+    return out

@@ -1,0 +1,173 @@
+"""The self-contained HTML report of the paper reproduction (figures embedded as base64 PNG).
+
+:func:`write_report` writes one file that opens anywhere without network or side files: Table V,
+Figs. 6–9, b_lim,min with and without drives beside the paper's 18.9 mm, the δ and stroke studies,
+the calibration (which assumed parameters were fitted to what), the list of assumptions and the
+model summary.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from chatterlab.report.paper import PaperResults, assumptions
+
+__all__ = ["write_report", "render_report", "png_bytes"]
+
+_STYLE = """
+body { font-family: sans-serif; max-width: 1000px; margin: 2em auto; color: #222; line-height: 1.4; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.92em; }
+th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; }
+th { background: #eee; } td.text { text-align: left; }
+img { max-width: 100%; } h2 { border-bottom: 1px solid #ccc; margin-top: 1.6em; }
+.note { color: #555; font-size: 0.9em; }
+"""
+
+
+def png_bytes(figure, *, dpi: int = 110) -> bytes:
+    """The figure as PNG bytes."""
+    buf = io.BytesIO()
+    figure.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def _esc(x) -> str:
+    return html.escape(str(x))
+
+
+def _table(header: list[str], rows: list[list], *, text_columns: tuple[int, ...] = (0,)) -> str:
+    head = "".join(f"<th>{_esc(h)}</th>" for h in header)
+    body = []
+    for row in rows:
+        cells = "".join(
+            f'<td class="text">{_esc(c)}</td>' if i in text_columns else f"<td>{_esc(c)}</td>" for i, c in enumerate(row)
+        )
+        body.append(f"<tr>{cells}</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def _mm(x: float) -> str:
+    return f"{1e3 * x:.2f}" if np.isfinite(x) else "∞"
+
+
+def _figure_html(name: str, png: bytes, caption: str) -> str:
+    data = base64.b64encode(png).decode("ascii")
+    return f'<figure><img alt="{_esc(name)}" src="data:image/png;base64,{data}"><figcaption>{_esc(caption)}</figcaption></figure>'
+
+
+_CAPTIONS = {
+    "table_v": "Table V side by side.",
+    "inertance_u": "Inertance at the tool in u (paper Fig. 6).",
+    "inertance_v": "Inertance at the tool in v (paper Fig. 7).",
+    "inertance_w": "Inertance at the tool in w (paper Fig. 8).",
+    "lobes_grooving": "Lobe diagram of grooving (paper Fig. 9); dashed: envelope with the rotors held.",
+    "lobes_turning": "Lobe diagram of longitudinal turning; dashed: envelope with the rotors held.",
+    "delta_sensitivity": "Sensitivity to the dovetail specific damping coefficient δ.",
+    "stroke": "b_lim,min as the nuts travel along their strokes.",
+}
+
+
+def _calibration_html(data: Mapping) -> str:
+    cal = data.get("calibration")
+    if not cal:
+        return "<p>The model file holds no [calibration] record.</p>"
+    parts = [f"<p>{_esc(cal.get('note', ''))}</p>"]
+    rows = [
+        [p["path"], f"{p['initial']:.5g}", f"{p['value']:.5g}", f"{p['lower']:.5g}", f"{p['upper']:.5g}", p.get("active_bound", "") or ""]
+        for p in cal.get("parameters", [])
+    ]
+    parts.append(_table(["fitted parameter", "start", "fitted", "lower", "upper", "bound active"], rows))
+    sens = cal.get("b_lim_sensitivity", {})
+    if sens:
+        srows = [[k, f"{100 * s:+.1f} %"] for k, s in sorted(sens.items(), key=lambda kv: -abs(kv[1]))]
+        parts.append("<p>Sensitivity of the grooving b_lim,min to each fitted parameter at the optimum "
+                     "(relative change of b_lim,min per relative change of the parameter, ∂ln b/∂ln p):</p>")
+        parts.append(_table(["parameter", "∂ln b / ∂ln p"], srows))
+    parts.append(f"<p class='note'>{_esc(cal.get('evaluations', ''))} model evaluations; {_esc(cal.get('message', ''))}</p>")
+    return "".join(parts)
+
+
+def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
+    """The report as an HTML string; ``pngs`` maps figure names to PNG bytes."""
+    s = results.summary()
+    t = results.table_v
+    model = results.model
+    out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>chatterlab — cross slide</title><style>{_STYLE}</style></head><body>"]
+    out.append("<h1>The cross slide of Ondrášek, reproduced with chatterlab</h1>")
+    out.append(
+        "<p>J. Ondrášek, <i>Cross slide mathematical model for solving chatter</i>: Table V, Figs. 6–9 and "
+        "b<sub>lim,min</sub> computed on chatterlab's built-in model "
+        f"(<code>{_esc(model.source)}</code>), with the paper's numbers beside ours.</p>"
+    )
+    out.append("<h2>Summary</h2>")
+    rows = [
+        ["grooving b_lim,min [mm] (drives coupled)", _mm(s["b_lim_min_grooving_m"]), _mm(s["paper_b_lim_min_grooving_m"])],
+        ["grooving b_lim,min [mm] (rotors held)", _mm(s["b_lim_min_grooving_no_drives_m"]), "–"],
+        ["turning b_lim,min [mm] (drives coupled)", _mm(s["b_lim_min_turning_m"]), "–"],
+        ["turning b_lim,min [mm] (rotors held)", _mm(s["b_lim_min_turning_no_drives_m"]), "–"],
+        ["degrees of freedom (mechanics)", s["dof_count"], s["paper_dof_count"]],
+    ]
+    out.append(_table(["quantity", "chatterlab", "paper"], rows))
+    out.append("<h2>Table V — natural frequencies and modal damping</h2>")
+    rows = [
+        [
+            f"{i + 1} ({t['directions'][i]})",
+            f"{t['measured_freq_hz'][i]:.1f}",
+            f"{100 * t['measured_damping'][i]:.1f}",
+            f"{t['paper_freq_hz'][i]:.1f}",
+            f"{100 * t['paper_damping'][i]:.1f}",
+            f"{t['freq_hz'][i]:.1f}",
+            f"{100 * t['damping'][i]:.2f}",
+        ]
+        for i in range(len(t["freq_hz"]))
+    ]
+    out.append(_table(["mode (direction)", "measured f [Hz]", "measured ζ [%]", "paper f [Hz]", "paper ζ [%]", "chatterlab f [Hz]", "chatterlab ζ [%]"], rows))
+    for name, png in pngs.items():
+        out.append(_figure_html(name, png, _CAPTIONS.get(name, name)))
+    out.append("<h2>Sensitivity to δ and to the nut positions</h2>")
+    rows = [[f"{d:.2e}", _mm(bg), _mm(bt)] for d, bg, bt in zip(results.delta, results.delta_b_lim_m["grooving"], results.delta_b_lim_m["turning"])]
+    out.append(_table(["δ [N·s/m³]", "grooving b_lim,min [mm]", "turning b_lim,min [mm]"], rows))
+    rows = [[f"{l:.0f}", _mm(b)] for l, b in zip(results.stroke_mm["U"], results.stroke_b_lim_m["U"])]
+    out.append(_table(["U nut distance [mm]", "grooving b_lim,min [mm]"], rows))
+    rows = [[f"{l:.0f}", _mm(b)] for l, b in zip(results.stroke_mm["W"], results.stroke_b_lim_m["W"])]
+    out.append(_table(["W nut distance [mm]", "turning b_lim,min [mm]"], rows))
+    out.append("<h2>Calibration</h2>")
+    out.append(_calibration_html(model.data))
+    out.append("<h2>Model summary</h2>")
+    counts = ", ".join(f"{k}: {n}" for k, n in s["body_counts"].items())
+    out.append(
+        f"<p>{s['dof_count']} DOF with free rotors (paper: {s['paper_dof_count']}). Bodies — {_esc(counts)} "
+        "(fe: flexible FE bodies; rigid: the tool holder; axial: ball-screw sections; rotor: motor rotors). "
+        "The paper has 24 rigid and 4 flexible bodies; the W-axis slide and U-axis console form one FE body "
+        "here, as they share one damping ratio in Table II.</p>"
+    )
+    out.append("<h2>Assumptions</h2><p>Every number the paper does not give (source <i>assumed</i>) or that "
+               "was fitted (source <i>calibrated</i>):</p>")
+    rows = [[a["path"], _esc_value(a["value"]), a["unit"], a["source"], a["note"]] for a in assumptions(model.data)]
+    out.append(_table(["entry", "value", "unit", "source", "why"], rows, text_columns=(0, 1, 2, 3, 4)))
+    out.append("</body></html>")
+    return "\n".join(out)
+
+
+def _esc_value(x) -> str:
+    if isinstance(x, list):
+        return "[" + ", ".join(_esc_value(i) for i in x) + "]"
+    return f"{x:.6g}" if isinstance(x, float) else str(x)
+
+
+def write_report(path: str | os.PathLike, results: PaperResults, figures: Mapping | None = None) -> Path:
+    """Write ``report.html`` at ``path``; ``figures`` maps names to matplotlib figures (default: all)."""
+    from chatterlab.report.figures import all_figures
+
+    figs = all_figures(results) if figures is None else figures
+    text = render_report(results, {name: png_bytes(fig) for name, fig in figs.items()})
+    target = Path(path)
+    target.write_text(text, encoding="utf-8")
+    return target

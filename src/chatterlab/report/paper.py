@@ -1,0 +1,208 @@
+"""The paper's analyses (Ch. VI) on the built-in cross slide: Table V, Figs. 6–9, δ and stroke studies.
+
+:func:`paper_results` runs them all on a :class:`~chatterlab.models.CrossSlide` and returns a
+:class:`PaperResults`; :mod:`chatterlab.report.figures` draws it and :mod:`chatterlab.report.html`
+writes the report.
+
+* Table V — natural frequencies and damping ratios of the model with its drives coupled, the
+  modes paired with the paper's by their dominant direction at the tool.
+* Figs. 6–8 — direct inertances ``-ω² G_dd`` at the tool in u, v, w (real and imaginary parts).
+* Fig. 9 — lobe diagrams of grooving and longitudinal turning with and without the drives
+  (without: the rotors held), b_lim,min from eq. 7.
+* The conclusion that the transfer functions are not very sensitive to δ, for δ = 10⁹ … 10¹¹ N·s/m³.
+* b_lim,min as each nut travels along its stroke (screw stiffness ∝ 1/l).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from chatterlab.dynamics import modes
+from chatterlab.identification.updating import b_lim_min, pair_modes, set_path
+from chatterlab.models import CrossSlide, cross_slide
+from chatterlab.models.calibration import targets
+from chatterlab.models.cross_slide import entries, value
+from chatterlab.process import OrthogonalCut, lobes, oriented_receptance
+
+__all__ = ["PaperResults", "paper_results", "assumptions", "OPERATIONS", "DIRECTIONS"]
+
+OPERATIONS = ("grooving", "turning")
+DIRECTIONS = ("u", "v", "w")
+_SPEED_RPM = (300.0, 3000.0)
+
+
+@dataclass(frozen=True, eq=False)
+class PaperResults:
+    """Everything the report shows.
+
+    Attributes
+    ----------
+    table_v : dict
+        ``measured_freq_hz``, ``measured_damping``, ``paper_freq_hz``, ``paper_damping``,
+        ``freq_hz``, ``damping`` (fractions), ``directions`` — arrays of the three modes.
+    freq_hz : ndarray, shape (n_freq,)
+        Frequencies of the inertances, Hz.
+    inertance : dict of str to ndarray (n_freq,), complex
+        ``"u"``, ``"v"``, ``"w"`` with drives and ``"u (no drives)"`` … without, m/(s²·N).
+    lobes : dict of (operation, with_drive) to LobeDiagram
+    delta : ndarray, shape (n_delta,)
+        Specific damping coefficients of the sweep, N·s/m³.
+    delta_b_lim_m : dict of str to ndarray (n_delta,)
+        b_lim,min of each operation (drives coupled) at each δ, m.
+    delta_inertance_u : ndarray, shape (n_delta, n_freq), complex
+        Inertance at the tool in u at each δ.
+    stroke_mm : dict of str to ndarray
+        Nut distances of the sweep for each axis, mm ("U": grooving, "W": turning).
+    stroke_b_lim_m : dict of str to ndarray
+        b_lim,min (drives coupled) at those nut distances, m.
+    model : CrossSlide
+    """
+
+    table_v: Mapping[str, np.ndarray]
+    freq_hz: np.ndarray
+    inertance: Mapping[str, np.ndarray]
+    lobes: Mapping[tuple[str, bool], object]
+    delta: np.ndarray
+    delta_b_lim_m: Mapping[str, np.ndarray]
+    delta_inertance_u: np.ndarray
+    stroke_mm: Mapping[str, np.ndarray]
+    stroke_b_lim_m: Mapping[str, np.ndarray]
+    model: CrossSlide = field(repr=False)
+
+    def b_lim_min_m(self, operation: str, *, with_drive: bool = True) -> float:
+        return float(self.lobes[(operation, with_drive)].b_lim_min_m)
+
+    def summary(self) -> dict:
+        """The numbers of ``summary.json``."""
+        t = self.table_v
+        paper_b = value(self.model.data["paper_results"]["b_lim_min_grooving"], "paper_results.b_lim_min_grooving")
+        return {
+            "natural_frequencies_hz": t["freq_hz"].tolist(),
+            "damping_ratios": t["damping"].tolist(),
+            "mode_directions": list(t["directions"]),
+            "paper_natural_frequencies_hz": t["paper_freq_hz"].tolist(),
+            "paper_damping_ratios": t["paper_damping"].tolist(),
+            "b_lim_min_grooving_m": self.b_lim_min_m("grooving"),
+            "b_lim_min_turning_m": self.b_lim_min_m("turning"),
+            "b_lim_min_grooving_no_drives_m": self.b_lim_min_m("grooving", with_drive=False),
+            "b_lim_min_turning_no_drives_m": self.b_lim_min_m("turning", with_drive=False),
+            "paper_b_lim_min_grooving_m": paper_b,
+            "chatter_freq_hz_grooving": float(self.lobes[("grooving", True)].chatter_freq_hz_at_min),
+            "chatter_freq_hz_turning": float(self.lobes[("turning", True)].chatter_freq_hz_at_min),
+            "dof_count": self.model.dof_count,
+            "paper_dof_count": int(value(self.model.data["model"]["paper_dof_count"], "model.paper_dof_count")),
+            "body_counts": dict(self.model.body_counts),
+            "delta_n_s_per_m3": self.delta.tolist(),
+            "delta_b_lim_min_grooving_m": self.delta_b_lim_m["grooving"].tolist(),
+            "delta_b_lim_min_turning_m": self.delta_b_lim_m["turning"].tolist(),
+            "stroke_U_mm": self.stroke_mm["U"].tolist(),
+            "stroke_b_lim_min_grooving_m": self.stroke_b_lim_m["U"].tolist(),
+            "stroke_W_mm": self.stroke_mm["W"].tolist(),
+            "stroke_b_lim_min_turning_m": self.stroke_b_lim_m["W"].tolist(),
+        }
+
+
+def assumptions(data: Mapping) -> list[dict]:
+    """Every assumed or calibrated entry of the model data: path, value, unit, source, note."""
+    return [
+        {"path": path, "value": e["value"], "unit": e.get("unit", ""), "source": e["source"], "note": e.get("note", "")}
+        for path, e in entries(data)
+        if not str(e["source"]).startswith("paper")
+    ]
+
+
+def _inertance(system, freq_hz: np.ndarray, direction: str, c0: float) -> np.ndarray:
+    """``-ω² G_dd`` at the tool, from the oriented receptance of a unit cut along ``direction``."""
+    unit = np.array([1.0 if d == direction else 0.0 for d in DIRECTIONS])
+    cut = OrthogonalCut(c0, unit, unit, DIRECTIONS)
+    g = oriented_receptance(system, cut, freq_hz=freq_hz).values[0, 0]
+    return -((2 * np.pi * freq_hz) ** 2) * g
+
+
+def _table_v(model: CrossSlide) -> dict:
+    system = model.system(with_drive=True)
+    tg = targets(model.data)
+    mds = modes(system)
+    index = pair_modes(system, tg, point=model.point, mds=mds)
+    res = model.data["paper_results"]
+    get = lambda key: np.atleast_1d(value(res[key], f"paper_results.{key}"))  # noqa: E731
+    return {
+        "measured_freq_hz": get("measured_freq_hz"),
+        "measured_damping": get("measured_damping"),
+        "paper_freq_hz": get("calculated_freq_hz"),
+        "paper_damping": get("calculated_damping"),
+        "freq_hz": mds.freq_hz[index],
+        "damping": mds.zeta[index],
+        "directions": tuple(t.direction for t in tg),
+    }
+
+
+def _with(model: CrossSlide, changes: Mapping[str, object]) -> CrossSlide:
+    data = dict(model.data)
+    for path, x in changes.items():
+        data = set_path(data, path, x)
+    return cross_slide(data=data)
+
+
+def paper_results(
+    model: CrossSlide | None = None,
+    *,
+    n_freq: int = 600,
+    n_speeds: int = 300,
+    delta: np.ndarray | None = None,
+    n_stroke: int = 5,
+) -> PaperResults:
+    """Run the paper's analyses on ``model`` (default: the built-in, calibrated cross slide).
+
+    ``n_freq`` frequencies (Hz, 20–600) for the inertances, ``n_speeds`` spindle speeds
+    (300–3000 rpm) for the lobes, the δ values (N·s/m³, default 10⁹ … 10¹¹ in 5 steps) and
+    ``n_stroke`` nut positions per axis set the size (and run time) of the study.
+    """
+    model = cross_slide() if model is None else model
+    freq = np.linspace(20.0, 600.0, int(n_freq))
+    c0 = model.cuts["grooving"].c0
+    coupled = model.system(with_drive=True)
+    inertance = {}
+    for d in DIRECTIONS:
+        inertance[d] = _inertance(coupled, freq, d, c0)
+        inertance[f"{d} (no drives)"] = _inertance(model.locked, freq, d, c0)
+    diagrams = {}
+    for op in OPERATIONS:
+        for with_drive, system in ((True, coupled), (False, model.locked)):
+            diagrams[(op, with_drive)] = lobes(system, model.cuts[op], speed_rpm=_SPEED_RPM, n_speeds=n_speeds, point=model.point)
+
+    deltas = np.logspace(9.0, 11.0, 5) if delta is None else np.asarray(delta, dtype=float)
+    delta_b = {op: np.empty(deltas.size) for op in OPERATIONS}
+    delta_u = np.empty((deltas.size, freq.size), dtype=complex)
+    for i, dv in enumerate(deltas):
+        varied = _with(model, {f"dovetail.{axis}.delta.value": float(dv) for axis in model.data["dovetail"]})
+        system = varied.system(with_drive=True)
+        for op in OPERATIONS:
+            delta_b[op][i] = b_lim_min(system, varied.cuts[op], point=model.point)
+        delta_u[i] = _inertance(system, freq, "u", c0)
+
+    stroke_mm, stroke_b = {}, {}
+    for axis, op in (("U", "grooving"), ("W", "turning")):
+        lo, hi = model.data["ball_screw"][axis]["stroke"]["value"]
+        positions = np.linspace(float(lo), float(hi), int(n_stroke))
+        b = np.empty(positions.size)
+        for i, pos in enumerate(positions):
+            varied = _with(model, {f"ball_screw.{axis}.nut_distance.value": float(pos)})
+            b[i] = b_lim_min(varied.system(with_drive=True), varied.cuts[op], point=model.point)
+        stroke_mm[axis], stroke_b[axis] = positions, b
+
+    return PaperResults(
+        table_v=_table_v(model),
+        freq_hz=freq,
+        inertance=inertance,
+        lobes=diagrams,
+        delta=deltas,
+        delta_b_lim_m=delta_b,
+        delta_inertance_u=delta_u,
+        stroke_mm=stroke_mm,
+        stroke_b_lim_m=stroke_b,
+        model=model,
+    )

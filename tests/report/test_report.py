@@ -1,0 +1,89 @@
+"""The paper report: analyses on a reduced grid, figures headless, HTML that parses, the CLI."""
+
+import json
+from html.parser import HTMLParser
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from chatterlab.cli import main
+from chatterlab.report import paper_results, render_report, write_report
+from chatterlab.report.figures import all_figures
+from chatterlab.report.html import png_bytes
+
+
+@pytest.fixture(scope="module")
+def results():
+    return paper_results(n_freq=80, n_speeds=40, delta=np.array([1e9, 1e11]), n_stroke=2)
+
+
+class _Collector(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.tags, self.images, self.open = [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        if tag == "img":
+            self.images.append(dict(attrs)["src"])
+        if tag not in ("img", "meta", "br"):
+            self.open.append(tag)
+
+    def handle_endtag(self, tag):
+        assert self.open and self.open[-1] == tag, f"</{tag}> closes <{self.open[-1] if self.open else None}>"
+        self.open.pop()
+
+
+def test_summary_holds_the_required_numbers(results):
+    s = results.summary()
+    for key in ("natural_frequencies_hz", "damping_ratios", "b_lim_min_grooving_m", "b_lim_min_turning_m", "dof_count"):
+        assert key in s
+    assert len(s["natural_frequencies_hz"]) == 3 and all(0 < z < 1 for z in s["damping_ratios"])
+    assert s["dof_count"] == results.model.dof_count
+    # The inertance is -ω² times the receptance: at a frequency far below every mode it is ~0.
+    assert abs(results.inertance["u"][0]) < abs(results.inertance["u"]).max()
+    assert_allclose(s["paper_b_lim_min_grooving_m"], 18.9e-3, rtol=1e-12)
+
+
+def test_all_figures_render_headless(results):
+    figures = all_figures(results)
+    assert set(figures) == {"table_v", "inertance_u", "inertance_v", "inertance_w", "lobes_grooving", "lobes_turning",
+                            "delta_sensitivity", "stroke"}
+    for fig in figures.values():
+        assert png_bytes(fig, dpi=30)[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_html_parses_and_embeds_the_figures(results, tmp_path):
+    path = write_report(tmp_path / "report.html", results)
+    parser = _Collector()
+    parser.feed(path.read_text(encoding="utf-8"))
+    assert parser.open == []
+    assert len(parser.images) == 8 and all(src.startswith("data:image/png;base64,") for src in parser.images)
+    text = path.read_text(encoding="utf-8")
+    for needle in ("Table V", "18.90", "Assumptions", "Calibration", "calibrated"):
+        assert needle in text
+    assert render_report(results, {}).count("<img") == 0
+
+
+def test_cli_paper_writes_everything(results, tmp_path, capsys, monkeypatch):
+    # The analyses are tested above; here the command's files, summary and atomic folder swap.
+    import chatterlab.report
+
+    monkeypatch.setattr(chatterlab.report, "paper_results", lambda model, **sizes: results)
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "stale.txt").write_text("from an earlier run")
+    assert main(["paper", "--out", str(out), "--quick"]) == 0
+    assert not (out / "stale.txt").exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["dof_count"] > 0 and len(summary["damping_ratios"]) == 3
+    for name in ("report.html", "lobes_grooving.png", "lobes_grooving.svg", "table_v.csv", "inertance_u.csv", "stroke_U.csv"):
+        assert (out / name).stat().st_size > 0
+    assert "b_lim,min" in capsys.readouterr().out
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
+
+
+def test_cli_paper_rejects_a_missing_parent_folder(tmp_path, capsys):
+    assert main(["paper", "--out", str(tmp_path / "missing" / "results")]) == 2
+    assert "does not exist" in capsys.readouterr().err
