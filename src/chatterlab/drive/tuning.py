@@ -131,8 +131,13 @@ def ultimate_gain(plant: StateSpace, *, delay_s: float = 0.0, n_freq: int = 4000
 
     # Free rigid-body motion of an open axis is a defective root at 0: use the direct solve.
     L = frf(plant, f, method="direct").values[0, 0] * np.exp(-2j * np.pi * f * tau)
+    crossings = np.flatnonzero((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & (L.real[:-1] + L.real[1:] < 0))
+    # Refine only crossings that may give the smallest K_u: with a delay the phase keeps turning and
+    # the curve crosses the axis again and again at ever smaller |L| (ever larger K).
+    estimate = -2.0 / (L.real[crossings] + L.real[crossings + 1])
+    crossings = crossings[estimate <= 2.0 * estimate.min()] if crossings.size else crossings
     candidates = []
-    for k in np.flatnonzero((np.sign(L.imag[:-1]) != np.sign(L.imag[1:])) & (L.real[:-1] + L.real[1:] < 0)):
+    for k in crossings:
         f_u = float(optimize.brentq(lambda x: complex(loop(x)).imag, f[k], f[k + 1], xtol=1e-13 * f[k + 1], rtol=1e-13))
         re = complex(loop(f_u)).real
         if re < 0:
