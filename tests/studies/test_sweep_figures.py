@@ -61,7 +61,8 @@ def _results_with_envelopes(envelopes, status):
         study={"name": "hand-made", "combination": "monte_carlo", "parameters": [{"base": 0.0, "grid": None}]},
         parameters=np.zeros((n, 1)), paths=("p",), parameter_units=("",),
         outputs={"envelope": envelopes}, output_units={"envelope": "m"},
-        status=np.asarray(status, dtype=np.int8), errors=np.array([""] * n, dtype=object), seconds=np.zeros(n),
+        status=np.asarray(status, dtype=np.int8), errors=np.array([""] * n, dtype=object),
+        warnings=np.array([""] * n, dtype=object), seconds=np.zeros(n),
         speed_rpm=np.linspace(1000, 2000, n_speed), study_hash="", model_hash="",
     )
 
@@ -96,9 +97,9 @@ def test_sweep_command_runs_resumes_and_reports(tmp_path, capsys, closed_form_b_
     out = tmp_path / "study_sdof"
     study = str(EXAMPLES / "study_sdof.toml")
     assert main(["sweep", study, "--out", str(out), "--workers", "0", "--quiet"]) == 0
-    assert "24 points computed (0 failed), 0 already done" in capsys.readouterr().out
+    assert "24 points computed (0 failed, 0 with warnings), 0 already done" in capsys.readouterr().out
     assert main(["sweep", study, "--out", str(out), "--workers", "0", "--quiet"]) == 0
-    assert "0 points computed (0 failed), 24 already done" in capsys.readouterr().out
+    assert "0 points computed (0 failed, 0 with warnings), 24 already done" in capsys.readouterr().out
     results = read_store(out)
     zeta, c0 = results.parameters.T
     assert_allclose(results.outputs["b_lim_min"], closed_form_b_lim_min(zeta, c0), rtol=1e-9)

@@ -207,3 +207,25 @@ def test_progress_bar_shows_rate_and_eta(write_study, tmp_path, capsys):
     assert "] 6/6 " in err and " pt/s  ETA " in err
     run_sweep(sweep, tmp_path / "quiet", workers=0, progress=False)
     assert capsys.readouterr().err == ""
+
+
+def doubtful(data, record, *, builder, source):
+    """The real evaluation, plus two warnings."""
+    import warnings
+
+    from chatterlab.studies import evaluate_model
+
+    warnings.warn("first doubt", UserWarning)
+    warnings.warn("second doubt", RuntimeWarning)
+    return evaluate_model(data, record, builder=builder, source=source)
+
+
+def test_warnings_are_stored_per_point_not_printed(write_study, tmp_path, capsys, closed_form_b_lim_min):
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=2)))
+    summary = run_sweep(sweep, tmp_path / "out", workers=0, progress=False, evaluate=doubtful)
+    assert (summary.n_computed, summary.n_failed, summary.n_warned) == (6, 0, 6)
+    assert capsys.readouterr().err == ""
+    results = read_store(tmp_path / "out")
+    assert list(results.warnings) == ["UserWarning: first doubt (+1 more)"] * 6
+    assert results.to_dict()["n_with_warnings"] == 6
+    _check_closed_form(results, closed_form_b_lim_min)

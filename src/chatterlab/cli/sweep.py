@@ -63,7 +63,8 @@ def run(args) -> int:
         progress=False if args.quiet else None,
     )
     counts = read_store(out).to_dict()
-    print(f"{sweep.name}: {summary.n_computed} points computed ({summary.n_failed} failed), "
-          f"{summary.n_already} already done, in {summary.seconds:.1f} s ({summary.points_per_s:.1f} points/s)")
+    print(f"{sweep.name}: {summary.n_computed} points computed ({summary.n_failed} failed, "
+          f"{summary.n_warned} with warnings), {summary.n_already} already done, in {summary.seconds:.1f} s "
+          f"({summary.points_per_s:.1f} points/s)")
     print(f"store {summary.store}: {counts['n_finished']} finished, {counts['n_failed']} failed of {counts['n_points']}")
     return 0

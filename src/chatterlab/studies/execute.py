@@ -18,7 +18,8 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   loaded library) when threadpoolctl is installed.  Dask's nanny spawns its workers with these
   variables set to 1 already (config ``distributed.nanny.pre-spawn-environ``).  Points
   evaluated in the calling process run inside ``threadpool_limits(1)``, restored afterwards.
-* **failures** — an exception of a point is stored as that point's error; a lost worker
+* **failures** — an exception of a point is stored as that point's error, the warnings of a
+  point as its warning (the first one and their number); a lost worker
   (``BrokenProcessPool``, Dask's ``KilledWorker``) re-runs the batch, up to ``max_retries``
   times, on a fresh pool for local processes; Dask reschedules tasks of a lost worker itself.
 * **progress** — a bar with rate and ETA on stderr when it is a terminal (``progress=None``).
@@ -32,6 +33,7 @@ import multiprocessing
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -128,17 +130,27 @@ def _checked(outputs: dict, record: Record) -> dict[str, np.ndarray]:
 
 
 def _evaluate_batch(task: _Task) -> list[PointResult]:
-    """Evaluate the points of ``task``; an exception of one point becomes its error message."""
+    """Evaluate the points of ``task``; an exception of one point becomes its error message.
+
+    Warnings are caught per point and stored with it (the first one and their number) instead of
+    being printed by every worker for every point.
+    """
     results = []
     for index, values in zip(task.indices, task.values):
         start = time.perf_counter()
-        try:
-            data = set_path(task.model_data, dict(zip(task.paths, values.tolist())))
-            outputs = task.evaluate(data, task.record, builder=task.builder, source=f"{task.source} [point {index}]")
-            results.append(PointResult(index, _checked(outputs, task.record), "", time.perf_counter() - start))
-        except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
-            message = f"{type(exc).__name__}: {exc}"
-            results.append(PointResult(index, {}, message, time.perf_counter() - start))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                data = set_path(task.model_data, dict(zip(task.paths, values.tolist())))
+                outputs = task.evaluate(data, task.record, builder=task.builder, source=f"{task.source} [point {index}]")
+                outputs, error = _checked(outputs, task.record), ""
+            except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
+                outputs, error = {}, f"{type(exc).__name__}: {exc}"
+        warning = ""
+        if caught:
+            more = f" (+{len(caught) - 1} more)" if len(caught) > 1 else ""
+            warning = f"{caught[0].category.__name__}: {caught[0].message}{more}"
+        results.append(PointResult(index, outputs, error, time.perf_counter() - start, warning))
     return results
 
 
@@ -165,6 +177,7 @@ class RunSummary:
     n_already : int — points finished before this run (not recomputed)
     n_computed : int — points evaluated by this run (finished or failed)
     n_failed : int — points of this run that raised (their messages are in the store)
+    n_warned : int — points of this run whose evaluation warned (the first warning is in the store)
     n_retried_batches : int — batches re-run after a lost worker
     batch_size : int — points per task
     seconds : float — wall time of the run, s
@@ -175,6 +188,7 @@ class RunSummary:
     n_already: int
     n_computed: int
     n_failed: int
+    n_warned: int
     n_retried_batches: int
     batch_size: int
     seconds: float
@@ -317,7 +331,7 @@ def run_sweep(
         n_already = sweep.n_points - pending.size
         show = sys.stderr.isatty() if progress is None else bool(progress)
         bar = _Progress(sweep.n_points, n_already, show and pending.size > 0)
-        counts = {"computed": 0, "failed": 0, "retried": 0}
+        counts = {"computed": 0, "failed": 0, "warned": 0, "retried": 0}
 
         def make_task(indices: Sequence[int]) -> _Task:
             idx = tuple(int(i) for i in indices)
@@ -329,6 +343,7 @@ def run_sweep(
             store.write(results)
             counts["computed"] += len(results)
             counts["failed"] += sum(1 for r in results if r.error)
+            counts["warned"] += sum(1 for r in results if r.warning)
             bar.advance(len(results))
             if on_batch is not None:
                 on_batch(n_already + counts["computed"], sweep.n_points)
@@ -359,7 +374,7 @@ def run_sweep(
             bar.close()
     return RunSummary(
         folder / STORE_NAME, sweep.n_points, int(n_already), counts["computed"], counts["failed"],
-        counts["retried"], int(size), time.perf_counter() - start,
+        counts["warned"], counts["retried"], int(size), time.perf_counter() - start,
     )
 
 

@@ -6,6 +6,7 @@ Layout of ``study.h5`` (h5py, imported lazily; the ``store`` extra)::
     parameters (n_points, n_parameters) float   every planned point, written at creation
     status     (n_points,) int8                 0 pending, 1 finished, 2 failed — the truth
     error      (n_points,) bytes (UTF-8, ≤ 500) message of a failed point
+    warning    (n_points,) bytes (UTF-8, ≤ 500) first warning of the point's evaluation, if any
     seconds    (n_points,) float                evaluation time of the point, s
     outputs/NAME (n_points, *shape) float       NaN until finished; attrs["unit"]
     speed_rpm  (n_speed,) float                 speeds of ``outputs/envelope`` (if recorded)
@@ -48,12 +49,14 @@ def _message_bytes(message: str) -> bytes:
 
 @dataclass(frozen=True, eq=False)
 class PointResult:
-    """The outcome of one point: its index, its outputs (or the error message) and its cost, s."""
+    """The outcome of one point: its index, its outputs (or the error message), its cost, s, and
+    the first warning its evaluation raised (with the number of warnings)."""
 
     index: int
     outputs: Mapping[str, np.ndarray] = field(default_factory=dict)
     error: str = ""
     seconds: float = 0.0
+    warning: str = ""
 
 
 def _h5py():
@@ -78,6 +81,7 @@ def _create(f, sweep) -> None:
     params.attrs["units"] = json.dumps([p.unit for p in sweep.parameters])
     f.create_dataset("status", data=np.full(n, PENDING, dtype=np.int8))
     f.create_dataset("error", data=np.zeros(n, dtype=f"S{ERROR_BYTES}"))
+    f.create_dataset("warning", data=np.zeros(n, dtype=f"S{ERROR_BYTES}"))
     f.create_dataset("seconds", data=np.full(n, np.nan))
     group = f.create_group("outputs")
     for name, unit in sweep.record.units().items():
@@ -137,9 +141,10 @@ class SweepStore:
                 if not r.error:
                     rows[k] = r.outputs[name]
             ds[rows_at] = rows
-        if np.any(failed):
-            messages = [_message_bytes(r.error) for r in results if r.error]
-            self._file["error"][index[failed]] = np.array(messages, dtype=f"S{ERROR_BYTES}")
+        for name in ("error", "warning"):
+            texts = [getattr(r, name) for r in results]
+            if any(texts):
+                self._file[name][rows_at] = np.array([_message_bytes(t) for t in texts], dtype=f"S{ERROR_BYTES}")
         self._file["seconds"][rows_at] = np.array([r.seconds for r in results])
         self._file["status"][rows_at] = np.where(failed, FAILED, FINISHED).astype(np.int8)
         self._file.flush()
@@ -167,7 +172,7 @@ class SweepResults:
     paths, parameter_units : tuple of str
     outputs : dict of str to ndarray (n_points, *shape)
     output_units : dict of str to str
-    status : ndarray (n_points,) int8, errors : ndarray (n_points,) of str, seconds : ndarray
+    status : ndarray (n_points,) int8, errors, warnings : ndarray (n_points,) of str, seconds : ndarray
     speed_rpm : ndarray (n_speed,) or None
     study_hash, model_hash : str
     """
@@ -180,6 +185,7 @@ class SweepResults:
     output_units: dict
     status: np.ndarray
     errors: np.ndarray
+    warnings: np.ndarray
     seconds: np.ndarray
     speed_rpm: np.ndarray | None
     study_hash: str
@@ -204,6 +210,7 @@ class SweepResults:
             "n_finished": int(np.sum(self.status == FINISHED)),
             "n_failed": int(np.sum(self.status == FAILED)),
             "n_pending": int(np.sum(self.status == PENDING)),
+            "n_with_warnings": int(np.sum(self.warnings != "")),
             "study_hash": self.study_hash,
             "model_hash": self.model_hash,
             "outputs": {},
@@ -243,6 +250,7 @@ def read_store(path: str | os.PathLike) -> SweepResults:
             output_units=units,
             status=f["status"][:],
             errors=np.array([e.decode("utf-8") for e in f["error"][:]], dtype=object),
+            warnings=np.array([w.decode("utf-8") for w in f["warning"][:]], dtype=object),
             seconds=f["seconds"][:],
             speed_rpm=f["speed_rpm"][:] if "speed_rpm" in f else None,
             study_hash=str(f.attrs["study_hash"]),
