@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from chatterlab.studies.figures import (
 )
 from chatterlab.studies.store import FAILED, FINISHED
 
-from conftest import EXAMPLES
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 ONE_AT_A_TIME = """
 [study]
