@@ -34,8 +34,9 @@ linspace = [0.01, 0.08, 4]
 path = "cut.c0"
 values = [1.5e9, 2.5e9]
 [record]
-outputs = ["b_lim_min"]
+outputs = ["b_lim_min", "damping_ratio"]
 speed_rpm = [2000, 9000, 3]
+n_modes = 1
 """
 
 
@@ -54,6 +55,15 @@ def test_tornado_of_a_one_at_a_time_study_is_the_closed_form(write_study, tmp_pa
     x, y = fig.axes[0].lines[0].get_data()
     assert_allclose(y, 1e3 * closed_form_b_lim_min(np.linspace(0.01, 0.08, 4), 2e9), rtol=1e-9)  # mm
     assert len(tornado_figure(results).axes[0].patches) == 4
+    # a modal output, mode by mode: the damping ratio follows ζ and ignores C0
+    zeta_bar, c0_bar = tornado(results, "damping_ratio", mode=0)
+    assert_allclose([zeta_bar.output_low, zeta_bar.output_high], [0.01, 0.08], rtol=1e-9)
+    assert_allclose([c0_bar.output_low, c0_bar.output_high], [0.03, 0.03], rtol=1e-9)
+    with pytest.raises(ConfigError, match=r"mode: 'damping_ratio' holds 1 modes; expected mode = 0 … 0, got None"):
+        tornado(results, "damping_ratio")
+    assert sorted(report_figures(results)) == [
+        "sensitivity_b_lim_min", "sensitivity_damping_ratio_mode1", "tornado_b_lim_min", "tornado_damping_ratio_mode1",
+    ]
 
 
 def _results_with_envelopes(envelopes, status):

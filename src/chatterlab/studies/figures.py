@@ -40,13 +40,26 @@ def _display(results: SweepResults, output: str) -> tuple[str, float]:
     return _DISPLAY.get(unit, (unit, 1.0))
 
 
-def _scalar_output(results: SweepResults, output: str) -> np.ndarray:
+_MODAL = ("natural_freq_hz", "damping_ratio")
+
+
+def _scalar_output(results: SweepResults, output: str, mode: int | None = None) -> np.ndarray:
+    """The values of a scalar output, or of mode ``mode`` (0-based) of a modal output, per point."""
     if output not in results.outputs:
         raise ConfigError(f"output {output!r}: not recorded by this study; it has {sorted(results.outputs)}")
     values = results.outputs[output]
-    if values.ndim != 1:
+    if output in _MODAL:
+        n_modes = values.shape[1]
+        if mode is None or not 0 <= mode < n_modes:
+            raise ConfigError(f"mode: {output!r} holds {n_modes} modes; expected mode = 0 … {n_modes - 1}, got {mode!r}")
+        values = values[:, mode]
+    elif values.ndim != 1:
         raise ConfigError(f"output {output!r}: has shape {values.shape[1:]} per point; expected a scalar output such as 'b_lim_min'")
     return np.where(results.finished, values, np.nan)
+
+
+def _label(output: str, mode: int | None) -> str:
+    return output if mode is None else f"{output} (mode {mode + 1})"
 
 
 def _blocks(results: SweepResults) -> list[slice]:
@@ -71,9 +84,12 @@ class TornadoBar:
         return abs(self.output_high - self.output_low)
 
 
-def tornado(results: SweepResults, output: str = "b_lim_min") -> list[TornadoBar]:
-    """The tornado bars of ``output`` (see the module docstring), largest swing first."""
-    y = _scalar_output(results, output)
+def tornado(results: SweepResults, output: str = "b_lim_min", *, mode: int | None = None) -> list[TornadoBar]:
+    """The tornado bars of ``output`` (see the module docstring), largest swing first.
+
+    ``mode`` (0-based) picks one mode of ``natural_freq_hz`` / ``damping_ratio``.
+    """
+    y = _scalar_output(results, output, mode)
     combination = results.study["combination"]
     bars = []
     blocks = _blocks(results) if combination == "one_at_a_time" else None
@@ -123,11 +139,12 @@ def stability_probability(results: SweepResults, width_m, *, column: str = "enve
         return np.sum(stable, axis=1) / np.sum(known, axis=0)[None, :]
 
 
-def sensitivity_figure(results: SweepResults, output: str = "b_lim_min"):
-    """One panel per parameter: ``output`` against the parameter; returns the figure."""
+def sensitivity_figure(results: SweepResults, output: str = "b_lim_min", *, mode: int | None = None):
+    """One panel per parameter: ``output`` (or one ``mode`` of a modal output) against the
+    parameter; returns the figure."""
     import matplotlib.pyplot as plt
 
-    y = _scalar_output(results, output)
+    y = _scalar_output(results, output, mode)
     unit, scale = _display(results, output)
     n = len(results.paths)
     fig, axes = plt.subplots(1, n, figsize=(4.0 * n, 3.4), squeeze=False, sharey=True)
@@ -151,29 +168,29 @@ def sensitivity_figure(results: SweepResults, output: str = "b_lim_min"):
         unit_j = results.parameter_units[j]
         ax.set_xlabel(f"{path}" + (f" [{unit_j}]" if unit_j else ""))
         ax.grid(True, alpha=0.3)
-    axes[0, 0].set_ylabel(f"{output} [{unit}]")
-    fig.suptitle(f"{results.study['name']}: sensitivity of {output} (dashed: base model)")
+    axes[0, 0].set_ylabel(f"{_label(output, mode)} [{unit}]")
+    fig.suptitle(f"{results.study['name']}: sensitivity of {_label(output, mode)} (dashed: base model)")
     fig.tight_layout()
     return fig
 
 
-def tornado_figure(results: SweepResults, output: str = "b_lim_min"):
+def tornado_figure(results: SweepResults, output: str = "b_lim_min", *, mode: int | None = None):
     """Horizontal bars from the output at each parameter's low end to its high end; returns the figure."""
     import matplotlib.pyplot as plt
 
-    bars = tornado(results, output)
+    bars = tornado(results, output, mode=mode)
     unit, scale = _display(results, output)
     fig, ax = plt.subplots(figsize=(7.0, 0.6 * len(bars) + 1.6))
-    centre = np.nanmedian(_scalar_output(results, output)) * scale
+    centre = np.nanmedian(_scalar_output(results, output, mode)) * scale
     for k, bar in enumerate(reversed(bars)):
         lo, hi = scale * bar.output_low, scale * bar.output_high
         ax.barh(k, lo - centre, left=centre, color="tab:blue", label="low end" if k == 0 else None)
         ax.barh(k, hi - centre, left=centre, color="tab:orange", label="high end" if k == 0 else None)
     ax.set_yticks(range(len(bars)), [f"{b.path}\n{b.value_low:.3g} … {b.value_high:.3g}" for b in reversed(bars)])
     ax.axvline(centre, color="k", lw=0.8)
-    ax.set_xlabel(f"{output} [{unit}] (line: median of the study)")
+    ax.set_xlabel(f"{_label(output, mode)} [{unit}] (line: median of the study)")
     ax.legend(loc="lower right")
-    ax.set_title(f"{results.study['name']}: tornado of {output}")
+    ax.set_title(f"{results.study['name']}: tornado of {_label(output, mode)}")
     fig.tight_layout()
     return fig
 
@@ -209,15 +226,23 @@ def probability_figure(results: SweepResults, width_m=None, *, column: str = "en
 
 def report_figures(results: SweepResults) -> dict:
     """The figures that fit the study, by file stem: sensitivity and tornado of every scalar
-    output; the probability map when the envelope was recorded by a Monte Carlo study."""
+    output and of every recorded mode of the modal outputs; the probability map of each
+    recorded envelope when the study is a Monte Carlo one."""
     figures = {}
     if not results.finished.any():
         return figures
     for name, values in results.outputs.items():
-        if values.ndim == 1:
-            stem = name.replace(".", "_")  # "b_lim_min.grooving" → "b_lim_min_grooving"
-            figures[f"sensitivity_{stem}"] = sensitivity_figure(results, name)
-            figures[f"tornado_{stem}"] = tornado_figure(results, name)
+        stem = name.replace(".", "_")  # "b_lim_min.grooving" → "b_lim_min_grooving"
+        if name in _MODAL:
+            series = [(f"{stem}_mode{k + 1}", k) for k in range(values.shape[1])]
+        elif values.ndim == 1:
+            series = [(stem, None)]
+        else:
+            continue
+        for label, mode in series:
+            if np.isfinite(_scalar_output(results, name, mode)).any():
+                figures[f"sensitivity_{label}"] = sensitivity_figure(results, name, mode=mode)
+                figures[f"tornado_{label}"] = tornado_figure(results, name, mode=mode)
     if results.study["combination"] == "monte_carlo":
         for column in _envelope_columns(results):
             stem = "stability_probability" + column.removeprefix("envelope").replace(".", "_")

@@ -37,7 +37,7 @@ from chatterlab.errors import ConfigError, DataFormatError
 __all__ = ["PENDING", "FINISHED", "FAILED", "PointResult", "SweepStore", "SweepResults", "read_store", "STORE_NAME"]
 
 STORE_NAME = "study.h5"
-FORMAT = "chatterlab-sweep/1"
+FORMAT = "chatterlab-sweep/2"  # /2: per-point warnings
 PENDING, FINISHED, FAILED = 0, 1, 2
 ERROR_BYTES = 500  # longest stored error message, bytes of UTF-8
 
@@ -106,6 +106,10 @@ class SweepStore:
                 _create(f, sweep)
             os.replace(tmp, self.path)
         self._file = h5py.File(self.path, "r+")
+        if self._file.attrs.get("format") != FORMAT:
+            found_format = self._file.attrs.get("format")
+            self._file.close()
+            raise DataFormatError(f"{self.path}: not a chatterlab study store of format {FORMAT!r} (found {found_format!r})")
         found = self._file.attrs.get("study_hash", "")
         if found != sweep.study_hash:
             self._file.close()
