@@ -54,8 +54,9 @@ class SaturationLimits:
 
        * ``"clamping"`` — the integrator stops (its derivative is set to 0) while the output is
          saturated and the error would drive it further into saturation;
-       * ``"back_calculation"`` — the integrator derivative gets ``(u_sat - u)/tracking_time_s``
-         added, in the controller's input units per second divided by its gain ``K/T_i``.
+       * ``"back_calculation"`` — the integrator (the error integral ``z``, output ``K z/T_i``)
+         gets ``(u_sat - u)·T_i/(K·tracking_time_s)`` added to its derivative, so that the
+         controller output relaxes to the limit with the time constant ``tracking_time_s``.
 
     Parameters
     ----------
