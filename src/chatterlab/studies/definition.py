@@ -149,9 +149,8 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
     grids = [k for k in _GRID_KEYS if k in table]
     has_dist = "distribution" in table
     if len(grids) + has_dist != 1:
-        raise ConfigError(
-            f"{where}: expected exactly one of values, linspace, logspace or distribution, got {grids + ['distribution'] * has_dist}"
-        )
+        given = grids + ["distribution"] * has_dist
+        raise ConfigError(f"{where}: expected exactly one of values, linspace, logspace or distribution, got {given}")
     if has_dist:
         kind = table["distribution"]
         if kind not in _DISTRIBUTION_ARGS:
@@ -160,7 +159,8 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
         for key in (k for a in _DISTRIBUTION_ARGS.values() for k in a):
             if key in table and key not in names:
                 raise ConfigError(f"{where}.{key}: not an argument of a {kind} distribution; it takes {list(names)}")
-        a, b = (_number(table.get(k), f"{where}.{k}", f"a number ({kind} needs {names[0]} and {names[1]})") for k in names)
+        needs = f"a number ({kind} needs {names[0]} and {names[1]})"
+        a, b = (_number(table.get(k), f"{where}.{k}", needs) for k in names)
         if kind == "uniform" and not b > a:
             raise ConfigError(f"{where}: uniform needs low < high, got low={a:g}, high={b:g}")
         if kind != "uniform" and b <= 0:
@@ -178,6 +178,33 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
         grid = _spacing(table[key], f"{where}.{key}", geometric=key == "logspace")
     grid.setflags(write=False)
     return Parameter(path, base, unit, grid=grid)
+
+
+def _sampling(study: Mapping, combination: str, params: tuple[Parameter, ...]) -> tuple[int, int | None]:
+    """``(samples, seed)`` of a monte_carlo study, ``(0, None)`` otherwise; the parameters must fit."""
+    if combination != "monte_carlo":
+        random = [p.path for p in params if p.grid is None]
+        if random:
+            raise ConfigError(
+                f"[[parameters]]: a {combination} study needs values/linspace/logspace; {random} have distributions"
+            )
+        for key in ("samples", "seed"):
+            if key in study:
+                raise ConfigError(f"[study].{key}: only used by combination = 'monte_carlo'")
+        return 0, None
+    gridded = [p.path for p in params if p.distribution is None]
+    if gridded:
+        raise ConfigError(
+            f"[[parameters]]: a monte_carlo study needs a distribution for every parameter; {gridded} have grids"
+        )
+    samples, seed = study.get("samples"), study.get("seed")
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ConfigError(f"[study].samples: expected an integer >= 1 for monte_carlo, got {samples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(
+            f"[study].seed: expected an integer >= 0 for monte_carlo (results must reproduce), got {seed!r}"
+        )
+    return samples, seed
 
 
 def _canonical_hash(obj) -> str:
@@ -252,23 +279,7 @@ class Sweep:
         paths = [p.path for p in params]
         if len(set(paths)) != len(paths):
             raise ConfigError(f"[[parameters]]: each path may appear once, got {paths}")
-        samples, seed = 0, None
-        if combination == "monte_carlo":
-            gridded = [p.path for p in params if p.distribution is None]
-            if gridded:
-                raise ConfigError(f"[[parameters]]: a monte_carlo study needs a distribution for every parameter; {gridded} have grids")
-            samples, seed = study.get("samples"), study.get("seed")
-            if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-                raise ConfigError(f"[study].samples: expected an integer >= 1 for monte_carlo, got {samples!r}")
-            if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-                raise ConfigError(f"[study].seed: expected an integer >= 0 for monte_carlo (results must reproduce), got {seed!r}")
-        else:
-            random = [p.path for p in params if p.grid is None]
-            if random:
-                raise ConfigError(f"[[parameters]]: a {combination} study needs values/linspace/logspace; {random} have distributions")
-            for key in ("samples", "seed"):
-                if key in study:
-                    raise ConfigError(f"[study].{key}: only used by combination = 'monte_carlo'")
+        samples, seed = _sampling(study, combination, params)
         record_table = data.get("record", {})
         if not isinstance(record_table, Mapping):
             raise ConfigError("[record]: expected a table")
@@ -276,7 +287,9 @@ class Sweep:
         name = study.get("name", Path(source).stem)
         if not isinstance(name, str):
             raise ConfigError(f"[study].name: expected a string, got {name!r}")
-        return cls(name, model_ref, model_data, params, record, combination, samples, seed, source, model_source, builder)
+        return cls(
+            name, model_ref, model_data, params, record, combination, samples, seed, source, model_source, builder
+        )
 
     # ------------------------------------------------------------------ points
     @property
