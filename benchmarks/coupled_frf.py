@@ -13,9 +13,10 @@ tool point sees both slides and the frame.  ``chatterlab.drive.couple`` closes b
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+
+from _bench import best_of, random_matrices, single_blas_thread
 
 from chatterlab.drive import PMSM, Cascade, FeedDrive, couple, to_control
 from chatterlab.dynamics import Point, Structure, frf, modes
@@ -27,17 +28,11 @@ K_GUIDE = 2.0e8  # N/m, slide to frame
 
 def structure(frame_dof: int, seed: int = 4) -> Structure:
     """Frame (random SPD) + two axes: DOFs ``U.rotor.rz, U.slide, W.rotor.rz, W.slide, f1 … fn``."""
-    rng = np.random.default_rng(seed)
     n = frame_dof + 4
-    A = rng.normal(size=(frame_dof, frame_dof))
-    B = rng.normal(size=(frame_dof, frame_dof))
-    C = rng.normal(size=(frame_dof, frame_dof))
     M = np.zeros((n, n))
     K = np.zeros((n, n))
     D = np.zeros((n, n))
-    M[4:, 4:] = 50.0 * (A @ A.T / frame_dof + np.eye(frame_dof))
-    K[4:, 4:] = 5e8 * (B @ B.T / frame_dof + 0.05 * np.eye(frame_dof))
-    D[4:, 4:] = 2e3 * (C @ C.T / frame_dof)
+    M[4:, 4:], D[4:, 4:], K[4:, 4:] = random_matrices(frame_dof, seed=seed, mass=50.0, stiffness=5e8, viscous=2e3)
     a = LEAD_M / (2 * np.pi)
     for rotor, slide, frame in ((0, 1, 4), (2, 3, 5)):
         M[rotor, rotor] = 1.2e-3
@@ -64,24 +59,8 @@ def drives() -> tuple[FeedDrive, ...]:
     )
 
 
-def best_of(fn, repeat: int) -> tuple[float, object]:
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def main() -> None:
-    # One BLAS thread for both: on a shared 2-core machine threads only add noise.
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        _run()
-        return
-    with threadpool_limits(limits=1):
-        _run()
+    single_blas_thread(_run)
 
 
 def _run() -> None:

@@ -11,45 +11,16 @@ difference.  Targets: ≥ 50× the direct solve, ≥ 300× python-control, same 
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
-from chatterlab.dynamics import Point, Structure, frf
+from _bench import best_of, random_structure, single_blas_thread
 
-
-def structure(n_dof: int, seed: int = 1) -> Structure:
-    """A random but physical structure: SPD M and K, non-proportional D with two heavy dampers."""
-    rng = np.random.default_rng(seed)
-    A = rng.normal(size=(n_dof, n_dof))
-    M = A @ A.T / n_dof + np.eye(n_dof)
-    B = rng.normal(size=(n_dof, n_dof))
-    K = 1e7 * (B @ B.T / n_dof + 0.05 * np.eye(n_dof))
-    C = rng.normal(size=(n_dof, n_dof))
-    D = 40.0 * (C @ C.T / n_dof)
-    D[0, 0] += 3e5
-    D[10, 10] += 1e5
-    P = np.zeros((3, n_dof))
-    P[0, 1] = P[1, 2] = P[2, 3] = 1.0
-    return Structure(M, D, K, points={"tool": Point("tool", ("u", "v", "w"), P)})
-
-
-def best_of(fn, repeat: int) -> tuple[float, object]:
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+from chatterlab.dynamics import frf
 
 
 def main() -> None:
-    # One BLAS thread for every method: timings on a shared 2-core machine are otherwise dominated
-    # by thread oversubscription, and the comparison is of algorithms, not of threading.
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1):
-        _run()
+    single_blas_thread(_run)
 
 
 def _run() -> None:
@@ -58,7 +29,7 @@ def _run() -> None:
     parser.add_argument("--freqs", type=int, default=10_000)
     args = parser.parse_args()
 
-    s = structure(args.dof)
+    s = random_structure(args.dof, seed=1, heavy_dampers=((0, 3e5), (10, 1e5)))
     f = np.linspace(0.0, 2000.0, args.freqs)
     outputs, inputs = ["tool.u", "tool.v", "tool.w"], ["tool.u"]
 

@@ -24,22 +24,10 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from chatterlab.dynamics import Point, Structure, modes
+from _bench import random_structure
+
+from chatterlab.dynamics import modes
 from chatterlab.simulation import chirp, simulate
-
-
-def structure(n_dof: int, seed: int = 2) -> Structure:
-    """SPD M and K, damping = Rayleigh part plus random non-proportional dampers."""
-    rng = np.random.default_rng(seed)
-    A = rng.normal(size=(n_dof, n_dof))
-    M = A @ A.T / n_dof + np.eye(n_dof)
-    B = rng.normal(size=(n_dof, n_dof))
-    K = 1e7 * (B @ B.T / n_dof + 0.05 * np.eye(n_dof))
-    C = rng.normal(size=(n_dof, n_dof))
-    D = 2e-5 * K + 20.0 * (C @ C.T / n_dof)
-    P = np.zeros((3, n_dof))
-    P[0, 1] = P[1, 2] = P[2, 3] = 1.0
-    return Structure(M, D, K, points={"tool": Point("tool", ("u", "v", "w"), P)})
 
 
 def main() -> None:
@@ -51,7 +39,7 @@ def main() -> None:
     parser.add_argument("--dt", type=float, default=2e-5, help="chatterlab's step, s")
     args = parser.parse_args()
     if args.system == "random":
-        s = structure(args.dof)
+        s = random_structure(args.dof, seed=2, viscous=20.0, rayleigh_beta=2e-5)
         solver = dict(method="RK45", rtol=1e-8, atol=1e-14)
     else:
         from chatterlab.models import cross_slide
