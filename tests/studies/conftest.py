@@ -1,5 +1,6 @@
 """Study files over the SDOF example model, whose b_lim,min = 2kζ(1+ζ)/C0 is known in closed form."""
 
+import sys
 from pathlib import Path
 
 import pytest
@@ -30,3 +31,11 @@ def write_study(tmp_path):
         return path
 
     return write
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    """Close the figures a test drew (the figure functions return them open)."""
+    yield
+    if "matplotlib.pyplot" in sys.modules:
+        sys.modules["matplotlib.pyplot"].close("all")

@@ -34,6 +34,8 @@ def _report(folder: str) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     from chatterlab.studies import read_store
     from chatterlab.studies.figures import report_figures
 
@@ -41,6 +43,7 @@ def _report(folder: str) -> int:
     summary = results.to_dict()
     for stem, figure in report_figures(results).items():
         print(f"wrote {save_figure(Path(folder) / f'{stem}.png', figure)}")
+        plt.close(figure)
     print(f"wrote {write_json(Path(folder) / 'summary.json', summary)}")
     print(f"{summary['name']}: {summary['n_finished']} finished, {summary['n_failed']} failed, "
           f"{summary['n_pending']} pending of {summary['n_points']} points")
