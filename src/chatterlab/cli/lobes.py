@@ -43,6 +43,8 @@ def _cut_for_frf(args):
         raise ConfigError("--c0: the cutting force constant (N/m²) is required with --frf")
     factor = 1.0 if args.factor is None and args.beta is None else args.factor
     if args.beta is not None:
+        if not 0.0 < args.beta < 180.0:
+            raise ConfigError(f"--beta: expected an angle strictly between 0 and 180 degrees, got {args.beta:g}")
         factor = float(np.sin(np.radians(args.beta)))
     return OrthogonalCut.single(args.c0, factor=factor)
 

@@ -55,7 +55,10 @@ def grid_around(freq_hz: np.ndarray, zeta: np.ndarray, *, freq_max_hz: float | N
         )
     if freq_max_hz is None:
         if len(freq_hz) == 0:
-            raise ModelError("system: has no oscillating modes; give freq_max_hz for its frequency grid")
+            raise ModelError(
+                "system: has no oscillating modes to place a frequency grid around; give freq_hz "
+                "(the frequencies, Hz) to lobes(), or freq_max_hz here"
+            )
         top = 2.5 * float(np.max(freq_hz))
     else:
         top = v.positive_scalar(freq_max_hz, "freq_max_hz", "Hz")

@@ -11,7 +11,7 @@ imaginary axis for the lobes, off it for the characteristic roots of the delay e
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import linalg
@@ -44,16 +44,24 @@ class OrientedSystem:
     d: float
     poles: np.ndarray
     residues: np.ndarray
+    use_direct: bool = False  # the pole–residue sum was found inaccurate: evaluate by linear solves
 
     @property
     def n_states(self) -> int:
         return self.A.shape[0]
 
     def __call__(self, s) -> np.ndarray:
-        """``G_y(s)``, m/N, for complex ``s`` (any shape), from the pole–residue sum."""
+        """``G_y(s)``, m/N, for complex ``s`` (any shape), from the pole–residue sum.
+
+        Falls back to one linear solve per value when :attr:`use_direct` (a nearly defective system).
+        """
         s = np.asarray(s, dtype=complex)
         flat = s.reshape(-1)
         out = np.empty(flat.shape, dtype=complex)
+        if self.use_direct:
+            for k, value in enumerate(flat):
+                out[k] = self.direct(value)
+            return out.reshape(s.shape)
         for start in range(0, flat.size, 512):  # bounds the (chunk, n_states) temporary
             block = flat[start : start + 512, None]
             out[start : start + 512] = (self.residues / (block - self.poles)).sum(axis=1)
@@ -66,7 +74,13 @@ class OrientedSystem:
 
     def direct(self, s: complex) -> complex:
         """``G_y(s)`` by a linear solve of ``(sI - A) x = b`` — the reference for the residues."""
-        x = np.linalg.solve(s * np.eye(self.n_states) - self.A, self.b.astype(complex))
+        try:
+            x = np.linalg.solve(s * np.eye(self.n_states) - self.A, self.b.astype(complex))
+        except np.linalg.LinAlgError:
+            raise ModelError(
+                f"system: G_y is unbounded at s = {complex(s):.6g} 1/s (an undamped mode or a free rigid-body "
+                "motion at that frequency); add damping or support the structure"
+            ) from None
         return complex(self.c @ x + self.d)
 
 
@@ -92,14 +106,18 @@ def oriented_system(system: Structure | StateSpace, cut: OrthogonalCut, *, point
     left = np.linalg.solve(V, b.astype(complex))
     residues = (c @ V) * left
     out = OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues)
-    # The residues lose accuracy as cond(V) grows (nearly defective systems): measure it at a few
-    # natural frequencies against a direct solve.
-    probe = np.unique(np.abs(lam[np.abs(lam) > 0]))
+    # The residues lose accuracy as cond(V) grows (nearly defective systems): measure it at the
+    # natural frequencies of a few oscillating modes — where lobes form — against a direct solve.
+    # Near-zero (rigid-body) roots are left out: the sum is inaccurate only right next to them.
+    osc = lam[(lam.imag > 0) & (-lam.real < 0.5 * np.abs(lam))]
+    osc = osc[np.abs(osc) > 1e-4 * np.max(np.abs(osc))] if osc.size else osc
+    probe = np.sort(np.abs(osc))
     for omega in probe[np.linspace(0, probe.size - 1, min(3, probe.size)).astype(int)] if probe.size else []:
         ref = out.direct(1j * omega)
         err = abs(complex(out(1j * omega)) - ref) / max(abs(ref), np.finfo(float).tiny)
         if err > 1e-6:  # ample for a limit width; the roots are polished on this form too
             warnings.warn(f"oriented_system: the pole-residue form of G_y is inaccurate (relative error "
-                          f"{err:.2g} at {omega / (2 * np.pi):.4g} Hz; nearly defective eigenvectors)", stacklevel=3)
-            break
+                          f"{err:.2g} at {omega / (2 * np.pi):.4g} Hz; nearly defective eigenvectors); "
+                          "evaluating by direct solves", stacklevel=3)
+            return replace(out, use_direct=True)
     return out

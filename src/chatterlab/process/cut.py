@@ -62,9 +62,17 @@ class OrthogonalCut:
                 raise ModelError(f"{name}: expected {len(dirs)} components (directions {list(dirs)}), got {vec.size}")
             if np.linalg.norm(vec) == 0:
                 raise ModelError(f"{name}: must not be the zero vector")
+        if len(set(dirs)) != len(dirs):
+            raise ModelError(f"directions: must be unique, got {list(dirs)}")
         factor = float(self.factor)
         if not np.isfinite(factor) or factor == 0:
             raise ModelError(f"factor: expected a finite non-zero number, got {self.factor!r}")
+        push = factor * float(n @ f) / (np.linalg.norm(n) * np.linalg.norm(f))
+        if push < 0:
+            raise ModelError(
+                f"force: the cut would pull the tool into the material (factor·n·f = {push:.3g} < 0); the "
+                "cutting force pushes the tool along +n — check the sign of force, normal or factor"
+            )
         object.__setattr__(self, "c0", c0)
         object.__setattr__(self, "normal", v.as_readonly(n / np.linalg.norm(n)))
         object.__setattr__(self, "force", v.as_readonly(f / np.linalg.norm(f)))
@@ -92,6 +100,8 @@ class OrthogonalCut:
                 raise ModelError(f"{name}: {label!r} is not one of the directions {list(dirs)}")
         if normal == tangent:
             raise ModelError("normal and tangent must be different directions")
+        if not 0.0 < float(beta_deg) < 180.0:
+            raise ModelError(f"beta_deg: expected an angle strictly between 0 and 180 degrees, got {beta_deg!r}")
         beta = np.radians(float(beta_deg))
         n = np.zeros(len(dirs))
         n[dirs.index(normal)] = 1.0

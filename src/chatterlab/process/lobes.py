@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from chatterlab import _validation as v
-from chatterlab.dynamics import FRF, StateSpace, Structure
+from chatterlab.dynamics import FRF, StateSpace, Structure, modes
 from chatterlab.errors import ModelError
 from chatterlab.process._grid import grid_around
 from chatterlab.process._oriented import oriented_system
@@ -44,8 +44,8 @@ def speed_grid(speed_rpm, n_speeds: int | None = None) -> np.ndarray:
         pair = v.finite_array(speed_rpm, "speed_rpm", ndim=1)
         if pair.size != 2:
             raise ModelError(f"speed_rpm: with n_speeds, expected (min, max), got {pair.tolist()}")
-        if int(n_speeds) < 2:
-            raise ModelError(f"n_speeds: expected an integer >= 2, got {n_speeds}")
+        if isinstance(n_speeds, bool) or int(n_speeds) != n_speeds or n_speeds < 2:
+            raise ModelError(f"n_speeds: expected an integer >= 2, got {n_speeds!r}")
         grid = np.linspace(pair[0], pair[1], int(n_speeds))
     else:
         grid = np.atleast_1d(v.finite_array(speed_rpm, "speed_rpm"))
@@ -73,6 +73,7 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Orient
         g = cut.oriented(source, point=point)
         return _Oriented(g.freq_hz, g.values[0, 0], None)
     if isinstance(source, (Structure, StateSpace)):
+        _require_stable(source)
         osys = oriented_system(source, cut, point=point)
         if freq_hz is None:
             # The modes that G_y sees, from the poles already at hand (no second eigensolution).
@@ -88,6 +89,16 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Orient
     raise ModelError(f"source: expected an FRF, Structure or StateSpace, got {type(source).__name__}")
 
 
+def _require_stable(system: Structure | StateSpace) -> None:
+    """Eq. 7 presumes a machine that is stable before it cuts: refuse one that is not."""
+    m = modes(system)
+    if m.max_real_part >= 0.0:
+        raise ModelError(
+            f"system: not stable without cutting (largest real part of its roots {m.max_real_part:.4g} 1/s >= 0: "
+            "an undamped mode, or a drive tuning that does not hold the axis); the limit width of eq. 7 does not apply"
+        )
+
+
 def oriented_receptance(source, cut: OrthogonalCut, *, point: str | None = "tool", freq_hz=None) -> FRF:
     """Oriented receptance G_y (eq. 2) of a measured FRF or of a system, shape (1, 1, n_freq).
 
@@ -98,9 +109,10 @@ def oriented_receptance(source, cut: OrthogonalCut, *, point: str | None = "tool
 
 
 def _local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Indices i with valid neighbours where ``Re G_y`` is a local minimum (b_lim a local minimum)."""
-    inner = valid[1:-1] & valid[:-2] & valid[2:]
-    is_min = inner & (re[1:-1] <= re[:-2]) & (re[1:-1] < re[2:])
+    """Inner indices i where ``Re G_y < 0`` is a local minimum (b_lim a local minimum)."""
+    # A neighbour with Re G_y >= 0 (e.g. a sample right at resonance) is higher by definition; the
+    # bounded refinement between the neighbours still finds the minimum.
+    is_min = valid[1:-1] & (re[1:-1] <= re[:-2]) & (re[1:-1] < re[2:])
     return np.flatnonzero(is_min) + 1
 
 
