@@ -116,3 +116,8 @@ def test_to_dict_and_plot_render():
     assert len(ax) == 2 and ax[0].get_ylabel().startswith("Re")
     ax = g.plot(kind="bode")
     assert ax[1].get_ylabel() == "phase [deg]"
+
+
+def test_duplicate_channel_names_are_refused():
+    with pytest.raises(ModelError, match="names must be unique"):
+        FRF([1.0], np.ones((2, 1, 1)), outputs=("a", "a"))

@@ -107,3 +107,12 @@ def test_state_space_matches_structure_and_validates():
         StateSpace(np.eye(2), np.ones((2, 1)), np.ones((1, 2)), np.zeros((2, 1)))
     with pytest.raises(ModelError, match="unknown output 'z'"):
         ss.select(outputs=["z"])
+
+
+def test_from_modal_refuses_lists_of_the_wrong_length():
+    with pytest.raises(ModelError, match=r"zeta: expected one value per mode \(2\)"):
+        Structure.from_modal([150.0, 200.0], [0.03], k=[2e7, 3e7])
+    with pytest.raises(ModelError, match=r"k: expected one value per mode \(2\)"):
+        Structure.from_modal([150.0, 200.0], [0.03, 0.02], k=[2e7, 3e7, 1e7])
+    s = Structure.from_modal([150.0, 200.0], 0.03, k=2e7)  # scalars apply to every mode
+    assert_allclose(np.diag(s.K), [2e7, 2e7], rtol=0)

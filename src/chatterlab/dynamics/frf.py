@@ -78,6 +78,8 @@ class FRF:
             raise ModelError(f"form: expected one of {list(_POWER)}, got {self.form!r}")
         outs = tuple(self.outputs) or tuple(f"y{i + 1}" for i in range(vals.shape[0]))
         ins = tuple(self.inputs) or tuple(f"u{i + 1}" for i in range(vals.shape[1]))
+        if len(set(outs)) != len(outs) or len(set(ins)) != len(ins):
+            raise ModelError(f"outputs/inputs: names must be unique, got {list(outs)} and {list(ins)}")
         if len(outs) != vals.shape[0] or len(ins) != vals.shape[1]:
             raise ModelError(
                 f"outputs/inputs: expected {vals.shape[0]} output and {vals.shape[1]} input names, "

@@ -76,6 +76,16 @@ class Point:
             ) from None
 
 
+def _per_mode(value, name: str, n_modes: int) -> np.ndarray:
+    """One value per mode: a scalar (the same for all) or an array of shape (n_modes,)."""
+    arr = v.finite_array(value, name)
+    if arr.ndim == 0:
+        return np.full(n_modes, float(arr))
+    if arr.shape != (n_modes,):
+        raise ModelError(f"{name}: expected one value per mode ({n_modes}), got shape {arr.shape}")
+    return arr.astype(float)
+
+
 @dataclass(frozen=True, eq=False)
 class Structure:
     """Mass, damping and stiffness matrices with DOF labels and named points.
@@ -179,19 +189,19 @@ class Structure:
             raise ModelError("freq_hz: at least one mode is required")
         if np.any(f <= 0):
             raise ModelError(f"freq_hz: natural frequencies must be > 0 Hz, got {f.tolist()}")
-        z = np.broadcast_to(v.finite_array(zeta, "zeta"), (n_modes,)).astype(float)
+        z = _per_mode(zeta, "zeta", n_modes)
         if np.any(z < 0):
             raise ModelError(f"zeta: damping ratios must be >= 0, got {z.tolist()}")
         if (k is None) == (m is None):
             raise ModelError("from_modal: give exactly one of k (modal stiffness, N/m) or m (modal mass, kg)")
         omega = 2.0 * np.pi * f
         if k is not None:
-            kk = np.broadcast_to(v.finite_array(k, "k"), (n_modes,)).astype(float)
+            kk = _per_mode(k, "k", n_modes)
             if np.any(kk <= 0):
                 raise ModelError(f"k: modal stiffnesses must be > 0 N/m, got {kk.tolist()}")
             mm = kk / omega**2
         else:
-            mm = np.broadcast_to(v.finite_array(m, "m"), (n_modes,)).astype(float)
+            mm = _per_mode(m, "m", n_modes)
             if np.any(mm <= 0):
                 raise ModelError(f"m: modal masses must be > 0 kg, got {mm.tolist()}")
             kk = mm * omega**2
