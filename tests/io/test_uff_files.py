@@ -170,3 +170,40 @@ def test_non_si_units_data_set_warns(tmp_path):
     write_records(path, [units, pyuff_record()])
     with pytest.warns(UserWarning, match=r"mm\.uff: data set 1 \(units\) declares units code 3 \(mm newton\)"):
         read_frf(path)
+
+
+def test_ordinate_unit_labels_scale_to_si(tmp_path):
+    """A g/N inertance (and a mm/N receptance) written by another program is read in SI units."""
+    import pyuff
+
+    from chatterlab.io import read_frf
+
+    freq = np.array([10.0, 20.0, 30.0])
+    data = np.array([1.0 + 1.0j, 2.0 - 1.0j, 0.5j])
+    for label, code, form, scale in (("g", 12, "inertance", 9.80665), ("mm", 8, "receptance", 1e-3)):
+        path = tmp_path / f"{label}.uff"
+        path.write_text("")
+        pyuff.UFF(str(path)).write_sets(
+            [{"type": 58, "binary": 0, "func_type": 4, "rsp_node": 1, "rsp_dir": 1, "ref_node": 1, "ref_dir": 1,
+              "abscissa_spacing": 0, "abscissa_spec_data_type": 18, "abscissa_axis_units_lab": "Hz",
+              "ordinate_spec_data_type": code, "orddenom_spec_data_type": 13, "ordinate_axis_units_lab": label,
+              "orddenom_axis_units_lab": "N", "x": freq, "data": data}], mode="add")
+        got = read_frf(path, form=form)
+        np.testing.assert_allclose(got.values[0, 0], scale * data, rtol=1e-5)
+
+
+def test_ordinate_unit_that_contradicts_the_data_type_is_refused(tmp_path):
+    import pyuff
+
+    from chatterlab.errors import DataFormatError
+    from chatterlab.io import read_frf
+
+    path = tmp_path / "bad.uff"
+    path.write_text("")
+    pyuff.UFF(str(path)).write_sets(
+        [{"type": 58, "binary": 0, "func_type": 4, "rsp_node": 1, "rsp_dir": 1, "ref_node": 1, "ref_dir": 1,
+          "abscissa_spacing": 0, "abscissa_spec_data_type": 18, "abscissa_axis_units_lab": "Hz",
+          "ordinate_spec_data_type": 8, "orddenom_spec_data_type": 13, "ordinate_axis_units_lab": "g",
+          "orddenom_axis_units_lab": "N", "x": np.array([1.0, 2.0]), "data": np.array([1.0j, 2.0j])}], mode="add")
+    with pytest.raises(DataFormatError, match="bad.uff: data set 1 .*is that of inertance, but the ordinate data type says receptance"):
+        read_frf(path)

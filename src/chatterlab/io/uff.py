@@ -31,12 +31,14 @@ import numpy as np
 
 from chatterlab.dynamics import FRF
 from chatterlab.errors import DataFormatError
+from chatterlab.io._columns import unit_scale
 
 __all__ = ["read_uff", "write_uff"]
 
 _FRF_FUNCTION = 4
 _FORM_OF_NUMERATOR = {8: "receptance", 11: "mobility", 12: "inertance"}
 _NUMERATOR_OF_FORM = {form: code for code, form in _FORM_OF_NUMERATOR.items()}
+_NUMERATOR_LABEL = {"receptance": "m", "mobility": "m/s", "inertance": "m/s^2"}
 _FORCE_TYPES = (13, 0)  # excitation force, or unknown
 _FREQUENCY_TYPES = (18, 0)  # frequency, or unknown
 _DIRECTION_NAMES = {0: "S", 1: "+X", 2: "+Y", 3: "+Z", 4: "+RX", 5: "+RY", 6: "+RZ"}
@@ -94,6 +96,25 @@ def _record_form(dset: dict, where: str) -> str:
     if denominator not in _FORCE_TYPES:
         raise DataFormatError(f"{where}: ordinate denominator data type {denominator}, expected 13 (excitation force)")
     return _FORM_OF_NUMERATOR[numerator]
+
+
+def _ordinate_scale(dset: dict, form: str, where: str) -> float:
+    """Factor to SI from the ordinate unit labels (numerator and denominator), 1 when they are unset.
+
+    A g/N inertance or a mm/N receptance is scaled to m/(s²·N) or m/N; a label whose form
+    disagrees with the ordinate data type, or an unknown label, is refused.
+    """
+    labels = [str(dset.get(key, "NONE")).strip() for key in ("ordinate_axis_units_lab", "orddenom_axis_units_lab")]
+    numerator, denominator = (None if lab.upper() in ("", "NONE") else lab for lab in labels)
+    if numerator is None:
+        return 1.0
+    unit_form, scale = unit_scale(f"{numerator}/{denominator or 'N'}", f"{where}: ordinate unit labels")
+    if unit_form != form:
+        raise DataFormatError(
+            f"{where}: ordinate unit {numerator}/{denominator or 'N'} is that of {unit_form}, but the ordinate data "
+            f"type says {form}"
+        )
+    return scale
 
 
 def _record_grid(dset: dict, where: str) -> np.ndarray:
@@ -156,6 +177,7 @@ def read_uff(path: str | os.PathLike) -> FRF:
         values = np.asarray(dset["data"], dtype=complex)
         if values.shape != freq.shape or not np.all(np.isfinite(values)):
             raise DataFormatError(f"{where}: expected {freq.size} finite complex ordinate values")
+        values = values * _ordinate_scale(dset, form, where)
         out = _channel(dset, "rsp_node", "rsp_dir", "id4", _RESPONSE_TAG)
         inp = _channel(dset, "ref_node", "ref_dir", "id5", _REFERENCE_TAG)
         records.append(_Record(where, out, inp, freq, values, form))
@@ -272,6 +294,8 @@ def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False, target
                     "abscissa_axis_units_lab": "Hz",
                     "ordinate_spec_data_type": _NUMERATOR_OF_FORM[frf.form],
                     "orddenom_spec_data_type": 13,
+                    "ordinate_axis_units_lab": _NUMERATOR_LABEL[frf.form],
+                    "orddenom_axis_units_lab": "N",
                     "x": np.array(frf.freq_hz, dtype=float),
                     "data": np.array(frf.values[o, i], dtype=complex),
                 }
