@@ -126,3 +126,10 @@ def test_a_run_that_dies_out_into_rounding_is_judged_before_it_did():
     assert long.stable and short.stable
     assert long.growth.window_s[1] < 3.0
     assert_allclose(long.growth.growth_rate_per_s, short.growth.growth_rate_per_s, rtol=0, atol=0.05)
+
+
+def test_loss_of_contact_without_a_chip_is_refused():
+    from chatterlab.errors import ModelError
+
+    with pytest.raises(ModelError, match="feed_m: loss of contact needs a chip"):
+        simulate_chatter(sdof(), CUT, speed_rpm=SPEEDS_RPM[2], width_m=1e-4, feed_m=0.0, duration_s=0.1)

@@ -62,8 +62,8 @@ class ChatterRun:
         """The summary (JSON-ready), without the time signals."""
         return {
             "speed_rpm": self.speed_rpm,
-            "width_mm": 1e3 * self.width_m,
-            "feed_mm": 1e3 * self.feed_m,
+            "width_m": self.width_m,
+            "feed_m": self.feed_m,
             "loss_of_contact": self.loss_of_contact,
             "duration_s": float(self.response.t[-1]),
             "dt_s": self.response.dt_s,
@@ -141,7 +141,7 @@ def simulate_chatter(
     width_m: float,
     duration_s: float,
     point: str = "tool",
-    feed_m: float = 0.0,
+    feed_m: float = 1e-4,
     loss_of_contact: bool = True,
     disturbance_m: float = 1e-6,
     dt_s: float | None = None,
@@ -162,8 +162,8 @@ def simulate_chatter(
     duration_s : float
         Simulated time, s.
     feed_m : float
-        Feed per revolution h, m (needed for loss of contact to matter: the tool leaves the cut
-        when the vibration exceeds the chip).
+        Feed per revolution h, m (default 0.1 mm).  Loss of contact needs a chip: the tool leaves
+        the cut when the vibration exceeds it, so ``feed_m > 0`` is required with it.
     loss_of_contact : bool
         False: the linear delay equation.
     disturbance_m : float
@@ -175,6 +175,8 @@ def simulate_chatter(
     drives : tuple of FeedDrive
         Drives coupled in ``system`` whose current/voltage limits apply (those with any limit set).
     """
+    if loss_of_contact and not feed_m > 0:
+        raise ModelError(f"feed_m: loss of contact needs a chip, expected a feed per revolution > 0 m, got {feed_m!r}")
     regen = RegenerativeCut(cut, width_m, speed_rpm, feed_m, point, loss_of_contact, "cubic")
     disturbance = v.positive_scalar(disturbance_m, "disturbance_m", "m")
     ss = linear_part(system)
