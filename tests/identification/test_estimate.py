@@ -96,3 +96,5 @@ def test_bad_estimation_input_is_refused():
         estimate_frf(np.cumsum(np.linspace(1, 2, 100)), u, u)
     with pytest.raises(ModelError, match="t_or_fs"):
         estimate_frf(-5.0, u, u)
+    with pytest.raises(ModelError, match="window: not a window"):
+        estimate_frf(100.0, u, u, method="h1", window="bogus")

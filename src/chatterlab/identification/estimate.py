@@ -153,6 +153,10 @@ def estimate_frf(
         over = seg // 2 if noverlap is None else int(noverlap)
         if not 0 <= over < seg:
             raise ModelError(f"noverlap: expected 0 <= noverlap < nperseg = {seg}, got {noverlap!r}")
+        try:
+            signal.get_window(window, seg)
+        except (ValueError, TypeError) as exc:
+            raise ModelError(f"window: not a window scipy.signal.get_window knows ({exc}), got {window!r}") from None
         opts = dict(fs=fs, window=window, nperseg=seg, noverlap=over, detrend=False)
         f, S_uy = signal.csd(u, y, **opts)
         _, S_uu = signal.welch(u, **opts)
