@@ -178,9 +178,9 @@ def test_with_value_rebuilds_and_leaves_the_original(tmp_path):
     g0 = frf(model.structure, [250.0], outputs=["tool.y"], inputs=["tool.y"]).values
     g1 = frf(stiffer.structure, [250.0], outputs=["tool.y"], inputs=["tool.y"]).values
     assert abs(g1[0, 0, 0]) < 0.6 * abs(g0[0, 0, 0])
-    with pytest.raises(ConfigError, match=r"path 'structure.modes\[5\].k': the model data has no \[5\]"):
+    with pytest.raises(ConfigError, match=r"path 'structure.modes\[5\].k': structure.modes has 2 entries, no index 5"):
         model.with_value("structure.modes[5].k", 1.0)
-    with pytest.raises(ConfigError, match=r"path 'structure..k': expected keys and \[indices\]"):
+    with pytest.raises(ConfigError, match=r"path 'structure..k': bad part ''"):
         model.with_value("structure..k", 1.0)
 
 

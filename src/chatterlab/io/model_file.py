@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import copy
 import os
-import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -29,11 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
+from chatterlab._files import atomic_write
 from chatterlab.dynamics import Point, StateSpace, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
-from chatterlab._files import atomic_write
 from chatterlab.io._fields import Table
+from chatterlab.io.paths import set_path
 from chatterlab.process import OrthogonalCut
 
 __all__ = ["MachineModel", "load_model", "model_from_dict", "model_data", "model_to_toml", "dump_model"]
@@ -110,9 +110,7 @@ class MachineModel:
 
     def with_value(self, path: str, value) -> "MachineModel":
         """A new model with one value of the file changed, e.g. ``"structure.modes[0].freq_hz"``."""
-        data = copy.deepcopy(dict(self.data))
-        _set_path(data, path, value)
-        return model_from_dict(data, source=self.source, base_dir=self.base_dir)
+        return model_from_dict(set_path(self.data, {path: value}), source=self.source, base_dir=self.base_dir)
 
 
 # ----------------------------------------------------------------------------- structure forms
@@ -322,35 +320,4 @@ def dump_model(path: str | os.PathLike, model: MachineModel | Mapping) -> None:
     text = model_to_toml(model)
     atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8", newline="\n"))
 
-
-# ----------------------------------------------------------------------------- value paths
-_STEP = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
-
-
-def _set_path(data: dict, path: str, value) -> None:
-    """Set ``data[...]`` at a path such as ``"structure.modes[0].freq_hz"``."""
-    steps = [name if name else int(index) for name, index in _STEP.findall(path)]
-    if not steps or "".join(f".{s}" if isinstance(s, str) else f"[{s}]" for s in steps).lstrip(".") != path:
-        raise ConfigError(f"path {path!r}: expected keys and [indices], e.g. 'structure.modes[0].freq_hz'")
-    node = data
-    for depth, step in enumerate(steps[:-1]):
-        node = _step(node, step, path, depth)
-    last = steps[-1]
-    if isinstance(last, int):
-        _step(node, last, path, len(steps) - 1)
-    elif not isinstance(node, dict):
-        raise ConfigError(f"path {path!r}: the value before {last!r} is not a table")
-    node[last] = value
-
-
-def _step(node, step, path: str, depth: int):
-    try:
-        if isinstance(step, int) and isinstance(node, list):
-            return node[step]
-        if isinstance(step, str) and isinstance(node, dict):
-            return node[step]
-    except (IndexError, KeyError):
-        pass
-    where = f"[{step}]" if isinstance(step, int) else repr(step)
-    raise ConfigError(f"path {path!r}: the model data has no {where} at step {depth + 1}")
 

@@ -2,7 +2,7 @@
 
 A path is a dotted sequence of table keys with optional list indices, as the TOML reads:
 ``"cut.c0"``, ``"structure.modes[0].zeta"``, ``"structure.elements[2].delta"``,
-``"structure.freq_hz[1]"`` (the second entry of an array).  A study changes the value at a path
+``"structure.freq_hz[1]"`` (the second entry of an array).  A study or a model update changes the value at a path
 in a copy of the model data and rebuilds the model from it; the base data is never modified.
 """
 
@@ -69,14 +69,17 @@ def get_path(data: Mapping, path: str) -> float:
     return float(node)
 
 
-def set_path(data: Mapping, assignments: Mapping[str, float]) -> dict:
-    """A deep copy of ``data`` with each ``path: value`` of ``assignments`` set (data untouched)."""
+def set_path(data: Mapping, assignments: Mapping[str, object]) -> dict:
+    """A deep copy of ``data`` with each ``path: value`` of ``assignments`` set (data untouched).
+
+    Every path must already exist in the data: a typo is an error, never a new key.
+    """
     out = copy.deepcopy(dict(data))
     for path, value in assignments.items():
-        get_path(out, path)  # the path must already address a number
         steps = parse_path(path)
         node = out
-        for step in steps[:-1]:
-            node = node[step]
-        node[steps[-1]] = float(value)
+        for i, step in enumerate(steps[:-1]):
+            node = _descend(node, step, steps[:i], path)
+        _descend(node, steps[-1], steps[:-1], path)
+        node[steps[-1]] = value
     return out
