@@ -142,20 +142,21 @@ class ModeTarget:
 class BLimTarget:
     """Target minimum limit width b_lim,min (m) of a cut at a point (paper eq. 7).
 
-    ``freq_hz`` is the frequency grid (Hz) on which ``min Re G_y`` is searched; it must resolve
-    the resonances (a few points per half-power bandwidth).
+    ``freq_hz`` is the frequency grid (Hz) on which ``min Re G_y`` is searched (minima refined);
+    None: the grid of :func:`chatterlab.process.frequency_grid` around every mode G_y sees.
     """
 
     b_lim_m: float
     cut: OrthogonalCut
-    freq_hz: np.ndarray
+    freq_hz: np.ndarray | None = None
     point: str = "tool"
     weight: float = 1.0
 
     def __post_init__(self) -> None:
         v.positive_scalar(self.b_lim_m, "b_lim_m", "m")
         v.nonnegative_scalar(self.weight, "weight")
-        object.__setattr__(self, "freq_hz", v.as_readonly(v.increasing_grid(self.freq_hz, "freq_hz")))
+        if self.freq_hz is not None:
+            object.__setattr__(self, "freq_hz", v.as_readonly(v.increasing_grid(self.freq_hz, "freq_hz")))
 
 
 @dataclass(frozen=True, eq=False)

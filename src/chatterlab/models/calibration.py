@@ -21,7 +21,7 @@ from chatterlab.identification import BLimTarget, ModeTarget, Parameter, UpdateR
 from chatterlab.identification.updating import builder_from_data, set_path
 from chatterlab.models.cross_slide import cross_slide, value
 
-__all__ = ["FITTED", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply"]
+__all__ = ["FITTED", "FREQ_WEIGHT", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply"]
 
 #: Fitted assumed parameters: (path of the value in the model data, lower, upper bound, log scaling).
 FITTED: tuple[tuple[str, float, float, bool], ...] = (
@@ -33,7 +33,15 @@ FITTED: tuple[tuple[str, float, float, bool], ...] = (
     ("ball_screw.W.lead.value", 2.0, 20.0, True),
     ("tool_holder.tool.value.0", 0.21, 0.34, False),
     ("tool_holder.tool.value.1", 0.36, 0.48, False),
+    ("dovetail.U.contact_stiffness.value", 1e6, 1e9, True),
+    ("dovetail.W.contact_stiffness.value", 1e6, 1e9, True),
+    ("seating.stiffness.value", 5e7, 1e10, True),
+    ("drive.rotor_inertia.value", 3e-4, 3e-3, True),
 )
+
+#: Weight of the relative frequency residuals: the tolerances are 2 % on frequency but about 10 %
+#: (relative) on damping ratios and b_lim,min, so a frequency error counts five times as much.
+FREQ_WEIGHT = 5.0
 
 #: Direction at the tool in which each Table V mode dominates (assumed: the paper does not say).
 TARGET_DIRECTIONS = ("w", "u", "v")
@@ -48,17 +56,15 @@ def targets(data: Mapping) -> list[ModeTarget]:
     f = _paper(data, "calculated_freq_hz")
     zeta = _paper(data, "calculated_damping")
     return [
-        ModeTarget(float(fi), float(zi), direction=d, label=f"mode {i + 1}")
+        ModeTarget(float(fi), float(zi), freq_weight=FREQ_WEIGHT, direction=d, label=f"mode {i + 1}")
         for i, (fi, zi, d) in enumerate(zip(f, zeta, TARGET_DIRECTIONS))
     ]
 
 
 def b_lim_target(data: Mapping) -> BLimTarget:
-    """The grooving b_lim,min of Ch. VI (18.9 mm) on a grid covering Table V's modes."""
-    import numpy as np
-
+    """The grooving b_lim,min of Ch. VI (18.9 mm), over every mode (the feed-drive modes included)."""
     model = cross_slide(data=data)
-    return BLimTarget(_paper(data, "b_lim_min_grooving"), model.cuts["grooving"], np.linspace(50.0, 600.0, 300), point=model.point)
+    return BLimTarget(_paper(data, "b_lim_min_grooving"), model.cuts["grooving"], point=model.point)
 
 
 def _get(data: Mapping, path: str) -> float:

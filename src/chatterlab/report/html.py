@@ -109,8 +109,10 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
     out.append("<h2>Summary</h2>")
     rows = [
         ["grooving b_lim,min [mm] (drives coupled)", _mm(s["b_lim_min_grooving_m"]), _mm(s["paper_b_lim_min_grooving_m"])],
+        ["grooving chatter frequency at b_lim,min [Hz]", f"{s['chatter_freq_hz_grooving']:.1f}", "–"],
         ["grooving b_lim,min [mm] (rotors held)", _mm(s["b_lim_min_grooving_no_drives_m"]), "–"],
         ["turning b_lim,min [mm] (drives coupled)", _mm(s["b_lim_min_turning_m"]), "–"],
+        ["turning chatter frequency at b_lim,min [Hz]", f"{s['chatter_freq_hz_turning']:.1f}", "–"],
         ["turning b_lim,min [mm] (rotors held)", _mm(s["b_lim_min_turning_no_drives_m"]), "–"],
         ["degrees of freedom (mechanics)", s["dof_count"], s["paper_dof_count"]],
     ]

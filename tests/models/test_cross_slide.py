@@ -1,0 +1,147 @@
+"""The built-in cross slide: the paper's numbers verbatim, the calibration targets, the file round trip."""
+
+import tomllib
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from chatterlab.dynamics import modes
+from chatterlab.errors import ConfigError
+from chatterlab.identification.updating import b_lim_min, pair_modes, set_path
+from chatterlab.models import build_structure, cross_slide, load_data
+from chatterlab.models.calibration import FITTED, targets
+from chatterlab.models.cross_slide import dovetail_damping, entries, value
+
+
+@pytest.fixture(scope="module")
+def data():
+    return load_data()
+
+
+@pytest.fixture(scope="module")
+def model(data):
+    return cross_slide(data=data)
+
+
+def _v(data, path):
+    node = data
+    for key in path.split("."):
+        node = node[int(key)] if isinstance(node, list) else node[key]
+    return node["value"]
+
+
+TABLE_I = {
+    "coupling_torsion": (825.0, 825.0),
+    "support_axial": (450e6, 450e6),
+    "nut_axial": (410e6, 410e6),
+    "screw_axial": (688e6, 614e6),
+    "screw_torsion": (17620.0, 15730.0),
+}
+TABLE_IV = {"pole_pairs": 3, "R_s": 1.5, "L_s": 13.3, "K_E": 0.4444, "K_T": 0.4054, "r_I": 0.8, "T_I": 0.004,
+            "r_omega": 0.75, "T_omega": 0.05, "r_theta": 5.0}
+
+
+def test_table_i_and_chapter_v_numbers_are_verbatim(data):
+    for key, (u, w) in TABLE_I.items():
+        assert _v(data, f"ball_screw.U.{key}") == u and _v(data, f"ball_screw.W.{key}") == w
+    assert _v(data, "ball_screw.U.table_nut_distance") == 125.0 and _v(data, "ball_screw.W.table_nut_distance") == 140.0
+    assert _v(data, "damping.axial_d_per_k") == 2.5e-6 and _v(data, "damping.torsion_d_per_k") == 2.5e-3
+    assert _v(data, "cut.c0") == 2e9 and _v(data, "cut.beta_deg") == 22.5
+    assert _v(data, "model.paper_dof_count") == 108
+
+
+def test_table_ii_damping_ratios_are_verbatim(data):
+    zeta = {b["paper_body"]: b["zeta"]["value"] for b in data["fe_bodies"]}
+    assert zeta == {"W axis console": 10.0, "W axis slide + U axis console": 25.0, "U axis slide": 20.0}
+    assert all(b["zeta"]["unit"] == "%" for b in data["fe_bodies"])
+
+
+def test_table_iii_dovetails_and_eq_25(data):
+    table = {("U", "h"): (260, 35.29, 3.8), ("U", "s"): (260, 19.03, 2.1), ("W", "h"): (304, 40.30, 5.1), ("W", "s"): (304, 23.54, 3.0)}
+    for (axis, area), (length, width, b_v) in table.items():
+        a = data["dovetail"][axis][area]
+        assert (a["length"]["value"], a["width"]["value"], a["b_v"]["value"]) == (length, width, b_v * 1e7)
+        assert _v(data, f"dovetail.{axis}.delta") == 5e10 and _v(data, f"dovetail.{axis}.points_per_area") == 6
+        # Eq. 25 reproduces Table III to its two significant digits.
+        b = dovetail_damping(5e10, length * 1e-3, width * 1e-3)
+        assert round(b / 1e7, 1) == b_v
+
+
+def test_table_iv_drive_numbers_are_verbatim_and_used(data, model):
+    for key, x in TABLE_IV.items():
+        assert _v(data, f"drive.{key}") == x
+    motor = model.drives[0].motor
+    assert_allclose([motor.R_s, motor.L_s, motor.K_E, motor.K_T, motor.p_p], [1.5, 13.3e-3, 0.4444, 0.4054, 3], rtol=1e-15)
+    assert [d.name for d in model.drives] == ["U", "W"] and [d.axis for d in model.drives] == ["tool.u", "tool.w"]
+
+
+def test_every_assumption_is_marked_and_justified(data):
+    sources = {}
+    for path, entry in entries(data):
+        sources[path] = entry["source"]
+        assert entry["source"].startswith(("paper", "assumed", "calibrated")), path
+        if not entry["source"].startswith("paper"):
+            assert entry.get("note"), f"{path}: an assumed value needs a one-line justification"
+    for path, *_ in FITTED:
+        entry_path = path.rsplit(".value", 1)[0]
+        assert sources[entry_path] == "calibrated", entry_path
+    cal = data["calibration"]
+    assert {p["path"] for p in cal["parameters"]} == {path for path, *_ in FITTED}
+    assert_allclose(cal["result"]["freq_hz"], [118.6, 160.0, 252.0], rtol=0.02)
+
+
+def test_calibrated_model_meets_table_v(model):
+    system = model.system(with_drive=True)
+    tg = targets(model.data)
+    m = modes(system)
+    index = pair_modes(system, tg, point=model.point, mds=m)
+    assert_allclose(m.freq_hz[index], [118.6, 160.0, 252.0], rtol=0.02)
+    assert_allclose(100 * m.zeta[index], [1.4, 2.6, 2.6], atol=0.3)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="open: the model calibrated to Table V gives 5.8 mm (paper 18.9 mm); with b_lim in the fit the best "
+    "compromise was 11.7 mm and missed mode 3 by 5 % (see docs/cross-slide.md)",
+)
+def test_grooving_b_lim_min_is_within_10_percent_of_the_paper(model):
+    b = b_lim_min(model.system(with_drive=True), model.cuts["grooving"], point=model.point)
+    assert_allclose(b, 18.9e-3, rtol=0.10)
+
+
+def test_model_file_loads_and_round_trips(data, model, tmp_path):
+    from chatterlab.io import model_to_toml
+
+    path = tmp_path / "cross_slide.toml"
+    path.write_text(model_to_toml(dict(data)), encoding="utf-8")
+    again = cross_slide(path=path)
+    assert tomllib.loads(path.read_text(encoding="utf-8")) == data
+    for name in ("M", "D", "K"):
+        assert_allclose(getattr(again.structure, name), getattr(model.structure, name), rtol=0, atol=0)
+    assert again.structure.dofs == model.structure.dofs
+
+
+def test_dof_count_and_rotor_dofs(model):
+    assert model.dof_count == model.locked.n_dof + 2
+    assert "U_rotor.theta" in model.structure.dofs and "U_rotor.theta" not in model.locked.dofs
+    assert model.body_counts["fe"] == 3
+
+
+def test_nut_travel_softens_the_screw(data):
+    # At twice the Table I nut distance the screw is half as stiff: the U feed mode drops.
+    near = modes(build_structure(data, rotors="locked"))
+    far = modes(build_structure(set_path(data, "ball_screw.U.nut_distance.value", 250.0), rotors="locked"))
+    assert far.freq_hz[:6].sum() < near.freq_hz[:6].sum()
+
+
+def test_bad_model_data_is_rejected(data):
+    with pytest.raises(ConfigError, match="expected a table"):
+        value(42.0, "seating.stiffness")
+    with pytest.raises(ConfigError, match="rotors"):
+        build_structure(data, rotors="spinning")
+    with pytest.raises(ConfigError, match="not both"):
+        cross_slide(path="x.toml", data=data)
+    broken = {k: v for k, v in data.items() if k != "seating"}
+    with pytest.raises(ConfigError, match=r"missing table \[seating\]"):
+        cross_slide(data=broken)
