@@ -76,12 +76,10 @@ def lobe_diagram(results: PaperResults, operation: str):
     without = results.lobes[(operation, False)]
     with_drive.plot(ax=ax)
     ax.plot(without.speed_rpm, 1e3 * without.b_lim_envelope_m, "--", color="tab:red", lw=1.2, label="envelope, rotors held")
-    b_min = 1e3 * with_drive.b_lim_min_m
-    ax.axhline(b_min, color="k", lw=0.8, ls=":")
-    ax.annotate(f"b_lim,min = {b_min:.1f} mm", (ax.get_xlim()[0], b_min), xytext=(6, 4), textcoords="offset points")
     if operation == "grooving":
         paper = 1e3 * results.summary()["paper_b_lim_min_grooving_m"]
-        ax.axhline(paper, color="tab:green", lw=1.0, ls="-.", label=f"paper: {paper:.1f} mm")
+        ax.axhline(paper, color="tab:green", lw=1.0, ls="-.", label=f"paper: b_lim,min = {paper:.1f} mm")
+        ax.set_ylim(top=max(ax.get_ylim()[1], 1.2 * paper))
     ax.legend(fontsize="small", loc="upper right")
     ax.set_title(f"Lobe diagram, {operation} ({'u' if operation == 'grooving' else 'w'} direction), drives coupled")
     return fig
