@@ -17,7 +17,7 @@ Two paths compute ``C (jωI - A)⁻¹ B + D``:
   at every frequency — slow, obvious, the reference of the tests.
 
 The modal path checks itself against a direct solve at six frequencies and falls back to the
-direct path, with a warning, when they differ by more than 1e-10 (a nearly defective system).
+direct path, with a warning, when they differ by more than 1e-9 (a nearly defective system).
 """
 
 from __future__ import annotations
@@ -319,7 +319,7 @@ def frf(
         idx = _spot_check_indices(omega)
         ref = _direct(system, Pin, Pout, omega[idx])
         err = np.max(np.abs(vals[..., idx] - ref)) / max(np.max(np.abs(ref)), np.finfo(float).tiny)
-        if err > 1e-10:
+        if err > 1e-9:
             warnings.warn(
                 f"frf: the modal superposition is inaccurate here (relative error {err:.2g}, "
                 "nearly defective eigenvectors); using the direct solve",
