@@ -1,7 +1,6 @@
 """Modes (eqs. 23–24) against closed forms, including heavy and non-proportional damping."""
 
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose
 from scipy import linalg
 

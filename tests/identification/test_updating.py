@@ -7,7 +7,8 @@ from numpy.testing import assert_allclose
 from chatterlab.dynamics import Point, Structure, modes
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.identification import BLimTarget, ModeTarget, Parameter, update_model
-from chatterlab.identification.updating import b_lim_min, builder_from_data, pair_modes, set_path
+from chatterlab.identification.updating import b_lim_min, builder_from_data, pair_modes
+from chatterlab.paths import set_path
 from chatterlab.process import OrthogonalCut
 
 
@@ -113,14 +114,14 @@ def test_pairing_by_direction_mac_and_frequency():
 
 def test_set_path_and_builder_from_data():
     data = {"structure": {"bodies": [{"mass": 1.0}, {"mass": 2.0}]}}
-    changed = set_path(data, "structure.bodies.1.mass", 5.0)
+    changed = set_path(data, {"structure.bodies.1.mass": 5.0})  # "bodies.1" = "bodies[1]"
     assert changed["structure"]["bodies"][1]["mass"] == 5.0 and data["structure"]["bodies"][1]["mass"] == 2.0
     build = builder_from_data({"k": 1.0}, lambda d: Structure.from_modal([10.0], [0.01], k=[d["k"]]))
     assert_allclose(build({"k": 4.0}).K, [[4.0]])
     with pytest.raises(ConfigError, match="no key 'masses'"):
-        set_path(data, "structure.masses", 1.0)
-    with pytest.raises(ConfigError, match="not an index"):
-        set_path(data, "structure.bodies.7.mass", 1.0)
+        set_path(data, {"structure.masses": 1.0})
+    with pytest.raises(ConfigError, match="has 2 entries, no index 7"):
+        set_path(data, {"structure.bodies.7.mass": 1.0})
 
 
 def test_bad_input_is_rejected():

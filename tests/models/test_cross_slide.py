@@ -2,13 +2,13 @@
 
 import tomllib
 
-import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError
-from chatterlab.identification.updating import b_lim_min, pair_modes, set_path
+from chatterlab.identification.updating import b_lim_min, pair_modes
+from chatterlab.paths import set_path
 from chatterlab.models import build_structure, cross_slide, load_data
 from chatterlab.models.calibration import FITTED, targets
 from chatterlab.models.cross_slide import dovetail_damping, entries, value
@@ -131,7 +131,7 @@ def test_dof_count_and_rotor_dofs(model):
 def test_nut_travel_softens_the_screw(data):
     # At twice the Table I nut distance the screw is half as stiff: the U feed mode drops.
     near = modes(build_structure(data, rotors="locked"))
-    far = modes(build_structure(set_path(data, "ball_screw.U.nut_distance.value", 250.0), rotors="locked"))
+    far = modes(build_structure(set_path(data, {"ball_screw.U.nut_distance.value": 250.0}), rotors="locked"))
     assert far.freq_hz[:6].sum() < near.freq_hz[:6].sum()
 
 

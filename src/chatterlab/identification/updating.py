@@ -17,17 +17,17 @@ decades and lengths in millimetres are equally well conditioned.  The reported s
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from scipy import optimize
 
 from chatterlab import _validation as v
-from chatterlab.dynamics import FRF, StateSpace, Structure, frf, modes
+from chatterlab.dynamics import StateSpace, Structure, modes
 from chatterlab.errors import ConfigError, ModelError
+from chatterlab.paths import set_path
 from chatterlab.process.cut import OrthogonalCut
 
 __all__ = [
@@ -38,7 +38,6 @@ __all__ = [
     "update_model",
     "pair_modes",
     "b_lim_min",
-    "set_path",
     "builder_from_data",
 ]
 
@@ -277,50 +276,15 @@ class UpdateResult:
 
 
 # --------------------------------------------------------------------------- helpers
-def set_path(data: Mapping, path: str, value) -> dict:
-    """A deep copy of nested ``data`` with the entry at dotted ``path`` set to ``value``.
-
-    Integer path components index lists: ``"bodies.2.mass"``.
-    """
-    out = copy.deepcopy(dict(data))
-    keys = path.split(".")
-    node = out
-    for depth, key in enumerate(keys):
-        last = depth == len(keys) - 1
-        if isinstance(node, list):
-            try:
-                index = int(key)
-                node[index]
-            except (ValueError, IndexError):
-                raise ConfigError(f"path {path!r}: {key!r} is not an index of a list of {len(node)}") from None
-            if last:
-                node[index] = value
-            else:
-                node = node[index]
-        elif isinstance(node, dict):
-            if key not in node:
-                raise ConfigError(f"path {path!r}: no key {key!r}; expected one of {sorted(node)}")
-            if last:
-                node[key] = value
-            else:
-                node = node[key]
-        else:
-            raise ConfigError(f"path {path!r}: {'.'.join(keys[:depth])!r} is a value, not a table")
-    return out
-
-
 def builder_from_data(data: Mapping, make_system: Callable[[dict], System]) -> Callable[[Mapping[str, float]], System]:
     """A build function for :func:`update_model` that sets parameters by path in ``data``.
 
     ``make_system(data)`` builds the system from the (modified) nested data, e.g. a parsed model
-    file; the parameter names are dotted paths (see :func:`set_path`).
+    file; the parameter names are paths (see :mod:`chatterlab.paths`).
     """
 
     def build(values: Mapping[str, float]) -> System:
-        d = dict(data)
-        for path, value in values.items():
-            d = set_path(d, path, value)
-        return make_system(d)
+        return make_system(set_path(data, values))
 
     return build
 

@@ -2,7 +2,7 @@
 
 from chatterlab.io.frf_files import FileFormat, check_sign_convention, read_frf, write_frf
 from chatterlab.io.model_file import MachineModel, dump_model, load_model, model_data, model_from_dict, model_to_toml
-from chatterlab.io.paths import get_path, parse_path, set_path
+from chatterlab.paths import get_path, parse_path, set_path
 
 __all__ = [
     "FileFormat",

@@ -33,7 +33,7 @@ from chatterlab.dynamics import Point, StateSpace, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
 from chatterlab.io._fields import Table
-from chatterlab.io.paths import set_path
+from chatterlab.paths import set_path
 from chatterlab.process import OrthogonalCut
 
 __all__ = ["MachineModel", "load_model", "model_from_dict", "model_data", "model_to_toml", "dump_model"]

@@ -18,7 +18,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from chatterlab.identification import BLimTarget, ModeTarget, Parameter, UpdateResult, update_model
-from chatterlab.identification.updating import builder_from_data, set_path
+from chatterlab.identification.updating import builder_from_data
+from chatterlab.paths import get_path, set_path
 from chatterlab.models.cross_slide import cross_slide, value
 
 __all__ = ["FITTED", "FREQ_WEIGHT", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply"]
@@ -67,18 +68,11 @@ def b_lim_target(data: Mapping) -> BLimTarget:
     return BLimTarget(_paper(data, "b_lim_min_grooving"), model.cuts["grooving"], point=model.point)
 
 
-def _get(data: Mapping, path: str) -> float:
-    node = data
-    for key in path.split("."):
-        node = node[int(key)] if isinstance(node, list) else node[key]
-    return float(node)
-
-
 def calibrate(data: Mapping, *, with_b_lim: bool = True, max_evaluations: int = 300) -> UpdateResult:
     """Fit :data:`FITTED` (starting from the values in ``data``) to Table V and b_lim,min."""
     params = []
     for path, lo, hi, log in FITTED:
-        start = min(max(_get(data, path), lo), hi)
+        start = min(max(get_path(data, path), lo), hi)
         params.append(Parameter(path, start, lo, hi, log=log))
     build = builder_from_data(data, lambda d: cross_slide(data=d).system(with_drive=True))
     return update_model(
@@ -92,7 +86,4 @@ def calibrate(data: Mapping, *, with_b_lim: bool = True, max_evaluations: int = 
 
 def apply(data: Mapping, result: UpdateResult) -> dict:
     """``data`` with the fitted values of ``result`` set."""
-    out = dict(data)
-    for path, x in result.values.items():
-        out = set_path(out, path, x)
-    return out
+    return set_path(data, result.values)

@@ -276,7 +276,7 @@ class CrossSlide:
     Attributes
     ----------
     data : mapping
-        The parsed model file (change a value with :func:`chatterlab.identification.updating.set_path`
+        The parsed model file (change a value with :func:`chatterlab.paths.set_path`
         and rebuild with :func:`cross_slide` ``(data=...)``).
     structure : Structure
         Mechanics with free rotors (the drives act on ``"<axis>_rotor.theta"``).

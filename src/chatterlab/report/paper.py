@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from chatterlab.dynamics import modes
-from chatterlab.identification.updating import b_lim_min, pair_modes, set_path
+from chatterlab.identification.updating import b_lim_min, pair_modes
+from chatterlab.paths import set_path
 from chatterlab.models import CrossSlide, cross_slide
 from chatterlab.models.calibration import targets
 from chatterlab.models.cross_slide import entries, value
@@ -141,10 +142,7 @@ def _table_v(model: CrossSlide) -> dict:
 
 
 def _with(model: CrossSlide, changes: Mapping[str, object]) -> CrossSlide:
-    data = dict(model.data)
-    for path, x in changes.items():
-        data = set_path(data, path, x)
-    return cross_slide(data=data)
+    return cross_slide(data=set_path(model.data, changes))
 
 
 def paper_results(

@@ -8,7 +8,7 @@ resumable HDF5 store; ``read_store(out_dir)`` reads the results back; the figure
 from chatterlab.studies.definition import Distribution, Parameter, Sweep
 from chatterlab.studies.evaluate import OUTPUT_UNITS, Record, evaluate_model
 from chatterlab.studies.execute import RunSummary, pin_blas_threads, run_sweep
-from chatterlab.io.paths import get_path, parse_path, set_path
+from chatterlab.paths import get_path, parse_path, set_path
 from chatterlab.studies.store import PointResult, SweepResults, read_store
 
 __all__ = [

@@ -10,7 +10,7 @@ Format (see ``docs/studies.md`` for a worked example)::
     seed = 7                         # monte_carlo only (required: results must reproduce)
 
     [[parameters]]
-    path = "cut.c0"                  # a number in the model's TOML (see chatterlab.io.paths)
+    path = "cut.c0"                  # a number in the model's TOML (see chatterlab.paths)
     unit = "N/m^2"                   # label for tables and figures (optional)
     linspace = [1e9, 3e9, 5]         # or values = [...], logspace = [first, last, n] (geometric)
                                      # or distribution = "uniform" (low, high) | "normal" (mean, std)
@@ -43,7 +43,7 @@ import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, Record, build_model, model_cuts
-from chatterlab.io.paths import get_path, set_path
+from chatterlab.paths import get_path, set_path
 
 __all__ = ["Combination", "Distribution", "Parameter", "Sweep"]
 

@@ -44,7 +44,7 @@ import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.studies.evaluate import Record, evaluate_model
-from chatterlab.io.paths import set_path
+from chatterlab.paths import set_path
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
 
 __all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES"]

@@ -2,7 +2,9 @@
 
 A path is a dotted sequence of table keys with optional list indices, as the TOML reads:
 ``"cut.c0"``, ``"structure.modes[0].zeta"``, ``"structure.elements[2].delta"``,
-``"structure.freq_hz[1]"`` (the second entry of an array).  A study or a model update changes the value at a path
+``"structure.freq_hz[1]"`` (the second entry of an array).  A part made of digits alone is an
+index too (``"fe_bodies.1.mass"`` = ``"fe_bodies[1].mass"``).  Every layer may use this module: it
+depends on nothing but :mod:`chatterlab.errors`.  A study or a model update changes the value at a path
 in a copy of the model data and rebuilds the model from it; the base data is never modified.
 """
 
@@ -26,6 +28,9 @@ def parse_path(path: str) -> tuple[str | int, ...]:
         raise ConfigError(f"parameter path: expected a string such as 'cut.c0', got {path!r}")
     steps: list[str | int] = []
     for part in path.split("."):
+        if part.isdigit():
+            steps.append(int(part))
+            continue
         match = _TOKEN.fullmatch(part)
         if match is None:
             raise ConfigError(
