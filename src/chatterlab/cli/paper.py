@@ -44,8 +44,15 @@ def _write_data(folder: Path, results) -> None:
     )
     for d in ("u", "v", "w"):
         h, h0 = results.inertance[d], results.inertance[f"{d} (no drives)"]
-        _csv(folder / f"inertance_{d}.csv", "freq_hz,re_drives,im_drives,re_rotors_held,im_rotors_held",
-             [results.freq_hz, h.real, h.imag, h0.real, h0.imag])
+        # The swept-sine estimate (drives coupled) lives at its FFT bins (≈ 0.27 Hz apart): linearly
+        # interpolated onto the direct FRF's frequencies, empty outside the band it covers well.
+        est = results.swept_sine[d]
+        hs = est.values[0, 0]
+        re_s = np.interp(results.freq_hz, est.freq_hz, hs.real, left=np.nan, right=np.nan)
+        im_s = np.interp(results.freq_hz, est.freq_hz, hs.imag, left=np.nan, right=np.nan)
+        _csv(folder / f"inertance_{d}.csv",
+             "freq_hz,re_drives,im_drives,re_rotors_held,im_rotors_held,re_swept_sine,im_swept_sine",
+             [results.freq_hz, h.real, h.imag, h0.real, h0.imag, re_s, im_s])
     for (op, with_drive), diagram in results.lobes.items():
         diagram.to_csv(folder / f"lobes_{op}_{'drives' if with_drive else 'rotors_held'}.csv")
     _csv(folder / "delta_sensitivity.csv", "delta_n_s_per_m3,b_lim_min_grooving_m,b_lim_min_turning_m",

@@ -2,6 +2,6 @@
 
 from chatterlab.report import figures
 from chatterlab.report.html import render_report, write_report
-from chatterlab.report.paper import PaperResults, assumptions, paper_results
+from chatterlab.report.paper import PaperResults, assumptions, paper_results, swept_sine_inertance
 
-__all__ = ["PaperResults", "assumptions", "figures", "paper_results", "render_report", "write_report"]
+__all__ = ["PaperResults", "assumptions", "figures", "paper_results", "render_report", "swept_sine_inertance", "write_report"]

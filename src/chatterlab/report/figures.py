@@ -47,7 +47,11 @@ def table_v(results: PaperResults):
 
 
 def inertance(results: PaperResults, direction: str):
-    """Real and imaginary inertance at the tool in ``direction`` (the paper's Figs. 6–8)."""
+    """Real and imaginary inertance at the tool in ``direction`` (the paper's Figs. 6–8).
+
+    Direct FRF with the drives coupled and with the rotors held, and the swept-sine estimate of eq. 26
+    (drives coupled) over the band the chirp covers well, drawn thin and dotted over the first.
+    """
     fig = _figure(figsize=(8, 5), layout="constrained")
     ax_re, ax_im = fig.subplots(2, 1, sharex=True)
     f = results.freq_hz
@@ -55,6 +59,13 @@ def inertance(results: PaperResults, direction: str):
         h = results.inertance[key]
         ax_re.plot(f, h.real, style, label=label)
         ax_im.plot(f, h.imag, style, label=label)
+    est = results.swept_sine.get(direction)
+    if est is not None:
+        lo, hi = results.swept_sine_band_hz
+        label = f"swept sine, eq. 26 ({lo:.0f}–{hi:.0f} Hz)"
+        h = est.values[0, 0]
+        ax_re.plot(est.freq_hz, h.real, ":", color="k", lw=1.0, label=label)
+        ax_im.plot(est.freq_hz, h.imag, ":", color="k", lw=1.0, label=label)
     for fi in results.table_v["paper_freq_hz"]:
         for ax in (ax_re, ax_im):
             ax.axvline(fi, color="0.7", lw=0.8, zorder=0)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chatterlab.report.paper import PaperResults, assumptions
+from chatterlab.report.paper import DIRECTIONS, SWEEP_AMPLITUDE_N, SWEEP_MAX_FREQ_HZ, SWEEP_RATE_HZ_PER_S, PaperResults, assumptions
 
 __all__ = ["write_report", "render_report", "png_bytes"]
 
@@ -64,9 +64,9 @@ def _figure_html(name: str, png: bytes, caption: str) -> str:
 
 _CAPTIONS = {
     "table_v": "Table V side by side.",
-    "inertance_u": "Inertance at the tool in u (paper Fig. 6).",
-    "inertance_v": "Inertance at the tool in v (paper Fig. 7).",
-    "inertance_w": "Inertance at the tool in w (paper Fig. 8).",
+    "inertance_u": "Inertance at the tool in u (paper Fig. 6); dotted: swept-sine estimate (eq. 26).",
+    "inertance_v": "Inertance at the tool in v (paper Fig. 7); dotted: swept-sine estimate (eq. 26).",
+    "inertance_w": "Inertance at the tool in w (paper Fig. 8); dotted: swept-sine estimate (eq. 26).",
     "lobes_grooving": "Lobe diagram of grooving (paper Fig. 9); dashed: envelope with the rotors held.",
     "lobes_turning": "Lobe diagram of longitudinal turning; dashed: envelope with the rotors held.",
     "delta_sensitivity": "Sensitivity to the dovetail specific damping coefficient δ.",
@@ -98,6 +98,7 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
     """The report as an HTML string; ``pngs`` maps figure names to PNG bytes."""
     s = results.summary()
     t = results.table_v
+    lo, hi = s["swept_sine_band_hz"]
     model = results.model
     out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>chatterlab — cross slide</title><style>{_STYLE}</style></head><body>"]
     out.append("<h1>The cross slide of Ondrášek, reproduced with chatterlab</h1>")
@@ -115,6 +116,8 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
         ["turning chatter frequency at b_lim,min [Hz]", f"{s['chatter_freq_hz_turning']:.1f}", "–"],
         ["turning b_lim,min [mm] (rotors held)", _mm(s["b_lim_min_turning_no_drives_m"]), "–"],
         ["degrees of freedom (mechanics)", s["dof_count"], s["paper_dof_count"]],
+        [f"swept sine vs. direct inertance, largest |H| difference {lo:.1f}–{hi:.1f} Hz (u, v, w) [%]",
+         ", ".join(f"{100 * s['swept_sine_max_rel_diff'][d]:.2f}" for d in DIRECTIONS), "–"],
     ]
     out.append(_table(["quantity", "chatterlab", "paper"], rows))
     out.append("<h2>Table V — natural frequencies and modal damping</h2>")
@@ -131,8 +134,20 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
         for i in range(len(t["freq_hz"]))
     ]
     out.append(_table(["mode (direction)", "measured f [Hz]", "measured ζ [%]", "paper f [Hz]", "paper ζ [%]", "chatterlab f [Hz]", "chatterlab ζ [%]"], rows))
+    swept = (
+        f"<p>The dotted curve in Figs. 6–8 is the paper's swept-sine estimate (eq. 26): the force "
+        f"{SWEEP_AMPLITUDE_N:g}·sin(π·{SWEEP_RATE_HZ_PER_S:g}·t²) N, sweeping 0–{SWEEP_MAX_FREQ_HZ:g} Hz at the tool, "
+        f"simulated in time on the linear model with the drives coupled, and the FFT of the tool displacement divided by "
+        f"that of the force, times −ω²; it covers {lo:.1f}–{hi:.1f} Hz well, where it matches the direct inertance within "
+        f"{100 * max(s['swept_sine_max_rel_diff'].values()):.2f} % in magnitude.</p>"
+    )
     for name, png in pngs.items():
+        if swept and name.startswith("inertance_"):
+            out.append(swept)  # just before the first inertance figure
+            swept = ""
         out.append(_figure_html(name, png, _CAPTIONS.get(name, name)))
+    if swept:
+        out.append(swept)
     out.append("<h2>Sensitivity to δ and to the nut positions</h2>")
     rows = [[f"{d:.2e}", _mm(bg), _mm(bt)] for d, bg, bt in zip(results.delta, results.delta_b_lim_m["grooving"], results.delta_b_lim_m["turning"])]
     out.append(_table(["δ [N·s/m³]", "grooving b_lim,min [mm]", "turning b_lim,min [mm]"], rows))

@@ -6,7 +6,9 @@ writes the report.
 
 * Table V — natural frequencies and damping ratios of the model with its drives coupled, the
   modes paired with the paper's by their dominant direction at the tool.
-* Figs. 6–8 — direct inertances ``-ω² G_dd`` at the tool in u, v, w (real and imaginary parts).
+* Figs. 6–8 — direct inertances ``-ω² G_dd`` at the tool in u, v, w (real and imaginary parts),
+  and the paper's swept-sine estimate of them (eq. 26: ``F = A_F sin(π f₀ t²)``, A_F = 50 N,
+  f₀ = 400 Hz/s, simulated in time on the linear coupled model, FFT division → inertance).
 * Fig. 9 — lobe diagrams of grooving and longitudinal turning with and without the drives
   (without: the rotors held), b_lim,min from eq. 7.
 * The conclusion that the transfer functions are not very sensitive to δ, for δ = 10⁹ … 10¹¹ N·s/m³.
@@ -20,7 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from chatterlab.dynamics import modes
+from chatterlab.dynamics import FRF, modes
+from chatterlab.identification import identify_swept_sine
 from chatterlab.identification.updating import b_lim_min, pair_modes
 from chatterlab.paths import set_path
 from chatterlab.models import CrossSlide, cross_slide
@@ -28,11 +31,27 @@ from chatterlab.models.calibration import targets
 from chatterlab.models.cross_slide import entries, value
 from chatterlab.process import OrthogonalCut, lobes, oriented_receptance
 
-__all__ = ["PaperResults", "paper_results", "assumptions", "OPERATIONS", "DIRECTIONS"]
+__all__ = ["PaperResults", "paper_results", "swept_sine_inertance", "assumptions", "OPERATIONS", "DIRECTIONS",
+           "FREQ_BAND_HZ", "SWEEP_AMPLITUDE_N", "SWEEP_RATE_HZ_PER_S", "SWEEP_MAX_FREQ_HZ"]
 
 OPERATIONS = ("grooving", "turning")
 DIRECTIONS = ("u", "v", "w")
 _SPEED_RPM = (300.0, 3000.0)
+#: Band of the inertance figures (Figs. 6–8), Hz.
+FREQ_BAND_HZ = (20.0, 600.0)
+#: A_F of eq. 26, N.
+SWEEP_AMPLITUDE_N = 50.0
+#: f₀ of eq. 26, Hz/s.
+SWEEP_RATE_HZ_PER_S = 400.0
+#: End of the sweep, Hz: a chirp covers ``[0.05, 0.9]·f_max`` well, so 0.9·f_max = 603 Hz is just above
+#: the figures' top (the sweep lasts f_max/f₀ = 1.675 s instead of the 2.5 s of the paper's 0–1000 Hz).
+SWEEP_MAX_FREQ_HZ = 670.0
+#: Step, s (37.3 µs, 40 per period of f_max): the first-order hold of the sampled force scales the
+#: estimate by ≈ sinc²(f·dt), −0.17 % at 600 Hz (−0.66 % with the 20 steps of the default).
+_SWEEP_DT_S = 1.0 / (40.0 * SWEEP_MAX_FREQ_HZ)
+#: Record after the sweep, s: what ``identify_swept_sine`` chooses here (5 time constants of the
+#: slowest root, clipped at 2 s), without computing the modes; 1 s or 4 s change the result < 3·10⁻⁵.
+_SWEEP_RING_DOWN_S = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,6 +74,11 @@ class PaperResults:
         b_lim,min of each operation (drives coupled) at each δ, m.
     delta_inertance_u : ndarray, shape (n_delta, n_freq), complex
         Inertance at the tool in u at each δ.
+    swept_sine : dict of str to FRF
+        ``"u"``, ``"v"``, ``"w"``: swept-sine estimate of the inertance with drives coupled (eq. 26,
+        :func:`swept_sine_inertance`), shape (1, 1, n_bins), at the FFT bins of the well-covered band.
+    swept_sine_direct : dict of str to ndarray (n_bins,), complex
+        The direct inertance at those same frequencies, m/(s²·N).
     stroke_mm : dict of str to ndarray
         Nut distances of the sweep for each axis, mm ("U": grooving, "W": turning).
     stroke_b_lim_m : dict of str to ndarray
@@ -71,10 +95,24 @@ class PaperResults:
     delta_inertance_u: np.ndarray
     stroke_mm: Mapping[str, np.ndarray]
     stroke_b_lim_m: Mapping[str, np.ndarray]
+    swept_sine: Mapping[str, FRF]
+    swept_sine_direct: Mapping[str, np.ndarray]
     model: CrossSlide = field(repr=False)
 
     def b_lim_min_m(self, operation: str, *, with_drive: bool = True) -> float:
         return float(self.lobes[(operation, with_drive)].b_lim_min_m)
+
+    @property
+    def swept_sine_band_hz(self) -> tuple[float, float]:
+        """Lowest and highest frequency of the swept-sine estimate (the band the chirp covers well), Hz."""
+        f = self.swept_sine[DIRECTIONS[0]].freq_hz
+        return float(f[0]), float(f[-1])
+
+    def swept_sine_rel_diff(self, direction: str) -> np.ndarray:
+        """``| |H_swept| − |H_direct| | / |H_direct|`` at the estimate's frequencies, shape (n_bins,)."""
+        h = self.swept_sine[direction].values[0, 0]
+        hd = self.swept_sine_direct[direction]
+        return np.abs(np.abs(h) - np.abs(hd)) / np.abs(hd)
 
     def summary(self) -> dict:
         """The numbers of ``summary.json``."""
@@ -103,6 +141,8 @@ class PaperResults:
             "stroke_b_lim_min_grooving_m": self.stroke_b_lim_m["U"].tolist(),
             "stroke_W_mm": self.stroke_mm["W"].tolist(),
             "stroke_b_lim_min_turning_m": self.stroke_b_lim_m["W"].tolist(),
+            "swept_sine_band_hz": list(self.swept_sine_band_hz),
+            "swept_sine_max_rel_diff": {d: float(self.swept_sine_rel_diff(d).max()) for d in DIRECTIONS},
         }
 
 
@@ -121,6 +161,30 @@ def _inertance(system, freq_hz: np.ndarray, direction: str, c0: float) -> np.nda
     cut = OrthogonalCut(c0, unit, unit, DIRECTIONS)
     g = oriented_receptance(system, cut, freq_hz=freq_hz).values[0, 0]
     return -((2 * np.pi * freq_hz) ** 2) * g
+
+
+def swept_sine_inertance(system, direction: str) -> FRF:
+    """The paper's swept-sine inertance at the tool in ``direction`` (eq. 26 and Ch. VI).
+
+    The force ``A_F sin(π f₀ t²)`` (A_F = 50 N, f₀ = 400 Hz/s) at ``tool.<direction>`` sweeps
+    0 … :data:`SWEEP_MAX_FREQ_HZ` (670 Hz); the linear ``system`` (the coupled StateSpace or a
+    Structure) is simulated in time (exact propagator, first-order hold, step 37.3 µs, 2 s
+    ring-down), and ``FFT(x)/FFT(F)`` becomes the inertance ``-ω² X/F`` (m/(s²·N)) over the band
+    the chirp covers well, ``[0.05, 0.9]·f_max`` = 33.5–603 Hz
+    (:func:`~chatterlab.identification.identify_swept_sine`).  Returns an FRF of shape
+    (1, 1, n_bins) at the FFT bins (spacing 1/record length ≈ 0.27 Hz).
+    """
+    return identify_swept_sine(
+        system,
+        channel=f"tool.{direction}",
+        amplitude=SWEEP_AMPLITUDE_N,
+        rate_hz_per_s=SWEEP_RATE_HZ_PER_S,
+        max_freq_hz=SWEEP_MAX_FREQ_HZ,
+        dt_s=_SWEEP_DT_S,
+        ring_down_s=_SWEEP_RING_DOWN_S,
+        method="fft",
+        form="inertance",
+    ).frf
 
 
 def _table_v(model: CrossSlide) -> dict:
@@ -155,18 +219,21 @@ def paper_results(
 ) -> PaperResults:
     """Run the paper's analyses on ``model`` (default: the built-in, calibrated cross slide).
 
-    ``n_freq`` frequencies (Hz, 20–600) for the inertances, ``n_speeds`` spindle speeds
+    ``n_freq`` frequencies (Hz, 20–600) for the direct inertances (the swept-sine estimate is at
+    its own FFT bins), ``n_speeds`` spindle speeds
     (300–3000 rpm) for the lobes, the δ values (N·s/m³, default 10⁹ … 10¹¹ in 5 steps) and
     ``n_stroke`` nut positions per axis set the size (and run time) of the study.
     """
     model = cross_slide() if model is None else model
-    freq = np.linspace(20.0, 600.0, int(n_freq))
+    freq = np.linspace(*FREQ_BAND_HZ, int(n_freq))
     c0 = model.cuts["grooving"].c0
     coupled = model.system(with_drive=True)
-    inertance = {}
+    inertance, swept, swept_direct = {}, {}, {}
     for d in DIRECTIONS:
         inertance[d] = _inertance(coupled, freq, d, c0)
         inertance[f"{d} (no drives)"] = _inertance(model.locked, freq, d, c0)
+        swept[d] = swept_sine_inertance(coupled, d)
+        swept_direct[d] = _inertance(coupled, swept[d].freq_hz, d, c0)
     diagrams = {}
     for op in OPERATIONS:
         for with_drive, system in ((True, coupled), (False, model.locked)):
@@ -202,5 +269,7 @@ def paper_results(
         delta_inertance_u=delta_u,
         stroke_mm=stroke_mm,
         stroke_b_lim_m=stroke_b,
+        swept_sine=swept,
+        swept_sine_direct=swept_direct,
         model=model,
     )
