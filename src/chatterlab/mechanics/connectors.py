@@ -77,6 +77,19 @@ class _TwoPointLink:
         if self.position_b is not None:
             object.__setattr__(self, "position_b", vector3(self.position_b, f"connector {self.name!r} position_b"))
 
+    def _init_scalar_link(self, vector: str, k_unit: str) -> None:
+        """Validate a one-component link: its unit ``vector`` field, ``k`` (``k_unit``) and damping."""
+        self._init_common()
+        what = f"connector {self.name!r}"
+        object.__setattr__(self, vector, unit_vector(getattr(self, vector), f"{what} {vector}"))
+        k = v.nonnegative_scalar(self.k, f"{what} k", k_unit)
+        object.__setattr__(self, "k", k)
+        object.__setattr__(self, "d", _damping(k, self.d, self.d_per_k, what))
+        object.__setattr__(self, "d_per_k", None)
+
+    def _scalar_terms(self, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return W[None, :], np.array([[self.k]]), np.array([[self.d]])
+
     def moved(self, rotation: np.ndarray, translation: np.ndarray):
         """The connector after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
         changes = {"position": rotation @ self.position + translation}
@@ -121,18 +134,11 @@ class SpringDamper(_TwoPointLink):
     position_b: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        self._init_common()
-        what = f"connector {self.name!r}"
-        object.__setattr__(self, "direction", unit_vector(self.direction, f"{what} direction"))
-        k = v.nonnegative_scalar(self.k, f"{what} k", "N/m")
-        object.__setattr__(self, "k", k)
-        object.__setattr__(self, "d", _damping(k, self.d, self.d_per_k, what))
-        object.__setattr__(self, "d_per_k", None)
+        self._init_scalar_link("direction", "N/m")
 
     def terms(self, attach: Attach) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(W, k, d)``: deformation map (1, n) and 1×1 stiffness and damping."""
-        W = self.direction @ self._relative(attach, (0, 1, 2))[:3]
-        return W[None, :], np.array([[self.k]]), np.array([[self.d]])
+        return self._scalar_terms(self.direction @ self._relative(attach, (0, 1, 2))[:3])
 
 
 @dataclass(frozen=True, eq=False)
@@ -178,18 +184,11 @@ class TorsionSpring(_TwoPointLink):
     position_b: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        self._init_common()
-        what = f"connector {self.name!r}"
-        object.__setattr__(self, "axis", unit_vector(self.axis, f"{what} axis"))
-        k = v.nonnegative_scalar(self.k, f"{what} k", "N·m/rad")
-        object.__setattr__(self, "k", k)
-        object.__setattr__(self, "d", _damping(k, self.d, self.d_per_k, what))
-        object.__setattr__(self, "d_per_k", None)
+        self._init_scalar_link("axis", "N·m/rad")
 
     def terms(self, attach: Attach) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(W, k, d)``: relative twist map (1, n) and 1×1 stiffness and damping."""
-        W = self.axis @ self._relative(attach, (3, 4, 5))[3:]
-        return W[None, :], np.array([[self.k]]), np.array([[self.d]])
+        return self._scalar_terms(self.axis @ self._relative(attach, (3, 4, 5))[3:])
 
 
 @dataclass(frozen=True, eq=False)
