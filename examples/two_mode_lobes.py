@@ -41,8 +41,8 @@ def main(out_dir: Path) -> int:
     failures = 0
     for speed in (2500.0, 4700.0, 8000.0):
         b_env = float(diagram.envelope_at(speed))
-        below = characteristic_roots(structure, cut, speed_rpm=speed, b=0.9 * b_env)
-        above = characteristic_roots(structure, cut, speed_rpm=speed, b=1.1 * b_env)
+        below = characteristic_roots(structure, cut, speed_rpm=speed, width_m=0.9 * b_env)
+        above = characteristic_roots(structure, cut, speed_rpm=speed, width_m=1.1 * b_env)
         ok = below.rightmost_real < 0 < above.rightmost_real
         failures += not ok
         print(f"{speed:6.0f} rpm: b_env = {b_env * 1e3:.3f} mm, rightmost Re λ = "

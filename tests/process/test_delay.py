@@ -49,7 +49,7 @@ def test_generator_matches_lambert_w_and_converges_as_nodes_double():
 
 def test_sdof_collocation_converges_to_polished_root_as_nodes_double(sdof):
     speed, b = 7000.0, 1.5 * B_MIN
-    exact = characteristic_roots(sdof, CUT, speed_rpm=speed, b=b).roots[0]
+    exact = characteristic_roots(sdof, CUT, speed_rpm=speed, width_m=b).roots[0]
     ss = sdof.to_state_space(inputs=["tool.y"], outputs=["tool.y"])
     k, T = C0 * b, 60.0 / speed
     A0 = ss.A - k * ss.B @ ss.C
@@ -67,14 +67,14 @@ def test_sdof_collocation_converges_to_polished_root_as_nodes_double(sdof):
 @pytest.mark.parametrize("speed", [2500.0, 4200.0, 6100.0, 9000.0, 13500.0, 18000.0])
 def test_sdof_rightmost_root_changes_sign_across_envelope(sdof, sdof_diagram, speed):
     b_env = float(sdof_diagram.envelope_at(speed))
-    below = characteristic_roots(sdof, CUT, speed_rpm=speed, b=0.9 * b_env)
-    above = characteristic_roots(sdof, CUT, speed_rpm=speed, b=1.1 * b_env)
+    below = characteristic_roots(sdof, CUT, speed_rpm=speed, width_m=0.9 * b_env)
+    above = characteristic_roots(sdof, CUT, speed_rpm=speed, width_m=1.1 * b_env)
     assert below.converged and above.converged
     assert below.rightmost_real < 0 < above.rightmost_real
     assert below.stable and not above.stable
     assert np.all(below.residual < 1e-10) and np.all(above.residual < 1e-10)
     # At the envelope itself the rightmost root sits on the imaginary axis at the chatter frequency.
-    on = characteristic_roots(sdof, CUT, speed_rpm=speed, b=b_env)
+    on = characteristic_roots(sdof, CUT, speed_rpm=speed, width_m=b_env)
     assert abs(on.rightmost_real) < 1e-4 * abs(on.roots[0])
     assert_allclose(on.chatter_freq_hz, float(np.interp(speed, sdof_diagram.speed_rpm,
                                                         sdof_diagram.chatter_freq_hz_envelope)), rtol=1e-3)
@@ -83,14 +83,14 @@ def test_sdof_rightmost_root_changes_sign_across_envelope(sdof, sdof_diagram, sp
 def test_sdof_root_on_imaginary_axis_at_lobe_minimum(sdof):
     r = np.sqrt(1 + 2 * ZETA)
     speed = 60 * F_STAR / (1 + 0.5 + np.arctan(r) / np.pi)  # lobe N = 1, from eq. 8
-    res = characteristic_roots(sdof, CUT, speed_rpm=speed, b=B_MIN)
+    res = characteristic_roots(sdof, CUT, speed_rpm=speed, width_m=B_MIN)
     assert_allclose(res.roots[0].real, 0.0, atol=1e-9 * 2 * np.pi * F_STAR)
     assert_allclose(res.chatter_freq_hz, F_STAR, rtol=1e-12)
     assert res.roots.size == 6 and np.all(np.diff(res.roots.real) <= 0)
 
 
 def test_zero_width_gives_the_structure_poles(sdof):
-    res = characteristic_roots(sdof, CUT, speed_rpm=5000.0, b=0.0, n_roots=1)
+    res = characteristic_roots(sdof, CUT, speed_rpm=5000.0, width_m=0.0, n_roots=1)
     wn = 2 * np.pi * FN
     assert_allclose(res.roots[0], -ZETA * wn + 1j * wn * np.sqrt(1 - ZETA**2), rtol=1e-12)
 
@@ -111,8 +111,8 @@ def test_reduced_collocation_gives_the_full_rightmost_roots(speed):
     s = chain()
     env = float(lobes(s, CUT, speed_rpm=[speed]).b_lim_envelope_m[0])
     for factor in (0.9, 1.1):
-        full = characteristic_roots(s, CUT, speed_rpm=speed, b=factor * env, method="full", n_roots=4)
-        reduced = characteristic_roots(s, CUT, speed_rpm=speed, b=factor * env, method="reduced", n_roots=4)
+        full = characteristic_roots(s, CUT, speed_rpm=speed, width_m=factor * env, method="full", n_roots=4)
+        reduced = characteristic_roots(s, CUT, speed_rpm=speed, width_m=factor * env, method="reduced", n_roots=4)
         assert reduced.n_states_collocated < full.n_states_collocated == 16
         assert_allclose(reduced.roots, full.roots, rtol=1e-10)
         assert full.stable == reduced.stable == (factor < 1)
@@ -129,8 +129,8 @@ def test_quadrant_case_flips_where_imaginary_part_is_positive():
     assert band.sum() > 10
     for speed in d.speed_rpm[band][:: max(1, band.sum() // 3)][:3]:
         b_env = float(d.envelope_at(speed))
-        assert characteristic_roots(s, cut, speed_rpm=speed, b=0.9 * b_env).stable
-        assert not characteristic_roots(s, cut, speed_rpm=speed, b=1.1 * b_env).stable
+        assert characteristic_roots(s, cut, speed_rpm=speed, width_m=0.9 * b_env).stable
+        assert not characteristic_roots(s, cut, speed_rpm=speed, width_m=1.1 * b_env).stable
 
 
 def test_uncoupled_pole_is_not_a_root_but_counts_for_stability():
@@ -138,7 +138,7 @@ def test_uncoupled_pole_is_not_a_root_but_counts_for_stability():
     D = np.diag([2 * 0.05 * np.sqrt(1e7), 2 * 0.01 * np.sqrt(4e7)])
     tool = Point.from_dofs("tool", {"y": "a"}, ["a", "b"])  # DOF "b" is neither excited nor seen
     s = Structure.from_matrices(M, D, K, dofs=["a", "b"], points={"tool": tool})
-    res = characteristic_roots(s, CUT, speed_rpm=3000.0, b=1e-5)
+    res = characteristic_roots(s, CUT, speed_rpm=3000.0, width_m=1e-5)
     assert_allclose(res.uncoupled_max_real, -0.01 * np.sqrt(4e7), rtol=1e-9)
     assert np.all(np.abs(res.roots - (-0.01 * np.sqrt(4e7) + 1j * np.sqrt(4e7 * (1 - 1e-4)))) > 1.0)
     assert res.stable
@@ -165,17 +165,17 @@ def test_oriented_transfer_from_residues_matches_direct_solve():
 
 
 def test_bad_input_refused(sdof):
-    with pytest.raises(ModelError, match="b: expected a number >= 0"):
-        characteristic_roots(sdof, CUT, speed_rpm=3000.0, b=-1e-3)
+    with pytest.raises(ModelError, match="width_m: expected a number >= 0"):
+        characteristic_roots(sdof, CUT, speed_rpm=3000.0, width_m=-1e-3)
     with pytest.raises(ModelError, match="speed_rpm: expected a number > 0"):
-        characteristic_roots(sdof, CUT, speed_rpm=0.0, b=1e-3)
+        characteristic_roots(sdof, CUT, speed_rpm=0.0, width_m=1e-3)
     with pytest.raises(ModelError, match="n_roots"):
-        characteristic_roots(sdof, CUT, speed_rpm=3000.0, b=1e-3, n_roots=0)
+        characteristic_roots(sdof, CUT, speed_rpm=3000.0, width_m=1e-3, n_roots=0)
     with pytest.raises(ModelError, match="method"):
-        characteristic_roots(sdof, CUT, speed_rpm=3000.0, b=1e-3, method="fast")
+        characteristic_roots(sdof, CUT, speed_rpm=3000.0, width_m=1e-3, method="fast")
     ss = StateSpace(np.array([[0.0, 1.0], [-1e6, -10.0]]), np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]),
                     np.zeros((1, 1)), inputs=["tool.x"], outputs=["tool.x"])
     with pytest.raises(ModelError, match=r"missing \['tool.y'\]"):
-        characteristic_roots(ss, CUT, speed_rpm=3000.0, b=1e-3)
+        characteristic_roots(ss, CUT, speed_rpm=3000.0, width_m=1e-3)
     with pytest.raises(ModelError, match="system: expected a Structure or StateSpace"):
-        characteristic_roots("sdof", CUT, speed_rpm=3000.0, b=1e-3)
+        characteristic_roots("sdof", CUT, speed_rpm=3000.0, width_m=1e-3)

@@ -20,7 +20,7 @@ def sdof():
 def test_closed_loop_matches_hand_computation(sdof):
     f = np.array([100.0, 480.0, 515.0, 900.0])
     b, speed = 1.0e-3, 6000.0
-    g = closed_loop(sdof, CUT, speed_rpm=speed, b=b, freq_hz=f)
+    g = closed_loop(sdof, CUT, speed_rpm=speed, width_m=b, freq_hz=f)
     r = f / FN
     gy = 1.0 / (K * (1 - r**2 + 2j * ZETA * r))
     regen = 1.0 - np.exp(-2j * np.pi * f * 60.0 / speed)  # 1 - e^{-jωT}
@@ -28,17 +28,17 @@ def test_closed_loop_matches_hand_computation(sdof):
     assert g.values.shape == (1, 1, 4)
     assert_allclose(g.values[0, 0], expected, rtol=1e-12)
     # The same from a measured FRF of the structure.
-    measured = closed_loop(frf(sdof, f), CUT, speed_rpm=speed, b=b)
+    measured = closed_loop(frf(sdof, f), CUT, speed_rpm=speed, width_m=b)
     assert_allclose(measured.values, g.values, rtol=1e-10)
 
 
 def test_closed_loop_vanishes_without_cut_and_peaks_at_the_limit(sdof):
     f = np.linspace(480.0, 560.0, 20001)
-    assert_allclose(closed_loop(sdof, CUT, speed_rpm=6000.0, b=0.0, freq_hz=f).values, 0.0, atol=0.0)
+    assert_allclose(closed_loop(sdof, CUT, speed_rpm=6000.0, width_m=0.0, freq_hz=f).values, 0.0, atol=0.0)
     d = lobes(sdof, CUT, speed_rpm=[6000.0])
     b_env = float(d.b_lim_envelope_m[0])
-    low = np.max(np.abs(closed_loop(sdof, CUT, speed_rpm=6000.0, b=0.5 * b_env, freq_hz=f).values))
-    near = np.max(np.abs(closed_loop(sdof, CUT, speed_rpm=6000.0, b=0.999 * b_env, freq_hz=f).values))
+    low = np.max(np.abs(closed_loop(sdof, CUT, speed_rpm=6000.0, width_m=0.5 * b_env, freq_hz=f).values))
+    near = np.max(np.abs(closed_loop(sdof, CUT, speed_rpm=6000.0, width_m=0.999 * b_env, freq_hz=f).values))
     assert near > 50 * low
 
 
@@ -47,20 +47,20 @@ def test_verdict_from_roots_and_from_envelope_agree(sdof, speed):
     measured = frf(sdof, np.linspace(1.0, 1500.0, 6000))
     b_env = float(lobes(sdof, CUT, speed_rpm=[speed]).b_lim_envelope_m[0])
     for factor, expected in ((0.9, True), (1.1, False)):
-        assert is_stable(sdof, CUT, speed_rpm=speed, b=factor * b_env) is expected
-        assert is_stable(measured, CUT, speed_rpm=speed, b=factor * b_env, point=None) is expected
+        assert is_stable(sdof, CUT, speed_rpm=speed, width_m=factor * b_env) is expected
+        assert is_stable(measured, CUT, speed_rpm=speed, width_m=factor * b_env, point=None) is expected
 
 
 def test_bad_input_refused(sdof):
-    with pytest.raises(ModelError, match="b: expected a number >= 0"):
-        closed_loop(sdof, CUT, speed_rpm=3000.0, b=-1.0)
+    with pytest.raises(ModelError, match="width_m: expected a number >= 0"):
+        closed_loop(sdof, CUT, speed_rpm=3000.0, width_m=-1.0)
     with pytest.raises(ModelError, match="speed_rpm: expected a number > 0"):
-        closed_loop(sdof, CUT, speed_rpm=-3000.0, b=1e-3)
-    with pytest.raises(ModelError, match="b: expected a number >= 0"):
-        is_stable(sdof, CUT, speed_rpm=3000.0, b=-1e-3)
+        closed_loop(sdof, CUT, speed_rpm=-3000.0, width_m=1e-3)
+    with pytest.raises(ModelError, match="width_m: expected a number >= 0"):
+        is_stable(sdof, CUT, speed_rpm=3000.0, width_m=-1e-3)
     with pytest.raises(ModelError, match="speed_rpm: expected a number > 0"):
-        is_stable(sdof, CUT, speed_rpm=0.0, b=1e-3)
+        is_stable(sdof, CUT, speed_rpm=0.0, width_m=1e-3)
     with pytest.raises(ModelError, match="source"):
-        is_stable([1.0, 2.0], CUT, speed_rpm=3000.0, b=1e-3)
+        is_stable([1.0, 2.0], CUT, speed_rpm=3000.0, width_m=1e-3)
     with pytest.raises(ModelError, match="freq_hz: applies to a Structure or StateSpace"):
-        closed_loop(frf(sdof, [100.0, 200.0]), CUT, speed_rpm=3000.0, b=1e-3, freq_hz=[100.0])
+        closed_loop(frf(sdof, [100.0, 200.0]), CUT, speed_rpm=3000.0, width_m=1e-3, freq_hz=[100.0])

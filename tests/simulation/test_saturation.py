@@ -86,7 +86,7 @@ def test_chatter_of_the_drive_coupled_axis_grows_at_the_exact_root():
     cut = OrthogonalCut.single(2e9, direction="u")
     speed = 4800.0
     b = 1.2 * lobes(ss, cut, speed_rpm=(4000.0, 5000.0), n_speeds=201).envelope_at(speed)
-    root = characteristic_roots(ss, cut, speed_rpm=speed, b=b, point="tool").roots[0]
+    root = characteristic_roots(ss, cut, speed_rpm=speed, width_m=b, point="tool").roots[0]
     run = simulate_chatter(ss, cut, speed_rpm=speed, width_m=b, feed_m=1e-4, duration_s=1.0, dt_s=2e-5,
                            loss_of_contact=False, drives=(drive,), resolve_hz=3000.0)
     assert root.real > 0 and not run.stable

@@ -75,7 +75,7 @@ def test_sdof_growth_rate_matches_the_rightmost_characteristic_root():
     for speed, b_l in zip(GROWTH_SPEEDS_RPM, b_lim):
         for factor in (0.9, 1.1):
             b = factor * b_l
-            roots = characteristic_roots(sdof(), CUT, speed_rpm=speed, b=b, point="tool").roots
+            roots = characteristic_roots(sdof(), CUT, speed_rpm=speed, width_m=b, point="tool").roots
             # conjugate pairs: compare the root with Im λ > 0
             root = complex(roots[0].real, abs(roots[0].imag))
             assert root.real - roots[1].real > 1.0

@@ -17,7 +17,7 @@ def test_grooving_above_the_lobe_grows_at_the_exact_root():
     diagram = lobes(ss, cut, speed_rpm=(3000.0, 4000.0), n_speeds=101, point=cs.point)
     speed = diagram.speed_rpm_at_min
     b = 1.1 * float(diagram.envelope_at(speed))
-    root = characteristic_roots(ss, cut, speed_rpm=speed, b=b, point=cs.point).roots[0]
+    root = characteristic_roots(ss, cut, speed_rpm=speed, width_m=b, point=cs.point).roots[0]
     run = simulate_chatter(ss, cut, point=cs.point, speed_rpm=speed, width_m=b, feed_m=1e-4, duration_s=1.5,
                            loss_of_contact=False, resolve_hz=2000.0, drives=cs.drives)
     assert root.real > 0 and not run.stable

@@ -281,13 +281,13 @@ def characteristic_roots(
     cut: OrthogonalCut,
     *,
     speed_rpm: float,
-    b: float,
+    width_m: float,
     point: str | None = "tool",
     n_roots: int = 6,
     method: Method = "auto",
     n_nodes: int | None = None,
 ) -> CharacteristicRoots:
-    """Rightmost roots of the characteristic equation χ(λ) = 0 of the cut at (speed_rpm, b).
+    """Rightmost roots of the characteristic equation χ(λ) = 0 of the cut at (speed_rpm, width_m).
 
     Parameters
     ----------
@@ -296,7 +296,7 @@ def characteristic_roots(
     cut : OrthogonalCut
     speed_rpm : float
         Spindle speed, rpm (> 0); the delay is T = 60/speed_rpm s.
-    b : float
+    width_m : float
         Width of cut, m (>= 0).
     n_roots : int
         Number of rightmost roots returned (>= 1).
@@ -314,7 +314,7 @@ def characteristic_roots(
         b = 2kζ(1+ζ)/C0 has its rightmost root at ``j·2π·514.78`` 1/s (on the stability limit).
     """
     speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
-    width = v.nonnegative_scalar(b, "b", "m")
+    width = v.nonnegative_scalar(width_m, "width_m", "m")
     if int(n_roots) < 1:
         raise ModelError(f"n_roots: expected an integer >= 1, got {n_roots!r}")
     if method not in ("auto", "full", "reduced"):

@@ -1,4 +1,4 @@
-"""Closed-loop transfer of the regenerative cut (eq. 6) and the stability verdict at (speed, b).
+"""Closed-loop transfer of the regenerative cut (eq. 6) and the stability verdict at (speed, width).
 
 ``G_celk(jω) = y/y0 = -C0·b·G_y / (1 + C0·b·G_y·(1 - e^{-jωT}))``, T = 60/speed_rpm s (eq. 6).
 
@@ -26,18 +26,18 @@ def closed_loop(
     cut: OrthogonalCut,
     *,
     speed_rpm: float,
-    b: float,
+    width_m: float,
     point: str | None = "tool",
     freq_hz=None,
 ) -> FRF:
-    """Closed-loop transfer ``y/y0`` of eq. 6 at width ``b`` (m) and ``speed_rpm``, shape (1, 1, n_freq).
+    """Closed-loop transfer ``y/y0`` of eq. 6 at width ``width_m`` (m) and ``speed_rpm``, shape (1, 1, n_freq).
 
     The values are dimensionless (tool displacement along the normal per unit of the nominal chip
     thickness); the returned FRF carries them under the form label "receptance".  Frequencies:
     the FRF's own, or for a system ``freq_hz`` or :func:`~chatterlab.process.frequency_grid`.
     """
     speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
-    width = v.nonnegative_scalar(b, "b", "m")
+    width = v.nonnegative_scalar(width_m, "width_m", "m")
     gy = oriented_receptance(source, cut, point=point, freq_hz=freq_hz)
     g = gy.values[0, 0]
     k = cut.c0 * width
@@ -51,18 +51,18 @@ def is_stable(
     cut: OrthogonalCut,
     *,
     speed_rpm: float,
-    b: float,
+    width_m: float,
     point: str | None = "tool",
 ) -> bool:
-    """Whether cutting at width ``b`` (m) and ``speed_rpm`` is free of chatter.
+    """Whether cutting at width ``width_m`` (m) and ``speed_rpm`` is free of chatter.
 
-    A system: every characteristic root has a negative real part.  A measured FRF: ``b`` lies
+    A system: every characteristic root has a negative real part.  A measured FRF: ``width_m`` lies
     below the lobe envelope at that speed.
     """
     speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
-    width = v.nonnegative_scalar(b, "b", "m")
+    width = v.nonnegative_scalar(width_m, "width_m", "m")
     if isinstance(source, (Structure, StateSpace)):
-        return characteristic_roots(source, cut, speed_rpm=speed, b=width, point=point).stable
+        return characteristic_roots(source, cut, speed_rpm=speed, width_m=width, point=point).stable
     if isinstance(source, FRF):
         diagram = lobes(source, cut, speed_rpm=[speed], point=point)
         return bool(width < diagram.b_lim_envelope_m[0])
