@@ -59,6 +59,16 @@ def write_json(path: str | os.PathLike, data: dict) -> Path:
     return atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
 
 
+def positive_option(value: float | None, flag: str, unit: str, *, allow_zero: bool = False) -> float | None:
+    """Check a numeric option before the API sees it, so that the message names the flag."""
+    if value is None:
+        return None
+    ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        raise ConfigError(f"{flag}: expected a number {'>=' if allow_zero else '>'} 0 {unit}, got {value:g}")
+    return value
+
+
 def add_drive_options(parser) -> None:
     """``--with-drive`` / ``--without-drive`` (default: with the drives when the model has any)."""
     group = parser.add_mutually_exclusive_group()

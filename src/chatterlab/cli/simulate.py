@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from chatterlab.cli._common import add_drive_options, load_system, save_figure, write_json
+from chatterlab.cli._common import add_drive_options, load_system, positive_option, save_figure, write_json
 from chatterlab.errors import ConfigError
 
 
@@ -35,6 +35,13 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from chatterlab.simulation.chatter import simulate_chatter
 
+    positive_option(args.speed_rpm, "--speed-rpm", "rpm")
+    positive_option(args.width_mm, "--width-mm", "mm")
+    positive_option(args.duration, "--duration", "s")
+    positive_option(args.feed_mm, "--feed-mm", "mm", allow_zero=True)
+    positive_option(args.disturbance_um, "--disturbance-um", "µm")
+    positive_option(args.dt, "--dt", "s")
+    positive_option(args.resolve_hz, "--resolve-hz", "Hz")
     model, system = load_system(args.model, with_drive=args.with_drive)
     if model.cut is None:
         raise ConfigError(f"--model {args.model}: the model has no [cut] table")
