@@ -68,16 +68,24 @@ def test_inertance_to_receptance_drops_zero_hertz_with_a_warning():
     assert rec.freq_hz[0] == 10.0 and rec.values.shape[-1] == 30
 
 
-def test_defective_system_falls_back_to_direct_solve():
-    # critically damped SDOF: a double root, eigenvectors parallel
-    s = Structure(np.eye(1), np.array([[2.0 * 100.0]]), np.array([[100.0**2]]))
-    f = np.linspace(0, 50, 11)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+@pytest.mark.parametrize("extra_modes", [False, True])
+def test_nearly_defective_system_is_split_not_approximated(extra_modes):
+    """A critically damped mode (a double root, parallel eigenvectors) spoils the plain modal sum;
+    the Schur-split path solves that cluster directly and sums the rest — exact, no fallback."""
+    if extra_modes:
+        # critically damped mode at 100 rad/s beside two lightly damped modes
+        s = Structure(np.eye(3), np.diag([200.0, 2.0, 3.0]), np.diag([1e4, 4e6, 9e6]))
+    else:
+        s = Structure(np.eye(1), np.array([[2.0 * 100.0]]), np.array([[100.0**2]]))
+    f = np.linspace(0, 600, 301)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # neither an inaccuracy nor a fallback warning
         g = frf(s, f)
     w = 2 * np.pi * f
-    assert_allclose(g.values[0, 0], 1 / (1e4 - w**2 + 200j * w), rtol=1e-10)
-    assert [c for c in caught if "inaccurate" in str(c.message)], "the fallback must say so"
+    expected = 1 / (1e4 - w**2 + 200j * w)
+    assert_allclose(g.values[0, 0], expected, rtol=1e-10)
+    ref = frf(s, f, method="direct")
+    assert_allclose(g.values, ref.values, rtol=0, atol=1e-8 * np.max(np.abs(ref.values)))
 
 
 def test_frf_selection_and_indexing():

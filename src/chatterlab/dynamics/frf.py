@@ -16,8 +16,10 @@ Two paths compute ``C (jωI - A)⁻¹ B + D``:
 * ``method="direct"``: a linear solve of ``(K - ω²M + jωD) X = Pᵀ`` (or ``(jωI - A) X = B``)
   at every frequency — slow, obvious, the reference of the tests.
 
-The modal path checks itself against a direct solve at six frequencies and falls back to the
-direct path, with a warning, when they differ by more than 1e-9 (a nearly defective system).
+The modal path checks itself against a direct solve at six frequencies.  When they differ by
+more than 1e-9 (a nearly defective system: a free rigid-body axis, a critically damped mode) the
+ill-conditioned eigenvalues are split off into a small block solved directly
+(:func:`_split_modal`); only if that fails too does it fall back to the direct path, with a warning.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+from scipy import linalg
 
 from chatterlab import _validation as v
 from chatterlab.dynamics._eigen import eig, first_order
@@ -263,6 +266,50 @@ def _modal(fo, omega: np.ndarray) -> np.ndarray:
     return _pole_sum(residues, lam, omega) + fo.D[..., None]
 
 
+def _split_modal(fo, omega: np.ndarray) -> np.ndarray | None:
+    """Modal sum with the ill-conditioned eigenvalues split off into a small block solved directly.
+
+    A nearly defective system (a free rigid-body axis: a double root at 0; a critically damped
+    mode) spoils the eigenvector sum.  The complex Schur form ``A = Z T Zᴴ`` is reordered so that
+    the ill-conditioned cluster comes first, ``T = [[T11, T12], [0, T22]]``, and decoupled by the
+    Sylvester solve ``T11 X − X T22 = −T12`` (Bartels–Stewart): ``(sI − T)⁻¹`` becomes
+    block-diagonal, the small ``T11`` block is solved at every frequency, the well-conditioned
+    ``T22`` block is summed over its modes.  Returns None when there is no such cluster.
+    """
+    lam, left_vec, right_vec = linalg.eig(fo.A, left=True, right=True, check_finite=False)
+    right_vec = right_vec / np.linalg.norm(right_vec, axis=0)
+    left_vec = left_vec / np.linalg.norm(left_vec, axis=0)
+    # |yᴴx| is the reciprocal condition number of each eigenvalue (x, y unit right/left vectors)
+    sensitivity = np.abs(np.sum(left_vec.conj() * right_vec, axis=0))
+    bad = lam[sensitivity < 1e-6]
+    if bad.size == 0 or bad.size > 64:
+        return None
+    # a perturbed defective cluster is found only to ~sqrt(eps)·|λ|max: catch all of it
+    radius = 1e-6 * float(np.max(np.abs(lam))) + np.max(np.abs(bad - np.mean(bad)))
+    T, Z, k = linalg.schur(fo.A.astype(complex), output="complex", sort=lambda x: np.min(np.abs(x - bad)) <= radius)
+    T11, T12, T22 = T[:k, :k], T[:k, k:], T[k:, k:]
+    X = linalg.solve_sylvester(T11, -T22, -T12)
+    ZB, CZ = Z.conj().T @ fo.B, fo.C @ Z
+    B1, B2 = ZB[:k] - X @ ZB[k:], ZB[k:]
+    C1, C2 = CZ[:, :k], CZ[:, :k] @ X + CZ[:, k:]
+    out = np.empty((C1.shape[0], B1.shape[1], omega.size), dtype=complex)
+    eye = np.eye(k)
+    for s in range(0, omega.size, _CHUNK):
+        w = omega[s : s + _CHUNK, None, None]
+        Y = np.linalg.solve(1j * w * eye[None] - T11[None], np.broadcast_to(B1, (w.shape[0],) + B1.shape))
+        out[..., s : s + _CHUNK] = np.einsum("ok,fki->oif", C1, Y)
+    if k == T.shape[0]:
+        return out + fo.D[..., None]
+    lam2, V2 = linalg.eig(T22, check_finite=False)
+    V2 = V2 / np.linalg.norm(V2, axis=0)
+    residues = (C2 @ V2)[:, None, :] * np.linalg.solve(V2, B2).T[None, :, :]
+    return out + _pole_sum(residues, lam2, omega) + fo.D[..., None]
+
+
+def _relative_error(vals: np.ndarray, ref: np.ndarray) -> float:
+    return float(np.max(np.abs(vals - ref)) / max(np.max(np.abs(ref)), np.finfo(float).tiny))
+
+
 def _spot_check_indices(omega: np.ndarray, n: int = 6) -> np.ndarray:
     return np.unique(np.linspace(0, omega.size - 1, min(n, omega.size)).astype(int))
 
@@ -318,14 +365,18 @@ def frf(
         # global, so a direct solve at a few frequencies measures it.
         idx = _spot_check_indices(omega)
         ref = _direct(system, Pin, Pout, omega[idx])
-        err = np.max(np.abs(vals[..., idx] - ref)) / max(np.max(np.abs(ref)), np.finfo(float).tiny)
+        err = _relative_error(vals[..., idx], ref)
         if err > 1e-9:
-            warnings.warn(
-                f"frf: the modal superposition is inaccurate here (relative error {err:.2g}, "
-                "nearly defective eigenvectors); using the direct solve",
-                stacklevel=2,
-            )
-            vals = _direct(system, Pin, Pout, omega)
+            split = _split_modal(fo, omega)
+            if split is not None and _relative_error(split[..., idx], ref) <= 1e-9:
+                vals = split
+            else:
+                warnings.warn(
+                    f"frf: the modal superposition is inaccurate here (relative error {err:.2g}, "
+                    "nearly defective eigenvectors); using the direct solve",
+                    stacklevel=2,
+                )
+                vals = _direct(system, Pin, Pout, omega)
     else:
         raise ModelError(f"method: expected 'modal' or 'direct', got {method!r}")
     result = FRF(f, vals, "receptance", outs, ins)
