@@ -9,7 +9,8 @@ from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError
 from chatterlab.identification.updating import b_lim_min, pair_modes
 from chatterlab.paths import set_path
-from chatterlab.models import build_structure, cross_slide, load_data
+from chatterlab.mechanics import Assembly, FlexibleBody
+from chatterlab.models import build_assembly, build_structure, cross_slide, load_data
 from chatterlab.models.calibration import FITTED, targets
 from chatterlab.models.cross_slide import dovetail_damping, entries, value
 
@@ -102,7 +103,7 @@ def test_calibrated_model_meets_table_v(model):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open: the model calibrated to Table V gives 5.8 mm (paper 18.9 mm); with b_lim in the fit the best "
+    reason="open: the model calibrated to Table V gives 5.7 mm (paper 18.9 mm); with b_lim in the fit the best "
     "compromise was 11.7 mm and missed mode 3 by 5 % (see docs/cross-slide.md)",
 )
 def test_grooving_b_lim_min_is_within_10_percent_of_the_paper(model):
@@ -124,8 +125,31 @@ def test_model_file_loads_and_round_trips(data, model, tmp_path):
 
 def test_dof_count_and_rotor_dofs(model):
     assert model.dof_count == model.locked.n_dof + 2
-    assert "U_rotor.theta" in model.structure.dofs and "U_rotor.theta" not in model.locked.dofs
+    assert "U_rotor.rz" in model.structure.dofs and "U_rotor.rz" not in model.locked.dofs
     assert model.body_counts["fe"] == 3
+
+
+def test_built_with_chatterlab_mechanics(data, model):
+    asm, counts = build_assembly(data)
+    assert isinstance(asm, Assembly) and counts == dict(model.body_counts)
+    again = asm.linearize()
+    for name in ("M", "D", "K"):
+        assert_allclose(getattr(again, name), getattr(model.structure, name), rtol=0, atol=0)
+    summary = asm.summary(n_modes=1)
+    assert summary.redundant == () and summary.n_dof == model.dof_count == 88
+    fe = [b for b in asm.bodies if isinstance(b, FlexibleBody)]
+    assert [b.name for b in fe] == ["W_console", "W_slide_U_console", "U_slide"]
+    for body, fe_data in zip(fe, data["fe_bodies"]):
+        # Every FE DOF is kept: all nodes are interface nodes, no fixed-interface modes.
+        assert body.reduction.n_dynamic == 0 and body.reduction.n_static == 6 * len(fe_data["nodes"]["value"])
+
+
+def test_free_machine_moves_rigidly_without_strain(data):
+    # Without its seating the machine floats: 6 rigid motions (+1 per free rotor: the slide follows its
+    # screw), two zero roots each.  Links attached off the FE nodes through brackets must not strain.
+    floating = set_path(data, {"seating.stiffness.value": 0.0})
+    assert modes(build_structure(floating)).n_rigid_body == 2 * 8
+    assert modes(build_structure(floating, rotors="locked")).n_rigid_body == 2 * 6
 
 
 def test_nut_travel_softens_the_screw(data):

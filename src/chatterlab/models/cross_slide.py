@@ -16,8 +16,18 @@ the W axis runs into the page)::
       ┌──── W console (FE, ζ 10 %) ───┐
       └── 4 bolted feet (seating) ────┘  frame
 
-Coordinates: ``"<body>.<coordinate>"`` — FE nodes ``n<k>.ux … rz``, screw sections ``x, theta``,
-rotors ``theta``, the tool holder ``x … rz``.  The tool point ``"tool"`` has directions u, v, w.
+The model is built like a user's model, with :mod:`chatterlab.mechanics` (:func:`build_assembly`): the FE
+bodies are :class:`~chatterlab.mechanics.FlexibleBody` objects keeping every FE DOF (all nodes
+interface, no fixed-interface modes, Table II's ζ on the free-free elastic modes), the tool holder a
+:class:`~chatterlab.mechanics.RigidBody` on a :class:`~chatterlab.mechanics.Bushing`, the dovetails
+:class:`~chatterlab.mechanics.Damper` plus contact :class:`~chatterlab.mechanics.SpringDamper`, the
+ball screws rigid bodies with cylindrical, revolute, prismatic and :class:`~chatterlab.mechanics.Screw`
+joints and their Table I springs; :meth:`~chatterlab.mechanics.Assembly.linearize` gives the
+:class:`~chatterlab.dynamics.Structure`.
+
+DOFs: ``"<body>.<coordinate>"`` — FE nodes ``n<k>.ux … rz``, screw sections two of ``x … rz``
+(along and about the screw axis), rotors ``<axis>_rotor.rz``, the tool holder ``x … rz``.  The tool
+point ``"tool"`` has directions u, v, w.
 """
 
 from __future__ import annotations
@@ -33,13 +43,18 @@ from typing import Literal
 import numpy as np
 
 from chatterlab.drive import PI, P, PMSM, Cascade, FeedDrive, couple
-from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.dynamics import Point, StateSpace, Structure
 from chatterlab.errors import ConfigError
+from chatterlab.fe import FEModel, element_matrices
 from chatterlab.fe.section import Material, Section
-from chatterlab.models._assembly import LinearAssembly
+from chatterlab.mechanics import (
+    FRAME, Assembly, Bushing, Cylindrical, Damper, FlexibleBody, Marker, Pose, Prismatic, Revolute, Rigid,
+    RigidBody, Screw, SpringDamper, TorsionSpring,
+)
+from chatterlab.mechanics._kinematics import rotation_with_z
 from chatterlab.process.cut import OrthogonalCut
 
-__all__ = ["CrossSlide", "cross_slide", "build_structure", "load_data", "value", "entries", "DATA_FILE"]
+__all__ = ["CrossSlide", "cross_slide", "build_assembly", "build_structure", "load_data", "value", "entries", "DATA_FILE"]
 
 DATA_FILE = "cross_slide.toml"
 AXES = ("U", "W")
@@ -107,41 +122,97 @@ def _shift(data: Mapping, carried_by: str) -> np.ndarray:
     return out
 
 
-def _fe_bodies(asm: LinearAssembly, data: Mapping, material: Material) -> None:
+class _Parts:
+    """Bodies, connectors, joints and points of the cross slide as :mod:`chatterlab.mechanics` objects.
+
+    Connectors and joints attach to a :class:`~chatterlab.mechanics.FlexibleBody` only at its
+    interface nodes; a link away from every node goes through a light rigid *bracket* glued to the
+    nearest node by a :class:`~chatterlab.mechanics.Rigid` joint (``u_P = u_node + θ_node × (P − node)``,
+    the joint eliminates the bracket's coordinates).
+    """
+
+    def __init__(self, bracket_mass: float, bracket_inertia: float) -> None:
+        self.bodies: list = []
+        self.connectors: list = []
+        self.joints: list = []
+        self.points: dict[str, Marker] = {}
+        self.keep: list[str] = []
+        self.counts: dict[str, int] = {}
+        self._fe: dict[str, tuple[np.ndarray, tuple[int, ...]]] = {}
+        self._brackets: dict[tuple[str, int], str] = {}
+        self._bracket = (bracket_mass, bracket_inertia)
+
+    def add_body(self, body, kind: str) -> None:
+        self.bodies.append(body)
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+
+    def add_fe(self, body: FlexibleBody, nodes: np.ndarray, ids: tuple[int, ...]) -> None:
+        self.add_body(body, "fe")
+        self._fe[body.name] = (nodes, ids)
+
+    def at(self, body: str, position) -> str:
+        """The body to attach to at ``position``: ``body`` itself, or the bracket on its nearest FE node."""
+        if body not in self._fe:
+            return body
+        nodes, ids = self._fe[body]
+        k = int(np.argmin(np.linalg.norm(nodes - np.asarray(position, float), axis=1)))
+        if np.linalg.norm(nodes[k] - position) <= 1e-9:
+            return body
+        key = (body, ids[k])
+        if key not in self._brackets:
+            name = f"{body}.n{ids[k]}_bracket"
+            mass, inertia = self._bracket
+            self.bodies.append(RigidBody(name, mass, nodes[k], inertia * np.eye(3)))
+            self.joints.insert(0, Rigid(f"{name}.glue", body, name, nodes[k]))
+            self._brackets[key] = name
+        return self._brackets[key]
+
+
+def _fe_bodies(parts: _Parts, data: Mapping, material: Material) -> None:
     for i, body in enumerate(_table(data, "fe_bodies")):
         where = f"fe_bodies.{i}"
         nodes = np.atleast_2d(value(body["nodes"], f"{where}.nodes")) + _shift(data, body.get("carried_by", ""))
-        elements = []
+        n = 6 * nodes.shape[0]
+        K, M = np.zeros((n, n)), np.zeros((n, n))
+        mass_scale = value(body["mass_scale"], f"{where}.mass_scale")
         for e in body["elements"]:
-            a, b = (int(n) for n in e["nodes"])
+            a, b = (int(k) for k in e["nodes"])
             section = Section.rectangle(float(e["size_y"]), float(e["size_across"]), nu=material.nu)
-            elements.append((a, b, section))
-        asm.fe_body(
-            body["name"],
-            nodes=nodes,
-            elements=elements,
-            material=material,
-            zeta=value(body["zeta"], f"{where}.zeta"),
-            mass_scale=value(body["mass_scale"], f"{where}.mass_scale"),
+            ke, me = element_matrices(nodes[a], nodes[b], section, material)
+            rows = np.r_[6 * a : 6 * a + 6, 6 * b : 6 * b + 6]
+            K[np.ix_(rows, rows)] += ke
+            M[np.ix_(rows, rows)] += mass_scale * me
+        ids = tuple(range(1, nodes.shape[0] + 1))
+        fe = FEModel(M, K, tuple((k, d) for k in ids for d in range(1, 7)), {k: nodes[k - 1] for k in ids})
+        # Every node is an interface node and no fixed-interface mode is added: the reduction is the
+        # full FE model.  Table II's ζ then damps each free-free elastic mode of the body.
+        parts.add_fe(
+            FlexibleBody.from_model(body["name"], fe, ids, 0, zeta=value(body["zeta"], f"{where}.zeta"), damping="body_modes"),
+            nodes,
+            ids,
         )
 
 
-def _tool_holder(asm: LinearAssembly, data: Mapping) -> None:
+def _tool_holder(parts: _Parts, data: Mapping) -> None:
     th = _table(data, "tool_holder")
     shift = _shift(data, th.get("carried_by", ""))
     get = lambda key: value(th[key], f"tool_holder.{key}")  # noqa: E731
-    asm.rigid("tool_holder", mass=get("mass"), com=get("com") + shift, inertia=get("inertia"))
-    asm.bushing(th["body"], "tool_holder", get("bolt_position") + shift, k=get("bolt_stiffness"), k_t=get("bolt_torsion"), d_per_k=get("bolt_d_per_k"))
-    asm.point(data["model"].get("tool_point", "tool"), "tool_holder", get("tool") + shift)
+    parts.add_body(RigidBody("tool_holder", get("mass"), get("com") + shift, np.diag(get("inertia"))), "rigid")
+    bolt = get("bolt_position") + shift
+    K = np.diag([get("bolt_stiffness")] * 3 + [get("bolt_torsion")] * 3)
+    parts.connectors.append(Bushing("tool_holder.bolts", parts.at(th["body"], bolt), "tool_holder", bolt, K, get("bolt_d_per_k") * K))
+    parts.points[data["model"].get("tool_point", "tool")] = Marker("tool_holder", get("tool") + shift)
 
 
-def _seating(asm: LinearAssembly, data: Mapping) -> None:
+def _seating(parts: _Parts, data: Mapping) -> None:
     seat = _table(data, "seating")
     k = value(seat["stiffness"], "seating.stiffness")
     d_per_k = value(seat["d_per_k"], "seating.d_per_k")
-    for p in np.atleast_2d(value(seat["points"], "seating.points")):
-        for direction in np.eye(3):
-            asm.spring_between("frame", seat["console"], p, direction, k=k, d=d_per_k * k)
+    for i, p in enumerate(np.atleast_2d(value(seat["points"], "seating.points"))):
+        for direction, label in zip(np.eye(3), "xyz"):
+            parts.connectors.append(
+                SpringDamper(f"seating.{i + 1}.{label}", FRAME, parts.at(seat["console"], p), p, direction, k, d_per_k=d_per_k)
+            )
 
 
 def dovetail_damping(delta: float, length: float, width: float) -> float:
@@ -149,7 +220,7 @@ def dovetail_damping(delta: float, length: float, width: float) -> float:
     return delta * length * width / 12.0
 
 
-def _dovetails(asm: LinearAssembly, data: Mapping) -> None:
+def _dovetails(parts: _Parts, data: Mapping) -> None:
     for axis, dt in _table(data, "dovetail").items():
         where = f"dovetail.{axis}"
         get = lambda key: value(dt[key], f"{where}.{key}")  # noqa: E731
@@ -166,15 +237,36 @@ def _dovetails(asm: LinearAssembly, data: Mapping) -> None:
             length = value(a["length"], f"{where}.{area}.length")
             b_v = dovetail_damping(get("delta"), length, value(a["width"], f"{where}.{area}.width"))
             offset = value(a["lateral_offset"], f"{where}.{area}.lateral_offset")
-            for side in (-1.0, 1.0):
+            for side, side_label in ((-1.0, "left"), (1.0, "right")):
                 normal = up if area == "h" else np.cos(alpha) * up + side * np.sin(alpha) * lateral
-                # Points evenly spread over the area's length, pairs opposite each other (paper Ch. V).
-                for t in (np.arange(n_points) + 0.5) / n_points - 0.5:
+                # Points evenly spread over the area's length, pairs opposite each other (paper Ch. V):
+                # the oil-film damper b_v (eq. 25) and, in parallel, the contact stiffness of gib and film.
+                for j, t in enumerate((np.arange(n_points) + 0.5) / n_points - 0.5, start=1):
                     p = center + side * offset * lateral + t * length * along
-                    asm.spring_between(dt["console"], dt["slide"], p, normal, k=k, d=b_v + get("contact_d_per_k") * k)
+                    console, slide = parts.at(dt["console"], p), parts.at(dt["slide"], p)
+                    label = f"{axis}_dovetail.{area}_{side_label}.{j}"
+                    parts.connectors.append(Damper(f"{label}.film", console, slide, p, normal, d=b_v))
+                    parts.connectors.append(
+                        SpringDamper(f"{label}.contact", console, slide, p, normal, k, d_per_k=get("contact_d_per_k"))
+                    )
 
 
-def _ball_screws(asm: LinearAssembly, data: Mapping, rotors: Rotors) -> None:
+def _cylinder(mass: float, polar: float, length: float, axis: np.ndarray) -> np.ndarray:
+    """Inertia tensor (world) of a cylinder of ``mass`` with polar moment ``polar`` about ``axis``."""
+    lateral = mass * (3.0 * 2.0 * polar / mass + length**2) / 12.0
+    return lateral * np.eye(3) + (polar - lateral) * np.outer(axis, axis)
+
+
+def _ball_screws(parts: _Parts, data: Mapping) -> None:
+    """Each axis as :mod:`chatterlab.mechanics` parts, the topology of :class:`~chatterlab.mechanics.BallScrew`.
+
+    ``<axis>_rotor`` (revolute in the console; its z axis points from the nut back to the motor, so a
+    positive ``<axis>_rotor.rz`` drives the slide along +axis) –coupling– ``<axis>_screw_drive_end``
+    (cylindrical in the console, support spring) –screw axial and torsion over the nut distance–
+    ``<axis>_screw_nut_end`` (cylindrical) –thread (Screw joint)– ``<axis>_nut`` (prismatic on the
+    slide) –nut spring– slide.  Built from the parts rather than ``BallScrew`` to keep the model
+    file's screw section inertias and the Table I stiffnesses of each axis verbatim.
+    """
     axial = value(data["damping"]["axial_d_per_k"], "damping.axial_d_per_k")
     torsion = value(data["damping"]["torsion_d_per_k"], "damping.torsion_d_per_k")
     rotor_inertia = value(data["drive"]["rotor_inertia"], "drive.rotor_inertia")
@@ -182,54 +274,77 @@ def _ball_screws(asm: LinearAssembly, data: Mapping, rotors: Rotors) -> None:
         where = f"ball_screw.{axis}"
         get = lambda key: value(bs[key], f"{where}.{key}")  # noqa: E731
         a = np.asarray(bs["axis"], float)
+        a = a / np.linalg.norm(a)
         l_ratio = get("table_nut_distance") / get("nut_distance")
-        drive_end, nut_end, rotor = f"{axis}_screw_drive_end", f"{axis}_screw_nut_end", f"{axis}_rotor"
-        for name in (drive_end, nut_end):
-            asm.axial(name, mass=get("screw_mass"), inertia=get("screw_inertia"), axis=a)
-        if rotors == "free":
-            asm.rotor(rotor, inertia=rotor_inertia + get("coupling_inertia"), axis=a)
         support = get("support")
-        console_at_support, _ = asm.motion(bs["console"], support)
-        k = get("support_axial")
-        asm.link(asm.coordinate(drive_end, "x") - a @ console_at_support, k=k, d=axial * k)
-        k = get("screw_axial") * l_ratio
-        asm.link(asm.coordinate(nut_end, "x") - asm.coordinate(drive_end, "x"), k=k, d=axial * k)
-        k = get("screw_torsion") * l_ratio
-        asm.link(asm.coordinate(nut_end, "theta") - asm.coordinate(drive_end, "theta"), k=k, d=torsion * k)
         nut = support + get("nut_distance") * a
-        slide_at_nut, _ = asm.motion(bs["slide"], nut)
-        # A positive rotor angle moves the slide along +axis: δ = u_slide − x − (p/2π) θ.
-        helix = asm.coordinate(nut_end, "x") + get("lead") / (2 * np.pi) * asm.coordinate(nut_end, "theta")
-        k = get("nut_axial")
-        asm.link(a @ slide_at_nut - helix, k=k, d=axial * k)
-        k = get("coupling_torsion")
-        screw_angle = asm.coordinate(drive_end, "theta")
-        if rotors == "free":
-            screw_angle = screw_angle - asm.coordinate(rotor, "theta")
-        asm.link(screw_angle, k=k, d=torsion * k)
+        R = rotation_with_z(a)
+        rotor, drive_end, nut_end, nut_body = (f"{axis}_{p}" for p in ("rotor", "screw_drive_end", "screw_nut_end", "nut"))
+        m, j = get("screw_mass"), get("screw_inertia")
+        half_length = 0.5 * get("nut_distance")
+        parts.add_body(
+            RigidBody(rotor, get("rotor_mass"), support, (rotor_inertia + get("coupling_inertia")) * np.eye(3),
+                      Pose(support, rotation_with_z(-a))),
+            "rotor",
+        )
+        parts.add_body(RigidBody(drive_end, m, support, _cylinder(m, j, half_length, a), Pose(support, R)), "axial")
+        parts.add_body(RigidBody(nut_end, m, nut, _cylinder(m, j, half_length, a), Pose(nut, R)), "axial")
+        m_nut = get("nut_mass")
+        parts.add_body(RigidBody(nut_body, m_nut, nut, 1e-4 * m_nut * np.eye(3), Pose(nut, R)), "nut")
+        housing_s, housing_n = parts.at(bs["console"], support), parts.at(bs["console"], nut)
+        slide = parts.at(bs["slide"], nut)
+        parts.connectors += [
+            TorsionSpring(f"{axis}_coupling", rotor, drive_end, support, a, get("coupling_torsion"), d_per_k=torsion),
+            SpringDamper(f"{axis}_support", housing_s, drive_end, support, a, get("support_axial"), d_per_k=axial),
+            SpringDamper(f"{axis}_screw_axial", drive_end, nut_end, support, a, get("screw_axial") * l_ratio,
+                         d_per_k=axial, position_b=nut),
+            TorsionSpring(f"{axis}_screw_torsion", drive_end, nut_end, support, a, get("screw_torsion") * l_ratio,
+                          d_per_k=torsion, position_b=nut),
+            SpringDamper(f"{axis}_nut_axial", nut_body, slide, nut, a, get("nut_axial"), d_per_k=axial),
+        ]
+        parts.joints += [
+            Prismatic(f"{axis}_nut_mount", slide, nut_body, nut, axis=a),
+            Screw(f"{axis}_thread", nut_end, nut_body, nut, axis=a, lead=get("lead")),
+            Cylindrical(f"{axis}_shaft_guide", housing_n, nut_end, nut, axis=a),
+            Cylindrical(f"{axis}_support_bearing", housing_s, drive_end, support, axis=a),
+            Revolute(f"{axis}_motor_bearing", housing_s, rotor, support, axis=a),
+        ]
+        parts.keep.append(f"{rotor}.rz")
 
 
-def _assembly(data: Mapping, rotors: Rotors) -> LinearAssembly:
+def build_assembly(data: Mapping) -> tuple[Assembly, dict[str, int]]:
+    """The cross slide as a :class:`chatterlab.mechanics.Assembly` and its body counts by kind."""
     mat = _table(data, "material")
     material = Material(E=value(mat["E"], "material.E"), rho=value(mat["rho"], "material.rho"), nu=value(mat["nu"], "material.nu"))
-    asm = LinearAssembly()
-    _fe_bodies(asm, data, material)
-    _tool_holder(asm, data)
-    _seating(asm, data)
-    _dovetails(asm, data)
-    _ball_screws(asm, data, rotors)
-    return asm
+    br = _table(data, "bracket")
+    parts = _Parts(value(br["mass"], "bracket.mass"), value(br["inertia"], "bracket.inertia"))
+    _fe_bodies(parts, data, material)
+    _tool_holder(parts, data)
+    _seating(parts, data)
+    _dovetails(parts, data)
+    _ball_screws(parts, data)
+    asm = Assembly(parts.bodies, parts.connectors, parts.joints, parts.points, keep=parts.keep)
+    return asm, parts.counts
+
+
+def _hold_rotors(free: Structure) -> Structure:
+    """The structure with the rotor angles held at zero (their DOFs removed)."""
+    keep = [i for i, d in enumerate(free.dofs) if not d.endswith("_rotor.rz")]
+    ix = np.ix_(keep, keep)
+    points = {n: Point(n, p.directions, p.matrix[:, keep]) for n, p in free.points.items()}
+    return Structure(free.M[ix], free.D[ix], free.K[ix], tuple(free.dofs[i] for i in keep), points)
 
 
 def build_structure(data: Mapping, *, rotors: Rotors = "free") -> Structure:
-    """The linearized cross slide (paper eq. 22) from model data.
+    """The linearized cross slide (paper eq. 22) from model data, via ``Assembly.linearize()``.
 
-    ``rotors="free"``: each motor rotor is a DOF ``"<axis>_rotor.theta"`` for the feed drive to act
+    ``rotors="free"``: each motor rotor is a DOF ``"<axis>_rotor.rz"`` for the feed drive to act
     on; ``"locked"``: the rotors are held at rest (the mechanics alone, without drives).
     """
     if rotors not in ("free", "locked"):
         raise ConfigError(f"rotors: expected 'free' or 'locked', got {rotors!r}")
-    return _assembly(data, rotors).structure()
+    free = build_assembly(data)[0].linearize()
+    return free if rotors == "free" else _hold_rotors(free)
 
 
 def _drives(data: Mapping) -> tuple[FeedDrive, ...]:
@@ -250,7 +365,7 @@ def _drives(data: Mapping) -> tuple[FeedDrive, ...]:
                 name=axis,
                 motor=motor,
                 cascade=cascade,
-                rotor_dof=f"{axis}_rotor.theta",
+                rotor_dof=f"{axis}_rotor.rz",
                 axis=f"{point}.{feed}",
                 lead_m=value(bs["lead"], f"ball_screw.{axis}.lead"),
                 feedback=d.get("feedback", "rotor"),
@@ -279,7 +394,7 @@ class CrossSlide:
         The parsed model file (change a value with :func:`chatterlab.paths.set_path`
         and rebuild with :func:`cross_slide` ``(data=...)``).
     structure : Structure
-        Mechanics with free rotors (the drives act on ``"<axis>_rotor.theta"``).
+        Mechanics with free rotors (the drives act on ``"<axis>_rotor.rz"``).
     locked : Structure
         Mechanics with the rotors held (no drives).
     drives : tuple of FeedDrive
@@ -289,7 +404,8 @@ class CrossSlide:
     point : str
         The tool point.
     body_counts : mapping of str to int
-        Bodies by kind: ``fe``, ``rigid``, ``axial`` (screw sections), ``rotor``.
+        Bodies by kind: ``fe``, ``rigid`` (the tool holder), ``axial`` (screw sections), ``rotor``,
+        ``nut`` (the attachment brackets of the FE bodies are not counted).
     """
 
     data: Mapping
@@ -318,12 +434,12 @@ def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) 
     if path is not None and data is not None:
         raise ConfigError("cross_slide: give a model file path or parsed data, not both")
     d = dict(data) if data is not None else load_data(path)
-    asm = _assembly(d, "free")
-    counts = dict(asm.body_counts())
+    asm, counts = build_assembly(d)
+    free = asm.linearize()
     return CrossSlide(
         data=MappingProxyType(d),
-        structure=asm.structure(),
-        locked=build_structure(d, rotors="locked"),
+        structure=free,
+        locked=_hold_rotors(free),
         drives=_drives(d),
         cuts=MappingProxyType(_cuts(d)),
         point=d["model"].get("tool_point", "tool"),
