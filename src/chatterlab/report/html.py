@@ -161,7 +161,8 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
     counts = ", ".join(f"{k}: {n}" for k, n in s["body_counts"].items())
     out.append(
         f"<p>{s['dof_count']} DOF with free rotors (paper: {s['paper_dof_count']}). Bodies — {_esc(counts)} "
-        "(fe: flexible FE bodies; rigid: the tool holder; axial: ball-screw sections; rotor: motor rotors). "
+        "(fe: flexible FE bodies; rigid: the tool holder; axial: ball-screw sections; rotor: motor rotors; "
+        "nut: ball-screw nuts). "
         "The paper has 24 rigid and 4 flexible bodies; the W-axis slide and U-axis console form one FE body "
         "here, as they share one damping ratio in Table II.</p>"
     )
