@@ -8,11 +8,12 @@ from numpy.testing import assert_allclose
 from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError
 from chatterlab.identification.updating import b_lim_min, pair_modes
+from chatterlab.io import load_model, model_from_dict, model_to_toml
 from chatterlab.paths import set_path
 from chatterlab.mechanics import Assembly, FlexibleBody
 from chatterlab.models import build_assembly, build_structure, cross_slide, load_data
-from chatterlab.models.calibration import FITTED, targets
-from chatterlab.models.cross_slide import dovetail_damping, entries, value
+from chatterlab.models.calibration import FITTED, b_lim_sensitivities, targets
+from chatterlab.models.cross_slide import DATA_FILE, dovetail_damping, entries, value
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +54,9 @@ def test_table_i_and_chapter_v_numbers_are_verbatim(data):
 
 
 def test_table_ii_damping_ratios_are_verbatim(data):
+    # Table II's second row damps two of the paper's four flexible bodies: the W slide and the U console.
     zeta = {b["paper_body"]: b["zeta"]["value"] for b in data["fe_bodies"]}
-    assert zeta == {"W axis console": 10.0, "W axis slide + U axis console": 25.0, "U axis slide": 20.0}
+    assert zeta == {"W axis console": 10.0, "W axis slide": 25.0, "U axis console": 25.0, "U axis slide": 20.0}
     assert all(b["zeta"]["unit"] == "%" for b in data["fe_bodies"])
 
 
@@ -101,19 +103,24 @@ def test_calibrated_model_meets_table_v(model):
     assert_allclose(100 * m.zeta[index], [1.4, 2.6, 2.6], atol=0.3)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: the model calibrated to Table V gives 5.7 mm (paper 18.9 mm); with b_lim in the fit the best "
-    "compromise was 11.7 mm and missed mode 3 by 5 % (see docs/cross-slide.md)",
-)
 def test_grooving_b_lim_min_is_within_10_percent_of_the_paper(model):
+    # Fig. 9: 18.9 mm.  With the drives coupled (the paper's model) and with the rotors held.
+    for system in (model.system(with_drive=True), model.locked):
+        assert_allclose(b_lim_min(system, model.cuts["grooving"], point=model.point), 18.9e-3, rtol=0.10)
+
+
+def test_stored_calibration_result_is_the_models(data, model):
+    result = data["calibration"]["result"]
     b = b_lim_min(model.system(with_drive=True), model.cuts["grooving"], point=model.point)
-    assert_allclose(b, 18.9e-3, rtol=0.10)
+    assert_allclose(1e3 * b, result["b_lim_min_grooving_mm"], rtol=1e-4)
+    system = model.system(with_drive=True)
+    m = modes(system)
+    index = pair_modes(system, targets(data), point=model.point, mds=m)
+    assert_allclose(m.freq_hz[index], result["freq_hz"], rtol=1e-5)
+    assert_allclose(100 * m.zeta[index], result["damping"], rtol=1e-4)
 
 
 def test_model_file_loads_and_round_trips(data, model, tmp_path):
-    from chatterlab.io import model_to_toml
-
     path = tmp_path / "cross_slide.toml"
     path.write_text(model_to_toml(dict(data)), encoding="utf-8")
     again = cross_slide(path=path)
@@ -126,7 +133,7 @@ def test_model_file_loads_and_round_trips(data, model, tmp_path):
 def test_dof_count_and_rotor_dofs(model):
     assert model.dof_count == model.locked.n_dof + 2
     assert "U_rotor.rz" in model.structure.dofs and "U_rotor.rz" not in model.locked.dofs
-    assert model.body_counts["fe"] == 3
+    assert model.body_counts["fe"] == 4
 
 
 def test_built_with_chatterlab_mechanics(data, model):
@@ -138,7 +145,7 @@ def test_built_with_chatterlab_mechanics(data, model):
     summary = asm.summary(n_modes=1)
     assert summary.redundant == () and summary.n_dof == model.dof_count == 88
     fe = [b for b in asm.bodies if isinstance(b, FlexibleBody)]
-    assert [b.name for b in fe] == ["W_console", "W_slide_U_console", "U_slide"]
+    assert [b.name for b in fe] == ["W_console", "W_slide", "U_console", "U_slide"]
     for body, fe_data in zip(fe, data["fe_bodies"]):
         # Every FE DOF is kept: all nodes are interface nodes, no fixed-interface modes.
         assert body.reduction.n_dynamic == 0 and body.reduction.n_static == 6 * len(fe_data["nodes"]["value"])
@@ -169,3 +176,40 @@ def test_bad_model_data_is_rejected(data):
     broken = {k: v for k, v in data.items() if k != "seating"}
     with pytest.raises(ConfigError, match=r"missing table \[seating\]"):
         cross_slide(data=broken)
+
+
+def test_general_model_loader_reads_the_cross_slide_file(data, model, tmp_path):
+    # `[model] format = "cross-slide"`: every `--model` command (lobes, modes, frf, summary …) reads it.
+    path = tmp_path / DATA_FILE
+    path.write_text(model_to_toml(dict(data)), encoding="utf-8")
+    machine = load_model(path)
+    for name in ("M", "D", "K"):
+        assert_allclose(getattr(machine.structure, name), getattr(model.structure, name), rtol=0, atol=0)
+    assert_allclose(machine.cut.force, model.cuts["grooving"].force, rtol=0, atol=0)
+    assert [d.name for d in machine.drives] == ["U", "W"] and machine.assembly is not None
+    heavier = machine.with_value("tool_holder.mass.value", 2 * data["tool_holder"]["mass"]["value"])
+    assert heavier.structure.M.sum() > machine.structure.M.sum()
+    turning = machine.with_value("cut.operation", "turning")
+    assert_allclose(turning.cut.normal, [0.0, 0.0, 1.0])
+    with pytest.raises(ConfigError, match=r"cross_slide.toml: \[cut\].operation: expected one of"):
+        machine.with_value("cut.operation", "milling")
+    with pytest.raises(ConfigError, match=r"x.toml: \[model\].format: expected 'cross-slide'"):
+        model_from_dict(set_path(data, {"model.format": "lathe"}), source="x.toml")
+
+
+def test_b_lim_sensitivity_to_c0_is_exactly_minus_one(data):
+    # b_lim = −1/(2 C0 min Re G_y) (eq. 7): ∂ln b/∂ln C0 = −1 for every operation, whatever the model.
+    (s,) = b_lim_sensitivities(data, paths=["cut.c0.value"])
+    assert s.kind == "relative"
+    assert_allclose([s.d["grooving"], s.d["turning"]], [-1.0, -1.0], rtol=1e-9)
+
+
+def test_stored_sensitivities_are_those_of_the_stored_model(data):
+    stored = data["calibration"]["sensitivity"]
+    assert {row["kind"] for row in stored} <= {"relative", "per_10_mm"} and len(stored) >= 10
+    top = stored[:2]
+    fresh = b_lim_sensitivities(data, paths=[row["path"] for row in top])
+    by_path = {s.path: s for s in fresh}
+    for row in top:
+        for op in ("grooving", "turning"):
+            assert_allclose(by_path[row["path"]].d[op], row[op], rtol=0.02, atol=2e-3)

@@ -15,6 +15,10 @@ Structure forms (``[structure] kind = ...``; the schema is in ``docs/model-file.
 
 ``[cut]`` gives an :class:`~chatterlab.process.OrthogonalCut` (vectors, or the paper's β);
 ``[[drives]]`` tables are parsed by :func:`chatterlab.drive.drives_from_dict`.
+
+A file whose ``[model]`` table says ``format = "cross-slide"`` is a cross-slide file of
+:mod:`chatterlab.models.cross_slide` (the built-in model of the paper and its edited copies): it
+is built by that module, so every command that takes ``--model`` reads it too.
 """
 
 from __future__ import annotations
@@ -232,6 +236,13 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
     data refer to (default: the current folder).
     """
     base_dir = os.fspath(base_dir) if base_dir is not None else None
+    header = data.get("model") if isinstance(data, Mapping) else None
+    if isinstance(header, Mapping) and "format" in header:
+        if header["format"] != "cross-slide":
+            raise ConfigError(f"{source}: [model].format: expected 'cross-slide', got {header['format']!r:.60}")
+        from chatterlab.models.cross_slide import machine_model  # the models package builds on io
+
+        return machine_model(data, source=source)
     root = Table(data, source, "", _ROOT_KEYS)
     raw_structure = root.raw("structure")
     if not isinstance(raw_structure, Mapping):

@@ -15,29 +15,37 @@ re-check that the stored model meets the targets.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
 
 from chatterlab.identification import BLimTarget, ModeTarget, Parameter, UpdateResult, update_model
-from chatterlab.identification.updating import builder_from_data
+from chatterlab.dynamics import modes
+from chatterlab.errors import ConfigError, ModelError
+from chatterlab.identification.updating import b_lim_min, builder_from_data, pair_modes
 from chatterlab.paths import get_path, set_path
-from chatterlab.models.cross_slide import cross_slide, value
+from chatterlab.models.cross_slide import OPERATIONS, cross_slide, entries, value
 
-__all__ = ["FITTED", "FREQ_WEIGHT", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply"]
+__all__ = ["FITTED", "FREQ_WEIGHT", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply",
+           "Sensitivity", "b_lim_sensitivities", "global_start", "record"]
 
 #: Fitted assumed parameters: (path of the value in the model data, lower, upper bound, log scaling).
 FITTED: tuple[tuple[str, float, float, bool], ...] = (
-    ("fe_bodies.1.mass_scale.value", 0.3, 4.0, True),
-    ("fe_bodies.2.mass_scale.value", 0.3, 4.0, True),
-    ("tool_holder.bolt_stiffness.value", 3e7, 5e9, True),
-    ("tool_holder.bolt_d_per_k.value", 1e-7, 1e-3, True),
-    ("ball_screw.U.lead.value", 2.0, 20.0, True),
-    ("ball_screw.W.lead.value", 2.0, 20.0, True),
-    ("tool_holder.tool.value.0", 0.21, 0.34, False),
+    ("fe_bodies.1.mass_scale.value", 0.5, 3.0, True),  # W slide
+    ("fe_bodies.2.mass_scale.value", 0.5, 3.0, True),  # U console
+    ("fe_bodies.3.mass_scale.value", 0.5, 3.0, True),  # U slide
+    ("tool_holder.mass.value", 8.0, 30.0, True),  # tool block … small turret with its tools, kg
+    ("tool_holder.bolt_stiffness.value", 1e8, 3e9, True),  # bolted tool-block joint, N/m
+    ("tool_holder.bolt_d_per_k.value", 1e-6, 1e-4, True),  # its damping: ζ = π f d/k ≤ 13 % at 400 Hz
+    ("ball_screw.U.lead.value", 4.0, 10.0, True),  # mm
+    ("ball_screw.W.lead.value", 4.0, 10.0, True),
+    ("tool_holder.tool.value.0", 0.21, 0.34, False),  # cutting edge, m
     ("tool_holder.tool.value.1", 0.36, 0.48, False),
-    ("dovetail.U.contact_stiffness.value", 1e6, 1e9, True),
-    ("dovetail.W.contact_stiffness.value", 1e6, 1e9, True),
-    ("seating.stiffness.value", 5e7, 1e10, True),
-    ("drive.rotor_inertia.value", 3e-4, 3e-3, True),
+    ("dovetail.U.contact_stiffness.value", 1e7, 1e9, True),  # per point, N/m
+    ("dovetail.W.contact_stiffness.value", 1e7, 1e9, True),
+    ("seating.stiffness.value", 1e8, 1e10, True),  # per foot and direction, N/m
+    ("drive.rotor_inertia.value", 5e-4, 3e-3, True),  # kg·m²: servo motors of this K_T class
 )
 
 #: Weight of the relative frequency residuals: the tolerances are 2 % on frequency but about 10 %
@@ -84,6 +92,151 @@ def calibrate(data: Mapping, *, with_b_lim: bool = True, max_evaluations: int = 
     )
 
 
+def _global_objective(x: np.ndarray, data: Mapping) -> float:
+    """Sum of squared residuals of :func:`global_start` at internal coordinates ``x``."""
+    values = {path: float(np.exp(xi) if log else xi) for (path, _, _, log), xi in zip(FITTED, x)}
+    try:
+        model = cross_slide(data=set_path(data, values))
+        system = model.system(with_drive=True)
+        mds = modes(system)
+        if not mds.stable:
+            return 1e3
+        index = pair_modes(system, targets(data), point=model.point, mds=mds)
+        res = []
+        for t, i in zip(targets(data), index):
+            res += [t.freq_weight * (mds.freq_hz[i] - t.freq_hz) / t.freq_hz, (mds.zeta[i] - t.zeta) / t.zeta]
+        target = _paper(data, "b_lim_min_grooving")
+        coupled = b_lim_min(system, model.cuts["grooving"], point=model.point)
+        held = b_lim_min(model.locked, model.cuts["grooving"], point=model.point)
+        res += [np.log(min(coupled, 1.0) / target), 0.5 * np.log(min(held, 1.0) / target)]
+        return float(np.sum(np.square(res)))
+    except (ModelError, ConfigError, np.linalg.LinAlgError):  # a parameter set the model refuses (e.g. no mode to pair)
+        return 1e3
+
+
+def global_start(data: Mapping, *, seed: int = 2, generations: int = 45, workers: int = 1) -> dict[str, float]:
+    """A global search for a start of :func:`calibrate` (``scipy.optimize.differential_evolution``).
+
+    The least-squares fit of :func:`calibrate` is local, and b_lim,min — a minimum over the modes —
+    jumps from one limiting mode to another as parameters change, so a poor start ends in a poor
+    local optimum.  This searches the whole box of :data:`FITTED` (log scaling where marked) on the
+    sum of squares of ``5·Δf/f``, ``Δζ/ζ`` of the three Table V modes, ``ln(b/18.9 mm)`` with the drives
+    coupled and ``0.5·ln(b/18.9 mm)`` with the rotors held; the current values of ``data`` are one
+    member of the first population.  About 20 s per generation on one core (``workers`` > 1 runs
+    the population in parallel; set ``OPENBLAS_NUM_THREADS=1`` then).
+    """
+    from functools import partial
+
+    from scipy import optimize
+
+    bounds = [(np.log(lo), np.log(hi)) if log else (lo, hi) for _, lo, hi, log in FITTED]
+    x0 = []
+    for path, lo, hi, log in FITTED:
+        x = min(max(get_path(data, path), lo), hi)
+        x0.append(np.log(x) if log else x)
+    fit = optimize.differential_evolution(
+        partial(_global_objective, data=dict(data)), bounds, x0=np.array(x0), seed=seed, maxiter=generations,
+        popsize=10, tol=1e-8, workers=workers, updating="deferred" if workers != 1 else "immediate", polish=False,
+        init="sobol",
+    )
+    return {path: float(np.exp(xi) if log else xi) for (path, _, _, log), xi in zip(FITTED, fit.x)}
+
+
 def apply(data: Mapping, result: UpdateResult) -> dict:
     """``data`` with the fitted values of ``result`` set."""
     return set_path(data, result.values)
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """How b_lim,min of each operation changes with one assumed value.
+
+    ``kind = "relative"``: ``∂ln b/∂ln p`` (a 1 % larger value → ``d`` % larger b_lim,min), from
+    values ×1.1 and ÷1.1.  ``kind = "per_10_mm"``: the relative change of b_lim,min when one
+    coordinate of a position moves +10 mm (``path`` ends in the component index), from ±5 mm.
+    """
+
+    path: str
+    kind: str
+    d: Mapping[str, float]
+
+
+def _assumed(data: Mapping):
+    """Paths of the assumed and calibrated values that can be varied: scalars (not token masses)
+    and the components of 3-vector positions in metres (not the FE node tables)."""
+    for path, entry in entries(data):
+        if entry["source"].startswith("paper") or "token" in entry.get("note", ""):
+            continue
+        raw = np.asarray(entry["value"], dtype=float)
+        if raw.ndim == 0 and raw != 0.0:
+            yield f"{path}.value", "relative"
+        elif raw.shape == (3,) and entry.get("unit") == "m":
+            for i in range(3):
+                yield f"{path}.value.{i}", "per_10_mm"
+
+
+def b_lim_sensitivities(data: Mapping, *, with_drive: bool = True, paths: Sequence[str] | None = None) -> list[Sensitivity]:
+    """Central-difference sensitivities of the grooving and turning b_lim,min (eq. 7) to every
+    assumed value of the model (or to ``paths``), largest first; two model builds per value."""
+
+    def b(changes: Mapping[str, float]) -> dict[str, float]:
+        model = cross_slide(data=set_path(data, changes))
+        system = model.system(with_drive=with_drive)
+        return {op: b_lim_min(system, model.cuts[op], point=model.point) for op in OPERATIONS}
+
+    todo = list(_assumed(data))
+    if paths is not None:
+        kinds = dict(todo)
+        todo = [(p, kinds.get(p, "relative")) for p in paths]
+    out = []
+    for path, kind in todo:
+        x = float(get_path(data, path))
+        if kind == "relative":
+            hi, lo, span = b({path: x * 1.1}), b({path: x / 1.1}), 2.0 * np.log(1.1)
+        else:
+            hi, lo, span = b({path: x + 5e-3}), b({path: x - 5e-3}), 1.0  # positions are in m
+        out.append(Sensitivity(path, kind, {op: float(np.log(hi[op] / lo[op]) / span) for op in OPERATIONS}))
+    return sorted(out, key=lambda s: -max(abs(v) for v in s.d.values()))
+
+
+
+def record(result: UpdateResult, data: Mapping, sensitivities: Sequence[Sensitivity]) -> dict:
+    """The ``[calibration]`` parameters, result and sensitivities of a fit, as model-file data."""
+    fitted = apply(data, result)
+    model = cross_slide(data=fitted)
+    system = model.system(with_drive=True)
+    return {
+        "result": {
+            "freq_hz": [round(float(f), 4) for f in result.freq_hz],
+            "damping": [round(100 * float(z), 4) for z in result.zeta],
+            "b_lim_min_grooving_mm": round(1e3 * b_lim_min(system, model.cuts["grooving"], point=model.point), 4),
+            "b_lim_min_grooving_rotors_held_mm": round(
+                1e3 * b_lim_min(model.locked, model.cuts["grooving"], point=model.point), 4),
+        },
+        "evaluations": result.n_evaluations,
+        "message": result.message,
+        "parameters": [
+            {"path": p.name, "initial": p.initial, "value": float(f"{result.values[p.name]:.6g}"), "lower": p.lower,
+             "upper": p.upper, "log": p.log, "active_bound": result.active_bounds.get(p.name, "")}
+            for p in result.parameters
+        ],
+        "sensitivity": [
+            {"path": s.path, "kind": s.kind, **{op: round(v, 3) for op, v in s.d.items()}} for s in sensitivities
+        ],
+    }
+
+
+def main() -> None:  # pragma: no cover - offline tool, about a minute
+    """``python -m chatterlab.models.calibration``: refit the built-in model, print the fit and the record."""
+    from chatterlab.io._toml_writer import dumps
+    from chatterlab.models.cross_slide import load_data
+
+    data = load_data()
+    data = set_path(data, global_start(data, workers=2))
+    result = calibrate(data, with_b_lim=True)
+    print(result.table())
+    print(dumps({"calibration": record(result, data, b_lim_sensitivities(apply(data, result)))}))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -7,11 +7,12 @@ with the structure, the two cuts and the feed drives.  Sketch (side view, u to t
 the W axis runs into the page)::
 
             tool ◄─ tool holder (rigid)
-                      │ bolted joint
+                      │ bolted joint (Bushing)
           ┌───────────┴── U slide (FE, ζ 20 %) ─────┐ ◄─ nut ◄─ U screw ◄─ coupling ◄─ U rotor
           └─ U dovetail: 4 areas × 6 dampers + contact springs
-      ┌──────── U console ┐ W slide + U console (FE, ζ 25 %)
-      └─ W slide ─────────┘ ◄─ nut ◄─ W screw ◄─ coupling ◄─ W rotor
+      ┌──────── U console (FE, ζ 25 %) ┐
+      └── bolted (Rigid) on the riser of
+      ┌──────── W slide (FE, ζ 25 %) ──┘ ◄─ nut ◄─ W screw ◄─ coupling ◄─ W rotor
           └─ W dovetail: 4 areas × 6 dampers + contact springs
       ┌──── W console (FE, ζ 10 %) ───┐
       └── 4 bolted feet (seating) ────┘  frame
@@ -44,7 +45,7 @@ import numpy as np
 
 from chatterlab.drive import PI, P, PMSM, Cascade, FeedDrive, couple
 from chatterlab.dynamics import Point, StateSpace, Structure
-from chatterlab.errors import ConfigError
+from chatterlab.errors import ConfigError, ModelError
 from chatterlab.fe import FEModel, element_matrices
 from chatterlab.fe.section import Material, Section
 from chatterlab.mechanics import (
@@ -54,7 +55,7 @@ from chatterlab.mechanics import (
 from chatterlab.mechanics._kinematics import rotation_with_z
 from chatterlab.process.cut import OrthogonalCut
 
-__all__ = ["CrossSlide", "cross_slide", "build_assembly", "build_structure", "load_data", "value", "entries", "DATA_FILE"]
+__all__ = ["CrossSlide", "cross_slide", "machine_model", "build_assembly", "build_structure", "load_data", "value", "entries", "DATA_FILE"]
 
 DATA_FILE = "cross_slide.toml"
 AXES = ("U", "W")
@@ -193,11 +194,21 @@ def _fe_bodies(parts: _Parts, data: Mapping, material: Material) -> None:
         )
 
 
+def _bolted(parts: _Parts, data: Mapping) -> None:
+    """``[[bolted]]``: FE bodies glued to each other (a :class:`~chatterlab.mechanics.Rigid` joint)."""
+    for i, joint in enumerate(data.get("bolted", [])):
+        where = f"bolted.{i}"
+        a, b = joint["bodies"]
+        p = value(joint["position"], f"{where}.position") + _shift(data, joint.get("carried_by", ""))
+        parts.joints.append(Rigid(joint["name"], parts.at(a, p), parts.at(b, p), p))
+
+
 def _tool_holder(parts: _Parts, data: Mapping) -> None:
     th = _table(data, "tool_holder")
     shift = _shift(data, th.get("carried_by", ""))
     get = lambda key: value(th[key], f"tool_holder.{key}")  # noqa: E731
-    parts.add_body(RigidBody("tool_holder", get("mass"), get("com") + shift, np.diag(get("inertia"))), "rigid")
+    mass = get("mass")
+    parts.add_body(RigidBody("tool_holder", mass, get("com") + shift, mass * get("radius_of_gyration") ** 2 * np.eye(3)), "rigid")
     bolt = get("bolt_position") + shift
     K = np.diag([get("bolt_stiffness")] * 3 + [get("bolt_torsion")] * 3)
     parts.connectors.append(Bushing("tool_holder.bolts", parts.at(th["body"], bolt), "tool_holder", bolt, K, get("bolt_d_per_k") * K))
@@ -319,6 +330,7 @@ def build_assembly(data: Mapping) -> tuple[Assembly, dict[str, int]]:
     br = _table(data, "bracket")
     parts = _Parts(value(br["mass"], "bracket.mass"), value(br["inertia"], "bracket.inertia"))
     _fe_bodies(parts, data, material)
+    _bolted(parts, data)
     _tool_holder(parts, data)
     _seating(parts, data)
     _dovetails(parts, data)
@@ -374,14 +386,24 @@ def _drives(data: Mapping) -> tuple[FeedDrive, ...]:
     return tuple(out)
 
 
+OPERATIONS = ("grooving", "turning")
+
+
 def _cuts(data: Mapping) -> dict[str, OrthogonalCut]:
     cut = _table(data, "cut")
     c0 = value(cut["c0"], "cut.c0")
     beta = value(cut["beta_deg"], "cut.beta_deg")
     return {
         name: OrthogonalCut.from_beta(c0, beta, normal=cut[name]["normal"], tangent=cut[name]["tangent"], directions=("u", "v", "w"))
-        for name in ("grooving", "turning")
+        for name in OPERATIONS
     }
+
+
+def _operation(data: Mapping) -> str:
+    op = _table(data, "cut").get("operation", "grooving")
+    if op not in OPERATIONS:
+        raise ConfigError(f"[cut].operation: expected one of {list(OPERATIONS)}, got {op!r:.60}")
+    return op
 
 
 @dataclass(frozen=True, eq=False)
@@ -427,6 +449,28 @@ class CrossSlide:
         if not with_drive:
             return self.locked
         return couple(self.structure, self.drives)
+
+
+def machine_model(data: Mapping, *, source: str = "<dict>"):
+    """A cross-slide file as a :class:`chatterlab.io.MachineModel` (what ``load_model`` returns for it).
+
+    Structure with free rotors, the Table IV drives, the cut named by ``[cut].operation``
+    (default grooving) and the assembly; errors name ``source``.
+    """
+    import copy
+
+    from chatterlab.io import MachineModel
+
+    try:
+        asm, _ = build_assembly(data)
+        cut = _cuts(data)[_operation(data)]
+        drives = _drives(data)
+        structure = asm.linearize()
+    except (ConfigError, ModelError, KeyError, TypeError) as exc:
+        what = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise ConfigError(f"{source}: {what}") from None
+    point = data["model"].get("tool_point", "tool")
+    return MachineModel(structure, cut, point, drives, asm, copy.deepcopy(dict(data)), source)
 
 
 def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) -> CrossSlide:

@@ -84,12 +84,16 @@ def _calibration_html(data: Mapping) -> str:
         for p in cal.get("parameters", [])
     ]
     parts.append(_table(["fitted parameter", "start", "fitted", "lower", "upper", "bound active"], rows))
-    sens = cal.get("b_lim_sensitivity", {})
+    sens = cal.get("sensitivity", [])
     if sens:
-        srows = [[k, f"{100 * s:+.1f} %"] for k, s in sorted(sens.items(), key=lambda kv: -abs(kv[1]))]
-        parts.append("<p>Sensitivity of the grooving b_lim,min to each fitted parameter at the optimum "
-                     "(relative change of b_lim,min per relative change of the parameter, ∂ln b/∂ln p):</p>")
-        parts.append(_table(["parameter", "∂ln b / ∂ln p"], srows))
+        def unit(kind: str) -> str:
+            return "∂ln b/∂ln p" if kind == "relative" else "Δln b per +10 mm"
+
+        srows = [[row["path"], unit(row["kind"]), f"{row['grooving']:+.2f}", f"{row['turning']:+.2f}"] for row in sens]
+        parts.append("<p>How b<sub>lim,min</sub> (drives coupled) responds to each assumed value of the model, "
+                     "largest first (central differences at the stored model: values ×/÷ 1.1, positions ± 5 mm; "
+                     "+1.0 means a 1 % larger value gives a 1 % larger b<sub>lim,min</sub>):</p>")
+        parts.append(_table(["assumed value", "measure", "grooving", "turning"], srows))
     parts.append(f"<p class='note'>{_esc(cal.get('evaluations', ''))} model evaluations; {_esc(cal.get('message', ''))}</p>")
     return "".join(parts)
 
