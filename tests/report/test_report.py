@@ -46,6 +46,18 @@ def test_summary_holds_the_required_numbers(results):
     assert_allclose(s["paper_b_lim_min_grooving_m"], 18.9e-3, rtol=1e-12)
 
 
+def test_exact_roots_bracket_the_lobe_minimum(results):
+    # The delay equation's rightmost root crosses the imaginary axis between 0.95 and 1.05 × b_lim,min
+    # at the speed of the minimum, and the crossing frequency is the chatter frequency of eq. 8.
+    s = results.summary()
+    for op in ("grooving", "turning"):
+        check = s["exact_check"][op]
+        below, above = check["real_per_s"]
+        assert below < 0 < above
+        assert_allclose(check["width_m"], [0.95 * s[f"b_lim_min_{op}_m"], 1.05 * s[f"b_lim_min_{op}_m"]], rtol=1e-12)
+        assert_allclose(check["freq_hz"], s[f"chatter_freq_hz_{op}"], rtol=0.02)
+
+
 def test_all_figures_render_headless(results):
     figures = all_figures(results)
     assert set(figures) == {"table_v", "inertance_u", "inertance_v", "inertance_w", "lobes_grooving", "lobes_turning",

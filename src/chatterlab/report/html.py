@@ -119,6 +119,12 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
         ["turning b_lim,min [mm] (drives coupled)", _mm(s["b_lim_min_turning_m"]), "–"],
         ["turning chatter frequency at b_lim,min [Hz]", f"{s['chatter_freq_hz_turning']:.1f}", "–"],
         ["turning b_lim,min [mm] (rotors held)", _mm(s["b_lim_min_turning_no_drives_m"]), "–"],
+        *[
+            [f"{op}: rightmost root of the delay equation at {s['exact_check'][op]['speed_rpm']:.0f} rpm, "
+             f"b = 0.95 / 1.05 × b_lim,min [1/s] (beyond the paper; < 0 stable)",
+             " / ".join(f"{x:+.3f}" for x in s["exact_check"][op]["real_per_s"]), "–"]
+            for op in ("grooving", "turning")
+        ],
         ["degrees of freedom (mechanics)", s["dof_count"], s["paper_dof_count"]],
         [f"swept sine vs. direct inertance, largest |H| difference {lo:.1f}–{hi:.1f} Hz (u, v, w) [%]",
          ", ".join(f"{100 * s['swept_sine_max_rel_diff'][d]:.2f}" for d in DIRECTIONS), "–"],

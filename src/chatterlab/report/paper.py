@@ -29,14 +29,16 @@ from chatterlab.paths import set_path
 from chatterlab.models import CrossSlide, cross_slide
 from chatterlab.models.calibration import targets
 from chatterlab.models.cross_slide import entries, value
-from chatterlab.process import OrthogonalCut, lobes, oriented_receptance
+from chatterlab.process import OrthogonalCut, characteristic_roots, lobes, oriented_receptance
 
 __all__ = ["PaperResults", "paper_results", "swept_sine_inertance", "assumptions", "OPERATIONS", "DIRECTIONS",
-           "FREQ_BAND_HZ", "SWEEP_AMPLITUDE_N", "SWEEP_RATE_HZ_PER_S", "SWEEP_MAX_FREQ_HZ"]
+           "FREQ_BAND_HZ", "EXACT_CHECK_FACTORS", "SWEEP_AMPLITUDE_N", "SWEEP_RATE_HZ_PER_S", "SWEEP_MAX_FREQ_HZ"]
 
 OPERATIONS = ("grooving", "turning")
 DIRECTIONS = ("u", "v", "w")
 _SPEED_RPM = (300.0, 3000.0)
+#: Widths of the exact check, as multiples of b_lim,min: just stable and just unstable.
+EXACT_CHECK_FACTORS = (0.95, 1.05)
 #: Band of the inertance figures (Figs. 6–8), Hz.
 FREQ_BAND_HZ = (20.0, 600.0)
 #: A_F of eq. 26, N.
@@ -83,6 +85,11 @@ class PaperResults:
         Nut distances of the sweep for each axis, mm ("U": grooving, "W": turning).
     stroke_b_lim_m : dict of str to ndarray
         b_lim,min (drives coupled) at those nut distances, m.
+    exact_check : dict of str to dict
+        Per operation (drives coupled), beyond the paper: the rightmost root of the delay equation
+        (:func:`~chatterlab.process.characteristic_roots`) at the speed of b_lim,min, for widths
+        ``EXACT_CHECK_FACTORS`` × b_lim,min — ``speed_rpm``, ``width_m`` (two), ``real_per_s`` (two,
+        1/s: < 0 stable) and ``freq_hz`` (two, the root's |Im|/2π).
     model : CrossSlide
     """
 
@@ -97,6 +104,7 @@ class PaperResults:
     stroke_b_lim_m: Mapping[str, np.ndarray]
     swept_sine: Mapping[str, FRF]
     swept_sine_direct: Mapping[str, np.ndarray]
+    exact_check: Mapping[str, Mapping[str, object]]
     model: CrossSlide = field(repr=False)
 
     def b_lim_min_m(self, operation: str, *, with_drive: bool = True) -> float:
@@ -143,6 +151,7 @@ class PaperResults:
             "stroke_b_lim_min_turning_m": self.stroke_b_lim_m["W"].tolist(),
             "swept_sine_band_hz": list(self.swept_sine_band_hz),
             "swept_sine_max_rel_diff": {d: float(self.swept_sine_rel_diff(d).max()) for d in DIRECTIONS},
+            "exact_check": {op: dict(check) for op, check in self.exact_check.items()},
         }
 
 
@@ -205,6 +214,19 @@ def _table_v(model: CrossSlide) -> dict:
     }
 
 
+def _exact_check(system, cut: OrthogonalCut, diagram, point: str) -> dict:
+    """Rightmost delay-equation roots just below and above b_lim,min at the speed of the minimum."""
+    speed = float(diagram.speed_rpm_at_min)
+    widths = [f * float(diagram.b_lim_min_m) for f in EXACT_CHECK_FACTORS]
+    roots = [characteristic_roots(system, cut, speed_rpm=speed, width_m=b, point=point).roots[0] for b in widths]
+    return {
+        "speed_rpm": speed,
+        "width_m": widths,
+        "real_per_s": [float(r.real) for r in roots],
+        "freq_hz": [float(abs(r.imag) / (2 * np.pi)) for r in roots],
+    }
+
+
 def _with(model: CrossSlide, changes: Mapping[str, object]) -> CrossSlide:
     return cross_slide(data=set_path(model.data, changes))
 
@@ -239,6 +261,8 @@ def paper_results(
         for with_drive, system in ((True, coupled), (False, model.locked)):
             diagrams[(op, with_drive)] = lobes(system, model.cuts[op], speed_rpm=_SPEED_RPM, n_speeds=n_speeds, point=model.point)
 
+    exact = {op: _exact_check(coupled, model.cuts[op], diagrams[(op, True)], model.point) for op in OPERATIONS}
+
     deltas = np.logspace(9.0, 11.0, 5) if delta is None else np.asarray(delta, dtype=float)
     delta_b = {op: np.empty(deltas.size) for op in OPERATIONS}
     delta_u = np.empty((deltas.size, freq.size), dtype=complex)
@@ -271,5 +295,6 @@ def paper_results(
         stroke_b_lim_m=stroke_b,
         swept_sine=swept,
         swept_sine_direct=swept_direct,
+        exact_check=exact,
         model=model,
     )
