@@ -84,7 +84,7 @@ def run(args) -> int:
     lo, hi = fit.band_hz
     channels = (f"{fit.outputs[0]}/{fit.inputs[0]}" if fit.residues.shape[1:] == (1, 1)
                 else f"{_count(len(fit.outputs), 'output')} × {_count(len(fit.inputs), 'input')}")
-    print(f"{channels}, {lo:g}–{hi:g} Hz: {len(fit)} modes (model orders up to {fit.max_order}, "
+    print(f"{channels}, {lo:g}–{hi:g} Hz: {_count(len(fit), 'mode')} (model orders up to {fit.max_order}, "
           f"{'refined' if fit.refined else 'LSCF'} poles, {args.residuals} residuals), "
           f"relative error {np.max(fit.relative_error):.2g}")
     head = f"{'mode':>4}  {'f_n [Hz]':>10}  {'f_d [Hz]':>10}  {'zeta [%]':>8}"

@@ -332,16 +332,50 @@ def shares(lam: np.ndarray, omega: np.ndarray, H: np.ndarray, powers: tuple[int,
 def refine(lam0: np.ndarray, omega: np.ndarray, H: np.ndarray, powers: tuple[int, ...]) -> tuple[np.ndarray, float, float]:
     """Poles minimising the LSFD misfit ``Σ |H − Ĥ(λ)|²`` (variable projection).
 
-    Parameters ``(ln ω_d, ln σ)`` per pole keep every pole stable and under-damped-signed.
+    Parameters ``x = (ln ω_d, ln σ)`` per pole keep every pole stable.  The Jacobian is Kaufman's
+    approximation of the variable-projection Jacobian, ``J = −P⊥ (∂A/∂x) c``: ``A`` the LSFD
+    matrix, ``c`` its solution, ``P⊥`` the projector onto the complement of the range of ``A``;
+    ``∂(jω − λ)⁻¹/∂x = (jω − λ)⁻² ∂λ/∂x`` with ``∂λ/∂ln ω_d = jω_d``, ``∂λ/∂ln σ = −σ``.
     Returns the poles and the initial and final misfit norms.
     """
+    Y = np.vstack([H.T.real, H.T.imag])
+    n = lam0.size
+    cache: dict = {}
+
+    def solve(x: np.ndarray):
+        key = x.tobytes()
+        if key not in cache:
+            cache.clear()
+            lam = -np.exp(x[1::2]) + 1j * np.exp(x[0::2])
+            B = _basis(lam, omega, powers)
+            A = np.vstack([B.real, B.imag])
+            scale = np.linalg.norm(A, axis=0)
+            scale[scale == 0] = 1.0
+            U, sv, Vt = np.linalg.svd(A / scale, full_matrices=False)
+            rank = int(np.count_nonzero(sv > sv[0] * 1e-13))
+            U, sv, Vt = U[:, :rank], sv[:rank], Vt[:rank]
+            coef = (Vt.T @ ((U.T @ Y) / sv[:, None])) / scale[:, None]
+            cache[key] = (lam, coef, Y - A @ coef, U)
+        return cache[key]
 
     def residual(x: np.ndarray) -> np.ndarray:
-        lam = -np.exp(x[1::2]) + 1j * np.exp(x[0::2])
-        return lsfd(lam, omega, H, powers)[2].ravel()
+        return solve(x)[2].ravel()
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        lam, coef, _, U = solve(x)
+        jw = 1j * omega[:, None]
+        J = np.empty((Y.size, 2 * n))
+        for r in range(n):
+            P2, Q2 = 1.0 / (jw - lam[r]) ** 2, 1.0 / (jw - np.conj(lam[r])) ** 2
+            for j, dlam in ((2 * r, 1j * lam[r].imag), (2 * r + 1, lam[r].real)):
+                dP, dQ = P2 * dlam, Q2 * np.conj(dlam)
+                dM = (dP + dQ) * coef[r][None, :] + 1j * (dP - dQ) * coef[n + r][None, :]  # (n_freq, n_ch)
+                dM = np.vstack([dM.real, dM.imag])
+                J[:, j] = -(dM - U @ (U.T @ dM)).ravel()
+        return J
 
     x0 = np.ravel(np.column_stack([np.log(lam0.imag), np.log(-lam0.real)]))
     r0 = float(np.linalg.norm(residual(x0)))
-    sol = optimize.least_squares(residual, x0, method="lm", xtol=1e-12, ftol=1e-12)
+    sol = optimize.least_squares(residual, x0, jac=jacobian, method="lm", xtol=1e-12, ftol=1e-12)
     lam = -np.exp(sol.x[1::2]) + 1j * np.exp(sol.x[0::2])
     return lam, r0, float(np.linalg.norm(sol.fun))

@@ -325,6 +325,8 @@ class ModalFit:
         g = np.abs(self.measured.values)
         norm = np.sqrt(np.mean(g**2, axis=-1, keepdims=True))
         twin = ax.twinx()
+        ax.set_zorder(twin.get_zorder() + 1)  # the poles over the FRF curve
+        ax.patch.set_visible(False)
         twin.semilogy(self.measured.freq_hz, np.sum(g / np.where(norm > 0, norm, 1.0), axis=(0, 1)), color="0.3", lw=0.8)
         twin.set_ylabel("Σ |G|/rms(|G|)")
         for fr in self.freq_hz:
