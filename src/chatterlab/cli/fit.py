@@ -54,6 +54,9 @@ def _cut_options(args) -> tuple[float | None, float]:
     return args.c0, 1.0 if args.factor is None else args.factor
 
 
+_RESIDUALS = {"extended": "extended residuals", "standard": "standard residuals", "none": "no residual terms"}
+
+
 def _count(n: int, noun: str) -> str:
     return f"{n} {noun}{'s' if n != 1 else ''}"
 
@@ -85,7 +88,7 @@ def run(args) -> int:
     channels = (f"{fit.outputs[0]}/{fit.inputs[0]}" if fit.residues.shape[1:] == (1, 1)
                 else f"{_count(len(fit.outputs), 'output')} × {_count(len(fit.inputs), 'input')}")
     print(f"{channels}, {lo:g}–{hi:g} Hz: {_count(len(fit), 'mode')} (model orders up to {fit.max_order}, "
-          f"{'refined' if fit.refined else 'LSCF'} poles, {args.residuals} residuals), "
+          f"{'refined' if fit.refined else 'LSCF'} poles, {_RESIDUALS[args.residuals]}), "
           f"relative error {np.max(fit.relative_error):.2g}")
     head = f"{'mode':>4}  {'f_n [Hz]':>10}  {'f_d [Hz]':>10}  {'zeta [%]':>8}"
     if stiffness is not None:
