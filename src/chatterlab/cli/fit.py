@@ -20,7 +20,7 @@ def register(subparsers) -> None:
                    help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)")
     p.add_argument("--range-hz", metavar="MIN:MAX", help="frequency band to fit, Hz (default: the whole file)")
     p.add_argument("--modes", type=int, metavar="N", help="keep the N most significant stable modes (default: all)")
-    p.add_argument("--max-order", type=int, metavar="N", help="highest model order (default 40 per input)")
+    p.add_argument("--max-order", type=int, metavar="N", help="highest model order (default 40 / number of inputs, at least 8)")
     p.add_argument("--residuals", choices=("extended", "standard", "none"), default="extended",
                    help="residual terms for the modes outside the band (default extended)")
     p.add_argument("--no-refine", dest="refine", action="store_false",

@@ -57,7 +57,7 @@ __all__ = ["ModalFit", "PoleStatus", "Stabilization", "StabilizationCriteria", "
 
 Residuals = Literal["standard", "extended", "none"]
 _POWERS = {"standard": (-2, 0), "extended": (-3, -2, 0, 1, 2), "none": ()}  # residual terms (jω)^k
-_DEFAULT_MAX_ORDER = 40  # poles per input at the highest order; ≥ 2× the modes expected in a band
+_DEFAULT_MAX_ORDER = 40  # poles of the highest order (order × inputs); ≥ 2× the modes expected in a band
 _REAL_MODE_TOL = 0.1  # |Im A|/|A| above which a modal constant is reported as far from a real mode
 _NEGLIGIBLE = 0.01  # share of a channel's misfit energy below which a mode counts as noise
 
@@ -250,7 +250,7 @@ class ModalFit:
         ``reference``, default the first) for pairing by MAC; the output names must then be
         channels of the model being updated.
         """
-        i = 0 if reference is None else self.measured._index(self.inputs, reference, "input")
+        i = 0 if reference is None else _index(self.inputs, reference, "reference")
         A = self.modal_constants()
         out = []
         for r in range(len(self)):
@@ -297,8 +297,8 @@ class ModalFit:
         if ax is None:
             _, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
         ax = np.atleast_1d(ax)
-        o = self.measured._index(self.outputs, output, "output") if output else 0
-        i = self.measured._index(self.inputs, input, "input") if input else 0
+        o = _index(self.outputs, output, "output") if output else 0
+        i = _index(self.inputs, input, "input") if input else 0
         f = self.measured.freq_hz
         for h, style, label in ((self.measured.values[o, i], "-", "measured"),
                                 (self.synthesize().values[o, i], "--", "fit")):
@@ -336,6 +336,12 @@ class ModalFit:
 
 
 # --------------------------------------------------------------------- fitting
+def _index(names: tuple[str, ...], name: str, argument: str) -> int:
+    if name not in names:
+        raise ConfigError(f"{argument}: expected one of the fitted channels {list(names)}, got {name!r}")
+    return names.index(name)
+
+
 def _band(frf: FRF, freq_range_hz, outputs, inputs) -> FRF:
     """The receptance in the band, channels selected; the 0 Hz point of a mobility/inertance dropped."""
     if not isinstance(frf, FRF):
@@ -387,8 +393,9 @@ def fit_modes(
     n_modes : int, optional
         Keep the ``n_modes`` most significant stable poles (default: every stable pole).
     max_order : int, optional
-        Highest LSCF order (poles per input); default ``40 // n_inputs`` (at least 8), lowered to
-        fit the band: the band needs ``2·max_order + 1`` frequencies.
+        Highest LSCF order (an order gives ``order × n_inputs`` poles); default
+        ``40 // n_inputs`` (at least 8), lowered to fit the band: the band needs
+        ``2·max_order + 1`` frequencies.
     outputs, inputs : sequence of str, optional
         Channels to fit (default: all).
     residuals : {"standard", "extended", "none"}
@@ -539,12 +546,23 @@ def fit_modes(
 
 
 def _refined(lam, omega, Hc, powers, f_lo, f_hi) -> tuple[np.ndarray, bool]:
-    """Step 4, kept only if it lowers the misfit and leaves every pole in the band, under-damped,
-    and within 10 % of its LSCF frequency."""
+    """Step 4, kept only if it lowers the misfit and leaves every pole in the band and within 10 %
+    of its LSCF frequency (else a mode is likely missing, e.g. two closer than ``freq_tol``)."""
     lam_r, r0, r1 = _lscf.refine(lam, omega, Hc, powers)
     fn = np.abs(lam_r) / (2 * np.pi)
     moved = np.abs(np.abs(lam_r) - np.abs(lam)) / np.abs(lam)
-    if r1 <= r0 and np.all((fn >= f_lo) & (fn <= f_hi)) and np.all(-lam_r.real < np.abs(lam_r)) and np.all(moved < 0.1):
+    if r1 > r0:
+        why = "did not lower the misfit"
+    elif np.any((fn < f_lo) | (fn > f_hi)):
+        why = f"moved a pole out of the band (to {fn[(fn < f_lo) | (fn > f_hi)][0]:.4g} Hz)"
+    elif np.any(moved >= 0.1):
+        k = int(np.argmax(moved))
+        why = f"moved the pole at {abs(lam[k]) / (2 * np.pi):.4g} Hz to {fn[k]:.4g} Hz"
+    else:
         return lam_r[np.argsort(np.abs(lam_r))], True
-    warnings.warn("fit_modes: the pole refinement did not improve the fit; the LSCF poles are kept", stacklevel=3)
+    warnings.warn(
+        f"fit_modes: the pole refinement {why}, a sign of a mode missing from the model; the LSCF poles "
+        "are kept (check the stabilisation diagram, give n_modes or a narrower band)",
+        stacklevel=3,
+    )
     return lam, False
