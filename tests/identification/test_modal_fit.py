@@ -158,6 +158,18 @@ def test_n_modes_keeps_the_most_significant():
     assert_allclose(fit.freq_hz, top3, rtol=1e-6)
 
 
+def test_close_modes_need_a_finer_frequency_tolerance():
+    # 0.25 % apart: one column of the diagram with freq_tol = 1 %, two with 0.2 %
+    s = Structure.from_modal([150.0, 300.0, 300.75, 420.0], [0.015, 0.03, 0.026, 0.017], k=[2e7, 1e7, 1.2e7, 3e7],
+                             mode_directions=[[1, 0.2, 0], [1, 0, 0.5], [0.2, 1, 0.3], [0.3, 0.3, 1]],
+                             directions=("u", "v", "w"))
+    g = frf(s, np.arange(1.0, 600.0, 0.5), inputs=["tool.u"])
+    assert len(fit_modes(g, freq_range_hz=(80.0, 500.0))) == 3
+    fit = fit_modes(g, freq_range_hz=(80.0, 500.0), criteria=StabilizationCriteria(freq_tol=0.002))
+    assert_allclose(fit.freq_hz, [150.0, 300.0, 300.75, 420.0], rtol=1e-6)
+    assert_allclose(fit.zeta, [0.015, 0.03, 0.026, 0.017], rtol=1e-4)
+
+
 # ----------------------------------------------------------------------------- out-of-band modes
 def out_of_band(residual_k=1e7):
     s = Structure.from_modal([30.0, 100.0, 250.0, 400.0, 800.0], [0.03, 0.02, 0.01, 0.015, 0.02],
