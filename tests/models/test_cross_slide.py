@@ -2,6 +2,7 @@
 
 import tomllib
 
+import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
@@ -9,10 +10,10 @@ from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError
 from chatterlab.identification.updating import b_lim_min, pair_modes
 from chatterlab.io import load_model, model_from_dict, model_to_toml
-from chatterlab.paths import set_path
+from chatterlab.paths import get_path, set_path
 from chatterlab.mechanics import Assembly, FlexibleBody
 from chatterlab.models import build_assembly, build_structure, cross_slide, load_data
-from chatterlab.models.calibration import FITTED, b_lim_sensitivities, targets
+from chatterlab.models.calibration import FITTED, _global_objective, b_lim_sensitivities, calibrate, record, targets
 from chatterlab.models.cross_slide import DATA_FILE, dovetail_damping, entries, value
 
 
@@ -213,3 +214,68 @@ def test_stored_sensitivities_are_those_of_the_stored_model(data):
     for row in top:
         for op in ("grooving", "turning"):
             assert_allclose(by_path[row["path"]].d[op], row[op], rtol=0.02, atol=2e-3)
+
+
+@pytest.mark.parametrize("w_end", ["lo", "hi"])
+def test_u_screw_travels_with_the_u_console(data, w_end):
+    # The U screw's support and nut sit on the U console, which the W axis carries.
+    stroke = data["ball_screw"]["W"]["stroke"]["value"]
+    varied = set_path(data, {"ball_screw.W.nut_distance.value": stroke[0] if w_end == "lo" else stroke[1]})
+    shift_w = 1e-3 * (get_path(varied, "ball_screw.W.nut_distance.value") - get_path(varied, "ball_screw.W.table_nut_distance.value"))
+    asm, _ = build_assembly(varied)
+    bodies = {b.name: b for b in asm.bodies}
+    console_w = value(varied["fe_bodies"][2]["nodes"], "nodes")[:, 2] + shift_w
+    for part in ("U_rotor", "U_screw_drive_end", "U_screw_nut_end", "U_nut"):
+        assert_allclose(bodies[part].com[2], console_w[0], rtol=0, atol=1e-12)
+
+
+def test_unknown_units_and_malformed_entries_are_refused_naming_the_field(data, tmp_path):
+    with pytest.raises(ConfigError, match=r"drive.rotor_inertia: unit 'kg·cm\^2' is not one of"):
+        value({"value": 12.3, "unit": "kg·cm^2", "source": "assumed"}, "drive.rotor_inertia")
+    bad = {
+        "fe_bodies.1.elements.0.section.value": ([0.1], r"fe_bodies.1.elements.0.section: expected \[height, width\]"),
+        "ball_screw.U.axis": ([1.0, 0.0], r"ball_screw.U.axis: expected a non-zero 3-vector"),
+        "ball_screw.U.lead.value": (0.0, r"ball_screw.U: nut_distance, table_nut_distance and lead must be > 0"),
+        "fe_bodies.0.elements.1.nodes": ([1, 7], r"fe_bodies.0.elements.1.nodes: expected two different node indices"),
+    }
+    for path, (new, message) in bad.items():
+        broken = set_path(data, {path: new}) if not path.endswith("axis") and not path.endswith("nodes") else _replace(data, path, new)
+        file = tmp_path / "broken.toml"
+        file.write_text(model_to_toml(broken), encoding="utf-8")
+        with pytest.raises(ConfigError, match=f"^{str(file)}: {message}"):
+            cross_slide(path=file)
+        with pytest.raises(ConfigError, match=f"^{str(file)}: {message}"):
+            load_model(file)
+    missing = {k: v for k, v in data["tool_holder"].items() if k != "body"}
+    with pytest.raises(ConfigError, match=r"^<data>: missing key 'body'"):
+        cross_slide(data={**data, "tool_holder": missing})
+
+
+def _replace(data, path, new):
+    """A deep copy of ``data`` with the non-numeric entry at ``path`` replaced (set_path takes numbers only)."""
+    import copy
+
+    out = copy.deepcopy(dict(data))
+    *head, last = path.split(".")
+    node = out
+    for key in head:
+        node = node[int(key)] if isinstance(node, list) else node[key]
+    node[last] = new
+    return out
+
+
+def test_calibration_objective_and_record_agree_with_the_stored_fit(data):
+    # The global objective is small where the stored fit meets its targets; a short least-squares run
+    # from the stored values keeps them and its record has one named residual per target.
+    x = np.array([np.log(get_path(data, p)) if log else get_path(data, p) for p, _, _, log in FITTED])
+    stored = data["calibration"]["result"]
+    f, z = np.array(stored["freq_hz"]), np.array(stored["damping"])
+    expected = (np.sum((5 * (f - [118.6, 160.0, 252.0]) / [118.6, 160.0, 252.0]) ** 2) + np.sum(((z - [1.4, 2.6, 2.6]) / [1.4, 2.6, 2.6]) ** 2)
+                + np.log(stored["b_lim_min_grooving_mm"] / 18.9) ** 2 + 0.25 * np.log(stored["b_lim_min_grooving_rotors_held_mm"] / 18.9) ** 2)
+    assert_allclose(_global_objective(x, data), expected, rtol=1e-3)
+    result = calibrate(data, with_b_lim=True, max_evaluations=2)
+    rec = record(result, data, [])
+    assert rec["residual_names"] == ["mode 1 f", "mode 1 zeta", "mode 2 f", "mode 2 zeta", "mode 3 f", "mode 3 zeta", "b_lim,min"]
+    assert_allclose(rec["result"]["freq_hz"], data["calibration"]["result"]["freq_hz"], rtol=1e-4)
+    assert_allclose(rec["result"]["b_lim_min_grooving_mm"], data["calibration"]["result"]["b_lim_min_grooving_mm"], rtol=1e-3)
+    assert all(len(p["d_residuals_d_ln_p"]) == 7 for p in rec["parameters"])

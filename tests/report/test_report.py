@@ -58,6 +58,18 @@ def test_exact_roots_bracket_the_lobe_minimum(results):
         assert_allclose(check["freq_hz"], s[f"chatter_freq_hz_{op}"], rtol=0.02)
 
 
+def test_delta_study_is_referred_to_the_papers_delta(results):
+    # The paper's δ is one of the sweep's values, where the change measure is zero by construction;
+    # elsewhere it is the largest inertance difference relative to the paper's peak.
+    i = int(np.argmin(np.abs(results.delta - results.delta_paper)))
+    assert_allclose(results.delta[i], 5e10, rtol=1e-12)
+    for d in ("u", "v", "w"):
+        change = results.delta_change(d)
+        assert change[i] == 0.0
+        h, ref = results.delta_inertance[d], results.delta_inertance[d][i]
+        assert_allclose(change[0], np.abs(h[0] - ref).max() / np.abs(ref).max(), rtol=1e-12)
+
+
 def test_all_figures_render_headless(results):
     figures = all_figures(results)
     assert set(figures) == {"table_v", "inertance_u", "inertance_v", "inertance_w", "lobes_grooving", "lobes_turning",
@@ -73,8 +85,10 @@ def test_report_html_parses_and_embeds_the_figures(results, tmp_path):
     assert parser.open == []
     assert len(parser.images) == 8 and all(src.startswith("data:image/png;base64,") for src in parser.images)
     text = path.read_text(encoding="utf-8")
-    for needle in ("Table V", "18.90", "Assumptions", "Calibration", "calibrated"):
+    for needle in ("Table V", "Assumptions", "Calibration", "calibrated", "The assumptions that matter most",
+                   f"{1e3 * results.b_lim_min_m('grooving'):.2f}", f"{1e3 * results.b_lim_min_m('turning'):.2f}"):
         assert needle in text
+    assert "not the one the calibration record describes" not in text
     assert render_report(results, {}).count("<img") == 0
 
 

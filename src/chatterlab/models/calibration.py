@@ -28,7 +28,7 @@ from chatterlab.paths import get_path, set_path
 from chatterlab.models.cross_slide import OPERATIONS, cross_slide, entries, value
 
 __all__ = ["FITTED", "FREQ_WEIGHT", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply",
-           "Sensitivity", "b_lim_sensitivities", "global_start", "record"]
+           "Sensitivity", "b_lim_sensitivities", "global_start", "record", "GLOBAL_SEARCH"]
 
 #: Fitted assumed parameters: (path of the value in the model data, lower, upper bound, log scaling).
 FITTED: tuple[tuple[str, float, float, bool], ...] = (
@@ -40,13 +40,19 @@ FITTED: tuple[tuple[str, float, float, bool], ...] = (
     ("tool_holder.bolt_d_per_k.value", 1e-6, 1e-4, True),  # its damping: ζ = π f d/k ≤ 13 % at 400 Hz
     ("ball_screw.U.lead.value", 4.0, 10.0, True),  # mm
     ("ball_screw.W.lead.value", 4.0, 10.0, True),
-    ("tool_holder.tool.value.0", 0.21, 0.34, False),  # cutting edge, m
-    ("tool_holder.tool.value.1", 0.36, 0.48, False),
-    ("dovetail.U.contact_stiffness.value", 1e7, 1e9, True),  # per point, N/m
-    ("dovetail.W.contact_stiffness.value", 1e7, 1e9, True),
+    ("tool_holder.com.value.0", 0.14, 0.205, False),  # block centre on the slide's front half: front face ≤ 0.28 m
+    ("tool_holder.tool.value.0", 0.28, 0.34, False),  # cutting edge ahead of the block's front face, m
+    ("tool_holder.tool.value.1", 0.40, 0.49, False),  # … within the block's height, m
+    ("tool_holder.bolt_torsion.value", 2e5, 5e6, True),  # N·m/rad: k·a²/12 … stiffer, for a 0.15 m footprint
+    ("tool_holder.com.value.1", 0.40, 0.445, False),  # block 0.06–0.15 m tall on the slide's top (0.37 m)
+    ("tool_holder.bolt_position.value.0", 0.10, 0.20, False),  # centre of the clamping face along u, m
+    ("tool_holder.radius_of_gyration.value", 0.04, 0.07, True),  # m
     ("seating.stiffness.value", 1e8, 1e10, True),  # per foot and direction, N/m
     ("drive.rotor_inertia.value", 5e-4, 3e-3, True),  # kg·m²: servo motors of this K_T class
 )
+
+#: Settings of the global stage (:func:`global_start`) of the stored fit.
+GLOBAL_SEARCH = {"seed": 2, "generations": 40}
 
 #: Weight of the relative frequency residuals: the tolerances are 2 % on frequency but about 10 %
 #: (relative) on damping ratios and b_lim,min, so a frequency error counts five times as much.
@@ -114,7 +120,7 @@ def _global_objective(x: np.ndarray, data: Mapping) -> float:
         return 1e3
 
 
-def global_start(data: Mapping, *, seed: int = 2, generations: int = 45, workers: int = 1) -> dict[str, float]:
+def global_start(data: Mapping, *, seed: int = 2, generations: int = 30, workers: int = 1) -> dict[str, float]:
     """A global search for a start of :func:`calibrate` (``scipy.optimize.differential_evolution``).
 
     The least-squares fit of :func:`calibrate` is local, and b_lim,min — a minimum over the modes —
@@ -131,13 +137,14 @@ def global_start(data: Mapping, *, seed: int = 2, generations: int = 45, workers
 
     bounds = [(np.log(lo), np.log(hi)) if log else (lo, hi) for _, lo, hi, log in FITTED]
     x0 = []
-    for path, lo, hi, log in FITTED:
-        x = min(max(get_path(data, path), lo), hi)
-        x0.append(np.log(x) if log else x)
+    for (path, _, _, log), (lo, hi) in zip(FITTED, bounds):
+        x = np.log(get_path(data, path)) if log else get_path(data, path)
+        # strictly inside: scipy rescales x0 to [0, 1] and refuses a rounding error past a bound
+        x0.append(float(np.clip(x, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))))
+    # Deferred updating: the result depends on the seed only, not on the number of workers.
     fit = optimize.differential_evolution(
         partial(_global_objective, data=dict(data)), bounds, x0=np.array(x0), seed=seed, maxiter=generations,
-        popsize=10, tol=1e-8, workers=workers, updating="deferred" if workers != 1 else "immediate", polish=False,
-        init="sobol",
+        popsize=10, tol=1e-8, workers=workers, updating="deferred", polish=False, init="sobol",
     )
     return {path: float(np.exp(xi) if log else xi) for (path, _, _, log), xi in zip(FITTED, fit.x)}
 
@@ -200,8 +207,11 @@ def b_lim_sensitivities(data: Mapping, *, with_drive: bool = True, paths: Sequen
 
 
 
-def record(result: UpdateResult, data: Mapping, sensitivities: Sequence[Sensitivity]) -> dict:
-    """The ``[calibration]`` parameters, result and sensitivities of a fit, as model-file data."""
+def record(result: UpdateResult, data: Mapping, sensitivities: Sequence[Sensitivity], *,
+           global_from: Mapping[str, float] | None = None) -> dict:
+    """The ``[calibration]`` parameters, result, residuals, Jacobian and sensitivities of a fit, as
+    model-file data (``data``: the model at the start of the least-squares stage; ``global_from``:
+    the values the global stage started from)."""
     fitted = apply(data, result)
     model = cross_slide(data=fitted)
     system = model.system(with_drive=True)
@@ -215,10 +225,14 @@ def record(result: UpdateResult, data: Mapping, sensitivities: Sequence[Sensitiv
         },
         "evaluations": result.n_evaluations,
         "message": result.message,
+        "residual_names": list(result.residual_names),
+        "residuals": [round(float(r), 6) for r in result.residuals],
         "parameters": [
-            {"path": p.name, "initial": p.initial, "value": float(f"{result.values[p.name]:.6g}"), "lower": p.lower,
-             "upper": p.upper, "log": p.log, "active_bound": result.active_bounds.get(p.name, "")}
-            for p in result.parameters
+            {"path": p.name, **({"global_start": float(global_from[p.name])} if global_from else {}),
+             "initial": p.initial, "value": float(f"{result.values[p.name]:.6g}"), "lower": p.lower,
+             "upper": p.upper, "log": p.log, "active_bound": result.active_bounds.get(p.name, ""),
+             "d_residuals_d_ln_p": [round(float(x), 5) for x in result.sensitivity[:, j]]}
+            for j, p in enumerate(result.parameters)
         ],
         "sensitivity": [
             {"path": s.path, "kind": s.kind, **{op: round(v, 3) for op, v in s.d.items()}} for s in sensitivities
@@ -226,14 +240,16 @@ def record(result: UpdateResult, data: Mapping, sensitivities: Sequence[Sensitiv
     }
 
 
-def main() -> None:  # pragma: no cover - offline tool, about a minute
-    """``python -m chatterlab.models.calibration``: refit the built-in model, print the fit and the record."""
+def main() -> None:  # pragma: no cover - offline tool, about two minutes
+    """``python -m chatterlab.models.calibration``: redo the stored fit from its ``initial`` values and print
+    its ``[calibration]`` record (the least-squares stage; :func:`global_start` is the search that found
+    a start for it)."""
     from chatterlab.io._toml_writer import dumps
     from chatterlab.models.cross_slide import load_data
 
     data = load_data()
-    data = set_path(data, global_start(data, workers=2))
-    result = calibrate(data, with_b_lim=True)
+    data = set_path(data, {p["path"]: p["initial"] for p in data["calibration"]["parameters"]})
+    result = calibrate(data, with_b_lim=True, max_evaluations=600)
     print(result.table())
     print(dumps({"calibration": record(result, data, b_lim_sensitivities(apply(data, result)))}))
 

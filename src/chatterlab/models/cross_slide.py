@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import tomllib
 from collections.abc import Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -60,6 +61,11 @@ __all__ = ["CrossSlide", "cross_slide", "machine_model", "build_assembly", "buil
 DATA_FILE = "cross_slide.toml"
 AXES = ("U", "W")
 _SCALE = {"mm": 1e-3, "mH": 1e-3, "%": 1e-2}
+#: Units the file may use: those of ``_SCALE`` and these SI ones (``value`` refuses any other).
+_SI_UNITS = frozenset({
+    "-", "m", "kg", "s", "Pa", "Hz", "deg", "Ohm", "kg/m^3", "kg·m^2", "N/m", "N/m^2", "N·m/rad", "N·s/m",
+    "N·s/m^3", "V·s/rad", "N·m/A", "V/A", "A·s/rad", "1/s",
+})
 Rotors = Literal["free", "locked"]
 
 
@@ -80,7 +86,10 @@ def value(entry, where: str):
     if not isinstance(entry, Mapping) or "value" not in entry:
         raise ConfigError(f"{where}: expected a table {{value = ..., unit = ..., source = ...}}, got {entry!r:.60}")
     raw = entry["value"]
-    scale = _SCALE.get(entry.get("unit", ""), 1.0)
+    unit = entry.get("unit", "-")
+    if unit not in _SCALE and unit not in _SI_UNITS:
+        raise ConfigError(f"{where}: unit {unit!r} is not one of {sorted(_SCALE) + sorted(_SI_UNITS)}")
+    scale = _SCALE.get(unit, 1.0)
     try:
         arr = np.asarray(raw, dtype=float) * scale
     except (TypeError, ValueError):
@@ -110,6 +119,17 @@ def _table(data: Mapping, key: str, where: str = "model file") -> Mapping:
         raise ConfigError(f"{where}: missing table [{key}]") from None
 
 
+def _axis(table: Mapping, where: str) -> np.ndarray:
+    """The unit vector of ``table["axis"]`` (a non-zero 3-vector)."""
+    try:
+        a = np.asarray(table["axis"], dtype=float)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
+    if a.shape != (3,) or not np.all(np.isfinite(a)) or not np.linalg.norm(a) > 0:
+        raise ConfigError(f"{where}.axis: expected a non-zero 3-vector [u, v, w], got {table.get('axis')!r:.60}")
+    return a / np.linalg.norm(a)
+
+
 def _shift(data: Mapping, carried_by: str) -> np.ndarray:
     """Displacement of bodies carried by the axes in ``carried_by`` when the nuts leave the Table I distances."""
     out = np.zeros(3)
@@ -119,7 +139,7 @@ def _shift(data: Mapping, carried_by: str) -> np.ndarray:
         travel = value(screw["nut_distance"], f"{where}.nut_distance") - value(
             screw["table_nut_distance"], f"{where}.table_nut_distance"
         )
-        out += travel * np.asarray(screw["axis"], float)
+        out += travel * _axis(screw, where)
     return out
 
 
@@ -176,9 +196,12 @@ def _fe_bodies(parts: _Parts, data: Mapping, material: Material) -> None:
         n = 6 * nodes.shape[0]
         K, M = np.zeros((n, n)), np.zeros((n, n))
         mass_scale = value(body["mass_scale"], f"{where}.mass_scale")
-        for e in body["elements"]:
-            a, b = (int(k) for k in e["nodes"])
-            section = Section.rectangle(float(e["size_y"]), float(e["size_across"]), nu=material.nu)
+        for j, e in enumerate(body["elements"]):
+            a, b = _element_nodes(e.get("nodes"), nodes.shape[0], f"{where}.elements.{j}.nodes")
+            size = value(e.get("section"), f"{where}.elements.{j}.section")
+            if np.shape(size) != (2,) or not np.all(size > 0):
+                raise ConfigError(f"{where}.elements.{j}.section: expected [height, width] > 0 in m, got {size!r}")
+            section = Section.rectangle(float(size[0]), float(size[1]), nu=material.nu)
             ke, me = element_matrices(nodes[a], nodes[b], section, material)
             rows = np.r_[6 * a : 6 * a + 6, 6 * b : 6 * b + 6]
             K[np.ix_(rows, rows)] += ke
@@ -201,6 +224,13 @@ def _bolted(parts: _Parts, data: Mapping) -> None:
         a, b = joint["bodies"]
         p = value(joint["position"], f"{where}.position") + _shift(data, joint.get("carried_by", ""))
         parts.joints.append(Rigid(joint["name"], parts.at(a, p), parts.at(b, p), p))
+
+
+def _element_nodes(pair, n_nodes: int, where: str) -> tuple[int, int]:
+    if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(k, int) and 0 <= k < n_nodes for k in pair)
+            and pair[0] != pair[1]):
+        raise ConfigError(f"{where}: expected two different node indices in 0..{n_nodes - 1}, got {pair!r:.60}")
+    return pair[0], pair[1]
 
 
 def _tool_holder(parts: _Parts, data: Mapping) -> None:
@@ -284,10 +314,11 @@ def _ball_screws(parts: _Parts, data: Mapping) -> None:
     for axis, bs in _table(data, "ball_screw").items():
         where = f"ball_screw.{axis}"
         get = lambda key: value(bs[key], f"{where}.{key}")  # noqa: E731
-        a = np.asarray(bs["axis"], float)
-        a = a / np.linalg.norm(a)
+        a = _axis(bs, where)
+        if not get("nut_distance") > 0 or not get("table_nut_distance") > 0 or not get("lead") > 0:
+            raise ConfigError(f"{where}: nut_distance, table_nut_distance and lead must be > 0")
         l_ratio = get("table_nut_distance") / get("nut_distance")
-        support = get("support")
+        support = get("support") + _shift(data, bs.get("carried_by", ""))
         nut = support + get("nut_distance") * a
         R = rotation_with_z(a)
         rotor, drive_end, nut_end, nut_body = (f"{axis}_{p}" for p in ("rotor", "screw_drive_end", "screw_nut_end", "nut"))
@@ -371,7 +402,7 @@ def _drives(data: Mapping) -> tuple[FeedDrive, ...]:
     point = data["model"].get("tool_point", "tool")
     out = []
     for axis, bs in _table(data, "ball_screw").items():
-        feed = "uvw"[int(np.argmax(np.abs(np.asarray(bs["axis"], float))))]
+        feed = "uvw"[int(np.argmax(np.abs(_axis(bs, f"ball_screw.{axis}"))))]
         out.append(
             FeedDrive(
                 name=axis,
@@ -451,6 +482,20 @@ class CrossSlide:
         return couple(self.structure, self.drives)
 
 
+@contextmanager
+def _reading(source: str):
+    """Errors while building from a file's data become one ConfigError line starting with ``source``."""
+    try:
+        yield
+    except ConfigError as exc:
+        text = str(exc)
+        raise ConfigError(text if text.startswith(f"{source}:") else f"{source}: {text}") from None
+    except KeyError as exc:
+        raise ConfigError(f"{source}: missing key {exc}") from None
+    except (ModelError, TypeError, ValueError, IndexError) as exc:
+        raise ConfigError(f"{source}: {type(exc).__name__ if not str(exc) else exc}") from None
+
+
 def machine_model(data: Mapping, *, source: str = "<dict>"):
     """A cross-slide file as a :class:`chatterlab.io.MachineModel` (what ``load_model`` returns for it).
 
@@ -461,15 +506,12 @@ def machine_model(data: Mapping, *, source: str = "<dict>"):
 
     from chatterlab.io import MachineModel
 
-    try:
+    with _reading(source):
         asm, _ = build_assembly(data)
         cut = _cuts(data)[_operation(data)]
         drives = _drives(data)
         structure = asm.linearize()
-    except (ConfigError, ModelError, KeyError, TypeError) as exc:
-        what = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
-        raise ConfigError(f"{source}: {what}") from None
-    point = data["model"].get("tool_point", "tool")
+        point = data["model"].get("tool_point", "tool")
     return MachineModel(structure, cut, point, drives, asm, copy.deepcopy(dict(data)), source)
 
 
@@ -478,8 +520,14 @@ def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) 
     if path is not None and data is not None:
         raise ConfigError("cross_slide: give a model file path or parsed data, not both")
     d = dict(data) if data is not None else load_data(path)
-    asm, counts = build_assembly(d)
-    free = asm.linearize()
+    source = str(path) if path is not None else ("<data>" if data is not None else DATA_FILE)
+    with _reading(source):
+        asm, counts = build_assembly(d)
+        free = asm.linearize()
+        return _cross_slide(d, asm, counts, free, source)
+
+
+def _cross_slide(d: dict, asm: Assembly, counts: dict, free: Structure, source: str) -> CrossSlide:
     return CrossSlide(
         data=MappingProxyType(d),
         structure=free,
@@ -488,5 +536,5 @@ def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) 
         cuts=MappingProxyType(_cuts(d)),
         point=d["model"].get("tool_point", "tool"),
         body_counts=MappingProxyType(counts),
-        source=str(path) if path is not None else ("<data>" if data is not None else DATA_FILE),
+        source=source,
     )

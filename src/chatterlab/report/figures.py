@@ -97,22 +97,26 @@ def lobe_diagram(results: PaperResults, operation: str):
 
 
 def delta_sensitivity(results: PaperResults):
-    """b_lim,min and the u inertance for δ = 10⁹ … 10¹¹ N·s/m³ (the paper's Ch. VII conclusion)."""
-    fig = _figure(figsize=(10, 4), layout="constrained")
-    ax_b, ax_h = fig.subplots(1, 2)
+    """b_lim,min and the inertances for δ = 10⁹ … 10¹¹ N·s/m³ (the paper's Ch. VII conclusion)."""
+    fig = _figure(figsize=(12, 4), layout="constrained")
+    ax_b, ax_u, ax_w = fig.subplots(1, 3)
     for op in OPERATIONS:
         ax_b.semilogx(results.delta, 1e3 * results.delta_b_lim_m[op], "o-", label=op)
+    ax_b.axvline(results.delta_paper, color="k", lw=0.8, ls=":", label="paper")
     ax_b.set_xlabel("specific damping coefficient δ [N·s/m³]")
     ax_b.set_ylabel("b_lim,min [mm]")
     ax_b.grid(True, which="both", alpha=0.3)
     ax_b.legend(fontsize="small")
-    for dv, h in zip(results.delta, results.delta_inertance_u):
-        ax_h.plot(results.freq_hz, np.abs(h), label=f"δ = {dv:.0e}")
-    ax_h.set_xlabel("frequency [Hz]")
-    ax_h.set_ylabel("|inertance u| [m/(s²·N)]")
-    ax_h.grid(True, alpha=0.3)
-    ax_h.legend(fontsize="x-small")
-    fig.suptitle("Sensitivity to the dovetail oil-film damping δ (paper: 5·10¹⁰)")
+    for ax, d in ((ax_u, "u"), (ax_w, "w")):
+        for dv, h in zip(results.delta, results.delta_inertance[d]):
+            paper = np.isclose(dv, results.delta_paper)
+            ax.plot(results.freq_hz, np.abs(h), "k" if paper else "-", lw=1.6 if paper else 0.9,
+                    label=f"δ = {dv:.1e}" + (" (paper)" if paper else ""))
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel(f"|inertance {d}| [m/(s²·N)]")
+        ax.grid(True, alpha=0.3)
+    ax_u.legend(fontsize="x-small")
+    fig.suptitle("Sensitivity to the dovetail oil-film damping δ")
     return fig
 
 

@@ -74,21 +74,54 @@ _CAPTIONS = {
 }
 
 
-def _calibration_html(data: Mapping) -> str:
+def _near_bound(p: Mapping) -> str:
+    """"lower"/"upper" when the fitted value is within 5 % of its range (in the fit's own scaling) of a bound."""
+    lo, hi, x = float(p["lower"]), float(p["upper"]), float(p["value"])
+    if p.get("log") and lo > 0 and x > 0:
+        lo, hi, x = np.log(lo), np.log(hi), np.log(x)
+    if x - lo <= 0.05 * (hi - lo):
+        return "lower"
+    if hi - x <= 0.05 * (hi - lo):
+        return "upper"
+    return ""
+
+
+def _calibration_html(data: Mapping, summary: Mapping) -> str:
     cal = data.get("calibration")
     if not cal:
         return "<p>The model file holds no [calibration] record.</p>"
     parts = [f"<p>{_esc(cal.get('note', ''))}</p>"]
+    stored = cal.get("result", {})
+    if stored.get("freq_hz") and stored.get("b_lim_min_grooving_mm"):
+        now_f = np.asarray(summary["natural_frequencies_hz"])
+        now_b = 1e3 * summary["b_lim_min_grooving_m"]
+        if (np.asarray(stored["freq_hz"]).shape != now_f.shape or not np.allclose(stored["freq_hz"], now_f, rtol=1e-4)
+                or not np.isclose(stored["b_lim_min_grooving_mm"], now_b, rtol=1e-3)):
+            parts.append("<p><b>This model is not the one the calibration record describes</b> (edited since the fit): "
+                         f"the record says Table V {_esc(stored['freq_hz'])} Hz and b<sub>lim,min</sub> "
+                         f"{stored['b_lim_min_grooving_mm']:.2f} mm; this model gives "
+                         f"{', '.join(f'{f:.1f}' for f in now_f)} Hz and {now_b:.2f} mm.</p>")
     rows = [
-        [p["path"], f"{p['initial']:.5g}", f"{p['value']:.5g}", f"{p['lower']:.5g}", f"{p['upper']:.5g}", p.get("active_bound", "") or ""]
+        [p["path"], f"{p['initial']:.5g}", f"{p['value']:.5g}", f"{p['lower']:.5g}", f"{p['upper']:.5g}",
+         p.get("active_bound", "") or "", _near_bound(p)]
         for p in cal.get("parameters", [])
     ]
-    parts.append(_table(["fitted parameter", "start", "fitted", "lower", "upper", "bound active"], rows))
+    parts.append(_table(["fitted parameter", "start", "fitted", "lower", "upper", "bound active", "within 5 % of"], rows))
+    names, residuals = cal.get("residual_names", []), cal.get("residuals", [])
+    if names and len(names) == len(residuals):
+        parts.append("<p>Weighted residuals at the optimum (frequencies ×5 relative, damping ratios and "
+                     "b<sub>lim,min</sub> relative):</p>")
+        parts.append(_table(["residual", "value"], [[n, f"{r:+.2e}"] for n, r in zip(names, residuals)]))
     sens = cal.get("sensitivity", [])
     if sens:
         def unit(kind: str) -> str:
             return "∂ln b/∂ln p" if kind == "relative" else "Δln b per +10 mm"
 
+        top = [row for row in sens if max(abs(row["grooving"]), abs(row["turning"])) >= 0.1]
+        parts.append("<h3>The assumptions that matter most</h3><p>"
+                     + "; ".join(f"<code>{_esc(row['path'])}</code> ({row['grooving']:+.2f} grooving, "
+                                 f"{row['turning']:+.2f} turning)" for row in top[:8])
+                     + ".</p>")
         srows = [[row["path"], unit(row["kind"]), f"{row['grooving']:+.2f}", f"{row['turning']:+.2f}"] for row in sens]
         parts.append("<p>How b<sub>lim,min</sub> (drives coupled) responds to each assumed value of the model, "
                      "largest first (central differences at the stored model: values ×/÷ 1.1, positions ± 5 mm; "
@@ -159,22 +192,29 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
     if swept:
         out.append(swept)
     out.append("<h2>Sensitivity to δ and to the nut positions</h2>")
-    rows = [[f"{d:.2e}", _mm(bg), _mm(bt)] for d, bg, bt in zip(results.delta, results.delta_b_lim_m["grooving"], results.delta_b_lim_m["turning"])]
-    out.append(_table(["δ [N·s/m³]", "grooving b_lim,min [mm]", "turning b_lim,min [mm]"], rows))
+    change = {d: results.delta_change(d) for d in DIRECTIONS}
+    rows = [[f"{d:.2e}", _mm(bg), _mm(bt), *(f"{100 * change[k][i]:.0f}" for k in DIRECTIONS)]
+            for i, (d, bg, bt) in enumerate(zip(results.delta, results.delta_b_lim_m["grooving"], results.delta_b_lim_m["turning"]))]
+    out.append(f"<p>The paper (Ch. VII) finds the transfer functions not very sensitive to δ. Change of the inertance "
+               f"from that at the paper's δ = {results.delta_paper:.1e} N·s/m³, max<sub>f</sub> |A<sub>δ</sub> − "
+               "A<sub>paper</sub>| / max<sub>f</sub> |A<sub>paper</sub>| over the band of Figs. 6–8:</p>")
+    out.append(_table(["δ [N·s/m³]", "grooving b_lim,min [mm]", "turning b_lim,min [mm]",
+                       "change of A_u [%]", "change of A_v [%]", "change of A_w [%]"], rows))
     rows = [[f"{l:.0f}", _mm(b)] for l, b in zip(results.stroke_mm["U"], results.stroke_b_lim_m["U"])]
     out.append(_table(["U nut distance [mm]", "grooving b_lim,min [mm]"], rows))
     rows = [[f"{l:.0f}", _mm(b)] for l, b in zip(results.stroke_mm["W"], results.stroke_b_lim_m["W"])]
     out.append(_table(["W nut distance [mm]", "turning b_lim,min [mm]"], rows))
     out.append("<h2>Calibration</h2>")
-    out.append(_calibration_html(model.data))
+    out.append(_calibration_html(model.data, s))
     out.append("<h2>Model summary</h2>")
     counts = ", ".join(f"{k}: {n}" for k, n in s["body_counts"].items())
     out.append(
         f"<p>{s['dof_count']} DOF with free rotors (paper: {s['paper_dof_count']}). Bodies — {_esc(counts)} "
         "(fe: flexible FE bodies; rigid: the tool holder; axial: ball-screw sections; rotor: motor rotors; "
         "nut: ball-screw nuts). "
-        "The paper has 24 rigid and 4 flexible bodies; the W-axis slide and U-axis console form one FE body "
-        "here, as they share one damping ratio in Table II.</p>"
+        "The paper has 24 rigid and 4 flexible bodies; the four flexible bodies are the paper's (W console, "
+        "W slide, U console, U slide; the U console is bolted rigidly on the W slide, and Table II gives the two "
+        "one damping ratio, 25 %).</p>"
     )
     out.append("<h2>Assumptions</h2><p>Every number the paper does not give (source <i>assumed</i>) or that "
                "was fitted (source <i>calibrated</i>):</p>")

@@ -74,8 +74,10 @@ class PaperResults:
         Specific damping coefficients of the sweep, N·s/m³.
     delta_b_lim_m : dict of str to ndarray (n_delta,)
         b_lim,min of each operation (drives coupled) at each δ, m.
-    delta_inertance_u : ndarray, shape (n_delta, n_freq), complex
-        Inertance at the tool in u at each δ.
+    delta_inertance : dict of str to ndarray (n_delta, n_freq), complex
+        ``"u"``, ``"v"``, ``"w"``: inertance at the tool at each δ (drives coupled), m/(s²·N).
+    delta_paper : float
+        The paper's δ (the model file's), N·s/m³; always one of ``delta``.
     swept_sine : dict of str to FRF
         ``"u"``, ``"v"``, ``"w"``: swept-sine estimate of the inertance with drives coupled (eq. 26,
         :func:`swept_sine_inertance`), shape (1, 1, n_bins), at the FFT bins of the well-covered band.
@@ -99,7 +101,8 @@ class PaperResults:
     lobes: Mapping[tuple[str, bool], object]
     delta: np.ndarray
     delta_b_lim_m: Mapping[str, np.ndarray]
-    delta_inertance_u: np.ndarray
+    delta_inertance: Mapping[str, np.ndarray]
+    delta_paper: float
     stroke_mm: Mapping[str, np.ndarray]
     stroke_b_lim_m: Mapping[str, np.ndarray]
     swept_sine: Mapping[str, FRF]
@@ -121,6 +124,13 @@ class PaperResults:
         h = self.swept_sine[direction].values[0, 0]
         hd = self.swept_sine_direct[direction]
         return np.abs(np.abs(h) - np.abs(hd)) / np.abs(hd)
+
+    def delta_change(self, direction: str) -> np.ndarray:
+        """How far each δ moves the inertance from the paper's δ: ``max_f |A_δ − A_paper| / max_f |A_paper|``,
+        shape (n_delta,)."""
+        h = self.delta_inertance[direction]
+        ref = h[int(np.argmin(np.abs(self.delta - self.delta_paper)))]
+        return np.abs(h - ref).max(axis=1) / np.abs(ref).max()
 
     def summary(self) -> dict:
         """The numbers of ``summary.json``."""
@@ -145,6 +155,8 @@ class PaperResults:
             "delta_n_s_per_m3": self.delta.tolist(),
             "delta_b_lim_min_grooving_m": self.delta_b_lim_m["grooving"].tolist(),
             "delta_b_lim_min_turning_m": self.delta_b_lim_m["turning"].tolist(),
+            "delta_paper_n_s_per_m3": self.delta_paper,
+            "delta_inertance_change": {d: self.delta_change(d).tolist() for d in DIRECTIONS},
             "stroke_U_mm": self.stroke_mm["U"].tolist(),
             "stroke_b_lim_min_grooving_m": self.stroke_b_lim_m["U"].tolist(),
             "stroke_W_mm": self.stroke_mm["W"].tolist(),
@@ -263,19 +275,25 @@ def paper_results(
 
     exact = {op: _exact_check(coupled, model.cuts[op], diagrams[(op, True)], model.point) for op in OPERATIONS}
 
+    paper_delta = float(value(model.data["dovetail"]["U"]["delta"], "dovetail.U.delta"))
     deltas = np.logspace(9.0, 11.0, 5) if delta is None else np.asarray(delta, dtype=float)
+    deltas = np.unique(np.append(deltas, paper_delta))  # the paper's δ is the reference of the change
     delta_b = {op: np.empty(deltas.size) for op in OPERATIONS}
-    delta_u = np.empty((deltas.size, freq.size), dtype=complex)
+    delta_h = {d: np.empty((deltas.size, freq.size), dtype=complex) for d in DIRECTIONS}
     for i, dv in enumerate(deltas):
         varied = _with(model, {f"dovetail.{axis}.delta.value": float(dv) for axis in model.data["dovetail"]})
         system = varied.system(with_drive=True)
         for op in OPERATIONS:
             delta_b[op][i] = b_lim_min(system, varied.cuts[op], point=model.point)
-        delta_u[i] = _inertance(system, freq, "u", c0)
+        for d in DIRECTIONS:
+            delta_h[d][i] = _inertance(system, freq, d, c0)
 
     stroke_mm, stroke_b = {}, {}
     for axis, op in (("U", "grooving"), ("W", "turning")):
-        lo, hi = model.data["ball_screw"][axis]["stroke"]["value"]
+        screw = model.data["ball_screw"][axis]
+        # Positions in the unit of nut_distance (the value the sweep sets), whatever the stroke's unit.
+        lo, hi = value(screw["stroke"], f"ball_screw.{axis}.stroke") / value(
+            {"value": 1.0, "unit": screw["nut_distance"].get("unit", "m")}, f"ball_screw.{axis}.nut_distance")
         positions = np.linspace(float(lo), float(hi), int(n_stroke))
         b = np.empty(positions.size)
         for i, pos in enumerate(positions):
@@ -290,7 +308,8 @@ def paper_results(
         lobes=diagrams,
         delta=deltas,
         delta_b_lim_m=delta_b,
-        delta_inertance_u=delta_u,
+        delta_inertance=delta_h,
+        delta_paper=paper_delta,
         stroke_mm=stroke_mm,
         stroke_b_lim_m=stroke_b,
         swept_sine=swept,
