@@ -8,9 +8,11 @@ The paper gives no masses, geometry, screw lead or joint stiffness of the tool b
   1.4, 2.6, 2.6 %), modes paired by their dominant direction at the tool (w, u, v), and
 * the grooving b_lim,min of Ch. VI, 18.9 mm (eq. 7).
 
-The fit runs offline once (:func:`calibrate`, about a minute); its result is stored in the model
-file under ``[calibration]`` and in the fitted entries (``source = "calibrated"``).  The tests
-re-check that the stored model meets the targets.
+The fit runs offline (:func:`calibrate` from a start found by :func:`global_start`, a differential
+evolution over the bounds; ``python -m chatterlab.models.calibration`` redoes the local stage);
+its result, residuals, Jacobian and the b_lim,min sensitivities of every assumed value
+(:func:`b_lim_sensitivities`) are stored in the model file under ``[calibration]`` (:func:`record`)
+and the fitted entries say ``source = "calibrated"``.  The tests re-check the stored record.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from chatterlab.paths import get_path, set_path
 from chatterlab.models.cross_slide import OPERATIONS, cross_slide, entries, value
 
 __all__ = ["FITTED", "FREQ_WEIGHT", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply",
-           "Sensitivity", "b_lim_sensitivities", "global_start", "record", "GLOBAL_SEARCH"]
+           "Sensitivity", "b_lim_sensitivities", "global_start", "record"]
 
 #: Fitted assumed parameters: (path of the value in the model data, lower, upper bound, log scaling).
 FITTED: tuple[tuple[str, float, float, bool], ...] = (
@@ -50,9 +52,6 @@ FITTED: tuple[tuple[str, float, float, bool], ...] = (
     ("seating.stiffness.value", 1e8, 1e10, True),  # per foot and direction, N/m
     ("drive.rotor_inertia.value", 5e-4, 3e-3, True),  # kg·m²: servo motors of this K_T class
 )
-
-#: Settings of the global stage (:func:`global_start`) of the stored fit.
-GLOBAL_SEARCH = {"seed": 2, "generations": 40}
 
 #: Weight of the relative frequency residuals: the tolerances are 2 % on frequency but about 10 %
 #: (relative) on damping ratios and b_lim,min, so a frequency error counts five times as much.
