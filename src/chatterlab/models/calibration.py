@@ -106,9 +106,10 @@ def _global_objective(x: np.ndarray, data: Mapping) -> float:
         mds = modes(system)
         if not mds.stable:
             return 1e3
-        index = pair_modes(system, targets(data), point=model.point, mds=mds)
+        tgts = targets(data)
+        index = pair_modes(system, tgts, point=model.point, mds=mds)
         res = []
-        for t, i in zip(targets(data), index):
+        for t, i in zip(tgts, index):
             res += [t.freq_weight * (mds.freq_hz[i] - t.freq_hz) / t.freq_hz, (mds.zeta[i] - t.zeta) / t.zeta]
         target = _paper(data, "b_lim_min_grooving")
         coupled = b_lim_min(system, model.cuts["grooving"], point=model.point)

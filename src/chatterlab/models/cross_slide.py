@@ -33,6 +33,7 @@ point ``"tool"`` has directions u, v, w.
 
 from __future__ import annotations
 
+import copy
 import tomllib
 from collections.abc import Mapping
 from contextlib import contextmanager
@@ -56,7 +57,8 @@ from chatterlab.mechanics import (
 from chatterlab.mechanics._kinematics import rotation_with_z
 from chatterlab.process.cut import OrthogonalCut
 
-__all__ = ["CrossSlide", "cross_slide", "machine_model", "build_assembly", "build_structure", "load_data", "value", "entries", "DATA_FILE"]
+__all__ = ["CrossSlide", "cross_slide", "machine_model", "build_assembly", "build_structure", "load_data", "value",
+           "unit_scale", "entries", "DATA_FILE"]
 
 DATA_FILE = "cross_slide.toml"
 AXES = ("U", "W")
@@ -81,15 +83,19 @@ def load_data(path: str | Path | None = None) -> dict:
         raise ConfigError(f"model file {str(path or DATA_FILE)!r}: {exc}") from None
 
 
+def unit_scale(unit: str, where: str) -> float:
+    """Factor from ``unit`` to SI (mm, mH → 1e-3, % → 1e-2, the SI units → 1); ConfigError for any other."""
+    if unit not in _SCALE and unit not in _SI_UNITS:
+        raise ConfigError(f"{where}: unit {unit!r} is not one of {sorted(_SCALE) + sorted(_SI_UNITS)}")
+    return _SCALE.get(unit, 1.0)
+
+
 def value(entry, where: str):
     """SI value of a ``{value, unit}`` entry (mm, mH → ×1e-3, % → ×1e-2); arrays as ndarray."""
     if not isinstance(entry, Mapping) or "value" not in entry:
         raise ConfigError(f"{where}: expected a table {{value = ..., unit = ..., source = ...}}, got {entry!r:.60}")
     raw = entry["value"]
-    unit = entry.get("unit", "-")
-    if unit not in _SCALE and unit not in _SI_UNITS:
-        raise ConfigError(f"{where}: unit {unit!r} is not one of {sorted(_SCALE) + sorted(_SI_UNITS)}")
-    scale = _SCALE.get(unit, 1.0)
+    scale = unit_scale(entry.get("unit", "-"), where)
     try:
         arr = np.asarray(raw, dtype=float) * scale
     except (TypeError, ValueError):
@@ -502,9 +508,7 @@ def machine_model(data: Mapping, *, source: str = "<dict>"):
     Structure with free rotors, the Table IV drives, the cut named by ``[cut].operation``
     (default grooving) and the assembly; errors name ``source``.
     """
-    import copy
-
-    from chatterlab.io import MachineModel
+    from chatterlab.io import MachineModel  # io dispatches to this module: imported here, not at the top
 
     with _reading(source):
         asm, _ = build_assembly(data)

@@ -28,7 +28,7 @@ from chatterlab.identification.updating import b_lim_min, pair_modes
 from chatterlab.paths import set_path
 from chatterlab.models import CrossSlide, cross_slide
 from chatterlab.models.calibration import targets
-from chatterlab.models.cross_slide import entries, value
+from chatterlab.models.cross_slide import entries, unit_scale, value
 from chatterlab.process import OrthogonalCut, characteristic_roots, lobes, oriented_receptance
 
 __all__ = ["PaperResults", "paper_results", "swept_sine_inertance", "assumptions", "OPERATIONS", "DIRECTIONS",
@@ -292,8 +292,8 @@ def paper_results(
     for axis, op in (("U", "grooving"), ("W", "turning")):
         screw = model.data["ball_screw"][axis]
         # Positions in the unit of nut_distance (the value the sweep sets), whatever the stroke's unit.
-        lo, hi = value(screw["stroke"], f"ball_screw.{axis}.stroke") / value(
-            {"value": 1.0, "unit": screw["nut_distance"].get("unit", "m")}, f"ball_screw.{axis}.nut_distance")
+        lo, hi = value(screw["stroke"], f"ball_screw.{axis}.stroke") / unit_scale(
+            screw["nut_distance"].get("unit", "-"), f"ball_screw.{axis}.nut_distance")
         positions = np.linspace(float(lo), float(hi), int(n_stroke))
         b = np.empty(positions.size)
         for i, pos in enumerate(positions):
