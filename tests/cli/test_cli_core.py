@@ -99,7 +99,7 @@ def test_frf_command_writes_what_the_api_computes(tmp_path, suffix):
         (["lobes", "--frf", "{bad}", "--c0", "1e9", "--speed-rpm", "1000:2000"], r"bad.csv:3"),
         (["modes", "--model", "{bad_model}"], r"bad_model.toml: \[structure.modes\]\[0\].freq_hz"),
         (["frf", "--model", "{model}", "--freq-hz", "0:100", "--out", "{out}"], "MIN:MAX:STEP"),
-        (["frf", "--model", "{model}", "--freq-hz", "0:100:1", "--out", "{nodir}"], "does not exist"),
+        (["frf", "--model", "{model}", "--freq-hz", "0:100:1", "--out", "{nodir}"], "is not a folder"),
     ],
 )
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(argv, message, sdof_model, tmp_path, capsys):
@@ -110,7 +110,7 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(argv, message, sdof_
     good = tmp_path / "g.csv"
     write_frf(good, frf(Structure.from_modal([500.0], [0.03], k=[2e7]), np.arange(0.0, 1000.0, 1.0)))
     names = {"frf": good, "model": sdof_model, "missing": tmp_path / "missing.toml", "bad": bad,
-             "bad_model": bad_model, "out": tmp_path / "o.csv", "nodir": tmp_path / "no" / "o.csv"}
+             "bad_model": bad_model, "out": tmp_path / "o.csv", "nodir": bad / "o.csv"}
     before = set(tmp_path.rglob("*"))
     rc = main([a.format(**names) for a in argv])
     err = capsys.readouterr().err
@@ -120,3 +120,20 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(argv, message, sdof_
 
     assert re.search(message, err), err
     assert set(tmp_path.rglob("*")) == before  # nothing written, not even a temporary file
+
+
+def test_no_command_prints_the_help(capsys):
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: chatterlab") and "lobes" in out and "paper" in out
+
+
+def test_a_built_in_model_name_works_as_a_model_file(capsys):
+    from chatterlab.dynamics import modes
+    from chatterlab.models import cross_slide
+
+    assert main(["modes", "--model", "cross_slide", "--count", "3"]) == 0
+    printed = [float(line.split()[1]) for line in capsys.readouterr().out.splitlines()[1:4]]
+    assert_allclose(printed, modes(cross_slide().system(with_drive=True)).freq_hz[:3], rtol=0, atol=0.006)
+    assert main(["modes", "--model", "no_such_machine"]) == 2
+    assert "built-ins are ['cross_slide']" in capsys.readouterr().err

@@ -92,24 +92,38 @@ def test_report_html_parses_and_embeds_the_figures(results, tmp_path):
     assert render_report(results, {}).count("<img") == 0
 
 
-def test_cli_paper_writes_everything(results, tmp_path, capsys, monkeypatch):
-    # The analyses are tested above; here the command's files, summary and atomic folder swap.
+@pytest.fixture
+def quick_paper(results, monkeypatch):
+    """``chatterlab paper`` with the shared analyses: only the command's files are under test."""
     import chatterlab.report
 
     monkeypatch.setattr(chatterlab.report, "paper_results", lambda model, **sizes: results)
-    out = tmp_path / "results"
-    out.mkdir()
-    (out / "stale.txt").write_text("from an earlier run")
+
+
+def test_cli_paper_writes_everything(quick_paper, tmp_path, capsys):
+    out = tmp_path / "missing" / "results"  # missing folders are created
     assert main(["paper", "--out", str(out), "--quick"]) == 0
-    assert not (out / "stale.txt").exists()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["dof_count"] > 0 and len(summary["damping_ratios"]) == 3
     for name in ("report.html", "lobes_grooving.png", "lobes_grooving.svg", "table_v.csv", "inertance_u.csv", "stroke_U.csv"):
         assert (out / name).stat().st_size > 0
     assert "b_lim,min" in capsys.readouterr().out
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temporary folder left
+    # A second run replaces its own earlier output, stale files included.
+    (out / "stale.txt").write_text("from an earlier run")
+    assert main(["paper", "--out", str(out), "--quick"]) == 0
+    assert not (out / "stale.txt").exists() and (out / "report.html").is_file()
 
 
-def test_cli_paper_rejects_a_missing_parent_folder(tmp_path, capsys):
-    assert main(["paper", "--out", str(tmp_path / "missing" / "results")]) == 2
-    assert "does not exist" in capsys.readouterr().err
+def test_cli_paper_never_replaces_a_folder_of_the_users(quick_paper, tmp_path, capsys, monkeypatch):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    assert main(["paper", "--out", str(mine), "--quick"]) == 2
+    assert "is not a chatterlab output folder" in capsys.readouterr().err
+    assert [p.name for p in mine.iterdir()] == ["notes.txt"]
+    monkeypatch.chdir(mine)
+    for here in (".", str(mine), str(tmp_path)):  # the current folder and its ancestors
+        assert main(["paper", "--out", here, "--quick"]) == 2
+        assert "refusing to replace the current, home or root folder" in capsys.readouterr().err
+    assert [p.name for p in mine.iterdir()] == ["notes.txt"]

@@ -4,12 +4,19 @@ Each sub-command lives in its own module of this package with two functions,
 ``register(subparsers)`` (adds its parser and ``set_defaults(run=...)``) and the ``run(args) -> int``
 it names.  Modules are discovered by name, so a new command is a new file.  Bad input of any kind
 (:class:`~chatterlab.errors.ChatterlabError`, a ``ValueError``) ends with one line on stderr and
-exit code 2, never a traceback; no output file is left half-written (see :mod:`._common`).
+exit code 2, never a traceback.
+
+Every command declares its input and output files (:func:`._common.file_options`); :func:`main`
+checks all outputs before the command computes anything and writes them together when it succeeds
+(:class:`chatterlab._files.OutputSet`): a failing or interrupted command leaves no output behind, and
+no output replaces an input.  When an output is ``-`` (standard output) the command's messages go to
+stderr, so the output can be piped.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import pkgutil
 import sys
@@ -32,7 +39,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="chatterlab", description="Regenerative chatter before the cut: modes, FRFs, lobes.")
     parser.add_argument("--version", action="version", version=f"chatterlab {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
             continue
@@ -43,10 +49,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    from chatterlab.cli._common import declared_outputs
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    outputs = None
     try:
-        return int(args.run(args) or 0)
+        args.outputs = outputs = declared_outputs(args)
+        messages = contextlib.redirect_stdout(sys.stderr) if outputs.uses_stdout else contextlib.nullcontext()
+        with messages:
+            code = int(args.run(args) or 0)
+        if code == 0:
+            outputs.commit()
+        return code
     except (ChatterlabError, ValueError, OSError) as exc:
         # OSError: a missing or unreadable file; ValueError: a bad option value.
         print(f"chatterlab {args.command}: error: {exc}", file=sys.stderr)
@@ -54,6 +72,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"chatterlab {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if outputs is not None:
+            outputs.discard()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,4 +1,4 @@
-"""Helpers shared by the sub-commands: ranges, atomic writes, JSON."""
+"""Helpers shared by the sub-commands: ranges, models, the declared input and output files, JSON."""
 
 from __future__ import annotations
 
@@ -9,10 +9,39 @@ from pathlib import Path
 
 import numpy as np
 
-from chatterlab._files import atomic_write
+from chatterlab._files import OutputKind, OutputSet
 from chatterlab.errors import ConfigError
 
-__all__ = ["parse_range", "atomic_write", "write_json", "to_jsonable"]
+__all__ = ["parse_range", "file_options", "json_text", "to_jsonable", "load_model_option", "load_system"]
+
+
+def file_options(parser, *, inputs: tuple[str, ...] = (), outputs: dict[str, OutputKind] | None = None) -> None:
+    """Declare which options of ``parser`` name input files and which name outputs (and of what kind).
+
+    :func:`chatterlab.cli.main` checks every given output against the inputs and the other outputs
+    before the command runs (see :class:`chatterlab._files.OutputSet`), hands the command the set as
+    ``args.outputs``, and commits it only when the command succeeds.
+    """
+    parser.set_defaults(input_options=tuple(inputs), output_options=dict(outputs or {}))
+
+
+def option_dest(flag: str) -> str:
+    """The argparse destination of ``flag`` (``--model-out`` → ``model_out``; a positional is its name)."""
+    return flag.lstrip("-").replace("-", "_")
+
+
+def declared_outputs(args) -> OutputSet:
+    """The :class:`OutputSet` of a parsed command line, every output checked against every input."""
+    outputs = OutputSet(command=args.command)
+    for flag in getattr(args, "input_options", ()):
+        value = getattr(args, option_dest(flag), None)
+        if value:
+            outputs.add_input(flag, value)
+    for flag, kind in getattr(args, "output_options", {}).items():
+        value = getattr(args, option_dest(flag), None)
+        if value is not None:
+            outputs.declare(flag, value, kind=kind)
+    return outputs
 
 
 def parse_range(text: str, option: str, *, with_step: bool = False) -> tuple[float, ...]:
@@ -53,10 +82,9 @@ def to_jsonable(obj):
     return obj
 
 
-def write_json(path: str | os.PathLike, data: dict) -> Path:
-    """Write ``data`` as indented JSON, atomically."""
-    text = json.dumps(to_jsonable(data), indent=2)
-    return atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
+def json_text(data: dict) -> str:
+    """``data`` as indented JSON text (numpy values converted, non-finite numbers as null)."""
+    return json.dumps(to_jsonable(data), indent=2) + "\n"
 
 
 def positive_option(value: float | None, flag: str, unit: str, *, allow_zero: bool = False) -> float | None:
@@ -78,15 +106,27 @@ def add_drive_options(parser) -> None:
                        help="the structure alone, drives removed")
 
 
-def load_system(path: str, *, with_drive: bool):
-    """Load a model file; returns ``(model, system)`` with the drives coupled or not."""
+def load_model_option(ref: str, flag: str = "--model"):
+    """The model of ``--model``: a model file, or the name of a built-in machine (``cross_slide``)."""
     from chatterlab.io import load_model
 
-    model = load_model(path)
+    if Path(ref).suffix or Path(ref).exists():
+        return load_model(ref)
+    from chatterlab.models import built_in
+
+    return built_in(ref, what=f"{flag} {ref}")
+
+
+def load_system(ref: str, *, with_drive: bool):
+    """The model of ``--model`` and its system with the drives coupled or not: ``(model, system)``."""
+    model = load_model_option(ref)
     return model, model.system(with_drive=with_drive)
 
 
-def save_figure(path: str | os.PathLike, figure) -> Path:
-    """Save a matplotlib figure atomically; the format follows the suffix."""
-    fmt = Path(path).suffix.lstrip(".") or "png"
-    return atomic_write(path, lambda p: figure.savefig(p, format=fmt, dpi=150, bbox_inches="tight"))
+def figure_writer(figure, *, dpi: int = 150):
+    """A writer of ``figure`` for :meth:`OutputSet.write`; the format follows the file's suffix."""
+
+    def write(path: Path) -> None:
+        figure.savefig(path, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
+
+    return write

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from chatterlab.cli._common import save_figure, write_json
+from chatterlab.cli._common import figure_writer, file_options, json_text, load_model_option
 from chatterlab.errors import ConfigError
 
 
@@ -16,25 +14,22 @@ def register(subparsers) -> None:
         "open-loop margins, closed-loop bandwidth, step response, static servo stiffness along the feed axis.",
     )
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML) with [[drives]]")
-    p.add_argument("--out", metavar="DIR", help="folder for the Bode and step-response plots (PNG)")
+    p.add_argument("--out", metavar="DIR", help="folder for the Bode and step-response plots (PNG; created if missing)")
     p.add_argument("--low-freq", type=float, default=0.01, metavar="HZ",
                    help="frequency of the low-frequency stiffness, Hz (default 0.01)")
     p.add_argument("--json", metavar="OUT", help="write the results as JSON")
+    file_options(p, inputs=("--model",), outputs={"--out": "files", "--json": "text"})
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     from chatterlab.drive import analyze_loop, static_stiffness, step_response
-    from chatterlab.io import load_model
 
-    model = load_model(args.model)
+    model = load_model_option(args.model)
     if not model.drives:
         raise ConfigError(f"{args.model}: the model has no [[drives]]")
     if not args.low_freq > 0:
         raise ConfigError(f"--low-freq: expected a frequency > 0 Hz, got {args.low_freq}")
-    out = Path(args.out) if args.out else None
-    if out is not None and not out.is_dir():
-        raise ConfigError(f"--out: {str(out)!r} is not an existing folder")
     structure, drives = model.structure, model.drives
     results = {"loops": [], "static_stiffness": []}
     print(f"{'drive':>6} {'loop':>9} {'bandwidth [Hz]':>15} {'crossover [Hz]':>15} {'PM [deg]':>9} "
@@ -47,11 +42,11 @@ def run(args) -> int:
             results["loops"].append(a.to_dict())
             print(f"{drive.name:>6} {loop:>9} {a.bandwidth_hz:>15.3f} {a.gain_crossover_hz:>15.3f} "
                   f"{a.phase_margin_deg:>9.1f} {a.gain_margin_db:>8.1f} {'yes' if a.stable else 'NO':>7}")
-            if out is not None:
-                save_figure(out / f"{drive.name}_{loop}_bode.png", a.plot()[0].figure)
+            if args.out:
+                args.outputs.write("--out", figure_writer(a.plot()[0].figure), name=f"{drive.name}_{loop}_bode.png")
                 if a.stable and a.bandwidth_hz > 0:
                     step = step_response(structure, drives, drive.name, loop, t_end_s=5.0 / a.bandwidth_hz)
-                    save_figure(out / f"{drive.name}_{loop}_step.png", step.plot().figure)
+                    args.outputs.write("--out", figure_writer(step.plot().figure), name=f"{drive.name}_{loop}_step.png")
     print()
     print(f"{'drive':>6} {'axis':>10} {'k(f_low) [N/m]':>15} {'k DC [N/m]':>12} {'k P-loop [N/m]':>15} {'servo [N/m]':>12}")
     for drive in drives:
@@ -62,8 +57,8 @@ def run(args) -> int:
     print("k DC: with the controllers' integral actions (inf servo stiffness: the measured position is held); "
           "k P-loop: speed and position controllers reduced to their proportional gains.")
     if args.json:
-        write_json(args.json, results)
-    if out is not None:
+        args.outputs.write_text("--json", json_text(results))
+    if args.out:
         import matplotlib.pyplot as plt
 
         plt.close("all")

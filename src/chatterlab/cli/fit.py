@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from chatterlab.cli._common import parse_range, positive_option, save_figure, write_json
+from chatterlab.cli._common import figure_writer, file_options, json_text, parse_range, positive_option
 from chatterlab.errors import ConfigError
 
 
@@ -36,6 +36,7 @@ def register(subparsers) -> None:
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of the [cut] (default 1)")
     orient.add_argument("--beta", type=float, metavar="DEG", help="force angle β from the tangent axis: factor = sin β")
     p.add_argument("--plot", metavar="OUT.png", help="write the stabilisation diagram and measured vs fitted FRF")
+    file_options(p, inputs=("--frf",), outputs={"--json": "text", "--model-out": "text", "--plot": "binary"})
     p.set_defaults(run=run)
 
 
@@ -100,10 +101,11 @@ def run(args) -> int:
             line += f"  {stiffness[r]:>20.4e}"
         print(line)
     if args.json:
-        write_json(args.json, fit.to_dict())
+        args.outputs.write_text("--json", json_text(fit.to_dict()))
     if args.model_out:
         data = fit.to_model_data(args.channel, point=args.point, direction=args.direction, c0=c0, factor=factor)
-        dump_model(args.model_out, model_from_dict(data, source=args.model_out))
+        model = model_from_dict(data, source=args.model_out)
+        args.outputs.write("--model-out", lambda path: dump_model(path, model))
     if args.plot:
         import matplotlib
 
@@ -114,6 +116,6 @@ def run(args) -> int:
         fit.plot_stabilization(axes[0]).set_xlabel("")
         fit.plot(axes[1:], output=fit.outputs[o] if stiffness is not None else None,
                  input=fit.inputs[i] if stiffness is not None else None)
-        save_figure(args.plot, figure)
+        args.outputs.write("--plot", figure_writer(figure))
         plt.close(figure)
     return 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from chatterlab.cli._common import add_drive_options, load_system, parse_range
+from chatterlab.cli._common import add_drive_options, file_options, load_system, parse_range
 from chatterlab.errors import ConfigError
 
 
@@ -20,6 +20,7 @@ def register(subparsers) -> None:
                         "point, else its first direction; all its directions for UFF)")
     p.add_argument("--input", metavar="CHANNEL", action="append", help="force channel (as --output)")
     add_drive_options(p)
+    file_options(p, inputs=("--model",), outputs={"--out": "binary"})
     p.set_defaults(run=run)
 
 
@@ -50,7 +51,7 @@ def run(args) -> int:
     if not multi and (len(outputs) > 1 or len(inputs) > 1):
         raise ConfigError(f"--out {args.out}: CSV and .frf files hold one response; give one --output and one --input")
     result = frf(system, freq, outputs=outputs, inputs=inputs, form=args.form)
-    write_frf(args.out, result)
+    args.outputs.write("--out", lambda path: write_frf(path, result))
     peak = np.unravel_index(np.argmax(np.abs(result.values)), result.values.shape)
     print(f"{result.form} {', '.join(outputs)} / {', '.join(inputs)}: {freq.size} frequencies "
           f"{lo:g}–{freq[-1]:g} Hz; largest |H| = {np.abs(result.values[peak]):.4g} {result.unit} "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from chatterlab.cli._common import add_drive_options, load_system
+from chatterlab.cli._common import add_drive_options, file_options, load_system
 
 
 def register(subparsers) -> None:
@@ -26,6 +26,7 @@ def register(subparsers) -> None:
     p.add_argument("--dt", type=float, default=None, metavar="S", help="time step, s (default 1/(20·max freq))")
     p.add_argument("--out", metavar="FILE", help="write the estimated FRF (.csv, .frf, .uff)")
     add_drive_options(p)
+    file_options(p, inputs=("--model",), outputs={"--out": "binary"})
     p.set_defaults(run=run)
 
 
@@ -47,7 +48,7 @@ def run(args) -> int:
     )
     result = estimate.frf
     if args.out:
-        write_frf(args.out, result)
+        args.outputs.write("--out", lambda path: write_frf(path, result))
     h = result.values[0, 0]
     peak = int(np.argmax(np.abs(h)))
     print(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from chatterlab.cli._common import add_drive_options, atomic_write, load_system, parse_range, save_figure, write_json
+from chatterlab.cli._common import add_drive_options, figure_writer, file_options, json_text, load_system, parse_range
 from chatterlab.errors import ConfigError
 
 DEFAULT_SPEED_POINTS = 2000
@@ -33,6 +33,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", metavar="OUT", help="write the diagram as JSON")
     p.add_argument("--csv", metavar="OUT", help="write the envelope as CSV")
     p.add_argument("--plot", metavar="OUT.png", help="write the lobe diagram figure")
+    file_options(p, inputs=("--frf", "--model"), outputs={"--json": "text", "--csv": "text", "--plot": "binary"})
     p.set_defaults(run=run)
 
 
@@ -96,13 +97,13 @@ def run(args) -> int:
     print(f"envelope over {lo:g}–{hi:g} rpm: {np.min(env) * 1e3:.3f} … {np.max(env) * 1e3:.3f} mm "
           f"(lobes N = {min(ns)}…{max(ns)})")
     if args.json:
-        write_json(args.json, diagram.to_dict())
+        args.outputs.write_text("--json", json_text(diagram.to_dict()))
     if args.csv:
-        atomic_write(args.csv, diagram.to_csv)
+        args.outputs.write("--csv", diagram.to_csv)
     if args.plot:
         import matplotlib
 
         matplotlib.use("Agg")
         ax = diagram.plot()
-        save_figure(args.plot, ax.figure)
+        args.outputs.write("--plot", figure_writer(ax.figure))
     return 0

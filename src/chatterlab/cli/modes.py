@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from chatterlab.cli._common import add_drive_options, load_system, write_json
+from chatterlab.cli._common import add_drive_options, file_options, json_text, load_system
 
 
 def register(subparsers) -> None:
@@ -12,6 +12,7 @@ def register(subparsers) -> None:
     p.add_argument("--count", type=int, default=20, metavar="N", help="modes to print (default 20)")
     add_drive_options(p)
     p.add_argument("--json", metavar="OUT", help="write the modes as JSON")
+    file_options(p, inputs=("--model",), outputs={"--json": "text"})
     p.set_defaults(run=run)
 
 
@@ -28,5 +29,5 @@ def run(args) -> int:
     print(f"over-damped roots: {result.overdamped_roots.size}, rigid-body roots: {result.n_rigid_body}, "
           f"stable: {'yes' if result.stable else 'NO'}")
     if args.json:
-        write_json(args.json, result.to_dict())
+        args.outputs.write_text("--json", json_text(result.to_dict()))
     return 0

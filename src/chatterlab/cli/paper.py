@@ -2,19 +2,17 @@
 
 Writes into ``--out`` (default ``results``): ``report.html`` (self-contained), each figure as PNG
 and SVG, the data as CSV and ``summary.json``.  Everything is written into a temporary folder
-next to ``--out`` that replaces it at the end, so a failed run leaves the previous results intact.
+next to ``--out`` that replaces it at the end, so a failed run leaves the previous results intact;
+an existing ``--out`` is replaced only when it is an earlier chatterlab output (or empty).
 """
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from chatterlab.cli._common import write_json
-from chatterlab.errors import ConfigError
+from chatterlab.cli._common import file_options, json_text
 
 
 def register(subparsers) -> None:
@@ -27,6 +25,7 @@ def register(subparsers) -> None:
     p.add_argument("--model", metavar="FILE", help="a cross-slide model file to use instead of the built-in one")
     p.add_argument("--quick", action="store_true",
                    help="coarser grids and shorter sweeps (a smoke test; the numbers of b_lim,min stay exact)")
+    file_options(p, inputs=("--model",), outputs={"--out": "folder"})
     p.set_defaults(run=run)
 
 
@@ -80,30 +79,17 @@ def run(args) -> int:
     from chatterlab.report import paper_results, write_report
     from chatterlab.report.figures import all_figures
 
-    out = Path(args.out)
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.exists():
-        raise ConfigError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist")
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {str(out)!r}: exists and is not a folder")
     model = cross_slide(path=args.model) if args.model else cross_slide()
     sizes = dict(n_freq=120, n_speeds=60, delta=np.logspace(9.0, 11.0, 3), n_stroke=3) if args.quick else {}
     results = paper_results(model, **sizes)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
-    try:
-        figures = all_figures(results)
-        for name, fig in figures.items():
-            fig.savefig(tmp / f"{name}.png", dpi=110)
-            fig.savefig(tmp / f"{name}.svg")
-        _write_data(tmp, results)
-        summary = results.summary()
-        write_json(tmp / "summary.json", summary)
-        write_report(tmp / "report.html", results, figures)
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
-    _print_summary(summary, out)
+    folder = args.outputs.folder("--out")
+    figures = all_figures(results)
+    for name, fig in figures.items():
+        fig.savefig(folder / f"{name}.png", dpi=110)
+        fig.savefig(folder / f"{name}.svg")
+    _write_data(folder, results)
+    summary = results.summary()
+    (folder / "summary.json").write_text(json_text(summary), encoding="utf-8")
+    write_report(folder / "report.html", results, figures)
+    _print_summary(summary, Path(args.out))
     return 0

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from chatterlab.cli._common import add_drive_options, load_system, positive_option, save_figure, write_json
+from chatterlab.cli._common import add_drive_options, figure_writer, file_options, json_text, load_system, positive_option
 from chatterlab.errors import ConfigError
 
 
@@ -29,6 +29,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", metavar="OUT", help="write the summary as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="plot the vibration and its envelope")
     add_drive_options(p)
+    file_options(p, inputs=("--model",), outputs={"--json": "text", "--plot": "binary"})
     p.set_defaults(run=run)
 
 
@@ -61,12 +62,12 @@ def run(args) -> int:
     )
     summary = result.to_dict()
     if args.json:
-        write_json(args.json, summary)
+        args.outputs.write_text("--json", json_text(summary))
     if args.plot:
         import matplotlib.pyplot as plt
 
         axes = result.plot()
-        save_figure(args.plot, axes[0].figure)
+        args.outputs.write("--plot", figure_writer(axes[0].figure))
         plt.close(axes[0].figure)
     verdict = "stable" if result.stable else "chatter"
     line = (

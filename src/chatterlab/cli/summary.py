@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from chatterlab.cli._common import write_json
+from chatterlab.cli._common import file_options, json_text, load_model_option
 
 
 def register(subparsers) -> None:
@@ -14,17 +14,17 @@ def register(subparsers) -> None:
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML)")
     p.add_argument("--count", type=int, default=6, metavar="N", help="lowest natural frequencies to list (default 6)")
     p.add_argument("--json", metavar="OUT", help="write the summary as JSON")
+    file_options(p, inputs=("--model",), outputs={"--json": "text"})
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     from chatterlab.dynamics import modes
     from chatterlab.errors import ConfigError
-    from chatterlab.io import load_model
 
     if args.count < 1:
         raise ConfigError(f"--count: expected an integer >= 1, got {args.count}")
-    model = load_model(args.model)
+    model = load_model_option(args.model)
     print(f"model: {model.source}")
     if model.assembly is not None:
         summary = model.assembly.summary(n_modes=args.count)
@@ -42,5 +42,5 @@ def run(args) -> int:
     print(f"drives: {len(model.drives)}")
     data["drives"] = len(model.drives)
     if args.json:
-        write_json(args.json, data)
+        args.outputs.write_text("--json", json_text(data))
     return 0

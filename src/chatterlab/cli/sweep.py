@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from chatterlab.cli._common import save_figure, write_json
+from chatterlab.cli._common import figure_writer, file_options, json_text
 from chatterlab.errors import ConfigError
 
 
@@ -27,10 +27,11 @@ def register(subparsers) -> None:
     p.add_argument("--batch-size", type=int, metavar="N", help="points per task (default: measured, ~1 s per task)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--report", metavar="DIR", help="draw the figures of the study stored in DIR")
+    file_options(p, inputs=("study",), outputs={"--out": "files", "--report": "files"})
     p.set_defaults(run=run)
 
 
-def _report(folder: str) -> int:
+def _report(folder: str, outputs) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -42,9 +43,11 @@ def _report(folder: str) -> int:
     results = read_store(folder)
     summary = results.to_dict()
     for stem, figure in report_figures(results).items():
-        print(f"wrote {save_figure(Path(folder) / f'{stem}.png', figure)}")
+        outputs.write("--report", figure_writer(figure), name=f"{stem}.png")
+        print(f"wrote {Path(folder) / f'{stem}.png'}")
         plt.close(figure)
-    print(f"wrote {write_json(Path(folder) / 'summary.json', summary)}")
+    outputs.write_text("--report", json_text(summary), name="summary.json")
+    print(f"wrote {Path(folder) / 'summary.json'}")
     print(f"{summary['name']}: {summary['n_finished']} finished, {summary['n_failed']} failed, "
           f"{summary['n_pending']} pending of {summary['n_points']} points")
     return 0
@@ -54,7 +57,7 @@ def run(args) -> int:
     if args.report:
         if args.study:
             raise ConfigError("--report DIR: draws a stored study; give no STUDY.toml with it")
-        return _report(args.report)
+        return _report(args.report, args.outputs)
     if not args.study:
         raise ConfigError("STUDY.toml: give a study file to run (or --report DIR to draw one)")
     from chatterlab.studies import Sweep, read_store, run_sweep

@@ -1,5 +1,23 @@
-"""Built-in machines: the paper's cross slide (model file ``data/cross_slide.toml`` and its builder)."""
+"""Built-in machines: the paper's cross slide (model file ``data/cross_slide.toml`` and its builder).
 
+Every built-in machine is named in :data:`BUILT_IN`: that name stands for a model file wherever one
+is taken (``--model cross_slide`` on the command line, ``model = "cross_slide"`` in a study file).
+Its builder returns the model and, called again as ``builder(data=...)``, rebuilds it from edited data.
+"""
+
+from chatterlab.errors import ConfigError
 from chatterlab.models.cross_slide import CrossSlide, build_assembly, build_structure, cross_slide, load_data
 
-__all__ = ["CrossSlide", "build_assembly", "build_structure", "cross_slide", "load_data"]
+__all__ = ["BUILT_IN", "CrossSlide", "build_assembly", "build_structure", "built_in", "cross_slide", "load_data"]
+
+BUILT_IN = {"cross_slide": cross_slide}
+
+
+def built_in(name: str, *, what: str = "model"):
+    """The built-in model ``name`` (a key of :data:`BUILT_IN`); ``what`` names the option in the error."""
+    try:
+        builder = BUILT_IN[name]
+    except KeyError:
+        raise ConfigError(f"{what}: {name!r} is neither a .toml file nor a built-in model; "
+                          f"built-ins are {sorted(BUILT_IN)}") from None
+    return builder()

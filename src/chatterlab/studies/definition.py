@@ -29,7 +29,6 @@ study with more samples begins with the same points.
 from __future__ import annotations
 
 import hashlib
-import inspect
 import itertools
 import json
 import tomllib
@@ -378,14 +377,6 @@ def _record(table: Mapping, model_cut_names: tuple[str, ...]) -> Record:
         raise ConfigError(f"[record]: {exc}") from None
 
 
-def _is_model_builder(obj) -> bool:
-    """A built-in model is a function with a keyword-only ``data`` parameter (``cross_slide(data=...)``)."""
-    if not inspect.isfunction(obj):
-        return False
-    parameter = inspect.signature(obj).parameters.get("data")
-    return parameter is not None and parameter.kind is inspect.Parameter.KEYWORD_ONLY
-
-
 def _load_base_model(ref: str, base_dir: Path) -> tuple[dict, str, str, tuple[str, ...]]:
     """The base model's parsed TOML, a name for messages, its builder and the names of its cuts.
 
@@ -402,14 +393,9 @@ def _load_base_model(ref: str, base_dir: Path) -> tuple[dict, str, str, tuple[st
 
         model = load_model(file)
         return dict(model.data), str(file), FILE_MODEL, tuple(model_cuts(model))
-    try:
-        import chatterlab.models as builtin
-    except ImportError as exc:
-        raise ConfigError(f"[study].model: the built-in models cannot be loaded ({exc})") from None
-    names = sorted(n for n in getattr(builtin, "__all__", ()) if _is_model_builder(getattr(builtin, n)))
-    if ref not in names:
-        raise ConfigError(f"[study].model: {ref!r} is neither a .toml file nor a built-in model; built-ins are {names}")
-    model = getattr(builtin, ref)()
+    from chatterlab.models import built_in
+
+    model = built_in(ref, what="[study].model")
     data = dict(model.data)
     model = build_model(data, builder=ref)  # the data alone must rebuild the model
     return data, f"built-in {ref!r}", ref, tuple(model_cuts(model))
