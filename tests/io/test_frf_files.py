@@ -178,11 +178,11 @@ def test_bad_cutpro_file_is_refused_naming_file_and_line(tmp_path, text, message
         read_frf(path)
 
 
-def test_a_receptance_in_the_other_time_convention_warns(tmp_path):
+def test_a_receptance_in_the_other_time_convention_is_refused(tmp_path):
     path = tmp_path / "conj.csv"
     conjugated = FRF(FREQ, sdof(FREQ).conj()[None, None, :])
     write_frf(path, conjugated)
-    with pytest.warns(UserWarning, match=r"conj\.csv: .*positive imaginary part at its peak \(99\.5 Hz\).*e\^\(-jωt\)"):
+    with pytest.raises(DataFormatError, match=r"conj\.csv: .* at 99\.5 Hz has a positive imaginary part at its peak.*e\^\(-jωt\).*--convention minus"):
         read_frf(path)
 
 

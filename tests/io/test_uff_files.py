@@ -154,13 +154,14 @@ def test_a_corrupt_data_set_is_refused(tmp_path):
         read_frf(path)
 
 
-def test_a_conjugated_driving_point_frf_warns(tmp_path):
+def test_a_conjugated_driving_point_frf_is_refused_unless_the_convention_is_given(tmp_path):
     path = tmp_path / "conj.uff"
     g = model_frf()
     write_frf(path, FRF(g.freq_hz, g.values.conj(), "receptance", g.outputs, g.inputs), format="uff58b")
-    with pytest.warns(UserWarning, match=r"conj\.uff: the receptance (tool\.u/tool\.u|tool\.w/tool\.w) has a positive") as record:
+    # both driving points are named; the cross FRFs are not checked
+    with pytest.raises(DataFormatError, match=r"conj\.uff: the receptance tool\.u/tool\.u at .* Hz, tool\.w/tool\.w at .* Hz has a positive"):
         read_frf(path)
-    assert len(record) == 2  # both driving points; the cross FRFs are not checked
+    assert_allclose(read_frf(path, convention="minus").values, g.values, rtol=1e-15, atol=0)
 
 
 def test_non_si_units_data_set_warns(tmp_path):

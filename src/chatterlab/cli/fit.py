@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from chatterlab.cli._common import parse_range, positive_option, save_figure, write_json
+from chatterlab.cli._measured import read_measured_frf
 from chatterlab.errors import ConfigError
 
 
@@ -18,6 +19,9 @@ def register(subparsers) -> None:
     )
     p.add_argument("--frf", required=True, metavar="FILE",
                    help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)")
+    p.add_argument("--convention", choices=("plus", "minus"),
+                   help="time convention of the file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
+                        "needed when a driving point looks like e^(-jωt)")
     p.add_argument("--range-hz", metavar="MIN:MAX", help="frequency band to fit, Hz (default: the whole file)")
     p.add_argument("--modes", type=int, metavar="N", help="keep the N most significant stable modes (default: all)")
     p.add_argument("--max-order", type=int, metavar="N", help="highest model order (default 40 / number of inputs, at least 8)")
@@ -63,7 +67,7 @@ def _count(n: int, noun: str) -> str:
 
 def run(args) -> int:
     from chatterlab.identification import fit_modes
-    from chatterlab.io import dump_model, model_from_dict, read_frf
+    from chatterlab.io import dump_model, model_from_dict
 
     band = parse_range(args.range_hz, "--range-hz") if args.range_hz else None
     if args.modes is not None and args.modes < 1:
@@ -73,7 +77,7 @@ def run(args) -> int:
     if (args.point or args.direction) and not args.model_out:
         raise ConfigError("--point/--direction: go with --model-out")
     c0, factor = _cut_options(args)
-    measured = read_frf(args.frf)
+    measured = read_measured_frf(args.frf, convention=args.convention)
     fit = fit_modes(measured, freq_range_hz=band, n_modes=args.modes, max_order=args.max_order,
                     residuals=args.residuals, refine=args.refine)
     try:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from chatterlab.cli._common import add_drive_options, atomic_write, load_system, parse_range, save_figure, write_json
+from chatterlab.cli._measured import read_measured_frf
 from chatterlab.errors import ConfigError
 
 DEFAULT_SPEED_POINTS = 2000
@@ -19,6 +20,9 @@ def register(subparsers) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--frf", metavar="FILE", help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)")
     src.add_argument("--model", metavar="FILE", help="model file (TOML) with a [cut] table")
+    p.add_argument("--convention", choices=("plus", "minus"),
+                   help="time convention of the --frf file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
+                        "needed when a driving point looks like e^(-jωt)")
     p.add_argument("--c0", type=float, metavar="N_PER_M2", help="cutting force constant C0, N/m² (required with --frf)")
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of a single FRF (default 1)")
@@ -76,9 +80,7 @@ def run(args) -> int:
         raise ConfigError(f"--lobes: expected an integer >= 0, got {args.lobes}")
     speed = np.linspace(lo, hi, args.speed_points)
     if args.frf:
-        from chatterlab.io import read_frf
-
-        source = read_frf(args.frf)
+        source = read_measured_frf(args.frf, convention=args.convention)
         if source.values.shape[:2] != (1, 1):
             raise ConfigError(
                 f"{args.frf}: holds {source.values.shape[0]}×{source.values.shape[1]} responses; "

@@ -140,11 +140,145 @@ def _lines(path: str | os.PathLike):
         yield from enumerate(fh, start=1)
 
 
-def read_csv(path: str | os.PathLike) -> FRF:
-    """Read a CSV FRF file (see the module docstring); values in SI units of the declared form."""
+_SEPARATORS = {"\t": "tab", ";": "';'", ",": "','"}
+#: Header names (lower case, unit removed) of each column role.
+_ROLE_NAMES = {
+    "freq": ("freq", "frequency", "f"),
+    "re": ("re", "real", "real part"),
+    "im": ("im", "imag", "imaginary", "imag part", "imaginary part"),
+    "mag": ("mag", "magnitude", "abs", "amplitude", "amp"),
+    "phase": ("phase", "phi", "arg", "angle"),
+}
+_ROLE_OF_NAME = {name: role for role, names in _ROLE_NAMES.items() for name in names}
+_PHASE_UNITS = {"deg": "deg", "degree": "deg", "degrees": "deg", "°": "deg", "rad": "rad", "radian": "rad", "radians": "rad"}
+_UNIT_SUFFIXES = ("_hz", "_deg", "_rad")  # freq_hz, phase_deg, phase_rad
+_CANONICAL_HEADER = ("freq_hz", "re", "im")
+
+
+@dataclass(frozen=True)
+class _Column:
+    """One header cell: its text, role (``freq``, ``re``, ``im``, ``mag``, ``phase`` or None) and unit."""
+
+    text: str
+    role: str | None
+    unit: str | None
+
+
+def _header_cell(cell: str) -> _Column:
+    """``"Frequency (Hz)"`` → role ``freq``, unit ``"Hz"``; ``"phase_deg"`` → ``phase``, ``"deg"``."""
+    text = cell.strip().strip('"').strip()
+    name, unit = text.lower(), None
+    for left, right in ("()", "[]"):
+        if name.endswith(right) and left in name:
+            cut = name.rindex(left)
+            name, unit = name[:cut].strip(), text[cut + 1 : -1].strip()
+            break
+    else:
+        for suffix in _UNIT_SUFFIXES:
+            if name.endswith(suffix) and name[: -len(suffix)] in _ROLE_OF_NAME:
+                name, unit = name[: -len(suffix)], suffix[1:]
+                break
+    return _Column(text.lower(), _ROLE_OF_NAME.get(name), unit)
+
+
+def _separator(header: str) -> str:
+    """Tab or ``;`` when the header row holds one, else a comma."""
+    return "\t" if "\t" in header else ";" if ";" in header else ","
+
+
+@dataclass
+class _Layout:
+    """Where the numbers of a CSV file are: separator, column indices and units."""
+
+    separator: str
+    columns: list[_Column]
+    index: dict[str, int]
+    polar: bool  # magnitude/phase instead of real/imaginary
+    value_unit: str | None  # a unit written in the header of the value columns
+    decimal_comma: bool = False
+
+    @classmethod
+    def from_header(cls, text: str, where: str) -> "_Layout":
+        sep = _separator(text)
+        columns = [_header_cell(c) for c in text.split(sep)]
+        index: dict[str, int] = {}
+        for k, col in enumerate(columns):
+            if col.role is None:
+                continue  # a coherence, say
+            if col.role in index:
+                raise DataFormatError(
+                    f"{where}: two {col.role} columns, {columns[index[col.role]].text!r} and {col.text!r}"
+                )
+            index[col.role] = k
+        cartesian = "re" in index or "im" in index or not ("mag" in index or "phase" in index)
+        wanted = ("freq", "re", "im") if cartesian else ("freq", "mag", "phase")
+        missing = [r for r in wanted if r not in index]
+        if missing:
+            names = {"freq": "freq_hz", "re": "re", "im": "im", "mag": "mag", "phase": "phase"}
+            raise DataFormatError(
+                f"{where}: the header row must name the columns {','.join(names[r] for r in wanted)}; missing "
+                f"{','.join(names[r] for r in missing)} in {text!r} (also accepted: 'Frequency (Hz),Real,Imag', "
+                "'freq;mag;phase_deg'; see docs/frf-files.md)"
+            )
+        freq_unit = columns[index["freq"]].unit
+        if freq_unit is not None and freq_unit.lower() not in ("hz", "hertz"):
+            raise DataFormatError(f"{where}: the frequency column {columns[index['freq']].text!r} is not in Hz")
+        if not cartesian:
+            phase = columns[index["phase"]]
+            if phase.unit is not None and phase.unit.lower() not in _PHASE_UNITS:
+                raise DataFormatError(
+                    f"{where}: the phase column {phase.text!r}: unit {phase.unit!r}, expected deg or rad"
+                )
+        value_units = {columns[index[r]].unit for r in (("re", "im") if cartesian else ("mag",))}
+        value_units.discard(None)
+        if len(value_units) > 1:
+            raise DataFormatError(f"{where}: the value columns have different units {sorted(value_units)}")
+        return cls(sep, columns, index, not cartesian, value_units.pop() if value_units else None)
+
+    def cells(self, text: str) -> list[str]:
+        return [c.strip().strip('"').strip() for c in text.split(self.separator)]
+
+    def number(self, cells: list[str], role: str, where: str) -> float:
+        k = self.index[role]
+        cell = cells[k].replace(",", ".") if self.decimal_comma else cells[k]
+        return _number(cell, self.columns[k].text, where)
+
+    def phase_unit(self, phases: np.ndarray) -> tuple[str, bool]:
+        """The phase unit and whether the header stated it (unstated: degrees once any |φ| > 2π)."""
+        stated = self.columns[self.index["phase"]].unit
+        if stated is not None:
+            return _PHASE_UNITS[stated.lower()], True
+        return ("deg" if np.max(np.abs(phases)) > 2 * np.pi else "rad"), False
+
+    def note(self, phase_unit: str | None, phase_stated: bool) -> str | None:
+        """One line saying how a non-canonical file was read, or None for ``freq_hz,re,im`` with commas."""
+        parts = []
+        if self.polar:
+            how = {"deg": "degrees", "rad": "radians"}[phase_unit]
+            if not phase_stated:
+                how += (" (unit not stated: some |phase| > 2π)" if phase_unit == "deg"
+                        else " (unit not stated: every |phase| <= 2π)")
+            parts.append(f"magnitude/phase in {how}")
+        used = [self.columns[self.index[r]].text for r in (("freq", "mag", "phase") if self.polar else ("freq", "re", "im"))]
+        if not self.polar and tuple(used) != _CANONICAL_HEADER:
+            parts.append(f"columns {', '.join(repr(u) for u in used)} as frequency (Hz), real, imaginary")
+        elif self.polar:
+            parts.append(f"columns {', '.join(repr(u) for u in used)}")
+        if self.separator != ",":
+            parts.append(f"separator {_SEPARATORS[self.separator]}")
+        if self.decimal_comma:
+            parts.append("decimal comma")
+        return "read as " + ", ".join(parts) if parts else None
+
+
+def read_csv(path: str | os.PathLike) -> tuple[FRF, list[str]]:
+    """Read a CSV FRF file (see the module docstring); values in SI units of the declared form.
+
+    Returns the FRF and the notes on how it was read (empty for ``freq_hz,re,im`` with commas).
+    """
     source = os.fspath(path)
     names = _Declarations()
-    header: list[str] | None = None
+    layout: _Layout | None = None
     rows: list[tuple[float, float, float]] = []
     previous = None
     for lineno, line in _lines(path):
@@ -155,29 +289,48 @@ def read_csv(path: str | os.PathLike) -> FRF:
         if text.startswith("#"):
             names.read(text[1:], where, lineno)
             continue
-        cells = [c.strip() for c in text.split(",")]
-        if header is None:
-            header = [c.lower() for c in cells]
-            missing = [c for c in ("freq_hz", "re", "im") if c not in header]
-            if missing:
-                raise DataFormatError(
-                    f"{where}: the header row must name the columns freq_hz,re,im; missing {','.join(missing)} "
-                    f"in {text!r}"
-                )
-            columns = [header.index(c) for c in ("freq_hz", "re", "im")]
+        if layout is None:
+            layout = _Layout.from_header(line.strip(" \r\n"), where)
+            header_line = lineno
             continue
-        if len(cells) != len(header):
-            raise DataFormatError(f"{where}: expected {len(header)} columns ({','.join(header)}), got {len(cells)}")
-        freq, re, im = (_number(cells[i], header[i], where) for i in columns)
+        cells = layout.cells(text)
+        if len(cells) != len(layout.columns):
+            raise DataFormatError(
+                f"{where}: expected {len(layout.columns)} columns ({','.join(c.text for c in layout.columns)}), "
+                f"got {len(cells)}"
+            )
+        if not rows and layout.separator != ",":
+            # "1,5;2,5e-7" — a decimal comma, as spreadsheets write it in many countries
+            layout.decimal_comma = any("," in cells[k] for k in layout.index.values())
+        second, third = ("mag", "phase") if layout.polar else ("re", "im")
+        freq, a, b = (layout.number(cells, r, where) for r in ("freq", second, third))
+        if layout.polar and a < 0:
+            raise DataFormatError(f"{where}: column {layout.columns[layout.index['mag']].text!r}: magnitude {a!r} is negative")
         _check_frequency(freq, previous, where)
         previous = freq
-        rows.append((freq, re, im))
-    if header is None:
+        rows.append((freq, a, b))
+    if layout is None:
         raise DataFormatError(f"{source}: the file is empty (expected a header row freq_hz,re,im and data)")
     if not rows:
         raise DataFormatError(f"{source}: no data rows after the header")
+    if layout.value_unit is not None:
+        if names.unit is not None and _normalise_unit(names.unit) != _normalise_unit(layout.value_unit):
+            raise DataFormatError(
+                f"{source}:{header_line}: the header's unit {layout.value_unit!r} differs from unit={names.unit!r} "
+                f"declared on line {names.unit_line}"
+            )
+        if names.unit is None:
+            names.unit, names.unit_line = layout.value_unit, header_line
     form, scale = names.form_and_scale(source)
-    return _build(rows, form, scale, names)
+    phase_unit, phase_stated = None, False
+    if layout.polar:
+        data = np.array(rows, dtype=float)
+        phase_unit, phase_stated = layout.phase_unit(data[:, 2])
+        phase = np.radians(data[:, 2]) if phase_unit == "deg" else data[:, 2]
+        h = data[:, 1] * np.exp(1j * phase)
+        rows = list(zip(data[:, 0].tolist(), h.real.tolist(), h.imag.tolist()))
+    note = layout.note(phase_unit, phase_stated)
+    return _build(rows, form, scale, names), [note] if note else []
 
 
 def read_cutpro(path: str | os.PathLike) -> FRF:

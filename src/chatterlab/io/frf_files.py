@@ -7,15 +7,16 @@ when it has to divide by ``jω``.
 
 Sign convention: chatterlab uses ``e^{+jωt}``, so a receptance has a negative imaginary part at
 resonance.  An imported driving-point receptance whose imaginary part is positive at its largest
-magnitude was most likely written with ``e^{-jωt}``: :func:`read_frf` warns (conjugate it with
-``dataclasses.replace(frf, values=frf.values.conj())`` if so).  See ``docs/frf-files.md``.
+magnitude was most likely written with ``e^{-jωt}``: :func:`read_frf` refuses it unless told the
+file's convention — ``convention="minus"`` conjugates every value (and says so in the notes of
+:func:`load_frf`), ``convention="plus"`` takes the values as they are.  See ``docs/frf-files.md``.
 """
 
 from __future__ import annotations
 
 import os
 import warnings
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -26,9 +27,12 @@ from chatterlab.errors import ConfigError, DataFormatError, ModelError
 from chatterlab.io import _columns, uff
 from chatterlab._files import atomic_write
 
-__all__ = ["FileFormat", "read_frf", "write_frf", "check_sign_convention"]
+__all__ = ["Convention", "FRFFile", "FileFormat", "load_frf", "read_frf", "write_frf", "check_sign_convention"]
 
 FileFormat = Literal["uff", "uff58b", "csv", "frf"]
+#: Time convention of a file's values: ``"plus"`` e^{+jωt} (chatterlab's), ``"minus"`` e^{-jωt}.
+Convention = Literal["plus", "minus"]
+_CONVENTIONS = ("plus", "minus")
 _SUFFIX_FORMATS: dict[str, FileFormat] = {".uff": "uff", ".unv": "uff", ".csv": "csv", ".frf": "frf"}
 _FORMATS = ("uff", "uff58b", "csv", "frf")
 _FORMS = ("receptance", "mobility", "inertance")
@@ -49,16 +53,15 @@ def _format(path: str | os.PathLike, format: FileFormat | None) -> FileFormat:
         ) from None
 
 
-def check_sign_convention(frf: FRF, source: str) -> None:
-    """Warn if a driving-point receptance looks like it uses the ``e^{-jωt}`` convention.
+def _minus_convention_pairs(frf: FRF) -> list[str]:
+    """The driving-point receptances of ``frf`` whose imaginary part is positive at their peak.
 
-    Checked: a 1×1 FRF, and every pair whose output and input carry the same name.  The
-    imaginary part of a driving-point receptance is negative at the peak of its magnitude in the
-    ``e^{+jωt}`` convention of chatterlab.
+    Checked: a 1×1 FRF, and every pair whose output and input carry the same name (a cross FRF
+    may have either sign).  Each is given as ``"out/in at F Hz"``.
     """
     positive = frf.freq_hz > 0  # the 0 Hz point of a mobility or inertance has no receptance
     if not positive.any():
-        return
+        return []
     jw = 2j * np.pi * frf.freq_hz[positive]
     power = {"receptance": 0, "mobility": 1, "inertance": 2}[frf.form]
     g = replace(frf, freq_hz=frf.freq_hz[positive], values=frf.values[..., positive] / jw**power, form="receptance")
@@ -66,19 +69,93 @@ def check_sign_convention(frf: FRF, source: str) -> None:
         pairs = [(0, 0)]
     else:
         pairs = [(o, g.inputs.index(name)) for o, name in enumerate(g.outputs) if name in g.inputs]
+    suspects = []
     for o, i in pairs:
         h = g.values[o, i]
         peak = int(np.argmax(np.abs(h)))
         if h[peak].imag > 0:
+            suspects.append(f"{g.outputs[o]}/{g.inputs[i]} at {g.freq_hz[peak]:.6g} Hz")
+    return suspects
+
+
+def check_sign_convention(frf: FRF, source: str) -> None:
+    """Refuse an FRF whose driving-point receptance looks like the ``e^{-jωt}`` convention.
+
+    The imaginary part of a driving-point receptance is negative at the peak of its magnitude in
+    the ``e^{+jωt}`` convention of chatterlab; a positive one means the file was most likely written
+    with ``e^{-jωt}`` (all values conjugated).  Raises :class:`DataFormatError` naming ``source``.
+    """
+    suspects = _minus_convention_pairs(frf)
+    if suspects:
+        raise DataFormatError(
+            f"{source}: the receptance {', '.join(suspects)} has a positive imaginary part at its peak, as in the "
+            "e^(-jωt) time convention (chatterlab uses e^(+jωt)); if the file uses e^(-jωt), read it with "
+            "--convention minus (API: convention='minus') to conjugate it, or give --convention plus to take it as it is"
+        )
+
+
+@dataclass(frozen=True)
+class FRFFile:
+    """An FRF read from a file, with what was detected or converted on the way.
+
+    ``notes`` are one-line remarks for the user, e.g. ``"read as magnitude/phase in degrees,
+    separator ';'"`` or ``"conjugated: the file uses e^(-jωt) (convention='minus')"``; empty for a
+    file in the canonical layout.
+    """
+
+    frf: FRF
+    notes: tuple[str, ...]
+
+
+def load_frf(
+    path: str | os.PathLike,
+    *,
+    format: FileFormat | None = None,
+    form: Form | None = None,
+    convention: Convention | None = None,
+) -> FRFFile:
+    """Read an FRF file like :func:`read_frf`, keeping the notes on how it was read."""
+    fmt = _format(path, format)
+    target_form = form or "receptance"
+    if target_form not in _FORMS:
+        raise ConfigError(f"form: expected one of {list(_FORMS)}, got {form!r}")
+    if convention is not None and convention not in _CONVENTIONS:
+        raise ConfigError(f"convention: expected one of {list(_CONVENTIONS)} (e^(+jωt), e^(-jωt)), got {convention!r}")
+    source = os.fspath(path)
+    notes: list[str] = []
+    if fmt == "csv":
+        stored, layout = _columns.read_csv(path)
+        notes.extend(layout)
+    elif fmt == "frf":
+        stored = _columns.read_cutpro(path)
+    else:
+        stored = uff.read_uff(path)
+    if convention is None:
+        check_sign_convention(stored, source)
+    elif convention == "minus":
+        stored = replace(stored, values=stored.values.conj())
+        notes.append("conjugated: read as the e^(-jωt) time convention (convention='minus')")
+        suspects = _minus_convention_pairs(stored)
+        if suspects:
             warnings.warn(
-                f"{source}: the receptance {g.outputs[o]}/{g.inputs[i]} has a positive imaginary part at its "
-                f"peak ({g.freq_hz[peak]:.6g} Hz): it looks like the e^(-jωt) convention, chatterlab uses "
-                "e^(+jωt) (conjugate the values if so)",
-                stacklevel=3,
+                f"{source}: convention='minus' was given, but after conjugation the receptance {', '.join(suspects)} "
+                "has a positive imaginary part at its peak: the file was probably e^(+jωt) already",
+                stacklevel=2,
             )
+    try:
+        frf = stored.to(target_form)
+    except ModelError as exc:  # e.g. an inertance measured at 0 Hz only
+        raise DataFormatError(f"{source}: {exc}") from None
+    return FRFFile(frf, tuple(notes))
 
 
-def read_frf(path: str | os.PathLike, *, format: FileFormat | None = None, form: Form | None = None) -> FRF:
+def read_frf(
+    path: str | os.PathLike,
+    *,
+    format: FileFormat | None = None,
+    form: Form | None = None,
+    convention: Convention | None = None,
+) -> FRF:
     """Read an FRF file.
 
     Parameters
@@ -89,34 +166,24 @@ def read_frf(path: str | os.PathLike, *, format: FileFormat | None = None, form:
         Default: from the suffix.  ``"uff"`` and ``"uff58b"`` read both ASCII and binary UFF.
     form : {"receptance", "mobility", "inertance"}, optional
         Form of the returned FRF (default receptance, m/N), converted from the file's form.
+    convention : {"plus", "minus"}, optional
+        Time convention of the file: ``"plus"`` e^{+jωt} (values taken as they are), ``"minus"``
+        e^{-jωt} (every value conjugated).  Default: e^{+jωt}, and a driving-point receptance that
+        looks like e^{-jωt} is refused (:func:`check_sign_convention`).
 
     Returns
     -------
     FRF
-        ``values`` of shape (n_outputs, n_inputs, n_freq) in SI units.
+        ``values`` of shape (n_outputs, n_inputs, n_freq) in SI units and e^{+jωt}.
 
     Raises
     ------
     DataFormatError
         Empty file, missing column, non-numeric cell, negative or not strictly increasing
-        frequency, unknown unit or a unit inconsistent with the declared form, non-FRF UFF data.
+        frequency, unknown unit or a unit inconsistent with the declared form, non-FRF UFF data,
+        a driving point in the e^{-jωt} convention without ``convention``.
     """
-    fmt = _format(path, format)
-    target_form = form or "receptance"
-    if target_form not in _FORMS:
-        raise ConfigError(f"form: expected one of {list(_FORMS)}, got {form!r}")
-    source = os.fspath(path)
-    if fmt == "csv":
-        stored = _columns.read_csv(path)
-    elif fmt == "frf":
-        stored = _columns.read_cutpro(path)
-    else:
-        stored = uff.read_uff(path)
-    check_sign_convention(stored, source)
-    try:
-        return stored.to(target_form)
-    except ModelError as exc:  # e.g. an inertance measured at 0 Hz only
-        raise DataFormatError(f"{source}: {exc}") from None
+    return load_frf(path, format=format, form=form, convention=convention).frf
 
 
 def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = None) -> None:
