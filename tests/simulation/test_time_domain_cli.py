@@ -39,7 +39,7 @@ def test_simulate_refuses_bad_options(tmp_path, capsys):
     assert main(["simulate", "--model", str(MODEL), "--speed-rpm", "-5", "--width-mm", "1"]) == 2
     assert "--speed-rpm: expected a number > 0 rpm" in capsys.readouterr().err
     assert main(["simulate", "--model", str(MODEL), "--speed-rpm", "3000", "--width-mm", "nan"]) == 2
-    assert "--width-mm: expected a number > 0 mm" in capsys.readouterr().err
+    assert "argument --width-mm: expected a chip width in m, mm, um" in capsys.readouterr().err
 
 
 def test_identify_writes_the_estimated_frf(tmp_path):

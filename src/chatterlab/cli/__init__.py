@@ -44,7 +44,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a usage error (exit 2, e.g. a bad unit in --c0), --help or --version (0)
+        return int(exc.code or 0)
     try:
         return int(args.run(args) or 0)
     except (ChatterlabError, ValueError, OSError) as exc:

@@ -15,8 +15,13 @@ from chatterlab.errors import ConfigError
 __all__ = ["parse_range", "atomic_write", "write_json", "to_jsonable"]
 
 
-def parse_range(text: str, option: str, *, with_step: bool = False) -> tuple[float, ...]:
-    """``"MIN:MAX"`` (or ``"MIN:MAX:STEP"`` when ``with_step``) → floats; MIN < MAX, STEP > 0."""
+def parse_range(text: str | tuple[float, ...], option: str, *, with_step: bool = False) -> tuple[float, ...]:
+    """``"MIN:MAX"`` (or ``"MIN:MAX:STEP"`` when ``with_step``) → floats; MIN < MAX, STEP > 0.
+
+    A tuple was already read, with its units, by the option's ``type=`` (:func:`chatterlab.units.range_option`).
+    """
+    if isinstance(text, tuple):
+        return text
     parts = text.split(":")
     want = 3 if with_step else 2
     form = "MIN:MAX:STEP" if with_step else "MIN:MAX"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from chatterlab import units
 from chatterlab.cli._common import save_figure, write_json
 from chatterlab.errors import ConfigError
 
@@ -17,8 +18,8 @@ def register(subparsers) -> None:
     )
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML) with [[drives]]")
     p.add_argument("--out", metavar="DIR", help="folder for the Bode and step-response plots (PNG)")
-    p.add_argument("--low-freq", type=float, default=0.01, metavar="HZ",
-                   help="frequency of the low-frequency stiffness, Hz (default 0.01)")
+    p.add_argument("--low-freq", type=units.option(units.FREQUENCY, "Hz", flag="--low-freq"), default=0.01, metavar="HZ",
+                   help="frequency of the low-frequency stiffness, Hz or with a unit (default 0.01)")
     p.add_argument("--json", metavar="OUT", help="write the results as JSON")
     p.set_defaults(run=run)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from chatterlab import units
 from chatterlab.cli._common import parse_range, positive_option, save_figure, write_json
 from chatterlab.cli._measured import read_measured_frf
 from chatterlab.errors import ConfigError
@@ -22,7 +23,8 @@ def register(subparsers) -> None:
     p.add_argument("--convention", choices=("plus", "minus"),
                    help="time convention of the file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
                         "needed when a driving point looks like e^(-jωt)")
-    p.add_argument("--range-hz", metavar="MIN:MAX", help="frequency band to fit, Hz (default: the whole file)")
+    p.add_argument("--range-hz", metavar="MIN:MAX", type=units.range_option(units.FREQUENCY, "Hz", flag="--range-hz"),
+                   help="frequency band to fit, Hz (default: the whole file)")
     p.add_argument("--modes", type=int, metavar="N", help="keep the N most significant stable modes (default: all)")
     p.add_argument("--max-order", type=int, metavar="N", help="highest model order (default 40 / number of inputs, at least 8)")
     p.add_argument("--residuals", choices=("extended", "standard", "none"), default="extended",
@@ -34,11 +36,11 @@ def register(subparsers) -> None:
     p.add_argument("--model-out", metavar="OUT.toml", help='write a kind = "modal" model file of the driving point')
     p.add_argument("--point", metavar="NAME", help="tool-point name in --model-out (default: from the channel name)")
     p.add_argument("--direction", metavar="NAME", help="direction name in --model-out (default: from the channel name)")
-    p.add_argument("--c0", type=float, metavar="N_PER_M2",
-                   help="cutting force constant C0, N/m²: adds a [cut] table to --model-out")
+    p.add_argument("--c0", type=units.option(units.CUTTING_FORCE_CONSTANT, "N/m^2", flag="--c0"), metavar="C0",
+                   help="cutting force constant C0, N/m² or with a unit (2000N/mm^2): adds a [cut] table to --model-out")
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of the [cut] (default 1)")
-    orient.add_argument("--beta", type=float, metavar="DEG", help="force angle β from the tangent axis: factor = sin β")
+    orient.add_argument("--beta", type=units.option(units.ANGLE, "deg", flag="--beta"), metavar="DEG", help="force angle β from the tangent axis: factor = sin β")
     p.add_argument("--plot", metavar="OUT.png", help="write the stabilisation diagram and measured vs fitted FRF")
     p.set_defaults(run=run)
 

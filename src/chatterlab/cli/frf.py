@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from chatterlab import units
 from chatterlab.cli._common import add_drive_options, load_system, parse_range
 from chatterlab.errors import ConfigError
 
@@ -12,7 +13,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("frf", help="frequency response of a model, written to a file",
                               description="Receptance, mobility or inertance at the model's points (eq. 15).")
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML)")
-    p.add_argument("--freq-hz", required=True, metavar="MIN:MAX:STEP", help="frequency grid, Hz")
+    p.add_argument("--freq-hz", required=True, metavar="MIN:MAX:STEP",
+                   type=units.range_option(units.FREQUENCY, "Hz", flag="--freq-hz", with_step=True),
+                   help="frequency grid, Hz (or with units: 0:2kHz:0.5Hz)")
     p.add_argument("--out", required=True, metavar="FILE", help="output file: .csv, .frf (one response) or .uff/.unv")
     p.add_argument("--form", choices=("receptance", "mobility", "inertance"), default="receptance")
     p.add_argument("--output", metavar="CHANNEL", action="append",

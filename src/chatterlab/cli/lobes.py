@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from chatterlab import units
 from chatterlab.cli._common import add_drive_options, atomic_write, load_system, parse_range, save_figure, write_json
 from chatterlab.cli._measured import read_measured_frf
 from chatterlab.errors import ConfigError
@@ -23,12 +24,14 @@ def register(subparsers) -> None:
     p.add_argument("--convention", choices=("plus", "minus"),
                    help="time convention of the --frf file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
                         "needed when a driving point looks like e^(-jωt)")
-    p.add_argument("--c0", type=float, metavar="N_PER_M2", help="cutting force constant C0, N/m² (required with --frf)")
+    p.add_argument("--c0", type=units.option(units.CUTTING_FORCE_CONSTANT, "N/m^2", flag="--c0"), metavar="C0",
+                   help="cutting force constant C0, N/m² or with a unit: 2e9, 2000N/mm^2, 2GPa (required with --frf)")
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of a single FRF (default 1)")
-    orient.add_argument("--beta", type=float, metavar="DEG",
+    orient.add_argument("--beta", type=units.option(units.ANGLE, "deg", flag="--beta"), metavar="DEG",
                         help="force angle β from the tangent axis (paper, assumption 4): factor = sin β")
-    p.add_argument("--speed-rpm", required=True, metavar="MIN:MAX", help="spindle-speed range, rpm")
+    p.add_argument("--speed-rpm", required=True, metavar="MIN:MAX",
+                   type=units.range_option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"), help="spindle-speed range, rpm")
     p.add_argument("--speed-points", type=int, default=DEFAULT_SPEED_POINTS, metavar="N",
                    help=f"points of the speed grid (default {DEFAULT_SPEED_POINTS})")
     p.add_argument("--lobes", type=int, metavar="N", help="highest lobe number N (default: all lobes in the range)")

@@ -10,7 +10,7 @@ CutPro ``.frf``
     part of a receptance in m/N.  Lines starting with ``#`` or ``%`` are comments; a first line
     without any number (e.g. ``Freq Real Imag``) is taken as a column header and skipped.
 
-Units accepted per form (``L`` is the length unit ``m``, ``mm``, ``um``, ``µm`` or ``nm``;
+Units accepted per form (``L`` is the length unit ``m``, ``cm``, ``mm``, ``um``, ``µm`` or ``nm``;
 spaces are ignored, ``·`` may also be ``*``, ``²`` also ``^2``): receptance ``L/N``; mobility
 ``L/(s·N)``, ``L/s/N``, ``(L/s)/N``; inertance ``L/(s²·N)``, ``L/s²/N``, ``(L/s²)/N`` and ``g/N``
 (g = 9.80665 m/s²).  Values are scaled to SI on reading.  Errors name the file and line.
@@ -27,11 +27,12 @@ import numpy as np
 
 from chatterlab.dynamics import FORM_UNITS, FRF
 from chatterlab.errors import DataFormatError
+from chatterlab.units import LENGTH_UNITS
 
 __all__ = ["read_csv", "write_csv", "read_cutpro", "write_cutpro", "unit_scale"]
 
 _FORMS = tuple(FORM_UNITS)
-_LENGTHS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6, "nm": 1e-9}
+_LENGTHS = LENGTH_UNITS  # the length units of chatterlab.units
 _TEMPLATES = {
     "receptance": ("{L}/N",),
     "mobility": ("{L}/(s*N)", "{L}/(N*s)", "{L}/s/N", "({L}/s)/N"),
