@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import sys
 
-__all__ = ["read_measured_frf"]
+import numpy as np
+
+__all__ = ["read_measured_frf", "cut_for_measured_frf"]
 
 
 def read_measured_frf(path: str, *, convention: str | None):
@@ -19,3 +21,78 @@ def read_measured_frf(path: str, *, convention: str | None):
     for note in loaded.notes:
         print(f"{path}: {note}", file=sys.stderr)
     return loaded.frf
+
+
+def _channel(frf, text: str, flag: str, source: str) -> str:
+    """The FRF channel ``text`` names: its exact name, its 1-based position, or its direction part.
+
+    ``--normal 1.+X``, ``--normal 1`` (the first channel of the file) and ``--normal X`` (the one
+    channel ``….+X`` or ``….x``) name the same channel of a UFF file with responses 1.+X, 1.+Y.
+    """
+    from chatterlab.errors import ConfigError
+
+    channels = [name for name in frf.outputs if name in frf.inputs]
+    if text in channels:
+        return text
+    if text.isdigit() and 1 <= int(text) <= len(channels):
+        return channels[int(text) - 1]
+    wanted = text.lower().lstrip("+")
+    matches = [c for c in channels if c.rpartition(".")[2].lower().lstrip("+") == wanted]
+    if len(matches) == 1:
+        return matches[0]
+    raise ConfigError(
+        f"{flag}: {text!r} is not {'a unique' if matches else 'a'} driving-point channel of {source}; "
+        f"expected one of {channels} or its position 1…{len(channels)}"
+    )
+
+
+def cut_for_measured_frf(frf, *, c0: float, factor: float | None, beta_deg: float | None,
+                         normal: str | None, tangent: str | None, source: str):
+    """The :class:`~chatterlab.process.OrthogonalCut` of ``lobes --frf`` on a 1×1, 2×2 or 3×3 point FRF.
+
+    * 1×1: ``G_y = factor · G`` with ``factor = sin β`` for ``--beta`` (the force projected on the
+      measured normal; the cross terms are unknown).
+    * n×n: ``--normal`` names the channel along the chip-thickness normal n; with ``--beta``,
+      ``--tangent`` the channel along the cutting speed t (default: the other one of a 2×2), and
+      ``G_y = nᵀ G f`` with ``f = cos β·t + sin β·n`` — cross terms included.  Without ``--beta``,
+      ``G_y = factor · G_nn``.
+    """
+    from chatterlab.errors import ConfigError
+    from chatterlab.process import OrthogonalCut
+
+    if beta_deg is not None and not 0.0 < beta_deg < 180.0:
+        raise ConfigError(f"--beta: expected an angle strictly between 0 and 180 degrees, got {beta_deg:g}")
+    n_out, n_in = frf.values.shape[:2]
+    if (n_out, n_in) == (1, 1):
+        if tangent is not None:
+            raise ConfigError(f"--tangent: {source} holds one response; the cross terms need the 2×2 FRF of the "
+                              "normal and tangent directions (a UFF file)")
+        if normal is not None:
+            _channel(frf, normal, "--normal", source)
+        along_normal = 1.0 if factor is None else factor
+        if beta_deg is not None:
+            along_normal = float(np.sin(np.radians(beta_deg)))
+        return OrthogonalCut.single(c0, factor=along_normal)
+    channels = [name for name in frf.outputs if name in frf.inputs]
+    if normal is None:
+        raise ConfigError(
+            f"{source}: holds {n_out}×{n_in} responses (driving-point channels {channels}); give --normal CHANNEL "
+            "(the chip-thickness direction) and, for the cross terms, --beta DEG and --tangent CHANNEL (the "
+            "cutting-speed direction)"
+        )
+    n = _channel(frf, normal, "--normal", source)
+    if beta_deg is None:
+        if tangent is not None:
+            raise ConfigError("--tangent: goes with --beta (the force angle from the tangent)")
+        return OrthogonalCut.single(c0, factor=1.0 if factor is None else factor, direction=n)
+    if tangent is None:
+        others = [c for c in channels if c != n]
+        if len(others) != 1:
+            raise ConfigError(f"--tangent: {source} has {len(channels)} channels {channels}; name the one along "
+                              "the cutting speed")
+        t = others[0]
+    else:
+        t = _channel(frf, tangent, "--tangent", source)
+    if t == n:
+        raise ConfigError(f"--tangent: {t!r} is the --normal channel; the tangent is the cutting-speed direction")
+    return OrthogonalCut.from_beta(c0, beta_deg, normal=n, tangent=t, directions=(n, t))

@@ -6,7 +6,7 @@ import numpy as np
 
 from chatterlab import units
 from chatterlab.cli._common import add_drive_options, atomic_write, load_system, parse_range, save_figure, write_json
-from chatterlab.cli._measured import read_measured_frf
+from chatterlab.cli._measured import cut_for_measured_frf, read_measured_frf
 from chatterlab.errors import ConfigError
 
 DEFAULT_SPEED_POINTS = 2000
@@ -29,7 +29,13 @@ def register(subparsers) -> None:
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of a single FRF (default 1)")
     orient.add_argument("--beta", type=units.option(units.ANGLE, "deg", flag="--beta"), metavar="DEG",
-                        help="force angle β from the tangent axis (paper, assumption 4): factor = sin β")
+                        help="force angle β from the tangent axis (paper, assumption 4): f = cos β·t + sin β·n; "
+                             "on a 1×1 FRF factor = sin β")
+    p.add_argument("--normal", metavar="CHANNEL",
+                   help="channel of a 2×2/3×3 --frf along the chip-thickness normal n: its name (1.+X), "
+                        "position (1) or direction (X)")
+    p.add_argument("--tangent", metavar="CHANNEL",
+                   help="channel of --frf along the cutting speed t, for --beta (default: the other one of a 2×2)")
     p.add_argument("--speed-rpm", required=True, metavar="MIN:MAX",
                    type=units.range_option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"), help="spindle-speed range, rpm")
     p.add_argument("--speed-points", type=int, default=DEFAULT_SPEED_POINTS, metavar="N",
@@ -43,17 +49,11 @@ def register(subparsers) -> None:
     p.set_defaults(run=run)
 
 
-def _cut_for_frf(args):
-    from chatterlab.process import OrthogonalCut
-
+def _cut_for_frf(args, measured):
     if args.c0 is None:
         raise ConfigError("--c0: the cutting force constant (N/m²) is required with --frf")
-    factor = 1.0 if args.factor is None and args.beta is None else args.factor
-    if args.beta is not None:
-        if not 0.0 < args.beta < 180.0:
-            raise ConfigError(f"--beta: expected an angle strictly between 0 and 180 degrees, got {args.beta:g}")
-        factor = float(np.sin(np.radians(args.beta)))
-    return OrthogonalCut.single(args.c0, factor=factor)
+    return cut_for_measured_frf(measured, c0=args.c0, factor=args.factor, beta_deg=args.beta, normal=args.normal,
+                                tangent=args.tangent, source=args.frf)
 
 
 def _cut_for_model(args, model):
@@ -63,6 +63,8 @@ def _cut_for_model(args, model):
         raise ConfigError(f"{args.model}: the model has no [cut] table; add one or give the cut on the command line")
     if args.beta is not None:
         raise ConfigError("--beta: applies to --frf; for a model set beta_deg in its [cut] table")
+    if args.normal is not None or args.tangent is not None:
+        raise ConfigError("--normal/--tangent: apply to --frf; for a model set the directions in its [cut] table")
     cut = model.cut
     if args.c0 is not None:
         cut = replace(cut, c0=args.c0)
@@ -84,12 +86,7 @@ def run(args) -> int:
     speed = np.linspace(lo, hi, args.speed_points)
     if args.frf:
         source = read_measured_frf(args.frf, convention=args.convention)
-        if source.values.shape[:2] != (1, 1):
-            raise ConfigError(
-                f"{args.frf}: holds {source.values.shape[0]}×{source.values.shape[1]} responses; "
-                "--frf takes one (the direct FRF along the chip-thickness normal)"
-            )
-        cut, point = _cut_for_frf(args), None
+        cut, point = _cut_for_frf(args, source), None
     else:
         model, source = load_system(args.model, with_drive=args.with_drive)
         cut, point = _cut_for_model(args, model), args.point or model.point

@@ -168,7 +168,7 @@ class _Column:
 def _header_cell(cell: str) -> _Column:
     """``"Frequency (Hz)"`` → role ``freq``, unit ``"Hz"``; ``"phase_deg"`` → ``phase``, ``"deg"``."""
     text = cell.strip().strip('"').strip()
-    name, unit = text.lower(), None
+    name, unit = text.lower(), None  # the text keeps its case for messages
     for left, right in ("()", "[]"):
         if name.endswith(right) and left in name:
             cut = name.rindex(left)
@@ -179,7 +179,7 @@ def _header_cell(cell: str) -> _Column:
             if name.endswith(suffix) and name[: -len(suffix)] in _ROLE_OF_NAME:
                 name, unit = name[: -len(suffix)], suffix[1:]
                 break
-    return _Column(text.lower(), _ROLE_OF_NAME.get(name), unit)
+    return _Column(text, _ROLE_OF_NAME.get(name), unit)
 
 
 def _separator(header: str) -> str:
@@ -253,23 +253,27 @@ class _Layout:
 
     def note(self, phase_unit: str | None, phase_stated: bool) -> str | None:
         """One line saying how a non-canonical file was read, or None for ``freq_hz,re,im`` with commas."""
-        parts = []
+        roles = ("freq", "mag", "phase") if self.polar else ("freq", "re", "im")
+        used = ", ".join(repr(self.columns[self.index[r]].text) for r in roles)
         if self.polar:
             how = {"deg": "degrees", "rad": "radians"}[phase_unit]
             if not phase_stated:
-                how += (" (unit not stated: some |phase| > 2π)" if phase_unit == "deg"
-                        else " (unit not stated: every |phase| <= 2π)")
-            parts.append(f"magnitude/phase in {how}")
-        used = [self.columns[self.index[r]].text for r in (("freq", "mag", "phase") if self.polar else ("freq", "re", "im"))]
-        if not self.polar and tuple(used) != _CANONICAL_HEADER:
-            parts.append(f"columns {', '.join(repr(u) for u in used)} as frequency (Hz), real, imaginary")
-        elif self.polar:
-            parts.append(f"columns {', '.join(repr(u) for u in used)}")
+                how += " (unit not stated: some |phase| > 2π)" if phase_unit == "deg" else " (unit not stated: every |phase| <= 2π)"
+            layout = f"read as magnitude/phase in {how} from columns {used}"
+        elif tuple(self.columns[self.index[r]].text.lower() for r in roles) != _CANONICAL_HEADER:
+            layout = f"read as real/imaginary from columns {used}"
+        else:
+            layout = None
+        details = []
         if self.separator != ",":
-            parts.append(f"separator {_SEPARATORS[self.separator]}")
+            details.append(f"separator {_SEPARATORS[self.separator]}")
         if self.decimal_comma:
-            parts.append("decimal comma")
-        return "read as " + ", ".join(parts) if parts else None
+            details.append("decimal comma")
+        if self.value_unit is not None:
+            details.append(f"unit {self.value_unit} from the header")
+        if layout is None:
+            return "read with " + ", ".join(details) if details else None
+        return ", ".join([layout, *details])
 
 
 def read_csv(path: str | os.PathLike) -> tuple[FRF, list[str]]:
