@@ -43,8 +43,8 @@ LAYOUTS = {
     "semicolon, canonical names": ("freq_hz;re;im\n" + _rows(";", _cartesian), "read with separator ';'"),
     "magnitude/phase in degrees": (
         "Frequency (Hz),Magnitude (m/N),Phase (deg)\n" + _rows(",", lambda f, z: _polar(f, z, True)),
-        "read as magnitude/phase in degrees from columns 'Frequency (Hz)', 'Magnitude (m/N)', 'Phase (deg)', "
-        "unit m/N from the header",
+        ("read as magnitude/phase in degrees from columns 'Frequency (Hz)', 'Magnitude (m/N)', 'Phase (deg)', "
+         "unit m/N from the header"),
     ),
     "magnitude/phase in radians, semicolon": (
         "freq;mag;phase_rad\n" + _rows(";", lambda f, z: _polar(f, z, False)),
@@ -56,8 +56,8 @@ LAYOUTS = {
     ),
     "phase unit not stated, radians": (
         "freq\tmagnitude\tphase\n" + _rows("\t", lambda f, z: _polar(f, z, False)),
-        "read as magnitude/phase in radians (unit not stated: every |phase| <= 2π) from columns 'freq', "
-        "'magnitude', 'phase', separator tab",
+        ("read as magnitude/phase in radians (unit not stated: every |phase| <= 2π) from columns 'freq', "
+         "'magnitude', 'phase', separator tab"),
     ),
     "header units mm/N": (
         "Frequency [Hz],Real [mm/N],Imag [mm/N]\n" + _rows(",", lambda f, z: _cartesian(f, z, scale=1e3)),

@@ -82,11 +82,11 @@ def test_normal_without_beta_is_the_direct_frf_times_the_factor(measured):
 @pytest.mark.parametrize(
     ("file", "options", "message"),
     [
-        ("xy", ["--beta", "70"], r"xy\.uff: holds 2×2 responses \(driving-point channels \['tool\.x', 'tool\.y'\]\); "
-                                 r"give --normal CHANNEL"),
+        ("xy", ["--beta", "70"], (r"xy\.uff: holds 2×2 responses \(driving-point channels \['tool\.x', 'tool\.y'\]\); "
+                                  r"give --normal CHANNEL")),
         ("xyz", ["--beta", "70", "--normal", "x"], r"--tangent: .*xyz\.uff has 3 channels"),
-        ("xy", ["--beta", "70", "--normal", "q"], r"--normal: 'q' is not a driving-point channel of .*xy\.uff; "
-                                                  r"expected one of \['tool\.x', 'tool\.y'\] or its position 1…2"),
+        ("xy", ["--beta", "70", "--normal", "q"], (r"--normal: 'q' is not a driving-point channel of .*xy\.uff; "
+                                                   r"expected one of \['tool\.x', 'tool\.y'\] or its position 1…2")),
         ("xy", ["--beta", "70", "--normal", "x", "--tangent", "1"], r"--tangent: 'tool\.x' is the --normal channel"),
         ("xy", ["--normal", "x", "--tangent", "y"], r"--tangent: goes with --beta"),
         ("sdof", ["--beta", "70", "--tangent", "y"], r"--tangent: .*sdof\.csv holds one response"),

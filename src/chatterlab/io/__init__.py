@@ -1,6 +1,14 @@
 """Files: FRFs (UFF 58/58b, CSV, CutPro ``.frf``) and model files (TOML)."""
 
-from chatterlab.io.frf_files import Convention, FileFormat, FRFFile, check_sign_convention, load_frf, read_frf, write_frf
+from chatterlab.io.frf_files import (
+    Convention,
+    FileFormat,
+    FRFFile,
+    check_sign_convention,
+    load_frf,
+    read_frf,
+    write_frf,
+)
 from chatterlab.io.model_file import MachineModel, dump_model, load_model, model_data, model_from_dict, model_to_toml
 from chatterlab.paths import get_path, parse_path, set_path
 

@@ -2,9 +2,14 @@
 
 CSV
     Comment lines start with ``#``; ``key=value`` words in them declare ``form``, ``unit``,
-    ``output`` and ``input`` (other words are ignored; a value with spaces is quoted, shell-like).  The first other line is the header,
-    which must name the columns ``freq_hz``, ``re`` and ``im`` (any order; extra columns such as a
-    coherence are ignored).  Without declarations the data is a receptance in m/N.
+    ``output`` and ``input`` (other words are ignored; a value with spaces is quoted, shell-like).
+    The first other line is the header: a frequency column (``freq_hz``, ``freq``, ``Frequency (Hz)``)
+    and either real/imaginary (``re,im``, ``Real,Imag``) or magnitude/phase columns (``mag,phase``
+    with the phase in ``deg`` or ``rad`` as the header says — unstated: degrees if any |φ| > 2π),
+    in any order; extra columns such as a coherence are ignored; a unit in the header of the value
+    columns (``Real (mm/N)``) declares the unit.  A tab or ``;`` in the header is the separator (then
+    a decimal comma is accepted), else a comma.  Without declarations the data is a receptance in
+    m/N.  What was detected is returned as a note (``read as magnitude/phase in degrees …``).
 CutPro ``.frf``
     Three whitespace-separated columns (tabs when written): frequency in Hz, real and imaginary
     part of a receptance in m/N.  Lines starting with ``#`` or ``%`` are comments; a first line
