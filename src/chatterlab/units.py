@@ -213,7 +213,8 @@ ANGLE = Kind("angle", ("deg", "rad"))
 
 
 def _describe(kind: Kind) -> str:
-    return f"a {kind.name} in {', '.join(kind.units)}"
+    article = "an" if kind.name[0] in "aeiou" else "a"
+    return f"{article} {kind.name} in {', '.join(kind.units)}"
 
 
 def parse_quantity(text: str, kind: Kind, *, unit: str, where: str) -> float:
@@ -315,8 +316,14 @@ def option(kind: Kind, unit: str, *, flag: str) -> Callable[[str], float]:
 
     ``type=option(CHIP_WIDTH, "mm", flag="--width-mm")``: ``2``, ``2mm`` and ``0.002m`` all give 2.0.
     """
-    parse_unit(unit)  # a typo in the table is a programming error, found at import
+    _check_unit(kind, unit)
     return _Option(kind, unit, flag)
+
+
+def _check_unit(kind: Kind, unit: str) -> None:
+    """The option's unit must be one of the kind's (a programming error, found when the parser is built)."""
+    if parse_unit(unit)[1] != kind.dimension:
+        raise ValueError(f"unit {unit!r} is not a unit of {kind.name} ({', '.join(kind.units)})")
 
 
 class _RangeOption(_Option):
@@ -343,5 +350,5 @@ def range_option(kind: Kind, unit: str, *, flag: str, with_step: bool = False) -
     ``type=range_option(FREQUENCY, "Hz", flag="--freq-hz", with_step=True)``: ``0:2kHz:0.5`` →
     ``(0.0, 2000.0, 0.5)``; MIN ≥ 0, MAX > MIN, STEP > 0.
     """
-    parse_unit(unit)
+    _check_unit(kind, unit)
     return _RangeOption(kind, unit, flag, with_step)

@@ -59,6 +59,10 @@ LAYOUTS = {
         ("read as magnitude/phase in radians (unit not stated: every |phase| <= 2π) from columns 'freq', "
          "'magnitude', 'phase', separator tab"),
     ),
+    "frequency in kHz": (
+        "Frequency (kHz),Real,Imag\n" + _rows(",", lambda f, z: (repr(f / 1000), repr(z.real), repr(z.imag))),
+        "read as real/imaginary from columns 'Frequency (kHz)', 'Real', 'Imag'",
+    ),
     "header units mm/N": (
         "Frequency [Hz],Real [mm/N],Imag [mm/N]\n" + _rows(",", lambda f, z: _cartesian(f, z, scale=1e3)),
         "read as real/imaginary from columns 'Frequency [Hz]', 'Real [mm/N]', 'Imag [mm/N]', unit mm/N from the header",
@@ -91,6 +95,7 @@ def test_the_cli_prints_the_note_on_stderr(tmp_path, capsys):
         ("freq;mag\n1;2\n", r"meas\.csv:1: the header row must name the columns freq_hz,mag,phase; missing phase in 'freq;mag'"),
         ("freq,mag,phase (grad)\n1,1,1\n", r"meas\.csv:1: the phase column 'phase \(grad\)': unit 'grad', expected deg or rad"),
         ("Frequency (rad/s),Real,Imag\n1,1,1\n", r"meas\.csv:1: the frequency column 'Frequency \(rad/s\)' is not in Hz"),
+        ("Frequency (s),Real,Imag\n1,1,1\n", r"meas\.csv:1: the frequency column 'Frequency \(s\)' is not in Hz"),
         ("freq,re,real,im\n1,1,1,1\n", r"meas\.csv:1: two re columns, 're' and 'real'"),
         ("freq,mag,phase\n10,-1e-7,30\n", r"meas\.csv:2: column 'mag': magnitude -1e-07 is negative"),
         ("# unit=m/N\nfreq,re (mm/N),im (mm/N)\n1,1,1\n", r"meas\.csv:2: the header's unit 'mm/N' differs from unit='m/N' declared on line 1"),

@@ -32,7 +32,7 @@ import numpy as np
 
 from chatterlab.dynamics import FORM_UNITS, FRF
 from chatterlab.errors import DataFormatError
-from chatterlab.units import LENGTH_UNITS
+from chatterlab.units import LENGTH_UNITS, parse_unit
 
 __all__ = ["read_csv", "write_csv", "read_cutpro", "write_cutpro", "unit_scale"]
 
@@ -187,6 +187,19 @@ def _header_cell(cell: str) -> _Column:
     return _Column(text, _ROLE_OF_NAME.get(name), unit)
 
 
+def _frequency_scale(column: _Column, where: str) -> float:
+    """Factor to Hz of the frequency column's unit (``Hz``, ``kHz``; none: Hz)."""
+    if column.unit is None or column.unit.lower() in ("hz", "hertz"):
+        return 1.0
+    try:
+        factor, dimension = parse_unit(column.unit)
+    except KeyError:
+        dimension = None
+    if dimension != parse_unit("Hz")[1]:
+        raise DataFormatError(f"{where}: the frequency column {column.text!r} is not in Hz (or kHz)")
+    return factor
+
+
 def _separator(header: str) -> str:
     """Tab or ``;`` when the header row holds one, else a comma."""
     return "\t" if "\t" in header else ";" if ";" in header else ","
@@ -201,6 +214,7 @@ class _Layout:
     index: dict[str, int]
     polar: bool  # magnitude/phase instead of real/imaginary
     value_unit: str | None  # a unit written in the header of the value columns
+    freq_scale: float = 1.0  # to Hz, from a unit in the frequency header (kHz)
     decimal_comma: bool = False
 
     @classmethod
@@ -226,9 +240,7 @@ class _Layout:
                 f"{','.join(names[r] for r in missing)} in {text!r} (also accepted: 'Frequency (Hz),Real,Imag', "
                 "'freq;mag;phase_deg'; see docs/frf-files.md)"
             )
-        freq_unit = columns[index["freq"]].unit
-        if freq_unit is not None and freq_unit.lower() not in ("hz", "hertz"):
-            raise DataFormatError(f"{where}: the frequency column {columns[index['freq']].text!r} is not in Hz")
+        freq_scale = _frequency_scale(columns[index["freq"]], where)
         if not cartesian:
             phase = columns[index["phase"]]
             if phase.unit is not None and phase.unit.lower() not in _PHASE_UNITS:
@@ -239,7 +251,7 @@ class _Layout:
         value_units.discard(None)
         if len(value_units) > 1:
             raise DataFormatError(f"{where}: the value columns have different units {sorted(value_units)}")
-        return cls(sep, columns, index, not cartesian, value_units.pop() if value_units else None)
+        return cls(sep, columns, index, not cartesian, value_units.pop() if value_units else None, freq_scale)
 
     def cells(self, text: str) -> list[str]:
         return [c.strip().strip('"').strip() for c in text.split(self.separator)]
@@ -314,6 +326,7 @@ def read_csv(path: str | os.PathLike) -> tuple[FRF, list[str]]:
             layout.decimal_comma = any("," in cells[k] for k in layout.index.values())
         second, third = ("mag", "phase") if layout.polar else ("re", "im")
         freq, a, b = (layout.number(cells, r, where) for r in ("freq", second, third))
+        freq *= layout.freq_scale
         if layout.polar and a < 0:
             raise DataFormatError(f"{where}: column {layout.columns[layout.index['mag']].text!r}: magnitude {a!r} is negative")
         _check_frequency(freq, previous, where)
