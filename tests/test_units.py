@@ -117,3 +117,9 @@ def test_range_option_reads_each_part_with_its_unit_and_checks_the_order():
         units.range_option(units.FREQUENCY, "Hz", flag="--range-hz")("2kHz:1000")
     with pytest.raises(argparse.ArgumentTypeError, match=r"expected MIN:MAX:STEP, got '0:100'"):
         to_grid("0:100")
+
+
+def test_a_kind_without_reference_warns_with_its_plausible_range():
+    stroke = units.Kind("stroke", ("m", "mm"), plausible=(1e-3, 2.0))
+    with pytest.warns(UserWarning, match=r"^--stroke 5 m is outside the plausible 0\.001–2 m of a stroke; did you mean 5mm\?$"):
+        units.check_range(5.0, stroke, where="--stroke")

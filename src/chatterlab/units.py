@@ -278,7 +278,8 @@ def check_range(value_si: float, kind: Kind, *, where: str, written: str | None 
         side = f"{_ratio(1 / ratio)} times below" if ratio < 1 else f"{_ratio(ratio)} times above"
         message = f"{shown} is {side} {name}"
     else:
-        message = f"{shown} is outside the plausible {lo / shown_factor:g}–{hi / shown_factor:g} {shown_unit} of a {kind.name}"
+        plausible = f"{lo / shown_factor:g}–{hi / shown_factor:g} {shown_unit}"
+        message = f"{shown} is outside the plausible {plausible} of {_describe(kind).split(' in ')[0]}"
     number = written if written is not None else f"{value_si / shown_factor:g}"
     fits = [u for u in kind.units[1:] + kind.units[:1] if lo <= float(number) * parse_unit(u)[0] <= hi]
     hint = f"; did you mean {number}{fits[0]}?" if fits else f"; check the unit (accepted: {', '.join(kind.units)})"

@@ -40,7 +40,8 @@ def register(subparsers) -> None:
                    help="cutting force constant C0, N/m² or with a unit (2000N/mm^2): adds a [cut] table to --model-out")
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of the [cut] (default 1)")
-    orient.add_argument("--beta", type=units.option(units.ANGLE, "deg", flag="--beta"), metavar="DEG", help="force angle β from the tangent axis: factor = sin β")
+    orient.add_argument("--beta", type=units.option(units.ANGLE, "deg", flag="--beta"), metavar="DEG",
+                        help="force angle β from the tangent axis: factor = sin β")
     p.add_argument("--plot", metavar="OUT.png", help="write the stabilisation diagram and measured vs fitted FRF")
     p.set_defaults(run=run)
 

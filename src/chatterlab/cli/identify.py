@@ -27,7 +27,8 @@ def register(subparsers) -> None:
     p.add_argument("--method", choices=("fft", "h1"), default="fft", help="FFT division (default) or H1")
     p.add_argument("--form", choices=("receptance", "mobility", "inertance"), default="inertance",
                    help="form of the estimate (default inertance, as the paper's Figs. 6–8)")
-    p.add_argument("--dt", type=units.option(units.TIME, "s", flag="--dt"), default=None, metavar="S", help="time step, s (default 1/(20·max freq))")
+    p.add_argument("--dt", type=units.option(units.TIME, "s", flag="--dt"), default=None, metavar="S",
+                   help="time step, s (default 1/(20·max freq))")
     p.add_argument("--out", metavar="FILE", help="write the estimated FRF (.csv, .frf, .uff)")
     add_drive_options(p)
     p.set_defaults(run=run)

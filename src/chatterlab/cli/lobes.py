@@ -37,7 +37,8 @@ def register(subparsers) -> None:
     p.add_argument("--tangent", metavar="CHANNEL",
                    help="channel of --frf along the cutting speed t, for --beta (default: the other one of a 2×2)")
     p.add_argument("--speed-rpm", required=True, metavar="MIN:MAX",
-                   type=units.range_option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"), help="spindle-speed range, rpm")
+                   type=units.range_option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"),
+                   help="spindle-speed range, rpm (or with units: 1000rpm:50rps)")
     p.add_argument("--speed-points", type=int, default=DEFAULT_SPEED_POINTS, metavar="N",
                    help=f"points of the speed grid (default {DEFAULT_SPEED_POINTS})")
     p.add_argument("--lobes", type=int, metavar="N", help="highest lobe number N (default: all lobes in the range)")

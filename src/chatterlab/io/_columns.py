@@ -156,7 +156,8 @@ _ROLE_NAMES = {
     "phase": ("phase", "phi", "arg", "angle"),
 }
 _ROLE_OF_NAME = {name: role for role, names in _ROLE_NAMES.items() for name in names}
-_PHASE_UNITS = {"deg": "deg", "degree": "deg", "degrees": "deg", "°": "deg", "rad": "rad", "radian": "rad", "radians": "rad"}
+_PHASE_UNITS = {"deg": "deg", "degree": "deg", "degrees": "deg", "°": "deg",
+                "rad": "rad", "radian": "rad", "radians": "rad"}
 _UNIT_SUFFIXES = ("_hz", "_deg", "_rad")  # freq_hz, phase_deg, phase_rad
 _CANONICAL_HEADER = ("freq_hz", "re", "im")
 
@@ -275,7 +276,8 @@ class _Layout:
         if self.polar:
             how = {"deg": "degrees", "rad": "radians"}[phase_unit]
             if not phase_stated:
-                how += " (unit not stated: some |phase| > 2π)" if phase_unit == "deg" else " (unit not stated: every |phase| <= 2π)"
+                how += (" (unit not stated: some |phase| > 2π)" if phase_unit == "deg"
+                        else " (unit not stated: every |phase| <= 2π)")
             layout = f"read as magnitude/phase in {how} from columns {used}"
         elif tuple(self.columns[self.index[r]].text.lower() for r in roles) != _CANONICAL_HEADER:
             layout = f"read as real/imaginary from columns {used}"
@@ -328,7 +330,8 @@ def read_csv(path: str | os.PathLike) -> tuple[FRF, list[str]]:
         freq, a, b = (layout.number(cells, r, where) for r in ("freq", second, third))
         freq *= layout.freq_scale
         if layout.polar and a < 0:
-            raise DataFormatError(f"{where}: column {layout.columns[layout.index['mag']].text!r}: magnitude {a!r} is negative")
+            column = layout.columns[layout.index["mag"]].text
+            raise DataFormatError(f"{where}: column {column!r}: magnitude {a!r} is negative")
         _check_frequency(freq, previous, where)
         previous = freq
         rows.append((freq, a, b))
