@@ -212,9 +212,13 @@ FORCE = Kind("force", ("N", "kN"))
 ANGLE = Kind("angle", ("deg", "rad"))
 
 
+def _named(kind: Kind) -> str:
+    """``"a chip width"``, ``"an angle"``."""
+    return f"{'an' if kind.name[0] in 'aeiou' else 'a'} {kind.name}"
+
+
 def _describe(kind: Kind) -> str:
-    article = "an" if kind.name[0] in "aeiou" else "a"
-    return f"{article} {kind.name} in {', '.join(kind.units)}"
+    return f"{_named(kind)} in {', '.join(kind.units)}"
 
 
 def parse_quantity(text: str, kind: Kind, *, unit: str, where: str) -> float:
@@ -261,8 +265,7 @@ def check_range(value_si: float, kind: Kind, *, where: str, written: str | None 
 
     The warning says how far it is from the reference value and which accepted unit would bring the
     number written (``written``, e.g. ``"2000"``; default: the value in the kind's first unit) into
-    the range: ``--c0 2000 N/m² is 1e6 times below
-    steel; did you mean 2000N/mm^2?``
+    the range: ``--c0 2000 N/m^2 is 1e6 times below steel; did you mean 2000N/mm^2?``
     """
     if kind.plausible is None or not math.isfinite(value_si) or value_si <= 0:
         return value_si
@@ -279,7 +282,7 @@ def check_range(value_si: float, kind: Kind, *, where: str, written: str | None 
         message = f"{shown} is {side} {name}"
     else:
         plausible = f"{lo / shown_factor:g}–{hi / shown_factor:g} {shown_unit}"
-        message = f"{shown} is outside the plausible {plausible} of {_describe(kind).split(' in ')[0]}"
+        message = f"{shown} is outside the plausible {plausible} of {_named(kind)}"
     number = written if written is not None else f"{value_si / shown_factor:g}"
     fits = [u for u in kind.units[1:] + kind.units[:1] if lo <= float(number) * parse_unit(u)[0] <= hi]
     hint = f"; did you mean {number}{fits[0]}?" if fits else f"; check the unit (accepted: {', '.join(kind.units)})"
