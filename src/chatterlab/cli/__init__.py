@@ -52,7 +52,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from chatterlab.cli._common import declared_outputs
 
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a usage error (exit 2, e.g. a bad unit in --c0), --help or --version (0)
+        return int(exc.code or 0)
     if args.command is None:
         parser.print_help()
         return 0

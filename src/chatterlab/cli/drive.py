@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from chatterlab import units
 from chatterlab.cli._common import figure_writer, file_options, json_text, load_model_option
 from chatterlab.errors import ConfigError
 
@@ -15,8 +16,8 @@ def register(subparsers) -> None:
     )
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML) with [[drives]]")
     p.add_argument("--out", metavar="DIR", help="folder for the Bode and step-response plots (PNG; created if missing)")
-    p.add_argument("--low-freq", type=float, default=0.01, metavar="HZ",
-                   help="frequency of the low-frequency stiffness, Hz (default 0.01)")
+    p.add_argument("--low-freq", type=units.option(units.FREQUENCY, "Hz", flag="--low-freq"), default=0.01, metavar="HZ",
+                   help="frequency of the low-frequency stiffness, Hz or with a unit (default 0.01)")
     p.add_argument("--json", metavar="OUT", help="write the results as JSON")
     file_options(p, inputs=("--model",), outputs={"--out": "files", "--json": "text"})
     p.set_defaults(run=run)

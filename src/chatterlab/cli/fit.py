@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from chatterlab import units
 from chatterlab.cli._common import figure_writer, file_options, json_text, parse_range, positive_option
+from chatterlab.cli._measured import read_measured_frf
 from chatterlab.errors import ConfigError
 
 
@@ -18,7 +20,11 @@ def register(subparsers) -> None:
     )
     p.add_argument("--frf", required=True, metavar="FILE",
                    help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)")
-    p.add_argument("--range-hz", metavar="MIN:MAX", help="frequency band to fit, Hz (default: the whole file)")
+    p.add_argument("--convention", choices=("plus", "minus"),
+                   help="time convention of the file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
+                        "needed when a driving point looks like e^(-jωt)")
+    p.add_argument("--range-hz", metavar="MIN:MAX", type=units.range_option(units.FREQUENCY, "Hz", flag="--range-hz"),
+                   help="frequency band to fit, Hz (default: the whole file)")
     p.add_argument("--modes", type=int, metavar="N", help="keep the N most significant stable modes (default: all)")
     p.add_argument("--max-order", type=int, metavar="N", help="highest model order (default 40 / number of inputs, at least 8)")
     p.add_argument("--residuals", choices=("extended", "standard", "none"), default="extended",
@@ -30,11 +36,12 @@ def register(subparsers) -> None:
     p.add_argument("--model-out", metavar="OUT.toml", help='write a kind = "modal" model file of the driving point')
     p.add_argument("--point", metavar="NAME", help="tool-point name in --model-out (default: from the channel name)")
     p.add_argument("--direction", metavar="NAME", help="direction name in --model-out (default: from the channel name)")
-    p.add_argument("--c0", type=float, metavar="N_PER_M2",
-                   help="cutting force constant C0, N/m²: adds a [cut] table to --model-out")
+    p.add_argument("--c0", type=units.option(units.CUTTING_FORCE_CONSTANT, "N/m^2", flag="--c0"), metavar="C0",
+                   help="cutting force constant C0, N/m² or with a unit (2000N/mm^2): adds a [cut] table to --model-out")
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of the [cut] (default 1)")
-    orient.add_argument("--beta", type=float, metavar="DEG", help="force angle β from the tangent axis: factor = sin β")
+    orient.add_argument("--beta", type=units.option(units.ANGLE, "deg", flag="--beta"), metavar="DEG",
+                        help="force angle β from the tangent axis: factor = sin β")
     p.add_argument("--plot", metavar="OUT.png", help="write the stabilisation diagram and measured vs fitted FRF")
     file_options(p, inputs=("--frf",), outputs={"--json": "text", "--model-out": "text", "--plot": "binary"})
     p.set_defaults(run=run)
@@ -64,7 +71,7 @@ def _count(n: int, noun: str) -> str:
 
 def run(args) -> int:
     from chatterlab.identification import fit_modes
-    from chatterlab.io import dump_model, model_from_dict, read_frf
+    from chatterlab.io import dump_model, model_from_dict
 
     band = parse_range(args.range_hz, "--range-hz") if args.range_hz else None
     if args.modes is not None and args.modes < 1:
@@ -74,7 +81,7 @@ def run(args) -> int:
     if (args.point or args.direction) and not args.model_out:
         raise ConfigError("--point/--direction: go with --model-out")
     c0, factor = _cut_options(args)
-    measured = read_frf(args.frf)
+    measured = read_measured_frf(args.frf, convention=args.convention)
     fit = fit_modes(measured, freq_range_hz=band, n_modes=args.modes, max_order=args.max_order,
                     residuals=args.residuals, refine=args.refine)
     try:
