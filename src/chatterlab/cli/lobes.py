@@ -80,7 +80,7 @@ def run(args) -> int:
 
     lo, hi = parse_range(args.speed_rpm, "--speed-rpm")
     if lo <= 0:
-        raise ConfigError(f"--speed-rpm: spindle speeds must be > 0 rpm, got {args.speed_rpm!r}")
+        raise ConfigError(f"--speed-rpm: spindle speeds must be > 0 rpm, got {lo:g}:{hi:g}")
     if args.speed_points < 2:
         raise ConfigError(f"--speed-points: expected an integer >= 2, got {args.speed_points}")
     if args.lobes is not None and args.lobes < 0:
