@@ -3,7 +3,8 @@
 1. The oriented receptance G_y (eq. 2) on a frequency grid — a measured FRF's own frequencies,
    or, for a system, a grid that resolves every mode G_y sees (:func:`frequency_grid`).  Each local
    minimum of the limit width is refined: exactly for a system (bounded minimisation of
-   ``Re G_y``), through a local quadratic of ``1/G_y`` for a measured FRF; the refined points join the grid.
+   ``Re G_y``), through a local quadratic of ``1/G_y`` for a measured FRF where its neighbouring
+   samples confirm it (:mod:`chatterlab.process._minima`); the refined points join the grid.
 2. ``b_lim(f)`` from eq. 7 where ``Re G_y < 0`` and, for N = 0…N_max, the speed ``n_N(f)``
    from eq. 8 (:mod:`chatterlab.process.limit`).
 3. Each lobe is cut into *pieces* that are monotonic in speed, so that ``np.interp`` gives
@@ -21,12 +22,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, StateSpace, Structure, modes
 from chatterlab.errors import ModelError
 from chatterlab.process._grid import grid_around
+from chatterlab.process._minima import local_minima, refine_minima
 from chatterlab.process._oriented import oriented_system
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.diagram import Lobe, LobeDiagram
@@ -106,41 +107,6 @@ def oriented_receptance(source, cut: OrthogonalCut, *, point: str | None = "tool
     """
     o = _oriented(source, cut, point, freq_hz)
     return FRF(o.freq_hz, o.gy[None, None, :], "receptance", ("oriented",), ("cutting force",))
-
-
-def _local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Inner indices i where ``Re G_y < 0`` is a local minimum (b_lim a local minimum)."""
-    # A neighbour with Re G_y >= 0 (e.g. a sample right at resonance) is higher by definition; the
-    # bounded refinement between the neighbours still finds the minimum.
-    is_min = valid[1:-1] & (re[1:-1] <= re[:-2]) & (re[1:-1] < re[2:])
-    return np.flatnonzero(is_min) + 1
-
-
-def _inverse_quadratic(f: np.ndarray, g: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
-    """G_y between three measured points, through a quadratic of the dynamic stiffness 1/G_y.
-
-    A mode's dynamic stiffness ``k(1 - r² + 2jζr)`` is a quadratic in f, so this is exact for an
-    isolated mode and far better than interpolating G_y itself across a resonance.
-    """
-    coeffs = np.polyfit(f - f[1], 1.0 / g, 2)
-    return lambda x: 1.0 / np.polyval(coeffs, np.asarray(x, dtype=float) - f[1])
-
-
-def _refine_minima(o: _Oriented, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Frequencies and G_y at the minima of ``Re G_y`` between the neighbours of grid indices ``idx``.
-
-    A system is evaluated exactly; a measured FRF through :func:`_inverse_quadratic`.
-    """
-    f, g = o.freq_hz, o.gy
-    f_min = np.empty(idx.size)
-    g_min = np.empty(idx.size, dtype=complex)
-    for k, i in enumerate(idx):
-        evaluate = o.exact if o.exact is not None else _inverse_quadratic(f[i - 1 : i + 2], g[i - 1 : i + 2])
-        res = minimize_scalar(lambda x: float(evaluate(np.array([x]))[0].real), bounds=(f[i - 1], f[i + 1]),
-                              method="bounded", options={"xatol": 1e-10 * f[i]})
-        f_min[k] = res.x
-        g_min[k] = evaluate(np.array([res.x]))[0]
-    return f_min, g_min
 
 
 def _merge(f: np.ndarray, g: np.ndarray, f_new: np.ndarray, g_new: np.ndarray):
@@ -305,8 +271,7 @@ def lobes(
             "source: Re G_y >= 0 at every frequency, so no width of cut chatters; check the cut's "
             "normal/force directions and the sign convention of the FRF (e^{+jωt}: Im < 0 at resonance)"
         )
-    minima = _local_minima(re, valid)
-    f_refined, g_refined = _refine_minima(o, minima)
+    f_refined, g_refined = refine_minima(o.freq_hz, o.gy, local_minima(re, valid), o.exact)
     f, g = _merge(o.freq_hz, o.gy, f_refined, g_refined)
     valid = (g.real < 0) & (f > 0)
     b_all = b_lim(g, cut.c0)
@@ -321,8 +286,9 @@ def lobes(
     speeds = lobe_speed_rpm(fv, gv, numbers[:, None])  # (n_lobes, n_valid)
     pieces = _pieces(numbers, speeds, bv, fv, np.diff(idx) == 1)
 
-    # The refined minima are grid points of every lobe: insert their speeds, then the crossings.
-    min_speeds = speeds[:, np.isin(fv, f_refined)].ravel()
+    # The refined minima and the absolute minimum are points of every lobe: insert their speeds,
+    # then the crossings.
+    min_speeds = speeds[:, np.isin(fv, np.append(f_refined, f_at_min))].ravel()
     inside = (min_speeds > grid[0]) & (min_speeds < grid[-1])
     refined = np.union1d(grid, min_speeds[inside])
     _, active = _envelope(pieces, refined)

@@ -1,0 +1,104 @@
+"""Local minima of the limit width b_lim(f) = −1/(2·C0·Re G_y) (eq. 7), refined between the samples.
+
+* A **system** (G_y computable anywhere): a bounded minimisation of the exact ``Re G_y`` between
+  the neighbours of each grid minimum.
+* A **measured FRF** (G_y known at its samples only): between the neighbours of a sample minimum
+  the dynamic stiffness ``1/G_y`` is taken as the quadratic through the three samples — a mode's
+  ``k(1 − r² + 2jζr)`` is a quadratic in f, so this is exact for an isolated mode, noise-free.
+  Noise breaks that model, and three noisy samples can put a parabola's minimum far below every
+  sample (13 % on a log grid joined to a band 0.005 Hz fine).  So a refinement is only *accepted*
+  where the data support it: the quadratic through samples i−1, i, i+1 must predict the next
+  samples out, i−2 and i+2, to a relative error ``|G_pred/G − 1|`` of at most 1/10 of the drop
+  ``1 − b_refined/b_sample`` it makes.  Otherwise the sample minimum stands, so a measured FRF's
+  minimum is never lower than its data show by more than the data confirm.  Rejecting costs at
+  most ten times the model's own demonstrated error; on noisy data, whose samples disagree with any
+  three-point model by about the noise, the refinement is in effect off, and noise creates no
+  minima below the samples (no downward spikes in the lobes).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+__all__ = ["local_minima", "refine_minima"]
+
+# A measured refinement must be this many times larger than the error with which the three-point
+# model of 1/G_y predicts the next sample on each side.
+_SUPPORT_RATIO = 10.0
+_SUBSAMPLES = 33  # evaluations of the quadratic across a bracket, to screen the refinements
+
+
+def local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Inner indices i where ``Re G_y < 0`` is a local minimum (b_lim a local minimum)."""
+    # A neighbour with Re G_y >= 0 (e.g. a sample right at resonance) is higher by definition; the
+    # bounded refinement between the neighbours still finds the minimum.
+    is_min = valid[1:-1] & (re[1:-1] <= re[:-2]) & (re[1:-1] < re[2:])
+    return np.flatnonzero(is_min) + 1
+
+
+def _quadratic_inverse(f3: np.ndarray, g3: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """G_y at ``x`` from the quadratic of 1/G_y through three samples per row (Lagrange form).
+
+    ``f3``, ``g3``: shape (n, 3); ``x``: shape (n, m); returns (n, m).
+    """
+    y = 1.0 / g3
+    x0, x1, x2 = (f3[:, j : j + 1] for j in range(3))
+    q = (y[:, 0:1] * (x - x1) * (x - x2) / ((x0 - x1) * (x0 - x2))
+         + y[:, 1:2] * (x - x0) * (x - x2) / ((x1 - x0) * (x1 - x2))
+         + y[:, 2:3] * (x - x0) * (x - x1) / ((x2 - x0) * (x2 - x1)))
+    return 1.0 / q
+
+
+def _bounded_minimum(evaluate: Callable[[float], complex], lo: float, hi: float) -> tuple[float, complex]:
+    res = minimize_scalar(lambda x: evaluate(x).real, bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-10 * hi})
+    return float(res.x), evaluate(float(res.x))
+
+
+def _supported(f: np.ndarray, g: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The sample minima ``idx`` whose three-point refinement the next samples out confirm."""
+    inner = idx[(idx >= 2) & (idx <= f.size - 3)]
+    if inner.size == 0:
+        return inner
+    f3 = np.stack([f[inner - 1], f[inner], f[inner + 1]], axis=1)
+    g3 = np.stack([g[inner - 1], g[inner], g[inner + 1]], axis=1)
+    # Screen on a sub-grid of each bracket (vectorised); the accepted ones are then polished.
+    x = f3[:, :1] + (f3[:, 2:] - f3[:, :1]) * np.linspace(0.0, 1.0, _SUBSAMPLES)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lowest = np.min(_quadratic_inverse(f3, g3, x).real, axis=1)
+        drop = 1.0 - g[inner].real / lowest  # b_refined = b_sample·(1 − drop)
+        outer = np.stack([f[inner - 2], f[inner + 2]], axis=1)
+        predicted = _quadratic_inverse(f3, g3, outer)
+        error = np.max(np.abs(predicted / np.stack([g[inner - 2], g[inner + 2]], axis=1) - 1.0), axis=1)
+    ok = (lowest < 0) & (drop > 0) & (_SUPPORT_RATIO * error <= drop)
+    return inner[ok]
+
+
+def refine_minima(freq_hz: np.ndarray, gy: np.ndarray, idx: np.ndarray,
+                  exact: Callable[[np.ndarray], np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies (Hz) and G_y of the refined minima of ``Re G_y`` at the grid minima ``idx``.
+
+    With ``exact`` (a system's G_y) every minimum is refined exactly; without it (a measured FRF)
+    only those the data support (module docstring), the others keep their sample.
+    """
+    f, g = freq_hz, gy
+    if exact is None:
+        idx = _supported(f, g, idx)
+    f_min = np.empty(idx.size)
+    g_min = np.empty(idx.size, dtype=complex)
+    for k, i in enumerate(idx):
+        if exact is not None:
+            def evaluate(x, _exact=exact):
+                return _exact(np.array([x]))[0]
+        else:
+            def evaluate(x, _f3=f[None, i - 1 : i + 2], _g3=g[None, i - 1 : i + 2]):
+                return _quadratic_inverse(_f3, _g3, np.array([[x]]))[0, 0]
+        f_min[k], g_min[k] = _bounded_minimum(evaluate, f[i - 1], f[i + 1])
+    if exact is None:
+        # The polished minimum may not rise above the sample it refines.
+        keep = g_min.real < g[idx].real
+        f_min, g_min = f_min[keep], g_min[keep]
+    return f_min, g_min
