@@ -30,7 +30,8 @@ def register(subparsers) -> None:
     p.add_argument("--lobes", type=int, metavar="N", help="highest lobe number N (default: all lobes in the range)")
     p.add_argument("--point", metavar="NAME", help="tool point of the model (default: the model's)")
     add_drive_options(p)
-    p.add_argument("--json", metavar="OUT", help="write the diagram as JSON")
+    p.add_argument("--json", metavar="OUT", help="write the diagram as JSON (the envelope, the lobes as drawn)")
+    p.add_argument("--json-full", action="store_true", help="with --json: every lobe at every frequency")
     p.add_argument("--csv", metavar="OUT", help="write the envelope as CSV")
     p.add_argument("--plot", metavar="OUT.png", help="write the lobe diagram figure")
     p.set_defaults(run=run)
@@ -96,7 +97,7 @@ def run(args) -> int:
     print(f"envelope over {lo:g}–{hi:g} rpm: {np.min(env) * 1e3:.3f} … {np.max(env) * 1e3:.3f} mm "
           f"(lobes N = {min(ns)}…{max(ns)})")
     if args.json:
-        write_json(args.json, diagram.to_dict())
+        write_json(args.json, diagram.to_dict(full=args.json_full))
     if args.csv:
         atomic_write(args.csv, diagram.to_csv)
     if args.plot:

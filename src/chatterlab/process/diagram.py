@@ -1,4 +1,9 @@
-"""The stability lobe diagram result: lobes, their lower envelope, the absolute minimum (Fig. 9)."""
+"""The stability lobe diagram result: lobes, their lower envelope, the absolute minimum (Fig. 9).
+
+Outputs are bounded: :meth:`LobeDiagram.to_dict` stores the envelope on the speed grid and the
+lobes *as drawn* (:meth:`LobeDiagram.drawn_lobes`), every lobe at every frequency only with
+``full=True`` — 14 MB for an 8,000-point FRF, 1 GB for a million points.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +15,8 @@ import numpy as np
 
 __all__ = ["Lobe", "LobeDiagram"]
 
+DRAWN_TOLERANCE = 2e-3  # of the plot's width and height: about a pixel of the 150-dpi figure of `lobes --plot`
+
 
 def _jsonable(values: np.ndarray) -> list:
     """Floats as a list, non-finite entries (an infinite limit width) as None."""
@@ -18,6 +25,46 @@ def _jsonable(values: np.ndarray) -> list:
 
 def _number(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
+
+
+def _array(values, missing: float) -> np.ndarray:
+    """Inverse of :func:`_jsonable`: None becomes ``missing`` (inf for a width, NaN for a frequency)."""
+    return np.array([missing if x is None else x for x in values], dtype=float)
+
+
+def _simplified(x: np.ndarray, y: np.ndarray, tolerance: float, keep: np.ndarray) -> np.ndarray:
+    """Indices of the polyline (x, y) kept by Ramer–Douglas–Peucker at ``tolerance``, ascending.
+
+    Every dropped point lies within ``tolerance`` (Euclidean, in the units of x and y) of the
+    chord between the kept points around it.  ``keep``: indices kept in any case (the ends are
+    always kept).  Level-synchronous: every open interval is split at its farthest point at
+    once, so each pass is one vectorised sweep over the points not yet settled.
+    """
+    n = x.size
+    kept = np.zeros(n, dtype=bool)
+    kept[[0, n - 1]] = True
+    kept[keep] = True
+    open_ = ~kept  # points inside intervals that may still need a split
+    while open_.any():
+        anchors = np.flatnonzero(kept)
+        points = np.flatnonzero(open_)
+        left = anchors[np.searchsorted(anchors, points) - 1]
+        right = anchors[np.searchsorted(anchors, points)]
+        dx, dy = x[right] - x[left], y[right] - y[left]
+        px, py = x[points] - x[left], y[points] - y[left]
+        chord = np.hypot(dx, dy)
+        dist = np.where(chord > 0, np.abs(dx * py - dy * px) / np.where(chord > 0, chord, 1.0), np.hypot(px, py))
+        # The farthest point of each interval (intervals are runs of equal `left`).
+        starts = np.flatnonzero(np.concatenate([[True], left[1:] != left[:-1]]))
+        farthest = np.maximum.reduceat(dist, starts)
+        split = farthest > tolerance
+        run = np.repeat(np.arange(starts.size), np.diff(np.append(starts, points.size)))
+        at_max = (dist == farthest[run]) & split[run]
+        first_max = np.unique(run[at_max], return_index=True)[1]
+        kept[points[np.flatnonzero(at_max)[first_max]]] = True
+        open_[points[~split[run]]] = False
+        open_ &= ~kept
+    return np.flatnonzero(kept)
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +98,12 @@ class Lobe:
             "b_lim_m": _jsonable(self.b_lim_m),
             "chatter_freq_hz": _jsonable(self.chatter_freq_hz),
         }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Lobe:
+        """Inverse of :meth:`to_dict`."""
+        return cls(int(data["N"]), _array(data["speed_rpm"], math.inf), _array(data["b_lim_m"], math.inf),
+                   _array(data["chatter_freq_hz"], math.nan))
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,8 +151,49 @@ class LobeDiagram:
         s = np.asarray(speed_rpm, dtype=float)
         return np.interp(s, self.speed_rpm, self.b_lim_envelope_m, left=np.nan, right=np.nan)
 
-    def to_dict(self) -> dict:
-        """JSON-ready form; infinite limit widths become None."""
+    def plot_top_m(self) -> float:
+        """Top of the plot's b axis, m: 1.3 × the envelope's highest point, at most 10 × b_lim,min.
+
+        Lobes rise to vertical asymptotes; above this they are out of sight.
+        """
+        finite = np.isfinite(self.b_lim_envelope_m)
+        top = 1.3 * float(np.max(self.b_lim_envelope_m[finite])) if finite.any() else 3 * self.b_lim_min_m
+        return min(top, 10 * self.b_lim_min_m) if math.isfinite(self.b_lim_min_m) else top
+
+    def drawn_lobes(self, tolerance: float = DRAWN_TOLERANCE) -> tuple[Lobe, ...]:
+        """The lobes decimated to what the plot draws.
+
+        Rule: each branch is simplified (Ramer–Douglas–Peucker) in plot coordinates — speed over
+        the speed range, ``min(b, top)/top`` with ``top`` = :meth:`plot_top_m` — so that every
+        point left out lies within ``tolerance`` (a fraction of the plot's width and height) of
+        the drawn curve.  Always kept: each branch's ends, its lowest point (minima exactly),
+        and both points of every segment that crosses ``top`` (so a chord never cuts through the
+        visible part).  The number of points follows the curve's shape, not the FRF's sampling:
+        a noisy FRF's zig-zag below the tolerance is not drawn.
+        """
+        top = self.plot_top_m()
+        width = float(self.speed_rpm[-1] - self.speed_rpm[0]) or 1.0
+        out = []
+        for lobe in self.lobes:
+            if lobe.speed_rpm.size <= 2:
+                out.append(lobe)
+                continue
+            y = np.minimum(lobe.b_lim_m, top) / top
+            above = lobe.b_lim_m >= top
+            crossing = np.flatnonzero(above[1:] != above[:-1])
+            keep = np.concatenate([[int(np.argmin(lobe.b_lim_m))], crossing, crossing + 1])
+            i = _simplified((lobe.speed_rpm - self.speed_rpm[0]) / width, y, tolerance, keep)
+            out.append(Lobe(lobe.N, lobe.speed_rpm[i], lobe.b_lim_m[i], lobe.chatter_freq_hz[i]))
+        return tuple(out)
+
+    def to_dict(self, *, full: bool = False) -> dict:
+        """JSON-ready form; infinite limit widths become None.
+
+        The envelope is stored on the whole speed grid; the lobes as drawn
+        (:meth:`drawn_lobes`, whose rule ``lobes_drawn`` records), or with ``full=True`` every
+        branch at every frequency (the size of the FRF times the number of lobes).
+        """
+        lobes = self.lobes if full else self.drawn_lobes()
         return {
             "c0_n_per_m2": self.c0,
             "b_lim_min_m": _number(self.b_lim_min_m),
@@ -109,8 +203,27 @@ class LobeDiagram:
             "b_lim_envelope_m": _jsonable(self.b_lim_envelope_m),
             "chatter_freq_hz_envelope": _jsonable(self.chatter_freq_hz_envelope),
             "lobe_envelope": [int(n) for n in self.lobe_envelope],
-            "lobes": [lobe.to_dict() for lobe in self.lobes],
+            "lobes": [lobe.to_dict() for lobe in lobes],
+            "lobes_drawn": None if full else {"tolerance": DRAWN_TOLERANCE, "b_lim_top_m": _number(self.plot_top_m())},
         }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> LobeDiagram:
+        """Inverse of :meth:`to_dict` (the lobes as stored: all of them only from ``full=True``)."""
+        def scalar(key):
+            return math.nan if data[key] is None else float(data[key])
+
+        return cls(
+            speed_rpm=_array(data["speed_rpm"], math.nan),
+            b_lim_envelope_m=_array(data["b_lim_envelope_m"], math.inf),
+            chatter_freq_hz_envelope=_array(data["chatter_freq_hz_envelope"], math.nan),
+            lobe_envelope=np.array(data["lobe_envelope"], dtype=int),
+            lobes=tuple(Lobe.from_dict(lobe) for lobe in data["lobes"]),
+            b_lim_min_m=math.inf if data["b_lim_min_m"] is None else float(data["b_lim_min_m"]),
+            chatter_freq_hz_at_min=scalar("chatter_freq_hz_at_min"),
+            speed_rpm_at_min=scalar("speed_rpm_at_min"),
+            c0=float(data["c0_n_per_m2"]),
+        )
 
     def to_csv(self, path: str | os.PathLike) -> None:
         """Write the envelope: columns ``speed_rpm,b_lim_m,chatter_freq_hz,N`` (inf/nan where none)."""
@@ -132,10 +245,8 @@ class LobeDiagram:
             _, ax = plt.subplots(figsize=(8, 4.5))
         env_mm = 1e3 * self.b_lim_envelope_m
         finite = np.isfinite(env_mm)
-        # Lobes rise to vertical asymptotes: show up to a few times the envelope's highest point.
-        top = 1.3 * float(np.max(env_mm[finite])) if finite.any() else 1e3 * 3 * self.b_lim_min_m
-        top = min(top, 1e3 * 10 * self.b_lim_min_m) if math.isfinite(self.b_lim_min_m) else top
-        for lobe in self.lobes:
+        top = 1e3 * self.plot_top_m()
+        for lobe in self.drawn_lobes():
             ax.plot(lobe.speed_rpm, 1e3 * lobe.b_lim_m, color="0.6", lw=0.7)
         shown = np.where(finite, np.minimum(env_mm, top), top)
         ax.fill_between(self.speed_rpm, 0.0, shown, facecolor="none", edgecolor="tab:green",

@@ -7,8 +7,8 @@
    samples confirm it (:mod:`chatterlab.process._minima`); the refined points join the grid.
 2. ``b_lim(f)`` from eq. 7 where ``Re G_y < 0`` and, for N = 0…N_max, the speed ``n_N(f)``
    from eq. 8 (:mod:`chatterlab.process.limit`).
-3. Each lobe is cut into *pieces* that are monotonic in speed, so that ``np.interp`` gives
-   ``b_lim`` of every piece on the speed grid; the envelope is their minimum.
+3. The envelope on the speed grid is the minimum over the segments of all lobes
+   (:mod:`chatterlab.process._envelope`, O(n log n) in the data, noisy or not).
 4. The grid is refined: the exact lobe-minimum speeds are inserted, and where the lobe forming
    the envelope changes between two grid points the crossing (the envelope's peak) is located
    on the pieces and inserted too.
@@ -26,6 +26,7 @@ import numpy as np
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, StateSpace, Structure, modes
 from chatterlab.errors import ModelError
+from chatterlab.process._envelope import LobeCurves, crossings, envelope
 from chatterlab.process._grid import grid_around
 from chatterlab.process._minima import local_minima, refine_minima
 from chatterlab.process._oriented import oriented_system
@@ -120,78 +121,6 @@ def _merge(f: np.ndarray, g: np.ndarray, f_new: np.ndarray, g_new: np.ndarray):
     return f_all[distinct], g_all[distinct]
 
 
-@dataclass(frozen=True)
-class _Piece:
-    """A stretch of one lobe that is monotonic in speed: speeds ascending, with b and f alike."""
-
-    lobe: int
-    speed: np.ndarray
-    b: np.ndarray
-    freq: np.ndarray
-
-    def at(self, s: np.ndarray) -> np.ndarray:
-        """b_lim of the piece at speeds ``s``, inf outside its speed range."""
-        return np.interp(s, self.speed, self.b, left=np.inf, right=np.inf)
-
-
-def _pieces(lobe_numbers: np.ndarray, speed: np.ndarray, b: np.ndarray, f: np.ndarray,
-            joined: np.ndarray) -> list[_Piece]:
-    """Cut every lobe (rows of ``speed``) into pieces monotonic in speed.
-
-    ``joined[t]`` tells whether the valid points t and t+1 are neighbours on the frequency grid
-    (same band of ``Re G_y < 0``).  Turning points belong to both pieces they separate.
-    """
-    pieces = []
-    for row, n in enumerate(lobe_numbers):
-        step = np.diff(speed[row])
-        key = np.where(joined, np.where(step >= 0, 1, -1), 0)
-        starts = np.flatnonzero((key != 0) & np.concatenate([[True], key[1:] != key[:-1]]))
-        ends = np.flatnonzero((key != 0) & np.concatenate([key[1:] != key[:-1], [True]]))
-        for t0, t1 in zip(starts, ends):
-            sl = slice(t0, t1 + 2)
-            s, bb, ff = speed[row, sl], b[sl], f[sl]
-            if key[t0] < 0:
-                s, bb, ff = s[::-1], bb[::-1], ff[::-1]
-            pieces.append(_Piece(int(n), s, bb, ff))
-    return pieces
-
-
-def _envelope(pieces: list[_Piece], grid: np.ndarray):
-    """Minimum over the pieces on ``grid``: b (inf where none), index of the active piece (-1)."""
-    env = np.full(grid.size, np.inf)
-    active = np.full(grid.size, -1)
-    for k, p in enumerate(pieces):
-        i0 = np.searchsorted(grid, p.speed[0], side="left")
-        i1 = np.searchsorted(grid, p.speed[-1], side="right")
-        if i1 <= i0:
-            continue
-        vals = np.interp(grid[i0:i1], p.speed, p.b)
-        lower = vals < env[i0:i1]
-        env[i0:i1][lower] = vals[lower]
-        active[i0:i1][lower] = k
-    return env, active
-
-
-def _crossings(pieces: list[_Piece], grid: np.ndarray, active: np.ndarray) -> np.ndarray:
-    """Speeds where the piece forming the envelope hands over to the next, between grid points."""
-    out = []
-    for i in np.flatnonzero((active[:-1] != active[1:]) & (active[:-1] >= 0) & (active[1:] >= 0)):
-        a, b = pieces[active[i]], pieces[active[i + 1]]
-        lo, hi = grid[i], grid[i + 1]
-        inside = [p.speed[(p.speed > lo) & (p.speed < hi)] for p in (a, b)]
-        s = np.unique(np.concatenate([[lo, hi], *inside]))
-        diff = a.at(s) - b.at(s)  # <= 0 while a is lower
-        j = int(np.argmax(diff > 0))
-        if j == 0:
-            continue
-        d0, d1 = diff[j - 1], diff[j]
-        if math.isfinite(d0) and math.isfinite(d1):
-            out.append(s[j - 1] + (s[j] - s[j - 1]) * (-d0) / (d1 - d0))
-        else:
-            out.append(s[j] if not math.isfinite(d0) else s[j - 1])
-    return np.asarray(out, dtype=float)
-
-
 def _runs(mask: np.ndarray, joined: np.ndarray) -> list[slice]:
     """Slices of the maximal runs of True in ``mask`` whose neighbours are ``joined``."""
     links = mask[:-1] & mask[1:] & joined
@@ -213,17 +142,6 @@ def _highest_lobe(n_lobes, f_valid: np.ndarray, b_valid: np.ndarray, b_min: floa
                       f"computing N = 0…{_MAX_LOBES} only", stacklevel=3)
         n_max = _MAX_LOBES
     return n_max
-
-
-def _envelope_lobes(pieces: list[_Piece], grid: np.ndarray, active: np.ndarray):
-    """Chatter frequency (Hz, NaN) and lobe number (-1) of the piece forming the envelope."""
-    freq = np.full(grid.size, np.nan)
-    lobe = np.full(grid.size, -1)
-    for k in np.unique(active[active >= 0]):
-        at = active == k
-        freq[at] = np.interp(grid[at], pieces[k].speed, pieces[k].freq)
-        lobe[at] = pieces[k].lobe
-    return freq, lobe
 
 
 def lobes(
@@ -284,17 +202,16 @@ def lobes(
     idx = np.flatnonzero(valid)
     fv, gv, bv = f[idx], g[idx], b_all[idx]
     speeds = lobe_speed_rpm(fv, gv, numbers[:, None])  # (n_lobes, n_valid)
-    pieces = _pieces(numbers, speeds, bv, fv, np.diff(idx) == 1)
+    curves = LobeCurves(numbers, speeds, bv, fv, np.diff(idx) == 1)
 
     # The refined minima and the absolute minimum are points of every lobe: insert their speeds,
     # then the crossings.
     min_speeds = speeds[:, np.isin(fv, np.append(f_refined, f_at_min))].ravel()
     inside = (min_speeds > grid[0]) & (min_speeds < grid[-1])
     refined = np.union1d(grid, min_speeds[inside])
-    _, active = _envelope(pieces, refined)
-    refined = np.union1d(refined, _crossings(pieces, refined, active))
-    env, active = _envelope(pieces, refined)
-    env_freq, env_lobe = _envelope_lobes(pieces, refined, active)
+    refined = np.union1d(refined, crossings(curves, refined, envelope(curves, refined)))
+    result = envelope(curves, refined)
+    env, env_freq, env_lobe = result.b_lim_m, result.chatter_freq_hz(curves, refined), result.lobe(curves)
     touching = np.flatnonzero(env <= b_min * (1 + 1e-9))
     if touching.size:
         speed_at_min = float(refined[touching[-1]])

@@ -1,0 +1,170 @@
+"""Lower envelope of the lobes on a speed grid, in O(n log n) of the data (paper Fig. 9).
+
+Lobe N is the polyline through the points ``(speed_N(f_t), b_lim(f_t))`` of the frequencies
+``f_t`` where ``Re G_y < 0``; consecutive points are joined where they are neighbours on the
+frequency grid (same band).  The envelope at a grid speed s is the lowest value, over all
+segments whose speed span holds s, of the segment's linear interpolation.
+
+All segments of a lobe are handled at once: ``searchsorted`` gives the grid points each one spans,
+the (segment, grid point) pairs are enumerated with ``repeat``, and ``minimum.at`` reduces them per
+grid point.  The cost is one pass over the lobe's points plus one per grid point a segment spans
+(a lobe spans the speed range about once or twice), so a noisy FRF, whose lobes zig-zag into
+millions of tiny monotonic *pieces*, costs no more than a clean one — the former loop over pieces,
+with two ``searchsorted`` calls each, took 14–100 s for large noisy FRFs.
+
+A *piece* is a maximal run of segments of one lobe, joined and monotonic in speed (turning points
+belong to both pieces they separate); on a piece ``b_lim`` is a function of speed.  Where the piece
+forming the envelope changes between two grid points, the crossing of the two pieces (the
+envelope's peak) is located exactly on their polylines.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import operator
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["LobeCurves", "Envelope", "envelope", "crossings"]
+
+
+@dataclass(frozen=True)
+class LobeCurves:
+    """Lobes N = ``numbers`` as polylines over shared frequency points.
+
+    numbers : (n_lobes,) lobe numbers; speed_rpm : (n_lobes, n_points); b_lim_m, freq_hz :
+    (n_points,); joined : (n_points − 1,) bool, points t and t+1 are neighbours on the frequency grid.
+    """
+
+    numbers: np.ndarray
+    speed_rpm: np.ndarray
+    b_lim_m: np.ndarray
+    freq_hz: np.ndarray
+    joined: np.ndarray
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """The envelope on a speed grid and, per grid point, the segment forming it.
+
+    b_lim_m (inf where no lobe reaches); row (-1 where none): lobe row; seg: first point t of the
+    segment (t, t+1); piece_first, piece_last: first and last point of its piece.
+    """
+
+    b_lim_m: np.ndarray
+    row: np.ndarray
+    seg: np.ndarray
+    piece_first: np.ndarray
+    piece_last: np.ndarray
+
+    def chatter_freq_hz(self, curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
+        """Chatter frequency of the segment forming the envelope, Hz (NaN where none)."""
+        out = np.full(grid.size, np.nan)
+        at = self.row >= 0
+        r, t = self.row[at], self.seg[at]
+        s0, s1 = curves.speed_rpm[r, t], curves.speed_rpm[r, t + 1]
+        f0, f1 = curves.freq_hz[t], curves.freq_hz[t + 1]
+        out[at] = f0 + _fraction(grid[at], s0, s1) * (f1 - f0)
+        return out
+
+    def lobe(self, curves: LobeCurves) -> np.ndarray:
+        """Lobe number N forming the envelope (-1 where none)."""
+        return np.where(self.row >= 0, curves.numbers[np.maximum(self.row, 0)], -1)
+
+
+def _fraction(s: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
+    """Position of s on the segments (s0, s1), 0…1; 0 on a segment of zero length."""
+    span = s1 - s0
+    return np.divide(s - s0, span, out=np.zeros_like(s), where=span != 0)
+
+
+def _row_pieces(speed: np.ndarray, joined: np.ndarray):
+    """Segments of one lobe (first points t) and the first/last point of the piece of each."""
+    seg = np.flatnonzero(joined)
+    rising = speed[seg + 1] >= speed[seg]
+    new = np.ones(seg.size, dtype=bool)
+    new[1:] = (seg[1:] != seg[:-1] + 1) | (rising[1:] != rising[:-1])
+    piece = np.cumsum(new) - 1
+    first = seg[new]
+    last = seg[np.concatenate([new[1:], [True]])] + 1
+    return seg, first[piece], last[piece]
+
+
+def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
+    """Minimum over all lobes on the speed grid ``grid`` (rpm, increasing); ties go to the
+    lower lobe row, then to the lower frequency."""
+    n = grid.size
+    env = np.full(n, np.inf)
+    row_of = np.full(n, -1)
+    seg_of = np.zeros(n, dtype=int)
+    first_of = np.zeros(n, dtype=int)
+    last_of = np.zeros(n, dtype=int)
+    b = curves.b_lim_m
+    for row in range(curves.numbers.size):
+        speed = curves.speed_rpm[row]
+        seg, first, last = _row_pieces(speed, curves.joined)
+        s0, s1 = speed[seg], speed[seg + 1]
+        i0 = np.searchsorted(grid, np.minimum(s0, s1), side="left")
+        i1 = np.searchsorted(grid, np.maximum(s0, s1), side="right")
+        counts = np.maximum(i1 - i0, 0)
+        spans = np.flatnonzero(counts)
+        if spans.size == 0:
+            continue
+        counts = counts[spans]
+        pair_seg = np.repeat(spans, counts)  # index into seg, in segment order
+        offset = np.arange(pair_seg.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        pair_grid = i0[pair_seg] + offset
+        t = seg[pair_seg]
+        vals = b[t] + _fraction(grid[pair_grid], s0[pair_seg], s1[pair_seg]) * (b[t + 1] - b[t])
+        row_min = np.full(n, np.inf)
+        np.minimum.at(row_min, pair_grid, vals)
+        winner = np.flatnonzero(vals == row_min[pair_grid])
+        g_win, first_pair = np.unique(pair_grid[winner], return_index=True)  # the lowest segment
+        k = pair_seg[winner[first_pair]]
+        lower = row_min[g_win] < env[g_win]
+        g_win, k = g_win[lower], k[lower]
+        env[g_win] = row_min[g_win]
+        row_of[g_win] = row
+        seg_of[g_win], first_of[g_win], last_of[g_win] = seg[k], first[k], last[k]
+    return Envelope(env, row_of, seg_of, first_of, last_of)
+
+
+def _piece_window(curves: LobeCurves, piece: tuple[int, int, int], lo: float, hi: float):
+    """A piece's points with speeds in (lo, hi) and one more on each side, speeds ascending.
+
+    A piece is monotonic in speed, so the window is found by bisection: long pieces cost log n.
+    """
+    row, first, last = piece
+    speed = curves.speed_rpm[row]
+    key = None if speed[last] >= speed[first] else operator.neg
+    a, z = (lo, hi) if key is None else (-hi, -lo)
+    i0 = max(bisect.bisect_right(speed, a, first, last + 1, key=key) - 1, first)
+    i1 = min(bisect.bisect_left(speed, z, first, last + 1, key=key) + 1, last + 1)
+    s, b = speed[i0:i1], curves.b_lim_m[i0:i1]
+    return (s, b) if key is None else (s[::-1], b[::-1])
+
+
+def crossings(curves: LobeCurves, grid: np.ndarray, env: Envelope) -> np.ndarray:
+    """Speeds where the piece forming the envelope hands over to the next, between grid points."""
+    piece_key = np.where(env.row >= 0, env.row * curves.b_lim_m.size + env.piece_first, -1)
+    handover = np.flatnonzero((piece_key[:-1] != piece_key[1:]) & (env.row[:-1] >= 0) & (env.row[1:] >= 0))
+    out = []
+    for i in handover:
+        lo, hi = grid[i], grid[i + 1]
+        a, b = (_piece_window(curves, (int(env.row[k]), int(env.piece_first[k]), int(env.piece_last[k])), lo, hi)
+                for k in (i, i + 1))
+        s = np.unique(np.concatenate([[lo, hi], a[0], b[0]]))
+        s = s[(s >= lo) & (s <= hi)]
+        at = [np.interp(s, *w, left=np.inf, right=np.inf) for w in (a, b)]
+        diff = at[0] - at[1]  # <= 0 while a is lower
+        j = int(np.argmax(diff > 0))
+        if j == 0:
+            continue
+        d0, d1 = diff[j - 1], diff[j]
+        if math.isfinite(d0) and math.isfinite(d1):
+            out.append(s[j - 1] + (s[j] - s[j - 1]) * (-d0) / (d1 - d0))
+        else:
+            out.append(s[j] if not math.isfinite(d0) else s[j - 1])
+    return np.asarray(out, dtype=float)
