@@ -80,16 +80,15 @@ def _fraction(s: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
     return np.divide(s - s0, span, out=np.zeros_like(s), where=span != 0)
 
 
-def _row_pieces(speed: np.ndarray, joined: np.ndarray):
-    """Segments of one lobe (first points t) and the first/last point of the piece of each."""
-    seg = np.flatnonzero(joined)
+def _row_pieces(speed: np.ndarray, seg: np.ndarray):
+    """First and last point of the piece of each segment (t, t+1), t in ``seg``, of one lobe."""
     rising = speed[seg + 1] >= speed[seg]
     new = np.ones(seg.size, dtype=bool)
     new[1:] = (seg[1:] != seg[:-1] + 1) | (rising[1:] != rising[:-1])
     piece = np.cumsum(new) - 1
     first = seg[new]
     last = seg[np.concatenate([new[1:], [True]])] + 1
-    return seg, first[piece], last[piece]
+    return first[piece], last[piece]
 
 
 def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
@@ -102,12 +101,17 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     first_of = np.zeros(n, dtype=int)
     last_of = np.zeros(n, dtype=int)
     b = curves.b_lim_m
+    seg = np.flatnonzero(curves.joined)
     for row in range(curves.numbers.size):
         speed = curves.speed_rpm[row]
-        seg, first, last = _row_pieces(speed, curves.joined)
+        first, last = _row_pieces(speed, seg)
+        # Grid points at or above each lobe point (one search per point, shared by its segments).
+        at_or_above = np.searchsorted(grid, speed, side="left")
+        above = at_or_above + (grid[np.minimum(at_or_above, n - 1)] == speed)
         s0, s1 = speed[seg], speed[seg + 1]
-        i0 = np.searchsorted(grid, np.minimum(s0, s1), side="left")
-        i1 = np.searchsorted(grid, np.maximum(s0, s1), side="right")
+        rising = s1 >= s0
+        i0 = np.where(rising, at_or_above[seg], at_or_above[seg + 1])
+        i1 = np.where(rising, above[seg + 1], above[seg])
         counts = np.maximum(i1 - i0, 0)
         spans = np.flatnonzero(counts)
         if spans.size == 0:
