@@ -179,6 +179,9 @@ def lobes(
     Returns
     -------
     LobeDiagram
+        For a measured FRF, ``b_lim_min_m`` is the lowest sample's limit, or below it only where
+        the three-point refinement is confirmed by the next samples on each side
+        (:mod:`chatterlab.process._minima`): noise never pulls it below the data.
     """
     grid = speed_grid(speed_rpm, n_speeds)
     o = _oriented(source, cut, point, freq_hz)
