@@ -52,6 +52,11 @@ def _quadratic_inverse(f3: np.ndarray, g3: np.ndarray, x: np.ndarray) -> np.ndar
     return 1.0 / q
 
 
+def _quadratic_at(f3: np.ndarray, g3: np.ndarray) -> Callable[[float], complex]:
+    """G_y at one frequency from the quadratic of 1/G_y through the samples (f3, g3)."""
+    return lambda x: complex(_quadratic_inverse(f3[None, :], g3[None, :], np.array([[x]]))[0, 0])
+
+
 def _bounded_minimum(evaluate: Callable[[float], complex], lo: float, hi: float) -> tuple[float, complex]:
     res = minimize_scalar(lambda x: evaluate(x).real, bounds=(lo, hi), method="bounded",
                           options={"xatol": 1e-10 * hi})
@@ -89,13 +94,12 @@ def refine_minima(freq_hz: np.ndarray, gy: np.ndarray, idx: np.ndarray,
         idx = _supported(f, g, idx)
     f_min = np.empty(idx.size)
     g_min = np.empty(idx.size, dtype=complex)
+
+    def exact_at(x: float) -> complex:
+        return complex(exact(np.array([x]))[0])
+
     for k, i in enumerate(idx):
-        if exact is not None:
-            def evaluate(x, _exact=exact):
-                return _exact(np.array([x]))[0]
-        else:
-            def evaluate(x, _f3=f[None, i - 1 : i + 2], _g3=g[None, i - 1 : i + 2]):
-                return _quadratic_inverse(_f3, _g3, np.array([[x]]))[0, 0]
+        evaluate = exact_at if exact is not None else _quadratic_at(f[i - 1 : i + 2], g[i - 1 : i + 2])
         f_min[k], g_min[k] = _bounded_minimum(evaluate, f[i - 1], f[i + 1])
     if exact is None:
         # The polished minimum may not rise above the sample it refines.
