@@ -65,6 +65,10 @@ def test_noisy_frf_minimum_is_supported_by_the_samples(kind, seed):
     assert d.b_lim_min_m >= lowest_sample * (1 - 1e-12)
     assert np.min(d.b_lim_envelope_m) >= lowest_sample * (1 - 1e-12)
     assert min(float(np.min(lobe.b_lim_m)) for lobe in d.lobes) >= lowest_sample * (1 - 1e-12)
+    # No spikes: at 1 % noise no three-point refinement is confirmed by its neighbours, so every
+    # point of every lobe is a measured sample (the former code added one per noisy local minimum).
+    for lobe in d.lobes:
+        assert np.isin(lobe.chatter_freq_hz, f).all()
     # Within the noise of the truth: b has about 1 % noise near the minimum (phase −135°), and the
     # lowest of n samples in the dip lies about √(2 ln n) standard deviations low.
     n_dip = int(np.count_nonzero(-1 / (2 * C0 * np.minimum(receptance(f).real, -1e-300)) <= 1.02 * B_TRUE))
