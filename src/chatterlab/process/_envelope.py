@@ -80,15 +80,14 @@ def _fraction(s: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
     return np.divide(s - s0, span, out=np.zeros_like(s), where=span != 0)
 
 
-def _row_pieces(speed: np.ndarray, seg: np.ndarray):
-    """First and last point of the piece of each segment (t, t+1), t in ``seg``, of one lobe."""
-    rising = speed[seg + 1] >= speed[seg]
+def _piece_bounds(seg: np.ndarray, rising: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First and last point of the pieces of segments ``seg[k]`` of one lobe (``rising``: per segment)."""
     new = np.ones(seg.size, dtype=bool)
     new[1:] = (seg[1:] != seg[:-1] + 1) | (rising[1:] != rising[:-1])
-    piece = np.cumsum(new) - 1
-    first = seg[new]
-    last = seg[np.concatenate([new[1:], [True]])] + 1
-    return first[piece], last[piece]
+    starts = np.flatnonzero(new)
+    piece = np.searchsorted(starts, k, side="right") - 1
+    ends = np.append(starts[1:], seg.size) - 1
+    return seg[starts[piece]], seg[ends[piece]] + 1
 
 
 def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
@@ -104,7 +103,6 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     seg = np.flatnonzero(curves.joined)
     for row in range(curves.numbers.size):
         speed = curves.speed_rpm[row]
-        first, last = _row_pieces(speed, seg)
         # Grid points at or above each lobe point (one search per point, shared by its segments).
         at_or_above = np.searchsorted(grid, speed, side="left")
         above = at_or_above + (grid[np.minimum(at_or_above, n - 1)] == speed)
@@ -131,7 +129,8 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
         g_win, k = g_win[lower], k[lower]
         env[g_win] = row_min[g_win]
         row_of[g_win] = row
-        seg_of[g_win], first_of[g_win], last_of[g_win] = seg[k], first[k], last[k]
+        seg_of[g_win] = seg[k]
+        first_of[g_win], last_of[g_win] = _piece_bounds(seg, rising, k)
     return Envelope(env, row_of, seg_of, first_of, last_of)
 
 
