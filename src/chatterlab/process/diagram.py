@@ -1,8 +1,8 @@
 """The stability lobe diagram result: lobes, their lower envelope, the absolute minimum (Fig. 9).
 
 Outputs are bounded: :meth:`LobeDiagram.to_dict` stores the envelope on the speed grid and the
-lobes *as drawn* (:meth:`LobeDiagram.drawn_lobes`), every lobe at every frequency only with
-``full=True`` — 14 MB for an 8,000-point FRF, 1 GB for a million points.
+lobes *as drawn* (:meth:`LobeDiagram.drawn_lobes`); every lobe at every frequency, n_freq × n_lobes
+values, only with ``full=True`` (for a 100,000-point noisy FRF 80 MB of JSON in full, 0.7 MB as drawn).
 """
 
 from __future__ import annotations
