@@ -153,7 +153,7 @@ def _run() -> None:
     full = len(json.dumps(d.to_dict(full=True)))
     drawn = len(json.dumps(d.to_dict()))
     print(f"lobes() of a {args.json_freqs}-point noisy FRF: {t_lobes:.2f} s; JSON: full {full / 1e6:.2f} MB "
-          f"(the former output), as drawn {drawn / 1e6:.3f} MB  ({full / drawn:.0f}x smaller)")
+          f"(every lobe point, the former format), as drawn {drawn / 1e6:.3f} MB  ({full / drawn:.0f}x smaller)")
 
 
 if __name__ == "__main__":
