@@ -76,9 +76,10 @@ def test_json_of_a_large_noisy_frf_is_bounded_and_agrees_with_the_full_data(larg
         assert float(np.min(kept.b_lim_m)) == float(np.min(full.b_lim_m))  # minima kept exactly
         # Every point of the full lobe is within the tolerance of the drawn polyline's chord that
         # spans it, in plot coordinates (speed / range, min(b, top) / top).
-        at = np.searchsorted(full.chatter_freq_hz, kept.chatter_freq_hz) if np.all(np.diff(full.chatter_freq_hz) > 0) \
-            else None
-        assert at is not None and np.array_equal(full.chatter_freq_hz[at], kept.chatter_freq_hz)
+        assert np.all(np.diff(full.chatter_freq_hz) > 0)  # a branch runs up in frequency
+        at = np.searchsorted(full.chatter_freq_hz, kept.chatter_freq_hz)  # the kept points' indices
+        assert_array_equal(full.chatter_freq_hz[at], kept.chatter_freq_hz)
+        assert_array_equal(full.b_lim_m[at], kept.b_lim_m)
         x, y = (full.speed_rpm - x0) / width, np.minimum(full.b_lim_m, top) / top
         chord = np.searchsorted(at, np.arange(full.speed_rpm.size), side="right") - 1
         a, b = at[np.minimum(chord, at.size - 2)], at[np.minimum(chord + 1, at.size - 1)]

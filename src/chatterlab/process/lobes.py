@@ -221,11 +221,10 @@ def lobes(
     else:
         speed_at_min = float(refined[np.argmin(env)]) if np.isfinite(env).any() else math.nan
 
-    joined = np.diff(idx) == 1
     branches = [
         Lobe(int(n), speeds[row, run], bv[run], fv[run])
         for row, n in enumerate(numbers)
-        for run in _runs((speeds[row] >= grid[0]) & (speeds[row] <= grid[-1]), joined)
+        for run in _runs((speeds[row] >= grid[0]) & (speeds[row] <= grid[-1]), curves.joined)
         if run.stop - run.start >= 2
     ]
     return LobeDiagram(
