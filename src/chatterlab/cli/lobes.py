@@ -44,7 +44,8 @@ def register(subparsers) -> None:
     p.add_argument("--lobes", type=int, metavar="N", help="highest lobe number N (default: all lobes in the range)")
     p.add_argument("--point", metavar="NAME", help="tool point of the model (default: the model's)")
     add_drive_options(p)
-    p.add_argument("--json", metavar="OUT", help="write the diagram as JSON")
+    p.add_argument("--json", metavar="OUT", help="write the diagram as JSON (the envelope, the lobes as drawn)")
+    p.add_argument("--json-full", action="store_true", help="with --json: every lobe at every frequency")
     p.add_argument("--csv", metavar="OUT", help="write the envelope as CSV")
     p.add_argument("--plot", metavar="OUT.png", help="write the lobe diagram figure")
     file_options(p, inputs=("--frf", "--model"), outputs={"--json": "text", "--csv": "text", "--plot": "binary"})
@@ -83,6 +84,8 @@ def run(args) -> int:
         raise ConfigError(f"--speed-rpm: spindle speeds must be > 0 rpm, got {lo:g}:{hi:g}")
     if args.speed_points < 2:
         raise ConfigError(f"--speed-points: expected an integer >= 2, got {args.speed_points}")
+    if args.json_full and not args.json:
+        raise ConfigError("--json-full: goes with --json FILE (it says how much the JSON holds)")
     if args.lobes is not None and args.lobes < 0:
         raise ConfigError(f"--lobes: expected an integer >= 0, got {args.lobes}")
     speed = np.linspace(lo, hi, args.speed_points)
@@ -100,7 +103,7 @@ def run(args) -> int:
     print(f"envelope over {lo:g}–{hi:g} rpm: {np.min(env) * 1e3:.3f} … {np.max(env) * 1e3:.3f} mm "
           f"(lobes N = {min(ns)}…{max(ns)})")
     if args.json:
-        args.outputs.write_text("--json", json_text(diagram.to_dict()))
+        args.outputs.write_text("--json", json_text(diagram.to_dict(full=args.json_full)))
     if args.csv:
         args.outputs.write("--csv", diagram.to_csv)
     if args.plot:

@@ -3,11 +3,12 @@
 1. The oriented receptance G_y (eq. 2) on a frequency grid — a measured FRF's own frequencies,
    or, for a system, a grid that resolves every mode G_y sees (:func:`frequency_grid`).  Each local
    minimum of the limit width is refined: exactly for a system (bounded minimisation of
-   ``Re G_y``), through a local quadratic of ``1/G_y`` for a measured FRF; the refined points join the grid.
+   ``Re G_y``), through a local quadratic of ``1/G_y`` for a measured FRF where its neighbouring
+   samples confirm it (:mod:`chatterlab.process._minima`); the refined points join the grid.
 2. ``b_lim(f)`` from eq. 7 where ``Re G_y < 0`` and, for N = 0…N_max, the speed ``n_N(f)``
    from eq. 8 (:mod:`chatterlab.process.limit`).
-3. Each lobe is cut into *pieces* that are monotonic in speed, so that ``np.interp`` gives
-   ``b_lim`` of every piece on the speed grid; the envelope is their minimum.
+3. The envelope on the speed grid is the minimum over the segments of all lobes
+   (:mod:`chatterlab.process._envelope`, O(n log n) in the data, noisy or not).
 4. The grid is refined: the exact lobe-minimum speeds are inserted, and where the lobe forming
    the envelope changes between two grid points the crossing (the envelope's peak) is located
    on the pieces and inserted too.
@@ -21,12 +22,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, StateSpace, Structure, modes
 from chatterlab.errors import ModelError
+from chatterlab.process._envelope import LobeCurves, crossings, envelope
 from chatterlab.process._grid import grid_around
+from chatterlab.process._minima import local_minima, refine_minima
 from chatterlab.process._oriented import oriented_system
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.diagram import Lobe, LobeDiagram
@@ -108,41 +110,6 @@ def oriented_receptance(source, cut: OrthogonalCut, *, point: str | None = "tool
     return FRF(o.freq_hz, o.gy[None, None, :], "receptance", ("oriented",), ("cutting force",))
 
 
-def _local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Inner indices i where ``Re G_y < 0`` is a local minimum (b_lim a local minimum)."""
-    # A neighbour with Re G_y >= 0 (e.g. a sample right at resonance) is higher by definition; the
-    # bounded refinement between the neighbours still finds the minimum.
-    is_min = valid[1:-1] & (re[1:-1] <= re[:-2]) & (re[1:-1] < re[2:])
-    return np.flatnonzero(is_min) + 1
-
-
-def _inverse_quadratic(f: np.ndarray, g: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
-    """G_y between three measured points, through a quadratic of the dynamic stiffness 1/G_y.
-
-    A mode's dynamic stiffness ``k(1 - r² + 2jζr)`` is a quadratic in f, so this is exact for an
-    isolated mode and far better than interpolating G_y itself across a resonance.
-    """
-    coeffs = np.polyfit(f - f[1], 1.0 / g, 2)
-    return lambda x: 1.0 / np.polyval(coeffs, np.asarray(x, dtype=float) - f[1])
-
-
-def _refine_minima(o: _Oriented, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Frequencies and G_y at the minima of ``Re G_y`` between the neighbours of grid indices ``idx``.
-
-    A system is evaluated exactly; a measured FRF through :func:`_inverse_quadratic`.
-    """
-    f, g = o.freq_hz, o.gy
-    f_min = np.empty(idx.size)
-    g_min = np.empty(idx.size, dtype=complex)
-    for k, i in enumerate(idx):
-        evaluate = o.exact if o.exact is not None else _inverse_quadratic(f[i - 1 : i + 2], g[i - 1 : i + 2])
-        res = minimize_scalar(lambda x: float(evaluate(np.array([x]))[0].real), bounds=(f[i - 1], f[i + 1]),
-                              method="bounded", options={"xatol": 1e-10 * f[i]})
-        f_min[k] = res.x
-        g_min[k] = evaluate(np.array([res.x]))[0]
-    return f_min, g_min
-
-
 def _merge(f: np.ndarray, g: np.ndarray, f_new: np.ndarray, g_new: np.ndarray):
     """``f ∪ f_new`` sorted, with the new points replacing grid points they coincide with."""
     keep = ~np.isin(f, f_new)
@@ -152,78 +119,6 @@ def _merge(f: np.ndarray, g: np.ndarray, f_new: np.ndarray, g_new: np.ndarray):
     f_all, g_all = f_all[order], g_all[order]
     distinct = np.concatenate([[True], np.diff(f_all) > 0])
     return f_all[distinct], g_all[distinct]
-
-
-@dataclass(frozen=True)
-class _Piece:
-    """A stretch of one lobe that is monotonic in speed: speeds ascending, with b and f alike."""
-
-    lobe: int
-    speed: np.ndarray
-    b: np.ndarray
-    freq: np.ndarray
-
-    def at(self, s: np.ndarray) -> np.ndarray:
-        """b_lim of the piece at speeds ``s``, inf outside its speed range."""
-        return np.interp(s, self.speed, self.b, left=np.inf, right=np.inf)
-
-
-def _pieces(lobe_numbers: np.ndarray, speed: np.ndarray, b: np.ndarray, f: np.ndarray,
-            joined: np.ndarray) -> list[_Piece]:
-    """Cut every lobe (rows of ``speed``) into pieces monotonic in speed.
-
-    ``joined[t]`` tells whether the valid points t and t+1 are neighbours on the frequency grid
-    (same band of ``Re G_y < 0``).  Turning points belong to both pieces they separate.
-    """
-    pieces = []
-    for row, n in enumerate(lobe_numbers):
-        step = np.diff(speed[row])
-        key = np.where(joined, np.where(step >= 0, 1, -1), 0)
-        starts = np.flatnonzero((key != 0) & np.concatenate([[True], key[1:] != key[:-1]]))
-        ends = np.flatnonzero((key != 0) & np.concatenate([key[1:] != key[:-1], [True]]))
-        for t0, t1 in zip(starts, ends):
-            sl = slice(t0, t1 + 2)
-            s, bb, ff = speed[row, sl], b[sl], f[sl]
-            if key[t0] < 0:
-                s, bb, ff = s[::-1], bb[::-1], ff[::-1]
-            pieces.append(_Piece(int(n), s, bb, ff))
-    return pieces
-
-
-def _envelope(pieces: list[_Piece], grid: np.ndarray):
-    """Minimum over the pieces on ``grid``: b (inf where none), index of the active piece (-1)."""
-    env = np.full(grid.size, np.inf)
-    active = np.full(grid.size, -1)
-    for k, p in enumerate(pieces):
-        i0 = np.searchsorted(grid, p.speed[0], side="left")
-        i1 = np.searchsorted(grid, p.speed[-1], side="right")
-        if i1 <= i0:
-            continue
-        vals = np.interp(grid[i0:i1], p.speed, p.b)
-        lower = vals < env[i0:i1]
-        env[i0:i1][lower] = vals[lower]
-        active[i0:i1][lower] = k
-    return env, active
-
-
-def _crossings(pieces: list[_Piece], grid: np.ndarray, active: np.ndarray) -> np.ndarray:
-    """Speeds where the piece forming the envelope hands over to the next, between grid points."""
-    out = []
-    for i in np.flatnonzero((active[:-1] != active[1:]) & (active[:-1] >= 0) & (active[1:] >= 0)):
-        a, b = pieces[active[i]], pieces[active[i + 1]]
-        lo, hi = grid[i], grid[i + 1]
-        inside = [p.speed[(p.speed > lo) & (p.speed < hi)] for p in (a, b)]
-        s = np.unique(np.concatenate([[lo, hi], *inside]))
-        diff = a.at(s) - b.at(s)  # <= 0 while a is lower
-        j = int(np.argmax(diff > 0))
-        if j == 0:
-            continue
-        d0, d1 = diff[j - 1], diff[j]
-        if math.isfinite(d0) and math.isfinite(d1):
-            out.append(s[j - 1] + (s[j] - s[j - 1]) * (-d0) / (d1 - d0))
-        else:
-            out.append(s[j] if not math.isfinite(d0) else s[j - 1])
-    return np.asarray(out, dtype=float)
 
 
 def _runs(mask: np.ndarray, joined: np.ndarray) -> list[slice]:
@@ -247,17 +142,6 @@ def _highest_lobe(n_lobes, f_valid: np.ndarray, b_valid: np.ndarray, b_min: floa
                       f"computing N = 0…{_MAX_LOBES} only", stacklevel=3)
         n_max = _MAX_LOBES
     return n_max
-
-
-def _envelope_lobes(pieces: list[_Piece], grid: np.ndarray, active: np.ndarray):
-    """Chatter frequency (Hz, NaN) and lobe number (-1) of the piece forming the envelope."""
-    freq = np.full(grid.size, np.nan)
-    lobe = np.full(grid.size, -1)
-    for k in np.unique(active[active >= 0]):
-        at = active == k
-        freq[at] = np.interp(grid[at], pieces[k].speed, pieces[k].freq)
-        lobe[at] = pieces[k].lobe
-    return freq, lobe
 
 
 def lobes(
@@ -295,6 +179,9 @@ def lobes(
     Returns
     -------
     LobeDiagram
+        For a measured FRF, ``b_lim_min_m`` is the lowest sample's limit, or below it only where
+        the three-point refinement is confirmed by the next samples on each side
+        (:mod:`chatterlab.process._minima`): noise never pulls it below the data.
     """
     grid = speed_grid(speed_rpm, n_speeds)
     o = _oriented(source, cut, point, freq_hz)
@@ -305,8 +192,7 @@ def lobes(
             "source: Re G_y >= 0 at every frequency, so no width of cut chatters; check the cut's "
             "normal/force directions and the sign convention of the FRF (e^{+jωt}: Im < 0 at resonance)"
         )
-    minima = _local_minima(re, valid)
-    f_refined, g_refined = _refine_minima(o, minima)
+    f_refined, g_refined = refine_minima(o.freq_hz, o.gy, local_minima(re, valid), o.exact)
     f, g = _merge(o.freq_hz, o.gy, f_refined, g_refined)
     valid = (g.real < 0) & (f > 0)
     b_all = b_lim(g, cut.c0)
@@ -319,27 +205,26 @@ def lobes(
     idx = np.flatnonzero(valid)
     fv, gv, bv = f[idx], g[idx], b_all[idx]
     speeds = lobe_speed_rpm(fv, gv, numbers[:, None])  # (n_lobes, n_valid)
-    pieces = _pieces(numbers, speeds, bv, fv, np.diff(idx) == 1)
+    curves = LobeCurves(numbers, speeds, bv, fv, np.diff(idx) == 1)
 
-    # The refined minima are grid points of every lobe: insert their speeds, then the crossings.
-    min_speeds = speeds[:, np.isin(fv, f_refined)].ravel()
+    # The refined minima and the absolute minimum are points of every lobe: insert their speeds,
+    # then the crossings.
+    min_speeds = speeds[:, np.isin(fv, np.append(f_refined, f_at_min))].ravel()
     inside = (min_speeds > grid[0]) & (min_speeds < grid[-1])
     refined = np.union1d(grid, min_speeds[inside])
-    _, active = _envelope(pieces, refined)
-    refined = np.union1d(refined, _crossings(pieces, refined, active))
-    env, active = _envelope(pieces, refined)
-    env_freq, env_lobe = _envelope_lobes(pieces, refined, active)
+    refined = np.union1d(refined, crossings(curves, refined, envelope(curves, refined)))
+    result = envelope(curves, refined)
+    env, env_freq, env_lobe = result.b_lim_m, result.chatter_freq_hz(curves, refined), result.lobe(curves)
     touching = np.flatnonzero(env <= b_min * (1 + 1e-9))
     if touching.size:
         speed_at_min = float(refined[touching[-1]])
     else:
         speed_at_min = float(refined[np.argmin(env)]) if np.isfinite(env).any() else math.nan
 
-    joined = np.diff(idx) == 1
     branches = [
         Lobe(int(n), speeds[row, run], bv[run], fv[run])
         for row, n in enumerate(numbers)
-        for run in _runs((speeds[row] >= grid[0]) & (speeds[row] <= grid[-1]), joined)
+        for run in _runs((speeds[row] >= grid[0]) & (speeds[row] <= grid[-1]), curves.joined)
         if run.stop - run.start >= 2
     ]
     return LobeDiagram(
