@@ -22,10 +22,13 @@ of lines.  A command without shown output must exit 0.  HTML comments right befo
 
 from __future__ import annotations
 
+import json
 import os
 import re
+import select
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass, field
@@ -67,6 +70,11 @@ class Block:
     @property
     def where(self) -> str:
         return f"{self.path.relative_to(ROOT)}:{self.line}"
+
+    @property
+    def skip_reason(self) -> str | None:
+        reasons = [d for d in self.directives if d.startswith("skip")]
+        return reasons[0] if reasons else None
 
     @property
     def is_console(self) -> bool:
@@ -248,18 +256,156 @@ def _prepare_folder(folder: Path, files: dict[str, str]) -> None:
         (folder / name).write_text(text, encoding="utf-8")
 
 
-def _run(argv: list[str], folder: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        argv, cwd=folder, env=_environment(), capture_output=True, text=True, timeout=COMMAND_TIMEOUT_S
+_CLI = [sys.executable, "-m", "chatterlab.cli"]
+
+# A fresh interpreter that imports the heavy libraries once and forks one child per chatterlab command:
+# the child runs `chatterlab.cli.main(argv)` as `python -m chatterlab.cli` would, without paying ~1 s
+# of numpy/scipy/matplotlib imports each time.  Protocol: one JSON request a line on stdin, one reply.
+_WARM_CLI_SERVER = r"""
+import json, os, sys, traceback
+for name in ("numpy", "scipy.linalg", "scipy.signal", "scipy.optimize", "scipy.interpolate",
+             "scipy.sparse", "matplotlib.pyplot", "h5py", "tomllib"):
+    try:
+        __import__(name)
+    except ImportError:
+        pass
+for line in sys.stdin:
+    job = json.loads(line)
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            os.chdir(job["cwd"])
+            os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
+            out = open(job["stdout"], "w", encoding="utf-8")
+            err = open(job["stderr"], "w", encoding="utf-8")
+            os.dup2(out.fileno(), 1)
+            os.dup2(err.fileno(), 2)
+            sys.stdin, sys.stdout, sys.stderr = open(os.devnull), out, err
+            sys.argv = ["chatterlab", *job["argv"]]
+            from chatterlab.cli import main
+            code = main(job["argv"])
+        except SystemExit as exc:
+            if isinstance(exc.code, str):
+                print(exc.code, file=sys.stderr)
+            code = exc.code if isinstance(exc.code, int) else int(exc.code is not None)
+        except BaseException:
+            traceback.print_exc()
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    print(json.dumps({"returncode": os.waitstatus_to_exitcode(status)}), flush=True)
+"""
+
+
+class _WarmCli:
+    """Runs ``chatterlab`` commands in children forked from one pre-warmed server process."""
+
+    def __init__(self, scratch: Path) -> None:
+        self.scratch = scratch
+        self.server = subprocess.Popen(
+            [sys.executable, "-c", _WARM_CLI_SERVER],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env=_environment(),
+            start_new_session=True,
+        )
+
+    def run(self, args: list[str], folder: Path) -> subprocess.CompletedProcess:
+        stdout, stderr = self.scratch / "stdout", self.scratch / "stderr"
+        job = {"argv": args, "cwd": str(folder), "stdout": str(stdout), "stderr": str(stderr)}
+        self.server.stdin.write(json.dumps(job) + "\n")
+        self.server.stdin.flush()
+        ready, _, _ = select.select([self.server.stdout], [], [], COMMAND_TIMEOUT_S)
+        reply = self.server.stdout.readline() if ready else ""
+        if not reply:
+            self.close()
+            raise AssertionError(f"chatterlab {' '.join(args)}: no result within {COMMAND_TIMEOUT_S} s (killed)")
+        returncode = json.loads(reply)["returncode"]
+        return subprocess.CompletedProcess(
+            [*_CLI, *args], returncode, stdout.read_text(encoding="utf-8"), stderr.read_text(encoding="utf-8")
+        )
+
+    def close(self) -> None:
+        if self.server.poll() is None:
+            self.server.stdin.close()
+            try:
+                self.server.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.server.pid, signal.SIGKILL)
+                self.server.wait()
+
+
+@pytest.fixture(scope="session")
+def run_command(tmp_path_factory):
+    """``run_command(argv, folder) -> CompletedProcess``: chatterlab through the warm server, the rest directly."""
+    warm = _WarmCli(tmp_path_factory.mktemp("warm_cli")) if hasattr(os, "fork") else None
+
+    def run(argv: list[str], folder: Path) -> subprocess.CompletedProcess:
+        if warm is not None and argv[: len(_CLI)] == _CLI:
+            return warm.run(argv[len(_CLI) :], folder)
+        return subprocess.run(
+            argv, check=False, cwd=folder, env=_environment(), capture_output=True, text=True, timeout=COMMAND_TIMEOUT_S
+        )
+
+    yield run
+    if warm is not None:
+        warm.close()
+
+
+class _MakeRun:
+    """``make run`` (``chatterlab paper --out results``) started once, in the background, in its own folder."""
+
+    def __init__(self, folder: Path) -> None:
+        _prepare_folder(folder, {})
+        self.folder = folder
+        self.process = subprocess.Popen(
+            [*_CLI, "paper", "--out", "results"],
+            cwd=folder,
+            env=_environment(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        self._result: subprocess.CompletedProcess | None = None
+
+    def result(self) -> subprocess.CompletedProcess:
+        if self._result is None:
+            try:
+                stdout, stderr = self.process.communicate(timeout=COMMAND_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                stdout, stderr = self.process.communicate()
+                stderr += f"\n(killed after {COMMAND_TIMEOUT_S} s)"
+            self._result = subprocess.CompletedProcess(self.process.args, self.process.returncode, stdout, stderr)
+        return self._result
+
+
+def _uses_make_run(block: Block) -> bool:
+    return not block.skip_reason and any(
+        shlex.split(c.text, comments=True) == ["make", "run"] for c in block.commands()
     )
 
 
 @pytest.fixture(scope="session")
 def make_run(tmp_path_factory):
-    """``make run`` once per session: ``chatterlab paper --out results`` in its own folder."""
-    folder = tmp_path_factory.mktemp("make_run")
-    _prepare_folder(folder, {})
-    return folder, _run([sys.executable, "-m", "chatterlab.cli", "paper", "--out", "results"], folder)
+    handle = _MakeRun(tmp_path_factory.mktemp("make_run"))
+    yield handle
+    handle.result()  # never leave it running
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _start_make_run_early(request):
+    """Start ``make run`` (~15 s) before the other blocks, which run meanwhile on the other core."""
+    blocks = [getattr(item, "callspec", None) for item in request.session.items]
+    if any(
+        spec is not None and isinstance(spec.params.get("block"), Block) and _uses_make_run(spec.params["block"])
+        for spec in blocks
+    ):
+        request.getfixturevalue("make_run")
 
 
 def _document_files(block: Block) -> dict[str, str]:
@@ -275,7 +421,7 @@ def _document_files(block: Block) -> dict[str, str]:
 
 
 def _failure(block: Block, command: Command, result: subprocess.CompletedProcess, detail: str) -> str:
-    stderr_tail = "\n".join(result.stderr.splitlines()[-15:])
+    stderr_tail = "\n".join(result.stderr.splitlines()[-15:]) or "(empty)"
     return (
         f"{block.where}: '$ {command.text}' (line {command.line}) {detail}\n"
         f"--- printed (exit {result.returncode}):\n{result.stdout.rstrip()}\n"
@@ -305,24 +451,29 @@ def _check(block: Block, command: Command, result: subprocess.CompletedProcess) 
     pytest.fail(_failure(block, command, result, detail), pytrace=False)
 
 
-@pytest.mark.parametrize("block", CONSOLE_BLOCKS, ids=[block.where for block in CONSOLE_BLOCKS])
-def test_console_block_prints_what_it_shows(block: Block, tmp_path, request):
-    skips = [d for d in block.directives if d.startswith("skip")]
-    if skips:
-        pytest.skip(f"{block.where}: {skips[0]}")
+def _in_run_order(blocks: list[Block]) -> list[Block]:
+    """The blocks that wait for ``make run`` last, so that the others run while it computes."""
+    return sorted(blocks, key=_uses_make_run)
+
+
+@pytest.mark.parametrize("block", _in_run_order(CONSOLE_BLOCKS), ids=lambda block: block.where)
+def test_console_block_prints_what_it_shows(block: Block, tmp_path, request, run_command):
+    if block.skip_reason:
+        pytest.skip(f"{block.where}: {block.skip_reason}")
     commands = block.commands()
     assert commands, f"{block.where}: console block without a '$ ' command"
     _prepare_folder(tmp_path, _document_files(block))
     for command in commands:
         where = f"{block.path.relative_to(ROOT)}:{command.line}"
         if shlex.split(command.text, comments=True) == ["make", "run"]:
-            folder, result = request.getfixturevalue("make_run")
+            shared = request.getfixturevalue("make_run")
+            result = shared.result()
             if not (tmp_path / "results").exists():
-                (tmp_path / "results").symlink_to(folder / "results", target_is_directory=True)
+                (tmp_path / "results").symlink_to(shared.folder / "results", target_is_directory=True)
         else:
             argv = argv_of(command.text, where)
             _copy_inputs(argv, tmp_path)
-            result = _run(argv, tmp_path)
+            result = run_command(argv, tmp_path)
         _check(block, command, result)
 
 
