@@ -7,7 +7,12 @@ in order in that folder (so a block may fit a model and then use it).  Commands:
 
 * ``chatterlab ...``, ``.venv/bin/chatterlab ...``: this checkout's ``python -m chatterlab.cli``;
 * ``python -m ...``, ``python examples/...`` (also ``python3``, ``.venv/bin/python``);
-* ``make run``: ``chatterlab paper --out results``, run once per test session (it takes ~15 s).
+* ``make run``: ``chatterlab paper --out results``, run once per test session (it takes ~15 s),
+  started in the background when the module starts, so the other blocks run meanwhile.
+
+``chatterlab`` commands run as ``chatterlab.cli.main(argv)`` in a child forked from one interpreter
+that has imported numpy, scipy and matplotlib already (the same as ``python -m chatterlab.cli``,
+~1 s cheaper a command); stdout and stderr are files, not a terminal.
 
 A shown output is compared with the printed stdout (for a command that fails, stdout then stderr)
 line by line: the text with its numbers masked must match (runs of blanks count as one blank), and
@@ -212,9 +217,15 @@ def compare_output(shown: list[str], printed: list[str]) -> tuple[int, int, str]
 
 
 def _environment() -> dict[str, str]:
-    """This checkout's sources first, no plotting window, no cluster from the user's environment."""
+    """This checkout's sources first, no plotting window, no cluster from the user's environment.
+
+    One BLAS thread unless the caller chose otherwise: the warm server forks, which is unsafe with a
+    BLAS thread pool running, and the documents' problems are small.
+    """
     env = dict(os.environ, MPLBACKEND="Agg")
     env.pop("DASK_SCHEDULER_ADDRESS", None)
+    for threads in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(threads, "1")
     paths = [str(ROOT / "src")] + [str(Path(p).resolve()) for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
     env["PYTHONPATH"] = os.pathsep.join(paths)
     return env
@@ -305,16 +316,18 @@ class _WarmCli:
 
     def __init__(self, scratch: Path) -> None:
         self.scratch = scratch
-        self.server = subprocess.Popen(
-            [sys.executable, "-c", _WARM_CLI_SERVER],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            text=True,
-            env=_environment(),
-            start_new_session=True,
-        )
+        self.server: subprocess.Popen | None = None
 
     def run(self, args: list[str], folder: Path) -> subprocess.CompletedProcess:
+        if self.server is None or self.server.poll() is not None:
+            self.server = subprocess.Popen(
+                [sys.executable, "-c", _WARM_CLI_SERVER],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                text=True,
+                env=_environment(),
+                start_new_session=True,  # its own process group: a timeout kills the command too
+            )
         stdout, stderr = self.scratch / "stdout", self.scratch / "stderr"
         job = {"argv": args, "cwd": str(folder), "stdout": str(stdout), "stderr": str(stderr)}
         self.server.stdin.write(json.dumps(job) + "\n")
@@ -322,21 +335,27 @@ class _WarmCli:
         ready, _, _ = select.select([self.server.stdout], [], [], COMMAND_TIMEOUT_S)
         reply = self.server.stdout.readline() if ready else ""
         if not reply:
-            self.close()
-            raise AssertionError(f"chatterlab {' '.join(args)}: no result within {COMMAND_TIMEOUT_S} s (killed)")
+            ended = self.server.poll()
+            self.kill()
+            why = f"the server ended (exit {ended})" if ended is not None else f"no result within {COMMAND_TIMEOUT_S} s"
+            raise AssertionError(f"chatterlab {' '.join(args)}: {why}; killed")
         returncode = json.loads(reply)["returncode"]
         return subprocess.CompletedProcess(
             [*_CLI, *args], returncode, stdout.read_text(encoding="utf-8"), stderr.read_text(encoding="utf-8")
         )
 
+    def kill(self) -> None:
+        if self.server is not None and self.server.poll() is None:
+            os.killpg(self.server.pid, signal.SIGKILL)
+            self.server.wait()
+
     def close(self) -> None:
-        if self.server.poll() is None:
+        if self.server is not None and self.server.poll() is None:
             self.server.stdin.close()
             try:
                 self.server.wait(timeout=10)
             except subprocess.TimeoutExpired:
-                os.killpg(self.server.pid, signal.SIGKILL)
-                self.server.wait()
+                self.kill()
 
 
 @pytest.fixture(scope="session")
