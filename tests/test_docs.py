@@ -53,6 +53,10 @@ _NUMBER_IN_TEXT = re.compile(rf"(?<![\w.]){_NUMBER}(?!\w)")
 _WILDCARD = "..."
 
 
+def _shown_path(path: Path) -> str:
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
 @dataclass
 class Command:
     """One ``$`` command of a block, with the output lines shown after it."""
@@ -74,7 +78,7 @@ class Block:
 
     @property
     def where(self) -> str:
-        return f"{self.path.relative_to(ROOT)}:{self.line}"
+        return f"{_shown_path(self.path)}:{self.line}"
 
     @property
     def skip_reason(self) -> str | None:
@@ -404,9 +408,11 @@ class _MakeRun:
 
 
 def _uses_make_run(block: Block) -> bool:
-    return not block.skip_reason and any(
-        shlex.split(c.text, comments=True) == ["make", "run"] for c in block.commands()
-    )
+    try:
+        commands = block.commands()
+    except AssertionError:  # a malformed block: its own test says so
+        return False
+    return not block.skip_reason and any(shlex.split(c.text, comments=True) == ["make", "run"] for c in commands)
 
 
 @pytest.fixture(scope="session")
@@ -461,7 +467,7 @@ def _check(block: Block, command: Command, result: subprocess.CompletedProcess) 
     if mismatch is None:
         return
     i, j, reason = mismatch
-    shown_at = f"{block.path.relative_to(ROOT)}:{command.shown[i][0]}" if i < len(shown) else "(end)"
+    shown_at = f"{_shown_path(block.path)}:{command.shown[i][0]}" if i < len(shown) else "(end)"
     detail = (
         f"does not print what is shown: {reason}\n"
         f"  shown   ({shown_at}): {shown[i] if i < len(shown) else '(nothing more)'}\n"
@@ -479,20 +485,25 @@ def _in_run_order(blocks: list[Block]) -> list[Block]:
 def test_console_block_prints_what_it_shows(block: Block, tmp_path, request, run_command):
     if block.skip_reason:
         pytest.skip(f"{block.where}: {block.skip_reason}")
+    _run_block(block, tmp_path, run_command, lambda: request.getfixturevalue("make_run"))
+
+
+def _run_block(block: Block, folder: Path, run_command, make_run) -> None:
+    """Run the block's commands in order in ``folder`` and check each one's output."""
     commands = block.commands()
     assert commands, f"{block.where}: console block without a '$ ' command"
-    _prepare_folder(tmp_path, _document_files(block))
+    _prepare_folder(folder, _document_files(block))
     for command in commands:
-        where = f"{block.path.relative_to(ROOT)}:{command.line}"
+        where = f"{_shown_path(block.path)}:{command.line}"
         if shlex.split(command.text, comments=True) == ["make", "run"]:
-            shared = request.getfixturevalue("make_run")
+            shared = make_run()
             result = shared.result()
-            if not (tmp_path / "results").exists():
-                (tmp_path / "results").symlink_to(shared.folder / "results", target_is_directory=True)
+            if not (folder / "results").exists():
+                (folder / "results").symlink_to(shared.folder / "results", target_is_directory=True)
         else:
             argv = argv_of(command.text, where)
-            _copy_inputs(argv, tmp_path)
-            result = run_command(argv, tmp_path)
+            _copy_inputs(argv, folder)
+            result = run_command(argv, folder)
         _check(block, command, result)
 
 
@@ -506,7 +517,7 @@ def test_shown_commands_are_in_console_blocks():
         blocks, indented = parse_document(path)
         for number, text in indented:
             if text.strip().startswith("$ "):
-                escaped.append(f"{path.relative_to(ROOT)}:{number}: {text.strip()}")
+                escaped.append(f"{_shown_path(path)}:{number}: {text.strip()}")
         for block in blocks:
             if not block.is_console:
                 escaped += [
@@ -576,3 +587,29 @@ def test_commands_join_continuations_and_keep_their_output(tmp_path):
     assert argv_of(commands[1].text, "doc.md:11") == [sys.executable, "-m", "chatterlab.cli", "modes"]
     with pytest.raises(AssertionError, match=r"doc\.md:3: cannot run '\$ rm -rf /'"):
         argv_of("rm -rf /", "doc.md:3")
+
+
+def test_a_stale_block_fails_with_its_line_and_an_error_shown_passes(tmp_path, run_command):
+    doc = tmp_path / "doc.md"
+    doc.write_text(
+        "```console\n"
+        "$ chatterlab modes --model missing.toml\n"
+        "chatterlab modes: error: ...\n"
+        "$ chatterlab modes --model examples/turning_tool.toml\n"
+        "mode    f_n [Hz]    f_d [Hz]  zeta [%]\n"
+        "   1      612.00      611.87     2.200\n"
+        "...\n"
+        "```\n",
+        encoding="utf-8",
+    )
+    (block,), _ = parse_document(doc)
+    folder = tmp_path / "run"
+    folder.mkdir()
+    expected = (
+        rf"{re.escape(str(doc))}:1: '\$ chatterlab modes --model examples/turning_tool.toml' \(line 4\) does not "
+        rf"print what is shown: number 4: shown 2.200, printed 2.100 \(allowed ±0.0005\)\n"
+        rf"  shown   \({re.escape(str(doc))}:6\):    1      612.00      611.87     2.200\n"
+        r"  printed \(line 2\):    1      612.00      611.87     2.100"
+    )
+    with pytest.raises(pytest.fail.Exception, match=expected):
+        _run_block(block, folder, run_command, make_run=None)
