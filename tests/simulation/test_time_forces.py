@@ -135,7 +135,8 @@ def test_bad_force_elements_are_refused():
 
 def test_a_step_too_coarse_is_refused_or_substepped():
     cut = RegenerativeCut(OrthogonalCut.single(2e9, direction="u"), 1e-4, 3000.0)
-    with pytest.raises(ModelError, match=r"too coarse for the mode at 100 Hz"):
+    # the binding mode is the one in the cut, stiffened by C0·b = 2e5 N/m: f_n·sqrt(1 + C0·b/k) = 100.995 Hz
+    with pytest.raises(ModelError, match=r"too coarse for the mode at 100.995 Hz \(ζ = 0\) in the cut \(C0·b = 2e\+05 N/m"):
         simulate(undamped(), duration_s=0.1, dt_s=2e-3, forces=[cut])
     with pytest.raises(ModelError, match=r"too coarse for the delay"):
         simulate(undamped(), duration_s=0.1, dt_s=1e-4, forces=[RegenerativeCut(cut.cut, 1e-4, 400000.0)])

@@ -21,10 +21,12 @@ force along f.  The run is judged over its later half:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from chatterlab import _limits
 from chatterlab import _validation as v
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
@@ -33,11 +35,22 @@ from chatterlab.simulation.forces import RegenerativeCut
 from chatterlab.simulation.growth import GrowthFit, fit_growth
 from chatterlab.simulation.response import TimeResponse
 from chatterlab.simulation.saturation import DriveSaturation
-from chatterlab.simulation.simulate import _force_column, linear_part, simulate, static_state
+from chatterlab.simulation.simulate import (
+    _OVERFLOW,
+    _Breakdown,
+    _fastest_pair,
+    _force_column,
+    _in_cut_matrix,
+    _run_size,
+    linear_part,
+    simulate,
+    static_state,
+)
 
 __all__ = ["ChatterRun", "simulate_chatter", "default_step"]
 
 _STEPS_PER_PERIOD = 40  # of the fastest resolved mode: keeps the delay-equation growth rate to ~0.01 1/s
+_CHECKED_STEPS_PER_PERIOD = 10  # the least a given --dt must resolve (simulate's own default)
 _DEAD_BELOW = 1e-9  # a vibration this far below its peak has died out (rounding noise remains)
 
 
@@ -119,18 +132,47 @@ def _judge(t: np.ndarray, chip_variation: np.ndarray) -> GrowthFit:
     return fit_growth(t, chip_variation, start_fraction=0.5, floor=floor)
 
 
-def default_step(system: Structure | StateSpace, speed_rpm: float, *, resolve_hz: float | None = None) -> float:
-    """A step with 40 steps per damped period of the fastest resolved mode and ≥ 2 per delay, s."""
-    ss = linear_part(system)
-    lam = np.linalg.eigvals(ss.A)
-    pairs = lam[lam.imag > 0]
-    if resolve_hz is not None:
-        pairs = pairs[np.abs(pairs) / (2 * np.pi) <= resolve_hz]
+def _check_step(ss: StateSpace, regen: RegenerativeCut, h: float, resolve_hz: float | None) -> None:
+    """Refuse a ``--dt`` that does not resolve the modes in the cut (10 steps per period, as simulate asks)."""
+    root = _fastest_pair(_in_cut_matrix(ss, regen), resolve_hz)
+    if root is None:
+        return
+    f_d = root.imag / (2 * np.pi)
+    need = 1.0 / (_CHECKED_STEPS_PER_PERIOD * f_d)
+    if h > need * (1 + 1e-12):
+        nyquist = (f", above the step's Nyquist frequency {0.5 / h:.4g} Hz: the stored surface would alias it"
+                   if h * f_d >= 0.5 else "")
+        raise ModelError(
+            f"--dt {h:g} s does not resolve the mode at {f_d:.4g} Hz in the cut (C0·b = {regen.stiffness_n_m:.3g} N/m "
+            f"at --width-mm {1e3 * regen.width_m:g}){nyquist}; need --dt <= {need:.3g} s "
+            f"({_CHECKED_STEPS_PER_PERIOD} steps per period), or leave --dt to its default"
+        )
+
+
+def _default_step(ss: StateSpace, speed_rpm: float, resolve_hz: float | None,
+                  cut: RegenerativeCut | None) -> tuple[float, str]:
+    """:func:`default_step` and what decided it, in the words of the command line."""
     delay = 60.0 / v.positive_scalar(speed_rpm, "speed_rpm", "rev/min")
-    h = delay / 2.0
-    if pairs.size:
-        h = min(h, 2 * np.pi / (_STEPS_PER_PERIOD * float(np.max(pairs.imag))))
-    return h
+    h, reason = delay / 2.0, f"2 steps per delay T_d = {delay:.3g} s at --speed-rpm {speed_rpm:g}"
+    systems = [(ss.A, "")]
+    if cut is not None:
+        systems.append((_in_cut_matrix(ss, cut), f" in the cut (C0·b = {cut.stiffness_n_m:.3g} N/m at --width-mm {1e3 * cut.width_m:g})"))
+    for A, where in systems:
+        root = _fastest_pair(A, resolve_hz)
+        if root is not None and 2 * np.pi / (_STEPS_PER_PERIOD * root.imag) < h:
+            h = 2 * np.pi / (_STEPS_PER_PERIOD * root.imag)
+            reason = f"{_STEPS_PER_PERIOD} steps per period of the mode at {root.imag / (2 * np.pi):.4g} Hz{where}"
+    return h, reason
+
+
+def default_step(system: Structure | StateSpace, speed_rpm: float, *, resolve_hz: float | None = None,
+                 cut: RegenerativeCut | None = None) -> float:
+    """A step with 40 steps per damped period of the fastest resolved mode and ≥ 2 per delay, s.
+
+    With ``cut``, the modes of the system *in* the cut (its stiffness C0·b added) count too: a
+    wide cut raises the frequency the step must resolve (docs/time-domain.md).
+    """
+    return _default_step(linear_part(system), speed_rpm, resolve_hz, cut)[0]
 
 
 def simulate_chatter(
@@ -189,16 +231,30 @@ def simulate_chatter(
     x0 = x_static + unit * (disturbance / y_unit)
     run_s = v.positive_scalar(duration_s, "duration_s", "s")
     if dt_s is None:
-        n_steps = int(np.ceil(run_s / default_step(ss, speed_rpm, resolve_hz=resolve_hz)))
+        h_default, why = _default_step(ss, regen.speed_rpm, resolve_hz, regen)
+        n_steps = math.ceil(run_s / h_default)
         h = run_s / n_steps  # a whole number of steps: the run ends at duration_s
+        step = f"the default step {h:.3g} s ({why})"
     else:
-        h = dt_s
+        h = v.positive_scalar(dt_s, "dt_s", "s")
+        n_steps, step = round(run_s / h), f"--dt {h:g} s"
+        _check_step(ss, regen, h, resolve_hz)
     limited = [
         DriveSaturation(d)
         for d in drives
         if d.saturation_limits().current_a is not None or d.saturation_limits().voltage_v is not None
     ]
-    response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz)
+    memory, steps = _run_size(ss, n_steps + 1, n_outputs=len(ss.outputs), forces=[regen, *limited])
+    _limits.check(f"--duration {run_s:g} s at {step}", memory_bytes=memory, steps=steps)
+    try:
+        response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz)
+    except _Breakdown as exc:
+        raise ModelError(
+            f"--width-mm {1e3 * regen.width_m:g} at {step}: numerical breakdown at t = {exc.t_s:.4g} s "
+            f"(the state overflowed {_OVERFLOW:.2g} or became NaN): no verdict; "
+            + ("the linear cut grows without bound, shorten --duration" if not regen.loss_of_contact
+               else "give a finer --dt")
+        ) from None
     normal = np.array([response[ch] for ch in regen.channels])
     vibration = cut.normal @ normal - float(c_n @ x_static)
     chip_variation = response["cut.chip_thickness_m"] + regen.feed_m

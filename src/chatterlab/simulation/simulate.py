@@ -35,6 +35,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
+from chatterlab import _limits
 from chatterlab import _validation as v
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
@@ -47,6 +48,38 @@ __all__ = ["simulate", "linear_part", "static_state"]
 
 Signal = np.ndarray | Callable[[np.ndarray], np.ndarray]
 ForceElement = GuidewayFriction | RegenerativeCut | DriveSaturation
+
+# A signal beyond sqrt(float max) ≈ 1.3e154 overflows when squared (norms, energies, the growth
+# fit's least squares): what the run computes past it is rounding, not the model.
+_OVERFLOW = float(np.sqrt(np.finfo(float).max))
+
+
+class _Breakdown(ModelError):
+    """The run overflowed: no result (the message says where and with which step)."""
+
+    def __init__(self, message: str, t_s: float) -> None:
+        super().__init__(message)
+        self.t_s = t_s
+
+
+def _breakdown(values: np.ndarray, names: Sequence[str], hs: float, cut: RegenerativeCut | None) -> None:
+    """Raise :class:`_Breakdown` at the first sample where a signal is not finite or overflows."""
+    bad = ~(np.abs(values) < _OVERFLOW)  # NaN compares False: caught too
+    if not bad.any():
+        return
+    k = int(np.argmax(bad.any(axis=0)))
+    row = int(np.argmax(bad[:, k]))
+    _raise_breakdown(k * hs, names[row], float(values[row, k]), hs, cut)
+
+
+def _raise_breakdown(t_s: float, name: str, value: float, hs: float, cut: RegenerativeCut | None) -> None:
+    with_cut = f" of the cut at width b = {cut.width_m:.6g} m (C0·b = {cut.stiffness_n_m:.3g} N/m)" if cut else ""
+    raise _Breakdown(
+        f"simulate: numerical breakdown{with_cut}: {name} = {value:.3g} at t = {t_s:.4g} s with the step "
+        f"{hs:.3g} s (beyond {_OVERFLOW:.2g} or not finite): no result; a step that resolves the system, "
+        "or a shorter run of an unstable linear cut, avoids it",
+        t_s,
+    )
 
 
 def linear_part(system: Structure | StateSpace) -> StateSpace:
@@ -95,8 +128,41 @@ def static_state(ss: StateSpace, force_column: np.ndarray, force_n: float) -> np
         raise ModelError("the system has no static equilibrium (A is singular: a free rigid-body motion)") from None
 
 
+def _fastest_pair(A, resolve_hz: float | None) -> complex | None:
+    """The under-damped root of ``A`` with the largest damped frequency among those to resolve.
+
+    Roots ``λ`` with ``Im λ > 0`` whose natural frequency ``|λ|/2π`` is at most ``resolve_hz``
+    (all when None); None when there is none.
+    """
+    lam = np.linalg.eigvals(A)
+    pairs = lam[lam.imag > 0]
+    if resolve_hz is not None:
+        pairs = pairs[np.abs(pairs) / (2 * np.pi) <= resolve_hz]
+    return complex(pairs[np.argmax(pairs.imag)]) if pairs.size else None
+
+
+def _in_cut_matrix(ss: StateSpace, cut: RegenerativeCut) -> np.ndarray:
+    """``A − C0·b·b_f c_nᵀ``: the system while the tool cuts (the cut's stiffness folded in)."""
+    b_f, c_n = _force_column(ss, cut)
+    return ss.A - cut.stiffness_n_m * np.outer(b_f, c_n)
+
+
+def _mode_reason(root: complex, steps_per_period: float, h: float, cut: RegenerativeCut | None = None) -> str:
+    """What a step must resolve for the root, in words; says so when ``h`` is beyond its Nyquist bound."""
+    f_d = root.imag / (2 * np.pi)
+    zeta = -root.real / abs(root) + 0.0  # + 0.0: an undamped mode prints ζ = 0, not -0
+    where = ""
+    if cut is not None:
+        where = f" in the cut (C0·b = {cut.stiffness_n_m:.3g} N/m at width b = {cut.width_m:.6g} m)"
+    text = f"the mode at {f_d:.6g} Hz (ζ = {zeta:.3g}){where} with {steps_per_period:g} steps per period"
+    if h * f_d >= 0.5:
+        text += f", above the step's Nyquist frequency {0.5 / h:.4g} Hz (the stored surface would alias it)"
+    return text
+
+
 def _step_limits(
     ss: StateSpace,
+    h: float,
     *,
     resolve_hz: float | None,
     steps_per_period: float,
@@ -104,19 +170,17 @@ def _step_limits(
     cut: RegenerativeCut | None,
     saturations: Sequence[DriveSaturation] = (),
 ) -> list[tuple[float, str]]:
-    """Largest admissible step for each thing that must be resolved, with the reason."""
+    """Largest admissible step for each thing that must be resolved, with the reason.
+
+    With a cut, the modes *in* the cut count as well as the free ones: its stiffness C0·b raises
+    the frequencies the delayed surface carries (see docs/time-domain.md, "the cut's stiffness").
+    """
     limits = []
-    lam = np.linalg.eigvals(ss.A)
-    pairs = lam[lam.imag > 0]
-    if resolve_hz is not None:
-        pairs = pairs[np.abs(pairs) / (2 * np.pi) <= resolve_hz]
-    if pairs.size:
-        fastest = pairs[np.argmax(pairs.imag)]
-        f_d = fastest.imag / (2 * np.pi)
-        zeta = -fastest.real / abs(fastest)
-        limits.append(
-            (1.0 / (steps_per_period * f_d), f"the mode at {f_d:.6g} Hz (ζ = {zeta:.3g}) with {steps_per_period:g} steps per period")
-        )
+    systems = [(ss.A, None)] + ([(_in_cut_matrix(ss, cut), cut)] if cut is not None else [])
+    for A, which in systems:
+        root = _fastest_pair(A, resolve_hz)
+        if root is not None:
+            limits.append((2 * np.pi / (steps_per_period * root.imag), _mode_reason(root, steps_per_period, h, which)))
     for fr, inv_mass in frictions:
         if inv_mass > 0:
             limits.append(
@@ -127,6 +191,24 @@ def _step_limits(
     for sat in saturations:
         limits.append((sat.max_step_s(), f"the explicit voltage limit of drive {sat.name!r} (L_s/K_I)"))
     return limits
+
+
+def _run_size(ss: StateSpace, n_samples: float, *, n_outputs: int, forces: Sequence = (),
+             dense: bool = False) -> tuple[float, float]:
+    """Estimated memory (bytes) and Python-loop steps of a run of ``n_samples`` internal samples.
+
+    Counted: the rows of ``n_samples`` floats held at once — the inputs (twice: a function's
+    samples, then the array; the lifted path's blocks once more), the outputs and, with force
+    elements, the signals each element logs (stacked into one array at the end: twice).  A run
+    with force elements, or ``method="dense"``, steps in Python once per sample.
+    """
+    n_in = len(ss.inputs)
+    if not forces:
+        rows = 4 * n_in + 3 * n_outputs + 2 + (ss.n_states if dense else 0)
+        return _limits.FLOAT_BYTES * rows * float(n_samples), float(n_samples) if dense else 0.0
+    logged = sum(4 if isinstance(f, RegenerativeCut) else 2 if isinstance(f, GuidewayFriction) else 3 for f in forces)
+    rows = 2 * n_in + 2 * (n_outputs + logged) + 2
+    return _limits.FLOAT_BYTES * rows * float(n_samples), float(n_samples)
 
 
 def _samples(inputs: Mapping[str, Signal], ss: StateSpace, t_out: np.ndarray, t_int: np.ndarray) -> np.ndarray:
@@ -235,6 +317,7 @@ def simulate(
     limits = (
         _step_limits(
             ss,
+            h,
             resolve_hz=f_res,
             steps_per_period=steps,
             frictions=[(p.element, p.inverse_mass) for p in friction_ports],
@@ -256,6 +339,11 @@ def simulate(
             n_sub = int(np.ceil(h / h_max))
             warnings.warn(f"simulate: dt_s = {h:.6g} s is too coarse for {reason}; using {n_sub} sub-steps", stacklevel=2)
     n_t = int(round(T / h)) + 1
+    memory, loop_steps = _run_size(
+        ss, (n_t - 1) * n_sub + 1, n_outputs=len(out_idx), forces=forces, dense=method == "dense"
+    )
+    sub = f" in {n_sub} sub-steps each" if n_sub > 1 else ""
+    _limits.check(f"simulate: duration_s = {T:g} s at dt_s = {h:.3g} s{sub}", memory_bytes=memory, steps=loop_steps)
     hs = h / n_sub
     t_out = np.arange(n_t) * h
     t_int = np.arange((n_t - 1) * n_sub + 1) * hs
@@ -267,11 +355,13 @@ def simulate(
     if not forces:
         x_init = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
         Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
+        _breakdown(Y, out_names, hs, None)
         info["method"] = used
         return TimeResponse(t_out, out_names, Y[:, ::n_sub], out_units, info)
 
     info["method"] = "dense"
     names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations)
+    _breakdown(values, out_names + names, hs, cut)
     return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
 
 
@@ -392,6 +482,8 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionP
         if cut is not None:
             s_del = s_del_next
             y_n = probed[n_out]
+            if not abs(y_n) < _OVERFLOW:  # stop at once: the rest would be overflow and NaN
+                _raise_breakdown(k * hs, "the tool's displacement along the cut normal", y_n, hs, cut)
             y_chip = y_n - s_del - feed
             contact = keep_contact or y_chip < 0.0
             chip[k], in_cut[k] = y_chip, contact
