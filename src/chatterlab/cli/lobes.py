@@ -74,7 +74,6 @@ def run(args) -> int:
         raise ConfigError(f"--speed-points: expected an integer >= 2, got {args.speed_points}")
     if args.lobes is not None and args.lobes < 0:
         raise ConfigError(f"--lobes: expected an integer >= 0, got {args.lobes}")
-    speed = np.linspace(lo, hi, args.speed_points)
     if args.frf:
         from chatterlab.io import read_frf
 
@@ -88,7 +87,7 @@ def run(args) -> int:
     else:
         model, source = load_system(args.model, with_drive=args.with_drive)
         cut, point = _cut_for_model(args, model), args.point or model.point
-    diagram = lobes(source, cut, speed_rpm=speed, n_lobes=args.lobes, point=point)
+    diagram = lobes(source, cut, speed_rpm=(lo, hi), n_speeds=args.speed_points, n_lobes=args.lobes, point=point)
     print(f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
           f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz")
     env = diagram.b_lim_envelope_m

@@ -27,6 +27,7 @@ from typing import Literal
 import numpy as np
 from scipy import signal
 
+from chatterlab import _limits
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF
 from chatterlab.dynamics.frf import Form
@@ -184,6 +185,24 @@ def estimate_frf(
     )
 
 
+def _check_size(system, record_s: float, h: float, f_max: float, rate: float, default_step: bool, forces) -> None:
+    """Refuse a record too long for memory before it is simulated (see :mod:`chatterlab._limits`).
+
+    Besides the simulation's own arrays (:func:`~chatterlab.simulation.simulate`), the estimate
+    holds the two records and their spectra: about 6 more rows of floats per sample.
+    """
+    from chatterlab.simulation.simulate import _run_size, linear_part
+
+    n_samples = record_s / h + 1
+    memory, steps = _run_size(linear_part(system), n_samples, n_outputs=1, forces=forces)
+    step = f"the default step 1/(20·max freq) = {h:.3g} s" if default_step else f"--dt {h:g} s"
+    _limits.check(
+        f"--max-freq-hz {f_max:g} Hz at --rate {rate:g} Hz/s: a record of {record_s:.3g} s at {step}",
+        memory_bytes=memory + 6 * _limits.FLOAT_BYTES * n_samples,
+        steps=steps,
+    )
+
+
 def identify_swept_sine(
     system,
     *,
@@ -239,6 +258,7 @@ def identify_swept_sine(
         tail = float(np.clip(5.0 / slowest, 0.2, 2.0))
     else:
         tail = v.positive_scalar(ring_down_s, "ring_down_s", "s")
+    _check_size(system, sweep.duration_s + tail, h, f_max, sweep.rate_hz_per_s, dt_s is None, forces)
     response = simulate(
         system,
         duration_s=sweep.duration_s + tail,

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from chatterlab import _limits
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, StateSpace, Structure, modes
 from chatterlab.errors import ModelError
@@ -296,6 +297,15 @@ def lobes(
     -------
     LobeDiagram
     """
+    # Sizes before any array is built (chatterlab._limits): ~8 float rows per speed and per
+    # (lobe, frequency) pair; a system's grid has at least its 2000 base frequencies.
+    n_speed = n_speeds if isinstance(n_speeds, (int, np.integer)) and n_speeds > 0 else np.size(speed_rpm)
+    n_freq = source.freq_hz.size if isinstance(source, FRF) else np.size(freq_hz) if freq_hz is not None else 2000
+    freq_text = f"{n_freq} frequencies" if isinstance(source, FRF) or freq_hz is not None else "at least 2000 frequencies"
+    speed_text = f"--speed-points {n_speed}" + (f" and --lobes {n_lobes}" if n_lobes is not None else "")
+    n_rows = float(n_speed) + (float(n_lobes) + 1) * n_freq if isinstance(n_lobes, (int, np.integer)) else n_speed
+    _limits.check(f"{speed_text} over {freq_text}", memory_bytes=8 * _limits.FLOAT_BYTES * n_rows,
+                  steps=float(n_lobes) + 1 if isinstance(n_lobes, (int, np.integer)) else 0.0, step_name="lobes")
     grid = speed_grid(speed_rpm, n_speeds)
     o = _oriented(source, cut, point, freq_hz)
     re = o.gy.real

@@ -41,9 +41,11 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab import _limits
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, Record, build_model, model_cuts
 from chatterlab.paths import get_path, set_path
+from chatterlab.studies.store import ERROR_BYTES
 
 __all__ = ["Combination", "Distribution", "Parameter", "Sweep"]
 
@@ -122,6 +124,7 @@ def _spacing(value, where: str, geometric: bool) -> np.ndarray:
     n = value[2]
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError(f"{where}: the count n must be an integer >= 1, got {n!r}")
+    _limits.check(f"{where}: a count n = {n}", memory_bytes=_limits.FLOAT_BYTES * float(n))
     if geometric:
         if first <= 0 or last <= 0:
             raise ConfigError(f"{where}: expected {form}, got {value!r}")
@@ -207,6 +210,29 @@ def _sampling(study: Mapping, combination: str, params: tuple[Parameter, ...]) -
     return samples, seed
 
 
+_POINT_LIST_BYTES = 64  # a point as a tuple in the list itertools.product builds, besides its values
+
+
+def _check_size(combination: str, params: tuple[Parameter, ...], samples: int, record: Record) -> None:
+    """Refuse a study whose points and store would not fit in memory (:mod:`chatterlab._limits`).
+
+    Per point: its values (twice while the grid is built, plus the list of tuples), and the
+    largest dataset of the store, which is created filled in memory (the 500-byte message fields,
+    or the widest output).
+    """
+    sizes = [p.grid.size for p in params] if combination != "monte_carlo" else []
+    if combination == "grid":
+        n_points, how = float(np.prod(sizes, dtype=float)), " × ".join(str(n) for n in sizes) + " = "
+    elif combination == "one_at_a_time":
+        n_points, how = float(sum(sizes)), " + ".join(str(n) for n in sizes) + " = "
+    else:
+        n_points, how = float(samples), ""
+    widest = max([float(np.prod(record.shape(c), dtype=float)) for c in record.columns()] + [1.0])
+    per_point = 2 * _limits.FLOAT_BYTES * len(params) + _POINT_LIST_BYTES + max(ERROR_BYTES, _limits.FLOAT_BYTES * widest)
+    _limits.check(f"a {combination} study of {how}{n_points:.6g} points", memory_bytes=per_point * n_points,
+                  steps=n_points, step_name="points")
+
+
 def _canonical_hash(obj) -> str:
     text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
@@ -284,6 +310,7 @@ class Sweep:
         if not isinstance(record_table, Mapping):
             raise ConfigError("[record]: expected a table")
         record = _record(record_table, cuts)
+        _check_size(combination, params, samples, record)
         name = study.get("name", Path(source).stem)
         if not isinstance(name, str):
             raise ConfigError(f"[study].name: expected a string, got {name!r}")
