@@ -30,8 +30,10 @@ from __future__ import annotations
 import contextlib
 import math
 import multiprocessing
+import multiprocessing.connection
 import os
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -73,6 +75,32 @@ def pin_blas_threads() -> None:
     except ImportError:
         return
     threadpool_limits(1)
+
+
+def _exit_with_parent() -> None:
+    """End this worker process as soon as the process that spawned it has died.
+
+    A ``ProcessPoolExecutor`` worker waits for its next task on a pipe whose write end it holds
+    itself, so a runner killed with ``kill -9`` (no chance to shut its pool down) would leave
+    its workers waiting forever.  A daemon thread waits on the parent's sentinel, which becomes
+    ready when the parent is gone, and exits at once (a task in progress is lost with its runner
+    anyway; the store keeps only what the runner wrote).
+    """
+    parent = multiprocessing.parent_process()
+    if parent is None:  # not a spawned child: nothing to watch
+        return
+
+    def watch() -> None:
+        multiprocessing.connection.wait([parent.sentinel])
+        os._exit(1)
+
+    threading.Thread(target=watch, name="chatterlab-exit-with-parent", daemon=True).start()
+
+
+def _init_local_worker() -> None:
+    """Initialiser of the local workers: one BLAS thread, and no life beyond the runner's."""
+    pin_blas_threads()
+    _exit_with_parent()
 
 
 @contextlib.contextmanager
@@ -241,7 +269,7 @@ def _duration(seconds: float) -> str:
 
 
 def _local_pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=pin_blas_threads)
+    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_local_worker)
 
 
 @contextlib.contextmanager

@@ -24,6 +24,7 @@ leaves SWMR's consistency flags set, and the file cannot be reopened for writing
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 from collections.abc import Mapping, Sequence
@@ -91,6 +92,24 @@ def _create(f, sweep) -> None:
         f.create_dataset("speed_rpm", data=sweep.record.speed_rpm)
 
 
+def _open(h5py, path: Path, mode: str):
+    """``h5py.File(path, mode)``, with HDF5's file-lock failures as one line naming the store."""
+    try:
+        return h5py.File(path, mode)
+    except OSError as exc:
+        if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK):
+            raise ConfigError(
+                f"{path}: another process holds this study store open (HDF5 file lock); wait until its "
+                "sweep ends, or choose another --out folder"
+            ) from None
+        if "lock" in str(exc):
+            raise ConfigError(
+                f"{path}: cannot lock the study store ({exc.strerror or exc}); on a file system without "
+                "file locks set HDF5_USE_FILE_LOCKING=FALSE, and run one sweep per store at a time"
+            ) from None
+        raise
+
+
 class SweepStore:
     """Open (or create) the store of ``sweep`` at ``path`` for writing; use as a context manager.
 
@@ -102,10 +121,10 @@ class SweepStore:
         self.path = Path(path)
         if not self.path.exists():
             tmp = self.path.with_name(f".{self.path.name}.creating")
-            with h5py.File(tmp, "w") as f:
+            with _open(h5py, tmp, "w") as f:
                 _create(f, sweep)
             os.replace(tmp, self.path)
-        self._file = h5py.File(self.path, "r+")
+        self._file = _open(h5py, self.path, "r+")
         if self._file.attrs.get("format") != FORMAT:
             found_format = self._file.attrs.get("format")
             self._file.close()
