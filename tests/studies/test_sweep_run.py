@@ -2,6 +2,7 @@
 
 import multiprocessing
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
+from chatterlab.cli import main
 from chatterlab.errors import ConfigError
 from chatterlab.studies import Sweep, read_store, run_sweep
 from chatterlab.studies.store import FAILED, FINISHED
@@ -229,3 +231,71 @@ def test_warnings_are_stored_per_point_not_printed(write_study, tmp_path, capsys
     assert list(results.warnings) == ["UserWarning: first doubt (+1 more)"] * 6
     assert results.to_dict()["n_with_warnings"] == 6
     _check_closed_form(results, closed_form_b_lim_min)
+
+
+def _alive(process) -> bool:
+    """True while ``process`` (psutil) runs; a zombie left to a non-reaping init counts as ended."""
+    import psutil
+
+    try:
+        return process.status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
+
+
+def test_killed_runner_takes_its_local_workers_with_it(write_study, tmp_path):
+    """kill -9 of `chatterlab sweep --workers 2` mid-study: its two workers end within seconds.
+
+    (They used to wait for their next task forever: each holds the task pipe's write end itself.)"""
+    psutil = pytest.importorskip("psutil")
+    sweep_file = write_study(STUDY.format(n_zeta=400))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "chatterlab.cli", "sweep", str(sweep_file), "--out", str(out),
+           "--workers", "2", "--batch-size", "5", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runner = psutil.Process(proc.pid)
+    workers, finished = [], 0
+    deadline = time.monotonic() + 30
+    while (len(workers) < 2 or finished < 20) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+        workers = [c for c in runner.children() if "spawn_main" in " ".join(c.cmdline())]
+        if (out / "study.h5").exists():
+            try:
+                with h5py.File(out / "study.h5", "r", locking=False) as f:
+                    finished = int(np.sum(f["status"][:] == FINISHED))
+            except OSError:  # the file is being created
+                pass
+    assert proc.poll() is None and len(workers) == 2 and finished >= 20, "the study should be running on 2 workers"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    killed_at = time.monotonic()
+    while any(_alive(w) for w in workers) and time.monotonic() < killed_at + 10:
+        time.sleep(0.1)
+    try:
+        assert not any(_alive(w) for w in workers)
+        assert time.monotonic() - killed_at < 5.0
+    finally:
+        for w in workers:
+            if _alive(w):
+                w.kill()
+    assert read_store(out).status.size == 1200  # the store is intact, resumable
+
+
+def test_a_store_another_process_holds_is_named_in_one_line(write_study, tmp_path, capsys):
+    study = write_study(STUDY.format(n_zeta=2))
+    out = tmp_path / "out"
+    run_sweep(Sweep.from_toml(study), out, workers=0, progress=False)
+    store = out / "study.h5"
+    hold = "import h5py, sys, time; f = h5py.File(sys.argv[1], 'r+'); print('open', flush=True); time.sleep(60)"
+    holder = subprocess.Popen([sys.executable, "-c", hold, str(store)], stdout=subprocess.PIPE)
+    try:
+        assert holder.stdout.readline().strip() == b"open"
+        expected = rf"^{re.escape(str(store))}: another process holds this study store open \(HDF5 file lock\); wait"
+        with pytest.raises(ConfigError, match=expected):
+            run_sweep(Sweep.from_toml(study), out, workers=0, progress=False)
+        assert main(["sweep", str(study), "--out", str(out), "--workers", "0", "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "another process holds this study store open" in err and "errno" not in err
+    finally:
+        holder.kill()
+        holder.wait()
