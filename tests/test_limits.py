@@ -54,14 +54,14 @@ ABSURD = [
     (["simulate", "--model", MODEL, "--speed-rpm", "3000", "--width-mm", "0.5", "--dt", "1e-12"],
      r"--duration 2 s at --dt 1e-12 s: 2e\+12 steps ≈ \d+ TiB of memory exceeds the 4 GiB memory limit"),
     (["simulate", "--model", MODEL, "--speed-rpm", "1e9", "--width-mm", "0.5"],
-     r"--duration 2 s at the default step 3e-08 s \(2 steps per delay T_d = 6e-08 s at --speed-rpm 1e\+09\): "
-     r"6\.67e\+07 steps ≈ .* the limit of 1e\+07 steps"),
+     (r"--duration 2 s at the default step 3e-08 s \(2 steps per delay T_d = 6e-08 s at --speed-rpm 1e\+09\): "
+      r"6\.67e\+07 steps ≈ .* the limit of 1e\+07 steps")),
     (["identify", "--model", MODEL, "--direction", "y", "--max-freq-hz", "1e9"],
-     r"--max-freq-hz 1e\+09 Hz at --rate 400 Hz/s: a record of 2\.5e\+06 s at the default step "
-     r"1/\(20·max freq\) = 5e-11 s: \d.* EiB of memory exceeds the 4 GiB memory limit"),
+     (r"--max-freq-hz 1e\+09 Hz at --rate 400 Hz/s: a record of 2\.5e\+06 s at the default step "
+      r"1/\(20·max freq\) = 5e-11 s: \d.* EiB of memory exceeds the 4 GiB memory limit")),
     (["lobes", "--model", MODEL, "--speed-rpm", "1000:9000", "--lobes", "1000000000"],
-     r"--lobes 1000000000 over at least 2000 frequencies: 1e\+09 lobes ≈ \d+ TiB of memory exceeds .* "
-     r"and the limit of 1e\+07 lobes"),
+     (r"--lobes 1000000000 over at least 2000 frequencies: 1e\+09 lobes ≈ \d+ TiB of memory exceeds .* "
+      r"and the limit of 1e\+07 lobes")),
     (["lobes", "--model", MODEL, "--speed-rpm", "1000:9000", "--speed-points", "100000000"],
      r"--speed-points 100000000 over at least 2000 frequencies: 5\.96 GiB of memory exceeds the 4 GiB memory limit"),
 ]

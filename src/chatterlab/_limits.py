@@ -25,7 +25,7 @@ import os
 
 from chatterlab.errors import ConfigError
 
-__all__ = ["MEMORY_LIMIT_BYTES", "STEP_LIMIT", "NO_LIMITS_VARIABLE", "check", "format_bytes", "limits_enabled"]
+__all__ = ["MEMORY_LIMIT_BYTES", "NO_LIMITS_VARIABLE", "STEP_LIMIT", "check", "format_bytes", "limits_enabled"]
 
 MEMORY_LIMIT_BYTES = 4 * 2**30
 STEP_LIMIT = 10_000_000

@@ -156,7 +156,8 @@ def _default_step(ss: StateSpace, speed_rpm: float, resolve_hz: float | None,
     h, reason = delay / 2.0, f"2 steps per delay T_d = {delay:.3g} s at --speed-rpm {speed_rpm:g}"
     systems = [(ss.A, "")]
     if cut is not None:
-        systems.append((_in_cut_matrix(ss, cut), f" in the cut (C0·b = {cut.stiffness_n_m:.3g} N/m at --width-mm {1e3 * cut.width_m:g})"))
+        where = f" in the cut (C0·b = {cut.stiffness_n_m:.3g} N/m at --width-mm {1e3 * cut.width_m:g})"
+        systems.append((_in_cut_matrix(ss, cut), where))
     for A, where in systems:
         root = _fastest_pair(A, resolve_hz)
         if root is not None and 2 * np.pi / (_STEPS_PER_PERIOD * root.imag) < h:
