@@ -107,6 +107,17 @@ def test_just_under_the_limits_still_runs(monkeypatch, tmp_path):
     assert diagram.b_lim_envelope_m.size >= 2000
     with pytest.raises(ConfigError, match=r"--speed-points 2001 over at least 2000 frequencies: 125 KiB"):
         lobes(sdof(), OrthogonalCut.single(2e9), speed_rpm=(1000.0, 9000.0), n_speeds=2001)
+    # identify: the record's estimate, read from the refusal at a tiny limit; 1 % above it runs, 1 % below not
+    monkeypatch.setattr(_limits, "MEMORY_LIMIT_BYTES", 1)
+    refused = r"a record of 3 s at the default step 1/\(20·max freq\) = 5e-05 s: [0-9.]+ MiB"
+    with pytest.raises(ConfigError, match=refused) as info:
+        identify_swept_sine(sdof(), channel="tool.y", max_freq_hz=1000.0, ring_down_s=0.5)
+    estimate = float(re.search(r"([0-9.]+) MiB", str(info.value)).group(1)) * 2**20
+    monkeypatch.setattr(_limits, "MEMORY_LIMIT_BYTES", 1.01 * estimate)
+    assert identify_swept_sine(sdof(), channel="tool.y", max_freq_hz=1000.0, ring_down_s=0.5).frf.freq_hz.size > 100
+    monkeypatch.setattr(_limits, "MEMORY_LIMIT_BYTES", 0.99 * estimate)
+    with pytest.raises(ConfigError, match=r"MiB of memory exceeds the [0-9.]+ MiB memory limit"):
+        identify_swept_sine(sdof(), channel="tool.y", max_freq_hz=1000.0, ring_down_s=0.5)
     # a study: 30 × 30 points of 596 bytes each
     monkeypatch.setattr(_limits, "MEMORY_LIMIT_BYTES", 596 * 900)
     assert Sweep.from_toml(_study(tmp_path, 30)).n_points == 900
