@@ -56,6 +56,9 @@ ABSURD = [
     (["simulate", "--model", MODEL, "--speed-rpm", "1e9", "--width-mm", "0.5"],
      (r"--duration 2 s at the default step 3e-08 s \(2 steps per delay T_d = 6e-08 s at --speed-rpm 1e\+09\): "
       r"6\.67e\+07 steps ≈ .* the limit of 1e\+07 steps")),
+    (["simulate", "--model", MODEL, "--speed-rpm", "1e-4", "--width-mm", "0.5", "--duration", "0.1"],
+     (r"--duration 0.1 s at the default step .*, with one revolution of surface \(T_d = 6e\+05 s at --speed-rpm "
+      r"0.0001\): 616 steps ≈ 27.5 GiB of memory exceeds the 4 GiB memory limit")),
     (["identify", "--model", MODEL, "--direction", "y", "--max-freq-hz", "1e9"],
      (r"--max-freq-hz 1e\+09 Hz at --rate 400 Hz/s: a record of 2\.5e\+06 s at the default step "
       r"1/\(20·max freq\) = 5e-11 s: \d.* EiB of memory exceeds the 4 GiB memory limit")),
@@ -93,12 +96,13 @@ def test_a_sweep_grid_of_1e10_points_is_refused_before_anything_is_built(tmp_pat
 
 def test_just_under_the_limits_still_runs(monkeypatch, tmp_path):
     """With small limits (fast tests): the same input runs at the limit and is refused just beyond it."""
-    # simulate_chatter: 0.05 s at 1e-4 s is 501 samples, 14 rows of floats each (1 input, 1 output, 4 cut signals)
+    # simulate_chatter: 0.05 s at 1e-4 s is 501 samples, 14 rows of floats each (1 input, 1 output, 4 cut
+    # signals), and the surface of one revolution, T_d/dt = 20 ms/0.1 ms = 200 floats: 7214 floats = 56.4 KiB
     monkeypatch.setattr(_limits, "STEP_LIMIT", 501)
     run = simulate_chatter(sdof(), OrthogonalCut.single(2e9), speed_rpm=3000, width_m=5e-4, duration_s=0.05, dt_s=1e-4)
     assert run.response.t.size == 501
     monkeypatch.setattr(_limits, "STEP_LIMIT", 500)
-    with pytest.raises(ConfigError, match=r"501 steps ≈ 54.8 KiB of memory exceeds the limit of 500 steps"):
+    with pytest.raises(ConfigError, match=r"501 steps ≈ 56.4 KiB of memory exceeds the limit of 500 steps"):
         simulate_chatter(sdof(), OrthogonalCut.single(2e9), speed_rpm=3000, width_m=5e-4, duration_s=0.05, dt_s=1e-4)
     monkeypatch.setattr(_limits, "STEP_LIMIT", 10_000_000)
     # lobes: 2000 speeds need 8 rows of 8 bytes each

@@ -245,8 +245,11 @@ def simulate_chatter(
         for d in drives
         if d.saturation_limits().current_a is not None or d.saturation_limits().voltage_v is not None
     ]
-    memory, steps = _run_size(ss, n_steps + 1, n_outputs=len(ss.outputs), forces=[regen, *limited])
-    _limits.check(f"--duration {run_s:g} s at {step}", memory_bytes=memory, steps=steps)
+    memory, steps = _run_size(ss, n_steps + 1, h, n_outputs=len(ss.outputs), forces=[regen, *limited])
+    what = f"--duration {run_s:g} s at {step}"
+    if regen.delay_s / h > n_steps:  # the stored surface of one revolution outweighs the run
+        what += f", with one revolution of surface (T_d = {regen.delay_s:.3g} s at --speed-rpm {regen.speed_rpm:g})"
+    _limits.check(what, memory_bytes=memory, steps=steps)
     try:
         response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz)
     except _Breakdown as exc:

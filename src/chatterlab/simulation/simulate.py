@@ -193,14 +193,15 @@ def _step_limits(
     return limits
 
 
-def _run_size(ss: StateSpace, n_samples: float, *, n_outputs: int, forces: Sequence = (),
-             dense: bool = False) -> tuple[float, float]:
-    """Estimated memory (bytes) and Python-loop steps of a run of ``n_samples`` internal samples.
+def _run_size(ss: StateSpace, n_samples: float, step_s: float, *, n_outputs: int, forces: Sequence = (),
+              dense: bool = False) -> tuple[float, float]:
+    """Estimated memory (bytes) and Python-loop steps of a run of ``n_samples`` internal samples of ``step_s``.
 
     Counted: the rows of ``n_samples`` floats held at once — the inputs (twice: a function's
     samples, then the array; the lifted path's blocks once more), the outputs and, with force
-    elements, the signals each element logs (stacked into one array at the end: twice).  A run
-    with force elements, or ``method="dense"``, steps in Python once per sample.
+    elements, the signals each element logs (stacked into one array at the end: twice) — and a
+    cut's surface of the previous revolution, ``T_d/step_s`` floats (a slow spindle's is long).
+    A run with force elements, or ``method="dense"``, steps in Python once per sample.
     """
     n_in = len(ss.inputs)
     if not forces:
@@ -208,7 +209,8 @@ def _run_size(ss: StateSpace, n_samples: float, *, n_outputs: int, forces: Seque
         return _limits.FLOAT_BYTES * rows * float(n_samples), float(n_samples) if dense else 0.0
     logged = sum(4 if isinstance(f, RegenerativeCut) else 2 if isinstance(f, GuidewayFriction) else 3 for f in forces)
     rows = 2 * n_in + 2 * (n_outputs + logged) + 2
-    return _limits.FLOAT_BYTES * rows * float(n_samples), float(n_samples)
+    history = sum(f.delay_s / step_s for f in forces if isinstance(f, RegenerativeCut))
+    return _limits.FLOAT_BYTES * (rows * float(n_samples) + history), float(n_samples)
 
 
 def _samples(inputs: Mapping[str, Signal], ss: StateSpace, t_out: np.ndarray, t_int: np.ndarray) -> np.ndarray:
@@ -340,10 +342,12 @@ def simulate(
             warnings.warn(f"simulate: dt_s = {h:.6g} s is too coarse for {reason}; using {n_sub} sub-steps", stacklevel=2)
     n_t = int(round(T / h)) + 1
     memory, loop_steps = _run_size(
-        ss, (n_t - 1) * n_sub + 1, n_outputs=len(out_idx), forces=forces, dense=method == "dense"
+        ss, (n_t - 1) * n_sub + 1, h / n_sub, n_outputs=len(out_idx), forces=forces, dense=method == "dense"
     )
-    sub = f" in {n_sub} sub-steps each" if n_sub > 1 else ""
-    _limits.check(f"simulate: duration_s = {T:g} s at dt_s = {h:.3g} s{sub}", memory_bytes=memory, steps=loop_steps)
+    what = f"simulate: duration_s = {T:g} s at dt_s = {h:.3g} s" + (f" in {n_sub} sub-steps each" if n_sub > 1 else "")
+    if cut is not None and cut.delay_s > T:
+        what += f", with one revolution of surface (T_d = {cut.delay_s:.3g} s)"
+    _limits.check(what, memory_bytes=memory, steps=loop_steps)
     hs = h / n_sub
     t_out = np.arange(n_t) * h
     t_int = np.arange((n_t - 1) * n_sub + 1) * hs
