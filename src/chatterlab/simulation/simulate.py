@@ -24,7 +24,12 @@ frequency is at most ``resolve_hz`` (default: every under-damped mode); it needs
 ``steps_per_period`` steps per damped period.  Over-damped real roots, however fast, are
 integrated exactly anyway.  A step too coarse for a resolved mode, for the friction coupling, for
 a drive limit or for the delay is refused (``ModelError``, ``on_coarse="raise"``) or divided into
-sub-steps with a warning (``on_coarse="substep"``).
+sub-steps with a warning (``on_coarse="substep"``).  With a cut, the modes *in* the cut — of
+``A − C0·b·b_f c_nᵀ`` — count as well: the stored surface carries their vibration and aliases it
+beyond the step's Nyquist frequency (docs/time-domain.md, "the cut's stiffness").
+
+Before it starts a run is sized (:mod:`chatterlab._limits`); a signal that overflows (beyond
+``√(float max)``) or is not finite ends it with a ``ModelError``: a numerical breakdown, no result.
 """
 
 from __future__ import annotations
