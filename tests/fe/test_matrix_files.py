@@ -171,7 +171,7 @@ def test_bad_matrix_market_files_name_file_and_line(tmp_path, text, match):
         ("1,1, 1,1, 2.0\n1,1, 2,1, 1.0\n2,1, 1,1, 1.1\n2,1, 2,1, 2.0\n", r"not symmetric: \(node 2 ux, node 1 ux\) = 1\.1 on line 3 but \(node 1 ux, node 2 ux\) = 1 on line 2"),
         ("*MATRIX INPUT, NAME=K, INPUT=k.mtx\n", r"K\.inp:1: \*MATRIX INPUT, INPUT= refers to another file"),
         ("*MATRIX INPUT, NAME=K\n1,1, 1,1, 2.0\n*MATRIX INPUT, NAME=M\n1,1, 1,1, 1.0\n", r"K\.inp:3: a second matrix"),
-        ("*HEADING\n", r"K\.inp:1: unexpected keyword '\*HEADING'"),
+        ("*HEADING\n", r"K\.inp:1: unexpected keyword; expected \*MATRIX INPUT or matrix data"),
         ("1, 1, 1, 2.0\n", r"K\.inp:1: expected 'row node, row DOF, column node, column DOF, value'"),
         ("1,1, 1,1, 2.0\n1, 1, 2.0\n", r"K\.inp:2: expected 5 fields like the first data line"),
         ("1,1, 1,1, 2.0\n1,1, 1,1, 2.0\n", r"entry \(node 1 ux, node 1 ux\) is given twice, lines 1 and 2"),

@@ -105,18 +105,18 @@ def test_csv_without_declarations_is_a_receptance_in_m_per_n(tmp_path):
     [
         ("freq_hz,re,im\n100,1e-7,-1e-7\n250.0,1,-1\n250.0,1,-1\n", r"meas\.csv:4: frequency 250\.0 Hz is not above the previous 250\.0 Hz"),
         ("freq_hz,re,im\n100,1e-7,-1e-7\n90,1e-7,-1e-7\n", r"meas\.csv:3: frequency 90\.0 Hz is not above the previous 100\.0 Hz"),
-        ("# a comment\nfreq_hz,re,im\n10,1e-7,abc\n", r"meas\.csv:3: column 'im': 'abc' is not a number"),
-        ("freq_hz,re,im\n10,nan,1\n", r"meas\.csv:2: column 're': 'nan' is not a finite number"),
+        ("# a comment\nfreq_hz,re,im\n10,1e-7,abc\n", r"meas\.csv:3: column 'im': expected a number"),
+        ("freq_hz,re,im\n10,nan,1\n", r"meas\.csv:2: column 're': nan is not a finite number"),
         ("freq_hz,re\n10,1e-7\n", r"meas\.csv:1: the header row must name the columns freq_hz,re,im; missing im"),
-        ("freq_hz,re,im\n10,1e-7,-1e-7\n20,1e-7\n", r"meas\.csv:3: expected 3 columns \(freq_hz,re,im\), got 2"),
+        ("freq_hz,re,im\n10,1e-7,-1e-7\n20,1e-7\n", r"meas\.csv:3: expected 3 columns like the header row, got 2"),
         ("", r"meas\.csv: the file is empty"),
         ("# only a comment\n\n", r"meas\.csv: the file is empty"),
         ("freq_hz,re,im\n", r"meas\.csv: no data rows after the header"),
         ("freq_hz,re,im\n-5,1e-7,-1e-7\n", r"meas\.csv:2: frequency -5\.0 Hz is negative"),
         ("10,1e-7,-1e-7\n", r"meas\.csv:1: the header row must name the columns"),
         ("# form=receptance unit=mm/(s*N)\nfreq_hz,re,im\n10,1,1\n", r"meas\.csv:1: unit 'mm/\(s\*N\)' is a mobility unit, but the file declares form=receptance"),
-        ("# unit=furlong/N\nfreq_hz,re,im\n10,1,1\n", r"meas\.csv:1: unknown unit 'furlong/N'"),
-        ("# form=compliance\nfreq_hz,re,im\n10,1,1\n", r"meas\.csv:1: form='compliance' is not one of"),
+        ("# unit=furlong/N\nfreq_hz,re,im\n10,1,1\n", r"meas\.csv:1: unknown unit; expected e\.g\. m/N"),
+        ("# form=compliance\nfreq_hz,re,im\n10,1,1\n", r"meas\.csv:1: form= expected one of \['receptance'"),
     ],
 )
 def test_bad_csv_is_refused_naming_file_and_line(tmp_path, text, message):
@@ -165,7 +165,7 @@ def test_cutpro_is_lenient_on_whitespace_comments_and_a_header_line(tmp_path):
     [
         ("10\t1e-7\t-1e-7\n10\t1e-7\t-1e-7\n", r"tool\.frf:2: frequency 10\.0 Hz is not above the previous 10\.0 Hz"),
         ("10\t1e-7\t-1e-7\n20\t1e-7\n", r"tool\.frf:2: expected 3 columns \(frequency in Hz, real, imaginary\), got 2"),
-        ("10\t1e-7\t-1e-7\n20\t1e-7\tx\n", r"tool\.frf:2: column 'imaginary': 'x' is not a number"),
+        ("10\t1e-7\t-1e-7\n20\t1e-7\tx\n", r"tool\.frf:2: column 'imaginary': expected a number"),
         ("Freq Real Imag\n", r"tool\.frf: the file is empty"),
         ("", r"tool\.frf: the file is empty"),
         ("-1\t1e-7\t-1e-7\n", r"tool\.frf:1: frequency -1\.0 Hz is negative"),

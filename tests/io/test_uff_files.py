@@ -150,7 +150,7 @@ def test_a_corrupt_data_set_is_refused(tmp_path):
     lines = path.read_text().splitlines()
     lines[20] = lines[20][:20] + "   not-a-number    " + lines[20][39:]
     path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(DataFormatError, match=r"corrupt\.uff: data set 1 \(UFF 58\): cannot be read"):
+    with pytest.raises(DataFormatError, match=r"corrupt\.uff: data set 1 \(UFF 58\): cannot read the FRF file: malformed content"):
         read_frf(path)
 
 

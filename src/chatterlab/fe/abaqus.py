@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from chatterlab._reading import MATRIX_FILE, read_text
 from chatterlab.errors import DataFormatError
 from chatterlab.fe._triplets import Entries, assemble_symmetric, numbers, parse_float
 from chatterlab.fe.model import DOF_NAMES
@@ -100,27 +101,24 @@ def _keyword_options(text: str, path: Path, line: int) -> tuple[float, bool]:
             try:
                 scale = parse_float(value)
             except ValueError:
-                raise DataFormatError(f"{path}:{line}: SCALE FACTOR must be a number, got {value!r}") from None
+                raise DataFormatError(f"{path}:{line}: SCALE FACTOR must be a number") from None
         elif name == "TYPE":
             if value not in ("SYMMETRIC", "UNSYMMETRIC"):
-                raise DataFormatError(f"{path}:{line}: TYPE must be SYMMETRIC or UNSYMMETRIC, got {value!r}")
+                raise DataFormatError(f"{path}:{line}: TYPE must be SYMMETRIC or UNSYMMETRIC")
             symmetric = value == "SYMMETRIC"
         elif name in ("INPUT", "MATRIX"):
             raise DataFormatError(
                 f"{path}:{line}: *MATRIX INPUT, {name}= refers to another file; read that file directly"
             )
         elif name != "NAME":
-            raise DataFormatError(f"{path}:{line}: unsupported *MATRIX INPUT parameter {name!r}")
+            raise DataFormatError(f"{path}:{line}: unsupported *MATRIX INPUT parameter; expected NAME, TYPE or SCALE FACTOR")
     return scale, symmetric
 
 
 def read_abaqus_file(path) -> AbaqusMatrix:
     """Parse the Abaqus matrix text file ``path`` (see the module docstring for what is accepted)."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFormatError(f"{path}: cannot read the Abaqus matrix file ({exc})") from None
+    text = read_text(path, MATRIX_FILE)
     scale, symmetric, seen_keyword = 1.0, True, False
     layout: int | None = None
     rows: list = []
@@ -136,7 +134,7 @@ def read_abaqus_file(path) -> AbaqusMatrix:
         if line.startswith("*"):
             match = _KEYWORD.match(line)
             if match is None:
-                raise DataFormatError(f"{path}:{number}: unexpected keyword {line.split(',')[0]!r}; expected matrix data")
+                raise DataFormatError(f"{path}:{number}: unexpected keyword; expected *MATRIX INPUT or matrix data")
             if seen_keyword or rows:
                 raise DataFormatError(f"{path}:{number}: a second matrix in the file; give one matrix per file")
             seen_keyword = True
@@ -147,18 +145,18 @@ def read_abaqus_file(path) -> AbaqusMatrix:
             if len(fields) not in (3, 5):
                 raise DataFormatError(
                     f"{path}:{number}: expected 'row node, row DOF, column node, column DOF, value' (matrix input "
-                    f"format) or 'row, column, value' (coordinate format), got {len(fields)} fields: {line!r}"
+                    f"format) or 'row, column, value' (coordinate format), got {len(fields)} fields"
                 )
             layout = len(fields)
         if len(fields) != layout:
-            raise DataFormatError(f"{path}:{number}: expected {layout} fields like the first data line, got {line!r}")
+            raise DataFormatError(f"{path}:{number}: expected {layout} fields like the first data line, got {len(fields)}")
         try:
             ints = [int(f) for f in fields[:-1]]
             value = parse_float(fields[-1]) * scale
         except ValueError:
-            raise DataFormatError(f"{path}:{number}: expected integer labels and a number, got {line!r}") from None
+            raise DataFormatError(f"{path}:{number}: expected integer labels and a number") from None
         if not np.isfinite(value):
-            raise DataFormatError(f"{path}:{number}: the matrix entry is not finite: {fields[-1]!r}")
+            raise DataFormatError(f"{path}:{number}: the matrix entry is not finite: {value!r}")
         if layout == 5:
             for dof in (ints[1], ints[3]):
                 if not 1 <= dof <= 6:

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from chatterlab._reading import MATRIX_FILE, read_text
 from chatterlab.errors import DataFormatError
 from chatterlab.fe._triplets import Entries, assemble_symmetric, parse_float
 
@@ -38,7 +39,7 @@ def _fortran_format(text: str, path: Path, what: str) -> tuple[int, int]:
     spec = re.sub(r"^\d*P,?", "", spec)
     match = _FORMAT.match(spec)
     if match is None:
-        raise DataFormatError(f"{path}:4: cannot read the {what} format {text!r}; expected e.g. (10I8) or (4E20.12)")
+        raise DataFormatError(f"{path}:4: cannot read the {what} format; expected e.g. (10I8) or (4E20.12)")
     return int(match.group(1) or 1), int(match.group(3))
 
 
@@ -80,10 +81,7 @@ def read_harwell_boeing(path) -> sp.csr_array:
         Hermitian, skew), a bad header, pointers or indices out of range, an unequal symmetric pair.
     """
     path = Path(path)
-    try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFormatError(f"{path}: cannot read the Harwell-Boeing file ({exc})") from None
+    lines = read_text(path, MATRIX_FILE).splitlines()
     if len(lines) < 4:
         raise DataFormatError(f"{path}: a Harwell-Boeing file has at least 4 header lines, found {len(lines)}")
     try:
@@ -106,7 +104,7 @@ def read_harwell_boeing(path) -> sp.csr_array:
         raise DataFormatError(f"{path}:3: a mass or stiffness matrix is square, got {n_rows} × {n_cols}")
     formats = re.findall(r"\([^)]*\)", lines[3])
     if len(formats) < 3:
-        raise DataFormatError(f"{path}:4: expected the pointer, index and value formats, got {lines[3].strip()!r}")
+        raise DataFormatError(f"{path}:4: expected the pointer, index and value formats, got {len(formats)} formats")
     ptr_fmt = _fortran_format(formats[0], path, "pointer")
     ind_fmt = _fortran_format(formats[1], path, "index")
     val_fmt = _fortran_format(formats[2], path, "value")
@@ -126,7 +124,7 @@ def read_harwell_boeing(path) -> sp.csr_array:
         try:
             values.append(parse_float(text))
         except ValueError:
-            raise DataFormatError(f"{path}:{line}: cannot read the value {text!r}") from None
+            raise DataFormatError(f"{path}:{line}: expected a number in the values") from None
     if pointers[0] != 1 or pointers[-1] != nnz + 1 or np.any(np.diff(pointers) < 0):
         raise DataFormatError(
             f"{path}:{ptr_where[0]}: column pointers must start at 1, never decrease and end at NNZERO + 1 = {nnz + 1}"
@@ -139,7 +137,7 @@ def read_harwell_boeing(path) -> sp.csr_array:
     values = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(values)):
         k = int(np.flatnonzero(~np.isfinite(values))[0])
-        raise DataFormatError(f"{path}:{val_where[k]}: value {val_text[k]!r} is not finite")
+        raise DataFormatError(f"{path}:{val_where[k]}: value {values[k]!r} is not finite")
     if mxtype[1] == "S" and np.any(rows < cols):
         k = int(np.flatnonzero(rows < cols)[0])
         raise DataFormatError(

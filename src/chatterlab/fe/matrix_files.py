@@ -29,6 +29,7 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab._reading import MATRIX_FILE, FileKind, checked_path, read_npz_arrays, read_text
 from chatterlab.errors import DataFormatError, ModelError
 from chatterlab.fe._triplets import numbers, parse_float
 from chatterlab.fe.abaqus import read_abaqus_file
@@ -40,6 +41,7 @@ __all__ = ["MatrixFormat", "detect_format", "read_dof_map", "read_matrices", "re
 
 MatrixFormat = Literal["auto", "matrix-market", "harwell-boeing", "abaqus"]
 
+_HEAD_BYTES = 4096  # the three header lines any layout is recognised by
 _HB_TYPE = re.compile(r"^[RCP][SUHZR][AE]\s")
 _DOF_BY_NAME = {name: k for k, name in enumerate(DOF_NAMES) if name}
 
@@ -47,12 +49,10 @@ _DOF_BY_NAME = {name: k for k, name in enumerate(DOF_NAMES) if name}
 def detect_format(path) -> Literal["matrix-market", "harwell-boeing", "abaqus"]:
     """The layout of a matrix file, by content: a ``%%MatrixMarket`` header, the Harwell–Boeing
     header (integer card counts on line 2, a type such as ``RSA`` on line 3), else Abaqus text."""
-    path = Path(path)
-    try:
-        with path.open() as handle:
-            head = [handle.readline() for _ in range(3)]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFormatError(f"{path}: cannot read the matrix file ({exc})") from None
+    path = checked_path(path, MATRIX_FILE)
+    with path.open("rb") as handle:
+        start = handle.read(_HEAD_BYTES)  # the reader proper decodes strictly; a guess needs no more
+    head = (start.decode("utf-8", errors="replace").splitlines() + ["", "", ""])[:3]
     if head[0].startswith(HEADER):
         return "matrix-market"
     card_counts = head[1].split()
@@ -70,16 +70,12 @@ def _dof_number(text: str, path: Path, line: int) -> int:
     except ValueError:
         dof = 0
     if not 1 <= dof <= 6:
-        raise DataFormatError(f"{path}:{line}: DOF must be 1..6 or one of {list(_DOF_BY_NAME)}, got {text!r}")
+        raise DataFormatError(f"{path}:{line}: DOF must be 1..6 or one of {list(_DOF_BY_NAME)}")
     return dof
 
 
 def _data_lines(path: Path, what: str):
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFormatError(f"{path}: cannot read the {what} ({exc})") from None
-    for number, raw in enumerate(text.splitlines(), start=1):
+    for number, raw in enumerate(read_text(path, FileKind(what, MATRIX_FILE.max_bytes)).splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if line:
             yield number, line
@@ -93,11 +89,11 @@ def read_dof_map(path) -> tuple[tuple[int, int], ...]:
     for number, line in _data_lines(path, "DOF map"):
         fields = numbers(line)
         if len(fields) != 2:
-            raise DataFormatError(f"{path}:{number}: expected 'node, dof', got {line!r}")
+            raise DataFormatError(f"{path}:{number}: expected 'node, dof', got {len(fields)} fields")
         try:
             node = int(fields[0])
         except ValueError:
-            raise DataFormatError(f"{path}:{number}: node must be an integer id, got {fields[0]!r}") from None
+            raise DataFormatError(f"{path}:{number}: node must be an integer id") from None
         key = (node, _dof_number(fields[1], path, number))
         if key in seen:
             raise DataFormatError(f"{path}:{number}: node {key[0]} DOF {key[1]} is listed twice (also line {seen[key]})")
@@ -120,7 +116,7 @@ def read_node_table(path) -> dict[int, np.ndarray]:
             node = int(fields[0])
             xyz = np.array([parse_float(f) for f in fields[1:]])
         except ValueError:
-            raise DataFormatError(f"{path}:{number}: expected 'id, x, y, z' (integer id, coordinates in m), got {line!r}") from None
+            raise DataFormatError(f"{path}:{number}: expected 'id, x, y, z' (integer id, coordinates in m)") from None
         if node in nodes:
             raise DataFormatError(f"{path}:{number}: node {node} is listed twice")
         nodes[node] = xyz
@@ -195,16 +191,12 @@ def read_matrices(
 def read_npz(path) -> FEModel:
     """An :class:`FEModel` from a NumPy archive with ``M``, ``K``, ``dofs`` and optional ``nodes``."""
     path = Path(path)
-    try:
-        archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise DataFormatError(f"{path}: cannot read the .npz archive ({exc})") from None
-    with archive:
-        missing = [key for key in ("M", "K", "dofs") if key not in archive.files]
-        if missing:
-            raise DataFormatError(f"{path}: missing array(s) {missing}; expected M (n, n), K (n, n), dofs (n, 2)")
-        M, K, dofs = archive["M"], archive["K"], archive["dofs"]
-        nodes = archive["nodes"] if "nodes" in archive.files else np.zeros((0, 4))
+    archive = read_npz_arrays(path)
+    missing = [key for key in ("M", "K", "dofs") if key not in archive]
+    if missing:
+        raise DataFormatError(f"{path}: missing array(s) {missing}; expected M (n, n), K (n, n), dofs (n, 2)")
+    M, K, dofs = archive["M"], archive["K"], archive["dofs"]
+    nodes = archive.get("nodes", np.zeros((0, 4)))
     if dofs.ndim != 2 or dofs.shape[1] != 2 or not np.issubdtype(dofs.dtype, np.integer):
         raise DataFormatError(f"{path}: dofs must be an integer array of shape (n, 2) (node, dof), got {dofs.dtype} {dofs.shape}")
     if nodes.ndim != 2 or nodes.shape[1] != 4:

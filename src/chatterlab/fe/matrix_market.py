@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from chatterlab._reading import MATRIX_FILE, read_text
 from chatterlab.errors import DataFormatError
 from chatterlab.fe._triplets import Entries, assemble_symmetric, numbers, parse_float
 
@@ -45,11 +46,7 @@ def read_matrix_market(path) -> sp.csr_array:
         of range, a wrong entry count, a duplicate entry, an unequal symmetric pair.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFormatError(f"{path}: cannot read the Matrix Market file ({exc})") from None
-    lines = text.splitlines()
+    lines = read_text(path, MATRIX_FILE).splitlines()
     if not lines or not lines[0].startswith(HEADER):
         raise DataFormatError(
             f"{path}:1: expected a '{HEADER} matrix coordinate real symmetric' header; a .mtx file without it "
@@ -57,16 +54,14 @@ def read_matrix_market(path) -> sp.csr_array:
         )
     header = lines[0].split()
     if len(header) != 5 or header[1].lower() != "matrix":
-        raise DataFormatError(f"{path}:1: expected '{HEADER} matrix <format> <field> <symmetry>', got {lines[0]!r}")
+        raise DataFormatError(f"{path}:1: expected '{HEADER} matrix <format> <field> <symmetry>'")
     layout, field, symmetry = (word.lower() for word in header[2:])
     if layout not in ("coordinate", "array"):
-        raise DataFormatError(f"{path}:1: format must be 'coordinate' or 'array', got {layout!r}")
+        raise DataFormatError(f"{path}:1: format must be 'coordinate' or 'array'")
     if field not in ("real", "integer", "double"):
-        raise DataFormatError(f"{path}:1: field must be 'real' or 'integer' for a mass or stiffness matrix, got {field!r}")
+        raise DataFormatError(f"{path}:1: field must be 'real' or 'integer' for a mass or stiffness matrix")
     if symmetry not in ("symmetric", "general"):
-        raise DataFormatError(
-            f"{path}:1: symmetry must be 'symmetric' or 'general' for a mass or stiffness matrix, got {symmetry!r}"
-        )
+        raise DataFormatError(f"{path}:1: symmetry must be 'symmetric' or 'general' for a mass or stiffness matrix")
     data = [(number, line) for number, line in enumerate(lines[1:], start=2) if line.strip() and not line.lstrip().startswith("%")]
     if not data:
         raise DataFormatError(f"{path}: no size line after the header")
@@ -75,7 +70,7 @@ def read_matrix_market(path) -> sp.csr_array:
     expected = 3 if layout == "coordinate" else 2
     if len(size) != expected:
         what = "'rows columns entries'" if layout == "coordinate" else "'rows columns'"
-        raise DataFormatError(f"{path}:{size_line}: expected the size line {what}, got {size_text.strip()!r}")
+        raise DataFormatError(f"{path}:{size_line}: expected the size line {what}, got {len(size)} numbers")
     n_rows, n_cols = size[0], size[1]
     if n_rows != n_cols or n_rows < 1:
         raise DataFormatError(f"{path}:{size_line}: a mass or stiffness matrix is square, got {n_rows} × {n_cols}")
@@ -93,7 +88,7 @@ def _integers(fields: list[str], path: Path, line: int, what: str) -> list[int]:
     try:
         return [int(f) for f in fields]
     except ValueError:
-        raise DataFormatError(f"{path}:{line}: expected integers on the {what} line, got {' '.join(fields)!r}") from None
+        raise DataFormatError(f"{path}:{line}: expected integers on the {what} line") from None
 
 
 def _coordinate_entries(body, path: Path, n: int, nnz: int) -> Entries:
@@ -103,15 +98,15 @@ def _coordinate_entries(body, path: Path, n: int, nnz: int) -> Entries:
     for number, text in body:
         fields = numbers(text)
         if len(fields) != 3:
-            raise DataFormatError(f"{path}:{number}: expected 'row column value', got {text.strip()!r}")
+            raise DataFormatError(f"{path}:{number}: expected 'row column value', got {len(fields)} fields")
         try:
             i, j, value = int(fields[0]), int(fields[1]), parse_float(fields[2])
         except ValueError:
-            raise DataFormatError(f"{path}:{number}: expected 'row column value' numbers, got {text.strip()!r}") from None
+            raise DataFormatError(f"{path}:{number}: expected 'row column value' numbers (two integers and a value)") from None
         if not (1 <= i <= n and 1 <= j <= n):
             raise DataFormatError(f"{path}:{number}: index ({i}, {j}) outside the {n} × {n} matrix (1-based)")
         if not np.isfinite(value):
-            raise DataFormatError(f"{path}:{number}: entry ({i}, {j}) is not finite: {fields[2]!r}")
+            raise DataFormatError(f"{path}:{number}: entry ({i}, {j}) is not finite: {value!r}")
         rows.append(i - 1)
         cols.append(j - 1)
         values.append(value)
@@ -133,9 +128,9 @@ def _array_entries(body, path: Path, n: int, *, symmetric: bool) -> Entries:
         try:
             value = parse_float(text)
         except ValueError:
-            raise DataFormatError(f"{path}:{number}: expected one number, got {text.strip()!r}") from None
+            raise DataFormatError(f"{path}:{number}: expected one number") from None
         if not np.isfinite(value):
-            raise DataFormatError(f"{path}:{number}: entry ({i + 1}, {j + 1}) is not finite: {text.strip()!r}")
+            raise DataFormatError(f"{path}:{number}: entry ({i + 1}, {j + 1}) is not finite: {value!r}")
         if value != 0.0:
             rows.append(i)
             cols.append(j)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chatterlab._reading import FRF_FILE, read_text
 from chatterlab.dynamics import FORM_UNITS, FRF
 from chatterlab.errors import DataFormatError
 
@@ -64,7 +65,7 @@ def unit_scale(unit: str, where: str) -> tuple[str, float]:
     except KeyError:
         examples = ", ".join(FORM_UNITS.values())
         raise DataFormatError(
-            f"{where}: unknown unit {unit!r}; expected e.g. {examples}, mm/N, um/N or g/N (see docs/frf-files.md)"
+            f"{where}: unknown unit; expected e.g. {examples}, mm/N, um/N or g/N (see docs/frf-files.md)"
         ) from None
 
 
@@ -90,7 +91,7 @@ class _Declarations:
             key = key.lower()
             if key == "form":
                 if value not in _FORMS:
-                    raise DataFormatError(f"{where}: form={value!r} is not one of {list(_FORMS)}")
+                    raise DataFormatError(f"{where}: form= expected one of {list(_FORMS)}")
                 self.form = value
             elif key == "unit":
                 self.unit, self.unit_line = value, lineno
@@ -114,9 +115,9 @@ def _number(cell: str, column: str, where: str) -> float:
     try:
         x = float(cell)
     except ValueError:
-        raise DataFormatError(f"{where}: column {column!r}: {cell.strip()!r} is not a number") from None
+        raise DataFormatError(f"{where}: column {column!r}: expected a number") from None
     if not math.isfinite(x):
-        raise DataFormatError(f"{where}: column {column!r}: {cell.strip()!r} is not a finite number")
+        raise DataFormatError(f"{where}: column {column!r}: {x!r} is not a finite number")
     return x
 
 
@@ -136,8 +137,7 @@ def _build(rows: list[tuple[float, float, float]], form: str, scale: float, name
 
 
 def _lines(path: str | os.PathLike):
-    with open(path, encoding="utf-8-sig") as fh:
-        yield from enumerate(fh, start=1)
+    yield from enumerate(read_text(path, FRF_FILE).splitlines(), start=1)
 
 
 def read_csv(path: str | os.PathLike) -> FRF:
@@ -161,13 +161,12 @@ def read_csv(path: str | os.PathLike) -> FRF:
             missing = [c for c in ("freq_hz", "re", "im") if c not in header]
             if missing:
                 raise DataFormatError(
-                    f"{where}: the header row must name the columns freq_hz,re,im; missing {','.join(missing)} "
-                    f"in {text!r}"
+                    f"{where}: the header row must name the columns freq_hz,re,im; missing {','.join(missing)}"
                 )
             columns = [header.index(c) for c in ("freq_hz", "re", "im")]
             continue
         if len(cells) != len(header):
-            raise DataFormatError(f"{where}: expected {len(header)} columns ({','.join(header)}), got {len(cells)}")
+            raise DataFormatError(f"{where}: expected {len(header)} columns like the header row, got {len(cells)}")
         freq, re, im = (_number(cells[i], header[i], where) for i in columns)
         _check_frequency(freq, previous, where)
         previous = freq

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import copy
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -33,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab._files import atomic_write
+from chatterlab._reading import MODEL_FILE, read_toml
 from chatterlab.dynamics import Point, StateSpace, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
@@ -280,17 +280,12 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
 def load_model(path: str | os.PathLike) -> MachineModel:
     """Read a model file (TOML) and build its :class:`MachineModel`.
 
-    A TOML syntax error is reported with tomllib's line and column.
+    The file is read with the limits of :mod:`chatterlab._reading` (a regular UTF-8 file of at
+    most 16 MiB, nesting and integers checked); a TOML syntax error is reported with tomllib's line
+    and column.
     """
     source = os.fspath(path)
-    with open(path, "rb") as fh:
-        raw = fh.read()
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{source}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: invalid TOML: {exc}") from None
+    data = read_toml(path, MODEL_FILE)
     return model_from_dict(data, source=source, base_dir=os.path.dirname(os.path.abspath(source)))
 
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chatterlab._reading import FRF_FILE, checked_path, library_errors
 from chatterlab.dynamics import FRF
 from chatterlab.errors import DataFormatError
 from chatterlab.io._columns import unit_scale
@@ -136,7 +137,8 @@ def _record_grid(dset: dict, where: str) -> np.ndarray:
 
 def _warn_units(uff, types: list[int], source: str) -> None:
     for index in (i for i, t in enumerate(types) if t == 164):
-        units = uff.read_sets(index)
+        with library_errors(f"{source}: data set {index + 1} (UFF 164, units)", FRF_FILE, any_exception=True):
+            units = uff.read_sets(index)
         if int(units.get("units_code", 1)) != 1:
             warnings.warn(
                 f"{source}: data set {index + 1} (units) declares units code {units.get('units_code')} "
@@ -145,17 +147,25 @@ def _warn_units(uff, types: list[int], source: str) -> None:
             )
 
 
+def _record(dset: dict, where: str) -> _Record:
+    form = _record_form(dset, where)
+    freq = _record_grid(dset, where)
+    values = np.asarray(dset["data"], dtype=complex)
+    if values.shape != freq.shape or not np.all(np.isfinite(values)):
+        raise DataFormatError(f"{where}: expected {freq.size} finite complex ordinate values")
+    values = values * _ordinate_scale(dset, form, where)
+    out = _channel(dset, "rsp_node", "rsp_dir", "id4", _RESPONSE_TAG)
+    inp = _channel(dset, "ref_node", "ref_dir", "id5", _REFERENCE_TAG)
+    return _Record(where, out, inp, freq, values, form)
+
+
 def read_uff(path: str | os.PathLike) -> FRF:
     """Read the FRF data sets (58 / 58b) of a universal file into one FRF (see the module docstring)."""
     pyuff = _pyuff()
-    source = os.fspath(path)
-    if not os.path.isfile(source):
-        raise FileNotFoundError(f"{source}: no such file")
-    try:
+    source = os.fspath(checked_path(path, FRF_FILE))  # pyuff reads the whole file: a regular one, bounded
+    with library_errors(source, FRF_FILE, any_exception=True):  # pyuff raises bare Exception
         uff = pyuff.UFF(source)
         types = [int(t) for t in uff.get_set_types()]
-    except Exception as exc:  # pyuff raises bare Exception for any unreadable file
-        raise DataFormatError(f"{source}: not a readable universal file ({exc})") from None
     if not types:
         if os.path.getsize(source) == 0:
             raise DataFormatError(f"{source}: the file is empty")
@@ -165,22 +175,13 @@ def read_uff(path: str | os.PathLike) -> FRF:
     skipped = []
     for index in (i for i, t in enumerate(types) if t == 58):
         where = f"{source}: data set {index + 1} (UFF 58)"
-        try:
+        with library_errors(where, FRF_FILE, any_exception=True):
             dset = uff.read_sets(index)
-        except Exception as exc:
-            raise DataFormatError(f"{where}: cannot be read ({exc})") from None
-        if int(dset["func_type"]) != _FRF_FUNCTION:
-            skipped.append(f"{index + 1} (function type {int(dset['func_type'])})")
-            continue
-        form = _record_form(dset, where)
-        freq = _record_grid(dset, where)
-        values = np.asarray(dset["data"], dtype=complex)
-        if values.shape != freq.shape or not np.all(np.isfinite(values)):
-            raise DataFormatError(f"{where}: expected {freq.size} finite complex ordinate values")
-        values = values * _ordinate_scale(dset, form, where)
-        out = _channel(dset, "rsp_node", "rsp_dir", "id4", _RESPONSE_TAG)
-        inp = _channel(dset, "ref_node", "ref_dir", "id5", _REFERENCE_TAG)
-        records.append(_Record(where, out, inp, freq, values, form))
+        with library_errors(where, FRF_FILE):  # a field pyuff left out or could not convert
+            if int(dset["func_type"]) != _FRF_FUNCTION:
+                skipped.append(f"{index + 1} (function type {int(dset['func_type'])})")
+                continue
+            records.append(_record(dset, where))
     if skipped:
         warnings.warn(f"{source}: skipped data sets that are not FRFs (function type 4): {', '.join(skipped)}", stacklevel=3)
     if not records:

@@ -45,6 +45,7 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab._reading import MODEL_FILE, read_toml
 from chatterlab.drive import PI, P, PMSM, Cascade, FeedDrive, couple
 from chatterlab.dynamics import Point, StateSpace, Structure
 from chatterlab.errors import ConfigError, ModelError
@@ -77,8 +78,7 @@ def load_data(path: str | Path | None = None) -> dict:
         if path is None:
             text = resources.files("chatterlab.models").joinpath("data", DATA_FILE).read_text(encoding="utf-8")
             return tomllib.loads(text)
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        return read_toml(path, MODEL_FILE)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"model file {str(path or DATA_FILE)!r}: {exc}") from None
 

@@ -32,7 +32,6 @@ import hashlib
 import inspect
 import itertools
 import json
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
@@ -41,6 +40,7 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab._reading import STUDY_FILE, read_toml
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, Record, build_model, model_cuts
 from chatterlab.paths import get_path, set_path
@@ -238,11 +238,7 @@ class Sweep:
     def from_toml(cls, path: str | Path) -> "Sweep":
         """Read a study file; a relative ``model`` path is taken from the study file's folder."""
         file = Path(path)
-        try:
-            with open(file, "rb") as fh:
-                data = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{file}: not valid TOML: {exc}") from None
+        data = read_toml(file, STUDY_FILE)
         return cls.from_dict(data, source=str(file), base_dir=file.parent)
 
     @classmethod
