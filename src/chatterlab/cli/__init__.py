@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from chatterlab import __version__
+from chatterlab.cli._common import in_flag_terms
 from chatterlab.errors import ChatterlabError
 
 __all__ = ["main", "build_parser"]
@@ -48,8 +49,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.run(args) or 0)
     except (ChatterlabError, ValueError, OSError) as exc:
-        # OSError: a missing or unreadable file; ValueError: a bad option value.
-        print(f"chatterlab {args.command}: error: {exc}", file=sys.stderr)
+        # OSError: a missing or unreadable file; ValueError: a bad option value.  API argument
+        # names become the command's flags (its FLAGS table), see docs/conventions.md "Errors".
+        flags = getattr(sys.modules[args.run.__module__], "FLAGS", {})
+        print(f"chatterlab {args.command}: error: {in_flag_terms(str(exc), flags)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"chatterlab {args.command}: interrupted", file=sys.stderr)

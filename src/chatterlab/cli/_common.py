@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +14,8 @@ import numpy as np
 from chatterlab._files import atomic_write
 from chatterlab.errors import ConfigError
 
-__all__ = ["parse_range", "atomic_write", "write_json", "to_jsonable"]
+__all__ = ["parse_range", "atomic_write", "write_json", "to_jsonable", "in_flag_terms", "integer_option", "model_point",
+           "check_channels", "positive_option"]
 
 
 def parse_range(text: str, option: str, *, with_step: bool = False) -> tuple[float, ...]:
@@ -57,6 +60,60 @@ def write_json(path: str | os.PathLike, data: dict) -> Path:
     """Write ``data`` as indented JSON, atomically."""
     text = json.dumps(to_jsonable(data), indent=2)
     return atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
+
+
+def in_flag_terms(message: str, flags: Mapping[str, str]) -> str:
+    """An API error message in the terms of the command line: API names replaced by their flags.
+
+    ``flags`` is the command's ``FLAGS`` table, ``{API argument or phrase: what the user types}``,
+    e.g. ``{"dt_s": "--dt"}``; it is the one place where API names meet flags (docs/conventions.md,
+    "Errors").  The argument an API message starts with (``"c0: expected …"``) is replaced
+    whatever it is; elsewhere in the message only names that cannot be English words — with an
+    underscore, such as ``resolve_hz`` or ``on_coarse='substep'`` — so that "the directional
+    factor" stays prose.  Names inside quotes (a channel ``'tool_x.u'``) are left alone.  A key
+    with spaces is a phrase of API advice ("give freq_hz … to lobes()"), replaced as written.
+    """
+    for name in sorted(flags, key=len, reverse=True):
+        flag = flags[name]
+        if message.startswith(f"{name}:"):
+            message = flag + message[len(name):]
+        if " " in name:  # a phrase of API advice, replaced as written
+            message = message.replace(name, flag)
+        elif "_" in name:
+            message = re.sub(rf"(?<![\w.'\"-]){re.escape(name)}(?![\w'\"])", lambda _: flag, message)
+    return message
+
+
+def integer_option(value: int | None, flag: str, *, minimum: int) -> int | None:
+    """Check an integer option before the API sees it, so that the message names the flag."""
+    if value is not None and value < minimum:
+        raise ConfigError(f"{flag}: expected an integer >= {minimum}, got {value}")
+    return value
+
+
+def model_point(model, name: str | None, flag: str = "--point") -> str:
+    """The tool point ``name`` (default: the model's), checked against the model's points."""
+    point = name or model.point
+    points = getattr(model.structure, "points", None)
+    if name is not None and points is not None and point not in points:
+        raise ConfigError(f"{flag}: {point!r} is not a point of the model; expected one of {sorted(points)}")
+    return point
+
+
+def check_channels(system, channels, flag: str, *, side: str = "outputs") -> None:
+    """Refuse a channel that ``system`` does not have, naming ``flag``.
+
+    A state space has named ``side`` ports (``"outputs"`` or ``"inputs"``); a structure has the
+    channels ``point.direction`` of its points.
+    """
+    points = getattr(system, "points", None)
+    if points is not None:
+        known = [f"{name}.{d}" for name, point in points.items() for d in point.directions]
+    else:
+        known = list(getattr(system, side, ()))
+    for channel in channels:
+        if known and channel not in known:
+            raise ConfigError(f"{flag}: {channel!r} is not a channel of the model; expected one of {known}")
 
 
 def positive_option(value: float | None, flag: str, unit: str, *, allow_zero: bool = False) -> float | None:

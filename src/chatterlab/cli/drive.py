@@ -7,6 +7,9 @@ from pathlib import Path
 from chatterlab.cli._common import save_figure, write_json
 from chatterlab.errors import ConfigError
 
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {"low_freq_hz": "--low-freq"}
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(

@@ -7,6 +7,13 @@ import numpy as np
 from chatterlab.cli._common import parse_range, positive_option, save_figure, write_json
 from chatterlab.errors import ConfigError
 
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {
+    "freq_range_hz": "--range-hz", "n_modes": "--modes", "max_order": "--max-order", "residuals": "--residuals",
+    "channel": "--channel", "c0": "--c0", "factor": "--factor", "point": "--point", "direction": "--direction",
+    "frf": "--frf",
+}
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(

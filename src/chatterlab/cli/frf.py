@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from chatterlab.cli._common import add_drive_options, load_system, parse_range
+from chatterlab.cli._common import add_drive_options, check_channels, load_system, parse_range
 from chatterlab.errors import ConfigError
+
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {"freq_hz": "--freq-hz", "outputs": "--output", "inputs": "--input", "form": "--form"}
 
 
 def register(subparsers) -> None:
@@ -49,6 +52,8 @@ def run(args) -> int:
         raise ConfigError("--output/--input: the model has no tool point; name the channels")
     if not multi and (len(outputs) > 1 or len(inputs) > 1):
         raise ConfigError(f"--out {args.out}: CSV and .frf files hold one response; give one --output and one --input")
+    check_channels(system, outputs, "--output", side="outputs")
+    check_channels(system, inputs, "--input", side="inputs")
     result = frf(system, freq, outputs=outputs, inputs=inputs, form=args.form)
     write_frf(args.out, result)
     peak = np.unravel_index(np.argmax(np.abs(result.values)), result.values.shape)

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from chatterlab.cli._common import add_drive_options, load_system
+from chatterlab.cli._common import add_drive_options, check_channels, load_system, model_point
+
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {
+    "amplitude": "--amplitude", "rate_hz_per_s": "--rate", "max_freq_hz": "--max-freq-hz", "dt_s": "--dt",
+    "method": "--method", "form": "--form", "channel": "--point/--direction",
+}
 
 
 def register(subparsers) -> None:
@@ -34,7 +40,8 @@ def run(args) -> int:
     from chatterlab.io import write_frf
 
     model, system = load_system(args.model, with_drive=args.with_drive)
-    channel = f"{args.point or model.point}.{args.direction}"
+    channel = f"{model_point(model, args.point)}.{args.direction}"
+    check_channels(system, [channel], "--direction")
     estimate = identify_swept_sine(
         system,
         channel=channel,

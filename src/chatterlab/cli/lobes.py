@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from chatterlab.cli._common import add_drive_options, atomic_write, load_system, parse_range, save_figure, write_json
+from chatterlab.cli._common import (add_drive_options, atomic_write, integer_option, load_system, model_point, parse_range,
+                                    save_figure, write_json)
 from chatterlab.errors import ConfigError
 
 DEFAULT_SPEED_POINTS = 2000
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {
+    "c0": "--c0", "factor": "--factor", "speed_rpm": "--speed-rpm", "n_speeds": "--speed-points",
+    "n_lobes": "--lobes", "point": "--point", "source": "--frf/--model", "system": "--model",
+    "; give freq_hz (the frequencies, Hz) to lobes(), or freq_max_hz here": " (a model without resonances has no lobes)",
+}
 
 
 def register(subparsers) -> None:
@@ -70,10 +77,8 @@ def run(args) -> int:
     lo, hi = parse_range(args.speed_rpm, "--speed-rpm")
     if lo <= 0:
         raise ConfigError(f"--speed-rpm: spindle speeds must be > 0 rpm, got {args.speed_rpm!r}")
-    if args.speed_points < 2:
-        raise ConfigError(f"--speed-points: expected an integer >= 2, got {args.speed_points}")
-    if args.lobes is not None and args.lobes < 0:
-        raise ConfigError(f"--lobes: expected an integer >= 0, got {args.lobes}")
+    integer_option(args.speed_points, "--speed-points", minimum=2)
+    integer_option(args.lobes, "--lobes", minimum=0)
     speed = np.linspace(lo, hi, args.speed_points)
     if args.frf:
         from chatterlab.io import read_frf
@@ -87,8 +92,12 @@ def run(args) -> int:
         cut, point = _cut_for_frf(args), None
     else:
         model, source = load_system(args.model, with_drive=args.with_drive)
-        cut, point = _cut_for_model(args, model), args.point or model.point
+        cut, point = _cut_for_model(args, model), model_point(model, args.point)
     diagram = lobes(source, cut, speed_rpm=speed, n_lobes=args.lobes, point=point)
+    if not diagram.lobes:
+        raise ConfigError(
+            f"--speed-rpm/--lobes: no lobe N <= {args.lobes} lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm"
+        )
     print(f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
           f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz")
     env = diagram.b_lim_envelope_m

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from chatterlab.cli._common import add_drive_options, load_system, write_json
+from chatterlab.cli._common import add_drive_options, integer_option, load_system, write_json
 
 
 def register(subparsers) -> None:
@@ -18,6 +18,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from chatterlab.dynamics import modes
 
+    integer_option(args.count, "--count", minimum=0)
     _, system = load_system(args.model, with_drive=args.with_drive)
     result = modes(system)
     print(f"{'mode':>4}  {'f_n [Hz]':>10}  {'f_d [Hz]':>10}  {'zeta [%]':>8}")

@@ -5,6 +5,13 @@ from __future__ import annotations
 from chatterlab.cli._common import add_drive_options, load_system, positive_option, save_figure, write_json
 from chatterlab.errors import ConfigError
 
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {
+    "dt_s": "--dt", "resolve_hz": "--resolve-hz", "speed_rpm": "--speed-rpm", "width_m": "--width-mm",
+    "duration_s": "--duration", "t": "--duration", "feed_m": "--feed-mm", "disturbance_m": "--disturbance-um",
+    "on_coarse='substep'": "no --dt for the default step",
+}
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(

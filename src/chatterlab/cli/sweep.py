@@ -8,6 +8,10 @@ from chatterlab.cli._common import save_figure, write_json
 from chatterlab.errors import ConfigError
 
 
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {"batch_size": "--batch-size"}
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep",
