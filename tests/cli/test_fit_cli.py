@@ -92,10 +92,10 @@ def test_fit_of_several_outputs_and_a_band(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--frf", "missing.csv"], "No such file"),
     (["--range-hz", "600:100"], "--range-hz"),
-    (["--range-hz", "5000:6000"], "freq_range_hz"),
+    (["--range-hz", "5000:6000"], "--range-hz: the band 5000–6000 Hz holds 0 frequencies"),
     (["--modes", "0"], "--modes"),
     (["--max-order", "1"], "--max-order"),
-    (["--max-order", "5000"], "max_order"),
+    (["--max-order", "5000"], "--max-order:"),
     (["--c0", "2e9"], "--model-out"),
     (["--beta", "30"], "--c0"),
     (["--point", "tool"], "--model-out"),
