@@ -178,8 +178,14 @@ def library_errors(where: str, kind: FileKind, *, any_exception: bool = False) -
 
 
 # ----------------------------------------------------------------------------- TOML
-_KEY_PART = r"(?:[A-Za-z0-9_-]+|\"(?:[^\"\\\n]|\\.)*\"|'[^'\n]*')"
-_LONG_DOTTED_KEY = re.compile(rf"{_KEY_PART}(?:[ \t]*\.[ \t]*{_KEY_PART}){{{MAX_TOML_KEY_PARTS},}}")
+# A bare, "basic" or 'literal' key part; possessive (++, *+) so that no part is scanned twice.
+_KEY_PART = r"""(?:[A-Za-z0-9_-]++|"(?:[^"\\\n]|\\.)*+"|'[^'\n]*+')"""
+# More than MAX_TOML_KEY_PARTS parts.  A chain starts only where no part, dot or quote precedes, so
+# the search is linear in the text (0.8 s for 15 MB of numbers); a string holding 33 dotted words
+# after a space would be refused too, which no chatterlab file has.
+_LONG_DOTTED_KEY = re.compile(
+    rf"""(?<![A-Za-z0-9_.'"-]){_KEY_PART}(?:[ \t]*+\.[ \t]*+{_KEY_PART}){{{MAX_TOML_KEY_PARTS}}}"""
+)
 
 
 def read_toml(path: str | os.PathLike, kind: FileKind = MODEL_FILE) -> dict:
