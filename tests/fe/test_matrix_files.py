@@ -189,7 +189,7 @@ def test_bad_abaqus_files_name_file_and_line(tmp_path, text, match):
 @pytest.mark.parametrize(
     "edit, match",
     [
-        (lambda t: t.replace("RSA", "PSA"), r"K\.rsa:3: matrix type 'PSA' is pattern"),
+        (lambda t: t.replace("RSA", "PSA"), r"K\.rsa:3: the matrix type is pattern \(no values\)"),
         (lambda t: t.replace("RSA", "RSE"), "expected RSA or RUA"),
         (lambda t: t.rsplit("\n", 2)[0] + "\n", r"the file ends at line 7 inside the values"),
         (lambda t: t.replace("12233", "12133"), r"K\.rsa:6: an RSA file stores the lower triangle, but entry \(1, 2\) is above it"),

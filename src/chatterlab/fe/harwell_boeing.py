@@ -96,10 +96,10 @@ def read_harwell_boeing(path) -> sp.csr_array:
     mxtype = lines[2][:3].upper()
     n_rows, n_cols, nnz = counts[:3]
     if mxtype[0] != "R":
-        kind = {"P": "pattern (no values)", "C": "complex"}.get(mxtype[0], repr(mxtype[0]))
-        raise DataFormatError(f"{path}:3: matrix type {mxtype!r} is {kind}; a mass or stiffness matrix is real (R)")
+        kind = {"P": "pattern (no values)", "C": "complex"}.get(mxtype[0], "not a Harwell-Boeing type")
+        raise DataFormatError(f"{path}:3: the matrix type is {kind}; a mass or stiffness matrix is real (RSA or RUA)")
     if mxtype[1] not in "SU" or mxtype[2] != "A":
-        raise DataFormatError(f"{path}:3: matrix type {mxtype!r} not supported; expected RSA or RUA (real, assembled)")
+        raise DataFormatError(f"{path}:3: matrix type not supported; expected RSA or RUA (real, assembled)")
     if n_rows != n_cols or n_rows < 1:
         raise DataFormatError(f"{path}:3: a mass or stiffness matrix is square, got {n_rows} × {n_cols}")
     formats = re.findall(r"\([^)]*\)", lines[3])

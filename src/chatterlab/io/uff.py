@@ -86,7 +86,7 @@ def _record_form(dset: dict, where: str) -> str:
         raise DataFormatError(f"{where}: abscissa data type {abscissa}, expected 18 (frequency, Hz)")
     units = str(dset.get("abscissa_axis_units_lab", "NONE")).strip().lower()
     if units not in ("", "none", "hz", "hertz"):
-        raise DataFormatError(f"{where}: abscissa unit {units!r}, expected Hz")
+        raise DataFormatError(f"{where}: the abscissa unit label is not Hz")
     numerator = int(dset.get("ordinate_spec_data_type", 0))
     denominator = int(dset.get("orddenom_spec_data_type", 0))
     if numerator not in _FORM_OF_NUMERATOR:
