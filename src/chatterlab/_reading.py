@@ -53,6 +53,7 @@ __all__ = [
     "MAX_TOML_DEPTH",
     "MAX_TOML_KEY_PARTS",
     "MAX_NPZ_ARRAY_BYTES",
+    "MAX_NPZ_TOTAL_BYTES",
     "checked_path",
     "read_bytes",
     "read_text",
@@ -93,6 +94,8 @@ MAX_TOML_DEPTH = 32
 MAX_TOML_KEY_PARTS = 32
 #: Bytes of one array of an ``.npz`` archive: a dense 11 585-DOF matrix of float64.
 MAX_NPZ_ARRAY_BYTES = 1024 * _MiB
+#: Bytes of all arrays read from one archive (a dense M and K at the limit, and their DOF map).
+MAX_NPZ_TOTAL_BYTES = 3 * MAX_NPZ_ARRAY_BYTES
 
 _INT64 = (-(2**63), 2**63 - 1)
 
@@ -246,21 +249,25 @@ def _array_header(member, where: str) -> tuple[tuple[int, ...], np.dtype]:
     return tuple(int(n) for n in shape), dtype
 
 
-def read_npz_arrays(path: str | os.PathLike, kind: FileKind = NPZ_ARCHIVE) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz`` archive by name, each checked before it is loaded.
+def read_npz_arrays(
+    path: str | os.PathLike, *, names: tuple[str, ...] | None = None, kind: FileKind = NPZ_ARCHIVE
+) -> dict[str, np.ndarray]:
+    """The arrays ``names`` (default: all) of an ``.npz`` archive by name, each checked before it is loaded.
 
     Refused (``kind.error`` naming the file and the array): not a zip archive, a corrupt or
     truncated member, a pickled (object) array, an array larger than :data:`MAX_NPZ_ARRAY_BYTES`
-    or than the bytes the archive holds for it.
+    or than the bytes the archive holds for it, arrays of more than :data:`MAX_NPZ_TOTAL_BYTES`
+    together.  A name the archive lacks is simply absent from the result.
     """
     file = checked_path(path, kind)
     arrays: dict[str, np.ndarray] = {}
+    total = 0
     with library_errors(str(file), kind):
         with zipfile.ZipFile(file) as archive:
             for info in archive.infolist():
-                if not info.filename.endswith(".npy"):
-                    continue
                 name = info.filename[: -len(".npy")]
+                if not info.filename.endswith(".npy") or (names is not None and name not in names):
+                    continue
                 where = f"{file}: array {name!r}"
                 with archive.open(info) as member:
                     shape, dtype = _array_header(member, where)
@@ -273,6 +280,9 @@ def read_npz_arrays(path: str | os.PathLike, kind: FileKind = NPZ_ARCHIVE) -> di
                         f"{where}: shape {shape} of {dtype} is {_size(n_bytes)}, more than the "
                         f"{_size(MAX_NPZ_ARRAY_BYTES)} an array may have"
                     )
+                total += n_bytes
+                if total > MAX_NPZ_TOTAL_BYTES:
+                    raise kind.error(f"{where}: the arrays read so far hold more than {_size(MAX_NPZ_TOTAL_BYTES)}")
                 if header_bytes + n_bytes > info.file_size:
                     raise kind.error(
                         f"{where}: its header announces shape {shape} ({_size(n_bytes)}) but the archive holds "

@@ -111,8 +111,8 @@ def test_odd_files_are_named(name, content, command, expected, tmp_path, capsys)
     assert "codec" not in err
 
 
-def test_a_byte_order_mark_is_accepted_in_csv_and_toml_alike(tmp_path, capsys):
-    """Both read as without it: the SDOF model's mode (150 Hz, ζ 3 %) and the CSV's b_lim,min."""
+def test_a_byte_order_mark_is_accepted_in_csv_toml_and_matrix_files_alike(tmp_path, capsys):
+    """Each reads as without it: the SDOF model's mode (150 Hz, ζ 3 %), the CSV's b_lim,min, a matrix."""
     bom = b"\xef\xbb\xbf"
     model = tmp_path / "bom.toml"
     model.write_bytes(bom + SDOF.read_bytes())
@@ -135,6 +135,12 @@ def test_a_byte_order_mark_is_accepted_in_csv_and_toml_alike(tmp_path, capsys):
 
     with pytest.raises(ConfigError, match=r"study\.toml: .*\[study\]"):  # past the parser: the BOM is not the error
         Sweep.from_toml(study)
+    from chatterlab import fe
+
+    matrix = tmp_path / "K.mtx"
+    matrix.write_bytes(bom + b"%%MatrixMarket matrix coordinate real symmetric\n1 1 1\n1 1 2.5\n")
+    assert fe.detect_format(matrix) == "matrix-market"
+    assert_allclose(fe.read_matrix_market(matrix).toarray(), [[2.5]], rtol=0, atol=0)
 
 
 def test_api_names_become_flags_only_where_they_are_names():

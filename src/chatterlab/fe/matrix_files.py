@@ -52,7 +52,7 @@ def detect_format(path) -> Literal["matrix-market", "harwell-boeing", "abaqus"]:
     path = checked_path(path, MATRIX_FILE)
     with path.open("rb") as handle:
         start = handle.read(_HEAD_BYTES)  # the reader proper decodes strictly; a guess needs no more
-    head = (start.decode("utf-8", errors="replace").splitlines() + ["", "", ""])[:3]
+    head = (start.decode("utf-8-sig", errors="replace").splitlines() + ["", "", ""])[:3]
     if head[0].startswith(HEADER):
         return "matrix-market"
     card_counts = head[1].split()
@@ -191,7 +191,7 @@ def read_matrices(
 def read_npz(path) -> FEModel:
     """An :class:`FEModel` from a NumPy archive with ``M``, ``K``, ``dofs`` and optional ``nodes``."""
     path = Path(path)
-    archive = read_npz_arrays(path)
+    archive = read_npz_arrays(path, names=("M", "K", "dofs", "nodes"))
     missing = [key for key in ("M", "K", "dofs") if key not in archive]
     if missing:
         raise DataFormatError(f"{path}: missing array(s) {missing}; expected M (n, n), K (n, n), dofs (n, 2)")
