@@ -150,3 +150,15 @@ def test_api_names_become_flags_only_where_they_are_names():
     assert in_flag_terms("the step: need dt_s <= 1 s, or on_coarse='substep'", flags) == "the step: need --dt <= 1 s, or no --dt"
     assert in_flag_terms("channel 'x_dt_s' and dt_s_max", flags) == "channel 'x_dt_s' and dt_s_max"
     assert in_flag_terms("system: no modes; give freq_hz to lobes()", flags) == "system: no modes"
+
+
+def test_a_message_about_a_file_the_user_named_keeps_the_file_s_own_keys():
+    from types import SimpleNamespace
+
+    from chatterlab.cli import lobes
+    from chatterlab.cli._common import error_message
+
+    args = SimpleNamespace(run=lobes.run, model="m.toml", frf=None, speed_rpm="1000:2000", point="u")
+    assert error_message(ValueError("m.toml: [cut] speed_rpm: bad"), args) == "m.toml: [cut] speed_rpm: bad"
+    assert error_message(ValueError("speed_rpm: bad"), args) == "--speed-rpm: bad"
+    assert error_message(ValueError("unknown point 'x'"), args) == "unknown point 'x'"

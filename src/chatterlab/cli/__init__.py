@@ -16,7 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from chatterlab import __version__
-from chatterlab.cli._common import in_flag_terms
+from chatterlab.cli._common import error_message
 from chatterlab.errors import ChatterlabError
 
 __all__ = ["main", "build_parser"]
@@ -50,9 +50,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.run(args) or 0)
     except (ChatterlabError, ValueError, OSError) as exc:
         # OSError: a missing or unreadable file; ValueError: a bad option value.  API argument
-        # names become the command's flags (its FLAGS table), see docs/conventions.md "Errors".
-        flags = getattr(sys.modules[args.run.__module__], "FLAGS", {})
-        print(f"chatterlab {args.command}: error: {in_flag_terms(str(exc), flags)}", file=sys.stderr)
+        # names become the command's flags (docs/conventions.md "Errors").
+        print(f"chatterlab {args.command}: error: {error_message(exc, args)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"chatterlab {args.command}: interrupted", file=sys.stderr)

@@ -6,6 +6,7 @@ import json
 import math
 import os
 import re
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -14,7 +15,7 @@ import numpy as np
 from chatterlab._files import atomic_write
 from chatterlab.errors import ConfigError
 
-__all__ = ["parse_range", "atomic_write", "write_json", "to_jsonable", "in_flag_terms", "integer_option", "model_point",
+__all__ = ["parse_range", "atomic_write", "write_json", "to_jsonable", "error_message", "in_flag_terms", "integer_option", "model_point",
            "check_channels", "positive_option"]
 
 
@@ -82,6 +83,19 @@ def in_flag_terms(message: str, flags: Mapping[str, str]) -> str:
         elif "_" in name:
             message = re.sub(rf"(?<![\w.'\"-]){re.escape(name)}(?![\w'\"])", lambda _: flag, message)
     return message
+
+
+def error_message(exc: BaseException, args) -> str:
+    """The one-line message of ``exc`` for the command ``args.run`` belongs to, in its flags' terms.
+
+    A message about a file the user named (it starts with that path) is left as it is: it names
+    the file's own tables and keys, which may look like API names (``[structure.modes][0].freq_hz``).
+    """
+    message = str(exc)
+    files = [value for value in vars(args).values() if isinstance(value, str) and value]
+    if any(message.startswith(f"{path}:") for path in files):
+        return message
+    return in_flag_terms(message, getattr(sys.modules[args.run.__module__], "FLAGS", {}))
 
 
 def integer_option(value: int | None, flag: str, *, minimum: int) -> int | None:

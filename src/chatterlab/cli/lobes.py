@@ -95,9 +95,8 @@ def run(args) -> int:
         cut, point = _cut_for_model(args, model), model_point(model, args.point)
     diagram = lobes(source, cut, speed_rpm=speed, n_lobes=args.lobes, point=point)
     if not diagram.lobes:
-        raise ConfigError(
-            f"--speed-rpm/--lobes: no lobe N <= {args.lobes} lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm"
-        )
+        upto = "" if args.lobes is None else f" N <= {args.lobes}"
+        raise ConfigError(f"--speed-rpm/--lobes: no lobe{upto} lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm")
     print(f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
           f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz")
     env = diagram.b_lim_envelope_m
