@@ -271,3 +271,17 @@ def test_well_formed_inputs_still_read(tmp_path):
     (tmp_path / "no.toml").write_text(f"x = {2**63}\n")
     with pytest.raises(_reading.ConfigError, match=r"no\.toml: x: an integer of 19 digits"):
         _reading.read_toml(tmp_path / "no.toml")
+
+
+def test_an_npz_header_claiming_more_than_the_archive_holds_is_refused_before_allocating(tmp_path):
+    from chatterlab import _reading
+
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": (1000, 1000)})
+    with zipfile.ZipFile(tmp_path / "short.npz", "w") as z:
+        z.writestr("M.npy", header.getvalue() + bytes(64))
+    with pytest.raises(
+        _reading.DataFormatError,
+        match=r"short\.npz: array 'M': its header announces shape \(1000, 1000\) \(8 MB\) but the archive holds 64 bytes",
+    ):
+        _reading.read_npz_arrays(tmp_path / "short.npz")

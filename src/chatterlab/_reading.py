@@ -262,32 +262,31 @@ def read_npz_arrays(
     file = checked_path(path, kind)
     arrays: dict[str, np.ndarray] = {}
     total = 0
-    with library_errors(str(file), kind):
-        with zipfile.ZipFile(file) as archive:
-            for info in archive.infolist():
-                name = info.filename[: -len(".npy")]
-                if not info.filename.endswith(".npy") or (names is not None and name not in names):
-                    continue
-                where = f"{file}: array {name!r}"
-                with archive.open(info) as member:
-                    shape, dtype = _array_header(member, where)
-                    header_bytes = member.tell()
-                if dtype.hasobject:
-                    raise kind.error(f"{where}: holds Python objects (pickled data), expected numbers")
-                n_bytes = math.prod(shape) * dtype.itemsize
-                if n_bytes > MAX_NPZ_ARRAY_BYTES:
-                    raise kind.error(
-                        f"{where}: shape {shape} of {dtype} is {_size(n_bytes)}, more than the "
-                        f"{_size(MAX_NPZ_ARRAY_BYTES)} an array may have"
-                    )
-                total += n_bytes
-                if total > MAX_NPZ_TOTAL_BYTES:
-                    raise kind.error(f"{where}: the arrays read so far hold more than {_size(MAX_NPZ_TOTAL_BYTES)}")
-                if header_bytes + n_bytes > info.file_size:
-                    raise kind.error(
-                        f"{where}: its header announces shape {shape} ({_size(n_bytes)}) but the archive holds "
-                        f"{_size(max(info.file_size - header_bytes, 0))} of data"
-                    )
-                with archive.open(info) as member:
-                    arrays[name] = np.lib.format.read_array(member, allow_pickle=False)
+    with library_errors(str(file), kind), zipfile.ZipFile(file) as archive:
+        for info in archive.infolist():
+            name = info.filename[: -len(".npy")]
+            if not info.filename.endswith(".npy") or (names is not None and name not in names):
+                continue
+            where = f"{file}: array {name!r}"
+            with archive.open(info) as member:
+                shape, dtype = _array_header(member, where)
+                header_bytes = member.tell()
+            if dtype.hasobject:
+                raise kind.error(f"{where}: holds Python objects (pickled data), expected numbers")
+            n_bytes = math.prod(shape) * dtype.itemsize
+            if n_bytes > MAX_NPZ_ARRAY_BYTES:
+                raise kind.error(
+                    f"{where}: shape {shape} of {dtype} is {_size(n_bytes)}, more than the "
+                    f"{_size(MAX_NPZ_ARRAY_BYTES)} an array may have"
+                )
+            total += n_bytes
+            if total > MAX_NPZ_TOTAL_BYTES:
+                raise kind.error(f"{where}: the arrays read so far hold more than {_size(MAX_NPZ_TOTAL_BYTES)}")
+            if header_bytes + n_bytes > info.file_size:
+                raise kind.error(
+                    f"{where}: its header announces shape {shape} ({_size(n_bytes)}) but the archive holds "
+                    f"{_size(max(info.file_size - header_bytes, 0))} of data"
+                )
+            with archive.open(info) as member:
+                arrays[name] = np.lib.format.read_array(member, allow_pickle=False)
     return arrays

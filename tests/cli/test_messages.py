@@ -49,8 +49,8 @@ def _error(capsys, argv) -> str:
     [
         (["simulate", "--model", str(SDOF), "--speed-rpm", "1000", "--width-mm", "0.5", "--dt", "0.01",
           "--duration", "0.1"],
-         r"error: --dt: the step 0\.01 s is too coarse .* need --dt <= 0\.000666967 s \(or no --dt for the default "
-         r"step, or --resolve-hz to leave fast modes unresolved\)",
+         (r"error: --dt: the step 0\.01 s is too coarse .* need --dt <= 0\.000666967 s \(or no --dt for the default "
+          r"step, or --resolve-hz to leave fast modes unresolved\)"),
          ["dt_s", "on_coarse", "resolve_hz"]),
         (["lobes", "--frf", str(TOOL_CSV), "--c0", "-5", "--speed-rpm", "1000:2000"],
          r"error: --c0: expected a number > 0 N/m², got -5\.0", ["error: c0:"]),

@@ -81,7 +81,7 @@ def in_flag_terms(message: str, flags: Mapping[str, str]) -> str:
         if " " in name:  # a phrase of API advice, replaced as written
             message = message.replace(name, flag)
         elif "_" in name:
-            message = re.sub(rf"(?<![\w.'\"-]){re.escape(name)}(?![\w'\"])", lambda _: flag, message)
+            message = re.sub(rf"(?<![\w.'\"-]){re.escape(name)}(?![\w'\"])", lambda _, flag=flag: flag, message)
     return message
 
 
