@@ -92,8 +92,8 @@ def test_the_cli_prints_the_note_on_stderr(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("freq;mag\n1;2\n", r"meas\.csv:1: the header row must name the columns freq_hz,mag,phase; missing phase in 'freq;mag'"),
-        ("freq,mag,phase (grad)\n1,1,1\n", r"meas\.csv:1: the phase column 'phase \(grad\)': unit 'grad', expected deg or rad"),
+        ("freq;mag\n1;2\n", r"meas\.csv:1: the header row must name the columns freq_hz,mag,phase; missing phase \(also"),
+        ("freq,mag,phase (grad)\n1,1,1\n", r"meas\.csv:1: the phase column 'phase \(grad\)': its unit is neither deg nor rad"),
         ("Frequency (rad/s),Real,Imag\n1,1,1\n", r"meas\.csv:1: the frequency column 'Frequency \(rad/s\)' is not in Hz"),
         ("Frequency (s),Real,Imag\n1,1,1\n", r"meas\.csv:1: the frequency column 'Frequency \(s\)' is not in Hz"),
         ("freq,re,real,im\n1,1,1,1\n", r"meas\.csv:1: two re columns, 're' and 'real'"),

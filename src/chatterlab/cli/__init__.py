@@ -23,6 +23,7 @@ import sys
 from collections.abc import Sequence
 
 from chatterlab import __version__
+from chatterlab.cli._common import error_message
 from chatterlab.errors import ChatterlabError
 
 __all__ = ["main", "build_parser"]
@@ -69,8 +70,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             outputs.commit()
         return code
     except (ChatterlabError, ValueError, OSError) as exc:
-        # OSError: a missing or unreadable file; ValueError: a bad option value.
-        print(f"chatterlab {args.command}: error: {exc}", file=sys.stderr)
+        # OSError: a missing or unreadable file; ValueError: a bad option value.  API argument
+        # names become the command's flags (docs/conventions.md "Errors").
+        print(f"chatterlab {args.command}: error: {error_message(exc, args)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"chatterlab {args.command}: interrupted", file=sys.stderr)

@@ -6,6 +6,9 @@ from chatterlab import units
 from chatterlab.cli._common import figure_writer, file_options, json_text, load_model_option
 from chatterlab.errors import ConfigError
 
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {"low_freq_hz": "--low-freq"}
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(

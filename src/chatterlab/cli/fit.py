@@ -9,6 +9,13 @@ from chatterlab.cli._common import figure_writer, file_options, json_text, parse
 from chatterlab.cli._measured import read_measured_frf
 from chatterlab.errors import ConfigError
 
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {
+    "freq_range_hz": "--range-hz", "n_modes": "--modes", "max_order": "--max-order", "residuals": "--residuals",
+    "channel": "--channel", "c0": "--c0", "factor": "--factor", "point": "--point", "direction": "--direction",
+    "frf": "--frf",
+}
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(

@@ -5,11 +5,18 @@ from __future__ import annotations
 import numpy as np
 
 from chatterlab import units
-from chatterlab.cli._common import add_drive_options, figure_writer, file_options, json_text, load_system, parse_range
+from chatterlab.cli._common import (add_drive_options, figure_writer, file_options, integer_option, json_text, load_system,
+                                    model_point, parse_range)
 from chatterlab.cli._measured import cut_for_measured_frf, read_measured_frf
 from chatterlab.errors import ConfigError
 
 DEFAULT_SPEED_POINTS = 2000
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {
+    "c0": "--c0", "factor": "--factor", "speed_rpm": "--speed-rpm", "n_speeds": "--speed-points",
+    "n_lobes": "--lobes", "point": "--point", "source": "--frf/--model", "system": "--model",
+    "; give freq_hz (the frequencies, Hz) to lobes(), or freq_max_hz here": " (a model without resonances has no lobes)",
+}
 
 
 def register(subparsers) -> None:
@@ -82,19 +89,20 @@ def run(args) -> int:
     lo, hi = parse_range(args.speed_rpm, "--speed-rpm")
     if lo <= 0:
         raise ConfigError(f"--speed-rpm: spindle speeds must be > 0 rpm, got {lo:g}:{hi:g}")
-    if args.speed_points < 2:
-        raise ConfigError(f"--speed-points: expected an integer >= 2, got {args.speed_points}")
+    integer_option(args.speed_points, "--speed-points", minimum=2)
+    integer_option(args.lobes, "--lobes", minimum=0)
     if args.json_full and not args.json:
         raise ConfigError("--json-full: goes with --json FILE (it says how much the JSON holds)")
-    if args.lobes is not None and args.lobes < 0:
-        raise ConfigError(f"--lobes: expected an integer >= 0, got {args.lobes}")
     if args.frf:
         source = read_measured_frf(args.frf, convention=args.convention)
         cut, point = _cut_for_frf(args, source), None
     else:
         model, source = load_system(args.model, with_drive=args.with_drive)
-        cut, point = _cut_for_model(args, model), args.point or model.point
+        cut, point = _cut_for_model(args, model), model_point(model, args.point)
     diagram = lobes(source, cut, speed_rpm=(lo, hi), n_speeds=args.speed_points, n_lobes=args.lobes, point=point)
+    if not diagram.lobes:
+        upto = "" if args.lobes is None else f" N <= {args.lobes}"
+        raise ConfigError(f"--speed-rpm/--lobes: no lobe{upto} lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm")
     print(f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
           f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz")
     env = diagram.b_lim_envelope_m

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from chatterlab.cli._common import add_drive_options, file_options, json_text, load_system
+from chatterlab.cli._common import add_drive_options, file_options, integer_option, json_text, load_system
 
 
 def register(subparsers) -> None:
@@ -19,6 +19,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from chatterlab.dynamics import modes
 
+    integer_option(args.count, "--count", minimum=0)
     _, system = load_system(args.model, with_drive=args.with_drive)
     result = modes(system)
     print(f"{'mode':>4}  {'f_n [Hz]':>10}  {'f_d [Hz]':>10}  {'zeta [%]':>8}")

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chatterlab._reading import FRF_FILE, read_text
 from chatterlab.dynamics import FORM_UNITS, FRF
 from chatterlab.errors import DataFormatError
 from chatterlab.units import LENGTH_UNITS, parse_unit
@@ -70,7 +71,7 @@ def unit_scale(unit: str, where: str) -> tuple[str, float]:
     except KeyError:
         examples = ", ".join(FORM_UNITS.values())
         raise DataFormatError(
-            f"{where}: unknown unit {unit!r}; expected e.g. {examples}, mm/N, um/N or g/N (see docs/frf-files.md)"
+            f"{where}: unknown unit; expected e.g. {examples}, mm/N, um/N or g/N (see docs/frf-files.md)"
         ) from None
 
 
@@ -96,7 +97,7 @@ class _Declarations:
             key = key.lower()
             if key == "form":
                 if value not in _FORMS:
-                    raise DataFormatError(f"{where}: form={value!r} is not one of {list(_FORMS)}")
+                    raise DataFormatError(f"{where}: form= expected one of {list(_FORMS)}")
                 self.form = value
             elif key == "unit":
                 self.unit, self.unit_line = value, lineno
@@ -120,9 +121,9 @@ def _number(cell: str, column: str, where: str) -> float:
     try:
         x = float(cell)
     except ValueError:
-        raise DataFormatError(f"{where}: column {column!r}: {cell.strip()!r} is not a number") from None
+        raise DataFormatError(f"{where}: column {column!r}: expected a number") from None
     if not math.isfinite(x):
-        raise DataFormatError(f"{where}: column {column!r}: {cell.strip()!r} is not a finite number")
+        raise DataFormatError(f"{where}: column {column!r}: {x!r} is not a finite number")
     return x
 
 
@@ -142,8 +143,8 @@ def _build(rows: list[tuple[float, float, float]], form: str, scale: float, name
 
 
 def _lines(path: str | os.PathLike):
-    with open(path, encoding="utf-8-sig") as fh:
-        yield from enumerate(fh, start=1)
+    # Read with the limits of every input file; messages quote no line of it (it may be anything).
+    yield from enumerate(read_text(path, FRF_FILE).splitlines(keepends=True), start=1)
 
 
 _SEPARATORS = {"\t": "tab", ";": "';'", ",": "','"}
@@ -238,7 +239,7 @@ class _Layout:
             names = {"freq": "freq_hz", "re": "re", "im": "im", "mag": "mag", "phase": "phase"}
             raise DataFormatError(
                 f"{where}: the header row must name the columns {','.join(names[r] for r in wanted)}; missing "
-                f"{','.join(names[r] for r in missing)} in {text!r} (also accepted: 'Frequency (Hz),Real,Imag', "
+                f"{','.join(names[r] for r in missing)} (also accepted: 'Frequency (Hz),Real,Imag', "
                 "'freq;mag;phase_deg'; see docs/frf-files.md)"
             )
         freq_scale = _frequency_scale(columns[index["freq"]], where)
@@ -246,7 +247,7 @@ class _Layout:
             phase = columns[index["phase"]]
             if phase.unit is not None and phase.unit.lower() not in _PHASE_UNITS:
                 raise DataFormatError(
-                    f"{where}: the phase column {phase.text!r}: unit {phase.unit!r}, expected deg or rad"
+                    f"{where}: the phase column {phase.text!r}: its unit is neither deg nor rad"
                 )
         value_units = {columns[index[r]].unit for r in (("re", "im") if cartesian else ("mag",))}
         value_units.discard(None)
@@ -319,10 +320,7 @@ def read_csv(path: str | os.PathLike) -> tuple[FRF, list[str]]:
             continue
         cells = layout.cells(text)
         if len(cells) != len(layout.columns):
-            raise DataFormatError(
-                f"{where}: expected {len(layout.columns)} columns ({','.join(c.text for c in layout.columns)}), "
-                f"got {len(cells)}"
-            )
+            raise DataFormatError(f"{where}: expected {len(layout.columns)} columns like the header row, got {len(cells)}")
         if not rows and layout.separator != ",":
             # "1,5;2,5e-7" — a decimal comma, as spreadsheets write it in many countries
             layout.decimal_comma = any("," in cells[k] for k in layout.index.values())
