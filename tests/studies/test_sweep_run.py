@@ -4,6 +4,7 @@ import multiprocessing
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -154,6 +155,21 @@ def test_bad_runner_options(write_study, tmp_path):
         run_sweep(sweep, tmp_path / "b", workers=-1, progress=False)
     with pytest.raises(ConfigError, match=r"no study store here"):
         read_store(tmp_path / "nowhere")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()  # no store before the workers
+
+
+def test_an_unreachable_scheduler_leaves_no_store(write_study, tmp_path, capsys):
+    import dask
+
+    study = write_study(STUDY.format(n_zeta=2))
+    with socket.socket() as closed:  # a port nobody listens on
+        closed.bind(("127.0.0.1", 0))
+        port = closed.getsockname()[1]
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        rc = main(["sweep", str(study), "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path / "out")])
+    assert rc == 2
+    assert f"--scheduler tcp://127.0.0.1:{port}: cannot reach the Dask scheduler" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 def blas_threads(data, record, *, builder, source):

@@ -284,7 +284,11 @@ def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[
             from distributed import Client
         except ImportError:
             raise ConfigError("--scheduler: needs dask.distributed: pip install 'chatterlab[cluster]'") from None
-        with Client(address, set_as_default=False) as client:
+        try:  # the connect timeout is dask's (distributed.comm.timeouts.connect, 30 s by default)
+            client = Client(address, set_as_default=False)
+        except OSError as exc:
+            raise ConfigError(f"--scheduler {address}: cannot reach the Dask scheduler ({exc})") from None
+        with client:
             n = max(1, len(client.scheduler_info().get("workers", {})))
             yield client.get_executor(pure=False), n, None
         return
@@ -350,11 +354,17 @@ def run_sweep(
     """
     start = time.perf_counter()
     folder = Path(out_dir)
-    folder.mkdir(parents=True, exist_ok=True)
     if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
         raise ConfigError(f"batch_size: expected an integer >= 1, got {batch_size!r}")
     points = sweep.points()
-    with SweepStore(folder / STORE_NAME, sweep) as store:
+    with contextlib.ExitStack() as stack:
+        # The workers first: an unreachable scheduler or a bad --workers leaves no folder and no store.
+        if executor is None:
+            pool, n_workers, fresh = stack.enter_context(_executor_for(workers, scheduler))
+        else:
+            pool, n_workers, fresh = executor, max(1, workers or 1), None
+        folder.mkdir(parents=True, exist_ok=True)
+        store = stack.enter_context(SweepStore(folder / STORE_NAME, sweep))
         pending = store.pending()
         n_already = sweep.n_points - pending.size
         show = sys.stderr.isatty() if progress is None else bool(progress)
@@ -388,16 +398,11 @@ def run_sweep(
         size = batch_size or 1
         try:
             if pending.size:
-                with contextlib.ExitStack() as stack:
-                    if executor is None:
-                        pool, n_workers, fresh = stack.enter_context(_executor_for(workers, scheduler))
-                    else:
-                        pool, n_workers, fresh = executor, max(1, workers or 1), None
-                    if batch_size is None:
-                        by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
-                        size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
-                    batches = [pending[k : k + size] for k in range(0, pending.size, size)]
-                    _drive(pool, fresh, batches, make_task, store_batch, counts, 2 * n_workers + 1, max_retries)
+                if batch_size is None:
+                    by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
+                    size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
+                batches = [pending[k : k + size] for k in range(0, pending.size, size)]
+                _drive(pool, fresh, batches, make_task, store_batch, counts, 2 * n_workers + 1, max_retries)
         finally:
             bar.close()
     return RunSummary(
