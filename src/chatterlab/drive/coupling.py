@@ -29,6 +29,7 @@ from typing import Literal
 import numpy as np
 
 from chatterlab import _validation as v
+from chatterlab._threads import small_blas
 from chatterlab.drive.cascade import Cascade, SaturationLimits
 from chatterlab.drive.controllers import Controller
 from chatterlab.drive.motor import PMSM
@@ -280,7 +281,8 @@ def couple(
         generalized_force[rotor] = generalized_force[rotor] + m.K_T_total * rows.state(current_state)
         out_rows += [speed, rows.state(current_state), voltage, position]
 
-    acceleration = np.linalg.solve(structure.M, generalized_force)
+    with small_blas(structure.n_dof):
+        acceleration = np.linalg.solve(structure.M, generalized_force)
     for k in range(n):
         derivative[n + k] = acceleration[k]
     system = np.array(derivative)

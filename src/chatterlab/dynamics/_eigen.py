@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
+from chatterlab._threads import small_blas
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 
@@ -36,6 +37,16 @@ def first_order(system: Structure | StateSpace, Pin: np.ndarray | None, Pout: np
 
     For a StateSpace, ``Pin`` and ``Pout`` are index arrays of inputs and outputs (or None: all).
     """
+    with small_blas(state_count(system)):
+        return _first_order(system, Pin, Pout)
+
+
+def state_count(system: Structure | StateSpace) -> int:
+    """Dimension of the first-order form: 2·n_dof of a Structure, n_states of a StateSpace."""
+    return 2 * system.n_dof if isinstance(system, Structure) else system.n_states
+
+
+def _first_order(system: Structure | StateSpace, Pin: np.ndarray | None, Pout: np.ndarray | None) -> FirstOrder:
     if isinstance(system, Structure):
         n = system.n_dof
         L = np.linalg.cholesky(system.M)
@@ -62,5 +73,6 @@ def first_order(system: Structure | StateSpace, Pin: np.ndarray | None, Pout: np
 
 def eig(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues (n,) and right eigenvectors (n, n) of the real matrix A (balanced LAPACK geev)."""
-    lam, V = linalg.eig(A, check_finite=False)
+    with small_blas(A.shape[0]):
+        lam, V = linalg.eig(A, check_finite=False)
     return lam, V

@@ -33,7 +33,8 @@ import numpy as np
 from scipy import linalg
 
 from chatterlab import _validation as v
-from chatterlab.dynamics._eigen import eig, first_order
+from chatterlab._threads import small_blas
+from chatterlab.dynamics._eigen import eig, first_order, state_count
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
@@ -356,9 +357,19 @@ def frf(
         raise ModelError(f"form: expected one of {list(_POWER)}, got {form!r}")
     outs, ins, Pin, Pout = _ports(system, outputs, inputs)
     omega = 2.0 * np.pi * f
+    if method not in ("modal", "direct"):
+        raise ModelError(f"method: expected 'modal' or 'direct', got {method!r}")
+    with small_blas(state_count(system)):
+        vals = _values(system, Pin, Pout, omega, method)
+    result = FRF(f, vals, "receptance", outs, ins)
+    return result.to(form) if form != "receptance" else result
+
+
+def _values(system, Pin, Pout, omega: np.ndarray, method: str) -> np.ndarray:
+    """Receptances (n_outputs, n_inputs, n_freq) by ``method``, checked and repaired (see :func:`frf`)."""
     if method == "direct":
         vals = _direct(system, Pin, Pout, omega)
-    elif method == "modal":
+    else:
         fo = first_order(system, Pin, Pout)
         vals = _modal(fo, omega)
         # The modal sum loses accuracy as cond(V) grows (nearly defective systems); its error is
@@ -374,10 +385,7 @@ def frf(
                 warnings.warn(
                     f"frf: the modal superposition is inaccurate here (relative error {err:.2g}, "
                     "nearly defective eigenvectors); using the direct solve",
-                    stacklevel=2,
+                    stacklevel=3,
                 )
                 vals = _direct(system, Pin, Pout, omega)
-    else:
-        raise ModelError(f"method: expected 'modal' or 'direct', got {method!r}")
-    result = FRF(f, vals, "receptance", outs, ins)
-    return result.to(form) if form != "receptance" else result
+    return vals

@@ -19,7 +19,8 @@ from typing import Mapping
 import numpy as np
 from scipy import linalg
 
-from chatterlab.dynamics._eigen import eig, first_order
+from chatterlab._threads import small_blas
+from chatterlab.dynamics._eigen import eig, first_order, state_count
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 
@@ -144,6 +145,11 @@ def modes(system: Structure | StateSpace) -> Modes:
     Works for non-proportional and very heavy damping: the roots are those of the well-scaled
     first-order matrix of :mod:`chatterlab.dynamics._eigen`.
     """
+    with small_blas(state_count(system)):
+        return _modes(system)
+
+
+def _modes(system: Structure | StateSpace) -> Modes:
     fo = first_order(system, None, None)
     lam, V = eig(fo.A)
     rigid = np.abs(lam) <= _rigid_threshold(system, lam)

@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from chatterlab import _validation as v
+from chatterlab._threads import small_blas
 from chatterlab.dynamics import Point, Structure, modes
 from chatterlab.errors import ModelError
 from chatterlab.mechanics._constraints import eliminate, redundant_rows
@@ -358,7 +359,8 @@ class Assembly:
 
     def linearize(self) -> Structure:
         """The constrained model as a Structure of ``i = r − s`` DOFs with the markers as points."""
-        return self._reduce(self.equations())
+        with small_blas(len(self._labels)):  # SVD, QR and solves of the constraint Jacobian
+            return self._reduce(self.equations())
 
     def _reduce(self, eq: Equations) -> Structure:
         elim = eliminate(eq.J, self._dependency_preference())

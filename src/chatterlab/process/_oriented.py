@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import linalg
 
+from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
@@ -75,7 +76,8 @@ class OrientedSystem:
     def direct(self, s: complex) -> complex:
         """``G_y(s)`` by a linear solve of ``(sI - A) x = b`` — the reference for the residues."""
         try:
-            x = np.linalg.solve(s * np.eye(self.n_states) - self.A, self.b.astype(complex))
+            with small_blas(self.n_states):
+                x = np.linalg.solve(s * np.eye(self.n_states) - self.A, self.b.astype(complex))
         except np.linalg.LinAlgError:
             raise ModelError(
                 f"system: G_y is unbounded at s = {complex(s):.6g} 1/s (an undamped mode or a free rigid-body "
@@ -102,8 +104,9 @@ def oriented_system(system: Structure | StateSpace, cut: OrthogonalCut, *, point
     b = ss.B @ cut.force
     c = cut.factor * (cut.normal @ ss.C)
     d = float(cut.factor * (cut.normal @ ss.D @ cut.force))
-    lam, V = linalg.eig(ss.A, check_finite=False)
-    left = np.linalg.solve(V, b.astype(complex))
+    with small_blas(ss.n_states):
+        lam, V = linalg.eig(ss.A, check_finite=False)
+        left = np.linalg.solve(V, b.astype(complex))
     residues = (c @ V) * left
     out = OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues)
     # The residues lose accuracy as cond(V) grows (nearly defective systems): measure it at the

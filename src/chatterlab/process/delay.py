@@ -39,6 +39,7 @@ import numpy as np
 from scipy import linalg
 
 from chatterlab import _validation as v
+from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process._oriented import OrientedSystem, oriented_system
@@ -258,7 +259,9 @@ def _near_pole(osys: OrientedSystem, k: float, T: float, p: int) -> complex:
 
 
 def _collocation_roots(A0, b1, c, T: float, m: int) -> np.ndarray:
-    lam = linalg.eigvals(output_history_generator(A0, b1, c, T, m), check_finite=False)
+    generator = output_history_generator(A0, b1, c, T, m)
+    with small_blas(generator.shape[0]):
+        lam = linalg.eigvals(generator, check_finite=False)
     return lam[np.isfinite(lam)]
 
 

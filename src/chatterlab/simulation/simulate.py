@@ -36,6 +36,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 
 from chatterlab import _validation as v
+from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
@@ -266,12 +267,14 @@ def simulate(
     out_units = ("m" if isinstance(system, Structure) else "",) * len(out_names)
     if not forces:
         x_init = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
-        Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
+        with small_blas(ss.n_states):
+            Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
         info["method"] = used
         return TimeResponse(t_out, out_names, Y[:, ::n_sub], out_units, info)
 
     info["method"] = "dense"
-    names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations)
+    with small_blas(ss.n_states):  # a time loop of products of small matrices: BLAS threads only cost
+        names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations)
     return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
 
 

@@ -1,0 +1,79 @@
+"""One BLAS thread for small dense problems: :func:`small_blas`.
+
+OpenBLAS starts as many threads as there are cores and uses them even for a 182 × 182
+eigenproblem, where starting and synchronising the threads costs far more than the arithmetic:
+on a 2-core PC the cross slide's eigensolution was 7× slower than on one thread and
+``chatterlab paper`` took 92 s instead of 24 s.  The library's hot paths (eigensolutions, FRFs,
+delay-equation roots, drive coupling) therefore run inside ``small_blas(n)``, which limits every
+BLAS library loaded in the process to one thread while ``n`` (the matrix dimension) is at most
+:data:`SMALL_BLAS_MAX_SIZE`, and restores the previous counts on leaving.
+
+It is cheap to enter: the :class:`threadpoolctl.ThreadpoolController` (≈ 4 ms to build, as much
+as ``threadpool_limits()`` costs on each call) is built once, at the first use; nested uses only
+count their depth, and the outermost one sets and restores the limit (≈ 0.1 ms).  The limit is
+process-wide (BLAS has no per-thread setting), so concurrent Python threads share it until the
+last of them leaves.
+"""
+
+from __future__ import annotations
+
+import threading
+from contextlib import ContextDecorator
+
+__all__ = ["small_blas", "SMALL_BLAS_MAX_SIZE"]
+
+#: Largest matrix dimension run on one BLAS thread.  Below ~1000 the threads of OpenBLAS cost
+#: more than they save on a PC's few cores (measured 7–16× slower at n = 182–400 on 2 cores).
+#: −1 switches the limit off (benchmarks/blas_threads.py compares both).
+SMALL_BLAS_MAX_SIZE = 1000
+
+_lock = threading.Lock()
+_depth = 0
+_limiter = None  # the active threadpoolctl limit of the outermost small_blas, or None
+_controller = None
+
+
+def _blas_controller():
+    """The process's BLAS libraries (numpy's and scipy's OpenBLAS are both loaded first)."""
+    global _controller
+    if _controller is None:
+        import numpy.linalg  # noqa: F401 - load the BLAS libraries before threadpoolctl looks for them
+        import scipy.linalg  # noqa: F401
+        from threadpoolctl import ThreadpoolController
+
+        _controller = ThreadpoolController()
+    return _controller
+
+
+class small_blas(ContextDecorator):
+    """Context manager and decorator: one BLAS thread inside, for matrices of dimension ≤ ``size``.
+
+    ``size`` is the dimension of the largest dense matrix of the block (None: small by
+    assumption); above :data:`SMALL_BLAS_MAX_SIZE` the block runs with the threads it has.
+    Re-entrant: only the outermost block sets and restores the thread counts.
+    """
+
+    def __init__(self, size: int | None = None) -> None:
+        self.size = 0 if size is None else int(size)
+        self.active = False
+
+    def __enter__(self) -> "small_blas":
+        global _depth, _limiter
+        self.active = self.size <= SMALL_BLAS_MAX_SIZE
+        if not self.active:
+            return self
+        with _lock:
+            if _depth == 0:
+                _limiter = _blas_controller().limit(limits=1, user_api="blas")
+            _depth += 1
+        return self
+
+    def __exit__(self, *exc) -> None:
+        global _depth, _limiter
+        if not self.active:
+            return
+        with _lock:
+            _depth -= 1
+            if _depth == 0:
+                _limiter.restore_original_limits()
+                _limiter = None
