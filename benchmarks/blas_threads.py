@@ -19,9 +19,8 @@ import argparse
 import os
 
 import numpy as np
-from threadpoolctl import threadpool_info
-
 from _bench import best_of
+from threadpoolctl import threadpool_info
 
 from chatterlab import _threads
 from chatterlab.dynamics import modes

@@ -65,9 +65,8 @@ def test_large_problems_keep_their_threads(two_threads):
 
 
 def test_restored_after_an_exception(two_threads):
-    with pytest.raises(RuntimeError, match="inside"):
-        with small_blas(10):
-            raise RuntimeError("inside")
+    with pytest.raises(RuntimeError, match="inside"), small_blas(10):
+        raise RuntimeError("inside")
     assert set(blas_threads()) == {2}
 
 

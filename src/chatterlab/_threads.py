@@ -57,7 +57,7 @@ class small_blas(ContextDecorator):
         self.size = 0 if size is None else int(size)
         self.active = False
 
-    def __enter__(self) -> "small_blas":
+    def __enter__(self) -> small_blas:
         global _depth, _limiter
         self.active = self.size <= SMALL_BLAS_MAX_SIZE
         if not self.active:

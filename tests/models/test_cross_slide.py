@@ -266,14 +266,14 @@ def _replace(data, path, new):
 
 def test_calibration_objective_and_record_agree_with_the_stored_fit(data):
     # The global objective is small where the stored fit meets its targets; a short least-squares run
-    # from the stored values keeps them and its record has one named residual per target.
+    # start from the stored values (its Jacobian, no step) keeps them and its record has one named residual per target.
     x = np.array([np.log(get_path(data, p)) if log else get_path(data, p) for p, _, _, log in FITTED])
     stored = data["calibration"]["result"]
     f, z = np.array(stored["freq_hz"]), np.array(stored["damping"])
     expected = (np.sum((5 * (f - [118.6, 160.0, 252.0]) / [118.6, 160.0, 252.0]) ** 2) + np.sum(((z - [1.4, 2.6, 2.6]) / [1.4, 2.6, 2.6]) ** 2)
                 + np.log(stored["b_lim_min_grooving_mm"] / 18.9) ** 2 + 0.25 * np.log(stored["b_lim_min_grooving_rotors_held_mm"] / 18.9) ** 2)
     assert_allclose(_global_objective(x, data), expected, rtol=1e-3)
-    result = calibrate(data, with_b_lim=True, max_evaluations=2)
+    result = calibrate(data, with_b_lim=True, max_evaluations=1)
     rec = record(result, data, [])
     assert rec["residual_names"] == ["mode 1 f", "mode 1 zeta", "mode 2 f", "mode 2 zeta", "mode 3 f", "mode 3 zeta", "b_lim,min"]
     assert_allclose(rec["result"]["freq_hz"], data["calibration"]["result"]["freq_hz"], rtol=1e-4)

@@ -1,5 +1,6 @@
 """The paper report: analyses on a reduced grid, figures headless, HTML that parses, the CLI."""
 
+import base64
 import json
 from html.parser import HTMLParser
 
@@ -8,14 +9,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from chatterlab.cli import main
-from chatterlab.report import paper_results, render_report, write_report
+from chatterlab.report import render_report, write_report
 from chatterlab.report.figures import all_figures
-from chatterlab.report.html import png_bytes
 
 
-@pytest.fixture(scope="module")
-def results():
-    return paper_results(n_freq=80, n_speeds=40, delta=np.array([1e9, 1e11]), n_stroke=2)
+@pytest.fixture
+def results(paper_quick):
+    return paper_quick
 
 
 class _Collector(HTMLParser):
@@ -70,43 +70,60 @@ def test_delta_study_is_referred_to_the_papers_delta(results):
         assert_allclose(change[0], np.abs(h[0] - ref).max() / np.abs(ref).max(), rtol=1e-12)
 
 
-def test_all_figures_render_headless(results):
-    figures = all_figures(results)
-    assert set(figures) == {"table_v", "inertance_u", "inertance_v", "inertance_w", "lobes_grooving", "lobes_turning",
-                            "delta_sensitivity", "stroke"}
-    for fig in figures.values():
-        assert png_bytes(fig, dpi=30)[:8] == b"\x89PNG\r\n\x1a\n"
+FIGURES = ("table_v", "inertance_u", "inertance_v", "inertance_w", "lobes_grooving", "lobes_turning",
+           "delta_sensitivity", "stroke")
 
 
-def test_report_html_parses_and_embeds_the_figures(results, tmp_path):
-    path = write_report(tmp_path / "report.html", results)
+def test_all_figures_render_headless(results, paper_quick_out):
+    # Drawn once, by the command (the shared run): each figure as PNG and SVG.
+    assert set(all_figures(results)) == set(FIGURES)
+    assert {p.stem for p in paper_quick_out.folder.glob("*.png")} == set(FIGURES)
+    for name in FIGURES:
+        assert (paper_quick_out.folder / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert "<svg" in (paper_quick_out.folder / f"{name}.svg").read_text(encoding="utf-8")[:1000]
+
+
+def test_report_html_parses_and_embeds_the_figures(results, paper_quick_out, tmp_path):
+    text = (paper_quick_out.folder / "report.html").read_text(encoding="utf-8")
     parser = _Collector()
-    parser.feed(path.read_text(encoding="utf-8"))
+    parser.feed(text)
     assert parser.open == []
-    assert len(parser.images) == 8 and all(src.startswith("data:image/png;base64,") for src in parser.images)
-    text = path.read_text(encoding="utf-8")
+    # the report embeds the very PNG files the command wrote (one rendering per figure)
+    assert parser.images == ["data:image/png;base64," + base64.b64encode((paper_quick_out.folder / f"{name}.png")
+                                                                         .read_bytes()).decode("ascii") for name in FIGURES]
     for needle in ("Table V", "Assumptions", "Calibration", "calibrated", "The assumptions that matter most",
                    f"{1e3 * results.b_lim_min_m('grooving'):.2f}", f"{1e3 * results.b_lim_min_m('turning'):.2f}"):
         assert needle in text
     assert "not the one the calibration record describes" not in text
     assert render_report(results, {}).count("<img") == 0
+    # write_report with PNGs at hand writes the same text
+    path = write_report(tmp_path / "report.html", results, pngs={n: (paper_quick_out.folder / f"{n}.png").read_bytes()
+                                                                  for n in FIGURES})
+    assert path.read_text(encoding="utf-8") == text
 
 
-def test_cli_paper_writes_everything(results, tmp_path, capsys, monkeypatch):
-    # The analyses are tested above; here the command's files, summary and atomic folder swap.
+def test_cli_paper_writes_everything(paper_quick_out):
+    out = paper_quick_out.folder
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["dof_count"] > 0 and len(summary["damping_ratios"]) == 3
+    for name in ("report.html", "lobes_grooving.png", "lobes_grooving.svg", "table_v.csv", "inertance_u.csv", "stroke_U.csv"):
+        assert (out / name).stat().st_size > 0
+    assert "b_lim,min" in paper_quick_out.stdout
+
+
+def test_cli_paper_replaces_its_folder_at_once(results, tmp_path, monkeypatch):
+    # The command's atomic folder swap; the figures are left out (drawn in the shared run above).
     import chatterlab.report
+    import chatterlab.report.figures
 
     monkeypatch.setattr(chatterlab.report, "paper_results", lambda model, **sizes: results)
+    monkeypatch.setattr(chatterlab.report.figures, "all_figures", lambda results: {})
     out = tmp_path / "results"
     out.mkdir()
     (out / "stale.txt").write_text("from an earlier run")
     assert main(["paper", "--out", str(out), "--quick"]) == 0
     assert not (out / "stale.txt").exists()
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["dof_count"] > 0 and len(summary["damping_ratios"]) == 3
-    for name in ("report.html", "lobes_grooving.png", "lobes_grooving.svg", "table_v.csv", "inertance_u.csv", "stroke_U.csv"):
-        assert (out / name).stat().st_size > 0
-    assert "b_lim,min" in capsys.readouterr().out
+    assert (out / "summary.json").stat().st_size > 0 and (out / "report.html").stat().st_size > 0
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary folder left
 
 

@@ -5,14 +5,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from chatterlab.dynamics import frf
-from chatterlab.report import paper_results, render_report
+from chatterlab.report import render_report
 from chatterlab.report.paper import DIRECTIONS, SWEEP_MAX_FREQ_HZ
 
 
-@pytest.fixture(scope="module")
-def results():
-    # The smallest grids (as in test_report.py): the swept sine does not depend on them.
-    return paper_results(n_freq=80, n_speeds=40, delta=np.array([1e9, 1e11]), n_stroke=2)
+@pytest.fixture
+def results(paper_quick):
+    return paper_quick
 
 
 def test_swept_sine_band_is_the_well_covered_part_of_the_sweep(results):

@@ -78,7 +78,7 @@ def _print_summary(s: dict, out: Path) -> None:
 def run(args) -> int:
     from chatterlab.models import cross_slide
     from chatterlab.report import paper_results, write_report
-    from chatterlab.report.figures import all_figures
+    from chatterlab.report.figures import all_figures, save_figures
 
     out = Path(args.out)
     parent = out.parent if str(out.parent) else Path(".")
@@ -91,14 +91,11 @@ def run(args) -> int:
     results = paper_results(model, **sizes)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
     try:
-        figures = all_figures(results)
-        for name, fig in figures.items():
-            fig.savefig(tmp / f"{name}.png", dpi=110)
-            fig.savefig(tmp / f"{name}.svg")
+        pngs = save_figures(all_figures(results), tmp)
         _write_data(tmp, results)
         summary = results.summary()
         write_json(tmp / "summary.json", summary)
-        write_report(tmp / "report.html", results, figures)
+        write_report(tmp / "report.html", results, pngs=pngs)
         if out.exists():
             shutil.rmtree(out)
         tmp.rename(out)

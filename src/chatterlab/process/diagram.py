@@ -135,8 +135,10 @@ class LobeDiagram:
         # Lobes rise to vertical asymptotes: show up to a few times the envelope's highest point.
         top = 1.3 * float(np.max(env_mm[finite])) if finite.any() else 1e3 * 3 * self.b_lim_min_m
         top = min(top, 1e3 * 10 * self.b_lim_min_m) if math.isfinite(self.b_lim_min_m) else top
-        for lobe in self.lobes:
-            ax.plot(lobe.speed_rpm, 1e3 * lobe.b_lim_m, color="0.6", lw=0.7)
+        if self.lobes:  # one line through all lobes, NaN between them: drawn far faster than a line each
+            gap = [np.nan]
+            ax.plot(np.concatenate([np.r_[lobe.speed_rpm, gap] for lobe in self.lobes]),
+                    np.concatenate([np.r_[1e3 * lobe.b_lim_m, gap] for lobe in self.lobes]), color="0.6", lw=0.7)
         shown = np.where(finite, np.minimum(env_mm, top), top)
         ax.fill_between(self.speed_rpm, 0.0, shown, facecolor="none", edgecolor="tab:green",
                         hatch="///", lw=0.0, label="stable")

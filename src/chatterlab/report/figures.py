@@ -1,16 +1,22 @@
 """Figures of the paper report, each from a :class:`~chatterlab.report.paper.PaperResults`.
 
 Every function returns a new matplotlib ``Figure`` (never shown; works headless with
-``MPLBACKEND=Agg``); :func:`all_figures` returns them by file name.
+``MPLBACKEND=Agg``); :func:`all_figures` returns them by file name and :func:`save_figures` writes
+them as PNG and SVG, laying each out and rasterising it once.
 """
 
 from __future__ import annotations
+
+import io
+from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 
 from chatterlab.report.paper import DIRECTIONS, OPERATIONS, PaperResults
 
-__all__ = ["table_v", "inertance", "lobe_diagram", "delta_sensitivity", "stroke", "all_figures"]
+__all__ = ["table_v", "inertance", "lobe_diagram", "delta_sensitivity", "stroke", "all_figures", "save_figures",
+           "png_bytes"]
 
 _PAPER_FIG = {"u": 6, "v": 7, "w": 8}
 
@@ -144,3 +150,27 @@ def all_figures(results: PaperResults) -> dict:
     out["delta_sensitivity"] = delta_sensitivity(results)
     out["stroke"] = stroke(results)
     return out
+
+
+def png_bytes(figure, *, dpi: int = 110) -> bytes:
+    """The figure as PNG bytes."""
+    buf = io.BytesIO()
+    figure.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def save_figures(figures: Mapping[str, object], folder: Path, *, dpi: int = 110) -> dict[str, bytes]:
+    """Write each figure as ``<name>.png`` (``dpi``) and ``<name>.svg`` into ``folder``; returns the PNG bytes.
+
+    Drawing dominates the paper's run time, so each figure is drawn twice only: the PNG draw runs
+    its constrained layout, which is then frozen (layout engine "none" keeps the axes where the
+    layout put them), so that the SVG draw does not lay it out again; the PNG bytes are returned
+    for the report to embed instead of rendering the figure a third time.
+    """
+    pngs = {}
+    for name, fig in figures.items():
+        pngs[name] = png_bytes(fig, dpi=dpi)
+        (folder / f"{name}.png").write_bytes(pngs[name])
+        fig.set_layout_engine("none")
+        fig.savefig(folder / f"{name}.svg")
+    return pngs

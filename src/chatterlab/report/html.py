@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import os
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
+from chatterlab.report.figures import png_bytes
 from chatterlab.report.paper import DIRECTIONS, SWEEP_AMPLITUDE_N, SWEEP_MAX_FREQ_HZ, SWEEP_RATE_HZ_PER_S, PaperResults, assumptions
 
 __all__ = ["write_report", "render_report", "png_bytes"]
@@ -29,13 +29,6 @@ th { background: #eee; } td.text { text-align: left; }
 img { max-width: 100%; } h2 { border-bottom: 1px solid #ccc; margin-top: 1.6em; }
 .note { color: #555; font-size: 0.9em; }
 """
-
-
-def png_bytes(figure, *, dpi: int = 110) -> bytes:
-    """The figure as PNG bytes."""
-    buf = io.BytesIO()
-    figure.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
 
 
 def _esc(x) -> str:
@@ -230,12 +223,19 @@ def _esc_value(x) -> str:
     return f"{x:.6g}" if isinstance(x, float) else str(x)
 
 
-def write_report(path: str | os.PathLike, results: PaperResults, figures: Mapping | None = None) -> Path:
-    """Write ``report.html`` at ``path``; ``figures`` maps names to matplotlib figures (default: all)."""
+def write_report(path: str | os.PathLike, results: PaperResults, figures: Mapping | None = None, *,
+                 pngs: Mapping[str, bytes] | None = None) -> Path:
+    """Write ``report.html`` at ``path``.
+
+    ``figures`` maps names to matplotlib figures (default: all), or ``pngs`` to their PNG bytes
+    already rendered (as :func:`~chatterlab.report.figures.save_figures` returns them).
+    """
     from chatterlab.report.figures import all_figures
 
-    figs = all_figures(results) if figures is None else figures
-    text = render_report(results, {name: png_bytes(fig) for name, fig in figs.items()})
+    if pngs is None:
+        figs = all_figures(results) if figures is None else figures
+        pngs = {name: png_bytes(fig) for name, fig in figs.items()}
+    text = render_report(results, pngs)
     target = Path(path)
     target.write_text(text, encoding="utf-8")
     return target
