@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 
 from chatterlab import __version__
+from chatterlab.cli._progress import Progress, short_warnings
 from chatterlab.errors import ChatterlabError
 
 __all__ = ["main", "build_parser"]
@@ -28,9 +29,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+_QUIET_HELP = "no progress lines on the terminal (they are never written when stderr is not a terminal)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="chatterlab", description="Regenerative chatter before the cut: modes, FRFs, lobes.")
     parser.add_argument("--version", action="version", version=f"chatterlab {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help=_QUIET_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
@@ -38,6 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         module = importlib.import_module(f"{__name__}.{info.name}")
         module.register(sub)
+    for command in sub.choices.values():
+        # also after the command (``chatterlab paper --quiet``); SUPPRESS keeps the global value
+        command.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help=_QUIET_HELP)
     return parser
 
 
@@ -45,8 +53,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    # Long commands report their stages through args.progress (a no-op unless stderr is a terminal).
+    args.progress = Progress(args.command, quiet=args.quiet)
     try:
-        return int(args.run(args) or 0)
+        with short_warnings(args.command):
+            return int(args.run(args) or 0)
     except (ChatterlabError, ValueError, OSError) as exc:
         # OSError: a missing or unreadable file; ValueError: a bad option value.
         print(f"chatterlab {args.command}: error: {exc}", file=sys.stderr)

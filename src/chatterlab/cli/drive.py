@@ -37,12 +37,14 @@ def run(args) -> int:
         raise ConfigError(f"--out: {str(out)!r} is not an existing folder")
     structure, drives = model.structure, model.drives
     results = {"loops": [], "static_stiffness": []}
+    n_loops = sum(c is not None for drive in drives for c in drive.cascade.controllers().values())
     print(f"{'drive':>6} {'loop':>9} {'bandwidth [Hz]':>15} {'crossover [Hz]':>15} {'PM [deg]':>9} "
           f"{'GM [dB]':>8} {'stable':>7}")
     for drive in drives:
         for loop, controller in drive.cascade.controllers().items():
             if controller is None:
                 continue
+            args.progress("control loops", len(results["loops"]), n_loops)
             a = analyze_loop(structure, drives, drive.name, loop)
             results["loops"].append(a.to_dict())
             print(f"{drive.name:>6} {loop:>9} {a.bandwidth_hz:>15.3f} {a.gain_crossover_hz:>15.3f} "

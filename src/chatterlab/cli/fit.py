@@ -73,7 +73,9 @@ def run(args) -> int:
     if (args.point or args.direction) and not args.model_out:
         raise ConfigError("--point/--direction: go with --model-out")
     c0, factor = _cut_options(args)
+    args.progress("reading the FRF")
     measured = read_frf(args.frf)
+    args.progress("fitting the modes")
     fit = fit_modes(measured, freq_range_hz=band, n_modes=args.modes, max_order=args.max_order,
                     residuals=args.residuals, refine=args.refine)
     try:

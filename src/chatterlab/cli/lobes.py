@@ -78,6 +78,7 @@ def run(args) -> int:
     if args.frf:
         from chatterlab.io import read_frf
 
+        args.progress("reading the FRF")
         source = read_frf(args.frf)
         if source.values.shape[:2] != (1, 1):
             raise ConfigError(
@@ -86,8 +87,10 @@ def run(args) -> int:
             )
         cut, point = _cut_for_frf(args), None
     else:
+        args.progress("building the model")
         model, source = load_system(args.model, with_drive=args.with_drive)
         cut, point = _cut_for_model(args, model), args.point or model.point
+    args.progress("lobes")
     diagram = lobes(source, cut, speed_rpm=speed, n_lobes=args.lobes, point=point)
     print(f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
           f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz")

@@ -86,9 +86,11 @@ def run(args) -> int:
         raise ConfigError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist")
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r}: exists and is not a folder")
+    args.progress("building the model")
     model = cross_slide(path=args.model) if args.model else cross_slide()
     sizes = dict(n_freq=120, n_speeds=60, delta=np.logspace(9.0, 11.0, 3), n_stroke=3) if args.quick else {}
-    results = paper_results(model, **sizes)
+    results = paper_results(model, **sizes, progress=args.progress)
+    args.progress("drawing the figures and writing the report")
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
     try:
         pngs = save_figures(all_figures(results), tmp)

@@ -42,6 +42,7 @@ def run(args) -> int:
     positive_option(args.disturbance_um, "--disturbance-um", "µm")
     positive_option(args.dt, "--dt", "s")
     positive_option(args.resolve_hz, "--resolve-hz", "Hz")
+    args.progress("building the model")
     model, system = load_system(args.model, with_drive=args.with_drive)
     if model.cut is None:
         raise ConfigError(f"--model {args.model}: the model has no [cut] table")
@@ -58,6 +59,7 @@ def run(args) -> int:
         dt_s=args.dt,
         resolve_hz=args.resolve_hz,
         drives=model.drives if args.with_drive else (),
+        progress=args.progress,
     )
     summary = result.to_dict()
     if args.json:

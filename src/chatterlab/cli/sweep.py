@@ -25,7 +25,6 @@ def register(subparsers) -> None:
                        help="Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS if set)")
     p.add_argument("--out", metavar="DIR", help="results folder (default: results/<study file name>)")
     p.add_argument("--batch-size", type=int, metavar="N", help="points per task (default: measured, ~1 s per task)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--report", metavar="DIR", help="draw the figures of the study stored in DIR")
     p.set_defaults(run=run)
 

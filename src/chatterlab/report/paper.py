@@ -17,7 +17,7 @@ writes the report.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -250,6 +250,7 @@ def paper_results(
     n_speeds: int = 300,
     delta: np.ndarray | None = None,
     n_stroke: int = 5,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> PaperResults:
     """Run the paper's analyses on ``model`` (default: the built-in, calibrated cross slide).
 
@@ -257,8 +258,24 @@ def paper_results(
     its own FFT bins), ``n_speeds`` spindle speeds
     (300–3000 rpm) for the lobes, the δ values (N·s/m³, default 10⁹ … 10¹¹ in 5 steps) and
     ``n_stroke`` nut positions per axis set the size (and run time) of the study.
+    ``progress(stage, done, total)``, if given, is called after each of the ``total`` steps.
     """
     model = cross_slide() if model is None else model
+    paper_delta = float(value(model.data["dovetail"]["U"]["delta"], "dovetail.U.delta"))
+    deltas = np.logspace(9.0, 11.0, 5) if delta is None else np.asarray(delta, dtype=float)
+    deltas = np.unique(np.append(deltas, paper_delta))  # the paper's δ is the reference of the change
+    total = len(DIRECTIONS) + 2 * len(OPERATIONS) + len(OPERATIONS) + deltas.size + 2 * int(n_stroke) + 1
+    done = 0
+
+    def step(stage: str) -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(stage, done, total)
+
+    if progress is not None:
+        progress("inertances and swept sine", 0, total)
+
     freq = np.linspace(*FREQ_BAND_HZ, int(n_freq))
     c0 = model.cuts["grooving"].c0
     coupled = model.system(with_drive=True)
@@ -268,16 +285,18 @@ def paper_results(
         inertance[f"{d} (no drives)"] = _inertance(model.locked, freq, d, c0)
         swept[d] = swept_sine_inertance(coupled, d)
         swept_direct[d] = _inertance(coupled, swept[d].freq_hz, d, c0)
+        step("inertances and swept sine")
     diagrams = {}
     for op in OPERATIONS:
         for with_drive, system in ((True, coupled), (False, model.locked)):
             diagrams[(op, with_drive)] = lobes(system, model.cuts[op], speed_rpm=_SPEED_RPM, n_speeds=n_speeds, point=model.point)
+            step("lobes")
 
-    exact = {op: _exact_check(coupled, model.cuts[op], diagrams[(op, True)], model.point) for op in OPERATIONS}
+    exact = {}
+    for op in OPERATIONS:
+        exact[op] = _exact_check(coupled, model.cuts[op], diagrams[(op, True)], model.point)
+        step("delay-equation roots")
 
-    paper_delta = float(value(model.data["dovetail"]["U"]["delta"], "dovetail.U.delta"))
-    deltas = np.logspace(9.0, 11.0, 5) if delta is None else np.asarray(delta, dtype=float)
-    deltas = np.unique(np.append(deltas, paper_delta))  # the paper's δ is the reference of the change
     delta_b = {op: np.empty(deltas.size) for op in OPERATIONS}
     delta_h = {d: np.empty((deltas.size, freq.size), dtype=complex) for d in DIRECTIONS}
     for i, dv in enumerate(deltas):
@@ -287,6 +306,7 @@ def paper_results(
             delta_b[op][i] = b_lim_min(system, varied.cuts[op], point=model.point)
         for d in DIRECTIONS:
             delta_h[d][i] = _inertance(system, freq, d, c0)
+        step("δ study")
 
     stroke_mm, stroke_b = {}, {}
     for axis, op in (("U", "grooving"), ("W", "turning")):
@@ -299,10 +319,13 @@ def paper_results(
         for i, pos in enumerate(positions):
             varied = _with(model, {f"ball_screw.{axis}.nut_distance.value": float(pos)})
             b[i] = b_lim_min(varied.system(with_drive=True), varied.cuts[op], point=model.point)
+            step("stroke study")
         stroke_mm[axis], stroke_b[axis] = positions, b
 
+    table = _table_v(model)
+    step("Table V")
     return PaperResults(
-        table_v=_table_v(model),
+        table_v=table,
         freq_hz=freq,
         inertance=inertance,
         lobes=diagrams,

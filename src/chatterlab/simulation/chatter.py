@@ -21,6 +21,7 @@ force along f.  The run is judged over its later half:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,6 +148,7 @@ def simulate_chatter(
     dt_s: float | None = None,
     resolve_hz: float | None = None,
     drives: tuple = (),
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> ChatterRun:
     """Simulate the regenerative cut (eq. 4) from a small disturbance and judge its stability.
 
@@ -174,6 +176,8 @@ def simulate_chatter(
         Modes above this natural frequency need not be resolved (see :func:`simulate`).
     drives : tuple of FeedDrive
         Drives coupled in ``system`` whose current/voltage limits apply (those with any limit set).
+    progress : callable, optional
+        ``progress(stage, done, total)`` as the time steps advance (see :func:`simulate`).
     """
     if loss_of_contact and not feed_m > 0:
         raise ModelError(f"feed_m: loss of contact needs a chip, expected a feed per revolution > 0 m, got {feed_m!r}")
@@ -198,7 +202,8 @@ def simulate_chatter(
         for d in drives
         if d.saturation_limits().current_a is not None or d.saturation_limits().voltage_v is not None
     ]
-    response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz)
+    response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz,
+                        progress=progress)
     normal = np.array([response[ch] for ch in regen.channels])
     vibration = cut.normal @ normal - float(c_n @ x_static)
     chip_variation = response["cut.chip_thickness_m"] + regen.feed_m

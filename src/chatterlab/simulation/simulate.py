@@ -164,6 +164,7 @@ def simulate(
     resolve_hz: float | None = None,
     steps_per_period: float = 10.0,
     on_coarse: Literal["raise", "substep"] = "raise",
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> TimeResponse:
     """Simulate ``system`` for ``duration_s`` with step ``dt_s`` (see the module doc for the scheme).
 
@@ -197,6 +198,9 @@ def simulate(
         Steps per damped period of the fastest resolved mode (default 10).
     on_coarse : {"raise", "substep"}
         What to do with a step too coarse: refuse, or divide it into sub-steps with a warning.
+    progress : callable, optional
+        ``progress("time steps", done, total)``, called about 100 times by the step loop of the
+        force elements (the linear recursion without them is fast).
 
     Returns
     -------
@@ -274,7 +278,7 @@ def simulate(
 
     info["method"] = "dense"
     with small_blas(ss.n_states):  # a time loop of products of small matrices: BLAS threads only cost
-        names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations)
+        names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress)
     return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
 
 
@@ -313,7 +317,7 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
 
 
 def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionPort], cut,
-               saturations: Sequence[BoundSaturation]):
+               saturations: Sequence[BoundSaturation], progress=None):
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc)."""
     n_st, n_in = ss.n_states, len(ss.inputs)
     n = U.shape[1]
@@ -376,7 +380,10 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionP
             return sum(w_list[j] * surface[base - j] for j in taps)
 
         s_del_next = delayed(0)
+    report_every = max(1, n // 100)
     for k in range(n):
+        if progress is not None and k % report_every == 0:
+            progress("time steps", k, n)
         probed = probes @ x
         Y[:, k] = probed[:n_out]
         if n_fr or n_sat:
