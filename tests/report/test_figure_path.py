@@ -15,7 +15,7 @@ def test_save_figures_lays_out_once_and_returns_the_png_it_wrote(paper_quick, tm
     execute = ConstrainedLayoutEngine.execute
     monkeypatch.setattr(ConstrainedLayoutEngine, "execute", lambda self, fig: (layouts.append(fig), execute(self, fig)))
     figures = {"table_v": table_v(paper_quick), "stroke": paper_figures.stroke(paper_quick)}
-    pngs = save_figures(figures, tmp_path)
+    pngs = save_figures(figures, tmp_path, workers=1)
     assert len(layouts) == 2  # formerly one per savefig and one more for the report's PNG: 6
     for name in figures:
         assert (tmp_path / f"{name}.png").read_bytes() == pngs[name]
@@ -25,6 +25,19 @@ def test_save_figures_lays_out_once_and_returns_the_png_it_wrote(paper_quick, tm
     png_bytes(fresh, dpi=110)
     for ax, ref in zip(figures["table_v"].axes, fresh.axes):
         assert_allclose(ax.get_position().bounds, ref.get_position().bounds, rtol=1e-12, atol=1e-12)
+
+
+def test_two_processes_write_the_same_files(paper_quick, tmp_path):
+    one, two = tmp_path / "one", tmp_path / "two"
+    one.mkdir(), two.mkdir()
+    make = {"table_v": table_v, "stroke": paper_figures.stroke,
+            "delta_sensitivity": paper_figures.delta_sensitivity, "lobes": lambda r: paper_figures.lobe_diagram(r, "turning")}
+    serial = save_figures({name: f(paper_quick) for name, f in make.items()}, one, workers=1)
+    forked = save_figures({name: f(paper_quick) for name, f in make.items()}, two, workers=2)
+    assert list(forked) == list(serial) == list(make)
+    for name in make:
+        assert forked[name] == serial[name] == (two / f"{name}.png").read_bytes()
+        assert (two / f"{name}.svg").stat().st_size > 0
 
 
 def test_lobes_are_drawn_as_one_line_through_every_lobe():

@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import signal
 
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF
@@ -147,6 +146,8 @@ def estimate_frf(
             H = Y / U
         coherence, n_avg = None, 1
     elif method == "h1":
+        from scipy import signal  # imported here: scipy.signal (with scipy.stats) costs ~1 s to import
+
         seg = int(nperseg) if nperseg is not None else max(u.size // 8, 8)
         if not 8 <= seg <= u.size:
             raise ModelError(f"nperseg: expected 8 <= nperseg <= {u.size} (the record length), got {nperseg!r}")

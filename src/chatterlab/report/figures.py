@@ -8,7 +8,10 @@ them as PNG and SVG, laying each out and rasterising it once.
 from __future__ import annotations
 
 import io
+import multiprocessing
+import os
 from collections.abc import Mapping
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -159,18 +162,65 @@ def png_bytes(figure, *, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
-def save_figures(figures: Mapping[str, object], folder: Path, *, dpi: int = 110) -> dict[str, bytes]:
+def save_figures(figures: Mapping[str, object], folder: Path, *, dpi: int = 110,
+                 workers: int | None = None) -> dict[str, bytes]:
     """Write each figure as ``<name>.png`` (``dpi``) and ``<name>.svg`` into ``folder``; returns the PNG bytes.
 
     Drawing dominates the paper's run time, so each figure is drawn twice only: the PNG draw runs
     its constrained layout, which is then frozen (layout engine "none" keeps the axes where the
     layout put them), so that the SVG draw does not lay it out again; the PNG bytes are returned
-    for the report to embed instead of rendering the figure a third time.
+    for the report to embed instead of rendering the figure a third time.  With ``workers`` ≥ 2
+    (default: 2 when the machine has two cores or more) a forked process draws about half of the
+    figures meanwhile; without ``fork`` (Windows, macOS' default) they are drawn here one by one.
     """
-    pngs = {}
-    for name, fig in figures.items():
-        pngs[name] = png_bytes(fig, dpi=dpi)
-        (folder / f"{name}.png").write_bytes(pngs[name])
-        fig.set_layout_engine("none")
-        fig.savefig(folder / f"{name}.svg")
-    return pngs
+    names = list(figures)
+    n_workers = min(2, _cores()) if workers is None else int(workers)
+    if n_workers < 2 or len(names) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        return {name: _save_one(figures[name], folder, name, dpi) for name in names}
+    global _FORKED
+    _FORKED = figures
+    try:
+        # The worker is forked at the first submit and inherits the figures: nothing is pickled
+        # but the name on the way there and the PNG bytes on the way back.
+        here, there = _halves(figures)
+        with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork")) as pool:
+            away = {name: pool.submit(_save_forked, name, folder, dpi) for name in there}
+            pngs = {name: _save_one(figures[name], folder, name, dpi) for name in here}
+            pngs.update({name: job.result() for name, job in away.items()})
+    finally:
+        _FORKED = None
+    return {name: pngs[name] for name in names}
+
+
+#: The figures a forked worker of :func:`save_figures` draws from (inherited, never pickled).
+_FORKED: Mapping[str, object] | None = None
+
+
+def _halves(figures: Mapping[str, object]) -> tuple[list[str], list[str]]:
+    """Two lists of names with about the same drawing work, the number of axes taken as its measure."""
+    sides: tuple[list[str], list[str]] = ([], [])
+    load = [0, 0]
+    for name in sorted(figures, key=lambda n: -len(figures[n].axes)):  # largest first, to the lighter side
+        side = int(load[1] < load[0])
+        sides[side].append(name)
+        load[side] += len(figures[name].axes)
+    return sides
+
+
+def _save_forked(name: str, folder: Path, dpi: int) -> bytes:
+    return _save_one(_FORKED[name], folder, name, dpi)
+
+
+def _save_one(fig, folder: Path, name: str, dpi: int) -> bytes:
+    png = png_bytes(fig, dpi=dpi)
+    (folder / f"{name}.png").write_bytes(png)
+    fig.set_layout_engine("none")
+    fig.savefig(folder / f"{name}.svg")
+    return png
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1

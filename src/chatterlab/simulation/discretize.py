@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import linalg
 
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
@@ -212,6 +212,8 @@ def modal_response(disc: ModalDiscretization, C, x0, U) -> np.ndarray:
     Y = np.empty((C.shape[0], n_t))
     # lfilter (transposed direct form II) computes z[k] = c_next g[k] + s[k-1] with the state
     # s[k] = φ z[k] + c_now g[k]: the state after one chunk starts the next one exactly.
+    from scipy import signal  # imported here: scipy.signal (with scipy.stats) costs ~1 s to import
+
     state = np.empty(z.size, dtype=complex)
     for start in range(0, n_t, _TIME_CHUNK):
         G = Bm @ U[:, start : start + _TIME_CHUNK]  # (n_keep, chunk) modal inputs
