@@ -23,7 +23,9 @@ from contextlib import ContextDecorator
 __all__ = ["small_blas", "SMALL_BLAS_MAX_SIZE"]
 
 #: Largest matrix dimension run on one BLAS thread.  Below ~1000 the threads of OpenBLAS cost
-#: more than they save on a PC's few cores (measured 7–16× slower at n = 182–400 on 2 cores).
+#: more than they save on a PC's few cores: on 2 cores an eigensolution of n = 182 was 1.3× slower
+#: with them when idle (7× in issue 11's measurement) and 8–100× slower at n = 182–1200 when the
+#: cores were shared with other work.
 #: −1 switches the limit off (benchmarks/blas_threads.py compares both).
 SMALL_BLAS_MAX_SIZE = 1000
 
