@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import multiprocessing
 import os
+import sys
 from collections.abc import Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -162,6 +163,10 @@ def png_bytes(figure, *, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
+#: The figures a forked worker of :func:`save_figures` draws from (inherited, never pickled).
+_FORKED: Mapping[str, object] | None = None
+
+
 def save_figures(figures: Mapping[str, object], folder: Path, *, dpi: int = 110,
                  workers: int | None = None) -> dict[str, bytes]:
     """Write each figure as ``<name>.png`` (``dpi``) and ``<name>.svg`` into ``folder``; returns the PNG bytes.
@@ -171,11 +176,12 @@ def save_figures(figures: Mapping[str, object], folder: Path, *, dpi: int = 110,
     layout put them), so that the SVG draw does not lay it out again; the PNG bytes are returned
     for the report to embed instead of rendering the figure a third time.  With ``workers`` ≥ 2
     (default: 2 when the machine has two cores or more) a forked process draws about half of the
-    figures meanwhile; without ``fork`` (Windows, macOS' default) they are drawn here one by one.
+    figures meanwhile (on Linux, where forking a process with matplotlib loaded is safe; elsewhere
+    they are drawn here one by one).
     """
     names = list(figures)
     n_workers = min(2, _cores()) if workers is None else int(workers)
-    if n_workers < 2 or len(names) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+    if n_workers < 2 or len(names) < 2 or not sys.platform.startswith("linux"):  # fork is safe on Linux
         return {name: _save_one(figures[name], folder, name, dpi) for name in names}
     global _FORKED
     _FORKED = figures
@@ -190,10 +196,6 @@ def save_figures(figures: Mapping[str, object], folder: Path, *, dpi: int = 110,
     finally:
         _FORKED = None
     return {name: pngs[name] for name in names}
-
-
-#: The figures a forked worker of :func:`save_figures` draws from (inherited, never pickled).
-_FORKED: Mapping[str, object] | None = None
 
 
 def _halves(figures: Mapping[str, object]) -> tuple[list[str], list[str]]:
