@@ -5,14 +5,23 @@ import pytest
 
 
 @pytest.fixture(scope="session")
-def paper_quick():
+def paper_quick_progress():
+    """The paper's analyses on a reduced grid and the ``(stage, done, total)`` progress calls they made."""
+    from chatterlab.report import paper_results
+
+    calls = []
+    results = paper_results(n_freq=80, n_speeds=40, delta=np.array([1e9, 1e11]), n_stroke=2,
+                            progress=lambda stage, done, total: calls.append((stage, done, total)))
+    return results, tuple(calls)
+
+
+@pytest.fixture(scope="session")
+def paper_quick(paper_quick_progress):
     """The paper's analyses on the built-in cross slide on a reduced grid (as ``paper --quick`` and smaller).
 
     Shared by every test that needs a :class:`~chatterlab.report.PaperResults`; treat it as read-only.
     """
-    from chatterlab.report import paper_results
-
-    return paper_results(n_freq=80, n_speeds=40, delta=np.array([1e9, 1e11]), n_stroke=2)
+    return paper_quick_progress[0]
 
 
 @pytest.fixture(scope="session")

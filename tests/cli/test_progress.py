@@ -76,16 +76,13 @@ def test_a_command_on_a_terminal_reports_its_stages(sdof_csv, capsys, monkeypatc
         assert capsys.readouterr() == (piped.out, "")
 
 
-def test_paper_results_reports_every_step(paper_quick):
-    from chatterlab.report import paper_results
-
-    calls = []
-    paper_results(paper_quick.model, n_freq=20, n_speeds=20, delta=np.array([1e10]), n_stroke=2,
-                  progress=lambda stage, done, total: calls.append((stage, done, total)))
-    # 3 directions, 4 diagrams, 2 exact checks, 2 δ (with the paper's), 2 × 2 nut positions, Table V
-    assert [done for _, done, _ in calls] == list(range(17))
-    assert {total for _, _, total in calls} == {16}
-    assert calls[-1][0] == "Table V"
+def test_paper_results_reports_every_step(paper_quick_progress):
+    results, calls = paper_quick_progress
+    # 3 directions, 4 diagrams, 2 exact checks, 3 δ (with the paper's), 2 × 2 nut positions, Table V
+    assert results.delta.size == 3
+    assert [done for _, done, _ in calls] == list(range(18))
+    assert {total for _, _, total in calls} == {17}
+    assert [stage for stage, _, _ in calls].count("δ study") == 3 and calls[-1][0] == "Table V"
 
 
 def test_warnings_print_as_one_line_naming_the_command(tmp_path):

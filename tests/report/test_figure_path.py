@@ -30,8 +30,7 @@ def test_save_figures_lays_out_once_and_returns_the_png_it_wrote(paper_quick, tm
 def test_two_processes_write_the_same_files(paper_quick, tmp_path):
     one, two = tmp_path / "one", tmp_path / "two"
     one.mkdir(), two.mkdir()
-    make = {"table_v": table_v, "stroke": paper_figures.stroke,
-            "delta_sensitivity": paper_figures.delta_sensitivity, "lobes": lambda r: paper_figures.lobe_diagram(r, "turning")}
+    make = {"table_v": table_v, "stroke": paper_figures.stroke}  # the two cheapest: one here, one forked
     serial = save_figures({name: f(paper_quick) for name, f in make.items()}, one, workers=1)
     forked = save_figures({name: f(paper_quick) for name, f in make.items()}, two, workers=2)
     assert list(forked) == list(serial) == list(make)
