@@ -9,8 +9,9 @@ BLAS library loaded in the process to one thread while ``n`` (the matrix dimensi
 :data:`SMALL_BLAS_MAX_SIZE`, and restores the previous counts on leaving.
 
 It is cheap to enter: the :class:`threadpoolctl.ThreadpoolController` (≈ 4 ms to build, as much
-as ``threadpool_limits()`` costs on each call) is built once, at the first use; nested uses only
-count their depth, and the outermost one sets and restores the limit (≈ 0.1 ms).  The limit is
+as ``threadpool_limits()`` costs on each call) is built once, at the first use, and its library
+controllers are set directly; nested uses only count their depth, and the outermost one sets and
+restores the thread counts (≈ 35 µs; ≈ 2 µs when they are at one thread already).  The limit is
 process-wide (BLAS has no per-thread setting), so concurrent Python threads share it until the
 last of them leaves.
 """
@@ -31,20 +32,20 @@ SMALL_BLAS_MAX_SIZE = 1000
 
 _lock = threading.Lock()
 _depth = 0
-_limiter = None  # the active threadpoolctl limit of the outermost small_blas, or None
-_controller = None
+_restore: list[tuple[object, int]] = []  # (library, its thread count) set to 1 by the outermost block
+_libraries: tuple | None = None
 
 
-def _blas_controller():
-    """The process's BLAS libraries (numpy's and scipy's OpenBLAS are both loaded first)."""
-    global _controller
-    if _controller is None:
+def _blas_libraries() -> tuple:
+    """threadpoolctl's controllers of the process's BLAS libraries (numpy's and scipy's OpenBLAS)."""
+    global _libraries
+    if _libraries is None:
         import numpy.linalg  # noqa: F401 - load the BLAS libraries before threadpoolctl looks for them
         import scipy.linalg  # noqa: F401
         from threadpoolctl import ThreadpoolController
 
-        _controller = ThreadpoolController()
-    return _controller
+        _libraries = tuple(ThreadpoolController().select(user_api="blas").lib_controllers)
+    return _libraries
 
 
 class small_blas(ContextDecorator):
@@ -52,7 +53,8 @@ class small_blas(ContextDecorator):
 
     ``size`` is the dimension of the largest dense matrix of the block (None: small by
     assumption); above :data:`SMALL_BLAS_MAX_SIZE` the block runs with the threads it has.
-    Re-entrant: only the outermost block sets and restores the thread counts.
+    Re-entrant: only the outermost block sets and restores the thread counts, and only of the
+    libraries not at one thread already (with ``OPENBLAS_NUM_THREADS=1`` it costs ~2 µs).
     """
 
     def __init__(self, size: int | None = None) -> None:
@@ -60,22 +62,27 @@ class small_blas(ContextDecorator):
         self.active = False
 
     def __enter__(self) -> small_blas:
-        global _depth, _limiter
+        global _depth
         self.active = self.size <= SMALL_BLAS_MAX_SIZE
         if not self.active:
             return self
         with _lock:
             if _depth == 0:
-                _limiter = _blas_controller().limit(limits=1, user_api="blas")
+                for lib in _blas_libraries():
+                    threads = lib.get_num_threads()
+                    if threads != 1:
+                        lib.set_num_threads(1)
+                        _restore.append((lib, threads))
             _depth += 1
         return self
 
     def __exit__(self, *exc) -> None:
-        global _depth, _limiter
+        global _depth
         if not self.active:
             return
         with _lock:
             _depth -= 1
             if _depth == 0:
-                _limiter.restore_original_limits()
-                _limiter = None
+                while _restore:
+                    lib, threads = _restore.pop()
+                    lib.set_num_threads(threads)
