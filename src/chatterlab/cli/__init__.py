@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 from chatterlab import __version__
 from chatterlab.cli._common import error_message
+from chatterlab.cli._progress import Progress, short_warnings
 from chatterlab.errors import ChatterlabError
 
 __all__ = ["main", "build_parser"]
@@ -36,15 +37,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+_QUIET_HELP = "no progress lines on the terminal (they are never written when stderr is not a terminal)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="chatterlab", description="Regenerative chatter before the cut: modes, FRFs, lobes.")
     parser.add_argument("--version", action="version", version=f"chatterlab {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help=_QUIET_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
             continue
         module = importlib.import_module(f"{__name__}.{info.name}")
         module.register(sub)
+    for command in sub.choices.values():
+        # also after the command (``chatterlab paper --quiet``); SUPPRESS keeps the global value
+        command.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help=_QUIET_HELP)
     return parser
 
 
@@ -60,11 +68,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
+    # Long commands report their stages through args.progress (a no-op unless stderr is a terminal).
+    args.progress = Progress(args.command, quiet=args.quiet)
     outputs = None
     try:
         args.outputs = outputs = declared_outputs(args)
         messages = contextlib.redirect_stdout(sys.stderr) if outputs.uses_stdout else contextlib.nullcontext()
-        with messages:
+        with messages, short_warnings(args.command):
             code = int(args.run(args) or 0)
         if code == 0:
             outputs.commit()

@@ -94,11 +94,14 @@ def run(args) -> int:
     if args.json_full and not args.json:
         raise ConfigError("--json-full: goes with --json FILE (it says how much the JSON holds)")
     if args.frf:
+        args.progress("reading the FRF")
         source = read_measured_frf(args.frf, convention=args.convention)
         cut, point = _cut_for_frf(args, source), None
     else:
+        args.progress("building the model")
         model, source = load_system(args.model, with_drive=args.with_drive)
         cut, point = _cut_for_model(args, model), model_point(model, args.point)
+    args.progress("lobes")
     diagram = lobes(source, cut, speed_rpm=(lo, hi), n_speeds=args.speed_points, n_lobes=args.lobes, point=point)
     if not diagram.lobes:
         upto = "" if args.lobes is None else f" N <= {args.lobes}"

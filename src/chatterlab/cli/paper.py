@@ -77,19 +77,18 @@ def _print_summary(s: dict, out: Path) -> None:
 def run(args) -> int:
     from chatterlab.models import cross_slide
     from chatterlab.report import paper_results, write_report
-    from chatterlab.report.figures import all_figures
+    from chatterlab.report.figures import all_figures, save_figures
 
+    args.progress("building the model")
     model = cross_slide(path=args.model) if args.model else cross_slide()
     sizes = dict(n_freq=120, n_speeds=60, delta=np.logspace(9.0, 11.0, 3), n_stroke=3) if args.quick else {}
-    results = paper_results(model, **sizes)
+    results = paper_results(model, **sizes, progress=args.progress)
+    args.progress("drawing the figures and writing the report")
     folder = args.outputs.folder("--out")
-    figures = all_figures(results)
-    for name, fig in figures.items():
-        fig.savefig(folder / f"{name}.png", dpi=110)
-        fig.savefig(folder / f"{name}.svg")
+    pngs = save_figures(all_figures(results), folder)
     _write_data(folder, results)
     summary = results.summary()
     (folder / "summary.json").write_text(json_text(summary), encoding="utf-8")
-    write_report(folder / "report.html", results, figures)
+    write_report(folder / "report.html", results, pngs=pngs)
     _print_summary(summary, Path(args.out))
     return 0

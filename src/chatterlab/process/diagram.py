@@ -246,8 +246,11 @@ class LobeDiagram:
         env_mm = 1e3 * self.b_lim_envelope_m
         finite = np.isfinite(env_mm)
         top = 1e3 * self.plot_top_m()
-        for lobe in self.drawn_lobes():
-            ax.plot(lobe.speed_rpm, 1e3 * lobe.b_lim_m, color="0.6", lw=0.7)
+        lobes = self.drawn_lobes()
+        if lobes:  # one line through all lobes, NaN between them: drawn far faster than a line each
+            gap = [np.nan]
+            ax.plot(np.concatenate([np.r_[lobe.speed_rpm, gap] for lobe in lobes]),
+                    np.concatenate([np.r_[1e3 * lobe.b_lim_m, gap] for lobe in lobes]), color="0.6", lw=0.7)
         shown = np.where(finite, np.minimum(env_mm, top), top)
         ax.fill_between(self.speed_rpm, 0.0, shown, facecolor="none", edgecolor="tab:green",
                         hatch="///", lw=0.0, label="stable")

@@ -22,6 +22,7 @@ force along f.  The run is judged over its later half:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -190,6 +191,7 @@ def simulate_chatter(
     dt_s: float | None = None,
     resolve_hz: float | None = None,
     drives: tuple = (),
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> ChatterRun:
     """Simulate the regenerative cut (eq. 4) from a small disturbance and judge its stability.
 
@@ -217,6 +219,8 @@ def simulate_chatter(
         Modes above this natural frequency need not be resolved (see :func:`simulate`).
     drives : tuple of FeedDrive
         Drives coupled in ``system`` whose current/voltage limits apply (those with any limit set).
+    progress : callable, optional
+        ``progress(stage, done, total)`` as the time steps advance (see :func:`simulate`).
     """
     if loss_of_contact and not feed_m > 0:
         raise ModelError(f"feed_m: loss of contact needs a chip, expected a feed per revolution > 0 m, got {feed_m!r}")
@@ -251,7 +255,8 @@ def simulate_chatter(
         what += f", with one revolution of surface (T_d = {regen.delay_s:.3g} s at --speed-rpm {regen.speed_rpm:g})"
     _limits.check(what, memory_bytes=memory, steps=steps)
     try:
-        response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz)
+        response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz,
+                            progress=progress)
     except _Breakdown as exc:
         raise ModelError(
             f"--width-mm {1e3 * regen.width_m:g} at {step}: numerical breakdown at t = {exc.t_s:.4g} s "

@@ -42,6 +42,7 @@ import numpy as np
 
 from chatterlab import _limits
 from chatterlab import _validation as v
+from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
@@ -252,6 +253,7 @@ def simulate(
     resolve_hz: float | None = None,
     steps_per_period: float = 10.0,
     on_coarse: Literal["raise", "substep"] = "raise",
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> TimeResponse:
     """Simulate ``system`` for ``duration_s`` with step ``dt_s`` (see the module doc for the scheme).
 
@@ -285,6 +287,9 @@ def simulate(
         Steps per damped period of the fastest resolved mode (default 10).
     on_coarse : {"raise", "substep"}
         What to do with a step too coarse: refuse, or divide it into sub-steps with a warning.
+    progress : callable, optional
+        ``progress("time steps", done, total)``, called about 100 times by the step loop of the
+        force elements (the linear recursion without them is fast).
 
     Returns
     -------
@@ -363,13 +368,15 @@ def simulate(
     out_units = ("m" if isinstance(system, Structure) else "",) * len(out_names)
     if not forces:
         x_init = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
-        Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
+        with small_blas(ss.n_states):
+            Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
         _breakdown(Y, out_names, hs, None)
         info["method"] = used
         return TimeResponse(t_out, out_names, Y[:, ::n_sub], out_units, info)
 
     info["method"] = "dense"
-    names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations)
+    with small_blas(ss.n_states):  # a time loop of products of small matrices: BLAS threads only cost
+        names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress)
     _breakdown(values, out_names + names, hs, cut)
     return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
 
@@ -409,7 +416,7 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
 
 
 def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionPort], cut,
-               saturations: Sequence[BoundSaturation]):
+               saturations: Sequence[BoundSaturation], progress=None):
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc)."""
     n_st, n_in = ss.n_states, len(ss.inputs)
     n = U.shape[1]
@@ -472,7 +479,10 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionP
             return sum(w_list[j] * surface[base - j] for j in taps)
 
         s_del_next = delayed(0)
+    report_every = max(1, n // 100)
     for k in range(n):
+        if progress is not None and k % report_every == 0:
+            progress("time steps", k, n)
         probed = probes @ x
         Y[:, k] = probed[:n_out]
         if n_fr or n_sat:
