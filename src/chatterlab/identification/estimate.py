@@ -191,10 +191,10 @@ def _check_size(system, record_s: float, h: float, f_max: float, rate: float, de
     Besides the simulation's own arrays (:func:`~chatterlab.simulation.simulate`), the estimate
     holds the two records and their spectra: about 6 more rows of floats per sample.
     """
-    from chatterlab.simulation.simulate import _run_size, linear_part
+    from chatterlab.simulation.simulate import run_size, linear_part
 
     n_samples = record_s / h + 1
-    memory, steps = _run_size(linear_part(system), n_samples, h, n_outputs=1, forces=forces)
+    memory, steps = run_size(linear_part(system), n_samples, h, n_outputs=1, forces=forces)
     step = f"the default step 1/(20·max freq) = {h:.3g} s" if default_step else f"--dt {h:g} s"
     _limits.check(
         f"--max-freq-hz {f_max:g} Hz at --rate {rate:g} Hz/s: a record of {record_s:.3g} s at {step}",

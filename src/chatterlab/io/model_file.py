@@ -1,4 +1,4 @@
-"""Model files (TOML): a machine's structure, its cut and its feed drives → :class:`MachineModel`.
+"""Model files (TOML): a machine's structure, its cut and its feed drives → :class:`~chatterlab.machine.Machine`.
 
 A model file is data, never code: it is parsed with :mod:`tomllib` and checked strictly — an
 unknown key, a missing key, a wrong type or a value out of range is a
@@ -16,9 +16,10 @@ Structure forms (``[structure] kind = ...``; the schema is in ``docs/model-file.
 ``[cut]`` gives an :class:`~chatterlab.process.OrthogonalCut` (vectors, or the paper's β);
 ``[[drives]]`` tables are parsed by :func:`chatterlab.drive.drives_from_dict`.
 
-A file whose ``[model]`` table says ``format = "cross-slide"`` is a cross-slide file of
-:mod:`chatterlab.models.cross_slide` (the built-in model of the paper and its edited copies): it
-is built by that module, so every command that takes ``--model`` reads it too.
+A file whose ``[model]`` table names a ``format`` is built by the builder registered for that
+format in :mod:`chatterlab.machine` (``"cross-slide"``: the paper's cross slide of
+:mod:`chatterlab.models.cross_slide` and its edited copies), so every command that takes ``--model``
+reads it too; this module knows no model.
 """
 
 from __future__ import annotations
@@ -26,18 +27,18 @@ from __future__ import annotations
 import copy
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from chatterlab._files import atomic_write
 from chatterlab._reading import MODEL_FILE, read_toml
-from chatterlab.dynamics import Point, StateSpace, Structure
+from chatterlab.dynamics import Point, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
 from chatterlab.io._fields import Table
-from chatterlab.paths import set_path
+from chatterlab.machine import Machine, format_builder
 from chatterlab.process import OrthogonalCut
 
 __all__ = ["MachineModel", "load_model", "model_from_dict", "model_data", "model_to_toml", "dump_model"]
@@ -52,69 +53,9 @@ _CUT_KEYS = ("c0", "normal", "force", "beta_deg", "tangent", "directions", "fact
 _LOADER_KEYS = ("kind", "point")  # read here, not passed on to assembly_from_dict
 
 
-@dataclass(frozen=True, eq=False)
-class MachineModel:
-    """A machine as described by a model file.
-
-    Parameters
-    ----------
-    structure : Structure
-        The linear(ised) mechanical system (M, D, K and points).
-    cut : OrthogonalCut or None
-        The cut, if the file has a ``[cut]`` table; its directions are the tool point's.
-    point : str
-        Name of the tool point (default ``"tool"``); FRF channels ``"tool.<direction>"``.
-    drives : tuple
-        Feed drives (:mod:`chatterlab.drive`), possibly empty.
-    assembly : chatterlab.mechanics.Assembly or None
-        The multibody assembly the structure was linearised from (``kind = "assembly"``).
-    data : mapping
-        The parsed file (a private deep copy; treat it as read-only — change a value with
-        :meth:`with_value`, which rebuilds the model).
-    source : str
-        The file name, or ``"<dict>"``.
-    base_dir : str or None
-        Folder that relative file names in the data (an assembly's matrix files) refer to; the
-        model file's folder for :func:`load_model`, else the current folder.
-    """
-
-    structure: Structure
-    cut: OrthogonalCut | None = None
-    point: str = "tool"
-    drives: tuple = ()
-    assembly: object | None = None
-    data: Mapping = field(default_factory=dict)
-    source: str = "<dict>"
-    base_dir: str | None = None
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.structure, Structure):
-            raise ModelError(f"structure: expected a Structure, got {type(self.structure).__name__}")
-        tool = self.structure.point(self.point)
-        if self.cut is not None:
-            missing = [d for d in self.cut.directions if d not in tool.directions]
-            if missing:
-                raise ModelError(
-                    f"cut: directions {missing} are not directions of point {self.point!r} {list(tool.directions)}"
-                )
-        object.__setattr__(self, "drives", tuple(self.drives))
-
-    def system(self, *, with_drive: bool = True) -> Structure | StateSpace:
-        """The structure, or — when the model has drives and ``with_drive`` — the coupled state space.
-
-        The coupled system (:func:`chatterlab.drive.couple`) keeps the structure's point channels
-        as force inputs and displacement outputs, so ``frf(model.system(), f, outputs=["tool.u"],
-        inputs=["tool.u"])`` is the total dynamic compliance of the paper's Chapter III.
-        """
-        if with_drive and self.drives:
-            from chatterlab.drive import couple
-
-            return couple(self.structure, self.drives)
-        return self.structure
-
-    def with_value(self, path: str, value) -> "MachineModel":
-        """A new model with one value of the file changed, e.g. ``"structure.modes[0].freq_hz"``."""
-        return model_from_dict(set_path(self.data, {path: value}), source=self.source, base_dir=self.base_dir)
+#: The machine a model file describes: :class:`chatterlab.machine.Machine` (this name is kept for
+#: existing code).
+MachineModel = Machine
 
 
 # ----------------------------------------------------------------------------- structure forms
@@ -229,8 +170,8 @@ def _drives(tables, source: str) -> tuple:
 
 
 # ----------------------------------------------------------------------------- entry points
-def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os.PathLike | None = None) -> MachineModel:
-    """Build a :class:`MachineModel` from parsed model-file data (see the module docstring).
+def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os.PathLike | None = None) -> Machine:
+    """Build a :class:`~chatterlab.machine.Machine` from parsed model-file data (see the module docstring).
 
     ``source`` starts every error message; ``base_dir`` is the folder relative file names in the
     data refer to (default: the current folder).
@@ -238,11 +179,8 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
     base_dir = os.fspath(base_dir) if base_dir is not None else None
     header = data.get("model") if isinstance(data, Mapping) else None
     if isinstance(header, Mapping) and "format" in header:
-        if header["format"] != "cross-slide":
-            raise ConfigError(f"{source}: [model].format: expected 'cross-slide', got {header['format']!r:.60}")
-        from chatterlab.models.cross_slide import machine_model  # the models package builds on io
-
-        return machine_model(data, source=source)
+        build = format_builder(header["format"], where=f"{source}: [model].format")
+        return build(data, source=source, base_dir=base_dir)
     root = Table(data, source, "", _ROOT_KEYS)
     raw_structure = root.raw("structure")
     if not isinstance(raw_structure, Mapping):
@@ -274,11 +212,11 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
         except ModelError as exc:
             raise ConfigError(f"{source}: [cut]: {exc}") from exc
     drives = _drives(root.raw("drives"), source) if "drives" in root else ()
-    return MachineModel(structure, cut, point, drives, assembly, copy.deepcopy(dict(data)), source, base_dir)
+    return Machine(structure, cut, point, drives, assembly, copy.deepcopy(dict(data)), source, base_dir, model_from_dict)
 
 
-def load_model(path: str | os.PathLike) -> MachineModel:
-    """Read a model file (TOML) and build its :class:`MachineModel`.
+def load_model(path: str | os.PathLike) -> Machine:
+    """Read a model file (TOML) and build its :class:`~chatterlab.machine.Machine`.
 
     The file is read with the limits of :mod:`chatterlab._reading` (a regular UTF-8 file of at
     most 16 MiB, nesting and integers checked); a TOML syntax error is reported with tomllib's line
@@ -315,13 +253,13 @@ def model_data(structure: Structure, *, cut: OrthogonalCut | None = None, point:
     return data
 
 
-def model_to_toml(model: MachineModel | Mapping) -> str:
-    """TOML text of a model (its :attr:`~MachineModel.data`) or of model-file data."""
-    data = model.data if isinstance(model, MachineModel) else model
+def model_to_toml(model: Machine | Mapping) -> str:
+    """TOML text of a model (its :attr:`~chatterlab.machine.Machine.data`) or of model-file data."""
+    data = model.data if isinstance(model, Machine) else model
     return _toml_writer.dumps(data)
 
 
-def dump_model(path: str | os.PathLike, model: MachineModel | Mapping) -> None:
+def dump_model(path: str | os.PathLike, model: Machine | Mapping) -> None:
     """Write a model (or model-file data) as a TOML model file that :func:`load_model` reads back."""
     text = model_to_toml(model)
     atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8", newline="\n"))

@@ -5,7 +5,7 @@ The assembly is linearized about the operating point into a :class:`chatterlab.d
 equations of motion of eq. 12 for the time domain.  See ``docs/mechanics.md``.
 """
 
-from chatterlab.mechanics._kinematics import Pose
+from chatterlab.mechanics._kinematics import Pose, rotation_with_z
 from chatterlab.mechanics.assembly import Assembly, AssemblySummary, Equations, Marker
 from chatterlab.mechanics.bodies import FRAME, FlexibleBody, Frame, RigidBody
 from chatterlab.mechanics.connectors import (
@@ -57,5 +57,6 @@ __all__ = [
     "SpringDamper",
     "TorsionSpring",
     "assembly_from_dict",
+    "rotation_with_z",
     "squeeze_film_delta",
 ]

@@ -3,14 +3,18 @@
 Every built-in machine is named in :data:`BUILT_IN`: that name stands for a model file wherever one
 is taken (``--model cross_slide`` on the command line, ``model = "cross_slide"`` in a study file).
 Its builder returns the model and, called again as ``builder(data=...)``, rebuilds it from edited data.
+Importing this package registers the model-file format ``"cross-slide"`` with :mod:`chatterlab.machine`.
 """
 
 from chatterlab.errors import ConfigError
-from chatterlab.models.cross_slide import CrossSlide, build_assembly, build_structure, cross_slide, load_data
+from chatterlab.machine import register_format
+from chatterlab.models.cross_slide import CrossSlide, build_assembly, build_structure, cross_slide, load_data, machine_model
 
 __all__ = ["BUILT_IN", "CrossSlide", "build_assembly", "build_structure", "built_in", "cross_slide", "load_data"]
 
 BUILT_IN = {"cross_slide": cross_slide}
+
+register_format("cross-slide", machine_model)  # `[model] format = "cross-slide"` in any model file
 
 
 def built_in(name: str, *, what: str = "model"):

@@ -244,14 +244,14 @@ def main() -> None:  # pragma: no cover - offline tool, about two minutes
     """``python -m chatterlab.models.calibration``: redo the stored fit from its ``initial`` values and print
     its ``[calibration]`` record (the least-squares stage; :func:`global_start` is the search that found
     a start for it)."""
-    from chatterlab.io._toml_writer import dumps
+    from chatterlab.io import model_to_toml
     from chatterlab.models.cross_slide import load_data
 
     data = load_data()
     data = set_path(data, {p["path"]: p["initial"] for p in data["calibration"]["parameters"]})
     result = calibrate(data, with_b_lim=True, max_evaluations=600)
     print(result.table())
-    print(dumps({"calibration": record(result, data, b_lim_sensitivities(apply(data, result)))}))
+    print(model_to_toml({"calibration": record(result, data, b_lim_sensitivities(apply(data, result)))}))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -3,7 +3,9 @@
 The model lives in ``data/cross_slide.toml``: every number is ``{value, unit, source, note}`` with
 ``source`` "paper …" (verbatim), "assumed" or "calibrated".  :func:`build_structure` turns such data
 into a :class:`~chatterlab.dynamics.Structure`; :func:`cross_slide` returns a :class:`CrossSlide`
-with the structure, the two cuts and the feed drives.  Sketch (side view, u to the right, v up;
+(a :class:`~chatterlab.machine.Machine`) with the structure, the two cuts and the feed drives.
+Importing :mod:`chatterlab.models` registers the model-file format ``"cross-slide"``
+(:func:`machine_model`), so :func:`chatterlab.io.load_model` reads a cross-slide file.  Sketch (side view, u to the right, v up;
 the W axis runs into the page)::
 
             tool ◄─ tool holder (rigid)
@@ -48,14 +50,14 @@ import numpy as np
 from chatterlab._reading import MODEL_FILE, read_toml
 from chatterlab.drive import PI, P, PMSM, Cascade, FeedDrive, couple
 from chatterlab.dynamics import Point, StateSpace, Structure
+from chatterlab.machine import Machine
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.fe import FEModel, element_matrices
 from chatterlab.fe.section import Material, Section
 from chatterlab.mechanics import (
     FRAME, Assembly, Bushing, Cylindrical, Damper, FlexibleBody, Marker, Pose, Prismatic, Revolute, Rigid,
-    RigidBody, Screw, SpringDamper, TorsionSpring,
+    RigidBody, Screw, SpringDamper, TorsionSpring, rotation_with_z,
 )
-from chatterlab.mechanics._kinematics import rotation_with_z
 from chatterlab.process.cut import OrthogonalCut
 
 __all__ = ["CrossSlide", "cross_slide", "machine_model", "build_assembly", "build_structure", "load_data", "value",
@@ -444,37 +446,32 @@ def _operation(data: Mapping) -> str:
 
 
 @dataclass(frozen=True, eq=False)
-class CrossSlide:
-    """The built-in cross slide: data, structure, drives and cuts.
+class CrossSlide(Machine):
+    """The built-in cross slide: a :class:`~chatterlab.machine.Machine` with both cuts and held rotors.
 
-    Attributes
-    ----------
+    Attributes (besides those of a Machine)
+    ----------------------------------------
     data : mapping
-        The parsed model file (change a value with :func:`chatterlab.paths.set_path`
-        and rebuild with :func:`cross_slide` ``(data=...)``).
+        The parsed model file (change a value with :meth:`with_value`, or with
+        :func:`chatterlab.paths.set_path` and rebuild with :func:`cross_slide` ``(data=...)``).
     structure : Structure
         Mechanics with free rotors (the drives act on ``"<axis>_rotor.rz"``).
     locked : Structure
-        Mechanics with the rotors held (no drives).
+        Mechanics with the rotors held (no drives): ``system(with_drive=False)``.
     drives : tuple of FeedDrive
         The U and W feed drives with the Table IV parameters.
     cuts : mapping of str to OrthogonalCut
-        ``"grooving"`` (normal u) and ``"turning"`` (normal w), β and C0 of Ch. V.
-    point : str
-        The tool point.
+        ``"grooving"`` (normal u) and ``"turning"`` (normal w), β and C0 of Ch. V; ``cut`` is the one
+        named by ``[cut].operation`` (default grooving).
     body_counts : mapping of str to int
         Bodies by kind: ``fe``, ``rigid`` (the tool holder), ``axial`` (screw sections), ``rotor``,
         ``nut`` (the attachment brackets of the FE bodies are not counted).
     """
 
-    data: Mapping
-    structure: Structure
-    locked: Structure
-    drives: tuple[FeedDrive, ...]
-    cuts: Mapping[str, OrthogonalCut]
-    point: str = "tool"
-    body_counts: Mapping[str, int] = field(default_factory=dict)
     source: str = DATA_FILE
+    locked: Structure | None = field(default=None, kw_only=True)
+    cuts: Mapping[str, OrthogonalCut] = field(default_factory=dict, kw_only=True)
+    body_counts: Mapping[str, int] = field(default_factory=dict, kw_only=True)
 
     @property
     def dof_count(self) -> int:
@@ -502,21 +499,20 @@ def _reading(source: str):
         raise ConfigError(f"{source}: {type(exc).__name__ if not str(exc) else exc}") from None
 
 
-def machine_model(data: Mapping, *, source: str = "<dict>"):
-    """A cross-slide file as a :class:`chatterlab.io.MachineModel` (what ``load_model`` returns for it).
+def machine_model(data: Mapping, *, source: str = "<dict>", base_dir: str | None = None) -> Machine:
+    """A cross-slide file as a :class:`~chatterlab.machine.Machine`: the builder of format ``"cross-slide"``.
 
     Structure with free rotors, the Table IV drives, the cut named by ``[cut].operation``
-    (default grooving) and the assembly; errors name ``source``.
+    (default grooving) and the assembly; errors name ``source``.  ``base_dir`` is taken for the
+    builder's signature (the file names no other file).
     """
-    from chatterlab.io import MachineModel  # io dispatches to this module: imported here, not at the top
-
     with _reading(source):
         asm, _ = build_assembly(data)
         cut = _cuts(data)[_operation(data)]
         drives = _drives(data)
         structure = asm.linearize()
         point = data["model"].get("tool_point", "tool")
-    return MachineModel(structure, cut, point, drives, asm, copy.deepcopy(dict(data)), source)
+    return Machine(structure, cut, point, drives, asm, copy.deepcopy(dict(data)), source, base_dir, machine_model)
 
 
 def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) -> CrossSlide:
@@ -525,20 +521,27 @@ def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) 
         raise ConfigError("cross_slide: give a model file path or parsed data, not both")
     d = dict(data) if data is not None else load_data(path)
     source = str(path) if path is not None else ("<data>" if data is not None else DATA_FILE)
+    return _cross_slide(d, source=source)
+
+
+def _cross_slide(data: Mapping, *, source: str, base_dir: str | None = None) -> CrossSlide:
+    """The builder of a :class:`CrossSlide` from parsed data (what its ``with_value`` rebuilds with)."""
+    d = dict(data)
     with _reading(source):
         asm, counts = build_assembly(d)
         free = asm.linearize()
-        return _cross_slide(d, asm, counts, free, source)
-
-
-def _cross_slide(d: dict, asm: Assembly, counts: dict, free: Structure, source: str) -> CrossSlide:
-    return CrossSlide(
-        data=MappingProxyType(d),
-        structure=free,
-        locked=_hold_rotors(free),
-        drives=_drives(d),
-        cuts=MappingProxyType(_cuts(d)),
-        point=d["model"].get("tool_point", "tool"),
-        body_counts=MappingProxyType(counts),
-        source=source,
-    )
+        cuts = _cuts(d)
+        return CrossSlide(
+            structure=free,
+            cut=cuts[_operation(d)],
+            point=d["model"].get("tool_point", "tool"),
+            drives=_drives(d),
+            assembly=asm,
+            data=MappingProxyType(d),
+            source=source,
+            base_dir=base_dir,
+            builder=_cross_slide,
+            locked=_hold_rotors(free),
+            cuts=MappingProxyType(cuts),
+            body_counts=MappingProxyType(counts),
+        )

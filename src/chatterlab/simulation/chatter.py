@@ -41,7 +41,7 @@ from chatterlab.simulation.simulate import (
     _fastest_pair,
     _force_column,
     _in_cut_matrix,
-    _run_size,
+    run_size,
     linear_part,
     simulate,
     static_state,
@@ -245,7 +245,7 @@ def simulate_chatter(
         for d in drives
         if d.saturation_limits().current_a is not None or d.saturation_limits().voltage_v is not None
     ]
-    memory, steps = _run_size(ss, n_steps + 1, h, n_outputs=len(ss.outputs), forces=[regen, *limited])
+    memory, steps = run_size(ss, n_steps + 1, h, n_outputs=len(ss.outputs), forces=[regen, *limited])
     what = f"--duration {run_s:g} s at {step}"
     if regen.delay_s / h > n_steps:  # the stored surface of one revolution outweighs the run
         what += f", with one revolution of surface (T_d = {regen.delay_s:.3g} s at --speed-rpm {regen.speed_rpm:g})"

@@ -198,7 +198,7 @@ def _step_limits(
     return limits
 
 
-def _run_size(ss: StateSpace, n_samples: float, step_s: float, *, n_outputs: int, forces: Sequence = (),
+def run_size(ss: StateSpace, n_samples: float, step_s: float, *, n_outputs: int, forces: Sequence = (),
               dense: bool = False) -> tuple[float, float]:
     """Estimated memory (bytes) and Python-loop steps of a run of ``n_samples`` internal samples of ``step_s``.
 
@@ -346,7 +346,7 @@ def simulate(
             n_sub = int(np.ceil(h / h_max))
             warnings.warn(f"simulate: dt_s = {h:.6g} s is too coarse for {reason}; using {n_sub} sub-steps", stacklevel=2)
     n_t = int(round(T / h)) + 1
-    memory, loop_steps = _run_size(
+    memory, loop_steps = run_size(
         ss, (n_t - 1) * n_sub + 1, h / n_sub, n_outputs=len(out_idx), forces=forces, dense=method == "dense"
     )
     what = f"simulate: duration_s = {T:g} s at dt_s = {h:.3g} s" + (f" in {n_sub} sub-steps each" if n_sub > 1 else "")
