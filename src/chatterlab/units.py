@@ -1,11 +1,14 @@
 """Quantities with units at the boundary: ``"2000N/mm^2"``, ``"2 GPa"``, ``"2mm"``, ``"3000rpm"``.
 
 chatterlab is SI inside (m, kg, s, N, rad); units are read only where people type numbers — the
-command line, and the unit labels of FRF files.  This module holds the one table of units they use
+command line, the unit labels of FRF files and the ``{value, unit}`` entries of model files
+(:func:`chatterlab._config.quantity`).  This module holds the one table of units they use
 and a small parser of unit expressions (``N/mm^2``, ``N/mm²``, ``m/(s^2*N)``, ``(m/s)/N``, ``N·s/m``,
 ``mm2`` for ``mm^2``).
 
-A dimension is the tuple of exponents of the base quantities ``(m, kg, s, rad, rev)``.  Angles and
+A dimension is the tuple of exponents of the base quantities ``(m, kg, s, rad, rev)``, and of the
+ampere as a sixth exponent for electrical units only (``V/A`` → ``(2, 1, -3, 0, 0, -2)``), so the
+dimension of every mechanical unit stays five numbers.  Angles and
 revolutions are bases of their own, so that ``rpm`` (rev/min) is never silently turned into a
 frequency in Hz or rad/s — the rpm ↔ Hz conversion stays written out in the code (``n = rpm / 60``).
 
@@ -48,12 +51,20 @@ __all__ = [
     "ANGLE",
 ]
 
-Dimension = tuple[int, int, int, int, int]  # exponents of m, kg, s, rad, rev
-_BASES = ("m", "kg", "s", "rad", "rev")
+Dimension = tuple[int, ...]  # exponents of m, kg, s, rad, rev (and A, when not zero)
+_BASES = ("m", "kg", "s", "rad", "rev", "A")
+_DIMENSIONLESS = ("-", "1")  # how files write "no unit"
 
 
-def _dim(m: int = 0, kg: int = 0, s: int = 0, rad: int = 0, rev: int = 0) -> Dimension:
-    return (m, kg, s, rad, rev)
+def _trim(exponents) -> Dimension:
+    """Exponents of the six bases, the ampere's left off when zero."""
+    exponents = tuple(exponents)
+    exponents += (0,) * (len(_BASES) - len(exponents))
+    return exponents if exponents[5] else exponents[:5]
+
+
+def _dim(m: int = 0, kg: int = 0, s: int = 0, rad: int = 0, rev: int = 0, A: int = 0) -> Dimension:
+    return _trim((m, kg, s, rad, rev, A))
 
 
 _LENGTH = _dim(m=1)
@@ -61,6 +72,8 @@ _TIME = _dim(s=1)
 _FORCE = _dim(m=1, kg=1, s=-2)
 _PRESSURE = _dim(m=-1, kg=1, s=-2)
 _FREQUENCY = _dim(s=-1)
+_VOLT = _dim(m=2, kg=1, s=-3, A=-1)
+_OHM = _dim(m=2, kg=1, s=-3, A=-2)
 
 #: Length units and their factor to metres (also the length units of FRF files).
 LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6, "nm": 1e-9}
@@ -77,9 +90,12 @@ _UNITS: dict[str, tuple[float, Dimension]] = {
     "Hz": (1.0, _FREQUENCY), "kHz": (1e3, _FREQUENCY), "MHz": (1e6, _FREQUENCY),
     "rad": (1.0, _dim(rad=1)), "deg": (math.pi / 180.0, _dim(rad=1)), "°": (math.pi / 180.0, _dim(rad=1)),
     "rev": (1.0, _dim(rev=1)), "rpm": (1.0 / 60.0, _dim(s=-1, rev=1)), "rps": (1.0, _dim(s=-1, rev=1)),
+    "%": (1e-2, _dim()),
+    "A": (1.0, _dim(A=1)), "V": (1.0, _VOLT), "Ohm": (1.0, _OHM), "Ω": (1.0, _OHM),
+    "H": (1.0, _dim(m=2, kg=1, s=-2, A=-2)), "mH": (1e-3, _dim(m=2, kg=1, s=-2, A=-2)),
 }
 
-_TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-zµμ°]+)(?P<exp>-?\d+)?|(?P<op>[*/^()])|(?P<num>-?\d+))")
+_TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-zµμ°Ω%]+)(?P<exp>-?\d+)?|(?P<op>[*/^()])|(?P<num>-?\d+))")
 _NUMBER = re.compile(r"^\s*(?P<value>[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(?P<unit>.*?)\s*$")
 
 
@@ -89,11 +105,12 @@ def _normalise(unit: str) -> str:
 
 def _power(term: tuple[float, Dimension], exponent: int) -> tuple[float, Dimension]:
     factor, dim = term
-    return factor**exponent, tuple(d * exponent for d in dim)
+    return factor**exponent, _trim(d * exponent for d in dim)
 
 
 def _combine(a, b, sign: int) -> tuple[float, Dimension]:
-    return a[0] * b[0] ** sign, tuple(x + sign * y for x, y in zip(a[1], b[1]))
+    x, y = (tuple(d) + (0,) * (len(_BASES) - len(d)) for d in (a[1], b[1]))  # both six long
+    return a[0] * b[0] ** sign, _trim(p + sign * q for p, q in zip(x, y))
 
 
 class _UnitParser:
@@ -166,8 +183,11 @@ class _UnitParser:
 def parse_unit(unit: str) -> tuple[float, Dimension]:
     """Factor to SI and dimension of a unit expression, e.g. ``"N/mm^2"`` → ``(1e6, (-1, 1, -2, 0, 0))``.
 
-    Raises ``KeyError`` for an unknown unit or a malformed expression (callers say where).
+    ``"-"`` and ``"1"`` are dimensionless.  Raises ``KeyError`` for an unknown unit or a malformed
+    expression (callers say where).
     """
+    if unit.strip() in _DIMENSIONLESS:
+        return 1.0, _dim()
     return _UnitParser(unit).parse()
 
 

@@ -32,12 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
+from chatterlab._config import Table
 from chatterlab._files import atomic_write
 from chatterlab._reading import MODEL_FILE, read_toml
 from chatterlab.dynamics import Point, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
-from chatterlab.io._fields import Table
 from chatterlab.machine import Machine, format_builder
 from chatterlab.process import OrthogonalCut
 
@@ -75,7 +75,7 @@ def _modal_structure(table: Table) -> tuple[Structure, str]:
         else:
             stiffness.append(mode.number("m", minimum=0.0, unit="kg") * (2.0 * np.pi * f) ** 2)
         if "direction" in mode:
-            vectors.append(mode.vector("direction", len(directions), labels=directions))
+            vectors.append(mode.vector("direction", len(directions), nonzero=True, labels=directions))
         elif len(directions) == 1:
             vectors.append(np.ones(1))
         else:
@@ -155,8 +155,8 @@ def _cut(table: Table, tool: Point) -> OrthogonalCut:
         return replace(cut, factor=factor)
     if "tangent" in table:
         raise ConfigError(f"{table.where}: 'tangent' goes with 'beta_deg'; with vectors give 'normal' and 'force'")
-    normal = table.vector("normal", len(directions), labels=directions)
-    force = table.vector("force", len(directions), labels=directions)
+    normal = table.vector("normal", len(directions), nonzero=True, labels=directions)
+    force = table.vector("force", len(directions), nonzero=True, labels=directions)
     return OrthogonalCut(c0, normal, force, directions, factor)
 
 
