@@ -216,6 +216,13 @@ class Table:
         name, where = self._child(key)
         return Table(self.raw(key, default), self.source, name, allowed, where=where, all_unknown=self.all_unknown)
 
+    def table_list(self, key: str) -> list:
+        """The array of tables ``key`` as parsed (``[]`` if missing), for tables read one by one."""
+        value = self.raw(key, [])
+        if not isinstance(value, list) or not all(isinstance(t, Mapping) for t in value):
+            raise self.fail(key, f"an array of tables [[{key}]]", value)
+        return value
+
     def tables(self, key: str, allowed: Sequence[str]) -> list["Table"]:
         """The non-empty array of tables ``key`` (``[[name.key]]`` in the file)."""
         value = self.raw(key)

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from chatterlab._config import Table
 from chatterlab.errors import ChatterlabError, ConfigError
 from chatterlab.fe import Material, Section, beam_mesh, read_matrices, read_npz
 from chatterlab.mechanics._kinematics import Pose
@@ -34,73 +35,10 @@ from chatterlab.mechanics.joints import Cylindrical, Prismatic, Revolute, Rigid,
 
 __all__ = ["assembly_from_dict"]
 
-_MISSING = object()
 
-
-class _Table:
-    """A TOML table with its location for messages; refuses keys outside ``allowed``."""
-
-    def __init__(self, data, where: str, allowed: tuple[str, ...]):
-        if not isinstance(data, Mapping):
-            raise ConfigError(f"{where}: expected a table, got {type(data).__name__}")
-        self.data, self.where = data, where
-        unknown = sorted(set(data) - set(allowed))
-        if unknown:
-            raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed keys are {sorted(allowed)}")
-
-    def fail(self, key: str, expected: str, value) -> ConfigError:
-        return ConfigError(f"{self.where}.{key}: expected {expected}, got {value!r:.80}")
-
-    def raw(self, key: str, default=_MISSING):
-        if key in self.data:
-            return self.data[key]
-        if default is _MISSING:
-            raise ConfigError(f"{self.where}: missing required key {key!r}")
-        return default
-
-    def string(self, key: str, default=_MISSING, *, choices: tuple[str, ...] | None = None) -> str:
-        value = self.raw(key, default)
-        if not isinstance(value, str) or (choices is not None and value not in choices):
-            raise self.fail(key, f"one of {list(choices)}" if choices else "a string", value)
-        return value
-
-    def number(self, key: str, default=_MISSING) -> float | None:
-        value = self.raw(key, default)
-        if value is None:
-            return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, "a number", value)
-        return float(value)
-
-    def integer(self, key: str, default=_MISSING) -> int:
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, "an integer", value)
-        return value
-
-    def array(self, key: str, shape: tuple[int, ...] | None, default=_MISSING):
-        value = self.raw(key, default)
-        if value is None:
-            return None
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise self.fail(key, f"an array of numbers{f' of shape {shape}' if shape else ''}", value) from None
-        if shape is not None and arr.shape != shape:
-            raise self.fail(key, f"an array of shape {shape}", value)
-        return arr
-
-    def vector(self, key: str, default=_MISSING):
-        return self.array(key, (3,), default)
-
-    def table(self, key: str, allowed: tuple[str, ...]) -> "_Table":
-        return _Table(self.raw(key), f"{self.where}.{key}", allowed)
-
-    def tables(self, key: str) -> list:
-        value = self.raw(key, [])
-        if not isinstance(value, list) or not all(isinstance(t, Mapping) for t in value):
-            raise self.fail(key, f"an array of tables [[{key}]]", value)
-        return value
+def _table(data, where: str, allowed: tuple[str, ...]) -> Table:
+    """A table named ``where`` in messages, refusing (and naming) every key outside ``allowed``."""
+    return Table.at_location(data, where, allowed, all_unknown=True)
 
 
 def _build(where: str, make):
@@ -113,9 +51,9 @@ def _build(where: str, make):
         raise ConfigError(f"{where}: {exc}") from exc
 
 
-def _pose(t: _Table, default_origin) -> Pose | None:
-    origin = t.vector("origin", None)
-    axes = t.array("axes", (3, 3), None)
+def _pose(t: Table, default_origin) -> Pose | None:
+    origin = t.array("origin", (3,), default=None)
+    axes = t.array("axes", (3, 3), default=None)
     if origin is None and axes is None:
         return None if default_origin is None else Pose(default_origin, np.eye(3))
     origin = origin if origin is not None else (default_origin if default_origin is not None else np.zeros(3))
@@ -123,7 +61,7 @@ def _pose(t: _Table, default_origin) -> Pose | None:
     return _build(t.where, lambda: Pose(origin, np.eye(3) if axes is None else axes.T))
 
 
-def _inertia(t: _Table) -> np.ndarray:
+def _inertia(t: Table) -> np.ndarray:
     value = t.raw("inertia")
     arr = t.array("inertia", None)
     if arr.shape == (3,):
@@ -140,8 +78,8 @@ _BEAM_KEYS = ("start", "end", "elements", "section", "diameter", "outer_diameter
 _MATRIX_KEYS = ("mass", "stiffness", "dofs", "nodes", "format")
 
 
-def _beam_model(t: _Table):
-    E, rho, nu = t.number("E", 210e9), t.number("rho", 7850.0), t.number("nu", 0.3)
+def _beam_model(t: Table):
+    E, rho, nu = t.number("E", default=210e9), t.number("rho", default=7850.0), t.number("nu", default=0.3)
     kind = t.string("section", choices=("circle", "tube", "rectangle"))
     material = _build(t.where, lambda: Material(E=E, rho=rho, nu=nu))
     if kind == "circle":
@@ -158,8 +96,8 @@ def _beam_model(t: _Table):
         raise t.fail("shear", "true (Timoshenko) or false (Euler–Bernoulli)", shear)
     if not shear:
         section = section.euler_bernoulli()
-    start, end, n = t.vector("start"), t.vector("end"), t.integer("elements")
-    orientation = t.vector("orientation", None)
+    start, end, n = t.array("start", (3,)), t.array("end", (3,)), t.integer("elements")
+    orientation = t.array("orientation", (3,), default=None)
     return _build(t.where, lambda: beam_mesh(start, end, n, section, material, orientation=orientation))
 
 
@@ -168,7 +106,7 @@ def _resolve(base_dir: Path, name) -> Path:
     return path if path.is_absolute() else base_dir / path
 
 
-def _fe_model(t: _Table, base_dir: Path):
+def _fe_model(t: Table, base_dir: Path):
     sources = [k for k in ("beam", "matrices", "npz") if k in t.data]
     if len(sources) != 1:
         raise ConfigError(f"{t.where}: give exactly one FE source of 'beam', 'matrices' or 'npz', got {sources}")
@@ -185,14 +123,14 @@ def _fe_model(t: _Table, base_dir: Path):
     nodes = _resolve(base_dir, nodes) if isinstance(nodes, str) else (
         {int(k): v for k, v in nodes.items()} if isinstance(nodes, Mapping) else nodes
     )
-    fmt = m.string("format", "auto")
+    fmt = m.string("format", default="auto")
     return _build(m.where, lambda: read_matrices(mass, stiff, dofs=dofs, nodes=nodes, format=fmt))
 
 
 def _body(data, where: str, base_dir: Path):
     kind = data.get("kind", "rigid") if isinstance(data, Mapping) else None
     if kind == "flexible":
-        t = _Table(data, where, _FLEX_KEYS)
+        t = _table(data, where, _FLEX_KEYS)
         name = t.string("name")
         model = _fe_model(t, base_dir)
         interface = t.raw("interface")
@@ -200,14 +138,14 @@ def _body(data, where: str, base_dir: Path):
             raise t.fail("interface", "a list of FE node ids (integers)", interface)
         n_modes = t.integer("modes")
         zeta = t.raw("zeta", 0.0)
-        damping = t.string("damping", "fixed_interface", choices=("fixed_interface", "body_modes"))
+        damping = t.string("damping", default="fixed_interface", choices=("fixed_interface", "body_modes"))
         pose = _pose(t, None) or Pose()
         return _build(where, lambda: FlexibleBody.from_model(name, model, interface, n_modes, zeta=zeta, pose=pose,
                                                              damping=damping))
     if kind != "rigid":
         raise ConfigError(f"{where}.kind: expected 'rigid' or 'flexible', got {kind!r}")
-    t = _Table(data, where, _RIGID_KEYS)
-    name, mass, com, inertia = t.string("name"), t.number("mass"), t.vector("com"), _inertia(t)
+    t = _table(data, where, _RIGID_KEYS)
+    name, mass, com, inertia = t.string("name"), t.number("mass"), t.array("com", (3,)), _inertia(t)
     pose = _pose(t, com)
     return _build(where, lambda: RigidBody(name, mass, com, inertia, pose))
 
@@ -225,19 +163,19 @@ def _connector(data, where: str):
     kind = data.get("type") if isinstance(data, Mapping) else None
     if kind not in _CONNECTOR_KEYS:
         raise ConfigError(f"{where}.type: expected one of {list(_CONNECTOR_KEYS)}, got {kind!r}")
-    t = _Table(data, where, _CONNECTOR_KEYS[kind])
+    t = _table(data, where, _CONNECTOR_KEYS[kind])
     common = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
-                  position=t.vector("position"), position_b=t.vector("position_b", None))
+                  position=t.array("position", (3,)), position_b=t.array("position_b", (3,), default=None))
     if kind == "spring":
-        return _build(where, lambda: SpringDamper(direction=t.vector("direction"), k=t.number("k"),
-                                                  d=t.number("d", None), d_per_k=t.number("d_per_k", None), **common))
+        return _build(where, lambda: SpringDamper(direction=t.array("direction", (3,)), k=t.number("k"),
+                                                  d=t.number("d", default=None), d_per_k=t.number("d_per_k", default=None), **common))
     if kind == "damper":
-        return _build(where, lambda: Damper(direction=t.vector("direction"), d=t.number("d"), **common))
+        return _build(where, lambda: Damper(direction=t.array("direction", (3,)), d=t.number("d"), **common))
     if kind == "torsion":
-        return _build(where, lambda: TorsionSpring(axis=t.vector("axis"), k=t.number("k"),
-                                                   d=t.number("d", None), d_per_k=t.number("d_per_k", None), **common))
-    return _build(where, lambda: Bushing(K=t.array("K", (6, 6)), D=t.array("D", (6, 6), None),
-                                         axes=t.array("axes", (3, 3), None), **common))
+        return _build(where, lambda: TorsionSpring(axis=t.array("axis", (3,)), k=t.number("k"),
+                                                   d=t.number("d", default=None), d_per_k=t.number("d_per_k", default=None), **common))
+    return _build(where, lambda: Bushing(K=t.array("K", (6, 6)), D=t.array("D", (6, 6), default=None),
+                                         axes=t.array("axes", (3, 3), default=None), **common))
 
 
 _JOINT_TYPES = {"rigid": Rigid, "prismatic": Prismatic, "revolute": Revolute, "cylindrical": Cylindrical, "screw": Screw}
@@ -250,10 +188,10 @@ def _joint(data, where: str):
     keys = ("type", "name", "body_a", "body_b", "position")
     keys += () if kind == "rigid" else ("axis",)
     keys += ("lead",) if kind == "screw" else ()
-    t = _Table(data, where, keys)
-    args = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"), position=t.vector("position"))
+    t = _table(data, where, keys)
+    args = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"), position=t.array("position", (3,)))
     if kind != "rigid":
-        args["axis"] = t.vector("axis")
+        args["axis"] = t.array("axis", (3,))
     if kind == "screw":
         args["lead"] = t.number("lead")
     return _build(where, lambda: _JOINT_TYPES[kind](**args))
@@ -272,41 +210,41 @@ _SYMMETRIC_KEYS = ("centre", "axis", "up") + _SYMMETRIC_NUMBERS
 def _element(data, where: str):
     kind = data.get("type") if isinstance(data, Mapping) else None
     if kind == "ball_screw":
-        t = _Table(data, where, ("type", "name", "carriage", "housing", "support", "axis") + _SCREW_NUMBERS)
+        t = _table(data, where, ("type", "name", "carriage", "housing", "support", "axis") + _SCREW_NUMBERS)
         numbers = {k: t.number(k) for k in _SCREW_NUMBERS if k in t.data}
         for required in ("nut_distance", "rotor_inertia"):
             if required not in numbers:
                 raise ConfigError(f"{where}: missing required key {required!r} (m and kg·m²)")
         return _build(where, lambda: BallScrew(
-            name=t.string("name"), carriage=t.string("carriage"), housing=t.string("housing", "frame"),
-            support=t.vector("support"), axis=t.vector("axis"), **numbers))
+            name=t.string("name"), carriage=t.string("carriage"), housing=t.string("housing", default="frame"),
+            support=t.array("support", (3,)), axis=t.array("axis", (3,)), **numbers))
     if kind == "dovetail" and "surfaces" not in data:
-        t = _Table(data, where, ("type", "name", "slide", "guide", "delta", "contact_stiffness") + _SYMMETRIC_KEYS)
-        vectors = {k: t.vector(k) for k in ("centre", "axis", "up")}
+        t = _table(data, where, ("type", "name", "slide", "guide", "delta", "contact_stiffness") + _SYMMETRIC_KEYS)
+        vectors = {k: t.array(k, (3,)) for k in ("centre", "axis", "up")}
         numbers = {k: t.number(k) for k in _SYMMETRIC_NUMBERS if k in t.data or k not in _SYMMETRIC_OPTIONAL}
         return _build(where, lambda: DovetailSlide.symmetric(
             t.string("name"), t.string("slide"), t.string("guide"), **vectors, **numbers,
-            delta=t.number("delta", 5e10), contact_stiffness=t.number("contact_stiffness", None)))
+            delta=t.number("delta", default=5e10), contact_stiffness=t.number("contact_stiffness", default=None)))
     if kind == "dovetail":
-        t = _Table(data, where, ("type", "name", "slide", "guide", "axis", "delta", "contact_stiffness", "surfaces"))
+        t = _table(data, where, ("type", "name", "slide", "guide", "axis", "delta", "contact_stiffness", "surfaces"))
         surfaces = []
-        for k, s in enumerate(t.tables("surfaces")):
-            st = _Table(s, f"{where}.surfaces[{k}]", _SURFACE_KEYS)
+        for k, s in enumerate(t.table_list("surfaces")):
+            st = _table(s, f"{where}.surfaces[{k}]", _SURFACE_KEYS)
             surfaces.append(_build(st.where, lambda st=st: GuideSurface(
-                st.string("label"), st.vector("centre"), st.vector("normal"), st.number("length"), st.number("width"))))
+                st.string("label"), st.array("centre", (3,)), st.array("normal", (3,)), st.number("length"), st.number("width"))))
         return _build(where, lambda: DovetailSlide(
-            t.string("name"), t.string("slide"), t.string("guide"), t.vector("axis"), surfaces,
-            delta=t.number("delta", 5e10), contact_stiffness=t.number("contact_stiffness", None)))
+            t.string("name"), t.string("slide"), t.string("guide"), t.array("axis", (3,)), surfaces,
+            delta=t.number("delta", default=5e10), contact_stiffness=t.number("contact_stiffness", default=None)))
     raise ConfigError(f"{where}.type: expected 'ball_screw' or 'dovetail', got {kind!r}")
 
 
 def _marker(data, where: str):
-    t = _Table(data, where, ("body", "position", "directions", "axes"))
+    t = _table(data, where, ("body", "position", "directions", "axes"))
     directions = t.raw("directions", ["u", "v", "w"])
     if not isinstance(directions, list) or not all(isinstance(d, str) for d in directions) or not directions:
         raise t.fail("directions", "a list of direction names such as ['u', 'v', 'w']", directions)
-    axes = t.array("axes", (len(directions), 3), None)
-    return _build(where, lambda: Marker(t.string("body"), t.vector("position"), tuple(directions), axes))
+    axes = t.array("axes", (len(directions), 3), default=None)
+    return _build(where, lambda: Marker(t.string("body"), t.array("position", (3,)), tuple(directions), axes))
 
 
 def assembly_from_dict(table: Mapping, *, where: str = "[structure]", base_dir: str | os.PathLike | None = None) -> Assembly:
@@ -326,19 +264,19 @@ def assembly_from_dict(table: Mapping, *, where: str = "[structure]", base_dir: 
     data = dict(table)
     if data.pop("kind", "assembly") != "assembly":
         raise ConfigError(f"{where}.kind: expected 'assembly' for assembly_from_dict")
-    t = _Table(data, where, ("bodies", "connectors", "joints", "elements", "points", "keep"))
+    t = _table(data, where, ("bodies", "connectors", "joints", "elements", "points", "keep"))
     base = Path(base_dir) if base_dir is not None else Path.cwd()
 
     def label(kind: str, k: int, item) -> str:
         name = item.get("name") if isinstance(item, Mapping) else None
         return f"{where} {kind}[{k}]" + (f" ({name!r})" if name else "")
 
-    bodies = [_body(b, label("bodies", k, b), base) for k, b in enumerate(t.tables("bodies"))]
+    bodies = [_body(b, label("bodies", k, b), base) for k, b in enumerate(t.table_list("bodies"))]
     if not bodies:
         raise ConfigError(f"{where}: an assembly needs at least one [[structure.bodies]] table")
-    connectors = [_connector(c, label("connectors", k, c)) for k, c in enumerate(t.tables("connectors"))]
-    joints = [_joint(j, label("joints", k, j)) for k, j in enumerate(t.tables("joints"))]
-    elements = [_element(e, label("elements", k, e)) for k, e in enumerate(t.tables("elements"))]
+    connectors = [_connector(c, label("connectors", k, c)) for k, c in enumerate(t.table_list("connectors"))]
+    joints = [_joint(j, label("joints", k, j)) for k, j in enumerate(t.table_list("joints"))]
+    elements = [_element(e, label("elements", k, e)) for k, e in enumerate(t.table_list("elements"))]
     raw_points = t.raw("points", {})
     if not isinstance(raw_points, Mapping):
         raise t.fail("points", "a table of point tables, e.g. [structure.points.tool]", raw_points)
