@@ -31,9 +31,9 @@ the table and the key.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 
+from chatterlab._config import Table
 from chatterlab.drive.cascade import LOOPS, Cascade, SaturationLimits
 from chatterlab.drive.controllers import PI, PID, Controller, P
 from chatterlab.drive.coupling import FeedDrive
@@ -49,40 +49,11 @@ _CONTROLLER_KEYS = {"P": ("K",), "PI": ("K", "T_i"), "PID": ("K", "T_i", "T_d", 
 _CONTROLLER_TYPES = {"P": P, "PI": PI, "PID": PID}
 
 
-def _table(value, where: str, allowed: Sequence[str]) -> Mapping:
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{where}: expected a table, got {value!r:.60}")
-    unknown = [key for key in value if key not in allowed]
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed keys are {list(allowed)}")
-    return value
-
-
-def _number(table: Mapping, key: str, where: str):
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{where}.{key}: expected a finite number, got {value!r:.60}")
-    return value
-
-
-def _string(table: Mapping, key: str, where: str, *, required: bool = True) -> str | None:
-    if key not in table:
-        if required:
-            raise ConfigError(f"{where}: missing key {key!r}")
-        return None
-    value = table[key]
-    if not isinstance(value, str) or not value:
-        raise ConfigError(f"{where}.{key}: expected a non-empty string, got {value!r:.60}")
-    return value
-
-
 def _controller(table, where: str) -> Controller | None:
-    raw = _table(table, where, ("kind", "K", "T_i", "T_d", "N"))
-    kind = _string(raw, "kind", where)
-    if kind not in _CONTROLLER_KEYS:
-        raise ConfigError(f"{where}.kind: expected one of {list(_CONTROLLER_KEYS)}, got {kind!r}")
+    raw = Table.at_location(table, where, ("kind", "K", "T_i", "T_d", "N"))
+    kind = raw.string("kind", choices=tuple(_CONTROLLER_KEYS))
     allowed = _CONTROLLER_KEYS[kind]
-    extra = [key for key in raw if key != "kind" and key not in allowed]
+    extra = [key for key in raw.keys() if key != "kind" and key not in allowed]
     if extra:
         raise ConfigError(f"{where}: key {extra[0]!r} does not belong to a {kind} controller (keys {list(allowed)})")
     if kind == "open":
@@ -91,7 +62,7 @@ def _controller(table, where: str) -> Controller | None:
     missing = [key for key in required if key not in raw]
     if missing:
         raise ConfigError(f"{where}: missing key {missing[0]!r} of a {kind} controller")
-    params = {key: _number(raw, key, where) for key in allowed if key in raw}
+    params = {key: raw.number(key) for key in allowed if key in raw}
     try:
         return _CONTROLLER_TYPES[kind](**params)
     except ModelError as exc:
@@ -99,31 +70,27 @@ def _controller(table, where: str) -> Controller | None:
 
 
 def _drive(table, where: str) -> FeedDrive:
-    raw = _table(table, where, DRIVE_KEYS)
-    name = _string(raw, "name", where)
-    rotor_dof = _string(raw, "rotor_dof", where)
-    axis = _string(raw, "axis", where)
+    raw = Table.at_location(table, where, DRIVE_KEYS)
+    name, rotor_dof, axis = (raw.string(key) for key in ("name", "rotor_dof", "axis"))
     if "lead_m" not in raw:
         raise ConfigError(f"{where}: missing key 'lead_m' (ball-screw lead, m per revolution)")
-    lead = _number(raw, "lead_m", where)
-    feedback = _string(raw, "feedback", where, required=False) or "rotor"
-    if feedback not in ("rotor", "scale"):
-        raise ConfigError(f"{where}.feedback: expected 'rotor' or 'scale', got {feedback!r}")
-    scale_channel = _string(raw, "scale_channel", where, required=False)
+    lead = raw.number("lead_m")
+    feedback = raw.string("feedback", choices=("rotor", "scale"), default="rotor")
+    scale_channel = raw.string("scale_channel", default=None)
 
-    motor_table = _table(raw.get("motor", {}), f"{where}.motor", _MOTOR_KEYS)
-    motor_values = {key: _number(motor_table, key, f"{where}.motor") for key in motor_table}
+    motor_table = raw.table("motor", _MOTOR_KEYS, default={})
+    motor_values = {key: motor_table.number(key) for key in motor_table.keys()}
     defaults = Cascade.paper_table_iv()
     loops = {}
     for loop in LOOPS:
         if loop in raw:
-            loops[loop] = _controller(raw[loop], f"{where}.{loop}")
+            loops[loop] = _controller(raw.raw(loop), f"{where}.{loop}")
         else:
             loops[loop] = defaults.controllers()[loop]
-    limits_table = _table(raw.get("limits", {}), f"{where}.limits", _LIMIT_KEYS)
+    limits_table = raw.table("limits", _LIMIT_KEYS, default={})
     limits = {
-        key: (_number(limits_table, key, f"{where}.limits") if key != "anti_windup" else limits_table[key])
-        for key in limits_table
+        key: (limits_table.number(key) if key != "anti_windup" else limits_table.raw(key))
+        for key in limits_table.keys()
     }
     try:
         motor = PMSM(**({**_table_iv_motor(), **motor_values}))
