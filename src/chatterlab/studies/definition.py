@@ -40,6 +40,7 @@ from typing import Literal
 import numpy as np
 
 from chatterlab import _limits
+from chatterlab._config import Table
 from chatterlab._reading import STUDY_FILE, read_toml
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, Record, build_model, model_cuts
@@ -131,23 +132,23 @@ def _spacing(value, where: str, geometric: bool) -> np.ndarray:
     return np.linspace(first, last, n)
 
 
+_PARAMETER_KEYS = ("path", "unit", "distribution", *_GRID_KEYS, *(k for a in _DISTRIBUTION_ARGS.values() for k in a))
+
+
 def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Parameter:
     if not isinstance(table, Mapping):
         raise ConfigError(f"{where}: expected a table with 'path' and a grid or a distribution")
-    known = {"path", "unit", "distribution", *_GRID_KEYS, *(k for a in _DISTRIBUTION_ARGS.values() for k in a)}
-    extra = sorted(set(table) - known)
-    if extra:
-        raise ConfigError(f"{where}: unknown key(s) {extra}; expected some of {sorted(known)}")
-    path = table.get("path")
+    t = Table.at_location(table, where, _PARAMETER_KEYS, all_unknown=True)
+    path = t.raw("path", None)
     if not isinstance(path, str):
-        raise ConfigError(f"{where}.path: expected a string such as 'cut.c0', got {path!r}")
+        raise t.fail("path", "a string such as 'cut.c0'", path)
     try:
         base = get_path(model_data, path)
     except ConfigError as exc:
         raise ConfigError(f"{where}.path (model {model_name}): {exc}") from None
-    unit = table.get("unit", "")
+    unit = t.raw("unit", "")
     if not isinstance(unit, str):
-        raise ConfigError(f"{where}.unit: expected a string, got {unit!r}")
+        raise t.fail("unit", "a string", unit)
     grids = [k for k in _GRID_KEYS if k in table]
     has_dist = "distribution" in table
     if len(grids) + has_dist != 1:
@@ -182,7 +183,7 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
     return Parameter(path, base, unit, grid=grid)
 
 
-def _sampling(study: Mapping, combination: str, params: tuple[Parameter, ...]) -> tuple[int, int | None]:
+def _sampling(study: Table, combination: str, params: tuple[Parameter, ...]) -> tuple[int, int | None]:
     """``(samples, seed)`` of a monte_carlo study, ``(0, None)`` otherwise; the parameters must fit."""
     if combination != "monte_carlo":
         random = [p.path for p in params if p.grid is None]
@@ -199,13 +200,11 @@ def _sampling(study: Mapping, combination: str, params: tuple[Parameter, ...]) -
         raise ConfigError(
             f"[[parameters]]: a monte_carlo study needs a distribution for every parameter; {gridded} have grids"
         )
-    samples, seed = study.get("samples"), study.get("seed")
+    samples, seed = study.raw("samples", None), study.raw("seed", None)
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ConfigError(f"[study].samples: expected an integer >= 1 for monte_carlo, got {samples!r}")
+        raise study.fail("samples", "an integer >= 1 for monte_carlo", samples)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(
-            f"[study].seed: expected an integer >= 0 for monte_carlo (results must reproduce), got {seed!r}"
-        )
+        raise study.fail("seed", "an integer >= 0 for monte_carlo (results must reproduce)", seed)
     return samples, seed
 
 
@@ -280,19 +279,15 @@ class Sweep:
         extra = sorted(set(data) - {"study", "parameters", "record"})
         if extra:
             raise ConfigError(f"unknown table(s) {extra}; expected [study], [[parameters]], [record]")
-        study = data.get("study")
-        if not isinstance(study, Mapping):
+        if not isinstance(data.get("study"), Mapping):
             raise ConfigError("[study]: missing table; it needs at least model = 'FILE.toml' or a built-in name")
-        known = {"name", "model", "combination", "samples", "seed"}
-        if sorted(set(study) - known):
-            raise ConfigError(f"[study]: unknown key(s) {sorted(set(study) - known)}; expected some of {sorted(known)}")
-        model_ref = study.get("model")
+        study = Table.at_location(data["study"], "[study]", ("name", "model", "combination", "samples", "seed"),
+                                  all_unknown=True)
+        model_ref = study.raw("model", None)
         if not isinstance(model_ref, str) or not model_ref:
-            raise ConfigError(f"[study].model: expected a model file path or a built-in name, got {model_ref!r}")
+            raise study.fail("model", "a model file path or a built-in name", model_ref)
         model_data, model_source, builder, cuts = _load_base_model(model_ref, base_dir)
-        combination = study.get("combination", "grid")
-        if combination not in _COMBINATIONS:
-            raise ConfigError(f"[study].combination: expected one of {list(_COMBINATIONS)}, got {combination!r}")
+        combination = study.string("combination", choices=_COMBINATIONS, default="grid")
         tables = data.get("parameters")
         if not isinstance(tables, list) or not tables:
             raise ConfigError("[[parameters]]: expected at least one [[parameters]] table")
@@ -306,9 +301,9 @@ class Sweep:
             raise ConfigError("[record]: expected a table")
         record = _record(record_table, cuts)
         _check_size(combination, params, samples, record)
-        name = study.get("name", Path(source).stem)
+        name = study.raw("name", Path(source).stem)
         if not isinstance(name, str):
-            raise ConfigError(f"[study].name: expected a string, got {name!r}")
+            raise study.fail("name", "a string", name)
         return cls(
             name, model_ref, model_data, params, record, combination, samples, seed, source, model_source, builder
         )
@@ -380,9 +375,7 @@ class Sweep:
 
 
 def _record(table: Mapping, model_cut_names: tuple[str, ...]) -> Record:
-    known = {"outputs", "speed_rpm", "n_modes", "with_drive", "cuts"}
-    if sorted(set(table) - known):
-        raise ConfigError(f"[record]: unknown key(s) {sorted(set(table) - known)}; expected some of {sorted(known)}")
+    Table.at_location(table, "[record]", ("outputs", "speed_rpm", "n_modes", "with_drive", "cuts"), all_unknown=True)
     speed = table.get("speed_rpm")
     if speed is not None:
         speed = _spacing(speed, "[record].speed_rpm", geometric=False)
