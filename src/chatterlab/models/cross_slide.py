@@ -47,6 +47,7 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab._config import Table, quantity, unit_factor
 from chatterlab._reading import MODEL_FILE, read_toml
 from chatterlab.drive import PI, P, PMSM, Cascade, FeedDrive, couple
 from chatterlab.dynamics import Point, StateSpace, Structure
@@ -61,16 +62,18 @@ from chatterlab.mechanics import (
 from chatterlab.process.cut import OrthogonalCut
 
 __all__ = ["CrossSlide", "cross_slide", "machine_model", "build_assembly", "build_structure", "load_data", "value",
-           "unit_scale", "entries", "DATA_FILE"]
+           "unit_scale", "entries", "DATA_FILE", "FILE_UNITS"]
 
 DATA_FILE = "cross_slide.toml"
 AXES = ("U", "W")
-_SCALE = {"mm": 1e-3, "mH": 1e-3, "%": 1e-2}
-#: Units the file may use: those of ``_SCALE`` and these SI ones (``value`` refuses any other).
-_SI_UNITS = frozenset({
-    "-", "m", "kg", "s", "Pa", "Hz", "deg", "Ohm", "kg/m^3", "kg·m^2", "N/m", "N/m^2", "N·m/rad", "N·s/m",
-    "N·s/m^3", "V·s/rad", "N·m/A", "V/A", "A·s/rad", "1/s",
-})
+#: The units a cross-slide file may use; their factors to SI come from :mod:`chatterlab.units`.
+FILE_UNITS = (
+    "-", "%", "mm", "mH", "m", "kg", "s", "Pa", "Hz", "deg", "Ohm", "kg/m^3", "kg·m^2", "N/m", "N/m^2", "N·m/rad",
+    "N·s/m", "N·s/m^3", "V·s/rad", "N·m/A", "V/A", "A·s/rad", "1/s",
+)
+#: Units whose values stay as written: the file's angles are named for their unit (``beta_deg``,
+#: ``inclination_deg``) and converted where they are used.
+_KEPT_AS_WRITTEN = frozenset({"deg"})
 Rotors = Literal["free", "locked"]
 
 
@@ -86,25 +89,15 @@ def load_data(path: str | Path | None = None) -> dict:
 
 
 def unit_scale(unit: str, where: str) -> float:
-    """Factor from ``unit`` to SI (mm, mH → 1e-3, % → 1e-2, the SI units → 1); ConfigError for any other."""
-    if unit not in _SCALE and unit not in _SI_UNITS:
-        raise ConfigError(f"{where}: unit {unit!r} is not one of {sorted(_SCALE) + sorted(_SI_UNITS)}")
-    return _SCALE.get(unit, 1.0)
+    """Factor from ``unit`` (one of :data:`FILE_UNITS`) to SI by :mod:`chatterlab.units` (mm, mH → 1e-3,
+    % → 1e-2); ``"deg"`` → 1 (angles stay in degrees); ConfigError naming ``where`` for any other unit."""
+    factor = unit_factor(unit, where, units=FILE_UNITS)
+    return 1.0 if unit in _KEPT_AS_WRITTEN else factor
 
 
 def value(entry, where: str):
-    """SI value of a ``{value, unit}`` entry (mm, mH → ×1e-3, % → ×1e-2); arrays as ndarray."""
-    if not isinstance(entry, Mapping) or "value" not in entry:
-        raise ConfigError(f"{where}: expected a table {{value = ..., unit = ..., source = ...}}, got {entry!r:.60}")
-    raw = entry["value"]
-    scale = unit_scale(entry.get("unit", "-"), where)
-    try:
-        arr = np.asarray(raw, dtype=float) * scale
-    except (TypeError, ValueError):
-        raise ConfigError(f"{where}: value must be a number or an array of numbers, got {raw!r:.60}") from None
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{where}: value must be finite, got {raw!r:.60}")
-    return float(arr) if arr.ndim == 0 else arr
+    """SI value of a ``{value, unit}`` entry (mm, mH → ×1e-3, % → ×1e-2; see :func:`unit_scale`); arrays as ndarray."""
+    return quantity(entry, where, scale=unit_scale)
 
 
 def entries(data: Mapping, prefix: str = ""):
@@ -439,10 +432,8 @@ def _cuts(data: Mapping) -> dict[str, OrthogonalCut]:
 
 
 def _operation(data: Mapping) -> str:
-    op = _table(data, "cut").get("operation", "grooving")
-    if op not in OPERATIONS:
-        raise ConfigError(f"[cut].operation: expected one of {list(OPERATIONS)}, got {op!r:.60}")
-    return op
+    cut = _table(data, "cut")
+    return Table.at_location(cut, "[cut]", tuple(cut)).string("operation", choices=OPERATIONS, default="grooving")
 
 
 @dataclass(frozen=True, eq=False)
