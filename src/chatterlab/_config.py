@@ -26,7 +26,7 @@ import numpy as np
 from chatterlab.errors import ConfigError
 from chatterlab.units import parse_unit
 
-__all__ = ["Table", "describe", "quantity", "unit_factor"]
+__all__ = ["Table", "describe", "finite_number", "quantity", "unit_factor"]
 
 _REQUIRED = object()
 
@@ -45,6 +45,13 @@ def _is_number(value) -> bool:
 
 def _finite(value) -> bool:
     return _is_number(value) and math.isfinite(value)
+
+
+def finite_number(value, where: str, expected: str = "a finite number") -> float:
+    """``value`` as a float if it is a finite number (not a bool); else ``where: expected …, got …``."""
+    if not _finite(value):
+        raise ConfigError(f"{where}: expected {expected}, got {describe(value)}")
+    return float(value)
 
 
 class Table:

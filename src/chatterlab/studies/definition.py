@@ -40,7 +40,7 @@ from typing import Literal
 import numpy as np
 
 from chatterlab import _limits
-from chatterlab._config import Table
+from chatterlab._config import Table, finite_number
 from chatterlab._reading import STUDY_FILE, read_toml
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, Record, build_model, model_cuts
@@ -109,18 +109,12 @@ class Parameter:
         }
 
 
-def _number(value, where: str, expected: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise ConfigError(f"{where}: expected {expected}, got {value!r}")
-    return float(value)
-
-
 def _spacing(value, where: str, geometric: bool) -> np.ndarray:
     form = "[first, last, n] with first, last > 0" if geometric else "[first, last, n]"
     if not isinstance(value, list) or len(value) != 3:
         raise ConfigError(f"{where}: expected {form}, got {value!r}")
-    first = _number(value[0], where, form)
-    last = _number(value[1], where, form)
+    first = finite_number(value[0], where, form)
+    last = finite_number(value[1], where, form)
     n = value[2]
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError(f"{where}: the count n must be an integer >= 1, got {n!r}")
@@ -163,7 +157,7 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
             if key in table and key not in names:
                 raise ConfigError(f"{where}.{key}: not an argument of a {kind} distribution; it takes {list(names)}")
         needs = f"a number ({kind} needs {names[0]} and {names[1]})"
-        a, b = (_number(table.get(k), f"{where}.{k}", needs) for k in names)
+        a, b = (finite_number(table.get(k), f"{where}.{k}", needs) for k in names)
         if kind == "uniform" and not b > a:
             raise ConfigError(f"{where}: uniform needs low < high, got low={a:g}, high={b:g}")
         if kind != "uniform" and b <= 0:
@@ -176,7 +170,7 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
         values = table["values"]
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{where}.values: expected a non-empty list of numbers, got {values!r}")
-        grid = np.array([_number(x, f"{where}.values", "numbers") for x in values])
+        grid = np.array([finite_number(x, f"{where}.values", "numbers") for x in values])
     else:
         grid = _spacing(table[key], f"{where}.{key}", geometric=key == "logspace")
     grid.setflags(write=False)
