@@ -21,7 +21,8 @@ def test_messages_name_the_file_the_table_and_the_key():
     root = Table(data, "m.toml", "", ("structure",))
     modes = root.table("structure", ("modes",)).tables("modes", ("freq_hz",))
     assert_allclose(modes[0].number("freq_hz", minimum=0.0, unit="Hz"), 100.0, rtol=0, atol=0)
-    with pytest.raises(ConfigError, match=r"^m\.toml: \[structure\.modes\]\[1\]\.freq_hz: expected a number > 0 Hz, got -5$"):
+    located = r"^m\.toml: \[structure\.modes\]\[1\]\.freq_hz: expected a number > 0 Hz, got -5$"
+    with pytest.raises(ConfigError, match=located):
         modes[1].number("freq_hz", minimum=0.0, unit="Hz")
     with pytest.raises(ConfigError, match=r"^m\.toml: unknown key 'cutting'; allowed keys are \['structure'\]$"):
         Table({"cutting": {}}, "m.toml", "", ("structure",))
@@ -86,7 +87,8 @@ def test_one_table_checker_remains():
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ClassDef) and node.name.lstrip("_").endswith("Table"):
                 checkers.append(f"{path.relative_to(root)}: class {node.name}")
-            if isinstance(node, ast.Assign) and any(getattr(t, "id", "") in ("_SCALE", "_SI_UNITS") for t in node.targets):
+            names = [getattr(t, "id", "") for t in node.targets] if isinstance(node, ast.Assign) else []
+            if any(name in ("_SCALE", "_SI_UNITS") for name in names):
                 checkers.append(f"{path.relative_to(root)}: a unit table of its own")
     assert checkers == ["_config.py: class Table"]
     assert not (root / "io" / "_fields.py").exists()

@@ -153,5 +153,6 @@ def test_the_layer_order_of_the_package_docstring_is_the_import_order():
     upward = [f"{a} → {b}" for a, targets in edges.items() for b in targets
               if a in rank and b in rank and rank[b] > rank[a]]
     assert not upward, f"imports against the layer order of chatterlab/__init__.py: {sorted(upward)}"
-    missing = sorted(p for p in edges if not p.startswith("_") and p not in rank and p not in ("errors", "paths", "units"))
+    shared = ("errors", "paths", "units")  # below every layer, as the docstring says
+    missing = sorted(p for p in edges if not p.startswith("_") and p not in rank and p not in shared)
     assert not missing, f"parts missing from the layer order of chatterlab/__init__.py: {missing}"

@@ -52,7 +52,8 @@ def test_a_registered_format_is_loaded_and_rebuilt_through_its_builder(registry,
 
 def test_an_unknown_format_names_the_registered_ones(registry):
     register_format("sdof", _sdof)
-    with pytest.raises(ConfigError, match=r"^x\.toml: \[model\]\.format: expected 'cross-slide' or 'sdof', got 'lathe'$"):
+    expected = r"^x\.toml: \[model\]\.format: expected 'cross-slide' or 'sdof', got 'lathe'$"
+    with pytest.raises(ConfigError, match=expected):
         model_from_dict({"model": {"format": "lathe"}}, source="x.toml")
 
 

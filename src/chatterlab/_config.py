@@ -235,7 +235,8 @@ class Table:
         value = self.raw(key)
         name, where = self._child(key)
         if not isinstance(value, list) or not value:
-            raise ConfigError(f"{where or f'{self.source}: [[{name}]]'}: expected at least one table, got {describe(value)}")
+            located = where or f"{self.source}: [[{name}]]"
+            raise ConfigError(f"{located}: expected at least one table, got {describe(value)}")
         return [Table(item, self.source, name, allowed, index=i, where=None if where is None else f"{where}[{i}]",
                       all_unknown=self.all_unknown) for i, item in enumerate(value)]
 

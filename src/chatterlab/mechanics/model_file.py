@@ -168,12 +168,14 @@ def _connector(data, where: str):
                   position=t.array("position", (3,)), position_b=t.array("position_b", (3,), default=None))
     if kind == "spring":
         return _build(where, lambda: SpringDamper(direction=t.array("direction", (3,)), k=t.number("k"),
-                                                  d=t.number("d", default=None), d_per_k=t.number("d_per_k", default=None), **common))
+                                                  d=t.number("d", default=None),
+                                                  d_per_k=t.number("d_per_k", default=None), **common))
     if kind == "damper":
         return _build(where, lambda: Damper(direction=t.array("direction", (3,)), d=t.number("d"), **common))
     if kind == "torsion":
         return _build(where, lambda: TorsionSpring(axis=t.array("axis", (3,)), k=t.number("k"),
-                                                   d=t.number("d", default=None), d_per_k=t.number("d_per_k", default=None), **common))
+                                                   d=t.number("d", default=None),
+                                                   d_per_k=t.number("d_per_k", default=None), **common))
     return _build(where, lambda: Bushing(K=t.array("K", (6, 6)), D=t.array("D", (6, 6), default=None),
                                          axes=t.array("axes", (3, 3), default=None), **common))
 
@@ -189,7 +191,8 @@ def _joint(data, where: str):
     keys += () if kind == "rigid" else ("axis",)
     keys += ("lead",) if kind == "screw" else ()
     t = _table(data, where, keys)
-    args = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"), position=t.array("position", (3,)))
+    args = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
+                position=t.array("position", (3,)))
     if kind != "rigid":
         args["axis"] = t.array("axis", (3,))
     if kind == "screw":
@@ -231,7 +234,8 @@ def _element(data, where: str):
         for k, s in enumerate(t.table_list("surfaces")):
             st = _table(s, f"{where}.surfaces[{k}]", _SURFACE_KEYS)
             surfaces.append(_build(st.where, lambda st=st: GuideSurface(
-                st.string("label"), st.array("centre", (3,)), st.array("normal", (3,)), st.number("length"), st.number("width"))))
+                st.string("label"), st.array("centre", (3,)), st.array("normal", (3,)), st.number("length"),
+                st.number("width"))))
         return _build(where, lambda: DovetailSlide(
             t.string("name"), t.string("slide"), t.string("guide"), t.array("axis", (3,)), surfaces,
             delta=t.number("delta", default=5e10), contact_stiffness=t.number("contact_stiffness", default=None)))

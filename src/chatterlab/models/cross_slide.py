@@ -5,8 +5,8 @@ The model lives in ``data/cross_slide.toml``: every number is ``{value, unit, so
 into a :class:`~chatterlab.dynamics.Structure`; :func:`cross_slide` returns a :class:`CrossSlide`
 (a :class:`~chatterlab.machine.Machine`) with the structure, the two cuts and the feed drives.
 Importing :mod:`chatterlab.models` registers the model-file format ``"cross-slide"``
-(:func:`machine_model`), so :func:`chatterlab.io.load_model` reads a cross-slide file.  Sketch (side view, u to the right, v up;
-the W axis runs into the page)::
+(:func:`machine_model`), so :func:`chatterlab.io.load_model` reads a cross-slide file.
+Sketch (side view, u to the right, v up; the W axis runs into the page)::
 
             tool ◄─ tool holder (rigid)
                       │ bolted joint (Bushing)
