@@ -79,5 +79,6 @@ def test_one_machine_type():
     assert chatterlab.io.MachineModel is Machine and issubclass(CrossSlide, Machine)
     hand_made = Machine(Structure.from_modal([100.0], [0.01], k=[1e7], directions=("x",), point="tool"))
     assert hand_made.system(with_drive=True) is hand_made.structure
+    assert repr(hand_made) == "Machine(source='<dict>', point='tool', n_dof=1, cut=none, drives=[])"
     with pytest.raises(ModelError, match="with_value: this machine was not built from model-file data"):
         hand_made.with_value("structure.k", 2e7)

@@ -91,6 +91,11 @@ class Machine:
                 )
         object.__setattr__(self, "drives", tuple(self.drives))
 
+    def __repr__(self) -> str:
+        cut = "none" if self.cut is None else f"C0 {self.cut.c0:.4g} N/m²"
+        return (f"{type(self).__name__}(source={self.source!r}, point={self.point!r}, "
+                f"n_dof={self.structure.n_dof}, cut={cut}, drives={[d.name for d in self.drives]})")
+
     def system(self, *, with_drive: bool = True) -> Structure | StateSpace:
         """The structure, or — when the machine has drives and ``with_drive`` — the coupled state space.
 

@@ -436,7 +436,7 @@ def _operation(data: Mapping) -> str:
     return Table.at_location(cut, "[cut]", tuple(cut)).string("operation", choices=OPERATIONS, default="grooving")
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)  # the Machine's one-line repr
 class CrossSlide(Machine):
     """The built-in cross slide: a :class:`~chatterlab.machine.Machine` with both cuts and held rotors.
 
