@@ -3,8 +3,10 @@
 The model lives in ``data/cross_slide.toml``: every number is ``{value, unit, source, note}`` with
 ``source`` "paper …" (verbatim), "assumed" or "calibrated".  :func:`build_structure` turns such data
 into a :class:`~chatterlab.dynamics.Structure`; :func:`cross_slide` returns a :class:`CrossSlide`
-with the structure, the two cuts and the feed drives.  Sketch (side view, u to the right, v up;
-the W axis runs into the page)::
+(a :class:`~chatterlab.machine.Machine`) with the structure, the two cuts and the feed drives.
+Importing :mod:`chatterlab.models` registers the model-file format ``"cross-slide"``
+(:func:`machine_model`), so :func:`chatterlab.io.load_model` reads a cross-slide file.
+Sketch (side view, u to the right, v up; the W axis runs into the page)::
 
             tool ◄─ tool holder (rigid)
                       │ bolted joint (Bushing)
@@ -45,30 +47,33 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab._config import Table, quantity, unit_factor
 from chatterlab._reading import MODEL_FILE, read_toml
 from chatterlab.drive import PI, P, PMSM, Cascade, FeedDrive, couple
 from chatterlab.dynamics import Point, StateSpace, Structure
+from chatterlab.machine import Machine
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.fe import FEModel, element_matrices
 from chatterlab.fe.section import Material, Section
 from chatterlab.mechanics import (
     FRAME, Assembly, Bushing, Cylindrical, Damper, FlexibleBody, Marker, Pose, Prismatic, Revolute, Rigid,
-    RigidBody, Screw, SpringDamper, TorsionSpring,
+    RigidBody, Screw, SpringDamper, TorsionSpring, rotation_with_z,
 )
-from chatterlab.mechanics._kinematics import rotation_with_z
 from chatterlab.process.cut import OrthogonalCut
 
 __all__ = ["CrossSlide", "cross_slide", "machine_model", "build_assembly", "build_structure", "load_data", "value",
-           "unit_scale", "entries", "DATA_FILE"]
+           "unit_scale", "entries", "DATA_FILE", "FILE_UNITS"]
 
 DATA_FILE = "cross_slide.toml"
 AXES = ("U", "W")
-_SCALE = {"mm": 1e-3, "mH": 1e-3, "%": 1e-2}
-#: Units the file may use: those of ``_SCALE`` and these SI ones (``value`` refuses any other).
-_SI_UNITS = frozenset({
-    "-", "m", "kg", "s", "Pa", "Hz", "deg", "Ohm", "kg/m^3", "kg·m^2", "N/m", "N/m^2", "N·m/rad", "N·s/m",
-    "N·s/m^3", "V·s/rad", "N·m/A", "V/A", "A·s/rad", "1/s",
-})
+#: The units a cross-slide file may use; their factors to SI come from :mod:`chatterlab.units`.
+FILE_UNITS = (
+    "-", "%", "mm", "mH", "m", "kg", "s", "Pa", "Hz", "deg", "Ohm", "kg/m^3", "kg·m^2", "N/m", "N/m^2", "N·m/rad",
+    "N·s/m", "N·s/m^3", "V·s/rad", "N·m/A", "V/A", "A·s/rad", "1/s",
+)
+#: Units whose values stay as written: the file's angles are named for their unit (``beta_deg``,
+#: ``inclination_deg``) and converted where they are used.
+_KEPT_AS_WRITTEN = frozenset({"deg"})
 Rotors = Literal["free", "locked"]
 
 
@@ -84,25 +89,15 @@ def load_data(path: str | Path | None = None) -> dict:
 
 
 def unit_scale(unit: str, where: str) -> float:
-    """Factor from ``unit`` to SI (mm, mH → 1e-3, % → 1e-2, the SI units → 1); ConfigError for any other."""
-    if unit not in _SCALE and unit not in _SI_UNITS:
-        raise ConfigError(f"{where}: unit {unit!r} is not one of {sorted(_SCALE) + sorted(_SI_UNITS)}")
-    return _SCALE.get(unit, 1.0)
+    """Factor from ``unit`` (one of :data:`FILE_UNITS`) to SI by :mod:`chatterlab.units` (mm, mH → 1e-3,
+    % → 1e-2); ``"deg"`` → 1 (angles stay in degrees); ConfigError naming ``where`` for any other unit."""
+    factor = unit_factor(unit, where, units=FILE_UNITS)
+    return 1.0 if unit in _KEPT_AS_WRITTEN else factor
 
 
 def value(entry, where: str):
-    """SI value of a ``{value, unit}`` entry (mm, mH → ×1e-3, % → ×1e-2); arrays as ndarray."""
-    if not isinstance(entry, Mapping) or "value" not in entry:
-        raise ConfigError(f"{where}: expected a table {{value = ..., unit = ..., source = ...}}, got {entry!r:.60}")
-    raw = entry["value"]
-    scale = unit_scale(entry.get("unit", "-"), where)
-    try:
-        arr = np.asarray(raw, dtype=float) * scale
-    except (TypeError, ValueError):
-        raise ConfigError(f"{where}: value must be a number or an array of numbers, got {raw!r:.60}") from None
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{where}: value must be finite, got {raw!r:.60}")
-    return float(arr) if arr.ndim == 0 else arr
+    """SI value of a ``{value, unit}`` entry (mm, mH → ×1e-3, % → ×1e-2; see :func:`unit_scale`); arrays as ndarray."""
+    return quantity(entry, where, scale=unit_scale)
 
 
 def entries(data: Mapping, prefix: str = ""):
@@ -437,44 +432,37 @@ def _cuts(data: Mapping) -> dict[str, OrthogonalCut]:
 
 
 def _operation(data: Mapping) -> str:
-    op = _table(data, "cut").get("operation", "grooving")
-    if op not in OPERATIONS:
-        raise ConfigError(f"[cut].operation: expected one of {list(OPERATIONS)}, got {op!r:.60}")
-    return op
+    cut = _table(data, "cut")
+    return Table.at_location(cut, "[cut]", tuple(cut)).string("operation", choices=OPERATIONS, default="grooving")
 
 
-@dataclass(frozen=True, eq=False)
-class CrossSlide:
-    """The built-in cross slide: data, structure, drives and cuts.
+@dataclass(frozen=True, eq=False, repr=False)  # the Machine's one-line repr
+class CrossSlide(Machine):
+    """The built-in cross slide: a :class:`~chatterlab.machine.Machine` with both cuts and held rotors.
 
-    Attributes
-    ----------
+    Attributes (besides those of a Machine)
+    ----------------------------------------
     data : mapping
-        The parsed model file (change a value with :func:`chatterlab.paths.set_path`
-        and rebuild with :func:`cross_slide` ``(data=...)``).
+        The parsed model file (change a value with :meth:`with_value`, or with
+        :func:`chatterlab.paths.set_path` and rebuild with :func:`cross_slide` ``(data=...)``).
     structure : Structure
         Mechanics with free rotors (the drives act on ``"<axis>_rotor.rz"``).
     locked : Structure
-        Mechanics with the rotors held (no drives).
+        Mechanics with the rotors held (no drives): ``system(with_drive=False)``.
     drives : tuple of FeedDrive
         The U and W feed drives with the Table IV parameters.
     cuts : mapping of str to OrthogonalCut
-        ``"grooving"`` (normal u) and ``"turning"`` (normal w), β and C0 of Ch. V.
-    point : str
-        The tool point.
+        ``"grooving"`` (normal u) and ``"turning"`` (normal w), β and C0 of Ch. V; ``cut`` is the one
+        named by ``[cut].operation`` (default grooving).
     body_counts : mapping of str to int
         Bodies by kind: ``fe``, ``rigid`` (the tool holder), ``axial`` (screw sections), ``rotor``,
         ``nut`` (the attachment brackets of the FE bodies are not counted).
     """
 
-    data: Mapping
-    structure: Structure
-    locked: Structure
-    drives: tuple[FeedDrive, ...]
-    cuts: Mapping[str, OrthogonalCut]
-    point: str = "tool"
-    body_counts: Mapping[str, int] = field(default_factory=dict)
     source: str = DATA_FILE
+    locked: Structure | None = field(default=None, kw_only=True)
+    cuts: Mapping[str, OrthogonalCut] = field(default_factory=dict, kw_only=True)
+    body_counts: Mapping[str, int] = field(default_factory=dict, kw_only=True)
 
     @property
     def dof_count(self) -> int:
@@ -502,21 +490,20 @@ def _reading(source: str):
         raise ConfigError(f"{source}: {type(exc).__name__ if not str(exc) else exc}") from None
 
 
-def machine_model(data: Mapping, *, source: str = "<dict>"):
-    """A cross-slide file as a :class:`chatterlab.io.MachineModel` (what ``load_model`` returns for it).
+def machine_model(data: Mapping, *, source: str = "<dict>", base_dir: str | None = None) -> Machine:
+    """A cross-slide file as a :class:`~chatterlab.machine.Machine`: the builder of format ``"cross-slide"``.
 
     Structure with free rotors, the Table IV drives, the cut named by ``[cut].operation``
-    (default grooving) and the assembly; errors name ``source``.
+    (default grooving) and the assembly; errors name ``source``.  ``base_dir`` is taken for the
+    builder's signature (the file names no other file).
     """
-    from chatterlab.io import MachineModel  # io dispatches to this module: imported here, not at the top
-
     with _reading(source):
         asm, _ = build_assembly(data)
         cut = _cuts(data)[_operation(data)]
         drives = _drives(data)
         structure = asm.linearize()
         point = data["model"].get("tool_point", "tool")
-    return MachineModel(structure, cut, point, drives, asm, copy.deepcopy(dict(data)), source)
+    return Machine(structure, cut, point, drives, asm, copy.deepcopy(dict(data)), source, base_dir, machine_model)
 
 
 def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) -> CrossSlide:
@@ -525,20 +512,27 @@ def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) 
         raise ConfigError("cross_slide: give a model file path or parsed data, not both")
     d = dict(data) if data is not None else load_data(path)
     source = str(path) if path is not None else ("<data>" if data is not None else DATA_FILE)
+    return _cross_slide(d, source=source)
+
+
+def _cross_slide(data: Mapping, *, source: str, base_dir: str | None = None) -> CrossSlide:
+    """The builder of a :class:`CrossSlide` from parsed data (what its ``with_value`` rebuilds with)."""
+    d = dict(data)
     with _reading(source):
         asm, counts = build_assembly(d)
         free = asm.linearize()
-        return _cross_slide(d, asm, counts, free, source)
-
-
-def _cross_slide(d: dict, asm: Assembly, counts: dict, free: Structure, source: str) -> CrossSlide:
-    return CrossSlide(
-        data=MappingProxyType(d),
-        structure=free,
-        locked=_hold_rotors(free),
-        drives=_drives(d),
-        cuts=MappingProxyType(_cuts(d)),
-        point=d["model"].get("tool_point", "tool"),
-        body_counts=MappingProxyType(counts),
-        source=source,
-    )
+        cuts = _cuts(d)
+        return CrossSlide(
+            structure=free,
+            cut=cuts[_operation(d)],
+            point=d["model"].get("tool_point", "tool"),
+            drives=_drives(d),
+            assembly=asm,
+            data=MappingProxyType(d),
+            source=source,
+            base_dir=base_dir,
+            builder=_cross_slide,
+            locked=_hold_rotors(free),
+            cuts=MappingProxyType(cuts),
+            body_counts=MappingProxyType(counts),
+        )
