@@ -1,0 +1,287 @@
+"""The public API documents itself: every parameter, with its unit (after python-control's docstrings_test).
+
+Every name in the ``__all__`` of every public chatterlab module — functions, classes (their
+constructor) and the public methods of those classes — must have a numpydoc ``Parameters``
+section (a class may write ``Attributes``) that
+
+- names every parameter of the signature (``a, b : type`` documents both; ``*args``/``**kwargs``
+  are written with their stars or without),
+- names no parameter the signature does not have (a stale entry), and
+- gives a unit for every *dimensional* parameter: one whose name ends in a unit suffix
+  (``_hz``, ``_m``, ``_s``, ``_rpm``, ``_n``, …) must state a unit in its description, and one
+  documented as ``float``/``array_like``/``ndarray``/``complex`` must state a unit or say it
+  has none (``dimensionless``, ``[-]``, ``1``).  A unit is any expression that
+  :func:`chatterlab.units.parse_unit` reads (``Hz``, ``N/m``, ``m/(s²·N)``, ``rad/s``, ``%``);
+  one-letter units (``m``, ``s``, ``N``) count only after a comma, ``in`` or an opening bracket,
+  so the article "A" is not an ampere.
+
+The canonical form is described in docs/DEVELOPING.md ("Docstrings").  The doctests of the five
+main entry points are run here too (``lobes``, ``frf``, ``modes``, ``fit_modes``,
+``estimate_frf``).
+"""
+
+from __future__ import annotations
+
+import doctest
+import enum
+import importlib
+import inspect
+import pkgutil
+import re
+
+import pytest
+
+import chatterlab
+from chatterlab import units
+
+# Public modules whose documentation is not finished yet (each: why).  Keep it short; empty is the goal.
+# Keyed by the package that defines the object (a re-export elsewhere is skipped too).
+NOT_YET_CHECKED: dict[str, str] = {
+    "chatterlab.cli": "main's argv",
+    "chatterlab.drive": "73 problems: constructors and methods of controllers, motor, loops",
+    "chatterlab.dynamics": "32",
+    "chatterlab.fe": "41",
+    "chatterlab.identification": "43",
+    "chatterlab.io": "21",
+    "chatterlab.machine": "7",
+    "chatterlab.mechanics": "122",
+    "chatterlab.models": "21",
+    "chatterlab.paths": "5",
+    "chatterlab.process": "52",
+    "chatterlab.report": "19",
+    "chatterlab.simulation": "55",
+    "chatterlab.studies": "39",
+    "chatterlab.units": "18",
+}
+
+_SECTION_NAMES = ("Parameters", "Attributes", "Other Parameters")
+_UNIT_SUFFIXES = (
+    "_hz", "_m", "_mm", "_um", "_s", "_ms", "_rpm", "_n", "_kg", "_rad", "_deg", "_a", "_v", "_nm",
+    "_n_per_m", "_m_per_n", "_pa", "_per_s", "_m2", "_kgm2", "_ohm", "_h", "_mh", "_w", "_j",
+)
+_DIMENSIONAL_TYPES = re.compile(r"\b(float|array_like|ndarray|complex)\b")
+_NON_DIMENSIONAL_TYPES = re.compile(r"^\s*(int|bool|str|callable|dict|path|sequence of str|tuple of str)\b|\bof (int|bool|str)\b", re.I)
+_NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b", re.I)
+_TOKEN = re.compile(r"(?P<lead>^|[\s,(\[\"'`])(?P<unit>[A-Za-zµμ°Ω%1][A-Za-z0-9µμ°Ω%/^²³·*()\-]*)")
+_SHORT_UNIT_LEAD = re.compile(r"(,\s*|\bin\s+|[(\[]\s*|^)$")
+_ENGLISH = {"a", "A", "h", "H", "min", "rev", "V", "Hz."}
+
+
+def _has_unit(text: str) -> bool:
+    for match in _TOKEN.finditer(text):
+        token = match.group("unit").rstrip(".,;:)]")
+        while token.count(")") > token.count("("):
+            token = token[:-1]
+        if not token or token in _ENGLISH:
+            continue
+        try:
+            units.parse_unit(token)
+        except (KeyError, IndexError, ValueError):
+            continue
+        if len(token) > 1 or _SHORT_UNIT_LEAD.search(text[: match.start("unit")]):
+            return True
+    return False
+
+
+def documented_parameters(doc: str) -> dict[str, tuple[str, str]]:
+    """``{name: (type, description)}`` from the Parameters/Attributes sections of a numpydoc docstring."""
+    lines = inspect.cleandoc(doc or "").splitlines()
+    found: dict[str, tuple[str, str]] = {}
+    i = 0
+    while i < len(lines):
+        if lines[i].strip() in _SECTION_NAMES and i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}:
+            i += 2
+            while i < len(lines) and not (i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"} and lines[i].strip()):
+                line = lines[i]
+                header = re.match(r"^(?P<names>\*{0,2}[A-Za-z_][\w]*(?:\s*,\s*\*{0,2}[A-Za-z_]\w*)*)\s*(?::\s*(?P<rest>.*))?$", line)
+                if line and not line[0].isspace() and header:
+                    rest = header.group("rest") or ""
+                    kind, _, inline = rest.partition(" — ")
+                    body = []
+                    i += 1
+                    while i < len(lines) and (not lines[i].strip() or lines[i][0].isspace()):
+                        if lines[i].strip() and not (i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}):
+                            body.append(lines[i].strip())
+                        elif lines[i].strip():
+                            break
+                        i += 1
+                    text = " ".join([inline, *body]).strip()
+                    for name in header.group("names").split(","):
+                        found[name.strip().lstrip("*")] = (kind.strip(), text)
+                    continue
+                i += 1
+            continue
+        i += 1
+    return found
+
+
+def _is_dimensional(name: str, kind: str) -> bool:
+    if name.lower().endswith(_UNIT_SUFFIXES):
+        return True
+    return bool(_DIMENSIONAL_TYPES.search(kind)) and not _NON_DIMENSIONAL_TYPES.search(kind)
+
+
+def problems_of(label: str, func, doc: str | None, *, skip_first: bool = False) -> list[str]:
+    """What ``doc`` fails to say about the parameters of ``func``'s signature."""
+    try:
+        signature = inspect.signature(func)
+    except (TypeError, ValueError):
+        return []
+    params = list(signature.parameters.values())
+    if skip_first and params:
+        params = params[1:]
+    if not params:
+        return []
+    documented = documented_parameters(doc or "")
+    out = []
+    for p in params:
+        if p.name not in documented:
+            out.append(f"{label}: parameter {p.name!r} undocumented")
+    names = {p.name for p in params}
+    for name, (kind, text) in documented.items():
+        if name not in names:
+            out.append(f"{label}: documented parameter {name!r} is not in the signature (stale)")
+        elif _is_dimensional(name, kind) and not (_has_unit(text) or _has_unit(kind) or _NO_UNIT.search(text + " " + kind)):
+            out.append(f"{label}: parameter {name!r} ({kind or 'no type'}) has no unit in its description")
+    return out
+
+
+def public_modules() -> list[str]:
+    names = [m.name for m in pkgutil.iter_modules(chatterlab.__path__) if not m.name.startswith("_")]
+    return ["chatterlab", *(f"chatterlab.{n}" for n in sorted(names))]
+
+
+def _own(obj) -> bool:
+    return getattr(obj, "__module__", "").startswith("chatterlab")
+
+
+def _class_problems(label: str, cls) -> list[str]:
+    out = []
+    if not issubclass(cls, (enum.Enum, BaseException)):
+        init = cls.__dict__.get("__init__")
+        if init is not None or "__dataclass_fields__" in cls.__dict__:
+            init_doc = init.__doc__ if init is not None else None
+            doc = (cls.__doc__ or "") + "\n\n" + (init_doc or "")
+            out += problems_of(label, cls, doc)
+    for name, attr in vars(cls).items():
+        if name.startswith("_"):
+            continue
+        func = attr.__func__ if isinstance(attr, (classmethod, staticmethod)) else attr
+        if inspect.isfunction(func):
+            out += problems_of(f"{label}.{name}", func, func.__doc__, skip_first=not isinstance(attr, staticmethod))
+    return out
+
+
+def api_problems() -> list[str]:
+    seen: set[int] = set()
+    out = []
+    for module_name in public_modules():
+        module = importlib.import_module(module_name)
+        for name in getattr(module, "__all__", ()):
+            obj = getattr(module, name)
+            if id(obj) in seen or not _own(obj):
+                continue
+            seen.add(id(obj))
+            owner = obj.__module__
+            if ".".join(owner.split(".")[:2]) in NOT_YET_CHECKED:
+                continue
+            if inspect.isclass(obj):
+                out += _class_problems(f"{owner}.{obj.__qualname__}", obj)
+            elif inspect.isfunction(obj):
+                out += problems_of(f"{owner}.{obj.__qualname__}", obj, obj.__doc__)
+    return out
+
+
+def test_every_public_parameter_is_documented_with_its_unit():
+    problems = api_problems()
+    assert not problems, f"{len(problems)} docstring problems:\n" + "\n".join(problems)
+
+
+def test_not_yet_checked_names_real_modules():
+    assert set(NOT_YET_CHECKED) <= set(public_modules())
+
+
+# --- the checker itself must catch what it is for ------------------------------------------------
+
+
+def _sample(freq_hz, zeta, k, *, mode="modal"):
+    """A sample.
+
+    Parameters
+    ----------
+    freq_hz : float
+        Natural frequency.
+    zeta : float
+        Damping ratio.
+    k : float
+        Stiffness, N/m.
+    stale : int
+        Not a parameter.
+    """
+
+
+def test_checker_reports_missing_stale_and_unitless_parameters():
+    problems = problems_of("sample", _sample, _sample.__doc__)
+    assert problems == [
+        "sample: parameter 'mode' undocumented",
+        "sample: parameter 'freq_hz' (float) has no unit in its description",
+        "sample: documented parameter 'stale' is not in the signature (stale)",
+    ]
+
+
+def test_checker_reads_grouped_inline_and_starred_entries():
+    def f(outputs, inputs, c0, *args, **kwargs):
+        """F.
+
+        Parameters
+        ----------
+        outputs, inputs : tuple of str
+            Channel names.
+        c0 : float — cutting force constant, N/m²
+        *args, **kwargs
+            Passed on.
+        """
+
+    assert problems_of("f", f, f.__doc__) == []
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("Natural frequency, Hz.", True),
+        ("Stiffness in N/m", True),
+        ("Receptance (m/N), complex", True),
+        ("Width, m.", True),
+        ("A measured FRF of the machine", False),
+        ("Damping ratio, dimensionless", False),  # no unit token; the dimensionless marker is checked apart
+        ("Spindle speeds (min, max)", False),
+        ("Angle in deg", True),
+    ],
+)
+def test_unit_tokens(text, expected):
+    assert _has_unit(text) is expected
+
+
+# --- doctests of the main entry points ------------------------------------------------------------
+
+_DOCTESTED = [
+    "chatterlab.process.lobes",
+    "chatterlab.dynamics.frf",
+    "chatterlab.dynamics.modes",
+    "chatterlab.identification.fit_modes",
+    "chatterlab.identification.estimate_frf",
+]
+
+
+@pytest.mark.parametrize("path", _DOCTESTED)
+def test_examples_run(path):
+    module_name, _, name = path.rpartition(".")
+    obj = getattr(importlib.import_module(module_name), name)
+    finder = doctest.DocTestFinder(recurse=False)
+    tests = [t for t in finder.find(obj, name, globs=vars(inspect.getmodule(obj)).copy()) if t.examples]
+    assert tests and any("Examples" in (obj.__doc__ or "") for _ in tests), f"{path}: no Examples section"
+    runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
+    for test in tests:
+        runner.run(test)
+    result = runner.summarize(verbose=False)
+    assert result.failed == 0, f"{path}: {result.failed} of {result.attempted} examples failed"
