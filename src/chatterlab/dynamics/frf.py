@@ -345,10 +345,13 @@ def frf(
 
     Examples
     --------
-    >>> s = Structure.from_modal([100.0], [0.05], k=[1e7])
-    >>> g = frf(s, [100.0])
-    >>> round(g.values[0, 0, 0].imag * 1e7, 6)   # -1/(2ζk) at resonance
-    -10.0
+    An SDOF oscillator of 500 Hz, ζ = 3 %, k = 2·10⁷ N/m: static compliance 1/k, and −1/(2ζk)
+    at resonance.
+
+    >>> s = Structure.from_modal([500.0], [0.03], k=[2e7])
+    >>> g = frf(s, [0.0, 500.0])
+    >>> print(f"{g.values[0, 0, 0].real:.4g} m/N, {g.values[0, 0, 1].imag:.4g} m/N")
+    5e-08 m/N, -8.333e-07 m/N
     """
     f = v.increasing_grid(freq_hz, "freq_hz")
     if f[0] < 0:

@@ -144,6 +144,26 @@ def modes(system: Structure | StateSpace) -> Modes:
 
     Works for non-proportional and very heavy damping: the roots are those of the well-scaled
     first-order matrix of :mod:`chatterlab.dynamics._eigen`.
+
+    Parameters
+    ----------
+    system : Structure or StateSpace
+        The machine structure (M, D, K) or a state space (e.g. structure with drives).
+
+    Returns
+    -------
+    Modes
+        Undamped and damped natural frequencies (Hz), damping ratios and shapes, in ascending
+        frequency.
+
+    Examples
+    --------
+    An SDOF oscillator of 500 Hz, ζ = 3 %: the damped frequency is f·√(1 − ζ²).
+
+    >>> from chatterlab.dynamics import Structure
+    >>> m = modes(Structure.from_modal([500.0], [0.03], k=[2e7]))
+    >>> print(f"{m.freq_hz[0]:.2f} Hz, {m.damped_freq_hz[0]:.2f} Hz, zeta {m.zeta[0]:.3f}")
+    500.00 Hz, 499.77 Hz, zeta 0.030
     """
     with small_blas(state_count(system)):
         return _modes(system)

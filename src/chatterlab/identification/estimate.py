@@ -130,6 +130,21 @@ def estimate_frf(
         Keep only frequencies in this closed band, Hz.
     output, input : str
         Channel names of the returned FRF.
+
+    Examples
+    --------
+    A periodic random force (N) through a known SDOF receptance (500 Hz, ζ = 3 %, k = 2·10⁷ N/m),
+    sampled at 8192 Hz for 1 s; the estimate recovers the FRF, 1/(2ζk) in magnitude at resonance:
+
+    >>> from chatterlab.dynamics import Structure, frf
+    >>> fs_hz, n = 8192.0, 8192
+    >>> force = np.random.default_rng(0).standard_normal(n)
+    >>> g = frf(Structure.from_modal([500.0], [0.03], k=[2e7]), np.fft.rfftfreq(n, 1.0 / fs_hz))
+    >>> y = np.fft.irfft(np.fft.rfft(force) * g.values[0, 0], n)
+    >>> est = estimate_frf(fs_hz, force, y, method="fft").frf
+    >>> i = int(np.argmax(np.abs(est.values[0, 0])))
+    >>> print(f"{est.freq_hz[i]:.0f} Hz, |G| * 2 zeta k = {abs(est.values[0, 0, i]) * 2 * 0.03 * 2e7:.4f}")
+    500 Hz, |G| * 2 zeta k = 1.0000
     """
     u = v.finite_array(u, "u", ndim=1)
     y = v.finite_array(y, "y", ndim=1)

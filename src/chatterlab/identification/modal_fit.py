@@ -412,11 +412,13 @@ def fit_modes(
 
     Examples
     --------
+    The modes of a synthesized SDOF receptance (500 Hz, ζ = 3 %, k = 2·10⁷ N/m) are recovered:
+
     >>> from chatterlab.dynamics import Structure, frf
-    >>> g = frf(Structure.from_modal([100.0], [0.02], k=[1e7]), np.arange(0.0, 300.0, 0.5))
+    >>> g = frf(Structure.from_modal([500.0], [0.03], k=[2e7]), np.arange(0.0, 1500.0, 1.0))
     >>> fit = fit_modes(g)
-    >>> round(float(fit.freq_hz[0]), 6), round(float(fit.zeta[0]), 6), f"{fit.modal_stiffness()[0]:.6g}"
-    (100.0, 0.02, '1e+07')
+    >>> print(f"{fit.freq_hz[0]:.2f} Hz, zeta {fit.zeta[0]:.4f}, k {fit.modal_stiffness()[0]:.4g} N/m")
+    500.00 Hz, zeta 0.0300, k 2e+07 N/m
     """
     if not isinstance(criteria, StabilizationCriteria):
         raise ConfigError(f"criteria: expected a StabilizationCriteria, got {type(criteria).__name__}")

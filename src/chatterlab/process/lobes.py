@@ -183,6 +183,18 @@ def lobes(
         For a measured FRF, ``b_lim_min_m`` is the lowest sample's limit, or below it only where
         the three-point refinement is confirmed by the next samples on each side
         (:mod:`chatterlab.process._minima`): noise never pulls it below the data.
+
+    Examples
+    --------
+    An SDOF tool of 500 Hz, ζ = 3 %, k = 2·10⁷ N/m cut with C0 = 2000 N/mm²: the lowest limit
+    width is b_lim,min = 2kζ(1 + ζ)/C0 = 0.618 mm.
+
+    >>> from chatterlab.dynamics import Structure
+    >>> from chatterlab.process import OrthogonalCut
+    >>> s = Structure.from_modal([500.0], [0.03], k=[2e7])
+    >>> d = lobes(s, OrthogonalCut.single(2e9), speed_rpm=(2000.0, 20000.0), n_speeds=200)
+    >>> print(f"{d.b_lim_min_m * 1e3:.4f} mm")
+    0.6180 mm
     """
     # Sizes before any array is built (chatterlab._limits): ~8 float rows per speed and per
     # (lobe, frequency) pair; a system's grid has at least its 2000 base frequencies.
