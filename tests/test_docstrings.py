@@ -39,7 +39,6 @@ from chatterlab import units
 NOT_YET_CHECKED: dict[str, str] = {
     "chatterlab.cli": "main's argv",
     "chatterlab.drive": "73 problems: constructors and methods of controllers, motor, loops",
-    "chatterlab.dynamics": "32",
     "chatterlab.fe": "41",
     "chatterlab.identification": "43",
     "chatterlab.io": "21",

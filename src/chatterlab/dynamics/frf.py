@@ -122,6 +122,11 @@ class FRF:
 
         Converting mobility or inertance *to* receptance divides by ``jω`` or ``-ω²``, undefined at
         0 Hz: frequencies at 0 Hz are dropped with a warning.
+
+        Parameters
+        ----------
+        form : {"receptance", "mobility", "inertance"}
+            Form of the returned FRF (m/N, m/(s·N), m/(s²·N)).
         """
         if form not in _POWER:
             raise ModelError(f"form: expected one of {list(_POWER)}, got {form!r}")
@@ -139,7 +144,13 @@ class FRF:
         return replace(self, freq_hz=f, values=vals * jw**delta, form=form)
 
     def select(self, *, outputs: Sequence[str] | None = None, inputs: Sequence[str] | None = None) -> "FRF":
-        """A subset of outputs and inputs."""
+        """A subset of outputs and inputs.
+
+        Parameters
+        ----------
+        outputs, inputs : sequence of str, optional
+            Channel names to keep, in this order; default: all.
+        """
         oo = [self._index(self.outputs, o, "output") for o in outputs] if outputs is not None else list(range(len(self.outputs)))
         ii = [self._index(self.inputs, i, "input") for i in inputs] if inputs is not None else list(range(len(self.inputs)))
         return replace(
@@ -166,6 +177,15 @@ class FRF:
         """Plot one response: real and imaginary parts (as the paper's Figs. 6–8) or magnitude/phase.
 
         Returns an array of two axes.
+
+        Parameters
+        ----------
+        ax : array of two matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        kind : {"re_im", "bode"}
+            Real and imaginary parts, or magnitude and phase.
+        output, input : str, optional
+            Channel of the response drawn; default: the first output and input.
         """
         import matplotlib.pyplot as plt
 

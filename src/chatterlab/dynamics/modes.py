@@ -45,11 +45,12 @@ class Modes:
         The roots ``λ`` with positive imaginary part, rad/s.
     shapes : ndarray, shape (n_coordinates, n_modes), complex
         Mode shapes in the system's coordinates (DOFs of a Structure, outputs of a StateSpace),
-        each scaled so that its largest component is 1.
+        each scaled so that its largest component is 1 (dimensionless).
     coordinates : tuple of str
         Labels of the rows of ``shapes``.
     point_shapes : mapping of str to ndarray (n_directions, n_modes)
-        Mode shapes at the structure's named points (empty for a StateSpace).
+        Mode shapes at the structure's named points, scaled as ``shapes`` (dimensionless; empty
+        for a StateSpace).
     overdamped_roots : ndarray, shape (n_real,)
         Real non-zero roots, rad/s, ascending by magnitude.
     n_rigid_body : int
@@ -88,7 +89,13 @@ class Modes:
         }
 
     def plot(self, ax=None):
-        """Damping ratio (%) against natural frequency (Hz); returns the axes."""
+        """Damping ratio (%) against natural frequency (Hz); returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

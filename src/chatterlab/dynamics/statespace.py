@@ -32,10 +32,10 @@ class StateSpace:
 
     Parameters
     ----------
-    A : ndarray, shape (n_states, n_states)
-    B : ndarray, shape (n_states, n_inputs)
-    C : ndarray, shape (n_outputs, n_states)
-    D : ndarray, shape (n_outputs, n_inputs)
+    A, B, C, D : ndarray
+        ``x' = A x + B u``, ``y = C x + D u``; shapes (n_states, n_states), (n_states, n_inputs),
+        (n_outputs, n_states), (n_outputs, n_inputs), in the SI units of the states, inputs and
+        outputs (e.g. m and m/s for ``[q, q']``, N in, m out).
     inputs, outputs, states : tuple of str
         Port and state names; inputs and outputs are channels such as ``"tool.u"``.
     """
@@ -73,17 +73,35 @@ class StateSpace:
         return self.A.shape[0]
 
     def input_index(self, names: Sequence[str]) -> list[int]:
-        """Indices of the named inputs."""
+        """Indices of the named inputs.
+
+        Parameters
+        ----------
+        names : sequence of str
+            Input names.
+        """
         return [_index(self.inputs, name, "input") for name in names]
 
     def output_index(self, names: Sequence[str]) -> list[int]:
-        """Indices of the named outputs."""
+        """Indices of the named outputs.
+
+        Parameters
+        ----------
+        names : sequence of str
+            Output names.
+        """
         return [_index(self.outputs, name, "output") for name in names]
 
     def select(
         self, *, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
     ) -> "StateSpace":
-        """The same states with a subset (or reordering) of inputs and outputs."""
+        """The same states with a subset (or reordering) of inputs and outputs.
+
+        Parameters
+        ----------
+        inputs, outputs : sequence of str, optional
+            Ports to keep, in this order; default: all.
+        """
         ii = self.input_index(inputs) if inputs is not None else list(range(len(self.inputs)))
         oo = self.output_index(outputs) if outputs is not None else list(range(len(self.outputs)))
         return StateSpace(

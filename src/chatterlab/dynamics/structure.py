@@ -57,7 +57,17 @@ class Point:
 
     @classmethod
     def from_dofs(cls, name: str, dof_of_direction: Mapping[str, str], dofs: Sequence[str]) -> "Point":
-        """A point whose displacement in each direction is one DOF, e.g. ``{"x": "x1", "y": "y1"}``."""
+        """A point whose displacement in each direction is one DOF, e.g. ``{"x": "x1", "y": "y1"}``.
+
+        Parameters
+        ----------
+        name : str
+            Name of the point.
+        dof_of_direction : mapping of str to str
+            DOF label per direction label.
+        dofs : sequence of str
+            DOF labels of the structure, in matrix order.
+        """
         index = {d: i for i, d in enumerate(dofs)}
         mat = np.zeros((len(dof_of_direction), len(dofs)))
         for row, (direction, dof) in enumerate(dof_of_direction.items()):
@@ -67,7 +77,13 @@ class Point:
         return cls(name, tuple(dof_of_direction), mat)
 
     def row(self, direction: str) -> np.ndarray:
-        """The row of :attr:`matrix` for ``direction``, shape (n_dof,)."""
+        """The row of :attr:`matrix` for ``direction``, shape (n_dof,).
+
+        Parameters
+        ----------
+        direction : str
+            One of :attr:`directions`.
+        """
         try:
             return self.matrix[self.directions.index(direction)]
         except ValueError:
@@ -147,7 +163,17 @@ class Structure:
         dofs: Sequence[str] | None = None,
         points: Mapping[str, Point] | None = None,
     ) -> "Structure":
-        """A structure from its matrices (eq. 22)."""
+        """A structure from its matrices (eq. 22).
+
+        Parameters
+        ----------
+        M, D, K : array_like, shape (n_dof, n_dof)
+            Mass (kg), damping (N·s/m) and stiffness (N/m) matrices in the DOFs' SI units.
+        dofs : sequence of str, optional
+            DOF labels; default ``q1, q2, …``.
+        points : mapping of str to Point, optional
+            Named points (e.g. ``"tool"``) mapping DOFs to directions.
+        """
         return cls(M, D, K, tuple(dofs or ()), dict(points or {}))
 
     @classmethod
@@ -177,7 +203,8 @@ class Structure:
         k, m : array_like, shape (n_modes,)
             Modal stiffness along the mode direction, N/m — or modal mass, kg (give exactly one).
         mode_directions : array_like, shape (n_modes, n_directions), optional
-            Mode direction vectors in ``directions`` (normalised here); default: all along the first.
+            Mode direction vectors in ``directions``, dimensionless (normalised here); default: all
+            along the first.
         directions : sequence of str
             Direction labels of the point.
         point : str
@@ -232,7 +259,13 @@ class Structure:
         return self.M.shape[0]
 
     def point(self, name: str) -> Point:
-        """The point called ``name``."""
+        """The point called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Name of a point of the structure.
+        """
         try:
             return self.points[name]
         except KeyError:
@@ -246,6 +279,11 @@ class Structure:
         """Rows mapping q to the named channels, shape (len(channels), n_dof).
 
         A channel is ``"point.direction"`` or a DOF label.
+
+        Parameters
+        ----------
+        channels : sequence of str
+            ``"point.direction"`` channels or DOF labels.
         """
         rows = []
         index = {d: i for i, d in enumerate(self.dofs)}
@@ -277,6 +315,11 @@ class Structure:
         """First-order form with state ``x = [q, q']``: forces at ``inputs``, displacements at ``outputs``.
 
         ``A = [[0, I], [-M⁻¹K, -M⁻¹D]]``, ``B = [[0], [M⁻¹ Pᵢᵀ]]``, ``C = [Pₒ, 0]``, ``D = 0``.
+
+        Parameters
+        ----------
+        inputs, outputs : sequence of str, optional
+            Force and displacement channels; default: every point channel.
         """
         from chatterlab.dynamics.statespace import StateSpace
 
