@@ -46,7 +46,6 @@ NOT_YET_CHECKED: dict[str, str] = {
     "chatterlab.mechanics": "122",
     "chatterlab.models": "21",
     "chatterlab.paths": "5",
-    "chatterlab.process": "52",
     "chatterlab.report": "19",
     "chatterlab.simulation": "55",
     "chatterlab.studies": "39",

@@ -37,13 +37,14 @@ class OrthogonalCut:
     c0 : float
         Cutting force constant C0, N/m² (> 0); the paper's cross slide: 2·10⁹ N/m².
     normal : array_like, shape (n_directions,)
-        Chip-thickness direction n in ``directions`` (normalised here).
+        Chip-thickness direction n in ``directions``, dimensionless (normalised here).
     force : array_like, shape (n_directions,)
-        Cutting-force direction f in ``directions`` (normalised here).
+        Cutting-force direction f in ``directions``, dimensionless (normalised here).
     directions : tuple of str
         Direction labels of the tool point that ``normal`` and ``force`` refer to.
     factor : float
-        Extra directional factor multiplying G_y (default 1), e.g. for a single measured FRF.
+        Extra directional factor multiplying G_y, dimensionless (default 1), e.g. for a single
+        measured FRF.
     """
 
     c0: float
@@ -93,6 +94,17 @@ class OrthogonalCut:
 
         ``normal`` and ``tangent`` name two of ``directions``, e.g. grooving on the cross slide:
         ``normal="u", tangent="v", directions=("u", "v", "w")``.
+
+        Parameters
+        ----------
+        c0 : float
+            Cutting force constant C0, N/m².
+        beta_deg : float
+            Angle β of the force from the tangent axis, deg.
+        normal, tangent : str
+            Directions (of ``directions``) along the chip thickness and along the cutting speed.
+        directions : sequence of str
+            All direction labels of the tool point, in FRF channel order.
         """
         dirs = tuple(directions)
         for name, label in (("normal", normal), ("tangent", tangent)):
@@ -111,11 +123,27 @@ class OrthogonalCut:
 
     @classmethod
     def single(cls, c0: float, *, factor: float = 1.0, direction: str = "y") -> "OrthogonalCut":
-        """A cut on one measured FRF taken along the normal: ``G_y = factor · G``."""
+        """A cut on one measured FRF taken along the normal: ``G_y = factor · G``.
+
+        Parameters
+        ----------
+        c0 : float
+            Cutting force constant C0, N/m².
+        factor : float
+            Directional factor multiplying the measured FRF (dimensionless).
+        direction : str
+            Direction label of the FRF channel.
+        """
         return cls(c0, [1.0], [1.0], (direction,), factor)
 
     def channels(self, point: str | None) -> tuple[str, ...]:
-        """FRF channel names of the cut's directions at ``point`` (bare directions if None)."""
+        """FRF channel names of the cut's directions at ``point`` (bare directions if None).
+
+        Parameters
+        ----------
+        point : str or None
+            Name of the tool point.
+        """
         return tuple(f"{point}.{d}" if point else d for d in self.directions)
 
     def oriented(self, frf: FRF, *, point: str | None = None) -> FRF:
@@ -123,6 +151,13 @@ class OrthogonalCut:
 
         ``frf`` must hold the channels ``point.d`` (or ``d``) for every cut direction as outputs
         and inputs; a 1×1 FRF is accepted as is for a single-direction cut.
+
+        Parameters
+        ----------
+        frf : FRF
+            Point receptance, m/N, holding the cut's channels as outputs and inputs.
+        point : str or None
+            Tool point of the channels (None: bare directions).
         """
         g = frf.to("receptance")
         if len(self.directions) == 1 and g.values.shape[:2] == (1, 1):

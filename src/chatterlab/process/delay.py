@@ -66,7 +66,7 @@ class CharacteristicRoots:
     roots : ndarray, shape (n_roots,), complex
         Zeros of χ with ``Im λ >= 0``, 1/s, sorted by real part (rightmost first).
     residual : ndarray, shape (n_roots,)
-        ``|χ(λ)|`` at each root after Newton polishing.
+        ``|χ(λ)|`` at each root after Newton polishing (dimensionless, as χ = 1 + C0·b·G_y·(1 − e^{−λT})).
     speed_rpm, b_m, delay_s : float
         Spindle speed (rpm), width of cut (m), delay T = 60/speed_rpm (s).
     n_nodes : int
@@ -144,6 +144,15 @@ def chebyshev_generator(A0: np.ndarray, A1: np.ndarray, delay_s: float, n_nodes:
     The state is the history on the nodes ``θ_j = T(x_j - 1)/2`` (θ_0 = 0, θ_M = -T); rows 1…M
     differentiate it (Chebyshev matrix × 2/T), row 0 is the equation ``A0 u_0 + A1 u_M``.
 
+    Parameters
+    ----------
+    A0, A1 : ndarray, shape (n, n)
+        Matrices of the present and the delayed state, 1/s (first-order form).
+    delay_s : float
+        Delay T, s (one spindle revolution).
+    n_nodes : int
+        Chebyshev collocation order M (M + 1 nodes on [-T, 0]).
+
     Returns
     -------
     ndarray, shape (n(M+1), n(M+1))
@@ -166,6 +175,17 @@ def output_history_generator(A0: np.ndarray, b1: np.ndarray, c: np.ndarray, dela
     nodes θ_1…θ_M (y at θ_0 = 0 is ``cᵀx``).  The eigenvalues are those of
     :func:`chebyshev_generator` with ``A1 = b1 cᵀ`` less the spurious ones of the histories
     that never feed back, and the matrix has n + M rows instead of n(M + 1).
+
+    Parameters
+    ----------
+    A0 : ndarray, shape (n, n)
+        Matrix of the present state, 1/s.
+    b1, c : ndarray, shape (n,)
+        Input and output vectors of the delayed feedback ``b1 · cᵀx(t - T)`` (their product in 1/s).
+    delay_s : float
+        Delay T, s.
+    n_nodes : int
+        Chebyshev collocation order M.
 
     Returns
     -------

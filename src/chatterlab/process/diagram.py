@@ -101,7 +101,13 @@ class Lobe:
 
     @classmethod
     def from_dict(cls, data: dict) -> Lobe:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        data : dict
+            A mapping as written by :meth:`to_dict`.
+        """
         return cls(int(data["N"]), _array(data["speed_rpm"], math.inf), _array(data["b_lim_m"], math.inf),
                    _array(data["chatter_freq_hz"], math.nan))
 
@@ -147,7 +153,13 @@ class LobeDiagram:
     c0: float
 
     def envelope_at(self, speed_rpm) -> np.ndarray:
-        """The envelope interpolated (linearly) at ``speed_rpm``, m; NaN outside the range."""
+        """The envelope interpolated (linearly) at ``speed_rpm``, m; NaN outside the range.
+
+        Parameters
+        ----------
+        speed_rpm : float or array_like
+            Spindle speeds, rpm.
+        """
         s = np.asarray(speed_rpm, dtype=float)
         return np.interp(s, self.speed_rpm, self.b_lim_envelope_m, left=np.nan, right=np.nan)
 
@@ -170,6 +182,12 @@ class LobeDiagram:
         and both points of every segment that crosses ``top`` (so a chord never cuts through the
         visible part).  The number of points follows the curve's shape, not the FRF's sampling:
         a noisy FRF's zig-zag below the tolerance is not drawn.
+
+        Parameters
+        ----------
+        tolerance : float
+            Largest distance of a left-out point from the drawn curve, as a fraction of the plot's
+            width and height (dimensionless).
         """
         top = self.plot_top_m()
         width = float(self.speed_rpm[-1] - self.speed_rpm[0]) or 1.0
@@ -192,6 +210,11 @@ class LobeDiagram:
         The envelope is stored on the whole speed grid; the lobes as drawn
         (:meth:`drawn_lobes`, whose rule ``lobes_drawn`` records), or with ``full=True`` every
         branch at every frequency (the size of the FRF times the number of lobes).
+
+        Parameters
+        ----------
+        full : bool
+            Store every branch at every frequency instead of the lobes as drawn.
         """
         lobes = self.lobes if full else self.drawn_lobes()
         return {
@@ -209,7 +232,13 @@ class LobeDiagram:
 
     @classmethod
     def from_dict(cls, data: dict) -> LobeDiagram:
-        """Inverse of :meth:`to_dict` (the lobes as stored: all of them only from ``full=True``)."""
+        """Inverse of :meth:`to_dict` (the lobes as stored: all of them only from ``full=True``).
+
+        Parameters
+        ----------
+        data : dict
+            A mapping as written by :meth:`to_dict`.
+        """
         def scalar(key):
             return math.nan if data[key] is None else float(data[key])
 
@@ -226,7 +255,13 @@ class LobeDiagram:
         )
 
     def to_csv(self, path: str | os.PathLike) -> None:
-        """Write the envelope: columns ``speed_rpm,b_lim_m,chatter_freq_hz,N`` (inf/nan where none)."""
+        """Write the envelope: columns ``speed_rpm,b_lim_m,chatter_freq_hz,N`` (inf/nan where none).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            File to write.
+        """
         table = np.column_stack(
             [self.speed_rpm, self.b_lim_envelope_m, self.chatter_freq_hz_envelope, self.lobe_envelope]
         )
@@ -238,6 +273,11 @@ class LobeDiagram:
         """Lobes and their envelope, b in mm against speed in rpm, stable region hatched (Fig. 9).
 
         Returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
         """
         import matplotlib.pyplot as plt
 

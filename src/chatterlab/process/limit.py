@@ -46,6 +46,11 @@ def phase_shift(gy) -> np.ndarray:
 
     Where ``Re G_y < 0`` the value lies strictly inside (0, 2π): (0, π) for ``Im > 0`` and
     (π, 2π) for ``Im < 0``.
+
+    Parameters
+    ----------
+    gy : array_like, complex
+        Oriented receptance G_y(jω), m/N, any shape.
     """
     g = np.asarray(gy, dtype=complex)
     return np.mod(2.0 * np.arctan2(g.imag, g.real) - np.pi, 2.0 * np.pi)
@@ -56,6 +61,15 @@ def lobe_speed_rpm(freq_hz, gy, lobe) -> np.ndarray:
 
     ``speed_rpm = 60·f / (N + ε/2π)``; broadcasts ``freq_hz`` and ``gy`` (same shape) against
     ``lobe`` (integers ≥ 0), e.g. ``lobe[:, None]`` for an (n_lobes, n_freq) table.
+
+    Parameters
+    ----------
+    freq_hz : array_like
+        Chatter frequencies, Hz.
+    gy : array_like, complex
+        Oriented receptance G_y at ``freq_hz``, m/N, same shape.
+    lobe : int or array_like of int
+        Lobe numbers N ≥ 0.
     """
     f = np.asarray(freq_hz, dtype=float)
     waves = np.asarray(lobe, dtype=float) + phase_shift(gy) / (2.0 * np.pi)

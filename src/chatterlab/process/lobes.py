@@ -42,7 +42,15 @@ _RELEVANT_WIDTH = 100.0  # frequencies where b_lim <= this × b_lim,min decide t
 
 
 def speed_grid(speed_rpm, n_speeds: int | None = None) -> np.ndarray:
-    """The spindle-speed grid, rpm: ``speed_rpm`` itself, or ``n_speeds`` points over (min, max)."""
+    """The spindle-speed grid, rpm: ``speed_rpm`` itself, or ``n_speeds`` points over (min, max).
+
+    Parameters
+    ----------
+    speed_rpm : float or array_like
+        Spindle speeds, rpm, strictly increasing and > 0 — or (min, max) with ``n_speeds``.
+    n_speeds : int, optional
+        Number of evenly spaced speeds over (min, max).
+    """
     if n_speeds is not None:
         pair = v.finite_array(speed_rpm, "speed_rpm", ndim=1)
         if pair.size != 2:
@@ -106,6 +114,17 @@ def oriented_receptance(source, cut: OrthogonalCut, *, point: str | None = "tool
     """Oriented receptance G_y (eq. 2) of a measured FRF or of a system, shape (1, 1, n_freq).
 
     For a system the frequencies are ``freq_hz`` or :func:`frequency_grid`.
+
+    Parameters
+    ----------
+    source : FRF, Structure or StateSpace
+        A measured point FRF holding the cut's channels, or a system.
+    cut : OrthogonalCut
+        Cutting force constant and directions.
+    point : str or None
+        Tool point whose channels ``point.direction`` the cut refers to (None: bare directions).
+    freq_hz : array_like, optional
+        Frequencies, Hz, for a system.
     """
     o = _oriented(source, cut, point, freq_hz)
     return FRF(o.freq_hz, o.gy[None, None, :], "receptance", ("oriented",), ("cutting force",))

@@ -35,6 +35,21 @@ def closed_loop(
     The values are dimensionless (tool displacement along the normal per unit of the nominal chip
     thickness); the returned FRF carries them under the form label "receptance".  Frequencies:
     the FRF's own, or for a system ``freq_hz`` or :func:`~chatterlab.process.frequency_grid`.
+
+    Parameters
+    ----------
+    source : FRF, Structure or StateSpace
+        A measured point FRF holding the cut's channels, or a system.
+    cut : OrthogonalCut
+        Cutting force constant and directions.
+    speed_rpm : float
+        Spindle speed, rpm (> 0).
+    width_m : float
+        Width of cut b, m (≥ 0).
+    point : str or None
+        Tool point whose channels ``point.direction`` the cut refers to (None: bare directions).
+    freq_hz : array_like, optional
+        Frequencies, Hz, for a system.
     """
     speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
     width = v.nonnegative_scalar(width_m, "width_m", "m")
@@ -58,6 +73,19 @@ def is_stable(
 
     A system: every characteristic root has a negative real part.  A measured FRF: ``width_m`` lies
     below the lobe envelope at that speed.
+
+    Parameters
+    ----------
+    source : FRF, Structure or StateSpace
+        A measured point FRF holding the cut's channels, or a system.
+    cut : OrthogonalCut
+        Cutting force constant and directions.
+    speed_rpm : float
+        Spindle speed, rpm (> 0).
+    width_m : float
+        Width of cut b, m (≥ 0).
+    point : str or None
+        Tool point whose channels ``point.direction`` the cut refers to (None: bare directions).
     """
     speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
     width = v.nonnegative_scalar(width_m, "width_m", "m")
