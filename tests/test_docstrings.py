@@ -40,7 +40,6 @@ NOT_YET_CHECKED: dict[str, str] = {
     "chatterlab.cli": "main's argv",
     "chatterlab.drive": "73 problems: constructors and methods of controllers, motor, loops",
     "chatterlab.fe": "41",
-    "chatterlab.identification": "43",
     "chatterlab.io": "21",
     "chatterlab.machine": "7",
     "chatterlab.mechanics": "122",
@@ -59,15 +58,15 @@ _UNIT_SUFFIXES = (
 )
 _DIMENSIONAL_TYPES = re.compile(r"\b(float|array_like|ndarray|complex)\b")
 _NON_DIMENSIONAL_TYPES = re.compile(r"^\s*(int|bool|str|callable|dict|path|sequence of str|tuple of str)\b|\bof (int|bool|str)\b", re.I)
-_NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b", re.I)
+_NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b|\bown units?\b|\brelative\b", re.I)
 _TOKEN = re.compile(r"(?P<lead>^|[\s,(\[\"'`])(?P<unit>[A-Za-zµμ°Ω%1][A-Za-z0-9µμ°Ω%/^²³·*()\-]*)")
-_SHORT_UNIT_LEAD = re.compile(r"(,\s*|\bin\s+|[(\[]\s*|^)$")
+_SHORT_UNIT_LEAD = re.compile(r"(,\s*|\bin\s+|[(\[]\s*|\d\s*|^)$")
 _ENGLISH = {"a", "A", "h", "H", "min", "rev", "V", "Hz."}
 
 
 def _has_unit(text: str) -> bool:
     for match in _TOKEN.finditer(text):
-        token = match.group("unit").rstrip(".,;:)]")
+        token = match.group("unit").rstrip(".,;:]")
         while token.count(")") > token.count("("):
             token = token[:-1]
         if not token or token in _ENGLISH:
@@ -254,6 +253,8 @@ def test_checker_reads_grouped_inline_and_starred_entries():
         ("Damping ratio, dimensionless", False),  # no unit token; the dimensionless marker is checked apart
         ("Spindle speeds (min, max)", False),
         ("Angle in deg", True),
+        ("Residue of the receptance, m/(N·s).", True),
+        ("Tolerance (default 1 %)", True),
     ],
 )
 def test_unit_tokens(text, expected):

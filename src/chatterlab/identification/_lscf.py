@@ -71,7 +71,8 @@ class StabilizationCriteria:
         Largest relative change of the damping ratio (default 10 %: under noise the damping of a
         heavily damped mode jitters by several per cent from order to order).
     mac_min : float
-        Smallest MAC of the participation vectors (several inputs only; default 0.98).
+        Smallest MAC of the participation vectors (dimensionless; several inputs only; default
+        0.98).
     n_stable : int
         A column of the diagram is a mode when it is stable at ``n_stable`` or more of the upper
         orders (the last ``max(2·n_stable, max_order/4)``; default 5).
@@ -124,7 +125,13 @@ class Stabilization:
         }
 
     def plot(self, ax=None):
-        """Pole frequencies against model order, one marker per :class:`PoleStatus`; returns the axes."""
+        """Pole frequencies against model order, one marker per :class:`PoleStatus`; returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

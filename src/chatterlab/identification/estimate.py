@@ -64,7 +64,13 @@ class FRFEstimate:
         return out
 
     def plot(self, ax=None):
-        """Real and imaginary parts (and the coherence, for H1); returns the axes."""
+        """Real and imaginary parts (and the coherence, for H1); returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
         import matplotlib.pyplot as plt
 
         rows = 2 if self.coherence is None else 3
@@ -116,7 +122,7 @@ def estimate_frf(
     t_or_fs : float or array_like
         Sample rate (Hz), or the uniform sample times (s).
     u, y : array_like, shape (n_t,)
-        Input force and measured response.
+        Input force, N, and measured response: m, m/s or m/s² as ``response`` says.
     method : {"h1", "fft"}
     nperseg, noverlap : int, optional
         Welch segment length and overlap (H1); default 1/8 of the record and half a segment.

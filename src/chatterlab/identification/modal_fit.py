@@ -88,7 +88,7 @@ class ModalFit:
     measured : FRF
         The receptance that was fitted (the band and channels used).
     relative_error : ndarray, shape (n_outputs, n_inputs)
-        ``‖G − Ĝ‖/‖G‖`` over the band, per channel.
+        ``‖G − Ĝ‖/‖G‖`` over the band, per channel (dimensionless).
     max_order : int
         Highest LSCF model order.
     refined : bool
@@ -130,6 +130,13 @@ class ModalFit:
 
         ``residuals=False`` leaves out the residual terms: the modes alone, as a modal model file
         of :meth:`to_model_data` describes them.
+
+        Parameters
+        ----------
+        freq_hz : array_like, optional
+            Frequencies, Hz, ≥ 0, strictly increasing; default: the fitted ones.
+        residuals : bool
+            Include the residual terms.
         """
         f = self.measured.freq_hz if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
         if f[0] < 0:
@@ -158,6 +165,11 @@ class ModalFit:
         """Output and input index of a driving-point channel (same name as output and input).
 
         Default: the only driving point; a 1×1 FRF counts as one whatever its names.
+
+        Parameters
+        ----------
+        channel : str, optional
+            Driving-point channel (the same name as output and input); default: the only one.
         """
         if len(self.outputs) == len(self.inputs) == 1 and channel in (None, self.outputs[0], self.inputs[0]):
             return 0, 0
@@ -181,6 +193,11 @@ class ModalFit:
         ``A_r`` is the modal constant (:meth:`modal_constants`) taken real as ``|A_r| sign(Re A_r)``
         (keeps the resonance peak of a slightly complex mode).  Warns when ``|Im A_r|/|A_r| > 0.1``
         (the mode is far from proportionally damped) or when ``A_r ≤ 0`` (not a driving point).
+
+        Parameters
+        ----------
+        channel : str, optional
+            Driving-point channel (the same name as output and input); default: the only one.
         """
         o, i = self.driving_point(channel)
         A = self.modal_constants()[:, o, i]
@@ -221,6 +238,17 @@ class ModalFit:
         that direction (``normal = force = [1]``, directional ``factor``).  The residual terms are
         not part of a modal model: check ``synthesize(residuals=False)`` against the measurement.
         Build the model with ``io.model_from_dict``, write it with ``io.dump_model``.
+
+        Parameters
+        ----------
+        channel : str, optional
+            Driving-point channel (the same name as output and input); default: the only one.
+        point, direction : str, optional
+            Point and direction of the model; default: from the channel name.
+        c0 : float, optional
+            Cutting force constant, N/m², for a ``[cut]`` table.
+        factor : float
+            Directional factor of that cut (dimensionless).
         """
         o, i = self.driving_point(channel)
         name = self.outputs[o]
@@ -249,6 +277,13 @@ class ModalFit:
         ``shapes=True`` adds the mode shape at the outputs (the modal-constant column of input
         ``reference``, default the first) for pairing by MAC; the output names must then be
         channels of the model being updated.
+
+        Parameters
+        ----------
+        shapes : bool
+            Add each mode's shape at the outputs.
+        reference : str, optional
+            Input whose modal-constant column gives the shapes; default: the first.
         """
         i = 0 if reference is None else _index(self.inputs, reference, "reference")
         A = self.modal_constants()
@@ -289,7 +324,17 @@ class ModalFit:
 
     # ----------------------------------------------------------------- plots
     def plot(self, ax=None, *, kind: Literal["bode", "re_im"] = "bode", output: str | None = None, input: str | None = None):
-        """Measured and fitted FRF of one channel (``kind="bode"`` or ``"re_im"``); returns two axes."""
+        """Measured and fitted FRF of one channel (``kind="bode"`` or ``"re_im"``); returns two axes.
+
+        Parameters
+        ----------
+        ax : array of two matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        kind : {"bode", "re_im"}
+            Magnitude and phase, or real and imaginary parts.
+        output, input : str, optional
+            Channel drawn; default: the first output and input.
+        """
         import matplotlib.pyplot as plt
 
         if kind not in ("bode", "re_im"):
@@ -320,7 +365,13 @@ class ModalFit:
         return ax
 
     def plot_stabilization(self, ax=None):
-        """Stabilisation diagram over the FRF magnitude (sum of the normalised |G| of all channels)."""
+        """Stabilisation diagram over the FRF magnitude (sum of the normalised |G| of all channels).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
         ax = self.stabilization.plot(ax)
         g = np.abs(self.measured.values)
         norm = np.sqrt(np.mean(g**2, axis=-1, keepdims=True))

@@ -84,9 +84,23 @@ class Parameter:
             raise ConfigError(f"parameter {self.name!r}: initial must be non-zero (it sets the scale), or use log=True")
 
     def to_internal(self, value: float) -> float:
+        """The optimiser's variable ``ln p`` or ``p/|p₀|`` of a physical value.
+
+        Parameters
+        ----------
+        value : float
+            Value of the parameter, in its own unit.
+        """
         return float(np.log(value)) if self.log else value / abs(self.initial)
 
     def to_physical(self, x: float) -> float:
+        """Inverse of :meth:`to_internal`: the physical value (the parameter's own unit) of ``x``.
+
+        Parameters
+        ----------
+        x : float
+            The optimiser's variable (dimensionless).
+        """
         return float(np.exp(x)) if self.log else x * abs(self.initial)
 
 
@@ -101,9 +115,10 @@ class ModeTarget:
     zeta : float, optional
         Target damping ratio (fraction of critical, e.g. 0.026 for 2.6 %).
     freq_weight, zeta_weight : float
-        Weights of the two residuals (>= 0).
+        Weights of the two residuals (>= 0, dimensionless).
     shape : array_like, shape (n_channels,), optional
-        Target mode shape at ``shape_channels`` (pairing by MAC).
+        Target mode shape at ``shape_channels`` (pairing by MAC, so its scale and unit do not
+        matter: dimensionless).
     shape_channels : tuple of str
         Channels (``"point.direction"`` or DOF labels) of ``shape``.
     direction : str, optional
@@ -143,6 +158,19 @@ class BLimTarget:
 
     ``freq_hz`` is the frequency grid (Hz) on which ``min Re G_y`` is searched (minima refined);
     None: the grid of :func:`chatterlab.process.frequency_grid` around every mode G_y sees.
+
+    Parameters
+    ----------
+    b_lim_m : float
+        Target b_lim,min, m (> 0).
+    cut : OrthogonalCut
+        The cut whose oriented FRF G_y gives b_lim (eq. 7).
+    freq_hz : array_like, optional
+        Frequency grid, Hz, on which ``min Re G_y`` is searched.
+    point : str
+        Tool point of the cut's channels.
+    weight : float
+        Weight w_b of the residual (≥ 0, dimensionless).
     """
 
     b_lim_m: float
@@ -162,17 +190,25 @@ class BLimTarget:
 class UpdateResult:
     """Outcome of :func:`update_model`.
 
+    Parameters
+    ----------
+    targets : tuple of ModeTarget
+        The mode targets fitted.
+    b_lim_target_m : float or None
+        Target b_lim,min, m (None without a :class:`BLimTarget`).
+
     Attributes
     ----------
     parameters : tuple of Parameter
     values : dict of str to float
         Fitted parameter values.
     initial_residuals, residuals : ndarray, shape (n_residuals,)
-        Weighted residuals at the start and at the optimum (see the module docstring).
+        Weighted relative residuals at the start and at the optimum (see the module docstring),
+        dimensionless.
     residual_names : tuple of str
         What each residual measures, e.g. ``"mode 1 f"``.
     sensitivity : ndarray, shape (n_residuals, n_parameters)
-        ``∂r_i/∂ln p_j`` at the optimum.
+        ``∂r_i/∂ln p_j`` at the optimum, dimensionless.
     freq_hz, zeta : ndarray, shape (n_targets,)
         Paired computed natural frequencies (Hz) and damping ratios at the optimum.
     mode_index : ndarray of int, shape (n_targets,)
@@ -420,7 +456,7 @@ def update_model(
     max_evaluations : int
         Budget of residual evaluations of ``least_squares``.
     tolerance : float
-        ``ftol`` = ``xtol`` = ``gtol`` of ``least_squares``.
+        ``ftol`` = ``xtol`` = ``gtol`` of ``least_squares`` (relative, dimensionless).
 
     Returns
     -------
