@@ -7,13 +7,14 @@ section (a class may write ``Attributes``) that
 - names every parameter of the signature (``a, b : type`` documents both; ``*args``/``**kwargs``
   are written with their stars or without),
 - names no parameter the signature does not have (a stale entry), and
-- gives a unit for every *dimensional* parameter: one whose name ends in a unit suffix
-  (``_hz``, ``_m``, ``_s``, ``_rpm``, ``_n``, …) must state a unit in its description, and one
-  documented as ``float``/``array_like``/``ndarray``/``complex`` must state a unit or say it
-  has none (``dimensionless``, ``[-]``, ``1``).  A unit is any expression that
-  :func:`chatterlab.units.parse_unit` reads (``Hz``, ``N/m``, ``m/(s²·N)``, ``rad/s``, ``%``);
-  one-letter units (``m``, ``s``, ``N``) count only after a comma, ``in`` or an opening bracket,
-  so the article "A" is not an ampere.
+- gives a unit for every *dimensional* parameter — one documented as ``float``, ``array_like``,
+  ``ndarray`` or ``complex`` (not ``of int``/``of bool``/``of str``): its name ends in a unit
+  (``freq_hz``, ``width_m``, ``delay_s``, ``speed_rpm``, ``amplitude_n``, …, the project's rule
+  for names at the boundary), or its description or type states one, or says it has none
+  (``dimensionless``, ``[-]``, ``ratio``, ``relative``, ``number of``, ``unit of``…).  A unit is
+  any expression :func:`chatterlab.units.parse_unit` reads (``Hz``, ``N/m``, ``m/(s²·N)``,
+  ``rad/s``, ``%``); one-letter units (``m``, ``s``, ``N``) count only after a comma, ``in``, a
+  number or an opening bracket, so the article "A" is not an ampere.
 
 The canonical form is described in docs/DEVELOPING.md ("Docstrings").  The doctests of the five
 main entry points are run here too (``lobes``, ``frf``, ``modes``, ``fit_modes``,
@@ -38,7 +39,6 @@ from chatterlab import units
 # Keyed by the package that defines the object (a re-export elsewhere is skipped too).
 NOT_YET_CHECKED: dict[str, str] = {
     "chatterlab.cli": "main's argv",
-    "chatterlab.drive": "73 problems: constructors and methods of controllers, motor, loops",
     "chatterlab.fe": "41",
     "chatterlab.io": "21",
     "chatterlab.machine": "7",
@@ -54,14 +54,14 @@ NOT_YET_CHECKED: dict[str, str] = {
 _SECTION_NAMES = ("Parameters", "Attributes", "Other Parameters")
 _UNIT_SUFFIXES = (
     "_hz", "_m", "_mm", "_um", "_s", "_ms", "_rpm", "_n", "_kg", "_rad", "_deg", "_a", "_v", "_nm",
-    "_n_per_m", "_m_per_n", "_pa", "_per_s", "_m2", "_kgm2", "_ohm", "_h", "_mh", "_w", "_j",
+    "_n_per_m", "_m_per_n", "_pa", "_per_s", "_m2", "_kgm2", "_ohm", "_h", "_mh", "_w", "_j", "_percent",
 )
 _DIMENSIONAL_TYPES = re.compile(r"\b(float|array_like|ndarray|complex)\b")
 _NON_DIMENSIONAL_TYPES = re.compile(r"^\s*(int|bool|str|callable|dict|path|sequence of str|tuple of str)\b|\bof (int|bool|str)\b", re.I)
 _NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b|\bown units?\b|\brelative\b", re.I)
 _TOKEN = re.compile(r"(?P<lead>^|[\s,(\[\"'`])(?P<unit>[A-Za-zµμ°Ω%1][A-Za-z0-9µμ°Ω%/^²³·*()\-]*)")
-_SHORT_UNIT_LEAD = re.compile(r"(,\s*|\bin\s+|[(\[]\s*|\d\s*|^)$")
-_ENGLISH = {"a", "A", "h", "H", "min", "rev", "V", "Hz."}
+_SHORT_UNIT_LEAD = re.compile(r"(,\s*|\bin\s+|[(\[]\s*|\d\s*)$")
+_ENGLISH = {"h", "min", "rev"}  # words, or too rare as units to tell from words
 
 
 def _has_unit(text: str) -> bool:
@@ -112,10 +112,12 @@ def documented_parameters(doc: str) -> dict[str, tuple[str, str]]:
     return found
 
 
-def _is_dimensional(name: str, kind: str) -> bool:
-    if name.lower().endswith(_UNIT_SUFFIXES):
-        return True
+def _is_dimensional(kind: str) -> bool:
     return bool(_DIMENSIONAL_TYPES.search(kind)) and not _NON_DIMENSIONAL_TYPES.search(kind)
+
+
+def _states_unit(name: str, kind: str, text: str) -> bool:
+    return name.lower().endswith(_UNIT_SUFFIXES) or _has_unit(text) or _has_unit(kind) or bool(_NO_UNIT.search(f"{text} {kind}"))
 
 
 def problems_of(label: str, func, doc: str | None, *, skip_first: bool = False) -> list[str]:
@@ -138,7 +140,7 @@ def problems_of(label: str, func, doc: str | None, *, skip_first: bool = False) 
     for name, (kind, text) in documented.items():
         if name not in names:
             out.append(f"{label}: documented parameter {name!r} is not in the signature (stale)")
-        elif _is_dimensional(name, kind) and not (_has_unit(text) or _has_unit(kind) or _NO_UNIT.search(text + " " + kind)):
+        elif _is_dimensional(kind) and not _states_unit(name, kind, text):
             out.append(f"{label}: parameter {name!r} ({kind or 'no type'}) has no unit in its description")
     return out
 
@@ -165,7 +167,8 @@ def _class_problems(label: str, cls) -> list[str]:
             continue
         func = attr.__func__ if isinstance(attr, (classmethod, staticmethod)) else attr
         if inspect.isfunction(func):
-            out += problems_of(f"{label}.{name}", func, func.__doc__, skip_first=not isinstance(attr, staticmethod))
+            doc = inspect.getdoc(getattr(cls, name))  # an override without a docstring inherits its base's
+            out += problems_of(f"{label}.{name}", func, doc, skip_first=not isinstance(attr, staticmethod))
     return out
 
 
@@ -201,12 +204,12 @@ def test_not_yet_checked_names_real_modules():
 # --- the checker itself must catch what it is for ------------------------------------------------
 
 
-def _sample(freq_hz, zeta, k, *, mode="modal"):
+def _sample(f, zeta, k, *, mode="modal"):
     """A sample.
 
     Parameters
     ----------
-    freq_hz : float
+    f : float
         Natural frequency.
     zeta : float
         Damping ratio.
@@ -221,13 +224,13 @@ def test_checker_reports_missing_stale_and_unitless_parameters():
     problems = problems_of("sample", _sample, _sample.__doc__)
     assert problems == [
         "sample: parameter 'mode' undocumented",
-        "sample: parameter 'freq_hz' (float) has no unit in its description",
+        "sample: parameter 'f' (float) has no unit in its description",
         "sample: documented parameter 'stale' is not in the signature (stale)",
     ]
 
 
 def test_checker_reads_grouped_inline_and_starred_entries():
-    def f(outputs, inputs, c0, *args, **kwargs):
+    def f(outputs, inputs, c0, delay_s, *args, **kwargs):
         """F.
 
         Parameters
@@ -235,6 +238,8 @@ def test_checker_reads_grouped_inline_and_starred_entries():
         outputs, inputs : tuple of str
             Channel names.
         c0 : float — cutting force constant, N/m²
+        delay_s : float
+            Delay of one revolution.
         *args, **kwargs
             Passed on.
         """
@@ -250,6 +255,7 @@ def test_checker_reads_grouped_inline_and_starred_entries():
         ("Receptance (m/N), complex", True),
         ("Width, m.", True),
         ("A measured FRF of the machine", False),
+        ("Inductance of one phase, H (> 0).", True),
         ("Damping ratio, dimensionless", False),  # no unit token; the dimensionless marker is checked apart
         ("Spindle speeds (min, max)", False),
         ("Angle in deg", True),

@@ -48,8 +48,9 @@ class LoopAnalysis:
     drive, loop : str
     freq_hz : ndarray, shape (n_freq,)
     open_loop : ndarray, shape (n_freq,), complex — ``L(jω)``, dimensionless.
-    closed_loop : ndarray, shape (n_freq,), complex — ``T(jω)`` from the coupled model.
-    gain_margin : float — ``1/|L(jω_p)|`` (``inf`` without a phase crossover).
+    closed_loop : ndarray, shape (n_freq,), complex — ``T(jω)`` from the coupled model, in the
+        loop's units per unit of them (dimensionless).
+    gain_margin : float — ``1/|L(jω_p)|``, dimensionless (``inf`` without a phase crossover).
     phase_crossover_hz : float — ω_p/2π (``nan`` if none).
     phase_margin_deg : float — ``180° + ∠L(jω_c)`` (``nan`` without a gain crossover).
     gain_crossover_hz : float — ω_c/2π (``nan`` if none).
@@ -87,7 +88,13 @@ class LoopAnalysis:
         }
 
     def plot(self, ax=None):
-        """Bode plot of ``L`` (magnitude in dB, phase in degrees) with the margins and ``|T|``."""
+        """Bode plot of ``L`` (magnitude in dB, phase in degrees) with the margins and ``|T|``.
+
+        Parameters
+        ----------
+        ax : array of two matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -223,6 +230,13 @@ class StepResponse:
         }
 
     def plot(self, ax=None):
+        """The response against time, with the unit step; returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -259,6 +273,21 @@ def step_response(
     """Unit-step response of the closed ``loop`` (outer loops open), exact ZOH discretisation.
 
     ``t_end_s`` defaults to ``5/bandwidth`` of the loop.
+
+    Parameters
+    ----------
+    structure : Structure
+        Linearized mechanics the drives act on.
+    drives : sequence of FeedDrive
+        All feed drives of the machine.
+    drive : str
+        Name of the drive.
+    loop : {"current", "speed", "position"}
+        The loop.
+    t_end_s : float, optional
+        Duration, s; default: 5/bandwidth of the loop.
+    n_steps : int
+        Number of time steps.
     """
     system = closed_loop(structure, drives, drive, loop)
     if t_end_s is None:
@@ -292,9 +321,9 @@ class StaticStiffness:
     ----------
     channel : str
     low_freq_hz : float
-    at_low_freq : float — ``1/|G(j2πf)|`` of the coupled model at ``low_freq_hz``.
-    formula : float — DC value from the controllers' DC gains (see :func:`static_stiffness`).
-    proportional_formula : float — DC value with the speed and position controllers reduced to
+    at_low_freq : float — ``1/|G(j2πf)|`` of the coupled model at ``low_freq_hz``, N/m.
+    formula : float — DC value from the controllers' DC gains, N/m (see :func:`static_stiffness`).
+    proportional_formula : float — DC value, N/m, with the speed and position controllers reduced to
         their proportional gains K (no integral action): the finite servo stiffness of a P loop.
     servo : dict of str to float — per drive, ``K_Tcelk·C_ω(0)·C_θ(0)·(2π/p)²`` (proportional
         gains), the drive's own stiffness referred to the feed axis.
@@ -365,6 +394,17 @@ def static_stiffness(structure: Structure, drives, channel: str, *, low_freq_hz:
     to it as f → 0.  ``proportional_formula`` drops the integral actions to give the finite stiffness
     of a P position loop, for a rigid screw ``k = K_Tcelk r_ω r_θ (2π/p)²`` (in series with the
     mechanics).  Raises ModelError if the coupled system is unstable (no static equilibrium).
+
+    Parameters
+    ----------
+    structure : Structure
+        Linearized mechanics the drives act on.
+    drives : sequence of FeedDrive
+        All feed drives of the machine.
+    channel : str
+        Channel ``"point.direction"`` (or a DOF label) of the force and the displacement.
+    low_freq_hz : float
+        Low frequency at which the coupled model's dynamic stiffness is reported, Hz (> 0).
     """
     drives = tuple(drives)
     system = couple(structure, drives, inputs=[channel], outputs=[channel])
@@ -395,6 +435,11 @@ def to_control(system: StateSpace):
     python-control reserves ``'.'`` in signal names (``"system.signal"``), so every ``'.'`` of a
     port or state name becomes ``'_'``: ``"tool.u"`` → ``"tool_u"``, ``"U.position_ref"`` →
     ``"U_position_ref"``.  Names that would then collide raise ModelError.
+
+    Parameters
+    ----------
+    system : StateSpace
+        The state space to convert.
     """
     try:
         import control

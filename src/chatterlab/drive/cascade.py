@@ -138,7 +138,13 @@ class Cascade:
 
     @classmethod
     def paper_table_iv(cls, *, limits: SaturationLimits | None = None) -> "Cascade":
-        """Table IV: current PI (0.8 V/A, 0.004 s), speed PI (0.75 A·s/rad, 0.05 s), position P (5 1/s)."""
+        """Table IV: current PI (0.8 V/A, 0.004 s), speed PI (0.75 A·s/rad, 0.05 s), position P (5 1/s).
+
+        Parameters
+        ----------
+        limits : SaturationLimits, optional
+            Current and voltage limits; default: none.
+        """
         return cls(
             current=PI(K=0.8, T_i=0.004),
             speed=PI(K=0.75, T_i=0.05),
@@ -161,7 +167,13 @@ class Cascade:
         return REFERENCE_INPUTS[self.n_closed]
 
     def opened_from(self, loop: str) -> "Cascade":
-        """The same cascade with ``loop`` and every loop outside it open (for tuning and analysis)."""
+        """The same cascade with ``loop`` and every loop outside it open (for tuning and analysis).
+
+        Parameters
+        ----------
+        loop : {"current", "speed", "position"}
+            Innermost loop to open.
+        """
         if loop not in LOOPS:
             raise ModelError(f"loop: expected one of {list(LOOPS)}, got {loop!r}")
         keep = LOOPS.index(loop)
@@ -169,7 +181,15 @@ class Cascade:
         return Cascade(limits=self.limits, **kept)
 
     def with_controller(self, loop: str, controller: Controller | None) -> "Cascade":
-        """The same cascade with the controller of ``loop`` replaced."""
+        """The same cascade with the controller of ``loop`` replaced.
+
+        Parameters
+        ----------
+        loop : {"current", "speed", "position"}
+            The loop whose controller is replaced.
+        controller : Controller or None
+            The new controller (None: the loop open).
+        """
         if loop not in LOOPS:
             raise ModelError(f"loop: expected one of {list(LOOPS)}, got {loop!r}")
         loops = self.controllers()

@@ -40,7 +40,13 @@ class Controller(ABC):
 
     @abstractmethod
     def response(self, s) -> np.ndarray:
-        """Transfer function ``u/e`` at complex frequencies ``s`` (rad/s), shape of ``s``."""
+        """Transfer function ``u/e`` at complex frequencies ``s`` (rad/s), shape of ``s``.
+
+        Parameters
+        ----------
+        s : array_like, complex
+            Laplace variable, rad/s (``s = jω`` for a frequency response).
+        """
 
     @property
     @abstractmethod
@@ -54,7 +60,13 @@ class Controller(ABC):
 
 @dataclass(frozen=True)
 class P(Controller):
-    """Proportional controller ``u = K e``; ``K`` > 0 in the loop's units."""
+    """Proportional controller ``u = K e``.
+
+    Parameters
+    ----------
+    K : float
+        Proportional gain (> 0), in the loop's units (V/A, A·s/rad, 1/s).
+    """
 
     K: float
 
@@ -79,7 +91,15 @@ class P(Controller):
 
 @dataclass(frozen=True)
 class PI(Controller):
-    """Proportional-integral controller ``u = K (1 + 1/(T_i s)) e``; ``K`` > 0, ``T_i`` > 0 s."""
+    """Proportional-integral controller ``u = K (1 + 1/(T_i s)) e``.
+
+    Parameters
+    ----------
+    K : float
+        Proportional gain (> 0), in the loop's units (V/A, A·s/rad, 1/s).
+    T_i : float
+        Integral time, s (> 0).
+    """
 
     K: float
     T_i: float
@@ -112,7 +132,7 @@ class PID(Controller):
     Parameters
     ----------
     K : float
-        Proportional gain (> 0), loop units.
+        Proportional gain (> 0), in the loop's units (V/A, A·s/rad, 1/s).
     T_i : float
         Integral time, s (> 0).
     T_d : float

@@ -59,6 +59,17 @@ def loop_plant(structure: Structure, drives, drive: str, loop: str) -> StateSpac
 
     Returns a StateSpace with one input, named ``"<drive>.<loop>_command"``, and one output, the
     measured quantity ``"<drive>.current" | ".rotor_speed" | ".position"``.
+
+    Parameters
+    ----------
+    structure : Structure
+        Linearized mechanics the drives act on.
+    drives : sequence of FeedDrive
+        All feed drives of the machine.
+    drive : str
+        Name of the drive.
+    loop : {"current", "speed", "position"}
+        The loop.
     """
     _check_loop(loop)
     drives = tuple(drives)
@@ -83,7 +94,19 @@ def loop_plant(structure: Structure, drives, drive: str, loop: str) -> StateSpac
 
 
 def closed_loop(structure: Structure, drives, drive: str, loop: str) -> StateSpace:
-    """SISO closed ``loop`` (outer loops open): its reference → its measured quantity."""
+    """SISO closed ``loop`` (outer loops open): its reference → its measured quantity.
+
+    Parameters
+    ----------
+    structure : Structure
+        Linearized mechanics the drives act on.
+    drives : sequence of FeedDrive
+        All feed drives of the machine.
+    drive : str
+        Name of the drive.
+    loop : {"current", "speed", "position"}
+        The loop.
+    """
     _check_loop(loop)
     drives = tuple(drives)
     index, d = find_drive(drives, drive)

@@ -110,6 +110,13 @@ def drives_from_dict(tables: Sequence[Mapping], *, where: str = "[[drives]]") ->
 
     ``where`` starts every error message, e.g. ``"model.toml: [[drives]]"``.  Drive names must be
     unique; whether ``rotor_dof`` and ``axis`` exist is checked by :func:`~chatterlab.drive.couple`.
+
+    Parameters
+    ----------
+    tables : sequence of mapping
+        The parsed ``[[drives]]`` tables.
+    where : str
+        Start of every error message (file and table).
     """
     if isinstance(tables, Mapping) or not isinstance(tables, Sequence):
         raise ConfigError(f"{where}: expected an array of tables ([[drives]]), got {type(tables).__name__}")

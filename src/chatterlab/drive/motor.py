@@ -79,6 +79,11 @@ class PMSM:
         """Table IV: p_p = 3, R_s = 1.5 Ω, L_s = 13.3 mH, K_E = 0.4444 V·s/rad, K_T = 0.4054 N·m/A.
 
         ``J`` defaults to :data:`ROTOR_INERTIA_ASSUMED` (not in the paper).
+
+        Parameters
+        ----------
+        J : float
+            Rotor inertia, kg·m².
         """
         return cls(R_s=1.5, L_s=13.3e-3, K_E=0.4444, K_T=0.4054, p_p=3, J=J)
 
@@ -93,7 +98,13 @@ class PMSM:
         return self.L_s / self.R_s
 
     def electrical_frequency_hz(self, speed_rpm: float) -> float:
-        """Electrical (stator current) frequency ``p_p · n``, Hz, at the rotor speed ``speed_rpm``."""
+        """Electrical (stator current) frequency ``p_p · n``, Hz, at the rotor speed ``speed_rpm``.
+
+        Parameters
+        ----------
+        speed_rpm : float
+            Rotor speed, rpm.
+        """
         return self.p_p * float(speed_rpm) / 60.0
 
     def voltage_transfer(self, s, load_inertia: float = 0.0) -> tuple[np.ndarray, np.ndarray]:

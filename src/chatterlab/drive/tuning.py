@@ -60,7 +60,15 @@ TABLE_IV_CONSTANTS: dict[str, dict[str, float]] = {
 
 @dataclass(frozen=True)
 class UltimateGain:
-    """Ultimate gain ``K_u`` (loop units) and period ``T_u_s`` (s) of a loop under P control."""
+    """Ultimate gain ``K_u`` (loop units) and period ``T_u_s`` (s) of a loop under P control.
+
+    Parameters
+    ----------
+    K_u : float
+        Ultimate gain, in the loop's units (V/A, A·s/rad, 1/s for current, speed, position).
+    T_u_s : float
+        Ultimate period, s.
+    """
 
     K_u: float
     T_u_s: float
@@ -158,7 +166,17 @@ def ultimate_gain(plant: StateSpace, *, delay_s: float = 0.0, n_freq: int = 4000
 
 
 def ziegler_nichols(ultimate: UltimateGain, kind: ControllerKind, *, N: float = 10.0) -> Controller:
-    """The classic ZN controller from ``ultimate`` (module table); ``N`` filters a PID's derivative."""
+    """The classic ZN controller from ``ultimate`` (module table); ``N`` filters a PID's derivative.
+
+    Parameters
+    ----------
+    ultimate : UltimateGain
+        K_u and T_u of the loop.
+    kind : {"P", "PI", "PID"}
+        Controller to return.
+    N : float
+        Derivative filter ratio of a PID (dimensionless, > 0).
+    """
     K_u, T_u = ultimate.K_u, ultimate.T_u_s
     if kind == "P":
         return P(0.5 * K_u)
@@ -171,7 +189,21 @@ def ziegler_nichols(ultimate: UltimateGain, kind: ControllerKind, *, N: float = 
 
 @dataclass(frozen=True)
 class ZieglerNicholsTuning:
-    """Result of :func:`tune_cascade`: the tuned cascade and each loop's ultimate gain and period."""
+    """Result of :func:`tune_cascade`: the tuned cascade and each loop's ultimate gain and period.
+
+    Parameters
+    ----------
+    drive : str
+        Name of the drive tuned.
+    cascade : Cascade
+        The tuned cascade.
+    ultimate : mapping of str to UltimateGain
+        Ultimate gain and period per loop.
+    delay_s : float
+        Loop delay used in the search, s.
+    stable : bool
+        Whether the coupled model is stable with the tuned cascade.
+    """
 
     drive: str
     cascade: Cascade
@@ -206,6 +238,19 @@ def tune_cascade(
     ``"P" | "PI" | "PID"`` (default PI, PI, P as in Table IV); ``delay_s`` is the delay of every loop,
     used in the ultimate-gain search only (the coupled model itself has no delay).  Warns if the
     tuned cascade is unstable on the delay-free model (ZN rules do not guarantee stability).
+
+    Parameters
+    ----------
+    structure : Structure
+        Linearized mechanics the drives act on.
+    drives : sequence of FeedDrive
+        All feed drives of the machine.
+    drive : str
+        Name of the drive tuned.
+    kinds : mapping of str to {"P", "PI", "PID"}, optional
+        Controller kind per loop; default PI, PI, P (Table IV).
+    delay_s : float
+        Delay of every loop, s (≥ 0), in the ultimate-gain search only.
     """
     kinds = dict(_DEFAULT_KINDS, **(kinds or {}))
     unknown = set(kinds) - set(LOOPS)
@@ -236,6 +281,17 @@ def compare_with_table_iv(structure: Structure, drives, drive: str, *, delay_s: 
     """ZN constants of ``drive`` on ``structure`` next to Table IV's, one row per constant.
 
     Rows: ``{"loop", "constant", "unit", "ziegler_nichols", "table_iv", "ratio", "K_u", "T_u_s"}``.
+
+    Parameters
+    ----------
+    structure : Structure
+        Linearized mechanics the drives act on.
+    drives : sequence of FeedDrive
+        All feed drives of the machine.
+    drive : str
+        Name of the drive tuned.
+    delay_s : float
+        Delay of every loop, s (≥ 0).
     """
     tuning = tune_cascade(structure, drives, drive, delay_s=delay_s)
     units = {"current": "V/A", "speed": "A·s/rad", "position": "1/s"}
