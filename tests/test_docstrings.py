@@ -38,17 +38,12 @@ from chatterlab import units
 # Public modules whose documentation is not finished yet (each: why).  Keep it short; empty is the goal.
 # Keyed by the package that defines the object (a re-export elsewhere is skipped too).
 NOT_YET_CHECKED: dict[str, str] = {
-    "chatterlab.cli": "main's argv",
     "chatterlab.fe": "41",
-    "chatterlab.io": "21",
-    "chatterlab.machine": "7",
     "chatterlab.mechanics": "122",
     "chatterlab.models": "21",
-    "chatterlab.paths": "5",
     "chatterlab.report": "19",
     "chatterlab.simulation": "55",
     "chatterlab.studies": "39",
-    "chatterlab.units": "18",
 }
 
 _SECTION_NAMES = ("Parameters", "Attributes", "Other Parameters")
@@ -58,7 +53,7 @@ _UNIT_SUFFIXES = (
 )
 _DIMENSIONAL_TYPES = re.compile(r"\b(float|array_like|ndarray|complex)\b")
 _NON_DIMENSIONAL_TYPES = re.compile(r"^\s*(int|bool|str|callable|dict|path|sequence of str|tuple of str)\b|\bof (int|bool|str)\b", re.I)
-_NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b|\bown units?\b|\brelative\b", re.I)
+_NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b|\bown units?\b|\brelative\b|\bSI\b", re.I)
 _TOKEN = re.compile(r"(?P<lead>^|[\s,(\[\"'`])(?P<unit>[A-Za-zµμ°Ω%1][A-Za-z0-9µμ°Ω%/^²³·*()\-]*)")
 _SHORT_UNIT_LEAD = re.compile(r"(,\s*|\bin\s+|[(\[]\s*|\d\s*)$")
 _ENGLISH = {"h", "min", "rev"}  # words, or too rare as units to tell from words

@@ -102,6 +102,11 @@ class Machine:
         The coupled system (:func:`chatterlab.drive.couple`) keeps the structure's point channels
         as force inputs and displacement outputs, so ``frf(machine.system(), f, outputs=["tool.u"],
         inputs=["tool.u"])`` is the total dynamic compliance of the paper's Chapter III.
+
+        Parameters
+        ----------
+        with_drive : bool
+            Couple the feed drives (when the machine has any).
         """
         if with_drive and self.drives:
             from chatterlab.drive import couple
@@ -113,6 +118,13 @@ class Machine:
         """A new machine with one value of its data changed, e.g. ``"structure.modes[0].freq_hz"``.
 
         Rebuilt by the machine's :attr:`builder` (the same checks and messages as the file had).
+
+        Parameters
+        ----------
+        path : str
+            Path of the value in the machine's data (:func:`chatterlab.paths.parse_path`).
+        value : object
+            New value, in the unit the data uses at that path.
         """
         if self.builder is None:
             raise ModelError("with_value: this machine was not built from model-file data (it has no builder)")
@@ -123,6 +135,13 @@ def register_format(name: str, builder: Builder) -> None:
     """Make ``[model] format = name`` in a model file build with ``builder`` (see the module docstring).
 
     A name belongs to one builder: registering it again with another one is a ``ValueError``.
+
+    Parameters
+    ----------
+    name : str
+        The format name of ``[model] format``.
+    builder : callable
+        ``builder(data, *, source, base_dir) -> Machine``.
     """
     if not isinstance(name, str) or not name:
         raise ValueError(f"register_format: expected a non-empty format name, got {name!r}")
@@ -142,6 +161,13 @@ def format_builder(name, *, where: str = "[model].format") -> Builder:
 
     An unknown name first imports the modules of :data:`BUILT_IN_FORMAT_PROVIDERS` (which register
     the built-in formats), so a built-in format is found without its module having been imported.
+
+    Parameters
+    ----------
+    name : str
+        The format name.
+    where : str
+        File and key named in the error.
     """
     if isinstance(name, str) and name not in _FORMATS:
         for module in BUILT_IN_FORMAT_PROVIDERS:

@@ -23,7 +23,13 @@ _INDEX = re.compile(r"\[(\d+)\]")
 
 
 def parse_path(path: str) -> tuple[str | int, ...]:
-    """Split ``"a.b[2].c"`` into ``("a", "b", 2, "c")``; raise ConfigError if malformed."""
+    """Split ``"a.b[2].c"`` into ``("a", "b", 2, "c")``; raise ConfigError if malformed.
+
+    Parameters
+    ----------
+    path : str
+        Dotted path with indices, e.g. ``"structure.modes[0].freq_hz"``.
+    """
     if not isinstance(path, str) or not path:
         raise ConfigError(f"parameter path: expected a string such as 'cut.c0', got {path!r}")
     steps: list[str | int] = []
@@ -64,7 +70,15 @@ def _descend(node, step: str | int, done: tuple, path: str):
 
 
 def get_path(data: Mapping, path: str) -> float:
-    """The number at ``path`` in ``data``; ConfigError if it is missing or not a number."""
+    """The number at ``path`` in ``data``; ConfigError if it is missing or not a number.
+
+    Parameters
+    ----------
+    data : mapping
+        Model-file data.
+    path : str
+        Dotted path of a number (:func:`parse_path`).
+    """
     steps = parse_path(path)
     node = data
     for i, step in enumerate(steps):
@@ -78,6 +92,13 @@ def set_path(data: Mapping, assignments: Mapping[str, object]) -> dict:
     """A deep copy of ``data`` with each ``path: value`` of ``assignments`` set (data untouched).
 
     Every path must already exist in the data: a typo is an error, never a new key.
+
+    Parameters
+    ----------
+    data : mapping
+        Model-file data (not changed).
+    assignments : mapping of str to object
+        Value per dotted path, each in the unit the data uses there.
     """
     out = copy.deepcopy(dict(data))
     for path, value in assignments.items():

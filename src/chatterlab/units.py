@@ -185,6 +185,11 @@ def parse_unit(unit: str) -> tuple[float, Dimension]:
 
     ``"-"`` and ``"1"`` are dimensionless.  Raises ``KeyError`` for an unknown unit or a malformed
     expression (callers say where).
+
+    Parameters
+    ----------
+    unit : str
+        A unit expression, e.g. ``"N/mm^2"``, ``"m/(s^2*N)"``, ``"-"``.
     """
     if unit.strip() in _DIMENSIONLESS:
         return 1.0, _dim()
@@ -246,6 +251,17 @@ def parse_quantity(text: str, kind: Kind, *, unit: str, where: str) -> float:
 
     A bare number is taken in ``unit`` (``"2"`` with ``unit="mm"`` is 2 mm).  Raises
     :class:`ConfigError` naming ``where`` for a non-number, an unknown unit or one of another dimension.
+
+    Parameters
+    ----------
+    text : str
+        The number, with or without a unit, as typed.
+    kind : Kind
+        The quantity expected (its dimension).
+    unit : str
+        Unit of the returned value and of a bare number.
+    where : str
+        Flag, file or key named in the error.
     """
     match = _NUMBER.match(str(text))
     if not match:
@@ -286,6 +302,17 @@ def check_range(value_si: float, kind: Kind, *, where: str, written: str | None 
     The warning says how far it is from the reference value and which accepted unit would bring the
     number written (``written``, e.g. ``"2000"``; default: the value in the kind's first unit) into
     the range: ``--c0 2000 N/m^2 is 1e6 times below steel; did you mean 2000N/mm^2?``
+
+    Parameters
+    ----------
+    value_si : float
+        The value in SI units.
+    kind : Kind
+        The quantity, with its plausible range.
+    where : str
+        Flag, file or key named in the warning.
+    written : str, optional
+        The number as the user wrote it.
     """
     if kind.plausible is None or not math.isfinite(value_si) or value_si <= 0:
         return value_si
@@ -339,6 +366,15 @@ def option(kind: Kind, unit: str, *, flag: str) -> Callable[[str], float]:
     """argparse ``type=`` reading ``kind`` with a unit, returned in ``unit`` (the unit the flag is named for).
 
     ``type=option(CHIP_WIDTH, "mm", flag="--width-mm")``: ``2``, ``2mm`` and ``0.002m`` all give 2.0.
+
+    Parameters
+    ----------
+    kind : Kind
+        The quantity the flag takes.
+    unit : str
+        Unit of the returned value (the one in the flag's name).
+    flag : str
+        The flag, e.g. ``"--width-mm"``, named in messages.
     """
     _check_unit(kind, unit)
     return _Option(kind, unit, flag)
@@ -373,6 +409,17 @@ def range_option(kind: Kind, unit: str, *, flag: str, with_step: bool = False) -
 
     ``type=range_option(FREQUENCY, "Hz", flag="--freq-hz", with_step=True)``: ``0:2kHz:0.5`` →
     ``(0.0, 2000.0, 0.5)``; MIN ≥ 0, MAX > MIN, STEP > 0.
+
+    Parameters
+    ----------
+    kind : Kind
+        The quantity the flag takes.
+    unit : str
+        Unit of the returned values (the one in the flag's name).
+    flag : str
+        The flag, named in messages.
+    with_step : bool
+        Also read a third part, STEP.
     """
     _check_unit(kind, unit)
     return _RangeOption(kind, unit, flag, with_step)

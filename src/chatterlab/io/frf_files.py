@@ -84,6 +84,13 @@ def check_sign_convention(frf: FRF, source: str) -> None:
     The imaginary part of a driving-point receptance is negative at the peak of its magnitude in
     the ``e^{+jωt}`` convention of chatterlab; a positive one means the file was most likely written
     with ``e^{-jωt}`` (all values conjugated).  Raises :class:`DataFormatError` naming ``source``.
+
+    Parameters
+    ----------
+    frf : FRF
+        The FRF read.
+    source : str
+        The file (or other origin) named in the error.
     """
     suspects = _minus_convention_pairs(frf)
     if suspects:
@@ -101,6 +108,13 @@ class FRFFile:
     ``notes`` are one-line remarks for the user, e.g. ``"read as magnitude/phase in degrees,
     separator ';'"`` or ``"conjugated: the file uses e^(-jωt) (convention='minus')"``; empty for a
     file in the canonical layout.
+
+    Parameters
+    ----------
+    frf : FRF
+        The FRF, in chatterlab's convention and the requested form.
+    notes : tuple of str
+        One-line remarks on how the file was read.
     """
 
     frf: FRF
@@ -114,7 +128,20 @@ def load_frf(
     form: Form | None = None,
     convention: Convention | None = None,
 ) -> FRFFile:
-    """Read an FRF file like :func:`read_frf`, keeping the notes on how it was read."""
+    """Read an FRF file like :func:`read_frf`, keeping the notes on how it was read.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    format : {"csv", "frf", "uff", "uff58b"}, optional
+        File format; default: from the suffix.
+    form : {"receptance", "mobility", "inertance"}, optional
+        Form returned (converted from the file's); default receptance.
+    convention : {"plus", "minus"}, optional
+        Time convention of the file, e^{+jωt} or e^{-jωt} (conjugated); default: checked, and a
+        file that looks like e^{-jωt} is refused.
+    """
     fmt = _format(path, format)
     target_form = form or "receptance"
     if target_form not in _FORMS:
@@ -194,6 +221,15 @@ def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = 
     written whole or not at all (a temporary file renamed into place).  Numbers are
     written to 17 significant digits (CSV, ``.frf``), 12 (ASCII UFF ordinates; frequencies 6)
     or exactly (58b).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file written.
+    frf : FRF
+        The data, in its own form.
+    format : {"csv", "frf", "uff", "uff58b"}, optional
+        File format; default: from the suffix.
     """
     if not isinstance(frf, FRF):
         raise ConfigError(f"frf: expected an FRF, got {type(frf).__name__}")

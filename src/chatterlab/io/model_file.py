@@ -175,6 +175,15 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
 
     ``source`` starts every error message; ``base_dir`` is the folder relative file names in the
     data refer to (default: the current folder).
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed model-file data (the TOML tables).
+    source : str
+        Start of every error message (the file name).
+    base_dir : str or os.PathLike, optional
+        Folder that relative file names in the data refer to.
     """
     base_dir = os.fspath(base_dir) if base_dir is not None else None
     header = data.get("model") if isinstance(data, Mapping) else None
@@ -221,6 +230,11 @@ def load_model(path: str | os.PathLike) -> Machine:
     The file is read with the limits of :mod:`chatterlab._reading` (a regular UTF-8 file of at
     most 16 MiB, nesting and integers checked); a TOML syntax error is reported with tomllib's line
     and column.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML model file.
     """
     source = os.fspath(path)
     data = read_toml(path, MODEL_FILE)
@@ -233,6 +247,15 @@ def model_data(structure: Structure, *, cut: OrthogonalCut | None = None, point:
 
     Every point is written as a ``directions`` + ``matrix`` table, so the data rebuilds the same
     Structure exactly: ``model_from_dict(model_data(s)).structure``.
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure written.
+    cut : OrthogonalCut, optional
+        A cut, written as its vectors.
+    point : str
+        Tool point named in the ``[structure]`` table.
     """
     points = {
         name: {"directions": list(p.directions), "matrix": p.matrix.tolist()} for name, p in structure.points.items()
@@ -254,13 +277,27 @@ def model_data(structure: Structure, *, cut: OrthogonalCut | None = None, point:
 
 
 def model_to_toml(model: Machine | Mapping) -> str:
-    """TOML text of a model (its :attr:`~chatterlab.machine.Machine.data`) or of model-file data."""
+    """TOML text of a model (its :attr:`~chatterlab.machine.Machine.data`) or of model-file data.
+
+    Parameters
+    ----------
+    model : Machine or mapping
+        A machine (its data is written) or model-file data.
+    """
     data = model.data if isinstance(model, Machine) else model
     return _toml_writer.dumps(data)
 
 
 def dump_model(path: str | os.PathLike, model: Machine | Mapping) -> None:
-    """Write a model (or model-file data) as a TOML model file that :func:`load_model` reads back."""
+    """Write a model (or model-file data) as a TOML model file that :func:`load_model` reads back.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file written.
+    model : Machine or mapping
+        A machine (its data is written) or model-file data.
+    """
     text = model_to_toml(model)
     atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8", newline="\n"))
 
