@@ -40,7 +40,6 @@ from chatterlab import units
 NOT_YET_CHECKED: dict[str, str] = {
     "chatterlab.fe": "41",
     "chatterlab.mechanics": "122",
-    "chatterlab.models": "21",
     "chatterlab.report": "19",
     "chatterlab.simulation": "55",
     "chatterlab.studies": "39",
@@ -155,7 +154,9 @@ def _class_problems(label: str, cls) -> list[str]:
         init = cls.__dict__.get("__init__")
         if init is not None or "__dataclass_fields__" in cls.__dict__:
             init_doc = init.__doc__ if init is not None else None
-            doc = (cls.__doc__ or "") + "\n\n" + (init_doc or "")
+            # A subclass documents what it adds; the fields it inherits are documented by its bases.
+            docs = [c.__doc__ for c in cls.__mro__ if _own(c)] + [init_doc]
+            doc = "\n\n".join(inspect.cleandoc(d) for d in docs if d)
             out += problems_of(label, cls, doc)
     for name, attr in vars(cls).items():
         if name.startswith("_"):

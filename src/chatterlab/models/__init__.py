@@ -18,7 +18,15 @@ register_format("cross-slide", machine_model)  # `[model] format = "cross-slide"
 
 
 def built_in(name: str, *, what: str = "model"):
-    """The built-in model ``name`` (a key of :data:`BUILT_IN`); ``what`` names the option in the error."""
+    """The built-in model ``name`` (a key of :data:`BUILT_IN`); ``what`` names the option in the error.
+
+    Parameters
+    ----------
+    name : str
+        Name of the built-in model, e.g. ``"cross_slide"``.
+    what : str
+        The option or key named in the error.
+    """
     try:
         builder = BUILT_IN[name]
     except KeyError:

@@ -78,7 +78,13 @@ Rotors = Literal["free", "locked"]
 
 
 def load_data(path: str | Path | None = None) -> dict:
-    """The parsed model file (default: the built-in ``data/cross_slide.toml``)."""
+    """The parsed model file (default: the built-in ``data/cross_slide.toml``).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The model file; default: the built-in ``data/cross_slide.toml``.
+    """
     try:
         if path is None:
             text = resources.files("chatterlab.models").joinpath("data", DATA_FILE).read_text(encoding="utf-8")
@@ -356,7 +362,13 @@ def _ball_screws(parts: _Parts, data: Mapping) -> None:
 
 
 def build_assembly(data: Mapping) -> tuple[Assembly, dict[str, int]]:
-    """The cross slide as a :class:`chatterlab.mechanics.Assembly` and its body counts by kind."""
+    """The cross slide as a :class:`chatterlab.mechanics.Assembly` and its body counts by kind.
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed cross-slide model file (:func:`load_data`).
+    """
     mat = _table(data, "material")
     material = Material(E=value(mat["E"], "material.E"), rho=value(mat["rho"], "material.rho"), nu=value(mat["nu"], "material.nu"))
     br = _table(data, "bracket")
@@ -384,6 +396,13 @@ def build_structure(data: Mapping, *, rotors: Rotors = "free") -> Structure:
 
     ``rotors="free"``: each motor rotor is a DOF ``"<axis>_rotor.rz"`` for the feed drive to act
     on; ``"locked"``: the rotors are held at rest (the mechanics alone, without drives).
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed cross-slide model file (:func:`load_data`).
+    rotors : {"free", "locked"}
+        Motor rotors as DOFs for the drives, or held at rest.
     """
     if rotors not in ("free", "locked"):
         raise ConfigError(f"rotors: expected 'free' or 'locked', got {rotors!r}")
@@ -440,8 +459,10 @@ def _operation(data: Mapping) -> str:
 class CrossSlide(Machine):
     """The built-in cross slide: a :class:`~chatterlab.machine.Machine` with both cuts and held rotors.
 
-    Attributes (besides those of a Machine)
-    ----------------------------------------
+    Besides those of a Machine (documented there):
+
+    Attributes
+    ----------
     data : mapping
         The parsed model file (change a value with :meth:`with_value`, or with
         :func:`chatterlab.paths.set_path` and rebuild with :func:`cross_slide` ``(data=...)``).
@@ -470,7 +491,13 @@ class CrossSlide(Machine):
         return self.structure.n_dof
 
     def system(self, *, with_drive: bool = True) -> StateSpace | Structure:
-        """The coupled state space (structure + drives) or the mechanics with the rotors held."""
+        """The coupled state space (structure + drives) or the mechanics with the rotors held.
+
+        Parameters
+        ----------
+        with_drive : bool
+            The coupled state space (True) or the mechanics with the rotors held.
+        """
         if not with_drive:
             return self.locked
         return couple(self.structure, self.drives)
@@ -507,7 +534,15 @@ def machine_model(data: Mapping, *, source: str = "<dict>", base_dir: str | None
 
 
 def cross_slide(*, path: str | Path | None = None, data: Mapping | None = None) -> CrossSlide:
-    """The paper's cross slide from the built-in model file, another file, or parsed ``data``."""
+    """The paper's cross slide from the built-in model file, another file, or parsed ``data``.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A cross-slide model file; default: the built-in one.
+    data : mapping, optional
+        Parsed model data instead of a file (not together with ``path``).
+    """
     if path is not None and data is not None:
         raise ConfigError("cross_slide: give a model file path or parsed data, not both")
     d = dict(data) if data is not None else load_data(path)
