@@ -42,7 +42,6 @@ NOT_YET_CHECKED: dict[str, str] = {
     "chatterlab.mechanics": "122",
     "chatterlab.report": "19",
     "chatterlab.simulation": "55",
-    "chatterlab.studies": "39",
 }
 
 _SECTION_NAMES = ("Parameters", "Attributes", "Other Parameters")

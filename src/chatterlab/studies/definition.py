@@ -61,6 +61,12 @@ class Distribution:
 
     uniform(low=a, high=b); normal(mean=a, std=b); lognormal(median=a, sigma=b), i.e. ln x is
     normal with mean ln a and standard deviation b.
+
+    Parameters
+    ----------
+    kind : {"uniform", "normal", "lognormal"}
+    a, b : float
+        The law's two numbers, in the parameter's own unit (a lognormal's ``b`` dimensionless).
     """
 
     kind: Literal["uniform", "normal", "lognormal"]
@@ -68,6 +74,15 @@ class Distribution:
     b: float
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` values drawn from the law, shape (n,).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The seeded generator.
+        n : int
+            Number of values.
+        """
         if self.kind == "uniform":
             return rng.uniform(self.a, self.b, n)
         if self.kind == "normal":
@@ -84,11 +99,11 @@ class Parameter:
     path : str
         Its address in the model's TOML, e.g. ``"structure.modes[0].zeta"``.
     base : float
-        Its value in the base model.
+        Its value in the base model, in the unit of the model file at ``path``.
     unit : str
         Display unit (free text, e.g. ``"N/m^2"``).
     grid : ndarray, shape (n_values,), or None
-        The values of a grid parameter.
+        The values of a grid parameter, in the unit of ``base``.
     distribution : Distribution or None
         The law of a Monte Carlo parameter.
     """
@@ -237,6 +252,29 @@ class Sweep:
     Build it with :meth:`from_toml` (or :meth:`from_dict`).  ``points()`` is the array of every
     point's parameter values, shape (n_points, n_parameters), in a fixed order; point ``i`` is
     the model ``set_path(model_data, {path_j: points()[i, j]})``.
+
+    Parameters
+    ----------
+    name : str
+        Name of the study.
+    model : str
+        The base model as written: a model file or a built-in name.
+    model_data : mapping
+        Parsed data of the base model.
+    parameters : tuple of Parameter
+        The varied numbers.
+    record : Record
+        What to record per point.
+    combination : {"grid", "one_at_a_time", "monte_carlo"}
+        How the parameters' values combine into points.
+    samples : int
+        Number of Monte Carlo points.
+    seed : int or None
+        Seed of the Monte Carlo generator.
+    source, model_source : str
+        The study file and the model file, for messages.
+    builder : str
+        ``"file"`` (a model file read by :mod:`chatterlab.io`) or the name of a built-in model.
     """
 
     name: str
@@ -254,14 +292,30 @@ class Sweep:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_toml(cls, path: str | Path) -> "Sweep":
-        """Read a study file; a relative ``model`` path is taken from the study file's folder."""
+        """Read a study file; a relative ``model`` path is taken from the study file's folder.
+
+        Parameters
+        ----------
+        path : str or Path
+            The study file.
+        """
         file = Path(path)
         data = read_toml(file, STUDY_FILE)
         return cls.from_dict(data, source=str(file), base_dir=file.parent)
 
     @classmethod
     def from_dict(cls, data: Mapping, *, source: str = "<dict>", base_dir: str | Path = ".") -> "Sweep":
-        """A study from its parsed TOML ``data`` (errors name ``source``, the table and the key)."""
+        """A study from its parsed TOML ``data`` (errors name ``source``, the table and the key).
+
+        Parameters
+        ----------
+        data : mapping
+            Parsed study file.
+        source : str
+            The study file, named in errors.
+        base_dir : str or Path
+            Folder a relative ``model`` path is taken from.
+        """
         try:
             return cls._from_dict(data, source, Path(base_dir))
         except ConfigError as exc:
@@ -338,7 +392,13 @@ class Sweep:
         return self._point_array.shape[0]
 
     def model_data_at(self, values) -> dict:
-        """The model data of a point: a copy of ``model_data`` with the parameters set to ``values``."""
+        """The model data of a point: a copy of ``model_data`` with the parameters set to ``values``.
+
+        Parameters
+        ----------
+        values : sequence of float
+            One value per parameter, in the order of ``parameters`` (each in its own unit).
+        """
         return set_path(self.model_data, dict(zip(self.paths, (float(x) for x in values))))
 
     # ------------------------------------------------------------------ identity

@@ -111,7 +111,13 @@ class Record:
         return {column: OUTPUT_UNITS[name] for column, (name, _) in self.columns().items()}
 
     def shape(self, column: str) -> tuple[int, ...]:
-        """Shape of a column at one point."""
+        """Shape of a column at one point.
+
+        Parameters
+        ----------
+        column : str
+            A column name of :meth:`columns`.
+        """
         name, _ = self.columns()[column]
         if name == "envelope":
             return (self.speed_rpm.size,)
@@ -165,6 +171,17 @@ def evaluate_model(
     """Build the model of ``data`` and return every column of ``record`` (shape :meth:`Record.shape`).
 
     The library's errors pass unchanged (the runner stores them as the point's error).
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed model data of the point.
+    record : Record
+        What to compute.
+    builder : str
+        ``"file"`` or the name of a built-in model.
+    source : str
+        Named in errors.
     """
     from chatterlab.dynamics import modes
 

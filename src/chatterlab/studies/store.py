@@ -50,8 +50,21 @@ def _message_bytes(message: str) -> bytes:
 
 @dataclass(frozen=True, eq=False)
 class PointResult:
-    """The outcome of one point: its index, its outputs (or the error message), its cost, s, and
-    the first warning its evaluation raised (with the number of warnings)."""
+    """The outcome of one point.
+
+    Parameters
+    ----------
+    index : int
+        Index of the point in ``Sweep.points()``.
+    outputs : mapping of str to ndarray
+        Recorded columns (empty for a failed point), shapes :meth:`Record.shape`.
+    error : str
+        The error message of a failed point.
+    seconds : float
+        Evaluation time, s.
+    warning : str
+        The first warning its evaluation raised (with the number of warnings).
+    """
 
     index: int
     outputs: Mapping[str, np.ndarray] = field(default_factory=dict)
@@ -192,11 +205,20 @@ class SweepResults:
     study : dict
         The definition (``Sweep.to_dict()``): name, combination, parameters with base values, record.
     parameters : ndarray, shape (n_points, n_parameters)
+        Parameter values of every point, in the units of ``parameter_units``.
     paths, parameter_units : tuple of str
+        Model-file path and unit of each parameter.
     outputs : dict of str to ndarray (n_points, *shape)
+        Recorded columns, in the units of ``output_units`` (NaN where a point has none).
     output_units : dict of str to str
-    status : ndarray (n_points,) int8, errors, warnings : ndarray (n_points,) of str, seconds : ndarray
+    status : ndarray of int, shape (n_points,)
+        0 pending, 1 finished, 2 failed.
+    errors, warnings : ndarray of str, shape (n_points,)
+        A failed point's error message; the first warning of a point.
+    seconds : ndarray, shape (n_points,)
+        Evaluation time of each point, s.
     speed_rpm : ndarray (n_speed,) or None
+        Speed grid of the ``envelope`` column, rpm.
     study_hash, model_hash : str
     """
 
@@ -250,7 +272,13 @@ class SweepResults:
 
 
 def read_store(path: str | os.PathLike) -> SweepResults:
-    """Read a store (a ``study.h5`` file or the folder holding it) into memory."""
+    """Read a store (a ``study.h5`` file or the folder holding it) into memory.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ``study.h5`` file or the folder holding it.
+    """
     h5py = _h5py()
     file = Path(path)
     if file.is_dir():
