@@ -36,12 +36,11 @@ import chatterlab
 from chatterlab import units
 
 # Public modules whose documentation is not finished yet (each: why).  Keep it short; empty is the goal.
-# Keyed by the package that defines the object (a re-export elsewhere is skipped too).
+# Keyed by the package or module that defines the object (a re-export elsewhere is skipped too).
 NOT_YET_CHECKED: dict[str, str] = {
     "chatterlab.fe": "41",
     "chatterlab.mechanics": "122",
     "chatterlab.report": "19",
-    "chatterlab.simulation": "55",
 }
 
 _SECTION_NAMES = ("Parameters", "Attributes", "Other Parameters")
@@ -51,7 +50,7 @@ _UNIT_SUFFIXES = (
 )
 _DIMENSIONAL_TYPES = re.compile(r"\b(float|array_like|ndarray|complex)\b")
 _NON_DIMENSIONAL_TYPES = re.compile(r"^\s*(int|bool|str|callable|dict|path|sequence of str|tuple of str)\b|\bof (int|bool|str)\b", re.I)
-_NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b|\bown units?\b|\brelative\b|\bSI\b", re.I)
+_NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b|\bown units?\b|\brelative\b|\bSI\b|\bany unit\b", re.I)
 _TOKEN = re.compile(r"(?P<lead>^|[\s,(\[\"'`])(?P<unit>[A-Za-zµμ°Ω%1][A-Za-z0-9µμ°Ω%/^²³·*()\-]*)")
 _SHORT_UNIT_LEAD = re.compile(r"(,\s*|\bin\s+|[(\[]\s*|\d\s*)$")
 _ENGLISH = {"h", "min", "rev"}  # words, or too rare as units to tell from words
@@ -178,7 +177,7 @@ def api_problems() -> list[str]:
                 continue
             seen.add(id(obj))
             owner = obj.__module__
-            if ".".join(owner.split(".")[:2]) in NOT_YET_CHECKED:
+            if any(owner == key or owner.startswith(key + ".") for key in NOT_YET_CHECKED):
                 continue
             if inspect.isclass(obj):
                 out += _class_problems(f"{owner}.{obj.__qualname__}", obj)
@@ -193,7 +192,8 @@ def test_every_public_parameter_is_documented_with_its_unit():
 
 
 def test_not_yet_checked_names_real_modules():
-    assert set(NOT_YET_CHECKED) <= set(public_modules())
+    for key in NOT_YET_CHECKED:
+        importlib.import_module(key)
 
 
 # --- the checker itself must catch what it is for ------------------------------------------------

@@ -57,7 +57,29 @@ _DEAD_BELOW = 1e-9  # a vibration this far below its peak has died out (rounding
 
 @dataclass(frozen=True, eq=False)
 class ChatterRun:
-    """Result of :func:`simulate_chatter` (see the module doc for the quantities)."""
+    """Result of :func:`simulate_chatter` (see the module doc for the quantities).
+
+    Parameters
+    ----------
+    response : TimeResponse
+        The simulated signals.
+    vibration_m : ndarray, shape (n_t,)
+        Tool vibration ``y − y_static`` along the cut normal, m.
+    chip_variation_m : ndarray, shape (n_t,)
+        Chip-thickness variation ``y(t) − s(t − T_d)``, m.
+    growth : GrowthFit
+        Envelope fit of the chip-thickness variation over the later half.
+    speed_rpm, width_m, feed_m : float
+        The cut: spindle speed (rpm), width (m) and feed per revolution (m).
+    loss_of_contact : bool
+        Whether the tool could leave the cut.
+    stable : bool
+        The envelope decays and the tool never left the cut in the judged window.
+    max_amplitude_m, chatter_amplitude_m : float
+        Largest ``|y − y_static|`` and half the peak-to-peak over the last tenth of the run, m.
+    fraction_out_of_cut : float
+        Share of the judged window with the tool out of the cut (dimensionless).
+    """
 
     response: TimeResponse
     vibration_m: np.ndarray
@@ -94,6 +116,11 @@ class ChatterRun:
         """Tool vibration along the normal and chip-thickness variation with its fitted envelope (µm).
 
         Returns the two axes.
+
+        Parameters
+        ----------
+        ax : array of two matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
         """
         import matplotlib.pyplot as plt
 
@@ -221,6 +248,8 @@ def simulate_chatter(
         Drives coupled in ``system`` whose current/voltage limits apply (those with any limit set).
     progress : callable, optional
         ``progress(stage, done, total)`` as the time steps advance (see :func:`simulate`).
+    point : str
+        Tool point whose channels ``point.direction`` carry the cut.
     """
     if loss_of_contact and not feed_m > 0:
         raise ModelError(f"feed_m: loss of contact needs a chip, expected a feed per revolution > 0 m, got {feed_m!r}")

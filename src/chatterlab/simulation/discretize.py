@@ -59,7 +59,10 @@ class Discretization:
         Step h, s.
     hold : {"zoh", "foh"}
     Phi : ndarray, shape (n_states, n_states)
+        State transition ``e^{A·dt}`` (dimensionless for states of one unit).
     G_now, G_next : ndarray, shape (n_states, n_inputs)
+        Input matrices of the samples k and k + 1 (zoh: ``G_next`` = 0), in the units of ``B``
+        times s.
     """
 
     dt_s: float
@@ -85,7 +88,9 @@ def discretize(A, B, dt_s: float, *, hold: Hold = "foh") -> Discretization:
     Parameters
     ----------
     A : array_like, shape (n, n)
+        State matrix, 1/s (for states of one unit).
     B : array_like, shape (n, m)
+        Input matrix, state units per input unit and s.
     dt_s : float
         Step, s (> 0).
     hold : {"zoh", "foh"}
@@ -135,8 +140,10 @@ class ModalDiscretization:
     hold : {"zoh", "foh"}
     eigenvalues : ndarray, shape (n,), complex — λ, 1/s
     V, V_inv : ndarray, shape (n, n), complex
+        Eigenvectors of ``A`` (unit norm; dimensionless for states of one unit) and its inverse.
     modal_B : ndarray, shape (n, m), complex — ``V⁻¹ B``
     phi, c_now, c_next : ndarray, shape (n,), complex
+        ``e^{λ·dt}`` (dimensionless) and the input weights of samples k and k + 1, s.
     """
 
     dt_s: float
@@ -155,6 +162,17 @@ def modal_discretize(A, B, dt_s: float, *, hold: Hold = "foh") -> ModalDiscretiz
 
     Raises :class:`ModelError` when ``A`` is too close to defective for its eigenvectors to
     reproduce it (relative error of ``V Λ V⁻¹`` above 1e-9): use :func:`discretize` then.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix, 1/s (for states of one unit).
+    B : array_like, shape (n, m)
+        Input matrix.
+    dt_s : float
+        Step h, s (> 0).
+    hold : {"zoh", "foh"}
+        Input held constant over a step, or interpolated linearly.
     """
     _check_hold(hold)
     h = v.positive_scalar(dt_s, "dt_s", "s")

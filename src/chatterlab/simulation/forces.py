@@ -56,9 +56,10 @@ class GuidewayFriction:
     normal_load_n : float
         Normal load N on the guideway, N (> 0).
     mu : float
-        Coulomb (kinetic) friction coefficient μ (≥ 0).
+        Coulomb (kinetic) friction coefficient μ (≥ 0, dimensionless).
     mu_static : float, optional
-        Static (breakaway) coefficient μ_S ≥ μ; default μ (pure Coulomb, no Stribeck dip).
+        Static (breakaway) coefficient μ_S ≥ μ, dimensionless; default μ (pure Coulomb, no
+        Stribeck dip).
     stribeck_velocity_m_s : float
         Stribeck velocity v_St, m/s (> 0).
     regularization_velocity_m_s : float
@@ -103,7 +104,27 @@ class GuidewayFriction:
         regularization_velocity_m_s: float = 1e-4,
         viscous_n_s_m: float = 0.0,
     ) -> "GuidewayFriction":
-        """Friction whose normal load is the gib preload plus the weight carried: ``N = P + m g``."""
+        """Friction whose normal load is the gib preload plus the weight carried: ``N = P + m g``.
+
+        Parameters
+        ----------
+        channel : str
+            Channel ``"point.direction"`` of the sliding velocity and of the friction force.
+        preload_n : float
+            Gib preload, N (≥ 0).
+        mu : float
+            Coulomb friction coefficient μ (dimensionless, ≥ 0).
+        supported_mass_kg : float
+            Mass whose weight the guideway carries, kg.
+        mu_static : float, optional
+            Static coefficient μ_S ≥ μ (dimensionless); default μ.
+        stribeck_velocity_m_s : float
+            Stribeck velocity, m/s.
+        regularization_velocity_m_s : float
+            Velocity of the tanh regularization of the sign, m/s.
+        viscous_n_s_m : float
+            Viscous coefficient, N·s/m.
+        """
         load = v.nonnegative_scalar(preload_n, "preload_n", "N") + GRAVITY_M_S2 * v.nonnegative_scalar(
             supported_mass_kg, "supported_mass_kg", "kg"
         )
@@ -125,7 +146,13 @@ class GuidewayFriction:
         return self.static_force_n / self.regularization_velocity_m_s + self.viscous_n_s_m
 
     def force(self, velocity_m_s):
-        """Friction force F(v), N, for a velocity (scalar or array), m/s."""
+        """Friction force F(v), N, for a velocity (scalar or array), m/s.
+
+        Parameters
+        ----------
+        velocity_m_s : float or array_like
+            Sliding velocity, m/s.
+        """
         vel = np.asarray(velocity_m_s, dtype=float)
         level = self.coulomb_force_n + (self.static_force_n - self.coulomb_force_n) * np.exp(
             -((vel / self.stribeck_velocity_m_s) ** 2)

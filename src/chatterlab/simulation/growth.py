@@ -84,7 +84,17 @@ def _extrema(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def dominant_frequency(t, y, *, start_fraction: float = 0.5) -> float:
-    """Peak frequency (Hz) of ``y`` over the later part ``t ≥ t₀ + start_fraction·span``."""
+    """Peak frequency (Hz) of ``y`` over the later part ``t ≥ t₀ + start_fraction·span``.
+
+    Parameters
+    ----------
+    t : array_like, shape (n_t,)
+        Sample times, s (uniform).
+    y : array_like, shape (n_t,)
+        The signal, any unit.
+    start_fraction : float
+        Fraction of the span before the analysed window (dimensionless, 0…1).
+    """
     t, y, sel = _window(t, y, start_fraction)
     seg = y[sel] - np.mean(y[sel])
     dt = float(np.mean(np.diff(t[sel])))

@@ -28,6 +28,7 @@ class TimeResponse:
         Signal names: the system's output channels (displacements, m), and the force elements'
         signals such as ``"cut.force_n"`` or ``"friction[slide.u].velocity_m_s"``.
     values : ndarray, shape (n_signals, n_t)
+        The signals, each in its unit of ``units``.
     units : tuple of str
         Unit of each signal.
     info : mapping
@@ -76,7 +77,13 @@ class TimeResponse:
         }
 
     def to_csv(self, path: str | os.PathLike) -> Path:
-        """Write ``t_s`` and every signal as columns (header ``name [unit]``)."""
+        """Write ``t_s`` and every signal as columns (header ``name [unit]``).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file written.
+        """
         header = ",".join(["t [s]"] + [f"{n} [{u}]" for n, u in zip(self.names, self.units)])
         data = np.vstack([self.t[None, :], self.values]).T
         target = Path(path)
@@ -84,7 +91,15 @@ class TimeResponse:
         return target
 
     def plot(self, ax=None, *, signals: tuple[str, ...] | None = None):
-        """Plot ``signals`` (default: all) against time, one axis each; returns the axes array."""
+        """Plot ``signals`` (default: all) against time, one axis each; returns the axes array.
+
+        Parameters
+        ----------
+        ax : array of matplotlib Axes, optional
+            One axis per signal; default: a new figure.
+        signals : tuple of str, optional
+            Names of the signals drawn; default all.
+        """
         import matplotlib.pyplot as plt
 
         chosen = tuple(signals) if signals is not None else self.names

@@ -63,7 +63,13 @@ class DriveSaturation:
         return self.drive.motor.L_s / current.K if current is not None else np.inf
 
     def bind(self, ss: StateSpace) -> "BoundSaturation":
-        """Rows and columns of this drive in the coupled state space ``ss``."""
+        """Rows and columns of this drive in the coupled state space ``ss``.
+
+        Parameters
+        ----------
+        ss : StateSpace
+            The coupled state space the drive is part of.
+        """
         return BoundSaturation(self, ss)
 
 

@@ -39,7 +39,13 @@ class Chirp:
         return self.rate_hz_per_s * self.duration_s
 
     def frequency_hz(self, t) -> np.ndarray:
-        """Instantaneous frequency f₀·t, Hz, at times ``t`` (s)."""
+        """Instantaneous frequency f₀·t, Hz, at times ``t`` (s).
+
+        Parameters
+        ----------
+        t : array_like
+            Times, s.
+        """
         return self.rate_hz_per_s * np.asarray(t, dtype=float)
 
     def __call__(self, t) -> np.ndarray:
@@ -49,7 +55,17 @@ class Chirp:
 
 
 def chirp(amplitude: float, rate_hz_per_s: float, duration_s: float) -> Chirp:
-    """The swept sine ``A·sin(π·f₀·t²)`` (eq. 20); e.g. ``chirp(50.0, 400.0, 2.5)`` sweeps 0–1000 Hz."""
+    """The swept sine ``A·sin(π·f₀·t²)`` (eq. 20); e.g. ``chirp(50.0, 400.0, 2.5)`` sweeps 0–1000 Hz.
+
+    Parameters
+    ----------
+    amplitude : float
+        Force amplitude A, N (> 0).
+    rate_hz_per_s : float
+        Sweep rate f₀, Hz/s (> 0): the frequency at time t is f₀·t.
+    duration_s : float
+        Length of the sweep, s (> 0).
+    """
     return Chirp(
         v.positive_scalar(amplitude, "amplitude"),
         v.positive_scalar(rate_hz_per_s, "rate_hz_per_s", "Hz/s"),

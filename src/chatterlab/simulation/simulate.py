@@ -270,8 +270,8 @@ def simulate(
     forces : sequence of GuidewayFriction / RegenerativeCut / DriveSaturation
         Nonlinear elements (at most one cut; drive limits need the coupled system).
     x0 : array_like, shape (n_states,), optional
-        Initial state; default rest, or the static equilibrium of the steady cut when a cut with
-        feed is present.  The cut's surface of the previous revolution is that steady surface.
+        Initial state, in the SI units of the states (m, m/s, rad, A …); default rest, or the
+        static equilibrium of the steady cut when a cut with feed is present.  The cut's surface of the previous revolution is that steady surface.
     outputs : sequence of str, optional
         Output channels to record (default all).
     hold : {"zoh", "foh"}
@@ -284,7 +284,7 @@ def simulate(
     resolve_hz : float, optional
         Under-damped modes above this natural frequency need not be resolved (default: all).
     steps_per_period : float
-        Steps per damped period of the fastest resolved mode (default 10).
+        Number of steps per damped period of the fastest resolved mode (default 10).
     on_coarse : {"raise", "substep"}
         What to do with a step too coarse: refuse, or divide it into sub-steps with a warning.
     progress : callable, optional
