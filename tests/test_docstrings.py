@@ -38,7 +38,6 @@ from chatterlab import units
 # Public modules whose documentation is not finished yet (each: why).  Keep it short; empty is the goal.
 # Keyed by the package or module that defines the object (a re-export elsewhere is skipped too).
 NOT_YET_CHECKED: dict[str, str] = {
-    "chatterlab.fe": "41",
     "chatterlab.mechanics": "122",
     "chatterlab.report": "19",
 }

@@ -109,6 +109,14 @@ def local_axes(start, end, orientation=None) -> np.ndarray:
 
     ``orientation`` (3,) points roughly along local y: local y is its component perpendicular to the
     element axis.  Default: global y, or global z for an element parallel to global y.
+
+    Parameters
+    ----------
+    start, end : array_like, shape (3,)
+        End points, m.
+    orientation : array_like, shape (3,), optional
+        Direction roughly along local y (dimensionless); default global y, or global z for an
+        element parallel to global y.
     """
     p1 = v.finite_array(start, "start", ndim=1)
     p2 = v.finite_array(end, "end", ndim=1)
@@ -134,7 +142,20 @@ def local_axes(start, end, orientation=None) -> np.ndarray:
 
 
 def element_matrices(start, end, section: Section, material: Material, *, orientation=None) -> tuple[np.ndarray, np.ndarray]:
-    """Global stiffness and consistent mass (12×12) of one Timoshenko element from ``start`` to ``end`` (m)."""
+    """Global stiffness and consistent mass (12×12) of one Timoshenko element from ``start`` to ``end`` (m).
+
+    Parameters
+    ----------
+    start, end : array_like, shape (3,)
+        End points, m.
+    section : Section
+        Cross-section.
+    material : Material
+        Elastic material (E, G, ρ).
+    orientation : array_like, shape (3,), optional
+        Direction roughly along local y (dimensionless); default global y, or global z for an
+        element parallel to global y.
+    """
     axes = local_axes(start, end, orientation)
     L = float(np.linalg.norm(np.asarray(end, float) - np.asarray(start, float)))
     E, G, rho = material.E, material.G, material.rho
@@ -179,8 +200,8 @@ def beam(
     material : Material
         Isotropic material.
     orientation : array_like, shape (3,), optional
-        Approximate direction of every element's local y axis (see :func:`local_axes`); matters for
-        sections with ``Iy ≠ Iz``.
+        Approximate direction of every element's local y axis, dimensionless (see :func:`local_axes`);
+        matters for sections with ``Iy ≠ Iz``.
     node_ids : sequence of int, optional
         Node ids, default ``1 … n_nodes``.
     sparse : bool
@@ -239,6 +260,24 @@ def beam_mesh(
     """A straight beam from ``start`` to ``end`` (m) in ``n_elements`` equal elements.
 
     Nodes are numbered ``first_node … first_node + n_elements`` from ``start``; see :func:`beam`.
+
+    Parameters
+    ----------
+    start, end : array_like, shape (3,)
+        End points, m.
+    n_elements : int
+        Number of equal elements.
+    section : Section
+        Cross-section.
+    material : Material
+        Elastic material (E, G, ρ).
+    orientation : array_like, shape (3,), optional
+        Direction roughly along local y (dimensionless); default global y, or global z for an
+        element parallel to global y.
+    first_node : int
+        Id of the node at ``start``; the others follow.
+    sparse : bool
+        Sparse matrices.
     """
     if int(n_elements) != n_elements or n_elements < 1:
         raise ModelError(f"n_elements: expected an integer >= 1, got {n_elements!r}")

@@ -58,8 +58,11 @@ class CraigBampton:
     M, K : ndarray, shape (n_reduced, n_reduced)
         Reduced mass and stiffness, ``n_reduced = n_static + n_dynamic``.  ``K`` is block diagonal:
         the Guyan-condensed interface stiffness, then ``diag(ω_r²)``; the modal block of ``M`` is ``I``.
+        Static block in the units of the full model's DOFs (kg and N/m, kg·m² and N·m/rad); modal
+        block per unit modal mass (1 and rad²/s²).
     T : ndarray, shape (n_full, n_reduced)
-        Transformation ``q_full = T @ q_reduced`` (rows in the order of the full model's ``dofs``).
+        Transformation ``q_full = T @ q_reduced`` (rows in the order of the full model's ``dofs``);
+        dimensionless in the static columns.
     interface : tuple of int
         Rows of the full model kept physically; reduced coordinate ``k < n_static`` is full row
         ``interface[k]`` (node by node as given, local DOFs ascending within a node).
@@ -101,6 +104,11 @@ class CraigBampton:
         ``D_r = diag(0, …, 0, 2 ζ_r ω_r)``: the paper's damping ratio ``b_ri`` (Table II) applied to
         each normal mode; the static modes carry no damping of their own (the joints and connectors
         attached at the interface do).  ``zeta`` is a scalar or shape (n_dynamic,), fraction of critical.
+
+        Parameters
+        ----------
+        zeta : float or array_like, shape (n_dynamic,)
+            Damping ratios of the fixed-interface modes (fraction of critical).
         """
         z = np.broadcast_to(v.finite_array(zeta, "zeta"), (self.n_dynamic,))
         if np.any(z < 0):

@@ -74,6 +74,11 @@ def _section(lines: list[str], first: int, n_lines: int, count: int, fmt: tuple[
 def read_harwell_boeing(path) -> sp.csr_array:
     """The real symmetric matrix stored in the Harwell–Boeing file ``path``, shape (n, n), CSR.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
     Raises
     ------
     DataFormatError

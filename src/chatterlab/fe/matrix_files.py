@@ -48,7 +48,13 @@ _DOF_BY_NAME = {name: k for k, name in enumerate(DOF_NAMES) if name}
 
 def detect_format(path) -> Literal["matrix-market", "harwell-boeing", "abaqus"]:
     """The layout of a matrix file, by content: a ``%%MatrixMarket`` header, the Harwell–Boeing
-    header (integer card counts on line 2, a type such as ``RSA`` on line 3), else Abaqus text."""
+    header (integer card counts on line 2, a type such as ``RSA`` on line 3), else Abaqus text.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    """
     path = checked_path(path, MATRIX_FILE)
     with path.open("rb") as handle:
         start = handle.read(_HEAD_BYTES)  # the reader proper decodes strictly; a guess needs no more
@@ -82,7 +88,13 @@ def _data_lines(path: Path, what: str):
 
 
 def read_dof_map(path) -> tuple[tuple[int, int], ...]:
-    """``(node, dof)`` per matrix row from a DOF-map file (lines ``node, dof``; ``#`` comments)."""
+    """``(node, dof)`` per matrix row from a DOF-map file (lines ``node, dof``; ``#`` comments).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    """
     path = Path(path)
     dofs: list[tuple[int, int]] = []
     seen: dict[tuple[int, int], int] = {}
@@ -105,7 +117,13 @@ def read_dof_map(path) -> tuple[tuple[int, int], ...]:
 
 
 def read_node_table(path) -> dict[int, np.ndarray]:
-    """Node coordinates in m from lines ``id, x, y, z`` (``#`` comments)."""
+    """Node coordinates in m from lines ``id, x, y, z`` (``#`` comments).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    """
     path = Path(path)
     nodes: dict[int, np.ndarray] = {}
     for number, line in _data_lines(path, "node table"):
@@ -189,7 +207,13 @@ def read_matrices(
 
 
 def read_npz(path) -> FEModel:
-    """An :class:`FEModel` from a NumPy archive with ``M``, ``K``, ``dofs`` and optional ``nodes``."""
+    """An :class:`FEModel` from a NumPy archive with ``M``, ``K``, ``dofs`` and optional ``nodes``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    """
     path = Path(path)
     archive = read_npz_arrays(path, names=("M", "K", "dofs", "nodes"))
     missing = [key for key in ("M", "K", "dofs") if key not in archive]
@@ -213,7 +237,15 @@ def read_npz(path) -> FEModel:
 
 
 def write_npz(path, model: FEModel) -> None:
-    """Write ``model`` as ``.npz`` (dense ``M``, ``K``; ``dofs``; ``nodes`` if known) for :func:`read_npz`."""
+    """Write ``model`` as ``.npz`` (dense ``M``, ``K``; ``dofs``; ``nodes`` if known) for :func:`read_npz`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.npz`` file written.
+    model : FEModel
+        The model.
+    """
     M, K = model.dense()
     nodes = np.array([[node, *xyz] for node, xyz in model.nodes.items()], dtype=float).reshape(-1, 4)
     np.savez(Path(path), M=M, K=K, dofs=np.array(model.dofs, dtype=np.int64).reshape(-1, 2), nodes=nodes)

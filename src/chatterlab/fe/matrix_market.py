@@ -39,6 +39,11 @@ def _row_label(i: int) -> str:
 def read_matrix_market(path) -> sp.csr_array:
     """The real symmetric matrix stored in the Matrix Market file ``path``, shape (n, n), CSR.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
     Raises
     ------
     DataFormatError

@@ -151,7 +151,15 @@ class FEModel:
         return sp.issparse(self.M)
 
     def index(self, node: int, dof: int) -> int:
-        """Row of ``(node, dof)`` in ``M`` and ``K``."""
+        """Row of ``(node, dof)`` in ``M`` and ``K``.
+
+        Parameters
+        ----------
+        node : int
+            Node id.
+        dof : int
+            Local DOF 1…6 (ux, uy, uz, rx, ry, rz).
+        """
         try:
             return self._index[(int(node), int(dof))]
         except KeyError:
@@ -159,7 +167,13 @@ class FEModel:
             raise ModelError(f"FE model has no DOF {dof} ({name}) at node {node}") from None
 
     def node_dofs(self, node: int) -> list[int]:
-        """Rows of all DOFs of ``node``, in increasing local DOF (ux, uy, uz, rx, ry, rz)."""
+        """Rows of all DOFs of ``node``, in increasing local DOF (ux, uy, uz, rx, ry, rz).
+
+        Parameters
+        ----------
+        node : int
+            Node id.
+        """
         rows = [self._index[(int(node), d)] for d in range(1, 7) if (int(node), d) in self._index]
         if not rows:
             known = self.node_ids
@@ -186,6 +200,11 @@ def merge(*models: FEModel) -> FEModel:
 
     Example: a stepped shaft ``merge(beam_mesh(a, b, 4, thick, steel), beam_mesh(b, c, 6, thin,
     steel, first_node=5))`` shares node 5 at ``b``.
+
+    Parameters
+    ----------
+    *models : FEModel
+        The parts, sharing nodes by id.
     """
     if not models:
         raise ModelError("merge: give at least one FEModel")

@@ -118,7 +118,15 @@ class Section:
 
     @classmethod
     def solid_circle(cls, diameter: float, *, nu: float) -> "Section":
-        """A solid circle of ``diameter`` (m); Cowper's κ needs the material's Poisson ratio ``nu``."""
+        """A solid circle of ``diameter`` (m); Cowper's κ needs the material's Poisson ratio ``nu``.
+
+        Parameters
+        ----------
+        diameter : float
+            Diameter, m.
+        nu : float
+            Poisson ratio of the material (dimensionless).
+        """
         D = v.positive_scalar(diameter, "diameter", "m")
         kappa = 6.0 * (1.0 + _poisson(nu)) / (7.0 + 6.0 * nu)
         area = math.pi * D**2 / 4.0
@@ -127,7 +135,15 @@ class Section:
 
     @classmethod
     def tube(cls, outer_diameter: float, inner_diameter: float, *, nu: float) -> "Section":
-        """A circular tube (outer and inner diameter, m; inner < outer) with Cowper's κ for ``nu``."""
+        """A circular tube (outer and inner diameter, m; inner < outer) with Cowper's κ for ``nu``.
+
+        Parameters
+        ----------
+        outer_diameter, inner_diameter : float
+            Diameters, m (inner < outer).
+        nu : float
+            Poisson ratio of the material (dimensionless).
+        """
         D = v.positive_scalar(outer_diameter, "outer_diameter", "m")
         d = v.nonnegative_scalar(inner_diameter, "inner_diameter", "m")
         if d >= D:
@@ -141,7 +157,15 @@ class Section:
 
     @classmethod
     def rectangle(cls, width_y: float, height_z: float, *, nu: float) -> "Section":
-        """A solid rectangle, ``width_y`` along local y and ``height_z`` along local z (m), Cowper's κ."""
+        """A solid rectangle, ``width_y`` along local y and ``height_z`` along local z (m), Cowper's κ.
+
+        Parameters
+        ----------
+        width_y, height_z : float
+            Sides along local y and z, m.
+        nu : float
+            Poisson ratio of the material (dimensionless).
+        """
         b = v.positive_scalar(width_y, "width_y", "m")
         h = v.positive_scalar(height_z, "height_z", "m")
         kappa = 10.0 * (1.0 + _poisson(nu)) / (12.0 + 11.0 * nu)
