@@ -39,7 +39,7 @@ from chatterlab import units
 # Keyed by the package or module that defines the object (a re-export elsewhere is skipped too).
 NOT_YET_CHECKED: dict[str, str] = {
     "chatterlab.mechanics": "122",
-    "chatterlab.report": "19",
+    "chatterlab.report.paper": "moves to chatterlab.models.paper in a parallel branch (issue 12 item 3); document it there",
 }
 
 _SECTION_NAMES = ("Parameters", "Attributes", "Other Parameters")

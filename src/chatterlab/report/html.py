@@ -125,7 +125,15 @@ def _calibration_html(data: Mapping, summary: Mapping) -> str:
 
 
 def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
-    """The report as an HTML string; ``pngs`` maps figure names to PNG bytes."""
+    """The report as an HTML string; ``pngs`` maps figure names to PNG bytes.
+
+    Parameters
+    ----------
+    results : PaperResults
+        The analyses of the paper (:func:`~chatterlab.report.paper_results`).
+    pngs : mapping of str to bytes
+        PNG bytes per figure name.
+    """
     s = results.summary()
     t = results.table_v
     lo, hi = s["swept_sine_band_hz"]
@@ -229,6 +237,17 @@ def write_report(path: str | os.PathLike, results: PaperResults, figures: Mappin
 
     ``figures`` maps names to matplotlib figures (default: all), or ``pngs`` to their PNG bytes
     already rendered (as :func:`~chatterlab.report.figures.save_figures` returns them).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The HTML file written.
+    results : PaperResults
+        The analyses of the paper (:func:`~chatterlab.report.paper_results`).
+    figures : mapping of str to matplotlib Figure, optional
+        Figures by name; default: all of :func:`~chatterlab.report.figures.all_figures`.
+    pngs : mapping of str to bytes, optional
+        Figures already rendered, PNG bytes by name (instead of ``figures``).
     """
     from chatterlab.report.figures import all_figures
 
