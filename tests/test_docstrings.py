@@ -38,7 +38,6 @@ from chatterlab import units
 # Public modules whose documentation is not finished yet (each: why).  Keep it short; empty is the goal.
 # Keyed by the package or module that defines the object (a re-export elsewhere is skipped too).
 NOT_YET_CHECKED: dict[str, str] = {
-    "chatterlab.mechanics": "122",
     "chatterlab.report.paper": "moves to chatterlab.models.paper in a parallel branch (issue 12 item 3); document it there",
 }
 
@@ -108,6 +107,8 @@ def _is_dimensional(kind: str) -> bool:
 
 
 def _states_unit(name: str, kind: str, text: str) -> bool:
+    if kind.startswith("as ") or text.startswith("as "):  # "x : as :class:`Other`" — documented there
+        return True
     return name.lower().endswith(_UNIT_SUFFIXES) or _has_unit(text) or _has_unit(kind) or bool(_NO_UNIT.search(f"{text} {kind}"))
 
 

@@ -56,7 +56,13 @@ def perpendicular_basis(axis: np.ndarray) -> np.ndarray:
 
 
 def rotation_with_z(axis: np.ndarray) -> np.ndarray:
-    """A rotation matrix whose third column is the unit ``axis`` (columns = body axes in world)."""
+    """A rotation matrix whose third column is the unit ``axis`` (columns = body axes in world).
+
+    Parameters
+    ----------
+    axis : ndarray, shape (3,)
+        Unit vector of the body z axis, world (dimensionless).
+    """
     e1, e2 = perpendicular_basis(axis)
     return np.column_stack([e1, e2, axis])
 
@@ -70,7 +76,8 @@ class Pose:
     origin : array_like, shape (3,)
         World position of the body's reference point, m.
     rotation : array_like, shape (3, 3)
-        Columns are the body's x, y, z axes in world coordinates (orthonormal, det = +1).
+        Columns are the body's x, y, z axes in world coordinates (orthonormal, det = +1;
+        dimensionless).
     """
 
     origin: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -89,11 +96,27 @@ class Pose:
 
     @classmethod
     def with_z_axis(cls, origin, axis) -> "Pose":
-        """A pose at ``origin`` whose body z axis is ``axis`` (e.g. a screw or rotor axis)."""
+        """A pose at ``origin`` whose body z axis is ``axis`` (e.g. a screw or rotor axis).
+
+        Parameters
+        ----------
+        origin : array_like, shape (3,)
+            World position of the reference point, m.
+        axis : array_like, shape (3,)
+            Direction of the body z axis, world (dimensionless; normalised here).
+        """
         return cls(vector3(origin, "pose origin"), rotation_with_z(unit_vector(axis, "pose axis")))
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Pose":
-        """This pose after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        """This pose after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         return Pose(rotation @ self.origin + translation, rotation @ self.rotation)
 
 

@@ -49,7 +49,7 @@ class Marker:
     directions : tuple of str
         Labels of the point's directions, default ``("u", "v", "w")``.
     axes : array_like, shape (n_directions, 3), optional
-        Rows are the world unit vectors of the directions (default: world x, y, z).
+        Rows are the world unit vectors of the directions, dimensionless (default: world x, y, z).
     """
 
     body: str
@@ -78,7 +78,8 @@ class Equations:
     Attributes
     ----------
     M, D, K : ndarray, shape (r, r)
-        Mass, damping and stiffness of the unconstrained coordinates.
+        Mass, damping and stiffness of the unconstrained coordinates, in their SI units (kg, N·s/m,
+        N/m for translations; kg·m², N·m·s/rad, N·m/rad for rotations).
     J : ndarray, shape (s, r)
         Constraint Jacobian (eq. 13), all rows including redundant ones.
     coordinates : tuple of str
@@ -110,7 +111,13 @@ class Equations:
     point_directions: Mapping[str, tuple[str, ...]]
 
     def generalized_force(self, forces: Mapping[str, float]) -> np.ndarray:
-        """``Q`` (r,) of point forces given by channel, e.g. ``{"tool.u": 50.0}`` (N)."""
+        """``Q`` (r,) of point forces given by channel, e.g. ``{"tool.u": 50.0}`` (N).
+
+        Parameters
+        ----------
+        forces : mapping of str to float
+            Force per channel ``"point.direction"``, N.
+        """
         Q = np.zeros(len(self.coordinates))
         for channel, value in forces.items():
             name, _, direction = channel.partition(".")
@@ -123,7 +130,13 @@ class Equations:
         return Q
 
     def p1(self, Q: np.ndarray) -> np.ndarray:
-        """``p₁`` of eq. 14 at the operating point: the applied generalized force ``Q`` (r,)."""
+        """``p₁`` of eq. 14 at the operating point: the applied generalized force ``Q`` (r,).
+
+        Parameters
+        ----------
+        Q : ndarray, shape (r,)
+            Applied generalized force, in the coordinates' SI units (N, N·m).
+        """
         return np.asarray(Q, dtype=float)
 
     def p2(self) -> np.ndarray:
@@ -131,7 +144,15 @@ class Equations:
         return np.zeros(self.J.shape[0])
 
     def accelerations(self, q, qd, Q) -> tuple[np.ndarray, np.ndarray]:
-        """Solve eq. 12 for ``q̈`` (r,) and the multipliers ``λ`` (s,) (zero on redundant rows)."""
+        """Solve eq. 12 for ``q̈`` (r,) and the multipliers ``λ`` (s,) (zero on redundant rows).
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (r,)
+            Coordinates and their velocities, in their SI units (m, rad; m/s, rad/s).
+        Q : array_like, shape (r,)
+            Applied generalized force (N, N·m).
+        """
         r = len(self.coordinates)
         keep = [k for k, label in enumerate(self.constraints) if label not in set(self.redundant)]
         Jk = self.J[keep]
@@ -145,7 +166,33 @@ class Equations:
 
 @dataclass(frozen=True, eq=False)
 class AssemblySummary:
-    """What an assembly contains: bodies, elements, coordinates, constraints, mass, lowest modes."""
+    """What an assembly contains: bodies, elements, coordinates, constraints, mass, lowest modes.
+
+    Parameters
+    ----------
+    bodies : tuple of (str, str, int)
+        Name, kind (``"rigid"``, ``"flexible"``) and number of coordinates of each body.
+    reductions : tuple of (str, str)
+        Each flexible body and what its Craig–Bampton basis kept.
+    elements : tuple of (str, str)
+        Name and kind of each machine element.
+    n_connectors, n_joints : int
+        Numbers of connectors and joints (those of the elements included).
+    n_coordinates : int
+        Coordinates r before the constraints.
+    n_constraints : int
+        Constraint rows s (of J).
+    redundant : tuple of str
+        Labels of the redundant constraint rows.
+    n_dof : int
+        Independent DOFs i = r − rank J.
+    total_mass : float
+        Mass of all bodies, kg.
+    lowest_freq_hz : tuple of float
+        Lowest natural frequencies of the linearized assembly, Hz.
+    n_rigid_body : int
+        Number of rigid-body (zero-frequency) modes.
+    """
 
     bodies: tuple[tuple[str, str, int], ...]  # (name, kind, n_coordinates)
     reductions: tuple[tuple[str, str], ...]  # (flexible body, what its Craig–Bampton basis kept)
@@ -394,7 +441,13 @@ class Assembly:
         return float(sum(b.mass for b in self._all_bodies))
 
     def summary(self, *, n_modes: int = 6) -> AssemblySummary:
-        """Bodies, elements, DOFs, constraints (redundant ones named), mass and the lowest modes."""
+        """Bodies, elements, DOFs, constraints (redundant ones named), mass and the lowest modes.
+
+        Parameters
+        ----------
+        n_modes : int
+            Number of lowest natural frequencies reported.
+        """
         eq = self.equations()
         structure = self._reduce(eq)
         m = modes(structure)
@@ -418,7 +471,15 @@ class Assembly:
         )
 
     def moved(self, rotation, translation=(0.0, 0.0, 0.0)) -> "Assembly":
-        """The same machine after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        """The same machine after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         R = v.square_matrix(rotation, "rotation", 3)
         if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
             raise ModelError("rotation: expected an orthonormal matrix with determinant +1")

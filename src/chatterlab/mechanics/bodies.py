@@ -50,7 +50,13 @@ def _check_name(name: str, what: str) -> str:
 
 @dataclass(frozen=True, eq=False)
 class Frame:
-    """The ground (the paper's body 1): fixed, no coordinates."""
+    """The ground (the paper's body 1): fixed, no coordinates.
+
+    Parameters
+    ----------
+    name : str
+        Its name, ``"frame"``.
+    """
 
     name: str = FRAME
 
@@ -67,10 +73,29 @@ class Frame:
         return empty, empty, empty
 
     def attachment(self, position, *, components=range(6), where: str = "") -> np.ndarray:
-        """A ground point does not move: zeros of shape (6, 0)."""
+        """A ground point does not move: zeros of shape (6, 0).
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            World position of the point, m.
+        components : sequence of int
+            Rows of ``[u; θ]`` needed (0–2 translations, 3–5 rotations).
+        where : str
+            What asks, named in errors.
+        """
         return np.zeros((6, 0))
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Frame":
+        """The ground does not move with the world: itself.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         return self
 
 
@@ -148,11 +173,29 @@ class RigidBody:
         return 0.5 * (M + M.T), np.zeros((6, 6)), np.zeros((6, 6))
 
     def attachment(self, position, *, components=range(6), where: str = "") -> np.ndarray:
-        """Displacement ``[u_P; θ_P]`` (world) of the body's point at ``position`` per coordinate, (6, 6)."""
+        """Displacement ``[u_P; θ_P]`` (world) of the body's point at ``position`` per coordinate, (6, 6).
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            World position of the point, m.
+        components : sequence of int
+            Rows of ``[u; θ]`` needed (0–2 translations, 3–5 rotations).
+        where : str
+            What asks, named in errors.
+        """
         return rigid_attachment(self.pose, vector3(position, f"{where or self.name} position"))
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "RigidBody":
-        """The same body after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        """The same body after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         return replace(
             self,
             com=rotation @ self.com + translation,
@@ -248,7 +291,25 @@ class FlexibleBody:
     @classmethod
     def from_model(cls, name: str, model, interface_nodes, n_modes: int, *, zeta=0.0, pose: Pose | None = None,
                    damping: Literal["fixed_interface", "body_modes"] = "fixed_interface"):
-        """Reduce the FE ``model`` (:class:`chatterlab.fe.FEModel`) by Craig–Bampton and make it a body."""
+        """Reduce the FE ``model`` (:class:`chatterlab.fe.FEModel`) by Craig–Bampton and make it a body.
+
+        Parameters
+        ----------
+        name : str
+            Name of the body.
+        model : FEModel
+            The FE model of the body, in its own axes.
+        interface_nodes : sequence of int
+            Nodes kept physically (where joints and connectors attach).
+        n_modes : int
+            Number of fixed-interface normal modes kept.
+        zeta : float or array_like
+            Damping ratios (fraction of critical) of those modes or of the body modes.
+        pose : Pose, optional
+            Placement of the body's axes in the world; default: the world axes.
+        damping : {"fixed_interface", "body_modes"}
+            Which modes ``zeta`` damps.
+        """
         reduction = craig_bampton(model, interface_nodes, n_modes)
         return cls(name, reduction, zeta, pose if pose is not None else Pose(), dict(model.nodes), damping)
 
@@ -288,7 +349,13 @@ class FlexibleBody:
         return M, 0.5 * (D + D.T), K
 
     def node_position(self, node: int) -> np.ndarray:
-        """World position of interface node ``node`` at the operating point, m."""
+        """World position of interface node ``node`` at the operating point, m.
+
+        Parameters
+        ----------
+        node : int
+            Id of an interface node.
+        """
         return self.pose.origin + self.pose.rotation @ self.nodes[int(node)]
 
     def attachment(self, position, *, components=range(6), where: str = "") -> np.ndarray:
@@ -296,6 +363,15 @@ class FlexibleBody:
 
         Raises ModelError when no interface node lies within 1 µm of ``position`` or when the node
         lacks a DOF among the requested ``components`` (0–2 translations, 3–5 rotations).
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            World position of the point, m.
+        components : sequence of int
+            Rows of ``[u; θ]`` needed (0–2 translations, 3–5 rotations).
+        where : str
+            What asks, named in errors.
         """
         what = where or f"body {self.name!r}"
         pos = vector3(position, f"{what} position")
@@ -322,5 +398,13 @@ class FlexibleBody:
         return np.vstack([R @ local[:3], R @ local[3:]])
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "FlexibleBody":
-        """The same body after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        """The same body after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         return replace(self, pose=self.pose.moved(rotation, translation))

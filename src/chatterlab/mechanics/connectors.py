@@ -114,7 +114,7 @@ class SpringDamper(_TwoPointLink):
     position : array_like, shape (3,)
         World position of the attachment on ``body_a`` (and on ``body_b`` unless ``position_b``), m.
     direction : array_like, shape (3,)
-        Direction of the spring (normalised), world axes.
+        Direction of the spring in world axes, dimensionless (normalised).
     k : float
         Stiffness, N/m (>= 0).
     d, d_per_k : float, optional
@@ -137,7 +137,14 @@ class SpringDamper(_TwoPointLink):
         self._init_scalar_link("direction", "N/m")
 
     def terms(self, attach: Attach) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(W, k, d)``: deformation map (1, n) and 1×1 stiffness and damping."""
+        """``(W, k, d)``: deformation map (1, n) and 1×1 stiffness and damping.
+
+        Parameters
+        ----------
+        attach : callable
+            ``attach(body, position, components, where)`` → the attachment matrix of a body's point
+            in the assembly's coordinates.
+        """
         return self._scalar_terms(self.direction @ self._relative(attach, (0, 1, 2))[:3])
 
 
@@ -164,9 +171,9 @@ class TorsionSpring(_TwoPointLink):
 
     Parameters
     ----------
-    name, body_a, body_b, position : as :class:`SpringDamper`
+    name, body_a, body_b, position, position_b : as :class:`SpringDamper`
     axis : array_like, shape (3,)
-        Axis of the twist (normalised), world axes.
+        Axis of the twist in world axes, dimensionless (normalised).
     k : float
         Torsional stiffness, N·m/rad (>= 0).
     d, d_per_k : float, optional
@@ -187,7 +194,14 @@ class TorsionSpring(_TwoPointLink):
         self._init_scalar_link("axis", "N·m/rad")
 
     def terms(self, attach: Attach) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(W, k, d)``: relative twist map (1, n) and 1×1 stiffness and damping."""
+        """``(W, k, d)``: relative twist map (1, n) and 1×1 stiffness and damping.
+
+        Parameters
+        ----------
+        attach : callable
+            ``attach(body, position, components, where)`` → the attachment matrix of a body's point
+            in the assembly's coordinates.
+        """
         return self._scalar_terms(self.axis @ self._relative(attach, (3, 4, 5))[3:])
 
 
@@ -197,12 +211,13 @@ class Bushing(_TwoPointLink):
 
     Parameters
     ----------
-    name, body_a, body_b, position : as :class:`SpringDamper`
+    name, body_a, body_b, position, position_b : as :class:`SpringDamper`
     K, D : array_like, shape (6, 6)
         Stiffness and damping in the order (ux, uy, uz, rx, ry, rz) of the bushing axes: N/m,
         N/rad, N·m/rad (and ·s for D); symmetric positive semi-definite.
     axes : array_like, shape (3, 3), optional
-        Rows are the bushing's x, y, z axes in world coordinates (default the world axes).
+        Rows are the bushing's x, y, z axes in world coordinates, dimensionless (default the world
+        axes).
     """
 
     name: str
@@ -229,7 +244,14 @@ class Bushing(_TwoPointLink):
         object.__setattr__(self, "axes", v.as_readonly(axes))
 
     def terms(self, attach: Attach) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(W, K, D)``: relative motion in bushing axes (6, n) and the 6×6 matrices."""
+        """``(W, K, D)``: relative motion in bushing axes (6, n) and the 6×6 matrices.
+
+        Parameters
+        ----------
+        attach : callable
+            ``attach(body, position, components, where)`` → the attachment matrix of a body's point
+            in the assembly's coordinates.
+        """
         rel = self._relative(attach, tuple(int(i) for i in np.flatnonzero(np.any(self.K + self.D, axis=0))))
         S = np.zeros((6, 6))
         S[:3, :3] = S[3:, 3:] = self.axes

@@ -99,7 +99,7 @@ class BallScrew:
     support : array_like, shape (3,)
         World position of the screw support bearing, m (rotor and coupling sit there too).
     axis : array_like, shape (3,)
-        Screw axis, pointing from the support towards the nut.
+        Screw axis, pointing from the support towards the nut (dimensionless, normalised).
     nut_distance : float
         Distance ``l`` of the nut from the support, m (the paper: l_U = 0.125, l_W = 0.140).
     rotor_inertia : float
@@ -236,7 +236,15 @@ class BallScrew:
         return bodies, connectors, joints
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "BallScrew":
-        """The element after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        """The element after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         return replace(self, support=rotation @ self.support + translation, axis=rotation @ self.axis)
 
 
@@ -251,7 +259,7 @@ class GuideSurface:
     centre : array_like, shape (3,)
         World position of the surface centre, m.
     normal : array_like, shape (3,)
-        Normal of the surface (world; normalised): the direction of its dampers.
+        Normal of the surface (world; dimensionless, normalised): the direction of its dampers.
     length : float
         ``l_v``: extent along the direction of motion, m.
     width : float
@@ -272,13 +280,28 @@ class GuideSurface:
         object.__setattr__(self, "width", v.positive_scalar(self.width, f"{what} width", "m"))
 
     def points(self, axis: np.ndarray) -> np.ndarray:
-        """The six damper positions (6, 3): thirds along ``axis`` × halves across, centre of each cell."""
+        """The six damper positions (6, 3): thirds along ``axis`` × halves across, centre of each cell.
+
+        Parameters
+        ----------
+        axis : ndarray, shape (3,)
+            Direction of the sliding motion, world (dimensionless, unit).
+        """
         across = np.cross(self.normal, axis)
         along_offsets = np.array([-1.0, 0.0, 1.0]) * self.length / 3.0
         across_offsets = np.array([-0.25, 0.25]) * self.width
         return np.array([self.centre + a * axis + c * across for a in along_offsets for c in across_offsets])
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "GuideSurface":
+        """The surface after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         return replace(self, centre=rotation @ self.centre + translation, normal=rotation @ self.normal)
 
 
@@ -299,7 +322,7 @@ class DovetailSlide:
     slide, guide : str
         The moving and the guiding body.
     axis : array_like, shape (3,)
-        Direction of the sliding motion (world); must lie in every surface plane.
+        Direction of the sliding motion (world, dimensionless); must lie in every surface plane.
     surfaces : sequence of GuideSurface
         The functional surfaces (the paper: two horizontal and two inclined per dovetail).
     delta : float
@@ -377,7 +400,10 @@ class DovetailSlide:
         Parameters
         ----------
         centre : array_like (3,) — world point on the centre plane, at the middle of the length, m.
-        axis, up : array_like (3,) — direction of motion and normal of the horizontal surfaces.
+        name : str — name of the element.
+        slide, guide : str — the sliding and the guiding body.
+        axis, up : array_like (3,) — direction of motion and normal of the horizontal surfaces
+            (world, dimensionless).
         length : float — ``l_v`` of all four surfaces, m.
         horizontal_width, inclined_width : float — ``d_v`` of the horizontal and inclined surfaces, m.
         horizontal_offset, inclined_offset : float — lateral distance of the surface centres, m.
@@ -408,7 +434,13 @@ class DovetailSlide:
         return cls(name, slide, guide, ax, surfaces, delta=delta, contact_stiffness=contact_stiffness)
 
     def damper_coefficient(self, surface: GuideSurface) -> float:
-        """``b_v = δ·l_v·d_v/12`` of one damper of ``surface`` (eq. 25), N·s/m."""
+        """``b_v = δ·l_v·d_v/12`` of one damper of ``surface`` (eq. 25), N·s/m.
+
+        Parameters
+        ----------
+        surface : GuideSurface
+            One surface of the slide.
+        """
         return self.delta * surface.length * surface.width / 12.0
 
     @property
@@ -429,4 +461,13 @@ class DovetailSlide:
         return [], connectors, []
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "DovetailSlide":
+        """The element after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         return replace(self, axis=rotation @ self.axis, surfaces=[s.moved(rotation, translation) for s in self.surfaces])

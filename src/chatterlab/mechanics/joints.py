@@ -33,7 +33,17 @@ __all__ = ["Joint", "Rigid", "Prismatic", "Revolute", "Cylindrical", "Screw"]
 
 @dataclass(frozen=True, eq=False)
 class Joint(ABC):
-    """Base of the joints: a name, two bodies and a position (world, m)."""
+    """Base of the joints: a name, two bodies and a position.
+
+    Parameters
+    ----------
+    name : str
+        Name of the joint (constraint rows are labelled ``"<name>.<row>"``).
+    body_a, body_b : str
+        The two bodies joined (``"frame"`` for the ground).
+    position : array_like, shape (3,)
+        World position of the joint, m.
+    """
 
     name: str
     body_a: str
@@ -58,7 +68,14 @@ class Joint(ABC):
         """Rows (m, 6) selecting constrained components of Δ, with one label per row."""
 
     def rows(self, attach: Attach) -> tuple[np.ndarray, tuple[str, ...]]:
-        """``(J_joint, labels)``: constraint rows (m, n_coordinates) and ``"<joint>.<row>"`` labels."""
+        """``(J_joint, labels)``: constraint rows (m, n_coordinates) and ``"<joint>.<row>"`` labels.
+
+        Parameters
+        ----------
+        attach : callable
+            ``attach(body, position, components, where)`` → the attachment matrix of a body's point
+            in the assembly's coordinates.
+        """
         S, labels = self._selection()
         used = tuple(int(i) for i in np.flatnonzero(np.any(S != 0, axis=0)))
         what = f"joint {self.name!r}"
@@ -68,7 +85,15 @@ class Joint(ABC):
         return S @ rel, tuple(f"{self.name}.{label}" for label in labels)
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Joint":
-        """The joint after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        """The joint after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
+
+        Parameters
+        ----------
+        rotation : array_like, shape (3, 3)
+            Rotation of the world (orthonormal, det = +1; dimensionless).
+        translation : array_like, shape (3,)
+            Translation after the rotation, m.
+        """
         changes = {"position": rotation @ self.position + translation}
         if hasattr(self, "axis"):
             changes["axis"] = rotation @ self.axis
@@ -96,7 +121,13 @@ class Rigid(Joint):
 
 @dataclass(frozen=True, eq=False)
 class Prismatic(Joint):
-    """B slides on A along ``axis`` (world): five rows, one free relative translation."""
+    """B slides on A along ``axis`` (world): five rows, one free relative translation.
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        The joint's axis, world (dimensionless; normalised here).
+    """
 
     axis: np.ndarray = None
 
@@ -106,7 +137,13 @@ class Prismatic(Joint):
 
 @dataclass(frozen=True, eq=False)
 class Revolute(Joint):
-    """B turns on A about ``axis`` (world) through ``position``: five rows, one free rotation."""
+    """B turns on A about ``axis`` (world) through ``position``: five rows, one free rotation.
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        The joint's axis, world (dimensionless; normalised here).
+    """
 
     axis: np.ndarray = None
 
@@ -116,7 +153,13 @@ class Revolute(Joint):
 
 @dataclass(frozen=True, eq=False)
 class Cylindrical(Joint):
-    """B slides along and turns about ``axis`` on A: four rows (e.g. a shaft in a floating bearing)."""
+    """B slides along and turns about ``axis`` on A: four rows (e.g. a shaft in a floating bearing).
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        The joint's axis, world (dimensionless; normalised here).
+    """
 
     axis: np.ndarray = None
 
@@ -136,7 +179,7 @@ class Screw(Joint):
     Parameters
     ----------
     axis : array_like, shape (3,)
-        Screw axis, world.
+        Screw axis, world (dimensionless).
     lead : float
         Axial advance per revolution, m (non-zero; negative for a left-hand thread).
     """
