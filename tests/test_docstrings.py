@@ -37,9 +37,7 @@ from chatterlab import units
 
 # Public modules whose documentation is not finished yet (each: why).  Keep it short; empty is the goal.
 # Keyed by the package or module that defines the object (a re-export elsewhere is skipped too).
-NOT_YET_CHECKED: dict[str, str] = {
-    "chatterlab.report.paper": "moves to chatterlab.models.paper in a parallel branch (issue 12 item 3); document it there",
-}
+NOT_YET_CHECKED: dict[str, str] = {}
 
 _SECTION_NAMES = ("Parameters", "Attributes", "Other Parameters")
 _UNIT_SUFFIXES = (

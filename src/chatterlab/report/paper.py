@@ -111,6 +111,15 @@ class PaperResults:
     model: CrossSlide = field(repr=False)
 
     def b_lim_min_m(self, operation: str, *, with_drive: bool = True) -> float:
+        """The minimum limit width b_lim,min of an operation, m.
+
+        Parameters
+        ----------
+        operation : {"grooving", "turning"}
+            The cut.
+        with_drive : bool
+            With the feed drives coupled, or the mechanics with the rotors held.
+        """
         return float(self.lobes[(operation, with_drive)].b_lim_min_m)
 
     @property
@@ -120,14 +129,26 @@ class PaperResults:
         return float(f[0]), float(f[-1])
 
     def swept_sine_rel_diff(self, direction: str) -> np.ndarray:
-        """``| |H_swept| − |H_direct| | / |H_direct|`` at the estimate's frequencies, shape (n_bins,)."""
+        """``| |H_swept| − |H_direct| | / |H_direct|`` at the estimate's frequencies, shape (n_bins,).
+
+        Parameters
+        ----------
+        direction : {"u", "v", "w"}
+            Direction at the tool.
+        """
         h = self.swept_sine[direction].values[0, 0]
         hd = self.swept_sine_direct[direction]
         return np.abs(np.abs(h) - np.abs(hd)) / np.abs(hd)
 
     def delta_change(self, direction: str) -> np.ndarray:
         """How far each δ moves the inertance from the paper's δ: ``max_f |A_δ − A_paper| / max_f |A_paper|``,
-        shape (n_delta,)."""
+        shape (n_delta,).
+
+        Parameters
+        ----------
+        direction : {"u", "v", "w"}
+            Direction at the tool.
+        """
         h = self.delta_inertance[direction]
         ref = h[int(np.argmin(np.abs(self.delta - self.delta_paper)))]
         return np.abs(h - ref).max(axis=1) / np.abs(ref).max()
@@ -168,7 +189,13 @@ class PaperResults:
 
 
 def assumptions(data: Mapping) -> list[dict]:
-    """Every assumed or calibrated entry of the model data: path, value, unit, source, note."""
+    """Every assumed or calibrated entry of the model data: path, value, unit, source, note.
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed cross-slide model data (every number a ``{value, unit, source}`` table).
+    """
     return [
         {"path": path, "value": e["value"], "unit": e.get("unit", ""), "source": e["source"], "note": e.get("note", "")}
         for path, e in entries(data)
@@ -194,6 +221,13 @@ def swept_sine_inertance(system, direction: str) -> FRF:
     the chirp covers well, ``[0.05, 0.9]·f_max`` = 33.5–603 Hz
     (:func:`~chatterlab.identification.identify_swept_sine`).  Returns an FRF of shape
     (1, 1, n_bins) at the FFT bins (spacing 1/record length ≈ 0.27 Hz).
+
+    Parameters
+    ----------
+    system : StateSpace or Structure
+        The linear machine simulated.
+    direction : {"u", "v", "w"}
+        Direction at the tool.
     """
     return identify_swept_sine(
         system,
@@ -259,6 +293,21 @@ def paper_results(
     (300–3000 rpm) for the lobes, the δ values (N·s/m³, default 10⁹ … 10¹¹ in 5 steps) and
     ``n_stroke`` nut positions per axis set the size (and run time) of the study.
     ``progress(stage, done, total)``, if given, is called after each of the ``total`` steps.
+
+    Parameters
+    ----------
+    model : CrossSlide, optional
+        The machine; default: the built-in, calibrated cross slide.
+    n_freq : int
+        Number of frequencies of the direct inertances (20–600 Hz).
+    n_speeds : int
+        Number of spindle speeds of the lobes (300–3000 rpm).
+    delta : array_like, optional
+        Oil-film damping constants δ of the dovetail study, N·s/m³; default 10⁹ … 10¹¹ in 5 steps.
+    n_stroke : int
+        Number of nut positions per axis of the stroke study.
+    progress : callable, optional
+        ``progress(stage, done, total)``, called after each of the ``total`` steps.
     """
     model = cross_slide() if model is None else model
     paper_delta = float(value(model.data["dovetail"]["U"]["delta"], "dovetail.U.delta"))
