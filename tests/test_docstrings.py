@@ -46,7 +46,11 @@ _UNIT_SUFFIXES = (
 )
 _DIMENSIONAL_TYPES = re.compile(r"\b(float|array_like|ndarray|complex)\b")
 _NON_DIMENSIONAL_TYPES = re.compile(r"^\s*(int|bool|str|callable|dict|path|sequence of str|tuple of str)\b|\bof (int|bool|str)\b", re.I)
-_NO_UNIT = re.compile(r"dimensionless|\[-\]|\(-\)|\[1\]|no unit|per unit|ratio|fraction|count|index|\bnumber of\b|\bunits? of\b|\bown units?\b|\brelative\b|\bSI\b|\bany unit\b", re.I)
+_NO_UNIT = re.compile(
+    r"\b(dimensionless|ratios?|fraction|relative|count|index|indices|number of|units? of|own units?|SI|any unit)\b"
+    r"|\[-\]|\(-\)|\[1\]",
+    re.I,
+)
 _TOKEN = re.compile(r"(?P<lead>^|[\s,(\[\"'`])(?P<unit>[A-Za-zµμ°Ω%1][A-Za-z0-9µμ°Ω%/^²³·*()\-]*)")
 _SHORT_UNIT_LEAD = re.compile(r"(,\s*|\bin\s+|[(\[]\s*|\d\s*)$")
 _ENGLISH = {"h", "min", "rev"}  # words, or too rare as units to tell from words
@@ -57,7 +61,7 @@ def _has_unit(text: str) -> bool:
         token = match.group("unit").rstrip(".,;:]")
         while token.count(")") > token.count("("):
             token = token[:-1]
-        if not token or token in _ENGLISH:
+        if not token or token == "1" or token in _ENGLISH:
             continue
         try:
             units.parse_unit(token)
@@ -165,6 +169,8 @@ def _class_problems(label: str, cls) -> list[str]:
 
 
 def api_problems() -> list[str]:
+    for key in NOT_YET_CHECKED:
+        importlib.import_module(key)  # an entry must name a real module
     seen: set[int] = set()
     out = []
     for module_name in public_modules():
@@ -187,11 +193,6 @@ def api_problems() -> list[str]:
 def test_every_public_parameter_is_documented_with_its_unit():
     problems = api_problems()
     assert not problems, f"{len(problems)} docstring problems:\n" + "\n".join(problems)
-
-
-def test_not_yet_checked_names_real_modules():
-    for key in NOT_YET_CHECKED:
-        importlib.import_module(key)
 
 
 # --- the checker itself must catch what it is for ------------------------------------------------
@@ -251,6 +252,7 @@ def test_checker_reads_grouped_inline_and_starred_entries():
         ("Inductance of one phase, H (> 0).", True),
         ("Damping ratio, dimensionless", False),  # no unit token; the dimensionless marker is checked apart
         ("Spindle speeds (min, max)", False),
+        ("Steps per iteration (default 1)", False),
         ("Angle in deg", True),
         ("Residue of the receptance, m/(N·s).", True),
         ("Tolerance (default 1 %)", True),
@@ -276,8 +278,9 @@ def test_examples_run(path):
     module_name, _, name = path.rpartition(".")
     obj = getattr(importlib.import_module(module_name), name)
     finder = doctest.DocTestFinder(recurse=False)
+    assert "Examples\n    --------" in (obj.__doc__ or ""), f"{path}: no Examples section"
     tests = [t for t in finder.find(obj, name, globs=vars(inspect.getmodule(obj)).copy()) if t.examples]
-    assert tests and any("Examples" in (obj.__doc__ or "") for _ in tests), f"{path}: no Examples section"
+    assert tests, f"{path}: its Examples hold no doctest"
     runner = doctest.DocTestRunner(optionflags=doctest.NORMALIZE_WHITESPACE)
     for test in tests:
         runner.run(test)

@@ -116,13 +116,14 @@ def fit_growth(t, y, *, start_fraction: float = 0.5, trim_fraction: float = 0.0,
     t : array_like, shape (n_t,)
         Uniform times, s.
     y : array_like, shape (n_t,)
-        The vibration about its equilibrium.
+        The vibration about its equilibrium, any unit (m for a displacement).
     start_fraction : float
         The fit starts after this fraction of the run.
     trim_fraction : float
         Fraction of the extrema dropped at each end of the window.
     floor : float
-        Extrema with ``|y| ≤ floor`` (rounding noise of a vibration that has died out) are ignored.
+        Extrema with ``|y| ≤ floor`` (rounding noise of a vibration that has died out) are ignored;
+        in the unit of ``y``.
     """
     if not 0.0 <= trim_fraction < 0.5:
         raise ModelError(f"trim_fraction: expected 0 <= value < 0.5, got {trim_fraction!r}")
