@@ -45,7 +45,9 @@ _UNIT_SUFFIXES = (
     "_n_per_m", "_m_per_n", "_pa", "_per_s", "_m2", "_kgm2", "_ohm", "_h", "_mh", "_w", "_j", "_percent",
 )
 _DIMENSIONAL_TYPES = re.compile(r"\b(float|array_like|ndarray|complex)\b")
-_NON_DIMENSIONAL_TYPES = re.compile(r"^\s*(int|bool|str|callable|dict|path|sequence of str|tuple of str)\b|\bof (int|bool|str)\b", re.I)
+_NON_DIMENSIONAL_TYPES = re.compile(
+    r"^\s*(int|bool|str|callable|dict|path|sequence of str|tuple of str)\b|\bof (int|bool|str)\b", re.I
+)
 _NO_UNIT = re.compile(
     r"\b(dimensionless|ratios?|fraction|relative|count|index|indices|number of|units? of|own units?|SI|any unit)\b"
     r"|\[-\]|\(-\)|\[1\]",
@@ -72,24 +74,32 @@ def _has_unit(text: str) -> bool:
     return False
 
 
+_ENTRY = re.compile(r"^(?P<names>\*{0,2}[A-Za-z_]\w*(?:\s*,\s*\*{0,2}[A-Za-z_]\w*)*)\s*(?::\s*(?P<rest>.*))?$")
+
+
+def _underlined(lines: list[str], i: int) -> bool:
+    """Whether line ``i`` is a section header (the next line is a rule of dashes)."""
+    return i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}
+
+
 def documented_parameters(doc: str) -> dict[str, tuple[str, str]]:
     """``{name: (type, description)}`` from the Parameters/Attributes sections of a numpydoc docstring."""
     lines = inspect.cleandoc(doc or "").splitlines()
     found: dict[str, tuple[str, str]] = {}
     i = 0
     while i < len(lines):
-        if lines[i].strip() in _SECTION_NAMES and i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}:
+        if lines[i].strip() in _SECTION_NAMES and _underlined(lines, i):
             i += 2
-            while i < len(lines) and not (i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"} and lines[i].strip()):
+            while i < len(lines) and not (_underlined(lines, i) and lines[i].strip()):
                 line = lines[i]
-                header = re.match(r"^(?P<names>\*{0,2}[A-Za-z_][\w]*(?:\s*,\s*\*{0,2}[A-Za-z_]\w*)*)\s*(?::\s*(?P<rest>.*))?$", line)
+                header = _ENTRY.match(line)
                 if line and not line[0].isspace() and header:
                     rest = header.group("rest") or ""
                     kind, _, inline = rest.partition(" — ")
                     body = []
                     i += 1
                     while i < len(lines) and (not lines[i].strip() or lines[i][0].isspace()):
-                        if lines[i].strip() and not (i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}):
+                        if lines[i].strip() and not _underlined(lines, i):
                             body.append(lines[i].strip())
                         elif lines[i].strip():
                             break
@@ -111,7 +121,9 @@ def _is_dimensional(kind: str) -> bool:
 def _states_unit(name: str, kind: str, text: str) -> bool:
     if kind.startswith("as ") or text.startswith("as "):  # "x : as :class:`Other`" — documented there
         return True
-    return name.lower().endswith(_UNIT_SUFFIXES) or _has_unit(text) or _has_unit(kind) or bool(_NO_UNIT.search(f"{text} {kind}"))
+    if name.lower().endswith(_UNIT_SUFFIXES):
+        return True
+    return _has_unit(text) or _has_unit(kind) or bool(_NO_UNIT.search(f"{text} {kind}"))
 
 
 def problems_of(label: str, func, doc: str | None, *, skip_first: bool = False) -> list[str]:

@@ -66,7 +66,8 @@ class CharacteristicRoots:
     roots : ndarray, shape (n_roots,), complex
         Zeros of χ with ``Im λ >= 0``, 1/s, sorted by real part (rightmost first).
     residual : ndarray, shape (n_roots,)
-        ``|χ(λ)|`` at each root after Newton polishing (dimensionless, as χ = 1 + C0·b·G_y·(1 − e^{−λT})).
+        ``|χ(λ)|`` at each root after Newton polishing (dimensionless, as
+        χ = 1 + C0·b·G_y·(1 − e^{−λT})).
     speed_rpm, b_m, delay_s : float
         Spindle speed (rpm), width of cut (m), delay T = 60/speed_rpm (s).
     n_nodes : int

@@ -271,7 +271,8 @@ def simulate(
         Nonlinear elements (at most one cut; drive limits need the coupled system).
     x0 : array_like, shape (n_states,), optional
         Initial state, in the SI units of the states (m, m/s, rad, A …); default rest, or the
-        static equilibrium of the steady cut when a cut with feed is present.  The cut's surface of the previous revolution is that steady surface.
+        static equilibrium of the steady cut when a cut with feed is present.  The cut's surface
+        of the previous revolution is that steady surface.
     outputs : sequence of str, optional
         Output channels to record (default all).
     hold : {"zoh", "foh"}
