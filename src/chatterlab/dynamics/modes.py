@@ -45,11 +45,12 @@ class Modes:
         The roots ``λ`` with positive imaginary part, rad/s.
     shapes : ndarray, shape (n_coordinates, n_modes), complex
         Mode shapes in the system's coordinates (DOFs of a Structure, outputs of a StateSpace),
-        each scaled so that its largest component is 1.
+        each scaled so that its largest component is 1 (dimensionless).
     coordinates : tuple of str
         Labels of the rows of ``shapes``.
     point_shapes : mapping of str to ndarray (n_directions, n_modes)
-        Mode shapes at the structure's named points (empty for a StateSpace).
+        Mode shapes at the structure's named points, scaled as ``shapes`` (dimensionless; empty
+        for a StateSpace).
     overdamped_roots : ndarray, shape (n_real,)
         Real non-zero roots, rad/s, ascending by magnitude.
     n_rigid_body : int
@@ -88,7 +89,13 @@ class Modes:
         }
 
     def plot(self, ax=None):
-        """Damping ratio (%) against natural frequency (Hz); returns the axes."""
+        """Damping ratio (%) against natural frequency (Hz); returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -144,6 +151,26 @@ def modes(system: Structure | StateSpace) -> Modes:
 
     Works for non-proportional and very heavy damping: the roots are those of the well-scaled
     first-order matrix of :mod:`chatterlab.dynamics._eigen`.
+
+    Parameters
+    ----------
+    system : Structure or StateSpace
+        The machine structure (M, D, K) or a state space (e.g. structure with drives).
+
+    Returns
+    -------
+    Modes
+        Undamped and damped natural frequencies (Hz), damping ratios and shapes, in ascending
+        frequency.
+
+    Examples
+    --------
+    An SDOF oscillator of 500 Hz, ζ = 3 %: the damped frequency is f·√(1 − ζ²).
+
+    >>> from chatterlab.dynamics import Structure
+    >>> m = modes(Structure.from_modal([500.0], [0.03], k=[2e7]))
+    >>> print(f"{m.freq_hz[0]:.2f} Hz, {m.damped_freq_hz[0]:.2f} Hz, zeta {m.zeta[0]:.3f}")
+    500.00 Hz, 499.77 Hz, zeta 0.030
     """
     with small_blas(state_count(system)):
         return _modes(system)

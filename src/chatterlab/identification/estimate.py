@@ -64,7 +64,13 @@ class FRFEstimate:
         return out
 
     def plot(self, ax=None):
-        """Real and imaginary parts (and the coherence, for H1); returns the axes."""
+        """Real and imaginary parts (and the coherence, for H1); returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
         import matplotlib.pyplot as plt
 
         rows = 2 if self.coherence is None else 3
@@ -116,7 +122,7 @@ def estimate_frf(
     t_or_fs : float or array_like
         Sample rate (Hz), or the uniform sample times (s).
     u, y : array_like, shape (n_t,)
-        Input force and measured response.
+        Input force, N, and measured response: m, m/s or m/s² as ``response`` says.
     method : {"h1", "fft"}
     nperseg, noverlap : int, optional
         Welch segment length and overlap (H1); default 1/8 of the record and half a segment.
@@ -130,6 +136,21 @@ def estimate_frf(
         Keep only frequencies in this closed band, Hz.
     output, input : str
         Channel names of the returned FRF.
+
+    Examples
+    --------
+    A periodic random force (N) through a known SDOF receptance (500 Hz, ζ = 3 %, k = 2·10⁷ N/m),
+    sampled at 8192 Hz for 1 s; the estimate recovers the FRF, 1/(2ζk) in magnitude at resonance:
+
+    >>> from chatterlab.dynamics import Structure, frf
+    >>> fs_hz, n = 8192.0, 8192
+    >>> force = np.random.default_rng(0).standard_normal(n)
+    >>> g = frf(Structure.from_modal([500.0], [0.03], k=[2e7]), np.fft.rfftfreq(n, 1.0 / fs_hz))
+    >>> y = np.fft.irfft(np.fft.rfft(force) * g.values[0, 0], n)
+    >>> est = estimate_frf(fs_hz, force, y, method="fft").frf
+    >>> i = int(np.argmax(np.abs(est.values[0, 0])))
+    >>> print(f"{est.freq_hz[i]:.0f} Hz, |G| * 2 zeta k = {abs(est.values[0, 0, i]) * 2 * 0.03 * 2e7:.4f}")
+    500 Hz, |G| * 2 zeta k = 1.0000
     """
     u = v.finite_array(u, "u", ndim=1)
     y = v.finite_array(y, "y", ndim=1)

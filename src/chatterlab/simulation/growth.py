@@ -84,7 +84,17 @@ def _extrema(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def dominant_frequency(t, y, *, start_fraction: float = 0.5) -> float:
-    """Peak frequency (Hz) of ``y`` over the later part ``t ≥ t₀ + start_fraction·span``."""
+    """Peak frequency (Hz) of ``y`` over the later part ``t ≥ t₀ + start_fraction·span``.
+
+    Parameters
+    ----------
+    t : array_like, shape (n_t,)
+        Sample times, s (uniform).
+    y : array_like, shape (n_t,)
+        The signal, any unit.
+    start_fraction : float
+        Fraction of the span before the analysed window (dimensionless, 0…1).
+    """
     t, y, sel = _window(t, y, start_fraction)
     seg = y[sel] - np.mean(y[sel])
     dt = float(np.mean(np.diff(t[sel])))
@@ -106,13 +116,14 @@ def fit_growth(t, y, *, start_fraction: float = 0.5, trim_fraction: float = 0.0,
     t : array_like, shape (n_t,)
         Uniform times, s.
     y : array_like, shape (n_t,)
-        The vibration about its equilibrium.
+        The vibration about its equilibrium, any unit (m for a displacement).
     start_fraction : float
         The fit starts after this fraction of the run.
     trim_fraction : float
         Fraction of the extrema dropped at each end of the window.
     floor : float
-        Extrema with ``|y| ≤ floor`` (rounding noise of a vibration that has died out) are ignored.
+        Extrema with ``|y| ≤ floor`` (rounding noise of a vibration that has died out) are ignored;
+        in the unit of ``y``.
     """
     if not 0.0 <= trim_fraction < 0.5:
         raise ModelError(f"trim_fraction: expected 0 <= value < 0.5, got {trim_fraction!r}")
