@@ -6,7 +6,8 @@ the residual vector
 * ``w_f · (f_r − f_t)/f_t`` for every target natural frequency ``f_t`` (Hz),
 * ``w_ζ · (ζ_r − ζ_t)/ζ_t`` for every target damping ratio ``ζ_t`` (fraction of critical),
 * ``w_b · (b − b_t)/b_t`` for an optional target limit width ``b_t`` (m), with
-  ``b = −1/(2 C0 min_ω Re G_y(jω))`` (paper eq. 7) of the oriented FRF of an :class:`OrthogonalCut`,
+  ``b = −1/(2 C0 min_ω Re G_y(jω))`` (paper eq. 7, :func:`chatterlab.process.b_lim_min`) of the
+  oriented FRF of an :class:`OrthogonalCut`,
 
 where ``r`` is the computed mode paired with the target, by MAC with a given target shape, by the
 dominant direction of the mode at a point, or by the nearest frequency (see :func:`pair_modes`).
@@ -25,10 +26,11 @@ import numpy as np
 from scipy import optimize
 
 from chatterlab import _validation as v
-from chatterlab.dynamics import StateSpace, Structure, modes
+from chatterlab.dynamics import Structure, modes
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.paths import set_path
 from chatterlab.process.cut import OrthogonalCut
+from chatterlab.process.minimum import System, b_lim_min
 
 __all__ = [
     "Parameter",
@@ -37,11 +39,9 @@ __all__ = [
     "UpdateResult",
     "update_model",
     "pair_modes",
-    "b_lim_min",
     "builder_from_data",
 ]
 
-System = Structure | StateSpace
 Pairing = Literal["auto", "mac", "direction", "frequency"]
 
 
@@ -368,24 +368,6 @@ def pair_modes(
         taken.add(r)
         out.append(r)
     return np.array(out, dtype=int)
-
-
-def b_lim_min(system: System, cut: OrthogonalCut, freq_hz=None, *, point: str = "tool") -> float:
-    """Minimum limit width ``b_lim,min = −1/(2 C0 min Re G_y)`` (paper eq. 7), m.
-
-    ``G_y`` is the oriented receptance of ``cut`` at ``point``, sampled on ``freq_hz`` (Hz; default
-    a grid around the modes) with its minima refined, as :func:`chatterlab.process.lobes` does.
-    Returns ``inf`` when ``Re G_y`` is nowhere negative (unconditionally stable).
-    """
-    from chatterlab.process import lobes
-
-    try:
-        # b_lim,min does not depend on the spindle speed: a short speed grid keeps this cheap.
-        return float(lobes(system, cut, speed_rpm=(2000.0, 3000.0), n_speeds=4, point=point, freq_hz=freq_hz).b_lim_min_m)
-    except ModelError as exc:
-        if "Re G_y >= 0" in str(exc):
-            return float("inf")
-        raise
 
 
 # --------------------------------------------------------------------------- the fit

@@ -25,7 +25,8 @@ import numpy as np
 from chatterlab.identification import BLimTarget, ModeTarget, Parameter, UpdateResult, update_model
 from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.identification.updating import b_lim_min, builder_from_data, pair_modes
+from chatterlab.identification.updating import builder_from_data, pair_modes
+from chatterlab.process import b_lim_min
 from chatterlab.paths import get_path, set_path
 from chatterlab.models.cross_slide import OPERATIONS, cross_slide, entries, value
 
