@@ -25,7 +25,7 @@ from threadpoolctl import threadpool_info
 from chatterlab import _threads
 from chatterlab.dynamics import modes
 from chatterlab.models import cross_slide
-from chatterlab.report import paper_results
+from chatterlab.models.paper import paper_results
 
 
 def _timed(fn, repeat: int) -> tuple[float, float]:

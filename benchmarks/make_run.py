@@ -73,7 +73,7 @@ def main() -> None:
         import matplotlib
 
         matplotlib.use("Agg")
-        from chatterlab.report import paper_results
+        from chatterlab.models.paper import paper_results
 
         sizes = {} if args.full else dict(n_freq=120, n_speeds=60, delta=np.logspace(9.0, 11.0, 3), n_stroke=3)
         results = paper_results(**sizes)

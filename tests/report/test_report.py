@@ -105,10 +105,10 @@ def test_report_html_parses_and_embeds_the_figures(results, paper_quick_out, tmp
 @pytest.fixture
 def quick_paper(results, monkeypatch):
     """``chatterlab paper`` with the shared analyses and no figures: only the command's files are under test."""
-    import chatterlab.report
+    import chatterlab.models.paper
     import chatterlab.report.figures
 
-    monkeypatch.setattr(chatterlab.report, "paper_results", lambda model, **sizes: results)
+    monkeypatch.setattr(chatterlab.models.paper, "paper_results", lambda model, **sizes: results)
     monkeypatch.setattr(chatterlab.report.figures, "all_figures", lambda results: {})
 
 

@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from chatterlab.dynamics import frf
 from chatterlab.report import render_report
-from chatterlab.report.paper import DIRECTIONS, SWEEP_MAX_FREQ_HZ
+from chatterlab.models.paper import DIRECTIONS, SWEEP_MAX_FREQ_HZ
 
 
 @pytest.fixture

@@ -1,7 +1,7 @@
 """What a long command tells the user while it runs, and how warnings look on the command line.
 
 :class:`Progress` is the callback the long API functions take (``progress(stage, done, total)``,
-e.g. :func:`~chatterlab.report.paper_results`): on a terminal it writes one line per stage to
+e.g. :func:`~chatterlab.models.paper.paper_results`): on a terminal it writes one line per stage to
 stderr — ``chatterlab paper: lobes 5/27, 4 s, about 9 s left`` — and nothing at all when stderr is
 piped or redirected or with ``--quiet``, so scripts see only the results.  Counted stages are
 shown at most once a second; the estimate of the time left assumes the remaining steps take as

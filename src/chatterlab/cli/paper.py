@@ -76,7 +76,8 @@ def _print_summary(s: dict, out: Path) -> None:
 
 def run(args) -> int:
     from chatterlab.models import cross_slide
-    from chatterlab.report import paper_results, write_report
+    from chatterlab.models.paper import paper_results
+    from chatterlab.report import write_report
     from chatterlab.report.figures import all_figures, save_figures
 
     args.progress("building the model")

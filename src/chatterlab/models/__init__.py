@@ -4,6 +4,9 @@ Every built-in machine is named in :data:`BUILT_IN`: that name stands for a mode
 is taken (``--model cross_slide`` on the command line, ``model = "cross_slide"`` in a study file).
 Its builder returns the model and, called again as ``builder(data=...)``, rebuilds it from edited data.
 Importing this package registers the model-file format ``"cross-slide"`` with :mod:`chatterlab.machine`.
+The cross slide's calibration (:mod:`chatterlab.models.calibration`) and the paper's analyses on it
+(:mod:`chatterlab.models.paper`: ``paper_results``, Table V, the δ and stroke studies) are submodules
+that this package does not import, so loading a model stays light.
 """
 
 from chatterlab.errors import ConfigError

@@ -1,7 +1,10 @@
-"""The paper report: analyses of the built-in cross slide, their figures and the HTML report."""
+"""The paper report: the figures and the HTML report of the cross slide's analyses.
+
+The analyses themselves (:func:`~chatterlab.models.paper.paper_results`, Table V, the exact check,
+the δ and stroke studies) live in :mod:`chatterlab.models.paper`; this package draws and writes them.
+"""
 
 from chatterlab.report import figures
 from chatterlab.report.html import render_report, write_report
-from chatterlab.report.paper import PaperResults, assumptions, paper_results, swept_sine_inertance
 
-__all__ = ["PaperResults", "assumptions", "figures", "paper_results", "render_report", "swept_sine_inertance", "write_report"]
+__all__ = ["figures", "render_report", "write_report"]

@@ -1,4 +1,4 @@
-"""Figures of the paper report, each from a :class:`~chatterlab.report.paper.PaperResults`.
+"""Figures of the paper report, each from a :class:`~chatterlab.models.paper.PaperResults`.
 
 Every function returns a new matplotlib ``Figure`` (never shown; works headless with
 ``MPLBACKEND=Agg``); :func:`all_figures` returns them by file name and :func:`save_figures` writes
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chatterlab.report.paper import DIRECTIONS, OPERATIONS, PaperResults
+from chatterlab.models.paper import DIRECTIONS, OPERATIONS, PaperResults
 
 __all__ = ["table_v", "inertance", "lobe_diagram", "delta_sensitivity", "stroke", "all_figures", "save_figures",
            "png_bytes"]

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab.report.figures import png_bytes
-from chatterlab.report.paper import DIRECTIONS, SWEEP_AMPLITUDE_N, SWEEP_MAX_FREQ_HZ, SWEEP_RATE_HZ_PER_S, PaperResults, assumptions
+from chatterlab.models.paper import DIRECTIONS, SWEEP_AMPLITUDE_N, SWEEP_MAX_FREQ_HZ, SWEEP_RATE_HZ_PER_S, PaperResults, assumptions
 
 __all__ = ["write_report", "render_report", "png_bytes"]
 

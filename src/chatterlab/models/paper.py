@@ -2,7 +2,7 @@
 
 :func:`paper_results` runs them all on a :class:`~chatterlab.models.CrossSlide` and returns a
 :class:`PaperResults`; :mod:`chatterlab.report.figures` draws it and :mod:`chatterlab.report.html`
-writes the report.
+writes the report (``report`` draws and writes, it computes nothing of its own).
 
 * Table V — natural frequencies and damping ratios of the model with its drives coupled, the
   modes paired with the paper's by their dominant direction at the tool.
