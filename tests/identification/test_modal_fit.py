@@ -12,7 +12,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from chatterlab.dynamics import FRF, Point, Structure, frf, modes
-from chatterlab.errors import ConfigError, ModelError
+from chatterlab.errors import ModelError
 from chatterlab.identification import (
     ModalFit,
     ModeTarget,
@@ -258,7 +258,7 @@ def test_nonproportional_two_dof_matches_modes():
     assert_allclose(fit.synthesize().values, g.values, rtol=0, atol=1e-6 * np.abs(g.values).max())
     # complex modes: the modal constants are not real; several driving points need a name
     assert np.max(np.abs(fit.modal_constants().imag)) > 0.01 * np.max(np.abs(fit.modal_constants()))
-    with pytest.raises(ConfigError, match="channel"):
+    with pytest.raises(ModelError, match="channel"):
         fit.modal_stiffness()
     with pytest.warns(UserWarning, match="complex modal constant"):
         fit.modal_stiffness("x2")
@@ -310,27 +310,27 @@ def test_synthesize_to_dict_and_plots():
 # ----------------------------------------------------------------------------- bad input
 def test_bad_input_names_the_argument():
     g, _ = five_modes()
-    with pytest.raises(ConfigError, match="frf"):
+    with pytest.raises(ModelError, match="frf"):
         fit_modes(g.values)
-    with pytest.raises(ConfigError, match="freq_range_hz"):
+    with pytest.raises(ModelError, match="freq_range_hz"):
         fit_modes(g, freq_range_hz=(900.0, 1000.0))  # empty band
-    with pytest.raises(ConfigError, match="freq_range_hz"):
+    with pytest.raises(ModelError, match="freq_range_hz"):
         fit_modes(g, freq_range_hz=(500.0, 100.0))
-    with pytest.raises(ConfigError, match="freq_range_hz"):
+    with pytest.raises(ModelError, match="freq_range_hz"):
         fit_modes(g, freq_range_hz=(100.0, float("nan")))
-    with pytest.raises(ConfigError, match="max_order"):
+    with pytest.raises(ModelError, match="max_order"):
         fit_modes(g, freq_range_hz=(100.0, 110.0), max_order=40)  # 41 frequencies, order 40
-    with pytest.raises(ConfigError, match="freq_range_hz"):
+    with pytest.raises(ModelError, match="freq_range_hz"):
         fit_modes(g, freq_range_hz=(100.0, 102.0))  # too few for any stabilisation diagram
-    with pytest.raises(ConfigError, match="max_order"):
+    with pytest.raises(ModelError, match="max_order"):
         fit_modes(g, max_order=1)
-    with pytest.raises(ConfigError, match="n_modes"):
+    with pytest.raises(ModelError, match="n_modes"):
         fit_modes(g, n_modes=0)
-    with pytest.raises(ConfigError, match="residuals"):
+    with pytest.raises(ModelError, match="residuals"):
         fit_modes(g, residuals=True)
-    with pytest.raises(ConfigError, match="zeta_tol"):
+    with pytest.raises(ModelError, match="zeta_tol"):
         StabilizationCriteria(zeta_tol=0.0)
-    with pytest.raises(ConfigError, match="n_stable"):
+    with pytest.raises(ModelError, match="n_stable"):
         StabilizationCriteria(n_stable=0)
     with pytest.raises(ModelError, match="n_modes"):
         fit_modes(g, n_modes=30, max_order=20)

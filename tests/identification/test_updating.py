@@ -125,22 +125,22 @@ def test_set_path_and_builder_from_data():
 
 
 def test_bad_input_is_rejected():
-    with pytest.raises(ConfigError, match="outside its bounds"):
+    with pytest.raises(ModelError, match="outside its bounds"):
         Parameter("k", 10.0, 1.0, 5.0)
-    with pytest.raises(ConfigError, match="lower > 0"):
+    with pytest.raises(ModelError, match="lower > 0"):
         Parameter("k", 1.0, 0.0, 5.0, log=True)
-    with pytest.raises(ConfigError, match="lower < upper"):
+    with pytest.raises(ModelError, match="lower < upper"):
         Parameter("k", 1.0, 1.0, 1.0)
     with pytest.raises(ModelError, match="freq_hz"):
         ModeTarget(-5.0)
-    with pytest.raises(ConfigError, match="shape_channels"):
+    with pytest.raises(ModelError, match="shape_channels"):
         ModeTarget(5.0, shape=[1.0, 2.0], shape_channels=("tool.u",))
     build = lambda p: chain(p["k1"], 1e6)  # noqa: E731
-    with pytest.raises(ConfigError, match="at least one parameter"):
+    with pytest.raises(ModelError, match="at least one parameter"):
         update_model(build, [], [ModeTarget(100.0)])
-    with pytest.raises(ConfigError, match="unique"):
+    with pytest.raises(ModelError, match="unique"):
         update_model(build, [Parameter("k1", 1e6, 1e5, 1e7)] * 2, [ModeTarget(100.0)])
     with pytest.raises(ModelError, match="fewer than the 3 targets"):
         update_model(build, [Parameter("k1", 1e6, 1e5, 1e7)], [ModeTarget(100.0)] * 3)
-    with pytest.raises(ConfigError, match="not one of"):
+    with pytest.raises(ModelError, match="not one of"):
         pair_modes(chain(1e6, 1e6), [ModeTarget(100.0, direction="z")])

@@ -7,7 +7,7 @@ import numpy as np
 from chatterlab import units
 from chatterlab.cli._common import figure_writer, file_options, json_text, parse_range, positive_option
 from chatterlab.cli._measured import read_measured_frf
-from chatterlab.errors import ConfigError
+from chatterlab.errors import ConfigError, ModelError
 
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
 FLAGS = {
@@ -95,7 +95,7 @@ def run(args) -> int:
                     residuals=args.residuals, refine=args.refine)
     try:
         o, i = fit.driving_point(args.channel)
-    except ConfigError:
+    except ModelError:  # no driving point: the fit has no modal stiffness
         if args.channel or args.model_out:
             raise
         stiffness = None

@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import optimize
 
-from chatterlab.errors import ConfigError
+from chatterlab.errors import ModelError
 
 __all__ = [
     "PoleStatus",
@@ -86,11 +86,11 @@ class StabilizationCriteria:
         for name in ("freq_tol", "zeta_tol"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0 < value < 1):
-                raise ConfigError(f"criteria.{name}: expected a number in (0, 1), got {value!r}")
+                raise ModelError(f"criteria.{name}: expected a number in (0, 1), got {value!r}")
         if not (isinstance(self.mac_min, (int, float)) and 0 <= self.mac_min <= 1):
-            raise ConfigError(f"criteria.mac_min: expected a number in [0, 1], got {self.mac_min!r}")
+            raise ModelError(f"criteria.mac_min: expected a number in [0, 1], got {self.mac_min!r}")
         if not isinstance(self.n_stable, (int, np.integer)) or isinstance(self.n_stable, bool) or self.n_stable < 1:
-            raise ConfigError(f"criteria.n_stable: expected an integer >= 1, got {self.n_stable!r}")
+            raise ModelError(f"criteria.n_stable: expected an integer >= 1, got {self.n_stable!r}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -48,7 +48,7 @@ import numpy as np
 
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF
-from chatterlab.errors import ConfigError, ModelError
+from chatterlab.errors import ModelError
 from chatterlab.identification import _lscf
 from chatterlab.identification._lscf import PoleStatus, Stabilization, StabilizationCriteria
 from chatterlab.identification.updating import ModeTarget
@@ -164,13 +164,13 @@ class ModalFit:
         if channel is None:
             common = [o for o in self.outputs if o in self.inputs]
             if len(common) != 1:
-                raise ConfigError(
+                raise ModelError(
                     f"channel: expected the name of a driving point (an output that is also an input), "
                     f"the fit has {common or 'none'}"
                 )
             channel = common[0]
         if channel not in self.outputs or channel not in self.inputs:
-            raise ConfigError(
+            raise ModelError(
                 f"channel: {channel!r} is not a driving point; outputs {list(self.outputs)}, inputs {list(self.inputs)}"
             )
         return self.outputs.index(channel), self.inputs.index(channel)
@@ -262,7 +262,7 @@ class ModalFit:
         """Plain-Python form (JSON-ready); complex arrays as ``{"real": …, "imag": …}``."""
         try:
             o, i = self.driving_point()
-        except ConfigError:
+        except ModelError:
             stiffness = None
         else:
             with warnings.catch_warnings():
@@ -293,7 +293,7 @@ class ModalFit:
         import matplotlib.pyplot as plt
 
         if kind not in ("bode", "re_im"):
-            raise ConfigError(f"kind: expected 'bode' or 're_im', got {kind!r}")
+            raise ModelError(f"kind: expected 'bode' or 're_im', got {kind!r}")
         if ax is None:
             _, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
         ax = np.atleast_1d(ax)
@@ -338,23 +338,23 @@ class ModalFit:
 # --------------------------------------------------------------------- fitting
 def _index(names: tuple[str, ...], name: str, argument: str) -> int:
     if name not in names:
-        raise ConfigError(f"{argument}: expected one of the fitted channels {list(names)}, got {name!r}")
+        raise ModelError(f"{argument}: expected one of the fitted channels {list(names)}, got {name!r}")
     return names.index(name)
 
 
 def _band(frf: FRF, freq_range_hz, outputs, inputs) -> FRF:
     """The receptance in the band, channels selected; the 0 Hz point of a mobility/inertance dropped."""
     if not isinstance(frf, FRF):
-        raise ConfigError(f"frf: expected a chatterlab.dynamics.FRF, got {type(frf).__name__}")
+        raise ModelError(f"frf: expected a chatterlab.dynamics.FRF, got {type(frf).__name__}")
     g = frf.select(outputs=outputs, inputs=inputs)
     f = g.freq_hz
     if freq_range_hz is not None:
         try:
             lo, hi = (float(x) for x in freq_range_hz)
         except (TypeError, ValueError):
-            raise ConfigError(f"freq_range_hz: expected (min, max) in Hz, got {freq_range_hz!r}") from None
+            raise ModelError(f"freq_range_hz: expected (min, max) in Hz, got {freq_range_hz!r}") from None
         if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo < hi):
-            raise ConfigError(f"freq_range_hz: expected 0 <= min < max (Hz), got {freq_range_hz!r}")
+            raise ModelError(f"freq_range_hz: expected 0 <= min < max (Hz), got {freq_range_hz!r}")
         keep = (f >= lo) & (f <= hi)
     else:
         lo, hi = float(f[0]), float(f[-1])
@@ -362,7 +362,7 @@ def _band(frf: FRF, freq_range_hz, outputs, inputs) -> FRF:
     if g.form != "receptance":
         keep &= f > 0  # a mobility or inertance says nothing of the receptance at 0 Hz
     if np.count_nonzero(keep) < 2:
-        raise ConfigError(
+        raise ModelError(
             f"freq_range_hz: the band {lo:g}–{hi:g} Hz holds {np.count_nonzero(keep)} frequencies of the FRF "
             f"({f[0]:g}–{f[-1]:g} Hz)"
         )
@@ -419,30 +419,30 @@ def fit_modes(
     (100.0, 0.02, '1e+07')
     """
     if not isinstance(criteria, StabilizationCriteria):
-        raise ConfigError(f"criteria: expected a StabilizationCriteria, got {type(criteria).__name__}")
+        raise ModelError(f"criteria: expected a StabilizationCriteria, got {type(criteria).__name__}")
     if n_modes is not None and (isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1):
-        raise ConfigError(f"n_modes: expected an integer >= 1, got {n_modes!r}")
+        raise ModelError(f"n_modes: expected an integer >= 1, got {n_modes!r}")
     if residuals not in _POWERS:
-        raise ConfigError(f"residuals: expected one of {list(_POWERS)}, got {residuals!r}")
+        raise ModelError(f"residuals: expected one of {list(_POWERS)}, got {residuals!r}")
     g = _band(frf, freq_range_hz, outputs, inputs)
     n_out, n_in, n_freq = g.values.shape
     limit = (n_freq - 1) // 2
     if max_order is None:
         max_order = min(max(8, _DEFAULT_MAX_ORDER // n_in), limit)
         if max_order < max(2, criteria.n_stable + 1):
-            raise ConfigError(
+            raise ModelError(
                 f"freq_range_hz: the band holds {n_freq} frequencies, too few for a stabilisation diagram "
                 f"(at least {2 * (criteria.n_stable + 1) + 1} needed)"
             )
     elif isinstance(max_order, bool) or not isinstance(max_order, (int, np.integer)) or max_order < 2:
-        raise ConfigError(f"max_order: expected an integer >= 2, got {max_order!r}")
+        raise ModelError(f"max_order: expected an integer >= 2, got {max_order!r}")
     elif max_order > limit:
-        raise ConfigError(
+        raise ModelError(
             f"max_order: {max_order} needs at least {2 * max_order + 1} frequencies in the band, "
             f"freq_range_hz holds {n_freq}"
         )
     if max_order <= criteria.n_stable:
-        raise ConfigError(f"max_order: expected more than criteria.n_stable = {criteria.n_stable}, got {max_order}")
+        raise ModelError(f"max_order: expected more than criteria.n_stable = {criteria.n_stable}, got {max_order}")
     omega = g.omega
     f_lo, f_hi = float(g.freq_hz[0]), float(g.freq_hz[-1])
 
@@ -451,7 +451,7 @@ def fit_modes(
     s_out = np.sqrt(np.mean(np.abs(H) ** 2, axis=(1, 2)))
     s_in = np.sqrt(np.mean(np.abs(H / s_out[:, None, None]) ** 2, axis=(0, 2)))
     if np.any(s_out == 0) or np.any(s_in == 0):
-        raise ConfigError("frf: a channel is zero over the whole band; select the channels to fit")
+        raise ModelError("frf: a channel is zero over the whole band; select the channels to fit")
     Hs = H / s_out[:, None, None] / s_in[None, :, None]
 
     per_order = _lscf.lscf_poles(omega, Hs, range(1, max_order + 1))

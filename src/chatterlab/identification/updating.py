@@ -27,7 +27,7 @@ from scipy import optimize
 
 from chatterlab import _validation as v
 from chatterlab.dynamics import Structure, modes
-from chatterlab.errors import ConfigError, ModelError
+from chatterlab.errors import ModelError
 from chatterlab.paths import set_path
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.minimum import System, b_lim_min
@@ -70,18 +70,18 @@ class Parameter:
         for attr in ("initial", "lower", "upper"):
             value = getattr(self, attr)
             if not np.isfinite(float(value)):
-                raise ConfigError(f"parameter {self.name!r}: {attr} must be finite, got {value!r}")
+                raise ModelError(f"parameter {self.name!r}: {attr} must be finite, got {value!r}")
             object.__setattr__(self, attr, float(value))
         if not self.lower < self.upper:
-            raise ConfigError(f"parameter {self.name!r}: expected lower < upper, got [{self.lower}, {self.upper}]")
+            raise ModelError(f"parameter {self.name!r}: expected lower < upper, got [{self.lower}, {self.upper}]")
         if not self.lower <= self.initial <= self.upper:
-            raise ConfigError(
+            raise ModelError(
                 f"parameter {self.name!r}: initial {self.initial:g} is outside its bounds [{self.lower:g}, {self.upper:g}]"
             )
         if self.log and self.lower <= 0:
-            raise ConfigError(f"parameter {self.name!r}: log scaling needs lower > 0, got {self.lower:g}")
+            raise ModelError(f"parameter {self.name!r}: log scaling needs lower > 0, got {self.lower:g}")
         if not self.log and self.initial == 0:
-            raise ConfigError(f"parameter {self.name!r}: initial must be non-zero (it sets the scale), or use log=True")
+            raise ModelError(f"parameter {self.name!r}: initial must be non-zero (it sets the scale), or use log=True")
 
     def to_internal(self, value: float) -> float:
         return float(np.log(value)) if self.log else value / abs(self.initial)
@@ -130,7 +130,7 @@ class ModeTarget:
         if self.shape is not None:
             shape = np.asarray(self.shape, dtype=complex).ravel()
             if shape.size != len(self.shape_channels) or shape.size == 0:
-                raise ConfigError(
+                raise ModelError(
                     f"target {self.label or self.freq_hz}: shape has {shape.size} entries but "
                     f"{len(self.shape_channels)} shape_channels"
                 )
@@ -344,23 +344,23 @@ def pair_modes(
         distance = np.abs(logf - np.log(t.freq_hz))
         if how == "mac":
             if t.shape is None:
-                raise ConfigError(f"pairing 'mac': target {t.label or t.freq_hz} has no shape")
+                raise ModelError(f"pairing 'mac': target {t.label or t.freq_hz} has no shape")
             shapes = _shapes_at(system, mds, t.shape_channels)
             score = -np.array([_mac(t.shape, shapes[:, r]) for r in range(len(mds))])
         elif how == "direction":
             if not t.direction:
-                raise ConfigError(f"pairing 'direction': target {t.label or t.freq_hz} has no direction")
+                raise ModelError(f"pairing 'direction': target {t.label or t.freq_hz} has no direction")
             if dominant is None:
                 chans = _point_channels(system, point)
                 dirs = [c.split(".", 1)[1] for c in chans]
                 dominant = np.argmax(np.abs(_shapes_at(system, mds, chans)), axis=0)
             if t.direction not in dirs:
-                raise ConfigError(f"target {t.label or t.freq_hz}: direction {t.direction!r} is not one of {dirs}")
+                raise ModelError(f"target {t.label or t.freq_hz}: direction {t.direction!r} is not one of {dirs}")
             score = distance + np.where(dominant == dirs.index(t.direction), 0.0, np.inf)
         elif how == "frequency":
             score = distance
         else:
-            raise ConfigError(f"pairing: expected 'auto', 'mac', 'direction' or 'frequency', got {pairing!r}")
+            raise ModelError(f"pairing: expected 'auto', 'mac', 'direction' or 'frequency', got {pairing!r}")
         score = np.where([r in taken for r in range(len(mds))], np.inf, score)
         if not np.isfinite(score).any():
             raise ModelError(f"target {t.label or t.freq_hz}: no computed mode is left to pair with ({how})")
@@ -411,12 +411,12 @@ def update_model(
     params = tuple(parameters)
     tgts = tuple(targets)
     if not params:
-        raise ConfigError("parameters: give at least one parameter to fit")
+        raise ModelError("parameters: give at least one parameter to fit")
     if not tgts and b_lim is None:
-        raise ConfigError("targets: give at least one mode target or a b_lim target")
+        raise ModelError("targets: give at least one mode target or a b_lim target")
     names = [p.name for p in params]
     if len(set(names)) != len(names):
-        raise ConfigError(f"parameters: names must be unique, got {names}")
+        raise ModelError(f"parameters: names must be unique, got {names}")
     residual_names = []
     for i, t in enumerate(tgts):
         label = t.label or f"mode {i + 1}"
@@ -427,7 +427,7 @@ def update_model(
         residual_names.append("b_lim,min")
     n_res = len(residual_names)
     if n_res < 1:
-        raise ConfigError("targets: nothing to fit")
+        raise ModelError("targets: nothing to fit")
     evaluations = 0
 
     def values_of(x: np.ndarray) -> dict[str, float]:
