@@ -25,10 +25,10 @@ import numpy as np
 from chatterlab.dynamics import FRF, modes
 from chatterlab.identification import identify_swept_sine
 from chatterlab.identification.updating import pair_modes
-from chatterlab.paths import set_path
 from chatterlab.models import CrossSlide, cross_slide
 from chatterlab.models.calibration import targets
 from chatterlab.models.cross_slide import entries, unit_scale, value
+from chatterlab.paths import set_path
 from chatterlab.process import OrthogonalCut, b_lim_min, characteristic_roots, lobes, oriented_receptance
 
 __all__ = ["PaperResults", "paper_results", "swept_sine_inertance", "assumptions", "OPERATIONS", "DIRECTIONS",

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from chatterlab.report.figures import png_bytes
 from chatterlab.models.paper import DIRECTIONS, SWEEP_AMPLITUDE_N, SWEEP_MAX_FREQ_HZ, SWEEP_RATE_HZ_PER_S, PaperResults, assumptions
+from chatterlab.report.figures import png_bytes
 
 __all__ = ["write_report", "render_report", "png_bytes"]
 
