@@ -6,8 +6,13 @@ file, an option of a reader, a parameter path — is a ``ConfigError``; a broken
 ``DataFormatError``.  All are ``ValueError``s.
 """
 
+import ast
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+import chatterlab
 
 from chatterlab.drive import PI, PMSM
 from chatterlab.dynamics import FRF, Point, Structure, frf, modes
@@ -84,3 +89,23 @@ def test_every_class_is_caught_as_a_value_error():
     with pytest.raises(ValueError):
         fit_modes(sdof_frf(), n_modes=0)
     assert len(modes(sdof())) == 1  # the fixtures above are valid models: only the bad argument fails
+
+
+COMPUTING_PACKAGES = ("dynamics", "fe", "mechanics", "drive", "process", "simulation", "identification")
+
+
+def test_no_computing_package_raises_a_config_error_outside_its_model_file_reader():
+    # The rule, for every raise and not only the calls above: a computing package's own checks are
+    # ModelErrors; only its reader of model-file tables (model_file.py) speaks of what a user wrote.
+    root = Path(chatterlab.__file__).parent
+    found = []
+    for package in COMPUTING_PACKAGES:
+        for path in sorted((root / package).rglob("*.py")):
+            if path.name == "model_file.py":
+                continue
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.Raise) and node.exc is not None:
+                    call = node.exc.func if isinstance(node.exc, ast.Call) else node.exc
+                    if isinstance(call, ast.Name) and call.id == "ConfigError":
+                        found.append(f"{path.relative_to(root)}:{node.lineno}")
+    assert not found, "ConfigError raised for an argument of a computing package: " + ", ".join(found)
