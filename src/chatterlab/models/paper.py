@@ -2,7 +2,7 @@
 
 :func:`paper_results` runs them all on a :class:`~chatterlab.models.CrossSlide` and returns a
 :class:`PaperResults`; :mod:`chatterlab.report.figures` draws it and :mod:`chatterlab.report.html`
-writes the report.
+writes the report (``report`` draws and writes, it computes nothing of its own).
 
 * Table V — natural frequencies and damping ratios of the model with its drives coupled, the
   modes paired with the paper's by their dominant direction at the tool.
@@ -24,12 +24,12 @@ import numpy as np
 
 from chatterlab.dynamics import FRF, modes
 from chatterlab.identification import identify_swept_sine
-from chatterlab.identification.updating import b_lim_min, pair_modes
-from chatterlab.paths import set_path
+from chatterlab.identification.updating import pair_modes
 from chatterlab.models import CrossSlide, cross_slide
 from chatterlab.models.calibration import targets
 from chatterlab.models.cross_slide import entries, unit_scale, value
-from chatterlab.process import OrthogonalCut, characteristic_roots, lobes, oriented_receptance
+from chatterlab.paths import set_path
+from chatterlab.process import OrthogonalCut, b_lim_min, characteristic_roots, lobes, oriented_receptance
 
 __all__ = ["PaperResults", "paper_results", "swept_sine_inertance", "assumptions", "OPERATIONS", "DIRECTIONS",
            "FREQ_BAND_HZ", "EXACT_CHECK_FACTORS", "SWEEP_AMPLITUDE_N", "SWEEP_RATE_HZ_PER_S", "SWEEP_MAX_FREQ_HZ"]
