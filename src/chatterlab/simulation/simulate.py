@@ -415,77 +415,63 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
     return C @ X + Dff @ U, "dense"
 
 
-def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionPort], cut,
-               saturations: Sequence[BoundSaturation], progress=None):
-    """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc)."""
-    n_st, n_in = ss.n_states, len(ss.inputs)
-    n = U.shape[1]
-    C = ss.C[out_idx]
-    has_ext = bool(np.any(U))
-    # drive limits correct the derivatives of a few states: unit input columns on those states
-    corr_targets = [j for sat in saturations for j in sat.targets]
-    B_corr = np.zeros((n_st, len(corr_targets)))
-    B_corr[corr_targets, np.arange(len(corr_targets))] = 1.0
-    B_ext = np.hstack([np.asarray(ss.B), B_corr])
-    n_in_all = B_ext.shape[1]
-    # Both propagators are built for FOH; an input held constant (ZOH) uses G_held = G_now + G_next.
-    foh = hold == "foh"
-    if cut is not None:
-        b_f, c_n = _force_column(ss, cut)
-        k_c = cut.stiffness_n_m
-        B_aug = np.hstack([B_ext, b_f[:, None]])
-        free = discretize(ss.A, B_aug, hs, hold="foh")
-        cutting = discretize(ss.A - k_c * np.outer(b_f, c_n), B_aug, hs, hold="foh")
-        delay_steps = cut.delay_s / hs
-        lag, weights = delay_weights(delay_steps, cut.interpolation)
-        n_hist = lag + weights.size + 1
-        steady_force = k_c * cut.feed_m
-        x_static = static_state(ss, b_f, steady_force) if cut.feed_m > 0 else np.zeros(n_st)
-        s_steady = float(c_n @ x_static)
-        # surface[k + n_hist] is s(t_k); the prefix is the steady surface of previous revolutions
-        surface = np.full(n + n_hist, s_steady)
-        ext_free = free.G_now[:, :n_in_all], free.G_next[:, :n_in_all], free.G_held[:, :n_in_all]
-        ext_cut = cutting.G_now[:, :n_in_all], cutting.G_next[:, :n_in_all], cutting.G_held[:, :n_in_all]
-        w_cut = cutting.G_now[:, n_in_all], cutting.G_next[:, n_in_all]
-        x = x_static.copy() if x0 is None else _initial(x0, ss)
-    else:
-        free = discretize(ss.A, B_ext, hs, hold="foh")
-        ext_free = free.G_now, free.G_next, free.G_held
-        x = np.zeros(n_st) if x0 is None else _initial(x0, ss)
+class _Propagator(NamedTuple):
+    """One step ``x_{k+1} = Φ x_k + G_now u_k + G_next u_{k+1}`` of an exact FOH discretisation (:mod:`.discretize`).
 
-    # one product per step gives every probed quantity: outputs, normal displacement, velocities
-    n_out, n_fr = len(out_idx), len(friction_ports)
-    probe_rows = [C] + ([c_n[None]] if cut is not None else []) + [p.velocity_row[None] for p in friction_ports]
-    probes = np.vstack(probe_rows)
-    Y = np.empty((n_out, n))
-    fr_force = np.zeros((n_fr, n))
-    fr_vel = np.zeros((n_fr, n))
-    fr_laws = [(p.element.force_law(), p.input_index) for p in friction_ports]
-    u_held = np.zeros(n_in_all)  # friction forces and drive-limit corrections, held over the step
-    n_sat = len(saturations)
-    sat_cols = np.cumsum([0] + [len(sat.targets) for sat in saturations])
-    sat_log = np.zeros((n_sat, 3, n))  # limited current command, voltage, saturated flag
-    if cut is not None:
-        chip = np.empty(n)
-        cut_force = np.empty(n)
-        in_cut = np.empty(n, dtype=bool)
-        feed, keep_contact = cut.feed_m, not cut.loss_of_contact
-        w_list = weights.tolist()
-        taps = range(len(w_list))
+    The external inputs (the first ``n_inputs`` columns) are sliced once here, not at every step;
+    an input held constant (ZOH) uses ``G_held = G_now + G_next``.
+    """
 
-        def delayed(k: int) -> float:
-            """s(t_k − T_d) from the stored surface."""
-            base = k + n_hist - lag
-            return sum(w_list[j] * surface[base - j] for j in taps)
+    Phi: np.ndarray  # (n_states, n_states)
+    G_now_ext: np.ndarray  # (n_states, n_inputs)
+    G_next_ext: np.ndarray  # (n_states, n_inputs)
+    G_held_ext: np.ndarray  # (n_states, n_inputs)
+    G_held: np.ndarray  # (n_states, n_inputs + n_corrections): all held inputs
 
-        s_del_next = delayed(0)
-    report_every = max(1, n // 100)
-    for k in range(n):
-        if progress is not None and k % report_every == 0:
-            progress("time steps", k, n)
-        probed = probes @ x
-        Y[:, k] = probed[:n_out]
-        if n_fr or n_sat:
+
+def _propagator(disc, n_in: int, n_held: int) -> _Propagator:
+    """The step of ``disc`` with its first ``n_in`` columns external and its first ``n_held`` held."""
+    return _Propagator(disc.Phi, disc.G_now[:, :n_in], disc.G_next[:, :n_in], disc.G_held[:, :n_in],
+                       disc.G_held[:, :n_held])
+
+
+class _HeldInputs:
+    """Friction forces and drive-limit corrections, evaluated at ``t_k`` and held over the step.
+
+    ``u_held``, shape (n_inputs + n_corrections,): a friction force ``F(v)`` (N) adds at its
+    channel's input; a drive limit corrects the derivatives of a few states (its ``targets``)
+    through unit input columns ``B_corr`` (n_states, n_corrections) appended to ``B``.  The logs
+    hold, per sample, each friction's force (N) and velocity (m/s) and each drive's limited
+    current command (A), voltage (V) and saturated flag.
+    """
+
+    def __init__(self, ss: StateSpace, friction_ports: Sequence[_FrictionPort],
+                 saturations: Sequence[BoundSaturation], n: int) -> None:
+        targets = [j for sat in saturations for j in sat.targets]
+        self.B_corr = np.zeros((ss.n_states, len(targets)))
+        self.B_corr[targets, np.arange(len(targets))] = 1.0
+        self.n_inputs = len(ss.inputs)
+        self.u_held = np.zeros(self.n_inputs + len(targets))
+        self.ports, self.saturations = friction_ports, saturations
+        self.fr_force = np.zeros((len(friction_ports), n))
+        self.fr_vel = np.zeros((len(friction_ports), n))
+        self.sat_log = np.zeros((len(saturations), 3, n))  # limited current command, voltage, saturated flag
+
+    def __bool__(self) -> bool:
+        return bool(self.ports or self.saturations)
+
+    def step_function(self, U: np.ndarray) -> Callable[[int, np.ndarray, np.ndarray], None]:
+        """``update(k, probed, x)``: fill ``u_held`` at step k from the state ``x`` and the probes.
+
+        ``probed`` ends with the friction channels' velocities ``c A x`` (m/s); ``U`` (n_inputs, n)
+        are the external inputs.  A closure over locals: it runs once per step.
+        """
+        u_held, n_in, n_fr = self.u_held, self.n_inputs, len(self.ports)
+        fr_force, fr_vel, sat_log, saturations = self.fr_force, self.fr_vel, self.sat_log, self.saturations
+        fr_laws = [(p.element.force_law(), p.input_index) for p in self.ports]
+        sat_cols = np.cumsum([0] + [len(sat.targets) for sat in saturations])
+
+        def update(k: int, probed: np.ndarray, x: np.ndarray) -> None:
             u_held[:] = 0.0
             for i, (law, j) in enumerate(fr_laws):
                 vel = probed[-n_fr + i]
@@ -496,11 +482,75 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionP
                 delta, i_cmd, volt, hit = sat.corrections(x, U[:, k] + u_held[:n_in])
                 u_held[n_in + sat_cols[i] : n_in + sat_cols[i + 1]] = delta
                 sat_log[i, :, k] = i_cmd, volt, hit
-        Phi, (G_now, G_next, G_held) = free.Phi, ext_free
-        contact = False
-        if cut is not None:
+
+        return update
+
+    def logged(self) -> tuple[list[str], list[str], list[np.ndarray]]:
+        """Names, units and rows (each (rows, n)) of the logged friction and drive-limit signals."""
+        names, units, rows = [], [], []
+        for i, port in enumerate(self.ports):
+            channel = port.element.channel
+            names += [f"friction[{channel}].force_n", f"friction[{channel}].velocity_m_s"]
+            units += ["N", "m/s"]
+            rows += [self.fr_force[i : i + 1], self.fr_vel[i : i + 1]]
+        for i, sat in enumerate(self.saturations):
+            names += [f"{sat.name}.current_command_limited", f"{sat.name}.voltage_limited", f"{sat.name}.saturated"]
+            units += ["A", "V", "1"]
+            rows += [self.sat_log[i]]
+        return names, units, rows
+
+
+class _CutStepper:
+    """The split regenerative cut (eq. 4; module doc): two propagators and the stored surface.
+
+    In the cut the instantaneous part ``−C0·b·c_nᵀx`` is folded into ``A − C0·b·b_f c_nᵀ``; the
+    delayed surface ``s(t − T_d)`` (m) is an input through ``b_f`` (last column of the augmented
+    ``B``), interpolated between stored samples by :func:`~.forces.delay_weights`.
+    ``surface[k + n_hist]`` is ``s(t_k)``; its prefix is the steady surface of the previous
+    revolutions, ``c_nᵀ x_static`` with ``x_static = −A⁻¹ b_f C0·b·h`` (zero without feed).  The
+    logs hold, per sample, the chip thickness ``y_n − s(t − T_d) − h`` (m), the cutting force (N)
+    and whether the tool is in the cut.
+    """
+
+    def __init__(self, ss: StateSpace, cut: RegenerativeCut, B_ext: np.ndarray, hs: float, n: int) -> None:
+        n_held = B_ext.shape[1]
+        n_in = len(ss.inputs)
+        b_f, self.c_n = _force_column(ss, cut)
+        self.cut, self.hs, self.n = cut, hs, n
+        k_c = cut.stiffness_n_m
+        B_aug = np.hstack([B_ext, b_f[:, None]])
+        free = discretize(ss.A, B_aug, hs, hold="foh")
+        cutting = discretize(ss.A - k_c * np.outer(b_f, self.c_n), B_aug, hs, hold="foh")
+        self.free, self.cutting = _propagator(free, n_in, n_held), _propagator(cutting, n_in, n_held)
+        self.w_now, self.w_next = cutting.G_now[:, n_held], cutting.G_next[:, n_held]  # the surface's column
+        self.lag, weights = delay_weights(cut.delay_s / hs, cut.interpolation)
+        self.w_list = weights.tolist()
+        self.n_hist = self.lag + weights.size + 1
+        self.x_static = static_state(ss, b_f, k_c * cut.feed_m) if cut.feed_m > 0 else np.zeros(ss.n_states)
+        self.surface = np.full(n + self.n_hist, float(self.c_n @ self.x_static))
+        self.chip = np.empty(n)
+        self.cut_force = np.empty(n)
+        self.in_cut = np.empty(n, dtype=bool)
+
+    def step_function(self) -> Callable[[int, float], np.ndarray | None]:
+        """``step(k, y_n)``: the cut at ``t_k`` from the normal displacement ``y_n`` (m).
+
+        Logs the chip, force and contact, stores ``s(t_k)`` (the tool path in the cut, else the
+        surface left one revolution earlier) and returns the surface's input to the step from
+        ``t_k`` (``C0·b·(s(t − T_d) + h)`` at both ends through ``G_now``/``G_next``), or None when
+        the tool is out of the cut (the free propagator, no cutting force).  A closure over
+        locals: it runs once per step.
+        """
+        cut, hs, n, n_hist, lag = self.cut, self.hs, self.n, self.n_hist, self.lag
+        surface, chip, cut_force, in_cut = self.surface, self.chip, self.cut_force, self.in_cut
+        w_now, w_next, w_list = self.w_now, self.w_next, self.w_list
+        k_c, feed, keep_contact = cut.stiffness_n_m, cut.feed_m, not cut.loss_of_contact
+        taps = range(len(w_list))
+        s_del_next = sum(w_list[j] * surface[n_hist - lag - j] for j in taps)  # s(t_0 − T_d)
+
+        def step(k: int, y_n: float) -> np.ndarray | None:
+            nonlocal s_del_next
             s_del = s_del_next
-            y_n = probed[n_out]
             if not abs(y_n) < _OVERFLOW:  # stop at once: the rest would be overflow and NaN
                 _raise_breakdown(k * hs, "the tool's displacement along the cut normal", y_n, hs, cut)
             y_chip = y_n - s_del - feed
@@ -508,35 +558,93 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionP
             chip[k], in_cut[k] = y_chip, contact
             cut_force[k] = -k_c * y_chip if contact else 0.0
             surface[k + n_hist] = y_n if contact else s_del + feed
-            if k + 1 < n:
-                s_del_next = delayed(k + 1)
-            if contact:
-                Phi, (G_now, G_next, G_held) = cutting.Phi, ext_cut
+            if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
+                base = k + 1 + n_hist - lag
+                s_del_next = sum(w_list[j] * surface[base - j] for j in taps)
+            if not contact:
+                return None
+            return w_now * (k_c * (s_del + feed)) + w_next * (k_c * (s_del_next + feed))
+
+        return step
+
+    def logged(self) -> tuple[list[str], list[str], list[np.ndarray]]:
+        """Names, units and rows (each (1, n)) of the cut's logged signals."""
+        names = ["cut.chip_thickness_m", "cut.force_n", "cut.in_cut", "cut.surface_m"]
+        rows = [self.chip[None], self.cut_force[None], self.in_cut[None].astype(float), self.surface[None, self.n_hist :]]
+        return names, ["m", "N", "1", "m"], rows
+
+
+def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionPort], cut,
+               saturations: Sequence[BoundSaturation], progress=None):
+    """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc).
+
+    Returns the names, units and values (n_signals, n) of the outputs ``out_idx`` followed by the
+    signals the force elements log.
+    """
+    n = U.shape[1]
+    held = _HeldInputs(ss, friction_ports, saturations, n)
+    B_ext = np.hstack([np.asarray(ss.B), held.B_corr])
+    cutter = _CutStepper(ss, cut, B_ext, hs, n) if cut is not None else None
+    if cutter is not None:
+        free, cutting = cutter.free, cutter.cutting
+        x = cutter.x_static.copy() if x0 is None else _initial(x0, ss)
+    else:
+        free, cutting = _propagator(discretize(ss.A, B_ext, hs, hold="foh"), len(ss.inputs), B_ext.shape[1]), None
+        x = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
+    # one product per step gives every probed quantity: outputs, normal displacement, velocities
+    C = ss.C[out_idx]
+    probe_rows = [C] + ([cutter.c_n[None]] if cutter else []) + [p.velocity_row[None] for p in friction_ports]
+    Y = np.empty((len(out_idx), n))
+    _step_loop(
+        x, U, Y, np.vstack(probe_rows), free, cutting,
+        held_update=held.step_function(U) if held else None,
+        u_held=held.u_held,
+        cut_step=cutter.step_function() if cutter else None,
+        foh=hold == "foh",
+        progress=progress,
+    )
+    names, units, rows = held.logged()
+    if cutter is not None:
+        cut_names, cut_units, cut_rows = cutter.logged()
+        names, units, rows = names + cut_names, units + cut_units, rows + cut_rows
+    return tuple(names), tuple(units), np.vstack([Y] + rows)
+
+
+def _step_loop(x, U, Y, probes, free: _Propagator, cutting: _Propagator | None, *, held_update, u_held, cut_step,
+               foh: bool, progress) -> None:
+    """Advance ``x`` over the ``n`` samples of ``U`` (n_inputs, n), writing the outputs into ``Y``.
+
+    Per step: the probes ``probes @ x`` (outputs first, then the cut's normal displacement, then
+    the friction velocities); the held inputs ``u_held`` by ``held_update``; the cut by
+    ``cut_step``, whose contact selects the propagator ``cutting`` over ``free``; then
+    ``x_{k+1} = Φ x_k + G u + G_held u_held + (surface input)``.  The hot loop: everything is a
+    local, and a part without its force element costs one test.
+    """
+    n, n_out = U.shape[1], Y.shape[0]
+    has_ext = bool(np.any(U))
+    report_every = max(1, n // 100)
+    for k in range(n):
+        if progress is not None and k % report_every == 0:
+            progress("time steps", k, n)
+        probed = probes @ x
+        Y[:, k] = probed[:n_out]
+        if held_update is not None:
+            held_update(k, probed, x)
+        Phi, G_now, G_next, G_ext, G_held = free
+        surface_input = None
+        if cut_step is not None:
+            surface_input = cut_step(k, probed[n_out])
+            if surface_input is not None:
+                Phi, G_now, G_next, G_ext, G_held = cutting
         if k + 1 == n:
             break
         x_new = Phi @ x
         if has_ext and foh:
-            x_new += G_now[:, :n_in] @ U[:, k] + G_next[:, :n_in] @ U[:, k + 1]
+            x_new += G_now @ U[:, k] + G_next @ U[:, k + 1]
         elif has_ext:
-            x_new += G_held[:, :n_in] @ U[:, k]
-        if n_fr or n_sat:
+            x_new += G_ext @ U[:, k]
+        if held_update is not None:
             x_new += G_held @ u_held
-        if contact:
-            x_new += w_cut[0] * (k_c * (s_del + feed)) + w_cut[1] * (k_c * (s_del_next + feed))
+        if surface_input is not None:
+            x_new += surface_input
         x = x_new
-
-    names, units, rows = [], [], [Y]
-    for i, port in enumerate(friction_ports):
-        channel = port.element.channel
-        names += [f"friction[{channel}].force_n", f"friction[{channel}].velocity_m_s"]
-        units += ["N", "m/s"]
-        rows += [fr_force[i : i + 1], fr_vel[i : i + 1]]
-    for i, sat in enumerate(saturations):
-        names += [f"{sat.name}.current_command_limited", f"{sat.name}.voltage_limited", f"{sat.name}.saturated"]
-        units += ["A", "V", "1"]
-        rows += [sat_log[i]]
-    if cut is not None:
-        names += ["cut.chip_thickness_m", "cut.force_n", "cut.in_cut", "cut.surface_m"]
-        units += ["m", "N", "1", "m"]
-        rows += [chip[None], cut_force[None], in_cut[None].astype(float), surface[None, n_hist:]]
-    return tuple(names), tuple(units), np.vstack(rows)
