@@ -42,7 +42,7 @@ import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -418,14 +418,55 @@ def fit_modes(
     >>> round(float(fit.freq_hz[0]), 6), round(float(fit.zeta[0]), 6), f"{fit.modal_stiffness()[0]:.6g}"
     (100.0, 0.02, '1e+07')
     """
+    _check_options(criteria, n_modes, residuals)
+    g = _band(frf, freq_range_hz, outputs, inputs)
+    n_out, n_in, n_freq = g.values.shape
+    max_order = _max_order(max_order, n_in, n_freq, criteria)
+    f_lo, f_hi = float(g.freq_hz[0]), float(g.freq_hz[-1])
+    s_out, s_in = _unit_rms_scales(g.values)
+    Hs = g.values / s_out[:, None, None] / s_in[None, :, None]
+    problem = _Problem(
+        omega=g.omega,
+        Hc=Hs.reshape(n_out * n_in, n_freq),
+        powers=tuple(k for k in _POWERS[residuals] if k >= 0 or f_lo > 0),
+        f_lo=f_lo,
+        f_hi=f_hi,
+    )
+    per_order = _lscf.lscf_poles(problem.omega, Hs, range(1, max_order + 1))
+    physical, status, chain, stabilization = _stabilization(per_order, f_lo, f_hi, criteria)
+    chosen = _chosen_poles(per_order, physical, status, chain, problem, n_modes=n_modes, max_order=max_order,
+                           criteria=criteria)
+    chosen, refined = _refined_and_pruned(chosen, problem, n_modes=n_modes, refine=refine)
+    return _modal_fit(chosen, problem, g, s_out[:, None] * s_in[None, :], max_order=max_order, refined=refined,
+                      stabilization=stabilization)
+
+
+class _Problem(NamedTuple):
+    """The scaled fitting problem the steps after the band's selection work on."""
+
+    omega: np.ndarray  # (n_freq,), rad/s
+    Hc: np.ndarray  # (n_outputs·n_inputs, n_freq): the receptance per channel, scaled to unit RMS
+    powers: tuple[int, ...]  # exponents k of the residual terms c_k (jω)^k that are fitted
+    f_lo: float  # band, Hz
+    f_hi: float
+
+
+def _check_options(criteria, n_modes, residuals) -> None:
+    """Refuse a ``criteria`` of the wrong type, an ``n_modes`` that is no integer >= 1, an unknown ``residuals``."""
     if not isinstance(criteria, StabilizationCriteria):
         raise ConfigError(f"criteria: expected a StabilizationCriteria, got {type(criteria).__name__}")
     if n_modes is not None and (isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1):
         raise ConfigError(f"n_modes: expected an integer >= 1, got {n_modes!r}")
     if residuals not in _POWERS:
         raise ConfigError(f"residuals: expected one of {list(_POWERS)}, got {residuals!r}")
-    g = _band(frf, freq_range_hz, outputs, inputs)
-    n_out, n_in, n_freq = g.values.shape
+
+
+def _max_order(max_order, n_in: int, n_freq: int, criteria: StabilizationCriteria) -> int:
+    """The highest LSCF order: given, or ``40 // n_in`` (at least 8) lowered to the band.
+
+    An order ``q`` needs ``2q + 1`` frequencies (the real-coefficient normal equations of
+    :mod:`._lscf`), and the diagram needs more orders than ``criteria.n_stable``.
+    """
     limit = (n_freq - 1) // 2
     if max_order is None:
         max_order = min(max(8, _DEFAULT_MAX_ORDER // n_in), limit)
@@ -443,18 +484,28 @@ def fit_modes(
         )
     if max_order <= criteria.n_stable:
         raise ConfigError(f"max_order: expected more than criteria.n_stable = {criteria.n_stable}, got {max_order}")
-    omega = g.omega
-    f_lo, f_hi = float(g.freq_hz[0]), float(g.freq_hz[-1])
+    return max_order
 
-    # scale outputs and inputs to unit RMS: every channel weighs alike, the poles do not change
-    H = g.values
+
+def _unit_rms_scales(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Output and input scales (m/N), shapes (n_outputs,) and (n_inputs,), of ``H`` (n_out, n_in, n_freq).
+
+    ``H / s_out / s_in`` has unit RMS per output and per input: every channel weighs alike in the
+    least squares, and the poles do not change.
+    """
     s_out = np.sqrt(np.mean(np.abs(H) ** 2, axis=(1, 2)))
     s_in = np.sqrt(np.mean(np.abs(H / s_out[:, None, None]) ** 2, axis=(0, 2)))
     if np.any(s_out == 0) or np.any(s_in == 0):
         raise ConfigError("frf: a channel is zero over the whole band; select the channels to fit")
-    Hs = H / s_out[:, None, None] / s_in[None, :, None]
+    return s_out, s_in
 
-    per_order = _lscf.lscf_poles(omega, Hs, range(1, max_order + 1))
+
+def _stabilization(per_order, f_lo: float, f_hi: float, criteria: StabilizationCriteria):
+    """Step 2: the physical poles of every order (``0 < ζ < 1``, ``f_n`` in the band, Hz), tracked.
+
+    Returns the physical masks (one per order), the stability status and chain lengths of those
+    poles (:func:`._lscf.track`), and the :class:`Stabilization` diagram they make.
+    """
     physical = []
     for op in per_order:
         fn = np.abs(op.poles) / (2 * np.pi)
@@ -470,60 +521,85 @@ def fit_modes(
         status=v.as_readonly(np.concatenate(status)),
         criteria=criteria,
     )
+    return physical, status, chain, stabilization
 
+
+def _chosen_poles(per_order, physical, status, chain, problem: _Problem, *, n_modes: int | None, max_order: int,
+                  criteria: StabilizationCriteria) -> np.ndarray:
+    """Step 2's choice: one pole (rad/s, Im > 0) per stable column, or the ``n_modes`` most significant; by |λ|."""
     stable_poles = _lscf.stable_columns(
         per_order, physical, status, freq_tol=criteria.freq_tol, n_stable=criteria.n_stable
     )
-    last = per_order[-1].poles[physical[-1]][np.argsort(-chain[-1], kind="stable")]
-    powers = tuple(k for k in _POWERS[residuals] if k >= 0 or f_lo > 0)
-    Hc = Hs.reshape(n_out * n_in, n_freq)
     if n_modes is None:
         chosen = stable_poles
         if chosen.size == 0:
             raise ModelError(
                 f"fit_modes: no pole was stable over {criteria.n_stable} consecutive orders near max_order = "
-                f"{max_order} in {f_lo:g}–{f_hi:g} Hz; raise max_order, loosen criteria or give n_modes"
+                f"{max_order} in {problem.f_lo:g}–{problem.f_hi:g} Hz; raise max_order, loosen criteria or give n_modes"
             )
     else:
-        # the stable poles first, then the longest chains of the highest order
-        candidates = np.concatenate([stable_poles, last])
-        candidates = _lscf.distinct(candidates, freq_tol=criteria.freq_tol, zeta_tol=criteria.zeta_tol)
-        candidates = candidates[: max(n_modes, stable_poles.size)]
-        if candidates.size < n_modes:
-            raise ModelError(
-                f"n_modes: asked for {n_modes} modes, the order-{max_order} model has {candidates.size} physical "
-                f"poles in {f_lo:g}–{f_hi:g} Hz; raise max_order or ask for fewer modes"
-            )
-        share = np.sum(_lscf.shares(candidates, omega, Hc, powers)[0], axis=1)
-        pick = np.sort(np.argsort(-share, kind="stable")[:n_modes])
-        unstable = pick[pick >= stable_poles.size]
-        if unstable.size:
-            warnings.warn(
-                f"fit_modes: {unstable.size} of the {n_modes} modes kept were not stable over "
-                f"{criteria.n_stable} orders (at {', '.join(f'{abs(x) / (2 * np.pi):.4g}' for x in candidates[unstable])} Hz)",
-                stacklevel=2,
-            )
-        chosen = candidates[pick]
-    chosen = chosen[np.argsort(np.abs(chosen))]
+        # the longest chains of the highest order back the stable poles up
+        last = per_order[-1].poles[physical[-1]][np.argsort(-chain[-1], kind="stable")]
+        chosen = _most_significant(stable_poles, last, problem, n_modes=n_modes, max_order=max_order, criteria=criteria)
+    return chosen[np.argsort(np.abs(chosen))]
 
+
+def _most_significant(stable_poles, last, problem: _Problem, *, n_modes: int, max_order: int,
+                      criteria: StabilizationCriteria) -> np.ndarray:
+    """The ``n_modes`` candidates (stable poles first, then ``last``) with the largest share of the FRF.
+
+    The share is the energy of a mode's term summed over the channels (:func:`._lscf.shares`);
+    warns when a mode kept was not stable.
+    """
+    candidates = np.concatenate([stable_poles, last])
+    candidates = _lscf.distinct(candidates, freq_tol=criteria.freq_tol, zeta_tol=criteria.zeta_tol)
+    candidates = candidates[: max(n_modes, stable_poles.size)]
+    if candidates.size < n_modes:
+        raise ModelError(
+            f"n_modes: asked for {n_modes} modes, the order-{max_order} model has {candidates.size} physical "
+            f"poles in {problem.f_lo:g}–{problem.f_hi:g} Hz; raise max_order or ask for fewer modes"
+        )
+    share = np.sum(_lscf.shares(candidates, problem.omega, problem.Hc, problem.powers)[0], axis=1)
+    pick = np.sort(np.argsort(-share, kind="stable")[:n_modes])
+    unstable = pick[pick >= stable_poles.size]
+    if unstable.size:
+        warnings.warn(
+            f"fit_modes: {unstable.size} of the {n_modes} modes kept were not stable over "
+            f"{criteria.n_stable} orders (at {', '.join(f'{abs(x) / (2 * np.pi):.4g}' for x in candidates[unstable])} Hz)",
+            stacklevel=4,  # here ← _chosen_poles ← fit_modes ← its caller
+        )
+    return candidates[pick]
+
+
+def _refined_and_pruned(chosen, problem: _Problem, *, n_modes: int | None, refine: bool) -> tuple[np.ndarray, bool]:
+    """Step 4 and, without ``n_modes``, the noise poles dropped: the poles (rad/s) and whether refined."""
     refined = False
     if refine:
-        chosen, refined = _refined(chosen, omega, Hc, powers, f_lo, f_hi)
+        chosen, refined = _refined(chosen, problem.omega, problem.Hc, problem.powers, problem.f_lo, problem.f_hi)
     if n_modes is None and (refined or not refine):
         # pruning needs an adequate model: with a mode missing the misfit is no noise level
-        energy, noise = _lscf.shares(chosen, omega, Hc, powers)
+        energy, noise = _lscf.shares(chosen, problem.omega, problem.Hc, problem.powers)
         # a mode explaining less than 1 % of the misfit energy of every channel fits noise
         weak = np.all(energy < _NEGLIGIBLE * noise[None, :], axis=1)
         if weak.any() and not weak.all():
             chosen = chosen[~weak]
             if refine:
-                chosen, refined = _refined(chosen, omega, Hc, powers, f_lo, f_hi)
+                chosen, refined = _refined(chosen, problem.omega, problem.Hc, problem.powers, problem.f_lo, problem.f_hi)
+    return chosen, refined
 
-    res_s, coef_s, misfit = _lscf.lsfd(chosen, omega, Hc, powers)
-    scale = (s_out[:, None] * s_in[None, :]).ravel()
+
+def _modal_fit(chosen, problem: _Problem, g: FRF, scale: np.ndarray, *, max_order: int, refined: bool,
+               stabilization: Stabilization) -> ModalFit:
+    """Step 3: residues and residual terms by LSFD for the poles ``chosen``, unscaled, as a :class:`ModalFit`.
+
+    ``scale`` (n_outputs, n_inputs), m/N: the channel scales ``s_out s_in`` of :func:`_unit_rms_scales`.
+    """
+    n_out, n_in = scale.shape
+    res_s, coef_s, misfit = _lscf.lsfd(chosen, problem.omega, problem.Hc, problem.powers)
+    scale = scale.ravel()
     residues = (res_s * scale[None, :]).reshape(chosen.size, n_out, n_in)
     err_norm = np.sqrt(np.sum(misfit**2, axis=0))
-    rel = (err_norm / np.sqrt(np.sum(np.abs(Hc) ** 2, axis=1))).reshape(n_out, n_in)
+    rel = (err_norm / np.sqrt(np.sum(np.abs(problem.Hc) ** 2, axis=1))).reshape(n_out, n_in)
     omega_n = np.abs(chosen)
     return ModalFit(
         freq_hz=v.as_readonly(omega_n / (2 * np.pi)),
@@ -532,9 +608,9 @@ def fit_modes(
         poles=v.as_readonly(chosen),
         residues=v.as_readonly(residues),
         residual_terms=MappingProxyType(
-            {k: v.as_readonly((c * scale).reshape(n_out, n_in)) for k, c in zip(powers, coef_s)}
+            {k: v.as_readonly((c * scale).reshape(n_out, n_in)) for k, c in zip(problem.powers, coef_s)}
         ),
-        band_hz=(f_lo, f_hi),
+        band_hz=(problem.f_lo, problem.f_hi),
         outputs=g.outputs,
         inputs=g.inputs,
         measured=g,
@@ -563,6 +639,6 @@ def _refined(lam, omega, Hc, powers, f_lo, f_hi) -> tuple[np.ndarray, bool]:
     warnings.warn(
         f"fit_modes: the pole refinement {why}, a sign of a mode missing from the model; the LSCF poles "
         "are kept (check the stabilisation diagram, give n_modes or a narrower band)",
-        stacklevel=3,
+        stacklevel=4,  # here ← _refined_and_pruned ← fit_modes ← its caller
     )
     return lam, False
