@@ -35,10 +35,9 @@ from chatterlab.process.cut import OrthogonalCut
 from chatterlab.simulation.forces import RegenerativeCut
 from chatterlab.simulation.growth import GrowthFit, fit_growth
 from chatterlab.simulation.response import TimeResponse
+from chatterlab.simulation._stepping import _OVERFLOW, _Breakdown
 from chatterlab.simulation.saturation import DriveSaturation
 from chatterlab.simulation.simulate import (
-    _OVERFLOW,
-    _Breakdown,
     _fastest_pair,
     _force_column,
     _in_cut_matrix,

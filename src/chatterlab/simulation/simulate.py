@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from typing import Literal, NamedTuple
+from typing import Literal
 
 import numpy as np
 
@@ -45,8 +45,18 @@ from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
+from chatterlab.simulation._stepping import (
+    _breakdown,
+    _CutStepper,
+    _force_column,
+    _FrictionPort,
+    _HeldInputs,
+    _propagator,
+    _step_loop,
+    static_state,
+)
 from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
-from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut, delay_weights
+from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut
 from chatterlab.simulation.response import TimeResponse
 from chatterlab.simulation.saturation import BoundSaturation, DriveSaturation
 
@@ -55,39 +65,6 @@ __all__ = ["simulate", "linear_part", "static_state"]
 Signal = np.ndarray | Callable[[np.ndarray], np.ndarray]
 ForceElement = GuidewayFriction | RegenerativeCut | DriveSaturation
 
-# A signal beyond sqrt(float max) ≈ 1.3e154 overflows when squared (norms, energies, the growth
-# fit's least squares): what the run computes past it is rounding, not the model.
-_OVERFLOW = float(np.sqrt(np.finfo(float).max))
-
-
-class _Breakdown(ModelError):
-    """The run overflowed: no result (the message says where and with which step)."""
-
-    def __init__(self, message: str, t_s: float) -> None:
-        super().__init__(message)
-        self.t_s = t_s
-
-
-def _breakdown(values: np.ndarray, names: Sequence[str], hs: float, cut: RegenerativeCut | None) -> None:
-    """Raise :class:`_Breakdown` at the first sample where a signal is not finite or overflows."""
-    bad = ~(np.abs(values) < _OVERFLOW)  # NaN compares False: caught too
-    if not bad.any():
-        return
-    k = int(np.argmax(bad.any(axis=0)))
-    row = int(np.argmax(bad[:, k]))
-    _raise_breakdown(k * hs, names[row], float(values[row, k]), hs, cut)
-
-
-def _raise_breakdown(t_s: float, name: str, value: float, hs: float, cut: RegenerativeCut | None) -> None:
-    with_cut = f" of the cut at width b = {cut.width_m:.6g} m (C0·b = {cut.stiffness_n_m:.3g} N/m)" if cut else ""
-    raise _Breakdown(
-        f"simulate: numerical breakdown{with_cut}: {name} = {value:.3g} at t = {t_s:.4g} s with the step "
-        f"{hs:.3g} s (beyond {_OVERFLOW:.2g} or not finite): no result; a step that resolves the system, "
-        "or a shorter run of an unstable linear cut, avoids it",
-        t_s,
-    )
-
-
 def linear_part(system: Structure | StateSpace) -> StateSpace:
     """The state space that is simulated: forces at every point channel in, displacements out."""
     if isinstance(system, Structure):
@@ -95,15 +72,6 @@ def linear_part(system: Structure | StateSpace) -> StateSpace:
     if isinstance(system, StateSpace):
         return system
     raise ModelError(f"system: expected a Structure or StateSpace, got {type(system).__name__}")
-
-
-class _FrictionPort(NamedTuple):
-    """A friction element resolved against the state space."""
-
-    element: GuidewayFriction
-    velocity_row: np.ndarray  # c A: velocity of the channel per state
-    input_index: int  # where its force enters
-    inverse_mass: float  # |c A b|: velocity change per unit force and second
 
 
 def _friction_port(ss: StateSpace, friction: GuidewayFriction) -> _FrictionPort:
@@ -116,22 +84,6 @@ def _friction_port(ss: StateSpace, friction: GuidewayFriction) -> _FrictionPort:
         raise ModelError(f"output {channel!r} responds to the inputs without delay (C B ≠ 0): not a displacement")
     velocity = c @ ss.A
     return _FrictionPort(friction, velocity, j, abs(float(velocity @ ss.B[:, j])))
-
-
-def _force_column(ss: StateSpace, cut: RegenerativeCut) -> tuple[np.ndarray, np.ndarray]:
-    """Input column ``b_f`` of a unit cutting force and the normal-displacement row ``c_n``."""
-    chans = cut.channels
-    b_f = ss.B[:, ss.input_index(chans)] @ (cut.cut.factor * cut.cut.force)
-    c_n = cut.cut.normal @ ss.C[ss.output_index(chans)]
-    return b_f, c_n
-
-
-def static_state(ss: StateSpace, force_column: np.ndarray, force_n: float) -> np.ndarray:
-    """Equilibrium ``x = −A⁻¹ b F`` under a constant force F (N) through the input column ``b``."""
-    try:
-        return -np.linalg.solve(ss.A, force_column * force_n)
-    except np.linalg.LinAlgError:
-        raise ModelError("the system has no static equilibrium (A is singular: a free rigid-body motion)") from None
 
 
 def _fastest_pair(A, resolve_hz: float | None) -> complex | None:
@@ -415,165 +367,6 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
     return C @ X + Dff @ U, "dense"
 
 
-class _Propagator(NamedTuple):
-    """One step ``x_{k+1} = Φ x_k + G_now u_k + G_next u_{k+1}`` of an exact FOH discretisation (:mod:`.discretize`).
-
-    The external inputs (the first ``n_inputs`` columns) are sliced once here, not at every step;
-    an input held constant (ZOH) uses ``G_held = G_now + G_next``.
-    """
-
-    Phi: np.ndarray  # (n_states, n_states)
-    G_now_ext: np.ndarray  # (n_states, n_inputs)
-    G_next_ext: np.ndarray  # (n_states, n_inputs)
-    G_held_ext: np.ndarray  # (n_states, n_inputs)
-    G_held: np.ndarray  # (n_states, n_inputs + n_corrections): all held inputs
-
-
-def _propagator(disc, n_in: int, n_held: int) -> _Propagator:
-    """The step of ``disc`` with its first ``n_in`` columns external and its first ``n_held`` held."""
-    return _Propagator(disc.Phi, disc.G_now[:, :n_in], disc.G_next[:, :n_in], disc.G_held[:, :n_in],
-                       disc.G_held[:, :n_held])
-
-
-class _HeldInputs:
-    """Friction forces and drive-limit corrections, evaluated at ``t_k`` and held over the step.
-
-    ``u_held``, shape (n_inputs + n_corrections,): a friction force ``F(v)`` (N) adds at its
-    channel's input; a drive limit corrects the derivatives of a few states (its ``targets``)
-    through unit input columns ``B_corr`` (n_states, n_corrections) appended to ``B``.  The logs
-    hold, per sample, each friction's force (N) and velocity (m/s) and each drive's limited
-    current command (A), voltage (V) and saturated flag.
-    """
-
-    def __init__(self, ss: StateSpace, friction_ports: Sequence[_FrictionPort],
-                 saturations: Sequence[BoundSaturation], n: int) -> None:
-        targets = [j for sat in saturations for j in sat.targets]
-        self.B_corr = np.zeros((ss.n_states, len(targets)))
-        self.B_corr[targets, np.arange(len(targets))] = 1.0
-        self.n_inputs = len(ss.inputs)
-        self.u_held = np.zeros(self.n_inputs + len(targets))
-        self.ports, self.saturations = friction_ports, saturations
-        self.fr_force = np.zeros((len(friction_ports), n))
-        self.fr_vel = np.zeros((len(friction_ports), n))
-        self.sat_log = np.zeros((len(saturations), 3, n))  # limited current command, voltage, saturated flag
-
-    def __bool__(self) -> bool:
-        return bool(self.ports or self.saturations)
-
-    def step_function(self, U: np.ndarray) -> Callable[[int, np.ndarray, np.ndarray], None]:
-        """``update(k, probed, x)``: fill ``u_held`` at step k from the state ``x`` and the probes.
-
-        ``probed`` ends with the friction channels' velocities ``c A x`` (m/s); ``U`` (n_inputs, n)
-        are the external inputs.  A closure over locals: it runs once per step.
-        """
-        u_held, n_in, n_fr = self.u_held, self.n_inputs, len(self.ports)
-        fr_force, fr_vel, sat_log, saturations = self.fr_force, self.fr_vel, self.sat_log, self.saturations
-        fr_laws = [(p.element.force_law(), p.input_index) for p in self.ports]
-        sat_cols = np.cumsum([0] + [len(sat.targets) for sat in saturations])
-
-        def update(k: int, probed: np.ndarray, x: np.ndarray) -> None:
-            u_held[:] = 0.0
-            for i, (law, j) in enumerate(fr_laws):
-                vel = probed[-n_fr + i]
-                force = law(vel)
-                fr_vel[i, k], fr_force[i, k] = vel, force
-                u_held[j] += force
-            for i, sat in enumerate(saturations):
-                delta, i_cmd, volt, hit = sat.corrections(x, U[:, k] + u_held[:n_in])
-                u_held[n_in + sat_cols[i] : n_in + sat_cols[i + 1]] = delta
-                sat_log[i, :, k] = i_cmd, volt, hit
-
-        return update
-
-    def logged(self) -> tuple[list[str], list[str], list[np.ndarray]]:
-        """Names, units and rows (each (rows, n)) of the logged friction and drive-limit signals."""
-        names, units, rows = [], [], []
-        for i, port in enumerate(self.ports):
-            channel = port.element.channel
-            names += [f"friction[{channel}].force_n", f"friction[{channel}].velocity_m_s"]
-            units += ["N", "m/s"]
-            rows += [self.fr_force[i : i + 1], self.fr_vel[i : i + 1]]
-        for i, sat in enumerate(self.saturations):
-            names += [f"{sat.name}.current_command_limited", f"{sat.name}.voltage_limited", f"{sat.name}.saturated"]
-            units += ["A", "V", "1"]
-            rows += [self.sat_log[i]]
-        return names, units, rows
-
-
-class _CutStepper:
-    """The split regenerative cut (eq. 4; module doc): two propagators and the stored surface.
-
-    In the cut the instantaneous part ``−C0·b·c_nᵀx`` is folded into ``A − C0·b·b_f c_nᵀ``; the
-    delayed surface ``s(t − T_d)`` (m) is an input through ``b_f`` (last column of the augmented
-    ``B``), interpolated between stored samples by :func:`~.forces.delay_weights`.
-    ``surface[k + n_hist]`` is ``s(t_k)``; its prefix is the steady surface of the previous
-    revolutions, ``c_nᵀ x_static`` with ``x_static = −A⁻¹ b_f C0·b·h`` (zero without feed).  The
-    logs hold, per sample, the chip thickness ``y_n − s(t − T_d) − h`` (m), the cutting force (N)
-    and whether the tool is in the cut.
-    """
-
-    def __init__(self, ss: StateSpace, cut: RegenerativeCut, B_ext: np.ndarray, hs: float, n: int) -> None:
-        n_held = B_ext.shape[1]
-        n_in = len(ss.inputs)
-        b_f, self.c_n = _force_column(ss, cut)
-        self.cut, self.hs, self.n = cut, hs, n
-        k_c = cut.stiffness_n_m
-        B_aug = np.hstack([B_ext, b_f[:, None]])
-        free = discretize(ss.A, B_aug, hs, hold="foh")
-        cutting = discretize(ss.A - k_c * np.outer(b_f, self.c_n), B_aug, hs, hold="foh")
-        self.free, self.cutting = _propagator(free, n_in, n_held), _propagator(cutting, n_in, n_held)
-        self.w_now, self.w_next = cutting.G_now[:, n_held], cutting.G_next[:, n_held]  # the surface's column
-        self.lag, weights = delay_weights(cut.delay_s / hs, cut.interpolation)
-        self.w_list = weights.tolist()
-        self.n_hist = self.lag + weights.size + 1
-        self.x_static = static_state(ss, b_f, k_c * cut.feed_m) if cut.feed_m > 0 else np.zeros(ss.n_states)
-        self.surface = np.full(n + self.n_hist, float(self.c_n @ self.x_static))
-        self.chip = np.empty(n)
-        self.cut_force = np.empty(n)
-        self.in_cut = np.empty(n, dtype=bool)
-
-    def step_function(self) -> Callable[[int, float], np.ndarray | None]:
-        """``step(k, y_n)``: the cut at ``t_k`` from the normal displacement ``y_n`` (m).
-
-        Logs the chip, force and contact, stores ``s(t_k)`` (the tool path in the cut, else the
-        surface left one revolution earlier) and returns the surface's input to the step from
-        ``t_k`` (``C0·b·(s(t − T_d) + h)`` at both ends through ``G_now``/``G_next``), or None when
-        the tool is out of the cut (the free propagator, no cutting force).  A closure over
-        locals: it runs once per step.
-        """
-        cut, hs, n, n_hist, lag = self.cut, self.hs, self.n, self.n_hist, self.lag
-        surface, chip, cut_force, in_cut = self.surface, self.chip, self.cut_force, self.in_cut
-        w_now, w_next, w_list = self.w_now, self.w_next, self.w_list
-        k_c, feed, keep_contact = cut.stiffness_n_m, cut.feed_m, not cut.loss_of_contact
-        taps = range(len(w_list))
-        s_del_next = sum(w_list[j] * surface[n_hist - lag - j] for j in taps)  # s(t_0 − T_d)
-
-        def step(k: int, y_n: float) -> np.ndarray | None:
-            nonlocal s_del_next
-            s_del = s_del_next
-            if not abs(y_n) < _OVERFLOW:  # stop at once: the rest would be overflow and NaN
-                _raise_breakdown(k * hs, "the tool's displacement along the cut normal", y_n, hs, cut)
-            y_chip = y_n - s_del - feed
-            contact = keep_contact or y_chip < 0.0
-            chip[k], in_cut[k] = y_chip, contact
-            cut_force[k] = -k_c * y_chip if contact else 0.0
-            surface[k + n_hist] = y_n if contact else s_del + feed
-            if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
-                base = k + 1 + n_hist - lag
-                s_del_next = sum(w_list[j] * surface[base - j] for j in taps)
-            if not contact:
-                return None
-            return w_now * (k_c * (s_del + feed)) + w_next * (k_c * (s_del_next + feed))
-
-        return step
-
-    def logged(self) -> tuple[list[str], list[str], list[np.ndarray]]:
-        """Names, units and rows (each (1, n)) of the cut's logged signals."""
-        names = ["cut.chip_thickness_m", "cut.force_n", "cut.in_cut", "cut.surface_m"]
-        rows = [self.chip[None], self.cut_force[None], self.in_cut[None].astype(float), self.surface[None, self.n_hist :]]
-        return names, ["m", "N", "1", "m"], rows
-
-
 def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionPort], cut,
                saturations: Sequence[BoundSaturation], progress=None):
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc).
@@ -608,43 +401,3 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionP
         cut_names, cut_units, cut_rows = cutter.logged()
         names, units, rows = names + cut_names, units + cut_units, rows + cut_rows
     return tuple(names), tuple(units), np.vstack([Y] + rows)
-
-
-def _step_loop(x, U, Y, probes, free: _Propagator, cutting: _Propagator | None, *, held_update, u_held, cut_step,
-               foh: bool, progress) -> None:
-    """Advance ``x`` over the ``n`` samples of ``U`` (n_inputs, n), writing the outputs into ``Y``.
-
-    Per step: the probes ``probes @ x`` (outputs first, then the cut's normal displacement, then
-    the friction velocities); the held inputs ``u_held`` by ``held_update``; the cut by
-    ``cut_step``, whose contact selects the propagator ``cutting`` over ``free``; then
-    ``x_{k+1} = Φ x_k + G u + G_held u_held + (surface input)``.  The hot loop: everything is a
-    local, and a part without its force element costs one test.
-    """
-    n, n_out = U.shape[1], Y.shape[0]
-    has_ext = bool(np.any(U))
-    report_every = max(1, n // 100)
-    for k in range(n):
-        if progress is not None and k % report_every == 0:
-            progress("time steps", k, n)
-        probed = probes @ x
-        Y[:, k] = probed[:n_out]
-        if held_update is not None:
-            held_update(k, probed, x)
-        Phi, G_now, G_next, G_ext, G_held = free
-        surface_input = None
-        if cut_step is not None:
-            surface_input = cut_step(k, probed[n_out])
-            if surface_input is not None:
-                Phi, G_now, G_next, G_ext, G_held = cutting
-        if k + 1 == n:
-            break
-        x_new = Phi @ x
-        if has_ext and foh:
-            x_new += G_now @ U[:, k] + G_next @ U[:, k + 1]
-        elif has_ext:
-            x_new += G_ext @ U[:, k]
-        if held_update is not None:
-            x_new += G_held @ u_held
-        if surface_input is not None:
-            x_new += surface_input
-        x = x_new
