@@ -191,6 +191,60 @@ def _samples(inputs: Mapping[str, Signal], ss: StateSpace, t_out: np.ndarray, t_
     return U
 
 
+def _check_choices(hold, method, on_coarse) -> None:
+    """Refuse an option string of :func:`simulate` that is not one of its choices."""
+    if hold not in ("zoh", "foh"):
+        raise ModelError(f"hold: expected 'zoh' or 'foh', got {hold!r}")
+    if method not in ("auto", "lifted", "modal", "dense"):
+        raise ModelError(f"method: expected 'auto', 'lifted', 'modal' or 'dense', got {method!r}")
+    if on_coarse not in ("raise", "substep"):
+        raise ModelError(f"on_coarse: expected 'raise' or 'substep', got {on_coarse!r}")
+
+
+def _force_elements(forces: Sequence, ss: StateSpace):
+    """The force elements resolved against ``ss``: the cut (or None), the friction ports, the bound drive limits."""
+    cuts = [f for f in forces if isinstance(f, RegenerativeCut)]
+    frictions = [f for f in forces if isinstance(f, GuidewayFriction)]
+    for f in forces:
+        if not isinstance(f, (RegenerativeCut, GuidewayFriction, DriveSaturation)):
+            raise ModelError(
+                f"forces: expected GuidewayFriction, RegenerativeCut or DriveSaturation elements, got {type(f).__name__}"
+            )
+    saturations = [f.bind(ss) for f in forces if isinstance(f, DriveSaturation)]
+    if len(cuts) > 1:
+        raise ModelError(f"forces: at most one RegenerativeCut, got {len(cuts)}")
+    return (cuts[0] if cuts else None), [_friction_port(ss, fr) for fr in frictions], saturations
+
+
+def _substeps(ss: StateSpace, h: float, forces: Sequence, friction_ports: Sequence[_FrictionPort],
+              cut: RegenerativeCut | None, *, resolve_hz: float | None, steps_per_period: float,
+              on_coarse: str) -> int:
+    """Sub-steps per step ``h`` (s) for the tightest of :func:`_step_limits`: 1, or refuse / warn (``on_coarse``)."""
+    limits = _step_limits(
+        ss,
+        h,
+        resolve_hz=resolve_hz,
+        steps_per_period=steps_per_period,
+        frictions=[(p.element, p.inverse_mass) for p in friction_ports],
+        cut=cut,
+        saturations=[f for f in forces if isinstance(f, DriveSaturation)],
+    )
+    if not limits:
+        return 1
+    h_max, reason = min(limits)
+    if h <= h_max * (1 + 1e-12):
+        return 1
+    if on_coarse == "raise":
+        raise ModelError(
+            f"dt_s: the step {h:.6g} s is too coarse for {reason}: need dt_s <= {h_max:.6g} s "
+            "(or on_coarse='substep', or resolve_hz to leave fast modes unresolved)"
+        )
+    n_sub = int(np.ceil(h / h_max))
+    # stacklevel 3: here ← simulate ← its caller
+    warnings.warn(f"simulate: dt_s = {h:.6g} s is too coarse for {reason}; using {n_sub} sub-steps", stacklevel=3)
+    return n_sub
+
+
 def simulate(
     system: Structure | StateSpace,
     *,
@@ -251,57 +305,20 @@ def simulate(
     h = v.positive_scalar(dt_s, "dt_s", "s")
     if h > T:
         raise ModelError(f"dt_s: the step {h:g} s is longer than duration_s = {T:g} s")
-    if hold not in ("zoh", "foh"):
-        raise ModelError(f"hold: expected 'zoh' or 'foh', got {hold!r}")
-    if method not in ("auto", "lifted", "modal", "dense"):
-        raise ModelError(f"method: expected 'auto', 'lifted', 'modal' or 'dense', got {method!r}")
-    if on_coarse not in ("raise", "substep"):
-        raise ModelError(f"on_coarse: expected 'raise' or 'substep', got {on_coarse!r}")
+    _check_choices(hold, method, on_coarse)
     steps = v.positive_scalar(steps_per_period, "steps_per_period")
     f_res = None if resolve_hz is None else v.positive_scalar(resolve_hz, "resolve_hz", "Hz")
     ss = linear_part(system)
     out_names = tuple(outputs) if outputs is not None else ss.outputs
     out_idx = ss.output_index(out_names)
 
-    cuts = [f for f in forces if isinstance(f, RegenerativeCut)]
-    frictions = [f for f in forces if isinstance(f, GuidewayFriction)]
-    for f in forces:
-        if not isinstance(f, (RegenerativeCut, GuidewayFriction, DriveSaturation)):
-            raise ModelError(
-                f"forces: expected GuidewayFriction, RegenerativeCut or DriveSaturation elements, got {type(f).__name__}"
-            )
-    saturations = [f.bind(ss) for f in forces if isinstance(f, DriveSaturation)]
-    if len(cuts) > 1:
-        raise ModelError(f"forces: at most one RegenerativeCut, got {len(cuts)}")
-    cut = cuts[0] if cuts else None
+    cut, friction_ports, saturations = _force_elements(forces, ss)
 
-    friction_ports = [_friction_port(ss, fr) for fr in frictions]
-
-    # Without force elements the recursion is exact whatever the step: only the input hold errs.
-    limits = (
-        _step_limits(
-            ss,
-            h,
-            resolve_hz=f_res,
-            steps_per_period=steps,
-            frictions=[(p.element, p.inverse_mass) for p in friction_ports],
-            cut=cut,
-            saturations=[f for f in forces if isinstance(f, DriveSaturation)],
-        )
+    n_sub = (
+        _substeps(ss, h, forces, friction_ports, cut, resolve_hz=f_res, steps_per_period=steps, on_coarse=on_coarse)
         if forces
-        else []
+        else 1  # without force elements the recursion is exact whatever the step: only the input hold errs
     )
-    n_sub = 1
-    if limits:
-        h_max, reason = min(limits)
-        if h > h_max * (1 + 1e-12):
-            if on_coarse == "raise":
-                raise ModelError(
-                    f"dt_s: the step {h:.6g} s is too coarse for {reason}: need dt_s <= {h_max:.6g} s "
-                    "(or on_coarse='substep', or resolve_hz to leave fast modes unresolved)"
-                )
-            n_sub = int(np.ceil(h / h_max))
-            warnings.warn(f"simulate: dt_s = {h:.6g} s is too coarse for {reason}; using {n_sub} sub-steps", stacklevel=2)
     n_t = int(round(T / h)) + 1
     memory, loop_steps = run_size(
         ss, (n_t - 1) * n_sub + 1, h / n_sub, n_outputs=len(out_idx), forces=forces, dense=method == "dense"
