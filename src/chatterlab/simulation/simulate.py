@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from typing import Literal, NamedTuple
+from typing import Literal
 
 import numpy as np
 
@@ -45,8 +45,18 @@ from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
+from chatterlab.simulation._stepping import (
+    _breakdown,
+    _CutStepper,
+    _force_column,
+    _FrictionPort,
+    _HeldInputs,
+    _propagator,
+    _step_loop,
+    static_state,
+)
 from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
-from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut, delay_weights
+from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut
 from chatterlab.simulation.response import TimeResponse
 from chatterlab.simulation.saturation import BoundSaturation, DriveSaturation
 
@@ -55,39 +65,6 @@ __all__ = ["simulate", "linear_part", "static_state"]
 Signal = np.ndarray | Callable[[np.ndarray], np.ndarray]
 ForceElement = GuidewayFriction | RegenerativeCut | DriveSaturation
 
-# A signal beyond sqrt(float max) ≈ 1.3e154 overflows when squared (norms, energies, the growth
-# fit's least squares): what the run computes past it is rounding, not the model.
-_OVERFLOW = float(np.sqrt(np.finfo(float).max))
-
-
-class _Breakdown(ModelError):
-    """The run overflowed: no result (the message says where and with which step)."""
-
-    def __init__(self, message: str, t_s: float) -> None:
-        super().__init__(message)
-        self.t_s = t_s
-
-
-def _breakdown(values: np.ndarray, names: Sequence[str], hs: float, cut: RegenerativeCut | None) -> None:
-    """Raise :class:`_Breakdown` at the first sample where a signal is not finite or overflows."""
-    bad = ~(np.abs(values) < _OVERFLOW)  # NaN compares False: caught too
-    if not bad.any():
-        return
-    k = int(np.argmax(bad.any(axis=0)))
-    row = int(np.argmax(bad[:, k]))
-    _raise_breakdown(k * hs, names[row], float(values[row, k]), hs, cut)
-
-
-def _raise_breakdown(t_s: float, name: str, value: float, hs: float, cut: RegenerativeCut | None) -> None:
-    with_cut = f" of the cut at width b = {cut.width_m:.6g} m (C0·b = {cut.stiffness_n_m:.3g} N/m)" if cut else ""
-    raise _Breakdown(
-        f"simulate: numerical breakdown{with_cut}: {name} = {value:.3g} at t = {t_s:.4g} s with the step "
-        f"{hs:.3g} s (beyond {_OVERFLOW:.2g} or not finite): no result; a step that resolves the system, "
-        "or a shorter run of an unstable linear cut, avoids it",
-        t_s,
-    )
-
-
 def linear_part(system: Structure | StateSpace) -> StateSpace:
     """The state space that is simulated: forces at every point channel in, displacements out."""
     if isinstance(system, Structure):
@@ -95,15 +72,6 @@ def linear_part(system: Structure | StateSpace) -> StateSpace:
     if isinstance(system, StateSpace):
         return system
     raise ModelError(f"system: expected a Structure or StateSpace, got {type(system).__name__}")
-
-
-class _FrictionPort(NamedTuple):
-    """A friction element resolved against the state space."""
-
-    element: GuidewayFriction
-    velocity_row: np.ndarray  # c A: velocity of the channel per state
-    input_index: int  # where its force enters
-    inverse_mass: float  # |c A b|: velocity change per unit force and second
 
 
 def _friction_port(ss: StateSpace, friction: GuidewayFriction) -> _FrictionPort:
@@ -116,22 +84,6 @@ def _friction_port(ss: StateSpace, friction: GuidewayFriction) -> _FrictionPort:
         raise ModelError(f"output {channel!r} responds to the inputs without delay (C B ≠ 0): not a displacement")
     velocity = c @ ss.A
     return _FrictionPort(friction, velocity, j, abs(float(velocity @ ss.B[:, j])))
-
-
-def _force_column(ss: StateSpace, cut: RegenerativeCut) -> tuple[np.ndarray, np.ndarray]:
-    """Input column ``b_f`` of a unit cutting force and the normal-displacement row ``c_n``."""
-    chans = cut.channels
-    b_f = ss.B[:, ss.input_index(chans)] @ (cut.cut.factor * cut.cut.force)
-    c_n = cut.cut.normal @ ss.C[ss.output_index(chans)]
-    return b_f, c_n
-
-
-def static_state(ss: StateSpace, force_column: np.ndarray, force_n: float) -> np.ndarray:
-    """Equilibrium ``x = −A⁻¹ b F`` under a constant force F (N) through the input column ``b``."""
-    try:
-        return -np.linalg.solve(ss.A, force_column * force_n)
-    except np.linalg.LinAlgError:
-        raise ModelError("the system has no static equilibrium (A is singular: a free rigid-body motion)") from None
 
 
 def _fastest_pair(A, resolve_hz: float | None) -> complex | None:
@@ -239,6 +191,60 @@ def _samples(inputs: Mapping[str, Signal], ss: StateSpace, t_out: np.ndarray, t_
     return U
 
 
+def _check_choices(hold, method, on_coarse) -> None:
+    """Refuse an option string of :func:`simulate` that is not one of its choices."""
+    if hold not in ("zoh", "foh"):
+        raise ModelError(f"hold: expected 'zoh' or 'foh', got {hold!r}")
+    if method not in ("auto", "lifted", "modal", "dense"):
+        raise ModelError(f"method: expected 'auto', 'lifted', 'modal' or 'dense', got {method!r}")
+    if on_coarse not in ("raise", "substep"):
+        raise ModelError(f"on_coarse: expected 'raise' or 'substep', got {on_coarse!r}")
+
+
+def _force_elements(forces: Sequence, ss: StateSpace):
+    """The force elements resolved against ``ss``: the cut (or None), the friction ports, the bound drive limits."""
+    cuts = [f for f in forces if isinstance(f, RegenerativeCut)]
+    frictions = [f for f in forces if isinstance(f, GuidewayFriction)]
+    for f in forces:
+        if not isinstance(f, (RegenerativeCut, GuidewayFriction, DriveSaturation)):
+            raise ModelError(
+                f"forces: expected GuidewayFriction, RegenerativeCut or DriveSaturation elements, got {type(f).__name__}"
+            )
+    saturations = [f.bind(ss) for f in forces if isinstance(f, DriveSaturation)]
+    if len(cuts) > 1:
+        raise ModelError(f"forces: at most one RegenerativeCut, got {len(cuts)}")
+    return (cuts[0] if cuts else None), [_friction_port(ss, fr) for fr in frictions], saturations
+
+
+def _substeps(ss: StateSpace, h: float, forces: Sequence, friction_ports: Sequence[_FrictionPort],
+              cut: RegenerativeCut | None, *, resolve_hz: float | None, steps_per_period: float,
+              on_coarse: str) -> int:
+    """Sub-steps per step ``h`` (s) for the tightest of :func:`_step_limits`: 1, or refuse / warn (``on_coarse``)."""
+    limits = _step_limits(
+        ss,
+        h,
+        resolve_hz=resolve_hz,
+        steps_per_period=steps_per_period,
+        frictions=[(p.element, p.inverse_mass) for p in friction_ports],
+        cut=cut,
+        saturations=[f for f in forces if isinstance(f, DriveSaturation)],
+    )
+    if not limits:
+        return 1
+    h_max, reason = min(limits)
+    if h <= h_max * (1 + 1e-12):
+        return 1
+    if on_coarse == "raise":
+        raise ModelError(
+            f"dt_s: the step {h:.6g} s is too coarse for {reason}: need dt_s <= {h_max:.6g} s "
+            "(or on_coarse='substep', or resolve_hz to leave fast modes unresolved)"
+        )
+    n_sub = int(np.ceil(h / h_max))
+    # stacklevel 3: here ← simulate ← its caller
+    warnings.warn(f"simulate: dt_s = {h:.6g} s is too coarse for {reason}; using {n_sub} sub-steps", stacklevel=3)
+    return n_sub
+
+
 def simulate(
     system: Structure | StateSpace,
     *,
@@ -300,57 +306,20 @@ def simulate(
     h = v.positive_scalar(dt_s, "dt_s", "s")
     if h > T:
         raise ModelError(f"dt_s: the step {h:g} s is longer than duration_s = {T:g} s")
-    if hold not in ("zoh", "foh"):
-        raise ModelError(f"hold: expected 'zoh' or 'foh', got {hold!r}")
-    if method not in ("auto", "lifted", "modal", "dense"):
-        raise ModelError(f"method: expected 'auto', 'lifted', 'modal' or 'dense', got {method!r}")
-    if on_coarse not in ("raise", "substep"):
-        raise ModelError(f"on_coarse: expected 'raise' or 'substep', got {on_coarse!r}")
+    _check_choices(hold, method, on_coarse)
     steps = v.positive_scalar(steps_per_period, "steps_per_period")
     f_res = None if resolve_hz is None else v.positive_scalar(resolve_hz, "resolve_hz", "Hz")
     ss = linear_part(system)
     out_names = tuple(outputs) if outputs is not None else ss.outputs
     out_idx = ss.output_index(out_names)
 
-    cuts = [f for f in forces if isinstance(f, RegenerativeCut)]
-    frictions = [f for f in forces if isinstance(f, GuidewayFriction)]
-    for f in forces:
-        if not isinstance(f, (RegenerativeCut, GuidewayFriction, DriveSaturation)):
-            raise ModelError(
-                f"forces: expected GuidewayFriction, RegenerativeCut or DriveSaturation elements, got {type(f).__name__}"
-            )
-    saturations = [f.bind(ss) for f in forces if isinstance(f, DriveSaturation)]
-    if len(cuts) > 1:
-        raise ModelError(f"forces: at most one RegenerativeCut, got {len(cuts)}")
-    cut = cuts[0] if cuts else None
+    cut, friction_ports, saturations = _force_elements(forces, ss)
 
-    friction_ports = [_friction_port(ss, fr) for fr in frictions]
-
-    # Without force elements the recursion is exact whatever the step: only the input hold errs.
-    limits = (
-        _step_limits(
-            ss,
-            h,
-            resolve_hz=f_res,
-            steps_per_period=steps,
-            frictions=[(p.element, p.inverse_mass) for p in friction_ports],
-            cut=cut,
-            saturations=[f for f in forces if isinstance(f, DriveSaturation)],
-        )
+    n_sub = (
+        _substeps(ss, h, forces, friction_ports, cut, resolve_hz=f_res, steps_per_period=steps, on_coarse=on_coarse)
         if forces
-        else []
+        else 1  # without force elements the recursion is exact whatever the step: only the input hold errs
     )
-    n_sub = 1
-    if limits:
-        h_max, reason = min(limits)
-        if h > h_max * (1 + 1e-12):
-            if on_coarse == "raise":
-                raise ModelError(
-                    f"dt_s: the step {h:.6g} s is too coarse for {reason}: need dt_s <= {h_max:.6g} s "
-                    "(or on_coarse='substep', or resolve_hz to leave fast modes unresolved)"
-                )
-            n_sub = int(np.ceil(h / h_max))
-            warnings.warn(f"simulate: dt_s = {h:.6g} s is too coarse for {reason}; using {n_sub} sub-steps", stacklevel=2)
     n_t = int(round(T / h)) + 1
     memory, loop_steps = run_size(
         ss, (n_t - 1) * n_sub + 1, h / n_sub, n_outputs=len(out_idx), forces=forces, dense=method == "dense"
@@ -418,126 +387,35 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
 
 def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionPort], cut,
                saturations: Sequence[BoundSaturation], progress=None):
-    """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc)."""
-    n_st, n_in = ss.n_states, len(ss.inputs)
+    """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc).
+
+    Returns the names, units and values (n_signals, n) of the outputs ``out_idx`` followed by the
+    signals the force elements log.
+    """
     n = U.shape[1]
-    C = ss.C[out_idx]
-    has_ext = bool(np.any(U))
-    # drive limits correct the derivatives of a few states: unit input columns on those states
-    corr_targets = [j for sat in saturations for j in sat.targets]
-    B_corr = np.zeros((n_st, len(corr_targets)))
-    B_corr[corr_targets, np.arange(len(corr_targets))] = 1.0
-    B_ext = np.hstack([np.asarray(ss.B), B_corr])
-    n_in_all = B_ext.shape[1]
-    # Both propagators are built for FOH; an input held constant (ZOH) uses G_held = G_now + G_next.
-    foh = hold == "foh"
-    if cut is not None:
-        b_f, c_n = _force_column(ss, cut)
-        k_c = cut.stiffness_n_m
-        B_aug = np.hstack([B_ext, b_f[:, None]])
-        free = discretize(ss.A, B_aug, hs, hold="foh")
-        cutting = discretize(ss.A - k_c * np.outer(b_f, c_n), B_aug, hs, hold="foh")
-        delay_steps = cut.delay_s / hs
-        lag, weights = delay_weights(delay_steps, cut.interpolation)
-        n_hist = lag + weights.size + 1
-        steady_force = k_c * cut.feed_m
-        x_static = static_state(ss, b_f, steady_force) if cut.feed_m > 0 else np.zeros(n_st)
-        s_steady = float(c_n @ x_static)
-        # surface[k + n_hist] is s(t_k); the prefix is the steady surface of previous revolutions
-        surface = np.full(n + n_hist, s_steady)
-        ext_free = free.G_now[:, :n_in_all], free.G_next[:, :n_in_all], free.G_held[:, :n_in_all]
-        ext_cut = cutting.G_now[:, :n_in_all], cutting.G_next[:, :n_in_all], cutting.G_held[:, :n_in_all]
-        w_cut = cutting.G_now[:, n_in_all], cutting.G_next[:, n_in_all]
-        x = x_static.copy() if x0 is None else _initial(x0, ss)
+    held = _HeldInputs(ss, friction_ports, saturations, n)
+    B_ext = np.hstack([np.asarray(ss.B), held.B_corr])
+    cutter = _CutStepper(ss, cut, B_ext, hs, n) if cut is not None else None
+    if cutter is not None:
+        free, cutting = cutter.free, cutter.cutting
+        x = cutter.x_static.copy() if x0 is None else _initial(x0, ss)
     else:
-        free = discretize(ss.A, B_ext, hs, hold="foh")
-        ext_free = free.G_now, free.G_next, free.G_held
-        x = np.zeros(n_st) if x0 is None else _initial(x0, ss)
-
+        free, cutting = _propagator(discretize(ss.A, B_ext, hs, hold="foh"), len(ss.inputs), B_ext.shape[1]), None
+        x = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
     # one product per step gives every probed quantity: outputs, normal displacement, velocities
-    n_out, n_fr = len(out_idx), len(friction_ports)
-    probe_rows = [C] + ([c_n[None]] if cut is not None else []) + [p.velocity_row[None] for p in friction_ports]
-    probes = np.vstack(probe_rows)
-    Y = np.empty((n_out, n))
-    fr_force = np.zeros((n_fr, n))
-    fr_vel = np.zeros((n_fr, n))
-    fr_laws = [(p.element.force_law(), p.input_index) for p in friction_ports]
-    u_held = np.zeros(n_in_all)  # friction forces and drive-limit corrections, held over the step
-    n_sat = len(saturations)
-    sat_cols = np.cumsum([0] + [len(sat.targets) for sat in saturations])
-    sat_log = np.zeros((n_sat, 3, n))  # limited current command, voltage, saturated flag
-    if cut is not None:
-        chip = np.empty(n)
-        cut_force = np.empty(n)
-        in_cut = np.empty(n, dtype=bool)
-        feed, keep_contact = cut.feed_m, not cut.loss_of_contact
-        w_list = weights.tolist()
-        taps = range(len(w_list))
-
-        def delayed(k: int) -> float:
-            """s(t_k − T_d) from the stored surface."""
-            base = k + n_hist - lag
-            return sum(w_list[j] * surface[base - j] for j in taps)
-
-        s_del_next = delayed(0)
-    report_every = max(1, n // 100)
-    for k in range(n):
-        if progress is not None and k % report_every == 0:
-            progress("time steps", k, n)
-        probed = probes @ x
-        Y[:, k] = probed[:n_out]
-        if n_fr or n_sat:
-            u_held[:] = 0.0
-            for i, (law, j) in enumerate(fr_laws):
-                vel = probed[-n_fr + i]
-                force = law(vel)
-                fr_vel[i, k], fr_force[i, k] = vel, force
-                u_held[j] += force
-            for i, sat in enumerate(saturations):
-                delta, i_cmd, volt, hit = sat.corrections(x, U[:, k] + u_held[:n_in])
-                u_held[n_in + sat_cols[i] : n_in + sat_cols[i + 1]] = delta
-                sat_log[i, :, k] = i_cmd, volt, hit
-        Phi, (G_now, G_next, G_held) = free.Phi, ext_free
-        contact = False
-        if cut is not None:
-            s_del = s_del_next
-            y_n = probed[n_out]
-            if not abs(y_n) < _OVERFLOW:  # stop at once: the rest would be overflow and NaN
-                _raise_breakdown(k * hs, "the tool's displacement along the cut normal", y_n, hs, cut)
-            y_chip = y_n - s_del - feed
-            contact = keep_contact or y_chip < 0.0
-            chip[k], in_cut[k] = y_chip, contact
-            cut_force[k] = -k_c * y_chip if contact else 0.0
-            surface[k + n_hist] = y_n if contact else s_del + feed
-            if k + 1 < n:
-                s_del_next = delayed(k + 1)
-            if contact:
-                Phi, (G_now, G_next, G_held) = cutting.Phi, ext_cut
-        if k + 1 == n:
-            break
-        x_new = Phi @ x
-        if has_ext and foh:
-            x_new += G_now[:, :n_in] @ U[:, k] + G_next[:, :n_in] @ U[:, k + 1]
-        elif has_ext:
-            x_new += G_held[:, :n_in] @ U[:, k]
-        if n_fr or n_sat:
-            x_new += G_held @ u_held
-        if contact:
-            x_new += w_cut[0] * (k_c * (s_del + feed)) + w_cut[1] * (k_c * (s_del_next + feed))
-        x = x_new
-
-    names, units, rows = [], [], [Y]
-    for i, port in enumerate(friction_ports):
-        channel = port.element.channel
-        names += [f"friction[{channel}].force_n", f"friction[{channel}].velocity_m_s"]
-        units += ["N", "m/s"]
-        rows += [fr_force[i : i + 1], fr_vel[i : i + 1]]
-    for i, sat in enumerate(saturations):
-        names += [f"{sat.name}.current_command_limited", f"{sat.name}.voltage_limited", f"{sat.name}.saturated"]
-        units += ["A", "V", "1"]
-        rows += [sat_log[i]]
-    if cut is not None:
-        names += ["cut.chip_thickness_m", "cut.force_n", "cut.in_cut", "cut.surface_m"]
-        units += ["m", "N", "1", "m"]
-        rows += [chip[None], cut_force[None], in_cut[None].astype(float), surface[None, n_hist:]]
-    return tuple(names), tuple(units), np.vstack(rows)
+    C = ss.C[out_idx]
+    probe_rows = [C] + ([cutter.c_n[None]] if cutter else []) + [p.velocity_row[None] for p in friction_ports]
+    Y = np.empty((len(out_idx), n))
+    _step_loop(
+        x, U, Y, np.vstack(probe_rows), free, cutting,
+        held_update=held.step_function(U) if held else None,
+        u_held=held.u_held,
+        cut_step=cutter.step_function() if cutter else None,
+        foh=hold == "foh",
+        progress=progress,
+    )
+    names, units, rows = held.logged()
+    if cutter is not None:
+        cut_names, cut_units, cut_rows = cutter.logged()
+        names, units, rows = names + cut_names, units + cut_units, rows + cut_rows
+    return tuple(names), tuple(units), np.vstack([Y] + rows)
