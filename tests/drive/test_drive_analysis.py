@@ -8,7 +8,7 @@ import pytest
 from drive_axis import K_NUT, K_TOOL, LEAD, axis_structure, table_iv_drive
 from numpy.testing import assert_allclose
 
-from chatterlab.drive import PI, Cascade, P, analyze_loop, closed_loop, loop_plant, static_stiffness, step_response, to_control
+from chatterlab.drive import PI, Cascade, P, analyze_loop, closed_drive_loop, loop_plant, static_stiffness, step_response, to_control
 from chatterlab.dynamics import frf
 from chatterlab.errors import ModelError
 
@@ -42,10 +42,10 @@ def test_current_loop_margin_of_a_first_order_loop():
 def test_bandwidth_is_the_minus_3_db_point(loop):
     s, drives = axis_structure(), [table_iv_drive()]
     result = analyze_loop(s, drives, "U", loop)
-    T = frf(closed_loop(s, drives, "U", loop), [result.freq_hz[0], result.bandwidth_hz], method="direct").values[0, 0]
+    T = frf(closed_drive_loop(s, drives, "U", loop), [result.freq_hz[0], result.bandwidth_hz], method="direct").values[0, 0]
     assert_allclose(abs(T[1]) / abs(T[0]), 1 / np.sqrt(2), rtol=1e-9)
     assert np.all(np.abs(result.closed_loop[result.freq_hz < result.bandwidth_hz]) >= abs(T[0]) / np.sqrt(2))
-    coupled = frf(closed_loop(s, drives, "U", loop), result.freq_hz, method="direct").values[0, 0]
+    coupled = frf(closed_drive_loop(s, drives, "U", loop), result.freq_hz, method="direct").values[0, 0]
     assert_allclose(result.closed_loop, coupled, rtol=1e-9, atol=1e-12)
 
 
@@ -53,7 +53,7 @@ def test_bandwidth_is_the_minus_3_db_point(loop):
 def test_step_response_equals_python_control(loop, t_end):
     s, drives = axis_structure(), [table_iv_drive()]
     ours = step_response(s, drives, "U", loop, t_end_s=t_end, n_steps=2000)
-    ref = control.forced_response(to_control(closed_loop(s, drives, "U", loop)), ours.t_s, np.ones_like(ours.t_s))
+    ref = control.forced_response(to_control(closed_drive_loop(s, drives, "U", loop)), ours.t_s, np.ones_like(ours.t_s))
     assert_allclose(ours.y, np.squeeze(ref.outputs), rtol=1e-8, atol=1e-10)
     if loop != "current":  # with the speed loop open the rotor accelerates: back-EMF ramps
         assert_allclose(ours.y[-1], 1.0, rtol=2e-2)  # integral action: no steady-state error

@@ -6,7 +6,7 @@ import pytest
 from drive_axis import LEAD, axis_structure, clamped_structure, table_iv_drive
 from numpy.testing import assert_allclose
 
-from chatterlab.drive import PI, PMSM, Cascade, FeedDrive, P, closed_loop, couple, loop_plant, to_control
+from chatterlab.drive import PI, PMSM, Cascade, FeedDrive, P, closed_drive_loop, couple, loop_plant, to_control
 from chatterlab.dynamics import frf, modes
 from chatterlab.errors import ModelError
 
@@ -88,7 +88,7 @@ def test_each_closed_loop_equals_python_control_feedback(loop, controller):
     s, drives = axis_structure(), [table_iv_drive()]
     G = to_control(loop_plant(s, drives, "U", loop))
     expected = control.feedback(controller * G, 1).frequency_response(2 * np.pi * F_HZ, squeeze=False).complex[0, 0]
-    ours = frf(closed_loop(s, drives, "U", loop), F_HZ, method="direct").values[0, 0]
+    ours = frf(closed_drive_loop(s, drives, "U", loop), F_HZ, method="direct").values[0, 0]
     assert_allclose(ours, expected, rtol=1e-9, atol=1e-12 * np.max(np.abs(expected)))
 
 

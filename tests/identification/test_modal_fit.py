@@ -16,9 +16,9 @@ from chatterlab.errors import ConfigError, ModelError
 from chatterlab.identification import (
     ModalFit,
     ModeTarget,
-    Parameter,
     PoleStatus,
     StabilizationCriteria,
+    UpdateParameter,
     fit_modes,
     update_model,
 )
@@ -275,7 +275,7 @@ def test_targets_update_a_model_to_the_fitted_modes():
     targets = fit.targets()
     assert all(isinstance(t, ModeTarget) for t in targets)
     assert_allclose([t.freq_hz for t in targets], fit.freq_hz, rtol=0)
-    params = [Parameter("k1", 1.5e6, 1e5, 1e7, log=True), Parameter("k2", 0.8e6, 5e5, 1.25e6, log=True)]
+    params = [UpdateParameter("k1", 1.5e6, 1e5, 1e7, log=True), UpdateParameter("k2", 0.8e6, 5e5, 1.25e6, log=True)]
     targets = [ModeTarget(t.freq_hz) for t in targets]  # Rayleigh damping is set, not fitted
     result = update_model(lambda p: chain(p["k1"], p["k2"]), params, targets)
     assert_allclose([result.values["k1"], result.values["k2"]], [3e6, 1e6], rtol=1e-6)

@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from chatterlab.dynamics import Point, Structure, modes
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.identification import BLimTarget, ModeTarget, Parameter, update_model
+from chatterlab.identification import BLimTarget, ModeTarget, UpdateParameter, update_model
 from chatterlab.identification.updating import b_lim_min, builder_from_data, pair_modes
 from chatterlab.paths import set_path
 from chatterlab.process import OrthogonalCut
@@ -27,7 +27,7 @@ def chain_freq_hz(k1, k2, m=1.0):
 
 def test_stiffnesses_recovered_from_two_frequencies():
     f1, f2 = chain_freq_hz(3e6, 1e6)
-    params = [Parameter("k1", 1.5e6, 1e5, 1e7, log=True), Parameter("k2", 0.8e6, 5e5, 1.25e6, log=True)]
+    params = [UpdateParameter("k1", 1.5e6, 1e5, 1e7, log=True), UpdateParameter("k2", 0.8e6, 5e5, 1.25e6, log=True)]
     # k2 <= 1.25e6 excludes the second solution (k1, k2) = (2e6, 1.5e6) of the same two frequencies.
     result = update_model(lambda p: chain(p["k1"], p["k2"]), params, [ModeTarget(f1), ModeTarget(f2)])
     assert result.success
@@ -45,7 +45,7 @@ def test_sensitivity_matches_analytic_derivative():
         return Structure(np.eye(1), np.zeros((1, 1)), np.array([[p["k"]]]), ("x",))
 
     f_t = np.sqrt(4e6) / (2 * np.pi)
-    result = update_model(build, [Parameter("k", 1e6, 1e5, 1e8, log=True)], [ModeTarget(f_t)])
+    result = update_model(build, [UpdateParameter("k", 1e6, 1e5, 1e8, log=True)], [ModeTarget(f_t)])
     assert_allclose(result.values["k"], 4e6, rtol=1e-7)
     assert_allclose(result.sensitivity, [[0.5]], rtol=1e-4)
 
@@ -56,7 +56,7 @@ def test_rayleigh_damping_recovered_from_damping_ratios():
     alpha, beta = 20.0, 4e-5
     zeta = alpha / (2 * w) + beta * w / 2
     targets = [ModeTarget(f[0], zeta[0]), ModeTarget(f[1], zeta[1])]
-    params = [Parameter("alpha", 5.0, 0.1, 200.0, log=True), Parameter("beta", 1e-5, 1e-7, 1e-3, log=True)]
+    params = [UpdateParameter("alpha", 5.0, 0.1, 200.0, log=True), UpdateParameter("beta", 1e-5, 1e-7, 1e-3, log=True)]
     result = update_model(lambda p: chain(3e6, 1e6, alpha=p["alpha"], beta=p["beta"]), params, targets)
     assert_allclose([result.values["alpha"], result.values["beta"]], [alpha, beta], rtol=1e-5)
     assert_allclose(result.zeta, zeta, rtol=1e-7)
@@ -67,7 +67,7 @@ def test_rayleigh_damping_recovered_from_damping_ratios():
 
 def test_bounds_respected_and_active_bound_reported():
     f1, f2 = chain_freq_hz(3e6, 1e6)
-    params = [Parameter("k1", 1.5e6, 1e5, 2.5e6)]
+    params = [UpdateParameter("k1", 1.5e6, 1e5, 2.5e6)]
     result = update_model(lambda p: chain(p["k1"], 1e6), params, [ModeTarget(f1), ModeTarget(f2)])
     assert result.values["k1"] <= 2.5e6
     assert_allclose(result.values["k1"], 2.5e6, rtol=1e-6)
@@ -91,7 +91,7 @@ def test_stiffness_fitted_to_a_b_lim_target():
     b_target = BLimTarget(target, OrthogonalCut.single(c0), grid)
     result = update_model(
         lambda p: Structure.from_modal([150.0], [zeta], k=[p["k"]]),
-        [Parameter("k", 1e7, 1e6, 1e8, log=True)],
+        [UpdateParameter("k", 1e7, 1e6, 1e8, log=True)],
         [],
         b_lim=b_target,
     )
@@ -126,11 +126,11 @@ def test_set_path_and_builder_from_data():
 
 def test_bad_input_is_rejected():
     with pytest.raises(ConfigError, match="outside its bounds"):
-        Parameter("k", 10.0, 1.0, 5.0)
+        UpdateParameter("k", 10.0, 1.0, 5.0)
     with pytest.raises(ConfigError, match="lower > 0"):
-        Parameter("k", 1.0, 0.0, 5.0, log=True)
+        UpdateParameter("k", 1.0, 0.0, 5.0, log=True)
     with pytest.raises(ConfigError, match="lower < upper"):
-        Parameter("k", 1.0, 1.0, 1.0)
+        UpdateParameter("k", 1.0, 1.0, 1.0)
     with pytest.raises(ModelError, match="freq_hz"):
         ModeTarget(-5.0)
     with pytest.raises(ConfigError, match="shape_channels"):
@@ -139,8 +139,8 @@ def test_bad_input_is_rejected():
     with pytest.raises(ConfigError, match="at least one parameter"):
         update_model(build, [], [ModeTarget(100.0)])
     with pytest.raises(ConfigError, match="unique"):
-        update_model(build, [Parameter("k1", 1e6, 1e5, 1e7)] * 2, [ModeTarget(100.0)])
+        update_model(build, [UpdateParameter("k1", 1e6, 1e5, 1e7)] * 2, [ModeTarget(100.0)])
     with pytest.raises(ModelError, match="fewer than the 3 targets"):
-        update_model(build, [Parameter("k1", 1e6, 1e5, 1e7)], [ModeTarget(100.0)] * 3)
+        update_model(build, [UpdateParameter("k1", 1e6, 1e5, 1e7)], [ModeTarget(100.0)] * 3)
     with pytest.raises(ConfigError, match="not one of"):
         pair_modes(chain(1e6, 1e6), [ModeTarget(100.0, direction="z")])

@@ -13,7 +13,7 @@ from chatterlab.drive.analysis import (
 from chatterlab.drive.cascade import LOOPS, REFERENCE_INPUTS, Cascade, SaturationLimits
 from chatterlab.drive.controllers import PI, PID, Controller, P
 from chatterlab.drive.coupling import DRIVE_OUTPUTS, FeedDrive, couple
-from chatterlab.drive.loops import closed_loop, loop_plant
+from chatterlab.drive.loops import closed_drive_loop, loop_plant
 from chatterlab.drive.model_file import drives_from_dict
 from chatterlab.drive.motor import PMSM, ROTOR_INERTIA_ASSUMED
 from chatterlab.drive.tuning import (
@@ -46,7 +46,7 @@ __all__ = [
     "UltimateGain",
     "ZieglerNicholsTuning",
     "analyze_loop",
-    "closed_loop",
+    "closed_drive_loop",
     "compare_with_table_iv",
     "couple",
     "drives_from_dict",

@@ -22,7 +22,7 @@ from scipy import linalg, optimize
 
 from chatterlab.drive.controllers import P
 from chatterlab.drive.coupling import FeedDrive, couple, position_row
-from chatterlab.drive.loops import closed_loop, find_drive, loop_plant, siso_response
+from chatterlab.drive.loops import closed_drive_loop, find_drive, loop_plant, siso_response
 from chatterlab.dynamics import StateSpace, Structure, frf, modes
 from chatterlab.errors import ModelError
 
@@ -179,7 +179,7 @@ def analyze_loop(
     drives = tuple(drives)
     plant = loop_plant(structure, drives, drive, loop)
     controller = find_drive(drives, drive)[1].cascade.controllers()[loop]
-    closed = closed_loop(structure, drives, drive, loop)
+    closed = closed_drive_loop(structure, drives, drive, loop)
     # With its outer loops open the axis is free: a double (defective) root at 0, where the modal
     # superposition of ``frf`` cannot be used.
     L = controller.response(2j * np.pi * f) * frf(plant, f, method="direct").values[0, 0]
@@ -260,7 +260,7 @@ def step_response(
 
     ``t_end_s`` defaults to ``5/bandwidth`` of the loop.
     """
-    system = closed_loop(structure, drives, drive, loop)
+    system = closed_drive_loop(structure, drives, drive, loop)
     if t_end_s is None:
         bw = analyze_loop(structure, drives, drive, loop).bandwidth_hz
         if not np.isfinite(bw):

@@ -13,7 +13,7 @@ position   feed-velocity command, m/s   position x, m         1/s
 =========  ==========================  ====================  ================
 
 The open loop is ``L(jω) = C_X(jω) G_X(jω)`` (negative feedback), the closed loop
-``T = L/(1 + L)``, which :func:`closed_loop` builds from :func:`~chatterlab.drive.couple` directly.
+``T = L/(1 + L)``, which :func:`closed_drive_loop` builds from :func:`~chatterlab.drive.couple` directly.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from chatterlab.drive.coupling import FeedDrive, couple
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 
-__all__ = ["loop_plant", "closed_loop", "find_drive", "siso_response"]
+__all__ = ["loop_plant", "closed_drive_loop", "find_drive", "siso_response"]
 
 
 def find_drive(drives, name: str) -> tuple[int, FeedDrive]:
@@ -82,7 +82,7 @@ def loop_plant(structure: Structure, drives, drive: str, loop: str) -> StateSpac
     )
 
 
-def closed_loop(structure: Structure, drives, drive: str, loop: str) -> StateSpace:
+def closed_drive_loop(structure: Structure, drives, drive: str, loop: str) -> StateSpace:
     """SISO closed ``loop`` (outer loops open): its reference → its measured quantity."""
     _check_loop(loop)
     drives = tuple(drives)

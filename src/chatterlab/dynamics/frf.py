@@ -41,9 +41,12 @@ from chatterlab.errors import ModelError
 
 __all__ = ["FRF", "Form", "frf", "FORM_UNITS"]
 
-Form = Literal["receptance", "mobility", "inertance"]
+Form = Literal["receptance", "mobility", "inertance", "ratio"]
 FORM_UNITS: dict[str, str] = {"receptance": "m/N", "mobility": "m/(s·N)", "inertance": "m/(s²·N)"}
 _POWER = {"receptance": 0, "mobility": 1, "inertance": 2}  # power of jω relative to receptance
+# A dimensionless transfer (e.g. y/y0 of the regenerative loop, eq. 6): no force input, so it has no
+# receptance/mobility/inertance form to convert to and no FRF file format holds it.
+RATIO = "ratio"
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,7 +59,8 @@ class FRF:
         Strictly increasing frequencies, Hz (≥ 0).
     values : ndarray, shape (n_outputs, n_inputs, n_freq), complex
         Response per unit input, in the unit of ``form``.
-    form : {"receptance", "mobility", "inertance"}
+    form : {"receptance", "mobility", "inertance", "ratio"}
+        ``"ratio"``: a dimensionless transfer (unit ``"1"``), e.g. :func:`~chatterlab.process.regenerative_loop`.
     outputs, inputs : tuple of str
         Channel names, e.g. ``("tool.u",)``.
     """
@@ -78,8 +82,8 @@ class FRF:
             raise ModelError(f"values: last axis must match freq_hz ({f.size}), got {vals.shape}")
         if not np.all(np.isfinite(vals)):
             raise ModelError("values: contains NaN or infinite entries")
-        if self.form not in _POWER:
-            raise ModelError(f"form: expected one of {list(_POWER)}, got {self.form!r}")
+        if self.form not in _POWER and self.form != RATIO:
+            raise ModelError(f"form: expected one of {[*_POWER, RATIO]}, got {self.form!r}")
         outs = tuple(self.outputs) or tuple(f"y{i + 1}" for i in range(vals.shape[0]))
         ins = tuple(self.inputs) or tuple(f"u{i + 1}" for i in range(vals.shape[1]))
         if len(set(outs)) != len(outs) or len(set(ins)) != len(ins):
@@ -102,7 +106,8 @@ class FRF:
 
     @property
     def unit(self) -> str:
-        return FORM_UNITS[self.form]
+        """Unit of ``values``: ``FORM_UNITS[form]``, ``"1"`` for a ratio."""
+        return "1" if self.form == RATIO else FORM_UNITS[self.form]
 
     def __getitem__(self, key: tuple[str, str]) -> np.ndarray:
         """``frf["tool.u", "tool.u"]`` → the complex response, shape (n_freq,)."""
@@ -125,6 +130,8 @@ class FRF:
         """
         if form not in _POWER:
             raise ModelError(f"form: expected one of {list(_POWER)}, got {form!r}")
+        if self.form == RATIO:
+            raise ModelError(f"FRF.to({form!r}): a dimensionless ratio has no {form} form")
         delta = _POWER[form] - _POWER[self.form]
         if delta == 0:
             return self

@@ -8,14 +8,14 @@ from chatterlab.identification.modal_fit import (
     StabilizationCriteria,
     fit_modes,
 )
-from chatterlab.identification.updating import BLimTarget, ModeTarget, Parameter, UpdateResult, update_model
+from chatterlab.identification.updating import BLimTarget, ModeTarget, UpdateParameter, UpdateResult, update_model
 
 __all__ = [
     "BLimTarget",
     "FRFEstimate",
     "ModalFit",
     "ModeTarget",
-    "Parameter",
+    "UpdateParameter",
     "PoleStatus",
     "Stabilization",
     "StabilizationCriteria",

@@ -31,7 +31,7 @@ from chatterlab.paths import set_path
 from chatterlab.process.cut import OrthogonalCut
 
 __all__ = [
-    "Parameter",
+    "UpdateParameter",
     "ModeTarget",
     "BLimTarget",
     "UpdateResult",
@@ -46,7 +46,7 @@ Pairing = Literal["auto", "mac", "direction", "frequency"]
 
 
 @dataclass(frozen=True)
-class Parameter:
+class UpdateParameter:
     """A model parameter to fit.
 
     Parameters
@@ -164,7 +164,7 @@ class UpdateResult:
 
     Attributes
     ----------
-    parameters : tuple of Parameter
+    parameters : tuple of UpdateParameter
     values : dict of str to float
         Fitted parameter values.
     initial_residuals, residuals : ndarray, shape (n_residuals,)
@@ -185,7 +185,7 @@ class UpdateResult:
     message : str
     """
 
-    parameters: tuple[Parameter, ...]
+    parameters: tuple[UpdateParameter, ...]
     values: dict[str, float]
     targets: tuple[ModeTarget, ...]
     initial_residuals: np.ndarray
@@ -391,7 +391,7 @@ def b_lim_min(system: System, cut: OrthogonalCut, freq_hz=None, *, point: str = 
 # --------------------------------------------------------------------------- the fit
 def update_model(
     build: Callable[[Mapping[str, float]], System],
-    parameters: Sequence[Parameter],
+    parameters: Sequence[UpdateParameter],
     targets: Sequence[ModeTarget],
     *,
     b_lim: BLimTarget | None = None,
@@ -407,7 +407,7 @@ def update_model(
     build : callable
         ``build({name: value}) -> Structure | StateSpace``; see :func:`builder_from_data` to set
         values by path in a model file's data.
-    parameters : sequence of Parameter
+    parameters : sequence of UpdateParameter
         The parameters to fit, with bounds.
     targets : sequence of ModeTarget
         Target modes (natural frequency, damping ratio, shape or direction).

@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from chatterlab.dynamics import FRF, Form
+from chatterlab.dynamics import FORM_UNITS, FRF, Form
 from chatterlab.errors import ConfigError, DataFormatError, ModelError
 from chatterlab.io import _columns, uff
 from chatterlab._files import atomic_write
@@ -197,6 +197,8 @@ def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = 
     """
     if not isinstance(frf, FRF):
         raise ConfigError(f"frf: expected an FRF, got {type(frf).__name__}")
+    if frf.form not in FORM_UNITS:
+        raise ConfigError(f"frf: FRF files hold a {', '.join(FORM_UNITS)}; got a dimensionless {frf.form}")
     fmt = _format(path, format)
     if fmt == "csv":
         atomic_write(path, lambda tmp: _columns.write_csv(tmp, frf, target=os.fspath(path)))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chatterlab.identification import BLimTarget, ModeTarget, Parameter, UpdateResult, update_model
+from chatterlab.identification import BLimTarget, ModeTarget, UpdateParameter, UpdateResult, update_model
 from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.identification.updating import b_lim_min, builder_from_data, pair_modes
@@ -86,7 +86,7 @@ def calibrate(data: Mapping, *, with_b_lim: bool = True, max_evaluations: int = 
     params = []
     for path, lo, hi, log in FITTED:
         start = min(max(get_path(data, path), lo), hi)
-        params.append(Parameter(path, start, lo, hi, log=log))
+        params.append(UpdateParameter(path, start, lo, hi, log=log))
     build = builder_from_data(data, lambda d: cross_slide(data=d).system(with_drive=True))
     return update_model(
         build,

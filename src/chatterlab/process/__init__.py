@@ -12,7 +12,7 @@ from chatterlab.process.delay import (
 from chatterlab.process.diagram import Lobe, LobeDiagram
 from chatterlab.process.limit import b_lim, lobe_speed_rpm, phase_shift
 from chatterlab.process.lobes import lobes, oriented_receptance, speed_grid
-from chatterlab.process.stability import closed_loop, is_stable
+from chatterlab.process.stability import is_stable, regenerative_loop
 
 __all__ = [
     "CharacteristicRoots",
@@ -22,7 +22,7 @@ __all__ = [
     "b_lim",
     "characteristic_roots",
     "chebyshev_generator",
-    "closed_loop",
+    "regenerative_loop",
     "frequency_grid",
     "is_stable",
     "lobe_speed_rpm",

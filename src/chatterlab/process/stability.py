@@ -18,10 +18,10 @@ from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.delay import characteristic_roots
 from chatterlab.process.lobes import lobes, oriented_receptance
 
-__all__ = ["closed_loop", "is_stable"]
+__all__ = ["regenerative_loop", "is_stable"]
 
 
-def closed_loop(
+def regenerative_loop(
     source: FRF | Structure | StateSpace,
     cut: OrthogonalCut,
     *,
@@ -33,7 +33,7 @@ def closed_loop(
     """Closed-loop transfer ``y/y0`` of eq. 6 at width ``width_m`` (m) and ``speed_rpm``, shape (1, 1, n_freq).
 
     The values are dimensionless (tool displacement along the normal per unit of the nominal chip
-    thickness); the returned FRF carries them under the form label "receptance".  Frequencies:
+    thickness): the returned FRF has form ``"ratio"`` (unit ``"1"``).  Frequencies:
     the FRF's own, or for a system ``freq_hz`` or :func:`~chatterlab.process.frequency_grid`.
     """
     speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
@@ -43,7 +43,7 @@ def closed_loop(
     k = cut.c0 * width
     delay = np.exp(-1j * gy.omega * (60.0 / speed))
     values = -k * g / (1.0 + k * g * (1.0 - delay))
-    return FRF(gy.freq_hz, values[None, None, :], "receptance", ("y",), ("y0",))
+    return FRF(gy.freq_hz, values[None, None, :], "ratio", ("y",), ("y0",))
 
 
 def is_stable(

@@ -5,7 +5,7 @@ resumable HDF5 store; ``read_store(out_dir)`` reads the results back; the figure
 :mod:`chatterlab.studies.figures` draw sensitivity, tornado and stability-probability plots.
 """
 
-from chatterlab.studies.definition import Distribution, Parameter, Sweep
+from chatterlab.studies.definition import Distribution, Sweep, SweepParameter
 from chatterlab.studies.evaluate import OUTPUT_UNITS, Record, evaluate_model
 from chatterlab.studies.execute import RunSummary, pin_blas_threads, run_sweep
 from chatterlab.paths import get_path, parse_path, set_path
@@ -14,11 +14,11 @@ from chatterlab.studies.store import PointResult, SweepResults, read_store
 __all__ = [
     "OUTPUT_UNITS",
     "Distribution",
-    "Parameter",
     "PointResult",
     "Record",
     "RunSummary",
     "Sweep",
+    "SweepParameter",
     "SweepResults",
     "evaluate_model",
     "get_path",

@@ -47,7 +47,7 @@ from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, 
 from chatterlab.paths import get_path, set_path
 from chatterlab.studies.store import ERROR_BYTES
 
-__all__ = ["Combination", "Distribution", "Parameter", "Sweep"]
+__all__ = ["Combination", "Distribution", "Sweep", "SweepParameter"]
 
 Combination = Literal["grid", "one_at_a_time", "monte_carlo"]
 _COMBINATIONS = ("grid", "one_at_a_time", "monte_carlo")
@@ -76,7 +76,7 @@ class Distribution:
 
 
 @dataclass(frozen=True, eq=False)
-class Parameter:
+class SweepParameter:
     """One varied number of the model.
 
     Attributes
@@ -129,7 +129,7 @@ def _spacing(value, where: str, geometric: bool) -> np.ndarray:
 _PARAMETER_KEYS = ("path", "unit", "distribution", *_GRID_KEYS, *(k for a in _DISTRIBUTION_ARGS.values() for k in a))
 
 
-def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Parameter:
+def _parameter(table, where: str, model_data: Mapping, model_name: str) -> SweepParameter:
     if not isinstance(table, Mapping):
         raise ConfigError(f"{where}: expected a table with 'path' and a grid or a distribution")
     t = Table.at_location(table, where, _PARAMETER_KEYS, all_unknown=True)
@@ -164,7 +164,7 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
             raise ConfigError(f"{where}.{names[1]}: expected a number > 0, got {b:g}")
         if kind == "lognormal" and a <= 0:
             raise ConfigError(f"{where}.median: expected a number > 0, got {a:g}")
-        return Parameter(path, base, unit, distribution=Distribution(kind, a, b))
+        return SweepParameter(path, base, unit, distribution=Distribution(kind, a, b))
     key = grids[0]
     if key == "values":
         values = table["values"]
@@ -174,10 +174,10 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
     else:
         grid = _spacing(table[key], f"{where}.{key}", geometric=key == "logspace")
     grid.setflags(write=False)
-    return Parameter(path, base, unit, grid=grid)
+    return SweepParameter(path, base, unit, grid=grid)
 
 
-def _sampling(study: Table, combination: str, params: tuple[Parameter, ...]) -> tuple[int, int | None]:
+def _sampling(study: Table, combination: str, params: tuple[SweepParameter, ...]) -> tuple[int, int | None]:
     """``(samples, seed)`` of a monte_carlo study, ``(0, None)`` otherwise; the parameters must fit."""
     if combination != "monte_carlo":
         random = [p.path for p in params if p.grid is None]
@@ -205,7 +205,7 @@ def _sampling(study: Table, combination: str, params: tuple[Parameter, ...]) -> 
 _POINT_LIST_BYTES = 64  # a point as a tuple in the list itertools.product builds, besides its values
 
 
-def _check_size(combination: str, params: tuple[Parameter, ...], samples: int, record: Record) -> None:
+def _check_size(combination: str, params: tuple[SweepParameter, ...], samples: int, record: Record) -> None:
     """Refuse a study whose points and store would not fit in memory (:mod:`chatterlab._limits`).
 
     Per point: its values (twice while the grid is built, plus the list of tuples), and the
@@ -242,7 +242,7 @@ class Sweep:
     name: str
     model: str
     model_data: Mapping
-    parameters: tuple[Parameter, ...]
+    parameters: tuple[SweepParameter, ...]
     record: Record
     combination: Combination = "grid"
     samples: int = 0
