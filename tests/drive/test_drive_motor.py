@@ -14,7 +14,7 @@ def test_table_iv_values_and_eq9():
     assert (m.R_s, m.L_s, m.K_E, m.K_T, m.p_p) == (1.5, 13.3e-3, 0.4444, 0.4054, 3)
     assert_allclose(m.K_T_total, 1.5 * 0.4054, rtol=1e-15)
     assert_allclose(m.electrical_time_constant, 13.3e-3 / 1.5, rtol=1e-15)
-    assert_allclose(m.electrical_frequency_hz(3000.0), 150.0, rtol=1e-15)  # 3 pole pairs at 50 rev/s
+    assert_allclose(m.electrical_freq_hz(3000.0), 150.0, rtol=1e-15)  # 3 pole pairs at 50 rev/s
 
 
 @pytest.mark.parametrize(

@@ -20,8 +20,8 @@ def test_chirp_is_the_papers_swept_sine():
     c = chirp(50.0, 400.0, 2.5)
     t = np.array([0.0, 0.05, 1.0, 2.5, 3.0])
     assert_allclose(c(t), 50.0 * np.sin(np.pi * 400.0 * t**2) * (t <= 2.5), rtol=1e-12, atol=1e-12)
-    assert c.end_frequency_hz == pytest.approx(1000.0)
-    assert_allclose(c.frequency_hz(1.5), 600.0)
+    assert c.end_freq_hz == pytest.approx(1000.0)
+    assert_allclose(c.freq_hz(1.5), 600.0)
     with pytest.raises(ModelError, match="rate_hz_per_s"):
         chirp(50.0, -1.0, 2.5)
 
@@ -39,7 +39,7 @@ def test_h1_recovers_a_known_frf_with_periodic_excitation():
     y = signal.lfilter(b, a, u)
     y = y + 1e-4 * rng.standard_normal(y.size)  # output noise: H1 stays unbiased
     skip = 2 * period  # drop the transient periods
-    est = estimate_frf(fs, u[skip:], y[skip:], method="h1", nperseg=period, noverlap=0, window="boxcar")
+    est = estimate_frf(u[skip:], y[skip:], fs_hz=fs, method="h1", nperseg=period, noverlap=0, window="boxcar")
     assert est.n_averages == n_periods - 2
     _, h_true = signal.freqz(b, a, worN=est.frf.freq_hz, fs=fs)
     strong = np.abs(h_true) > 0.05
@@ -50,7 +50,7 @@ def test_h1_recovers_a_known_frf_with_periodic_excitation():
 def test_fft_division_of_the_swept_sine_matches_the_direct_frf_within_2_percent():
     """Eq. 26 (A = 50 N, f0 = 400 Hz/s, 0–1000 Hz) on a linear model; band 50–900 Hz."""
     s = three_mode()
-    est = identify_swept_sine(s, channel="tool.u", amplitude=50.0, rate_hz_per_s=400.0, max_freq_hz=1000.0,
+    est = identify_swept_sine(s, channel="tool.u", amplitude_n=50.0, rate_hz_per_s=400.0, max_freq_hz=1000.0,
                               form="inertance")
     assert est.frf.freq_hz[0] >= 50.0 and est.frf.freq_hz[-1] <= 900.0
     direct = frf(s, est.frf.freq_hz, outputs=["tool.u"], inputs=["tool.u"], form="inertance")
@@ -62,10 +62,10 @@ def test_response_kind_and_form_conversions():
     fs = 1000.0
     t = np.arange(4096) / fs
     u = np.sin(2 * np.pi * 50.0 * t)
-    est_disp = estimate_frf(t, u, 2.0 * u, method="fft", form="inertance")
+    est_disp = estimate_frf(u, 2.0 * u, t_s=t, method="fft", form="inertance")
     w = 2 * np.pi * est_disp.frf.freq_hz
     assert_allclose(est_disp.frf.values[0, 0], -(w**2) * 2.0, rtol=1e-9)
-    est_acc = estimate_frf(t, u, 2.0 * u, method="fft", response="acceleration", form="inertance")
+    est_acc = estimate_frf(u, 2.0 * u, t_s=t, method="fft", response="acceleration", form="inertance")
     assert_allclose(est_acc.frf.values[0, 0], 2.0, rtol=1e-9)
 
 
@@ -76,7 +76,7 @@ def test_guideway_friction_makes_the_estimate_depend_on_the_amplitude():
     linear = frf(s, [120.0], outputs=["tool.u"], inputs=["tool.u"]).values[0, 0, 0]
     peaks = {}
     for amplitude in (10.0, 50.0, 200.0):
-        est = identify_swept_sine(s, channel="tool.u", amplitude=amplitude, max_freq_hz=300.0, forces=[fr],
+        est = identify_swept_sine(s, channel="tool.u", amplitude_n=amplitude, max_freq_hz=300.0, forces=[fr],
                                   dt_s=1.0 / 6000.0, ring_down_s=0.3)
         peaks[amplitude] = np.max(np.abs(est.frf.values[0, 0]))
     assert peaks[10.0] < peaks[50.0] < peaks[200.0] < abs(linear)
@@ -87,14 +87,20 @@ def test_guideway_friction_makes_the_estimate_depend_on_the_amplitude():
 def test_bad_estimation_input_is_refused():
     u = np.ones(100)
     with pytest.raises(ModelError, match="same number of samples"):
-        estimate_frf(100.0, u, np.ones(99))
+        estimate_frf(u, np.ones(99), fs_hz=100.0)
     with pytest.raises(ModelError, match="nperseg"):
-        estimate_frf(100.0, u, u, nperseg=1000)
+        estimate_frf(u, u, fs_hz=100.0, nperseg=1000)
     with pytest.raises(ModelError, match="method"):
-        estimate_frf(100.0, u, u, method="h2")
+        estimate_frf(u, u, fs_hz=100.0, method="h2")
     with pytest.raises(ModelError, match="uniformly spaced"):
-        estimate_frf(np.cumsum(np.linspace(1, 2, 100)), u, u)
-    with pytest.raises(ModelError, match="t_or_fs"):
-        estimate_frf(-5.0, u, u)
+        estimate_frf(u, u, t_s=np.cumsum(np.linspace(1, 2, 100)))
+    with pytest.raises(ModelError, match="fs_hz"):
+        estimate_frf(u, u, fs_hz=-5.0)
+    with pytest.raises(ModelError, match="t_s: expected 100 times"):
+        estimate_frf(u, u, t_s=np.arange(50.0))
+    with pytest.raises(ModelError, match="exactly one of fs_hz= .* and t_s="):
+        estimate_frf(u, u)
+    with pytest.raises(ModelError, match="exactly one of fs_hz= .* and t_s="):
+        estimate_frf(u, u, fs_hz=100.0, t_s=np.arange(100) / 100.0)
     with pytest.raises(ModelError, match="window: not a window"):
-        estimate_frf(100.0, u, u, method="h1", window="bogus")
+        estimate_frf(u, u, fs_hz=100.0, method="h1", window="bogus")

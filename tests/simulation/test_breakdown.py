@@ -87,7 +87,7 @@ def test_a_wide_cut_at_the_default_step_grows_at_the_characteristic_root():
     root = characteristic_roots(sdof(), CUT, speed_rpm=3380, width_m=1.0, point="tool").roots[0]
     run = simulate_chatter(sdof(), CUT, speed_rpm=3380, width_m=1.0, duration_s=0.5, loss_of_contact=False)
     assert_allclose(run.growth.growth_rate_per_s, root.real, rtol=0, atol=0.5)
-    assert_allclose(run.growth.frequency_hz, abs(root.imag) / (2 * np.pi), rtol=2e-3)
+    assert_allclose(run.growth.freq_hz, abs(root.imag) / (2 * np.pi), rtol=2e-3)
 
 
 def test_overflow_is_a_breakdown_not_a_verdict(capsys):

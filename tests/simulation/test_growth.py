@@ -20,7 +20,7 @@ def test_growth_rate_and_frequency_of_a_damped_sinusoid(sigma):
     y = 1e-6 * np.exp(sigma * t) * np.cos(2 * np.pi * 113.7 * t + 0.3)
     fit = fit_growth(t, y)
     assert_allclose(fit.growth_rate_per_s, sigma, rtol=0, atol=2e-3)
-    assert_allclose(fit.frequency_hz, 113.7, rtol=1e-4)
+    assert_allclose(fit.freq_hz, 113.7, rtol=1e-4)
     assert fit.window_s[0] >= 1.0
     assert_allclose(fit.envelope_end_m, 1e-6 * np.exp(sigma * fit.window_s[1]), rtol=1e-2)
 

@@ -92,4 +92,4 @@ def test_chatter_of_the_drive_coupled_axis_grows_at_the_exact_root():
     assert root.real > 0 and not run.stable
     # the next root (474 Hz) is 1.6 1/s to the left: one second lets the rightmost one dominate
     assert_allclose(run.growth.growth_rate_per_s, root.real, rtol=0, atol=0.1)
-    assert_allclose(run.growth.frequency_hz, abs(root.imag) / (2 * np.pi), rtol=2e-3)
+    assert_allclose(run.growth.freq_hz, abs(root.imag) / (2 * np.pi), rtol=2e-3)

@@ -83,7 +83,7 @@ def test_sdof_growth_rate_matches_the_rightmost_characteristic_root():
             assert_allclose(root, check, rtol=1e-8)
             fit = linear_run(sdof(), b, speed, dt_s=1e-4)
             assert_allclose(fit.growth_rate_per_s, root.real, rtol=0, atol=0.05)
-            assert_allclose(fit.frequency_hz, root.imag / (2 * np.pi), rtol=2e-3)
+            assert_allclose(fit.freq_hz, root.imag / (2 * np.pi), rtol=2e-3)
 
 
 def test_the_step_error_of_the_growth_rate_shrinks_with_the_step():
@@ -107,7 +107,7 @@ def test_with_loss_of_contact_an_unstable_cut_settles_to_bounded_chatter():
     assert 1e-4 * 0.3 < bounded.chatter_amplitude_m < 1e-4 * 3
     assert bounded.max_amplitude_m < 0.01 * linear.max_amplitude_m
     summary = bounded.to_dict()
-    for key in ("growth_rate_per_s", "chatter_frequency_hz", "stable", "max_amplitude_m", "fraction_out_of_cut"):
+    for key in ("growth_rate_per_s", "chatter_freq_hz", "stable", "max_amplitude_m", "fraction_out_of_cut"):
         assert key in summary
 
 

@@ -22,4 +22,4 @@ def test_grooving_above_the_lobe_grows_at_the_exact_root():
                            loss_of_contact=False, resolve_hz=2000.0, drives=cs.drives)
     assert root.real > 0 and not run.stable
     assert_allclose(run.growth.growth_rate_per_s, root.real, rtol=0, atol=0.1)
-    assert_allclose(run.growth.frequency_hz, abs(root.imag) / (2 * np.pi), rtol=1e-3)
+    assert_allclose(run.growth.freq_hz, abs(root.imag) / (2 * np.pi), rtol=1e-3)

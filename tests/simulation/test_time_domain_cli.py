@@ -31,7 +31,7 @@ def test_simulate_an_unstable_cut_chatters_near_the_mode(tmp_path):
                  "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["stable"] is False and data["fraction_out_of_cut"] > 0
-    assert 150.0 < data["chatter_frequency_hz"] < 165.0
+    assert 150.0 < data["chatter_freq_hz"] < 165.0
     assert data["chatter_amplitude_m"] > 0
 
 

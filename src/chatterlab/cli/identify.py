@@ -9,7 +9,7 @@ from chatterlab.cli._common import add_drive_options, check_channels, file_optio
 
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
 FLAGS = {
-    "amplitude": "--amplitude", "rate_hz_per_s": "--rate", "max_freq_hz": "--max-freq-hz", "dt_s": "--dt",
+    "amplitude_n": "--amplitude", "rate_hz_per_s": "--rate", "max_freq_hz": "--max-freq-hz", "dt_s": "--dt",
     "method": "--method", "form": "--form", "channel": "--point/--direction",
 }
 
@@ -51,7 +51,7 @@ def run(args) -> int:
     estimate = identify_swept_sine(
         system,
         channel=channel,
-        amplitude=args.amplitude,
+        amplitude_n=args.amplitude,
         rate_hz_per_s=args.rate,
         max_freq_hz=args.max_freq_hz,
         dt_s=args.dt,

@@ -88,7 +88,7 @@ def run(args) -> int:
     verdict = "stable" if result.stable else "chatter"
     line = (
         f"{args.speed_rpm:g} rpm, b = {args.width_mm:g} mm: {verdict}; growth rate "
-        f"{summary['growth_rate_per_s']:.4g} 1/s at {summary['chatter_frequency_hz']:.2f} Hz, "
+        f"{summary['growth_rate_per_s']:.4g} 1/s at {summary['chatter_freq_hz']:.2f} Hz, "
         f"max amplitude {1e6 * summary['max_amplitude_m']:.4g} µm"
     )
     if result.loss_of_contact and summary["fraction_out_of_cut"] > 0:

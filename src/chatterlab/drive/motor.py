@@ -92,7 +92,7 @@ class PMSM:
         """``L_s / R_s``, s."""
         return self.L_s / self.R_s
 
-    def electrical_frequency_hz(self, speed_rpm: float) -> float:
+    def electrical_freq_hz(self, speed_rpm: float) -> float:
         """Electrical (stator current) frequency ``p_p · n``, Hz, at the rotor speed ``speed_rpm``."""
         return self.p_p * float(speed_rpm) / 60.0
 

@@ -81,24 +81,27 @@ class FRFEstimate:
         return ax
 
 
-def _sample_rate(t_or_fs, n: int) -> float:
-    arr = np.asarray(t_or_fs, dtype=float)
-    if arr.ndim == 0:
-        return v.positive_scalar(float(arr), "t_or_fs", "Hz")
-    t = v.increasing_grid(arr, "t_or_fs")
+def _sample_rate(fs_hz, t_s, n: int) -> float:
+    """The sample rate, Hz, from exactly one of ``fs_hz`` (Hz) and ``t_s`` (``n`` uniform times, s)."""
+    if (fs_hz is None) == (t_s is None):
+        raise ModelError("estimate_frf: give exactly one of fs_hz= (sample rate, Hz) and t_s= (sample times, s)")
+    if fs_hz is not None:
+        return v.positive_scalar(fs_hz, "fs_hz", "Hz")
+    t = v.increasing_grid(t_s, "t_s")
     if t.size != n:
-        raise ModelError(f"t_or_fs: expected {n} times (one per sample of u and y), got {t.size}")
+        raise ModelError(f"t_s: expected {n} times (one per sample of u and y), got {t.size}")
     steps = np.diff(t)
     if np.max(np.abs(steps - steps.mean())) > 1e-6 * steps.mean():
-        raise ModelError("t_or_fs: the samples must be uniformly spaced")
+        raise ModelError("t_s: the samples must be uniformly spaced")
     return 1.0 / float(steps.mean())
 
 
 def estimate_frf(
-    t_or_fs,
     u,
     y,
     *,
+    fs_hz: float | None = None,
+    t_s=None,
     method: Literal["h1", "fft"] = "h1",
     nperseg: int | None = None,
     noverlap: int | None = None,
@@ -113,10 +116,12 @@ def estimate_frf(
 
     Parameters
     ----------
-    t_or_fs : float or array_like
-        Sample rate (Hz), or the uniform sample times (s).
     u, y : array_like, shape (n_t,)
-        Input force and measured response.
+        Input force (N) and measured response.
+    fs_hz : float, optional
+        Sample rate, Hz.
+    t_s : array_like, shape (n_t,), optional
+        The uniform sample times, s.  Give exactly one of ``fs_hz`` and ``t_s``.
     method : {"h1", "fft"}
     nperseg, noverlap : int, optional
         Welch segment length and overlap (H1); default 1/8 of the record and half a segment.
@@ -139,7 +144,7 @@ def estimate_frf(
         raise ModelError(f"u: expected at least 8 samples, got {u.size}")
     if response not in _RESPONSE_FORM:
         raise ModelError(f"response: expected one of {list(_RESPONSE_FORM)}, got {response!r}")
-    fs = _sample_rate(t_or_fs, u.size)
+    fs = _sample_rate(fs_hz, t_s, u.size)
     if method == "fft":
         f = np.fft.rfftfreq(u.size, 1.0 / fs)
         U, Y = np.fft.rfft(u), np.fft.rfft(y)
@@ -208,7 +213,7 @@ def identify_swept_sine(
     system,
     *,
     channel: str,
-    amplitude: float = 50.0,
+    amplitude_n: float = 50.0,
     rate_hz_per_s: float = 400.0,
     max_freq_hz: float = 1000.0,
     forces: Sequence = (),
@@ -230,7 +235,7 @@ def identify_swept_sine(
     system : Structure or StateSpace
     channel : str
         Force and response channel, e.g. ``"tool.u"``.
-    amplitude : float
+    amplitude_n : float
         A, N (paper: 50 N).
     rate_hz_per_s : float
         f₀, Hz/s (paper: 400 Hz/s).
@@ -250,7 +255,7 @@ def identify_swept_sine(
     from chatterlab.simulation import chirp, simulate
 
     f_max = v.positive_scalar(max_freq_hz, "max_freq_hz", "Hz")
-    sweep = chirp(amplitude, rate_hz_per_s, f_max / v.positive_scalar(rate_hz_per_s, "rate_hz_per_s", "Hz/s"))
+    sweep = chirp(amplitude_n, rate_hz_per_s, f_max / v.positive_scalar(rate_hz_per_s, "rate_hz_per_s", "Hz/s"))
     h = 1.0 / (20.0 * f_max) if dt_s is None else v.positive_scalar(dt_s, "dt_s", "s")
     if ring_down_s is None:
         m = modes(system)
@@ -270,9 +275,9 @@ def identify_swept_sine(
         on_coarse="substep",
     )
     return estimate_frf(
-        response.t,
         sweep(response.t),
         response[channel],
+        t_s=response.t,
         method=method,
         form=form,
         band_hz=(0.05 * f_max, 0.9 * f_max),

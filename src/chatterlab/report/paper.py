@@ -198,7 +198,7 @@ def swept_sine_inertance(system, direction: str) -> FRF:
     return identify_swept_sine(
         system,
         channel=f"tool.{direction}",
-        amplitude=SWEEP_AMPLITUDE_N,
+        amplitude_n=SWEEP_AMPLITUDE_N,
         rate_hz_per_s=SWEEP_RATE_HZ_PER_S,
         max_freq_hz=SWEEP_MAX_FREQ_HZ,
         dt_s=_SWEEP_DT_S,

@@ -10,7 +10,7 @@ force along f.  The run is judged over its later half:
   characteristic root as the vibration does (the factor ``1 − e^{−λT_d}`` changes amplitudes, not
   rates), but slow non-oscillating motions — a feed drive's position loop settling — hardly
   change the chip and so do not mask the chatter root;
-* ``chatter_frequency_hz`` — its dominant frequency;
+* ``chatter_freq_hz`` — its dominant frequency;
 * ``fraction_out_of_cut`` — the share of that window during which the tool left the cut;
 * ``stable`` — the envelope decays and the tool never left the cut in that window.  With loss
   of contact an unstable cut does not grow without bound: it settles to a limit cycle whose
@@ -82,7 +82,7 @@ class ChatterRun:
             "duration_s": float(self.response.t[-1]),
             "dt_s": self.response.dt_s,
             "growth_rate_per_s": self.growth.growth_rate_per_s,
-            "chatter_frequency_hz": self.growth.frequency_hz,
+            "chatter_freq_hz": self.growth.freq_hz,
             "stable": self.stable,
             "max_amplitude_m": self.max_amplitude_m,
             "chatter_amplitude_m": self.chatter_amplitude_m,
@@ -113,7 +113,7 @@ class ChatterRun:
         ax[1].set_xlabel("time [s]")
         state = "stable" if self.stable else "chatter"
         ax[0].set_title(
-            f"{self.speed_rpm:g} rpm, b = {1e3 * self.width_m:g} mm: {state} at {self.growth.frequency_hz:.1f} Hz",
+            f"{self.speed_rpm:g} rpm, b = {1e3 * self.width_m:g} mm: {state} at {self.growth.freq_hz:.1f} Hz",
             fontsize="medium",
         )
         for a in ax:

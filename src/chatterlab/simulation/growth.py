@@ -32,7 +32,7 @@ class GrowthFit:
     ----------
     growth_rate_per_s : float
         σ of the envelope ``e^{σt}``, 1/s (> 0: growing).
-    frequency_hz : float
+    freq_hz : float
         Dominant vibration frequency in the window, Hz.
     window_s : tuple of float
         Start and end of the fitted window, s.
@@ -41,7 +41,7 @@ class GrowthFit:
     """
 
     growth_rate_per_s: float
-    frequency_hz: float
+    freq_hz: float
     window_s: tuple[float, float]
     envelope_start_m: float
     envelope_end_m: float
@@ -49,7 +49,7 @@ class GrowthFit:
     def to_dict(self) -> dict:
         return {
             "growth_rate_per_s": self.growth_rate_per_s,
-            "frequency_hz": self.frequency_hz,
+            "freq_hz": self.freq_hz,
             "window_s": list(self.window_s),
             "envelope_start_m": self.envelope_start_m,
             "envelope_end_m": self.envelope_end_m,
@@ -129,7 +129,7 @@ def fit_growth(t, y, *, start_fraction: float = 0.5, trim_fraction: float = 0.0,
     slope, intercept = np.polyfit(ts - ts[0], np.log(env), 1)
     return GrowthFit(
         growth_rate_per_s=float(slope),
-        frequency_hz=dominant_frequency(t, y, start_fraction=start_fraction),
+        freq_hz=dominant_frequency(t, y, start_fraction=start_fraction),
         window_s=(float(ts[0]), float(ts[-1])),
         envelope_start_m=float(np.exp(intercept)),
         envelope_end_m=float(np.exp(intercept + slope * (ts[-1] - ts[0]))),

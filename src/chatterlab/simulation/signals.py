@@ -21,37 +21,37 @@ class Chirp:
 
     Attributes
     ----------
-    amplitude : float
-        A, in the unit of the input (N for a force).
+    amplitude_n : float
+        A, N (the force of the sweep).
     rate_hz_per_s : float
         Sweep rate f₀, Hz/s.
     duration_s : float
         Sweep length, s.
     """
 
-    amplitude: float
+    amplitude_n: float
     rate_hz_per_s: float
     duration_s: float
 
     @property
-    def end_frequency_hz(self) -> float:
+    def end_freq_hz(self) -> float:
         """Frequency reached at the end of the sweep, Hz."""
         return self.rate_hz_per_s * self.duration_s
 
-    def frequency_hz(self, t) -> np.ndarray:
+    def freq_hz(self, t) -> np.ndarray:
         """Instantaneous frequency f₀·t, Hz, at times ``t`` (s)."""
         return self.rate_hz_per_s * np.asarray(t, dtype=float)
 
     def __call__(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float)
-        u = self.amplitude * np.sin(np.pi * self.rate_hz_per_s * t**2)
+        u = self.amplitude_n * np.sin(np.pi * self.rate_hz_per_s * t**2)
         return np.where((t >= 0) & (t <= self.duration_s), u, 0.0)
 
 
-def chirp(amplitude: float, rate_hz_per_s: float, duration_s: float) -> Chirp:
+def chirp(amplitude_n: float, rate_hz_per_s: float, duration_s: float) -> Chirp:
     """The swept sine ``A·sin(π·f₀·t²)`` (eq. 20); e.g. ``chirp(50.0, 400.0, 2.5)`` sweeps 0–1000 Hz."""
     return Chirp(
-        v.positive_scalar(amplitude, "amplitude"),
+        v.positive_scalar(amplitude_n, "amplitude_n", "N"),
         v.positive_scalar(rate_hz_per_s, "rate_hz_per_s", "Hz/s"),
         v.positive_scalar(duration_s, "duration_s", "s"),
     )
