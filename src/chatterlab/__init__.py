@@ -11,3 +11,48 @@ TOML table checker; ``_files``, ``_reading``, ``_limits``, ``_validation``), whi
 """
 
 __version__ = "0.1.0"
+
+# The main entry points, imported on first use (PEP 562) so that ``import chatterlab`` stays cheap:
+# no numpy/scipy/matplotlib until a name is asked for.  Name → the public module that defines it.
+_EXPORTS = {
+    "read_frf": "chatterlab.io",
+    "write_frf": "chatterlab.io",
+    "load_model": "chatterlab.io",
+    "lobes": "chatterlab.process",
+    "OrthogonalCut": "chatterlab.process",
+    "LobeDiagram": "chatterlab.process",
+    "modes": "chatterlab.dynamics",
+    "frf": "chatterlab.dynamics",
+    "Structure": "chatterlab.dynamics",
+    "FRF": "chatterlab.dynamics",
+    "simulate": "chatterlab.simulation",
+    "simulate_chatter": "chatterlab.simulation",
+    "fit_modes": "chatterlab.identification",
+    "estimate_frf": "chatterlab.identification",
+}
+
+__all__ = ["__version__", *_EXPORTS]
+
+# The same names for type checkers and editors; ``typing.TYPE_CHECKING`` would import typing (~20 ms).
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from chatterlab.dynamics import FRF, Structure, frf, modes
+    from chatterlab.identification import estimate_frf, fit_modes
+    from chatterlab.io import load_model, read_frf, write_frf
+    from chatterlab.process import LobeDiagram, OrthogonalCut, lobes
+    from chatterlab.simulation import simulate, simulate_chatter
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'chatterlab' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # cached: the next access does not come here
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})

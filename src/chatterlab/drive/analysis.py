@@ -69,6 +69,11 @@ class LoopAnalysis:
     bandwidth_hz: float
     stable: bool
 
+    def __repr__(self) -> str:
+        return (f"LoopAnalysis({self.drive}.{self.loop}: {'stable' if self.stable else 'unstable'}, bandwidth "
+                f"{self.bandwidth_hz:.4g} Hz, gain margin {self.gain_margin_db:.3g} dB at {self.phase_crossover_hz:.4g} Hz, "
+                f"phase margin {self.phase_margin_deg:.3g}° at {self.gain_crossover_hz:.4g} Hz)")
+
     @property
     def gain_margin_db(self) -> float:
         return 20.0 * np.log10(self.gain_margin)
@@ -212,6 +217,10 @@ class StepResponse:
     overshoot_percent: float
     rise_time_s: float
     settling_time_s: float
+
+    def __repr__(self) -> str:
+        return (f"StepResponse({self.drive}.{self.loop}: overshoot {self.overshoot_percent:.3g} %, rise "
+                f"{1e3 * self.rise_time_s:.4g} ms, settling {1e3 * self.settling_time_s:.4g} ms; {self.t_s.size} samples)")
 
     def to_dict(self) -> dict:
         return {

@@ -32,6 +32,7 @@ from typing import Literal
 import numpy as np
 from scipy import linalg
 
+from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
@@ -70,6 +71,10 @@ class FRF:
     form: Form = "receptance"
     outputs: tuple[str, ...] = ()
     inputs: tuple[str, ...] = ()
+
+    def __repr__(self) -> str:
+        return (f"FRF({self.form} {self.unit}, {_repr.channels(self.outputs, self.inputs)}, "
+                f"{self.freq_hz.size} freqs {_repr.span(self.freq_hz, 'Hz')})")
 
     def __post_init__(self) -> None:
         f = v.increasing_grid(self.freq_hz, "freq_hz")

@@ -19,6 +19,7 @@ from typing import Mapping
 import numpy as np
 from scipy import linalg
 
+from chatterlab import _repr
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
 from chatterlab.dynamics.statespace import StateSpace
@@ -71,6 +72,12 @@ class Modes:
     max_real_part: float
     stable: bool
     point_shapes: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        state = "stable" if self.stable else f"unstable (max Re λ {self.max_real_part:.4g} 1/s)"
+        rigid = f", {self.n_rigid_body} rigid-body" if self.n_rigid_body else ""
+        return (f"Modes({self.freq_hz.size} modes {_repr.span(self.freq_hz, 'Hz')}, "
+                f"ζ {_repr.span(self.zeta, '%', 100.0, '.3g')}{rigid}, {len(self.coordinates)} coordinates, {state})")
 
     def __len__(self) -> int:
         return self.freq_hz.size

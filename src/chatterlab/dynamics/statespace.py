@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
 
@@ -67,6 +68,10 @@ class StateSpace:
         object.__setattr__(self, "inputs", _names(self.inputs, B.shape[1], "u", "inputs"))
         object.__setattr__(self, "outputs", _names(self.outputs, C.shape[0], "y", "outputs"))
         object.__setattr__(self, "states", _names(self.states, n, "x", "states"))
+
+    def __repr__(self) -> str:
+        return (f"StateSpace({self.n_states} states, {len(self.inputs)} inputs {_repr.names(self.inputs)}, "
+                f"{len(self.outputs)} outputs {_repr.names(self.outputs)})")
 
     @property
     def n_states(self) -> int:

@@ -17,6 +17,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
 
@@ -106,6 +107,10 @@ class Structure:
     K: np.ndarray
     dofs: tuple[str, ...] = ()
     points: Mapping[str, Point] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return (f"Structure({len(self.dofs)} DOFs {_repr.names(self.dofs)}; "
+                f"{len(self.points)} points {_repr.names(list(self.points))})")
 
     def __post_init__(self) -> None:
         M = v.symmetric(v.square_matrix(self.M, "M"), "M")

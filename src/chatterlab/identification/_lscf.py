@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import optimize
 
+from chatterlab import _repr
 from chatterlab.errors import ConfigError
 
 __all__ = [
@@ -113,6 +114,10 @@ class Stabilization:
     zeta: np.ndarray
     status: np.ndarray
     criteria: StabilizationCriteria
+
+    def __repr__(self) -> str:
+        return (f"Stabilization(orders {_repr.span(self.order, fmt='.0f')}, {self.freq_hz.size} poles "
+                f"{_repr.span(self.freq_hz, 'Hz')})")
 
     def to_dict(self) -> dict:
         return {

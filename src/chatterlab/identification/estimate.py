@@ -58,6 +58,10 @@ class FRFEstimate:
     method: str
     n_averages: int
 
+    def __repr__(self) -> str:
+        averages = f", {self.n_averages} averages" if self.method == "h1" else ""
+        return f"FRFEstimate({self.method}{averages}: {self.frf!r})"
+
     def to_dict(self) -> dict:
         out = {"method": self.method, "n_averages": self.n_averages, "frf": self.frf.to_dict()}
         out["coherence"] = None if self.coherence is None else self.coherence.tolist()

@@ -46,6 +46,7 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF
 from chatterlab.errors import ConfigError, ModelError
@@ -110,6 +111,11 @@ class ModalFit:
     max_order: int
     refined: bool
     stabilization: Stabilization = field(repr=False)
+
+    def __repr__(self) -> str:
+        return (f"ModalFit({self.freq_hz.size} modes {_repr.span(self.freq_hz, 'Hz')}, "
+                f"ζ {_repr.span(self.zeta, '%', 100.0, '.3g')}; {_repr.channels(self.outputs, self.inputs)}, "
+                f"band {_repr.span(self.band_hz, 'Hz')}, max relative error {100 * np.max(self.relative_error):.3g} %)")
 
     def __len__(self) -> int:
         return self.freq_hz.size

@@ -92,6 +92,12 @@ class CharacteristicRoots:
     converged: bool
     uncoupled_max_real: float
 
+    def __repr__(self) -> str:
+        state = "stable" if self.stable else "chatter"
+        return (f"CharacteristicRoots({self.speed_rpm:g} rpm, b {1e3 * self.b_m:.4g} mm: {state}, rightmost Re "
+                f"{self.rightmost_real:.4g} 1/s at {self.chatter_freq_hz:.1f} Hz; {self.roots.size} roots, "
+                f"{self.method}, {self.n_nodes} nodes{'' if self.converged else ', not converged'})")
+
     @property
     def rightmost_real(self) -> float:
         """Largest real part among the roots, 1/s (negative: stable)."""

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chatterlab import _repr
+
 __all__ = ["Lobe", "LobeDiagram"]
 
 DRAWN_TOLERANCE = 2e-3  # of the plot's width and height: about a pixel of the 150-dpi figure of `lobes --plot`
@@ -91,6 +93,10 @@ class Lobe:
     b_lim_m: np.ndarray
     chatter_freq_hz: np.ndarray
 
+    def __repr__(self) -> str:
+        return (f"Lobe(N={self.N}, {self.speed_rpm.size} speeds {_repr.span(self.speed_rpm, 'rpm', fmt='.0f')}, "
+                f"b_lim {_repr.span(self.b_lim_m, 'mm', 1e3)}, {_repr.span(self.chatter_freq_hz, 'Hz', fmt='.1f')})")
+
     def to_dict(self) -> dict:
         return {
             "N": int(self.N),
@@ -145,6 +151,11 @@ class LobeDiagram:
     chatter_freq_hz_at_min: float
     speed_rpm_at_min: float
     c0: float
+
+    def __repr__(self) -> str:
+        return (f"LobeDiagram(b_lim_min {1e3 * self.b_lim_min_m:.4g} mm at {self.speed_rpm_at_min:.0f} rpm, "
+                f"{self.chatter_freq_hz_at_min:.1f} Hz; {len(self.lobes)} lobes, {self.speed_rpm.size} speeds "
+                f"{_repr.span(self.speed_rpm, 'rpm', fmt='.0f')})")
 
     def envelope_at(self, speed_rpm) -> np.ndarray:
         """The envelope interpolated (linearly) at ``speed_rpm``, m; NaN outside the range."""

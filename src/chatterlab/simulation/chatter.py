@@ -72,6 +72,12 @@ class ChatterRun:
     chatter_amplitude_m: float
     fraction_out_of_cut: float
 
+    def __repr__(self) -> str:
+        state = "stable" if self.stable else "chatter"
+        return (f"ChatterRun({self.speed_rpm:g} rpm, b {1e3 * self.width_m:.4g} mm: {state}, growth "
+                f"{self.growth.growth_rate_per_s:.4g} 1/s at {self.growth.freq_hz:.1f} Hz, max amplitude "
+                f"{1e6 * self.max_amplitude_m:.4g} µm, out of cut {100 * self.fraction_out_of_cut:.3g} %)")
+
     def to_dict(self) -> dict:
         """The summary (JSON-ready), without the time signals."""
         return {

@@ -10,6 +10,7 @@ from typing import Mapping
 
 import numpy as np
 
+from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
 
@@ -39,6 +40,10 @@ class TimeResponse:
     values: np.ndarray
     units: tuple[str, ...]
     info: Mapping[str, object] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return (f"TimeResponse({len(self.names)} signals {_repr.names(self.names)}; {self.t.size} samples "
+                f"{_repr.span(self.t, 's')})")
 
     def __post_init__(self) -> None:
         t = v.increasing_grid(self.t, "t")
