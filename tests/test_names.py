@@ -199,3 +199,35 @@ def test_modal_fit_and_estimate_reprs():
     text = repr(est)
     assert_one_line(text)
     assert text.startswith(f"FRFEstimate(h1, {est.n_averages} averages: FRF(receptance m/N, 1×1 channels y/u, 128 freqs")
+
+
+def test_update_result_repr_shows_the_updated_values():
+    def build(p):
+        return Structure(np.eye(1), np.zeros((1, 1)), np.array([[p["k"]]]), ("x",))
+
+    f_t = np.sqrt(4e6) / (2 * np.pi)  # k = 4e6 N/m on 1 kg
+    result = identification.update_model(build, [identification.UpdateParameter("k", 1e6, 1e5, 1e8, log=True)],
+                                         [identification.ModeTarget(f_t)])
+    text = repr(result)
+    assert_one_line(text)
+    assert text.startswith("UpdateResult(success: k=")
+    assert_allclose(number_after(text, "k="), 4e6, rtol=1e-3)
+    assert_allclose(number_after(text, "1 modes"), f_t, rtol=1e-3)
+
+
+def test_drive_loop_and_step_reprs():
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "drive"))
+    from drive_axis import axis_structure, table_iv_drive
+
+    from chatterlab.drive import analyze_loop, step_response
+
+    loop = analyze_loop(axis_structure(), [table_iv_drive()], "U", "speed")
+    text = repr(loop)
+    assert_one_line(text)
+    assert text.startswith("LoopAnalysis(U.speed: stable, bandwidth ")
+    assert_allclose(number_after(text, "bandwidth"), loop.bandwidth_hz, rtol=1e-3)
+    assert_allclose(number_after(text, "phase margin"), loop.phase_margin_deg, rtol=1e-2)
+    step = step_response(axis_structure(), [table_iv_drive()], "U", "speed")
+    text = repr(step)
+    assert_one_line(text)
+    assert_allclose(number_after(text, "overshoot"), step.overshoot_percent, rtol=1e-2)
