@@ -31,16 +31,36 @@ _EXPORTS = {
     "estimate_frf": "chatterlab.identification",
 }
 
-__all__ = ["__version__", *_EXPORTS]
+__all__ = [  # the keys of _EXPORTS, written out for linters and type checkers
+    "__version__",
+    "read_frf",
+    "write_frf",
+    "load_model",
+    "lobes",
+    "OrthogonalCut",
+    "LobeDiagram",
+    "modes",
+    "frf",
+    "Structure",
+    "FRF",
+    "simulate",
+    "simulate_chatter",
+    "fit_modes",
+    "estimate_frf",
+]
 
 # The same names for type checkers and editors; ``typing.TYPE_CHECKING`` would import typing (~20 ms).
 TYPE_CHECKING = False
 if TYPE_CHECKING:
-    from chatterlab.dynamics import FRF, Structure, frf, modes
+    from chatterlab.dynamics import FRF, Structure
+    from chatterlab.dynamics.frf import frf
+    from chatterlab.dynamics.modes import modes
     from chatterlab.identification import estimate_frf, fit_modes
     from chatterlab.io import load_model, read_frf, write_frf
-    from chatterlab.process import LobeDiagram, OrthogonalCut, lobes
-    from chatterlab.simulation import simulate, simulate_chatter
+    from chatterlab.process import LobeDiagram, OrthogonalCut
+    from chatterlab.process.lobes import lobes
+    from chatterlab.simulation import simulate_chatter
+    from chatterlab.simulation.simulate import simulate
 
 
 def __getattr__(name: str):
