@@ -8,7 +8,17 @@ import pytest
 from drive_axis import K_NUT, K_TOOL, LEAD, axis_structure, table_iv_drive
 from numpy.testing import assert_allclose
 
-from chatterlab.drive import PI, Cascade, P, analyze_loop, closed_drive_loop, loop_plant, static_stiffness, step_response, to_control
+from chatterlab.drive import (
+    PI,
+    Cascade,
+    P,
+    analyze_loop,
+    closed_drive_loop,
+    loop_plant,
+    static_stiffness,
+    step_response,
+    to_control,
+)
 from chatterlab.dynamics import frf
 from chatterlab.errors import ModelError
 
@@ -42,7 +52,8 @@ def test_current_loop_margin_of_a_first_order_loop():
 def test_bandwidth_is_the_minus_3_db_point(loop):
     s, drives = axis_structure(), [table_iv_drive()]
     result = analyze_loop(s, drives, "U", loop)
-    T = frf(closed_drive_loop(s, drives, "U", loop), [result.freq_hz[0], result.bandwidth_hz], method="direct").values[0, 0]
+    at = [result.freq_hz[0], result.bandwidth_hz]
+    T = frf(closed_drive_loop(s, drives, "U", loop), at, method="direct").values[0, 0]
     assert_allclose(abs(T[1]) / abs(T[0]), 1 / np.sqrt(2), rtol=1e-9)
     assert np.all(np.abs(result.closed_loop[result.freq_hz < result.bandwidth_hz]) >= abs(T[0]) / np.sqrt(2))
     coupled = frf(closed_drive_loop(s, drives, "U", loop), result.freq_hz, method="direct").values[0, 0]

@@ -71,7 +71,8 @@ class LoopAnalysis:
 
     def __repr__(self) -> str:
         return (f"LoopAnalysis({self.drive}.{self.loop}: {'stable' if self.stable else 'unstable'}, bandwidth "
-                f"{self.bandwidth_hz:.4g} Hz, gain margin {self.gain_margin_db:.3g} dB at {self.phase_crossover_hz:.4g} Hz, "
+                f"{self.bandwidth_hz:.4g} Hz, gain margin {self.gain_margin_db:.3g} dB at "
+                f"{self.phase_crossover_hz:.4g} Hz, "
                 f"phase margin {self.phase_margin_deg:.3g}° at {self.gain_crossover_hz:.4g} Hz)")
 
     @property
@@ -220,7 +221,8 @@ class StepResponse:
 
     def __repr__(self) -> str:
         return (f"StepResponse({self.drive}.{self.loop}: overshoot {self.overshoot_percent:.3g} %, rise "
-                f"{1e3 * self.rise_time_s:.4g} ms, settling {1e3 * self.settling_time_s:.4g} ms; {self.t_s.size} samples)")
+                f"{1e3 * self.rise_time_s:.4g} ms, settling {1e3 * self.settling_time_s:.4g} ms; "
+                f"{self.t_s.size} samples)")
 
     def to_dict(self) -> dict:
         return {
