@@ -42,12 +42,12 @@ from chatterlab.errors import ModelError
 
 __all__ = ["FRF", "Form", "frf", "FORM_UNITS"]
 
-Form = Literal["receptance", "mobility", "inertance", "ratio"]
+Form = Literal["receptance", "mobility", "inertance"]
 FORM_UNITS: dict[str, str] = {"receptance": "m/N", "mobility": "m/(s·N)", "inertance": "m/(s²·N)"}
 _POWER = {"receptance": 0, "mobility": 1, "inertance": 2}  # power of jω relative to receptance
 # A dimensionless transfer (e.g. y/y0 of the regenerative loop, eq. 6): no force input, so it has no
 # receptance/mobility/inertance form to convert to and no FRF file format holds it.
-RATIO = "ratio"
+RATIO: Literal["ratio"] = "ratio"
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,7 +68,7 @@ class FRF:
 
     freq_hz: np.ndarray
     values: np.ndarray
-    form: Form = "receptance"
+    form: Form | Literal["ratio"] = "receptance"
     outputs: tuple[str, ...] = ()
     inputs: tuple[str, ...] = ()
 
