@@ -64,6 +64,7 @@ if TYPE_CHECKING:
 
 
 def __getattr__(name: str):
+    """Import an entry point of :data:`__all__` from its module on first access (PEP 562)."""
     module = _EXPORTS.get(name)
     if module is None:
         raise AttributeError(f"module 'chatterlab' has no attribute {name!r}")
@@ -75,4 +76,5 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
+    """The module's names and the entry points not yet imported."""
     return sorted({*globals(), *_EXPORTS})
