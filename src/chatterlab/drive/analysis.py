@@ -22,7 +22,7 @@ from scipy import linalg, optimize
 
 from chatterlab.drive.controllers import P
 from chatterlab.drive.coupling import FeedDrive, couple, position_row
-from chatterlab.drive.loops import closed_loop, find_drive, loop_plant, siso_response
+from chatterlab.drive.loops import closed_drive_loop, find_drive, loop_plant, siso_response
 from chatterlab.dynamics import StateSpace, Structure, frf, modes
 from chatterlab.errors import ModelError
 
@@ -69,6 +69,12 @@ class LoopAnalysis:
     gain_crossover_hz: float
     bandwidth_hz: float
     stable: bool
+
+    def __repr__(self) -> str:
+        return (f"LoopAnalysis({self.drive}.{self.loop}: {'stable' if self.stable else 'unstable'}, bandwidth "
+                f"{self.bandwidth_hz:.4g} Hz, gain margin {self.gain_margin_db:.3g} dB at "
+                f"{self.phase_crossover_hz:.4g} Hz, "
+                f"phase margin {self.phase_margin_deg:.3g}° at {self.gain_crossover_hz:.4g} Hz)")
 
     @property
     def gain_margin_db(self) -> float:
@@ -186,7 +192,7 @@ def analyze_loop(
     drives = tuple(drives)
     plant = loop_plant(structure, drives, drive, loop)
     controller = find_drive(drives, drive)[1].cascade.controllers()[loop]
-    closed = closed_loop(structure, drives, drive, loop)
+    closed = closed_drive_loop(structure, drives, drive, loop)
     # With its outer loops open the axis is free: a double (defective) root at 0, where the modal
     # superposition of ``frf`` cannot be used.
     L = controller.response(2j * np.pi * f) * frf(plant, f, method="direct").values[0, 0]
@@ -219,6 +225,11 @@ class StepResponse:
     overshoot_percent: float
     rise_time_s: float
     settling_time_s: float
+
+    def __repr__(self) -> str:
+        return (f"StepResponse({self.drive}.{self.loop}: overshoot {self.overshoot_percent:.3g} %, rise "
+                f"{1e3 * self.rise_time_s:.4g} ms, settling {1e3 * self.settling_time_s:.4g} ms; "
+                f"{self.t_s.size} samples)")
 
     def to_dict(self) -> dict:
         return {
@@ -289,7 +300,7 @@ def step_response(
     n_steps : int
         Number of time steps.
     """
-    system = closed_loop(structure, drives, drive, loop)
+    system = closed_drive_loop(structure, drives, drive, loop)
     if t_end_s is None:
         bw = analyze_loop(structure, drives, drive, loop).bandwidth_hz
         if not np.isfinite(bw):

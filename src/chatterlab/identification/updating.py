@@ -25,6 +25,7 @@ from typing import Literal
 import numpy as np
 from scipy import optimize
 
+from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab.dynamics import Structure, modes
 from chatterlab.errors import ModelError
@@ -33,7 +34,7 @@ from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.minimum import System, b_lim_min
 
 __all__ = [
-    "Parameter",
+    "UpdateParameter",
     "ModeTarget",
     "BLimTarget",
     "UpdateResult",
@@ -46,7 +47,7 @@ Pairing = Literal["auto", "mac", "direction", "frequency"]
 
 
 @dataclass(frozen=True)
-class Parameter:
+class UpdateParameter:
     """A model parameter to fit.
 
     Parameters
@@ -199,7 +200,7 @@ class UpdateResult:
 
     Attributes
     ----------
-    parameters : tuple of Parameter
+    parameters : tuple of UpdateParameter
     values : dict of str to float
         Fitted parameter values.
     initial_residuals, residuals : ndarray, shape (n_residuals,)
@@ -221,7 +222,7 @@ class UpdateResult:
     message : str
     """
 
-    parameters: tuple[Parameter, ...]
+    parameters: tuple[UpdateParameter, ...]
     values: dict[str, float]
     targets: tuple[ModeTarget, ...]
     initial_residuals: np.ndarray
@@ -236,6 +237,13 @@ class UpdateResult:
     n_evaluations: int
     success: bool
     message: str
+
+    def __repr__(self) -> str:
+        values = ", ".join(f"{k}={x:.4g}" for k, x in list(self.values.items())[:3])
+        more = f", … ({len(self.values)})" if len(self.values) > 3 else ""
+        return (f"UpdateResult({'success' if self.success else 'failed'}: {values}{more}; {self.freq_hz.size} modes "
+                f"{_repr.span(self.freq_hz, 'Hz')}, max |residual| {np.max(np.abs(self.residuals), initial=0.0):.3g}, "
+                f"{self.n_evaluations} evaluations)")
 
     @property
     def active_bounds(self) -> dict[str, str]:
@@ -409,7 +417,7 @@ def pair_modes(
 # --------------------------------------------------------------------------- the fit
 def update_model(
     build: Callable[[Mapping[str, float]], System],
-    parameters: Sequence[Parameter],
+    parameters: Sequence[UpdateParameter],
     targets: Sequence[ModeTarget],
     *,
     b_lim: BLimTarget | None = None,
@@ -425,7 +433,7 @@ def update_model(
     build : callable
         ``build({name: value}) -> Structure | StateSpace``; see :func:`builder_from_data` to set
         values by path in a model file's data.
-    parameters : sequence of Parameter
+    parameters : sequence of UpdateParameter
         The parameters to fit, with bounds.
     targets : sequence of ModeTarget
         Target modes (natural frequency, damping ratio, shape or direction).
