@@ -70,6 +70,7 @@ ABSURD = [
 ]
 
 
+@pytest.mark.filterwarnings("ignore:--speed-rpm .* times (above|below) a 3000 rpm spindle:UserWarning")
 @pytest.mark.parametrize("argv, message", ABSURD, ids=lambda a: " ".join(a[-2:]) if isinstance(a, list) else "")
 def test_absurd_sizes_are_refused_at_once_with_the_estimate(argv, message, capsys):
     start = time.perf_counter()

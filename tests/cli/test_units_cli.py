@@ -1,6 +1,9 @@
 """Values with units on the command line: same results as SI, one-line errors, the unit-mistake warning."""
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +53,16 @@ def test_c0_written_in_n_per_mm2_without_unit_warns(measured):
         small = _lobes(measured, "small", "2000")
     # the value is used as given (SI): a limit 1e6 times the one of 2e9 N/m²
     assert_allclose(small["b_lim_min_m"], 1e6 * _lobes(measured, "si", "2e9")["b_lim_min_m"], rtol=1e-12)
+
+
+def test_the_unit_warning_is_one_line_naming_the_command(measured):
+    # It is raised while the command line is parsed: the one-line format must hold there too.
+    proc = subprocess.run([sys.executable, "-m", "chatterlab.cli", "lobes", "--frf", str(measured), "--c0", "2000",
+                           "--speed-rpm", "2000:20000", "--speed-points", "50"],
+                          capture_output=True, text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": "default"})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines() == [
+        "chatterlab lobes: warning: --c0 2000 N/m^2 is 1e6 times below steel; did you mean 2000N/mm^2?"]
 
 
 def test_frequency_grid_with_units_writes_the_same_frf(tmp_path):

@@ -66,6 +66,7 @@ def test_absurd_widths_at_the_free_modes_step_are_refused(width_mm):
         simulate_chatter(sdof(), CUT, speed_rpm=3000, width_m=1e-3 * width_mm, duration_s=0.5, dt_s=old_default)
 
 
+@pytest.mark.filterwarnings("ignore:--width-mm .* times above a 1 mm chip:UserWarning")  # absurd on purpose
 @pytest.mark.parametrize("width_mm", [1e7, 1e9])
 def test_absurd_widths_at_their_own_step_need_too_many_steps(width_mm, capsys):
     """At a step that resolves the cut, 2 s of a 150 kHz (1.5 MHz) mode is 1.2e7 (1.2e8) steps: refused."""
@@ -90,6 +91,7 @@ def test_a_wide_cut_at_the_default_step_grows_at_the_characteristic_root():
     assert_allclose(run.growth.freq_hz, abs(root.imag) / (2 * np.pi), rtol=2e-3)
 
 
+@pytest.mark.filterwarnings("ignore:--width-mm .* times above a 1 mm chip:UserWarning")  # absurd on purpose
 def test_overflow_is_a_breakdown_not_a_verdict(capsys):
     """The linear cut at b = 1 m grows at σ = 176.4 1/s from 1 µm: it passes sqrt(float max) ≈ 1.3e154 m
     after ln(1.3e154/1e-6)/σ ≈ 2.09 s — refused then, instead of a growth fit of overflowed numbers."""

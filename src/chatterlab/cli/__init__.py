@@ -67,8 +67,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     from chatterlab.cli._common import declared_outputs
 
     parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    command = next((w for w in words if not w.startswith("-")), "")
     try:
-        args = parser.parse_args(argv)
+        with short_warnings(command):  # a value's unit is checked, and warned about, while parsing
+            args = parser.parse_args(words)
     except SystemExit as exc:  # a usage error (exit 2, e.g. a bad unit in --c0), --help or --version (0)
         return int(exc.code or 0)
     if args.command is None:
