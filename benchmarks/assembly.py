@@ -78,8 +78,10 @@ def main() -> None:
     t_assemble, structure = timed(assembly.linearize)
     summary_rows = equations.J.shape[0]
     n = structure.n_dof
-    print(f"model: {args.rigid} rigid + {args.flexible} Craig–Bampton bodies, r = {len(assembly.coordinates)} "
-          f"coordinates, {summary_rows} constraint rows, {n} DOFs")
+    print(
+        f"model: {args.rigid} rigid + {args.flexible} Craig–Bampton bodies, r = {len(assembly.coordinates)} "
+        f"coordinates, {summary_rows} constraint rows, {n} DOFs"
+    )
     print(f"FE meshing + Craig–Bampton reduction: {t_reduce:8.3f} s")
     print(f"equations (M, D, K, J of eq. 12):     {t_equations:8.3f} s")
     print(f"linearize (+ elimination, Structure): {t_assemble:8.3f} s")
@@ -99,8 +101,12 @@ def main() -> None:
     f_sparse = np.sqrt(lam_sparse) / (2 * np.pi)
     f_dense = np.sqrt(lam_all) / (2 * np.pi)
     print(f"{k} lowest modes, shift-invert Lanczos (eigsh):   {t_sparse:8.3f} s")
-    print(f"{k} lowest modes, dense eigh, all eigenvalues:    {t_dense_all:8.3f} s   ratio {t_dense_all / t_sparse:6.1f}x")
-    print(f"{k} lowest modes, dense eigh, subset_by_index:    {t_dense_sub:8.3f} s   ratio {t_dense_sub / t_sparse:6.1f}x")
+    print(
+        f"{k} lowest modes, dense eigh, all eigenvalues:    {t_dense_all:8.3f} s   ratio {t_dense_all / t_sparse:6.1f}x"
+    )
+    print(
+        f"{k} lowest modes, dense eigh, subset_by_index:    {t_dense_sub:8.3f} s   ratio {t_dense_sub / t_sparse:6.1f}x"
+    )
     diff = np.max(np.abs(f_sparse - f_dense) / f_dense)
     diff_sub = np.max(np.abs(np.sqrt(lam_sub) / (2 * np.pi) - f_dense) / f_dense)
     print(f"largest relative difference of the {k} frequencies: Lanczos {diff:.2e}, dense subset {diff_sub:.2e}")

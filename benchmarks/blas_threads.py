@@ -53,17 +53,23 @@ def main() -> None:
     system = model.system(with_drive=True)
     for lib in threadpool_info():
         if lib["user_api"] == "blas":
-            print(f"BLAS: {lib['internal_api']} {lib['version']}, kernel {lib.get('architecture')}, "
-                  f"{lib['num_threads']} threads by default ({os.path.basename(lib['filepath'])})")
+            print(
+                f"BLAS: {lib['internal_api']} {lib['version']}, kernel {lib.get('architecture')}, "
+                f"{lib['num_threads']} threads by default ({os.path.basename(lib['filepath'])})"
+            )
 
     on, off = _timed(lambda: modes(system), args.repeat)
-    print(f"eigensolution, {system.n_states} states: {1e3 * on:8.1f} ms with small_blas, "
-          f"{1e3 * off:8.1f} ms without — ratio {off / on:.1f}×")
+    print(
+        f"eigensolution, {system.n_states} states: {1e3 * on:8.1f} ms with small_blas, "
+        f"{1e3 * off:8.1f} ms without — ratio {off / on:.1f}×"
+    )
 
     sizes = {} if args.full else dict(n_freq=120, n_speeds=60, delta=np.logspace(9.0, 11.0, 3), n_stroke=3)
     on, off = _timed(lambda: paper_results(model, **sizes), 1)
-    print(f"paper_results ({'full' if args.full else 'quick'} sizes): {on:6.1f} s with small_blas, "
-          f"{off:6.1f} s without — ratio {off / on:.1f}×")
+    print(
+        f"paper_results ({'full' if args.full else 'quick'} sizes): {on:6.1f} s with small_blas, "
+        f"{off:6.1f} s without — ratio {off / on:.1f}×"
+    )
 
 
 if __name__ == "__main__":

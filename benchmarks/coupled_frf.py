@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
 from _bench import best_of, random_matrices, single_blas_thread
 
 from chatterlab.drive import PMSM, Cascade, FeedDrive, couple, to_control

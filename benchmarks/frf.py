@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-
 from _bench import best_of, random_structure, single_blas_thread
 
 from chatterlab.dynamics import frf

@@ -20,7 +20,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from _bench import best_of, single_blas_thread
 
 from chatterlab.dynamics import FRF
@@ -141,19 +140,24 @@ def _run() -> None:
     on_new = np.interp(grid_old[common], grid_new, env_new)
     finite = np.isfinite(env_old[common])
     diff = np.max(np.abs(on_new[finite] / env_old[common][finite] - 1))
-    print(f"noisy FRF: {args.freqs} frequencies, 1 % noise; lobes N = 0…{curves.numbers[-1]}, "
-          f"{n_pieces} monotonic pieces; {SPEED_RPM.size} speeds")
+    print(
+        f"noisy FRF: {args.freqs} frequencies, 1 % noise; lobes N = 0…{curves.numbers[-1]}, "
+        f"{n_pieces} monotonic pieces; {SPEED_RPM.size} speeds"
+    )
     print(f"envelope, new (segments)  : {t_new * 1e3:9.1f} ms")
     print(f"envelope, former (pieces) : {t_old * 1e3:9.1f} ms   ratio {t_old / t_new:7.1f}x")
     print(f"  largest relative difference of the envelopes on the common speeds: {diff:.1e}")
 
     f, g = noisy_receptance(args.json_freqs)
-    t_lobes, d = best_of(lambda: lobes(FRF(f, g[None, None, :]), OrthogonalCut.single(C0), speed_rpm=SPEED_RPM,
-                                       point=None), 1)
+    t_lobes, d = best_of(
+        lambda: lobes(FRF(f, g[None, None, :]), OrthogonalCut.single(C0), speed_rpm=SPEED_RPM, point=None), 1
+    )
     full = len(json.dumps(d.to_dict(full=True)))
     drawn = len(json.dumps(d.to_dict()))
-    print(f"lobes() of a {args.json_freqs}-point noisy FRF: {t_lobes:.2f} s; JSON: full {full / 1e6:.2f} MB "
-          f"(every lobe point, the former format), as drawn {drawn / 1e6:.3f} MB  ({full / drawn:.0f}x smaller)")
+    print(
+        f"lobes() of a {args.json_freqs}-point noisy FRF: {t_lobes:.2f} s; JSON: full {full / 1e6:.2f} MB "
+        f"(every lobe point, the former format), as drawn {drawn / 1e6:.3f} MB  ({full / drawn:.0f}x smaller)"
+    )
 
 
 if __name__ == "__main__":

@@ -64,11 +64,17 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_command:
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "chatterlab.cli", "paper", "--out", str(Path(tmp) / "results")],
-                           check=True, env=env, stdout=subprocess.DEVNULL)
+            subprocess.run(
+                [sys.executable, "-m", "chatterlab.cli", "paper", "--out", str(Path(tmp) / "results")],
+                check=True,
+                env=env,
+                stdout=subprocess.DEVNULL,
+            )
             wall = time.perf_counter() - t0
-            print(f"chatterlab paper --out <tmp>: {wall:.1f} s (target {TARGET_S:.0f} s: "
-                  f"{'met' if wall <= TARGET_S else 'missed'}, {wall / TARGET_S:.2f} of it)")
+            print(
+                f"chatterlab paper --out <tmp>: {wall:.1f} s (target {TARGET_S:.0f} s: "
+                f"{'met' if wall <= TARGET_S else 'missed'}, {wall / TARGET_S:.2f} of it)"
+            )
 
         import matplotlib
 
@@ -85,8 +91,10 @@ def main() -> None:
             t0 = time.perf_counter()
             path(results, folder)
             times[label] = time.perf_counter() - t0
-        print(f"figures and report.html: {times['now']:.1f} s, former path {times['former']:.1f} s "
-              f"— ratio {times['former'] / times['now']:.2f}×")
+        print(
+            f"figures and report.html: {times['now']:.1f} s, former path {times['former']:.1f} s "
+            f"— ratio {times['former'] / times['now']:.2f}×"
+        )
 
 
 if __name__ == "__main__":

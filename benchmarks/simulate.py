@@ -22,9 +22,8 @@ import argparse
 import time
 
 import numpy as np
-from scipy.integrate import solve_ivp
-
 from _bench import random_structure
+from scipy.integrate import solve_ivp
 
 from chatterlab.dynamics import modes
 from chatterlab.simulation import chirp, simulate
@@ -50,8 +49,10 @@ def main() -> None:
     force = chirp(50.0, 400.0, 2.5)
     duration = 2.5
     n_states = s.n_states if hasattr(s, "n_states") else 2 * s.n_dof
-    print(f"{args.system}: {n_states} states, modes {m.freq_hz[0]:.1f}–{m.freq_hz[-1]:.0f} Hz, "
-          f"least damping ζ = {m.zeta.min():.4f}; chirp 0–{force.end_frequency_hz:.0f} Hz over {duration} s")
+    print(
+        f"{args.system}: {n_states} states, modes {m.freq_hz[0]:.1f}–{m.freq_hz[-1]:.0f} Hz, "
+        f"least damping ζ = {m.zeta.min():.4f}; chirp 0–{force.end_frequency_hz:.0f} Hz over {duration} s"
+    )
 
     # One BLAS thread for both: the comparison is of algorithms, not of threading.
     with threadpool_limits(limits=1):
@@ -66,12 +67,15 @@ def main() -> None:
         b = np.asarray(ss.B[:, ss.input_index(["tool.u"])[0]])
         c = np.asarray(ss.C[ss.output_index(["tool.u"])[0]])
         t0 = time.perf_counter()
-        ref = solve_ivp(lambda t, x: A @ x + b * force(t), (0.0, duration), np.zeros(ss.n_states),
-                        t_eval=ours.t, **solver)
+        ref = solve_ivp(
+            lambda t, x: A @ x + b * force(t), (0.0, duration), np.zeros(ss.n_states), t_eval=ours.t, **solver
+        )
         t_ivp = time.perf_counter() - t0
     y_ref = c @ ref.y
     diff = np.max(np.abs(ours["tool.u"] - y_ref)) / np.max(np.abs(y_ref))
-    print(f"chatterlab simulate ({ours.info['method']}, dt = {args.dt:g} s, {ours.t.size} samples): {best * 1e3:8.1f} ms")
+    print(
+        f"chatterlab simulate ({ours.info['method']}, dt = {args.dt:g} s, {ours.t.size} samples): {best * 1e3:8.1f} ms"
+    )
     print(f"scipy solve_ivp ({solver['method']}, {ref.nfev} evaluations):            {t_ivp * 1e3:8.1f} ms")
     print(f"ratio solve_ivp / chatterlab: {t_ivp / best:.0f}x (target >= 100x)")
     print(f"real-time factor: {duration / best:.0f}x faster than real time (target >= 20x)")

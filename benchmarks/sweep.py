@@ -142,12 +142,16 @@ def main() -> None:
             cpu = cpu_seconds()
             summary = run_sweep(sweep, folder / f"local{workers}", workers=workers, progress=False)
             # the pool's processes have ended when run_sweep returns: their CPU time is counted
-            rows.append((f"run_sweep, {workers} local worker(s)", summary.seconds, cpu_seconds() - cpu, summary.batch_size))
+            rows.append(
+                (f"run_sweep, {workers} local worker(s)", summary.seconds, cpu_seconds() - cpu, summary.batch_size)
+            )
             stored = read_store(folder / f"local{workers}").outputs[column]
             np.testing.assert_allclose(stored, reference, rtol=1e-12)
         from distributed import LocalCluster
 
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40) as cluster:
+        with LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+        ) as cluster:
             summary = run_sweep(sweep, folder / "dask", scheduler=cluster.scheduler_address, progress=False)
         rows.append(("run_sweep, LocalCluster 2 workers", summary.seconds, None, summary.batch_size))
         np.testing.assert_allclose(read_store(folder / "dask").outputs[column], reference, rtol=1e-12)
@@ -157,9 +161,11 @@ def main() -> None:
         cpu_text = f"{1e3 * cpu / n:10.2f}" if cpu is not None else f"{'-':>10s}"
         print(f"{name:40s} {seconds:9.2f} {n / seconds:9.1f} {t_loop / seconds:7.2f}x {cpu_text} {batch or '':>6}")
     wall, cpu = (rows[1][1] - t_loop) / n, (rows[1][2] - cpu_loop) / n
-    print(f"per point: {1e3 * t_loop / n:.2f} ms wall, {1e3 * cpu_loop / n:.2f} ms CPU in the loop; overhead of a "
-          f"1-worker run_sweep {1e3 * wall:+.3f} ms wall ({100 * wall * n / t_loop:+.1f} %), "
-          f"{1e3 * cpu:+.3f} ms CPU ({100 * cpu * n / cpu_loop:+.1f} %); all runs stored the same numbers")
+    print(
+        f"per point: {1e3 * t_loop / n:.2f} ms wall, {1e3 * cpu_loop / n:.2f} ms CPU in the loop; overhead of a "
+        f"1-worker run_sweep {1e3 * wall:+.3f} ms wall ({100 * wall * n / t_loop:+.1f} %), "
+        f"{1e3 * cpu:+.3f} ms CPU ({100 * cpu * n / cpu_loop:+.1f} %); all runs stored the same numbers"
+    )
 
 
 if __name__ == "__main__":

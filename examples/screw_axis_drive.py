@@ -29,8 +29,10 @@ def main(out: Path) -> None:
     coupled, alone = model.system(with_drive=True), model.system(with_drive=False)
     m_drive, m_alone = modes(coupled), modes(alone)
     print(f"without drive: {m_alone.n_rigid_body} rigid-body roots, first mode {m_alone.freq_hz[0]:.1f} Hz")
-    print(f"with drive:    stable {m_drive.stable}, servo mode {m_drive.freq_hz[0]:.1f} Hz "
-          f"(ζ = {100 * m_drive.zeta[0]:.1f} %), first structural mode {m_drive.freq_hz[1]:.1f} Hz")
+    print(
+        f"with drive:    stable {m_drive.stable}, servo mode {m_drive.freq_hz[0]:.1f} Hz "
+        f"(ζ = {100 * m_drive.zeta[0]:.1f} %), first structural mode {m_drive.freq_hz[1]:.1f} Hz"
+    )
     speed = analyze_loop(model.structure, model.drives, "W", "speed")
     print(f"speed loop: bandwidth {speed.bandwidth_hz:.1f} Hz, phase margin {speed.phase_margin_deg:.1f}°")
 

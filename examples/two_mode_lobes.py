@@ -29,14 +29,18 @@ def main(out_dir: Path) -> int:
         [180.0, 260.0],  # natural frequencies, Hz
         [0.03, 0.026],  # damping ratios
         k=[4.0e7, 3.0e7],  # modal stiffness along each mode direction, N/m
-        mode_directions=[[np.cos(np.radians(30)), np.sin(np.radians(30))],
-                         [np.cos(np.radians(110)), np.sin(np.radians(110))]],
+        mode_directions=[
+            [np.cos(np.radians(30)), np.sin(np.radians(30))],
+            [np.cos(np.radians(110)), np.sin(np.radians(110))],
+        ],
         directions=("x", "y"),
     )
     cut = OrthogonalCut.from_beta(2.0e9, 22.5, normal="x", tangent="y", directions=("x", "y"))
     diagram = lobes(structure, cut, speed_rpm=(1500.0, 12000.0), n_speeds=800)
-    print(f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.chatter_freq_hz_at_min:.1f} Hz "
-          f"(envelope touches it at {diagram.speed_rpm_at_min:.0f} rpm)")
+    print(
+        f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.chatter_freq_hz_at_min:.1f} Hz "
+        f"(envelope touches it at {diagram.speed_rpm_at_min:.0f} rpm)"
+    )
 
     failures = 0
     for speed in (2500.0, 4700.0, 8000.0):
@@ -45,9 +49,11 @@ def main(out_dir: Path) -> int:
         above = characteristic_roots(structure, cut, speed_rpm=speed, width_m=1.1 * b_env)
         ok = below.rightmost_real < 0 < above.rightmost_real
         failures += not ok
-        print(f"{speed:6.0f} rpm: b_env = {b_env * 1e3:.3f} mm, rightmost Re λ = "
-              f"{below.rightmost_real:+.3f} (0.9 b_env), {above.rightmost_real:+.3f} 1/s (1.1 b_env)"
-              f"{'' if ok else '  <-- does not flip'}")
+        print(
+            f"{speed:6.0f} rpm: b_env = {b_env * 1e3:.3f} mm, rightmost Re λ = "
+            f"{below.rightmost_real:+.3f} (0.9 b_env), {above.rightmost_real:+.3f} 1/s (1.1 b_env)"
+            f"{'' if ok else '  <-- does not flip'}"
+        )
 
     ax = diagram.plot()
     ax.set_title("two-mode tool point, β = 22.5°, C0 = 2·10⁹ N/m²")

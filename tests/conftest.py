@@ -10,8 +10,13 @@ def paper_quick_progress():
     from chatterlab.models.paper import paper_results
 
     calls = []
-    results = paper_results(n_freq=80, n_speeds=40, delta=np.array([1e9, 1e11]), n_stroke=2,
-                            progress=lambda stage, done, total: calls.append((stage, done, total)))
+    results = paper_results(
+        n_freq=80,
+        n_speeds=40,
+        delta=np.array([1e9, 1e11]),
+        n_stroke=2,
+        progress=lambda stage, done, total: calls.append((stage, done, total)),
+    )
     return results, tuple(calls)
 
 

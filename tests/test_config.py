@@ -32,11 +32,15 @@ def test_messages_name_the_file_the_table_and_the_key():
 
 def test_a_table_named_by_its_caller_and_every_unknown_key():
     where = "m.toml: [structure] bodies[2] ('carriage')"
-    with pytest.raises(ConfigError, match=r"bodies\[2\] \('carriage'\): unknown key\(s\) \['colour', 'size'\]; "
-                                          r"allowed keys are \['mass', 'name'\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"bodies\[2\] \('carriage'\): unknown key\(s\) \['colour', 'size'\]; "
+        r"allowed keys are \['mass', 'name'\]",
+    ):
         Table.at_location({"name": "c", "size": 1, "colour": "red"}, where, ("name", "mass"), all_unknown=True)
-    body = Table.at_location({"mass": True, "inertia": [1.0, 2.0], "n": 2.5, "beam": {"E": 1}}, where,
-                             ("mass", "inertia", "n", "beam"))
+    body = Table.at_location(
+        {"mass": True, "inertia": [1.0, 2.0], "n": 2.5, "beam": {"E": 1}}, where, ("mass", "inertia", "n", "beam")
+    )
     with pytest.raises(ConfigError, match=r"\('carriage'\)\.mass: expected a finite number, got True"):
         body.number("mass")
     with pytest.raises(ConfigError, match=r"\('carriage'\)\.inertia: expected an array of shape \(3,\)"):
@@ -52,8 +56,14 @@ def test_a_table_named_by_its_caller_and_every_unknown_key():
 
 def test_electrical_units_and_percent_are_in_the_unit_table():
     # The drive's constants: V·s/rad and N·m/A are one dimension (K_E = K_T in SI), Ω = V/A, H = Ω·s.
-    for unit, factor, equal in [("V·s/rad", 1.0, "N·m/(A·rad)"), ("Ohm", 1.0, "V/A"), ("mH", 1e-3, "Ohm·ms"),
-                                ("A·s/rad", 1.0, "A/(rad/s)"), ("%", 1e-2, "cm/m"), ("-", 1.0, "m/m")]:
+    for unit, factor, equal in [
+        ("V·s/rad", 1.0, "N·m/(A·rad)"),
+        ("Ohm", 1.0, "V/A"),
+        ("mH", 1e-3, "Ohm·ms"),
+        ("A·s/rad", 1.0, "A/(rad/s)"),
+        ("%", 1e-2, "cm/m"),
+        ("-", 1.0, "m/m"),
+    ]:
         got_factor, dimension = units.parse_unit(unit)
         assert_allclose(got_factor, factor, rtol=1e-15, atol=0)
         assert dimension == units.parse_unit(equal)[1]

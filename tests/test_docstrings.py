@@ -41,8 +41,32 @@ NOT_YET_CHECKED: dict[str, str] = {}
 
 _SECTION_NAMES = ("Parameters", "Attributes", "Other Parameters")
 _UNIT_SUFFIXES = (
-    "_hz", "_m", "_mm", "_um", "_s", "_ms", "_rpm", "_n", "_kg", "_rad", "_deg", "_a", "_v", "_nm",
-    "_n_per_m", "_m_per_n", "_pa", "_per_s", "_m2", "_kgm2", "_ohm", "_h", "_mh", "_w", "_j", "_percent",
+    "_hz",
+    "_m",
+    "_mm",
+    "_um",
+    "_s",
+    "_ms",
+    "_rpm",
+    "_n",
+    "_kg",
+    "_rad",
+    "_deg",
+    "_a",
+    "_v",
+    "_nm",
+    "_n_per_m",
+    "_m_per_n",
+    "_pa",
+    "_per_s",
+    "_m2",
+    "_kgm2",
+    "_ohm",
+    "_h",
+    "_mh",
+    "_w",
+    "_j",
+    "_percent",
 )
 _DIMENSIONAL_TYPES = re.compile(r"\b(float|array_like|ndarray|complex)\b")
 _NON_DIMENSIONAL_TYPES = re.compile(

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 import chatterlab
-
 from chatterlab.drive import PI, PMSM
 from chatterlab.dynamics import FRF, Point, Structure, frf, modes
 from chatterlab.errors import ChatterlabError, ConfigError, DataFormatError, ModelError
@@ -38,7 +37,11 @@ def sdof_frf() -> FRF:
 
 # (package, call, message start): every call passes one bad argument of a public function.
 MODEL_ERRORS = [
-    ("dynamics", lambda: Structure(np.eye(2), np.zeros((2, 2)), np.array([[2.0, 1.0], [0.0, 2.0]])), "K: not symmetric"),
+    (
+        "dynamics",
+        lambda: Structure(np.eye(2), np.zeros((2, 2)), np.array([[2.0, 1.0], [0.0, 2.0]])),
+        "K: not symmetric",
+    ),
     ("dynamics", lambda: Point("tool", ("u", "u"), np.eye(2)), "point 'tool': directions must be unique"),
     ("dynamics", lambda: frf(sdof(), [[1.0, 2.0]]), "freq_hz"),
     ("fe", lambda: Material(E=-2.1e11, rho=7850.0, nu=0.3), "E"),

@@ -221,10 +221,14 @@ def test_a_file_given_by_mistake_is_never_quoted(source, tmp_path, capsys):
         "%%MatrixMarket matrix coordinate real symmetric\n1 1 2\n" + secret.read_text()
     )
     (tmp_path / "hb_secret.rb").write_text(
-        "title".ljust(72) + "KEY     \n" + "         3         1         1         1\n"
+        "title".ljust(72)
+        + "KEY     \n"
+        + "         3         1         1         1\n"
         + "RSA                        1             1             1             0\n"
         + "(10I8)          (10I8)          (4E20.12)           \n"
-        + "       1       2\n       1\n" + SECRET + "\n"
+        + "       1       2\n       1\n"
+        + SECRET
+        + "\n"
     )
     model = _flexible_body_model(tmp_path, source)
     assert main(["modes", "--model", str(model)]) == 2
@@ -238,7 +242,9 @@ def test_the_size_limit_is_checked_before_reading(tmp_path):
 
     path = tmp_path / "big.csv"
     path.write_text("freq_hz,re,im\n" + "1,1e-8,-1e-9\n" * 10)
-    with pytest.raises(_reading.DataFormatError, match=r"big\.csv: 144 bytes is more than an FRF file may hold \(64 bytes\)"):
+    with pytest.raises(
+        _reading.DataFormatError, match=r"big\.csv: 144 bytes is more than an FRF file may hold \(64 bytes\)"
+    ):
         _reading.read_text(path, _reading.FileKind("FRF file", 64))
 
 

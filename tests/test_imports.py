@@ -84,8 +84,10 @@ def _graph() -> tuple[dict[str, set[str]], list[str]]:
                 edges.setdefault(source, set()).add(part)
             owner = _private_owner(target)
             if owner is not None and owner != source:
-                private.append(f"{path.relative_to(ROOT.parent)}:{line} imports {target.replace(':', '.')}, "
-                               f"private to chatterlab.{owner}")
+                private.append(
+                    f"{path.relative_to(ROOT.parent)}:{line} imports {target.replace(':', '.')}, "
+                    f"private to chatterlab.{owner}"
+                )
     return edges, private
 
 
@@ -145,13 +147,16 @@ def test_the_checks_see_a_cycle_and_a_private_import():
 def test_the_layer_order_of_the_package_docstring_is_the_import_order():
     # chatterlab/__init__.py lists the layers lowest first ("a → b/c → d"); no part imports a later layer.
     doc = chatterlab.__doc__
-    layers_text = doc[doc.index("Layers"):doc.index("\n\n", doc.index("Layers"))]
-    layers = [[name.strip("`., \n") for name in group.split("/")]
-              for group in layers_text.split(":", 1)[1].replace("\n", " ").split("→")]
+    layers_text = doc[doc.index("Layers") : doc.index("\n\n", doc.index("Layers"))]
+    layers = [
+        [name.strip("`., \n") for name in group.split("/")]
+        for group in layers_text.split(":", 1)[1].replace("\n", " ").split("→")
+    ]
     rank = {name: i for i, group in enumerate(layers) for name in group}
     edges, _ = _graph()
-    upward = [f"{a} → {b}" for a, targets in edges.items() for b in targets
-              if a in rank and b in rank and rank[b] > rank[a]]
+    upward = [
+        f"{a} → {b}" for a, targets in edges.items() for b in targets if a in rank and b in rank and rank[b] > rank[a]
+    ]
     assert not upward, f"imports against the layer order of chatterlab/__init__.py: {sorted(upward)}"
     shared = ("errors", "paths", "units")  # below every layer, as the docstring says
     missing = sorted(p for p in edges if not p.startswith("_") and p not in rank and p not in shared)

@@ -49,24 +49,46 @@ def _study(tmp_path, n):
 
 
 ABSURD = [
-    (["simulate", "--model", MODEL, "--speed-rpm", "3000", "--width-mm", "0.5", "--duration", "1e6"],
-     r"--duration 1e\+06 s at the default step .*: 6\.1\de\+09 steps ≈ \d+ GiB of memory exceeds the 4 GiB memory limit"),
-    (["simulate", "--model", MODEL, "--speed-rpm", "3000", "--width-mm", "0.5", "--dt", "1e-12"],
-     r"--duration 2 s at --dt 1e-12 s: 2e\+12 steps ≈ \d+ TiB of memory exceeds the 4 GiB memory limit"),
-    (["simulate", "--model", MODEL, "--speed-rpm", "1e9", "--width-mm", "0.5"],
-     (r"--duration 2 s at the default step 3e-08 s \(2 steps per delay T_d = 6e-08 s at --speed-rpm 1e\+09\): "
-      r"6\.67e\+07 steps ≈ .* the limit of 1e\+07 steps")),
-    (["simulate", "--model", MODEL, "--speed-rpm", "1e-4", "--width-mm", "0.5", "--duration", "0.1"],
-     (r"--duration 0.1 s at the default step .*, with one revolution of surface \(T_d = 6e\+05 s at --speed-rpm "
-      r"0.0001\): 616 steps ≈ 27.5 GiB of memory exceeds the 4 GiB memory limit")),
-    (["identify", "--model", MODEL, "--direction", "y", "--max-freq-hz", "1e9"],
-     (r"--max-freq-hz 1e\+09 Hz at --rate 400 Hz/s: a record of 2\.5e\+06 s at the default step "
-      r"1/\(20·max freq\) = 5e-11 s: \d.* EiB of memory exceeds the 4 GiB memory limit")),
-    (["lobes", "--model", MODEL, "--speed-rpm", "1000:9000", "--lobes", "1000000000"],
-     (r"--lobes 1000000000 over at least 2000 frequencies: 1e\+09 lobes ≈ \d+ TiB of memory exceeds .* "
-      r"and the limit of 1e\+07 lobes")),
-    (["lobes", "--model", MODEL, "--speed-rpm", "1000:9000", "--speed-points", "100000000"],
-     r"--speed-points 100000000 over at least 2000 frequencies: 5\.96 GiB of memory exceeds the 4 GiB memory limit"),
+    (
+        ["simulate", "--model", MODEL, "--speed-rpm", "3000", "--width-mm", "0.5", "--duration", "1e6"],
+        r"--duration 1e\+06 s at the default step .*: 6\.1\de\+09 steps ≈ \d+ GiB of memory exceeds the 4 GiB memory limit",
+    ),
+    (
+        ["simulate", "--model", MODEL, "--speed-rpm", "3000", "--width-mm", "0.5", "--dt", "1e-12"],
+        r"--duration 2 s at --dt 1e-12 s: 2e\+12 steps ≈ \d+ TiB of memory exceeds the 4 GiB memory limit",
+    ),
+    (
+        ["simulate", "--model", MODEL, "--speed-rpm", "1e9", "--width-mm", "0.5"],
+        (
+            r"--duration 2 s at the default step 3e-08 s \(2 steps per delay T_d = 6e-08 s at --speed-rpm 1e\+09\): "
+            r"6\.67e\+07 steps ≈ .* the limit of 1e\+07 steps"
+        ),
+    ),
+    (
+        ["simulate", "--model", MODEL, "--speed-rpm", "1e-4", "--width-mm", "0.5", "--duration", "0.1"],
+        (
+            r"--duration 0.1 s at the default step .*, with one revolution of surface \(T_d = 6e\+05 s at --speed-rpm "
+            r"0.0001\): 616 steps ≈ 27.5 GiB of memory exceeds the 4 GiB memory limit"
+        ),
+    ),
+    (
+        ["identify", "--model", MODEL, "--direction", "y", "--max-freq-hz", "1e9"],
+        (
+            r"--max-freq-hz 1e\+09 Hz at --rate 400 Hz/s: a record of 2\.5e\+06 s at the default step "
+            r"1/\(20·max freq\) = 5e-11 s: \d.* EiB of memory exceeds the 4 GiB memory limit"
+        ),
+    ),
+    (
+        ["lobes", "--model", MODEL, "--speed-rpm", "1000:9000", "--lobes", "1000000000"],
+        (
+            r"--lobes 1000000000 over at least 2000 frequencies: 1e\+09 lobes ≈ \d+ TiB of memory exceeds .* "
+            r"and the limit of 1e\+07 lobes"
+        ),
+    ),
+    (
+        ["lobes", "--model", MODEL, "--speed-rpm", "1000:9000", "--speed-points", "100000000"],
+        r"--speed-points 100000000 over at least 2000 frequencies: 5\.96 GiB of memory exceeds the 4 GiB memory limit",
+    ),
 ]
 
 
@@ -133,8 +155,9 @@ def test_just_under_the_limits_still_runs(monkeypatch, tmp_path):
 def test_the_memory_estimate_of_a_run_is_within_a_factor_two_of_its_peak():
     """The estimate is meant to tell a mistyped size from a real one: check it against tracemalloc."""
     cases = [
-        lambda: simulate_chatter(sdof(), OrthogonalCut.single(2e9), speed_rpm=3000, width_m=5e-4,
-                                 duration_s=0.1, dt_s=2e-5),
+        lambda: simulate_chatter(
+            sdof(), OrthogonalCut.single(2e9), speed_rpm=3000, width_m=5e-4, duration_s=0.1, dt_s=2e-5
+        ),
         lambda: simulate(sdof(), duration_s=2.0, dt_s=2e-5, inputs={"tool.y": chirp(50.0, 400.0, 2.0)}),
         lambda: identify_swept_sine(sdof(), channel="tool.y", max_freq_hz=1000.0, ring_down_s=0.5),
     ]
@@ -162,8 +185,11 @@ def test_format_and_override(monkeypatch):
     assert _limits.format_bytes(3.2 * 2**40) == "3.2 TiB"
     assert _limits.format_bytes(512) == "512 B"
     assert _limits.format_bytes(5.2 * 2**60) == "5.2 EiB"
-    with pytest.raises(ConfigError, match=r"^x: 2e\+07 steps ≈ 1 KiB of memory exceeds the limit of 1e\+07 steps "
-                                          r"\(set CHATTERLAB_NO_LIMITS=1 to run it anyway\)$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^x: 2e\+07 steps ≈ 1 KiB of memory exceeds the limit of 1e\+07 steps "
+        r"\(set CHATTERLAB_NO_LIMITS=1 to run it anyway\)$",
+    ):
         _limits.check("x", memory_bytes=1024, steps=2e7)
     monkeypatch.setenv("CHATTERLAB_NO_LIMITS", "0")
     with pytest.raises(ConfigError, match="5 GiB of memory exceeds the 4 GiB memory limit"):

@@ -44,8 +44,11 @@ def test_a_registered_format_is_loaded_and_rebuilt_through_its_builder(registry,
     assert isinstance(osc, Machine) and osc.builder is _sdof and osc.base_dir == str(tmp_path)
     assert_allclose(osc.structure.K, [[4.0e6]], rtol=1e-12)
     stiffer = osc.with_value("oscillator.k", 9.0e6)  # f = √(k/m)/2π: 3/2 of the frequency
-    assert_allclose(np.sqrt(np.diag(stiffer.structure.K) / np.diag(stiffer.structure.M)),
-                    1.5 * np.sqrt(np.diag(osc.structure.K) / np.diag(osc.structure.M)), rtol=1e-12)
+    assert_allclose(
+        np.sqrt(np.diag(stiffer.structure.K) / np.diag(stiffer.structure.M)),
+        1.5 * np.sqrt(np.diag(osc.structure.K) / np.diag(osc.structure.M)),
+        rtol=1e-12,
+    )
     with pytest.raises(ConfigError, match=r"osc\.toml: \[oscillator\]\.k: expected a number > 0 N/m, got -1\.0"):
         osc.with_value("oscillator.k", -1.0)
 
@@ -68,10 +71,12 @@ def test_a_format_name_belongs_to_one_builder(registry):
 
 def test_the_built_in_format_is_found_without_importing_models_first():
     # io knows no model: importing it leaves chatterlab.models alone; asking for the format imports it.
-    code = ("import sys, chatterlab.io, chatterlab.machine as m\n"
-            "assert 'chatterlab.models' not in sys.modules, 'io imported models'\n"
-            "m.format_builder('cross-slide')\n"
-            "assert 'chatterlab.models' in sys.modules and 'cross-slide' in m.formats()\n")
+    code = (
+        "import sys, chatterlab.io, chatterlab.machine as m\n"
+        "assert 'chatterlab.models' not in sys.modules, 'io imported models'\n"
+        "m.format_builder('cross-slide')\n"
+        "assert 'chatterlab.models' in sys.modules and 'cross-slide' in m.formats()\n"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=120)
 
 

@@ -44,9 +44,19 @@ def assert_one_line(text: str) -> None:
 
 # ----------------------------------------------------------------------------- top level
 TOP_LEVEL = {
-    "read_frf": io, "write_frf": io, "load_model": io, "lobes": process, "OrthogonalCut": process,
-    "LobeDiagram": process, "modes": dynamics, "frf": dynamics, "Structure": dynamics, "FRF": dynamics,
-    "simulate": simulation, "simulate_chatter": simulation, "fit_modes": identification,
+    "read_frf": io,
+    "write_frf": io,
+    "load_model": io,
+    "lobes": process,
+    "OrthogonalCut": process,
+    "LobeDiagram": process,
+    "modes": dynamics,
+    "frf": dynamics,
+    "Structure": dynamics,
+    "FRF": dynamics,
+    "simulate": simulation,
+    "simulate_chatter": simulation,
+    "fit_modes": identification,
     "estimate_frf": identification,
 }
 
@@ -65,8 +75,10 @@ def test_all_lists_exactly_the_entry_points_and_the_version():
 
 
 def test_import_chatterlab_imports_no_numpy_scipy_or_matplotlib():
-    code = ("import sys, chatterlab; "
-            "print(sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'scipy', 'matplotlib'}))")
+    code = (
+        "import sys, chatterlab; "
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'scipy', 'matplotlib'}))"
+    )
     env = {**os.environ, "PYTHONPATH": os.path.dirname(os.path.dirname(chatterlab.__file__))}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
     assert out.stdout.strip() == "[]"
@@ -208,8 +220,9 @@ def test_update_result_repr_shows_the_updated_values():
         return Structure(np.eye(1), np.zeros((1, 1)), np.array([[p["k"]]]), ("x",))
 
     f_t = np.sqrt(4e6) / (2 * np.pi)  # k = 4e6 N/m on 1 kg
-    result = identification.update_model(build, [identification.UpdateParameter("k", 1e6, 1e5, 1e8, log=True)],
-                                         [identification.ModeTarget(f_t)])
+    result = identification.update_model(
+        build, [identification.UpdateParameter("k", 1e6, 1e5, 1e8, log=True)], [identification.ModeTarget(f_t)]
+    )
     text = repr(result)
     assert_one_line(text)
     assert text.startswith("UpdateResult(success: k=")

@@ -42,8 +42,9 @@ def test_quantities_parse_to_exact_values(text, kind, unit, expected):
 
 
 def test_an_angle_in_radians_reads_as_degrees():
-    assert_allclose(units.parse_quantity(f"{math.pi / 8!r}rad", units.ANGLE, unit="deg", where="--beta"), 22.5,
-                    rtol=1e-14, atol=0)
+    assert_allclose(
+        units.parse_quantity(f"{math.pi / 8!r}rad", units.ANGLE, unit="deg", where="--beta"), 22.5, rtol=1e-14, atol=0
+    )
 
 
 @pytest.mark.parametrize(
@@ -68,10 +69,17 @@ def test_unit_expressions(unit, factor, dimension):
 @pytest.mark.parametrize(
     ("text", "kind", "message"),
     [
-        ("2mm", units.CUTTING_FORCE_CONSTANT,
-         r"--x: '2mm' is not a cutting force constant in N/m\^2, N/mm\^2, Pa, MPa, GPa \(the unit 'mm' has another dimension\)"),
+        (
+            "2mm",
+            units.CUTTING_FORCE_CONSTANT,
+            r"--x: '2mm' is not a cutting force constant in N/m\^2, N/mm\^2, Pa, MPa, GPa \(the unit 'mm' has another dimension\)",
+        ),
         ("3000Hz", units.SPINDLE_SPEED, r"--x: '3000Hz' is not a spindle speed in rpm"),  # rpm is not Hz
-        ("2 furlong", units.CHIP_WIDTH, r"--x: unknown unit 'furlong' in '2 furlong'; expected a chip width in m, mm, um"),
+        (
+            "2 furlong",
+            units.CHIP_WIDTH,
+            r"--x: unknown unit 'furlong' in '2 furlong'; expected a chip width in m, mm, um",
+        ),
         ("N/mm^2", units.CUTTING_FORCE_CONSTANT, r"--x: expected a cutting force constant in .*, got 'N/mm\^2'"),
         ("nan", units.CHIP_WIDTH, r"--x: expected a chip width in m, mm, um, e\.g\. 2mm, got 'nan'"),
         ("2 mm^", units.CHIP_WIDTH, r"--x: unknown unit 'mm\^'"),
@@ -121,5 +129,7 @@ def test_range_option_reads_each_part_with_its_unit_and_checks_the_order():
 
 def test_a_kind_without_reference_warns_with_its_plausible_range():
     stroke = units.Kind("stroke", ("m", "mm"), plausible=(1e-3, 2.0))
-    with pytest.warns(UserWarning, match=r"^--stroke 5 m is outside the plausible 0\.001–2 m of a stroke; did you mean 5mm\?$"):
+    with pytest.warns(
+        UserWarning, match=r"^--stroke 5 m is outside the plausible 0\.001–2 m of a stroke; did you mean 5mm\?$"
+    ):
         units.check_range(5.0, stroke, where="--stroke")

@@ -77,8 +77,17 @@ class Table:
         Name every unknown key, sorted (``unknown key(s) [...]``), rather than the first one.
     """
 
-    def __init__(self, data, source: str, name: str, allowed: Sequence[str], *, index: int | None = None,
-                 where: str | None = None, all_unknown: bool = False):
+    def __init__(
+        self,
+        data,
+        source: str,
+        name: str,
+        allowed: Sequence[str],
+        *,
+        index: int | None = None,
+        where: str | None = None,
+        all_unknown: bool = False,
+    ):
         self.source, self.name, self.index, self._where = source, name, index, where
         self.all_unknown = all_unknown
         if not isinstance(data, Mapping):
@@ -91,7 +100,7 @@ class Table:
         self.data = data
 
     @classmethod
-    def at_location(cls, data, where: str, allowed: Sequence[str], *, all_unknown: bool = False) -> "Table":
+    def at_location(cls, data, where: str, allowed: Sequence[str], *, all_unknown: bool = False) -> Table:
         """A table named in messages by ``where`` (keys ``where.key``)."""
         return cls(data, where, "", allowed, where=where, all_unknown=all_unknown)
 
@@ -129,8 +138,9 @@ class Table:
         return ConfigError(f"{self.at(key)}: expected {expected}, got {describe(value)}")
 
     # ------------------------------------------------------------------ scalars
-    def number(self, key: str, *, minimum: float | None = None, strict: bool = True, unit: str = "",
-               default=_REQUIRED) -> float:
+    def number(
+        self, key: str, *, minimum: float | None = None, strict: bool = True, unit: str = "", default=_REQUIRED
+    ) -> float:
         """A finite number, ``> minimum`` (``strict``) or ``>= minimum``; ``unit`` labels the message."""
         if key not in self.data and default is not _REQUIRED:
             return default
@@ -174,8 +184,9 @@ class Table:
         return tuple(value)
 
     # ------------------------------------------------------------------ arrays
-    def vector(self, key: str, n: int = 3, *, nonzero: bool = False, labels: Sequence[str] = (),
-               default=_REQUIRED) -> np.ndarray:
+    def vector(
+        self, key: str, n: int = 3, *, nonzero: bool = False, labels: Sequence[str] = (), default=_REQUIRED
+    ) -> np.ndarray:
         """A list of ``n`` finite numbers (not all zero, if ``nonzero``)."""
         if key not in self.data and default is not _REQUIRED:
             return default
@@ -218,7 +229,7 @@ class Table:
             return "", f"{self._where}.{key}"
         return (f"{self.name}.{key}" if self.name else key), None
 
-    def table(self, key: str, allowed: Sequence[str], *, default=_REQUIRED) -> "Table":
+    def table(self, key: str, allowed: Sequence[str], *, default=_REQUIRED) -> Table:
         """The sub-table ``key`` (an empty one if missing and ``default`` is given, e.g. ``{}``)."""
         name, where = self._child(key)
         return Table(self.raw(key, default), self.source, name, allowed, where=where, all_unknown=self.all_unknown)
@@ -230,15 +241,25 @@ class Table:
             raise self.fail(key, f"an array of tables [[{key}]]", value)
         return value
 
-    def tables(self, key: str, allowed: Sequence[str]) -> list["Table"]:
+    def tables(self, key: str, allowed: Sequence[str]) -> list[Table]:
         """The non-empty array of tables ``key`` (``[[name.key]]`` in the file)."""
         value = self.raw(key)
         name, where = self._child(key)
         if not isinstance(value, list) or not value:
             located = where or f"{self.source}: [[{name}]]"
             raise ConfigError(f"{located}: expected at least one table, got {describe(value)}")
-        return [Table(item, self.source, name, allowed, index=i, where=None if where is None else f"{where}[{i}]",
-                      all_unknown=self.all_unknown) for i, item in enumerate(value)]
+        return [
+            Table(
+                item,
+                self.source,
+                name,
+                allowed,
+                index=i,
+                where=None if where is None else f"{where}[{i}]",
+                all_unknown=self.all_unknown,
+            )
+            for i, item in enumerate(value)
+        ]
 
 
 def unit_factor(unit: str, where: str, *, units: Sequence[str] | None = None) -> float:

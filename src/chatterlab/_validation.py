@@ -77,9 +77,7 @@ def positive_definite(arr: np.ndarray, name: str) -> None:
         np.linalg.cholesky(arr)
     except np.linalg.LinAlgError:
         lo, _ = _min_eigenvalue(arr)
-        raise ModelError(
-            f"{name}: must be positive definite, smallest eigenvalue is {lo:.6g}"
-        ) from None
+        raise ModelError(f"{name}: must be positive definite, smallest eigenvalue is {lo:.6g}") from None
 
 
 def positive_semidefinite(arr: np.ndarray, name: str, *, rtol: float = 1e-10) -> None:
@@ -99,8 +97,7 @@ def positive_semidefinite(arr: np.ndarray, name: str, *, rtol: float = 1e-10) ->
     except np.linalg.LinAlgError:
         lo, scale = _min_eigenvalue(arr)
         raise ModelError(
-            f"{name}: must be positive semi-definite, smallest eigenvalue is {lo:.6g} "
-            f"(largest {scale:.6g})"
+            f"{name}: must be positive semi-definite, smallest eigenvalue is {lo:.6g} (largest {scale:.6g})"
         ) from None
 
 
@@ -135,7 +132,6 @@ def increasing_grid(value, name: str) -> np.ndarray:
     if bad.size:
         k = int(bad[0])
         raise ModelError(
-            f"{name}: must be strictly increasing, but {name}[{k + 1}] = {arr[k + 1]:.6g} "
-            f"<= {name}[{k}] = {arr[k]:.6g}"
+            f"{name}: must be strictly increasing, but {name}[{k + 1}] = {arr[k + 1]:.6g} <= {name}[{k}] = {arr[k]:.6g}"
         )
     return arr

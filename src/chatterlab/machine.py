@@ -93,8 +93,10 @@ class Machine:
 
     def __repr__(self) -> str:
         cut = "none" if self.cut is None else f"C0 {self.cut.c0:.4g} N/m²"
-        return (f"{type(self).__name__}(source={self.source!r}, point={self.point!r}, "
-                f"n_dof={self.structure.n_dof}, cut={cut}, drives={[d.name for d in self.drives]})")
+        return (
+            f"{type(self).__name__}(source={self.source!r}, point={self.point!r}, "
+            f"n_dof={self.structure.n_dof}, cut={cut}, drives={[d.name for d in self.drives]})"
+        )
 
     def system(self, *, with_drive: bool = True) -> Structure | StateSpace:
         """The structure, or — when the machine has drives and ``with_drive`` — the coupled state space.
@@ -114,7 +116,7 @@ class Machine:
             return couple(self.structure, self.drives)
         return self.structure
 
-    def with_value(self, path: str, value) -> "Machine":
+    def with_value(self, path: str, value) -> Machine:
         """A new machine with one value of its data changed, e.g. ``"structure.modes[0].freq_hz"``.
 
         Rebuilt by the machine's :attr:`builder` (the same checks and messages as the file had).

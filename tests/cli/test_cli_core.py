@@ -55,8 +55,28 @@ def test_lobes_on_an_frf_file_with_beta_weights_by_sin_beta(sdof_model, tmp_path
     csv = tmp_path / "g.csv"
     write_frf(csv, frf(s, np.arange(0.0, 1500.0, 0.25)))
     out = tmp_path / "l.json"
-    assert main(["lobes", "--frf", str(csv), "--c0", "1e9", "--beta", "30", "--speed-rpm", "2000:30000",
-                 "--json", str(out), "--csv", str(tmp_path / "l.csv"), "--plot", str(tmp_path / "l.png")]) == 0
+    assert (
+        main(
+            [
+                "lobes",
+                "--frf",
+                str(csv),
+                "--c0",
+                "1e9",
+                "--beta",
+                "30",
+                "--speed-rpm",
+                "2000:30000",
+                "--json",
+                str(out),
+                "--csv",
+                str(tmp_path / "l.csv"),
+                "--plot",
+                str(tmp_path / "l.png"),
+            ]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
     # factor sin 30° = 1/2 doubles the limit width; FRF-file path refines the minimum between samples
     assert_allclose(data["b_lim_min_m"], 2 * (2 * 2e7 * 0.03 * 1.03 / 1e9), rtol=1e-4)
@@ -76,8 +96,22 @@ def test_modes_json_ascending(tmp_path):
 @pytest.mark.parametrize("suffix", [".csv", ".frf", ".uff"])
 def test_frf_command_writes_what_the_api_computes(tmp_path, suffix):
     out = tmp_path / f"g{suffix}"
-    assert main(["frf", "--model", str(EXAMPLES / "turning_tool.toml"), "--freq-hz", "2:1000:2",
-                 "--out", str(out), "--form", "inertance"]) == 0
+    assert (
+        main(
+            [
+                "frf",
+                "--model",
+                str(EXAMPLES / "turning_tool.toml"),
+                "--freq-hz",
+                "2:1000:2",
+                "--out",
+                str(out),
+                "--form",
+                "inertance",
+            ]
+        )
+        == 0
+    )
     back = read_frf(out, form="inertance")
     from chatterlab.io import load_model
 
@@ -109,8 +143,15 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(argv, message, sdof_
     bad_model.write_text(SDOF_MODEL.replace("freq_hz = 500.0", "freq_hz = -5.0"))
     good = tmp_path / "g.csv"
     write_frf(good, frf(Structure.from_modal([500.0], [0.03], k=[2e7]), np.arange(0.0, 1000.0, 1.0)))
-    names = {"frf": good, "model": sdof_model, "missing": tmp_path / "missing.toml", "bad": bad,
-             "bad_model": bad_model, "out": tmp_path / "o.csv", "nodir": bad / "o.csv"}
+    names = {
+        "frf": good,
+        "model": sdof_model,
+        "missing": tmp_path / "missing.toml",
+        "bad": bad,
+        "bad_model": bad_model,
+        "out": tmp_path / "o.csv",
+        "nodir": bad / "o.csv",
+    }
     before = set(tmp_path.rglob("*"))
     rc = main([a.format(**names) for a in argv])
     err = capsys.readouterr().err

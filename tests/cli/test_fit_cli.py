@@ -31,8 +31,23 @@ def table_rows(text):
 
 def test_fit_writes_json_model_and_figure_and_lobes_read_the_model(tool_csv, tmp_path, capsys):
     out_json, model, png = tmp_path / "fit.json", tmp_path / "m.toml", tmp_path / "fit.png"
-    rc = main(["fit", "--frf", str(tool_csv), "--json", str(out_json), "--model-out", str(model),
-               "--c0", "2e9", "--beta", "30", "--plot", str(png)])
+    rc = main(
+        [
+            "fit",
+            "--frf",
+            str(tool_csv),
+            "--json",
+            str(out_json),
+            "--model-out",
+            str(model),
+            "--c0",
+            "2e9",
+            "--beta",
+            "30",
+            "--plot",
+            str(png),
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert text.startswith("tool.u/tool.u, 0.5–1499.5 Hz: 2 modes")
@@ -52,8 +67,24 @@ def test_fit_writes_json_model_and_figure_and_lobes_read_the_model(tool_csv, tmp
     # the modal model gives the lobes of the measured FRF itself
     lobes_model, lobes_frf = tmp_path / "lm.json", tmp_path / "lf.json"
     assert main(["lobes", "--model", str(model), "--speed-rpm", "2000:12000", "--json", str(lobes_model)]) == 0
-    assert main(["lobes", "--frf", str(tool_csv), "--c0", "2e9", "--beta", "30", "--speed-rpm", "2000:12000",
-                 "--json", str(lobes_frf)]) == 0
+    assert (
+        main(
+            [
+                "lobes",
+                "--frf",
+                str(tool_csv),
+                "--c0",
+                "2e9",
+                "--beta",
+                "30",
+                "--speed-rpm",
+                "2000:12000",
+                "--json",
+                str(lobes_frf),
+            ]
+        )
+        == 0
+    )
     a, b = json.loads(lobes_model.read_text()), json.loads(lobes_frf.read_text())
     assert_allclose(a["b_lim_min_m"], b["b_lim_min_m"], rtol=1e-4)
     assert_allclose(a["chatter_freq_hz_at_min"], b["chatter_freq_hz_at_min"], rtol=1e-4)
@@ -61,8 +92,22 @@ def test_fit_writes_json_model_and_figure_and_lobes_read_the_model(tool_csv, tmp
 
 def test_fit_of_the_example_file_recovers_its_modal_model(capsys, tmp_path):
     model = tmp_path / "tool.toml"
-    assert main(["fit", "--frf", str(EXAMPLES / "data" / "turning_tool_uu.csv"), "--model-out", str(model),
-                 "--point", "tool", "--direction", "u"]) == 0
+    assert (
+        main(
+            [
+                "fit",
+                "--frf",
+                str(EXAMPLES / "data" / "turning_tool_uu.csv"),
+                "--model-out",
+                str(model),
+                "--point",
+                "tool",
+                "--direction",
+                "u",
+            ]
+        )
+        == 0
+    )
     rows = table_rows(capsys.readouterr().out)
     # examples/turning_tool.toml: modes 612/845 Hz, k along d = [0.94, 0.34] and [-0.28, 0.96];
     # the u-u receptance sees k / d_u² (d normalised)
@@ -75,8 +120,13 @@ def test_fit_of_the_example_file_recovers_its_modal_model(capsys, tmp_path):
 
 
 def test_fit_of_several_outputs_and_a_band(tmp_path, capsys):
-    s = Structure.from_modal([150.0, 320.0, 900.0, 1500.0], [0.02, 0.01, 0.03, 0.02], k=[1e7, 2e7, 5e6, 1e8],
-                             mode_directions=[[1.0, 0.3], [0.2, 1.0], [1.0, 1.0], [1.0, 0.0]], directions=("x", "y"))
+    s = Structure.from_modal(
+        [150.0, 320.0, 900.0, 1500.0],
+        [0.02, 0.01, 0.03, 0.02],
+        k=[1e7, 2e7, 5e6, 1e8],
+        mode_directions=[[1.0, 0.3], [0.2, 1.0], [1.0, 1.0], [1.0, 0.0]],
+        directions=("x", "y"),
+    )
     path = tmp_path / "simo.uff"
     write_frf(path, frf(s, np.arange(1.0, 1200.0, 0.5), inputs=["tool.x"], form="mobility"))
     assert main(["fit", "--frf", str(path), "--range-hz", "50:1100", "--modes", "3", "--channel", "tool.x"]) == 0
@@ -89,18 +139,21 @@ def test_fit_of_several_outputs_and_a_band(tmp_path, capsys):
     assert_allclose([r[4] for r in rows], np.array([1e7, 2e7, 5e6]) / d_x**2, rtol=2e-3)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--frf", "missing.csv"], "No such file"),
-    (["--range-hz", "600:100"], "--range-hz"),
-    (["--range-hz", "5000:6000"], "--range-hz: the band 5000–6000 Hz holds 0 frequencies"),
-    (["--modes", "0"], "--modes"),
-    (["--max-order", "1"], "--max-order"),
-    (["--max-order", "5000"], "--max-order:"),
-    (["--c0", "2e9"], "--model-out"),
-    (["--beta", "30"], "--c0"),
-    (["--point", "tool"], "--model-out"),
-    (["--channel", "spindle.x"], "channel"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--frf", "missing.csv"], "No such file"),
+        (["--range-hz", "600:100"], "--range-hz"),
+        (["--range-hz", "5000:6000"], "--range-hz: the band 5000–6000 Hz holds 0 frequencies"),
+        (["--modes", "0"], "--modes"),
+        (["--max-order", "1"], "--max-order"),
+        (["--max-order", "5000"], "--max-order:"),
+        (["--c0", "2e9"], "--model-out"),
+        (["--beta", "30"], "--c0"),
+        (["--point", "tool"], "--model-out"),
+        (["--channel", "spindle.x"], "channel"),
+    ],
+)
 def test_bad_input_exits_2_with_one_line(tool_csv, capsys, argv, message):
     args = ["fit"] + (argv if argv[0] == "--frf" else ["--frf", str(tool_csv)] + argv)
     assert main(args) == 2
@@ -120,8 +173,9 @@ def test_bad_files_exit_2(tmp_path, capsys):
 
 
 def test_a_cross_point_frf_makes_no_model_file(tmp_path, capsys):
-    s = Structure.from_modal([200.0, 500.0], [0.02, 0.02], k=[1e7, 1e7],
-                             mode_directions=[[1.0, 1.0], [1.0, -1.0]], directions=("x", "y"))
+    s = Structure.from_modal(
+        [200.0, 500.0], [0.02, 0.02], k=[1e7, 1e7], mode_directions=[[1.0, 1.0], [1.0, -1.0]], directions=("x", "y")
+    )
     path = tmp_path / "cross.csv"
     write_frf(path, frf(s, np.arange(0.0, 800.0, 0.5), outputs=["tool.y"], inputs=["tool.x"]))
     model = tmp_path / "m.toml"

@@ -47,30 +47,71 @@ def _error(capsys, argv) -> str:
 @pytest.mark.parametrize(
     ("argv", "expected", "api_names"),
     [
-        (["simulate", "--model", str(SDOF), "--speed-rpm", "1000", "--width-mm", "0.5", "--dt", "0.01",
-          "--duration", "0.1"],
-         (r"error: --dt 0\.01 s does not resolve the mode at 153\.6 Hz in the cut \(C0·b = 1e\+06 N/m at --width-mm 0\.5\)"
-          r".* need --dt <= 0\.000651 s \(10 steps per period\), or leave --dt to its default"),
-         ["dt_s", "on_coarse", "resolve_hz"]),
-        (["lobes", "--frf", str(TOOL_CSV), "--c0", "-5", "--speed-rpm", "1000:2000"],
-         r"error: --c0: expected a number > 0 N/m², got -5\.0", ["error: c0:"]),
-        (["lobes", "--frf", str(TOOL_CSV), "--c0", "2e9", "--factor", "0", "--speed-rpm", "1000:2000"],
-         r"error: --factor: expected a finite non-zero number", ["error: factor:"]),
-        (["lobes", "--model", str(SDOF), "--speed-rpm", "1000:2000", "--point", "nowhere"],
-         r"error: --point: 'nowhere' is not a point of the model; expected one of \['tool'\]", ["unknown point"]),
-        (["lobes", "--model", str(SDOF), "--speed-rpm", "1:2", "--lobes", "0"],
-         r"error: --speed-rpm/--lobes: no lobe N <= 0 lies in 1–2 rpm; raise --lobes or widen --speed-rpm",
-         ["min()"]),
-        (["identify", "--model", str(SDOF), "--direction", "y", "--rate", "-5"],
-         r"error: --rate: expected a number > 0 Hz/s, got -5\.0", ["rate_hz_per_s"]),
-        (["identify", "--model", str(SDOF), "--direction", "q"],
-         r"error: --direction: 'tool\.q' is not a channel of the model; expected one of \['tool\.y'\]", ["unknown output"]),
-        (["identify", "--model", str(SDOF), "--direction", "y", "--max-freq-hz", "-1"],
-         r"error: --max-freq-hz: expected a number > 0 Hz", ["max_freq_hz"]),
-        (["fit", "--frf", str(TOOL_CSV), "--range-hz", "5000:6000"],
-         r"error: --range-hz: the band 5000–6000 Hz holds 0 frequencies", ["freq_range_hz"]),
-        (["frf", "--model", str(SDOF), "--freq-hz", "0:100:1", "--out", "x.csv", "--input", "tool.q"],
-         r"error: --input: 'tool\.q' is not a channel of the model", ["unknown direction"]),
+        (
+            [
+                "simulate",
+                "--model",
+                str(SDOF),
+                "--speed-rpm",
+                "1000",
+                "--width-mm",
+                "0.5",
+                "--dt",
+                "0.01",
+                "--duration",
+                "0.1",
+            ],
+            (
+                r"error: --dt 0\.01 s does not resolve the mode at 153\.6 Hz in the cut \(C0·b = 1e\+06 N/m at --width-mm 0\.5\)"
+                r".* need --dt <= 0\.000651 s \(10 steps per period\), or leave --dt to its default"
+            ),
+            ["dt_s", "on_coarse", "resolve_hz"],
+        ),
+        (
+            ["lobes", "--frf", str(TOOL_CSV), "--c0", "-5", "--speed-rpm", "1000:2000"],
+            r"error: --c0: expected a number > 0 N/m², got -5\.0",
+            ["error: c0:"],
+        ),
+        (
+            ["lobes", "--frf", str(TOOL_CSV), "--c0", "2e9", "--factor", "0", "--speed-rpm", "1000:2000"],
+            r"error: --factor: expected a finite non-zero number",
+            ["error: factor:"],
+        ),
+        (
+            ["lobes", "--model", str(SDOF), "--speed-rpm", "1000:2000", "--point", "nowhere"],
+            r"error: --point: 'nowhere' is not a point of the model; expected one of \['tool'\]",
+            ["unknown point"],
+        ),
+        (
+            ["lobes", "--model", str(SDOF), "--speed-rpm", "1:2", "--lobes", "0"],
+            r"error: --speed-rpm/--lobes: no lobe N <= 0 lies in 1–2 rpm; raise --lobes or widen --speed-rpm",
+            ["min()"],
+        ),
+        (
+            ["identify", "--model", str(SDOF), "--direction", "y", "--rate", "-5"],
+            r"error: --rate: expected a number > 0 Hz/s, got -5\.0",
+            ["rate_hz_per_s"],
+        ),
+        (
+            ["identify", "--model", str(SDOF), "--direction", "q"],
+            r"error: --direction: 'tool\.q' is not a channel of the model; expected one of \['tool\.y'\]",
+            ["unknown output"],
+        ),
+        (
+            ["identify", "--model", str(SDOF), "--direction", "y", "--max-freq-hz", "-1"],
+            r"error: --max-freq-hz: expected a number > 0 Hz",
+            ["max_freq_hz"],
+        ),
+        (
+            ["fit", "--frf", str(TOOL_CSV), "--range-hz", "5000:6000"],
+            r"error: --range-hz: the band 5000–6000 Hz holds 0 frequencies",
+            ["freq_range_hz"],
+        ),
+        (
+            ["frf", "--model", str(SDOF), "--freq-hz", "0:100:1", "--out", "x.csv", "--input", "tool.q"],
+            r"error: --input: 'tool\.q' is not a channel of the model",
+            ["unknown direction"],
+        ),
         (["modes", "--model", str(SDOF), "--count", "-1"], r"error: --count: expected an integer >= 0, got -1", []),
     ],
 )
@@ -93,8 +134,18 @@ def test_a_model_without_resonances_names_the_model_flag_not_lobes(tmp_path, cap
 @pytest.mark.parametrize(
     ("name", "content", "command", "expected"),
     [
-        ("binary.csv", bytes(range(128, 256)), "lobes", r"binary\.csv: not UTF-8 text \(line 1, byte 0\); expected an FRF file"),
-        ("binary.toml", bytes(range(128, 256)), "modes", r"binary\.toml: not UTF-8 text \(line 1, byte 0\); expected a model file"),
+        (
+            "binary.csv",
+            bytes(range(128, 256)),
+            "lobes",
+            r"binary\.csv: not UTF-8 text \(line 1, byte 0\); expected an FRF file",
+        ),
+        (
+            "binary.toml",
+            bytes(range(128, 256)),
+            "modes",
+            r"binary\.toml: not UTF-8 text \(line 1, byte 0\); expected a model file",
+        ),
         ("late.csv", b"freq_hz,re,im\n1,1e-8,-1e-9\n\xff\n", "lobes", r"late\.csv: not UTF-8 text \(line 3, byte 27\)"),
         ("empty.csv", b"", "lobes", r"empty\.csv: the file is empty \(expected a header row freq_hz,re,im and data\)"),
         ("header.csv", b"freq_hz,re,im\n", "lobes", r"header\.csv: no data rows after the header"),
@@ -125,7 +176,9 @@ def test_a_byte_order_mark_is_accepted_in_csv_toml_and_matrix_files_alike(tmp_pa
     for path in (TOOL_CSV, tmp_path / "bom.csv"):
         if path != TOOL_CSV:
             path.write_bytes(bom + TOOL_CSV.read_bytes())
-        assert main(["lobes", "--frf", str(path), "--c0", "2e9", "--speed-rpm", "1000:2000", "--speed-points", "50"]) == 0
+        assert (
+            main(["lobes", "--frf", str(path), "--c0", "2e9", "--speed-rpm", "1000:2000", "--speed-points", "50"]) == 0
+        )
         printed.append(float(re.search(r"b_lim,min = ([\d.]+) mm", capsys.readouterr().out).group(1)))
     assert_allclose(printed[1], printed[0], rtol=0, atol=0)
     study = tmp_path / "study.toml"
@@ -144,10 +197,12 @@ def test_a_byte_order_mark_is_accepted_in_csv_toml_and_matrix_files_alike(tmp_pa
 
 
 def test_api_names_become_flags_only_where_they_are_names():
-    flags = {"factor": "--factor", "dt_s": "--dt", "on_coarse='substep'": "no --dt",
-             "; give freq_hz to lobes()": ""}
+    flags = {"factor": "--factor", "dt_s": "--dt", "on_coarse='substep'": "no --dt", "; give freq_hz to lobes()": ""}
     assert in_flag_terms("factor: the directional factor is 0", flags) == "--factor: the directional factor is 0"
-    assert in_flag_terms("the step: need dt_s <= 1 s, or on_coarse='substep'", flags) == "the step: need --dt <= 1 s, or no --dt"
+    assert (
+        in_flag_terms("the step: need dt_s <= 1 s, or on_coarse='substep'", flags)
+        == "the step: need --dt <= 1 s, or no --dt"
+    )
     assert in_flag_terms("channel 'x_dt_s' and dt_s_max", flags) == "channel 'x_dt_s' and dt_s_max"
     assert in_flag_terms("system: no modes; give freq_hz to lobes()", flags) == "system: no modes"
 

@@ -36,13 +36,16 @@ def _tree(folder):
     return {p: p.read_bytes() if p.is_file() else None for p in sorted(folder.rglob("*"))}
 
 
-@pytest.mark.parametrize("argv", [
-    ["lobes", "--frf", "{m}", "--c0", "1e9", *SPEEDS, "--csv", "{m}"],
-    ["lobes", "--frf", "{m}", "--c0", "1e9", *SPEEDS, "--json", "{alias}"],
-    ["fit", "--frf", "{m}", "--model-out", "{m}"],
-    ["frf", "--model", "{model}", "--freq-hz", "1:100:1", "--out", "{model}"],
-    ["modes", "--model", "{model}", "--json", "{model}"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["lobes", "--frf", "{m}", "--c0", "1e9", *SPEEDS, "--csv", "{m}"],
+        ["lobes", "--frf", "{m}", "--c0", "1e9", *SPEEDS, "--json", "{alias}"],
+        ["fit", "--frf", "{m}", "--model-out", "{m}"],
+        ["frf", "--model", "{model}", "--freq-hz", "1:100:1", "--out", "{model}"],
+        ["modes", "--model", "{model}", "--json", "{model}"],
+    ],
+)
 def test_an_output_onto_an_input_is_refused_and_the_input_kept(argv, measured, tmp_path, capsys):
     model = tmp_path / "tool.toml"
     model.write_text(_SDOF)
@@ -76,8 +79,17 @@ def test_outputs_are_checked_before_the_run(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("")
     before = _tree(tmp_path)
-    rc = main(["drive", "--model", str(EXAMPLES / "feed_axis.toml"), "--out", str(tmp_path / "plots"),
-               "--json", str(blocker / "x.json")])
+    rc = main(
+        [
+            "drive",
+            "--model",
+            str(EXAMPLES / "feed_axis.toml"),
+            "--out",
+            str(tmp_path / "plots"),
+            "--json",
+            str(blocker / "x.json"),
+        ]
+    )
     assert rc == 2 and "is not a folder" in capsys.readouterr().err
     assert _tree(tmp_path) == before
 

@@ -69,7 +69,9 @@ def test_a_command_on_a_terminal_reports_its_stages(sdof_csv, capsys, monkeypatc
     terminal = capsys.readouterr()
     assert terminal.out == piped.out
     assert [line.split(",")[0] for line in terminal.err.splitlines()] == [
-        "chatterlab lobes: reading the FRF", "chatterlab lobes: lobes"]
+        "chatterlab lobes: reading the FRF",
+        "chatterlab lobes: lobes",
+    ]
 
     for quiet in (["--quiet", *argv], [*argv, "-q"]):
         assert main(quiet) == 0
@@ -87,13 +89,17 @@ def test_paper_results_reports_every_step(paper_quick_progress):
 
 def test_warnings_print_as_one_line_naming_the_command(tmp_path):
     # A cross-point FRF warns in fit_modes; run as a user runs it, outside pytest's warning capture.
-    s = Structure.from_modal([200.0, 500.0], [0.02, 0.02], k=[1e7, 1e7],
-                             mode_directions=[[1.0, 1.0], [1.0, -1.0]], directions=("x", "y"))
+    s = Structure.from_modal(
+        [200.0, 500.0], [0.02, 0.02], k=[1e7, 1e7], mode_directions=[[1.0, 1.0], [1.0, -1.0]], directions=("x", "y")
+    )
     path = tmp_path / "cross.csv"
     write_frf(path, frf(s, np.arange(0.0, 800.0, 0.5), outputs=["tool.y"], inputs=["tool.x"]))
-    run = subprocess.run([sys.executable, "-m", "chatterlab.cli", "fit", "--frf", str(path),
-                          "--model-out", str(tmp_path / "m.toml")],
-                         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(SRC), "MPLBACKEND": "Agg"})
+    run = subprocess.run(
+        [sys.executable, "-m", "chatterlab.cli", "fit", "--frf", str(path), "--model-out", str(tmp_path / "m.toml")],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(SRC), "MPLBACKEND": "Agg"},
+    )
     assert run.returncode == 2
     lines = run.stderr.splitlines()
     warned = [line for line in lines if "warning" in line]

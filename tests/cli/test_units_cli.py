@@ -27,8 +27,26 @@ def measured(tmp_path):
 
 def _lobes(measured, name, c0, speed="2000:20000"):
     out = measured.parent / f"{name}.json"
-    assert main(["lobes", "--frf", str(measured), "--c0", c0, "--beta", "22.5", "--speed-rpm", speed,
-                 "--speed-points", "400", "--json", str(out)]) == 0
+    assert (
+        main(
+            [
+                "lobes",
+                "--frf",
+                str(measured),
+                "--c0",
+                c0,
+                "--beta",
+                "22.5",
+                "--speed-rpm",
+                speed,
+                "--speed-points",
+                "400",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     return json.loads(out.read_text())
 
 
@@ -57,12 +75,30 @@ def test_c0_written_in_n_per_mm2_without_unit_warns(measured):
 
 def test_the_unit_warning_is_one_line_naming_the_command(measured):
     # It is raised while the command line is parsed: the one-line format must hold there too.
-    proc = subprocess.run([sys.executable, "-m", "chatterlab.cli", "lobes", "--frf", str(measured), "--c0", "2000",
-                           "--speed-rpm", "2000:20000", "--speed-points", "50"],
-                          capture_output=True, text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": "default"})
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "chatterlab.cli",
+            "lobes",
+            "--frf",
+            str(measured),
+            "--c0",
+            "2000",
+            "--speed-rpm",
+            "2000:20000",
+            "--speed-points",
+            "50",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONWARNINGS": "default"},
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.splitlines() == [
-        "chatterlab lobes: warning: --c0 2000 N/m^2 is 1e6 times below steel; did you mean 2000N/mm^2?"]
+        "chatterlab lobes: warning: --c0 2000 N/m^2 is 1e6 times below steel; did you mean 2000N/mm^2?"
+    ]
 
 
 def test_frequency_grid_with_units_writes_the_same_frf(tmp_path):
@@ -80,8 +116,24 @@ def test_width_in_metres_for_a_flag_named_in_mm(tmp_path, capsys):
     runs = []
     for width in ("0.5", "500um"):
         out = tmp_path / "run.json"
-        assert main(["simulate", "--model", model, "--speed-rpm", "3000", "--width-mm", width, "--duration", "50ms",
-                     "--json", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "simulate",
+                    "--model",
+                    model,
+                    "--speed-rpm",
+                    "3000",
+                    "--width-mm",
+                    width,
+                    "--duration",
+                    "50ms",
+                    "--json",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         runs.append(json.loads(out.read_text()))
     for other in runs[1:]:
         assert_allclose(other["max_amplitude_m"], runs[0]["max_amplitude_m"], rtol=1e-12, atol=0)

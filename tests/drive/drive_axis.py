@@ -57,9 +57,7 @@ def clamped_structure() -> Structure:
 
 
 def table_iv_drive(cascade: Cascade | None = None, **kw) -> FeedDrive:
-    return FeedDrive(
-        "U", PMSM.paper_table_iv(), cascade or Cascade.paper_table_iv(), "rotor.rz", "tool.u", LEAD, **kw
-    )
+    return FeedDrive("U", PMSM.paper_table_iv(), cascade or Cascade.paper_table_iv(), "rotor.rz", "tool.u", LEAD, **kw)
 
 
 def _toml_matrix(A) -> str:

@@ -29,7 +29,9 @@ CONTROLLERS = {"speed": control.tf([0.75 * 0.05, 0.75], [0.05, 0]), "position": 
 def test_margins_equal_python_control(loop):
     s, drives = axis_structure(), [table_iv_drive()]
     result = analyze_loop(s, drives, "U", loop)
-    gm, pm, _, w_pc, w_gc, _ = control.stability_margins(CONTROLLERS[loop] * to_control(loop_plant(s, drives, "U", loop)))
+    gm, pm, _, w_pc, w_gc, _ = control.stability_margins(
+        CONTROLLERS[loop] * to_control(loop_plant(s, drives, "U", loop))
+    )
     assert_allclose(result.gain_margin, gm, rtol=1e-7)
     assert_allclose(result.phase_margin_deg, pm, rtol=1e-7)
     assert_allclose(result.phase_crossover_hz, w_pc / (2 * np.pi), rtol=1e-7)
@@ -41,9 +43,15 @@ def test_current_loop_margin_of_a_first_order_loop():
     # Current loop on a voltage-driven axis is nearly R-L: no phase crossover, so GM is infinite.
     result = analyze_loop(axis_structure(), [table_iv_drive()], "U", "current")
     assert result.gain_margin == np.inf and np.isnan(result.phase_crossover_hz)
-    L = 0.8 * (1 + 1 / (0.004 * 2j * np.pi * result.gain_crossover_hz)) * frf(
-        loop_plant(axis_structure(), [table_iv_drive()], "U", "current"), [result.gain_crossover_hz], method="direct"
-    ).values[0, 0, 0]
+    L = (
+        0.8
+        * (1 + 1 / (0.004 * 2j * np.pi * result.gain_crossover_hz))
+        * frf(
+            loop_plant(axis_structure(), [table_iv_drive()], "U", "current"),
+            [result.gain_crossover_hz],
+            method="direct",
+        ).values[0, 0, 0]
+    )
     assert_allclose(abs(L), 1.0, rtol=1e-9)
     assert_allclose(result.phase_margin_deg, 180 + np.degrees(np.angle(L)), rtol=1e-9)
 

@@ -28,6 +28,8 @@ def test_drive_command_prints_and_writes(tmp_path, capsys):
 def test_drive_command_refuses_a_model_without_drives(tmp_path, capsys):
     pytest.importorskip("chatterlab.io")
     model = tmp_path / "bare.toml"
-    model.write_text('[structure]\nkind = "modal"\ndirections = ["u"]\n[[structure.modes]]\nfreq_hz = 100.0\nzeta = 0.05\nk = 1e7\n')
+    model.write_text(
+        '[structure]\nkind = "modal"\ndirections = ["u"]\n[[structure.modes]]\nfreq_hz = 100.0\nzeta = 0.05\nk = 1e7\n'
+    )
     assert main(["drive", "--model", str(model)]) == 2
     assert "has no [[drives]]" in capsys.readouterr().err

@@ -56,7 +56,9 @@ def test_full_cascade_equals_python_control_interconnect():
     m = PMSM.paper_table_iv()
     blocks = [
         _mechanics_ss(s),
-        control.ss(-m.R_s / m.L_s, [[1 / m.L_s, -m.K_E / m.L_s]], 1.0, 0, inputs=["U", "omega"], outputs="i", name="coil"),
+        control.ss(
+            -m.R_s / m.L_s, [[1 / m.L_s, -m.K_E / m.L_s]], 1.0, 0, inputs=["U", "omega"], outputs="i", name="coil"
+        ),
         control.tf(m.K_T_total, 1, inputs="i", outputs="tau", name="torque"),
         control.tf(LEAD / (2 * np.pi), 1, inputs="theta", outputs="xm", name="encoder"),
         control.summing_junction(inputs=["xref", "-xm"], output="ex", name="sx"),
@@ -82,7 +84,11 @@ def test_full_cascade_equals_python_control_interconnect():
 
 @pytest.mark.parametrize(
     "loop, controller",
-    [("current", control.tf([0.8 * 0.004, 0.8], [0.004, 0])), ("speed", control.tf([0.75 * 0.05, 0.75], [0.05, 0])), ("position", control.tf(5.0, 1))],
+    [
+        ("current", control.tf([0.8 * 0.004, 0.8], [0.004, 0])),
+        ("speed", control.tf([0.75 * 0.05, 0.75], [0.05, 0])),
+        ("position", control.tf(5.0, 1)),
+    ],
 )
 def test_each_closed_loop_equals_python_control_feedback(loop, controller):
     s, drives = axis_structure(), [table_iv_drive()]
@@ -156,7 +162,10 @@ def test_scale_feedback_reads_the_slide():
         ([FeedDrive("U", PMSM.paper_table_iv(), Cascade.paper_table_iv(), "nope", "tool.u", LEAD)], "rotor_dof"),
         ([FeedDrive("U", PMSM.paper_table_iv(), Cascade.paper_table_iv(), "rotor.rz", "tool.w", LEAD)], "axis"),
         (
-            [table_iv_drive(), FeedDrive("W", PMSM.paper_table_iv(), Cascade.paper_table_iv(), "rotor.rz", "tool.u", LEAD)],
+            [
+                table_iv_drive(),
+                FeedDrive("W", PMSM.paper_table_iv(), Cascade.paper_table_iv(), "rotor.rz", "tool.u", LEAD),
+            ],
             "already driven",
         ),
     ],
@@ -168,10 +177,22 @@ def test_inconsistent_drives_are_refused(drives, match):
 
 @pytest.mark.parametrize(
     "kw, match",
-    [({"lead_m": -0.005}, "lead_m"), ({"feedback": "laser"}, "feedback"), ({"scale_channel": "slide.u"}, "scale_channel"), ({"name": "U.1"}, "name")],
+    [
+        ({"lead_m": -0.005}, "lead_m"),
+        ({"feedback": "laser"}, "feedback"),
+        ({"scale_channel": "slide.u"}, "scale_channel"),
+        ({"name": "U.1"}, "name"),
+    ],
 )
 def test_bad_drive_fields_are_refused(kw, match):
-    args = dict(name="U", motor=PMSM.paper_table_iv(), cascade=Cascade.paper_table_iv(), rotor_dof="rotor.rz", axis="tool.u", lead_m=LEAD)
+    args = dict(
+        name="U",
+        motor=PMSM.paper_table_iv(),
+        cascade=Cascade.paper_table_iv(),
+        rotor_dof="rotor.rz",
+        axis="tool.u",
+        lead_m=LEAD,
+    )
     args.update(kw)
     with pytest.raises(ModelError, match=match):
         FeedDrive(**args)

@@ -5,7 +5,7 @@ import pytest
 from drive_axis import axis_matrices, model_toml
 from numpy.testing import assert_allclose
 
-from chatterlab.drive import PID, Cascade, P, PMSM, drives_from_dict
+from chatterlab.drive import PID, PMSM, Cascade, P, drives_from_dict
 from chatterlab.errors import ConfigError
 
 BASE = {"name": "U", "rotor_dof": "rotor.rz", "axis": "tool.u", "lead_m": 0.005}
@@ -69,7 +69,7 @@ def test_model_file_round_trip_through_io(tmp_path):
     pytest.importorskip("chatterlab.io")
     from chatterlab.io import load_model
 
-    model = load_model(model_toml(tmp_path / "axis.toml", "[drives.position]\nkind = \"P\"\nK = 8.0"))
+    model = load_model(model_toml(tmp_path / "axis.toml", '[drives.position]\nkind = "P"\nK = 8.0'))
     (drive,) = model.drives
     assert drive.cascade.position == P(8.0)
     coupled = model.system(with_drive=True)

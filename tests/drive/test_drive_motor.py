@@ -19,7 +19,13 @@ def test_table_iv_values_and_eq9():
 
 @pytest.mark.parametrize(
     "field, value, match",
-    [("R_s", -1.5, "PMSM.R_s"), ("L_s", 0.0, "PMSM.L_s"), ("J", -1e-4, "PMSM.J"), ("p_p", 0, "p_p"), ("p_p", 2.5, "p_p")],
+    [
+        ("R_s", -1.5, "PMSM.R_s"),
+        ("L_s", 0.0, "PMSM.L_s"),
+        ("J", -1e-4, "PMSM.J"),
+        ("p_p", 0, "p_p"),
+        ("p_p", 2.5, "p_p"),
+    ],
 )
 def test_bad_motor_parameters_are_refused(field, value, match):
     params = dict(R_s=1.5, L_s=13.3e-3, K_E=0.4444, K_T=0.4054, p_p=3, J=1e-3)

@@ -77,7 +77,9 @@ def test_free_floating_structure_reports_rigid_body_modes():
 
 
 def test_point_shapes_follow_the_point_matrix():
-    s = Structure.from_modal([100.0, 200.0], [0.01, 0.01], k=[1e7, 1e7], mode_directions=[[1, 0], [0, 1]], directions=("x", "y"))
+    s = Structure.from_modal(
+        [100.0, 200.0], [0.01, 0.01], k=[1e7, 1e7], mode_directions=[[1, 0], [0, 1]], directions=("x", "y")
+    )
     res = modes(s)
     assert_allclose(np.abs(res.point_shapes["tool"]), np.eye(2), atol=1e-12)
 

@@ -98,7 +98,9 @@ def test_state_space_matches_structure_and_validates():
     s = two_dof()
     ss = s.to_state_space(inputs=["tool.x"], outputs=["tool.x", "x1"])
     f = np.linspace(1, 400, 37)
-    assert_allclose(frf(ss, f).values, frf(s, f, inputs=["tool.x"], outputs=["tool.x", "x1"]).values, rtol=1e-10, atol=0)
+    assert_allclose(
+        frf(ss, f).values, frf(s, f, inputs=["tool.x"], outputs=["tool.x", "x1"]).values, rtol=1e-10, atol=0
+    )
     sub = ss.select(outputs=["x1"])
     assert sub.outputs == ("x1",) and sub.C.shape == (1, 4)
     with pytest.raises(ModelError, match="B: expected 2 rows"):

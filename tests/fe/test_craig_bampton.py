@@ -122,7 +122,9 @@ def test_describe_and_labels_report_what_was_kept_in_order(free_beam):
     cb = fe.craig_bampton(free_beam, [1, 31], 8)
     assert (cb.n_static, cb.n_dynamic, cb.n_reduced) == (12, 8, 20)
     text = cb.describe()
-    assert re.fullmatch(r"12 interface DOFs \(nodes 1, 31 × 6\) \+ 8 fixed-interface modes \([\d.]+–[\d.]+ Hz\)", text), text
+    assert re.fullmatch(
+        r"12 interface DOFs \(nodes 1, 31 × 6\) \+ 8 fixed-interface modes \([\d.]+–[\d.]+ Hz\)", text
+    ), text
     lo, hi = (float(x) for x in re.findall(r"([\d.]+)(?:–| Hz)", text))
     assert_allclose([lo, hi], cb.fixed_interface_freq_hz[[0, -1]], rtol=1e-3)
     assert cb.labels[:7] == ("1:ux", "1:uy", "1:uz", "1:rx", "1:ry", "1:rz", "31:ux") and cb.labels[-1] == "mode8"
@@ -156,7 +158,9 @@ def test_massless_interior_dofs_are_allowed_but_not_as_modes():
     # reference: condense the massless rotations statically, then solve the massive DOFs
     massive = [r for r in keep if model.dofs[r][1] <= 3]
     rot = [r for r in keep if model.dofs[r][1] > 3]
-    Kc = K[np.ix_(massive, massive)] - K[np.ix_(massive, rot)] @ np.linalg.solve(K[np.ix_(rot, rot)], K[np.ix_(rot, massive)])
+    Kc = K[np.ix_(massive, massive)] - K[np.ix_(massive, rot)] @ np.linalg.solve(
+        K[np.ix_(rot, rot)], K[np.ix_(rot, massive)]
+    )
     expected = eigenfrequencies(lumped[np.ix_(massive, massive)], Kc)
     assert_allclose(cb.fixed_interface_freq_hz, expected, rtol=1e-9)
     with pytest.raises(ModelError, match="have mass"):

@@ -46,7 +46,9 @@ def test_matrix_market_from_scipy_writer_with_dof_argument_and_dof_map_file(bar,
     dof_map = "# node, dof\n" + "".join(f"{n}, {names[d] if n % 2 else d}\n" for n, d in bar.dofs)
     (tmp_path / "body.dofs").write_text(dof_map)
     (tmp_path / "nodes.csv").write_text("".join(f"{n}, {x}, {y}, {z}\n" for n, (x, y, z) in bar.nodes.items()))
-    model = fe.read_matrices(tmp_path / "M.mtx", tmp_path / "K.mtx", dofs=tmp_path / "body.dofs", nodes=tmp_path / "nodes.csv")
+    model = fe.read_matrices(
+        tmp_path / "M.mtx", tmp_path / "K.mtx", dofs=tmp_path / "body.dofs", nodes=tmp_path / "nodes.csv"
+    )
     assert_same(model, M, K, bar.dofs)
     assert_allclose(model.nodes[4], [0.6, 0, 0], rtol=1e-15)
     # the file model reduces like the original
@@ -60,7 +62,9 @@ def test_matrix_market_array_layout_and_upper_triangle_entries(tmp_path):
         "%%MatrixMarket matrix array real symmetric\n% lower triangle by columns\n3 3\n4\n-1\n0\n4\n-2\n5\n"
     )
     # a symmetric coordinate file that stores some entries above the diagonal: mirrored
-    (tmp_path / "M.mtx").write_text("%%MatrixMarket matrix coordinate real symmetric\n3 3 4\n1 1 2\n1 2 0.5\n2 2 2\n3 3 1\n")
+    (tmp_path / "M.mtx").write_text(
+        "%%MatrixMarket matrix coordinate real symmetric\n3 3 4\n1 1 2\n1 2 0.5\n2 2 2\n3 3 1\n"
+    )
     model = fe.read_matrices(tmp_path / "M.mtx", tmp_path / "K.mtx", dofs=[(1, 1), (1, 2), (2, 1)])
     assert_allclose(model.K.toarray(), K, atol=0)
     assert_allclose(model.M.toarray(), [[2, 0.5, 0], [0.5, 2, 0], [0, 0, 1]], atol=0)
@@ -75,10 +79,18 @@ def test_harwell_boeing_rua_from_scipy_writer(bar, tmp_path):
 
 
 HB_RSA = (
-    "3x3 stiffness, lower triangle by columns".ljust(72) + "K3      \n"
-    + "".join(f"{c:14d}" for c in (4, 1, 1, 2, 0)) + "\n"
-    + "RSA" + " " * 11 + "".join(f"{c:14d}" for c in (3, 3, 5, 0)) + "\n"
-    + "(4I1)".ljust(16) + "(5I1)".ljust(16) + "(3D12.5)".ljust(20) + "\n"
+    "3x3 stiffness, lower triangle by columns".ljust(72)
+    + "K3      \n"
+    + "".join(f"{c:14d}" for c in (4, 1, 1, 2, 0))
+    + "\n"
+    + "RSA"
+    + " " * 11
+    + "".join(f"{c:14d}" for c in (3, 3, 5, 0))
+    + "\n"
+    + "(4I1)".ljust(16)
+    + "(5I1)".ljust(16)
+    + "(3D12.5)".ljust(20)
+    + "\n"
     + "1356\n"
     + "12233\n"  # touching fixed-width fields
     + " 4.00000D+00-1.00000D+00 4.00000D+00\n"
@@ -95,7 +107,14 @@ def test_harwell_boeing_rsa_with_touching_fields_and_d_exponents(tmp_path):
 @pytest.mark.parametrize("triangle", ["lower", "upper", "square"])
 def test_abaqus_matrix_input_triangles_scale_factor_and_comments(bar, tmp_path, triangle):
     M, K = bar.dense()
-    write_abaqus(tmp_path / "job_STIF2.mtx", K, bar.dofs, triangle=triangle, header="*MATRIX INPUT, NAME=K, SCALE FACTOR=2.0", scale=2.0)
+    write_abaqus(
+        tmp_path / "job_STIF2.mtx",
+        K,
+        bar.dofs,
+        triangle=triangle,
+        header="*MATRIX INPUT, NAME=K, SCALE FACTOR=2.0",
+        scale=2.0,
+    )
     write_abaqus(tmp_path / "job_MASS2.mtx", M, bar.dofs, triangle=triangle)
     assert fe.detect_format(tmp_path / "job_STIF2.mtx") == "abaqus"
     model = fe.read_matrices(tmp_path / "job_MASS2.mtx", tmp_path / "job_STIF2.mtx", nodes=dict(bar.nodes))
@@ -121,7 +140,9 @@ def test_abaqus_coordinate_layout_needs_the_dof_map(tmp_path):
     (tmp_path / "M.mtx").write_text("1, 1, 1.0\n2, 2, 1.0\n")
     model = fe.read_matrices(tmp_path / "M.mtx", tmp_path / "K.mtx", dofs=[(1, 1), (2, 1)])
     assert_allclose(model.K.toarray(), [[2, -1], [-1, 2]], atol=0)
-    with pytest.raises(DataFormatError, match=r"M\.mtx: this Abaqus coordinate-layout file carries no DOF map; pass dofs="):
+    with pytest.raises(
+        DataFormatError, match=r"M\.mtx: this Abaqus coordinate-layout file carries no DOF map; pass dofs="
+    ):
         fe.read_matrices(tmp_path / "M.mtx", tmp_path / "K.mtx")
 
 
@@ -144,17 +165,28 @@ MM = "%%MatrixMarket matrix coordinate real {sym}\n"
 @pytest.mark.parametrize(
     "text, match",
     [
-        (MM.format(sym="general") + "2 2 4\n1 1 2\n1 2 1.0\n2 1 1.5\n2 2 2\n",
-         r"K\.mtx: not symmetric: \(row 2, row 1\) = 1\.5 on line 5 but \(row 1, row 2\) = 1 on line 4"),
-        (MM.format(sym="general") + "2 2 3\n1 1 2\n1 2 1.0\n2 2 2\n", r"\(row 1, row 2\) = 1 on line 4 has no entry \(row 2, row 1\)"),
-        (MM.format(sym="symmetric") + "2 2 3\n1 1 2\n2 2 2\n1 1 3\n", r"entry \(row 1, row 1\) is given twice, lines 3 and 5"),
+        (
+            MM.format(sym="general") + "2 2 4\n1 1 2\n1 2 1.0\n2 1 1.5\n2 2 2\n",
+            r"K\.mtx: not symmetric: \(row 2, row 1\) = 1\.5 on line 5 but \(row 1, row 2\) = 1 on line 4",
+        ),
+        (
+            MM.format(sym="general") + "2 2 3\n1 1 2\n1 2 1.0\n2 2 2\n",
+            r"\(row 1, row 2\) = 1 on line 4 has no entry \(row 2, row 1\)",
+        ),
+        (
+            MM.format(sym="symmetric") + "2 2 3\n1 1 2\n2 2 2\n1 1 3\n",
+            r"entry \(row 1, row 1\) is given twice, lines 3 and 5",
+        ),
         (MM.format(sym="symmetric") + "2 2 3\n1 1 2\n2 1 1\n1 2 2\n", r"not symmetric: \(row 2, row 1\) = 1 on line 4"),
         (MM.format(sym="general") + "2 3 1\n1 1 2\n", r"K\.mtx:2: a mass or stiffness matrix is square, got 2 × 3"),
         (MM.format(sym="symmetric") + "2 2 3\n1 1 2\n2 2 2\n", "announces 3 entries, the file holds 2"),
         (MM.format(sym="symmetric") + "2 2 1\n3 1 2\n", r"K\.mtx:3: index \(3, 1\) outside the 2 × 2 matrix"),
         (MM.format(sym="symmetric") + "2 2 1\n1 1 x\n", r"K\.mtx:3: expected 'row column value' numbers"),
         ("%%MatrixMarket matrix coordinate complex hermitian\n2 2 1\n1 1 2 0\n", "field must be 'real' or 'integer'"),
-        ("%%MatrixMarket matrix coordinate real skew-symmetric\n2 2 1\n2 1 2\n", "symmetry must be 'symmetric' or 'general'"),
+        (
+            "%%MatrixMarket matrix coordinate real skew-symmetric\n2 2 1\n2 1 2\n",
+            "symmetry must be 'symmetric' or 'general'",
+        ),
         ("1,1, 1,1, 2.0\n", r"K\.mtx:1: expected a '%%MatrixMarket matrix coordinate real symmetric' header; .*Abaqus"),
     ],
 )
@@ -168,7 +200,10 @@ def test_bad_matrix_market_files_name_file_and_line(tmp_path, text, match):
     "text, match",
     [
         ("1,1, 1,1, 2.0\n1,8, 1,1, 1.0\n", r"K\.inp:2: DOF 8 is not a displacement or rotation DOF"),
-        ("1,1, 1,1, 2.0\n1,1, 2,1, 1.0\n2,1, 1,1, 1.1\n2,1, 2,1, 2.0\n", r"not symmetric: \(node 2 ux, node 1 ux\) = 1\.1 on line 3 but \(node 1 ux, node 2 ux\) = 1 on line 2"),
+        (
+            "1,1, 1,1, 2.0\n1,1, 2,1, 1.0\n2,1, 1,1, 1.1\n2,1, 2,1, 2.0\n",
+            r"not symmetric: \(node 2 ux, node 1 ux\) = 1\.1 on line 3 but \(node 1 ux, node 2 ux\) = 1 on line 2",
+        ),
         ("*MATRIX INPUT, NAME=K, INPUT=k.mtx\n", r"K\.inp:1: \*MATRIX INPUT, INPUT= refers to another file"),
         ("*MATRIX INPUT, NAME=K\n1,1, 1,1, 2.0\n*MATRIX INPUT, NAME=M\n1,1, 1,1, 1.0\n", r"K\.inp:3: a second matrix"),
         ("*HEADING\n", r"K\.inp:1: unexpected keyword; expected \*MATRIX INPUT or matrix data"),
@@ -192,7 +227,10 @@ def test_bad_abaqus_files_name_file_and_line(tmp_path, text, match):
         (lambda t: t.replace("RSA", "PSA"), r"K\.rsa:3: the matrix type is pattern \(no values\)"),
         (lambda t: t.replace("RSA", "RSE"), "expected RSA or RUA"),
         (lambda t: t.rsplit("\n", 2)[0] + "\n", r"the file ends at line 7 inside the values"),
-        (lambda t: t.replace("12233", "12133"), r"K\.rsa:6: an RSA file stores the lower triangle, but entry \(1, 2\) is above it"),
+        (
+            lambda t: t.replace("12233", "12133"),
+            r"K\.rsa:6: an RSA file stores the lower triangle, but entry \(1, 2\) is above it",
+        ),
         (lambda t: t.replace("1356", "1357"), r"K\.rsa:5: column pointers must start at 1"),
         (lambda t: t.replace("12233", "12239"), r"K\.rsa:6: row index 9 outside 1\.\.3"),
         (lambda t: t.replace("(3D12.5)", "(3Q12.5)"), r"K\.rsa:4: cannot read the value format"),

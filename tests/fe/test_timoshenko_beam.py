@@ -245,7 +245,11 @@ def test_local_axes_default_and_orientation():
 def test_section_properties_against_published_values():
     D, d = 0.04, 0.03
     tube = fe.Section.tube(D, d, nu=0.3)
-    assert_allclose([tube.area, tube.Iy, tube.J], [np.pi * (D**2 - d**2) / 4, np.pi * (D**4 - d**4) / 64, np.pi * (D**4 - d**4) / 32], rtol=1e-14)
+    assert_allclose(
+        [tube.area, tube.Iy, tube.J],
+        [np.pi * (D**2 - d**2) / 4, np.pi * (D**4 - d**4) / 64, np.pi * (D**4 - d**4) / 32],
+        rtol=1e-14,
+    )
     # Cowper (1966), Table 1 at ν = 0.3: solid circle 0.886, rectangle 0.850; thin tube → 2(1+ν)/(4+3ν)
     circle = fe.Section.solid_circle(0.01, nu=0.3)
     assert_allclose(circle.shear_area_y / circle.area, 0.886, atol=5e-4)
@@ -277,19 +281,31 @@ def test_material_relates_nu_and_g():
         (lambda: fe.Section.tube(0.02, 0.03, nu=0.3), "inner_diameter: must be smaller"),
         (lambda: fe.Section(area=1e-4, Iy=0.0, Iz=1e-9, J=1e-9), "Iy: expected a number > 0"),
         (lambda: fe.beam([[0, 0, 0]], section=fe.Section.solid_circle(0.01, nu=0.3), material=STEEL), "n_nodes >= 2"),
-        (lambda: fe.beam([[0, 0, 0], [0, 0, 0]], section=fe.Section.solid_circle(0.01, nu=0.3), material=STEEL), "coincide"),
         (
-            lambda: fe.beam_mesh([0, 0, 0], [1, 0, 0], 2, fe.Section.solid_circle(0.01, nu=0.3), STEEL, orientation=[2, 0, 0]),
+            lambda: fe.beam([[0, 0, 0], [0, 0, 0]], section=fe.Section.solid_circle(0.01, nu=0.3), material=STEEL),
+            "coincide",
+        ),
+        (
+            lambda: fe.beam_mesh(
+                [0, 0, 0], [1, 0, 0], 2, fe.Section.solid_circle(0.01, nu=0.3), STEEL, orientation=[2, 0, 0]
+            ),
             "parallel to the element axis",
         ),
         (lambda: fe.beam_mesh([0, 0, 0], [1, 0, 0], 0, fe.Section.solid_circle(0.01, nu=0.3), STEEL), "n_elements"),
         (lambda: fe.beam([[0, 0, 0], [1, 0, 0]], section="round", material=STEEL), "section: expected"),
         (
-            lambda: fe.beam([[0, 0, 0], [1, 0, 0]], section=fe.Section.solid_circle(0.01, nu=0.3), material=STEEL, node_ids=[1]),
+            lambda: fe.beam(
+                [[0, 0, 0], [1, 0, 0]], section=fe.Section.solid_circle(0.01, nu=0.3), material=STEEL, node_ids=[1]
+            ),
             "node_ids: expected 2",
         ),
         (
-            lambda: fe.beam([[0, 0, 0], [1, 0, 0], [1, 1, 0]], section=fe.Section.solid_circle(0.01, nu=0.3), material=STEEL, node_ids=[4, 5, 4]),
+            lambda: fe.beam(
+                [[0, 0, 0], [1, 0, 0], [1, 1, 0]],
+                section=fe.Section.solid_circle(0.01, nu=0.3),
+                material=STEEL,
+                node_ids=[4, 5, 4],
+            ),
             r"node_ids: node id\(s\) \[4\] repeated",
         ),
     ],

@@ -50,8 +50,9 @@ def test_h1_recovers_a_known_frf_with_periodic_excitation():
 def test_fft_division_of_the_swept_sine_matches_the_direct_frf_within_2_percent():
     """Eq. 26 (A = 50 N, f0 = 400 Hz/s, 0–1000 Hz) on a linear model; band 50–900 Hz."""
     s = three_mode()
-    est = identify_swept_sine(s, channel="tool.u", amplitude_n=50.0, rate_hz_per_s=400.0, max_freq_hz=1000.0,
-                              form="inertance")
+    est = identify_swept_sine(
+        s, channel="tool.u", amplitude_n=50.0, rate_hz_per_s=400.0, max_freq_hz=1000.0, form="inertance"
+    )
     assert est.frf.freq_hz[0] >= 50.0 and est.frf.freq_hz[-1] <= 900.0
     direct = frf(s, est.frf.freq_hz, outputs=["tool.u"], inputs=["tool.u"], form="inertance")
     assert_allclose(np.abs(est.frf.values[0, 0]), np.abs(direct.values[0, 0]), rtol=0.02)
@@ -76,8 +77,15 @@ def test_guideway_friction_makes_the_estimate_depend_on_the_amplitude():
     linear = frf(s, [120.0], outputs=["tool.u"], inputs=["tool.u"]).values[0, 0, 0]
     peaks = {}
     for amplitude in (10.0, 50.0, 200.0):
-        est = identify_swept_sine(s, channel="tool.u", amplitude_n=amplitude, max_freq_hz=300.0, forces=[fr],
-                                  dt_s=1.0 / 6000.0, ring_down_s=0.3)
+        est = identify_swept_sine(
+            s,
+            channel="tool.u",
+            amplitude_n=amplitude,
+            max_freq_hz=300.0,
+            forces=[fr],
+            dt_s=1.0 / 6000.0,
+            ring_down_s=0.3,
+        )
         peaks[amplitude] = np.max(np.abs(est.frf.values[0, 0]))
     assert peaks[10.0] < peaks[50.0] < peaks[200.0] < abs(linear)
     assert peaks[10.0] < 0.2 * abs(linear)  # mostly stuck: the guideway carries the load

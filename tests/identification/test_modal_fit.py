@@ -29,11 +29,13 @@ from chatterlab.io import model_from_dict
 FN = np.array([100.0, 250.0, 255.0, 400.0, 600.0])
 ZETA = np.array([0.02, 0.01, 0.015, 0.005, 0.08])
 MASS = np.array([2.0, 1.5, 1.0, 3.0, 0.5])  # modal masses, kg
-PHI = np.array([  # mode shapes at three outputs; the input is at output 0
-    [1.0, 0.7, -0.5, 0.3, 1.2],
-    [0.5, -0.6, 0.8, 0.9, 0.4],
-    [0.3, 0.4, 0.5, -0.6, 1.0],
-])
+PHI = np.array(
+    [  # mode shapes at three outputs; the input is at output 0
+        [1.0, 0.7, -0.5, 0.3, 1.2],
+        [0.5, -0.6, 0.8, 0.9, 0.4],
+        [0.3, 0.4, 0.5, -0.6, 1.0],
+    ]
+)
 FREQ = np.arange(0.0, 800.25, 0.25)
 
 
@@ -151,7 +153,9 @@ def test_refinement_removes_most_of_the_lscf_noise_bias():
 def test_n_modes_keeps_the_most_significant():
     g, R = five_modes()
     lam, jw = poles(FN, ZETA), 2j * np.pi * FREQ
-    energy = [np.sum(np.abs(R[r, 0, 0] / (jw - lam[r]) + R[r, 0, 0].conj() / (jw - lam[r].conj())) ** 2) for r in range(5)]
+    energy = [
+        np.sum(np.abs(R[r, 0, 0] / (jw - lam[r]) + R[r, 0, 0].conj() / (jw - lam[r].conj())) ** 2) for r in range(5)
+    ]
     top3 = np.sort(FN[np.argsort(energy)[::-1][:3]])
     assert_allclose(top3, [100.0, 250.0, 600.0])  # the 8 % mode outweighs the 255 Hz one here
     fit = fit_modes(g, n_modes=3, refine=False)
@@ -160,9 +164,13 @@ def test_n_modes_keeps_the_most_significant():
 
 def test_close_modes_need_a_finer_frequency_tolerance():
     # 0.25 % apart: one column of the diagram with freq_tol = 1 %, two with 0.2 %
-    s = Structure.from_modal([150.0, 300.0, 300.75, 420.0], [0.015, 0.03, 0.026, 0.017], k=[2e7, 1e7, 1.2e7, 3e7],
-                             mode_directions=[[1, 0.2, 0], [1, 0, 0.5], [0.2, 1, 0.3], [0.3, 0.3, 1]],
-                             directions=("u", "v", "w"))
+    s = Structure.from_modal(
+        [150.0, 300.0, 300.75, 420.0],
+        [0.015, 0.03, 0.026, 0.017],
+        k=[2e7, 1e7, 1.2e7, 3e7],
+        mode_directions=[[1, 0.2, 0], [1, 0, 0.5], [0.2, 1, 0.3], [0.3, 0.3, 1]],
+        directions=("u", "v", "w"),
+    )
     g = frf(s, np.arange(1.0, 600.0, 0.5), inputs=["tool.u"])
     assert len(fit_modes(g, freq_range_hz=(80.0, 500.0))) == 3
     fit = fit_modes(g, freq_range_hz=(80.0, 500.0), criteria=StabilizationCriteria(freq_tol=0.002))
@@ -172,15 +180,19 @@ def test_close_modes_need_a_finer_frequency_tolerance():
 
 # ----------------------------------------------------------------------------- out-of-band modes
 def out_of_band(residual_k=1e7):
-    s = Structure.from_modal([30.0, 100.0, 250.0, 400.0, 800.0], [0.03, 0.02, 0.01, 0.015, 0.02],
-                             k=[2e7, 1e7, 2e7, 1.5e7, residual_k])
+    s = Structure.from_modal(
+        [30.0, 100.0, 250.0, 400.0, 800.0], [0.03, 0.02, 0.01, 0.015, 0.02], k=[2e7, 1e7, 2e7, 1.5e7, residual_k]
+    )
     return frf(s, np.arange(0.0, 1000.25, 0.5))
 
 
-@pytest.mark.parametrize("residuals, rtol_f, rtol_zeta, rtol_k", [
-    ("extended", 5e-5, 5e-3, 5e-3),
-    ("standard", 5e-4, 3e-2, 3e-2),
-])
+@pytest.mark.parametrize(
+    "residuals, rtol_f, rtol_zeta, rtol_k",
+    [
+        ("extended", 5e-5, 5e-3, 5e-3),
+        ("standard", 5e-4, 3e-2, 3e-2),
+    ],
+)
 def test_modes_outside_the_band_are_taken_by_the_residuals(residuals, rtol_f, rtol_zeta, rtol_k):
     # band 60–500 Hz: a 30 Hz mode below, an equally stiff 800 Hz mode above (1.6 × the band edge)
     g = out_of_band()

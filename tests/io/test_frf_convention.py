@@ -33,8 +33,11 @@ def files(tmp_path):
 
 def test_an_e_minus_file_is_refused_naming_the_file_and_the_way_out(files):
     _, conj = files
-    with pytest.raises(DataFormatError, match=r"conj\.csv: the receptance tool\.y/tool\.y at 499\.\d* Hz has a positive "
-                                              r"imaginary part.*convention='minus'"):
+    with pytest.raises(
+        DataFormatError,
+        match=r"conj\.csv: the receptance tool\.y/tool\.y at 499\.\d* Hz has a positive "
+        r"imaginary part.*convention='minus'",
+    ):
         read_frf(conj)
 
 
@@ -74,7 +77,9 @@ def _numbers(data) -> np.ndarray:
 
 def _lobes_json(tmp_path, name, *args):
     out = tmp_path / f"{name}.json"
-    code = main(["lobes", *args, "--c0", "1e9", "--speed-rpm", "2000:20000", "--speed-points", "300", "--json", str(out)])
+    code = main(
+        ["lobes", *args, "--c0", "1e9", "--speed-rpm", "2000:20000", "--speed-points", "300", "--json", str(out)]
+    )
     return code, (json.loads(out.read_text()) if code == 0 else None)
 
 

@@ -103,8 +103,14 @@ def test_csv_without_declarations_is_a_receptance_in_m_per_n(tmp_path):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("freq_hz,re,im\n100,1e-7,-1e-7\n250.0,1,-1\n250.0,1,-1\n", r"meas\.csv:4: frequency 250\.0 Hz is not above the previous 250\.0 Hz"),
-        ("freq_hz,re,im\n100,1e-7,-1e-7\n90,1e-7,-1e-7\n", r"meas\.csv:3: frequency 90\.0 Hz is not above the previous 100\.0 Hz"),
+        (
+            "freq_hz,re,im\n100,1e-7,-1e-7\n250.0,1,-1\n250.0,1,-1\n",
+            r"meas\.csv:4: frequency 250\.0 Hz is not above the previous 250\.0 Hz",
+        ),
+        (
+            "freq_hz,re,im\n100,1e-7,-1e-7\n90,1e-7,-1e-7\n",
+            r"meas\.csv:3: frequency 90\.0 Hz is not above the previous 100\.0 Hz",
+        ),
         ("# a comment\nfreq_hz,re,im\n10,1e-7,abc\n", r"meas\.csv:3: column 'im': expected a number"),
         ("freq_hz,re,im\n10,nan,1\n", r"meas\.csv:2: column 're': nan is not a finite number"),
         ("freq_hz,re\n10,1e-7\n", r"meas\.csv:1: the header row must name the columns freq_hz,re,im; missing im"),
@@ -114,7 +120,10 @@ def test_csv_without_declarations_is_a_receptance_in_m_per_n(tmp_path):
         ("freq_hz,re,im\n", r"meas\.csv: no data rows after the header"),
         ("freq_hz,re,im\n-5,1e-7,-1e-7\n", r"meas\.csv:2: frequency -5\.0 Hz is negative"),
         ("10,1e-7,-1e-7\n", r"meas\.csv:1: the header row must name the columns"),
-        ("# form=receptance unit=mm/(s*N)\nfreq_hz,re,im\n10,1,1\n", r"meas\.csv:1: unit 'mm/\(s\*N\)' is a mobility unit, but the file declares form=receptance"),
+        (
+            "# form=receptance unit=mm/(s*N)\nfreq_hz,re,im\n10,1,1\n",
+            r"meas\.csv:1: unit 'mm/\(s\*N\)' is a mobility unit, but the file declares form=receptance",
+        ),
         ("# unit=furlong/N\nfreq_hz,re,im\n10,1,1\n", r"meas\.csv:1: unknown unit; expected e\.g\. m/N"),
         ("# form=compliance\nfreq_hz,re,im\n10,1,1\n", r"meas\.csv:1: form= expected one of \['receptance'"),
     ],
@@ -129,7 +138,10 @@ def test_bad_csv_is_refused_naming_file_and_line(tmp_path, text, message):
 def test_an_inertance_at_0_hz_only_has_no_receptance(tmp_path):
     path = tmp_path / "dc.csv"
     path.write_text("# form=inertance\nfreq_hz,re,im\n0,1,0\n")
-    with pytest.warns(UserWarning, match="0 Hz point"), pytest.raises(DataFormatError, match=r"dc\.csv: .*no frequencies left above 0 Hz"):
+    with (
+        pytest.warns(UserWarning, match="0 Hz point"),
+        pytest.raises(DataFormatError, match=r"dc\.csv: .*no frequencies left above 0 Hz"),
+    ):
         read_frf(path)
 
 
@@ -182,7 +194,10 @@ def test_a_receptance_in_the_other_time_convention_is_refused(tmp_path):
     path = tmp_path / "conj.csv"
     conjugated = FRF(FREQ, sdof(FREQ).conj()[None, None, :])
     write_frf(path, conjugated)
-    with pytest.raises(DataFormatError, match=r"conj\.csv: .* at 99\.5 Hz has a positive imaginary part at its peak.*e\^\(-jωt\).*--convention minus"):
+    with pytest.raises(
+        DataFormatError,
+        match=r"conj\.csv: .* at 99\.5 Hz has a positive imaginary part at its peak.*e\^\(-jωt\).*--convention minus",
+    ):
         read_frf(path)
 
 

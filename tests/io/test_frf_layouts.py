@@ -43,8 +43,10 @@ LAYOUTS = {
     "semicolon, canonical names": ("freq_hz;re;im\n" + _rows(";", _cartesian), "read with separator ';'"),
     "magnitude/phase in degrees": (
         "Frequency (Hz),Magnitude (m/N),Phase (deg)\n" + _rows(",", lambda f, z: _polar(f, z, True)),
-        ("read as magnitude/phase in degrees from columns 'Frequency (Hz)', 'Magnitude (m/N)', 'Phase (deg)', "
-         "unit m/N from the header"),
+        (
+            "read as magnitude/phase in degrees from columns 'Frequency (Hz)', 'Magnitude (m/N)', 'Phase (deg)', "
+            "unit m/N from the header"
+        ),
     ),
     "magnitude/phase in radians, semicolon": (
         "freq;mag;phase_rad\n" + _rows(";", lambda f, z: _polar(f, z, False)),
@@ -56,8 +58,10 @@ LAYOUTS = {
     ),
     "phase unit not stated, radians": (
         "freq\tmagnitude\tphase\n" + _rows("\t", lambda f, z: _polar(f, z, False)),
-        ("read as magnitude/phase in radians (unit not stated: every |phase| <= 2π) from columns 'freq', "
-         "'magnitude', 'phase', separator tab"),
+        (
+            "read as magnitude/phase in radians (unit not stated: every |phase| <= 2π) from columns 'freq', "
+            "'magnitude', 'phase', separator tab"
+        ),
     ),
     "frequency in kHz": (
         "Frequency (kHz),Real,Imag\n" + _rows(",", lambda f, z: (repr(f / 1000), repr(z.real), repr(z.imag))),
@@ -92,13 +96,25 @@ def test_the_cli_prints_the_note_on_stderr(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("freq;mag\n1;2\n", r"meas\.csv:1: the header row must name the columns freq_hz,mag,phase; missing phase \(also"),
-        ("freq,mag,phase (grad)\n1,1,1\n", r"meas\.csv:1: the phase column 'phase \(grad\)': its unit is neither deg nor rad"),
-        ("Frequency (rad/s),Real,Imag\n1,1,1\n", r"meas\.csv:1: the frequency column 'Frequency \(rad/s\)' is not in Hz"),
+        (
+            "freq;mag\n1;2\n",
+            r"meas\.csv:1: the header row must name the columns freq_hz,mag,phase; missing phase \(also",
+        ),
+        (
+            "freq,mag,phase (grad)\n1,1,1\n",
+            r"meas\.csv:1: the phase column 'phase \(grad\)': its unit is neither deg nor rad",
+        ),
+        (
+            "Frequency (rad/s),Real,Imag\n1,1,1\n",
+            r"meas\.csv:1: the frequency column 'Frequency \(rad/s\)' is not in Hz",
+        ),
         ("Frequency (s),Real,Imag\n1,1,1\n", r"meas\.csv:1: the frequency column 'Frequency \(s\)' is not in Hz"),
         ("freq,re,real,im\n1,1,1,1\n", r"meas\.csv:1: two re columns, 're' and 'real'"),
         ("freq,mag,phase\n10,-1e-7,30\n", r"meas\.csv:2: column 'mag': magnitude -1e-07 is negative"),
-        ("# unit=m/N\nfreq,re (mm/N),im (mm/N)\n1,1,1\n", r"meas\.csv:2: the header's unit 'mm/N' differs from unit='m/N' declared on line 1"),
+        (
+            "# unit=m/N\nfreq,re (mm/N),im (mm/N)\n1,1,1\n",
+            r"meas\.csv:2: the header's unit 'mm/N' differs from unit='m/N' declared on line 1",
+        ),
         ("freq,re (mm/N),im (um/N)\n1,1,1\n", r"meas\.csv:1: the value columns have different units"),
     ],
 )

@@ -17,9 +17,13 @@ C0, BETA = 1.5e9, 70.0
 SPEED = (2000.0, 12000.0, 300)
 FREQ = np.arange(1.0, 1200.0, 0.5)
 # two coupled modes in the x–y plane (cross receptances of about half the direct ones), a third one along z
-TOOL = Structure.from_modal([310.0, 450.0, 700.0], [0.03, 0.025, 0.04], k=[2e7, 3e7, 6e7],
-                            mode_directions=[[1.0, 0.6, 0.1], [-0.5, 1.0, 0.2], [0.2, 0.1, 1.0]],
-                            directions=("x", "y", "z"))
+TOOL = Structure.from_modal(
+    [310.0, 450.0, 700.0],
+    [0.03, 0.025, 0.04],
+    k=[2e7, 3e7, 6e7],
+    mode_directions=[[1.0, 0.6, 0.1], [-0.5, 1.0, 0.2], [0.2, 0.1, 1.0]],
+    directions=("x", "y", "z"),
+)
 
 
 @pytest.fixture
@@ -34,8 +38,22 @@ def measured(tmp_path):
 
 def _cli(path, *options):
     out = path.parent / "cli.json"
-    code = main(["lobes", "--frf", str(path), "--c0", str(C0), "--speed-rpm", f"{SPEED[0]}:{SPEED[1]}",
-                 "--speed-points", str(SPEED[2]), "--json", str(out), *options])
+    code = main(
+        [
+            "lobes",
+            "--frf",
+            str(path),
+            "--c0",
+            str(C0),
+            "--speed-rpm",
+            f"{SPEED[0]}:{SPEED[1]}",
+            "--speed-points",
+            str(SPEED[2]),
+            "--json",
+            str(out),
+            *options,
+        ]
+    )
     assert code == 0
     return json.loads(out.read_text())
 
@@ -53,8 +71,15 @@ def _assert_same(cli, api):
     assert_allclose(cli["b_lim_envelope_m"], api.envelope_at(speeds), rtol=1e-12, atol=0)
 
 
-@pytest.mark.parametrize("naming", [("--normal", "tool.x", "--tangent", "tool.y"), ("--normal", "1", "--tangent", "2"),
-                                    ("--normal", "x"), ("--normal", "X")])
+@pytest.mark.parametrize(
+    "naming",
+    [
+        ("--normal", "tool.x", "--tangent", "tool.y"),
+        ("--normal", "1", "--tangent", "2"),
+        ("--normal", "x"),
+        ("--normal", "X"),
+    ],
+)
 def test_2x2_lobes_equal_the_api_with_cross_terms(measured, naming):
     api = _api(measured["xy"], "tool.x", "tool.y")
     _assert_same(_cli(measured["xy"], "--beta", str(BETA), *naming), api)
@@ -63,8 +88,12 @@ def test_2x2_lobes_equal_the_api_with_cross_terms(measured, naming):
 def test_the_cross_terms_matter(measured):
     full = _cli(measured["xy"], "--beta", str(BETA), "--normal", "x")
     # the direct FRF alone with factor sin β, as a 1×1 file would give
-    direct = lobes(read_frf(measured["xy"]).select(outputs=["tool.x"], inputs=["tool.x"]),
-                   OrthogonalCut.single(C0, factor=np.sin(np.radians(BETA))), speed_rpm=np.linspace(*SPEED), point=None)
+    direct = lobes(
+        read_frf(measured["xy"]).select(outputs=["tool.x"], inputs=["tool.x"]),
+        OrthogonalCut.single(C0, factor=np.sin(np.radians(BETA))),
+        speed_rpm=np.linspace(*SPEED),
+        point=None,
+    )
     assert abs(full["b_lim_min_m"] / direct.b_lim_min_m - 1) > 0.05
 
 
@@ -74,19 +103,35 @@ def test_3x3_lobes_take_normal_and_tangent_by_position(measured):
 
 
 def test_normal_without_beta_is_the_direct_frf_times_the_factor(measured):
-    api = lobes(read_frf(measured["xy"]), OrthogonalCut.single(C0, factor=0.8, direction="tool.y"),
-                speed_rpm=np.linspace(*SPEED), point=None)
+    api = lobes(
+        read_frf(measured["xy"]),
+        OrthogonalCut.single(C0, factor=0.8, direction="tool.y"),
+        speed_rpm=np.linspace(*SPEED),
+        point=None,
+    )
     _assert_same(_cli(measured["xy"], "--normal", "tool.y", "--factor", "0.8"), api)
 
 
 @pytest.mark.parametrize(
     ("file", "options", "message"),
     [
-        ("xy", ["--beta", "70"], (r"xy\.uff: holds 2×2 responses \(driving-point channels \['tool\.x', 'tool\.y'\]\); "
-                                  r"give --normal CHANNEL")),
+        (
+            "xy",
+            ["--beta", "70"],
+            (
+                r"xy\.uff: holds 2×2 responses \(driving-point channels \['tool\.x', 'tool\.y'\]\); "
+                r"give --normal CHANNEL"
+            ),
+        ),
         ("xyz", ["--beta", "70", "--normal", "x"], r"--tangent: .*xyz\.uff has 3 channels"),
-        ("xy", ["--beta", "70", "--normal", "q"], (r"--normal: 'q' is not a driving-point channel of .*xy\.uff; "
-                                                   r"expected one of \['tool\.x', 'tool\.y'\] or its position 1…2")),
+        (
+            "xy",
+            ["--beta", "70", "--normal", "q"],
+            (
+                r"--normal: 'q' is not a driving-point channel of .*xy\.uff; "
+                r"expected one of \['tool\.x', 'tool\.y'\] or its position 1…2"
+            ),
+        ),
         ("xy", ["--beta", "70", "--normal", "x", "--tangent", "1"], r"--tangent: 'tool\.x' is the --normal channel"),
         ("xy", ["--normal", "x", "--tangent", "y"], r"--tangent: goes with --beta"),
         ("sdof", ["--beta", "70", "--tangent", "y"], r"--tangent: .*sdof\.csv holds one response"),

@@ -27,8 +27,17 @@ def pyuff_record(**changes):
     w = 2 * np.pi * FREQ[1:]
     g = 1.0 / (1e7 - 25.0 * w**2 + 1j * 300.0 * w)
     record = {
-        "type": 58, "binary": 0, "func_type": 4, "rsp_node": 1001, "rsp_dir": 2, "ref_node": 1001, "ref_dir": 2,
-        "x": FREQ[1:], "data": g, "ordinate_spec_data_type": 8, "orddenom_spec_data_type": 13,
+        "type": 58,
+        "binary": 0,
+        "func_type": 4,
+        "rsp_node": 1001,
+        "rsp_dir": 2,
+        "ref_node": 1001,
+        "ref_dir": 2,
+        "x": FREQ[1:],
+        "data": g,
+        "ordinate_spec_data_type": 8,
+        "orddenom_spec_data_type": 13,
         "abscissa_spec_data_type": 18,
     }
     record.update(changes)
@@ -104,7 +113,9 @@ def test_ascii_grid_that_6_digits_cannot_hold_warns(tmp_path):
 def test_time_responses_are_skipped_with_a_warning(tmp_path):
     path = tmp_path / "mixed.uff"
     write_records(path, [pyuff_record(func_type=1, data=np.ones(FREQ.size - 1)), pyuff_record()])
-    with pytest.warns(UserWarning, match=r"skipped data sets that are not FRFs \(function type 4\): 1 \(function type 1\)"):
+    with pytest.warns(
+        UserWarning, match=r"skipped data sets that are not FRFs \(function type 4\): 1 \(function type 1\)"
+    ):
         g = read_frf(path)
     assert g.values.shape == (1, 1, FREQ.size - 1)
 
@@ -113,15 +124,27 @@ def test_time_responses_are_skipped_with_a_warning(tmp_path):
     ("records", "message"),
     [
         ([{"func_type": 1, "data": np.ones(FREQ.size - 1)}], r"no FRF data set \(UFF 58 with function type 4\)"),
-        ([{"abscissa_spec_data_type": 17}], r"data set 1 \(UFF 58\): abscissa data type 17, expected 18 \(frequency, Hz\)"),
+        (
+            [{"abscissa_spec_data_type": 17}],
+            r"data set 1 \(UFF 58\): abscissa data type 17, expected 18 \(frequency, Hz\)",
+        ),
         ([{"ordinate_spec_data_type": 2}], r"data set 1 \(UFF 58\): ordinate numerator data type 2, expected 8"),
         ([{"orddenom_spec_data_type": 8}], r"ordinate denominator data type 8, expected 13 \(excitation force\)"),
-        ([{"x": FREQ[1:][::-1].copy()}], r"data set 1 \(UFF 58\): point 2: frequency 599\.0 Hz is not above the previous 599\.5 Hz"),
+        (
+            [{"x": FREQ[1:][::-1].copy()}],
+            r"data set 1 \(UFF 58\): point 2: frequency 599\.0 Hz is not above the previous 599\.5 Hz",
+        ),
         ([{"x": FREQ[1:] - 5.0}], r"data set 1 \(UFF 58\): point 1: frequency -4\.5 Hz is negative"),
-        ([{}, {"rsp_node": 7, "x": FREQ[1:] * 2}], r"data set 2 \(UFF 58\): its frequency grid differs from that of .*data set 1"),
+        (
+            [{}, {"rsp_node": 7, "x": FREQ[1:] * 2}],
+            r"data set 2 \(UFF 58\): its frequency grid differs from that of .*data set 1",
+        ),
         ([{}, {}], r"data set 2 \(UFF 58\): a second FRF of response 1001\.\+Y to reference 1001\.\+Y"),
         ([{}, {"rsp_node": 5, "ref_node": 6}], r"has no FRF of response 1001\.\+Y to reference 6\.\+Y"),
-        ([{}, {"rsp_node": 5, "ordinate_spec_data_type": 12}], r"data set 2 \(UFF 58\): form inertance, but .* is a receptance"),
+        (
+            [{}, {"rsp_node": 5, "ordinate_spec_data_type": 12}],
+            r"data set 2 \(UFF 58\): form inertance, but .* is a receptance",
+        ),
     ],
 )
 def test_bad_uff_is_refused_naming_file_and_data_set(tmp_path, records, message):
@@ -150,7 +173,9 @@ def test_a_corrupt_data_set_is_refused(tmp_path):
     lines = path.read_text().splitlines()
     lines[20] = lines[20][:20] + "   not-a-number    " + lines[20][39:]
     path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(DataFormatError, match=r"corrupt\.uff: data set 1 \(UFF 58\): cannot read the FRF file: malformed content"):
+    with pytest.raises(
+        DataFormatError, match=r"corrupt\.uff: data set 1 \(UFF 58\): cannot read the FRF file: malformed content"
+    ):
         read_frf(path)
 
 
@@ -159,15 +184,26 @@ def test_a_conjugated_driving_point_frf_is_refused_unless_the_convention_is_give
     g = model_frf()
     write_frf(path, FRF(g.freq_hz, g.values.conj(), "receptance", g.outputs, g.inputs), format="uff58b")
     # both driving points are named; the cross FRFs are not checked
-    with pytest.raises(DataFormatError, match=r"conj\.uff: the receptance tool\.u/tool\.u at .* Hz, tool\.w/tool\.w at .* Hz has a positive"):
+    with pytest.raises(
+        DataFormatError,
+        match=r"conj\.uff: the receptance tool\.u/tool\.u at .* Hz, tool\.w/tool\.w at .* Hz has a positive",
+    ):
         read_frf(path)
     assert_allclose(read_frf(path, convention="minus").values, g.values, rtol=1e-15, atol=0)
 
 
 def test_non_si_units_data_set_warns(tmp_path):
     path = tmp_path / "mm.uff"
-    units = {"type": 164, "units_code": 3, "units_description": "mm newton", "temp_mode": 1,
-             "length": 1000.0, "force": 1.0, "temp": 1.0, "temp_offset": 273.15}
+    units = {
+        "type": 164,
+        "units_code": 3,
+        "units_description": "mm newton",
+        "temp_mode": 1,
+        "length": 1000.0,
+        "force": 1.0,
+        "temp": 1.0,
+        "temp_offset": 273.15,
+    }
     write_records(path, [units, pyuff_record()])
     with pytest.warns(UserWarning, match=r"mm\.uff: data set 1 \(units\) declares units code 3 \(mm newton\)"):
         read_frf(path)
@@ -185,10 +221,28 @@ def test_ordinate_unit_labels_scale_to_si(tmp_path):
         path = tmp_path / f"{label}.uff"
         path.write_text("")
         pyuff.UFF(str(path)).write_sets(
-            [{"type": 58, "binary": 0, "func_type": 4, "rsp_node": 1, "rsp_dir": 1, "ref_node": 1, "ref_dir": 1,
-              "abscissa_spacing": 0, "abscissa_spec_data_type": 18, "abscissa_axis_units_lab": "Hz",
-              "ordinate_spec_data_type": code, "orddenom_spec_data_type": 13, "ordinate_axis_units_lab": label,
-              "orddenom_axis_units_lab": "N", "x": freq, "data": data}], mode="add")
+            [
+                {
+                    "type": 58,
+                    "binary": 0,
+                    "func_type": 4,
+                    "rsp_node": 1,
+                    "rsp_dir": 1,
+                    "ref_node": 1,
+                    "ref_dir": 1,
+                    "abscissa_spacing": 0,
+                    "abscissa_spec_data_type": 18,
+                    "abscissa_axis_units_lab": "Hz",
+                    "ordinate_spec_data_type": code,
+                    "orddenom_spec_data_type": 13,
+                    "ordinate_axis_units_lab": label,
+                    "orddenom_axis_units_lab": "N",
+                    "x": freq,
+                    "data": data,
+                }
+            ],
+            mode="add",
+        )
         got = read_frf(path, form=form)
         np.testing.assert_allclose(got.values[0, 0], scale * data, rtol=1e-5)
 
@@ -202,9 +256,29 @@ def test_ordinate_unit_that_contradicts_the_data_type_is_refused(tmp_path):
     path = tmp_path / "bad.uff"
     path.write_text("")
     pyuff.UFF(str(path)).write_sets(
-        [{"type": 58, "binary": 0, "func_type": 4, "rsp_node": 1, "rsp_dir": 1, "ref_node": 1, "ref_dir": 1,
-          "abscissa_spacing": 0, "abscissa_spec_data_type": 18, "abscissa_axis_units_lab": "Hz",
-          "ordinate_spec_data_type": 8, "orddenom_spec_data_type": 13, "ordinate_axis_units_lab": "g",
-          "orddenom_axis_units_lab": "N", "x": np.array([1.0, 2.0]), "data": np.array([1.0j, 2.0j])}], mode="add")
-    with pytest.raises(DataFormatError, match="bad.uff: data set 1 .*is that of inertance, but the ordinate data type says receptance"):
+        [
+            {
+                "type": 58,
+                "binary": 0,
+                "func_type": 4,
+                "rsp_node": 1,
+                "rsp_dir": 1,
+                "ref_node": 1,
+                "ref_dir": 1,
+                "abscissa_spacing": 0,
+                "abscissa_spec_data_type": 18,
+                "abscissa_axis_units_lab": "Hz",
+                "ordinate_spec_data_type": 8,
+                "orddenom_spec_data_type": 13,
+                "ordinate_axis_units_lab": "g",
+                "orddenom_axis_units_lab": "N",
+                "x": np.array([1.0, 2.0]),
+                "data": np.array([1.0j, 2.0j]),
+            }
+        ],
+        mode="add",
+    )
+    with pytest.raises(
+        DataFormatError, match="bad.uff: data set 1 .*is that of inertance, but the ordinate data type says receptance"
+    ):
         read_frf(path)

@@ -135,7 +135,10 @@ def test_redundant_constraints_are_detected_and_named():
     a = Assembly(
         [body],
         [SpringDamper("k", "frame", "table", (0.5, 0, 0), X, 1e6)],
-        [Prismatic("rail1", "frame", "table", (0, 0, 0), axis=X), Prismatic("rail2", "frame", "table", (1, 0.3, 0), axis=X)],
+        [
+            Prismatic("rail1", "frame", "table", (0, 0, 0), axis=X),
+            Prismatic("rail2", "frame", "table", (1, 0.3, 0), axis=X),
+        ],
     )
     summary = a.summary()
     assert summary.redundant == ("rail2.u_perp1", "rail2.u_perp2", "rail2.rx", "rail2.ry", "rail2.rz")
@@ -197,7 +200,9 @@ def test_flexible_cantilever_with_tip_mass_matches_the_full_fe_model():
     m_tip = 2.0
     arm = FlexibleBody.from_model("arm", fe, [1, 13], 8)
     tip = RigidBody("tip", m_tip, (0.6, 0, 0), 1e-9 * np.eye(3) + 1e-6 * np.eye(3))
-    a = Assembly([arm, tip], joints=[Rigid("root", "frame", "arm", (0, 0, 0)), Rigid("weld", "arm", "tip", (0.6, 0, 0))])
+    a = Assembly(
+        [arm, tip], joints=[Rigid("root", "frame", "arm", (0, 0, 0)), Rigid("weld", "arm", "tip", (0.6, 0, 0))]
+    )
     got = modes(a.linearize()).freq_hz[:4]
     M, K = fe.dense()
     M = M.copy()
@@ -211,19 +216,35 @@ def test_flexible_cantilever_with_tip_mass_matches_the_full_fe_model():
 @pytest.mark.parametrize(
     ("build", "match"),
     [
-        (lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], [SpringDamper("k", "frame", "ghost", (0, 0, 0), X, 1.0)]),
-         "connector 'k' body_b: unknown body 'ghost'"),
-        (lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], points={"tool": Marker("nowhere", (0, 0, 0))}),
-         "point 'tool': on unknown body 'nowhere'"),
-        (lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], points={"tool": Marker("frame", (0, 0, 0))}),
-         "point 'tool': on unknown body 'frame'"),
+        (
+            lambda: Assembly(
+                [RigidBody("a", 1.0, (0, 0, 0), SMALL)], [SpringDamper("k", "frame", "ghost", (0, 0, 0), X, 1.0)]
+            ),
+            "connector 'k' body_b: unknown body 'ghost'",
+        ),
+        (
+            lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], points={"tool": Marker("nowhere", (0, 0, 0))}),
+            "point 'tool': on unknown body 'nowhere'",
+        ),
+        (
+            lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], points={"tool": Marker("frame", (0, 0, 0))}),
+            "point 'tool': on unknown body 'frame'",
+        ),
         (lambda: Rigid("weld", "a", "a", (0, 0, 0)), "joint 'weld': body_a and body_b are both 'a'"),
         (lambda: SpringDamper("k", "a", "a", (0, 0, 0), X, 1.0), "connector 'k': body_a and body_b are both 'a'"),
-        (lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL), RigidBody("a", 2.0, (0, 0, 0), SMALL)]),
-         "body 'a': the name is used twice"),
-        (lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], keep=["a.q"]), r"keep: unknown coordinate\(s\) \['a.q'\]"),
+        (
+            lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL), RigidBody("a", 2.0, (0, 0, 0), SMALL)]),
+            "body 'a': the name is used twice",
+        ),
+        (
+            lambda: Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], keep=["a.q"]),
+            r"keep: unknown coordinate\(s\) \['a.q'\]",
+        ),
         (lambda: Screw("s", "a", "b", (0, 0, 0), axis=Z, lead=0.0), "joint 's' lead: expected a non-zero lead"),
-        (lambda: SpringDamper("k", "a", "b", (0, 0, 0), (0, 0, 0), 1.0), "connector 'k' direction: expected a non-zero"),
+        (
+            lambda: SpringDamper("k", "a", "b", (0, 0, 0), (0, 0, 0), 1.0),
+            "connector 'k' direction: expected a non-zero",
+        ),
         (lambda: SpringDamper("k", "a", "b", (0, 0, 0), X, -5.0), "connector 'k' k: expected a number >= 0"),
         (lambda: SpringDamper("k", "a", "b", (0, 0, 0), X, 5.0, d=1.0, d_per_k=1e-6), "not both"),
     ],

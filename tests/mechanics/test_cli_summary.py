@@ -45,20 +45,54 @@ def test_modes_frf_and_lobes_commands_accept_assembly_models(tmp_path, capsys):
     assert main(["modes", "--model", str(path), "--count", "3"]) == 0
     assert "rigid-body roots: 2" in capsys.readouterr().out
     out = tmp_path / "tool.csv"
-    assert main(["frf", "--model", str(path), "--freq-hz", "100:2000:50", "--out", str(out),
-                 "--output", "tool.u", "--input", "tool.u"]) == 0
+    assert (
+        main(
+            [
+                "frf",
+                "--model",
+                str(path),
+                "--freq-hz",
+                "100:2000:50",
+                "--out",
+                str(out),
+                "--output",
+                "tool.u",
+                "--input",
+                "tool.u",
+            ]
+        )
+        == 0
+    )
     assert out.exists()
     lobes_json = tmp_path / "lobes.json"
-    assert main(["lobes", "--model", str(path), "--point", "tool", "--speed-rpm", "2000:3000",
-                 "--speed-points", "40", "--json", str(lobes_json)]) == 0
+    assert (
+        main(
+            [
+                "lobes",
+                "--model",
+                str(path),
+                "--point",
+                "tool",
+                "--speed-rpm",
+                "2000:3000",
+                "--speed-points",
+                "40",
+                "--json",
+                str(lobes_json),
+            ]
+        )
+        == 0
+    )
     data = json.loads(lobes_json.read_text())
     assert data["b_lim_min_m"] > 0
 
 
 def test_summary_of_a_modal_model_lists_dofs_and_modes(tmp_path, capsys):
     path = tmp_path / "modal.toml"
-    path.write_text('[structure]\nkind = "modal"\ndirections = ["x", "y"]\n'
-                    '[[structure.modes]]\nfreq_hz = 100.0\nzeta = 0.02\nk = 1e7\ndirection = [1.0, 0.0]\n')
+    path.write_text(
+        '[structure]\nkind = "modal"\ndirections = ["x", "y"]\n'
+        "[[structure.modes]]\nfreq_hz = 100.0\nzeta = 0.02\nk = 1e7\ndirection = [1.0, 0.0]\n"
+    )
     assert main(["summary", "--model", str(path)]) == 0
     text = capsys.readouterr().out
     assert "structure: 1 DOFs, points ['tool']" in text

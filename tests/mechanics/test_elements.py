@@ -63,9 +63,15 @@ def test_ball_screw_axial_compliance_is_the_series_of_its_springs():
 
 
 def test_positive_rotor_angle_drives_the_carriage_forward_by_lead_over_2pi():
-    _, assembly = _carriage_on_screw(hold=0.0, support_stiffness=1e15, nut_stiffness=1e15,
-                                     axial_rigidity=1e15, torsional_rigidity=1e12, coupling_stiffness=1e12,
-                                     screw_mass=0.4)
+    _, assembly = _carriage_on_screw(
+        hold=0.0,
+        support_stiffness=1e15,
+        nut_stiffness=1e15,
+        axial_rigidity=1e15,
+        torsional_rigidity=1e12,
+        coupling_stiffness=1e12,
+        screw_mass=0.4,
+    )
     s = assembly.linearize()
     # a slow rotor turn is the rigid-body mode: in it the tool moves lead/2π per rotor radian
     result = modes(s)
@@ -133,9 +139,19 @@ def test_dovetail_places_six_dampers_per_surface_and_sums_their_damping():
 
 def test_symmetric_dovetail_builds_the_four_surfaces_of_the_cross_section():
     dovetail = DovetailSlide.symmetric(
-        "w", "slide", "frame", centre=(0, 0, 0.1), axis=(0, 0, 1), up=(1, 0, 0), length=0.304,
-        horizontal_width=0.0403, inclined_width=0.02354, horizontal_offset=0.09, inclined_offset=0.06,
-        inclined_height=-0.01, flank_angle_deg=60.0,
+        "w",
+        "slide",
+        "frame",
+        centre=(0, 0, 0.1),
+        axis=(0, 0, 1),
+        up=(1, 0, 0),
+        length=0.304,
+        horizontal_width=0.0403,
+        inclined_width=0.02354,
+        horizontal_offset=0.09,
+        inclined_offset=0.06,
+        inclined_height=-0.01,
+        flank_angle_deg=60.0,
     )
     by_label = {s.label: s for s in dovetail.surfaces}
     assert sorted(by_label) == ["h_left", "h_right", "s_left", "s_right"]
@@ -144,8 +160,19 @@ def test_symmetric_dovetail_builds_the_four_surfaces_of_the_cross_section():
     assert_allclose(by_label["s_right"].centre, [-0.01, -0.06, 0.1], atol=1e-15)
     assert_allclose([dovetail.damper_coefficient(s) / 1e7 for s in dovetail.surfaces], [5.1, 5.1, 3.0, 3.0], atol=0.05)
     with pytest.raises(ModelError, match="up: must not be parallel to the axis"):
-        DovetailSlide.symmetric("w", "slide", "frame", centre=(0, 0, 0), axis=Z, up=Z, length=0.3,
-                                horizontal_width=0.04, inclined_width=0.02, horizontal_offset=0.1, inclined_offset=0.05)
+        DovetailSlide.symmetric(
+            "w",
+            "slide",
+            "frame",
+            centre=(0, 0, 0),
+            axis=Z,
+            up=Z,
+            length=0.3,
+            horizontal_width=0.04,
+            inclined_width=0.02,
+            horizontal_offset=0.1,
+            inclined_offset=0.05,
+        )
 
 
 def test_squeeze_film_formula_and_the_paper_delta():

@@ -56,7 +56,9 @@ def test_flexible_body_from_an_npz_file_relative_to_the_model(tmp_path):
     fe = beam_mesh((0, 0, 0), (0.3, 0, 0), 6, Section.solid_circle(0.03, nu=steel.nu), steel)
     write_npz(tmp_path / "arm.npz", fe)
     table = {
-        "bodies": [{"name": "arm", "kind": "flexible", "npz": "arm.npz", "interface": [1, 7], "modes": 3, "zeta": 0.05}],
+        "bodies": [
+            {"name": "arm", "kind": "flexible", "npz": "arm.npz", "interface": [1, 7], "modes": 3, "zeta": 0.05}
+        ],
         "joints": [{"type": "rigid", "name": "root", "body_a": "frame", "body_b": "arm", "position": [0, 0, 0]}],
         "points": {"tool": {"body": "arm", "position": [0.3, 0, 0]}},
     }
@@ -75,10 +77,21 @@ def test_flexible_body_from_an_npz_file_relative_to_the_model(tmp_path):
 def test_dovetail_from_its_cross_section_in_a_model_file():
     table = _structure_table()
     table["elements"][1] = {
-        "type": "dovetail", "name": "w_guide", "slide": "carriage", "guide": "frame", "contact_stiffness": 2e8,
-        "centre": [0.0, 0.0, 0.125], "axis": [0.0, 0.0, 1.0], "up": [1.0, 0.0, 0.0], "length": 0.26,
-        "horizontal_width": 0.03529, "inclined_width": 0.01903, "horizontal_offset": 0.08,
-        "inclined_offset": 0.05, "inclined_height": -0.01, "flank_angle_deg": 60.0,
+        "type": "dovetail",
+        "name": "w_guide",
+        "slide": "carriage",
+        "guide": "frame",
+        "contact_stiffness": 2e8,
+        "centre": [0.0, 0.0, 0.125],
+        "axis": [0.0, 0.0, 1.0],
+        "up": [1.0, 0.0, 0.0],
+        "length": 0.26,
+        "horizontal_width": 0.03529,
+        "inclined_width": 0.01903,
+        "horizontal_offset": 0.08,
+        "inclined_offset": 0.05,
+        "inclined_height": -0.01,
+        "flank_angle_deg": 60.0,
     }
     explicit = assembly_from_dict(_structure_table()).linearize()
     symmetric = assembly_from_dict(table).linearize()
@@ -98,15 +111,24 @@ def _with(change):
 @pytest.mark.parametrize(
     ("change", "match"),
     [
-        (lambda t: t["bodies"][0].update(mass=-40.0), r"bodies\[0\] \('carriage'\): body 'carriage' mass: expected a number > 0"),
+        (
+            lambda t: t["bodies"][0].update(mass=-40.0),
+            r"bodies\[0\] \('carriage'\): body 'carriage' mass: expected a number > 0",
+        ),
         (lambda t: t["bodies"][0].update(inertia=[1.0, 1.0, 3.0]), "triangle inequality"),
         (lambda t: t["bodies"][0].update(colour="red"), r"bodies\[0\] \('carriage'\): unknown key\(s\) \['colour'\]"),
-        (lambda t: t["bodies"][0].update(kind="liquid"), r"bodies\[0\] \('carriage'\).kind: expected 'rigid' or 'flexible'"),
+        (
+            lambda t: t["bodies"][0].update(kind="liquid"),
+            r"bodies\[0\] \('carriage'\).kind: expected 'rigid' or 'flexible'",
+        ),
         (lambda t: t["joints"][0].update(body_b="ghost"), "joint 'clamp' body_b: unknown body 'ghost'"),
         (lambda t: t["joints"][0].update(body_b="carriage"), "joint 'clamp': body_a and body_b are both 'carriage'"),
         (lambda t: t["joints"][0].update(type="weld"), r"joints\[0\] \('clamp'\).type: expected one of"),
         (lambda t: t["points"]["tool"].update(body="spindle"), "point 'tool': on unknown body 'spindle'"),
-        (lambda t: t["points"]["tool"].update(position=[0.1, 0.0]), r"points.tool.position: expected an array of shape \(3,\)"),
+        (
+            lambda t: t["points"]["tool"].update(position=[0.1, 0.0]),
+            r"points.tool.position: expected an array of shape \(3,\)",
+        ),
         (lambda t: t["elements"][0].pop("rotor_inertia"), r"elements\[0\] \('w_screw'\): .*rotor_inertia"),
         (lambda t: t["elements"][1]["surfaces"][0].update(width=-1.0), r"surfaces\[0\].*width: expected a number > 0"),
         (lambda t: t["bodies"][1].pop("beam"), "give exactly one FE source"),
@@ -123,8 +145,15 @@ def test_feed_drive_on_the_ball_screw_rotor_holds_the_carriage_with_a_linear_sca
     # loop on the carriage is then negative feedback (stable); a left-hand thread would invert it.
     from chatterlab.drive import PMSM, Cascade, FeedDrive, couple
 
-    drive = FeedDrive("W", PMSM.paper_table_iv(J=1.3e-3), Cascade.paper_table_iv(), rotor_dof="w_screw.rotor.rz",
-                      axis="carriage.z", lead_m=0.005, feedback="scale")
+    drive = FeedDrive(
+        "W",
+        PMSM.paper_table_iv(J=1.3e-3),
+        Cascade.paper_table_iv(),
+        rotor_dof="w_screw.rotor.rz",
+        axis="carriage.z",
+        lead_m=0.005,
+        feedback="scale",
+    )
     right_hand = modes(couple(assembly_from_dict(_structure_table()).linearize(), [drive]))
     assert right_hand.stable and right_hand.n_rigid_body == 0
     table = _structure_table()

@@ -10,11 +10,11 @@ from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError
 from chatterlab.identification.updating import b_lim_min, pair_modes
 from chatterlab.io import load_model, model_from_dict, model_to_toml
-from chatterlab.paths import get_path, set_path
 from chatterlab.mechanics import Assembly, FlexibleBody
 from chatterlab.models import build_assembly, build_structure, cross_slide, load_data
 from chatterlab.models.calibration import FITTED, _global_objective, b_lim_sensitivities, calibrate, record, targets
 from chatterlab.models.cross_slide import DATA_FILE, dovetail_damping, entries, value
+from chatterlab.paths import get_path, set_path
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +41,18 @@ TABLE_I = {
     "screw_axial": (688e6, 614e6),
     "screw_torsion": (17620.0, 15730.0),
 }
-TABLE_IV = {"pole_pairs": 3, "R_s": 1.5, "L_s": 13.3, "K_E": 0.4444, "K_T": 0.4054, "r_I": 0.8, "T_I": 0.004,
-            "r_omega": 0.75, "T_omega": 0.05, "r_theta": 5.0}
+TABLE_IV = {
+    "pole_pairs": 3,
+    "R_s": 1.5,
+    "L_s": 13.3,
+    "K_E": 0.4444,
+    "K_T": 0.4054,
+    "r_I": 0.8,
+    "T_I": 0.004,
+    "r_omega": 0.75,
+    "T_omega": 0.05,
+    "r_theta": 5.0,
+}
 
 
 def test_table_i_and_chapter_v_numbers_are_verbatim(data):
@@ -62,7 +72,12 @@ def test_table_ii_damping_ratios_are_verbatim(data):
 
 
 def test_table_iii_dovetails_and_eq_25(data):
-    table = {("U", "h"): (260, 35.29, 3.8), ("U", "s"): (260, 19.03, 2.1), ("W", "h"): (304, 40.30, 5.1), ("W", "s"): (304, 23.54, 3.0)}
+    table = {
+        ("U", "h"): (260, 35.29, 3.8),
+        ("U", "s"): (260, 19.03, 2.1),
+        ("W", "h"): (304, 40.30, 5.1),
+        ("W", "s"): (304, 23.54, 3.0),
+    }
     for (axis, area), (length, width, b_v) in table.items():
         a = data["dovetail"][axis][area]
         assert (a["length"]["value"], a["width"]["value"], a["b_v"]["value"]) == (length, width, b_v * 1e7)
@@ -76,7 +91,9 @@ def test_table_iv_drive_numbers_are_verbatim_and_used(data, model):
     for key, x in TABLE_IV.items():
         assert _v(data, f"drive.{key}") == x
     motor = model.drives[0].motor
-    assert_allclose([motor.R_s, motor.L_s, motor.K_E, motor.K_T, motor.p_p], [1.5, 13.3e-3, 0.4444, 0.4054, 3], rtol=1e-15)
+    assert_allclose(
+        [motor.R_s, motor.L_s, motor.K_E, motor.K_T, motor.p_p], [1.5, 13.3e-3, 0.4444, 0.4054, 3], rtol=1e-15
+    )
     assert [d.name for d in model.drives] == ["U", "W"] and [d.axis for d in model.drives] == ["tool.u", "tool.w"]
 
 
@@ -221,7 +238,9 @@ def test_u_screw_travels_with_the_u_console(data, w_end):
     # The U screw's support and nut sit on the U console, which the W axis carries.
     stroke = data["ball_screw"]["W"]["stroke"]["value"]
     varied = set_path(data, {"ball_screw.W.nut_distance.value": stroke[0] if w_end == "lo" else stroke[1]})
-    shift_w = 1e-3 * (get_path(varied, "ball_screw.W.nut_distance.value") - get_path(varied, "ball_screw.W.table_nut_distance.value"))
+    shift_w = 1e-3 * (
+        get_path(varied, "ball_screw.W.nut_distance.value") - get_path(varied, "ball_screw.W.table_nut_distance.value")
+    )
     asm, _ = build_assembly(varied)
     bodies = {b.name: b for b in asm.bodies}
     console_w = value(varied["fe_bodies"][2]["nodes"], "nodes")[:, 2] + shift_w
@@ -239,7 +258,11 @@ def test_unknown_units_and_malformed_entries_are_refused_naming_the_field(data, 
         "fe_bodies.0.elements.1.nodes": ([1, 7], r"fe_bodies.0.elements.1.nodes: expected two different node indices"),
     }
     for path, (new, message) in bad.items():
-        broken = set_path(data, {path: new}) if not path.endswith("axis") and not path.endswith("nodes") else _replace(data, path, new)
+        broken = (
+            set_path(data, {path: new})
+            if not path.endswith("axis") and not path.endswith("nodes")
+            else _replace(data, path, new)
+        )
         file = tmp_path / "broken.toml"
         file.write_text(model_to_toml(broken), encoding="utf-8")
         with pytest.raises(ConfigError, match=f"^{str(file)}: {message}"):
@@ -270,12 +293,26 @@ def test_calibration_objective_and_record_agree_with_the_stored_fit(data):
     x = np.array([np.log(get_path(data, p)) if log else get_path(data, p) for p, _, _, log in FITTED])
     stored = data["calibration"]["result"]
     f, z = np.array(stored["freq_hz"]), np.array(stored["damping"])
-    expected = (np.sum((5 * (f - [118.6, 160.0, 252.0]) / [118.6, 160.0, 252.0]) ** 2) + np.sum(((z - [1.4, 2.6, 2.6]) / [1.4, 2.6, 2.6]) ** 2)
-                + np.log(stored["b_lim_min_grooving_mm"] / 18.9) ** 2 + 0.25 * np.log(stored["b_lim_min_grooving_rotors_held_mm"] / 18.9) ** 2)
+    expected = (
+        np.sum((5 * (f - [118.6, 160.0, 252.0]) / [118.6, 160.0, 252.0]) ** 2)
+        + np.sum(((z - [1.4, 2.6, 2.6]) / [1.4, 2.6, 2.6]) ** 2)
+        + np.log(stored["b_lim_min_grooving_mm"] / 18.9) ** 2
+        + 0.25 * np.log(stored["b_lim_min_grooving_rotors_held_mm"] / 18.9) ** 2
+    )
     assert_allclose(_global_objective(x, data), expected, rtol=1e-3)
     result = calibrate(data, with_b_lim=True, max_evaluations=1)
     rec = record(result, data, [])
-    assert rec["residual_names"] == ["mode 1 f", "mode 1 zeta", "mode 2 f", "mode 2 zeta", "mode 3 f", "mode 3 zeta", "b_lim,min"]
+    assert rec["residual_names"] == [
+        "mode 1 f",
+        "mode 1 zeta",
+        "mode 2 f",
+        "mode 2 zeta",
+        "mode 3 f",
+        "mode 3 zeta",
+        "b_lim,min",
+    ]
     assert_allclose(rec["result"]["freq_hz"], data["calibration"]["result"]["freq_hz"], rtol=1e-4)
-    assert_allclose(rec["result"]["b_lim_min_grooving_mm"], data["calibration"]["result"]["b_lim_min_grooving_mm"], rtol=1e-3)
+    assert_allclose(
+        rec["result"]["b_lim_min_grooving_mm"], data["calibration"]["result"]["b_lim_min_grooving_mm"], rtol=1e-3
+    )
     assert all(len(p["d_residuals_d_ln_p"]) == 7 for p in rec["parameters"])

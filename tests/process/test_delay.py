@@ -41,8 +41,9 @@ def test_generator_matches_lambert_w_and_converges_as_nodes_double():
     # x' = a x(t) + c x(t - τ): the rightmost root is a + W₀(cτ e^{-aτ})/τ.
     a, c, tau = -0.5, -2.0, 1.3
     exact = a + lambertw(c * tau * np.exp(-a * tau), 0) / tau
-    errors = [abs(rightmost(chebyshev_generator(np.array([[a]]), np.array([[c]]), tau, m)) - exact)
-              for m in (4, 8, 16, 32)]
+    errors = [
+        abs(rightmost(chebyshev_generator(np.array([[a]]), np.array([[c]]), tau, m)) - exact) for m in (4, 8, 16, 32)
+    ]
     assert errors[0] > errors[1] > errors[2]
     assert errors[3] < 1e-12 * abs(exact)
 
@@ -76,8 +77,11 @@ def test_sdof_rightmost_root_changes_sign_across_envelope(sdof, sdof_diagram, sp
     # At the envelope itself the rightmost root sits on the imaginary axis at the chatter frequency.
     on = characteristic_roots(sdof, CUT, speed_rpm=speed, width_m=b_env)
     assert abs(on.rightmost_real) < 1e-4 * abs(on.roots[0])
-    assert_allclose(on.chatter_freq_hz, float(np.interp(speed, sdof_diagram.speed_rpm,
-                                                        sdof_diagram.chatter_freq_hz_envelope)), rtol=1e-3)
+    assert_allclose(
+        on.chatter_freq_hz,
+        float(np.interp(speed, sdof_diagram.speed_rpm, sdof_diagram.chatter_freq_hz_envelope)),
+        rtol=1e-3,
+    )
 
 
 def test_sdof_root_on_imaginary_axis_at_lobe_minimum(sdof):
@@ -120,8 +124,9 @@ def test_reduced_collocation_gives_the_full_rightmost_roots(speed):
 
 def test_quadrant_case_flips_where_imaginary_part_is_positive():
     """Mode 2 is oriented against the cut: the envelope is formed where Im G_y > 0 (ε < π)."""
-    s = Structure.from_modal([300.0, 800.0], [0.02, 0.02], k=[5e7, 3e7],
-                             mode_directions=[[1.0, 0.0], [0.0, 1.0]], directions=("x", "y"))
+    s = Structure.from_modal(
+        [300.0, 800.0], [0.02, 0.02], k=[5e7, 3e7], mode_directions=[[1.0, 0.0], [0.0, 1.0]], directions=("x", "y")
+    )
     cut = OrthogonalCut(C0, [1.0, 1.0], [1.0, -1.0], ("x", "y"))  # nᵀd·fᵀd: +1/2 mode 1, -1/2 mode 2
     d = lobes(s, cut, speed_rpm=(8000.0, 60000.0), n_speeds=300)
     f_env = d.chatter_freq_hz_envelope
@@ -173,8 +178,14 @@ def test_bad_input_refused(sdof):
         characteristic_roots(sdof, CUT, speed_rpm=3000.0, width_m=1e-3, n_roots=0)
     with pytest.raises(ModelError, match="method"):
         characteristic_roots(sdof, CUT, speed_rpm=3000.0, width_m=1e-3, method="fast")
-    ss = StateSpace(np.array([[0.0, 1.0], [-1e6, -10.0]]), np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]),
-                    np.zeros((1, 1)), inputs=["tool.x"], outputs=["tool.x"])
+    ss = StateSpace(
+        np.array([[0.0, 1.0], [-1e6, -10.0]]),
+        np.array([[0.0], [1.0]]),
+        np.array([[1.0, 0.0]]),
+        np.zeros((1, 1)),
+        inputs=["tool.x"],
+        outputs=["tool.x"],
+    )
     with pytest.raises(ModelError, match=r"missing \['tool.y'\]"):
         characteristic_roots(ss, CUT, speed_rpm=3000.0, width_m=1e-3)
     with pytest.raises(ModelError, match="system: expected a Structure or StateSpace"):

@@ -83,8 +83,9 @@ def two_mode_matrices():
     phi_inv = np.linalg.inv(TWO_DIRS.T)
     dofs = ("x", "y")
     point = Point.from_dofs("tool", {"x": "x", "y": "y"}, dofs)
-    return Structure.from_matrices(*(phi_inv.T @ np.diag(d) @ phi_inv for d in (m, c, TWO_K)),
-                                   dofs=dofs, points={"tool": point})
+    return Structure.from_matrices(
+        *(phi_inv.T @ np.diag(d) @ phi_inv for d in (m, c, TWO_K)), dofs=dofs, points={"tool": point}
+    )
 
 
 def two_mode_gy(freq_hz):

@@ -27,8 +27,12 @@ def test_a_system_unstable_without_cutting_is_refused():
 
 
 def test_an_undamped_mode_at_a_grid_frequency_is_reported_not_a_raw_linalg_error():
-    s = Structure(np.eye(1), np.zeros((1, 1)), np.array([[(2 * np.pi * 100.0) ** 2]]),
-                  points={"tool": Point("tool", ("y",), [[1.0]])})
+    s = Structure(
+        np.eye(1),
+        np.zeros((1, 1)),
+        np.array([[(2 * np.pi * 100.0) ** 2]]),
+        points={"tool": Point("tool", ("y",), [[1.0]])},
+    )
     with pytest.raises(ModelError, match="not stable without cutting"):
         lobes(s, OrthogonalCut.single(1e9), speed_rpm=[1000.0, 5000.0], n_speeds=10, freq_hz=[50.0, 100.0, 150.0])
 

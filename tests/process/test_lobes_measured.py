@@ -23,8 +23,9 @@ def receptance(f):
 
 
 def _truth():
-    res = minimize_scalar(lambda f: receptance(f).real, bounds=(500.0, 560.0), method="bounded",
-                          options={"xatol": 1e-9})
+    res = minimize_scalar(
+        lambda f: receptance(f).real, bounds=(500.0, 560.0), method="bounded", options={"xatol": 1e-9}
+    )
     return float(res.x), -1.0 / (2 * C0 * float(receptance(res.x).real))
 
 
@@ -48,8 +49,9 @@ def noisy(f, seed):
 
 
 def diagram(f, g):
-    return lobes(FRF(f, g[None, None, :]), OrthogonalCut.single(C0), speed_rpm=(3000.0, 12000.0), n_speeds=400,
-                 point=None)
+    return lobes(
+        FRF(f, g[None, None, :]), OrthogonalCut.single(C0), speed_rpm=(3000.0, 12000.0), n_speeds=400, point=None
+    )
 
 
 @pytest.mark.parametrize("kind", ["uniform", "log", "merged"])

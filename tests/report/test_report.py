@@ -70,8 +70,16 @@ def test_delta_study_is_referred_to_the_papers_delta(results):
         assert_allclose(change[0], np.abs(h[0] - ref).max() / np.abs(ref).max(), rtol=1e-12)
 
 
-FIGURES = ("table_v", "inertance_u", "inertance_v", "inertance_w", "lobes_grooving", "lobes_turning",
-           "delta_sensitivity", "stroke")
+FIGURES = (
+    "table_v",
+    "inertance_u",
+    "inertance_v",
+    "inertance_w",
+    "lobes_grooving",
+    "lobes_turning",
+    "delta_sensitivity",
+    "stroke",
+)
 
 
 def test_all_figures_render_headless(results, paper_quick_out):
@@ -89,16 +97,27 @@ def test_report_html_parses_and_embeds_the_figures(results, paper_quick_out, tmp
     parser.feed(text)
     assert parser.open == []
     # the report embeds the very PNG files the command wrote (one rendering per figure)
-    assert parser.images == ["data:image/png;base64," + base64.b64encode((paper_quick_out.folder / f"{name}.png")
-                                                                         .read_bytes()).decode("ascii") for name in FIGURES]
-    for needle in ("Table V", "Assumptions", "Calibration", "calibrated", "The assumptions that matter most",
-                   f"{1e3 * results.b_lim_min_m('grooving'):.2f}", f"{1e3 * results.b_lim_min_m('turning'):.2f}"):
+    assert parser.images == [
+        "data:image/png;base64,"
+        + base64.b64encode((paper_quick_out.folder / f"{name}.png").read_bytes()).decode("ascii")
+        for name in FIGURES
+    ]
+    for needle in (
+        "Table V",
+        "Assumptions",
+        "Calibration",
+        "calibrated",
+        "The assumptions that matter most",
+        f"{1e3 * results.b_lim_min_m('grooving'):.2f}",
+        f"{1e3 * results.b_lim_min_m('turning'):.2f}",
+    ):
         assert needle in text
     assert "not the one the calibration record describes" not in text
     assert render_report(results, {}).count("<img") == 0
     # write_report with PNGs at hand writes the same text
-    path = write_report(tmp_path / "report.html", results, pngs={n: (paper_quick_out.folder / f"{n}.png").read_bytes()
-                                                                  for n in FIGURES})
+    path = write_report(
+        tmp_path / "report.html", results, pngs={n: (paper_quick_out.folder / f"{n}.png").read_bytes() for n in FIGURES}
+    )
     assert path.read_text(encoding="utf-8") == text
 
 
@@ -116,7 +135,14 @@ def test_cli_paper_writes_everything(paper_quick_out):
     out = paper_quick_out.folder
     summary = json.loads((out / "summary.json").read_text())
     assert summary["dof_count"] > 0 and len(summary["damping_ratios"]) == 3
-    for name in ("report.html", "lobes_grooving.png", "lobes_grooving.svg", "table_v.csv", "inertance_u.csv", "stroke_U.csv"):
+    for name in (
+        "report.html",
+        "lobes_grooving.png",
+        "lobes_grooving.svg",
+        "table_v.csv",
+        "inertance_u.csv",
+        "stroke_U.csv",
+    ):
         assert (out / name).stat().st_size > 0
     assert "b_lim,min" in paper_quick_out.stdout
 

@@ -5,8 +5,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from chatterlab.dynamics import frf
-from chatterlab.report import render_report
 from chatterlab.models.paper import DIRECTIONS, SWEEP_MAX_FREQ_HZ
+from chatterlab.report import render_report
 
 
 @pytest.fixture
@@ -28,8 +28,14 @@ def test_swept_sine_inertance_u_matches_the_direct_frf(results):
     # tool.u -> tool.u by direct solves, at every 10th FFT bin of the estimate.
     est = results.swept_sine["u"]
     f = est.freq_hz[::10]
-    direct = frf(results.model.system(with_drive=True), f, outputs=["tool.u"], inputs=["tool.u"],
-                 form="inertance", method="direct").values[0, 0]
+    direct = frf(
+        results.model.system(with_drive=True),
+        f,
+        outputs=["tool.u"],
+        inputs=["tool.u"],
+        form="inertance",
+        method="direct",
+    ).values[0, 0]
     h = est.values[0, 0, ::10]
     assert est.form == "inertance" and est.outputs == ("tool.u",) and est.inputs == ("tool.u",)
     assert_allclose(np.abs(h), np.abs(direct), rtol=0.02)
@@ -42,8 +48,13 @@ def test_summary_reports_the_largest_magnitude_difference(results):
     assert set(s["swept_sine_max_rel_diff"]) == set(DIRECTIONS)
     for d in DIRECTIONS:
         est = results.swept_sine[d]
-        direct = frf(results.model.system(with_drive=True), est.freq_hz, outputs=[f"tool.{d}"], inputs=[f"tool.{d}"],
-                     form="inertance").values[0, 0]
+        direct = frf(
+            results.model.system(with_drive=True),
+            est.freq_hz,
+            outputs=[f"tool.{d}"],
+            inputs=[f"tool.{d}"],
+            form="inertance",
+        ).values[0, 0]
         expected = np.max(np.abs(np.abs(est.values[0, 0]) - np.abs(direct)) / np.abs(direct))
         assert_allclose(s["swept_sine_max_rel_diff"][d], expected, rtol=1e-3)
         assert s["swept_sine_max_rel_diff"][d] < 0.02

@@ -106,8 +106,23 @@ def test_overflow_is_a_breakdown_not_a_verdict(capsys):
     with pytest.raises(ModelError, match=r"numerical breakdown of the cut at width b = 1 m .* with the step 1e-05 s"):
         simulate(sdof(), duration_s=3.0, dt_s=1e-5, forces=[regen], x0=[1e-6, 0.0])
     # on the command line: one line, exit 2
-    assert main(["simulate", "--model", str(MODEL), "--speed-rpm", "3380", "--width-mm", "1000", "--duration", "3",
-                 "--no-loss-of-contact"]) == 2
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                str(MODEL),
+                "--speed-rpm",
+                "3380",
+                "--width-mm",
+                "1000",
+                "--duration",
+                "3",
+                "--no-loss-of-contact",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert "numerical breakdown" in err and "\n" not in err and "Traceback" not in err
 

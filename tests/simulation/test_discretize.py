@@ -38,7 +38,9 @@ def test_free_response_is_exact(method):
 def test_step_response_with_zoh_is_exact_for_a_coarse_step(method):
     # ZOH of a constant force is exact whatever the step: 4 steps per period here.
     t = np.arange(101) * 2.5e-3
-    r = simulate(sdof(), duration_s=0.25, dt_s=2.5e-3, inputs={"tool.u": np.full(t.size, 100.0)}, hold="zoh", method=method)
+    r = simulate(
+        sdof(), duration_s=0.25, dt_s=2.5e-3, inputs={"tool.u": np.full(t.size, 100.0)}, hold="zoh", method=method
+    )
     expected = 100.0 / K + homogeneous(r.t, -100.0 / K, 0.0)
     assert_allclose(r["tool.u"], expected, rtol=0, atol=1e-9 * 100.0 / K)
 
@@ -103,8 +105,13 @@ def test_long_runs_match_dense_stepping(method):
 
 def test_lifted_blocks_match_stepping_for_several_inputs_and_outputs():
     rng = np.random.default_rng(5)
-    ss = Structure.from_modal([80.0, 130.0, 300.0], [0.03, 0.02, 0.05], k=[1e7, 2e7, 3e7],
-                              mode_directions=[[1, 0], [0.6, 0.8], [0, 1]], directions=("u", "v")).to_state_space()
+    ss = Structure.from_modal(
+        [80.0, 130.0, 300.0],
+        [0.03, 0.02, 0.05],
+        k=[1e7, 2e7, 3e7],
+        mode_directions=[[1, 0], [0.6, 0.8], [0, 1]],
+        directions=("u", "v"),
+    ).to_state_space()
     d = discretize(ss.A, ss.B, 2e-4, hold="foh")
     U = rng.standard_normal((2, 777))
     x0 = 1e-7 * rng.standard_normal(ss.n_states)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from chatterlab.dynamics import Point, Structure
 from chatterlab.drive import PMSM, Cascade, FeedDrive, SaturationLimits, couple
+from chatterlab.dynamics import Point, Structure
 from chatterlab.errors import ModelError
 from chatterlab.simulation import simulate
 from chatterlab.simulation.saturation import DriveSaturation
@@ -21,9 +21,13 @@ def axis_structure() -> Structure:
     nut = np.array([[a * a, -a, 0], [-a, 1, 0], [0, 0, 0.0]])
     tool = np.array([[0, 0, 0], [0, 1, -1], [0, -1, 1.0]])
     M = np.diag([1.2e-3, 40.0, 5.0])
-    return Structure.from_matrices(M, 2e3 * nut + 1e3 * tool, 4e8 * nut + 2e8 * tool,
-                                   dofs=("rotor.rz", "slide.x", "tool.x"),
-                                   points={"tool": Point("tool", ("u",), np.array([[0, 0, 1.0]]))})
+    return Structure.from_matrices(
+        M,
+        2e3 * nut + 1e3 * tool,
+        4e8 * nut + 2e8 * tool,
+        dofs=("rotor.rz", "slide.x", "tool.x"),
+        points={"tool": Point("tool", ("u",), np.array([[0, 0, 1.0]]))},
+    )
 
 
 def run(limits: SaturationLimits, *, with_limits: bool = True):
@@ -68,8 +72,14 @@ def test_the_voltage_is_clipped_and_drives_the_coil(anti_windup, tracking):
 
 
 def test_limits_need_the_coupled_system():
-    drive = FeedDrive("U", PMSM.paper_table_iv(), Cascade.paper_table_iv(limits=SaturationLimits(current_a=1.0)),
-                      "rotor.rz", "tool.u", LEAD)
+    drive = FeedDrive(
+        "U",
+        PMSM.paper_table_iv(),
+        Cascade.paper_table_iv(limits=SaturationLimits(current_a=1.0)),
+        "rotor.rz",
+        "tool.u",
+        LEAD,
+    )
     with pytest.raises(ModelError, match="no state 'U.current'"):
         simulate(axis_structure(), duration_s=0.01, dt_s=DT, forces=[DriveSaturation(drive)])
     with pytest.raises(ModelError, match="FeedDrive"):
@@ -87,8 +97,18 @@ def test_chatter_of_the_drive_coupled_axis_grows_at_the_exact_root():
     speed = 4800.0
     b = 1.2 * lobes(ss, cut, speed_rpm=(4000.0, 5000.0), n_speeds=201).envelope_at(speed)
     root = characteristic_roots(ss, cut, speed_rpm=speed, width_m=b, point="tool").roots[0]
-    run = simulate_chatter(ss, cut, speed_rpm=speed, width_m=b, feed_m=1e-4, duration_s=1.0, dt_s=2e-5,
-                           loss_of_contact=False, drives=(drive,), resolve_hz=3000.0)
+    run = simulate_chatter(
+        ss,
+        cut,
+        speed_rpm=speed,
+        width_m=b,
+        feed_m=1e-4,
+        duration_s=1.0,
+        dt_s=2e-5,
+        loss_of_contact=False,
+        drives=(drive,),
+        resolve_hz=3000.0,
+    )
     assert root.real > 0 and not run.stable
     # the next root (474 Hz) is 1.6 1/s to the left: one second lets the rightmost one dominate
     assert_allclose(run.growth.growth_rate_per_s, root.real, rtol=0, atol=0.1)

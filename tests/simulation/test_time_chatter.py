@@ -41,7 +41,9 @@ def newton_rightmost_root(b, speed_rpm):
     for w0 in np.linspace(0.5 * wn, 2.0 * wn, 40):
         lam = complex(0.0, w0)
         for _ in range(80):
-            step = (m * lam**2 + c * lam + K + kc * (1 - np.exp(-lam * T))) / (2 * m * lam + c + kc * T * np.exp(-lam * T))
+            step = (m * lam**2 + c * lam + K + kc * (1 - np.exp(-lam * T))) / (
+                2 * m * lam + c + kc * T * np.exp(-lam * T)
+            )
             lam -= step
             if abs(step) < 1e-12 * abs(lam):
                 break
@@ -96,8 +98,9 @@ def test_the_step_error_of_the_growth_rate_shrinks_with_the_step():
 
 def test_with_loss_of_contact_an_unstable_cut_settles_to_bounded_chatter():
     b = 1.1 * envelope(sdof())[2]
-    linear = simulate_chatter(sdof(), CUT, speed_rpm=SPEEDS_RPM[2], width_m=b, feed_m=1e-4, duration_s=3.0,
-                              loss_of_contact=False)
+    linear = simulate_chatter(
+        sdof(), CUT, speed_rpm=SPEEDS_RPM[2], width_m=b, feed_m=1e-4, duration_s=3.0, loss_of_contact=False
+    )
     bounded = simulate_chatter(sdof(), CUT, speed_rpm=SPEEDS_RPM[2], width_m=b, feed_m=1e-4, duration_s=3.0)
     assert linear.growth.growth_rate_per_s > 3.0 and not linear.stable
     assert not bounded.stable

@@ -18,8 +18,18 @@ def test_grooving_above_the_lobe_grows_at_the_exact_root():
     speed = diagram.speed_rpm_at_min
     b = 1.1 * float(diagram.envelope_at(speed))
     root = characteristic_roots(ss, cut, speed_rpm=speed, width_m=b, point=cs.point).roots[0]
-    run = simulate_chatter(ss, cut, point=cs.point, speed_rpm=speed, width_m=b, feed_m=1e-4, duration_s=1.5,
-                           loss_of_contact=False, resolve_hz=2000.0, drives=cs.drives)
+    run = simulate_chatter(
+        ss,
+        cut,
+        point=cs.point,
+        speed_rpm=speed,
+        width_m=b,
+        feed_m=1e-4,
+        duration_s=1.5,
+        loss_of_contact=False,
+        resolve_hz=2000.0,
+        drives=cs.drives,
+    )
     assert root.real > 0 and not run.stable
     assert_allclose(run.growth.growth_rate_per_s, root.real, rtol=0, atol=0.1)
     assert_allclose(run.growth.freq_hz, abs(root.imag) / (2 * np.pi), rtol=1e-3)

@@ -16,8 +16,23 @@ MODEL = Path(__file__).resolve().parents[2] / "examples" / "sdof_model.toml"
 
 def test_simulate_writes_the_summary_and_the_plot(tmp_path, capsys):
     out, png = tmp_path / "run.json", tmp_path / "run.png"
-    code = main(["simulate", "--model", str(MODEL), "--speed-rpm", "3000", "--width-mm", "0.5", "--duration", "1.0",
-                 "--json", str(out), "--plot", str(png)])
+    code = main(
+        [
+            "simulate",
+            "--model",
+            str(MODEL),
+            "--speed-rpm",
+            "3000",
+            "--width-mm",
+            "0.5",
+            "--duration",
+            "1.0",
+            "--json",
+            str(out),
+            "--plot",
+            str(png),
+        ]
+    )
     assert code == 0
     data = json.loads(out.read_text())
     assert data["stable"] is True and data["growth_rate_per_s"] < 0
@@ -27,8 +42,24 @@ def test_simulate_writes_the_summary_and_the_plot(tmp_path, capsys):
 
 def test_simulate_an_unstable_cut_chatters_near_the_mode(tmp_path):
     out = tmp_path / "run.json"
-    assert main(["simulate", "--model", str(MODEL), "--speed-rpm", "3380", "--width-mm", "1.0", "--duration", "1.5",
-                 "--json", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                str(MODEL),
+                "--speed-rpm",
+                "3380",
+                "--width-mm",
+                "1.0",
+                "--duration",
+                "1.5",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
     assert data["stable"] is False and data["fraction_out_of_cut"] > 0
     assert 150.0 < data["chatter_freq_hz"] < 165.0

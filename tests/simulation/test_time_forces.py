@@ -22,8 +22,15 @@ def undamped(direction="u"):
 
 
 def test_stribeck_curve_values_and_sign():
-    fr = GuidewayFriction("tool.u", normal_load_n=1000.0, mu=0.1, mu_static=0.2,
-                          stribeck_velocity_m_s=1e-3, regularization_velocity_m_s=1e-5, viscous_n_s_m=50.0)
+    fr = GuidewayFriction(
+        "tool.u",
+        normal_load_n=1000.0,
+        mu=0.1,
+        mu_static=0.2,
+        stribeck_velocity_m_s=1e-3,
+        regularization_velocity_m_s=1e-5,
+        viscous_n_s_m=50.0,
+    )
     assert_allclose(fr.force(1.0), -100.0 - 50.0, rtol=1e-12)  # far above v_St: Coulomb + viscous
     assert_allclose(fr.force(-1.0), 150.0, rtol=1e-12)
     assert_allclose(fr.force(1e-3), -(100.0 + 100.0 * np.exp(-1.0)) - 0.05, rtol=1e-12)
@@ -70,7 +77,9 @@ def _cut_run(feed_m, loss_of_contact=True):
 def test_loss_of_contact_and_the_surface_memory_rule():
     feed = 20e-6
     regen, r = _cut_run(feed)
-    y, s, chip, force, contact = (r[n] for n in ("tool.y", "cut.surface_m", "cut.chip_thickness_m", "cut.force_n", "cut.in_cut"))
+    y, s, chip, force, contact = (
+        r[n] for n in ("tool.y", "cut.surface_m", "cut.chip_thickness_m", "cut.force_n", "cut.in_cut")
+    )
     steady = regen.stiffness_n_m * feed / K  # before t = 0: the surface of the steady cut, static deflection
     delayed = np.concatenate([np.full(200, steady), s[:-200]])  # s(t − T_d)
     assert_allclose(chip, -feed + y - delayed, rtol=0, atol=1e-18)
@@ -130,13 +139,17 @@ def test_bad_force_elements_are_refused():
     with pytest.raises(ModelError, match="unknown input 'spindle.u'"):
         simulate(undamped(), duration_s=0.1, dt_s=1e-4, forces=[RegenerativeCut(cut, 1e-3, 1000.0, point="spindle")])
     with pytest.raises(ModelError, match="unknown output 'slide.u'"):
-        simulate(undamped(), duration_s=0.1, dt_s=1e-4, forces=[GuidewayFriction("slide.u", normal_load_n=10.0, mu=0.1)])
+        simulate(
+            undamped(), duration_s=0.1, dt_s=1e-4, forces=[GuidewayFriction("slide.u", normal_load_n=10.0, mu=0.1)]
+        )
 
 
 def test_a_step_too_coarse_is_refused_or_substepped():
     cut = RegenerativeCut(OrthogonalCut.single(2e9, direction="u"), 1e-4, 3000.0)
     # the binding mode is the one in the cut, stiffened by C0·b = 2e5 N/m: f_n·sqrt(1 + C0·b/k) = 100.995 Hz
-    with pytest.raises(ModelError, match=r"too coarse for the mode at 100.995 Hz \(ζ = 0\) in the cut \(C0·b = 2e\+05 N/m"):
+    with pytest.raises(
+        ModelError, match=r"too coarse for the mode at 100.995 Hz \(ζ = 0\) in the cut \(C0·b = 2e\+05 N/m"
+    ):
         simulate(undamped(), duration_s=0.1, dt_s=2e-3, forces=[cut])
     with pytest.raises(ModelError, match=r"too coarse for the delay"):
         simulate(undamped(), duration_s=0.1, dt_s=1e-4, forces=[RegenerativeCut(cut.cut, 1e-4, 400000.0)])
@@ -174,12 +187,23 @@ def test_the_stribeck_dip_drives_stick_slip_and_coulomb_does_not():
     from chatterlab.dynamics import Point
 
     m, k, v_d = 10.0, 1e5, 5e-3
-    s = Structure.from_matrices([[m]], [[2 * 0.01 * np.sqrt(k * m)]], [[k]], dofs=("x",),
-                                points={"slide": Point("slide", ("u",), np.array([[1.0]]))})
+    s = Structure.from_matrices(
+        [[m]],
+        [[2 * 0.01 * np.sqrt(k * m)]],
+        [[k]],
+        dofs=("x",),
+        points={"slide": Point("slide", ("u",), np.array([[1.0]]))},
+    )
     late = {}
     for mu_static in (0.15, 0.10):
-        fr = GuidewayFriction("slide.u", normal_load_n=1000.0, mu=0.10, mu_static=mu_static,
-                              stribeck_velocity_m_s=1e-3, regularization_velocity_m_s=2e-4)
+        fr = GuidewayFriction(
+            "slide.u",
+            normal_load_n=1000.0,
+            mu=0.10,
+            mu_static=mu_static,
+            stribeck_velocity_m_s=1e-3,
+            regularization_velocity_m_s=2e-4,
+        )
         r = simulate(s, duration_s=0.6, dt_s=1e-5, inputs={"slide.u": lambda t: k * v_d * t}, forces=[fr])
         late[mu_static] = r["friction[slide.u].velocity_m_s"][r.t > 0.3]
     stick_slip, sliding = late[0.15], late[0.10]

@@ -77,8 +77,14 @@ def test_worker_killed_mid_study_every_point_once(write_study, tmp_path, cluster
             killed.append(address)
 
     try:
-        summary = run_sweep(sweep, tmp_path / "out", scheduler=cluster.scheduler_address, batch_size=4,
-                            progress=False, on_batch=kill_a_worker_once)
+        summary = run_sweep(
+            sweep,
+            tmp_path / "out",
+            scheduler=cluster.scheduler_address,
+            batch_size=4,
+            progress=False,
+            on_batch=kill_a_worker_once,
+        )
     finally:
         client.close()
     assert killed

@@ -122,18 +122,48 @@ def test_hash_follows_the_definition_and_the_model(write_study, tmp_path):
 @pytest.mark.parametrize(
     "change, message",
     [
-        (('"grid"', '"random"'), r"study.toml: \[study\].combination: expected one of \['grid', 'one_at_a_time', 'monte_carlo'\], got 'random'"),
-        (('"sdof_model.toml"', '"nowhere.toml"'), r"study.toml: \[study\].model: model file .*nowhere.toml' does not exist"),
-        (('"sdof_model.toml"', '"no_such_builtin"'), r"\[study\].model: 'no_such_builtin' is neither a .toml file nor a built-in"),
-        (("modes[0].zeta", "modes[3].zeta"), r"\[\[parameters\]\]\[0\].path \(model .*sdof_model.toml\): .*has 1 entries, no index 3"),
-        (("linspace = [1e9, 3e9, 3]", "linspace = [1e9, 3e9]"), r"\[\[parameters\]\]\[1\].linspace: expected \[first, last, n\]"),
-        (("linspace = [1e9, 3e9, 3]", "linspace = [1e9, 3e9, 0]"), r"\[\[parameters\]\]\[1\].linspace: the count n must be an integer >= 1"),
-        (("linspace = [1e9, 3e9, 3]", "logspace = [0, 3e9, 3]"), r"\[\[parameters\]\]\[1\].logspace: expected \[first, last, n\] with first, last > 0"),
-        (("linspace = [1e9, 3e9, 3]", 'distribution = "uniform"\nlow = 1\nhigh = 2'), r"a grid study needs values/linspace/logspace; \['cut.c0'\] have distributions"),
-        (("values = [0.01, 0.02]", "values = [0.01]\nlinspace = [1, 2, 2]"), r"\[\[parameters\]\]\[0\]: expected exactly one of values, linspace, logspace or distribution"),
+        (
+            ('"grid"', '"random"'),
+            r"study.toml: \[study\].combination: expected one of \['grid', 'one_at_a_time', 'monte_carlo'\], got 'random'",
+        ),
+        (
+            ('"sdof_model.toml"', '"nowhere.toml"'),
+            r"study.toml: \[study\].model: model file .*nowhere.toml' does not exist",
+        ),
+        (
+            ('"sdof_model.toml"', '"no_such_builtin"'),
+            r"\[study\].model: 'no_such_builtin' is neither a .toml file nor a built-in",
+        ),
+        (
+            ("modes[0].zeta", "modes[3].zeta"),
+            r"\[\[parameters\]\]\[0\].path \(model .*sdof_model.toml\): .*has 1 entries, no index 3",
+        ),
+        (
+            ("linspace = [1e9, 3e9, 3]", "linspace = [1e9, 3e9]"),
+            r"\[\[parameters\]\]\[1\].linspace: expected \[first, last, n\]",
+        ),
+        (
+            ("linspace = [1e9, 3e9, 3]", "linspace = [1e9, 3e9, 0]"),
+            r"\[\[parameters\]\]\[1\].linspace: the count n must be an integer >= 1",
+        ),
+        (
+            ("linspace = [1e9, 3e9, 3]", "logspace = [0, 3e9, 3]"),
+            r"\[\[parameters\]\]\[1\].logspace: expected \[first, last, n\] with first, last > 0",
+        ),
+        (
+            ("linspace = [1e9, 3e9, 3]", 'distribution = "uniform"\nlow = 1\nhigh = 2'),
+            r"a grid study needs values/linspace/logspace; \['cut.c0'\] have distributions",
+        ),
+        (
+            ("values = [0.01, 0.02]", "values = [0.01]\nlinspace = [1, 2, 2]"),
+            r"\[\[parameters\]\]\[0\]: expected exactly one of values, linspace, logspace or distribution",
+        ),
         (('"b_lim_min"', '"b_lim_max"'), r"record.outputs: expected distinct names from"),
         (("speed_rpm = [1000, 5000, 5]", ""), r"record.speed_rpm: required to record lobe outputs"),
-        (("[record]", "[record]\ncuts = [\"grooving\"]"), r"\[record\].cuts: expected a list of the model's cuts \['cut'\], got \['grooving'\]"),
+        (
+            ("[record]", '[record]\ncuts = ["grooving"]'),
+            r"\[record\].cuts: expected a list of the model's cuts \['cut'\], got \['grooving'\]",
+        ),
         (("[record]", "[records]"), r"unknown table\(s\) \['records'\]"),
     ],
 )
@@ -150,7 +180,10 @@ def test_validation_names_file_table_key_and_expectation(write_study, change, me
         (("sigma = 0.2", "sigma = -0.2"), r"\[\[parameters\]\]\[0\].sigma: expected a number > 0"),
         (("low = 1e7", "low = 4e7"), r"\[\[parameters\]\]\[2\]: uniform needs low < high"),
         (("std = 1e8", "sigma = 1e8"), r"\[\[parameters\]\]\[1\].sigma: not an argument of a normal distribution"),
-        (('"normal"', '"beta"'), r"\[\[parameters\]\]\[1\].distribution: expected one of \['uniform', 'normal', 'lognormal'\]"),
+        (
+            ('"normal"', '"beta"'),
+            r"\[\[parameters\]\]\[1\].distribution: expected one of \['uniform', 'normal', 'lognormal'\]",
+        ),
     ],
 )
 def test_monte_carlo_validation(write_study, change, message):

@@ -62,7 +62,10 @@ def test_tornado_of_a_one_at_a_time_study_is_the_closed_form(write_study, tmp_pa
     with pytest.raises(ConfigError, match=r"mode: 'damping_ratio' holds 1 modes; expected mode = 0 … 0, got None"):
         tornado(results, "damping_ratio")
     assert sorted(report_figures(results)) == [
-        "sensitivity_b_lim_min", "sensitivity_damping_ratio_mode1", "tornado_b_lim_min", "tornado_damping_ratio_mode1",
+        "sensitivity_b_lim_min",
+        "sensitivity_damping_ratio_mode1",
+        "tornado_b_lim_min",
+        "tornado_damping_ratio_mode1",
     ]
 
 
@@ -70,11 +73,18 @@ def _results_with_envelopes(envelopes, status):
     n, n_speed = envelopes.shape
     return SweepResults(
         study={"name": "hand-made", "combination": "monte_carlo", "parameters": [{"base": 0.0, "grid": None}]},
-        parameters=np.zeros((n, 1)), paths=("p",), parameter_units=("",),
-        outputs={"envelope": envelopes}, output_units={"envelope": "m"},
-        status=np.asarray(status, dtype=np.int8), errors=np.array([""] * n, dtype=object),
-        warnings=np.array([""] * n, dtype=object), seconds=np.zeros(n),
-        speed_rpm=np.linspace(1000, 2000, n_speed), study_hash="", model_hash="",
+        parameters=np.zeros((n, 1)),
+        paths=("p",),
+        parameter_units=("",),
+        outputs={"envelope": envelopes},
+        output_units={"envelope": "m"},
+        status=np.asarray(status, dtype=np.int8),
+        errors=np.array([""] * n, dtype=object),
+        warnings=np.array([""] * n, dtype=object),
+        seconds=np.zeros(n),
+        speed_rpm=np.linspace(1000, 2000, n_speed),
+        study_hash="",
+        model_hash="",
     )
 
 
@@ -153,7 +163,10 @@ def test_cross_slide_example_addresses_the_paper_parameters(tmp_path):
     assert sweep.builder == "cross_slide" and sweep.n_points == 14
     assert_allclose([p.base for p in sweep.parameters], [5e10, 5e10, 2e9, 22.5], rtol=0)  # paper Ch. V
     assert list(sweep.record.columns())[:4] == [
-        "b_lim_min.grooving", "b_lim_min.turning", "chatter_freq_hz.grooving", "chatter_freq_hz.turning",
+        "b_lim_min.grooving",
+        "b_lim_min.turning",
+        "chatter_freq_hz.grooving",
+        "chatter_freq_hz.turning",
     ]
     one_point = dataclasses.replace(
         sweep,

@@ -58,7 +58,11 @@ def test_sdof_study_matches_the_closed_form_point_by_point(write_study, tmp_path
     results = read_store(tmp_path / "out")
     _check_closed_form(results, closed_form_b_lim_min)
     assert results.output_units == {
-        "b_lim_min": "m", "chatter_freq_hz": "Hz", "envelope": "m", "natural_freq_hz": "Hz", "damping_ratio": "1",
+        "b_lim_min": "m",
+        "chatter_freq_hz": "Hz",
+        "envelope": "m",
+        "natural_freq_hz": "Hz",
+        "damping_ratio": "1",
     }
     assert results.study_hash == sweep.study_hash and results.model_hash == sweep.model_hash
     assert_allclose(results.speed_rpm, np.linspace(2000, 9000, 8), rtol=0)
@@ -117,8 +121,20 @@ def test_killed_process_resumes(write_study, tmp_path, closed_form_b_lim_min):
     """SIGKILL the `chatterlab sweep` process once it has stored points; the store resumes."""
     sweep_file = write_study(STUDY.format(n_zeta=200))
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "chatterlab.cli", "sweep", str(sweep_file), "--out", str(out),
-           "--workers", "0", "--batch-size", "20", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "chatterlab.cli",
+        "sweep",
+        str(sweep_file),
+        "--out",
+        str(out),
+        "--workers",
+        "0",
+        "--batch-size",
+        "20",
+        "--quiet",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     finished = 0
     deadline = time.monotonic() + 60
@@ -141,7 +157,9 @@ def test_killed_process_resumes(write_study, tmp_path, closed_form_b_lim_min):
 
 
 def test_store_of_another_study_is_refused(write_study, tmp_path):
-    run_sweep(Sweep.from_toml(write_study(STUDY.format(n_zeta=2), "a.toml")), tmp_path / "out", workers=0, progress=False)
+    run_sweep(
+        Sweep.from_toml(write_study(STUDY.format(n_zeta=2), "a.toml")), tmp_path / "out", workers=0, progress=False
+    )
     other = Sweep.from_toml(write_study(STUDY.format(n_zeta=3), "b.toml"))
     with pytest.raises(ConfigError, match=r"study.h5: holds another study \(hash [0-9a-f]{12}…, this one"):
         run_sweep(other, tmp_path / "out", workers=0, progress=False)
@@ -199,7 +217,9 @@ def test_an_output_of_the_wrong_shape_fails_that_point_only(write_study, tmp_pat
 
 
 def scalar_envelope(data, record, *, builder, source):
-    return {column: np.zeros(()) if column == "envelope" else np.zeros(record.shape(column)) for column in record.columns()}
+    return {
+        column: np.zeros(()) if column == "envelope" else np.zeros(record.shape(column)) for column in record.columns()
+    }
 
 
 def test_killed_local_worker_breaks_the_pool_and_the_study_completes(write_study, tmp_path, closed_form_b_lim_min):
@@ -233,8 +253,8 @@ def doubtful(data, record, *, builder, source):
 
     from chatterlab.studies import evaluate_model
 
-    warnings.warn("first doubt", UserWarning)
-    warnings.warn("second doubt", RuntimeWarning)
+    warnings.warn("first doubt", UserWarning, stacklevel=2)
+    warnings.warn("second doubt", RuntimeWarning, stacklevel=2)
     return evaluate_model(data, record, builder=builder, source=source)
 
 
@@ -266,8 +286,20 @@ def test_killed_runner_takes_its_local_workers_with_it(write_study, tmp_path):
     psutil = pytest.importorskip("psutil")
     sweep_file = write_study(STUDY.format(n_zeta=400))
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "chatterlab.cli", "sweep", str(sweep_file), "--out", str(out),
-           "--workers", "2", "--batch-size", "5", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "chatterlab.cli",
+        "sweep",
+        str(sweep_file),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--batch-size",
+        "5",
+        "--quiet",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     runner = psutil.Process(proc.pid)
     workers, finished = [], 0

@@ -23,8 +23,11 @@ def register(subparsers) -> None:
     )
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (default: results)")
     p.add_argument("--model", metavar="FILE", help="a cross-slide model file to use instead of the built-in one")
-    p.add_argument("--quick", action="store_true",
-                   help="coarser grids and shorter sweeps (a smoke test; the numbers of b_lim,min stay exact)")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="coarser grids and shorter sweeps (a smoke test; the numbers of b_lim,min stay exact)",
+    )
     file_options(p, inputs=("--model",), outputs={"--out": "folder"})
     p.set_defaults(run=run)
 
@@ -38,8 +41,15 @@ def _write_data(folder: Path, results) -> None:
     _csv(
         folder / "table_v.csv",
         "mode,measured_freq_hz,measured_damping,paper_freq_hz,paper_damping,freq_hz,damping",
-        [np.arange(1, len(t["freq_hz"]) + 1), t["measured_freq_hz"], t["measured_damping"], t["paper_freq_hz"],
-         t["paper_damping"], t["freq_hz"], t["damping"]],
+        [
+            np.arange(1, len(t["freq_hz"]) + 1),
+            t["measured_freq_hz"],
+            t["measured_damping"],
+            t["paper_freq_hz"],
+            t["paper_damping"],
+            t["freq_hz"],
+            t["damping"],
+        ],
     )
     for d in ("u", "v", "w"):
         h, h0 = results.inertance[d], results.inertance[f"{d} (no drives)"]
@@ -49,27 +59,45 @@ def _write_data(folder: Path, results) -> None:
         hs = est.values[0, 0]
         re_s = np.interp(results.freq_hz, est.freq_hz, hs.real, left=np.nan, right=np.nan)
         im_s = np.interp(results.freq_hz, est.freq_hz, hs.imag, left=np.nan, right=np.nan)
-        _csv(folder / f"inertance_{d}.csv",
-             "freq_hz,re_drives,im_drives,re_rotors_held,im_rotors_held,re_swept_sine,im_swept_sine",
-             [results.freq_hz, h.real, h.imag, h0.real, h0.imag, re_s, im_s])
+        _csv(
+            folder / f"inertance_{d}.csv",
+            "freq_hz,re_drives,im_drives,re_rotors_held,im_rotors_held,re_swept_sine,im_swept_sine",
+            [results.freq_hz, h.real, h.imag, h0.real, h0.imag, re_s, im_s],
+        )
     for (op, with_drive), diagram in results.lobes.items():
         diagram.to_csv(folder / f"lobes_{op}_{'drives' if with_drive else 'rotors_held'}.csv")
-    _csv(folder / "delta_sensitivity.csv", "delta_n_s_per_m3,b_lim_min_grooving_m,b_lim_min_turning_m",
-         [results.delta, results.delta_b_lim_m["grooving"], results.delta_b_lim_m["turning"]])
+    _csv(
+        folder / "delta_sensitivity.csv",
+        "delta_n_s_per_m3,b_lim_min_grooving_m,b_lim_min_turning_m",
+        [results.delta, results.delta_b_lim_m["grooving"], results.delta_b_lim_m["turning"]],
+    )
     for axis, op in (("U", "grooving"), ("W", "turning")):
-        _csv(folder / f"stroke_{axis}.csv", f"nut_distance_mm,b_lim_min_{op}_m", [results.stroke_mm[axis], results.stroke_b_lim_m[axis]])
+        _csv(
+            folder / f"stroke_{axis}.csv",
+            f"nut_distance_mm,b_lim_min_{op}_m",
+            [results.stroke_mm[axis], results.stroke_b_lim_m[axis]],
+        )
 
 
 def _print_summary(s: dict, out: Path) -> None:
     print("chatterlab paper — the cross slide of Ondrášek")
     print(f"{'mode':<10}{'paper f [Hz]':>14}{'f [Hz]':>10}{'paper ζ [%]':>13}{'ζ [%]':>8}")
     for i, (fp, f, zp, z) in enumerate(
-        zip(s["paper_natural_frequencies_hz"], s["natural_frequencies_hz"], s["paper_damping_ratios"], s["damping_ratios"])
+        zip(
+            s["paper_natural_frequencies_hz"],
+            s["natural_frequencies_hz"],
+            s["paper_damping_ratios"],
+            s["damping_ratios"],
+        )
     ):
         print(f"{i + 1:<10}{fp:>14.1f}{f:>10.1f}{100 * zp:>13.1f}{100 * z:>8.2f}")
-    print(f"grooving b_lim,min: {1e3 * s['b_lim_min_grooving_m']:.2f} mm (paper {1e3 * s['paper_b_lim_min_grooving_m']:.1f} mm); "
-          f"rotors held {1e3 * s['b_lim_min_grooving_no_drives_m']:.2f} mm")
-    print(f"turning  b_lim,min: {1e3 * s['b_lim_min_turning_m']:.2f} mm; rotors held {1e3 * s['b_lim_min_turning_no_drives_m']:.2f} mm")
+    print(
+        f"grooving b_lim,min: {1e3 * s['b_lim_min_grooving_m']:.2f} mm (paper {1e3 * s['paper_b_lim_min_grooving_m']:.1f} mm); "
+        f"rotors held {1e3 * s['b_lim_min_grooving_no_drives_m']:.2f} mm"
+    )
+    print(
+        f"turning  b_lim,min: {1e3 * s['b_lim_min_turning_m']:.2f} mm; rotors held {1e3 * s['b_lim_min_turning_no_drives_m']:.2f} mm"
+    )
     print(f"DOF: {s['dof_count']} (paper {s['paper_dof_count']})")
     print(f"report: {out / 'report.html'}")
 

@@ -73,8 +73,10 @@ class FRF:
     inputs: tuple[str, ...] = ()
 
     def __repr__(self) -> str:
-        return (f"FRF({self.form} {self.unit}, {_repr.channels(self.outputs, self.inputs)}, "
-                f"{self.freq_hz.size} freqs {_repr.span(self.freq_hz, 'Hz')})")
+        return (
+            f"FRF({self.form} {self.unit}, {_repr.channels(self.outputs, self.inputs)}, "
+            f"{self.freq_hz.size} freqs {_repr.span(self.freq_hz, 'Hz')})"
+        )
 
     def __post_init__(self) -> None:
         f = v.increasing_grid(self.freq_hz, "freq_hz")
@@ -127,7 +129,7 @@ class FRF:
             raise ModelError(f"unknown FRF {what} {name!r}; expected one of {list(names)}") from None
 
     # ----------------------------------------------------------------- conversions
-    def to(self, form: Form) -> "FRF":
+    def to(self, form: Form) -> FRF:
         """The same data as ``form``; multiplies by ``(jω)^Δ``.
 
         Converting mobility or inertance *to* receptance divides by ``jω`` or ``-ω²``, undefined at
@@ -155,7 +157,7 @@ class FRF:
         jw = 2j * np.pi * f
         return replace(self, freq_hz=f, values=vals * jw**delta, form=form)
 
-    def select(self, *, outputs: Sequence[str] | None = None, inputs: Sequence[str] | None = None) -> "FRF":
+    def select(self, *, outputs: Sequence[str] | None = None, inputs: Sequence[str] | None = None) -> FRF:
         """A subset of outputs and inputs.
 
         Parameters
@@ -163,8 +165,16 @@ class FRF:
         outputs, inputs : sequence of str, optional
             Channel names to keep, in this order; default: all.
         """
-        oo = [self._index(self.outputs, o, "output") for o in outputs] if outputs is not None else list(range(len(self.outputs)))
-        ii = [self._index(self.inputs, i, "input") for i in inputs] if inputs is not None else list(range(len(self.inputs)))
+        oo = (
+            [self._index(self.outputs, o, "output") for o in outputs]
+            if outputs is not None
+            else list(range(len(self.outputs)))
+        )
+        ii = (
+            [self._index(self.inputs, i, "input") for i in inputs]
+            if inputs is not None
+            else list(range(len(self.inputs)))
+        )
         return replace(
             self,
             values=self.values[np.ix_(oo, ii)],
@@ -185,7 +195,9 @@ class FRF:
         }
 
     # ----------------------------------------------------------------- plotting
-    def plot(self, ax=None, *, kind: Literal["re_im", "bode"] = "re_im", output: str | None = None, input: str | None = None):
+    def plot(
+        self, ax=None, *, kind: Literal["re_im", "bode"] = "re_im", output: str | None = None, input: str | None = None
+    ):
         """Plot one response: real and imaginary parts (as the paper's Figs. 6–8) or magnitude/phase.
 
         Returns an array of two axes.

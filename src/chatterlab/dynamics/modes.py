@@ -12,9 +12,9 @@ Roots that are zero up to rounding are rigid-body roots (see :func:`_rigid_thres
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 from scipy import linalg
@@ -77,8 +77,10 @@ class Modes:
     def __repr__(self) -> str:
         state = "stable" if self.stable else f"unstable (max Re λ {self.max_real_part:.4g} 1/s)"
         rigid = f", {self.n_rigid_body} rigid-body" if self.n_rigid_body else ""
-        return (f"Modes({self.freq_hz.size} modes {_repr.span(self.freq_hz, 'Hz')}, "
-                f"ζ {_repr.span(self.zeta, '%', 100.0, '.3g')}{rigid}, {len(self.coordinates)} coordinates, {state})")
+        return (
+            f"Modes({self.freq_hz.size} modes {_repr.span(self.freq_hz, 'Hz')}, "
+            f"ζ {_repr.span(self.zeta, '%', 100.0, '.3g')}{rigid}, {len(self.coordinates)} coordinates, {state})"
+        )
 
     def __len__(self) -> int:
         return self.freq_hz.size

@@ -70,8 +70,10 @@ class StateSpace:
         object.__setattr__(self, "states", _names(self.states, n, "x", "states"))
 
     def __repr__(self) -> str:
-        return (f"StateSpace({self.n_states} states, {len(self.inputs)} inputs {_repr.names(self.inputs)}, "
-                f"{len(self.outputs)} outputs {_repr.names(self.outputs)})")
+        return (
+            f"StateSpace({self.n_states} states, {len(self.inputs)} inputs {_repr.names(self.inputs)}, "
+            f"{len(self.outputs)} outputs {_repr.names(self.outputs)})"
+        )
 
     @property
     def n_states(self) -> int:
@@ -97,9 +99,7 @@ class StateSpace:
         """
         return [_index(self.outputs, name, "output") for name in names]
 
-    def select(
-        self, *, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
-    ) -> "StateSpace":
+    def select(self, *, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None) -> StateSpace:
         """The same states with a subset (or reordering) of inputs and outputs.
 
         Parameters

@@ -57,7 +57,7 @@ class Point:
         object.__setattr__(self, "matrix", v.as_readonly(mat))
 
     @classmethod
-    def from_dofs(cls, name: str, dof_of_direction: Mapping[str, str], dofs: Sequence[str]) -> "Point":
+    def from_dofs(cls, name: str, dof_of_direction: Mapping[str, str], dofs: Sequence[str]) -> Point:
         """A point whose displacement in each direction is one DOF, e.g. ``{"x": "x1", "y": "y1"}``.
 
         Parameters
@@ -125,8 +125,10 @@ class Structure:
     points: Mapping[str, Point] = field(default_factory=dict)
 
     def __repr__(self) -> str:
-        return (f"Structure({len(self.dofs)} DOFs {_repr.names(self.dofs)}; "
-                f"{len(self.points)} points {_repr.names(list(self.points))})")
+        return (
+            f"Structure({len(self.dofs)} DOFs {_repr.names(self.dofs)}; "
+            f"{len(self.points)} points {_repr.names(list(self.points))})"
+        )
 
     def __post_init__(self) -> None:
         M = v.symmetric(v.square_matrix(self.M, "M"), "M")
@@ -149,7 +151,9 @@ class Structure:
             if not isinstance(point, Point):
                 raise ModelError(f"points[{name!r}]: expected a Point, got {type(point).__name__}")
             if point.matrix.shape[1] != n:
-                raise ModelError(f"point {name!r} matrix: expected {n} columns (one per DOF), got {point.matrix.shape[1]}")
+                raise ModelError(
+                    f"point {name!r} matrix: expected {n} columns (one per DOF), got {point.matrix.shape[1]}"
+                )
             points[name] = point
         object.__setattr__(self, "M", v.as_readonly(M))
         object.__setattr__(self, "D", v.as_readonly(D))
@@ -167,7 +171,7 @@ class Structure:
         *,
         dofs: Sequence[str] | None = None,
         points: Mapping[str, Point] | None = None,
-    ) -> "Structure":
+    ) -> Structure:
         """A structure from its matrices (eq. 22).
 
         Parameters
@@ -192,7 +196,7 @@ class Structure:
         mode_directions=None,
         directions: Sequence[str] = ("y",),
         point: str = "tool",
-    ) -> "Structure":
+    ) -> Structure:
         """A structure from modal parameters at one point (the textbook / CutPro form).
 
         Mode ``r`` is an SDOF oscillator in modal coordinate ``q_r`` whose displacement at the point

@@ -117,8 +117,10 @@ class Stabilization:
     criteria: StabilizationCriteria
 
     def __repr__(self) -> str:
-        return (f"Stabilization(orders {_repr.span(self.order, fmt='.0f')}, {self.freq_hz.size} poles "
-                f"{_repr.span(self.freq_hz, 'Hz')})")
+        return (
+            f"Stabilization(orders {_repr.span(self.order, fmt='.0f')}, {self.freq_hz.size} poles "
+            f"{_repr.span(self.freq_hz, 'Hz')})"
+        )
 
     def to_dict(self) -> dict:
         return {
@@ -156,8 +158,6 @@ class Stabilization:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper left", fontsize="small")
         return ax
-
-
 
 
 @dataclass(frozen=True, eq=False)
@@ -341,7 +341,9 @@ def shares(lam: np.ndarray, omega: np.ndarray, H: np.ndarray, powers: tuple[int,
     return energy / np.sum(np.abs(H) ** 2, axis=1)[None, :], np.sum(misfit**2, axis=0) / np.sum(np.abs(H) ** 2, axis=1)
 
 
-def refine(lam0: np.ndarray, omega: np.ndarray, H: np.ndarray, powers: tuple[int, ...]) -> tuple[np.ndarray, float, float]:
+def refine(
+    lam0: np.ndarray, omega: np.ndarray, H: np.ndarray, powers: tuple[int, ...]
+) -> tuple[np.ndarray, float, float]:
     """Poles minimising the LSFD misfit ``Σ |H − Ĥ(λ)|²`` (variable projection).
 
     Parameters ``x = (ln ω_d, ln σ)`` per pole keep every pole stable.  The Jacobian is Kaufman's

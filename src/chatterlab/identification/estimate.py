@@ -222,7 +222,7 @@ def _check_size(system, record_s: float, h: float, f_max: float, rate: float, de
     Besides the simulation's own arrays (:func:`~chatterlab.simulation.simulate`), the estimate
     holds the two records and their spectra: about 6 more rows of floats per sample.
     """
-    from chatterlab.simulation.simulate import run_size, linear_part
+    from chatterlab.simulation.simulate import linear_part, run_size
 
     n_samples = record_s / h + 1
     memory, steps = run_size(linear_part(system), n_samples, h, n_outputs=1, forces=forces)

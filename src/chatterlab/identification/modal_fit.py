@@ -113,9 +113,11 @@ class ModalFit:
     stabilization: Stabilization = field(repr=False)
 
     def __repr__(self) -> str:
-        return (f"ModalFit({self.freq_hz.size} modes {_repr.span(self.freq_hz, 'Hz')}, "
-                f"ζ {_repr.span(self.zeta, '%', 100.0, '.3g')}; {_repr.channels(self.outputs, self.inputs)}, "
-                f"band {_repr.span(self.band_hz, 'Hz')}, max relative error {100 * np.max(self.relative_error):.3g} %)")
+        return (
+            f"ModalFit({self.freq_hz.size} modes {_repr.span(self.freq_hz, 'Hz')}, "
+            f"ζ {_repr.span(self.zeta, '%', 100.0, '.3g')}; {_repr.channels(self.outputs, self.inputs)}, "
+            f"band {_repr.span(self.band_hz, 'Hz')}, max relative error {100 * np.max(self.relative_error):.3g} %)"
+        )
 
     def __len__(self) -> int:
         return self.freq_hz.size
@@ -329,7 +331,9 @@ class ModalFit:
         }
 
     # ----------------------------------------------------------------- plots
-    def plot(self, ax=None, *, kind: Literal["bode", "re_im"] = "bode", output: str | None = None, input: str | None = None):
+    def plot(
+        self, ax=None, *, kind: Literal["bode", "re_im"] = "bode", output: str | None = None, input: str | None = None
+    ):
         """Measured and fitted FRF of one channel (``kind="bode"`` or ``"re_im"``); returns two axes.
 
         Parameters
@@ -351,8 +355,10 @@ class ModalFit:
         o = _index(self.outputs, output, "output") if output else 0
         i = _index(self.inputs, input, "input") if input else 0
         f = self.measured.freq_hz
-        for h, style, label in ((self.measured.values[o, i], "-", "measured"),
-                                (self.synthesize().values[o, i], "--", "fit")):
+        for h, style, label in (
+            (self.measured.values[o, i], "-", "measured"),
+            (self.synthesize().values[o, i], "--", "fit"),
+        ):
             if kind == "bode":
                 ax[0].semilogy(f, np.abs(h), style, label=label)
                 ax[1].plot(f, np.degrees(np.angle(h)), style, label=label)
@@ -384,7 +390,9 @@ class ModalFit:
         twin = ax.twinx()
         ax.set_zorder(twin.get_zorder() + 1)  # the poles over the FRF curve
         ax.patch.set_visible(False)
-        twin.semilogy(self.measured.freq_hz, np.sum(g / np.where(norm > 0, norm, 1.0), axis=(0, 1)), color="0.3", lw=0.8)
+        twin.semilogy(
+            self.measured.freq_hz, np.sum(g / np.where(norm > 0, norm, 1.0), axis=(0, 1)), color="0.3", lw=0.8
+        )
         twin.set_ylabel("Σ |G|/rms(|G|)")
         for fr in self.freq_hz:
             ax.axvline(fr, color="tab:green", lw=0.8, ls="--")
@@ -493,11 +501,19 @@ def fit_modes(
     )
     per_order = _lscf.lscf_poles(problem.omega, Hs, range(1, max_order + 1))
     physical, status, chain, stabilization = _stabilization(per_order, f_lo, f_hi, criteria)
-    chosen = _chosen_poles(per_order, physical, status, chain, problem, n_modes=n_modes, max_order=max_order,
-                           criteria=criteria)
+    chosen = _chosen_poles(
+        per_order, physical, status, chain, problem, n_modes=n_modes, max_order=max_order, criteria=criteria
+    )
     chosen, refined = _refined_and_pruned(chosen, problem, n_modes=n_modes, refine=refine)
-    return _modal_fit(chosen, problem, g, s_out[:, None] * s_in[None, :], max_order=max_order, refined=refined,
-                      stabilization=stabilization)
+    return _modal_fit(
+        chosen,
+        problem,
+        g,
+        s_out[:, None] * s_in[None, :],
+        max_order=max_order,
+        refined=refined,
+        stabilization=stabilization,
+    )
 
 
 class _Problem(NamedTuple):
@@ -575,16 +591,29 @@ def _stabilization(per_order, f_lo: float, f_hi: float, criteria: StabilizationC
     )
     stabilization = Stabilization(
         order=v.as_readonly(np.concatenate([np.full(s.size, op.order) for op, s in zip(per_order, status)])),
-        freq_hz=v.as_readonly(np.concatenate([np.abs(op.poles[p]) / (2 * np.pi) for op, p in zip(per_order, physical)])),
-        zeta=v.as_readonly(np.concatenate([-op.poles[p].real / np.abs(op.poles[p]) for op, p in zip(per_order, physical)])),
+        freq_hz=v.as_readonly(
+            np.concatenate([np.abs(op.poles[p]) / (2 * np.pi) for op, p in zip(per_order, physical)])
+        ),
+        zeta=v.as_readonly(
+            np.concatenate([-op.poles[p].real / np.abs(op.poles[p]) for op, p in zip(per_order, physical)])
+        ),
         status=v.as_readonly(np.concatenate(status)),
         criteria=criteria,
     )
     return physical, status, chain, stabilization
 
 
-def _chosen_poles(per_order, physical, status, chain, problem: _Problem, *, n_modes: int | None, max_order: int,
-                  criteria: StabilizationCriteria) -> np.ndarray:
+def _chosen_poles(
+    per_order,
+    physical,
+    status,
+    chain,
+    problem: _Problem,
+    *,
+    n_modes: int | None,
+    max_order: int,
+    criteria: StabilizationCriteria,
+) -> np.ndarray:
     """Step 2's choice: one pole (rad/s, Im > 0) per stable column, or the ``n_modes`` most significant; by |λ|."""
     stable_poles = _lscf.stable_columns(
         per_order, physical, status, freq_tol=criteria.freq_tol, n_stable=criteria.n_stable
@@ -603,8 +632,9 @@ def _chosen_poles(per_order, physical, status, chain, problem: _Problem, *, n_mo
     return chosen[np.argsort(np.abs(chosen))]
 
 
-def _most_significant(stable_poles, last, problem: _Problem, *, n_modes: int, max_order: int,
-                      criteria: StabilizationCriteria) -> np.ndarray:
+def _most_significant(
+    stable_poles, last, problem: _Problem, *, n_modes: int, max_order: int, criteria: StabilizationCriteria
+) -> np.ndarray:
     """The ``n_modes`` candidates (stable poles first, then ``last``) with the largest share of the FRF.
 
     The share is the energy of a mode's term summed over the channels (:func:`._lscf.shares`);
@@ -643,12 +673,15 @@ def _refined_and_pruned(chosen, problem: _Problem, *, n_modes: int | None, refin
         if weak.any() and not weak.all():
             chosen = chosen[~weak]
             if refine:
-                chosen, refined = _refined(chosen, problem.omega, problem.Hc, problem.powers, problem.f_lo, problem.f_hi)
+                chosen, refined = _refined(
+                    chosen, problem.omega, problem.Hc, problem.powers, problem.f_lo, problem.f_hi
+                )
     return chosen, refined
 
 
-def _modal_fit(chosen, problem: _Problem, g: FRF, scale: np.ndarray, *, max_order: int, refined: bool,
-               stabilization: Stabilization) -> ModalFit:
+def _modal_fit(
+    chosen, problem: _Problem, g: FRF, scale: np.ndarray, *, max_order: int, refined: bool, stabilization: Stabilization
+) -> ModalFit:
     """Step 3: residues and residual terms by LSFD for the poles ``chosen``, unscaled, as a :class:`ModalFit`.
 
     ``scale`` (n_outputs, n_inputs), m/N: the channel scales ``s_out s_in`` of :func:`_unit_rms_scales`.

@@ -241,9 +241,11 @@ class UpdateResult:
     def __repr__(self) -> str:
         values = ", ".join(f"{k}={x:.4g}" for k, x in list(self.values.items())[:3])
         more = f", … ({len(self.values)})" if len(self.values) > 3 else ""
-        return (f"UpdateResult({'success' if self.success else 'failed'}: {values}{more}; {self.freq_hz.size} modes "
-                f"{_repr.span(self.freq_hz, 'Hz')}, max |residual| {np.max(np.abs(self.residuals), initial=0.0):.3g}, "
-                f"{self.n_evaluations} evaluations)")
+        return (
+            f"UpdateResult({'success' if self.success else 'failed'}: {values}{more}; {self.freq_hz.size} modes "
+            f"{_repr.span(self.freq_hz, 'Hz')}, max |residual| {np.max(np.abs(self.residuals), initial=0.0):.3g}, "
+            f"{self.n_evaluations} evaluations)"
+        )
 
     @property
     def active_bounds(self) -> dict[str, str]:

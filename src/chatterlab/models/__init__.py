@@ -11,7 +11,14 @@ that this package does not import, so loading a model stays light.
 
 from chatterlab.errors import ConfigError
 from chatterlab.machine import register_format
-from chatterlab.models.cross_slide import CrossSlide, build_assembly, build_structure, cross_slide, load_data, machine_model
+from chatterlab.models.cross_slide import (
+    CrossSlide,
+    build_assembly,
+    build_structure,
+    cross_slide,
+    load_data,
+    machine_model,
+)
 
 __all__ = ["BUILT_IN", "CrossSlide", "build_assembly", "build_structure", "built_in", "cross_slide", "load_data"]
 
@@ -33,6 +40,7 @@ def built_in(name: str, *, what: str = "model"):
     try:
         builder = BUILT_IN[name]
     except KeyError:
-        raise ConfigError(f"{what}: {name!r} is neither a .toml file nor a built-in model; "
-                          f"built-ins are {sorted(BUILT_IN)}") from None
+        raise ConfigError(
+            f"{what}: {name!r} is neither a .toml file nor a built-in model; built-ins are {sorted(BUILT_IN)}"
+        ) from None
     return builder()

@@ -22,16 +22,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chatterlab.identification import BLimTarget, ModeTarget, UpdateParameter, UpdateResult, update_model
 from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError, ModelError
+from chatterlab.identification import BLimTarget, ModeTarget, UpdateParameter, UpdateResult, update_model
 from chatterlab.identification.updating import builder_from_data, pair_modes
-from chatterlab.process import b_lim_min
-from chatterlab.paths import get_path, set_path
 from chatterlab.models.cross_slide import OPERATIONS, cross_slide, entries, value
+from chatterlab.paths import get_path, set_path
+from chatterlab.process import b_lim_min
 
-__all__ = ["FITTED", "FREQ_WEIGHT", "TARGET_DIRECTIONS", "targets", "b_lim_target", "calibrate", "apply",
-           "Sensitivity", "b_lim_sensitivities", "global_start", "record"]
+__all__ = [
+    "FITTED",
+    "FREQ_WEIGHT",
+    "TARGET_DIRECTIONS",
+    "targets",
+    "b_lim_target",
+    "calibrate",
+    "apply",
+    "Sensitivity",
+    "b_lim_sensitivities",
+    "global_start",
+    "record",
+]
 
 #: Fitted assumed parameters: (path of the value in the model data, lower, upper bound, log scaling).
 FITTED: tuple[tuple[str, float, float, bool], ...] = (
@@ -144,8 +155,17 @@ def global_start(data: Mapping, *, seed: int = 2, generations: int = 30, workers
         x0.append(float(np.clip(x, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))))
     # Deferred updating: the result depends on the seed only, not on the number of workers.
     fit = optimize.differential_evolution(
-        partial(_global_objective, data=dict(data)), bounds, x0=np.array(x0), seed=seed, maxiter=generations,
-        popsize=10, tol=1e-8, workers=workers, updating="deferred", polish=False, init="sobol",
+        partial(_global_objective, data=dict(data)),
+        bounds,
+        x0=np.array(x0),
+        seed=seed,
+        maxiter=generations,
+        popsize=10,
+        tol=1e-8,
+        workers=workers,
+        updating="deferred",
+        polish=False,
+        init="sobol",
     )
     return {path: float(np.exp(xi) if log else xi) for (path, _, _, log), xi in zip(FITTED, fit.x)}
 
@@ -183,7 +203,9 @@ def _assumed(data: Mapping):
                 yield f"{path}.value.{i}", "per_10_mm"
 
 
-def b_lim_sensitivities(data: Mapping, *, with_drive: bool = True, paths: Sequence[str] | None = None) -> list[Sensitivity]:
+def b_lim_sensitivities(
+    data: Mapping, *, with_drive: bool = True, paths: Sequence[str] | None = None
+) -> list[Sensitivity]:
     """Central-difference sensitivities of the grooving and turning b_lim,min (eq. 7) to every
     assumed value of the model (or to ``paths``), largest first; two model builds per value."""
 
@@ -207,9 +229,13 @@ def b_lim_sensitivities(data: Mapping, *, with_drive: bool = True, paths: Sequen
     return sorted(out, key=lambda s: -max(abs(v) for v in s.d.values()))
 
 
-
-def record(result: UpdateResult, data: Mapping, sensitivities: Sequence[Sensitivity], *,
-           global_from: Mapping[str, float] | None = None) -> dict:
+def record(
+    result: UpdateResult,
+    data: Mapping,
+    sensitivities: Sequence[Sensitivity],
+    *,
+    global_from: Mapping[str, float] | None = None,
+) -> dict:
     """The ``[calibration]`` parameters, result, residuals, Jacobian and sensitivities of a fit, as
     model-file data (``data``: the model at the start of the least-squares stage; ``global_from``:
     the values the global stage started from)."""
@@ -222,17 +248,25 @@ def record(result: UpdateResult, data: Mapping, sensitivities: Sequence[Sensitiv
             "damping": [round(100 * float(z), 4) for z in result.zeta],
             "b_lim_min_grooving_mm": round(1e3 * b_lim_min(system, model.cuts["grooving"], point=model.point), 4),
             "b_lim_min_grooving_rotors_held_mm": round(
-                1e3 * b_lim_min(model.locked, model.cuts["grooving"], point=model.point), 4),
+                1e3 * b_lim_min(model.locked, model.cuts["grooving"], point=model.point), 4
+            ),
         },
         "evaluations": result.n_evaluations,
         "message": result.message,
         "residual_names": list(result.residual_names),
         "residuals": [round(float(r), 6) for r in result.residuals],
         "parameters": [
-            {"path": p.name, **({"global_start": float(global_from[p.name])} if global_from else {}),
-             "initial": p.initial, "value": float(f"{result.values[p.name]:.6g}"), "lower": p.lower,
-             "upper": p.upper, "log": p.log, "active_bound": result.active_bounds.get(p.name, ""),
-             "d_residuals_d_ln_p": [round(float(x), 5) for x in result.sensitivity[:, j]]}
+            {
+                "path": p.name,
+                **({"global_start": float(global_from[p.name])} if global_from else {}),
+                "initial": p.initial,
+                "value": float(f"{result.values[p.name]:.6g}"),
+                "lower": p.lower,
+                "upper": p.upper,
+                "log": p.log,
+                "active_bound": result.active_bounds.get(p.name, ""),
+                "d_residuals_d_ln_p": [round(float(x), 5) for x in result.sensitivity[:, j]],
+            }
             for j, p in enumerate(result.parameters)
         ],
         "sensitivity": [

@@ -49,27 +49,73 @@ import numpy as np
 
 from chatterlab._config import Table, quantity, unit_factor
 from chatterlab._reading import MODEL_FILE, read_toml
-from chatterlab.drive import PI, P, PMSM, Cascade, FeedDrive, couple
+from chatterlab.drive import PI, PMSM, Cascade, FeedDrive, P, couple
 from chatterlab.dynamics import Point, StateSpace, Structure
-from chatterlab.machine import Machine
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.fe import FEModel, element_matrices
 from chatterlab.fe.section import Material, Section
+from chatterlab.machine import Machine
 from chatterlab.mechanics import (
-    FRAME, Assembly, Bushing, Cylindrical, Damper, FlexibleBody, Marker, Pose, Prismatic, Revolute, Rigid,
-    RigidBody, Screw, SpringDamper, TorsionSpring, rotation_with_z,
+    FRAME,
+    Assembly,
+    Bushing,
+    Cylindrical,
+    Damper,
+    FlexibleBody,
+    Marker,
+    Pose,
+    Prismatic,
+    Revolute,
+    Rigid,
+    RigidBody,
+    Screw,
+    SpringDamper,
+    TorsionSpring,
+    rotation_with_z,
 )
 from chatterlab.process.cut import OrthogonalCut
 
-__all__ = ["CrossSlide", "cross_slide", "machine_model", "build_assembly", "build_structure", "load_data", "value",
-           "unit_scale", "entries", "DATA_FILE", "FILE_UNITS"]
+__all__ = [
+    "CrossSlide",
+    "cross_slide",
+    "machine_model",
+    "build_assembly",
+    "build_structure",
+    "load_data",
+    "value",
+    "unit_scale",
+    "entries",
+    "DATA_FILE",
+    "FILE_UNITS",
+]
 
 DATA_FILE = "cross_slide.toml"
 AXES = ("U", "W")
 #: The units a cross-slide file may use; their factors to SI come from :mod:`chatterlab.units`.
 FILE_UNITS = (
-    "-", "%", "mm", "mH", "m", "kg", "s", "Pa", "Hz", "deg", "Ohm", "kg/m^3", "kg·m^2", "N/m", "N/m^2", "N·m/rad",
-    "N·s/m", "N·s/m^3", "V·s/rad", "N·m/A", "V/A", "A·s/rad", "1/s",
+    "-",
+    "%",
+    "mm",
+    "mH",
+    "m",
+    "kg",
+    "s",
+    "Pa",
+    "Hz",
+    "deg",
+    "Ohm",
+    "kg/m^3",
+    "kg·m^2",
+    "N/m",
+    "N/m^2",
+    "N·m/rad",
+    "N·s/m",
+    "N·s/m^3",
+    "V·s/rad",
+    "N·m/A",
+    "V/A",
+    "A·s/rad",
+    "1/s",
 )
 #: Units whose values stay as written: the file's angles are named for their unit (``beta_deg``,
 #: ``inclination_deg``) and converted where they are used.
@@ -218,7 +264,9 @@ def _fe_bodies(parts: _Parts, data: Mapping, material: Material) -> None:
         # Every node is an interface node and no fixed-interface mode is added: the reduction is the
         # full FE model.  Table II's ζ then damps each free-free elastic mode of the body.
         parts.add_fe(
-            FlexibleBody.from_model(body["name"], fe, ids, 0, zeta=value(body["zeta"], f"{where}.zeta"), damping="body_modes"),
+            FlexibleBody.from_model(
+                body["name"], fe, ids, 0, zeta=value(body["zeta"], f"{where}.zeta"), damping="body_modes"
+            ),
             nodes,
             ids,
         )
@@ -234,8 +282,12 @@ def _bolted(parts: _Parts, data: Mapping) -> None:
 
 
 def _element_nodes(pair, n_nodes: int, where: str) -> tuple[int, int]:
-    if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(k, int) and 0 <= k < n_nodes for k in pair)
-            and pair[0] != pair[1]):
+    if not (
+        isinstance(pair, list)
+        and len(pair) == 2
+        and all(isinstance(k, int) and 0 <= k < n_nodes for k in pair)
+        and pair[0] != pair[1]
+    ):
         raise ConfigError(f"{where}: expected two different node indices in 0..{n_nodes - 1}, got {pair!r:.60}")
     return pair[0], pair[1]
 
@@ -245,10 +297,14 @@ def _tool_holder(parts: _Parts, data: Mapping) -> None:
     shift = _shift(data, th.get("carried_by", ""))
     get = lambda key: value(th[key], f"tool_holder.{key}")  # noqa: E731
     mass = get("mass")
-    parts.add_body(RigidBody("tool_holder", mass, get("com") + shift, mass * get("radius_of_gyration") ** 2 * np.eye(3)), "rigid")
+    parts.add_body(
+        RigidBody("tool_holder", mass, get("com") + shift, mass * get("radius_of_gyration") ** 2 * np.eye(3)), "rigid"
+    )
     bolt = get("bolt_position") + shift
     K = np.diag([get("bolt_stiffness")] * 3 + [get("bolt_torsion")] * 3)
-    parts.connectors.append(Bushing("tool_holder.bolts", parts.at(th["body"], bolt), "tool_holder", bolt, K, get("bolt_d_per_k") * K))
+    parts.connectors.append(
+        Bushing("tool_holder.bolts", parts.at(th["body"], bolt), "tool_holder", bolt, K, get("bolt_d_per_k") * K)
+    )
     parts.points[data["model"].get("tool_point", "tool")] = Marker("tool_holder", get("tool") + shift)
 
 
@@ -259,7 +315,9 @@ def _seating(parts: _Parts, data: Mapping) -> None:
     for i, p in enumerate(np.atleast_2d(value(seat["points"], "seating.points"))):
         for direction, label in zip(np.eye(3), "xyz"):
             parts.connectors.append(
-                SpringDamper(f"seating.{i + 1}.{label}", FRAME, parts.at(seat["console"], p), p, direction, k, d_per_k=d_per_k)
+                SpringDamper(
+                    f"seating.{i + 1}.{label}", FRAME, parts.at(seat["console"], p), p, direction, k, d_per_k=d_per_k
+                )
             )
 
 
@@ -271,7 +329,7 @@ def dovetail_damping(delta: float, length: float, width: float) -> float:
 def _dovetails(parts: _Parts, data: Mapping) -> None:
     for axis, dt in _table(data, "dovetail").items():
         where = f"dovetail.{axis}"
-        get = lambda key: value(dt[key], f"{where}.{key}")  # noqa: E731
+        get = lambda key, dt=dt, where=where: value(dt[key], f"{where}.{key}")  # noqa: E731
         along = np.asarray(dt["along"], float)
         lateral = np.asarray(dt["lateral"], float)
         up = np.cross(along, lateral)
@@ -320,7 +378,7 @@ def _ball_screws(parts: _Parts, data: Mapping) -> None:
     rotor_inertia = value(data["drive"]["rotor_inertia"], "drive.rotor_inertia")
     for axis, bs in _table(data, "ball_screw").items():
         where = f"ball_screw.{axis}"
-        get = lambda key: value(bs[key], f"{where}.{key}")  # noqa: E731
+        get = lambda key, bs=bs, where=where: value(bs[key], f"{where}.{key}")  # noqa: E731
         a = _axis(bs, where)
         if not get("nut_distance") > 0 or not get("table_nut_distance") > 0 or not get("lead") > 0:
             raise ConfigError(f"{where}: nut_distance, table_nut_distance and lead must be > 0")
@@ -328,12 +386,19 @@ def _ball_screws(parts: _Parts, data: Mapping) -> None:
         support = get("support") + _shift(data, bs.get("carried_by", ""))
         nut = support + get("nut_distance") * a
         R = rotation_with_z(a)
-        rotor, drive_end, nut_end, nut_body = (f"{axis}_{p}" for p in ("rotor", "screw_drive_end", "screw_nut_end", "nut"))
+        rotor, drive_end, nut_end, nut_body = (
+            f"{axis}_{p}" for p in ("rotor", "screw_drive_end", "screw_nut_end", "nut")
+        )
         m, j = get("screw_mass"), get("screw_inertia")
         half_length = 0.5 * get("nut_distance")
         parts.add_body(
-            RigidBody(rotor, get("rotor_mass"), support, (rotor_inertia + get("coupling_inertia")) * np.eye(3),
-                      Pose(support, rotation_with_z(-a))),
+            RigidBody(
+                rotor,
+                get("rotor_mass"),
+                support,
+                (rotor_inertia + get("coupling_inertia")) * np.eye(3),
+                Pose(support, rotation_with_z(-a)),
+            ),
             "rotor",
         )
         parts.add_body(RigidBody(drive_end, m, support, _cylinder(m, j, half_length, a), Pose(support, R)), "axial")
@@ -345,10 +410,26 @@ def _ball_screws(parts: _Parts, data: Mapping) -> None:
         parts.connectors += [
             TorsionSpring(f"{axis}_coupling", rotor, drive_end, support, a, get("coupling_torsion"), d_per_k=torsion),
             SpringDamper(f"{axis}_support", housing_s, drive_end, support, a, get("support_axial"), d_per_k=axial),
-            SpringDamper(f"{axis}_screw_axial", drive_end, nut_end, support, a, get("screw_axial") * l_ratio,
-                         d_per_k=axial, position_b=nut),
-            TorsionSpring(f"{axis}_screw_torsion", drive_end, nut_end, support, a, get("screw_torsion") * l_ratio,
-                          d_per_k=torsion, position_b=nut),
+            SpringDamper(
+                f"{axis}_screw_axial",
+                drive_end,
+                nut_end,
+                support,
+                a,
+                get("screw_axial") * l_ratio,
+                d_per_k=axial,
+                position_b=nut,
+            ),
+            TorsionSpring(
+                f"{axis}_screw_torsion",
+                drive_end,
+                nut_end,
+                support,
+                a,
+                get("screw_torsion") * l_ratio,
+                d_per_k=torsion,
+                position_b=nut,
+            ),
             SpringDamper(f"{axis}_nut_axial", nut_body, slide, nut, a, get("nut_axial"), d_per_k=axial),
         ]
         parts.joints += [
@@ -370,7 +451,9 @@ def build_assembly(data: Mapping) -> tuple[Assembly, dict[str, int]]:
         Parsed cross-slide model file (:func:`load_data`).
     """
     mat = _table(data, "material")
-    material = Material(E=value(mat["E"], "material.E"), rho=value(mat["rho"], "material.rho"), nu=value(mat["nu"], "material.nu"))
+    material = Material(
+        E=value(mat["E"], "material.E"), rho=value(mat["rho"], "material.rho"), nu=value(mat["nu"], "material.nu")
+    )
     br = _table(data, "bracket")
     parts = _Parts(value(br["mass"], "bracket.mass"), value(br["inertia"], "bracket.inertia"))
     _fe_bodies(parts, data, material)
@@ -414,10 +497,17 @@ def _drives(data: Mapping) -> tuple[FeedDrive, ...]:
     d = _table(data, "drive")
     get = lambda key: value(d[key], f"drive.{key}")  # noqa: E731
     motor = PMSM(
-        R_s=get("R_s"), L_s=get("L_s"), K_E=get("K_E"), K_T=get("K_T"), p_p=int(get("pole_pairs")), J=get("rotor_inertia")
+        R_s=get("R_s"),
+        L_s=get("L_s"),
+        K_E=get("K_E"),
+        K_T=get("K_T"),
+        p_p=int(get("pole_pairs")),
+        J=get("rotor_inertia"),
     )
     cascade = Cascade(
-        current=PI(K=get("r_I"), T_i=get("T_I")), speed=PI(K=get("r_omega"), T_i=get("T_omega")), position=P(K=get("r_theta"))
+        current=PI(K=get("r_I"), T_i=get("T_I")),
+        speed=PI(K=get("r_omega"), T_i=get("T_omega")),
+        position=P(K=get("r_theta")),
     )
     point = data["model"].get("tool_point", "tool")
     out = []
@@ -445,7 +535,9 @@ def _cuts(data: Mapping) -> dict[str, OrthogonalCut]:
     c0 = value(cut["c0"], "cut.c0")
     beta = value(cut["beta_deg"], "cut.beta_deg")
     return {
-        name: OrthogonalCut.from_beta(c0, beta, normal=cut[name]["normal"], tangent=cut[name]["tangent"], directions=("u", "v", "w"))
+        name: OrthogonalCut.from_beta(
+            c0, beta, normal=cut[name]["normal"], tangent=cut[name]["tangent"], directions=("u", "v", "w")
+        )
         for name in OPERATIONS
     }
 

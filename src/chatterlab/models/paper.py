@@ -31,8 +31,19 @@ from chatterlab.models.cross_slide import entries, unit_scale, value
 from chatterlab.paths import set_path
 from chatterlab.process import OrthogonalCut, b_lim_min, characteristic_roots, lobes, oriented_receptance
 
-__all__ = ["PaperResults", "paper_results", "swept_sine_inertance", "assumptions", "OPERATIONS", "DIRECTIONS",
-           "FREQ_BAND_HZ", "EXACT_CHECK_FACTORS", "SWEEP_AMPLITUDE_N", "SWEEP_RATE_HZ_PER_S", "SWEEP_MAX_FREQ_HZ"]
+__all__ = [
+    "PaperResults",
+    "paper_results",
+    "swept_sine_inertance",
+    "assumptions",
+    "OPERATIONS",
+    "DIRECTIONS",
+    "FREQ_BAND_HZ",
+    "EXACT_CHECK_FACTORS",
+    "SWEEP_AMPLITUDE_N",
+    "SWEEP_RATE_HZ_PER_S",
+    "SWEEP_MAX_FREQ_HZ",
+]
 
 OPERATIONS = ("grooving", "turning")
 DIRECTIONS = ("u", "v", "w")
@@ -338,7 +349,9 @@ def paper_results(
     diagrams = {}
     for op in OPERATIONS:
         for with_drive, system in ((True, coupled), (False, model.locked)):
-            diagrams[(op, with_drive)] = lobes(system, model.cuts[op], speed_rpm=_SPEED_RPM, n_speeds=n_speeds, point=model.point)
+            diagrams[(op, with_drive)] = lobes(
+                system, model.cuts[op], speed_rpm=_SPEED_RPM, n_speeds=n_speeds, point=model.point
+            )
             step("lobes")
 
     exact = {}
@@ -362,7 +375,8 @@ def paper_results(
         screw = model.data["ball_screw"][axis]
         # Positions in the unit of nut_distance (the value the sweep sets), whatever the stroke's unit.
         lo, hi = value(screw["stroke"], f"ball_screw.{axis}.stroke") / unit_scale(
-            screw["nut_distance"].get("unit", "-"), f"ball_screw.{axis}.nut_distance")
+            screw["nut_distance"].get("unit", "-"), f"ball_screw.{axis}.nut_distance"
+        )
         positions = np.linspace(float(lo), float(hi), int(n_stroke))
         b = np.empty(positions.size)
         for i, pos in enumerate(positions):

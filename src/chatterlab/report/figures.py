@@ -19,8 +19,16 @@ import numpy as np
 
 from chatterlab.models.paper import DIRECTIONS, OPERATIONS, PaperResults
 
-__all__ = ["table_v", "inertance", "lobe_diagram", "delta_sensitivity", "stroke", "all_figures", "save_figures",
-           "png_bytes"]
+__all__ = [
+    "table_v",
+    "inertance",
+    "lobe_diagram",
+    "delta_sensitivity",
+    "stroke",
+    "all_figures",
+    "save_figures",
+    "png_bytes",
+]
 
 _PAPER_FIG = {"u": 6, "v": 7, "w": 8}
 
@@ -96,7 +104,9 @@ def lobe_diagram(results: PaperResults, operation: str):
     with_drive = results.lobes[(operation, True)]
     without = results.lobes[(operation, False)]
     with_drive.plot(ax=ax)
-    ax.plot(without.speed_rpm, 1e3 * without.b_lim_envelope_m, "--", color="tab:red", lw=1.2, label="envelope, rotors held")
+    ax.plot(
+        without.speed_rpm, 1e3 * without.b_lim_envelope_m, "--", color="tab:red", lw=1.2, label="envelope, rotors held"
+    )
     if operation == "grooving":
         paper = 1e3 * results.summary()["paper_b_lim_min_grooving_m"]
         ax.axhline(paper, color="tab:green", lw=1.0, ls="-.", label=f"paper: b_lim,min = {paper:.1f} mm")
@@ -120,8 +130,13 @@ def delta_sensitivity(results: PaperResults):
     for ax, d in ((ax_u, "u"), (ax_w, "w")):
         for dv, h in zip(results.delta, results.delta_inertance[d]):
             paper = np.isclose(dv, results.delta_paper)
-            ax.plot(results.freq_hz, np.abs(h), "k" if paper else "-", lw=1.6 if paper else 0.9,
-                    label=f"δ = {dv:.1e}" + (" (paper)" if paper else ""))
+            ax.plot(
+                results.freq_hz,
+                np.abs(h),
+                "k" if paper else "-",
+                lw=1.6 if paper else 0.9,
+                label=f"δ = {dv:.1e}" + (" (paper)" if paper else ""),
+            )
         ax.set_xlabel("frequency [Hz]")
         ax.set_ylabel(f"|inertance {d}| [m/(s²·N)]")
         ax.grid(True, alpha=0.3)
@@ -135,7 +150,9 @@ def stroke(results: PaperResults):
     fig = _figure(figsize=(8, 3.6), layout="constrained")
     ax = fig.subplots()
     for axis, op in (("U", "grooving"), ("W", "turning")):
-        ax.plot(results.stroke_mm[axis], 1e3 * results.stroke_b_lim_m[axis], "o-", label=f"{op} vs. {axis}-nut distance")
+        ax.plot(
+            results.stroke_mm[axis], 1e3 * results.stroke_b_lim_m[axis], "o-", label=f"{op} vs. {axis}-nut distance"
+        )
     ax.set_xlabel("nut distance from the screw support l [mm]")
     ax.set_ylabel("b_lim,min [mm]")
     ax.grid(True, alpha=0.3)
@@ -167,8 +184,9 @@ def png_bytes(figure, *, dpi: int = 110) -> bytes:
 _FORKED: Mapping[str, object] | None = None
 
 
-def save_figures(figures: Mapping[str, object], folder: Path, *, dpi: int = 110,
-                 workers: int | None = None) -> dict[str, bytes]:
+def save_figures(
+    figures: Mapping[str, object], folder: Path, *, dpi: int = 110, workers: int | None = None
+) -> dict[str, bytes]:
     """Write each figure as ``<name>.png`` (``dpi``) and ``<name>.svg`` into ``folder``; returns the PNG bytes.
 
     Drawing dominates the paper's run time, so each figure is drawn twice only: the PNG draw runs

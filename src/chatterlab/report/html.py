@@ -16,7 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from chatterlab.models.paper import DIRECTIONS, SWEEP_AMPLITUDE_N, SWEEP_MAX_FREQ_HZ, SWEEP_RATE_HZ_PER_S, PaperResults, assumptions
+from chatterlab.models.paper import (
+    DIRECTIONS,
+    SWEEP_AMPLITUDE_N,
+    SWEEP_MAX_FREQ_HZ,
+    SWEEP_RATE_HZ_PER_S,
+    PaperResults,
+    assumptions,
+)
 from chatterlab.report.figures import png_bytes
 
 __all__ = ["write_report", "render_report", "png_bytes"]
@@ -40,7 +47,8 @@ def _table(header: list[str], rows: list[list], *, text_columns: tuple[int, ...]
     body = []
     for row in rows:
         cells = "".join(
-            f'<td class="text">{_esc(c)}</td>' if i in text_columns else f"<td>{_esc(c)}</td>" for i, c in enumerate(row)
+            f'<td class="text">{_esc(c)}</td>' if i in text_columns else f"<td>{_esc(c)}</td>"
+            for i, c in enumerate(row)
         )
         body.append(f"<tr>{cells}</tr>")
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"
@@ -68,7 +76,7 @@ _CAPTIONS = {
 
 
 def _near_bound(p: Mapping) -> str:
-    """"lower"/"upper" when the fitted value is within 5 % of its range (in the fit's own scaling) of a bound."""
+    """ "lower"/"upper" when the fitted value is within 5 % of its range (in the fit's own scaling) of a bound."""
     lo, hi, x = float(p["lower"]), float(p["upper"]), float(p["value"])
     if p.get("log") and lo > 0 and x > 0:
         lo, hi, x = np.log(lo), np.log(hi), np.log(x)
@@ -88,39 +96,64 @@ def _calibration_html(data: Mapping, summary: Mapping) -> str:
     if stored.get("freq_hz") and stored.get("b_lim_min_grooving_mm"):
         now_f = np.asarray(summary["natural_frequencies_hz"])
         now_b = 1e3 * summary["b_lim_min_grooving_m"]
-        if (np.asarray(stored["freq_hz"]).shape != now_f.shape or not np.allclose(stored["freq_hz"], now_f, rtol=1e-4)
-                or not np.isclose(stored["b_lim_min_grooving_mm"], now_b, rtol=1e-3)):
-            parts.append("<p><b>This model is not the one the calibration record describes</b> (edited since the fit): "
-                         f"the record says Table V {_esc(stored['freq_hz'])} Hz and b<sub>lim,min</sub> "
-                         f"{stored['b_lim_min_grooving_mm']:.2f} mm; this model gives "
-                         f"{', '.join(f'{f:.1f}' for f in now_f)} Hz and {now_b:.2f} mm.</p>")
+        if (
+            np.asarray(stored["freq_hz"]).shape != now_f.shape
+            or not np.allclose(stored["freq_hz"], now_f, rtol=1e-4)
+            or not np.isclose(stored["b_lim_min_grooving_mm"], now_b, rtol=1e-3)
+        ):
+            parts.append(
+                "<p><b>This model is not the one the calibration record describes</b> (edited since the fit): "
+                f"the record says Table V {_esc(stored['freq_hz'])} Hz and b<sub>lim,min</sub> "
+                f"{stored['b_lim_min_grooving_mm']:.2f} mm; this model gives "
+                f"{', '.join(f'{f:.1f}' for f in now_f)} Hz and {now_b:.2f} mm.</p>"
+            )
     rows = [
-        [p["path"], f"{p['initial']:.5g}", f"{p['value']:.5g}", f"{p['lower']:.5g}", f"{p['upper']:.5g}",
-         p.get("active_bound", "") or "", _near_bound(p)]
+        [
+            p["path"],
+            f"{p['initial']:.5g}",
+            f"{p['value']:.5g}",
+            f"{p['lower']:.5g}",
+            f"{p['upper']:.5g}",
+            p.get("active_bound", "") or "",
+            _near_bound(p),
+        ]
         for p in cal.get("parameters", [])
     ]
-    parts.append(_table(["fitted parameter", "start", "fitted", "lower", "upper", "bound active", "within 5 % of"], rows))
+    parts.append(
+        _table(["fitted parameter", "start", "fitted", "lower", "upper", "bound active", "within 5 % of"], rows)
+    )
     names, residuals = cal.get("residual_names", []), cal.get("residuals", [])
     if names and len(names) == len(residuals):
-        parts.append("<p>Weighted residuals at the optimum (frequencies ×5 relative, damping ratios and "
-                     "b<sub>lim,min</sub> relative):</p>")
+        parts.append(
+            "<p>Weighted residuals at the optimum (frequencies ×5 relative, damping ratios and "
+            "b<sub>lim,min</sub> relative):</p>"
+        )
         parts.append(_table(["residual", "value"], [[n, f"{r:+.2e}"] for n, r in zip(names, residuals)]))
     sens = cal.get("sensitivity", [])
     if sens:
+
         def unit(kind: str) -> str:
             return "∂ln b/∂ln p" if kind == "relative" else "Δln b per +10 mm"
 
         top = [row for row in sens if max(abs(row["grooving"]), abs(row["turning"])) >= 0.1]
-        parts.append("<h3>The assumptions that matter most</h3><p>"
-                     + "; ".join(f"<code>{_esc(row['path'])}</code> ({row['grooving']:+.2f} grooving, "
-                                 f"{row['turning']:+.2f} turning)" for row in top[:8])
-                     + ".</p>")
+        parts.append(
+            "<h3>The assumptions that matter most</h3><p>"
+            + "; ".join(
+                f"<code>{_esc(row['path'])}</code> ({row['grooving']:+.2f} grooving, {row['turning']:+.2f} turning)"
+                for row in top[:8]
+            )
+            + ".</p>"
+        )
         srows = [[row["path"], unit(row["kind"]), f"{row['grooving']:+.2f}", f"{row['turning']:+.2f}"] for row in sens]
-        parts.append("<p>How b<sub>lim,min</sub> (drives coupled) responds to each assumed value of the model, "
-                     "largest first (central differences at the stored model: values ×/÷ 1.1, positions ± 5 mm; "
-                     "+1.0 means a 1 % larger value gives a 1 % larger b<sub>lim,min</sub>):</p>")
+        parts.append(
+            "<p>How b<sub>lim,min</sub> (drives coupled) responds to each assumed value of the model, "
+            "largest first (central differences at the stored model: values ×/÷ 1.1, positions ± 5 mm; "
+            "+1.0 means a 1 % larger value gives a 1 % larger b<sub>lim,min</sub>):</p>"
+        )
         parts.append(_table(["assumed value", "measure", "grooving", "turning"], srows))
-    parts.append(f"<p class='note'>{_esc(cal.get('evaluations', ''))} model evaluations; {_esc(cal.get('message', ''))}</p>")
+    parts.append(
+        f"<p class='note'>{_esc(cal.get('evaluations', ''))} model evaluations; {_esc(cal.get('message', ''))}</p>"
+    )
     return "".join(parts)
 
 
@@ -138,7 +171,9 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
     t = results.table_v
     lo, hi = s["swept_sine_band_hz"]
     model = results.model
-    out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>chatterlab — cross slide</title><style>{_STYLE}</style></head><body>"]
+    out = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>chatterlab — cross slide</title><style>{_STYLE}</style></head><body>"
+    ]
     out.append("<h1>The cross slide of Ondrášek, reproduced with chatterlab</h1>")
     out.append(
         "<p>J. Ondrášek, <i>Cross slide mathematical model for solving chatter</i>: Table V, Figs. 6–9 and "
@@ -147,21 +182,31 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
     )
     out.append("<h2>Summary</h2>")
     rows = [
-        ["grooving b_lim,min [mm] (drives coupled)", _mm(s["b_lim_min_grooving_m"]), _mm(s["paper_b_lim_min_grooving_m"])],
+        [
+            "grooving b_lim,min [mm] (drives coupled)",
+            _mm(s["b_lim_min_grooving_m"]),
+            _mm(s["paper_b_lim_min_grooving_m"]),
+        ],
         ["grooving chatter frequency at b_lim,min [Hz]", f"{s['chatter_freq_hz_grooving']:.1f}", "–"],
         ["grooving b_lim,min [mm] (rotors held)", _mm(s["b_lim_min_grooving_no_drives_m"]), "–"],
         ["turning b_lim,min [mm] (drives coupled)", _mm(s["b_lim_min_turning_m"]), "–"],
         ["turning chatter frequency at b_lim,min [Hz]", f"{s['chatter_freq_hz_turning']:.1f}", "–"],
         ["turning b_lim,min [mm] (rotors held)", _mm(s["b_lim_min_turning_no_drives_m"]), "–"],
         *[
-            [f"{op}: rightmost root of the delay equation at {s['exact_check'][op]['speed_rpm']:.0f} rpm, "
-             f"b = 0.95 / 1.05 × b_lim,min [1/s] (beyond the paper; < 0 stable)",
-             " / ".join(f"{x:+.3f}" for x in s["exact_check"][op]["real_per_s"]), "–"]
+            [
+                f"{op}: rightmost root of the delay equation at {s['exact_check'][op]['speed_rpm']:.0f} rpm, "
+                f"b = 0.95 / 1.05 × b_lim,min [1/s] (beyond the paper; < 0 stable)",
+                " / ".join(f"{x:+.3f}" for x in s["exact_check"][op]["real_per_s"]),
+                "–",
+            ]
             for op in ("grooving", "turning")
         ],
         ["degrees of freedom (mechanics)", s["dof_count"], s["paper_dof_count"]],
-        [f"swept sine vs. direct inertance, largest |H| difference {lo:.1f}–{hi:.1f} Hz (u, v, w) [%]",
-         ", ".join(f"{100 * s['swept_sine_max_rel_diff'][d]:.2f}" for d in DIRECTIONS), "–"],
+        [
+            f"swept sine vs. direct inertance, largest |H| difference {lo:.1f}–{hi:.1f} Hz (u, v, w) [%]",
+            ", ".join(f"{100 * s['swept_sine_max_rel_diff'][d]:.2f}" for d in DIRECTIONS),
+            "–",
+        ],
     ]
     out.append(_table(["quantity", "chatterlab", "paper"], rows))
     out.append("<h2>Table V — natural frequencies and modal damping</h2>")
@@ -177,7 +222,20 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
         ]
         for i in range(len(t["freq_hz"]))
     ]
-    out.append(_table(["mode (direction)", "measured f [Hz]", "measured ζ [%]", "paper f [Hz]", "paper ζ [%]", "chatterlab f [Hz]", "chatterlab ζ [%]"], rows))
+    out.append(
+        _table(
+            [
+                "mode (direction)",
+                "measured f [Hz]",
+                "measured ζ [%]",
+                "paper f [Hz]",
+                "paper ζ [%]",
+                "chatterlab f [Hz]",
+                "chatterlab ζ [%]",
+            ],
+            rows,
+        )
+    )
     swept = (
         f"<p>The dotted curve in Figs. 6–8 is the paper's swept-sine estimate (eq. 26): the force "
         f"{SWEEP_AMPLITUDE_N:g}·sin(π·{SWEEP_RATE_HZ_PER_S:g}·t²) N, sweeping 0–{SWEEP_MAX_FREQ_HZ:g} Hz at the tool, "
@@ -194,13 +252,30 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
         out.append(swept)
     out.append("<h2>Sensitivity to δ and to the nut positions</h2>")
     change = {d: results.delta_change(d) for d in DIRECTIONS}
-    rows = [[f"{d:.2e}", _mm(bg), _mm(bt), *(f"{100 * change[k][i]:.0f}" for k in DIRECTIONS)]
-            for i, (d, bg, bt) in enumerate(zip(results.delta, results.delta_b_lim_m["grooving"], results.delta_b_lim_m["turning"]))]
-    out.append(f"<p>The paper (Ch. VII) finds the transfer functions not very sensitive to δ. Change of the inertance "
-               f"from that at the paper's δ = {results.delta_paper:.1e} N·s/m³, max<sub>f</sub> |A<sub>δ</sub> − "
-               "A<sub>paper</sub>| / max<sub>f</sub> |A<sub>paper</sub>| over the band of Figs. 6–8:</p>")
-    out.append(_table(["δ [N·s/m³]", "grooving b_lim,min [mm]", "turning b_lim,min [mm]",
-                       "change of A_u [%]", "change of A_v [%]", "change of A_w [%]"], rows))
+    rows = [
+        [f"{d:.2e}", _mm(bg), _mm(bt), *(f"{100 * change[k][i]:.0f}" for k in DIRECTIONS)]
+        for i, (d, bg, bt) in enumerate(
+            zip(results.delta, results.delta_b_lim_m["grooving"], results.delta_b_lim_m["turning"])
+        )
+    ]
+    out.append(
+        f"<p>The paper (Ch. VII) finds the transfer functions not very sensitive to δ. Change of the inertance "
+        f"from that at the paper's δ = {results.delta_paper:.1e} N·s/m³, max<sub>f</sub> |A<sub>δ</sub> − "
+        "A<sub>paper</sub>| / max<sub>f</sub> |A<sub>paper</sub>| over the band of Figs. 6–8:</p>"
+    )
+    out.append(
+        _table(
+            [
+                "δ [N·s/m³]",
+                "grooving b_lim,min [mm]",
+                "turning b_lim,min [mm]",
+                "change of A_u [%]",
+                "change of A_v [%]",
+                "change of A_w [%]",
+            ],
+            rows,
+        )
+    )
     rows = [[f"{l:.0f}", _mm(b)] for l, b in zip(results.stroke_mm["U"], results.stroke_b_lim_m["U"])]
     out.append(_table(["U nut distance [mm]", "grooving b_lim,min [mm]"], rows))
     rows = [[f"{l:.0f}", _mm(b)] for l, b in zip(results.stroke_mm["W"], results.stroke_b_lim_m["W"])]
@@ -217,8 +292,10 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
         "W slide, U console, U slide; the U console is bolted rigidly on the W slide, and Table II gives the two "
         "one damping ratio, 25 %).</p>"
     )
-    out.append("<h2>Assumptions</h2><p>Every number the paper does not give (source <i>assumed</i>) or that "
-               "was fitted (source <i>calibrated</i>):</p>")
+    out.append(
+        "<h2>Assumptions</h2><p>Every number the paper does not give (source <i>assumed</i>) or that "
+        "was fitted (source <i>calibrated</i>):</p>"
+    )
     rows = [[a["path"], _esc_value(a["value"]), a["unit"], a["source"], a["note"]] for a in assumptions(model.data)]
     out.append(_table(["entry", "value", "unit", "source", "why"], rows, text_columns=(0, 1, 2, 3, 4)))
     out.append("</body></html>")
@@ -231,8 +308,13 @@ def _esc_value(x) -> str:
     return f"{x:.6g}" if isinstance(x, float) else str(x)
 
 
-def write_report(path: str | os.PathLike, results: PaperResults, figures: Mapping | None = None, *,
-                 pngs: Mapping[str, bytes] | None = None) -> Path:
+def write_report(
+    path: str | os.PathLike,
+    results: PaperResults,
+    figures: Mapping | None = None,
+    *,
+    pngs: Mapping[str, bytes] | None = None,
+) -> Path:
     """Write ``report.html`` at ``path``.
 
     ``figures`` maps names to matplotlib figures (default: all), or ``pngs`` to their PNG bytes

@@ -95,8 +95,9 @@ class _Propagator(NamedTuple):
 
 def _propagator(disc, n_in: int, n_held: int) -> _Propagator:
     """The step of ``disc`` with its first ``n_in`` columns external and its first ``n_held`` held."""
-    return _Propagator(disc.Phi, disc.G_now[:, :n_in], disc.G_next[:, :n_in], disc.G_held[:, :n_in],
-                       disc.G_held[:, :n_held])
+    return _Propagator(
+        disc.Phi, disc.G_now[:, :n_in], disc.G_next[:, :n_in], disc.G_held[:, :n_in], disc.G_held[:, :n_held]
+    )
 
 
 class _HeldInputs:
@@ -109,8 +110,9 @@ class _HeldInputs:
     current command (A), voltage (V) and saturated flag.
     """
 
-    def __init__(self, ss: StateSpace, friction_ports: Sequence[_FrictionPort],
-                 saturations: Sequence[BoundSaturation], n: int) -> None:
+    def __init__(
+        self, ss: StateSpace, friction_ports: Sequence[_FrictionPort], saturations: Sequence[BoundSaturation], n: int
+    ) -> None:
         targets = [j for sat in saturations for j in sat.targets]
         self.B_corr = np.zeros((ss.n_states, len(targets)))
         self.B_corr[targets, np.arange(len(targets))] = 1.0
@@ -239,8 +241,20 @@ class _CutStepper:
         return names, ["m", "N", "1", "m"], rows
 
 
-def _step_loop(x, U, Y, probes, free: _Propagator, cutting: _Propagator | None, *, held_update, u_held, cut_step,
-               foh: bool, progress) -> None:
+def _step_loop(
+    x,
+    U,
+    Y,
+    probes,
+    free: _Propagator,
+    cutting: _Propagator | None,
+    *,
+    held_update,
+    u_held,
+    cut_step,
+    foh: bool,
+    progress,
+) -> None:
     """Advance ``x`` over the ``n`` samples of ``U`` (n_inputs, n), writing the outputs into ``Y``.
 
     Per step: the probes ``probes @ x`` (outputs first, then the cut's normal displacement, then

@@ -32,17 +32,17 @@ from chatterlab import _validation as v
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
+from chatterlab.simulation._stepping import _OVERFLOW, _Breakdown
 from chatterlab.simulation.forces import RegenerativeCut
 from chatterlab.simulation.growth import GrowthFit, fit_growth
 from chatterlab.simulation.response import TimeResponse
-from chatterlab.simulation._stepping import _OVERFLOW, _Breakdown
 from chatterlab.simulation.saturation import DriveSaturation
 from chatterlab.simulation.simulate import (
     _fastest_pair,
     _force_column,
     _in_cut_matrix,
-    run_size,
     linear_part,
+    run_size,
     simulate,
     static_state,
 )
@@ -95,9 +95,11 @@ class ChatterRun:
 
     def __repr__(self) -> str:
         state = "stable" if self.stable else "chatter"
-        return (f"ChatterRun({self.speed_rpm:g} rpm, b {1e3 * self.width_m:.4g} mm: {state}, growth "
-                f"{self.growth.growth_rate_per_s:.4g} 1/s at {self.growth.freq_hz:.1f} Hz, max amplitude "
-                f"{1e6 * self.max_amplitude_m:.4g} µm, out of cut {100 * self.fraction_out_of_cut:.3g} %)")
+        return (
+            f"ChatterRun({self.speed_rpm:g} rpm, b {1e3 * self.width_m:.4g} mm: {state}, growth "
+            f"{self.growth.growth_rate_per_s:.4g} 1/s at {self.growth.freq_hz:.1f} Hz, max amplitude "
+            f"{1e6 * self.max_amplitude_m:.4g} µm, out of cut {100 * self.fraction_out_of_cut:.3g} %)"
+        )
 
     def to_dict(self) -> dict:
         """The summary (JSON-ready), without the time signals."""
@@ -173,8 +175,11 @@ def _check_step(ss: StateSpace, regen: RegenerativeCut, h: float, resolve_hz: fl
     f_d = root.imag / (2 * np.pi)
     need = 1.0 / (_CHECKED_STEPS_PER_PERIOD * f_d)
     if h > need * (1 + 1e-12):
-        nyquist = (f", above the step's Nyquist frequency {0.5 / h:.4g} Hz: the stored surface would alias it"
-                   if h * f_d >= 0.5 else "")
+        nyquist = (
+            f", above the step's Nyquist frequency {0.5 / h:.4g} Hz: the stored surface would alias it"
+            if h * f_d >= 0.5
+            else ""
+        )
         raise ModelError(
             f"--dt {h:g} s does not resolve the mode at {f_d:.4g} Hz in the cut (C0·b = {regen.stiffness_n_m:.3g} N/m "
             f"at --width-mm {1e3 * regen.width_m:g}){nyquist}; need --dt <= {need:.3g} s "
@@ -182,8 +187,9 @@ def _check_step(ss: StateSpace, regen: RegenerativeCut, h: float, resolve_hz: fl
         )
 
 
-def _default_step(ss: StateSpace, speed_rpm: float, resolve_hz: float | None,
-                  cut: RegenerativeCut | None) -> tuple[float, str]:
+def _default_step(
+    ss: StateSpace, speed_rpm: float, resolve_hz: float | None, cut: RegenerativeCut | None
+) -> tuple[float, str]:
     """:func:`default_step` and what decided it, in the words of the command line."""
     delay = 60.0 / v.positive_scalar(speed_rpm, "speed_rpm", "rev/min")
     h, reason = delay / 2.0, f"2 steps per delay T_d = {delay:.3g} s at --speed-rpm {speed_rpm:g}"
@@ -199,8 +205,13 @@ def _default_step(ss: StateSpace, speed_rpm: float, resolve_hz: float | None,
     return h, reason
 
 
-def default_step(system: Structure | StateSpace, speed_rpm: float, *, resolve_hz: float | None = None,
-                 cut: RegenerativeCut | None = None) -> float:
+def default_step(
+    system: Structure | StateSpace,
+    speed_rpm: float,
+    *,
+    resolve_hz: float | None = None,
+    cut: RegenerativeCut | None = None,
+) -> float:
     """A step with 40 steps per damped period of the fastest resolved mode and ≥ 2 per delay, s.
 
     With ``cut``, the modes of the system *in* the cut (its stiffness C0·b added) count too: a
@@ -289,14 +300,18 @@ def simulate_chatter(
         what += f", with one revolution of surface (T_d = {regen.delay_s:.3g} s at --speed-rpm {regen.speed_rpm:g})"
     _limits.check(what, memory_bytes=memory, steps=steps)
     try:
-        response = simulate(ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz,
-                            progress=progress)
+        response = simulate(
+            ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz, progress=progress
+        )
     except _Breakdown as exc:
         raise ModelError(
             f"--width-mm {1e3 * regen.width_m:g} at {step}: numerical breakdown at t = {exc.t_s:.4g} s "
             f"(the state overflowed {_OVERFLOW:.2g} or became NaN): no verdict; "
-            + ("the linear cut grows without bound, shorten --duration" if not regen.loss_of_contact
-               else "give a finer --dt")
+            + (
+                "the linear cut grows without bound, shorten --duration"
+                if not regen.loss_of_contact
+                else "give a finer --dt"
+            )
         ) from None
     normal = np.array([response[ch] for ch in regen.channels])
     vibration = cut.normal @ normal - float(c_n @ x_static)

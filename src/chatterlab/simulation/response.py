@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 
@@ -43,8 +43,10 @@ class TimeResponse:
     info: Mapping[str, object] = field(default_factory=dict)
 
     def __repr__(self) -> str:
-        return (f"TimeResponse({len(self.names)} signals {_repr.names(self.names)}; {self.t.size} samples "
-                f"{_repr.span(self.t, 's')})")
+        return (
+            f"TimeResponse({len(self.names)} signals {_repr.names(self.names)}; {self.t.size} samples "
+            f"{_repr.span(self.t, 's')})"
+        )
 
     def __post_init__(self) -> None:
         t = v.increasing_grid(self.t, "t")

@@ -65,6 +65,7 @@ __all__ = ["simulate", "linear_part", "static_state"]
 Signal = np.ndarray | Callable[[np.ndarray], np.ndarray]
 ForceElement = GuidewayFriction | RegenerativeCut | DriveSaturation
 
+
 def linear_part(system: Structure | StateSpace) -> StateSpace:
     """The state space that is simulated: forces at every point channel in, displacements out."""
     if isinstance(system, Structure):
@@ -142,7 +143,10 @@ def _step_limits(
     for fr, inv_mass in frictions:
         if inv_mass > 0:
             limits.append(
-                (1.0 / (fr.max_damping_n_s_m * inv_mass), f"the explicit friction at {fr.channel!r} (slope {fr.max_damping_n_s_m:.3g} N·s/m)")
+                (
+                    1.0 / (fr.max_damping_n_s_m * inv_mass),
+                    f"the explicit friction at {fr.channel!r} (slope {fr.max_damping_n_s_m:.3g} N·s/m)",
+                )
             )
     if cut is not None:
         limits.append((cut.delay_s / 2.0, f"the delay T_d = {cut.delay_s:.6g} s (at least 2 steps)"))
@@ -151,8 +155,9 @@ def _step_limits(
     return limits
 
 
-def run_size(ss: StateSpace, n_samples: float, step_s: float, *, n_outputs: int, forces: Sequence = (),
-              dense: bool = False) -> tuple[float, float]:
+def run_size(
+    ss: StateSpace, n_samples: float, step_s: float, *, n_outputs: int, forces: Sequence = (), dense: bool = False
+) -> tuple[float, float]:
     """Estimated memory (bytes) and Python-loop steps of a run of ``n_samples`` internal samples of ``step_s``.
 
     Counted: the rows of ``n_samples`` floats held at once — the inputs (twice: a function's
@@ -179,11 +184,15 @@ def _samples(inputs: Mapping[str, Signal], ss: StateSpace, t_out: np.ndarray, t_
         if callable(sig):
             vals = np.asarray(sig(t_int), dtype=float)
             if vals.shape != t_int.shape:
-                raise ModelError(f"inputs[{channel!r}]: the function returned shape {vals.shape}, expected {t_int.shape}")
+                raise ModelError(
+                    f"inputs[{channel!r}]: the function returned shape {vals.shape}, expected {t_int.shape}"
+                )
         else:
             arr = v.finite_array(sig, f"inputs[{channel!r}]", ndim=1)
             if arr.size != t_out.size:
-                raise ModelError(f"inputs[{channel!r}]: expected {t_out.size} samples (one per output step), got {arr.size}")
+                raise ModelError(
+                    f"inputs[{channel!r}]: expected {t_out.size} samples (one per output step), got {arr.size}"
+                )
             vals = arr if t_int.size == t_out.size else np.interp(t_int, t_out, arr)
         if not np.all(np.isfinite(vals)):
             raise ModelError(f"inputs[{channel!r}]: contains NaN or infinite values")
@@ -216,9 +225,17 @@ def _force_elements(forces: Sequence, ss: StateSpace):
     return (cuts[0] if cuts else None), [_friction_port(ss, fr) for fr in frictions], saturations
 
 
-def _substeps(ss: StateSpace, h: float, forces: Sequence, friction_ports: Sequence[_FrictionPort],
-              cut: RegenerativeCut | None, *, resolve_hz: float | None, steps_per_period: float,
-              on_coarse: str) -> int:
+def _substeps(
+    ss: StateSpace,
+    h: float,
+    forces: Sequence,
+    friction_ports: Sequence[_FrictionPort],
+    cut: RegenerativeCut | None,
+    *,
+    resolve_hz: float | None,
+    steps_per_period: float,
+    on_coarse: str,
+) -> int:
     """Sub-steps per step ``h`` (s) for the tightest of :func:`_step_limits`: 1, or refuse / warn (``on_coarse``)."""
     limits = _step_limits(
         ss,
@@ -385,8 +402,18 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
     return C @ X + Dff @ U, "dense"
 
 
-def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionPort], cut,
-               saturations: Sequence[BoundSaturation], progress=None):
+def _nonlinear(
+    ss,
+    out_idx,
+    x0,
+    U,
+    hs,
+    hold,
+    friction_ports: Sequence[_FrictionPort],
+    cut,
+    saturations: Sequence[BoundSaturation],
+    progress=None,
+):
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc).
 
     Returns the names, units and values (n_signals, n) of the outputs ``out_idx`` followed by the
@@ -407,7 +434,12 @@ def _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports: Sequence[_FrictionP
     probe_rows = [C] + ([cutter.c_n[None]] if cutter else []) + [p.velocity_row[None] for p in friction_ports]
     Y = np.empty((len(out_idx), n))
     _step_loop(
-        x, U, Y, np.vstack(probe_rows), free, cutting,
+        x,
+        U,
+        Y,
+        np.vstack(probe_rows),
+        free,
+        cutting,
         held_update=held.step_function(U) if held else None,
         u_held=held.u_held,
         cut_step=cutter.step_function() if cutter else None,
