@@ -31,6 +31,7 @@ from chatterlab.errors import ModelError
 from chatterlab.mechanics._constraints import eliminate, redundant_rows
 from chatterlab.mechanics._kinematics import vector3
 from chatterlab.mechanics.bodies import FRAME, FlexibleBody, Frame, RigidBody
+from chatterlab.mechanics.connectors import Bushing, SpringDamper, TorsionSpring
 from chatterlab.mechanics.joints import Joint
 
 __all__ = ["Marker", "Assembly", "Equations", "AssemblySummary"]
@@ -246,6 +247,7 @@ class AssemblySummary:
 
 
 Body = RigidBody | FlexibleBody | Frame
+_Connector = SpringDamper | TorsionSpring | Bushing
 
 
 def _congruence(N: sp.csr_array, A: np.ndarray) -> np.ndarray:
@@ -283,6 +285,14 @@ class Assembly:
     points: Mapping[str, Marker] = field(default_factory=dict)
     elements: Sequence = ()
     keep: Sequence[str] = ()
+    # Derived in __post_init__: every body (the frame and the elements' parts included), by name,
+    # every connector and joint, each body's first column in q, and the labels of q.
+    _all_bodies: tuple[Body, ...] = field(init=False, repr=False)
+    _by_name: Mapping[str, Body] = field(init=False, repr=False)
+    _all_connectors: tuple[_Connector, ...] = field(init=False, repr=False)
+    _all_joints: tuple[Joint, ...] = field(init=False, repr=False)
+    _offsets: Mapping[str, int] = field(init=False, repr=False)
+    _labels: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "bodies", tuple(self.bodies))
@@ -373,7 +383,8 @@ class Assembly:
             W = sp.csr_array(np.vstack([t[0] for t in terms]))
             K += (W.T @ sp.block_diag([t[1] for t in terms], format="csr") @ W).toarray()
             D += (W.T @ sp.block_diag([t[2] for t in terms], format="csr") @ W).toarray()
-        rows, labels = [], []
+        rows: list[np.ndarray] = []
+        labels: list[str] = []
         for joint in self._all_joints:
             Jj, lab = joint.rows(self._attach)
             rows.append(Jj)

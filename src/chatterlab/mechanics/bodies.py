@@ -37,6 +37,8 @@ FRAME = "frame"
 #: Local coordinate names of a rigid body: translations of the reference point and small
 #: rotations, both along the body axes of its pose.
 RIGID_COORDINATES = ("x", "y", "z", "rx", "ry", "rz")
+#: How a flexible body's modal damping ``zeta`` is applied (see :class:`FlexibleBody`).
+FlexibleDamping = Literal["fixed_interface", "body_modes"]
 
 _POSITION_TOL = 1e-6  # m: how close a position must be to a flexible body's interface node
 
@@ -160,6 +162,7 @@ class RigidBody:
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(M, D, K)`` of the free body in its coordinates, shape (6, 6) each; D = K = 0."""
+        assert self.pose is not None  # __post_init__ sets the default pose
         c = self.com - self.pose.origin
         C = skew(c)
         world = np.zeros((6, 6))
@@ -184,6 +187,7 @@ class RigidBody:
         where : str
             What asks, named in errors.
         """
+        assert self.pose is not None  # __post_init__ sets the default pose
         return rigid_attachment(self.pose, vector3(position, f"{where or self.name} position"))
 
     def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "RigidBody":
@@ -196,6 +200,7 @@ class RigidBody:
         translation : array_like, shape (3,)
             Translation after the rotation, m.
         """
+        assert self.pose is not None  # __post_init__ sets the default pose
         return replace(
             self,
             com=rotation @ self.com + translation,
@@ -251,7 +256,7 @@ class FlexibleBody:
     zeta: float | np.ndarray = 0.0
     pose: Pose = field(default_factory=Pose)
     nodes: Mapping[int, np.ndarray] | None = None
-    damping: Literal["fixed_interface", "body_modes"] = "fixed_interface"
+    damping: FlexibleDamping = "fixed_interface"
 
     def __post_init__(self) -> None:
         name = _check_name(self.name, "body")
@@ -290,7 +295,7 @@ class FlexibleBody:
 
     @classmethod
     def from_model(cls, name: str, model, interface_nodes, n_modes: int, *, zeta=0.0, pose: Pose | None = None,
-                   damping: Literal["fixed_interface", "body_modes"] = "fixed_interface"):
+                   damping: FlexibleDamping = "fixed_interface"):
         """Reduce the FE ``model`` (:class:`chatterlab.fe.FEModel`) by Craig–Bampton and make it a body.
 
         Parameters
@@ -356,6 +361,7 @@ class FlexibleBody:
         node : int
             Id of an interface node.
         """
+        assert self.nodes is not None  # __post_init__ requires the nodes
         return self.pose.origin + self.pose.rotation @ self.nodes[int(node)]
 
     def attachment(self, position, *, components=range(6), where: str = "") -> np.ndarray:
@@ -375,6 +381,7 @@ class FlexibleBody:
         """
         what = where or f"body {self.name!r}"
         pos = vector3(position, f"{what} position")
+        assert self.nodes is not None  # __post_init__ requires the nodes
         nodes = list(self.nodes)
         dist = [float(np.linalg.norm(self.node_position(n) - pos)) for n in nodes]
         k = int(np.argmin(dist))

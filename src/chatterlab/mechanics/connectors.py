@@ -14,7 +14,8 @@ Damping is given directly or proportional to stiffness, ``d = d_per_k · k``; th
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import Field, dataclass, replace
+from typing import Any, ClassVar, Self
 
 import numpy as np
 
@@ -56,9 +57,21 @@ def _bodies(a: str, b: str, what: str) -> tuple[str, str]:
     return a, b
 
 
-@dataclass(frozen=True, eq=False)
 class _TwoPointLink:
-    """Common part: names, bodies, the position on each body and the deformation map W."""
+    """Common part: names, bodies, the position on each body and the deformation map W.
+
+    A plain mixin (not a dataclass) so that each connector dataclass keeps its own field order;
+    the annotations declare the fields every subclass defines (each subclass is a dataclass, so
+    :func:`dataclasses.replace` applies).
+    """
+
+    __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
+
+    name: str
+    body_a: str
+    body_b: str
+    position: np.ndarray
+    position_b: np.ndarray | None
 
     def _relative(self, attach: Attach, components: tuple[int, ...]) -> np.ndarray:
         what = f"connector {self.name!r}"
@@ -77,6 +90,26 @@ class _TwoPointLink:
         if self.position_b is not None:
             object.__setattr__(self, "position_b", vector3(self.position_b, f"connector {self.name!r} position_b"))
 
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> Self:
+        """The connector after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
+        changes = {"position": rotation @ self.position + translation}
+        if self.position_b is not None:
+            changes["position_b"] = rotation @ self.position_b + translation
+        for attr in ("direction", "axis"):
+            if hasattr(self, attr):
+                changes[attr] = rotation @ getattr(self, attr)
+        if hasattr(self, "axes"):
+            changes["axes"] = self.axes @ rotation.T
+        return replace(self, **changes)
+
+
+class _ScalarLink(_TwoPointLink):
+    """A one-component link (spring/damper along a direction or about an axis): ``k``, ``d``."""
+
+    k: float
+    d: float | None
+    d_per_k: float | None
+
     def _init_scalar_link(self, vector: str, k_unit: str) -> None:
         """Validate a one-component link: its unit ``vector`` field, ``k`` (``k_unit``) and damping."""
         self._init_common()
@@ -90,21 +123,9 @@ class _TwoPointLink:
     def _scalar_terms(self, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return W[None, :], np.array([[self.k]]), np.array([[self.d]])
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray):
-        """The connector after the rigid motion ``x ↦ rotation @ x + translation`` of the world."""
-        changes = {"position": rotation @ self.position + translation}
-        if self.position_b is not None:
-            changes["position_b"] = rotation @ self.position_b + translation
-        for attr in ("direction", "axis"):
-            if hasattr(self, attr):
-                changes[attr] = rotation @ getattr(self, attr)
-        if hasattr(self, "axes"):
-            changes["axes"] = self.axes @ rotation.T
-        return replace(self, **changes)
-
 
 @dataclass(frozen=True, eq=False)
-class SpringDamper(_TwoPointLink):
+class SpringDamper(_ScalarLink):
     """Linear spring and viscous damper along a direction, between two body points.
 
     Parameters
@@ -166,7 +187,7 @@ class Damper(SpringDamper):
 
 
 @dataclass(frozen=True, eq=False)
-class TorsionSpring(_TwoPointLink):
+class TorsionSpring(_ScalarLink):
     """Torsional spring and damper about an axis (e.g. a coupling), between two bodies.
 
     Parameters

@@ -449,7 +449,7 @@ class DovetailSlide:
 
     def parts(self) -> tuple[list, list, list]:
         """``(bodies, connectors, joints)``: no bodies or joints, 6 dampers per surface."""
-        connectors = []
+        connectors: list[SpringDamper] = []  # Damper is a SpringDamper with k = 0
         for s in self.surfaces:
             b = self.damper_coefficient(s)
             for k, p in enumerate(s.points(self.axis), start=1):

@@ -129,7 +129,7 @@ class Prismatic(Joint):
         The joint's axis, world (dimensionless; normalised here).
     """
 
-    axis: np.ndarray = None
+    axis: np.ndarray | None = None  # required; None is rejected in __post_init__
 
     def _selection(self):
         return _blocks(perpendicular_basis(self.axis), np.eye(3)), ("u_perp1", "u_perp2") + _RXYZ
@@ -145,7 +145,7 @@ class Revolute(Joint):
         The joint's axis, world (dimensionless; normalised here).
     """
 
-    axis: np.ndarray = None
+    axis: np.ndarray | None = None  # required; None is rejected in __post_init__
 
     def _selection(self):
         return _blocks(np.eye(3), perpendicular_basis(self.axis)), _XYZ + ("r_perp1", "r_perp2")
@@ -161,7 +161,7 @@ class Cylindrical(Joint):
         The joint's axis, world (dimensionless; normalised here).
     """
 
-    axis: np.ndarray = None
+    axis: np.ndarray | None = None  # required; None is rejected in __post_init__
 
     def _selection(self):
         perp = perpendicular_basis(self.axis)
@@ -184,8 +184,8 @@ class Screw(Joint):
         Axial advance per revolution, m (non-zero; negative for a left-hand thread).
     """
 
-    axis: np.ndarray = None
-    lead: float = None
+    axis: np.ndarray | None = None  # required; None is rejected in __post_init__
+    lead: float | None = None  # required; None is rejected in __post_init__
 
     def __post_init__(self) -> None:
         super().__post_init__()

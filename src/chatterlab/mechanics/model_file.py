@@ -20,15 +20,16 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any, TypedDict, cast, get_args
 
 import numpy as np
 
 from chatterlab._config import Table
 from chatterlab.errors import ChatterlabError, ConfigError
-from chatterlab.fe import Material, Section, beam_mesh, read_matrices, read_npz
+from chatterlab.fe import Material, MatrixFormat, Section, beam_mesh, read_matrices, read_npz
 from chatterlab.mechanics._kinematics import Pose
 from chatterlab.mechanics.assembly import Assembly, Marker
-from chatterlab.mechanics.bodies import FlexibleBody, RigidBody
+from chatterlab.mechanics.bodies import FlexibleBody, FlexibleDamping, RigidBody
 from chatterlab.mechanics.connectors import Bushing, Damper, SpringDamper, TorsionSpring
 from chatterlab.mechanics.elements import BallScrew, DovetailSlide, GuideSurface
 from chatterlab.mechanics.joints import Cylindrical, Prismatic, Revolute, Rigid, Screw
@@ -123,7 +124,7 @@ def _fe_model(t: Table, base_dir: Path):
     nodes = _resolve(base_dir, nodes) if isinstance(nodes, str) else (
         {int(k): v for k, v in nodes.items()} if isinstance(nodes, Mapping) else nodes
     )
-    fmt = m.string("format", default="auto")
+    fmt = cast(MatrixFormat, m.string("format", default="auto", choices=get_args(MatrixFormat)))
     return _build(m.where, lambda: read_matrices(mass, stiff, dofs=dofs, nodes=nodes, format=fmt))
 
 
@@ -138,7 +139,7 @@ def _body(data, where: str, base_dir: Path):
             raise t.fail("interface", "a list of FE node ids (integers)", interface)
         n_modes = t.integer("modes")
         zeta = t.raw("zeta", 0.0)
-        damping = t.string("damping", default="fixed_interface", choices=("fixed_interface", "body_modes"))
+        damping = cast(FlexibleDamping, t.string("damping", default="fixed_interface", choices=get_args(FlexibleDamping)))
         pose = _pose(t, None) or Pose()
         return _build(where, lambda: FlexibleBody.from_model(name, model, interface, n_modes, zeta=zeta, pose=pose,
                                                              damping=damping))
@@ -146,8 +147,8 @@ def _body(data, where: str, base_dir: Path):
         raise ConfigError(f"{where}.kind: expected 'rigid' or 'flexible', got {kind!r}")
     t = _table(data, where, _RIGID_KEYS)
     name, mass, com, inertia = t.string("name"), t.number("mass"), t.array("com", (3,)), _inertia(t)
-    pose = _pose(t, com)
-    return _build(where, lambda: RigidBody(name, mass, com, inertia, pose))
+    rigid_pose = _pose(t, com)
+    return _build(where, lambda: RigidBody(name, mass, com, inertia, rigid_pose))
 
 
 _LINK_KEYS = ("type", "name", "body_a", "body_b", "position", "position_b")
@@ -159,13 +160,23 @@ _CONNECTOR_KEYS = {
 }
 
 
+class _LinkArgs(TypedDict):
+    """The keyword arguments every connector takes."""
+
+    name: str
+    body_a: str
+    body_b: str
+    position: np.ndarray
+    position_b: np.ndarray | None
+
+
 def _connector(data, where: str):
     kind = data.get("type") if isinstance(data, Mapping) else None
     if kind not in _CONNECTOR_KEYS:
         raise ConfigError(f"{where}.type: expected one of {list(_CONNECTOR_KEYS)}, got {kind!r}")
     t = _table(data, where, _CONNECTOR_KEYS[kind])
-    common = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
-                  position=t.array("position", (3,)), position_b=t.array("position_b", (3,), default=None))
+    common = _LinkArgs(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
+                       position=t.array("position", (3,)), position_b=t.array("position_b", (3,), default=None))
     if kind == "spring":
         return _build(where, lambda: SpringDamper(direction=t.array("direction", (3,)), k=t.number("k"),
                                                   d=t.number("d", default=None),
@@ -187,12 +198,13 @@ def _joint(data, where: str):
     kind = data.get("type") if isinstance(data, Mapping) else None
     if kind not in _JOINT_TYPES:
         raise ConfigError(f"{where}.type: expected one of {list(_JOINT_TYPES)}, got {kind!r}")
-    keys = ("type", "name", "body_a", "body_b", "position")
+    keys: tuple[str, ...] = ("type", "name", "body_a", "body_b", "position")
     keys += () if kind == "rigid" else ("axis",)
     keys += ("lead",) if kind == "screw" else ()
     t = _table(data, where, keys)
-    args = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
-                position=t.array("position", (3,)))
+    # Keyword arguments of one of the joint classes: the common ones, then axis and lead.
+    args: dict[str, Any] = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
+                                position=t.array("position", (3,)))
     if kind != "rigid":
         args["axis"] = t.array("axis", (3,))
     if kind == "screw":
@@ -223,10 +235,10 @@ def _element(data, where: str):
             support=t.array("support", (3,)), axis=t.array("axis", (3,)), **numbers))
     if kind == "dovetail" and "surfaces" not in data:
         t = _table(data, where, ("type", "name", "slide", "guide", "delta", "contact_stiffness") + _SYMMETRIC_KEYS)
-        vectors = {k: t.array(k, (3,)) for k in ("centre", "axis", "up")}
+        centre, axis, up = (t.array(k, (3,)) for k in ("centre", "axis", "up"))
         numbers = {k: t.number(k) for k in _SYMMETRIC_NUMBERS if k in t.data or k not in _SYMMETRIC_OPTIONAL}
         return _build(where, lambda: DovetailSlide.symmetric(
-            t.string("name"), t.string("slide"), t.string("guide"), **vectors, **numbers,
+            t.string("name"), t.string("slide"), t.string("guide"), centre=centre, axis=axis, up=up, **numbers,
             delta=t.number("delta", default=5e10), contact_stiffness=t.number("contact_stiffness", default=None)))
     if kind == "dovetail":
         t = _table(data, where, ("type", "name", "slide", "guide", "axis", "delta", "contact_stiffness", "surfaces"))
