@@ -7,8 +7,9 @@ import math
 import os
 import re
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Literal, overload
 
 import numpy as np
 
@@ -48,6 +49,12 @@ def declared_outputs(args) -> OutputSet:
     return outputs
 
 
+@overload
+def parse_range(text: str | tuple[float, ...], option: str, *,
+                with_step: Literal[False] = False) -> tuple[float, float]: ...
+@overload
+def parse_range(text: str | tuple[float, ...], option: str, *,
+                with_step: Literal[True]) -> tuple[float, float, float]: ...
 def parse_range(text: str | tuple[float, ...], option: str, *, with_step: bool = False) -> tuple[float, ...]:
     """``"MIN:MAX"`` (or ``"MIN:MAX:STEP"`` when ``with_step``) → floats; MIN < MAX, STEP > 0.
 
@@ -114,8 +121,14 @@ def in_flag_terms(message: str, flags: Mapping[str, str]) -> str:
         if " " in name:  # a phrase of API advice, replaced as written
             message = message.replace(name, flag)
         elif "_" in name:
-            message = re.sub(rf"(?<![\w.'\"-]){re.escape(name)}(?![\w'\"])", lambda _, flag=flag: flag, message)
+            # A function replacement: a flag's text is inserted as is, never read as a pattern.
+            message = re.sub(rf"(?<![\w.'\"-]){re.escape(name)}(?![\w'\"])", _literal(flag), message)
     return message
+
+
+def _literal(text: str) -> Callable[[re.Match[str]], str]:
+    """A :func:`re.sub` replacement that inserts ``text`` literally (no backslash escapes)."""
+    return lambda _match: text
 
 
 def error_message(exc: BaseException, args) -> str:

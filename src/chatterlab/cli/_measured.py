@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from chatterlab.io import Convention
 
 __all__ = ["read_measured_frf", "cut_for_measured_frf"]
 
 
-def read_measured_frf(path: str, *, convention: str | None):
+def read_measured_frf(path: str, *, convention: Convention | None):
     """The FRF of ``--frf FILE`` (receptance), printing one line per note on how it was read.
 
     The notes (a detected separator or header, magnitude/phase columns, a conjugation for

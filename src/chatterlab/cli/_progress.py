@@ -48,19 +48,20 @@ class Progress:
         if not self.enabled:
             return
         now = time.monotonic()
-        counted = done is not None and total is not None and total > 0
-        final = counted and done >= total
+        count = (done, total) if done is not None and total is not None and total > 0 else None
+        final = count is not None and count[0] >= count[1]
         if stage == self._stage and now - self._last < _MIN_INTERVAL_S and not final:
             return
         elapsed = now - self.start
         line = f"chatterlab {self.command}: {stage}"
-        if counted:
-            if self._count_origin is None or self._count_origin[0] != total:
-                self._count_origin = (total, now, done)
+        if count is not None:
+            n_done, n_total = count
+            if self._count_origin is None or self._count_origin[0] != n_total:
+                self._count_origin = (n_total, now, n_done)
             _, t0, done0 = self._count_origin
-            line += f" {done}/{total}, {elapsed:.0f} s"
-            if done0 < done < total:
-                line += f", about {(now - t0) / (done - done0) * (total - done):.0f} s left"
+            line += f" {n_done}/{n_total}, {elapsed:.0f} s"
+            if done0 < n_done < n_total:
+                line += f", about {(now - t0) / (n_done - done0) * (n_total - n_done):.0f} s left"
         else:
             line += f", {elapsed:.0f} s"
         self.stream.write(line + "\n")

@@ -35,7 +35,7 @@ def run(args) -> int:
     if not args.low_freq > 0:
         raise ConfigError(f"--low-freq: expected a frequency > 0 Hz, got {args.low_freq}")
     structure, drives = model.structure, model.drives
-    results = {"loops": [], "static_stiffness": []}
+    results: dict[str, list[dict]] = {"loops": [], "static_stiffness": []}
     n_loops = sum(c is not None for drive in drives for c in drive.cascade.controllers().values())
     print(f"{'drive':>6} {'loop':>9} {'bandwidth [Hz]':>15} {'crossover [Hz]':>15} {'PM [deg]':>9} "
           f"{'GM [dB]':>8} {'stable':>7}")
