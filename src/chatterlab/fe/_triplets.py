@@ -60,12 +60,16 @@ class Entries:
         )
 
 
+#: How a file stores a symmetric matrix: one triangle (mirrored on reading) or both halves.
+Storage = Literal["triangle", "full"]
+
+
 def assemble_symmetric(
     entries: Entries,
     n: int,
     *,
     path: Path,
-    storage: Literal["triangle", "full"],
+    storage: Storage,
     label: Callable[[int], str],
 ) -> sp.csr_array:
     """A symmetric ``n × n`` CSR matrix from its stored entries.

@@ -25,13 +25,14 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import scipy.sparse as sp
 
 from chatterlab._reading import MATRIX_FILE, read_text
 from chatterlab.errors import DataFormatError
-from chatterlab.fe._triplets import Entries, assemble_symmetric, numbers, parse_float
+from chatterlab.fe._triplets import Entries, Storage, assemble_symmetric, numbers, parse_float
 from chatterlab.fe.model import DOF_NAMES
 
 __all__ = ["AbaqusMatrix", "read_abaqus_matrix"]
@@ -48,6 +49,7 @@ class AbaqusMatrix:
     """
 
     path: Path
+    # Equation numbers (0-based) in the coordinate layout, else (node, DOF) pairs: see _equations/_pairs.
     rows: list[tuple[int, int]] | list[int]
     cols: list[tuple[int, int]] | list[int]
     values: list[float]
@@ -55,15 +57,24 @@ class AbaqusMatrix:
     coordinate: bool
     symmetric_storage: bool
 
+    def _equations(self) -> tuple[list[int], list[int]]:
+        """``(rows, cols)`` of the coordinate layout (``coordinate`` True): equation numbers."""
+        return cast(list[int], self.rows), cast(list[int], self.cols)
+
+    def _pairs(self) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
+        """``(rows, cols)`` of the matrix-input layout (``coordinate`` False): (node, DOF) pairs."""
+        return cast(list[tuple[int, int]], self.rows), cast(list[tuple[int, int]], self.cols)
+
     def dofs(self) -> set[tuple[int, int]]:
         """The ``(node, DOF)`` pairs the file mentions (matrix-input layout only)."""
-        return set(self.rows) | set(self.cols)
+        rows, cols = self._pairs()
+        return set(rows) | set(cols)
 
     def assemble(self, dofs: Sequence[tuple[int, int]]) -> sp.csr_array:
         """The symmetric matrix in the rows of ``dofs`` (CSR)."""
         n = len(dofs)
         if self.coordinate:
-            rows, cols = self.rows, self.cols
+            rows, cols = self._equations()
             for r, c, line in zip(rows, cols, self.lines):
                 if r >= n or c >= n:
                     raise DataFormatError(
@@ -75,20 +86,21 @@ class AbaqusMatrix:
                 return f"equation {int(i) + 1} (node {node} {DOF_NAMES[dof]})"
         else:
             index = {key: k for k, key in enumerate(dofs)}
-            for key, line in zip(self.rows + self.cols, self.lines + self.lines):
+            pair_rows, pair_cols = self._pairs()
+            for key, line in zip(pair_rows + pair_cols, self.lines + self.lines):
                 if key not in index:
                     raise DataFormatError(
                         f"{self.path}:{line}: node {key[0]} DOF {key[1]} is not in the DOF map ({n} DOFs)"
                     )
-            rows = [index[key] for key in self.rows]
-            cols = [index[key] for key in self.cols]
+            rows = [index[key] for key in pair_rows]
+            cols = [index[key] for key in pair_cols]
 
             def label(i: int) -> str:
                 node, dof = dofs[int(i)]
                 return f"node {node} {DOF_NAMES[dof]}"
 
         entries = Entries.from_lists(rows, cols, self.values, self.lines)
-        storage = "triangle" if self.symmetric_storage else "full"
+        storage: Storage = "triangle" if self.symmetric_storage else "full"
         return assemble_symmetric(entries, n, path=self.path, storage=storage, label=label)
 
 

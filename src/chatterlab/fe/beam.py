@@ -159,6 +159,8 @@ def element_matrices(start, end, section: Section, material: Material, *, orient
     axes = local_axes(start, end, orientation)
     L = float(np.linalg.norm(np.asarray(end, float) - np.asarray(start, float)))
     E, G, rho = material.E, material.G, material.rho
+    # Both are derived in __post_init__ when not given: G from nu, Ip = Iy + Iz.
+    assert G is not None and section.Ip is not None
     k = np.zeros((12, 12))
     m = np.zeros((12, 12))
     k[np.ix_(_AXIAL_DOFS, _AXIAL_DOFS)] = E * section.area / L * _AXIAL

@@ -242,8 +242,8 @@ def craig_bampton(
 
 def _is_sparse_enough(model: FEModel) -> bool:
     """True when ``K`` has under 5 % non-zeros, as assembled FE matrices do (dense input included)."""
-    nnz = model.K.nnz if model.is_sparse else np.count_nonzero(model.K)
-    return nnz < 0.05 * model.n_dof**2
+    nnz = np.count_nonzero(model.K) if isinstance(model.K, np.ndarray) else model.K.nnz
+    return bool(nnz < 0.05 * model.n_dof**2)
 
 
 def _block(matrix, rows: np.ndarray, cols: np.ndarray):

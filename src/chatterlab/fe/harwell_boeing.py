@@ -26,7 +26,7 @@ import scipy.sparse as sp
 
 from chatterlab._reading import MATRIX_FILE, read_text
 from chatterlab.errors import DataFormatError
-from chatterlab.fe._triplets import Entries, assemble_symmetric, parse_float
+from chatterlab.fe._triplets import Entries, Storage, assemble_symmetric, parse_float
 
 __all__ = ["read_harwell_boeing"]
 
@@ -124,10 +124,10 @@ def read_harwell_boeing(path) -> sp.csr_array:
         rows = np.array([int(t) for t in ind_text]) - 1
     except ValueError:
         raise DataFormatError(f"{path}: column pointers and row indices must be integers") from None
-    values = []
+    parsed: list[float] = []
     for text, line in zip(val_text, val_where):
         try:
-            values.append(parse_float(text))
+            parsed.append(parse_float(text))
         except ValueError:
             raise DataFormatError(f"{path}:{line}: expected a number in the values") from None
     if pointers[0] != 1 or pointers[-1] != nnz + 1 or np.any(np.diff(pointers) < 0):
@@ -139,7 +139,7 @@ def read_harwell_boeing(path) -> sp.csr_array:
         k = int(bad[0])
         raise DataFormatError(f"{path}:{ind_where[k]}: row index {rows[k] + 1} outside 1..{n_rows}")
     cols = np.repeat(np.arange(n_cols), np.diff(pointers))
-    values = np.asarray(values, dtype=float)
+    values = np.asarray(parsed, dtype=float)
     if not np.all(np.isfinite(values)):
         k = int(np.flatnonzero(~np.isfinite(values))[0])
         raise DataFormatError(f"{path}:{val_where[k]}: value {values[k]!r} is not finite")
@@ -149,5 +149,5 @@ def read_harwell_boeing(path) -> sp.csr_array:
             f"{path}:{ind_where[k]}: an RSA file stores the lower triangle, but entry ({rows[k] + 1}, {cols[k] + 1}) is above it"
         )
     entries = Entries(rows, cols, values, np.asarray(val_where))
-    storage = "triangle" if mxtype[1] == "S" else "full"
+    storage: Storage = "triangle" if mxtype[1] == "S" else "full"
     return assemble_symmetric(entries, n_rows, path=path, storage=storage, label=lambda i: f"row {int(i) + 1}")

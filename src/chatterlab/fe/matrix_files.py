@@ -25,7 +25,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -199,7 +199,8 @@ def read_matrices(
         if matrix.shape[0] != len(dof_map):
             raise DataFormatError(f"{path}: the matrix has {matrix.shape[0]} rows but the DOF map lists {len(dof_map)} DOFs")
         matrices.append(matrix)
-    node_table = read_node_table(nodes) if isinstance(nodes, (str, Path)) else dict(nodes or {})
+    # Coordinates as given (array_like); FEModel validates and stores them as arrays.
+    node_table: Mapping[int, Any] = read_node_table(nodes) if isinstance(nodes, (str, Path)) else dict(nodes or {})
     try:
         return FEModel(matrices[0], matrices[1], dof_map, node_table)
     except ModelError as exc:

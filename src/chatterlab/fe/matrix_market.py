@@ -25,7 +25,7 @@ import scipy.sparse as sp
 
 from chatterlab._reading import MATRIX_FILE, read_text
 from chatterlab.errors import DataFormatError
-from chatterlab.fe._triplets import Entries, assemble_symmetric, numbers, parse_float
+from chatterlab.fe._triplets import Entries, Storage, assemble_symmetric, numbers, parse_float
 
 __all__ = ["HEADER", "read_matrix_market"]
 
@@ -85,7 +85,7 @@ def read_matrix_market(path) -> sp.csr_array:
         entries = _coordinate_entries(body, path, n, size[2])
     else:
         entries = _array_entries(body, path, n, symmetric=symmetry == "symmetric")
-    storage = "triangle" if symmetry == "symmetric" else "full"
+    storage: Storage = "triangle" if symmetry == "symmetric" else "full"
     return assemble_symmetric(entries, n, path=path, storage=storage, label=_row_label)
 
 

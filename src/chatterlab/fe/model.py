@@ -88,6 +88,8 @@ class FEModel:
     K: np.ndarray | sp.csr_array
     dofs: tuple[tuple[int, int], ...]
     nodes: Mapping[int, np.ndarray] = field(default_factory=dict)
+    # Row of each (node, DOF) pair, derived in __post_init__.
+    _index: Mapping[tuple[int, int], int] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         M = _check_matrix(self.M, "M")
@@ -182,9 +184,11 @@ class FEModel:
 
     def dense(self) -> tuple[np.ndarray, np.ndarray]:
         """``(M, K)`` as dense arrays, shape (n, n)."""
-        if self.is_sparse:
-            return self.M.toarray(), self.K.toarray()
-        return np.asarray(self.M), np.asarray(self.K)
+        return _dense(self.M), _dense(self.K)
+
+
+def _dense(mat: np.ndarray | sp.csr_array) -> np.ndarray:
+    return np.asarray(mat) if isinstance(mat, np.ndarray) else mat.toarray()
 
 
 # Shared nodes of merged models must coincide to within this distance, m.
