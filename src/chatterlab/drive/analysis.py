@@ -187,6 +187,7 @@ def analyze_loop(
     plant = loop_plant(structure, drives, drive, loop)
     controller = find_drive(drives, drive)[1].cascade.controllers()[loop]
     closed = closed_loop(structure, drives, drive, loop)
+    assert controller is not None  # an open loop was rejected just above
     # With its outer loops open the axis is free: a double (defective) root at 0, where the modal
     # superposition of ``frf`` cannot be used.
     L = controller.response(2j * np.pi * f) * frf(plant, f, method="direct").values[0, 0]
@@ -351,8 +352,9 @@ def _proportional(drive: FeedDrive) -> FeedDrive:
     loops = drive.cascade.controllers()
     cascade = drive.cascade
     for loop in ("speed", "position"):
-        if loops[loop] is not None:
-            cascade = cascade.with_controller(loop, P(loops[loop].K))
+        controller = loops[loop]
+        if controller is not None:
+            cascade = cascade.with_controller(loop, P(controller.K))
     return replace(drive, cascade=cascade)
 
 

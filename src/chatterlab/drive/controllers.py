@@ -33,6 +33,8 @@ class Controller(ABC):
     """Common interface of P, PI and PID; ``state_names`` label the states of ``state_space()``."""
 
     state_names: ClassVar[tuple[str, ...]] = ()
+    #: Proportional gain, in the loop's units (every controller has one).
+    K: float
 
     @abstractmethod
     def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -107,6 +107,7 @@ class FeedDrive:
         ctrl = self.cascade.controllers()
         if ctrl["position"] is None:
             return 0.0
+        assert ctrl["speed"] is not None  # Cascade: a closed position loop has a closed speed loop
         return self.motor.K_T_total * _current_dc_ratio(ctrl["current"], self.motor) * ctrl["speed"].dc_gain * ctrl["position"].dc_gain
 
     def saturation_limits(self) -> SaturationLimits:
@@ -189,8 +190,9 @@ def _check_drives(structure: Structure, drives: tuple[FeedDrive, ...]) -> None:
 
 def position_row(structure: Structure, drive: FeedDrive) -> np.ndarray:
     """Measured position per generalized coordinate, shape (n_dof,), m: encoder or linear scale."""
-    if drive.feedback == "scale":
-        return structure.selection([drive.position_channel])[0]
+    channel = drive.position_channel
+    if channel is not None:  # feedback == "scale"
+        return structure.selection([channel])[0]
     row = np.zeros(structure.n_dof)
     row[structure.dofs.index(drive.rotor_dof)] = drive.lead_m / (2.0 * np.pi)
     return row
@@ -260,16 +262,17 @@ def couple(
         start += 1
         reference = rows.input(len(channels) + index)
         signal = reference  # command entering the outermost closed loop
-        ctrl = d.cascade.controllers()
+        loops = d.cascade.controllers()
         # Outer to inner: each closed loop turns its error into the next loop's command.
         for loop, measured, scale in (
             ("position", position, 2.0 * np.pi / d.lead_m),
             ("speed", speed, 1.0),
             ("current", rows.state(current_state), 1.0),
         ):
-            if ctrl[loop] is None:
+            controller = loops[loop]
+            if controller is None:
                 continue
-            A_c, B_c, C_c, D_c = ctrl[loop].state_space()
+            A_c, B_c, C_c, D_c = controller.state_space()
             error = signal - measured
             for r in range(A_c.shape[0]):
                 derivative[start + r] = rows.on_states(A_c[r], start) + B_c[r, 0] * error

@@ -32,11 +32,12 @@ the table and the key.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any, cast, get_args
 
 from chatterlab._config import Table
 from chatterlab.drive.cascade import LOOPS, Cascade, SaturationLimits
 from chatterlab.drive.controllers import PI, PID, Controller, P
-from chatterlab.drive.coupling import FeedDrive
+from chatterlab.drive.coupling import Feedback, FeedDrive
 from chatterlab.drive.motor import PMSM
 from chatterlab.errors import ConfigError, ModelError
 
@@ -75,7 +76,7 @@ def _drive(table, where: str) -> FeedDrive:
     if "lead_m" not in raw:
         raise ConfigError(f"{where}: missing key 'lead_m' (ball-screw lead, m per revolution)")
     lead = raw.number("lead_m")
-    feedback = raw.string("feedback", choices=("rotor", "scale"), default="rotor")
+    feedback = cast(Feedback, raw.string("feedback", choices=get_args(Feedback), default="rotor"))
     scale_channel = raw.string("scale_channel", default=None)
 
     motor_table = raw.table("motor", _MOTOR_KEYS, default={})
@@ -88,7 +89,7 @@ def _drive(table, where: str) -> FeedDrive:
         else:
             loops[loop] = defaults.controllers()[loop]
     limits_table = raw.table("limits", _LIMIT_KEYS, default={})
-    limits = {
+    limits: dict[str, Any] = {  # numbers and the anti_windup name; SaturationLimits validates them
         key: (limits_table.number(key) if key != "anti_windup" else limits_table.raw(key))
         for key in limits_table.keys()
     }

@@ -297,7 +297,9 @@ def compare_with_table_iv(structure: Structure, drives, drive: str, *, delay_s: 
     units = {"current": "V/A", "speed": "A·s/rad", "position": "1/s"}
     rows = []
     for loop, reference in TABLE_IV_CONSTANTS.items():
-        tuned = tuning.cascade.controllers()[loop].to_dict()
+        controller = tuning.cascade.controllers()[loop]
+        assert controller is not None  # tune_cascade closes every loop
+        tuned = controller.to_dict()
         for constant, value in reference.items():
             rows.append(
                 {
