@@ -90,7 +90,7 @@ def _copy_into(source: Path, target: Path | None) -> None:
             sink.write(data)
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
+def atomic_write(path: str | os.PathLike, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file in the target's folder, then rename it to ``path``.
 
     ``tmp_path`` keeps the target's suffix (writers pick the format from it).  A symbolic link is
@@ -140,8 +140,8 @@ def _signals_held() -> Iterator[None]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-        for s in dict.fromkeys(received):
-            signal.raise_signal(s)
+        for signum in dict.fromkeys(received):
+            signal.raise_signal(signum)
 
 
 def _same_place(a: Path, b: Path) -> bool:
@@ -174,7 +174,7 @@ class _Output:
     kind: OutputKind
     target: Path | None  # resolved path; None for stdout
     special: bool = False
-    staged: list[tuple[Path, Path]] = field(default_factory=list)  # (temporary, final) pairs
+    staged: list[tuple[Path, Path | None]] = field(default_factory=list)  # (temporary, final; None: stdout)
     folder: Path | None = None  # a staged folder (kind "folder")
 
     @property
@@ -300,7 +300,7 @@ class OutputSet:
         except KeyError:
             raise KeyError(f"output {flag!r} was not declared") from None
 
-    def write(self, flag: str, write: Callable[[Path], None], *, name: str | None = None) -> None:
+    def write(self, flag: str, write: Callable[[Path], object], *, name: str | None = None) -> None:
         """Stage the output of ``flag``: ``write(tmp_path)`` writes the file (``tmp_path`` keeps the suffix).
 
         ``name``: the file's name inside a ``"files"`` folder output.

@@ -27,11 +27,12 @@ import math
 import os
 import shlex
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
 from chatterlab._reading import FRF_FILE, read_text
-from chatterlab.dynamics import FORM_UNITS, FRF
+from chatterlab.dynamics import FORM_UNITS, FRF, Form
 from chatterlab.errors import DataFormatError
 from chatterlab.units import LENGTH_UNITS, parse_unit
 
@@ -39,7 +40,7 @@ __all__ = ["read_csv", "write_csv", "read_cutpro", "write_cutpro", "unit_scale"]
 
 _FORMS = tuple(FORM_UNITS)
 _LENGTHS = LENGTH_UNITS  # the length units of chatterlab.units
-_TEMPLATES = {
+_TEMPLATES: dict[Form, tuple[str, ...]] = {
     "receptance": ("{L}/N",),
     "mobility": ("{L}/(s*N)", "{L}/(N*s)", "{L}/s/N", "({L}/s)/N"),
     "inertance": ("{L}/(s^2*N)", "{L}/(N*s^2)", "{L}/s^2/N", "({L}/s^2)/N"),
@@ -47,8 +48,8 @@ _TEMPLATES = {
 _STANDARD_GRAVITY = 9.80665  # m/s² per g
 
 
-def _unit_table() -> dict[str, tuple[str, float]]:
-    table = {}
+def _unit_table() -> dict[str, tuple[Form, float]]:
+    table: dict[str, tuple[Form, float]] = {}
     for form, templates in _TEMPLATES.items():
         for template in templates:
             for length, scale in _LENGTHS.items():
@@ -64,7 +65,7 @@ def _normalise_unit(unit: str) -> str:
     return unit.replace(" ", "").replace("·", "*").replace("²", "^2")
 
 
-def unit_scale(unit: str, where: str) -> tuple[str, float]:
+def unit_scale(unit: str, where: str) -> tuple[Form, float]:
     """The form a unit belongs to and its factor to SI, e.g. ``"mm/N"`` → ``("receptance", 1e-3)``."""
     try:
         return _UNITS[_normalise_unit(unit)]
@@ -79,7 +80,7 @@ def unit_scale(unit: str, where: str) -> tuple[str, float]:
 class _Declarations:
     """What the comment lines of a file declare."""
 
-    form: str | None = None
+    form: Form | None = None
     unit: str | None = None
     unit_line: int = 0
     output: str | None = None
@@ -98,13 +99,13 @@ class _Declarations:
             if key == "form":
                 if value not in _FORMS:
                     raise DataFormatError(f"{where}: form= expected one of {list(_FORMS)}")
-                self.form = value
+                self.form = cast(Form, value)  # one of _FORMS, checked above
             elif key == "unit":
                 self.unit, self.unit_line = value, lineno
             elif key in ("output", "input"):
                 setattr(self, key, value)
 
-    def form_and_scale(self, source: str) -> tuple[str, float]:
+    def form_and_scale(self, source: str) -> tuple[Form, float]:
         """The declared form and the factor that brings the values to SI."""
         if self.unit is None:
             return self.form or "receptance", 1.0
@@ -134,7 +135,7 @@ def _check_frequency(freq: float, previous: float | None, where: str) -> None:
         raise DataFormatError(f"{where}: frequency {freq!r} Hz is not above the previous {previous!r} Hz")
 
 
-def _build(rows: list[tuple[float, float, float]], form: str, scale: float, names: _Declarations) -> FRF:
+def _build(rows: list[tuple[float, float, float]], form: Form, scale: float, names: _Declarations) -> FRF:
     data = np.array(rows, dtype=float)
     values = scale * (data[:, 1] + 1j * data[:, 2])
     outputs = (names.output,) if names.output else ()
@@ -249,8 +250,9 @@ class _Layout:
                 raise DataFormatError(
                     f"{where}: the phase column {phase.text!r}: its unit is neither deg nor rad"
                 )
-        value_units = {columns[index[r]].unit for r in (("re", "im") if cartesian else ("mag",))}
-        value_units.discard(None)
+        value_units = {
+            unit for r in (("re", "im") if cartesian else ("mag",)) if (unit := columns[index[r]].unit) is not None
+        }
         if len(value_units) > 1:
             raise DataFormatError(f"{where}: the value columns have different units {sorted(value_units)}")
         return cls(sep, columns, index, not cartesian, value_units.pop() if value_units else None, freq_scale)
@@ -275,6 +277,7 @@ class _Layout:
         roles = ("freq", "mag", "phase") if self.polar else ("freq", "re", "im")
         used = ", ".join(repr(self.columns[self.index[r]].text) for r in roles)
         if self.polar:
+            assert phase_unit is not None  # the reader calls phase_unit() for every polar file
             how = {"deg": "degrees", "rad": "radians"}[phase_unit]
             if not phase_stated:
                 how += (" (unit not stated: some |phase| > 2π)" if phase_unit == "deg"

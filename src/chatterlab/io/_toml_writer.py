@@ -66,10 +66,10 @@ def _value(value, path: str) -> str:
         items = ", ".join(f"{_key(k)} = {_value(v, f'{path}.{k}')}" for k, v in value.items())
         return "{ " + items + " }" if items else "{}"
     if isinstance(value, Sequence):
-        items = [_value(v, f"{path}[{i}]") for i, v in enumerate(value)]
+        elements = [_value(v, f"{path}[{i}]") for i, v in enumerate(value)]
         if any(isinstance(v, (list, tuple, np.ndarray)) for v in value):
-            return "[\n" + "".join(f"  {item},\n" for item in items) + "]"
-        return "[" + ", ".join(items) + "]"
+            return "[\n" + "".join(f"  {item},\n" for item in elements) + "]"
+        return "[" + ", ".join(elements) + "]"
     raise ConfigError(f"{path}: cannot write a {type(value).__name__} to TOML")
 
 

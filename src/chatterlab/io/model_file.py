@@ -155,9 +155,9 @@ def _cut(table: Table, tool: Point) -> OrthogonalCut:
         return replace(cut, factor=factor)
     if "tangent" in table:
         raise ConfigError(f"{table.where}: 'tangent' goes with 'beta_deg'; with vectors give 'normal' and 'force'")
-    normal = table.vector("normal", len(directions), nonzero=True, labels=directions)
+    normal_vector = table.vector("normal", len(directions), nonzero=True, labels=directions)
     force = table.vector("force", len(directions), nonzero=True, labels=directions)
-    return OrthogonalCut(c0, normal, force, directions, factor)
+    return OrthogonalCut(c0, normal_vector, force, directions, factor)
 
 
 def _drives(tables, source: str) -> tuple:

@@ -30,14 +30,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from chatterlab._reading import FRF_FILE, checked_path, library_errors
-from chatterlab.dynamics import FRF
+from chatterlab.dynamics import FRF, Form
 from chatterlab.errors import DataFormatError
 from chatterlab.io._columns import unit_scale
 
 __all__ = ["read_uff", "write_uff"]
 
 _FRF_FUNCTION = 4
-_FORM_OF_NUMERATOR = {8: "receptance", 11: "mobility", 12: "inertance"}
+_FORM_OF_NUMERATOR: dict[int, Form] = {8: "receptance", 11: "mobility", 12: "inertance"}
 _NUMERATOR_OF_FORM = {form: code for code, form in _FORM_OF_NUMERATOR.items()}
 _NUMERATOR_LABEL = {"receptance": "m", "mobility": "m/s", "inertance": "m/s^2"}
 _FORCE_TYPES = (13, 0)  # excitation force, or unknown
@@ -69,7 +69,7 @@ class _Record:
     input: str
     freq_hz: np.ndarray
     values: np.ndarray
-    form: str
+    form: Form
 
 
 def _channel(dset: dict, node_key: str, dir_key: str, id_key: str, tag: str) -> str:
@@ -80,7 +80,7 @@ def _channel(dset: dict, node_key: str, dir_key: str, id_key: str, tag: str) -> 
     return f"{int(dset[node_key])}.{_DIRECTION_NAMES.get(direction, str(direction))}"
 
 
-def _record_form(dset: dict, where: str) -> str:
+def _record_form(dset: dict, where: str) -> Form:
     abscissa = int(dset.get("abscissa_spec_data_type", 0))
     if abscissa not in _FREQUENCY_TYPES:
         raise DataFormatError(f"{where}: abscissa data type {abscissa}, expected 18 (frequency, Hz)")
@@ -272,7 +272,7 @@ def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False, target
     if long_names:
         raise DataFormatError(f"{target}: channel names longer than {room} characters do not fit a UFF ID line: {long_names}")
     unit = frf.unit.replace("·", "*").replace("²", "^2")
-    dsets = []
+    dsets: list[dict[str, object]] = []
     for o, out in enumerate(frf.outputs):
         for i, inp in enumerate(frf.inputs):
             (rsp_node, rsp_dir), (ref_node, ref_dir) = nodes[out], nodes[inp]
