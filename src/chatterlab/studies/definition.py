@@ -35,7 +35,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -192,6 +192,18 @@ def _parameter(table, where: str, model_data: Mapping, model_name: str) -> Param
     return Parameter(path, base, unit, grid=grid)
 
 
+def _grid(p: Parameter) -> np.ndarray:
+    """The grid of a parameter of a grid or one_at_a_time study (:func:`_sampling` checks it has one)."""
+    assert p.grid is not None
+    return p.grid
+
+
+def _distribution(p: Parameter) -> Distribution:
+    """The distribution of a parameter of a monte_carlo study (:func:`_sampling` checks it has one)."""
+    assert p.distribution is not None
+    return p.distribution
+
+
 def _sampling(study: Table, combination: str, params: tuple[Parameter, ...]) -> tuple[int, int | None]:
     """``(samples, seed)`` of a monte_carlo study, ``(0, None)`` otherwise; the parameters must fit."""
     if combination != "monte_carlo":
@@ -227,7 +239,7 @@ def _check_size(combination: str, params: tuple[Parameter, ...], samples: int, r
     largest dataset of the store, which is created filled in memory (the 500-byte message fields,
     or the widest output).
     """
-    sizes = [p.grid.size for p in params] if combination != "monte_carlo" else []
+    sizes = [_grid(p).size for p in params] if combination != "monte_carlo" else []
     if combination == "grid":
         n_points, how = float(np.prod(sizes, dtype=float)), " × ".join(str(n) for n in sizes) + " = "
     elif combination == "one_at_a_time":
@@ -335,7 +347,7 @@ class Sweep:
         if not isinstance(model_ref, str) or not model_ref:
             raise study.fail("model", "a model file path or a built-in name", model_ref)
         model_data, model_source, builder, cuts = _load_base_model(model_ref, base_dir)
-        combination = study.string("combination", choices=_COMBINATIONS, default="grid")
+        combination = cast(Combination, study.string("combination", choices=_COMBINATIONS, default="grid"))
         tables = data.get("parameters")
         if not isinstance(tables, list) or not tables:
             raise ConfigError("[[parameters]]: expected at least one [[parameters]] table")
@@ -364,12 +376,12 @@ class Sweep:
     @cached_property
     def _point_array(self) -> np.ndarray:
         if self.combination == "grid":
-            pts = np.array(list(itertools.product(*(p.grid for p in self.parameters))), dtype=float)
+            pts = np.array(list(itertools.product(*(_grid(p) for p in self.parameters))), dtype=float)
         elif self.combination == "one_at_a_time":
             base = np.array([p.base for p in self.parameters])
             rows = []
             for j, p in enumerate(self.parameters):
-                for value in p.grid:
+                for value in _grid(p):
                     row = base.copy()
                     row[j] = value
                     rows.append(row)
@@ -377,7 +389,7 @@ class Sweep:
         else:
             streams = np.random.SeedSequence(self.seed).spawn(len(self.parameters))
             pts = np.column_stack(
-                [p.distribution.sample(np.random.default_rng(s), self.samples) for p, s in zip(self.parameters, streams)]
+                [_distribution(p).sample(np.random.default_rng(s), self.samples) for p, s in zip(self.parameters, streams)]
             )
         pts = pts.reshape(-1, len(self.parameters))
         pts.setflags(write=False)

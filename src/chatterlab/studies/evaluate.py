@@ -120,6 +120,7 @@ class Record:
         """
         name, _ = self.columns()[column]
         if name == "envelope":
+            assert self.speed_rpm is not None  # __post_init__ requires it for lobe outputs
             return (self.speed_rpm.size,)
         if name in MODE_OUTPUTS:
             return (self.n_modes,)
@@ -199,15 +200,18 @@ def evaluate_model(
                 raise ModelError(f"{source}: the model has no cut {cut!r}; its cuts are {sorted(cuts)}")
             diagrams[cut] = lobes(system, cuts[cut], speed_rpm=record.speed_rpm, point=model.point)
     found_modes = modes(system) if any(name in MODE_OUTPUTS for name, _ in columns.values()) else None
-    for column, (name, cut) in columns.items():
+    for column, (name, column_cut) in columns.items():
+        if name in MODE_OUTPUTS:
+            assert found_modes is not None  # computed above whenever a modal output is recorded
+            values = found_modes.freq_hz if name == "natural_freq_hz" else found_modes.zeta
+            out[column] = _padded(values, record.n_modes)
+            continue
+        assert column_cut is not None  # Record.columns() pairs every lobe output with a cut
+        diagram = diagrams[column_cut]
         if name == "b_lim_min":
-            out[column] = np.asarray(diagrams[cut].b_lim_min_m, dtype=float)
+            out[column] = np.asarray(diagram.b_lim_min_m, dtype=float)
         elif name == "chatter_freq_hz":
-            out[column] = np.asarray(diagrams[cut].chatter_freq_hz_at_min, dtype=float)
-        elif name == "envelope":
-            out[column] = diagrams[cut].envelope_at(record.speed_rpm)
-        elif name == "natural_freq_hz":
-            out[column] = _padded(found_modes.freq_hz, record.n_modes)
+            out[column] = np.asarray(diagram.chatter_freq_hz_at_min, dtype=float)
         else:
-            out[column] = _padded(found_modes.zeta, record.n_modes)
+            out[column] = diagram.envelope_at(record.speed_rpm)
     return out

@@ -16,11 +16,15 @@ matplotlib is imported inside the drawing functions only.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from chatterlab.errors import ConfigError
 from chatterlab.studies.store import SweepResults
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "TornadoBar",
@@ -228,13 +232,13 @@ def report_figures(results: SweepResults) -> dict:
     """The figures that fit the study, by file stem: sensitivity and tornado of every scalar
     output and of every recorded mode of the modal outputs; the probability map of each
     recorded envelope when the study is a Monte Carlo one."""
-    figures = {}
+    figures: dict[str, Figure] = {}
     if not results.finished.any():
         return figures
     for name, values in results.outputs.items():
         stem = name.replace(".", "_")  # "b_lim_min.grooving" → "b_lim_min_grooving"
         if name in _MODAL:
-            series = [(f"{stem}_mode{k + 1}", k) for k in range(values.shape[1])]
+            series: list[tuple[str, int | None]] = [(f"{stem}_mode{k + 1}", k) for k in range(values.shape[1])]
         elif values.ndim == 1:
             series = [(stem, None)]
         else:
