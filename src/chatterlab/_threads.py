@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import threading
 from contextlib import ContextDecorator
+from typing import Protocol
 
 __all__ = ["small_blas", "SMALL_BLAS_MAX_SIZE"]
 
@@ -30,13 +31,22 @@ __all__ = ["small_blas", "SMALL_BLAS_MAX_SIZE"]
 #: −1 switches the limit off (benchmarks/blas_threads.py compares both).
 SMALL_BLAS_MAX_SIZE = 1000
 
+
+class _ThreadedLibrary(Protocol):
+    """What is used of a threadpoolctl library controller."""
+
+    def get_num_threads(self) -> int: ...
+
+    def set_num_threads(self, num_threads: int) -> object: ...
+
+
 _lock = threading.Lock()
 _depth = 0
-_restore: list[tuple[object, int]] = []  # (library, its thread count) set to 1 by the outermost block
-_libraries: tuple | None = None
+_restore: list[tuple[_ThreadedLibrary, int]] = []  # (library, its thread count) set to 1 by the outermost block
+_libraries: tuple[_ThreadedLibrary, ...] | None = None
 
 
-def _blas_libraries() -> tuple:
+def _blas_libraries() -> tuple[_ThreadedLibrary, ...]:
     """threadpoolctl's controllers of the process's BLAS libraries (numpy's and scipy's OpenBLAS)."""
     global _libraries
     if _libraries is None:

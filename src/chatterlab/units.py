@@ -349,6 +349,7 @@ class _Option:
         if not math.isfinite(value):
             raise ConfigError(f"{self.flag}: expected a finite number, got {text!r}")
         match = _NUMBER.match(text)
+        assert match is not None  # parse_quantity read text with the same pattern
         bare = not match.group("unit")
         si = value * parse_unit(self.unit)[0]
         # the hint applies to what was typed: a bare number is in the option's unit
@@ -386,22 +387,31 @@ def _check_unit(kind: Kind, unit: str) -> None:
         raise ValueError(f"unit {unit!r} is not a unit of {kind.name} ({', '.join(kind.units)})")
 
 
-class _RangeOption(_Option):
+class _RangeOption:
+    """argparse ``type=`` for ``MIN:MAX[:STEP]``: each part read by an :class:`_Option`."""
+
     def __init__(self, kind: Kind, unit: str, flag: str, with_step: bool):
-        super().__init__(kind, unit, flag)
-        self.with_step = with_step
+        self.part = _Option(kind, unit, flag)
+        self.flag, self.with_step = flag, with_step
+        self.__name__ = kind.name  # argparse names the type in its messages
 
     def value(self, text: str) -> tuple[float, ...]:
         form = "MIN:MAX:STEP" if self.with_step else "MIN:MAX"
         parts = str(text).split(":")
         if len(parts) != (3 if self.with_step else 2):
             raise ConfigError(f"{self.flag}: expected {form}, got {text!r}")
-        values = tuple(_Option.value(self, part) for part in parts)
+        values = tuple(self.part.value(part) for part in parts)
         if values[0] < 0 or values[1] <= values[0]:
             raise ConfigError(f"{self.flag}: expected 0 <= MIN < MAX, got {text!r}")
         if self.with_step and values[2] <= 0:
             raise ConfigError(f"{self.flag}: expected STEP > 0, got {text!r}")
         return values
+
+    def __call__(self, text: str) -> tuple[float, ...]:
+        try:
+            return self.value(text)
+        except ConfigError as exc:  # as _Option.__call__
+            raise argparse.ArgumentTypeError(str(exc).removeprefix(f"{self.flag}: ")) from None
 
 
 def range_option(kind: Kind, unit: str, *, flag: str, with_step: bool = False) -> Callable[[str], tuple[float, ...]]:
