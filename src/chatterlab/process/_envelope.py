@@ -160,7 +160,7 @@ def crossings(curves: LobeCurves, grid: np.ndarray, env: Envelope) -> np.ndarray
                 for k in (i, i + 1))
         s = np.unique(np.concatenate([[lo, hi], a[0], b[0]]))
         s = s[(s >= lo) & (s <= hi)]
-        at = [np.interp(s, *w, left=np.inf, right=np.inf) for w in (a, b)]
+        at = [np.interp(s, w[0], w[1], left=np.inf, right=np.inf) for w in (a, b)]
         diff = at[0] - at[1]  # <= 0 while a is lower
         j = int(np.argmax(diff > 0))
         if j == 0:

@@ -82,6 +82,11 @@ def _supported(f: np.ndarray, g: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return inner[ok]
 
 
+def _at_one(exact: Callable[[np.ndarray], np.ndarray]) -> Callable[[float], complex]:
+    """``exact`` (G_y on a frequency array, Hz) at one frequency."""
+    return lambda x: complex(exact(np.array([x]))[0])
+
+
 def refine_minima(freq_hz: np.ndarray, gy: np.ndarray, idx: np.ndarray,
                   exact: Callable[[np.ndarray], np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
     """Frequencies (Hz) and G_y of the refined minima of ``Re G_y`` at the grid minima ``idx``.
@@ -95,11 +100,9 @@ def refine_minima(freq_hz: np.ndarray, gy: np.ndarray, idx: np.ndarray,
     f_min = np.empty(idx.size)
     g_min = np.empty(idx.size, dtype=complex)
 
-    def exact_at(x: float) -> complex:
-        return complex(exact(np.array([x]))[0])
-
+    exact_at = None if exact is None else _at_one(exact)
     for k, i in enumerate(idx):
-        evaluate = exact_at if exact is not None else _quadratic_at(f[i - 1 : i + 2], g[i - 1 : i + 2])
+        evaluate = exact_at if exact_at is not None else _quadratic_at(f[i - 1 : i + 2], g[i - 1 : i + 2])
         f_min[k], g_min[k] = _bounded_minimum(evaluate, f[i - 1], f[i + 1])
     if exact is None:
         # The polished minimum may not rise above the sample it refines.

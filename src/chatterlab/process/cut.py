@@ -134,7 +134,7 @@ class OrthogonalCut:
         direction : str
             Direction label of the FRF channel.
         """
-        return cls(c0, [1.0], [1.0], (direction,), factor)
+        return cls(c0, np.array([1.0]), np.array([1.0]), (direction,), factor)
 
     def channels(self, point: str | None) -> tuple[str, ...]:
         """FRF channel names of the cut's directions at ``point`` (bare directions if None).

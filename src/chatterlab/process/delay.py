@@ -424,12 +424,13 @@ class _RootSolver:
     def solve(self, keep: np.ndarray | None, m0: int):
         """Polished rightmost roots: (roots, residuals, M, n_states, converged)."""
         osys, k, T = self.osys, self.k, self.T
-        starts, m, n, converged = self.collocate(keep, m0)
+        coarse, m, n, converged = self.collocate(keep, m0)
+        starts = list(coarse)
         if keep is not None:
             omitted = np.setdiff1d(np.flatnonzero(osys.poles.imag >= 0), keep)
-            starts = list(starts) + [_near_pole(osys, k, T, p) for p in omitted
-                                     if abs(osys.residues[p]) > 0]
-        polished, residual = [], []
+            starts += [_near_pole(osys, k, T, p) for p in omitted if abs(osys.residues[p]) > 0]
+        polished: list[complex] = []
+        residual: list[float] = []
         for i, z in enumerate(starts):
             root, res, ok = _polish(osys, k, T, complex(z))
             if not ok:
