@@ -138,6 +138,7 @@ class GuidewayFriction:
     @property
     def static_force_n(self) -> float:
         """F_S = μ_S N, N."""
+        assert self.mu_static is not None  # __post_init__ defaults it to mu
         return self.mu_static * self.normal_load_n
 
     @property

@@ -104,7 +104,8 @@ def dominant_frequency(t, y, *, start_fraction: float = 0.5) -> float:
     if 1 <= k < spec.size - 1:
         a, b, c = np.log(spec[k - 1 : k + 2] + np.finfo(float).tiny)
         denom = a - 2 * b + c
-        k = k + (0.5 * (a - c) / denom if denom != 0 else 0.0)
+        peak = k + (0.5 * (a - c) / denom if denom != 0 else 0.0)  # parabolic interpolation, bins
+        return float(peak / (n_fft * dt))
     return float(k / (n_fft * dt))
 
 

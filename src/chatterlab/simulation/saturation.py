@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chatterlab.drive import FeedDrive
+from chatterlab.drive import PI, PID, FeedDrive
 from chatterlab.dynamics import StateSpace
 from chatterlab.errors import ModelError
 
@@ -90,24 +90,25 @@ class BoundSaturation:
                     "(chatterlab.drive.couple) of this drive"
                 ) from None
 
-        if ctrl["current"] is None or "integral" not in ctrl["current"].state_names:
+        current, speed = ctrl["current"], ctrl["speed"]
+        if not isinstance(current, (PI, PID)):  # the controllers with an integral state
             raise ModelError(f"drive {name!r}: the limits need a current controller with integral action (PI/PID)")
         self.current_limit = lim.current_a
         self.voltage_limit = lim.voltage_v
         self.anti_windup = lim.anti_windup
         self.tracking_time = lim.tracking_time_s
         self.i_state = state(f"{name}.current")
-        self.current_states = [state(f"{name}.current.{s}") for s in ctrl["current"].state_names]
-        _, B_c, _, D_c = ctrl["current"].state_space()
+        self.current_states = [state(f"{name}.current.{s}") for s in current.state_names]
+        _, B_c, _, D_c = current.state_space()
         self.current_B = B_c[:, 0]
         self.current_D = float(D_c[0, 0])
-        self.current_gain = ctrl["current"].K / ctrl["current"].T_i  # integral gain K/T_i
-        self.current_integral = self.current_states[ctrl["current"].state_names.index("integral")]
-        self.speed_integral = None
-        self.speed_gain = None
-        if ctrl["speed"] is not None and "integral" in ctrl["speed"].state_names:
+        self.current_gain = current.K / current.T_i  # integral gain K/T_i
+        self.current_integral = self.current_states[current.state_names.index("integral")]
+        self.speed_integral: int | None = None
+        self.speed_gain: float | None = None  # set with speed_integral
+        if isinstance(speed, (PI, PID)):
             self.speed_integral = state(f"{name}.speed.integral")
-            self.speed_gain = ctrl["speed"].K / ctrl["speed"].T_i
+            self.speed_gain = speed.K / speed.T_i
         self.L_s = element.drive.motor.L_s
         v_idx = ss.output_index([f"{name}.voltage"])[0]
         self.voltage_row = np.asarray(ss.C[v_idx])
@@ -137,6 +138,7 @@ class BoundSaturation:
             for j, b in zip(self.current_states, self.current_B):
                 delta[j] += b * d_cmd
             if self.speed_integral is not None:
+                assert self.speed_gain is not None
                 delta[self.speed_integral] += self._windup(rate(self.speed_integral), i_cmd, d_cmd, self.speed_gain)
         voltage = float(self.voltage_row @ x + self.voltage_feed @ u) + self.current_D * d_cmd
         if self.voltage_limit is not None and abs(voltage) > self.voltage_limit:
