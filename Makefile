@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run test lint bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -17,7 +17,13 @@ $(STAMP): $(PY) pyproject.toml
 run: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/chatterlab paper --out results
 
-test: $(STAMP)
+# Lint, format and type checks first (seconds), then the suite.
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests benchmarks examples
+	$(VENV)/bin/ruff format --check src tests benchmarks examples
+	$(VENV)/bin/mypy
+
+test: lint
 	MPLBACKEND=Agg $(PY) -m pytest -q
 
 bench: $(STAMP)

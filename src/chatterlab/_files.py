@@ -105,8 +105,9 @@ def atomic_write(path: str | os.PathLike, write: Callable[[Path], object]) -> Pa
     if not folder.is_dir():
         raise ConfigError(f"output {str(given)!r}: folder {str(given.parent)!r} does not exist")
     special = _is_special(target)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
-                               dir=tempfile.gettempdir() if special else folder)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{target.name}.", suffix=target.suffix, dir=tempfile.gettempdir() if special else folder
+    )
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -223,7 +224,9 @@ class OutputSet:
         given = os.fspath(path)
         if given == STDOUT:
             if kind != "text":
-                raise ConfigError(f"{flag} -: standard output takes text; give a file name (its suffix sets the format)")
+                raise ConfigError(
+                    f"{flag} -: standard output takes text; give a file name (its suffix sets the format)"
+                )
             if self.uses_stdout:
                 raise ConfigError(f"{flag} -: another output already goes to standard output")
             self._outputs[flag] = _Output(flag, given, kind, None)
@@ -236,13 +239,17 @@ class OutputSet:
             raise ConfigError(f"{output.label}: is not a folder")
         for in_flag, in_path in self._inputs:
             if _same_place(target, in_path) or (kind == "folder" and _inside(in_path, target)):
-                raise ConfigError(f"{output.label}: would overwrite the input {in_flag} {str(in_path)!r}; "
-                                  "choose another output name")
+                raise ConfigError(
+                    f"{output.label}: would overwrite the input {in_flag} {str(in_path)!r}; choose another output name"
+                )
         for other in self._outputs.values():
             if other.target is None:
                 continue
-            if (target == other.target or (other.kind == "folder" and _inside(target, other.target))
-                    or (kind == "folder" and _inside(other.target, target))):
+            if (
+                target == other.target
+                or (other.kind == "folder" and _inside(target, other.target))
+                or (kind == "folder" and _inside(other.target, target))
+            ):
                 raise ConfigError(f"{output.label}: the same path as {other.label}; give each output its own")
         if kind == "folder":
             self._check_replaceable_folder(output)
@@ -263,14 +270,18 @@ class OutputSet:
         here = Path(os.path.realpath(os.getcwd()))
         home = Path(os.path.realpath(Path.home()))
         if target == here or _inside(here, target) or target == home or target.parent == target:
-            raise ConfigError(f"{output.label}: refusing to replace the current, home or root folder; "
-                              "give a folder of its own, e.g. results")
+            raise ConfigError(
+                f"{output.label}: refusing to replace the current, home or root folder; "
+                "give a folder of its own, e.g. results"
+            )
         if target.exists():
             if not target.is_dir():
                 raise ConfigError(f"{output.label}: exists and is not a folder")
             if not _previous_output(target, None):
-                raise ConfigError(f"{output.label}: exists and is not a chatterlab output folder (it holds other "
-                                  "files); give a new or empty folder")
+                raise ConfigError(
+                    f"{output.label}: exists and is not a chatterlab output folder (it holds other "
+                    "files); give a new or empty folder"
+                )
         _creatable_folder(target.parent, output.label)
 
     def __contains__(self, flag: str) -> bool:
@@ -367,8 +378,10 @@ class OutputSet:
         staged, target = output.folder, output.target
         assert staged is not None and target is not None
         if target.exists() and not _previous_output(target, staged):
-            raise ConfigError(f"{output.label}: exists and is not a chatterlab output folder (it holds other "
-                              "files); give a new or empty folder")
+            raise ConfigError(
+                f"{output.label}: exists and is not a chatterlab output folder (it holds other "
+                "files); give a new or empty folder"
+            )
         (staged / OUTPUT_MARKER).write_text(f"written by chatterlab {self.command}\n", encoding="utf-8")
         os.chmod(staged, 0o777 & ~_umask())
         aside = Path(tempfile.mkdtemp(prefix=f".{target.name}.old.", dir=target.parent))

@@ -83,16 +83,37 @@ LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, 
 _UNITS: dict[str, tuple[float, Dimension]] = {
     **{name: (factor, _LENGTH) for name, factor in LENGTH_UNITS.items()},
     "kg": (1.0, _dim(kg=1)),
-    "s": (1.0, _TIME), "ms": (1e-3, _TIME), "us": (1e-6, _TIME), "µs": (1e-6, _TIME), "μs": (1e-6, _TIME),
-    "ns": (1e-9, _TIME), "min": (60.0, _TIME), "h": (3600.0, _TIME),
-    "N": (1.0, _FORCE), "kN": (1e3, _FORCE), "mN": (1e-3, _FORCE),
-    "Pa": (1.0, _PRESSURE), "kPa": (1e3, _PRESSURE), "MPa": (1e6, _PRESSURE), "GPa": (1e9, _PRESSURE),
-    "Hz": (1.0, _FREQUENCY), "kHz": (1e3, _FREQUENCY), "MHz": (1e6, _FREQUENCY),
-    "rad": (1.0, _dim(rad=1)), "deg": (math.pi / 180.0, _dim(rad=1)), "°": (math.pi / 180.0, _dim(rad=1)),
-    "rev": (1.0, _dim(rev=1)), "rpm": (1.0 / 60.0, _dim(s=-1, rev=1)), "rps": (1.0, _dim(s=-1, rev=1)),
+    "s": (1.0, _TIME),
+    "ms": (1e-3, _TIME),
+    "us": (1e-6, _TIME),
+    "µs": (1e-6, _TIME),
+    "μs": (1e-6, _TIME),
+    "ns": (1e-9, _TIME),
+    "min": (60.0, _TIME),
+    "h": (3600.0, _TIME),
+    "N": (1.0, _FORCE),
+    "kN": (1e3, _FORCE),
+    "mN": (1e-3, _FORCE),
+    "Pa": (1.0, _PRESSURE),
+    "kPa": (1e3, _PRESSURE),
+    "MPa": (1e6, _PRESSURE),
+    "GPa": (1e9, _PRESSURE),
+    "Hz": (1.0, _FREQUENCY),
+    "kHz": (1e3, _FREQUENCY),
+    "MHz": (1e6, _FREQUENCY),
+    "rad": (1.0, _dim(rad=1)),
+    "deg": (math.pi / 180.0, _dim(rad=1)),
+    "°": (math.pi / 180.0, _dim(rad=1)),
+    "rev": (1.0, _dim(rev=1)),
+    "rpm": (1.0 / 60.0, _dim(s=-1, rev=1)),
+    "rps": (1.0, _dim(s=-1, rev=1)),
     "%": (1e-2, _dim()),
-    "A": (1.0, _dim(A=1)), "V": (1.0, _VOLT), "Ohm": (1.0, _OHM), "Ω": (1.0, _OHM),
-    "H": (1.0, _dim(m=2, kg=1, s=-2, A=-2)), "mH": (1e-3, _dim(m=2, kg=1, s=-2, A=-2)),
+    "A": (1.0, _dim(A=1)),
+    "V": (1.0, _VOLT),
+    "Ohm": (1.0, _OHM),
+    "Ω": (1.0, _OHM),
+    "H": (1.0, _dim(m=2, kg=1, s=-2, A=-2)),
+    "mH": (1e-3, _dim(m=2, kg=1, s=-2, A=-2)),
 }
 
 _TOKEN = re.compile(r"\s*(?:(?P<name>[A-Za-zµμ°Ω%]+)(?P<exp>-?\d+)?|(?P<op>[*/^()])|(?P<num>-?\d+))")
@@ -223,16 +244,18 @@ class Kind:
         return parse_unit(self.units[0])[1]
 
 
-CUTTING_FORCE_CONSTANT = Kind("cutting force constant", ("N/m^2", "N/mm^2", "Pa", "MPa", "GPa"),
-                              plausible=(1e8, 2e10), reference=("steel", 2e9))
+CUTTING_FORCE_CONSTANT = Kind(
+    "cutting force constant", ("N/m^2", "N/mm^2", "Pa", "MPa", "GPa"), plausible=(1e8, 2e10), reference=("steel", 2e9)
+)
 CHIP_WIDTH = Kind("chip width", ("m", "mm", "um"), plausible=(1e-6, 0.5), reference=("a 1 mm chip", 1e-3))
 FEED = Kind("feed per revolution", ("m", "mm", "um"), plausible=(1e-7, 0.01), reference=("a 0.1 mm feed", 1e-4))
 DISPLACEMENT = Kind("displacement", ("m", "mm", "um", "nm"))
 TIME = Kind("time", ("s", "ms", "us", "min"))
 FREQUENCY = Kind("frequency", ("Hz", "kHz"))
 SWEEP_RATE = Kind("sweep rate", ("Hz/s", "kHz/s"))
-SPINDLE_SPEED = Kind("spindle speed", ("rpm", "rps", "rev/s"), plausible=(1 / 60, 2e5 / 60),
-                     reference=("a 3000 rpm spindle", 50.0))
+SPINDLE_SPEED = Kind(
+    "spindle speed", ("rpm", "rps", "rev/s"), plausible=(1 / 60, 2e5 / 60), reference=("a 3000 rpm spindle", 50.0)
+)
 FORCE = Kind("force", ("N", "kN"))
 ANGLE = Kind("angle", ("deg", "rad"))
 
@@ -265,8 +288,9 @@ def parse_quantity(text: str, kind: Kind, *, unit: str, where: str) -> float:
     """
     match = _NUMBER.match(str(text))
     if not match:
-        raise ConfigError(f"{where}: expected {_describe(kind)}, e.g. 2{kind.units[1 if len(kind.units) > 1 else 0]}, "
-                          f"got {text!r}")
+        raise ConfigError(
+            f"{where}: expected {_describe(kind)}, e.g. 2{kind.units[1 if len(kind.units) > 1 else 0]}, got {text!r}"
+        )
     number = float(match.group("value"))
     written = match.group("unit")
     target_factor, target_dim = parse_unit(unit)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import sys
 from collections.abc import Callable, Mapping
@@ -16,8 +15,20 @@ import numpy as np
 from chatterlab._files import OutputKind, OutputSet
 from chatterlab.errors import ConfigError
 
-__all__ = ["parse_range", "file_options", "json_text", "to_jsonable", "load_model_option", "load_system",
-           "error_message", "in_flag_terms", "integer_option", "model_point", "check_channels", "positive_option"]
+__all__ = [
+    "parse_range",
+    "file_options",
+    "json_text",
+    "to_jsonable",
+    "load_model_option",
+    "load_system",
+    "error_message",
+    "in_flag_terms",
+    "integer_option",
+    "model_point",
+    "check_channels",
+    "positive_option",
+]
 
 
 def file_options(parser, *, inputs: tuple[str, ...] = (), outputs: dict[str, OutputKind] | None = None) -> None:
@@ -50,11 +61,13 @@ def declared_outputs(args) -> OutputSet:
 
 
 @overload
-def parse_range(text: str | tuple[float, ...], option: str, *,
-                with_step: Literal[False] = False) -> tuple[float, float]: ...
+def parse_range(
+    text: str | tuple[float, ...], option: str, *, with_step: Literal[False] = False
+) -> tuple[float, float]: ...
 @overload
-def parse_range(text: str | tuple[float, ...], option: str, *,
-                with_step: Literal[True]) -> tuple[float, float, float]: ...
+def parse_range(
+    text: str | tuple[float, ...], option: str, *, with_step: Literal[True]
+) -> tuple[float, float, float]: ...
 def parse_range(text: str | tuple[float, ...], option: str, *, with_step: bool = False) -> tuple[float, ...]:
     """``"MIN:MAX"`` (or ``"MIN:MAX:STEP"`` when ``with_step``) → floats; MIN < MAX, STEP > 0.
 
@@ -117,7 +130,7 @@ def in_flag_terms(message: str, flags: Mapping[str, str]) -> str:
     for name in sorted(flags, key=len, reverse=True):
         flag = flags[name]
         if message.startswith(f"{name}:"):
-            message = flag + message[len(name):]
+            message = flag + message[len(name) :]
         if " " in name:  # a phrase of API advice, replaced as written
             message = message.replace(name, flag)
         elif "_" in name:
@@ -189,10 +202,16 @@ def positive_option(value: float | None, flag: str, unit: str, *, allow_zero: bo
 def add_drive_options(parser) -> None:
     """``--with-drive`` / ``--without-drive`` (default: with the drives when the model has any)."""
     group = parser.add_mutually_exclusive_group()
-    group.add_argument("--with-drive", dest="with_drive", action="store_true", default=True,
-                       help="couple the model's feed drives to the structure (default when it has drives)")
-    group.add_argument("--without-drive", dest="with_drive", action="store_false",
-                       help="the structure alone, drives removed")
+    group.add_argument(
+        "--with-drive",
+        dest="with_drive",
+        action="store_true",
+        default=True,
+        help="couple the model's feed drives to the structure (default when it has drives)",
+    )
+    group.add_argument(
+        "--without-drive", dest="with_drive", action="store_false", help="the structure alone, drives removed"
+    )
 
 
 def load_model_option(ref: str, flag: str = "--model"):

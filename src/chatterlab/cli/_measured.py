@@ -50,8 +50,16 @@ def _channel(frf, text: str, flag: str, source: str) -> str:
     )
 
 
-def cut_for_measured_frf(frf, *, c0: float, factor: float | None, beta_deg: float | None,
-                         normal: str | None, tangent: str | None, source: str):
+def cut_for_measured_frf(
+    frf,
+    *,
+    c0: float,
+    factor: float | None,
+    beta_deg: float | None,
+    normal: str | None,
+    tangent: str | None,
+    source: str,
+):
     """The :class:`~chatterlab.process.OrthogonalCut` of ``lobes --frf`` on a 1×1, 2×2 or 3×3 point FRF.
 
     * 1×1: ``G_y = factor · G`` with ``factor = sin β`` for ``--beta`` (the force projected on the
@@ -69,8 +77,10 @@ def cut_for_measured_frf(frf, *, c0: float, factor: float | None, beta_deg: floa
     n_out, n_in = frf.values.shape[:2]
     if (n_out, n_in) == (1, 1):
         if tangent is not None:
-            raise ConfigError(f"--tangent: {source} holds one response; the cross terms need the 2×2 FRF of the "
-                              "normal and tangent directions (a UFF file)")
+            raise ConfigError(
+                f"--tangent: {source} holds one response; the cross terms need the 2×2 FRF of the "
+                "normal and tangent directions (a UFF file)"
+            )
         if normal is not None:
             _channel(frf, normal, "--normal", source)
         along_normal = 1.0 if factor is None else factor
@@ -92,8 +102,9 @@ def cut_for_measured_frf(frf, *, c0: float, factor: float | None, beta_deg: floa
     if tangent is None:
         others = [c for c in channels if c != n]
         if len(others) != 1:
-            raise ConfigError(f"--tangent: {source} has {len(channels)} channels {channels}; name the one along "
-                              "the cutting speed")
+            raise ConfigError(
+                f"--tangent: {source} has {len(channels)} channels {channels}; name the one along the cutting speed"
+            )
         t = others[0]
     else:
         t = _channel(frf, tangent, "--tangent", source)

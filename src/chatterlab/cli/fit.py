@@ -11,8 +11,15 @@ from chatterlab.errors import ConfigError, ModelError
 
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
 FLAGS = {
-    "freq_range_hz": "--range-hz", "n_modes": "--modes", "max_order": "--max-order", "residuals": "--residuals",
-    "channel": "--channel", "c0": "--c0", "factor": "--factor", "point": "--point", "direction": "--direction",
+    "freq_range_hz": "--range-hz",
+    "n_modes": "--modes",
+    "max_order": "--max-order",
+    "residuals": "--residuals",
+    "channel": "--channel",
+    "c0": "--c0",
+    "factor": "--factor",
+    "point": "--point",
+    "direction": "--direction",
     "frf": "--frf",
 }
 
@@ -22,33 +29,58 @@ def register(subparsers) -> None:
         "fit",
         help="modal parameters (f, ζ, modal stiffness) of a measured FRF; writes a modal model file",
         description="Poles by the least-squares complex-frequency-domain method over increasing model orders "
-                    "with a stabilisation diagram, residues and residual terms by linear least squares "
-                    "(docs/modal-fit.md).",
+        "with a stabilisation diagram, residues and residual terms by linear least squares "
+        "(docs/modal-fit.md).",
     )
-    p.add_argument("--frf", required=True, metavar="FILE",
-                   help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)")
-    p.add_argument("--convention", choices=("plus", "minus"),
-                   help="time convention of the file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
-                        "needed when a driving point looks like e^(-jωt)")
-    p.add_argument("--range-hz", metavar="MIN:MAX", type=units.range_option(units.FREQUENCY, "Hz", flag="--range-hz"),
-                   help="frequency band to fit, Hz (default: the whole file)")
+    p.add_argument(
+        "--frf", required=True, metavar="FILE", help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)"
+    )
+    p.add_argument(
+        "--convention",
+        choices=("plus", "minus"),
+        help="time convention of the file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
+        "needed when a driving point looks like e^(-jωt)",
+    )
+    p.add_argument(
+        "--range-hz",
+        metavar="MIN:MAX",
+        type=units.range_option(units.FREQUENCY, "Hz", flag="--range-hz"),
+        help="frequency band to fit, Hz (default: the whole file)",
+    )
     p.add_argument("--modes", type=int, metavar="N", help="keep the N most significant stable modes (default: all)")
-    p.add_argument("--max-order", type=int, metavar="N", help="highest model order (default 40 / number of inputs, at least 8)")
-    p.add_argument("--residuals", choices=("extended", "standard", "none"), default="extended",
-                   help="residual terms for the modes outside the band (default extended)")
-    p.add_argument("--no-refine", dest="refine", action="store_false",
-                   help="keep the LSCF poles (no least-squares refinement)")
-    p.add_argument("--channel", metavar="NAME", help="driving-point channel for k and --model-out (default: the only one)")
+    p.add_argument(
+        "--max-order", type=int, metavar="N", help="highest model order (default 40 / number of inputs, at least 8)"
+    )
+    p.add_argument(
+        "--residuals",
+        choices=("extended", "standard", "none"),
+        default="extended",
+        help="residual terms for the modes outside the band (default extended)",
+    )
+    p.add_argument(
+        "--no-refine", dest="refine", action="store_false", help="keep the LSCF poles (no least-squares refinement)"
+    )
+    p.add_argument(
+        "--channel", metavar="NAME", help="driving-point channel for k and --model-out (default: the only one)"
+    )
     p.add_argument("--json", metavar="OUT", help="write the fit (modes, residues, stabilisation diagram) as JSON")
     p.add_argument("--model-out", metavar="OUT.toml", help='write a kind = "modal" model file of the driving point')
     p.add_argument("--point", metavar="NAME", help="tool-point name in --model-out (default: from the channel name)")
     p.add_argument("--direction", metavar="NAME", help="direction name in --model-out (default: from the channel name)")
-    p.add_argument("--c0", type=units.option(units.CUTTING_FORCE_CONSTANT, "N/m^2", flag="--c0"), metavar="C0",
-                   help="cutting force constant C0, N/m² or with a unit (2000N/mm^2): adds a [cut] table to --model-out")
+    p.add_argument(
+        "--c0",
+        type=units.option(units.CUTTING_FORCE_CONSTANT, "N/m^2", flag="--c0"),
+        metavar="C0",
+        help="cutting force constant C0, N/m² or with a unit (2000N/mm^2): adds a [cut] table to --model-out",
+    )
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of the [cut] (default 1)")
-    orient.add_argument("--beta", type=units.option(units.ANGLE, "deg", flag="--beta"), metavar="DEG",
-                        help="force angle β from the tangent axis: factor = sin β")
+    orient.add_argument(
+        "--beta",
+        type=units.option(units.ANGLE, "deg", flag="--beta"),
+        metavar="DEG",
+        help="force angle β from the tangent axis: factor = sin β",
+    )
     p.add_argument("--plot", metavar="OUT.png", help="write the stabilisation diagram and measured vs fitted FRF")
     file_options(p, inputs=("--frf",), outputs={"--json": "text", "--model-out": "text", "--plot": "binary"})
     p.set_defaults(run=run)
@@ -91,8 +123,14 @@ def run(args) -> int:
     args.progress("reading the FRF")
     measured = read_measured_frf(args.frf, convention=args.convention)
     args.progress("fitting the modes")
-    fit = fit_modes(measured, freq_range_hz=band, n_modes=args.modes, max_order=args.max_order,
-                    residuals=args.residuals, refine=args.refine)
+    fit = fit_modes(
+        measured,
+        freq_range_hz=band,
+        n_modes=args.modes,
+        max_order=args.max_order,
+        residuals=args.residuals,
+        refine=args.refine,
+    )
     try:
         o, i = fit.driving_point(args.channel)
     except ModelError:  # no driving point: the fit has no modal stiffness
@@ -102,11 +140,16 @@ def run(args) -> int:
     else:
         stiffness = fit.modal_stiffness(args.channel)
     lo, hi = fit.band_hz
-    channels = (f"{fit.outputs[0]}/{fit.inputs[0]}" if fit.residues.shape[1:] == (1, 1)
-                else f"{_count(len(fit.outputs), 'output')} × {_count(len(fit.inputs), 'input')}")
-    print(f"{channels}, {lo:g}–{hi:g} Hz: {_count(len(fit), 'mode')} (model orders up to {fit.max_order}, "
-          f"{'refined' if fit.refined else 'LSCF'} poles, {_RESIDUALS[args.residuals]}), "
-          f"relative error {np.max(fit.relative_error):.2g}")
+    channels = (
+        f"{fit.outputs[0]}/{fit.inputs[0]}"
+        if fit.residues.shape[1:] == (1, 1)
+        else f"{_count(len(fit.outputs), 'output')} × {_count(len(fit.inputs), 'input')}"
+    )
+    print(
+        f"{channels}, {lo:g}–{hi:g} Hz: {_count(len(fit), 'mode')} (model orders up to {fit.max_order}, "
+        f"{'refined' if fit.refined else 'LSCF'} poles, {_RESIDUALS[args.residuals]}), "
+        f"relative error {np.max(fit.relative_error):.2g}"
+    )
     head = f"{'mode':>4}  {'f_n [Hz]':>10}  {'f_d [Hz]':>10}  {'zeta [%]':>8}"
     if stiffness is not None:
         head += f"  {'k [N/m] at ' + fit.outputs[o]:>20}"
@@ -130,8 +173,11 @@ def run(args) -> int:
 
         figure, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.4]})
         fit.plot_stabilization(axes[0]).set_xlabel("")
-        fit.plot(axes[1:], output=fit.outputs[o] if stiffness is not None else None,
-                 input=fit.inputs[i] if stiffness is not None else None)
+        fit.plot(
+            axes[1:],
+            output=fit.outputs[o] if stiffness is not None else None,
+            input=fit.inputs[i] if stiffness is not None else None,
+        )
         args.outputs.write("--plot", figure_writer(figure))
         plt.close(figure)
     return 0

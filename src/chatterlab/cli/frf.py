@@ -13,17 +13,28 @@ FLAGS = {"freq_hz": "--freq-hz", "outputs": "--output", "inputs": "--input", "fo
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("frf", help="frequency response of a model, written to a file",
-                              description="Receptance, mobility or inertance at the model's points (eq. 15).")
+    p = subparsers.add_parser(
+        "frf",
+        help="frequency response of a model, written to a file",
+        description="Receptance, mobility or inertance at the model's points (eq. 15).",
+    )
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML)")
-    p.add_argument("--freq-hz", required=True, metavar="MIN:MAX:STEP",
-                   type=units.range_option(units.FREQUENCY, "Hz", flag="--freq-hz", with_step=True),
-                   help="frequency grid, Hz (or with units: 0:2kHz:0.5Hz)")
+    p.add_argument(
+        "--freq-hz",
+        required=True,
+        metavar="MIN:MAX:STEP",
+        type=units.range_option(units.FREQUENCY, "Hz", flag="--freq-hz", with_step=True),
+        help="frequency grid, Hz (or with units: 0:2kHz:0.5Hz)",
+    )
     p.add_argument("--out", required=True, metavar="FILE", help="output file: .csv, .frf (one response) or .uff/.unv")
     p.add_argument("--form", choices=("receptance", "mobility", "inertance"), default="receptance")
-    p.add_argument("--output", metavar="CHANNEL", action="append",
-                   help="response channel, e.g. tool.u (repeatable; default: the cut's normal direction at the tool "
-                        "point, else its first direction; all its directions for UFF)")
+    p.add_argument(
+        "--output",
+        metavar="CHANNEL",
+        action="append",
+        help="response channel, e.g. tool.u (repeatable; default: the cut's normal direction at the tool "
+        "point, else its first direction; all its directions for UFF)",
+    )
     p.add_argument("--input", metavar="CHANNEL", action="append", help="force channel (as --output)")
     add_drive_options(p)
     file_options(p, inputs=("--model",), outputs={"--out": "binary"})
@@ -61,7 +72,9 @@ def run(args) -> int:
     result = frf(system, freq, outputs=outputs, inputs=inputs, form=args.form)
     args.outputs.write("--out", lambda path: write_frf(path, result))
     peak = np.unravel_index(np.argmax(np.abs(result.values)), result.values.shape)
-    print(f"{result.form} {', '.join(outputs)} / {', '.join(inputs)}: {freq.size} frequencies "
-          f"{lo:g}–{freq[-1]:g} Hz; largest |H| = {np.abs(result.values[peak]):.4g} {result.unit} "
-          f"at {freq[peak[2]]:.2f} Hz → {args.out}")
+    print(
+        f"{result.form} {', '.join(outputs)} / {', '.join(inputs)}: {freq.size} frequencies "
+        f"{lo:g}–{freq[-1]:g} Hz; largest |H| = {np.abs(result.values[peak]):.4g} {result.unit} "
+        f"at {freq[peak[2]]:.2f} Hz → {args.out}"
+    )
     return 0

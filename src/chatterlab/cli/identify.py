@@ -9,8 +9,13 @@ from chatterlab.cli._common import add_drive_options, check_channels, file_optio
 
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
 FLAGS = {
-    "amplitude_n": "--amplitude", "rate_hz_per_s": "--rate", "max_freq_hz": "--max-freq-hz", "dt_s": "--dt",
-    "method": "--method", "form": "--form", "channel": "--point/--direction",
+    "amplitude_n": "--amplitude",
+    "rate_hz_per_s": "--rate",
+    "max_freq_hz": "--max-freq-hz",
+    "dt_s": "--dt",
+    "method": "--method",
+    "form": "--form",
+    "channel": "--point/--direction",
 }
 
 
@@ -24,17 +29,41 @@ def register(subparsers) -> None:
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML)")
     p.add_argument("--point", default=None, help="point name (default: the model's tool point)")
     p.add_argument("--direction", required=True, help="direction of force and response, e.g. u")
-    p.add_argument("--amplitude", type=units.option(units.FORCE, "N", flag="--amplitude"), default=50.0, metavar="N",
-                   help="chirp amplitude A, N (default 50)")
-    p.add_argument("--rate", type=units.option(units.SWEEP_RATE, "Hz/s", flag="--rate"), default=400.0,
-                   metavar="HZ_PER_S", help="sweep rate f0, Hz/s (default 400)")
-    p.add_argument("--max-freq-hz", type=units.option(units.FREQUENCY, "Hz", flag="--max-freq-hz"), default=1000.0,
-                   metavar="HZ", help="end of the sweep, Hz (default 1000)")
+    p.add_argument(
+        "--amplitude",
+        type=units.option(units.FORCE, "N", flag="--amplitude"),
+        default=50.0,
+        metavar="N",
+        help="chirp amplitude A, N (default 50)",
+    )
+    p.add_argument(
+        "--rate",
+        type=units.option(units.SWEEP_RATE, "Hz/s", flag="--rate"),
+        default=400.0,
+        metavar="HZ_PER_S",
+        help="sweep rate f0, Hz/s (default 400)",
+    )
+    p.add_argument(
+        "--max-freq-hz",
+        type=units.option(units.FREQUENCY, "Hz", flag="--max-freq-hz"),
+        default=1000.0,
+        metavar="HZ",
+        help="end of the sweep, Hz (default 1000)",
+    )
     p.add_argument("--method", choices=("fft", "h1"), default="fft", help="FFT division (default) or H1")
-    p.add_argument("--form", choices=("receptance", "mobility", "inertance"), default="inertance",
-                   help="form of the estimate (default inertance, as the paper's Figs. 6–8)")
-    p.add_argument("--dt", type=units.option(units.TIME, "s", flag="--dt"), default=None, metavar="S",
-                   help="time step, s (default 1/(20·max freq))")
+    p.add_argument(
+        "--form",
+        choices=("receptance", "mobility", "inertance"),
+        default="inertance",
+        help="form of the estimate (default inertance, as the paper's Figs. 6–8)",
+    )
+    p.add_argument(
+        "--dt",
+        type=units.option(units.TIME, "s", flag="--dt"),
+        default=None,
+        metavar="S",
+        help="time step, s (default 1/(20·max freq))",
+    )
     p.add_argument("--out", metavar="FILE", help="write the estimated FRF (.csv, .frf, .uff)")
     add_drive_options(p)
     file_options(p, inputs=("--model",), outputs={"--out": "binary"})

@@ -5,16 +5,30 @@ from __future__ import annotations
 import numpy as np
 
 from chatterlab import units
-from chatterlab.cli._common import (add_drive_options, figure_writer, file_options, integer_option, json_text, load_system,
-                                    model_point, parse_range)
+from chatterlab.cli._common import (
+    add_drive_options,
+    figure_writer,
+    file_options,
+    integer_option,
+    json_text,
+    load_system,
+    model_point,
+    parse_range,
+)
 from chatterlab.cli._measured import cut_for_measured_frf, read_measured_frf
 from chatterlab.errors import ConfigError
 
 DEFAULT_SPEED_POINTS = 2000
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
 FLAGS = {
-    "c0": "--c0", "factor": "--factor", "speed_rpm": "--speed-rpm", "n_speeds": "--speed-points",
-    "n_lobes": "--lobes", "point": "--point", "source": "--frf/--model", "system": "--model",
+    "c0": "--c0",
+    "factor": "--factor",
+    "speed_rpm": "--speed-rpm",
+    "n_speeds": "--speed-points",
+    "n_lobes": "--lobes",
+    "point": "--point",
+    "source": "--frf/--model",
+    "system": "--model",
     "; give freq_hz (the frequencies, Hz) to lobes(), or freq_max_hz here": " (a model without resonances has no lobes)",
 }
 
@@ -28,26 +42,52 @@ def register(subparsers) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--frf", metavar="FILE", help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)")
     src.add_argument("--model", metavar="FILE", help="model file (TOML) with a [cut] table")
-    p.add_argument("--convention", choices=("plus", "minus"),
-                   help="time convention of the --frf file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
-                        "needed when a driving point looks like e^(-jωt)")
-    p.add_argument("--c0", type=units.option(units.CUTTING_FORCE_CONSTANT, "N/m^2", flag="--c0"), metavar="C0",
-                   help="cutting force constant C0, N/m² or with a unit: 2e9, 2000N/mm^2, 2GPa (required with --frf)")
+    p.add_argument(
+        "--convention",
+        choices=("plus", "minus"),
+        help="time convention of the --frf file: plus e^(+jωt) (as is), minus e^(-jωt) (conjugated); "
+        "needed when a driving point looks like e^(-jωt)",
+    )
+    p.add_argument(
+        "--c0",
+        type=units.option(units.CUTTING_FORCE_CONSTANT, "N/m^2", flag="--c0"),
+        metavar="C0",
+        help="cutting force constant C0, N/m² or with a unit: 2e9, 2000N/mm^2, 2GPa (required with --frf)",
+    )
     orient = p.add_mutually_exclusive_group()
     orient.add_argument("--factor", type=float, metavar="F", help="directional factor of a single FRF (default 1)")
-    orient.add_argument("--beta", type=units.option(units.ANGLE, "deg", flag="--beta"), metavar="DEG",
-                        help="force angle β from the tangent axis (paper, assumption 4): f = cos β·t + sin β·n; "
-                             "on a 1×1 FRF factor = sin β")
-    p.add_argument("--normal", metavar="CHANNEL",
-                   help="channel of a 2×2/3×3 --frf along the chip-thickness normal n: its name (1.+X), "
-                        "position (1) or direction (X)")
-    p.add_argument("--tangent", metavar="CHANNEL",
-                   help="channel of --frf along the cutting speed t, for --beta (default: the other one of a 2×2)")
-    p.add_argument("--speed-rpm", required=True, metavar="MIN:MAX",
-                   type=units.range_option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"),
-                   help="spindle-speed range, rpm (or with units: 1000rpm:50rps)")
-    p.add_argument("--speed-points", type=int, default=DEFAULT_SPEED_POINTS, metavar="N",
-                   help=f"points of the speed grid (default {DEFAULT_SPEED_POINTS})")
+    orient.add_argument(
+        "--beta",
+        type=units.option(units.ANGLE, "deg", flag="--beta"),
+        metavar="DEG",
+        help="force angle β from the tangent axis (paper, assumption 4): f = cos β·t + sin β·n; "
+        "on a 1×1 FRF factor = sin β",
+    )
+    p.add_argument(
+        "--normal",
+        metavar="CHANNEL",
+        help="channel of a 2×2/3×3 --frf along the chip-thickness normal n: its name (1.+X), "
+        "position (1) or direction (X)",
+    )
+    p.add_argument(
+        "--tangent",
+        metavar="CHANNEL",
+        help="channel of --frf along the cutting speed t, for --beta (default: the other one of a 2×2)",
+    )
+    p.add_argument(
+        "--speed-rpm",
+        required=True,
+        metavar="MIN:MAX",
+        type=units.range_option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"),
+        help="spindle-speed range, rpm (or with units: 1000rpm:50rps)",
+    )
+    p.add_argument(
+        "--speed-points",
+        type=int,
+        default=DEFAULT_SPEED_POINTS,
+        metavar="N",
+        help=f"points of the speed grid (default {DEFAULT_SPEED_POINTS})",
+    )
     p.add_argument("--lobes", type=int, metavar="N", help="highest lobe number N (default: all lobes in the range)")
     p.add_argument("--point", metavar="NAME", help="tool point of the model (default: the model's)")
     add_drive_options(p)
@@ -62,8 +102,15 @@ def register(subparsers) -> None:
 def _cut_for_frf(args, measured):
     if args.c0 is None:
         raise ConfigError("--c0: the cutting force constant (N/m²) is required with --frf")
-    return cut_for_measured_frf(measured, c0=args.c0, factor=args.factor, beta_deg=args.beta, normal=args.normal,
-                                tangent=args.tangent, source=args.frf)
+    return cut_for_measured_frf(
+        measured,
+        c0=args.c0,
+        factor=args.factor,
+        beta_deg=args.beta,
+        normal=args.normal,
+        tangent=args.tangent,
+        source=args.frf,
+    )
 
 
 def _cut_for_model(args, model):
@@ -105,13 +152,19 @@ def run(args) -> int:
     diagram = lobes(source, cut, speed_rpm=(lo, hi), n_speeds=args.speed_points, n_lobes=args.lobes, point=point)
     if not diagram.lobes:
         upto = "" if args.lobes is None else f" N <= {args.lobes}"
-        raise ConfigError(f"--speed-rpm/--lobes: no lobe{upto} lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm")
-    print(f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
-          f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz")
+        raise ConfigError(
+            f"--speed-rpm/--lobes: no lobe{upto} lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm"
+        )
+    print(
+        f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
+        f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz"
+    )
     env = diagram.b_lim_envelope_m
     ns = [lobe.N for lobe in diagram.lobes]
-    print(f"envelope over {lo:g}–{hi:g} rpm: {np.min(env) * 1e3:.3f} … {np.max(env) * 1e3:.3f} mm "
-          f"(lobes N = {min(ns)}…{max(ns)})")
+    print(
+        f"envelope over {lo:g}–{hi:g} rpm: {np.min(env) * 1e3:.3f} … {np.max(env) * 1e3:.3f} mm "
+        f"(lobes N = {min(ns)}…{max(ns)})"
+    )
     if args.json:
         args.outputs.write_text("--json", json_text(diagram.to_dict(full=args.json_full)))
     if args.csv:

@@ -6,8 +6,11 @@ from chatterlab.cli._common import add_drive_options, file_options, integer_opti
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("modes", help="natural frequencies and damping ratios of a model",
-                              description="Modal analysis for any viscous damping (paper eqs. 23–24).")
+    p = subparsers.add_parser(
+        "modes",
+        help="natural frequencies and damping ratios of a model",
+        description="Modal analysis for any viscous damping (paper eqs. 23–24).",
+    )
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML)")
     p.add_argument("--count", type=int, default=20, metavar="N", help="modes to print (default 20)")
     add_drive_options(p)
@@ -24,11 +27,15 @@ def run(args) -> int:
     result = modes(system)
     print(f"{'mode':>4}  {'f_n [Hz]':>10}  {'f_d [Hz]':>10}  {'zeta [%]':>8}")
     for i in range(min(args.count, len(result))):
-        print(f"{i + 1:>4}  {result.freq_hz[i]:>10.2f}  {result.damped_freq_hz[i]:>10.2f}  {100 * result.zeta[i]:>8.3f}")
+        print(
+            f"{i + 1:>4}  {result.freq_hz[i]:>10.2f}  {result.damped_freq_hz[i]:>10.2f}  {100 * result.zeta[i]:>8.3f}"
+        )
     if len(result) > args.count:
         print(f"… {len(result) - args.count} more under-damped modes")
-    print(f"over-damped roots: {result.overdamped_roots.size}, rigid-body roots: {result.n_rigid_body}, "
-          f"stable: {'yes' if result.stable else 'NO'}")
+    print(
+        f"over-damped roots: {result.overdamped_roots.size}, rigid-body roots: {result.n_rigid_body}, "
+        f"stable: {'yes' if result.stable else 'NO'}"
+    )
     if args.json:
         args.outputs.write_text("--json", json_text(result.to_dict()))
     return 0

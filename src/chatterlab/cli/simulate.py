@@ -3,13 +3,26 @@
 from __future__ import annotations
 
 from chatterlab import units
-from chatterlab.cli._common import add_drive_options, figure_writer, file_options, json_text, load_system, positive_option
+from chatterlab.cli._common import (
+    add_drive_options,
+    figure_writer,
+    file_options,
+    json_text,
+    load_system,
+    positive_option,
+)
 from chatterlab.errors import ConfigError
 
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
 FLAGS = {
-    "dt_s": "--dt", "resolve_hz": "--resolve-hz", "speed_rpm": "--speed-rpm", "width_m": "--width-mm",
-    "duration_s": "--duration", "t": "--duration", "feed_m": "--feed-mm", "disturbance_m": "--disturbance-um",
+    "dt_s": "--dt",
+    "resolve_hz": "--resolve-hz",
+    "speed_rpm": "--speed-rpm",
+    "width_m": "--width-mm",
+    "duration_s": "--duration",
+    "t": "--duration",
+    "feed_m": "--feed-mm",
+    "disturbance_m": "--disturbance-um",
     "on_coarse='substep'": "no --dt for the default step",
 }
 
@@ -22,24 +35,61 @@ def register(subparsers) -> None:
         "reports the envelope growth rate, the chatter frequency and, with loss of contact, the bounded amplitude.",
     )
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML) with a [cut] table")
-    p.add_argument("--speed-rpm", required=True, type=units.option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"),
-                   metavar="N", help="spindle speed, rev/min")
-    p.add_argument("--width-mm", required=True, type=units.option(units.CHIP_WIDTH, "mm", flag="--width-mm"),
-                   metavar="B", help="chip width b, mm (a bare number), or with a unit: 1.2mm, 0.0012m")
-    p.add_argument("--duration", type=units.option(units.TIME, "s", flag="--duration"), default=2.0, metavar="S",
-                   help="simulated time, s (default 2)")
-    p.add_argument("--feed-mm", type=units.option(units.FEED, "mm", flag="--feed-mm"), default=0.1, metavar="F",
-                   help="feed per revolution, mm (default 0.1)")
-    p.add_argument("--no-loss-of-contact", dest="loss_of_contact", action="store_false",
-                   help="keep the tool in the cut: the linear delay equation")
-    p.add_argument("--dt", type=units.option(units.TIME, "s", flag="--dt"), default=None, metavar="S",
-                   help="time step, s (default: 40 steps per period of the fastest mode)")
-    p.add_argument("--resolve-hz", type=units.option(units.FREQUENCY, "Hz", flag="--resolve-hz"), default=None,
-                   metavar="HZ",
-                   help="modes above this natural frequency need not be resolved by the step")
-    p.add_argument("--disturbance-um", type=units.option(units.DISPLACEMENT, "um", flag="--disturbance-um"),
-                   default=1.0, metavar="UM",
-                   help="initial displacement along the cut normal, µm (default 1)")
+    p.add_argument(
+        "--speed-rpm",
+        required=True,
+        type=units.option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"),
+        metavar="N",
+        help="spindle speed, rev/min",
+    )
+    p.add_argument(
+        "--width-mm",
+        required=True,
+        type=units.option(units.CHIP_WIDTH, "mm", flag="--width-mm"),
+        metavar="B",
+        help="chip width b, mm (a bare number), or with a unit: 1.2mm, 0.0012m",
+    )
+    p.add_argument(
+        "--duration",
+        type=units.option(units.TIME, "s", flag="--duration"),
+        default=2.0,
+        metavar="S",
+        help="simulated time, s (default 2)",
+    )
+    p.add_argument(
+        "--feed-mm",
+        type=units.option(units.FEED, "mm", flag="--feed-mm"),
+        default=0.1,
+        metavar="F",
+        help="feed per revolution, mm (default 0.1)",
+    )
+    p.add_argument(
+        "--no-loss-of-contact",
+        dest="loss_of_contact",
+        action="store_false",
+        help="keep the tool in the cut: the linear delay equation",
+    )
+    p.add_argument(
+        "--dt",
+        type=units.option(units.TIME, "s", flag="--dt"),
+        default=None,
+        metavar="S",
+        help="time step, s (default: 40 steps per period of the fastest mode)",
+    )
+    p.add_argument(
+        "--resolve-hz",
+        type=units.option(units.FREQUENCY, "Hz", flag="--resolve-hz"),
+        default=None,
+        metavar="HZ",
+        help="modes above this natural frequency need not be resolved by the step",
+    )
+    p.add_argument(
+        "--disturbance-um",
+        type=units.option(units.DISPLACEMENT, "um", flag="--disturbance-um"),
+        default=1.0,
+        metavar="UM",
+        help="initial displacement along the cut normal, µm (default 1)",
+    )
     p.add_argument("--json", metavar="OUT", help="write the summary as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="plot the vibration and its envelope")
     add_drive_options(p)

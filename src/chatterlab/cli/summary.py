@@ -7,9 +7,10 @@ from chatterlab.cli._common import file_options, json_text, load_model_option
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "summary", help="bodies, elements, DOFs, constraints, mass and lowest modes of a model",
+        "summary",
+        help="bodies, elements, DOFs, constraints, mass and lowest modes of a model",
         description="Model summary. For a multibody assembly: bodies, machine elements, coordinates, "
-                    "constraints (redundant ones by name), DOFs i = r - s, total mass and lowest modes.",
+        "constraints (redundant ones by name), DOFs i = r - s, total mass and lowest modes.",
     )
     p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML)")
     p.add_argument("--count", type=int, default=6, metavar="N", help="lowest natural frequencies to list (default 6)")
@@ -37,8 +38,12 @@ def run(args) -> int:
         print(f"structure: {structure.n_dof} DOFs, points {sorted(structure.points)}")
         print("lowest natural frequencies [Hz]: " + ", ".join(f"{f:.4g}" for f in lowest))
         print(f"rigid-body (zero) roots: {result.n_rigid_body}")
-        data = {"dof": structure.n_dof, "points": sorted(structure.points), "lowest_freq_hz": lowest,
-                "rigid_body_roots": result.n_rigid_body}
+        data = {
+            "dof": structure.n_dof,
+            "points": sorted(structure.points),
+            "lowest_freq_hz": lowest,
+            "rigid_body_roots": result.n_rigid_body,
+        }
     print(f"drives: {len(model.drives)}")
     data["drives"] = len(model.drives)
     if args.json:

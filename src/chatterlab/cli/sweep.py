@@ -7,7 +7,6 @@ from pathlib import Path
 from chatterlab.cli._common import figure_writer, file_options, json_text
 from chatterlab.errors import ConfigError
 
-
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
 FLAGS = {"batch_size": "--batch-size"}
 
@@ -23,10 +22,14 @@ def register(subparsers) -> None:
     )
     p.add_argument("study", nargs="?", metavar="STUDY.toml", help="study file")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N",
-                       help="local worker processes (default: CPU count; 0: in this process)")
-    where.add_argument("--scheduler", metavar="ADDR",
-                       help="Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS if set)")
+    where.add_argument(
+        "--workers", type=int, metavar="N", help="local worker processes (default: CPU count; 0: in this process)"
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDR",
+        help="Dask scheduler, e.g. tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS if set)",
+    )
     p.add_argument("--out", metavar="DIR", help="results folder (default: results/<study file name>)")
     p.add_argument("--batch-size", type=int, metavar="N", help="points per task (default: measured, ~1 s per task)")
     p.add_argument("--report", metavar="DIR", help="draw the figures of the study stored in DIR")
@@ -51,8 +54,10 @@ def _report(folder: str, outputs) -> int:
         plt.close(figure)
     outputs.write_text("--report", json_text(summary), name="summary.json")
     print(f"wrote {Path(folder) / 'summary.json'}")
-    print(f"{summary['name']}: {summary['n_finished']} finished, {summary['n_failed']} failed, "
-          f"{summary['n_pending']} pending of {summary['n_points']} points")
+    print(
+        f"{summary['name']}: {summary['n_finished']} finished, {summary['n_failed']} failed, "
+        f"{summary['n_pending']} pending of {summary['n_points']} points"
+    )
     return 0
 
 
@@ -68,12 +73,20 @@ def run(args) -> int:
     sweep = Sweep.from_toml(args.study)
     out = Path(args.out) if args.out else Path("results") / Path(args.study).stem
     summary = run_sweep(
-        sweep, out, workers=args.workers, scheduler=args.scheduler, batch_size=args.batch_size,
+        sweep,
+        out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        batch_size=args.batch_size,
         progress=False if args.quiet else None,
     )
     counts = read_store(out).to_dict()
-    print(f"{sweep.name}: {summary.n_computed} points computed ({summary.n_failed} failed, "
-          f"{summary.n_warned} with warnings), {summary.n_already} already done, in {summary.seconds:.1f} s "
-          f"({summary.points_per_s:.1f} points/s)")
-    print(f"store {summary.store}: {counts['n_finished']} finished, {counts['n_failed']} failed of {counts['n_points']}")
+    print(
+        f"{sweep.name}: {summary.n_computed} points computed ({summary.n_failed} failed, "
+        f"{summary.n_warned} with warnings), {summary.n_already} already done, in {summary.seconds:.1f} s "
+        f"({summary.points_per_s:.1f} points/s)"
+    )
+    print(
+        f"store {summary.store}: {counts['n_finished']} finished, {counts['n_failed']} failed of {counts['n_points']}"
+    )
     return 0

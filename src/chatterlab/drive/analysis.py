@@ -71,10 +71,12 @@ class LoopAnalysis:
     stable: bool
 
     def __repr__(self) -> str:
-        return (f"LoopAnalysis({self.drive}.{self.loop}: {'stable' if self.stable else 'unstable'}, bandwidth "
-                f"{self.bandwidth_hz:.4g} Hz, gain margin {self.gain_margin_db:.3g} dB at "
-                f"{self.phase_crossover_hz:.4g} Hz, "
-                f"phase margin {self.phase_margin_deg:.3g}° at {self.gain_crossover_hz:.4g} Hz)")
+        return (
+            f"LoopAnalysis({self.drive}.{self.loop}: {'stable' if self.stable else 'unstable'}, bandwidth "
+            f"{self.bandwidth_hz:.4g} Hz, gain margin {self.gain_margin_db:.3g} dB at "
+            f"{self.phase_crossover_hz:.4g} Hz, "
+            f"phase margin {self.phase_margin_deg:.3g}° at {self.gain_crossover_hz:.4g} Hz)"
+        )
 
     @property
     def gain_margin_db(self) -> float:
@@ -168,9 +170,7 @@ def _bandwidth(system: StateSpace, f: np.ndarray, T: np.ndarray) -> float:
     return _refine(lambda x: abs(siso_response(system, 2j * np.pi * x)) - reference, f[k - 1], f[k])
 
 
-def analyze_loop(
-    structure: Structure, drives, drive: str, loop: str, *, freq_hz=None
-) -> LoopAnalysis:
+def analyze_loop(structure: Structure, drives, drive: str, loop: str, *, freq_hz=None) -> LoopAnalysis:
     """Bode data, margins and bandwidth of ``loop`` of ``drive`` in the coupled model.
 
     The loops inside ``loop`` are closed, those outside open (the classic cascade view).  Warns
@@ -228,9 +228,11 @@ class StepResponse:
     settling_time_s: float
 
     def __repr__(self) -> str:
-        return (f"StepResponse({self.drive}.{self.loop}: overshoot {self.overshoot_percent:.3g} %, rise "
-                f"{1e3 * self.rise_time_s:.4g} ms, settling {1e3 * self.settling_time_s:.4g} ms; "
-                f"{self.t_s.size} samples)")
+        return (
+            f"StepResponse({self.drive}.{self.loop}: overshoot {self.overshoot_percent:.3g} %, rise "
+            f"{1e3 * self.rise_time_s:.4g} ms, settling {1e3 * self.settling_time_s:.4g} ms; "
+            f"{self.t_s.size} samples)"
+        )
 
     def to_dict(self) -> dict:
         return {

@@ -80,9 +80,7 @@ class SaturationLimits:
         if self.voltage_v is not None:
             object.__setattr__(self, "voltage_v", v.positive_scalar(self.voltage_v, "limits.voltage_v", "V"))
         if self.anti_windup not in ("clamping", "back_calculation"):
-            raise ModelError(
-                f"limits.anti_windup: expected 'clamping' or 'back_calculation', got {self.anti_windup!r}"
-            )
+            raise ModelError(f"limits.anti_windup: expected 'clamping' or 'back_calculation', got {self.anti_windup!r}")
         if self.anti_windup == "back_calculation":
             if self.tracking_time_s is None:
                 raise ModelError("limits.tracking_time_s: required (> 0 s) with anti_windup='back_calculation'")
@@ -126,7 +124,9 @@ class Cascade:
         loops = self.controllers()
         for name, ctrl in loops.items():
             if ctrl is not None and not isinstance(ctrl, Controller):
-                raise ModelError(f"Cascade.{name}: expected a P, PI or PID controller or None, got {type(ctrl).__name__}")
+                raise ModelError(
+                    f"Cascade.{name}: expected a P, PI or PID controller or None, got {type(ctrl).__name__}"
+                )
         closed = [ctrl is not None for ctrl in loops.values()]
         if closed != sorted(closed, reverse=True):
             raise ModelError(
@@ -137,7 +137,7 @@ class Cascade:
             raise ModelError(f"Cascade.limits: expected SaturationLimits, got {type(self.limits).__name__}")
 
     @classmethod
-    def paper_table_iv(cls, *, limits: SaturationLimits | None = None) -> "Cascade":
+    def paper_table_iv(cls, *, limits: SaturationLimits | None = None) -> Cascade:
         """Table IV: current PI (0.8 V/A, 0.004 s), speed PI (0.75 A·s/rad, 0.05 s), position P (5 1/s).
 
         Parameters
@@ -166,7 +166,7 @@ class Cascade:
         """Suffix of the drive's command input: ``"position_ref"`` for the full cascade."""
         return REFERENCE_INPUTS[self.n_closed]
 
-    def opened_from(self, loop: str) -> "Cascade":
+    def opened_from(self, loop: str) -> Cascade:
         """The same cascade with ``loop`` and every loop outside it open (for tuning and analysis).
 
         Parameters
@@ -180,7 +180,7 @@ class Cascade:
         kept = {name: (ctrl if i < keep else None) for i, (name, ctrl) in enumerate(self.controllers().items())}
         return Cascade(limits=self.limits, **kept)
 
-    def with_controller(self, loop: str, controller: Controller | None) -> "Cascade":
+    def with_controller(self, loop: str, controller: Controller | None) -> Cascade:
         """The same cascade with the controller of ``loop`` replaced.
 
         Parameters
@@ -197,6 +197,6 @@ class Cascade:
         return Cascade(limits=self.limits, **loops)
 
     def to_dict(self) -> dict:
-        return {
-            name: (ctrl.to_dict() if ctrl is not None else None) for name, ctrl in self.controllers().items()
-        } | {"limits": self.limits.to_dict()}
+        return {name: (ctrl.to_dict() if ctrl is not None else None) for name, ctrl in self.controllers().items()} | {
+            "limits": self.limits.to_dict()
+        }

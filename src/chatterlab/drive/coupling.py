@@ -108,7 +108,12 @@ class FeedDrive:
         if ctrl["position"] is None:
             return 0.0
         assert ctrl["speed"] is not None  # Cascade: a closed position loop has a closed speed loop
-        return self.motor.K_T_total * _current_dc_ratio(ctrl["current"], self.motor) * ctrl["speed"].dc_gain * ctrl["position"].dc_gain
+        return (
+            self.motor.K_T_total
+            * _current_dc_ratio(ctrl["current"], self.motor)
+            * ctrl["speed"].dc_gain
+            * ctrl["position"].dc_gain
+        )
 
     def saturation_limits(self) -> SaturationLimits:
         """The current/voltage limits and anti-windup of the cascade (for the time domain)."""

@@ -75,7 +75,7 @@ class PMSM:
         object.__setattr__(self, "p_p", int(self.p_p))
 
     @classmethod
-    def paper_table_iv(cls, *, J: float = ROTOR_INERTIA_ASSUMED) -> "PMSM":
+    def paper_table_iv(cls, *, J: float = ROTOR_INERTIA_ASSUMED) -> PMSM:
         """Table IV: p_p = 3, R_s = 1.5 Ω, L_s = 13.3 mH, K_E = 0.4444 V·s/rad, K_T = 0.4054 N·m/A.
 
         ``J`` defaults to :data:`ROTOR_INERTIA_ASSUMED` (not in the paper).

@@ -130,7 +130,9 @@ def ultimate_gain(plant: StateSpace, *, delay_s: float = 0.0, n_freq: int = 4000
     """
     tau = v.nonnegative_scalar(delay_s, "delay_s", "s")
     if plant.B.shape[1] != 1 or plant.C.shape[0] != 1:
-        raise ModelError(f"ultimate_gain: expected a one-input, one-output plant, got {plant.C.shape[0]}×{plant.B.shape[1]}")
+        raise ModelError(
+            f"ultimate_gain: expected a one-input, one-output plant, got {plant.C.shape[0]}×{plant.B.shape[1]}"
+        )
     f_lo, f_hi = _frequency_span_hz(plant, tau)
     f = np.logspace(np.log10(f_lo), np.log10(f_hi), int(n_freq))
 

@@ -51,7 +51,7 @@ class Entries:
     lines: np.ndarray
 
     @classmethod
-    def from_lists(cls, rows: list[int], cols: list[int], values: list[float], lines: list[int]) -> "Entries":
+    def from_lists(cls, rows: list[int], cols: list[int], values: list[float], lines: list[int]) -> Entries:
         return cls(
             np.asarray(rows, dtype=np.int64),
             np.asarray(cols, dtype=np.int64),

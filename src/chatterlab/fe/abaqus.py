@@ -123,7 +123,9 @@ def _keyword_options(text: str, path: Path, line: int) -> tuple[float, bool]:
                 f"{path}:{line}: *MATRIX INPUT, {name}= refers to another file; read that file directly"
             )
         elif name != "NAME":
-            raise DataFormatError(f"{path}:{line}: unsupported *MATRIX INPUT parameter; expected NAME, TYPE or SCALE FACTOR")
+            raise DataFormatError(
+                f"{path}:{line}: unsupported *MATRIX INPUT parameter; expected NAME, TYPE or SCALE FACTOR"
+            )
     return scale, symmetric
 
 
@@ -161,7 +163,9 @@ def read_abaqus_file(path) -> AbaqusMatrix:
                 )
             layout = len(fields)
         if len(fields) != layout:
-            raise DataFormatError(f"{path}:{number}: expected {layout} fields like the first data line, got {len(fields)}")
+            raise DataFormatError(
+                f"{path}:{number}: expected {layout} fields like the first data line, got {len(fields)}"
+            )
         try:
             ints = [int(f) for f in fields[:-1]]
             value = parse_float(fields[-1]) * scale
@@ -189,7 +193,9 @@ def read_abaqus_file(path) -> AbaqusMatrix:
     return AbaqusMatrix(path, rows, cols, values, lines, coordinate=layout == 3, symmetric_storage=symmetric)
 
 
-def read_abaqus_matrix(path, *, dofs: Sequence[tuple[int, int]] | None = None) -> tuple[sp.csr_array, tuple[tuple[int, int], ...]]:
+def read_abaqus_matrix(
+    path, *, dofs: Sequence[tuple[int, int]] | None = None
+) -> tuple[sp.csr_array, tuple[tuple[int, int], ...]]:
     """The matrix of an Abaqus text file and its DOF map.
 
     Parameters

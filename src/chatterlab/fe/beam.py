@@ -65,16 +65,22 @@ def _shear_parameter(E: float, inertia: float, G: float, shear_area: float | Non
 def _bending_matrices(length: float, EI: float, phi: float, rho_area: float, rho_inertia: float):
     """Stiffness and consistent mass (4×4) of one bending plane, DOFs ``(v1, θ1, v2, θ2)``."""
     L = length
-    k = EI / ((1.0 + phi) * L**3) * np.array(
-        [
-            [12.0, 6.0 * L, -12.0, 6.0 * L],
-            [6.0 * L, (4.0 + phi) * L**2, -6.0 * L, (2.0 - phi) * L**2],
-            [-12.0, -6.0 * L, 12.0, -6.0 * L],
-            [6.0 * L, (2.0 - phi) * L**2, -6.0 * L, (4.0 + phi) * L**2],
-        ]
+    k = (
+        EI
+        / ((1.0 + phi) * L**3)
+        * np.array(
+            [
+                [12.0, 6.0 * L, -12.0, 6.0 * L],
+                [6.0 * L, (4.0 + phi) * L**2, -6.0 * L, (2.0 - phi) * L**2],
+                [-12.0, -6.0 * L, 12.0, -6.0 * L],
+                [6.0 * L, (2.0 - phi) * L**2, -6.0 * L, (4.0 + phi) * L**2],
+            ]
+        )
     )
     Nv, Nt = bending_shape_functions(_GAUSS_XI, L, phi)
-    m = L * (rho_area * np.einsum("q,iq,jq->ij", _GAUSS_W, Nv, Nv) + rho_inertia * np.einsum("q,iq,jq->ij", _GAUSS_W, Nt, Nt))
+    m = L * (
+        rho_area * np.einsum("q,iq,jq->ij", _GAUSS_W, Nv, Nv) + rho_inertia * np.einsum("q,iq,jq->ij", _GAUSS_W, Nt, Nt)
+    )
     return k, m
 
 
@@ -141,7 +147,9 @@ def local_axes(start, end, orientation=None) -> np.ndarray:
     return np.vstack([ex, ey, np.cross(ex, ey)])
 
 
-def element_matrices(start, end, section: Section, material: Material, *, orientation=None) -> tuple[np.ndarray, np.ndarray]:
+def element_matrices(
+    start, end, section: Section, material: Material, *, orientation=None
+) -> tuple[np.ndarray, np.ndarray]:
     """Global stiffness and consistent mass (12×12) of one Timoshenko element from ``start`` to ``end`` (m).
 
     Parameters
@@ -287,4 +295,6 @@ def beam_mesh(
     p2 = v.finite_array(end, "end", ndim=1)
     xi = np.linspace(0.0, 1.0, int(n_elements) + 1)[:, None]
     ids = range(int(first_node), int(first_node) + int(n_elements) + 1)
-    return beam(p1 + xi * (p2 - p1), section=section, material=material, orientation=orientation, node_ids=ids, sparse=sparse)
+    return beam(
+        p1 + xi * (p2 - p1), section=section, material=material, orientation=orientation, node_ids=ids, sparse=sparse
+    )

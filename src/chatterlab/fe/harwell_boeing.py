@@ -55,7 +55,9 @@ def _section(lines: list[str], first: int, n_lines: int, count: int, fmt: tuple[
     where: list[int] = []
     for k in range(first, first + n_lines):
         if k >= len(lines):
-            raise DataFormatError(f"{path}: the file ends at line {len(lines)} inside the {what} (header promised more lines)")
+            raise DataFormatError(
+                f"{path}: the file ends at line {len(lines)} inside the {what} (header promised more lines)"
+            )
         line = lines[k]
         expected = per_line if k < first + n_lines - 1 else count - per_line * (n_lines - 1)
         fields = line.split()
@@ -65,9 +67,7 @@ def _section(lines: list[str], first: int, n_lines: int, count: int, fmt: tuple[
             texts.append(field)
             where.append(k + 1)
     if len(texts) != count:
-        raise DataFormatError(
-            f"{path}:{first + 1}-{first + n_lines}: expected {count} {what}, found {len(texts)}"
-        )
+        raise DataFormatError(f"{path}:{first + 1}-{first + n_lines}: expected {count} {what}, found {len(texts)}")
     return texts, where
 
 
@@ -95,7 +95,9 @@ def read_harwell_boeing(path) -> sp.csr_array:
     except ValueError:
         raise DataFormatError(f"{path}:2-3: expected integer card counts and sizes in the header") from None
     if len(cards) < 4 or len(counts) < 3:
-        raise DataFormatError(f"{path}:2-3: expected 'TOTCRD PTRCRD INDCRD VALCRD [RHSCRD]' and 'MXTYPE NROW NCOL NNZERO'")
+        raise DataFormatError(
+            f"{path}:2-3: expected 'TOTCRD PTRCRD INDCRD VALCRD [RHSCRD]' and 'MXTYPE NROW NCOL NNZERO'"
+        )
     ptr_lines, ind_lines, val_lines = cards[1], cards[2], cards[3]
     rhs_lines = cards[4] if len(cards) > 4 else 0
     mxtype = lines[2][:3].upper()

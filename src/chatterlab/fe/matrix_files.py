@@ -108,7 +108,9 @@ def read_dof_map(path) -> tuple[tuple[int, int], ...]:
             raise DataFormatError(f"{path}:{number}: node must be an integer id") from None
         key = (node, _dof_number(fields[1], path, number))
         if key in seen:
-            raise DataFormatError(f"{path}:{number}: node {key[0]} DOF {key[1]} is listed twice (also line {seen[key]})")
+            raise DataFormatError(
+                f"{path}:{number}: node {key[0]} DOF {key[1]} is listed twice (also line {seen[key]})"
+            )
         seen[key] = number
         dofs.append(key)
     if not dofs:
@@ -182,7 +184,11 @@ def read_matrices(
     if dof_map is None:
         needs_map = [p for p, layout in zip(paths, layouts) if layout != "abaqus" or abaqus[p].coordinate]
         if needs_map:
-            kind = {"matrix-market": "Matrix Market", "harwell-boeing": "Harwell-Boeing", "abaqus": "Abaqus coordinate-layout"}
+            kind = {
+                "matrix-market": "Matrix Market",
+                "harwell-boeing": "Harwell-Boeing",
+                "abaqus": "Abaqus coordinate-layout",
+            }
             raise DataFormatError(
                 f"{needs_map[0]}: this {kind[layouts[paths.index(needs_map[0])]]} file carries no DOF map; pass "
                 "dofs=[(node, dof), ...] or dofs='<DOF-map file>' (lines 'node, dof', one per matrix row)"
@@ -197,7 +203,9 @@ def read_matrices(
         else:
             matrix = read_harwell_boeing(path)
         if matrix.shape[0] != len(dof_map):
-            raise DataFormatError(f"{path}: the matrix has {matrix.shape[0]} rows but the DOF map lists {len(dof_map)} DOFs")
+            raise DataFormatError(
+                f"{path}: the matrix has {matrix.shape[0]} rows but the DOF map lists {len(dof_map)} DOFs"
+            )
         matrices.append(matrix)
     # Coordinates as given (array_like); FEModel validates and stores them as arrays.
     node_table: Mapping[int, Any] = read_node_table(nodes) if isinstance(nodes, (str, Path)) else dict(nodes or {})
@@ -223,7 +231,9 @@ def read_npz(path) -> FEModel:
     M, K, dofs = archive["M"], archive["K"], archive["dofs"]
     nodes = archive.get("nodes", np.zeros((0, 4)))
     if dofs.ndim != 2 or dofs.shape[1] != 2 or not np.issubdtype(dofs.dtype, np.integer):
-        raise DataFormatError(f"{path}: dofs must be an integer array of shape (n, 2) (node, dof), got {dofs.dtype} {dofs.shape}")
+        raise DataFormatError(
+            f"{path}: dofs must be an integer array of shape (n, 2) (node, dof), got {dofs.dtype} {dofs.shape}"
+        )
     if nodes.ndim != 2 or nodes.shape[1] != 4:
         raise DataFormatError(f"{path}: nodes must have shape (m, 4) rows (id, x, y, z), got {nodes.shape}")
     if nodes.size and np.any(nodes[:, 0] != np.round(nodes[:, 0])):

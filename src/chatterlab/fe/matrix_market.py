@@ -67,7 +67,11 @@ def read_matrix_market(path) -> sp.csr_array:
         raise DataFormatError(f"{path}:1: field must be 'real' or 'integer' for a mass or stiffness matrix")
     if symmetry not in ("symmetric", "general"):
         raise DataFormatError(f"{path}:1: symmetry must be 'symmetric' or 'general' for a mass or stiffness matrix")
-    data = [(number, line) for number, line in enumerate(lines[1:], start=2) if line.strip() and not line.lstrip().startswith("%")]
+    data = [
+        (number, line)
+        for number, line in enumerate(lines[1:], start=2)
+        if line.strip() and not line.lstrip().startswith("%")
+    ]
     if not data:
         raise DataFormatError(f"{path}: no size line after the header")
     size_line, size_text = data[0]
@@ -107,7 +111,9 @@ def _coordinate_entries(body, path: Path, n: int, nnz: int) -> Entries:
         try:
             i, j, value = int(fields[0]), int(fields[1]), parse_float(fields[2])
         except ValueError:
-            raise DataFormatError(f"{path}:{number}: expected 'row column value' numbers (two integers and a value)") from None
+            raise DataFormatError(
+                f"{path}:{number}: expected 'row column value' numbers (two integers and a value)"
+            ) from None
         if not (1 <= i <= n and 1 <= j <= n):
             raise DataFormatError(f"{path}:{number}: index ({i}, {j}) outside the {n} × {n} matrix (1-based)")
         if not np.isfinite(value):

@@ -106,7 +106,9 @@ class FEModel:
             except (TypeError, ValueError):
                 raise ModelError(f"dofs[{row}]: expected a pair (node id, local DOF 1..6), got {entry!r}") from None
             if not 1 <= dof <= 6:
-                raise ModelError(f"dofs[{row}]: local DOF must be 1..6 (ux, uy, uz, rx, ry, rz), got {dof} at node {node}")
+                raise ModelError(
+                    f"dofs[{row}]: local DOF must be 1..6 (ux, uy, uz, rx, ry, rz), got {dof} at node {node}"
+                )
             dofs.append((node, dof))
         if len(dofs) != n:
             raise ModelError(f"dofs: expected {n} entries (one per row of M), got {len(dofs)}")
@@ -179,7 +181,9 @@ class FEModel:
         rows = [self._index[(int(node), d)] for d in range(1, 7) if (int(node), d) in self._index]
         if not rows:
             known = self.node_ids
-            raise ModelError(f"FE model has no node {node}; nodes are {list(known[:20])}{' …' if len(known) > 20 else ''}")
+            raise ModelError(
+                f"FE model has no node {node}; nodes are {list(known[:20])}{' …' if len(known) > 20 else ''}"
+            )
         return rows
 
     def dense(self) -> tuple[np.ndarray, np.ndarray]:

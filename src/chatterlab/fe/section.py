@@ -71,7 +71,7 @@ class Material:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def steel(cls) -> "Material":
+    def steel(cls) -> Material:
         """Structural steel: E = 210 GPa, ν = 0.3, ρ = 7850 kg/m³."""
         return cls(E=210e9, rho=7850.0, nu=0.3)
 
@@ -117,7 +117,7 @@ class Section:
         object.__setattr__(self, "Ip", Ip)
 
     @classmethod
-    def solid_circle(cls, diameter: float, *, nu: float) -> "Section":
+    def solid_circle(cls, diameter: float, *, nu: float) -> Section:
         """A solid circle of ``diameter`` (m); Cowper's κ needs the material's Poisson ratio ``nu``.
 
         Parameters
@@ -134,7 +134,7 @@ class Section:
         return cls(area, inertia, inertia, 2.0 * inertia, kappa * area, kappa * area, 2.0 * inertia)
 
     @classmethod
-    def tube(cls, outer_diameter: float, inner_diameter: float, *, nu: float) -> "Section":
+    def tube(cls, outer_diameter: float, inner_diameter: float, *, nu: float) -> Section:
         """A circular tube (outer and inner diameter, m; inner < outer) with Cowper's κ for ``nu``.
 
         Parameters
@@ -156,7 +156,7 @@ class Section:
         return cls(area, inertia, inertia, 2.0 * inertia, kappa * area, kappa * area, 2.0 * inertia)
 
     @classmethod
-    def rectangle(cls, width_y: float, height_z: float, *, nu: float) -> "Section":
+    def rectangle(cls, width_y: float, height_z: float, *, nu: float) -> Section:
         """A solid rectangle, ``width_y`` along local y and ``height_z`` along local z (m), Cowper's κ.
 
         Parameters
@@ -172,7 +172,7 @@ class Section:
         area = b * h
         return cls(area, b * h**3 / 12.0, h * b**3 / 12.0, _rectangle_torsion(b, h), kappa * area, kappa * area)
 
-    def euler_bernoulli(self) -> "Section":
+    def euler_bernoulli(self) -> Section:
         """The same section rigid in shear (shear areas ``None``): Euler–Bernoulli bending."""
         return dataclasses.replace(self, shear_area_y=None, shear_area_z=None)
 

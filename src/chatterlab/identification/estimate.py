@@ -35,7 +35,11 @@ from chatterlab.errors import ModelError
 __all__ = ["FRFEstimate", "estimate_frf", "identify_swept_sine"]
 
 Response = Literal["displacement", "velocity", "acceleration"]
-_RESPONSE_FORM: dict[Response, Form] = {"displacement": "receptance", "velocity": "mobility", "acceleration": "inertance"}
+_RESPONSE_FORM: dict[Response, Form] = {
+    "displacement": "receptance",
+    "velocity": "mobility",
+    "acceleration": "inertance",
+}
 
 
 @dataclass(frozen=True, eq=False)

@@ -158,8 +158,15 @@ _ROLE_NAMES = {
     "phase": ("phase", "phi", "arg", "angle"),
 }
 _ROLE_OF_NAME = {name: role for role, names in _ROLE_NAMES.items() for name in names}
-_PHASE_UNITS = {"deg": "deg", "degree": "deg", "degrees": "deg", "°": "deg",
-                "rad": "rad", "radian": "rad", "radians": "rad"}
+_PHASE_UNITS = {
+    "deg": "deg",
+    "degree": "deg",
+    "degrees": "deg",
+    "°": "deg",
+    "rad": "rad",
+    "radian": "rad",
+    "radians": "rad",
+}
 _UNIT_SUFFIXES = ("_hz", "_deg", "_rad")  # freq_hz, phase_deg, phase_rad
 _CANONICAL_HEADER = ("freq_hz", "re", "im")
 
@@ -221,7 +228,7 @@ class _Layout:
     decimal_comma: bool = False
 
     @classmethod
-    def from_header(cls, text: str, where: str) -> "_Layout":
+    def from_header(cls, text: str, where: str) -> _Layout:
         sep = _separator(text)
         columns = [_header_cell(c) for c in text.split(sep)]
         index: dict[str, int] = {}
@@ -247,9 +254,7 @@ class _Layout:
         if not cartesian:
             phase = columns[index["phase"]]
             if phase.unit is not None and phase.unit.lower() not in _PHASE_UNITS:
-                raise DataFormatError(
-                    f"{where}: the phase column {phase.text!r}: its unit is neither deg nor rad"
-                )
+                raise DataFormatError(f"{where}: the phase column {phase.text!r}: its unit is neither deg nor rad")
         value_units = {
             unit for r in (("re", "im") if cartesian else ("mag",)) if (unit := columns[index[r]].unit) is not None
         }
@@ -280,8 +285,11 @@ class _Layout:
             assert phase_unit is not None  # the reader calls phase_unit() for every polar file
             how = {"deg": "degrees", "rad": "radians"}[phase_unit]
             if not phase_stated:
-                how += (" (unit not stated: some |phase| > 2π)" if phase_unit == "deg"
-                        else " (unit not stated: every |phase| <= 2π)")
+                how += (
+                    " (unit not stated: some |phase| > 2π)"
+                    if phase_unit == "deg"
+                    else " (unit not stated: every |phase| <= 2π)"
+                )
             layout = f"read as magnitude/phase in {how} from columns {used}"
         elif tuple(self.columns[self.index[r]].text.lower() for r in roles) != _CANONICAL_HEADER:
             layout = f"read as real/imaginary from columns {used}"
@@ -323,7 +331,9 @@ def read_csv(path: str | os.PathLike) -> tuple[FRF, list[str]]:
             continue
         cells = layout.cells(text)
         if len(cells) != len(layout.columns):
-            raise DataFormatError(f"{where}: expected {len(layout.columns)} columns like the header row, got {len(cells)}")
+            raise DataFormatError(
+                f"{where}: expected {len(layout.columns)} columns like the header row, got {len(cells)}"
+            )
         if not rows and layout.separator != ",":
             # "1,5;2,5e-7" — a decimal comma, as spreadsheets write it in many countries
             layout.decimal_comma = any("," in cells[k] for k in layout.index.values())

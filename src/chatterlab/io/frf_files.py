@@ -22,10 +22,10 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab._files import atomic_write
 from chatterlab.dynamics import FORM_UNITS, FRF, Form
 from chatterlab.errors import ConfigError, DataFormatError, ModelError
 from chatterlab.io import _columns, uff
-from chatterlab._files import atomic_write
 
 __all__ = ["Convention", "FRFFile", "FileFormat", "load_frf", "read_frf", "write_frf", "check_sign_convention"]
 

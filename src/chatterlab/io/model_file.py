@@ -92,7 +92,7 @@ def _point(table: Table, name: str, dofs: tuple[str, ...]) -> Point:
             raise ConfigError(f"{table.where}: give either 'dofs' or 'directions' and 'matrix', not both")
         mapping = table.raw("dofs")
         if not isinstance(mapping, Mapping) or not mapping:
-            raise table.fail("dofs", "a table of direction = DOF label, e.g. { x = \"x1\" }", mapping)
+            raise table.fail("dofs", 'a table of direction = DOF label, e.g. { x = "x1" }', mapping)
         for direction, dof in mapping.items():
             if dof not in dofs:
                 raise ConfigError(f"{table.at('dofs')}.{direction}: expected one of the DOFs {list(dofs)}, got {dof!r}")
@@ -145,7 +145,9 @@ def _cut(table: Table, tool: Point) -> OrthogonalCut:
         raise table.fail("factor", "a non-zero number", 0)
     if "beta_deg" in table:
         if "force" in table:
-            raise ConfigError(f"{table.where}: give either 'beta_deg' with 'normal' and 'tangent' names or a 'force' vector")
+            raise ConfigError(
+                f"{table.where}: give either 'beta_deg' with 'normal' and 'tangent' names or a 'force' vector"
+            )
         beta = table.number("beta_deg", unit="degrees")
         normal = table.string("normal", choices=directions)
         tangent = table.string("tangent", choices=directions)
@@ -210,7 +212,9 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
     except ModelError as exc:
         raise ConfigError(f"{source}: [structure]: {exc}") from exc
     if point not in structure.points:
-        raise ConfigError(f"{source}: [structure].point: {point!r} is not a point of the structure {sorted(structure.points)}")
+        raise ConfigError(
+            f"{source}: [structure].point: {point!r} is not a point of the structure {sorted(structure.points)}"
+        )
     tool = structure.point(point)
     cut = None
     if "cut" in root:
@@ -221,7 +225,9 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
         except ModelError as exc:
             raise ConfigError(f"{source}: [cut]: {exc}") from exc
     drives = _drives(root.raw("drives"), source) if "drives" in root else ()
-    return Machine(structure, cut, point, drives, assembly, copy.deepcopy(dict(data)), source, base_dir, model_from_dict)
+    return Machine(
+        structure, cut, point, drives, assembly, copy.deepcopy(dict(data)), source, base_dir, model_from_dict
+    )
 
 
 def load_model(path: str | os.PathLike) -> Machine:
@@ -300,5 +306,3 @@ def dump_model(path: str | os.PathLike, model: Machine | Mapping) -> None:
     """
     text = model_to_toml(model)
     atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8", newline="\n"))
-
-

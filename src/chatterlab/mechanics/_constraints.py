@@ -55,8 +55,10 @@ def redundant_rows(J: np.ndarray) -> tuple[tuple[int, ...], int]:
     # Gram–Schmidt order: row k of J is redundant when its component orthogonal to rows 0..k-1
     # (|R[k, k]| of Jᵀ = Q R) vanishes.
     R = linalg.qr(J.T, mode="r")[0]
-    diag = np.abs(np.diag(R)) if R.shape[0] >= J.shape[0] else np.concatenate(
-        [np.abs(np.diag(R)), np.zeros(J.shape[0] - R.shape[0])]
+    diag = (
+        np.abs(np.diag(R))
+        if R.shape[0] >= J.shape[0]
+        else np.concatenate([np.abs(np.diag(R)), np.zeros(J.shape[0] - R.shape[0])])
     )
     redundant = tuple(int(k) for k in np.flatnonzero(diag <= tol))
     if J.shape[0] - len(redundant) != rank:

@@ -95,7 +95,7 @@ class Pose:
         object.__setattr__(self, "rotation", v.as_readonly(rot))
 
     @classmethod
-    def with_z_axis(cls, origin, axis) -> "Pose":
+    def with_z_axis(cls, origin, axis) -> Pose:
         """A pose at ``origin`` whose body z axis is ``axis`` (e.g. a screw or rotor axis).
 
         Parameters
@@ -107,7 +107,7 @@ class Pose:
         """
         return cls(vector3(origin, "pose origin"), rotation_with_z(unit_vector(axis, "pose axis")))
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Pose":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> Pose:
         """This pose after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
 
         Parameters

@@ -62,7 +62,9 @@ class Marker:
         dirs = tuple(str(d) for d in self.directions)
         axes = np.eye(3)[: len(dirs)] if self.axes is None else v.finite_array(self.axes, "marker axes", ndim=2)
         if axes.shape != (len(dirs), 3):
-            raise ModelError(f"marker on {self.body!r} axes: expected shape ({len(dirs)}, 3), one row per direction, got {axes.shape}")
+            raise ModelError(
+                f"marker on {self.body!r} axes: expected shape ({len(dirs)}, 3), one row per direction, got {axes.shape}"
+            )
         norms = np.linalg.norm(axes, axis=1)
         if np.any(norms == 0):
             raise ModelError(f"marker on {self.body!r} axes: a direction vector is zero")
@@ -126,7 +128,9 @@ class Equations:
                 raise ModelError(f"force channel {channel!r}: unknown point {name!r}; points are {sorted(self.points)}")
             marker_dirs = self.point_directions[name]
             if direction not in marker_dirs:
-                raise ModelError(f"force channel {channel!r}: unknown direction {direction!r}; expected {list(marker_dirs)}")
+                raise ModelError(
+                    f"force channel {channel!r}: unknown direction {direction!r}; expected {list(marker_dirs)}"
+                )
             Q += self.points[name][marker_dirs.index(direction)] * float(value)
         return Q
 
@@ -236,9 +240,11 @@ class AssemblySummary:
         lines += [f"  {n:<24s} {k}" for n, k in self.elements]
         lines.append(f"connectors: {self.n_connectors}, joints: {self.n_joints}")
         independent = self.n_constraints - len(self.redundant)
-        lines.append(f"coordinates r = {self.n_coordinates}, constraint rows {self.n_constraints} "
-                     f"({len(self.redundant)} redundant), independent s = {independent}, "
-                     f"DOF i = r - s = {self.n_dof}")
+        lines.append(
+            f"coordinates r = {self.n_coordinates}, constraint rows {self.n_constraints} "
+            f"({len(self.redundant)} redundant), independent s = {independent}, "
+            f"DOF i = r - s = {self.n_dof}"
+        )
         lines.append("redundant constraints: " + (", ".join(self.redundant) if self.redundant else "none"))
         lines.append(f"total mass: {self.total_mass:.6g} kg")
         lines.append("lowest natural frequencies [Hz]: " + ", ".join(f"{f:.4g}" for f in self.lowest_freq_hz))
@@ -361,7 +367,7 @@ class Assembly:
         local = b.attachment(position, components=components, where=where)
         out = np.zeros((6, len(self._labels)))
         start = self._offsets[body]
-        out[:, start:start + local.shape[1]] = local
+        out[:, start : start + local.shape[1]] = local
         return out
 
     def _marker_matrix(self, marker: Marker) -> np.ndarray:
@@ -393,8 +399,14 @@ class Assembly:
         redundant, _ = redundant_rows(J)
         points = {name: self._marker_matrix(m) for name, m in self.points.items()}
         eq = Equations(
-            0.5 * (M + M.T), 0.5 * (D + D.T), 0.5 * (K + K.T), J, self._labels, tuple(labels),
-            tuple(labels[k] for k in redundant), MappingProxyType(points),
+            0.5 * (M + M.T),
+            0.5 * (D + D.T),
+            0.5 * (K + K.T),
+            J,
+            self._labels,
+            tuple(labels),
+            tuple(labels[k] for k in redundant),
+            MappingProxyType(points),
             MappingProxyType({n: m.directions for n, m in self.points.items()}),
         )
         return eq
@@ -467,7 +479,8 @@ class Assembly:
             bodies=tuple((b.name, kinds[type(b)], len(b.coordinates)) for b in self._all_bodies if b.name != FRAME),
             reductions=tuple(
                 (b.name, f"{b.reduction.describe()}; damping {b.damping}")
-                for b in self._all_bodies if isinstance(b, FlexibleBody)
+                for b in self._all_bodies
+                if isinstance(b, FlexibleBody)
             ),
             elements=tuple((e.name, type(e).__name__) for e in self.elements),
             n_connectors=len(self._all_connectors),
@@ -481,7 +494,7 @@ class Assembly:
             n_rigid_body=m.n_rigid_body,
         )
 
-    def moved(self, rotation, translation=(0.0, 0.0, 0.0)) -> "Assembly":
+    def moved(self, rotation, translation=(0.0, 0.0, 0.0)) -> Assembly:
         """The same machine after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
 
         Parameters
@@ -499,9 +512,7 @@ class Assembly:
             bodies=[b.moved(R, t) for b in self.bodies],
             connectors=[c.moved(R, t) for c in self.connectors],
             joints=[j.moved(R, t) for j in self.joints],
-            points={
-                n: replace(m, position=R @ m.position + t, axes=m.axes @ R.T) for n, m in self.points.items()
-            },
+            points={n: replace(m, position=R @ m.position + t, axes=m.axes @ R.T) for n, m in self.points.items()},
             elements=[e.moved(R, t) for e in self.elements],
             keep=[k for k in self.keep if k not in {k2 for e in self.elements for k2 in e.keep}],
         )

@@ -88,7 +88,7 @@ class Frame:
         """
         return np.zeros((6, 0))
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Frame":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> Frame:
         """The ground does not move with the world: itself.
 
         Parameters
@@ -190,7 +190,7 @@ class RigidBody:
         assert self.pose is not None  # __post_init__ sets the default pose
         return rigid_attachment(self.pose, vector3(position, f"{where or self.name} position"))
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "RigidBody":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> RigidBody:
         """The same body after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
 
         Parameters
@@ -264,7 +264,9 @@ class FlexibleBody:
             raise ModelError(f"body name {FRAME!r} is reserved for the ground")
         red = self.reduction
         if not isinstance(red, CraigBampton):
-            raise ModelError(f"body {name!r} reduction: expected a chatterlab.fe.CraigBampton, got {type(red).__name__}")
+            raise ModelError(
+                f"body {name!r} reduction: expected a chatterlab.fe.CraigBampton, got {type(red).__name__}"
+            )
         if self.damping not in ("fixed_interface", "body_modes"):
             raise ModelError(f"body {name!r} damping: expected 'fixed_interface' or 'body_modes', got {self.damping!r}")
         n_damped = red.n_dynamic if self.damping == "fixed_interface" else self._body_modes(red)[0].size
@@ -294,8 +296,17 @@ class FlexibleBody:
         object.__setattr__(self, "nodes", MappingProxyType(nodes))
 
     @classmethod
-    def from_model(cls, name: str, model, interface_nodes, n_modes: int, *, zeta=0.0, pose: Pose | None = None,
-                   damping: FlexibleDamping = "fixed_interface"):
+    def from_model(
+        cls,
+        name: str,
+        model,
+        interface_nodes,
+        n_modes: int,
+        *,
+        zeta=0.0,
+        pose: Pose | None = None,
+        damping: FlexibleDamping = "fixed_interface",
+    ):
         """Reduce the FE ``model`` (:class:`chatterlab.fe.FEModel`) by Craig–Bampton and make it a body.
 
         Parameters
@@ -338,8 +349,9 @@ class FlexibleBody:
         The static modes reproduce rigid-body motion exactly, so ``e`` is 1 on the interface ``ux``
         DOFs and 0 elsewhere (0 if the interface carries no ``ux``).
         """
-        e = np.array([1.0 if dof == 1 else 0.0 for _, dof in self.reduction.interface_dofs]
-                     + [0.0] * self.reduction.n_dynamic)
+        e = np.array(
+            [1.0 if dof == 1 else 0.0 for _, dof in self.reduction.interface_dofs] + [0.0] * self.reduction.n_dynamic
+        )
         return float(e @ np.asarray(self.reduction.M) @ e)
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -404,7 +416,7 @@ class FlexibleBody:
         R = self.pose.rotation
         return np.vstack([R @ local[:3], R @ local[3:]])
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "FlexibleBody":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> FlexibleBody:
         """The same body after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
 
         Parameters

@@ -161,9 +161,15 @@ class BallScrew:
         object.__setattr__(self, "support", vector3(self.support, f"{what} support"))
         object.__setattr__(self, "axis", unit_vector(self.axis, f"{what} axis"))
         for attr, unit in (
-            ("nut_distance", "m"), ("rotor_inertia", "kg·m²"), ("coupling_stiffness", "N·m/rad"),
-            ("support_stiffness", "N/m"), ("nut_stiffness", "N/m"), ("axial_rigidity", "N"),
-            ("torsional_rigidity", "N·m²"), ("nut_mass", "kg"), ("rotor_mass", "kg"),
+            ("nut_distance", "m"),
+            ("rotor_inertia", "kg·m²"),
+            ("coupling_stiffness", "N·m/rad"),
+            ("support_stiffness", "N/m"),
+            ("nut_stiffness", "N/m"),
+            ("axial_rigidity", "N"),
+            ("torsional_rigidity", "N·m²"),
+            ("nut_mass", "kg"),
+            ("rotor_mass", "kg"),
         ):
             object.__setattr__(self, attr, v.positive_scalar(getattr(self, attr), f"{what} {attr}", unit))
         if self.lead is None or not np.isfinite(float(self.lead)) or float(self.lead) == 0.0:
@@ -203,27 +209,57 @@ class BallScrew:
         """``(bodies, connectors, joints)`` of the element."""
         n, ax, sup, nut = self.name, self.axis, self.support, self.nut_position
         R = rotation_with_z(ax)
-        m_screw = self.screw_mass if self.screw_mass is not None else (
-            _STEEL_RHO * self.axial_rigidity / _STEEL_E * self.nut_distance
+        m_screw = (
+            self.screw_mass
+            if self.screw_mass is not None
+            else (_STEEL_RHO * self.axial_rigidity / _STEEL_E * self.nut_distance)
         )
         radius = np.sqrt(self.axial_rigidity / _STEEL_E / np.pi)
         half = 0.5 * m_screw
         bodies = [
             # The rotor's z axis points from the nut back to the motor: with a right-hand thread a
             # positive rotor angle then drives the nut along +axis (the feed drive's convention).
-            RigidBody(f"{n}.rotor", self.rotor_mass, sup, self.rotor_inertia * np.eye(3), Pose(sup, rotation_with_z(-ax))),
-            RigidBody(f"{n}.screw", half, sup, _cylinder_inertia(half, radius, 0.5 * self.nut_distance, R), Pose(sup, R)),
-            RigidBody(f"{n}.shaft", half, nut, _cylinder_inertia(half, radius, 0.5 * self.nut_distance, R), Pose(nut, R)),
-            RigidBody(f"{n}.nut", self.nut_mass, nut, _cylinder_inertia(self.nut_mass, 2 * radius, 2 * radius, R), Pose(nut, R)),
+            RigidBody(
+                f"{n}.rotor", self.rotor_mass, sup, self.rotor_inertia * np.eye(3), Pose(sup, rotation_with_z(-ax))
+            ),
+            RigidBody(
+                f"{n}.screw", half, sup, _cylinder_inertia(half, radius, 0.5 * self.nut_distance, R), Pose(sup, R)
+            ),
+            RigidBody(
+                f"{n}.shaft", half, nut, _cylinder_inertia(half, radius, 0.5 * self.nut_distance, R), Pose(nut, R)
+            ),
+            RigidBody(
+                f"{n}.nut",
+                self.nut_mass,
+                nut,
+                _cylinder_inertia(self.nut_mass, 2 * radius, 2 * radius, R),
+                Pose(nut, R),
+            ),
         ]
         da, dt = self.d_per_k_axial, self.d_per_k_torsion
         connectors = [
             TorsionSpring(f"{n}.coupling", f"{n}.rotor", f"{n}.screw", sup, ax, self.coupling_stiffness, d_per_k=dt),
             SpringDamper(f"{n}.support", self.housing, f"{n}.screw", sup, ax, self.support_stiffness, d_per_k=da),
-            SpringDamper(f"{n}.screw_axial", f"{n}.screw", f"{n}.shaft", sup, ax, self.screw_axial_stiffness,
-                         d_per_k=da, position_b=nut),
-            TorsionSpring(f"{n}.screw_torsion", f"{n}.screw", f"{n}.shaft", sup, ax, self.screw_torsional_stiffness,
-                          d_per_k=dt, position_b=nut),
+            SpringDamper(
+                f"{n}.screw_axial",
+                f"{n}.screw",
+                f"{n}.shaft",
+                sup,
+                ax,
+                self.screw_axial_stiffness,
+                d_per_k=da,
+                position_b=nut,
+            ),
+            TorsionSpring(
+                f"{n}.screw_torsion",
+                f"{n}.screw",
+                f"{n}.shaft",
+                sup,
+                ax,
+                self.screw_torsional_stiffness,
+                d_per_k=dt,
+                position_b=nut,
+            ),
             SpringDamper(f"{n}.nut_axial", f"{n}.nut", self.carriage, nut, ax, self.nut_stiffness, d_per_k=da),
         ]
         joints = [
@@ -235,7 +271,7 @@ class BallScrew:
         ]
         return bodies, connectors, joints
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "BallScrew":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> BallScrew:
         """The element after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
 
         Parameters
@@ -292,7 +328,7 @@ class GuideSurface:
         across_offsets = np.array([-0.25, 0.25]) * self.width
         return np.array([self.centre + a * axis + c * across for a in along_offsets for c in across_offsets])
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "GuideSurface":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> GuideSurface:
         """The surface after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
 
         Parameters
@@ -364,7 +400,9 @@ class DovetailSlide:
         object.__setattr__(self, "delta", v.positive_scalar(self.delta, f"{what} delta", "N·s/m³"))
         if self.contact_stiffness is not None:
             object.__setattr__(
-                self, "contact_stiffness", v.nonnegative_scalar(self.contact_stiffness, f"{what} contact_stiffness", "N/m")
+                self,
+                "contact_stiffness",
+                v.nonnegative_scalar(self.contact_stiffness, f"{what} contact_stiffness", "N/m"),
             )
 
     @classmethod
@@ -386,7 +424,7 @@ class DovetailSlide:
         flank_angle_deg: float = 55.0,
         delta: float = PAPER_DELTA,
         contact_stiffness: float | None = None,
-    ) -> "DovetailSlide":
+    ) -> DovetailSlide:
         r"""A dovetail of two horizontal and two inclined surfaces, mirror-symmetric about its centre plane.
 
         Cross-section (looking along ``axis``; ``lat = up × axis``)::
@@ -428,8 +466,12 @@ class DovetailSlide:
         surfaces = [
             GuideSurface("h_left", c - h_off * lat, up_vec, length, horizontal_width),
             GuideSurface("h_right", c + h_off * lat, up_vec, length, horizontal_width),
-            GuideSurface("s_left", s_centre - s_off * lat, np.cos(alpha) * up_vec + np.sin(alpha) * lat, length, inclined_width),
-            GuideSurface("s_right", s_centre + s_off * lat, np.cos(alpha) * up_vec - np.sin(alpha) * lat, length, inclined_width),
+            GuideSurface(
+                "s_left", s_centre - s_off * lat, np.cos(alpha) * up_vec + np.sin(alpha) * lat, length, inclined_width
+            ),
+            GuideSurface(
+                "s_right", s_centre + s_off * lat, np.cos(alpha) * up_vec - np.sin(alpha) * lat, length, inclined_width
+            ),
         ]
         return cls(name, slide, guide, ax, surfaces, delta=delta, contact_stiffness=contact_stiffness)
 
@@ -457,10 +499,12 @@ class DovetailSlide:
                 if self.contact_stiffness is None:
                     connectors.append(Damper(label, self.guide, self.slide, p, s.normal, d=b))
                 else:
-                    connectors.append(SpringDamper(label, self.guide, self.slide, p, s.normal, self.contact_stiffness, d=b))
+                    connectors.append(
+                        SpringDamper(label, self.guide, self.slide, p, s.normal, self.contact_stiffness, d=b)
+                    )
         return [], connectors, []
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "DovetailSlide":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> DovetailSlide:
         """The element after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
 
         Parameters
@@ -470,4 +514,6 @@ class DovetailSlide:
         translation : array_like, shape (3,)
             Translation after the rotation, m.
         """
-        return replace(self, axis=rotation @ self.axis, surfaces=[s.moved(rotation, translation) for s in self.surfaces])
+        return replace(
+            self, axis=rotation @ self.axis, surfaces=[s.moved(rotation, translation) for s in self.surfaces]
+        )

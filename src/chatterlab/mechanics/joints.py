@@ -84,7 +84,7 @@ class Joint(ABC):
         )
         return S @ rel, tuple(f"{self.name}.{label}" for label in labels)
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Joint":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> Joint:
         """The joint after the rigid motion ``x ↦ rotation @ x + translation`` of the world.
 
         Parameters
@@ -103,7 +103,7 @@ class Joint(ABC):
 def _blocks(translations: np.ndarray, rotations: np.ndarray) -> np.ndarray:
     S = np.zeros((len(translations) + len(rotations), 6))
     S[: len(translations), :3] = translations
-    S[len(translations):, 3:] = rotations
+    S[len(translations) :, 3:] = rotations
     return S
 
 
@@ -190,7 +190,9 @@ class Screw(Joint):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.lead is None or not np.isfinite(float(self.lead)) or float(self.lead) == 0.0:
-            raise ModelError(f"joint {self.name!r} lead: expected a non-zero lead in m per revolution, got {self.lead!r}")
+            raise ModelError(
+                f"joint {self.name!r} lead: expected a non-zero lead in m per revolution, got {self.lead!r}"
+            )
         object.__setattr__(self, "lead", float(self.lead))
 
     def _selection(self):

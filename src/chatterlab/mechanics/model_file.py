@@ -74,8 +74,22 @@ def _inertia(t: Table) -> np.ndarray:
 
 _RIGID_KEYS = ("name", "kind", "mass", "com", "inertia", "origin", "axes")
 _FLEX_KEYS = ("name", "kind", "interface", "modes", "zeta", "damping", "origin", "axes", "beam", "matrices", "npz")
-_BEAM_KEYS = ("start", "end", "elements", "section", "diameter", "outer_diameter", "inner_diameter",
-              "width_y", "height_z", "E", "rho", "nu", "shear", "orientation")
+_BEAM_KEYS = (
+    "start",
+    "end",
+    "elements",
+    "section",
+    "diameter",
+    "outer_diameter",
+    "inner_diameter",
+    "width_y",
+    "height_z",
+    "E",
+    "rho",
+    "nu",
+    "shear",
+    "orientation",
+)
 _MATRIX_KEYS = ("mass", "stiffness", "dofs", "nodes", "format")
 
 
@@ -121,8 +135,10 @@ def _fe_model(t: Table, base_dir: Path):
     dofs = m.raw("dofs", None)
     dofs = _resolve(base_dir, dofs) if isinstance(dofs, str) else dofs
     nodes = m.raw("nodes", None)
-    nodes = _resolve(base_dir, nodes) if isinstance(nodes, str) else (
-        {int(k): v for k, v in nodes.items()} if isinstance(nodes, Mapping) else nodes
+    nodes = (
+        _resolve(base_dir, nodes)
+        if isinstance(nodes, str)
+        else ({int(k): v for k, v in nodes.items()} if isinstance(nodes, Mapping) else nodes)
     )
     fmt = cast(MatrixFormat, m.string("format", default="auto", choices=get_args(MatrixFormat)))
     return _build(m.where, lambda: read_matrices(mass, stiff, dofs=dofs, nodes=nodes, format=fmt))
@@ -135,14 +151,20 @@ def _body(data, where: str, base_dir: Path):
         name = t.string("name")
         model = _fe_model(t, base_dir)
         interface = t.raw("interface")
-        if not isinstance(interface, list) or not all(isinstance(n, int) and not isinstance(n, bool) for n in interface):
+        if not isinstance(interface, list) or not all(
+            isinstance(n, int) and not isinstance(n, bool) for n in interface
+        ):
             raise t.fail("interface", "a list of FE node ids (integers)", interface)
         n_modes = t.integer("modes")
         zeta = t.raw("zeta", 0.0)
-        damping = cast(FlexibleDamping, t.string("damping", default="fixed_interface", choices=get_args(FlexibleDamping)))
+        damping = cast(
+            FlexibleDamping, t.string("damping", default="fixed_interface", choices=get_args(FlexibleDamping))
+        )
         pose = _pose(t, None) or Pose()
-        return _build(where, lambda: FlexibleBody.from_model(name, model, interface, n_modes, zeta=zeta, pose=pose,
-                                                             damping=damping))
+        return _build(
+            where,
+            lambda: FlexibleBody.from_model(name, model, interface, n_modes, zeta=zeta, pose=pose, damping=damping),
+        )
     if kind != "rigid":
         raise ConfigError(f"{where}.kind: expected 'rigid' or 'flexible', got {kind!r}")
     t = _table(data, where, _RIGID_KEYS)
@@ -175,23 +197,55 @@ def _connector(data, where: str):
     if kind not in _CONNECTOR_KEYS:
         raise ConfigError(f"{where}.type: expected one of {list(_CONNECTOR_KEYS)}, got {kind!r}")
     t = _table(data, where, _CONNECTOR_KEYS[kind])
-    common = _LinkArgs(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
-                       position=t.array("position", (3,)), position_b=t.array("position_b", (3,), default=None))
+    common = _LinkArgs(
+        name=t.string("name"),
+        body_a=t.string("body_a"),
+        body_b=t.string("body_b"),
+        position=t.array("position", (3,)),
+        position_b=t.array("position_b", (3,), default=None),
+    )
     if kind == "spring":
-        return _build(where, lambda: SpringDamper(direction=t.array("direction", (3,)), k=t.number("k"),
-                                                  d=t.number("d", default=None),
-                                                  d_per_k=t.number("d_per_k", default=None), **common))
+        return _build(
+            where,
+            lambda: SpringDamper(
+                direction=t.array("direction", (3,)),
+                k=t.number("k"),
+                d=t.number("d", default=None),
+                d_per_k=t.number("d_per_k", default=None),
+                **common,
+            ),
+        )
     if kind == "damper":
         return _build(where, lambda: Damper(direction=t.array("direction", (3,)), d=t.number("d"), **common))
     if kind == "torsion":
-        return _build(where, lambda: TorsionSpring(axis=t.array("axis", (3,)), k=t.number("k"),
-                                                   d=t.number("d", default=None),
-                                                   d_per_k=t.number("d_per_k", default=None), **common))
-    return _build(where, lambda: Bushing(K=t.array("K", (6, 6)), D=t.array("D", (6, 6), default=None),
-                                         axes=t.array("axes", (3, 3), default=None), **common))
+        return _build(
+            where,
+            lambda: TorsionSpring(
+                axis=t.array("axis", (3,)),
+                k=t.number("k"),
+                d=t.number("d", default=None),
+                d_per_k=t.number("d_per_k", default=None),
+                **common,
+            ),
+        )
+    return _build(
+        where,
+        lambda: Bushing(
+            K=t.array("K", (6, 6)),
+            D=t.array("D", (6, 6), default=None),
+            axes=t.array("axes", (3, 3), default=None),
+            **common,
+        ),
+    )
 
 
-_JOINT_TYPES = {"rigid": Rigid, "prismatic": Prismatic, "revolute": Revolute, "cylindrical": Cylindrical, "screw": Screw}
+_JOINT_TYPES = {
+    "rigid": Rigid,
+    "prismatic": Prismatic,
+    "revolute": Revolute,
+    "cylindrical": Cylindrical,
+    "screw": Screw,
+}
 
 
 def _joint(data, where: str):
@@ -203,8 +257,9 @@ def _joint(data, where: str):
     keys += ("lead",) if kind == "screw" else ()
     t = _table(data, where, keys)
     # Keyword arguments of one of the joint classes: the common ones, then axis and lead.
-    args: dict[str, Any] = dict(name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"),
-                                position=t.array("position", (3,)))
+    args: dict[str, Any] = dict(
+        name=t.string("name"), body_a=t.string("body_a"), body_b=t.string("body_b"), position=t.array("position", (3,))
+    )
     if kind != "rigid":
         args["axis"] = t.array("axis", (3,))
     if kind == "screw":
@@ -212,12 +267,31 @@ def _joint(data, where: str):
     return _build(where, lambda: _JOINT_TYPES[kind](**args))
 
 
-_SCREW_NUMBERS = ("nut_distance", "rotor_inertia", "lead", "coupling_stiffness", "support_stiffness",
-                  "nut_stiffness", "axial_rigidity", "torsional_rigidity", "screw_mass", "nut_mass",
-                  "rotor_mass", "d_per_k_axial", "d_per_k_torsion")
+_SCREW_NUMBERS = (
+    "nut_distance",
+    "rotor_inertia",
+    "lead",
+    "coupling_stiffness",
+    "support_stiffness",
+    "nut_stiffness",
+    "axial_rigidity",
+    "torsional_rigidity",
+    "screw_mass",
+    "nut_mass",
+    "rotor_mass",
+    "d_per_k_axial",
+    "d_per_k_torsion",
+)
 _SURFACE_KEYS = ("label", "centre", "normal", "length", "width")
-_SYMMETRIC_NUMBERS = ("length", "horizontal_width", "inclined_width", "horizontal_offset", "inclined_offset",
-                      "inclined_height", "flank_angle_deg")
+_SYMMETRIC_NUMBERS = (
+    "length",
+    "horizontal_width",
+    "inclined_width",
+    "horizontal_offset",
+    "inclined_offset",
+    "inclined_height",
+    "flank_angle_deg",
+)
 _SYMMETRIC_OPTIONAL = ("inclined_height", "flank_angle_deg")
 _SYMMETRIC_KEYS = ("centre", "axis", "up") + _SYMMETRIC_NUMBERS
 
@@ -230,27 +304,64 @@ def _element(data, where: str):
         for required in ("nut_distance", "rotor_inertia"):
             if required not in numbers:
                 raise ConfigError(f"{where}: missing required key {required!r} (m and kg·m²)")
-        return _build(where, lambda: BallScrew(
-            name=t.string("name"), carriage=t.string("carriage"), housing=t.string("housing", default="frame"),
-            support=t.array("support", (3,)), axis=t.array("axis", (3,)), **numbers))
+        return _build(
+            where,
+            lambda: BallScrew(
+                name=t.string("name"),
+                carriage=t.string("carriage"),
+                housing=t.string("housing", default="frame"),
+                support=t.array("support", (3,)),
+                axis=t.array("axis", (3,)),
+                **numbers,
+            ),
+        )
     if kind == "dovetail" and "surfaces" not in data:
         t = _table(data, where, ("type", "name", "slide", "guide", "delta", "contact_stiffness") + _SYMMETRIC_KEYS)
         centre, axis, up = (t.array(k, (3,)) for k in ("centre", "axis", "up"))
         numbers = {k: t.number(k) for k in _SYMMETRIC_NUMBERS if k in t.data or k not in _SYMMETRIC_OPTIONAL}
-        return _build(where, lambda: DovetailSlide.symmetric(
-            t.string("name"), t.string("slide"), t.string("guide"), centre=centre, axis=axis, up=up, **numbers,
-            delta=t.number("delta", default=5e10), contact_stiffness=t.number("contact_stiffness", default=None)))
+        return _build(
+            where,
+            lambda: DovetailSlide.symmetric(
+                t.string("name"),
+                t.string("slide"),
+                t.string("guide"),
+                centre=centre,
+                axis=axis,
+                up=up,
+                **numbers,
+                delta=t.number("delta", default=5e10),
+                contact_stiffness=t.number("contact_stiffness", default=None),
+            ),
+        )
     if kind == "dovetail":
         t = _table(data, where, ("type", "name", "slide", "guide", "axis", "delta", "contact_stiffness", "surfaces"))
         surfaces = []
         for k, s in enumerate(t.table_list("surfaces")):
             st = _table(s, f"{where}.surfaces[{k}]", _SURFACE_KEYS)
-            surfaces.append(_build(st.where, lambda st=st: GuideSurface(
-                st.string("label"), st.array("centre", (3,)), st.array("normal", (3,)), st.number("length"),
-                st.number("width"))))
-        return _build(where, lambda: DovetailSlide(
-            t.string("name"), t.string("slide"), t.string("guide"), t.array("axis", (3,)), surfaces,
-            delta=t.number("delta", default=5e10), contact_stiffness=t.number("contact_stiffness", default=None)))
+            surfaces.append(
+                _build(
+                    st.where,
+                    lambda st=st: GuideSurface(
+                        st.string("label"),
+                        st.array("centre", (3,)),
+                        st.array("normal", (3,)),
+                        st.number("length"),
+                        st.number("width"),
+                    ),
+                )
+            )
+        return _build(
+            where,
+            lambda: DovetailSlide(
+                t.string("name"),
+                t.string("slide"),
+                t.string("guide"),
+                t.array("axis", (3,)),
+                surfaces,
+                delta=t.number("delta", default=5e10),
+                contact_stiffness=t.number("contact_stiffness", default=None),
+            ),
+        )
     raise ConfigError(f"{where}.type: expected 'ball_screw' or 'dovetail', got {kind!r}")
 
 
@@ -263,7 +374,9 @@ def _marker(data, where: str):
     return _build(where, lambda: Marker(t.string("body"), t.array("position", (3,)), tuple(directions), axes))
 
 
-def assembly_from_dict(table: Mapping, *, where: str = "[structure]", base_dir: str | os.PathLike | None = None) -> Assembly:
+def assembly_from_dict(
+    table: Mapping, *, where: str = "[structure]", base_dir: str | os.PathLike | None = None
+) -> Assembly:
     """An :class:`Assembly` from the ``[structure]`` table of a model file (``kind = "assembly"``).
 
     Parameters

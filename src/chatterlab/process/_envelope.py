@@ -156,8 +156,10 @@ def crossings(curves: LobeCurves, grid: np.ndarray, env: Envelope) -> np.ndarray
     out = []
     for i in handover:
         lo, hi = grid[i], grid[i + 1]
-        a, b = (_piece_window(curves, (int(env.row[k]), int(env.piece_first[k]), int(env.piece_last[k])), lo, hi)
-                for k in (i, i + 1))
+        a, b = (
+            _piece_window(curves, (int(env.row[k]), int(env.piece_first[k]), int(env.piece_last[k])), lo, hi)
+            for k in (i, i + 1)
+        )
         s = np.unique(np.concatenate([[lo, hi], a[0], b[0]]))
         s = s[(s >= lo) & (s <= hi)]
         at = [np.interp(s, w[0], w[1], left=np.inf, right=np.inf) for w in (a, b)]

@@ -42,12 +42,19 @@ def frequency_grid(
         Points of the uniform base grid (≥ 2).
     """
     m = modes(system)
-    return grid_around(m.freq_hz, m.zeta, freq_max_hz=freq_max_hz, points_per_bandwidth=points_per_bandwidth,
-                       n_base=n_base)
+    return grid_around(
+        m.freq_hz, m.zeta, freq_max_hz=freq_max_hz, points_per_bandwidth=points_per_bandwidth, n_base=n_base
+    )
 
 
-def grid_around(freq_hz: np.ndarray, zeta: np.ndarray, *, freq_max_hz: float | None = None,
-                points_per_bandwidth: int = 16, n_base: int = 2000) -> np.ndarray:
+def grid_around(
+    freq_hz: np.ndarray,
+    zeta: np.ndarray,
+    *,
+    freq_max_hz: float | None = None,
+    points_per_bandwidth: int = 16,
+    n_base: int = 2000,
+) -> np.ndarray:
     """The grid of :func:`frequency_grid` for modes given by ``freq_hz`` (Hz) and ``zeta``."""
     if int(points_per_bandwidth) < 2 or int(n_base) < 2:
         raise ModelError(

@@ -46,9 +46,11 @@ def _quadratic_inverse(f3: np.ndarray, g3: np.ndarray, x: np.ndarray) -> np.ndar
     """
     y = 1.0 / g3
     x0, x1, x2 = (f3[:, j : j + 1] for j in range(3))
-    q = (y[:, 0:1] * (x - x1) * (x - x2) / ((x0 - x1) * (x0 - x2))
-         + y[:, 1:2] * (x - x0) * (x - x2) / ((x1 - x0) * (x1 - x2))
-         + y[:, 2:3] * (x - x0) * (x - x1) / ((x2 - x0) * (x2 - x1)))
+    q = (
+        y[:, 0:1] * (x - x1) * (x - x2) / ((x0 - x1) * (x0 - x2))
+        + y[:, 1:2] * (x - x0) * (x - x2) / ((x1 - x0) * (x1 - x2))
+        + y[:, 2:3] * (x - x0) * (x - x1) / ((x2 - x0) * (x2 - x1))
+    )
     return 1.0 / q
 
 
@@ -58,8 +60,7 @@ def _quadratic_at(f3: np.ndarray, g3: np.ndarray) -> Callable[[float], complex]:
 
 
 def _bounded_minimum(evaluate: Callable[[float], complex], lo: float, hi: float) -> tuple[float, complex]:
-    res = minimize_scalar(lambda x: evaluate(x).real, bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-10 * hi})
+    res = minimize_scalar(lambda x: evaluate(x).real, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * hi})
     return float(res.x), evaluate(float(res.x))
 
 
@@ -87,8 +88,9 @@ def _at_one(exact: Callable[[np.ndarray], np.ndarray]) -> Callable[[float], comp
     return lambda x: complex(exact(np.array([x]))[0])
 
 
-def refine_minima(freq_hz: np.ndarray, gy: np.ndarray, idx: np.ndarray,
-                  exact: Callable[[np.ndarray], np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+def refine_minima(
+    freq_hz: np.ndarray, gy: np.ndarray, idx: np.ndarray, exact: Callable[[np.ndarray], np.ndarray] | None
+) -> tuple[np.ndarray, np.ndarray]:
     """Frequencies (Hz) and G_y of the refined minima of ``Re G_y`` at the grid minima ``idx``.
 
     With ``exact`` (a system's G_y) every minimum is refined exactly; without it (a measured FRF)

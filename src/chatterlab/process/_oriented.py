@@ -119,8 +119,11 @@ def oriented_system(system: Structure | StateSpace, cut: OrthogonalCut, *, point
         ref = out.direct(1j * omega)
         err = abs(complex(out(1j * omega)) - ref) / max(abs(ref), np.finfo(float).tiny)
         if err > 1e-6:  # ample for a limit width; the roots are polished on this form too
-            warnings.warn(f"oriented_system: the pole-residue form of G_y is inaccurate (relative error "
-                          f"{err:.2g} at {omega / (2 * np.pi):.4g} Hz; nearly defective eigenvectors); "
-                          "evaluating by direct solves", stacklevel=3)
+            warnings.warn(
+                f"oriented_system: the pole-residue form of G_y is inaccurate (relative error "
+                f"{err:.2g} at {omega / (2 * np.pi):.4g} Hz; nearly defective eigenvectors); "
+                "evaluating by direct solves",
+                stacklevel=3,
+            )
             return replace(out, use_direct=True)
     return out

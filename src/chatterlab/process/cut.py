@@ -89,7 +89,7 @@ class OrthogonalCut:
         normal: str,
         tangent: str,
         directions: Sequence[str],
-    ) -> "OrthogonalCut":
+    ) -> OrthogonalCut:
         """The paper's form: force at angle β from the tangent axis, ``f = cos β·t + sin β·n``.
 
         ``normal`` and ``tangent`` name two of ``directions``, e.g. grooving on the cross slide:
@@ -122,7 +122,7 @@ class OrthogonalCut:
         return cls(c0, n, f, dirs)
 
     @classmethod
-    def single(cls, c0: float, *, factor: float = 1.0, direction: str = "y") -> "OrthogonalCut":
+    def single(cls, c0: float, *, factor: float = 1.0, direction: str = "y") -> OrthogonalCut:
         """A cut on one measured FRF taken along the normal: ``G_y = factor · G``.
 
         Parameters

@@ -95,9 +95,11 @@ class CharacteristicRoots:
 
     def __repr__(self) -> str:
         state = "stable" if self.stable else "chatter"
-        return (f"CharacteristicRoots({self.speed_rpm:g} rpm, b {1e3 * self.b_m:.4g} mm: {state}, rightmost Re "
-                f"{self.rightmost_real:.4g} 1/s at {self.chatter_freq_hz:.1f} Hz; {self.roots.size} roots, "
-                f"{self.method}, {self.n_nodes} nodes{'' if self.converged else ', not converged'})")
+        return (
+            f"CharacteristicRoots({self.speed_rpm:g} rpm, b {1e3 * self.b_m:.4g} mm: {state}, rightmost Re "
+            f"{self.rightmost_real:.4g} 1/s at {self.chatter_freq_hz:.1f} Hz; {self.roots.size} roots, "
+            f"{self.method}, {self.n_nodes} nodes{'' if self.converged else ', not converged'})"
+        )
 
     @property
     def rightmost_real(self) -> float:
@@ -174,8 +176,7 @@ def chebyshev_generator(A0: np.ndarray, A1: np.ndarray, delay_s: float, n_nodes:
     return gen
 
 
-def output_history_generator(A0: np.ndarray, b1: np.ndarray, c: np.ndarray, delay_s: float,
-                             n_nodes: int) -> np.ndarray:
+def output_history_generator(A0: np.ndarray, b1: np.ndarray, c: np.ndarray, delay_s: float, n_nodes: int) -> np.ndarray:
     """Collocation of the generator of ``x' = A0 x(t) + b1 · cᵀx(t - T)`` — a rank-one delay.
 
     Only the delayed output ``y = cᵀx`` needs a history, so the state is ``x(t)`` and y on the
@@ -351,8 +352,10 @@ def characteristic_roots(
         raise ModelError(f"method: expected 'auto', 'full' or 'reduced', got {method!r}")
     osys = oriented_system(system, cut, point=point)
     if osys.d != 0.0:
-        raise ModelError("system: the displacement along the normal has a direct feedthrough of the force; "
-                         "the delay equation would be of neutral type, which is not supported")
+        raise ModelError(
+            "system: the displacement along the normal has a direct feedthrough of the force; "
+            "the delay equation would be of neutral type, which is not supported"
+        )
     T = 60.0 / speed
     k = cut.c0 * width
     coupled = np.abs(osys.residues) > 1e-12 * max(np.max(np.abs(osys.residues)), np.finfo(float).tiny)
@@ -360,8 +363,7 @@ def characteristic_roots(
     uncoupled_max_real = float(np.max(uncoupled.real)) if uncoupled.size else -math.inf
     if k == 0.0:  # no cut: χ ≡ 1, the roots are the poles of G_y
         poles = _rightmost(osys.poles[coupled], 1.0, int(n_roots))
-        return CharacteristicRoots(poles, np.zeros(poles.size), speed, width, T, 0, "full", 0, True,
-                                   uncoupled_max_real)
+        return CharacteristicRoots(poles, np.zeros(poles.size), speed, width, T, 0, "full", 0, True, uncoupled_max_real)
     chosen = method if method != "auto" else ("full" if osys.n_states <= _FULL_STATES else "reduced")
     scale = float(np.max(np.abs(osys.poles))) if osys.poles.size else 1.0
     # Chebyshev interpolation resolves e^{λθ} on [-T, 0] once M exceeds about |λ|T/2; the
@@ -404,8 +406,9 @@ def characteristic_roots(
 class _RootSolver:
     """Collocation with node doubling, then Newton polishing on the full χ."""
 
-    def __init__(self, osys: OrientedSystem, k: float, T: float, count: int, scale: float,
-                 uncoupled: np.ndarray) -> None:
+    def __init__(
+        self, osys: OrientedSystem, k: float, T: float, count: int, scale: float, uncoupled: np.ndarray
+    ) -> None:
         self.osys, self.k, self.T, self.count, self.scale, self.uncoupled = osys, k, T, count, scale, uncoupled
 
     def collocate(self, keep: np.ndarray | None, m: int) -> tuple[np.ndarray, int, int, bool]:
@@ -423,8 +426,11 @@ class _RootSolver:
             if _agree(coarse, fine[: self.count], self.scale):
                 return fine, m, n, True
             coarse = fine
-        warnings.warn(f"characteristic_roots: the collocation roots did not converge with {m} nodes "
-                      f"({n} states); the rightmost roots may be inaccurate", stacklevel=4)
+        warnings.warn(
+            f"characteristic_roots: the collocation roots did not converge with {m} nodes "
+            f"({n} states); the rightmost roots may be inaccurate",
+            stacklevel=4,
+        )
         return coarse, m, n, False
 
     def solve(self, keep: np.ndarray | None, m0: int):
@@ -448,8 +454,7 @@ class _RootSolver:
                 polished.append(root)
                 residual.append(res)
         order = np.argsort(-np.real(polished))[: self.count]
-        return (np.asarray(polished, dtype=complex)[order], np.asarray(residual, dtype=float)[order],
-                m, n, converged)
+        return (np.asarray(polished, dtype=complex)[order], np.asarray(residual, dtype=float)[order], m, n, converged)
 
 
 def _is_uncoupled(z: complex, uncoupled: np.ndarray, scale: float) -> bool:

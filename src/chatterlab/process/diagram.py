@@ -94,8 +94,10 @@ class Lobe:
     chatter_freq_hz: np.ndarray
 
     def __repr__(self) -> str:
-        return (f"Lobe(N={self.N}, {self.speed_rpm.size} speeds {_repr.span(self.speed_rpm, 'rpm', fmt='.0f')}, "
-                f"b_lim {_repr.span(self.b_lim_m, 'mm', 1e3)}, {_repr.span(self.chatter_freq_hz, 'Hz', fmt='.1f')})")
+        return (
+            f"Lobe(N={self.N}, {self.speed_rpm.size} speeds {_repr.span(self.speed_rpm, 'rpm', fmt='.0f')}, "
+            f"b_lim {_repr.span(self.b_lim_m, 'mm', 1e3)}, {_repr.span(self.chatter_freq_hz, 'Hz', fmt='.1f')})"
+        )
 
     def to_dict(self) -> dict:
         return {
@@ -114,8 +116,12 @@ class Lobe:
         data : dict
             A mapping as written by :meth:`to_dict`.
         """
-        return cls(int(data["N"]), _array(data["speed_rpm"], math.inf), _array(data["b_lim_m"], math.inf),
-                   _array(data["chatter_freq_hz"], math.nan))
+        return cls(
+            int(data["N"]),
+            _array(data["speed_rpm"], math.inf),
+            _array(data["b_lim_m"], math.inf),
+            _array(data["chatter_freq_hz"], math.nan),
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,9 +165,11 @@ class LobeDiagram:
     c0: float
 
     def __repr__(self) -> str:
-        return (f"LobeDiagram(b_lim_min {1e3 * self.b_lim_min_m:.4g} mm at {self.speed_rpm_at_min:.0f} rpm, "
-                f"{self.chatter_freq_hz_at_min:.1f} Hz; {len(self.lobes)} lobes, {self.speed_rpm.size} speeds "
-                f"{_repr.span(self.speed_rpm, 'rpm', fmt='.0f')})")
+        return (
+            f"LobeDiagram(b_lim_min {1e3 * self.b_lim_min_m:.4g} mm at {self.speed_rpm_at_min:.0f} rpm, "
+            f"{self.chatter_freq_hz_at_min:.1f} Hz; {len(self.lobes)} lobes, {self.speed_rpm.size} speeds "
+            f"{_repr.span(self.speed_rpm, 'rpm', fmt='.0f')})"
+        )
 
     def envelope_at(self, speed_rpm) -> np.ndarray:
         """The envelope interpolated (linearly) at ``speed_rpm``, m; NaN outside the range.
@@ -250,6 +258,7 @@ class LobeDiagram:
         data : dict
             A mapping as written by :meth:`to_dict`.
         """
+
         def scalar(key):
             return math.nan if data[key] is None else float(data[key])
 
@@ -300,15 +309,25 @@ class LobeDiagram:
         lobes = self.drawn_lobes()
         if lobes:  # one line through all lobes, NaN between them: drawn far faster than a line each
             gap = [np.nan]
-            ax.plot(np.concatenate([np.r_[lobe.speed_rpm, gap] for lobe in lobes]),
-                    np.concatenate([np.r_[1e3 * lobe.b_lim_m, gap] for lobe in lobes]), color="0.6", lw=0.7)
+            ax.plot(
+                np.concatenate([np.r_[lobe.speed_rpm, gap] for lobe in lobes]),
+                np.concatenate([np.r_[1e3 * lobe.b_lim_m, gap] for lobe in lobes]),
+                color="0.6",
+                lw=0.7,
+            )
         shown = np.where(finite, np.minimum(env_mm, top), top)
-        ax.fill_between(self.speed_rpm, 0.0, shown, facecolor="none", edgecolor="tab:green",
-                        hatch="///", lw=0.0, label="stable")
+        ax.fill_between(
+            self.speed_rpm, 0.0, shown, facecolor="none", edgecolor="tab:green", hatch="///", lw=0.0, label="stable"
+        )
         ax.plot(self.speed_rpm, shown, color="tab:blue", lw=1.6, label="envelope")
         if math.isfinite(self.b_lim_min_m):
-            ax.axhline(1e3 * self.b_lim_min_m, color="tab:red", ls="--", lw=0.8,
-                       label=f"b_lim,min = {1e3 * self.b_lim_min_m:.3g} mm")
+            ax.axhline(
+                1e3 * self.b_lim_min_m,
+                color="tab:red",
+                ls="--",
+                lw=0.8,
+                label=f"b_lim,min = {1e3 * self.b_lim_min_m:.3g} mm",
+            )
         ax.set_xlim(self.speed_rpm[0], self.speed_rpm[-1])
         ax.set_ylim(0.0, top)
         ax.set_xlabel("spindle speed [rpm]")

@@ -158,8 +158,10 @@ def _highest_lobe(n_lobes, f_valid: np.ndarray, b_valid: np.ndarray, b_min: floa
     f_hi = float(np.max(f_valid[b_valid <= _RELEVANT_WIDTH * b_min]))
     n_max = int(np.ceil(60.0 * f_hi / lowest_rpm))
     if n_max > _MAX_LOBES:
-        warnings.warn(f"lobes: the speed range down to {lowest_rpm:g} rpm needs {n_max} lobes; "
-                      f"computing N = 0…{_MAX_LOBES} only", stacklevel=3)
+        warnings.warn(
+            f"lobes: the speed range down to {lowest_rpm:g} rpm needs {n_max} lobes; computing N = 0…{_MAX_LOBES} only",
+            stacklevel=3,
+        )
         n_max = _MAX_LOBES
     return n_max
 
@@ -219,11 +221,17 @@ def lobes(
     # (lobe, frequency) pair; a system's grid has at least its 2000 base frequencies.
     n_speed = n_speeds if isinstance(n_speeds, (int, np.integer)) and n_speeds > 0 else np.size(speed_rpm)
     n_freq = source.freq_hz.size if isinstance(source, FRF) else np.size(freq_hz) if freq_hz is not None else 2000
-    freq_text = f"{n_freq} frequencies" if isinstance(source, FRF) or freq_hz is not None else "at least 2000 frequencies"
+    freq_text = (
+        f"{n_freq} frequencies" if isinstance(source, FRF) or freq_hz is not None else "at least 2000 frequencies"
+    )
     speed_text = f"--speed-points {n_speed}" + (f" and --lobes {n_lobes}" if n_lobes is not None else "")
     n_rows = float(n_speed) + (float(n_lobes) + 1) * n_freq if isinstance(n_lobes, (int, np.integer)) else n_speed
-    _limits.check(f"{speed_text} over {freq_text}", memory_bytes=8 * _limits.FLOAT_BYTES * n_rows,
-                  steps=float(n_lobes) + 1 if isinstance(n_lobes, (int, np.integer)) else 0.0, step_name="lobes")
+    _limits.check(
+        f"{speed_text} over {freq_text}",
+        memory_bytes=8 * _limits.FLOAT_BYTES * n_rows,
+        steps=float(n_lobes) + 1 if isinstance(n_lobes, (int, np.integer)) else 0.0,
+        step_name="lobes",
+    )
     grid = speed_grid(speed_rpm, n_speeds)
     o = _oriented(source, cut, point, freq_hz)
     re = o.gy.real

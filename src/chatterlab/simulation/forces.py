@@ -103,7 +103,7 @@ class GuidewayFriction:
         stribeck_velocity_m_s: float = 1e-3,
         regularization_velocity_m_s: float = 1e-4,
         viscous_n_s_m: float = 0.0,
-    ) -> "GuidewayFriction":
+    ) -> GuidewayFriction:
         """Friction whose normal load is the gib preload plus the weight carried: ``N = P + m g``.
 
         Parameters

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from chatterlab import _validation as v
 from chatterlab.errors import ModelError
 
@@ -135,9 +136,7 @@ def fit_growth(t, y, *, start_fraction: float = 0.5, trim_fraction: float = 0.0,
     above = env > max(float(floor), 0.0)
     ts, env = ts[above], env[above]
     if ts.size < _MIN_EXTREMA:
-        raise ModelError(
-            f"y: fewer than {_MIN_EXTREMA} extrema above {floor:g} in the fitted window; lengthen the run"
-        )
+        raise ModelError(f"y: fewer than {_MIN_EXTREMA} extrema above {floor:g} in the fitted window; lengthen the run")
     slope, intercept = np.polyfit(ts - ts[0], np.log(env), 1)
     return GrowthFit(
         growth_rate_per_s=float(slope),

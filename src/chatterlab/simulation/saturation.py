@@ -62,7 +62,7 @@ class DriveSaturation:
         current = self.drive.cascade.controllers()["current"]
         return self.drive.motor.L_s / current.K if current is not None else np.inf
 
-    def bind(self, ss: StateSpace) -> "BoundSaturation":
+    def bind(self, ss: StateSpace) -> BoundSaturation:
         """Rows and columns of this drive in the coupled state space ``ss``.
 
         Parameters
@@ -116,7 +116,9 @@ class BoundSaturation:
         self.A_rows = np.asarray(ss.A)
         self.B_rows = np.asarray(ss.B)
         # states whose derivatives the corrections change, in a fixed order
-        targets = [self.i_state] + self.current_states + ([self.speed_integral] if self.speed_integral is not None else [])
+        targets = (
+            [self.i_state] + self.current_states + ([self.speed_integral] if self.speed_integral is not None else [])
+        )
         self.targets = list(dict.fromkeys(targets))
         self.name = name
 

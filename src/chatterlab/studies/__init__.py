@@ -5,10 +5,10 @@ resumable HDF5 store; ``read_store(out_dir)`` reads the results back; the figure
 :mod:`chatterlab.studies.figures` draw sensitivity, tornado and stability-probability plots.
 """
 
+from chatterlab.paths import get_path, parse_path, set_path
 from chatterlab.studies.definition import Distribution, Sweep, SweepParameter
 from chatterlab.studies.evaluate import OUTPUT_UNITS, Record, evaluate_model
 from chatterlab.studies.execute import RunSummary, pin_blas_threads, run_sweep
-from chatterlab.paths import get_path, parse_path, set_path
 from chatterlab.studies.store import PointResult, SweepResults, read_store
 
 __all__ = [

@@ -43,8 +43,8 @@ from chatterlab import _limits
 from chatterlab._config import Table, finite_number
 from chatterlab._reading import STUDY_FILE, read_toml
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, Record, build_model, model_cuts
 from chatterlab.paths import get_path, set_path
+from chatterlab.studies.evaluate import FILE_MODEL, LOBE_OUTPUTS, OUTPUT_UNITS, Record, build_model, model_cuts
 from chatterlab.studies.store import ERROR_BYTES
 
 __all__ = ["Combination", "Distribution", "Sweep", "SweepParameter"]
@@ -247,9 +247,15 @@ def _check_size(combination: str, params: tuple[SweepParameter, ...], samples: i
     else:
         n_points, how = float(samples), ""
     widest = max([float(np.prod(record.shape(c), dtype=float)) for c in record.columns()] + [1.0])
-    per_point = 2 * _limits.FLOAT_BYTES * len(params) + _POINT_LIST_BYTES + max(ERROR_BYTES, _limits.FLOAT_BYTES * widest)
-    _limits.check(f"a {combination} study of {how}{n_points:.6g} points", memory_bytes=per_point * n_points,
-                  steps=n_points, step_name="points")
+    per_point = (
+        2 * _limits.FLOAT_BYTES * len(params) + _POINT_LIST_BYTES + max(ERROR_BYTES, _limits.FLOAT_BYTES * widest)
+    )
+    _limits.check(
+        f"a {combination} study of {how}{n_points:.6g} points",
+        memory_bytes=per_point * n_points,
+        steps=n_points,
+        step_name="points",
+    )
 
 
 def _canonical_hash(obj) -> str:
@@ -303,7 +309,7 @@ class Sweep:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_toml(cls, path: str | Path) -> "Sweep":
+    def from_toml(cls, path: str | Path) -> Sweep:
         """Read a study file; a relative ``model`` path is taken from the study file's folder.
 
         Parameters
@@ -316,7 +322,7 @@ class Sweep:
         return cls.from_dict(data, source=str(file), base_dir=file.parent)
 
     @classmethod
-    def from_dict(cls, data: Mapping, *, source: str = "<dict>", base_dir: str | Path = ".") -> "Sweep":
+    def from_dict(cls, data: Mapping, *, source: str = "<dict>", base_dir: str | Path = ".") -> Sweep:
         """A study from its parsed TOML ``data`` (errors name ``source``, the table and the key).
 
         Parameters
@@ -335,14 +341,15 @@ class Sweep:
             raise ConfigError(message if message.startswith(source) else f"{source}: {message}") from None
 
     @classmethod
-    def _from_dict(cls, data: Mapping, source: str, base_dir: Path) -> "Sweep":
+    def _from_dict(cls, data: Mapping, source: str, base_dir: Path) -> Sweep:
         extra = sorted(set(data) - {"study", "parameters", "record"})
         if extra:
             raise ConfigError(f"unknown table(s) {extra}; expected [study], [[parameters]], [record]")
         if not isinstance(data.get("study"), Mapping):
             raise ConfigError("[study]: missing table; it needs at least model = 'FILE.toml' or a built-in name")
-        study = Table.at_location(data["study"], "[study]", ("name", "model", "combination", "samples", "seed"),
-                                  all_unknown=True)
+        study = Table.at_location(
+            data["study"], "[study]", ("name", "model", "combination", "samples", "seed"), all_unknown=True
+        )
         model_ref = study.raw("model", None)
         if not isinstance(model_ref, str) or not model_ref:
             raise study.fail("model", "a model file path or a built-in name", model_ref)
@@ -389,7 +396,10 @@ class Sweep:
         else:
             streams = np.random.SeedSequence(self.seed).spawn(len(self.parameters))
             pts = np.column_stack(
-                [_distribution(p).sample(np.random.default_rng(s), self.samples) for p, s in zip(self.parameters, streams)]
+                [
+                    _distribution(p).sample(np.random.default_rng(s), self.samples)
+                    for p, s in zip(self.parameters, streams)
+                ]
             )
         pts = pts.reshape(-1, len(self.parameters))
         pts.setflags(write=False)

@@ -45,8 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.studies.evaluate import Record, evaluate_model
 from chatterlab.paths import set_path
+from chatterlab.studies.evaluate import Record, evaluate_model
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
 
 __all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES"]
@@ -170,7 +170,9 @@ def _evaluate_batch(task: _Task) -> list[PointResult]:
             warnings.simplefilter("always")
             try:
                 data = set_path(task.model_data, dict(zip(task.paths, values.tolist())))
-                outputs = task.evaluate(data, task.record, builder=task.builder, source=f"{task.source} [point {index}]")
+                outputs = task.evaluate(
+                    data, task.record, builder=task.builder, source=f"{task.source} [point {index}]"
+                )
                 outputs, error = _checked(outputs, task.record), ""
             except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
                 outputs, error = {}, f"{type(exc).__name__}: {exc}"
@@ -374,7 +376,14 @@ def run_sweep(
         def make_task(indices: Sequence[int]) -> _Task:
             idx = tuple(int(i) for i in indices)
             return _Task(
-                dict(sweep.model_data), sweep.paths, sweep.record, sweep.source, sweep.builder, evaluate, idx, points[list(idx)]
+                dict(sweep.model_data),
+                sweep.paths,
+                sweep.record,
+                sweep.source,
+                sweep.builder,
+                evaluate,
+                idx,
+                points[list(idx)],
             )
 
         def store_batch(results: list[PointResult]) -> None:
@@ -406,8 +415,15 @@ def run_sweep(
         finally:
             bar.close()
     return RunSummary(
-        folder / STORE_NAME, sweep.n_points, int(n_already), counts["computed"], counts["failed"],
-        counts["warned"], counts["retried"], int(size), time.perf_counter() - start,
+        folder / STORE_NAME,
+        sweep.n_points,
+        int(n_already),
+        counts["computed"],
+        counts["failed"],
+        counts["warned"],
+        counts["retried"],
+        int(size),
+        time.perf_counter() - start,
     )
 
 

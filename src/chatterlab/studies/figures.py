@@ -55,10 +55,14 @@ def _scalar_output(results: SweepResults, output: str, mode: int | None = None) 
     if output in _MODAL:
         n_modes = values.shape[1]
         if mode is None or not 0 <= mode < n_modes:
-            raise ConfigError(f"mode: {output!r} holds {n_modes} modes; expected mode = 0 … {n_modes - 1}, got {mode!r}")
+            raise ConfigError(
+                f"mode: {output!r} holds {n_modes} modes; expected mode = 0 … {n_modes - 1}, got {mode!r}"
+            )
         values = values[:, mode]
     elif values.ndim != 1:
-        raise ConfigError(f"output {output!r}: has shape {values.shape[1:]} per point; expected a scalar output such as 'b_lim_min'")
+        raise ConfigError(
+            f"output {output!r}: has shape {values.shape[1:]} per point; expected a scalar output such as 'b_lim_min'"
+        )
     return np.where(results.finished, values, np.nan)
 
 
@@ -222,8 +226,10 @@ def probability_figure(results: SweepResults, width_m=None, *, column: str = "en
     ax.set_xlabel("spindle speed [rpm]")
     ax.set_ylabel("width of cut b [mm]")
     cut = column.partition(".")[2]
-    ax.set_title(f"{results.study['name']}{': ' + cut if cut else ''}: stability probability "
-                 f"({int(results.finished.sum())} samples)")
+    ax.set_title(
+        f"{results.study['name']}{': ' + cut if cut else ''}: stability probability "
+        f"({int(results.finished.sum())} samples)"
+    )
     fig.tight_layout()
     return fig
 

@@ -141,7 +141,9 @@ class SweepStore:
         if self._file.attrs.get("format") != FORMAT:
             found_format = self._file.attrs.get("format")
             self._file.close()
-            raise DataFormatError(f"{self.path}: not a chatterlab study store of format {FORMAT!r} (found {found_format!r})")
+            raise DataFormatError(
+                f"{self.path}: not a chatterlab study store of format {FORMAT!r} (found {found_format!r})"
+            )
         found = self._file.attrs.get("study_hash", "")
         if found != sweep.study_hash:
             self._file.close()
@@ -166,7 +168,9 @@ class SweepStore:
             return
         index = np.array([r.index for r in results])
         if np.any(np.diff(index) == 0):
-            raise DataFormatError(f"{self.path}: a batch holds point {int(index[np.argmax(np.diff(index) == 0)])} twice")
+            raise DataFormatError(
+                f"{self.path}: a batch holds point {int(index[np.argmax(np.diff(index) == 0)])} twice"
+            )
         failed = np.array([bool(r.error) for r in results])
         # A batch is usually a run of consecutive points: a slice is much faster than a point list.
         consecutive = index[-1] - index[0] + 1 == index.size
@@ -189,7 +193,7 @@ class SweepStore:
         if self._file.id.valid:
             self._file.close()
 
-    def __enter__(self) -> "SweepStore":
+    def __enter__(self) -> SweepStore:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -289,7 +293,9 @@ def read_store(path: str | os.PathLike) -> SweepResults:
     # of its last flush (the metadata never changes after creation).
     with h5py.File(file, "r", locking=False) as f:
         if f.attrs.get("format") != FORMAT:
-            raise DataFormatError(f"{file}: not a chatterlab study store (format {f.attrs.get('format')!r}, expected {FORMAT!r})")
+            raise DataFormatError(
+                f"{file}: not a chatterlab study store (format {f.attrs.get('format')!r}, expected {FORMAT!r})"
+            )
         outputs = {name: ds[:] for name, ds in f["outputs"].items()}
         units = {name: str(ds.attrs["unit"]) for name, ds in f["outputs"].items()}
         return SweepResults(
