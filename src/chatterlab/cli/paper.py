@@ -110,8 +110,12 @@ def run(args) -> int:
 
     args.progress("building the model")
     model = cross_slide(path=args.model) if args.model else cross_slide()
-    sizes = dict(n_freq=120, n_speeds=60, delta=np.logspace(9.0, 11.0, 3), n_stroke=3) if args.quick else {}
-    results = paper_results(model, **sizes, progress=args.progress)
+    if args.quick:
+        results = paper_results(
+            model, n_freq=120, n_speeds=60, delta=np.logspace(9.0, 11.0, 3), n_stroke=3, progress=args.progress
+        )
+    else:
+        results = paper_results(model, progress=args.progress)
     args.progress("drawing the figures and writing the report")
     folder = args.outputs.folder("--out")
     pngs = save_figures(all_figures(results), folder)

@@ -228,12 +228,13 @@ def track(
     The chain length counts the consecutive orders, ending at ``q``, over which it was stable.
     """
     status, chain = [], []
-    prev_lam = prev_L = prev_chain = None
+    previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # poles, participation, chains of q − 1
     for op, phys in zip(per_order, physical):
         lam, L = op.poles[phys], op.participation[:, phys]
         st = np.zeros(lam.size, dtype=np.int8)
         ch = np.zeros(lam.size, dtype=int)
-        if prev_lam is not None and prev_lam.size and lam.size:
+        if previous is not None and previous[0].size and lam.size:
+            prev_lam, prev_L, prev_chain = previous
             f, z = np.abs(lam), -lam.real / np.abs(lam)
             fp, zp = np.abs(prev_lam), -prev_lam.real / np.abs(prev_lam)
             # nearest in the complex plane: a spurious pole at the frequency of a heavily damped
@@ -252,7 +253,7 @@ def track(
                 ch[k] = prev_chain[j] + 1
         status.append(st)
         chain.append(ch)
-        prev_lam, prev_L, prev_chain = lam, L, ch
+        previous = lam, L, ch
     return status, chain
 
 

@@ -295,11 +295,16 @@ class ModalFit:
         """
         i = 0 if reference is None else _index(self.inputs, reference, "reference")
         A = self.modal_constants()
-        out = []
-        for r in range(len(self)):
-            extra = {"shape": A[r, :, i], "shape_channels": self.outputs} if shapes else {}
-            out.append(ModeTarget(float(self.freq_hz[r]), float(self.zeta[r]), label=f"mode {r + 1}", **extra))
-        return out
+        return [
+            ModeTarget(
+                float(self.freq_hz[r]),
+                float(self.zeta[r]),
+                label=f"mode {r + 1}",
+                shape=A[r, :, i] if shapes else None,
+                shape_channels=self.outputs if shapes else (),
+            )
+            for r in range(len(self))
+        ]
 
     def to_dict(self) -> dict:
         """Plain-Python form (JSON-ready); complex arrays as ``{"real": …, "imag": …}``."""

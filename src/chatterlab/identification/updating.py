@@ -315,7 +315,7 @@ class UpdateResult:
                 f"{t.label or f'mode {i + 1}':<12} {t.freq_hz:>10.2f} {self.freq_hz[i]:>10.2f} {tz:>10} "
                 f"{100 * self.zeta[i]:>8.2f}"
             )
-        if self.b_lim_target_m is not None:
+        if self.b_lim_target_m is not None and self.b_lim_m is not None:
             lines.append(f"b_lim,min: target {1e3 * self.b_lim_target_m:.2f} mm, fitted {1e3 * self.b_lim_m:.2f} mm")
         lines.append(f"{self.n_evaluations} model evaluations; {self.message}")
         return "\n".join(lines)
@@ -381,7 +381,10 @@ def pair_modes(
         raise ModelError(f"the system has {len(mds)} under-damped modes, fewer than the {len(targets)} targets")
     logf = np.log(mds.freq_hz)
     taken: set[int] = set()
-    chans = dirs = dominant = None
+    # found at the first 'direction' pairing: the directions at ``point`` and, per mode, the index
+    # of its largest displacement among them
+    dirs: list[str] | None = None
+    dominant: np.ndarray | None = None
     out = []
     for t in targets:
         how = pairing
@@ -396,7 +399,7 @@ def pair_modes(
         elif how == "direction":
             if not t.direction:
                 raise ModelError(f"pairing 'direction': target {t.label or t.freq_hz} has no direction")
-            if dominant is None:
+            if dirs is None or dominant is None:
                 chans = _point_channels(system, point)
                 dirs = [c.split(".", 1)[1] for c in chans]
                 dominant = np.argmax(np.abs(_shapes_at(system, mds, chans)), axis=0)

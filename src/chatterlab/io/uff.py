@@ -183,7 +183,9 @@ def read_uff(path: str | os.PathLike) -> FRF:
                 continue
             records.append(_record(dset, where))
     if skipped:
-        warnings.warn(f"{source}: skipped data sets that are not FRFs (function type 4): {', '.join(skipped)}", stacklevel=3)
+        warnings.warn(
+            f"{source}: skipped data sets that are not FRFs (function type 4): {', '.join(skipped)}", stacklevel=3
+        )
     if not records:
         raise DataFormatError(f"{source}: no FRF data set (UFF 58 with function type 4) in the file")
     return _assemble(records, source)
@@ -258,6 +260,9 @@ def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False, target
     """
     pyuff = _pyuff()
     target = target or os.fspath(path)
+    form = frf.form
+    if form == "ratio":
+        raise DataFormatError(f"{target}: UFF 58 holds a receptance, mobility or inertance; got a dimensionless ratio")
     if not binary and _ascii_rounds(frf.freq_hz):
         warnings.warn(
             f"{target}: ASCII UFF 58 stores frequencies to 6 significant digits, which rounds this grid; "
@@ -270,7 +275,9 @@ def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False, target
     room = _ID_LINE - len(_REFERENCE_TAG) - 1
     long_names = [c for c in nodes if len(c) > room]
     if long_names:
-        raise DataFormatError(f"{target}: channel names longer than {room} characters do not fit a UFF ID line: {long_names}")
+        raise DataFormatError(
+            f"{target}: channel names longer than {room} characters do not fit a UFF ID line: {long_names}"
+        )
     unit = frf.unit.replace("·", "*").replace("²", "^2")
     dsets: list[dict[str, object]] = []
     for o, out in enumerate(frf.outputs):
@@ -293,9 +300,9 @@ def write_uff(path: str | os.PathLike, frf: FRF, *, binary: bool = False, target
                     "abscissa_spacing": 0,
                     "abscissa_spec_data_type": 18,
                     "abscissa_axis_units_lab": "Hz",
-                    "ordinate_spec_data_type": _NUMERATOR_OF_FORM[frf.form],
+                    "ordinate_spec_data_type": _NUMERATOR_OF_FORM[form],
                     "orddenom_spec_data_type": 13,
-                    "ordinate_axis_units_lab": _NUMERATOR_LABEL[frf.form],
+                    "ordinate_axis_units_lab": _NUMERATOR_LABEL[form],
                     "orddenom_axis_units_lab": "N",
                     "x": np.array(frf.freq_hz, dtype=float),
                     "data": np.array(frf.values[o, i], dtype=complex),

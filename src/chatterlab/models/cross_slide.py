@@ -243,6 +243,7 @@ class _Parts:
 
 
 def _fe_bodies(parts: _Parts, data: Mapping, material: Material) -> None:
+    assert material.nu is not None  # Material sets nu in __post_init__ (from G when not given)
     for i, body in enumerate(_table(data, "fe_bodies")):
         where = f"fe_bodies.{i}"
         nodes = np.atleast_2d(value(body["nodes"], f"{where}.nodes")) + _shift(data, body.get("carried_by", ""))
@@ -573,7 +574,7 @@ class CrossSlide(Machine):
     """
 
     source: str = DATA_FILE
-    locked: Structure | None = field(default=None, kw_only=True)
+    locked: Structure = field(kw_only=True)
     cuts: Mapping[str, OrthogonalCut] = field(default_factory=dict, kw_only=True)
     body_counts: Mapping[str, int] = field(default_factory=dict, kw_only=True)
 

@@ -29,7 +29,7 @@ from chatterlab.models import CrossSlide, cross_slide
 from chatterlab.models.calibration import targets
 from chatterlab.models.cross_slide import entries, unit_scale, value
 from chatterlab.paths import set_path
-from chatterlab.process import OrthogonalCut, b_lim_min, characteristic_roots, lobes, oriented_receptance
+from chatterlab.process import LobeDiagram, OrthogonalCut, b_lim_min, characteristic_roots, lobes, oriented_receptance
 
 __all__ = [
     "PaperResults",
@@ -109,7 +109,7 @@ class PaperResults:
     table_v: Mapping[str, np.ndarray]
     freq_hz: np.ndarray
     inertance: Mapping[str, np.ndarray]
-    lobes: Mapping[tuple[str, bool], object]
+    lobes: Mapping[tuple[str, bool], LobeDiagram]
     delta: np.ndarray
     delta_b_lim_m: Mapping[str, np.ndarray]
     delta_inertance: Mapping[str, np.ndarray]

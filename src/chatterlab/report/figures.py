@@ -14,10 +14,14 @@ import sys
 from collections.abc import Mapping
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from chatterlab.models.paper import DIRECTIONS, OPERATIONS, PaperResults
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "table_v",
@@ -33,13 +37,13 @@ __all__ = [
 _PAPER_FIG = {"u": 6, "v": 7, "w": 8}
 
 
-def _figure(*args, **kwargs):
+def _figure(*args, **kwargs) -> Figure:
     from matplotlib.figure import Figure
 
     return Figure(*args, **kwargs)
 
 
-def table_v(results: PaperResults):
+def table_v(results: PaperResults) -> Figure:
     """Table V side by side: measured, paper-calculated and chatterlab frequencies and damping."""
     t = results.table_v
     fig = _figure(figsize=(8, 3.4), layout="constrained")
@@ -64,7 +68,7 @@ def table_v(results: PaperResults):
     return fig
 
 
-def inertance(results: PaperResults, direction: str):
+def inertance(results: PaperResults, direction: str) -> Figure:
     """Real and imaginary inertance at the tool in ``direction`` (the paper's Figs. 6–8).
 
     Direct FRF with the drives coupled and with the rotors held, and the swept-sine estimate of eq. 26
@@ -97,7 +101,7 @@ def inertance(results: PaperResults, direction: str):
     return fig
 
 
-def lobe_diagram(results: PaperResults, operation: str):
+def lobe_diagram(results: PaperResults, operation: str) -> Figure:
     """Lobe diagram (Fig. 9) of ``operation`` with the drives coupled, and the envelope without them."""
     fig = _figure(figsize=(8, 4.5), layout="constrained")
     ax = fig.subplots()
@@ -116,7 +120,7 @@ def lobe_diagram(results: PaperResults, operation: str):
     return fig
 
 
-def delta_sensitivity(results: PaperResults):
+def delta_sensitivity(results: PaperResults) -> Figure:
     """b_lim,min and the inertances for δ = 10⁹ … 10¹¹ N·s/m³ (the paper's Ch. VII conclusion)."""
     fig = _figure(figsize=(12, 4), layout="constrained")
     ax_b, ax_u, ax_w = fig.subplots(1, 3)
@@ -145,7 +149,7 @@ def delta_sensitivity(results: PaperResults):
     return fig
 
 
-def stroke(results: PaperResults):
+def stroke(results: PaperResults) -> Figure:
     """b_lim,min as the nuts travel: grooving against the U nut, turning against the W nut."""
     fig = _figure(figsize=(8, 3.6), layout="constrained")
     ax = fig.subplots()
@@ -161,7 +165,7 @@ def stroke(results: PaperResults):
     return fig
 
 
-def all_figures(results: PaperResults) -> dict:
+def all_figures(results: PaperResults) -> dict[str, Figure]:
     """All report figures by file stem."""
     out = {"table_v": table_v(results)}
     for d in DIRECTIONS:
@@ -173,7 +177,7 @@ def all_figures(results: PaperResults) -> dict:
     return out
 
 
-def png_bytes(figure, *, dpi: int = 110) -> bytes:
+def png_bytes(figure: Figure, *, dpi: int = 110) -> bytes:
     """The figure as PNG bytes."""
     buf = io.BytesIO()
     figure.savefig(buf, format="png", dpi=dpi)
@@ -181,11 +185,11 @@ def png_bytes(figure, *, dpi: int = 110) -> bytes:
 
 
 #: The figures a forked worker of :func:`save_figures` draws from (inherited, never pickled).
-_FORKED: Mapping[str, object] | None = None
+_FORKED: Mapping[str, Figure] | None = None
 
 
 def save_figures(
-    figures: Mapping[str, object], folder: Path, *, dpi: int = 110, workers: int | None = None
+    figures: Mapping[str, Figure], folder: Path, *, dpi: int = 110, workers: int | None = None
 ) -> dict[str, bytes]:
     """Write each figure as ``<name>.png`` (``dpi``) and ``<name>.svg`` into ``folder``; returns the PNG bytes.
 
@@ -216,7 +220,7 @@ def save_figures(
     return {name: pngs[name] for name in names}
 
 
-def _halves(figures: Mapping[str, object]) -> tuple[list[str], list[str]]:
+def _halves(figures: Mapping[str, Figure]) -> tuple[list[str], list[str]]:
     """Two lists of names with about the same drawing work, the number of axes taken as its measure."""
     sides: tuple[list[str], list[str]] = ([], [])
     load = [0, 0]
@@ -228,10 +232,11 @@ def _halves(figures: Mapping[str, object]) -> tuple[list[str], list[str]]:
 
 
 def _save_forked(name: str, folder: Path, dpi: int) -> bytes:
+    assert _FORKED is not None  # set by save_figures before it forks this worker
     return _save_one(_FORKED[name], folder, name, dpi)
 
 
-def _save_one(fig, folder: Path, name: str, dpi: int) -> bytes:
+def _save_one(fig: Figure, folder: Path, name: str, dpi: int) -> bytes:
     png = png_bytes(fig, dpi=dpi)
     (folder / f"{name}.png").write_bytes(png)
     fig.set_layout_engine("none")

@@ -266,6 +266,7 @@ def _step_loop(
     n, n_out = U.shape[1], Y.shape[0]
     has_ext = bool(np.any(U))
     report_every = max(1, n // 100)
+    contact = free if cutting is None else cutting  # without a cut, cut_step is None: never in contact
     for k in range(n):
         if progress is not None and k % report_every == 0:
             progress("time steps", k, n)
@@ -278,7 +279,7 @@ def _step_loop(
         if cut_step is not None:
             surface_input = cut_step(k, probed[n_out])
             if surface_input is not None:
-                Phi, G_now, G_next, G_ext, G_held = cutting
+                Phi, G_now, G_next, G_ext, G_held = contact
         if k + 1 == n:
             break
         x_new = Phi @ x

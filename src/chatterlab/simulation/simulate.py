@@ -350,7 +350,7 @@ def simulate(
     t_int = np.arange((n_t - 1) * n_sub + 1) * hs
     U = _samples(dict(inputs or {}), ss, t_out, t_int)
 
-    info = {"dt_s": h, "substeps": n_sub, "hold": hold}
+    info: dict[str, object] = {"dt_s": h, "substeps": n_sub, "hold": hold}
     # a Structure's outputs are displacements; a state space's outputs carry their own units
     out_units = ("m" if isinstance(system, Structure) else "",) * len(out_names)
     if not forces:
@@ -386,8 +386,8 @@ def _linear(ss, out_idx, x_init, U, hs, hold, method) -> tuple[np.ndarray, str]:
     C = ss.C[out_idx]
     Dff = ss.D[np.ix_(out_idx, used)]
     if method == "modal":
-        disc = modal_discretize(ss.A, B, hs, hold=hold)
-        return modal_response(disc, C, x_init, U) + Dff @ U, "modal"
+        modal = modal_discretize(ss.A, B, hs, hold=hold)
+        return modal_response(modal, C, x_init, U) + Dff @ U, "modal"
     disc = discretize(ss.A, B, hs, hold=hold)
     if method in ("auto", "lifted"):
         return lifted_response(disc, C, Dff, x_init, U), "lifted"
