@@ -13,28 +13,6 @@ from chatterlab.io import read_frf, write_frf
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
-SDOF_MODEL = """
-[structure]
-kind = "modal"
-directions = ["y"]
-[[structure.modes]]
-freq_hz = 500.0
-zeta = 0.03
-k = 2.0e7
-direction = [1.0]
-[cut]
-c0 = 1.0e9
-normal = [1.0]
-force = [1.0]
-"""
-
-
-@pytest.fixture
-def sdof_model(tmp_path):
-    path = tmp_path / "sdof.toml"
-    path.write_text(SDOF_MODEL)
-    return path
-
 
 def test_lobes_on_a_model_matches_the_sdof_closed_form(sdof_model, tmp_path, capsys):
     out = tmp_path / "lobes.json"
@@ -140,7 +118,7 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(argv, message, sdof_
     bad = tmp_path / "bad.csv"
     bad.write_text("freq_hz,re,im\n1,1e-7,-1e-7\n2,abc,0\n")
     bad_model = tmp_path / "bad_model.toml"
-    bad_model.write_text(SDOF_MODEL.replace("freq_hz = 500.0", "freq_hz = -5.0"))
+    bad_model.write_text(sdof_model.read_text().replace("freq_hz = 500.0", "freq_hz = -5.0"))
     good = tmp_path / "g.csv"
     write_frf(good, frf(Structure.from_modal([500.0], [0.03], k=[2e7]), np.arange(0.0, 1000.0, 1.0)))
     names = {

@@ -46,9 +46,8 @@ def _tree(folder):
         ["modes", "--model", "{model}", "--json", "{model}"],
     ],
 )
-def test_an_output_onto_an_input_is_refused_and_the_input_kept(argv, measured, tmp_path, capsys):
-    model = tmp_path / "tool.toml"
-    model.write_text(_SDOF)
+def test_an_output_onto_an_input_is_refused_and_the_input_kept(argv, measured, sdof_model, tmp_path, capsys):
+    model = sdof_model
     (tmp_path / "sub").mkdir()
     alias = tmp_path / "sub" / ".." / "m.csv"  # the same file by another spelling
     before = _tree(tmp_path)
@@ -178,28 +177,10 @@ def test_an_interrupt_during_the_folder_swap_waits_for_it(tmp_path, monkeypatch)
     assert [p.name for p in tmp_path.iterdir()] == ["results"]  # nothing half-deleted beside it
 
 
-_SDOF = """
-[structure]
-kind = "modal"
-directions = ["y"]
-[[structure.modes]]
-freq_hz = 500.0
-zeta = 0.03
-k = 2.0e7
-direction = [1.0]
-[cut]
-c0 = 1.0e9
-normal = [1.0]
-force = [1.0]
-"""
-
-
-def test_read_back_of_a_committed_frf(tmp_path):
+def test_read_back_of_a_committed_frf(sdof_model, tmp_path):
     # frf --out goes through the same set: the file a later command reads is the whole file.
-    model = tmp_path / "tool.toml"
-    model.write_text(_SDOF)
     out = tmp_path / "h.uff"
-    assert main(["frf", "--model", str(model), "--freq-hz", "1:1000:1", "--out", str(out)]) == 0
+    assert main(["frf", "--model", str(sdof_model), "--freq-hz", "1:1000:1", "--out", str(out)]) == 0
     back = read_frf(out)
     ref = frf(Structure.from_modal([500.0], [0.03], k=[2e7]), np.arange(1.0, 1001.0, 1.0))
     assert_allclose(back.values, ref.values, rtol=1e-6, atol=0)
