@@ -9,7 +9,13 @@ from chatterlab.cli._common import add_drive_options, check_channels, file_optio
 from chatterlab.errors import ConfigError
 
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
-FLAGS = {"freq_hz": "--freq-hz", "outputs": "--output", "inputs": "--input", "form": "--form"}
+FLAGS = {
+    "freq_hz": "--freq-hz",
+    "outputs": "--output",
+    "inputs": "--input",
+    "form": "--form",
+    "layout": "--frf-layout",
+}
 
 
 def register(subparsers) -> None:
@@ -36,6 +42,13 @@ def register(subparsers) -> None:
         "point, else its first direction; all its directions for UFF)",
     )
     p.add_argument("--input", metavar="CHANNEL", action="append", help="force channel (as --output)")
+    p.add_argument(
+        "--frf-layout",
+        choices=("clean", "exporter"),
+        default="clean",
+        help="layout of a .frf --out: clean three columns (default) or as CutPro exporters write it "
+        "(header after the first line's numbers, lines ending in a tab)",
+    )
     add_drive_options(p)
     file_options(p, inputs=("--model",), outputs={"--out": "binary"})
     p.set_defaults(run=run)
@@ -70,7 +83,7 @@ def run(args) -> int:
     check_channels(system, outputs, "--output", side="outputs")
     check_channels(system, inputs, "--input", side="inputs")
     result = frf(system, freq, outputs=outputs, inputs=inputs, form=args.form)
-    args.outputs.write("--out", lambda path: write_frf(path, result))
+    args.outputs.write("--out", lambda path: write_frf(path, result, layout=args.frf_layout))
     peak = np.unravel_index(np.argmax(np.abs(result.values)), result.values.shape)
     print(
         f"{result.form} {', '.join(outputs)} / {', '.join(inputs)}: {freq.size} frequencies "

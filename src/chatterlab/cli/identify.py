@@ -15,6 +15,7 @@ FLAGS = {
     "dt_s": "--dt",
     "method": "--method",
     "form": "--form",
+    "layout": "--frf-layout",
     "channel": "--point/--direction",
 }
 
@@ -65,6 +66,13 @@ def register(subparsers) -> None:
         help="time step, s (default 1/(20·max freq))",
     )
     p.add_argument("--out", metavar="FILE", help="write the estimated FRF (.csv, .frf, .uff)")
+    p.add_argument(
+        "--frf-layout",
+        choices=("clean", "exporter"),
+        default="clean",
+        help="layout of a .frf --out: clean three columns (default) or as CutPro exporters write it "
+        "(header after the first line's numbers, lines ending in a tab)",
+    )
     add_drive_options(p)
     file_options(p, inputs=("--model",), outputs={"--out": "binary"})
     p.set_defaults(run=run)
@@ -89,7 +97,7 @@ def run(args) -> int:
     )
     result = estimate.frf
     if args.out:
-        args.outputs.write("--out", lambda path: write_frf(path, result))
+        args.outputs.write("--out", lambda path: write_frf(path, result, layout=args.frf_layout))
     h = result.values[0, 0]
     peak = int(np.argmax(np.abs(h)))
     print(

@@ -14,6 +14,8 @@ CutPro ``.frf``
     Three whitespace-separated columns (tabs when written): frequency in Hz, real and imaginary
     part of a receptance in m/N.  Lines starting with ``#`` or ``%`` are comments; a first line
     without any number (e.g. ``Freq Real Imag``) is taken as a column header and skipped.
+    Exporters append the header to the first data line instead (``0 2e-7 0 Freq Hz Real mm/N
+    Imag Real``) and end every line in a tab: the unit there (any of the units below) is read.
 
 Units accepted per form (``L`` is the length unit ``m``, ``cm``, ``mm``, ``um``, ``µm`` or ``nm``;
 spaces are ignored, ``·`` may also be ``*``, ``²`` also ``^2``): receptance ``L/N``; mobility
@@ -27,7 +29,7 @@ import math
 import os
 import shlex
 from dataclasses import dataclass
-from typing import cast
+from typing import Literal, cast
 
 import numpy as np
 
@@ -36,7 +38,7 @@ from chatterlab.dynamics import FORM_UNITS, FRF, Form
 from chatterlab.errors import DataFormatError
 from chatterlab.units import LENGTH_UNITS, parse_unit
 
-__all__ = ["read_csv", "write_csv", "read_cutpro", "write_cutpro", "unit_scale"]
+__all__ = ["CutProLayout", "read_csv", "write_csv", "read_cutpro", "write_cutpro", "unit_scale"]
 
 _FORMS = tuple(FORM_UNITS)
 _LENGTHS = LENGTH_UNITS  # the length units of chatterlab.units
@@ -370,12 +372,54 @@ def read_csv(path: str | os.PathLike) -> tuple[FRF, list[str]]:
     return _build(rows, form, scale, names), [note] if note else []
 
 
-def read_cutpro(path: str | os.PathLike) -> FRF:
-    """Read a CutPro-style ``.frf`` file: frequency (Hz), real, imaginary; receptance in m/N."""
+#: The header an exporter appends to the first data line, written as such by ``layout="exporter"``.
+_EXPORTER_HEADER = ("Freq", "Hz", "Real", "m/N", "Imag", "Real")
+CutProLayout = Literal["clean", "exporter"]
+
+
+def _exporter_header(tokens: list[str], where: str) -> tuple[float, str | None]:
+    """The frequency factor to Hz and the FRF unit named by header tokens after the first data line's numbers.
+
+    The tokens are column names (``Freq``, ``Real``, ``Imag``), each possibly followed by a unit:
+    ``Hz``/``kHz`` for the frequency, an FRF unit (``mm/N``, ``m/s/N``, ``g/N``, …) for the values.
+    """
+    freq_scale, value_unit = 1.0, None
+    hertz = parse_unit("Hz")[1]
+    for token in tokens:
+        if _is_number(token):
+            raise DataFormatError(f"{where}: expected 3 numbers (frequency in Hz, real, imaginary), then the header")
+        if "/" in token:
+            unit = token
+            unit_scale(unit, where)  # refuses an unknown unit, naming the line
+            if value_unit is not None and _normalise_unit(value_unit) != _normalise_unit(unit):
+                raise DataFormatError(f"{where}: the header names two different FRF units")
+            value_unit = unit
+            continue
+        try:
+            factor, dimension = parse_unit(token)
+        except (KeyError, ValueError):
+            continue  # a column name such as Freq, Real or Imag
+        if dimension == hertz:
+            freq_scale = factor
+    return freq_scale, value_unit
+
+
+def read_cutpro(path: str | os.PathLike) -> tuple[FRF, list[str]]:
+    """Read a CutPro-style ``.frf`` file: frequency (Hz), real, imaginary of an FRF (default m/N).
+
+    Two layouts: the clean one (three columns, an optional header line without numbers) and the
+    exporter's, whose first data line carries the column header after its three numbers
+    (``0\\t2.04e-07\\t0\\tFreq\\tHz\\tReal\\tm/N\\tImag\\tReal\\t``); a unit there (``mm/N``,
+    ``m/s/N``, ``g/N``, …) sets the form and scale.  Trailing tabs are ignored.
+
+    Returns the FRF (in the file's form, SI units) and the notes on how it was read (empty for
+    the clean layout in m/N).
+    """
     source = os.fspath(path)
     rows: list[tuple[float, float, float]] = []
     previous = None
     first = True
+    header_line, freq_scale, value_unit = 0, 1.0, None
     columns = ("frequency", "real", "imaginary")
     for lineno, line in _lines(path):
         text = line.strip()
@@ -387,15 +431,28 @@ def read_cutpro(path: str | os.PathLike) -> FRF:
             first = False
             if not any(_is_number(c) for c in cells):
                 continue  # a column header such as "Freq Real Imag"
+            if len(cells) > 3 and all(_is_number(c) for c in cells[:3]) and not _is_number(cells[3]):
+                header_line = lineno
+                freq_scale, value_unit = _exporter_header(cells[3:], where)
+                cells = cells[:3]
         if len(cells) != 3:
             raise DataFormatError(f"{where}: expected 3 columns (frequency in Hz, real, imaginary), got {len(cells)}")
         freq, re, im = (_number(c, name, where) for c, name in zip(cells, columns))
+        freq *= freq_scale
         _check_frequency(freq, previous, where)
         previous = freq
         rows.append((freq, re, im))
     if not rows:
         raise DataFormatError(f"{source}: the file is empty (expected rows of frequency, real, imaginary)")
-    return _build(rows, "receptance", 1.0, _Declarations())
+    form: Form = "receptance"
+    scale = 1.0
+    if value_unit is not None:
+        form, scale = unit_scale(value_unit, f"{source}:{header_line}")
+    notes = []
+    if header_line:
+        unit = f"unit {value_unit}" if value_unit is not None else "no unit given: m/N"
+        notes.append(f"read the exporter's layout: header on line {header_line} after the data, {unit}")
+    return _build(rows, form, scale, _Declarations()), notes
 
 
 def _is_number(cell: str) -> bool:
@@ -428,13 +485,21 @@ def write_csv(path: str | os.PathLike, frf: FRF, *, target: str | None = None) -
         fh.write("\n".join([*head, *body]) + "\n")
 
 
-def write_cutpro(path: str | os.PathLike, frf: FRF, *, target: str | None = None) -> None:
+def write_cutpro(
+    path: str | os.PathLike, frf: FRF, *, layout: CutProLayout = "clean", target: str | None = None
+) -> None:
     """Write a one-response FRF as CutPro ``.frf``: tab-separated Hz, Re, Im of the receptance (m/N).
 
+    ``layout="clean"`` writes three columns per line; ``"exporter"`` ends every line in a tab and
+    appends the exporter's column header to the first line (``…\tFreq\tHz\tReal\tm/N\tImag\tReal\t``).
     ``target`` is the file name for messages (when ``path`` is a temporary file).
     """
     _single(frf, target or os.fspath(path), ".frf")
     g = frf.to("receptance")
     h = g.values[0, 0]
+    end = "\t\n" if layout == "exporter" else "\n"
+    lines = [f"{f!r}\t{z.real!r}\t{z.imag!r}" for f, z in zip(g.freq_hz.tolist(), h.tolist())]
+    if layout == "exporter" and lines:
+        lines[0] += "\t" + "\t".join(_EXPORTER_HEADER)
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
-        fh.write("".join(f"{f!r}\t{z.real!r}\t{z.imag!r}\n" for f, z in zip(g.freq_hz.tolist(), h.tolist())))
+        fh.write("".join(line + end for line in lines))

@@ -36,6 +36,7 @@ _CONVENTIONS = ("plus", "minus")
 _SUFFIX_FORMATS: dict[str, FileFormat] = {".uff": "uff", ".unv": "uff", ".csv": "csv", ".frf": "frf"}
 _FORMATS = ("uff", "uff58b", "csv", "frf")
 _FORMS = ("receptance", "mobility", "inertance")
+_LAYOUTS = ("clean", "exporter")
 
 
 def _format(path: str | os.PathLike, format: FileFormat | None) -> FileFormat:
@@ -154,7 +155,8 @@ def load_frf(
         stored, layout = _columns.read_csv(path)
         notes.extend(layout)
     elif fmt == "frf":
-        stored = _columns.read_cutpro(path)
+        stored, layout = _columns.read_cutpro(path)
+        notes.extend(layout)
     else:
         stored = uff.read_uff(path)
     if convention is None:
@@ -213,7 +215,13 @@ def read_frf(
     return load_frf(path, format=format, form=form, convention=convention).frf
 
 
-def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = None) -> None:
+def write_frf(
+    path: str | os.PathLike,
+    frf: FRF,
+    *,
+    format: FileFormat | None = None,
+    layout: _columns.CutProLayout = "clean",
+) -> None:
     """Write ``frf`` to ``path`` in its own form (``.frf`` always holds a receptance).
 
     ``format`` defaults to the suffix's; ``"uff58b"`` writes binary UFF.  CSV and ``.frf`` hold
@@ -230,15 +238,23 @@ def write_frf(path: str | os.PathLike, frf: FRF, *, format: FileFormat | None = 
         The data, in its own form.
     format : {"csv", "frf", "uff", "uff58b"}, optional
         File format; default: from the suffix.
+    layout : {"clean", "exporter"}, optional
+        ``.frf`` only: ``"clean"`` (default) three tab-separated columns; ``"exporter"`` as CutPro
+        exporters write it, every line ending in a tab and the column header with its unit after
+        the numbers of the first line.
     """
     if not isinstance(frf, FRF):
         raise ConfigError(f"frf: expected an FRF, got {type(frf).__name__}")
     if frf.form not in FORM_UNITS:
         raise ConfigError(f"frf: FRF files hold a {', '.join(FORM_UNITS)}; got a dimensionless {frf.form}")
     fmt = _format(path, format)
+    if layout not in _LAYOUTS:
+        raise ConfigError(f"layout: expected one of {list(_LAYOUTS)}, got {layout!r}")
+    if layout != "clean" and fmt != "frf":
+        raise ConfigError(f"layout: {layout!r} is a layout of .frf files; the format is {fmt!r}")
     if fmt == "csv":
         atomic_write(path, lambda tmp: _columns.write_csv(tmp, frf, target=os.fspath(path)))
     elif fmt == "frf":
-        atomic_write(path, lambda tmp: _columns.write_cutpro(tmp, frf, target=os.fspath(path)))
+        atomic_write(path, lambda tmp: _columns.write_cutpro(tmp, frf, layout=layout, target=os.fspath(path)))
     else:
         atomic_write(path, lambda tmp: uff.write_uff(tmp, frf, binary=fmt == "uff58b", target=os.fspath(path)))
