@@ -88,6 +88,16 @@ def test_header_with_extra_trailing_tokens_and_khz(tmp_path):
     assert got.notes == ("read the exporter's layout: header on line 1 after the data, unit mm/N",)
 
 
+def test_units_in_brackets_are_read(tmp_path):
+    path = tmp_path / "brackets.frf"
+    path.write_text(
+        _exporter_text(UNITS["um/N"], "um/N", ("Freq", "[Hz]", "Real", "({unit})", "Imag")), encoding="utf-8"
+    )
+    got = load_frf(path)
+    assert_allclose(got.frf.values[0, 0], TRUTH, rtol=1e-12, atol=0)
+    assert got.notes == ("read the exporter's layout: header on line 1 after the data, unit um/N",)
+
+
 def test_exporter_layout_without_a_unit_is_m_per_n_and_said(tmp_path):
     path = tmp_path / "nounit.frf"
     path.write_text(_exporter_text(TRUTH, "", ("Freq", "Real", "Imag")), encoding="utf-8")

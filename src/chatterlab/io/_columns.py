@@ -381,11 +381,14 @@ def _exporter_header(tokens: list[str], where: str) -> tuple[float, str | None]:
     """The frequency factor to Hz and the FRF unit named by header tokens after the first data line's numbers.
 
     The tokens are column names (``Freq``, ``Real``, ``Imag``), each possibly followed by a unit:
-    ``Hz``/``kHz`` for the frequency, an FRF unit (``mm/N``, ``m/s/N``, ``g/N``, …) for the values.
+    ``Hz``/``kHz`` for the frequency, an FRF unit (``mm/N``, ``m/s/N``, ``g/N``, …) for the values,
+    either possibly in brackets (``(mm/N)``, ``[Hz]``).
     """
     freq_scale, value_unit = 1.0, None
     hertz = parse_unit("Hz")[1]
-    for token in tokens:
+    for cell in tokens:
+        # "(mm/N)" or "[Hz]": a unit in brackets, as some exporters write it after the name
+        token = cell[1:-1] if len(cell) > 2 and cell[0] + cell[-1] in ("()", "[]") else cell
         if _is_number(token):
             raise DataFormatError(f"{where}: expected 3 numbers (frequency in Hz, real, imaginary), then the header")
         if "/" in token:
