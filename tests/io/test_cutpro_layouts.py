@@ -196,3 +196,24 @@ def test_cli_frf_layout_exporter_with_a_csv_out_names_the_flag(tmp_path, capsys)
     err = capsys.readouterr().err
     assert "--frf-layout: 'exporter' is a layout of .frf files" in err
     assert "Traceback" not in err
+
+
+def test_cli_identify_writes_the_exporter_layout(tmp_path, capsys):
+    model = tmp_path / "m.toml"
+    model.write_text(
+        '[structure]\nkind = "modal"\ndirections = ["y"]\n[[structure.modes]]\nfreq_hz = 100.0\nzeta = 0.05\n'
+        "k = 1.0e7\ndirection = [1.0]\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "id.frf"
+    argv = ["identify", "--model", str(model), "--direction", "y", "--max-freq-hz", "200", "--rate", "2000"]
+    code = main([*argv, "--form", "receptance", "--out", str(out), "--frf-layout", "exporter"])
+    assert code == 0, capsys.readouterr().err
+    lines = out.read_text(encoding="utf-8").splitlines()
+    assert lines[0].endswith("\tFreq\tHz\tReal\tm/N\tImag\tReal\t")
+    assert all(line.endswith("\t") for line in lines)
+    got = load_frf(out)
+    assert got.notes == ("read the exporter's layout: header on line 1 after the data, unit m/N",)
+    # the swept-sine estimate near the resonance: |G(f_n)| = 1/(2ζk) = 1e-6 m/N
+    near = (got.frf.freq_hz > 90) & (got.frf.freq_hz < 110)
+    assert_allclose(np.max(np.abs(got.frf.values[0, 0, near])), 1e-6, rtol=0.1, atol=0)
