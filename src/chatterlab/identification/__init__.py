@@ -8,20 +8,25 @@ from chatterlab.identification.modal_fit import (
     StabilizationCriteria,
     fit_modes,
 )
+from chatterlab.identification.tap import Hit, TapTestResult, exponential_window_tau_s, process_tap_test
 from chatterlab.identification.updating import BLimTarget, ModeTarget, UpdateParameter, UpdateResult, update_model
 
 __all__ = [
     "BLimTarget",
     "FRFEstimate",
+    "Hit",
     "ModalFit",
     "ModeTarget",
     "UpdateParameter",
     "PoleStatus",
     "Stabilization",
     "StabilizationCriteria",
+    "TapTestResult",
     "UpdateResult",
     "estimate_frf",
+    "exponential_window_tau_s",
     "fit_modes",
     "identify_swept_sine",
+    "process_tap_test",
     "update_model",
 ]
