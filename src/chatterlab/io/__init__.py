@@ -1,4 +1,4 @@
-"""Files: FRFs (UFF 58/58b, CSV, CutPro ``.frf``) and model files (TOML)."""
+"""Files: FRFs (UFF 58/58b, CSV, CutPro ``.frf``), tap-test time records (UFF 58 type 1, CSV) and model files (TOML)."""
 
 from chatterlab.io.frf_files import (
     Convention,
@@ -10,6 +10,7 @@ from chatterlab.io.frf_files import (
     write_frf,
 )
 from chatterlab.io.model_file import MachineModel, dump_model, load_model, model_data, model_from_dict, model_to_toml
+from chatterlab.io.time_records import TimeChannel, TimeRecords, read_time_records
 from chatterlab.paths import get_path, parse_path, set_path
 
 __all__ = [
@@ -17,6 +18,8 @@ __all__ = [
     "FRFFile",
     "FileFormat",
     "MachineModel",
+    "TimeChannel",
+    "TimeRecords",
     "check_sign_convention",
     "dump_model",
     "get_path",
@@ -27,6 +30,7 @@ __all__ = [
     "model_to_toml",
     "parse_path",
     "read_frf",
+    "read_time_records",
     "set_path",
     "write_frf",
 ]
