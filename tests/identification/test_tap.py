@@ -133,6 +133,12 @@ def test_h1_is_unbiased_by_response_noise_h2_by_force_noise():
     h2 = process_tap_test(force, acc, fs_hz=FS_HZ, estimator="H2")
     far = (h1.frf.freq_hz > 2000) & (h1.frf.freq_hz < 2500)  # off resonance: little signal, low γ²
     assert np.median(h1.coherence[0, far]) < 0.9
+    reliable = h1.reliable_frf(0.8)
+    expected = h1.frf.freq_hz[(h1.coherence[0] >= 0.8) & (h1.frf.freq_hz <= h1.usable_band_hz[1])]
+    assert_allclose(reliable.freq_hz, expected, rtol=0)
+    assert 500.0 in reliable.freq_hz and reliable.freq_hz.size < 0.8 * np.count_nonzero(
+        h1.frf.freq_hz <= h1.usable_band_hz[1]
+    )
     assert np.all(np.abs(h2.frf.values[0, 0]) >= np.abs(h1.frf.values[0, 0]) * (1 - 1e-9))
     ratio_h1 = np.median(
         np.abs(h1.frf.values[0, 0, far]) / np.abs(receptance(h1.frf.freq_hz[far], ONE_MODE, 1 / h1.exp_window_tau_s))
@@ -166,7 +172,9 @@ def test_bad_options_are_named():
         process_tap_test(force, acc[:-1], fs_hz=FS_HZ)
     with pytest.raises(ModelError, match="response_kind: expected one of"):
         process_tap_test(force, acc, fs_hz=FS_HZ, response_kind="strain")
-    with pytest.raises(ModelError, match="exp_decay: expected 0 < exp_decay < 1"):
+    with pytest.raises(
+        ModelError, match=r"exp_decay: expected 0 < exp_decay <= 1 \(1: no exponential window\), got 1.5"
+    ):
         process_tap_test(force, acc, fs_hz=FS_HZ, exp_decay=1.5)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from chatterlab import units
@@ -16,6 +18,7 @@ from chatterlab.cli._common import (
     parse_range,
 )
 from chatterlab.cli._measured import cut_for_measured_frf, read_measured_frf
+from chatterlab.cli.tap import add_processing_options, tap_frf
 from chatterlab.errors import ConfigError
 
 DEFAULT_SPEED_POINTS = 2000
@@ -29,6 +32,7 @@ FLAGS = {
     "point": "--point",
     "source": "--frf/--model",
     "system": "--model",
+    "min_coherence": "--min-coherence",
     "; give freq_hz (the frequencies, Hz) to lobes(), or freq_max_hz here": " (a model without resonances has no lobes)",
 }
 
@@ -42,6 +46,10 @@ def register(subparsers) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--frf", metavar="FILE", help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)")
     src.add_argument("--model", metavar="FILE", help="model file (TOML) with a [cut] table")
+    src.add_argument(
+        "--tap", metavar="FILE", help="tap-test time records (as `chatterlab tap FILE`), straight to the lobes"
+    )
+    add_processing_options(p)
     p.add_argument(
         "--convention",
         choices=("plus", "minus"),
@@ -95,13 +103,15 @@ def register(subparsers) -> None:
     p.add_argument("--json-full", action="store_true", help="with --json: every lobe at every frequency")
     p.add_argument("--csv", metavar="OUT", help="write the envelope as CSV")
     p.add_argument("--plot", metavar="OUT.png", help="write the lobe diagram figure")
-    file_options(p, inputs=("--frf", "--model"), outputs={"--json": "text", "--csv": "text", "--plot": "binary"})
+    file_options(
+        p, inputs=("--frf", "--model", "--tap"), outputs={"--json": "text", "--csv": "text", "--plot": "binary"}
+    )
     p.set_defaults(run=run)
 
 
 def _cut_for_frf(args, measured):
     if args.c0 is None:
-        raise ConfigError("--c0: the cutting force constant (N/m²) is required with --frf")
+        raise ConfigError("--c0: the cutting force constant (N/m²) is required with --frf and --tap")
     return cut_for_measured_frf(
         measured,
         c0=args.c0,
@@ -109,7 +119,7 @@ def _cut_for_frf(args, measured):
         beta_deg=args.beta,
         normal=args.normal,
         tangent=args.tangent,
-        source=args.frf,
+        source=args.frf or args.tap,
     )
 
 
@@ -143,6 +153,10 @@ def run(args) -> int:
     if args.frf:
         args.progress("reading the FRF")
         source = read_measured_frf(args.frf, convention=args.convention)
+        cut, point = _cut_for_frf(args, source), None
+    elif args.tap:
+        args.progress("processing the tap test")
+        source = tap_frf(args.tap, args, out=sys.stderr).reliable_frf(args.min_coherence)
         cut, point = _cut_for_frf(args, source), None
     else:
         args.progress("building the model")

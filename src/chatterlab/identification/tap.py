@@ -92,7 +92,7 @@ def exponential_window_tau_s(record_s: float, exp_decay: float) -> float:
     """
     record_s = v.positive_scalar(record_s, "record_s", "s")
     if not 0.0 < exp_decay < 1.0:
-        raise ModelError(f"exp_decay: expected 0 < exp_decay < 1 (1 = no window: give None), got {exp_decay!r}")
+        raise ModelError(f"exp_decay: expected 0 < exp_decay < 1 (a window that decays), got {exp_decay!r}")
     return record_s / float(np.log(1.0 / exp_decay))
 
 
@@ -182,6 +182,26 @@ class TapTestResult:
         return dataclasses.replace(
             fit, poles=poles, freq_hz=np.abs(poles) / (2 * np.pi), zeta=-poles.real / np.abs(poles)
         )
+
+    def reliable_frf(self, min_coherence: float = 0.8) -> FRF:
+        """:attr:`frf` within the usable band, at the frequencies where every channel's γ² ≥ ``min_coherence``.
+
+        Parameters
+        ----------
+        min_coherence : float
+            Lowest coherence γ² kept, dimensionless in [0, 1]; 0 keeps the whole usable band.
+        """
+        if not 0.0 <= min_coherence <= 1.0:
+            raise ModelError(f"min_coherence: expected a coherence 0 … 1, got {min_coherence!r}")
+        f = self.frf.freq_hz
+        lo, hi = self.usable_band_hz
+        keep = (f >= lo) & (f <= hi) & np.all(self.coherence >= min_coherence, axis=0)
+        if np.count_nonzero(keep) < 2:
+            raise ModelError(
+                f"reliable_frf: fewer than 2 frequencies in the usable band {lo:.0f}–{hi:.0f} Hz have coherence "
+                f">= {min_coherence:g}"
+            )
+        return FRF(f[keep], self.frf.values[..., keep], self.frf.form, self.frf.outputs, self.frf.inputs)
 
     def to_dict(self) -> dict:
         """Plain-data form (JSON-ready)."""
@@ -278,7 +298,7 @@ def _flat_top(x: np.ndarray) -> bool:
     return bool(runs.size and runs.max() >= _FLAT_TOP_SAMPLES)
 
 
-def _rejection(force: np.ndarray, responses: np.ndarray, trigger_n: float, overload_n: float | None) -> str:
+def _rejection(force: np.ndarray, responses: np.ndarray, trigger_n: float, overload_n: float | None, fs: float) -> str:
     """Why a hit record is rejected ("" when it is good)."""
     if force.max() < trigger_n:
         return f"no hit: the force stays below the trigger level {trigger_n:.4g} N"
@@ -292,7 +312,8 @@ def _rejection(force: np.ndarray, responses: np.ndarray, trigger_n: float, overl
     _, end = _pulse(force)
     again = np.flatnonzero(force[end:] >= trigger_n)
     if again.size:
-        return f"double hit: a second pulse {again[0] + end - int(np.argmax(force))} samples after the peak"
+        after_ms = (again[0] + end - int(np.argmax(force))) / fs * 1e3
+        return f"double hit: a second pulse reaches the trigger level {after_ms:.3g} ms after the first peak"
     return ""
 
 
@@ -354,7 +375,7 @@ def process_tap_test(
         Record length per hit, s (continuous record only; records given per hit keep their length).
         The frequency resolution is ``1/record_s`` Hz.
     exp_decay : float or None
-        Exponential-window value at the record end, dimensionless in (0, 1); None: no exponential window.
+        Exponential-window value at the record end, dimensionless in (0, 1]; 1 or None: no exponential window.
     overload_n : float, optional
         Full scale of the force channel, N: a hit reaching it is rejected.
     estimator : {"H1", "H2"}
@@ -409,7 +430,9 @@ def process_tap_test(
     else:
         n_pre, n_rec = 0, f_data.shape[1]
         segments = [(i, i) for i in range(f_data.shape[0])]
-    tau = None if exp_decay is None else exponential_window_tau_s(n_rec / fs, exp_decay)
+    if exp_decay is not None and not 0.0 < exp_decay <= 1.0:
+        raise ModelError(f"exp_decay: expected 0 < exp_decay <= 1 (1: no exponential window), got {exp_decay!r}")
+    tau = None if exp_decay in (None, 1.0) else exponential_window_tau_s(n_rec / fs, float(exp_decay))
     exp_window = np.ones(n_rec) if tau is None else np.exp(-np.arange(n_rec) / fs / tau)
 
     hits: list[Hit] = []
@@ -421,7 +444,7 @@ def process_tap_test(
         if f_data.ndim == 1 and (start < 0 or f_rec.size < n_rec):
             reason = "incomplete: the record runs past the " + ("start" if start < 0 else "end") + " of the data"
         else:
-            reason = _rejection(f_rec, x_rec, trigger, overload_n)
+            reason = _rejection(f_rec, x_rec, trigger, overload_n, fs)
         hits.append(Hit(int(start), trig_at / fs, float(f_rec.max()), not reason, reason))
         if reason:
             continue
