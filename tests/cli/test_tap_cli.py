@@ -105,3 +105,15 @@ def test_tap_errors_name_the_flag_or_file(tap_uff, tmp_path, capsys):
     args = ["lobes", "--tap", str(tap_uff), "--c0", "2e9", "--speed-rpm", "2000:20000", "--min-coherence", "1.5"]
     assert main(args) == 2
     assert "--min-coherence: expected a coherence 0 … 1" in capsys.readouterr().err
+
+
+def test_fit_takes_the_tap_frf(tap_uff, tmp_path, capsys):
+    out = tmp_path / "tool.uff"
+    assert main(["tap", str(tap_uff), "--out", str(out), "--trigger", "50N", "--exp-decay", "1"]) == 0
+    capsys.readouterr()
+    assert main(["fit", "--frf", str(out), "--range-hz", "300:800", "--modes", "1"]) == 0
+    row = next(line.split() for line in capsys.readouterr().out.splitlines() if line.strip().startswith("1 "))
+    f_n, zeta_pct, k = float(row[1]), float(row[3]), float(row[4])
+    assert_allclose(f_n, F_N, rtol=1e-3)
+    assert_allclose(zeta_pct / 100, ZETA, rtol=0.03)
+    assert_allclose(k, K, rtol=0.02)
