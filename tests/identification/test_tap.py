@@ -194,3 +194,15 @@ def test_to_dict_and_plot():
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+def test_clipped_response_and_incomplete_record_are_rejected():
+    force, acc = tap_record(
+        ONE_MODE, [(0.1, 0.3e-3, 500.0), (0.6, 0.3e-3, 500.0), (0.9, 0.3e-3, 500.0)], duration_s=1.0
+    )
+    second = slice(round(0.6 * FS_HZ), round(0.85 * FS_HZ))
+    acc[second] = np.clip(acc[second], -0.5 * np.abs(acc).max(), 0.5 * np.abs(acc).max())  # accelerometer saturated
+    result = process_tap_test(force, acc, fs_hz=FS_HZ, record_s=0.25, trigger_n=50.0)
+    assert [h.accepted for h in result.hits] == [True, False, False]
+    assert result.hits[1].reason == "overload: response channel 1 is clipped (flat top)"
+    assert result.hits[2].reason == "incomplete: the record runs past the end of the data"
