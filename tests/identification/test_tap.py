@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -129,8 +131,8 @@ def test_h1_is_unbiased_by_response_noise_h2_by_force_noise():
     f0 = 500.0
     # response noise: H1 right at resonance, H2 biased upward (|H2| ≥ |H1| always)
     force, acc = tap_record(ONE_MODE, hits, duration_s=3.7, response_noise=0.2, seed=3)
-    h1 = process_tap_test(force, acc, fs_hz=FS_HZ, estimator="H1")
-    h2 = process_tap_test(force, acc, fs_hz=FS_HZ, estimator="H2")
+    h1 = process_tap_test(force, acc, fs_hz=FS_HZ, estimator="H1", exp_decay=0.1)
+    h2 = process_tap_test(force, acc, fs_hz=FS_HZ, estimator="H2", exp_decay=0.1)
     far = (h1.frf.freq_hz > 2000) & (h1.frf.freq_hz < 2500)  # off resonance: little signal, low γ²
     assert np.median(h1.coherence[0, far]) < 0.9
     reliable = h1.reliable_frf(0.8)
@@ -156,7 +158,7 @@ def test_per_record_input_velocity_to_mobility_and_no_hit_message():
     records = [tap_record(ONE_MODE, hits, duration_s=0.25, kind="velocity", seed=s) for s in range(3)]
     force = np.array([r[0] for r in records])
     vel = np.array([r[1] for r in records])[None]
-    result = process_tap_test(force, vel, fs_hz=FS_HZ, response_kind="velocity", form="mobility")
+    result = process_tap_test(force, vel, fs_hz=FS_HZ, response_kind="velocity", form="mobility", exp_decay=0.1)
     assert len(result.accepted) == 3 and result.frf.form == "mobility"
     f = result.frf.freq_hz
     sel = (f > 400) & (f < 600)
@@ -184,7 +186,7 @@ def test_to_dict_and_plot():
     force, acc = tap_record(
         ONE_MODE, [(0.1, 0.3e-3, 500.0), (0.6, 0.3e-3, 500.0), (0.62, 0.3e-3, 200.0)], duration_s=1.0
     )
-    result = process_tap_test(force, acc, fs_hz=FS_HZ, trigger_n=50.0)
+    result = process_tap_test(force, acc, fs_hz=FS_HZ, trigger_n=50.0, exp_decay=0.1)
     data = json.loads(json.dumps(result.to_dict()))
     assert [h["accepted"] for h in data["hits"]] == [True, False]
     assert data["hits"][1]["reason"].startswith("double hit")
@@ -202,7 +204,19 @@ def test_clipped_response_and_incomplete_record_are_rejected():
     )
     second = slice(round(0.6 * FS_HZ), round(0.85 * FS_HZ))
     acc[second] = np.clip(acc[second], -0.5 * np.abs(acc).max(), 0.5 * np.abs(acc).max())  # accelerometer saturated
-    result = process_tap_test(force, acc, fs_hz=FS_HZ, record_s=0.25, trigger_n=50.0)
+    result = process_tap_test(force, acc, fs_hz=FS_HZ, record_s=0.25, trigger_n=50.0, exp_decay=0.1)
     assert [h.accepted for h in result.hits] == [True, False, False]
     assert result.hits[1].reason == "overload: response channel 1 is clipped (flat top)"
     assert result.hits[2].reason == "incomplete: the record runs past the end of the data"
+
+
+def test_no_exponential_window_by_default_and_a_warning_when_the_response_rings():
+    # ζ = 3 % at 500 Hz dies out within 0.25 s: no window, and the FRF is the structure's own, no warning.
+    force, acc = tap_record(ONE_MODE, [(0.1, 0.3e-3, 500.0), (0.6, 0.3e-3, 400.0)], duration_s=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = process_tap_test(force, acc, fs_hz=FS_HZ, record_s=0.25)
+    assert result.exp_window_tau_s is None
+    # A record too short for the response to die out is said.
+    with pytest.warns(UserWarning, match=r"the response still rings at the end of the 0\.01 s record"):
+        process_tap_test(force, acc, fs_hz=FS_HZ, record_s=0.01, pretrigger_s=0.001)

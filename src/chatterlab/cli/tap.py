@@ -73,9 +73,10 @@ def add_processing_options(p) -> None:
     p.add_argument(
         "--exp-decay",
         type=float,
-        default=0.1,
+        default=1.0,
         metavar="W",
-        help="exponential window's value at the record end, 0 < W < 1, or 1 for none (default 0.1)",
+        help="exponential window's value at the record end, 0 < W < 1, or 1 for none (default 1: none, so the "
+        "FRF keeps the structure's damping; use one only if the response still rings at the record end)",
     )
     p.add_argument(
         "--overload",

@@ -33,6 +33,7 @@ Testing* (2nd ed., §3.10 and §4.5):
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -338,6 +339,26 @@ def _usable_band(freq_hz: np.ndarray, s_ff: np.ndarray, usable_db: float) -> tup
     return float(freq_hz[0]), float(freq_hz[max(last, 0)])
 
 
+#: Share of a response's peak still there in the last 5 % of the record above which the FRF leaks.
+_LEAKAGE_LEVEL = 0.05
+
+
+def _warn_if_leaking(records: list[np.ndarray], *, record_s: float) -> None:
+    """Warn when a response (n_outputs, n_t) has not died out by the record end: its FFT then leaks."""
+    worst = 0.0
+    for x in records:
+        tail = np.max(np.abs(x[:, -max(1, x.shape[1] // 20) :]), axis=1)
+        peak = np.max(np.abs(x), axis=1)
+        worst = max(worst, float(np.max(tail / np.where(peak > 0, peak, np.inf))))
+    if worst > _LEAKAGE_LEVEL:
+        warnings.warn(
+            f"the response still rings at the end of the {record_s:g} s record ({100 * worst:.0f} % of its peak): "
+            "the FRF leaks; lengthen the record, or use an exponential window (exp_decay; its added damping is "
+            "taken out of a modal fit by corrected_modes)",
+            stacklevel=3,
+        )
+
+
 def process_tap_test(
     force,
     responses,
@@ -347,7 +368,7 @@ def process_tap_test(
     trigger_n: float | None = None,
     pretrigger_s: float = 0.002,
     record_s: float = 0.25,
-    exp_decay: float | None = 0.1,
+    exp_decay: float | None = None,
     overload_n: float | None = None,
     estimator: Literal["H1", "H2"] = "H1",
     form: Form = "receptance",
@@ -375,7 +396,10 @@ def process_tap_test(
         Record length per hit, s (continuous record only; records given per hit keep their length).
         The frequency resolution is ``1/record_s`` Hz.
     exp_decay : float or None
-        Exponential-window value at the record end, dimensionless in (0, 1]; 1 or None: no exponential window.
+        Exponential-window value at the record end, dimensionless in (0, 1]; 1 or None (the default): no
+        exponential window, so the FRF keeps the structure's own damping. Use one only when the response
+        still rings at the record end (a warning says so); the damping it adds is then taken out of a
+        modal fit by :meth:`TapTestResult.corrected_modes`.
     overload_n : float, optional
         Full scale of the force channel, N: a hit reaching it is rejected.
     estimator : {"H1", "H2"}
@@ -437,6 +461,7 @@ def process_tap_test(
 
     hits: list[Hit] = []
     spectra: list[tuple[np.ndarray, np.ndarray]] = []
+    accepted_records: list[tuple[np.ndarray, np.ndarray]] = []  # unwindowed
     force_window_s = (0.0, 0.0)
     for start, where in segments:
         f_rec, x_rec = f_data[where], x_data[:, where]
@@ -455,6 +480,9 @@ def process_tap_test(
         F = np.fft.rfft(f_rec * w_force * exp_window)
         X = np.fft.rfft(x_rec * exp_window, axis=-1)
         spectra.append((F, X))
+        accepted_records.append((f_rec, x_rec))
+    if tau is None:
+        _warn_if_leaking([x for _, x in accepted_records], record_s=n_rec / fs)
     if not spectra:
         listing = "; ".join(str(h) for h in hits) or f"no sample reaches the trigger level {trigger:.4g} N"
         raise ModelError(f"process_tap_test: no hit accepted ({listing})")
