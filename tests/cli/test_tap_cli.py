@@ -82,6 +82,11 @@ def test_tap_writes_the_frf_and_says_the_hits(tap_uff, tmp_path, capsys):
     sel = (frf.freq_hz > 400) & (frf.freq_hz < 600)
     ref = receptance(frf.freq_hz[sel], 1 / tau)
     assert_allclose(frf.values[0, 0, sel], ref, rtol=0.02, atol=0.02 * np.abs(ref).max())
+    # the CSV carries the estimate's coherence as a fourth column, ≥ --min-coherence (0.8) where kept
+    table = np.loadtxt(out, delimiter=",", comments="#", skiprows=3)
+    assert table.shape == (frf.freq_hz.size, 4)
+    assert_allclose(table[:, 0], frf.freq_hz, rtol=1e-15)
+    assert np.all((table[:, 3] >= 0.8) & (table[:, 3] <= 1.0 + 1e-12))
 
 
 def test_lobes_straight_from_the_tap_file(tap_uff, capsys):

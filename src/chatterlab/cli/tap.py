@@ -138,7 +138,10 @@ def run(args) -> int:
 
     result = tap_frf(args.file, args, form=args.form)
     kept = result.reliable_frf(args.min_coherence)
-    args.outputs.write("--out", lambda path: write_frf(path, kept))
+    mask = result.reliable(args.min_coherence)
+    # A CSV of one response carries its coherence as a fourth column; other formats hold the FRF.
+    coherence = result.coherence[0, mask] if args.out.lower().endswith(".csv") and kept.values.shape[0] == 1 else None
+    args.outputs.write("--out", lambda path: write_frf(path, kept, coherence=coherence))
     print(f"{kept!r} (usable band, γ² >= {args.min_coherence:g}) → {args.out}")
     if args.plot:
         import matplotlib

@@ -192,6 +192,18 @@ class TapTestResult:
         min_coherence : float
             Lowest coherence γ² kept, dimensionless in [0, 1]; 0 keeps the whole usable band.
         """
+        keep = self.reliable(min_coherence)
+        f = self.frf.freq_hz
+        return FRF(f[keep], self.frf.values[..., keep], self.frf.form, self.frf.outputs, self.frf.inputs)
+
+    def reliable(self, min_coherence: float = 0.8) -> np.ndarray:
+        """Mask, shape (n_freq,), of the frequencies of :meth:`reliable_frf` (usable band, γ² ≥ ``min_coherence``).
+
+        Parameters
+        ----------
+        min_coherence : float
+            Lowest coherence γ² kept, dimensionless in [0, 1]; 0 keeps the whole usable band.
+        """
         if not 0.0 <= min_coherence <= 1.0:
             raise ModelError(f"min_coherence: expected a coherence 0 … 1, got {min_coherence!r}")
         f = self.frf.freq_hz
@@ -202,7 +214,7 @@ class TapTestResult:
                 f"reliable_frf: fewer than 2 frequencies in the usable band {lo:.0f}–{hi:.0f} Hz have coherence "
                 f">= {min_coherence:g}"
             )
-        return FRF(f[keep], self.frf.values[..., keep], self.frf.form, self.frf.outputs, self.frf.inputs)
+        return keep
 
     def to_dict(self) -> dict:
         """Plain-data form (JSON-ready)."""

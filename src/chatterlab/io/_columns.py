@@ -475,15 +475,25 @@ def _single(frf: FRF, target: str, what: str) -> np.ndarray:
     return frf.values[0, 0]
 
 
-def write_csv(path: str | os.PathLike, frf: FRF, *, target: str | None = None) -> None:
+def write_csv(path: str | os.PathLike, frf: FRF, *, coherence=None, target: str | None = None) -> None:
     """Write a one-response FRF as CSV in its own form and SI unit, values to 17 digits.
 
-    ``target`` is the file name for messages (when ``path`` is a temporary file).
+    ``coherence`` (shape (n_freq,), optional) adds a fourth column ``coherence``; ``target`` is the
+    file name for messages (when ``path`` is a temporary file).
     """
-    h = _single(frf, target or os.fspath(path), "CSV")
+    where = target or os.fspath(path)
+    h = _single(frf, where, "CSV")
     names = f"# output={shlex.quote(frf.outputs[0])} input={shlex.quote(frf.inputs[0])}"
-    head = [f"# form={frf.form} unit={frf.unit}", names, "freq_hz,re,im"]
-    body = (f"{f!r},{z.real!r},{z.imag!r}" for f, z in zip(frf.freq_hz.tolist(), h.tolist()))
+    rows = [f"{f!r},{z.real!r},{z.imag!r}" for f, z in zip(frf.freq_hz.tolist(), h.tolist())]
+    header = "freq_hz,re,im"
+    if coherence is not None:
+        gamma2 = np.asarray(coherence, dtype=float).reshape(-1)
+        if gamma2.shape != frf.freq_hz.shape or not np.all((gamma2 >= 0) & (gamma2 <= 1 + 1e-12)):
+            raise DataFormatError(f"{where}: coherence: expected {frf.freq_hz.size} values 0 … 1")
+        header += ",coherence"
+        rows = [f"{row},{g!r}" for row, g in zip(rows, gamma2.tolist())]
+    head = [f"# form={frf.form} unit={frf.unit}", names, header]
+    body = rows
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("\n".join([*head, *body]) + "\n")
 

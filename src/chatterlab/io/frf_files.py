@@ -221,6 +221,7 @@ def write_frf(
     *,
     format: FileFormat | None = None,
     layout: _columns.CutProLayout = "clean",
+    coherence=None,
 ) -> None:
     """Write ``frf`` to ``path`` in its own form (``.frf`` always holds a receptance).
 
@@ -242,6 +243,9 @@ def write_frf(
         ``.frf`` only: ``"clean"`` (default) three tab-separated columns; ``"exporter"`` as CutPro
         exporters write it, every line ending in a tab and the column header with its unit after
         the numbers of the first line.
+    coherence : array_like, shape (n_freq,), optional
+        CSV only: the coherence γ² (dimensionless, 0 … 1) of the estimate, written as a fourth
+        column ``coherence`` (readers of the three FRF columns ignore it).
     """
     if not isinstance(frf, FRF):
         raise ConfigError(f"frf: expected an FRF, got {type(frf).__name__}")
@@ -252,8 +256,10 @@ def write_frf(
         raise ConfigError(f"layout: expected one of {list(_LAYOUTS)}, got {layout!r}")
     if layout != "clean" and fmt != "frf":
         raise ConfigError(f"layout: {layout!r} is a layout of .frf files; the format is {fmt!r}")
+    if coherence is not None and fmt != "csv":
+        raise ConfigError(f"coherence: written to CSV files only; the format is {fmt!r}")
     if fmt == "csv":
-        atomic_write(path, lambda tmp: _columns.write_csv(tmp, frf, target=os.fspath(path)))
+        atomic_write(path, lambda tmp: _columns.write_csv(tmp, frf, coherence=coherence, target=os.fspath(path)))
     elif fmt == "frf":
         atomic_write(path, lambda tmp: _columns.write_cutpro(tmp, frf, layout=layout, target=os.fspath(path)))
     else:
