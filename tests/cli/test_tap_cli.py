@@ -68,7 +68,10 @@ def tap_uff(tmp_path):
 
 def test_tap_writes_the_frf_and_says_the_hits(tap_uff, tmp_path, capsys):
     out, png = tmp_path / "frf.csv", tmp_path / "hits.png"
-    assert main(["tap", str(tap_uff), "--out", str(out), "--plot", str(png), "--trigger", "50N", "--exp-decay", "0.1"]) == 0
+    assert (
+        main(["tap", str(tap_uff), "--out", str(out), "--plot", str(png), "--trigger", "50N", "--exp-decay", "0.1"])
+        == 0
+    )
     text = capsys.readouterr().out
     assert len(re.findall(r"accepted", text)) == 3
     assert re.search(
