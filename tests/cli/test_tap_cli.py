@@ -10,6 +10,7 @@ from numpy.testing import assert_allclose
 
 from chatterlab.cli import main
 from chatterlab.io import read_frf
+from uff_time_records import time_set, write_uff
 
 pyuff = pytest.importorskip("pyuff")
 
@@ -41,29 +42,10 @@ def tap_uff(tmp_path):
     force = force[:n] + 0.5 * rng.standard_normal(n)
     acc = acc + 1e-3 * np.abs(acc).max() * rng.standard_normal(n)
     dsets = [
-        {
-            "type": 58,
-            "binary": 1,
-            "func_type": 1,
-            "rsp_node": node,
-            "rsp_dir": 3,
-            "ref_node": 1,
-            "ref_dir": 3,
-            "abscissa_spacing": 1,
-            "abscissa_spec_data_type": 17,
-            "abscissa_axis_units_lab": "s",
-            "ordinate_spec_data_type": code,
-            "ordinate_axis_units_lab": unit,
-            "orddenom_spec_data_type": 0,
-            "x": np.arange(n) / FS_HZ,
-            "data": data,
-        }
+        time_set(node, 3, code, unit, data, dt_s=1 / FS_HZ, binary=1)
         for node, code, unit, data in [(1, 13, "N", force), (2, 12, "g", acc / G_SI)]
     ]
-    path = tmp_path / "tap.uff"
-    path.write_text("", encoding="utf-8")
-    pyuff.UFF(str(path)).write_sets(dsets, mode="add")
-    return path
+    return write_uff(tmp_path / "tap.uff", dsets)
 
 
 def test_tap_writes_the_frf_and_says_the_hits(tap_uff, tmp_path, capsys):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+import uff_time_records
 from chatterlab.errors import DataFormatError
 from chatterlab.io import read_time_records
 
@@ -14,31 +15,11 @@ pyuff = pytest.importorskip("pyuff")
 FS_HZ = 3200.0
 
 
-def time_set(node, direction, code, unit, data, *, func_type=1, binary=0, dt_s=1 / FS_HZ):
-    return {
-        "type": 58,
-        "binary": binary,
-        "func_type": func_type,
-        "rsp_node": node,
-        "rsp_dir": direction,
-        "ref_node": 1,
-        "ref_dir": 3,
-        "abscissa_spacing": 1,
-        "abscissa_spec_data_type": 17,
-        "abscissa_axis_units_lab": "s",
-        "ordinate_spec_data_type": code,
-        "ordinate_axis_units_lab": unit,
-        "orddenom_spec_data_type": 0,
-        "x": np.arange(len(data)) * dt_s,
-        "data": np.asarray(data, dtype=float),
-    }
+def time_set(*args, **kwargs):
+    return uff_time_records.time_set(*args, dt_s=1 / FS_HZ, **kwargs)
 
 
-def write(path, dsets):
-    with open(path, "w", encoding="utf-8"):
-        pass
-    pyuff.UFF(str(path)).write_sets(dsets, mode="add")
-    return path
+write = uff_time_records.write_uff
 
 
 @pytest.mark.parametrize("binary", [0, 1])

@@ -117,24 +117,29 @@ def test_interrupted_study_resumes_without_losing_or_repeating_points(write_stud
     assert_array_equal(final.seconds[done], first.seconds[done])  # finished points were not recomputed
 
 
-def test_killed_process_resumes(write_study, tmp_path, closed_form_b_lim_min):
-    """SIGKILL the `chatterlab sweep` process once it has stored points; the store resumes."""
-    sweep_file = write_study(STUDY.format(n_zeta=200))
-    out = tmp_path / "out"
-    cmd = [
+def _sweep_command(study, out, *, workers: int, batch_size: int) -> list[str]:
+    """``chatterlab sweep`` as a separate process, quiet, for the tests that kill it."""
+    return [
         sys.executable,
         "-m",
         "chatterlab.cli",
         "sweep",
-        str(sweep_file),
+        str(study),
         "--out",
         str(out),
         "--workers",
-        "0",
+        str(workers),
         "--batch-size",
-        "20",
+        str(batch_size),
         "--quiet",
     ]
+
+
+def test_killed_process_resumes(write_study, tmp_path, closed_form_b_lim_min):
+    """SIGKILL the `chatterlab sweep` process once it has stored points; the store resumes."""
+    sweep_file = write_study(STUDY.format(n_zeta=200))
+    out = tmp_path / "out"
+    cmd = _sweep_command(sweep_file, out, workers=0, batch_size=20)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     finished = 0
     deadline = time.monotonic() + 60
@@ -286,20 +291,7 @@ def test_killed_runner_takes_its_local_workers_with_it(write_study, tmp_path):
     psutil = pytest.importorskip("psutil")
     sweep_file = write_study(STUDY.format(n_zeta=400))
     out = tmp_path / "out"
-    cmd = [
-        sys.executable,
-        "-m",
-        "chatterlab.cli",
-        "sweep",
-        str(sweep_file),
-        "--out",
-        str(out),
-        "--workers",
-        "2",
-        "--batch-size",
-        "5",
-        "--quiet",
-    ]
+    cmd = _sweep_command(sweep_file, out, workers=2, batch_size=5)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     runner = psutil.Process(proc.pid)
     workers, finished = [], 0

@@ -16,6 +16,7 @@ from chatterlab._files import OutputKind, OutputSet
 from chatterlab.errors import ConfigError
 
 __all__ = [
+    "add_frf_layout_option",
     "parse_range",
     "file_options",
     "json_text",
@@ -197,6 +198,17 @@ def positive_option(value: float | None, flag: str, unit: str, *, allow_zero: bo
     if not ok:
         raise ConfigError(f"{flag}: expected a number {'>=' if allow_zero else '>'} 0 {unit}, got {value:g}")
     return value
+
+
+def add_frf_layout_option(parser) -> None:
+    """``--frf-layout clean|exporter``: the layout of a ``.frf`` file the command writes."""
+    parser.add_argument(
+        "--frf-layout",
+        choices=("clean", "exporter"),
+        default="clean",
+        help="layout of a .frf --out: clean three columns (default) or as CutPro exporters write it "
+        "(header after the first line's numbers, lines ending in a tab)",
+    )
 
 
 def add_drive_options(parser) -> None:

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from chatterlab import units
-from chatterlab.cli._common import add_drive_options, check_channels, file_options, load_system, parse_range
+from chatterlab.cli._common import (
+    add_drive_options,
+    add_frf_layout_option,
+    check_channels,
+    file_options,
+    load_system,
+    parse_range,
+)
 from chatterlab.errors import ConfigError
 
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
@@ -42,13 +49,7 @@ def register(subparsers) -> None:
         "point, else its first direction; all its directions for UFF)",
     )
     p.add_argument("--input", metavar="CHANNEL", action="append", help="force channel (as --output)")
-    p.add_argument(
-        "--frf-layout",
-        choices=("clean", "exporter"),
-        default="clean",
-        help="layout of a .frf --out: clean three columns (default) or as CutPro exporters write it "
-        "(header after the first line's numbers, lines ending in a tab)",
-    )
+    add_frf_layout_option(p)
     add_drive_options(p)
     file_options(p, inputs=("--model",), outputs={"--out": "binary"})
     p.set_defaults(run=run)

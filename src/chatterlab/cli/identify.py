@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from chatterlab import units
-from chatterlab.cli._common import add_drive_options, check_channels, file_options, load_system, model_point
+from chatterlab.cli._common import (
+    add_drive_options,
+    add_frf_layout_option,
+    check_channels,
+    file_options,
+    load_system,
+    model_point,
+)
 
 #: API names in messages → the flags that set them (docs/conventions.md, "Errors").
 FLAGS = {
@@ -66,13 +73,7 @@ def register(subparsers) -> None:
         help="time step, s (default 1/(20·max freq))",
     )
     p.add_argument("--out", metavar="FILE", help="write the estimated FRF (.csv, .frf, .uff)")
-    p.add_argument(
-        "--frf-layout",
-        choices=("clean", "exporter"),
-        default="clean",
-        help="layout of a .frf --out: clean three columns (default) or as CutPro exporters write it "
-        "(header after the first line's numbers, lines ending in a tab)",
-    )
+    add_frf_layout_option(p)
     add_drive_options(p)
     file_options(p, inputs=("--model",), outputs={"--out": "binary"})
     p.set_defaults(run=run)
