@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint browser bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -23,7 +23,11 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check src tests benchmarks examples
 	$(VENV)/bin/mypy
 
-test: lint
+# The browser tests need the distribution's Chromium; the script installs it when it is missing.
+browser:
+	bash scripts/install-chromium.sh
+
+test: lint browser
 	MPLBACKEND=Agg $(PY) -m pytest -q
 
 bench: $(STAMP)
