@@ -1,5 +1,5 @@
 """The cutting process: orthogonal cut, oriented FRF, limit width, speed equation, lobes (eqs. 1–8),
-the minimum limit width b_lim,min, and the exact characteristic roots of the regenerative delay equation."""
+the minimum limit width b_lim,min, milling (cutter, cut, directional coefficients), and the exact characteristic roots of the regenerative delay equation."""
 
 from chatterlab.process._grid import frequency_grid
 from chatterlab.process.cut import OrthogonalCut
@@ -12,6 +12,7 @@ from chatterlab.process.delay import (
 from chatterlab.process.diagram import Lobe, LobeDiagram
 from chatterlab.process.limit import b_lim, lobe_speed_rpm, phase_shift
 from chatterlab.process.lobes import lobes, oriented_receptance, speed_grid
+from chatterlab.process.milling import MillingCut, MillingTool
 from chatterlab.process.minimum import b_lim_min
 from chatterlab.process.stability import is_stable, regenerative_loop
 
@@ -19,6 +20,8 @@ __all__ = [
     "CharacteristicRoots",
     "Lobe",
     "LobeDiagram",
+    "MillingCut",
+    "MillingTool",
     "OrthogonalCut",
     "b_lim",
     "b_lim_min",
