@@ -306,6 +306,8 @@ _DOCTESTED = [
     "chatterlab.dynamics.modes",
     "chatterlab.identification.fit_modes",
     "chatterlab.identification.estimate_frf",
+    "chatterlab.why.why",
+    "chatterlab.why.limiting_mode",
 ]
 
 

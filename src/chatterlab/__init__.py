@@ -1,7 +1,7 @@
 """chatterlab — regenerative chatter of machine tools before the cut.
 
 Layers (lower never imports higher, checked by ``tests/test_imports.py``): ``dynamics`` → ``fe`` →
-``mechanics``/``drive``/``process`` → ``simulation``/``machine`` → ``identification``/``io`` →
+``mechanics``/``drive``/``process`` → ``simulation``/``machine`` → ``why`` → ``identification``/``io`` →
 ``models`` → ``studies``/``report`` → ``cli``.
 
 ``machine`` holds the one machine type (``Machine``) and the registry of model-file formats, which
@@ -29,6 +29,7 @@ _EXPORTS = {
     "simulate_chatter": "chatterlab.simulation",
     "fit_modes": "chatterlab.identification",
     "estimate_frf": "chatterlab.identification",
+    "why": "chatterlab.why",
 }
 
 __all__ = [  # the keys of _EXPORTS, written out for linters and type checkers
@@ -47,6 +48,7 @@ __all__ = [  # the keys of _EXPORTS, written out for linters and type checkers
     "simulate_chatter",
     "fit_modes",
     "estimate_frf",
+    "why",
 ]
 
 # The same names for type checkers and editors; ``typing.TYPE_CHECKING`` would import typing (~20 ms).
@@ -61,6 +63,7 @@ if TYPE_CHECKING:
     from chatterlab.process.lobes import lobes
     from chatterlab.simulation import simulate_chatter
     from chatterlab.simulation.simulate import simulate
+    from chatterlab.why import why
 
 
 def __getattr__(name: str):

@@ -6,7 +6,7 @@ equations of motion of eq. 12 for the time domain.  See ``docs/mechanics.md``.
 """
 
 from chatterlab.mechanics._kinematics import Pose, rotation_with_z
-from chatterlab.mechanics.assembly import Assembly, AssemblySummary, Equations, Marker
+from chatterlab.mechanics.assembly import Assembly, AssemblySummary, ElementMatrices, Equations, Marker
 from chatterlab.mechanics.bodies import FRAME, FlexibleBody, Frame, RigidBody
 from chatterlab.mechanics.connectors import (
     PAPER_D_PER_K_AXIAL,
@@ -43,6 +43,7 @@ __all__ = [
     "Bushing",
     "Cylindrical",
     "Damper",
+    "ElementMatrices",
     "Equations",
     "FlexibleBody",
     "Frame",

@@ -34,7 +34,7 @@ from chatterlab.mechanics.bodies import FRAME, FlexibleBody, Frame, RigidBody
 from chatterlab.mechanics.connectors import Bushing, SpringDamper, TorsionSpring
 from chatterlab.mechanics.joints import Joint
 
-__all__ = ["Marker", "Assembly", "Equations", "AssemblySummary"]
+__all__ = ["Marker", "Assembly", "Equations", "AssemblySummary", "ElementMatrices"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,6 +252,33 @@ class AssemblySummary:
         return "\n".join(lines)
 
 
+@dataclass(frozen=True, eq=False)
+class ElementMatrices:
+    """One body's or connector's share of the linearized ``M``, ``D``, ``K`` (see :meth:`Assembly.element_matrices`).
+
+    Parameters
+    ----------
+    name : str
+        The body or connector name (a machine element's parts are ``"<element>.<part>"``).
+    kind : str
+        ``"rigid body"``, ``"flexible body"`` or the connector class (``"SpringDamper"``, ``"Bushing"``…).
+    element : str or None
+        The machine element (:class:`BallScrew`, :class:`DovetailSlide`) the part belongs to, if any.
+    dofs : tuple of str
+        Labels of the rows and columns (the DOFs of :meth:`Assembly.linearize`).
+    M, D, K : ndarray, shape (n_dof, n_dof)
+        Its mass (kg), damping (N·s/m) and stiffness (N/m) in the DOFs of :meth:`Assembly.linearize`.
+    """
+
+    name: str
+    kind: str
+    element: str | None
+    dofs: tuple[str, ...]
+    M: np.ndarray
+    D: np.ndarray
+    K: np.ndarray
+
+
 Body = RigidBody | FlexibleBody | Frame
 _Connector = SpringDamper | TorsionSpring | Bushing
 
@@ -457,6 +484,38 @@ class Assembly:
             name: Point(name, marker.directions, (N.T @ eq.points[name].T).T) for name, marker in self.points.items()
         }
         return Structure(Mr, Dr, Kr, dofs, points)
+
+    def element_matrices(self) -> tuple[ElementMatrices, ...]:
+        """Each body's and connector's ``Nᵀ M_e N``, ``Nᵀ D_e N``, ``Nᵀ K_e N``: they sum to :meth:`linearize`'s.
+
+        Joints are ideal constraints (no stiffness, no work) and have no share.  For energy splits
+        such as ``¼ q̂ᴴ K_e q̂`` per element (:mod:`chatterlab.why`).
+        """
+        with small_blas(len(self._labels)):
+            eq = self.equations()
+            elim = eliminate(eq.J, self._dependency_preference())
+        N, dofs = sp.csr_array(elim.N), tuple(self._labels[k] for k in elim.independent)
+        r = len(self._labels)
+        owner = {part.name: e.name for e in self.elements for group in e.parts() for part in group}
+        out = []
+        for body in self._all_bodies:
+            if not body.coordinates:
+                continue  # the frame
+            start = self._offsets[body.name]
+            s = slice(start, start + len(body.coordinates))
+            full = [np.zeros((r, r)) for _ in range(3)]
+            for target, local in zip(full, body.matrices()):
+                target[s, s] = 0.5 * (local + local.T)
+            kind = "flexible body" if isinstance(body, FlexibleBody) else "rigid body"
+            out.append(ElementMatrices(body.name, kind, owner.get(body.name), dofs, *(_congruence(N, A) for A in full)))
+        for connector in self._all_connectors:
+            W, k, d = connector.terms(self._attach)
+            K_e, D_e = W.T @ k @ W, W.T @ d @ W
+            reduced = [_congruence(N, A) for A in (np.zeros((r, r)), 0.5 * (D_e + D_e.T), 0.5 * (K_e + K_e.T))]
+            out.append(
+                ElementMatrices(connector.name, type(connector).__name__, owner.get(connector.name), dofs, *reduced)
+            )
+        return tuple(out)
 
     # ------------------------------------------------------------------ reporting
     def total_mass(self) -> float:

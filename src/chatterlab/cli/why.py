@@ -1,0 +1,78 @@
+"""``chatterlab why``: which mode and which elements limit the cut (the limiting mode and its energy split)."""
+
+from __future__ import annotations
+
+from chatterlab import units
+from chatterlab.cli._common import add_drive_options, figure_writer, file_options, json_text, load_model_option
+from chatterlab.errors import ConfigError
+
+#: API names in messages → the flags that set them (docs/conventions.md, "Errors").
+FLAGS = {
+    "speed_rpm": "--speed-rpm",
+    "vibration": "--vibration",
+    "point": "--point",
+    "cut": "--model",
+    "system": "--model",
+    "model": "--model",
+}
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "why",
+        help="which mode and which elements limit the cut",
+        description="The limiting mode at b_lim,min (or at --speed-rpm): its share of Re G_y at the chatter "
+        "frequency, its shape, and the strain energy and dissipation of the chatter vibration per element.",
+    )
+    p.add_argument("--model", required=True, metavar="FILE", help="model file (TOML) with a [cut], or cross_slide")
+    p.add_argument(
+        "--speed-rpm",
+        type=units.option(units.SPINDLE_SPEED, "rpm", flag="--speed-rpm"),
+        metavar="N",
+        help="spindle speed, rpm (or with a unit: 50rps): the limit on the lobe envelope there (default: at b_lim,min)",
+    )
+    p.add_argument(
+        "--vibration",
+        choices=("mode", "forced"),
+        default="mode",
+        help="energies of the limiting mode's shape (default) or of the forced response to the cut at the "
+        "chatter frequency (the chatter vibration itself, all modes)",
+    )
+    p.add_argument("--top", type=int, default=5, metavar="N", help="elements listed per table (default 5)")
+    p.add_argument("--point", metavar="NAME", help="tool point of the model (default: the model's)")
+    add_drive_options(p)
+    p.add_argument("--json", metavar="OUT", help="write the result as JSON")
+    p.add_argument("--plot", metavar="DIR", help="write the figures (mode_shape.png, energy.png) into DIR")
+    file_options(p, inputs=("--model",), outputs={"--json": "text", "--plot": "files"})
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from chatterlab.cli._common import integer_option, model_point
+    from chatterlab.why import why
+
+    integer_option(args.top, "--top", minimum=1)
+    if args.speed_rpm is not None and args.speed_rpm <= 0:
+        raise ConfigError(f"--speed-rpm: expected a spindle speed > 0 rpm, got {args.speed_rpm:g}")
+    args.progress("building the model")
+    model = load_model_option(args.model)
+    if model.cut is None:
+        raise ConfigError(f"{args.model}: the model has no [cut] table; add one")
+    args.progress("limiting mode")
+    result = why(
+        model,
+        speed_rpm=args.speed_rpm,
+        point=model_point(model, args.point),
+        with_drive=args.with_drive,
+        vibration=args.vibration,
+    )
+    print(result.format(args.top))
+    if args.json:
+        args.outputs.write_text("--json", json_text(result.to_dict()))
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        for name, figure in result.figures().items():
+            args.outputs.write("--plot", figure_writer(figure), name=name)
+    return 0

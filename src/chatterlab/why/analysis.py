@@ -1,0 +1,160 @@
+"""``why(model)``: which mode and which elements limit the cut, for every kind of model.
+
+A model is a :class:`~chatterlab.machine.Machine` (every model file and built-in model; its cut,
+tool point, drives and assembly are used), a :class:`~chatterlab.mechanics.Assembly`, a
+:class:`~chatterlab.dynamics.Structure` (modal or matrices) or a :class:`~chatterlab.dynamics.StateSpace`
+(the last three with ``cut=``).  The limiting mode comes from :mod:`.limiting_mode`, the energy
+split of the chatter vibration from :mod:`.energy`: per element for an assembly, per DOF for a
+structure without elements, absent for a bare state space (it has no mass or stiffness matrices).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.machine import Machine
+from chatterlab.mechanics import Assembly
+from chatterlab.process import OrthogonalCut
+from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, energy_split
+from chatterlab.why.limiting_mode import _Decomposition, analyse
+from chatterlab.why.result import WhyResult
+
+__all__ = ["why"]
+
+
+def _drive_forces(system: StateSpace, structure: Structure, x_hat: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """``(name, f̂)``: the generalised force on the DOFs of each group of non-structural states.
+
+    The structure's accelerations in the coupled system are ``q'' = A[q'', :] x``; what the
+    structure's own ``−M⁻¹(K q + D q')`` does not explain is the force of the other states
+    (named ``"<drive>.<state>"`` by :func:`chatterlab.drive.couple`), ``M · A[q'', states] · x̂``.
+    A remainder on the structure's own states (a drive feeding back q or q' directly) is kept as
+    ``"<coupling>"``.
+    """
+    where = {name: i for i, name in enumerate(system.states)}
+    q_rows = [where[d] for d in structure.dofs]
+    v_rows = [where.get(f"d({d})/dt") for d in structure.dofs]
+    if any(r is None for r in v_rows):
+        return []
+    acc = np.asarray(system.A)[v_rows]
+    own = set(q_rows) | set(v_rows)
+    groups: dict[str, list[int]] = {}
+    for i, name in enumerate(system.states):
+        if i not in own:
+            groups.setdefault(name.split(".")[0], []).append(i)
+    out = [(name, structure.M @ (acc[:, cols] @ x_hat[cols])) for name, cols in groups.items()]
+    both = q_rows + v_rows
+    remainder = structure.M @ acc[:, both] + np.hstack([structure.K, structure.D])
+    scale = max(float(np.max(np.abs(np.hstack([structure.K, structure.D])))), np.finfo(float).tiny)
+    if np.max(np.abs(remainder)) > 1e-9 * scale:
+        out.append(("<coupling>", remainder @ x_hat[both]))
+    return out
+
+
+def _energy(
+    system, structure: Structure | None, dec: _Decomposition, rows, k: int, omega: float, vibration: Vibration, assembly
+) -> tuple[EnergySplit | None, str]:
+    if structure is None or rows is None:
+        return None, "a state space without its structure has no mass or stiffness matrices: no energy split"
+    if vibration == "mode":
+        x_hat = TOOL_AMPLITUDE_M * dec.vectors[:, k]
+        force = None
+    elif vibration == "forced":
+        response = dec.state_response(omega)
+        force = TOOL_AMPLITUDE_M * dec.factor / complex(dec.c @ response)  # N: the cutting force amplitude
+        x_hat = force * response
+    else:
+        raise ModelError(f"vibration: expected 'mode' or 'forced', got {vibration!r}")
+    q_hat = x_hat[rows]
+    input_j = None
+    if force is not None:
+        # The cut's generalised force on the DOFs is Pᵀ f F̂ — b holds M⁻¹ Pᵀ f in its q'' rows.
+        where = {name: i for i, name in enumerate(getattr(system, "states", ()))}
+        v_rows = (
+            np.arange(structure.n_dof, 2 * structure.n_dof)
+            if isinstance(system, Structure)
+            else np.array([where[f"d({d})/dt"] for d in structure.dofs])
+        )
+        cut_force = structure.M @ (force * dec.b[v_rows])
+        input_j = float(np.pi * np.imag(np.conj(q_hat) @ cut_force))
+    elements = assembly.element_matrices() if isinstance(assembly, Assembly) else ()
+    drives = _drive_forces(system, structure, x_hat) if isinstance(system, StateSpace) else []
+    split = energy_split(
+        structure, q_hat, omega, elements=elements, drive_forces=drives, vibration=vibration, input_j=input_j
+    )
+    return split, split.note
+
+
+def why(
+    model,
+    *,
+    speed_rpm: float | None = None,
+    cut: OrthogonalCut | None = None,
+    point: str | None = None,
+    with_drive: bool = True,
+    vibration: Vibration = "mode",
+) -> WhyResult:
+    """Which mode and which elements limit the cut: at b_lim,min, or on the envelope at ``speed_rpm``.
+
+    Parameters
+    ----------
+    model : Machine, Assembly, Structure or StateSpace
+        The machine; a Machine (any model file, the built-in cross slide) brings its cut, tool point,
+        drives and assembly.
+    speed_rpm : float, optional
+        Spindle speed, rpm (> 0): the limit on the lobe envelope there; default: b_lim,min.
+    cut : OrthogonalCut, optional
+        The cut (C0 in N/m², directions); default: the Machine's.  Required for the other models.
+    point : str, optional
+        Tool point of the cut's channels; default: the Machine's, else ``"tool"``.
+    with_drive : bool
+        For a Machine with feed drives: couple them (True) or analyse the structure alone.
+    vibration : {"mode", "forced"}
+        The vibration whose energies are split: the limiting mode's shape, or the forced response
+        to the cut at the chatter frequency (:mod:`chatterlab.why.energy`).
+
+    Returns
+    -------
+    WhyResult
+        The limiting mode and its energy split; ``to_dict()``, ``format()``, ``plot(folder)``.
+
+    Examples
+    --------
+    Two modes at the tool, the softer one (800 Hz, 10⁷ N/m) limits:
+
+    >>> from chatterlab.dynamics import Structure
+    >>> from chatterlab.process import OrthogonalCut
+    >>> two = Structure.from_modal([500.0, 800.0], [0.03, 0.03], k=[2e7, 1e7])
+    >>> r = why(two, cut=OrthogonalCut.single(2e9))
+    >>> print(f"{r.limiting.freq_hz[r.limiting.index]:.0f} Hz mode, {r.limiting.shares[r.limiting.index]:.1%} of Re G_y")
+    800 Hz mode, 96.5% of Re G_y
+    """
+    assembly = None
+    if isinstance(model, Machine):
+        system = model.system(with_drive=with_drive)
+        structure = system if isinstance(system, Structure) else model.structure
+        cut = cut if cut is not None else model.cut
+        point = point if point is not None else model.point
+        assembly, source = model.assembly, model.source
+        drives = [d.name for d in model.drives] if isinstance(system, StateSpace) else []
+        described = "structure" + (f" + drives {', '.join(drives)}" if drives else "")
+    elif isinstance(model, Assembly):
+        system = structure = model.linearize()
+        assembly, source, described = model, "<Assembly>", "assembly"
+    elif isinstance(model, Structure):
+        system = structure = model
+        source, described = "<Structure>", "structure"
+    elif isinstance(model, StateSpace):
+        system, structure, source, described = model, None, "<StateSpace>", "state space"
+    else:
+        raise ModelError(f"model: expected a Machine, Assembly, Structure or StateSpace, got {type(model).__name__}")
+    if cut is None:
+        raise ModelError("cut: the model has no cut; give cut=OrthogonalCut(...)")
+    point = "tool" if point is None else point
+    limiting, dec, rows = analyse(system, cut, point=point, speed_rpm=speed_rpm, structure=structure)
+    energy, note = _energy(
+        system, structure, dec, rows, limiting.index, 2 * np.pi * limiting.chatter_freq_hz, vibration, assembly
+    )
+    return WhyResult(source, point, cut.c0, described, limiting, energy, note)
