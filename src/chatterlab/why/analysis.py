@@ -24,6 +24,15 @@ from chatterlab.why.result import WhyResult
 __all__ = ["why"]
 
 
+def _velocity_rows(system: Structure | StateSpace, structure: Structure) -> np.ndarray | None:
+    """State indices of the structure's velocities q' (``"d(<dof>)/dt"``), None if not all are states."""
+    if isinstance(system, Structure):
+        return np.arange(structure.n_dof, 2 * structure.n_dof)
+    where = {name: i for i, name in enumerate(system.states)}
+    rows = [where.get(f"d({d})/dt") for d in structure.dofs]
+    return None if any(r is None for r in rows) else np.array(rows, dtype=int)
+
+
 def _drive_forces(system: StateSpace, structure: Structure, x_hat: np.ndarray) -> list[tuple[str, np.ndarray]]:
     """``(name, f̂)``: the generalised force on the DOFs of each group of non-structural states.
 
@@ -35,9 +44,10 @@ def _drive_forces(system: StateSpace, structure: Structure, x_hat: np.ndarray) -
     """
     where = {name: i for i, name in enumerate(system.states)}
     q_rows = [where[d] for d in structure.dofs]
-    v_rows = [where.get(f"d({d})/dt") for d in structure.dofs]
-    if any(r is None for r in v_rows):
+    velocity = _velocity_rows(system, structure)
+    if velocity is None:
         return []
+    v_rows = velocity.tolist()
     acc = np.asarray(system.A)[v_rows]
     own = set(q_rows) | set(v_rows)
     groups: dict[str, list[int]] = {}
@@ -61,22 +71,15 @@ def _energy(
     if vibration == "mode":
         x_hat = TOOL_AMPLITUDE_M * dec.vectors[:, k]
         force = None
-    elif vibration == "forced":
+    else:
         response = dec.state_response(omega)
         force = TOOL_AMPLITUDE_M * dec.factor / complex(dec.c @ response)  # N: the cutting force amplitude
         x_hat = force * response
-    else:
-        raise ModelError(f"vibration: expected 'mode' or 'forced', got {vibration!r}")
     q_hat = x_hat[rows]
     input_j = None
-    if force is not None:
-        # The cut's generalised force on the DOFs is Pᵀ f F̂ — b holds M⁻¹ Pᵀ f in its q'' rows.
-        where = {name: i for i, name in enumerate(getattr(system, "states", ()))}
-        v_rows = (
-            np.arange(structure.n_dof, 2 * structure.n_dof)
-            if isinstance(system, Structure)
-            else np.array([where[f"d({d})/dt"] for d in structure.dofs])
-        )
+    v_rows = _velocity_rows(system, structure)
+    if force is not None and v_rows is not None:
+        # The cut's generalised force on the DOFs is Pᵀ f F̂: b holds M⁻¹ Pᵀ f in its q'' rows.
         cut_force = structure.M @ (force * dec.b[v_rows])
         input_j = float(np.pi * np.imag(np.conj(q_hat) @ cut_force))
     elements = assembly.element_matrices() if isinstance(assembly, Assembly) else ()
@@ -131,6 +134,8 @@ def why(
     >>> print(f"{r.limiting.freq_hz[r.limiting.index]:.0f} Hz mode, {r.limiting.shares[r.limiting.index]:.1%} of Re G_y")
     800 Hz mode, 96.5% of Re G_y
     """
+    if vibration not in ("mode", "forced"):
+        raise ModelError(f"vibration: expected 'mode' or 'forced', got {vibration!r}")
     assembly = None
     if isinstance(model, Machine):
         system = model.system(with_drive=with_drive)
