@@ -14,6 +14,7 @@ __version__ = "0.1.0"
 
 # The main entry points, imported on first use (PEP 562) so that ``import chatterlab`` stays cheap:
 # no numpy/scipy/matplotlib until a name is asked for.  Name → the public module that defines it.
+# (``chatterlab.why.why`` is not among them: ``chatterlab.why`` is its package, which an import binds.)
 _EXPORTS = {
     "read_frf": "chatterlab.io",
     "write_frf": "chatterlab.io",
@@ -29,7 +30,6 @@ _EXPORTS = {
     "simulate_chatter": "chatterlab.simulation",
     "fit_modes": "chatterlab.identification",
     "estimate_frf": "chatterlab.identification",
-    "why": "chatterlab.why",
 }
 
 __all__ = [  # the keys of _EXPORTS, written out for linters and type checkers
@@ -48,7 +48,6 @@ __all__ = [  # the keys of _EXPORTS, written out for linters and type checkers
     "simulate_chatter",
     "fit_modes",
     "estimate_frf",
-    "why",
 ]
 
 # The same names for type checkers and editors; ``typing.TYPE_CHECKING`` would import typing (~20 ms).
@@ -63,7 +62,6 @@ if TYPE_CHECKING:
     from chatterlab.process.lobes import lobes
     from chatterlab.simulation import simulate_chatter
     from chatterlab.simulation.simulate import simulate
-    from chatterlab.why import why
 
 
 def __getattr__(name: str):

@@ -69,7 +69,7 @@ def _energy(
     if structure is None or rows is None:
         return None, "a state space without its structure has no mass or stiffness matrices: no energy split"
     if vibration == "mode":
-        x_hat = TOOL_AMPLITUDE_M * dec.vectors[:, k]
+        x_hat: np.ndarray = TOOL_AMPLITUDE_M * dec.vectors[:, k]
         force = None
     else:
         response = dec.state_response(omega)
@@ -83,9 +83,17 @@ def _energy(
         cut_force = structure.M @ (force * dec.b[v_rows])
         input_j = float(np.pi * np.imag(np.conj(q_hat) @ cut_force))
     elements = assembly.element_matrices() if isinstance(assembly, Assembly) else ()
+    element_kinds = {e.name: type(e).__name__ for e in assembly.elements} if isinstance(assembly, Assembly) else {}
     drives = _drive_forces(system, structure, x_hat) if isinstance(system, StateSpace) else []
     split = energy_split(
-        structure, q_hat, omega, elements=elements, drive_forces=drives, vibration=vibration, input_j=input_j
+        structure,
+        q_hat,
+        omega,
+        elements=elements,
+        drive_forces=drives,
+        vibration=vibration,
+        input_j=input_j,
+        group_kinds=element_kinds,
     )
     return split, split.note
 

@@ -28,8 +28,8 @@ likewise for K and D — per mode for a modal model, whose matrices are diagonal
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -39,6 +39,7 @@ from chatterlab.dynamics import Structure
 __all__ = ["EnergySplit", "Vibration", "energy_split"]
 
 Vibration = Literal["mode", "forced"]
+Quantity = Literal["kinetic", "strain", "dissipation"]
 
 TOOL_AMPLITUDE_M = 1e-6  # the vibration is scaled to this amplitude at the tool along n
 
@@ -69,6 +70,8 @@ class EnergySplit:
         Work of the cutting force per cycle, J (``"forced"`` only): equals the total dissipation.
     note : str
         What the split is over, in words (printed with it).
+    group_kinds : mapping of str to str
+        The kind of a group that is a machine element (``"BallScrew"``, ``"DovetailSlide"``).
     """
 
     names: tuple[str, ...]
@@ -82,6 +85,7 @@ class EnergySplit:
     basis: Literal["elements", "dofs"]
     input_j: float | None
     note: str
+    group_kinds: Mapping[str, str] = field(default_factory=dict)
 
     def __repr__(self) -> str:
         return (
@@ -89,7 +93,7 @@ class EnergySplit:
             f"T {self.kinetic_j.sum():.4g} J, V {self.strain_j.sum():.4g} J, W {self.dissipation_j.sum():.4g} J/cycle)"
         )
 
-    def share(self, quantity: Literal["kinetic", "strain", "dissipation"]) -> np.ndarray:
+    def share(self, quantity: Quantity) -> np.ndarray:
         """Each entry's fraction of the total ``quantity`` (dimensionless, sums to 1).
 
         Parameters
@@ -110,7 +114,9 @@ class EnergySplit:
             return np.bincount(index, weights=values, minlength=len(order))
 
         kinds = tuple(
-            "/".join(dict.fromkeys(k for k, g in zip(self.kinds, self.groups) if g == name)) for name in order
+            self.group_kinds.get(name)
+            or "/".join(dict.fromkeys(k for k, g in zip(self.kinds, self.groups) if g == name))
+            for name in order
         )
         return EnergySplit(
             tuple(order),
@@ -124,9 +130,10 @@ class EnergySplit:
             self.basis,
             self.input_j,
             self.note,
+            self.group_kinds,
         )
 
-    def top(self, quantity: Literal["kinetic", "strain", "dissipation"], n: int = 5) -> list[int]:
+    def top(self, quantity: Quantity, n: int = 5) -> list[int]:
         """Indices of the ``n`` largest entries of ``quantity``.
 
         Parameters
@@ -201,6 +208,7 @@ def energy_split(
     drive_forces: Sequence[tuple[str, np.ndarray]] = (),
     vibration: Vibration = "mode",
     input_j: float | None = None,
+    group_kinds: Mapping[str, str] | None = None,
 ) -> EnergySplit:
     """The energies of the harmonic vibration ``Re(q̂ e^{jωt})`` per element (module docstring).
 
@@ -221,6 +229,8 @@ def energy_split(
         What ``q_hat`` is (recorded in the result).
     input_j : float, optional
         Work of the cutting force per cycle, J, for a forced vibration.
+    group_kinds : mapping of str to str, optional
+        Kind of each machine element by name (its parts are grouped under it).
     """
     q = np.asarray(q_hat, dtype=complex)
     entries = _element_entries(structure, elements)
@@ -260,4 +270,5 @@ def energy_split(
         basis,
         input_j,
         note,
+        dict(group_kinds or {}),
     )

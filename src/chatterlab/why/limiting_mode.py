@@ -340,12 +340,11 @@ def analyse(
     dec = _decompose(system, cut, point)
     if speed_rpm is None:
         grid = oriented_receptance(system, cut, point=point)  # refuses a system unstable without cutting
-        omega, lobe, at = _minimum(dec, grid.freq_hz, grid.values[0, 0]), None, "minimum"
+        omega, lobe = _minimum(dec, grid.freq_hz, grid.values[0, 0]), None
     else:
         if modes(system).max_real_part >= 0:
             oriented_receptance(system, cut, point=point)  # the one message for an unstable system
         omega, lobe = _envelope_at(system, dec, cut, point, speed_rpm)
-        at = "speed"
     gy = dec.direct(omega)
     coordinates, rows = _state_rows(system, structure)
     shapes = dec.vectors if rows is None else dec.vectors[rows]
@@ -358,7 +357,7 @@ def analyse(
         array.setflags(write=False)
     lam = dec.poles
     result = LimitingMode(
-        at=at,
+        at="minimum" if speed_rpm is None else "speed",
         speed_rpm=None if speed_rpm is None else float(speed_rpm),
         lobe=lobe,
         b_lim_m=-1.0 / (2.0 * cut.c0 * gy.real) if gy.real < 0 else math.inf,

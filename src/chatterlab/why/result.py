@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit
+from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Quantity
 from chatterlab.why.limiting_mode import LimitingMode
 
 __all__ = ["WhyResult"]
@@ -106,7 +106,11 @@ class WhyResult:
                 f"energy of {what} at {groups.freq_hz:.1f} Hz ({TOOL_AMPLITUDE_M * 1e6:g} µm at the tool along n), "
                 f"{groups.note}:"
             )
-            for quantity, label in (("strain", "strain energy"), ("dissipation", "dissipation per cycle")):
+            tables: tuple[tuple[Quantity, str], ...] = (
+                ("strain", "strain energy"),
+                ("dissipation", "dissipation per cycle"),
+            )
+            for quantity, label in tables:
                 share = groups.share(quantity)
                 lines.append(f"  top by {label}:")
                 for i in groups.top(quantity, top):
