@@ -1,5 +1,7 @@
 """The energy split of the chatter vibration: hand-derived two-mass case, totals, the energy balance."""
 
+import json
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -95,3 +97,34 @@ def test_a_bare_state_space_has_no_energy_split_and_says_so(two_mass):
 def test_an_unknown_vibration_is_refused(two_mass):
     with pytest.raises(ModelError, match=r"vibration: expected 'mode' or 'forced', got 'static'"):
         why(two_mass, vibration="static")
+
+
+def test_the_cross_slide_without_drives_is_split_over_the_elements_on_its_held_rotor_dofs(cross_slide_machine):
+    # system(with_drive=False) holds the rotors: the element matrices are taken on the remaining DOFs.
+    result = why(cross_slide_machine, with_drive=False)
+    e, lm = result.energy, result.limiting
+    locked = cross_slide_machine.system(with_drive=False)
+    assert e.basis == "elements" and "drive" not in e.kinds and lm.coordinates == locked.dofs
+    q = AMPLITUDE_M * lm.shapes[:, lm.index]
+    assert_allclose(e.strain_j.sum(), 0.25 * np.real(q.conj() @ locked.K @ q), rtol=1e-10)
+
+
+def test_a_matrices_model_is_split_per_dof_summing_to_the_totals(two_mass):
+    # The two-mass structure alone (no assembly): K is not diagonal, the per-DOF split still sums up.
+    result = why(two_mass.structure, cut=two_mass.cut)
+    e, lm = result.energy, result.limiting
+    q = AMPLITUDE_M * lm.shapes[:, lm.index]
+    w = 2 * np.pi * lm.chatter_freq_hz
+    assert e.basis == "dofs" and e.names == ("base.x", "head.x")
+    assert_allclose(e.strain_j.sum(), 0.25 * np.real(q.conj() @ two_mass.structure.K @ q), rtol=1e-12)
+    assert_allclose(e.kinetic_j, 0.25 * w**2 * np.diag(two_mass.structure.M) * np.abs(q) ** 2, rtol=1e-12)
+
+
+def test_the_result_is_json_and_draws_its_figures(two_mass, tmp_path):
+    result = why(two_mass)
+    text = json.dumps(result.to_dict(), allow_nan=False)
+    assert json.loads(text)["energy_by_group"]["entries"][2]["name"] == "k1"
+    written = result.plot(tmp_path / "figures")
+    assert [p.name for p in written] == ["mode_shape.png", "energy.png"]
+    assert all(p.stat().st_size > 1000 for p in written)
+    assert "\n" not in repr(result) and "array(" not in repr(result)

@@ -14,7 +14,8 @@ a mode with a share above 1/2 sets the limit, a negative share stabilises.
 The chatter frequency ω_c is that of the lowest limit (``Re G_y`` at its most negative, b_lim,min)
 or, at a chosen spindle speed, that of the lobe forming the envelope there (eq. 8), solved exactly
 on that lobe.  Each mode's shape is its right eigenvector, scaled so that the tool moves by 1 (per
-unit) along the chip-thickness normal n: ``c v_k / factor = 1``.
+unit) along the chip-thickness normal n: ``c v_k / factor = 1`` (a mode the tool does not see along n
+keeps LAPACK's unit-norm scaling; it contributes nothing to G_y).
 """
 
 from __future__ import annotations
