@@ -107,3 +107,10 @@ def test_why_refuses_a_model_without_a_cut_or_of_an_unknown_kind(two_mode):
         why(two_mode)
     with pytest.raises(ModelError, match=r"model: expected a Machine, Assembly, Structure or StateSpace, got dict"):
         why({}, cut=OrthogonalCut.single(2e9))
+
+
+@pytest.mark.parametrize("speed", [None, 6000.0])
+def test_a_system_unstable_without_cutting_is_refused(speed):
+    undamped = Structure.from_modal([500.0], [0.0], k=[2e7])
+    with pytest.raises(ModelError, match=r"system: not stable without cutting"):
+        limiting_mode(undamped, OrthogonalCut.single(2e9), speed_rpm=speed)

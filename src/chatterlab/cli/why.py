@@ -52,8 +52,6 @@ def run(args) -> int:
     from chatterlab.why import why
 
     integer_option(args.top, "--top", minimum=1)
-    if args.speed_rpm is not None and args.speed_rpm <= 0:
-        raise ConfigError(f"--speed-rpm: expected a spindle speed > 0 rpm, got {args.speed_rpm:g}")
     args.progress("building the model")
     model = load_model_option(args.model)
     if model.cut is None:

@@ -33,7 +33,7 @@ from scipy import linalg, optimize
 
 from chatterlab import _repr
 from chatterlab._threads import small_blas
-from chatterlab.dynamics import StateSpace, Structure, modes
+from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process import OrthogonalCut, lobes, oriented_receptance, phase_shift
 
@@ -342,9 +342,7 @@ def analyse(
     if speed_rpm is None:
         grid = oriented_receptance(system, cut, point=point)  # refuses a system unstable without cutting
         omega, lobe = _minimum(dec, grid.freq_hz, grid.values[0, 0]), None
-    else:
-        if modes(system).max_real_part >= 0:
-            oriented_receptance(system, cut, point=point)  # the one message for an unstable system
+    else:  # lobes() refuses a system unstable without cutting with the same message
         omega, lobe = _envelope_at(system, dec, cut, point, speed_rpm)
     gy = dec.direct(omega)
     coordinates, rows = _state_rows(system, structure)
