@@ -125,8 +125,9 @@ class WhyResult:
         import matplotlib.pyplot as plt
 
         out = {}
-        fig, ax = plt.subplots(figsize=(8, 4))
-        self.plot_mode_shape(ax)
+        fig, (points, dofs) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [1, 3]})
+        self.plot_mode_shape(points)
+        self.plot_mode_dofs(dofs)
         out[FIGURE_NAMES[0]] = fig
         if self.energy is not None:
             fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -183,12 +184,40 @@ class WhyResult:
             labels, values = list(lm.coordinates), lm.shapes[:, k]
         ax.bar(range(len(values)), np.abs(values), color=np.where(np.cos(np.angle(values)) >= 0, "C0", "C3"))
         ax.set_xticks(range(len(values)), labels, rotation=60, ha="right", fontsize=7)
-        ax.set_ylabel("|displacement| per unit tool motion along n")
+        ax.set_ylabel("|displacement| per unit tool motion along n", fontsize=8)
         ax.set_title(
-            f"limiting mode {lm.freq_hz[k]:.1f} Hz, ζ {100 * lm.zeta[k]:.2f} %, "
-            f"{100 * lm.shares[k]:.0f} % of Re G_y (blue: in phase with the tool, red: opposite)",
-            fontsize=9,
+            f"mode {lm.freq_hz[k]:.1f} Hz, ζ {100 * lm.zeta[k]:.2f} %, {100 * lm.shares[k]:.0f} % of Re G_y: "
+            "at the points\n(blue: in phase with the tool, red: opposite)",
+            fontsize=8,
         )
+        ax.grid(True, axis="y", alpha=0.3)
+        return ax
+
+    def plot_mode_dofs(self, ax=None, *, top: int = 20):
+        """The limiting mode's largest DOF amplitudes (per unit tool motion along n); returns the axes.
+
+        Translations in m/m, rotations in rad/m, colours as :meth:`plot_mode_shape`.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        top : int
+            Number of DOFs shown (the largest amplitudes).
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        lm = self.limiting
+        shape = lm.shapes[:, lm.index]
+        chosen = np.argsort(-np.abs(shape), kind="stable")[:top]
+        ax.bar(
+            range(chosen.size), np.abs(shape[chosen]), color=np.where(np.cos(np.angle(shape[chosen])) >= 0, "C0", "C3")
+        )
+        ax.set_xticks(range(chosen.size), [lm.coordinates[i] for i in chosen], rotation=60, ha="right", fontsize=7)
+        ax.set_ylabel("|DOF amplitude| (m/m, rad/m)", fontsize=8)
+        ax.set_title(f"its {chosen.size} largest of {shape.size} coordinates", fontsize=8)
         ax.grid(True, axis="y", alpha=0.3)
         return ax
 
