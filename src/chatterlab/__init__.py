@@ -1,7 +1,7 @@
 """chatterlab — regenerative chatter of machine tools before the cut.
 
 Layers (lower never imports higher, checked by ``tests/test_imports.py``): ``dynamics`` → ``fe`` →
-``mechanics``/``drive``/``process`` → ``simulation``/``machine`` → ``identification``/``io`` →
+``mechanics``/``drive``/``process`` → ``simulation``/``machine`` → ``why`` → ``identification``/``io`` →
 ``models`` → ``studies``/``report`` → ``cli``.
 
 ``machine`` holds the one machine type (``Machine``) and the registry of model-file formats, which
@@ -14,6 +14,7 @@ __version__ = "0.1.0"
 
 # The main entry points, imported on first use (PEP 562) so that ``import chatterlab`` stays cheap:
 # no numpy/scipy/matplotlib until a name is asked for.  Name → the public module that defines it.
+# (``chatterlab.why.why`` is not among them: ``chatterlab.why`` is its package, which an import binds.)
 _EXPORTS = {
     "read_frf": "chatterlab.io",
     "write_frf": "chatterlab.io",
