@@ -1,0 +1,238 @@
+"""The web app's JSON API (starlette's TestClient): the numbers are the library's, the messages the CLI's."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import FORM, TOOL_FRF, TWO_MODE_MODEL
+from numpy.testing import assert_allclose
+
+import warnings  # noqa: E402
+
+with warnings.catch_warnings():  # starlette 1.x prefers httpx2 for its TestClient; httpx works the same
+    warnings.simplefilter("ignore", DeprecationWarning)
+    from starlette.testclient import TestClient
+
+from chatterlab.cli import main  # noqa: E402
+from chatterlab.web import app as web_app  # noqa: E402
+from chatterlab.web import create_app  # noqa: E402
+from chatterlab.web.sessions import SessionStore  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def store():
+    return SessionStore()
+
+
+@pytest.fixture(scope="module")
+def client(store):
+    with TestClient(create_app(store)) as c:
+        yield c
+
+
+@pytest.fixture
+def uploaded(client):
+    """The docs' FRF uploaded."""
+    upload = client.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes())
+    assert upload.status_code == 200, upload.text
+    return upload.json()
+
+
+@pytest.fixture
+def frf_page(client):
+    """The docs' FRF uploaded and its lobes computed with the page's default form."""
+    upload = client.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes())
+    assert upload.status_code == 200, upload.text
+    lobes = client.post("/api/frf/lobes", json=FORM)
+    assert lobes.status_code == 200, lobes.text
+    return upload.json(), lobes.json()
+
+
+def test_frf_lobes_are_the_librarys(frf_page, tool_lobes, capsys):
+    upload, payload = frf_page
+    frf, _, diagram = tool_lobes
+    assert upload["shape"] == [1, 1, frf.freq_hz.size] and upload["channels"] == ["tool.u"]
+    assert_allclose(upload["curves"][0]["im"], frf.values[0, 0].imag, rtol=1e-12, atol=0)
+    env = payload["envelope"]
+    assert_allclose(env["speed_rpm"], diagram.speed_rpm, rtol=1e-12)
+    assert_allclose(env["b_lim_mm"], 1e3 * diagram.b_lim_envelope_m, rtol=1e-12)
+    assert env["N"] == diagram.lobe_envelope.tolist()
+    # and the line the command line prints
+    assert main(["lobes", "--frf", str(TOOL_FRF), "--c0", "2e9", "--beta", "22.5", "--speed-rpm", "1000:8000"]) == 0
+    printed = float(capsys.readouterr().out.split("b_lim,min = ")[1].split(" mm")[0])
+    assert_allclose(payload["summary"]["b_lim_min_mm"], printed, rtol=5e-4)
+
+
+def test_the_pockets_are_the_peaks_of_the_envelope_and_the_answer_names_the_deepest(frf_page, tool_lobes):
+    _, payload = frf_page
+    _, _, diagram = tool_lobes
+    pockets = payload["pockets"]
+    assert len(pockets) == 6
+    depths = [p["b_lim_mm"] for p in pockets]
+    assert depths == sorted(depths, reverse=True)
+    # the deepest pocket is the highest point of the envelope in the range
+    assert_allclose(depths[0], 1e3 * np.max(diagram.b_lim_envelope_m), rtol=1e-12)
+    for p in pockets:
+        speed = p["speed_rpm"]
+        assert_allclose(p["b_lim_mm"], 1e3 * diagram.envelope_at(speed), rtol=1e-9)
+        if not p["edge"]:  # a peak: lower 0.5 % to either side
+            assert np.all(diagram.envelope_at([0.995 * speed, 1.005 * speed]) < p["b_lim_mm"] * 1e-3)
+    assert payload["statement"].startswith(f"No stable speed above {depths[0]:.3f} mm in 1000–8000 rpm")
+
+
+def test_an_operating_point_is_judged_by_is_stable_with_the_envelope_margin(client, frf_page, tool_lobes):
+    from chatterlab.process import is_stable
+
+    frf, cut, diagram = tool_lobes
+    speed = frf_page[1]["pockets"][0]["speed_rpm"]
+    limit = float(diagram.envelope_at(speed))
+    for fraction in (0.5, 1.2):
+        width_mm = 1e3 * fraction * limit
+        result = client.post("/api/check", json={"--speed": f"{speed}", "--width": f"{width_mm}mm"}).json()
+        assert result["stable"] is is_stable(frf, cut, speed_rpm=speed, width_m=width_mm * 1e-3, point=None)
+        assert result["stable"] is (fraction < 1)
+        assert_allclose(result["margin_mm"], 1e3 * limit * (1 - fraction), rtol=1e-9)
+        assert result["text"].startswith("stable" if fraction < 1 else "chatter")
+
+
+def _cli_error(args, capsys) -> str:
+    assert main(["lobes", *args]) == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    return line.removeprefix("chatterlab lobes: error: ").removeprefix("argument ")
+
+
+@pytest.mark.parametrize(
+    ("fields", "cli_args", "field"),
+    [
+        ({"--c0": "-5"}, ["--c0=-5"], "--c0"),
+        ({"--c0": "2kg"}, ["--c0", "2kg"], "--c0"),
+        ({"--c0": ""}, [], "--c0"),
+        ({"--beta": "200"}, ["--c0", "2e9", "--beta", "200"], "--beta"),
+        ({"--speed-rpm": "8000:1000"}, ["--c0", "2e9", "--speed-rpm", "8000:1000"], "--speed-rpm"),
+        ({"--speed-rpm": "0:8000"}, ["--c0", "2e9", "--speed-rpm", "0:8000"], "--speed-rpm"),
+    ],
+)
+def test_a_bad_field_gets_the_command_lines_message_next_to_it(client, uploaded, capsys, fields, cli_args, field):
+    args = ["--frf", str(TOOL_FRF), *cli_args]
+    if "--speed-rpm" not in cli_args:
+        args += ["--speed-rpm", "1000:8000"]
+    response = client.post("/api/frf/lobes", json={**FORM, **fields})
+    assert response.status_code == 400
+    assert response.json() == {"error": _cli_error(args, capsys), "field": field}
+
+
+def test_a_corrupt_file_gets_the_command_lines_message_and_the_server_goes_on(
+    client, store, tmp_path, monkeypatch, capsys
+):
+    bad = tmp_path / "corrupt.csv"
+    bad.write_text("freq_hz,re,im\n1,2\n3,4,5\n")
+    monkeypatch.chdir(tmp_path)  # the CLI names the file as the user typed it: corrupt.csv
+    expected = _cli_error(["--frf", bad.name, "--c0", "2e9", "--speed-rpm", "1000:8000"], capsys)
+    response = client.post("/api/frf?name=corrupt.csv", content=bad.read_bytes())
+    assert response.status_code == 400
+    assert response.json() == {"error": expected, "field": "file"}
+    assert expected.startswith("corrupt.csv:2: expected 3 columns")
+    assert client.post("/api/frf/lobes", json=FORM).status_code == 400  # the old FRF is gone with the upload
+    assert client.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes()).status_code == 200
+    # nothing written outside the session folders
+    assert all(p.is_relative_to(store.root) for p in store.root.rglob("*"))
+
+
+def test_uploads_are_limited_in_size(client, monkeypatch):
+    monkeypatch.setattr(web_app, "MAX_UPLOAD_BYTES", 1000)
+    response = client.post("/api/frf?name=big.csv", content=b"0" * 1001)
+    assert response.status_code == 413
+    assert response.json()["error"] == "file: larger than the 0.000953674 MiB upload limit"
+    assert client.get("/").status_code == 200
+
+
+def test_two_users_do_not_see_each_others_data():
+    store = SessionStore()
+    app = create_app(store)
+    with TestClient(app) as alice, TestClient(app) as bob:
+        assert alice.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes()).status_code == 200
+        response = bob.post("/api/frf/lobes", json=FORM)
+        assert response.status_code == 400 and response.json()["field"] == "file"
+        assert bob.get("/api/export?what=frf&format=file").status_code == 400
+        assert alice.get("/api/export?what=frf&format=file").content == TOOL_FRF.read_bytes()
+        folders = {p.parent for p in store.root.rglob(TOOL_FRF.name)}
+        assert alice.cookies["chatterlab_session"] != bob.cookies["chatterlab_session"]
+        assert {f.name for f in folders} == {alice.cookies["chatterlab_session"]}
+    assert not store.root.exists()  # the server's shutdown removes every session folder
+
+
+def test_exports_read_back(client, frf_page, tool_lobes, tmp_path):
+    from chatterlab.process import LobeDiagram
+
+    _, _, diagram = tool_lobes
+    data = client.get("/api/export?what=frf_lobes&format=json").json()
+    assert data["inputs"]["--c0"] == "2000N/mm^2"
+    assert_allclose(LobeDiagram.from_dict(data).b_lim_envelope_m, diagram.b_lim_envelope_m, rtol=1e-12)
+    csv = tmp_path / "envelope.csv"
+    csv.write_bytes(client.get("/api/export?what=frf_lobes&format=csv").content)
+    assert_allclose(np.loadtxt(csv, delimiter=",")[:, 1], diagram.b_lim_envelope_m, rtol=1e-8)
+    bad = client.get("/api/export?what=nothing&format=json")
+    assert bad.status_code == 400 and "nothing to export" in bad.json()["error"]
+
+
+def test_the_modal_fit_recovers_the_modes_the_file_was_made_from(client, frf_page, tmp_path):
+    from chatterlab.io import load_model
+
+    fit = client.post("/api/frf/fit", json={"--band": "100:1500"})
+    assert fit.status_code == 200, fit.text
+    freq = [m["freq_hz"] for m in fit.json()["modes"]]
+    assert_allclose(freq, [612.0, 845.0], rtol=1e-4)  # examples/turning_tool.toml
+    stab = fit.json()["stabilization"]
+    assert len(stab["order"]) == len(stab["freq_hz"]) == len(stab["status"]) > 0
+    model = tmp_path / "fit.toml"
+    model.write_bytes(client.get("/api/export?what=fit&format=toml").content)
+    assert_allclose(load_model(model).cut.c0, 2e9, rtol=1e-12)
+
+
+def test_model_lobes_follow_a_changed_parameter(client):
+    from chatterlab.io import load_model
+    from chatterlab.process import lobes
+
+    info = client.post(f"/api/model?name={TWO_MODE_MODEL.name}", content=TWO_MODE_MODEL.read_bytes()).json()
+    paths = [p["path"] for p in info["parameters"]]
+    assert paths[:3] == ["structure.modes[0].freq_hz", "structure.modes[0].zeta", "structure.modes[0].k"]
+    form = {"--speed-rpm": "2000:12000", "--speed-points": "400", "values": {"structure.modes[0].zeta": 0.03}}
+    payload = client.post("/api/model/lobes", json=form).json()
+    machine = load_model(TWO_MODE_MODEL).with_value("structure.modes[0].zeta", 0.03)
+    expected = lobes(machine.system(), machine.cut, speed_rpm=(2000, 12000), n_speeds=400, point=machine.point)
+    assert_allclose(payload["envelope"]["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-12)
+    assert_allclose([row[1] for row in payload["table"]["rows"][:2]], [612.0, 845.0], rtol=0.02)
+    text = client.get("/api/export?what=model&format=toml").text
+    assert "zeta = 0.03" in text
+    bad = client.post("/api/model/lobes", json={**form, "values": {"structure.modes[0].zeta": -1}})
+    assert bad.status_code == 400 and bad.json()["error"].startswith(f"{TWO_MODE_MODEL.name}:")
+    unknown = client.post("/api/model/lobes", json={**form, "values": {"os.system": 1}})
+    assert unknown.status_code == 400 and unknown.json()["error"].startswith("os.system: not a parameter")
+
+
+def test_the_study_viewer_shows_the_stores_tornado(client, tmp_path):
+    from chatterlab.studies import Sweep, read_store, run_sweep
+    from chatterlab.studies.figures import tornado
+
+    study = tmp_path / "study.toml"
+    study.write_text(
+        f'[study]\nmodel = "{TWO_MODE_MODEL.as_posix()}"\ncombination = "one_at_a_time"\n'
+        '[[parameters]]\npath = "structure.modes[0].zeta"\nvalues = [0.01, 0.04]\n'
+        '[[parameters]]\npath = "cut.c0"\nvalues = [1.5e9, 2.5e9]\n'
+        '[record]\noutputs = ["b_lim_min"]\nspeed_rpm = [2000, 9000, 3]\n'
+    )
+    run_sweep(Sweep.from_toml(study), tmp_path / "out", workers=0, progress=False)
+    store = tmp_path / "out" / "study.h5"
+    payload = client.post("/api/study?name=study.h5", content=store.read_bytes()).json()
+    bars = tornado(read_store(store))
+    assert [b["path"] for b in payload["tornado"]] == [b.path for b in bars]
+    assert_allclose([b["low"] for b in payload["tornado"]], [1e3 * b.output_low for b in bars], rtol=1e-12)
+    assert payload["unit"] == "mm" and "probability" not in payload
+    not_a_store = client.post("/api/study?name=study.h5", content=b"not hdf5")
+    assert not_a_store.status_code == 400
+    assert not_a_store.json() == {
+        "error": "study.h5: not a readable HDF5 study store (Unable to synchronously open file (file signature not found))",
+        "field": "file",
+    }
+    assert not math.isnan(json.loads(json.dumps(payload["summary"]["n_points"])))
