@@ -2,13 +2,12 @@
 
 import json
 import math
+import warnings  # noqa: E402
 
 import numpy as np
 import pytest
-from conftest import FORM, TOOL_FRF, TWO_MODE_MODEL
 from numpy.testing import assert_allclose
-
-import warnings  # noqa: E402
+from web_helpers import FORM, TOOL_FRF, TWO_MODE_MODEL
 
 with warnings.catch_warnings():  # starlette 1.x prefers httpx2 for its TestClient; httpx works the same
     warnings.simplefilter("ignore", DeprecationWarning)

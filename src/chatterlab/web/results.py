@@ -31,7 +31,15 @@ def jsonable(obj):
     if isinstance(obj, (list, tuple)):
         return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
+        if obj.ndim == 1 and obj.dtype.kind in "fc":  # the bulk of every payload: one tolist, then the holes
+            values = obj.real.astype(float)
+            out = values.tolist()
+            for i in np.flatnonzero(~np.isfinite(values)):
+                out[i] = None
+            return out
+        if obj.ndim == 1 and obj.dtype.kind in "iub":
+            return obj.tolist()
+        return [jsonable(row) for row in obj] if obj.ndim > 1 else jsonable(obj.tolist())
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
     if isinstance(obj, np.integer):
@@ -111,12 +119,16 @@ def lobes_payload(diagram, speed_rpm: tuple[float, float]) -> dict:
     speed_rpm : (float, float)
         The speed range asked for, rpm.
     """
-    speed, b, freq, number = [], [], [], []
-    for lobe in diagram.drawn_lobes():
-        speed += [*lobe.speed_rpm, math.nan]
-        b += [*(1e3 * lobe.b_lim_m), math.nan]
-        freq += [*lobe.chatter_freq_hz, math.nan]
-        number += [lobe.N] * lobe.speed_rpm.size + [None]
+    drawn = diagram.drawn_lobes()
+    gap = [np.array([math.nan])]
+
+    def joined(values) -> np.ndarray:  # the branches one after the other, NaN between them
+        return np.concatenate([part for v in values for part in (np.asarray(v, dtype=float), *gap)] or gap)
+
+    speed = joined(lobe.speed_rpm for lobe in drawn)
+    b = 1e3 * joined(lobe.b_lim_m for lobe in drawn)
+    freq = joined(lobe.chatter_freq_hz for lobe in drawn)
+    number = joined(np.full(lobe.speed_rpm.size, lobe.N) for lobe in drawn)
     pockets = stable_pockets(diagram, speed_rpm)
     return jsonable(
         {

@@ -104,7 +104,7 @@ async function drawLobes(page, payload, t0) {
   if (!div.dataset.wired) wireLobePlot(page, div);
   const ms = performance.now() - t0;
   state.latencyMs[source] = ms;
-  div.dispatchEvent(new CustomEvent("lobes-drawn", { detail: { ms } }));
+  div.dispatchEvent(new CustomEvent("lobes-drawn", { detail: { ms, answeredMs: state.answeredMs } }));
 }
 
 function operatingTrace(op) {
@@ -169,6 +169,7 @@ async function computeLobes(page) {
       body.values = Object.fromEntries(state.modelParameters.map((p) => [p.path, p.value]));
     }
     const payload = await api(page, path, body);
+    state.answeredMs = performance.now() - t0;  // the request alone: the rest of the latency is drawing
     await drawLobes(page, payload, t0);
     if (source === "model") drawTable(page, payload.table);
   } catch (e) {
