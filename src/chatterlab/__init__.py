@@ -2,7 +2,7 @@
 
 Layers (lower never imports higher, checked by ``tests/test_imports.py``): ``dynamics`` → ``fe`` →
 ``mechanics``/``drive``/``process`` → ``simulation``/``machine`` → ``identification``/``io`` →
-``models`` → ``studies``/``report`` → ``cli``.
+``models`` → ``studies``/``report`` → ``cli``/``web``.
 
 ``machine`` holds the one machine type (``Machine``) and the registry of model-file formats, which
 ``models`` fills (``"cross-slide"``) and ``io.load_model`` dispatches through.  Below every layer:

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_helpers import ARTIFACTS, chromium
 from numpy.testing import assert_allclose
 from web_helpers import TOOL_FRF, TWO_MODE_MODEL
 
 import chatterlab
+from browser_helpers import ARTIFACTS, chromium
 from chatterlab.cli import main
 
 #: Targets of issue 15 (ms): a 10 000-point FRF or a 2-mode model, and the cross slide's slider.
@@ -210,8 +210,10 @@ def test_latency_of_a_10000_point_frf(page, frf_10k):
     _drop(page, "#frf-drop", frf_10k)
     _wait_drawn(page, "frf", frf_10k.name)
     ms = _latencies(page, "#frf-page [name='--c0']", [f"{2000 + 50 * k}N/mm^2" for k in range(1, 6)], "frf-lobes")
-    print(f"\nlatency, 10 000-point FRF, C0 changed → lobes redrawn: best {min(ms):.0f} ms, "
-          f"median {statistics.median(ms):.0f} ms (target {FAST_MS:.0f} ms)")
+    print(
+        f"\nlatency, 10 000-point FRF, C0 changed → lobes redrawn: best {min(ms):.0f} ms, "
+        f"median {statistics.median(ms):.0f} ms (target {FAST_MS:.0f} ms)"
+    )
     assert page.evaluate("window.chatterlab.lobes.frf.envelope.speed_rpm.length") >= 2000
     assert min(ms) <= MARGIN * FAST_MS
 
@@ -222,8 +224,10 @@ def test_model_page_two_modes_and_the_cross_slide(page):
     _wait_drawn(page, "model", TWO_MODE_MODEL.name)
     first = "#model-parameters input[type=range]"
     ms = _latencies(page, first, ["480", "500", "520", "540", "560"], "model-lobes")
-    print(f"\nlatency, 2-mode model, slider → lobes redrawn: best {min(ms):.0f} ms, "
-          f"median {statistics.median(ms):.0f} ms (target {FAST_MS:.0f} ms)")
+    print(
+        f"\nlatency, 2-mode model, slider → lobes redrawn: best {min(ms):.0f} ms, "
+        f"median {statistics.median(ms):.0f} ms (target {FAST_MS:.0f} ms)"
+    )
     assert min(ms) <= MARGIN * FAST_MS
     # the mode table follows the slider: mode 1 at the slider's frequency
     p = page.evaluate("window.chatterlab.modelParameters[0]")
@@ -238,7 +242,9 @@ def test_model_page_two_modes_and_the_cross_slide(page):
     )
     delta = "#model-parameters input[type=range][data-path='dovetail.U.delta.value']"
     ms = _latencies(page, delta, ["700"], "model-lobes")
-    print(f"latency, cross slide, δ slider → lobes and Table V redrawn: {ms[0]:.0f} ms (target {CROSS_SLIDE_MS:.0f} ms)")
+    print(
+        f"latency, cross slide, δ slider → lobes and Table V redrawn: {ms[0]:.0f} ms (target {CROSS_SLIDE_MS:.0f} ms)"
+    )
     assert ms[0] <= MARGIN * CROSS_SLIDE_MS
     assert len(page.query_selector_all("#model-table tbody tr")) == 3
     page.screenshot(path=str(ARTIFACTS / "web-model-page.png"), full_page=True)

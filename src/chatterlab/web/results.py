@@ -217,7 +217,7 @@ def frf_payload(frf, name: str, notes: tuple[str, ...] = ()) -> dict:
     notes : tuple of str
         How the file was read.
     """
-    curves = []
+    curves: list[dict] = []
     for i, out in enumerate(frf.outputs):
         for j, inp in enumerate(frf.inputs):
             if len(curves) < 4 and (out == inp or frf.values.shape[:2] == (1, 1)):

@@ -10,6 +10,7 @@ const state = { latencyMs: {}, lobes: {}, modelParameters: [], busy: {}, again: 
 window.chatterlab = state;
 
 const $ = (root, selector) => root.querySelector(selector);
+const shown = (v) => (Math.abs(v) >= 1e5 || (v !== 0 && Math.abs(v) < 1e-3) ? v.toExponential(3) : String(Number(v.toPrecision(4))));
 const fmt = (x, digits) => (x === null || x === undefined ? "—" : Number(x).toFixed(digits));
 
 function pageOf(element) { return element.closest(".page"); }
@@ -268,10 +269,10 @@ function drawParameters(page, info) {
     div.className = "param";
     div.innerHTML = `<div>${p.label} <small>(${p.unit})</small></div>
       <input type="range" min="0" max="1000" data-path="${p.path}" value="${valueToSlider(p, p.value)}">
-      <input class="value" data-path="${p.path}" value="${Number(p.value.toPrecision(4))}">
+      <input class="value" data-path="${p.path}" value="${shown(p.value)}">
       <div class="msg" data-field="${p.path}"></div>`;
     const [slider, number] = div.querySelectorAll("input");
-    slider.addEventListener("input", () => { p.value = sliderToValue(p, Number(slider.value)); number.value = Number(p.value.toPrecision(4)); });
+    slider.addEventListener("input", () => { p.value = sliderToValue(p, Number(slider.value)); number.value = shown(p.value); });
     slider.addEventListener("change", () => computeLobes(page));
     number.addEventListener("change", () => { p.value = Number(number.value); slider.value = valueToSlider(p, p.value); computeLobes(page); });
     box.appendChild(div);
