@@ -49,7 +49,13 @@ def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, *, open_browser: b
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.bind((host, port))  # bound here, so a busy port fails before anything starts
+    try:
+        sock.bind((host, port))  # bound here, so a busy port fails before anything starts
+    except OSError as exc:
+        sock.close()
+        from chatterlab.errors import ConfigError
+
+        raise ConfigError(f"port: cannot listen on {host}:{port} ({exc.strerror or exc})") from None
     bound = sock.getsockname()[1]
     shown = f"[{host}]" if ":" in host else host
     url = f"http://{shown}:{bound}/"
