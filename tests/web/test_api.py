@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from web_helpers import FORM, TOOL_FRF, TWO_MODE_MODEL
 
 with warnings.catch_warnings():  # starlette 1.x prefers httpx2 for its TestClient; httpx works the same
-    warnings.simplefilter("ignore", DeprecationWarning)
+    warnings.filterwarnings("ignore", message="Using `httpx` with `starlette.testclient`")
     from starlette.testclient import TestClient
 
 from chatterlab.cli import main  # noqa: E402
@@ -235,3 +235,28 @@ def test_the_study_viewer_shows_the_stores_tornado(client, tmp_path):
         "field": "file",
     }
     assert not math.isnan(json.loads(json.dumps(payload["summary"]["n_points"])))
+
+
+def test_a_2x2_uff_tool_frf_gets_the_cut_the_command_line_builds(client, tmp_path, capsys):
+    # the tool FRF of examples/turning_tool.toml in u and v, written as UFF 58; β with its cross terms
+    from chatterlab.dynamics import frf
+    from chatterlab.io import load_model, write_frf
+    from chatterlab.process import OrthogonalCut, lobes
+
+    model = load_model(TWO_MODE_MODEL)
+    g = frf(model.system(), np.linspace(0.0, 2000.0, 2001), outputs=["tool.u", "tool.v"], inputs=["tool.u", "tool.v"])
+    path = tmp_path / "tool_uv.uff"
+    write_frf(path, g)
+    upload = client.post(f"/api/frf?name={path.name}", content=path.read_bytes()).json()
+    assert upload["shape"][:2] == [2, 2] and upload["channels"] == ["tool.u", "tool.v"]
+    form = {**FORM, "--normal": "tool.u", "--tangent": "tool.v"}
+    payload = client.post("/api/frf/lobes", json=form).json()
+    cut = OrthogonalCut.from_beta(2e9, 22.5, normal="tool.u", tangent="tool.v", directions=("tool.u", "tool.v"))
+    expected = lobes(g, cut, speed_rpm=(1000, 8000), n_speeds=2000, point=None)
+    assert_allclose(payload["envelope"]["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-9)
+    cli = ["lobes", "--frf", str(path), "--c0", "2e9", "--beta", "22.5", "--normal", "tool.u", "--speed-rpm", "1000:8000"]
+    assert main(cli) == 0
+    printed = float(capsys.readouterr().out.split("b_lim,min = ")[1].split(" mm")[0])
+    assert_allclose(payload["summary"]["b_lim_min_mm"], printed, rtol=5e-4)
+    same = client.post("/api/frf/lobes", json={**form, "--tangent": "tool.u"})
+    assert same.status_code == 400 and same.json()["field"] == "--tangent"
