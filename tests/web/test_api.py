@@ -14,6 +14,7 @@ with warnings.catch_warnings():  # starlette 1.x prefers httpx2 for its TestClie
     from starlette.testclient import TestClient
 
 from chatterlab.cli import main  # noqa: E402
+from chatterlab.errors import ConfigError  # noqa: E402
 from chatterlab.web import app as web_app  # noqa: E402
 from chatterlab.web import create_app  # noqa: E402
 from chatterlab.web.sessions import SessionStore  # noqa: E402
@@ -254,9 +255,46 @@ def test_a_2x2_uff_tool_frf_gets_the_cut_the_command_line_builds(client, tmp_pat
     cut = OrthogonalCut.from_beta(2e9, 22.5, normal="tool.u", tangent="tool.v", directions=("tool.u", "tool.v"))
     expected = lobes(g, cut, speed_rpm=(1000, 8000), n_speeds=2000, point=None)
     assert_allclose(payload["envelope"]["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-9)
-    cli = ["lobes", "--frf", str(path), "--c0", "2e9", "--beta", "22.5", "--normal", "tool.u", "--speed-rpm", "1000:8000"]
+    cli = [
+        "lobes",
+        "--frf",
+        str(path),
+        "--c0",
+        "2e9",
+        "--beta",
+        "22.5",
+        "--normal",
+        "tool.u",
+        "--speed-rpm",
+        "1000:8000",
+    ]
     assert main(cli) == 0
     printed = float(capsys.readouterr().out.split("b_lim,min = ")[1].split(" mm")[0])
     assert_allclose(payload["summary"]["b_lim_min_mm"], printed, rtol=5e-4)
     same = client.post("/api/frf/lobes", json={**form, "--tangent": "tool.u"})
     assert same.status_code == 400 and same.json()["field"] == "--tangent"
+
+
+def test_sessions_keep_their_files_in_their_folder_and_the_oldest_goes_first():
+    store = SessionStore(max_sessions=2)
+    first = store.get(None)
+    assert store.get(first.token) is first and store.get("../../etc") is not first  # a malformed token: a new one
+    path = first.upload_path("../../etc/passwd.csv")
+    assert path == first.folder / "passwd.csv"
+    with pytest.raises(ConfigError, match="file: '..' is not a usable file name"):
+        first.upload_path("..")
+    store.get(None)  # the third session: the least recently used one (first) goes, with its folder
+    assert not first.folder.exists() and store.get(first.token) is not first
+    store.close()
+    assert not store.root.exists()
+
+
+def test_a_nut_position_outside_its_stroke_is_refused(client):
+    info = client.post("/api/model/builtin", json={"model": "cross_slide"}).json()
+    nut = next(p for p in info["parameters"] if p["path"] == "ball_screw.U.nut_distance.value")
+    assert (nut["min"], nut["max"], nut["unit"]) == (40.0, 240.0, "mm")  # the stroke of the model file
+    bad = client.post("/api/model/lobes", json={"values": {nut["path"]: 1e6}, "--speed-rpm": "300:3000"})
+    assert bad.json() == {
+        "error": "ball_screw.U.nut_distance.value: expected 40…240 mm, got 1e+06",
+        "field": nut["path"],
+    }

@@ -76,10 +76,14 @@ async def _body(request, limit: int) -> bytes:
 
 
 def _field(message: str, session: Session) -> str:
-    """The page's field a message is about: the flag it starts with, ``file`` for a file, else ``""``."""
+    """The page's field a message is about: the flag or model parameter it starts with, ``file`` for a
+    file, else ``""`` (the page's general message line)."""
     match = _FIELD.match(message)
     if match:
         return match.group(1)
+    path = message.partition(":")[0]
+    if path in session.state.get("model_paths", ()):  # a model parameter's slider
+        return path
     files = [v for k, v in session.state.items() if k.endswith("_name") and isinstance(v, str)]
     if message.startswith("file:") or any(message.startswith(f"{name}:") for name in files):
         return "file"

@@ -195,12 +195,14 @@ def _model_info(session: Session, machine, name: str) -> dict:
         session.state.pop(key, None)
     session.state.update(model=machine, model_name=name)
     paper = machine.data.get("model", {}).get("format") == "cross-slide"
+    named = machines.parameters(machine)
+    session.state["model_paths"] = tuple(p["path"] for p in named)
     return {
         "name": name,
         "point": machine.point,
         "drives": [d.name for d in machine.drives],
         "has_cut": machine.cut is not None,
-        "parameters": machines.parameters(machine),
+        "parameters": named,
         "speed_rpm": "300:3000" if paper else "1000:12000",
     }
 

@@ -100,8 +100,8 @@ def parameters(machine) -> list[dict]:
 def rebuilt(machine, values: Mapping[str, float]):
     """``machine`` rebuilt with the parameter ``values`` (``{path: value}``, in the data's units).
 
-    Only the paths of :func:`parameters` are accepted; the builder checks the values as it checks
-    a model file.
+    Only the paths of :func:`parameters` are accepted, a nut position within its stroke and an
+    angle within 5…85°; the builder checks the values as it checks a model file.
 
     Parameters
     ----------
@@ -110,7 +110,7 @@ def rebuilt(machine, values: Mapping[str, float]):
     values : mapping of str to float
         New values by path.
     """
-    known = {p["path"] for p in parameters(machine)}
+    known = {p["path"]: p for p in parameters(machine)}
     changes = {}
     for path, value in values.items():
         if path not in known:
@@ -118,6 +118,9 @@ def rebuilt(machine, values: Mapping[str, float]):
         number = float(value)
         if not math.isfinite(number):
             raise ConfigError(f"{path}: expected a finite number, got {value!r}")
+        p = known[path]
+        if p["scale"] == "linear" and not p["min"] <= number <= p["max"]:  # a stroke or an angle: physical limits
+            raise ConfigError(f"{path}: expected {p['min']:g}…{p['max']:g} {p['unit']}, got {number:g}")
         if number != get_path(machine.data, path):
             changes[path] = number
     if not changes:

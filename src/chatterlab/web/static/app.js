@@ -20,6 +20,8 @@ function clearMessages(page) {
 }
 
 function showMessage(page, field, text, warning) {
+  // A model's message names its file: it belongs to the parameter just changed.
+  if (page.id === "model-page" && field === "file" && state.lastChanged) field = state.lastChanged;
   let box = page.querySelector(`.msg[data-field="${CSS.escape(field || "")}"]`) || page.querySelector('.msg[data-field=""]');
   box.textContent = box.textContent ? `${box.textContent} ${text}` : text;
   box.classList.toggle("warning", Boolean(warning));
@@ -264,6 +266,7 @@ function drawParameters(page, info) {
   const box = $(page, "#model-parameters");
   box.innerHTML = "";
   state.modelParameters = info.parameters.map((p) => ({ ...p }));
+  state.lastChanged = null;
   for (const p of state.modelParameters) {
     const div = document.createElement("div");
     div.className = "param";
@@ -273,8 +276,10 @@ function drawParameters(page, info) {
       <div class="msg" data-field="${p.path}"></div>`;
     const [slider, number] = div.querySelectorAll("input");
     slider.addEventListener("input", () => { p.value = sliderToValue(p, Number(slider.value)); number.value = shown(p.value); });
-    slider.addEventListener("change", () => computeLobes(page));
-    number.addEventListener("change", () => { p.value = Number(number.value); slider.value = valueToSlider(p, p.value); computeLobes(page); });
+    slider.addEventListener("change", () => { state.lastChanged = p.path; computeLobes(page); });
+    number.addEventListener("change", () => {
+      state.lastChanged = p.path; p.value = Number(number.value); slider.value = valueToSlider(p, p.value); computeLobes(page);
+    });
     box.appendChild(div);
   }
 }
