@@ -298,3 +298,19 @@ def test_a_nut_position_outside_its_stroke_is_refused(client):
         "error": "ball_screw.U.nut_distance.value: expected 40…240 mm, got 1e+06",
         "field": nut["path"],
     }
+
+
+def test_the_visible_lobes_are_samples_of_the_library_lobes_below_the_plot_top(tool_lobes):
+    from chatterlab.web.results import visible_lobes
+
+    _, _, diagram = tool_lobes
+    top = diagram.plot_top_m()
+    shown = visible_lobes(diagram)
+    assert {lobe.N for lobe in shown} == {lobe.N for lobe in diagram.lobes if np.min(lobe.b_lim_m) <= top}
+    full = {lobe.N: lobe for lobe in diagram.lobes}
+    for lobe in shown:
+        samples = np.flatnonzero(np.isin(full[lobe.N].speed_rpm, lobe.speed_rpm))
+        assert samples.size == lobe.speed_rpm.size  # every vertex is a sample of the library's lobe
+        assert_allclose(np.sort(full[lobe.N].b_lim_m[samples]), np.sort(lobe.b_lim_m), rtol=0, atol=0)
+        assert np.min(lobe.b_lim_m) == np.min(full[lobe.N].b_lim_m)  # its minimum is drawn exactly
+        assert np.sum(lobe.b_lim_m > top) <= 2 * np.sum(np.diff(lobe.b_lim_m > top) != 0) + 2

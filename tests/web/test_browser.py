@@ -27,7 +27,8 @@ from chatterlab.cli import main
 #: Targets of issue 15 (ms): a 10 000-point FRF or a 2-mode model, and the cross slide's slider.
 FAST_MS, CROSS_SLIDE_MS = 300.0, 2000.0
 #: The test machine is shared with other work (its load changes the times by up to 3×): the best of
-#: several changes is asserted (as timeit takes the minimum) against MARGIN × the target.
+#: several changes is asserted (as timeit takes the minimum) against MARGIN × the target; the page's
+#: own share of it (all but the computation on the server) against half the fast target.
 MARGIN = 2.0
 
 # Changes the input, then waits for the lobes it causes to be drawn; returns the time in between, ms.
@@ -40,7 +41,7 @@ CHANGE_AND_TIME = """async ([selector, value, plot]) => {
   input.dispatchEvent(new Event("input", { bubbles: true }));
   input.dispatchEvent(new Event("change", { bubbles: true }));
   const event = await drawn;
-  return [performance.now() - t0, event.detail.answeredMs];
+  return [performance.now() - t0, event.detail.answeredMs, event.detail.computeMs];
 }"""
 
 # The page coordinates of a data point (speed rpm, depth mm) on a lobe plot.
@@ -136,9 +137,9 @@ def test_frf_to_lobes_in_the_browser(page, tool_lobes, tmp_path, monkeypatch):
         j = int(np.argmin(np.abs(diagram.speed_rpm - s)))
         expected = diagram.speed_rpm[j], 1e3 * diagram.b_lim_envelope_m[j], diagram.chatter_freq_hz_envelope[j]
         assert n == diagram.lobe_envelope[j]
-    else:  # a vertex of the lobe under the pointer, as the library draws it
-        lobe = next(lobe for lobe in diagram.drawn_lobes() if lobe.N == n)
-        j = int(np.argmin(np.abs(lobe.speed_rpm - s)))
+    else:  # a vertex of the lobe under the pointer: a sample of the library's lobe N
+        lobe = next(lobe for lobe in diagram.lobes if lobe.N == n)
+        j = int(np.argmin(np.abs(lobe.speed_rpm - s) / s + np.abs(1e3 * lobe.b_lim_m - b) / b))
         expected = lobe.speed_rpm[j], 1e3 * lobe.b_lim_m[j], lobe.chatter_freq_hz[j]
     assert_allclose([s, b, f], expected, rtol=1e-9)
     print(f"\nhover: {page.inner_text('#frf-readout')}")
@@ -167,6 +168,14 @@ def test_frf_to_lobes_in_the_browser(page, tool_lobes, tmp_path, monkeypatch):
     with page.expect_download() as download:
         page.click("#frf-page button[data-image='frf-lobes'][data-format='png']")
     assert Path(download.value.path()).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    # the modal fit: the two modes the file was made from (examples/turning_tool.toml), and its diagram
+    page.fill("#frf-page [name='--band']", "100:1500")
+    page.click("#frf-page .fit")
+    page.wait_for_function("document.querySelectorAll('#fit-modes tbody tr').length > 0")
+    freq = page.eval_on_selector_all("#fit-modes tbody tr td:nth-child(2)", "cells => cells.map(c => +c.textContent)")
+    assert_allclose(freq, [612.0, 845.0], rtol=1e-4)
+    assert page.evaluate("document.getElementById('fit-stab').data.length") == 5
 
     ARTIFACTS.mkdir(exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / "web-frf-page.png"), full_page=True)
@@ -200,10 +209,17 @@ def _drop(page, zone: str, path: Path) -> None:
 
 
 def _latencies(page, selector: str, values, plot: str) -> list[float]:
-    """Milliseconds from each change to its redrawn lobes (printed with the share of the request)."""
+    """Milliseconds from each change to its redrawn lobes (printed with the server's and the request's share).
+
+    The page's own share — the request, the JSON and the drawing, all but the library's computation
+    on the server — is asserted here against half the fast target: it does not depend on the model.
+    """
     times = [page.evaluate(CHANGE_AND_TIME, [selector, value, plot]) for value in values]
-    print("\n  (change → answer, ms: " + ", ".join(f"{a:.0f}" for _, a in times) + ")", end="")
-    return [total for total, _ in times]
+    print("\n  (ms of each: computed on the server / answered / drawn: ", end="")
+    print(", ".join(f"{c:.0f}/{a:.0f}/{t:.0f}" for t, a, c in times) + ")", end="")
+    page_share = min(total - computed for total, _, computed in times)
+    assert page_share <= 0.5 * FAST_MS, f"the page adds {page_share:.0f} ms to the computation"
+    return [total for total, _, _ in times]
 
 
 def test_latency_of_a_10000_point_frf(page, frf_10k):
@@ -248,6 +264,26 @@ def test_model_page_two_modes_and_the_cross_slide(page):
     assert ms[0] <= MARGIN * CROSS_SLIDE_MS
     assert len(page.query_selector_all("#model-table tbody tr")) == 3
     page.screenshot(path=str(ARTIFACTS / "web-model-page.png"), full_page=True)
+
+
+def test_the_study_viewer_draws_the_stores_tornado(page, tmp_path):
+    from chatterlab.studies import Sweep, read_store, run_sweep
+    from chatterlab.studies.figures import tornado
+
+    study = tmp_path / "study.toml"
+    study.write_text(
+        f'[study]\nmodel = "{TWO_MODE_MODEL.as_posix()}"\ncombination = "one_at_a_time"\n'
+        '[[parameters]]\npath = "structure.modes[0].zeta"\nvalues = [0.01, 0.04]\n'
+        '[record]\noutputs = ["b_lim_min"]\nspeed_rpm = [2000, 9000, 3]\n'
+    )
+    run_sweep(Sweep.from_toml(study), tmp_path / "out", workers=0, progress=False)
+    page.click("button.tab[data-page='study-page']")
+    page.set_input_files("#study-file", str(tmp_path / "out" / "study.h5"))
+    page.wait_for_function("document.getElementById('study-tornado').data !== undefined")
+    (bar,) = tornado(read_store(tmp_path / "out"))
+    drawn = page.evaluate("document.getElementById('study-tornado').data.map(t => t.x[0])")
+    assert_allclose(drawn, [1e3 * bar.output_low, 1e3 * bar.output_high], rtol=1e-12)
+    assert page.inner_text("#study-info").endswith("2 of 2 points finished, 0 failed")
 
 
 def test_ctrl_c_stops_the_server_cleanly(server):

@@ -25,6 +25,7 @@ import asyncio
 import json
 import re
 import threading
+import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -127,11 +128,13 @@ def create_app(store: SessionStore | None = None):
             def locked():
                 with _COMPUTE, warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
+                    start = time.perf_counter()
                     result = work(session, body, arguments)
+                    seconds = time.perf_counter() - start
                 notes = [session.user_terms(str(w.message)) for w in caught]
-                return result, notes
+                return result, notes, seconds
 
-            result, notes = await run_in_threadpool(locked)
+            result, notes, seconds = await run_in_threadpool(locked)
         except (ChatterlabError, ValueError, OSError) as exc:
             message = session.user_terms(compute.message(exc))
             status = 413 if isinstance(exc, _TooLarge) else 400
@@ -143,7 +146,9 @@ def create_app(store: SessionStore | None = None):
             return result
         payload = dict(result) if isinstance(result, dict) else {"result": result}
         payload["notes"] = [*payload.get("notes", []), *notes]
-        return respond(session, jsonable(payload))
+        response = respond(session, jsonable(payload))
+        response.headers["Server-Timing"] = f"compute;dur={1e3 * seconds:.1f}"  # the browser's share is the rest
+        return response
 
     def endpoint(work, *, upload: bool = False):
         async def handle(request):

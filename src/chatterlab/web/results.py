@@ -12,7 +12,15 @@ import math
 
 import numpy as np
 
-__all__ = ["jsonable", "lobes_payload", "stable_pockets", "operating_point", "frf_payload", "fit_payload"]
+__all__ = [
+    "jsonable",
+    "visible_lobes",
+    "lobes_payload",
+    "stable_pockets",
+    "operating_point",
+    "frf_payload",
+    "fit_payload",
+]
 
 #: Pockets listed in the table (the deepest first).
 N_POCKETS = 6
@@ -106,8 +114,38 @@ def _statement(diagram, pockets: list[dict], speed_rpm: tuple[float, float]) -> 
     )
 
 
+def visible_lobes(diagram) -> tuple:
+    """The lobes as the page's plot shows them, each a vertex list of true lobe samples.
+
+    Each branch is cut to where it lies below the plot's top (:meth:`LobeDiagram.plot_top_m`) and
+    the sample on each side of every crossing of it, so the curve leaves the plot where it does;
+    then simplified by :meth:`LobeDiagram.drawn_lobes`.  The parts above the top are out of sight
+    (a chord between two samples above the top stays above it), and leaving them out makes the
+    simplification several times faster — it is most of the time of a redraw.
+
+    Parameters
+    ----------
+    diagram : chatterlab.process.LobeDiagram
+        The lobes.
+    """
+    from dataclasses import replace
+
+    from chatterlab.process import Lobe
+
+    top = diagram.plot_top_m()
+    cut = []
+    for lobe in diagram.lobes:
+        below = lobe.b_lim_m <= top
+        keep = below.copy()
+        keep[1:] |= below[:-1]
+        keep[:-1] |= below[1:]
+        if keep.any():
+            cut.append(Lobe(lobe.N, lobe.speed_rpm[keep], lobe.b_lim_m[keep], lobe.chatter_freq_hz[keep]))
+    return replace(diagram, lobes=tuple(cut)).drawn_lobes()
+
+
 def lobes_payload(diagram, speed_rpm: tuple[float, float]) -> dict:
-    """The lobe diagram for the page: envelope, lobes as drawn, summary, pockets and the answer.
+    """The lobe diagram for the page: envelope, visible lobes, summary, pockets and the answer.
 
     The lobes are concatenated into one polyline (``None`` between branches), each vertex with its
     chatter frequency (Hz) and lobe number, so the plot hovers them without a trace per lobe.
@@ -119,7 +157,7 @@ def lobes_payload(diagram, speed_rpm: tuple[float, float]) -> dict:
     speed_rpm : (float, float)
         The speed range asked for, rpm.
     """
-    drawn = diagram.drawn_lobes()
+    drawn = visible_lobes(diagram)
     gap = [np.array([math.nan])]
 
     def joined(values) -> np.ndarray:  # the branches one after the other, NaN between them

@@ -34,6 +34,8 @@ async function api(page, path, body, isFile) {
     headers: isFile ? { "Content-Type": "application/octet-stream" } : { "Content-Type": "application/json" },
     body: isFile ? body : JSON.stringify(body),
   });
+  const timing = /compute;dur=([\d.]+)/.exec(response.headers.get("Server-Timing") || "");
+  state.computeMs = timing ? Number(timing[1]) : null;
   let data;
   try { data = await response.json(); } catch (e) { data = { error: `server answered ${response.status}`, field: "" }; }
   if (!response.ok) {
@@ -107,7 +109,7 @@ async function drawLobes(page, payload, t0) {
   if (!div.dataset.wired) wireLobePlot(page, div);
   const ms = performance.now() - t0;
   state.latencyMs[source] = ms;
-  div.dispatchEvent(new CustomEvent("lobes-drawn", { detail: { ms, answeredMs: state.answeredMs } }));
+  div.dispatchEvent(new CustomEvent("lobes-drawn", { detail: { ms, answeredMs: state.answeredMs, computeMs: state.computeMs } }));
 }
 
 function operatingTrace(op) {
