@@ -32,14 +32,13 @@ def client(store):
 
 
 @pytest.fixture
-def uploaded(client):
-    """The docs' FRF uploaded."""
-    upload = client.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes())
-    assert upload.status_code == 200, upload.text
-    return upload.json()
+def other_client():
+    """A client of its own server, for a test that replaces the uploaded FRF."""
+    with TestClient(create_app(SessionStore())) as c:
+        yield c
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def frf_page(client):
     """The docs' FRF uploaded and its lobes computed with the page's default form."""
     upload = client.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes())
@@ -113,7 +112,7 @@ def _cli_error(args, capsys) -> str:
         ({"--speed-rpm": "0:8000"}, ["--c0", "2e9", "--speed-rpm", "0:8000"], "--speed-rpm"),
     ],
 )
-def test_a_bad_field_gets_the_command_lines_message_next_to_it(client, uploaded, capsys, fields, cli_args, field):
+def test_a_bad_field_gets_the_command_lines_message_next_to_it(client, frf_page, capsys, fields, cli_args, field):
     args = ["--frf", str(TOOL_FRF), *cli_args]
     if "--speed-rpm" not in cli_args:
         args += ["--speed-rpm", "1000:8000"]
@@ -123,8 +122,9 @@ def test_a_bad_field_gets_the_command_lines_message_next_to_it(client, uploaded,
 
 
 def test_a_corrupt_file_gets_the_command_lines_message_and_the_server_goes_on(
-    client, store, tmp_path, monkeypatch, capsys
+    other_client, tmp_path, monkeypatch, capsys
 ):
+    client, store = other_client, other_client.app.state.sessions
     bad = tmp_path / "corrupt.csv"
     bad.write_text("freq_hz,re,im\n1,2\n3,4,5\n")
     monkeypatch.chdir(tmp_path)  # the CLI names the file as the user typed it: corrupt.csv
@@ -238,7 +238,7 @@ def test_the_study_viewer_shows_the_stores_tornado(client, tmp_path):
     assert not math.isnan(json.loads(json.dumps(payload["summary"]["n_points"])))
 
 
-def test_a_2x2_uff_tool_frf_gets_the_cut_the_command_line_builds(client, tmp_path, capsys):
+def test_a_2x2_uff_tool_frf_gets_the_cut_the_command_line_builds(other_client, tmp_path, capsys):
     # the tool FRF of examples/turning_tool.toml in u and v, written as UFF 58; β with its cross terms
     from chatterlab.dynamics import frf
     from chatterlab.io import load_model, write_frf
@@ -248,6 +248,7 @@ def test_a_2x2_uff_tool_frf_gets_the_cut_the_command_line_builds(client, tmp_pat
     g = frf(model.system(), np.linspace(0.0, 2000.0, 2001), outputs=["tool.u", "tool.v"], inputs=["tool.u", "tool.v"])
     path = tmp_path / "tool_uv.uff"
     write_frf(path, g)
+    client = other_client
     upload = client.post(f"/api/frf?name={path.name}", content=path.read_bytes()).json()
     assert upload["shape"][:2] == [2, 2] and upload["channels"] == ["tool.u", "tool.v"]
     form = {**FORM, "--normal": "tool.u", "--tangent": "tool.v"}

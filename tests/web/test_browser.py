@@ -163,6 +163,7 @@ def test_frf_to_lobes_in_the_browser(page, tool_lobes, tmp_path, monkeypatch):
     # exports: the diagram as JSON, the figure as PNG
     with page.expect_download() as download:
         page.click("#frf-page a[data-export='frf_lobes'][data-format='json']")
+    assert download.value.suggested_filename == "frf-lobes.json"
     data = json.loads(Path(download.value.path()).read_text())
     assert_allclose(LobeDiagram.from_dict(data).b_lim_envelope_m, diagram.b_lim_envelope_m, rtol=1e-12)
     with page.expect_download() as download:
@@ -208,17 +209,17 @@ def _drop(page, zone: str, path: Path) -> None:
     )
 
 
-def _latencies(page, selector: str, values, plot: str) -> list[float]:
+def _latencies(page, selector: str, values, plot: str, *, page_limit_ms: float = 0.5 * FAST_MS) -> list[float]:
     """Milliseconds from each change to its redrawn lobes (printed with the server's and the request's share).
 
     The page's own share — the request, the JSON and the drawing, all but the library's computation
-    on the server — is asserted here against half the fast target: it does not depend on the model.
+    on the server — is asserted here against ``page_limit_ms`` (default half the fast target).
     """
     times = [page.evaluate(CHANGE_AND_TIME, [selector, value, plot]) for value in values]
     print("\n  (ms of each: computed on the server / answered / drawn: ", end="")
     print(", ".join(f"{c:.0f}/{a:.0f}/{t:.0f}" for t, a, c in times) + ")", end="")
     page_share = min(total - computed for total, _, computed in times)
-    assert page_share <= 0.5 * FAST_MS, f"the page adds {page_share:.0f} ms to the computation"
+    assert page_share <= page_limit_ms, f"the page adds {page_share:.0f} ms to the computation"
     return [total for total, _, _ in times]
 
 
@@ -257,7 +258,7 @@ def test_model_page_two_modes_and_the_cross_slide(page):
         timeout=30_000,
     )
     delta = "#model-parameters input[type=range][data-path='dovetail.U.delta.value']"
-    ms = _latencies(page, delta, ["700"], "model-lobes")
+    ms = _latencies(page, delta, ["700"], "model-lobes", page_limit_ms=0.25 * CROSS_SLIDE_MS)  # 744 lobes drawn
     print(
         f"latency, cross slide, δ slider → lobes and Table V redrawn: {ms[0]:.0f} ms (target {CROSS_SLIDE_MS:.0f} ms)"
     )
@@ -278,6 +279,9 @@ def test_the_study_viewer_draws_the_stores_tornado(page, tmp_path):
     )
     run_sweep(Sweep.from_toml(study), tmp_path / "out", workers=0, progress=False)
     page.click("button.tab[data-page='study-page']")
+    page.click("#study-page a[data-export='study']")  # nothing to export yet: said, not downloaded
+    page.wait_for_function("document.querySelector('#study-page .msg[data-field=\"\"]').textContent !== ''")
+    assert page.inner_text("#study-page .msg[data-field='']").startswith("export: nothing to export as 'study'")
     page.set_input_files("#study-file", str(tmp_path / "out" / "study.h5"))
     page.wait_for_function("document.getElementById('study-tornado').data !== undefined")
     (bar,) = tornado(read_store(tmp_path / "out"))

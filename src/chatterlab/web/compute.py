@@ -73,7 +73,7 @@ def upload_frf(session: Session, body: bytes, arguments: Mapping) -> dict:
 
     for key in ("frf", "frf_name", "frf_path", "frf_lobes", "frf_fit"):  # a new file replaces all of them
         session.state.pop(key, None)
-    path = _save(session, body, arguments, (".csv", ".uff", ".unv", ".frf", ".txt"))
+    path = _save(session, body, arguments, ())  # the format follows the suffix, as read_frf says
     loaded = load_frf(path, convention=arguments.get("convention") or None)
     session.state.update(frf=loaded.frf, frf_name=path.name, frf_path=path)
     return frf_payload(loaded.frf, path.name, tuple(f"{path.name}: {note}" for note in loaded.notes))

@@ -299,6 +299,7 @@ function drawTable(page, table) {
 
 async function loadModel(page, request) {
   clearMessages(page);
+  state.lastChanged = null;
   try {
     const info = await request();
     $(page, "#model-info").textContent = `${info.name}: tool point ${info.point}, drives ${info.drives.join(", ") || "none"}`;
@@ -353,6 +354,25 @@ function wireDrop(zone, input, handle) {
   });
 }
 
+// An export: saved under the server's file name, or its one-line message when there is nothing yet.
+async function download(page, url) {
+  clearMessages(page);
+  const response = await fetch(url);
+  if (!response.ok) {
+    const data = await response.json();
+    showMessage(page, data.field, data.error);
+    return;
+  }
+  const name = /filename="([^"]+)"/.exec(response.headers.get("Content-Disposition") || "");
+  const link = document.createElement("a");
+  link.href = URL.createObjectURL(await response.blob());
+  link.download = name ? name[1] : "chatterlab-export";
+  document.body.appendChild(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(link.href), 10000);
+}
+
 function wire() {
   document.querySelectorAll(".tab").forEach((tab) => tab.addEventListener("click", () => {
     document.querySelectorAll(".tab, .page").forEach((el) => el.classList.remove("active"));
@@ -375,7 +395,7 @@ function wire() {
   $(document, "#frf-page .fit").addEventListener("click", (e) => fitModes(pageOf(e.target)));
   document.querySelectorAll("[data-export]").forEach((a) => {
     a.href = `/api/export?what=${a.dataset.export}&format=${a.dataset.format}`;
-    a.setAttribute("download", "");
+    a.addEventListener("click", (event) => { event.preventDefault(); download(pageOf(a), a.href); });
   });
   document.querySelectorAll("[data-image]").forEach((b) => b.addEventListener("click", () =>
     Plotly.downloadImage(b.dataset.image, { format: b.dataset.format, filename: b.dataset.image, width: 1000, height: 500 })));
