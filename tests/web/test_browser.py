@@ -80,11 +80,17 @@ def page(server):
     with chromium() as browser:
         context = browser.new_context(viewport={"width": 1400, "height": 1000}, accept_downloads=True)
         tab = context.new_page()
-        errors = []
+        errors, elsewhere = [], []
         tab.on("pageerror", lambda exc: errors.append(str(exc)))
+        # every asset from the local server: no CDN, the page works offline
+        tab.on(
+            "request", lambda r: None if r.url.startswith((server[0], "data:", "blob:")) else elsewhere.append(r.url)
+        )
         tab.goto(server[0])
+        assert tab.evaluate("typeof Plotly.react") == "function"
         yield tab
         assert not errors, f"errors in the page's script: {errors}"
+        assert not elsewhere, f"requests off the local server: {elsewhere}"
 
 
 def _wait_drawn(page, source: str, name: str) -> None:
