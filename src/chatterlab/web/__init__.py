@@ -56,6 +56,7 @@ def serve(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, *, open_browser: b
         from chatterlab.errors import ConfigError
 
         raise ConfigError(f"port: cannot listen on {host}:{port} ({exc.strerror or exc})") from None
+    sock.listen(128)  # a browser that connects before uvicorn has started waits in the backlog
     bound = sock.getsockname()[1]
     shown = f"[{host}]" if ":" in host else host
     url = f"http://{shown}:{bound}/"

@@ -60,10 +60,10 @@ class _TooLarge(ConfigError):
     """A request body over its limit."""
 
 
-async def _body(request, limit: int) -> bytes:
-    """The request body, refused past ``limit`` bytes without reading the rest."""
+async def _body(request, *, upload: bool) -> bytes:
+    """The request body, refused past its limit (an upload's or a form's) without reading the rest."""
     declared = request.headers.get("content-length")
-    what = "upload" if limit == MAX_UPLOAD_BYTES else "request"
+    limit, what = (MAX_UPLOAD_BYTES, "upload") if upload else (MAX_JSON_BYTES, "request")
     message = f"file: larger than the {limit / 2**20:g} MiB {what} limit"
     if declared is not None and declared.isdigit() and int(declared) > limit:
         raise _TooLarge(message)
@@ -117,7 +117,7 @@ def create_app(store: SessionStore | None = None):
     async def run(request, work: Callable[[Session, bytes, dict], object], *, upload: bool = False) -> Response:
         session = sessions.get(request.cookies.get(COOKIE))
         try:
-            body = await _body(request, MAX_UPLOAD_BYTES if upload else MAX_JSON_BYTES)
+            body = await _body(request, upload=upload)
             if upload:
                 arguments = dict(request.query_params)
             else:

@@ -39,13 +39,14 @@ class Session:
         Its temporary folder: uploads and exports are written here only.
     state : dict
         The current inputs and results by name (``"frf"``, ``"frf_lobes"``, ``"model"``, …).
+    used_s : float
+        When it was last used (``time.monotonic``, s): the least recent goes first.
     """
 
     token: str
     folder: Path
     state: dict = field(default_factory=dict)
     used_s: float = field(default_factory=time.monotonic)
-    lock: threading.Lock = field(default_factory=threading.Lock)
 
     def upload_path(self, name: str) -> Path:
         """Where an uploaded file called ``name`` is kept: its base name, made safe, in the folder."""
