@@ -194,7 +194,7 @@ function drawFrf(payload) {
     reim.push({ name: `Re ${c.name}`, x: f, y: c.re, mode: "lines" }, { name: `Im ${c.name}`, x: f, y: c.im, mode: "lines" });
     magph.push({ name: `|G| ${c.name}`, x: f, y: c.mag, mode: "lines" }, { name: `phase ${c.name}`, x: f, y: c.phase_deg, mode: "lines", yaxis: "y2" });
   }
-  const base = { margin: { l: 70, r: 20, t: 30, b: 50 }, legend: { orientation: "h" } };
+  const base = { margin: { l: 70, r: 20, t: 30, b: 80 }, legend: { orientation: "h", y: -0.3 } };
   Plotly.react("frf-reim", reim, { ...base, title: { text: "real / imaginary (m/N)", font: { size: 13 } }, xaxis: { title: { text: "frequency (Hz)" } } }, PLOT_CONFIG);
   Plotly.react("frf-magph", magph, {
     ...base, title: { text: "magnitude (m/N) / phase (deg)", font: { size: 13 } },
@@ -239,9 +239,9 @@ async function fitModes(page) {
     });
     traces.push({ name: "Σ |G|/rms", x: s.sum_freq_hz, y: s.sum_mag, mode: "lines", yaxis: "y2", line: { color: "#555", width: 1 } });
     Plotly.react("fit-stab", traces, {
-      margin: { l: 60, r: 60, t: 30, b: 50 }, title: { text: "stabilisation diagram", font: { size: 13 } },
+      margin: { l: 60, r: 60, t: 30, b: 80 }, title: { text: "stabilisation diagram", font: { size: 13 } },
       xaxis: { title: { text: "frequency (Hz)" }, range: fit.band_hz }, yaxis: { title: { text: "model order" } },
-      yaxis2: { overlaying: "y", side: "right", type: "log" }, legend: { orientation: "h" },
+      yaxis2: { overlaying: "y", side: "right", type: "log" }, legend: { orientation: "h", y: -0.2 },
       shapes: fit.modes.map((m) => ({ type: "line", xref: "x", yref: "paper", x0: m.freq_hz, x1: m.freq_hz, y0: 0, y1: 1, line: { dash: "dash", color: "green", width: 1 } })),
     }, PLOT_CONFIG);
     const fitted = fit.synthesized;
