@@ -17,7 +17,7 @@ import numpy as np
 
 from chatterlab.dynamics import StateSpace
 from chatterlab.errors import ModelError
-from chatterlab.simulation.discretize import discretize
+from chatterlab.simulation.discretize import centred_quadratic_columns, discretize
 from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut, delay_weights
 from chatterlab.simulation.saturation import BoundSaturation
 
@@ -36,9 +36,9 @@ class _Breakdown(ModelError):
 
 def _breakdown(values: np.ndarray, names: Sequence[str], hs: float, cut: RegenerativeCut | None) -> None:
     """Raise :class:`_Breakdown` at the first sample where a signal is not finite or overflows."""
-    bad = ~(np.abs(values) < _OVERFLOW)  # NaN compares False: caught too
-    if not bad.any():
+    if values.size == 0 or (values.max() < _OVERFLOW and values.min() > -_OVERFLOW):  # NaN fails both
         return
+    bad = ~(np.abs(values) < _OVERFLOW)  # NaN compares False: caught too
     k = int(np.argmax(bad.any(axis=0)))
     row = int(np.argmax(bad[:, k]))
     _raise_breakdown(k * hs, names[row], float(values[row, k]), hs, cut)
@@ -184,11 +184,12 @@ class _CutStepper:
         b_f, self.c_n = _force_column(ss, cut)
         self.cut, self.hs, self.n = cut, hs, n
         k_c = cut.stiffness_n_m
-        B_aug = np.hstack([B_ext, b_f[:, None]])
-        free = discretize(ss.A, B_aug, hs, hold="foh")
-        cutting = discretize(ss.A - k_c * np.outer(b_f, self.c_n), B_aug, hs, hold="foh")
+        free = discretize(ss.A, B_ext, hs, hold="foh")
+        cutting_matrix = ss.A - k_c * np.outer(b_f, self.c_n)
+        cutting = discretize(cutting_matrix, B_ext, hs, hold="foh")
         self.free, self.cutting = _propagator(free, n_in, n_held), _propagator(cutting, n_in, n_held)
-        self.w_now, self.w_next = cutting.G_now[:, n_held], cutting.G_next[:, n_held]  # the surface's column
+        # the surface's input read at second order: a parabola through s(t_{k−1,k,k+1} − T_d)
+        self.w_prev, self.w_now, self.w_next = centred_quadratic_columns(cutting_matrix, b_f, hs)
         self.lag, weights = delay_weights(cut.delay_s / hs, cut.interpolation)
         self.w_list = weights.tolist()
         self.n_hist = self.lag + weights.size + 1
@@ -209,13 +210,14 @@ class _CutStepper:
         """
         cut, hs, n, n_hist, lag = self.cut, self.hs, self.n, self.n_hist, self.lag
         surface, chip, cut_force, in_cut = self.surface, self.chip, self.cut_force, self.in_cut
-        w_now, w_next, w_list = self.w_now, self.w_next, self.w_list
+        w_prev, w_now, w_next, w_list = self.w_prev, self.w_now, self.w_next, self.w_list
         k_c, feed, keep_contact = cut.stiffness_n_m, cut.feed_m, not cut.loss_of_contact
         taps = range(len(w_list))
+        s_del_prev = sum(w_list[j] * surface[n_hist - 1 - lag - j] for j in taps)  # s(t_{−1} − T_d)
         s_del_next = sum(w_list[j] * surface[n_hist - lag - j] for j in taps)  # s(t_0 − T_d)
 
         def step(k: int, y_n: float) -> np.ndarray | None:
-            nonlocal s_del_next
+            nonlocal s_del_prev, s_del_next
             s_del = s_del_next
             if not abs(y_n) < _OVERFLOW:  # stop at once: the rest would be overflow and NaN
                 _raise_breakdown(k * hs, "the tool's displacement along the cut normal", y_n, hs, cut)
@@ -227,9 +229,12 @@ class _CutStepper:
             if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
                 base = k + 1 + n_hist - lag
                 s_del_next = sum(w_list[j] * surface[base - j] for j in taps)
+            before, s_del_prev = s_del_prev, s_del
             if not contact:
                 return None
-            return w_now * (k_c * (s_del + feed)) + w_next * (k_c * (s_del_next + feed))
+            return (
+                w_prev * (k_c * (before + feed)) + w_now * (k_c * (s_del + feed)) + w_next * (k_c * (s_del_next + feed))
+            )
 
         return step
 

@@ -38,6 +38,7 @@ from chatterlab.simulation.growth import GrowthFit, fit_growth
 from chatterlab.simulation.response import TimeResponse
 from chatterlab.simulation.saturation import DriveSaturation
 from chatterlab.simulation.simulate import (
+    Engine,
     _fastest_pair,
     _force_column,
     _in_cut_matrix,
@@ -235,6 +236,7 @@ def simulate_chatter(
     resolve_hz: float | None = None,
     drives: tuple = (),
     progress: Callable[[str, int, int], None] | None = None,
+    engine: Engine = "auto",
 ) -> ChatterRun:
     """Simulate the regenerative cut (eq. 4) from a small disturbance and judge its stability.
 
@@ -266,6 +268,8 @@ def simulate_chatter(
         ``progress(stage, done, total)`` as the time steps advance (see :func:`simulate`).
     point : str
         Tool point whose channels ``point.direction`` carry the cut.
+    engine : {"auto", "compiled", "numpy"}
+        The step loop (see :func:`simulate`): compiled with numba when installed, or numpy.
     """
     if loss_of_contact and not feed_m > 0:
         raise ModelError(f"feed_m: loss of contact needs a chip, expected a feed per revolution > 0 m, got {feed_m!r}")
@@ -301,7 +305,14 @@ def simulate_chatter(
     _limits.check(what, memory_bytes=memory, steps=steps)
     try:
         response = simulate(
-            ss, duration_s=run_s, dt_s=h, forces=[regen, *limited], x0=x0, resolve_hz=resolve_hz, progress=progress
+            ss,
+            duration_s=run_s,
+            dt_s=h,
+            forces=[regen, *limited],
+            x0=x0,
+            resolve_hz=resolve_hz,
+            progress=progress,
+            engine=engine,
         )
     except _Breakdown as exc:
         raise ModelError(

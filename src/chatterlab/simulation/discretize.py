@@ -326,3 +326,40 @@ def lifted_response(disc: Discretization, C, D, x0, U, *, block: int | None = No
     Y[:, : n_blocks * L] = (free + forced).reshape(n_blocks * L, p).T
     Y[:, -1] = C @ starts[-1] + D @ padded[:, n_blocks * L]
     return Y[:, :n_t]
+
+
+def centred_quadratic_columns(A, b, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact response over one step to an input interpolated quadratically through three samples.
+
+    With ``u(s)``, ``0 ≤ s ≤ h``, the parabola through ``u_{k−1}, u_k, u_{k+1}`` (at ``s = −h, 0, h``),
+    ``∫₀ʰ e^{A(h−s)} b u(s) ds = w_prev u_{k−1} + w_now u_k + w_next u_{k+1}`` with
+    ``w_prev = E₂ − E₁/2``, ``w_now = Γ₀ − 2E₂``, ``w_next = E₂ + E₁/2``,
+    ``E₁ = Γ₁/h``, ``E₂ = Γ₂/(2h²)``, ``Γ_j = ∫₀ʰ e^{A(h−s)} s^j ds b`` — from one exponential of
+    ``[[A, b, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0, 0, 0]]·h`` (Van Loan 1978).  The error of the
+    read is third order in ``h`` per step where FOH's is second (a delayed input's second-order read).
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix, 1/s.
+    b : array_like, shape (n,)
+        Input column, state units per input unit and s.
+    dt_s : float
+        Step h, s (> 0).
+
+    Returns
+    -------
+    w_prev, w_now, w_next : ndarray, shape (n,)
+        Weights of the samples k − 1, k and k + 1, in the units of ``b`` times s.
+    """
+    h = v.positive_scalar(dt_s, "dt_s", "s")
+    A = v.square_matrix(A, "A")
+    b = v.finite_array(b, "b", ndim=1)
+    n = A.shape[0]
+    aug = np.zeros((n + 3, n + 3))
+    aug[:n, :n] = A * h
+    aug[:n, n] = b * h
+    aug[n, n + 1] = aug[n + 1, n + 2] = 1.0  # in the time s/h: w1' = w2, w2' = w3 (a parabola)
+    E = linalg.expm(aug)
+    gamma0, e1, e2 = E[:n, n], E[:n, n + 1], E[:n, n + 2]
+    return e2 - 0.5 * e1, gamma0 - 2.0 * e2, e2 + 0.5 * e1

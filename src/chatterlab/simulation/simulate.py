@@ -45,6 +45,7 @@ from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
+from chatterlab.simulation._compiled import compiled_loop, numba_available
 from chatterlab.simulation._stepping import (
     _breakdown,
     _CutStepper,
@@ -63,6 +64,7 @@ from chatterlab.simulation.saturation import BoundSaturation, DriveSaturation
 __all__ = ["simulate", "linear_part", "static_state"]
 
 Signal = np.ndarray | Callable[[np.ndarray], np.ndarray]
+Engine = Literal["auto", "compiled", "numpy"]
 ForceElement = GuidewayFriction | RegenerativeCut | DriveSaturation
 
 
@@ -200,7 +202,7 @@ def _samples(inputs: Mapping[str, Signal], ss: StateSpace, t_out: np.ndarray, t_
     return U
 
 
-def _check_choices(hold, method, on_coarse) -> None:
+def _check_choices(hold, method, on_coarse, engine) -> None:
     """Refuse an option string of :func:`simulate` that is not one of its choices."""
     if hold not in ("zoh", "foh"):
         raise ModelError(f"hold: expected 'zoh' or 'foh', got {hold!r}")
@@ -208,6 +210,8 @@ def _check_choices(hold, method, on_coarse) -> None:
         raise ModelError(f"method: expected 'auto', 'lifted', 'modal' or 'dense', got {method!r}")
     if on_coarse not in ("raise", "substep"):
         raise ModelError(f"on_coarse: expected 'raise' or 'substep', got {on_coarse!r}")
+    if engine not in ("auto", "compiled", "numpy"):
+        raise ModelError(f"engine: expected 'auto', 'compiled' or 'numpy', got {engine!r}")
 
 
 def _force_elements(forces: Sequence, ss: StateSpace):
@@ -277,6 +281,7 @@ def simulate(
     steps_per_period: float = 10.0,
     on_coarse: Literal["raise", "substep"] = "raise",
     progress: Callable[[str, int, int], None] | None = None,
+    engine: Engine = "auto",
 ) -> TimeResponse:
     """Simulate ``system`` for ``duration_s`` with step ``dt_s`` (see the module doc for the scheme).
 
@@ -314,6 +319,11 @@ def simulate(
     progress : callable, optional
         ``progress("time steps", done, total)``, called about 100 times by the step loop of the
         force elements (the linear recursion without them is fast).
+    engine : {"auto", "compiled", "numpy"}
+        The step loop of a run with force elements: "compiled" (numba, ``chatterlab[fast]``;
+        compiled once, then cached on disk), "numpy" (the reference, a Python loop over numpy
+        products, 100–1000× slower) or "auto" (= "compiled" when numba is installed).  Both
+        give the same results to rounding.  Without force elements it is not used.
 
     Returns
     -------
@@ -323,7 +333,7 @@ def simulate(
     h = v.positive_scalar(dt_s, "dt_s", "s")
     if h > T:
         raise ModelError(f"dt_s: the step {h:g} s is longer than duration_s = {T:g} s")
-    _check_choices(hold, method, on_coarse)
+    _check_choices(hold, method, on_coarse, engine)
     steps = v.positive_scalar(steps_per_period, "steps_per_period")
     f_res = None if resolve_hz is None else v.positive_scalar(resolve_hz, "resolve_hz", "Hz")
     ss = linear_part(system)
@@ -362,8 +372,13 @@ def simulate(
         return TimeResponse(t_out, out_names, Y[:, ::n_sub], out_units, info)
 
     info["method"] = "dense"
+    info["engine"] = used_engine = (
+        "compiled" if engine == "compiled" or (engine == "auto" and numba_available()) else "numpy"
+    )
     with small_blas(ss.n_states):  # a time loop of products of small matrices: BLAS threads only cost
-        names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress)
+        names, units, values = _nonlinear(
+            ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress, used_engine
+        )
     _breakdown(values, out_names + names, hs, cut)
     return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
 
@@ -413,6 +428,7 @@ def _nonlinear(
     cut,
     saturations: Sequence[BoundSaturation],
     progress=None,
+    engine: str = "numpy",
 ):
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc).
 
@@ -433,19 +449,23 @@ def _nonlinear(
     C = ss.C[out_idx]
     probe_rows = [C] + ([cutter.c_n[None]] if cutter else []) + [p.velocity_row[None] for p in friction_ports]
     Y = np.empty((len(out_idx), n))
-    _step_loop(
-        x,
-        U,
-        Y,
-        np.vstack(probe_rows),
-        free,
-        cutting,
-        held_update=held.step_function(U) if held else None,
-        u_held=held.u_held,
-        cut_step=cutter.step_function() if cutter else None,
-        foh=hold == "foh",
-        progress=progress,
-    )
+    probes = np.vstack(probe_rows)
+    if engine == "compiled":
+        compiled_loop(x, U, Y, probes, free, cutting, held=held, cutter=cutter, foh=hold == "foh", progress=progress)
+    else:
+        _step_loop(
+            x,
+            U,
+            Y,
+            probes,
+            free,
+            cutting,
+            held_update=held.step_function(U) if held else None,
+            u_held=held.u_held,
+            cut_step=cutter.step_function() if cutter else None,
+            foh=hold == "foh",
+            progress=progress,
+        )
     names, units, rows = held.logged()
     if cutter is not None:
         cut_names, cut_units, cut_rows = cutter.logged()
