@@ -1,4 +1,4 @@
-"""Benchmark: time simulation of a large coupled model driven by the paper's chirp (issue 6, item 5).
+"""Benchmark: time simulation, linear (issue 6, item 5) and with force elements (issue 17, item 5).
 
 The model is driven at the tool by the swept sine of eq. 26, ``F = 50 N · sin(π · 400 Hz/s · t²)``,
 0–1000 Hz over 2.5 s.  chatterlab's exact discretisation (FOH of the sampled force, ``dt = 20 µs``,
@@ -13,30 +13,55 @@ largest difference of the tool displacements relative to their peak.  Targets: �
   (``chatterlab.models.cross_slide``), against BDF with the exact Jacobian (rtol 1e-6) — an
   explicit solver cannot take it: its fastest roots (dovetail dampers) are near −4·10⁸ 1/s.
 
-    .venv/bin/python benchmarks/simulate.py [--system random|cross-slide] [--dof 100] [--dt 2e-5]
+With force elements (the step loop; ``engine="compiled"`` against ``engine="numpy"``, the
+reference, and solve_ivp, in the same run; targets ≥ 100× the numpy loop, ≥ 50× real time):
+
+* ``--system sdof-cut``: regenerative turning of one mode (100 Hz, ζ = 0.02, k = 1e7 N/m,
+  C0 = 2e9 N/m², 2700 rpm, b = 1.1·b_lim, linear cut, cubic read) growing from a velocity kick,
+  3 s at ``dt = 1e-5`` (300 001 steps); solve_ivp: DOP853, rtol 1e-10, the delayed term from the
+  dense output of the revolution before (method of steps) — also the reference of the drift;
+* ``--system cross-slide-friction``: the cross slide with both drives (182 states, modes up to
+  2 kHz resolved) with Stribeck guideway friction at ``tool.u`` driven by 400 N at 150 Hz, 0.5 s at
+  ``dt = 1e-5``; solve_ivp: BDF with the exact Jacobian, rtol 1e-6, over the first 0.02 s only
+  (its times compared per simulated second).
+
+numba's compile is timed apart, into an empty cache (``NUMBA_CACHE_DIR`` set to a temporary
+folder): the steady-state figures exclude it.
+
+    .venv/bin/python benchmarks/simulate.py [--system random|cross-slide|sdof-cut|cross-slide-friction]
+                                            [--dof 100] [--dt 2e-5]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import tempfile
 import time
 
 import numpy as np
 from _bench import random_structure
 from scipy.integrate import solve_ivp
+from threadpoolctl import threadpool_limits
 
 from chatterlab.dynamics import modes
 from chatterlab.simulation import chirp, simulate
 
 
 def main() -> None:
-    from threadpoolctl import threadpool_limits
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--system", choices=("random", "cross-slide"), default="random")
+    parser.add_argument(
+        "--system", choices=("random", "cross-slide", "sdof-cut", "cross-slide-friction"), default="random"
+    )
     parser.add_argument("--dof", type=int, default=100, help="DOFs of the random structure")
-    parser.add_argument("--dt", type=float, default=2e-5, help="chatterlab's step, s")
+    parser.add_argument("--dt", type=float, default=None, help="chatterlab's step, s (default 2e-5; 1e-5 with forces)")
     args = parser.parse_args()
+    if args.system in ("sdof-cut", "cross-slide-friction"):
+        with threadpool_limits(limits=1):
+            (sdof_cut if args.system == "sdof-cut" else cross_slide_friction)(args.dt or 1e-5)
+        return
+    args.dt = args.dt or 2e-5
     if args.system == "random":
         s = random_structure(args.dof, seed=2, viscous=20.0, rayleigh_beta=2e-5)
         solver = dict(method="RK45", rtol=1e-8, atol=1e-14)
@@ -82,5 +107,155 @@ def main() -> None:
     print(f"largest difference of the tool displacement: {diff:.2e} of its peak")
 
 
+def best_of(n: int, run):
+    """The least of ``n`` wall times of ``run()`` (s) and its last result."""
+    best, result = np.inf, None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        result = run()
+        best = min(best, time.perf_counter() - t0)
+    return best, result
+
+
+def engines(name: str, run, duration_s: float, signal: str) -> tuple[float, object]:
+    """Time the first compiled call, the steady compiled run and the numpy loop; print ratios and differences."""
+    t0 = time.perf_counter()
+    run(engine="compiled", short=True)
+    first = time.perf_counter() - t0
+    t_compiled, compiled = best_of(3, lambda: run(engine="compiled"))
+    t_numpy, reference = best_of(1, lambda: run(engine="numpy"))
+    peak = np.max(np.abs(reference[signal]))
+    same = max(
+        np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300) for a, b in zip(compiled.values, reference.values)
+    )
+    n = compiled.t.size
+    print(f"{name}: {duration_s:g} s at dt = {compiled.dt_s:g} s ({n} steps)")
+    print(f"numba compile (first call, empty cache):        {first:8.2f} s (excluded below)")
+    print(
+        f"chatterlab simulate, engine='compiled':         {t_compiled * 1e3:8.1f} ms ({t_compiled / n * 1e9:.0f} ns/step)"
+    )
+    print(f"chatterlab simulate, engine='numpy':            {t_numpy * 1e3:8.1f} ms ({t_numpy / n * 1e6:.1f} µs/step)")
+    print(f"ratio numpy / compiled: {t_numpy / t_compiled:.0f}x (target >= 100x)")
+    print(f"real-time factor: {duration_s / t_compiled:.0f}x faster than real time (target >= 50x)")
+    print(f"largest difference compiled / numpy, any signal: {same:.1e} of its peak (peak {signal} {peak:.3g})")
+    return t_compiled, compiled
+
+
+def sdof_cut(dt: float) -> None:
+    """Regenerative turning of one mode, growing: engines and the drift against a tight solve_ivp."""
+    from chatterlab.dynamics import Structure
+    from chatterlab.process import OrthogonalCut
+    from chatterlab.simulation import RegenerativeCut
+
+    structure = Structure.from_modal([100.0], [0.02], k=[1e7], directions=("y",))
+    ss = structure.to_state_space()
+    cut = RegenerativeCut(
+        OrthogonalCut.single(2e9), 1.1 * 0.7991e-3, 2700.0, loss_of_contact=False, interpolation="cubic"
+    )
+    x0 = np.array([0.0, 1e-3 / ss.C[0, 0]])  # 1 mm/s at the tool
+    duration = 3.0
+
+    def run(engine, short=False):
+        return simulate(structure, duration_s=0.01 if short else duration, dt_s=dt, forces=[cut], x0=x0, engine=engine)
+
+    t_compiled, ours = engines("SDOF regenerative cut (linear, cubic read, growing)", run, duration, "tool.y")
+    b_f, c_n, k_c, delay = ss.B[:, 0], ss.C[0], cut.stiffness_n_m, cut.delay_s
+    A_cut = ss.A - k_c * np.outer(b_f, c_n)
+    t0 = time.perf_counter()
+    revolutions, x, start, n_eval = [], x0, 0.0, 0
+    while start < duration:
+        end = min(start + delay, duration)
+        before = revolutions[-1].sol if revolutions else None
+
+        def rhs(t, state, before=before):
+            delayed = 0.0 if before is None else float(c_n @ before(t - delay))
+            return A_cut @ state + b_f * (k_c * delayed)
+
+        sol = solve_ivp(rhs, (start, end), x, method="DOP853", rtol=1e-10, atol=1e-22, dense_output=True)
+        revolutions.append(sol)
+        x, start, n_eval = sol.y[:, -1], end, n_eval + sol.nfev
+    t_ivp = time.perf_counter() - t0
+    which = np.minimum((ours.t // delay).astype(int), len(revolutions) - 1)
+    y_ref = np.array([c_n @ revolutions[j].sol(t) for j, t in zip(which, ours.t)])
+    drift = np.max(np.abs(ours["tool.y"] - y_ref)) / np.max(np.abs(y_ref))
+    print(f"scipy solve_ivp (DOP853, rtol 1e-10, {n_eval} evaluations): {t_ivp * 1e3:8.1f} ms")
+    print(f"ratio solve_ivp / compiled: {t_ivp / t_compiled:.0f}x")
+    print(f"drift of the tool displacement from solve_ivp: {drift:.2e} of its peak (target < 1e-4)")
+
+
+def cross_slide_friction(dt: float) -> None:
+    """The cross slide with both drives and Stribeck friction at the tool's u, driven by a sine."""
+    from chatterlab.models import cross_slide
+    from chatterlab.simulation import GuidewayFriction
+
+    ss = cross_slide().system()
+    friction = GuidewayFriction(
+        "tool.u",
+        normal_load_n=2000.0,
+        mu=0.1,
+        mu_static=0.15,
+        stribeck_velocity_m_s=1e-3,
+        regularization_velocity_m_s=1e-3,
+    )
+
+    def force(t):
+        return 400.0 * np.sin(2 * np.pi * 150.0 * t)
+
+    duration, ivp_duration = 0.5, 0.02
+
+    def run(engine, short=False):
+        return simulate(
+            ss,
+            duration_s=ivp_duration if short else duration,
+            dt_s=dt,
+            inputs={"tool.u": force},
+            forces=[friction],
+            outputs=["tool.u"],
+            resolve_hz=2000.0,
+            engine=engine,
+        )
+
+    name = f"cross slide with drives ({ss.n_states} states), Stribeck friction at tool.u, 400 N at 150 Hz"
+    t_compiled, ours = engines(name, run, duration, "tool.u")
+    A = np.asarray(ss.A)
+    j = ss.input_index(["tool.u"])[0]
+    b = np.asarray(ss.B[:, j])
+    c = np.asarray(ss.C[ss.output_index(["tool.u"])[0]])
+    velocity_row = c @ A
+    law = friction.force_law()
+    slope = 1e-7  # a central difference of the friction law for the Jacobian, m/s
+
+    def rhs(t, x):
+        return A @ x + b * (force(t) + law(float(velocity_row @ x)))
+
+    def jac(t, x):
+        vel = float(velocity_row @ x)
+        d_force = (law(vel + slope) - law(vel - slope)) / (2 * slope)
+        return A + d_force * np.outer(b, velocity_row)
+
+    n_ivp = int(round(ivp_duration / dt)) + 1
+    t0 = time.perf_counter()
+    ref = solve_ivp(
+        rhs,
+        (0.0, ivp_duration),
+        np.zeros(ss.n_states),
+        method="BDF",
+        rtol=1e-6,
+        atol=1e-15,
+        jac=jac,
+        t_eval=ours.t[:n_ivp],
+    )
+    t_ivp = time.perf_counter() - t0
+    y_ref = c @ ref.y
+    diff = np.max(np.abs(ours["tool.u"][:n_ivp] - y_ref)) / np.max(np.abs(y_ref))
+    per_second = (t_ivp / ivp_duration) / (t_compiled / duration)
+    print(f"scipy solve_ivp (BDF, rtol 1e-6, {ivp_duration:g} s, {ref.nfev} evaluations): {t_ivp * 1e3:8.1f} ms")
+    print(f"ratio solve_ivp / compiled, per simulated second: {per_second:.0f}x")
+    print(f"largest difference of the tool displacement over {ivp_duration:g} s: {diff:.2e} of its peak")
+
+
 if __name__ == "__main__":
-    main()
+    # numba's compile is timed from scratch: an empty cache, set before numba is imported
+    with tempfile.TemporaryDirectory(prefix="chatterlab-bench-numba-") as cache:
+        os.environ.setdefault("NUMBA_CACHE_DIR", cache)
+        main()
