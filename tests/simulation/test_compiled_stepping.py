@@ -239,12 +239,17 @@ def delay_reference(structure, cut, x0, t):
     return np.array([c_n @ revolutions[j].sol(time) for j, time in zip(which, t)])
 
 
-def test_the_second_order_read_follows_solve_ivp_in_a_growing_cut():
+@pytest.mark.parametrize("start", ["velocity kick", "displaced"])
+def test_the_second_order_read_follows_solve_ivp_in_a_growing_cut(start):
     """Chatter growing 5-fold in 0.6 s: drift ≤ 1e-4 of the peak at dt = 50 µs, falling as h³.
 
-    The linear-in-time read (FOH of the delayed surface) drifted 1.7e-3 here, falling as h².
+    The linear-in-time read (FOH of the delayed surface) drifted 1.7e-3 here from the velocity
+    kick, falling as h².  Displaced by 1 µm from the (resting) history, the surface jumps at
+    t = 0; read across the jump the drift was 1.3e-3, falling as h (first order).
     """
-    cut, x0 = linear_cut(1.1, "cubic"), kick(sdof(), 1e-3)
+    cut = linear_cut(1.1, "cubic")
+    ss = sdof().to_state_space()
+    x0 = kick(sdof(), 1e-3) if start == "velocity kick" else np.array([1e-6 / ss.C[0, 0], 0.0])
     coarse, fine = (
         simulate(sdof(), duration_s=0.6, dt_s=dt, forces=[cut], x0=x0, engine="compiled")["tool.y"]
         for dt in (5e-5, 2.5e-5)

@@ -82,7 +82,7 @@ def pack(x, U, Y, probes, free, cutting, held: _HeldInputs, cutter: _CutStepper 
     n_s, n_out = x.size, Y.shape[0]
     n_in = held.n_inputs
     Phi, G_now, G_next, G_held = _stack(free, cutting)
-    W_surface = np.zeros((3, n_s))
+    W_surface = np.zeros((5, n_s))
     ports = held.ports
     fr_par = np.array(
         [
@@ -100,9 +100,10 @@ def pack(x, U, Y, probes, free, cutting, held: _HeldInputs, cutter: _CutStepper 
     fr_idx = np.array([[first_velocity + i, p.input_index] for i, p in enumerate(ports)], dtype=np.int64)
     sat_idx, sat_par, sat_vec = _saturation_arrays(held, n_s, n_in)
     if cutter is not None:
-        W_surface[:] = cutter.w_prev, cutter.w_now, cutter.w_next
+        W_surface[:] = cutter.w_prev, cutter.w_now, cutter.w_next, cutter.w_full, cutter.w_part
         cut = cutter.cut
-        cut_par = np.array([cut.stiffness_n_m, cut.feed_m, 0.0 if cut.loss_of_contact else 1.0])
+        keep = 0.0 if cut.loss_of_contact else 1.0
+        cut_par = np.array([cut.stiffness_n_m, cut.feed_m, keep, cutter.jump, cutter.n_before, cutter.n_full])
         taps = np.asarray(cutter.w_list, dtype=float)
         base = cutter.n_hist - cutter.lag
         surface = cutter.surface
@@ -115,7 +116,7 @@ def pack(x, U, Y, probes, free, cutting, held: _HeldInputs, cutter: _CutStepper 
         )
         lag, n_hist = cutter.lag, cutter.n_hist
     else:
-        cut_par, taps, surface, s_read, lag, n_hist = np.zeros(3), np.zeros(1), np.zeros(1), np.zeros(3), 0, 0
+        cut_par, taps, surface, s_read, lag, n_hist = np.zeros(6), np.zeros(1), np.zeros(1), np.zeros(3), 0, 0
     return dict(
         x=np.array(x, dtype=float),  # a copy: the kernel advances it in place
         U=np.ascontiguousarray(U, dtype=float),

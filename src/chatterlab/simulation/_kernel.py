@@ -12,8 +12,9 @@ inputs, ``n_h = n_in + n_corrections`` held inputs:
 * propagators, stored *transposed* (a product is a sum of scaled rows, vectorised without
   reordering a sum): ``Phi (2, n_s, n_s)`` with ``Phi[p, i, r] = Φ_p[r, i]``, ``G_now, G_next
   (2, n_in, n_s)``, ``G_held (2, n_h, n_s)``; ``p = 0`` out of the cut, 1 in it;
-  ``W_surface (3, n_s)`` the columns ``w_prev, w_now, w_next`` of the surface's second-order
-  read (:func:`~.discretize.centred_quadratic_columns`, in the cut only);
+  ``W_surface (5, n_s)`` the columns ``w_prev, w_now, w_next`` of the surface's second-order
+  read (:func:`~.discretize.centred_quadratic_columns`, in the cut only) and ``w_full, w_part``
+  of the jump of the surface at ``t = 0`` (``_CutStepper.start``);
 * ``probes_t (n_s, n_p)``, transposed too: columns ``0..n_out−1`` the outputs, then (with a cut)
   the normal displacement, then one velocity per friction element;
 * friction ``fr_par (n_fr, 5)`` = ``F_C, F_S − F_C, v_St, v_reg, c_v``; ``fr_idx (n_fr, 2)`` =
@@ -26,7 +27,9 @@ inputs, ``n_h = n_in + n_corrections`` held inputs:
   = current limit (inf: none), voltage limit, tracking time, ``D_c``, ``K/T_i`` of the current
   and of the speed controller, ``L_s``; ``sat_vec (n_sat, n_s + n_in + n_max)`` = the voltage
   output's row of C, of D, and the current controller's ``B_c``;
-* the cut ``cut_par (3,)`` = ``C0·b``, feed ``h``, keep contact (1: no loss of contact);
+* the cut ``cut_par (6,)`` = ``C0·b``, feed ``h``, keep contact (1: no loss of contact), the
+  jump ``J`` (m), the samples ``n_before`` read through ``s − J`` and the steps ``n_full`` with
+  the input ``−C0·b·J·w_full`` (the next one: ``w_part``);
   ``cut_taps (n_w,)`` the stencil of :func:`~.forces.delay_weights` with its ``lag``;
   ``surface`` the stored surface, ``surface[k + n_hist] = s(t_k)``; ``s_read (3,)`` the read
   ``s(t − T_d)`` at the previous, current and next sample, carried across calls.
@@ -195,7 +198,8 @@ def run(  # pragma: no cover - compiled
     probed = np.empty(n_p)
     x_new = np.empty(n_s)
     u_now = np.empty(n_in)
-    k_c, feed, keep_contact = cut_par[0], cut_par[1], cut_par[2] > 0.5
+    k_c, feed, keep_contact, jump = cut_par[0], cut_par[1], cut_par[2] > 0.5, cut_par[3]
+    n_before, n_full = int(cut_par[4]), int(cut_par[5])
     surface_input = np.zeros(3)
     # Products as sums of scaled columns (the matrices are stored transposed): the inner loop runs
     # over independent elements, which the compiler vectorises without reordering any sum.  The
@@ -218,13 +222,14 @@ def run(  # pragma: no cover - compiled
             y_n = probed[n_out]
             if not abs(y_n) < overflow:
                 return k
-            s_del = s_read[2]
-            y_chip = y_n - s_del - feed
+            s_del = s_read[2]  # of the continuous stored surface
+            s_true = s_del - jump if k < n_before else s_del
+            y_chip = y_n - s_true - feed
             contact = keep_contact or y_chip < 0.0
             chip[k] = y_chip
             cut_force[k] = -k_c * y_chip if contact else 0.0
             in_cut[k] = contact
-            surface[k + n_hist] = y_n if contact else s_del + feed
+            surface[k + n_hist] = y_n if contact else s_true + feed
             s_read[0], s_read[1] = s_read[1], s_del
             if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
                 s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
@@ -256,5 +261,9 @@ def run(  # pragma: no cover - compiled
                     + W_surface[1, r] * surface_input[1]
                     + W_surface[2, r] * surface_input[2]
                 )
+            if k <= n_full:  # the jump of the surface at t = 0, read exactly
+                row = 3 if k < n_full else 4
+                for r in range(n_s):
+                    x_new[r] -= W_surface[row, r] * (k_c * jump)
         x[:] = x_new
     return -1

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
+from scipy import linalg
 
 from chatterlab.dynamics import StateSpace
 from chatterlab.errors import ModelError
@@ -172,10 +173,13 @@ class _CutStepper:
     In the cut the instantaneous part ``−C0·b·c_nᵀx`` is folded into ``A − C0·b·b_f c_nᵀ``; the
     delayed surface ``s(t − T_d)`` (m) is an input through ``b_f`` (last column of the augmented
     ``B``), interpolated between stored samples by :func:`~.forces.delay_weights`.
-    ``surface[k + n_hist]`` is ``s(t_k)``; its prefix is the steady surface of the previous
-    revolutions, ``c_nᵀ x_static`` with ``x_static = −A⁻¹ b_f C0·b·h`` (zero without feed).  The
-    logs hold, per sample, the chip thickness ``y_n − s(t − T_d) − h`` (m), the cutting force (N)
-    and whether the tool is in the cut.
+    ``surface[k + n_hist]`` is ``s(t_k)``; before ``t = 0`` the surface is the steady one of the
+    previous revolutions, ``s_hist = c_nᵀ x_static`` with ``x_static = −A⁻¹ b_f C0·b·h`` (zero
+    without feed).  An initial state off it makes ``s`` jump by ``J = s(0) − s_hist`` at ``t = 0``
+    (:meth:`start`): the stored prefix is then ``s(0)`` — continuous, so the second-order read
+    holds across it — and the jump is added exactly, a step of ``−C0·b·J`` in the input while
+    ``t < T_d``.  The logs hold, per sample, the chip thickness ``y_n − s(t − T_d) − h`` (m), the
+    cutting force (N) and whether the tool is in the cut.
     """
 
     def __init__(self, ss: StateSpace, cut: RegenerativeCut, B_ext: np.ndarray, hs: float, n: int) -> None:
@@ -190,6 +194,7 @@ class _CutStepper:
         self.free, self.cutting = _propagator(free, n_in, n_held), _propagator(cutting, n_in, n_held)
         # the surface's input read at second order: a parabola through s(t_{k−1,k,k+1} − T_d)
         self.w_prev, self.w_now, self.w_next = centred_quadratic_columns(cutting_matrix, b_f, hs)
+        self.cutting_matrix, self.b_f = cutting_matrix, b_f
         self.lag, weights = delay_weights(cut.delay_s / hs, cut.interpolation)
         self.w_list = weights.tolist()
         self.n_hist = self.lag + weights.size + 1
@@ -198,6 +203,35 @@ class _CutStepper:
         self.chip = np.empty(n)
         self.cut_force = np.empty(n)
         self.in_cut = np.empty(n, dtype=bool)
+        self.jump, self.n_before, self.n_full = 0.0, 0, 0
+        self.w_full, self.w_part = np.zeros(ss.n_states), np.zeros(ss.n_states)
+
+    def start(self, x: np.ndarray) -> None:
+        """Take the initial state ``x``: the jump ``J`` of the surface at ``t = 0`` and its exact input.
+
+        The delayed input ``C0·b·(s(t − T_d) + h)`` is the continuous one of the stored surface
+        minus ``C0·b·J`` while ``t < T_d``: over the ``n_full`` steps before ``T_d`` that is
+        ``Γ₀ = w_prev + w_now + w_next`` (a constant read), over the step holding ``T_d`` the
+        partial ``e^{A(h − θh)} Γ₀(θh)`` (``T_d = t_p + θh``); the first ``n_before`` samples
+        (``t_k < T_d``) read ``s_hist`` through ``s − J``.
+        """
+        cut, hs = self.cut, self.hs
+        s_hist = float(self.surface[0])
+        y_n = float(self.c_n @ x)
+        contact = not cut.loss_of_contact or y_n - s_hist - cut.feed_m < 0.0
+        s_start = y_n if contact else s_hist + cut.feed_m
+        self.jump = s_start - s_hist
+        if self.jump == 0.0:
+            return
+        self.surface[: self.n_hist] = s_start
+        steps = cut.delay_s / hs
+        p = int(np.floor(steps))  # as delay_weights: T_d = t_p + θh
+        theta = steps - p
+        self.n_full, self.n_before = p, p + 1 if theta > 0 else p
+        self.w_full = self.w_prev + self.w_now + self.w_next
+        if theta > 0:
+            gamma = discretize(self.cutting_matrix, self.b_f[:, None], theta * hs, hold="zoh").G_now[:, 0]
+            self.w_part = linalg.expm(self.cutting_matrix * ((1.0 - theta) * hs)) @ gamma
 
     def step_function(self) -> Callable[[int, float], np.ndarray | None]:
         """``step(k, y_n)``: the cut at ``t_k`` from the normal displacement ``y_n`` (m).
@@ -212,29 +246,36 @@ class _CutStepper:
         surface, chip, cut_force, in_cut = self.surface, self.chip, self.cut_force, self.in_cut
         w_prev, w_now, w_next, w_list = self.w_prev, self.w_now, self.w_next, self.w_list
         k_c, feed, keep_contact = cut.stiffness_n_m, cut.feed_m, not cut.loss_of_contact
+        jump, n_before, n_full, w_full, w_part = self.jump, self.n_before, self.n_full, self.w_full, self.w_part
         taps = range(len(w_list))
         s_del_prev = sum(w_list[j] * surface[n_hist - 1 - lag - j] for j in taps)  # s(t_{−1} − T_d)
         s_del_next = sum(w_list[j] * surface[n_hist - lag - j] for j in taps)  # s(t_0 − T_d)
 
         def step(k: int, y_n: float) -> np.ndarray | None:
             nonlocal s_del_prev, s_del_next
-            s_del = s_del_next
+            s_del = s_del_next  # of the continuous stored surface
             if not abs(y_n) < _OVERFLOW:  # stop at once: the rest would be overflow and NaN
                 _raise_breakdown(k * hs, "the tool's displacement along the cut normal", y_n, hs, cut)
-            y_chip = y_n - s_del - feed
+            s_true = s_del - jump if k < n_before else s_del
+            y_chip = y_n - s_true - feed
             contact = keep_contact or y_chip < 0.0
             chip[k], in_cut[k] = y_chip, contact
             cut_force[k] = -k_c * y_chip if contact else 0.0
-            surface[k + n_hist] = y_n if contact else s_del + feed
+            surface[k + n_hist] = y_n if contact else s_true + feed
             if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
                 base = k + 1 + n_hist - lag
                 s_del_next = sum(w_list[j] * surface[base - j] for j in taps)
             before, s_del_prev = s_del_prev, s_del
             if not contact:
                 return None
-            return (
+            surface_input = (
                 w_prev * (k_c * (before + feed)) + w_now * (k_c * (s_del + feed)) + w_next * (k_c * (s_del_next + feed))
             )
+            if k < n_full:
+                surface_input -= w_full * (k_c * jump)
+            elif k == n_full:
+                surface_input -= w_part * (k_c * jump)
+            return surface_input
 
         return step
 

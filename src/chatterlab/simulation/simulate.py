@@ -442,6 +442,7 @@ def _nonlinear(
     if cutter is not None:
         free, cutting = cutter.free, cutter.cutting
         x = cutter.x_static.copy() if x0 is None else _initial(x0, ss)
+        cutter.start(x)
     else:
         free, cutting = _propagator(discretize(ss.A, B_ext, hs, hold="foh"), len(ss.inputs), B_ext.shape[1]), None
         x = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
