@@ -203,16 +203,18 @@ def run(  # pragma: no cover - compiled
     surface_input = np.zeros(3)
     # Products as sums of scaled columns (the matrices are stored transposed): the inner loop runs
     # over independent elements, which the compiler vectorises without reordering any sum.  The
-    # loops are written out: an array view per column would cost a reference count per step.
+    # loops are written out: an array view (a column, ``x[:]``) would cost a reference count per step.
     for k in range(k_start, k_end):
-        probed[:] = 0.0
+        for r in range(n_p):
+            probed[r] = 0.0
         for i in range(n_s):
             for r in range(n_p):
                 probed[r] += probes_t[i, r] * x[i]
         for r in range(n_out):
             Y[r, k] = probed[r]
         if has_held:
-            u_held[:] = 0.0
+            for i in range(n_h):
+                u_held[i] = 0.0
             _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel)
             for i in range(n_in):
                 u_now[i] = U[i, k] + u_held[i]
@@ -237,7 +239,8 @@ def run(  # pragma: no cover - compiled
                 p = 1
         if k + 1 == n:
             break
-        x_new[:] = 0.0
+        for r in range(n_s):
+            x_new[r] = 0.0
         for i in range(n_s):
             x_i = x[i]
             for r in range(n_s):
@@ -265,5 +268,6 @@ def run(  # pragma: no cover - compiled
                 row = 3 if k < n_full else 4
                 for r in range(n_s):
                     x_new[r] -= W_surface[row, r] * (k_c * jump)
-        x[:] = x_new
+        for r in range(n_s):
+            x[r] = x_new[r]
     return -1

@@ -357,7 +357,7 @@ def simulate(
     _limits.check(what, memory_bytes=memory, steps=loop_steps)
     hs = h / n_sub
     t_out = np.arange(n_t) * h
-    t_int = np.arange((n_t - 1) * n_sub + 1) * hs
+    t_int = t_out if n_sub == 1 else np.arange((n_t - 1) * n_sub + 1) * hs
     U = _samples(dict(inputs or {}), ss, t_out, t_int)
 
     info: dict[str, object] = {"dt_s": h, "substeps": n_sub, "hold": hold}
