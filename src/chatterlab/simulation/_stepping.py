@@ -6,6 +6,9 @@ drive-limit corrections are evaluated at ``t_k`` and held (:class:`_HeldInputs`)
 (:class:`_CutStepper`) decides contact at ``t_k`` and selects the propagator in or out of the cut;
 then ``x_{k+1} = Φ x_k + G u + G_held u_held + (the delayed surface's input)``
 (:func:`_step_loop`).  A signal that overflows ends the run (:class:`_Breakdown`).
+
+This Python loop is the reference (``engine="numpy"``); :mod:`._compiled` packs the same objects
+for the compiled twin of :func:`_step_loop` (:mod:`._kernel`).
 """
 
 from __future__ import annotations
@@ -171,8 +174,9 @@ class _CutStepper:
     """The split regenerative cut (eq. 4; module doc): two propagators and the stored surface.
 
     In the cut the instantaneous part ``−C0·b·c_nᵀx`` is folded into ``A − C0·b·b_f c_nᵀ``; the
-    delayed surface ``s(t − T_d)`` (m) is an input through ``b_f`` (last column of the augmented
-    ``B``), interpolated between stored samples by :func:`~.forces.delay_weights`.
+    delayed surface ``s(t − T_d)`` (m) is an input through ``b_f``, read between stored samples by
+    :func:`~.forces.delay_weights` and over the step at second order (``w_prev, w_now, w_next``
+    of :func:`~.discretize.centred_quadratic_columns`: a parabola through three samples).
     ``surface[k + n_hist]`` is ``s(t_k)``; before ``t = 0`` the surface is the steady one of the
     previous revolutions, ``s_hist = c_nᵀ x_static`` with ``x_static = −A⁻¹ b_f C0·b·h`` (zero
     without feed).  An initial state off it makes ``s`` jump by ``J = s(0) − s_hist`` at ``t = 0``
@@ -238,7 +242,8 @@ class _CutStepper:
 
         Logs the chip, force and contact, stores ``s(t_k)`` (the tool path in the cut, else the
         surface left one revolution earlier) and returns the surface's input to the step from
-        ``t_k`` (``C0·b·(s(t − T_d) + h)`` at both ends through ``G_now``/``G_next``), or None when
+        ``t_k`` (``C0·b·(s(t − T_d) + h)`` at ``t_{k−1}, t_k, t_{k+1}`` through ``w_prev, w_now,
+        w_next``, less the jump's step while ``t < T_d``), or None when
         the tool is out of the cut (the free propagator, no cutting force).  A closure over
         locals: it runs once per step.
         """

@@ -12,10 +12,17 @@ Scheme (one step ``h`` from ``t_k`` to ``t_{k+1}``):
   derivatives, evaluated at ``t_k`` and held;
 * the regenerative cut (eq. 4) is split: its instantaneous part ``−C0·b·y(t)`` is a stiffness
   folded into the exact propagator (two propagators, in and out of the cut), and only the
-  delayed surface ``s(t − T_d)`` is an input, interpolated linearly between its stored samples
-  (both ends are known, since ``T_d ≥ 2h``).  The linear delay equation is therefore integrated
-  to second order in ``h``; with loss of contact the in/out decision is taken at ``t_k`` for the
-  whole step (first order at the instants of contact change).
+  delayed surface ``s(t − T_d)`` is an input, read at second order: over the step it is the
+  parabola through its values at ``t_{k−1}, t_k, t_{k+1}`` (all stored, since ``T_d ≥ 2h``),
+  integrated exactly (:func:`~.discretize.centred_quadratic_columns`), and a jump of the surface
+  at ``t = 0`` (an initial state off the steady history) is added exactly.  The linear delay
+  equation is therefore integrated to third order in ``h`` per step; with loss of contact the
+  in/out decision is taken at ``t_k`` for the whole step (first order at the instants of contact
+  change).
+
+The step loop runs compiled (numba, :mod:`._kernel`, ``engine="compiled"``) or in Python over
+numpy products (:mod:`._stepping`, ``engine="numpy"``, the reference): the same scheme, the same
+results to rounding.
 
 The exponential is unconditionally stable: the step limit comes only from what must be
 *resolved* when force elements couple explicitly (a linear run is exact for any step; only the
