@@ -108,35 +108,48 @@ def main() -> None:
 
 
 def best_of(n: int, run):
-    """The least of ``n`` wall times of ``run()`` (s) and its last result."""
-    best, result = np.inf, None
+    """The least of ``n`` wall and CPU times of ``run()`` (s) and its last result."""
+    wall, cpu, result = np.inf, np.inf, None
     for _ in range(n):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = run()
-        best = min(best, time.perf_counter() - t0)
-    return best, result
+        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+    return wall, cpu, result
 
 
 def engines(name: str, run, duration_s: float, signal: str) -> tuple[float, object]:
-    """Time the first compiled call, the steady compiled run and the numpy loop; print ratios and differences."""
+    """Time the first compiled call, the steady compiled run and the numpy loop; print ratios and differences.
+
+    Wall and CPU time both: on a loaded machine the long numpy run is preempted more often than
+    the short compiled ones, which inflates its wall time; the CPU-time ratio is the fair one.
+    """
     t0 = time.perf_counter()
     run(engine="compiled", short=True)
     first = time.perf_counter() - t0
-    t_compiled, compiled = best_of(3, lambda: run(engine="compiled"))
-    t_numpy, reference = best_of(1, lambda: run(engine="numpy"))
+    t_compiled, c_compiled, compiled = best_of(3, lambda: run(engine="compiled"))
+    t_numpy, c_numpy, reference = best_of(1, lambda: run(engine="numpy"))
     peak = np.max(np.abs(reference[signal]))
     same = max(
         np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300) for a, b in zip(compiled.values, reference.values)
     )
     n = compiled.t.size
     print(f"{name}: {duration_s:g} s at dt = {compiled.dt_s:g} s ({n} steps)")
-    print(f"numba compile (first call, empty cache):        {first:8.2f} s (excluded below)")
+    print(f"numba compile (first call, empty cache): {first:8.2f} s wall (excluded below)")
     print(
-        f"chatterlab simulate, engine='compiled':         {t_compiled * 1e3:8.1f} ms ({t_compiled / n * 1e9:.0f} ns/step)"
+        f"chatterlab simulate, engine='compiled':  {t_compiled * 1e3:8.1f} ms wall, {c_compiled * 1e3:8.1f} ms CPU "
+        f"({c_compiled / n * 1e9:.0f} ns/step)"
     )
-    print(f"chatterlab simulate, engine='numpy':            {t_numpy * 1e3:8.1f} ms ({t_numpy / n * 1e6:.1f} µs/step)")
-    print(f"ratio numpy / compiled: {t_numpy / t_compiled:.0f}x (target >= 100x)")
-    print(f"real-time factor: {duration_s / t_compiled:.0f}x faster than real time (target >= 50x)")
+    print(
+        f"chatterlab simulate, engine='numpy':     {t_numpy * 1e3:8.1f} ms wall, {c_numpy * 1e3:8.1f} ms CPU "
+        f"({c_numpy / n * 1e6:.1f} µs/step)"
+    )
+    print(
+        f"ratio numpy / compiled: {c_numpy / c_compiled:.0f}x in CPU time, {t_numpy / t_compiled:.0f}x wall (target >= 100x)"
+    )
+    print(
+        f"real-time factor: {duration_s / c_compiled:.1f}x in CPU time, {duration_s / t_compiled:.1f}x wall "
+        "(target >= 50x)"
+    )
     print(f"largest difference compiled / numpy, any signal: {same:.1e} of its peak (peak {signal} {peak:.3g})")
     return t_compiled, compiled
 
