@@ -1,7 +1,8 @@
 """``chatterlab paper``: reproduce the paper on the built-in cross slide and write the report.
 
-Writes into ``--out`` (default ``results``): ``report.html`` (self-contained), each figure as PNG
-and SVG, the data as CSV and ``summary.json``.  Everything is written into a temporary folder
+Writes into ``--out`` (default ``results``): ``report.html`` (self-contained; interactive figures
+when plotly, the extra ``web``, is installed, else static PNG — said on the last line), each figure as
+PNG and SVG, the data as CSV and ``summary.json``.  Everything is written into a temporary folder
 next to ``--out`` that replaces it at the end, so a failed run leaves the previous results intact;
 an existing ``--out`` is replaced only when it is an earlier chatterlab output (or empty).
 """
@@ -27,6 +28,11 @@ def register(subparsers) -> None:
         "--quick",
         action="store_true",
         help="coarser grids and shorter sweeps (a smoke test; the numbers of b_lim,min stay exact)",
+    )
+    p.add_argument(
+        "--static-report",
+        action="store_true",
+        help="report.html with static PNG figures, without Plotly.js (5 MB smaller; the default when plotly is not installed)",
     )
     file_options(p, inputs=("--model",), outputs={"--out": "folder"})
     p.set_defaults(run=run)
@@ -79,7 +85,7 @@ def _write_data(folder: Path, results) -> None:
         )
 
 
-def _print_summary(s: dict, out: Path) -> None:
+def _print_summary(s: dict, out: Path, *, interactive: bool, asked_static: bool) -> None:
     print("chatterlab paper — the cross slide of Ondrášek")
     print(f"{'mode':<10}{'paper f [Hz]':>14}{'f [Hz]':>10}{'paper ζ [%]':>13}{'ζ [%]':>8}")
     for i, (fp, f, zp, z) in enumerate(
@@ -99,13 +105,19 @@ def _print_summary(s: dict, out: Path) -> None:
         f"turning  b_lim,min: {1e3 * s['b_lim_min_turning_m']:.2f} mm; rotors held {1e3 * s['b_lim_min_turning_no_drives_m']:.2f} mm"
     )
     print(f"DOF: {s['dof_count']} (paper {s['paper_dof_count']})")
-    print(f"report: {out / 'report.html'}")
+    if interactive:
+        kind = "interactive figures"
+    elif asked_static:
+        kind = "static figures"
+    else:
+        kind = "static figures: plotly is not installed; pip install 'chatterlab[web]' for interactive ones"
+    print(f"report: {out / 'report.html'} ({kind})")
 
 
 def run(args) -> int:
     from chatterlab.models import cross_slide
     from chatterlab.models.paper import paper_results
-    from chatterlab.report import write_report
+    from chatterlab.report import interactive, write_report
     from chatterlab.report.figures import all_figures, save_figures
 
     args.progress("building the model")
@@ -122,6 +134,7 @@ def run(args) -> int:
     _write_data(folder, results)
     summary = results.summary()
     (folder / "summary.json").write_text(json_text(summary), encoding="utf-8")
-    write_report(folder / "report.html", results, pngs=pngs)
-    _print_summary(summary, Path(args.out))
+    interactive_figures = not args.static_report and interactive.available()
+    write_report(folder / "report.html", results, pngs=pngs, interactive_figures=interactive_figures)
+    _print_summary(summary, Path(args.out), interactive=interactive_figures, asked_static=args.static_report)
     return 0

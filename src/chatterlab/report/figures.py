@@ -1,8 +1,9 @@
 """Figures of the paper report, each from a :class:`~chatterlab.models.paper.PaperResults`.
 
-Every function returns a new matplotlib ``Figure`` (never shown; works headless with
-``MPLBACKEND=Agg``); :func:`all_figures` returns them by file name and :func:`save_figures` writes
-them as PNG and SVG, laying each out and rasterising it once.
+Every function returns a new matplotlib ``Figure`` with a fixed layout (never shown; works headless
+with ``MPLBACKEND=Agg``); :func:`all_figures` returns them by file name and :func:`save_figures` writes
+them as PNG and SVG, rasterising each once.  The interactive figures of ``report.html`` are
+:mod:`chatterlab.report.interactive`'s.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from chatterlab.models.paper import DIRECTIONS, OPERATIONS, PaperResults
+from chatterlab.report._drawn import drawn_diagram
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -37,17 +39,46 @@ __all__ = [
 _PAPER_FIG = {"u": 6, "v": 7, "w": 8}
 
 
-def _figure(*args, **kwargs) -> Figure:
+def _figure(
+    size_in: tuple[float, float],
+    nrows: int = 1,
+    ncols: int = 1,
+    *,
+    margins_in: tuple[float, float, float, float] = (0.8, 0.15, 0.55, 0.45),
+    gaps_in: tuple[float, float] = (0.0, 0.0),
+    sharex: bool = False,
+):
+    """A figure of ``size_in`` (width, height, inches) and its ``nrows`` × ``ncols`` axes, laid out fixed.
+
+    ``margins_in`` — left, right, bottom, top — and ``gaps_in`` — between columns, between rows —
+    are in inches, sized for this module's labels at the default font size.  A fixed layout instead
+    of the constrained one: the constrained layout measured every label of a figure before each draw,
+    a third of the report's drawing time.  ``tests/report/test_figure_path.py`` checks that no label
+    leaves its figure or runs into the next axes.  Returns ``(figure, axes)`` as ``Figure.subplots``.
+    """
     from matplotlib.figure import Figure
 
-    return Figure(*args, **kwargs)
+    width, height = size_in
+    left, right, bottom, top = margins_in
+    gap_w, gap_h = gaps_in
+    axes_w = (width - left - right - (ncols - 1) * gap_w) / ncols
+    axes_h = (height - bottom - top - (nrows - 1) * gap_h) / nrows
+    grid = {
+        "left": left / width,
+        "right": 1 - right / width,
+        "bottom": bottom / height,
+        "top": 1 - top / height,
+        "wspace": gap_w / axes_w,  # matplotlib's gaps are fractions of the mean axes size
+        "hspace": gap_h / axes_h,
+    }
+    fig = Figure(figsize=size_in)
+    return fig, fig.subplots(nrows, ncols, sharex=sharex, gridspec_kw=grid)
 
 
 def table_v(results: PaperResults) -> Figure:
     """Table V side by side: measured, paper-calculated and chatterlab frequencies and damping."""
     t = results.table_v
-    fig = _figure(figsize=(8, 3.4), layout="constrained")
-    ax_f, ax_z = fig.subplots(1, 2)
+    fig, (ax_f, ax_z) = _figure((8, 3.4), 1, 2, margins_in=(0.6, 0.1, 0.35, 0.4), gaps_in=(0.7, 0.0))
     x = np.arange(len(t["freq_hz"]))
     for k, (label, f, z) in enumerate(
         (
@@ -74,8 +105,7 @@ def inertance(results: PaperResults, direction: str) -> Figure:
     Direct FRF with the drives coupled and with the rotors held, and the swept-sine estimate of eq. 26
     (drives coupled) over the band the chirp covers well, drawn thin and dotted over the first.
     """
-    fig = _figure(figsize=(8, 5), layout="constrained")
-    ax_re, ax_im = fig.subplots(2, 1, sharex=True)
+    fig, (ax_re, ax_im) = _figure((8, 5), 2, 1, margins_in=(0.75, 0.1, 0.5, 0.35), gaps_in=(0.0, 0.12), sharex=True)
     f = results.freq_hz
     for key, label, style in ((direction, "drives coupled", "-"), (f"{direction} (no drives)", "rotors held", "--")):
         h = results.inertance[key]
@@ -103,9 +133,8 @@ def inertance(results: PaperResults, direction: str) -> Figure:
 
 def lobe_diagram(results: PaperResults, operation: str) -> Figure:
     """Lobe diagram (Fig. 9) of ``operation`` with the drives coupled, and the envelope without them."""
-    fig = _figure(figsize=(8, 4.5), layout="constrained")
-    ax = fig.subplots()
-    with_drive = results.lobes[(operation, True)]
+    fig, ax = _figure((8, 4.5), margins_in=(0.65, 0.25, 0.5, 0.3))
+    with_drive = drawn_diagram(results.lobes[(operation, True)])
     without = results.lobes[(operation, False)]
     with_drive.plot(ax=ax)
     ax.plot(
@@ -122,8 +151,7 @@ def lobe_diagram(results: PaperResults, operation: str) -> Figure:
 
 def delta_sensitivity(results: PaperResults) -> Figure:
     """b_lim,min and the inertances for δ = 10⁹ … 10¹¹ N·s/m³ (the paper's Ch. VII conclusion)."""
-    fig = _figure(figsize=(12, 4), layout="constrained")
-    ax_b, ax_u, ax_w = fig.subplots(1, 3)
+    fig, (ax_b, ax_u, ax_w) = _figure((12, 4), 1, 3, margins_in=(0.6, 0.1, 0.5, 0.35), gaps_in=(0.85, 0.0))
     for op in OPERATIONS:
         ax_b.semilogx(results.delta, 1e3 * results.delta_b_lim_m[op], "o-", label=op)
     ax_b.axvline(results.delta_paper, color="k", lw=0.8, ls=":", label="paper")
@@ -151,8 +179,7 @@ def delta_sensitivity(results: PaperResults) -> Figure:
 
 def stroke(results: PaperResults) -> Figure:
     """b_lim,min as the nuts travel: grooving against the U nut, turning against the W nut."""
-    fig = _figure(figsize=(8, 3.6), layout="constrained")
-    ax = fig.subplots()
+    fig, ax = _figure((8, 3.6), margins_in=(0.65, 0.25, 0.5, 0.3))
     for axis, op in (("U", "grooving"), ("W", "turning")):
         ax.plot(
             results.stroke_mm[axis], 1e3 * results.stroke_b_lim_m[axis], "o-", label=f"{op} vs. {axis}-nut distance"
@@ -193,10 +220,11 @@ def save_figures(
 ) -> dict[str, bytes]:
     """Write each figure as ``<name>.png`` (``dpi``) and ``<name>.svg`` into ``folder``; returns the PNG bytes.
 
-    Drawing dominates the paper's run time, so each figure is drawn twice only: the PNG draw runs
-    its constrained layout, which is then frozen (layout engine "none" keeps the axes where the
-    layout put them), so that the SVG draw does not lay it out again; the PNG bytes are returned
-    for the report to embed instead of rendering the figure a third time.  With ``workers`` ≥ 2
+    Drawing dominates the figures' cost, so each figure is drawn once per file: this module's
+    figures have a fixed layout; a figure with a layout engine (constrained, tight) is laid out by its
+    PNG draw only, and the engine then set to "none", which keeps the axes where it put them, for the
+    SVG draw.  The PNG bytes are returned for a static report to embed instead of rendering the figure
+    a third time.  With ``workers`` ≥ 2
     (default: 2 when the machine has two cores or more) a forked process draws about half of the
     figures meanwhile (on Linux, where forking a process with matplotlib loaded is safe; elsewhere
     they are drawn here one by one).

@@ -1,9 +1,10 @@
-"""The self-contained HTML report of the paper reproduction (figures embedded as base64 PNG).
+"""The self-contained HTML report of the paper reproduction.
 
 :func:`write_report` writes one file that opens anywhere without network or side files: Table V,
 Figs. 6–9, b_lim,min with and without drives beside the paper's 18.9 mm, the δ and stroke studies,
 the calibration (which assumed parameters were fitted to what), the list of assumptions and the
-model summary.
+model summary.  The figures are interactive (:mod:`chatterlab.report.interactive`, Plotly.js
+embedded once in the file, about 5 MB) when plotly is installed, static PNG (base64) otherwise.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import html
 import os
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -24,6 +26,7 @@ from chatterlab.models.paper import (
     PaperResults,
     assumptions,
 )
+from chatterlab.report import interactive
 from chatterlab.report.figures import png_bytes
 
 __all__ = ["write_report", "render_report", "png_bytes"]
@@ -33,7 +36,7 @@ body { font-family: sans-serif; max-width: 1000px; margin: 2em auto; color: #222
 table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.92em; }
 th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; }
 th { background: #eee; } td.text { text-align: left; }
-img { max-width: 100%; } h2 { border-bottom: 1px solid #ccc; margin-top: 1.6em; }
+img { max-width: 100%; } figure { margin: 1em 0; } h2 { border-bottom: 1px solid #ccc; margin-top: 1.6em; }
 .note { color: #555; font-size: 0.9em; }
 """
 
@@ -61,6 +64,10 @@ def _mm(x: float) -> str:
 def _figure_html(name: str, png: bytes, caption: str) -> str:
     data = base64.b64encode(png).decode("ascii")
     return f'<figure><img alt="{_esc(name)}" src="data:image/png;base64,{data}"><figcaption>{_esc(caption)}</figcaption></figure>'
+
+
+def _interactive_html(name: str, figure, caption: str) -> str:
+    return f"<figure>{interactive.figure_html(name, figure)}<figcaption>{_esc(caption)}</figcaption></figure>"
 
 
 _CAPTIONS = {
@@ -157,8 +164,13 @@ def _calibration_html(data: Mapping, summary: Mapping) -> str:
     return "".join(parts)
 
 
-def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
-    """The report as an HTML string; ``pngs`` maps figure names to PNG bytes.
+def render_report(
+    results: PaperResults, pngs: Mapping[str, bytes], *, plotly_figures: Mapping[str, Any] | None = None
+) -> str:
+    """The report as an HTML string: each figure interactive when in ``plotly_figures``, else its PNG.
+
+    With any interactive figure, the page embeds Plotly.js (:func:`~chatterlab.report.interactive.plotly_js`)
+    once, in its head: it loads nothing from the network.
 
     Parameters
     ----------
@@ -166,13 +178,19 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
         The analyses of the paper (:func:`~chatterlab.report.paper_results`).
     pngs : mapping of str to bytes
         PNG bytes per figure name.
+    plotly_figures : mapping of str to plotly Figure, optional
+        Interactive figures by name (:func:`~chatterlab.report.interactive.all_figures`); they take the
+        place of the PNG of the same name.
     """
+    plots = dict(plotly_figures or {})
     s = results.summary()
     t = results.table_v
     lo, hi = s["swept_sine_band_hz"]
     model = results.model
+    script = f"<script>{interactive.plotly_js()}</script>" if plots else ""
     out = [
-        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>chatterlab — cross slide</title><style>{_STYLE}</style></head><body>"
+        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>chatterlab — cross slide</title>"
+        f"<style>{_STYLE}</style>{script}</head><body>"
     ]
     out.append("<h1>The cross slide of Ondrášek, reproduced with chatterlab</h1>")
     out.append(
@@ -243,11 +261,15 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
         f"that of the force, times −ω²; it covers {lo:.1f}–{hi:.1f} Hz well, where it matches the direct inertance within "
         f"{100 * max(s['swept_sine_max_rel_diff'].values()):.2f} % in magnitude.</p>"
     )
-    for name, png in pngs.items():
+    for name in dict.fromkeys([*plots, *pngs]):
         if swept and name.startswith("inertance_"):
             out.append(swept)  # just before the first inertance figure
             swept = ""
-        out.append(_figure_html(name, png, _CAPTIONS.get(name, name)))
+        caption = _CAPTIONS.get(name, name)
+        if name in plots:
+            out.append(_interactive_html(name, plots[name], caption))
+        else:
+            out.append(_figure_html(name, pngs[name], caption))
     if swept:
         out.append(swept)
     out.append("<h2>Sensitivity to δ and to the nut positions</h2>")
@@ -314,11 +336,14 @@ def write_report(
     figures: Mapping | None = None,
     *,
     pngs: Mapping[str, bytes] | None = None,
+    interactive_figures: bool | None = None,
 ) -> Path:
-    """Write ``report.html`` at ``path``.
+    """Write ``report.html`` at ``path``: interactive figures when plotly is installed, else static PNG.
 
-    ``figures`` maps names to matplotlib figures (default: all), or ``pngs`` to their PNG bytes
-    already rendered (as :func:`~chatterlab.report.figures.save_figures` returns them).
+    The static figures are ``figures`` (matplotlib, by name; default: all), or ``pngs``, their PNG
+    bytes already rendered (as :func:`~chatterlab.report.figures.save_figures` returns them); an
+    interactive report draws all figures of :func:`~chatterlab.report.interactive.all_figures`
+    instead and renders no PNG.
 
     Parameters
     ----------
@@ -327,16 +352,24 @@ def write_report(
     results : PaperResults
         The analyses of the paper (:func:`~chatterlab.report.paper_results`).
     figures : mapping of str to matplotlib Figure, optional
-        Figures by name; default: all of :func:`~chatterlab.report.figures.all_figures`.
+        Static figures by name; default: all of :func:`~chatterlab.report.figures.all_figures`.
     pngs : mapping of str to bytes, optional
-        Figures already rendered, PNG bytes by name (instead of ``figures``).
+        Static figures already rendered, PNG bytes by name (instead of ``figures``).
+    interactive_figures : bool, optional
+        Interactive (Plotly) figures or static PNG; default: interactive when plotly (the extra
+        ``web``) is installed.
     """
     from chatterlab.report.figures import all_figures
 
-    if pngs is None:
-        figs = all_figures(results) if figures is None else figures
-        pngs = {name: png_bytes(fig) for name, fig in figs.items()}
-    text = render_report(results, pngs)
+    if interactive_figures is None:
+        interactive_figures = interactive.available()
+    if interactive_figures:
+        text = render_report(results, {}, plotly_figures=interactive.all_figures(results))
+    else:
+        if pngs is None:
+            figs = all_figures(results) if figures is None else figures
+            pngs = {name: png_bytes(fig) for name, fig in figs.items()}
+        text = render_report(results, pngs)
     target = Path(path)
     target.write_text(text, encoding="utf-8")
     return target
