@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from chatterlab.cli import main
-from chatterlab.report import render_report, write_report
+from chatterlab.report import interactive, render_report, write_report
 from chatterlab.report.figures import all_figures
 
 
@@ -21,12 +21,17 @@ def results(paper_quick):
 class _Collector(HTMLParser):
     def __init__(self):
         super().__init__()
-        self.tags, self.images, self.open = [], [], []
+        self.tags, self.images, self.open, self.plots, self.script_sources = [], [], [], [], []
 
     def handle_starttag(self, tag, attrs):
         self.tags.append(tag)
+        attrs = dict(attrs)
         if tag == "img":
-            self.images.append(dict(attrs)["src"])
+            self.images.append(attrs["src"])
+        if tag == "div" and "plotly-graph-div" in attrs.get("class", ""):
+            self.plots.append(attrs["id"])
+        if tag == "script" and "src" in attrs:
+            self.script_sources.append(attrs["src"])
         if tag not in ("img", "meta", "br"):
             self.open.append(tag)
 
@@ -91,17 +96,16 @@ def test_all_figures_render_headless(results, paper_quick_out):
         assert "<svg" in (paper_quick_out.folder / f"{name}.svg").read_text(encoding="utf-8")[:1000]
 
 
-def test_report_html_parses_and_embeds_the_figures(results, paper_quick_out, tmp_path):
+def test_report_html_parses_and_draws_the_figures(results, paper_quick_out, tmp_path):
+    # plotly is installed here: the command's report draws every figure interactively, Plotly.js inline
     text = (paper_quick_out.folder / "report.html").read_text(encoding="utf-8")
     parser = _Collector()
     parser.feed(text)
     assert parser.open == []
-    # the report embeds the very PNG files the command wrote (one rendering per figure)
-    assert parser.images == [
-        "data:image/png;base64,"
-        + base64.b64encode((paper_quick_out.folder / f"{name}.png").read_bytes()).decode("ascii")
-        for name in FIGURES
-    ]
+    assert parser.images == []
+    assert parser.plots == [f"fig-{name}" for name in FIGURES]
+    assert parser.script_sources == [] and "<link" not in text  # nothing loaded from anywhere
+    assert text.count(interactive.plotly_js()) == 1
     for needle in (
         "Table V",
         "Assumptions",
@@ -114,11 +118,19 @@ def test_report_html_parses_and_embeds_the_figures(results, paper_quick_out, tmp
         assert needle in text
     assert "not the one the calibration record describes" not in text
     assert render_report(results, {}).count("<img") == 0
-    # write_report with PNGs at hand writes the same text
-    path = write_report(
-        tmp_path / "report.html", results, pngs={n: (paper_quick_out.folder / f"{n}.png").read_bytes() for n in FIGURES}
-    )
+    # the API writes the same report
+    path = write_report(tmp_path / "report.html", results, interactive_figures=True)
     assert path.read_text(encoding="utf-8") == text
+
+
+def test_static_report_embeds_the_png_files(results, paper_quick_out, tmp_path):
+    pngs = {n: (paper_quick_out.folder / f"{n}.png").read_bytes() for n in FIGURES}
+    text = write_report(tmp_path / "report.html", results, pngs=pngs, interactive_figures=False).read_text("utf-8")
+    parser = _Collector()
+    parser.feed(text)
+    assert parser.open == [] and parser.plots == [] and "Plotly" not in text
+    # the very PNG files the command wrote (one rendering per figure)
+    assert parser.images == ["data:image/png;base64," + base64.b64encode(pngs[name]).decode("ascii") for name in FIGURES]
 
 
 @pytest.fixture
@@ -170,3 +182,22 @@ def test_cli_paper_never_replaces_a_folder_of_the_users(quick_paper, tmp_path, c
         assert main(["paper", "--out", here, "--quick"]) == 2
         assert "refusing to replace the current, home or root folder" in capsys.readouterr().err
     assert [p.name for p in mine.iterdir()] == ["notes.txt"]
+
+
+@pytest.mark.parametrize(
+    ("flags", "plotly_installed", "said"),
+    [
+        ((), True, "(interactive figures)"),
+        (("--static-report",), True, "(static figures)"),
+        ((), False, "(static figures: plotly is not installed; pip install 'chatterlab[web]' for interactive ones)"),
+    ],
+)
+def test_cli_paper_says_which_report_it_wrote(quick_paper, tmp_path, capsys, monkeypatch, flags, plotly_installed, said):
+    monkeypatch.setattr(interactive, "available", lambda: plotly_installed)
+    monkeypatch.setattr(interactive, "all_figures", lambda results: {"stroke": interactive.stroke(results)})
+    out = tmp_path / "results"
+    assert main(["paper", "--out", str(out), "--quick", *flags]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == f"report: {out / 'report.html'} {said}"
+    text = (out / "report.html").read_text(encoding="utf-8")
+    assert ('<div id="fig-stroke" class="plotly-graph-div"' in text) == (said == "(interactive figures)")
+    assert ("Plotly.newPlot" in text) == (said == "(interactive figures)")
