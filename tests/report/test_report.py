@@ -130,7 +130,9 @@ def test_static_report_embeds_the_png_files(results, paper_quick_out, tmp_path):
     parser.feed(text)
     assert parser.open == [] and parser.plots == [] and "Plotly" not in text
     # the very PNG files the command wrote (one rendering per figure)
-    assert parser.images == ["data:image/png;base64," + base64.b64encode(pngs[name]).decode("ascii") for name in FIGURES]
+    assert parser.images == [
+        "data:image/png;base64," + base64.b64encode(pngs[name]).decode("ascii") for name in FIGURES
+    ]
 
 
 @pytest.fixture
@@ -192,7 +194,9 @@ def test_cli_paper_never_replaces_a_folder_of_the_users(quick_paper, tmp_path, c
         ((), False, "(static figures: plotly is not installed; pip install 'chatterlab[web]' for interactive ones)"),
     ],
 )
-def test_cli_paper_says_which_report_it_wrote(quick_paper, tmp_path, capsys, monkeypatch, flags, plotly_installed, said):
+def test_cli_paper_says_which_report_it_wrote(
+    quick_paper, tmp_path, capsys, monkeypatch, flags, plotly_installed, said
+):
     monkeypatch.setattr(interactive, "available", lambda: plotly_installed)
     monkeypatch.setattr(interactive, "all_figures", lambda results: {"stroke": interactive.stroke(results)})
     out = tmp_path / "results"

@@ -60,9 +60,7 @@ def test_report_figures_draw_offline_and_hover_the_apis_numbers(paper_quick, pap
             timeout=8000,
         )
         drawn = page.evaluate(_DRAWN)
-        page.evaluate(
-            f"Plotly.Fx.hover('fig-lobes_grooving', [{{curveNumber: {_ENVELOPE_TRACE}, pointNumber: {i}}}])"
-        )
+        page.evaluate(f"Plotly.Fx.hover('fig-lobes_grooving', [{{curveNumber: {_ENVELOPE_TRACE}, pointNumber: {i}}}])")
         label = page.locator("#fig-lobes_grooving .hoverlayer .hovertext").first.text_content().replace("\u200b", "")
         trace_name = page.evaluate(f"document.getElementById('fig-lobes_grooving').data[{_ENVELOPE_TRACE}].name")
         ARTIFACTS.mkdir(exist_ok=True)

@@ -295,13 +295,17 @@ def lobe_diagram(results: PaperResults, operation: str) -> dict:
     ):
         custom = np.c_[diagram.chatter_freq_hz_envelope, diagram.lobe_envelope.astype(float)]
         traces.append(
-            _line(diagram.speed_rpm, _envelope_mm(diagram), name, hover=LOBE_HOVER, customdata=_array(custom), line=line)
+            _line(
+                diagram.speed_rpm, _envelope_mm(diagram), name, hover=LOBE_HOVER, customdata=_array(custom), line=line
+            )
         )
     b_min_mm = 1e3 * with_drive.b_lim_min_m
     levels = [(f"b_lim,min = {b_min_mm:.3g} mm", b_min_mm, {"color": _COLORS[3], "width": 1, "dash": "dot"})]
     if operation == "grooving":
         paper = 1e3 * results.summary()["paper_b_lim_min_grooving_m"]
-        levels.append((f"paper: b_lim,min = {paper:.1f} mm", paper, {"color": _COLORS[2], "width": 1, "dash": "dashdot"}))
+        levels.append(
+            (f"paper: b_lim,min = {paper:.1f} mm", paper, {"color": _COLORS[2], "width": 1, "dash": "dashdot"})
+        )
         top_mm = max(top_mm, 1.2 * paper)
     for name, level, line in levels:  # horizontal lines as traces, so that the legend names them
         traces.append(_line(span, [level, level], name, hover=None, line=line))
@@ -417,7 +421,9 @@ def figure_html(name: str, figure: dict[str, Any]) -> str:
     div_id = f"fig-{name}"
     config = {"displaylogo": False, "responsive": True}
     # "</" never closes the script early: JSON allows the escaped slash
-    args = ", ".join(json.dumps(part, allow_nan=False).replace("</", "<\\/") for part in (figure["data"], figure["layout"], config))
+    args = ", ".join(
+        json.dumps(part, allow_nan=False).replace("</", "<\\/") for part in (figure["data"], figure["layout"], config)
+    )
     height = int(figure["layout"].get("height", 450))
     return (
         f'<div id="{div_id}" class="plotly-graph-div" style="height:{height}px; width:100%;"></div>'
