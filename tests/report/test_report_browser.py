@@ -11,6 +11,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from browser_helpers import ARTIFACTS, chromium
+from chatterlab.report import interactive
 
 FIGURES = (
     "table_v",
@@ -37,6 +38,7 @@ def _number(pattern: str, text: str) -> float:
 
 
 def test_report_figures_draw_offline_and_hover_the_apis_numbers(paper_quick, paper_quick_out):
+    assert interactive.available(), "plotly (the extra web, in make's .[all,test]) writes the interactive report"
     report = (paper_quick_out.folder / "report.html").resolve()
     diagram = paper_quick.lobes[("grooving", True)]
     i = int(np.argmin(diagram.b_lim_envelope_m))  # the lowest point of the envelope
