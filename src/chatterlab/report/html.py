@@ -165,7 +165,7 @@ def _calibration_html(data: Mapping, summary: Mapping) -> str:
 
 
 def render_report(
-    results: PaperResults, pngs: Mapping[str, bytes], *, plotly_figures: Mapping[str, Any] | None = None
+    results: PaperResults, pngs: Mapping[str, bytes], *, plotly_figures: Mapping[str, dict[str, Any]] | None = None
 ) -> str:
     """The report as an HTML string: each figure interactive when in ``plotly_figures``, else its PNG.
 
@@ -178,9 +178,9 @@ def render_report(
         The analyses of the paper (:func:`~chatterlab.report.paper_results`).
     pngs : mapping of str to bytes
         PNG bytes per figure name.
-    plotly_figures : mapping of str to plotly Figure, optional
-        Interactive figures by name (:func:`~chatterlab.report.interactive.all_figures`); they take the
-        place of the PNG of the same name.
+    plotly_figures : mapping of str to dict, optional
+        Interactive figures by name, Plotly.js JSON (:func:`~chatterlab.report.interactive.all_figures`);
+        each takes the place of the PNG of the same name.
     """
     plots = dict(plotly_figures or {})
     s = results.summary()
