@@ -3,6 +3,7 @@
 The same eight figures as :mod:`chatterlab.report.figures`, by the same names, drawn by Plotly.js in
 the browser: zoom, pan, curves toggled from the legend, and hover labels that read the numbers of the
 API — on the lobe diagram speed (rpm), limit width (mm), chatter frequency (Hz) and lobe number N.
+:func:`lobe_figure` draws any :class:`~chatterlab.process.LobeDiagram` that way, not only the paper's.
 
 A figure is a plain Plotly.js figure, ``{"data": [traces], "layout": {...}}``, JSON-ready: arrays
 travel as typed binary arrays (``{"dtype": "f8", "bdata": base64}``, Plotly.js ≥ 2.28), so a hover
@@ -19,6 +20,7 @@ from __future__ import annotations
 import base64
 import importlib.util
 import json
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -34,6 +36,7 @@ __all__ = [
     "plotly_js",
     "table_v",
     "inertance",
+    "lobe_figure",
     "lobe_diagram",
     "delta_sensitivity",
     "stroke",
@@ -255,32 +258,44 @@ def _envelope_mm(diagram: LobeDiagram) -> np.ndarray:
     return np.where(np.isfinite(env), env, np.nan)
 
 
-def lobe_diagram(results: PaperResults, operation: str) -> dict:
-    """The lobe diagram (Fig. 9) of ``operation``: lobes, envelope with drives and with the rotors held.
+def lobe_figure(
+    diagram: LobeDiagram,
+    *,
+    title: str = "Lobe diagram",
+    envelope_name: str = "envelope",
+    compare: Mapping[str, LobeDiagram] | None = None,
+    levels_m: Mapping[str, float] | None = None,
+) -> dict:
+    """An interactive lobe diagram of any :class:`~chatterlab.process.LobeDiagram`, b in mm against rpm.
 
     Every curve hovers with speed (rpm), limit width (mm), chatter frequency (Hz) and lobe number N
-    (:data:`LOBE_HOVER`); the lobes are those of :meth:`~chatterlab.process.LobeDiagram.drawn_lobes`,
-    the envelopes on the diagram's whole speed grid.  Traces: lobes, stable region, envelope with the
-    drives, envelope with the rotors held, then the b_lim,min line(s).
+    (:data:`LOBE_HOVER`): the lobes as :meth:`~chatterlab.process.LobeDiagram.drawn_lobes` gives them,
+    the envelope on the diagram's whole speed grid over the stable region, the envelopes of
+    ``compare`` dashed; b_lim,min and ``levels_m`` as horizontal lines.  Traces in that order.
 
     Parameters
     ----------
-    results : PaperResults
-        The analyses of the paper.
-    operation : {"grooving", "turning"}
-        The cut.
+    diagram : LobeDiagram
+        The lobes drawn (their envelope, b_lim,min and plot range too).
+    title : str
+        Figure title.
+    envelope_name : str
+        Legend name of the diagram's envelope.
+    compare : mapping of str to LobeDiagram, optional
+        Further envelopes by legend name (e.g. the rotors held), dashed.
+    levels_m : mapping of str to float, optional
+        Further horizontal lines by legend name, limit widths in m (e.g. a published b_lim,min).
     """
-    with_drive = drawn_diagram(results.lobes[(operation, True)])
-    without = results.lobes[(operation, False)]
-    top_mm = 1e3 * with_drive.plot_top_m()
-    span = [float(with_drive.speed_rpm[0]), float(with_drive.speed_rpm[-1])]
-    x, y, custom = _lobe_points(with_drive)
+    drawn = drawn_diagram(diagram)
+    top_mm = 1e3 * drawn.plot_top_m()
+    span = [float(drawn.speed_rpm[0]), float(drawn.speed_rpm[-1])]
+    x, y, custom = _lobe_points(drawn)
     traces = [_line(x, y, "lobes", hover=LOBE_HOVER, customdata=_array(custom), line=_GREY_LINE)]
-    envelope = _envelope_mm(with_drive)
+    envelope = _envelope_mm(drawn)
     shown = np.where(np.isfinite(envelope), np.minimum(envelope, top_mm), top_mm)
     traces.append(
         _line(
-            with_drive.speed_rpm,
+            drawn.speed_rpm,
             shown,
             "stable",
             hover=None,
@@ -289,32 +304,49 @@ def lobe_diagram(results: PaperResults, operation: str) -> dict:
             line={"width": 0},
         )
     )
-    for name, diagram, line in (
-        ("envelope, drives coupled", with_drive, {"color": _COLORS[0], "width": 2.2}),
-        ("envelope, rotors held", without, {"color": _COLORS[3], "width": 1.4, "dash": "dash"}),
-    ):
-        custom = np.c_[diagram.chatter_freq_hz_envelope, diagram.lobe_envelope.astype(float)]
-        traces.append(
-            _line(
-                diagram.speed_rpm, _envelope_mm(diagram), name, hover=LOBE_HOVER, customdata=_array(custom), line=line
-            )
-        )
-    b_min_mm = 1e3 * with_drive.b_lim_min_m
+    envelopes = [(envelope_name, drawn, {"color": _COLORS[0], "width": 2.2})]
+    envelopes += [(name, d, {"color": _COLORS[3], "width": 1.4, "dash": "dash"}) for name, d in (compare or {}).items()]
+    for name, d, line in envelopes:
+        custom = np.c_[d.chatter_freq_hz_envelope, d.lobe_envelope.astype(float)]
+        traces.append(_line(d.speed_rpm, _envelope_mm(d), name, hover=LOBE_HOVER, customdata=_array(custom), line=line))
+    b_min_mm = 1e3 * drawn.b_lim_min_m
     levels = [(f"b_lim,min = {b_min_mm:.3g} mm", b_min_mm, {"color": _COLORS[3], "width": 1, "dash": "dot"})]
-    if operation == "grooving":
-        paper = 1e3 * results.summary()["paper_b_lim_min_grooving_m"]
-        levels.append(
-            (f"paper: b_lim,min = {paper:.1f} mm", paper, {"color": _COLORS[2], "width": 1, "dash": "dashdot"})
-        )
-        top_mm = max(top_mm, 1.2 * paper)
+    for name, level_m in (levels_m or {}).items():
+        levels.append((name, 1e3 * level_m, {"color": _COLORS[2], "width": 1, "dash": "dashdot"}))
+        top_mm = max(top_mm, 1.2e3 * level_m)
     for name, level, line in levels:  # horizontal lines as traces, so that the legend names them
         traces.append(_line(span, [level, level], name, hover=None, line=line))
     axes = {
         "xaxis": _axis("spindle speed [rpm]", range=span),
         "yaxis": _axis("limit width of cut b_lim [mm]", range=[0.0, top_mm]),
     }
-    title = f"Lobe diagram, {operation} ({'u' if operation == 'grooving' else 'w'} direction), drives coupled"
     return _figure(traces, title, 480, axes)
+
+
+def lobe_diagram(results: PaperResults, operation: str) -> dict:
+    """The lobe diagram (Fig. 9) of ``operation`` (:func:`lobe_figure`): drives coupled, rotors held dashed.
+
+    Traces: lobes, stable region, envelope with the drives, envelope with the rotors held, then the
+    b_lim,min line and, for grooving, the paper's.
+
+    Parameters
+    ----------
+    results : PaperResults
+        The analyses of the paper.
+    operation : {"grooving", "turning"}
+        The cut.
+    """
+    levels = {}
+    if operation == "grooving":
+        paper_m = results.summary()["paper_b_lim_min_grooving_m"]
+        levels[f"paper: b_lim,min = {1e3 * paper_m:.1f} mm"] = paper_m
+    return lobe_figure(
+        results.lobes[(operation, True)],
+        title=f"Lobe diagram, {operation} ({'u' if operation == 'grooving' else 'w'} direction), drives coupled",
+        envelope_name="envelope, drives coupled",
+        compare={"envelope, rotors held": results.lobes[(operation, False)]},
+        levels_m=levels,
+    )
 
 
 def delta_sensitivity(results: PaperResults) -> dict:
