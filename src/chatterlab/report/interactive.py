@@ -196,7 +196,7 @@ def inertance(results: PaperResults, direction: str) -> dict:
     direction : {"u", "v", "w"}
         Direction at the tool.
     """
-    (_, y_re_id, x_re, y_re), (_, y_im_id, x_im, y_im) = _grid(2, 1, gap_y=0.06)
+    (_, y_re_id, _, y_re), (_, y_im_id, x_im, y_im) = _grid(2, 1, gap_y=0.06)  # one x axis, at the bottom
     curves = [
         ("drives coupled", results.freq_hz, results.inertance[direction], {"color": _COLORS[0], "width": 1.8}),
         (
