@@ -7,6 +7,8 @@ downstream trusts validated objects.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from chatterlab.errors import ModelError
@@ -21,6 +23,9 @@ __all__ = [
     "positive_scalar",
     "nonnegative_scalar",
     "increasing_grid",
+    "is_sparse",
+    "sparse_symmetric",
+    "sparse_positive_definite",
 ]
 
 
@@ -135,3 +140,70 @@ def increasing_grid(value, name: str) -> np.ndarray:
             f"{name}: must be strictly increasing, but {name}[{k + 1}] = {arr[k + 1]:.6g} <= {name}[{k}] = {arr[k]:.6g}"
         )
     return arr
+
+
+def is_sparse(value) -> bool:
+    """True for a ``scipy.sparse`` matrix or array (without importing scipy.sparse when nothing is)."""
+    sparse = sys.modules.get("scipy.sparse")
+    return sparse is not None and bool(sparse.issparse(value))
+
+
+def sparse_symmetric(value, name: str, n: int | None = None, *, rtol: float = 1e-9):
+    """A finite, square (size ``n`` if given), symmetric sparse matrix as an exactly symmetric CSR array."""
+    import scipy.sparse as sp
+
+    mat = sp.csr_array(value, dtype=float)
+    if mat.shape[0] != mat.shape[1]:
+        raise ModelError(f"{name}: expected a square matrix, got shape {mat.shape}")
+    if n is not None and mat.shape[0] != n:
+        raise ModelError(f"{name}: expected shape ({n}, {n}), got {mat.shape}")
+    if not np.all(np.isfinite(mat.data)):
+        raise ModelError(f"{name}: contains NaN or infinite entries")
+    scale = float(abs(mat).max()) if mat.nnz else 0.0
+    asym = sp.coo_array(abs(mat - mat.T))
+    if asym.nnz and float(asym.data.max()) > rtol * max(scale, np.finfo(float).tiny):
+        k = int(np.argmax(asym.data))
+        i, j = int(asym.row[k]), int(asym.col[k])
+        raise ModelError(
+            f"{name}: not symmetric: {name}[{i},{j}] = {mat[i, j]:.6g} but {name}[{j},{i}] = {mat[j, i]:.6g}"
+        )
+    out = ((mat + mat.T) * 0.5).tocsr()
+    out.sort_indices()
+    return out
+
+
+def sparse_positive_definite(mat, name: str, *, semi: bool = False, rtol: float = 1e-10) -> None:
+    """Raise unless the symmetric sparse ``mat`` is positive definite (``semi``: semi-definite to ``rtol``).
+
+    The test is an LDLᵀ-like factorization by SuperLU with symmetric ordering and diagonal pivots only
+    (``diag_pivot_thresh=0``): it exists with positive pivots exactly when the matrix is positive
+    definite (Sylvester), for the cost of one sparse factorization.  Semi-definite: the same test of
+    ``mat + τI``, ``τ = rtol·‖mat‖∞``, as :func:`positive_semidefinite`.
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    n = mat.shape[0]
+    if n == 0:
+        return
+    tau = rtol * float(np.max(np.asarray(abs(mat).sum(axis=1)))) if semi else 0.0
+    if semi and tau == 0.0:
+        return  # the zero matrix
+    diag = mat.diagonal()
+    if np.any(diag + tau <= 0.0):
+        k = int(np.argmin(diag))
+        raise ModelError(
+            f"{name}: must be positive {'semi-' if semi else ''}definite, but its diagonal entry "
+            f"{name}[{k},{k}] = {diag[k]:.6g} is not positive"
+        )
+    shifted = (mat + tau * sp.identity(n, format="csr")).tocsc() if semi else sp.csc_array(mat)
+    what = f"{name}: must be positive {'semi-' if semi else ''}definite"
+    try:
+        lu = splu(shifted, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    except RuntimeError:  # a zero pivot: singular, so not definite
+        raise ModelError(f"{what}, but it is singular (a zero pivot in its factorization)") from None
+    pivots = lu.U.diagonal()
+    if not np.array_equal(lu.perm_r, lu.perm_c) or np.any(pivots <= 0.0):
+        raise ModelError(
+            f"{what}, but its factorization has {int(np.count_nonzero(pivots <= 0.0))} non-positive pivot(s)"
+        )

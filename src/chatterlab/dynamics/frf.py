@@ -9,10 +9,15 @@ Forms (``u`` displacement, ``F`` force):
 * ``mobility``  ``jω G`` in m/(s·N),
 * ``inertance`` ``-ω² G`` in m/(s²·N) (the paper's Figs. 6–8).
 
-Two paths compute ``C (jωI - A)⁻¹ B + D``:
+Three paths compute ``C (jωI - A)⁻¹ B + D``:
 
 * ``method="modal"`` (default): superposition of the complex modes of the first-order form,
   ``Σ_k (C v_k)(w_kᵀ B)/(jω - λ_k)`` — one eigen-decomposition, then O(n) work per frequency;
+* ``method="band"``: the band-limited model of :mod:`chatterlab.dynamics.band_limited` — the
+  modes up to ``mode_cutoff`` × the highest frequency by sparse Arnoldi, plus residual
+  flexibility — for large (sparse) structures; its error, measured by direct sparse solves, is
+  reported as :attr:`FRF.accuracy`.  ``method="auto"`` (default) takes it above
+  :data:`~chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF` DOFs, ``"modal"`` below;
 * ``method="direct"``: a linear solve of ``(K - ω²M + jωD) X = Pᵀ`` (or ``(jωI - A) X = B``)
   at every frequency — slow, obvious, the reference of the tests.
 
@@ -36,6 +41,13 @@ from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
+from chatterlab.dynamics.band_limited import (
+    BAND_LIMITED_MIN_DOF,
+    DEFAULT_MODE_CUTOFF,
+    BandAccuracy,
+    band_limited_model,
+    check_accuracy,
+)
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
@@ -64,6 +76,9 @@ class FRF:
         ``"ratio"``: a dimensionless transfer (unit ``"1"``), e.g. :func:`~chatterlab.process.regenerative_loop`.
     outputs, inputs : tuple of str
         Channel names, e.g. ``("tool.u",)``.
+    accuracy : BandAccuracy or None
+        For a band-limited FRF (``frf(method="band")``): its error measured by direct solves,
+        ``accuracy.estimate`` relative to the largest ``|H|`` (dimensionless); None otherwise.
     """
 
     freq_hz: np.ndarray
@@ -71,11 +86,13 @@ class FRF:
     form: Form | Literal["ratio"] = "receptance"
     outputs: tuple[str, ...] = ()
     inputs: tuple[str, ...] = ()
+    accuracy: BandAccuracy | None = None
 
     def __repr__(self) -> str:
+        band = f"; band-limited, error {self.accuracy.estimate:.2g} of max |H|" if self.accuracy else ""
         return (
             f"FRF({self.form} {self.unit}, {_repr.channels(self.outputs, self.inputs)}, "
-            f"{self.freq_hz.size} freqs {_repr.span(self.freq_hz, 'Hz')})"
+            f"{self.freq_hz.size} freqs {_repr.span(self.freq_hz, 'Hz')}{band})"
         )
 
     def __post_init__(self) -> None:
@@ -155,7 +172,14 @@ class FRF:
             if f.size == 0:
                 raise ModelError("FRF.to: no frequencies left above 0 Hz")
         jw = 2j * np.pi * f
-        return replace(self, freq_hz=f, values=vals * jw**delta, form=form)
+        converted = vals * jw**delta
+        accuracy = self.accuracy
+        if accuracy is not None:  # the same direct-solve errors, in the new form
+            gain = np.abs(2j * np.pi * accuracy.freq_hz) ** delta
+            accuracy = replace(
+                accuracy, abs_error=v.as_readonly(accuracy.abs_error * gain), reference_peak=float(np.max(np.abs(converted)))
+            )
+        return replace(self, freq_hz=f, values=converted, form=form, accuracy=accuracy)
 
     def select(self, *, outputs: Sequence[str] | None = None, inputs: Sequence[str] | None = None) -> FRF:
         """A subset of outputs and inputs.
@@ -259,6 +283,14 @@ def _ports(system, outputs, inputs):
 def _direct(system, Pin, Pout, omega: np.ndarray) -> np.ndarray:
     """Reference: one linear solve per frequency, shape (n_out, n_in, n_freq)."""
     out = np.empty((len(Pout), len(Pin), omega.size), dtype=complex)
+    if isinstance(system, Structure) and system.is_sparse:
+        from scipy.sparse.linalg import splu
+
+        M, D, K = (mat.tocsc() for mat in (system.M, system.D, system.K))
+        rhs = np.ascontiguousarray(Pin.T, dtype=complex)
+        for k, w in enumerate(omega):  # one sparse LU per frequency
+            out[..., k] = Pout @ splu((K - w**2 * M + 1j * w * D).astype(complex).tocsc()).solve(rhs)
+        return out
     if isinstance(system, Structure):
         M, D, K = system.M, system.D, system.K
         rhs = Pin.T.astype(complex)
@@ -366,7 +398,8 @@ def frf(
     outputs: Sequence[str] | None = None,
     inputs: Sequence[str] | None = None,
     form: Form = "receptance",
-    method: Literal["modal", "direct"] = "modal",
+    method: Literal["auto", "modal", "band", "direct"] = "auto",
+    mode_cutoff: float = DEFAULT_MODE_CUTOFF,
 ) -> FRF:
     """Frequency response of ``system`` (eq. 15) at ``freq_hz``.
 
@@ -379,8 +412,14 @@ def frf(
         Channels (``"tool.u"`` or DOF labels for a Structure; port names for a StateSpace).
         Default: every point channel (Structure) or every port (StateSpace).
     form : {"receptance", "mobility", "inertance"}
-    method : {"modal", "direct"}
-        Fast complex-mode superposition or the direct-solve reference.
+    method : {"auto", "modal", "band", "direct"}
+        ``"modal"``: complex-mode superposition of the dense first-order form; ``"band"``: the
+        band-limited model of a large (sparse) Structure, its measured error in
+        :attr:`FRF.accuracy`; ``"direct"``: the direct-solve reference; ``"auto"``: ``"band"`` for a
+        Structure of more than :data:`~chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF` DOFs,
+        else ``"modal"``.
+    mode_cutoff : float
+        ``"band"``: modes are kept up to this multiple of the highest frequency (dimensionless, ≥ 1).
 
     Returns
     -------
@@ -404,11 +443,25 @@ def frf(
         raise ModelError(f"form: expected one of {list(_POWER)}, got {form!r}")
     outs, ins, Pin, Pout = _ports(system, outputs, inputs)
     omega = 2.0 * np.pi * f
-    if method not in ("modal", "direct"):
-        raise ModelError(f"method: expected 'modal' or 'direct', got {method!r}")
-    with small_blas(state_count(system)):
-        vals = _values(system, Pin, Pout, omega, method)
-    result = FRF(f, vals, "receptance", outs, ins)
+    if method not in ("auto", "modal", "band", "direct"):
+        raise ModelError(f"method: expected 'auto', 'modal', 'band' or 'direct', got {method!r}")
+    if method == "auto":
+        method = "band" if isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF else "modal"
+    accuracy = None
+    if method == "band":
+        if not isinstance(system, Structure):
+            raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")
+        model = band_limited_model(system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff)
+        basis = model.basis
+        with small_blas(state_count(model.reduced)):
+            vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, "modal")
+        accuracy = check_accuracy(system, model, Pin, Pout, f, vals)
+    else:
+        if isinstance(system, Structure) and system.is_sparse and method == "modal":
+            system = system.dense()
+        with small_blas(state_count(system)):
+            vals = _values(system, Pin, Pout, omega, method)
+    result = FRF(f, vals, "receptance", outs, ins, accuracy)
     return result.to(form) if form != "receptance" else result
 
 

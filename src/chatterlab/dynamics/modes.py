@@ -8,6 +8,11 @@ modes) or are real (over-damped roots, e.g. of heavily damped guideways).  For a
 * damped natural frequency ``β`` — the paper's ``Ω₀ = β/2π`` (eq. 24), ``damped_freq_hz``.
 
 Roots that are zero up to rounding are rigid-body roots (see :func:`_rigid_threshold`).
+
+A Structure of more than :data:`~chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF` DOFs (or
+``method="band"``) gets only the roots in a band, ``|λ|/2π ≤ freq_max_hz`` (default: the
+:data:`~chatterlab.dynamics.band_limited.DEFAULT_BAND_MODES` lowest modes), by sparse shift-invert
+Arnoldi; :attr:`Modes.freq_max_hz` says up to where the list is complete.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import Literal
 
 import numpy as np
 from scipy import linalg
@@ -22,8 +28,10 @@ from scipy import linalg
 from chatterlab import _repr
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
+from chatterlab.dynamics.band_limited import BAND_LIMITED_MIN_DOF, DEFAULT_BAND_MODES, band_roots
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
+from chatterlab.errors import ModelError
 
 __all__ = ["Modes", "modes"]
 
@@ -60,6 +68,9 @@ class Modes:
         Largest real part among non-zero roots, 1/s.
     stable : bool
         True when every root has a negative real part (a free-floating system is not).
+    freq_max_hz : float
+        Every root with ``|λ|/2π`` up to this frequency is listed, Hz: ``inf`` for the dense path,
+        the band's top for the band-limited one.
     """
 
     freq_hz: np.ndarray
@@ -73,12 +84,14 @@ class Modes:
     max_real_part: float
     stable: bool
     point_shapes: Mapping[str, np.ndarray] = field(default_factory=dict)
+    freq_max_hz: float = float("inf")
 
     def __repr__(self) -> str:
         state = "stable" if self.stable else f"unstable (max Re λ {self.max_real_part:.4g} 1/s)"
         rigid = f", {self.n_rigid_body} rigid-body" if self.n_rigid_body else ""
+        band = f", all up to {self.freq_max_hz:.6g} Hz" if np.isfinite(self.freq_max_hz) else ""
         return (
-            f"Modes({self.freq_hz.size} modes {_repr.span(self.freq_hz, 'Hz')}, "
+            f"Modes({self.freq_hz.size} modes {_repr.span(self.freq_hz, 'Hz')}{band}, "
             f"ζ {_repr.span(self.zeta, '%', 100.0, '.3g')}{rigid}, {len(self.coordinates)} coordinates, {state})"
         )
 
@@ -95,6 +108,7 @@ class Modes:
             "n_rigid_body": self.n_rigid_body,
             "max_real_part_per_s": self.max_real_part,
             "stable": self.stable,
+            "complete_up_to_hz": self.freq_max_hz if np.isfinite(self.freq_max_hz) else None,
         }
 
     def plot(self, ax=None):
@@ -155,16 +169,31 @@ def _at_most_two_per_null_vector(A: np.ndarray, lam: np.ndarray, rigid: np.ndarr
     return out
 
 
-def modes(system: Structure | StateSpace) -> Modes:
+def modes(
+    system: Structure | StateSpace,
+    *,
+    method: Literal["auto", "dense", "band"] = "auto",
+    freq_max_hz: float | None = None,
+    n_modes: int = DEFAULT_BAND_MODES,
+) -> Modes:
     """Modal analysis of a structure or a state space (eqs. 23–24).
 
     Works for non-proportional and very heavy damping: the roots are those of the well-scaled
-    first-order matrix of :mod:`chatterlab.dynamics._eigen`.
+    first-order matrix of :mod:`chatterlab.dynamics._eigen`, or for a large structure those in
+    band by shift-invert Arnoldi on the same first-order form.
 
     Parameters
     ----------
     system : Structure or StateSpace
-        The machine structure (M, D, K) or a state space (e.g. structure with drives).
+        The machine structure (M, D, K, dense or sparse) or a state space (e.g. structure with drives).
+    method : {"auto", "dense", "band"}
+        ``"dense"``: every root; ``"band"`` (a supported Structure): the roots with
+        ``|λ|/2π ≤ freq_max_hz``; ``"auto"``: ``"band"`` above
+        :data:`~chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF` DOFs, else ``"dense"``.
+    freq_max_hz : float, optional
+        ``"band"``: top of the band, Hz; default the band of the ``n_modes`` lowest modes.
+    n_modes : int
+        ``"band"`` without ``freq_max_hz``: number of lowest oscillating modes.
 
     Returns
     -------
@@ -181,8 +210,41 @@ def modes(system: Structure | StateSpace) -> Modes:
     >>> print(f"{m.freq_hz[0]:.2f} Hz, {m.damped_freq_hz[0]:.2f} Hz, zeta {m.zeta[0]:.3f}")
     500.00 Hz, 499.77 Hz, zeta 0.030
     """
+    if method not in ("auto", "dense", "band"):
+        raise ModelError(f"method: expected 'auto', 'dense' or 'band', got {method!r}")
+    if method == "auto":
+        method = "band" if isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF else "dense"
+    if method == "band":
+        if not isinstance(system, Structure):
+            raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")
+        return _band_modes(system, freq_max_hz, n_modes)
+    if isinstance(system, Structure) and system.is_sparse:
+        system = system.dense()
     with small_blas(state_count(system)):
         return _modes(system)
+
+
+def _band_modes(system: Structure, freq_max_hz: float | None, n_modes: int) -> Modes:
+    lam, phi, top_hz = band_roots(system, freq_max_hz=freq_max_hz, n_modes=n_modes)
+    pair = lam.imag > 0
+    lam_p = lam[pair]
+    shapes = _normalise(phi[:, pair])
+    omega_n = np.abs(lam_p)
+    max_re = float(np.max(lam.real)) if lam.size else -np.inf
+    return Modes(
+        freq_hz=omega_n / (2 * np.pi),
+        damped_freq_hz=lam_p.imag / (2 * np.pi),
+        zeta=-lam_p.real / omega_n,
+        eigenvalues=lam_p,
+        shapes=shapes,
+        coordinates=system.dofs,
+        overdamped_roots=np.sort(lam[~pair].real)[::-1],
+        n_rigid_body=0,  # the band-limited path needs a supported structure
+        max_real_part=max_re,
+        stable=bool(max_re < 0),
+        point_shapes=MappingProxyType({name: p.matrix @ shapes for name, p in system.points.items()}),
+        freq_max_hz=top_hz,
+    )
 
 
 def _modes(system: Structure | StateSpace) -> Modes:

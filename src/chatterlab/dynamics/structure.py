@@ -103,15 +103,50 @@ def _per_mode(value, name: str, n_modes: int) -> np.ndarray:
     return arr.astype(float)
 
 
+def _dense_matrices(M, D, K) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validated read-only dense M, D, K (see :class:`Structure`)."""
+    M = v.symmetric(v.square_matrix(M, "M"), "M")
+    n = M.shape[0]
+    if n == 0:
+        raise ModelError("M: the structure has no degrees of freedom")
+    D = v.symmetric(v.square_matrix(D, "D", n), "D")
+    K = v.symmetric(v.square_matrix(K, "K", n), "K")
+    v.positive_definite(M, "M")
+    v.positive_semidefinite(D, "D")
+    v.positive_semidefinite(K, "K")
+    return v.as_readonly(M), v.as_readonly(D), v.as_readonly(K)
+
+
+def _sparse_matrices(M, D, K):
+    """Validated read-only CSR M, D, K: any of them sparse makes all three sparse (see :class:`Structure`)."""
+    M = v.sparse_symmetric(M, "M")
+    n = M.shape[0]
+    if n == 0:
+        raise ModelError("M: the structure has no degrees of freedom")
+    D = v.sparse_symmetric(D, "D", n)
+    K = v.sparse_symmetric(K, "K", n)
+    v.sparse_positive_definite(M, "M")
+    v.sparse_positive_definite(D, "D", semi=True)
+    v.sparse_positive_definite(K, "K", semi=True)
+    for mat in (M, D, K):
+        for part in (mat.data, mat.indices, mat.indptr):
+            part.setflags(write=False)
+    return M, D, K
+
+
 @dataclass(frozen=True, eq=False)
 class Structure:
     """Mass, damping and stiffness matrices with DOF labels and named points.
 
     Parameters
     ----------
-    M, D, K : ndarray, shape (n_dof, n_dof)
+    M, D, K : ndarray or scipy.sparse matrix, shape (n_dof, n_dof)
         Mass (kg, kg·m²), viscous damping (N·s/m) and stiffness (N/m) matrices.  Validated:
-        finite, symmetric, ``M`` positive definite, ``D`` and ``K`` positive semi-definite.
+        finite, symmetric, ``M`` positive definite, ``D`` and ``K`` positive semi-definite.  If
+        any of them is sparse, all three are kept as read-only ``scipy.sparse.csr_array`` (FE
+        models of 10⁴–10⁶ DOFs; definiteness checked by one sparse factorization each) and
+        :func:`~chatterlab.dynamics.modes` / :func:`~chatterlab.dynamics.frf` take the
+        band-limited path of :mod:`chatterlab.dynamics.band_limited` above its size threshold.
     dofs : tuple of str
         One unique label per generalized coordinate.
     points : mapping of str to Point
@@ -131,15 +166,11 @@ class Structure:
         )
 
     def __post_init__(self) -> None:
-        M = v.symmetric(v.square_matrix(self.M, "M"), "M")
+        if any(v.is_sparse(mat) for mat in (self.M, self.D, self.K)):
+            M, D, K = _sparse_matrices(self.M, self.D, self.K)
+        else:
+            M, D, K = _dense_matrices(self.M, self.D, self.K)
         n = M.shape[0]
-        if n == 0:
-            raise ModelError("M: the structure has no degrees of freedom")
-        D = v.symmetric(v.square_matrix(self.D, "D", n), "D")
-        K = v.symmetric(v.square_matrix(self.K, "K", n), "K")
-        v.positive_definite(M, "M")
-        v.positive_semidefinite(D, "D")
-        v.positive_semidefinite(K, "K")
         dofs = tuple(str(d) for d in self.dofs) if self.dofs else tuple(f"q{i + 1}" for i in range(n))
         if len(dofs) != n:
             raise ModelError(f"dofs: expected {n} labels (one per row of M), got {len(dofs)}")
@@ -155,9 +186,9 @@ class Structure:
                     f"point {name!r} matrix: expected {n} columns (one per DOF), got {point.matrix.shape[1]}"
                 )
             points[name] = point
-        object.__setattr__(self, "M", v.as_readonly(M))
-        object.__setattr__(self, "D", v.as_readonly(D))
-        object.__setattr__(self, "K", v.as_readonly(K))
+        object.__setattr__(self, "M", M)
+        object.__setattr__(self, "D", D)
+        object.__setattr__(self, "K", K)
         object.__setattr__(self, "dofs", dofs)
         object.__setattr__(self, "points", MappingProxyType(points))
 
@@ -267,6 +298,17 @@ class Structure:
     def n_dof(self) -> int:
         return self.M.shape[0]
 
+    @property
+    def is_sparse(self) -> bool:
+        """True when ``M``, ``D`` and ``K`` are held as ``scipy.sparse.csr_array``."""
+        return v.is_sparse(self.M)
+
+    def dense(self) -> Structure:
+        """The same structure with dense ``M``, ``D``, ``K`` (itself if they are dense already)."""
+        if not self.is_sparse:
+            return self
+        return Structure(*(mat.toarray() for mat in (self.M, self.D, self.K)), self.dofs, dict(self.points))
+
     def point(self, name: str) -> Point:
         """The point called ``name``.
 
@@ -334,6 +376,8 @@ class Structure:
 
         ins = tuple(inputs) if inputs is not None else self.default_channels()
         outs = tuple(outputs) if outputs is not None else self.default_channels()
+        if self.is_sparse:
+            return self.dense().to_state_space(inputs=ins, outputs=outs)
         n = self.n_dof
         Pin = self.selection(ins)
         Pout = self.selection(outs)

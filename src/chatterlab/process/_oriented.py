@@ -18,6 +18,7 @@ from scipy import linalg
 
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.dynamics.band_limited import BAND_LIMITED_MIN_DOF, band_limited_model
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
 
@@ -46,6 +47,7 @@ class OrientedSystem:
     poles: np.ndarray
     residues: np.ndarray
     use_direct: bool = False  # the pole–residue sum was found inaccurate: evaluate by linear solves
+    freq_max_hz: float | None = None  # a band-limited model of a large structure: valid up to here, Hz
 
     @property
     def n_states(self) -> int:
@@ -86,9 +88,20 @@ class OrientedSystem:
         return complex(self.c @ x + self.d)
 
 
-def oriented_system(system: Structure | StateSpace, cut: OrthogonalCut, *, point: str | None) -> OrientedSystem:
-    """The oriented single-input, single-output form of ``system`` for ``cut`` at ``point``."""
+def oriented_system(
+    system: Structure | StateSpace, cut: OrthogonalCut, *, point: str | None, freq_max_hz: float | None = None
+) -> OrientedSystem:
+    """The oriented single-input, single-output form of ``system`` for ``cut`` at ``point``.
+
+    A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs is first replaced by its band-limited
+    model (:mod:`chatterlab.dynamics.band_limited`) up to ``freq_max_hz`` (Hz; default the band of
+    its lowest modes), which :attr:`OrientedSystem.freq_max_hz` then records.
+    """
     channels = cut.channels(point)
+    band_hz = None
+    if isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF:
+        band = band_limited_model(system, freq_max_hz=freq_max_hz, channels=channels)
+        system, band_hz = band.reduced, band.freq_max_hz
     if isinstance(system, Structure):
         ss = system.to_state_space(inputs=channels, outputs=channels)
     elif isinstance(system, StateSpace):
@@ -108,7 +121,7 @@ def oriented_system(system: Structure | StateSpace, cut: OrthogonalCut, *, point
         lam, V = linalg.eig(ss.A, check_finite=False)
         left = np.linalg.solve(V, b.astype(complex))
     residues = (c @ V) * left
-    out = OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues)
+    out = OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues, freq_max_hz=band_hz)
     # The residues lose accuracy as cond(V) grows (nearly defective systems): measure it at the
     # natural frequencies of a few oscillating modes — where lobes form — against a direct solve.
     # Near-zero (rigid-body) roots are left out: the sum is inaccurate only right next to them.

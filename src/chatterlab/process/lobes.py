@@ -85,13 +85,14 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Orient
         return _Oriented(g.freq_hz, g.values[0, 0], None)
     if isinstance(source, (Structure, StateSpace)):
         _require_stable(source)
-        osys = oriented_system(source, cut, point=point)
-        if freq_hz is None:
-            # The modes that G_y sees, from the poles already at hand (no second eigensolution).
+        f = None if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
+        osys = oriented_system(source, cut, point=point, freq_max_hz=None if f is None else float(f[-1]))
+        if f is None:
+            # The modes that G_y sees, from the poles already at hand (no second eigensolution);
+            # a band-limited model is valid in its band only: the grid ends a quarter above it.
             lam = osys.poles[(osys.poles.imag > 0) & (np.abs(osys.residues) > 1e-12 * np.max(np.abs(osys.residues)))]
-            f = grid_around(np.abs(lam) / (2 * np.pi), -lam.real / np.abs(lam))
-        else:
-            f = v.increasing_grid(freq_hz, "freq_hz")
+            top = None if osys.freq_max_hz is None else 1.25 * osys.freq_max_hz
+            f = grid_around(np.abs(lam) / (2 * np.pi), -lam.real / np.abs(lam), freq_max_hz=top)
 
         def exact(freq):
             return osys(2j * np.pi * np.asarray(freq, dtype=float))

@@ -1,0 +1,350 @@
+"""Band-limited modal model of a large (sparse) structure: the modes in band plus residual flexibility.
+
+The dense paths of :func:`~chatterlab.dynamics.modes` and :func:`~chatterlab.dynamics.frf` solve the
+full ``2n × 2n`` first-order eigenproblem, O(n³): 66 s at n = 2,000.  Above
+:data:`BAND_LIMITED_MIN_DOF` DOFs (or with ``method="band"``) they use this model instead, whose cost
+follows the modes in the frequency band of interest, ``0 … f_max``:
+
+1. **Modes in band.**  The roots of ``(λ²M + λD + K)φ = 0`` with ``|λ| ≤ ω_c = mode_cutoff · 2π f_max``,
+   by shift-invert Arnoldi (ARPACK, :func:`scipy.sparse.linalg.eigs`) on the first-order form
+   ``x = [q, q'/ω_c]`` about ``s = 0``: the operator ``x ↦ A⁻¹x`` costs one solve with the sparse LU
+   of ``K`` and a product with ``D`` and ``M``.  These are the exact complex modes for any damping —
+   non-proportional, dampers of hundreds × critical (their fast over-damped roots fall out of band,
+   their slow ones inside).  A projection on undamped modes (Lanczos on ``K, M``) would not do: a
+   heavy damper couples the undamped modes, and its slow real roots are no undamped mode at all.
+2. **Residual flexibility.**  The modes left out still respond quasi-statically below their
+   frequency.  Their static part ``K⁻¹ − Σ_in-band (−R_k/λ_k)`` is kept by adding the *residual
+   vectors* ``K⁻¹Pᵀ``, ``K⁻¹DK⁻¹Pᵀ``, ``K⁻¹MK⁻¹Pᵀ`` of the ports ``P`` (the first terms of the
+   expansion of ``(s²M + sD + K)⁻¹`` about ``s = 0``) to the basis.
+3. **Reduced structure.**  ``M, D, K`` are projected on an orthonormal basis ``Q`` of
+   ``[Re φ_k, Im φ_k, residual vectors]`` (Rayleigh–Ritz): an exact eigenpair whose vector lies in
+   the span is an eigenpair of the projected problem, and with ``K⁻¹Pᵀ`` in the span the projected
+   static receptance is ``P K⁻¹ Pᵀ`` exactly — the static correction, with its first two dynamic
+   moments matched as well.  The result is a small :class:`~chatterlab.dynamics.Structure` (a
+   hundred DOFs) that every dense algorithm of the package handles at once.
+4. **Accuracy.**  Direct sparse solves of ``(K − ω²M + jωD) X = Pᵀ`` at the ends of the requested
+   frequencies and at a few resonances in band measure the error reached
+   (:class:`BandAccuracy`, reported on the FRF): the truncation error grows towards the top of the
+   band, the error of the roots is largest at their resonances.
+
+The structure must be supported (``K`` non-singular): a free body has no static flexibility.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from chatterlab import _repr
+from chatterlab import _validation as v
+from chatterlab.dynamics.structure import Point, Structure
+from chatterlab.errors import ModelError
+
+__all__ = [
+    "BAND_LIMITED_MIN_DOF",
+    "DEFAULT_BAND_MODES",
+    "DEFAULT_MODE_CUTOFF",
+    "ROUNDING_FLOOR",
+    "BandAccuracy",
+    "BandLimitedModel",
+    "band_limited_model",
+]
+
+#: Size above which ``method="auto"`` of :func:`modes`, :func:`frf` and the lobes takes the
+#: band-limited path: at 1,000 DOFs the dense first-order eigenproblem (2,000 states) takes ~10 s.
+BAND_LIMITED_MIN_DOF = 1000
+#: Modes are kept up to this multiple of the highest frequency of interest (``mode_cutoff``).
+DEFAULT_MODE_CUTOFF = 2.0
+#: Without a frequency band (``modes()``, ``lobes()`` without ``freq_hz``): this many lowest modes.
+DEFAULT_BAND_MODES = 20
+# An imaginary part below this fraction of |λ| is a real (over-damped) root.
+_REAL_ROOT_TOL = 1e-9
+# Basis directions whose pivoted-QR diagonal falls below this fraction of the largest are dependent.
+_RANK_TOL = 1e-10
+_MAX_CHECK_RESONANCES = 4
+#: Smallest error estimate reported, relative to max |H|: the dense modal sum of the reduced model is
+#: checked to 1e-9 and the direct sparse solves themselves agree with dense ones only to ~1e-9 for
+#: stiff FE models (cond(K)·eps), so smaller checked errors do not bound the error between checks.
+ROUNDING_FLOOR = 1e-8
+
+
+@dataclass(frozen=True, eq=False)
+class BandAccuracy:
+    """Error of a band-limited FRF measured against direct sparse solves.
+
+    Attributes
+    ----------
+    freq_hz : ndarray, shape (n_checks,)
+        Frequencies of the direct solves, Hz: the ends of the requested grid and resonances in band.
+    abs_error : ndarray, shape (n_checks,)
+        ``max_{o,i} |H_band − H_direct|`` of the receptance at each, m/N.
+    reference_peak : float
+        Largest ``|H|`` of the receptance over the requested frequencies, m/N.
+    n_modes : int
+        Roots in the model (both members of a complex pair counted once).
+    cutoff_hz : float
+        Modes with ``|λ|/2π`` up to this frequency are in the model, Hz.
+    """
+
+    freq_hz: np.ndarray
+    abs_error: np.ndarray
+    reference_peak: float
+    n_modes: int
+    cutoff_hz: float
+
+    @property
+    def estimate(self) -> float:
+        """Largest checked error relative to the largest ``|H|`` in band, at least :data:`ROUNDING_FLOOR`."""
+        checked = float(np.max(self.abs_error) / max(self.reference_peak, np.finfo(float).tiny))
+        return max(checked, ROUNDING_FLOOR)
+
+    def __repr__(self) -> str:
+        return (
+            f"BandAccuracy(estimate {self.estimate:.2g} of max |H| from {self.freq_hz.size} direct solves "
+            f"{_repr.span(self.freq_hz, 'Hz')}; {self.n_modes} modes up to {self.cutoff_hz:.6g} Hz)"
+        )
+
+    def to_dict(self) -> dict:
+        """Plain-Python summary (JSON-ready)."""
+        return {
+            "estimate": self.estimate,
+            "check_freq_hz": self.freq_hz.tolist(),
+            "abs_error": self.abs_error.tolist(),
+            "reference_peak": self.reference_peak,
+            "n_modes": self.n_modes,
+            "cutoff_hz": self.cutoff_hz,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class BandLimitedModel:
+    """The modes of a structure in band and its reduced structure (see the module docstring).
+
+    Attributes
+    ----------
+    eigenvalues : ndarray, shape (n_roots,), complex
+        Roots λ with ``|λ| ≤ 2π cutoff_hz`` and ``Im λ ≥ 0``, ascending by ``|λ|``, rad/s.
+    shapes : ndarray, shape (n_dof, n_roots), complex
+        Their mode shapes ``φ`` in the structure's DOFs (dimensionless, unscaled).
+    cutoff_hz : float
+        All roots up to this ``|λ|/2π`` are included, Hz.
+    freq_max_hz : float
+        Highest frequency of interest, Hz (``cutoff_hz / mode_cutoff``).
+    reduced : Structure
+        ``QᵀMQ``, ``QᵀDQ``, ``QᵀKQ`` with the points ``P Q``.
+    basis : ndarray, shape (n_dof, n_reduced)
+        The orthonormal basis ``Q`` (``q ≈ Q q_r``; dimensionless).
+    """
+
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    cutoff_hz: float
+    freq_max_hz: float
+    reduced: Structure
+    basis: np.ndarray
+
+    def __repr__(self) -> str:
+        return (
+            f"BandLimitedModel({self.eigenvalues.size} roots up to {self.cutoff_hz:.6g} Hz; "
+            f"{self.basis.shape[0]} DOFs reduced to {self.basis.shape[1]})"
+        )
+
+
+class _Operators:
+    """Sparse M, D, K in CSC form and the LU factors of K (shared by the Arnoldi and the residual vectors)."""
+
+    def __init__(self, structure: Structure) -> None:
+        import scipy.sparse as sp
+        from scipy.sparse.linalg import splu
+
+        self.M, self.D, self.K = (sp.csc_array(mat) for mat in (structure.M, structure.D, structure.K))
+        self.n = structure.n_dof
+        try:
+            self.K_lu = splu(self.K)
+        except RuntimeError:
+            raise ModelError(
+                "K: singular (a free rigid-body motion); the band-limited path needs a supported structure — "
+                "support it, or use method='dense'"
+            ) from None
+        probe = np.ones(self.n)
+        residual = self.K @ self.K_lu.solve(probe) - probe
+        if not np.all(np.isfinite(residual)) or np.max(np.abs(residual)) > 1e-6:
+            raise ModelError(
+                "K: numerically singular (a free rigid-body motion); the band-limited path needs a supported "
+                "structure — support it, or use method='dense'"
+            )
+
+    def solve_K(self, rhs: np.ndarray) -> np.ndarray:
+        return self.K_lu.solve(np.ascontiguousarray(rhs))
+
+    def dynamic_stiffness(self, omega: float):
+        """``K − ω²M + jωD`` (CSC, complex)."""
+        return (self.K - omega**2 * self.M + 1j * omega * self.D).astype(complex).tocsc()
+
+
+def _roots(
+    ops: _Operators, omega_cut: float | None, n_lowest: int, cutoff: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Roots with ``|λ| ≤ omega_cut`` and their shapes; ``omega_cut=None``: ``cutoff`` × the ``n_lowest``-th mode.
+
+    Returns ``(λ with Im ≥ 0, φ, omega_cut)``.  ARPACK returns the k largest ``|1/λ|``; k grows until
+    one root lies beyond the cut, so that every root inside it has been found.
+    """
+    from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
+
+    n = ops.n
+    scale = omega_cut if omega_cut else 1.0  # x = [q, q'/scale]: both halves of one order
+
+    def inverse_state_matrix(x: np.ndarray) -> np.ndarray:
+        # A x = y with A = [[0, s I], [-M⁻¹K/s, -M⁻¹D]]: y1 = -K⁻¹(D x1 + s M x2), y2 = x1/s
+        x1, x2 = x[:n], x[n:]
+        return np.concatenate([-ops.solve_K(ops.D @ x1 + scale * (ops.M @ x2)), x1 / scale])
+
+    operator = LinearOperator((2 * n, 2 * n), matvec=inverse_state_matrix, dtype=float)
+    k = min(2 * n_lowest + 8, 2 * n - 2)
+    start = np.random.default_rng(0).standard_normal(2 * n)  # ARPACK's own start is random: be reproducible
+    while True:
+        try:
+            nu, X = eigs(operator, k=k, which="LM", ncv=min(2 * n, max(2 * k + 1, 40)), v0=start)
+        except ArpackNoConvergence:
+            raise ModelError(
+                f"band-limited modes: ARPACK did not converge for {k} roots; use method='dense' or a narrower band"
+            ) from None
+        lam = 1.0 / nu
+        if omega_cut is None:  # the band of the lowest n_lowest oscillating modes
+            osc = np.sort(np.abs(lam[lam.imag > _REAL_ROOT_TOL * np.abs(lam)]))
+            if osc.size >= n_lowest:
+                omega_cut = cutoff * float(osc[n_lowest - 1]) * (1.0 + 1e-9)
+        if omega_cut is not None and (np.max(np.abs(lam)) > omega_cut or k >= 2 * n - 2):
+            break
+        if k >= 2 * n - 2:
+            omega_cut = float(np.max(np.abs(lam)))
+            break
+        k = min(int(1.6 * k) + 10, 2 * n - 2)
+    keep = (np.abs(lam) <= omega_cut) & (lam.imag >= -_REAL_ROOT_TOL * np.abs(lam))
+    lam, phi = lam[keep], X[:n, keep]
+    real = np.abs(lam.imag) <= _REAL_ROOT_TOL * np.abs(lam)
+    lam = np.where(real, lam.real, lam)
+    order = np.argsort(np.abs(lam))
+    return lam[order], phi[:, order], float(omega_cut)
+
+
+def band_limited_model(
+    structure: Structure,
+    *,
+    freq_max_hz: float | None = None,
+    channels: Sequence[str] | None = None,
+    mode_cutoff: float = DEFAULT_MODE_CUTOFF,
+    n_modes: int = DEFAULT_BAND_MODES,
+) -> BandLimitedModel:
+    """The modes in band of a (sparse) structure and its reduced structure.
+
+    Parameters
+    ----------
+    structure : Structure
+        Dense or sparse ``M``, ``D``, ``K`` of a supported structure (``K`` non-singular).
+    freq_max_hz : float, optional
+        Highest frequency of interest, Hz; modes with ``|λ|/2π ≤ mode_cutoff · freq_max_hz`` are
+        kept.  Default: the natural frequency of the ``n_modes``-th lowest oscillating mode.
+    channels : sequence of str, optional
+        Force/displacement channels whose residual vectors enter the basis; default every point channel.
+    mode_cutoff : float
+        Multiple of ``freq_max_hz`` up to which modes are kept (dimensionless, ≥ 1).
+    n_modes : int
+        Number of lowest oscillating modes when ``freq_max_hz`` is not given.
+    """
+    import scipy.linalg as sl
+
+    if not isinstance(structure, Structure):
+        raise ModelError(f"structure: expected a Structure, got {type(structure).__name__}")
+    cutoff = v.positive_scalar(mode_cutoff, "mode_cutoff")
+    if cutoff < 1.0:
+        raise ModelError(f"mode_cutoff: expected a multiple >= 1 of the highest frequency, got {mode_cutoff!r}")
+    if not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
+        raise ModelError(f"n_modes: expected an integer >= 1, got {n_modes!r}")
+    if structure.n_dof < 3:
+        raise ModelError(f"structure: {structure.n_dof} DOFs is too small for the band-limited path; use 'dense'")
+    omega_cut = None
+    if freq_max_hz is not None:
+        omega_cut = 2.0 * np.pi * cutoff * v.nonnegative_scalar(freq_max_hz, "freq_max_hz", "Hz")
+    ports = structure.selection(tuple(channels) if channels is not None else structure.default_channels())
+    ops = _Operators(structure)
+    if omega_cut == 0.0:  # a static response only
+        lam, phi = np.zeros(0, complex), np.zeros((structure.n_dof, 0), complex)
+    else:
+        lam, phi, omega_cut = _roots(ops, omega_cut, int(n_modes), cutoff)
+    columns = []
+    for root, shape in zip(lam, phi.T):
+        shape = shape / shape[np.argmax(np.abs(shape))]  # largest component real: Im φ only from damping
+        columns.append(shape.real)
+        if root.imag != 0.0:
+            columns.append(shape.imag)
+    static = ops.solve_K(ports.T)
+    columns += [*static.T, *ops.solve_K(ops.D @ static).T, *ops.solve_K(ops.M @ static).T]
+    V = np.array(columns).T
+    norms = np.linalg.norm(V, axis=0)
+    V = V[:, norms > 0] / norms[norms > 0]
+    Q, R, _ = sl.qr(V, mode="economic", pivoting=True, check_finite=False)
+    diag = np.abs(np.diag(R))
+    Q = Q[:, diag > _RANK_TOL * diag[0]]
+    reduced_matrices = [0.5 * (Q.T @ (A @ Q) + (Q.T @ (A @ Q)).T) for A in (ops.M, ops.D, ops.K)]
+    points = {name: Point(name, p.directions, p.matrix @ Q) for name, p in structure.points.items()}
+    dofs = tuple(f"ritz{i + 1}" for i in range(Q.shape[1]))
+    reduced = Structure(*reduced_matrices, dofs, points)
+    return BandLimitedModel(lam, phi, omega_cut / (2.0 * np.pi), omega_cut / (2.0 * np.pi * cutoff), reduced, Q)
+
+
+def band_roots(structure: Structure, *, freq_max_hz: float | None, n_modes: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """Roots ``λ`` (Im ≥ 0) with ``|λ|/2π ≤ freq_max_hz`` (default: the ``n_modes`` lowest modes' band).
+
+    Returns ``(λ, φ (n_dof, n_roots), the band's top in Hz)``; used by :func:`~chatterlab.dynamics.modes`.
+    """
+    if not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
+        raise ModelError(f"n_modes: expected an integer >= 1, got {n_modes!r}")
+    omega_cut = None if freq_max_hz is None else 2.0 * np.pi * v.positive_scalar(freq_max_hz, "freq_max_hz", "Hz")
+    lam, phi, omega_cut = _roots(_Operators(structure), omega_cut, int(n_modes), 1.0)
+    return lam, phi, omega_cut / (2.0 * np.pi)
+
+
+def check_accuracy(
+    structure: Structure,
+    model: BandLimitedModel,
+    Pin: np.ndarray,
+    Pout: np.ndarray,
+    freq_hz: np.ndarray,
+    values: np.ndarray,
+) -> BandAccuracy:
+    """Direct sparse solves at the ends of ``freq_hz`` and at up to four resonances in band.
+
+    ``values`` (n_out, n_in, n_freq) is the band-limited receptance at ``freq_hz`` (Hz).
+    """
+    from scipy.sparse.linalg import splu
+
+    peaks = np.abs(model.eigenvalues.imag) / (2.0 * np.pi)
+    peaks = peaks[(peaks > freq_hz[0]) & (peaks < freq_hz[-1])]
+    if peaks.size > _MAX_CHECK_RESONANCES:  # the highest in band, where the roots converged last, and spread
+        peaks = peaks[np.unique(np.linspace(peaks.size - 1, 0, _MAX_CHECK_RESONANCES).round().astype(int))]
+    idx = np.unique(np.concatenate([[0, freq_hz.size - 1], np.searchsorted(freq_hz, peaks).clip(0, freq_hz.size - 1)]))
+    ops = _Operators(structure)
+    errors = []
+    for i in idx:
+        omega = 2.0 * np.pi * freq_hz[i]
+        x = splu(ops.dynamic_stiffness(omega)).solve(np.ascontiguousarray(Pin.T, dtype=complex))
+        errors.append(float(np.max(np.abs(values[..., i] - Pout @ x))))
+    accuracy = BandAccuracy(
+        v.as_readonly(freq_hz[idx]),
+        v.as_readonly(np.array(errors)),
+        float(np.max(np.abs(values))),
+        int(model.eigenvalues.size),
+        model.cutoff_hz,
+    )
+    if accuracy.estimate > 1e-3:
+        warnings.warn(
+            f"frf: the band-limited model is accurate only to {accuracy.estimate:.2g} of max |H| (direct solves "
+            f"at {accuracy.freq_hz.size} frequencies); raise mode_cutoff or use method='direct'",
+            stacklevel=3,
+        )
+    return accuracy
