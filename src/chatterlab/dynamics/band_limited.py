@@ -153,6 +153,11 @@ class BandLimitedModel:
         )
 
 
+def prefers_band(system) -> bool:
+    """``method="auto"``: True for a Structure of more than :data:`BAND_LIMITED_MIN_DOF` DOFs."""
+    return isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF
+
+
 class _Operators:
     """Sparse M, D, K in CSC form and the LU factors of K (shared by the Arnoldi and the residual vectors)."""
 

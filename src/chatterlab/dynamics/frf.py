@@ -42,11 +42,11 @@ from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
 from chatterlab.dynamics.band_limited import (
-    BAND_LIMITED_MIN_DOF,
     DEFAULT_MODE_CUTOFF,
     BandAccuracy,
     band_limited_model,
     check_accuracy,
+    prefers_band,
 )
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
@@ -446,7 +446,7 @@ def frf(
     if method not in ("auto", "modal", "band", "direct"):
         raise ModelError(f"method: expected 'auto', 'modal', 'band' or 'direct', got {method!r}")
     if method == "auto":
-        method = "band" if isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF else "modal"
+        method = "band" if prefers_band(system) else "modal"
     accuracy = None
     if method == "band":
         if not isinstance(system, Structure):

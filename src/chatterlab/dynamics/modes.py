@@ -28,7 +28,7 @@ from scipy import linalg
 from chatterlab import _repr
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
-from chatterlab.dynamics.band_limited import BAND_LIMITED_MIN_DOF, DEFAULT_BAND_MODES, band_roots
+from chatterlab.dynamics.band_limited import DEFAULT_BAND_MODES, band_roots, prefers_band
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
@@ -213,7 +213,7 @@ def modes(
     if method not in ("auto", "dense", "band"):
         raise ModelError(f"method: expected 'auto', 'dense' or 'band', got {method!r}")
     if method == "auto":
-        method = "band" if isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF else "dense"
+        method = "band" if prefers_band(system) else "dense"
     if method == "band":
         if not isinstance(system, Structure):
             raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")

@@ -18,7 +18,7 @@ from scipy import linalg
 
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
-from chatterlab.dynamics.band_limited import BAND_LIMITED_MIN_DOF, band_limited_model
+from chatterlab.dynamics.band_limited import band_limited_model, prefers_band
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
 
@@ -93,13 +93,13 @@ def oriented_system(
 ) -> OrientedSystem:
     """The oriented single-input, single-output form of ``system`` for ``cut`` at ``point``.
 
-    A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs is first replaced by its band-limited
+    A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs (:func:`prefers_band`) is first replaced by its band-limited
     model (:mod:`chatterlab.dynamics.band_limited`) up to ``freq_max_hz`` (Hz; default the band of
     its lowest modes), which :attr:`OrientedSystem.freq_max_hz` then records.
     """
     channels = cut.channels(point)
     band_hz = None
-    if isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF:
+    if prefers_band(system):
         band = band_limited_model(system, freq_max_hz=freq_max_hz, channels=channels)
         system, band_hz = band.reduced, band.freq_max_hz
     if isinstance(system, Structure):
