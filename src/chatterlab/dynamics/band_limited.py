@@ -65,6 +65,10 @@ _REAL_ROOT_TOL = 1e-9
 # Basis directions whose pivoted-QR diagonal falls below this fraction of the largest are dependent.
 _RANK_TOL = 1e-10
 _MAX_CHECK_RESONANCES = 4
+# ARPACK's relative tolerance on the eigenvalues 1/λ: an FRF error ~tol/ζ at a resonance.
+_ARNOLDI_TOL = 1e-13
+# A root this much smaller than the largest found is a rigid-body (zero) root of a singular K.
+_RIGID_TOL = 1e-7
 #: Smallest error estimate reported, relative to max |H|: the dense modal sum of the reduced model is
 #: checked to 1e-9 and the direct sparse solves themselves agree with dense ones only to ~1e-9 for
 #: stiff FE models (cond(K)·eps), so smaller checked errors do not bound the error between checks.
@@ -158,6 +162,13 @@ def prefers_band(system) -> bool:
     return isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF
 
 
+def _free_structure() -> ModelError:
+    return ModelError(
+        "K: singular (a free rigid-body motion); the band-limited path needs a supported structure — "
+        "support it, or use method='dense'"
+    )
+
+
 class _Operators:
     """Sparse M, D, K in CSC form and the LU factors of K (shared by the Arnoldi and the residual vectors)."""
 
@@ -170,17 +181,9 @@ class _Operators:
         try:
             self.K_lu = splu(self.K)
         except RuntimeError:
-            raise ModelError(
-                "K: singular (a free rigid-body motion); the band-limited path needs a supported structure — "
-                "support it, or use method='dense'"
-            ) from None
-        probe = np.ones(self.n)
-        residual = self.K @ self.K_lu.solve(probe) - probe
-        if not np.all(np.isfinite(residual)) or np.max(np.abs(residual)) > 1e-6:
-            raise ModelError(
-                "K: numerically singular (a free rigid-body motion); the band-limited path needs a supported "
-                "structure — support it, or use method='dense'"
-            )
+            raise _free_structure() from None
+        if not np.all(np.isfinite(self.K_lu.solve(np.ones(self.n)))):
+            raise _free_structure()
 
     def solve_K(self, rhs: np.ndarray) -> np.ndarray:
         return self.K_lu.solve(np.ascontiguousarray(rhs))
@@ -213,7 +216,7 @@ def _roots(
     start = np.random.default_rng(0).standard_normal(2 * n)  # ARPACK's own start is random: be reproducible
     while True:
         try:
-            nu, X = eigs(operator, k=k, which="LM", ncv=min(2 * n, max(2 * k + 1, 40)), v0=start)
+            nu, X = eigs(operator, k=k, which="LM", ncv=min(2 * n, max(2 * k + 1, 40)), v0=start, tol=_ARNOLDI_TOL)
         except ArpackNoConvergence:
             raise ModelError(
                 f"band-limited modes: ARPACK did not converge for {k} roots; use method='dense' or a narrower band"
@@ -228,7 +231,12 @@ def _roots(
         if k >= 2 * n - 2:
             omega_cut = float(np.max(np.abs(lam)))
             break
-        k = min(int(1.6 * k) + 10, 2 * n - 2)
+        # roots up to |λ| number ~ |λ|^(3/2) for 3-D solids (|λ|^(1/2) for beams): extrapolate to the cut
+        reach = float(np.max(np.abs(lam)))
+        wanted = k * (omega_cut / reach) ** 1.5 if omega_cut is not None else 1.6 * k
+        k = min(max(int(1.2 * wanted) + 10, int(1.3 * k)), 2 * n - 2)
+    if np.min(np.abs(lam)) <= _RIGID_TOL * np.max(np.abs(lam)):  # K⁻¹ of a numerically singular K
+        raise _free_structure()
     keep = (np.abs(lam) <= omega_cut) & (lam.imag >= -_REAL_ROOT_TOL * np.abs(lam))
     lam, phi = lam[keep], X[:n, keep]
     real = np.abs(lam.imag) <= _REAL_ROOT_TOL * np.abs(lam)

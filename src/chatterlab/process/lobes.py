@@ -26,6 +26,7 @@ import numpy as np
 from chatterlab import _limits
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, StateSpace, Structure, modes
+from chatterlab.dynamics.band_limited import prefers_band
 from chatterlab.errors import ModelError
 from chatterlab.process._envelope import LobeCurves, crossings, envelope
 from chatterlab.process._grid import grid_around
@@ -84,9 +85,12 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Orient
         g = cut.oriented(source, point=point)
         return _Oriented(g.freq_hz, g.values[0, 0], None)
     if isinstance(source, (Structure, StateSpace)):
-        _require_stable(source)
         f = None if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
+        if not prefers_band(source):
+            _require_stable(modes(source).max_real_part)
         osys = oriented_system(source, cut, point=point, freq_max_hz=None if f is None else float(f[-1]))
+        if osys.freq_max_hz is not None:  # a band-limited model keeps the roots in band: check those
+            _require_stable(float(np.max(osys.poles.real)))
         if f is None:
             # The modes that G_y sees, from the poles already at hand (no second eigensolution);
             # a band-limited model is valid in its band only: the grid ends a quarter above it.
@@ -101,12 +105,11 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Orient
     raise ModelError(f"source: expected an FRF, Structure or StateSpace, got {type(source).__name__}")
 
 
-def _require_stable(system: Structure | StateSpace) -> None:
-    """Eq. 7 presumes a machine that is stable before it cuts: refuse one that is not."""
-    m = modes(system)
-    if m.max_real_part >= 0.0:
+def _require_stable(max_real_part: float) -> None:
+    """Eq. 7 presumes a machine that is stable before it cuts: refuse one whose roots reach Re λ >= 0 (1/s)."""
+    if max_real_part >= 0.0:
         raise ModelError(
-            f"system: not stable without cutting (largest real part of its roots {m.max_real_part:.4g} 1/s >= 0: "
+            f"system: not stable without cutting (largest real part of its roots {max_real_part:.4g} 1/s >= 0: "
             "an undamped mode, or a drive tuning that does not hold the axis); the limit width of eq. 7 does not apply"
         )
 
