@@ -74,7 +74,9 @@ def _run() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 20000])
     parser.add_argument("--freqs", type=int, default=10_000)
     parser.add_argument("--dense-max", type=int, default=2000, help="largest n run on the dense path")
-    parser.add_argument("--dense-sizes", type=int, nargs="*", default=[500, 1000], help="extra n for the dense exponent")
+    parser.add_argument(
+        "--dense-sizes", type=int, nargs="*", default=[500, 1000], help="extra n for the dense exponent"
+    )
     parser.add_argument("--direct-freqs", type=int, default=20)
     args = parser.parse_args()
     f = np.linspace(0.0, BAND_HZ, args.freqs)
@@ -91,12 +93,14 @@ def _run() -> None:
         if n <= args.dense_max:
             dense_s = s.dense()
             Pin, Pout = dense_s.selection(channels["inputs"]), dense_s.selection(channels["outputs"])
-            t_dense, dense = timed(lambda: _modal(first_order(dense_s, Pin, Pout), 2 * np.pi * f))
+            t_dense, dense = timed(lambda d=dense_s, i=Pin, o=Pout: _modal(first_order(d, i, o), 2 * np.pi * f))
             dense_times[s.n_dof] = t_dense
             line += f" | today's dense {t_dense:7.2f} s"
             if n in args.sizes:
                 diff = np.max(np.abs(band.values - dense)) / np.max(np.abs(dense))
-                line += f" ratio {t_dense / t_band:6.1f}x, largest in-band difference {diff:.1e} (targets >= 20x, <= 1e-6)"
+                line += (
+                    f" ratio {t_dense / t_band:6.1f}x, largest in-band difference {diff:.1e} (targets >= 20x, <= 1e-6)"
+                )
         print(line)
         if n in args.sizes:
             sub = f[np.linspace(0, f.size - 1, args.direct_freqs).astype(int)]
@@ -110,7 +114,9 @@ def _run() -> None:
                 f"largest difference {diff:.1e}"
             )
     if len(band_times) >= 2:
-        print(f"band path: time ∝ n^{slope(list(band_times), list(band_times.values())):.2f} at {args.freqs} frequencies")
+        print(
+            f"band path: time ∝ n^{slope(list(band_times), list(band_times.values())):.2f} at {args.freqs} frequencies"
+        )
     if len(dense_times) >= 2:
         print(f"today's dense path: time ∝ n^{slope(list(dense_times), list(dense_times.values())):.2f}")
     big = cantilever(max(args.sizes))

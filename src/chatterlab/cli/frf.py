@@ -91,4 +91,10 @@ def run(args) -> int:
         f"{lo:g}–{freq[-1]:g} Hz; largest |H| = {np.abs(result.values[peak]):.4g} {result.unit} "
         f"at {freq[peak[2]]:.2f} Hz → {args.out}"
     )
+    if result.accuracy is not None:
+        acc = result.accuracy
+        print(
+            f"band-limited ({system.n_dof} DOFs): {acc.n_modes} modes up to {acc.cutoff_hz:.6g} Hz plus residual "
+            f"flexibility; error estimate {acc.estimate:.2g} of max |H| from {acc.freq_hz.size} direct solves"
+        )
     return 0

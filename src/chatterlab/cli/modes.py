@@ -24,7 +24,7 @@ def run(args) -> int:
 
     integer_option(args.count, "--count", minimum=0)
     _, system = load_system(args.model, with_drive=args.with_drive)
-    result = modes(system)
+    result = modes(system, n_modes=max(args.count, 1))  # a band-limited model (> 1000 DOFs): the lowest --count
     print(f"{'mode':>4}  {'f_n [Hz]':>10}  {'f_d [Hz]':>10}  {'zeta [%]':>8}")
     for i in range(min(args.count, len(result))):
         print(
@@ -32,6 +32,8 @@ def run(args) -> int:
         )
     if len(result) > args.count:
         print(f"… {len(result) - args.count} more under-damped modes")
+    if result.freq_max_hz < float("inf"):
+        print(f"band-limited ({system.n_dof} DOFs): every root up to {result.freq_max_hz:.6g} Hz")
     print(
         f"over-damped roots: {result.overdamped_roots.size}, rigid-body roots: {result.n_rigid_body}, "
         f"stable: {'yes' if result.stable else 'NO'}"

@@ -185,12 +185,40 @@ class _Operators:
         if not np.all(np.isfinite(self.K_lu.solve(np.ones(self.n)))):
             raise _free_structure()
 
+    def undamped_count(self, omega: float) -> int | None:
+        """Undamped modes below ω (rad/s): the negative pivots of ``K − ω²M`` (Sylvester), or None.
+
+        SuperLU with symmetric ordering and diagonal pivots only factors ``LDLᵀ``-like; where it
+        breaks down or pivots off the diagonal, the count is unknown (None).
+        """
+        from scipy.sparse.linalg import splu
+
+        try:
+            lu = splu(
+                (self.K - omega**2 * self.M).tocsc(),
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        except RuntimeError:
+            return None
+        if not np.array_equal(lu.perm_r, lu.perm_c):
+            return None
+        return int(np.count_nonzero(lu.U.diagonal() < 0.0))
+
     def solve_K(self, rhs: np.ndarray) -> np.ndarray:
         return self.K_lu.solve(np.ascontiguousarray(rhs))
 
     def dynamic_stiffness(self, omega: float):
         """``K − ω²M + jωD`` (CSC, complex)."""
         return (self.K - omega**2 * self.M + 1j * omega * self.D).astype(complex).tocsc()
+
+
+def _first_count(ops: _Operators, omega_cut: float | None, n_lowest: int) -> int:
+    """Roots to ask ARPACK for: two per undamped mode below the cut (a pair, or a slow and a fast
+    over-damped root) and a margin for the dampers' slow roots; ``2 n_lowest + 8`` without a cut."""
+    count = ops.undamped_count(omega_cut) if omega_cut is not None else None
+    return 2 * count + 16 if count is not None else 2 * n_lowest + 8
 
 
 def _roots(
@@ -212,7 +240,7 @@ def _roots(
         return np.concatenate([-ops.solve_K(ops.D @ x1 + scale * (ops.M @ x2)), x1 / scale])
 
     operator = LinearOperator((2 * n, 2 * n), matvec=inverse_state_matrix, dtype=float)
-    k = min(2 * n_lowest + 8, 2 * n - 2)
+    k = min(_first_count(ops, omega_cut, n_lowest), 2 * n - 2)
     start = np.random.default_rng(0).standard_normal(2 * n)  # ARPACK's own start is random: be reproducible
     while True:
         try:
@@ -231,10 +259,7 @@ def _roots(
         if k >= 2 * n - 2:
             omega_cut = float(np.max(np.abs(lam)))
             break
-        # roots up to |λ| number ~ |λ|^(3/2) for 3-D solids (|λ|^(1/2) for beams): extrapolate to the cut
-        reach = float(np.max(np.abs(lam)))
-        wanted = k * (omega_cut / reach) ** 1.5 if omega_cut is not None else 1.6 * k
-        k = min(max(int(1.2 * wanted) + 10, int(1.3 * k)), 2 * n - 2)
+        k = min(max(_first_count(ops, omega_cut, n_lowest), int(1.5 * k) + 10), 2 * n - 2)
     if np.min(np.abs(lam)) <= _RIGID_TOL * np.max(np.abs(lam)):  # K⁻¹ of a numerically singular K
         raise _free_structure()
     keep = (np.abs(lam) <= omega_cut) & (lam.imag >= -_REAL_ROOT_TOL * np.abs(lam))
@@ -310,7 +335,9 @@ def band_limited_model(
     return BandLimitedModel(lam, phi, omega_cut / (2.0 * np.pi), omega_cut / (2.0 * np.pi * cutoff), reduced, Q)
 
 
-def band_roots(structure: Structure, *, freq_max_hz: float | None, n_modes: int) -> tuple[np.ndarray, np.ndarray, float]:
+def band_roots(
+    structure: Structure, *, freq_max_hz: float | None, n_modes: int
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Roots ``λ`` (Im ≥ 0) with ``|λ|/2π ≤ freq_max_hz`` (default: the ``n_modes`` lowest modes' band).
 
     Returns ``(λ, φ (n_dof, n_roots), the band's top in Hz)``; used by :func:`~chatterlab.dynamics.modes`.

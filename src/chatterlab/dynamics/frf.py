@@ -177,7 +177,9 @@ class FRF:
         if accuracy is not None:  # the same direct-solve errors, in the new form
             gain = np.abs(2j * np.pi * accuracy.freq_hz) ** delta
             accuracy = replace(
-                accuracy, abs_error=v.as_readonly(accuracy.abs_error * gain), reference_peak=float(np.max(np.abs(converted)))
+                accuracy,
+                abs_error=v.as_readonly(accuracy.abs_error * gain),
+                reference_peak=float(np.max(np.abs(converted))),
             )
         return replace(self, freq_hz=f, values=converted, form=form, accuracy=accuracy)
 
@@ -451,7 +453,9 @@ def frf(
     if method == "band":
         if not isinstance(system, Structure):
             raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")
-        model = band_limited_model(system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff)
+        model = band_limited_model(
+            system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff
+        )
         basis = model.basis
         with small_blas(state_count(model.reduced)):
             vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, "modal")
