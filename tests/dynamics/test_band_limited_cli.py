@@ -34,7 +34,9 @@ def test_frf_command_prints_the_band_limited_accuracy(chain, tmp_path, capsys):
     out = tmp_path / "g.csv"
     assert main(["frf", "--model", str(path), "--freq-hz", "0:100:0.5", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    match = re.search(r"band-limited \(4 DOFs\): (\d+) modes up to 200 Hz .* error estimate (\S+) of max \|H\|", printed)
+    match = re.search(
+        r"band-limited \(4 DOFs\): (\d+) modes up to 200 Hz .* error estimate (\S+) of max \|H\|", printed
+    )
     assert match, printed
     freq = np.arange(0.0, 100.25, 0.5)
     below = modes(structure, method="dense").freq_hz <= 200.0

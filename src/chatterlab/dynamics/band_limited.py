@@ -35,6 +35,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypeGuard
 
 import numpy as np
 
@@ -157,7 +158,7 @@ class BandLimitedModel:
         )
 
 
-def prefers_band(system) -> bool:
+def prefers_band(system: object) -> TypeGuard[Structure]:
     """``method="auto"``: True for a Structure of more than :data:`BAND_LIMITED_MIN_DOF` DOFs."""
     return isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF
 
@@ -331,7 +332,7 @@ def band_limited_model(
     reduced_matrices = [0.5 * (Q.T @ (A @ Q) + (Q.T @ (A @ Q)).T) for A in (ops.M, ops.D, ops.K)]
     points = {name: Point(name, p.directions, p.matrix @ Q) for name, p in structure.points.items()}
     dofs = tuple(f"ritz{i + 1}" for i in range(Q.shape[1]))
-    reduced = Structure(*reduced_matrices, dofs, points)
+    reduced = Structure(reduced_matrices[0], reduced_matrices[1], reduced_matrices[2], dofs, points)
     return BandLimitedModel(lam, phi, omega_cut / (2.0 * np.pi), omega_cut / (2.0 * np.pi * cutoff), reduced, Q)
 
 

@@ -286,9 +286,10 @@ def _direct(system, Pin, Pout, omega: np.ndarray) -> np.ndarray:
     """Reference: one linear solve per frequency, shape (n_out, n_in, n_freq)."""
     out = np.empty((len(Pout), len(Pin), omega.size), dtype=complex)
     if isinstance(system, Structure) and system.is_sparse:
+        import scipy.sparse as sp
         from scipy.sparse.linalg import splu
 
-        M, D, K = (mat.tocsc() for mat in (system.M, system.D, system.K))
+        M, D, K = (sp.csc_array(mat) for mat in (system.M, system.D, system.K))
         rhs = np.ascontiguousarray(Pin.T, dtype=complex)
         for k, w in enumerate(omega):  # one sparse LU per frequency
             out[..., k] = Pout @ splu((K - w**2 * M + 1j * w * D).astype(complex).tocsc()).solve(rhs)

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -101,6 +102,11 @@ def _per_mode(value, name: str, n_modes: int) -> np.ndarray:
     if arr.shape != (n_modes,):
         raise ModelError(f"{name}: expected one value per mode ({n_modes}), got shape {arr.shape}")
     return arr.astype(float)
+
+
+def _to_dense(mat: Any) -> np.ndarray:
+    """A sparse matrix as a dense array."""
+    return np.asarray(mat.toarray())
 
 
 def _dense_matrices(M, D, K) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -307,7 +313,8 @@ class Structure:
         """The same structure with dense ``M``, ``D``, ``K`` (itself if they are dense already)."""
         if not self.is_sparse:
             return self
-        return Structure(*(mat.toarray() for mat in (self.M, self.D, self.K)), self.dofs, dict(self.points))
+        M, D, K = (_to_dense(mat) for mat in (self.M, self.D, self.K))
+        return Structure(M, D, K, self.dofs, dict(self.points))
 
     def point(self, name: str) -> Point:
         """The point called ``name``.
