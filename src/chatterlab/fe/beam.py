@@ -241,14 +241,7 @@ def beam(
     n_elements = n_nodes - 1
     k_blocks = np.empty((n_elements, 12, 12))
     m_blocks = np.empty((n_elements, 12, 12))
-    # The matrices depend only on the element's vector: a uniform mesh (200,000 DOFs) computes one.
-    known: dict[tuple[float, ...], int] = {}
     for e in range(n_elements):
-        key = tuple(float(f"{x:.13e}") for x in xyz[e + 1] - xyz[e])  # equal to 14 significant digits
-        if key in known:
-            k_blocks[e], m_blocks[e] = k_blocks[known[key]], m_blocks[known[key]]
-            continue
-        known[key] = e
         k_blocks[e], m_blocks[e] = element_matrices(xyz[e], xyz[e + 1], section, material, orientation=orientation)
     # Element e couples global rows 6e … 6e + 11; duplicate COO entries are summed on conversion.
     local = np.arange(12)
