@@ -27,6 +27,7 @@ kernels propagate the basis of z through one period, batched over cases (speeds,
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,9 +83,10 @@ class Mesh:
         Nodes of the active segments (rows of the output table per period).
     node_angles : ndarray, shape (n_nodes,)
         Angle of each node.
-    delayed_nodes, delayed_weights : ndarray, shape (E, q + 1, G, q + 1)
-        The delayed output ``y(φ − θ_g)`` at node k of element e is ``Σ_w weights · table[nodes]``,
-        the table holding the previous period's nodes (0 … n_nodes − 1) then this period's.
+    delayed : ndarray, shape (E, q + 1, G, 2·n_nodes)
+        Interpolation rows: the delayed output ``y(φ − θ_g)`` at node k of element e is
+        ``delayed[e, k, g] @ table``, the table holding the previous period's nodes
+        (0 … n_nodes − 1), then this period's.
     """
 
     period: float
@@ -96,8 +98,7 @@ class Mesh:
     element_nodes: np.ndarray
     n_nodes: int
     node_angles: np.ndarray
-    delayed_nodes: np.ndarray
-    delayed_weights: np.ndarray
+    delayed: np.ndarray
 
     @classmethod
     def build(
@@ -151,8 +152,7 @@ class Mesh:
         angles = np.array(node_angles)
         n_nodes = angles.size
         n_el, g = mesh_lo.size, delays.size
-        d_nodes = np.zeros((n_el, order + 1, g, order + 1), dtype=int)
-        d_weights = np.zeros((n_el, order + 1, g, order + 1))
+        delayed = np.zeros((n_el, order + 1, g, 2 * n_nodes))
         for e in range(n_el):
             for k in range(order + 1):
                 for j, theta in enumerate(delays):
@@ -167,8 +167,7 @@ class Mesh:
                             continue  # in a free segment
                         if offset and f >= e:
                             raise ValueError("mesh: a delayed point falls in its own element (elements too long)")
-                        d_nodes[e, k, j] = offset + nodes[f]
-                        d_weights[e, k, j] = _barycentric_weights(
+                        delayed[e, k, j, offset + nodes[f]] = _barycentric_weights(
                             angles[nodes[f]], min(max(at, mesh_lo[f]), mesh_hi[f])
                         )
                         break
@@ -182,8 +181,7 @@ class Mesh:
             element_nodes=nodes,
             n_nodes=n_nodes,
             node_angles=angles,
-            delayed_nodes=d_nodes,
-            delayed_weights=d_weights,
+            delayed=delayed,
         )
 
     @property
@@ -201,8 +199,13 @@ class Mesh:
         return n_states + n_outputs * self.n_nodes
 
 
-def _expm_free(a_matrix: np.ndarray, omega: np.ndarray, angle: float) -> np.ndarray:
-    return linalg.expm(a_matrix[None] * (angle / omega)[:, None, None])
+#: ``free(angle) -> e^{A·angle/Ω}`` per case, shape (cases, n, n): the flight of a free segment.
+FreeFlight = Callable[[float], np.ndarray]
+
+
+def free_flight(a_matrix: np.ndarray, omega: np.ndarray) -> FreeFlight:
+    """The exact free-flight propagator of each case (no caching)."""
+    return lambda angle: linalg.expm(a_matrix[None] * (angle / omega)[:, None, None])
 
 
 def _start_period(mesh: Mesh, c: np.ndarray, dim: int, cases: int) -> tuple[np.ndarray, np.ndarray]:
@@ -222,13 +225,21 @@ def _finish_period(x: np.ndarray, table: np.ndarray, n_nodes: int) -> np.ndarray
     return np.concatenate([x, current], axis=1)
 
 
-def _delayed(table: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Σ_w weights_w · table[:, nodes_w], shape (cases, r, dim)."""
-    return np.einsum("w,cwrd->crd", weights, table[:, nodes])
+def _delayed(table: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The delayed outputs ``rows @ table`` for interpolation rows (k, 2·n_nodes), shape (cases, k, r, dim)."""
+    cases, size, r, dim = table.shape
+    return (rows @ table.reshape(cases, size, r * dim)).reshape(cases, rows.shape[0], r, dim)
 
 
 def sdm_monodromy(
-    mesh: Mesh, a: np.ndarray, b: np.ndarray, c: np.ndarray, omega: np.ndarray, k0: np.ndarray, kg: np.ndarray
+    mesh: Mesh,
+    a: np.ndarray,
+    b: np.ndarray,
+    c: np.ndarray,
+    omega: np.ndarray,
+    k0: np.ndarray,
+    kg: np.ndarray,
+    free: FreeFlight | None = None,
 ) -> np.ndarray:
     """First-order semi-discretisation of the period map, shape (cases, dim, dim).
 
@@ -242,13 +253,15 @@ def sdm_monodromy(
         dφ/dt, rad/s.
     k0, kg : ndarray, shape (cases, E, p, r) and (cases, E, G, p, r)
         Exact averages of K_0 and K_g over each interval.
+    free : callable, optional
+        Free-flight propagators (:func:`free_flight` by default; a cache across calls saves time).
     """
     n, p = b.shape
     r = c.shape[0]
     cases = omega.size
     dim = mesh.dimension(n, r)
     h = (mesh.hi - mesh.lo)[None, :] / omega[:, None]  # (cases, E) interval durations, s
-    a_i = a + np.einsum("np,cepr,rm->cenm", b, k0, c)
+    a_i = a + b @ k0 @ c
     aug = np.zeros((cases, mesh.n_elements, n + 2 * p, n + 2 * p))
     aug[..., :n, :n] = a_i * h[..., None, None]
     aug[..., :n, n : n + p] = b * h[..., None, None]
@@ -257,28 +270,35 @@ def sdm_monodromy(
     phi = big[..., :n, :n]
     g0 = big[..., :n, n : n + p]
     g1 = big[..., :n, n + p :] / h[..., None, None]
-    w_start = np.einsum("cenp,cegpr->cegnr", g0 - g1, kg)
-    w_end = np.einsum("cenp,cegpr->cegnr", g1, kg)
+    w_start = (g0 - g1)[:, :, None] @ kg  # (cases, E, G, n, r)
+    w_end = g1[:, :, None] @ kg
+    flight = free or free_flight(a, omega)
     x, table = _start_period(mesh, c, dim, cases)
     for kind, value in mesh.steps:
         if kind == "free":
-            x = _expm_free(a, omega, float(value)) @ x
+            x = flight(float(value)) @ x
             continue
         e = int(value)
         node = mesh.element_nodes[e]
         table[:, mesh.n_nodes + node[0]] = c @ x
         nxt = phi[:, e] @ x
         for g in range(mesh.delays.size):
-            y0 = _delayed(table, mesh.delayed_nodes[e, 0, g], mesh.delayed_weights[e, 0, g])
-            y1 = _delayed(table, mesh.delayed_nodes[e, 1, g], mesh.delayed_weights[e, 1, g])
-            nxt += w_start[:, e, g] @ y0 + w_end[:, e, g] @ y1
+            y = _delayed(table, mesh.delayed[e, :, g])
+            nxt += w_start[:, e, g] @ y[:, 0] + w_end[:, e, g] @ y[:, 1]
         x = nxt
         table[:, mesh.n_nodes + node[1]] = c @ x
     return _finish_period(x, table, mesh.n_nodes)
 
 
 def spectral_monodromy(
-    mesh: Mesh, a: np.ndarray, b: np.ndarray, c: np.ndarray, omega: np.ndarray, k0: np.ndarray, kg: np.ndarray
+    mesh: Mesh,
+    a: np.ndarray,
+    b: np.ndarray,
+    c: np.ndarray,
+    omega: np.ndarray,
+    k0: np.ndarray,
+    kg: np.ndarray,
+    free: FreeFlight | None = None,
 ) -> np.ndarray:
     """Spectral-element (Chebyshev collocation) period map, shape (cases, dim, dim).
 
@@ -292,6 +312,8 @@ def spectral_monodromy(
         dφ/dt, rad/s.
     k0, kg : ndarray, shape (cases, E, q, p, r) and (cases, E, q, G, p, r)
         K_0 and K_g at :meth:`Mesh.coefficient_angles`.
+    free : callable, optional
+        Free-flight propagators (:func:`free_flight` by default).
     """
     n = a.shape[0]
     r = c.shape[0]
@@ -300,24 +322,27 @@ def spectral_monodromy(
     dim = mesh.dimension(n, r)
     _, dmat = chebyshev_lobatto(q)
     scale = 2.0 * omega[:, None] / (mesh.hi - mesh.lo)[None, :]  # (cases, E): d/dt = scale · d/ds
-    a_nodes = a + np.einsum("np,cekpr,rm->ceknm", b, k0, c)  # (cases, E, q, n, n)
+    a_nodes = a + b @ k0 @ c  # (cases, E, q, n, n)
+    bk = b @ kg  # B K_g at each node, (cases, E, q, G, n, r)
     eye = np.eye(n)
+    d_inner = np.kron(dmat[1:, 1:], eye)  # (q n, q n)
+    d_start = np.kron(dmat[1:, :1], eye)  # (q n, n)
+    idx = np.arange(q)
+    flight = free or free_flight(a, omega)
     x, table = _start_period(mesh, c, dim, cases)
     for kind, value in mesh.steps:
         if kind == "free":
-            x = _expm_free(a, omega, float(value)) @ x
+            x = flight(float(value)) @ x
             continue
         e = int(value)
         node = mesh.element_nodes[e]
         table[:, mesh.n_nodes + node[0]] = c @ x
-        lhs = np.einsum("c,kl,nm->cknlm", scale[:, e], dmat[1:, 1:], eye).copy()
-        idx = np.arange(q)
+        lhs = (scale[:, e, None, None] * d_inner).reshape(cases, q, n, q, n)
         lhs[:, idx, :, idx, :] -= np.moveaxis(a_nodes[:, e], 1, 0)
-        rhs = -np.einsum("c,k,cnd->cknd", scale[:, e], dmat[1:, 0], x)
+        rhs = (-scale[:, e, None, None] * (d_start @ x)).reshape(cases, q, n, dim)
         for g in range(mesh.delays.size):
-            for k in range(q):
-                y = _delayed(table, mesh.delayed_nodes[e, k + 1, g], mesh.delayed_weights[e, k + 1, g])
-                rhs[:, k] += np.einsum("np,cpr,crd->cnd", b, kg[:, e, k, g], y)
+            y = _delayed(table, mesh.delayed[e, 1:, g])  # (cases, q, r, dim)
+            rhs += bk[:, e, :, g] @ y
         sol = np.linalg.solve(lhs.reshape(cases, q * n, q * n), rhs.reshape(cases, q * n, dim))
         sol = sol.reshape(cases, q, n, dim)
         for k in range(q):

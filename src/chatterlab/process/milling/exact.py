@@ -44,6 +44,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy import linalg
 
 from chatterlab import _validation as v
 from chatterlab._threads import small_blas
@@ -67,6 +68,7 @@ _LADDER = 1.5  # depth ratio of the bracketing ladder
 _FINE_LADDER = 1.03  # ... and of the ladder around the previous resolution's limit
 _MAX_LADDER = 40
 _ROOT_RTOL = 2e-5  # relative tolerance of the root in depth (far below any rtol of the curve)
+_ROOT_FTOL = 1e-6  # ... or |log ρ| below this (d log ρ / d log a is of order 1)
 _MAX_REFINEMENTS = 4
 _REAL = 1e-7  # |Im μ| below this fraction of |μ|: a real multiplier
 _BINS = 8  # speeds whose longest step is within e^{1/8} share a mesh (at most 12 % finer than asked)
@@ -159,6 +161,21 @@ class _Solver:
         self.method = method
         self.omega_fast = problem.system.fastest_rad_s
         self._meshes: dict = {}
+        self._flights: dict[tuple[float, float], np.ndarray] = {}
+
+    def _free(self, omega: np.ndarray):
+        """Free-flight propagators of these speeds, cached: they depend on the speed, not the depth."""
+        a = self.problem.system.a
+
+        def flight(angle: float) -> np.ndarray:
+            keys = [(angle, float(w)) for w in omega]
+            missing = [i for i, k in enumerate(keys) if k not in self._flights]
+            if missing:
+                new = linalg.expm(a[None] * (angle / omega[missing])[:, None, None])
+                self._flights.update(zip((keys[i] for i in missing), new, strict=True))
+            return np.stack([self._flights[k] for k in keys])
+
+        return flight
 
     def _mesh(self, depth: float, step_bin: int, level: int):
         order, halvings = self.method.resolution(level)
@@ -193,7 +210,7 @@ class _Solver:
             kg = base[None] * gains.reshape((-1,) + (1,) * base.ndim)
             k0 = -kg.sum(axis=-3)
             kernel = sdm_monodromy if mesh.order == 1 else spectral_monodromy
-            out.append((idx, kernel(mesh, system.a, system.b, system.c, omega[idx], k0, kg)))
+            out.append((idx, kernel(mesh, system.a, system.b, system.c, omega[idx], k0, kg, self._free(omega[idx]))))
         return out
 
     def radius(self, omega: np.ndarray, depth: np.ndarray, level: int) -> np.ndarray:
@@ -257,14 +274,17 @@ def _critical_depth(
     f_lo, f_hi = g_lo[todo], g_hi[todo]
     side = np.zeros(todo.size, dtype=int)
     active = np.ones(todo.size, dtype=bool)
+    hit = np.full(todo.size, np.nan)  # log depth where |log ρ| fell below _ROOT_FTOL
     for _ in range(60):
-        active &= (x_hi - x_lo) > _ROOT_RTOL
+        active &= ((x_hi - x_lo) > _ROOT_RTOL) & np.isnan(hit)
         if not active.any():
             break
         j = np.flatnonzero(active)
         x = (x_lo[j] * f_hi[j] - x_hi[j] * f_lo[j]) / (f_hi[j] - f_lo[j])
         x = np.clip(x, x_lo[j] + 0.1 * _ROOT_RTOL, x_hi[j] - 0.1 * _ROOT_RTOL)
         f = _log_radius(solver, omega[todo[j]], np.exp(x), level)
+        close = np.abs(f) < _ROOT_FTOL
+        hit[j[close]] = x[close]
         neg = f < 0
         a, b = j[neg], j[~neg]
         x_lo[a], f_lo[a] = x[neg], f[neg]
@@ -273,9 +293,32 @@ def _critical_depth(
         x_hi[b], f_hi[b] = x[~neg], f[~neg]
         f_lo[b] *= np.where(side[b] == 1, 0.5, 1.0)
         side[b] = 1
-    root = np.exp((x_lo * f_hi - x_hi * f_lo) / (f_hi - f_lo))
-    result[todo] = np.clip(root, np.exp(x_lo), np.exp(x_hi))
+    root = np.clip((x_lo * f_hi - x_hi * f_lo) / (f_hi - f_lo), x_lo, x_hi)
+    result[todo] = np.exp(np.where(np.isnan(hit), root, hit))
     return result
+
+
+def _lowest_crossings(solver: _Solver, omega: np.ndarray, limit: np.ndarray, max_depth: float) -> np.ndarray:
+    """Move each limit down to a lower crossing that a neighbouring speed's limit reveals.
+
+    A ladder can step over a narrow unstable island (a flip island at low immersion) that lies
+    below the crossing it found; where the neighbour's (lower) limit is unstable at this speed too,
+    the limit is searched again downward from there.  Repeated until nothing moves, so an island
+    found at one speed spreads along the speeds it covers.
+    """
+    limit = limit.copy()
+    for _ in range(omega.size):
+        left = np.concatenate([[np.inf], limit[:-1]])
+        right = np.concatenate([limit[1:], [np.inf]])
+        trial = 0.98 * np.minimum(left, right)
+        i = np.flatnonzero(np.isfinite(trial) & (trial > 0) & (trial < limit))
+        if i.size == 0:
+            break
+        i = i[_log_radius(solver, omega[i], trial[i], 0) >= 0]
+        if i.size == 0:
+            break
+        limit[i] = _critical_depth(solver, omega[i], trial[i], 0, _LADDER, max_depth)
+    return limit
 
 
 def _zoa_start(problem: MillingProblem) -> float:
@@ -433,7 +476,7 @@ def milling_stability(
     omega = speed * 2.0 * math.pi / 60.0
     with small_blas(solver.problem.system.a.shape[0]):
         start = np.full(speed.size, min(_zoa_start(problem), top / 2))
-        coarse = _critical_depth(solver, omega, start, 0, _LADDER, top)
+        coarse = _lowest_crossings(solver, omega, _critical_depth(solver, omega, start, 0, _LADDER, top), top)
         level = 1
         best = coarse.copy()
         error = np.full(speed.size, np.inf)
