@@ -15,6 +15,23 @@ FREQ_HZ, ZETA, MASS_KG = 922.0, 0.011, 0.03993
 KT, KN, DIAMETER = 6e8, 2e8, 0.02
 
 
+# Converged limits of the benchmark (a_e/D = 0.05 down-milling, 2 teeth), m, at these speeds: spectral
+# elements at rtol 1e-7 (estimated error ≤ 2e-6) and SDM at 32 intervals per natural period, rtol 2e-4,
+# agree to 2e-4 (the SDM's own estimated error); test_semi_discretisation.py and test_spectral.py recompute both.
+SPEEDS_RPM = np.array([6000.0, 9000.0, 12000.0, 15000.0, 18750.0, 21000.0])
+REF_1DOF_M = np.array([0.000798018, 0.0048590999, 0.0043632259, 0.0008478654, 0.0004791224, 0.0034875586])
+REF_1DOF_KIND = ("hopf", "flip", "hopf", "hopf", "flip", "flip")
+REF_2DOF_M = np.array([0.0015362694, 0.0112932354, 0.0078578648, 0.0016512145, 0.0008513364, 0.0061339903])
+REF_2DOF_KIND = ("hopf", "hopf", "hopf", "hopf", "flip", "flip")
+
+
+def delayed_oscillator_boundary(omega, kappa=0.1):
+    """(δ, b) where x'' + κx' + δx = b x(t − 2π) has the roots ±iω (D-subdivision), exactly."""
+    t = 2 * math.pi
+    b = -kappa * omega / math.sin(omega * t)
+    return omega**2 + b * math.cos(omega * t), b
+
+
 def benchmark_cut(immersion=0.05, mode="down", teeth=2, **tool):
     return MillingCut(MillingTool(teeth, DIAMETER, **tool), KT, KN, immersion * DIAMETER, mode)
 

@@ -306,6 +306,7 @@ _DOCTESTED = [
     "chatterlab.dynamics.modes",
     "chatterlab.identification.fit_modes",
     "chatterlab.identification.estimate_frf",
+    "chatterlab.process.milling.milling_stability",
 ]
 
 

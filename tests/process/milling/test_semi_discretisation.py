@@ -4,29 +4,27 @@ import math
 
 import numpy as np
 import pytest
-from floquet_cases import FREQ_HZ, MASS_KG, ZETA, benchmark_cut, mathieu_multipliers, one_dof, two_dof
 from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from chatterlab.dynamics import StateSpace
 from chatterlab.errors import ModelError
 from chatterlab.process.milling import SemiDiscretisation, floquet_multipliers, milling_stability
-
-# Converged limits of the benchmark (a_e/D = 0.05 down-milling, 2 teeth), m, at these speeds: spectral
-# elements at rtol 1e-7 (estimated error ≤ 2e-6) and SDM at 32 intervals per natural period, rtol 2e-4,
-# agree to 2e-4 (the SDM's own estimated error); see the tests below, which recompute both.
-SPEEDS_RPM = np.array([6000.0, 9000.0, 12000.0, 15000.0, 18750.0, 21000.0])
-REF_1DOF_M = np.array([0.000798018, 0.0048590999, 0.0043632259, 0.0008478654, 0.0004791224, 0.0034875586])
-REF_1DOF_KIND = ("hopf", "flip", "hopf", "hopf", "flip", "flip")
-REF_2DOF_M = np.array([0.0015362694, 0.0112932354, 0.0078578648, 0.0016512145, 0.0008513364, 0.0061339903])
-REF_2DOF_KIND = ("hopf", "hopf", "hopf", "hopf", "flip", "flip")
-
-
-def delayed_oscillator_boundary(omega, kappa=0.1):
-    """(δ, b) where x'' + κx' + δx = b x(t − 2π) has the roots ±iω (D-subdivision), exactly."""
-    t = 2 * math.pi
-    b = -kappa * omega / math.sin(omega * t)
-    return omega**2 + b * math.cos(omega * t), b
+from floquet_cases import (
+    FREQ_HZ,
+    MASS_KG,
+    REF_1DOF_KIND,
+    REF_1DOF_M,
+    REF_2DOF_KIND,
+    REF_2DOF_M,
+    SPEEDS_RPM,
+    ZETA,
+    benchmark_cut,
+    delayed_oscillator_boundary,
+    mathieu_multipliers,
+    one_dof,
+    two_dof,
+)
 
 
 def test_delayed_oscillator_boundary_converges_at_second_order():
@@ -59,23 +57,30 @@ def test_damped_mathieu_without_delay_matches_the_fundamental_matrix():
 def test_sdm_multiplier_converges_at_second_order_on_the_milling_benchmark():
     ref = floquet_multipliers(one_dof(), benchmark_cut(), 12000.0, 0.5e-3, method="spectral", point="tool", level=2)
     errors = [
-        abs(floquet_multipliers(one_dof(), benchmark_cut(), 12000.0, 0.5e-3, point="tool", level=k).critical - ref.critical)
+        abs(
+            floquet_multipliers(one_dof(), benchmark_cut(), 12000.0, 0.5e-3, point="tool", level=k).critical
+            - ref.critical
+        )
         for k in range(4)
     ]
     order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert_allclose(order, 2.0, atol=0.2)
 
 
-@pytest.mark.parametrize(("model", "ref", "kinds"), [(one_dof, REF_1DOF_M, REF_1DOF_KIND), (two_dof, REF_2DOF_M, REF_2DOF_KIND)])
+@pytest.mark.parametrize(
+    ("model", "ref", "kinds"), [(one_dof, REF_1DOF_M, REF_1DOF_KIND), (two_dof, REF_2DOF_M, REF_2DOF_KIND)]
+)
 def test_benchmark_limits_agree_with_the_reference(model, ref, kinds):
-    r = milling_stability(model(), benchmark_cut(), SPEEDS_RPM, point="tool", method=SemiDiscretisation(32.0), rtol=2e-4)
+    r = milling_stability(
+        model(), benchmark_cut(), SPEEDS_RPM, point="tool", method=SemiDiscretisation(32.0), rtol=2e-4
+    )
     assert_allclose(r.b_lim_m, ref, rtol=4e-4)
     assert r.bifurcation == kinds
     assert np.all(r.estimated_error <= 2e-4)
 
 
 def test_default_resolution_keeps_its_promise_of_half_a_percent():
-    r = milling_stability(one_dof(), benchmark_cut(), SPEEDS_RPM, point="tool")
+    r = milling_stability(one_dof(), benchmark_cut(), SPEEDS_RPM, point="tool", method="sdm")
     assert np.all(r.estimated_error <= 0.005)
     assert_allclose(r.b_lim_m, REF_1DOF_M, rtol=0.005)
 
@@ -83,11 +88,12 @@ def test_default_resolution_keeps_its_promise_of_half_a_percent():
 def test_flip_island_at_low_immersion():
     # at 12,236 rpm ρ > 1 on a band of depths (period doubling), stable again above it, then Hopf chatter
     low, mid, high = (
-        floquet_multipliers(one_dof(), benchmark_cut(), 12236.0, a, point="tool") for a in (4.6e-3, 5.45e-3, 6.3e-3)
+        floquet_multipliers(one_dof(), benchmark_cut(), 12236.0, a, point="tool", method="sdm")
+        for a in (4.6e-3, 5.45e-3, 6.3e-3)
     )
     assert (low.bifurcation, mid.stable, high.bifurcation) == ("flip", True, "hopf")
     assert not low.stable and not high.stable
-    r = milling_stability(one_dof(), benchmark_cut(), [12236.0], point="tool", rtol=1e-3)
+    r = milling_stability(one_dof(), benchmark_cut(), [12236.0], point="tool", method="sdm", rtol=1e-3)
     assert r.bifurcation == ("flip",)
     assert 3.9e-3 < r.b_lim_m[0] < 4.6e-3
     # the chatter of a flip is at an odd multiple of half the tooth-passing frequency

@@ -5,17 +5,8 @@ import math
 
 import numpy as np
 import pytest
-from floquet_cases import benchmark_cut, mathieu_multipliers, one_dof, two_dof
 from numpy.testing import assert_allclose
 from scipy.optimize import brentq
-from test_semi_discretisation import (
-    REF_1DOF_KIND,
-    REF_1DOF_M,
-    REF_2DOF_KIND,
-    REF_2DOF_M,
-    SPEEDS_RPM,
-    delayed_oscillator_boundary,
-)
 
 from chatterlab.process.milling import (
     SemiDiscretisation,
@@ -23,6 +14,18 @@ from chatterlab.process.milling import (
     floquet_multipliers,
     milling_stability,
     milling_stability_map,
+)
+from floquet_cases import (
+    REF_1DOF_KIND,
+    REF_1DOF_M,
+    REF_2DOF_KIND,
+    REF_2DOF_M,
+    SPEEDS_RPM,
+    benchmark_cut,
+    delayed_oscillator_boundary,
+    mathieu_multipliers,
+    one_dof,
+    two_dof,
 )
 
 
@@ -60,14 +63,18 @@ def test_damped_delayed_mathieu_boundaries_by_both_methods():
 
 def test_spectral_multiplier_converges_exponentially_on_the_milling_benchmark():
     mus = [
-        floquet_multipliers(one_dof(), benchmark_cut(), 12000.0, 0.5e-3, method=SpectralElements(1.0, q), point="tool").critical
+        floquet_multipliers(
+            one_dof(), benchmark_cut(), 12000.0, 0.5e-3, method=SpectralElements(1.0, q), point="tool"
+        ).critical
         for q in (4, 8, 12, 16)
     ]
     assert abs(mus[1] - mus[3]) < 1e-3 * abs(mus[0] - mus[3])
     assert abs(mus[2] - mus[3]) < 1e-10
 
 
-@pytest.mark.parametrize(("model", "ref", "kinds"), [(one_dof, REF_1DOF_M, REF_1DOF_KIND), (two_dof, REF_2DOF_M, REF_2DOF_KIND)])
+@pytest.mark.parametrize(
+    ("model", "ref", "kinds"), [(one_dof, REF_1DOF_M, REF_1DOF_KIND), (two_dof, REF_2DOF_M, REF_2DOF_KIND)]
+)
 def test_benchmark_limits_agree_with_the_reference(model, ref, kinds):
     r = milling_stability(model(), benchmark_cut(), SPEEDS_RPM, point="tool", method="spectral", rtol=1e-5)
     assert_allclose(r.b_lim_m, ref, rtol=1e-5)
@@ -98,19 +105,28 @@ def test_variable_pitch_and_helix_limits_agree_between_methods():
 
 def test_a_tiny_helix_is_a_straight_tool():
     straight = milling_stability(one_dof(), benchmark_cut(), [9000.0, 15000.0], point="tool", method="spectral")
-    helical = milling_stability(one_dof(), benchmark_cut(helix_deg=1e-6), [9000.0, 15000.0], point="tool", method="spectral")
+    helical = milling_stability(
+        one_dof(), benchmark_cut(helix_deg=1e-6), [9000.0, 15000.0], point="tool", method="spectral"
+    )
     assert_allclose(helical.b_lim_m, straight.b_lim_m, rtol=1e-6)
 
 
 def test_stability_map_and_result_outputs():
     r = milling_stability(one_dof(), benchmark_cut(), [9000.0, 15000.0], point="tool", method="spectral")
     grid = milling_stability_map(
-        one_dof(), benchmark_cut(), [9000.0, 15000.0], [0.0, 0.98 * r.b_lim_m[0], 1.02 * r.b_lim_m[0]], method="spectral", point="tool"
+        one_dof(),
+        benchmark_cut(),
+        [9000.0, 15000.0],
+        [0.0, 0.98 * r.b_lim_m[0], 1.02 * r.b_lim_m[0]],
+        method="spectral",
+        point="tool",
     )
     assert grid.spectral_radius.shape == (2, 3)
     assert grid.spectral_radius[0, 1] < 1.0 < grid.spectral_radius[0, 2]
     data = json.loads(json.dumps(r.to_dict()))
-    assert {"b_lim_min_m", "chatter_freq_hz_at_min", "speed_rpm", "b_lim_envelope_m", "lobes", "bifurcation"} <= set(data)
+    assert {"b_lim_min_m", "chatter_freq_hz_at_min", "speed_rpm", "b_lim_envelope_m", "lobes", "bifurcation"} <= set(
+        data
+    )
     assert data["lobes"] == [] and data["bifurcation"] == ["flip", "hopf"]
     assert_allclose(data["b_lim_min_m"], min(r.b_lim_m), rtol=1e-12)
     assert_allclose(data["chatter_freq_hz_at_min"], r.chatter_freq_hz[1], rtol=1e-12)

@@ -60,7 +60,9 @@ class ToolSystem:
     def receptance(self, omega: np.ndarray) -> np.ndarray:
         """Tool-point receptance in (x, y), m/N, shape (n_freq, 2, 2)."""
         n = self.a.shape[0]
-        res = np.linalg.solve(1j * omega[:, None, None] * np.eye(n) - self.a, np.broadcast_to(self.b, (omega.size,) + self.b.shape))
+        res = np.linalg.solve(
+            1j * omega[:, None, None] * np.eye(n) - self.a, np.broadcast_to(self.b, (omega.size,) + self.b.shape)
+        )
         return self.uc @ (self.c @ res) @ self.lb
 
 
@@ -120,7 +122,9 @@ def tool_system(model, cut: MillingCut, point: str | None) -> ToolSystem:
     ss = _state_space(model, cut, point)
     a, b, c, poles = _modal(np.asarray(ss.A), np.asarray(ss.B), np.asarray(ss.C))
     if np.any(poles.real >= 0):
-        raise ModelError("model: the structure has a mode with no damping or an unstable one; milling stability needs ζ > 0")
+        raise ModelError(
+            "model: the structure has a mode with no damping or an unstable one; milling stability needs ζ > 0"
+        )
     b_r, lb = _split(b, rows=False)
     uc, c_r = _split(c, rows=True)
     return ToolSystem(a, b_r, c_r, lb, uc, poles)

@@ -203,7 +203,7 @@ class _Solver:
             groups.setdefault(k, []).append(i)
         system = self.problem.system
         out = []
-        for (log_step, d), members in groups.items():
+        for (log_step, _), members in groups.items():
             idx = np.array(members)
             mesh, base = self._mesh(float(depth[idx[0]]), log_step, level)
             gains = depth[idx]
@@ -379,7 +379,7 @@ def floquet_multipliers(
     speed_rpm: float,
     axial_depth_m: float,
     *,
-    method: MethodName | Method = "sdm",
+    method: MethodName | Method = "spectral",
     point: str | None = None,
     level: int = 0,
 ) -> FloquetMultipliers:
@@ -427,7 +427,7 @@ def milling_stability(
     cut: MillingCut,
     speed_rpm,
     *,
-    method: MethodName | Method = "sdm",
+    method: MethodName | Method = "spectral",
     point: str | None = None,
     rtol: float = 0.005,
     max_depth_m: float = 1.0,
@@ -443,7 +443,7 @@ def milling_stability(
     speed_rpm : array_like, shape (n_speeds,)
         Spindle speeds, rpm (> 0).
     method : {"sdm", "spectral"} or SemiDiscretisation or SpectralElements
-        Semi-discretisation or spectral elements (default "sdm").
+        Semi-discretisation or spectral elements (default "spectral": faster for the same accuracy).
     point : str, optional
         Tool point of a Structure; None for a StateSpace with bare channels ``x``, ``y``.
     rtol : float
@@ -465,8 +465,11 @@ def milling_stability(
     >>> from chatterlab.process.milling import MillingCut, MillingTool
     >>> s = Structure.from_modal([922.0], [0.011], m=[0.03993], directions=("x", "y"), mode_directions=[[0, 1]])
     >>> cut = MillingCut(MillingTool(2, 0.02), 6e8, 2e8, 0.001, "down")
-    >>> r = milling_stability(s, cut, [12000.0], point="tool")
-    >>> print(f"{r.b_lim_m[0] * 1e3:.2f} mm, {r.bifurcation[0]}")
+    >>> r = milling_stability(s, cut, [9000.0, 12000.0], point="tool")
+    >>> for b, kind, f in zip(r.b_lim_m, r.bifurcation, r.chatter_freq_hz):
+    ...     print(f"{b * 1e3:.2f} mm, {kind}, {f:.0f} Hz")
+    4.86 mm, flip, 1050 Hz
+    4.36 mm, hopf, 984 Hz
     """
     problem = _problem(model, cut, point)
     solver = _Solver(problem, _method(method))
@@ -523,7 +526,7 @@ def milling_stability_map(
     speed_rpm,
     depth_m,
     *,
-    method: MethodName | Method = "sdm",
+    method: MethodName | Method = "spectral",
     point: str | None = None,
 ) -> StabilityMap:
     """Spectral radius of the period map on a (speed, depth) grid.

@@ -179,7 +179,9 @@ class MillingStability:
                 ax.plot(self.speed_rpm, shown, color=color, lw=1.8, label=f"{kind} lobes")
         finite = mm[np.isfinite(mm)]
         top = 1.3 * float(finite.max()) if finite.size else 1.0
-        ax.fill_between(self.speed_rpm, 0.0, np.minimum(np.where(np.isfinite(mm), mm, top), top), color="tab:green", alpha=0.1)
+        ax.fill_between(
+            self.speed_rpm, 0.0, np.minimum(np.where(np.isfinite(mm), mm, top), top), color="tab:green", alpha=0.1
+        )
         ax.set_xlim(self.speed_rpm[0], self.speed_rpm[-1])
         ax.set_ylim(0.0, top)
         ax.set_xlabel("spindle speed [rpm]")
