@@ -8,6 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.optimize import brentq
 
+from chatterlab.dynamics import Point, Structure
 from chatterlab.process.milling import (
     SemiDiscretisation,
     SpectralElements,
@@ -15,6 +16,7 @@ from chatterlab.process.milling import (
     milling_stability,
     milling_stability_map,
 )
+from chatterlab.process.milling import _problem
 from floquet_cases import (
     REF_1DOF_KIND,
     REF_1DOF_M,
@@ -134,3 +136,27 @@ def test_stability_map_and_result_outputs():
     assert {line.get_label() for line in ax.get_lines()} >= {"hopf lobes", "flip lobes"}
     assert grid.plot() is not None
     json.dumps(grid.to_dict())
+
+
+def _chains(coupling_n_per_m):
+    """Two 8-mass chains joined by a spring; the tool at masses 4 (y) and 5 (x) of the first."""
+    n = 8
+    chain = np.diag(np.full(n, 2.0e7)) - np.diag(np.full(n - 1, 1.0e7), 1) - np.diag(np.full(n - 1, 1.0e7), -1)
+    k = np.kron(np.eye(2), chain)
+    k[[n - 1, n], [n - 1, n]] += coupling_n_per_m
+    k[[n - 1, n], [n, n - 1]] -= coupling_n_per_m
+    m = np.eye(2 * n) * np.repeat([0.05, 0.08], n)
+    tool = Point.from_dofs("tool", {"x": "q5", "y": "q4"}, [f"q{i + 1}" for i in range(2 * n)])
+    return Structure(m, 2e-5 * k + 5.0 * m, k, points={"tool": tool})
+
+
+def test_a_large_model_is_reduced_to_the_modes_the_tool_sees(monkeypatch):
+    # 32 states each: chains joined weakly (the tool hardly sees the second: its 8 modes are dropped) and
+    # strongly (every mode counts, also by its static compliance); the reduced limits are the full ones
+    cut = benchmark_cut(0.5)
+    weak, strong = _chains(10.0), _chains(1e7)
+    reduced = [milling_stability(s, cut, [12000.0], point="tool", rtol=0.01).b_lim_m for s in (weak, strong)]
+    monkeypatch.setattr(_problem, "_MAX_STATES", 1000)
+    full = [milling_stability(s, cut, [12000.0], point="tool", rtol=0.01).b_lim_m for s in (weak, strong)]
+    assert_allclose(np.concatenate(reduced), np.concatenate(full), rtol=1e-6)
+    assert _problem.tool_system(weak, cut, "tool").a.shape[0] == 16

@@ -26,8 +26,10 @@ from chatterlab.process.milling._floquet import Mesh
 from chatterlab.process.milling.cut import MillingCut
 
 _RANK_RTOL = 1e-10
-_SEEN = 1e-3  # a mode counts when its peak receptance at the tool is this fraction of the largest
-_MAX_STATES = 24  # larger systems are reduced to the modes the tool point sees
+_SEEN = 1e-3  # a mode sets the resolution when its peak receptance at the tool is this fraction of the largest
+_MAX_STATES = 24  # larger systems are reduced to the modes the tool point sees:
+_KEEP_PEAK = 1e-7  # those with a peak receptance of at least this fraction of the largest,
+_KEEP_STATIC = 1e-5  # or a static compliance of at least this fraction of the total (dropped modes lose theirs)
 _GAUSS = np.polynomial.legendre.leggauss(8)
 
 
@@ -97,11 +99,12 @@ def _modal(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.
     w = np.linalg.inv(v)
     residue = np.linalg.norm(c @ v, axis=0) * np.linalg.norm(w @ b, axis=1)
     peak = residue / np.maximum(np.abs(lam.real), 1e-12 * np.abs(lam))
-    seen = peak >= _SEEN * peak.max()
-    keep = np.flatnonzero(seen & (lam.imag >= 0))
-    poles = lam[keep]
+    static = residue / np.abs(lam) ** 2
+    upper = lam.imag >= 0
+    poles = lam[(peak >= _SEEN * peak.max()) & upper]
     if a.shape[0] <= _MAX_STATES:
         return a, b, c, poles
+    keep = np.flatnonzero(((peak >= _KEEP_PEAK * peak.max()) | (static >= _KEEP_STATIC * static.sum())) & upper)
     blocks, rows, cols = [], [], []
     for i in keep:
         wb, cv = w[i] @ b, c @ v[:, i]
