@@ -24,9 +24,7 @@ from chatterlab.process.milling import MillingCut, MillingTool, milling_stabilit
 
 
 def main(out_dir: Path) -> int:
-    structure = Structure.from_modal(
-        [922.0], [0.011], m=[0.03993], directions=("x", "y"), mode_directions=[[0.0, 1.0]]
-    )
+    structure = Structure.from_modal([922.0], [0.011], m=[0.03993], directions=("x", "y"), mode_directions=[[0.0, 1.0]])
     cut = MillingCut(MillingTool(2, 0.02), 6e8, 2e8, 0.05 * 0.02, "down")
     speeds = np.linspace(5000.0, 25000.0, 200)
     spectral = milling_stability(structure, cut, speeds, point="tool", method="spectral")

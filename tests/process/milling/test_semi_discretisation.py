@@ -58,7 +58,9 @@ def test_sdm_multiplier_converges_at_second_order_on_the_milling_benchmark():
     ref = floquet_multipliers(one_dof(), benchmark_cut(), 12000.0, 0.5e-3, method="spectral", point="tool", level=2)
     errors = [
         abs(
-            floquet_multipliers(one_dof(), benchmark_cut(), 12000.0, 0.5e-3, point="tool", level=k).critical
+            floquet_multipliers(
+                one_dof(), benchmark_cut(), 12000.0, 0.5e-3, point="tool", method="sdm", level=k
+            ).critical
             - ref.critical
         )
         for k in range(4)

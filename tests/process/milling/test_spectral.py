@@ -12,11 +12,11 @@ from chatterlab.dynamics import Point, Structure
 from chatterlab.process.milling import (
     SemiDiscretisation,
     SpectralElements,
+    _problem,
     floquet_multipliers,
     milling_stability,
     milling_stability_map,
 )
-from chatterlab.process.milling import _problem
 from floquet_cases import (
     REF_1DOF_KIND,
     REF_1DOF_M,
@@ -154,9 +154,10 @@ def test_a_large_model_is_reduced_to_the_modes_the_tool_sees(monkeypatch):
     # 32 states each: chains joined weakly (the tool hardly sees the second: its 8 modes are dropped) and
     # strongly (every mode counts, also by its static compliance); the reduced limits are the full ones
     cut = benchmark_cut(0.5)
-    weak, strong = _chains(10.0), _chains(1e7)
+    weak, strong = _chains(1e-3), _chains(1e7)
+    states = _problem.tool_system(weak, cut, "tool").a.shape[0]
     reduced = [milling_stability(s, cut, [12000.0], point="tool", rtol=0.01).b_lim_m for s in (weak, strong)]
     monkeypatch.setattr(_problem, "_MAX_STATES", 1000)
     full = [milling_stability(s, cut, [12000.0], point="tool", rtol=0.01).b_lim_m for s in (weak, strong)]
     assert_allclose(np.concatenate(reduced), np.concatenate(full), rtol=1e-6)
-    assert _problem.tool_system(weak, cut, "tool").a.shape[0] == 16
+    assert states == 16
