@@ -34,7 +34,7 @@ FREQ_HZ, ZETA, MASS_KG = 922.0, 0.011, 0.03993
 KT, KN = 6e8, 2e8
 SPEEDS_1DOF = np.linspace(5000.0, 25000.0, 200)
 SPEEDS_2DOF = np.linspace(5000.0, 25000.0, 400)
-DEPTH_GRID_M = np.linspace(0.0, 12e-3, 101)[1:]  # 100 depths
+DEPTH_GRID_M = np.linspace(0.0, 25e-3, 101)[1:]  # 100 depths up to 25 mm, above the highest limit (21 mm)
 BASELINE_INTERVALS = 40
 
 

@@ -52,7 +52,7 @@ from chatterlab.errors import ModelError
 from chatterlab.process.milling._floquet import sdm_monodromy, spectral_monodromy
 from chatterlab.process.milling._problem import MillingProblem, tool_system
 from chatterlab.process.milling.cut import MillingCut
-from chatterlab.process.milling.results import FloquetMultipliers, MillingStability, StabilityMap
+from chatterlab.process.milling.results import FloquetMultipliers, MillingStability, StabilityMap, bifurcation
 
 __all__ = [
     "SemiDiscretisation",
@@ -70,7 +70,6 @@ _MAX_LADDER = 40
 _ROOT_RTOL = 2e-5  # relative tolerance of the root in depth (far below any rtol of the curve)
 _ROOT_FTOL = 1e-6  # ... or |log ρ| below this (d log ρ / d log a is of order 1)
 _MAX_REFINEMENTS = 4
-_REAL = 1e-7  # |Im μ| below this fraction of |μ|: a real multiplier
 _BINS = 8  # speeds whose longest step is within e^{1/8} share a mesh (at most 12 % finer than asked)
 
 
@@ -346,11 +345,6 @@ def _problem(model, cut, point) -> MillingProblem:
     return MillingProblem(tool_system(model, cut, point), cut)
 
 
-def _classify(mu: np.ndarray) -> list[str]:
-    real = np.abs(mu.imag) <= _REAL * np.abs(mu)
-    return ["flip" if r and m.real < 0 else "fold" if r else "hopf" for r, m in zip(real, mu)]
-
-
 def _chatter_freq_hz(problem: MillingProblem, mu: np.ndarray, x0: np.ndarray, period_s: np.ndarray) -> np.ndarray:
     """The frequency of the family (±arg μ/2π + k)/T closest to the mode that dominates x(0), Hz."""
     system = problem.system
@@ -507,7 +501,7 @@ def milling_stability(
             if i.size:
                 _, mu[i], x0, dims[i] = solver.critical(omega[i], best[i], int(lev))
                 freq[i] = _chatter_freq_hz(problem, mu[i], x0, _period_s(problem, speed[i]))
-    kinds = [k if math.isfinite(m.real) else "none" for k, m in zip(_classify(mu), mu)]
+    kinds = [bifurcation(m) for m in mu]
     return MillingStability(
         speed_rpm=speed,
         b_lim_m=best,

@@ -14,6 +14,16 @@ __all__ = ["FloquetMultipliers", "MillingStability", "StabilityMap"]
 _REAL = 1e-7  # |Im μ| below this fraction of |μ|: a real multiplier
 
 
+def bifurcation(multiplier: complex) -> str:
+    """How a critical multiplier μ crosses the unit circle: "hopf" (complex), "flip" (real < 0) or "fold"."""
+    mu = complex(multiplier)
+    if not math.isfinite(mu.real):
+        return "none"
+    if abs(mu.imag) > _REAL * abs(mu):
+        return "hopf"
+    return "flip" if mu.real < 0 else "fold"
+
+
 def _jsonable(values) -> list:
     return [float(x) if math.isfinite(x) else None for x in np.asarray(values, dtype=float)]
 
@@ -65,10 +75,7 @@ class FloquetMultipliers:
     @property
     def bifurcation(self) -> str:
         """How the critical multiplier would cross the unit circle: "hopf", "flip" (real, < 0) or "fold"."""
-        mu = self.critical
-        if abs(mu.imag) > _REAL * abs(mu):
-            return "hopf"
-        return "flip" if mu.real < 0 else "fold"
+        return bifurcation(self.critical)
 
     def to_dict(self) -> dict:
         return {
