@@ -6,9 +6,10 @@ The equation, in the angle φ = Ω t (rad) of a spindle turning at Ω (rad/s), p
 
 x the n states, B the p inputs, C the r outputs y = C x; K_0, K_g (p × r) are periodic and vanish
 outside the *active* segments of the period (a tooth in the cut).  Only the outputs are delayed, so
-the map over one period acts on ``z = (x(0), y at the mesh nodes of the previous period's active
-segments)`` — of dimension n + r·(nodes) instead of n·(nodes); a free segment (no tooth in the cut)
-is one exact step ``e^{A Δt}`` and needs no nodes at all.
+the map over one period acts on ``z = (x(0), y at the mesh nodes of the previous period that the
+delays read)`` — of dimension n + r·(nodes) instead of n·(nodes); a free segment (no tooth in the
+cut) is one exact step ``e^{A Δt}`` and needs no nodes at all, and with a variable pitch only the last
+tooth's nodes are read from the previous revolution.
 
 :class:`Mesh` holds the geometry (speed independent, in angle): the segments, the elements of the
 active ones (edges at every non-smooth point of the coefficients), their nodes, and for every
@@ -87,6 +88,9 @@ class Mesh:
         Interpolation rows: the delayed output ``y(φ − θ_g)`` at node k of element e is
         ``delayed[e, k, g] @ table``, the table holding the previous period's nodes
         (0 … n_nodes − 1), then this period's.
+    history : ndarray of int
+        The nodes whose previous-period outputs are read: the state of the period map (with a
+        variable pitch only the last tooth's, the other teeth reading this period's own nodes).
     """
 
     period: float
@@ -99,6 +103,7 @@ class Mesh:
     n_nodes: int
     node_angles: np.ndarray
     delayed: np.ndarray
+    history: np.ndarray
 
     @classmethod
     def build(
@@ -182,6 +187,7 @@ class Mesh:
             n_nodes=n_nodes,
             node_angles=angles,
             delayed=delayed,
+            history=np.flatnonzero(np.any(delayed[..., :n_nodes] != 0.0, axis=(0, 1, 2))),
         )
 
     @property
@@ -195,8 +201,8 @@ class Mesh:
         return self.lo[:, None] + (s[None, :] + 1.0) * 0.5 * (self.hi - self.lo)[:, None]
 
     def dimension(self, n_states: int, n_outputs: int) -> int:
-        """Dimension of the period map: n + r·n_nodes."""
-        return n_states + n_outputs * self.n_nodes
+        """Dimension of the period map: n + r·(history nodes)."""
+        return n_states + n_outputs * self.history.size
 
 
 #: ``free(angle) -> e^{A·angle/Ω}`` per case, shape (cases, n, n): the flight of a free segment.
@@ -214,14 +220,14 @@ def _start_period(mesh: Mesh, c: np.ndarray, dim: int, cases: int) -> tuple[np.n
     x = np.zeros((cases, n, dim))
     x[:, :, :n] = np.eye(n)
     table = np.zeros((cases, 2 * mesh.n_nodes, r, dim))
-    for i in range(mesh.n_nodes):
-        table[:, i, :, n + i * r : n + (i + 1) * r] = np.eye(r)
+    for i, node in enumerate(mesh.history):
+        table[:, node, :, n + i * r : n + (i + 1) * r] = np.eye(r)
     return x, table
 
 
-def _finish_period(x: np.ndarray, table: np.ndarray, n_nodes: int) -> np.ndarray:
+def _finish_period(x: np.ndarray, table: np.ndarray, mesh: Mesh) -> np.ndarray:
     cases, _, dim = x.shape
-    current = table[:, n_nodes:].reshape(cases, -1, dim)
+    current = table[:, mesh.n_nodes + mesh.history].reshape(cases, -1, dim)
     return np.concatenate([x, current], axis=1)
 
 
@@ -287,7 +293,7 @@ def sdm_monodromy(
             nxt += w_start[:, e, g] @ y[:, 0] + w_end[:, e, g] @ y[:, 1]
         x = nxt
         table[:, mesh.n_nodes + node[1]] = c @ x
-    return _finish_period(x, table, mesh.n_nodes)
+    return _finish_period(x, table, mesh)
 
 
 def spectral_monodromy(
@@ -348,4 +354,4 @@ def spectral_monodromy(
         for k in range(q):
             table[:, mesh.n_nodes + node[k + 1]] = c @ sol[:, k]
         x = sol[:, -1]
-    return _finish_period(x, table, mesh.n_nodes)
+    return _finish_period(x, table, mesh)
