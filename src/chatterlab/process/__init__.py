@@ -4,6 +4,7 @@ the minimum limit width b_lim,min, milling (cutter, cut, directional coefficient
 from chatterlab.process._grid import frequency_grid
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.delay import (
+    characteristic_roots_along,
     CharacteristicRoots,
     characteristic_roots,
     chebyshev_generator,
@@ -26,6 +27,7 @@ __all__ = [
     "b_lim",
     "b_lim_min",
     "characteristic_roots",
+    "characteristic_roots_along",
     "chebyshev_generator",
     "regenerative_loop",
     "frequency_grid",

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -42,10 +43,17 @@ from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
+from chatterlab.process._chi import Chi, conjugate_count
 from chatterlab.process._oriented import OrientedSystem, oriented_system
 from chatterlab.process.cut import OrthogonalCut
 
-__all__ = ["CharacteristicRoots", "characteristic_roots", "chebyshev_generator", "output_history_generator"]
+__all__ = [
+    "CharacteristicRoots",
+    "characteristic_roots",
+    "characteristic_roots_along",
+    "chebyshev_generator",
+    "output_history_generator",
+]
 
 Method = Literal["auto", "full", "reduced"]
 
@@ -71,15 +79,20 @@ class CharacteristicRoots:
     speed_rpm, b_m, delay_s : float
         Spindle speed (rpm), width of cut (m), delay T = 60/speed_rpm (s).
     n_nodes : int
-        Chebyshev nodes M of the collocation whose roots agreed with those at M/2.
-    method : {"full", "reduced"}
-        Collocation on the full system or on its dominant modes.
+        Chebyshev nodes M of the collocation that gave the starts (0: none was needed).
+    method : {"continued", "phase", "reduced", "full"}
+        Where Newton's starts came from: the previous point of a path, the phase condition, the
+        collocation of the dominant modes, or of the full system.
     n_states_collocated : int
-        States of the collocated system (all of them, or twice the dominant pairs kept).
+        States of the collocated system (all of them, twice the dominant pairs kept, or 0).
     converged : bool
-        True when the collocation roots converged and every root was polished.
+        True when every root was polished and the roots are complete: certified by the winding
+        count (``"auto"``), or collocation roots agreeing as M doubled ("full", "reduced").
     uncoupled_max_real : float
         Largest real part among the system's poles that G_y does not see (−inf if none), 1/s.
+    certified_right_of : float
+        σ, 1/s: the winding count of χ(σ + jω) proved that χ has no zeros with Re λ > σ other than
+        ``roots`` and their conjugates (nan where it was not proved).
     """
 
     roots: np.ndarray
@@ -92,6 +105,7 @@ class CharacteristicRoots:
     n_states_collocated: int
     converged: bool
     uncoupled_max_real: float
+    certified_right_of: float = math.nan
 
     def __repr__(self) -> str:
         state = "stable" if self.stable else "chatter"
@@ -130,6 +144,7 @@ class CharacteristicRoots:
             "method": self.method,
             "n_states_collocated": self.n_states_collocated,
             "converged": self.converged,
+            "certified_right_of_per_s": self.certified_right_of,
         }
 
 
@@ -332,11 +347,15 @@ def characteristic_roots(
     n_roots : int
         Number of rightmost roots returned (>= 1).
     method : {"auto", "full", "reduced"}
-        Collocate the full system or its dominant modes; "auto": full up to 400 states.
+        "auto": Newton from the phase-condition starts, the collocation of the dominant modes and
+        then of the full system only where the winding count finds a root missing (the full
+        system's collocation alone when the pole–residue form is inaccurate); "full", "reduced":
+        the collocation of the full system or of its dominant modes, with node doubling (the
+        reference paths).
     point : str or None
         Tool point of the cut's channels.
     n_nodes : int, optional
-        Starting number M of Chebyshev nodes (default from the delay and the fastest relevant mode).
+        Starting number M of Chebyshev nodes (default from the delay and the dominant modes of G_y).
 
     Returns
     -------
@@ -344,63 +363,203 @@ def characteristic_roots(
         E.g. an SDOF (500 Hz, ζ = 0.03, k = 2·10⁷ N/m, C0 = 10⁹ N/m²) at a lobe minimum and
         b = 2kζ(1+ζ)/C0 has its rightmost root at ``j·2π·514.78`` 1/s (on the stability limit).
     """
+    count = _check_options(n_roots, method, n_nodes)
     speed = v.positive_scalar(speed_rpm, "speed_rpm", "rpm")
     width = v.nonnegative_scalar(width_m, "width_m", "m")
+    return _Problem(system, cut, point).solve(speed, width, count, method, n_nodes)[0]
+
+
+def characteristic_roots_along(
+    system: Structure | StateSpace,
+    cut: OrthogonalCut,
+    *,
+    speed_rpm,
+    width_m,
+    point: str | None = "tool",
+    n_roots: int = 6,
+) -> list[CharacteristicRoots]:
+    """Rightmost roots of χ along a path of (speed, width), each point started from the previous one.
+
+    The roots at the previous point, moved by the first-order predictor
+    ``dλ = −(∂χ/∂T dT + ∂χ/∂k dk)/χ'`` and by ±2π/T (their neighbours in the family
+    ``ωT + arg w = 2πN``), start Newton on χ; the winding count right of a line just left of the
+    n-th root certifies that no root was missed — a root entering from the left, or two starts
+    reaching the same root — and where it does not, that point is solved afresh as by
+    :func:`characteristic_roots` (``method="auto"``).  The oriented system and its poles are
+    computed once.  The cost per point is a few vectorised evaluations of χ, not an eigenproblem
+    growing with the delay.
+
+    Parameters
+    ----------
+    system : Structure or StateSpace
+        Holds the cut's channels ``point.direction`` as force inputs and displacement outputs.
+    cut : OrthogonalCut
+    speed_rpm : float or array_like, shape (n_points,)
+        Spindle speeds, rpm (> 0), in the order followed.
+    width_m : float or array_like, shape (n_points,)
+        Widths of cut, m (>= 0); broadcast against ``speed_rpm``.
+    point : str or None
+        Tool point of the cut's channels.
+    n_roots : int
+        Number of rightmost roots returned at each point (>= 1).
+
+    Returns
+    -------
+    list of CharacteristicRoots
+        One per point; ``method`` is ``"continued"`` where the previous roots sufficed.
+    """
+    count = _check_options(n_roots, "auto", None)
+    speeds = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+    widths = np.atleast_1d(np.asarray(width_m, dtype=float))
+    if speeds.ndim != 1 or widths.ndim != 1 or (speeds.size != widths.size and 1 not in (speeds.size, widths.size)):
+        raise ModelError(
+            f"speed_rpm, width_m: expected numbers or 1-D arrays of one length, got shapes {speeds.shape} "
+            f"and {widths.shape}"
+        )
+    speeds, widths = np.broadcast_arrays(speeds, widths)
+    for i, (speed, width) in enumerate(zip(speeds, widths, strict=True)):
+        v.positive_scalar(speed, f"speed_rpm[{i}]", "rpm")
+        v.nonnegative_scalar(width, f"width_m[{i}]", "m")
+    problem = _Problem(system, cut, point)
+    results: list[CharacteristicRoots] = []
+    previous = None
+    for speed, width in zip(speeds, widths, strict=True):
+        result, previous = problem.solve(float(speed), float(width), count, "auto", None, previous)
+        results.append(result)
+    return results
+
+
+def _check_options(n_roots: int, method: str, n_nodes: int | None) -> int:
     if int(n_roots) < 1:
         raise ModelError(f"n_roots: expected an integer >= 1, got {n_roots!r}")
     if method not in ("auto", "full", "reduced"):
         raise ModelError(f"method: expected 'auto', 'full' or 'reduced', got {method!r}")
-    osys = oriented_system(system, cut, point=point)
-    if osys.d != 0.0:
-        raise ModelError(
-            "system: the displacement along the normal has a direct feedthrough of the force; "
-            "the delay equation would be of neutral type, which is not supported"
-        )
-    T = 60.0 / speed
-    k = cut.c0 * width
-    coupled = np.abs(osys.residues) > 1e-12 * max(np.max(np.abs(osys.residues)), np.finfo(float).tiny)
-    uncoupled = osys.poles[~coupled]
-    uncoupled_max_real = float(np.max(uncoupled.real)) if uncoupled.size else -math.inf
-    if k == 0.0:  # no cut: χ ≡ 1, the roots are the poles of G_y
-        poles = _rightmost(osys.poles[coupled], 1.0, int(n_roots))
-        return CharacteristicRoots(poles, np.zeros(poles.size), speed, width, T, 0, "full", 0, True, uncoupled_max_real)
-    chosen = method if method != "auto" else ("full" if osys.n_states <= _FULL_STATES else "reduced")
-    scale = float(np.max(np.abs(osys.poles))) if osys.poles.size else 1.0
-    # Chebyshev interpolation resolves e^{λθ} on [-T, 0] once M exceeds about |λ|T/2; the
-    # rightmost roots lie near (somewhat above) the modes with the largest peaks.
-    peak = _peaks(osys)
-    fastest = float(np.max(np.abs(osys.poles[peak >= _START_DOMINANCE * np.max(peak)])))
-    m0 = int(n_nodes) if n_nodes is not None else int(np.ceil(0.75 * fastest * T)) + 20
-    if m0 < 4:
+    if n_nodes is not None and int(n_nodes) < 4:
         raise ModelError(f"n_nodes: expected an integer >= 4, got {n_nodes!r}")
-    count = int(n_roots)
-    solver = _RootSolver(osys, k, T, count, scale, uncoupled)
-    if chosen == "full":
-        roots, residual, m, n, converged = solver.solve(None, m0)
+    return int(n_roots)
+
+
+_Previous = tuple[Chi, np.ndarray]  # χ at the previous point and the roots tracked there
+
+
+class _Problem:
+    """The oriented system of one cut, prepared once for the roots at any (speed, width)."""
+
+    def __init__(self, system: Structure | StateSpace, cut: OrthogonalCut, point: str | None) -> None:
+        osys = oriented_system(system, cut, point=point)
+        if osys.d != 0.0:
+            raise ModelError(
+                "system: the displacement along the normal has a direct feedthrough of the force; "
+                "the delay equation would be of neutral type, which is not supported"
+            )
+        self.osys, self.c0 = osys, cut.c0
+        self.coupled = np.abs(osys.residues) > 1e-12 * max(np.max(np.abs(osys.residues)), np.finfo(float).tiny)
+        self.uncoupled = osys.poles[~self.coupled]
+        self.uncoupled_max_real = float(np.max(self.uncoupled.real)) if self.uncoupled.size else -math.inf
+        self.scale = float(np.max(np.abs(osys.poles))) if osys.poles.size else 1.0
+        # Chebyshev interpolation resolves e^{λθ} on [-T, 0] once M exceeds about |λ|T/2; the
+        # rightmost roots lie near (somewhat above) the modes with the largest peaks of G_y.
+        peak = _peaks(osys)
+        self.fastest = float(np.max(np.abs(osys.poles[peak >= _START_DOMINANCE * np.max(peak)])))
+
+    def solve(
+        self, speed: float, width: float, count: int, method: str, n_nodes: int | None, previous: _Previous | None = None
+    ) -> tuple[CharacteristicRoots, _Previous | None]:
+        """The roots at (speed rpm, width m) and what the next point of a path starts from."""
+        osys, T, k = self.osys, 60.0 / speed, self.c0 * width
+
+        def result(roots, residual, m, how, n, converged, sigma) -> CharacteristicRoots:
+            return CharacteristicRoots(
+                roots[:count], residual[:count], speed, width, T, m, how, n, converged, self.uncoupled_max_real, sigma
+            )
+
+        if k == 0.0:  # no cut: χ ≡ 1, the roots are the poles of G_y
+            poles = _rightmost(osys.poles[self.coupled], 1.0, count)
+            return result(poles, np.zeros(poles.size), 0, "full", 0, True, math.nan), None
+        chi = Chi(osys.poles, osys.residues, self.coupled, k, T)
+        m0 = int(n_nodes) if n_nodes is not None else int(np.ceil(0.75 * self.fastest * T)) + 20
+        wanted = 2 * count + 4
+        if method == "auto" and not osys.use_direct:
+            found, residual = np.empty(0, dtype=complex), np.empty(0)
+            for how, m, n, starts in self._starts(chi, m0, 2 * count + 4, previous, lambda: found):
+                # Every attempt keeps the roots found so far: the next one only has to add the missing.
+                found, residual = chi.newton(np.concatenate([found, starts]))
+                sigma = _certified_line(chi, found, count)
+                if np.isfinite(sigma):
+                    return result(found, residual, m, how, n, True, sigma), (chi, found[: 2 * count + 4])
+            warnings.warn(
+                f"characteristic_roots: the winding count of χ at {speed:g} rpm, b = {width:g} m finds roots that "
+                f"neither Newton nor the collocation up to {m} nodes reached; the rightmost roots may be missing",
+                stacklevel=3,
+            )
+            return result(found, residual, m, how, n, False, math.nan), None
+        chosen = "full" if method == "full" or (method == "auto" and osys.n_states <= _FULL_STATES) else "reduced"
+        solver = _RootSolver(osys, k, T, count, self.scale, self.uncoupled)
+        if chosen == "full":
+            roots, residual, m, n, converged = solver.solve(None, m0)
+        else:
+            # Collocate the dominant modes; then add every weakly coupled pole that lies right of
+            # (or near) the n-th root found — a root may sit next to it — and collocate again.
+            candidates = self.coupled & (osys.poles.imag >= 0)
+            keep = _dominant(osys)
+            for _ in range(4):
+                roots, residual, m, n, converged = solver.solve(keep, m0)
+                edge = roots[count - 1].real if roots.size >= count else -math.inf
+                extra = np.setdiff1d(np.flatnonzero(candidates & (osys.poles.real >= edge - abs(edge))), keep)
+                if extra.size == 0:
+                    break
+                keep = _with_conjugates(osys.poles, np.concatenate([keep, extra]))
+        sigma = math.nan if osys.use_direct else _certified_line(chi, roots, count)
+        return result(roots, residual, m, chosen, n, converged, sigma), None
+
+
+    def _starts(self, chi: Chi, m0: int, wanted: int, previous: _Previous | None, found: Callable[[], np.ndarray]):
+        """Newton's start sets, cheapest first: (how, M, n_states_collocated, starts).
+
+        The previous point's roots followed; the phase condition on the imaginary axis, then on
+        the line through the n-th root found (``found()``: the roots so far) — for roots far from
+        the axis (heavy damping, high speed); then the collocation of the dominant modes and of
+        the full system with doubling M.  The roots next to weakly coupled poles stay there: their
+        first-order starts join the first set.
+        """
+        near_poles = chi.near_pole_starts()
+        if previous is not None:
+            before, tracked = previous
+            yield "continued", 0, 0, np.concatenate([chi.followed(before, tracked), near_poles])
+            near_poles = np.empty(0, dtype=complex)
+        yield "phase", 0, 0, np.concatenate([chi.phase_starts(wanted), near_poles])
+        so_far = found()
+        if so_far.size:
+            yield "phase", 0, 0, chi.phase_starts(wanted, sigma=float(so_far[: wanted // 2][-1].real))
+        for keep, how in ((_dominant(self.osys), "reduced"), (None, "full")):
+            A0, b1, c = _delay_matrices(self.osys, chi.k, keep)
+            m = m0
+            while A0.shape[0] + m <= _MAX_MATRIX:
+                collocated = _rightmost(_collocation_roots(A0, b1, c, chi.T, m), self.scale, wanted)
+                yield how, m, A0.shape[0], collocated
+                m *= 2
+
+
+def _certified_line(chi: Chi, roots: np.ndarray, count: int) -> float:
+    """A line Re λ = σ (1/s) right of which χ has exactly the zeros ``roots[:j]`` (j ≥ count) and their
+    conjugates, by the winding count; nan if ``roots`` (sorted, rightmost first) lack one.
+
+    σ lies halfway between the last root kept and the next one found (or 10 % of its distance to
+    the axis further left), so that the line passes no root closely.
+    """
+    if roots.size < count:
+        return math.nan
+    real = roots.real
+    tie = 1e-9 * max(abs(roots[count - 1]), 1.0)
+    j = count
+    while j < roots.size and real[j] >= real[count - 1] - tie:
+        j += 1
+    if j < roots.size:
+        sigma = 0.5 * (real[j - 1] + real[j])
     else:
-        # Collocate the dominant modes; then add every weakly coupled pole that lies right of
-        # (or near) the n-th root found — a root may sit next to it — and collocate again.
-        candidates = coupled & (osys.poles.imag >= 0)
-        keep = _dominant(osys)
-        for _ in range(4):
-            roots, residual, m, n, converged = solver.solve(keep, m0)
-            edge = roots[count - 1].real if roots.size >= count else -math.inf
-            extra = np.setdiff1d(np.flatnonzero(candidates & (osys.poles.real >= edge - abs(edge))), keep)
-            if extra.size == 0:
-                break
-            keep = _with_conjugates(osys.poles, np.concatenate([keep, extra]))
-    return CharacteristicRoots(
-        roots=roots,
-        residual=residual,
-        speed_rpm=speed,
-        b_m=width,
-        delay_s=T,
-        n_nodes=m,
-        method=chosen,
-        n_states_collocated=n,
-        converged=converged,
-        uncoupled_max_real=uncoupled_max_real,
-    )
+        sigma = real[j - 1] - max(0.1 * abs(real[j - 1]), 1e-3 * abs(roots[j - 1]), 1e-6)
+    zeros = chi.zeros_right_of(sigma)
+    return sigma if zeros is not None and zeros == conjugate_count(roots[:j]) else math.nan
 
 
 class _RootSolver:
@@ -429,7 +588,7 @@ class _RootSolver:
         warnings.warn(
             f"characteristic_roots: the collocation roots did not converge with {m} nodes "
             f"({n} states); the rightmost roots may be inaccurate",
-            stacklevel=4,
+            stacklevel=5,
         )
         return coarse, m, n, False
 
@@ -453,7 +612,7 @@ class _RootSolver:
             if all(abs(root - p) > 1e-8 * max(abs(root), 1.0) for p in polished):
                 polished.append(root)
                 residual.append(res)
-        order = np.argsort(-np.real(polished))[: self.count]
+        order = np.argsort(-np.real(polished))
         return (np.asarray(polished, dtype=complex)[order], np.asarray(residual, dtype=float)[order], m, n, converged)
 
 
