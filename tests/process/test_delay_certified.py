@@ -29,7 +29,8 @@ def sdof():
 
 def chi_of(system, width_m, speed_rpm):
     osys = oriented_system(system, CUT, point="tool")
-    return Chi(osys.poles, osys.residues, np.abs(osys.residues) > 0, C0 * width_m, 60.0 / speed_rpm)
+    coupled = np.abs(osys.residues) > 1e-12 * np.max(np.abs(osys.residues))  # as characteristic_roots
+    return Chi(osys.poles, osys.residues, coupled, C0 * width_m, 60.0 / speed_rpm)
 
 
 def first_order(pole, residue):
@@ -143,3 +144,25 @@ def test_path_follows_the_width_too_and_refuses_bad_shapes(sdof):
         characteristic_roots_along(sdof, CUT, speed_rpm=[3000.0, -1.0], width_m=1e-3)
     with pytest.raises(ModelError, match=r"width_m\[0\]: expected a number >= 0"):
         characteristic_roots_along(sdof, CUT, speed_rpm=3000.0, width_m=[-1e-3])
+
+
+def test_a_mode_the_cut_barely_sees_counts_as_a_pole_zero_pair():
+    """Mode 3 (y-component 1e-6 of its shape) is coupled, but its zero of χ lies within rounding of its pole."""
+    s = Structure.from_modal(
+        [500.0, 420.0, 610.0],
+        [0.03, 0.001, 0.0005],
+        k=[2e7, 1e7, 1e7],
+        mode_directions=[[1.0, 0.0], [3e-7, 1.0], [1e-6, 1.0]],
+        directions=("y", "z"),
+    )
+    new = characteristic_roots(s, CUT, speed_rpm=3000.0, width_m=0.5e-3)
+    old = characteristic_roots(s, CUT, speed_rpm=3000.0, width_m=0.5e-3, method="full")
+    assert new.method == "phase" and np.isfinite(new.certified_right_of)
+    assert_allclose(new.roots, old.roots, rtol=1e-10)
+    chi = chi_of(s, 0.5e-3, 3000.0)
+    weak = chi.unresolved_poles(new.roots)
+    pole_3 = -0.0005 * 2 * np.pi * 610.0
+    assert_allclose(weak.real, [pole_3, pole_3], rtol=1e-9)  # the pair and its conjugate
+    # The weakly damped, barely seen mode 3 is the rightmost of what the roots leave out.
+    assert_allclose(new.uncoupled_max_real, pole_3, rtol=1e-9)
+    assert new.stable

@@ -29,7 +29,14 @@ from chatterlab.models import CrossSlide, cross_slide
 from chatterlab.models.calibration import targets
 from chatterlab.models.cross_slide import entries, unit_scale, value
 from chatterlab.paths import set_path
-from chatterlab.process import LobeDiagram, OrthogonalCut, b_lim_min, characteristic_roots, lobes, oriented_receptance
+from chatterlab.process import (
+    LobeDiagram,
+    OrthogonalCut,
+    b_lim_min,
+    characteristic_roots_along,
+    lobes,
+    oriented_receptance,
+)
 
 __all__ = [
     "PaperResults",
@@ -100,7 +107,7 @@ class PaperResults:
         b_lim,min (drives coupled) at those nut distances, m.
     exact_check : dict of str to dict
         Per operation (drives coupled), beyond the paper: the rightmost root of the delay equation
-        (:func:`~chatterlab.process.characteristic_roots`) at the speed of b_lim,min, for widths
+        (:func:`~chatterlab.process.characteristic_roots_along`) at the speed of b_lim,min, for widths
         ``EXACT_CHECK_FACTORS`` × b_lim,min — ``speed_rpm``, ``width_m`` (two), ``real_per_s`` (two,
         1/s: < 0 stable) and ``freq_hz`` (two, the root's |Im|/2π).
     model : CrossSlide
@@ -275,7 +282,8 @@ def _exact_check(system, cut: OrthogonalCut, diagram, point: str) -> dict:
     """Rightmost delay-equation roots just below and above b_lim,min at the speed of the minimum."""
     speed = float(diagram.speed_rpm_at_min)
     widths = [f * float(diagram.b_lim_min_m) for f in EXACT_CHECK_FACTORS]
-    roots = [characteristic_roots(system, cut, speed_rpm=speed, width_m=b, point=point).roots[0] for b in widths]
+    # One oriented system for both widths; the second starts from the first one's roots.
+    roots = [r.roots[0] for r in characteristic_roots_along(system, cut, speed_rpm=speed, width_m=widths, point=point)]
     return {
         "speed_rpm": speed,
         "width_m": widths,

@@ -130,19 +130,44 @@ class Chi:
         return z[np.isfinite(z) & (z.real * self.T > _OVERFLOW)]
 
     def near_pole_starts(self) -> np.ndarray:
-        """First-order zero of χ next to each coupled pole with Im ≥ 0 (a start for Newton).
+        """First-order zero of χ next to each coupled pole with Im ≥ 0 (a start for Newton)."""
+        upper = self.poles[self.coupled].imag >= 0
+        starts = self.near_pole_zeros()[upper]
+        return starts[np.isfinite(starts)]
+
+    def near_pole_zeros(self) -> np.ndarray:
+        """First-order zero of χ next to each coupled pole (in the order of ``poles[coupled]``).
 
         With ``G_y = r_p/(λ − λ_p) + G_rest``: ``λ − λ_p ≈ −k r_p ℓ / (1 + k ℓ G_rest(λ_p))``, ℓ = 1 − e^{−λ_p T}.
         """
-        idx = np.flatnonzero(self.coupled & (self.poles.imag >= 0))
+        idx = np.flatnonzero(self.coupled)
         lam_p, r_p = self.poles[idx], self.residues[idx]
         with np.errstate(all="ignore"):
             diff = lam_p[:, None] - self.poles
             diff[np.arange(idx.size), idx] = np.inf  # leaves λ_p's own term out of G_rest
             g_rest = (self.residues / diff).sum(axis=1)
             lag = 1.0 - np.exp(-lam_p * self.T)
-            starts = lam_p - self.k * r_p * lag / (1.0 + self.k * lag * g_rest)
-        return starts[np.isfinite(starts)]
+            return lam_p - self.k * r_p * lag / (1.0 + self.k * lag * g_rest)
+
+    def unresolved_poles(self, roots: np.ndarray) -> np.ndarray:
+        """Coupled poles whose zero of χ lies closer than rounding lets Newton see, and is not in ``roots``.
+
+        Such a pole (a residue ~1e-15 of the largest: a drive or a mode the cut barely sees) and its
+        zero, within ``1e-8·|λ_p|`` of each other, are one pair for the winding count; the pair
+        counts as a zero where the pole lies.  ``roots`` (Im ≥ 0) are the zeros found.
+        """
+        poles = self.poles[self.coupled]
+        zeros = self.near_pole_zeros()
+        shift = np.abs(zeros - poles)
+        tiny = np.flatnonzero(~(shift > 1e-8 * np.maximum(np.abs(poles), 1.0)))
+        if tiny.size == 0:
+            return poles[tiny]
+        every = np.concatenate([roots, roots.conj()])
+        if every.size == 0:
+            return poles[tiny]
+        near = np.min(np.abs(every[None, :] - zeros[tiny, None]), axis=1)
+        found = near <= np.maximum(10.0 * shift[tiny], 1e-12 * np.maximum(np.abs(poles[tiny]), 1.0))
+        return poles[tiny[~found]]
 
     def phase_starts(self, count: int, sigma: float = 0.0) -> np.ndarray:
         """The ``count`` rightmost root estimates from the phase condition on the line Re λ = ``sigma``.

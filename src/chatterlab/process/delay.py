@@ -89,7 +89,8 @@ class CharacteristicRoots:
         True when every root was polished and the roots are complete: certified by the winding
         count (``"auto"``), or collocation roots agreeing as M doubled ("full", "reduced").
     uncoupled_max_real : float
-        Largest real part among the system's poles that G_y does not see (−inf if none), 1/s.
+        Largest real part among the system's poles that G_y does not see, or sees so weakly that
+        their zero of χ cannot be told from them in floating point (−inf if none), 1/s.
     certified_right_of : float
         σ, 1/s: the winding count of χ(σ + jω) proved that χ has no zeros with Re λ > σ other than
         ``roots`` and their conjugates (nan where it was not proved).
@@ -469,14 +470,17 @@ class _Problem:
         osys, T, k = self.osys, 60.0 / speed, self.c0 * width
 
         def result(roots, residual, m, how, n, converged, sigma) -> CharacteristicRoots:
+            unseen = self.uncoupled_max_real
+            if k != 0.0 and not osys.use_direct:  # and the poles whose zeros Newton cannot tell from them
+                unseen = max(unseen, float(np.max(chi.unresolved_poles(roots).real, initial=-math.inf)))
             return CharacteristicRoots(
-                roots[:count], residual[:count], speed, width, T, m, how, n, converged, self.uncoupled_max_real, sigma
+                roots[:count], residual[:count], speed, width, T, m, how, n, converged, unseen, sigma
             )
 
+        chi = Chi(osys.poles, osys.residues, self.coupled, k, T)
         if k == 0.0:  # no cut: χ ≡ 1, the roots are the poles of G_y
             poles = _rightmost(osys.poles[self.coupled], 1.0, count)
             return result(poles, np.zeros(poles.size), 0, "full", 0, True, math.nan), None
-        chi = Chi(osys.poles, osys.residues, self.coupled, k, T)
         m0 = int(n_nodes) if n_nodes is not None else int(np.ceil(0.75 * self.fastest * T)) + 20
         wanted = 2 * count + 4
         if method == "auto" and not osys.use_direct:
@@ -519,7 +523,7 @@ class _Problem:
         The previous point's roots followed; the phase condition on the imaginary axis, then on
         the line through the n-th root found (``found()``: the roots so far) — for roots far from
         the axis (heavy damping, high speed); then the collocation of the dominant modes and of
-        the full system with doubling M.  The roots next to weakly coupled poles stay there: their
+        the full system at M and 2M nodes.  The roots next to weakly coupled poles stay there: their
         first-order starts join the first set.
         """
         near_poles = chi.near_pole_starts()
@@ -533,11 +537,10 @@ class _Problem:
             yield "phase", 0, 0, chi.phase_starts(wanted, sigma=float(so_far[: wanted // 2][-1].real))
         for keep, how in ((_dominant(self.osys), "reduced"), (None, "full")):
             A0, b1, c = _delay_matrices(self.osys, chi.k, keep)
-            m = m0
-            while A0.shape[0] + m <= _MAX_MATRIX:
-                collocated = _rightmost(_collocation_roots(A0, b1, c, chi.T, m), self.scale, wanted)
-                yield how, m, A0.shape[0], collocated
-                m *= 2
+            for m in (m0, 2 * m0):  # the count refused Newton's roots: a last resort, kept bounded
+                if A0.shape[0] + m <= _MAX_MATRIX:
+                    collocated = _rightmost(_collocation_roots(A0, b1, c, chi.T, m), self.scale, wanted)
+                    yield how, m, A0.shape[0], collocated
 
 
 def _certified_line(chi: Chi, roots: np.ndarray, count: int) -> float:
@@ -545,7 +548,8 @@ def _certified_line(chi: Chi, roots: np.ndarray, count: int) -> float:
     conjugates, by the winding count; nan if ``roots`` (sorted, rightmost first) lack one.
 
     σ lies halfway between the last root kept and the next one found (or 10 % of its distance to
-    the axis further left), so that the line passes no root closely.
+    the axis further left), so that the line passes no root closely.  A zero that Newton cannot
+    resolve from its pole (:meth:`Chi.unresolved_poles`) counts where the pole lies.
     """
     if roots.size < count:
         return math.nan
@@ -559,7 +563,8 @@ def _certified_line(chi: Chi, roots: np.ndarray, count: int) -> float:
     else:
         sigma = real[j - 1] - max(0.1 * abs(real[j - 1]), 1e-3 * abs(roots[j - 1]), 1e-6)
     zeros = chi.zeros_right_of(sigma)
-    return sigma if zeros is not None and zeros == conjugate_count(roots[:j]) else math.nan
+    unresolved = int(np.count_nonzero(chi.unresolved_poles(roots).real > sigma))
+    return sigma if zeros is not None and zeros == conjugate_count(roots[:j]) + unresolved else math.nan
 
 
 class _RootSolver:
