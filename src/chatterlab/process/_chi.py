@@ -74,7 +74,7 @@ class Chi:
         active = np.ones(z.size, dtype=bool)
         lost = np.zeros(z.size, dtype=bool)
         with np.errstate(all="ignore"):
-            for _ in range(40):
+            for _ in range(25):  # from a start in its basin Newton converges in 4–8 steps
                 idx = np.flatnonzero(active)
                 if idx.size == 0:
                     break
@@ -174,7 +174,7 @@ class Chi:
 
         ``w`` is taken at ``sigma + jω`` (1/s): the estimates are best for roots near that line.  The
         grid spans 0…2.5× the largest |λ_i| of the poles with the largest peaks, 8 points per 2π/T
-        (one turn of e^{−jωT}) and 25 across each resonance (±6 |Re λ_i − σ|).  Real roots, which
+        (one turn of e^{−jωT}) and 13 across each resonance (±6 |Re λ_i − σ|).  Real roots, which
         the phase condition does not see, start from the sign changes of χ on the real axis.
         """
         peak = np.abs(self.residues) / np.maximum(np.abs(self.poles.real), 1e-12 * np.maximum(np.abs(self.poles), 1.0))
@@ -185,7 +185,7 @@ class Chi:
         n_uniform = min(int(math.ceil(top * self.T * 8 / (2 * np.pi))) + 64, _MAX_EVALUATIONS // 4)
         resonant = self.poles[strong & (self.poles.imag > 0)]
         width = np.maximum(np.abs(resonant.real - sigma), 1e-9 * np.abs(resonant))
-        local = resonant.imag[:, None] + width[:, None] * np.linspace(-6.0, 6.0, 25)
+        local = resonant.imag[:, None] + width[:, None] * np.linspace(-6.0, 6.0, 13)
         omega = np.unique(np.concatenate([np.linspace(0.0, top, n_uniform), local.ravel()]))
         omega = omega[(omega > 0) & (omega <= top)]
         with np.errstate(all="ignore"):
@@ -194,21 +194,21 @@ class Chi:
             log_w = np.log(np.abs(w))
         turns = np.floor(phase)
         cross = np.flatnonzero(np.isfinite(phase[:-1]) & np.isfinite(phase[1:]) & (turns[1:] != turns[:-1]))
-        starts = []
-        for i in cross:
-            lo, hi = sorted((turns[i], turns[i + 1]))
-            for level in np.arange(lo + 1, hi + 1):  # every multiple of 2π between the two samples
-                t = (level - phase[i]) / (phase[i + 1] - phase[i])
-                om = omega[i] + t * (omega[i + 1] - omega[i])
-                starts.append(complex(-(log_w[i] + t * (log_w[i + 1] - log_w[i])) / self.T, om))
-        est = np.asarray(starts, dtype=complex)
+        # Every multiple of 2π between two samples (rarely more than one): interpolate ω and ln|w|.
+        lo, hi = np.minimum(turns[cross], turns[cross + 1]), np.maximum(turns[cross], turns[cross + 1])
+        per = (hi - lo).astype(int)
+        i = np.repeat(cross, per)
+        level = np.repeat(lo, per) + 1 + (np.arange(i.size) - np.repeat(np.cumsum(per) - per, per))
+        t = (level - phase[i]) / (phase[i + 1] - phase[i])
+        om = omega[i] + t * (omega[i + 1] - omega[i])
+        est = -(log_w[i] + t * (log_w[i + 1] - log_w[i])) / self.T + 1j * om
         est = est[np.isfinite(est) & (est.real * self.T > _OVERFLOW)]
         return np.concatenate([est[np.argsort(-est.real)][:count], self._real_axis_starts(top)])
 
     def _real_axis_starts(self, top: float) -> np.ndarray:
         """Sign changes of χ (real there) on the real axis from −top (bounded by the overflow) to right of every pole."""
         right = max(float(np.max(self.poles.real, initial=0.0)), 0.0) + 10.0 / self.T
-        x = np.linspace(max(-top, 0.5 * _OVERFLOW / self.T), right, 600)
+        x = np.linspace(max(-top, 0.5 * _OVERFLOW / self.T), right, 200)
         with np.errstate(all="ignore"):
             value = self.chi(x.astype(complex)).real
         change = np.flatnonzero(np.isfinite(value[:-1]) & np.isfinite(value[1:]) & (value[:-1] * value[1:] < 0))
@@ -237,24 +237,46 @@ class Chi:
         dx2 = (self.poles.real - sigma) ** 2
         r_sum = float(abs_r.sum())
         while a.size:
-            # |G'| ≤ Σ|r_i|/d_i² = s2 and, by Cauchy–Schwarz, |G| ≤ Σ|r_i|/d_i ≤ √(Σ|r_i|·s2), with
-            # d_i the distance of pole i to the segment; |1 − e^{−λT}| ≤ 1 + e^{−σT}, |(e^{−λT})'| = T e^{−σT}.
-            s2 = np.empty(a.size)
+            # On each segment, ψ = χ·(λ − λ_p), λ_p the nearest pole, is free of that pole's blow-up:
+            # ψ' = 1 + k[T e^{−λT}(r_p + u G_rest) + (1 − e^{−λT})(G_rest + u G_rest')], u = λ − λ_p,
+            # with |G_rest'| ≤ Σ'|r_i|/d_i² = s2, |G_rest| ≤ √(Σ'|r_i|·s2) (Cauchy–Schwarz), d_i the
+            # distance of pole i to the segment, |u| ≤ U (its largest at an end), |e^{−λT}| = e^{−σT}.
+            # Where ψ stays in a disc without 0, arg χ changes by Δarg ψ − Δarg u, each below π; else
+            # where χ itself does (the bound on χ'), by the principal angle of χ_b/χ_a.
+            s2, nearest, d_near = np.empty(a.size), np.empty(a.size, dtype=int), np.empty(a.size)
             for start in range(0, a.size, _CHUNK):
                 sl = slice(start, start + _CHUNK)
                 dy = np.maximum(0.0, np.maximum(a[sl, None] - imag, imag - b[sl, None]))
+                dist2 = dy * dy + dx2
+                nearest[sl] = np.argmin(dist2, axis=1)
+                d_near[sl] = dist2[np.arange(dist2.shape[0]), nearest[sl]]
+                dist2[np.arange(dist2.shape[0]), nearest[sl]] = np.inf
                 with np.errstate(divide="ignore"):
-                    s2[sl] = (1.0 / (dy * dy + dx2)) @ abs_r
-            bound = k * (s2 * (1 + decay) + np.sqrt(r_sum * s2) * T * decay)
-            with np.errstate(invalid="ignore"):
-                need = bound * (b - a) / np.maximum(np.abs(chi_a), np.abs(chi_b))
+                    s2[sl] = (1.0 / dist2) @ abs_r
+            pole, r_near = self.poles[nearest], abs_r[nearest]
+            u_a, u_b = sigma + 1j * a - pole, sigma + 1j * b - pole
+            big_u = np.maximum(np.abs(u_a), np.abs(u_b))
+            s1 = np.sqrt(np.maximum(r_sum - r_near, 0.0) * s2)
+            psi_a, psi_b = chi_a * u_a, chi_b * u_b
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bound_psi = 1.0 + k * (T * decay * (r_near + big_u * s1) + (1 + decay) * (s1 + big_u * s2))
+                need_psi = np.where(d_near > 0, bound_psi * (b - a) / np.maximum(np.abs(psi_a), np.abs(psi_b)), np.inf)
+                # The plain bound on χ' (all poles, s2 + r_p/d_p²) is the better one on long segments.
+                s2_all = s2 + r_near / d_near
+                bound_chi = k * (s2_all * (1 + decay) + np.sqrt(r_sum * s2_all) * T * decay)
+                need_chi = bound_chi * (b - a) / np.maximum(np.abs(chi_a), np.abs(chi_b))
+            by_psi = need_psi < need_chi
+            need = np.where(by_psi, need_psi, need_chi)
             ok = need < 1.0
-            phase += float(np.sum(np.angle(chi_b[ok] / chi_a[ok])))
+            turn = np.where(by_psi, np.angle(psi_b / psi_a) - np.angle(u_b / u_a), np.angle(chi_b / chi_a))
+            phase += float(np.sum(turn[ok]))
             a, b, chi_a, chi_b, need = a[~ok], b[~ok], chi_a[~ok], chi_b[~ok], need[~ok]
             if a.size == 0:
                 break
-            # Split each interval into about as many pieces as the bound asks for (at least 2, at most 16).
-            pieces = np.clip(np.nan_to_num(np.ceil(1.5 * need), nan=16.0, posinf=16.0), 2, 16).astype(int)
+            # Split each interval into about as many pieces as the bound asks for: 2…16, or 8…64 when
+            # few are left (near a zero or a pole, where each level gains little; levels cost more).
+            low, high = (2, 16) if a.size > 64 else (8, 64)
+            pieces = np.where(need < high, np.ceil(2.0 * need), high).clip(low, high).astype(int)  # nan: high
             evaluations += int(np.sum(pieces - 1))
             if evaluations > _MAX_EVALUATIONS or np.any(b - a < 1e-13 * omega_top):
                 return None
@@ -265,8 +287,8 @@ class Chi:
             chi_left = chi_a[owner]
             inner = j > 0
             chi_left[inner] = self.chi(sigma + 1j * left[inner])
-            right = np.where(last, b[owner], np.roll(left, -1))
-            chi_right = np.where(last, chi_b[owner], np.roll(chi_left, -1))
+            right = np.where(last, b[owner], np.append(left[1:], 0.0))
+            chi_right = np.where(last, chi_b[owner], np.append(chi_left[1:], 0.0))
             a, b, chi_a, chi_b = left, right, chi_left, chi_right
         phase -= float(np.angle(chi_nodes[-1]))  # from ω_top to ∞, where χ → 1 inside |χ − 1| ≤ 1/2
         poles_right = int(np.count_nonzero(self.coupled & (self.poles.real > sigma)))
