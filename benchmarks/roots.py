@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from functools import partial
 
 import numpy as np
 from _bench import random_structure, single_blas_thread
@@ -99,11 +100,10 @@ def main() -> None:
     for speed in SPEEDS_RPM:
         width = float(diagram.envelope_at(speed))
         repeat = 1 if speed < 1000 else args.repeat
-        t_base, (base, m) = cpu_best_of(lambda: plain_collocation(structure, CUT, speed, width), repeat)
-        t_before, before = cpu_best_of(
-            lambda: characteristic_roots(structure, CUT, speed_rpm=speed, width_m=width, method="full"), repeat
-        )
-        t_now, now = cpu_best_of(lambda: characteristic_roots(structure, CUT, speed_rpm=speed, width_m=width), args.repeat)
+        t_base, (base, m) = cpu_best_of(partial(plain_collocation, structure, CUT, speed, width), repeat)
+        roots_at = partial(characteristic_roots, structure, CUT, speed_rpm=speed, width_m=width)
+        t_before, before = cpu_best_of(partial(roots_at, method="full"), repeat)
+        t_now, now = cpu_best_of(roots_at, args.repeat)
         diff = max(largest_difference(now.roots, base), largest_difference(now.roots, before.roots))
         print(
             f"{speed:9.0f} {1e3 * width:8.4f} {m:5d} {t_base:10.4f} {t_before:9.4f} {t_now:8.4f} "

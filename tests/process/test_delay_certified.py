@@ -36,7 +36,12 @@ def chi_of(system, width_m, speed_rpm):
 def first_order(pole, residue):
     """G_y = r/(s − p): χ = 0 is the scalar DDE x' = (p − kr) x + kr x(t − T), solved by Lambert W."""
     return StateSpace(
-        np.array([[pole]]), np.array([[1.0]]), np.array([[residue]]), np.zeros((1, 1)), inputs=["tool.y"], outputs=["tool.y"]
+        np.array([[pole]]),
+        np.array([[1.0]]),
+        np.array([[residue]]),
+        np.zeros((1, 1)),
+        inputs=["tool.y"],
+        outputs=["tool.y"],
     )
 
 

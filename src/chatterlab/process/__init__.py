@@ -4,9 +4,9 @@ the minimum limit width b_lim,min, milling (cutter, cut, directional coefficient
 from chatterlab.process._grid import frequency_grid
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.delay import (
-    characteristic_roots_along,
     CharacteristicRoots,
     characteristic_roots,
+    characteristic_roots_along,
     chebyshev_generator,
     output_history_generator,
 )
