@@ -6,6 +6,8 @@ just above it at the lobe minimum), the default path against the collocation of 
 followed roots miss and the count must catch.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -171,3 +173,16 @@ def test_a_mode_the_cut_barely_sees_counts_as_a_pole_zero_pair():
     # The weakly damped, barely seen mode 3 is the rightmost of what the roots leave out.
     assert_allclose(new.uncoupled_max_real, pole_3, rtol=1e-9)
     assert new.stable
+
+
+def test_a_wide_cut_has_its_rightmost_roots_far_above_the_mode():
+    """b = 1 m on a 150 Hz SDOF: the roots that grow fastest are near 1.5 kHz, where |k G_y| ~ 1."""
+    s = Structure.from_modal([150.0], [0.03], k=[2e7])
+    cut = OrthogonalCut.single(2e9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        new = characteristic_roots(s, cut, speed_rpm=3380.0, width_m=1.0)
+    old = characteristic_roots(s, cut, speed_rpm=3380.0, width_m=1.0, method="full")
+    assert new.converged and np.isfinite(new.certified_right_of)
+    assert_allclose(new.roots, old.roots, rtol=1e-10)
+    assert new.chatter_freq_hz > 1400.0

@@ -173,7 +173,8 @@ class Chi:
         """The ``count`` rightmost root estimates from the phase condition on the line Re λ = ``sigma``.
 
         ``w`` is taken at ``sigma + jω`` (1/s): the estimates are best for roots near that line.  The
-        grid spans 0…2.5× the largest |λ_i| of the poles with the largest peaks, 8 points per 2π/T
+        grid spans 0…2.5× the largest |λ_i| of the poles with the largest peaks (or further, where
+        |k G_y| is still ≥ 0.02), 8 points per 2π/T
         (one turn of e^{−jωT}) and 13 across each resonance (±6 |Re λ_i − σ|).  Real roots, which
         the phase condition does not see, start from the sign changes of χ on the real axis.
         """
@@ -182,6 +183,12 @@ class Chi:
         if not np.any(strong):
             return np.empty(0, dtype=complex)
         top = 2.5 * float(np.max(np.abs(self.poles[strong])))
+        # A wide cut has roots far above the modes, up to where |k G_y| ~ 1 ("the cut's mode"):
+        # the grid reaches 1.5× the last frequency where |k G_y(jω)| ≥ 0.02 (on a log grid).
+        probe = np.geomspace(top, max(top, 4 * self.k * float(np.abs(self.residues).sum()) + top), 48)
+        with np.errstate(all="ignore"):
+            loud = probe[np.abs(self.k * self.gain(1j * probe)) >= 0.02]
+        top = max(top, 1.5 * float(np.max(loud, initial=0.0)))
         n_uniform = min(int(math.ceil(top * self.T * 8 / (2 * np.pi))) + 64, _MAX_EVALUATIONS // 4)
         resonant = self.poles[strong & (self.poles.imag > 0)]
         width = np.maximum(np.abs(resonant.real - sigma), 1e-9 * np.abs(resonant))

@@ -23,7 +23,7 @@ roots are found without an eigenproblem that grows with the delay:
    line Re λ = σ just left of the n-th root, ``P − Φ/π`` (P poles of G_y right of it, Φ the change
    of arg χ(σ + jω) for ω ≥ 0, certified segment by segment from bounds on χ'), must equal the roots
    found there.  Where it does not, the collocation below (dominant modes, then the full system, at
-   M and 2M nodes) adds starts.
+   M, 2M and 4M nodes) adds starts.
 
 The collocation of the infinitesimal generator of the delay equation on M + 1 Chebyshev nodes of
 [-T, 0] (Breda, Maset & Vermiglio, SIAM J. Sci. Comput. 27, 2005) is the reference path
@@ -371,7 +371,7 @@ class _Problem:
         The previous point's roots followed; the phase condition on the imaginary axis, then on
         the line through the n-th root found (``so_far[0]``: the roots so far) — for roots far from
         the axis (heavy damping, high speed); then the collocation of the dominant modes and of
-        the full system at M and 2M nodes.  The roots next to weakly coupled poles stay there: their
+        the full system at M, 2M and 4M nodes.  The roots next to weakly coupled poles stay there: their
         first-order starts join the first set.
         """
         near_poles = chi.near_pole_starts()
@@ -384,7 +384,7 @@ class _Problem:
             yield "phase", 0, 0, chi.phase_starts(wanted, sigma=float(so_far[0][: wanted // 2][-1].real))
         for keep, how in ((dominant(self.osys), "reduced"), (None, "full")):
             A0, b1, c = delay_matrices(self.osys, chi.k, keep)
-            for m in (m0, 2 * m0):  # the count refused Newton's roots: a last resort, kept bounded
+            for m in (m0, 2 * m0, 4 * m0):  # the count refused Newton's roots: a last resort, kept bounded
                 if A0.shape[0] + m <= MAX_MATRIX:
                     collocated = rightmost(collocation_roots(A0, b1, c, chi.T, m), self.scale, wanted)
                     yield how, m, A0.shape[0], collocated
