@@ -74,13 +74,16 @@ class Chi:
         active = np.ones(z.size, dtype=bool)
         lost = np.zeros(z.size, dtype=bool)
         with np.errstate(all="ignore"):
-            for _ in range(25):  # from a start in its basin Newton converges in 4–8 steps
+            for iteration in range(60):
                 idx = np.flatnonzero(active)
                 if idx.size == 0:
                     break
                 chi, dchi, _, _ = self.values(z[idx])
                 step = chi / dchi
                 bad = ~np.isfinite(step) | ((z[idx] - step).real * self.T < _OVERFLOW)
+                # From a start in its basin Newton converges in 4–8 steps (slower next to a nearly
+                # double root); after 25 only those close to a root go on.
+                bad |= (iteration >= 25) & ~(np.abs(chi) < 1e-4)
                 lost[idx[bad]] = True
                 active[idx[bad]] = False
                 good = idx[~bad]
