@@ -240,7 +240,12 @@ class Chi:
         # Beyond ω_top every |λ − λ_i| ≥ ω − max Im λ_i ≥ 2kΣ|r|(1 + e^{−σT}), so |χ − 1| ≤ 1/2.
         omega_top = max(float(np.max(imag, initial=0.0)), 0.0) + 2 * k * float(abs_r.sum()) * (1 + decay) + 1.0
         n0 = int(min(max(16, math.ceil(omega_top * T / np.pi)), _MAX_EVALUATIONS // 4))
-        nodes = np.linspace(0.0, omega_top, n0 + 1)
+        # Around each pole the segments must shrink to about its distance to the line: start
+        # with a geometric cluster there.
+        near = self.coupled & (imag >= 0) & (imag <= omega_top)
+        spread = np.abs(self.poles.real[near] - sigma)[:, None] * np.array([-8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0])
+        cluster = (imag[near][:, None] + spread).ravel()
+        nodes = np.unique(np.concatenate([np.linspace(0.0, omega_top, n0 + 1), cluster[(cluster > 0) & (cluster < omega_top)]]))
         chi_nodes = self.chi(sigma + 1j * nodes)
         a, b, chi_a, chi_b = nodes[:-1], nodes[1:], chi_nodes[:-1], chi_nodes[1:]
         evaluations, phase = nodes.size, 0.0
