@@ -13,8 +13,8 @@ A random 20-DOF structure (20 modes, 80–750 Hz, non-proportional damping) cut 
   certified by the winding count.
 
 Prints the times, the ratio baseline/now and the largest relative difference of the rightmost
-roots.  Then a lobe followed over many speeds by ``characteristic_roots_along`` (continuation) against
-the baseline on a subsample of them.
+roots.  Then the lobe envelope followed over 500–3000 and 5000–20,000 rpm by
+``characteristic_roots_along`` (continuation) against the baseline on a subsample of the speeds.
 
     .venv/bin/python benchmarks/roots.py [--modes 20] [--path-speeds 200] [--repeat 3]
 """
@@ -87,7 +87,7 @@ def largest_difference(a: np.ndarray, b: np.ndarray) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--modes", type=int, default=20, help="DOFs (= modes) of the random structure")
-    parser.add_argument("--path-speeds", type=int, default=200, help="speeds of the followed lobe, 500-3000 rpm")
+    parser.add_argument("--path-speeds", type=int, default=200, help="speeds of each followed stretch of the lobe")
     parser.add_argument("--repeat", type=int, default=3, help="timings: best of this many runs")
     args = parser.parse_args()
     structure = random_structure(args.modes, seed=3)
@@ -110,7 +110,13 @@ def main() -> None:
             f"{t_base / t_now:6.1f} {t_before / t_now:9.1f} {now.method:>7} {diff:12.1e}"
         )
 
-    path = np.linspace(500.0, 3000.0, args.path_speeds)
+    print()
+    for low, high in ((500.0, 3000.0), (5000.0, 20000.0)):
+        follow_a_lobe(structure, diagram, np.linspace(low, high, args.path_speeds))
+
+
+def follow_a_lobe(structure, diagram, path: np.ndarray) -> None:
+    """``characteristic_roots_along`` at b_env over ``path`` (rpm) against the baseline at 10 of its speeds."""
     widths = diagram.envelope_at(path)
     t0 = time.process_time()
     followed = characteristic_roots_along(structure, CUT, speed_rpm=path, width_m=widths)
@@ -124,9 +130,9 @@ def main() -> None:
         diff = max(diff, largest_difference(followed[i].roots, base))
     t_base = (time.process_time() - t0) / sample.size
     print(
-        f"\nlobe followed over {path.size} speeds 500-3000 rpm: {t_path:.3f} s, {1e3 * t_path / path.size:.2f} ms "
-        f"per speed ({continued} continued); baseline {1e3 * t_base:.1f} ms per speed (mean of {sample.size}); "
-        f"ratio {t_base * path.size / t_path:.0f}; max |Δλ|/|λ| {diff:.1e}"
+        f"lobe followed over {path.size} speeds {path[0]:.0f}-{path[-1]:.0f} rpm: {t_path:.3f} s, "
+        f"{1e3 * t_path / path.size:.2f} ms per speed ({continued} continued); baseline {1e3 * t_base:.1f} ms per "
+        f"speed (mean of {sample.size}); ratio {t_base * path.size / t_path:.1f}; max |Δλ|/|λ| {diff:.1e}"
     )
 
 

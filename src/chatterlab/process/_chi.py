@@ -243,9 +243,13 @@ class Chi:
         # Around each pole the segments must shrink to about its distance to the line: start
         # with a geometric cluster there.
         near = self.coupled & (imag >= 0) & (imag <= omega_top)
-        spread = np.abs(self.poles.real[near] - sigma)[:, None] * np.array([-8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0])
+        spread = np.abs(self.poles.real[near] - sigma)[:, None] * np.array(
+            [-8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0]
+        )
         cluster = (imag[near][:, None] + spread).ravel()
-        nodes = np.unique(np.concatenate([np.linspace(0.0, omega_top, n0 + 1), cluster[(cluster > 0) & (cluster < omega_top)]]))
+        nodes = np.unique(
+            np.concatenate([np.linspace(0.0, omega_top, n0 + 1), cluster[(cluster > 0) & (cluster < omega_top)]])
+        )
         chi_nodes = self.chi(sigma + 1j * nodes)
         a, b, chi_a, chi_b = nodes[:-1], nodes[1:], chi_nodes[:-1], chi_nodes[1:]
         evaluations, phase = nodes.size, 0.0

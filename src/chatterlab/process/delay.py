@@ -126,10 +126,11 @@ class CharacteristicRoots:
 
     def __repr__(self) -> str:
         state = "stable" if self.stable else "chatter"
+        nodes = f", {self.n_nodes} nodes" if self.n_nodes else ""
         return (
             f"CharacteristicRoots({self.speed_rpm:g} rpm, b {1e3 * self.b_m:.4g} mm: {state}, rightmost Re "
             f"{self.rightmost_real:.4g} 1/s at {self.chatter_freq_hz:.1f} Hz; {self.roots.size} roots, "
-            f"{self.method}, {self.n_nodes} nodes{'' if self.converged else ', not converged'})"
+            f"{self.method}{nodes}{'' if self.converged else ', not converged'})"
         )
 
     @property
