@@ -186,3 +186,10 @@ def test_a_wide_cut_has_its_rightmost_roots_far_above_the_mode():
     assert new.converged and np.isfinite(new.certified_right_of)
     assert_allclose(new.roots, old.roots, rtol=1e-10)
     assert new.chatter_freq_hz > 1400.0
+
+
+def test_to_dict_holds_the_certified_line(sdof):
+    res = characteristic_roots(sdof, CUT, speed_rpm=6000.0, width_m=B_MIN)
+    out = res.to_dict()
+    assert out["certified_right_of_per_s"] == res.certified_right_of < res.roots[-1].real
+    assert characteristic_roots(sdof, CUT, speed_rpm=6000.0, width_m=0.0).to_dict()["certified_right_of_per_s"] is None

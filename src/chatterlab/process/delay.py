@@ -162,7 +162,7 @@ class CharacteristicRoots:
             "method": self.method,
             "n_states_collocated": self.n_states_collocated,
             "converged": self.converged,
-            "certified_right_of_per_s": self.certified_right_of,
+            "certified_right_of_per_s": self.certified_right_of if math.isfinite(self.certified_right_of) else None,
         }
 
 
