@@ -6,6 +6,7 @@ from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.delay import (
     CharacteristicRoots,
     characteristic_roots,
+    characteristic_roots_along,
     chebyshev_generator,
     output_history_generator,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "b_lim",
     "b_lim_min",
     "characteristic_roots",
+    "characteristic_roots_along",
     "chebyshev_generator",
     "regenerative_loop",
     "frequency_grid",
