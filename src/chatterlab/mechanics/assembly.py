@@ -411,6 +411,35 @@ class Assembly:
         )
         return eq
 
+    def parts(self) -> tuple[tuple[Body, ...], tuple[_Connector, ...], tuple[Joint, ...]]:
+        """Every body (the frame first), connector and joint, the machine elements' parts included."""
+        return self._all_bodies, self._all_connectors, self._all_joints
+
+    def body_columns(self, name: str) -> slice:
+        """The columns of ``q`` (:attr:`coordinates`) that belong to body ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A body of :meth:`parts`.
+        """
+        if name not in self._by_name:
+            raise ModelError(f"unknown body {name!r}; bodies are {sorted(self._by_name)}")
+        start = self._offsets[name]
+        return slice(start, start + len(self._by_name[name].coordinates))
+
+    def connector_terms(self) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]:
+        """``(W, k, d)`` of every connector of :meth:`parts` in the coordinates ``q``: it adds
+        ``Wᵀ k W`` to K and ``Wᵀ d W`` to D (``W`` of shape (n_rows, r))."""
+        return tuple(connector.terms(self._attach) for connector in self._all_connectors)
+
+    def basis(self) -> tuple[np.ndarray, tuple[str, ...]]:
+        """The null-space basis ``N`` (r × i) of the joints, ``q = N q_r``, and the DOF labels of ``q_r``,
+        as :meth:`linearize` uses them."""
+        with small_blas(len(self._labels)):
+            elim = eliminate(self.equations().J, self._dependency_preference())
+        return elim.N, tuple(self._labels[k] for k in elim.independent)
+
     def _dependency_preference(self) -> list[int]:
         """Coordinates in the order they should be eliminated: second bodies of joints first."""
         order: list[str] = []

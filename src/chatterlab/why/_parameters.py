@@ -1,0 +1,395 @@
+"""Every element parameter of a machine, with the derivative of its dynamic stiffness.
+
+A machine's structure is ``M q'' + D q' + K q = f`` in the reduced DOFs ``q_r`` of
+:meth:`chatterlab.mechanics.Assembly.linearize` (``q = N q_r``), or a modal / matrix structure
+(``N = I``).  Two kinds of parameter:
+
+* **linear** — the unreduced matrices are linear in p: a connector's ``k`` and ``d`` (``Wᵀ k W``),
+  a bushing's diagonal stiffness and damping entries in its axes, a rigid body's mass and inertia
+  (``M`` is linear in each, the other held), a flexible body's mass, damping and stiffness matrices
+  (as scale factors, the others held), a modal DOF's ``m``, ``c``, ``k`` (or the whole M, D, K of a
+  matrix structure, as scale factors).  Their derivative is the element's own contribution per unit
+  p, ``dZ/dp = W_eᵀ (dK_e + jω dD_e − ω² dM_e) W_e`` — *analytic*, and the changed machine is the
+  old matrices plus ``Δp · Nᵀ dZ N``, exact.
+* **rebuilt** — the matrices depend on p otherwise: a screw joint's lead (it changes the null-space
+  basis ``N``), the feed-drive constants (``couple`` builds the closed-loop A from them) and any
+  value of the machine's model data (``Machine.with_value``).  Their derivative is a central
+  difference of the state-space *matrices* (relative step 1e-5; not of lobes), the changed machine
+  a rebuild.
+
+The cutting coefficient C0 is a parameter too (``b_lim ∝ 1/C0``: ∂ln b/∂ln C0 = −1 exactly).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from chatterlab.drive import FeedDrive, couple
+from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.machine import Machine
+from chatterlab.mechanics import Assembly, Bushing, FlexibleBody, Frame, RigidBody, Screw
+from chatterlab.paths import get_path
+from chatterlab.process import OrthogonalCut
+from chatterlab.why._point import ChatterPoint, OrientedStateSpace
+
+__all__ = ["MatrixTerm", "Parameter", "ModelContext"]
+
+#: Relative step of the central differences of the matrices.
+DIFFERENCE_STEP = 1e-5
+
+_BUSHING_AXES = ("x", "y", "z", "rx", "ry", "rz")
+_BUSHING_UNITS = {"K": ("N/m",) * 3 + ("N·m/rad",) * 3, "D": ("N·s/m",) * 3 + ("N·m·s/rad",) * 3}
+
+
+@dataclass(frozen=True, eq=False)
+class MatrixTerm:
+    """``d(M, D, K)/dp = Wᵀ (dM, dD, dK) W`` in the unreduced coordinates; W (n_rows, r), blocks (n_rows, n_rows)."""
+
+    W: np.ndarray
+    dM: np.ndarray | None = None
+    dD: np.ndarray | None = None
+    dK: np.ndarray | None = None
+
+    def dz(self, omega: float) -> np.ndarray:
+        """``dK + jω dD − ω² dM`` of the block, (n_rows, n_rows) complex."""
+        n = self.W.shape[0]
+        out = np.zeros((n, n), dtype=complex)
+        if self.dK is not None:
+            out += self.dK
+        if self.dD is not None:
+            out += 1j * omega * self.dD
+        if self.dM is not None:
+            out -= omega**2 * self.dM
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Parameter:
+    """An element parameter: name, element, kind, unit, value and how it enters the model."""
+
+    name: str
+    element: str
+    kind: str
+    unit: str
+    value: float
+    term: MatrixTerm | None = None  # linear parameters
+    rebuild: Callable[[float], tuple[Structure | StateSpace, OrthogonalCut]] | None = None
+    is_c0: bool = False
+    #: How :func:`chatterlab.why.what_if` changes it: ("joint", joint), ("drive", name, modify(drive, x)), ("data",)
+    change: tuple = ()
+
+    @property
+    def method(self) -> str:
+        return "exact (C0)" if self.is_c0 else "analytic" if self.term is not None else "matrix difference"
+
+
+class ModelContext:
+    """A machine as it is analysed: its structure, drives, cut and the basis ``N`` to the unreduced q.
+
+    Parameters
+    ----------
+    machine : Machine
+    cut : OrthogonalCut
+    with_drive : bool
+        Couple the machine's feed drives (when it has any).
+    """
+
+    def __init__(
+        self,
+        machine: Machine,
+        cut: OrthogonalCut,
+        *,
+        with_drive: bool,
+        drives: tuple[FeedDrive, ...] | None = None,
+        assembly: Assembly | None = None,
+    ) -> None:
+        self.machine = machine
+        self.cut = cut
+        self.point = machine.point
+        self.drives: tuple[FeedDrive, ...] = (tuple(machine.drives) if drives is None else drives) if with_drive else ()
+        structure = machine.structure if self.drives else machine.system(with_drive=False)
+        if not isinstance(structure, Structure):
+            raise ModelError(f"machine: expected a Structure without drives, got {type(structure).__name__}")
+        self.structure: Structure = structure
+        self.assembly = machine.assembly if isinstance(machine.assembly, Assembly) else None
+        if assembly is not None:  # a changed assembly (e.g. a screw lead): its own linearisation
+            self.structure = self.restricted(assembly.linearize())
+            self.assembly = assembly
+        if self.assembly is not None:
+            N, labels = self.assembly.basis()
+            index = {label: k for k, label in enumerate(labels)}
+            missing = [d for d in structure.dofs if d not in index]
+            if missing:
+                raise ModelError(f"machine: DOFs {missing[:3]} of its structure are not DOFs of its assembly")
+            self.N = np.asarray(N)[:, [index[d] for d in structure.dofs]]
+        else:
+            self.N = np.eye(structure.n_dof)
+
+    def system(self, structure: Structure | None = None, drives: tuple[FeedDrive, ...] | None = None):
+        """The analysed system: ``structure`` (default the machine's) coupled with ``drives``."""
+        structure = self.structure if structure is None else structure
+        drives = self.drives if drives is None else drives
+        return couple(structure, drives) if drives else structure
+
+    def oriented(self, system=None) -> OrientedStateSpace:
+        return OrientedStateSpace.of(self.system() if system is None else system, self.cut, self.point)
+
+    # ------------------------------------------------------------------ derivatives of G_y
+    def displacements(self, point: ChatterPoint) -> tuple[np.ndarray, np.ndarray]:
+        """Right and left displacement fields in the unreduced q: ``dG_y = −q_lᵀ dZ q`` for a structural dZ.
+
+        With state ``[q, q', …]`` the acceleration rows of A and b are ``M⁻¹(…)``, and at the resolvent
+        they sum to ``−ω² q``, so ``u dA x + u db = −(M⁻¹ u_acc)ᵀ dZ q`` for any change of M, D, K.
+        """
+        n = self.structure.n_dof
+        q = point.x[:n]
+        ql = np.linalg.solve(self.structure.M, point.u[n : 2 * n])
+        return self.N @ q, self.N @ ql
+
+    def dgy_linear(self, term: MatrixTerm, omega: float, q: np.ndarray, ql: np.ndarray) -> complex:
+        """``∂G_y/∂p`` at fixed ω of a linear parameter (see :meth:`displacements`), m/N per unit p."""
+        return complex(-((term.W @ ql) @ term.dz(omega) @ (term.W @ q)))
+
+    def matrix_difference(self, parameter: Parameter, base: OrientedStateSpace) -> OrientedStateSpace:
+        """``d(A, b, c, d)/dp`` of the oriented state space by central differences of the matrices."""
+        assert parameter.rebuild is not None
+        h = DIFFERENCE_STEP * (abs(parameter.value) if parameter.value != 0 else 1.0)
+        plus, minus = (self.oriented_of(parameter.rebuild(parameter.value + s)) for s in (h, -h))
+        if plus.A.shape != base.A.shape or minus.A.shape != base.A.shape:
+            raise ModelError(f"{parameter.name}: the model changes its number of states when the value changes")
+        return OrientedStateSpace(
+            (plus.A - minus.A) / (2 * h),
+            (plus.b - minus.b) / (2 * h),
+            (plus.c - minus.c) / (2 * h),
+            (plus.d - minus.d) / (2 * h),
+        )
+
+    @staticmethod
+    def dgy_rebuilt(difference: OrientedStateSpace, point: ChatterPoint) -> complex:
+        """``∂G_y/∂p`` at fixed ω from :meth:`matrix_difference`: ``u dA x + u db + dc x + dd``."""
+        return complex(point.u @ (difference.A @ point.x + difference.b) + difference.c @ point.x + difference.d)
+
+    def oriented_of(self, built: tuple[Structure | StateSpace, OrthogonalCut]) -> OrientedStateSpace:
+        system, cut = built
+        return OrientedStateSpace.of(system, cut, self.point)
+
+    # ------------------------------------------------------------------ changed models
+    def with_linear(self, term: MatrixTerm, delta: float) -> Structure:
+        """The structure after ``p → p + delta`` of a linear parameter (exact)."""
+        WN = term.W @ self.N
+        s = self.structure
+        change = [
+            np.zeros_like(s.M) if blk is None else delta * (WN.T @ blk @ WN) for blk in (term.dM, term.dD, term.dK)
+        ]
+        return Structure(s.M + change[0], s.D + change[1], s.K + change[2], s.dofs, dict(s.points))
+
+    def restricted(self, structure: Structure) -> Structure:
+        """``structure`` with the DOFs of the analysed structure only (e.g. the rotors held)."""
+        if structure.dofs == self.structure.dofs:
+            return structure
+        index = {d: k for k, d in enumerate(structure.dofs)}
+        keep = [index[d] for d in self.structure.dofs]
+        ix = np.ix_(keep, keep)
+        points = {name: type(p)(name, p.directions, p.matrix[:, keep]) for name, p in structure.points.items()}
+        return Structure(structure.M[ix], structure.D[ix], structure.K[ix], self.structure.dofs, points)
+
+    # ------------------------------------------------------------------ enumeration
+    def parameters(self, paths=()) -> list[Parameter]:
+        """Every element parameter (module docstring), then the model-data values at ``paths``."""
+        out: list[Parameter] = []
+        if self.assembly is not None:
+            out += self._assembly_parameters(self.assembly)
+        else:
+            out += self._structure_parameters(self.structure)
+        for drive in self.drives:
+            out += self._drive_parameters(drive)
+        out.append(Parameter("cut.c0", "cut", "cutting coefficient", "N/m²", self.cut.c0, is_c0=True))
+        out += [self._data_parameter(path) for path in paths]
+        return out
+
+    def _structure_parameters(self, s: Structure) -> list[Parameter]:
+        n = s.n_dof
+        diagonal = all(np.count_nonzero(A - np.diag(np.diag(A))) == 0 for A in (s.M, s.D, s.K))
+        out = []
+        if diagonal:
+            for i, dof in enumerate(s.dofs):
+                W = np.eye(n)[i : i + 1]
+                one = np.ones((1, 1))
+                for key, kind, unit, value, term in (
+                    ("m", "mass", "kg", s.M[i, i], MatrixTerm(W, dM=one)),
+                    ("c", "damping", "N·s/m", s.D[i, i], MatrixTerm(W, dD=one)),
+                    ("k", "stiffness", "N/m", s.K[i, i], MatrixTerm(W, dK=one)),
+                ):
+                    if value != 0:
+                        out.append(Parameter(f"{dof}.{key}", dof, kind, unit, float(value), term))
+            return out
+        eye = np.eye(n)
+        for key, kind, matrix in (("M", "mass", s.M), ("D", "damping", s.D), ("K", "stiffness", s.K)):
+            if np.any(matrix):
+                term = MatrixTerm(eye, **{f"d{key}": np.asarray(matrix)})
+                out.append(Parameter(f"structure.{key}", "structure", kind, "-", 1.0, term))
+        return out
+
+    def _assembly_parameters(self, asm: Assembly) -> list[Parameter]:
+        bodies, connectors, joints = asm.parts()
+        r = len(asm.coordinates)
+        out: list[Parameter] = []
+        for body in bodies:
+            if isinstance(body, Frame):
+                continue
+            cols = asm.body_columns(body.name)
+            W = np.eye(r)[cols]
+            element = body.name.split(".")[0]
+            if isinstance(body, RigidBody):
+                unit_mass = _difference(lambda m, b=body: replace(b, mass=m).matrices()[0], body.mass)
+                # The inertia tensor scaled as a whole; its parameter value is the mean principal moment.
+                scale = float(np.trace(body.inertia) / 3.0)
+                unit_inertia = _difference(lambda x, b=body: replace(b, inertia=b.inertia * x).matrices()[0], 1.0)
+                out.append(
+                    Parameter(f"{body.name}.mass", element, "mass", "kg", body.mass, MatrixTerm(W, dM=unit_mass))
+                )
+                out.append(
+                    Parameter(
+                        f"{body.name}.inertia",
+                        element,
+                        "inertia",
+                        "kg·m²",
+                        scale,
+                        MatrixTerm(W, dM=unit_inertia / scale),
+                    )
+                )
+            elif isinstance(body, FlexibleBody):
+                Mb, Db, Kb = body.matrices()
+                for key, kind, blk in (("M", "mass", Mb), ("D", "damping", Db), ("K", "stiffness", Kb)):
+                    if np.any(blk):
+                        term = MatrixTerm(W, **{f"d{key}": np.asarray(blk)})
+                        out.append(Parameter(f"{body.name}.{key}", element, kind, "-", 1.0, term))
+        for connector, (W, k, d) in zip(connectors, asm.connector_terms()):
+            element = connector.name.split(".")[0]
+            if isinstance(connector, Bushing):
+                for key, matrix in (("K", k), ("D", d)):
+                    kind = "stiffness" if key == "K" else "damping"
+                    for i in np.flatnonzero(np.diag(matrix)):
+                        blk = np.zeros((6, 6))
+                        blk[i, i] = 1.0
+                        out.append(
+                            Parameter(
+                                f"{connector.name}.{key}.{_BUSHING_AXES[i]}",
+                                element,
+                                kind,
+                                _BUSHING_UNITS[key][i],
+                                float(matrix[i, i]),
+                                MatrixTerm(W, **{f"d{key}": blk}),
+                            )
+                        )
+                continue
+            torsion = getattr(connector, "axis", None) is not None
+            one = np.ones((1, 1))
+            for key, kind, value, term, unit in (
+                ("k", "stiffness", float(k[0, 0]), MatrixTerm(W, dK=one), "N·m/rad" if torsion else "N/m"),
+                ("d", "damping", float(d[0, 0]), MatrixTerm(W, dD=one), "N·m·s/rad" if torsion else "N·s/m"),
+            ):
+                if value != 0:
+                    out.append(Parameter(f"{connector.name}.{key}", element, kind, unit, value, term))
+        for joint in joints:
+            if isinstance(joint, Screw):
+                out.append(
+                    Parameter(
+                        f"{joint.name}.lead",
+                        joint.name.split(".")[0],
+                        "screw lead",
+                        "m",
+                        float(joint.lead),
+                        rebuild=lambda lead, j=joint: self._with_joint(replace(j, lead=lead)),
+                        change=("joint", joint),
+                    )
+                )
+        return out
+
+    def with_joints(self, changed: dict) -> Assembly:
+        """The assembly with the joints of ``changed`` (name → joint) replaced, the elements' parts flattened."""
+        assert self.assembly is not None
+        bodies, connectors, joints = self.assembly.parts()
+        return Assembly(
+            [b for b in bodies if not isinstance(b, Frame)],
+            connectors,
+            [changed.get(j.name, j) for j in joints],
+            self.assembly.points,
+            keep=self.assembly.keep,
+        )
+
+    def _with_joint(self, joint) -> tuple[Structure | StateSpace, OrthogonalCut]:
+        return self.system(self.restricted(self.with_joints({joint.name: joint}).linearize())), self.cut
+
+    def _drive_parameters(self, drive: FeedDrive) -> list[Parameter]:
+        element = f"drive.{drive.name}"
+
+        def parameter(name: str, kind: str, unit: str, value: float, modify) -> Parameter:
+            def rebuild(x):
+                return self.system(
+                    drives=tuple(modify(d, x) if d.name == drive.name else d for d in self.drives)
+                ), self.cut
+
+            return Parameter(
+                f"{element}.{name}",
+                element,
+                kind,
+                unit,
+                float(value),
+                rebuild=rebuild,
+                change=("drive", drive.name, modify),
+            )
+
+        out = [
+            parameter(
+                f"motor.{key}",
+                "motor",
+                unit,
+                getattr(drive.motor, key),
+                lambda d, x, key=key: replace(d, motor=replace(d.motor, **{key: x})),
+            )
+            for key, unit in (("R_s", "Ω"), ("L_s", "H"), ("K_E", "V·s/rad"), ("K_T", "N·m/A"))
+        ]
+        for loop, controller in drive.cascade.controllers().items():
+            for key in ("K", "T_i", "T_d"):
+                if controller is None or not hasattr(controller, key):
+                    continue
+
+                def modify(d, x, loop=loop, key=key):
+                    changed = replace(d.cascade.controllers()[loop], **{key: x})
+                    return replace(d, cascade=replace(d.cascade, **{loop: changed}))
+
+                unit = "s" if key != "K" else _GAIN_UNITS[loop]
+                out.append(parameter(f"{loop}.{key}", "drive gain", unit, getattr(controller, key), modify))
+        out.append(parameter("lead_m", "screw lead", "m", drive.lead_m, lambda d, x: replace(d, lead_m=x)))
+        return out
+
+    def _data_parameter(self, path: str) -> Parameter:
+        if self.machine.builder is None:
+            raise ModelError(f"{path}: this machine was not built from model-file data; name an element parameter")
+        value = float(get_path(self.machine.data, path))
+        with_drive = bool(self.drives)
+
+        def rebuild(x):
+            changed = self.machine.with_value(path, x)
+            # The machine's own cut follows the data (a changed C0); a cut given by the caller stays.
+            own = self.cut is self.machine.cut and changed.cut is not None
+            return changed.system(with_drive=with_drive), changed.cut if own else self.cut
+
+        return Parameter(
+            path, path.split(".")[0], "model value", "model-file unit", value, rebuild=rebuild, change=("data",)
+        )
+
+
+#: Units of the proportional gains of the cascade's loops (the paper's Table IV).
+_GAIN_UNITS = {"current": "V/A", "speed": "A·s/rad", "position": "1/s"}
+
+
+def _difference(matrix_of: Callable[[float], np.ndarray], value: float) -> np.ndarray:
+    """``d matrix/dp`` by a central difference — exact for the matrices linear in p it is used on."""
+    h = DIFFERENCE_STEP * value if value != 0 else DIFFERENCE_STEP
+    return (matrix_of(value + h) - matrix_of(value - h)) / (2 * h)

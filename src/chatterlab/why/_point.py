@@ -1,0 +1,185 @@
+"""The chatter points of a system: the lobe minima (eq. 7) and the envelope at a speed (eqs. 7–8).
+
+A *chatter point* is a frequency ω at which the limit width ``b_lim = −1/(2·C0·Re G_y(jω))`` is
+taken: a local minimum of ``Re G_y`` (each mode's lobe minimum; the lowest is b_lim,min), or, at a
+spindle speed n (rev/s), a root of the phase condition of eq. 8,
+
+    Φ(ω) = ω/(2π n) − N − ε(ω)/(2π) = 0,   ε = (2·arg G_y − π) mod 2π,
+
+on lobe N (the lowest such b_lim is the envelope).  At a point the resolvent vectors of the oriented
+state space ``G_y(s) = c (sI − A)⁻¹ b + d`` are kept, ``x = (jωI − A)⁻¹ b`` and
+``u = c (jωI − A)⁻¹``: every first-order change of G_y follows from them,
+``dG_y = u dA x + u db + dc x + dd``, and ``dG_y/dω = −j u x``.
+
+The minima are searched on the frequency grid of :func:`chatterlab.process.oriented_receptance`
+and refined by a bounded minimisation of the exact ``Re G_y`` (one complex solve per evaluation),
+as :func:`chatterlab.process.b_lim_min` does, so the lowest one is its b_lim,min.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+from scipy.optimize import brentq, minimize_scalar
+
+from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.errors import ModelError
+from chatterlab.process import OrthogonalCut, oriented_receptance, phase_shift
+
+__all__ = ["ChatterPoint", "OrientedStateSpace", "chatter_points"]
+
+
+@dataclass(frozen=True, eq=False)
+class OrientedStateSpace:
+    """``G_y(s) = c (sI − A)⁻¹ b + d`` of a system for a cut (force along f in, displacement along n out).
+
+    ``A`` (n_states, n_states), ``b`` and ``c`` (n_states,), ``d`` m/N.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: float
+
+    @classmethod
+    def of(cls, system: Structure | StateSpace, cut: OrthogonalCut, point: str | None) -> OrientedStateSpace:
+        """The oriented form of ``system`` (a Structure or a StateSpace with the cut's channels)."""
+        channels = cut.channels(point)
+        if isinstance(system, Structure):
+            ss = system.to_state_space(inputs=channels, outputs=channels)
+        else:
+            ss = system.select(inputs=channels, outputs=channels)
+        return cls(
+            np.asarray(ss.A),
+            np.asarray(ss.B) @ cut.force,
+            cut.factor * (cut.normal @ np.asarray(ss.C)),
+            float(cut.factor * (cut.normal @ np.asarray(ss.D) @ cut.force)),
+        )
+
+    def __call__(self, omega: float) -> complex:
+        """``G_y(jω)``, m/N, by one complex solve (ω in rad/s)."""
+        x = np.linalg.solve(1j * omega * np.eye(self.A.shape[0]) - self.A, self.b.astype(complex))
+        return complex(self.c @ x + self.d)
+
+
+@dataclass(frozen=True, eq=False)
+class ChatterPoint:
+    """One chatter point: frequency, G_y, the resolvent vectors and, on the envelope, lobe and speed.
+
+    Attributes
+    ----------
+    omega : float
+        Chatter frequency ω, rad/s.
+    gy : complex
+        ``G_y(jω)``, m/N (``Re G_y < 0``).
+    x, u : ndarray, shape (n_states,), complex
+        ``(jωI − A)⁻¹ b`` and ``c (jωI − A)⁻¹``.
+    lobe : int or None
+        Lobe number N on the envelope; None for a lobe minimum.
+    speed_rev_s : float or None
+        Spindle speed n, rev/s, on the envelope; None for a lobe minimum.
+    """
+
+    omega: float
+    gy: complex
+    x: np.ndarray
+    u: np.ndarray
+    lobe: int | None = None
+    speed_rev_s: float | None = None
+
+    @property
+    def freq_hz(self) -> float:
+        return self.omega / (2.0 * math.pi)
+
+    def b_lim(self, c0: float) -> float:
+        """The limit width at this point (eq. 7), m."""
+        return -1.0 / (2.0 * c0 * self.gy.real)
+
+    def dgy_domega(self) -> complex:
+        """``dG_y/dω`` at the point, m/(N·rad/s)."""
+        return complex(-1j * (self.u @ self.x))
+
+    def shift_weight(self) -> complex | None:
+        """How a change dG_y moves ω along the lobe: ``dω = Im(w · dG_y)`` (None at a lobe minimum).
+
+        From ``dΦ = 0`` with ``Φ = ω/(2πn) − N − ε/(2π)`` and ``dε = 2 Im(dG_y/G_y)``:
+        ``dω = Im(dG_y/G_y)/π / (1/(2πn) − Im(G_y'/G_y)/π)``, so ``w = 1/(π·G_y·Φ_ω)``.
+        """
+        if self.speed_rev_s is None:
+            return None
+        phi_omega = 1.0 / (2.0 * math.pi * self.speed_rev_s) - (self.dgy_domega() / self.gy).imag / math.pi
+        return 1.0 / (math.pi * self.gy * phi_omega)
+
+
+def _resolvent(oss: OrientedStateSpace, omega: float, **where) -> ChatterPoint:
+    n = oss.A.shape[0]
+    lu = linalg.lu_factor(1j * omega * np.eye(n) - oss.A, check_finite=False)
+    x = linalg.lu_solve(lu, oss.b.astype(complex), check_finite=False)
+    u = linalg.lu_solve(lu, oss.c.astype(complex), trans=1, check_finite=False)
+    return ChatterPoint(float(omega), complex(oss.c @ x + oss.d), x, u, **where)
+
+
+def _minima(oss: OrientedStateSpace, f: np.ndarray, g: np.ndarray) -> list[float]:
+    """Refined local minima of Re G_y, rad/s (bounded minimisation between the grid neighbours)."""
+    re = g.real
+    valid = (re < 0) & (f > 0)
+    inner = np.flatnonzero(valid[1:-1] & (re[1:-1] <= re[:-2]) & (re[1:-1] < re[2:])) + 1
+    out = []
+    for i in inner:
+        lo, hi = 2 * math.pi * f[i - 1], 2 * math.pi * f[i + 1]
+        res = minimize_scalar(lambda w: oss(w).real, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * hi})
+        out.append(float(res.x))
+    return out
+
+
+def _envelope_roots(oss: OrientedStateSpace, f: np.ndarray, g: np.ndarray, n: float) -> list[tuple[float, int]]:
+    """Every root (ω rad/s, lobe N) of the phase condition at speed n rev/s where Re G_y < 0."""
+    valid = (g.real < 0) & (f > 0)
+    h = f / n - phase_shift(g) / (2 * math.pi)  # = N on lobe N; ε is continuous where Re G_y < 0
+    out = []
+    for i in np.flatnonzero(valid[:-1] & valid[1:]):
+        lo_n, hi_n = sorted((h[i], h[i + 1]))
+        for lobe in range(max(0, math.ceil(lo_n)), math.floor(hi_n) + 1):
+            if lobe == lo_n or lobe == hi_n:
+                continue  # a root exactly at a grid point is found by the neighbouring interval too
+
+            def phase(w, lobe=lobe):
+                return w / (2 * math.pi * n) - lobe - phase_shift(oss(w)) / (2 * math.pi)
+
+            w = brentq(phase, 2 * math.pi * f[i], 2 * math.pi * f[i + 1], xtol=1e-12 * f[i + 1], rtol=1e-14)
+            out.append((float(w), lobe))
+    return out
+
+
+def chatter_points(
+    system: Structure | StateSpace, cut: OrthogonalCut, *, point: str | None, speed_rpm: float | None = None
+) -> list[ChatterPoint]:
+    """The chatter points of ``system``, lowest limit width first (see the module docstring).
+
+    ``speed_rpm=None``: the refined lobe minima (the first is b_lim,min); otherwise the roots of
+    the phase condition at that speed (the first is the envelope there).
+    """
+    frf = oriented_receptance(system, cut, point=point)
+    f, g = frf.freq_hz, frf.values[0, 0]
+    oss = OrientedStateSpace.of(system, cut, point)
+    if speed_rpm is None:
+        points = [_resolvent(oss, w) for w in _minima(oss, f, g)]
+        if not points and (g.real < 0).any():  # the minimum lies on the grid's edge
+            i = int(np.argmin(np.where(g.real < 0, g.real, np.inf)))
+            points = [_resolvent(oss, 2 * math.pi * f[i])]
+    else:
+        n = float(speed_rpm) / 60.0
+        if not n > 0:
+            raise ModelError(f"speed_rpm: expected a spindle speed > 0 rpm, got {speed_rpm!r}")
+        points = [_resolvent(oss, w, lobe=lobe, speed_rev_s=n) for w, lobe in _envelope_roots(oss, f, g, n)]
+    points = [p for p in points if p.gy.real < 0]
+    if not points:
+        raise ModelError(
+            "system: Re G_y >= 0 at every frequency"
+            + ("" if speed_rpm is None else f" on every lobe at {speed_rpm} rpm")
+            + ", so no width of cut chatters and b_lim has no sensitivity"
+        )
+    return sorted(points, key=lambda p: p.gy.real)

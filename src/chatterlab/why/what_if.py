@@ -1,0 +1,229 @@
+"""What if: the limit width after a change of one or more parameters, to first order and exactly.
+
+First order: ``b ≈ b₀ + Σ ∂b/∂p_i · Δp_i`` from :func:`chatterlab.why.sensitivities`.  Exact: the
+machine with all the changes made, evaluated again (b_lim,min, or the envelope at the speed): the
+model-data values rebuild the machine (``Machine.with_value``), screw leads re-linearise the
+assembly, drive constants re-couple the drives, and the linear parameters add their exact
+``Δp · Nᵀ dZ N`` to the matrices (:mod:`chatterlab.why._parameters`).  Where the two disagree the
+change is beyond first order — often because the limiting mode switched (compare the frequencies).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from chatterlab.dynamics import Structure
+from chatterlab.errors import ModelError
+from chatterlab.machine import Machine
+from chatterlab.paths import set_path
+from chatterlab.process import OrthogonalCut
+from chatterlab.why._parameters import ModelContext, Parameter
+from chatterlab.why._point import chatter_points
+from chatterlab.why.sensitivity import Sensitivities, sensitivities
+
+__all__ = ["Change", "WhatIf", "what_if"]
+
+
+@dataclass(frozen=True)
+class Change:
+    """One changed parameter and its first-order share of the change of b_lim.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name (as :class:`~chatterlab.why.ParameterSensitivity`) or model-data path.
+    unit : str
+        Unit of the values.
+    before, after : float
+        Old and new value, in ``unit``.
+    first_order_m : float
+        ``∂b/∂p · (after − before)``, m.
+    """
+
+    name: str
+    unit: str
+    before: float
+    after: float
+    first_order_m: float
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "unit": self.unit,
+            "before": self.before,
+            "after": self.after,
+            "first_order_m": self.first_order_m,
+        }
+
+
+@dataclass(frozen=True)
+class WhatIf:
+    """Predicted limit width after the changes: first order and exact, side by side.
+
+    Parameters
+    ----------
+    changes : tuple of Change
+        The changed parameters.
+    b_lim_before_m : float
+        The limit width before, m.
+    b_lim_first_order_m : float
+        ``b₀ + Σ ∂b/∂p Δp``, m.
+    b_lim_exact_m : float
+        The limit width of the changed machine, m.
+    chatter_freq_hz_before, chatter_freq_hz_after : float
+        Chatter frequency before and after, Hz (a jump: the limiting mode switched).
+    speed_rpm : float or None
+        Spindle speed of the envelope compared, rpm (None: b_lim,min).
+    """
+
+    changes: tuple[Change, ...]
+    b_lim_before_m: float
+    b_lim_first_order_m: float
+    b_lim_exact_m: float
+    chatter_freq_hz_before: float
+    chatter_freq_hz_after: float
+    speed_rpm: float | None = None
+
+    def table(self) -> str:
+        """The changes and the two predictions, as text."""
+        lines = [f"{'changed':<34s} {'before':>12s} {'after':>12s} {'unit':<10s} {'first order':>12s}"]
+        for c in self.changes:
+            lines.append(
+                f"{c.name:<34.34s} {c.before:12.5g} {c.after:12.5g} {c.unit:<10s} {1e3 * c.first_order_m:+9.4f} mm"
+            )
+        b0, b1, b2 = (1e3 * b for b in (self.b_lim_before_m, self.b_lim_first_order_m, self.b_lim_exact_m))
+        what = "b_lim,min" if self.speed_rpm is None else f"b_lim at {self.speed_rpm:g} rpm"
+        lines.append(
+            f"{what}: {b0:.4g} mm -> first order {b1:.4g} mm ({100 * (b1 / b0 - 1):+.2f} %), "
+            f"exact {b2:.4g} mm ({100 * (b2 / b0 - 1):+.2f} %)"
+        )
+        lines.append(f"chatter frequency: {self.chatter_freq_hz_before:.5g} Hz -> {self.chatter_freq_hz_after:.5g} Hz")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        return {
+            "changes": [c.to_dict() for c in self.changes],
+            "b_lim_before_m": self.b_lim_before_m,
+            "b_lim_first_order_m": self.b_lim_first_order_m,
+            "b_lim_exact_m": self.b_lim_exact_m,
+            "chatter_freq_hz_before": self.chatter_freq_hz_before,
+            "chatter_freq_hz_after": self.chatter_freq_hz_after,
+            "speed_rpm": self.speed_rpm,
+        }
+
+
+def _changed_system(context: ModelContext, chosen: list[tuple[Parameter, float]], *, with_drive: bool):
+    """The system and cut with every change made (module docstring)."""
+    data = [(p, x) for p, x in chosen if p.change[:1] == ("data",)]
+    if data:
+        machine = context.machine.with_value(data[0][0].name, data[0][1]) if len(data) == 1 else None
+        if machine is None:
+            builder = context.machine.builder
+            assert builder is not None  # ModelContext refused data paths otherwise
+            m0 = context.machine
+            machine = builder(set_path(m0.data, {p.name: x for p, x in data}), source=m0.source, base_dir=m0.base_dir)
+        own = context.cut is context.machine.cut and machine.cut is not None
+        context = ModelContext(machine, machine.cut if own else context.cut, with_drive=with_drive)
+    joints = {p.change[1].name: replace(p.change[1], lead=x) for p, x in chosen if p.change[:1] == ("joint",)}
+    drives = list(context.drives)
+    for p, x in chosen:
+        if p.change[:1] == ("drive",):
+            _, name, modify = p.change
+            drives = [modify(d, x) if d.name == name else d for d in drives]
+    if joints or drives != list(context.drives):
+        assembly = context.with_joints(joints) if joints else None
+        context = ModelContext(
+            context.machine, context.cut, with_drive=with_drive, drives=tuple(drives), assembly=assembly
+        )
+    structure: Structure = context.structure
+    by_name = {p.name: p for p in context.parameters()} if any(p.term is not None for p, _ in chosen) else {}
+    for p, x in chosen:
+        if p.term is not None:
+            # The same parameter of the (possibly re-linearised) context: its term, at its own value.
+            q = by_name[p.name]
+            assert q.term is not None
+            changed = context.with_linear(q.term, x - q.value)
+            structure = Structure(
+                structure.M + changed.M - context.structure.M,
+                structure.D + changed.D - context.structure.D,
+                structure.K + changed.K - context.structure.K,
+                structure.dofs,
+                dict(structure.points),
+            )
+    cut = context.cut
+    for p, x in chosen:
+        if p.is_c0:
+            cut = replace(cut, c0=x)
+    return context.system(structure), cut, context.point
+
+
+def what_if(
+    machine: Machine,
+    changes: Mapping[str, float],
+    *,
+    cut: OrthogonalCut | None = None,
+    speed_rpm: float | None = None,
+    with_drive: bool = True,
+    sensitivity: Sensitivities | None = None,
+) -> WhatIf:
+    """b_lim after ``changes``, first order from the sensitivities and exact by re-evaluation.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (as :func:`chatterlab.why.sensitivities`).
+    changes : mapping of str to float
+        New values by parameter name (``"U_support.k"``, ``"drive.U.speed.K"``, ``"cut.c0"``, …)
+        or model-data path (``"tool_holder.mass.value"``), in the parameter's unit (SI; a model-data
+        value in its file's unit).
+    cut : OrthogonalCut, optional
+        The cut (default the machine's own).
+    speed_rpm : float, optional
+        Compare the envelope at this speed, rpm (default: b_lim,min).
+    with_drive : bool
+        Couple the machine's feed drives.
+    sensitivity : Sensitivities, optional
+        Sensitivities computed before for the same machine, cut and speed (saves their cost).
+    """
+    if not changes:
+        raise ModelError("changes: expected at least one NAME = VALUE")
+    cut = machine.cut if cut is None else cut
+    if not isinstance(cut, OrthogonalCut):
+        raise ModelError("cut: the machine has no [cut]; give cut=OrthogonalCut(...)")
+    context = ModelContext(machine, cut, with_drive=with_drive)
+    known = {p.name: p for p in context.parameters()}
+    paths = [name for name in changes if name not in known]
+    if paths and machine.builder is None:
+        raise ModelError(f"changes: unknown parameter {paths[0]!r}; the parameters are the names sensitivities() lists")
+    chosen: list[tuple[Parameter, float]] = []
+    for name, value in changes.items():
+        x = float(value)
+        if not np.isfinite(x):
+            raise ModelError(f"changes[{name!r}]: expected a finite number, got {value!r}")
+        try:
+            chosen.append((known[name] if name in known else context.parameters([name])[-1], x))
+        except (KeyError, IndexError, TypeError):
+            raise ModelError(
+                f"changes: {name!r} is neither a parameter of sensitivities() nor a value of the model data"
+            ) from None
+    if sensitivity is None:
+        sensitivity = sensitivities(machine, cut=cut, speed_rpm=speed_rpm, with_drive=with_drive, paths=paths)
+    rows = []
+    for p, x in chosen:
+        d_b = sensitivity.get(p.name).d_b_dp
+        rows.append(Change(p.name, p.unit, p.value, x, d_b * (x - p.value)))
+    system, new_cut, point = _changed_system(context, chosen, with_drive=with_drive)
+    after = chatter_points(system, new_cut, point=point, speed_rpm=speed_rpm)[0]
+    b0 = sensitivity.b_lim_m
+    return WhatIf(
+        tuple(rows),
+        b0,
+        b0 + sum(r.first_order_m for r in rows),
+        after.b_lim(new_cut.c0),
+        sensitivity.chatter_freq_hz,
+        after.freq_hz,
+        speed_rpm,
+    )
