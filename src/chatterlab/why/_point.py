@@ -131,8 +131,34 @@ def _minima(oss: OrientedStateSpace, f: np.ndarray, g: np.ndarray) -> list[float
     for i in inner:
         lo, hi = 2 * math.pi * f[i - 1], 2 * math.pi * f[i + 1]
         res = minimize_scalar(lambda w: oss(w).real, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * hi})
-        out.append(float(res.x))
+        out.append(_polish(oss, float(res.x), lo, hi))
     return out
+
+
+def _polish(oss: OrientedStateSpace, omega: float, lo: float, hi: float) -> float:
+    """Newton steps on ``d Re G_y/dω = 0`` from a bracketed minimum, rad/s.
+
+    A minimiser of Re G_y alone stops at a relative ω error of about √ε_machine, and the
+    fixed-frequency derivatives change on the scale ζω of the peak, a 1e-5 error in the
+    sensitivities of a lightly damped mode: the root of the slope is found to rounding instead.
+    ``G' = −j u x``, ``G'' = −2 u R x`` with ``R = (jωI − A)⁻¹``.
+    """
+    n = oss.A.shape[0]
+    for _ in range(3):
+        lu = linalg.lu_factor(1j * omega * np.eye(n) - oss.A, check_finite=False)
+        x = linalg.lu_solve(lu, oss.b.astype(complex), check_finite=False)
+        u = linalg.lu_solve(lu, oss.c.astype(complex), trans=1, check_finite=False)
+        slope = (-1j * (u @ x)).real
+        curvature = (-2.0 * (u @ linalg.lu_solve(lu, x, check_finite=False))).real
+        if not curvature > 0:
+            break
+        step = slope / curvature
+        if not lo <= omega - step <= hi:
+            break
+        omega -= step
+        if abs(step) <= 1e-15 * omega:
+            break
+    return omega
 
 
 def _envelope_roots(oss: OrientedStateSpace, f: np.ndarray, g: np.ndarray, n: float) -> list[tuple[float, int]]:

@@ -301,15 +301,16 @@ def sensitivities(
 
     Examples
     --------
-    An SDOF tool of 500 Hz, ζ = 3 %, k = 2·10⁷ N/m: b_lim,min = 2kζ(1 + ζ)/C0, so ∂ln b/∂ln k = 1.
+    An SDOF tool of 500 Hz, ζ = 3 %, k = 2·10⁷ N/m: b_lim,min = 2kζ(1 + ζ)/C0 with ζ = c/(2√(km)), so at
+    fixed m and k the damper c has ∂ln b/∂ln c = 1 + ζ/(1 + ζ) = 1.0291.
 
     >>> from chatterlab.dynamics import Structure
     >>> from chatterlab.machine import Machine
     >>> from chatterlab.process import OrthogonalCut
     >>> s = Structure.from_modal([500.0], [0.03], k=[2e7])
     >>> result = sensitivities(Machine(s, OrthogonalCut.single(2e9)))
-    >>> print(f"{result.get('mode1.k').d_ln_b_d_ln_p:.4f}")
-    1.0000
+    >>> print(f"{result.get('mode1.c').d_ln_b_d_ln_p:.4f}")
+    1.0291
     """
     cut = machine.cut if cut is None else cut
     if not isinstance(cut, OrthogonalCut):
