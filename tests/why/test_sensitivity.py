@@ -133,7 +133,7 @@ def test_mode_switch_is_reported_with_the_competing_limits():
     # The competing mode's own sensitivity is its own lobe minimum's (b2 ∝ k2 to first order there).
     assert r.competing[0].get("mode2.k").d_ln_b_d_ln_p > 0.3 > abs(r.get("mode2.k").d_ln_b_d_ln_p)
     assert not sensitivities(tuned, switch_tolerance=0.001).switching
-    assert "may switch" in r.table()
+    assert "may switch" in r.format()
     assert r.to_dict()["competing"][0]["chatter_freq_hz"] == r.competing[0].chatter_freq_hz
 
 

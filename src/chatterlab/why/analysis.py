@@ -10,6 +10,8 @@ structure without elements, absent for a bare state space (it has no mass or sti
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from chatterlab.dynamics import StateSpace, Structure
@@ -20,6 +22,7 @@ from chatterlab.process import OrthogonalCut
 from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, energy_split
 from chatterlab.why.limiting_mode import _Decomposition, analyse
 from chatterlab.why.result import WhyResult
+from chatterlab.why.sensitivity import sensitivities
 
 __all__ = ["why"]
 
@@ -95,6 +98,7 @@ def why(
     point: str | None = None,
     with_drive: bool = True,
     vibration: Vibration = "mode",
+    sensitivity: bool = True,
 ) -> WhyResult:
     """Which mode and which elements limit the cut: at b_lim,min, or on the envelope at ``speed_rpm``.
 
@@ -114,6 +118,9 @@ def why(
     vibration : {"mode", "forced"}
         The vibration whose energies are split: the limiting mode's shape, or the forced response
         to the cut at the chatter frequency (:mod:`chatterlab.why.energy`).
+    sensitivity : bool
+        Add the exact sensitivities of the limit to every element parameter
+        (:func:`chatterlab.why.sensitivities`; not for a bare state space).
 
     Returns
     -------
@@ -157,4 +164,11 @@ def why(
     energy, note = _energy(
         system, structure, dec, rows, limiting.index, 2 * np.pi * limiting.chatter_freq_hz, vibration, assembly
     )
-    return WhyResult(source, point, cut.c0, described, limiting, energy, note)
+    sens = None
+    if sensitivity and structure is not None:
+        if isinstance(model, Machine):
+            machine = model if model.point == point else replace(model, point=point)
+        else:
+            machine = Machine(structure, cut, point, assembly=assembly)
+        sens = sensitivities(machine, cut=cut, speed_rpm=speed_rpm, with_drive=with_drive)
+    return WhyResult(source, point, cut.c0, described, limiting, energy, note, sens)

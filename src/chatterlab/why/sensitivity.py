@@ -176,20 +176,23 @@ class Sensitivities:
         rows = [ElementSensitivity(e, k, len(v), float(np.sum(v))) for (e, k), v in sums.items()]
         return tuple(sorted(rows, key=lambda r: -abs(r.d_ln_b_d_ln_p)))
 
-    def table(self, n: int = 10) -> str:
-        """The limit, a mode-switch warning, the top ``n`` parameters and elements, as text.
+    def format(self, top: int = 10) -> str:
+        """The limit, a mode-switch warning, the top ``top`` parameters and elements, as text.
 
         Parameters
         ----------
-        n : int
+        top : int
             Rows of each ranking.
         """
+        n = top
         where = "b_lim,min" if self.speed_rpm is None else f"b_lim at {self.speed_rpm:g} rpm (lobe {self.lobe})"
-        lines = [f"{where} = {1e3 * self.b_lim_m:.4g} mm at {self.chatter_freq_hz:.5g} Hz"]
+        lines = [f"sensitivities of {where} = {1e3 * self.b_lim_m:.4g} mm at {self.chatter_freq_hz:.5g} Hz:"]
         for c in self.competing:
+            top3 = ", ".join(f"{p.name} {p.d_ln_b_d_ln_p:+.3f}" for p in c.parameters[:3])
             lines.append(
                 f"  limiting mode may switch: {c.chatter_freq_hz:.5g} Hz has b_lim {1e3 * c.b_lim_m:.4g} mm "
-                f"(within {100 * self.switch_tolerance:g} %)"
+                f"({100 * (c.b_lim_m / self.b_lim_m - 1):+.2g} %, within {100 * self.switch_tolerance:g} %); "
+                f"its own dln b/dln p: {top3}"
             )
         lines.append(f"{'parameter':<34s} {'value':>12s} {'unit':<10s} {'dln b/dln p':>12s}  {'db/dp':>11s}")
         for p in self.parameters[:n]:
