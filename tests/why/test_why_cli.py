@@ -31,8 +31,10 @@ def test_an_assembly_file_writes_json_and_figures(two_mass_file, two_mass_parame
     assert rc == 0, capsys.readouterr().err
     data = json.loads(out.read_text())
     assert set(data) == {"model", "limiting", "energy", "energy_by_group", "energy_note", "sensitivity"}
-    assert data["sensitivity"] is None
     limiting = data["limiting"]
+    sens = data["sensitivity"]  # the exact sensitivities (tests/why/test_sensitivity*.py check the numbers)
+    assert_allclose(sens["b_lim_m"], limiting["b_lim_m"], rtol=1e-9)
+    assert {p["name"] for p in sens["parameters"]} >= {"head.mass", "k1.k", "k2.k", "cut.c0"}
     assert {"chatter_freq_hz", "b_lim_m", "re_gy_m_per_n", "limiting_mode", "modes", "dominant"} <= set(limiting)
     assert_allclose(sum(limiting["modes"]["share"]) + limiting["feedthrough_m_per_n"] / limiting["re_gy_m_per_n"], 1.0)
     m1, m2, k1, k2, _ = two_mass_parameters
@@ -42,7 +44,7 @@ def test_an_assembly_file_writes_json_and_figures(two_mass_file, two_mass_parame
     assert set(entries) == {"base", "head", "k1", "k2"}
     assert_allclose(sum(e["strain_share"] for e in entries.values()), 1.0, rtol=1e-12)
     assert "tool" in limiting["dominant"][0]["point_shapes"]
-    assert sorted(p.name for p in figures.iterdir()) == ["energy.png", "mode_shape.png"]
+    assert sorted(p.name for p in figures.iterdir()) == ["energy.png", "mode_shape.png", "sensitivity.png"]
     assert all(p.stat().st_size > 1000 for p in figures.iterdir())
 
 
