@@ -245,10 +245,18 @@ class ModelContext:
             W = np.eye(r)[cols]
             element = body.name.split(".")[0]
             if isinstance(body, RigidBody):
-                unit_mass = _difference(lambda m, b=body: replace(b, mass=m).matrices()[0], body.mass)
+                rigid: RigidBody = body
+
+                def with_mass(m: float, b: RigidBody = rigid) -> np.ndarray:
+                    return replace(b, mass=m).matrices()[0]
+
+                def with_inertia(x: float, b: RigidBody = rigid) -> np.ndarray:
+                    return replace(b, inertia=b.inertia * x).matrices()[0]
+
+                unit_mass = _difference(with_mass, body.mass)
                 # The inertia tensor scaled as a whole; its parameter value is the mean principal moment.
                 scale = float(np.trace(body.inertia) / 3.0)
-                unit_inertia = _difference(lambda x, b=body: replace(b, inertia=b.inertia * x).matrices()[0], 1.0)
+                unit_inertia = _difference(with_inertia, 1.0)
                 out.append(
                     Parameter(f"{body.name}.mass", element, "mass", "kg", body.mass, MatrixTerm(W, dM=unit_mass))
                 )
@@ -297,6 +305,11 @@ class ModelContext:
                     out.append(Parameter(f"{connector.name}.{key}", element, kind, unit, value, term))
         for joint in joints:
             if isinstance(joint, Screw):
+                assert joint.lead is not None  # Screw.__post_init__ requires it
+
+                def rebuild(lead: float, j: Screw = joint):
+                    return self._with_joint(replace(j, lead=lead))
+
                 out.append(
                     Parameter(
                         f"{joint.name}.lead",
@@ -304,7 +317,7 @@ class ModelContext:
                         "screw lead",
                         "m",
                         float(joint.lead),
-                        rebuild=lambda lead, j=joint: self._with_joint(replace(j, lead=lead)),
+                        rebuild=rebuild,
                         change=("joint", joint),
                     )
                 )

@@ -56,7 +56,7 @@ class ParameterSensitivity:
     unit : str
         Unit of the value (``"-"`` for a scale factor of a matrix, 1 as built).
     value : float
-        The parameter's value, in ``unit``.
+        The parameter's value, in ``unit`` (SI, e.g. N/m, kg, s; dimensionless for a scale factor).
     d_b_dp : float
         ∂b_lim/∂p, m per unit of the parameter.
     d_ln_b_d_ln_p : float

@@ -37,8 +37,10 @@ class Change:
         Parameter name (as :class:`~chatterlab.why.ParameterSensitivity`) or model-data path.
     unit : str
         Unit of the values.
-    before, after : float
-        Old and new value, in ``unit``.
+    before : float
+        Old value, in ``unit`` (SI, e.g. N/m, kg, s).
+    after : float
+        New value, in ``unit`` (SI, e.g. N/m, kg, s).
     first_order_m : float
         ``∂b/∂p · (after − before)``, m.
     """
@@ -125,8 +127,8 @@ def _changed_system(context: ModelContext, chosen: list[tuple[Parameter, float]]
             assert builder is not None  # ModelContext refused data paths otherwise
             m0 = context.machine
             machine = builder(set_path(m0.data, {p.name: x for p, x in data}), source=m0.source, base_dir=m0.base_dir)
-        own = context.cut is context.machine.cut and machine.cut is not None
-        context = ModelContext(machine, machine.cut if own else context.cut, with_drive=with_drive)
+        new_cut = machine.cut if context.cut is context.machine.cut and machine.cut is not None else context.cut
+        context = ModelContext(machine, new_cut, with_drive=with_drive)
     joints = {p.change[1].name: replace(p.change[1], lead=x) for p, x in chosen if p.change[:1] == ("joint",)}
     drives = list(context.drives)
     for p, x in chosen:
@@ -209,7 +211,8 @@ def what_if(
             raise ModelError(
                 f"changes: {name!r} is neither a parameter of sensitivities() nor a value of the model data"
             ) from None
-    if sensitivity is None:
+    listed = set() if sensitivity is None else {p.name for p in sensitivity.parameters}
+    if sensitivity is None or not listed.issuperset(changes):
         sensitivity = sensitivities(machine, cut=cut, speed_rpm=speed_rpm, with_drive=with_drive, paths=paths)
     rows = []
     for p, x in chosen:
