@@ -120,6 +120,30 @@ class PaperResults:
     swept_sine_direct: Mapping[str, np.ndarray]
     exact_check: Mapping[str, Mapping[str, object]]
     model: CrossSlide = field(repr=False)
+    _exact_sensitivities: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def exact_sensitivities(self, paths: tuple[str, ...]) -> Mapping[str, Mapping[str, tuple[float, float]]]:
+        """Exact sensitivities of b_lim,min (drives coupled) to the model-data values ``paths``.
+
+        Per path and operation ``(∂ln b/∂ln p, ∂ln b/∂p)`` (the second per unit of the value, SI) at
+        the limiting lobe minimum, by :func:`chatterlab.why.sensitivities`; computed once per tuple.
+
+        Parameters
+        ----------
+        paths : tuple of str
+            Paths of values in the model data (``Machine.with_value``), e.g. ``"tool_holder.mass.value"``.
+        """
+        if paths not in self._exact_sensitivities:
+            from chatterlab.why import sensitivities
+
+            out: dict[str, dict[str, tuple[float, float]]] = {path: {} for path in paths}
+            for op in OPERATIONS:
+                result = sensitivities(self.model, cut=self.model.cuts[op], paths=paths)
+                for path in paths:
+                    p = result.get(path)
+                    out[path][op] = (p.d_ln_b_d_ln_p, p.d_b_dp / result.b_lim_m)
+            self._exact_sensitivities[paths] = out
+        return self._exact_sensitivities[paths]
 
     def b_lim_min_m(self, operation: str, *, with_drive: bool = True) -> float:
         """The minimum limit width b_lim,min of an operation, m.

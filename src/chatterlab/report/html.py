@@ -87,7 +87,7 @@ def _near_bound(p: Mapping) -> str:
     return ""
 
 
-def _calibration_html(data: Mapping, summary: Mapping) -> str:
+def _calibration_html(data: Mapping, summary: Mapping, exact_sensitivities=None) -> str:
     cal = data.get("calibration")
     if not cal:
         return "<p>The model file holds no [calibration] record.</p>"
@@ -135,14 +135,32 @@ def _calibration_html(data: Mapping, summary: Mapping) -> str:
         def unit(kind: str) -> str:
             return "∂ln b/∂ln p" if kind == "relative" else "Δln b per +10 mm"
 
-        top = [row for row in sens if max(abs(row["grooving"]), abs(row["turning"])) >= 0.1]
+        top = [row for row in sens if max(abs(row["grooving"]), abs(row["turning"])) >= 0.1][:8]
+        exact = exact_sensitivities(tuple(row["path"] for row in top)) if exact_sensitivities else {}
+
+        def shown(row, op: str) -> str:
+            # The exact derivative (chatterlab.why) where the stored ×/÷1.1 difference agrees with it;
+            # where not, the difference spans a switch of the limiting mode and is kept, marked.
+            if row["path"] not in exact:
+                return f"{row[op]:+.2f}"
+            log_p, per_unit = exact[row["path"]][op]
+            e = log_p if row["kind"] == "relative" else 0.01 * per_unit
+            return f"{e:+.2f}" if abs(e - row[op]) <= max(0.05, 0.1 * abs(row[op])) else f"{row[op]:+.2f}†"
+
         parts.append(
             "<h3>The assumptions that matter most</h3><p>"
             + "; ".join(
-                f"<code>{_esc(row['path'])}</code> ({row['grooving']:+.2f} grooving, {row['turning']:+.2f} turning)"
-                for row in top[:8]
+                f"<code>{_esc(row['path'])}</code> ({shown(row, 'grooving')} grooving, {shown(row, 'turning')} turning)"
+                for row in top
             )
             + ".</p>"
+            + (
+                "<p>Exact derivatives at the limiting lobe minimum (<code>chatterlab.why</code>); † the stored "
+                "central difference (×/÷ 1.1), where it differs from the exact value: the change hands "
+                "b<sub>lim,min</sub> to another mode.</p>"
+                if exact
+                else ""
+            )
         )
         srows = [[row["path"], unit(row["kind"]), f"{row['grooving']:+.2f}", f"{row['turning']:+.2f}"] for row in sens]
         parts.append(
@@ -281,7 +299,7 @@ def render_report(results: PaperResults, pngs: Mapping[str, bytes]) -> str:
     rows = [[f"{l:.0f}", _mm(b)] for l, b in zip(results.stroke_mm["W"], results.stroke_b_lim_m["W"])]
     out.append(_table(["W nut distance [mm]", "turning b_lim,min [mm]"], rows))
     out.append("<h2>Calibration</h2>")
-    out.append(_calibration_html(model.data, s))
+    out.append(_calibration_html(model.data, s, results.exact_sensitivities))
     out.append("<h2>Model summary</h2>")
     counts = ", ".join(f"{k}: {n}" for k, n in s["body_counts"].items())
     out.append(

@@ -36,7 +36,7 @@ from chatterlab.paths import get_path
 from chatterlab.process import OrthogonalCut
 from chatterlab.why._point import ChatterPoint, OrientedStateSpace
 
-__all__ = ["MatrixTerm", "Parameter", "ModelContext"]
+__all__ = ["MatrixTerm", "Parameter", "ModelContext", "same_cut"]
 
 #: Relative step of the central differences of the matrices.
 DIFFERENCE_STEP = 1e-5
@@ -389,9 +389,7 @@ class ModelContext:
 
         def rebuild(x):
             changed = self.machine.with_value(path, x)
-            # The machine's own cut follows the data (a changed C0); a cut given by the caller stays.
-            own = self.cut is self.machine.cut and changed.cut is not None
-            return changed.system(with_drive=with_drive), changed.cut if own else self.cut
+            return changed.system(with_drive=with_drive), same_cut(self.machine, changed, self.cut)
 
         return Parameter(
             path, path.split(".")[0], "model value", "model-file unit", value, rebuild=rebuild, change=("data",)
@@ -400,6 +398,17 @@ class ModelContext:
 
 #: Units of the proportional gains of the cascade's loops (the paper's Table IV).
 _GAIN_UNITS = {"current": "V/A", "speed": "A·s/rad", "position": "1/s"}
+
+
+def same_cut(before: Machine, after: Machine, cut: OrthogonalCut) -> OrthogonalCut:
+    """The cut of the rebuilt machine ``after`` that ``cut`` was of ``before`` (so a changed C0 follows):
+    its own cut, or the same one of its ``cuts`` (the cross slide's grooving and turning); else ``cut``."""
+    if cut is before.cut and after.cut is not None:
+        return after.cut
+    for name, own in getattr(before, "cuts", {}).items():
+        if own is cut and name in getattr(after, "cuts", {}):
+            return after.cuts[name]  # type: ignore[attr-defined]
+    return cut
 
 
 def _difference(matrix_of: Callable[[float], np.ndarray], value: float) -> np.ndarray:

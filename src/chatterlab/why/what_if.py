@@ -20,7 +20,7 @@ from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.paths import set_path
 from chatterlab.process import OrthogonalCut
-from chatterlab.why._parameters import ModelContext, Parameter
+from chatterlab.why._parameters import ModelContext, Parameter, same_cut
 from chatterlab.why._point import chatter_points
 from chatterlab.why.sensitivity import Sensitivities, sensitivities
 
@@ -127,8 +127,7 @@ def _changed_system(context: ModelContext, chosen: list[tuple[Parameter, float]]
             assert builder is not None  # ModelContext refused data paths otherwise
             m0 = context.machine
             machine = builder(set_path(m0.data, {p.name: x for p, x in data}), source=m0.source, base_dir=m0.base_dir)
-        new_cut = machine.cut if context.cut is context.machine.cut and machine.cut is not None else context.cut
-        context = ModelContext(machine, new_cut, with_drive=with_drive)
+        context = ModelContext(machine, same_cut(context.machine, machine, context.cut), with_drive=with_drive)
     joints = {p.change[1].name: replace(p.change[1], lead=x) for p, x in chosen if p.change[:1] == ("joint",)}
     drives = list(context.drives)
     for p, x in chosen:
