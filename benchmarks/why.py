@@ -1,7 +1,7 @@
 """Benchmark: exact sensitivities of the cross slide's b_lim,min against finite differences of ``lobes`` (issue 14).
 
 The exact path (``why.sensitivities``: one eigen-solution for the grid, a few solves per lobe
-minimum, one product per parameter, two matrix builds per rebuilt parameter) for *every* element
+minimum, one product per parameter, two couplings per drive constant; best of 3) for *every* element
 parameter of the built-in cross slide, with its feed drives coupled, against central differences
 of ``process.lobes`` in the same run.  Two ``lobes`` runs per parameter over hundreds of parameters
 would take many minutes, so the differences are run for ``--fd`` model-data values and their time
@@ -22,7 +22,7 @@ import argparse
 import time
 
 import numpy as np
-from _bench import single_blas_thread
+from _bench import best_of, single_blas_thread
 
 from chatterlab.models import cross_slide
 from chatterlab.process import lobes
@@ -47,9 +47,7 @@ def main() -> None:
     machine = cross_slide()
 
     sensitivities(machine)  # warm-up: imports, caches
-    t0 = time.perf_counter()
-    exact = sensitivities(machine)
-    t_exact = time.perf_counter() - t0
+    t_exact, exact = best_of(lambda: sensitivities(machine), 3)
     n = len(exact.parameters)
     print(
         f"exact: {n} element parameters in {t_exact:.3f} s (b_lim,min {1e3 * exact.b_lim_m:.4f} mm at "

@@ -16,7 +16,7 @@ from chatterlab.io import model_from_dict
 from chatterlab.machine import Machine
 from chatterlab.paths import get_path, set_path
 from chatterlab.process import OrthogonalCut, b_lim_min, lobes
-from chatterlab.why import sensitivities
+from chatterlab.why import sensitivities, what_if
 
 STEP = 1e-4
 C0 = 2e9
@@ -144,6 +144,25 @@ def test_bad_arguments_are_refused(sdof):
         sensitivities(sdof).get("mode9.k")
     with pytest.raises(ModelError, match="no \\[cut\\]"):
         sensitivities(Machine(sdof.structure))
+    undamped = Machine(Structure.from_modal([500.0], [0.0], k=[2e7]), OrthogonalCut.single(C0))
+    with pytest.raises(ModelError, match="not stable without cutting"):
+        sensitivities(undamped)
+    with pytest.raises(ModelError, match="unknown parameter 'mode1.q'"):
+        what_if(sdof, {"mode1.q": 1.0})
+    with pytest.raises(ModelError, match="expected a finite number"):
+        what_if(sdof, {"mode1.k": float("nan")})
+
+
+def test_what_if_matches_the_closed_form(sdof):
+    # k 2e7 → 2.2e7 at fixed m and c: exact b = 2kζ'(1+ζ')/C0 with ζ' = c/(2√(k'm)); first order b₀ + ∂b/∂k Δk.
+    w = what_if(sdof, {"mode1.k": 2.2e7})
+    m, c = float(sdof.structure.M[0, 0]), float(sdof.structure.D[0, 0])
+    z = c / (2 * np.sqrt(2.2e7 * m))
+    assert_allclose(w.b_lim_exact_m, 2 * 2.2e7 * z * (1 + z) / C0, rtol=1e-9)
+    d_b = sensitivities(sdof).get("mode1.k").d_b_dp
+    assert_allclose(w.b_lim_first_order_m, w.b_lim_before_m + d_b * 2e6, rtol=1e-12)
+    assert abs(w.b_lim_first_order_m / w.b_lim_exact_m - 1) < 2e-3  # 10 % change: second order small
+    assert "first order" in w.table() and w.to_dict()["changes"][0]["after"] == 2.2e7
 
 
 # ----------------------------------------------------------------------------- a small assembly

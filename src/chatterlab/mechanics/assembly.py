@@ -460,12 +460,29 @@ class Assembly:
         ``Wᵀ k W`` to K and ``Wᵀ d W`` to D (``W`` of shape (n_rows, r))."""
         return tuple(connector.terms(self._attach) for connector in self._all_connectors)
 
-    def basis(self) -> tuple[np.ndarray, tuple[str, ...]]:
+    def basis(self, equations: Equations | None = None) -> tuple[np.ndarray, tuple[str, ...]]:
         """The null-space basis ``N`` (r × i) of the joints, ``q = N q_r``, and the DOF labels of ``q_r``,
-        as :meth:`linearize` uses them."""
+        as :meth:`linearize` uses them (``N`` has an identity row for each of those coordinates).
+
+        Parameters
+        ----------
+        equations : Equations, optional
+            :meth:`equations` of this assembly, if at hand.
+        """
+        eq = self.equations() if equations is None else equations
         with small_blas(len(self._labels)):
-            elim = eliminate(self.equations().J, self._dependency_preference())
+            elim = eliminate(eq.J, self._dependency_preference())
         return elim.N, tuple(self._labels[k] for k in elim.independent)
+
+    def joint_rows(self, joint: Joint) -> tuple[np.ndarray, tuple[str, ...]]:
+        """The constraint rows (m, r) and labels of ``joint`` in this assembly's coordinates (eq. 13).
+
+        Parameters
+        ----------
+        joint : Joint
+            A joint between bodies of the assembly (e.g. one of :meth:`parts` with a changed lead).
+        """
+        return joint.rows(self._attach)
 
     def _dependency_preference(self) -> list[int]:
         """Coordinates in the order they should be eliminated: second bodies of joints first."""

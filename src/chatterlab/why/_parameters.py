@@ -79,12 +79,15 @@ class Parameter:
     term: MatrixTerm | None = None  # linear parameters
     rebuild: Callable[[float], tuple[Structure | StateSpace, OrthogonalCut]] | None = None
     is_c0: bool = False
+    constraint: Screw | None = None  # a screw lead: analytic through the constraint rows
     #: How :func:`chatterlab.why.what_if` changes it: ("joint", joint), ("drive", name, modify(drive, x)), ("data",)
     change: tuple = ()
 
     @property
     def method(self) -> str:
-        return "exact (C0)" if self.is_c0 else "analytic" if self.term is not None else "matrix difference"
+        if self.is_c0:
+            return "exact (C0)"
+        return "analytic" if self.term is not None or self.constraint is not None else "matrix difference"
 
 
 class ModelContext:
@@ -119,13 +122,20 @@ class ModelContext:
         if assembly is not None:  # a changed assembly (e.g. a screw lead): its own linearisation
             self.structure = self.restricted(assembly.linearize())
             self.assembly = assembly
+        self.equations = None
         if self.assembly is not None:
-            N, labels = self.assembly.basis()
+            self.equations = self.assembly.equations()
+            N, labels = self.assembly.basis(self.equations)
+            self.N_full = np.asarray(N)
+            coordinates = {c: k for k, c in enumerate(self.assembly.coordinates)}
+            kept = {coordinates[label] for label in labels}
+            self.dependent = np.array([k for k in range(len(coordinates)) if k not in kept], dtype=int)
             index = {label: k for k, label in enumerate(labels)}
             missing = [d for d in structure.dofs if d not in index]
             if missing:
                 raise ModelError(f"machine: DOFs {missing[:3]} of its structure are not DOFs of its assembly")
-            self.N = np.asarray(N)[:, [index[d] for d in structure.dofs]]
+            self.columns = [index[d] for d in self.structure.dofs]
+            self.N = np.asarray(N)[:, self.columns]
         else:
             self.N = np.eye(structure.n_dof)
 
@@ -140,19 +150,47 @@ class ModelContext:
 
     # ------------------------------------------------------------------ derivatives of G_y
     def displacements(self, point: ChatterPoint) -> tuple[np.ndarray, np.ndarray]:
-        """Right and left displacement fields in the unreduced q: ``dG_y = −q_lᵀ dZ q`` for a structural dZ.
+        """Right and left displacement fields in the reduced DOFs: ``dG_y = −q_lᵀ dZ_r q`` for a structural dZ_r.
 
         With state ``[q, q', …]`` the acceleration rows of A and b are ``M⁻¹(…)``, and at the resolvent
         they sum to ``−ω² q``, so ``u dA x + u db = −(M⁻¹ u_acc)ᵀ dZ q`` for any change of M, D, K.
+        The unreduced fields are ``N q`` and ``N q_l``.
         """
         n = self.structure.n_dof
-        q = point.x[:n]
-        ql = np.linalg.solve(self.structure.M, point.u[n : 2 * n])
-        return self.N @ q, self.N @ ql
+        return point.x[:n], np.linalg.solve(self.structure.M, point.u[n : 2 * n])
 
     def dgy_linear(self, term: MatrixTerm, omega: float, q: np.ndarray, ql: np.ndarray) -> complex:
         """``∂G_y/∂p`` at fixed ω of a linear parameter (see :meth:`displacements`), m/N per unit p."""
         return complex(-((term.W @ ql) @ term.dz(omega) @ (term.W @ q)))
+
+    def dgy_constraint(self, joint: Screw, omega: float, q_r: np.ndarray, ql_r: np.ndarray) -> complex:
+        """``∂G_y/∂lead`` of a screw joint at fixed ω, m/N per m, without re-linearising.
+
+        The lead enters only the joint's rows of J (linearly).  The basis keeps its kept coordinates,
+        so ``J dN = −dJ N`` with zero rows of ``dN`` there, and G_y = lᵀN H Nᵀr (H the reduced
+        compliance, drives acting on kept coordinates) gives
+        ``dG = (l − Z q_l)ᵀ dN q_r + (dN q_l,r)ᵀ (r − Z q)`` with the unreduced ``Z = K + jωD − ω²M``,
+        ``r = Pᵀf`` and ``l = factor·Pᵀn`` — the constraint reactions working on the change of the
+        admissible motions.
+        """
+        assert self.assembly is not None and self.equations is not None
+        eq = self.equations
+        h = DIFFERENCE_STEP * abs(float(joint.lead))  # the rows are linear in the lead: exact
+        plus, labels = self.assembly.joint_rows(replace(joint, lead=float(joint.lead) + h))
+        minus, _ = self.assembly.joint_rows(replace(joint, lead=float(joint.lead) - h))
+        rows = [eq.constraints.index(label) for label in labels]
+        dJ_N = np.zeros((eq.J.shape[0], self.N_full.shape[1]))
+        dJ_N[rows] = ((plus - minus) / (2 * h)) @ self.N_full
+        dN = np.zeros_like(self.N_full)
+        dN[self.dependent] = np.linalg.lstsq(eq.J[:, self.dependent], -dJ_N, rcond=None)[0]
+        dN = dN[:, self.columns]
+        q, ql = self.N @ q_r, self.N @ ql_r
+        directions = eq.point_directions[self.point]
+        P = eq.points[self.point][[directions.index(d) for d in self.cut.directions]]
+        r_vec = P.T @ self.cut.force
+        l_vec = self.cut.factor * (P.T @ self.cut.normal)
+        Z = eq.K + 1j * omega * eq.D - omega**2 * eq.M
+        return complex((l_vec - Z @ ql) @ (dN @ q_r) + (dN @ ql_r) @ (r_vec - Z @ q))
 
     def matrix_difference(self, parameter: Parameter, base: OrientedStateSpace) -> OrientedStateSpace:
         """``d(A, b, c, d)/dp`` of the oriented state space by central differences of the matrices."""
@@ -319,6 +357,7 @@ class ModelContext:
                         float(joint.lead),
                         rebuild=rebuild,
                         change=("joint", joint),
+                        constraint=joint,
                     )
                 )
         return out

@@ -11,9 +11,9 @@ state space ``G_y(s) = c (sI − A)⁻¹ b + d`` are kept, ``x = (jωI − A)⁻
 ``u = c (jωI − A)⁻¹``: every first-order change of G_y follows from them,
 ``dG_y = u dA x + u db + dc x + dd``, and ``dG_y/dω = −j u x``.
 
-The minima are searched on the frequency grid of :func:`chatterlab.process.oriented_receptance`
-and refined by a bounded minimisation of the exact ``Re G_y`` (one complex solve per evaluation),
-as :func:`chatterlab.process.b_lim_min` does, so the lowest one is its b_lim,min.
+The minima are located on a grid around the modes G_y sees (:func:`_grid`, from the poles and
+residues of one eigen-solution) and refined to rounding by Newton steps on ``d Re G_y/dω = 0``
+(direct solves), so the lowest one is :func:`chatterlab.process.b_lim_min`'s b_lim,min.
 """
 
 from __future__ import annotations
@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import brentq
 
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
-from chatterlab.process import OrthogonalCut, oriented_receptance, phase_shift
+from chatterlab.process import OrthogonalCut, phase_shift
 
 __all__ = ["ChatterPoint", "OrientedStateSpace", "chatter_points"]
 
@@ -122,43 +122,73 @@ def _resolvent(oss: OrientedStateSpace, omega: float, **where) -> ChatterPoint:
     return ChatterPoint(float(omega), complex(oss.c @ x + oss.d), x, u, **where)
 
 
+def _grid(oss: OrientedStateSpace) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies (Hz) around every mode G_y sees and G_y there, from one eigen-solution of A.
+
+    The grid only *locates* the chatter points (each is then refined by direct solves), so it is
+    sparser than :func:`chatterlab.process.frequency_grid`: 500 base points to 2.5 × the highest
+    mode, and per mode 33 points over ±4 and 81 over ±40 half-power bandwidths ``2ζ f_n``.
+    """
+    lam, V = linalg.eig(oss.A, check_finite=False)
+    if np.max(lam.real) >= 0.0:
+        raise ModelError(
+            f"system: not stable without cutting (largest real part of its roots {np.max(lam.real):.4g} 1/s "
+            ">= 0); the limit width of eq. 7 does not apply"
+        )
+    residues = (oss.c @ V) * np.linalg.solve(V, oss.b.astype(complex))
+    seen = (lam.imag > 0) & (np.abs(residues) > 1e-12 * np.max(np.abs(residues)))
+    if not seen.any():
+        raise ModelError("system: G_y sees no oscillating mode, so no width of cut chatters")
+    fn = np.abs(lam[seen]) / (2 * math.pi)
+    bandwidth = np.maximum(-2.0 * lam[seen].real / np.abs(lam[seen]), 1e-5) * fn
+    top = 2.5 * float(np.max(fn))
+    parts = [np.linspace(top / 500, top, 500)]
+    parts += [fn[:, None] + bandwidth[:, None] * np.linspace(-4.0, 4.0, 33)[None, :]]
+    parts += [fn[:, None] + bandwidth[:, None] * np.linspace(-40.0, 40.0, 81)[None, :]]
+    f = np.unique(np.concatenate([p.ravel() for p in parts]))
+    f = f[(f > 0) & (f <= top)]
+    s = 2j * math.pi * f
+    g = np.empty(f.size, dtype=complex)
+    for start in range(0, f.size, 512):  # bounds the (chunk, n_states) temporary
+        g[start : start + 512] = (residues / (s[start : start + 512, None] - lam)).sum(axis=1)
+    return f, g + oss.d
+
+
+def _derivatives(oss: OrientedStateSpace, omega: float) -> tuple[float, float]:
+    """``d Re G_y/dω`` and ``d² Re G_y/dω²`` at ω: ``G' = −j u x``, ``G'' = 2 u R x``, ``R = (jωI − A)⁻¹``."""
+    n = oss.A.shape[0]
+    lu = linalg.lu_factor(1j * omega * np.eye(n) - oss.A, check_finite=False)
+    x = linalg.lu_solve(lu, oss.b.astype(complex), check_finite=False)
+    u = linalg.lu_solve(lu, oss.c.astype(complex), trans=1, check_finite=False)
+    return float((-1j * (u @ x)).real), float((-2.0 * (u @ linalg.lu_solve(lu, x, check_finite=False))).real)
+
+
 def _minima(oss: OrientedStateSpace, f: np.ndarray, g: np.ndarray) -> list[float]:
-    """Refined local minima of Re G_y, rad/s (bounded minimisation between the grid neighbours)."""
+    """Refined local minima of Re G_y, rad/s: the roots of ``d Re G_y/dω`` between the grid neighbours.
+
+    A safeguarded Newton iteration (bisection where a step leaves the bracket), to rounding: a
+    minimiser of Re G_y alone stops at a relative ω error of about √ε, and the fixed-frequency
+    derivatives change on the scale ζω of the peak — a 1e-5 error in the sensitivities of a
+    lightly damped mode.
+    """
     re = g.real
     valid = (re < 0) & (f > 0)
     inner = np.flatnonzero(valid[1:-1] & (re[1:-1] <= re[:-2]) & (re[1:-1] < re[2:])) + 1
     out = []
     for i in inner:
         lo, hi = 2 * math.pi * f[i - 1], 2 * math.pi * f[i + 1]
-        res = minimize_scalar(lambda w: oss(w).real, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * hi})
-        out.append(_polish(oss, float(res.x), lo, hi))
+        if not (_derivatives(oss, lo)[0] < 0 < _derivatives(oss, hi)[0]):
+            continue  # no stationary point inside (a minimum at a pole of the grid's resolution)
+        omega = 2 * math.pi * f[i]
+        for _ in range(60):
+            slope, curvature = _derivatives(oss, omega)
+            lo, hi = (omega, hi) if slope < 0 else (lo, omega)
+            step = slope / curvature if curvature > 0 else math.inf
+            omega = omega - step if lo < omega - step < hi else 0.5 * (lo + hi)
+            if abs(step) <= 1e-14 * omega or hi - lo <= 1e-14 * hi:
+                break
+        out.append(omega)
     return out
-
-
-def _polish(oss: OrientedStateSpace, omega: float, lo: float, hi: float) -> float:
-    """Newton steps on ``d Re G_y/dω = 0`` from a bracketed minimum, rad/s.
-
-    A minimiser of Re G_y alone stops at a relative ω error of about √ε_machine, and the
-    fixed-frequency derivatives change on the scale ζω of the peak, a 1e-5 error in the
-    sensitivities of a lightly damped mode: the root of the slope is found to rounding instead.
-    ``G' = −j u x``, ``G'' = −2 u R x`` with ``R = (jωI − A)⁻¹``.
-    """
-    n = oss.A.shape[0]
-    for _ in range(3):
-        lu = linalg.lu_factor(1j * omega * np.eye(n) - oss.A, check_finite=False)
-        x = linalg.lu_solve(lu, oss.b.astype(complex), check_finite=False)
-        u = linalg.lu_solve(lu, oss.c.astype(complex), trans=1, check_finite=False)
-        slope = (-1j * (u @ x)).real
-        curvature = (-2.0 * (u @ linalg.lu_solve(lu, x, check_finite=False))).real
-        if not curvature > 0:
-            break
-        step = slope / curvature
-        if not lo <= omega - step <= hi:
-            break
-        omega -= step
-        if abs(step) <= 1e-15 * omega:
-            break
-    return omega
 
 
 def _envelope_roots(oss: OrientedStateSpace, f: np.ndarray, g: np.ndarray, n: float) -> list[tuple[float, int]]:
@@ -188,9 +218,8 @@ def chatter_points(
     ``speed_rpm=None``: the refined lobe minima (the first is b_lim,min); otherwise the roots of
     the phase condition at that speed (the first is the envelope there).
     """
-    frf = oriented_receptance(system, cut, point=point)
-    f, g = frf.freq_hz, frf.values[0, 0]
     oss = OrientedStateSpace.of(system, cut, point)
+    f, g = _grid(oss)
     if speed_rpm is None:
         points = [_resolvent(oss, w) for w in _minima(oss, f, g)]
         if not points and (g.real < 0).any():  # the minimum lies on the grid's edge

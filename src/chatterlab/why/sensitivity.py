@@ -251,7 +251,8 @@ def _at_point(
     c0 = context.cut.c0
     b = point.b_lim(c0)
     re = point.gy.real
-    q, ql = context.displacements(point)
+    q_r, ql_r = context.displacements(point)
+    q, ql = context.N @ q_r, context.N @ ql_r
     shift = point.shift_weight()
     slope = point.dgy_domega().real
     rows = []
@@ -261,6 +262,8 @@ def _at_point(
         else:
             if p.term is not None:
                 dg = context.dgy_linear(p.term, point.omega, q, ql)
+            elif p.constraint is not None:
+                dg = context.dgy_constraint(p.constraint, point.omega, q_r, ql_r)
             else:
                 dg = context.dgy_rebuilt(differences[p.name], point)
             d_re = dg.real if shift is None else dg.real + slope * (shift * dg).imag
@@ -325,7 +328,11 @@ def sensitivities(
     points = chatter_points(system, cut, point=context.point, speed_rpm=speed_rpm)
     parameters = context.parameters(paths)
     base = context.oriented(system)
-    differences = {p.name: context.matrix_difference(p, base) for p in parameters if p.rebuild is not None}
+    differences = {
+        p.name: context.matrix_difference(p, base)
+        for p in parameters
+        if p.rebuild is not None and p.term is None and p.constraint is None
+    }
     results = [_at_point(context, parameters, differences, points[0], speed_rpm, switch_tolerance)]
     b0 = results[0].b_lim_m
     for point in points[1:]:
