@@ -173,11 +173,12 @@ class ModelContext:
         ``r = Pᵀf`` and ``l = factor·Pᵀn`` — the constraint reactions working on the change of the
         admissible motions.
         """
-        assert self.assembly is not None and self.equations is not None
+        assert self.assembly is not None and self.equations is not None and joint.lead is not None
         eq = self.equations
-        h = DIFFERENCE_STEP * abs(float(joint.lead))  # the rows are linear in the lead: exact
-        plus, labels = self.assembly.joint_rows(replace(joint, lead=float(joint.lead) + h))
-        minus, _ = self.assembly.joint_rows(replace(joint, lead=float(joint.lead) - h))
+        lead = float(joint.lead)
+        h = DIFFERENCE_STEP * abs(lead)  # the rows are linear in the lead: exact
+        plus, labels = self.assembly.joint_rows(replace(joint, lead=lead + h))
+        minus, _ = self.assembly.joint_rows(replace(joint, lead=lead - h))
         rows = [eq.constraints.index(label) for label in labels]
         dJ_N = np.zeros((eq.J.shape[0], self.N_full.shape[1]))
         dJ_N[rows] = ((plus - minus) / (2 * h)) @ self.N_full
