@@ -14,7 +14,8 @@ a mode with a share above 1/2 sets the limit, a negative share stabilises.
 The chatter frequency ω_c is that of the lowest limit (``Re G_y`` at its most negative, b_lim,min)
 or, at a chosen spindle speed, that of the lobe forming the envelope there (eq. 8), solved exactly
 on that lobe.  Each mode's shape is its right eigenvector, scaled so that the tool moves by 1 (per
-unit) along the chip-thickness normal n: ``c v_k / factor = 1``.
+unit) along the chip-thickness normal n: ``c v_k / factor = 1`` (a mode the tool does not see along n
+keeps LAPACK's unit-norm scaling; it contributes nothing to G_y).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from scipy import linalg, optimize
 
 from chatterlab import _repr
 from chatterlab._threads import small_blas
-from chatterlab.dynamics import StateSpace, Structure, modes
+from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process import OrthogonalCut, lobes, oriented_receptance, phase_shift
 
@@ -340,12 +341,9 @@ def analyse(
     dec = _decompose(system, cut, point)
     if speed_rpm is None:
         grid = oriented_receptance(system, cut, point=point)  # refuses a system unstable without cutting
-        omega, lobe, at = _minimum(dec, grid.freq_hz, grid.values[0, 0]), None, "minimum"
-    else:
-        if modes(system).max_real_part >= 0:
-            oriented_receptance(system, cut, point=point)  # the one message for an unstable system
+        omega, lobe = _minimum(dec, grid.freq_hz, grid.values[0, 0]), None
+    else:  # lobes() refuses a system unstable without cutting with the same message
         omega, lobe = _envelope_at(system, dec, cut, point, speed_rpm)
-        at = "speed"
     gy = dec.direct(omega)
     coordinates, rows = _state_rows(system, structure)
     shapes = dec.vectors if rows is None else dec.vectors[rows]
@@ -358,7 +356,7 @@ def analyse(
         array.setflags(write=False)
     lam = dec.poles
     result = LimitingMode(
-        at=at,
+        at="minimum" if speed_rpm is None else "speed",
         speed_rpm=None if speed_rpm is None else float(speed_rpm),
         lobe=lobe,
         b_lim_m=-1.0 / (2.0 * cut.c0 * gy.real) if gy.real < 0 else math.inf,
