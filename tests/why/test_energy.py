@@ -125,6 +125,6 @@ def test_the_result_is_json_and_draws_its_figures(two_mass, tmp_path):
     text = json.dumps(result.to_dict(), allow_nan=False)
     assert json.loads(text)["energy_by_group"]["entries"][2]["name"] == "k1"
     written = result.plot(tmp_path / "figures")
-    assert [p.name for p in written] == ["mode_shape.png", "energy.png"]
+    assert [p.name for p in written] == ["mode_shape.png", "energy.png", "sensitivity.png"]
     assert all(p.stat().st_size > 1000 for p in written)
     assert "\n" not in repr(result) and "array(" not in repr(result)
