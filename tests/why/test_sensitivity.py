@@ -50,6 +50,17 @@ def test_sdof_element_parameters_match_the_closed_form(sdof):
     assert not r.switching
 
 
+def test_tornado_shows_the_top_parameters(sdof):
+    import matplotlib.pyplot as plt
+
+    r = sensitivities(sdof)
+    ax = r.plot(n=3)
+    assert len(ax.patches) == 3
+    assert [t.get_text() for t in ax.get_yticklabels()] == [p.name for p in r.parameters[:3]][::-1]
+    assert_allclose([bar.get_width() for bar in ax.patches][::-1], [p.d_ln_b_d_ln_p for p in r.parameters[:3]])
+    plt.close(ax.figure)
+
+
 def test_modal_file_values_give_d_ln_b_d_ln_k_one():
     # In the model file's own parameters (f, ζ, k held in turn) b = 2kζ(1+ζ)/C0: ∂ln b/∂ln k = 1 exactly,
     # ∂ln b/∂ln ζ = 1 + ζ/(1+ζ), ∂ln b/∂ln f = 0.

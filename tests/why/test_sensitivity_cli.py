@@ -3,6 +3,7 @@ central differences of ``b_lim_min`` on each mode's band, and the what-if table 
 
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,12 +14,13 @@ from chatterlab.process import b_lim_min
 from chatterlab.why import sensitivities, what_if
 
 STEP = 1e-4
-PATHS = ("tool_holder.bolt_stiffness.value", "ball_screw.U.lead.value")
+PATHS = ("tool_holder.bolt_stiffness.value", "ball_screw.U.lead.value")  # differenced with b_lim_min
+MATERIAL = ("material.E.value", "material.rho.value")
 
 
 @pytest.fixture(scope="module")
 def cross_slide_sensitivities(cross_slide_machine):
-    return sensitivities(cross_slide_machine, paths=PATHS)
+    return sensitivities(cross_slide_machine, paths=PATHS + MATERIAL)
 
 
 def test_cross_slide_branches_match_central_differences(cross_slide_machine, cross_slide_sensitivities):
@@ -43,6 +45,17 @@ def test_cross_slide_branches_match_central_differences(cross_slide_machine, cro
         r.get("ball_screw.U.lead.value").d_ln_b_d_ln_p,
         rtol=1e-5,
     )
+
+
+def test_element_sums_are_the_material_sensitivities(cross_slide_machine, cross_slide_sensitivities):
+    # The FE bodies' K ∝ E and M ∝ ρ; their modal damping D = Mφ·2ζω·(Mφ)ᵀ goes as √E and √ρ (ω² ∝ E/ρ,
+    # mass-normalised φ ∝ 1/√ρ).  So the analytic element sums must equal the rebuilt model-data values.
+    r = cross_slide_sensitivities
+    fe = [body["name"] for body in cross_slide_machine.data["fe_bodies"]]
+    total = {key: sum(r.get(f"{name}.{key}").d_ln_b_d_ln_p for name in fe) for key in "MDK"}
+    assert_allclose(total["K"] + 0.5 * total["D"], r.get("material.E.value").d_ln_b_d_ln_p, rtol=1e-6)
+    assert_allclose(total["M"] + 0.5 * total["D"], r.get("material.rho.value").d_ln_b_d_ln_p, rtol=1e-6)
+    assert r.get("U_slide.K").method == "analytic" and r.get("material.E.value").method == "matrix difference"
 
 
 def test_what_if_table_and_json(cross_slide_machine, cross_slide_sensitivities, capsys, tmp_path):
@@ -71,17 +84,20 @@ def test_what_if_first_order_is_exact_to_second_order_on_a_smooth_limit(cross_sl
     assert_allclose(w.b_lim_first_order_m, w.b_lim_exact_m, rtol=20 * 1e-6)
 
 
+SDOF_FILE = str(Path(__file__).parents[2] / "examples" / "sdof_model.toml")
+
+
 @pytest.mark.parametrize(
     ("flag", "message"),
     [
-        ("tool_holder.mass", "--what-if: expected NAME=VALUE"),
-        ("tool_holder.mass=heavy", "--what-if tool_holder.mass: expected a number"),
-        ("tool_holder.mass=5mm", "--what-if tool_holder.mass: expected a value in kg, got the unit 'mm'"),
+        ("mode1.m", "--what-if: expected NAME=VALUE"),
+        ("mode1.m=heavy", "--what-if mode1.m: expected a number"),
+        ("mode1.m=5mm", "--what-if mode1.m: expected a value in kg, got the unit 'mm'"),
         ("no_such.k=5", "parameter path 'no_such.k': the model has no key 'no_such'"),
     ],
 )
 def test_bad_what_if_exits_2(flag, message, capsys):
-    assert main(["why", "--model", "cross_slide", "--what-if", flag]) == 2
+    assert main(["why", "--model", SDOF_FILE, "--what-if", flag]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert re.search(message, err), err
