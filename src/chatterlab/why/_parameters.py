@@ -168,7 +168,8 @@ class ModelContext:
 
         The lead enters only the joint's rows of J (linearly).  The basis keeps its kept coordinates,
         so ``J dN = −dJ N`` with zero rows of ``dN`` there, and G_y = lᵀN H Nᵀr (H the reduced
-        compliance, drives acting on kept coordinates) gives
+        compliance; drives acting on and reading kept coordinates — a rotor with its encoder, not a
+        linear scale, for which the lead is rebuilt instead) gives
         ``dG = (l − Z q_l)ᵀ dN q_r + (dN q_l,r)ᵀ (r − Z q)`` with the unreduced ``Z = K + jωD − ω²M``,
         ``r = Pᵀf`` and ``l = factor·Pᵀn`` — the constraint reactions working on the change of the
         admissible motions.
@@ -358,7 +359,8 @@ class ModelContext:
                         float(joint.lead),
                         rebuild=rebuild,
                         change=("joint", joint),
-                        constraint=joint,
+                        # A linear scale reads a point whose map P N changes with the lead: rebuild then.
+                        constraint=None if any(d.position_channel for d in self.drives) else joint,
                     )
                 )
         return out
