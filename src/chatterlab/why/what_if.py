@@ -4,8 +4,12 @@ First order: ``b ≈ b₀ + Σ ∂b/∂p_i · Δp_i`` from :func:`chatterlab.why
 machine with all the changes made, evaluated again (b_lim,min, or the envelope at the speed): the
 model-data values rebuild the machine (``Machine.with_value``), screw leads re-linearise the
 assembly, drive constants re-couple the drives, and the linear parameters add their exact
-``Δp · Nᵀ dZ N`` to the matrices (:mod:`chatterlab.why._parameters`).  Where the two disagree the
-change is beyond first order — often because the limiting mode switched (compare the frequencies).
+``Δp · Nᵀ dZ N`` to the matrices (:mod:`chatterlab.why._parameters`).  Model-data values are
+changed first (the machine is rebuilt), then the element parameters are set to their new values on
+it; the first order adds each parameter's own share, so mixing a model-data value with an element
+parameter it drives (a modal ``k`` and the DOF's ``c``) counts that dependence once per name.  Where
+the two predictions disagree the change is beyond first order — often because the limiting mode
+switched (compare the frequencies).
 """
 
 from __future__ import annotations
