@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from chatterlab.dynamics import Structure
+from chatterlab.dynamics import Point, Structure
 from chatterlab.errors import ModelError
 from chatterlab.io import model_from_dict
 from chatterlab.machine import Machine
@@ -251,3 +251,20 @@ def test_assembly_matches_central_differences_of_rebuilt_models():
     for name, path in ASSEMBLY_PATHS.items():
         assert_allclose(by_path.get(path).d_ln_b_d_ln_p, r.get(name).d_ln_b_d_ln_p, rtol=1e-5, atol=1e-7)
     assert {e.element for e in r.by_element()} >= {"head", "base", "mount", "clamp_x", "cut"}
+
+
+def test_matrices_model_scales_obey_the_exact_identities():
+    # A non-diagonal M, D, K: the parameters are their scale factors.  Scaling all three by s scales
+    # G_y by 1/s, so b_lim ∝ s: the three ∂ln b/∂ln p sum to 1.  Scaling K and D as (s², s) with M held
+    # is the same structure in a time unit 1/s: G_y(ω) → G_y(ω/s)/s², b_lim,min ∝ s², so 2·K + D = 2.
+    M = np.array([[3.0, 0.4], [0.4, 1.2]])
+    K = 1e7 * np.array([[5.0, -2.0], [-2.0, 3.0]])
+    D = 2e-5 * K + 0.5 * M
+    tool = Point("tool", ("a", "b"), np.eye(2))
+    s = Structure.from_matrices(M, D, K, dofs=("qa", "qb"), points={"tool": tool})
+    cut = OrthogonalCut(C0, np.array([1.0, 0.0]), np.array([0.6, 0.8]), ("a", "b"))
+    r = sensitivities(Machine(s, cut, point="tool"))
+    m, d, k = (r.get(f"structure.{key}").d_ln_b_d_ln_p for key in "MDK")
+    assert_allclose(m + d + k, 1.0, rtol=1e-9)
+    assert_allclose(2 * k + d, 2.0, rtol=1e-9)
+    assert r.get("structure.K").unit == "-" and r.get("structure.K").value == 1.0
