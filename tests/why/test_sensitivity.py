@@ -251,6 +251,11 @@ def test_assembly_matches_central_differences_of_rebuilt_models():
     for name, path in ASSEMBLY_PATHS.items():
         assert_allclose(by_path.get(path).d_ln_b_d_ln_p, r.get(name).d_ln_b_d_ln_p, rtol=1e-5, atol=1e-7)
     assert {e.element for e in r.by_element()} >= {"head", "base", "mount", "clamp_x", "cut"}
+    # The assembly itself (with the cut) gives the same numbers.
+    direct = sensitivities(machine.assembly, cut=machine.cut)
+    assert_allclose(direct.get("clamp_x.k").d_ln_b_d_ln_p, r.get("clamp_x.k").d_ln_b_d_ln_p, rtol=1e-12)
+    with pytest.raises(ModelError, match="expected a Machine, Assembly or Structure, got str"):
+        sensitivities("model.toml")
 
 
 def test_matrices_model_scales_obey_the_exact_identities():

@@ -31,8 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chatterlab.dynamics import Structure
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
+from chatterlab.mechanics import Assembly
 from chatterlab.process import OrthogonalCut
 from chatterlab.why._parameters import ModelContext, Parameter
 from chatterlab.why._point import ChatterPoint, chatter_points
@@ -277,8 +279,19 @@ def _at_point(
     return Sensitivities(b, point.freq_hz, speed_rpm, point.lobe, tuple(rows), switch_tolerance=tolerance)
 
 
+def as_machine(model, cut: OrthogonalCut | None) -> Machine:
+    """``model`` as a :class:`~chatterlab.machine.Machine`: itself, or an Assembly / Structure with ``cut``."""
+    if isinstance(model, Machine):
+        return model
+    if isinstance(model, Assembly):
+        return Machine(model.linearize(), cut, assembly=model)
+    if isinstance(model, Structure):
+        return Machine(model, cut)
+    raise ModelError(f"machine: expected a Machine, Assembly or Structure, got {type(model).__name__}")
+
+
 def sensitivities(
-    machine: Machine,
+    machine: Machine | Assembly | Structure,
     *,
     cut: OrthogonalCut | None = None,
     speed_rpm: float | None = None,
@@ -290,9 +303,9 @@ def sensitivities(
 
     Parameters
     ----------
-    machine : Machine
-        A model file's machine (:func:`chatterlab.io.load_model`), the built-in cross slide, or
-        ``Machine(structure, cut)`` put together by hand.
+    machine : Machine, Assembly or Structure
+        A model file's machine (:func:`chatterlab.io.load_model`), the built-in cross slide, or an
+        assembly or structure with ``cut=`` (tool point ``"tool"``).
     cut : OrthogonalCut, optional
         The cut (default the machine's own), C0 in N/m².
     speed_rpm : float, optional
@@ -318,6 +331,7 @@ def sensitivities(
     >>> print(f"{result.get('mode1.c').d_ln_b_d_ln_p:.4f}")
     1.0291
     """
+    machine = as_machine(machine, cut)
     cut = machine.cut if cut is None else cut
     if not isinstance(cut, OrthogonalCut):
         raise ModelError("cut: the machine has no [cut]; give cut=OrthogonalCut(...)")

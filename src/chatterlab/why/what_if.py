@@ -22,11 +22,12 @@ import numpy as np
 from chatterlab.dynamics import Structure
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
+from chatterlab.mechanics import Assembly
 from chatterlab.paths import set_path
 from chatterlab.process import OrthogonalCut
 from chatterlab.why._parameters import ModelContext, Parameter, same_cut
 from chatterlab.why._point import chatter_points
-from chatterlab.why.sensitivity import Sensitivities, sensitivities
+from chatterlab.why.sensitivity import Sensitivities, as_machine, sensitivities
 
 __all__ = ["Change", "WhatIf", "what_if"]
 
@@ -166,7 +167,7 @@ def _changed_system(context: ModelContext, chosen: list[tuple[Parameter, float]]
 
 
 def what_if(
-    machine: Machine,
+    machine: Machine | Assembly | Structure,
     changes: Mapping[str, float],
     *,
     cut: OrthogonalCut | None = None,
@@ -178,7 +179,7 @@ def what_if(
 
     Parameters
     ----------
-    machine : Machine
+    machine : Machine, Assembly or Structure
         The machine (as :func:`chatterlab.why.sensitivities`).
     changes : mapping of str to float
         New values by parameter name (``"U_support.k"``, ``"drive.U.speed.K"``, ``"cut.c0"``, …)
@@ -195,6 +196,7 @@ def what_if(
     """
     if not changes:
         raise ModelError("changes: expected at least one NAME = VALUE")
+    machine = as_machine(machine, cut)
     cut = machine.cut if cut is None else cut
     if not isinstance(cut, OrthogonalCut):
         raise ModelError("cut: the machine has no [cut]; give cut=OrthogonalCut(...)")
