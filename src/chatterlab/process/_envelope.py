@@ -34,8 +34,10 @@ __all__ = ["LobeCurves", "Envelope", "envelope", "crossings"]
 class LobeCurves:
     """Lobes N = ``numbers`` as polylines over shared frequency points.
 
-    numbers : (n_lobes,) lobe numbers; speed_rpm : (n_lobes, n_points); b_lim_m, freq_hz :
-    (n_points,); joined : (n_points − 1,) bool, points t and t+1 are neighbours on the frequency grid.
+    numbers : (n_lobes,) lobe numbers; speed_rpm : (n_lobes, n_points); freq_hz : (n_points,);
+    b_lim_m : (n_points,), shared by the lobes (turning, ZOA), or (n_lobes, n_points), one row per
+    lobe (the multi-frequency method, whose depth depends on the speed); joined : (n_points − 1,)
+    or (n_lobes, n_points − 1) bool, points t and t+1 are neighbours on the frequency grid.
     """
 
     numbers: np.ndarray
@@ -43,6 +45,14 @@ class LobeCurves:
     b_lim_m: np.ndarray
     freq_hz: np.ndarray
     joined: np.ndarray
+
+    def b_row(self, row: int) -> np.ndarray:
+        """The limit of lobe row ``row`` at every point, m, shape (n_points,)."""
+        return self.b_lim_m if self.b_lim_m.ndim == 1 else self.b_lim_m[row]
+
+    def joined_row(self, row: int) -> np.ndarray:
+        """Which neighbouring points lobe row ``row`` joins, shape (n_points − 1,)."""
+        return self.joined if self.joined.ndim == 1 else self.joined[row]
 
 
 @dataclass(frozen=True)
@@ -99,9 +109,9 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     seg_of = np.zeros(n, dtype=int)
     first_of = np.zeros(n, dtype=int)
     last_of = np.zeros(n, dtype=int)
-    b = curves.b_lim_m
-    seg = np.flatnonzero(curves.joined)
     for row in range(curves.numbers.size):
+        b = curves.b_row(row)
+        seg = np.flatnonzero(curves.joined_row(row))
         speed = curves.speed_rpm[row]
         # Grid points at or above each lobe point (one search per point, shared by its segments).
         at_or_above = np.searchsorted(grid, speed, side="left")
@@ -145,13 +155,13 @@ def _piece_window(curves: LobeCurves, piece: tuple[int, int, int], lo: float, hi
     a, z = (lo, hi) if key is None else (-hi, -lo)
     i0 = max(bisect.bisect_right(speed, a, first, last + 1, key=key) - 1, first)
     i1 = min(bisect.bisect_left(speed, z, first, last + 1, key=key) + 1, last + 1)
-    s, b = speed[i0:i1], curves.b_lim_m[i0:i1]
+    s, b = speed[i0:i1], curves.b_row(row)[i0:i1]
     return (s, b) if key is None else (s[::-1], b[::-1])
 
 
 def crossings(curves: LobeCurves, grid: np.ndarray, env: Envelope) -> np.ndarray:
     """Speeds where the piece forming the envelope hands over to the next, between grid points."""
-    piece_key = np.where(env.row >= 0, env.row * curves.b_lim_m.size + env.piece_first, -1)
+    piece_key = np.where(env.row >= 0, env.row * curves.freq_hz.size + env.piece_first, -1)
     handover = np.flatnonzero((piece_key[:-1] != piece_key[1:]) & (env.row[:-1] >= 0) & (env.row[1:] >= 0))
     out = []
     for i in handover:
