@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.paths import set_path
-from chatterlab.process import OrthogonalCut
+from chatterlab.process import MillingCut, OrthogonalCut
 
 __all__ = ["BUILT_IN_FORMAT_PROVIDERS", "Builder", "Machine", "format_builder", "formats", "register_format"]
 
@@ -49,8 +49,8 @@ class Machine:
     ----------
     structure : Structure
         The linear(ised) mechanical system (M, D, K and points).
-    cut : OrthogonalCut or None
-        The cut; its directions are directions of the tool point.
+    cut : OrthogonalCut, MillingCut or None
+        The cut (turning, or milling with its tool); its directions are directions of the tool point.
     point : str
         Name of the tool point (default ``"tool"``); FRF channels ``"tool.<direction>"``.
     drives : tuple
@@ -70,7 +70,7 @@ class Machine:
     """
 
     structure: Structure
-    cut: OrthogonalCut | None = None
+    cut: OrthogonalCut | MillingCut | None = None
     point: str = "tool"
     drives: tuple = ()
     assembly: object | None = None
@@ -92,7 +92,12 @@ class Machine:
         object.__setattr__(self, "drives", tuple(self.drives))
 
     def __repr__(self) -> str:
-        cut = "none" if self.cut is None else f"C0 {self.cut.c0:.4g} N/m²"
+        if self.cut is None:
+            cut = "none"
+        elif isinstance(self.cut, MillingCut):
+            cut = f"milling K_t {self.cut.kt:.4g} N/m²"
+        else:
+            cut = f"C0 {self.cut.c0:.4g} N/m²"
         return (
             f"{type(self).__name__}(source={self.source!r}, point={self.point!r}, "
             f"n_dof={self.structure.n_dof}, cut={cut}, drives={[d.name for d in self.drives]})"

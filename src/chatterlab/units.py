@@ -40,6 +40,8 @@ __all__ = [
     "range_option",
     "LENGTH_UNITS",
     "CUTTING_FORCE_CONSTANT",
+    "CUTTING_COEFFICIENT",
+    "TOOL_SIZE",
     "CHIP_WIDTH",
     "FEED",
     "DISPLACEMENT",
@@ -247,6 +249,13 @@ class Kind:
 CUTTING_FORCE_CONSTANT = Kind(
     "cutting force constant", ("N/m^2", "N/mm^2", "Pa", "MPa", "GPa"), plausible=(1e8, 2e10), reference=("steel", 2e9)
 )
+CUTTING_COEFFICIENT = Kind(
+    "cutting-force coefficient",
+    ("N/m^2", "N/mm^2", "Pa", "MPa", "GPa"),
+    plausible=(1e6, 2e10),
+    reference=("a steel's K_t", 2e9),
+)
+TOOL_SIZE = Kind("tool size", ("mm", "m", "um"), plausible=(1e-5, 1.0), reference=("a 20 mm cutter", 0.02))
 CHIP_WIDTH = Kind("chip width", ("m", "mm", "um"), plausible=(1e-6, 0.5), reference=("a 1 mm chip", 1e-3))
 FEED = Kind("feed per revolution", ("m", "mm", "um"), plausible=(1e-7, 0.01), reference=("a 0.1 mm feed", 1e-4))
 DISPLACEMENT = Kind("displacement", ("m", "mm", "um", "nm"))

@@ -70,7 +70,9 @@ def run(args) -> int:
     channels = tuple(f"{point.name}.{d}" for d in point.directions) if point else ()
     multi = args.out.lower().endswith((".uff", ".unv"))
     default = list(channels) if multi else list(channels[:1])
-    if not multi and model.cut is not None and point is not None:
+    from chatterlab.process import OrthogonalCut
+
+    if not multi and isinstance(model.cut, OrthogonalCut) and point is not None:
         # one response: the direct FRF along the chip-thickness normal, what `lobes --frf` expects
         main = model.cut.directions[int(np.argmax(np.abs(model.cut.normal)))]
         if main in point.directions:

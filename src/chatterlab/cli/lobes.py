@@ -17,6 +17,7 @@ from chatterlab.cli._common import (
     model_point,
     parse_range,
 )
+from chatterlab.cli import _milling
 from chatterlab.cli._measured import cut_for_measured_frf, read_measured_frf
 from chatterlab.cli.tap import add_processing_options, tap_frf
 from chatterlab.errors import ConfigError
@@ -34,6 +35,7 @@ FLAGS = {
     "system": "--model",
     "min_coherence": "--min-coherence",
     "; give freq_hz (the frequencies, Hz) to lobes(), or freq_max_hz here": " (a model without resonances has no lobes)",
+    **_milling.FLAGS,
 }
 
 
@@ -41,7 +43,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "lobes",
         help="stability lobe diagram of an FRF file or a model",
-        description="Limit width of cut b_lim (eq. 7) against spindle speed (eq. 8), with its lower envelope.",
+        description="Limit width of cut b_lim (eq. 7) against spindle speed (eq. 8), with its lower envelope; "
+        "for a milling cut the limit axial depth a_lim (docs/milling.md).",
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--frf", metavar="FILE", help="measured receptance/mobility/inertance (.uff, .unv, .csv, .frf)")
@@ -99,12 +102,15 @@ def register(subparsers) -> None:
     p.add_argument("--lobes", type=int, metavar="N", help="highest lobe number N (default: all lobes in the range)")
     p.add_argument("--point", metavar="NAME", help="tool point of the model (default: the model's)")
     add_drive_options(p)
+    _milling.add_milling_options(p)
     p.add_argument("--json", metavar="OUT", help="write the diagram as JSON (the envelope, the lobes as drawn)")
     p.add_argument("--json-full", action="store_true", help="with --json: every lobe at every frequency")
     p.add_argument("--csv", metavar="OUT", help="write the envelope as CSV")
     p.add_argument("--plot", metavar="OUT.png", help="write the lobe diagram figure")
     file_options(
-        p, inputs=("--frf", "--model", "--tap"), outputs={"--json": "text", "--csv": "text", "--plot": "binary"}
+        p,
+        inputs=("--frf", "--model", "--tap", "--frf-xy", "--frf-yx", "--frf-yy"),
+        outputs={"--json": "text", "--csv": "text", "--plot": "binary"}
     )
     p.set_defaults(run=run)
 
@@ -140,6 +146,74 @@ def _cut_for_model(args, model):
     return cut
 
 
+_TURNING_FLAGS = {"c0": "--c0", "factor": "--factor", "beta": "--beta", "normal": "--normal", "tangent": "--tangent"}
+
+
+def _refuse_turning_flags(args, why: str) -> None:
+    given = [flag for dest, flag in _TURNING_FLAGS.items() if getattr(args, dest) is not None]
+    if given:
+        raise ConfigError(f"{given[0]}: applies to a turning cut; {why}")
+
+
+def _milling_source(args, model, system):
+    """``(source, cut, point)`` of a milling cut, or None when the cut is a turning one.
+
+    ``model`` and ``system``: those of ``--model`` (None with ``--frf`` or ``--tap``).
+    """
+    from chatterlab.process import MillingCut
+
+    if args.tap:
+        if _milling.milling_flags_given(args):
+            raise ConfigError("--tap: a tap test gives one FRF; milling needs the 2×2 tool tip (--frf, --frf-yy …)")
+        return None
+    if args.frf:
+        if not _milling.milling_flags_given(args):
+            return None
+        _refuse_turning_flags(args, "milling uses --kt and --kr")
+        args.progress("reading the FRF")
+        return _milling.measured_tool_tip(args), _milling.milling_cut(args), None
+    if not isinstance(model.cut, MillingCut):
+        if _milling.milling_flags_given(args):
+            raise ConfigError(f"{args.model}: the model's [cut] is not a milling cut (kind = \"milling\")")
+        return None
+    _refuse_turning_flags(args, f"{args.model} has a milling cut (set K_t, K_r with --kt, --kr)")
+    return system, _milling.milling_cut(args, model.cut), model_point(model, args.point)
+
+
+def _run_milling(args, milling, lo: float, hi: float) -> int:
+    source, cut, point = milling
+    args.progress("lobes")
+    diagram = _milling.run_milling(args, source, cut, point, lo, hi)
+    if not diagram.lobes:
+        raise ConfigError(f"--speed-rpm/--lobes: no lobe lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm")
+    print(
+        f"a_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm (axial depth) at {diagram.speed_rpm_at_min:.0f} rpm, "
+        f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz ({args.method or 'zoa'}, {cut.tool.teeth} teeth, "
+        f"a_e/D {cut.immersion:.3g}, {cut.mode})"
+    )
+    _write(args, diagram, lo, hi, "k")
+    return 0
+
+
+def _write(args, diagram, lo: float, hi: float, lobe_name: str) -> None:
+    env = diagram.b_lim_envelope_m
+    ns = [lobe.N for lobe in diagram.lobes]
+    print(
+        f"envelope over {lo:g}–{hi:g} rpm: {np.min(env) * 1e3:.3f} … {np.max(env) * 1e3:.3f} mm "
+        f"(lobes {lobe_name} = {min(ns)}…{max(ns)})"
+    )
+    if args.json:
+        args.outputs.write_text("--json", json_text(diagram.to_dict(full=args.json_full)))
+    if args.csv:
+        args.outputs.write("--csv", diagram.to_csv)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        ax = diagram.plot()
+        args.outputs.write("--plot", figure_writer(ax.figure))
+
+
 def run(args) -> int:
     from chatterlab.process import lobes
 
@@ -150,6 +224,13 @@ def run(args) -> int:
     integer_option(args.lobes, "--lobes", minimum=0)
     if args.json_full and not args.json:
         raise ConfigError("--json-full: goes with --json FILE (it says how much the JSON holds)")
+    model = system = None
+    if args.model:
+        args.progress("building the model")
+        model, system = load_system(args.model, with_drive=args.with_drive)
+    milling = _milling_source(args, model, system)
+    if milling is not None:
+        return _run_milling(args, milling, lo, hi)
     if args.frf:
         args.progress("reading the FRF")
         source = read_measured_frf(args.frf, convention=args.convention)
@@ -159,8 +240,7 @@ def run(args) -> int:
         source = tap_frf(args.tap, args, out=sys.stderr).reliable_frf(args.min_coherence)
         cut, point = _cut_for_frf(args, source), None
     else:
-        args.progress("building the model")
-        model, source = load_system(args.model, with_drive=args.with_drive)
+        source = system
         cut, point = _cut_for_model(args, model), model_point(model, args.point)
     args.progress("lobes")
     diagram = lobes(source, cut, speed_rpm=(lo, hi), n_speeds=args.speed_points, n_lobes=args.lobes, point=point)
@@ -173,20 +253,5 @@ def run(args) -> int:
         f"b_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm at {diagram.speed_rpm_at_min:.0f} rpm, "
         f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz"
     )
-    env = diagram.b_lim_envelope_m
-    ns = [lobe.N for lobe in diagram.lobes]
-    print(
-        f"envelope over {lo:g}–{hi:g} rpm: {np.min(env) * 1e3:.3f} … {np.max(env) * 1e3:.3f} mm "
-        f"(lobes N = {min(ns)}…{max(ns)})"
-    )
-    if args.json:
-        args.outputs.write_text("--json", json_text(diagram.to_dict(full=args.json_full)))
-    if args.csv:
-        args.outputs.write("--csv", diagram.to_csv)
-    if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        ax = diagram.plot()
-        args.outputs.write("--plot", figure_writer(ax.figure))
+    _write(args, diagram, lo, hi, "N")
     return 0

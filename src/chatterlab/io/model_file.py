@@ -13,7 +13,8 @@ Structure forms (``[structure] kind = ...``; the schema is in ``docs/model-file.
 * ``"assembly"`` — a multibody assembly, parsed by :func:`chatterlab.mechanics.assembly_from_dict`
   and linearised.
 
-``[cut]`` gives an :class:`~chatterlab.process.OrthogonalCut` (vectors, or the paper's β);
+``[cut]`` gives an :class:`~chatterlab.process.OrthogonalCut` (vectors, or the paper's β) — or,
+with ``kind = "milling"``, a :class:`~chatterlab.process.MillingCut` and its tool;
 ``[[drives]]`` tables are parsed by :func:`chatterlab.drive.drives_from_dict`.
 
 A file whose ``[model]`` table names a ``format`` is built by the builder registered for that
@@ -39,7 +40,7 @@ from chatterlab.dynamics import Point, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
 from chatterlab.machine import Machine, format_builder
-from chatterlab.process import OrthogonalCut
+from chatterlab.process import MillingCut, MillingTool, OrthogonalCut
 
 __all__ = ["MachineModel", "load_model", "model_from_dict", "model_data", "model_to_toml", "dump_model"]
 
@@ -49,7 +50,24 @@ _MODAL_KEYS = ("kind", "point", "directions", "modes")
 _MODE_KEYS = ("freq_hz", "zeta", "k", "m", "direction")
 _MATRIX_KEYS = ("kind", "point", "dofs", "M", "D", "K", "points")
 _POINT_KEYS = ("dofs", "directions", "matrix")
-_CUT_KEYS = ("c0", "normal", "force", "beta_deg", "tangent", "directions", "factor")
+_CUT_KEYS = ("kind", "c0", "normal", "force", "beta_deg", "tangent", "directions", "factor")
+_CUT_KINDS = ("turning", "milling")
+_MILLING_KEYS = (
+    "kind",
+    "teeth",
+    "diameter",
+    "pitch_deg",
+    "helix_deg",
+    "runout",
+    "kt",
+    "kr",
+    "ka",
+    "radial_depth",
+    "immersion",
+    "mode",
+    "feed_per_tooth",
+    "directions",
+)
 _LOADER_KEYS = ("kind", "point")  # read here, not passed on to assembly_from_dict
 
 
@@ -162,6 +180,40 @@ def _cut(table: Table, tool: Point) -> OrthogonalCut:
     return OrthogonalCut(c0, normal_vector, force, directions, factor)
 
 
+def _milling_cut(table: Table, tool_point: Point) -> MillingCut:
+    """``[cut] kind = "milling"``: the cutter, the cutting-force coefficients and the engagement (SI)."""
+    directions = table.names("directions") if "directions" in table else ("x", "y")
+    if len(directions) != 2:
+        raise table.fail("directions", "two names, the feed direction x and the normal y", list(directions))
+    missing = [d for d in directions if d not in tool_point.directions]
+    if missing:
+        raise table.fail("directions", f"directions of point {tool_point.name!r} {list(tool_point.directions)}", missing)
+    teeth = table.integer("teeth", minimum=1)
+    diameter = table.number("diameter", minimum=0.0, unit="m")
+    pitch = table.array("pitch_deg", (teeth,), default=None)
+    runout = table.array("runout", (teeth,), default=None)
+    tool = MillingTool(teeth, diameter, pitch, table.number("helix_deg", default=0.0), runout)
+    if ("radial_depth" in table) == ("immersion" in table):
+        raise ConfigError(f"{table.where}: give exactly one of 'radial_depth' (a_e, m) or 'immersion' (a_e/D)")
+    if "immersion" in table:
+        immersion = table.number("immersion", minimum=0.0)
+        if immersion > 1.0:
+            raise table.fail("immersion", "a_e/D in (0, 1]", immersion)
+        radial_depth = immersion * diameter
+    else:
+        radial_depth = table.number("radial_depth", minimum=0.0, unit="m")
+    return MillingCut(
+        tool,
+        kt=table.number("kt", minimum=0.0, unit="N/m²"),
+        kr=table.number("kr", minimum=0.0, strict=False, unit="N/m²"),
+        radial_depth=radial_depth,
+        mode=table.string("mode", choices=("down", "up", "slot"), default="down"),
+        ka=table.number("ka", minimum=0.0, strict=False, unit="N/m²", default=0.0),
+        feed_per_tooth=table.number("feed_per_tooth", minimum=0.0, strict=False, unit="m", default=0.0),
+        directions=(directions[0], directions[1]),
+    )
+
+
 def _drives(tables, source: str) -> tuple:
     where = f"{source}: [[drives]]"
     if not isinstance(tables, list) or not all(isinstance(t, Mapping) for t in tables):
@@ -219,7 +271,12 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
     cut = None
     if "cut" in root:
         try:
-            cut = _cut(root.table("cut", _CUT_KEYS), tool)
+            raw_cut = root.raw("cut")
+            cut_header = Table(raw_cut, source, "cut", tuple(raw_cut) if isinstance(raw_cut, Mapping) else ())
+            if cut_header.string("kind", choices=_CUT_KINDS, default="turning") == "milling":
+                cut = _milling_cut(root.table("cut", _MILLING_KEYS), tool)
+            else:
+                cut = _cut(root.table("cut", _CUT_KEYS), tool)
         except ConfigError:
             raise
         except ModelError as exc:

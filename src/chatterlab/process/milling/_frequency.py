@@ -115,6 +115,10 @@ def milling_diagram(
     refined = np.union1d(refined, crossings(curves, refined, envelope(curves, refined)))
     result = envelope(curves, refined)
     env = result.b_lim_m
+    env_freq = result.chatter_freq_hz(curves, refined)
+    if np.min(env) < b_min:  # a segment into the range from a point outside it (multi-frequency)
+        lowest = int(np.argmin(env))
+        b_min, freq_at_min = float(env[lowest]), float(env_freq[lowest])
     touching = np.flatnonzero(env <= b_min * (1 + 1e-9))
     if touching.size:
         speed_at_min = float(refined[touching[-1]])
@@ -132,7 +136,7 @@ def milling_diagram(
     return LobeDiagram(
         speed_rpm=refined,
         b_lim_envelope_m=env,
-        chatter_freq_hz_envelope=result.chatter_freq_hz(curves, refined),
+        chatter_freq_hz_envelope=env_freq,
         lobe_envelope=result.lobe(curves),
         lobes=tuple(branches),
         b_lim_min_m=b_min,

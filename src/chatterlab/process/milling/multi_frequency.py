@@ -21,13 +21,15 @@ fixed f: evaluate ``C(a) Ĝ(f, n)``, take its eigenvalue nearest the previous μ
 that grows out of μ0 is followed), and update n and a from the relations above, until both
 change by less than 10⁻⁹ (relative).  All points are iterated at once (batched eigenvalues).
 With h = 0 the matrix is ``A0 G`` and the first step returns the ZOA lobes exactly.  Points
-whose iteration does not converge within 40 steps, or whose harmonics ``f + r f_T`` fall outside
+whose iteration does not converge within 100 steps, or whose harmonics ``f + r f_T`` fall outside
 a measured FRF's band (G is interpolated linearly on its samples, ``G(−f) = conj G(f)``), are
 left out, with one warning saying how many.
 
 The lobes are continued near the requested speed range (ZOA speeds from half its lowest to twice
 its highest speed) and up to 30× the ZOA minimum depth (the lobe walls above are left out; a plot
-shows up to 10×), so ``b_lim_min_m`` is the lowest depth of those lobes.  Uniform pitch only.
+shows up to 10×), and points whose depth rises above 1000× that minimum are dropped as lobe walls.
+``b_lim_min_m`` is the lowest depth of the lobe points inside the speed range (the depth depends
+on the speed, so there is no speed-independent minimum as in ZOA).  Uniform pitch only.
 
 References: E. Budak, Y. Altintas, *Analytical prediction of chatter stability in milling —
 Parts I and II*, J. Dyn. Sys. Meas. Control 120 (1998) 22–36; S. D. Merdol, Y. Altintas,
@@ -55,10 +57,11 @@ from chatterlab.process.milling.zoa import _eigenvalues_2x2, zoa_curves
 
 __all__ = ["multi_frequency_lobes"]
 
-_MAX_ITERATIONS = 40
+_MAX_ITERATIONS = 100
 _RTOL = 1e-9
 _WINDOW = 2.0  # lobe points are continued where their ZOA speed is within [lo/2, 2·hi] …
 _RELEVANT_DEPTH = 30.0  # … and their ZOA depth within 30× its minimum (a plot shows up to 10×)
+_LOST_DEPTH = 1000.0  # a point whose depth rises above 1000× the ZOA minimum is a lobe wall: dropped
 _MAX_MATRIX_ENTRIES = 2e8  # complex entries of the batched harmonic matrices held at once
 
 
@@ -90,9 +93,20 @@ def _harmonic_eigenvalues(coefficients: np.ndarray, g: np.ndarray, factors: np.n
 
 
 def _continue(
-    tip: ToolTip, cut: MillingCut, h: int, freq_hz: np.ndarray, k: np.ndarray, mu0: np.ndarray, depth0: np.ndarray
+    tip: ToolTip,
+    cut: MillingCut,
+    h: int,
+    freq_hz: np.ndarray,
+    k: np.ndarray,
+    mu0: np.ndarray,
+    depth0: np.ndarray,
+    depth_cap: float,
 ):
-    """The fixed-point continuation of the module docstring: speed (rpm), depth (m), and why points failed."""
+    """The fixed-point continuation of the module docstring.
+
+    Returns speed (rpm) and depth (m) per point, which points settled, which left the measured band,
+    and which rose above ``depth_cap`` (m; far above any envelope, left out without a word).
+    """
     teeth = cut.tool.teeth
     straight = replace(cut, tool=replace(cut.tool, helix_deg=0.0))
     coefficients = straight.fourier_coefficients(2 * h)
@@ -104,6 +118,7 @@ def _continue(
     active = np.ones(freq_hz.size, dtype=bool)
     done = np.zeros(freq_hz.size, dtype=bool)
     out_of_band = np.zeros(freq_hz.size, dtype=bool)
+    too_deep = np.zeros(freq_hz.size, dtype=bool)
     for _ in range(_MAX_ITERATIONS):
         idx = np.flatnonzero(active)
         if idx.size == 0:
@@ -116,7 +131,8 @@ def _continue(
         idx, g = idx[~bad], g[~bad]
         eig = _harmonic_eigenvalues(coefficients, g, _helix_factors(cut, m, depth[idx]))
         new_mu = eig[np.arange(idx.size), np.argmin(np.abs(eig - mu[idx, None]), axis=1)]
-        lost = new_mu.real <= 0.0
+        lost = new_mu.real <= 0.5 / depth_cap  # a > depth_cap, or no real depth at all
+        too_deep[idx[lost]] = True
         active[idx[lost]] = False
         idx, new_mu = idx[~lost], new_mu[~lost]
         eps = np.mod(np.pi + 2.0 * np.angle(new_mu), 2.0 * np.pi)
@@ -128,7 +144,7 @@ def _continue(
         mu[idx], speed[idx], depth[idx] = new_mu, new_speed, new_depth
         done[idx[settled]] = True
         active[idx[settled]] = False
-    return speed, depth, done, out_of_band
+    return speed, depth, done, out_of_band, too_deep
 
 
 def _warn_left_out(n_failed: int, n_band: int, n_total: int, tip: ToolTip, h: int) -> None:
@@ -142,7 +158,7 @@ def _warn_left_out(n_failed: int, n_band: int, n_total: int, tip: ToolTip, h: in
     if n_failed:
         warnings.warn(
             f"multi-frequency: the iteration did not settle at {n_failed} of {n_total} lobe points "
-            f"within {_MAX_ITERATIONS} steps (or the eigenvalue left Re μ > 0); those points are left out",
+            f"within {_MAX_ITERATIONS} steps; those points are left out",
             stacklevel=3,
         )
 
@@ -203,14 +219,17 @@ def multi_frequency_lobes(
     )
     speed = np.full(c.speed_rpm.shape, np.nan)
     depth = np.full(c.speed_rpm.shape, np.inf)
+    depth_cap = _LOST_DEPTH * zoa.b_min
     chunk = max(1, int(_MAX_MATRIX_ENTRIES // ((2 * h + 1) * size * size)))
     n_failed = n_band = 0
     for start in range(0, rows.size, chunk):
         rr, cc = rows[start : start + chunk], cols[start : start + chunk]
-        s, a, ok, band = _continue(tip, cut, h, c.freq_hz[cc], c.numbers[rr].astype(float), zoa.mu[cc], c.b_lim_m[cc])
+        s, a, ok, band, deep = _continue(
+            tip, cut, h, c.freq_hz[cc], c.numbers[rr].astype(float), zoa.mu[cc], c.b_lim_m[cc], depth_cap
+        )
         speed[rr[ok], cc[ok]], depth[rr[ok], cc[ok]] = s[ok], a[ok]
         n_band += int(band.sum())
-        n_failed += int((~ok & ~band).sum())
+        n_failed += int((~ok & ~band & ~deep).sum())
     _warn_left_out(n_failed, n_band, rows.size, tip, h)
     valid = np.isfinite(depth)
     if not valid.any():
@@ -219,7 +238,10 @@ def multi_frequency_lobes(
         )
     joined = c.joined[None, :] & valid[:, 1:] & valid[:, :-1]
     curves = LobeCurves(c.numbers, speed, depth, c.freq_hz, joined)
-    i_min = np.unravel_index(int(np.argmin(depth)), depth.shape)
+    # The depth depends on the speed: the minimum is that of the lobes inside the range (if any).
+    with np.errstate(invalid="ignore"):
+        in_range = valid & (speed >= grid[0]) & (speed <= grid[-1])
+    i_min = np.unravel_index(int(np.argmin(np.where(in_range if in_range.any() else valid, depth, np.inf))), depth.shape)
     minima = np.isin(c.freq_hz, zoa.minima_hz)[None, :] & valid
     extra = np.append(speed[minima], speed[i_min])
     return milling_diagram(

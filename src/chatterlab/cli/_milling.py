@@ -1,0 +1,185 @@
+"""``chatterlab lobes`` for a milling cut: its flags, the measured 2×2 tool-tip FRF, the methods.
+
+A milling cut comes from a model file (``[cut] kind = "milling"``) or, with ``--frf``, from the
+flags (``--kt`` selects milling).  Flags given with a model override its values.  The measured
+tool tip is either one file holding the 2×2 FRF (UFF 58 records with directions X and Y — x the
+feed, y the normal) or one file per channel: ``--frf`` the xx FRF, ``--frf-yy`` the yy FRF and,
+optionally, ``--frf-xy`` / ``--frf-yx`` the cross terms (one of them: the other by reciprocity;
+none: zero, said in one line).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+
+import numpy as np
+
+from chatterlab import units
+from chatterlab.cli._measured import _channel, read_measured_frf
+from chatterlab.errors import ConfigError
+
+__all__ = ["METHODS", "add_milling_options", "milling_flags_given", "measured_tool_tip", "milling_cut", "run_milling"]
+
+METHODS = ("zoa", "multi-frequency", "sdm", "spectral")
+DEFAULT_HARMONICS = 2
+_EXACT = ("sdm", "spectral")
+
+#: Milling API names in messages → the flags (merged into cli.lobes.FLAGS).
+FLAGS = {
+    "kt": "--kt",
+    "kr": "--kr",
+    "teeth": "--teeth",
+    "diameter": "--diameter",
+    "radial_depth": "--radial-depth",
+    "pitch_deg": "--pitch-deg",
+    "helix_deg": "--helix-deg",
+    "harmonics": "--harmonics",
+}
+
+_MILLING_DESTS = ("kt", "kr", "teeth", "diameter", "radial_depth", "mode", "pitch_deg", "helix_deg")
+_CHANNEL_FLAGS = {"xy": "--frf-xy", "yx": "--frf-yx", "yy": "--frf-yy"}
+
+
+def _pitch(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--pitch-deg: expected angles in degrees separated by commas, got {text!r}") from None
+
+
+def add_milling_options(parser) -> None:
+    """The milling flags of ``lobes`` (units as users write them; bare numbers in N/m² and mm)."""
+    g = parser.add_argument_group("milling (a [cut] kind = \"milling\" in --model, or --kt with --frf)")
+    coefficient = units.CUTTING_COEFFICIENT
+    g.add_argument(
+        "--kt",
+        type=units.option(coefficient, "N/m^2", flag="--kt"),
+        metavar="KT",
+        help="tangential cutting-force coefficient K_t, N/m² or with a unit: 6e8, 600N/mm^2, 600MPa",
+    )
+    g.add_argument(
+        "--kr",
+        type=units.option(coefficient, "N/m^2", flag="--kr"),
+        metavar="KR",
+        help="radial cutting-force coefficient K_r, N/m² or with a unit (required with --kt)",
+    )
+    g.add_argument("--teeth", type=int, metavar="N", help="number of teeth of the cutter")
+    size = units.TOOL_SIZE
+    g.add_argument(
+        "--diameter", type=units.option(size, "mm", flag="--diameter"), metavar="D", help="cutter diameter, mm (20, 20mm)"
+    )
+    g.add_argument(
+        "--radial-depth",
+        type=units.option(size, "mm", flag="--radial-depth"),
+        metavar="AE",
+        help="radial depth of cut a_e, mm (2, 2mm), at most the diameter",
+    )
+    g.add_argument("--mode", choices=("down", "up", "slot"), help="down (climb) or up milling, or slotting")
+    g.add_argument("--pitch-deg", type=_pitch, metavar="P1,P2,…", help="pitch angles, deg, summing to 360")
+    g.add_argument("--helix-deg", type=float, metavar="DEG", help="helix angle, deg")
+    g.add_argument(
+        "--method",
+        choices=METHODS,
+        help="milling stability method (default zoa); multi-frequency adds --harmonics tooth-passing harmonics",
+    )
+    g.add_argument(
+        "--harmonics",
+        type=int,
+        metavar="H",
+        help=f"with --method multi-frequency: harmonics each side (default {DEFAULT_HARMONICS}; 0 is ZOA)",
+    )
+    for channel, flag in _CHANNEL_FLAGS.items():
+        g.add_argument(flag, metavar="FILE", help=f"measured {channel} FRF of the tool tip (with --frf the xx one)")
+
+
+def milling_flags_given(args) -> bool:
+    """Whether any milling flag was given."""
+    return any(getattr(args, dest) is not None for dest in (*_MILLING_DESTS, "method", "harmonics")) or any(
+        getattr(args, flag.lstrip("-").replace("-", "_")) is not None for flag in _CHANNEL_FLAGS.values()
+    )
+
+
+def _one_response(frf, path: str, flag: str):
+    if frf.values.shape[:2] != (1, 1):
+        raise ConfigError(f"{flag}: {path} holds {frf.values.shape[0]}×{frf.values.shape[1]} responses; expected one")
+    return frf.values[0, 0]
+
+
+def measured_tool_tip(args):
+    """The 2×2 receptance of ``--frf`` (and ``--frf-yy`` …) with channels ("x", "y")."""
+    from chatterlab.dynamics import FRF
+
+    given = {c: getattr(args, flag.lstrip("-").replace("-", "_")) for c, flag in _CHANNEL_FLAGS.items()}
+    first = read_measured_frf(args.frf, convention=args.convention)
+    if not any(given.values()):
+        if first.values.shape[:2] == (1, 1):
+            raise ConfigError(
+                f"--frf-yy: missing channel: {args.frf} holds one response (taken as xx); give the yy FRF with "
+                "--frf-yy FILE (and the cross terms with --frf-xy/--frf-yx), or one UFF file with all four"
+            )
+        x, y = (_channel(first, d, "--frf", args.frf) for d in ("x", "y"))
+        two = first.select(outputs=[x, y], inputs=[x, y])
+        return FRF(two.freq_hz, two.values, "receptance", ("x", "y"), ("x", "y"))
+    if given["yy"] is None:
+        raise ConfigError("--frf-yy: missing channel: the yy FRF of the tool tip is required with --frf-xy/--frf-yx")
+    values = {"xx": _one_response(first, args.frf, "--frf")}
+    for channel, path in given.items():
+        if path is None:
+            continue
+        frf = read_measured_frf(path, convention=args.convention)
+        if frf.freq_hz.shape != first.freq_hz.shape or not np.allclose(frf.freq_hz, first.freq_hz, rtol=1e-9, atol=0):
+            raise ConfigError(f"{_CHANNEL_FLAGS[channel]}: {path} has another frequency grid than --frf {args.frf}")
+        values[channel] = _one_response(frf, path, _CHANNEL_FLAGS[channel])
+    if "xy" not in values and "yx" not in values:
+        print("lobes: no cross FRF given (--frf-xy/--frf-yx): taking G_xy = G_yx = 0", file=sys.stderr)
+        values["xy"] = values["yx"] = np.zeros_like(values["xx"])
+    elif "xy" not in values or "yx" not in values:
+        have, missing = ("xy", "yx") if "xy" in values else ("yx", "xy")
+        print(f"lobes: --frf-{missing} not given: taking G_{missing} = G_{have} (reciprocity)", file=sys.stderr)
+        values[missing] = values[have]
+    g = np.array([[values["xx"], values["xy"]], [values["yx"], values["yy"]]])
+    return FRF(first.freq_hz, g, "receptance", ("x", "y"), ("x", "y"))
+
+
+def milling_cut(args, base=None):
+    """The :class:`~chatterlab.process.MillingCut` of the flags, over ``base`` (a model's cut) if given."""
+    from chatterlab.process import MillingCut, MillingTool
+
+    if base is None:
+        missing = [FLAGS.get(d, "--" + d) for d in ("kt", "kr", "teeth", "diameter", "radial_depth") if getattr(args, d) is None]
+        if missing:
+            raise ConfigError(f"{missing[0]}: required for a milling cut with --frf (also needed: {', '.join(missing)})")
+        tool = MillingTool(args.teeth, args.diameter * 1e-3, args.pitch_deg, args.helix_deg or 0.0)
+        mode = args.mode or ("slot" if abs(args.radial_depth - args.diameter) <= 1e-9 * args.diameter else "down")
+        return MillingCut(tool, kt=args.kt, kr=args.kr, radial_depth=args.radial_depth * 1e-3, mode=mode)
+    tool = base.tool
+    changes = {"teeth": args.teeth, "diameter": None if args.diameter is None else args.diameter * 1e-3}
+    changes.update(pitch_deg=args.pitch_deg, helix_deg=args.helix_deg)
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if "teeth" in changes and "pitch_deg" not in changes:
+        changes["pitch_deg"] = None  # a new number of teeth: uniform pitch unless given
+        changes["runout"] = None
+    if changes:
+        tool = replace(tool, **changes)
+    cut_changes = {"kt": args.kt, "kr": args.kr, "mode": args.mode}
+    cut_changes["radial_depth"] = None if args.radial_depth is None else args.radial_depth * 1e-3
+    return replace(base, tool=tool, **{k: v for k, v in cut_changes.items() if v is not None})
+
+
+def run_milling(args, source, cut, point, lo: float, hi: float):
+    """The milling lobe diagram of ``args.method`` (ZOA by default) on ``source``."""
+    from chatterlab.process.milling import multi_frequency_lobes, zoa_lobes
+
+    method = args.method or "zoa"
+    if method in _EXACT:
+        raise ConfigError(
+            f"--method: {method} (the exact time-periodic methods) is not available in this build; use zoa or multi-frequency"
+        )
+    if args.harmonics is not None and method != "multi-frequency":
+        raise ConfigError("--harmonics: goes with --method multi-frequency")
+    common = dict(speed_rpm=(lo, hi), n_speeds=args.speed_points, n_lobes=args.lobes, point=point)
+    if method == "zoa":
+        return zoa_lobes(source, cut, **common)
+    harmonics = DEFAULT_HARMONICS if args.harmonics is None else args.harmonics
+    return multi_frequency_lobes(source, cut, harmonics=harmonics, **common)
