@@ -29,6 +29,10 @@ from chatterlab.process.milling.cut import MillingCut
 
 Evaluator = Callable[[np.ndarray], np.ndarray]
 
+# Denser than turning's 16: the speed of lobe k is interpolated between chatter frequencies, and
+# with N teeth the lobes of a milling diagram are N times as many at a speed.
+_POINTS_PER_BANDWIDTH = 64
+
 
 @dataclass(frozen=True)
 class ToolTip:
@@ -88,7 +92,10 @@ def tool_tip(source, cut: MillingCut, *, point: str | None, freq_hz) -> ToolTip:
         return ToolTip(g.freq_hz, values, _measured_evaluator(g.freq_hz, values), True)
     if isinstance(source, (Structure, StateSpace)):
         _require_stable(source)
-        f = frequency_grid(source) if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
+        if freq_hz is None:
+            f = frequency_grid(source, points_per_bandwidth=_POINTS_PER_BANDWIDTH)
+        else:
+            f = v.increasing_grid(freq_hz, "freq_hz")
         f = f[f > 0]
         at = _system_evaluator(source, cut.channels(point))
         return ToolTip(f, at(f), at, False)

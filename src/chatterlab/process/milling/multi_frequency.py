@@ -19,15 +19,18 @@ factor of each c_m).  **Scheme**: each point of a ZOA lobe — chatter frequency
 ZOA eigenvalue μ0, speed n0 and depth a0 — is continued by fixed-point iteration in (n, a) at
 fixed f: evaluate ``C(a) Ĝ(f, n)``, take its eigenvalue nearest the previous μ (so the branch
 that grows out of μ0 is followed), and update n and a from the relations above, until both
-change by less than 10⁻⁹ (relative).  All points are iterated at once (batched eigenvalues).
-With h = 0 the matrix is ``A0 G`` and the first step returns the ZOA lobes exactly.  Points
-whose iteration does not converge within 100 steps, or whose harmonics ``f + r f_T`` fall outside
-a measured FRF's band (G is interpolated linearly on its samples, ``G(−f) = conj G(f)``), are
-left out, with one warning saying how many.
+change by less than 10⁻⁹ (relative); after 20 steps the updates are halved, which settles the
+points that would otherwise jump between two values.  All points are iterated at once (batched eigenvalues).
+With h = 0 the matrix is ``A0 G`` and the first step returns the ZOA lobes exactly.  A point
+whose eigenvalue leaves Re μ > 0 ends its lobe; points whose iteration does not settle within 100
+steps, or whose harmonics ``f + r f_T`` fall outside a measured FRF's band (G is interpolated
+linearly on its samples, ``G(−f) = conj G(f)``), are left out, with one warning saying how many.  On a measured FRF the lobes start from the samples
+only (ZOA's refined minima between them have no interpolated G to match).
 
 The lobes are continued near the requested speed range (ZOA speeds from half its lowest to twice
 its highest speed) and up to 30× the ZOA minimum depth (the lobe walls above are left out; a plot
-shows up to 10×), and points whose depth rises above 1000× that minimum are dropped as lobe walls.
+shows up to 10×; with h = 0 all of them, as ZOA), and points that do not settle deeper than 30×
+that minimum are left out as lobe walls without a warning.
 ``b_lim_min_m`` is the lowest depth of the lobe points inside the speed range (the depth depends
 on the speed, so there is no speed-independent minimum as in ZOA).  Uniform pitch only.
 
@@ -50,6 +53,7 @@ from chatterlab.dynamics import FRF, StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process._envelope import LobeCurves
 from chatterlab.process.diagram import LobeDiagram
+from chatterlab.process.limit import lobe_speed_rpm
 from chatterlab.process.lobes import speed_grid
 from chatterlab.process.milling._frequency import ToolTip, milling_diagram, tool_tip
 from chatterlab.process.milling.cut import MillingCut, _harmonics
@@ -58,10 +62,11 @@ from chatterlab.process.milling.zoa import _eigenvalues_2x2, zoa_curves
 __all__ = ["multi_frequency_lobes"]
 
 _MAX_ITERATIONS = 100
+_PLAIN_STEPS = 20
 _RTOL = 1e-9
 _WINDOW = 2.0  # lobe points are continued where their ZOA speed is within [lo/2, 2·hi] …
-_RELEVANT_DEPTH = 30.0  # … and their ZOA depth within 30× its minimum (a plot shows up to 10×)
-_LOST_DEPTH = 1000.0  # a point whose depth rises above 1000× the ZOA minimum is a lobe wall: dropped
+_RELEVANT_DEPTH = 30.0  # … and their ZOA depth within 30× its minimum (a plot shows up to 10×);
+# an unsettled point deeper than that is a lobe wall, left out without a warning
 _MAX_MATRIX_ENTRIES = 2e8  # complex entries of the batched harmonic matrices held at once
 
 
@@ -105,7 +110,8 @@ def _continue(
     """The fixed-point continuation of the module docstring.
 
     Returns speed (rpm) and depth (m) per point, which points settled, which left the measured band,
-    and which rose above ``depth_cap`` (m; far above any envelope, left out without a word).
+    and which did not settle below ``depth_cap`` (m).  The others are lobe walls far above any
+    envelope, or points where the eigenvalue leaves Re μ > 0 (no real depth: the lobe ends there).
     """
     teeth = cut.tool.teeth
     straight = replace(cut, tool=replace(cut.tool, helix_deg=0.0))
@@ -113,13 +119,15 @@ def _continue(
     m = np.arange(-2 * h, 2 * h + 1)
     r = np.arange(-h, h + 1)
     mu = mu0.copy()
-    speed = 60.0 * freq_hz / (teeth * (k + np.mod(np.pi + 2.0 * np.angle(mu), 2.0 * np.pi) / (2.0 * np.pi)))
+    speed = lobe_speed_rpm(freq_hz, -mu, k) / teeth
     depth = depth0.copy()
     active = np.ones(freq_hz.size, dtype=bool)
     done = np.zeros(freq_hz.size, dtype=bool)
     out_of_band = np.zeros(freq_hz.size, dtype=bool)
-    too_deep = np.zeros(freq_hz.size, dtype=bool)
-    for _ in range(_MAX_ITERATIONS):
+    no_depth = np.zeros(freq_hz.size, dtype=bool)
+    for step in range(_MAX_ITERATIONS):
+        # Plain steps first; then half steps, which settle the points that jump between two values.
+        relax = 1.0 if step < _PLAIN_STEPS else 0.5
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
@@ -131,20 +139,22 @@ def _continue(
         idx, g = idx[~bad], g[~bad]
         eig = _harmonic_eigenvalues(coefficients, g, _helix_factors(cut, m, depth[idx]))
         new_mu = eig[np.arange(idx.size), np.argmin(np.abs(eig - mu[idx, None]), axis=1)]
-        lost = new_mu.real <= 0.5 / depth_cap  # a > depth_cap, or no real depth at all
-        too_deep[idx[lost]] = True
+        lost = new_mu.real <= 0.0  # no real depth: the lobe does not continue to this frequency
+        no_depth[idx[lost]] = True
         active[idx[lost]] = False
         idx, new_mu = idx[~lost], new_mu[~lost]
-        eps = np.mod(np.pi + 2.0 * np.angle(new_mu), 2.0 * np.pi)
-        new_speed = 60.0 * freq_hz[idx] / (teeth * (k[idx] + eps / (2.0 * np.pi)))
+        new_speed = lobe_speed_rpm(freq_hz[idx], -new_mu, k[idx]) / teeth  # the ZOA speed equation, μ = −G_y
         new_depth = 1.0 / (2.0 * new_mu.real)
         settled = (np.abs(new_speed - speed[idx]) <= _RTOL * new_speed) & (
             np.abs(new_depth - depth[idx]) <= _RTOL * new_depth
         )
+        new_speed = speed[idx] + relax * (new_speed - speed[idx])
+        new_depth = depth[idx] + relax * (new_depth - depth[idx])
         mu[idx], speed[idx], depth[idx] = new_mu, new_speed, new_depth
         done[idx[settled]] = True
         active[idx[settled]] = False
-    return speed, depth, done, out_of_band, too_deep
+    unsettled = ~done & ~out_of_band & ~no_depth & (depth <= depth_cap)
+    return speed, depth, done, out_of_band, unsettled
 
 
 def _warn_left_out(n_failed: int, n_band: int, n_total: int, tip: ToolTip, h: int) -> None:
@@ -203,11 +213,14 @@ def multi_frequency_lobes(
     h = _harmonics(harmonics)
     grid = speed_grid(speed_rpm, n_speeds)
     tip = tool_tip(source, cut, point=point, freq_hz=freq_hz)
-    zoa = zoa_curves(tip, cut, grid[0], n_lobes)
+    # On a measured FRF the refined minima of ZOA lie between the samples, where the harmonics'
+    # interpolated G would not match the refined one: continue the samples only.
+    zoa = zoa_curves(tip, cut, grid[0], n_lobes, refine=not tip.measured)
     c = zoa.curves
     with np.errstate(invalid="ignore"):
         near = (c.speed_rpm >= grid[0] / _WINDOW) & (c.speed_rpm <= grid[-1] * _WINDOW)
-    near &= (c.b_lim_m <= _RELEVANT_DEPTH * zoa.b_min)[None, :]
+    if h > 0:  # the cost of the harmonics spent where the envelope can be
+        near &= (c.b_lim_m <= _RELEVANT_DEPTH * zoa.b_min)[None, :]
     # A segment from a point inside the window to one outside still spans grid speeds: keep both.
     near[:, 1:] |= near[:, :-1] & c.joined
     near[:, :-1] |= near[:, 1:] & c.joined
@@ -219,17 +232,17 @@ def multi_frequency_lobes(
     )
     speed = np.full(c.speed_rpm.shape, np.nan)
     depth = np.full(c.speed_rpm.shape, np.inf)
-    depth_cap = _LOST_DEPTH * zoa.b_min
+    depth_cap = _RELEVANT_DEPTH * zoa.b_min
     chunk = max(1, int(_MAX_MATRIX_ENTRIES // ((2 * h + 1) * size * size)))
     n_failed = n_band = 0
     for start in range(0, rows.size, chunk):
         rr, cc = rows[start : start + chunk], cols[start : start + chunk]
-        s, a, ok, band, deep = _continue(
+        s, a, ok, band, unsettled = _continue(
             tip, cut, h, c.freq_hz[cc], c.numbers[rr].astype(float), zoa.mu[cc], c.b_lim_m[cc], depth_cap
         )
         speed[rr[ok], cc[ok]], depth[rr[ok], cc[ok]] = s[ok], a[ok]
         n_band += int(band.sum())
-        n_failed += int((~ok & ~band & ~deep).sum())
+        n_failed += int(unsettled.sum())
     _warn_left_out(n_failed, n_band, rows.size, tip, h)
     valid = np.isfinite(depth)
     if not valid.any():

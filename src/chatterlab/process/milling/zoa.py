@@ -52,6 +52,8 @@ from chatterlab.process.milling.cut import MillingCut
 
 __all__ = ["zoa_eigenvalues", "zoa_lobes"]
 
+_ROUND_OFF = 1e-12  # of the largest |μ|: below it Re μ is round-off
+
 
 def _eigenvalues_2x2(m: np.ndarray) -> np.ndarray:
     """Both eigenvalues of each 2×2 matrix, shape (..., 2): ``tr/2 ± √(tr²/4 − det)``."""
@@ -120,22 +122,30 @@ def _branch_evaluator(tip: ToolTip, cut: MillingCut, mu_branch: np.ndarray):
     return exact
 
 
-def zoa_curves(tip: ToolTip, cut: MillingCut, lowest_rpm: float, n_lobes: int | None) -> ZoaCurves:
-    """The ZOA lobe curves of a tool tip, for lobes k = 0…``n_lobes`` (default: down to ``lowest_rpm``)."""
+def zoa_curves(
+    tip: ToolTip, cut: MillingCut, lowest_rpm: float, n_lobes: int | None, *, refine: bool = True
+) -> ZoaCurves:
+    """The ZOA lobe curves of a tool tip, for lobes k = 0…``n_lobes`` (default: down to ``lowest_rpm``).
+
+    ``refine``: add the refined minima between the grid points (:mod:`chatterlab.process._minima`).
+    """
     if not cut.tool.uniform_pitch:
         raise ModelError(
             "cut: the frequency-domain methods (ZOA, multi-frequency) need a uniform pitch; "
             "use the exact methods (sdm, spectral) for a variable pitch"
         )
     mu = zoa_eigenvalues(tip.g, cut)
-    f_parts, g_parts, joined_parts, minima = [], [], [], []
+    # An eigenvalue at round-off level (a tool flexible in one direction has μ₂ = 0) is not a lobe.
+    floor = _ROUND_OFF * float(np.max(np.abs(mu)))
+    f_parts, g_parts, joined_parts, refined = [], [], [], []
     for branch in range(2):
         gy = -mu[:, branch]  # the turning form G_y with C0 = 1 (module docstring)
-        valid = (gy.real < 0) & (tip.freq_hz > 0)
+        valid = (gy.real < -floor) & (tip.freq_hz > 0)
         exact = None if tip.measured else _branch_evaluator(tip, cut, mu[:, branch])
-        f_ref, g_ref = refine_minima(tip.freq_hz, gy, local_minima(gy.real, valid), exact)
+        minima = local_minima(gy.real, valid) if refine else np.zeros(0, dtype=int)
+        f_ref, g_ref = refine_minima(tip.freq_hz, gy, minima, exact)
         f, g = _merge(tip.freq_hz, gy, f_ref, g_ref)
-        idx = np.flatnonzero((g.real < 0) & (f > 0))
+        idx = np.flatnonzero((g.real < -floor) & (f > 0))
         if idx.size == 0:
             continue
         if f_parts:
@@ -143,7 +153,7 @@ def zoa_curves(tip: ToolTip, cut: MillingCut, lowest_rpm: float, n_lobes: int | 
         f_parts.append(f[idx])
         g_parts.append(g[idx])
         joined_parts.append(np.diff(idx) == 1)
-        minima.append(f_ref)
+        refined.append(f_ref)
     if not f_parts:
         raise ModelError(
             "source: Re μ <= 0 at every frequency for both eigenvalues of A0·G, so no axial depth chatters; "
@@ -157,7 +167,7 @@ def zoa_curves(tip: ToolTip, cut: MillingCut, lowest_rpm: float, n_lobes: int | 
     teeth = cut.tool.teeth
     numbers = np.arange(_highest_lobe(n_lobes, fv, bv, b_min, lowest_rpm * teeth) + 1)
     speeds = lobe_speed_rpm(fv, gv, numbers[:, None]) / teeth
-    minima_hz = np.append(np.concatenate(minima), f_at_min)
+    minima_hz = np.append(np.concatenate(refined), f_at_min)
     return ZoaCurves(LobeCurves(numbers, speeds, bv, fv, joined), -gv, minima_hz, b_min, f_at_min)
 
 
