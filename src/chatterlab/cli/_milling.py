@@ -50,7 +50,7 @@ def _pitch(text: str) -> tuple[float, ...]:
 
 def add_milling_options(parser) -> None:
     """The milling flags of ``lobes`` (units as users write them; bare numbers in N/m² and mm)."""
-    g = parser.add_argument_group("milling (a [cut] kind = \"milling\" in --model, or --kt with --frf)")
+    g = parser.add_argument_group('milling (a [cut] kind = "milling" in --model, or --kt with --frf)')
     coefficient = units.CUTTING_COEFFICIENT
     g.add_argument(
         "--kt",
@@ -67,7 +67,10 @@ def add_milling_options(parser) -> None:
     g.add_argument("--teeth", type=int, metavar="N", help="number of teeth of the cutter")
     size = units.TOOL_SIZE
     g.add_argument(
-        "--diameter", type=units.option(size, "mm", flag="--diameter"), metavar="D", help="cutter diameter, mm (20, 20mm)"
+        "--diameter",
+        type=units.option(size, "mm", flag="--diameter"),
+        metavar="D",
+        help="cutter diameter, mm (20, 20mm)",
     )
     g.add_argument(
         "--radial-depth",
@@ -147,9 +150,15 @@ def milling_cut(args, base=None):
     from chatterlab.process import MillingCut, MillingTool
 
     if base is None:
-        missing = [FLAGS.get(d, "--" + d) for d in ("kt", "kr", "teeth", "diameter", "radial_depth") if getattr(args, d) is None]
+        missing = [
+            FLAGS.get(d, "--" + d)
+            for d in ("kt", "kr", "teeth", "diameter", "radial_depth")
+            if getattr(args, d) is None
+        ]
         if missing:
-            raise ConfigError(f"{missing[0]}: required for a milling cut with --frf (also needed: {', '.join(missing)})")
+            raise ConfigError(
+                f"{missing[0]}: required for a milling cut with --frf (also needed: {', '.join(missing)})"
+            )
         tool = MillingTool(args.teeth, args.diameter * 1e-3, args.pitch_deg, args.helix_deg or 0.0)
         mode = args.mode or ("slot" if abs(args.radial_depth - args.diameter) <= 1e-9 * args.diameter else "down")
         return MillingCut(tool, kt=args.kt, kr=args.kr, radial_depth=args.radial_depth * 1e-3, mode=mode)

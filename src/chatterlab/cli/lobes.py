@@ -7,6 +7,7 @@ import sys
 import numpy as np
 
 from chatterlab import units
+from chatterlab.cli import _milling
 from chatterlab.cli._common import (
     add_drive_options,
     figure_writer,
@@ -17,7 +18,6 @@ from chatterlab.cli._common import (
     model_point,
     parse_range,
 )
-from chatterlab.cli import _milling
 from chatterlab.cli._measured import cut_for_measured_frf, read_measured_frf
 from chatterlab.cli.tap import add_processing_options, tap_frf
 from chatterlab.errors import ConfigError
@@ -110,7 +110,7 @@ def register(subparsers) -> None:
     file_options(
         p,
         inputs=("--frf", "--model", "--tap", "--frf-xy", "--frf-yx", "--frf-yy"),
-        outputs={"--json": "text", "--csv": "text", "--plot": "binary"}
+        outputs={"--json": "text", "--csv": "text", "--plot": "binary"},
     )
     p.set_defaults(run=run)
 
@@ -174,7 +174,7 @@ def _milling_source(args, model, system):
         return _milling.measured_tool_tip(args), _milling.milling_cut(args), None
     if not isinstance(model.cut, MillingCut):
         if _milling.milling_flags_given(args):
-            raise ConfigError(f"{args.model}: the model's [cut] is not a milling cut (kind = \"milling\")")
+            raise ConfigError(f'{args.model}: the model\'s [cut] is not a milling cut (kind = "milling")')
         return None
     _refuse_turning_flags(args, f"{args.model} has a milling cut (set K_t, K_r with --kt, --kr)")
     return system, _milling.milling_cut(args, model.cut), model_point(model, args.point)

@@ -187,7 +187,9 @@ def _milling_cut(table: Table, tool_point: Point) -> MillingCut:
         raise table.fail("directions", "two names, the feed direction x and the normal y", list(directions))
     missing = [d for d in directions if d not in tool_point.directions]
     if missing:
-        raise table.fail("directions", f"directions of point {tool_point.name!r} {list(tool_point.directions)}", missing)
+        raise table.fail(
+            "directions", f"directions of point {tool_point.name!r} {list(tool_point.directions)}", missing
+        )
     teeth = table.integer("teeth", minimum=1)
     diameter = table.number("diameter", minimum=0.0, unit="m")
     pitch = table.array("pitch_deg", (teeth,), default=None)
@@ -268,7 +270,7 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
             f"{source}: [structure].point: {point!r} is not a point of the structure {sorted(structure.points)}"
         )
     tool = structure.point(point)
-    cut = None
+    cut: OrthogonalCut | MillingCut | None = None
     if "cut" in root:
         try:
             raw_cut = root.raw("cut")

@@ -76,7 +76,9 @@ def test_slotting_with_a_symmetric_tool_is_the_closed_form_of_both_eigenvalues()
     d = zoa_lobes(symmetric(), cut, speed_rpm=(5000.0, 30000.0), n_speeds=300)
     assert_allclose(d.b_lim_min_m, expected, rtol=1e-8)
     mu = zoa_eigenvalues(np.eye(2) * g[::1000, None, None], cut)
-    both = np.sort_complex(np.stack([teeth / 4 * (-KR + 1j * KT) * g[::1000], teeth / 4 * (-KR - 1j * KT) * g[::1000]], 1))
+    both = np.sort_complex(
+        np.stack([teeth / 4 * (-KR + 1j * KT) * g[::1000], teeth / 4 * (-KR - 1j * KT) * g[::1000]], 1)
+    )
     assert_allclose(np.sort_complex(mu), both, rtol=1e-12)
 
 
@@ -89,7 +91,9 @@ def test_a_measured_frf_gives_the_lobes_of_its_model():
     exact = zoa_lobes(s, cut, speed_rpm=(4000.0, 25000.0), n_speeds=400)
     from_file = zoa_lobes(measured, cut, speed_rpm=(4000.0, 25000.0), n_speeds=400)
     assert_allclose(from_file.b_lim_min_m, exact.b_lim_min_m, rtol=1e-5)
-    assert_allclose(from_file.envelope_at(np.linspace(4000, 25000, 50)), exact.envelope_at(np.linspace(4000, 25000, 50)), rtol=2e-3)
+    assert_allclose(
+        from_file.envelope_at(np.linspace(4000, 25000, 50)), exact.envelope_at(np.linspace(4000, 25000, 50)), rtol=2e-3
+    )
 
 
 def test_refuses_a_variable_pitch_and_a_turning_cut():
@@ -102,4 +106,6 @@ def test_refuses_a_variable_pitch_and_a_turning_cut():
         zoa_lobes(symmetric(), OrthogonalCut.single(1e9), speed_rpm=(5000.0, 10000.0), n_speeds=10)
     g = FRF(np.array([1.0, 2.0]), np.zeros((2, 2, 2)), outputs=("x", "y"), inputs=("x", "y"))
     with pytest.raises(ModelError, match="no axial depth chatters"):
-        zoa_lobes(g, cut.__class__(MillingTool(4, 0.02), KT, KR, 0.01), speed_rpm=(5000.0, 10000.0), n_speeds=10, point=None)
+        zoa_lobes(
+            g, cut.__class__(MillingTool(4, 0.02), KT, KR, 0.01), speed_rpm=(5000.0, 10000.0), n_speeds=10, point=None
+        )

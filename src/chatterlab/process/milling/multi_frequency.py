@@ -153,6 +153,8 @@ def _continue(
         mu[idx], speed[idx], depth[idx] = new_mu, new_speed, new_depth
         done[idx[settled]] = True
         active[idx[settled]] = False
+        if step >= _PLAIN_STEPS:  # an unsettled lobe wall far above the envelope is not worth more steps
+            active[idx[~settled & (new_depth > depth_cap)]] = False
     unsettled = ~done & ~out_of_band & ~no_depth & (depth <= depth_cap)
     return speed, depth, done, out_of_band, unsettled
 
@@ -254,7 +256,9 @@ def multi_frequency_lobes(
     # The depth depends on the speed: the minimum is that of the lobes inside the range (if any).
     with np.errstate(invalid="ignore"):
         in_range = valid & (speed >= grid[0]) & (speed <= grid[-1])
-    i_min = np.unravel_index(int(np.argmin(np.where(in_range if in_range.any() else valid, depth, np.inf))), depth.shape)
+    i_min = np.unravel_index(
+        int(np.argmin(np.where(in_range if in_range.any() else valid, depth, np.inf))), depth.shape
+    )
     minima = np.isin(c.freq_hz, zoa.minima_hz)[None, :] & valid
     extra = np.append(speed[minima], speed[i_min])
     return milling_diagram(

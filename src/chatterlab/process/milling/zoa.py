@@ -137,7 +137,10 @@ def zoa_curves(
     mu = zoa_eigenvalues(tip.g, cut)
     # An eigenvalue at round-off level (a tool flexible in one direction has μ₂ = 0) is not a lobe.
     floor = _ROUND_OFF * float(np.max(np.abs(mu)))
-    f_parts, g_parts, joined_parts, refined = [], [], [], []
+    f_parts: list[np.ndarray] = []
+    g_parts: list[np.ndarray] = []
+    joined_parts: list[np.ndarray] = []
+    refined: list[np.ndarray] = []
     for branch in range(2):
         gy = -mu[:, branch]  # the turning form G_y with C0 = 1 (module docstring)
         valid = (gy.real < -floor) & (tip.freq_hz > 0)
@@ -149,7 +152,7 @@ def zoa_curves(
         if idx.size == 0:
             continue
         if f_parts:
-            joined_parts.append([False])
+            joined_parts.append(np.zeros(1, dtype=bool))
         f_parts.append(f[idx])
         g_parts.append(g[idx])
         joined_parts.append(np.diff(idx) == 1)

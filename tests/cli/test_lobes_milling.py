@@ -1,0 +1,157 @@
+"""``chatterlab lobes`` for milling: a measured 2×2 tool tip (one UFF file, or CSV files per channel) and a
+model file with ``[cut] kind = "milling"`` give the lobes of the API; bad input exits 2 with one line."""
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from chatterlab.cli import main
+from chatterlab.dynamics import Structure, frf
+from chatterlab.io import write_frf
+from chatterlab.process import LobeDiagram
+from chatterlab.process.milling import MillingCut, MillingTool, multi_frequency_lobes, zoa_lobes
+
+MODEL = """
+[structure]
+kind = "modal"
+directions = ["x", "y"]
+
+[[structure.modes]]
+freq_hz = 500.0
+zeta = 0.02
+k = 1.0e7
+direction = [1.0, 0.3]
+
+[[structure.modes]]
+freq_hz = 650.0
+zeta = 0.03
+k = 1.5e7
+direction = [0.0, 1.0]
+
+[cut]
+kind = "milling"
+teeth = 3
+diameter = 0.02
+kt = 6.0e8
+kr = 2.0e8
+radial_depth = 0.01
+"""
+CUT = MillingCut(MillingTool(3, 0.02), 6e8, 2e8, 0.01, "down")
+CUT_FLAGS = ["--kt", "600N/mm^2", "--kr", "200MPa", "--teeth", "3", "--diameter", "20mm", "--radial-depth", "10"]
+SPEEDS = ["--speed-rpm", "5000:30000", "--speed-points", "400"]
+CHANNELS = ["tool.x", "tool.y"]
+
+
+@pytest.fixture(scope="module")
+def structure():
+    return Structure.from_modal(
+        [500.0, 650.0], [0.02, 0.03], k=[1e7, 1.5e7], mode_directions=[[1.0, 0.3], [0.0, 1.0]], directions=("x", "y")
+    )
+
+
+@pytest.fixture(scope="module")
+def measured(structure):
+    # 0.25 Hz steps: exact in the 6 digits of ASCII UFF frequencies.
+    return frf(structure, np.arange(1.0, 1500.1, 0.25), outputs=CHANNELS, inputs=CHANNELS)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory, measured):
+    """The tool tip as one UFF file and as one CSV file per channel."""
+    folder = tmp_path_factory.mktemp("tooltip")
+    write_frf(folder / "tip.uff", measured)
+    for out, name_out in zip(CHANNELS, "xy"):
+        for inp, name_in in zip(CHANNELS, "xy"):
+            write_frf(folder / f"{name_out}{name_in}.csv", measured.select(outputs=[out], inputs=[inp]))
+    return folder
+
+
+def envelope(data):
+    """The JSON envelope at fixed speeds (grids differ by the crossings inserted)."""
+    env = np.array([np.inf if b is None else b for b in data["b_lim_envelope_m"]])
+    return np.interp(np.linspace(5000.0, 30000.0, 97), data["speed_rpm"], env)
+
+
+def run_json(tmp_path, argv, capsys):
+    out = tmp_path / "lobes.json"
+    assert main(["lobes", *argv, *SPEEDS, "--json", str(out)]) == 0
+    captured = capsys.readouterr()
+    return json.loads(out.read_text()), captured
+
+
+def test_a_measured_uff_tool_tip_gives_the_lobes_of_the_api(tmp_path, files, measured, capsys):
+    data, captured = run_json(tmp_path, ["--frf", str(files / "tip.uff"), *CUT_FLAGS], capsys)
+    expected = zoa_lobes(measured, CUT, speed_rpm=(5000.0, 30000.0), n_speeds=400)
+    assert_allclose(data["b_lim_min_m"], expected.b_lim_min_m, rtol=1e-9)
+    assert_allclose(data["b_lim_envelope_m"], expected.b_lim_envelope_m, rtol=1e-9)
+    assert_allclose(data["chatter_freq_hz_at_min"], expected.chatter_freq_hz_at_min, rtol=1e-9)
+    assert_allclose(data["speed_rpm"], expected.speed_rpm, rtol=1e-9)  # UFF: 12 digits
+    assert data["lobes"] and data["c0_n_per_m2"] == 6e8
+    assert captured.out.startswith(f"a_lim,min = {expected.b_lim_min_m * 1e3:.3f} mm (axial depth)")
+
+
+def test_csv_files_per_channel_give_the_same_lobes_and_a_missing_cross_term_is_said(tmp_path, files, capsys):
+    uff, _ = run_json(tmp_path, ["--frf", str(files / "tip.uff"), *CUT_FLAGS], capsys)
+    per_channel = ["--frf", str(files / "xx.csv"), "--frf-yy", str(files / "yy.csv")]
+    full, captured = run_json(tmp_path, [*per_channel, "--frf-xy", str(files / "xy.csv"), *CUT_FLAGS], capsys)
+    assert_allclose(envelope(full), envelope(uff), rtol=1e-8)
+    assert "reciprocity" in captured.err  # --frf-yx from --frf-xy
+    _, captured = run_json(tmp_path, [*per_channel, *CUT_FLAGS], capsys)
+    lines = [line for line in captured.err.splitlines() if "cross" in line]
+    assert lines == ["lobes: no cross FRF given (--frf-xy/--frf-yx): taking G_xy = G_yx = 0"]
+
+
+def test_a_model_file_with_a_milling_cut_gives_the_lobes_of_the_api(tmp_path, structure, capsys):
+    model = tmp_path / "mill.toml"
+    model.write_text(MODEL)
+    data, _ = run_json(tmp_path, ["--model", str(model)], capsys)
+    expected = zoa_lobes(structure, CUT, speed_rpm=(5000.0, 30000.0), n_speeds=400)
+    assert_allclose(data["b_lim_min_m"], expected.b_lim_min_m, rtol=1e-9)
+    assert_allclose(data["b_lim_envelope_m"], expected.b_lim_envelope_m, rtol=1e-9)
+    # Flags override the file; multi-frequency with its harmonics.
+    flags = ["--radial-depth", "1mm", "--method", "multi-frequency", "--harmonics", "1", "--lobes", "0"]
+    data, captured = run_json(tmp_path, ["--model", str(model), *flags], capsys)
+    low = MillingCut(MillingTool(3, 0.02), 6e8, 2e8, 0.001, "down")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the CLI printed the same warnings, if any
+        expected = multi_frequency_lobes(
+            structure, low, speed_rpm=(5000.0, 30000.0), n_speeds=400, harmonics=1, n_lobes=0
+        )
+    assert_allclose(LobeDiagram.from_dict(data).b_lim_envelope_m, expected.b_lim_envelope_m, rtol=1e-9)
+    assert "(multi-frequency, 3 teeth, a_e/D 0.05, down)" in captured.out
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            ["--radial-depth", "30mm"],
+            "lobes: error: --radial-depth: a_e = 0.03 m is larger than the tool diameter D = 0.02 m",
+        ),
+        (["--teeth", "0"], "lobes: error: --teeth: expected a whole number of teeth >= 1, got 0"),
+        (["--method", "sdm"], "lobes: error: --method: sdm (the exact time-periodic methods) is not available"),
+        (["--c0", "2e9"], "lobes: error: --c0: applies to a turning cut; milling uses --kt and --kr"),
+    ],
+)
+def test_bad_milling_flags_exit_2_with_one_line(files, capsys, change, message):
+    argv = ["lobes", "--frf", str(files / "tip.uff"), *CUT_FLAGS, *SPEEDS, *change]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("chatterlab " + message)
+
+
+def test_a_missing_channel_or_key_exits_2_naming_it(tmp_path, files, capsys):
+    assert main(["lobes", "--frf", str(files / "xx.csv"), *CUT_FLAGS, *SPEEDS]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--frf-yy: missing channel" in err[0]
+    model = tmp_path / "bad.toml"
+    model.write_text(MODEL.replace("teeth = 3", "teeth = 0"))
+    assert main(["lobes", "--model", str(model), *SPEEDS]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"chatterlab lobes: error: {model}: [cut].teeth: expected an integer >= 1, got 0"]
+    model.write_text(MODEL.replace("radial_depth = 0.01", "radial_depth = 0.01\nimmersion = 0.5"))
+    assert main(["lobes", "--model", str(model), *SPEEDS]) == 2
+    assert "give exactly one of 'radial_depth' (a_e, m) or 'immersion'" in capsys.readouterr().err
