@@ -16,16 +16,23 @@ the ZOA relations hold unchanged (:mod:`chatterlab.process.milling.zoa`):
 
 but μ now depends on the speed (through ω_T) and, with a helix, on the depth (through the helix
 factor of each c_m).  **Scheme**: each point of a ZOA lobe — chatter frequency f, lobe k, the
-ZOA eigenvalue μ0, speed n0 and depth a0 — is continued by fixed-point iteration in (n, a) at
-fixed f: evaluate ``C(a) Ĝ(f, n)``, take its eigenvalue nearest the previous μ (so the branch
-that grows out of μ0 is followed), and update n and a from the relations above, until both
-change by less than 10⁻⁹ (relative); after 20 steps the updates are halved, which settles the
-points that would otherwise jump between two values.  All points are iterated at once (batched eigenvalues).
-With h = 0 the matrix is ``A0 G`` and the first step returns the ZOA lobes exactly.  A point
-whose eigenvalue leaves Re μ > 0 ends its lobe; points whose iteration does not settle within 100
-steps, or whose harmonics ``f + r f_T`` fall outside a measured FRF's band (G is interpolated
-linearly on its samples, ``G(−f) = conj G(f)``), are left out, with one warning saying how many.  On a measured FRF the lobes start from the samples
-only (ZOA's refined minima between them have no interpolated G to match).
+ZOA eigenvalue μ0, tooth period T0 = 60/(N·speed) and depth a0 — is continued at fixed f: evaluate
+``C(a) Ĝ(f, T)``, take its eigenvalue μ nearest the previous one (so the branch that grows out of
+μ0 is followed), and solve the phase condition ``R(T) = 2π(fT − k) − ε(μ(T)) = 0`` by the secant
+method (its own term 2πfT dominates, so it converges where the plain fixed point
+``T = (k + ε/2π)/f`` would run away on the low lobes), with ``a = 1/(2 Re μ)`` updated at each
+step, until |R| < 10⁻⁹ rad and a changes by less than 10⁻⁹ (relative).  All points are iterated at
+once (batched eigenvalues).  With h = 0 the matrix is ``A0 G``, R(T0) = 0 and the first step
+returns the ZOA lobes exactly.  A point whose eigenvalue leaves Re μ > 0 ends its lobe; points that
+do not settle within 60 steps, or whose harmonics ``f + r/T`` fall outside a measured FRF's band
+(G is interpolated linearly on its samples, ``G(−f) = conj G(f)``), are left out, with one warning
+saying how many.  On a measured FRF the lobes start from the samples only (ZOA's refined minima
+between them have no interpolated G to match).
+
+**What it does not find**: lobes without a ZOA counterpart — the period-doubling (flip) lobes of
+low radial immersion — and the parts of a lobe that fold away from its ZOA start; where no
+continued lobe reaches a speed the envelope is left open (``inf``, ``null`` in JSON).  The exact
+time-periodic methods (semi-discretisation, spectral) find them.
 
 The lobes are continued near the requested speed range (ZOA speeds from half its lowest to twice
 its highest speed) and up to 30× the ZOA minimum depth (the lobe walls above are left out; a plot
@@ -61,8 +68,9 @@ from chatterlab.process.milling.zoa import _eigenvalues_2x2, zoa_curves
 
 __all__ = ["multi_frequency_lobes"]
 
-_MAX_ITERATIONS = 100
-_PLAIN_STEPS = 20
+_MAX_ITERATIONS = 60
+_PLAIN_STEPS = 20  # after these, unsettled points deeper than the relevant depth are dropped
+_PHASE_TOL = 1e-9  # rad, on the phase condition
 _RTOL = 1e-9
 _WINDOW = 2.0  # lobe points are continued where their ZOA speed is within [lo/2, 2·hi] …
 _RELEVANT_DEPTH = 30.0  # … and their ZOA depth within 30× its minimum (a plot shows up to 10×);
@@ -119,20 +127,19 @@ def _continue(
     m = np.arange(-2 * h, 2 * h + 1)
     r = np.arange(-h, h + 1)
     mu = mu0.copy()
-    speed = lobe_speed_rpm(freq_hz, -mu, k) / teeth
+    speed = lobe_speed_rpm(freq_hz, -mu, k) / teeth  # rpm, as ZOA
+    period = 60.0 / (teeth * speed)  # tooth period T = τ, s
     depth = depth0.copy()
+    previous = np.full((2, freq_hz.size), np.nan)  # (T, R) of the step before, for the secant
     active = np.ones(freq_hz.size, dtype=bool)
     done = np.zeros(freq_hz.size, dtype=bool)
     out_of_band = np.zeros(freq_hz.size, dtype=bool)
     no_depth = np.zeros(freq_hz.size, dtype=bool)
     for step in range(_MAX_ITERATIONS):
-        # Plain steps first; then half steps, which settle the points that jump between two values.
-        relax = 1.0 if step < _PLAIN_STEPS else 0.5
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
-        f_tooth = teeth * speed[idx] / 60.0
-        g = tip.at(freq_hz[idx, None] + r[None, :] * f_tooth[:, None])
+        g = tip.at(freq_hz[idx, None] + r[None, :] / period[idx, None])
         bad = ~np.all(np.isfinite(g), axis=(1, 2, 3))
         out_of_band[idx[bad]] = True
         active[idx[bad]] = False
@@ -143,18 +150,28 @@ def _continue(
         no_depth[idx[lost]] = True
         active[idx[lost]] = False
         idx, new_mu = idx[~lost], new_mu[~lost]
-        new_speed = lobe_speed_rpm(freq_hz[idx], -new_mu, k[idx]) / teeth  # the ZOA speed equation, μ = −G_y
+        # Phase condition ωT = 2πk + ε(μ(T)) as a residual in T; its own term 2πfT dominates.
+        eps = np.mod(np.pi + 2.0 * np.angle(new_mu), 2.0 * np.pi)
+        t = period[idx]
+        residual = 2.0 * np.pi * (freq_hz[idx] * t - k[idx]) - eps
         new_depth = 1.0 / (2.0 * new_mu.real)
-        settled = (np.abs(new_speed - speed[idx]) <= _RTOL * new_speed) & (
-            np.abs(new_depth - depth[idx]) <= _RTOL * new_depth
-        )
-        new_speed = speed[idx] + relax * (new_speed - speed[idx])
-        new_depth = depth[idx] + relax * (new_depth - depth[idx])
-        mu[idx], speed[idx], depth[idx] = new_mu, new_speed, new_depth
+        settled = (np.abs(residual) <= _PHASE_TOL) & (np.abs(new_depth - depth[idx]) <= _RTOL * new_depth)
+        mu[idx], depth[idx] = new_mu, new_depth
         done[idx[settled]] = True
         active[idx[settled]] = False
+        # Next T: the secant on the residual, or (first step, flat secant, T ≤ 0) the fixed point.
+        fixed_point = (k[idx] + eps / (2.0 * np.pi)) / freq_hz[idx]
+        t_before, r_before = previous[:, idx]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            secant = t - residual * (t - t_before) / (residual - r_before)
+        usable = np.isfinite(secant) & (secant > 0)
+        previous[:, idx] = t, residual
+        moving = ~settled
+        next_t = np.where(usable, secant, fixed_point)[moving]
+        period[idx[moving]] = next_t
+        speed[idx[moving]] = 60.0 / (teeth * next_t)
         if step >= _PLAIN_STEPS:  # an unsettled lobe wall far above the envelope is not worth more steps
-            active[idx[~settled & (new_depth > depth_cap)]] = False
+            active[idx[moving & (new_depth > depth_cap)]] = False
     unsettled = ~done & ~out_of_band & ~no_depth & (depth <= depth_cap)
     return speed, depth, done, out_of_band, unsettled
 
@@ -242,6 +259,8 @@ def multi_frequency_lobes(
         s, a, ok, band, unsettled = _continue(
             tip, cut, h, c.freq_hz[cc], c.numbers[rr].astype(float), zoa.mu[cc], c.b_lim_m[cc], depth_cap
         )
+        if h > 0:  # a lobe continued far above the relevant depth is a wall, not a lobe to draw through
+            ok &= a <= depth_cap
         speed[rr[ok], cc[ok]], depth[rr[ok], cc[ok]] = s[ok], a[ok]
         n_band += int(band.sum())
         n_failed += int(unsettled.sum())
