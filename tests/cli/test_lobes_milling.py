@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from chatterlab.cli import main
-from chatterlab.dynamics import Structure, frf
+from chatterlab.dynamics import FRF, Structure, frf
 from chatterlab.io import write_frf
 from chatterlab.process import LobeDiagram
 from chatterlab.process.milling import MillingCut, MillingTool, multi_frequency_lobes, zoa_lobes
@@ -93,15 +93,24 @@ def test_a_measured_uff_tool_tip_gives_the_lobes_of_the_api(tmp_path, files, mea
     assert captured.out.startswith(f"a_lim,min = {expected.b_lim_min_m * 1e3:.3f} mm (axial depth)")
 
 
-def test_csv_files_per_channel_give_the_same_lobes_and_a_missing_cross_term_is_said(tmp_path, files, capsys):
+def test_csv_files_per_channel_give_the_same_lobes_and_a_missing_cross_term_is_said(tmp_path, files, measured, capsys):
     uff, _ = run_json(tmp_path, ["--frf", str(files / "tip.uff"), *CUT_FLAGS], capsys)
     per_channel = ["--frf", str(files / "xx.csv"), "--frf-yy", str(files / "yy.csv")]
-    full, captured = run_json(tmp_path, [*per_channel, "--frf-xy", str(files / "xy.csv"), *CUT_FLAGS], capsys)
+    with pytest.warns(UserWarning, match=r"--frf-yx not given: taking G_yx = G_xy \(reciprocity\)"):
+        full, _ = run_json(tmp_path, [*per_channel, "--frf-xy", str(files / "xy.csv"), *CUT_FLAGS], capsys)
     assert_allclose(envelope(full), envelope(uff), rtol=1e-8)
-    assert "reciprocity" in captured.err  # --frf-yx from --frf-xy
-    _, captured = run_json(tmp_path, [*per_channel, *CUT_FLAGS], capsys)
-    lines = [line for line in captured.err.splitlines() if "cross" in line]
-    assert lines == ["lobes: no cross FRF given (--frf-xy/--frf-yx): taking G_xy = G_yx = 0"]
+    with pytest.warns(UserWarning, match=r"no cross FRF given \(--frf-xy/--frf-yx\): taking G_xy = G_yx = 0"):
+        none, _ = run_json(tmp_path, [*per_channel, *CUT_FLAGS], capsys)
+    direct_only = measured.values * np.eye(2)[:, :, None]
+    expected = zoa_lobes(
+        FRF(measured.freq_hz, direct_only, "receptance", ("x", "y"), ("x", "y")),
+        CUT,
+        speed_rpm=(5000.0, 30000.0),
+        n_speeds=400,
+        point=None,
+    )
+    assert_allclose(none["b_lim_min_m"], expected.b_lim_min_m, rtol=1e-9)
+    assert abs(none["b_lim_min_m"] / full["b_lim_min_m"] - 1) > 0.01  # the cross terms matter here
 
 
 def test_a_model_file_with_a_milling_cut_gives_the_lobes_of_the_api(tmp_path, structure, capsys):

@@ -10,7 +10,7 @@ none: zero, said in one line).
 
 from __future__ import annotations
 
-import sys
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -135,11 +135,11 @@ def measured_tool_tip(args):
             raise ConfigError(f"{_CHANNEL_FLAGS[channel]}: {path} has another frequency grid than --frf {args.frf}")
         values[channel] = _one_response(frf, path, _CHANNEL_FLAGS[channel])
     if "xy" not in values and "yx" not in values:
-        print("lobes: no cross FRF given (--frf-xy/--frf-yx): taking G_xy = G_yx = 0", file=sys.stderr)
+        warnings.warn("no cross FRF given (--frf-xy/--frf-yx): taking G_xy = G_yx = 0", stacklevel=2)
         values["xy"] = values["yx"] = np.zeros_like(values["xx"])
     elif "xy" not in values or "yx" not in values:
         have, missing = ("xy", "yx") if "xy" in values else ("yx", "xy")
-        print(f"lobes: --frf-{missing} not given: taking G_{missing} = G_{have} (reciprocity)", file=sys.stderr)
+        warnings.warn(f"--frf-{missing} not given: taking G_{missing} = G_{have} (reciprocity)", stacklevel=2)
         values[missing] = values[have]
     g = np.array([[values["xx"], values["xy"]], [values["yx"], values["yy"]]])
     return FRF(first.freq_hz, g, "receptance", ("x", "y"), ("x", "y"))
