@@ -116,7 +116,7 @@ def test_csv_files_per_channel_give_the_same_lobes_and_a_missing_cross_term_is_s
 def test_a_model_file_with_a_milling_cut_gives_the_lobes_of_the_api(tmp_path, structure, capsys):
     model = tmp_path / "mill.toml"
     model.write_text(MODEL)
-    data, _ = run_json(tmp_path, ["--model", str(model)], capsys)
+    data, _ = run_json(tmp_path, ["--model", str(model), "--method", "zoa"], capsys)
     expected = zoa_lobes(structure, CUT, speed_rpm=(5000.0, 30000.0), n_speeds=400)
     assert_allclose(data["b_lim_min_m"], expected.b_lim_min_m, rtol=1e-9)
     assert_allclose(data["b_lim_envelope_m"], expected.b_lim_envelope_m, rtol=1e-9)
@@ -133,6 +133,23 @@ def test_a_model_file_with_a_milling_cut_gives_the_lobes_of_the_api(tmp_path, st
     assert "(multi-frequency, 3 teeth, a_e/D 0.05, down)" in captured.out
 
 
+def test_a_model_gets_the_exact_limit_by_default_with_its_bifurcation(tmp_path, structure, capsys):
+    from chatterlab.process.milling import milling_stability
+
+    model = tmp_path / "mill.toml"
+    model.write_text(MODEL)
+    out = tmp_path / "exact.json"
+    argv = ["lobes", "--model", str(model), "--speed-rpm", "8000:24000", "--speed-points", "12", "--json", str(out)]
+    assert main(argv) == 0
+    data = json.loads(out.read_text())
+    expected = milling_stability(structure, CUT, np.linspace(8000.0, 24000.0, 12), point="tool")
+    assert data["method"] == "spectral" and data["bifurcation"] == list(expected.bifurcation)
+    assert set(data["bifurcation"]) <= {"hopf", "flip"}
+    assert_allclose(data["b_lim_envelope_m"], expected.b_lim_m, rtol=1e-9)
+    assert_allclose(data["b_lim_min_m"], expected.b_lim_min_m, rtol=1e-9)
+    assert "(spectral, 3 teeth, a_e/D 0.5, down)" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
@@ -141,7 +158,7 @@ def test_a_model_file_with_a_milling_cut_gives_the_lobes_of_the_api(tmp_path, st
             "lobes: error: --radial-depth: a_e = 0.03 m is larger than the tool diameter D = 0.02 m",
         ),
         (["--teeth", "0"], "lobes: error: --teeth: expected a whole number of teeth >= 1, got 0"),
-        (["--method", "sdm"], "lobes: error: --method: sdm (the exact time-periodic methods) is not available"),
+        (["--method", "sdm"], "lobes: error: --method: sdm needs a model (the exact methods integrate"),
         (["--c0", "2e9"], "lobes: error: --c0: applies to a turning cut; milling uses --kt and --kr"),
     ],
 )

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import replace
+from typing import Literal
 
 import numpy as np
 
@@ -19,11 +20,22 @@ from chatterlab import units
 from chatterlab.cli._measured import _channel, read_measured_frf
 from chatterlab.errors import ConfigError
 
-__all__ = ["METHODS", "add_milling_options", "milling_flags_given", "measured_tool_tip", "milling_cut", "run_milling"]
+__all__ = [
+    "EXACT",
+    "METHODS",
+    "add_milling_options",
+    "measured_tool_tip",
+    "method_for",
+    "milling_cut",
+    "milling_flags_given",
+    "run_exact",
+    "run_milling",
+]
 
 METHODS = ("zoa", "multi-frequency", "sdm", "spectral")
+EXACT = ("sdm", "spectral")
 DEFAULT_HARMONICS = 2
-_EXACT = ("sdm", "spectral")
+EXACT_SPEED_POINTS = 400
 
 #: Milling API names in messages → the flags (merged into cli.lobes.FLAGS).
 FLAGS = {
@@ -84,7 +96,8 @@ def add_milling_options(parser) -> None:
     g.add_argument(
         "--method",
         choices=METHODS,
-        help="milling stability method (default zoa); multi-frequency adds --harmonics tooth-passing harmonics",
+        help="milling stability method: exact (sdm, spectral: default for a model) or frequency domain (zoa: "
+        "default for a measured FRF; multi-frequency adds --harmonics tooth-passing harmonics)",
     )
     g.add_argument(
         "--harmonics",
@@ -176,17 +189,36 @@ def milling_cut(args, base=None):
     return replace(base, tool=tool, **{k: v for k, v in cut_changes.items() if v is not None})
 
 
-def run_milling(args, source, cut, point, lo: float, hi: float):
-    """The milling lobe diagram of ``args.method`` (ZOA by default) on ``source``."""
-    from chatterlab.process.milling import multi_frequency_lobes, zoa_lobes
+def method_for(args, source) -> str:
+    """``--method``, or the default: the exact spectral method for a model, ZOA for a measured FRF."""
+    from chatterlab.dynamics import FRF
 
-    method = args.method or "zoa"
-    if method in _EXACT:
+    measured = isinstance(source, FRF)
+    method = args.method or ("zoa" if measured else "spectral")
+    if method in EXACT and measured:
         raise ConfigError(
-            f"--method: {method} (the exact time-periodic methods) is not available in this build; use zoa or multi-frequency"
+            f"--method: {method} needs a model (the exact methods integrate its equations of motion); for a measured "
+            "FRF use zoa or multi-frequency, or fit it first (chatterlab fit, docs/milling.md)"
         )
     if args.harmonics is not None and method != "multi-frequency":
         raise ConfigError("--harmonics: goes with --method multi-frequency")
+    if method in EXACT and args.lobes is not None:
+        raise ConfigError(f"--lobes: applies to the lobe methods (zoa, multi-frequency), not to {method}")
+    return method
+
+
+def run_exact(args, method: str, source, cut, point, lo: float, hi: float):
+    """The exact limit (:func:`chatterlab.process.milling.milling_stability`) on the speed grid."""
+    from chatterlab.process.milling import milling_stability
+
+    exact: Literal["sdm", "spectral"] = "sdm" if method == "sdm" else "spectral"
+    return milling_stability(source, cut, np.linspace(lo, hi, args.speed_points), method=exact, point=point)
+
+
+def run_milling(args, method: str, source, cut, point, lo: float, hi: float):
+    """The milling lobe diagram of ``method`` (zoa or multi-frequency) on ``source``."""
+    from chatterlab.process.milling import multi_frequency_lobes, zoa_lobes
+
     common = dict(speed_rpm=(lo, hi), n_speeds=args.speed_points, n_lobes=args.lobes, point=point)
     if method == "zoa":
         return zoa_lobes(source, cut, **common)

@@ -95,9 +95,9 @@ def register(subparsers) -> None:
     p.add_argument(
         "--speed-points",
         type=int,
-        default=DEFAULT_SPEED_POINTS,
         metavar="N",
-        help=f"points of the speed grid (default {DEFAULT_SPEED_POINTS})",
+        help=f"points of the speed grid (default {DEFAULT_SPEED_POINTS}; {_milling.EXACT_SPEED_POINTS} for the exact "
+        "milling methods)",
     )
     p.add_argument("--lobes", type=int, metavar="N", help="highest lobe number N (default: all lobes in the range)")
     p.add_argument("--point", metavar="NAME", help="tool point of the model (default: the model's)")
@@ -182,17 +182,53 @@ def _milling_source(args, model, system):
 
 def _run_milling(args, milling, lo: float, hi: float) -> int:
     source, cut, point = milling
+    method = _milling.method_for(args, source)
+    if args.speed_points is None:
+        args.speed_points = _milling.EXACT_SPEED_POINTS if method in _milling.EXACT else DEFAULT_SPEED_POINTS
     args.progress("lobes")
-    diagram = _milling.run_milling(args, source, cut, point, lo, hi)
+    if method in _milling.EXACT:
+        result = _milling.run_exact(args, method, source, cut, point, lo, hi)
+        print(
+            f"a_lim,min = {result.b_lim_min_m * 1e3:.3f} mm (axial depth) at {result.speed_rpm_at_min:.0f} rpm, "
+            f"chatter at {result.chatter_freq_hz_at_min:.1f} Hz ({method}, {cut.tool.teeth} teeth, "
+            f"a_e/D {cut.immersion:.3g}, {cut.mode})"
+        )
+        kinds = np.array(result.bifurcation)
+        finite = result.b_lim_m[np.isfinite(result.b_lim_m)]
+        print(
+            f"limit over {lo:g}–{hi:g} rpm: {np.min(finite) * 1e3:.3f} … {np.max(finite) * 1e3:.3f} mm at "
+            f"{result.speed_rpm.size} speeds (hopf at {np.sum(kinds == 'hopf')}, flip at {np.sum(kinds == 'flip')})"
+        )
+        _write_exact(args, result)
+        return 0
+    diagram = _milling.run_milling(args, method, source, cut, point, lo, hi)
     if not diagram.lobes:
         raise ConfigError(f"--speed-rpm/--lobes: no lobe lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm")
     print(
         f"a_lim,min = {diagram.b_lim_min_m * 1e3:.3f} mm (axial depth) at {diagram.speed_rpm_at_min:.0f} rpm, "
-        f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz ({args.method or 'zoa'}, {cut.tool.teeth} teeth, "
+        f"chatter at {diagram.chatter_freq_hz_at_min:.1f} Hz ({method}, {cut.tool.teeth} teeth, "
         f"a_e/D {cut.immersion:.3g}, {cut.mode})"
     )
     _write(args, diagram, lo, hi, "k")
     return 0
+
+
+def _write_exact(args, result) -> None:
+    """--json, --csv (speed_rpm,b_lim_m,chatter_freq_hz,bifurcation) and --plot of an exact milling result."""
+    if args.json:
+        args.outputs.write_text("--json", json_text(result.to_dict()))
+    if args.csv:
+        rows = zip(result.speed_rpm, result.b_lim_m, result.chatter_freq_hz, result.bifurcation)
+        text = "speed_rpm,b_lim_m,chatter_freq_hz,bifurcation\n" + "".join(
+            f"{s:.9g},{b:.9g},{f:.9g},{kind}\n" for s, b, f, kind in rows
+        )
+        args.outputs.write_text("--csv", text)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        ax = result.plot()
+        args.outputs.write("--plot", figure_writer(ax.figure))
 
 
 def _write(args, diagram, lo: float, hi: float, lobe_name: str) -> None:
@@ -231,6 +267,8 @@ def run(args) -> int:
     milling = _milling_source(args, model, system)
     if milling is not None:
         return _run_milling(args, milling, lo, hi)
+    if args.speed_points is None:
+        args.speed_points = DEFAULT_SPEED_POINTS
     if args.frf:
         args.progress("reading the FRF")
         source = read_measured_frf(args.frf, convention=args.convention)
