@@ -182,7 +182,17 @@ def _cut(table: Table, tool: Point) -> OrthogonalCut:
 
 def _milling_cut(table: Table, tool_point: Point) -> MillingCut:
     """``[cut] kind = "milling"``: the cutter, the cutting-force coefficients and the engagement (SI)."""
-    directions = table.names("directions") if "directions" in table else ("x", "y")
+    if "directions" in table:
+        directions = table.names("directions")
+    elif {"x", "y"} <= set(tool_point.directions):
+        directions = ("x", "y")
+    elif len(tool_point.directions) == 2:
+        directions = tuple(tool_point.directions)
+    else:
+        raise ConfigError(
+            f"{table.where}: missing 'directions': the tool point {tool_point.name!r} has directions "
+            f"{list(tool_point.directions)}; name the feed x and the normal y, e.g. directions = ['u', 'v']"
+        )
     if len(directions) != 2:
         raise table.fail("directions", "two names, the feed direction x and the normal y", list(directions))
     missing = [d for d in directions if d not in tool_point.directions]
