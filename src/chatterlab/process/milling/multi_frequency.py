@@ -115,7 +115,7 @@ def _continue(
     depth0: np.ndarray,
     depth_cap: float,
 ):
-    """The fixed-point continuation of the module docstring.
+    """The continuation of the module docstring (secant on the phase condition in the tooth period).
 
     Returns speed (rpm) and depth (m) per point, which points settled, which left the measured band,
     and which did not settle below ``depth_cap`` (m).  The others are lobe walls far above any
