@@ -109,3 +109,20 @@ def test_refuses_a_variable_pitch_and_a_turning_cut():
         zoa_lobes(
             g, cut.__class__(MillingTool(4, 0.02), KT, KR, 0.01), speed_rpm=(5000.0, 10000.0), n_speeds=10, point=None
         )
+
+
+def test_noise_on_a_measured_frf_never_pulls_the_minimum_below_its_samples():
+    # 1 % complex noise on 10,000 samples: the three-point refinement is not confirmed by the next
+    # samples out (process/_minima.py), so the minimum is the lowest sample's depth.
+    s = symmetric()
+    cut = MillingCut(MillingTool(3, 0.02), KT, KR, 0.006, "down")
+    clean = frf(s, np.linspace(1.0, 2000.0, 10_000), outputs=["tool.x", "tool.y"], inputs=["tool.x", "tool.y"])
+    rng = np.random.default_rng(7)
+    noise = 1 + 0.01 * (rng.normal(size=clean.values.shape) + 1j * rng.normal(size=clean.values.shape))
+    noisy = FRF(clean.freq_hz, clean.values * noise, "receptance", ("x", "y"), ("x", "y"))
+    mu = zoa_eigenvalues(np.moveaxis(noisy.values, -1, 0), cut)
+    samples = 1 / (2 * mu.real[mu.real > 0])
+    d = zoa_lobes(noisy, cut, speed_rpm=(4000.0, 30000.0), n_speeds=300, point=None)
+    assert_allclose(d.b_lim_min_m, samples.min(), rtol=1e-12)
+    exact = zoa_lobes(s, cut, speed_rpm=(4000.0, 30000.0), n_speeds=300)
+    assert_allclose(d.b_lim_min_m, exact.b_lim_min_m, rtol=0.03)
