@@ -151,7 +151,9 @@ class LobeDiagram:
         Speed in the range where the envelope is lowest, rpm — where it touches ``b_lim_min_m``
         when a lobe minimum lies in the range (the fastest such speed, i.e. the lowest N).
     c0 : float
-        Cutting force constant used, N/m².
+        Cutting force constant used, N/m² (K_t for milling).
+    axial_depth : bool
+        A milling diagram: ``b_lim`` is the limit axial depth a_lim (labels only; default False).
     """
 
     speed_rpm: np.ndarray
@@ -163,6 +165,7 @@ class LobeDiagram:
     chatter_freq_hz_at_min: float
     speed_rpm_at_min: float
     c0: float
+    axial_depth: bool = False
 
     def __repr__(self) -> str:
         return (
@@ -326,12 +329,12 @@ class LobeDiagram:
                 color="tab:red",
                 ls="--",
                 lw=0.8,
-                label=f"b_lim,min = {1e3 * self.b_lim_min_m:.3g} mm",
+                label=f"{'a' if self.axial_depth else 'b'}_lim,min = {1e3 * self.b_lim_min_m:.3g} mm",
             )
         ax.set_xlim(self.speed_rpm[0], self.speed_rpm[-1])
         ax.set_ylim(0.0, top)
         ax.set_xlabel("spindle speed [rpm]")
-        ax.set_ylabel("limit width of cut b_lim [mm]")
+        ax.set_ylabel("limit axial depth a_lim [mm]" if self.axial_depth else "limit width of cut b_lim [mm]")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize="small")
         return ax

@@ -150,4 +150,5 @@ def milling_diagram(
         chatter_freq_hz_at_min=freq_at_min,
         speed_rpm_at_min=speed_at_min,
         c0=kt,
+        axial_depth=True,
     )
