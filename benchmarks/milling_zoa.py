@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 
 import numpy as np
 from _bench import best_of, single_blas_thread
@@ -68,6 +69,16 @@ def textbook(frf: FRF, n_speeds: int) -> float:
     return float(np.min(table[:, 1]))
 
 
+def _best_cpu(fn, repeat: int) -> float:
+    """The shortest CPU time of ``repeat`` calls, s."""
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--freqs", type=int, default=10_000)
@@ -77,12 +88,14 @@ def main() -> None:
 
     def run() -> None:
         ours, diagram = best_of(lambda: zoa_lobes(frf, CUT, speed_rpm=SPEEDS, n_speeds=args.speeds, point=None), 7)
+        cpu = _best_cpu(lambda: zoa_lobes(frf, CUT, speed_rpm=SPEEDS, n_speeds=args.speeds, point=None), 7)
         stage, _ = best_of(lambda: zoa_curves(tool_tip(frf, CUT, point=None, freq_hz=None), CUT, SPEEDS[0], None), 7)
         base, minimum = best_of(lambda: textbook(frf, args.speeds), 1)
         print(f"ZOA lobes, {args.freqs} frequencies x {args.speeds} speeds, {len(diagram.lobes)} lobe branches")
         print(
             f"  chatterlab.process.milling.zoa_lobes: {ours * 1e3:8.1f} ms  (a_lim,min {diagram.b_lim_min_m * 1e3:.4f} mm)"
         )
+        print(f"    CPU time {cpu * 1e3:.1f} ms (the machine is shared: wall times vary with its load)")
         print(f"    of which the ZOA stage (eigenvalues, a_lim, speeds of every lobe): {stage * 1e3:.1f} ms")
         print(f"  textbook loop (eigvals per frequency): {base * 1e3:8.1f} ms  (a_lim,min {minimum * 1e3:.4f} mm)")
         print(f"  ratio {base / ours:.1f}x; minimum depths differ by {abs(diagram.b_lim_min_m / minimum - 1):.2e}")
