@@ -148,6 +148,10 @@ def test_a_model_gets_the_exact_limit_by_default_with_its_bifurcation(tmp_path, 
     assert_allclose(data["b_lim_envelope_m"], expected.b_lim_m, rtol=1e-9)
     assert_allclose(data["b_lim_min_m"], expected.b_lim_min_m, rtol=1e-9)
     assert "(spectral, 3 teeth, a_e/D 0.5, down)" in capsys.readouterr().out
+    assert main([*argv, "--lobes", "3"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "chatterlab lobes: error: --lobes: applies to the lobe methods (zoa, multi-frequency), not to spectral"
+    )
 
 
 @pytest.mark.parametrize(

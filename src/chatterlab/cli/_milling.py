@@ -202,8 +202,9 @@ def method_for(args, source) -> str:
         )
     if args.harmonics is not None and method != "multi-frequency":
         raise ConfigError("--harmonics: goes with --method multi-frequency")
-    if method in EXACT and args.lobes is not None:
-        raise ConfigError(f"--lobes: applies to the lobe methods (zoa, multi-frequency), not to {method}")
+    for flag, given in (("--lobes", args.lobes is not None), ("--json-full", args.json_full)):
+        if method in EXACT and given:
+            raise ConfigError(f"{flag}: applies to the lobe methods (zoa, multi-frequency), not to {method}")
     return method
 
 
