@@ -308,6 +308,7 @@ _DOCTESTED = [
     "chatterlab.identification.estimate_frf",
     "chatterlab.why.why",
     "chatterlab.why.limiting_mode",
+    "chatterlab.process.milling.milling_stability",
 ]
 
 
