@@ -12,9 +12,9 @@ The result (:class:`MillingRun`) carries the signals and two readings of them:
 * the **Poincaré section**: the tool displacement sampled once per period of the cut (the tooth
   period; the revolution with variable pitch or runout).  A stable cut converges to its periodic
   forced motion: the deviations ``d_m = P_{m+1} − P_m`` decay like the critical Floquet multiplier
-  μ, ``|d_m| ∝ |μ|^m``.  The growth rate is the slope of ``ln|d_m|`` over the second half of the run;
-  μ itself is the dominant root of the two-term recurrence ``p_{m+2} = α p_{m+1} + β p_m`` fitted to
-  the deviations along their principal direction — complex: Hopf (quasi-periodic chatter), real and
+  μ, ``|d_m| ∝ |μ|^m``;
+  μ is the dominant root of the two-term recurrence ``p_{m+2} = α p_{m+1} + β p_m`` fitted to the
+  deviations along their principal direction over the second half (the growth rate is ``ln|μ|/T``) — complex: Hopf (quasi-periodic chatter), real and
   negative: flip (period doubling, alternating Poincaré points);
 * the **surface-location error**: the position of the wall the teeth generate, the edge's radial
   position ``r_j + u_r(φ_w)ᵀ q`` when it passes the wall angle ``φ_w`` (π in down milling and slotting,
@@ -158,13 +158,15 @@ class MillingRun:
     poincare_m : ndarray, shape (n_sections, 2)
         Tool displacement (x, y) once per period, m.
     growth_rate_per_s : float
-        Slope of ``ln|P_{m+1} − P_m|`` over the second half, 1/s (−inf once converged to rounding).
+        ``ln|μ| / period``, 1/s (−inf once converged to rounding).
     multiplier : complex
         Critical multiplier estimated from the section (dimensionless; nan when converged to rounding).
     bifurcation : {"hopf", "flip", "fold", "none"}
         Kind of the estimated multiplier.
     stable : bool
-        The deviations from the periodic forced motion decay (beyond the scatter of their fit).
+        The deviations from the periodic forced motion decay: |μ| < 1 and ``ln|d_m|`` falls over the
+        second half by more than three times its scatter about a line (a cut near the limit needs a
+        longer run to show it).
     sle_t_s, sle_m : ndarray, shape (n_passes,)
         Time (s) a tooth passes the wall angle and the wall position it generates (mean over the
         slices), m, positive beyond the nominal wall.
@@ -270,7 +272,6 @@ def _section(Q: np.ndarray, steps_per_period: int, period: float):
     logs = np.log(norms[part])
     slope, intercept = np.polyfit(m, logs, 1)
     scatter = float(np.std(logs - (slope * m + intercept)))
-    stable = bool(floor.size) or (slope < 0 and -slope * (m[-1] - m[0]) > 3.0 * scatter)
     # the dominant root of p_{m+2} = α p_{m+1} + β p_m along the deviations' principal direction
     window = dev[part]
     direction = np.linalg.svd(window, full_matrices=False)[2][0]
@@ -278,7 +279,9 @@ def _section(Q: np.ndarray, steps_per_period: int, period: float):
     (alpha, beta), *_ = np.linalg.lstsq(np.column_stack([p[1:-1], p[:-2]]), p[2:], rcond=None)
     roots = np.roots([1.0, -alpha, -beta])
     mu = complex(roots[np.argmax(np.abs(roots))])
-    return points, float(slope / period), mu, stable
+    # decaying, and by more than the scatter of ln|d_m| about its line (a limit cycle's deviations do not decay)
+    stable = bool(floor.size) or bool(abs(mu) < 1 and slope < 0 and -slope * (m[-1] - m[0]) > 3.0 * scatter)
+    return points, math.log(abs(mu)) / period, mu, stable
 
 
 def _mean_over(signal: np.ndarray, h: float, t_from: float, t_to: float) -> np.ndarray:

@@ -1,0 +1,210 @@
+"""Milling in time (simulate_milling): exact lobes, closed-form mean force, SLE, runout, helix, both engines."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy import linalg
+from scipy.integrate import quad_vec
+
+from chatterlab.dynamics import Structure
+from chatterlab.errors import ModelError
+from chatterlab.process.milling import MillingCut, MillingTool, floquet_multipliers
+from chatterlab.simulation import simulate_milling
+from floquet_cases import KN, KT, REF_1DOF_M, SPEEDS_RPM, benchmark_cut, one_dof
+
+FEED_M = 1e-4
+B_LIM = dict(zip(SPEEDS_RPM.tolist(), REF_1DOF_M.tolist()))
+
+
+def _rigid(freq_hz=2.0e5, zeta=0.05, mass_kg=10.0):
+    """A tool point stiff enough (k ≈ 1.6e13 N/m) to cut the nominal chip: deflections ~1e-11 m."""
+    return Structure.from_modal(
+        [freq_hz, freq_hz], [zeta, zeta], m=[mass_kg, mass_kg], directions=("x", "y"), mode_directions=[[1, 0], [0, 1]]
+    )
+
+
+@pytest.mark.parametrize(
+    ("speed_rpm", "ratio", "stable", "kind"),
+    [
+        (12000.0, 0.8, True, "hopf"),
+        (12000.0, 1.25, False, "hopf"),
+        (9000.0, 0.8, True, "fold"),
+        (9000.0, 1.25, False, "flip"),
+    ],
+)
+def test_multiplier_matches_the_exact_floquet_multiplier(speed_rpm, ratio, stable, kind):
+    # the 1-DOF benchmark (a_e/D = 0.05 down milling), the linear cut of the exact methods
+    depth = ratio * B_LIM[speed_rpm]
+    cut = replace(benchmark_cut(), feed_per_tooth=FEED_M)
+    exact = floquet_multipliers(one_dof(), cut, speed_rpm, depth, point="tool", method="spectral")
+    run = simulate_milling(
+        one_dof(), cut, speed_rpm=speed_rpm, axial_depth_m=depth, duration_s=0.3, loss_of_contact=False
+    )
+    assert run.stable is stable
+    assert run.bifurcation == kind == exact.bifurcation
+    assert_allclose(run.multiplier, exact.critical, rtol=0, atol=3e-3)
+    assert_allclose(run.growth_rate_per_s, math.log(abs(exact.critical)) / run.period_s, rtol=0.02)
+    if kind == "flip":  # period two: the deviations of successive Poincaré points alternate in sign
+        dev = np.diff(run.poincare_m[-40:, 1])
+        assert np.all(dev[1:] * dev[:-1] < 0)
+
+
+def test_bounded_flip_chatter_with_loss_of_contact():
+    # above the limit at 9000 rpm the teeth jump out of the cut: the growth stops, the verdict stays chatter
+    cut = replace(benchmark_cut(), feed_per_tooth=FEED_M)
+    run = simulate_milling(one_dof(), cut, speed_rpm=9000.0, axial_depth_m=1.25 * B_LIM[9000.0], duration_s=0.6)
+    engaged = run.response["mill.teeth_in_cut"]
+    assert not run.stable
+    assert np.max(np.abs(run.response["tool.y"])) < 1e-3  # bounded: the linear cut reaches 1 m
+    # some passes through the engagement are cut short: less time in the cut than the engagement's share
+    share = (math.pi - cut.engagement[0]) / math.pi
+    assert np.mean(engaged[engaged.size // 2 :]) < 0.9 * share
+
+
+@pytest.fixture(scope="module")
+def stable_run():
+    cut = replace(benchmark_cut(), feed_per_tooth=FEED_M)
+    depth = 0.5 * B_LIM[12000.0]
+    return cut, depth, simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=depth, duration_s=0.5)
+
+
+def test_mean_force_is_the_closed_form_of_the_static_chip(stable_run):
+    # converged to the periodic forced motion the chip is f_z sin φ: the rigid tool's mean force,
+    # F̄ = (N a f_z / 8π) [K_t cos 2φ − K_r (2φ − sin 2φ), K_t (2φ − sin 2φ) + K_r cos 2φ] from φ_start to φ_exit
+    cut, depth, run = stable_run
+    start, exit_ = cut.engagement
+
+    def primitive(phi):
+        return np.array(
+            [
+                KT * math.cos(2 * phi) - KN * (2 * phi - math.sin(2 * phi)),
+                KT * (2 * phi - math.sin(2 * phi)) + KN * math.cos(2 * phi),
+            ]
+        )
+
+    closed = cut.tool.teeth * depth * FEED_M / (8 * math.pi) * (primitive(exit_) - primitive(start))
+    assert run.stable
+    assert_allclose(closed, depth * cut.mean_directional_matrix() @ [FEED_M, 0.0], rtol=1e-12)  # the ZOA matrix
+    assert_allclose(run.mean_force_n, closed, rtol=2e-4)
+
+
+def test_sle_is_the_periodic_forced_response_at_the_exit(stable_run):
+    # the periodic motion of the SDOF under the rigid tool's force F0(t), x = (I − e^{AT})⁻¹ ∫ e^{A(t_e − s)} B F0(s) ds,
+    # read at the exit (φ = π, where down milling generates the wall): SLE = u_r(π)ᵀ q = −q_y
+    cut, depth, run = stable_run
+    ss = one_dof().to_state_space(inputs=["tool.x", "tool.y"], outputs=["tool.x", "tool.y"])
+    omega = 12000.0 * 2 * math.pi / 60
+    period = math.pi / omega
+    start, exit_ = cut.engagement
+
+    def force(phi):
+        return (
+            depth
+            * FEED_M
+            * math.sin(phi)
+            * np.array([-KT * math.cos(phi) - KN * math.sin(phi), KT * math.sin(phi) - KN * math.cos(phi)])
+        )
+
+    t_in = (exit_ - start) / omega
+    integral, _ = quad_vec(
+        lambda s: linalg.expm(ss.A * (t_in - s)) @ ss.B @ force(start + omega * s),
+        0.0,
+        t_in,
+        epsabs=1e-16,
+        epsrel=1e-12,
+    )
+    x_exit = np.linalg.solve(np.eye(ss.n_states) - linalg.expm(ss.A * period), integral)
+    expected = -(ss.C @ x_exit)[1]
+    assert_allclose(run.sle_m[-10:], expected, rtol=1e-3)
+    assert_allclose(run.surface_location_error_m, expected, rtol=1e-3)
+
+
+def _rigid_run(runout, loss_of_contact, helix_deg=0.0, axial_slices=None):
+    tool = MillingTool(2, 0.02, runout=runout, helix_deg=helix_deg)
+    cut = MillingCut(tool, KT, KN, 0.5 * 0.02, "down", feed_per_tooth=FEED_M)
+    run = simulate_milling(
+        _rigid(),
+        cut,
+        speed_rpm=6000.0,
+        axial_depth_m=2e-3,
+        duration_s=0.09,
+        dt_s=2e-6,
+        loss_of_contact=loss_of_contact,
+        axial_slices=axial_slices,
+    )
+    return cut, run
+
+
+@pytest.mark.parametrize("loss_of_contact", [True, False])
+def test_runout_changes_each_tooths_static_chip(loss_of_contact):
+    # r = (+δ, −δ), 2δ = 1.5 f_z: with loss of contact tooth 1 never cuts and tooth 0 takes 2 f_z sin φ (the envelope);
+    # without it tooth j cuts f_z sin φ + r_j − r_{j−1} = f_z sin φ ± 2δ (tooth 1's chip pulls)
+    delta = 0.75 * FEED_M
+    cut, run = _rigid_run([delta, -delta], loss_of_contact)
+    t = run.response.t
+    omega = 6000.0 * 2 * math.pi / 60
+    start, exit_ = cut.engagement
+    expected = np.zeros((2, t.size))
+    for j, theta in enumerate(cut.tool.tooth_angles):
+        phi = omega * t + theta
+        rest = np.mod(phi, 2 * math.pi)
+        inside = (rest > start + omega * 2e-6) & (rest < exit_ - omega * 2e-6)  # whole cells inside the engagement
+        chip = (
+            (2 * FEED_M * np.sin(phi) if j == 0 else 0.0 * phi)
+            if loss_of_contact
+            else FEED_M * np.sin(phi) + 2 * delta * (1 if j == 0 else -1)
+        )
+        b = np.array([-KT * np.cos(phi) - KN * np.sin(phi), KT * np.sin(phi) - KN * np.cos(phi)])
+        expected += np.where(inside, 2e-3 * chip * b, 0.0)
+    late = t > 0.02  # the first revolution cut the path of the tool at rest
+    for row, name in enumerate(("mill.force_x_n", "mill.force_y_n")):
+        full = late & (np.abs(expected[row]) > 0)
+        assert_allclose(run.response[name][full], expected[row][full], rtol=1e-5, atol=1e-6 * np.max(np.abs(expected)))
+
+
+def test_helical_slices_give_the_depth_averaged_directional_matrix():
+    # a rigid tool's force is a Σ_j H̄_j(φ) (f_z, 0), H̄ the exact average of g H over the helix lag (tooth_matrices)
+    cut, run = _rigid_run([0.0, 0.0], True, helix_deg=30.0, axial_slices=32)
+    omega = 6000.0 * 2 * math.pi / 60
+    t = run.response.t
+    late = t > 0.02
+    expected = 2e-3 * np.sum(cut.tooth_matrices(omega * t[late], axial_depth=2e-3) @ [FEED_M, 0.0], axis=1)
+    actual = np.vstack([run.response["mill.force_x_n"][late], run.response["mill.force_y_n"][late]]).T
+    assert run.info["axial_slices"] == 32
+    # the midpoint slices step through the helix lag's entry ramp: 1/64 of the force there
+    assert_allclose(actual, expected, rtol=0, atol=0.02 * np.max(np.abs(expected)))
+
+
+def test_compiled_kernel_matches_the_numpy_loop():
+    # variable pitch, helix, runout, a 2-DOF tool point, loss of contact above the limit: every signal to 1e-12
+    tool = MillingTool(3, 0.02, pitch_deg=[110.0, 125.0, 125.0], helix_deg=30.0, runout=[5e-6, -3e-6, 0.0])
+    cut = MillingCut(tool, KT, KN, 0.3 * 0.02, "up", ka=1e8, feed_per_tooth=FEED_M)
+    model = Structure.from_modal(
+        [922.0, 1300.0], [0.011, 0.02], m=[0.04, 0.05], directions=("x", "y"), mode_directions=[[1, 0.3], [0.2, 1]]
+    )
+    runs = [
+        simulate_milling(model, cut, speed_rpm=11000.0, axial_depth_m=2e-3, duration_s=0.05, axial_slices=3, engine=e)
+        for e in ("numpy", "compiled")
+    ]
+    a, b = runs[0].response.values, runs[1].response.values
+    engaged = a[-1]
+    assert 0 < np.mean(engaged) < 1.0 and np.any(np.diff(engaged) != 0)
+    for row in range(a.shape[0]):
+        assert_allclose(b[row], a[row], rtol=0, atol=1e-12 * np.max(np.abs(a[row])))
+    assert_allclose(runs[1].sle_m, runs[0].sle_m, rtol=0, atol=1e-12 * np.max(np.abs(runs[0].sle_m)))
+    assert runs[0].info["engine"] == "numpy" and runs[1].info["engine"] == "compiled"
+
+
+def test_bad_input_is_refused_with_its_reason():
+    cut = benchmark_cut()
+    with pytest.raises(ModelError, match="dt_s: the step .* half the shortest tooth delay"):
+        simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.1, dt_s=3e-3)
+    with pytest.raises(ModelError, match="duration_s: the run holds 4 periods"):
+        simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.01)
+    with pytest.raises(ModelError, match="engine: expected"):
+        simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.1, engine="fast")
+    with pytest.raises(ModelError, match="axial_slices: expected a whole number"):
+        simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.1, axial_slices=0)
