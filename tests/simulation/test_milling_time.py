@@ -208,3 +208,62 @@ def test_bad_input_is_refused_with_its_reason():
         simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.1, engine="fast")
     with pytest.raises(ModelError, match="axial_slices: expected a whole number"):
         simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.1, axial_slices=0)
+
+
+MODEL_FILE = """
+[structure]
+kind = "modal"
+directions = ["x", "y"]
+
+[[structure.modes]]
+freq_hz = 922.0
+zeta = 0.011
+m = 0.03993
+direction = [0.0, 1.0]
+
+[cut]
+kind = "milling"
+teeth = 2
+diameter = 0.02
+kt = 6.0e8
+kr = 2.0e8
+immersion = 0.05
+mode = "down"
+feed_per_tooth = 1.0e-4
+"""
+
+
+def test_cli_simulates_a_milling_cut_of_a_model_file(tmp_path, capsys):
+    from chatterlab.cli import main
+
+    path = tmp_path / "mill.toml"
+    path.write_text(MODEL_FILE)
+    depth = 0.5 * B_LIM[12000.0]
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                str(path),
+                "--speed-rpm",
+                "12000",
+                "--width-mm",
+                f"{depth * 1e3}",
+                "--duration",
+                "0.3",
+            ]
+        )
+        == 0
+    )
+    line = capsys.readouterr().out
+    run = simulate_milling(
+        one_dof(),
+        replace(benchmark_cut(), feed_per_tooth=FEED_M),
+        speed_rpm=12000.0,
+        axial_depth_m=depth,
+        duration_s=0.3,
+    )
+    assert f"stable; |μ| {abs(run.multiplier):.4g} per period" in line
+    assert f"SLE {run.surface_location_error_m * 1e6:.4g} µm" in line
+    assert main(["simulate", "--model", str(path), "--speed-rpm", "12000", "--width-mm", "1", "--dt", "0.01"]) == 2
+    assert "--dt: the step" in capsys.readouterr().err

@@ -1,4 +1,9 @@
-"""``chatterlab simulate``: the regenerative cut in time from a small disturbance (eq. 4)."""
+"""``chatterlab simulate``: the regenerative cut in time from a small disturbance (eq. 4), or a milling cut.
+
+A model whose ``[cut]`` has ``kind = "milling"`` runs :func:`chatterlab.simulation.simulate_milling`
+from rest: ``--width-mm`` is then the axial depth of cut a, ``--feed-mm`` the feed per tooth (default
+the model's ``feed_per_tooth``).
+"""
 
 from __future__ import annotations
 
@@ -22,6 +27,8 @@ FLAGS = {
     "duration_s": "--duration",
     "t": "--duration",
     "feed_m": "--feed-mm",
+    "axial_depth_m": "--width-mm",
+    "feed_per_tooth": "--feed-mm",
     "disturbance_m": "--disturbance-um",
     "on_coarse='substep'": "no --dt for the default step",
 }
@@ -47,7 +54,7 @@ def register(subparsers) -> None:
         required=True,
         type=units.option(units.CHIP_WIDTH, "mm", flag="--width-mm"),
         metavar="B",
-        help="chip width b, mm (a bare number), or with a unit: 1.2mm, 0.0012m",
+        help="chip width b (milling: the axial depth of cut a), mm (a bare number), or with a unit: 1.2mm, 0.0012m",
     )
     p.add_argument(
         "--duration",
@@ -59,9 +66,9 @@ def register(subparsers) -> None:
     p.add_argument(
         "--feed-mm",
         type=units.option(units.FEED, "mm", flag="--feed-mm"),
-        default=0.1,
+        default=None,
         metavar="F",
-        help="feed per revolution, mm (default 0.1)",
+        help="feed per revolution, mm (default 0.1); milling: feed per tooth (default the model's feed_per_tooth)",
     )
     p.add_argument(
         "--no-loss-of-contact",
@@ -98,12 +105,14 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from chatterlab.process import MillingCut
     from chatterlab.simulation.chatter import simulate_chatter
 
     positive_option(args.speed_rpm, "--speed-rpm", "rpm")
     positive_option(args.width_mm, "--width-mm", "mm")
     positive_option(args.duration, "--duration", "s")
-    positive_option(args.feed_mm, "--feed-mm", "mm", allow_zero=True)
+    if args.feed_mm is not None:
+        positive_option(args.feed_mm, "--feed-mm", "mm", allow_zero=True)
     positive_option(args.disturbance_um, "--disturbance-um", "µm")
     positive_option(args.dt, "--dt", "s")
     positive_option(args.resolve_hz, "--resolve-hz", "Hz")
@@ -111,6 +120,10 @@ def run(args) -> int:
     model, system = load_system(args.model, with_drive=args.with_drive)
     if model.cut is None:
         raise ConfigError(f"--model {args.model}: the model has no [cut] table")
+    if isinstance(model.cut, MillingCut):
+        return _run_milling(args, model, system)
+    if args.feed_mm is None:
+        args.feed_mm = 0.1
     result = simulate_chatter(
         system,
         model.cut,
@@ -147,4 +160,38 @@ def run(args) -> int:
             f"out of cut {100 * summary['fraction_out_of_cut']:.1f} % of the time"
         )
     print(line)
+    return 0
+
+
+def _run_milling(args, model, system) -> int:
+    """A ``[cut] kind = "milling"``: :func:`~chatterlab.simulation.simulate_milling` from rest; verdict and SLE."""
+    from dataclasses import replace
+
+    from chatterlab.simulation import simulate_milling
+
+    cut = model.cut if args.feed_mm is None else replace(model.cut, feed_per_tooth=1e-3 * args.feed_mm)
+    args.progress("time steps")
+    result = simulate_milling(
+        system,
+        cut,
+        point=model.point,
+        speed_rpm=args.speed_rpm,
+        axial_depth_m=1e-3 * args.width_mm,
+        duration_s=args.duration,
+        dt_s=args.dt,
+        loss_of_contact=args.loss_of_contact,
+    )
+    if args.json:
+        args.outputs.write_text("--json", json_text(result.to_dict()))
+    if args.plot:
+        import matplotlib.pyplot as plt
+
+        axes = result.plot()
+        args.outputs.write("--plot", figure_writer(axes[0].figure))
+        plt.close(axes[0].figure)
+    force = result.mean_force_n
+    print(
+        f"{args.speed_rpm:g} rpm, a = {args.width_mm:g} mm ({cut.tool.teeth} teeth, a_e/D {cut.immersion:.3g}, "
+        f"{cut.mode}): {result.summary()}; mean force ({force[0]:.4g}, {force[1]:.4g}) N"
+    )
     return 0

@@ -105,8 +105,8 @@ def _arrays(ss: StateSpace, cut: MillingCut, omega: float, h: float, psi, depth,
     delays = tool.pitch / omega
     if np.min(delays) < 2.0 * h:
         raise ModelError(
-            f"dt_s: the step {h:.6g} s is longer than half the shortest tooth delay {np.min(delays):.6g} s "
-            f"(need dt_s <= {np.min(delays) / 2:.6g} s)"
+            f"dt_s: the step {h:.6g} s is longer than half the shortest tooth delay ({np.min(delays) / 2:.6g} s); "
+            f"need dt_s <= {np.min(delays) / 2:.6g} s"
         )
     lags, taps = zip(*(delay_weights(d / h, "cubic") for d in delays))
     ring = max(lags) + 8
@@ -198,7 +198,9 @@ class MillingRun:
 
     def summary(self) -> str:
         """One line: verdict, multiplier, growth rate and SLE."""
-        verdict = "stable" if self.stable else f"chatter ({self.bifurcation})"
+        # a multiplier inside the unit circle on an unstable cut: bounded (nonlinear) chatter, no bifurcation read
+        kind = self.bifurcation if abs(self.multiplier) > 1 else "bounded"
+        verdict = "stable" if self.stable else f"chatter ({kind})"
         mu = "" if not np.isfinite(self.multiplier.real) else f"; |μ| {abs(self.multiplier):.4g} per period"
         rate = f"{self.growth_rate_per_s:.4g} 1/s" if np.isfinite(self.growth_rate_per_s) else "converged"
         return f"{verdict}{mu}, growth rate {rate}, SLE {self.surface_location_error_m * 1e6:.4g} µm"
