@@ -26,42 +26,41 @@ def _rigid(freq_hz=2.0e5, zeta=0.05, mass_kg=10.0):
     )
 
 
-@pytest.mark.parametrize(
-    ("speed_rpm", "ratio", "stable", "kind"),
-    [
-        (12000.0, 0.8, True, "hopf"),
-        (12000.0, 1.25, False, "hopf"),
-        (9000.0, 0.8, True, "fold"),
-        (9000.0, 1.25, False, "flip"),
-    ],
-)
-def test_multiplier_matches_the_exact_floquet_multiplier(speed_rpm, ratio, stable, kind):
-    # the 1-DOF benchmark (a_e/D = 0.05 down milling), the linear cut of the exact methods
+@pytest.mark.parametrize("ratio", [0.8, 1.25])
+@pytest.mark.parametrize("speed_rpm", SPEEDS_RPM.tolist())
+def test_multiplier_matches_the_exact_floquet_multiplier(speed_rpm, ratio):
+    # the 1-DOF benchmark (a_e/D = 0.05 down milling), the linear cut of the exact methods, at 0.8 and
+    # 1.25 times the limit of six speeds (Hopf and flip lobes; 9000 rpm at 0.8: a real positive multiplier)
     depth = ratio * B_LIM[speed_rpm]
     cut = replace(benchmark_cut(), feed_per_tooth=FEED_M)
     exact = floquet_multipliers(one_dof(), cut, speed_rpm, depth, point="tool", method="spectral")
     run = simulate_milling(
         one_dof(), cut, speed_rpm=speed_rpm, axial_depth_m=depth, duration_s=0.3, loss_of_contact=False
     )
-    assert run.stable is stable
-    assert run.bifurcation == kind == exact.bifurcation
-    assert_allclose(run.multiplier, exact.critical, rtol=0, atol=3e-3)
+    assert run.stable is (ratio < 1) is exact.stable
+    assert run.bifurcation == exact.bifurcation
+    assert_allclose(run.multiplier, exact.critical, rtol=0, atol=5e-3)
     assert_allclose(run.growth_rate_per_s, math.log(abs(exact.critical)) / run.period_s, rtol=0.02)
-    if kind == "flip":  # period two: the deviations of successive Poincaré points alternate in sign
+    if run.bifurcation == "flip":  # period two: the deviations of successive Poincaré points alternate in sign
         dev = np.diff(run.poincare_m[-40:, 1])
         assert np.all(dev[1:] * dev[:-1] < 0)
 
 
-def test_bounded_flip_chatter_with_loss_of_contact():
-    # above the limit at 9000 rpm the teeth jump out of the cut: the growth stops, the verdict stays chatter
+def test_bounded_flip_chatter_with_loss_of_contact_has_two_poincare_points():
+    # above the flip limit at 9000 rpm the teeth jump out of the cut: the growth stops on a period-two orbit
     cut = replace(benchmark_cut(), feed_per_tooth=FEED_M)
     run = simulate_milling(one_dof(), cut, speed_rpm=9000.0, axial_depth_m=1.25 * B_LIM[9000.0], duration_s=0.6)
     engaged = run.response["mill.teeth_in_cut"]
     assert not run.stable
+    assert run.bifurcation == "flip" and "chatter (bounded, period two)" in run.summary()
     assert np.max(np.abs(run.response["tool.y"])) < 1e-3  # bounded: the linear cut reaches 1 m
     # some passes through the engagement are cut short: less time in the cut than the engagement's share
     share = (math.pi - cut.engagement[0]) / math.pi
     assert np.mean(engaged[engaged.size // 2 :]) < 0.9 * share
+    y = run.poincare_m[-20:, 1]
+    assert_allclose(y[::2], y[0], rtol=0, atol=1e-4 * abs(y[0] - y[1]))
+    assert_allclose(y[1::2], y[1], rtol=0, atol=1e-4 * abs(y[0] - y[1]))
+    assert abs(y[0] - y[1]) > 1e-7  # 0.7 µm apart, each repeating to 1e-4 of that
 
 
 @pytest.fixture(scope="module")

@@ -47,6 +47,7 @@ _STEPS_PER_PERIOD = 40  # default steps per period of the fastest mode at the to
 _STEPS_PER_ENGAGEMENT = 40  # … and per passage of a tooth through the engagement
 _FLOOR = 1e-11  # Poincaré deviations below this fraction of the peak displacement: converged (rounding)
 _MIN_SECTIONS = 8
+_MISFIT = 0.01  # relative residual of the recurrence below which the deviations are a linear decay
 
 
 def _tool_state_space(model, cut: MillingCut, point: str | None) -> StateSpace:
@@ -164,9 +165,10 @@ class MillingRun:
     bifurcation : {"hopf", "flip", "fold", "none"}
         Kind of the estimated multiplier.
     stable : bool
-        The deviations from the periodic forced motion decay: |μ| < 1 and ``ln|d_m|`` falls over the
-        second half by more than three times its scatter about a line (a cut near the limit needs a
-        longer run to show it).
+        The deviations from the periodic forced motion decay: the recurrence fits them (relative
+        residual < 1 %: a linear decay, not a limit cycle), ``|μ|`` over the fitted second half
+        shrinks them by more than half and the last is below half the largest of the first half
+        (a cut near the limit needs a longer run to show it).
     sle_t_s, sle_m : ndarray, shape (n_passes,)
         Time (s) a tooth passes the wall angle and the wall position it generates (mean over the
         slices), m, positive beyond the nominal wall.
@@ -200,6 +202,8 @@ class MillingRun:
         """One line: verdict, multiplier, growth rate and SLE."""
         # a multiplier inside the unit circle on an unstable cut: bounded (nonlinear) chatter, no bifurcation read
         kind = self.bifurcation if abs(self.multiplier) > 1 else "bounded"
+        if kind == "bounded" and self.bifurcation == "flip" and abs(self.multiplier) > 1 - 1e-3:
+            kind = "bounded, period two"  # the flip's orbit: two Poincaré points, alternately
         verdict = "stable" if self.stable else f"chatter ({kind})"
         mu = "" if not np.isfinite(self.multiplier.real) else f"; |μ| {abs(self.multiplier):.4g} per period"
         rate = f"{self.growth_rate_per_s:.4g} 1/s" if np.isfinite(self.growth_rate_per_s) else "converged"
@@ -270,19 +274,19 @@ def _section(Q: np.ndarray, steps_per_period: int, period: float):
     if end < _MIN_SECTIONS:
         return points, -math.inf, complex(math.nan, math.nan), True
     part = slice(end // 2, end)
-    m = np.arange(norms.size)[part]
-    logs = np.log(norms[part])
-    slope, intercept = np.polyfit(m, logs, 1)
-    scatter = float(np.std(logs - (slope * m + intercept)))
     # the dominant root of p_{m+2} = α p_{m+1} + β p_m along the deviations' principal direction
     window = dev[part]
     direction = np.linalg.svd(window, full_matrices=False)[2][0]
     p = window @ direction
-    (alpha, beta), *_ = np.linalg.lstsq(np.column_stack([p[1:-1], p[:-2]]), p[2:], rcond=None)
+    basis = np.column_stack([p[1:-1], p[:-2]])
+    (alpha, beta), *_ = np.linalg.lstsq(basis, p[2:], rcond=None)
     roots = np.roots([1.0, -alpha, -beta])
     mu = complex(roots[np.argmax(np.abs(roots))])
-    # decaying, and by more than the scatter of ln|d_m| about its line (a limit cycle's deviations do not decay)
-    stable = bool(floor.size) or bool(abs(mu) < 1 and slope < 0 and -slope * (m[-1] - m[0]) > 3.0 * scatter)
+    misfit = float(np.linalg.norm(basis @ [alpha, beta] - p[2:]) / max(np.linalg.norm(p[2:]), np.finfo(float).tiny))
+    # a linear decay follows the recurrence and falls, by the multiplier over the fitted half and in fact;
+    # a limit cycle (loss of contact: a period-two orbit has μ = −1) does not
+    fallen = abs(mu) ** (end - end // 2) < 0.5 and norms[end - 1] < 0.5 * np.max(norms[: end // 2])
+    stable = bool(floor.size) or bool(misfit < _MISFIT and fallen)
     return points, math.log(abs(mu)) / period, mu, stable
 
 
