@@ -57,10 +57,13 @@ def test_bounded_flip_chatter_with_loss_of_contact_has_two_poincare_points():
     # some passes through the engagement are cut short: less time in the cut than the engagement's share
     share = (math.pi - cut.engagement[0]) / math.pi
     assert np.mean(engaged[engaged.size // 2 :]) < 0.9 * share
-    y = run.poincare_m[-20:, 1]
-    assert_allclose(y[::2], y[0], rtol=0, atol=1e-4 * abs(y[0] - y[1]))
-    assert_allclose(y[1::2], y[1], rtol=0, atol=1e-4 * abs(y[0] - y[1]))
-    assert abs(y[0] - y[1]) > 1e-7  # 0.7 µm apart, each repeating to 1e-4 of that
+    # two clusters of Poincaré points, visited alternately (a period-two orbit, blurred by the sampled contact changes)
+    y = run.poincare_m[-40:, 1]
+    even, odd = y[::2], y[1::2]
+    gap = abs(np.mean(even) - np.mean(odd))
+    assert gap > 0.3e-6  # 0.7 µm apart (at 46 µm), each cluster within ±0.03 µm
+    assert_allclose(even, np.mean(even), rtol=0, atol=0.15 * gap)
+    assert_allclose(odd, np.mean(odd), rtol=0, atol=0.15 * gap)
 
 
 @pytest.fixture(scope="module")
@@ -121,8 +124,8 @@ def test_sle_is_the_periodic_forced_response_at_the_exit(stable_run):
     assert_allclose(run.surface_location_error_m, expected, rtol=1e-3)
 
 
-def _rigid_run(runout, loss_of_contact, helix_deg=0.0, axial_slices=None):
-    tool = MillingTool(2, 0.02, runout=runout, helix_deg=helix_deg)
+def _rigid_run(runout, loss_of_contact, helix_deg=0.0, axial_slices=None, pitch_deg=None):
+    tool = MillingTool(2, 0.02, runout=runout, helix_deg=helix_deg, pitch_deg=pitch_deg)
     cut = MillingCut(tool, KT, KN, 0.5 * 0.02, "down", feed_per_tooth=FEED_M)
     run = simulate_milling(
         _rigid(),
@@ -137,31 +140,47 @@ def _rigid_run(runout, loss_of_contact, helix_deg=0.0, axial_slices=None):
     return cut, run
 
 
-@pytest.mark.parametrize("loss_of_contact", [True, False])
-def test_runout_changes_each_tooths_static_chip(loss_of_contact):
-    # r = (+δ, −δ), 2δ = 1.5 f_z: with loss of contact tooth 1 never cuts and tooth 0 takes 2 f_z sin φ (the envelope);
-    # without it tooth j cuts f_z sin φ + r_j − r_{j−1} = f_z sin φ ± 2δ (tooth 1's chip pulls)
-    delta = 0.75 * FEED_M
-    cut, run = _rigid_run([delta, -delta], loss_of_contact)
-    t = run.response.t
+def _rigid_forces(cut, t, chips):
+    """The rigid tool's force a Σ_j h_j b(φ_j) at the samples whose whole cell lies in the engagement (else 0), N."""
     omega = 6000.0 * 2 * math.pi / 60
     start, exit_ = cut.engagement
     expected = np.zeros((2, t.size))
     for j, theta in enumerate(cut.tool.tooth_angles):
         phi = omega * t + theta
         rest = np.mod(phi, 2 * math.pi)
-        inside = (rest > start + omega * 2e-6) & (rest < exit_ - omega * 2e-6)  # whole cells inside the engagement
-        chip = (
-            (2 * FEED_M * np.sin(phi) if j == 0 else 0.0 * phi)
-            if loss_of_contact
-            else FEED_M * np.sin(phi) + 2 * delta * (1 if j == 0 else -1)
-        )
+        inside = (rest > start + omega * 2e-6) & (rest < exit_ - omega * 2e-6)
         b = np.array([-KT * np.cos(phi) - KN * np.sin(phi), KT * np.sin(phi) - KN * np.cos(phi)])
-        expected += np.where(inside, 2e-3 * chip * b, 0.0)
-    late = t > 0.02  # the first revolution cut the path of the tool at rest
+        expected += np.where(inside, 2e-3 * chips(j, phi) * b, 0.0)
+    return expected
+
+
+def _assert_forces(run, expected):
+    late = run.response.t > 0.02  # the first revolution cut the path of the tool at rest
     for row, name in enumerate(("mill.force_x_n", "mill.force_y_n")):
         full = late & (np.abs(expected[row]) > 0)
         assert_allclose(run.response[name][full], expected[row][full], rtol=1e-5, atol=1e-6 * np.max(np.abs(expected)))
+
+
+def test_variable_pitch_feeds_each_tooth_the_table_advance_of_its_delay():
+    # pitch 160°/200°: tooth j's static chip is Δ_j sin φ with Δ_j = f_z N pitch_j / 360°
+    cut, run = _rigid_run([0.0, 0.0], True, pitch_deg=[160.0, 200.0])
+    advance = FEED_M * 2 * np.array([160.0, 200.0]) / 360.0
+    _assert_forces(run, _rigid_forces(cut, run.response.t, lambda j, phi: advance[j] * np.sin(phi)))
+
+
+@pytest.mark.parametrize("loss_of_contact", [True, False])
+def test_runout_changes_each_tooths_static_chip(loss_of_contact):
+    # r = (+δ, −δ), 2δ = 1.5 f_z: with loss of contact tooth 1 never cuts and tooth 0 takes 2 f_z sin φ (the envelope);
+    # without it tooth j cuts f_z sin φ + r_j − r_{j−1} = f_z sin φ ± 2δ (tooth 1's chip pulls)
+    delta = 0.75 * FEED_M
+    cut, run = _rigid_run([delta, -delta], loss_of_contact)
+
+    def chips(j, phi):
+        if loss_of_contact:
+            return 2 * FEED_M * np.sin(phi) if j == 0 else 0.0 * phi
+        return FEED_M * np.sin(phi) + 2 * delta * (1 if j == 0 else -1)
+
+    _assert_forces(run, _rigid_forces(cut, run.response.t, chips))
 
 
 def test_helical_slices_give_the_depth_averaged_directional_matrix():

@@ -81,7 +81,7 @@ def _store(k, ring, ka, depth, g, sigma, cutting, chip, surface):  # pragma: no 
     for j in range(g.shape[0]):
         for i in range(g.shape[1]):
             rho = chip[j, i] + sigma[j, i]
-            surface[j, i, k % ring] = sigma[j, i] if (g[j, i] > 0.0 and not cutting[j, i]) else rho
+            surface[j, i, k % ring] = sigma[j, i] if (g[j, i] > 0.5 and not cutting[j, i]) else rho
             used = g[j, i] if cutting[j, i] else 0.0
             axial += used * depth[i] * chip[j, i]
             used_total += used

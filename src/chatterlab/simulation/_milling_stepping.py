@@ -16,7 +16,10 @@ and the force ``F = Σ a_i g_ji h_ji b(φ_ji)``, ``b = (−K_t cos φ − K_r si
 ``[t_k − h/2, t_k + h/2]`` the edge spends inside the engagement ``[φ_start, φ_exit]``: the force's
 integral over an entry or an exit is then second order in ``h`` although the force jumps there.
 With loss of contact a tooth cuts only where ``h > 0``; without it, ``L = ρ`` and the force may pull
-(the linear delay equation of the exact methods).  Outside the engagement ``L = ρ``.
+(the linear delay equation of the exact methods).  Outside the engagement ``L = ρ``: the surface
+memory holds where the sample's angle itself is inside (``g > 1/2``), not in the part of a cell that
+overlaps an edge — beyond the exit the feed would otherwise pile ``−Δ sin φ > 0`` onto an idle surface
+every revolution.
 
 One step (FOH of the force between samples, exact for the linear part, :mod:`.discretize`)::
 
@@ -125,7 +128,7 @@ class _Teeth:
         """Store ``L(t_k)``; return the axial force Σ a g K_a h (N) and the cutting edges' share Σ g (teeth)."""
         g, _, _, _, _, sigma = geometry
         rho = chip + sigma
-        inside = g > 0.0
+        inside = g > 0.5  # the sample's angle itself in the engagement (see the module doc)
         self.surface[:, :, k % self.arr.ring] = np.where(inside & ~cutting, sigma, rho)
         used = np.where(cutting, g, 0.0)
         axial = self.arr.coefficients[2] * float(np.sum(used * self.arr.depth[None, :] * chip))
