@@ -285,3 +285,25 @@ def test_cli_simulates_a_milling_cut_of_a_model_file(tmp_path, capsys):
     assert f"SLE {run.surface_location_error_m * 1e6:.4g} µm" in line
     assert main(["simulate", "--model", str(path), "--speed-rpm", "12000", "--width-mm", "1", "--dt", "0.01"]) == 2
     assert "--dt: the step" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("speed_rpm", "b_lim"), [(12000.0, B_LIM[12000.0]), (9000.0, B_LIM[9000.0])])
+def test_multiplier_converges_at_second_order_in_the_step(speed_rpm, b_lim):
+    cut = replace(benchmark_cut(), feed_per_tooth=FEED_M)
+    exact = floquet_multipliers(one_dof(), cut, speed_rpm, 1.25 * b_lim, point="tool", method="spectral").critical
+    errors = [
+        abs(
+            simulate_milling(
+                one_dof(),
+                cut,
+                speed_rpm=speed_rpm,
+                axial_depth_m=1.25 * b_lim,
+                duration_s=0.3,
+                dt_s=dt,
+                loss_of_contact=False,
+            ).multiplier
+            - exact
+        )
+        for dt in (2.5e-5, 1.25e-5)
+    ]
+    assert_allclose(math.log2(errors[0] / errors[1]), 2.0, atol=0.4)
