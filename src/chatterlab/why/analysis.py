@@ -16,7 +16,7 @@ from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
-from chatterlab.process import OrthogonalCut
+from chatterlab.process import MillingCut, OrthogonalCut
 from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, energy_split
 from chatterlab.why.limiting_mode import _Decomposition, analyse
 from chatterlab.why.result import WhyResult
@@ -148,7 +148,9 @@ def why(
     if isinstance(model, Machine):
         system = model.system(with_drive=with_drive)
         structure = system if isinstance(system, Structure) else model.structure
-        cut = cut if cut is not None else model.cut
+        if cut is None and isinstance(model.cut, MillingCut):
+            raise ModelError("model: why analyses a turning [cut]; a milling cut is not supported (yet)")
+        cut = cut if cut is not None else model.cut if isinstance(model.cut, OrthogonalCut) else None
         point = point if point is not None else model.point
         assembly, source = model.assembly, model.source
         drives = [d.name for d in model.drives] if isinstance(system, StateSpace) else []
