@@ -34,9 +34,10 @@ inputs, ``n_h = n_in + n_corrections`` held inputs:
   ``surface`` the stored surface, ``surface[k + n_hist] = s(t_k)``; ``s_read (3,)`` the read
   ``s(t − T_d)`` at the previous, current and next sample, carried across calls.
 
-A further force element (milling's rotating teeth: a time-periodic direction per tooth and
-several delays) is one more block of parameter rows, one more ``@njit`` function evaluated per
-step like :func:`_friction_forces`, and its logs — never a Python callback.
+A further force element is one more block of parameter rows, one more ``@njit`` function
+evaluated per step like :func:`_friction_forces`, and its logs — never a Python callback.
+Milling's rotating teeth have their own loop (:mod:`._milling_kernel`): their force is coupled
+implicitly through a 2 × 2 solve per step, not folded into two fixed propagators.
 """
 
 from __future__ import annotations
