@@ -10,7 +10,7 @@ from scipy import linalg
 from scipy.integrate import quad_vec
 
 from chatterlab.dynamics import Structure
-from chatterlab.errors import ModelError
+from chatterlab.errors import ConfigError, ModelError
 from chatterlab.process.milling import MillingCut, MillingTool, floquet_multipliers
 from chatterlab.simulation import simulate_milling
 from floquet_cases import KN, KT, REF_1DOF_M, SPEEDS_RPM, benchmark_cut, one_dof
@@ -224,6 +224,8 @@ def test_bad_input_is_refused_with_its_reason():
         simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.01)
     with pytest.raises(ModelError, match="engine: expected"):
         simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.1, engine="fast")
+    with pytest.raises(ConfigError, match="simulate_milling: duration_s = 1e[+]06 s .* exceeds"):
+        simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=1e6)
     with pytest.raises(ModelError, match="axial_slices: expected a whole number"):
         simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.1, axial_slices=0)
 

@@ -30,6 +30,7 @@ from typing import Literal
 
 import numpy as np
 
+from chatterlab import _limits
 from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
@@ -397,8 +398,15 @@ def simulate_milling(
     steps_per_period = math.ceil(period / h_max * (1 - 1e-12))
     h = period / steps_per_period
     psi, slice_depth = _slices(cut, depth, axial_slices)
-    arr = _arrays(ss, cut, omega, h, psi, slice_depth, loss_of_contact)
     n = int(round(duration / h)) + 1
+    # sized before anything is allocated: 6 signals and the time, twice (stacked at the end), and the surfaces
+    _limits.check(
+        f"simulate_milling: duration_s = {duration:g} s at dt_s = {h:.3g} s",
+        memory_bytes=_limits.FLOAT_BYTES
+        * (14.0 * n + cut.tool.teeth * psi.size * (np.max(cut.tool.pitch) / omega / h)),
+        steps=n,
+    )
+    arr = _arrays(ss, cut, omega, h, psi, slice_depth, loss_of_contact)
     x = np.zeros(ss.n_states) if x0 is None else v.finite_array(x0, "x0", ndim=1).copy()
     if x.size != ss.n_states:
         raise ModelError(f"x0: expected {ss.n_states} states, got {x.size}")
