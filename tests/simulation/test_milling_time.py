@@ -11,9 +11,9 @@ from scipy.integrate import quad_vec
 
 from chatterlab.dynamics import Structure
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.process.milling import MillingCut, MillingTool, floquet_multipliers
+from chatterlab.process.milling import MillingCut, MillingTool, floquet_multipliers, milling_stability
 from chatterlab.simulation import simulate_milling
-from floquet_cases import KN, KT, REF_1DOF_M, SPEEDS_RPM, benchmark_cut, one_dof
+from floquet_cases import KN, KT, REF_1DOF_M, REF_2DOF_M, SPEEDS_RPM, benchmark_cut, one_dof, two_dof
 
 FEED_M = 1e-4
 B_LIM = dict(zip(SPEEDS_RPM.tolist(), REF_1DOF_M.tolist()))
@@ -44,6 +44,49 @@ def test_multiplier_matches_the_exact_floquet_multiplier(speed_rpm, ratio):
     if run.bifurcation == "flip":  # period two: the deviations of successive Poincaré points alternate in sign
         dev = np.diff(run.poincare_m[-40:, 1])
         assert np.all(dev[1:] * dev[:-1] < 0)
+
+
+def _nearest(mu, exact):
+    """The exact multiplier or its conjugate, whichever is nearer ``mu`` (a complex pair has both)."""
+    return min((exact, exact.conjugate()), key=lambda e: abs(e - mu))
+
+
+B_LIM_2DOF = dict(zip(SPEEDS_RPM.tolist(), REF_2DOF_M.tolist()))
+
+
+@pytest.mark.parametrize("ratio", [0.8, 1.25])
+@pytest.mark.parametrize("speed_rpm", [12000.0, 18750.0])
+def test_two_dof_multiplier_matches_the_exact_one(speed_rpm, ratio):
+    # the same mode along x too: the feed-direction force and its coupling (Hopf at 12000 rpm, flip at 18750)
+    depth = ratio * B_LIM_2DOF[speed_rpm]
+    cut = replace(benchmark_cut(), feed_per_tooth=FEED_M)
+    exact = floquet_multipliers(two_dof(), cut, speed_rpm, depth, point="tool", method="spectral")
+    run = simulate_milling(
+        two_dof(), cut, speed_rpm=speed_rpm, axial_depth_m=depth, duration_s=0.3, loss_of_contact=False
+    )
+    assert run.stable is (ratio < 1) is exact.stable
+    assert_allclose(run.multiplier, _nearest(run.multiplier, exact.critical), rtol=0, atol=3e-3)
+
+
+@pytest.fixture(scope="module")
+def variable_pitch():
+    # 4 teeth at 80°/100°, helix 30°, a_e/D = 0.25 down milling on the 2-DOF tool: four delays, a period of one revolution
+    tool = MillingTool(4, 0.02, pitch_deg=[80.0, 100.0, 80.0, 100.0], helix_deg=30.0)
+    cut = MillingCut(tool, KT, KN, 0.25 * 0.02, "down", feed_per_tooth=FEED_M)
+    return cut, float(milling_stability(two_dof(), cut, [10000.0], point="tool").b_lim_m[0])
+
+
+@pytest.mark.parametrize("ratio", [0.8, 1.25])
+def test_variable_pitch_helical_multiplier_matches_the_exact_one(variable_pitch, ratio):
+    cut, limit = variable_pitch
+    speed_rpm, depth = 10000.0, ratio * limit
+    exact = floquet_multipliers(two_dof(), cut, speed_rpm, depth, point="tool", method="spectral")
+    run = simulate_milling(
+        two_dof(), cut, speed_rpm=speed_rpm, axial_depth_m=depth, duration_s=0.5, loss_of_contact=False, axial_slices=12
+    )
+    assert_allclose(run.period_s, 60.0 / speed_rpm, rtol=1e-12)  # the revolution
+    assert run.stable is (ratio < 1) is exact.stable
+    assert_allclose(run.multiplier, _nearest(run.multiplier, exact.critical), rtol=0, atol=3e-3)
 
 
 def test_bounded_flip_chatter_with_loss_of_contact_has_two_poincare_points():
