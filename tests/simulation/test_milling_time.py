@@ -1,5 +1,6 @@
 """Milling in time (simulate_milling): exact lobes, closed-form mean force, SLE, runout, helix, both engines."""
 
+import json
 import math
 from dataclasses import replace
 
@@ -328,6 +329,14 @@ def test_cli_simulates_a_milling_cut_of_a_model_file(tmp_path, capsys):
     )
     assert f"stable; |μ| {abs(run.multiplier):.4g} per period" in line
     assert f"SLE {run.surface_location_error_m * 1e6:.4g} µm" in line
+    out = tmp_path / "run.json"
+    args = ["--speed-rpm", "12000", "--width-mm", f"{depth * 1e3}", "--duration", "0.3", "--json", str(out)]
+    assert main(["simulate", "--model", str(path), *args, "--plot", str(tmp_path / "run.png")]) == 0
+    saved = json.loads(out.read_text())
+    assert saved["stable"] is True and saved["bifurcation"] == run.bifurcation
+    assert_allclose(saved["multiplier"], [run.multiplier.real, run.multiplier.imag], rtol=1e-12)
+    assert_allclose(saved["sle_m"], run.sle_m, rtol=1e-12)
+    assert (tmp_path / "run.png").stat().st_size > 0
     assert main(["simulate", "--model", str(path), "--speed-rpm", "12000", "--width-mm", "1", "--dt", "0.01"]) == 2
     assert "--dt: the step" in capsys.readouterr().err
 
