@@ -445,7 +445,7 @@ _GAIN_UNITS = {"current": "V/A", "speed": "A·s/rad", "position": "1/s"}
 def same_cut(before: Machine, after: Machine, cut: OrthogonalCut) -> OrthogonalCut:
     """The cut of the rebuilt machine ``after`` that ``cut`` was of ``before`` (so a changed C0 follows):
     its own cut, or the same one of its ``cuts`` (the cross slide's grooving and turning); else ``cut``."""
-    if cut is before.cut and after.cut is not None:
+    if cut is before.cut and isinstance(after.cut, OrthogonalCut):
         return after.cut
     for name, own in getattr(before, "cuts", {}).items():
         if own is cut and name in getattr(after, "cuts", {}):

@@ -332,9 +332,14 @@ def sensitivities(
     1.0291
     """
     machine = as_machine(machine, cut)
-    cut = machine.cut if cut is None else cut
-    if not isinstance(cut, OrthogonalCut):
-        raise ModelError("cut: the machine has no [cut]; give cut=OrthogonalCut(...)")
+    chosen = machine.cut if cut is None else cut
+    if not isinstance(chosen, OrthogonalCut):
+        raise ModelError(
+            "cut: the machine has no [cut]; give cut=OrthogonalCut(...)"
+            if chosen is None
+            else "cut: sensitivities are of a turning or grooving cut (OrthogonalCut); a milling cut is not supported"
+        )
+    cut = chosen
     if not 0.0 <= float(switch_tolerance) < 1.0:
         raise ModelError(f"switch_tolerance: expected a relative gap in [0, 1), got {switch_tolerance!r}")
     context = ModelContext(machine, cut, with_drive=with_drive)

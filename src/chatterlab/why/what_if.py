@@ -197,9 +197,14 @@ def what_if(
     if not changes:
         raise ModelError("changes: expected at least one NAME = VALUE")
     machine = as_machine(machine, cut)
-    cut = machine.cut if cut is None else cut
-    if not isinstance(cut, OrthogonalCut):
-        raise ModelError("cut: the machine has no [cut]; give cut=OrthogonalCut(...)")
+    given = machine.cut if cut is None else cut
+    if not isinstance(given, OrthogonalCut):
+        raise ModelError(
+            "cut: the machine has no [cut]; give cut=OrthogonalCut(...)"
+            if given is None
+            else "cut: sensitivities are of a turning or grooving cut (OrthogonalCut); a milling cut is not supported"
+        )
+    cut = given
     context = ModelContext(machine, cut, with_drive=with_drive)
     known = {p.name: p for p in context.parameters()}
     paths = [name for name in changes if name not in known]

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chatterlab import _validation as v
-from chatterlab.dynamics import FRF, StateSpace, Structure, frf
+from chatterlab.dynamics import FRF, StateSpace, Structure, frf, modes
 from chatterlab.errors import ModelError
 from chatterlab.process._envelope import LobeCurves, crossings, envelope
 from chatterlab.process._grid import frequency_grid
@@ -91,7 +91,7 @@ def tool_tip(source, cut: MillingCut, *, point: str | None, freq_hz) -> ToolTip:
         values = np.moveaxis(np.asarray(g.values), -1, 0)
         return ToolTip(g.freq_hz, values, _measured_evaluator(g.freq_hz, values), True)
     if isinstance(source, (Structure, StateSpace)):
-        _require_stable(source)
+        _require_stable(modes(source).max_real_part)
         if freq_hz is None:
             f = frequency_grid(source, points_per_bandwidth=_POINTS_PER_BANDWIDTH)
         else:
