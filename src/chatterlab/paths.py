@@ -6,6 +6,8 @@ A path is a dotted sequence of table keys with optional list indices, as the TOM
 index too (``"fe_bodies.1.mass"`` = ``"fe_bodies[1].mass"``).  Every layer may use this module: it
 depends on nothing but :mod:`chatterlab.errors`.  A study or a model update changes the value at a path
 in a copy of the model data and rebuilds the model from it; the base data is never modified.
+Many points of one study change the same paths: :class:`PathTemplate` resolves them once and
+copies only the tables and lists on the way to each changed number.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from collections.abc import Mapping
 
 from chatterlab.errors import ConfigError
 
-__all__ = ["parse_path", "get_path", "set_path"]
+__all__ = ["PathTemplate", "parse_path", "get_path", "set_path"]
 
 _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_\-]*)((?:\[\d+\])*)")
 _INDEX = re.compile(r"\[(\d+)\]")
@@ -109,3 +111,56 @@ def set_path(data: Mapping, assignments: Mapping[str, object]) -> dict:
         _descend(node, steps[-1], steps[:-1], path)
         node[steps[-1]] = value
     return out
+
+
+class PathTemplate:
+    """Model data whose numbers at ``paths`` are substituted point after point, paths resolved once.
+
+    ``PathTemplate(data, paths).substitute(values)`` equals
+    ``set_path(data, dict(zip(paths, values)))``, but instead of a deep copy of the whole data it
+    copies only the tables and lists on the way to each path (a handful of containers); every other
+    part is shared with ``data``.  The model builders only read their data
+    (:func:`chatterlab.io.model_from_dict` and the built-in models deep-copy what they keep), so
+    sharing is safe for them; a caller that modifies a substituted tree in place must copy it first.
+
+    Parameters
+    ----------
+    data : mapping
+        Model-file data (never modified).
+    paths : sequence of str
+        Dotted paths (:func:`parse_path`); each must exist in ``data``.
+    """
+
+    def __init__(self, data: Mapping, paths) -> None:
+        self.data = data
+        self.paths = tuple(paths)
+        self._steps = tuple(parse_path(path) for path in self.paths)
+        for path, steps in zip(self.paths, self._steps):  # a typo is an error here, not at every point
+            node = data
+            for i, step in enumerate(steps):
+                node = _descend(node, step, steps[:i], path)
+
+    def substitute(self, values) -> dict:
+        """The data with the number at ``paths[j]`` set to ``values[j]``; ``data`` untouched.
+
+        Parameters
+        ----------
+        values : sequence
+            One value per path, each in the unit the data uses there.
+        """
+        if len(values) != len(self.paths):
+            raise ConfigError(f"PathTemplate.substitute: expected {len(self.paths)} values, got {len(values)}")
+        out = dict(self.data)
+        copied: dict[tuple, dict | list] = {(): out}  # path prefix -> its container's copy in `out`
+        for steps, value in zip(self._steps, values):
+            node = out
+            for i, step in enumerate(steps[:-1]):
+                child = copied.get(steps[: i + 1])
+                if child is None:
+                    original = node[step]
+                    child = dict(original) if isinstance(original, Mapping) else list(original)
+                    node[step] = child
+                    copied[steps[: i + 1]] = child
+                node = child
+            node[steps[-1]] = value
+        return out

@@ -9,9 +9,9 @@ from chatterlab.process.delay import (
     chebyshev_generator,
     output_history_generator,
 )
-from chatterlab.process.diagram import Lobe, LobeDiagram
+from chatterlab.process.diagram import Lobe, LobeDiagram, LobeEnvelope
 from chatterlab.process.limit import b_lim, lobe_speed_rpm, phase_shift
-from chatterlab.process.lobes import lobes, oriented_receptance, speed_grid
+from chatterlab.process.lobes import lobe_envelope, lobes, oriented_receptance, speed_grid
 from chatterlab.process.milling import MillingCut, MillingTool
 from chatterlab.process.minimum import b_lim_min
 from chatterlab.process.stability import is_stable, regenerative_loop
@@ -20,6 +20,7 @@ __all__ = [
     "CharacteristicRoots",
     "Lobe",
     "LobeDiagram",
+    "LobeEnvelope",
     "MillingCut",
     "MillingTool",
     "OrthogonalCut",
@@ -30,6 +31,7 @@ __all__ = [
     "regenerative_loop",
     "frequency_grid",
     "is_stable",
+    "lobe_envelope",
     "lobe_speed_rpm",
     "lobes",
     "oriented_receptance",

@@ -81,18 +81,30 @@ def _fraction(s: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
 
 
 def _piece_bounds(seg: np.ndarray, rising: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """First and last point of the pieces of segments ``seg[k]`` of one lobe (``rising``: per segment)."""
-    new = np.ones(seg.size, dtype=bool)
-    new[1:] = (seg[1:] != seg[:-1] + 1) | (rising[1:] != rising[:-1])
+    """First and last point of the pieces of the segments ``k`` of a block of lobes.
+
+    ``rising``: (n_block, n_seg), per lobe row and segment ``seg``; ``k``: flat (row, segment)
+    indices into it, row-major.  A piece never spans two rows (each row begins a new one).
+    """
+    new = np.ones(rising.shape, dtype=bool)
+    new[:, 1:] = (seg[1:] != seg[:-1] + 1) | (rising[:, 1:] != rising[:, :-1])
     starts = np.flatnonzero(new)
     piece = np.searchsorted(starts, k, side="right") - 1
-    ends = np.append(starts[1:], seg.size) - 1
-    return seg[starts[piece]], seg[ends[piece]] + 1
+    ends = np.append(starts[1:], rising.size) - 1
+    return seg[starts[piece] % seg.size], seg[ends[piece] % seg.size] + 1
+
+
+_BLOCK_POINTS = 1 << 16  # lobe points handled at once: bounds the temporaries (~15 arrays of this size)
 
 
 def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     """Minimum over all lobes on the speed grid ``grid`` (rpm, increasing); ties go to the
-    lower lobe row, then to the lower frequency."""
+    lower lobe row, then to the lower frequency.
+
+    The lobes are handled in blocks of rows, each block in one vectorised pass (its (row, segment)
+    pairs enumerated in row-major order), so that a model with a few thousand points per lobe
+    costs a handful of numpy calls, not a few per lobe, while a huge noisy FRF stays bounded in memory.
+    """
     n = grid.size
     env = np.full(n, np.inf)
     row_of = np.full(n, -1)
@@ -101,35 +113,39 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     last_of = np.zeros(n, dtype=int)
     b = curves.b_lim_m
     seg = np.flatnonzero(curves.joined)
-    for row in range(curves.numbers.size):
-        speed = curves.speed_rpm[row]
+    n_rows, n_seg = curves.numbers.size, seg.size
+    if n_seg == 0:
+        return Envelope(env, row_of, seg_of, first_of, last_of)
+    rows_per_block = max(1, _BLOCK_POINTS // max(b.size, 1))
+    for start in range(0, n_rows, rows_per_block):
+        speed = curves.speed_rpm[start : start + rows_per_block]  # (n_block, n_points)
         # Grid points at or above each lobe point (one search per point, shared by its segments).
         at_or_above = np.searchsorted(grid, speed, side="left")
         above = at_or_above + (grid[np.minimum(at_or_above, n - 1)] == speed)
-        s0, s1 = speed[seg], speed[seg + 1]
+        s0, s1 = speed[:, seg], speed[:, seg + 1]  # (n_block, n_seg)
         rising = s1 >= s0
-        i0 = np.where(rising, at_or_above[seg], at_or_above[seg + 1])
-        i1 = np.where(rising, above[seg + 1], above[seg])
+        i0 = np.where(rising, at_or_above[:, seg], at_or_above[:, seg + 1]).ravel()
+        i1 = np.where(rising, above[:, seg + 1], above[:, seg]).ravel()
         counts = np.maximum(i1 - i0, 0)
-        spans = np.flatnonzero(counts)
+        spans = np.flatnonzero(counts)  # flat (row, segment) indices, row-major
         if spans.size == 0:
             continue
         counts = counts[spans]
-        pair_seg = np.repeat(spans, counts)  # index into seg, in segment order
-        offset = np.arange(pair_seg.size) - np.repeat(np.cumsum(counts) - counts, counts)
-        pair_grid = i0[pair_seg] + offset
-        t = seg[pair_seg]
-        vals = b[t] + _fraction(grid[pair_grid], s0[pair_seg], s1[pair_seg]) * (b[t + 1] - b[t])
-        row_min = np.full(n, np.inf)
-        np.minimum.at(row_min, pair_grid, vals)
-        winner = np.flatnonzero(vals == row_min[pair_grid])
-        g_win, first_pair = np.unique(pair_grid[winner], return_index=True)  # the lowest segment
-        k = pair_seg[winner[first_pair]]
-        lower = row_min[g_win] < env[g_win]
+        pair = np.repeat(spans, counts)
+        offset = np.arange(pair.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        pair_grid = i0[pair] + offset
+        t = seg[pair % n_seg]
+        vals = b[t] + _fraction(grid[pair_grid], s0.ravel()[pair], s1.ravel()[pair]) * (b[t + 1] - b[t])
+        block_min = np.full(n, np.inf)
+        np.minimum.at(block_min, pair_grid, vals)
+        winner = np.flatnonzero(vals == block_min[pair_grid])
+        g_win, first_pair = np.unique(pair_grid[winner], return_index=True)  # the lowest (row, segment)
+        k = pair[winner[first_pair]]
+        lower = block_min[g_win] < env[g_win]  # an earlier block keeps its ties
         g_win, k = g_win[lower], k[lower]
-        env[g_win] = row_min[g_win]
-        row_of[g_win] = row
-        seg_of[g_win] = seg[k]
+        env[g_win] = block_min[g_win]
+        row_of[g_win] = start + k // n_seg
+        seg_of[g_win] = seg[k % n_seg]
         first_of[g_win], last_of[g_win] = _piece_bounds(seg, rising, k)
     return Envelope(env, row_of, seg_of, first_of, last_of)
 

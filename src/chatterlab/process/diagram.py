@@ -15,7 +15,7 @@ import numpy as np
 
 from chatterlab import _repr
 
-__all__ = ["Lobe", "LobeDiagram"]
+__all__ = ["Lobe", "LobeDiagram", "LobeEnvelope"]
 
 DRAWN_TOLERANCE = 2e-3  # of the plot's width and height: about a pixel of the 150-dpi figure of `lobes --plot`
 
@@ -333,5 +333,65 @@ class LobeDiagram:
         ax.set_xlabel("spindle speed [rpm]")
         ax.set_ylabel("limit width of cut b_lim [mm]")
         ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize="small")
+        return ax
+
+
+@dataclass(frozen=True, eq=False)
+class LobeEnvelope:
+    """Result of :func:`chatterlab.process.lobe_envelope`: the envelope on the requested speeds only.
+
+    Attributes
+    ----------
+    speed_rpm : ndarray, shape (n_speeds,)
+        The requested spindle-speed grid, rpm (nothing inserted).
+    b_lim_envelope_m : ndarray, shape (n_speeds,)
+        Lower envelope of the lobes at those speeds, m (``inf`` where no lobe reaches).
+    b_lim_min_m : float
+        Absolute minimum of the limit width (eq. 7), m.
+    chatter_freq_hz_at_min : float
+        Chatter frequency at that minimum, Hz.
+    c0 : float
+        Cutting force constant used, N/m².
+    """
+
+    speed_rpm: np.ndarray
+    b_lim_envelope_m: np.ndarray
+    b_lim_min_m: float
+    chatter_freq_hz_at_min: float
+    c0: float
+
+    def __repr__(self) -> str:
+        return (
+            f"LobeEnvelope(b_lim_min {1e3 * self.b_lim_min_m:.4g} mm, {self.chatter_freq_hz_at_min:.1f} Hz; "
+            f"{self.speed_rpm.size} speeds {_repr.span(self.speed_rpm, 'rpm', fmt='.0f')})"
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "speed_rpm": _jsonable(self.speed_rpm),
+            "b_lim_envelope_m": _jsonable(self.b_lim_envelope_m),
+            "b_lim_min_m": _number(self.b_lim_min_m),
+            "chatter_freq_hz_at_min": _number(self.chatter_freq_hz_at_min),
+            "c0": float(self.c0),
+        }
+
+    def plot(self, ax=None):
+        """The envelope, b in mm against speed in rpm, and b_lim,min; returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Axes to draw on; default: a new figure.
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(8, 4.5))
+        ax.plot(self.speed_rpm, 1e3 * self.b_lim_envelope_m, color="tab:blue", lw=1.6, label="envelope")
+        if math.isfinite(self.b_lim_min_m):
+            ax.axhline(1e3 * self.b_lim_min_m, color="tab:red", ls="--", lw=0.8, label="b_lim,min")
+        ax.set_xlabel("spindle speed [rpm]")
+        ax.set_ylabel("limit width of cut b_lim [mm]")
         ax.legend(loc="upper right", fontsize="small")
         return ax

@@ -25,17 +25,17 @@ import numpy as np
 
 from chatterlab import _limits
 from chatterlab import _validation as v
-from chatterlab.dynamics import FRF, StateSpace, Structure, modes
+from chatterlab.dynamics import FRF, Modes, StateSpace, Structure, modes
 from chatterlab.errors import ModelError
 from chatterlab.process._envelope import LobeCurves, crossings, envelope
 from chatterlab.process._grid import grid_around
 from chatterlab.process._minima import local_minima, refine_minima
 from chatterlab.process._oriented import oriented_system
 from chatterlab.process.cut import OrthogonalCut
-from chatterlab.process.diagram import Lobe, LobeDiagram
+from chatterlab.process.diagram import Lobe, LobeDiagram, LobeEnvelope
 from chatterlab.process.limit import b_lim, lobe_speed_rpm
 
-__all__ = ["lobes", "oriented_receptance", "speed_grid"]
+__all__ = ["lobe_envelope", "lobes", "oriented_receptance", "speed_grid"]
 
 _MAX_LOBES = 2000
 _RELEVANT_WIDTH = 100.0  # frequencies where b_lim <= this × b_lim,min decide the default N_max
@@ -75,7 +75,7 @@ class _Oriented:
     exact: Callable[[np.ndarray], np.ndarray] | None
 
 
-def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Oriented:
+def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_modes: Modes | None = None) -> _Oriented:
     if not isinstance(cut, OrthogonalCut):
         raise ModelError(f"cut: expected an OrthogonalCut, got {type(cut).__name__}")
     if isinstance(source, FRF):
@@ -84,7 +84,7 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Orient
         g = cut.oriented(source, point=point)
         return _Oriented(g.freq_hz, g.values[0, 0], None)
     if isinstance(source, (Structure, StateSpace)):
-        _require_stable(source)
+        _require_stable(source, system_modes)
         osys = oriented_system(source, cut, point=point)
         if freq_hz is None:
             # The modes that G_y sees, from the poles already at hand (no second eigensolution).
@@ -100,9 +100,12 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz) -> _Orient
     raise ModelError(f"source: expected an FRF, Structure or StateSpace, got {type(source).__name__}")
 
 
-def _require_stable(system: Structure | StateSpace) -> None:
-    """Eq. 7 presumes a machine that is stable before it cuts: refuse one that is not."""
-    m = modes(system)
+def _require_stable(system: Structure | StateSpace, system_modes: Modes | None) -> None:
+    """Eq. 7 presumes a machine that is stable before it cuts: refuse one that is not.
+
+    ``system_modes``: the system's modes when the caller has them (no second eigensolution).
+    """
+    m = modes(system) if system_modes is None else system_modes
     if m.max_real_part >= 0.0:
         raise ModelError(
             f"system: not stable without cutting (largest real part of its roots {m.max_real_part:.4g} 1/s >= 0: "
@@ -166,6 +169,71 @@ def _highest_lobe(n_lobes, f_valid: np.ndarray, b_valid: np.ndarray, b_min: floa
     return n_max
 
 
+@dataclass(frozen=True)
+class _LobePoints:
+    """Steps 1–2, shared by :func:`lobes` and :func:`lobe_envelope`: the lobes as polylines.
+
+    grid: the requested speeds, rpm; curves: lobes N = 0…N_max over the frequencies where
+    Re G_y < 0; b_min (m) and f_at_min (Hz): the absolute minimum; min_speeds: the speeds of the
+    refined minima and of the absolute minimum on every lobe, rpm.
+    """
+
+    grid: np.ndarray
+    curves: LobeCurves
+    b_min: float
+    f_at_min: float
+    min_speeds: np.ndarray
+
+
+def _check_size(source, speed_rpm, n_speeds, n_lobes, freq_hz) -> None:
+    """Sizes before any array is built (:mod:`chatterlab._limits`): ~8 float rows per speed and per
+    (lobe, frequency) pair; a system's grid has at least its 2000 base frequencies."""
+    n_speed = n_speeds if isinstance(n_speeds, (int, np.integer)) and n_speeds > 0 else np.size(speed_rpm)
+    n_freq = source.freq_hz.size if isinstance(source, FRF) else np.size(freq_hz) if freq_hz is not None else 2000
+    freq_text = (
+        f"{n_freq} frequencies" if isinstance(source, FRF) or freq_hz is not None else "at least 2000 frequencies"
+    )
+    speed_text = f"--speed-points {n_speed}" + (f" and --lobes {n_lobes}" if n_lobes is not None else "")
+    n_rows = float(n_speed) + (float(n_lobes) + 1) * n_freq if isinstance(n_lobes, (int, np.integer)) else n_speed
+    _limits.check(
+        f"{speed_text} over {freq_text}",
+        memory_bytes=8 * _limits.FLOAT_BYTES * n_rows,
+        steps=float(n_lobes) + 1 if isinstance(n_lobes, (int, np.integer)) else 0.0,
+        step_name="lobes",
+    )
+
+
+def _lobe_points(source, cut, speed_rpm, n_speeds, n_lobes, point, freq_hz, system_modes) -> _LobePoints:
+    """Steps 1–2 of the module docstring for the arguments of :func:`lobes`."""
+    _check_size(source, speed_rpm, n_speeds, n_lobes, freq_hz)
+    grid = speed_grid(speed_rpm, n_speeds)
+    o = _oriented(source, cut, point, freq_hz, system_modes)
+    re = o.gy.real
+    valid = (re < 0) & (o.freq_hz > 0)
+    if not valid.any():
+        raise ModelError(
+            "source: Re G_y >= 0 at every frequency, so no width of cut chatters; check the cut's "
+            "normal/force directions and the sign convention of the FRF (e^{+jωt}: Im < 0 at resonance)"
+        )
+    f_refined, g_refined = refine_minima(o.freq_hz, o.gy, local_minima(re, valid), o.exact)
+    f, g = _merge(o.freq_hz, o.gy, f_refined, g_refined)
+    valid = (g.real < 0) & (f > 0)
+    b_all = b_lim(g, cut.c0)
+    i_min = int(np.argmin(np.where(valid, b_all, np.inf)))
+    b_min, f_at_min = float(b_all[i_min]), float(f[i_min])
+
+    n_max = _highest_lobe(n_lobes, f[valid], b_all[valid], b_min, grid[0])
+    numbers = np.arange(n_max + 1)
+
+    idx = np.flatnonzero(valid)
+    fv, gv, bv = f[idx], g[idx], b_all[idx]
+    speeds = lobe_speed_rpm(fv, gv, numbers[:, None])  # (n_lobes, n_valid)
+    curves = LobeCurves(numbers, speeds, bv, fv, np.diff(idx) == 1)
+    # The refined minima and the absolute minimum are points of every lobe.
+    min_speeds = speeds[:, np.isin(fv, np.append(f_refined, f_at_min))].ravel()
+    return _LobePoints(grid, curves, b_min, f_at_min, min_speeds)
+
+
 def lobes(
     source: FRF | Structure | StateSpace,
     cut: OrthogonalCut,
@@ -217,50 +285,11 @@ def lobes(
     >>> print(f"{d.b_lim_min_m * 1e3:.4f} mm")
     0.6180 mm
     """
-    # Sizes before any array is built (chatterlab._limits): ~8 float rows per speed and per
-    # (lobe, frequency) pair; a system's grid has at least its 2000 base frequencies.
-    n_speed = n_speeds if isinstance(n_speeds, (int, np.integer)) and n_speeds > 0 else np.size(speed_rpm)
-    n_freq = source.freq_hz.size if isinstance(source, FRF) else np.size(freq_hz) if freq_hz is not None else 2000
-    freq_text = (
-        f"{n_freq} frequencies" if isinstance(source, FRF) or freq_hz is not None else "at least 2000 frequencies"
-    )
-    speed_text = f"--speed-points {n_speed}" + (f" and --lobes {n_lobes}" if n_lobes is not None else "")
-    n_rows = float(n_speed) + (float(n_lobes) + 1) * n_freq if isinstance(n_lobes, (int, np.integer)) else n_speed
-    _limits.check(
-        f"{speed_text} over {freq_text}",
-        memory_bytes=8 * _limits.FLOAT_BYTES * n_rows,
-        steps=float(n_lobes) + 1 if isinstance(n_lobes, (int, np.integer)) else 0.0,
-        step_name="lobes",
-    )
-    grid = speed_grid(speed_rpm, n_speeds)
-    o = _oriented(source, cut, point, freq_hz)
-    re = o.gy.real
-    valid = (re < 0) & (o.freq_hz > 0)
-    if not valid.any():
-        raise ModelError(
-            "source: Re G_y >= 0 at every frequency, so no width of cut chatters; check the cut's "
-            "normal/force directions and the sign convention of the FRF (e^{+jωt}: Im < 0 at resonance)"
-        )
-    f_refined, g_refined = refine_minima(o.freq_hz, o.gy, local_minima(re, valid), o.exact)
-    f, g = _merge(o.freq_hz, o.gy, f_refined, g_refined)
-    valid = (g.real < 0) & (f > 0)
-    b_all = b_lim(g, cut.c0)
-    i_min = int(np.argmin(np.where(valid, b_all, np.inf)))
-    b_min, f_at_min = float(b_all[i_min]), float(f[i_min])
-
-    n_max = _highest_lobe(n_lobes, f[valid], b_all[valid], b_min, grid[0])
-    numbers = np.arange(n_max + 1)
-
-    idx = np.flatnonzero(valid)
-    fv, gv, bv = f[idx], g[idx], b_all[idx]
-    speeds = lobe_speed_rpm(fv, gv, numbers[:, None])  # (n_lobes, n_valid)
-    curves = LobeCurves(numbers, speeds, bv, fv, np.diff(idx) == 1)
-
-    # The refined minima and the absolute minimum are points of every lobe: insert their speeds,
-    # then the crossings.
-    min_speeds = speeds[:, np.isin(fv, np.append(f_refined, f_at_min))].ravel()
-    inside = (min_speeds > grid[0]) & (min_speeds < grid[-1])
-    refined = np.union1d(grid, min_speeds[inside])
+    p = _lobe_points(source, cut, speed_rpm, n_speeds, n_lobes, point, freq_hz, None)
+    grid, curves, b_min = p.grid, p.curves, p.b_min
+    # Steps 3–4: the lobe-minimum speeds and the crossings join the grid.
+    inside = (p.min_speeds > grid[0]) & (p.min_speeds < grid[-1])
+    refined = np.union1d(grid, p.min_speeds[inside])
     refined = np.union1d(refined, crossings(curves, refined, envelope(curves, refined)))
     result = envelope(curves, refined)
     env, env_freq, env_lobe = result.b_lim_m, result.chatter_freq_hz(curves, refined), result.lobe(curves)
@@ -271,9 +300,9 @@ def lobes(
         speed_at_min = float(refined[np.argmin(env)]) if np.isfinite(env).any() else math.nan
 
     branches = [
-        Lobe(int(n), speeds[row, run], bv[run], fv[run])
-        for row, n in enumerate(numbers)
-        for run in _runs((speeds[row] >= grid[0]) & (speeds[row] <= grid[-1]), curves.joined)
+        Lobe(int(n), curves.speed_rpm[row, run], curves.b_lim_m[run], curves.freq_hz[run])
+        for row, n in enumerate(curves.numbers)
+        for run in _runs((curves.speed_rpm[row] >= grid[0]) & (curves.speed_rpm[row] <= grid[-1]), curves.joined)
         if run.stop - run.start >= 2
     ]
     return LobeDiagram(
@@ -283,7 +312,69 @@ def lobes(
         lobe_envelope=env_lobe,
         lobes=tuple(branches),
         b_lim_min_m=b_min,
-        chatter_freq_hz_at_min=f_at_min,
+        chatter_freq_hz_at_min=p.f_at_min,
         speed_rpm_at_min=speed_at_min,
+        c0=cut.c0,
+    )
+
+
+def lobe_envelope(
+    source: FRF | Structure | StateSpace,
+    cut: OrthogonalCut,
+    *,
+    speed_rpm,
+    n_speeds: int | None = None,
+    n_lobes: int | None = None,
+    point: str | None = "tool",
+    freq_hz=None,
+    system_modes: Modes | None = None,
+) -> LobeEnvelope:
+    """The lower envelope of the lobes on ``speed_rpm`` and b_lim,min, without the lobe diagram.
+
+    The same computation as :func:`lobes` (steps 1–3 of the module docstring, one implementation),
+    less what only a diagram needs: no lobe branches, no grid refinement, no crossings, no chatter
+    frequency along the envelope.  ``lobe_envelope(...).b_lim_envelope_m`` equals
+    ``lobes(...).envelope_at(speed_rpm)`` and ``b_lim_min_m`` equals ``lobes(...).b_lim_min_m``
+    — the fast path of a parameter study (:mod:`chatterlab.studies`).
+
+    Parameters
+    ----------
+    source : FRF, Structure or StateSpace
+        A measured or computed point FRF holding the cut's channels, or a system.
+    cut : OrthogonalCut
+        Cutting force constant C0 (N/m²), normal and force directions.
+    speed_rpm : array_like
+        Spindle-speed grid, rpm, strictly increasing and > 0 — or (min, max) with ``n_speeds``.
+    n_speeds : int, optional
+        Number of evenly spaced speeds over ``speed_rpm = (min, max)``.
+    n_lobes : int, optional
+        Highest lobe number N_max (default as in :func:`lobes`).
+    point : str or None
+        Tool point whose channels ``point.direction`` the cut refers to (None: bare directions).
+    freq_hz : array_like, optional
+        Frequencies, Hz, for a system (default as in :func:`lobes`).
+    system_modes : Modes, optional
+        ``dynamics.modes(source)`` when the caller has computed it already: the stability check
+        uses it instead of a second eigensolution (a system only).
+
+    Examples
+    --------
+    The SDOF tool of :func:`lobes`: b_lim,min = 2kζ(1 + ζ)/C0 = 0.618 mm.
+
+    >>> from chatterlab.dynamics import Structure
+    >>> from chatterlab.process import OrthogonalCut
+    >>> s = Structure.from_modal([500.0], [0.03], k=[2e7])
+    >>> e = lobe_envelope(s, OrthogonalCut.single(2e9), speed_rpm=(2000.0, 20000.0), n_speeds=200)
+    >>> print(f"{e.b_lim_min_m * 1e3:.4f} mm, {e.b_lim_envelope_m.size} speeds")
+    0.6180 mm, 200 speeds
+    """
+    p = _lobe_points(source, cut, speed_rpm, n_speeds, n_lobes, point, freq_hz, system_modes)
+    # The envelope at a grid speed depends on that speed alone, so on the requested grid it is
+    # the diagram's envelope at those speeds, exactly.
+    return LobeEnvelope(
+        speed_rpm=p.grid,
+        b_lim_envelope_m=envelope(p.curves, p.grid).b_lim_m,
+        b_lim_min_m=p.b_min,
+        chatter_freq_hz_at_min=p.f_at_min,
         c0=cut.c0,
     )

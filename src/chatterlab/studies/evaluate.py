@@ -4,6 +4,9 @@ Evaluating a point is the library's own chain, nothing study-specific: build the
 parsed TOML (``io.model_from_dict`` for a model file; ``chatterlab.models.<name>(data=...)`` for
 a built-in), take ``model.system(with_drive=...)``, then ``process.lobes`` for each cut (limit
 width, eq. 7; speed equation, eq. 8; lower envelope) and ``dynamics.modes`` (eqs. 23–24).
+Only what is recorded is computed: ``process.lobe_envelope`` (the envelope on ``speed_rpm`` and
+b_lim,min, no lobe branches), and one modal analysis per point, shared by the modal outputs and
+the lobes' stability check.
 
 Recorded outputs (all SI; the unit is stored next to each one):
 
@@ -190,28 +193,30 @@ def evaluate_model(
     system = model.system(with_drive=record.with_drive)
     cuts = model_cuts(model)
     columns = record.columns()
+    # One modal analysis per point: the modal outputs and the lobes' stability check share it.
+    found_modes = modes(system)
     out: dict[str, np.ndarray] = {}
-    diagrams = {}
+    envelopes = {}
     if any(name in LOBE_OUTPUTS for name, _ in columns.values()):
-        from chatterlab.process import lobes
+        from chatterlab.process import lobe_envelope
 
         for cut in record.cuts:
             if cut not in cuts:
                 raise ModelError(f"{source}: the model has no cut {cut!r}; its cuts are {sorted(cuts)}")
-            diagrams[cut] = lobes(system, cuts[cut], speed_rpm=record.speed_rpm, point=model.point)
-    found_modes = modes(system) if any(name in MODE_OUTPUTS for name, _ in columns.values()) else None
+            envelopes[cut] = lobe_envelope(
+                system, cuts[cut], speed_rpm=record.speed_rpm, point=model.point, system_modes=found_modes
+            )
     for column, (name, column_cut) in columns.items():
         if name in MODE_OUTPUTS:
-            assert found_modes is not None  # computed above whenever a modal output is recorded
             values = found_modes.freq_hz if name == "natural_freq_hz" else found_modes.zeta
             out[column] = _padded(values, record.n_modes)
             continue
         assert column_cut is not None  # Record.columns() pairs every lobe output with a cut
-        diagram = diagrams[column_cut]
+        lobe = envelopes[column_cut]
         if name == "b_lim_min":
-            out[column] = np.asarray(diagram.b_lim_min_m, dtype=float)
+            out[column] = np.asarray(lobe.b_lim_min_m, dtype=float)
         elif name == "chatter_freq_hz":
-            out[column] = np.asarray(diagram.chatter_freq_hz_at_min, dtype=float)
+            out[column] = np.asarray(lobe.chatter_freq_hz_at_min, dtype=float)
         else:
-            out[column] = diagram.envelope_at(record.speed_rpm)
+            out[column] = lobe.b_lim_envelope_m
     return out

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.paths import set_path
+from chatterlab.paths import PathTemplate
 from chatterlab.studies.evaluate import Record, evaluate_model
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
 
@@ -164,12 +164,13 @@ def _evaluate_batch(task: _Task) -> list[PointResult]:
     being printed by every worker for every point.
     """
     results = []
+    template = PathTemplate(task.model_data, task.paths)  # the paths resolved once per batch
     for index, values in zip(task.indices, task.values):
         start = time.perf_counter()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                data = set_path(task.model_data, dict(zip(task.paths, values.tolist())))
+                data = template.substitute(values.tolist())
                 outputs = task.evaluate(
                     data, task.record, builder=task.builder, source=f"{task.source} [point {index}]"
                 )
