@@ -12,10 +12,17 @@ Scheme (one step ``h`` from ``t_k`` to ``t_{k+1}``):
   derivatives, evaluated at ``t_k`` and held;
 * the regenerative cut (eq. 4) is split: its instantaneous part ``−C0·b·y(t)`` is a stiffness
   folded into the exact propagator (two propagators, in and out of the cut), and only the
-  delayed surface ``s(t − T_d)`` is an input, interpolated linearly between its stored samples
-  (both ends are known, since ``T_d ≥ 2h``).  The linear delay equation is therefore integrated
-  to second order in ``h``; with loss of contact the in/out decision is taken at ``t_k`` for the
-  whole step (first order at the instants of contact change).
+  delayed surface ``s(t − T_d)`` is an input, read at second order: over the step it is the
+  parabola through its values at ``t_{k−1}, t_k, t_{k+1}`` (all stored, since ``T_d ≥ 2h``),
+  integrated exactly (:func:`~.discretize.centred_quadratic_columns`), and a jump of the surface
+  at ``t = 0`` (an initial state off the steady history) is added exactly.  The linear delay
+  equation is therefore integrated to third order in ``h`` per step; with loss of contact the
+  in/out decision is taken at ``t_k`` for the whole step (first order at the instants of contact
+  change).
+
+The step loop runs compiled (numba, :mod:`._kernel`, ``engine="compiled"``) or in Python over
+numpy products (:mod:`._stepping`, ``engine="numpy"``, the reference): the same scheme, the same
+results to rounding.
 
 The exponential is unconditionally stable: the step limit comes only from what must be
 *resolved* when force elements couple explicitly (a linear run is exact for any step; only the
@@ -45,6 +52,7 @@ from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
+from chatterlab.simulation._compiled import compiled_loop, numba_available
 from chatterlab.simulation._stepping import (
     _breakdown,
     _CutStepper,
@@ -63,6 +71,7 @@ from chatterlab.simulation.saturation import BoundSaturation, DriveSaturation
 __all__ = ["simulate", "linear_part", "static_state"]
 
 Signal = np.ndarray | Callable[[np.ndarray], np.ndarray]
+Engine = Literal["auto", "compiled", "numpy"]
 ForceElement = GuidewayFriction | RegenerativeCut | DriveSaturation
 
 
@@ -200,7 +209,7 @@ def _samples(inputs: Mapping[str, Signal], ss: StateSpace, t_out: np.ndarray, t_
     return U
 
 
-def _check_choices(hold, method, on_coarse) -> None:
+def _check_choices(hold, method, on_coarse, engine) -> None:
     """Refuse an option string of :func:`simulate` that is not one of its choices."""
     if hold not in ("zoh", "foh"):
         raise ModelError(f"hold: expected 'zoh' or 'foh', got {hold!r}")
@@ -208,6 +217,8 @@ def _check_choices(hold, method, on_coarse) -> None:
         raise ModelError(f"method: expected 'auto', 'lifted', 'modal' or 'dense', got {method!r}")
     if on_coarse not in ("raise", "substep"):
         raise ModelError(f"on_coarse: expected 'raise' or 'substep', got {on_coarse!r}")
+    if engine not in ("auto", "compiled", "numpy"):
+        raise ModelError(f"engine: expected 'auto', 'compiled' or 'numpy', got {engine!r}")
 
 
 def _force_elements(forces: Sequence, ss: StateSpace):
@@ -277,6 +288,7 @@ def simulate(
     steps_per_period: float = 10.0,
     on_coarse: Literal["raise", "substep"] = "raise",
     progress: Callable[[str, int, int], None] | None = None,
+    engine: Engine = "auto",
 ) -> TimeResponse:
     """Simulate ``system`` for ``duration_s`` with step ``dt_s`` (see the module doc for the scheme).
 
@@ -314,6 +326,11 @@ def simulate(
     progress : callable, optional
         ``progress("time steps", done, total)``, called about 100 times by the step loop of the
         force elements (the linear recursion without them is fast).
+    engine : {"auto", "compiled", "numpy"}
+        The step loop of a run with force elements: "compiled" (numba, ``chatterlab[fast]``;
+        compiled once, then cached on disk), "numpy" (the reference, a Python loop over numpy
+        products, 100–1000× slower) or "auto" (= "compiled" when numba is installed).  Both
+        give the same results to rounding.  Without force elements it is not used.
 
     Returns
     -------
@@ -323,7 +340,7 @@ def simulate(
     h = v.positive_scalar(dt_s, "dt_s", "s")
     if h > T:
         raise ModelError(f"dt_s: the step {h:g} s is longer than duration_s = {T:g} s")
-    _check_choices(hold, method, on_coarse)
+    _check_choices(hold, method, on_coarse, engine)
     steps = v.positive_scalar(steps_per_period, "steps_per_period")
     f_res = None if resolve_hz is None else v.positive_scalar(resolve_hz, "resolve_hz", "Hz")
     ss = linear_part(system)
@@ -347,7 +364,7 @@ def simulate(
     _limits.check(what, memory_bytes=memory, steps=loop_steps)
     hs = h / n_sub
     t_out = np.arange(n_t) * h
-    t_int = np.arange((n_t - 1) * n_sub + 1) * hs
+    t_int = t_out if n_sub == 1 else np.arange((n_t - 1) * n_sub + 1) * hs
     U = _samples(dict(inputs or {}), ss, t_out, t_int)
 
     info: dict[str, object] = {"dt_s": h, "substeps": n_sub, "hold": hold}
@@ -362,8 +379,13 @@ def simulate(
         return TimeResponse(t_out, out_names, Y[:, ::n_sub], out_units, info)
 
     info["method"] = "dense"
+    info["engine"] = used_engine = (
+        "compiled" if engine == "compiled" or (engine == "auto" and numba_available()) else "numpy"
+    )
     with small_blas(ss.n_states):  # a time loop of products of small matrices: BLAS threads only cost
-        names, units, values = _nonlinear(ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress)
+        names, units, values = _nonlinear(
+            ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress, used_engine
+        )
     _breakdown(values, out_names + names, hs, cut)
     return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
 
@@ -413,6 +435,7 @@ def _nonlinear(
     cut,
     saturations: Sequence[BoundSaturation],
     progress=None,
+    engine: str = "numpy",
 ):
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc).
 
@@ -426,6 +449,7 @@ def _nonlinear(
     if cutter is not None:
         free, cutting = cutter.free, cutter.cutting
         x = cutter.x_static.copy() if x0 is None else _initial(x0, ss)
+        cutter.start(x)
     else:
         free, cutting = _propagator(discretize(ss.A, B_ext, hs, hold="foh"), len(ss.inputs), B_ext.shape[1]), None
         x = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
@@ -433,19 +457,23 @@ def _nonlinear(
     C = ss.C[out_idx]
     probe_rows = [C] + ([cutter.c_n[None]] if cutter else []) + [p.velocity_row[None] for p in friction_ports]
     Y = np.empty((len(out_idx), n))
-    _step_loop(
-        x,
-        U,
-        Y,
-        np.vstack(probe_rows),
-        free,
-        cutting,
-        held_update=held.step_function(U) if held else None,
-        u_held=held.u_held,
-        cut_step=cutter.step_function() if cutter else None,
-        foh=hold == "foh",
-        progress=progress,
-    )
+    probes = np.vstack(probe_rows)
+    if engine == "compiled":
+        compiled_loop(x, U, Y, probes, free, cutting, held=held, cutter=cutter, foh=hold == "foh", progress=progress)
+    else:
+        _step_loop(
+            x,
+            U,
+            Y,
+            probes,
+            free,
+            cutting,
+            held_update=held.step_function(U) if held else None,
+            u_held=held.u_held,
+            cut_step=cutter.step_function() if cutter else None,
+            foh=hold == "foh",
+            progress=progress,
+        )
     names, units, rows = held.logged()
     if cutter is not None:
         cut_names, cut_units, cut_rows = cutter.logged()
