@@ -10,8 +10,6 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Literal, overload
 
-import numpy as np
-
 from chatterlab._files import OutputKind, OutputSet
 from chatterlab.errors import ConfigError
 
@@ -96,6 +94,8 @@ def parse_range(text: str | tuple[float, ...], option: str, *, with_step: bool =
 
 def to_jsonable(obj):
     """numpy scalars/arrays → Python numbers/lists, recursively; non-finite floats → None."""
+    import numpy as np
+
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):

@@ -5,8 +5,6 @@ from __future__ import annotations
 import sys
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 if TYPE_CHECKING:
     from chatterlab.io import Convention
 
@@ -69,6 +67,8 @@ def cut_for_measured_frf(
       ``G_y = nᵀ G f`` with ``f = cos β·t + sin β·n`` — cross terms included.  Without ``--beta``,
       ``G_y = factor · G_nn``.
     """
+    import numpy as np
+
     from chatterlab.errors import ConfigError
     from chatterlab.process import OrthogonalCut
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from chatterlab import units
 from chatterlab.cli._common import figure_writer, file_options, json_text, parse_range, positive_option
 from chatterlab.cli._measured import read_measured_frf
@@ -87,6 +85,8 @@ def register(subparsers) -> None:
 
 
 def _cut_options(args) -> tuple[float | None, float]:
+    import numpy as np
+
     if args.c0 is None:
         if args.factor is not None or args.beta is not None:
             raise ConfigError("--factor/--beta: give --c0 too (they describe the [cut] of --model-out)")
@@ -109,6 +109,8 @@ def _count(n: int, noun: str) -> str:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from chatterlab.identification import fit_modes
     from chatterlab.io import dump_model, model_from_dict
 

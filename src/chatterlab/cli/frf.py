@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from chatterlab import units
 from chatterlab.cli._common import (
     add_drive_options,
@@ -56,6 +54,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from chatterlab.dynamics import Structure, frf
     from chatterlab.io import write_frf
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from chatterlab import units
 from chatterlab.cli._common import (
     add_drive_options,
@@ -80,6 +78,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from chatterlab.identification import identify_swept_sine
     from chatterlab.io import write_frf
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from chatterlab import units
 from chatterlab.cli._common import (
     add_drive_options,
@@ -141,6 +139,8 @@ def _cut_for_model(args, model):
 
 
 def run(args) -> int:
+    import numpy as np
+
     from chatterlab.process import lobes
 
     lo, hi = parse_range(args.speed_rpm, "--speed-rpm")

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from chatterlab.cli._common import file_options, json_text
 
 
@@ -32,11 +30,15 @@ def register(subparsers) -> None:
     p.set_defaults(run=run)
 
 
-def _csv(path: Path, header: str, columns: list[np.ndarray]) -> None:
+def _csv(path: Path, header: str, columns: list) -> None:
+    import numpy as np
+
     np.savetxt(path, np.column_stack(columns), delimiter=",", header=header, comments="", fmt="%.9g")
 
 
 def _write_data(folder: Path, results) -> None:
+    import numpy as np
+
     t = results.table_v
     _csv(
         folder / "table_v.csv",
@@ -103,6 +105,8 @@ def _print_summary(s: dict, out: Path) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from chatterlab.models import cross_slide
     from chatterlab.models.paper import paper_results
     from chatterlab.report import write_report

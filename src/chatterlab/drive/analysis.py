@@ -18,7 +18,7 @@ import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import linalg, optimize
+from scipy import linalg
 
 from chatterlab.drive.controllers import P
 from chatterlab.drive.coupling import FeedDrive, couple, position_row
@@ -131,6 +131,8 @@ class LoopAnalysis:
 
 def _refine(fun, f_lo: float, f_hi: float) -> float:
     """Root of ``fun`` (a function of frequency in Hz) bracketed in [f_lo, f_hi], by Brent's method."""
+    from scipy import optimize  # here: importing scipy.optimize costs ~0.3 s
+
     return float(optimize.brentq(fun, f_lo, f_hi, xtol=1e-12 * f_hi, rtol=1e-12))
 
 

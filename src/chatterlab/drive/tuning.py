@@ -28,7 +28,6 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
-from scipy import optimize
 
 from chatterlab import _validation as v
 from chatterlab.drive.cascade import LOOPS, Cascade
@@ -146,6 +145,8 @@ def ultimate_gain(plant: StateSpace, *, delay_s: float = 0.0, n_freq: int = 4000
     # the curve crosses the axis again and again at ever smaller |L| (ever larger K).
     estimate = -2.0 / (L.real[crossings] + L.real[crossings + 1])
     crossings = crossings[estimate <= 2.0 * estimate.min()] if crossings.size else crossings
+    from scipy import optimize  # here: importing scipy.optimize costs ~0.3 s
+
     candidates = []
     for k in crossings:
         f_u = float(optimize.brentq(lambda x: complex(loop(x)).imag, f[k], f[k + 1], xtol=1e-13 * f[k + 1], rtol=1e-13))

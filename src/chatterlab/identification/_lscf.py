@@ -31,7 +31,6 @@ import enum
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import optimize
 
 from chatterlab import _repr
 from chatterlab.errors import ModelError
@@ -391,6 +390,8 @@ def refine(
 
     x0 = np.ravel(np.column_stack([np.log(lam0.imag), np.log(-lam0.real)]))
     r0 = float(np.linalg.norm(residual(x0)))
+    from scipy import optimize  # here: importing scipy.optimize costs ~0.3 s
+
     sol = optimize.least_squares(residual, x0, jac=jacobian, method="lm", xtol=1e-12, ftol=1e-12)
     lam = -np.exp(sol.x[1::2]) + 1j * np.exp(sol.x[0::2])
     return lam, r0, float(np.linalg.norm(sol.fun))

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import optimize
 
 from chatterlab import _repr
 from chatterlab import _validation as v
@@ -505,6 +504,8 @@ def update_model(
     lo = np.array([p.to_internal(p.lower) for p in params])
     hi = np.array([p.to_internal(p.upper) for p in params])
     r0 = evaluate(x0)[0]
+    from scipy import optimize  # here: importing scipy.optimize costs ~0.3 s
+
     fit = optimize.least_squares(
         lambda x: evaluate(x)[0],
         x0,

@@ -21,7 +21,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 __all__ = ["local_minima", "refine_minima"]
 
@@ -60,6 +59,8 @@ def _quadratic_at(f3: np.ndarray, g3: np.ndarray) -> Callable[[float], complex]:
 
 
 def _bounded_minimum(evaluate: Callable[[float], complex], lo: float, hi: float) -> tuple[float, complex]:
+    from scipy.optimize import minimize_scalar  # here: importing scipy.optimize costs ~0.3 s
+
     res = minimize_scalar(lambda x: evaluate(x).real, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * hi})
     return float(res.x), evaluate(float(res.x))
 

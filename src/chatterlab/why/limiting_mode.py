@@ -29,7 +29,7 @@ from types import MappingProxyType
 from typing import Literal
 
 import numpy as np
-from scipy import linalg, optimize
+from scipy import linalg
 
 from chatterlab import _repr
 from chatterlab._threads import small_blas
@@ -257,6 +257,8 @@ def _minimum(dec: _Decomposition, freq_hz: np.ndarray, gy: np.ndarray) -> float:
         lo, hi = freq_hz[max(i - 1, 0)], freq_hz[min(i + 1, freq_hz.size - 1)]
         if hi <= lo:
             continue
+        from scipy import optimize  # here: importing scipy.optimize costs ~0.3 s
+
         fit = optimize.minimize_scalar(
             lambda f: float(dec.gy(2 * np.pi * f)[0].real),
             bounds=(lo, hi),
@@ -283,6 +285,8 @@ def _on_lobe(dec: _Decomposition, f0: float, lobe: int, speed_rpm: float) -> flo
         for lo, hi in ((f0 * (1 - width), f0), (f0, f0 * (1 + width))):
             r_lo, r_hi = (r0, residual(hi)) if lo == f0 else (residual(lo), r0)
             if np.isfinite(r_lo) and np.isfinite(r_hi) and r_lo * r_hi <= 0:
+                from scipy import optimize  # here: importing scipy.optimize costs ~0.3 s
+
                 return 2 * np.pi * float(optimize.brentq(residual, lo, hi, xtol=1e-12 * f0, rtol=1e-15))
     return 2 * np.pi * f0
 
