@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import subprocess
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
 
@@ -61,3 +66,25 @@ def single_blas_thread(run: Callable[[], None]) -> None:
 
     with threadpool_limits(limits=1):
         run()
+
+
+REPO = Path(__file__).resolve().parents[1]
+#: main before issue 17's sweep and import work (items 2 and 4): the baseline of benchmarks/sweep.py
+#: and benchmarks/imports.py, run in the same run from its own sources.
+BASELINE_COMMIT = "0eeb32b"
+
+
+@contextlib.contextmanager
+def baseline_sources(commit: str) -> Iterator[Path]:
+    """The ``src`` folder of ``commit``, exported with ``git archive`` into a temporary folder."""
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", commit, "src"], capture_output=True, check=True)
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
+        yield Path(tmp) / "src"
+
+
+def python_env(src: Path | str) -> dict:
+    """The environment of a child interpreter that imports chatterlab from ``src``, one BLAS thread."""
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    env.update({name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")})
+    return env

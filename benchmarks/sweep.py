@@ -1,35 +1,37 @@
-"""Benchmark: throughput of a parameter study (issue 7, item 6).
+"""Benchmark: throughput of a parameter study, before and after issue 17 (items 2 and 5).
 
-A Monte Carlo study of N points (default 10,000) of a representative model — the built-in cross
-slide (``--model cross_slide``, when it builds) or a 2-mode modal model at the tool point
-(``--model modal``, the default) — recording b_lim,min, the chatter frequency and the lobe envelope on
-60 speeds.  In the same run it times:
+A Monte Carlo study of N points (default 3,000) of a representative model — a 2-mode modal model
+at the tool point (``--model modal``, 4 states, the default) or the built-in cross slide
+(``--model cross_slide``) — recording b_lim,min, the chatter frequency and the lobe envelope on
+60 speeds.  Each side runs in its own interpreter, with the same script:
 
-* the direct loop: ``evaluate_model(set_path(data, point))`` for every point, nothing else, in
-  this process with BLAS pinned to one thread like the workers;
-* ``run_sweep`` with 1 and 2 local worker processes (store, batching, progress off);
-* ``run_sweep`` on a 2-worker ``distributed.LocalCluster`` (1 thread per worker).
+* **before** — the sources of ``--baseline`` (default: main before this work, see
+  ``_bench.BASELINE_COMMIT``), exported with ``git archive``: full lobe diagrams, ``modes()``
+  twice per point, a deep copy of the model data per point, one envelope pass per lobe;
+* **after** — this tree: ``process.lobe_envelope`` (no lobe branches, no refinement), one modal
+  analysis per point, ``paths.PathTemplate``, the envelope in one pass per block of lobes.
 
-It prints points per second, the speed-up over the loop, the CPU time per point (this process and
-its local worker processes; not measured for Dask's workers) and the overhead per point of the
-1-worker run against the loop (the cost of processes, pickling and the HDF5 store), and checks
-that all runs stored the same numbers.  On a machine shared with other jobs, wall-clock rates
-follow the load; the CPU times do not.
+Per side it times the point itself (``evaluate_model`` in a plain loop: CPU ms per point) and
+``run_sweep`` with 0, 1 and 2 local workers (store, batching, progress off): wall seconds, points
+per second, CPU ms per point (the process and its workers).  It checks that every run of both
+sides stored the same numbers (rtol 1e-12) and prints the speed-ups.  On a machine shared with
+other jobs the wall-clock rates follow the load; the CPU times much less.
 
-    .venv/bin/python benchmarks/sweep.py [--points 10000] [--model modal|cross_slide]
+    .venv/bin/python benchmarks/sweep.py [--points 3000] [--model modal|cross_slide] [--baseline COMMIT]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-
-from chatterlab.studies import Sweep, evaluate_model, pin_blas_threads, read_store, run_sweep, set_path
 
 MODAL_MODEL = """
 [structure]
@@ -96,9 +98,12 @@ distribution = "normal"
 mean = 2.0e9
 std = 0.2e9
 """
+WORKERS = (0, 1, 2)
 
 
-def study(folder: Path, model: str, points: int) -> Sweep:
+def study(folder: Path, model: str, points: int):
+    from chatterlab.studies import Sweep
+
     if model == "modal":
         (folder / "modal.toml").write_text(MODAL_MODEL)
         text = STUDY.format(model=model, ref="modal.toml", points=points, parameters=MODAL_PARAMETERS)
@@ -114,59 +119,95 @@ def cpu_seconds() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
-def direct_loop(sweep: Sweep) -> tuple[float, float, np.ndarray]:
-    """Wall and CPU seconds for evaluating every point in a plain loop, and the b_lim,min column."""
-    column = next(iter(sweep.record.columns()))
-    values = np.empty(sweep.n_points)
-    start, cpu = time.perf_counter(), cpu_seconds()
-    for i, point in enumerate(sweep.points()):
-        data = set_path(sweep.model_data, dict(zip(sweep.paths, point.tolist())))
-        values[i] = evaluate_model(data, sweep.record, builder=sweep.builder)[column]
-    return time.perf_counter() - start, cpu_seconds() - cpu, values
+def measure(model: str, points: int, out: Path) -> None:
+    """One side: the point loop and run_sweep with 0, 1, 2 workers; times to ``out`` (JSON), columns to .npz."""
+    from chatterlab.studies import evaluate_model, pin_blas_threads, read_store, run_sweep, set_path
+
+    pin_blas_threads()  # the loop does the single-thread work of a worker
+    times, columns = {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        sweep = study(folder, model, points)
+        n_loop = min(points, 500)
+        evaluate_model(set_path(sweep.model_data, dict(zip(sweep.paths, sweep.points()[0].tolist()))), sweep.record)
+        start, cpu = time.perf_counter(), cpu_seconds()
+        for point in sweep.points()[:n_loop]:
+            data = set_path(sweep.model_data, dict(zip(sweep.paths, point.tolist())))
+            evaluate_model(data, sweep.record, builder=sweep.builder)
+        times["point"] = {"wall_s": (time.perf_counter() - start) / n_loop, "cpu_s": (cpu_seconds() - cpu) / n_loop}
+        for workers in WORKERS:
+            cpu = cpu_seconds()
+            summary = run_sweep(sweep, folder / f"w{workers}", workers=workers, progress=False)
+            # the pool's processes have ended when run_sweep returns: their CPU time is counted
+            times[f"workers={workers}"] = {
+                "wall_s": summary.seconds,
+                "cpu_s": cpu_seconds() - cpu,
+                "batch": summary.batch_size,
+                "failed": summary.n_failed,
+            }
+            stored = read_store(folder / f"w{workers}").outputs
+            columns.update({f"w{workers}:{name}": np.asarray(values) for name, values in stored.items()})
+    out.write_text(json.dumps(times))
+    np.savez(out.with_suffix(".npz"), **columns)
+
+
+def run_side(label: str, src: Path, args, folder: Path) -> tuple[dict, dict]:
+    """Run :func:`measure` in a fresh interpreter importing chatterlab from ``src``."""
+    from _bench import python_env
+
+    out = folder / f"{label}.json"
+    cmd = [sys.executable, __file__, "--child", str(out), "--points", str(args.points), "--model", args.model]
+    subprocess.run(cmd, env=python_env(src), check=True)
+    with np.load(out.with_suffix(".npz")) as data:
+        return json.loads(out.read_text()), dict(data)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--points", type=int, default=10_000, help="points of the study (default 10000)")
+    parser.add_argument("--points", type=int, default=3000, help="points of the study (default 3000)")
     parser.add_argument("--model", choices=("modal", "cross_slide"), default="modal")
-    args = parser.parse_args()
-    pin_blas_threads()  # the loop does the single-thread work of a worker
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        sweep = study(folder, args.model, args.points)
-        column = next(iter(sweep.record.columns()))
-        print(f"study: {sweep.n_points} points of the {args.model} model, outputs {list(sweep.record.columns())}")
-        t_loop, cpu_loop, reference = direct_loop(sweep)
-        rows = [("direct loop (no store, 1 process)", t_loop, cpu_loop, None)]
-        for workers in (1, 2):
-            cpu = cpu_seconds()
-            summary = run_sweep(sweep, folder / f"local{workers}", workers=workers, progress=False)
-            # the pool's processes have ended when run_sweep returns: their CPU time is counted
-            rows.append(
-                (f"run_sweep, {workers} local worker(s)", summary.seconds, cpu_seconds() - cpu, summary.batch_size)
-            )
-            stored = read_store(folder / f"local{workers}").outputs[column]
-            np.testing.assert_allclose(stored, reference, rtol=1e-12)
-        from distributed import LocalCluster
-
-        with LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-        ) as cluster:
-            summary = run_sweep(sweep, folder / "dask", scheduler=cluster.scheduler_address, progress=False)
-        rows.append(("run_sweep, LocalCluster 2 workers", summary.seconds, None, summary.batch_size))
-        np.testing.assert_allclose(read_store(folder / "dask").outputs[column], reference, rtol=1e-12)
-    n = sweep.n_points
-    print(f"{'run':40s} {'seconds':>9s} {'points/s':>9s} {'vs loop':>8s} {'CPU ms/pt':>10s} {'batch':>6s}")
-    for name, seconds, cpu, batch in rows:
-        cpu_text = f"{1e3 * cpu / n:10.2f}" if cpu is not None else f"{'-':>10s}"
-        print(f"{name:40s} {seconds:9.2f} {n / seconds:9.1f} {t_loop / seconds:7.2f}x {cpu_text} {batch or '':>6}")
-    wall, cpu = (rows[1][1] - t_loop) / n, (rows[1][2] - cpu_loop) / n
-    print(
-        f"per point: {1e3 * t_loop / n:.2f} ms wall, {1e3 * cpu_loop / n:.2f} ms CPU in the loop; overhead of a "
-        f"1-worker run_sweep {1e3 * wall:+.3f} ms wall ({100 * wall * n / t_loop:+.1f} %), "
-        f"{1e3 * cpu:+.3f} ms CPU ({100 * cpu * n / cpu_loop:+.1f} %); all runs stored the same numbers"
+    parser.add_argument(
+        "--baseline", default=None, help="commit of the 'before' side (default: _bench.BASELINE_COMMIT)"
     )
+    parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)  # one side, run by main()
+    args = parser.parse_args()
+    if args.child:
+        measure(args.model, args.points, args.child)
+        return
+    from _bench import BASELINE_COMMIT, REPO, baseline_sources
+
+    commit = args.baseline or BASELINE_COMMIT
+    print(f"study: {args.points} points of the {args.model} model; before = commit {commit}, after = this tree")
+    with tempfile.TemporaryDirectory() as tmp, baseline_sources(commit) as old_src:
+        before, before_cols = run_side("before", old_src, args, Path(tmp))
+        after, after_cols = run_side("after", REPO / "src", args, Path(tmp))
+    for key in before_cols:  # every run of both sides stored the same numbers
+        np.testing.assert_allclose(after_cols[key], before_cols[key], rtol=1e-12, atol=0, err_msg=key)
+        np.testing.assert_allclose(after_cols[key], before_cols[key.replace(key.split(":")[0], "w0")], rtol=1e-12)
+    n = args.points
+    print(
+        f"\none point (evaluate_model in a loop): before {1e3 * before['point']['cpu_s']:.2f} ms CPU "
+        f"({1e3 * before['point']['wall_s']:.2f} ms wall), after {1e3 * after['point']['cpu_s']:.2f} ms CPU "
+        f"({1e3 * after['point']['wall_s']:.2f} ms wall): {before['point']['cpu_s'] / after['point']['cpu_s']:.1f}x"
+    )
+    print(
+        f"\n{'run_sweep':12s} {'before pt/s':>12s} {'after pt/s':>11s} {'speed-up':>9s} "
+        f"{'before CPU ms/pt':>17s} {'after CPU ms/pt':>16s} {'batch':>6s}"
+    )
+    for workers in WORKERS:
+        b, a = before[f"workers={workers}"], after[f"workers={workers}"]
+        print(
+            f"{workers} workers    {n / b['wall_s']:12.1f} {n / a['wall_s']:11.1f} {b['wall_s'] / a['wall_s']:8.2f}x "
+            f"{1e3 * b['cpu_s'] / n:17.2f} {1e3 * a['cpu_s'] / n:16.2f} {a['batch']:>6}"
+        )
+    for side, t in (("before", before), ("after", after)):
+        print(
+            f"{side}: 2 workers / 1 worker = {t['workers=1']['wall_s'] / t['workers=2']['wall_s']:.2f}x, "
+            f"1 worker / in-process = {t['workers=0']['wall_s'] / t['workers=1']['wall_s']:.2f}x"
+        )
+    print("all runs of both sides stored the same numbers (rtol 1e-12)")
 
 
 if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))  # _bench, also from another working directory
     main()

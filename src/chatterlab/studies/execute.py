@@ -9,7 +9,9 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   ``distributed.Client(address).get_executor()``; or pass any ``executor=``.
 * **batching** — the first pending points are evaluated in the calling process to measure the
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
-  most a quarter of each worker's share, so that the load stays balanced.
+  most a quarter of each worker's share, so that the load stays balanced.  Local workers get one
+  point each before that measurement, so that their start-up (spawn, imports, first point)
+  overlaps it instead of following it.
 * **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
   already imported numpy when its initialiser runs (unpickling the initialiser imports
   chatterlab), and OpenBLAS/MKL read their thread count only when they load; therefore the
@@ -396,23 +398,29 @@ def run_sweep(
             if on_batch is not None:
                 on_batch(n_already + counts["computed"], sweep.n_points)
 
-        # Measure a point's cost in this process (the second point: the first pays for imports).
+        # Local workers start (spawn, imports, first point) while this process measures the cost of
+        # a point: one single-point batch each, submitted before the probe.
         probe = pending[: min(2, pending.size)]
+        started: dict[Future, tuple[np.ndarray, int]] = {}
+        if fresh is not None:
+            for i in pending[probe.size : probe.size + n_workers]:
+                started[pool.submit(_evaluate_batch, make_task([i]))] = (np.array([i]), 0)
+        # Measure a point's cost in this process (the second point: the first pays for imports).
         for i in probe:
             t0 = time.perf_counter()
             with _single_blas_thread_here():
                 results = _evaluate_batch(make_task([i]))
             cost = time.perf_counter() - t0
             store_batch(results)
-        pending = pending[probe.size :]
+        pending = pending[probe.size + len(started) :]
         size = batch_size or 1
         try:
-            if pending.size:
-                if batch_size is None:
+            if pending.size or started:
+                if batch_size is None and pending.size:
                     by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
                     size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
                 batches = [pending[k : k + size] for k in range(0, pending.size, size)]
-                _drive(pool, fresh, batches, make_task, store_batch, counts, 2 * n_workers + 1, max_retries)
+                _drive(pool, fresh, batches, make_task, store_batch, counts, 2 * n_workers + 1, max_retries, started)
         finally:
             bar.close()
     return RunSummary(
@@ -428,10 +436,15 @@ def run_sweep(
     )
 
 
-def _drive(pool, fresh, batches, make_task, store_batch, counts, max_in_flight: int, max_retries: int) -> None:
-    """Keep up to ``max_in_flight`` batches submitted; store each as it completes."""
+def _drive(
+    pool, fresh, batches, make_task, store_batch, counts, max_in_flight: int, max_retries: int, started=None
+) -> None:
+    """Keep up to ``max_in_flight`` batches submitted; store each as it completes.
+
+    ``started``: batches already submitted, ``{future: (point indices, tries)}``.
+    """
     queue = list(reversed(batches))
-    in_flight: dict[Future, tuple[np.ndarray, int]] = {}
+    in_flight: dict[Future, tuple[np.ndarray, int]] = dict(started or {})
     try:
         while queue or in_flight:
             while queue and len(in_flight) < max_in_flight:
