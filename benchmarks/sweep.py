@@ -119,6 +119,31 @@ def cpu_seconds() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
+def _spin(n: int) -> float:
+    """A pure-Python CPU load of ``n`` steps (no memory traffic): the machine's own scaling."""
+    total = 0
+    for i in range(n):
+        total += i * i
+    return float(total)
+
+
+def machine_throughput(processes: int, seconds: float = 0.5) -> float:
+    """Steps per second that ``processes`` spawned processes running :func:`_spin` get together now.
+
+    On a machine shared with other jobs the second core is often not free: this says how much of
+    it there was while a run with 2 workers was timed.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = int(8e6 * seconds)
+    with ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("spawn")) as pool:
+        list(pool.map(_spin, [1000] * processes))  # started
+        start = time.perf_counter()
+        list(pool.map(_spin, [n] * (2 * processes)))
+        return 2 * processes * n / (time.perf_counter() - start)
+
+
 def measure(model: str, points: int, out: Path) -> None:
     """One side: the point loop and run_sweep with 0, 1, 2 workers; times to ``out`` (JSON), columns to .npz."""
     from chatterlab.studies import evaluate_model, pin_blas_threads, read_store, run_sweep, set_path
@@ -136,6 +161,7 @@ def measure(model: str, points: int, out: Path) -> None:
             evaluate_model(data, sweep.record, builder=sweep.builder)
         times["point"] = {"wall_s": (time.perf_counter() - start) / n_loop, "cpu_s": (cpu_seconds() - cpu) / n_loop}
         for workers in WORKERS:
+            machine = machine_throughput(max(workers, 1))
             cpu = cpu_seconds()
             summary = run_sweep(sweep, folder / f"w{workers}", workers=workers, progress=False)
             # the pool's processes have ended when run_sweep returns: their CPU time is counted
@@ -144,11 +170,21 @@ def measure(model: str, points: int, out: Path) -> None:
                 "cpu_s": cpu_seconds() - cpu,
                 "batch": summary.batch_size,
                 "failed": summary.n_failed,
+                "machine": (machine + machine_throughput(max(workers, 1))) / 2,  # before and after the run
             }
             stored = read_store(folder / f"w{workers}").outputs
             columns.update({f"w{workers}:{name}": np.asarray(values) for name, values in stored.items()})
     out.write_text(json.dumps(times))
     np.savez(out.with_suffix(".npz"), **columns)
+
+
+def _scaling(side: str, t: dict) -> str:
+    ratio = t["workers=1"]["wall_s"] / t["workers=2"]["wall_s"]
+    machine = t["workers=2"]["machine"] / t["workers=1"]["machine"]
+    return (
+        f"{side}: 2 workers / 1 worker = {ratio:.2f}x, while the machine gave 2 processes of pure CPU load "
+        f"{machine:.2f}x of 1 (1 worker / in-process = {t['workers=0']['wall_s'] / t['workers=1']['wall_s']:.2f}x)"
+    )
 
 
 def run_side(label: str, src: Path, args, folder: Path) -> tuple[dict, dict]:
@@ -169,6 +205,7 @@ def main() -> None:
     parser.add_argument(
         "--baseline", default=None, help="commit of the 'before' side (default: _bench.BASELINE_COMMIT)"
     )
+    parser.add_argument("--after-only", action="store_true", help="measure this tree only (no baseline)")
     parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)  # one side, run by main()
     args = parser.parse_args()
     if args.child:
@@ -177,18 +214,31 @@ def main() -> None:
     from _bench import BASELINE_COMMIT, REPO, baseline_sources
 
     commit = args.baseline or BASELINE_COMMIT
-    print(f"study: {args.points} points of the {args.model} model; before = commit {commit}, after = this tree")
+    n = args.points
+    if args.after_only:
+        print(f"study: {n} points of the {args.model} model; this tree only")
+        with tempfile.TemporaryDirectory() as tmp:
+            after, _ = run_side("after", REPO / "src", args, Path(tmp))
+        print(f"one point: {1e3 * after['point']['cpu_s']:.2f} ms CPU ({1e3 * after['point']['wall_s']:.2f} ms wall)")
+        for workers in WORKERS:
+            a = after[f"workers={workers}"]
+            print(
+                f"{workers} workers: {n / a['wall_s']:.1f} pt/s, {1e3 * a['cpu_s'] / n:.2f} CPU ms/pt, batch {a['batch']}"
+            )
+        print(_scaling("after", after))
+        return
+    print(f"study: {n} points of the {args.model} model; before = commit {commit}, after = this tree")
     with tempfile.TemporaryDirectory() as tmp, baseline_sources(commit) as old_src:
         before, before_cols = run_side("before", old_src, args, Path(tmp))
         after, after_cols = run_side("after", REPO / "src", args, Path(tmp))
     for key in before_cols:  # every run of both sides stored the same numbers
         np.testing.assert_allclose(after_cols[key], before_cols[key], rtol=1e-12, atol=0, err_msg=key)
-        np.testing.assert_allclose(after_cols[key], before_cols[key.replace(key.split(":")[0], "w0")], rtol=1e-12)
-    n = args.points
+        in_process = "w0:" + key.split(":", 1)[1]
+        np.testing.assert_allclose(after_cols[key], before_cols[in_process], rtol=1e-12, atol=0, err_msg=key)
+    pb, pa = before["point"], after["point"]
     print(
-        f"\none point (evaluate_model in a loop): before {1e3 * before['point']['cpu_s']:.2f} ms CPU "
-        f"({1e3 * before['point']['wall_s']:.2f} ms wall), after {1e3 * after['point']['cpu_s']:.2f} ms CPU "
-        f"({1e3 * after['point']['wall_s']:.2f} ms wall): {before['point']['cpu_s'] / after['point']['cpu_s']:.1f}x"
+        f"\none point (evaluate_model in a loop): before {1e3 * pb['cpu_s']:.2f} ms CPU ({1e3 * pb['wall_s']:.2f} ms "
+        f"wall), after {1e3 * pa['cpu_s']:.2f} ms CPU ({1e3 * pa['wall_s']:.2f} ms wall): {pb['cpu_s'] / pa['cpu_s']:.1f}x"
     )
     print(
         f"\n{'run_sweep':12s} {'before pt/s':>12s} {'after pt/s':>11s} {'speed-up':>9s} "
@@ -201,10 +251,7 @@ def main() -> None:
             f"{1e3 * b['cpu_s'] / n:17.2f} {1e3 * a['cpu_s'] / n:16.2f} {a['batch']:>6}"
         )
     for side, t in (("before", before), ("after", after)):
-        print(
-            f"{side}: 2 workers / 1 worker = {t['workers=1']['wall_s'] / t['workers=2']['wall_s']:.2f}x, "
-            f"1 worker / in-process = {t['workers=0']['wall_s'] / t['workers=1']['wall_s']:.2f}x"
-        )
+        print(_scaling(side, t))
     print("all runs of both sides stored the same numbers (rtol 1e-12)")
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import re
 from collections.abc import Mapping
+from typing import Any
 
 from chatterlab.errors import ConfigError
 
@@ -153,7 +154,7 @@ class PathTemplate:
         out = dict(self.data)
         copied: dict[tuple, dict | list] = {(): out}  # path prefix -> its container's copy in `out`
         for steps, value in zip(self._steps, values):
-            node = out
+            node: Any = out  # a table or a list, indexed by the path's keys and indices
             for i, step in enumerate(steps[:-1]):
                 child = copied.get(steps[: i + 1])
                 if child is None:

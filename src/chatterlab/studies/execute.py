@@ -405,12 +405,13 @@ def run_sweep(
         if fresh is not None:
             for i in pending[probe.size : probe.size + n_workers]:
                 started[pool.submit(_evaluate_batch, make_task([i]))] = (np.array([i]), 0)
-        # Measure a point's cost in this process (the second point: the first pays for imports).
+        # Measure a point's cost in this process (the second point: the first pays for imports), in
+        # CPU time: the workers starting meanwhile, or other jobs, must not make it look dearer.
         for i in probe:
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             with _single_blas_thread_here():
                 results = _evaluate_batch(make_task([i]))
-            cost = time.perf_counter() - t0
+            cost = time.process_time() - t0
             store_batch(results)
         pending = pending[probe.size + len(started) :]
         size = batch_size or 1
