@@ -8,7 +8,8 @@ time (user + system of the child), and the heavy libraries the import left loade
 * ``import M`` for the main modules (``python -c "import M"``, interpreter start included);
 * ``chatterlab --help`` (``python -m chatterlab.cli --help``: every command registers its options);
 * a worker's start-up: from creating ``run_sweep``'s local pool of one spawned worker to the result
-  of its first (empty) task, measured inside the child.
+  of its first (empty) task, measured inside the child; and with a first point (a model file's
+  model and its lobes: the imports of every study point).
 
     .venv/bin/python benchmarks/imports.py [--repeat 5] [--baseline COMMIT]
 """
@@ -40,10 +41,18 @@ import time
 t0 = time.perf_counter()
 from chatterlab.studies.execute import _local_pool
 pool = _local_pool(1)
-pool.submit(int).result()
+{submit}.result()
 print(time.perf_counter() - t0)
 pool.shutdown()
 """
+# A first point's imports: a model file read, lobes of an SDOF (the chain every study point runs).
+FIRST_POINT = (
+    "from chatterlab.io import model_from_dict\n"
+    "from chatterlab.process import lobes\n"
+    "m = model_from_dict({'structure': {'kind': 'modal', 'directions': ['y'], "
+    "'modes': [{'freq_hz': 150.0, 'zeta': 0.03, 'k': 2e7}]}, 'cut': {'c0': 2e9, 'normal': [1.0], 'force': [1.0]}})\n"
+    "lobes(m.system(with_drive=True), m.cut, speed_rpm=(1000.0, 12000.0), n_speeds=60)"
+)
 
 
 def timed(args: list[str], env: dict) -> tuple[float, float, str]:
@@ -69,7 +78,11 @@ def main() -> None:
     commit = args.baseline or BASELINE_COMMIT
     report = f"import json, sys; print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
     cases = [(f"import {m}", ["-c", f"import {m}\n{report}"]) for m in MODULES]
-    cases += [("chatterlab --help", ["-m", "chatterlab.cli", "--help"]), ("worker start-up", ["-c", WORKER])]
+    cases += [
+        ("chatterlab --help", ["-m", "chatterlab.cli", "--help"]),
+        ("worker start-up", ["-c", WORKER.format(submit="pool.submit(int)")]),
+        ("worker start-up + 1st point", ["-c", WORKER.format(submit=f"pool.submit(exec, {FIRST_POINT!r})")]),
+    ]
     print(f"before = commit {commit}, after = this tree; best of {args.repeat} runs, s (interpreter start included)")
     print(
         f"{'case':28s} {'before wall':>11s} {'after wall':>10s} {'before CPU':>10s} {'after CPU':>9s}  heavy modules loaded after"
@@ -82,7 +95,7 @@ def main() -> None:
             for _ in range(args.repeat):
                 for side, env in envs.items():  # alternating, so that a change of load hits both
                     wall, cpu, out = timed(argv, env)
-                    if name == "worker start-up":
+                    if name.startswith("worker"):
                         wall = float(out.strip())
                     best[side] = [min(best[side][0], wall), min(best[side][1], cpu)]
                     if name.startswith("import"):
