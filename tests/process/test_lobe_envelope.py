@@ -112,3 +112,14 @@ def test_blocked_envelope_equals_brute_force(monkeypatch, block_points):
     one_by_one = envelope_module.envelope(curves, grid)
     for name in ("row", "seg", "piece_first", "piece_last"):
         np.testing.assert_array_equal(getattr(result, name), getattr(one_by_one, name))
+
+
+def test_lobe_envelope_to_dict_is_json_ready():
+    import json
+
+    structure, cut = two_mode()
+    lean = lobe_envelope(structure, cut, speed_rpm=np.linspace(500.0, 5000.0, 60))
+    data = json.loads(json.dumps(lean.to_dict()))
+    assert_allclose(data["b_lim_envelope_m"], lean.b_lim_envelope_m, rtol=1e-15)
+    assert_allclose(data["b_lim_min_m"], lean.b_lim_min_m, rtol=1e-15)
+    assert data["c0"] == 2.0e9 and len(data["speed_rpm"]) == 60
