@@ -29,7 +29,14 @@ from chatterlab.models import CrossSlide, cross_slide
 from chatterlab.models.calibration import targets
 from chatterlab.models.cross_slide import entries, unit_scale, value
 from chatterlab.paths import set_path
-from chatterlab.process import LobeDiagram, OrthogonalCut, b_lim_min, characteristic_roots, lobes, oriented_receptance
+from chatterlab.process import (
+    LobeDiagram,
+    OrthogonalCut,
+    b_lim_min,
+    characteristic_roots_along,
+    lobes,
+    oriented_receptance,
+)
 
 __all__ = [
     "PaperResults",
@@ -100,7 +107,7 @@ class PaperResults:
         b_lim,min (drives coupled) at those nut distances, m.
     exact_check : dict of str to dict
         Per operation (drives coupled), beyond the paper: the rightmost root of the delay equation
-        (:func:`~chatterlab.process.characteristic_roots`) at the speed of b_lim,min, for widths
+        (:func:`~chatterlab.process.characteristic_roots_along`) at the speed of b_lim,min, for widths
         ``EXACT_CHECK_FACTORS`` × b_lim,min — ``speed_rpm``, ``width_m`` (two), ``real_per_s`` (two,
         1/s: < 0 stable) and ``freq_hz`` (two, the root's |Im|/2π).
     model : CrossSlide
@@ -120,6 +127,30 @@ class PaperResults:
     swept_sine_direct: Mapping[str, np.ndarray]
     exact_check: Mapping[str, Mapping[str, object]]
     model: CrossSlide = field(repr=False)
+    _exact_sensitivities: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def exact_sensitivities(self, paths: tuple[str, ...]) -> Mapping[str, Mapping[str, tuple[float, float]]]:
+        """Exact sensitivities of b_lim,min (drives coupled) to the model-data values ``paths``.
+
+        Per path and operation ``(∂ln b/∂ln p, ∂ln b/∂p)`` (the second per unit of the value, SI) at
+        the limiting lobe minimum, by :func:`chatterlab.why.sensitivities`; computed once per tuple.
+
+        Parameters
+        ----------
+        paths : tuple of str
+            Paths of values in the model data (``Machine.with_value``), e.g. ``"tool_holder.mass.value"``.
+        """
+        if paths not in self._exact_sensitivities:
+            from chatterlab.why import sensitivities
+
+            out: dict[str, dict[str, tuple[float, float]]] = {path: {} for path in paths}
+            for op in OPERATIONS:
+                result = sensitivities(self.model, cut=self.model.cuts[op], paths=paths)
+                for path in paths:
+                    p = result.get(path)
+                    out[path][op] = (p.d_ln_b_d_ln_p, p.d_b_dp / result.b_lim_m)
+            self._exact_sensitivities[paths] = out
+        return self._exact_sensitivities[paths]
 
     def b_lim_min_m(self, operation: str, *, with_drive: bool = True) -> float:
         """The minimum limit width b_lim,min of an operation, m.
@@ -275,7 +306,8 @@ def _exact_check(system, cut: OrthogonalCut, diagram, point: str) -> dict:
     """Rightmost delay-equation roots just below and above b_lim,min at the speed of the minimum."""
     speed = float(diagram.speed_rpm_at_min)
     widths = [f * float(diagram.b_lim_min_m) for f in EXACT_CHECK_FACTORS]
-    roots = [characteristic_roots(system, cut, speed_rpm=speed, width_m=b, point=point).roots[0] for b in widths]
+    # One oriented system for both widths; the second starts from the first one's roots.
+    roots = [r.roots[0] for r in characteristic_roots_along(system, cut, speed_rpm=speed, width_m=widths, point=point)]
     return {
         "speed_rpm": speed,
         "width_m": widths,

@@ -26,6 +26,7 @@ import numpy as np
 from chatterlab import _limits
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, Modes, StateSpace, Structure, modes
+from chatterlab.dynamics.band_limited import prefers_band
 from chatterlab.errors import ModelError
 from chatterlab.process._envelope import LobeCurves, crossings, envelope
 from chatterlab.process._grid import grid_around
@@ -84,14 +85,18 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
         g = cut.oriented(source, point=point)
         return _Oriented(g.freq_hz, g.values[0, 0], None)
     if isinstance(source, (Structure, StateSpace)):
-        _require_stable(source, system_modes)
-        osys = oriented_system(source, cut, point=point)
-        if freq_hz is None:
-            # The modes that G_y sees, from the poles already at hand (no second eigensolution).
+        f = None if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
+        if not prefers_band(source):
+            _require_stable((modes(source) if system_modes is None else system_modes).max_real_part)
+        osys = oriented_system(source, cut, point=point, freq_max_hz=None if f is None else float(f[-1]))
+        if osys.freq_max_hz is not None:  # a band-limited model keeps the roots in band: check those
+            _require_stable(float(np.max(osys.poles.real)))
+        if f is None:
+            # The modes that G_y sees, from the poles already at hand (no second eigensolution);
+            # a band-limited model is valid in its band only: the grid ends a quarter above it.
             lam = osys.poles[(osys.poles.imag > 0) & (np.abs(osys.residues) > 1e-12 * np.max(np.abs(osys.residues)))]
-            f = grid_around(np.abs(lam) / (2 * np.pi), -lam.real / np.abs(lam))
-        else:
-            f = v.increasing_grid(freq_hz, "freq_hz")
+            top = None if osys.freq_max_hz is None else 1.25 * osys.freq_max_hz
+            f = grid_around(np.abs(lam) / (2 * np.pi), -lam.real / np.abs(lam), freq_max_hz=top)
 
         def exact(freq):
             return osys(2j * np.pi * np.asarray(freq, dtype=float))
@@ -100,15 +105,11 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
     raise ModelError(f"source: expected an FRF, Structure or StateSpace, got {type(source).__name__}")
 
 
-def _require_stable(system: Structure | StateSpace, system_modes: Modes | None) -> None:
-    """Eq. 7 presumes a machine that is stable before it cuts: refuse one that is not.
-
-    ``system_modes``: the system's modes when the caller has them (no second eigensolution).
-    """
-    m = modes(system) if system_modes is None else system_modes
-    if m.max_real_part >= 0.0:
+def _require_stable(max_real_part: float) -> None:
+    """Eq. 7 presumes a machine that is stable before it cuts: refuse one whose roots reach Re λ >= 0 (1/s)."""
+    if max_real_part >= 0.0:
         raise ModelError(
-            f"system: not stable without cutting (largest real part of its roots {m.max_real_part:.4g} 1/s >= 0: "
+            f"system: not stable without cutting (largest real part of its roots {max_real_part:.4g} 1/s >= 0: "
             "an undamped mode, or a drive tuning that does not hold the axis); the limit width of eq. 7 does not apply"
         )
 
