@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from chatterlab import units
 from chatterlab.cli import _milling
 from chatterlab.cli._common import (
@@ -251,6 +249,8 @@ def _write(args, diagram, lo: float, hi: float, lobe_name: str) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from chatterlab.process import lobes
 
     lo, hi = parse_range(args.speed_rpm, "--speed-rpm")
