@@ -14,8 +14,6 @@ import warnings
 from dataclasses import replace
 from typing import Literal
 
-import numpy as np
-
 from chatterlab import units
 from chatterlab.cli._measured import _channel, read_measured_frf
 from chatterlab.errors import ConfigError
@@ -124,6 +122,8 @@ def _one_response(frf, path: str, flag: str):
 
 def measured_tool_tip(args):
     """The 2×2 receptance of ``--frf`` (and ``--frf-yy`` …) with channels ("x", "y")."""
+    import numpy as np
+
     from chatterlab.dynamics import FRF
 
     given = {c: getattr(args, flag.lstrip("-").replace("-", "_")) for c, flag in _CHANNEL_FLAGS.items()}
@@ -210,6 +210,8 @@ def method_for(args, source) -> str:
 
 def run_exact(args, method: str, source, cut, point, lo: float, hi: float):
     """The exact limit (:func:`chatterlab.process.milling.milling_stability`) on the speed grid."""
+    import numpy as np
+
     from chatterlab.process.milling import milling_stability
 
     exact: Literal["sdm", "spectral"] = "sdm" if method == "sdm" else "spectral"

@@ -179,6 +179,8 @@ def _milling_source(args, model, system):
 
 
 def _run_milling(args, milling, lo: float, hi: float) -> int:
+    import numpy as np
+
     source, cut, point = milling
     method = _milling.method_for(args, source)
     if args.speed_points is None:
@@ -230,6 +232,8 @@ def _write_exact(args, result) -> None:
 
 
 def _write(args, diagram, lo: float, hi: float, lobe_name: str) -> None:
+    import numpy as np
+
     env = diagram.b_lim_envelope_m
     ns = [lobe.N for lobe in diagram.lobes]
     print(
@@ -249,7 +253,6 @@ def _write(args, diagram, lo: float, hi: float, lobe_name: str) -> None:
 
 
 def run(args) -> int:
-    import numpy as np
 
     from chatterlab.process import lobes
 
