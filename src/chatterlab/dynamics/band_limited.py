@@ -222,6 +222,18 @@ def _first_count(ops: _Operators, omega_cut: float | None, n_lowest: int) -> int
     return 2 * count + 16 if count is not None else 2 * n_lowest + 8
 
 
+def _root_scale(ops: _Operators, n_lowest: int) -> float:
+    """A frequency of the order of the lowest ``n_lowest`` roots, rad/s, without a band given.
+
+    ``n_lowest`` × the Rayleigh quotient ``√(uᵀKu / uᵀMu)`` of the static deflection ``u = K⁻¹M·1``
+    under a uniform acceleration (about the lowest natural frequency): between a beam's ``n²`` and a
+    solid's ``n^(2/3)`` growth of the n-th mode, and only its order matters.
+    """
+    u = ops.solve_K(ops.M @ np.ones(ops.n))
+    omega = float(np.sqrt(abs(u @ (ops.K @ u)) / max(abs(u @ (ops.M @ u)), np.finfo(float).tiny)))
+    return n_lowest * omega if np.isfinite(omega) and omega > 0.0 else 1.0
+
+
 def _roots(
     ops: _Operators, omega_cut: float | None, n_lowest: int, cutoff: float
 ) -> tuple[np.ndarray, np.ndarray, float]:
@@ -233,7 +245,9 @@ def _roots(
     from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
     n = ops.n
-    scale = omega_cut if omega_cut else 1.0  # x = [q, q'/scale]: both halves of one order
+    # x = [q, q'/scale]: both halves of one order, else ARPACK stalls short of its tolerance (seconds
+    # to minutes at 10³ DOFs with scale 1 rad/s for roots at 10⁴ rad/s)
+    scale = omega_cut if omega_cut else _root_scale(ops, n_lowest)
 
     def inverse_state_matrix(x: np.ndarray) -> np.ndarray:
         # A x = y with A = [[0, s I], [-M⁻¹K/s, -M⁻¹D]]: y1 = -K⁻¹(D x1 + s M x2), y2 = x1/s

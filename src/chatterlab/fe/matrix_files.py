@@ -13,6 +13,7 @@
   both files sorted by node, then DOF, unless ``dofs`` is given.
 * ``nodes`` (optional) gives node coordinates in m: a mapping ``{id: (x, y, z)}`` or the path of a
   text file of lines ``id, x, y, z``.
+* :func:`read_matrix` reads one more matrix (a damping matrix) in the rows of a given DOF map.
 * :func:`read_npz` / :func:`write_npz`: one NumPy archive with arrays ``M`` (n, n), ``K`` (n, n),
   ``dofs`` (n, 2) integer ``(node, dof)`` rows, and optionally ``nodes`` (m, 4) rows ``id, x, y, z``.
 
@@ -37,7 +38,16 @@ from chatterlab.fe.harwell_boeing import read_harwell_boeing
 from chatterlab.fe.matrix_market import HEADER, read_matrix_market
 from chatterlab.fe.model import DOF_NAMES, FEModel
 
-__all__ = ["MatrixFormat", "detect_format", "read_dof_map", "read_matrices", "read_node_table", "read_npz", "write_npz"]
+__all__ = [
+    "MatrixFormat",
+    "detect_format",
+    "read_dof_map",
+    "read_matrices",
+    "read_matrix",
+    "read_node_table",
+    "read_npz",
+    "write_npz",
+]
 
 MatrixFormat = Literal["auto", "matrix-market", "harwell-boeing", "abaqus"]
 
@@ -194,25 +204,49 @@ def read_matrices(
                 "dofs=[(node, dof), ...] or dofs='<DOF-map file>' (lines 'node, dof', one per matrix row)"
             )
         dof_map = tuple(sorted(abaqus[paths[0]].dofs() | abaqus[paths[1]].dofs()))
-    matrices = []
-    for path, layout in zip(paths, layouts):
-        if layout == "abaqus":
-            matrix = abaqus[path].assemble(dof_map)
-        elif layout == "matrix-market":
-            matrix = read_matrix_market(path)
-        else:
-            matrix = read_harwell_boeing(path)
-        if matrix.shape[0] != len(dof_map):
-            raise DataFormatError(
-                f"{path}: the matrix has {matrix.shape[0]} rows but the DOF map lists {len(dof_map)} DOFs"
-            )
-        matrices.append(matrix)
+    matrices = [_matrix_in_rows(path, layout, dof_map, abaqus.get(path)) for path, layout in zip(paths, layouts)]
     # Coordinates as given (array_like); FEModel validates and stores them as arrays.
     node_table: Mapping[int, Any] = read_node_table(nodes) if isinstance(nodes, (str, Path)) else dict(nodes or {})
     try:
         return FEModel(matrices[0], matrices[1], dof_map, node_table)
     except ModelError as exc:
         raise DataFormatError(f"{paths[0]}, {paths[1]}: {exc}") from None
+
+
+def _matrix_in_rows(path: Path, layout: str, dof_map, abaqus_file=None):
+    """The sparse matrix of one file in the rows of ``dof_map``; its size must match the map."""
+    if layout == "abaqus":
+        matrix = (abaqus_file or read_abaqus_file(path)).assemble(dof_map)
+    elif layout == "matrix-market":
+        matrix = read_matrix_market(path)
+    else:
+        matrix = read_harwell_boeing(path)
+    if matrix.shape[0] != len(dof_map):
+        raise DataFormatError(
+            f"{path}: the matrix has {matrix.shape[0]} rows but the DOF map lists {len(dof_map)} DOFs"
+        )
+    return matrix
+
+
+def read_matrix(path, dofs: Sequence[tuple[int, int]] | str | Path, *, format: MatrixFormat = "auto"):
+    """One symmetric matrix file (e.g. a damping matrix) in the rows of a DOF map, as ``scipy.sparse.csr_array``.
+
+    Parameters
+    ----------
+    path : str or Path
+        Matrix Market, Harwell–Boeing or Abaqus text.
+    dofs : sequence of (node, dof), or path of a DOF-map file
+        The rows (e.g. ``model.dofs`` of the :class:`FEModel` the matrix belongs to).
+    format : {"auto", "matrix-market", "harwell-boeing", "abaqus"}
+        Layout; ``"auto"`` recognises it by content.
+    """
+    if format not in ("auto", "matrix-market", "harwell-boeing", "abaqus"):
+        raise ModelError(f"format: expected 'auto', 'matrix-market', 'harwell-boeing' or 'abaqus', got {format!r}")
+    dof_map = _resolve_dofs(dofs)
+    if dof_map is None:
+        raise ModelError("dofs: expected a DOF-map path or pairs (node, dof), one per matrix row, got None")
+    path = Path(path)
+    return _matrix_in_rows(path, detect_format(path) if format == "auto" else format, dof_map)
 
 
 def read_npz(path) -> FEModel:

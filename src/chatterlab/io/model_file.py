@@ -10,6 +10,8 @@ Structure forms (``[structure] kind = ...``; the schema is in ``docs/model-file.
 * ``"modal"``    — modes at the tool point (f_r, ζ_r, modal stiffness k_r or mass m_r, direction
   d_r) → :meth:`Structure.from_modal`;
 * ``"matrices"`` — ``dofs``, ``M``, ``D``, ``K`` (eq. 22) and optional ``[structure.points.NAME]``;
+  or ``M``, ``K`` (and ``D``) as matrix files of an FE model, kept sparse, with supports, Rayleigh
+  damping and dampers (:mod:`chatterlab.io._fe_structure`);
 * ``"assembly"`` — a multibody assembly, parsed by :func:`chatterlab.mechanics.assembly_from_dict`
   and linearised.
 
@@ -38,6 +40,7 @@ from chatterlab._reading import MODEL_FILE, read_toml
 from chatterlab.dynamics import Point, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io import _toml_writer
+from chatterlab.io._fe_structure import FILE_FORM_KEYS, file_structure, is_file_form, points_from_table
 from chatterlab.machine import Machine, format_builder
 from chatterlab.process import OrthogonalCut
 
@@ -48,7 +51,6 @@ _ROOT_KEYS = ("structure", "cut", "drives")
 _MODAL_KEYS = ("kind", "point", "directions", "modes")
 _MODE_KEYS = ("freq_hz", "zeta", "k", "m", "direction")
 _MATRIX_KEYS = ("kind", "point", "dofs", "M", "D", "K", "points")
-_POINT_KEYS = ("dofs", "directions", "matrix")
 _CUT_KEYS = ("c0", "normal", "force", "beta_deg", "tangent", "directions", "factor")
 _LOADER_KEYS = ("kind", "point")  # read here, not passed on to assembly_from_dict
 
@@ -86,38 +88,13 @@ def _modal_structure(table: Table) -> tuple[Structure, str]:
     return structure, point
 
 
-def _point(table: Table, name: str, dofs: tuple[str, ...]) -> Point:
-    if "dofs" in table:
-        if "directions" in table or "matrix" in table:
-            raise ConfigError(f"{table.where}: give either 'dofs' or 'directions' and 'matrix', not both")
-        mapping = table.raw("dofs")
-        if not isinstance(mapping, Mapping) or not mapping:
-            raise table.fail("dofs", 'a table of direction = DOF label, e.g. { x = "x1" }', mapping)
-        for direction, dof in mapping.items():
-            if dof not in dofs:
-                raise ConfigError(f"{table.at('dofs')}.{direction}: expected one of the DOFs {list(dofs)}, got {dof!r}")
-        return Point.from_dofs(name, dict(mapping), dofs)
-    directions = table.names("directions")
-    return Point(name, directions, table.matrix("matrix", (len(directions), len(dofs))))
-
-
 def _matrix_structure(table: Table) -> tuple[Structure, str]:
     """``kind = "matrices"``: M, D, K with DOF labels (eq. 22) and the points on them."""
     point = table.string("point", default="tool")
     dofs = table.names("dofs")
     n = len(dofs)
     M, D, K = (table.matrix(key, (n, n)) for key in ("M", "D", "K"))
-    if "points" in table:
-        names = table.raw("points")
-        if not isinstance(names, Mapping) or not names:
-            raise table.fail("points", "a table of point tables, [structure.points.NAME]", names)
-        points_table = table.table("points", list(names))
-        points = {name: _point(points_table.table(name, _POINT_KEYS), name, dofs) for name in names}
-        if point not in points:
-            raise ConfigError(f"{table.at('point')}: the tool point {point!r} is not one of the points {list(points)}")
-    else:
-        points = {point: Point(point, dofs, np.eye(n))}
-    return Structure.from_matrices(M, D, K, dofs=dofs, points=points), point
+    return Structure.from_matrices(M, D, K, dofs=dofs, points=points_from_table(table, dofs, point)), point
 
 
 def _assembly_structure(data: Mapping, source: str, base_dir: str | None):
@@ -127,6 +104,12 @@ def _assembly_structure(data: Mapping, source: str, base_dir: str | None):
     rest = {k: v for k, v in data.items() if k not in _LOADER_KEYS}
     assembly = assembly_from_dict(rest, where=f"{source}: [structure]", base_dir=base_dir)
     return assembly, assembly.linearize()
+
+
+def _name_in(folder: Path, name: str) -> Path:
+    """A file name of a model file: relative names refer to the model file's ``folder``."""
+    path = Path(name)
+    return path if path.is_absolute() else folder / path
 
 
 # ----------------------------------------------------------------------------- cut, drives
@@ -202,6 +185,11 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
     try:
         if kind == "modal":
             structure, point = _modal_structure(root.table("structure", _MODAL_KEYS))
+        elif kind == "matrices" and is_file_form(raw_structure):
+            folder = Path(base_dir) if base_dir is not None else Path.cwd()
+            structure, point = file_structure(
+                root.table("structure", FILE_FORM_KEYS), lambda name: _name_in(folder, name)
+            )
         elif kind == "matrices":
             structure, point = _matrix_structure(root.table("structure", _MATRIX_KEYS))
         else:
