@@ -9,7 +9,6 @@ import textwrap
 import numpy as np
 import pytest
 import scipy.io
-import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
 from chatterlab import fe
@@ -126,7 +125,9 @@ def test_damped_frf_matches_direct_dense_solves(damped, bar):
 
 
 def test_damping_file_equals_rayleigh_beta_and_zeta_form(folder, bar):
-    from_file = load_model(_write(folder, "dfile.toml", BASE.replace('dof_map = "bar.dofs"', 'dof_map = "bar.dofs"\nD = "bar_D.mtx"')))
+    from_file = load_model(
+        _write(folder, "dfile.toml", BASE.replace('dof_map = "bar.dofs"', 'dof_map = "bar.dofs"\nD = "bar_D.mtx"'))
+    )
     assert_allclose(from_file.structure.D.toarray(), BETA * from_file.structure.K.toarray(), rtol=1e-12, atol=1e-6)
     # ζ = 2 % at the first and third natural frequencies: there ζ_r = α/(2ω_r) + βω_r/2 = 0.02
     undamped = modes(load_model(_write(folder, "plain.toml", BASE)).structure, n_modes=4)
@@ -138,7 +139,9 @@ def test_damping_file_equals_rayleigh_beta_and_zeta_form(folder, bar):
 
 
 def test_cli_modes_frf_lobes_on_the_file_model(folder, damped, capsys):
-    text = BASE.replace("[structure.points.tool]", "[structure.rayleigh]\nalpha = 5.0\nbeta = 1e-5\n\n[structure.points.tool]")
+    text = BASE.replace(
+        "[structure.points.tool]", "[structure.rayleigh]\nalpha = 5.0\nbeta = 1e-5\n\n[structure.points.tool]"
+    )
     path = _write(folder, "cli.toml", text + '\n[cut]\nc0 = 2e9\nbeta_deg = 22.5\nnormal = "y"\ntangent = "z"\n')
     assert main(["modes", "--model", str(path), "--count", "3"]) == 0
     printed = capsys.readouterr().out.splitlines()
@@ -158,11 +161,14 @@ def test_cli_modes_frf_lobes_on_the_file_model(folder, damped, capsys):
 @pytest.mark.parametrize(
     ("extra", "match"),
     [
-        ('fixed = [1, 999]\n', r"fixed\[1\]: FE model has no node 999"),
+        ("fixed = [1, 999]\n", r"fixed\[1\]: FE model has no node 999"),
         ('fixed = [1, "x"]\n', r"fixed\[1\]: expected a node id or a DOF label such as 'n1.ux', got 'x'"),
         ("[structure.rayleigh]\nalpha = 1.0\nzeta = 0.02\nfreq_hz = [1.0, 2.0]\n", "either 'alpha' and 'beta' or"),
         ("[structure.rayleigh]\nzeta = 0.02\nfreq_hz = [3.0, 2.0]\n", r"freq_hz: expected two frequencies 0 < f1 < f2"),
-        ('[[structure.dampers]]\ndofs = ["n9.uq"]\nc = 1.0\n', r"dampers\]\[0\]\.dofs: unknown DOF 'n9.uq'; DOFs are \[n2.ux, "),
+        (
+            '[[structure.dampers]]\ndofs = ["n9.uq"]\nc = 1.0\n',
+            r"dampers\]\[0\]\.dofs: unknown DOF 'n9.uq'; DOFs are \[n2.ux, ",
+        ),
         ('[[structure.dampers]]\ndofs = ["n9.uy"]\nc = -1.0\n', r"c: expected a number > 0 N·s/m"),
     ],
 )
@@ -178,12 +184,12 @@ def test_bad_file_form_keys_name_the_key(folder, extra, match):
 
 
 def test_unknown_tool_dof_and_missing_points_and_bad_file(folder):
-    with pytest.raises(ConfigError, match=r"tool\]\.dofs\.y: expected one of the DOFs \[n2\.ux, .*\(1200\)\], got 'n1\.uy'"):
+    with pytest.raises(
+        ConfigError, match=r"tool\]\.dofs\.y: expected one of the DOFs \[n2\.ux, .*\(1200\)\], got 'n1\.uy'"
+    ):
         load_model(_write(folder, "bad.toml", BASE.replace(f"n{TIP}.uy", "n1.uy")))
     with pytest.raises(ConfigError, match=r"missing \[structure\.points\.tool\]: name the tool point's DOFs"):
         load_model(_write(folder, "bad.toml", BASE.split("[structure.points.tool]")[0]))
     with pytest.raises(DataFormatError, match=r"bar_M\.mtx: the matrix has 1206 rows but the DOF map lists 3 DOFs"):
         (folder / "short.dofs").write_text("1, 1\n1, 2\n1, 3\n")
         load_model(_write(folder, "bad.toml", BASE.replace("bar.dofs", "short.dofs")))
-
-

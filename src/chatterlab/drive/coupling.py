@@ -34,6 +34,7 @@ from chatterlab.drive.cascade import Cascade, SaturationLimits
 from chatterlab.drive.controllers import Controller
 from chatterlab.drive.motor import PMSM
 from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.dynamics.band_limited import BAND_LIMITED_MIN_DOF, prefers_band
 from chatterlab.errors import ModelError
 
 __all__ = ["FeedDrive", "couple", "DRIVE_OUTPUTS"]
@@ -215,7 +216,9 @@ def couple(
     Parameters
     ----------
     structure : Structure
-        Linearized mechanics; each drive's ``rotor_dof`` is one of its DOFs.
+        Linearized mechanics; each drive's ``rotor_dof`` is one of its DOFs.  A sparse structure is
+        made dense; one of more than ``BAND_LIMITED_MIN_DOF`` DOFs is refused (ModelError): the
+        coupled state space is dense, so reduce a large FE model first.
     drives : sequence of FeedDrive
         May be empty: the result is then the structure's own state space.
     inputs, outputs : sequence of str, optional
@@ -232,6 +235,13 @@ def couple(
         is the total dynamic compliance at the tool, ``modes(result)`` the closed-loop modes.
     """
     drives = tuple(drives)
+    if isinstance(structure, Structure) and structure.is_sparse:
+        if prefers_band(structure):  # the coupled state space is dense: 2n states, (2n)² entries
+            raise ModelError(
+                f"couple: feed drives are not coupled to a sparse structure of {structure.n_dof} DOFs (more than "
+                f"{BAND_LIMITED_MIN_DOF}); reduce it first (fe.craig_bampton, an assembly) or analyse it without drives"
+            )
+        structure = structure.dense()
     _check_drives(structure, drives)
     n = structure.n_dof
     channels = structure.default_channels()

@@ -6,6 +6,12 @@ tool point, drives and assembly are used), a :class:`~chatterlab.mechanics.Assem
 (the last three with ``cut=``).  The limiting mode comes from :mod:`.limiting_mode`, the energy
 split of the chatter vibration from :mod:`.energy`: per element for an assembly, per DOF for a
 structure without elements, absent for a bare state space (it has no mass or stiffness matrices).
+
+A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs (a sparse FE model) is analysed through its
+band-limited model (:mod:`chatterlab.dynamics.band_limited`, the band of its 20 lowest modes, as
+``lobes()`` takes it): the limiting mode and its shapes are those of the reduced structure (shape
+rows ``ritz1 …``; the point shapes are physical), and the energy split is per DOF of the FE model,
+the vibration mapped back by the basis, ``q = Q q_r``.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.dynamics.band_limited import BandLimitedModel, band_limited_model, prefers_band
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
@@ -64,7 +71,16 @@ def _drive_forces(system: StateSpace, structure: Structure, x_hat: np.ndarray) -
 
 
 def _energy(
-    system, structure: Structure | None, dec: _Decomposition, rows, k: int, omega: float, vibration: Vibration, assembly
+    system,
+    structure: Structure | None,
+    dec: _Decomposition,
+    rows,
+    k: int,
+    omega: float,
+    vibration: Vibration,
+    assembly,
+    band: BandLimitedModel | None = None,
+    full: Structure | None = None,
 ) -> tuple[EnergySplit | None, str]:
     if structure is None or rows is None:
         return None, "a state space without its structure has no mass or stiffness matrices: no energy split"
@@ -85,6 +101,8 @@ def _energy(
     elements = assembly.element_matrices() if isinstance(assembly, Assembly) else ()
     element_kinds = {e.name: type(e).__name__ for e in assembly.elements} if isinstance(assembly, Assembly) else {}
     drives = _drive_forces(system, structure, x_hat) if isinstance(system, StateSpace) else []
+    if band is not None and full is not None:  # back from the Ritz coordinates to the FE model's DOFs
+        structure, q_hat = full, band.basis @ q_hat
     split = energy_split(
         structure,
         q_hat,
@@ -166,8 +184,25 @@ def why(
     if cut is None:
         raise ModelError("cut: the model has no cut; give cut=OrthogonalCut(...)")
     point = "tool" if point is None else point
+    band = full = None
+    if prefers_band(system):  # a large FE model: its band-limited model, the same as lobes() takes
+        full = system
+        band = band_limited_model(full, channels=cut.channels(point))
+        system = structure = band.reduced
+        described += (
+            f" (band-limited: {band.eigenvalues.size} roots up to {band.cutoff_hz:.4g} Hz of {full.n_dof} DOFs)"
+        )
     limiting, dec, rows = analyse(system, cut, point=point, speed_rpm=speed_rpm, structure=structure)
     energy, note = _energy(
-        system, structure, dec, rows, limiting.index, 2 * np.pi * limiting.chatter_freq_hz, vibration, assembly
+        system,
+        structure,
+        dec,
+        rows,
+        limiting.index,
+        2 * np.pi * limiting.chatter_freq_hz,
+        vibration,
+        assembly,
+        band,
+        full,
     )
     return WhyResult(source, point, cut.c0, described, limiting, energy, note)
