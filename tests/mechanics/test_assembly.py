@@ -269,3 +269,32 @@ def test_a_fully_fixed_model_is_refused():
     a = Assembly([RigidBody("a", 1.0, (0, 0, 0), SMALL)], joints=[Rigid("weld", "frame", "a", (0, 0, 0))])
     with pytest.raises(ModelError, match="leave no degree of freedom"):
         a.linearize()
+
+
+def test_a_large_assembly_is_assembled_and_reduced_sparse():
+    # 170 equal masses in a fixed–free chain along x (1,020 coordinates: above SPARSE_MIN_COORDINATES):
+    # ω_j = 2 √(k/m) sin((2j − 1)π / (2(2n + 1))).
+    from chatterlab.mechanics import assembly as assembly_module
+
+    n, m, k, c = 170, 2.0, 1e7, 30.0
+    bodies = [RigidBody(f"b{i}", m, (0.01 * i, 0, 0), SMALL) for i in range(n)]
+    springs = [
+        SpringDamper(f"k{i}", "frame" if i == 0 else f"b{i - 1}", f"b{i}", (0.01 * i, 0, 0), X, k, d=c)
+        for i in range(n)
+    ]
+    guides = [Prismatic(f"g{i}", "frame", f"b{i}", (0.01 * i, 0, 0), axis=X) for i in range(n)]
+    chain = Assembly(bodies, springs, guides, {"tool": Marker(f"b{n - 1}", (0.01 * (n - 1), 0, 0))})
+    assert len(chain.coordinates) > assembly_module.SPARSE_MIN_COORDINATES
+    structure = chain.linearize()
+    assert structure.is_sparse and structure.n_dof == n
+    j = np.arange(1, 11)
+    expected = 2 * np.sqrt(k / m) * np.sin((2 * j - 1) * np.pi / (2 * (2 * n + 1))) / (2 * np.pi)
+    assert_allclose(modes(structure, method="dense").freq_hz[:10], expected, rtol=1e-9)
+    dense = chain._reduce(chain.equations(sparse=False))  # the dense path of small assemblies
+    assert not dense.is_sparse and dense.dofs == structure.dofs
+    for name in ("M", "D", "K"):
+        expected_matrix = getattr(dense, name)
+        assert_allclose(
+            getattr(structure, name).toarray(), expected_matrix, rtol=1e-12, atol=1e-12 * np.abs(expected_matrix).max()
+        )
+    assert_allclose(structure.points["tool"].matrix, dense.points["tool"].matrix, rtol=1e-12, atol=1e-15)

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from scipy import linalg
 
 from chatterlab.errors import ModelError
@@ -35,7 +36,7 @@ _RANK_RTOL = 1e-9
 class Elimination:
     """Null-space basis of the constraints and the bookkeeping of which rows and coordinates remain."""
 
-    N: np.ndarray  # (r, i)
+    N: np.ndarray | sp.csr_array  # (r, i); sparse from eliminate(..., sparse=True)
     independent: tuple[int, ...]  # indices of q kept as q_r
     redundant_rows: tuple[int, ...]  # rows of J dependent on earlier rows
     rank: int
@@ -70,18 +71,20 @@ def redundant_rows(J: np.ndarray) -> tuple[tuple[int, ...], int]:
     return redundant, rank
 
 
-def eliminate(J: np.ndarray, preference: Sequence[int]) -> Elimination:
+def eliminate(J: np.ndarray, preference: Sequence[int], *, sparse: bool = False) -> Elimination:
     """Null-space basis ``N`` (r, r − rank) of ``J`` keeping a subset of coordinates.
 
     ``preference`` lists coordinate indices in the order in which they should become *dependent*
     (typically the coordinates of the second body of each joint first); all indices appear once.
+    ``sparse``: ``N`` as ``scipy.sparse.csr_array`` — identity rows for the kept coordinates and the
+    dense rows ``−J_d⁻¹ J_i`` of the few dependent ones, never an r × i dense array.
     """
     n = J.shape[1]
     redundant, rank = redundant_rows(J)
     keep_rows = [k for k in range(J.shape[0]) if k not in set(redundant)]
     A = np.array(J[keep_rows], dtype=float)
     if A.shape[0] == 0:
-        return Elimination(np.eye(n), tuple(range(n)), redundant, 0)
+        return Elimination(sp.identity(n, format="csr") if sparse else np.eye(n), tuple(range(n)), redundant, 0)
     tol = _tolerance(A, float(linalg.svdvals(A)[0]))
     free_rows = list(range(A.shape[0]))
     dependent: list[int] = []
@@ -107,7 +110,15 @@ def eliminate(J: np.ndarray, preference: Sequence[int]) -> Elimination:
     independent = sorted(set(range(n)) - set(dependent))
     Jd = np.asarray(J[keep_rows])[:, dependent]
     Ji = np.asarray(J[keep_rows])[:, independent]
-    N = np.zeros((n, len(independent)))
-    N[independent, np.arange(len(independent))] = 1.0
-    N[dependent, :] = -np.linalg.solve(Jd, Ji)
-    return Elimination(N, tuple(independent), redundant, len(dependent))
+    coupling = -np.linalg.solve(Jd, Ji)  # (s, i): the dependent coordinates in terms of the kept ones
+    if sparse:
+        rows = np.concatenate([independent, np.repeat(dependent, len(independent))])
+        cols = np.concatenate([np.arange(len(independent)), np.tile(np.arange(len(independent)), len(dependent))])
+        values = np.concatenate([np.ones(len(independent)), coupling.ravel()])
+        keep = values != 0.0
+        N = sp.csr_array((values[keep], (rows[keep], cols[keep])), shape=(n, len(independent)))
+        return Elimination(N, tuple(independent), redundant, len(dependent))
+    dense = np.zeros((n, len(independent)))
+    dense[independent, np.arange(len(independent))] = 1.0
+    dense[dependent, :] = coupling
+    return Elimination(dense, tuple(independent), redundant, len(dependent))

@@ -80,9 +80,10 @@ class Equations:
 
     Attributes
     ----------
-    M, D, K : ndarray, shape (r, r)
+    M, D, K : ndarray or scipy.sparse.csr_array, shape (r, r)
         Mass, damping and stiffness of the unconstrained coordinates, in their SI units (kg, N·s/m,
-        N/m for translations; kg·m², N·m·s/rad, N·m/rad for rotations).
+        N/m for translations; kg·m², N·m·s/rad, N·m/rad for rotations); sparse for a large assembly
+        (:meth:`Assembly.equations`).
     J : ndarray, shape (s, r)
         Constraint Jacobian (eq. 13), all rows including redundant ones.
     coordinates : tuple of str
@@ -161,7 +162,8 @@ class Equations:
         r = len(self.coordinates)
         keep = [k for k, label in enumerate(self.constraints) if label not in set(self.redundant)]
         Jk = self.J[keep]
-        A = np.block([[self.M, -Jk.T], [Jk, np.zeros((len(keep), len(keep)))]])
+        M = self.M.toarray() if sp.issparse(self.M) else self.M  # the DAE of eq. 12 is solved dense
+        A = np.block([[M, -Jk.T], [Jk, np.zeros((len(keep), len(keep)))]])
         rhs = np.concatenate([self.p1(Q) - self.D @ np.asarray(qd) - self.K @ np.asarray(q), self.p2()[keep]])
         sol = np.linalg.solve(A, rhs)
         lam = np.zeros(self.J.shape[0])
@@ -283,8 +285,17 @@ Body = RigidBody | FlexibleBody | Frame
 _Connector = SpringDamper | TorsionSpring | Bushing
 
 
-def _congruence(N: sp.csr_array, A: np.ndarray) -> np.ndarray:
-    """``Nᵀ A N`` (dense, i × i) for a sparse basis ``N`` (r × i) and a dense symmetric ``A`` (r × r)."""
+#: Above this many unconstrained coordinates an assembly keeps M, D, K and the constraint basis N
+#: sparse (``scipy.sparse``) through the elimination, and its Structure is sparse (the band-limited
+#: path then takes its modes); at or below it, dense — the numbers of every small model unchanged.
+SPARSE_MIN_COORDINATES = 1000
+
+
+def _congruence(N: sp.csr_array, A):
+    """``Nᵀ A N`` (i × i) for a sparse basis ``N`` (r × i) and a symmetric ``A`` (r × r): dense for a
+    dense ``A``, CSR for a sparse one."""
+    if sp.issparse(A):
+        return sp.csr_array(N.T @ (A @ N))
     AN = (N.T @ A).T  # = A N, as A is symmetric
     return np.asarray(N.T @ AN)
 
@@ -400,22 +411,40 @@ class Assembly:
     def _marker_matrix(self, marker: Marker) -> np.ndarray:
         return marker.axes @ self._attach(marker.body, marker.position, (0, 1, 2), f"marker on {marker.body!r}")[:3]
 
-    def equations(self) -> Equations:
-        """The unconstrained matrices, the Jacobian and the point maps of eq. 12."""
+    def equations(self, *, sparse: bool | None = None) -> Equations:
+        """The unconstrained matrices, the Jacobian and the point maps of eq. 12.
+
+        Parameters
+        ----------
+        sparse : bool, optional
+            ``M``, ``D``, ``K`` as ``scipy.sparse.csr_array`` (True) or dense (False); default: sparse
+            above :data:`SPARSE_MIN_COORDINATES` coordinates.  ``J`` and the point maps are dense
+            (a few rows each).
+        """
         r = len(self._labels)
-        M, D, K = np.zeros((r, r)), np.zeros((r, r)), np.zeros((r, r))
-        for body in self._all_bodies:
-            s = slice(self._offsets[body.name], self._offsets[body.name] + len(body.coordinates))
-            Mb, Db, Kb = body.matrices()
-            M[s, s] += Mb
-            D[s, s] += Db
-            K[s, s] += Kb
+        if sparse is None:
+            sparse = r > SPARSE_MIN_COORDINATES
+        M: np.ndarray | sp.csr_array
+        D: np.ndarray | sp.csr_array
+        K: np.ndarray | sp.csr_array
+        if sparse:  # the bodies' coordinates are consecutive blocks of q, in body order
+            parts = [body.matrices() for body in self._all_bodies if body.coordinates]
+            M, D, K = (sp.block_diag([p[k] for p in parts], format="csr") for k in range(3))
+        else:
+            M, D, K = np.zeros((r, r)), np.zeros((r, r)), np.zeros((r, r))
+            for body in self._all_bodies:
+                s = slice(self._offsets[body.name], self._offsets[body.name] + len(body.coordinates))
+                Mb, Db, Kb = body.matrices()
+                M[s, s] += Mb
+                D[s, s] += Db
+                K[s, s] += Kb
         if self._all_connectors:
             # One sparse product for all connectors: W stacks their deformation maps.
             terms = [connector.terms(self._attach) for connector in self._all_connectors]
             W = sp.csr_array(np.vstack([t[0] for t in terms]))
-            K += (W.T @ sp.block_diag([t[1] for t in terms], format="csr") @ W).toarray()
-            D += (W.T @ sp.block_diag([t[2] for t in terms], format="csr") @ W).toarray()
+            K_c = W.T @ sp.block_diag([t[1] for t in terms], format="csr") @ W
+            D_c = W.T @ sp.block_diag([t[2] for t in terms], format="csr") @ W
+            K, D = (K + K_c, D + D_c) if sparse else (K + K_c.toarray(), D + D_c.toarray())
         rows: list[np.ndarray] = []
         labels: list[str] = []
         for joint in self._all_joints:
@@ -460,7 +489,8 @@ class Assembly:
             return self._reduce(self.equations())
 
     def _reduce(self, eq: Equations) -> Structure:
-        elim = eliminate(eq.J, self._dependency_preference())
+        sparse = sp.issparse(eq.M)
+        elim = eliminate(eq.J, self._dependency_preference(), sparse=sparse)
         N = sp.csr_array(elim.N)  # identity rows for the kept coordinates: very sparse
         dofs = tuple(self._labels[k] for k in elim.independent)
         lost = [k for k in self.keep if k not in dofs]
@@ -473,7 +503,7 @@ class Assembly:
         if not dofs:
             raise ModelError("assembly: the joints leave no degree of freedom (everything is fixed to the frame)")
         Mr, Dr, Kr = (_congruence(N, A) for A in (eq.M, eq.D, eq.K))
-        diag = np.diag(Mr)
+        diag = Mr.diagonal() if sparse else np.diag(Mr)
         if np.min(diag) <= 1e-15 * np.max(diag):
             k = int(np.argmin(diag))
             raise ModelError(
