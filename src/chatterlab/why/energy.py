@@ -107,17 +107,18 @@ class EnergySplit:
 
     def grouped(self) -> EnergySplit:
         """The same split summed per group (machine element), in order of first appearance."""
-        order = list(dict.fromkeys(self.groups))
-        index = np.array([order.index(g) for g in self.groups], dtype=int)
+        position: dict[str, int] = {}
+        kinds_of: dict[str, dict[str, None]] = {}  # one pass: linear in the entries (10⁵ DOFs of an FE model)
+        for kind, group in zip(self.kinds, self.groups):
+            position.setdefault(group, len(position))
+            kinds_of.setdefault(group, {})[kind] = None
+        order = list(position)
+        index = np.array([position[g] for g in self.groups], dtype=int)
 
         def summed(values: np.ndarray) -> np.ndarray:
             return np.bincount(index, weights=values, minlength=len(order))
 
-        kinds = tuple(
-            self.group_kinds.get(name)
-            or "/".join(dict.fromkeys(k for k, g in zip(self.kinds, self.groups) if g == name))
-            for name in order
-        )
+        kinds = tuple(self.group_kinds.get(name) or "/".join(kinds_of[name]) for name in order)
         return EnergySplit(
             tuple(order),
             kinds,
