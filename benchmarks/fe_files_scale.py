@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(argv: list[str], cwd: Path) -> tuple[float, float, str]:
-    """Wall time (s), peak memory (GB) and the last output lines of one child process."""
+    """Wall time (s), peak memory (GB) and the summary lines of one child process's output."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
     env["PYTHONPATH"] = str(ROOT / "src") + os.pathsep + env.get("PYTHONPATH", "")
     start = time.perf_counter()
@@ -46,7 +46,9 @@ def _run(argv: list[str], cwd: Path) -> tuple[float, float, str]:
     elapsed = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(argv)} failed:\n{out}")
-    return elapsed, usage.ru_maxrss / 1024**2, "\n    ".join(out.strip().splitlines()[-3:])
+    lines = out.strip().splitlines()
+    summary = [line for line in lines if line.startswith(("b_lim", "band-limited", "envelope", "model:", "wrote"))]
+    return elapsed, usage.ru_maxrss / 1024**2, "\n    ".join(summary or lines[-3:])
 
 
 def main() -> int:
