@@ -271,12 +271,13 @@ def test_a_fully_fixed_model_is_refused():
         a.linearize()
 
 
-def test_a_large_assembly_is_assembled_and_reduced_sparse():
-    # 170 equal masses in a fixed–free chain along x (1,020 coordinates: above SPARSE_MIN_COORDINATES):
-    # ω_j = 2 √(k/m) sin((2j − 1)π / (2(2n + 1))).
+def test_a_large_assembly_is_assembled_and_reduced_sparse(monkeypatch):
+    # 40 equal masses in a fixed–free chain along x (240 coordinates: above SPARSE_MIN_COORDINATES,
+    # lowered from 1000 to 100 to keep the test fast): ω_j = 2 √(k/m) sin((2j − 1)π / (2(2n + 1))).
     from chatterlab.mechanics import assembly as assembly_module
 
-    n, m, k, c = 170, 2.0, 1e7, 30.0
+    monkeypatch.setattr(assembly_module, "SPARSE_MIN_COORDINATES", 100)
+    n, m, k, c = 40, 2.0, 1e7, 30.0
     bodies = [RigidBody(f"b{i}", m, (0.01 * i, 0, 0), SMALL) for i in range(n)]
     springs = [
         SpringDamper(f"k{i}", "frame" if i == 0 else f"b{i - 1}", f"b{i}", (0.01 * i, 0, 0), X, k, d=c)

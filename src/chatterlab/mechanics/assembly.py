@@ -104,9 +104,9 @@ class Equations:
     preload that defines the operating point) and ``p₂ = 0`` (``J`` constant, no explicit time).
     """
 
-    M: np.ndarray
-    D: np.ndarray
-    K: np.ndarray
+    M: np.ndarray | sp.csr_array
+    D: np.ndarray | sp.csr_array
+    K: np.ndarray | sp.csr_array
     J: np.ndarray
     coordinates: tuple[str, ...]
     constraints: tuple[str, ...]
@@ -162,7 +162,7 @@ class Equations:
         r = len(self.coordinates)
         keep = [k for k, label in enumerate(self.constraints) if label not in set(self.redundant)]
         Jk = self.J[keep]
-        M = self.M.toarray() if sp.issparse(self.M) else self.M  # the DAE of eq. 12 is solved dense
+        M = np.asarray(self.M.toarray() if isinstance(self.M, sp.csr_array) else self.M)  # the DAE is solved dense
         A = np.block([[M, -Jk.T], [Jk, np.zeros((len(keep), len(keep)))]])
         rhs = np.concatenate([self.p1(Q) - self.D @ np.asarray(qd) - self.K @ np.asarray(q), self.p2()[keep]])
         sol = np.linalg.solve(A, rhs)
@@ -429,7 +429,7 @@ class Assembly:
         K: np.ndarray | sp.csr_array
         if sparse:  # the bodies' coordinates are consecutive blocks of q, in body order
             parts = [body.matrices() for body in self._all_bodies if body.coordinates]
-            M, D, K = (sp.block_diag([p[k] for p in parts], format="csr") for k in range(3))
+            M, D, K = (sp.csr_array(sp.block_diag([p[k] for p in parts], format="csr")) for k in range(3))
         else:
             M, D, K = np.zeros((r, r)), np.zeros((r, r)), np.zeros((r, r))
             for body in self._all_bodies:
