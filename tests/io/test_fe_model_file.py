@@ -193,3 +193,13 @@ def test_unknown_tool_dof_and_missing_points_and_bad_file(folder):
     with pytest.raises(DataFormatError, match=r"bar_M\.mtx: the matrix has 1206 rows but the DOF map lists 3 DOFs"):
         (folder / "short.dofs").write_text("1, 1\n1, 2\n1, 3\n")
         load_model(_write(folder, "bad.toml", BASE.replace("bar.dofs", "short.dofs")))
+
+
+def test_model_data_refuses_a_sparse_structure(damped):
+    from chatterlab.errors import ModelError
+    from chatterlab.io import model_data
+
+    with pytest.raises(
+        ModelError, match=r"model_data: a sparse structure \(1200 DOFs\) is not written as nested lists"
+    ):
+        model_data(damped.structure)

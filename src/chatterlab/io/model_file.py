@@ -251,6 +251,11 @@ def model_data(structure: Structure, *, cut: OrthogonalCut | None = None, point:
     point : str
         Tool point named in the ``[structure]`` table.
     """
+    if structure.is_sparse:
+        raise ModelError(
+            f"model_data: a sparse structure ({structure.n_dof} DOFs) is not written as nested lists; "
+            'keep its matrix files and name them in the model file (kind = "matrices", M = "….mtx")'
+        )
     points = {
         name: {"directions": list(p.directions), "matrix": p.matrix.tolist()} for name, p in structure.points.items()
     }
