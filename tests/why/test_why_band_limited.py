@@ -95,3 +95,27 @@ def test_couple_makes_a_small_sparse_structure_dense_and_refuses_a_large_one():
     large = _bar(170)  # 1,020 DOFs
     with pytest.raises(ModelError, match=r"couple: feed drives are not coupled to a sparse structure of 1020 DOFs"):
         couple(large, [table_iv_drive()])
+
+
+def test_a_large_assembly_is_split_per_dof_with_the_same_totals(monkeypatch):
+    # A fixed–free chain of 40 masses on guides (240 coordinates); above the (lowered) sparse threshold
+    # its element matrices are not formed: the split is per DOF, its totals those of the element split.
+    from chatterlab.mechanics import Assembly, Marker, Prismatic, RigidBody, SpringDamper
+    from chatterlab.mechanics import assembly as assembly_module
+
+    x, n = (1.0, 0.0, 0.0), 40
+    bodies = [RigidBody(f"b{i}", 2.0, (0.01 * i, 0, 0), 1e-3 * np.eye(3)) for i in range(n)]
+    springs = [
+        SpringDamper(f"k{i}", "frame" if i == 0 else f"b{i - 1}", f"b{i}", (0.01 * i, 0, 0), x, 1e7, d=30.0 + i)
+        for i in range(n)
+    ]
+    guides = [Prismatic(f"g{i}", "frame", f"b{i}", (0.01 * i, 0, 0), axis=x) for i in range(n)]
+    chain = Assembly(bodies, springs, guides, {"tool": Marker(f"b{n - 1}", (0.01 * (n - 1), 0, 0))})
+    cut = OrthogonalCut.single(2e9, direction="u")
+    per_element = why(chain, cut=cut).energy
+    monkeypatch.setattr(assembly_module, "SPARSE_MIN_COORDINATES", 100)
+    per_dof = why(chain, cut=cut).energy
+    assert per_element.basis == "elements" and per_dof.basis == "dofs"
+    assert "not per element: the assembly has 240 coordinates, more than the 100" in per_dof.note
+    for field in ("kinetic_j", "strain_j", "dissipation_j"):
+        assert_allclose(getattr(per_dof, field).sum(), getattr(per_element, field).sum(), rtol=1e-9)

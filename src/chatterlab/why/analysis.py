@@ -16,6 +16,8 @@ the vibration mapped back by the basis, ``q = Q q_r``.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from chatterlab.dynamics import StateSpace, Structure
@@ -23,6 +25,7 @@ from chatterlab.dynamics.band_limited import BandLimitedModel, band_limited_mode
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
+from chatterlab.mechanics import assembly as assembly_module
 from chatterlab.process import OrthogonalCut
 from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, energy_split
 from chatterlab.why.limiting_mode import _Decomposition, analyse
@@ -98,7 +101,9 @@ def _energy(
         # The cut's generalised force on the DOFs is Pᵀ f F̂: b holds M⁻¹ Pᵀ f in its q'' rows.
         cut_force = structure.M @ (force * dec.b[v_rows])
         input_j = float(np.pi * np.imag(np.conj(q_hat) @ cut_force))
-    elements = assembly.element_matrices() if isinstance(assembly, Assembly) else ()
+    # A large assembly's per-element matrices would be dense r × r each: split it per DOF instead.
+    large = isinstance(assembly, Assembly) and len(assembly.coordinates) > assembly_module.SPARSE_MIN_COORDINATES
+    elements = assembly.element_matrices() if isinstance(assembly, Assembly) and not large else ()
     element_kinds = {e.name: type(e).__name__ for e in assembly.elements} if isinstance(assembly, Assembly) else {}
     drives = _drive_forces(system, structure, x_hat) if isinstance(system, StateSpace) else []
     if band is not None and full is not None:  # back from the Ritz coordinates to the FE model's DOFs
@@ -113,6 +118,12 @@ def _energy(
         input_j=input_j,
         group_kinds=element_kinds,
     )
+    if large:
+        split = replace(
+            split,
+            note=f"{split.note}; not per element: the assembly has {len(assembly.coordinates)} coordinates, more "
+            f"than the {assembly_module.SPARSE_MIN_COORDINATES} up to which its element matrices are formed",
+        )
     return split, split.note
 
 
