@@ -203,3 +203,19 @@ def test_model_data_refuses_a_sparse_structure(damped):
         ModelError, match=r"model_data: a sparse structure \(1200 DOFs\) is not written as nested lists"
     ):
         model_data(damped.structure)
+
+
+def test_vectorised_matrix_market_reading_equals_the_line_by_line_reader(folder, bar):
+    # A comma in the body sends the reader down its line-by-line path: the same matrix either way.
+    text = (folder / "bar_M.mtx").read_text()
+    head, body = text.split("\n", 2)[:2], text.split("\n", 2)[2]
+    lines = body.splitlines()
+    lines[1] = lines[1].replace(" ", ", ", 1)
+    (folder / "comma_M.mtx").write_text("\n".join([*head, *lines]) + "\n")
+    fast, slow = fe.read_matrix_market(folder / "bar_M.mtx"), fe.read_matrix_market(folder / "comma_M.mtx")
+    assert_allclose(fast.toarray(), bar.M.toarray(), rtol=1e-15, atol=0)
+    assert_allclose(slow.toarray(), fast.toarray(), rtol=0, atol=0)
+    lines[2] = lines[2].rsplit(" ", 1)[0] + " nan"
+    (folder / "nan_M.mtx").write_text("\n".join([*head, *lines]) + "\n")
+    with pytest.raises(DataFormatError, match=r"nan_M\.mtx:\d+: entry \(\d+, \d+\) is not finite"):
+        fe.read_matrix_market(folder / "nan_M.mtx")
