@@ -56,13 +56,19 @@ def main() -> int:
     parser.add_argument("--elements", type=int, default=33_334)
     parser.add_argument("--direct-freqs", type=int, default=5)
     args = parser.parse_args()
-    folder = Path(tempfile.mkdtemp(prefix="fe_files_scale_"))
-    tip = f"n{args.elements + 1}."
+    if 6 * args.elements <= 1000:  # below BAND_LIMITED_MIN_DOF the dense path runs: not what is measured
+        parser.error("--elements: expected at least 167 (more than 1,000 DOFs, the band-limited path)")
+    with tempfile.TemporaryDirectory(prefix="fe_files_scale_") as name:  # ~45 MB of matrix files at 200k DOFs
+        return _measure(Path(name), args.elements, args.direct_freqs)
+
+
+def _measure(folder: Path, elements: int, direct_freqs: int) -> int:
+    tip = f"n{elements + 1}."
     text = (ROOT / "examples" / "fe_beam.toml").read_text(encoding="utf-8").replace("n251.", tip)
     (folder / "model.toml").write_text(text, encoding="utf-8")
     python = sys.executable
-    t, gb, _ = _run([python, str(ROOT / "examples" / "fe_beam_files.py"), str(folder), str(args.elements)], folder)
-    print(f"wrote the Matrix Market files ({6 * (args.elements + 1)} DOFs): {t:.1f} s, {gb:.2f} GB")
+    t, gb, _ = _run([python, str(ROOT / "examples" / "fe_beam_files.py"), str(folder), str(elements)], folder)
+    print(f"wrote the Matrix Market files ({6 * (elements + 1)} DOFs): {t:.1f} s, {gb:.2f} GB")
     commands = [
         ["modes", "--model", "model.toml", "--count", "6"],
         ["frf", "--model", "model.toml", "--freq-hz", "0:1000:0.1", "--out", "tip.csv"],
@@ -80,7 +86,7 @@ def main() -> int:
     from chatterlab.io import load_model
 
     structure = load_model(folder / "model.toml").structure
-    freq = np.linspace(1.0, 1000.0, args.direct_freqs)
+    freq = np.linspace(1.0, 1000.0, direct_freqs)
     start = time.perf_counter()
     frf(structure, freq, outputs=["tool.y"], inputs=["tool.y"], method="direct")
     per_freq = (time.perf_counter() - start) / freq.size
