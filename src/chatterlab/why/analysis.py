@@ -224,7 +224,14 @@ def why(
         full,
     )
     sens = None
-    if sensitivity and structure is not None:
+    # The sensitivities work on the element matrices at the tool's dense solve; a large (band-limited
+    # or sparse) model has neither: the energy note says so, and the sensitivities are left out.
+    large = band is not None or (
+        isinstance(assembly, Assembly) and len(assembly.coordinates) > assembly_module.SPARSE_MIN_COORDINATES
+    )
+    if large and sensitivity and energy is not None:
+        energy = replace(energy, note=f"{energy.note}; no sensitivities for a model of this size (not supported yet)")
+    if sensitivity and structure is not None and not large:
         if isinstance(model, Machine):
             machine = model if model.point == point else replace(model, point=point)
         else:
