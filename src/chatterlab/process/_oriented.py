@@ -6,11 +6,19 @@ The cut's force direction f and chip-thickness normal n turn the point channels 
 ``G_y(s) = c (sI - A)⁻¹ b + d``.  Its poles and residues,
 ``G_y(s) = Σ_k r_k / (s - λ_k) + d``, evaluate G_y and its derivative at any complex s — on the
 imaginary axis for the lobes, off it for the characteristic roots of the delay equation.
+
+A is the same for every cut and point of one system (``Structure.to_state_space`` and
+``StateSpace.select`` change only B, C and D), so its eigendecomposition is kept for the last few
+matrices A (:func:`_eigen`, keyed by their content): the two cuts of a machine, or its lobes,
+b_lim,min and inertances, cost one eigensolution, not one each.
 """
 
 from __future__ import annotations
 
+import hashlib
+import threading
 import warnings
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -21,6 +29,40 @@ from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.dynamics.band_limited import band_limited_model, prefers_band
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
+
+
+#: Eigendecompositions kept (the matrices A of the last few systems): ``digest of A → (λ, V)``;
+#: only up to ``_EIGEN_CACHE_MAX_STATES`` states (V of 600 states is 5.8 MB), so the cache stays small.
+_EIGEN_CACHE_SIZE = 8
+_EIGEN_CACHE_MAX_STATES = 600
+_EIGEN: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_EIGEN_LOCK = threading.Lock()
+
+
+def _eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``λ, V = eig(A)`` (read-only arrays), computed once per content of ``A`` among the last few.
+
+    The key is a digest of A's bytes and shape, so an equal matrix of another system object hits too,
+    and a changed one never does; the decomposition returned is bitwise the one eig gave for it.
+    """
+    digest = hashlib.blake2b(f"{A.dtype.str}{A.shape}".encode(), digest_size=20)
+    digest.update(np.ascontiguousarray(A).tobytes())
+    key = digest.digest()
+    with _EIGEN_LOCK:
+        hit = _EIGEN.get(key)
+        if hit is not None:
+            _EIGEN.move_to_end(key)
+            return hit
+    with small_blas(A.shape[0]):
+        lam, V = linalg.eig(A, check_finite=False)
+    lam.setflags(write=False)
+    V.setflags(write=False)
+    if A.shape[0] <= _EIGEN_CACHE_MAX_STATES:
+        with _EIGEN_LOCK:
+            _EIGEN[key] = (lam, V)
+            while len(_EIGEN) > _EIGEN_CACHE_SIZE:
+                _EIGEN.popitem(last=False)
+    return lam, V
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,8 +159,8 @@ def oriented_system(
     b = ss.B @ cut.force
     c = cut.factor * (cut.normal @ ss.C)
     d = float(cut.factor * (cut.normal @ ss.D @ cut.force))
+    lam, V = _eigen(ss.A)
     with small_blas(ss.n_states):
-        lam, V = linalg.eig(ss.A, check_finite=False)
         left = np.linalg.solve(V, b.astype(complex))
     residues = (c @ V) * left
     out = OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues, freq_max_hz=band_hz)

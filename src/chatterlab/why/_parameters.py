@@ -15,13 +15,16 @@ A machine's structure is ``M q'' + D q' + K q = f`` in the reduced DOFs ``q_r`` 
   basis ``N``), the feed-drive constants (``couple`` builds the closed-loop A from them) and any
   value of the machine's model data (``Machine.with_value``).  Their derivative is a central
   difference of the state-space *matrices* (relative step 1e-5; not of lobes), the changed machine
-  a rebuild.
+  a rebuild.  The rebuilt machines are kept per base machine (:func:`rebuilt`), so sensitivities
+of two cuts of one machine (the cross slide's grooving and turning) share their rebuilds.
 
 The cutting coefficient C0 is a parameter too (``b_lim ∝ 1/C0``: ∂ln b/∂ln C0 = −1 exactly).
 """
 
 from __future__ import annotations
 
+import threading
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -430,7 +433,7 @@ class ModelContext:
         with_drive = bool(self.drives)
 
         def rebuild(x):
-            changed = self.machine.with_value(path, x)
+            changed = rebuilt(self.machine, path, x)
             return changed.system(with_drive=with_drive), same_cut(self.machine, changed, self.cut)
 
         return Parameter(
@@ -440,6 +443,29 @@ class ModelContext:
 
 #: Units of the proportional gains of the cascade's loops (the paper's Table IV).
 _GAIN_UNITS = {"current": "V/A", "speed": "A·s/rad", "position": "1/s"}
+
+
+#: Machines rebuilt with one value of their data changed, per base machine while it lives:
+#: ``machine → {(path, value): machine.with_value(path, value)}`` (:func:`rebuilt`).
+_REBUILT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_REBUILT_LOCK = threading.Lock()
+
+
+def rebuilt(machine: Machine, path: str, value: float) -> Machine:
+    """``machine.with_value(path, value)``, built once per machine, path and value (then kept).
+
+    A machine is frozen and its builder deterministic, so the kept machine is the one a new rebuild
+    would give; the entries go with ``machine`` (a weak key), and a rebuilt machine holds no
+    reference to it.
+    """
+    key = (path, float(value))
+    with _REBUILT_LOCK:
+        kept = _REBUILT.setdefault(machine, {})
+        if key in kept:
+            return kept[key]
+    changed = machine.with_value(path, value)
+    with _REBUILT_LOCK:
+        return kept.setdefault(key, changed)
 
 
 def same_cut(before: Machine, after: Machine, cut: OrthogonalCut) -> OrthogonalCut:
