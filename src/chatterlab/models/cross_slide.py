@@ -36,6 +36,8 @@ point ``"tool"`` has directions u, v, w.
 from __future__ import annotations
 
 import copy
+import threading
+from collections import OrderedDict
 from collections.abc import Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -168,35 +170,73 @@ class _Parts:
         return self._brackets[key]
 
 
+#: FE bodies of the last builds, by the content of what makes each one (its table, the material, the
+#: shift of the axes carrying it): a rebuild with another value elsewhere (a δ, a tool-holder value, the
+#: other axis's nut) reuses the body as built — a FlexibleBody is frozen, the same object serves both.
+_FE_CACHE_SIZE = 24
+_FE_BODIES: OrderedDict[tuple, tuple[FlexibleBody, np.ndarray, tuple[int, ...]]] = OrderedDict()
+_FE_LOCK = threading.Lock()
+
+
+def _content(obj) -> tuple | None:
+    """A hashable key equal only for equal content (scalars by type and ``repr``); None if not known."""
+    if isinstance(obj, Mapping):
+        items = [(str(k), _content(v)) for k, v in obj.items()]
+        return None if any(v is None for _, v in items) else ("map", tuple(items))
+    if isinstance(obj, (list, tuple)):
+        seq = [_content(v) for v in obj]
+        return None if any(v is None for v in seq) else ("seq", tuple(seq))
+    if isinstance(obj, (str, int, float, bool)) or obj is None:
+        return (type(obj).__name__, repr(obj))
+    return None
+
+
 def _fe_bodies(parts: _Parts, data: Mapping, material: Material) -> None:
     assert material.nu is not None  # Material sets nu in __post_init__ (from G when not given)
     for i, body in enumerate(_table(data, "fe_bodies")):
-        where = f"fe_bodies.{i}"
-        nodes = np.atleast_2d(value(body["nodes"], f"{where}.nodes")) + _shift(data, body.get("carried_by", ""))
-        n = 6 * nodes.shape[0]
-        K, M = np.zeros((n, n)), np.zeros((n, n))
-        mass_scale = value(body["mass_scale"], f"{where}.mass_scale")
-        for j, e in enumerate(body["elements"]):
-            a, b = _element_nodes(e.get("nodes"), nodes.shape[0], f"{where}.elements.{j}.nodes")
-            size = value(e.get("section"), f"{where}.elements.{j}.section")
-            if np.shape(size) != (2,) or not np.all(size > 0):
-                raise ConfigError(f"{where}.elements.{j}.section: expected [height, width] > 0 in m, got {size!r}")
-            section = Section.rectangle(float(size[0]), float(size[1]), nu=material.nu)
-            ke, me = element_matrices(nodes[a], nodes[b], section, material)
-            rows = np.r_[6 * a : 6 * a + 6, 6 * b : 6 * b + 6]
-            K[np.ix_(rows, rows)] += ke
-            M[np.ix_(rows, rows)] += mass_scale * me
-        ids = tuple(range(1, nodes.shape[0] + 1))
-        fe = FEModel(M, K, tuple((k, d) for k in ids for d in range(1, 7)), {k: nodes[k - 1] for k in ids})
-        # Every node is an interface node and no fixed-interface mode is added: the reduction is the
-        # full FE model.  Table II's ζ then damps each free-free elastic mode of the body.
-        parts.add_fe(
-            FlexibleBody.from_model(
-                body["name"], fe, ids, 0, zeta=value(body["zeta"], f"{where}.zeta"), damping="body_modes"
-            ),
-            nodes,
-            ids,
-        )
+        shift = _shift(data, body.get("carried_by", ""))
+        table = _content(body)
+        key = None if table is None else (table, repr((material.E, material.rho, material.nu)), shift.tobytes())
+        with _FE_LOCK:
+            kept = _FE_BODIES.get(key) if key is not None else None
+            if kept is not None:
+                _FE_BODIES.move_to_end(key)
+        if kept is None:
+            kept = _fe_body(body, f"fe_bodies.{i}", shift, material)
+            if key is not None:
+                with _FE_LOCK:
+                    _FE_BODIES[key] = kept
+                    while len(_FE_BODIES) > _FE_CACHE_SIZE:
+                        _FE_BODIES.popitem(last=False)
+        parts.add_fe(*kept)
+
+
+def _fe_body(body: Mapping, where: str, shift: np.ndarray, material: Material):
+    """One ``[[fe_bodies]]`` entry as a FlexibleBody, its node coordinates (m) and node numbers."""
+    assert material.nu is not None
+    nodes = np.atleast_2d(value(body["nodes"], f"{where}.nodes")) + shift
+    n = 6 * nodes.shape[0]
+    K, M = np.zeros((n, n)), np.zeros((n, n))
+    mass_scale = value(body["mass_scale"], f"{where}.mass_scale")
+    for j, e in enumerate(body["elements"]):
+        a, b = _element_nodes(e.get("nodes"), nodes.shape[0], f"{where}.elements.{j}.nodes")
+        size = value(e.get("section"), f"{where}.elements.{j}.section")
+        if np.shape(size) != (2,) or not np.all(size > 0):
+            raise ConfigError(f"{where}.elements.{j}.section: expected [height, width] > 0 in m, got {size!r}")
+        section = Section.rectangle(float(size[0]), float(size[1]), nu=material.nu)
+        ke, me = element_matrices(nodes[a], nodes[b], section, material)
+        rows = np.r_[6 * a : 6 * a + 6, 6 * b : 6 * b + 6]
+        K[np.ix_(rows, rows)] += ke
+        M[np.ix_(rows, rows)] += mass_scale * me
+    ids = tuple(range(1, nodes.shape[0] + 1))
+    fe = FEModel(M, K, tuple((k, d) for k in ids for d in range(1, 7)), {k: nodes[k - 1] for k in ids})
+    # Every node is an interface node and no fixed-interface mode is added: the reduction is the
+    # full FE model.  Table II's ζ then damps each free-free elastic mode of the body.
+    flexible = FlexibleBody.from_model(
+        body["name"], fe, ids, 0, zeta=value(body["zeta"], f"{where}.zeta"), damping="body_modes"
+    )
+    nodes.setflags(write=False)
+    return flexible, nodes, ids
 
 
 def _bolted(parts: _Parts, data: Mapping) -> None:
@@ -263,12 +303,12 @@ def _dovetails(parts: _Parts, data: Mapping) -> None:
         up = up if up[1] > 0 else -up
         center = get("center") + _shift(data, dt.get("carried_by", ""))
         n_points = int(get("points_per_area"))
-        k = get("contact_stiffness")
+        k, d_per_k, delta = get("contact_stiffness"), get("contact_d_per_k"), get("delta")
         alpha = np.radians(get("inclination_deg"))
         for area in ("h", "s"):
             a = dt[area]
             length = value(a["length"], f"{where}.{area}.length")
-            b_v = dovetail_damping(get("delta"), length, value(a["width"], f"{where}.{area}.width"))
+            b_v = dovetail_damping(delta, length, value(a["width"], f"{where}.{area}.width"))
             offset = value(a["lateral_offset"], f"{where}.{area}.lateral_offset")
             for side, side_label in ((-1.0, "left"), (1.0, "right")):
                 normal = up if area == "h" else np.cos(alpha) * up + side * np.sin(alpha) * lateral
@@ -280,7 +320,7 @@ def _dovetails(parts: _Parts, data: Mapping) -> None:
                     label = f"{axis}_dovetail.{area}_{side_label}.{j}"
                     parts.connectors.append(Damper(f"{label}.film", console, slide, p, normal, d=b_v))
                     parts.connectors.append(
-                        SpringDamper(f"{label}.contact", console, slide, p, normal, k, d_per_k=get("contact_d_per_k"))
+                        SpringDamper(f"{label}.contact", console, slide, p, normal, k, d_per_k=d_per_k)
                     )
 
 

@@ -317,7 +317,10 @@ def _exact_check(system, cut: OrthogonalCut, diagram, point: str) -> dict:
 
 
 def _with(model: CrossSlide, changes: Mapping[str, object]) -> CrossSlide:
-    return cross_slide(data=set_path(model.data, changes))
+    """``model`` rebuilt with ``changes``; ``model`` itself where they leave its data as it is (the
+    paper's δ of the δ study): the build is deterministic, a rebuild would give the same machine."""
+    data = set_path(model.data, changes)
+    return model if data == dict(model.data) else cross_slide(data=data)
 
 
 def paper_results(
