@@ -7,11 +7,15 @@
    no PNG rendered for it) against the path before it (the same figures with the constrained
    layout, laid out by their PNG draw, and the PNG embedded in a static report).  With the time of
    the analyses measured alongside, it prints the whole command's time before and after, and the ratios.
+3. In the same run, the analyses (``paper_results`` and the report's exact sensitivities of the
+   assumptions that matter most) now against the same without what they now keep (every
+   eigendecomposition of A, FE body and model-data rebuild computed afresh), and checks that both
+   give the same numbers.
 
-    .venv/bin/python benchmarks/make_run.py [--skip-command] [--quick]
+    .venv/bin/python benchmarks/make_run.py [--skip-command] [--quick] [--repeat N]
 
-The former path is kept here only (a few lines), not in the library.  On a loaded machine the CPU
-times are the steadier measure.
+The former paths are kept here only (a few lines), not in the library.  On a loaded machine the CPU
+times are the steadier measure; ``--repeat`` runs the command N times and reports the least CPU time.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +56,40 @@ def _figure_path(results, folder: Path) -> None:
     write_report(folder / "report.html", results, pngs=pngs, interactive_figures=True)
 
 
+@contextmanager
+def _nothing_kept():
+    """The analyses as before: every eigendecomposition of A, FE body and model-data rebuild afresh."""
+    import importlib
+
+    from chatterlab.models import paper
+    from chatterlab.paths import set_path
+    from chatterlab.process import _oriented
+    from chatterlab.why import _parameters
+
+    cs = importlib.import_module("chatterlab.models.cross_slide")
+    saved = (_oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE, _parameters.rebuilt, paper._with)
+    _oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE = -1, 0
+    _oriented._EIGEN.clear()
+    cs._FE_BODIES.clear()
+    _parameters.rebuilt = lambda machine, path, value: machine.with_value(path, value)
+    paper._with = lambda model, changes: cs.cross_slide(data=set_path(model.data, changes))
+    try:
+        yield
+    finally:
+        _oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE, _parameters.rebuilt, paper._with = saved
+
+
+def _analyses(sizes: dict):
+    """``paper_results`` and the exact sensitivities the report shows, as ``chatterlab paper`` runs them."""
+    from chatterlab.models import cross_slide
+    from chatterlab.models.paper import paper_results
+    from chatterlab.report import html
+
+    results = paper_results(cross_slide(), **sizes)
+    text = html._calibration_html(results.model.data, results.summary(), results.exact_sensitivities)
+    return results, text
+
+
 def _warm_up(results) -> None:
     """Load the fonts and both backends once, so that neither timed path pays for it."""
     import io
@@ -68,32 +107,44 @@ def _timed(fn, *args, **kwargs) -> tuple[float, float, object]:
     return time.perf_counter() - wall, time.process_time() - cpu, out
 
 
-def _command_on_one_core(out: Path) -> tuple[float, float]:
-    """Wall and CPU time (user + system) of ``chatterlab paper --out out`` on one core, one BLAS thread, s."""
+def _command_on_one_core(out: Path, repeat: int = 1) -> tuple[float, float]:
+    """Wall and CPU time (user + system) of ``chatterlab paper --out out`` on one core, one BLAS thread, s:
+    of the run with the least CPU time of ``repeat`` runs."""
     env = dict(os.environ, MPLBACKEND="Agg", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     core = min(os.sched_getaffinity(0))
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-m", "chatterlab.cli", "paper", "--out", str(out)],
-        check=True,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        preexec_fn=lambda: os.sched_setaffinity(0, {core}),
-    )
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    runs = []
+    for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "chatterlab.cli", "paper", "--out", str(out)],
+            check=True,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            preexec_fn=lambda: os.sched_setaffinity(0, {core}),
+        )
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        runs.append((wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)))
+    return min(runs, key=lambda run: run[1])
+
+
+def _json_equal(a: dict, b: dict) -> bool:
+    """Whether two summaries are the same, number for number (as summary.json writes them)."""
+    import json
+
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-command", action="store_true", help="only the figure comparison")
     parser.add_argument("--quick", action="store_true", help="the figure comparison on --quick sizes (default: full)")
+    parser.add_argument("--repeat", type=int, default=1, help="runs of the command; the least CPU time counts")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_command:
-            wall, cpu = _command_on_one_core(Path(tmp) / "results")
+            wall, cpu = _command_on_one_core(Path(tmp) / "results", max(1, args.repeat))
             print(
                 f"chatterlab paper on one core: {wall:.1f} s wall, {cpu:.1f} s CPU "
                 f"(target {TARGET_ONE_CORE_S:.0f} s: {'met' if wall <= TARGET_ONE_CORE_S else 'missed'})"
@@ -104,12 +155,22 @@ def main() -> None:
         matplotlib.use("Agg")
         from threadpoolctl import threadpool_limits
 
-        from chatterlab.models.paper import paper_results
         from chatterlab.report import _drawn
 
         sizes = dict(n_freq=120, n_speeds=60, delta=np.logspace(9.0, 11.0, 3), n_stroke=3) if args.quick else {}
         with threadpool_limits(limits=1):
-            _, analyses_cpu, results = _timed(paper_results, **sizes)
+            import chatterlab.why  # noqa: F401  (imported before either timed run)
+
+            # Now first: any first-call cost left falls on it, not on the former path.
+            _, analyses_cpu, (results, text) = _timed(_analyses, sizes)
+            with _nothing_kept():
+                _, former_cpu, (former, former_text) = _timed(_analyses, sizes)
+            same = text == former_text and _json_equal(results.summary(), former.summary())
+            print(
+                f"analyses (paper_results + the report's exact sensitivities): {analyses_cpu:.2f} s CPU now, "
+                f"{former_cpu:.2f} s with nothing kept — ratio {former_cpu / analyses_cpu:.2f}× "
+                f"({'the same numbers' if same else 'NUMBERS DIFFER'})"
+            )
             _warm_up(results)
             times = {}
             for label, path in (("now", _figure_path), ("before", _former_figure_path)):
@@ -122,10 +183,11 @@ def main() -> None:
             f"figures and report.html: {now_wall:.2f} s wall / {now_cpu:.2f} s CPU now (interactive report), "
             f"{before_wall:.2f} s / {before_cpu:.2f} s before — ratio {before_cpu / now_cpu:.2f}× (CPU)"
         )
+        # The report's exact sensitivities are computed with the analyses (kept on the results), not in the figures.
         print(
-            f"analyses {analyses_cpu:.2f} s CPU; analyses + figures + report: "
-            f"{analyses_cpu + before_cpu:.2f} s before, {analyses_cpu + now_cpu:.2f} s now — ratio "
-            f"{(analyses_cpu + before_cpu) / (analyses_cpu + now_cpu):.2f}× (CPU; imports not included)"
+            f"analyses + figures + report: {former_cpu + before_cpu:.2f} s before (nothing kept, former figures), "
+            f"{analyses_cpu + now_cpu:.2f} s now — ratio "
+            f"{(former_cpu + before_cpu) / (analyses_cpu + now_cpu):.2f}× (CPU; imports not included)"
         )
 
 

@@ -7,8 +7,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy import linalg
 
 from chatterlab.dynamics import Structure
-from chatterlab.process import OrthogonalCut, b_lim_min
-from chatterlab.process import _oriented
+from chatterlab.process import OrthogonalCut, _oriented, b_lim_min
 
 C0 = 2.0e9
 CUTS = (

@@ -27,7 +27,9 @@ def _counting(monkeypatch) -> list:
 
 def _two_cuts(machine):
     # The file's cut and one with another C0 (as the cross slide's grooving and turning share a machine).
-    return machine.cut, OrthogonalCut(0.5 * machine.cut.c0, machine.cut.normal, machine.cut.force, machine.cut.directions)
+    return machine.cut, OrthogonalCut(
+        0.5 * machine.cut.c0, machine.cut.normal, machine.cut.force, machine.cut.directions
+    )
 
 
 def test_two_cuts_share_the_rebuilds_and_match_fresh_ones(two_mass, monkeypatch):

@@ -197,10 +197,12 @@ def _fe_bodies(parts: _Parts, data: Mapping, material: Material) -> None:
         shift = _shift(data, body.get("carried_by", ""))
         table = _content(body)
         key = None if table is None else (table, repr((material.E, material.rho, material.nu)), shift.tobytes())
-        with _FE_LOCK:
-            kept = _FE_BODIES.get(key) if key is not None else None
-            if kept is not None:
-                _FE_BODIES.move_to_end(key)
+        kept = None
+        if key is not None:
+            with _FE_LOCK:
+                kept = _FE_BODIES.get(key)
+                if kept is not None:
+                    _FE_BODIES.move_to_end(key)
         if kept is None:
             kept = _fe_body(body, f"fe_bodies.{i}", shift, material)
             if key is not None:

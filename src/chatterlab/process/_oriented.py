@@ -30,7 +30,6 @@ from chatterlab.dynamics.band_limited import band_limited_model, prefers_band
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
 
-
 #: Eigendecompositions kept (the matrices A of the last few systems): ``digest of A → (λ, V)``;
 #: only up to ``_EIGEN_CACHE_MAX_STATES`` states (V of 600 states is 5.8 MB), so the cache stays small.
 _EIGEN_CACHE_SIZE = 8
