@@ -12,6 +12,11 @@ grid point.  The cost is one pass over the lobe's points plus one per grid point
 millions of tiny monotonic *pieces*, costs no more than a clean one — the former loop over pieces,
 with two ``searchsorted`` calls each, took 14–100 s for large noisy FRFs.
 
+Most lobes of a wide frequency grid never reach the envelope (the high lobes of the high modes: the
+cross slide's N = 50…591 lie 40× above it): a lobe whose lowest segment inside the speed range lies
+above the envelope of the lobes before it cannot lower it anywhere, and is skipped
+(:func:`_row_floors`, one vectorised pass for all lobes) — the envelope is the same, bit for bit.
+
 A *piece* is a maximal run of segments of one lobe, joined and monotonic in speed (turning points
 belong to both pieces they separate); on a piece ``b_lim`` is a function of speed.  Where the piece
 forming the envelope changes between two grid points, the crossing of the two pieces (the
@@ -90,6 +95,25 @@ def _piece_bounds(seg: np.ndarray, rising: np.ndarray, k: np.ndarray) -> tuple[n
     return seg[starts[piece]], seg[ends[piece]] + 1
 
 
+def _row_floors(curves: LobeCurves, lo: float, hi: float) -> np.ndarray:
+    """Per lobe row, the lowest ``min(b_t, b_t+1)`` over its joined segments that reach into [lo, hi] rpm
+    (inf for none; NaN where a b is NaN): a lower bound of every value the row gives the envelope on a
+    grid inside [lo, hi].  Rows in blocks of about 2²⁰ points, so the temporaries stay small."""
+    speed = curves.speed_rpm
+    out = np.full(speed.shape[0], np.inf)
+    if speed.shape[1] < 2:
+        return out
+    b = curves.b_lim_m
+    floor = np.minimum(b[:-1], b[1:])
+    step = max(1, (1 << 20) // speed.shape[1])
+    for start in range(0, speed.shape[0], step):
+        block = speed[start : start + step]
+        below, above = block < lo, block > hi  # NaN speeds are neither: their segments count (conservative)
+        outside = (below[:, :-1] & below[:, 1:]) | (above[:, :-1] & above[:, 1:])
+        out[start : start + step] = np.where(~outside & curves.joined, floor, np.inf).min(axis=1)
+    return out
+
+
 def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     """Minimum over all lobes on the speed grid ``grid`` (rpm, increasing); ties go to the
     lower lobe row, then to the lower frequency."""
@@ -101,7 +125,12 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     last_of = np.zeros(n, dtype=int)
     b = curves.b_lim_m
     seg = np.flatnonzero(curves.joined)
+    floors = _row_floors(curves, grid[0], grid[-1]) if n else np.full(curves.numbers.size, -np.inf)
     for row in range(curves.numbers.size):
+        # Ties keep the earlier row, so a row that cannot go below the envelope changes nothing; the
+        # margin covers the rounding of the interpolation within a segment.
+        if n and floors[row] > env.max() * (1.0 + 1e-9):
+            continue
         speed = curves.speed_rpm[row]
         # Grid points at or above each lobe point (one search per point, shared by its segments).
         at_or_above = np.searchsorted(grid, speed, side="left")
