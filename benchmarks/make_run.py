@@ -8,9 +8,9 @@
    layout, laid out by their PNG draw, and the PNG embedded in a static report).  With the time of
    the analyses measured alongside, it prints the whole command's time before and after, and the ratios.
 3. In the same run, the analyses (``paper_results`` and the report's exact sensitivities of the
-   assumptions that matter most) now against the same without what they now keep (every
-   eigendecomposition of A, FE body and model-data rebuild computed afresh), and checks that both
-   give the same numbers.
+   assumptions that matter most) now against the same without what they now keep or skip (every
+   eigendecomposition of A, FE body and model-data rebuild computed afresh, the envelope over every
+   lobe), and checks that both give the same numbers.
 
     .venv/bin/python benchmarks/make_run.py [--skip-command] [--quick] [--repeat N]
 
@@ -58,16 +58,24 @@ def _figure_path(results, folder: Path) -> None:
 
 @contextmanager
 def _nothing_kept():
-    """The analyses as before: every eigendecomposition of A, FE body and model-data rebuild afresh."""
+    """The analyses as before: every eigendecomposition of A, FE body and model-data rebuild afresh,
+    and the envelope over every lobe."""
     import importlib
 
     from chatterlab.models import paper
     from chatterlab.paths import set_path
-    from chatterlab.process import _oriented
+    from chatterlab.process import _envelope, _oriented
     from chatterlab.why import _parameters
 
     cs = importlib.import_module("chatterlab.models.cross_slide")
-    saved = (_oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE, _parameters.rebuilt, paper._with)
+    saved = (
+        _oriented._EIGEN_CACHE_MAX_STATES,
+        cs._FE_CACHE_SIZE,
+        _parameters.rebuilt,
+        paper._with,
+        _envelope._row_floors,
+    )
+    _envelope._row_floors = lambda curves, lo, hi: np.full(curves.numbers.size, -np.inf)
     _oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE = -1, 0
     _oriented._EIGEN.clear()
     cs._FE_BODIES.clear()
@@ -76,7 +84,13 @@ def _nothing_kept():
     try:
         yield
     finally:
-        _oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE, _parameters.rebuilt, paper._with = saved
+        (
+            _oriented._EIGEN_CACHE_MAX_STATES,
+            cs._FE_CACHE_SIZE,
+            _parameters.rebuilt,
+            paper._with,
+            _envelope._row_floors,
+        ) = saved
 
 
 def _analyses(sizes: dict):
