@@ -16,7 +16,7 @@ A machine's structure is ``M q'' + D q' + K q = f`` in the reduced DOFs ``q_r`` 
   value of the machine's model data (``Machine.with_value``).  Their derivative is a central
   difference of the state-space *matrices* (relative step 1e-5; not of lobes), the changed machine
   a rebuild.  The rebuilt machines are kept per base machine (:func:`rebuilt`), so sensitivities
-of two cuts of one machine (the cross slide's grooving and turning) share their rebuilds.
+  of two cuts of one machine (the cross slide's grooving and turning) share their rebuilds.
 
 The cutting coefficient C0 is a parameter too (``b_lim ∝ 1/C0``: ∂ln b/∂ln C0 = −1 exactly).
 """
@@ -446,7 +446,7 @@ _GAIN_UNITS = {"current": "V/A", "speed": "A·s/rad", "position": "1/s"}
 
 
 #: Machines rebuilt with one value of their data changed, per base machine while it lives:
-#: ``machine → {(path, value): machine.with_value(path, value)}`` (:func:`rebuilt`).
+#: ``machine → {(path, value as hex): machine.with_value(path, value)}`` (:func:`rebuilt`).
 _REBUILT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _REBUILT_LOCK = threading.Lock()
 
@@ -458,7 +458,7 @@ def rebuilt(machine: Machine, path: str, value: float) -> Machine:
     would give; the entries go with ``machine`` (a weak key), and a rebuilt machine holds no
     reference to it.
     """
-    key = (path, float(value))
+    key = (path, float(value).hex())  # exact: -0.0 and 0.0 apart
     with _REBUILT_LOCK:
         kept = _REBUILT.setdefault(machine, {})
         if key in kept:
