@@ -12,8 +12,8 @@ grid point.  The cost is one pass over the lobe's points plus one per grid point
 millions of tiny monotonic *pieces*, costs no more than a clean one — the former loop over pieces,
 with two ``searchsorted`` calls each, took 14–100 s for large noisy FRFs.
 
-Most lobes of a wide frequency grid never reach the envelope (the high lobes of the high modes: the
-cross slide's N = 50…591 lie 40× above it): a lobe whose lowest segment inside the speed range lies
+Most lobes of a wide frequency grid never reach the envelope (the high lobes of the high modes: 509
+of the cross slide's 592 grooving lobes): a lobe whose lowest segment inside the speed range lies
 above the envelope of the lobes before it cannot lower it anywhere, and is skipped
 (:func:`_row_floors`, one vectorised pass for all lobes) — the envelope is the same, bit for bit.
 
