@@ -12,6 +12,11 @@ grid point.  The cost is one pass over the lobe's points plus one per grid point
 millions of tiny monotonic *pieces*, costs no more than a clean one — the former loop over pieces,
 with two ``searchsorted`` calls each, took 14–100 s for large noisy FRFs.
 
+Most lobes of a wide frequency grid never reach the envelope (the high lobes of the high modes: 509
+of the cross slide's 592 grooving lobes): a lobe whose lowest segment inside the speed range lies
+above the envelope of the lobes before it cannot lower it anywhere, and is skipped
+(:func:`_row_floors`, one vectorised pass for all lobes) — the envelope is the same, bit for bit.
+
 A *piece* is a maximal run of segments of one lobe, joined and monotonic in speed (turning points
 belong to both pieces they separate); on a piece ``b_lim`` is a function of speed.  Where the piece
 forming the envelope changes between two grid points, the crossing of the two pieces (the
@@ -107,6 +112,27 @@ def _piece_bounds(seg: np.ndarray, rising: np.ndarray, k: np.ndarray) -> tuple[n
 _BLOCK_POINTS = 1 << 16  # lobe points handled at once: bounds the temporaries (~15 arrays of this size)
 
 
+def _row_floors(curves: LobeCurves, lo: float, hi: float) -> np.ndarray:
+    """Per lobe row, the lowest ``min(b_t, b_t+1)`` over its joined segments that reach into [lo, hi] rpm
+    (inf for none; NaN where a b is NaN): a lower bound of every value the row gives the envelope on a
+    grid inside [lo, hi].  Rows in blocks of about 2²⁰ points, so the temporaries stay small."""
+    speed = curves.speed_rpm
+    out = np.full(speed.shape[0], np.inf)
+    if speed.shape[1] < 2:
+        return out
+    b = curves.b_lim_m
+    floor = np.minimum(b[..., :-1], b[..., 1:])  # (n_points − 1,) shared, or one row per lobe
+    step = max(1, (1 << 20) // speed.shape[1])
+    for start in range(0, speed.shape[0], step):
+        block = speed[start : start + step]
+        below, above = block < lo, block > hi  # NaN speeds are neither: their segments count (conservative)
+        outside = (below[:, :-1] & below[:, 1:]) | (above[:, :-1] & above[:, 1:])
+        joined = curves.joined if curves.joined.ndim == 1 else curves.joined[start : start + step]
+        low = floor if floor.ndim == 1 else floor[start : start + step]
+        out[start : start + step] = np.where(~outside & joined, low, np.inf).min(axis=1)
+    return out
+
+
 def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     """Minimum over all lobes on the speed grid ``grid`` (rpm, increasing); ties go to the
     lower lobe row, then to the lower frequency.
@@ -127,13 +153,20 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     per_row = curves.b_lim_m.ndim == 2 or curves.joined.ndim == 2
     rows_per_block = 1 if per_row else max(1, _BLOCK_POINTS // max(n_points, 1))
     shared_seg = None if per_row else np.flatnonzero(curves.joined)
+    floors = _row_floors(curves, grid[0], grid[-1]) if n else np.full(n_rows, -np.inf)
     for start in range(0, n_rows, rows_per_block):
-        b = curves.b_row(start)
-        seg = np.flatnonzero(curves.joined_row(start)) if shared_seg is None else shared_seg
+        rows = np.arange(start, min(start + rows_per_block, n_rows))
+        # Ties keep the earlier row, so a row that cannot go below the envelope changes nothing; the
+        # margin covers the rounding of the interpolation within a segment.
+        rows = rows[~(floors[rows] > env.max() * (1.0 + 1e-9))] if n else rows
+        if rows.size == 0:
+            continue
+        b = curves.b_row(int(rows[0]))
+        seg = np.flatnonzero(curves.joined_row(int(rows[0]))) if shared_seg is None else shared_seg
         n_seg = seg.size
         if n_seg == 0:
             continue
-        speed = curves.speed_rpm[start : start + rows_per_block]  # (n_block, n_points)
+        speed = curves.speed_rpm[rows]  # (n_block, n_points)
         # Grid points at or above each lobe point (one search per point, shared by its segments).
         at_or_above = np.searchsorted(grid, speed, side="left")
         above = at_or_above + (grid[np.minimum(at_or_above, n - 1)] == speed)
@@ -159,7 +192,7 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
         lower = block_min[g_win] < env[g_win]  # an earlier block keeps its ties
         g_win, k = g_win[lower], k[lower]
         env[g_win] = block_min[g_win]
-        row_of[g_win] = start + k // n_seg
+        row_of[g_win] = rows[k // n_seg]
         seg_of[g_win] = seg[k % n_seg]
         first_of[g_win], last_of[g_win] = _piece_bounds(seg, rising, k)
     return Envelope(env, row_of, seg_of, first_of, last_of)
