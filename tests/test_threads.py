@@ -89,7 +89,9 @@ def test_lobes_and_delay_roots_run_on_one_thread(two_threads, spy):
     cut = OrthogonalCut(1e9, [1.0], [1.0], ("u",))
     diagram = lobes(s, cut, speed_rpm=(3000.0, 6000.0), n_speeds=20)
     roots = characteristic_roots(s, cut, speed_rpm=4000.0, width_m=0.5 * diagram.b_lim_min_m)
-    assert len(spy.seen) >= 2 and all(set(threads) == {1} for threads in spy.seen)
+    # One eigensolution of the system is shared by the lobes and the roots (which need no collocation
+    # eigenproblem for an SDOF): it ran on one thread.
+    assert len(spy.seen) >= 1 and all(set(threads) == {1} for threads in spy.seen)
     assert set(blas_threads()) == {2}
     # SDOF: b_lim,min = 2kζ(1+ζ)/C0, and half of it is stable
     assert_allclose(diagram.b_lim_min_m, 2 * 2e7 * 0.03 * 1.03 / 1e9, rtol=1e-3)
