@@ -6,12 +6,15 @@ Above ``process``, ``mechanics``, ``drive`` and ``machine``, below ``report`` an
 :func:`sensitivities` gives ∂b_lim/∂p and ∂ln b_lim/∂ln p of b_lim,min (or of the envelope at a
 speed) for every element parameter of a machine, exactly, from the derivative of its dynamic
 stiffness; :func:`what_if` predicts b_lim after changes, to first order and by re-evaluation.
+A milling cut's ZOA limit is explained the same way (:mod:`chatterlab.why.milling`,
+:class:`MillingLimitingMode`: the modes' shares of Re μ of A0·G, ∂a_lim/∂p).
 See ``docs/why.md``.
 """
 
 from chatterlab.why.analysis import why
 from chatterlab.why.energy import EnergySplit, Vibration, energy_split
 from chatterlab.why.limiting_mode import LimitingMode, limiting_mode
+from chatterlab.why.milling import MillingLimitingMode
 from chatterlab.why.result import WhyResult
 from chatterlab.why.sensitivity import ElementSensitivity, ParameterSensitivity, Sensitivities, sensitivities
 from chatterlab.why.what_if import Change, WhatIf, what_if
@@ -21,6 +24,7 @@ __all__ = [
     "ElementSensitivity",
     "EnergySplit",
     "LimitingMode",
+    "MillingLimitingMode",
     "ParameterSensitivity",
     "Sensitivities",
     "Vibration",

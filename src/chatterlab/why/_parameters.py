@@ -96,7 +96,8 @@ class ModelContext:
     Parameters
     ----------
     machine : Machine
-    cut : OrthogonalCut
+    cut : OrthogonalCut or MillingCut
+        The cut; a milling cut's context holds no drives and no C0 (:mod:`chatterlab.why.milling`).
     with_drive : bool
         Couple the machine's feed drives (when it has any).
     """
@@ -104,7 +105,7 @@ class ModelContext:
     def __init__(
         self,
         machine: Machine,
-        cut: OrthogonalCut,
+        cut,
         *,
         with_drive: bool,
         drives: tuple[FeedDrive, ...] | None = None,
@@ -239,7 +240,13 @@ class ModelContext:
 
     # ------------------------------------------------------------------ enumeration
     def parameters(self, paths=()) -> list[Parameter]:
-        """Every element parameter (module docstring), then the model-data values at ``paths``."""
+        """Every element parameter (module docstring), C0, then the model-data values at ``paths``."""
+        out = self.element_parameters()
+        out.append(Parameter("cut.c0", "cut", "cutting coefficient", "N/m²", self.cut.c0, is_c0=True))
+        return out + [self._data_parameter(path) for path in paths]
+
+    def element_parameters(self) -> list[Parameter]:
+        """The structure's (or assembly's) and the drives' parameters, without the cut's: any cut uses them."""
         out: list[Parameter] = []
         if self.assembly is not None:
             out += self._assembly_parameters(self.assembly)
@@ -247,8 +254,6 @@ class ModelContext:
             out += self._structure_parameters(self.structure)
         for drive in self.drives:
             out += self._drive_parameters(drive)
-        out.append(Parameter("cut.c0", "cut", "cutting coefficient", "N/m²", self.cut.c0, is_c0=True))
-        out += [self._data_parameter(path) for path in paths]
         return out
 
     def _structure_parameters(self, s: Structure) -> list[Parameter]:

@@ -21,6 +21,7 @@ from chatterlab.mechanics import Assembly
 from chatterlab.process import MillingCut, OrthogonalCut
 from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, energy_split
 from chatterlab.why.limiting_mode import _Decomposition, analyse
+from chatterlab.why.milling import milling_why
 from chatterlab.why.result import WhyResult
 from chatterlab.why.sensitivity import sensitivities
 
@@ -101,11 +102,43 @@ def _energy(
     return split, split.note
 
 
+def _milling(model, system, structure, assembly, source, cut: MillingCut, point, speed_rpm, with_drive, sensitivity):
+    """:func:`why` of a milling cut: its ZOA limit (:func:`chatterlab.why.milling.milling_why`)."""
+    if not isinstance(system, Structure) or structure is None:
+        drives = isinstance(model, Machine) and with_drive and bool(model.drives)
+        raise ModelError(
+            "with_drive: why explains the ZOA limit of a milling cut on the structure alone; give with_drive=False"
+            if drives
+            else f"model: why of a milling cut needs a structure or assembly, got {type(model).__name__}"
+        )
+    if isinstance(model, Machine):
+        machine = replace(model, structure=structure, drives=(), point=point)
+    else:
+        machine = Machine(structure, cut, point, assembly=assembly)
+    result = milling_why(machine, cut, speed_rpm=speed_rpm, sensitivity=sensitivity)
+    teeth, mode = cut.tool.teeth, cut.mode
+    cut_text = (
+        f"milling {teeth} teeth, {mode}, a_e/D {cut.immersion:.3g}, K_t = {cut.kt:.4g} N/m², K_r = {cut.kr:.4g} N/m²"
+    )
+    return WhyResult(
+        source,
+        point,
+        cut.kt,
+        "structure",
+        result.limiting,
+        result.energy,
+        result.energy.note,
+        result.sensitivity,
+        method="zoa",
+        cut_text=cut_text,
+    )
+
+
 def why(
     model,
     *,
     speed_rpm: float | None = None,
-    cut: OrthogonalCut | None = None,
+    cut: OrthogonalCut | MillingCut | None = None,
     point: str | None = None,
     with_drive: bool = True,
     vibration: Vibration = "mode",
@@ -120,8 +153,9 @@ def why(
         drives and assembly.
     speed_rpm : float, optional
         Spindle speed, rpm (> 0): the limit on the lobe envelope there; default: b_lim,min.
-    cut : OrthogonalCut, optional
-        The cut (C0 in N/m², directions); default: the Machine's.  Required for the other models.
+    cut : OrthogonalCut or MillingCut, optional
+        The cut (C0 in N/m², directions; or a milling cut, whose ZOA limit is explained:
+        :mod:`chatterlab.why.milling`); default: the Machine's.  Required for the other models.
     point : str, optional
         Tool point of the cut's channels; default: the Machine's, else ``"tool"``.
     with_drive : bool
@@ -155,9 +189,7 @@ def why(
     if isinstance(model, Machine):
         system = model.system(with_drive=with_drive)
         structure = system if isinstance(system, Structure) else model.structure
-        if cut is None and isinstance(model.cut, MillingCut):
-            raise ModelError("model: why analyses a turning [cut]; a milling cut is not supported (yet)")
-        cut = cut if cut is not None else model.cut if isinstance(model.cut, OrthogonalCut) else None
+        cut = cut if cut is not None else model.cut
         point = point if point is not None else model.point
         assembly, source = model.assembly, model.source
         drives = [d.name for d in model.drives] if isinstance(system, StateSpace) else []
@@ -175,6 +207,8 @@ def why(
     if cut is None:
         raise ModelError("cut: the model has no cut; give cut=OrthogonalCut(...)")
     point = "tool" if point is None else point
+    if isinstance(cut, MillingCut):
+        return _milling(model, system, structure, assembly, source, cut, point, speed_rpm, with_drive, sensitivity)
     limiting, dec, rows = analyse(system, cut, point=point, speed_rpm=speed_rpm, structure=structure)
     energy, note = _energy(
         system, structure, dec, rows, limiting.index, 2 * np.pi * limiting.chatter_freq_hz, vibration, assembly

@@ -43,6 +43,11 @@ class WhyResult:
     sensitivity : object or None
         The exact sensitivities of b_lim (:mod:`chatterlab.why.sensitivity`), when computed: any
         object with ``to_dict()``, ``format(top)`` and ``plot(ax)``.
+    method : str or None
+        ``"zoa"`` for a milling cut (its ZOA limit, :mod:`chatterlab.why.milling`; ``c0`` holds K_t,
+        ``b_lim`` the axial depth a_lim, ``G_y`` stands for −μ); None for turning.
+    cut_text : str
+        How the model line names the cut (default: ``C0 = …``).
     """
 
     source: str
@@ -53,6 +58,8 @@ class WhyResult:
     energy: EnergySplit | None
     energy_note: str
     sensitivity: object | None = None
+    method: str | None = None
+    cut_text: str = ""
 
     def __repr__(self) -> str:
         lm = self.limiting
@@ -72,7 +79,7 @@ class WhyResult:
             "energy_by_group": None if self.energy is None else self.energy.grouped().to_dict(),
             "energy_note": self.energy_note,
             "sensitivity": None if sensitivity is None else sensitivity(),
-        }
+        } | ({} if self.method is None else {"method": self.method})
 
     def format(self, top: int = 5) -> str:
         """The table ``chatterlab why`` prints: the limit, the dominant modes, the top elements.
@@ -83,13 +90,17 @@ class WhyResult:
             Number of elements listed by strain energy and by dissipation.
         """
         lm = self.limiting
-        where = "b_lim,min" if lm.speed_rpm is None else f"b_lim at {lm.speed_rpm:g} rpm (lobe N = {lm.lobe})"
+        milling = self.method == "zoa"
+        limit, lobe = ("a_lim", "k") if milling else ("b_lim", "N")
+        where = f"{limit},min" if lm.speed_rpm is None else f"{limit} at {lm.speed_rpm:g} rpm (lobe {lobe} = {lm.lobe})"
+        value = f"Re μ = {-lm.gy.real:.4g} 1/m ({self.method})" if milling else f"Re G_y = {lm.gy.real:.4g} m/N"
         lines = [
-            f"model: {self.source} ({self.system}), tool point {self.point!r}, C0 = {self.c0:.4g} N/m²",
-            f"{where} = {1e3 * lm.b_lim_m:.3f} mm, chatter at {lm.chatter_freq_hz:.1f} Hz, "
-            f"Re G_y = {lm.gy.real:.4g} m/N",
+            f"model: {self.source} ({self.system}), tool point {self.point!r}, "
+            + (self.cut_text or f"C0 = {self.c0:.4g} N/m²"),
+            f"{where} = {1e3 * lm.b_lim_m:.3f} mm, chatter at {lm.chatter_freq_hz:.1f} Hz, {value}",
             "",
-            "dominant modes (share of Re G_y at the chatter frequency; the shares sum to 100 %):",
+            f"dominant modes (share of {'Re μ' if milling else 'Re G_y'} at the chatter frequency; "
+            "the shares sum to 100 %):",
             f"{'mode':>5}  {'f_n [Hz]':>10}  {'zeta [%]':>8}  {'share [%]':>9}",
         ]
         for k in lm.dominant:
@@ -102,8 +113,9 @@ class WhyResult:
         else:
             groups = self.energy.grouped()
             what = "the limiting mode" if groups.vibration == "mode" else "the forced chatter vibration"
+            along = "under the force along v" if milling else "along n"
             lines.append(
-                f"energy of {what} at {groups.freq_hz:.1f} Hz ({TOOL_AMPLITUDE_M * 1e6:g} µm at the tool along n), "
+                f"energy of {what} at {groups.freq_hz:.1f} Hz ({TOOL_AMPLITUDE_M * 1e6:g} µm at the tool {along}), "
                 f"{groups.note}:"
             )
             tables: tuple[tuple[Quantity, str], ...] = (
