@@ -227,3 +227,13 @@ def test_a_bare_state_space_is_refused_in_one_line():
     channels = ["tool.x", "tool.y"]
     with pytest.raises(ModelError, match="milling cut needs a structure or assembly, got StateSpace"):
         why(modal().to_state_space(inputs=channels, outputs=channels), cut=CUT)
+
+
+def test_sensitivities_of_a_milling_machine_are_those_of_why(modal_result):
+    from chatterlab.machine import Machine
+    from chatterlab.why import sensitivities
+
+    sens = sensitivities(Machine(modal(), CUT))
+    assert_allclose(sens.get("mode2.c").d_b_dp, modal_result.sensitivity.get("mode2.c").d_b_dp, rtol=1e-12)
+    with pytest.raises(ModelError, match="paths: model-data values are not parameters"):
+        sensitivities(Machine(modal(), CUT), paths=["structure.modes.0.k"])

@@ -25,9 +25,11 @@ the first-order change of a simple eigenvalue:
   ``dω = (Im(dμ/μ)/π)/(1/(2πnN) − Im(μ'/μ)/π)`` (n rev/s), ``μ' = −wᵀA0 G (jD − 2ωM) G v/(wᵀv)``.
 
 This explains the ZOA limit, not the exact time-periodic one (:func:`chatterlab.process.milling_stability`):
-ZOA averages the tooth-passing variation of the force, and misses the flip lobes; on the 3-tooth
-model of docs/milling.md the exact a_lim,min is 3.205 mm against ZOA's 6.649 mm at a_e/D = 0.5,
-9.602 against 18.153 mm at a_e/D = 0.05 (docs/why.md).  Structures (modal, matrices) and assemblies
+ZOA averages the tooth-passing variation of the force and misses the flip lobes.  On the 3-tooth
+model of docs/milling.md (spectral elements, 400 speeds, 5000–30000 rpm) the exact a_lim,min is
+within 2.2 % of ZOA's in slotting (2.103 against 2.149 mm), but about half of it at a_e/D = 0.75
+(2.259 against 4.817 mm) and 0.5 (3.205 against 6.649 mm): trust the ranking of the elements and
+parameters more than the value below full immersion.  Structures (modal, matrices) and assemblies,
 without coupled drives.
 """
 
@@ -308,6 +310,21 @@ def _sensitivities(context: ModelContext, tip: _Tip, omega, mu, v, w, speed_rpm,
         out.append(ParameterSensitivity(p.name, p.element, p.kind, p.unit, p.value, d_a, p.value * d_a / a, method))
     out.sort(key=lambda r: -abs(r.d_ln_b_d_ln_p))
     return Sensitivities(a, omega / (2 * math.pi), speed_rpm, lobe, tuple(out))
+
+
+def milling_sensitivities(machine: Machine, cut: MillingCut, *, speed_rpm, with_drive: bool, paths) -> Sensitivities:
+    """:func:`chatterlab.why.sensitivities` of a milling cut (refuses coupled drives and data paths)."""
+    if with_drive and machine.drives:
+        raise ModelError(
+            "with_drive: the ZOA limit of a milling cut is explained on the structure alone; give with_drive=False"
+        )
+    if paths:
+        raise ModelError(
+            f"paths: model-data values are not parameters of a milling cut's sensitivities, got {list(paths)}"
+        )
+    sens = milling_why(machine, cut, speed_rpm=speed_rpm).sensitivity
+    assert sens is not None
+    return sens
 
 
 @dataclass(frozen=True, eq=False)

@@ -35,7 +35,7 @@ from chatterlab.dynamics import Structure
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
-from chatterlab.process import OrthogonalCut
+from chatterlab.process import MillingCut, OrthogonalCut
 from chatterlab.why._parameters import ModelContext, Parameter
 from chatterlab.why._point import ChatterPoint, chatter_points
 
@@ -306,8 +306,9 @@ def sensitivities(
     machine : Machine, Assembly or Structure
         A model file's machine (:func:`chatterlab.io.load_model`), the built-in cross slide, or an
         assembly or structure with ``cut=`` (tool point ``"tool"``).
-    cut : OrthogonalCut, optional
-        The cut (default the machine's own), C0 in N/m².
+    cut : OrthogonalCut or MillingCut, optional
+        The cut (default the machine's own), C0 in N/m²; a milling cut gives ∂a_lim/∂p of its ZOA
+        limit (:mod:`chatterlab.why.milling`).
     speed_rpm : float, optional
         Sensitivities of the envelope at this spindle speed, rpm (default: of b_lim,min).
     with_drive : bool
@@ -333,12 +334,12 @@ def sensitivities(
     """
     machine = as_machine(machine, cut)
     chosen = machine.cut if cut is None else cut
+    if isinstance(chosen, MillingCut):  # its ZOA limit's (no drives, no model-data paths)
+        from chatterlab.why.milling import milling_sensitivities
+
+        return milling_sensitivities(machine, chosen, speed_rpm=speed_rpm, with_drive=with_drive, paths=paths)
     if not isinstance(chosen, OrthogonalCut):
-        raise ModelError(
-            "cut: the machine has no [cut]; give cut=OrthogonalCut(...)"
-            if chosen is None
-            else "cut: sensitivities are of a turning or grooving cut (OrthogonalCut); a milling cut is not supported"
-        )
+        raise ModelError("cut: the machine has no [cut]; give cut=OrthogonalCut(...) or MillingCut(...)")
     cut = chosen
     if not 0.0 <= float(switch_tolerance) < 1.0:
         raise ModelError(f"switch_tolerance: expected a relative gap in [0, 1), got {switch_tolerance!r}")
