@@ -237,3 +237,15 @@ def test_sensitivities_of_a_milling_machine_are_those_of_why(modal_result):
     assert_allclose(sens.get("mode2.c").d_b_dp, modal_result.sensitivity.get("mode2.c").d_b_dp, rtol=1e-12)
     with pytest.raises(ModelError, match="paths: model-data values are not parameters"):
         sensitivities(Machine(modal(), CUT), paths=["structure.modes.0.k"])
+
+
+def test_what_if_of_a_milling_model_exits_2_before_computing(tmp_path, capsys):
+    model = tmp_path / "cross_table.toml"
+    model.write_text(ASSEMBLY.format(**ASSEMBLY_VALUES), encoding="utf-8")
+    assert main(["why", "--model", str(model), "--what-if", "kx.k=3e7"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.strip().splitlines() == [
+        "chatterlab why: error: --what-if: re-evaluates a turning or grooving cut; for a milling cut read the "
+        "sensitivities (first order) or run chatterlab lobes on the changed model"
+    ]

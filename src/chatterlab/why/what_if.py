@@ -202,7 +202,8 @@ def what_if(
         raise ModelError(
             "cut: the machine has no [cut]; give cut=OrthogonalCut(...)"
             if given is None
-            else "cut: sensitivities are of a turning or grooving cut (OrthogonalCut); a milling cut is not supported"
+            else "changes: what-if re-evaluates a turning or grooving cut (OrthogonalCut); for a milling cut use the "
+            "sensitivities of why (first order) or chatterlab lobes on the changed model"
         )
     cut = given
     context = ModelContext(machine, cut, with_drive=with_drive)
