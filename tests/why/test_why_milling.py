@@ -249,3 +249,31 @@ def test_what_if_of_a_milling_model_exits_2_before_computing(tmp_path, capsys):
         "chatterlab why: error: --what-if: re-evaluates a turning or grooving cut; for a milling cut read the "
         "sensitivities (first order) or run chatterlab lobes on the changed model"
     ]
+
+
+# zoa_lobes' FRF of this model falls back to the direct solve, and says so
+@pytest.mark.filterwarnings("ignore:frf. the modal superposition is inaccurate:UserWarning")
+def test_a_screw_lead_is_rebuilt_and_matches_finite_differences():
+    """The feed axis of examples/screw_axis.toml (flexible holder, ball screw, dovetail), drives removed."""
+    from pathlib import Path
+
+    example = Path(__file__).parents[2] / "examples" / "screw_axis.toml"
+    milling = {"kind": "milling", "directions": ["w", "u"], "teeth": 2, "diameter": 0.02}
+    milling |= {"kt": 6e8, "kr": 2e8, "radial_depth": 0.01, "mode": "down"}
+
+    def machine(lead=None):
+        data = tomllib.loads(example.read_text(encoding="utf-8"))
+        del data["drives"]
+        data["cut"] = milling
+        if lead is not None:
+            data["structure"]["elements"][0]["lead"] = lead
+        return model_from_dict(data, base_dir=example.parent)
+
+    def limit(lead):
+        changed = machine(lead)
+        return zoa_min(changed.structure, changed.cut)
+
+    p = why(machine()).sensitivity.get("w_screw.thread.lead")
+    reference = central(limit, p.value)
+    assert p.method == "matrix difference"
+    assert_allclose(p.d_b_dp, reference, rtol=1e-4)
