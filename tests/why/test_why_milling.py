@@ -146,6 +146,10 @@ def test_the_modes_shares_of_re_mu_sum_to_it(modal_result, assembly_machine):
     # the 690 Hz y mode limits; the x mode above its resonance takes a negative share
     lm = modal_result.limiting
     assert lm.index == 1 and lm.shares[0] < 0
+    # its shape at the tool: along y only, in phase with the tool's motion under the force v
+    tool = lm.point_shapes["tool"][:, lm.index]
+    assert_allclose(abs(tool[0]), 0.0, atol=1e-12)
+    assert_allclose(np.angle(tool[1]), 0.0, atol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -64,7 +64,8 @@ class MillingLimitingMode(LimitingMode):
     """The ZOA limiting mode of a milling cut: a :class:`LimitingMode` in the turning form ``G_y = −μ``.
 
     ``b_lim_m`` is the axial depth a_lim = 1/(2 Re μ), m; ``gy`` is ``−μ`` (1/m) and ``contributions``
-    the ``−μ_r`` of the modes, so :attr:`shares` are each mode's share of Re μ (they sum to 1).
+    the ``−μ_r`` of the modes, so :attr:`shares` are each mode's share of Re μ (they sum to 1).  The
+    ``shapes`` are scaled to a unit tool motion along ``G v`` (its larger component real, positive).
 
     Attributes
     ----------
@@ -200,7 +201,9 @@ def _modal_terms(tip: _Tip, cut: MillingCut, point: str, omega: float, mu, v, w,
 
 def _limiting(tip, cut, point, omega, mu, v, w, speed_rpm, lobe) -> MillingLimitingMode:
     response = tip.g(omega) @ v
+    # the tool's motion under the force v, its larger component made real and positive (the phase reference)
     direction = response / np.linalg.norm(response)
+    direction = direction * np.exp(-1j * np.angle(direction[int(np.argmax(np.abs(direction)))]))
     lam, contributions, shapes, feed = _modal_terms(tip, cut, point, omega, mu, v, w, direction)
     structure = tip.structure
     point_shapes = {name: p.matrix @ shapes for name, p in structure.points.items()}

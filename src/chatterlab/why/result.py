@@ -196,9 +196,11 @@ class WhyResult:
             labels, values = list(lm.coordinates), lm.shapes[:, k]
         ax.bar(range(len(values)), np.abs(values), color=np.where(np.cos(np.angle(values)) >= 0, "C0", "C3"))
         ax.set_xticks(range(len(values)), labels, rotation=60, ha="right", fontsize=7)
-        ax.set_ylabel("|displacement| per unit tool motion along n", fontsize=8)
+        milling = self.method == "zoa"
+        ax.set_ylabel(f"|displacement| per unit tool motion along {'G v' if milling else 'n'}", fontsize=8)
         ax.set_title(
-            f"mode {lm.freq_hz[k]:.1f} Hz, ζ {100 * lm.zeta[k]:.2f} %, {100 * lm.shares[k]:.0f} % of Re G_y: "
+            f"mode {lm.freq_hz[k]:.1f} Hz, ζ {100 * lm.zeta[k]:.2f} %, {100 * lm.shares[k]:.0f} % of "
+            f"{'Re μ' if milling else 'Re G_y'}: "
             "at the points\n(blue: in phase with the tool, red: opposite)",
             fontsize=8,
         )
