@@ -312,7 +312,7 @@ def _sensitivities(context: ModelContext, tip: _Tip, omega, mu, v, w, speed_rpm,
         d_a = -a * d_re(d_mu) / mu.real
         out.append(ParameterSensitivity(p.name, p.element, p.kind, p.unit, p.value, d_a, p.value * d_a / a, method))
     out.sort(key=lambda r: -abs(r.d_ln_b_d_ln_p))
-    return Sensitivities(a, omega / (2 * math.pi), speed_rpm, lobe, tuple(out))
+    return Sensitivities(a, omega / (2 * math.pi), speed_rpm, lobe, tuple(out), limit="a_lim")
 
 
 def milling_sensitivities(machine: Machine, cut: MillingCut, *, speed_rpm, with_drive: bool, paths) -> Sensitivities:

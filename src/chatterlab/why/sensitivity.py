@@ -141,6 +141,9 @@ class Sensitivities:
         with its own limit and sensitivities; empty where the limiting mode is clear.
     switch_tolerance : float
         Relative gap in b_lim below which another point competes, dimensionless.
+    limit : str
+        How the text names the limit: ``"b_lim"`` (a width of cut), or ``"a_lim"`` (a milling cut's
+        ZOA axial depth, :mod:`chatterlab.why.milling`).
     """
 
     b_lim_m: float
@@ -150,6 +153,7 @@ class Sensitivities:
     parameters: tuple[ParameterSensitivity, ...]
     competing: tuple[Sensitivities, ...] = ()
     switch_tolerance: float = 0.02
+    limit: str = "b_lim"
 
     @property
     def switching(self) -> bool:
@@ -187,7 +191,8 @@ class Sensitivities:
             Rows of each ranking.
         """
         n = top
-        where = "b_lim,min" if self.speed_rpm is None else f"b_lim at {self.speed_rpm:g} rpm (lobe {self.lobe})"
+        limit = self.limit
+        where = f"{limit},min" if self.speed_rpm is None else f"{limit} at {self.speed_rpm:g} rpm (lobe {self.lobe})"
         lines = [f"sensitivities of {where} = {1e3 * self.b_lim_m:.4g} mm at {self.chatter_freq_hz:.5g} Hz:"]
         for c in self.competing:
             top3 = ", ".join(f"{p.name} {p.d_ln_b_d_ln_p:+.3f}" for p in c.parameters[:3])
@@ -237,7 +242,7 @@ class Sensitivities:
         ax.set_yticks(range(len(top)), [p.name for p in top], fontsize=8)
         ax.axvline(0.0, color="black", linewidth=0.8)
         ax.set_xlabel("∂ln b_lim / ∂ln p (+: more p, wider stable cut)")
-        where = "b_lim,min" if self.speed_rpm is None else f"b_lim at {self.speed_rpm:g} rpm"
+        where = f"{self.limit},min" if self.speed_rpm is None else f"{self.limit} at {self.speed_rpm:g} rpm"
         ax.set_title(f"{where} = {1e3 * self.b_lim_m:.3g} mm at {self.chatter_freq_hz:.4g} Hz", fontsize=9)
         return ax
 
