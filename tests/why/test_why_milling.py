@@ -265,9 +265,10 @@ def test_a_screw_lead_is_rebuilt_and_matches_finite_differences():
     milling = {"kind": "milling", "directions": ["w", "u"], "teeth": 2, "diameter": 0.02}
     milling |= {"kt": 6e8, "kr": 2e8, "radial_depth": 0.01, "mode": "down"}
 
-    def machine(lead=None):
+    def machine(lead=None, drives=False):
         data = tomllib.loads(example.read_text(encoding="utf-8"))
-        del data["drives"]
+        if not drives:
+            del data["drives"]
         data["cut"] = milling
         if lead is not None:
             data["structure"]["elements"][0]["lead"] = lead
@@ -281,3 +282,8 @@ def test_a_screw_lead_is_rebuilt_and_matches_finite_differences():
     reference = central(limit, p.value)
     assert p.method == "matrix difference"
     assert_allclose(p.d_b_dp, reference, rtol=1e-4)
+    # with its feed drive the model is refused unless the drive is removed, naming the flag in the CLI
+    with pytest.raises(ModelError, match="with_drive: why explains the ZOA limit .* without its feed drives"):
+        why(machine(drives=True))
+    sens = why(machine(drives=True), with_drive=False).sensitivity
+    assert_allclose(sens.get("w_screw.thread.lead").d_b_dp, p.d_b_dp, rtol=1e-12)

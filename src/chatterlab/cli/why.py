@@ -17,6 +17,7 @@ FLAGS = {
     "system": "--model",
     "model": "--model",
     "changes": "--what-if",
+    "with_drive": "--without-drive",
 }
 
 

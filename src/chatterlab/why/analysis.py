@@ -107,7 +107,7 @@ def _milling(model, system, structure, assembly, source, cut: MillingCut, point,
     if not isinstance(system, Structure) or structure is None:
         drives = isinstance(model, Machine) and with_drive and bool(model.drives)
         raise ModelError(
-            "with_drive: why explains the ZOA limit of a milling cut on the structure alone; give with_drive=False"
+            "with_drive: why explains the ZOA limit of a milling cut on the structure alone, without its feed drives"
             if drives
             else f"model: why of a milling cut needs a structure or assembly, got {type(model).__name__}"
         )

@@ -319,7 +319,7 @@ def milling_sensitivities(machine: Machine, cut: MillingCut, *, speed_rpm, with_
     """:func:`chatterlab.why.sensitivities` of a milling cut (refuses coupled drives and data paths)."""
     if with_drive and machine.drives:
         raise ModelError(
-            "with_drive: the ZOA limit of a milling cut is explained on the structure alone; give with_drive=False"
+            "with_drive: why explains the ZOA limit of a milling cut on the structure alone, without its feed drives"
         )
     if paths:
         raise ModelError(
