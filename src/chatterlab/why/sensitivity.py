@@ -35,7 +35,7 @@ from chatterlab.dynamics import Structure
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
-from chatterlab.process import OrthogonalCut
+from chatterlab.process import MillingCut, OrthogonalCut
 from chatterlab.why._parameters import ModelContext, Parameter
 from chatterlab.why._point import ChatterPoint, chatter_points
 
@@ -141,6 +141,9 @@ class Sensitivities:
         with its own limit and sensitivities; empty where the limiting mode is clear.
     switch_tolerance : float
         Relative gap in b_lim below which another point competes, dimensionless.
+    limit : str
+        How the text names the limit: ``"b_lim"`` (a width of cut), or ``"a_lim"`` (a milling cut's
+        ZOA axial depth, :mod:`chatterlab.why.milling`).
     """
 
     b_lim_m: float
@@ -150,6 +153,7 @@ class Sensitivities:
     parameters: tuple[ParameterSensitivity, ...]
     competing: tuple[Sensitivities, ...] = ()
     switch_tolerance: float = 0.02
+    limit: str = "b_lim"
 
     @property
     def switching(self) -> bool:
@@ -187,7 +191,8 @@ class Sensitivities:
             Rows of each ranking.
         """
         n = top
-        where = "b_lim,min" if self.speed_rpm is None else f"b_lim at {self.speed_rpm:g} rpm (lobe {self.lobe})"
+        limit = self.limit
+        where = f"{limit},min" if self.speed_rpm is None else f"{limit} at {self.speed_rpm:g} rpm (lobe {self.lobe})"
         lines = [f"sensitivities of {where} = {1e3 * self.b_lim_m:.4g} mm at {self.chatter_freq_hz:.5g} Hz:"]
         for c in self.competing:
             top3 = ", ".join(f"{p.name} {p.d_ln_b_d_ln_p:+.3f}" for p in c.parameters[:3])
@@ -237,7 +242,7 @@ class Sensitivities:
         ax.set_yticks(range(len(top)), [p.name for p in top], fontsize=8)
         ax.axvline(0.0, color="black", linewidth=0.8)
         ax.set_xlabel("∂ln b_lim / ∂ln p (+: more p, wider stable cut)")
-        where = "b_lim,min" if self.speed_rpm is None else f"b_lim at {self.speed_rpm:g} rpm"
+        where = f"{self.limit},min" if self.speed_rpm is None else f"{self.limit} at {self.speed_rpm:g} rpm"
         ax.set_title(f"{where} = {1e3 * self.b_lim_m:.3g} mm at {self.chatter_freq_hz:.4g} Hz", fontsize=9)
         return ax
 
@@ -306,8 +311,9 @@ def sensitivities(
     machine : Machine, Assembly or Structure
         A model file's machine (:func:`chatterlab.io.load_model`), the built-in cross slide, or an
         assembly or structure with ``cut=`` (tool point ``"tool"``).
-    cut : OrthogonalCut, optional
-        The cut (default the machine's own), C0 in N/m².
+    cut : OrthogonalCut or MillingCut, optional
+        The cut (default the machine's own), C0 in N/m²; a milling cut gives ∂a_lim/∂p of its ZOA
+        limit (:mod:`chatterlab.why.milling`).
     speed_rpm : float, optional
         Sensitivities of the envelope at this spindle speed, rpm (default: of b_lim,min).
     with_drive : bool
@@ -333,12 +339,12 @@ def sensitivities(
     """
     machine = as_machine(machine, cut)
     chosen = machine.cut if cut is None else cut
+    if isinstance(chosen, MillingCut):  # its ZOA limit's (no drives, no model-data paths)
+        from chatterlab.why.milling import milling_sensitivities
+
+        return milling_sensitivities(machine, chosen, speed_rpm=speed_rpm, with_drive=with_drive, paths=paths)
     if not isinstance(chosen, OrthogonalCut):
-        raise ModelError(
-            "cut: the machine has no [cut]; give cut=OrthogonalCut(...)"
-            if chosen is None
-            else "cut: sensitivities are of a turning or grooving cut (OrthogonalCut); a milling cut is not supported"
-        )
+        raise ModelError("cut: the machine has no [cut]; give cut=OrthogonalCut(...) or MillingCut(...)")
     cut = chosen
     if not 0.0 <= float(switch_tolerance) < 1.0:
         raise ModelError(f"switch_tolerance: expected a relative gap in [0, 1), got {switch_tolerance!r}")
