@@ -91,7 +91,9 @@ def get_path(data: Mapping, path: str) -> float:
 def set_path(data: Mapping, assignments: Mapping[str, object]) -> dict:
     """A deep copy of ``data`` with each ``path: value`` of ``assignments`` set (data untouched).
 
-    Every path must already exist in the data: a typo is an error, never a new key.
+    Every path must already exist in the data: a typo is an error, never a new key.  A whole
+    number written where the data holds an integer stays an integer (a study's values are
+    floats; a cutter's ``teeth = 4`` must read back as 4, not 4.0).
 
     Parameters
     ----------
@@ -106,6 +108,9 @@ def set_path(data: Mapping, assignments: Mapping[str, object]) -> dict:
         node = out
         for i, step in enumerate(steps[:-1]):
             node = _descend(node, step, steps[:i], path)
-        _descend(node, steps[-1], steps[:-1], path)
+        old = _descend(node, steps[-1], steps[:-1], path)
+        keep_int = isinstance(old, int) and not isinstance(old, bool)
+        if keep_int and isinstance(value, float) and value.is_integer():
+            value = int(value)
         node[steps[-1]] = value
     return out

@@ -57,6 +57,7 @@ _MILLING_KEYS = (
     "teeth",
     "diameter",
     "pitch_deg",
+    "pitch_variation_deg",
     "helix_deg",
     "runout",
     "kt",
@@ -180,6 +181,22 @@ def _cut(table: Table, tool: Point) -> OrthogonalCut:
     return OrthogonalCut(c0, normal_vector, force, directions, factor)
 
 
+def _alternating_pitch(table: Table, teeth: int, pitch) -> np.ndarray:
+    """``pitch_variation_deg = Δ``: the alternating pitch 360/N + Δ, 360/N − Δ, … (N even), deg.
+
+    One number, so a study can sweep the pitch while the angles keep closing the circle.
+    """
+    if pitch is not None:
+        raise ConfigError(f"{table.where}: give 'pitch_deg' or 'pitch_variation_deg', not both")
+    if teeth % 2:
+        raise table.fail("pitch_variation_deg", "an even number of teeth (alternating pitch)", f"{teeth} teeth")
+    uniform = 360.0 / teeth
+    delta = table.number("pitch_variation_deg", strict=False, unit="deg")
+    if not abs(delta) < uniform:
+        raise table.fail("pitch_variation_deg", f"an angle with |Δ| < 360/N = {uniform:.6g} deg", delta)
+    return uniform + delta * (1.0 - 2.0 * (np.arange(teeth) % 2))
+
+
 def _milling_cut(table: Table, tool_point: Point) -> MillingCut:
     """``[cut] kind = "milling"``: the cutter, the cutting-force coefficients and the engagement (SI)."""
     if "directions" in table:
@@ -203,6 +220,8 @@ def _milling_cut(table: Table, tool_point: Point) -> MillingCut:
     teeth = table.integer("teeth", minimum=1)
     diameter = table.number("diameter", minimum=0.0, unit="m")
     pitch = table.array("pitch_deg", (teeth,), default=None)
+    if "pitch_variation_deg" in table:
+        pitch = _alternating_pitch(table, teeth, pitch)
     runout = table.array("runout", (teeth,), default=None)
     tool = MillingTool(teeth, diameter, pitch, table.number("helix_deg", default=0.0), runout)
     if ("radial_depth" in table) == ("immersion" in table):

@@ -451,7 +451,8 @@ class Sweep:
 
 
 def _record(table: Mapping, model_cut_names: tuple[str, ...]) -> Record:
-    Table.at_location(table, "[record]", ("outputs", "speed_rpm", "n_modes", "with_drive", "cuts"), all_unknown=True)
+    keys = ("outputs", "speed_rpm", "n_modes", "with_drive", "cuts", "method", "harmonics")
+    Table.at_location(table, "[record]", keys, all_unknown=True)
     speed = table.get("speed_rpm")
     if speed is not None:
         speed = _spacing(speed, "[record].speed_rpm", geometric=False)
@@ -464,7 +465,15 @@ def _record(table: Mapping, model_cut_names: tuple[str, ...]) -> Record:
     if any(o in LOBE_OUTPUTS for o in outputs) and not cuts:
         raise ConfigError("[record].outputs: lobe outputs need a cut, and the model has none (add a [cut] table)")
     try:
-        return Record(tuple(outputs), speed, table.get("n_modes", 3), table.get("with_drive", True), tuple(cuts))
+        return Record(
+            tuple(outputs),
+            speed,
+            table.get("n_modes", 3),
+            table.get("with_drive", True),
+            tuple(cuts),
+            table.get("method", "spectral"),
+            table.get("harmonics", 2),
+        )
     except ModelError as exc:  # the speed grid, checked by chatterlab._validation
         raise ConfigError(f"[record]: {exc}") from None
 

@@ -17,7 +17,11 @@ name                shape        unit   meaning
 ``damping_ratio``   (n_modes,)   1      their damping ratios ζ (NaN-padded)
 ==================  ===========  =====  ===============================================
 
-The three lobe outputs are recorded for every cut of the model.  A model file has one cut
+The three lobe outputs are recorded for every cut of the model.  For a milling cut
+(``[cut] kind = "milling"``) they are those of ``Record.method``: the exact limit of
+``process.milling.milling_stability`` (``"spectral"``, the default, or ``"sdm"``; ``b_lim_min`` is
+then the smallest a_lim over ``speed_rpm`` and ``envelope`` a_lim at each speed), or the lobes of
+``zoa_lobes`` / ``multi_frequency_lobes`` (``"zoa"``, ``"multi-frequency"`` with ``harmonics``).  A model file has one cut
 (``[cut]``), whose columns carry the bare names; a built-in model with named cuts (the cross
 slide's ``grooving`` and ``turning``) gets one column per cut, ``"b_lim_min.grooving"``.
 """
@@ -26,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -42,6 +47,7 @@ OUTPUT_UNITS: dict[str, str] = {
     "damping_ratio": "1",
 }
 LOBE_OUTPUTS = ("b_lim_min", "chatter_freq_hz", "envelope")
+MILLING_METHODS = ("spectral", "sdm", "zoa", "multi-frequency")
 MODE_OUTPUTS = ("natural_freq_hz", "damping_ratio")
 FILE_MODEL = "file"  # builder name of a model file read by chatterlab.io
 SINGLE_CUT = "cut"  # the one cut of a model file
@@ -64,6 +70,10 @@ class Record:
         Evaluate the structure coupled to its feed drives (default True; ``model.system``).
     cuts : tuple of str
         Names of the model's cuts evaluated for the lobe outputs (``("cut",)`` for a model file).
+    method : {"spectral", "sdm", "zoa", "multi-frequency"}
+        Stability method of a milling cut (module docstring; default the exact ``"spectral"``).
+    harmonics : int
+        Tooth-passing harmonics each side of ``method = "multi-frequency"`` (default 2), count.
     """
 
     outputs: tuple[str, ...] = ("b_lim_min", "chatter_freq_hz")
@@ -71,6 +81,8 @@ class Record:
     n_modes: int = 3
     with_drive: bool = True
     cuts: tuple[str, ...] = (SINGLE_CUT,)
+    method: str = "spectral"
+    harmonics: int = 2
 
     def __post_init__(self) -> None:
         outputs = tuple(self.outputs)
@@ -89,6 +101,11 @@ class Record:
         cuts = tuple(str(c) for c in self.cuts)
         if any(o in LOBE_OUTPUTS for o in outputs) and not cuts:
             raise ConfigError("record.cuts: lobe outputs need at least one cut of the model")
+        if self.method not in MILLING_METHODS:
+            raise ConfigError(f"record.method: expected one of {list(MILLING_METHODS)}, got {self.method!r}")
+        if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, (int, np.integer)) or self.harmonics < 0:
+            raise ConfigError(f"record.harmonics: expected an integer >= 0, got {self.harmonics!r}")
+        object.__setattr__(self, "harmonics", int(self.harmonics))
         object.__setattr__(self, "outputs", outputs)
         object.__setattr__(self, "speed_rpm", speed)
         object.__setattr__(self, "n_modes", int(self.n_modes))
@@ -133,6 +150,8 @@ class Record:
             "n_modes": self.n_modes,
             "with_drive": self.with_drive,
             "cuts": list(self.cuts),
+            "method": self.method,
+            "harmonics": self.harmonics,
         }
 
 
@@ -185,6 +204,7 @@ def evaluate_model(
         Named in errors.
     """
     from chatterlab.dynamics import modes
+    from chatterlab.process import LobeDiagram
 
     model = build_model(data, builder=builder, source=source)
     system = model.system(with_drive=record.with_drive)
@@ -193,12 +213,10 @@ def evaluate_model(
     out: dict[str, np.ndarray] = {}
     diagrams = {}
     if any(name in LOBE_OUTPUTS for name, _ in columns.values()):
-        from chatterlab.process import lobes
-
         for cut in record.cuts:
             if cut not in cuts:
                 raise ModelError(f"{source}: the model has no cut {cut!r}; its cuts are {sorted(cuts)}")
-            diagrams[cut] = lobes(system, cuts[cut], speed_rpm=record.speed_rpm, point=model.point)
+            diagrams[cut] = _diagram(system, cuts[cut], record, model.point)
     found_modes = modes(system) if any(name in MODE_OUTPUTS for name, _ in columns.values()) else None
     for column, (name, column_cut) in columns.items():
         if name in MODE_OUTPUTS:
@@ -212,6 +230,24 @@ def evaluate_model(
             out[column] = np.asarray(diagram.b_lim_min_m, dtype=float)
         elif name == "chatter_freq_hz":
             out[column] = np.asarray(diagram.chatter_freq_hz_at_min, dtype=float)
-        else:
+        elif isinstance(diagram, LobeDiagram):
             out[column] = diagram.envelope_at(record.speed_rpm)
+        else:  # the exact milling limit, computed at the record's speeds
+            out[column] = np.asarray(diagram.b_lim_m, dtype=float)
     return out
+
+
+def _diagram(system, cut, record: Record, point: str | None):
+    """The lobes of one cut: ``process.lobes``, or the milling method of ``record.method``."""
+    from chatterlab.process import MillingCut, lobes
+
+    if not isinstance(cut, MillingCut):
+        return lobes(system, cut, speed_rpm=record.speed_rpm, point=point)
+    from chatterlab.process.milling import milling_stability, multi_frequency_lobes, zoa_lobes
+
+    if record.method == "zoa":
+        return zoa_lobes(system, cut, speed_rpm=record.speed_rpm, point=point)
+    if record.method == "multi-frequency":
+        return multi_frequency_lobes(system, cut, speed_rpm=record.speed_rpm, harmonics=record.harmonics, point=point)
+    exact: Literal["sdm", "spectral"] = "sdm" if record.method == "sdm" else "spectral"
+    return milling_stability(system, cut, record.speed_rpm, method=exact, point=point)
