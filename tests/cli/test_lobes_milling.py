@@ -185,3 +185,84 @@ def test_a_missing_channel_or_key_exits_2_naming_it(tmp_path, files, capsys):
     model.write_text(MODEL.replace("radial_depth = 0.01", "radial_depth = 0.01\nimmersion = 0.5"))
     assert main(["lobes", "--model", str(model), *SPEEDS]) == 2
     assert "give exactly one of 'radial_depth' (a_e, m) or 'immersion'" in capsys.readouterr().err
+
+
+# The 1-DOF milling benchmark of Insperger & Stépán (2004), as in examples/milling_exact.py.
+BENCHMARK_1DOF = """
+[structure]
+kind = "modal"
+directions = ["x", "y"]
+[[structure.modes]]
+freq_hz = 922.0
+zeta = 0.011
+m = 0.03993
+direction = [0.0, 1.0]
+[cut]
+kind = "milling"
+teeth = 2
+diameter = 0.02
+kt = 6.0e8
+kr = 2.0e8
+immersion = 0.05
+"""
+
+
+def test_plot_of_an_exact_method_marks_hopf_blue_and_flip_red_with_a_legend(tmp_path, monkeypatch, capsys):
+    import chatterlab.cli.lobes as lobes_cli
+
+    figures = []
+    real_writer = lobes_cli.figure_writer
+    monkeypatch.setattr(lobes_cli, "figure_writer", lambda figure: figures.append(figure) or real_writer(figure))
+    model = tmp_path / "mill.toml"
+    model.write_text(BENCHMARK_1DOF)  # flip lobes at low immersion (docs/milling.md)
+    out, data_file = tmp_path / "lobes.png", tmp_path / "lobes.json"
+    argv = ["lobes", "--model", str(model), "--method", "spectral", "--speed-rpm", "8000:24000", "--speed-points", "12"]
+    assert main([*argv, "--plot", str(out), "--json", str(data_file)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    data = json.loads(data_file.read_text())
+    kinds = np.array(data["bifurcation"])
+    assert {"hopf", "flip"} <= set(kinds)
+    mm = 1e3 * np.array(data["b_lim_envelope_m"])
+    (ax,) = figures[0].axes
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    for kind, color in (("hopf", "tab:blue"), ("flip", "tab:red")):
+        line = lines[f"{kind} lobes"]
+        assert line.get_color() == color
+        assert_allclose(line.get_ydata(), np.where(kinds == kind, mm, np.nan), rtol=1e-12)
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["hopf lobes", "flip lobes"]
+
+
+VARIABLE_PITCH = """
+[structure]
+kind = "modal"
+directions = ["x", "y"]
+[[structure.modes]]
+freq_hz = 900.0
+zeta = 0.02
+k = 1.2e7
+direction = [1.0, 0.0]
+[[structure.modes]]
+freq_hz = 1000.0
+zeta = 0.015
+k = 1.0e7
+direction = [0.0, 1.0]
+[cut]
+kind = "milling"
+teeth = 4
+diameter = 0.02
+kt = 6.0e8
+kr = 2.0e8
+immersion = 0.5
+pitch_variation_deg = 25.0
+"""
+
+
+def test_a_variable_pitch_model_counts_its_fold_limits_too(tmp_path, capsys):
+    model = tmp_path / "mill.toml"
+    model.write_text(VARIABLE_PITCH)  # examples/milling_variable_pitch.py at Δ = 25°: a fold at 18,000 rpm
+    argv = ["lobes", "--model", str(model), "--speed-rpm", "17900:18100", "--speed-points", "3", "--json"]
+    assert main([*argv, str(tmp_path / "out.json")]) == 0
+    kinds = json.loads((tmp_path / "out.json").read_text())["bifurcation"]
+    counts = ", ".join(f"{kind} at {kinds.count(kind)}" for kind in ("hopf", "flip", "fold"))
+    assert "fold" in kinds
+    assert f"at 3 speeds ({counts})" in capsys.readouterr().out

@@ -195,9 +195,12 @@ def _run_milling(args, milling, lo: float, hi: float) -> int:
         )
         kinds = np.array(result.bifurcation)
         finite = result.b_lim_m[np.isfinite(result.b_lim_m)]
+        # a variable pitch's period is the revolution: a multiplier at +1 (fold) is possible there
+        counts = [f"{kind} at {np.sum(kinds == kind)}" for kind in ("hopf", "flip", "fold")]
+        shown = counts if np.any(kinds == "fold") else counts[:2]
         print(
             f"limit over {lo:g}–{hi:g} rpm: {np.min(finite) * 1e3:.3f} … {np.max(finite) * 1e3:.3f} mm at "
-            f"{result.speed_rpm.size} speeds (hopf at {np.sum(kinds == 'hopf')}, flip at {np.sum(kinds == 'flip')})"
+            f"{result.speed_rpm.size} speeds ({', '.join(shown)})"
         )
         _write_exact(args, result)
         return 0
