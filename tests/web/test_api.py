@@ -315,3 +315,70 @@ def test_the_visible_lobes_are_samples_of_the_library_lobes_below_the_plot_top(t
         assert_allclose(np.sort(full[lobe.N].b_lim_m[samples]), np.sort(lobe.b_lim_m), rtol=0, atol=0)
         assert np.min(lobe.b_lim_m) == np.min(full[lobe.N].b_lim_m)  # its minimum is drawn exactly
         assert np.sum(lobe.b_lim_m > top) <= 2 * np.sum(np.diff(lobe.b_lim_m > top) != 0) + 2
+
+
+MILLING_FORM = {
+    "operation": "milling",
+    "--kt": "600N/mm^2",
+    "--kr": "200MPa",
+    "--teeth": "3",
+    "--diameter": "20mm",
+    "--radial-depth": "10",
+    "--mode": "",
+    "--speed-rpm": "5000:30000",
+    "--speed-points": "400",
+}
+
+
+@pytest.fixture(scope="module")
+def milling_tool_tip(tmp_path_factory):
+    """A 2×2 tool tip (modes at 500 Hz along x+0.3y and 650 Hz along y) as a UFF file, and its receptance."""
+    from chatterlab.dynamics import FRF, Structure, frf
+    from chatterlab.io import read_frf, write_frf
+
+    structure = Structure.from_modal(
+        [500.0, 650.0], [0.02, 0.03], k=[1e7, 1.5e7], mode_directions=[[1.0, 0.3], [0.0, 1.0]], directions=("x", "y")
+    )
+    channels = ["tool.x", "tool.y"]
+    path = tmp_path_factory.mktemp("mill") / "tip.uff"
+    write_frf(path, frf(structure, np.arange(1.0, 1500.1, 0.25), outputs=channels, inputs=channels))
+    read = read_frf(path)  # the file's 6 digits, as the page reads them
+    order = [read.outputs.index(c) for c in ("1.+X", "1.+Y")] if "1.+X" in read.outputs else [0, 1]
+    g = read.values[np.ix_(order, order)]
+    return path, FRF(read.freq_hz, g, "receptance", ("x", "y"), ("x", "y"))
+
+
+def test_milling_on_a_measured_2x2_tool_tip_gives_the_zoa_lobes(other_client, milling_tool_tip):
+    from chatterlab.process.milling import MillingCut, MillingTool, zoa_lobes
+
+    path, tip = milling_tool_tip
+    assert other_client.post(f"/api/frf?name={path.name}", content=path.read_bytes()).status_code == 200
+    response = other_client.post("/api/frf/lobes", json=MILLING_FORM)
+    assert response.status_code == 200, response.text
+    env = response.json()["envelope"]
+    cut = MillingCut(MillingTool(3, 0.02), kt=6e8, kr=2e8, radial_depth=0.01, mode="down")
+    expected = zoa_lobes(tip, cut, speed_rpm=(5000.0, 30000.0), n_speeds=400, point=None)
+    assert_allclose(env["speed_rpm"], expected.speed_rpm, rtol=1e-12)
+    assert_allclose(env["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-12)
+    # an operating point just below / above the envelope at 12,000 rpm
+    limit_mm = 1e3 * float(expected.envelope_at(12000.0))
+    for factor, stable in ((0.95, True), (1.05, False)):
+        fields = {"source": "frf", "--speed": "12000", "--width": f"{factor * limit_mm:.9g}"}
+        verdict = other_client.post("/api/check", json=fields).json()
+        assert verdict["stable"] is stable
+        assert_allclose(verdict["b_lim_mm"], limit_mm, rtol=1e-12)
+
+
+def test_milling_on_a_single_frf_or_without_a_coefficient_says_which_field(other_client, milling_tool_tip):
+    path, _ = milling_tool_tip
+    assert other_client.post(f"/api/frf?name={path.name}", content=path.read_bytes()).status_code == 200
+    response = other_client.post("/api/frf/lobes", json={**MILLING_FORM, "--kt": ""})
+    assert response.status_code == 400
+    assert response.json()["field"] == "--kt"
+    assert response.json()["error"] == "--kt: required for a milling cut with --frf (also needed: --kt)"
+    bad = other_client.post("/api/frf/lobes", json={**MILLING_FORM, "--radial-depth": "30mm"})
+    assert bad.json()["error"] == "--radial-depth: a_e = 0.03 m is larger than the tool diameter D = 0.02 m"
+    assert other_client.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes()).status_code == 200
+    single = other_client.post("/api/frf/lobes", json=MILLING_FORM)
+    assert single.status_code == 400 and single.json()["field"] == "file"
+    assert "milling needs the 2×2 tool tip" in single.json()["error"]

@@ -27,29 +27,6 @@ def read_measured_frf(path: str, *, convention: Convention | None):
     return loaded.frf
 
 
-def _channel(frf, text: str, flag: str, source: str) -> str:
-    """The FRF channel ``text`` names: its exact name, its 1-based position, or its direction part.
-
-    ``--normal 1.+X``, ``--normal 1`` (the first channel of the file) and ``--normal X`` (the one
-    channel ``….+X`` or ``….x``) name the same channel of a UFF file with responses 1.+X, 1.+Y.
-    """
-    from chatterlab.errors import ConfigError
-
-    channels = [name for name in frf.outputs if name in frf.inputs]
-    if text in channels:
-        return text
-    if text.isdigit() and 1 <= int(text) <= len(channels):
-        return channels[int(text) - 1]
-    wanted = text.lower().lstrip("+")
-    matches = [c for c in channels if c.rpartition(".")[2].lower().lstrip("+") == wanted]
-    if len(matches) == 1:
-        return matches[0]
-    raise ConfigError(
-        f"{flag}: {text!r} is not {'a unique' if matches else 'a'} driving-point channel of {source}; "
-        f"expected one of {channels} or its position 1…{len(channels)}"
-    )
-
-
 def cut_for_measured_frf(
     frf,
     *,
@@ -70,6 +47,7 @@ def cut_for_measured_frf(
       ``G_y = factor · G_nn``.
     """
     from chatterlab.errors import ConfigError
+    from chatterlab.io import driving_point_channel
     from chatterlab.process import OrthogonalCut
 
     if beta_deg is not None and not 0.0 < beta_deg < 180.0:
@@ -82,7 +60,7 @@ def cut_for_measured_frf(
                 "normal and tangent directions (a UFF file)"
             )
         if normal is not None:
-            _channel(frf, normal, "--normal", source)
+            driving_point_channel(frf, normal, "--normal", source)
         along_normal = 1.0 if factor is None else factor
         if beta_deg is not None:
             along_normal = float(np.sin(np.radians(beta_deg)))
@@ -94,7 +72,7 @@ def cut_for_measured_frf(
             "(the chip-thickness direction) and, for the cross terms, --beta DEG and --tangent CHANNEL (the "
             "cutting-speed direction)"
         )
-    n = _channel(frf, normal, "--normal", source)
+    n = driving_point_channel(frf, normal, "--normal", source)
     if beta_deg is None:
         if tangent is not None:
             raise ConfigError("--tangent: goes with --beta (the force angle from the tangent)")
@@ -107,7 +85,7 @@ def cut_for_measured_frf(
             )
         t = others[0]
     else:
-        t = _channel(frf, tangent, "--tangent", source)
+        t = driving_point_channel(frf, tangent, "--tangent", source)
     if t == n:
         raise ConfigError(f"--tangent: {t!r} is the --normal channel; the tangent is the cutting-speed direction")
     return OrthogonalCut.from_beta(c0, beta_deg, normal=n, tangent=t, directions=(n, t))

@@ -10,14 +10,13 @@ none: zero, said in one line).
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import replace
 from typing import Literal
 
 import numpy as np
 
 from chatterlab import units
-from chatterlab.cli._measured import _channel, read_measured_frf
+from chatterlab.cli._measured import read_measured_frf
 from chatterlab.errors import ConfigError
 
 __all__ = [
@@ -49,8 +48,8 @@ FLAGS = {
     "harmonics": "--harmonics",
 }
 
+_CHANNEL_FLAGS = {"xy": "--frf-xy", "yx": "--frf-yx", "yy": "--frf-yy"}  # = chatterlab.io.tool_tip.CHANNEL_FLAGS
 _MILLING_DESTS = ("kt", "kr", "teeth", "diameter", "radial_depth", "mode", "pitch_deg", "helix_deg")
-_CHANNEL_FLAGS = {"xy": "--frf-xy", "yx": "--frf-yx", "yy": "--frf-yy"}
 
 
 def _pitch(text: str) -> tuple[float, ...]:
@@ -116,65 +115,34 @@ def milling_flags_given(args) -> bool:
     )
 
 
-def _one_response(frf, path: str, flag: str):
-    if frf.values.shape[:2] != (1, 1):
-        raise ConfigError(f"{flag}: {path} holds {frf.values.shape[0]}×{frf.values.shape[1]} responses; expected one")
-    return frf.values[0, 0]
-
-
 def measured_tool_tip(args):
-    """The 2×2 receptance of ``--frf`` (and ``--frf-yy`` …) with channels ("x", "y")."""
-    from chatterlab.dynamics import FRF
+    """The 2×2 receptance of ``--frf`` (and ``--frf-yy`` …) with channels ("x", "y") (:func:`chatterlab.io.tool_tip_frf`)."""
+    from chatterlab.io import tool_tip_frf
 
-    given = {c: getattr(args, flag.lstrip("-").replace("-", "_")) for c, flag in _CHANNEL_FLAGS.items()}
     first = read_measured_frf(args.frf, convention=args.convention)
-    if not any(given.values()):
-        if first.values.shape[:2] == (1, 1):
-            raise ConfigError(
-                f"--frf-yy: missing channel: {args.frf} holds one response (taken as xx); give the yy FRF with "
-                "--frf-yy FILE (and the cross terms with --frf-xy/--frf-yx), or one UFF file with all four"
-            )
-        x, y = (_channel(first, d, "--frf", args.frf) for d in ("x", "y"))
-        two = first.select(outputs=[x, y], inputs=[x, y])
-        return FRF(two.freq_hz, two.values, "receptance", ("x", "y"), ("x", "y"))
-    if given["yy"] is None:
-        raise ConfigError("--frf-yy: missing channel: the yy FRF of the tool tip is required with --frf-xy/--frf-yx")
-    values = {"xx": _one_response(first, args.frf, "--frf")}
-    for channel, path in given.items():
-        if path is None:
-            continue
-        frf = read_measured_frf(path, convention=args.convention)
-        if frf.freq_hz.shape != first.freq_hz.shape or not np.allclose(frf.freq_hz, first.freq_hz, rtol=1e-9, atol=0):
-            raise ConfigError(f"{_CHANNEL_FLAGS[channel]}: {path} has another frequency grid than --frf {args.frf}")
-        values[channel] = _one_response(frf, path, _CHANNEL_FLAGS[channel])
-    if "xy" not in values and "yx" not in values:
-        warnings.warn("no cross FRF given (--frf-xy/--frf-yx): taking G_xy = G_yx = 0", stacklevel=2)
-        values["xy"] = values["yx"] = np.zeros_like(values["xx"])
-    elif "xy" not in values or "yx" not in values:
-        have, missing = ("xy", "yx") if "xy" in values else ("yx", "xy")
-        warnings.warn(f"--frf-{missing} not given: taking G_{missing} = G_{have} (reciprocity)", stacklevel=2)
-        values[missing] = values[have]
-    g = np.array([[values["xx"], values["xy"]], [values["yx"], values["yy"]]])
-    return FRF(first.freq_hz, g, "receptance", ("x", "y"), ("x", "y"))
+    channels = {}
+    for channel, flag in _CHANNEL_FLAGS.items():
+        path = getattr(args, flag.lstrip("-").replace("-", "_"))
+        if path is not None:
+            channels[channel] = (read_measured_frf(path, convention=args.convention), path)
+    return tool_tip_frf(first, args.frf, channels)
 
 
 def milling_cut(args, base=None):
     """The :class:`~chatterlab.process.MillingCut` of the flags, over ``base`` (a model's cut) if given."""
-    from chatterlab.process import MillingCut, MillingTool
+    from chatterlab.io import milling_cut_from_values
 
     if base is None:
-        missing = [
-            FLAGS.get(d, "--" + d)
-            for d in ("kt", "kr", "teeth", "diameter", "radial_depth")
-            if getattr(args, d) is None
-        ]
-        if missing:
-            raise ConfigError(
-                f"{missing[0]}: required for a milling cut with --frf (also needed: {', '.join(missing)})"
-            )
-        tool = MillingTool(args.teeth, args.diameter * 1e-3, args.pitch_deg, args.helix_deg or 0.0)
-        mode = args.mode or ("slot" if abs(args.radial_depth - args.diameter) <= 1e-9 * args.diameter else "down")
-        return MillingCut(tool, kt=args.kt, kr=args.kr, radial_depth=args.radial_depth * 1e-3, mode=mode)
+        return milling_cut_from_values(
+            kt=args.kt,
+            kr=args.kr,
+            teeth=args.teeth,
+            diameter_m=None if args.diameter is None else args.diameter * 1e-3,
+            radial_depth_m=None if args.radial_depth is None else args.radial_depth * 1e-3,
+            mode=args.mode,
+            pitch_deg=args.pitch_deg,
+            helix_deg=args.helix_deg,
+        )
     tool = base.tool
     changes = {"teeth": args.teeth, "diameter": None if args.diameter is None else args.diameter * 1e-3}
     changes.update(pitch_deg=args.pitch_deg, helix_deg=args.helix_deg)

@@ -125,23 +125,73 @@ def _orthogonal_cut(frf, fields: Mapping):
     return OrthogonalCut.from_beta(c0, beta, normal=normal, tangent=tangent, directions=(normal, tangent))
 
 
-#: The cuts the FRF page offers, by name: (FRF, fields) → cut.  Milling adds its entry here.
-OPERATIONS = {"turning": _orthogonal_cut}
+def _turning(frf, fields: Mapping, name: str):
+    return frf, _orthogonal_cut(frf, fields)
+
+
+def _milling(frf, fields: Mapping, name: str):
+    """A milling cut (``--kt``, ``--kr``, ``--teeth``, ``--diameter``, ``--radial-depth``, ``--mode``) on the
+    uploaded 2×2 tool tip (UFF records with directions X and Y), as ``chatterlab lobes --frf`` builds them."""
+    from chatterlab.io import milling_cut_from_values, tool_tip_frf
+
+    diameter = inputs.quantity(fields, "--diameter", units.TOOL_SIZE, "mm")
+    radial_depth = inputs.quantity(fields, "--radial-depth", units.TOOL_SIZE, "mm")
+    mode = str(fields.get("--mode") or "").strip() or None
+    if mode not in (None, "down", "up", "slot"):
+        raise ConfigError(f"--mode: expected one of ['down', 'up', 'slot'], got {mode!r}")
+    cut = milling_cut_from_values(
+        kt=inputs.quantity(fields, "--kt", units.CUTTING_COEFFICIENT, "N/m^2"),
+        kr=inputs.quantity(fields, "--kr", units.CUTTING_COEFFICIENT, "N/m^2"),
+        teeth=inputs.integer(fields, "--teeth", minimum=1, maximum=1000, default=None),
+        diameter_m=None if diameter is None else diameter * 1e-3,
+        radial_depth_m=None if radial_depth is None else radial_depth * 1e-3,
+        mode=mode,
+    )
+    if frf.values.shape[:2] == (1, 1):  # the page takes the tool tip in one file (no per-channel uploads)
+        raise ConfigError(
+            f"file: {name} holds one response; milling needs the 2×2 tool tip (xx, xy, yx, yy) in one UFF file "
+            "with directions X and Y"
+        )
+    return tool_tip_frf(frf, name), cut
+
+
+#: The cuts the FRF page offers, by name: (FRF, fields, file name) → (the FRF the lobes use, cut).
+OPERATIONS = {"turning": _turning, "milling": _milling}
+MILLING_METHODS = ("zoa", "multi-frequency")
 
 
 def _lobes(source, cut, fields: Mapping, *, point: str | None, default_points: int):
-    from chatterlab.process import lobes
+    from chatterlab.process import MillingCut, lobes
 
     lo, hi = inputs.speed_range(fields)
     n_speeds = inputs.integer(fields, "--speed-points", minimum=2, maximum=MAX_SPEED_POINTS, default=default_points)
     n_lobes = inputs.integer(fields, "--lobes", minimum=0, maximum=1000, default=None)
-    diagram = lobes(source, cut, speed_rpm=(lo, hi), n_speeds=n_speeds, n_lobes=n_lobes, point=point)
+    if isinstance(cut, MillingCut):
+        diagram = _milling_lobes(source, cut, fields, speed_rpm=(lo, hi), n_speeds=n_speeds, n_lobes=n_lobes)
+    else:
+        diagram = lobes(source, cut, speed_rpm=(lo, hi), n_speeds=n_speeds, n_lobes=n_lobes, point=point)
     if not diagram.lobes:
         upto = "" if n_lobes is None else f" N <= {n_lobes}"
         raise ConfigError(
             f"--speed-rpm/--lobes: no lobe{upto} lies in {lo:g}–{hi:g} rpm; raise --lobes or widen --speed-rpm"
         )
     return diagram, (lo, hi)
+
+
+def _milling_lobes(source, cut, fields: Mapping, *, speed_rpm, n_speeds: int | None, n_lobes: int | None):
+    """ZOA lobes by default (``--method zoa``), or multi-frequency ones with ``--harmonics`` (default 2)."""
+    from chatterlab.process.milling import multi_frequency_lobes, zoa_lobes
+
+    method = str(fields.get("--method") or "zoa")
+    if method not in MILLING_METHODS:
+        raise ConfigError(f"--method: expected one of {list(MILLING_METHODS)} for a measured FRF, got {method!r}")
+    if method == "zoa":
+        return zoa_lobes(source, cut, speed_rpm=speed_rpm, n_speeds=n_speeds, n_lobes=n_lobes, point=None)
+    harmonics = inputs.integer(fields, "--harmonics", minimum=0, maximum=20, default=2)
+    assert harmonics is not None  # an empty field is the default
+    return multi_frequency_lobes(
+        source, cut, harmonics=harmonics, speed_rpm=speed_rpm, n_speeds=n_speeds, n_lobes=n_lobes, point=None
+    )
 
 
 def _frf(session: Session):
@@ -152,14 +202,21 @@ def _frf(session: Session):
 
 
 def frf_lobes(session: Session, body: bytes, fields: Mapping) -> dict:
-    """The form (``--c0``, ``--beta``/``--factor``, ``--speed-rpm``, …) → the lobes of the uploaded FRF."""
+    """The form (``operation``; ``--c0``, ``--beta``/``--factor`` or the milling fields; ``--speed-rpm``, …) →
+    the lobes of the uploaded FRF."""
     frf = _frf(session)
     operation = str(fields.get("operation") or "turning")
     if operation not in OPERATIONS:
         raise ConfigError(f"operation: expected one of {sorted(OPERATIONS)}, got {operation!r}")
-    cut = OPERATIONS[operation](frf, fields)
-    diagram, speed = _lobes(frf, cut, fields, point=None, default_points=2000)
-    session.state["frf_lobes"] = {"source": frf, "cut": cut, "diagram": diagram, "point": None, "inputs": dict(fields)}
+    source, cut = OPERATIONS[operation](frf, fields, session.state.get("frf_name", "the FRF file"))
+    diagram, speed = _lobes(source, cut, fields, point=None, default_points=2000)
+    session.state["frf_lobes"] = {
+        "source": source,
+        "cut": cut,
+        "diagram": diagram,
+        "point": None,
+        "inputs": dict(fields),
+    }
     return lobes_payload(diagram, speed)
 
 
@@ -355,7 +412,7 @@ def export(session: Session, what: str, fmt: str) -> tuple[str, bytes, str]:
             from chatterlab.io import model_to_toml
 
             lobes = state.get("frf_lobes")
-            c0 = lobes["cut"].c0 if lobes is not None else None
+            c0 = getattr(lobes["cut"], "c0", None) if lobes is not None else None  # a milling cut has no C0
             return "modal-fit.toml", model_to_toml(fit.to_model_data(c0=c0)).encode(), "application/toml"
     if what == "model" and fmt == "toml" and "model" in state:
         from chatterlab.io import model_to_toml

@@ -27,6 +27,12 @@ FIELDS = {
     "n_speeds": "--speed-points",
     "freq_range_hz": "--band",
     "n_modes": "--modes",
+    "kt": "--kt",
+    "kr": "--kr",
+    "teeth": "--teeth",
+    "diameter": "--diameter",
+    "radial_depth": "--radial-depth",
+    "harmonics": "--harmonics",
 }
 
 

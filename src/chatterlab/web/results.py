@@ -203,8 +203,8 @@ def operating_point(source, cut, diagram, *, speed_rpm: float, width_m: float, p
     ----------
     source : FRF, Structure or StateSpace
         What the lobes were computed from.
-    cut : chatterlab.process.OrthogonalCut
-        The cut.
+    cut : chatterlab.process.OrthogonalCut or chatterlab.process.MillingCut
+        The cut (a milling cut on a measured tool tip: stable below the envelope).
     diagram : chatterlab.process.LobeDiagram
         Its lobes.
     speed_rpm : float
@@ -215,13 +215,16 @@ def operating_point(source, cut, diagram, *, speed_rpm: float, width_m: float, p
         Tool point of a model (None for a measured FRF).
     """
     from chatterlab.errors import ConfigError
-    from chatterlab.process import is_stable
+    from chatterlab.process import MillingCut, is_stable
 
     lo, hi = float(diagram.speed_rpm[0]), float(diagram.speed_rpm[-1])
     if not lo <= speed_rpm <= hi:
         raise ConfigError(f"--speed: {speed_rpm:g} rpm is outside the lobes' range {lo:g}–{hi:g} rpm")
-    stable = bool(is_stable(source, cut, speed_rpm=speed_rpm, width_m=width_m, point=point))
     limit = float(diagram.envelope_at(speed_rpm))
+    if isinstance(cut, MillingCut):  # measured tool tip: the lobes' envelope is the verdict, as for a measured FRF
+        stable = bool(width_m < limit)
+    else:
+        stable = bool(is_stable(source, cut, speed_rpm=speed_rpm, width_m=width_m, point=point))
     margin_mm = 1e3 * (limit - width_m)
     words = "stable" if stable else "chatter"
     if math.isfinite(limit):

@@ -203,13 +203,21 @@ function drawFrf(payload) {
   }, PLOT_CONFIG);
 }
 
+// The cut's fields of the operation chosen; the turning channels only for an n×n FRF.
+function showOperation(page) {
+  const milling = $(page, 'select[name="operation"]').value === "milling";
+  $(page, ".milling-fields").hidden = !milling;
+  $(page, ".turning-fields").hidden = milling;
+  $(page, ".channels").hidden = milling || page.dataset.pointFrf !== "nxn";
+}
+
 async function uploadFrf(page, file) {
   clearMessages(page);
   try {
     const payload = await api(page, `/api/frf?name=${encodeURIComponent(file.name)}`, file, true);
     $(page, "#frf-info").textContent = `${payload.file}: ${payload.shape.join("×")} ${payload.form}, ${payload.freq_hz.length} frequencies`;
-    const channels = $(page, ".channels");
-    channels.hidden = payload.shape[0] === 1 && payload.shape[1] === 1;
+    page.dataset.pointFrf = payload.shape[0] === 1 && payload.shape[1] === 1 ? "1x1" : "nxn";
+    showOperation(page);
     for (const name of ["--normal", "--tangent"]) {
       const select = $(page, `select[name="${name}"]`);
       select.innerHTML = payload.channels.map((c) => `<option>${c}</option>`).join("");
@@ -381,6 +389,8 @@ function wire() {
     window.dispatchEvent(new Event("resize"));  // Plotly sizes a plot drawn while hidden
   }));
   wireDrop($(document, "#frf-drop"), $(document, "#frf-file"), uploadFrf);
+  const frfPage = $(document, "#frf-page");
+  $(frfPage, 'select[name="operation"]').addEventListener("change", () => showOperation(frfPage));
   wireDrop($(document, "#study-drop"), $(document, "#study-file"), uploadStudy);
   const modelPage = $(document, "#model-page");
   wireDrop($(document, "#model-drop"), $(document, "#model-file"), (page, file) =>
