@@ -21,3 +21,21 @@ def frf_10k(tmp_path_factory):
     path = tmp_path_factory.mktemp("frf") / "two_mode_10k.csv"
     write_frf(path, g)
     return path
+
+
+@pytest.fixture(scope="session")
+def milling_tool_tip(tmp_path_factory):
+    """A 2×2 tool tip (modes at 500 Hz along x+0.3y and 650 Hz along y) as a UFF file, and its receptance."""
+    from chatterlab.dynamics import FRF, Structure, frf
+    from chatterlab.io import read_frf, write_frf
+
+    structure = Structure.from_modal(
+        [500.0, 650.0], [0.02, 0.03], k=[1e7, 1.5e7], mode_directions=[[1.0, 0.3], [0.0, 1.0]], directions=("x", "y")
+    )
+    channels = ["tool.x", "tool.y"]
+    path = tmp_path_factory.mktemp("mill") / "tip.uff"
+    write_frf(path, frf(structure, np.arange(1.0, 1500.1, 0.25), outputs=channels, inputs=channels))
+    read = read_frf(path)  # the file's 6 digits, as the page reads them
+    order = [read.outputs.index(c) for c in ("1.+X", "1.+Y")] if "1.+X" in read.outputs else [0, 1]
+    g = read.values[np.ix_(order, order)]
+    return path, FRF(read.freq_hz, g, "receptance", ("x", "y"), ("x", "y"))

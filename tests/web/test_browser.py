@@ -296,6 +296,27 @@ def test_the_study_viewer_draws_the_stores_tornado(page, tmp_path):
     assert page.inner_text("#study-info").endswith("2 of 2 points finished, 0 failed")
 
 
+def test_milling_on_a_measured_tool_tip_in_the_browser(page, milling_tool_tip):
+    from chatterlab.process.milling import MillingCut, MillingTool, zoa_lobes
+
+    path, tip = milling_tool_tip
+    page.click("button.tab[data-page='frf-page']")
+    page.select_option("#frf-page select[name='operation']", "milling")
+    assert page.is_visible("#frf-page [name='--kt']") and not page.is_visible("#frf-page [name='--c0']")
+    page.fill("#frf-page [name='--speed-rpm']", "5000:30000")
+    page.fill("#frf-page [name='--speed-points']", "400")
+    page.set_input_files("#frf-file", str(path))
+    _wait_drawn(page, "frf", path.name)
+    shown = page.evaluate("window.chatterlab.lobes.frf.envelope")
+    cut = MillingCut(MillingTool(3, 0.02), kt=6e8, kr=2e8, radial_depth=0.01, mode="down")  # the page's defaults
+    expected = zoa_lobes(tip, cut, speed_rpm=(5000.0, 30000.0), n_speeds=400, point=None)
+    assert_allclose(shown["speed_rpm"], expected.speed_rpm, rtol=1e-12)
+    assert_allclose(shown["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-12)
+    page.screenshot(path=str(ARTIFACTS / "web_frf_milling.png"))
+    page.select_option("#frf-page select[name='operation']", "turning")
+    assert page.is_visible("#frf-page [name='--c0']")
+
+
 def test_ctrl_c_stops_the_server_cleanly(server):
     _, process = server
     process.send_signal(signal.SIGINT)
