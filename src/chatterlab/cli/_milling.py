@@ -13,8 +13,6 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Literal
 
-import numpy as np
-
 from chatterlab import units
 from chatterlab.cli._measured import read_measured_frf
 from chatterlab.errors import ConfigError
@@ -178,6 +176,8 @@ def method_for(args, source) -> str:
 
 def run_exact(args, method: str, source, cut, point, lo: float, hi: float):
     """The exact limit (:func:`chatterlab.process.milling.milling_stability`) on the speed grid."""
+    import numpy as np
+
     from chatterlab.process.milling import milling_stability
 
     exact: Literal["sdm", "spectral"] = "sdm" if method == "sdm" else "spectral"

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from chatterlab import units
 from chatterlab.cli import _milling
 from chatterlab.cli._common import (
@@ -181,6 +179,8 @@ def _milling_source(args, model, system):
 
 
 def _run_milling(args, milling, lo: float, hi: float) -> int:
+    import numpy as np
+
     source, cut, point = milling
     method = _milling.method_for(args, source)
     if args.speed_points is None:
@@ -235,6 +235,8 @@ def _write_exact(args, result) -> None:
 
 
 def _write(args, diagram, lo: float, hi: float, lobe_name: str) -> None:
+    import numpy as np
+
     env = diagram.b_lim_envelope_m
     ns = [lobe.N for lobe in diagram.lobes]
     print(
@@ -254,6 +256,7 @@ def _write(args, diagram, lo: float, hi: float, lobe_name: str) -> None:
 
 
 def run(args) -> int:
+
     from chatterlab.process import lobes
 
     lo, hi = parse_range(args.speed_rpm, "--speed-rpm")

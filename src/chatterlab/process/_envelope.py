@@ -12,6 +12,11 @@ grid point.  The cost is one pass over the lobe's points plus one per grid point
 millions of tiny monotonic *pieces*, costs no more than a clean one — the former loop over pieces,
 with two ``searchsorted`` calls each, took 14–100 s for large noisy FRFs.
 
+Most lobes of a wide frequency grid never reach the envelope (the high lobes of the high modes: 509
+of the cross slide's 592 grooving lobes): a lobe whose lowest segment inside the speed range lies
+above the envelope of the lobes before it cannot lower it anywhere, and is skipped
+(:func:`_row_floors`, one vectorised pass for all lobes) — the envelope is the same, bit for bit.
+
 A *piece* is a maximal run of segments of one lobe, joined and monotonic in speed (turning points
 belong to both pieces they separate); on a piece ``b_lim`` is a function of speed.  Where the piece
 forming the envelope changes between two grid points, the crossing of the two pieces (the
@@ -91,55 +96,104 @@ def _fraction(s: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
 
 
 def _piece_bounds(seg: np.ndarray, rising: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """First and last point of the pieces of segments ``seg[k]`` of one lobe (``rising``: per segment)."""
-    new = np.ones(seg.size, dtype=bool)
-    new[1:] = (seg[1:] != seg[:-1] + 1) | (rising[1:] != rising[:-1])
+    """First and last point of the pieces of the segments ``k`` of a block of lobes.
+
+    ``rising``: (n_block, n_seg), per lobe row and segment ``seg``; ``k``: flat (row, segment)
+    indices into it, row-major.  A piece never spans two rows (each row begins a new one).
+    """
+    new = np.ones(rising.shape, dtype=bool)
+    new[:, 1:] = (seg[1:] != seg[:-1] + 1) | (rising[:, 1:] != rising[:, :-1])
     starts = np.flatnonzero(new)
     piece = np.searchsorted(starts, k, side="right") - 1
-    ends = np.append(starts[1:], seg.size) - 1
-    return seg[starts[piece]], seg[ends[piece]] + 1
+    ends = np.append(starts[1:], rising.size) - 1
+    return seg[starts[piece] % seg.size], seg[ends[piece] % seg.size] + 1
+
+
+_BLOCK_POINTS = 1 << 16  # lobe points handled at once: bounds the temporaries (~15 arrays of this size)
+
+
+def _row_floors(curves: LobeCurves, lo: float, hi: float) -> np.ndarray:
+    """Per lobe row, the lowest ``min(b_t, b_t+1)`` over its joined segments that reach into [lo, hi] rpm
+    (inf for none; NaN where a b is NaN): a lower bound of every value the row gives the envelope on a
+    grid inside [lo, hi].  Rows in blocks of about 2²⁰ points, so the temporaries stay small."""
+    speed = curves.speed_rpm
+    out = np.full(speed.shape[0], np.inf)
+    if speed.shape[1] < 2:
+        return out
+    b = curves.b_lim_m
+    floor = np.minimum(b[..., :-1], b[..., 1:])  # (n_points − 1,) shared, or one row per lobe
+    step = max(1, (1 << 20) // speed.shape[1])
+    for start in range(0, speed.shape[0], step):
+        block = speed[start : start + step]
+        below, above = block < lo, block > hi  # NaN speeds are neither: their segments count (conservative)
+        outside = (below[:, :-1] & below[:, 1:]) | (above[:, :-1] & above[:, 1:])
+        joined = curves.joined if curves.joined.ndim == 1 else curves.joined[start : start + step]
+        low = floor if floor.ndim == 1 else floor[start : start + step]
+        out[start : start + step] = np.where(~outside & joined, low, np.inf).min(axis=1)
+    return out
 
 
 def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     """Minimum over all lobes on the speed grid ``grid`` (rpm, increasing); ties go to the
-    lower lobe row, then to the lower frequency."""
+    lower lobe row, then to the lower frequency.
+
+    The lobes are handled in blocks of rows, each block in one vectorised pass (its (row, segment)
+    pairs enumerated in row-major order), so that a model with a few thousand points per lobe
+    costs a handful of numpy calls, not a few per lobe, while a huge noisy FRF stays bounded in memory.
+    """
     n = grid.size
     env = np.full(n, np.inf)
     row_of = np.full(n, -1)
     seg_of = np.zeros(n, dtype=int)
     first_of = np.zeros(n, dtype=int)
     last_of = np.zeros(n, dtype=int)
-    for row in range(curves.numbers.size):
-        b = curves.b_row(row)
-        seg = np.flatnonzero(curves.joined_row(row))
-        speed = curves.speed_rpm[row]
+    n_rows, n_points = curves.numbers.size, curves.freq_hz.size
+    # Lobes of one shared depth row and join mask go in blocks of rows; per-lobe depths (the
+    # multi-frequency method) have their own segments per row, so each row is a block of its own.
+    per_row = curves.b_lim_m.ndim == 2 or curves.joined.ndim == 2
+    rows_per_block = 1 if per_row else max(1, _BLOCK_POINTS // max(n_points, 1))
+    shared_seg = None if per_row else np.flatnonzero(curves.joined)
+    floors = _row_floors(curves, grid[0], grid[-1]) if n else np.full(n_rows, -np.inf)
+    for start in range(0, n_rows, rows_per_block):
+        rows = np.arange(start, min(start + rows_per_block, n_rows))
+        # Ties keep the earlier row, so a row that cannot go below the envelope changes nothing; the
+        # margin covers the rounding of the interpolation within a segment.
+        rows = rows[~(floors[rows] > env.max() * (1.0 + 1e-9))] if n else rows
+        if rows.size == 0:
+            continue
+        b = curves.b_row(int(rows[0]))
+        seg = np.flatnonzero(curves.joined_row(int(rows[0]))) if shared_seg is None else shared_seg
+        n_seg = seg.size
+        if n_seg == 0:
+            continue
+        speed = curves.speed_rpm[rows]  # (n_block, n_points)
         # Grid points at or above each lobe point (one search per point, shared by its segments).
         at_or_above = np.searchsorted(grid, speed, side="left")
         above = at_or_above + (grid[np.minimum(at_or_above, n - 1)] == speed)
-        s0, s1 = speed[seg], speed[seg + 1]
+        s0, s1 = speed[:, seg], speed[:, seg + 1]  # (n_block, n_seg)
         rising = s1 >= s0
-        i0 = np.where(rising, at_or_above[seg], at_or_above[seg + 1])
-        i1 = np.where(rising, above[seg + 1], above[seg])
+        i0 = np.where(rising, at_or_above[:, seg], at_or_above[:, seg + 1]).ravel()
+        i1 = np.where(rising, above[:, seg + 1], above[:, seg]).ravel()
         counts = np.maximum(i1 - i0, 0)
-        spans = np.flatnonzero(counts)
+        spans = np.flatnonzero(counts)  # flat (row, segment) indices, row-major
         if spans.size == 0:
             continue
         counts = counts[spans]
-        pair_seg = np.repeat(spans, counts)  # index into seg, in segment order
-        offset = np.arange(pair_seg.size) - np.repeat(np.cumsum(counts) - counts, counts)
-        pair_grid = i0[pair_seg] + offset
-        t = seg[pair_seg]
-        vals = b[t] + _fraction(grid[pair_grid], s0[pair_seg], s1[pair_seg]) * (b[t + 1] - b[t])
-        row_min = np.full(n, np.inf)
-        np.minimum.at(row_min, pair_grid, vals)
-        winner = np.flatnonzero(vals == row_min[pair_grid])
-        g_win, first_pair = np.unique(pair_grid[winner], return_index=True)  # the lowest segment
-        k = pair_seg[winner[first_pair]]
-        lower = row_min[g_win] < env[g_win]
+        pair = np.repeat(spans, counts)
+        offset = np.arange(pair.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        pair_grid = i0[pair] + offset
+        t = seg[pair % n_seg]
+        vals = b[t] + _fraction(grid[pair_grid], s0.ravel()[pair], s1.ravel()[pair]) * (b[t + 1] - b[t])
+        block_min = np.full(n, np.inf)
+        np.minimum.at(block_min, pair_grid, vals)
+        winner = np.flatnonzero(vals == block_min[pair_grid])
+        g_win, first_pair = np.unique(pair_grid[winner], return_index=True)  # the lowest (row, segment)
+        k = pair[winner[first_pair]]
+        lower = block_min[g_win] < env[g_win]  # an earlier block keeps its ties
         g_win, k = g_win[lower], k[lower]
-        env[g_win] = row_min[g_win]
-        row_of[g_win] = row
-        seg_of[g_win] = seg[k]
+        env[g_win] = block_min[g_win]
+        row_of[g_win] = rows[k // n_seg]
+        seg_of[g_win] = seg[k % n_seg]
         first_of[g_win], last_of[g_win] = _piece_bounds(seg, rising, k)
     return Envelope(env, row_of, seg_of, first_of, last_of)
 

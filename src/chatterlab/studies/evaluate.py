@@ -4,6 +4,9 @@ Evaluating a point is the library's own chain, nothing study-specific: build the
 parsed TOML (``io.model_from_dict`` for a model file; ``chatterlab.models.<name>(data=...)`` for
 a built-in), take ``model.system(with_drive=...)``, then ``process.lobes`` for each cut (limit
 width, eq. 7; speed equation, eq. 8; lower envelope) and ``dynamics.modes`` (eqs. 23–24).
+Only what is recorded is computed: ``process.lobe_envelope`` (the envelope on ``speed_rpm`` and
+b_lim,min, no lobe branches), and one modal analysis per point, shared by the modal outputs and
+the lobes' stability check.
 
 Recorded outputs (all SI; the unit is stored next to each one):
 
@@ -204,50 +207,56 @@ def evaluate_model(
         Named in errors.
     """
     from chatterlab.dynamics import modes
-    from chatterlab.process import LobeDiagram
 
     model = build_model(data, builder=builder, source=source)
     system = model.system(with_drive=record.with_drive)
     cuts = model_cuts(model)
     columns = record.columns()
+    # One modal analysis per point: the modal outputs and the lobes' stability check share it.
+    found_modes = modes(system)
     out: dict[str, np.ndarray] = {}
-    diagrams = {}
+    lobe_outputs = {}
     if any(name in LOBE_OUTPUTS for name, _ in columns.values()):
         for cut in record.cuts:
             if cut not in cuts:
                 raise ModelError(f"{source}: the model has no cut {cut!r}; its cuts are {sorted(cuts)}")
-            diagrams[cut] = _diagram(system, cuts[cut], record, model.point)
-    found_modes = modes(system) if any(name in MODE_OUTPUTS for name, _ in columns.values()) else None
+            lobe_outputs[cut] = _lobe_outputs(system, cuts[cut], record, model.point, found_modes)
     for column, (name, column_cut) in columns.items():
         if name in MODE_OUTPUTS:
-            assert found_modes is not None  # computed above whenever a modal output is recorded
             values = found_modes.freq_hz if name == "natural_freq_hz" else found_modes.zeta
             out[column] = _padded(values, record.n_modes)
             continue
         assert column_cut is not None  # Record.columns() pairs every lobe output with a cut
-        diagram = diagrams[column_cut]
-        if name == "b_lim_min":
-            out[column] = np.asarray(diagram.b_lim_min_m, dtype=float)
-        elif name == "chatter_freq_hz":
-            out[column] = np.asarray(diagram.chatter_freq_hz_at_min, dtype=float)
-        elif isinstance(diagram, LobeDiagram):
-            out[column] = diagram.envelope_at(record.speed_rpm)
-        else:  # the exact milling limit, computed at the record's speeds
-            out[column] = np.asarray(diagram.b_lim_m, dtype=float)
+        out[column] = lobe_outputs[column_cut][name]
     return out
 
 
-def _diagram(system, cut, record: Record, point: str | None):
-    """The lobes of one cut: ``process.lobes``, or the milling method of ``record.method``."""
-    from chatterlab.process import MillingCut, lobes
+def _lobe_outputs(system, cut, record: Record, point: str | None, system_modes) -> dict[str, np.ndarray]:
+    """``b_lim_min``, ``chatter_freq_hz`` and ``envelope`` of one cut: ``process.lobe_envelope``, or the
+    milling method of ``record.method``."""
+    from chatterlab.process import MillingCut, lobe_envelope
 
     if not isinstance(cut, MillingCut):
-        return lobes(system, cut, speed_rpm=record.speed_rpm, point=point)
+        lobe = lobe_envelope(system, cut, speed_rpm=record.speed_rpm, point=point, system_modes=system_modes)
+        return _outputs(lobe.b_lim_min_m, lobe.chatter_freq_hz_at_min, lobe.b_lim_envelope_m)
     from chatterlab.process.milling import milling_stability, multi_frequency_lobes, zoa_lobes
 
-    if record.method == "zoa":
-        return zoa_lobes(system, cut, speed_rpm=record.speed_rpm, point=point)
-    if record.method == "multi-frequency":
-        return multi_frequency_lobes(system, cut, speed_rpm=record.speed_rpm, harmonics=record.harmonics, point=point)
+    if record.method in ("zoa", "multi-frequency"):
+        if record.method == "zoa":
+            diagram = zoa_lobes(system, cut, speed_rpm=record.speed_rpm, point=point)
+        else:
+            diagram = multi_frequency_lobes(
+                system, cut, speed_rpm=record.speed_rpm, harmonics=record.harmonics, point=point
+            )
+        return _outputs(diagram.b_lim_min_m, diagram.chatter_freq_hz_at_min, diagram.envelope_at(record.speed_rpm))
     exact: Literal["sdm", "spectral"] = "sdm" if record.method == "sdm" else "spectral"
-    return milling_stability(system, cut, record.speed_rpm, method=exact, point=point)
+    limit = milling_stability(system, cut, record.speed_rpm, method=exact, point=point)  # at the record's speeds
+    return _outputs(limit.b_lim_min_m, limit.chatter_freq_hz_at_min, limit.b_lim_m)
+
+
+def _outputs(b_lim_min_m, chatter_freq_hz, envelope_m) -> dict[str, np.ndarray]:
+    return {
+        "b_lim_min": np.asarray(b_lim_min_m, dtype=float),
+        "chatter_freq_hz": np.asarray(chatter_freq_hz, dtype=float),
+        "envelope": np.asarray(envelope_m, dtype=float),
+    }

@@ -6,6 +6,12 @@ tool point, drives and assembly are used), a :class:`~chatterlab.mechanics.Assem
 (the last three with ``cut=``).  The limiting mode comes from :mod:`.limiting_mode`, the energy
 split of the chatter vibration from :mod:`.energy`: per element for an assembly, per DOF for a
 structure without elements, absent for a bare state space (it has no mass or stiffness matrices).
+
+A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs (a sparse FE model) is analysed through its
+band-limited model (:mod:`chatterlab.dynamics.band_limited`, the band of its 20 lowest modes, as
+``lobes()`` takes it): the limiting mode and its shapes are those of the reduced structure (shape
+rows ``ritz1 …``; the point shapes are physical), and the energy split is per DOF of the FE model,
+the vibration mapped back by the basis, ``q = Q q_r``.
 """
 
 from __future__ import annotations
@@ -15,9 +21,11 @@ from dataclasses import replace
 import numpy as np
 
 from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.dynamics.band_limited import BandLimitedModel, band_limited_model, prefers_band
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
+from chatterlab.mechanics import assembly as assembly_module
 from chatterlab.process import MillingCut, OrthogonalCut
 from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, energy_split
 from chatterlab.why.limiting_mode import _Decomposition, analyse
@@ -67,7 +75,16 @@ def _drive_forces(system: StateSpace, structure: Structure, x_hat: np.ndarray) -
 
 
 def _energy(
-    system, structure: Structure | None, dec: _Decomposition, rows, k: int, omega: float, vibration: Vibration, assembly
+    system,
+    structure: Structure | None,
+    dec: _Decomposition,
+    rows,
+    k: int,
+    omega: float,
+    vibration: Vibration,
+    assembly,
+    band: BandLimitedModel | None = None,
+    full: Structure | None = None,
 ) -> tuple[EnergySplit | None, str]:
     if structure is None or rows is None:
         return None, "a state space without its structure has no mass or stiffness matrices: no energy split"
@@ -85,9 +102,13 @@ def _energy(
         # The cut's generalised force on the DOFs is Pᵀ f F̂: b holds M⁻¹ Pᵀ f in its q'' rows.
         cut_force = structure.M @ (force * dec.b[v_rows])
         input_j = float(np.pi * np.imag(np.conj(q_hat) @ cut_force))
-    elements = assembly.element_matrices() if isinstance(assembly, Assembly) else ()
+    # A large assembly's per-element matrices would be dense r × r each: split it per DOF instead.
+    large = isinstance(assembly, Assembly) and len(assembly.coordinates) > assembly_module.SPARSE_MIN_COORDINATES
+    elements = assembly.element_matrices() if isinstance(assembly, Assembly) and not large else ()
     element_kinds = {e.name: type(e).__name__ for e in assembly.elements} if isinstance(assembly, Assembly) else {}
     drives = _drive_forces(system, structure, x_hat) if isinstance(system, StateSpace) else []
+    if band is not None and full is not None:  # back from the Ritz coordinates to the FE model's DOFs
+        structure, q_hat = full, band.basis @ q_hat
     split = energy_split(
         structure,
         q_hat,
@@ -98,6 +119,12 @@ def _energy(
         input_j=input_j,
         group_kinds=element_kinds,
     )
+    if large:
+        split = replace(
+            split,
+            note=f"{split.note}; not per element: the assembly has {len(assembly.coordinates)} coordinates, more "
+            f"than the {assembly_module.SPARSE_MIN_COORDINATES} up to which its element matrices are formed",
+        )
     return split, split.note
 
 
@@ -175,12 +202,36 @@ def why(
     if cut is None:
         raise ModelError("cut: the model has no cut; give cut=OrthogonalCut(...)")
     point = "tool" if point is None else point
+    band = full = None
+    if prefers_band(system):  # a large FE model: its band-limited model, the same as lobes() takes
+        full = system
+        band = band_limited_model(full, channels=cut.channels(point))
+        system = structure = band.reduced
+        described += (
+            f" (band-limited: {band.eigenvalues.size} roots up to {band.cutoff_hz:.4g} Hz of {full.n_dof} DOFs)"
+        )
     limiting, dec, rows = analyse(system, cut, point=point, speed_rpm=speed_rpm, structure=structure)
     energy, note = _energy(
-        system, structure, dec, rows, limiting.index, 2 * np.pi * limiting.chatter_freq_hz, vibration, assembly
+        system,
+        structure,
+        dec,
+        rows,
+        limiting.index,
+        2 * np.pi * limiting.chatter_freq_hz,
+        vibration,
+        assembly,
+        band,
+        full,
     )
     sens = None
-    if sensitivity and structure is not None:
+    # The sensitivities work on the element matrices at the tool's dense solve; a large (band-limited
+    # or sparse) model has neither: the energy note says so, and the sensitivities are left out.
+    large = band is not None or (
+        isinstance(assembly, Assembly) and len(assembly.coordinates) > assembly_module.SPARSE_MIN_COORDINATES
+    )
+    if large and sensitivity and energy is not None:
+        energy = replace(energy, note=f"{energy.note}; no sensitivities for a model of this size (not supported yet)")
+    if sensitivity and structure is not None and not large:
         if isinstance(model, Machine):
             machine = model if model.point == point else replace(model, point=point)
         else:
