@@ -91,10 +91,19 @@ def get_path(data: Mapping, path: str) -> float:
     return float(node)
 
 
+def _as_stored(old, value):
+    """``value`` as the data holds the number it replaces: a whole float stays an integer where one was."""
+    if isinstance(old, int) and not isinstance(old, bool) and isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
 def set_path(data: Mapping, assignments: Mapping[str, object]) -> dict:
     """A deep copy of ``data`` with each ``path: value`` of ``assignments`` set (data untouched).
 
-    Every path must already exist in the data: a typo is an error, never a new key.
+    Every path must already exist in the data: a typo is an error, never a new key.  A whole
+    number written where the data holds an integer stays an integer (a study's values are
+    floats; a cutter's ``teeth = 4`` must read back as 4, not 4.0); :class:`PathTemplate` does the same.
 
     Parameters
     ----------
@@ -109,8 +118,7 @@ def set_path(data: Mapping, assignments: Mapping[str, object]) -> dict:
         node = out
         for i, step in enumerate(steps[:-1]):
             node = _descend(node, step, steps[:i], path)
-        _descend(node, steps[-1], steps[:-1], path)
-        node[steps[-1]] = value
+        node[steps[-1]] = _as_stored(_descend(node, steps[-1], steps[:-1], path), value)
     return out
 
 
@@ -163,5 +171,5 @@ class PathTemplate:
                     node[step] = child
                     copied[steps[: i + 1]] = child
                 node = child
-            node[steps[-1]] = value
+            node[steps[-1]] = _as_stored(node[steps[-1]], value)
         return out

@@ -20,7 +20,11 @@ name                shape        unit   meaning
 ``damping_ratio``   (n_modes,)   1      their damping ratios ζ (NaN-padded)
 ==================  ===========  =====  ===============================================
 
-The three lobe outputs are recorded for every cut of the model.  A model file has one cut
+The three lobe outputs are recorded for every cut of the model.  For a milling cut
+(``[cut] kind = "milling"``) they are those of ``Record.method``: the exact limit of
+``process.milling.milling_stability`` (``"spectral"``, the default, or ``"sdm"``; ``b_lim_min`` is
+then the smallest a_lim over ``speed_rpm`` and ``envelope`` a_lim at each speed), or the lobes of
+``zoa_lobes`` / ``multi_frequency_lobes`` (``"zoa"``, ``"multi-frequency"`` with ``harmonics``).  A model file has one cut
 (``[cut]``), whose columns carry the bare names; a built-in model with named cuts (the cross
 slide's ``grooving`` and ``turning``) gets one column per cut, ``"b_lim_min.grooving"``.
 """
@@ -29,6 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -45,6 +50,7 @@ OUTPUT_UNITS: dict[str, str] = {
     "damping_ratio": "1",
 }
 LOBE_OUTPUTS = ("b_lim_min", "chatter_freq_hz", "envelope")
+MILLING_METHODS = ("spectral", "sdm", "zoa", "multi-frequency")
 MODE_OUTPUTS = ("natural_freq_hz", "damping_ratio")
 FILE_MODEL = "file"  # builder name of a model file read by chatterlab.io
 SINGLE_CUT = "cut"  # the one cut of a model file
@@ -67,6 +73,10 @@ class Record:
         Evaluate the structure coupled to its feed drives (default True; ``model.system``).
     cuts : tuple of str
         Names of the model's cuts evaluated for the lobe outputs (``("cut",)`` for a model file).
+    method : {"spectral", "sdm", "zoa", "multi-frequency"}
+        Stability method of a milling cut (module docstring; default the exact ``"spectral"``).
+    harmonics : int
+        Tooth-passing harmonics each side of ``method = "multi-frequency"`` (default 2), count.
     """
 
     outputs: tuple[str, ...] = ("b_lim_min", "chatter_freq_hz")
@@ -74,6 +84,8 @@ class Record:
     n_modes: int = 3
     with_drive: bool = True
     cuts: tuple[str, ...] = (SINGLE_CUT,)
+    method: str = "spectral"
+    harmonics: int = 2
 
     def __post_init__(self) -> None:
         outputs = tuple(self.outputs)
@@ -92,6 +104,11 @@ class Record:
         cuts = tuple(str(c) for c in self.cuts)
         if any(o in LOBE_OUTPUTS for o in outputs) and not cuts:
             raise ConfigError("record.cuts: lobe outputs need at least one cut of the model")
+        if self.method not in MILLING_METHODS:
+            raise ConfigError(f"record.method: expected one of {list(MILLING_METHODS)}, got {self.method!r}")
+        if isinstance(self.harmonics, bool) or not isinstance(self.harmonics, (int, np.integer)) or self.harmonics < 0:
+            raise ConfigError(f"record.harmonics: expected an integer >= 0, got {self.harmonics!r}")
+        object.__setattr__(self, "harmonics", int(self.harmonics))
         object.__setattr__(self, "outputs", outputs)
         object.__setattr__(self, "speed_rpm", speed)
         object.__setattr__(self, "n_modes", int(self.n_modes))
@@ -136,6 +153,8 @@ class Record:
             "n_modes": self.n_modes,
             "with_drive": self.with_drive,
             "cuts": list(self.cuts),
+            "method": self.method,
+            "harmonics": self.harmonics,
         }
 
 
@@ -196,27 +215,48 @@ def evaluate_model(
     # One modal analysis per point: the modal outputs and the lobes' stability check share it.
     found_modes = modes(system)
     out: dict[str, np.ndarray] = {}
-    envelopes = {}
+    lobe_outputs = {}
     if any(name in LOBE_OUTPUTS for name, _ in columns.values()):
-        from chatterlab.process import lobe_envelope
-
         for cut in record.cuts:
             if cut not in cuts:
                 raise ModelError(f"{source}: the model has no cut {cut!r}; its cuts are {sorted(cuts)}")
-            envelopes[cut] = lobe_envelope(
-                system, cuts[cut], speed_rpm=record.speed_rpm, point=model.point, system_modes=found_modes
-            )
+            lobe_outputs[cut] = _lobe_outputs(system, cuts[cut], record, model.point, found_modes)
     for column, (name, column_cut) in columns.items():
         if name in MODE_OUTPUTS:
             values = found_modes.freq_hz if name == "natural_freq_hz" else found_modes.zeta
             out[column] = _padded(values, record.n_modes)
             continue
         assert column_cut is not None  # Record.columns() pairs every lobe output with a cut
-        lobe = envelopes[column_cut]
-        if name == "b_lim_min":
-            out[column] = np.asarray(lobe.b_lim_min_m, dtype=float)
-        elif name == "chatter_freq_hz":
-            out[column] = np.asarray(lobe.chatter_freq_hz_at_min, dtype=float)
-        else:
-            out[column] = lobe.b_lim_envelope_m
+        out[column] = lobe_outputs[column_cut][name]
     return out
+
+
+def _lobe_outputs(system, cut, record: Record, point: str | None, system_modes) -> dict[str, np.ndarray]:
+    """``b_lim_min``, ``chatter_freq_hz`` and ``envelope`` of one cut: ``process.lobe_envelope``, or the
+    milling method of ``record.method``."""
+    from chatterlab.process import MillingCut, lobe_envelope
+
+    if not isinstance(cut, MillingCut):
+        lobe = lobe_envelope(system, cut, speed_rpm=record.speed_rpm, point=point, system_modes=system_modes)
+        return _outputs(lobe.b_lim_min_m, lobe.chatter_freq_hz_at_min, lobe.b_lim_envelope_m)
+    from chatterlab.process.milling import milling_stability, multi_frequency_lobes, zoa_lobes
+
+    if record.method in ("zoa", "multi-frequency"):
+        if record.method == "zoa":
+            diagram = zoa_lobes(system, cut, speed_rpm=record.speed_rpm, point=point)
+        else:
+            diagram = multi_frequency_lobes(
+                system, cut, speed_rpm=record.speed_rpm, harmonics=record.harmonics, point=point
+            )
+        return _outputs(diagram.b_lim_min_m, diagram.chatter_freq_hz_at_min, diagram.envelope_at(record.speed_rpm))
+    exact: Literal["sdm", "spectral"] = "sdm" if record.method == "sdm" else "spectral"
+    limit = milling_stability(system, cut, record.speed_rpm, method=exact, point=point)  # at the record's speeds
+    return _outputs(limit.b_lim_min_m, limit.chatter_freq_hz_at_min, limit.b_lim_m)
+
+
+def _outputs(b_lim_min_m, chatter_freq_hz, envelope_m) -> dict[str, np.ndarray]:
+    return {
+        "b_lim_min": np.asarray(b_lim_min_m, dtype=float),
+        "chatter_freq_hz": np.asarray(chatter_freq_hz, dtype=float),
+        "envelope": np.asarray(envelope_m, dtype=float),
+    }
