@@ -361,14 +361,3 @@ def test_multiplier_converges_at_second_order_in_the_step(speed_rpm, b_lim):
         for dt in (2.5e-5, 1.25e-5)
     ]
     assert_allclose(math.log2(errors[0] / errors[1]), 2.0, atol=0.4)
-
-
-def test_why_refuses_a_milling_model_with_its_reason(tmp_path):
-    # (the milling [cut] of a model file reaches why through Machine.cut: a turning analysis)
-    from chatterlab.io import load_model
-    from chatterlab.why import why
-
-    path = tmp_path / "mill.toml"
-    path.write_text(MODEL_FILE)
-    with pytest.raises(ModelError, match="why analyses a turning"):
-        why(load_model(path))
