@@ -51,21 +51,6 @@ _MIN_SECTIONS = 8
 _MISFIT = 0.01  # relative residual of the recurrence below which the deviations are a linear decay
 
 
-def _tool_state_space(model, cut: MillingCut, point: str | None) -> StateSpace:
-    """The model with the tool force (x, y) in and the tool displacement (x, y) out."""
-    channels = list(cut.channels(point))
-    if isinstance(model, Structure):
-        if point is None:
-            raise ModelError("point: a Structure's cut needs the name of its tool point (e.g. 'tool')")
-        return model.to_state_space(inputs=channels, outputs=channels)
-    if isinstance(model, StateSpace):
-        ss = model.select(inputs=channels, outputs=channels)
-        if np.any(ss.D != 0):
-            raise ModelError("model: the tool-point state space has a direct feed-through D ≠ 0")
-        return ss
-    raise ModelError(f"model: expected a Structure or a StateSpace, got {type(model).__name__}")
-
-
 def _slices(cut: MillingCut, depth: float, axial_slices: int | None) -> tuple[np.ndarray, np.ndarray]:
     """Helix lag ψ_i (rad) and depth (m) of each axial slice (at its mid-height)."""
     if axial_slices is None:
@@ -391,7 +376,7 @@ def simulate_milling(
     depth = v.positive_scalar(axial_depth_m, "axial_depth_m", "m")
     duration = v.positive_scalar(duration_s, "duration_s", "s")
     omega = speed * 2.0 * math.pi / 60.0
-    ss = _tool_state_space(model, cut, point)
+    ss = cut.tool_state_space(model, point=point)
     period = _period_s(cut, omega)
     h_max = _default_step(ss, cut, depth, omega) if dt_s is None else v.positive_scalar(dt_s, "dt_s", "s")
     # a whole number of steps per period: the discrete cut is exactly periodic, its section exact samples

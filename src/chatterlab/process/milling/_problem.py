@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 
-from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process.milling._floquet import Mesh
 from chatterlab.process.milling.cut import MillingCut
@@ -68,20 +67,6 @@ class ToolSystem:
         return self.uc @ (self.c @ res) @ self.lb
 
 
-def _state_space(model, cut: MillingCut, point: str | None) -> StateSpace:
-    channels = list(cut.channels(point))
-    if isinstance(model, Structure):
-        if point is None:
-            raise ModelError("point: a Structure's cut needs the name of its tool point (e.g. 'tool')")
-        return model.to_state_space(inputs=channels, outputs=channels)
-    if isinstance(model, StateSpace):
-        ss = model.select(inputs=channels, outputs=channels)
-        if np.any(ss.D != 0):
-            raise ModelError("model: the tool-point state space has a direct feed-through D ≠ 0")
-        return ss
-    raise ModelError(f"model: expected a Structure or a StateSpace, got {type(model).__name__}")
-
-
 def _split(matrix: np.ndarray, *, rows: bool) -> tuple[np.ndarray, np.ndarray]:
     """Rank factors: C = U C_r (rows=True) or B = B_r L."""
     u, s, vt = np.linalg.svd(matrix, full_matrices=False)
@@ -122,7 +107,7 @@ def _modal(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.
 
 def tool_system(model, cut: MillingCut, point: str | None) -> ToolSystem:
     """The :class:`ToolSystem` of a Structure (with ``point``) or StateSpace at the cut's (x, y) channels."""
-    ss = _state_space(model, cut, point)
+    ss = cut.tool_state_space(model, point=point)
     a, b, c, poles = _modal(np.asarray(ss.A), np.asarray(ss.B), np.asarray(ss.C))
     if np.any(poles.real >= 0):
         raise ModelError(

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chatterlab import _validation as v
-from chatterlab.dynamics import FRF
+from chatterlab.dynamics import FRF, StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process.milling.tool import MillingTool
 
@@ -292,6 +292,29 @@ class MillingCut:
         g = frf.to("receptance")
         names = self.channels(point)
         return g.select(outputs=names, inputs=names)
+
+    def tool_state_space(self, model: Structure | StateSpace, *, point: str | None) -> StateSpace:
+        """The model with the tool force (x, y) as inputs and the tool displacement (x, y) as outputs.
+
+        Parameters
+        ----------
+        model : Structure or StateSpace
+            Holds the cut's channels (``point.x``, ``point.y`` or bare) as force inputs (N) and
+            displacement outputs (m); a state space must have no direct feed-through.
+        point : str or None
+            Tool point of the channels (None: bare directions; a Structure needs its point).
+        """
+        channels = list(self.channels(point))
+        if isinstance(model, Structure):
+            if point is None:
+                raise ModelError("point: a Structure's cut needs the name of its tool point (e.g. 'tool')")
+            return model.to_state_space(inputs=channels, outputs=channels)
+        if isinstance(model, StateSpace):
+            ss = model.select(inputs=channels, outputs=channels)
+            if np.any(ss.D != 0):
+                raise ModelError("model: the tool-point state space has a direct feed-through D ≠ 0")
+            return ss
+        raise ModelError(f"model: expected a Structure or a StateSpace, got {type(model).__name__}")
 
 
 def _harmonics(value: int) -> int:
