@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chatterlab import _repr
+from chatterlab.process.diagram import _jsonable, _number
 
 __all__ = ["FloquetMultipliers", "MillingStability", "StabilityMap"]
 
@@ -22,14 +23,6 @@ def bifurcation(multiplier: complex) -> str:
     if abs(mu.imag) > _REAL * abs(mu):
         return "hopf"
     return "flip" if mu.real < 0 else "fold"
-
-
-def _jsonable(values) -> list:
-    return [float(x) if math.isfinite(x) else None for x in np.asarray(values, dtype=float)]
-
-
-def _number(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
 
 
 @dataclass(frozen=True, eq=False)
