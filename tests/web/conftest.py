@@ -39,3 +39,21 @@ def milling_tool_tip(tmp_path_factory):
     order = [read.outputs.index(c) for c in ("1.+X", "1.+Y")] if "1.+X" in read.outputs else [0, 1]
     g = read.values[np.ix_(order, order)]
     return path, FRF(read.freq_hz, g, "receptance", ("x", "y"), ("x", "y"))
+
+
+@pytest.fixture(scope="session")
+def milling_channel_files(tmp_path_factory):
+    """The tool tip of ``milling_tool_tip`` one file per channel (xx.csv, yy.csv, xy.csv; 1×1 each) and
+    its 2×2 receptance as read back from them (the cross term by reciprocity)."""
+    from chatterlab.dynamics import FRF, Structure, frf
+    from chatterlab.io import read_frf, write_frf
+
+    structure = Structure.from_modal(
+        [500.0, 650.0], [0.02, 0.03], k=[1e7, 1.5e7], mode_directions=[[1.0, 0.3], [0.0, 1.0]], directions=("x", "y")
+    )
+    folder = tmp_path_factory.mktemp("channels")
+    freq = np.arange(1.0, 1500.1, 0.25)
+    for out, inp in (("x", "x"), ("y", "y"), ("x", "y")):
+        write_frf(folder / f"{out}{inp}.csv", frf(structure, freq, outputs=[f"tool.{out}"], inputs=[f"tool.{inp}"]))
+    xx, yy, xy = (read_frf(folder / f"{c}.csv").values[0, 0] for c in ("xx", "yy", "xy"))
+    return folder, FRF(freq, np.array([[xx, xy], [xy, yy]]), "receptance", ("x", "y"), ("x", "y"))

@@ -7,7 +7,7 @@ import warnings  # noqa: E402
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from web_helpers import FORM, TOOL_FRF, TWO_MODE_MODEL
+from web_helpers import FORM, MILLING_FORM, TOOL_FRF, TWO_MODE_MODEL, cli_error
 
 with warnings.catch_warnings():  # starlette 1.x prefers httpx2 for its TestClient; httpx works the same
     warnings.filterwarnings("ignore", message="Using `httpx` with `starlette.testclient`")
@@ -95,10 +95,7 @@ def test_an_operating_point_is_judged_by_is_stable_with_the_envelope_margin(clie
         assert result["text"].startswith("stable" if fraction < 1 else "chatter")
 
 
-def _cli_error(args, capsys) -> str:
-    assert main(["lobes", *args]) == 2
-    line = capsys.readouterr().err.strip().splitlines()[-1]
-    return line.removeprefix("chatterlab lobes: error: ").removeprefix("argument ")
+_cli_error = cli_error
 
 
 @pytest.mark.parametrize(
@@ -317,19 +314,6 @@ def test_the_visible_lobes_are_samples_of_the_library_lobes_below_the_plot_top(t
         assert np.sum(lobe.b_lim_m > top) <= 2 * np.sum(np.diff(lobe.b_lim_m > top) != 0) + 2
 
 
-MILLING_FORM = {
-    "operation": "milling",
-    "--kt": "600N/mm^2",
-    "--kr": "200MPa",
-    "--teeth": "3",
-    "--diameter": "20mm",
-    "--radial-depth": "10",
-    "--mode": "",
-    "--speed-rpm": "5000:30000",
-    "--speed-points": "400",
-}
-
-
 def test_milling_on_a_measured_2x2_tool_tip_gives_the_zoa_lobes(other_client, milling_tool_tip):
     from chatterlab.process.milling import MillingCut, MillingTool, zoa_lobes
 
@@ -362,5 +346,5 @@ def test_milling_on_a_single_frf_or_without_a_coefficient_says_which_field(other
     assert bad.json()["error"] == "--radial-depth: a_e = 0.03 m is larger than the tool diameter D = 0.02 m"
     assert other_client.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes()).status_code == 200
     single = other_client.post("/api/frf/lobes", json=MILLING_FORM)
-    assert single.status_code == 400 and single.json()["field"] == "file"
-    assert "milling needs the 2×2 tool tip" in single.json()["error"]
+    assert single.status_code == 400 and single.json()["field"] == "--frf-yy"  # one response: the xx FRF
+    assert single.json()["error"].startswith(f"--frf-yy: missing channel: {TOOL_FRF.name} holds one response")

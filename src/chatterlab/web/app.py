@@ -5,8 +5,10 @@ name in ``?name=``):
 
 * ``GET /`` the page; ``/static/*`` its script and style; ``/assets/plotly.min.js`` Plotly.js
   from the installed ``plotly`` package (no CDN: the page works offline).
-* ``POST /api/frf?name=F`` an FRF file → the FRF panel; ``POST /api/frf/lobes`` the form → lobes;
-  ``POST /api/frf/fit`` → modal fit with its stabilisation diagram.
+* ``POST /api/frf?name=F`` an FRF file → the FRF panel; ``POST /api/frf/channel?name=F&channel=yy``
+  one channel of a milling tool tip given one file per channel (``/api/frf/channel/remove``
+  forgets it); ``POST /api/frf/lobes`` the form → lobes (and the verdict on the operating point,
+  when the form has one); ``POST /api/frf/fit`` → modal fit with its stabilisation diagram.
 * ``POST /api/model?name=F.toml`` or ``POST /api/model/builtin`` → the model's parameters;
   ``POST /api/model/lobes`` (parameter values and the form) → lobes and Table V.
 * ``POST /api/study?name=study.h5`` a sweep store → its sensitivity, tornado and probability data.
@@ -82,6 +84,9 @@ def _field(message: str, session: Session) -> str:
     match = _FIELD.match(message)
     if match:
         return match.group(1)
+    for name, flag in session.state.get("file_fields", {}).items():  # a tool tip's channel file: its field
+        if message.startswith(f"{name}:"):
+            return flag
     path = message.partition(":")[0]
     if path in session.state.get("model_paths", ()):  # a model parameter's slider
         return path
@@ -187,6 +192,8 @@ def create_app(store: SessionStore | None = None):
         Route("/favicon.ico", lambda request: Response(status_code=204)),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
         Route("/api/frf", endpoint(compute.upload_frf, upload=True), methods=["POST"]),
+        Route("/api/frf/channel", endpoint(compute.upload_frf_channel, upload=True), methods=["POST"]),
+        Route("/api/frf/channel/remove", endpoint(compute.remove_frf_channel), methods=["POST"]),
         Route("/api/frf/lobes", endpoint(compute.frf_lobes), methods=["POST"]),
         Route("/api/frf/fit", endpoint(compute.frf_fit), methods=["POST"]),
         Route("/api/model", endpoint(compute.upload_model, upload=True), methods=["POST"]),

@@ -19,13 +19,22 @@ import numpy as np
 from chatterlab import units
 from chatterlab.errors import ConfigError, DataFormatError
 from chatterlab.web import inputs, machines
-from chatterlab.web.results import fit_payload, frf_payload, jsonable, lobes_payload, operating_point
+from chatterlab.web.results import (
+    fit_payload,
+    frf_payload,
+    jsonable,
+    limit_terms,
+    lobes_payload,
+    operating_point,
+)
 from chatterlab.web.sessions import Session
 
 __all__ = [
     "OPERATIONS",
     "message",
     "upload_frf",
+    "upload_frf_channel",
+    "remove_frf_channel",
     "frf_lobes",
     "frf_fit",
     "upload_model",
@@ -37,6 +46,8 @@ __all__ = [
 ]
 
 MAX_SPEED_POINTS = 20000
+#: The operating point's fields: judged on every new diagram when the page sends them.
+POINT_FIELDS = ("--speed", "--width")
 _NO_C0 = "the cutting force constant (N/m²) is required with --frf and --tap"
 
 
@@ -52,14 +63,20 @@ def message(exc: BaseException) -> str:
     return inputs.in_field_terms(text)
 
 
-def _save(session: Session, body: bytes, arguments: Mapping, suffixes: tuple[str, ...]):
+def _save(
+    session: Session, body: bytes, arguments: Mapping, suffixes: tuple[str, ...], *, field: str = "file", part: str = ""
+):
+    """Write an upload into the session's folder (its subfolder ``part``); a message naming the file
+    is shown at ``field`` (the drop zone, or the field of a tool tip's channel)."""
     name = str(arguments.get("name", ""))
-    path = session.upload_path(name)
+    path = session.upload_path(name, part=part)
     if suffixes and path.suffix.lower() not in suffixes:
-        raise ConfigError(f"file: {path.name!r} is not a {'/'.join(suffixes)} file")
-    session.state["upload_name"] = path.name  # an error naming the file is shown at the drop zone
+        raise ConfigError(f"{field}: {path.name!r} is not a {'/'.join(suffixes)} file")
+    session.state["upload_name"] = path.name
+    session.state.setdefault("file_fields", {})[path.name] = field  # the latest upload of a name has it
     if not body:
-        raise ConfigError(f"file: {path.name} is empty")
+        raise ConfigError(f"{field}: {path.name} is empty")
+    path.parent.mkdir(exist_ok=True)
     path.write_bytes(body)
     return path
 
@@ -77,6 +94,50 @@ def upload_frf(session: Session, body: bytes, arguments: Mapping) -> dict:
     loaded = load_frf(path, convention=arguments.get("convention") or None)
     session.state.update(frf=loaded.frf, frf_name=path.name, frf_path=path)
     return frf_payload(loaded.frf, path.name, tuple(f"{path.name}: {note}" for note in loaded.notes))
+
+
+def _channel(arguments: Mapping) -> str:
+    from chatterlab.io.tool_tip import CHANNEL_FLAGS
+
+    channel = str(arguments.get("channel") or "")
+    if channel not in CHANNEL_FLAGS:
+        raise ConfigError(f"channel: expected one of {list(CHANNEL_FLAGS)}, got {channel!r}")
+    return channel
+
+
+def upload_frf_channel(session: Session, body: bytes, arguments: Mapping) -> dict:
+    """One channel of a milling tool tip given one file per channel (``?channel=yy|xy|yx``, as
+    ``--frf-yy`` … of ``chatterlab lobes``; the FRF file is then the xx one) → its name and shape.
+
+    Read as the command line reads it; :func:`chatterlab.io.tool_tip_frf` assembles the 2×2 tool
+    tip from the files when the lobes are computed, with the command line's rules and messages.
+    """
+    from chatterlab.io import load_frf
+    from chatterlab.io.tool_tip import CHANNEL_FLAGS
+
+    channel = _channel(arguments)
+    flag = CHANNEL_FLAGS[channel]
+    channels = session.state.setdefault("frf_channels", {})
+    channels.pop(channel, None)
+    session.state.pop("frf_lobes", None)  # its tool tip is no longer the files'
+    path = _save(session, body, arguments, (), field=flag, part=f"frf-{channel}")
+    loaded = load_frf(path, convention=arguments.get("convention") or None)
+    channels[channel] = (loaded.frf, path.name)
+    return {
+        "channel": channel,
+        "flag": flag,
+        "file": path.name,
+        "shape": list(loaded.frf.values.shape),
+        "notes": [f"{flag}: {path.name}: {note}" for note in loaded.notes],
+    }
+
+
+def remove_frf_channel(session: Session, body: bytes, arguments: Mapping) -> dict:
+    """Forget the file of one channel (``{"channel": "yy"}``): the tool tip is the FRF file's again."""
+    channel = _channel(arguments)
+    session.state.get("frf_channels", {}).pop(channel, None)
+    session.state.pop("frf_lobes", None)
+    return {"channel": channel}
 
 
 def _number(fields: Mapping, flag: str) -> float | None:
@@ -125,13 +186,15 @@ def _orthogonal_cut(frf, fields: Mapping):
     return OrthogonalCut.from_beta(c0, beta, normal=normal, tangent=tangent, directions=(normal, tangent))
 
 
-def _turning(frf, fields: Mapping, name: str):
+def _turning(frf, fields: Mapping, name: str, channels: Mapping):
     return frf, _orthogonal_cut(frf, fields)
 
 
-def _milling(frf, fields: Mapping, name: str):
+def _milling(frf, fields: Mapping, name: str, channels: Mapping):
     """A milling cut (``--kt``, ``--kr``, ``--teeth``, ``--diameter``, ``--radial-depth``, ``--mode``) on the
-    uploaded 2×2 tool tip (UFF records with directions X and Y), as ``chatterlab lobes --frf`` builds them."""
+    measured tool tip, as ``chatterlab lobes --frf`` builds them: the uploaded 2×2 tool tip (UFF records
+    with directions X and Y), or the uploaded xx FRF with the files of ``channels``
+    (``{"yy": (FRF, file name), …}``, as ``--frf-yy`` …)."""
     from chatterlab.io import milling_cut_from_values, tool_tip_frf
 
     diameter = inputs.quantity(fields, "--diameter", units.TOOL_SIZE, "mm")
@@ -147,15 +210,10 @@ def _milling(frf, fields: Mapping, name: str):
         radial_depth_m=None if radial_depth is None else radial_depth * 1e-3,
         mode=mode,
     )
-    if frf.values.shape[:2] == (1, 1):  # the page takes the tool tip in one file (no per-channel uploads)
-        raise ConfigError(
-            f"file: {name} holds one response; milling needs the 2×2 tool tip (xx, xy, yx, yy) in one UFF file "
-            "with directions X and Y"
-        )
-    return tool_tip_frf(frf, name), cut
+    return tool_tip_frf(frf, name, channels), cut
 
 
-#: The cuts the FRF page offers, by name: (FRF, fields, file name) → (the FRF the lobes use, cut).
+#: The cuts the FRF page offers, by name: (FRF, fields, file name, channel files) → (the FRF the lobes use, cut).
 OPERATIONS = {"turning": _turning, "milling": _milling}
 MILLING_METHODS = ("zoa", "multi-frequency")
 
@@ -208,16 +266,33 @@ def frf_lobes(session: Session, body: bytes, fields: Mapping) -> dict:
     operation = str(fields.get("operation") or "turning")
     if operation not in OPERATIONS:
         raise ConfigError(f"operation: expected one of {sorted(OPERATIONS)}, got {operation!r}")
-    source, cut = OPERATIONS[operation](frf, fields, session.state.get("frf_name", "the FRF file"))
+    name = session.state.get("frf_name", "the FRF file")
+    source, cut = OPERATIONS[operation](frf, fields, name, dict(session.state.get("frf_channels", {})))
     diagram, speed = _lobes(source, cut, fields, point=None, default_points=2000)
-    session.state["frf_lobes"] = {
-        "source": source,
-        "cut": cut,
-        "diagram": diagram,
-        "point": None,
-        "inputs": dict(fields),
-    }
-    return lobes_payload(diagram, speed)
+    current = {"source": source, "cut": cut, "diagram": diagram, "point": None, "inputs": _diagram_inputs(fields)}
+    session.state["frf_lobes"] = current
+    return _with_verdict(lobes_payload(diagram, speed), current, fields)
+
+
+def _diagram_inputs(fields: Mapping) -> dict:
+    """The form's fields a diagram is computed from (the exports' ``inputs``): all but the operating point."""
+    return {k: v for k, v in fields.items() if k not in POINT_FIELDS}
+
+
+def _with_verdict(payload: dict, current: dict, fields: Mapping) -> dict:
+    """``payload`` with the verdict on the operating point of ``fields`` for the new diagram, when given.
+
+    A new diagram (another cut, file or parameter) judges the point again in the same answer, so
+    the page never shows a verdict of the lobes before.  A point these lobes cannot judge (outside
+    their speeds, a bad value) gets no verdict and its message as a note.
+    """
+    if not any(str(fields.get(flag) or "").strip() for flag in POINT_FIELDS):
+        return payload
+    try:
+        payload["operating_point"] = _judge(current, fields)
+    except (ConfigError, ValueError) as exc:
+        payload["notes"] = [*payload.get("notes", []), message(exc)]
+    return payload
 
 
 def _band(fields: Mapping, flag: str = "--band") -> tuple[float, float] | None:
@@ -294,14 +369,16 @@ def model_lobes(session: Session, body: bytes, arguments: Mapping) -> dict:
     system = current.system(with_drive=bool(arguments.get("with_drive", True)))
     diagram, speed = _lobes(system, current.cut, arguments, point=current.point, default_points=300)
     session.state["model_current"] = current
-    session.state["model_lobes"] = {
+    lobes_now = {
         "source": system,
         "cut": current.cut,
         "diagram": diagram,
         "point": current.point,
-        "inputs": {k: v for k, v in arguments.items()},
+        "inputs": _diagram_inputs(arguments),
     }
-    return {**lobes_payload(diagram, speed), "table": jsonable(machines.modes_table(current, system))}
+    session.state["model_lobes"] = lobes_now
+    payload = {**lobes_payload(diagram, speed), "table": jsonable(machines.modes_table(current, system))}
+    return _with_verdict(payload, lobes_now, arguments)
 
 
 # ------------------------------------------------------------------------------------ studies
@@ -355,8 +432,14 @@ def check(session: Session, body: bytes, fields: Mapping) -> dict:
     current = session.state.get(f"{which}_lobes")
     if current is None:
         raise ConfigError(f"--speed: compute the {'FRF' if which == 'frf' else 'model'} lobes first")
+    return _judge(current, fields)
+
+
+def _judge(current: dict, fields: Mapping) -> dict:
+    """The verdict on the operating point of ``fields`` (``--speed`` rpm, ``--width`` mm) for the lobes ``current``."""
+    quantity = limit_terms(current["diagram"])["quantity"]
     speed = inputs.quantity(fields, "--speed", units.SPINDLE_SPEED, "rpm", required="expected a spindle speed, rpm")
-    width = inputs.quantity(fields, "--width", units.CHIP_WIDTH, "mm", required="expected a width of cut, mm")
+    width = inputs.quantity(fields, "--width", units.CHIP_WIDTH, "mm", required=f"expected the {quantity}, mm")
     assert speed is not None and width is not None
     if not speed > 0:
         raise ConfigError(f"--speed: expected a number > 0 rpm, got {speed:g}")

@@ -13,6 +13,8 @@ import math
 import numpy as np
 
 __all__ = [
+    "LIMITS",
+    "limit_terms",
     "jsonable",
     "visible_lobes",
     "lobes_payload",
@@ -24,6 +26,38 @@ __all__ = [
 
 #: Pockets listed in the table (the deepest first).
 N_POCKETS = 6
+
+#: How the page names the limit of a diagram: turning's width of cut b (``b_lim``), milling's axial
+#: depth of cut a_p (``a_lim``; a milling diagram keeps it in its ``b_lim_*`` fields, with
+#: ``LobeDiagram.axial_depth`` set).  ``axis`` is the library's plot label (``LobeDiagram.plot``);
+#: ``in_answer`` follows the depth in the plain answer (:func:`lobes_payload`'s ``statement``).
+LIMITS = {
+    "width": {
+        "symbol": "b_lim",
+        "quantity": "width of cut b",
+        "axis": "limit width of cut b_lim (mm)",
+        "unit": "mm",
+        "in_answer": "",  # "No stable speed above 5.135 mm in …": a width, as turning reads it
+    },
+    "axial_depth": {
+        "symbol": "a_lim",
+        "quantity": "axial depth a_p",
+        "axis": "limit axial depth a_lim (mm)",
+        "unit": "mm",
+        "in_answer": " of axial depth a_p",
+    },
+}
+
+
+def limit_terms(diagram) -> dict:
+    """The names of ``diagram``'s limit on the page (:data:`LIMITS`): a_lim for milling, else b_lim.
+
+    Parameters
+    ----------
+    diagram : chatterlab.process.LobeDiagram
+        The lobes (``axial_depth`` set for a milling cut).
+    """
+    return dict(LIMITS["axial_depth" if diagram.axial_depth else "width"])
 
 
 def jsonable(obj):
@@ -101,6 +135,7 @@ def stable_pockets(diagram, speed_rpm: tuple[float, float], n: int = N_POCKETS) 
 def _statement(diagram, pockets: list[dict], speed_rpm: tuple[float, float]) -> str:
     """The plain answer: the deepest stable cut in the range, and the depth stable at every speed."""
     lo, hi = speed_rpm
+    terms = limit_terms(diagram)
     if not pockets:
         if np.isinf(diagram.b_lim_envelope_m).any():
             return f"No lobe reaches part of {lo:g}–{hi:g} rpm: there no chatter is predicted at any depth."
@@ -108,9 +143,9 @@ def _statement(diagram, pockets: list[dict], speed_rpm: tuple[float, float]) -> 
     top = pockets[0]
     floor = 1e3 * float(diagram.b_lim_min_m)
     return (
-        f"No stable speed above {top['b_lim_mm']:.3f} mm in {lo:g}–{hi:g} rpm "
+        f"No stable speed above {top['b_lim_mm']:.3f} mm{terms['in_answer']} in {lo:g}–{hi:g} rpm "
         f"(the deepest pocket, at {top['speed_rpm']:.0f} rpm); "
-        f"below {floor:.3f} mm (b_lim,min) every speed is stable."
+        f"below {floor:.3f} mm ({terms['symbol']},min) every speed is stable."
     )
 
 
@@ -145,7 +180,9 @@ def visible_lobes(diagram) -> tuple:
 
 
 def lobes_payload(diagram, speed_rpm: tuple[float, float]) -> dict:
-    """The lobe diagram for the page: envelope, visible lobes, summary, pockets and the answer.
+    """The lobe diagram for the page: envelope, visible lobes, summary, pockets, the answer and the
+    names of its limit (``limit``: :func:`limit_terms`; the keys stay ``b_lim_*`` as in
+    :meth:`LobeDiagram.to_dict`, for milling too).
 
     The lobes are concatenated into one polyline (``None`` between branches), each vertex with its
     chatter frequency (Hz) and lobe number, so the plot hovers them without a trace per lobe.
@@ -188,6 +225,7 @@ def lobes_payload(diagram, speed_rpm: tuple[float, float]) -> dict:
             "lobes": {"speed_rpm": speed, "b_lim_mm": b, "chatter_freq_hz": freq, "N": number},
             "pockets": pockets,
             "statement": _statement(diagram, pockets, speed_rpm),
+            "limit": limit_terms(diagram),
         }
     )
 
@@ -196,8 +234,8 @@ def operating_point(source, cut, diagram, *, speed_rpm: float, width_m: float, p
     """Stable or not at (``speed_rpm``, ``width_m``) and by what margin to the envelope.
 
     The verdict is :func:`chatterlab.process.is_stable` (exact roots for a model, the envelope for
-    a measured FRF); the margin is the envelope's limit width there minus ``width_m``, in mm and as a
-    fraction of the limit.
+    a measured FRF); the margin is the envelope's limit there minus ``width_m``, in mm and as a
+    fraction of the limit.  The text names the limit as the diagram does (:func:`limit_terms`).
 
     Parameters
     ----------
@@ -210,7 +248,7 @@ def operating_point(source, cut, diagram, *, speed_rpm: float, width_m: float, p
     speed_rpm : float
         Spindle speed, rpm.
     width_m : float
-        Width of cut, m.
+        Width of cut b (turning) or axial depth a_p (milling), m.
     point : str or None
         Tool point of a model (None for a measured FRF).
     """
@@ -227,10 +265,11 @@ def operating_point(source, cut, diagram, *, speed_rpm: float, width_m: float, p
         stable = bool(is_stable(source, cut, speed_rpm=speed_rpm, width_m=width_m, point=point))
     margin_mm = 1e3 * (limit - width_m)
     words = "stable" if stable else "chatter"
+    terms = limit_terms(diagram)
     if math.isfinite(limit):
         detail = (
             f"{abs(margin_mm):.3f} mm {'below' if margin_mm >= 0 else 'above'} the limit "
-            f"{1e3 * limit:.3f} mm ({100 * width_m / limit:.0f} % of it)"
+            f"{terms['symbol']} = {1e3 * limit:.3f} mm ({100 * width_m / limit:.0f} % of it)"
         )
     else:
         detail = "no lobe reaches this speed"
@@ -241,7 +280,7 @@ def operating_point(source, cut, diagram, *, speed_rpm: float, width_m: float, p
             "stable": stable,
             "b_lim_mm": 1e3 * limit,
             "margin_mm": margin_mm,
-            "text": f"{words} at {speed_rpm:.0f} rpm, {1e3 * width_m:.3f} mm: {detail}",
+            "text": f"{words} at {speed_rpm:.0f} rpm, {terms['quantity']} {1e3 * width_m:.3f} mm: {detail}",
         }
     )
 

@@ -25,6 +25,7 @@ MAX_SESSIONS = 32
 COOKIE = "chatterlab_session"
 _TOKEN = re.compile(r"^[A-Za-z0-9_-]{20,64}$")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+-]")
+_PART = re.compile(r"^[A-Za-z0-9_-]{1,40}$")
 
 
 @dataclass(eq=False)
@@ -48,16 +49,24 @@ class Session:
     state: dict = field(default_factory=dict)
     used_s: float = field(default_factory=time.monotonic)
 
-    def upload_path(self, name: str) -> Path:
-        """Where an uploaded file called ``name`` is kept: its base name, made safe, in the folder."""
+    def upload_path(self, name: str, *, part: str = "") -> Path:
+        """Where an uploaded file called ``name`` is kept: its base name, made safe, in the folder —
+        or in its subfolder ``part`` (a word), so that files of one name for different inputs (the
+        channels of a tool tip) do not replace each other."""
         base = _UNSAFE.sub("_", Path(name.replace("\\", "/")).name).lstrip(".")
         if not base:
             raise ConfigError(f"file: {name!r} is not a usable file name")
+        if part:
+            if not _PART.match(part):
+                raise ConfigError(f"file: {part!r} is not a usable folder name")
+            return self.folder / part / base
         return self.folder / base
 
     def user_terms(self, message: str) -> str:
-        """``message`` with the session folder left out, so that a file is named as the user named it."""
-        return message.replace(f"{self.folder}/", "").replace(str(self.folder), "")
+        """``message`` with the session folder (and its subfolders) left out, so that a file is named
+        as the user named it."""
+        within = re.compile(re.escape(f"{self.folder}/") + r"(?:[A-Za-z0-9_-]{1,40}/)?")  # a part, see upload_path
+        return within.sub("", message).replace(str(self.folder), "")
 
 
 class SessionStore:

@@ -6,7 +6,8 @@ const PLOT_CONFIG = { responsive: true, displaylogo: false };
 // Result panels beyond the lobes register here: {page: "model-page", draw(payload, element)}.
 // Milling and "why" (the limiting mode and elements) add theirs; the API adds the data to its payload.
 const PANELS = [];
-const state = { latencyMs: {}, lobes: {}, modelParameters: [], busy: {}, again: {} };
+// point[source]: an operating point was asked for on that page — judged again with every new diagram.
+const state = { latencyMs: {}, lobes: {}, modelParameters: [], busy: {}, again: {}, point: {} };
 window.chatterlab = state;
 
 const $ = (root, selector) => root.querySelector(selector);
@@ -42,11 +43,20 @@ async function api(page, path, body, isFile) {
     showMessage(page, data.field, data.error);
     throw new Error(data.error);
   }
-  for (const note of data.notes || []) showMessage(page, noteField(note), note, true);
+  for (const note of data.notes || []) showMessage(page, noteField(page, note), note, true);
   return data;
 }
 
-function noteField(note) { const m = /^(--[a-z0-9-]+)[ :]/.exec(note); return m ? m[1] : "file"; }
+// The field a note is about: the flag it starts with, else the first flag it names that has a field
+// on this page ("no cross FRF given (--frf-xy/--frf-yx): …"), else the file's.
+function noteField(page, note) {
+  const first = /^(--[a-z0-9-]+)[ :]/.exec(note);
+  if (first) return first[1];
+  for (const [flag] of note.matchAll(/--[a-z][a-z0-9-]*/g)) {
+    if (page.querySelector(`.msg[data-field="${CSS.escape(flag)}"]`)) return flag;
+  }
+  return "file";
+}
 
 function fields(page) {
   const out = {};
@@ -58,9 +68,10 @@ function fields(page) {
 
 // ---------------------------------------------------------------------------------------- lobes
 
+// The limit is named as the server names it (payload.limit): b_lim for turning, a_lim (axial depth) for milling.
 function lobeTraces(payload) {
-  const lobes = payload.lobes, env = payload.envelope;
-  const hover = "%{x:.0f} rpm<br>b_lim %{y:.4f} mm<br>%{customdata[0]:.1f} Hz, lobe N = %{customdata[1]}<extra>%{fullData.name}</extra>";
+  const lobes = payload.lobes, env = payload.envelope, limit = payload.limit;
+  const hover = `%{x:.0f} rpm<br>${limit.symbol} %{y:.4f} ${limit.unit}<br>%{customdata[0]:.1f} Hz, lobe N = %{customdata[1]}<extra>%{fullData.name}</extra>`;
   return [
     {
       name: "lobes", x: lobes.speed_rpm, y: lobes.b_lim_mm, mode: "lines", line: { color: "#9bb4cc", width: 1 },
@@ -74,7 +85,7 @@ function lobeTraces(payload) {
     {
       name: "pockets", x: payload.pockets.map((p) => p.speed_rpm), y: payload.pockets.map((p) => p.b_lim_mm),
       mode: "markers", marker: { symbol: "triangle-down", size: 10, color: "#1b7a2b" },
-      customdata: payload.pockets.map((p) => [null, p.N]), hovertemplate: "pocket %{x:.0f} rpm, %{y:.4f} mm<extra></extra>",
+      customdata: payload.pockets.map((p) => [null, p.N]), hovertemplate: `pocket %{x:.0f} rpm, ${limit.symbol} %{y:.4f} ${limit.unit}<extra></extra>`,
     },
   ];
 }
@@ -83,9 +94,9 @@ function lobeLayout(payload) {
   const [lo, hi] = payload.speed_range_rpm;
   return {
     margin: { l: 60, r: 20, t: 30, b: 50 }, hovermode: "closest", showlegend: false,
-    title: { text: `b_lim,min = ${fmt(payload.summary.b_lim_min_mm, 3)} mm at ${fmt(payload.summary.speed_rpm_at_min, 0)} rpm`, font: { size: 14 } },
+    title: { text: `${payload.limit.symbol},min = ${fmt(payload.summary.b_lim_min_mm, 3)} ${payload.limit.unit} at ${fmt(payload.summary.speed_rpm_at_min, 0)} rpm`, font: { size: 14 } },
     xaxis: { title: { text: "spindle speed (rpm)" }, range: [lo, hi] },
-    yaxis: { title: { text: "limit depth b_lim (mm)" }, range: [0, payload.top_mm] },
+    yaxis: { title: { text: payload.limit.axis }, range: [0, payload.top_mm] },
   };
 }
 
@@ -93,10 +104,9 @@ async function drawLobes(page, payload, t0) {
   const source = page.dataset.source;
   const div = document.getElementById(`${source}-lobes`);
   state.lobes[source] = payload;
-  const traces = lobeTraces(payload);
-  const op = state[`op_${source}`];
-  if (op) traces.push(operatingTrace(op));
-  await Plotly.react(div, traces, lobeLayout(payload), PLOT_CONFIG);
+  nameLimit(page, payload.limit);
+  if (state.point[source]) showVerdict(page, payload.operating_point);  // judged on these lobes, or none
+  await redrawLobes(source);
   $(page, ".statement").textContent = payload.statement;
   const body = $(page, ".pockets tbody");
   body.innerHTML = "";
@@ -110,6 +120,38 @@ async function drawLobes(page, payload, t0) {
   const ms = performance.now() - t0;
   state.latencyMs[source] = ms;
   div.dispatchEvent(new CustomEvent("lobes-drawn", { detail: { ms, answeredMs: state.answeredMs, computeMs: state.computeMs } }));
+}
+
+// The lobes of `source` with its operating point, if it has a verdict.
+async function redrawLobes(source) {
+  const payload = state.lobes[source];
+  if (!payload) return;
+  const traces = lobeTraces(payload);
+  const op = state[`op_${source}`];
+  if (op) traces.push(operatingTrace(op));
+  await Plotly.react(document.getElementById(`${source}-lobes`), traces, lobeLayout(payload), PLOT_CONFIG);
+}
+
+// The labels of the page that name the limit: the pocket table's depth column, the operating point's depth.
+function nameLimit(page, limit) {
+  $(page, ".pockets .limit-column").textContent = `${limit.symbol} ${limit.unit}`;
+  $(page, ".point-depth").textContent = `${limit.quantity} (${limit.unit})`;
+  $(page, ".readout").dataset.symbol = limit.symbol;
+}
+
+// The verdict on the operating point (the API's answer), or none: the marker goes with it.
+function showVerdict(page, result) {
+  const source = page.dataset.source;
+  const verdict = $(page, ".verdict");
+  state[`op_${source}`] = result || null;
+  for (const key of ["stable", "marginMm", "bLimMm", "speedRpm", "widthMm"]) delete verdict.dataset[key];
+  verdict.classList.remove("pending");
+  if (!result) { verdict.textContent = ""; verdict.className = "verdict"; return; }
+  verdict.textContent = result.text;
+  verdict.className = `verdict ${result.stable ? "stable" : "chatter"}`;
+  Object.assign(verdict.dataset, {
+    stable: result.stable, marginMm: result.margin_mm, bLimMm: result.b_lim_mm, speedRpm: result.speed_rpm, widthMm: result.width_mm,
+  });
 }
 
 function operatingTrace(op) {
@@ -126,7 +168,7 @@ function wireLobePlot(page, div) {
     const p = event.points[0];
     if (!p || p.customdata === undefined || p.customdata[0] === null) return;
     Object.assign(readout.dataset, { trace: p.data.name, speedRpm: p.x, bLimMm: p.y, chatterFreqHz: p.customdata[0], n: p.customdata[1] });
-    readout.textContent = `${p.data.name}: ${fmt(p.x, 0)} rpm · b_lim ${fmt(p.y, 4)} mm · chatter ${fmt(p.customdata[0], 1)} Hz · lobe N = ${p.customdata[1]}`;
+    readout.textContent = `${p.data.name}: ${fmt(p.x, 0)} rpm · ${readout.dataset.symbol} ${fmt(p.y, 4)} mm · chatter ${fmt(p.customdata[0], 1)} Hz · lobe N = ${p.customdata[1]}`;
   });
   // A click anywhere on the plot area is an operating point (Plotly's click event needs a trace under it).
   div.addEventListener("click", (event) => {
@@ -140,23 +182,21 @@ function wireLobePlot(page, div) {
   });
 }
 
+function pointFields(page) {
+  return { "--speed": $(page, 'input[name="--speed"]').value, "--width": $(page, 'input[name="--width"]').value };
+}
+
 async function checkPoint(page) {
-  clearMessages(page);
   const source = page.dataset.source;
-  const body = { source, "--speed": $(page, 'input[name="--speed"]').value, "--width": $(page, 'input[name="--width"]').value };
-  const verdict = $(page, ".verdict");
+  state.point[source] = true;
+  // Lobes being computed: the point is judged in their answer (a check now could judge the lobes before).
+  if (state.busy[source]) { state.again[source] = performance.now(); return; }
+  clearMessages(page);
   try {
-    const result = await api(page, "/api/check", body);
-    state[`op_${source}`] = result;
-    verdict.textContent = result.text;
-    verdict.className = `verdict ${result.stable ? "stable" : "chatter"}`;
-    Object.assign(verdict.dataset, { stable: result.stable, marginMm: result.margin_mm, bLimMm: result.b_lim_mm });
-    const div = document.getElementById(`${source}-lobes`);
-    const traces = lobeTraces(state.lobes[source]);
-    traces.push(operatingTrace(result));
-    await Plotly.react(div, traces, lobeLayout(state.lobes[source]), PLOT_CONFIG);
-    verdict.dispatchEvent(new CustomEvent("checked"));
-  } catch (e) { verdict.textContent = ""; verdict.className = "verdict"; }
+    showVerdict(page, await api(page, "/api/check", { source, ...pointFields(page) }));
+  } catch (e) { showVerdict(page, null); }
+  await redrawLobes(source);
+  $(page, ".verdict").dispatchEvent(new CustomEvent("checked"));
 }
 
 // One computation at a time per page; a change during one runs again with the newest inputs.
@@ -166,8 +206,10 @@ async function computeLobes(page) {
   if (state.busy[source]) { state.again[source] = t0; return; }
   state.busy[source] = true;
   clearMessages(page);
+  if (state.point[source]) $(page, ".verdict").classList.add("pending");  // the lobes' before: greyed until judged again
   try {
     const body = fields(page);
+    if (state.point[source]) Object.assign(body, pointFields(page));
     let path = "/api/frf/lobes";
     if (source === "model") {
       path = "/api/model/lobes";
@@ -178,6 +220,7 @@ async function computeLobes(page) {
     await drawLobes(page, payload, t0);
     if (source === "model") drawTable(page, payload.table);
   } catch (e) {
+    if (state.point[source]) { showVerdict(page, null); await redrawLobes(source); }  // not judged on new lobes
     page.dispatchEvent(new CustomEvent("lobes-failed"));
   } finally {
     state.busy[source] = false;
@@ -226,6 +269,29 @@ async function uploadFrf(page, file) {
     drawFrf(payload);
     await computeLobes(page);
   } catch (e) { /* the message is next to the drop zone */ }
+}
+
+// One channel of a milling tool tip given one file per channel (as --frf-yy … of chatterlab lobes).
+async function uploadChannel(page, channel, file) {
+  clearMessages(page);
+  const box = $(page, `.channel[data-channel="${channel}"]`);
+  try {
+    const info = await api(page, `/api/frf/channel?channel=${channel}&name=${encodeURIComponent(file.name)}`, file, true);
+    $(box, ".channel-file").textContent = `${info.file}: ${info.shape.slice(0, 2).join("×")}, ${info.shape[2]} frequencies`;
+    $(box, ".remove-channel").hidden = false;
+  } catch (e) {  // the server forgot the channel's file: so does the page
+    $(box, ".channel-file").textContent = ""; $(box, ".remove-channel").hidden = true;
+    return;
+  }
+  if (page.dataset.pointFrf) await computeLobes(page);
+}
+
+async function removeChannel(page, channel) {
+  clearMessages(page);
+  const box = $(page, `.channel[data-channel="${channel}"]`);
+  try { await api(page, "/api/frf/channel/remove", { channel }); } catch (e) { return; }
+  $(box, ".channel-file").textContent = ""; $(box, ".remove-channel").hidden = true;
+  if (page.dataset.pointFrf) await computeLobes(page);
 }
 
 async function fitModes(page) {
@@ -391,6 +457,11 @@ function wire() {
   wireDrop($(document, "#frf-drop"), $(document, "#frf-file"), uploadFrf);
   const frfPage = $(document, "#frf-page");
   $(frfPage, 'select[name="operation"]').addEventListener("change", () => showOperation(frfPage));
+  frfPage.querySelectorAll(".channel").forEach((box) => {
+    const channel = box.dataset.channel;
+    wireDrop($(box, "label"), $(box, "input[type=file]"), (page, file) => uploadChannel(page, channel, file));
+    $(box, ".remove-channel").addEventListener("click", () => removeChannel(frfPage, channel));
+  });
   wireDrop($(document, "#study-drop"), $(document, "#study-file"), uploadStudy);
   const modelPage = $(document, "#model-page");
   wireDrop($(document, "#model-drop"), $(document, "#model-file"), (page, file) =>
