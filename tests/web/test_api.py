@@ -348,3 +348,59 @@ def test_milling_on_a_single_frf_or_without_a_coefficient_says_which_field(other
     single = other_client.post("/api/frf/lobes", json=MILLING_FORM)
     assert single.status_code == 400 and single.json()["field"] == "--frf-yy"  # one response: the xx FRF
     assert single.json()["error"].startswith(f"--frf-yy: missing channel: {TOOL_FRF.name} holds one response")
+
+
+def _checked(client, fields) -> dict:
+    """The verdict of ``/api/check`` on ``fields`` (without its notes)."""
+    answer = client.post("/api/check", json=fields).json()
+    answer.pop("notes")
+    return answer
+
+
+def test_new_lobes_judge_the_operating_point_again(other_client, tool_lobes):
+    from chatterlab.process import OrthogonalCut, is_stable, lobes
+
+    frf, cut, diagram = tool_lobes
+    client = other_client
+    assert client.post(f"/api/frf?name={TOOL_FRF.name}", content=TOOL_FRF.read_bytes()).status_code == 200
+    speed = float(diagram.speed_rpm[np.argmax(diagram.b_lim_envelope_m)])
+    width_mm = 0.5e3 * float(diagram.envelope_at(speed))  # half the deepest pocket: stable at C0 = 2000 N/mm²
+    point = {"--speed": f"{speed:.6f}", "--width": f"{width_mm:.6f}"}
+    first = client.post("/api/frf/lobes", json={**FORM, **point}).json()["operating_point"]
+    assert first["stable"] is True
+    assert first == _checked(client, point)  # the same verdict as a check
+    # three times C0: the limit is a third, the same point chatters — said in the answer of the new lobes
+    harder = client.post("/api/frf/lobes", json={**FORM, **point, "--c0": "6000N/mm^2"}).json()
+    cut3 = OrthogonalCut.single(6e9, factor=cut.factor)
+    new = lobes(frf, cut3, speed_rpm=(1000.0, 8000.0), n_speeds=2000, point=None)
+    width = float(point["--width"]) * 1e-3
+    assert harder["operating_point"]["stable"] is is_stable(frf, cut3, speed_rpm=speed, width_m=width, point=None)
+    assert harder["operating_point"]["stable"] is False
+    expected_margin = 1e3 * (float(new.envelope_at(float(point["--speed"]))) - width)
+    assert_allclose(harder["operating_point"]["margin_mm"], expected_margin, rtol=1e-9)
+    assert harder["operating_point"] == _checked(client, point)
+    # the point outside the new speed range: no verdict, and why, next to the speed
+    narrow = client.post("/api/frf/lobes", json={**FORM, **point, "--speed-rpm": "1000:2000"}).json()
+    assert "operating_point" not in narrow
+    assert narrow["notes"] == [f"--speed: {float(point['--speed']):g} rpm is outside the lobes' range 1000–2000 rpm"]
+    # the exported inputs are the diagram's, without the point
+    assert "--speed" not in client.get("/api/export?what=frf_lobes&format=json").json()["inputs"]
+
+
+def test_a_model_slider_judges_the_operating_point_again(client):
+    from chatterlab.io import load_model
+    from chatterlab.process import is_stable
+
+    assert client.post(f"/api/model?name={TWO_MODE_MODEL.name}", content=TWO_MODE_MODEL.read_bytes()).status_code == 200
+    machine = load_model(TWO_MODE_MODEL)
+    form = {"--speed-rpm": "2000:12000", "--speed-points": "300", "--speed": "5000", "--width": "1.5"}
+    verdicts = {}
+    for zeta in (0.01, 0.08):  # a lightly and a heavily damped first mode
+        values = {"structure.modes[0].zeta": zeta}
+        payload = client.post("/api/model/lobes", json={**form, "values": values}).json()
+        changed = machine.with_value("structure.modes[0].zeta", zeta)
+        expected = is_stable(changed.system(), changed.cut, speed_rpm=5000.0, width_m=1.5e-3, point=changed.point)
+        verdicts[zeta] = payload["operating_point"]["stable"]
+        assert verdicts[zeta] is expected
+        assert payload["operating_point"] == _checked(client, {"source": "model", **form})
+    assert verdicts == {0.01: False, 0.08: True}  # the slider flips the verdict

@@ -312,9 +312,188 @@ def test_milling_on_a_measured_tool_tip_in_the_browser(page, milling_tool_tip):
     expected = zoa_lobes(tip, cut, speed_rpm=(5000.0, 30000.0), n_speeds=400, point=None)
     assert_allclose(shown["speed_rpm"], expected.speed_rpm, rtol=1e-12)
     assert_allclose(shown["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-12)
+
+    # everything the page says of this diagram names the axial depth a_lim, never b_lim
+    layout = page.evaluate("(({layout}) => [layout.yaxis.title.text, layout.title.text])(document.getElementById('frf-lobes'))")
+    assert layout[0] == "limit axial depth a_lim (mm)" and layout[1].startswith("a_lim,min = ")
+    assert page.inner_text("#frf-pockets th.limit-column") == "a_lim mm"
+    assert page.inner_text("#frf-page .point-depth") == "axial depth a_p (mm)"
+    deepest = page.evaluate("window.chatterlab.lobes.frf.pockets[0].b_lim_mm")
+    assert_allclose(deepest, 1e3 * np.max(expected.b_lim_envelope_m), rtol=1e-12)
+    statement = page.inner_text("#frf-statement")
+    assert statement.startswith(f"No stable speed above {deepest:.3f} mm of axial depth a_p in 5000–30000 rpm")
+    assert "(a_lim,min)" in statement
+    i = int(np.argmin(np.abs(expected.speed_rpm - 12000.0)))
+    x, y = page.evaluate(PIXEL, ["frf-lobes", expected.speed_rpm[i], 1e3 * expected.b_lim_envelope_m[i]])
+    page.mouse.move(x - 3, y)
+    page.mouse.move(x, y)
+    page.wait_for_function("document.getElementById('frf-readout').textContent.includes(' rpm · ')")
+    hover = page.evaluate("document.querySelector('#frf-lobes .hoverlayer').textContent")  # Plotly's label
+    readout = page.inner_text("#frf-readout")
+    assert " · a_lim " in readout and "a_lim" in hover
+    x, y = page.evaluate(PIXEL, ["frf-lobes", 12000.0, 0.5e3 * float(expected.envelope_at(12000.0))])
+    page.mouse.click(x, y)
+    page.wait_for_function("document.getElementById('frf-verdict').dataset.stable === 'true'")
+    verdict = page.inner_text("#frf-verdict")
+    assert ", axial depth a_p " in verdict and "the limit a_lim = " in verdict
+    assert "b_lim" not in " ".join([*layout, statement, readout, hover, verdict])
     page.screenshot(path=str(ARTIFACTS / "web_frf_milling.png"))
+
+    # turning on the same tool tip: the width of cut b_lim again
     page.select_option("#frf-page select[name='operation']", "turning")
     assert page.is_visible("#frf-page [name='--c0']")
+    page.wait_for_function(
+        "!window.chatterlab.busy.frf && window.chatterlab.lobes.frf.limit.symbol === 'b_lim'", timeout=20_000
+    )
+    assert page.evaluate("document.getElementById('frf-lobes').layout.yaxis.title.text") == "limit width of cut b_lim (mm)"
+    assert page.inner_text("#frf-pockets th.limit-column") == "b_lim mm"
+
+
+# The verdict the API gives, in this page's session, on the operating point typed in the FRF page.
+API_VERDICT = """async () => {
+  const page = document.getElementById("frf-page");
+  const body = { source: "frf", "--speed": page.querySelector("[name='--speed']").value,
+                 "--width": page.querySelector("[name='--width']").value };
+  const response = await fetch("/api/check", { method: "POST", body: JSON.stringify(body),
+                                               headers: { "Content-Type": "application/json" } });
+  return response.json();
+}"""
+SHOWN_VERDICT = "({...document.getElementById('frf-verdict').dataset, text: document.getElementById('frf-verdict').textContent})"
+
+
+def _form(page, values: dict) -> None:
+    """Type the FRF page's fields (no change event: nothing is computed yet)."""
+    for name, value in values.items():
+        page.fill(f"#frf-page [name='{name}']", value)
+
+
+def _redrawn(page, condition: str) -> None:
+    """Wait until the FRF page's lobes are drawn, nothing is being computed, and ``condition`` (JS) holds."""
+    page.wait_for_function(
+        f"!window.chatterlab.busy.frf && window.chatterlab.lobes.frf && ({condition})", timeout=20_000
+    )
+
+
+def _assert_shown_is_the_apis(page) -> dict:
+    shown, api = page.evaluate(SHOWN_VERDICT), page.evaluate(API_VERDICT)
+    assert shown["stable"] == str(api["stable"]).lower() and shown["text"] == api["text"]
+    assert_allclose(float(shown["marginMm"]), api["margin_mm"], rtol=1e-12)
+    return api
+
+
+def test_the_verdict_follows_the_cut_and_the_file(page, tool_lobes, frf_10k):
+    from chatterlab.io import read_frf
+    from chatterlab.process import OrthogonalCut, is_stable
+
+    frf, cut, diagram = tool_lobes
+    page.click("button.tab[data-page='frf-page']")
+    page.select_option("#frf-page select[name='operation']", "turning")
+    _form(page, {"--speed-rpm": "1000:8000", "--speed-points": "2000", "--c0": "2000N/mm^2", "--beta": "22.5"})
+    page.set_input_files("#frf-file", str(TOOL_FRF))
+    _wait_drawn(page, "frf", TOOL_FRF.name)
+    speed = float(diagram.speed_rpm[np.argmax(diagram.b_lim_envelope_m)])
+    width_mm = 0.5e3 * float(diagram.envelope_at(speed))  # half the deepest pocket
+    _form(page, {"--speed": f"{speed:.0f}", "--width": f"{width_mm:.4f}"})
+    page.click("#frf-page .check")
+    page.wait_for_function("document.getElementById('frf-verdict').dataset.stable === 'true'")
+    # three times C0: the same point chatters on the new lobes
+    page.fill("#frf-page [name='--c0']", "6000N/mm^2")
+    page.dispatch_event("#frf-page [name='--c0']", "change")
+    _redrawn(page, "window.chatterlab.lobes.frf.summary.c0_n_per_m2 === 6e9")
+    api = _assert_shown_is_the_apis(page)
+    width = float(page.input_value("#frf-page [name='--width']")) * 1e-3
+    harder = OrthogonalCut.single(6e9, factor=cut.factor)
+    assert api["stable"] is is_stable(frf, harder, speed_rpm=round(speed), width_m=width, point=None) is False
+    assert page.evaluate("document.getElementById('frf-lobes').data.at(-1).marker.color") == "#b00020"  # red ×
+    # another file: judged on its lobes
+    _drop(page, "#frf-drop", frf_10k)
+    _redrawn(page, f"document.getElementById('frf-info').textContent.startsWith('{frf_10k.name}')")
+    api = _assert_shown_is_the_apis(page)
+    other = read_frf(frf_10k)
+    assert api["stable"] is is_stable(other, harder, speed_rpm=round(speed), width_m=width, point=None)
+    # a point outside the new speed range: no verdict, and why next to the speed
+    page.fill("#frf-page [name='--speed-rpm']", "1000:2000")
+    page.dispatch_event("#frf-page [name='--speed-rpm']", "change")
+    _redrawn(page, "window.chatterlab.lobes.frf.speed_range_rpm[1] === 2000")
+    assert page.inner_text("#frf-verdict") == "" and page.evaluate(SHOWN_VERDICT).get("stable") is None
+    assert page.inner_text("#frf-page .msg[data-field='--speed']").endswith("is outside the lobes' range 1000–2000 rpm")
+    page.fill("#frf-page [name='--speed-rpm']", "1000:8000")
+
+
+def test_milling_with_one_file_per_channel_in_the_browser(page, milling_channel_files, monkeypatch):
+    from chatterlab.dynamics import FRF
+    from chatterlab.process.milling import MillingCut, MillingTool, zoa_lobes
+
+    folder, tip = milling_channel_files
+    monkeypatch.chdir(folder)
+    page.click("button.tab[data-page='frf-page']")
+    page.select_option("#frf-page select[name='operation']", "milling")
+    _form(page, {"--speed-rpm": "5000:30000", "--speed-points": "400", "--speed": "", "--width": ""})
+    assert "reciprocity of a driving-point FRF" in page.inner_text("#frf-page .channel-files")
+    # the xx FRF alone: the command line's message at the yy file
+    page.set_input_files("#frf-file", str(folder / "xx.csv"))
+    yy_message = "#frf-page .msg[data-field='--frf-yy']"
+    page.wait_for_function(f"document.querySelector(\"{yy_message}\").textContent !== ''")
+    flags = ["--kt", "600N/mm^2", "--kr", "200N/mm^2", "--teeth", "3", "--diameter", "20mm", "--radial-depth", "10mm"]
+    expected = _cli_error(["--frf", "xx.csv", *flags, "--speed-rpm", "5000:30000"])
+    assert page.inner_text(yy_message) == expected
+    # the yy file: the lobes of the tool tip without cross terms, and the command line's warning
+    page.set_input_files("#frf-page .channel[data-channel='yy'] input[type=file]", str(folder / "yy.csv"))
+    _redrawn(page, "document.querySelector(\"#frf-page .msg[data-field='--frf-xy']\").textContent !== ''")
+    assert page.inner_text("#frf-page .channel[data-channel='yy'] .channel-file").startswith("yy.csv: 1×1")
+    cut = MillingCut(MillingTool(3, 0.02), kt=6e8, kr=2e8, radial_depth=0.01, mode="down")
+    uncoupled = FRF(tip.freq_hz, tip.values * np.eye(2)[:, :, None], "receptance", ("x", "y"), ("x", "y"))
+    expected = zoa_lobes(uncoupled, cut, speed_rpm=(5000.0, 30000.0), n_speeds=400, point=None)
+    shown = page.evaluate("window.chatterlab.lobes.frf.envelope.b_lim_mm")
+    assert_allclose(shown, 1e3 * expected.b_lim_envelope_m, rtol=1e-12)
+    assert page.inner_text("#frf-page .msg[data-field='--frf-xy']") == (
+        "no cross FRF given (--frf-xy/--frf-yx): taking G_xy = G_yx = 0"
+    )
+    assert page.inner_text("#frf-statement").startswith("No stable speed above")
+    page.screenshot(path=str(ARTIFACTS / "web_frf_milling_channels.png"), full_page=True)
+    # removed again: the message of the missing channel
+    page.click("#frf-page .channel[data-channel='yy'] .remove-channel")
+    page.wait_for_function(f"document.querySelector(\"{yy_message}\").textContent.startsWith('--frf-yy: missing')")
+    page.select_option("#frf-page select[name='operation']", "turning")
+
+
+def test_the_channel_selectors_of_a_2x2_frf_in_the_browser(page, tmp_path):
+    from chatterlab.dynamics import frf
+    from chatterlab.io import load_model, write_frf
+    from chatterlab.process import OrthogonalCut, lobes
+
+    model = load_model(TWO_MODE_MODEL)
+    channels = ["tool.u", "tool.v"]
+    g = frf(model.system(), np.linspace(0.0, 2000.0, 2001), outputs=channels, inputs=channels)
+    path = tmp_path / "tool_uv.uff"
+    write_frf(path, g)
+    page.click("button.tab[data-page='frf-page']")
+    page.select_option("#frf-page select[name='operation']", "turning")
+    _form(page, {"--speed-rpm": "1000:8000", "--speed-points": "2000", "--c0": "2000N/mm^2", "--beta": "22.5"})
+    page.set_input_files("#frf-file", str(path))
+    _wait_drawn(page, "frf", path.name)
+    assert page.is_visible("#frf-page select[name='--normal']")
+    options = page.eval_on_selector_all("#frf-page select[name='--normal'] option", "o => o.map(x => x.value)")
+    assert options == channels and page.input_value("#frf-page select[name='--tangent']") == "tool.v"
+
+    def library(normal, tangent):
+        cut = OrthogonalCut.from_beta(2e9, 22.5, normal=normal, tangent=tangent, directions=(normal, tangent))
+        return 1e3 * lobes(g, cut, speed_rpm=(1000, 8000), n_speeds=2000, point=None).b_lim_envelope_m
+
+    shown = page.evaluate("window.chatterlab.lobes.frf.envelope.b_lim_mm")
+    assert_allclose(shown, library("tool.u", "tool.v"), rtol=1e-9)
+    # the normal along v: with the tangent still v, the message next to the tangent; then u
+    page.select_option("#frf-page select[name='--normal']", "tool.v")
+    tangent_message = "#frf-page .msg[data-field='--tangent']"
+    page.wait_for_function(f"document.querySelector(\"{tangent_message}\").textContent !== ''")
+    assert page.inner_text(tangent_message) == (
+        "--tangent: expected the cutting-speed channel, one of ['tool.u'], got 'tool.v'"
+    )
+    page.select_option("#frf-page select[name='--tangent']", "tool.u")
+    _redrawn(page, f"document.querySelector(\"{tangent_message}\").textContent === ''")
+    shown = page.evaluate("window.chatterlab.lobes.frf.envelope.b_lim_mm")
+    assert_allclose(shown, library("tool.v", "tool.u"), rtol=1e-9)
+    assert not np.allclose(library("tool.v", "tool.u"), library("tool.u", "tool.v"), rtol=1e-3)
 
 
 def test_ctrl_c_stops_the_server_cleanly(server):
