@@ -314,7 +314,9 @@ def test_milling_on_a_measured_tool_tip_in_the_browser(page, milling_tool_tip):
     assert_allclose(shown["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-12)
 
     # everything the page says of this diagram names the axial depth a_lim, never b_lim
-    layout = page.evaluate("(({layout}) => [layout.yaxis.title.text, layout.title.text])(document.getElementById('frf-lobes'))")
+    layout = page.evaluate(
+        "(({layout}) => [layout.yaxis.title.text, layout.title.text])(document.getElementById('frf-lobes'))"
+    )
     assert layout[0] == "limit axial depth a_lim (mm)" and layout[1].startswith("a_lim,min = ")
     assert page.inner_text("#frf-pockets th.limit-column") == "a_lim mm"
     assert page.inner_text("#frf-page .point-depth") == "axial depth a_p (mm)"
@@ -345,7 +347,9 @@ def test_milling_on_a_measured_tool_tip_in_the_browser(page, milling_tool_tip):
     page.wait_for_function(
         "!window.chatterlab.busy.frf && window.chatterlab.lobes.frf.limit.symbol === 'b_lim'", timeout=20_000
     )
-    assert page.evaluate("document.getElementById('frf-lobes').layout.yaxis.title.text") == "limit width of cut b_lim (mm)"
+    assert (
+        page.evaluate("document.getElementById('frf-lobes').layout.yaxis.title.text") == "limit width of cut b_lim (mm)"
+    )
     assert page.inner_text("#frf-pockets th.limit-column") == "b_lim mm"
 
 
@@ -358,7 +362,9 @@ API_VERDICT = """async () => {
                                                headers: { "Content-Type": "application/json" } });
   return response.json();
 }"""
-SHOWN_VERDICT = "({...document.getElementById('frf-verdict').dataset, text: document.getElementById('frf-verdict').textContent})"
+SHOWN_VERDICT = (
+    "({...document.getElementById('frf-verdict').dataset, text: document.getElementById('frf-verdict').textContent})"
+)
 
 
 def _form(page, values: dict) -> None:
