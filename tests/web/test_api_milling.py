@@ -141,10 +141,14 @@ def test_a_missing_or_odd_channel_gets_the_command_lines_message(
     expected = cli_error(["--frf", "xx.csv", "--frf-xy", "xy.csv", "--frf-yy", "tip.uff", *MILLING_FLAGS], capsys)
     assert page_error() == {"error": expected, "field": "--frf-yy"}
     assert expected == "--frf-yy: tip.uff holds 2×2 responses; expected one"
-    # a corrupt channel file: the reader's message, at the channel's field; the channel is then forgotten
+    # a corrupt channel file: the reader's message, at the channel's field; the channel keeps its file
     expected = cli_error(["--frf", "xx.csv", "--frf-yy", "bad.csv", *MILLING_FLAGS], capsys)
     bad = _upload(client, folder / "bad.csv", "yy")
     assert bad.status_code == 400 and bad.json() == {"error": expected, "field": "--frf-yy"}
+    assert expected.startswith("bad.csv:2: ")
+    assert page_error()["error"] == "--frf-yy: tip.uff holds 2×2 responses; expected one"
+    # removed: the cross term alone again
+    assert client.post("/api/frf/channel/remove", json={"channel": "yy"}).json()["channel"] == "yy"
     assert page_error()["error"] == cli_error(["--frf", "xx.csv", "--frf-xy", "xy.csv", *MILLING_FLAGS], capsys)
     unknown = client.post("/api/frf/channel?channel=zz&name=yy.csv", content=b"1")
     assert unknown.json() == {"error": "channel: expected one of ['xy', 'yx', 'yy'], got 'zz'", "field": ""}
@@ -158,3 +162,45 @@ def test_a_channel_file_named_like_the_frf_file_does_not_replace_it(client, mill
     assert _upload(client, same_name, "yy").status_code == 200
     assert client.post("/api/frf/lobes", json=MILLING_FORM).status_code == 200
     assert client.get("/api/export?what=frf&format=file").content == (folder / "xx.csv").read_bytes()
+
+
+MILL_MODEL = """[structure]
+kind = "modal"
+directions = ["x", "y"]
+[[structure.modes]]
+freq_hz = 520.0
+zeta = 0.025
+k = 1.2e7
+direction = [1.0, 0.0]
+[[structure.modes]]
+freq_hz = 690.0
+zeta = 0.03
+k = 1.8e7
+direction = [0.0, 1.0]
+[cut]
+kind = "milling"
+teeth = 3
+diameter = 0.02
+kt = 6.0e8
+kr = 2.0e8
+radial_depth = 0.01
+mode = "down"
+"""
+
+
+def test_a_milling_model_gets_its_zoa_lobes_named_a_lim_on_the_model_page(client, tmp_path):
+    from chatterlab.io import load_model
+    from chatterlab.process.milling import zoa_lobes
+
+    path = tmp_path / "mill.toml"  # the model of docs/milling.md
+    path.write_text(MILL_MODEL)
+    assert client.post("/api/model?name=mill.toml", content=path.read_bytes()).status_code == 200
+    form = {"--speed-rpm": "5000:30000", "--speed-points": "300", "--speed": "12000", "--width": "3", "values": {}}
+    payload = client.post("/api/model/lobes", json=form).json()
+    model = load_model(path)
+    expected = zoa_lobes(model.system(), model.cut, speed_rpm=(5000.0, 30000.0), n_speeds=300, point=model.point)
+    assert_allclose(payload["envelope"]["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-12)
+    assert payload["limit"]["symbol"] == "a_lim" and "(a_lim,min)" in payload["statement"]
+    limit_mm = 1e3 * float(expected.envelope_at(12000.0))
+    assert payload["operating_point"]["stable"] is (3.0 < limit_mm)
+    assert payload["operating_point"]["text"].startswith("stable at 12000 rpm, axial depth a_p 3.000 mm")

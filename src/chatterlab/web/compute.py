@@ -110,19 +110,18 @@ def upload_frf_channel(session: Session, body: bytes, arguments: Mapping) -> dic
     ``--frf-yy`` … of ``chatterlab lobes``; the FRF file is then the xx one) → its name and shape.
 
     Read as the command line reads it; :func:`chatterlab.io.tool_tip_frf` assembles the 2×2 tool
-    tip from the files when the lobes are computed, with the command line's rules and messages.
+    tip from the files when the lobes are computed, with the command line's rules and messages.  A
+    file that cannot be read leaves the channel's previous file (and the lobes) as they were.
     """
     from chatterlab.io import load_frf
     from chatterlab.io.tool_tip import CHANNEL_FLAGS
 
     channel = _channel(arguments)
     flag = CHANNEL_FLAGS[channel]
-    channels = session.state.setdefault("frf_channels", {})
-    channels.pop(channel, None)
-    session.state.pop("frf_lobes", None)  # its tool tip is no longer the files'
     path = _save(session, body, arguments, (), field=flag, part=f"frf-{channel}")
     loaded = load_frf(path, convention=arguments.get("convention") or None)
-    channels[channel] = (loaded.frf, path.name)
+    session.state.setdefault("frf_channels", {})[channel] = (loaded.frf, path.name)
+    session.state.pop("frf_lobes", None)  # its tool tip is no longer the files'
     return {
         "channel": channel,
         "flag": flag,
@@ -225,7 +224,9 @@ def _lobes(source, cut, fields: Mapping, *, point: str | None, default_points: i
     n_speeds = inputs.integer(fields, "--speed-points", minimum=2, maximum=MAX_SPEED_POINTS, default=default_points)
     n_lobes = inputs.integer(fields, "--lobes", minimum=0, maximum=1000, default=None)
     if isinstance(cut, MillingCut):
-        diagram = _milling_lobes(source, cut, fields, speed_rpm=(lo, hi), n_speeds=n_speeds, n_lobes=n_lobes)
+        diagram = _milling_lobes(
+            source, cut, fields, speed_rpm=(lo, hi), n_speeds=n_speeds, n_lobes=n_lobes, point=point
+        )
     else:
         diagram = lobes(source, cut, speed_rpm=(lo, hi), n_speeds=n_speeds, n_lobes=n_lobes, point=point)
     if not diagram.lobes:
@@ -236,19 +237,22 @@ def _lobes(source, cut, fields: Mapping, *, point: str | None, default_points: i
     return diagram, (lo, hi)
 
 
-def _milling_lobes(source, cut, fields: Mapping, *, speed_rpm, n_speeds: int | None, n_lobes: int | None):
-    """ZOA lobes by default (``--method zoa``), or multi-frequency ones with ``--harmonics`` (default 2)."""
+def _milling_lobes(
+    source, cut, fields: Mapping, *, speed_rpm, n_speeds: int | None, n_lobes: int | None, point: str | None
+):
+    """ZOA lobes by default (``--method zoa``), or multi-frequency ones with ``--harmonics`` (default 2);
+    ``point``: a model's tool point (None for a measured tool tip)."""
     from chatterlab.process.milling import multi_frequency_lobes, zoa_lobes
 
     method = str(fields.get("--method") or "zoa")
     if method not in MILLING_METHODS:
         raise ConfigError(f"--method: expected one of {list(MILLING_METHODS)} for a measured FRF, got {method!r}")
     if method == "zoa":
-        return zoa_lobes(source, cut, speed_rpm=speed_rpm, n_speeds=n_speeds, n_lobes=n_lobes, point=None)
+        return zoa_lobes(source, cut, speed_rpm=speed_rpm, n_speeds=n_speeds, n_lobes=n_lobes, point=point)
     harmonics = inputs.integer(fields, "--harmonics", minimum=0, maximum=20, default=2)
     assert harmonics is not None  # an empty field is the default
     return multi_frequency_lobes(
-        source, cut, harmonics=harmonics, speed_rpm=speed_rpm, n_speeds=n_speeds, n_lobes=n_lobes, point=None
+        source, cut, harmonics=harmonics, speed_rpm=speed_rpm, n_speeds=n_speeds, n_lobes=n_lobes, point=point
     )
 
 
@@ -290,7 +294,7 @@ def _with_verdict(payload: dict, current: dict, fields: Mapping) -> dict:
         return payload
     try:
         payload["operating_point"] = _judge(current, fields)
-    except (ConfigError, ValueError) as exc:
+    except ValueError as exc:  # the library's errors (ConfigError, ModelError …) are ValueErrors
         payload["notes"] = [*payload.get("notes", []), message(exc)]
     return payload
 

@@ -279,10 +279,7 @@ async function uploadChannel(page, channel, file) {
     const info = await api(page, `/api/frf/channel?channel=${channel}&name=${encodeURIComponent(file.name)}`, file, true);
     $(box, ".channel-file").textContent = `${info.file}: ${info.shape.slice(0, 2).join("×")}, ${info.shape[2]} frequencies`;
     $(box, ".remove-channel").hidden = false;
-  } catch (e) {  // the server forgot the channel's file: so does the page
-    $(box, ".channel-file").textContent = ""; $(box, ".remove-channel").hidden = true;
-    return;
-  }
+  } catch (e) { return; }  // the message is next to the channel; its previous file stays
   if (page.dataset.pointFrf) await computeLobes(page);
 }
 
