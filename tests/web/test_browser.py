@@ -314,6 +314,7 @@ def test_milling_on_a_measured_tool_tip_in_the_browser(page, milling_tool_tip):
     assert_allclose(shown["b_lim_mm"], 1e3 * expected.b_lim_envelope_m, rtol=1e-12)
 
     # everything the page says of this diagram names the axial depth a_lim, never b_lim
+    assert page.inner_text("#frf-readout").startswith("hover the lobes")  # not what it read on the lobes before
     layout = page.evaluate(
         "(({layout}) => [layout.yaxis.title.text, layout.title.text])(document.getElementById('frf-lobes'))"
     )
@@ -411,9 +412,15 @@ def test_the_verdict_follows_the_cut_and_the_file(page, tool_lobes, frf_10k):
     harder = OrthogonalCut.single(6e9, factor=cut.factor)
     assert api["stable"] is is_stable(frf, harder, speed_rpm=round(speed), width_m=width, point=None) is False
     assert page.evaluate("document.getElementById('frf-lobes').data.at(-1).marker.color") == "#b00020"  # red ×
-    # another file: judged on its lobes
+    # another file: judged on its lobes; the modal fit of the file before is gone
+    page.fill("#frf-page [name='--band']", "100:1500")
+    page.click("#frf-page .fit")
+    page.wait_for_function("document.querySelectorAll('#fit-modes tbody tr').length === 2")
     _drop(page, "#frf-drop", frf_10k)
     _redrawn(page, f"document.getElementById('frf-info').textContent.startsWith('{frf_10k.name}')")
+    assert page.evaluate(
+        "[document.querySelectorAll('#fit-modes tbody tr').length, document.getElementById('fit-stab').data]"
+    ) == [0, None]
     api = _assert_shown_is_the_apis(page)
     other = read_frf(frf_10k)
     assert api["stable"] is is_stable(other, harder, speed_rpm=round(speed), width_m=width, point=None)

@@ -132,11 +132,16 @@ async function redrawLobes(source) {
   await Plotly.react(document.getElementById(`${source}-lobes`), traces, lobeLayout(payload), PLOT_CONFIG);
 }
 
-// The labels of the page that name the limit: the pocket table's depth column, the operating point's depth.
+// The labels of the page that name the limit: the pocket table's depth column, the operating point's depth,
+// the hover readout (back to its hint: what it read was on the lobes before).
 function nameLimit(page, limit) {
   $(page, ".pockets .limit-column").textContent = `${limit.symbol} ${limit.unit}`;
   $(page, ".point-depth").textContent = `${limit.quantity} (${limit.unit})`;
-  $(page, ".readout").dataset.symbol = limit.symbol;
+  const readout = $(page, ".readout");
+  readout.dataset.hint ??= readout.textContent;
+  for (const key of ["trace", "speedRpm", "bLimMm", "chatterFreqHz", "n"]) delete readout.dataset[key];
+  readout.textContent = readout.dataset.hint;
+  readout.dataset.symbol = limit.symbol;
 }
 
 // The verdict on the operating point (the API's answer), or none: the marker goes with it.
@@ -267,6 +272,8 @@ async function uploadFrf(page, file) {
     }
     if (payload.channels.length > 1) $(page, 'select[name="--tangent"]').selectedIndex = 1;
     drawFrf(payload);
+    $(page, "#fit-modes tbody").innerHTML = "";  // the modal fit was of the file before
+    Plotly.purge("fit-stab");
     await computeLobes(page);
   } catch (e) { /* the message is next to the drop zone */ }
 }
