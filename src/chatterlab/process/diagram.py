@@ -69,6 +69,24 @@ def _simplified(x: np.ndarray, y: np.ndarray, tolerance: float, keep: np.ndarray
     return np.flatnonzero(kept)
 
 
+def _in_sight(b_lim_m: np.ndarray, top_m: float) -> np.ndarray:
+    """Indices of a branch's points that the simplification of :meth:`LobeDiagram.drawn_lobes` sees.
+
+    All but the inner points of each run at or above the plot's top ``top_m`` (m): the curve is
+    clipped there, so between the run's ends (kept: a branch end or a point of a segment that
+    crosses the top) it is a straight line on which every inner point lies; the simplification
+    would drop them all.  For the cross slide that is most of the millions of points of its lobes.
+    The branch's lowest point is kept as well.
+    """
+    above = b_lim_m >= top_m
+    hidden = above.copy()
+    hidden[1:-1] &= above[:-2] & above[2:]
+    hidden[:1] = hidden[-1:] = False
+    if b_lim_m.size:
+        hidden[np.argmin(b_lim_m)] = False
+    return np.flatnonzero(~hidden)
+
+
 @dataclass(frozen=True, eq=False)
 class Lobe:
     """One branch of lobe N: the pairs speed ↔ b_lim ↔ chatter frequency of eqs. 7–8.
@@ -211,18 +229,31 @@ class LobeDiagram:
             Largest distance of a left-out point from the drawn curve, as a fraction of the plot's
             width and height (dimensionless).
         """
+        if not self.lobes:
+            return ()
         top = self.plot_top_m()
         width = float(self.speed_rpm[-1] - self.speed_rpm[0]) or 1.0
+        # All branches go through one simplification (one call per branch, hundreds of them, cost
+        # as much as drawing the figure); each branch's ends are kept, so no interval spans two
+        # branches and each is simplified as if alone.
+        shown = [_in_sight(lobe.b_lim_m, top) for lobe in self.lobes]
+        sizes = np.array([index.size for index in shown])
+        starts = np.cumsum(sizes) - sizes
+        branch = np.repeat(np.arange(sizes.size), sizes)
+        x = np.concatenate([(lobe.speed_rpm[i] - self.speed_rpm[0]) / width for lobe, i in zip(self.lobes, shown)])
+        b = np.concatenate([lobe.b_lim_m[i] for lobe, i in zip(self.lobes, shown)])
+        first, last = starts[sizes > 0], (starts + sizes - 1)[sizes > 0]
+        rank = np.cumsum(sizes > 0) - 1  # a branch's place among the non-empty ones
+        lowest = np.flatnonzero(b == np.minimum.reduceat(b, first)[rank[branch]])
+        lowest = lowest[np.unique(branch[lowest], return_index=True)[1]]  # the first one, as argmin
+        above = b >= top
+        crossing = np.flatnonzero(above[1:] != above[:-1])  # one between two branches joins kept ends
+        keep = np.concatenate([first, last, lowest, crossing, crossing + 1])
+        kept = _simplified(x, np.minimum(b, top) / top, tolerance, keep) if b.size else np.zeros(0, dtype=int)
+        pieces = np.split(kept, np.searchsorted(kept, starts[1:]))
         out = []
-        for lobe in self.lobes:
-            if lobe.speed_rpm.size <= 2:
-                out.append(lobe)
-                continue
-            y = np.minimum(lobe.b_lim_m, top) / top
-            above = lobe.b_lim_m >= top
-            crossing = np.flatnonzero(above[1:] != above[:-1])
-            keep = np.concatenate([[int(np.argmin(lobe.b_lim_m))], crossing, crossing + 1])
-            i = _simplified((lobe.speed_rpm - self.speed_rpm[0]) / width, y, tolerance, keep)
+        for lobe, index, piece, start in zip(self.lobes, shown, pieces, starts):
+            i = index[piece - start]
             out.append(Lobe(lobe.N, lobe.speed_rpm[i], lobe.b_lim_m[i], lobe.chatter_freq_hz[i]))
         return tuple(out)
 
