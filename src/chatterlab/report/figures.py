@@ -2,7 +2,7 @@
 
 Every function returns a new matplotlib ``Figure`` with a fixed layout (never shown; works headless
 with ``MPLBACKEND=Agg``); :func:`all_figures` returns them by file name and :func:`save_figures` writes
-them as PNG and SVG, rasterising each once.  The interactive figures of ``report.html`` are
+them as PNG and SVG, both from one drawing of each figure.  The interactive figures of ``report.html`` are
 :mod:`chatterlab.report.interactive`'s.
 """
 
@@ -21,6 +21,7 @@ import numpy as np
 
 from chatterlab.models.paper import DIRECTIONS, OPERATIONS, PaperResults
 from chatterlab.report._drawn import drawn_diagram
+from chatterlab.report._render import png_and_svg
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -73,6 +74,16 @@ def _figure(
     }
     fig = Figure(figsize=size_in)
     return fig, fig.subplots(nrows, ncols, sharex=sharex, gridspec_kw=grid)
+
+
+_SUPERSCRIPTS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _power_of_ten(value: float, _position=None) -> str:
+    """A log axis' decade label as plain text, ``10¹⁰``: matplotlib's own is mathtext, whose parser
+    costs as much to set up and run as drawing a figure."""
+    exponent = round(float(np.log10(value))) if value > 0 else 0
+    return f"10{str(exponent).translate(_SUPERSCRIPTS)}" if value > 0 and np.isclose(value, 10.0**exponent) else ""
 
 
 def table_v(results: PaperResults) -> Figure:
@@ -155,6 +166,7 @@ def delta_sensitivity(results: PaperResults) -> Figure:
     for op in OPERATIONS:
         ax_b.semilogx(results.delta, 1e3 * results.delta_b_lim_m[op], "o-", label=op)
     ax_b.axvline(results.delta_paper, color="k", lw=0.8, ls=":", label="paper")
+    ax_b.xaxis.set_major_formatter(_power_of_ten)
     ax_b.set_xlabel("specific damping coefficient δ [N·s/m³]")
     ax_b.set_ylabel("b_lim,min [mm]")
     ax_b.grid(True, which="both", alpha=0.3)
@@ -220,11 +232,11 @@ def save_figures(
 ) -> dict[str, bytes]:
     """Write each figure as ``<name>.png`` (``dpi``) and ``<name>.svg`` into ``folder``; returns the PNG bytes.
 
-    Drawing dominates the figures' cost, so each figure is drawn once per file: this module's
-    figures have a fixed layout; a figure with a layout engine (constrained, tight) is laid out by its
-    PNG draw only, and the engine then set to "none", which keeps the axes where it put them, for the
-    SVG draw.  The PNG bytes are returned for a static report to embed instead of rendering the figure
-    a third time.  With ``workers`` ≥ 2
+    Drawing dominates the figures' cost, so each figure is drawn once for both files
+    (:func:`chatterlab.report._render.png_and_svg`; the PNG is the one ``savefig`` writes): this
+    module's figures have a fixed layout; a figure with a layout engine (constrained, tight) is laid
+    out once, by that drawing.  The PNG bytes are returned for a static report to embed instead of
+    rendering the figure again.  With ``workers`` ≥ 2
     (default: 2 when the machine has two cores or more) a forked process draws about half of the
     figures meanwhile (on Linux, where forking a process with matplotlib loaded is safe; elsewhere
     they are drawn here one by one).
@@ -265,10 +277,9 @@ def _save_forked(name: str, folder: Path, dpi: int) -> bytes:
 
 
 def _save_one(fig: Figure, folder: Path, name: str, dpi: int) -> bytes:
-    png = png_bytes(fig, dpi=dpi)
+    png, svg = png_and_svg(fig, dpi=dpi)
     (folder / f"{name}.png").write_bytes(png)
-    fig.set_layout_engine("none")
-    fig.savefig(folder / f"{name}.svg")
+    (folder / f"{name}.svg").write_text(svg, encoding="utf-8")
     return png
 
 
