@@ -3,10 +3,12 @@
 1. Times ``chatterlab paper --out <tmp>`` in a fresh process pinned to one core with one BLAS thread
    (issue 17: ≤ 8 s; issue 11: ≤ 15 s for ``make run`` on an idle 2-core PC): wall and CPU time.
 2. In the same run, on one set of results, what follows the analyses — figures and report.html:
-   now (fixed layouts, each figure drawn once per file, the report interactive: Plotly.js figures,
+   now (fixed layouts, each figure's PNG and SVG from one drawing, the lobes decimated in one pass
+   over the points in sight, plain-text decade labels, the report interactive: Plotly.js figures,
    no PNG rendered for it) against the path before it (the same figures with the constrained
-   layout, laid out by their PNG draw, and the PNG embedded in a static report).  With the time of
-   the analyses measured alongside, it prints the whole command's time before and after, and the ratios.
+   layout, drawn once per file, the lobes decimated branch by branch over every point, mathtext
+   decade labels, and the PNG embedded in a static report).  With the time of the analyses measured
+   alongside, it prints the whole command's time before and after, and the ratios.
 3. In the same run, the analyses (``paper_results`` and the report's exact sensitivities of the
    assumptions that matter most) now against the same without what they now keep or skip (every
    eigendecomposition of A, FE body and model-data rebuild computed afresh, the envelope over every
@@ -32,19 +34,53 @@ from pathlib import Path
 
 import numpy as np
 
+from chatterlab.process.diagram import DRAWN_TOLERANCE, Lobe, _simplified
+
 TARGET_ONE_CORE_S = 8.0
 
 
-def _former_figure_path(results, folder: Path) -> None:
-    """What ``chatterlab paper`` did before: constrained layouts, PNG and SVG files, the PNG in a static report."""
-    from chatterlab.report import write_report
-    from chatterlab.report.figures import all_figures, save_figures
+def _former_drawn_lobes(self, tolerance: float = DRAWN_TOLERANCE) -> tuple:
+    """``LobeDiagram.drawn_lobes`` as it was: one simplification per branch, over every point of it."""
+    top = self.plot_top_m()
+    width = float(self.speed_rpm[-1] - self.speed_rpm[0]) or 1.0
+    out = []
+    for lobe in self.lobes:
+        if lobe.speed_rpm.size <= 2:
+            out.append(lobe)
+            continue
+        above = lobe.b_lim_m >= top
+        crossing = np.flatnonzero(above[1:] != above[:-1])
+        keep = np.concatenate([[int(np.argmin(lobe.b_lim_m))], crossing, crossing + 1])
+        x, y = (lobe.speed_rpm - self.speed_rpm[0]) / width, np.minimum(lobe.b_lim_m, top) / top
+        i = _simplified(x, y, tolerance, keep)
+        out.append(Lobe(lobe.N, lobe.speed_rpm[i], lobe.b_lim_m[i], lobe.chatter_freq_hz[i]))
+    return tuple(out)
 
-    figures = all_figures(results)
-    for fig in figures.values():
-        fig.set_layout_engine("constrained")
-    pngs = save_figures(figures, folder, workers=1)
-    write_report(folder / "report.html", results, pngs=pngs, interactive_figures=False)
+
+def _former_figure_path(results, folder: Path) -> None:
+    """What ``chatterlab paper`` did before: constrained layouts, mathtext decade labels, the lobes
+    decimated branch by branch, each figure drawn once per file (PNG, then SVG), the PNG in a static report."""
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    from chatterlab.process import LobeDiagram
+    from chatterlab.report import write_report
+    from chatterlab.report.figures import all_figures, png_bytes
+
+    drawn_lobes = LobeDiagram.drawn_lobes
+    LobeDiagram.drawn_lobes = _former_drawn_lobes
+    try:
+        figures = all_figures(results)
+        figures["delta_sensitivity"].axes[0].xaxis.set_major_formatter(LogFormatterSciNotation())
+        pngs = {}
+        for name, fig in figures.items():
+            fig.set_layout_engine("constrained")
+            pngs[name] = png_bytes(fig, dpi=110)
+            (folder / f"{name}.png").write_bytes(pngs[name])
+            fig.set_layout_engine("none")
+            fig.savefig(folder / f"{name}.svg")
+        write_report(folder / "report.html", results, pngs=pngs, interactive_figures=False)
+    finally:
+        LobeDiagram.drawn_lobes = drawn_lobes
 
 
 def _figure_path(results, folder: Path) -> None:

@@ -13,9 +13,10 @@ before: the calls are checked, never guessed.
 from __future__ import annotations
 
 import io
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 if TYPE_CHECKING:
+    from matplotlib.backend_bases import RendererBase
     from matplotlib.figure import Figure
 
 
@@ -132,7 +133,8 @@ def png_and_svg(figure: Figure, *, dpi: float = 110) -> tuple[bytes, str]:
         svg = RendererSVG(width_in * 72, height_in * 72, text, image_dpi=dpi)
         png = io.BytesIO()
         try:
-            figure.draw(_BothRenderers(agg, svg, dpi))
+            # Not a RendererBase subclass on purpose: a call it does not define must not fall to a default.
+            figure.draw(cast("RendererBase", _BothRenderers(agg, svg, dpi)))
         except _NotForBoth:
             figure.savefig(png, format="png", dpi=dpi)
             figure.set_layout_engine("none")  # keep the axes where the PNG's layout put them
