@@ -333,9 +333,9 @@ class LobeDiagram:
         ax : matplotlib Axes, optional
             Axes to draw on; default: a new figure.
         """
-        import matplotlib.pyplot as plt
-
         if ax is None:
+            import matplotlib.pyplot as plt
+
             _, ax = plt.subplots(figsize=(8, 4.5))
         env_mm = 1e3 * self.b_lim_envelope_m
         finite = np.isfinite(env_mm)
