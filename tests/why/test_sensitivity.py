@@ -72,6 +72,14 @@ def test_modal_file_values_give_d_ln_b_d_ln_k_one():
     r = sensitivities(model_from_dict(data), paths=paths)
     got = [r.get(p).d_ln_b_d_ln_p for p in paths]
     assert_allclose(got, [1.0, 1 + 0.03 / 1.03, 0.0], rtol=1e-6, atol=1e-7)
+    # Only the values asked for (the paper report's case): the same numbers, nothing else computed.
+    only = sensitivities(model_from_dict(data), paths=paths, only_paths=True)
+    assert sorted(q.name for q in only.parameters) == sorted(paths)
+    for q in only.parameters:
+        assert_allclose(
+            [q.d_b_dp, q.d_ln_b_d_ln_p], [r.get(q.name).d_b_dp, r.get(q.name).d_ln_b_d_ln_p], rtol=0, atol=0
+        )
+    assert_allclose([only.b_lim_m, only.chatter_freq_hz], [r.b_lim_m, r.chatter_freq_hz], rtol=0, atol=0)
 
 
 # ----------------------------------------------------------------------------- 2-DOF, lobes

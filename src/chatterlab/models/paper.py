@@ -145,7 +145,7 @@ class PaperResults:
 
             out: dict[str, dict[str, tuple[float, float]]] = {path: {} for path in paths}
             for op in OPERATIONS:
-                result = sensitivities(self.model, cut=self.model.cuts[op], paths=paths)
+                result = sensitivities(self.model, cut=self.model.cuts[op], paths=paths, only_paths=True)
                 for path in paths:
                     p = result.get(path)
                     out[path][op] = (p.d_ln_b_d_ln_p, p.d_b_dp / result.b_lim_m)

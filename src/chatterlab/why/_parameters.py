@@ -246,7 +246,11 @@ class ModelContext:
         """Every element parameter (module docstring), C0, then the model-data values at ``paths``."""
         out = self.element_parameters()
         out.append(Parameter("cut.c0", "cut", "cutting coefficient", "N/m²", self.cut.c0, is_c0=True))
-        return out + [self._data_parameter(path) for path in paths]
+        return out + self.data_parameters(paths)
+
+    def data_parameters(self, paths) -> list[Parameter]:
+        """The model-data values at ``paths`` (rebuilt), without the element parameters."""
+        return [self._data_parameter(path) for path in paths]
 
     def element_parameters(self) -> list[Parameter]:
         """The structure's (or assembly's) and the drives' parameters, without the cut's: any cut uses them."""

@@ -302,6 +302,7 @@ def sensitivities(
     speed_rpm: float | None = None,
     with_drive: bool = True,
     paths: Sequence[str] = (),
+    only_paths: bool = False,
     switch_tolerance: float = 0.02,
 ) -> Sensitivities:
     """∂b_lim/∂p and ∂ln b_lim/∂ln p for every element parameter of ``machine`` (module docstring).
@@ -321,6 +322,9 @@ def sensitivities(
     paths : sequence of str
         Values of the machine's model data to add as parameters (``Machine.with_value`` paths, e.g.
         ``"tool_holder.bolt_stiffness.value"``), by central differences of the rebuilt matrices.
+    only_paths : bool
+        With an orthogonal cut, the values at ``paths`` only, not the element parameters and C0 (for
+        a caller that asks for a few values: the paper report); each value's numbers are the same.
     switch_tolerance : float
         Relative gap of b_lim below which another lobe minimum (or lobe) competes, dimensionless.
 
@@ -351,7 +355,7 @@ def sensitivities(
     context = ModelContext(machine, cut, with_drive=with_drive)
     system = context.system()
     points = chatter_points(system, cut, point=context.point, speed_rpm=speed_rpm)
-    parameters = context.parameters(paths)
+    parameters = context.data_parameters(paths) if only_paths else context.parameters(paths)
     base = context.oriented(system)
     differences = {
         p.name: context.matrix_difference(p, base)
