@@ -12,7 +12,7 @@
 3. In the same run, the analyses (``paper_results`` and the report's exact sensitivities of the
    assumptions that matter most) now against the same without what they now keep or skip (every
    eigendecomposition of A, FE body and model-data rebuild computed afresh, the envelope over every
-   lobe), and checks that both give the same numbers.
+   lobe, the report's sensitivities of every element parameter), and checks that both give the same numbers.
 
     .venv/bin/python benchmarks/make_run.py [--skip-command] [--quick] [--repeat N]
 
@@ -95,9 +95,10 @@ def _figure_path(results, folder: Path) -> None:
 @contextmanager
 def _nothing_kept():
     """The analyses as before: every eigendecomposition of A, FE body and model-data rebuild afresh,
-    and the envelope over every lobe."""
+    the envelope over every lobe, and the report's sensitivities of every element parameter too."""
     import importlib
 
+    import chatterlab.why
     from chatterlab.models import paper
     from chatterlab.paths import set_path
     from chatterlab.process import _envelope, _oriented
@@ -110,7 +111,10 @@ def _nothing_kept():
         _parameters.rebuilt,
         paper._with,
         _envelope._row_floors,
+        chatterlab.why.sensitivities,
     )
+    every_parameter = chatterlab.why.sensitivities
+    chatterlab.why.sensitivities = lambda *args, only_paths=False, **kwargs: every_parameter(*args, **kwargs)
     _envelope._row_floors = lambda curves, lo, hi: np.full(curves.numbers.size, -np.inf)
     _oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE = -1, 0
     _oriented._EIGEN.clear()
@@ -126,6 +130,7 @@ def _nothing_kept():
             _parameters.rebuilt,
             paper._with,
             _envelope._row_floors,
+            chatterlab.why.sensitivities,
         ) = saved
 
 
