@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from numpy.testing import assert_allclose
+from scipy import linalg
 from scipy.sparse.linalg import spsolve
 
 from chatterlab import fe
@@ -166,3 +167,42 @@ def test_band_path_refuses_bad_input(beam):
         frf(beam, [0.0, 100.0], method="lanczos")
     with pytest.raises(ModelError, match="method='band': applies to a Structure"):
         modes(beam.to_state_space(), method="band")
+
+
+# A damper of 1e7 N·s/m on a 600-DOF bar: its slow real root k/c ≈ 0.43 1/s lies below the rounding
+# bound of a zero root (1e-6 of the highest FE frequency, ≈ 1.2 rad/s), which grows with the mesh.
+@pytest.fixture(scope="module")
+def fine_bar():
+    return clamped_beam(100, damper=1e7)
+
+
+def test_dense_path_reports_no_rigid_body_root_of_a_clamped_bar(fine_bar):
+    assert fine_bar.n_dof == 600
+    dense = modes(fine_bar, method="dense")
+    band = modes(fine_bar, method="band", freq_max_hz=BAND_HZ)
+    assert dense.n_rigid_body == 0 and dense.stable
+    in_band = dense.freq_hz <= BAND_HZ
+    assert_allclose(dense.freq_hz[in_band], band.freq_hz, rtol=1e-8)
+    slow = dense.overdamped_roots[np.abs(dense.overdamped_roots) <= 2 * np.pi * BAND_HZ]
+    assert_allclose(slow, band.overdamped_roots, rtol=1e-8)
+
+
+def test_dense_path_of_the_undamped_clamped_bar_is_the_generalised_eigenproblem(fine_bar):
+    undamped = Structure(fine_bar.M, 0 * fine_bar.M, fine_bar.K).dense()
+    expected_hz = np.sqrt(linalg.eigh(undamped.K, undamped.M, eigvals_only=True)) / (2 * np.pi)
+    result = modes(undamped, method="dense")
+    assert result.n_rigid_body == 0
+    assert_allclose(result.freq_hz, expected_hz, rtol=1e-8)
+
+
+def test_free_bar_still_has_its_rigid_body_modes():
+    section = fe.Section.rectangle(0.05, 0.08, nu=0.3)
+    model = fe.beam_mesh([0, 0, 0], [1.5, 0, 0], 40, section, fe.Material.steel())
+    n = model.n_dof
+    undamped = modes(Structure(model.M, np.zeros((n, n)), model.K))
+    assert undamped.n_rigid_body == 12  # six free motions, each a double zero root
+    elastic_hz = np.sqrt(linalg.eigh(model.K, model.M, eigvals_only=True)[6:]) / (2 * np.pi)
+    assert_allclose(undamped.freq_hz, elastic_hz, rtol=1e-8)
+    damper = np.zeros((n, n))
+    damper[7, 7] = 1e7  # on uy of node 2: that free translation has one zero root and one real root
+    assert modes(Structure(model.M, damper, model.K)).n_rigid_body == 11

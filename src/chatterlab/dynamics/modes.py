@@ -7,7 +7,8 @@ modes) or are real (over-damped roots, e.g. of heavily damped guideways).  For a
 * damping ratio ``ζ = α/|λ|``;
 * damped natural frequency ``β`` — the paper's ``Ω₀ = β/2π`` (eq. 24), ``damped_freq_hz``.
 
-Roots that are zero up to rounding are rigid-body roots (see :func:`_rigid_threshold`).
+Roots that are zero up to rounding, at most two per null vector of the stiffness, are rigid-body
+roots (see :func:`_zero_roots`).
 
 A Structure of more than :data:`~chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF` DOFs (or
 ``method="band"``) gets only the roots in a band, ``|λ|/2π ≤ freq_max_hz`` (default: the
@@ -139,32 +140,36 @@ def _normalise(shapes: np.ndarray) -> np.ndarray:
     return shapes / ref
 
 
-def _rigid_threshold(system: Structure | StateSpace, lam: np.ndarray) -> float:
-    """|λ| below which a root counts as a rigid-body (zero) root, rad/s.
+def _zero_roots(system: Structure | StateSpace, A: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """Mask of the roots ``lam`` of the first-order matrix ``A`` that are rigid-body (zero) roots.
 
-    For a structure: 1e-6 of its highest undamped frequency sqrt(max eig M⁻¹K), which heavy
-    dampers do not inflate.  For a state space: 1e-8 of the largest root (a double zero root is
-    only found to about sqrt(eps)·|A|).
+    A zero root needs a singular stiffness: each rigid-body motion (a null vector) gives at most two
+    (a double root without a damper on it, one with).  Smallness alone is no test — a damper far
+    above critical gives a genuine slow root ``λ ≈ -k/c`` of any size, while the rounding bound on
+    |λ| grows with the highest frequency (with the mesh of an FE model).  So of the roots below the
+    bound only the smallest ``2 × nullity`` count as zero roots.
+
+    For a structure the bound is 1e-6 of its highest undamped frequency ``sqrt(max eig M⁻¹K)``,
+    which heavy dampers do not inflate, and the rigid-body motions are its undamped frequencies
+    below the same bound.  For a state space the bound is 1e-8 of the largest root (a double zero
+    root is only found to about sqrt(eps)·|A|) and the motions are the null vectors of A (singular
+    values at rounding level, 1e-14 of the largest).
     """
+    out = np.zeros(lam.shape, dtype=bool)
+    if not lam.size:
+        return out
     if isinstance(system, Structure):
-        k_max = float(np.max(linalg.eigvalsh(system.K, system.M))) if system.n_dof else 0.0
-        return _RIGID_TOL * np.sqrt(max(k_max, 0.0))
-    return 1e-8 * (float(np.max(np.abs(lam))) if lam.size else 0.0)
-
-
-def _at_most_two_per_null_vector(A: np.ndarray, lam: np.ndarray, rigid: np.ndarray) -> np.ndarray:
-    """Keep as zero roots only the smallest ``2 × nullity(A)`` of the candidates ``rigid``.
-
-    A stiff state space (heavy dampers: max |λ| ~ 1e8 rad/s) has genuine slow roots below the
-    relative threshold; a zero root needs a singular A, whose null vectors (singular values at
-    rounding level, 1e-14 of the largest) number the rigid-body motions — each gives at most two
-    zero roots (an undamped rigid-body mode).
-    """
-    sv = linalg.svdvals(A)
-    nullity = int(np.count_nonzero(sv <= 1e-14 * sv[0])) if sv.size else 0
-    candidates = np.flatnonzero(rigid)
-    keep = candidates[np.argsort(np.abs(lam[candidates]))][: 2 * nullity]
-    out = np.zeros_like(rigid)
+        omega_sq = np.abs(linalg.eigvalsh(system.K, system.M))
+        bound_sq = _RIGID_TOL**2 * float(np.max(omega_sq))
+        bound, nullity = np.sqrt(bound_sq), int(np.count_nonzero(omega_sq <= bound_sq))
+    else:
+        bound = 1e-8 * float(np.max(np.abs(lam)))
+        nullity = -1  # counted only when some root is small enough to need it
+    candidates = np.flatnonzero(np.abs(lam) <= bound)
+    if candidates.size and nullity < 0:
+        sv = linalg.svdvals(A)
+        nullity = int(np.count_nonzero(sv <= 1e-14 * sv[0]))
+    keep = candidates[np.argsort(np.abs(lam[candidates]))][: 2 * max(nullity, 0)]
     out[keep] = True
     return out
 
@@ -250,9 +255,7 @@ def _band_modes(system: Structure, freq_max_hz: float | None, n_modes: int) -> M
 def _modes(system: Structure | StateSpace) -> Modes:
     fo = first_order(system, None, None)
     lam, V = eig(fo.A)
-    rigid = np.abs(lam) <= _rigid_threshold(system, lam)
-    if isinstance(system, StateSpace) and np.any(rigid):
-        rigid = _at_most_two_per_null_vector(fo.A, lam, rigid)
+    rigid = _zero_roots(system, fo.A, lam)
     pair = (lam.imag > 0) & ~rigid
     real = (lam.imag == 0) & ~rigid
     order = np.argsort(np.abs(lam[pair]))
