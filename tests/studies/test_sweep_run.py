@@ -15,7 +15,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from chatterlab.cli import main
-from chatterlab.errors import ConfigError
+from chatterlab.errors import ConfigError, DataFormatError
 from chatterlab.studies import Sweep, read_store, run_sweep
 from chatterlab.studies.store import FAILED, FINISHED
 
@@ -339,3 +339,50 @@ def test_a_store_another_process_holds_is_named_in_one_line(write_study, tmp_pat
     finally:
         holder.kill()
         holder.wait()
+
+
+def _not_hdf5(store):
+    store.write_bytes(b"not an HDF5 file\n" * 10)
+
+
+def _truncated(store):
+    store.write_bytes(store.read_bytes()[: store.stat().st_size // 2])
+
+
+def _without_status(store):
+    with h5py.File(store, "r+") as f:
+        del f["status"]
+
+
+def _study_text_cut_short(store):
+    with h5py.File(store, "r+") as f:
+        f.attrs["study"] = f.attrs["study"][:20]
+
+
+@pytest.mark.parametrize(
+    ("damage", "reason"),
+    [
+        (_not_hdf5, "file signature not found"),
+        (_truncated, "truncated file"),
+        (_without_status, "'status' doesn't exist"),
+        (_study_text_cut_short, "Unterminated string"),
+    ],
+)
+def test_a_damaged_store_is_refused_in_one_line_naming_it(write_study, tmp_path, capsys, damage, reason):
+    study = write_study(STUDY.format(n_zeta=2))
+    out = tmp_path / "out"
+    run_sweep(Sweep.from_toml(study), out, workers=0, progress=False)
+    store = out / "study.h5"
+    damage(store)
+    expected = re.escape(f"{store}: not a readable chatterlab study store (expected an HDF5 file of format ")
+    with pytest.raises(DataFormatError, match=expected + ".*" + re.escape(reason)):
+        read_store(out)
+    if damage is not _study_text_cut_short:  # a run reads no stored JSON: it compares the hashes
+        with pytest.raises(DataFormatError, match=expected):
+            run_sweep(Sweep.from_toml(study), out, workers=0, progress=False)
+    capsys.readouterr()
+    for argv in (["sweep", "--report", str(out)], ["sweep", str(study), "--out", str(out), "--quiet"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+        assert err.startswith(f"chatterlab sweep: error: {store}: not a readable chatterlab study store")

@@ -229,7 +229,8 @@ def test_the_study_viewer_shows_the_stores_tornado(client, tmp_path):
     not_a_store = client.post("/api/study?name=study.h5", content=b"not hdf5")
     assert not_a_store.status_code == 400
     assert not_a_store.json() == {
-        "error": "study.h5: not a readable HDF5 study store (Unable to synchronously open file (file signature not found))",
+        "error": "study.h5: not a readable chatterlab study store (expected an HDF5 file of format "
+        "'chatterlab-sweep/2'; Unable to synchronously open file (file signature not found))",
         "field": "file",
     }
     assert not math.isnan(json.loads(json.dumps(payload["summary"]["n_points"])))

@@ -27,13 +27,15 @@ from __future__ import annotations
 import errno
 import json
 import os
-from collections.abc import Mapping, Sequence
+import re
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from chatterlab.errors import ConfigError, DataFormatError
+from chatterlab.errors import ChatterlabError, ConfigError, DataFormatError
 
 __all__ = ["PENDING", "FINISHED", "FAILED", "PointResult", "SweepStore", "SweepResults", "read_store", "STORE_NAME"]
 
@@ -115,12 +117,39 @@ def _open(h5py, path: Path, mode: str):
                 f"{path}: another process holds this study store open (HDF5 file lock); wait until its "
                 "sweep ends, or choose another --out folder"
             ) from None
-        if "lock" in str(exc):
+        if re.search(r"\block", str(exc)):  # "unable to lock file", not a truncated file's "sblock"
             raise ConfigError(
                 f"{path}: cannot lock the study store ({exc.strerror or exc}); on a file system without "
                 "file locks set HDF5_USE_FILE_LOCKING=FALSE, and run one sweep per store at a time"
             ) from None
         raise
+
+
+@contextmanager
+def _reading(file: Path) -> Iterator[None]:
+    """Whatever the HDF5 layer raises while ``file`` is opened and read as a store, as one
+    DataFormatError line naming the file and what was expected.
+
+    h5py's messages name no file: not HDF5 at all or truncated (OSError), a dataset or attribute
+    missing (KeyError), a stored JSON text cut short (ValueError).  Our own errors (the file lock,
+    a wrong format) pass through.
+    """
+    try:
+        yield
+    except ChatterlabError:
+        raise
+    except (OSError, KeyError, ValueError) as exc:
+        reason = str(exc.args[0] if isinstance(exc, KeyError) and exc.args else exc).splitlines()
+        raise DataFormatError(
+            f"{file}: not a readable chatterlab study store (expected an HDF5 file of format {FORMAT!r}"
+            f"{'; ' + reason[0] if reason else ''})"
+        ) from None
+
+
+def _check_format(f, file: Path) -> None:
+    found = f.attrs.get("format")
+    if found != FORMAT:
+        raise DataFormatError(f"{file}: not a chatterlab study store (format {found!r}, expected {FORMAT!r})")
 
 
 class SweepStore:
@@ -137,21 +166,21 @@ class SweepStore:
             with _open(h5py, tmp, "w") as f:
                 _create(f, sweep)
             os.replace(tmp, self.path)
-        self._file = _open(h5py, self.path, "r+")
-        if self._file.attrs.get("format") != FORMAT:
-            found_format = self._file.attrs.get("format")
-            self._file.close()
-            raise DataFormatError(
-                f"{self.path}: not a chatterlab study store of format {FORMAT!r} (found {found_format!r})"
-            )
-        found = self._file.attrs.get("study_hash", "")
-        if found != sweep.study_hash:
-            self._file.close()
-            raise ConfigError(
-                f"{self.path}: holds another study (hash {str(found)[:12]}…, this one {sweep.study_hash[:12]}…); "
-                "choose another --out folder or delete the file"
-            )
-        self._outputs = {name: self._file["outputs"][name] for name in self._file["outputs"]}
+        with _reading(self.path):
+            self._file = _open(h5py, self.path, "r+")
+            try:
+                _check_format(self._file, self.path)
+                found = self._file.attrs.get("study_hash", "")
+                if found != sweep.study_hash:
+                    raise ConfigError(
+                        f"{self.path}: holds another study (hash {str(found)[:12]}…, this one "
+                        f"{sweep.study_hash[:12]}…); choose another --out folder or delete the file"
+                    )
+                self._outputs = {name: self._file["outputs"][name] for name in self._file["outputs"]}
+                self._file["status"][:]  # a resumed run starts from it: readable, or refused here
+            except BaseException:
+                self._file.close()
+                raise
 
     def status(self) -> np.ndarray:
         """Status of every point, shape (n_points,): PENDING, FINISHED or FAILED."""
@@ -291,11 +320,8 @@ def read_store(path: str | os.PathLike) -> SweepResults:
         raise ConfigError(f"{file}: no study store here (run `chatterlab sweep STUDY.toml --out DIR` first)")
     # No file lock: a running study holds the file open for writing; what is read is the state
     # of its last flush (the metadata never changes after creation).
-    with h5py.File(file, "r", locking=False) as f:
-        if f.attrs.get("format") != FORMAT:
-            raise DataFormatError(
-                f"{file}: not a chatterlab study store (format {f.attrs.get('format')!r}, expected {FORMAT!r})"
-            )
+    with _reading(file), h5py.File(file, "r", locking=False) as f:
+        _check_format(f, file)
         outputs = {name: ds[:] for name, ds in f["outputs"].items()}
         units = {name: str(ds.attrs["unit"]) for name, ds in f["outputs"].items()}
         return SweepResults(

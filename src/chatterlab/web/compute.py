@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab import units
-from chatterlab.errors import ConfigError, DataFormatError
+from chatterlab.errors import ConfigError
 from chatterlab.web import inputs, machines
 from chatterlab.web.results import (
     fit_payload,
@@ -394,10 +394,7 @@ def upload_study(session: Session, body: bytes, arguments: Mapping) -> dict:
     from chatterlab.studies.figures import stability_probability, tornado
 
     path = _save(session, body, arguments, (".h5",))
-    try:
-        results = read_store(path)
-    except OSError as exc:  # h5py's message does not name the file
-        raise DataFormatError(f"{path.name}: not a readable HDF5 study store ({exc})") from None
+    results = read_store(path)
     session.state.update(study=results, study_name=path.name)
     scalar = [name for name, v in results.outputs.items() if v.ndim == 1]
     output = "b_lim_min" if "b_lim_min" in scalar else (scalar[0] if scalar else None)
