@@ -361,3 +361,20 @@ def test_multiplier_converges_at_second_order_in_the_step(speed_rpm, b_lim):
         for dt in (2.5e-5, 1.25e-5)
     ]
     assert_allclose(math.log2(errors[0] / errors[1]), 2.0, atol=0.4)
+
+
+def test_time_domain_mean_chip_per_tooth_is_the_cuts_static_chip():
+    # a rigid tool cuts the nominal chip: |F| = a h sqrt(K_t² + K_r²); its mean over each tooth's pass
+    # is f_z N (pitch_j / 2π) (cos φ_start − cos φ_exit) / (φ_exit − φ_start), as MillingCut.static_chip says
+    cut, run = _rigid_run([0.0, 0.0], True, pitch_deg=[160.0, 200.0])
+    omega = 6000.0 * 2 * math.pi / 60
+    start, exit_ = cut.engagement
+    t = run.response.t
+    chip = np.hypot(run.response["mill.force_x_n"], run.response["mill.force_y_n"]) / (2e-3 * math.hypot(KT, KN))
+    closed = FEED_M * 2 * np.array([160.0, 200.0]) / 360.0 * (math.cos(start) - math.cos(exit_)) / (exit_ - start)
+    quadrature, _ = quad_vec(cut.static_chip, start, exit_, epsrel=1e-13)
+    assert_allclose(quadrature / (exit_ - start), closed, rtol=1e-12)
+    for j, theta in enumerate(cut.tool.tooth_angles):
+        rest = np.mod(omega * t + theta, 2 * math.pi)
+        inside = (t > 0.02) & (rest > start + omega * 2e-6) & (rest < exit_ - omega * 2e-6)
+        assert_allclose(np.mean(chip[inside]), closed[j], rtol=2e-3)

@@ -109,7 +109,7 @@ def _arrays(ss: StateSpace, cut: MillingCut, omega: float, h: float, psi, depth,
         previous=(np.arange(tool.teeth) - 1) % tool.teeth,
         lag=np.array(lags, dtype=np.int64),
         taps=np.ascontiguousarray(np.stack(taps)),
-        feed_advance=cut.feed_per_tooth * tool.teeth * tool.pitch / (2.0 * math.pi),
+        feed_advance=cut.feed_advance,  # Δ_j of the static chip Δ_j sin φ (MillingCut.static_chip)
         psi=np.ascontiguousarray(psi, dtype=float),
         depth=np.ascontiguousarray(depth, dtype=float),
         coefficients=np.array([cut.kt, cut.kr, cut.ka]),

@@ -152,3 +152,21 @@ def test_tool_angles_and_delays():
 def test_bad_input(make, match):
     with pytest.raises(ModelError, match=match):
         make()
+
+
+@pytest.mark.parametrize("pitch_deg", [None, [70.0, 110.0, 80.0, 100.0]])
+def test_mean_static_chip_per_tooth_is_its_share_of_the_feed(pitch_deg):
+    # tooth j removes the table advance over its pitch: h_j = f_z N (pitch_j / 2π) sin φ, whose mean over
+    # the engagement is f_z N (pitch_j / 2π) (cos φ_start − cos φ_exit) / (φ_exit − φ_start)
+    feed = 1e-4
+    milling = MillingCut(MillingTool(4, 0.02, pitch_deg=pitch_deg), KT, KR, 0.3 * 0.02, "down", feed_per_tooth=feed)
+    start, exit_ = milling.engagement
+    mean, _ = quad_vec(lambda phi: milling.static_chip(phi), start, exit_, epsrel=1e-13)
+    pitch = np.full(4, 90.0) if pitch_deg is None else np.array(pitch_deg)
+    closed = feed * 4 * pitch / 360.0 * (math.cos(start) - math.cos(exit_))
+    assert_allclose(mean / (exit_ - start), closed / (exit_ - start), rtol=1e-12)
+    assert_allclose(milling.feed_advance, feed * 4 * pitch / 360.0, rtol=1e-12)
+    assert_allclose(np.mean(milling.feed_advance), feed, rtol=1e-12)  # N f_z per revolution in all
+    phi = np.linspace(start, exit_, 7)
+    expected = feed * 4 * pitch[:, None] / 360.0 * np.sin(phi)
+    assert_allclose(milling.static_chip(np.tile(phi, (4, 1))), expected, rtol=1e-12)  # each tooth at its angle

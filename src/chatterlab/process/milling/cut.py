@@ -1,7 +1,10 @@
 """The milling cut: cutting-force coefficients, engagement, and the directional coefficients.
 
-The chip of tooth j is ``h_j = f_z sin φ_j + u_r(φ_j)ᵀ (q(t) − q(t − τ_j))`` with the radial unit vector
-``u_r(φ) = (sin φ, cos φ)`` in (x, y) (conventions in :mod:`chatterlab.process.milling.tool`).  The tooth
+The chip of tooth j is ``h_j = Δ_j sin φ_j + u_r(φ_j)ᵀ (q(t) − q(t − τ_j))`` with the radial unit vector
+``u_r(φ) = (sin φ, cos φ)`` in (x, y) (conventions in :mod:`chatterlab.process.milling.tool`).  Its
+static part (:meth:`MillingCut.static_chip`) has the table advance ``Δ_j = f_z N pitch_j / 2π`` while
+tooth j follows tooth j−1 (:attr:`MillingCut.feed_advance`): the feed per revolution ``N f_z`` shared
+out by pitch angle, ``f_z`` for every tooth of a uniform pitch.  The tooth
 force on the tool per unit axial depth, ``K_t h`` against the cutting speed and ``K_r h`` inward, is
 ``F_j = a · H(φ_j) · h_j`` in direction only: the *directional matrix* of one tooth
 
@@ -66,7 +69,8 @@ class MillingCut:
         Axial cutting-force coefficient K_a, N/m² (≥ 0, default 0); the time domain's axial force.
         The (x, y) stability methods do not use it.
     feed_per_tooth : float
-        Feed per tooth f_z, m (≥ 0, default 0); the static chip of the time domain.
+        Feed per tooth f_z, m (≥ 0, default 0): the mean table advance per tooth, N f_z per
+        revolution; the static chip of the time domain (:meth:`static_chip`).
     directions : tuple of two str
         The model's direction labels of the feed axis x and of the normal axis y, in this order.
     """
@@ -123,6 +127,37 @@ class MillingCut:
         if self.mode == "up":
             return 0.0, math.acos(1.0 - 2.0 * ratio)
         return math.acos(2.0 * ratio - 1.0), math.pi
+
+    @property
+    def feed_advance(self) -> np.ndarray:
+        """Table advance Δ_j = f_z N pitch_j / 2π while tooth j follows tooth j−1, m, shape (teeth,).
+
+        Tooth j removes what the table moved since the tooth before it passed, so a variable pitch
+        shares the feed per revolution N f_z out unequally; a uniform pitch gives f_z to every tooth.
+        """
+        return self.feed_per_tooth * self.tool.teeth * self.tool.pitch / (2.0 * math.pi)
+
+    def static_chip(self, angle) -> np.ndarray:
+        """Static (feed) chip thickness h_j = Δ_j sin φ of each tooth in the cut (no window), m.
+
+        The one definition of the nominal chip, used by the time domain
+        (:func:`chatterlab.simulation.simulate_milling`) as the surface the feed leaves.
+
+        Parameters
+        ----------
+        angle : float or array_like
+            Tooth angle φ, rad: one angle for every tooth, or the angles of each, shape (teeth, ...).
+
+        Returns
+        -------
+        ndarray, shape (teeth,) or (teeth, ...)
+            ``feed_advance[j] · sin φ``, m.
+        """
+        phi = np.asarray(angle, dtype=float)
+        advance = self.feed_advance
+        if phi.ndim:
+            advance = advance.reshape((-1,) + (1,) * (phi.ndim - 1))
+        return advance * np.sin(phi)
 
     def directional_matrix(self, angle) -> np.ndarray:
         """H(φ) of one tooth *in* the cut (no window), N/m², shape (..., 2, 2).
