@@ -25,6 +25,7 @@ def test_json_full_writes_every_lobe_point_and_json_the_drawn_ones(tmp_path):
     assert a["b_lim_min_m"] == b["b_lim_min_m"]
     assert a["b_lim_envelope_m"] == b["b_lim_envelope_m"]
     assert b["lobes_drawn"] is None and a["lobes_drawn"]["tolerance"] == 2e-3
+    assert a["axial_depth"] is False and b["axial_depth"] is False  # a turning width b_lim
     # Full: each branch holds every frequency of its run (consecutive samples of the file).
     for lobe in b["lobes"]:
         i = np.searchsorted(f, lobe["chatter_freq_hz"][0])

@@ -129,7 +129,9 @@ def test_a_model_file_with_a_milling_cut_gives_the_lobes_of_the_api(tmp_path, st
         expected = multi_frequency_lobes(
             structure, low, speed_rpm=(5000.0, 30000.0), n_speeds=400, harmonics=1, n_lobes=0
         )
-    assert_allclose(LobeDiagram.from_dict(data).b_lim_envelope_m, expected.b_lim_envelope_m, rtol=1e-9)
+    read_back = LobeDiagram.from_dict(data)
+    assert_allclose(read_back.b_lim_envelope_m, expected.b_lim_envelope_m, rtol=1e-9)
+    assert data["axial_depth"] is True and read_back.axial_depth  # still a milling a_lim once read back
     assert "(multi-frequency, 3 teeth, a_e/D 0.05, down)" in captured.out
 
 
@@ -144,6 +146,7 @@ def test_a_model_gets_the_exact_limit_by_default_with_its_bifurcation(tmp_path, 
     data = json.loads(out.read_text())
     expected = milling_stability(structure, CUT, np.linspace(8000.0, 24000.0, 12), point="tool")
     assert data["method"] == "spectral" and data["bifurcation"] == list(expected.bifurcation)
+    assert data["axial_depth"] is True  # the key of the lobe diagrams: b_lim is the axial depth a_lim
     assert set(data["bifurcation"]) <= {"hopf", "flip"}
     assert_allclose(data["b_lim_envelope_m"], expected.b_lim_m, rtol=1e-9)
     assert_allclose(data["b_lim_min_m"], expected.b_lim_min_m, rtol=1e-9)

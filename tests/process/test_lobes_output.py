@@ -5,6 +5,7 @@ decimation's tolerance checked point by point against the full lobes.
 """
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -103,5 +104,11 @@ def test_full_dict_round_trips_every_value(tmp_path):
         for name in ("speed_rpm", "b_lim_m", "chatter_freq_hz"):
             assert_array_equal(getattr(a, name), getattr(b, name))
     assert d.to_dict(full=True)["lobes_drawn"] is None
+    assert back.axial_depth is False
+    # a milling diagram (b_lim the axial depth a_lim) says so after the round trip; a file without the key is turning
+    milling = LobeDiagram.from_dict(json.loads(json.dumps(replace(d, axial_depth=True).to_dict())))
+    assert milling.axial_depth is True
+    assert_array_equal(milling.b_lim_envelope_m, d.b_lim_envelope_m)
+    assert LobeDiagram.from_dict({k: v for k, v in d.to_dict().items() if k != "axial_depth"}).axial_depth is False
     drawn_points = sum(len(lobe["speed_rpm"]) for lobe in d.to_dict()["lobes"])
     assert drawn_points < sum(lobe.speed_rpm.size for lobe in d.lobes) / 2

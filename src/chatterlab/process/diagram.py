@@ -229,7 +229,8 @@ class LobeDiagram:
     def to_dict(self, *, full: bool = False) -> dict:
         """JSON-ready form; infinite limit widths become None.
 
-        The envelope is stored on the whole speed grid; the lobes as drawn
+        ``axial_depth`` says whether ``b_lim`` is a milling limit axial depth a_lim.  The envelope is
+        stored on the whole speed grid; the lobes as drawn
         (:meth:`drawn_lobes`, whose rule ``lobes_drawn`` records), or with ``full=True`` every
         branch at every frequency (the size of the FRF times the number of lobes).
 
@@ -250,6 +251,7 @@ class LobeDiagram:
             "lobe_envelope": [int(n) for n in self.lobe_envelope],
             "lobes": [lobe.to_dict() for lobe in lobes],
             "lobes_drawn": None if full else {"tolerance": DRAWN_TOLERANCE, "b_lim_top_m": _number(self.plot_top_m())},
+            "axial_depth": self.axial_depth,
         }
 
     @classmethod
@@ -275,6 +277,7 @@ class LobeDiagram:
             chatter_freq_hz_at_min=scalar("chatter_freq_hz_at_min"),
             speed_rpm_at_min=scalar("speed_rpm_at_min"),
             c0=float(data["c0_n_per_m2"]),
+            axial_depth=bool(data.get("axial_depth", False)),  # absent from files written before the key
         )
 
     def to_csv(self, path: str | os.PathLike) -> None:

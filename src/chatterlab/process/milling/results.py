@@ -156,6 +156,7 @@ class MillingStability:
             "multiplier_imag": _jsonable(self.multiplier.imag),
             "estimated_rel_error": _jsonable(self.estimated_error),
             "lobes": [],
+            "axial_depth": True,  # as LobeDiagram.to_dict: b_lim is the limit axial depth a_lim
         }
 
     def plot(self, ax=None):
