@@ -13,32 +13,10 @@ from chatterlab.dynamics import FRF, Structure, frf
 from chatterlab.io import write_frf
 from chatterlab.process import LobeDiagram
 from chatterlab.process.milling import MillingCut, MillingTool, multi_frequency_lobes, zoa_lobes
+from milling_models import BENCHMARK_1DOF, TWO_MODE_3_TOOTH, four_tooth
 
-MODEL = """
-[structure]
-kind = "modal"
-directions = ["x", "y"]
+MODEL = TWO_MODE_3_TOOTH
 
-[[structure.modes]]
-freq_hz = 500.0
-zeta = 0.02
-k = 1.0e7
-direction = [1.0, 0.3]
-
-[[structure.modes]]
-freq_hz = 650.0
-zeta = 0.03
-k = 1.5e7
-direction = [0.0, 1.0]
-
-[cut]
-kind = "milling"
-teeth = 3
-diameter = 0.02
-kt = 6.0e8
-kr = 2.0e8
-radial_depth = 0.01
-"""
 CUT = MillingCut(MillingTool(3, 0.02), 6e8, 2e8, 0.01, "down")
 CUT_FLAGS = ["--kt", "600N/mm^2", "--kr", "200MPa", "--teeth", "3", "--diameter", "20mm", "--radial-depth", "10"]
 SPEEDS = ["--speed-rpm", "5000:30000", "--speed-points", "400"]
@@ -190,26 +168,6 @@ def test_a_missing_channel_or_key_exits_2_naming_it(tmp_path, files, capsys):
     assert "give exactly one of 'radial_depth' (a_e, m) or 'immersion'" in capsys.readouterr().err
 
 
-# The 1-DOF milling benchmark of Insperger & Stépán (2004), as in examples/milling_exact.py.
-BENCHMARK_1DOF = """
-[structure]
-kind = "modal"
-directions = ["x", "y"]
-[[structure.modes]]
-freq_hz = 922.0
-zeta = 0.011
-m = 0.03993
-direction = [0.0, 1.0]
-[cut]
-kind = "milling"
-teeth = 2
-diameter = 0.02
-kt = 6.0e8
-kr = 2.0e8
-immersion = 0.05
-"""
-
-
 def test_plot_of_an_exact_method_marks_hopf_blue_and_flip_red_with_a_legend(tmp_path, monkeypatch, capsys):
     import chatterlab.cli.lobes as lobes_cli
 
@@ -235,34 +193,11 @@ def test_plot_of_an_exact_method_marks_hopf_blue_and_flip_red_with_a_legend(tmp_
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["hopf lobes", "flip lobes"]
 
 
-VARIABLE_PITCH = """
-[structure]
-kind = "modal"
-directions = ["x", "y"]
-[[structure.modes]]
-freq_hz = 900.0
-zeta = 0.02
-k = 1.2e7
-direction = [1.0, 0.0]
-[[structure.modes]]
-freq_hz = 1000.0
-zeta = 0.015
-k = 1.0e7
-direction = [0.0, 1.0]
-[cut]
-kind = "milling"
-teeth = 4
-diameter = 0.02
-kt = 6.0e8
-kr = 2.0e8
-immersion = 0.5
-pitch_variation_deg = 25.0
-"""
-
-
 def test_a_variable_pitch_model_counts_its_fold_limits_too(tmp_path, capsys):
     model = tmp_path / "mill.toml"
-    model.write_text(VARIABLE_PITCH)  # examples/milling_variable_pitch.py at Δ = 25°: a fold at 18,000 rpm
+    model.write_text(
+        four_tooth(pitch_variation_deg=25.0)
+    )  # examples/milling_variable_pitch.py at Δ = 25°: a fold at 18,000 rpm
     argv = ["lobes", "--model", str(model), "--speed-rpm", "17900:18100", "--speed-points", "3", "--json"]
     assert main([*argv, str(tmp_path / "out.json")]) == 0
     kinds = json.loads((tmp_path / "out.json").read_text())["bifurcation"]

@@ -15,6 +15,7 @@ from chatterlab.errors import ConfigError, ModelError
 from chatterlab.process.milling import MillingCut, MillingTool, floquet_multipliers, milling_stability
 from chatterlab.simulation import simulate_milling
 from floquet_cases import KN, KT, REF_1DOF_M, REF_2DOF_M, SPEEDS_RPM, benchmark_cut, one_dof, two_dof
+from milling_models import BENCHMARK_1DOF
 
 FEED_M = 1e-4
 B_LIM = dict(zip(SPEEDS_RPM.tolist(), REF_1DOF_M.tolist()))
@@ -274,34 +275,11 @@ def test_bad_input_is_refused_with_its_reason():
         simulate_milling(one_dof(), cut, speed_rpm=12000.0, axial_depth_m=1e-3, duration_s=0.1, axial_slices=0)
 
 
-MODEL_FILE = """
-[structure]
-kind = "modal"
-directions = ["x", "y"]
-
-[[structure.modes]]
-freq_hz = 922.0
-zeta = 0.011
-m = 0.03993
-direction = [0.0, 1.0]
-
-[cut]
-kind = "milling"
-teeth = 2
-diameter = 0.02
-kt = 6.0e8
-kr = 2.0e8
-immersion = 0.05
-mode = "down"
-feed_per_tooth = 1.0e-4
-"""
-
-
 def test_cli_simulates_a_milling_cut_of_a_model_file(tmp_path, capsys):
     from chatterlab.cli import main
 
     path = tmp_path / "mill.toml"
-    path.write_text(MODEL_FILE)
+    path.write_text(BENCHMARK_1DOF + "feed_per_tooth = 1.0e-4\n")
     depth = 0.5 * B_LIM[12000.0]
     assert (
         main(

@@ -9,35 +9,10 @@ from chatterlab.errors import ConfigError
 from chatterlab.process.milling import MillingCut, MillingTool, milling_stability, multi_frequency_lobes, zoa_lobes
 from chatterlab.studies import Sweep, read_store, run_sweep
 from chatterlab.studies.store import FAILED, FINISHED
+from milling_models import four_tooth
 
-# Two modes at the tool tip, x and y (the 2-DOF milling benchmark's kind), a 4-tooth end mill.
-MODEL = """
-[structure]
-kind = "modal"
-point = "tool"
-directions = ["x", "y"]
-[[structure.modes]]
-freq_hz = 900.0
-zeta = 0.02
-k = 1.2e7
-direction = [1.0, 0.0]
-[[structure.modes]]
-freq_hz = 1000.0
-zeta = 0.015
-k = 1.0e7
-direction = [0.0, 1.0]
+MODEL = four_tooth()
 
-[cut]
-kind = "milling"
-teeth = 4
-diameter = 0.02
-kt = 6.0e8
-kr = 2.0e8
-immersion = 0.5
-mode = "down"
-pitch_variation_deg = 0.0
-helix_deg = 0.0
-"""
 BASE = {"teeth": 4, "immersion": 0.5, "pitch_variation_deg": 0.0, "helix_deg": 0.0, "kt": 6.0e8, "kr": 2.0e8}
 SPEEDS = np.linspace(9000.0, 15000.0, 5)
 

@@ -9,6 +9,8 @@ import pytest
 from numpy.testing import assert_allclose
 from web_helpers import FORM, MILLING_FLAGS, MILLING_FORM, TOOL_FRF, cli_error, cli_warnings
 
+from milling_models import DOCS_TOOL
+
 with warnings.catch_warnings():  # starlette 1.x prefers httpx2 for its TestClient; httpx works the same
     warnings.filterwarnings("ignore", message="Using `httpx` with `starlette.testclient`")
     from starlette.testclient import TestClient
@@ -164,36 +166,12 @@ def test_a_channel_file_named_like_the_frf_file_does_not_replace_it(client, mill
     assert client.get("/api/export?what=frf&format=file").content == (folder / "xx.csv").read_bytes()
 
 
-MILL_MODEL = """[structure]
-kind = "modal"
-directions = ["x", "y"]
-[[structure.modes]]
-freq_hz = 520.0
-zeta = 0.025
-k = 1.2e7
-direction = [1.0, 0.0]
-[[structure.modes]]
-freq_hz = 690.0
-zeta = 0.03
-k = 1.8e7
-direction = [0.0, 1.0]
-[cut]
-kind = "milling"
-teeth = 3
-diameter = 0.02
-kt = 6.0e8
-kr = 2.0e8
-radial_depth = 0.01
-mode = "down"
-"""
-
-
 def test_a_milling_model_gets_its_zoa_lobes_named_a_lim_on_the_model_page(client, tmp_path):
     from chatterlab.io import load_model
     from chatterlab.process.milling import zoa_lobes
 
     path = tmp_path / "mill.toml"  # the model of docs/milling.md
-    path.write_text(MILL_MODEL)
+    path.write_text(DOCS_TOOL)
     assert client.post("/api/model?name=mill.toml", content=path.read_bytes()).status_code == 200
     form = {"--speed-rpm": "5000:30000", "--speed-points": "300", "--speed": "12000", "--width": "3", "values": {}}
     payload = client.post("/api/model/lobes", json=form).json()

@@ -19,81 +19,11 @@ from chatterlab.io import model_from_dict
 from chatterlab.process import MillingCut, MillingTool
 from chatterlab.process.milling import zoa_lobes
 from chatterlab.why import why
+from milling_models import CROSS_TABLE as ASSEMBLY
+from milling_models import CROSS_TABLE_VALUES as ASSEMBLY_VALUES
 
 CUT = MillingCut(MillingTool(3, 0.02), kt=6e8, kr=2e8, radial_depth=0.01, mode="down")
 MODAL = {"m1": 1.2e7 / (2 * np.pi * 520.0) ** 2, "m2": 1.8e7 / (2 * np.pi * 690.0) ** 2}
-
-#: A cross table: the base slides along x on the frame (spring kx), the head along y on the base
-#: (ky); a diagonal spring frame–head (kd) couples x and y.  Tool on the head.
-ASSEMBLY = """
-[structure]
-kind = "assembly"
-point = "tool"
-[[structure.bodies]]
-name = "base"
-mass = {m_base}
-com = [0.0, 0.0, 0.0]
-inertia = [1.0, 1.0, 1.0]
-[[structure.bodies]]
-name = "head"
-mass = {m_head}
-com = [0.0, 0.0, 0.1]
-inertia = [0.1, 0.1, 0.1]
-[[structure.joints]]
-type = "prismatic"
-name = "x_guide"
-body_a = "frame"
-body_b = "base"
-position = [0.0, 0.0, 0.0]
-axis = [1.0, 0.0, 0.0]
-[[structure.joints]]
-type = "prismatic"
-name = "y_guide"
-body_a = "base"
-body_b = "head"
-position = [0.0, 0.0, 0.1]
-axis = [0.0, 1.0, 0.0]
-[[structure.connectors]]
-type = "spring"
-name = "kx"
-body_a = "frame"
-body_b = "base"
-position = [0.0, 0.0, 0.0]
-direction = [1.0, 0.0, 0.0]
-k = {kx}
-d = 400.0
-[[structure.connectors]]
-type = "spring"
-name = "ky"
-body_a = "base"
-body_b = "head"
-position = [0.0, 0.0, 0.1]
-direction = [0.0, 1.0, 0.0]
-k = {ky}
-d = 150.0
-[[structure.connectors]]
-type = "spring"
-name = "kd"
-body_a = "frame"
-body_b = "head"
-position = [0.0, 0.0, 0.1]
-direction = [0.6, 0.8, 0.0]
-k = 3.0e6
-d = 60.0
-[structure.points.tool]
-body = "head"
-position = [0.0, 0.0, 0.1]
-[cut]
-kind = "milling"
-directions = ["u", "v"]
-teeth = 3
-diameter = 0.02
-kt = 6.0e8
-kr = 2.0e8
-radial_depth = 0.012
-mode = "down"
-"""
-ASSEMBLY_VALUES = {"m_base": 12.0, "m_head": 3.0, "kx": 2.0e7, "ky": 1.5e7}
 
 
 def modal(m1=MODAL["m1"], m2=MODAL["m2"], c1=None, k2=1.8e7):
