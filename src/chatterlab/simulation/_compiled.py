@@ -5,6 +5,14 @@ resolved objects (:class:`~._stepping._HeldInputs`, :class:`~._stepping._CutStep
 propagators), packs them (:func:`pack`, layout in :mod:`._kernel`), runs the kernel and writes the
 results back into the same logs, so the rest of :func:`~.simulate.simulate` does not know which
 loop ran.  numba is imported here only when a compiled run starts.
+
+Each propagator is stepped in its own coordinates ``x = S z`` (:func:`coordinates`): for a model of
+at least ``_MIN_STATES`` states the block-diagonal form of its continuous matrix
+(:mod:`._block_form`), taken when it is well conditioned (``_MAX_CONDITION``) and pays
+(its blocks hold at most a quarter of the dense entries); the dense propagator is transformed,
+``S⁻¹ Φ S``, and the part outside the blocks must be rounding (``_OFF_BLOCK``), else — and for a
+small model — the dense form (``S = I``) is kept.  The numpy loop stays dense, in the original
+coordinates: the reference the compiled loop is tested against.
 """
 
 from __future__ import annotations
@@ -12,13 +20,20 @@ from __future__ import annotations
 import functools
 import importlib.util
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
 from chatterlab.errors import ModelError
+from chatterlab.simulation._block_form import block_diagonal_form
+from chatterlab.simulation._memo import memoized
 from chatterlab.simulation._stepping import _OVERFLOW, _CutStepper, _HeldInputs, _Propagator, _raise_breakdown
 
 _CHUNKS = 100  # calls of the kernel per run when progress is reported (one per percent)
+_MIN_STATES = 16  # below, the dense product is as cheap as the block form's bookkeeping
+_MAX_CONDITION = 1e6  # of the balanced S: its rounding, ~1e-16·cond of the state, must stay far below 1e-12
+_OFF_BLOCK = 1e-8  # largest part of S⁻¹ Φ S outside the blocks, relative to its largest entry
+_ZERO_EXPONENT = -690.0  # Re λ·h below it: e^{λh} < 1e-300, a block that keeps nothing of its state
 
 
 @functools.cache
@@ -27,38 +42,154 @@ def numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-def _stack(free: _Propagator, cutting: _Propagator | None) -> tuple[np.ndarray, ...]:
-    """``Phi, G_now, G_next, G_held`` of the two propagators (index 0 free, 1 in the cut), transposed."""
-    pair = (free, cutting if cutting is not None else free)
-    names = ("Phi", "G_now_ext", "G_next_ext", "G_held")
-    return tuple(np.ascontiguousarray(np.stack([getattr(p, name).T for p in pair])) for name in names)
+class Coordinates(NamedTuple):
+    """One propagator in the coordinates ``x = S z`` of its form (:mod:`._kernel`'s layout)."""
+
+    S: np.ndarray  # (n, n); the identity for the dense form
+    S_inv: np.ndarray  # (n, n)
+    Phi_2: np.ndarray  # (4, n_2): the 2 × 2 blocks of S⁻¹ Φ S on the states q, n_2 + q, row by row
+    Phi_1: np.ndarray  # (n_1,): the 1 × 1 blocks on the next n_1 states
+    blocks: np.ndarray  # (n_b, 3) int: start, size, offset in Phi of the larger blocks, on the rest
+    Phi: np.ndarray  # (n_entries,): their entries, row by row
+    G_now: np.ndarray  # (n_in, n): S⁻¹ G_now, transposed
+    G_next: np.ndarray  # (n_in, n)
+    G_held: np.ndarray  # (n_h, n)
+    dense: bool
 
 
-def _saturation_arrays(held: _HeldInputs, n_s: int, n_in: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``sat_idx, sat_par, sat_vec`` of :mod:`._kernel` from the bound drive limits."""
+@memoized
+def _block_form_or_none(A):
+    """The block-diagonal form of ``A`` when it serves the kernel (module doc), else None."""
+    n = A.shape[0]
+    if n < _MIN_STATES:
+        return None
+    form = block_diagonal_form(A)
+    if form.condition > _MAX_CONDITION or np.sum(form.blocks[:, 1] ** 2) > n * n / 4:
+        return None
+    return form
+
+
+def _dense(propagator: _Propagator) -> Coordinates:
+    n = propagator.Phi.shape[0]
+    eye = np.eye(n)
+    return Coordinates(
+        eye,
+        eye,
+        np.zeros((4, 0)),
+        np.zeros(0),
+        np.array([[0, n, 0]], dtype=np.int64),
+        np.ascontiguousarray(propagator.Phi).ravel(),
+        np.ascontiguousarray(propagator.G_now_ext.T),
+        np.ascontiguousarray(propagator.G_next_ext.T),
+        np.ascontiguousarray(propagator.G_held.T),
+        True,
+    )
+
+
+@memoized
+def coordinates(A, Phi, G_now, G_next, G_held, h) -> Coordinates:
+    """The propagator ``Phi, G_now, G_next, G_held`` of ``x' = A x + …`` over the step ``h`` (s) in its form."""
+    propagator = _Propagator(Phi, G_now, G_next, G_now + G_next, G_held)
+    form = _block_form_or_none(A)
+    if form is None:
+        return _dense(propagator)
+    # the states reordered: the 2 × 2 blocks, then the 1 × 1, then the larger ones
+    sizes = form.blocks[:, 1]
+    roots = np.split(form.eigenvalues, np.cumsum(sizes)[:-1])
+    order = sorted(range(sizes.size), key=lambda b: (0 if sizes[b] == 2 else 1 if sizes[b] == 1 else 2, b))
+    starts = form.blocks[order, 0]
+    n_pairs = int(np.sum(sizes == 2))
+    perm = np.concatenate(  # the pairs' first states, their second states, then the others block by block
+        [starts[:n_pairs], starts[:n_pairs] + 1]
+        + [np.arange(start, start + sizes[b]) for b, start in zip(order[n_pairs:], starts[n_pairs:])]
+    )
+    S, S_inv = form.S[:, perm], form.S_inv[perm]
+    Phi_z = S_inv @ Phi @ S
+    inside = np.zeros(Phi_z.shape, dtype=bool)
+    pairs, singles, larger, entries = np.zeros((4, n_pairs)), [], [], []
+    start = 2 * n_pairs
+    for position, b in enumerate(order):
+        size = int(sizes[b])
+        if size == 2:  # the states position and n_pairs + position
+            rows = np.array([position, n_pairs + position])
+        else:
+            rows, start = np.arange(start, start + size), start + size
+        inside[np.ix_(rows, rows)] = True
+        block = Phi_z[np.ix_(rows, rows)].ravel()
+        if np.max(roots[b].real) * h < _ZERO_EXPONENT:  # nothing of the state is left after a step
+            block = np.zeros_like(block)
+        if size == 2:
+            pairs[:, position] = block
+        elif size == 1:
+            singles.append(block[0])
+        else:
+            larger.append((rows[0], size, sum(e.size for e in entries)))
+            entries.append(block)
+    if np.max(np.abs(Phi_z[~inside]), initial=0.0) > _OFF_BLOCK * np.max(np.abs(Phi_z)):
+        return _dense(propagator)
+    return Coordinates(
+        S,
+        S_inv,
+        pairs,
+        np.array(singles, dtype=float),
+        np.array(larger, dtype=np.int64).reshape(-1, 3),
+        np.concatenate(entries) if entries else np.zeros(1),
+        np.ascontiguousarray((S_inv @ G_now).T),
+        np.ascontiguousarray((S_inv @ G_next).T),
+        np.ascontiguousarray((S_inv @ G_held).T),
+        False,
+    )
+
+
+def _forms(free_matrix, free: _Propagator, cut_matrix, cutting: _Propagator | None, h: float):
+    """The coordinates of the free propagator and of the one in the cut (the free one again without a cut)."""
+    first = coordinates(free_matrix, free.Phi, free.G_now_ext, free.G_next_ext, free.G_held, h)
+    if cutting is None:
+        return first, first
+    second = coordinates(cut_matrix, cutting.Phi, cutting.G_now_ext, cutting.G_next_ext, cutting.G_held, h)
+    return first, second
+
+
+def _stack(pair, name: str, rows: np.ndarray | None = None) -> np.ndarray:
+    """``name`` of both forms as one (2, …) array (``rows``: the rows kept), zero-padded to one shape."""
+    arrays = [getattr(c, name) if rows is None else getattr(c, name)[rows] for c in pair]
+    shape = tuple(max(a.shape[d] for a in arrays) for d in range(arrays[0].ndim))
+    out = np.zeros((2, *shape), dtype=arrays[0].dtype)
+    for p, a in enumerate(arrays):
+        out[(p, *(slice(0, s) for s in a.shape))] = a
+    return out
+
+
+def _saturation_arrays(held: _HeldInputs, first_probe: int, n_in: int):
+    """``sat_idx, sat_par, sat_vec`` of :mod:`._kernel` and the drive limits' probe rows (4 per drive, x coordinates)."""
     sats = held.saturations
     n_max = max((len(s.current_states) for s in sats), default=0)
-    sat_idx = np.full((len(sats), 9 + 2 * n_max), -1, dtype=np.int64)
+    sat_idx = np.full((len(sats), 9 + n_max), -1, dtype=np.int64)
     sat_par = np.zeros((len(sats), 7))
-    sat_vec = np.zeros((len(sats), n_s + n_in + n_max))
-    first = n_in
+    sat_vec = np.zeros((len(sats), 3 * n_in + n_max))
+    rows = []
+    column = n_in
     for i, sat in enumerate(sats):
-        column = {state: first + pos for pos, state in enumerate(sat.targets)}
+        where = {state: column + pos for pos, state in enumerate(sat.targets)}
         n_c = len(sat.current_states)
-        speed = -1 if sat.speed_integral is None else sat.speed_integral
+        speed = sat.speed_integral
+        probe = first_probe + 4 * i
         sat_idx[i, :9] = (
-            sat.i_state,
-            sat.current_integral,
-            speed,
+            probe,
+            probe + 1,
+            probe + 2 if speed is not None else -1,
+            probe + 3,
             0 if sat.anti_windup == "clamping" else 1,
             n_c,
-            first,
-            column[sat.i_state],
-            column[sat.current_integral],
-            column[speed] if speed >= 0 else -1,
+            where[sat.i_state],
+            where[sat.current_integral],
+            where[speed] if speed is not None else -1,
         )
-        sat_idx[i, 9 : 9 + n_c] = [column[j] for j in sat.current_states]
-        sat_idx[i, 9 + n_c : 9 + 2 * n_c] = sat.current_states
+        sat_idx[i, 9 : 9 + n_c] = [where[j] for j in sat.current_states]
+        unit = np.zeros(sat.A_rows.shape[1])
+        unit[sat.i_state] = 1.0
+        speed_row = sat.A_rows[speed] if speed is not None else np.zeros_like(unit)
+        rows += [unit, sat.A_rows[sat.current_integral], speed_row, sat.voltage_row]
         sat_par[i] = (
             np.inf if sat.current_limit is None else sat.current_limit,
             np.inf if sat.voltage_limit is None else sat.voltage_limit,
@@ -68,21 +199,25 @@ def _saturation_arrays(held: _HeldInputs, n_s: int, n_in: int) -> tuple[np.ndarr
             sat.speed_gain if sat.speed_gain is not None else 1.0,
             sat.L_s,
         )
-        sat_vec[i, :n_s], sat_vec[i, n_s : n_s + n_in] = sat.voltage_row, sat.voltage_feed
-        sat_vec[i, n_s + n_in : n_s + n_in + n_c] = sat.current_B
-        first += len(sat.targets)
-    return sat_idx, sat_par, sat_vec
+        sat_vec[i, :n_in] = sat.B_rows[sat.current_integral]
+        if speed is not None:
+            sat_vec[i, n_in : 2 * n_in] = sat.B_rows[speed]
+        sat_vec[i, 2 * n_in : 3 * n_in] = sat.voltage_feed
+        sat_vec[i, 3 * n_in : 3 * n_in + n_c] = sat.current_B
+        column += len(sat.targets)
+    return sat_idx, sat_par, sat_vec, rows
 
 
-def pack(x, U, Y, probes, free, cutting, held: _HeldInputs, cutter: _CutStepper | None, foh: bool) -> dict:
+def pack(
+    x, U, Y, probes, free_matrix, free, cutting, held: _HeldInputs, cutter: _CutStepper | None, foh: bool, hs: float
+) -> dict:
     """The keyword arguments of :func:`._kernel.run` (its module doc gives the layout).
 
-    The kernel writes straight into ``Y`` and the logs of ``held`` and ``cutter``.
+    ``free_matrix`` is the continuous ``A`` of ``free`` (the cut's comes with ``cutter``), ``hs``
+    the step (s).  The kernel writes straight into ``Y`` and the logs of ``held`` and ``cutter``.
     """
     n_s, n_out = x.size, Y.shape[0]
     n_in = held.n_inputs
-    Phi, G_now, G_next, G_held = _stack(free, cutting)
-    W_surface = np.zeros((5, n_s))
     ports = held.ports
     fr_par = np.array(
         [
@@ -98,9 +233,16 @@ def pack(x, U, Y, probes, free, cutting, held: _HeldInputs, cutter: _CutStepper 
     ).reshape(len(ports), 5)
     first_velocity = n_out + (1 if cutter is not None else 0)
     fr_idx = np.array([[first_velocity + i, p.input_index] for i, p in enumerate(ports)], dtype=np.int64)
-    sat_idx, sat_par, sat_vec = _saturation_arrays(held, n_s, n_in)
+    sat_idx, sat_par, sat_vec, sat_rows = _saturation_arrays(held, probes.shape[0], n_in)
+    probe_rows = np.vstack([probes, *sat_rows]) if sat_rows else np.asarray(probes, dtype=float)
+    pair = _forms(free_matrix, free, cutter.cutting_matrix if cutter else None, cutting, hs)
+    used = np.flatnonzero(np.any(U != 0.0, axis=1)).astype(np.int64)
+    switching = not (pair[0] is pair[1] or (pair[0].dense and pair[1].dense))
+    switch = np.stack([pair[0].S_inv @ pair[1].S, pair[1].S_inv @ pair[0].S]) if switching else np.zeros((2, 1, 1))
+    W_surface = np.zeros((5, n_s))
     if cutter is not None:
-        W_surface[:] = cutter.w_prev, cutter.w_now, cutter.w_next, cutter.w_full, cutter.w_part
+        columns = np.stack([cutter.w_prev, cutter.w_now, cutter.w_next, cutter.w_full, cutter.w_part])
+        W_surface[:] = columns @ pair[1].S_inv.T
         cut = cutter.cut
         keep = 0.0 if cut.loss_of_contact else 1.0
         cut_par = np.array([cut.stiffness_n_m, cut.feed_m, keep, cutter.jump, cutter.n_before, cutter.n_full])
@@ -118,20 +260,29 @@ def pack(x, U, Y, probes, free, cutting, held: _HeldInputs, cutter: _CutStepper 
     else:
         cut_par, taps, surface, s_read, lag, n_hist = np.zeros(6), np.zeros(1), np.zeros(1), np.zeros(3), 0, 0
     return dict(
-        x=np.array(x, dtype=float),  # a copy: the kernel advances it in place
+        z_io=pair[0].S_inv @ np.asarray(x, dtype=float),  # a new array: the kernel advances it in place
+        form=np.zeros(1, dtype=np.int64),
         U=np.ascontiguousarray(U, dtype=float),
         foh=bool(foh),
-        probes_t=np.ascontiguousarray(np.asarray(probes, dtype=float).T),
+        probes=np.stack([probe_rows @ c.S for c in pair]),
         n_out=int(n_out),
-        Phi=Phi,
-        G_now=G_now,
-        G_next=G_next,
-        G_held=G_held,
+        dense=np.array([c.dense for c in pair]),
+        n_pairs=np.array([c.Phi_2.shape[1] for c in pair], dtype=np.int64),
+        n_singles=np.array([c.Phi_1.size for c in pair], dtype=np.int64),
+        Phi_2=_stack(pair, "Phi_2"),
+        Phi_1=_stack(pair, "Phi_1"),
+        blocks=_stack(pair, "blocks"),
+        n_blocks=np.array([c.blocks.shape[0] for c in pair], dtype=np.int64),
+        Phi=_stack(pair, "Phi"),
+        ext_cols=used,
+        G_now=_stack(pair, "G_now"),
+        G_next=_stack(pair, "G_next"),
+        G_held=_stack(pair, "G_held"),
+        switching=switching,
+        switch=np.ascontiguousarray(switch),
         W_surface=W_surface,
         u_held=np.zeros(held.u_held.size),
         n_in=int(n_in),
-        A=np.ascontiguousarray(held_matrix(held, "A_rows", n_s, n_s)),
-        B=np.ascontiguousarray(held_matrix(held, "B_rows", n_s, n_in)),
         fr_par=np.ascontiguousarray(fr_par, dtype=float),
         fr_idx=fr_idx.reshape(len(ports), 2),
         sat_idx=sat_idx,
@@ -155,37 +306,32 @@ def pack(x, U, Y, probes, free, cutting, held: _HeldInputs, cutter: _CutStepper 
     )
 
 
-def held_matrix(held: _HeldInputs, name: str, rows: int, cols: int) -> np.ndarray:
-    """``A`` or ``B`` of the drive limits' rates (a zero placeholder of the right shape without drives).
-
-    A writable copy: numba compiles a read-only array as another type (a second signature).
-    """
-    return np.array(getattr(held.saturations[0], name), dtype=float) if held.saturations else np.zeros((rows, cols))
-
-
 def compiled_loop(
     x,
     U,
     Y,
     probes,
+    free_matrix,
     free: _Propagator,
     cutting: _Propagator | None,
     *,
     held: _HeldInputs,
     cutter: _CutStepper | None,
     foh: bool,
+    hs: float,
     progress: Callable[[str, int, int], None] | None,
 ) -> None:
     """:func:`._stepping._step_loop` in compiled code: fills ``Y`` and the logs of ``held`` and ``cutter``.
 
-    With ``progress`` the kernel runs in 100 chunks, reporting between them.
+    ``free_matrix`` is the continuous ``A`` whose step ``hs`` (s) is ``free``.  With ``progress`` the kernel
+    runs in 100 chunks, reporting between them.
     """
     if not numba_available():
         raise ModelError("engine: 'compiled' needs numba (pip install 'chatterlab[fast]'); or engine='numpy'")
     from chatterlab.simulation import _kernel
 
     n = U.shape[1]
-    args = pack(x, U, Y, probes, free, cutting, held, cutter, foh)
+    args = pack(x, U, Y, probes, free_matrix, free, cutting, held, cutter, foh, hs)
     bounds = np.linspace(0, n, _CHUNKS + 1).astype(int) if progress is not None else np.array([0, n])
     for k_start, k_end in zip(bounds[:-1], bounds[1:]):
         if progress is not None:
@@ -193,7 +339,7 @@ def compiled_loop(
         stopped = _kernel.run(int(k_start), int(k_end), **args)
         if stopped >= 0:
             assert cutter is not None  # only the cut stops the loop
-            y_n = float(args["probes_t"][:, Y.shape[0]] @ args["x"])
+            y_n = float(args["probes"][args["form"][0], Y.shape[0]] @ args["z_io"])
             _raise_breakdown(
                 stopped * cutter.hs, "the tool's displacement along the cut normal", y_n, cutter.hs, cutter.cut
             )

@@ -6,34 +6,52 @@ argument is a float64/int64 array or a scalar of fixed type, so one signature se
 model and every combination of force elements (an absent element is an array with zero rows):
 one compilation, whatever is simulated.
 
-Layout of the arrays (built by :func:`._compiled.pack`), ``n_s`` states, ``n_in`` external
-inputs, ``n_h = n_in + n_corrections`` held inputs:
+The loop is **coordinate-free**: it advances ``z`` with ``x = S_p z`` in the coordinates of a
+*form* ``p`` (0 out of the cut, 1 in it; :mod:`._compiled` builds them), reads the state only
+through probe rows ``P S_p`` and writes into it only through input columns ``S_p⁻¹ G``.  For a
+large model ``S_p⁻¹ Φ_p S_p`` is block diagonal (:mod:`._block_form`): a step costs a few
+products per state, not ``n``.  A small model keeps its dense form (``S = I``, one block).
+When the cut's contact changes the form, ``z ← S_q⁻¹ S_p z`` (``switch[q]``, dense, only then).
 
-* propagators, stored *transposed* (a product is a sum of scaled rows, vectorised without
-  reordering a sum): ``Phi (2, n_s, n_s)`` with ``Phi[p, i, r] = Φ_p[r, i]``, ``G_now, G_next
-  (2, n_in, n_s)``, ``G_held (2, n_h, n_s)``; ``p = 0`` out of the cut, 1 in it;
-  ``W_surface (5, n_s)`` the columns ``w_prev, w_now, w_next`` of the surface's second-order
-  read (:func:`~.discretize.centred_quadratic_columns`, in the cut only) and ``w_full, w_part``
-  of the jump of the surface at ``t = 0`` (``_CutStepper.start``);
-* ``probes_t (n_s, n_p)``, transposed too: columns ``0..n_out−1`` the outputs, then (with a cut)
-  the normal displacement, then one velocity per friction element;
+Layout of the arrays (built by :func:`._compiled.pack`), ``n_s`` states, ``n_in`` external
+inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
+
+* ``dense (2,)`` bool: the form is the dense one (``S = I``);
+* the blocks of ``S_p⁻¹ Φ_p S_p`` in the order of the states: ``m = n_pairs[p]`` 2 × 2 blocks
+  on the states ``q, m + q`` (``Phi_2 (2, 4, n_2)``, row by row), then ``n_singles[p]`` 1 × 1 (``Phi_1 (2, n_1)``), then
+  ``n_blocks[p]`` larger ones, ``blocks (2, n_b, 3)`` = ``start, size, offset`` of its entries in
+  ``Phi (2, n_entries)``, row by row (the dense form: one block).  A block whose ``Φ`` is zero
+  to rounding (roots with ``e^{Re λ h} < 1e-300``: a fast overdamped damper) is stored as zero;
+* ``G_now, G_next (2, n_used, n_s)`` the columns of the external inputs that carry a signal
+  (``ext_cols``), ``G_held (2, n_h, n_s)`` those of all held inputs, ``switch (2, n_s, n_s)``
+  (``switching`` false: one form, no switch); ``W_surface (5, n_s)`` (form 1) the columns
+  ``w_prev, w_now, w_next`` of the surface's second-order read
+  (:func:`~.discretize.centred_quadratic_columns`) and ``w_full, w_part`` of the jump of the
+  surface at ``t = 0`` (``_CutStepper.start``);
+* ``probes (2, n_p, n_s)``: rows ``0..n_out−1`` the outputs, then (with a cut) the normal
+  displacement, then one velocity per friction element, then four rows per drive limit;
 * friction ``fr_par (n_fr, 5)`` = ``F_C, F_S − F_C, v_St, v_reg, c_v``; ``fr_idx (n_fr, 2)`` =
   probe row of its velocity, input column of its force;
-* drive limits, one row each: ``sat_idx (n_sat, 6 + n_max)`` = state of the current, of the
-  current integrator, of the speed integrator (−1: none), anti-windup (0 clamping, 1 back
-  calculation), the number ``n_c`` of current-controller states, the first held column of its
-  corrections, then the held columns of ``[i, integral, speed integral]`` and the ``n_c``
-  controller states with their state indices (see :func:`_limit_drives`); ``sat_par (n_sat, 7)``
-  = current limit (inf: none), voltage limit, tracking time, ``D_c``, ``K/T_i`` of the current
-  and of the speed controller, ``L_s``; ``sat_vec (n_sat, n_s + n_in + n_max)`` = the voltage
-  output's row of C, of D, and the current controller's ``B_c``;
+* drive limits, one row each: ``sat_idx (n_sat, 9 + n_max)`` = the probe rows of the current
+  ``x_i``, of ``A[integral] x``, ``A[speed integral] x`` (−1: none) and of the voltage
+  ``C_U x``, anti-windup (0 clamping, 1 back calculation), the number ``n_c`` of current-controller
+  states, the held columns of ``[i, integral, speed integral]``, then those of the ``n_c``
+  controller states (see :func:`_limit_drives`); ``sat_par (n_sat, 7)`` = current limit (inf:
+  none), voltage limit, tracking time, ``D_c``, ``K/T_i`` of the current and of the speed
+  controller, ``L_s``; ``sat_vec (n_sat, 3 n_in + n_max)`` = the input parts ``B[integral]``,
+  ``B[speed integral]``, ``D_U`` of the same rates and voltage, and the controller's ``B_c``;
 * the cut ``cut_par (6,)`` = ``C0·b``, feed ``h``, keep contact (1: no loss of contact), the
   jump ``J`` (m), the samples ``n_before`` read through ``s − J`` and the steps ``n_full`` with
   the input ``−C0·b·J·w_full`` (the next one: ``w_part``);
   ``cut_taps (n_w,)`` the stencil of :func:`~.forces.delay_weights` with its ``lag``;
   ``surface`` the stored surface, ``surface[k + n_hist] = s(t_k)``; ``s_read (3,)`` the read
-  ``s(t − T_d)`` at the previous, current and next sample, carried across calls.
+  ``s(t − T_d)`` at the previous, current and next sample, carried across calls; ``form (1,)``
+  the form ``z`` is in, carried across calls.
 
+A dense form (``dense[p]``) sums in the numpy loop's order, so a small model's two loops agree
+nearly bit for bit (friction that sticks amplifies any rounding).  A block form sums in its own
+coordinates, its probes reordered (``fastmath`` reassociation lets the compiler vectorise them):
+the loops agree to rounding times the condition of ``S``.
 A further force element is one more block of parameter rows, one more ``@njit`` function
 evaluated per step like :func:`_friction_forces`, and its logs — never a Python callback.
 Milling's rotating teeth have their own loop (:mod:`._milling_kernel`): their force is coupled
@@ -46,6 +64,9 @@ import math
 
 import numpy as np
 from numba import njit
+
+# reassociation and contraction only: no assumption about NaN or infinity (the overflow test needs them)
+_FAST = {"reassoc", "contract"}
 
 
 @njit(cache=True)
@@ -61,13 +82,11 @@ def _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel):  # pr
 
 
 @njit(cache=True)
-def _rate(j, x, u, A, B):  # pragma: no cover - compiled
-    """d(state j)/dt of the linear system at the state ``x`` and inputs ``u``."""
+def _feed(i, first, sat_vec, u):  # pragma: no cover - compiled
+    """``sat_vec[i, first : first + n_in] · u``: the input part of a rate or of the voltage."""
     total = 0.0
-    for i in range(x.size):
-        total += A[j, i] * x[i]
-    for i in range(u.size):
-        total += B[j, i] * u[i]
+    for j in range(u.size):
+        total += sat_vec[i, first + j] * u[j]
     return total
 
 
@@ -80,45 +99,33 @@ def _windup(anti_windup, integrator_rate, unlimited, excess, tracking_time, gain
 
 
 @njit(cache=True)
-def _limit_drives(k, x, u, A, B, sat_idx, sat_par, sat_vec, u_held, sat_log):  # pragma: no cover - compiled
+def _limit_drives(k, probed, u, sat_idx, sat_par, sat_vec, u_held, sat_log):  # pragma: no cover - compiled
     """Current/voltage limits of each drive (``BoundSaturation.corrections``) into ``u_held``.
 
-    ``sat_idx[i, 6:9]`` are the held columns of the current, its integrator and the speed
-    integrator (−1: none), ``sat_idx[i, 9 : 9 + n_c]`` those of the controller states and
-    ``sat_idx[i, 9 + n_c : 9 + 2 n_c]`` their state indices.
+    The state enters only through the probes (``sat_idx[i, 0:4]``), the inputs ``u`` through
+    ``sat_vec``; ``sat_idx[i, 6:9]`` are the held columns of the current, its integrator and the
+    speed integrator (−1: none), ``sat_idx[i, 9 : 9 + n_c]`` those of the controller states.
     """
-    n_s, n_in = x.size, u.size
+    n_in = u.size
     for i in range(sat_idx.shape[0]):
-        i_state, integral, speed_integral, anti_windup, n_c = (
-            sat_idx[i, 0],
-            sat_idx[i, 1],
-            sat_idx[i, 2],
-            sat_idx[i, 3],
-            sat_idx[i, 4],
-        )
+        p_current, p_integral, p_speed, p_voltage = sat_idx[i, 0], sat_idx[i, 1], sat_idx[i, 2], sat_idx[i, 3]
+        anti_windup, n_c = sat_idx[i, 4], sat_idx[i, 5]
         col_i, col_integral, col_speed = sat_idx[i, 6], sat_idx[i, 7], sat_idx[i, 8]
         current_limit, voltage_limit, tracking_time = sat_par[i, 0], sat_par[i, 1], sat_par[i, 2]
         current_d, current_gain, speed_gain, l_s = sat_par[i, 3], sat_par[i, 4], sat_par[i, 5], sat_par[i, 6]
-        e_current = _rate(integral, x, u, A, B)
-        i_cmd = x[i_state] + e_current
+        e_current = probed[p_integral] + _feed(i, 0, sat_vec, u)
+        i_cmd = probed[p_current] + e_current
         saturated = 0.0
         d_cmd = 0.0
         if abs(i_cmd) > current_limit:
             d_cmd = min(max(i_cmd, -current_limit), current_limit) - i_cmd
             saturated = 1.0
             for c in range(n_c):
-                u_held[sat_idx[i, 9 + c]] += sat_vec[i, n_s + n_in + c] * d_cmd
-            if speed_integral >= 0:
-                u_held[col_speed] += _windup(
-                    anti_windup, _rate(speed_integral, x, u, A, B), i_cmd, d_cmd, tracking_time, speed_gain
-                )
-        voltage = 0.0
-        for j in range(n_s):
-            voltage += sat_vec[i, j] * x[j]
-        feed = 0.0
-        for j in range(n_in):
-            feed += sat_vec[i, n_s + j] * u[j]
-        voltage = voltage + feed + current_d * d_cmd
+                u_held[sat_idx[i, 9 + c]] += sat_vec[i, 3 * n_in + c] * d_cmd
+            if p_speed >= 0:
+                speed_rate = probed[p_speed] + _feed(i, n_in, sat_vec, u)
+                u_held[col_speed] += _windup(anti_windup, speed_rate, i_cmd, d_cmd, tracking_time, speed_gain)
+        voltage = probed[p_voltage] + _feed(i, 2 * n_in, sat_vec, u) + current_d * d_cmd
         if abs(voltage) > voltage_limit:
             d_volt = min(max(voltage, -voltage_limit), voltage_limit) - voltage
             saturated = 1.0
@@ -141,24 +148,80 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
     return total
 
 
+@njit(cache=True, fastmath=_FAST)
+def _probe(probes, z, probed):  # pragma: no cover - compiled
+    """``probed = P z``, each row a dot product the compiler may reorder (and so vectorise)."""
+    for r in range(probes.shape[0]):
+        total = 0.0
+        for i in range(z.size):
+            total += probes[r, i] * z[i]
+        probed[r] = total
+
+
+@njit(cache=True)
+def _propagate(z, z_new, n_pairs, Phi_2, Phi_1, blocks, n_blocks, Phi):  # pragma: no cover - compiled
+    """``z_new = blockdiag(Φ) z`` of one form: the 2 × 2 blocks first, then the 1 × 1, then the larger ones.
+
+    The ``m`` pairs hold the states ``q`` and ``m + q``, ``Phi_2[:, q]`` their block row by row.
+    Each row's sum runs in the order of its columns (one dense block: the numpy loop's order).
+    """
+    m = n_pairs
+    for q in range(m):  # independent pairs, their two states m apart: the loop vectorises
+        a, c = z[q], z[m + q]
+        z_new[q] = Phi_2[0, q] * a + Phi_2[1, q] * c
+        z_new[m + q] = Phi_2[2, q] * a + Phi_2[3, q] * c
+    first = 2 * m
+    for q in range(Phi_1.size):
+        z_new[first + q] = Phi_1[q] * z[first + q]
+    for b in range(n_blocks):
+        start, size, at = blocks[b, 0], blocks[b, 1], blocks[b, 2]
+        for r in range(size):
+            total = 0.0
+            row = at + r * size
+            for c in range(size):
+                total += Phi[row + c] * z[start + c]
+            z_new[start + r] = total
+
+
+@njit(cache=True, fastmath=_FAST)
+def _switch(q, z, z_new, switch):  # pragma: no cover - compiled
+    """``z ← S_q⁻¹ S_p z``: the state into the coordinates of the form ``q`` (a contact change)."""
+    for r in range(z.size):
+        total = 0.0
+        for c in range(z.size):
+            total += switch[q, r, c] * z[c]
+        z_new[r] = total
+    for r in range(z.size):
+        z[r] = z_new[r]
+
+
 @njit(cache=True)
 def run(  # pragma: no cover - compiled
     k_start,
     k_end,
-    x,
+    z_io,
+    form,
     U,
     foh,
-    probes_t,
+    probes,
     n_out,
+    dense,
+    n_pairs,
+    n_singles,
+    Phi_2,
+    Phi_1,
+    blocks,
+    n_blocks,
     Phi,
+    ext_cols,
     G_now,
     G_next,
     G_held,
+    switching,
+    switch,
     W_surface,
     u_held,
     n_in,
-    A,
-    B,
     fr_par,
     fr_idx,
     sat_idx,
@@ -180,37 +243,43 @@ def run(  # pragma: no cover - compiled
     in_cut,
     overflow,
 ):
-    """Advance ``x`` (in place) over the samples ``k_start ≤ k < k_end`` of ``U`` (n_in, n).
+    """Advance the state ``z_io`` (in place, in the form ``form[0]``) over the samples ``k_start ≤ k < k_end`` of ``U`` (n_in, n).
 
     Writes the outputs into ``Y`` (n_out, n) and the elements' logs: friction force and velocity
     ``(n_fr, n)``, the drive limits' ``(n_sat, 3, n)`` (limited current command, voltage,
-    saturated), the cut's chip thickness, force and contact ``(n,)`` (bool).  Returns −1, or the sample at which the tool's normal displacement
-    reached ``overflow`` (the run stops there, as the numpy loop raises there).
+    saturated), the cut's chip thickness, force and contact ``(n,)`` (bool).  Returns −1, or the
+    sample at which the tool's normal displacement reached ``overflow`` (the run stops there, as
+    the numpy loop raises there).
     """
-    n_s, n = x.size, U.shape[1]
-    n_p, n_h = probes_t.shape[1], u_held.size
+    n_s, n = z_io.size, U.shape[1]
+    n_p, n_h = probes.shape[1], u_held.size
     has_ext = False
-    for i in range(U.shape[0]):
-        for j in range(n):
-            if U[i, j] != 0.0:
-                has_ext = True
-                break
+    for i in ext_cols:
+        has_ext = True
     has_held = u_held.size > n_in or fr_par.shape[0] > 0 or sat_idx.shape[0] > 0
     probed = np.empty(n_p)
-    x_new = np.empty(n_s)
+    z_new = np.empty(n_s)
     u_now = np.empty(n_in)
     k_c, feed, keep_contact, jump = cut_par[0], cut_par[1], cut_par[2] > 0.5, cut_par[3]
     n_before, n_full = int(cut_par[4]), int(cut_par[5])
     surface_input = np.zeros(3)
-    # Products as sums of scaled columns (the matrices are stored transposed): the inner loop runs
-    # over independent elements, which the compiler vectorises without reordering any sum.  The
-    # loops are written out: an array view (a column, ``x[:]``) would cost a reference count per step.
+    p = form[0]
+    stopped = -1
+    z = z_io.copy()  # z and z_new, both owned here, swap after every step; the state ends in z_io
+    # the arrays of the form p, taken once (a view costs a reference count: not per step)
+    P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
+    G_now_p, G_next_p, G_held_p = G_now[p], G_next[p], G_held[p]
+    # The loops are written out (a view per step would cost a reference count); the inner loops
+    # over the states are independent, or reassociable sums: they vectorise.
     for k in range(k_start, k_end):
-        for r in range(n_p):
-            probed[r] = 0.0
-        for i in range(n_s):
+        if dense[p]:  # in the numpy loop's order of the sums: the dense reference's rounding exactly
             for r in range(n_p):
-                probed[r] += probes_t[i, r] * x[i]
+                probed[r] = 0.0
+            for i in range(n_s):
+                for r in range(n_p):
+                    probed[r] += P[r, i] * z[i]
+        else:
+            _probe(P, z, probed)
         for r in range(n_out):
             Y[r, k] = probed[r]
         if has_held:
@@ -219,12 +288,13 @@ def run(  # pragma: no cover - compiled
             _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel)
             for i in range(n_in):
                 u_now[i] = U[i, k] + u_held[i]
-            _limit_drives(k, x, u_now, A, B, sat_idx, sat_par, sat_vec, u_held, sat_log)
-        p = 0
+            _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
+        step_form = 0
         if has_cut:
             y_n = probed[n_out]
             if not abs(y_n) < overflow:
-                return k
+                stopped = k
+                break
             s_del = s_read[2]  # of the continuous stored surface
             s_true = s_del - jump if k < n_before else s_del
             y_chip = y_n - s_true - feed
@@ -237,30 +307,42 @@ def run(  # pragma: no cover - compiled
             if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
                 s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
             if contact:
-                p = 1
+                step_form = 1
         if k + 1 == n:
             break
-        for r in range(n_s):
-            x_new[r] = 0.0
-        for i in range(n_s):
-            x_i = x[i]
-            for r in range(n_s):
-                x_new[r] += Phi[p, i, r] * x_i
-        if has_ext:
+        if step_form != p:
+            if switching:
+                _switch(step_form, z, z_new, switch)
+            p = step_form
+            P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
+            G_now_p, G_next_p, G_held_p = G_now[p], G_next[p], G_held[p]
+        _propagate(z, z_new, n_pairs[p], Phi_2p, Phi_1p, blocks_p, n_blocks[p], Phi_p)
+        if dense[p]:  # the numpy loop's order: the external inputs, then every held one
+            if has_ext:
+                for i in ext_cols:
+                    u_k, u_next = U[i, k], U[i, k + 1] if foh else U[i, k]
+                    for r in range(n_s):
+                        z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
+            first_held = 0
+        else:  # a held input on an external channel adds to both of its samples: one pass per channel
             for i in range(n_in):
-                u_k, u_next = U[i, k], U[i, k + 1] if foh else U[i, k]
-                for r in range(n_s):
-                    x_new[r] += G_now[p, i, r] * u_k + G_next[p, i, r] * u_next
+                u_k = U[i, k] + u_held[i]
+                u_next = (U[i, k + 1] if foh else U[i, k]) + u_held[i]
+                if u_k != 0.0 or u_next != 0.0:
+                    for r in range(n_s):
+                        z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
+            first_held = n_in
         if has_held:
-            for i in range(n_h):
+            for i in range(first_held, n_h):
                 u_i = u_held[i]
-                for r in range(n_s):
-                    x_new[r] += G_held[p, i, r] * u_i
+                if u_i != 0.0:
+                    for r in range(n_s):
+                        z_new[r] += G_held_p[i, r] * u_i
         if p == 1:
             for j in range(3):
                 surface_input[j] = k_c * (s_read[j] + feed)
             for r in range(n_s):
-                x_new[r] += (
+                z_new[r] += (
                     W_surface[0, r] * surface_input[0]
                     + W_surface[1, r] * surface_input[1]
                     + W_surface[2, r] * surface_input[2]
@@ -268,7 +350,9 @@ def run(  # pragma: no cover - compiled
             if k <= n_full:  # the jump of the surface at t = 0, read exactly
                 row = 3 if k < n_full else 4
                 for r in range(n_s):
-                    x_new[r] -= W_surface[row, r] * (k_c * jump)
-        for r in range(n_s):
-            x[r] = x_new[r]
-    return -1
+                    z_new[r] -= W_surface[row, r] * (k_c * jump)
+        z, z_new = z_new, z
+    form[0] = p
+    for r in range(n_s):
+        z_io[r] = z[r]
+    return stopped

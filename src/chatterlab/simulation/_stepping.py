@@ -21,6 +21,7 @@ from scipy import linalg
 
 from chatterlab.dynamics import StateSpace
 from chatterlab.errors import ModelError
+from chatterlab.simulation._memo import memoized
 from chatterlab.simulation.discretize import centred_quadratic_columns, discretize
 from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut, delay_weights
 from chatterlab.simulation.saturation import BoundSaturation
@@ -95,6 +96,12 @@ class _Propagator(NamedTuple):
     G_next_ext: np.ndarray  # (n_states, n_inputs)
     G_held_ext: np.ndarray  # (n_states, n_inputs)
     G_held: np.ndarray  # (n_states, n_inputs + n_corrections): all held inputs
+
+
+@memoized
+def foh_step(A, B, hs):
+    """``discretize(A, B, hs, hold="foh")``, kept for the next run of the same model (:mod:`._memo`)."""
+    return discretize(A, B, float(hs), hold="foh")
 
 
 def _propagator(disc, n_in: int, n_held: int) -> _Propagator:
@@ -192,9 +199,9 @@ class _CutStepper:
         b_f, self.c_n = _force_column(ss, cut)
         self.cut, self.hs, self.n = cut, hs, n
         k_c = cut.stiffness_n_m
-        free = discretize(ss.A, B_ext, hs, hold="foh")
+        free = foh_step(ss.A, B_ext, hs)
         cutting_matrix = ss.A - k_c * np.outer(b_f, self.c_n)
-        cutting = discretize(cutting_matrix, B_ext, hs, hold="foh")
+        cutting = foh_step(cutting_matrix, B_ext, hs)
         self.free, self.cutting = _propagator(free, n_in, n_held), _propagator(cutting, n_in, n_held)
         # the surface's input read at second order: a parabola through s(t_{k−1,k,k+1} − T_d)
         self.w_prev, self.w_now, self.w_next = centred_quadratic_columns(cutting_matrix, b_f, hs)

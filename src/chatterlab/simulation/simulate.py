@@ -61,8 +61,10 @@ from chatterlab.simulation._stepping import (
     _HeldInputs,
     _propagator,
     _step_loop,
+    foh_step,
     static_state,
 )
+from chatterlab.simulation._memo import memoized
 from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
 from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut
 from chatterlab.simulation.response import TimeResponse
@@ -96,13 +98,16 @@ def _friction_port(ss: StateSpace, friction: GuidewayFriction) -> _FrictionPort:
     return _FrictionPort(friction, velocity, j, abs(float(velocity @ ss.B[:, j])))
 
 
+_roots = memoized(np.linalg.eigvals)  # the step limits of repeated runs of one model: one eigensolution
+
+
 def _fastest_pair(A, resolve_hz: float | None) -> complex | None:
     """The under-damped root of ``A`` with the largest damped frequency among those to resolve.
 
     Roots ``λ`` with ``Im λ > 0`` whose natural frequency ``|λ|/2π`` is at most ``resolve_hz``
     (all when None); None when there is none.
     """
-    lam = np.linalg.eigvals(A)
+    lam = _roots(A)
     pairs = lam[lam.imag > 0]
     if resolve_hz is not None:
         pairs = pairs[np.abs(pairs) / (2 * np.pi) <= resolve_hz]
@@ -451,7 +456,7 @@ def _nonlinear(
         x = cutter.x_static.copy() if x0 is None else _initial(x0, ss)
         cutter.start(x)
     else:
-        free, cutting = _propagator(discretize(ss.A, B_ext, hs, hold="foh"), len(ss.inputs), B_ext.shape[1]), None
+        free, cutting = _propagator(foh_step(ss.A, B_ext, hs), len(ss.inputs), B_ext.shape[1]), None
         x = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
     # one product per step gives every probed quantity: outputs, normal displacement, velocities
     C = ss.C[out_idx]
@@ -459,7 +464,9 @@ def _nonlinear(
     Y = np.empty((len(out_idx), n))
     probes = np.vstack(probe_rows)
     if engine == "compiled":
-        compiled_loop(x, U, Y, probes, free, cutting, held=held, cutter=cutter, foh=hold == "foh", progress=progress)
+        compiled_loop(
+            x, U, Y, probes, ss.A, free, cutting, held=held, cutter=cutter, foh=hold == "foh", hs=hs, progress=progress
+        )
     else:
         _step_loop(
             x,
