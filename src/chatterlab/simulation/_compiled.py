@@ -320,8 +320,10 @@ def compiled_loop(
     foh: bool,
     hs: float,
     progress: Callable[[str, int, int], None] | None,
-) -> None:
+) -> str:
     """:func:`._stepping._step_loop` in compiled code: fills ``Y`` and the logs of ``held`` and ``cutter``.
+
+    Returns the coordinates stepped: "block-diagonal" when a propagator has the block form, else "dense".
 
     ``free_matrix`` is the continuous ``A`` whose step ``hs`` (s) is ``free``.  With ``progress`` the kernel
     runs in 100 chunks, reporting between them.
@@ -343,3 +345,4 @@ def compiled_loop(
             _raise_breakdown(
                 stopped * cutter.hs, "the tool's displacement along the cut normal", y_n, cutter.hs, cutter.cut
             )
+    return "dense" if args["dense"].all() else "block-diagonal"

@@ -388,7 +388,7 @@ def simulate(
         "compiled" if engine == "compiled" or (engine == "auto" and numba_available()) else "numpy"
     )
     with small_blas(ss.n_states):  # a time loop of products of small matrices: BLAS threads only cost
-        names, units, values = _nonlinear(
+        names, units, values, info["coordinates"] = _nonlinear(
             ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress, used_engine
         )
     _breakdown(values, out_names + names, hs, cut)
@@ -445,7 +445,7 @@ def _nonlinear(
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc).
 
     Returns the names, units and values (n_signals, n) of the outputs ``out_idx`` followed by the
-    signals the force elements log.
+    signals the force elements log, and the coordinates stepped ("dense" or "block-diagonal").
     """
     n = U.shape[1]
     held = _HeldInputs(ss, friction_ports, saturations, n)
@@ -463,8 +463,9 @@ def _nonlinear(
     probe_rows = [C] + ([cutter.c_n[None]] if cutter else []) + [p.velocity_row[None] for p in friction_ports]
     Y = np.empty((len(out_idx), n))
     probes = np.vstack(probe_rows)
+    coordinates = "dense"
     if engine == "compiled":
-        compiled_loop(
+        coordinates = compiled_loop(
             x, U, Y, probes, ss.A, free, cutting, held=held, cutter=cutter, foh=hold == "foh", hs=hs, progress=progress
         )
     else:
@@ -485,4 +486,4 @@ def _nonlinear(
     if cutter is not None:
         cut_names, cut_units, cut_rows = cutter.logged()
         names, units, rows = names + cut_names, units + cut_units, rows + cut_rows
-    return tuple(names), tuple(units), np.vstack([Y] + rows)
+    return tuple(names), tuple(units), np.vstack([Y] + rows), coordinates
