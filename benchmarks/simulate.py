@@ -26,7 +26,12 @@ reference, and solve_ivp, in the same run; targets ≥ 100× the numpy loop, ≥
   (its times compared per simulated second).
 
 numba's compile is timed apart, into an empty cache (``NUMBA_CACHE_DIR`` set to a temporary
-folder): the steady-state figures exclude it.
+folder): the steady-state figures exclude it.  The compiled loop steps a large model in the
+block-diagonal coordinates of ``simulation._block_form`` (the numpy loop stays dense); the
+first, "cold" run of a model also pays its linear part (roots, exponential, block form), which
+later runs reuse — printed apart, with best and median of the steady runs.  For the cross slide
+the difference compiled / numpy is printed beside the dense reference's own spread (the same
+loop with the exponential of the balanced matrix): on this model ~1e-11 of the peak.
 
     .venv/bin/python benchmarks/simulate.py [--system random|cross-slide|sdof-cut|cross-slide-friction]
                                             [--dof 100] [--dt 2e-5]
@@ -107,51 +112,93 @@ def main() -> None:
     print(f"largest difference of the tool displacement: {diff:.2e} of its peak")
 
 
-def best_of(n: int, run):
-    """The least of ``n`` wall and CPU times of ``run()`` (s) and its last result."""
-    wall, cpu, result = np.inf, np.inf, None
+def timed(n: int, run):
+    """The best and median of ``n`` CPU times of ``run()`` (s), the best wall time (s), and its last result."""
+    wall, cpu, result = [], [], None
     for _ in range(n):
         t0, c0 = time.perf_counter(), time.process_time()
         result = run()
-        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
-    return wall, cpu, result
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return min(cpu), float(np.median(cpu)), min(wall), result
 
 
 def engines(name: str, run, duration_s: float, signal: str) -> tuple[float, object]:
-    """Time the first compiled call, the steady compiled run and the numpy loop; print ratios and differences.
+    """Time the first compiled call, a cold and the steady compiled runs and the numpy loop; print ratios.
 
-    Wall and CPU time both: on a loaded machine the long numpy run is preempted more often than
-    the short compiled ones, which inflates its wall time; the CPU-time ratio is the fair one.
+    CPU time first: on a loaded machine the long numpy run is preempted more often than the short
+    compiled ones, which inflates its wall time.  "Cold" is the first run of the model: the
+    compiled loop then also pays the linear part (roots, exponential, block-diagonal form), which
+    later runs of the same model reuse (``simulation._memo``); "steady" is best / median of 7.
     """
+    from chatterlab.simulation import _memo
+
     t0 = time.perf_counter()
     run(engine="compiled", short=True)
     first = time.perf_counter() - t0
-    t_compiled, c_compiled, compiled = best_of(3, lambda: run(engine="compiled"))
-    t_numpy, c_numpy, reference = best_of(1, lambda: run(engine="numpy"))
+    _memo.clear()
+    c_cold, _, _, _ = timed(1, lambda: run(engine="compiled"))
+    c_compiled, c_median, t_compiled, compiled = timed(7, lambda: run(engine="compiled"))
+    c_numpy, _, t_numpy, reference = timed(1, lambda: run(engine="numpy"))
     peak = np.max(np.abs(reference[signal]))
-    same = max(
-        np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300) for a, b in zip(compiled.values, reference.values)
-    )
     n = compiled.t.size
-    print(f"{name}: {duration_s:g} s at dt = {compiled.dt_s:g} s ({n} steps)")
+    print(
+        f"{name}: {duration_s:g} s at dt = {compiled.dt_s:g} s ({n} steps), coordinates: {compiled.info['coordinates']}"
+    )
     print(f"numba compile (first call, empty cache): {first:8.2f} s wall (excluded below)")
+    print(f"chatterlab simulate, engine='compiled', cold (first run of the model): {c_cold * 1e3:8.1f} ms CPU")
     print(
-        f"chatterlab simulate, engine='compiled':  {t_compiled * 1e3:8.1f} ms wall, {c_compiled * 1e3:8.1f} ms CPU "
-        f"({c_compiled / n * 1e9:.0f} ns/step)"
+        f"chatterlab simulate, engine='compiled':  {c_compiled * 1e3:8.1f} ms CPU best, {c_median * 1e3:8.1f} ms median "
+        f"({c_compiled / n * 1e9:.0f} / {c_median / n * 1e9:.0f} ns/step), {t_compiled * 1e3:.1f} ms wall"
     )
     print(
-        f"chatterlab simulate, engine='numpy':     {t_numpy * 1e3:8.1f} ms wall, {c_numpy * 1e3:8.1f} ms CPU "
-        f"({c_numpy / n * 1e6:.1f} µs/step)"
+        f"chatterlab simulate, engine='numpy':     {c_numpy * 1e3:8.1f} ms CPU ({c_numpy / n * 1e6:.1f} µs/step), "
+        f"{t_numpy * 1e3:.1f} ms wall"
     )
     print(
-        f"ratio numpy / compiled: {c_numpy / c_compiled:.0f}x in CPU time, {t_numpy / t_compiled:.0f}x wall (target >= 100x)"
+        f"ratio numpy / compiled: {c_numpy / c_compiled:.0f}x best, {c_numpy / c_median:.0f}x median, "
+        f"{c_numpy / c_cold:.0f}x cold, in CPU time (target >= 100x)"
     )
     print(
-        f"real-time factor: {duration_s / c_compiled:.1f}x in CPU time, {duration_s / t_compiled:.1f}x wall "
-        "(target >= 50x)"
+        f"real-time factor: {duration_s / c_compiled:.1f}x best, {duration_s / c_median:.1f}x median, "
+        f"{duration_s / c_cold:.1f}x cold, in CPU time (target >= 50x)"
     )
-    print(f"largest difference compiled / numpy, any signal: {same:.1e} of its peak (peak {signal} {peak:.3g})")
+    for label, values in zip(compiled.names, compiled.values):
+        expected = reference[label]
+        top = max(np.max(np.abs(expected)), 1e-300)
+        print(f"  difference compiled / numpy, {label}: {np.max(np.abs(values - expected)) / top:.1e} of its peak")
+    print(f"  (peak {signal} {peak:.3g})")
     return t_compiled, compiled
+
+
+def reference_spread(run) -> None:
+    """The dense reference against itself with the exponential of the balanced matrix (equally exact)."""
+    import sys
+
+    from scipy import linalg
+
+    from chatterlab.simulation.discretize import Discretization, discretize
+
+    def balanced_step(A, B, hs):
+        _, (scale, _) = linalg.matrix_balance(A, permute=False, separate=True)
+        d = discretize(A * scale[None, :] / scale[:, None], B / scale[:, None], float(hs))
+        return Discretization(
+            d.dt_s, d.hold, scale[:, None] * d.Phi / scale[None, :], scale[:, None] * d.G_now, scale[:, None] * d.G_next
+        )
+
+    module = sys.modules["chatterlab.simulation.simulate"]
+    reference = run(engine="numpy")
+    original, module.foh_step = module.foh_step, balanced_step
+    try:
+        other = run(engine="numpy")
+    finally:
+        module.foh_step = original
+    for label in reference.names:
+        top = max(np.max(np.abs(reference[label])), 1e-300)
+        print(
+            f"  the dense reference's own spread (balanced exponential), {label}: "
+            f"{np.max(np.abs(other[label] - reference[label])) / top:.1e} of its peak"
+        )
 
 
 def sdof_cut(dt: float) -> None:
@@ -230,6 +277,7 @@ def cross_slide_friction(dt: float) -> None:
 
     name = f"cross slide with drives ({ss.n_states} states), Stribeck friction at tool.u, 400 N at 150 Hz"
     t_compiled, ours = engines(name, run, duration, "tool.u")
+    reference_spread(run)
     A = np.asarray(ss.A)
     j = ss.input_index(["tool.u"])[0]
     b = np.asarray(ss.B[:, j])

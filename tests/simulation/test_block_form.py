@@ -27,8 +27,8 @@ cross_slide_module = pytest.importorskip("chatterlab.models.cross_slide")
 
 from chatterlab.drive import SaturationLimits  # noqa: E402
 from chatterlab.simulation import GuidewayFriction, RegenerativeCut, simulate  # noqa: E402
-from chatterlab.simulation.simulate import static_state  # noqa: E402
 from chatterlab.simulation.saturation import DriveSaturation  # noqa: E402
+from chatterlab.simulation.simulate import static_state  # noqa: E402
 
 
 @pytest.fixture(scope="module")

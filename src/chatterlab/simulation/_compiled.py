@@ -106,7 +106,10 @@ def coordinates(A, Phi, G_now, G_next, G_held, h) -> Coordinates:
     S, S_inv = form.S[:, perm], form.S_inv[perm]
     Phi_z = S_inv @ Phi @ S
     inside = np.zeros(Phi_z.shape, dtype=bool)
-    pairs, singles, larger, entries = np.zeros((4, n_pairs)), [], [], []
+    pairs = np.zeros((4, n_pairs))
+    singles: list[float] = []
+    larger: list[tuple[int, int, int]] = []
+    entries: list[np.ndarray] = []
     start = 2 * n_pairs
     for position, b in enumerate(order):
         size = int(sizes[b])
@@ -150,13 +153,13 @@ def _forms(free_matrix, free: _Propagator, cut_matrix, cutting: _Propagator | No
     return first, second
 
 
-def _stack(pair, name: str, rows: np.ndarray | None = None) -> np.ndarray:
-    """``name`` of both forms as one (2, …) array (``rows``: the rows kept), zero-padded to one shape."""
-    arrays = [getattr(c, name) if rows is None else getattr(c, name)[rows] for c in pair]
+def _stack(pair, name: str) -> np.ndarray:
+    """``name`` of both forms as one (2, …) array, zero-padded to one shape."""
+    arrays = [getattr(c, name) for c in pair]
     shape = tuple(max(a.shape[d] for a in arrays) for d in range(arrays[0].ndim))
     out = np.zeros((2, *shape), dtype=arrays[0].dtype)
     for p, a in enumerate(arrays):
-        out[(p, *(slice(0, s) for s in a.shape))] = a
+        out[p][tuple(slice(0, s) for s in a.shape)] = a
     return out
 
 

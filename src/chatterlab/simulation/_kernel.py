@@ -67,9 +67,11 @@ from numba import njit
 
 # reassociation and contraction only: no assumption about NaN or infinity (the overflow test needs them)
 _FAST = {"reassoc", "contract"}
+# The helpers are inlined into the loop (numba's own inlining): a call of a compiled function
+# passes each array with a reference count taken and dropped, which per step costs more than the work.
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel):  # pragma: no cover - compiled
     """Stribeck friction from the probed velocities into ``u_held``; logs force and velocity."""
     for i in range(fr_par.shape[0]):
@@ -81,7 +83,7 @@ def _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel):  # pr
         u_held[fr_idx[i, 1]] += force
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _feed(i, first, sat_vec, u):  # pragma: no cover - compiled
     """``sat_vec[i, first : first + n_in] · u``: the input part of a rate or of the voltage."""
     total = 0.0
@@ -90,7 +92,7 @@ def _feed(i, first, sat_vec, u):  # pragma: no cover - compiled
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _windup(anti_windup, integrator_rate, unlimited, excess, tracking_time, gain):  # pragma: no cover - compiled
     """Correction of an integrator's derivative behind a saturated signal (as ``BoundSaturation``)."""
     if anti_windup == 0:
@@ -98,7 +100,7 @@ def _windup(anti_windup, integrator_rate, unlimited, excess, tracking_time, gain
     return excess / (tracking_time * gain)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _limit_drives(k, probed, u, sat_idx, sat_par, sat_vec, u_held, sat_log):  # pragma: no cover - compiled
     """Current/voltage limits of each drive (``BoundSaturation.corrections``) into ``u_held``.
 
@@ -139,7 +141,7 @@ def _limit_drives(k, probed, u, sat_idx, sat_par, sat_vec, u_held, sat_log):  # 
         sat_log[i, 2, k] = saturated
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _read(surface, base, cut_taps):  # pragma: no cover - compiled
     """``Σ_j w_j surface[base − j]``: the stored surface one delay back (see ``delay_weights``)."""
     total = 0.0
@@ -148,17 +150,24 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
     return total
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, inline="always")
 def _probe(probes, z, probed):  # pragma: no cover - compiled
-    """``probed = P z``, each row a dot product the compiler may reorder (and so vectorise)."""
+    """``probed = P z``, each row summed in four interleaved partial sums (they vectorise)."""
+    n = z.size
+    n_4 = n - n % 4
     for r in range(probes.shape[0]):
-        total = 0.0
-        for i in range(z.size):
-            total += probes[r, i] * z[i]
-        probed[r] = total
+        t0 = t1 = t2 = t3 = 0.0
+        for i in range(0, n_4, 4):
+            t0 += probes[r, i] * z[i]
+            t1 += probes[r, i + 1] * z[i + 1]
+            t2 += probes[r, i + 2] * z[i + 2]
+            t3 += probes[r, i + 3] * z[i + 3]
+        for i in range(n_4, n):
+            t0 += probes[r, i] * z[i]
+        probed[r] = (t0 + t1) + (t2 + t3)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _propagate(z, z_new, n_pairs, Phi_2, Phi_1, blocks, n_blocks, Phi):  # pragma: no cover - compiled
     """``z_new = blockdiag(Φ) z`` of one form: the 2 × 2 blocks first, then the 1 × 1, then the larger ones.
 
@@ -183,7 +192,7 @@ def _propagate(z, z_new, n_pairs, Phi_2, Phi_1, blocks, n_blocks, Phi):  # pragm
             z_new[start + r] = total
 
 
-@njit(cache=True, fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST, inline="always")
 def _switch(q, z, z_new, switch):  # pragma: no cover - compiled
     """``z ← S_q⁻¹ S_p z``: the state into the coordinates of the form ``q`` (a contact change)."""
     for r in range(z.size):
@@ -253,10 +262,9 @@ def run(  # pragma: no cover - compiled
     """
     n_s, n = z_io.size, U.shape[1]
     n_p, n_h = probes.shape[1], u_held.size
-    has_ext = False
-    for i in ext_cols:
-        has_ext = True
-    has_held = u_held.size > n_in or fr_par.shape[0] > 0 or sat_idx.shape[0] > 0
+    has_ext = ext_cols.size > 0  # the external inputs that carry a signal
+    has_friction, has_limits = fr_par.shape[0] > 0, sat_idx.shape[0] > 0
+    has_held = u_held.size > n_in or has_friction or has_limits
     probed = np.empty(n_p)
     z_new = np.empty(n_s)
     u_now = np.empty(n_in)
@@ -265,7 +273,7 @@ def run(  # pragma: no cover - compiled
     surface_input = np.zeros(3)
     p = form[0]
     stopped = -1
-    z = z_io.copy()  # z and z_new, both owned here, swap after every step; the state ends in z_io
+    z = z_io.copy()  # the state ends in z_io
     # the arrays of the form p, taken once (a view costs a reference count: not per step)
     P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
     G_now_p, G_next_p, G_held_p = G_now[p], G_next[p], G_held[p]
@@ -285,10 +293,12 @@ def run(  # pragma: no cover - compiled
         if has_held:
             for i in range(n_h):
                 u_held[i] = 0.0
-            _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel)
-            for i in range(n_in):
-                u_now[i] = U[i, k] + u_held[i]
-            _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
+            if has_friction:
+                _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel)
+            if has_limits:
+                for i in range(n_in):
+                    u_now[i] = U[i, k] + u_held[i]
+                _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
         step_form = 0
         if has_cut:
             y_n = probed[n_out]
@@ -351,7 +361,8 @@ def run(  # pragma: no cover - compiled
                 row = 3 if k < n_full else 4
                 for r in range(n_s):
                     z_new[r] -= W_surface[row, r] * (k_c * jump)
-        z, z_new = z_new, z
+        for r in range(n_s):  # a copy, not a swap of the two arrays: a swap costs reference counts
+            z[r] = z_new[r]
     form[0] = p
     for r in range(n_s):
         z_io[r] = z[r]

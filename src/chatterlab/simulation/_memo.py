@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 _SIZE = 8  # results kept per function: a few models, or both propagators of a cut
+_CACHES: list[OrderedDict] = []  # of every memoized function, for clear()
 
 
 class ArrayKey:
@@ -63,6 +64,7 @@ def _read_only(value: Any) -> Any:
 def memoized(function: Callable[..., Any]) -> Callable[..., Any]:
     """``function(*parts)`` computed once per distinct ``ArrayKey(*parts)`` among the last few (read-only)."""
     results: OrderedDict[ArrayKey, Any] = OrderedDict()
+    _CACHES.append(results)
 
     def cached(*parts: Any) -> Any:
         key = ArrayKey(*parts)
@@ -75,6 +77,11 @@ def memoized(function: Callable[..., Any]) -> Callable[..., Any]:
             results.popitem(last=False)
         return value
 
-    cached.cache_clear = results.clear  # type: ignore[attr-defined]
     cached.__doc__, cached.__name__ = function.__doc__, function.__name__
     return cached
+
+
+def clear() -> None:
+    """Forget every kept result (a benchmark's cold start)."""
+    for results in _CACHES:
+        results.clear()

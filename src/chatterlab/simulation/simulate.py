@@ -53,6 +53,7 @@ from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.simulation._compiled import compiled_loop, numba_available
+from chatterlab.simulation._memo import memoized
 from chatterlab.simulation._stepping import (
     _breakdown,
     _CutStepper,
@@ -64,7 +65,6 @@ from chatterlab.simulation._stepping import (
     foh_step,
     static_state,
 )
-from chatterlab.simulation._memo import memoized
 from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
 from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut
 from chatterlab.simulation.response import TimeResponse
