@@ -67,8 +67,10 @@ from numba import njit
 
 # reassociation and contraction only: no assumption about NaN or infinity (the overflow test needs them)
 _FAST = {"reassoc", "contract"}
-# The helpers are inlined into the loop (numba's own inlining): a call of a compiled function
-# passes each array with a reference count taken and dropped, which per step costs more than the work.
+# The small helpers are inlined into the loop (numba's own inlining): a call of a compiled function
+# passes each array with a reference count taken and dropped, which per step costs more than their
+# work.  Not _propagate: inlined, its loops compiled to slower code (measured: 390 against 320 ns
+# a step on the cross slide).
 
 
 @njit(cache=True, inline="always")
@@ -167,7 +169,7 @@ def _probe(probes, z, probed):  # pragma: no cover - compiled
         probed[r] = (t0 + t1) + (t2 + t3)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _propagate(z, z_new, n_pairs, Phi_2, Phi_1, blocks, n_blocks, Phi):  # pragma: no cover - compiled
     """``z_new = blockdiag(Φ) z`` of one form: the 2 × 2 blocks first, then the 1 × 1, then the larger ones.
 
