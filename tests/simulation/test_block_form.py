@@ -209,3 +209,28 @@ def test_the_cut_on_the_cross_slide_agrees_with_the_dense_reference(machine, mon
     assert differences["cut.chip_thickness_m"][0] < 1e-10
     out_of_cut = 1.0 - np.mean(compiled["cut.in_cut"])
     assert (0.02 < out_of_cut < 0.98) if loss_of_contact else out_of_cut == 0.0
+
+
+def test_a_well_conditioned_model_in_the_block_form_agrees_to_1e_12():
+    """Ten modes at one point (20 states: the block form) with sticking friction: 1e-12 of each peak."""
+    from chatterlab.dynamics import Structure
+
+    freq_hz = np.array([80.0, 130.0, 210.0, 340.0, 520.0, 700.0, 930.0, 1200.0, 1500.0, 1900.0])
+    structure = Structure.from_modal(freq_hz, [0.02] * 10, k=2e9 * np.linspace(1.0, 3.0, 10), directions=("u",))
+    friction = GuidewayFriction(
+        "tool.u",
+        normal_load_n=1000.0,
+        mu=0.1,
+        mu_static=0.15,
+        stribeck_velocity_m_s=1e-3,
+        regularization_velocity_m_s=1e-3,
+    )
+    kwargs = dict(
+        duration_s=0.05, dt_s=2e-5, inputs={"tool.u": lambda t: 300.0 * np.sin(2 * np.pi * 60.0 * t)}, forces=[friction]
+    )
+    compiled, reference = (simulate(structure, engine=engine, **kwargs) for engine in ("compiled", "numpy"))
+    assert compiled.info["coordinates"] == "block-diagonal"
+    for name, actual, expected in zip(reference.names, compiled.values, reference.values):
+        assert_allclose(actual, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)
+    velocity = compiled["friction[tool.u].velocity_m_s"]
+    assert np.min(np.abs(velocity[1:])) < 1e-4 < np.max(np.abs(velocity))

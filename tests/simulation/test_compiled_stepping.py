@@ -138,6 +138,7 @@ def test_the_compiled_loop_gives_the_numpy_loop_s_signals(name):
     reference = simulate(system, engine="numpy", **kwargs)
     compiled = simulate(system, engine="compiled", **kwargs)
     assert (reference.info["engine"], compiled.info["engine"]) == ("numpy", "compiled")
+    assert compiled.info["coordinates"] == "dense"  # a small model keeps the dense form
     assert compiled.names == reference.names
     for signal, expected, actual in zip(reference.names, reference.values, compiled.values):
         peak = np.max(np.abs(expected))
