@@ -22,7 +22,7 @@ from scipy import linalg
 from chatterlab.dynamics import StateSpace
 from chatterlab.errors import ModelError
 from chatterlab.simulation._memo import memoized
-from chatterlab.simulation.discretize import centred_quadratic_columns, discretize
+from chatterlab.simulation.discretize import Discretization, centred_quadratic_columns, discretize
 from chatterlab.simulation.forces import GuidewayFriction, RegenerativeCut, delay_weights
 from chatterlab.simulation.saturation import BoundSaturation
 
@@ -99,9 +99,14 @@ class _Propagator(NamedTuple):
 
 
 @memoized
-def foh_step(A, B, hs):
-    """``discretize(A, B, hs, hold="foh")``, kept for the next run of the same model (:mod:`._memo`)."""
-    return discretize(A, B, float(hs), hold="foh")
+def foh_step(A, B, hs) -> Discretization:
+    """``discretize(A, B, hs, hold="foh")``, kept for the next run of the same model (:mod:`._memo`).
+
+    Its arrays own their data (they are views of one exponential otherwise), so that the next
+    memoized step keys ``Phi`` by identity instead of hashing it.
+    """
+    d = discretize(A, B, float(hs), hold="foh")
+    return Discretization(d.dt_s, d.hold, np.array(d.Phi), np.array(d.G_now), np.array(d.G_next))
 
 
 def _propagator(disc, n_in: int, n_held: int) -> _Propagator:
