@@ -69,8 +69,8 @@ from numba import njit
 _FAST = {"reassoc", "contract"}
 # The small helpers are inlined into the loop (numba's own inlining): a call of a compiled function
 # passes each array with a reference count taken and dropped, which per step costs more than their
-# work.  Not _propagate: inlined, its loops compiled to slower code (measured: 390 against 320 ns
-# a step on the cross slide).
+# work.  Not _propagate, the block forms' product: inlined, its loops compiled to slower code
+# (measured: 390 against 320 ns a step on the cross slide); the dense form's is written in the loop.
 
 
 @njit(cache=True, inline="always")
@@ -328,7 +328,15 @@ def run(  # pragma: no cover - compiled
             p = step_form
             P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
             G_now_p, G_next_p, G_held_p = G_now[p], G_next[p], G_held[p]
-        _propagate(z, z_new, n_pairs[p], Phi_2p, Phi_1p, blocks_p, n_blocks[p], Phi_p)
+        if dense[p]:  # one block: Φ z row by row, in the numpy loop's order (written here: no call)
+            for r in range(n_s):
+                total = 0.0
+                row = r * n_s
+                for c in range(n_s):
+                    total += Phi_p[row + c] * z[c]
+                z_new[r] = total
+        else:
+            _propagate(z, z_new, n_pairs[p], Phi_2p, Phi_1p, blocks_p, n_blocks[p], Phi_p)
         if dense[p]:  # the numpy loop's order: the external inputs, then every held one
             if has_ext:
                 for i in ext_cols:
