@@ -234,3 +234,25 @@ def test_a_well_conditioned_model_in_the_block_form_agrees_to_1e_12():
         assert_allclose(actual, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)
     velocity = compiled["friction[tool.u].velocity_m_s"]
     assert np.min(np.abs(velocity[1:])) < 1e-4 < np.max(np.abs(velocity))
+
+
+def test_the_linear_part_is_reused_only_for_the_same_matrices():
+    from chatterlab.simulation._memo import memoized
+
+    calls = []
+
+    @memoized
+    def trace(A, h):
+        calls.append(1)
+        return np.array([np.trace(A) * h])
+
+    A = np.diag([1.0, 2.0])
+    first = trace(A, 0.5)
+    assert_allclose(trace(A.copy(), 0.5), [1.5], rtol=0, atol=0)
+    assert len(calls) == 1  # the same content: reused
+    A[0, 0] = 3.0  # a writable array is keyed by its content: a change is a new result
+    assert_allclose(trace(A, 0.5), [2.5], rtol=0, atol=0)
+    assert_allclose(trace(A, 0.25), [1.25], rtol=0, atol=0)
+    assert len(calls) == 3
+    with pytest.raises(ValueError, match="read-only"):
+        first[0] = 0.0  # what the next caller receives cannot be changed

@@ -1,8 +1,8 @@
 """What a run derives from the linear part alone, kept for the next run of the same model.
 
 A run with force elements spends on its linear part — the roots of ``A`` for the step limits,
-the exponential of the propagator, the block-diagonal form of :mod:`._block_form` — far more than
-a short compiled step loop costs (for a 182-state model about 30 ms against 10 ms for 0.5 s).
+the exponential of the propagator, the block-diagonal form of :mod:`._block_form` — more than a
+short compiled step loop costs (the 182-state cross slide: about 50 ms, against 20 ms for 0.5 s).
 These depend only on matrices that repeated runs share (a sweep of forcing, friction or drive
 limits on one machine), so :func:`memoized` keeps the last few results, keyed by :class:`ArrayKey`.
 The results are made read-only: a caller cannot change what the next one receives.
