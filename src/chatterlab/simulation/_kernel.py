@@ -22,8 +22,10 @@ inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
   ``n_blocks[p]`` larger ones, ``blocks (2, n_b, 3)`` = ``start, size, offset`` of its entries in
   ``Phi (2, n_entries)``, row by row (the dense form: one block).  A block whose ``Φ`` is zero
   to rounding (roots with ``e^{Re λ h} < 1e-300``: a fast overdamped damper) is stored as zero;
-* ``G_now, G_next (2, n_used, n_s)`` the columns of the external inputs that carry a signal
-  (``ext_cols``), ``G_held (2, n_h, n_s)`` those of all held inputs, ``switch (2, n_s, n_s)``
+* ``G_now, G_next (2, n_in, n_s)`` the columns of the external inputs (``ext_cols``: those that
+  carry a signal), ``G_held (2, n_h, n_s)`` those of all held inputs; a block form adds a held
+  input on an external channel to both samples of that channel instead (one pass per channel:
+  ``G_held = G_now + G_next`` there); ``switch (2, n_s, n_s)``
   (``switching`` false: one form, no switch); ``W_surface (5, n_s)`` (form 1) the columns
   ``w_prev, w_now, w_next`` of the surface's second-order read
   (:func:`~.discretize.centred_quadratic_columns`) and ``w_full, w_part`` of the jump of the
@@ -50,8 +52,9 @@ inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
 
 A dense form (``dense[p]``) sums in the numpy loop's order, so a small model's two loops agree
 nearly bit for bit (friction that sticks amplifies any rounding).  A block form sums in its own
-coordinates, its probes reordered (``fastmath`` reassociation lets the compiler vectorise them):
-the loops agree to rounding times the condition of ``S``.
+coordinates, each probe in four interleaved partial sums (they vectorise): the loops agree to
+rounding times the condition of ``S`` — on the cross slide within a few times the dense
+reference's own spread (``tests/simulation/test_block_form.py``).
 A further force element is one more block of parameter rows, one more ``@njit`` function
 evaluated per step like :func:`_friction_forces`, and its logs — never a Python callback.
 Milling's rotating teeth have their own loop (:mod:`._milling_kernel`): their force is coupled
@@ -65,8 +68,6 @@ import math
 import numpy as np
 from numba import njit
 
-# reassociation and contraction only: no assumption about NaN or infinity (the overflow test needs them)
-_FAST = {"reassoc", "contract"}
 # The small helpers are inlined into the loop (numba's own inlining): a call of a compiled function
 # passes each array with a reference count taken and dropped, which per step costs more than their
 # work.  Not _propagate, the block forms' product: inlined, its loops compiled to slower code
@@ -194,7 +195,7 @@ def _propagate(z, z_new, n_pairs, Phi_2, Phi_1, blocks, n_blocks, Phi):  # pragm
             z_new[start + r] = total
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True)
 def _switch(q, z, z_new, switch):  # pragma: no cover - compiled
     """``z ← S_q⁻¹ S_p z``: the state into the coordinates of the form ``q`` (a contact change)."""
     for r in range(z.size):
