@@ -53,6 +53,7 @@ from chatterlab._threads import small_blas
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.simulation._compiled import compiled_loop, numba_available
+from chatterlab.simulation._memo import memoized
 from chatterlab.simulation._stepping import (
     _breakdown,
     _CutStepper,
@@ -61,6 +62,7 @@ from chatterlab.simulation._stepping import (
     _HeldInputs,
     _propagator,
     _step_loop,
+    foh_step,
     static_state,
 )
 from chatterlab.simulation.discretize import Hold, discretize, lifted_response, modal_discretize, modal_response
@@ -96,13 +98,16 @@ def _friction_port(ss: StateSpace, friction: GuidewayFriction) -> _FrictionPort:
     return _FrictionPort(friction, velocity, j, abs(float(velocity @ ss.B[:, j])))
 
 
+_roots = memoized(np.linalg.eigvals)  # the step limits of repeated runs of one model: one eigensolution
+
+
 def _fastest_pair(A, resolve_hz: float | None) -> complex | None:
     """The under-damped root of ``A`` with the largest damped frequency among those to resolve.
 
     Roots ``λ`` with ``Im λ > 0`` whose natural frequency ``|λ|/2π`` is at most ``resolve_hz``
     (all when None); None when there is none.
     """
-    lam = np.linalg.eigvals(A)
+    lam = _roots(A)
     pairs = lam[lam.imag > 0]
     if resolve_hz is not None:
         pairs = pairs[np.abs(pairs) / (2 * np.pi) <= resolve_hz]
@@ -383,7 +388,7 @@ def simulate(
         "compiled" if engine == "compiled" or (engine == "auto" and numba_available()) else "numpy"
     )
     with small_blas(ss.n_states):  # a time loop of products of small matrices: BLAS threads only cost
-        names, units, values = _nonlinear(
+        names, units, values, info["coordinates"] = _nonlinear(
             ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress, used_engine
         )
     _breakdown(values, out_names + names, hs, cut)
@@ -440,7 +445,7 @@ def _nonlinear(
     """Step loop with explicit friction and drive limits, and the split regenerative cut (module doc).
 
     Returns the names, units and values (n_signals, n) of the outputs ``out_idx`` followed by the
-    signals the force elements log.
+    signals the force elements log, and the coordinates stepped ("dense" or "block-diagonal").
     """
     n = U.shape[1]
     held = _HeldInputs(ss, friction_ports, saturations, n)
@@ -451,15 +456,18 @@ def _nonlinear(
         x = cutter.x_static.copy() if x0 is None else _initial(x0, ss)
         cutter.start(x)
     else:
-        free, cutting = _propagator(discretize(ss.A, B_ext, hs, hold="foh"), len(ss.inputs), B_ext.shape[1]), None
+        free, cutting = _propagator(foh_step(ss.A, B_ext, hs), len(ss.inputs), B_ext.shape[1]), None
         x = np.zeros(ss.n_states) if x0 is None else _initial(x0, ss)
     # one product per step gives every probed quantity: outputs, normal displacement, velocities
     C = ss.C[out_idx]
     probe_rows = [C] + ([cutter.c_n[None]] if cutter else []) + [p.velocity_row[None] for p in friction_ports]
     Y = np.empty((len(out_idx), n))
     probes = np.vstack(probe_rows)
+    coordinates = "dense"
     if engine == "compiled":
-        compiled_loop(x, U, Y, probes, free, cutting, held=held, cutter=cutter, foh=hold == "foh", progress=progress)
+        coordinates = compiled_loop(
+            x, U, Y, probes, ss.A, free, cutting, held=held, cutter=cutter, foh=hold == "foh", hs=hs, progress=progress
+        )
     else:
         _step_loop(
             x,
@@ -478,4 +486,4 @@ def _nonlinear(
     if cutter is not None:
         cut_names, cut_units, cut_rows = cutter.logged()
         names, units, rows = names + cut_names, units + cut_units, rows + cut_rows
-    return tuple(names), tuple(units), np.vstack([Y] + rows)
+    return tuple(names), tuple(units), np.vstack([Y] + rows), coordinates
