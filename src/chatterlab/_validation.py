@@ -30,7 +30,13 @@ __all__ = [
 
 
 def as_readonly(array: np.ndarray) -> np.ndarray:
-    """Return a C-contiguous copy of ``array`` that cannot be written to."""
+    """Return a C-contiguous copy of ``array`` that cannot be written to.
+
+    An array that is already read-only, C-contiguous and owns its data is returned as it is: no
+    view of it can write either (a simulation hands its fresh results over this way, uncopied).
+    """
+    if isinstance(array, np.ndarray) and not array.flags.writeable and array.flags.c_contiguous and array.flags.owndata:
+        return array
     out = np.array(array, copy=True, order="C")
     out.setflags(write=False)
     return out

@@ -163,6 +163,20 @@ def _stack(pair, name: str) -> np.ndarray:
     return out
 
 
+def _input_columns(pair, W_surface: np.ndarray, n_in: int) -> np.ndarray:
+    """Every input column of both forms, one (2, n_in + n_h + 6, n_s) array: the block form's inputs.
+
+    Rows: ``G_now`` and ``G_next`` of the external channels, ``G_held`` of the drive-limit
+    corrections (the held inputs after the channels), the surface's five columns ``W_surface``
+    (form 1; zero in form 0), and a zero column (:func:`._kernel._advance` adds two at least).
+    """
+    out = []
+    for p, c in enumerate(pair):
+        n_s = c.G_now.shape[1]
+        out.append(np.vstack([c.G_now, c.G_next, c.G_held[n_in:], W_surface * p, np.zeros((1, n_s))]))
+    return np.ascontiguousarray(np.stack(out))
+
+
 def _saturation_arrays(held: _HeldInputs, first_probe: int, n_in: int):
     """``sat_idx, sat_par, sat_vec`` of :mod:`._kernel` and the drive limits' probe rows (4 per drive, x coordinates)."""
     sats = held.saturations
@@ -278,9 +292,11 @@ def pack(
         n_blocks=np.array([c.blocks.shape[0] for c in pair], dtype=np.int64),
         Phi=_stack(pair, "Phi"),
         ext_cols=used,
+        channels=np.union1d(used, fr_idx.reshape(-1, 2)[:, 1]).astype(np.int64),
         G_now=_stack(pair, "G_now"),
         G_next=_stack(pair, "G_next"),
         G_held=_stack(pair, "G_held"),
+        columns=_input_columns(pair, W_surface, n_in),
         switching=switching,
         switch=np.ascontiguousarray(switch),
         W_surface=W_surface,

@@ -23,9 +23,11 @@ inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
   ``Phi (2, n_entries)``, row by row (the dense form: one block).  A block whose ``Φ`` is zero
   to rounding (roots with ``e^{Re λ h} < 1e-300``: a fast overdamped damper) is stored as zero;
 * ``G_now, G_next (2, n_in, n_s)`` the columns of the external inputs (``ext_cols``: those that
-  carry a signal), ``G_held (2, n_h, n_s)`` those of all held inputs; a block form adds a held
-  input on an external channel to both samples of that channel instead (one pass per channel:
-  ``G_held = G_now + G_next`` there); ``switch (2, n_s, n_s)``
+  carry a signal), ``G_held (2, n_h, n_s)`` those of all held inputs (the dense form's);
+  ``columns (2, n_in + n_h + 6, n_s)`` the block form's: ``G_now``, ``G_next``, ``G_held`` of the
+  drive-limit corrections, ``W_surface`` and a zero column (:func:`._compiled._input_columns`) —
+  a held input on an external channel (``channels``: those with a signal or a friction force)
+  adds to both of that channel's samples (``G_held = G_now + G_next`` there); ``switch (2, n_s, n_s)``
   (``switching`` false: one form, no switch); ``W_surface (5, n_s)`` (form 1) the columns
   ``w_prev, w_now, w_next`` of the surface's second-order read
   (:func:`~.discretize.centred_quadratic_columns`) and ``w_full, w_part`` of the jump of the
@@ -52,7 +54,7 @@ inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
 
 A dense form (``dense[p]``) sums in the numpy loop's order, so a small model's two loops agree
 nearly bit for bit (friction that sticks amplifies any rounding).  A block form sums in its own
-coordinates, each probe in four interleaved partial sums (they vectorise): the loops agree to
+coordinates, its sums reassociated (fastmath: :func:`_probe`, :func:`_advance`; they vectorise): the loops agree to
 rounding times the condition of ``S`` — on the cross slide within a few times the dense
 reference's own spread (``tests/simulation/test_block_form.py``).
 A further force element is one more block of parameter rows, one more ``@njit`` function
@@ -70,8 +72,8 @@ from numba import njit
 
 # The small helpers are inlined into the loop (numba's own inlining): a call of a compiled function
 # passes each array with a reference count taken and dropped, which per step costs more than their
-# work.  Not _propagate, the block forms' product: inlined, its loops compiled to slower code
-# (measured: 390 against 320 ns a step on the cross slide); the dense form's is written in the loop.
+# work.  Not _probe and _advance, the block forms' product: compiled on their own, with fastmath
+# (reassociated sums vectorise; numba's inlining would compile them with the loop's strict flags).
 
 
 @njit(cache=True, inline="always")
@@ -153,38 +155,36 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
     return total
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"reassoc", "contract"})
 def _probe(probes, z, probed):  # pragma: no cover - compiled
-    """``probed = P z``, each row summed in four interleaved partial sums (they vectorise)."""
-    n = z.size
-    n_4 = n - n % 4
+    """``probed = P z`` of a block form, each row's sum reassociated (fastmath: it vectorises)."""
     for r in range(probes.shape[0]):
-        t0 = t1 = t2 = t3 = 0.0
-        for i in range(0, n_4, 4):
-            t0 += probes[r, i] * z[i]
-            t1 += probes[r, i + 1] * z[i + 1]
-            t2 += probes[r, i + 2] * z[i + 2]
-            t3 += probes[r, i + 3] * z[i + 3]
-        for i in range(n_4, n):
-            t0 += probes[r, i] * z[i]
-        probed[r] = (t0 + t1) + (t2 + t3)
+        total = 0.0
+        for i in range(z.size):
+            total += probes[r, i] * z[i]
+        probed[r] = total
 
 
-@njit(cache=True)
-def _propagate(z, z_new, n_pairs, Phi_2, Phi_1, blocks, n_blocks, Phi):  # pragma: no cover - compiled
-    """``z_new = blockdiag(Φ) z`` of one form: the 2 × 2 blocks first, then the 1 × 1, then the larger ones.
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _advance(z, m, Phi_2, n_1, Phi_1, blocks, n_blocks, Phi, columns, act, coef, n_act, tmp):  # pragma: no cover
+    """``z ← blockdiag(Φ) z + Σ_j coef[j] columns[act[j]]``, in place: one step of a block form.
 
-    The ``m`` pairs hold the states ``q`` and ``m + q``, ``Phi_2[:, q]`` their block row by row.
-    Each row's sum runs in the order of its columns (one dense block: the numpy loop's order).
+    The 2 × 2 blocks (``m`` pairs on the states ``q, m + q``, ``Phi_2[:, q]`` row by row), then
+    the ``n_1`` 1 × 1 blocks, then the larger ones (``tmp`` holds a block's new rows).  The first
+    two input columns are added in the same pass over the states (a run's usual inputs: one
+    channel's two FOH samples, or its sample and a held force), further ones in a pass each;
+    ``act`` ends with the zero column, so fewer than two inputs add zeros.  Sums are reassociated
+    (fastmath): they vectorise, and differ from the dense reference by rounding only.
     """
-    m = n_pairs
+    g0, c0 = columns[act[0]], coef[0]
+    g1, c1 = columns[act[1]], coef[1]
     for q in range(m):  # independent pairs, their two states m apart: the loop vectorises
         a, c = z[q], z[m + q]
-        z_new[q] = Phi_2[0, q] * a + Phi_2[1, q] * c
-        z_new[m + q] = Phi_2[2, q] * a + Phi_2[3, q] * c
+        z[q] = Phi_2[0, q] * a + Phi_2[1, q] * c + g0[q] * c0 + g1[q] * c1
+        z[m + q] = Phi_2[2, q] * a + Phi_2[3, q] * c + g0[m + q] * c0 + g1[m + q] * c1
     first = 2 * m
-    for q in range(Phi_1.size):
-        z_new[first + q] = Phi_1[q] * z[first + q]
+    for q in range(first, first + n_1):
+        z[q] = Phi_1[q - first] * z[q] + g0[q] * c0 + g1[q] * c1
     for b in range(n_blocks):
         start, size, at = blocks[b, 0], blocks[b, 1], blocks[b, 2]
         for r in range(size):
@@ -192,7 +192,14 @@ def _propagate(z, z_new, n_pairs, Phi_2, Phi_1, blocks, n_blocks, Phi):  # pragm
             row = at + r * size
             for c in range(size):
                 total += Phi[row + c] * z[start + c]
-            z_new[start + r] = total
+            tmp[r] = total
+        for r in range(size):
+            q = start + r
+            z[q] = tmp[r] + g0[q] * c0 + g1[q] * c1
+    for j in range(2, n_act):
+        g, c_j = columns[act[j]], coef[j]
+        for q in range(z.size):
+            z[q] += g[q] * c_j
 
 
 @njit(cache=True)
@@ -226,9 +233,11 @@ def run(  # pragma: no cover - compiled
     n_blocks,
     Phi,
     ext_cols,
+    channels,
     G_now,
     G_next,
     G_held,
+    columns,
     switching,
     switch,
     W_surface,
@@ -274,12 +283,16 @@ def run(  # pragma: no cover - compiled
     k_c, feed, keep_contact, jump = cut_par[0], cut_par[1], cut_par[2] > 0.5, cut_par[3]
     n_before, n_full = int(cut_par[4]), int(cut_par[5])
     surface_input = np.zeros(3)
+    zero_column = columns.shape[1] - 1
+    act = np.empty(columns.shape[1] + 2, dtype=np.int64)  # the block form's inputs of a step
+    coef = np.empty(columns.shape[1] + 2)
+    tmp = np.empty(n_s)
     p = form[0]
     stopped = -1
     z = z_io.copy()  # the state ends in z_io
     # the arrays of the form p, taken once (a view costs a reference count: not per step)
     P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
-    G_now_p, G_next_p, G_held_p = G_now[p], G_next[p], G_held[p]
+    G_now_p, G_next_p, G_held_p, columns_p = G_now[p], G_next[p], G_held[p], columns[p]
     # The loops are written out (a view per step would cost a reference count); the inner loops
     # over the states are independent, or reassociable sums: they vectorise.
     for k in range(k_start, k_end):
@@ -328,40 +341,66 @@ def run(  # pragma: no cover - compiled
                 _switch(step_form, z, z_new, switch)
             p = step_form
             P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
-            G_now_p, G_next_p, G_held_p = G_now[p], G_next[p], G_held[p]
-        if dense[p]:  # one block: Φ z row by row, in the numpy loop's order (written here: no call)
-            for r in range(n_s):
-                total = 0.0
-                row = r * n_s
-                for c in range(n_s):
-                    total += Phi_p[row + c] * z[c]
-                z_new[r] = total
-        else:
-            _propagate(z, z_new, n_pairs[p], Phi_2p, Phi_1p, blocks_p, n_blocks[p], Phi_p)
-        if dense[p]:  # the numpy loop's order: the external inputs, then every held one
-            if has_ext:
-                for i in ext_cols:
-                    u_k, u_next = U[i, k], U[i, k + 1] if foh else U[i, k]
-                    for r in range(n_s):
-                        z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
-            first_held = 0
-        else:  # a held input on an external channel adds to both of its samples: one pass per channel
-            for i in range(n_in):
+            G_now_p, G_next_p, G_held_p, columns_p = G_now[p], G_next[p], G_held[p], columns[p]
+        if p == 1:  # the delayed surface's input, C0·b·(s(t − T_d) + h) at t_{k−1}, t_k, t_{k+1}
+            for j in range(3):
+                surface_input[j] = k_c * (s_read[j] + feed)
+        if not dense[p]:  # the block form: the inputs that carry a value, as (column, coefficient)
+            n_act = 0
+            for i in channels:  # a held input on an external channel adds to both of its samples
                 u_k = U[i, k] + u_held[i]
                 u_next = (U[i, k + 1] if foh else U[i, k]) + u_held[i]
-                if u_k != 0.0 or u_next != 0.0:
-                    for r in range(n_s):
-                        z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
-            first_held = n_in
+                if u_k != 0.0:
+                    act[n_act], coef[n_act], n_act = i, u_k, n_act + 1
+                if u_next != 0.0:
+                    act[n_act], coef[n_act], n_act = n_in + i, u_next, n_act + 1
+            for i in range(n_in, n_h):
+                if u_held[i] != 0.0:
+                    act[n_act], coef[n_act], n_act = n_in + i, u_held[i], n_act + 1
+            if p == 1:
+                first_w = n_in + n_h
+                for j in range(3):
+                    act[n_act], coef[n_act], n_act = first_w + j, surface_input[j], n_act + 1
+                if k <= n_full:  # the jump of the surface at t = 0, read exactly
+                    act[n_act], coef[n_act] = first_w + (3 if k < n_full else 4), -(k_c * jump)
+                    n_act += 1
+            act[n_act], coef[n_act] = zero_column, 0.0  # _advance adds two columns in its first pass
+            act[n_act + 1], coef[n_act + 1] = zero_column, 0.0
+            _advance(
+                z,
+                n_pairs[p],
+                Phi_2p,
+                n_singles[p],
+                Phi_1p,
+                blocks_p,
+                n_blocks[p],
+                Phi_p,
+                columns_p,
+                act,
+                coef,
+                n_act,
+                tmp,
+            )
+            continue
+        # the dense form: Φ z row by row, then the external inputs, then every held one (the numpy loop's order)
+        for r in range(n_s):
+            total = 0.0
+            row = r * n_s
+            for c in range(n_s):
+                total += Phi_p[row + c] * z[c]
+            z_new[r] = total
+        if has_ext:
+            for i in ext_cols:
+                u_k, u_next = U[i, k], U[i, k + 1] if foh else U[i, k]
+                for r in range(n_s):
+                    z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
         if has_held:
-            for i in range(first_held, n_h):
+            for i in range(n_h):
                 u_i = u_held[i]
                 if u_i != 0.0:
                     for r in range(n_s):
                         z_new[r] += G_held_p[i, r] * u_i
         if p == 1:
-            for j in range(3):
-                surface_input[j] = k_c * (s_read[j] + feed)
             for r in range(n_s):
                 z_new[r] += (
                     W_surface[0, r] * surface_input[0]

@@ -381,7 +381,7 @@ def simulate(
             Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
         _breakdown(Y, out_names, hs, None)
         info["method"] = used
-        return TimeResponse(t_out, out_names, Y[:, ::n_sub], out_units, info)
+        return TimeResponse(t_out, out_names, _handed_over(Y, n_sub), out_units, info)
 
     info["method"] = "dense"
     info["engine"] = used_engine = (
@@ -392,7 +392,14 @@ def simulate(
             ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress, used_engine
         )
     _breakdown(values, out_names + names, hs, cut)
-    return TimeResponse(t_out, out_names + names, values[:, ::n_sub], out_units + units, info)
+    return TimeResponse(t_out, out_names + names, _handed_over(values, n_sub), out_units + units, info)
+
+
+def _handed_over(values: np.ndarray, n_sub: int) -> np.ndarray:
+    """Every ``n_sub``-th column of a run's fresh ``values``, read-only (TimeResponse takes it uncopied)."""
+    out = values if n_sub == 1 and values.flags.c_contiguous and values.flags.owndata else values[:, ::n_sub].copy()
+    out.setflags(write=False)
+    return out
 
 
 def _initial(x0, ss: StateSpace) -> np.ndarray:
