@@ -149,6 +149,11 @@ class PathTemplate:
             for i, step in enumerate(steps):
                 node = _descend(node, step, steps[:i], path)
 
+    @property
+    def steps(self) -> tuple[tuple[str | int, ...], ...]:
+        """The parsed steps of each path (:func:`parse_path`), in the order of :attr:`paths`."""
+        return self._steps
+
     def substitute(self, values) -> dict:
         """The data with the number at ``paths[j]`` set to ``values[j]``; ``data`` untouched.
 

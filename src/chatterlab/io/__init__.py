@@ -10,6 +10,7 @@ from chatterlab.io.frf_files import (
     write_frf,
 )
 from chatterlab.io.model_file import MachineModel, dump_model, load_model, model_data, model_from_dict, model_to_toml
+from chatterlab.io.model_template import ModelTemplate
 from chatterlab.io.time_records import TimeChannel, TimeRecords, read_time_records
 from chatterlab.io.tool_tip import driving_point_channel, milling_cut_from_values, tool_tip_frf
 from chatterlab.paths import get_path, parse_path, set_path
@@ -19,6 +20,7 @@ __all__ = [
     "FRFFile",
     "FileFormat",
     "MachineModel",
+    "ModelTemplate",
     "TimeChannel",
     "TimeRecords",
     "check_sign_convention",

@@ -84,27 +84,35 @@ def _modal_structure(table: Table) -> tuple[Structure, str]:
     """``kind = "modal"``: modes at one point (textbook / CutPro form) → Structure.from_modal."""
     point = table.string("point", default="tool")
     directions = table.names("directions")
-    freq, zeta, stiffness, vectors = [], [], [], []
-    for mode in table.tables("modes", _MODE_KEYS):
-        f = mode.number("freq_hz", minimum=0.0, unit="Hz")
-        freq.append(f)
-        zeta.append(mode.number("zeta", minimum=0.0, strict=False))
-        if ("k" in mode) == ("m" in mode):
-            raise ConfigError(f"{mode.where}: give exactly one of 'k' (modal stiffness, N/m) or 'm' (modal mass, kg)")
-        if "k" in mode:
-            stiffness.append(mode.number("k", minimum=0.0, unit="N/m"))
-        else:
-            stiffness.append(mode.number("m", minimum=0.0, unit="kg") * (2.0 * np.pi * f) ** 2)
-        if "direction" in mode:
-            vectors.append(mode.vector("direction", len(directions), nonzero=True, labels=directions))
-        elif len(directions) == 1:
-            vectors.append(np.ones(1))
-        else:
-            raise ConfigError(f"{mode.where}: missing required key 'direction' (a vector in {list(directions)})")
-    structure = Structure.from_modal(
-        freq, zeta, k=stiffness, mode_directions=np.array(vectors), directions=directions, point=point
+    modes = [_mode(mode, directions) for mode in table.tables("modes", _MODE_KEYS)]
+    return _structure_of_modes(modes, directions, point), point
+
+
+def _mode(mode: Table, directions: tuple[str, ...]) -> tuple[float, float, float, np.ndarray]:
+    """One ``[[structure.modes]]`` table: (f_r Hz, ζ_r, k_r N/m, direction vector)."""
+    f = mode.number("freq_hz", minimum=0.0, unit="Hz")
+    zeta = mode.number("zeta", minimum=0.0, strict=False)
+    if ("k" in mode) == ("m" in mode):
+        raise ConfigError(f"{mode.where}: give exactly one of 'k' (modal stiffness, N/m) or 'm' (modal mass, kg)")
+    if "k" in mode:
+        stiffness = mode.number("k", minimum=0.0, unit="N/m")
+    else:
+        stiffness = mode.number("m", minimum=0.0, unit="kg") * (2.0 * np.pi * f) ** 2
+    if "direction" in mode:
+        vector = mode.vector("direction", len(directions), nonzero=True, labels=directions)
+    elif len(directions) == 1:
+        vector = np.ones(1)
+    else:
+        raise ConfigError(f"{mode.where}: missing required key 'direction' (a vector in {list(directions)})")
+    return f, zeta, stiffness, vector
+
+
+def _structure_of_modes(modes, directions: tuple[str, ...], point: str) -> Structure:
+    """The Structure of the parsed modes of :func:`_mode`."""
+    freq, zeta, stiffness, vectors = zip(*modes)
+    return Structure.from_modal(
+        list(freq), list(zeta), k=list(stiffness), mode_directions=np.array(vectors), directions=directions, point=point
     )
-    return structure, point
 
 
 def _matrix_structure(table: Table) -> tuple[Structure, str]:
@@ -228,6 +236,22 @@ def _milling_cut(table: Table, tool_point: Point) -> MillingCut:
     )
 
 
+def _cut_section(root: Table, tool: Point) -> OrthogonalCut | MillingCut | None:
+    """The ``[cut]`` table of the model file's ``root`` (None without one), for the tool point ``tool``."""
+    if "cut" not in root:
+        return None
+    try:
+        raw_cut = root.raw("cut")
+        cut_header = Table(raw_cut, root.source, "cut", tuple(raw_cut) if isinstance(raw_cut, Mapping) else ())
+        if cut_header.string("kind", choices=_CUT_KINDS, default="turning") == "milling":
+            return _milling_cut(root.table("cut", _MILLING_KEYS), tool)
+        return _cut(root.table("cut", _CUT_KEYS), tool)
+    except ConfigError:
+        raise
+    except ModelError as exc:
+        raise ConfigError(f"{root.source}: [cut]: {exc}") from exc
+
+
 def _drives(tables, source: str) -> tuple:
     where = f"{source}: [[drives]]"
     if not isinstance(tables, list) or not all(isinstance(t, Mapping) for t in tables):
@@ -286,20 +310,7 @@ def model_from_dict(data: Mapping, *, source: str = "<dict>", base_dir: str | os
         raise ConfigError(
             f"{source}: [structure].point: {point!r} is not a point of the structure {sorted(structure.points)}"
         )
-    tool = structure.point(point)
-    cut: OrthogonalCut | MillingCut | None = None
-    if "cut" in root:
-        try:
-            raw_cut = root.raw("cut")
-            cut_header = Table(raw_cut, source, "cut", tuple(raw_cut) if isinstance(raw_cut, Mapping) else ())
-            if cut_header.string("kind", choices=_CUT_KINDS, default="turning") == "milling":
-                cut = _milling_cut(root.table("cut", _MILLING_KEYS), tool)
-            else:
-                cut = _cut(root.table("cut", _CUT_KEYS), tool)
-        except ConfigError:
-            raise
-        except ModelError as exc:
-            raise ConfigError(f"{source}: [cut]: {exc}") from exc
+    cut = _cut_section(root, structure.point(point))
     drives = _drives(root.raw("drives"), source) if "drives" in root else ()
     return Machine(
         structure, cut, point, drives, assembly, copy.deepcopy(dict(data)), source, base_dir, model_from_dict

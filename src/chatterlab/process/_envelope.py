@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LobeCurves", "Envelope", "envelope", "crossings"]
+__all__ = ["LobeCurves", "Envelope", "envelope", "envelope_values", "crossings"]
 
 
 @dataclass(frozen=True)
@@ -196,6 +196,51 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
         seg_of[g_win] = seg[k % n_seg]
         first_of[g_win], last_of[g_win] = _piece_bounds(seg, rising, k)
     return Envelope(env, row_of, seg_of, first_of, last_of)
+
+
+def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
+    """``envelope(curves, grid).b_lim_m`` alone, m (inf where no lobe reaches): bit for bit the same values.
+
+    A parameter study records the envelope's values only, so none of what :func:`envelope` keeps
+    for the diagram (lobe, segment and piece of each minimum, the tie rules that choose them) is
+    needed: every lobe point is searched once in ``grid`` (both sides), the segments that span no
+    grid point are dropped at once, and only the few (segment, grid point) pairs left are
+    interpolated — the same formula on the same pairs, so the same numbers.  The same blocks of
+    rows and the same row skip as :func:`envelope` bound the memory.  Lobe speeds are finite or
+    +inf (eq. 8 of finite G_y).
+    """
+    n = grid.size
+    env = np.full(n, np.inf)
+    n_rows, n_points = curves.numbers.size, curves.freq_hz.size
+    if n == 0 or n_rows == 0 or n_points < 2:
+        return env
+    floors = _row_floors(curves, grid[0], grid[-1])
+    rows_per_block = max(1, _BLOCK_POINTS // n_points)
+    for start in range(0, n_rows, rows_per_block):
+        rows = np.arange(start, min(start + rows_per_block, n_rows))
+        rows = rows[~(floors[rows] > env.max() * (1.0 + 1e-9))]  # as in envelope(): the margin covers rounding
+        if rows.size == 0:
+            continue
+        speed = curves.speed_rpm[rows]  # (n_block, n_points)
+        at_or_above = np.searchsorted(grid, speed, side="left")
+        above = np.searchsorted(grid, speed, side="right")  # = at_or_above + (grid point == speed): grid increasing
+        rising = speed[:, 1:] >= speed[:, :-1]
+        i0 = np.where(rising, at_or_above[:, :-1], at_or_above[:, 1:])
+        i1 = np.where(rising, above[:, 1:], above[:, :-1])
+        joined = curves.joined if curves.joined.ndim == 1 else curves.joined[rows]
+        spans = np.flatnonzero((i1 > i0) & joined)  # flat (row, segment) indices of the segments spanning grid points
+        if spans.size == 0:
+            continue
+        first = i0.ravel()[spans]
+        counts = i1.ravel()[spans] - first
+        pair = np.repeat(spans, counts)
+        pair_grid = np.repeat(first, counts) + (np.arange(pair.size) - np.repeat(np.cumsum(counts) - counts, counts))
+        row, t = np.divmod(pair, n_points - 1)
+        b = curves.b_lim_m
+        b0, b1 = (b[t], b[t + 1]) if b.ndim == 1 else (b[rows[row], t], b[rows[row], t + 1])
+        vals = b0 + _fraction(grid[pair_grid], speed[row, t], speed[row, t + 1]) * (b1 - b0)
+        np.minimum.at(env, pair_grid, vals)
+    return env
 
 
 def _piece_window(curves: LobeCurves, piece: tuple[int, int, int], lo: float, hi: float):

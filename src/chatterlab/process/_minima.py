@@ -28,6 +28,9 @@ __all__ = ["local_minima", "refine_minima"]
 # model of 1/G_y predicts the next sample on each side.
 _SUPPORT_RATIO = 10.0
 _SUBSAMPLES = 33  # evaluations of the quadratic across a bracket, to screen the refinements
+_NEWTON_STEPS = 40  # at most (quadratic convergence takes ~5 from a grid point; bisections 1 bit each)
+#: ``f ↦ (G_y, dG_y/df, d²G_y/df²)`` at frequencies f (Hz, shape (n,)) of a system's oriented receptance.
+Derivatives = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
 def local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -89,22 +92,70 @@ def _at_one(exact: Callable[[np.ndarray], np.ndarray]) -> Callable[[float], comp
     return lambda x: complex(exact(np.array([x]))[0])
 
 
+def _newton_minima(
+    derivatives: Derivatives, start: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The minima of ``Re G_y(f)`` in the brackets ``(lo, hi)``, Hz, all at once: Newton on ``d Re G_y/df = 0``.
+
+    Each step ``f ← f − h'/h''`` (``h = Re G_y``, its derivatives analytic) that leaves the
+    bracket, or meets ``h'' <= 0``, is replaced by a bisection; the bracket shrinks to the side
+    where ``h'`` changes from − to +.  Returns the frequencies and whether each converged (a step
+    below 4 ulp of f) to a point no higher than its start.
+    """
+    f, a, b = start.astype(float), lo.astype(float), hi.astype(float)
+    h_start = None
+    done = np.zeros(f.size, dtype=bool)
+    for _ in range(_NEWTON_STEPS):
+        g, d1, d2 = derivatives(f)
+        if h_start is None:
+            h_start = g.real
+        slope, curvature = d1.real, d2.real
+        a = np.where(slope < 0, f, a)
+        b = np.where(slope > 0, f, b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            new = f - slope / curvature
+        bisect = ~((curvature > 0) & (new > a) & (new < b))
+        new = np.where(bisect, 0.5 * (a + b), new)
+        done = np.abs(new - f) <= 4 * np.finfo(float).eps * np.abs(f)
+        f = new
+        if done.all():
+            break
+    assert h_start is not None  # at least one step ran
+    g_end = derivatives(f)[0].real
+    return f, done & (g_end <= h_start) & (f > lo) & (f < hi)
+
+
 def refine_minima(
-    freq_hz: np.ndarray, gy: np.ndarray, idx: np.ndarray, exact: Callable[[np.ndarray], np.ndarray] | None
+    freq_hz: np.ndarray,
+    gy: np.ndarray,
+    idx: np.ndarray,
+    exact: Callable[[np.ndarray], np.ndarray] | None,
+    *,
+    derivatives: Derivatives | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Frequencies (Hz) and G_y of the refined minima of ``Re G_y`` at the grid minima ``idx``.
 
-    With ``exact`` (a system's G_y) every minimum is refined exactly; without it (a measured FRF)
-    only those the data support (module docstring), the others keep their sample.
+    With ``exact`` (a system's G_y) every minimum is refined exactly: by Newton's method when the
+    analytic ``derivatives`` (``f ↦ (G_y, dG_y/df, d²G_y/df²)``) are given — to the last bits of f,
+    a handful of evaluations for all minima together — else, or where Newton does not converge,
+    by a bounded Brent search (``scipy.optimize.minimize_scalar``, f to about 1.5e-8 relative).
+    Without ``exact`` (a measured FRF) only the minima the data support are refined (module
+    docstring), the others keep their sample.
     """
     f, g = freq_hz, gy
     if exact is None:
         idx = _supported(f, g, idx)
     f_min = np.empty(idx.size)
     g_min = np.empty(idx.size, dtype=complex)
+    brent = np.ones(idx.size, dtype=bool)
+    if exact is not None and derivatives is not None and idx.size:
+        f_newton, converged = _newton_minima(derivatives, f[idx], f[idx - 1], f[idx + 1])
+        f_min[converged] = f_newton[converged]
+        g_min[converged] = exact(f_newton[converged])
+        brent = ~converged
 
     exact_at = None if exact is None else _at_one(exact)
-    for k, i in enumerate(idx):
+    for k, i in zip(np.flatnonzero(brent), idx[brent]):
         evaluate = exact_at if exact_at is not None else _quadratic_at(f[i - 1 : i + 2], g[i - 1 : i + 2])
         f_min[k], g_min[k] = _bounded_minimum(evaluate, f[i - 1], f[i + 1])
     if exact is None:

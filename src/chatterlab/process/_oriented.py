@@ -19,6 +19,7 @@ import hashlib
 import threading
 import warnings
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -116,6 +117,20 @@ class OrientedSystem:
         s = np.asarray(s, dtype=complex)
         return -(self.residues / (s[..., None] - self.poles) ** 2).sum(axis=-1)
 
+    def derivatives_hz(self, freq_hz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``G_y``, ``dG_y/df`` and ``d²G_y/df²`` on the imaginary axis ``s = j2πf``, from the poles and residues.
+
+        ``dG/ds = -Σ r_k/(s - λ_k)²`` and ``d²G/ds² = 2 Σ r_k/(s - λ_k)³``; ``ds/df = j2π``.  Units m/N,
+        m/(N·Hz), m/(N·Hz²); ``freq_hz`` of shape (n,), Hz (a few values: the minima of the lobes).
+        """
+        s = 2j * np.pi * np.asarray(freq_hz, dtype=float)[:, None]
+        inverse = 1.0 / (s - self.poles)  # (n, n_states)
+        terms = self.residues * inverse
+        g = terms.sum(axis=1) + self.d
+        dg_ds = -(terms * inverse).sum(axis=1)
+        d2g_ds2 = 2.0 * (terms * inverse * inverse).sum(axis=1)
+        return g, 2j * np.pi * dg_ds, (2j * np.pi) ** 2 * d2g_ds2
+
     def direct(self, s: complex) -> complex:
         """``G_y(s)`` by a linear solve of ``(sI - A) x = b`` — the reference for the residues."""
         try:
@@ -130,9 +145,17 @@ class OrientedSystem:
 
 
 def oriented_system(
-    system: Structure | StateSpace, cut: OrthogonalCut, *, point: str | None, freq_max_hz: float | None = None
+    system: Structure | StateSpace,
+    cut: OrthogonalCut,
+    *,
+    point: str | None,
+    freq_max_hz: float | None = None,
+    check_poles: Callable[[np.ndarray], None] | None = None,
 ) -> OrientedSystem:
     """The oriented single-input, single-output form of ``system`` for ``cut`` at ``point``.
+
+    ``check_poles(poles)``, if given, sees the eigenvalues of A (1/s) as soon as they are known,
+    before any evaluation of G_y (e.g. to refuse an unstable system by raising).
 
     A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs (:func:`prefers_band`) is first replaced by its band-limited
     model (:mod:`chatterlab.dynamics.band_limited`) up to ``freq_max_hz`` (Hz; default the band of
@@ -159,6 +182,8 @@ def oriented_system(
     c = cut.factor * (cut.normal @ ss.C)
     d = float(cut.factor * (cut.normal @ ss.D @ cut.force))
     lam, V = _eigen(ss.A)
+    if check_poles is not None:
+        check_poles(lam)
     with small_blas(ss.n_states):
         left = np.linalg.solve(V, b.astype(complex))
     residues = (c @ V) * left

@@ -28,9 +28,9 @@ from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, Modes, StateSpace, Structure, modes
 from chatterlab.dynamics.band_limited import prefers_band
 from chatterlab.errors import ModelError
-from chatterlab.process._envelope import LobeCurves, crossings, envelope
+from chatterlab.process._envelope import LobeCurves, crossings, envelope, envelope_values
 from chatterlab.process._grid import grid_around
-from chatterlab.process._minima import local_minima, refine_minima
+from chatterlab.process._minima import Derivatives, local_minima, refine_minima
 from chatterlab.process._oriented import oriented_system
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.diagram import Lobe, LobeDiagram, LobeEnvelope
@@ -69,11 +69,13 @@ def speed_grid(speed_rpm, n_speeds: int | None = None) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Oriented:
-    """G_y on a frequency grid, and an exact evaluator when the source is a system."""
+    """G_y on a frequency grid, and an exact evaluator (with its analytic derivatives, when the
+    pole–residue form is accurate) when the source is a system."""
 
     freq_hz: np.ndarray
     gy: np.ndarray
     exact: Callable[[np.ndarray], np.ndarray] | None
+    derivatives: Derivatives | None = None
 
 
 def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_modes: Modes | None = None) -> _Oriented:
@@ -86,9 +88,23 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
         return _Oriented(g.freq_hz, g.values[0, 0], None)
     if isinstance(source, (Structure, StateSpace)):
         f = None if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
-        if not prefers_band(source):
-            _require_stable((modes(source) if system_modes is None else system_modes).max_real_part)
-        osys = oriented_system(source, cut, point=point, freq_max_hz=None if f is None else float(f[-1]))
+        dense = not prefers_band(source)
+        if dense and system_modes is not None:
+            _require_stable(system_modes.max_real_part)
+
+        def check_poles(poles: np.ndarray) -> None:
+            # The poles are every root of the system (one eigensolution for the check and G_y); where
+            # some reach Re λ >= 0, modes() decides, which sets rigid-body (zero) roots apart.
+            if float(np.max(poles.real)) >= 0.0:
+                _require_stable(modes(source).max_real_part)
+
+        osys = oriented_system(
+            source,
+            cut,
+            point=point,
+            freq_max_hz=None if f is None else float(f[-1]),
+            check_poles=check_poles if dense and system_modes is None else None,
+        )
         if osys.freq_max_hz is not None:  # a band-limited model keeps the roots in band: check those
             _require_stable(float(np.max(osys.poles.real)))
         if f is None:
@@ -101,7 +117,7 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
         def exact(freq):
             return osys(2j * np.pi * np.asarray(freq, dtype=float))
 
-        return _Oriented(f, exact(f), exact)
+        return _Oriented(f, exact(f), exact, None if osys.use_direct else osys.derivatives_hz)
     raise ModelError(f"source: expected an FRF, Structure or StateSpace, got {type(source).__name__}")
 
 
@@ -216,7 +232,7 @@ def _lobe_points(source, cut, speed_rpm, n_speeds, n_lobes, point, freq_hz, syst
             "source: Re G_y >= 0 at every frequency, so no width of cut chatters; check the cut's "
             "normal/force directions and the sign convention of the FRF (e^{+jωt}: Im < 0 at resonance)"
         )
-    f_refined, g_refined = refine_minima(o.freq_hz, o.gy, local_minima(re, valid), o.exact)
+    f_refined, g_refined = refine_minima(o.freq_hz, o.gy, local_minima(re, valid), o.exact, derivatives=o.derivatives)
     f, g = _merge(o.freq_hz, o.gy, f_refined, g_refined)
     valid = (g.real < 0) & (f > 0)
     b_all = b_lim(g, cut.c0)
@@ -374,7 +390,7 @@ def lobe_envelope(
     # the diagram's envelope at those speeds, exactly.
     return LobeEnvelope(
         speed_rpm=p.grid,
-        b_lim_envelope_m=envelope(p.curves, p.grid).b_lim_m,
+        b_lim_envelope_m=envelope_values(p.curves, p.grid),
         b_lim_min_m=p.b_min,
         chatter_freq_hz_at_min=p.f_at_min,
         c0=cut.c0,

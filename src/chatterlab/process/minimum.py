@@ -52,7 +52,9 @@ def b_lim_min(source: System | FRF, cut: OrthogonalCut, freq_hz=None, *, point: 
     valid = (re < 0) & (oriented.freq_hz > 0)
     if not valid.any():
         return float("inf")
-    f_refined, g_refined = refine_minima(oriented.freq_hz, oriented.gy, local_minima(re, valid), oriented.exact)
+    f_refined, g_refined = refine_minima(
+        oriented.freq_hz, oriented.gy, local_minima(re, valid), oriented.exact, derivatives=oriented.derivatives
+    )
     # The refined minima join the samples, as in lobes(); only positive frequencies count there too.
     min_re = float(min(re[valid].min(), g_refined.real[f_refined > 0].min(initial=np.inf)))
     return -1.0 / (2.0 * cut.c0 * min_re)

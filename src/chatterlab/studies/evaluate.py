@@ -40,7 +40,16 @@ import numpy as np
 from chatterlab import _validation as v
 from chatterlab.errors import ConfigError, ModelError
 
-__all__ = ["OUTPUT_UNITS", "FILE_MODEL", "Record", "build_model", "model_cuts", "evaluate_model"]
+__all__ = [
+    "OUTPUT_UNITS",
+    "FILE_MODEL",
+    "PointModels",
+    "Record",
+    "build_model",
+    "model_cuts",
+    "evaluate_machine",
+    "evaluate_model",
+]
 
 OUTPUT_UNITS: dict[str, str] = {
     "b_lim_min": "m",
@@ -173,6 +182,62 @@ def build_model(data: Mapping, *, builder: str = FILE_MODEL, source: str = "<stu
     return getattr(builtin, builder)(data=data)
 
 
+class PointModels:
+    """The model of every point of a study, its base parsed once (:class:`chatterlab.io.ModelTemplate`).
+
+    ``PointModels(data, paths, builder=...).build(values)`` equals
+    ``build_model(set_path(data, dict(zip(paths, values))), builder=...)``: a model file is
+    compiled once and per point only the tables the swept numbers lie in are checked again; a
+    built-in model is called with the substituted data.
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed data of the base model.
+    paths : sequence of str
+        Dotted paths of the swept numbers.
+    builder : str
+        ``"file"`` or the name of a built-in model.
+    source : str
+        Named in errors.
+    """
+
+    def __init__(self, data: Mapping, paths, *, builder: str = FILE_MODEL, source: str = "<study point>") -> None:
+        from chatterlab.paths import PathTemplate
+
+        self.builder = builder
+        self._paths = PathTemplate(data, paths)
+        self._template = None
+        if builder == FILE_MODEL:
+            from chatterlab.io import ModelTemplate
+
+            self._template = ModelTemplate(data, paths, source=source)
+
+    def data_at(self, values) -> dict:
+        """The data of a point (shares the tables no path lies in with the base data).
+
+        Parameters
+        ----------
+        values : sequence of float
+            One value per path, in the unit the data uses there.
+        """
+        return self._paths.substitute(values)
+
+    def build(self, values, *, source: str = "<study point>"):
+        """The model of a point.
+
+        Parameters
+        ----------
+        values : sequence of float
+            One value per path, in the unit the data uses there.
+        source : str
+            Named in errors.
+        """
+        if self._template is not None:
+            return self._template.build(values, source=source)
+        return build_model(self._paths.substitute(values), builder=self.builder, source=source)
+
+
 def model_cuts(model) -> dict:
     """The named cuts of a model: its ``cuts`` mapping, or ``{"cut": model.cut}``."""
     cuts = getattr(model, "cuts", None)
@@ -206,14 +271,31 @@ def evaluate_model(
     source : str
         Named in errors.
     """
+    return evaluate_machine(build_model(data, builder=builder, source=source), record, source=source)
+
+
+def evaluate_machine(model, record: Record, *, source: str = "<study point>") -> dict[str, np.ndarray]:
+    """Every column of ``record`` for a built model (:func:`evaluate_model` after the build).
+
+    One eigensolution per point: with modal outputs recorded, ``dynamics.modes`` once, shared by
+    those outputs and the lobes' stability check; without them, the oriented receptance's own
+    poles decide the stability (``process.lobe_envelope``) and ``modes`` is not called.
+
+    Parameters
+    ----------
+    model : Machine or a built-in model
+        Offers ``system(with_drive=...)``, ``point`` and ``cuts`` (or ``cut``).
+    record : Record
+        What to compute.
+    source : str
+        Named in errors.
+    """
     from chatterlab.dynamics import modes
 
-    model = build_model(data, builder=builder, source=source)
     system = model.system(with_drive=record.with_drive)
     cuts = model_cuts(model)
     columns = record.columns()
-    # One modal analysis per point: the modal outputs and the lobes' stability check share it.
-    found_modes = modes(system)
+    found_modes = modes(system) if any(name in MODE_OUTPUTS for name, _ in columns.values()) else None
     out: dict[str, np.ndarray] = {}
     lobe_outputs = {}
     if any(name in LOBE_OUTPUTS for name, _ in columns.values()):
@@ -223,6 +305,7 @@ def evaluate_model(
             lobe_outputs[cut] = _lobe_outputs(system, cuts[cut], record, model.point, found_modes)
     for column, (name, column_cut) in columns.items():
         if name in MODE_OUTPUTS:
+            assert found_modes is not None  # computed above when a modal output is recorded
             values = found_modes.freq_hz if name == "natural_freq_hz" else found_modes.zeta
             out[column] = _padded(values, record.n_modes)
             continue

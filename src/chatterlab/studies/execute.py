@@ -47,8 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.paths import PathTemplate
-from chatterlab.studies.evaluate import Record, evaluate_model
+from chatterlab.studies.evaluate import PointModels, Record, evaluate_machine, evaluate_model
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
 
 __all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES"]
@@ -62,6 +61,7 @@ BLAS_THREAD_VARIABLES = (
     "NUMEXPR_NUM_THREADS",
 )
 Evaluator = Callable[..., dict]
+_WHILE_STARTING_S = 0.05  # CPU time of a chunk this process evaluates while its local workers start, s
 
 
 def pin_blas_threads() -> None:
@@ -134,8 +134,13 @@ def _single_thread_environment() -> Iterator[None]:
 
 @dataclass(frozen=True, eq=False)
 class _Task:
-    """A batch of points and everything a worker needs to evaluate them (pickled)."""
+    """A batch of points and everything a worker needs to evaluate them (pickled).
 
+    ``study_key`` (the study's hash) names the compiled model of :func:`_point_models`, which each
+    process builds from ``model_data`` at its first batch of the study and keeps.
+    """
+
+    study_key: str
     model_data: dict
     paths: tuple[str, ...]
     record: Record
@@ -144,6 +149,21 @@ class _Task:
     evaluate: Evaluator
     indices: tuple[int, ...]
     values: np.ndarray  # (n_batch, n_parameters)
+
+
+_POINT_MODELS: dict[str, PointModels] = {}  # per process: the compiled model of the last studies run here
+_POINT_MODELS_KEPT = 2
+
+
+def _point_models(task: _Task) -> PointModels:
+    """The compiled base model of ``task``'s study, parsed and checked once per process."""
+    models = _POINT_MODELS.get(task.study_key)
+    if models is None:
+        models = PointModels(task.model_data, task.paths, builder=task.builder, source=task.source)
+        _POINT_MODELS[task.study_key] = models
+        while len(_POINT_MODELS) > _POINT_MODELS_KEPT:
+            _POINT_MODELS.pop(next(iter(_POINT_MODELS)))
+    return models
 
 
 def _checked(outputs: dict, record: Record) -> dict[str, np.ndarray]:
@@ -166,16 +186,18 @@ def _evaluate_batch(task: _Task) -> list[PointResult]:
     being printed by every worker for every point.
     """
     results = []
-    template = PathTemplate(task.model_data, task.paths)  # the paths resolved once per batch
+    models = _point_models(task)
     for index, values in zip(task.indices, task.values):
         start = time.perf_counter()
+        source = f"{task.source} [point {index}]"
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                data = template.substitute(values.tolist())
-                outputs = task.evaluate(
-                    data, task.record, builder=task.builder, source=f"{task.source} [point {index}]"
-                )
+                if task.evaluate is evaluate_model:  # the library's chain: the model from the compiled template
+                    outputs = evaluate_machine(models.build(values.tolist(), source=source), task.record, source=source)
+                else:  # a caller's evaluation gets the point's data
+                    data = models.data_at(values.tolist())
+                    outputs = task.evaluate(data, task.record, builder=task.builder, source=source)
                 outputs, error = _checked(outputs, task.record), ""
             except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
                 outputs, error = {}, f"{type(exc).__name__}: {exc}"
@@ -379,6 +401,7 @@ def run_sweep(
         def make_task(indices: Sequence[int]) -> _Task:
             idx = tuple(int(i) for i in indices)
             return _Task(
+                f"{sweep.study_hash} {sweep.source}",
                 dict(sweep.model_data),
                 sweep.paths,
                 sweep.record,
@@ -414,6 +437,14 @@ def run_sweep(
             cost = time.process_time() - t0
             store_batch(results)
         pending = pending[probe.size + len(started) :]
+        if started and pending.size:
+            # A worker's start (spawn, imports, its first point) takes about a second of CPU: this
+            # process evaluates points meanwhile, in chunks of ~50 ms, until a worker is ready.
+            with _single_blas_thread_here():
+                chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6)))
+                while pending.size > n_workers and not any(future.done() for future in started):
+                    store_batch(_evaluate_batch(make_task(pending[:chunk])))
+                    pending = pending[chunk:]
         size = batch_size or 1
         try:
             if pending.size or started:

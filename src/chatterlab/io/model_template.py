@@ -1,0 +1,151 @@
+"""A model file compiled once for a study: per point only the tables the swept numbers touch are parsed again.
+
+A parameter study changes a few numbers of one model (:mod:`chatterlab.paths`) at every point.
+:func:`~chatterlab.io.model_from_dict` of each point's data would parse and check the whole model
+again — every table, every key, and the matrices of the structure.  A :class:`ModelTemplate`
+parses and checks the base model once, and per point parses again only what a swept path lies in:
+
+* a ``[[structure.modes]]`` table of a ``kind = "modal"`` structure (the modes not swept keep their
+  parsed values; :meth:`Structure.from_modal <chatterlab.dynamics.Structure.from_modal>` builds the
+  structure from them, as the file loader does);
+* the ``[cut]`` table (turning or milling), checked against the tool point;
+* the ``[[drives]]`` tables.
+
+A section no path lies in is the base model's own object.  Any other structure form
+(``"matrices"``, ``"assembly"``) or a ``[model] format`` is rebuilt whole by
+:func:`~chatterlab.io.model_from_dict` per point (the reference path).  Either way the machine of
+a point equals the one its data would give when loaded — the same constructors on the same
+numbers, so the same matrices, bit for bit — and a bad swept value gets the loader's own one-line
+error naming the file, table and key.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+
+from chatterlab._config import Table
+from chatterlab.errors import ConfigError, ModelError
+from chatterlab.io.model_file import (
+    _MODE_KEYS,
+    _MODAL_KEYS,
+    _ROOT_KEYS,
+    _cut_section,
+    _drives,
+    _mode,
+    _modal_structure,
+    _structure_of_modes,
+    model_from_dict,
+)
+from chatterlab.machine import Machine
+from chatterlab.paths import PathTemplate
+
+__all__ = ["ModelTemplate"]
+
+
+def _is_modal_file(data: Mapping) -> bool:
+    """A model file of the modal structure form, built by this module's loader (no ``[model] format``)."""
+    header = data.get("model")
+    structure = data.get("structure")
+    return not (isinstance(header, Mapping) and "format" in header) and (
+        isinstance(structure, Mapping) and structure.get("kind") == "modal"
+    )
+
+
+class ModelTemplate:
+    """A model file's data parsed once; :meth:`build` makes the machine of one set of swept values.
+
+    ``ModelTemplate(data, paths).build(values)`` equals
+    ``model_from_dict(set_path(data, dict(zip(paths, values))))`` (module docstring).
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed model-file data of the base model (never modified).
+    paths : sequence of str
+        Dotted paths of the swept numbers (:func:`chatterlab.paths.parse_path`); each must exist.
+    source : str
+        Start of every error message (the file name).
+    base_dir : str or os.PathLike, optional
+        Folder that relative file names in the data refer to.
+    """
+
+    def __init__(
+        self,
+        data: Mapping,
+        paths: Sequence[str],
+        *,
+        source: str = "<dict>",
+        base_dir: str | os.PathLike | None = None,
+    ) -> None:
+        self.source = source
+        self.base_dir = os.fspath(base_dir) if base_dir is not None else None
+        self.base = model_from_dict(data, source=source, base_dir=self.base_dir)  # every check, once
+        self._paths = PathTemplate(data, paths)
+        sections = {steps[0] for steps in self._paths.steps}
+        self._whole = not _is_modal_file(data) or not sections <= set(_ROOT_KEYS)
+        self._cut_swept = "cut" in sections
+        self._drives_swept = "drives" in sections
+        self._structure_swept = "structure" in sections
+        # The modes a path lies in; any other structure path (point, directions) rebuilds the structure.
+        mode_steps = [s for s in self._paths.steps if s[0] == "structure"]
+        self._swept_modes = sorted({s[2] for s in mode_steps if len(s) > 2 and s[1] == "modes"})
+        self._structure_whole = any(len(s) <= 3 or s[1] != "modes" for s in mode_steps)
+        if not self._whole:
+            table = Table(data, source, "", _ROOT_KEYS).table("structure", _MODAL_KEYS)
+            self._point = table.string("point", default="tool")
+            self._directions = table.names("directions")
+            self._modes = [_mode(mode, self._directions) for mode in table.tables("modes", _MODE_KEYS)]
+
+    @property
+    def paths(self) -> tuple[str, ...]:
+        return self._paths.paths
+
+    def data_at(self, values) -> dict:
+        """The model data with the number at ``paths[j]`` set to ``values[j]`` (the base data untouched).
+
+        Parameters
+        ----------
+        values : sequence of float
+            One value per path, in the unit the data uses there.
+        """
+        return self._paths.substitute(values)
+
+    def build(self, values, *, source: str | None = None) -> Machine:
+        """The machine of the base model with the swept numbers set to ``values``.
+
+        Parameters
+        ----------
+        values : sequence of float
+            One value per path, in the unit the data uses there.
+        source : str, optional
+            Start of this machine's error messages and its :attr:`~chatterlab.machine.Machine.source`
+            (default the template's), e.g. ``"study.toml [point 12]"``.
+        """
+        source = self.source if source is None else source
+        data = self._paths.substitute(values)
+        if self._whole:
+            return model_from_dict(data, source=source, base_dir=self.base_dir)
+        root = Table(data, source, "", _ROOT_KEYS)
+        structure = self.base.structure
+        if self._structure_swept:
+            try:
+                structure = self._structure(root)
+            except ConfigError:
+                raise
+            except ModelError as exc:
+                raise ConfigError(f"{source}: [structure]: {exc}") from exc
+        cut = _cut_section(root, structure.point(self._point)) if self._cut_swept else self.base.cut
+        drives = _drives(root.raw("drives"), source) if self._drives_swept else self.base.drives
+        return Machine(structure, cut, self._point, drives, None, data, source, self.base_dir, model_from_dict)
+
+    def _structure(self, root: Table):
+        table = root.table("structure", _MODAL_KEYS)
+        if self._structure_whole:
+            return _modal_structure(table)[0]
+        modes = list(self._modes)
+        raw = table.raw("modes")
+        for r in self._swept_modes:  # the tables the swept numbers lie in, checked as the loader does
+            mode = Table(raw[r], root.source, "structure.modes", _MODE_KEYS, index=r)
+            modes[r] = _mode(mode, self._directions)
+        return _structure_of_modes(modes, self._directions, self._point)
