@@ -114,7 +114,7 @@ def _newton_minima(
         b = np.where(slope > 0, f, b)
         with np.errstate(divide="ignore", invalid="ignore"):
             new = f - slope / curvature
-        bisect = ~((curvature > 0) & (new > a) & (new < b))
+        bisect = ~((curvature > 0) & (new >= a) & (new <= b))  # a converged step ends on the bracket
         new = np.where(bisect, 0.5 * (a + b), new)
         done = np.abs(new - f) <= 4 * np.finfo(float).eps * np.abs(f)
         f = new
