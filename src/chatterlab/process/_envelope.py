@@ -227,8 +227,8 @@ def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
     needed: every lobe point is searched once in ``grid`` (both sides), the segments that span no
     grid point are dropped at once, and only the few (segment, grid point) pairs left are
     interpolated — the same formula on the same pairs, so the same numbers.  The same blocks of
-    rows and the same row skip as :func:`envelope` bound the memory.  Lobe speeds are finite or
-    +inf (eq. 8 of finite G_y).
+    rows and the same row skip as :func:`envelope` bound the memory.  Lobe speeds are finite
+    (eq. 8 where Re G_y < 0: the phase ε lies inside (0, 2π)).
     """
     n = grid.size
     env = np.full(n, np.inf)
