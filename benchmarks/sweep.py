@@ -99,6 +99,12 @@ mean = 2.0e9
 std = 0.2e9
 """
 WORKERS = (0, 1, 2)
+#: Stored columns that may differ from the baseline by more than rounding, and by how much.  The minima of
+#: Re G_y were found by a bounded Brent search, which stops at sqrt(eps) = 1.5e-8 of f; Newton's method on
+#: the analytic dG_y/df now finds them to the last bits (the SDOF closed form to 1e-16).  The chatter
+#: frequency at b_lim,min moves by that much, and so does the envelope at the few speeds whose segment
+#: ends at a refined minimum (a lobe point); b_lim,min itself, flat there, by rounding only.
+COLUMN_RTOL = {"chatter_freq_hz": 5e-8, "envelope": 5e-8}
 
 
 def study(folder: Path, model: str, points: int):
@@ -144,9 +150,29 @@ def machine_throughput(processes: int, seconds: float = 0.5) -> float:
         return 2 * processes * n / (time.perf_counter() - start)
 
 
+LOOP_REPEATS = 5
+
+
+def point_evaluator(sweep):
+    """One point as a worker evaluates it: the compiled model (after issue 17) or the data re-parsed (before)."""
+    from chatterlab.studies import evaluate_model, set_path
+
+    try:
+        from chatterlab.studies.evaluate import PointModels, evaluate_machine
+    except ImportError:  # the baseline: set_path + evaluate_model, as its workers did
+
+        def evaluate_data(point):
+            data = set_path(sweep.model_data, dict(zip(sweep.paths, point.tolist())))
+            return evaluate_model(data, sweep.record, builder=sweep.builder)
+
+        return evaluate_data
+    models = PointModels(sweep.model_data, sweep.paths, builder=sweep.builder, source=sweep.source)
+    return lambda point: evaluate_machine(models.build(point.tolist()), sweep.record)
+
+
 def measure(model: str, points: int, out: Path) -> None:
     """One side: the point loop and run_sweep with 0, 1, 2 workers; times to ``out`` (JSON), columns to .npz."""
-    from chatterlab.studies import evaluate_model, pin_blas_threads, read_store, run_sweep, set_path
+    from chatterlab.studies import pin_blas_threads, read_store, run_sweep
 
     pin_blas_threads()  # the loop does the single-thread work of a worker
     times, columns = {}, {}
@@ -154,16 +180,32 @@ def measure(model: str, points: int, out: Path) -> None:
         folder = Path(tmp)
         sweep = study(folder, model, points)
         n_loop = min(points, 500)
-        evaluate_model(set_path(sweep.model_data, dict(zip(sweep.paths, sweep.points()[0].tolist()))), sweep.record)
-        start, cpu = time.perf_counter(), cpu_seconds()
-        for point in sweep.points()[:n_loop]:
-            data = set_path(sweep.model_data, dict(zip(sweep.paths, point.tolist())))
-            evaluate_model(data, sweep.record, builder=sweep.builder)
-        times["point"] = {"wall_s": (time.perf_counter() - start) / n_loop, "cpu_s": (cpu_seconds() - cpu) / n_loop}
+        evaluate = point_evaluator(sweep)
+        evaluate(sweep.points()[0])
+        best, runs = np.inf, []
+        for _ in range(LOOP_REPEATS):  # the machine is shared: best and median of a few loops
+            start, cpu = time.perf_counter(), cpu_seconds()
+            for point in sweep.points()[:n_loop]:
+                evaluate(point)
+            runs.append(((time.perf_counter() - start) / n_loop, (cpu_seconds() - cpu) / n_loop))
+        cpu_runs = sorted(c for _, c in runs)
+        times["point"] = {
+            "wall_s": min(w for w, _ in runs),
+            "cpu_s": cpu_runs[0],
+            "cpu_median_s": cpu_runs[len(cpu_runs) // 2],
+        }
         for workers in WORKERS:
             machine = machine_throughput(max(workers, 1))
             cpu = cpu_seconds()
-            summary = run_sweep(sweep, folder / f"w{workers}", workers=workers, progress=False)
+            stored: list[tuple[float, int]] = []  # (time, points done) after each stored batch
+            start = time.perf_counter()
+            summary = run_sweep(
+                sweep,
+                folder / f"w{workers}",
+                workers=workers,
+                progress=False,
+                on_batch=lambda done, _: stored.append((time.perf_counter(), done)),
+            )
             # the pool's processes have ended when run_sweep returns: their CPU time is counted
             times[f"workers={workers}"] = {
                 "wall_s": summary.seconds,
@@ -171,6 +213,7 @@ def measure(model: str, points: int, out: Path) -> None:
                 "batch": summary.batch_size,
                 "failed": summary.n_failed,
                 "machine": (machine + machine_throughput(max(workers, 1))) / 2,  # before and after the run
+                "second_half_pt_s": _second_half_rate(stored, start),
             }
             stored = read_store(folder / f"w{workers}").outputs
             columns.update({f"w{workers}:{name}": np.asarray(values) for name, values in stored.items()})
@@ -178,12 +221,26 @@ def measure(model: str, points: int, out: Path) -> None:
     np.savez(out.with_suffix(".npz"), **columns)
 
 
+def _second_half_rate(stored: list[tuple[float, int]], start: float) -> float:
+    """Points per second over the second half of a run's wall time: the workers' start-up is over by then."""
+    if len(stored) < 2:
+        return float("nan")
+    times = np.array([start] + [t for t, _ in stored])
+    done = np.array([0] + [n for _, n in stored])
+    half = start + 0.5 * (times[-1] - start)
+    k = int(np.searchsorted(times, half))  # the first batch stored after half time
+    k = min(max(k, 1), len(times) - 1)
+    return float((done[-1] - done[k - 1]) / (times[-1] - times[k - 1]))
+
+
 def _scaling(side: str, t: dict) -> str:
     ratio = t["workers=1"]["wall_s"] / t["workers=2"]["wall_s"]
     machine = t["workers=2"]["machine"] / t["workers=1"]["machine"]
+    steady = t["workers=2"].get("second_half_pt_s", float("nan")) / t["workers=1"].get("second_half_pt_s", float("nan"))
     return (
-        f"{side}: 2 workers / 1 worker = {ratio:.2f}x, while the machine gave 2 processes of pure CPU load "
-        f"{machine:.2f}x of 1 (1 worker / in-process = {t['workers=0']['wall_s'] / t['workers=1']['wall_s']:.2f}x)"
+        f"{side}: 2 workers / 1 worker = {ratio:.2f}x over the run, {steady:.2f}x over its second half (start-up "
+        f"done), while the machine gave 2 processes of pure CPU load {machine:.2f}x of 1 "
+        f"(1 worker / in-process = {t['workers=0']['wall_s'] / t['workers=1']['wall_s']:.2f}x)"
     )
 
 
@@ -231,14 +288,23 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp, baseline_sources(commit) as old_src:
         before, before_cols = run_side("before", old_src, args, Path(tmp))
         after, after_cols = run_side("after", REPO / "src", args, Path(tmp))
-    for key in before_cols:  # every run of both sides stored the same numbers
-        np.testing.assert_allclose(after_cols[key], before_cols[key], rtol=1e-12, atol=0, err_msg=key)
-        in_process = "w0:" + key.split(":", 1)[1]
-        np.testing.assert_allclose(after_cols[key], before_cols[in_process], rtol=1e-12, atol=0, err_msg=key)
+    for key in after_cols:  # every run of this tree stored the same numbers as its in-process run, bit for bit
+        np.testing.assert_array_equal(after_cols[key], after_cols["w0:" + key.split(":", 1)[1]], err_msg=key)
+    print("\nlargest relative difference after/before over all points and runs:")
+    for key in [k for k in before_cols if k.startswith("w0:")]:
+        column = key.split(":", 1)[1]
+        rtol = COLUMN_RTOL.get(column, 1e-12)
+        for workers in WORKERS:
+            np.testing.assert_allclose(
+                after_cols[f"w{workers}:{column}"], before_cols[key], rtol=rtol, atol=0, err_msg=column
+            )
+        diff = np.abs(after_cols[key] / before_cols[key] - 1.0)
+        print(f"  {column:16s} {np.nanmax(diff):.2e} (checked to rtol {rtol:g})")
     pb, pa = before["point"], after["point"]
     print(
-        f"\none point (evaluate_model in a loop): before {1e3 * pb['cpu_s']:.2f} ms CPU ({1e3 * pb['wall_s']:.2f} ms "
-        f"wall), after {1e3 * pa['cpu_s']:.2f} ms CPU ({1e3 * pa['wall_s']:.2f} ms wall): {pb['cpu_s'] / pa['cpu_s']:.1f}x"
+        f"\none point, CPU ms best (median) of {LOOP_REPEATS} loops: before {1e3 * pb['cpu_s']:.2f} "
+        f"({1e3 * pb.get('cpu_median_s', pb['cpu_s']):.2f}), after {1e3 * pa['cpu_s']:.2f} "
+        f"({1e3 * pa.get('cpu_median_s', pa['cpu_s']):.2f}): {pb['cpu_s'] / pa['cpu_s']:.1f}x"
     )
     print(
         f"\n{'run_sweep':12s} {'before pt/s':>12s} {'after pt/s':>11s} {'speed-up':>9s} "
@@ -252,7 +318,7 @@ def main() -> None:
         )
     for side, t in (("before", before), ("after", after)):
         print(_scaling(side, t))
-    print("all runs of both sides stored the same numbers (rtol 1e-12)")
+    print("every run of this tree stored the numbers of its in-process run, bit for bit")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""The study's lean pieces of the lobes: the envelope's values alone, the grid counts, and the Newton-refined minima."""
+"""The study's lean pieces of the lobes: the envelope's values alone and the Newton-refined minima."""
 
 import importlib
 
@@ -50,25 +50,6 @@ def test_values_alone_on_real_lobes():
     values = envelope_values(points.curves, points.grid)
     assert_array_equal(values, envelope(points.curves, points.grid).b_lim_m)
     assert np.isfinite(values).all()
-
-
-def test_grid_counts_are_searchsorted():
-    rng = np.random.default_rng(5)
-    for grid in (np.linspace(500.0, 5000.0, 60), np.linspace(0.1, 0.7, 7), GRIDS["uneven"]):
-        uniform = grid is not GRIDS["uneven"]
-        speed = np.concatenate(
-            [
-                rng.uniform(grid[0] - 1.0, grid[-1] + 1.0, 20000),
-                grid,
-                np.nextafter(grid, np.inf),
-                np.nextafter(grid, -np.inf),
-                [np.inf, 0.0],
-            ]
-        )
-        speed = np.stack([speed, speed[::-1]])  # (n_lobes, n_points)
-        below, at = envelope_module._grid_counts(grid, speed, uniform)
-        assert_array_equal(below, np.searchsorted(grid, speed, side="left"))
-        assert_array_equal(at, np.searchsorted(grid, speed, side="right"))
 
 
 def _oriented_sdof(fn, zeta, k):

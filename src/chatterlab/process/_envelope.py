@@ -198,27 +198,6 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     return Envelope(env, row_of, seg_of, first_of, last_of)
 
 
-def _grid_counts(grid: np.ndarray, speed: np.ndarray, uniform: bool) -> tuple[np.ndarray, np.ndarray]:
-    """``searchsorted(grid, speed)`` on both sides: the grid points below each speed, and at or below it.
-
-    On an evenly spaced grid (``uniform``: every step within 1e-6 of the mean one) the position
-    ``(s − g₀)/h`` counts the points up to one, which one comparison with the grid point on each
-    side corrects — exact, and a few times cheaper than a binary search per speed.  Speeds are
-    finite or +inf.
-    """
-    if not uniform:
-        return np.searchsorted(grid, speed, side="left"), np.searchsorted(grid, speed, side="right")
-    n = grid.size
-    step = (grid[-1] - grid[0]) / (n - 1)
-    with np.errstate(invalid="ignore", over="ignore"):
-        estimate = np.clip(np.floor((speed - grid[0]) / step) + 1.0, 0.0, n)
-    below = estimate.astype(np.intp)  # the number of grid points <= speed, ± 1
-    below -= (below > 0) & (grid[np.maximum(below - 1, 0)] >= speed)
-    below += (below < n) & (grid[np.minimum(below, n - 1)] < speed)
-    at = below + ((below < n) & (grid[np.minimum(below, n - 1)] == speed))
-    return below, at
-
-
 def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
     """``envelope(curves, grid).b_lim_m`` alone, m (inf where no lobe reaches): bit for bit the same values.
 
@@ -237,14 +216,14 @@ def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
         return env
     floors = _row_floors(curves, grid[0], grid[-1])
     rows_per_block = max(1, _BLOCK_POINTS // n_points)
-    uniform = n > 1 and bool(np.all(np.abs(np.diff(grid) - (grid[-1] - grid[0]) / (n - 1)) <= 1e-6 * (grid[1] - grid[0])))
     for start in range(0, n_rows, rows_per_block):
         rows = np.arange(start, min(start + rows_per_block, n_rows))
         rows = rows[~(floors[rows] > env.max() * (1.0 + 1e-9))]  # as in envelope(): the margin covers rounding
         if rows.size == 0:
             continue
         speed = curves.speed_rpm[rows]  # (n_block, n_points)
-        at_or_above, above = _grid_counts(grid, speed, uniform)
+        at_or_above = np.searchsorted(grid, speed, side="left")
+        above = np.searchsorted(grid, speed, side="right")  # = at_or_above + (grid point == speed): grid increasing
         rising = speed[:, 1:] >= speed[:, :-1]
         i0 = np.where(rising, at_or_above[:, :-1], at_or_above[:, 1:])
         i1 = np.where(rising, above[:, 1:], above[:, :-1])
