@@ -182,7 +182,7 @@ def measure(model: str, points: int, out: Path) -> None:
         n_loop = min(points, 500)
         evaluate = point_evaluator(sweep)
         evaluate(sweep.points()[0])
-        best, runs = np.inf, []
+        runs = []
         for _ in range(LOOP_REPEATS):  # the machine is shared: best and median of a few loops
             start, cpu = time.perf_counter(), cpu_seconds()
             for point in sweep.points()[:n_loop]:
@@ -200,11 +200,7 @@ def measure(model: str, points: int, out: Path) -> None:
             stored: list[tuple[float, int]] = []  # (time, points done) after each stored batch
             start = time.perf_counter()
             summary = run_sweep(
-                sweep,
-                folder / f"w{workers}",
-                workers=workers,
-                progress=False,
-                on_batch=lambda done, _: stored.append((time.perf_counter(), done)),
+                sweep, folder / f"w{workers}", workers=workers, progress=False, on_batch=_recorder(stored)
             )
             # the pool's processes have ended when run_sweep returns: their CPU time is counted
             times[f"workers={workers}"] = {
@@ -221,6 +217,11 @@ def measure(model: str, points: int, out: Path) -> None:
     np.savez(out.with_suffix(".npz"), **columns)
 
 
+def _recorder(stored: list[tuple[float, int]]):
+    """An ``on_batch`` callback appending (time, points done) to ``stored``."""
+    return lambda done, _total: stored.append((time.perf_counter(), done))
+
+
 def _second_half_rate(stored: list[tuple[float, int]], start: float) -> float:
     """Points per second over the second half of a run's wall time: the workers' start-up is over by then."""
     if len(stored) < 2:
@@ -231,6 +232,16 @@ def _second_half_rate(stored: list[tuple[float, int]], start: float) -> float:
     k = int(np.searchsorted(times, half))  # the first batch stored after half time
     k = min(max(k, 1), len(times) - 1)
     return float((done[-1] - done[k - 1]) / (times[-1] - times[k - 1]))
+
+
+def _start_up(side: str, t: dict, n: int) -> str:
+    """The CPU a run with workers costs beyond the in-process run: their start-up (spawn, imports, first point)."""
+    base = t["workers=0"]["cpu_s"]
+    extra = [t[f"workers={w}"]["cpu_s"] - base for w in (1, 2)]
+    return (
+        f"{side}: CPU beyond the in-process run: 1 worker {extra[0]:+.2f} s, 2 workers {extra[1]:+.2f} s "
+        f"({1e3 * extra[0] / n:+.2f} / {1e3 * extra[1] / n:+.2f} ms per point)"
+    )
 
 
 def _scaling(side: str, t: dict) -> str:
@@ -283,6 +294,7 @@ def main() -> None:
                 f"{workers} workers: {n / a['wall_s']:.1f} pt/s, {1e3 * a['cpu_s'] / n:.2f} CPU ms/pt, batch {a['batch']}"
             )
         print(_scaling("after", after))
+        print(_start_up("after", after, n))
         return
     print(f"study: {n} points of the {args.model} model; before = commit {commit}, after = this tree")
     with tempfile.TemporaryDirectory() as tmp, baseline_sources(commit) as old_src:
@@ -318,6 +330,8 @@ def main() -> None:
         )
     for side, t in (("before", before), ("after", after)):
         print(_scaling(side, t))
+    for side, t in (("before", before), ("after", after)):
+        print(_start_up(side, t, n))
     print("every run of this tree stored the numbers of its in-process run, bit for bit")
 
 

@@ -20,7 +20,9 @@ def _random_curves(seed: int, per_row: bool) -> LobeCurves:
     n_rows, n_points = 12, 40
     speeds = np.round(rng.uniform(0.0, 100.0, (n_rows, n_points)), 1)  # lobe points on grid points, ties
     b = rng.uniform(0.1, 1.0, (n_rows, n_points) if per_row else n_points)
-    return LobeCurves(np.arange(n_rows), speeds, b, np.arange(n_points, dtype=float), rng.uniform(size=n_points - 1) > 0.15)
+    return LobeCurves(
+        np.arange(n_rows), speeds, b, np.arange(n_points, dtype=float), rng.uniform(size=n_points - 1) > 0.15
+    )
 
 
 GRIDS = {

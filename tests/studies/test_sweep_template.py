@@ -95,7 +95,11 @@ def test_a_point_of_the_compiled_model_records_what_the_loaded_one_does(name):
 @pytest.mark.parametrize(
     ("path", "value", "message"),
     [
-        ("structure.modes[0].zeta", -0.01, r"m\.toml: \[structure\.modes\]\[0\]\.zeta: expected a number >= 0, got -0\.01"),
+        (
+            "structure.modes[0].zeta",
+            -0.01,
+            r"m\.toml: \[structure\.modes\]\[0\]\.zeta: expected a number >= 0, got -0\.01",
+        ),
         ("structure.modes[1].m", 0.0, r"m\.toml: \[structure\.modes\]\[1\]\.m: expected a number > 0 kg, got 0"),
         ("cut.c0", float("nan"), r"m\.toml: \[cut\]\.c0: expected a number > 0 N/m², got nan"),
     ],

@@ -27,13 +27,13 @@ from collections.abc import Mapping, Sequence
 from chatterlab._config import Table
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io.model_file import (
-    _MODE_KEYS,
     _MODAL_KEYS,
+    _MODE_KEYS,
     _ROOT_KEYS,
     _cut_section,
     _drives,
-    _mode,
     _modal_structure,
+    _mode,
     _structure_of_modes,
     model_from_dict,
 )
@@ -89,7 +89,7 @@ class ModelTemplate:
         self._structure_swept = "structure" in sections
         # The modes a path lies in; any other structure path (point, directions) rebuilds the structure.
         mode_steps = [s for s in self._paths.steps if s[0] == "structure"]
-        self._swept_modes = sorted({s[2] for s in mode_steps if len(s) > 2 and s[1] == "modes"})
+        self._swept_modes = sorted({int(s[2]) for s in mode_steps if len(s) > 2 and s[1] == "modes"})
         self._structure_whole = any(len(s) <= 3 or s[1] != "modes" for s in mode_steps)
         if not self._whole:
             table = Table(data, source, "", _ROOT_KEYS).table("structure", _MODAL_KEYS)
@@ -107,7 +107,7 @@ class ModelTemplate:
         Parameters
         ----------
         values : sequence of float
-            One value per path, in the unit the data uses there.
+            One value per path, each in its own unit (the one the data uses at that path).
         """
         return self._paths.substitute(values)
 
@@ -117,7 +117,7 @@ class ModelTemplate:
         Parameters
         ----------
         values : sequence of float
-            One value per path, in the unit the data uses there.
+            One value per path, each in its own unit (the one the data uses at that path).
         source : str, optional
             Start of this machine's error messages and its :attr:`~chatterlab.machine.Machine.source`
             (default the template's), e.g. ``"study.toml [point 12]"``.

@@ -219,7 +219,7 @@ class PointModels:
         Parameters
         ----------
         values : sequence of float
-            One value per path, in the unit the data uses there.
+            One value per path, each in its own unit (the one the data uses at that path).
         """
         return self._paths.substitute(values)
 
@@ -229,7 +229,7 @@ class PointModels:
         Parameters
         ----------
         values : sequence of float
-            One value per path, in the unit the data uses there.
+            One value per path, each in its own unit (the one the data uses at that path).
         source : str
             Named in errors.
         """

@@ -443,7 +443,7 @@ def run_sweep(
             with _single_blas_thread_here():
                 chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6)))
                 while pending.size > n_workers and not any(future.done() for future in started):
-                    store_batch(_evaluate_batch(make_task(pending[:chunk])))
+                    store_batch(_evaluate_batch(make_task(pending[:chunk].tolist())))
                     pending = pending[chunk:]
         size = batch_size or 1
         try:
