@@ -11,7 +11,11 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
   most a quarter of each worker's share, so that the load stays balanced.  Local workers get one
   point each before that measurement, so that their start-up (spawn, imports, first point)
-  overlaps it instead of following it.
+  overlaps it instead of following it, and the calling process goes on evaluating points in
+  chunks of ~50 ms until the first of them has answered.
+* **compiled model** — each process compiles the study's base model once
+  (:class:`~chatterlab.studies.evaluate.PointModels`, kept per study hash) and builds each point's
+  model from it; a task carries only its points' values besides the small study data.
 * **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
   already imported numpy when its initialiser runs (unpickling the initialiser imports
   chatterlab), and OpenBLAS/MKL read their thread count only when they load; therefore the
