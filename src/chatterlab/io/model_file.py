@@ -164,7 +164,7 @@ def _cut(table: Table, tool: Point) -> OrthogonalCut:
         if normal == tangent:
             raise table.fail("tangent", f"a direction other than the normal {normal!r}", tangent)
         cut = OrthogonalCut.from_beta(c0, beta, normal=normal, tangent=tangent, directions=directions)
-        return replace(cut, factor=factor)
+        return cut if factor == 1.0 else replace(cut, factor=factor)  # from_beta's factor is 1
     if "tangent" in table:
         raise ConfigError(f"{table.where}: 'tangent' goes with 'beta_deg'; with vectors give 'normal' and 'force'")
     normal_vector = table.vector("normal", len(directions), nonzero=True, labels=directions)

@@ -105,21 +105,22 @@ def _newton_minima(
     f, a, b = start.astype(float), lo.astype(float), hi.astype(float)
     h_start = None
     done = np.zeros(f.size, dtype=bool)
-    for _ in range(_NEWTON_STEPS):
-        g, d1, d2 = derivatives(f)
-        if h_start is None:
-            h_start = g.real
-        slope, curvature = d1.real, d2.real
-        a = np.where(slope < 0, f, a)
-        b = np.where(slope > 0, f, b)
-        with np.errstate(divide="ignore", invalid="ignore"):
+    tolerance = 4 * np.finfo(float).eps
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(_NEWTON_STEPS):
+            g, d1, d2 = derivatives(f)
+            if h_start is None:
+                h_start = g.real
+            slope, curvature = d1.real, d2.real
+            a = np.where(slope < 0, f, a)
+            b = np.where(slope > 0, f, b)
             new = f - slope / curvature
-        bisect = ~((curvature > 0) & (new >= a) & (new <= b))  # a converged step ends on the bracket
-        new = np.where(bisect, 0.5 * (a + b), new)
-        done = np.abs(new - f) <= 4 * np.finfo(float).eps * np.abs(f)
-        f = new
-        if done.all():
-            break
+            bisect = ~((curvature > 0) & (new >= a) & (new <= b))  # a converged step ends on the bracket
+            new = np.where(bisect, 0.5 * (a + b), new)
+            done = np.abs(new - f) <= tolerance * np.abs(f)
+            f = new
+            if done.all():
+                break
     assert h_start is not None  # at least one step ran
     g_end = derivatives(f)[0].real
     return f, done & (g_end <= h_start) & (f > lo) & (f < hi)

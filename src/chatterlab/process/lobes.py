@@ -191,15 +191,19 @@ class _LobePoints:
     """Steps 1–2, shared by :func:`lobes` and :func:`lobe_envelope`: the lobes as polylines.
 
     grid: the requested speeds, rpm; curves: lobes N = 0…N_max over the frequencies where
-    Re G_y < 0; b_min (m) and f_at_min (Hz): the absolute minimum; min_speeds: the speeds of the
-    refined minima and of the absolute minimum on every lobe, rpm.
+    Re G_y < 0; b_min (m) and f_at_min (Hz): the absolute minimum; f_refined: the refined minima, Hz.
     """
 
     grid: np.ndarray
     curves: LobeCurves
     b_min: float
     f_at_min: float
-    min_speeds: np.ndarray
+    f_refined: np.ndarray
+
+    def min_speeds(self) -> np.ndarray:
+        """The speeds of the refined minima and of the absolute minimum on every lobe, rpm (the diagram's)."""
+        at = np.isin(self.curves.freq_hz, np.append(self.f_refined, self.f_at_min))
+        return self.curves.speed_rpm[:, at].ravel()
 
 
 def _check_size(source, speed_rpm, n_speeds, n_lobes, freq_hz) -> None:
@@ -246,9 +250,7 @@ def _lobe_points(source, cut, speed_rpm, n_speeds, n_lobes, point, freq_hz, syst
     fv, gv, bv = f[idx], g[idx], b_all[idx]
     speeds = lobe_speed_rpm(fv, gv, numbers[:, None])  # (n_lobes, n_valid)
     curves = LobeCurves(numbers, speeds, bv, fv, np.diff(idx) == 1)
-    # The refined minima and the absolute minimum are points of every lobe.
-    min_speeds = speeds[:, np.isin(fv, np.append(f_refined, f_at_min))].ravel()
-    return _LobePoints(grid, curves, b_min, f_at_min, min_speeds)
+    return _LobePoints(grid, curves, b_min, f_at_min, f_refined)
 
 
 def lobes(
@@ -304,9 +306,11 @@ def lobes(
     """
     p = _lobe_points(source, cut, speed_rpm, n_speeds, n_lobes, point, freq_hz, None)
     grid, curves, b_min = p.grid, p.curves, p.b_min
-    # Steps 3–4: the lobe-minimum speeds and the crossings join the grid.
-    inside = (p.min_speeds > grid[0]) & (p.min_speeds < grid[-1])
-    refined = np.union1d(grid, p.min_speeds[inside])
+    # Steps 3–4: the lobe-minimum speeds (the refined minima and the absolute minimum are points of
+    # every lobe) and the crossings join the grid.
+    min_speeds = p.min_speeds()
+    inside = (min_speeds > grid[0]) & (min_speeds < grid[-1])
+    refined = np.union1d(grid, min_speeds[inside])
     refined = np.union1d(refined, crossings(curves, refined, envelope(curves, refined)))
     result = envelope(curves, refined)
     env, env_freq, env_lobe = result.b_lim_m, result.chatter_freq_hz(curves, refined), result.lobe(curves)
