@@ -481,11 +481,19 @@ def _drive(
     """
     queue = list(reversed(batches))
     in_flight: dict[Future, tuple[np.ndarray, int]] = dict(started or {})
+
+    def submit(batch: np.ndarray, tries: int) -> None:
+        try:
+            future = pool.submit(_evaluate_batch, make_task(batch))
+        except BrokenProcessPool as exc:  # the pool broke before this batch went out: a failure of it, below
+            future = Future()
+            future.set_exception(exc)
+        in_flight[future] = (batch, tries)
+
     try:
         while queue or in_flight:
             while queue and len(in_flight) < max_in_flight:
-                batch = queue.pop()
-                in_flight[pool.submit(_evaluate_batch, make_task(batch))] = (batch, 0)
+                submit(queue.pop(), 0)
             done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             for future in done:
                 if future not in in_flight:  # already resubmitted after a broken pool
@@ -515,7 +523,7 @@ def _drive(
                         message = f"{type(exc).__name__}: worker lost {max_retries + 1} times on this batch"
                         store_batch([PointResult(int(i), {}, message) for i in b])
                     else:
-                        in_flight[pool.submit(_evaluate_batch, make_task(b))] = (b, t + 1)
+                        submit(b, t + 1)
     finally:
         for future in in_flight:
             future.cancel()
