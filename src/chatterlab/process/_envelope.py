@@ -203,7 +203,7 @@ def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
 
     A parameter study records the envelope's values only, so none of what :func:`envelope` keeps
     for the diagram (lobe, segment and piece of each minimum, the tie rules that choose them) is
-    needed: every lobe point is searched once in ``grid`` (both sides), the segments that span no
+    needed: every lobe point is searched once in ``grid``, the segments that span no
     grid point are dropped at once, and only the few (segment, grid point) pairs left are
     interpolated — the same formula on the same pairs, so the same numbers.  The same blocks of
     rows and the same row skip as :func:`envelope` bound the memory.  Lobe speeds are finite
@@ -216,6 +216,7 @@ def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
         return env
     floors = _row_floors(curves, grid[0], grid[-1])
     rows_per_block = max(1, _BLOCK_POINTS // n_points)
+    beyond = np.append(grid, np.nan)  # grid[i] for i < n, and never equal past the end
     for start in range(0, n_rows, rows_per_block):
         rows = np.arange(start, min(start + rows_per_block, n_rows))
         rows = rows[~(floors[rows] > env.max() * (1.0 + 1e-9))]  # as in envelope(): the margin covers rounding
@@ -223,7 +224,7 @@ def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
             continue
         speed = curves.speed_rpm[rows]  # (n_block, n_points)
         at_or_above = np.searchsorted(grid, speed, side="left")
-        above = np.searchsorted(grid, speed, side="right")  # = at_or_above + (grid point == speed): grid increasing
+        above = at_or_above + (beyond.take(at_or_above) == speed)  # searchsorted "right": the grid is increasing
         rising = speed[:, 1:] >= speed[:, :-1]
         i0 = np.where(rising, at_or_above[:, :-1], at_or_above[:, 1:])
         i1 = np.where(rising, above[:, 1:], above[:, :-1])
