@@ -11,7 +11,11 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
   most a quarter of each worker's share, so that the load stays balanced.  Local workers get one
   point each before that measurement, so that their start-up (spawn, imports, first point)
-  overlaps it instead of following it.
+  overlaps it instead of following it, and the calling process goes on evaluating points in
+  chunks of ~50 ms until the first of them has answered.
+* **compiled model** — each process compiles the study's base model once
+  (:class:`~chatterlab.studies.evaluate.PointModels`, kept per study hash) and builds each point's
+  model from it; a task carries only its points' values besides the small study data.
 * **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
   already imported numpy when its initialiser runs (unpickling the initialiser imports
   chatterlab), and OpenBLAS/MKL read their thread count only when they load; therefore the
@@ -47,8 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
-from chatterlab.paths import PathTemplate
-from chatterlab.studies.evaluate import Record, evaluate_model
+from chatterlab.studies.evaluate import PointModels, Record, evaluate_machine, evaluate_model
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
 
 __all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES"]
@@ -62,6 +65,7 @@ BLAS_THREAD_VARIABLES = (
     "NUMEXPR_NUM_THREADS",
 )
 Evaluator = Callable[..., dict]
+_WHILE_STARTING_S = 0.05  # CPU time of a chunk this process evaluates while its local workers start, s
 
 
 def pin_blas_threads() -> None:
@@ -134,8 +138,13 @@ def _single_thread_environment() -> Iterator[None]:
 
 @dataclass(frozen=True, eq=False)
 class _Task:
-    """A batch of points and everything a worker needs to evaluate them (pickled)."""
+    """A batch of points and everything a worker needs to evaluate them (pickled).
 
+    ``study_key`` (the study's hash) names the compiled model of :func:`_point_models`, which each
+    process builds from ``model_data`` at its first batch of the study and keeps.
+    """
+
+    study_key: str
     model_data: dict
     paths: tuple[str, ...]
     record: Record
@@ -144,6 +153,21 @@ class _Task:
     evaluate: Evaluator
     indices: tuple[int, ...]
     values: np.ndarray  # (n_batch, n_parameters)
+
+
+_POINT_MODELS: dict[str, PointModels] = {}  # per process: the compiled model of the last studies run here
+_POINT_MODELS_KEPT = 2
+
+
+def _point_models(task: _Task) -> PointModels:
+    """The compiled base model of ``task``'s study, parsed and checked once per process."""
+    models = _POINT_MODELS.get(task.study_key)
+    if models is None:
+        models = PointModels(task.model_data, task.paths, builder=task.builder, source=task.source)
+        _POINT_MODELS[task.study_key] = models
+        while len(_POINT_MODELS) > _POINT_MODELS_KEPT:
+            _POINT_MODELS.pop(next(iter(_POINT_MODELS)))
+    return models
 
 
 def _checked(outputs: dict, record: Record) -> dict[str, np.ndarray]:
@@ -166,16 +190,18 @@ def _evaluate_batch(task: _Task) -> list[PointResult]:
     being printed by every worker for every point.
     """
     results = []
-    template = PathTemplate(task.model_data, task.paths)  # the paths resolved once per batch
+    models = _point_models(task)
     for index, values in zip(task.indices, task.values):
         start = time.perf_counter()
+        source = f"{task.source} [point {index}]"
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                data = template.substitute(values.tolist())
-                outputs = task.evaluate(
-                    data, task.record, builder=task.builder, source=f"{task.source} [point {index}]"
-                )
+                if task.evaluate is evaluate_model:  # the library's chain: the model from the compiled template
+                    outputs = evaluate_machine(models.build(values.tolist(), source=source), task.record, source=source)
+                else:  # a caller's evaluation gets the point's data
+                    data = models.data_at(values.tolist())
+                    outputs = task.evaluate(data, task.record, builder=task.builder, source=source)
                 outputs, error = _checked(outputs, task.record), ""
             except Exception as exc:  # noqa: BLE001 - any failure of one point is that point's result
                 outputs, error = {}, f"{type(exc).__name__}: {exc}"
@@ -379,6 +405,7 @@ def run_sweep(
         def make_task(indices: Sequence[int]) -> _Task:
             idx = tuple(int(i) for i in indices)
             return _Task(
+                f"{sweep.study_hash} {sweep.source}",
                 dict(sweep.model_data),
                 sweep.paths,
                 sweep.record,
@@ -414,6 +441,14 @@ def run_sweep(
             cost = time.process_time() - t0
             store_batch(results)
         pending = pending[probe.size + len(started) :]
+        if started and pending.size:
+            # A worker's start (spawn, imports, its first point) takes about a second of CPU: this
+            # process evaluates points meanwhile, in chunks of ~50 ms, until a worker is ready.
+            with _single_blas_thread_here():
+                chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6)))
+                while pending.size > n_workers and not any(future.done() for future in started):
+                    store_batch(_evaluate_batch(make_task(pending[:chunk].tolist())))
+                    pending = pending[chunk:]
         size = batch_size or 1
         try:
             if pending.size or started:
@@ -446,11 +481,19 @@ def _drive(
     """
     queue = list(reversed(batches))
     in_flight: dict[Future, tuple[np.ndarray, int]] = dict(started or {})
+
+    def submit(batch: np.ndarray, tries: int) -> None:
+        try:
+            future = pool.submit(_evaluate_batch, make_task(batch))
+        except BrokenProcessPool as exc:  # the pool broke before this batch went out: a failure of it, below
+            future = Future()
+            future.set_exception(exc)
+        in_flight[future] = (batch, tries)
+
     try:
         while queue or in_flight:
             while queue and len(in_flight) < max_in_flight:
-                batch = queue.pop()
-                in_flight[pool.submit(_evaluate_batch, make_task(batch))] = (batch, 0)
+                submit(queue.pop(), 0)
             done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             for future in done:
                 if future not in in_flight:  # already resubmitted after a broken pool
@@ -480,7 +523,7 @@ def _drive(
                         message = f"{type(exc).__name__}: worker lost {max_retries + 1} times on this batch"
                         store_batch([PointResult(int(i), {}, message) for i in b])
                     else:
-                        in_flight[pool.submit(_evaluate_batch, make_task(b))] = (b, t + 1)
+                        submit(b, t + 1)
     finally:
         for future in in_flight:
             future.cancel()
