@@ -1,6 +1,7 @@
 """small_blas: one BLAS thread inside the library's hot paths, the caller's thread count outside."""
 
 import importlib
+from collections import OrderedDict
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 from chatterlab._threads import SMALL_BLAS_MAX_SIZE, small_blas
 from chatterlab.dynamics import Structure, frf, modes
-from chatterlab.process import OrthogonalCut, characteristic_roots, lobes
+from chatterlab.process import OrthogonalCut, _oriented, characteristic_roots, lobes
 from chatterlab.simulation import simulate
 
 
@@ -82,7 +83,9 @@ def test_modes_and_frf_eigensolution_run_on_one_thread(two_threads, spy):
     assert_allclose(g.values[0, 0, 0].imag, -1.0 / (2 * 0.04 * 1e7), rtol=1e-9)
 
 
-def test_lobes_and_delay_roots_run_on_one_thread(two_threads, spy):
+def test_lobes_and_delay_roots_run_on_one_thread(two_threads, spy, monkeypatch):
+    # an empty eigendecomposition cache: an earlier test of the same SDOF would leave nothing to spy on
+    monkeypatch.setattr(_oriented, "_EIGEN", OrderedDict())
     spy(scipy.linalg, "eig")
     spy(scipy.linalg, "eigvals")
     s = sdof(500.0, 0.03, 2e7)
