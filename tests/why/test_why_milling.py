@@ -173,16 +173,18 @@ def test_sensitivities_of_a_milling_machine_are_those_of_why(modal_result):
         sensitivities(Machine(modal(), CUT), paths=["structure.modes.0.k"])
 
 
-def test_what_if_of_a_milling_model_exits_2_before_computing(tmp_path, capsys):
+def test_what_if_of_a_milling_assembly_is_re_evaluated_exactly(tmp_path, capsys, assembly_machine):
+    from chatterlab.why import what_if
+
+    result = what_if(assembly_machine, {"kx.k": 3e7})
+    data = tomllib.loads(ASSEMBLY.format(**ASSEMBLY_VALUES))
+    data["structure"]["connectors"][0]["k"] = 3e7
+    changed = model_from_dict(data)
+    assert_allclose(result.b_lim_exact_m, zoa_min(changed.structure, changed.cut), rtol=1e-9)
     model = tmp_path / "cross_table.toml"
     model.write_text(ASSEMBLY.format(**ASSEMBLY_VALUES), encoding="utf-8")
-    assert main(["why", "--model", str(model), "--what-if", "kx.k=3e7"]) == 2
-    captured = capsys.readouterr()
-    assert captured.out == ""
-    assert captured.err.strip().splitlines() == [
-        "chatterlab why: error: --what-if: re-evaluates a turning or grooving cut; for a milling cut read the "
-        "sensitivities (first order) or run chatterlab lobes on the changed model"
-    ]
+    assert main(["why", "--model", str(model), "--what-if", "kx.k=3e7"]) == 0
+    assert f"exact {1e3 * result.b_lim_exact_m:.4g} mm" in capsys.readouterr().out
 
 
 # zoa_lobes' FRF of this model falls back to the direct solve, and says so
@@ -212,8 +214,6 @@ def test_a_screw_lead_is_rebuilt_and_matches_finite_differences():
     reference = central(limit, p.value)
     assert p.method == "matrix difference"
     assert_allclose(p.d_b_dp, reference, rtol=1e-4)
-    # with its feed drive the model is refused unless the drive is removed, naming the flag in the CLI
-    with pytest.raises(ModelError, match="with_drive: why explains the ZOA limit .* without its feed drives"):
-        why(machine(drives=True))
+    # with its feed drive analysed without it: the same numbers
     sens = why(machine(drives=True), with_drive=False).sensitivity
     assert_allclose(sens.get("w_screw.thread.lead").d_b_dp, p.d_b_dp, rtol=1e-12)

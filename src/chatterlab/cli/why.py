@@ -64,7 +64,6 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from chatterlab.cli._common import integer_option, model_point
-    from chatterlab.process import OrthogonalCut
     from chatterlab.why import Sensitivities, why
 
     integer_option(args.top, "--top", minimum=1)
@@ -72,11 +71,6 @@ def run(args) -> int:
     model = load_model_option(args.model)
     if model.cut is None:
         raise ConfigError(f"{args.model}: the model has no [cut] table; add one")
-    if args.what_if and not isinstance(model.cut, OrthogonalCut):
-        raise ConfigError(
-            "--what-if: re-evaluates a turning or grooving cut; for a milling cut read the sensitivities "
-            "(first order) or run chatterlab lobes on the changed model"
-        )
     args.progress("limiting mode")
     result = why(
         model,

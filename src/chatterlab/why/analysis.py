@@ -27,52 +27,13 @@ from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
 from chatterlab.mechanics import assembly as assembly_module
 from chatterlab.process import MillingCut, OrthogonalCut
-from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, energy_split
+from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, drive_forces, energy_split, velocity_rows
 from chatterlab.why.limiting_mode import _Decomposition, analyse
 from chatterlab.why.milling import milling_why
 from chatterlab.why.result import WhyResult
 from chatterlab.why.sensitivity import sensitivities
 
 __all__ = ["why"]
-
-
-def _velocity_rows(system: Structure | StateSpace, structure: Structure) -> np.ndarray | None:
-    """State indices of the structure's velocities q' (``"d(<dof>)/dt"``), None if not all are states."""
-    if isinstance(system, Structure):
-        return np.arange(structure.n_dof, 2 * structure.n_dof)
-    where = {name: i for i, name in enumerate(system.states)}
-    rows = [where.get(f"d({d})/dt") for d in structure.dofs]
-    return None if any(r is None for r in rows) else np.array(rows, dtype=int)
-
-
-def _drive_forces(system: StateSpace, structure: Structure, x_hat: np.ndarray) -> list[tuple[str, np.ndarray]]:
-    """``(name, f̂)``: the generalised force on the DOFs of each group of non-structural states.
-
-    The structure's accelerations in the coupled system are ``q'' = A[q'', :] x``; what the
-    structure's own ``−M⁻¹(K q + D q')`` does not explain is the force of the other states
-    (named ``"<drive>.<state>"`` by :func:`chatterlab.drive.couple`), ``M · A[q'', states] · x̂``.
-    A remainder on the structure's own states (a drive feeding back q or q' directly) is kept as
-    ``"<coupling>"``.
-    """
-    where = {name: i for i, name in enumerate(system.states)}
-    q_rows = [where[d] for d in structure.dofs]
-    velocity = _velocity_rows(system, structure)
-    if velocity is None:
-        return []
-    v_rows = velocity.tolist()
-    acc = np.asarray(system.A)[v_rows]
-    own = set(q_rows) | set(v_rows)
-    groups: dict[str, list[int]] = {}
-    for i, name in enumerate(system.states):
-        if i not in own:
-            groups.setdefault(name.split(".")[0], []).append(i)
-    out = [(name, structure.M @ (acc[:, cols] @ x_hat[cols])) for name, cols in groups.items()]
-    both = q_rows + v_rows
-    remainder = structure.M @ acc[:, both] + np.hstack([structure.K, structure.D])
-    scale = max(float(np.max(np.abs(np.hstack([structure.K, structure.D])))), np.finfo(float).tiny)
-    if np.max(np.abs(remainder)) > 1e-9 * scale:
-        out.append(("<coupling>", remainder @ x_hat[both]))
-    return out
 
 
 def _energy(
@@ -98,7 +59,7 @@ def _energy(
         x_hat = force * response
     q_hat = x_hat[rows]
     input_j = None
-    v_rows = _velocity_rows(system, structure)
+    v_rows = velocity_rows(system, structure)
     if force is not None and v_rows is not None:
         # The cut's generalised force on the DOFs is Pᵀ f F̂: b holds M⁻¹ Pᵀ f in its q'' rows.
         cut_force = structure.M @ (force * dec.b[v_rows])
@@ -107,7 +68,7 @@ def _energy(
     large = isinstance(assembly, Assembly) and len(assembly.coordinates) > assembly_module.SPARSE_MIN_COORDINATES
     elements = assembly.element_matrices() if isinstance(assembly, Assembly) and not large else ()
     element_kinds = {e.name: type(e).__name__ for e in assembly.elements} if isinstance(assembly, Assembly) else {}
-    drives = _drive_forces(system, structure, x_hat) if isinstance(system, StateSpace) else []
+    drives = drive_forces(system, structure, x_hat) if isinstance(system, StateSpace) else []
     if band is not None and full is not None:  # back from the Ritz coordinates to the FE model's DOFs
         structure, q_hat = full, band.basis @ q_hat
     split = energy_split(
@@ -130,19 +91,15 @@ def _energy(
 
 
 def _milling(model, system, structure, assembly, source, cut: MillingCut, point, speed_rpm, with_drive, sensitivity):
-    """:func:`why` of a milling cut: its ZOA limit (:func:`chatterlab.why.milling.milling_why`)."""
-    if not isinstance(system, Structure) or structure is None:
-        drives = isinstance(model, Machine) and with_drive and bool(model.drives)
-        raise ModelError(
-            "with_drive: why explains the ZOA limit of a milling cut on the structure alone, without its feed drives"
-            if drives
-            else f"model: why of a milling cut needs a structure or assembly, got {type(model).__name__}"
-        )
+    """:func:`why` of a milling cut: its ZOA limit (:func:`chatterlab.why.milling.milling_why`), drives coupled."""
+    if structure is None:
+        raise ModelError(f"model: why of a milling cut needs a structure or assembly, got {type(model).__name__}")
     if isinstance(model, Machine):
-        machine = replace(model, structure=structure, drives=(), point=point)
+        machine = model if model.point == point else replace(model, point=point)
     else:
         machine = Machine(structure, cut, point, assembly=assembly)
-    result = milling_why(machine, cut, speed_rpm=speed_rpm, sensitivity=sensitivity)
+    drives = [d.name for d in machine.drives] if with_drive else []
+    result = milling_why(machine, cut, speed_rpm=speed_rpm, sensitivity=sensitivity, with_drive=with_drive)
     teeth, mode = cut.tool.teeth, cut.mode
     cut_text = (
         f"milling {teeth} teeth, {mode}, a_e/D {cut.immersion:.3g}, K_t = {cut.kt:.4g} N/m², K_r = {cut.kr:.4g} N/m²"
@@ -151,7 +108,7 @@ def _milling(model, system, structure, assembly, source, cut: MillingCut, point,
         source,
         point,
         cut.kt,
-        "structure",
+        "structure" + (f" + drives {', '.join(drives)}" if drives else ""),
         result.limiting,
         result.energy,
         result.energy.note,

@@ -34,7 +34,7 @@ from typing import Literal
 
 import numpy as np
 
-from chatterlab.dynamics import Structure
+from chatterlab.dynamics import StateSpace, Structure
 
 __all__ = ["EnergySplit", "Vibration", "energy_split"]
 
@@ -273,3 +273,42 @@ def energy_split(
         note,
         dict(group_kinds or {}),
     )
+
+
+def velocity_rows(system: Structure | StateSpace, structure: Structure) -> np.ndarray | None:
+    """State indices of the structure's velocities q' (``"d(<dof>)/dt"``), None if not all are states."""
+    if isinstance(system, Structure):
+        return np.arange(structure.n_dof, 2 * structure.n_dof)
+    where = {name: i for i, name in enumerate(system.states)}
+    rows = [where.get(f"d({d})/dt") for d in structure.dofs]
+    return None if any(r is None for r in rows) else np.array(rows, dtype=int)
+
+
+def drive_forces(system: StateSpace, structure: Structure, x_hat: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """``(name, f̂)``: the generalised force on the DOFs of each group of non-structural states.
+
+    The structure's accelerations in the coupled system are ``q'' = A[q'', :] x``; what the
+    structure's own ``−M⁻¹(K q + D q')`` does not explain is the force of the other states
+    (named ``"<drive>.<state>"`` by :func:`chatterlab.drive.couple`), ``M · A[q'', states] · x̂``.
+    A remainder on the structure's own states (a drive feeding back q or q' directly) is kept as
+    ``"<coupling>"``.
+    """
+    where = {name: i for i, name in enumerate(system.states)}
+    q_rows = [where[d] for d in structure.dofs]
+    velocity = velocity_rows(system, structure)
+    if velocity is None:
+        return []
+    v_rows = velocity.tolist()
+    acc = np.asarray(system.A)[v_rows]
+    own = set(q_rows) | set(v_rows)
+    groups: dict[str, list[int]] = {}
+    for i, name in enumerate(system.states):
+        if i not in own:
+            groups.setdefault(name.split(".")[0], []).append(i)
+    out = [(name, structure.M @ (acc[:, cols] @ x_hat[cols])) for name, cols in groups.items()]
+    both = q_rows + v_rows
+    remainder = structure.M @ acc[:, both] + np.hstack([structure.K, structure.D])
+    scale = max(float(np.max(np.abs(np.hstack([structure.K, structure.D])))), np.finfo(float).tiny)
+    if np.max(np.abs(remainder)) > 1e-9 * scale:
+        out.append(("<coupling>", remainder @ x_hat[both]))
+    return out

@@ -42,14 +42,14 @@ from types import MappingProxyType
 import numpy as np
 from scipy import linalg, optimize
 
-from chatterlab.dynamics import Structure
+from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
 from chatterlab.process import MillingCut
-from chatterlab.process.milling import zoa_lobes
+from chatterlab.process.milling import zoa_eigenvalues, zoa_lobes
 from chatterlab.why._parameters import DIFFERENCE_STEP, ModelContext, Parameter
-from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, energy_split
+from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, drive_forces, energy_split
 from chatterlab.why.limiting_mode import LimitingMode
 from chatterlab.why.sensitivity import ParameterSensitivity, Sensitivities
 
@@ -100,15 +100,22 @@ class MillingLimitingMode(LimitingMode):
 
 @dataclass(frozen=True, eq=False)
 class _Tip:
-    """The structure at the tool point: reduced M, D, K (n_dof²), the tool rows P (2, n_dof) and A0 (2, 2)."""
+    """The machine at the tool point: its structure, tool rows P (2, n_dof), A0 (2, 2) and, with
+    coupled drives, the state space ``ss`` of the cut's two channels (None: the structure alone)."""
 
     structure: Structure
     point: str
     P: np.ndarray
     a0: np.ndarray
+    ss: StateSpace | None = None
 
     @classmethod
-    def of(cls, structure: Structure, cut: MillingCut, point: str) -> _Tip:
+    def of(
+        cls, structure: Structure, cut: MillingCut, point: str, system: Structure | StateSpace | None = None
+    ) -> _Tip:
+        """The tip of ``structure``, or of ``system`` (a Structure, or a StateSpace with drives) on it."""
+        if isinstance(system, Structure):
+            structure, system = system, None
         if point not in structure.points:
             raise ModelError(f"point: the structure has no point {point!r}; it has {sorted(structure.points)}")
         p = structure.points[point]
@@ -116,15 +123,47 @@ class _Tip:
         if missing:
             raise ModelError(f"cut: the point {point!r} has no direction {missing[0]!r} (it has {list(p.directions)})")
         rows = [p.directions.index(d) for d in cut.directions]
-        return cls(structure, point, np.asarray(p.matrix)[rows], cut.mean_directional_matrix())
+        channels = list(cut.channels(point))
+        ss = None if system is None else system.select(inputs=channels, outputs=channels)
+        return cls(structure, point, np.asarray(p.matrix)[rows], cut.mean_directional_matrix(), ss)
 
     def z(self, omega: float) -> np.ndarray:
         s = self.structure
         return s.K + 1j * omega * s.D - omega**2 * s.M
 
+    def resolvent(self, omega: float) -> np.ndarray:
+        """``jωI − A`` of the coupled state space."""
+        assert self.ss is not None
+        A = np.asarray(self.ss.A)
+        return 1j * omega * np.eye(A.shape[0]) - A
+
     def g(self, omega: float) -> np.ndarray:
-        """``G(jω) = P Z⁻¹ Pᵀ``, (2, 2) m/N."""
-        return self.P @ np.linalg.solve(self.z(omega), self.P.T.astype(complex))
+        """``G(jω) = P Z⁻¹ Pᵀ`` (with drives ``C (jωI − A)⁻¹ B + D``), (2, 2) m/N."""
+        if self.ss is None:
+            return self.P @ np.linalg.solve(self.z(omega), self.P.T.astype(complex))
+        ss = self.ss
+        return np.asarray(ss.C) @ np.linalg.solve(self.resolvent(omega), np.asarray(ss.B, dtype=complex)) + ss.D
+
+    def fields(self, omega: float, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, complex]:
+        """q_r, q_l,r (reduced DOFs) with ``dμ = −q_lᵀ dZ q`` for a structural dZ, and ``μ' = dμ/dω`` (v, w held).
+
+        The structure alone: ``q = Z⁻¹Pᵀv``, ``q_l = Z⁻ᵀPᵀA0ᵀw/(wᵀv)``, ``μ' = −q_lᵀ(jD − 2ωM)q``.  With
+        drives μ is ``c (jωI − A)⁻¹ b`` with ``b = B v``, ``c = wᵀA0 C/(wᵀv)``: its resolvent vectors
+        ``x``, ``u`` give q = x[:n], q_l = M⁻¹ u[n:2n] (the turning form, ``ModelContext.displacements``)
+        and ``μ' = −j u x``.
+        """
+        wv = complex(w @ v)
+        s = self.structure
+        if self.ss is None:
+            z = self.z(omega)
+            q = np.linalg.solve(z, (self.P.T @ v).astype(complex))
+            ql = np.linalg.solve(z.T, (self.P.T @ (self.a0.T @ w)).astype(complex)) / wv
+            return q, ql, complex(-(ql @ (1j * s.D - 2 * omega * s.M) @ q))
+        r = self.resolvent(omega)
+        x = np.linalg.solve(r, np.asarray(self.ss.B) @ v)
+        u = np.linalg.solve(r.T, np.asarray(self.ss.C).T @ (self.a0.T @ w)) / wv
+        n = s.n_dof
+        return x[:n], np.linalg.solve(s.M, u[n : 2 * n]), complex(-1j * (u @ x))
 
     def eigen(self, omega: float, a0: np.ndarray | None = None):
         """Both eigenvalues of ``A0 G`` with right and left eigenvectors (columns; ``wᵀ A0 G = μ wᵀ``)."""
@@ -176,7 +215,7 @@ def _modal_terms(tip: _Tip, cut: MillingCut, point: str, omega: float, mu, v, w,
     """Per mode: pole, −μ_r and the shape scaled to a unit tool motion along ``direction`` (2,)."""
     structure = tip.structure
     channels = cut.channels(point)
-    ss = structure.to_state_space(inputs=channels, outputs=channels)
+    ss = structure.to_state_space(inputs=channels, outputs=channels) if tip.ss is None else tip.ss
     A, B, C = np.asarray(ss.A), np.asarray(ss.B), np.asarray(ss.C)
     lam, V = linalg.eig(A, check_finite=False)
     keep = lam.imag >= 0  # LAPACK's conjugate pairs: the partner's terms are the conjugates
@@ -233,11 +272,18 @@ def _limiting(tip, cut, point, omega, mu, v, w, speed_rpm, lobe) -> MillingLimit
 
 
 def _energy(tip: _Tip, omega: float, v: np.ndarray, assembly) -> EnergySplit:
-    """The vibration under the tool force along v, scaled to TOOL_AMPLITUDE_M at the tool."""
+    """The vibration under the tool force along v, scaled to TOOL_AMPLITUDE_M at the tool (drives: their forces)."""
     force_dofs = tip.P.T @ v
-    q_unit = np.linalg.solve(tip.z(omega), force_dofs.astype(complex))
+    drives: list = []
+    if tip.ss is None:
+        q_unit = np.linalg.solve(tip.z(omega), force_dofs.astype(complex))
+    else:
+        x_unit = np.linalg.solve(tip.resolvent(omega), np.asarray(tip.ss.B) @ v)
+        q_unit = x_unit[: tip.structure.n_dof]
     scale = TOOL_AMPLITUDE_M / float(np.linalg.norm(tip.P @ q_unit))
     q_hat, force = scale * q_unit, scale * force_dofs
+    if tip.ss is not None:
+        drives = drive_forces(tip.ss, tip.structure, scale * x_unit)
     elements = assembly.element_matrices() if isinstance(assembly, Assembly) else ()
     kinds = {e.name: type(e).__name__ for e in assembly.elements} if isinstance(assembly, Assembly) else {}
     return energy_split(
@@ -245,6 +291,7 @@ def _energy(tip: _Tip, omega: float, v: np.ndarray, assembly) -> EnergySplit:
         q_hat,
         omega,
         elements=elements,
+        drive_forces=drives,
         vibration="forced",
         input_j=float(math.pi * np.imag(np.conj(q_hat) @ force)),
         group_kinds=kinds,
@@ -269,25 +316,20 @@ def _cut_parameters(cut: MillingCut) -> list[tuple[Parameter, np.ndarray, str]]:
     return out
 
 
-def _rebuilt(parameter: Parameter, value: float, cut: MillingCut, point: str) -> _Tip:
-    """The tool tip of the structure rebuilt with ``parameter = value`` (its own tool rows)."""
+def _rebuilt(parameter: Parameter, value: float, cut: MillingCut, tip: _Tip) -> _Tip:
+    """The tool tip of the machine rebuilt with ``parameter = value`` (a structure, or coupled drives on it)."""
     assert parameter.rebuild is not None
-    system = parameter.rebuild(value)[0]
-    if not isinstance(system, Structure):
-        raise ModelError(f"{parameter.name}: the rebuilt model is not a structure ({type(system).__name__})")
-    return _Tip.of(system, cut, point)
+    return _Tip.of(tip.structure, cut, tip.point, system=parameter.rebuild(value)[0])
 
 
-def _sensitivities(context: ModelContext, tip: _Tip, omega, mu, v, w, speed_rpm, lobe, teeth) -> Sensitivities:
+def _sensitivities(
+    context: ModelContext, tip: _Tip, omega, mu, v, w, speed_rpm, lobe, teeth, tolerance: float = 0.02
+) -> Sensitivities:
     a = 1.0 / (2.0 * mu.real)
     wv = complex(w @ v)
-    z = tip.z(omega)
-    q_r = np.linalg.solve(z, (tip.P.T @ v).astype(complex))
-    ql_r = np.linalg.solve(z.T, (tip.P.T @ (tip.a0.T @ w)).astype(complex)) / wv
+    q_r, ql_r, mu_prime = tip.fields(omega, v, w)
     q, ql = context.N @ q_r, context.N @ ql_r
     g = tip.g(omega)
-    s = tip.structure
-    mu_prime = complex(-(ql_r @ (1j * s.D - 2 * omega * s.M) @ q_r))
     n_rev_s = None if speed_rpm is None else speed_rpm / 60.0
 
     def d_re(d_mu: complex) -> float:
@@ -301,9 +343,9 @@ def _sensitivities(context: ModelContext, tip: _Tip, omega, mu, v, w, speed_rpm,
     for p in context.element_parameters():
         if p.term is not None:
             rows.append((p, context.dgy_linear(p.term, omega, q, ql), p.method))
-        elif p.rebuild is not None:  # a screw lead: G of the rebuilt structure, central difference
+        elif p.rebuild is not None:  # a screw lead, a drive constant: G of the rebuilt machine, central difference
             h = DIFFERENCE_STEP * (abs(p.value) if p.value != 0 else 1.0)
-            plus, minus = (_rebuilt(p, p.value + t, context.cut, tip.point).g(omega) for t in (h, -h))
+            plus, minus = (_rebuilt(p, p.value + t, context.cut, tip).g(omega) for t in (h, -h))
             rows.append((p, complex(w @ tip.a0 @ ((plus - minus) / (2 * h)) @ v / wv), "matrix difference"))
     for p, d_a0, method in _cut_parameters(context.cut):
         rows.append((p, complex(w @ d_a0 @ g @ v / wv), method))
@@ -312,20 +354,75 @@ def _sensitivities(context: ModelContext, tip: _Tip, omega, mu, v, w, speed_rpm,
         d_a = -a * d_re(d_mu) / mu.real
         out.append(ParameterSensitivity(p.name, p.element, p.kind, p.unit, p.value, d_a, p.value * d_a / a, method))
     out.sort(key=lambda r: -abs(r.d_ln_b_d_ln_p))
-    return Sensitivities(a, omega / (2 * math.pi), speed_rpm, lobe, tuple(out), limit="a_lim")
+    return Sensitivities(
+        a, omega / (2 * math.pi), speed_rpm, lobe, tuple(out), switch_tolerance=tolerance, limit="a_lim"
+    )
 
 
-def milling_sensitivities(machine: Machine, cut: MillingCut, *, speed_rpm, with_drive: bool, paths) -> Sensitivities:
-    """:func:`chatterlab.why.sensitivities` of a milling cut (refuses coupled drives and data paths)."""
-    if with_drive and machine.drives:
-        raise ModelError(
-            "with_drive: why explains the ZOA limit of a milling cut on the structure alone, without its feed drives"
-        )
+def _grid_hz(tip: _Tip, cut: MillingCut) -> np.ndarray:
+    """Frequencies (Hz) around every oscillating root of the tip: 400 to 2.5 × the highest, 161 over ±40
+    half-power bandwidths of each (they only locate the branch maxima, refined after)."""
+    channels = cut.channels(tip.point)
+    ss = tip.structure.to_state_space(inputs=channels, outputs=channels) if tip.ss is None else tip.ss
+    lam = linalg.eigvals(np.asarray(ss.A), check_finite=False)
+    lam = lam[lam.imag > 0]
+    fn = np.abs(lam) / (2 * math.pi)
+    bandwidth = np.maximum(-2.0 * lam.real / np.abs(lam), 1e-5) * fn
+    top = 2.5 * float(np.max(fn))
+    parts = [np.linspace(top / 400, top, 400), (fn[:, None] + bandwidth[:, None] * np.linspace(-40, 40, 161)).ravel()]
+    f = np.unique(np.concatenate(parts))
+    return f[(f > 0) & (f <= top)]
+
+
+def _branch_maxima(tip: _Tip, cut: MillingCut) -> list[tuple[float, complex]]:
+    """``(ω, μ)`` of every local maximum of Re μ > 0 of each eigenvalue branch of A0·G (the ZOA lobe minima).
+
+    The branches are tracked by continuity on :func:`_grid_hz` (:func:`chatterlab.process.milling.zoa_eigenvalues`)
+    and each maximum refined between its grid neighbours on the eigenvalue nearest the branch's.
+    """
+    f = _grid_hz(tip, cut)
+    mu = zoa_eigenvalues(np.stack([tip.g(2 * math.pi * x) for x in f]), cut)
+    out = []
+    for branch in mu.T:
+        re = branch.real
+        for i in np.flatnonzero((re[1:-1] > 0) & (re[1:-1] >= re[:-2]) & (re[1:-1] > re[2:])) + 1:
+            near = complex(branch[i])
+
+            def minus_re(x: float, near: complex = near) -> float:
+                return -_critical(tip, 2 * math.pi * x, near)[0].real
+
+            fit = optimize.minimize_scalar(
+                minus_re, bounds=(f[i - 1], f[i + 1]), method="bounded", options={"xatol": 1e-11 * f[i]}
+            )
+            omega = 2 * math.pi * float(fit.x)
+            out.append((omega, _critical(tip, omega, near)[0]))
+    return out
+
+
+def _competing(context: ModelContext, tip: _Tip, omega_c: float, mu_c: complex, teeth: int, tolerance: float):
+    """The sensitivities at the other branch maxima whose a_lim is within ``tolerance`` of a_lim,min."""
+    a_c = 1.0 / (2.0 * mu_c.real)
+    out = []
+    for omega, mu in sorted(_branch_maxima(tip, context.cut), key=lambda p: -p[1].real):
+        if abs(omega - omega_c) <= 1e-5 * omega_c and abs(mu - mu_c) <= 1e-3 * abs(mu_c):
+            continue  # the limit itself (Im μ moves fast with ω at a sharp peak)
+        if 1.0 / (2.0 * mu.real) <= a_c * (1.0 + tolerance):
+            m, v, w = _critical(tip, omega, mu)
+            out.append(_sensitivities(context, tip, omega, m, v, w, None, None, teeth, tolerance))
+    return tuple(out)
+
+
+def milling_sensitivities(
+    machine: Machine, cut: MillingCut, *, speed_rpm, with_drive: bool, paths, switch_tolerance: float = 0.02
+) -> Sensitivities:
+    """:func:`chatterlab.why.sensitivities` of a milling cut (refuses model-data paths)."""
     if paths:
         raise ModelError(
             f"paths: model-data values are not parameters of a milling cut's sensitivities, got {list(paths)}"
         )
-    sens = milling_why(machine, cut, speed_rpm=speed_rpm).sensitivity
+    sens = milling_why(
+        machine, cut, speed_rpm=speed_rpm, with_drive=with_drive, switch_tolerance=switch_tolerance
+    ).sensitivity
     assert sens is not None
     return sens
 
@@ -339,29 +436,11 @@ class MillingWhy:
     sensitivity: Sensitivities | None
 
 
-def milling_why(
-    machine: Machine, cut: MillingCut, *, speed_rpm: float | None = None, sensitivity: bool = True
-) -> MillingWhy:
-    """The ZOA limit of ``cut`` on ``machine`` explained (module docstring); used by :func:`chatterlab.why.why`.
-
-    Parameters
-    ----------
-    machine : Machine
-        The model (its structure or assembly, tool point); its drives are not coupled.
-    cut : MillingCut
-        The milling cut (uniform pitch; K_t, K_r in N/m², a_e in m).
-    speed_rpm : float, optional
-        Spindle speed, rpm: the ZOA envelope there (default: a_lim,min).
-    sensitivity : bool
-        Add ∂a_lim/∂p for every element parameter and K_t, K_r, a_e.
-    """
-    point = machine.point if machine.point is not None else "tool"
-    context = ModelContext(machine, cut, with_drive=False)
-    structure = context.structure
-    tip = _Tip.of(structure, cut, point)
-    teeth = cut.tool.teeth
+def _critical_point(tip: _Tip, cut: MillingCut, speed_rpm: float | None):
+    """``(ω_c, μ, v, w, lobe)`` of the ZOA limit: at a_lim,min, or on the envelope's lobe at ``speed_rpm``."""
+    system = tip.structure if tip.ss is None else tip.ss
     if speed_rpm is None:
-        diagram = zoa_lobes(structure, cut, speed_rpm=_SEARCH_RPM, n_speeds=16, n_lobes=0, point=point)
+        diagram = zoa_lobes(system, cut, speed_rpm=_SEARCH_RPM, n_speeds=16, n_lobes=0, point=tip.point)
         omega = _minimum(tip, float(diagram.chatter_freq_hz_at_min))
         mu, v, w = _critical(tip, omega)
         lobe = None
@@ -369,18 +448,66 @@ def milling_why(
         s = float(speed_rpm)
         if not (math.isfinite(s) and s > 0):
             raise ModelError(f"speed_rpm: expected a spindle speed > 0 rpm, got {speed_rpm!r}")
-        diagram = zoa_lobes(structure, cut, speed_rpm=[s], point=point)
+        diagram = zoa_lobes(system, cut, speed_rpm=[s], point=tip.point)
         b_env, f0 = float(diagram.b_lim_envelope_m[0]), float(diagram.chatter_freq_hz_envelope[0])
         if not math.isfinite(b_env):
             raise ModelError(f"speed_rpm: no ZOA lobe reaches {s:g} rpm (the cut is stable at any depth there)")
         lobe = int(diagram.lobe_envelope[0])
         candidates = tip.eigen(2 * math.pi * f0)[0]
         mu0 = complex(candidates[int(np.argmin(np.abs(1.0 / (2.0 * candidates.real) - b_env)))])
-        omega = _on_lobe(tip, f0, mu0, s, teeth, lobe)
+        omega = _on_lobe(tip, f0, mu0, s, cut.tool.teeth, lobe)
         mu, v, w = _critical(tip, omega, mu0)
     if not mu.real > 0:
         raise ModelError("cut: Re μ <= 0 at the chatter frequency, so no axial depth chatters")
+    return omega, mu, v, w, lobe
+
+
+def milling_limit(
+    structure: Structure, system: Structure | StateSpace, cut: MillingCut, point: str, speed_rpm: float | None
+) -> tuple[float, float]:
+    """``(a_lim m, f_c Hz)`` of the ZOA limit of ``system`` (on ``structure``): the exact side of a what-if."""
+    omega, mu, _, _, _ = _critical_point(_Tip.of(structure, cut, point, system=system), cut, speed_rpm)
+    return 1.0 / (2.0 * mu.real), omega / (2 * math.pi)
+
+
+def milling_why(
+    machine: Machine,
+    cut: MillingCut,
+    *,
+    speed_rpm: float | None = None,
+    sensitivity: bool = True,
+    with_drive: bool = True,
+    switch_tolerance: float = 0.02,
+) -> MillingWhy:
+    """The ZOA limit of ``cut`` on ``machine`` explained (module docstring); used by :func:`chatterlab.why.why`.
+
+    Parameters
+    ----------
+    machine : Machine
+        The model (its structure or assembly, tool point, feed drives).
+    cut : MillingCut
+        The milling cut (uniform pitch; K_t, K_r in N/m², a_e in m).
+    speed_rpm : float, optional
+        Spindle speed, rpm: the ZOA envelope there (default: a_lim,min).
+    sensitivity : bool
+        Add ∂a_lim/∂p for every element parameter (drive constants too) and K_t, K_r, a_e.
+    with_drive : bool
+        Couple the machine's feed drives (their closed loops are part of G at the tool).
+    switch_tolerance : float
+        Relative gap of a_lim below which another branch maximum of Re μ competes (at a_lim,min), dimensionless.
+    """
+    if not 0.0 <= float(switch_tolerance) < 1.0:
+        raise ModelError(f"switch_tolerance: expected a relative gap in [0, 1), got {switch_tolerance!r}")
+    point = machine.point if machine.point is not None else "tool"
+    context = ModelContext(machine, cut, with_drive=with_drive)
+    tip = _Tip.of(context.structure, cut, point, system=context.system())
+    teeth = cut.tool.teeth
+    omega, mu, v, w, lobe = _critical_point(tip, cut, speed_rpm)
     limiting = _limiting(tip, cut, point, omega, mu, v, w, speed_rpm, lobe)
     energy = _energy(tip, omega, v, context.assembly)
-    sens = _sensitivities(context, tip, omega, mu, v, w, speed_rpm, lobe, teeth) if sensitivity else None
+    sens = None
+    if sensitivity:
+        sens = _sensitivities(context, tip, omega, mu, v, w, speed_rpm, lobe, teeth, switch_tolerance)
+        if speed_rpm is None:
+            sens = replace(sens, competing=_competing(context, tip, omega, mu, teeth, switch_tolerance))
     return MillingWhy(limiting, energy, sens)

@@ -197,7 +197,7 @@ class Sensitivities:
         for c in self.competing:
             top3 = ", ".join(f"{p.name} {p.d_ln_b_d_ln_p:+.3f}" for p in c.parameters[:3])
             lines.append(
-                f"  limiting mode may switch: {c.chatter_freq_hz:.5g} Hz has b_lim {1e3 * c.b_lim_m:.4g} mm "
+                f"  limiting mode may switch: {c.chatter_freq_hz:.5g} Hz has {limit} {1e3 * c.b_lim_m:.4g} mm "
                 f"({100 * (c.b_lim_m / self.b_lim_m - 1):+.2g} %, within {100 * self.switch_tolerance:g} %); "
                 f"its own dln b/dln p: {top3}"
             )

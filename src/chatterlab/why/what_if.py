@@ -24,7 +24,7 @@ from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
 from chatterlab.paths import set_path
-from chatterlab.process import OrthogonalCut
+from chatterlab.process import MillingCut, OrthogonalCut
 from chatterlab.why._parameters import ModelContext, Parameter, same_cut
 from chatterlab.why._point import chatter_points
 from chatterlab.why.sensitivity import Sensitivities, as_machine, sensitivities
@@ -84,6 +84,8 @@ class WhatIf:
         Chatter frequency before and after, Hz (a jump: the limiting mode switched).
     speed_rpm : float or None
         Spindle speed of the envelope compared, rpm (None: b_lim,min).
+    limit : str
+        How the text names the limit: ``"b_lim"``, or ``"a_lim"`` (a milling cut's ZOA axial depth).
     """
 
     changes: tuple[Change, ...]
@@ -93,6 +95,7 @@ class WhatIf:
     chatter_freq_hz_before: float
     chatter_freq_hz_after: float
     speed_rpm: float | None = None
+    limit: str = "b_lim"
 
     def table(self) -> str:
         """The changes and the two predictions, as text."""
@@ -102,7 +105,7 @@ class WhatIf:
                 f"{c.name:<34.34s} {c.before:12.5g} {c.after:12.5g} {c.unit:<10s} {1e3 * c.first_order_m:+9.4f} mm"
             )
         b0, b1, b2 = (1e3 * b for b in (self.b_lim_before_m, self.b_lim_first_order_m, self.b_lim_exact_m))
-        what = "b_lim,min" if self.speed_rpm is None else f"b_lim at {self.speed_rpm:g} rpm"
+        what = f"{self.limit},min" if self.speed_rpm is None else f"{self.limit} at {self.speed_rpm:g} rpm"
         lines.append(
             f"{what}: {b0:.4g} mm -> first order {b1:.4g} mm ({100 * (b1 / b0 - 1):+.2f} %), "
             f"exact {b2:.4g} mm ({100 * (b2 / b0 - 1):+.2f} %)"
@@ -145,7 +148,7 @@ def _changed_system(context: ModelContext, chosen: list[tuple[Parameter, float]]
             context.machine, context.cut, with_drive=with_drive, drives=tuple(drives), assembly=assembly
         )
     structure: Structure = context.structure
-    by_name = {p.name: p for p in context.parameters()} if any(p.term is not None for p, _ in chosen) else {}
+    by_name = {p.name: p for p in context.element_parameters()} if any(p.term is not None for p, _ in chosen) else {}
     for p, x in chosen:
         if p.term is not None:
             # The same parameter of the (possibly re-linearised) context: its term, at its own value.
@@ -170,7 +173,7 @@ def what_if(
     machine: Machine | Assembly | Structure,
     changes: Mapping[str, float],
     *,
-    cut: OrthogonalCut | None = None,
+    cut: OrthogonalCut | MillingCut | None = None,
     speed_rpm: float | None = None,
     with_drive: bool = True,
     sensitivity: Sensitivities | None = None,
@@ -185,8 +188,9 @@ def what_if(
         New values by parameter name (``"U_support.k"``, ``"drive.U.speed.K"``, ``"cut.c0"``, …)
         or model-data path (``"tool_holder.mass.value"``), in the parameter's unit (SI; a model-data
         value in its file's unit).
-    cut : OrthogonalCut, optional
-        The cut (default the machine's own).
+    cut : OrthogonalCut or MillingCut, optional
+        The cut (default the machine's own); a milling cut compares its ZOA limit a_lim (the element
+        and drive parameters and ``cut.kt``, ``cut.kr``, ``cut.radial_depth``; no model-data paths).
     speed_rpm : float, optional
         Compare the envelope at this speed, rpm (default: b_lim,min).
     with_drive : bool
@@ -198,13 +202,12 @@ def what_if(
         raise ModelError("changes: expected at least one NAME = VALUE")
     machine = as_machine(machine, cut)
     given = machine.cut if cut is None else cut
-    if not isinstance(given, OrthogonalCut):
-        raise ModelError(
-            "cut: the machine has no [cut]; give cut=OrthogonalCut(...)"
-            if given is None
-            else "changes: what-if re-evaluates a turning or grooving cut (OrthogonalCut); for a milling cut use the "
-            "sensitivities of why (first order) or chatterlab lobes on the changed model"
+    if isinstance(given, MillingCut):
+        return _milling_what_if(
+            machine, given, changes, speed_rpm=speed_rpm, with_drive=with_drive, sensitivity=sensitivity
         )
+    if not isinstance(given, OrthogonalCut):
+        raise ModelError("cut: the machine has no [cut]; give cut=OrthogonalCut(...) or MillingCut(...)")
     cut = given
     context = ModelContext(machine, cut, with_drive=with_drive)
     known = {p.name: p for p in context.parameters()}
@@ -240,4 +243,60 @@ def what_if(
         sensitivity.chatter_freq_hz,
         after.freq_hz,
         speed_rpm,
+    )
+
+
+#: The milling cut's own parameters (:func:`chatterlab.why.milling`) → its fields.
+_MILLING_CUT_FIELDS = {"cut.kt": "kt", "cut.kr": "kr", "cut.radial_depth": "radial_depth"}
+
+
+def _milling_what_if(
+    machine: Machine, cut: MillingCut, changes: Mapping[str, float], *, speed_rpm, with_drive, sensitivity
+) -> WhatIf:
+    """:func:`what_if` of a milling cut's ZOA limit: the element and drive parameters and K_t, K_r, a_e.
+
+    First order from the limiting branch's ∂a_lim/∂p; exact: the changed machine's ZOA limit
+    (:func:`chatterlab.why.milling.milling_limit`) — where another branch maximum takes over (a mode
+    switch) the two part.
+    """
+    from chatterlab.why.milling import milling_limit, milling_why
+
+    context = ModelContext(machine, cut, with_drive=with_drive)
+    known = {p.name: p for p in context.element_parameters()}
+    unknown = [name for name in changes if name not in known and name not in _MILLING_CUT_FIELDS]
+    if unknown:
+        raise ModelError(
+            f"changes: {unknown[0]!r} is not a parameter of the milling cut's sensitivities (model-data paths are "
+            "not either); name one of the table's"
+        )
+    if sensitivity is None or not {p.name for p in sensitivity.parameters}.issuperset(changes):
+        sensitivity = milling_why(machine, cut, speed_rpm=speed_rpm, with_drive=with_drive).sensitivity
+    assert sensitivity is not None
+    chosen: list[tuple[Parameter, float]] = []
+    new_cut, rows = cut, []
+    for name, value in changes.items():
+        x = float(value)
+        if not np.isfinite(x):
+            raise ModelError(f"changes[{name!r}]: expected a finite number, got {value!r}")
+        if name in _MILLING_CUT_FIELDS:
+            before = float(getattr(cut, _MILLING_CUT_FIELDS[name]))
+            new_cut = replace(new_cut, **{_MILLING_CUT_FIELDS[name]: x})
+        else:
+            before = known[name].value
+            chosen.append((known[name], x))
+        s = sensitivity.get(name)
+        rows.append(Change(name, s.unit, before, x, s.d_b_dp * (x - before)))
+    system, _, point = _changed_system(context, chosen, with_drive=with_drive)
+    structure = system if isinstance(system, Structure) else context.structure
+    a_after, f_after = milling_limit(structure, system, new_cut, point or "tool", speed_rpm)
+    a0 = sensitivity.b_lim_m
+    return WhatIf(
+        tuple(rows),
+        a0,
+        a0 + sum(r.first_order_m for r in rows),
+        a_after,
+        sensitivity.chatter_freq_hz,
+        f_after,
+        speed_rpm,
+        limit="a_lim",
     )
