@@ -30,7 +30,13 @@ model of docs/milling.md (spectral elements, 400 speeds, 5000–30000 rpm) the e
 within 2.2 % of ZOA's in slotting (2.103 against 2.149 mm), but about half of it at a_e/D = 0.75
 (2.259 against 4.817 mm) and 0.5 (3.205 against 6.649 mm): trust the ranking of the elements and
 parameters more than the value below full immersion.  Structures (modal, matrices) and assemblies,
-without coupled drives.
+with their feed drives coupled: G is then ``C (jωI − A)⁻¹ B + D`` of the coupled state space, and
+``dμ = −q_lᵀ dZ q`` takes q, q_l from its resolvent vectors (:meth:`_Tip.fields`).
+
+**Mode switches** — a_lim,min is the lowest of the maxima of Re μ over the two eigenvalue branches;
+every branch maximum (a ZOA lobe minimum) is found on a grid around the modes and refined, and those
+within ``switch_tolerance`` of a_lim,min are given with their own limits and sensitivities
+(``Sensitivities.competing``, at a_lim,min; at a speed only the envelope's lobe).
 """
 
 from __future__ import annotations

@@ -284,7 +284,7 @@ def _at_point(
     return Sensitivities(b, point.freq_hz, speed_rpm, point.lobe, tuple(rows), switch_tolerance=tolerance)
 
 
-def as_machine(model, cut: OrthogonalCut | None) -> Machine:
+def as_machine(model, cut: OrthogonalCut | MillingCut | None) -> Machine:
     """``model`` as a :class:`~chatterlab.machine.Machine`: itself, or an Assembly / Structure with ``cut``."""
     if isinstance(model, Machine):
         return model

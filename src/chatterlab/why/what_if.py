@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -280,7 +281,8 @@ def _milling_what_if(
             raise ModelError(f"changes[{name!r}]: expected a finite number, got {value!r}")
         if name in _MILLING_CUT_FIELDS:
             before = float(getattr(cut, _MILLING_CUT_FIELDS[name]))
-            new_cut = replace(new_cut, **{_MILLING_CUT_FIELDS[name]: x})
+            field: dict[str, Any] = {_MILLING_CUT_FIELDS[name]: x}
+            new_cut = replace(new_cut, **field)
         else:
             before = known[name].value
             chosen.append((known[name], x))
