@@ -28,6 +28,7 @@ from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab.dynamics import Structure, modes
 from chatterlab.errors import ModelError
+from chatterlab.machine import Machine
 from chatterlab.paths import set_path
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.minimum import System, b_lim_min
@@ -216,7 +217,8 @@ class UpdateResult:
     b_lim_m : float or None
         Computed b_lim,min at the optimum, m (when a target was given).
     n_evaluations : int
-        Number of model evaluations (including the finite-difference Jacobians).
+        Number of model evaluations (including the finite-difference Jacobians; an exact Jacobian
+        counts one).
     success : bool
     message : str
     """
@@ -420,7 +422,7 @@ def pair_modes(
 
 # --------------------------------------------------------------------------- the fit
 def update_model(
-    build: Callable[[Mapping[str, float]], System],
+    build: Callable[[Mapping[str, float]], System] | Machine,
     parameters: Sequence[UpdateParameter],
     targets: Sequence[ModeTarget],
     *,
@@ -436,7 +438,12 @@ def update_model(
     ----------
     build : callable
         ``build({name: value}) -> Structure | StateSpace``; see :func:`builder_from_data` to set
-        values by path in a model file's data.
+        values by path in a model file's data.  Or a :class:`~chatterlab.machine.Machine` (its
+        structure, drives not coupled) whose linear element parameters are fitted by name
+        (``"kx.k"``, ``"mode1.c"``: :func:`chatterlab.why.parameter_matrices`): the matrices are
+        changed exactly, no rebuild, and the Jacobian is exact (eigenvalue derivatives and
+        ``∂b_lim/∂p``), one model evaluation per Jacobian instead of one per parameter
+        (:mod:`chatterlab.identification._exact_gradient`).
     parameters : sequence of UpdateParameter
         The parameters to fit, with bounds.
     targets : sequence of ModeTarget
@@ -477,6 +484,12 @@ def update_model(
     if n_res < 1:
         raise ModelError("targets: nothing to fit")
     evaluations = 0
+    linear = None
+    if isinstance(build, Machine):
+        from chatterlab.identification._exact_gradient import LinearModel
+
+        linear = LinearModel(build, names)
+    make: Callable[[Mapping[str, float]], System] = build if linear is None else linear.build  # type: ignore[assignment]
 
     def values_of(x: np.ndarray) -> dict[str, float]:
         return {p.name: float(np.clip(p.to_physical(xi), p.lower, p.upper)) for p, xi in zip(params, x)}
@@ -484,7 +497,7 @@ def update_model(
     def evaluate(x: np.ndarray):
         nonlocal evaluations
         evaluations += 1
-        system = build(values_of(x))
+        system = make(values_of(x))
         mds = modes(system)
         index = pair_modes(system, tgts, point=point, pairing=pairing, mds=mds) if tgts else np.zeros(0, int)
         f, z = mds.freq_hz[index], mds.zeta[index]
@@ -506,9 +519,31 @@ def update_model(
     r0 = evaluate(x0)[0]
     from scipy import optimize  # here: importing scipy.optimize costs ~0.3 s
 
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        """∂r/∂x of the residuals, exact (one evaluation; module docstring of ``_exact_gradient``)."""
+        nonlocal evaluations
+        assert linear is not None
+        evaluations += 1
+        values = values_of(x)
+        system = linear.build(values)
+        mds = modes(system)
+        index = pair_modes(system, tgts, point=point, pairing=pairing, mds=mds) if tgts else np.zeros(0, int)
+        df, dz = linear.mode_derivatives(system, mds.eigenvalues[index])
+        rows = []
+        for i, t in enumerate(tgts):
+            rows.append(t.freq_weight * df[i] / t.freq_hz)
+            if t.zeta is not None:
+                rows.append(t.zeta_weight * dz[i] / t.zeta)
+        if b_lim is not None:
+            b, db = linear.b_lim_derivative(system, b_lim.cut, b_lim.point)
+            rows.append(b_lim.weight * db / b_lim.b_lim_m if b < 1e3 * b_lim.b_lim_m else np.zeros(len(params)))
+        dp_dx = np.array([values[p.name] if p.log else abs(p.initial) for p in params])
+        return np.array(rows) * dp_dx[None, :]
+
     fit = optimize.least_squares(
         lambda x: evaluate(x)[0],
         x0,
+        jac="2-point" if linear is None else jacobian,
         bounds=(lo, hi),
         method="trf",
         x_scale=1.0,
