@@ -150,6 +150,28 @@ class _Tip:
         ss = self.ss
         return np.asarray(ss.C) @ np.linalg.solve(self.resolvent(omega), np.asarray(ss.B, dtype=complex)) + ss.D
 
+    def g_many(self, omega: np.ndarray) -> np.ndarray:
+        """:meth:`g` at many ω (rad/s), (n, 2, 2): batched solves in chunks that bound the temporaries."""
+        out = np.empty((omega.size, 2, 2), dtype=complex)
+        if self.ss is None:
+            s = self.structure
+            blocks, rhs, lhs = (s.M, s.D, s.K), self.P.T.astype(complex), self.P
+        else:
+            A = np.asarray(self.ss.A)
+            blocks, rhs, lhs = None, np.asarray(self.ss.B, dtype=complex), np.asarray(self.ss.C)
+        n = rhs.shape[0]
+        chunk = max(1, 2_000_000 // (n * n))
+        for start in range(0, omega.size, chunk):
+            w = omega[start : start + chunk, None, None]
+            if blocks is None:
+                z = 1j * w * np.eye(n) - A
+            else:
+                z = blocks[2] + 1j * w * blocks[1] - w**2 * blocks[0]
+            out[start : start + chunk] = lhs @ np.linalg.solve(z, np.broadcast_to(rhs, (w.shape[0], *rhs.shape)))
+        if self.ss is not None:
+            out += np.asarray(self.ss.D)
+        return out
+
     def fields(self, omega: float, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, complex]:
         """q_r, q_l,r (reduced DOFs) with ``dμ = −q_lᵀ dZ q`` for a structural dZ, and ``μ' = dμ/dω`` (v, w held).
 
@@ -380,18 +402,26 @@ def _grid_hz(tip: _Tip, cut: MillingCut) -> np.ndarray:
     return f[(f > 0) & (f <= top)]
 
 
-def _branch_maxima(tip: _Tip, cut: MillingCut) -> list[tuple[float, complex]]:
-    """``(ω, μ)`` of every local maximum of Re μ > 0 of each eigenvalue branch of A0·G (the ZOA lobe minima).
+#: A grid maximum of Re μ is refined when its a_lim is below this factor times the depth asked for:
+#: on a grid of half a bandwidth a resonance's peak is underestimated by at most ~25 %.
+_GRID_MARGIN = 2.0
+
+
+def _branch_maxima(tip: _Tip, cut: MillingCut, below_m: float = math.inf) -> list[tuple[float, complex]]:
+    """``(ω, μ)`` of the local maxima of Re μ > 0 of each eigenvalue branch of A0·G (the ZOA lobe minima)
+    whose a_lim may be below ``below_m`` (m; all: inf).
 
     The branches are tracked by continuity on :func:`_grid_hz` (:func:`chatterlab.process.milling.zoa_eigenvalues`)
     and each maximum refined between its grid neighbours on the eigenvalue nearest the branch's.
     """
     f = _grid_hz(tip, cut)
-    mu = zoa_eigenvalues(np.stack([tip.g(2 * math.pi * x) for x in f]), cut)
+    mu = zoa_eigenvalues(tip.g_many(2 * math.pi * f), cut)
     out = []
     for branch in mu.T:
         re = branch.real
-        for i in np.flatnonzero((re[1:-1] > 0) & (re[1:-1] >= re[:-2]) & (re[1:-1] > re[2:])) + 1:
+        peaks = (re[1:-1] > 0) & (re[1:-1] >= re[:-2]) & (re[1:-1] > re[2:])
+        peaks &= 1.0 / (2.0 * np.where(re[1:-1] > 0, re[1:-1], np.inf)) <= _GRID_MARGIN * below_m
+        for i in np.flatnonzero(peaks) + 1:
             near = complex(branch[i])
 
             def minus_re(x: float, near: complex = near) -> float:
@@ -409,7 +439,7 @@ def _competing(context: ModelContext, tip: _Tip, omega_c: float, mu_c: complex, 
     """The sensitivities at the other branch maxima whose a_lim is within ``tolerance`` of a_lim,min."""
     a_c = 1.0 / (2.0 * mu_c.real)
     out = []
-    for omega, mu in sorted(_branch_maxima(tip, context.cut), key=lambda p: -p[1].real):
+    for omega, mu in sorted(_branch_maxima(tip, context.cut, a_c * (1.0 + tolerance)), key=lambda p: -p[1].real):
         if abs(omega - omega_c) <= 1e-5 * omega_c and abs(mu - mu_c) <= 1e-3 * abs(mu_c):
             continue  # the limit itself (Im μ moves fast with ω at a sharp peak)
         if 1.0 / (2.0 * mu.real) <= a_c * (1.0 + tolerance):
