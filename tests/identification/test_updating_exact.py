@@ -6,6 +6,7 @@ independently (from the matrices, and from the model file's data).
 """
 
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -98,3 +99,9 @@ def test_a_parameter_without_a_linear_term_is_refused():
     params = [UpdateParameter("tool.mass", 1.0, 0.5, 2.0)]
     with pytest.raises(ModelError, match="parameters: 'tool.mass' is not a linear element parameter of the machine"):
         update_model(Machine(BASE, CUT), params, [ModeTarget(500.0)])
+    with pytest.raises(ModelError, match="build: the machine has feed drives; the exact gradient fits its structure"):
+        update_model(
+            replace(Machine(BASE, CUT), drives=(object(),)),
+            [UpdateParameter("mode1.k", 2e7, 1e7, 3e7)],
+            [ModeTarget(500.0)],
+        )

@@ -30,6 +30,11 @@ class LinearModel:
     """A machine's structure as a function of chosen linear element parameters (module docstring)."""
 
     def __init__(self, machine: Machine, names: list[str]) -> None:
+        if machine.drives:
+            raise ModelError(
+                "build: the machine has feed drives; the exact gradient fits its structure alone: pass "
+                "dataclasses.replace(machine, drives=()) or a build function"
+            )
         found = parameter_matrices(machine)
         missing = [name for name in names if name not in found]
         if missing:
@@ -39,7 +44,7 @@ class LinearModel:
             )
         base = machine.system(with_drive=False)
         assert isinstance(base, Structure)
-        self.machine, self.base = replace(machine, drives=()), base
+        self.machine, self.base = machine, base
         self.terms = [found[name] for name in names]
 
     def build(self, values: dict[str, float]) -> Structure:

@@ -438,8 +438,8 @@ def update_model(
     ----------
     build : callable
         ``build({name: value}) -> Structure | StateSpace``; see :func:`builder_from_data` to set
-        values by path in a model file's data.  Or a :class:`~chatterlab.machine.Machine` (its
-        structure, drives not coupled) whose linear element parameters are fitted by name
+        values by path in a model file's data.  Or a :class:`~chatterlab.machine.Machine` without
+        feed drives whose linear element parameters are fitted by name
         (``"kx.k"``, ``"mode1.c"``: :func:`chatterlab.why.parameter_matrices`): the matrices are
         changed exactly, no rebuild, and the Jacobian is exact (eigenvalue derivatives and
         ``∂b_lim/∂p``), one model evaluation per Jacobian instead of one per parameter
