@@ -81,6 +81,47 @@ def test_a_competing_zoa_minimum_is_reported_with_its_own_limit(switching):
     assert not why(tool(k_x=1.2e7), cut=CUT).sensitivity.switching
 
 
+def lobe_limit(structure, speed_rpm, lobe, f0_hz, mu0):
+    """a_lim (m) and f (Hz) where lobe k of the branch of μ0 passes through the speed (FRF by frf(), Brent)."""
+    a0 = CUT.mean_directional_matrix()
+
+    def mu(f):
+        g = frf(structure, [f], outputs=["tool.x", "tool.y"], inputs=["tool.x", "tool.y"]).values[:, :, 0]
+        both = np.linalg.eigvals(a0 @ g)
+        return both[np.argmin(np.abs(both - mu0))]
+
+    def phase(f):
+        return 60 * f / (speed_rpm * 3) - lobe - (np.pi + 2 * np.angle(mu(f))) / (2 * np.pi)
+
+    f = optimize.brentq(phase, 0.995 * f0_hz, 1.005 * f0_hz, xtol=1e-13 * f0_hz, rtol=1e-15)
+    return 1 / (2 * mu(f).real), f
+
+
+def test_a_competing_lobe_at_a_speed_is_reported_with_its_own_limit():
+    speed = 16640.0  # the y mode's lobe 0 limits, the x mode's lobe 0 is 0.4 % above it
+    sens = why(tool(), cut=CUT, speed_rpm=speed).sensitivity
+    assert_allclose(sens.b_lim_m, zoa_lobes(tool(), CUT, speed_rpm=[speed]).b_lim_envelope_m[0], rtol=5e-4)
+    assert len(sens.competing) == 1
+    other = sens.competing[0]
+    mu0 = 1 / (2 * other.b_lim_m) + 0j
+    a, f = lobe_limit(tool(), speed, other.lobe, other.chatter_freq_hz, mu0)
+    assert other.lobe == 0 and other.speed_rpm == speed
+    assert_allclose([other.b_lim_m, other.chatter_freq_hz], [a, f], rtol=1e-9)
+    assert sens.b_lim_m < other.b_lim_m <= 1.02 * sens.b_lim_m
+    # its own sensitivity on the lobe (the frequency's shift along it included)
+    p = other.get("mode1.k")
+    h = 1e-5 * K_X
+
+    def limit(k):
+        base = tool()
+        K = base.K.copy()
+        K[0, 0] = k
+        changed = Structure(base.M, base.D, K, base.dofs, dict(base.points))
+        return lobe_limit(changed, speed, other.lobe, other.chatter_freq_hz, mu0)[0]
+
+    assert_allclose(p.d_b_dp, (limit(K_X + h) - limit(K_X - h)) / (2 * h), rtol=1e-4)
+
+
 def test_what_if_across_the_switch_shows_first_order_and_exact(switching):
     sens = switching.sensitivity
     c_y = sens.get("mode2.c").value

@@ -36,7 +36,7 @@ with their feed drives coupled: G is then ``C (jωI − A)⁻¹ B + D`` of the c
 **Mode switches** — a_lim,min is the lowest of the maxima of Re μ over the two eigenvalue branches;
 every branch maximum (a ZOA lobe minimum) is found on a grid around the modes and refined, and those
 within ``switch_tolerance`` of a_lim,min are given with their own limits and sensitivities
-(``Sensitivities.competing``, at a_lim,min; at a speed only the envelope's lobe).
+(``Sensitivities.competing``; at a speed: the other lobes of both branches through it).
 """
 
 from __future__ import annotations
@@ -435,16 +435,54 @@ def _branch_maxima(tip: _Tip, cut: MillingCut, below_m: float = math.inf) -> lis
     return out
 
 
-def _competing(context: ModelContext, tip: _Tip, omega_c: float, mu_c: complex, teeth: int, tolerance: float):
-    """The sensitivities at the other branch maxima whose a_lim is within ``tolerance`` of a_lim,min."""
-    a_c = 1.0 / (2.0 * mu_c.real)
+def _lobe_roots(tip: _Tip, cut: MillingCut, speed_rpm: float, below_m: float) -> list[tuple[float, complex, int]]:
+    """``(ω, μ, k)`` of every lobe k of each branch that passes through ``speed_rpm`` with a_lim below
+    :data:`_GRID_MARGIN` × ``below_m``: the roots of Φ (:func:`_phase`) between grid neighbours where Re μ > 0
+    (ε = π + 2 arg μ is continuous there), solved on the eigenvalue nearest the branch's."""
+    f = _grid_hz(tip, cut)
+    mu = zoa_eigenvalues(tip.g_many(2 * math.pi * f), cut)
+    teeth = cut.tool.teeth
     out = []
-    for omega, mu in sorted(_branch_maxima(tip, context.cut, a_c * (1.0 + tolerance)), key=lambda p: -p[1].real):
+    for branch in mu.T:
+        valid = branch.real > 0
+        h = 60.0 * f / (speed_rpm * teeth) - (math.pi + 2 * np.angle(branch)) / (2 * math.pi)  # = k on lobe k
+        for i in np.flatnonzero(valid[:-1] & valid[1:]):
+            if 1.0 / (2.0 * max(branch[i].real, branch[i + 1].real)) > _GRID_MARGIN * below_m:
+                continue
+            lo_k, hi_k = sorted((h[i], h[i + 1]))
+            for lobe in range(max(0, math.ceil(lo_k)), math.floor(hi_k) + 1):
+                near = complex(branch[i])
+
+                def residual(x: float, lobe: int = lobe, near: complex = near) -> float:
+                    return _phase(_critical(tip, 2 * math.pi * x, near)[0], x, speed_rpm, teeth, lobe)
+
+                if residual(f[i]) * residual(f[i + 1]) > 0:
+                    continue  # the nearest eigenvalue left the branch between the grid points
+                x = float(optimize.brentq(residual, f[i], f[i + 1], xtol=1e-13 * f[i + 1], rtol=1e-15))
+                out.append((2 * math.pi * x, _critical(tip, 2 * math.pi * x, near)[0], lobe))
+    return out
+
+
+def _competing(
+    context: ModelContext, tip: _Tip, omega_c: float, mu_c: complex, teeth: int, tolerance: float, speed_rpm=None
+):
+    """The sensitivities at the other branch maxima (at a speed: the other lobes through it) whose a_lim is
+    within ``tolerance`` of the limit."""
+    a_c = 1.0 / (2.0 * mu_c.real)
+    below = a_c * (1.0 + tolerance)
+    if speed_rpm is None:
+        points: list[tuple[float, complex, int | None]] = [
+            (omega, mu, None) for omega, mu in _branch_maxima(tip, context.cut, below)
+        ]
+    else:
+        points = list(_lobe_roots(tip, context.cut, float(speed_rpm), below))
+    out = []
+    for omega, mu, lobe in sorted(points, key=lambda p: -p[1].real):
         if abs(omega - omega_c) <= 1e-5 * omega_c and abs(mu - mu_c) <= 1e-3 * abs(mu_c):
             continue  # the limit itself (Im μ moves fast with ω at a sharp peak)
-        if 1.0 / (2.0 * mu.real) <= a_c * (1.0 + tolerance):
+        if 1.0 / (2.0 * mu.real) <= below:
             m, v, w = _critical(tip, omega, mu)
-            out.append(_sensitivities(context, tip, omega, m, v, w, None, None, teeth, tolerance))
+            out.append(_sensitivities(context, tip, omega, m, v, w, speed_rpm, lobe, teeth, tolerance))
     return tuple(out)
 
 
@@ -530,7 +568,8 @@ def milling_why(
     with_drive : bool
         Couple the machine's feed drives (their closed loops are part of G at the tool).
     switch_tolerance : float
-        Relative gap of a_lim below which another branch maximum of Re μ competes (at a_lim,min), dimensionless.
+        Relative gap of a_lim below which another branch maximum of Re μ (at a speed: another lobe) competes,
+        dimensionless.
     """
     if not 0.0 <= float(switch_tolerance) < 1.0:
         raise ModelError(f"switch_tolerance: expected a relative gap in [0, 1), got {switch_tolerance!r}")
@@ -544,6 +583,5 @@ def milling_why(
     sens = None
     if sensitivity:
         sens = _sensitivities(context, tip, omega, mu, v, w, speed_rpm, lobe, teeth, switch_tolerance)
-        if speed_rpm is None:
-            sens = replace(sens, competing=_competing(context, tip, omega, mu, teeth, switch_tolerance))
+        sens = replace(sens, competing=_competing(context, tip, omega, mu, teeth, switch_tolerance, speed_rpm))
     return MillingWhy(limiting, energy, sens)
