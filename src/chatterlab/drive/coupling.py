@@ -33,13 +33,14 @@ from chatterlab._threads import small_blas
 from chatterlab.drive.cascade import Cascade, SaturationLimits
 from chatterlab.drive.controllers import Controller
 from chatterlab.drive.motor import PMSM
-from chatterlab.dynamics import StateSpace, Structure
-from chatterlab.dynamics.band_limited import BAND_LIMITED_MIN_DOF, prefers_band
+from chatterlab.dynamics import BorderedStructure, StateSpace, Structure
+from chatterlab.dynamics.band_limited import prefers_band
 from chatterlab.errors import ModelError
 
 __all__ = ["FeedDrive", "couple", "DRIVE_OUTPUTS"]
 
 Feedback = Literal["rotor", "scale"]
+CoupledForm = Literal["auto", "dense", "sparse"]
 
 DRIVE_OUTPUTS: tuple[str, ...] = ("rotor_speed", "current", "voltage", "position")
 """Output suffixes of every drive (``"<drive>.<suffix>"``): rad/s, A, V, m."""
@@ -210,15 +211,14 @@ def couple(
     *,
     inputs: Sequence[str] | None = None,
     outputs: Sequence[str] | None = None,
-) -> StateSpace:
-    """The structure with its feed drives as one state space (the paper's total dynamic compliance).
+    form: CoupledForm = "auto",
+) -> StateSpace | BorderedStructure:
+    """The structure with its feed drives as one system (the paper's total dynamic compliance).
 
     Parameters
     ----------
     structure : Structure
-        Linearized mechanics; each drive's ``rotor_dof`` is one of its DOFs.  A sparse structure is
-        made dense; one of more than ``BAND_LIMITED_MIN_DOF`` DOFs is refused (ModelError): the
-        coupled state space is dense, so reduce a large FE model first.
+        Linearized mechanics, dense or sparse; each drive's ``rotor_dof`` is one of its DOFs.
     drives : sequence of FeedDrive
         May be empty: the result is then the structure's own state space.
     inputs, outputs : sequence of str, optional
@@ -227,45 +227,60 @@ def couple(
         see :data:`~chatterlab.drive.cascade.REFERENCE_INPUTS` for drives with open outer loops).
         Outputs: every point channel displacement (m) and ``"<drive>.rotor_speed"`` (rad/s),
         ``".current"`` (A), ``".voltage"`` (V), ``".position"`` (m).
+    form : {"auto", "dense", "sparse"}
+        ``"dense"``: a :class:`~chatterlab.dynamics.StateSpace` (``(2n + n_z)²`` entries);
+        ``"sparse"``: a :class:`~chatterlab.dynamics.BorderedStructure` — the sparse structure with
+        the drive states as a small border, which :func:`~chatterlab.dynamics.frf`,
+        :func:`~chatterlab.dynamics.modes` and the lobes take by the band-limited path;
+        ``"auto"``: ``"sparse"`` for a sparse structure of more than
+        :data:`~chatterlab.dynamics.BAND_LIMITED_MIN_DOF` DOFs, else ``"dense"``.
 
     Returns
     -------
-    StateSpace
+    StateSpace or BorderedStructure
         States as in the module docstring; ``frf(result, f, outputs=["tool.u"], inputs=["tool.u"])``
         is the total dynamic compliance at the tool, ``modes(result)`` the closed-loop modes.
     """
+    if form not in ("auto", "dense", "sparse"):
+        raise ModelError(f"couple form: expected 'auto', 'dense' or 'sparse', got {form!r}")
     drives = tuple(drives)
-    if isinstance(structure, Structure) and structure.is_sparse:
-        if prefers_band(structure):  # the coupled state space is dense: 2n states, (2n)² entries
-            raise ModelError(
-                f"couple: feed drives are not coupled to a sparse structure of {structure.n_dof} DOFs (more than "
-                f"{BAND_LIMITED_MIN_DOF}); reduce it first (fe.craig_bampton, an assembly) or analyse it without drives"
-            )
-        structure = structure.dense()
+    if not isinstance(structure, Structure):
+        raise ModelError(f"couple structure: expected a Structure, got {type(structure).__name__}")
     _check_drives(structure, drives)
+    if form == "auto":
+        form = "sparse" if structure.is_sparse and prefers_band(structure) else "dense"
+    bordered = _bordered(structure if form == "sparse" else structure.dense(), drives)
+    if inputs is not None or outputs is not None:
+        bordered = bordered.select(inputs=inputs, outputs=outputs)
+    if form == "sparse":
+        return bordered
+    with small_blas(structure.n_dof):
+        return bordered.to_state_space()
+
+
+def _bordered(structure: Structure, drives: tuple[FeedDrive, ...]) -> BorderedStructure:
+    """The drives as the border of ``structure`` (rows over ``[q, q', z, u]``, module docstring)."""
+    import scipy.sparse as sp
+
     n = structure.n_dof
     channels = structure.default_channels()
     drive_inputs = tuple(f"{d.name}.{d.cascade.reference_input}" for d in drives)
     all_inputs = channels + drive_inputs
     all_outputs = channels + tuple(f"{d.name}.{s}" for d in drives for s in DRIVE_OUTPUTS)
 
-    states = list(structure.dofs) + [f"d({dof})/dt" for dof in structure.dofs]
+    border_states: list[str] = []
     for d in drives:
-        states.append(f"{d.name}.current")
+        border_states.append(f"{d.name}.current")
         for loop in ("position", "speed", "current"):
             ctrl = d.cascade.controllers()[loop]
             if ctrl is not None:
-                states += [f"{d.name}.{loop}.{s}" for s in ctrl.state_names]
-    rows = _Rows(len(states), len(all_inputs))
-    derivative = [rows.zero() for _ in states]
-    for k in range(n):
-        derivative[k] = rows.state(n + k)
-
-    # Generalized forces -K q - D q' + Pᵀ F (+ motor torques below), rows over [state, input].
-    generalized_force = np.zeros((n, rows.n_states + rows.n_inputs))
-    generalized_force[:, :n] = -structure.K
-    generalized_force[:, n : 2 * n] = -structure.D
-    generalized_force[:, rows.n_states : rows.n_states + len(channels)] = structure.selection(channels).T
+                border_states += [f"{d.name}.{loop}.{s}" for s in ctrl.state_names]
+    n_z = len(border_states)
+    rows = _Rows(2 * n + n_z, len(all_inputs))
+    derivative = [rows.zero() for _ in border_states]
+    torque_rows: list[int] = []
+    torque_cols: list[int] = []
+    torques: list[float] = []
 
     out_rows = [rows.on_states(row, 0) for row in structure.selection(channels)]
     start = 2 * n
@@ -290,31 +305,35 @@ def couple(
             A_c, B_c, C_c, D_c = controller.state_space()
             error = signal - measured
             for r in range(A_c.shape[0]):
-                derivative[start + r] = rows.on_states(A_c[r], start) + B_c[r, 0] * error
+                derivative[start + r - 2 * n] = rows.on_states(A_c[r], start) + B_c[r, 0] * error
             signal = scale * (rows.on_states(C_c[0], start) + D_c[0, 0] * error)
             start += A_c.shape[0]
         voltage = signal
         m = d.motor
-        derivative[current_state] = (voltage - m.R_s * rows.state(current_state) - m.K_E * speed) / m.L_s
-        generalized_force[rotor] = generalized_force[rotor] + m.K_T_total * rows.state(current_state)
+        derivative[current_state - 2 * n] = (voltage - m.R_s * rows.state(current_state) - m.K_E * speed) / m.L_s
+        torque_rows.append(rotor)
+        torque_cols.append(current_state - 2 * n)
+        torques.append(m.K_T_total)
         out_rows += [speed, rows.state(current_state), voltage, position]
 
-    with small_blas(structure.n_dof):
-        acceleration = np.linalg.solve(structure.M, generalized_force)
-    for k in range(n):
-        derivative[n + k] = acceleration[k]
-    system = np.array(derivative)
+    z_rows = np.array(derivative).reshape(n_z, rows.n_states + rows.n_inputs)
     out = np.array(out_rows)
-    nx = len(states)
-    full = StateSpace(
-        system[:, :nx],
-        system[:, nx:],
-        out[:, :nx],
+    nx = rows.n_states
+    force_per_input = np.zeros((n, len(all_inputs)))
+    force_per_input[:, : len(channels)] = structure.selection(channels).T
+    return BorderedStructure(
+        structure,
+        sp.csr_array((torques, (torque_rows, torque_cols)), shape=(n, n_z)),
+        sp.csr_array(force_per_input),
+        sp.csr_array(z_rows[:, :n]),
+        sp.csr_array(z_rows[:, n : 2 * n]),
+        z_rows[:, 2 * n : nx],
+        z_rows[:, nx:],
+        sp.csr_array(out[:, :n]),
+        sp.csr_array(out[:, n : 2 * n]),
+        out[:, 2 * n : nx],
         out[:, nx:],
-        inputs=all_inputs,
-        outputs=all_outputs,
-        states=tuple(states),
+        all_inputs,
+        all_outputs,
+        tuple(border_states),
     )
-    if inputs is None and outputs is None:
-        return full
-    return full.select(inputs=inputs, outputs=outputs)

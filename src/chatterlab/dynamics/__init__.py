@@ -6,6 +6,7 @@ from chatterlab.dynamics.band_limited import (
     BandLimitedModel,
     band_limited_model,
 )
+from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.frf import FORM_UNITS, FRF, Form, frf
 from chatterlab.dynamics.modes import Modes, modes
 from chatterlab.dynamics.statespace import StateSpace
@@ -17,6 +18,7 @@ __all__ = [
     "FORM_UNITS",
     "BandAccuracy",
     "BandLimitedModel",
+    "BorderedStructure",
     "Form",
     "Modes",
     "Point",

@@ -35,12 +35,14 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TypeGuard
+from typing import Generic, TypeGuard, TypeVar, overload
 
 import numpy as np
 
 from chatterlab import _repr
 from chatterlab import _validation as v
+from chatterlab.dynamics.bordered import BorderedStructure
+from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Point, Structure
 from chatterlab.errors import ModelError
 
@@ -124,9 +126,16 @@ class BandAccuracy:
         }
 
 
+ReducedT = TypeVar("ReducedT", Structure, StateSpace)
+
+
 @dataclass(frozen=True, eq=False)
-class BandLimitedModel:
+class BandLimitedModel(Generic[ReducedT]):
     """The modes of a structure in band and its reduced structure (see the module docstring).
+
+    For a :class:`~chatterlab.dynamics.BorderedStructure` (a structure with feed drives) the roots
+    are those of the coupled system, ``shapes`` their displacement parts and ``reduced`` the dense
+    :class:`~chatterlab.dynamics.StateSpace` of the structure projected on ``basis``, the border kept.
 
     Attributes
     ----------
@@ -138,8 +147,8 @@ class BandLimitedModel:
         All roots up to this ``|λ|/2π`` are included, Hz.
     freq_max_hz : float
         Highest frequency of interest, Hz (``cutoff_hz / mode_cutoff``).
-    reduced : Structure
-        ``QᵀMQ``, ``QᵀDQ``, ``QᵀKQ`` with the points ``P Q``.
+    reduced : Structure or StateSpace
+        ``QᵀMQ``, ``QᵀDQ``, ``QᵀKQ`` with the points ``P Q`` (the coupled state space of a bordered structure).
     basis : ndarray, shape (n_dof, n_reduced)
         The orthonormal basis ``Q`` (``q ≈ Q q_r``; dimensionless).
     """
@@ -148,7 +157,7 @@ class BandLimitedModel:
     shapes: np.ndarray
     cutoff_hz: float
     freq_max_hz: float
-    reduced: Structure
+    reduced: ReducedT
     basis: np.ndarray
 
     def __repr__(self) -> str:
@@ -158,9 +167,12 @@ class BandLimitedModel:
         )
 
 
-def prefers_band(system: object) -> TypeGuard[Structure]:
-    """``method="auto"``: True for a Structure of more than :data:`BAND_LIMITED_MIN_DOF` DOFs."""
-    return isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF
+def prefers_band(system: object) -> TypeGuard[Structure | BorderedStructure]:
+    """``method="auto"``: True for a Structure of more than :data:`BAND_LIMITED_MIN_DOF` DOFs and
+    for every :class:`~chatterlab.dynamics.BorderedStructure` (its dense form is the exception)."""
+    return isinstance(system, BorderedStructure) or (
+        isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF
+    )
 
 
 def _free_structure() -> ModelError:
@@ -173,12 +185,15 @@ def _free_structure() -> ModelError:
 class _Operators:
     """Sparse M, D, K in CSC form and the LU factors of K (shared by the Arnoldi and the residual vectors)."""
 
+    n_border = 0  # no states besides [q, q']
+
     def __init__(self, structure: Structure) -> None:
         import scipy.sparse as sp
         from scipy.sparse.linalg import splu
 
         self.M, self.D, self.K = (sp.csc_array(mat) for mat in (structure.M, structure.D, structure.K))
         self.n = structure.n_dof
+        self.n_states = 2 * self.n
         try:
             self.K_lu = splu(self.K)
         except RuntimeError:
@@ -210,16 +225,90 @@ class _Operators:
     def solve_K(self, rhs: np.ndarray) -> np.ndarray:
         return self.K_lu.solve(np.ascontiguousarray(rhs))
 
+    def inverse_state_matrix(self, x: np.ndarray, scale: float) -> np.ndarray:
+        """``A⁻¹x`` of ``A = [[0, s I], [-M⁻¹K/s, -M⁻¹D]]`` (``x = [q, q'/s]``): ``[-K⁻¹(D x1 + s M x2), x1/s]``."""
+        x1, x2 = x[: self.n], x[self.n :]
+        return np.concatenate([-self.solve_K(self.D @ x1 + scale * (self.M @ x2)), x1 / scale])
+
+    def root_scale(self, n_lowest: int) -> float:
+        return _root_scale(self, n_lowest)
+
+    def free(self) -> ModelError:
+        return _free_structure()
+
     def dynamic_stiffness(self, omega: float):
         """``K − ω²M + jωD`` (CSC, complex)."""
         return (self.K - omega**2 * self.M + 1j * omega * self.D).astype(complex).tocsc()
+
+
+class _BorderedOperators:
+    """Shift-invert at ``s = 0`` of a bordered structure ``E x' = A x`` (``x = [q, q', z]``).
+
+    ``A y = w`` needs ``y_v = w_q`` and one solve with the sparse LU of the static bordered matrix
+    ``[[-K, F_z], [G_q, A_z]]`` for ``[y_q, y_z]``: non-singular when the coupled system has no
+    zero root, whether or not ``K`` is (a feed axis held by its position loop only).
+    """
+
+    def __init__(self, system: BorderedStructure) -> None:
+        import scipy.sparse as sp
+        from scipy.sparse.linalg import splu
+
+        s = system.structure
+        self.M, self.D, self.K = (sp.csc_array(mat) for mat in (s.M, s.D, s.K))
+        self.n = s.n_dof
+        self.n_border = len(system.border_states)
+        self.n_states = system.n_states
+        self.G_v = system.G_v
+        static = sp.block_array([[-self.K, system.F_z], [system.G_q, sp.csc_array(system.A_z)]], format="csc")
+        try:
+            self.static_lu = splu(static)
+        except RuntimeError:
+            raise self.free() from None
+        if not np.all(np.isfinite(self.static_lu.solve(np.ones(self.n + self.n_border)))):
+            raise self.free()
+
+    undamped_count = _Operators.undamped_count
+
+    def free(self) -> ModelError:
+        return ModelError(
+            "couple: the structure with its drives has a zero root (a free rigid-body motion, or a feed axis "
+            "without a closed position loop); the band-limited path needs every motion held — support it"
+        )
+
+    def inverse_state_matrix(self, x: np.ndarray, scale: float) -> np.ndarray:
+        """``S⁻¹A⁻¹E S x`` with ``S = diag(I, scale·I, I)`` (the velocity part scaled as in :func:`_roots`)."""
+        n = self.n
+        y_v = x[:n]  # A y = E S x: the first block row gives y_v = x_q
+        rhs = np.concatenate([scale * (self.M @ x[n : 2 * n]) + self.D @ y_v, x[2 * n :] - self.G_v @ y_v])
+        y = self.static_lu.solve(rhs)
+        return np.concatenate([y[:n], y_v / scale, y[n:]])
+
+    def root_scale(self, n_lowest: int) -> float:
+        """As :func:`_root_scale`, from the coupled static deflection ``u`` under ``M·1``:
+        ``ω² ≈ 1ᵀMu / uᵀMu`` (the Rayleigh quotient with the coupled static stiffness)."""
+        load = self.M @ np.ones(self.n)
+        u = self.static_lu.solve(np.concatenate([-load, np.zeros(self.n_border)]))[: self.n]
+        omega = float(np.sqrt(abs(load @ u) / max(abs(u @ (self.M @ u)), np.finfo(float).tiny)))
+        return n_lowest * omega if np.isfinite(omega) and omega > 0.0 else 1.0
+
+    def static_moments(self, system: BorderedStructure, count: int) -> list[np.ndarray]:
+        """Displacement parts of ``(A⁻¹E)^k A⁻¹B``, k < count, shape (n_dof, n_inputs) each: the
+        first terms of ``(sE − A)⁻¹B`` about ``s = 0`` (residual flexibility of the coupled system)."""
+        B = np.vstack([system.B_q.toarray(), system.B_z])  # type: ignore[attr-defined]
+        y = self.static_lu.solve(B)
+        x = np.vstack([y[: self.n], np.zeros((self.n, B.shape[1])), y[self.n :]])
+        out = [x[: self.n]]
+        for _ in range(count - 1):
+            x = np.column_stack([self.inverse_state_matrix(col, 1.0) for col in x.T])
+            out.append(x[: self.n])
+        return out
 
 
 def _first_count(ops: _Operators, omega_cut: float | None, n_lowest: int) -> int:
     """Roots to ask ARPACK for: two per undamped mode below the cut (a pair, or a slow and a fast
     over-damped root) and a margin for the dampers' slow roots; ``2 n_lowest + 8`` without a cut."""
     count = ops.undamped_count(omega_cut) if omega_cut is not None else None
-    return 2 * count + 16 if count is not None else 2 * n_lowest + 8
+    return (2 * count + 16 if count is not None else 2 * n_lowest + 8) + ops.n_border
 
 
 def _root_scale(ops: _Operators, n_lowest: int) -> float:
@@ -234,32 +323,30 @@ def _root_scale(ops: _Operators, n_lowest: int) -> float:
     return n_lowest * omega if np.isfinite(omega) and omega > 0.0 else 1.0
 
 
-def _roots(
-    ops: _Operators, omega_cut: float | None, n_lowest: int, cutoff: float
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """Roots with ``|λ| ≤ omega_cut`` and their shapes; ``omega_cut=None``: ``cutoff`` × the ``n_lowest``-th mode.
+def _roots(ops, omega_cut: float | None, n_lowest: int, cutoff: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Roots with ``|λ| ≤ omega_cut`` and their vectors; ``omega_cut=None``: ``cutoff`` × the ``n_lowest``-th mode.
 
-    Returns ``(λ with Im ≥ 0, φ, omega_cut)``.  ARPACK returns the k largest ``|1/λ|``; k grows until
-    one root lies beyond the cut, so that every root inside it has been found.
+    ``ops``: :class:`_Operators` of a structure or the bordered operators of
+    :mod:`chatterlab.dynamics._bordered_band`.  Returns ``(λ with Im ≥ 0, first-order vectors
+    x = [q, q'/scale, ...] (n_states, n_roots), omega_cut)``.  ARPACK returns the k largest
+    ``|1/λ|``; k grows until one root lies beyond the cut, so that every root inside it has been found.
     """
     from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
-    n = ops.n
+    n = ops.n_states
     # x = [q, q'/scale]: both halves of one order, else ARPACK stalls short of its tolerance (seconds
     # to minutes at 10³ DOFs with scale 1 rad/s for roots at 10⁴ rad/s)
-    scale = omega_cut if omega_cut else _root_scale(ops, n_lowest)
+    scale = omega_cut if omega_cut else ops.root_scale(n_lowest)
 
     def inverse_state_matrix(x: np.ndarray) -> np.ndarray:
-        # A x = y with A = [[0, s I], [-M⁻¹K/s, -M⁻¹D]]: y1 = -K⁻¹(D x1 + s M x2), y2 = x1/s
-        x1, x2 = x[:n], x[n:]
-        return np.concatenate([-ops.solve_K(ops.D @ x1 + scale * (ops.M @ x2)), x1 / scale])
+        return ops.inverse_state_matrix(x, scale)
 
-    operator = LinearOperator((2 * n, 2 * n), matvec=inverse_state_matrix, dtype=float)
-    k = min(_first_count(ops, omega_cut, n_lowest), 2 * n - 2)
-    start = np.random.default_rng(0).standard_normal(2 * n)  # ARPACK's own start is random: be reproducible
+    operator = LinearOperator((n, n), matvec=inverse_state_matrix, dtype=float)
+    k = min(_first_count(ops, omega_cut, n_lowest), n - 2)
+    start = np.random.default_rng(0).standard_normal(n)  # ARPACK's own start is random: be reproducible
     while True:
         try:
-            nu, X = eigs(operator, k=k, which="LM", ncv=min(2 * n, max(2 * k + 1, 40)), v0=start, tol=_ARNOLDI_TOL)
+            nu, X = eigs(operator, k=k, which="LM", ncv=min(n, max(2 * k + 1, 40)), v0=start, tol=_ARNOLDI_TOL)
         except ArpackNoConvergence:
             raise ModelError(
                 f"band-limited modes: ARPACK did not converge for {k} roots; use method='dense' or a narrower band"
@@ -269,24 +356,46 @@ def _roots(
             osc = np.sort(np.abs(lam[lam.imag > _REAL_ROOT_TOL * np.abs(lam)]))
             if osc.size >= n_lowest:
                 omega_cut = cutoff * float(osc[n_lowest - 1]) * (1.0 + 1e-9)
-        if omega_cut is not None and (np.max(np.abs(lam)) > omega_cut or k >= 2 * n - 2):
+        if omega_cut is not None and (np.max(np.abs(lam)) > omega_cut or k >= n - 2):
             break
-        if k >= 2 * n - 2:
+        if k >= n - 2:
             omega_cut = float(np.max(np.abs(lam)))
             break
-        k = min(max(_first_count(ops, omega_cut, n_lowest), int(1.5 * k) + 10), 2 * n - 2)
+        k = min(max(_first_count(ops, omega_cut, n_lowest), int(1.5 * k) + 10), n - 2)
     if np.min(np.abs(lam)) <= _RIGID_TOL * np.max(np.abs(lam)):  # K⁻¹ of a numerically singular K
-        raise _free_structure()
+        raise ops.free()
     keep = (np.abs(lam) <= omega_cut) & (lam.imag >= -_REAL_ROOT_TOL * np.abs(lam))
-    lam, phi = lam[keep], X[:n, keep]
+    lam, phi = lam[keep], X[:, keep]
     real = np.abs(lam.imag) <= _REAL_ROOT_TOL * np.abs(lam)
     lam = np.where(real, lam.real, lam)
     order = np.argsort(np.abs(lam))
     return lam[order], phi[:, order], float(omega_cut)
 
 
+@overload
 def band_limited_model(
     structure: Structure,
+    *,
+    freq_max_hz: float | None = ...,
+    channels: Sequence[str] | None = ...,
+    mode_cutoff: float = ...,
+    n_modes: int = ...,
+) -> BandLimitedModel[Structure]: ...
+
+
+@overload
+def band_limited_model(
+    structure: BorderedStructure,
+    *,
+    freq_max_hz: float | None = ...,
+    channels: Sequence[str] | None = ...,
+    mode_cutoff: float = ...,
+    n_modes: int = ...,
+) -> BandLimitedModel[StateSpace]: ...
+
+
+def band_limited_model(
+    structure: Structure | BorderedStructure,
     *,
     freq_max_hz: float | None = None,
     channels: Sequence[str] | None = None,
@@ -297,21 +406,21 @@ def band_limited_model(
 
     Parameters
     ----------
-    structure : Structure
-        Dense or sparse ``M``, ``D``, ``K`` of a supported structure (``K`` non-singular).
+    structure : Structure or BorderedStructure
+        Dense or sparse ``M``, ``D``, ``K`` of a supported structure (``K`` non-singular) — or a
+        structure with feed drives (:func:`chatterlab.drive.couple`), held by them or its supports.
     freq_max_hz : float, optional
         Highest frequency of interest, Hz; modes with ``|λ|/2π ≤ mode_cutoff · freq_max_hz`` are
         kept.  Default: the natural frequency of the ``n_modes``-th lowest oscillating mode.
     channels : sequence of str, optional
-        Force/displacement channels whose residual vectors enter the basis; default every point channel.
+        Force/displacement channels whose residual vectors enter the basis; default every point
+        channel (every input of a bordered structure).
     mode_cutoff : float
         Multiple of ``freq_max_hz`` up to which modes are kept (dimensionless, ≥ 1).
     n_modes : int
         Number of lowest oscillating modes when ``freq_max_hz`` is not given.
     """
-    import scipy.linalg as sl
-
-    if not isinstance(structure, Structure):
+    if not isinstance(structure, (Structure, BorderedStructure)):
         raise ModelError(f"structure: expected a Structure, got {type(structure).__name__}")
     cutoff = v.positive_scalar(mode_cutoff, "mode_cutoff")
     if cutoff < 1.0:
@@ -323,26 +432,17 @@ def band_limited_model(
     omega_cut = None
     if freq_max_hz is not None:
         omega_cut = 2.0 * np.pi * cutoff * v.nonnegative_scalar(freq_max_hz, "freq_max_hz", "Hz")
+    if isinstance(structure, BorderedStructure):
+        return _bordered_model(structure, omega_cut, channels, cutoff, int(n_modes))
     ports = structure.selection(tuple(channels) if channels is not None else structure.default_channels())
     ops = _Operators(structure)
     if omega_cut == 0.0:  # a static response only
         lam, phi = np.zeros(0, complex), np.zeros((structure.n_dof, 0), complex)
     else:
         lam, phi, omega_cut = _roots(ops, omega_cut, int(n_modes), cutoff)
-    columns = []
-    for root, shape in zip(lam, phi.T):
-        shape = shape / shape[np.argmax(np.abs(shape))]  # largest component real: Im φ only from damping
-        columns.append(shape.real)
-        if root.imag != 0.0:
-            columns.append(shape.imag)
+        phi = phi[: structure.n_dof]
     static = ops.solve_K(ports.T)
-    columns += [*static.T, *ops.solve_K(ops.D @ static).T, *ops.solve_K(ops.M @ static).T]
-    V = np.array(columns).T
-    norms = np.linalg.norm(V, axis=0)
-    V = V[:, norms > 0] / norms[norms > 0]
-    Q, R, _ = sl.qr(V, mode="economic", pivoting=True, check_finite=False)
-    diag = np.abs(np.diag(R))
-    Q = Q[:, diag > _RANK_TOL * diag[0]]
+    Q = _ritz_basis(lam, phi, [static, ops.solve_K(ops.D @ static), ops.solve_K(ops.M @ static)])
     reduced_matrices = [0.5 * (Q.T @ (A @ Q) + (Q.T @ (A @ Q)).T) for A in (ops.M, ops.D, ops.K)]
     points = {name: Point(name, p.directions, p.matrix @ Q) for name, p in structure.points.items()}
     dofs = tuple(f"ritz{i + 1}" for i in range(Q.shape[1]))
@@ -350,22 +450,65 @@ def band_limited_model(
     return BandLimitedModel(lam, phi, omega_cut / (2.0 * np.pi), omega_cut / (2.0 * np.pi * cutoff), reduced, Q)
 
 
+def _ritz_basis(lam: np.ndarray, phi: np.ndarray, residual: list[np.ndarray]) -> np.ndarray:
+    """Orthonormal basis of ``[Re φ_k, Im φ_k, residual vectors]`` (pivoted QR, dependent directions dropped)."""
+    import scipy.linalg as sl
+
+    columns = []
+    for root, shape in zip(lam, phi.T):
+        shape = shape / shape[np.argmax(np.abs(shape))]  # largest component real: Im φ only from damping
+        columns.append(shape.real)
+        if root.imag != 0.0:
+            columns.append(shape.imag)
+    for block in residual:
+        columns += [*block.T]
+    V = np.array(columns).T
+    norms = np.linalg.norm(V, axis=0)
+    V = V[:, norms > 0] / norms[norms > 0]
+    Q, R, _ = sl.qr(V, mode="economic", pivoting=True, check_finite=False)
+    diag = np.abs(np.diag(R))
+    return Q[:, diag > _RANK_TOL * diag[0]]
+
+
+def _bordered_model(
+    system: BorderedStructure, omega_cut: float | None, inputs: Sequence[str] | None, cutoff: float, n_modes: int
+) -> BandLimitedModel[StateSpace]:
+    """The coupled roots in band and the coupled state space projected on their displacement parts
+    and the coupled static moments of ``inputs`` (default all): see :meth:`BorderedStructure.projected`."""
+    n = system.n_dof
+    ops = _BorderedOperators(system)
+    if omega_cut == 0.0:
+        lam, X = np.zeros(0, complex), np.zeros((system.n_states, 0), complex)
+    else:
+        lam, X, omega_cut = _roots(ops, omega_cut, n_modes, cutoff)
+    ported = system.select(inputs=[ch for ch in inputs if ch in system.inputs]) if inputs is not None else system
+    Q = _ritz_basis(lam, X[:n], ops.static_moments(ported, 3))
+    assert omega_cut is not None  # set by _roots, or 0.0
+    reduced = system.projected(Q).to_state_space()
+    return BandLimitedModel(lam, X[:n], omega_cut / (2.0 * np.pi), omega_cut / (2.0 * np.pi * cutoff), reduced, Q)
+
+
 def band_roots(
-    structure: Structure, *, freq_max_hz: float | None, n_modes: int
+    structure: Structure | BorderedStructure, *, freq_max_hz: float | None, n_modes: int
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Roots ``λ`` (Im ≥ 0) with ``|λ|/2π ≤ freq_max_hz`` (default: the ``n_modes`` lowest modes' band).
 
-    Returns ``(λ, φ (n_dof, n_roots), the band's top in Hz)``; used by :func:`~chatterlab.dynamics.modes`.
+    Returns ``(λ, vectors, the band's top in Hz)``: ``φ`` (n_dof, n_roots) of a structure, the
+    first-order ``[q, q'/scale, z]`` (n_states, n_roots) of a bordered structure; used by
+    :func:`~chatterlab.dynamics.modes`.
     """
     if not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
         raise ModelError(f"n_modes: expected an integer >= 1, got {n_modes!r}")
     omega_cut = None if freq_max_hz is None else 2.0 * np.pi * v.positive_scalar(freq_max_hz, "freq_max_hz", "Hz")
+    if isinstance(structure, BorderedStructure):
+        lam, X, omega_cut = _roots(_BorderedOperators(structure), omega_cut, int(n_modes), 1.0)
+        return lam, X, omega_cut / (2.0 * np.pi)
     lam, phi, omega_cut = _roots(_Operators(structure), omega_cut, int(n_modes), 1.0)
-    return lam, phi, omega_cut / (2.0 * np.pi)
+    return lam, phi[: structure.n_dof], omega_cut / (2.0 * np.pi)
 
 
 def check_accuracy(
-    structure: Structure,
+    structure: Structure | BorderedStructure,
     model: BandLimitedModel,
     Pin: np.ndarray,
     Pout: np.ndarray,
@@ -374,7 +517,8 @@ def check_accuracy(
 ) -> BandAccuracy:
     """Direct sparse solves at the ends of ``freq_hz`` and at up to four resonances in band.
 
-    ``values`` (n_out, n_in, n_freq) is the band-limited receptance at ``freq_hz`` (Hz).
+    ``values`` (n_out, n_in, n_freq) is the band-limited receptance at ``freq_hz`` (Hz);
+    ``Pin``/``Pout`` the port selections of a structure, the input/output indices of a bordered one.
     """
     from scipy.sparse.linalg import splu
 
@@ -383,12 +527,17 @@ def check_accuracy(
     if peaks.size > _MAX_CHECK_RESONANCES:  # the highest in band, where the roots converged last, and spread
         peaks = peaks[np.unique(np.linspace(peaks.size - 1, 0, _MAX_CHECK_RESONANCES).round().astype(int))]
     idx = np.unique(np.concatenate([[0, freq_hz.size - 1], np.searchsorted(freq_hz, peaks).clip(0, freq_hz.size - 1)]))
-    ops = _Operators(structure)
     errors = []
-    for i in idx:
-        omega = 2.0 * np.pi * freq_hz[i]
-        x = splu(ops.dynamic_stiffness(omega)).solve(np.ascontiguousarray(Pin.T, dtype=complex))
-        errors.append(float(np.max(np.abs(values[..., i] - Pout @ x))))
+    if isinstance(structure, BorderedStructure):
+        for i in idx:
+            direct = structure.response(2.0 * np.pi * freq_hz[i], Pin, Pout)
+            errors.append(float(np.max(np.abs(values[..., i] - direct))))
+    else:
+        ops = _Operators(structure)
+        for i in idx:
+            omega = 2.0 * np.pi * freq_hz[i]
+            x = splu(ops.dynamic_stiffness(omega)).solve(np.ascontiguousarray(Pin.T, dtype=complex))
+            errors.append(float(np.max(np.abs(values[..., i] - Pout @ x))))
     accuracy = BandAccuracy(
         v.as_readonly(freq_hz[idx]),
         v.as_readonly(np.array(errors)),

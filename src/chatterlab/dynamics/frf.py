@@ -41,6 +41,7 @@ from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
+from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.band_limited import (
     DEFAULT_MODE_CUTOFF,
     BandAccuracy,
@@ -275,16 +276,20 @@ def _ports(system, outputs, inputs):
         outs = tuple(outputs) if outputs is not None else system.default_channels()
         ins = tuple(inputs) if inputs is not None else system.default_channels()
         return outs, ins, system.selection(ins), system.selection(outs)
-    if isinstance(system, StateSpace):
+    if isinstance(system, (StateSpace, BorderedStructure)):
         outs = tuple(outputs) if outputs is not None else system.outputs
         ins = tuple(inputs) if inputs is not None else system.inputs
         return outs, ins, np.array(system.input_index(ins), dtype=int), np.array(system.output_index(outs), dtype=int)
-    raise ModelError(f"system: expected a Structure or StateSpace, got {type(system).__name__}")
+    raise ModelError(f"system: expected a Structure, StateSpace or BorderedStructure, got {type(system).__name__}")
 
 
 def _direct(system, Pin, Pout, omega: np.ndarray) -> np.ndarray:
     """Reference: one linear solve per frequency, shape (n_out, n_in, n_freq)."""
     out = np.empty((len(Pout), len(Pin), omega.size), dtype=complex)
+    if isinstance(system, BorderedStructure):  # one sparse LU of the bordered dynamic stiffness per frequency
+        for k, w in enumerate(omega):
+            out[..., k] = system.response(w, Pin, Pout)
+        return out
     if isinstance(system, Structure) and system.is_sparse:
         import scipy.sparse as sp
         from scipy.sparse.linalg import splu
@@ -395,7 +400,7 @@ def _spot_check_indices(omega: np.ndarray, n: int = 6) -> np.ndarray:
 
 
 def frf(
-    system: Structure | StateSpace,
+    system: Structure | StateSpace | BorderedStructure,
     freq_hz,
     *,
     outputs: Sequence[str] | None = None,
@@ -408,7 +413,9 @@ def frf(
 
     Parameters
     ----------
-    system : Structure or StateSpace
+    system : Structure, StateSpace or BorderedStructure
+        A BorderedStructure (a large FE model with feed drives, :func:`chatterlab.drive.couple`)
+        takes ``"band"`` by default; ``"modal"`` forms its dense state space.
     freq_hz : array_like, shape (n_freq,)
         Strictly increasing frequencies, Hz, ≥ 0.
     outputs, inputs : sequence of str, optional
@@ -452,16 +459,28 @@ def frf(
         method = "band" if prefers_band(system) else "modal"
     accuracy = None
     if method == "band":
-        if not isinstance(system, Structure):
+        if isinstance(system, BorderedStructure):
+            ported = system.select(inputs=ins, outputs=outs)
+            coupled = band_limited_model(ported, freq_max_hz=f[-1], mode_cutoff=mode_cutoff)
+            every_input, every_output = np.arange(len(ins)), np.arange(len(outs))
+            with small_blas(coupled.reduced.n_states):
+                vals = _values(coupled.reduced, every_input, every_output, omega, "modal")
+            accuracy = check_accuracy(ported, coupled, every_input, every_output, f, vals)
+        elif isinstance(system, Structure):
+            model = band_limited_model(
+                system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff
+            )
+            basis = model.basis
+            with small_blas(state_count(model.reduced)):
+                vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, "modal")
+            accuracy = check_accuracy(system, model, Pin, Pout, f, vals)
+        else:
             raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")
-        model = band_limited_model(
-            system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff
-        )
-        basis = model.basis
-        with small_blas(state_count(model.reduced)):
-            vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, "modal")
-        accuracy = check_accuracy(system, model, Pin, Pout, f, vals)
+    elif isinstance(system, BorderedStructure) and method == "direct":
+        vals = _direct(system, Pin, Pout, omega)
     else:
+        if isinstance(system, BorderedStructure):  # "modal": its dense state space
+            system = system.to_state_space()
         if isinstance(system, Structure) and system.is_sparse and method == "modal":
             system = system.dense()
         with small_blas(state_count(system)):

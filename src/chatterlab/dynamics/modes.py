@@ -30,6 +30,7 @@ from chatterlab import _repr
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
 from chatterlab.dynamics.band_limited import DEFAULT_BAND_MODES, band_roots, prefers_band
+from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
@@ -175,7 +176,7 @@ def _zero_roots(system: Structure | StateSpace, A: np.ndarray, lam: np.ndarray) 
 
 
 def modes(
-    system: Structure | StateSpace,
+    system: Structure | StateSpace | BorderedStructure,
     *,
     method: Literal["auto", "dense", "band"] = "auto",
     freq_max_hz: float | None = None,
@@ -189,12 +190,15 @@ def modes(
 
     Parameters
     ----------
-    system : Structure or StateSpace
-        The machine structure (M, D, K, dense or sparse) or a state space (e.g. structure with drives).
+    system : Structure, StateSpace or BorderedStructure
+        The machine structure (M, D, K, dense or sparse), a state space (e.g. structure with drives)
+        or a large FE structure with drives (:func:`chatterlab.drive.couple`), whose shapes are
+        given in its outputs as a state space's.
     method : {"auto", "dense", "band"}
-        ``"dense"``: every root; ``"band"`` (a supported Structure): the roots with
-        ``|λ|/2π ≤ freq_max_hz``; ``"auto"``: ``"band"`` above
-        :data:`~chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF` DOFs, else ``"dense"``.
+        ``"dense"``: every root; ``"band"`` (a supported Structure, a BorderedStructure): the roots
+        with ``|λ|/2π ≤ freq_max_hz``; ``"auto"``: ``"band"`` above
+        :data:`~chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF` DOFs and for a
+        BorderedStructure, else ``"dense"``.
     freq_max_hz : float, optional
         ``"band"``: top of the band, Hz; default the band of the ``n_modes`` lowest modes.
     n_modes : int
@@ -220,20 +224,33 @@ def modes(
     if method == "auto":
         method = "band" if prefers_band(system) else "dense"
     if method == "band":
-        if not isinstance(system, Structure):
+        if not isinstance(system, (Structure, BorderedStructure)):
             raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")
         return _band_modes(system, freq_max_hz, n_modes)
+    if isinstance(system, BorderedStructure):
+        system = system.to_state_space()
     if isinstance(system, Structure) and system.is_sparse:
         system = system.dense()
     with small_blas(state_count(system)):
         return _modes(system)
 
 
-def _band_modes(system: Structure, freq_max_hz: float | None, n_modes: int) -> Modes:
+def _band_modes(system: Structure | BorderedStructure, freq_max_hz: float | None, n_modes: int) -> Modes:
     lam, phi, top_hz = band_roots(system, freq_max_hz=freq_max_hz, n_modes=n_modes)
     pair = lam.imag > 0
     lam_p = lam[pair]
+    if isinstance(system, BorderedStructure):  # in the outputs, q' = λq: as modes() of its state space
+        n = system.n_dof
+        q, z = phi[:n, pair], phi[2 * n :, pair]
+        shapes = _normalise(system.C_q @ q + (system.C_v @ q) * lam_p + system.C_z @ z)
+        return _band_result(system.outputs, {}, lam, lam_p, shapes, top_hz)
     shapes = _normalise(phi[:, pair])
+    points = {name: p.matrix @ shapes for name, p in system.points.items()}
+    return _band_result(system.dofs, points, lam, lam_p, shapes, top_hz)
+
+
+def _band_result(coordinates, points, lam, lam_p, shapes, top_hz) -> Modes:
+    pair = lam.imag > 0
     omega_n = np.abs(lam_p)
     max_re = float(np.max(lam.real)) if lam.size else -np.inf
     return Modes(
@@ -242,12 +259,12 @@ def _band_modes(system: Structure, freq_max_hz: float | None, n_modes: int) -> M
         zeta=-lam_p.real / omega_n,
         eigenvalues=lam_p,
         shapes=shapes,
-        coordinates=system.dofs,
+        coordinates=tuple(coordinates),
         overdamped_roots=np.sort(lam[~pair].real)[::-1],
         n_rigid_body=0,  # the band-limited path needs a supported structure
         max_real_part=max_re,
         stable=bool(max_re < 0),
-        point_shapes=MappingProxyType({name: p.matrix @ shapes for name, p in system.points.items()}),
+        point_shapes=MappingProxyType(points),
         freq_max_hz=top_hz,
     )
 

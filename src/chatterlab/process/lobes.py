@@ -25,7 +25,7 @@ import numpy as np
 
 from chatterlab import _limits
 from chatterlab import _validation as v
-from chatterlab.dynamics import FRF, Modes, StateSpace, Structure, modes
+from chatterlab.dynamics import FRF, BorderedStructure, Modes, StateSpace, Structure, modes
 from chatterlab.dynamics.band_limited import prefers_band
 from chatterlab.errors import ModelError
 from chatterlab.process._envelope import LobeCurves, crossings, envelope
@@ -84,7 +84,7 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
             raise ModelError("freq_hz: applies to a Structure or StateSpace; a measured FRF keeps its own frequencies")
         g = cut.oriented(source, point=point)
         return _Oriented(g.freq_hz, g.values[0, 0], None)
-    if isinstance(source, (Structure, StateSpace)):
+    if isinstance(source, (Structure, StateSpace, BorderedStructure)):  # a bordered one: band-limited
         f = None if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
         if not prefers_band(source):
             _require_stable((modes(source) if system_modes is None else system_modes).max_real_part)
