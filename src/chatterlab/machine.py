@@ -25,7 +25,7 @@ import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
-from chatterlab.dynamics import StateSpace, Structure
+from chatterlab.dynamics import BorderedStructure, StateSpace, Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.paths import set_path
 from chatterlab.process import MillingCut, OrthogonalCut
@@ -103,8 +103,9 @@ class Machine:
             f"n_dof={self.structure.n_dof}, cut={cut}, drives={[d.name for d in self.drives]})"
         )
 
-    def system(self, *, with_drive: bool = True) -> Structure | StateSpace:
-        """The structure, or — when the machine has drives and ``with_drive`` — the coupled state space.
+    def system(self, *, with_drive: bool = True) -> Structure | StateSpace | BorderedStructure:
+        """The structure, or — when the machine has drives and ``with_drive`` — the coupled state space
+        (a :class:`~chatterlab.dynamics.BorderedStructure` for a large sparse FE structure).
 
         The coupled system (:func:`chatterlab.drive.couple`) keeps the structure's point channels
         as force inputs and displacement outputs, so ``frf(machine.system(), f, outputs=["tool.u"],

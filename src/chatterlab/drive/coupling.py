@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, overload
 
 import numpy as np
 
@@ -203,6 +203,39 @@ def position_row(structure: Structure, drive: FeedDrive) -> np.ndarray:
     row = np.zeros(structure.n_dof)
     row[structure.dofs.index(drive.rotor_dof)] = drive.lead_m / (2.0 * np.pi)
     return row
+
+
+@overload
+def couple(
+    structure: Structure,
+    drives: Sequence[FeedDrive],
+    *,
+    inputs: Sequence[str] | None = ...,
+    outputs: Sequence[str] | None = ...,
+    form: Literal["dense"],
+) -> StateSpace: ...
+
+
+@overload
+def couple(
+    structure: Structure,
+    drives: Sequence[FeedDrive],
+    *,
+    inputs: Sequence[str] | None = ...,
+    outputs: Sequence[str] | None = ...,
+    form: Literal["sparse"],
+) -> BorderedStructure: ...
+
+
+@overload
+def couple(
+    structure: Structure,
+    drives: Sequence[FeedDrive],
+    *,
+    inputs: Sequence[str] | None = ...,
+    outputs: Sequence[str] | None = ...,
+    form: CoupledForm = ...,
+) -> StateSpace | BorderedStructure: ...
 
 
 def couple(

@@ -79,7 +79,7 @@ def loop_plant(structure: Structure, drives, drive: str, loop: str) -> StateSpac
         raise ModelError(f"drive {drive!r}: the loops inside the {loop} loop ({list(inner)}) must be closed")
     opened = _with_cascade(drives, index, d.cascade.opened_from(loop))
     reference = f"{drive}.{opened[index].cascade.reference_input}"
-    system = couple(structure, opened, inputs=[reference], outputs=[f"{drive}.{_MEASURED[loop]}"])
+    system = _dense_couple(structure, opened, reference, f"{drive}.{_MEASURED[loop]}")
     # The position controller commands a feed velocity; the drive turns it into ω* = (2π/p)·v*.
     scale = 2.0 * np.pi / d.lead_m if loop == "position" else 1.0
     return StateSpace(
@@ -116,7 +116,18 @@ def closed_drive_loop(structure: Structure, drives, drive: str, loop: str) -> St
     cascade = d.cascade.opened_from(LOOPS[outer]) if outer < len(LOOPS) else d.cascade
     closed = _with_cascade(drives, index, cascade)
     reference = f"{drive}.{cascade.reference_input}"
-    return couple(structure, closed, inputs=[reference], outputs=[f"{drive}.{_MEASURED[loop]}"])
+    return _dense_couple(structure, closed, reference, f"{drive}.{_MEASURED[loop]}")
+
+
+def _dense_couple(structure: Structure, drives, reference: str, measured: str) -> StateSpace:
+    """The SISO coupled state space; a large sparse structure (coupled as a BorderedStructure) is refused."""
+    system = couple(structure, drives, inputs=[reference], outputs=[measured])
+    if not isinstance(system, StateSpace):
+        raise ModelError(
+            f"drive loop analysis: needs the dense coupled state space, but the structure has {structure.n_dof} "
+            "sparse DOFs (coupled by the band-limited path); reduce it first (fe.craig_bampton, an assembly)"
+        )
+    return system
 
 
 def siso_response(system: StateSpace, s) -> np.ndarray:

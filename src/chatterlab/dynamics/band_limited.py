@@ -167,12 +167,15 @@ class BandLimitedModel(Generic[ReducedT]):
         )
 
 
-def prefers_band(system: object) -> TypeGuard[Structure | BorderedStructure]:
-    """``method="auto"``: True for a Structure of more than :data:`BAND_LIMITED_MIN_DOF` DOFs and
-    for every :class:`~chatterlab.dynamics.BorderedStructure` (its dense form is the exception)."""
-    return isinstance(system, BorderedStructure) or (
-        isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF
-    )
+def prefers_band(system: object) -> TypeGuard[Structure]:
+    """``method="auto"``: True for a Structure of more than :data:`BAND_LIMITED_MIN_DOF` DOFs."""
+    return isinstance(system, Structure) and system.n_dof > BAND_LIMITED_MIN_DOF
+
+
+def takes_band(system: object) -> TypeGuard[Structure | BorderedStructure]:
+    """``method="auto"`` of any system: :func:`prefers_band`, or a
+    :class:`~chatterlab.dynamics.BorderedStructure` (a large FE model with drives; dense only on request)."""
+    return isinstance(system, BorderedStructure) or prefers_band(system)
 
 
 def _free_structure() -> ModelError:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -79,14 +80,14 @@ class BorderedStructure:
     """
 
     structure: Structure
-    F_z: object
-    B_q: object
-    G_q: object
-    G_v: object
+    F_z: Any  # scipy.sparse.csr_array
+    B_q: Any  # scipy.sparse.csr_array
+    G_q: Any  # scipy.sparse.csr_array
+    G_v: Any  # scipy.sparse.csr_array
     A_z: np.ndarray
     B_z: np.ndarray
-    C_q: object
-    C_v: object
+    C_q: Any  # scipy.sparse.csr_array
+    C_v: Any  # scipy.sparse.csr_array
     C_z: np.ndarray
     D: np.ndarray
     inputs: tuple[str, ...]
@@ -163,13 +164,13 @@ class BorderedStructure:
         return BorderedStructure(
             self.structure,
             self.F_z,
-            self.B_q[:, ii],  # type: ignore[index]
+            self.B_q[:, ii],
             self.G_q,
             self.G_v,
             self.A_z,
             self.B_z[:, ii],
-            self.C_q[oo, :],  # type: ignore[index]
-            self.C_v[oo, :],  # type: ignore[index]
+            self.C_q[oo, :],
+            self.C_v[oo, :],
             self.C_z[oo, :],
             self.D[np.ix_(oo, ii)],
             tuple(self.inputs[i] for i in ii),
@@ -182,7 +183,7 @@ class BorderedStructure:
         structure = self.structure.dense()
         n = structure.n_dof
         M, D, K = structure.M, structure.D, structure.K
-        F_z, B_q = self.F_z.toarray(), self.B_q.toarray()  # type: ignore[attr-defined]
+        F_z, B_q = self.F_z.toarray(), self.B_q.toarray()
         acceleration = np.linalg.solve(M, np.hstack([-K, -D, F_z, B_q]))
         n_z, n_u = F_z.shape[1], B_q.shape[1]
         zeros = np.zeros
@@ -190,11 +191,11 @@ class BorderedStructure:
             [
                 [zeros((n, n)), np.eye(n), zeros((n, n_z))],
                 [acceleration[:, : 2 * n + n_z]],
-                [self.G_q.toarray(), self.G_v.toarray(), self.A_z],  # type: ignore[attr-defined]
+                [self.G_q.toarray(), self.G_v.toarray(), self.A_z],
             ]
         )
         B = np.vstack([zeros((n, n_u)), acceleration[:, 2 * n + n_z :], self.B_z])
-        C = np.hstack([self.C_q.toarray(), self.C_v.toarray(), self.C_z])  # type: ignore[attr-defined]
+        C = np.hstack([self.C_q.toarray(), self.C_v.toarray(), self.C_z])
         return StateSpace(A, B, C, self.D, inputs=self.inputs, outputs=self.outputs, states=self.states)
 
     def projected(self, basis: np.ndarray) -> BorderedStructure:
@@ -231,7 +232,9 @@ class BorderedStructure:
             self.border_states,
         )
 
-    def response(self, omega: float, input_index: Sequence[int], output_index: Sequence[int]) -> np.ndarray:
+    def response(
+        self, omega: float, input_index: Sequence[int] | np.ndarray, output_index: Sequence[int] | np.ndarray
+    ) -> np.ndarray:
         """``C (jωE − A)⁻¹ B + D`` at one frequency by a sparse solve, shape (n_outputs, n_inputs).
 
         With ``q' = jω q`` the solve is of the ``n + n_z`` bordered dynamic stiffness
@@ -256,8 +259,8 @@ class BorderedStructure:
             format="csc",
         ).astype(complex)
         ii, oo = list(input_index), list(output_index)
-        rhs = np.vstack([self.B_q[:, ii].toarray(), self.B_z[:, ii]]).astype(complex)  # type: ignore[index]
+        rhs = np.vstack([self.B_q[:, ii].toarray(), self.B_z[:, ii]]).astype(complex)
         x = splu(matrix).solve(rhs)
         q, z = x[: s.n_dof], x[s.n_dof :]
-        C_q, C_v = self.C_q[oo, :], self.C_v[oo, :]  # type: ignore[index]
+        C_q, C_v = self.C_q[oo, :], self.C_v[oo, :]
         return C_q @ q + jw * (C_v @ q) + self.C_z[oo] @ z + self.D[np.ix_(oo, ii)]

@@ -41,14 +41,14 @@ from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
-from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.band_limited import (
     DEFAULT_MODE_CUTOFF,
     BandAccuracy,
     band_limited_model,
     check_accuracy,
-    prefers_band,
+    takes_band,
 )
+from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
@@ -456,7 +456,7 @@ def frf(
     if method not in ("auto", "modal", "band", "direct"):
         raise ModelError(f"method: expected 'auto', 'modal', 'band' or 'direct', got {method!r}")
     if method == "auto":
-        method = "band" if prefers_band(system) else "modal"
+        method = "band" if takes_band(system) else "modal"
     accuracy = None
     if method == "band":
         if isinstance(system, BorderedStructure):

@@ -29,7 +29,7 @@ from scipy import linalg
 from chatterlab import _repr
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
-from chatterlab.dynamics.band_limited import DEFAULT_BAND_MODES, band_roots, prefers_band
+from chatterlab.dynamics.band_limited import DEFAULT_BAND_MODES, band_roots, takes_band
 from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
@@ -222,7 +222,7 @@ def modes(
     if method not in ("auto", "dense", "band"):
         raise ModelError(f"method: expected 'auto', 'dense' or 'band', got {method!r}")
     if method == "auto":
-        method = "band" if prefers_band(system) else "dense"
+        method = "band" if takes_band(system) else "dense"
     if method == "band":
         if not isinstance(system, (Structure, BorderedStructure)):
             raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")

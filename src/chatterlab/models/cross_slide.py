@@ -561,7 +561,7 @@ class CrossSlide(Machine):
         """
         if not with_drive:
             return self.locked
-        return couple(self.structure, self.drives)
+        return couple(self.structure, self.drives, form="dense")  # 91 DOFs: always the dense state space
 
 
 @contextmanager

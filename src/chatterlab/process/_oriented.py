@@ -25,8 +25,8 @@ import numpy as np
 from scipy import linalg
 
 from chatterlab._threads import small_blas
-from chatterlab.dynamics import StateSpace, Structure
-from chatterlab.dynamics.band_limited import band_limited_model, prefers_band
+from chatterlab.dynamics import BorderedStructure, StateSpace, Structure
+from chatterlab.dynamics.band_limited import band_limited_model, takes_band
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
 
@@ -130,17 +130,21 @@ class OrientedSystem:
 
 
 def oriented_system(
-    system: Structure | StateSpace, cut: OrthogonalCut, *, point: str | None, freq_max_hz: float | None = None
+    system: Structure | StateSpace | BorderedStructure,
+    cut: OrthogonalCut,
+    *,
+    point: str | None,
+    freq_max_hz: float | None = None,
 ) -> OrientedSystem:
     """The oriented single-input, single-output form of ``system`` for ``cut`` at ``point``.
 
-    A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs (:func:`prefers_band`) is first replaced by its band-limited
-    model (:mod:`chatterlab.dynamics.band_limited`) up to ``freq_max_hz`` (Hz; default the band of
-    its lowest modes), which :attr:`OrientedSystem.freq_max_hz` then records.
+    A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs or a BorderedStructure (:func:`takes_band`) is first
+    replaced by its band-limited model (:mod:`chatterlab.dynamics.band_limited`) up to ``freq_max_hz`` (Hz; default
+    the band of its lowest modes), which :attr:`OrientedSystem.freq_max_hz` then records.
     """
     channels = cut.channels(point)
     band_hz = None
-    if prefers_band(system):
+    if takes_band(system):
         band = band_limited_model(system, freq_max_hz=freq_max_hz, channels=channels)
         system, band_hz = band.reduced, band.freq_max_hz
     if isinstance(system, Structure):

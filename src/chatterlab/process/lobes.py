@@ -26,7 +26,7 @@ import numpy as np
 from chatterlab import _limits
 from chatterlab import _validation as v
 from chatterlab.dynamics import FRF, BorderedStructure, Modes, StateSpace, Structure, modes
-from chatterlab.dynamics.band_limited import prefers_band
+from chatterlab.dynamics.band_limited import takes_band
 from chatterlab.errors import ModelError
 from chatterlab.process._envelope import LobeCurves, crossings, envelope
 from chatterlab.process._grid import grid_around
@@ -86,7 +86,7 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
         return _Oriented(g.freq_hz, g.values[0, 0], None)
     if isinstance(source, (Structure, StateSpace, BorderedStructure)):  # a bordered one: band-limited
         f = None if freq_hz is None else v.increasing_grid(freq_hz, "freq_hz")
-        if not prefers_band(source):
+        if not takes_band(source):
             _require_stable((modes(source) if system_modes is None else system_modes).max_real_part)
         osys = oriented_system(source, cut, point=point, freq_max_hz=None if f is None else float(f[-1]))
         if osys.freq_max_hz is not None:  # a band-limited model keeps the roots in band: check those

@@ -214,7 +214,13 @@ def why(
         raise ModelError(f"vibration: expected 'mode' or 'forced', got {vibration!r}")
     assembly = None
     if isinstance(model, Machine):
-        system = model.system(with_drive=with_drive)
+        coupled = model.system(with_drive=with_drive)
+        if not isinstance(coupled, (Structure, StateSpace)):
+            raise ModelError(
+                f"why: {model.source}: a sparse FE structure of {model.structure.n_dof} DOFs with feed drives is not "
+                "analysed yet; reduce it first (fe.craig_bampton, an assembly)"
+            )
+        system = coupled
         structure = system if isinstance(system, Structure) else model.structure
         cut = cut if cut is not None else model.cut
         point = point if point is not None else model.point
