@@ -90,3 +90,43 @@ lead_m = 0.005
         encoding="utf-8",
     )
     return path
+
+
+def fe_axis_structure(n_elements: int, *, damper: float = 1e6) -> Structure:
+    """The FE bar of ``examples/fe_axis_files.py`` as the slide of a screw axis, sparse.
+
+    A steel bar (1.5 m along x, 50 × 80 mm) whose node 1 is free along x only, driven through the
+    nut (K_NUT on ``ux₁ − (p/2π)θ``) by the rotor DOF ``"rotor.rz"`` (inertia J_ROTOR): ``K`` is
+    singular until the position loop closes.  Damping: ``5 M + 1e-5 K`` of the bar, C_NUT on the nut
+    and ``damper`` (N·s/m, ~350 × critical) on uy at a third of the bar.  Point ``tool`` (x, y) at the tip.
+    """
+    import scipy.sparse as sp
+
+    from chatterlab import fe
+
+    bar = fe.beam_mesh(
+        [0, 0, 0], [1.5, 0, 0], n_elements, fe.Section.rectangle(0.05, 0.08, nu=0.3), fe.Material.steel(), sparse=True
+    )
+    keep = np.r_[0, np.arange(6, bar.n_dof)]  # node 1: ux only
+    M, K = (A[keep][:, keep] for A in (bar.M, bar.K))
+    n = M.shape[0] + 1  # the rotor angle first
+
+    def with_rotor(A, rotor_entry: float):
+        return sp.block_diag([sp.csr_array([[rotor_entry]]), A], format="csr")
+
+    a = LEAD / (2 * np.pi)
+    nut = sp.csr_array(([a * a, -a, -a, 1.0], ([0, 0, 1, 1], [0, 1, 0, 1])), shape=(n, n))
+    row = 1 + 6 * (n_elements // 3) - 4  # uy of node n_elements // 3 + 1
+    heavy = sp.csr_array(([damper], ([row], [row])), shape=(n, n))
+    D = with_rotor(5.0 * M + 1e-5 * K, 0.0) + C_NUT * nut + heavy
+    dofs = ("rotor.rz",) + tuple(f"q{i}" for i in range(1, n))
+    tip = np.zeros((2, n))
+    tip[0, n - 6], tip[1, n - 5] = 1.0, 1.0  # ux, uy of the last node
+    return Structure(
+        with_rotor(M, J_ROTOR), D, with_rotor(K, 0.0) + K_NUT * nut, dofs, {"tool": Point("tool", ("x", "y"), tip)}
+    )
+
+
+def fe_axis_drive(cascade: Cascade | None = None) -> FeedDrive:
+    """A Table IV drive on the rotor of :func:`fe_axis_structure`, its axis the tool's x."""
+    return FeedDrive("X", PMSM.paper_table_iv(), cascade or Cascade.paper_table_iv(), "rotor.rz", "tool.x", LEAD)

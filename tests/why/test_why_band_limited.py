@@ -14,7 +14,6 @@ from chatterlab import fe
 from chatterlab.drive import couple
 from chatterlab.dynamics import Point, Structure
 from chatterlab.dynamics import band_limited as bl
-from chatterlab.errors import ModelError
 from chatterlab.process import OrthogonalCut
 from chatterlab.why import why
 
@@ -77,7 +76,7 @@ def test_band_limited_energy_split_is_per_dof_of_the_fe_model(band_result, dense
     assert bar.dofs[damper_dof] == "n15.uy"  # the damper dissipates most
 
 
-def test_couple_makes_a_small_sparse_structure_dense_and_refuses_a_large_one():
+def test_couple_makes_a_small_sparse_structure_dense():
     import sys
     from pathlib import Path
 
@@ -92,9 +91,6 @@ def test_couple_makes_a_small_sparse_structure_dense_and_refuses_a_large_one():
     got = couple(sparse, [table_iv_drive()])
     assert_allclose(got.A, expected.A, rtol=1e-13, atol=0)
     assert_allclose(got.B, expected.B, rtol=1e-13, atol=0)
-    large = _bar(170)  # 1,020 DOFs
-    with pytest.raises(ModelError, match=r"couple: feed drives are not coupled to a sparse structure of 1020 DOFs"):
-        couple(large, [table_iv_drive()])
 
 
 def test_a_large_assembly_is_split_per_dof_with_the_same_totals(monkeypatch):
