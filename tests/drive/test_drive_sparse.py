@@ -133,7 +133,7 @@ def test_a_model_file_with_fe_matrices_and_drives_gives_lobes_on_the_cli(tmp_pat
     system = model.system()
     assert isinstance(system, BorderedStructure) and system.n_dof == 1022
     expected = lobes(system, model.cut, speed_rpm=(500.0, 5000.0), n_speeds=300)
-    assert main(["lobes", "--model", str(path), "--speed-rpm", "500:5000", "--n-speeds", "300"]) == 0
+    assert main(["lobes", "--model", str(path), "--speed-rpm", "500:5000", "--speed-points", "300"]) == 0
     printed = capsys.readouterr().out
     assert f"b_lim,min = {1e3 * expected.b_lim_min_m:.4g} mm" in printed
 
