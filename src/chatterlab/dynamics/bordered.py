@@ -72,9 +72,9 @@ class BorderedStructure:
     C_q, C_v : sparse or array, shape (n_outputs, n_dof)
         Output per displacement and per velocity (m/m, rad/s per rad/s, V per m ...).
     C_z : ndarray, shape (n_outputs, n_z)
-        Output per border state.
+        Output per border state (e.g. A/A for a current, V per integral state).
     D : ndarray, shape (n_outputs, n_inputs)
-        Feedthrough, output per input.
+        Feedthrough, output per input (e.g. V/m of a position command to the motor voltage).
     inputs, outputs, border_states : tuple of str
         Names of the inputs, outputs and border states.
     """

@@ -268,6 +268,9 @@ class FRF:
 
 # --------------------------------------------------------------------- computation
 _CHUNK = 256  # frequencies per batched solve: bounds memory at 256·n² complex numbers
+# The modal sum of a band-limited coupled model is accepted to this relative error: well below the
+# 1e-6 it is built for and, with ROUNDING_FLOOR, within what BandAccuracy reports.
+_BAND_MODAL_TOL = 1e-7
 
 
 def _ports(system, outputs, inputs):
@@ -463,8 +466,10 @@ def frf(
             ported = system.select(inputs=ins, outputs=outs)
             coupled = band_limited_model(ported, freq_max_hz=f[-1], mode_cutoff=mode_cutoff)
             every_input, every_output = np.arange(len(ins)), np.arange(len(outs))
+            # The coupled state space's modal sum is good to ~1e-8 (its eigenvectors mix metres, volts and
+            # amperes); the band model is checked against direct sparse solves of the full model anyway.
             with small_blas(coupled.reduced.n_states):
-                vals = _values(coupled.reduced, every_input, every_output, omega, "modal")
+                vals = _values(coupled.reduced, every_input, every_output, omega, "modal", tolerance=_BAND_MODAL_TOL)
             accuracy = check_accuracy(ported, coupled, every_input, every_output, f, vals)
         elif isinstance(system, Structure):
             model = band_limited_model(
@@ -489,8 +494,11 @@ def frf(
     return result.to(form) if form != "receptance" else result
 
 
-def _values(system, Pin, Pout, omega: np.ndarray, method: str) -> np.ndarray:
-    """Receptances (n_outputs, n_inputs, n_freq) by ``method``, checked and repaired (see :func:`frf`)."""
+def _values(system, Pin, Pout, omega: np.ndarray, method: str, *, tolerance: float = 1e-9) -> np.ndarray:
+    """Receptances (n_outputs, n_inputs, n_freq) by ``method``, checked and repaired (see :func:`frf`).
+
+    ``tolerance``: largest relative error of the modal sum at the spot checks (dimensionless).
+    """
     if method == "direct":
         vals = _direct(system, Pin, Pout, omega)
     else:
@@ -501,9 +509,9 @@ def _values(system, Pin, Pout, omega: np.ndarray, method: str) -> np.ndarray:
         idx = _spot_check_indices(omega)
         ref = _direct(system, Pin, Pout, omega[idx])
         err = _relative_error(vals[..., idx], ref)
-        if err > 1e-9:
+        if err > tolerance:
             split = _split_modal(fo, omega)
-            if split is not None and _relative_error(split[..., idx], ref) <= 1e-9:
+            if split is not None and _relative_error(split[..., idx], ref) <= tolerance:
                 vals = split
             else:
                 warnings.warn(
