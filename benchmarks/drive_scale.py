@@ -10,7 +10,8 @@ path; ``couple(form="dense")`` the dense state space of ``2n + 3`` states.  In t
 * the sparse coupled path: ``couple`` + ``frf`` (10,000 frequencies 0–2 kHz at the tool, x and y),
   ``modes`` (every root up to 2 kHz) and ``lobes`` (the cut along the feed axis, 500–5,000 rpm);
 * the dense coupled path (only up to ``--dense-max`` DOFs): ``couple(form="dense")``, its FRF by the
-  modal sum of one eigensolution (``first_order`` + ``_modal``, no spot checks), ``modes`` and ``lobes``.
+  modal sum of one eigensolution (``first_order`` + ``_modal``, no spot checks) and ``modes``; its
+  lobes from that FRF (``lobes(dense)`` itself falls back to dense solves per frequency at 4,000 states).
 
 Prints the times, their ratios, the largest FRF difference relative to max |H|, the largest
 relative difference of the roots in band and of b_lim,min.
@@ -30,7 +31,7 @@ from _bench import single_blas_thread
 
 from chatterlab import fe
 from chatterlab.drive import PMSM, Cascade, FeedDrive, couple
-from chatterlab.dynamics import Point, Structure, frf, modes
+from chatterlab.dynamics import FRF, Point, Structure, frf, modes
 from chatterlab.dynamics._eigen import first_order
 from chatterlab.dynamics.frf import _modal
 from chatterlab.process import OrthogonalCut, lobes
@@ -90,25 +91,38 @@ def compare(structure: Structure, freq: np.ndarray, *, dense: bool) -> None:
     print(
         f"n = {structure.n_dof:6d} DOFs, sparse coupled ({type(bordered).__name__}): couple {t_couple:6.2f} s, "
         f"frf {t_frf:6.2f} s (error estimate {band.accuracy.estimate:.1e}), modes {t_modes:6.2f} s "
-        f"({len(roots)} in band), lobes {t_lobes:6.2f} s (b_lim,min {1e3 * diagram.b_lim_min_m:.5f} mm)"
+        f"({len(roots)} in band), lobes {t_lobes:6.2f} s (b_lim,min {1e3 * diagram.b_lim_min_m:.5f} mm)",
+        flush=True,
     )
     if not dense:
         return
     t_dcouple, coupled = timed(lambda: couple(structure, [DRIVE], form="dense"))
     ports = np.array(coupled.input_index(CHANNELS)), np.array(coupled.output_index(CHANNELS))
     t_dfrf, dense_values = timed(lambda: _modal(first_order(coupled, *ports), 2 * np.pi * freq))
+    frf_diff = np.max(np.abs(band.values - dense_values)) / np.max(np.abs(dense_values))
+    print(
+        f"           dense coupled ({coupled.n_states} states): couple {t_dcouple:6.2f} s, frf {t_dfrf:6.2f} s; "
+        f"ratio {(t_dcouple + t_dfrf) / (t_couple + t_frf):.1f}×, FRF difference {frf_diff:.1e} of max |H|",
+        flush=True,
+    )
     t_dmodes, dense_roots = timed(lambda: modes(coupled))
-    t_dlobes, dense_diagram = timed(lambda: lobes(coupled, CUT, freq_hz=freq, **speeds))
     in_band = dense_roots.freq_hz <= BAND_HZ
     root_diff = np.max(np.abs(roots.eigenvalues / dense_roots.eigenvalues[in_band] - 1.0))
-    frf_diff = np.max(np.abs(band.values - dense_values)) / np.max(np.abs(dense_values))
-    blim_diff = abs(diagram.b_lim_min_m / dense_diagram.b_lim_min_m - 1.0)
     print(
-        f"           dense coupled ({coupled.n_states} states):   couple {t_dcouple:6.2f} s, frf {t_dfrf:6.2f} s, "
-        f"modes {t_dmodes:6.2f} s, lobes {t_dlobes:6.2f} s\n"
-        f"           ratio dense/sparse: couple+frf {(t_dcouple + t_dfrf) / (t_couple + t_frf):6.1f}×, "
-        f"modes {t_dmodes / t_modes:6.1f}×, lobes {t_dlobes / t_lobes:6.1f}×; differences: FRF {frf_diff:.1e} of "
-        f"max |H|, roots in band {root_diff:.1e}, b_lim,min {blim_diff:.1e}"
+        f"           modes {t_dmodes:6.2f} s; ratio {t_dmodes / t_modes:.1f}×, roots in band {root_diff:.1e}",
+        flush=True,
+    )
+    # lobes(coupled) at this size evaluates G_y by dense solves (its pole–residue form is found inaccurate
+    # to 1e-6): hours.  The dense reference is the lobes of the dense FRF on the same grid, against those
+    # of the band FRF and the sparse path's own (exact G_y) b_lim,min.
+    dense_frf = FRF(freq, dense_values, "receptance", tuple(CHANNELS), tuple(CHANNELS))
+    t_dlobes, dense_diagram = timed(lambda: lobes(dense_frf, CUT, **speeds))
+    band_diagram = lobes(band, CUT, **speeds)
+    print(
+        f"           lobes of the dense FRF {t_dlobes:6.2f} s (+ its frf); b_lim,min differences: of the band FRF "
+        f"{abs(band_diagram.b_lim_min_m / dense_diagram.b_lim_min_m - 1.0):.1e}, of the sparse lobes "
+        f"{abs(diagram.b_lim_min_m / dense_diagram.b_lim_min_m - 1.0):.1e} (grid of {freq.size} frequencies)",
+        flush=True,
     )
 
 
