@@ -46,8 +46,9 @@ from chatterlab.dynamics.band_limited import (
     BandAccuracy,
     band_limited_model,
     check_accuracy,
-    prefers_band,
+    takes_band,
 )
+from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
@@ -267,6 +268,9 @@ class FRF:
 
 # --------------------------------------------------------------------- computation
 _CHUNK = 256  # frequencies per batched solve: bounds memory at 256·n² complex numbers
+# The modal sum of a band-limited coupled model is accepted to this relative error: well below the
+# 1e-6 it is built for and, with ROUNDING_FLOOR, within what BandAccuracy reports.
+_BAND_MODAL_TOL = 1e-7
 
 
 def _ports(system, outputs, inputs):
@@ -275,16 +279,20 @@ def _ports(system, outputs, inputs):
         outs = tuple(outputs) if outputs is not None else system.default_channels()
         ins = tuple(inputs) if inputs is not None else system.default_channels()
         return outs, ins, system.selection(ins), system.selection(outs)
-    if isinstance(system, StateSpace):
+    if isinstance(system, (StateSpace, BorderedStructure)):
         outs = tuple(outputs) if outputs is not None else system.outputs
         ins = tuple(inputs) if inputs is not None else system.inputs
         return outs, ins, np.array(system.input_index(ins), dtype=int), np.array(system.output_index(outs), dtype=int)
-    raise ModelError(f"system: expected a Structure or StateSpace, got {type(system).__name__}")
+    raise ModelError(f"system: expected a Structure, StateSpace or BorderedStructure, got {type(system).__name__}")
 
 
 def _direct(system, Pin, Pout, omega: np.ndarray) -> np.ndarray:
     """Reference: one linear solve per frequency, shape (n_out, n_in, n_freq)."""
     out = np.empty((len(Pout), len(Pin), omega.size), dtype=complex)
+    if isinstance(system, BorderedStructure):  # one sparse LU of the bordered dynamic stiffness per frequency
+        for k, w in enumerate(omega):
+            out[..., k] = system.response(w, Pin, Pout)
+        return out
     if isinstance(system, Structure) and system.is_sparse:
         import scipy.sparse as sp
         from scipy.sparse.linalg import splu
@@ -395,7 +403,7 @@ def _spot_check_indices(omega: np.ndarray, n: int = 6) -> np.ndarray:
 
 
 def frf(
-    system: Structure | StateSpace,
+    system: Structure | StateSpace | BorderedStructure,
     freq_hz,
     *,
     outputs: Sequence[str] | None = None,
@@ -408,7 +416,9 @@ def frf(
 
     Parameters
     ----------
-    system : Structure or StateSpace
+    system : Structure, StateSpace or BorderedStructure
+        A BorderedStructure (a large FE model with feed drives, :func:`chatterlab.drive.couple`)
+        takes ``"band"`` by default; ``"modal"`` forms its dense state space.
     freq_hz : array_like, shape (n_freq,)
         Strictly increasing frequencies, Hz, ≥ 0.
     outputs, inputs : sequence of str, optional
@@ -449,19 +459,33 @@ def frf(
     if method not in ("auto", "modal", "band", "direct"):
         raise ModelError(f"method: expected 'auto', 'modal', 'band' or 'direct', got {method!r}")
     if method == "auto":
-        method = "band" if prefers_band(system) else "modal"
+        method = "band" if takes_band(system) else "modal"
     accuracy = None
     if method == "band":
-        if not isinstance(system, Structure):
+        if isinstance(system, BorderedStructure):
+            ported = system.select(inputs=ins, outputs=outs)
+            coupled = band_limited_model(ported, freq_max_hz=f[-1], mode_cutoff=mode_cutoff)
+            every_input, every_output = np.arange(len(ins)), np.arange(len(outs))
+            # The coupled state space's modal sum is good to ~1e-8 (its eigenvectors mix metres, volts and
+            # amperes); the band model is checked against direct sparse solves of the full model anyway.
+            with small_blas(coupled.reduced.n_states):
+                vals = _values(coupled.reduced, every_input, every_output, omega, "modal", tolerance=_BAND_MODAL_TOL)
+            accuracy = check_accuracy(ported, coupled, every_input, every_output, f, vals)
+        elif isinstance(system, Structure):
+            model = band_limited_model(
+                system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff
+            )
+            basis = model.basis
+            with small_blas(state_count(model.reduced)):
+                vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, "modal")
+            accuracy = check_accuracy(system, model, Pin, Pout, f, vals)
+        else:
             raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")
-        model = band_limited_model(
-            system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff
-        )
-        basis = model.basis
-        with small_blas(state_count(model.reduced)):
-            vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, "modal")
-        accuracy = check_accuracy(system, model, Pin, Pout, f, vals)
+    elif isinstance(system, BorderedStructure) and method == "direct":
+        vals = _direct(system, Pin, Pout, omega)
     else:
+        if isinstance(system, BorderedStructure):  # "modal": its dense state space
+            system = system.to_state_space()
         if isinstance(system, Structure) and system.is_sparse and method == "modal":
             system = system.dense()
         with small_blas(state_count(system)):
@@ -470,8 +494,11 @@ def frf(
     return result.to(form) if form != "receptance" else result
 
 
-def _values(system, Pin, Pout, omega: np.ndarray, method: str) -> np.ndarray:
-    """Receptances (n_outputs, n_inputs, n_freq) by ``method``, checked and repaired (see :func:`frf`)."""
+def _values(system, Pin, Pout, omega: np.ndarray, method: str, *, tolerance: float = 1e-9) -> np.ndarray:
+    """Receptances (n_outputs, n_inputs, n_freq) by ``method``, checked and repaired (see :func:`frf`).
+
+    ``tolerance``: largest relative error of the modal sum at the spot checks (dimensionless).
+    """
     if method == "direct":
         vals = _direct(system, Pin, Pout, omega)
     else:
@@ -482,9 +509,9 @@ def _values(system, Pin, Pout, omega: np.ndarray, method: str) -> np.ndarray:
         idx = _spot_check_indices(omega)
         ref = _direct(system, Pin, Pout, omega[idx])
         err = _relative_error(vals[..., idx], ref)
-        if err > 1e-9:
+        if err > tolerance:
             split = _split_modal(fo, omega)
-            if split is not None and _relative_error(split[..., idx], ref) <= 1e-9:
+            if split is not None and _relative_error(split[..., idx], ref) <= tolerance:
                 vals = split
             else:
                 warnings.warn(

@@ -26,8 +26,8 @@ import numpy as np
 from scipy import linalg
 
 from chatterlab._threads import small_blas
-from chatterlab.dynamics import StateSpace, Structure
-from chatterlab.dynamics.band_limited import band_limited_model, prefers_band
+from chatterlab.dynamics import BorderedStructure, StateSpace, Structure
+from chatterlab.dynamics.band_limited import band_limited_model, takes_band
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
 
@@ -145,7 +145,7 @@ class OrientedSystem:
 
 
 def oriented_system(
-    system: Structure | StateSpace,
+    system: Structure | StateSpace | BorderedStructure,
     cut: OrthogonalCut,
     *,
     point: str | None,
@@ -157,13 +157,13 @@ def oriented_system(
     ``check_poles(poles)``, if given, sees the eigenvalues of A (1/s) as soon as they are known,
     before any evaluation of G_y (e.g. to refuse an unstable system by raising).
 
-    A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs (:func:`prefers_band`) is first replaced by its band-limited
-    model (:mod:`chatterlab.dynamics.band_limited`) up to ``freq_max_hz`` (Hz; default the band of
-    its lowest modes), which :attr:`OrientedSystem.freq_max_hz` then records.
+    A Structure of more than ``BAND_LIMITED_MIN_DOF`` DOFs or a BorderedStructure (:func:`takes_band`) is first
+    replaced by its band-limited model (:mod:`chatterlab.dynamics.band_limited`) up to ``freq_max_hz`` (Hz; default
+    the band of its lowest modes), which :attr:`OrientedSystem.freq_max_hz` then records.
     """
     channels = cut.channels(point)
     band_hz = None
-    if prefers_band(system):
+    if takes_band(system):
         band = band_limited_model(system, freq_max_hz=freq_max_hz, channels=channels)
         system, band_hz = band.reduced, band.freq_max_hz
     if isinstance(system, Structure):
