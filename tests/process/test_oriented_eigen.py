@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy import linalg
 
-from chatterlab.dynamics import Structure
+from chatterlab.dynamics import Point, Structure
 from chatterlab.process import OrthogonalCut, _oriented, b_lim_min
 
 C0 = 2.0e9
@@ -22,9 +22,15 @@ def _no_kept_eigensolutions():
 
 
 def _two_mode(k2: float, freq2_hz: float = 800.0) -> Structure:
-    return Structure.from_modal(
+    """Two modes in coupled coordinates ``q = T p`` (a modal structure's diagonal M, D, K take the closed form,
+    no eigensolution: tests/process/test_oriented_modal.py)."""
+    modal = Structure.from_modal(
         [300.0, freq2_hz], [0.03, 0.04], k=[4e7, k2], mode_directions=[[1.0, 0.3], [0.4, 1.0]], directions=("x", "y")
     )
+    T = np.array([[1.0, 0.5], [0.0, 1.0]])
+    M, D, K = (T.T @ X @ T for X in (modal.M, modal.D, modal.K))
+    tool = Point("tool", ("x", "y"), modal.point("tool").matrix @ T)
+    return Structure.from_matrices(M, D, K, points={"tool": tool})
 
 
 def _counting_eig(monkeypatch) -> list:

@@ -297,7 +297,22 @@ class Structure:
         c = 2.0 * z * np.sqrt(kk * mm)
         dofs = tuple(f"mode{r + 1}" for r in range(n_modes))
         tool = Point(point, dirs, vec.T)
-        return cls(np.diag(mm), np.diag(c), np.diag(kk), dofs, {point: tool})
+        if np.all(np.isfinite(mm) & np.isfinite(kk) & np.isfinite(c) & (mm > 0.0)):
+            # Diagonal, with m_r > 0, c_r >= 0 and k_r > 0 checked above: symmetric and definite by
+            # construction, so the matrix checks of __post_init__ are skipped.
+            return cls._of_valid_matrices(np.diag(mm), np.diag(c), np.diag(kk), dofs, {point: tool})
+        return cls(np.diag(mm), np.diag(c), np.diag(kk), dofs, {point: tool})  # overflow: the checks name it
+
+    @classmethod
+    def _of_valid_matrices(cls, M, D, K, dofs: tuple[str, ...], points: dict[str, Point]) -> Structure:
+        """A structure of dense matrices its caller built valid (finite, symmetric, M > 0, D, K >= 0),
+        with unique DOF labels and points of ``len(dofs)`` columns: made read-only, not checked again."""
+        out = object.__new__(cls)
+        for name, mat in (("M", M), ("D", D), ("K", K)):
+            object.__setattr__(out, name, v.as_readonly(mat))
+        object.__setattr__(out, "dofs", dofs)
+        object.__setattr__(out, "points", MappingProxyType(dict(points)))
+        return out
 
     # ------------------------------------------------------------------ queries
     @property

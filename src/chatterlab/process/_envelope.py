@@ -26,13 +26,15 @@ envelope's peak) is located exactly on their polylines.
 from __future__ import annotations
 
 import bisect
+import functools
+import importlib.util
 import math
 import operator
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LobeCurves", "Envelope", "envelope", "envelope_values", "crossings"]
+__all__ = ["LobeCurves", "Envelope", "envelope", "envelope_values", "numpy_envelope_values", "crossings"]
 
 
 @dataclass(frozen=True)
@@ -198,8 +200,27 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     return Envelope(env, row_of, seg_of, first_of, last_of)
 
 
+@functools.cache
+def _numba_available() -> bool:
+    """Whether numba can be imported (without importing it)."""
+    return importlib.util.find_spec("numba") is not None
+
+
 def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
     """``envelope(curves, grid).b_lim_m`` alone, m (inf where no lobe reaches): bit for bit the same values.
+
+    In one compiled loop when numba is installed (``chatterlab[fast]``,
+    :mod:`._envelope_kernel`), else by :func:`numpy_envelope_values` — the same numbers.
+    """
+    if not _numba_available() or grid.size == 0 or curves.freq_hz.size < 2:
+        return numpy_envelope_values(curves, grid)
+    from chatterlab.process._envelope_kernel import compiled_envelope_values
+
+    return compiled_envelope_values(curves.speed_rpm, curves.b_lim_m, curves.joined, np.asarray(grid, dtype=float))
+
+
+def numpy_envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
+    """:func:`envelope_values` in numpy (the reference of the compiled loop, and its fallback).
 
     A parameter study records the envelope's values only, so none of what :func:`envelope` keeps
     for the diagram (lobe, segment and piece of each minimum, the tie rules that choose them) is

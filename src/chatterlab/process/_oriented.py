@@ -7,7 +7,15 @@ The cut's force direction f and chip-thickness normal n turn the point channels 
 ``G_y(s) = Σ_k r_k / (s - λ_k) + d``, evaluate G_y and its derivative at any complex s — on the
 imaginary axis for the lobes, off it for the characteristic roots of the delay equation.
 
-A is the same for every cut and point of one system (``Structure.to_state_space`` and
+A structure of uncoupled modes (diagonal M, D, K: :meth:`Structure.from_modal
+<chatterlab.dynamics.Structure.from_modal>`, a ``kind = "modal"`` model file) needs no
+eigensolution: mode r, ``m_r q̈ + c_r q̇ + k_r q = p_rᵀ F``, gives
+``G_y(s) = Σ_r a_r / (m_r s² + c_r s + k_r)`` with ``a_r = factor · (nᵀ p_r)(p_rᵀ f)`` (p_r its
+column of the point matrix), whose poles ``λ = −ζω_n ± jω_n√(1−ζ²)`` and residues
+``±a_r / (j√(4 m_r k_r − c_r²))`` are known in closed form (:func:`_modal_system`) — exact, so
+no accuracy check either.
+
+Any other A is the same for every cut and point of one system (``Structure.to_state_space`` and
 ``StateSpace.select`` change only B, C and D), so its eigendecomposition is kept for the last few
 matrices A (:func:`_eigen`, keyed by their content): the two cuts of a machine, or its lobes,
 b_lim,min and inertances, cost one eigensolution, not one each.
@@ -107,9 +115,10 @@ class OrientedSystem:
             for k, value in enumerate(flat):
                 out[k] = self.direct(value)
             return out.reshape(s.shape)
-        for start in range(0, flat.size, 512):  # bounds the (chunk, n_states) temporary
-            block = flat[start : start + 512, None]
-            out[start : start + 512] = (self.residues / (block - self.poles)).sum(axis=1)
+        rows = max(512, (1 << 15) // max(self.poles.size, 1))  # bounds the (rows, n_states) temporary
+        for start in range(0, flat.size, rows):
+            block = flat[start : start + rows, None]
+            out[start : start + rows] = (self.residues / (block - self.poles)).sum(axis=1)
         return out.reshape(s.shape) + self.d
 
     def derivative(self, s) -> np.ndarray:
@@ -144,6 +153,38 @@ class OrientedSystem:
         return complex(self.c @ x + self.d)
 
 
+def _modal_system(structure: Structure, cut: OrthogonalCut, channels: tuple[str, ...]) -> OrientedSystem | None:
+    """The oriented system of a structure of uncoupled, underdamped modes in closed form (module docstring).
+
+    None unless M, D and K are dense and diagonal with ``c_r² < 4 m_r k_r`` for every mode (a
+    critically damped, overdamped or free mode takes the eigensolution).  ``A, b, c`` are those of
+    :meth:`Structure.to_state_space` (states ``[q, q̇]``); poles and residues in conjugate pairs.
+    """
+    if structure.is_sparse:
+        return None
+    m, c, k = (np.diag(X) for X in (structure.M, structure.D, structure.K))
+    if any(np.any(X - np.diag(d)) for X, d in ((structure.M, m), (structure.D, c), (structure.K, k))):
+        return None
+    root = 4.0 * m * k - c * c  # > 0: a conjugate pair of poles
+    if not np.all(root > 0.0):
+        return None
+    P = structure.selection(channels)  # (n_channels, n_modes)
+    force_q = P.T @ cut.force  # generalised force per newton along f
+    normal_q = cut.factor * (cut.normal @ P)  # displacement along n per unit q, times the factor
+    sqrt_root = np.sqrt(root)
+    upper = (-c + 1j * sqrt_root) / (2.0 * m)  # −ζω_n + jω_n√(1−ζ²)
+    residue = normal_q * force_q / (1j * sqrt_root)  # a_r / (m_r (λ⁺ − λ⁻))
+    n = m.size
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = np.diag(-k / m)
+    A[n:, n:] = np.diag(-c / m)
+    poles = np.column_stack([upper, upper.conj()]).ravel()
+    residues = np.column_stack([residue, residue.conj()]).ravel()
+    b = np.concatenate([np.zeros(n), force_q / m])
+    return OrientedSystem(A, b, np.concatenate([normal_q, np.zeros(n)]), 0.0, poles, residues)
+
+
 def oriented_system(
     system: Structure | StateSpace,
     cut: OrthogonalCut,
@@ -166,6 +207,12 @@ def oriented_system(
     if prefers_band(system):
         band = band_limited_model(system, freq_max_hz=freq_max_hz, channels=channels)
         system, band_hz = band.reduced, band.freq_max_hz
+    if isinstance(system, Structure) and band_hz is None:
+        modal = _modal_system(system, cut, channels)
+        if modal is not None:
+            if check_poles is not None:
+                check_poles(modal.poles)
+            return modal
     if isinstance(system, Structure):
         ss = system.to_state_space(inputs=channels, outputs=channels)
     elif isinstance(system, StateSpace):

@@ -1,0 +1,79 @@
+"""The envelope's values in one compiled loop (numba, ``chatterlab[fast]``): :func:`._envelope.numpy_envelope_values` without its temporaries.
+
+The numpy path enumerates every (segment, grid point) pair in arrays; here each joined segment of
+each lobe row finds the grid points its speed span holds by bisection and interpolates each one
+with the same formula, ``b_t + (s − s_t)/(s_{t+1} − s_t) · (b_{t+1} − b_t)`` (0 on a segment of zero
+length), in the same IEEE operations (no fastmath), so the minimum per grid point is the same
+number, bit for bit (``tests/process/test_envelope_kernel.py``).  The numpy path's row skip only
+leaves out rows that cannot lower the envelope, so running every row changes no value.  numba is
+imported only when this module is (``cache=True`` keeps the compiled code on disk).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _first_at_or_above(grid, s):  # pragma: no cover - compiled
+    """``searchsorted(grid, s, side="left")``."""
+    lo, hi = 0, grid.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if grid[mid] < s:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _first_above(grid, s):  # pragma: no cover - compiled
+    """``searchsorted(grid, s, side="right")``."""
+    lo, hi = 0, grid.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if grid[mid] <= s:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def envelope_kernel(speed, b_lim, joined, grid, env):  # pragma: no cover - compiled
+    """Lower ``env`` (n_grid,) to the lobes' values on ``grid``: every row of ``speed`` (n_rows, n_points);
+    ``b_lim`` and ``joined`` have one row per lobe row or one row shared by all (shape (1, ...))."""
+    n_rows, n_points = speed.shape
+    for r in range(n_rows):
+        rb = r if b_lim.shape[0] > 1 else 0
+        rj = r if joined.shape[0] > 1 else 0
+        for t in range(n_points - 1):
+            if not joined[rj, t]:
+                continue
+            s0, s1 = speed[r, t], speed[r, t + 1]
+            if s1 >= s0:
+                i0, i1 = _first_at_or_above(grid, s0), _first_above(grid, s1)
+            else:
+                i0, i1 = _first_at_or_above(grid, s1), _first_above(grid, s0)
+            b0, b1 = b_lim[rb, t], b_lim[rb, t + 1]
+            span = s1 - s0
+            for i in range(i0, i1):
+                fraction = (grid[i] - s0) / span if span != 0 else 0.0
+                value = b0 + fraction * (b1 - b0)
+                if value < env[i] or value != value:  # np.minimum: a NaN wins
+                    env[i] = value
+
+
+def compiled_envelope_values(speed_rpm: np.ndarray, b_lim_m: np.ndarray, joined: np.ndarray, grid: np.ndarray):
+    """The envelope on ``grid`` (rpm), m (inf where no lobe reaches): the arrays of a ``LobeCurves``."""
+    env = np.full(grid.size, np.inf)
+    envelope_kernel(
+        np.ascontiguousarray(speed_rpm, dtype=float),
+        np.ascontiguousarray(np.atleast_2d(b_lim_m), dtype=float),
+        np.ascontiguousarray(np.atleast_2d(joined), dtype=np.bool_),
+        np.ascontiguousarray(grid, dtype=float),
+        env,
+    )
+    return env
