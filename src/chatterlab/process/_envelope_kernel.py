@@ -16,48 +16,42 @@ from numba import njit
 
 
 @njit(cache=True)
-def _at_or_above(grid, s, i):  # pragma: no cover - compiled
-    """``searchsorted(grid, s, side="left")``, walking from index ``i`` (the last point's: lobes are smooth)."""
-    while i > 0 and grid[i - 1] >= s:
-        i -= 1
-    while i < grid.size and grid[i] < s:
-        i += 1
-    return i
-
-
-@njit(cache=True)
-def _above(grid, s, i):  # pragma: no cover - compiled
-    """``searchsorted(grid, s, side="right")``, from ``i = searchsorted(grid, s, side="left")``."""
-    while i < grid.size and grid[i] == s:
-        i += 1
-    return i
-
-
-@njit(cache=True)
 def envelope_kernel(speed, b_lim, joined, grid, env):  # pragma: no cover - compiled
     """Lower ``env`` (n_grid,) to the lobes' values on ``grid``: every row of ``speed`` (n_rows, n_points);
-    ``b_lim`` and ``joined`` have one row per lobe row or one row shared by all (shape (1, ...))."""
+    ``b_lim`` and ``joined`` have one row per lobe row or one row shared by all (shape (1, ...)).
+
+    ``first[t]``, ``past[t]``: ``searchsorted(grid, speed[r, t], side="left" / "right")``, found by
+    walking from the last point's (a lobe is smooth: a step or two), one function so that loading
+    it from numba's cache is one load.
+    """
     n_rows, n_points = speed.shape
+    n = grid.size
+    first = np.empty(n_points, dtype=np.int64)
+    past = np.empty(n_points, dtype=np.int64)
     for r in range(n_rows):
         rb = r if b_lim.shape[0] > 1 else 0
         rj = r if joined.shape[0] > 1 else 0
-        # grid points at or above, and above, each lobe point (searchsorted left and right)
-        first = _at_or_above(grid, speed[r, 0], 0)
-        past = _above(grid, speed[r, 0], first)
+        i = 0
+        for t in range(n_points):
+            s = speed[r, t]
+            while i > 0 and grid[i - 1] >= s:
+                i -= 1
+            while i < n and grid[i] < s:
+                i += 1
+            first[t] = i
+            past[t] = i + 1 if i < n and grid[i] == s else i  # the grid is strictly increasing
         for t in range(n_points - 1):
+            if not joined[rj, t]:
+                continue
             s0, s1 = speed[r, t], speed[r, t + 1]
-            next_first = _at_or_above(grid, s1, first)
-            next_past = _above(grid, s1, next_first)
-            if joined[rj, t]:
-                i0, i1 = (first, next_past) if s1 >= s0 else (next_first, past)
-                b0, b1 = b_lim[rb, t], b_lim[rb, t + 1]
-                span = s1 - s0
-                for i in range(i0, i1):
-                    fraction = (grid[i] - s0) / span if span != 0 else 0.0
-                    value = b0 + fraction * (b1 - b0)
-                    if value < env[i] or value != value:  # np.minimum: a NaN wins
-                        env[i] = value
-            first, past = next_first, next_past
+            i0, i1 = (first[t], past[t + 1]) if s1 >= s0 else (first[t + 1], past[t])
+            b0, b1 = b_lim[rb, t], b_lim[rb, t + 1]
+            span = s1 - s0
+            for k in range(i0, i1):
+                fraction = (grid[k] - s0) / span if span != 0 else 0.0
+                value = b0 + fraction * (b1 - b0)
+                if value < env[k] or value != value:  # np.minimum: a NaN wins
+                    env[k] = value
 
 
 def compiled_envelope_values(speed_rpm: np.ndarray, b_lim_m: np.ndarray, joined: np.ndarray, grid: np.ndarray):
