@@ -162,9 +162,10 @@ def _modal_system(structure: Structure, cut: OrthogonalCut, channels: tuple[str,
     """
     if structure.is_sparse:
         return None
-    m, c, k = (np.diag(X) for X in (structure.M, structure.D, structure.K))
-    if any(np.any(X - np.diag(d)) for X, d in ((structure.M, m), (structure.D, c), (structure.K, k))):
-        return None
+    matrices = (structure.M, structure.D, structure.K)
+    m, c, k = (np.diag(X) for X in matrices)
+    if any(np.count_nonzero(X) != np.count_nonzero(d) for X, d in zip(matrices, (m, c, k))):
+        return None  # an off-diagonal entry: coupled coordinates
     root = 4.0 * m * k - c * c  # > 0: a conjugate pair of poles
     if not np.all(root > 0.0):
         return None
@@ -175,10 +176,11 @@ def _modal_system(structure: Structure, cut: OrthogonalCut, channels: tuple[str,
     upper = (-c + 1j * sqrt_root) / (2.0 * m)  # −ζω_n + jω_n√(1−ζ²)
     residue = normal_q * force_q / (1j * sqrt_root)  # a_r / (m_r (λ⁺ − λ⁻))
     n = m.size
+    q, v = np.arange(n), np.arange(n, 2 * n)  # the states q and q̇
     A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = np.diag(-k / m)
-    A[n:, n:] = np.diag(-c / m)
+    A[q, v] = 1.0
+    A[v, q] = -k / m
+    A[v, v] = -c / m
     poles = np.column_stack([upper, upper.conj()]).ravel()
     residues = np.column_stack([residue, residue.conj()]).ravel()
     b = np.concatenate([np.zeros(n), force_q / m])
