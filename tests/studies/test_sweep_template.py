@@ -123,8 +123,9 @@ def test_the_base_data_is_never_modified():
     assert template.base.structure.D[0, 0] != template.build([0.05, 1.0e9]).structure.D[0, 0]
 
 
-def test_only_the_oriented_eigensolution_runs_when_no_modal_output_is_recorded(monkeypatch):
-    """A lobe-only record: one eigensolution per point (the oriented receptance's), no modes()."""
+def test_no_eigensolution_for_a_modal_model_when_no_modal_output_is_recorded(monkeypatch):
+    """A lobe-only record of a modal model: no eigensolution at all (the oriented receptance in closed form,
+    its poles deciding the stability check), no modes()."""
     import scipy.linalg
 
     from chatterlab.process import _oriented
@@ -142,6 +143,6 @@ def test_only_the_oriented_eigensolution_runs_when_no_modal_output_is_recorded(m
     calls.clear()
     lobes_only = Record(("b_lim_min", "envelope"), np.linspace(500.0, 5000.0, 60))
     out = evaluate_machine(models.build([0.031]), lobes_only)
-    assert calls == [(4, 4)]
+    assert calls == []  # one (4, 4) before the closed form of a modal structure
     reference = evaluate_model(set_path(MODAL, {"structure.modes[0].zeta": 0.031}), RECORD)
     assert_allclose(out["b_lim_min"], reference["b_lim_min"], rtol=1e-12)

@@ -165,7 +165,7 @@ def _modal_system(structure: Structure, cut: OrthogonalCut, channels: tuple[str,
     matrices = (structure.M, structure.D, structure.K)
     m, c, k = (np.diag(X) for X in matrices)
     if any(np.count_nonzero(X) != np.count_nonzero(d) for X, d in zip(matrices, (m, c, k))):
-        return None  # an off-diagonal entry: coupled coordinates
+        return None  # an off-diagonal entry (D, K >= 0: K_ij != 0 needs K_ii, K_jj != 0): coupled coordinates
     root = 4.0 * m * k - c * c  # > 0: a conjugate pair of poles
     if not np.all(root > 0.0):
         return None
