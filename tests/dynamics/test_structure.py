@@ -118,3 +118,24 @@ def test_from_modal_refuses_lists_of_the_wrong_length():
         Structure.from_modal([150.0, 200.0], [0.03, 0.02], k=[2e7, 3e7, 1e7])
     s = Structure.from_modal([150.0, 200.0], 0.03, k=2e7)  # scalars apply to every mode
     assert_allclose(np.diag(s.K), [2e7, 2e7], rtol=0)
+
+
+def test_from_modal_does_not_check_the_matrices_it_built_again(monkeypatch):
+    """The diagonal M, D, K of checked modal values are valid by construction: no symmetric / definite checks."""
+    from chatterlab import _validation
+
+    expected = Structure(np.diag([2.0, 0.5]), np.diag([3.0, 0.4]), np.diag([8.0, 2.0]))
+    for check in ("symmetric", "positive_definite", "positive_semidefinite"):
+        monkeypatch.setattr(_validation, check, lambda *args, name=check: pytest.fail(f"{name} was called"))
+    omega = np.sqrt([8.0 / 2.0, 2.0 / 0.5])
+    zeta = np.array([3.0, 0.4]) / (2.0 * np.sqrt([16.0, 1.0]))
+    s = Structure.from_modal(omega / (2 * np.pi), zeta, m=[2.0, 0.5])
+    for got, want in zip((s.M, s.D, s.K), (expected.M, expected.D, expected.K)):
+        assert_allclose(got, want, rtol=1e-15, atol=0)
+        assert not got.flags.writeable
+    assert s.dofs == ("mode1", "mode2") and s.point("tool").directions == ("y",)
+
+
+def test_from_modal_values_that_overflow_are_still_refused():
+    with pytest.raises(ModelError, match="^M: "), np.errstate(over="ignore"):  # m = k/ω² = inf
+        Structure.from_modal([1e-160], [0.02], k=[1e300])
