@@ -85,7 +85,8 @@ def test_modes_and_frf_eigensolution_run_on_one_thread(two_threads, spy):
 def test_lobes_and_delay_roots_run_on_one_thread(two_threads, spy):
     spy(scipy.linalg, "eig")
     spy(scipy.linalg, "eigvals")
-    s = sdof(500.0, 0.03, 2e7)
+    # as a state space: a modal structure's G_y is in closed form, with no eigensolution to watch
+    s = sdof(500.0, 0.03, 2e7).to_state_space(inputs=["tool.u"], outputs=["tool.u"])
     cut = OrthogonalCut(1e9, [1.0], [1.0], ("u",))
     diagram = lobes(s, cut, speed_rpm=(3000.0, 6000.0), n_speeds=20)
     roots = characteristic_roots(s, cut, speed_rpm=4000.0, width_m=0.5 * diagram.b_lim_min_m)
