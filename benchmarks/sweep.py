@@ -9,7 +9,8 @@ at the tool point (``--model modal``, 4 states, the default) or the built-in cro
   ``_bench.BASELINE_COMMIT``), exported with ``git archive``: full lobe diagrams, ``modes()``
   twice per point, a deep copy of the model data per point, one envelope pass per lobe;
 * **after** — this tree: ``process.lobe_envelope`` (no lobe branches, no refinement), one modal
-  analysis per point, ``paths.PathTemplate``, the envelope in one pass per block of lobes.
+  analysis per point, ``paths.PathTemplate``, the envelope in one pass per block of lobes (one
+  compiled loop with ``chatterlab[fast]``), a modal structure's G_y in closed form (no eigensolution).
 
 Per side it times the point itself (``evaluate_model`` in a plain loop: CPU ms per point) and
 ``run_sweep`` with 0, 1 and 2 local workers (store, batching, progress off): wall seconds, points
