@@ -1,6 +1,7 @@
 """The envelope's values in the compiled loop (numba) equal the numpy path's, bit for bit."""
 
 import importlib
+import sys
 
 import numpy as np
 import pytest
@@ -61,3 +62,23 @@ def test_without_numba_the_numpy_path(monkeypatch):
     monkeypatch.setattr(envelope_module, "_numba_available", lambda: False)
     monkeypatch.setattr(envelope_module, "numpy_envelope_values", lambda c, g: np.full(g.size, -1.0))
     assert_array_equal(envelope_values(curves, grid), -1.0)  # the fallback was called
+
+
+def test_a_process_without_numba_loaded_takes_it_once_the_numpy_path_has_spent_its_import(monkeypatch):
+    """A study worker does not pay numba's import for a few cheap envelopes: numpy until it would pay."""
+    curves = _curves(4, per_row=False)
+    grid = np.linspace(0.0, 100.0, 51)
+    expected = numpy_envelope_values(curves, grid)
+    monkeypatch.delitem(sys.modules, "numba")  # as in a fresh worker (the kernel module stays loaded)
+    monkeypatch.setattr(envelope_module, "_numpy_points", 0)
+    monkeypatch.setattr(envelope_module, "_COMPILE_AFTER_POINTS", 2 * curves.speed_rpm.size)
+    numpy_calls = []
+
+    def counted(c, g):
+        numpy_calls.append(g.size)
+        return expected
+
+    monkeypatch.setattr(envelope_module, "numpy_envelope_values", counted)
+    for _ in range(4):
+        assert_array_equal(envelope_values(curves, grid), expected)
+    assert len(numpy_calls) == 2  # two envelopes in numpy, then the compiled loop

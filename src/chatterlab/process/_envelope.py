@@ -30,6 +30,7 @@ import functools
 import importlib.util
 import math
 import operator
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -206,13 +207,25 @@ def _numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
+# numba's import costs a process about 0.5–0.8 s of CPU, the numpy path about 45 ns a lobe point more
+# than the compiled loop: a process that has numba loaded uses it at once; one that has not (a study
+# worker) imports it once its numpy envelopes have spent about as much, ~10 million lobe points.
+_COMPILE_AFTER_POINTS = 10_000_000
+_numpy_points = 0  # lobe points this process has enveloped in numpy (a race only delays the switch)
+
+
 def envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
     """``envelope(curves, grid).b_lim_m`` alone, m (inf where no lobe reaches): bit for bit the same values.
 
-    In one compiled loop when numba is installed (``chatterlab[fast]``,
-    :mod:`._envelope_kernel`), else by :func:`numpy_envelope_values` — the same numbers.
+    In one compiled loop when numba is installed (``chatterlab[fast]``, :mod:`._envelope_kernel`) and
+    already loaded, or once this process has enveloped ``_COMPILE_AFTER_POINTS`` lobe points in numpy
+    (its import then pays); else by :func:`numpy_envelope_values` — the same numbers.
     """
+    global _numpy_points
     if not _numba_available() or grid.size == 0 or curves.freq_hz.size < 2:
+        return numpy_envelope_values(curves, grid)
+    if "numba" not in sys.modules and _numpy_points < _COMPILE_AFTER_POINTS:
+        _numpy_points += curves.speed_rpm.size
         return numpy_envelope_values(curves, grid)
     from chatterlab.process._envelope_kernel import compiled_envelope_values
 
