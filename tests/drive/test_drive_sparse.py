@@ -42,7 +42,10 @@ def test_sparse_coupling_is_the_dense_state_space(dense, bordered):
     assert bordered.inputs == dense.inputs and bordered.outputs == dense.outputs
     rebuilt = bordered.to_state_space()
     for name in "ABCD":
-        assert_allclose(getattr(rebuilt, name), getattr(dense, name), rtol=1e-13, atol=0)
+        expected = np.asarray(getattr(dense, name))
+        # both are products of the same factors, summed in another order (and by threaded BLAS):
+        # equal to rounding of the matrix's largest entry
+        assert_allclose(getattr(rebuilt, name), expected, rtol=1e-13, atol=1e-13 * np.max(np.abs(expected)))
 
 
 def test_band_modes_of_the_coupled_model_match_the_dense_roots(bordered, dense_modes):
