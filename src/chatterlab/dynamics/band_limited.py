@@ -27,20 +27,24 @@ follows the modes in the frequency band of interest, ``0 … f_max``:
    (:class:`BandAccuracy`, reported on the FRF): the truncation error grows towards the top of the
    band, the error of the roots is largest at their resonances.
 
-The structure must be supported (``K`` non-singular): a free body has no static flexibility.
+A free structure (``K`` singular: a feed axis held only by its drive, a free-free body) is expanded
+about a real ``s₀`` slightly off its zero roots instead of ``s = 0`` (:mod:`chatterlab.dynamics._rigid`):
+its rigid-body roots are counted as on the dense path and their shapes enter the basis; it has no
+static flexibility, so an FRF at 0 Hz that sees a free motion is refused.
 """
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Generic, TypeGuard, TypeVar, overload
+from dataclasses import dataclass, field
+from typing import Generic, NamedTuple, TypeGuard, TypeVar, overload
 
 import numpy as np
 
 from chatterlab import _repr
 from chatterlab import _validation as v
+from chatterlab.dynamics import _rigid
 from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Point, Structure
@@ -151,6 +155,11 @@ class BandLimitedModel(Generic[ReducedT]):
         ``QᵀMQ``, ``QᵀDQ``, ``QᵀKQ`` with the points ``P Q`` (the coupled state space of a bordered structure).
     basis : ndarray, shape (n_dof, n_reduced)
         The orthonormal basis ``Q`` (``q ≈ Q q_r``; dimensionless).
+    n_rigid_body : int
+        Rigid-body (zero) roots of a free structure, not in ``eigenvalues`` (two per free motion
+        without a damper, as :attr:`Modes.n_rigid_body <chatterlab.dynamics.Modes>`).
+    rigid_shapes : ndarray, shape (n_dof, n_rigid_body), complex
+        Their displacement shapes (dimensionless, unscaled; in the span of ``basis``).
     """
 
     eigenvalues: np.ndarray
@@ -159,10 +168,13 @@ class BandLimitedModel(Generic[ReducedT]):
     freq_max_hz: float
     reduced: ReducedT
     basis: np.ndarray
+    n_rigid_body: int = 0
+    rigid_shapes: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def __repr__(self) -> str:
+        rigid = f" and {self.n_rigid_body} rigid-body" if self.n_rigid_body else ""
         return (
-            f"BandLimitedModel({self.eigenvalues.size} roots up to {self.cutoff_hz:.6g} Hz; "
+            f"BandLimitedModel({self.eigenvalues.size} roots{rigid} up to {self.cutoff_hz:.6g} Hz; "
             f"{self.basis.shape[0]} DOFs reduced to {self.basis.shape[1]})"
         )
 
@@ -186,23 +198,62 @@ def _free_structure() -> ModelError:
 
 
 class _Operators:
-    """Sparse M, D, K in CSC form and the LU factors of K (shared by the Arnoldi and the residual vectors)."""
+    """Sparse M, D, K in CSC form and the LU factors of ``K + s₀D + s₀²M`` (shared by the Arnoldi and
+    the residual vectors): ``s₀ = 0`` for a supported structure, a small real ``s₀ > 0`` off the zero
+    roots of a free one (:mod:`chatterlab.dynamics._rigid`)."""
 
     n_border = 0  # no states besides [q, q']
 
-    def __init__(self, structure: Structure) -> None:
+    def __init__(self, structure: Structure, shift: float = 0.0) -> None:
         import scipy.sparse as sp
         from scipy.sparse.linalg import splu
 
         self.M, self.D, self.K = (sp.csc_array(mat) for mat in (structure.M, structure.D, structure.K))
         self.n = structure.n_dof
         self.n_states = 2 * self.n
+        self.dofs = structure.dofs
+        self.shift = shift
+        self.zero_bound = 0.0  # |λ| of a rigid root at most (rad/s): none without the shift
+        self.elastic = np.zeros(0)  # lowest elastic undamped frequencies (rad/s), found about a shift
         try:
-            self.K_lu = splu(self.K)
+            self.K_lu = splu((self.K + shift * self.D + shift**2 * self.M).tocsc())
         except RuntimeError:
-            raise _free_structure() from None
+            raise _Singular() from None
         if not np.all(np.isfinite(self.K_lu.solve(np.ones(self.n)))):
-            raise _free_structure()
+            raise _Singular()
+
+    @classmethod
+    def of(cls, structure: Structure, omega_cut: float | None, *, n_lowest: int = 1, free: bool = False) -> _Operators:
+        """The operators about ``s₀ = 0``, or where ``K`` is singular (``free``: known to be, from a
+        first try) about the shift of :func:`_rigid.free_shift`, from the lowest elastic undamped
+        frequencies found about the rounding bound (any shift off zero factorises)."""
+        if not free:
+            try:
+                return cls(structure)
+            except _Singular:
+                pass
+        import scipy.sparse as sp
+
+        omega_max = _rigid.highest_omega(sp.csc_array(structure.M), sp.csc_array(structure.K))
+        bound = _rigid.RIGID_TOL * omega_max
+        probe = cls(structure, _rigid.free_shift(omega_max, None, None))
+        elastic = probe.undamped_omegas(min(structure.n_dof - 2, 2 * n_lowest + 12))
+        elastic = elastic[elastic > bound]
+        ops = cls(structure, _rigid.free_shift(omega_max, elastic[0] if elastic.size else None, omega_cut))
+        ops.zero_bound, ops.elastic = bound, elastic
+        return ops
+
+    def undamped_omegas(self, count: int) -> np.ndarray:
+        """The ``count`` lowest undamped frequencies ``√eig(K, M)`` (rad/s, ascending; rigid ones ~0) by
+        Lanczos on ``(K + s₀²M)⁻¹M``: about ``s₀ > 0``, where a static deflection is all rigid motion."""
+        from scipy.sparse.linalg import LinearOperator, eigsh, splu
+
+        undamped = splu((self.K + self.shift**2 * self.M).tocsc())
+        inverse = LinearOperator((self.n, self.n), matvec=undamped.solve, dtype=float)
+        theta = eigsh(
+            self.K, k=count, M=self.M, sigma=-self.shift**2, OPinv=inverse, tol=1e-6, return_eigenvectors=False
+        )
+        return np.sort(np.sqrt(np.clip(theta, 0.0, None)))
 
     def undamped_count(self, omega: float) -> int | None:
         """Undamped modes below ω (rad/s): the negative pivots of ``K − ω²M`` (Sylvester), or None.
@@ -226,22 +277,30 @@ class _Operators:
         return int(np.count_nonzero(lu.U.diagonal() < 0.0))
 
     def solve_K(self, rhs: np.ndarray) -> np.ndarray:
+        """``(K + s₀D + s₀²M)⁻¹ rhs``: the static flexibility (``s₀ = 0``), or the flexibility at ``s₀``."""
         return self.K_lu.solve(np.ascontiguousarray(rhs))
 
     def inverse_state_matrix(self, x: np.ndarray, scale: float) -> np.ndarray:
-        """``A⁻¹x`` of ``A = [[0, s I], [-M⁻¹K/s, -M⁻¹D]]`` (``x = [q, q'/s]``): ``[-K⁻¹(D x1 + s M x2), x1/s]``."""
+        """``(A − s₀I)⁻¹x`` of ``A = [[0, s I], [-M⁻¹K/s, -M⁻¹D]]`` (``x = [q, q'/s]``, ``s = scale``):
+        ``y₁ = −(K + s₀D + s₀²M)⁻¹((D + s₀M) x₁ + s M x₂)``, ``y₂ = (x₁ + s₀y₁)/s``; eigenvalues ``1/(λ − s₀)``."""
         x1, x2 = x[: self.n], x[self.n :]
-        return np.concatenate([-self.solve_K(self.D @ x1 + scale * (self.M @ x2)), x1 / scale])
+        s0 = self.shift
+        y1 = -self.solve_K(self.D @ x1 + self.M @ (s0 * x1 + scale * x2))
+        return np.concatenate([y1, (x1 + s0 * y1) / scale])
 
     def root_scale(self, n_lowest: int) -> float:
-        return _root_scale(self, n_lowest)
+        """:func:`_root_scale` about ``s₀ = 0``; about a shift (a static deflection is all rigid motion
+        there) the ``n_lowest``-th elastic undamped frequency found by :meth:`of`, rad/s."""
+        if not self.shift:
+            return _root_scale(self, n_lowest)
+        return float(self.elastic[min(n_lowest, self.elastic.size) - 1]) if self.elastic.size else self.shift
 
     def free(self) -> ModelError:
         return _free_structure()
 
-    def dynamic_stiffness(self, omega: float):
-        """``K − ω²M + jωD`` (CSC, complex)."""
-        return (self.K - omega**2 * self.M + 1j * omega * self.D).astype(complex).tocsc()
+
+class _Singular(Exception):
+    """``K`` cannot be factorised, or its LU gives a root at rounding level: shift off zero."""
 
 
 class _BorderedOperators:
@@ -251,6 +310,9 @@ class _BorderedOperators:
     ``[[-K, F_z], [G_q, A_z]]`` for ``[y_q, y_z]``: non-singular when the coupled system has no
     zero root, whether or not ``K`` is (a feed axis held by its position loop only).
     """
+
+    shift = 0.0  # about s = 0 only: a zero root of the coupled system is refused (free())
+    zero_bound = 0.0
 
     def __init__(self, system: BorderedStructure) -> None:
         import scipy.sparse as sp
@@ -326,17 +388,44 @@ def _root_scale(ops: _Operators, n_lowest: int) -> float:
     return n_lowest * omega if np.isfinite(omega) and omega > 0.0 else 1.0
 
 
-def _roots(ops, omega_cut: float | None, n_lowest: int, cutoff: float) -> tuple[np.ndarray, np.ndarray, float]:
+class _Roots(NamedTuple):
+    """Roots in band of :func:`_roots`: ``lam`` (Im ≥ 0, ascending by |λ|, rad/s, rigid roots left
+    out), their first-order vectors ``x = [q, q'/scale, ...]`` (n_states, n_roots), the band's top
+    ``omega_cut`` (rad/s), the number of rigid-body (zero) roots and their displacement shapes
+    (n_dof, n_rigid)."""
+
+    lam: np.ndarray
+    vectors: np.ndarray
+    omega_cut: float
+    n_rigid: int
+    rigid_shapes: np.ndarray
+
+
+def _structure_roots(
+    structure: Structure, omega_cut: float | None, n_lowest: int, cutoff: float
+) -> tuple[_Operators, _Roots]:
+    """The operators of ``structure`` and its roots in band; a numerically singular ``K`` (a root at
+    rounding level about ``s₀ = 0``) is factorised again off zero (:mod:`chatterlab.dynamics._rigid`)."""
+    ops = _Operators.of(structure, omega_cut, n_lowest=n_lowest)
+    try:
+        return ops, _roots(ops, omega_cut, n_lowest, cutoff)
+    except _Singular:
+        ops = _Operators.of(structure, omega_cut, n_lowest=n_lowest, free=True)
+        return ops, _roots(ops, omega_cut, n_lowest, cutoff)
+
+
+def _roots(ops, omega_cut: float | None, n_lowest: int, cutoff: float) -> _Roots:
     """Roots with ``|λ| ≤ omega_cut`` and their vectors; ``omega_cut=None``: ``cutoff`` × the ``n_lowest``-th mode.
 
-    ``ops``: :class:`_Operators` of a structure or the bordered operators of
-    :mod:`chatterlab.dynamics._bordered_band`.  Returns ``(λ with Im ≥ 0, first-order vectors
-    x = [q, q'/scale, ...] (n_states, n_roots), omega_cut)``.  ARPACK returns the k largest
-    ``|1/λ|``; k grows until one root lies beyond the cut, so that every root inside it has been found.
+    ``ops``: :class:`_Operators` of a structure or :class:`_BorderedOperators`.  ARPACK returns the
+    k largest ``|1/(λ − s₀)|``; k grows until one root lies beyond ``|λ − s₀| = omega_cut + s₀``, so
+    that every root with ``|λ| ≤ omega_cut`` has been found.  Raises :class:`_Singular` for a root at
+    rounding level about ``s₀ = 0`` of a structure (a numerically singular ``K``).
     """
-    from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
+    from scipy.sparse.linalg import ArpackError, LinearOperator, eigs
 
     n = ops.n_states
+    s0, bound = ops.shift, ops.zero_bound
     # x = [q, q'/scale]: both halves of one order, else ARPACK stalls short of its tolerance (seconds
     # to minutes at 10³ DOFs with scale 1 rad/s for roots at 10⁴ rad/s)
     scale = omega_cut if omega_cut else ops.root_scale(n_lowest)
@@ -350,29 +439,37 @@ def _roots(ops, omega_cut: float | None, n_lowest: int, cutoff: float) -> tuple[
     while True:
         try:
             nu, X = eigs(operator, k=k, which="LM", ncv=min(n, max(2 * k + 1, 40)), v0=start, tol=_ARNOLDI_TOL)
-        except ArpackNoConvergence:
+        except ArpackError:  # the LU of a numerically singular K about s₀ = 0 gives ARPACK no shifts
+            if s0 == 0.0 and isinstance(ops, _Operators):
+                raise _Singular() from None
             raise ModelError(
                 f"band-limited modes: ARPACK did not converge for {k} roots; use method='dense' or a narrower band"
             ) from None
-        lam = 1.0 / nu
+        lam = s0 + 1.0 / nu
         if omega_cut is None:  # the band of the lowest n_lowest oscillating modes
-            osc = np.sort(np.abs(lam[lam.imag > _REAL_ROOT_TOL * np.abs(lam)]))
+            osc = np.sort(np.abs(lam[(lam.imag > _REAL_ROOT_TOL * np.abs(lam)) & (np.abs(lam) > bound)]))
             if osc.size >= n_lowest:
                 omega_cut = cutoff * float(osc[n_lowest - 1]) * (1.0 + 1e-9)
-        if omega_cut is not None and (np.max(np.abs(lam)) > omega_cut or k >= n - 2):
+        if omega_cut is not None and (np.max(np.abs(lam - s0)) > omega_cut + s0 or k >= n - 2):
             break
         if k >= n - 2:
             omega_cut = float(np.max(np.abs(lam)))
             break
         k = min(max(_first_count(ops, omega_cut, n_lowest), int(1.5 * k) + 10), n - 2)
-    if np.min(np.abs(lam)) <= _RIGID_TOL * np.max(np.abs(lam)):  # K⁻¹ of a numerically singular K
+    rigid = np.zeros(lam.shape, dtype=bool)
+    if s0 > 0.0:
+        rigid = _rigid.rigid_mask(lam, X[: ops.n], ops.M, ops.K, bound)
+    elif np.min(np.abs(lam)) <= _RIGID_TOL * np.max(np.abs(lam)):  # K⁻¹ of a numerically singular K
+        if isinstance(ops, _Operators):
+            raise _Singular()
         raise ops.free()
-    keep = (np.abs(lam) <= omega_cut) & (lam.imag >= -_REAL_ROOT_TOL * np.abs(lam))
+    rigid_shapes = X[: ops.n, rigid]
+    keep = ~rigid & (np.abs(lam) <= omega_cut) & (lam.imag >= -_REAL_ROOT_TOL * np.abs(lam))
     lam, phi = lam[keep], X[:, keep]
     real = np.abs(lam.imag) <= _REAL_ROOT_TOL * np.abs(lam)
     lam = np.where(real, lam.real, lam)
     order = np.argsort(np.abs(lam))
-    return lam[order], phi[:, order], float(omega_cut)
+    return _Roots(lam[order], phi[:, order], float(omega_cut), int(np.count_nonzero(rigid)), rigid_shapes)
 
 
 @overload
@@ -438,19 +535,22 @@ def band_limited_model(
     if isinstance(structure, BorderedStructure):
         return _bordered_model(structure, omega_cut, channels, cutoff, int(n_modes))
     ports = structure.selection(tuple(channels) if channels is not None else structure.default_channels())
-    ops = _Operators(structure)
     if omega_cut == 0.0:  # a static response only
-        lam, phi = np.zeros(0, complex), np.zeros((structure.n_dof, 0), complex)
+        ops = _Operators.of(structure, None)
+        roots = _Roots(np.zeros(0, complex), np.zeros((structure.n_dof, 0), complex), 0.0, 0, np.zeros((structure.n_dof, 0)))
     else:
-        lam, phi, omega_cut = _roots(ops, omega_cut, int(n_modes), cutoff)
-        phi = phi[: structure.n_dof]
+        ops, roots = _structure_roots(structure, omega_cut, int(n_modes), cutoff)
+    lam, phi, omega_cut = roots.lam, roots.vectors[: structure.n_dof], roots.omega_cut
+    # the moments of the dynamic flexibility about s₀ (0, or just off the zero roots of a free structure)
     static = ops.solve_K(ports.T)
-    Q = _ritz_basis(lam, phi, [static, ops.solve_K(ops.D @ static), ops.solve_K(ops.M @ static)])
+    moments = [static, ops.solve_K(ops.D @ static), ops.solve_K(ops.M @ static)]
+    Q = _ritz_basis(lam, phi, [roots.rigid_shapes.real, roots.rigid_shapes.imag, *moments])
     reduced_matrices = [0.5 * (Q.T @ (A @ Q) + (Q.T @ (A @ Q)).T) for A in (ops.M, ops.D, ops.K)]
     points = {name: Point(name, p.directions, p.matrix @ Q) for name, p in structure.points.items()}
     dofs = tuple(f"ritz{i + 1}" for i in range(Q.shape[1]))
     reduced = Structure(reduced_matrices[0], reduced_matrices[1], reduced_matrices[2], dofs, points)
-    return BandLimitedModel(lam, phi, omega_cut / (2.0 * np.pi), omega_cut / (2.0 * np.pi * cutoff), reduced, Q)
+    top_hz = omega_cut / (2.0 * np.pi)
+    return BandLimitedModel(lam, phi, top_hz, top_hz / cutoff, reduced, Q, roots.n_rigid, roots.rigid_shapes)
 
 
 def _ritz_basis(lam: np.ndarray, phi: np.ndarray, residual: list[np.ndarray]) -> np.ndarray:
@@ -483,7 +583,7 @@ def _bordered_model(
     if omega_cut == 0.0:
         lam, X = np.zeros(0, complex), np.zeros((system.n_states, 0), complex)
     else:
-        lam, X, omega_cut = _roots(ops, omega_cut, n_modes, cutoff)
+        lam, X, omega_cut, _, _ = _roots(ops, omega_cut, n_modes, cutoff)
     ported = system.select(inputs=[ch for ch in inputs if ch in system.inputs]) if inputs is not None else system
     Q = _ritz_basis(lam, X[:n], ops.static_moments(ported, 3))
     assert omega_cut is not None  # set by _roots, or 0.0
@@ -491,23 +591,21 @@ def _bordered_model(
     return BandLimitedModel(lam, X[:n], omega_cut / (2.0 * np.pi), omega_cut / (2.0 * np.pi * cutoff), reduced, Q)
 
 
-def band_roots(
-    structure: Structure | BorderedStructure, *, freq_max_hz: float | None, n_modes: int
-) -> tuple[np.ndarray, np.ndarray, float]:
+def band_roots(structure: Structure | BorderedStructure, *, freq_max_hz: float | None, n_modes: int) -> _Roots:
     """Roots ``λ`` (Im ≥ 0) with ``|λ|/2π ≤ freq_max_hz`` (default: the ``n_modes`` lowest modes' band).
 
-    Returns ``(λ, vectors, the band's top in Hz)``: ``φ`` (n_dof, n_roots) of a structure, the
-    first-order ``[q, q'/scale, z]`` (n_states, n_roots) of a bordered structure; used by
+    Returns the :class:`_Roots`: vectors ``φ`` (n_dof, n_roots) of a structure, the first-order
+    ``[q, q'/scale, z]`` (n_states, n_roots) of a bordered structure; the band's top in rad/s; the
+    rigid-body (zero) roots of a free structure counted, as on the dense path.  Used by
     :func:`~chatterlab.dynamics.modes`.
     """
     if not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
         raise ModelError(f"n_modes: expected an integer >= 1, got {n_modes!r}")
     omega_cut = None if freq_max_hz is None else 2.0 * np.pi * v.positive_scalar(freq_max_hz, "freq_max_hz", "Hz")
     if isinstance(structure, BorderedStructure):
-        lam, X, omega_cut = _roots(_BorderedOperators(structure), omega_cut, int(n_modes), 1.0)
-        return lam, X, omega_cut / (2.0 * np.pi)
-    lam, phi, omega_cut = _roots(_Operators(structure), omega_cut, int(n_modes), 1.0)
-    return lam, phi[: structure.n_dof], omega_cut / (2.0 * np.pi)
+        return _roots(_BorderedOperators(structure), omega_cut, int(n_modes), 1.0)
+    roots = _structure_roots(structure, omega_cut, int(n_modes), 1.0)[1]
+    return roots._replace(vectors=roots.vectors[: structure.n_dof])
 
 
 def check_accuracy(
@@ -536,10 +634,13 @@ def check_accuracy(
             direct = structure.response(2.0 * np.pi * freq_hz[i], Pin, Pout)
             errors.append(float(np.max(np.abs(values[..., i] - direct))))
     else:
-        ops = _Operators(structure)
+        import scipy.sparse as sp
+
+        M, D, K = (sp.csc_array(mat) for mat in (structure.M, structure.D, structure.K))
         for i in idx:
             omega = 2.0 * np.pi * freq_hz[i]
-            x = splu(ops.dynamic_stiffness(omega)).solve(np.ascontiguousarray(Pin.T, dtype=complex))
+            stiffness = (K - omega**2 * M + 1j * omega * D).astype(complex).tocsc()
+            x = splu(stiffness).solve(np.ascontiguousarray(Pin.T, dtype=complex))
             errors.append(float(np.max(np.abs(values[..., i] - Pout @ x))))
     accuracy = BandAccuracy(
         v.as_readonly(freq_hz[idx]),

@@ -41,6 +41,7 @@ from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
+from chatterlab.dynamics._rigid import free_motion
 from chatterlab.dynamics.band_limited import (
     DEFAULT_MODE_CUTOFF,
     BandAccuracy,
@@ -475,6 +476,11 @@ def frf(
             model = band_limited_model(
                 system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff
             )
+            if model.n_rigid_body and f[0] == 0.0:
+                raise ModelError(
+                    "freq_hz: 0 Hz: a free structure has no static receptance (a rigid-body motion of "
+                    f"{free_motion(system.dofs, model.rigid_shapes)}); start above 0 Hz, or support it"
+                )
             basis = model.basis
             with small_blas(state_count(model.reduced)):
                 vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, "modal")

@@ -8,7 +8,8 @@ modes) or are real (over-damped roots, e.g. of heavily damped guideways).  For a
 * damped natural frequency ``β`` — the paper's ``Ω₀ = β/2π`` (eq. 24), ``damped_freq_hz``.
 
 Roots that are zero up to rounding, at most two per null vector of the stiffness, are rigid-body
-roots (see :func:`_zero_roots`).
+roots (see :func:`_zero_roots`; the band-limited path counts them the same way,
+:mod:`chatterlab.dynamics._rigid`).
 
 A Structure of more than :data:`~chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF` DOFs (or
 ``method="band"``) gets only the roots in a band, ``|λ|/2π ≤ freq_max_hz`` (default: the
@@ -29,6 +30,7 @@ from scipy import linalg
 from chatterlab import _repr
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
+from chatterlab.dynamics._rigid import RIGID_TOL
 from chatterlab.dynamics.band_limited import DEFAULT_BAND_MODES, band_roots, takes_band
 from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.statespace import StateSpace
@@ -36,8 +38,6 @@ from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
 
 __all__ = ["Modes", "modes"]
-
-_RIGID_TOL = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,7 +161,7 @@ def _zero_roots(system: Structure | StateSpace, A: np.ndarray, lam: np.ndarray) 
         return out
     if isinstance(system, Structure):
         omega_sq = np.abs(linalg.eigvalsh(system.K, system.M))
-        bound_sq = _RIGID_TOL**2 * float(np.max(omega_sq))
+        bound_sq = RIGID_TOL**2 * float(np.max(omega_sq))
         bound, nullity = np.sqrt(bound_sq), int(np.count_nonzero(omega_sq <= bound_sq))
     else:
         bound = 1e-8 * float(np.max(np.abs(lam)))
@@ -236,23 +236,25 @@ def modes(
 
 
 def _band_modes(system: Structure | BorderedStructure, freq_max_hz: float | None, n_modes: int) -> Modes:
-    lam, phi, top_hz = band_roots(system, freq_max_hz=freq_max_hz, n_modes=n_modes)
+    roots = band_roots(system, freq_max_hz=freq_max_hz, n_modes=n_modes)
+    lam, phi, top_hz = roots.lam, roots.vectors, roots.omega_cut / (2.0 * np.pi)
     pair = lam.imag > 0
     lam_p = lam[pair]
     if isinstance(system, BorderedStructure):  # in the outputs, q' = λq: as modes() of its state space
         n = system.n_dof
         q, z = phi[:n, pair], phi[2 * n :, pair]
         shapes = _normalise(system.C_q @ q + (system.C_v @ q) * lam_p + system.C_z @ z)
-        return _band_result(system.outputs, {}, lam, lam_p, shapes, top_hz)
+        return _band_result(system.outputs, {}, lam, lam_p, shapes, top_hz, roots.n_rigid)
     shapes = _normalise(phi[:, pair])
     points = {name: p.matrix @ shapes for name, p in system.points.items()}
-    return _band_result(system.dofs, points, lam, lam_p, shapes, top_hz)
+    return _band_result(system.dofs, points, lam, lam_p, shapes, top_hz, roots.n_rigid)
 
 
-def _band_result(coordinates, points, lam, lam_p, shapes, top_hz) -> Modes:
+def _band_result(coordinates, points, lam, lam_p, shapes, top_hz, n_rigid: int) -> Modes:
+    """``lam``: the non-zero roots in band (Im ≥ 0), ``n_rigid`` zero roots besides (as :func:`_modes`)."""
     pair = lam.imag > 0
     omega_n = np.abs(lam_p)
-    max_re = float(np.max(lam.real)) if lam.size else -np.inf
+    max_re = float(np.max(lam.real)) if lam.size else (0.0 if n_rigid else -np.inf)
     return Modes(
         freq_hz=omega_n / (2 * np.pi),
         damped_freq_hz=lam_p.imag / (2 * np.pi),
@@ -261,9 +263,9 @@ def _band_result(coordinates, points, lam, lam_p, shapes, top_hz) -> Modes:
         shapes=shapes,
         coordinates=tuple(coordinates),
         overdamped_roots=np.sort(lam[~pair].real)[::-1],
-        n_rigid_body=0,  # the band-limited path needs a supported structure
+        n_rigid_body=n_rigid,
         max_real_part=max_re,
-        stable=bool(max_re < 0),
+        stable=bool(max_re < 0 and n_rigid == 0),
         point_shapes=MappingProxyType(points),
         freq_max_hz=top_hz,
     )

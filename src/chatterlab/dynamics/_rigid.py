@@ -1,0 +1,95 @@
+"""Rigid-body (zero) roots of a large structure with a singular stiffness, for the band-limited path.
+
+A structure free along some motion (a feed axis held only by its drive, a free-free body) has
+``K φ_r = 0``: the quadratic pencil has a root at exactly ``s = 0``, so the shift-invert operator
+about ``s = 0`` does not exist.  The band-limited path then shifts slightly off it, to a real
+``s₀ > 0`` (:func:`free_shift`): ``K + s₀D + s₀²M`` is positive definite for positive
+semi-definite ``K``, ``D`` and positive definite ``M`` (no root of a passive structure lies in the
+right half-plane), and the rigid roots come out as the nearest ones, ``1/(0 − s₀)``.
+
+Which roots count as rigid is decided as on the dense path (:func:`chatterlab.dynamics.modes`):
+a root below the rounding bound ``RIGID_TOL · ω_max`` (``ω_max``: the highest undamped frequency)
+whose shape has no undamped frequency above the same bound, at most two per independent shape (a
+double root without a damper on the motion, one with).  A heavy damper's slow root ``λ ≈ −k/c`` is
+small too, but its shape strains the structure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chatterlab.errors import ModelError
+
+#: A root is zero (rigid-body) below this fraction of the highest undamped frequency: the rounding
+#: bound on |λ| of a double zero root grows with the highest frequency of the mesh.
+RIGID_TOL = 1e-6
+# Independent rigid motions: singular values of the unit shapes above this fraction of the largest
+# (the two shapes of a double zero root agree to ~sqrt(ARPACK's tolerance), ~3e-7).
+_SHAPE_RANK_TOL = 1e-3
+# The shift off the zero roots, as a fraction of the lowest elastic frequency (see free_shift).
+_SHIFT_FRACTION = 0.05
+# DOFs named in a message about a free motion.
+_NAMED_DOFS = 4
+
+
+def highest_omega(M, K) -> float:
+    """Highest undamped natural frequency ``sqrt(max eig(K, M))`` of sparse ``M``, ``K``, rad/s.
+
+    Only its order enters (the rounding bound and the shift), so a loose Lanczos tolerance does;
+    where ``M`` cannot be factorised, the largest diagonal ratio ``K_ii / M_ii`` (a lower bound).
+    """
+    from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+
+    try:
+        top = float(eigsh(K, k=1, M=M, which="LA", tol=1e-3, return_eigenvectors=False)[0])
+    except (ArpackNoConvergence, RuntimeError, ValueError):
+        mass = M.diagonal()
+        top = float(np.max(K.diagonal()[mass > 0] / mass[mass > 0]))
+    return float(np.sqrt(max(top, 0.0)))
+
+
+def free_shift(omega_max: float, omega_elastic: float | None, omega_cut: float | None) -> float:
+    """The real shift ``s₀ > 0`` of a structure with a singular ``K``, rad/s.
+
+    :data:`_SHIFT_FRACTION` of the lowest elastic undamped frequency ``omega_elastic`` and of the
+    band's top ``omega_cut`` (rad/s, either may be None): far enough below the elastic roots that the
+    rigid ones come first, far enough off zero that the rigid (double, defective) roots do not spoil
+    the elastic ones (their error grows as ``1/s₀²``: 2e-1 at ``s₀ = 1e-6 ω_max``, 5e-12 at
+    ``0.08 ω₁`` for a free-free bar).  Without either, the rounding bound ``RIGID_TOL · ω_max``
+    (what the dense path still calls zero; ``omega_max`` the highest undamped frequency).
+    """
+    known = [omega for omega in (omega_elastic, omega_cut) if omega]
+    shift = _SHIFT_FRACTION * min(known) if known else RIGID_TOL * omega_max
+    if not shift > 0.0:
+        raise ModelError("K: zero (every DOF free); the band-limited path needs a stiffness — use method='dense'")
+    return shift
+
+
+def rigid_mask(lam: np.ndarray, shapes: np.ndarray, M, K, bound: float) -> np.ndarray:
+    """Mask of the rigid-body roots among ``lam`` (rad/s), their displacement shapes ``shapes``
+    (n_dof, n_roots), for sparse ``M``, ``K`` and the rounding bound ``bound`` (rad/s); see the module."""
+    out = np.zeros(lam.shape, dtype=bool)
+    candidates = np.flatnonzero(np.abs(lam) <= bound)
+    if not candidates.size:
+        return out
+    q = shapes[:, candidates]
+    stiffness = np.abs(np.sum(q.conj() * (K @ q), axis=0))
+    mass = np.maximum(np.real(np.sum(q.conj() * (M @ q), axis=0)), np.finfo(float).tiny)
+    candidates = candidates[np.sqrt(stiffness / mass) <= bound]
+    if not candidates.size:
+        return out
+    unit = shapes[:, candidates] / np.linalg.norm(shapes[:, candidates], axis=0)
+    sv = np.linalg.svd(np.hstack([unit.real, unit.imag]), compute_uv=False)
+    nullity = int(np.count_nonzero(sv > _SHAPE_RANK_TOL * sv[0]))
+    out[candidates[np.argsort(np.abs(lam[candidates]))][: 2 * nullity]] = True
+    return out
+
+
+def free_motion(dofs: tuple[str, ...], shapes: np.ndarray) -> str:
+    """``"n0.rz, n1.ux, n2.ux, n3.ux … (252 DOFs)"``: the DOFs that the rigid motions ``shapes``
+    (n_dof, n_motions) move, largest first (a component of at least 1e-6 of the largest)."""
+    size = np.max(np.abs(shapes), axis=1) if shapes.size else np.zeros(len(dofs))
+    moving = np.flatnonzero(size >= 1e-6 * np.max(size)) if size.size and np.max(size) > 0 else np.zeros(0, int)
+    named = moving[np.argsort(-size[moving], kind="stable")][:_NAMED_DOFS]
+    text = ", ".join(dofs[i] for i in named)
+    return text + (f" … ({moving.size} DOFs)" if moving.size > named.size else "")
