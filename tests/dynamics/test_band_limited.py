@@ -159,7 +159,7 @@ def test_bad_sparse_matrices_are_refused(matrices, message):
 
 def test_band_path_refuses_bad_input(beam):
     free = Structure(beam.M, beam.D, sp.csr_array(beam.K.shape), points=dict(beam.points))
-    with pytest.raises(ModelError, match="K: singular .* needs a supported structure"):
+    with pytest.raises(ModelError, match=r"K: zero \(every DOF free\); the band-limited path needs a stiffness"):
         frf(free, [0.0, 100.0], method="band")
     with pytest.raises(ModelError, match="mode_cutoff: expected a multiple >= 1"):
         frf(beam, [0.0, 100.0], method="band", mode_cutoff=0.5)

@@ -40,8 +40,9 @@ def highest_omega(M, K) -> float:
     """
     from scipy.sparse.linalg import ArpackNoConvergence, eigsh
 
+    start = np.random.default_rng(0).standard_normal(K.shape[0])  # ARPACK's own start is random
     try:
-        top = float(eigsh(K, k=1, M=M, which="LA", tol=1e-3, return_eigenvectors=False)[0])
+        top = float(eigsh(K, k=1, M=M, which="LA", v0=start, tol=1e-3, return_eigenvectors=False)[0])
     except (ArpackNoConvergence, RuntimeError, ValueError):
         mass = M.diagonal()
         top = float(np.max(K.diagonal()[mass > 0] / mass[mass > 0]))

@@ -250,8 +250,16 @@ class _Operators:
 
         undamped = splu((self.K + self.shift**2 * self.M).tocsc())
         inverse = LinearOperator((self.n, self.n), matvec=undamped.solve, dtype=float)
+        start = np.random.default_rng(0).standard_normal(self.n)  # reproducible, as in _roots
         theta = eigsh(
-            self.K, k=count, M=self.M, sigma=-self.shift**2, OPinv=inverse, tol=1e-6, return_eigenvectors=False
+            self.K,
+            k=count,
+            M=self.M,
+            sigma=-self.shift**2,
+            OPinv=inverse,
+            v0=start,
+            tol=1e-6,
+            return_eigenvectors=False,
         )
         return np.sort(np.sqrt(np.clip(theta, 0.0, None)))
 

@@ -482,8 +482,11 @@ def frf(
                     f"{free_motion(system.dofs, model.rigid_shapes)}); start above 0 Hz, or support it"
                 )
             basis = model.basis
+            # the near-zero roots of a free structure spoil the modal sum of its reduced model (cond(V)
+            # ~1e6): solve the small reduced structure at each frequency instead (100 DOFs: cheap)
+            reduced_method = "direct" if model.n_rigid_body else "modal"
             with small_blas(state_count(model.reduced)):
-                vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, "modal")
+                vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, reduced_method)
             accuracy = check_accuracy(system, model, Pin, Pout, f, vals)
         else:
             raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")
