@@ -95,7 +95,9 @@ def test_free_bar_band_frf_matches_the_direct_solve_above_0_hz(rayleigh):
 
 
 def test_free_structure_has_no_static_receptance(rayleigh):
-    with pytest.raises(ModelError, match=r"freq_hz: 0 Hz: a free structure has no static receptance \(a rigid-body "
-                       r"motion of q\d+, .* \(\d+ DOFs\)\); start above 0 Hz"):
+    with pytest.raises(
+        ModelError,
+        match=r"freq_hz: 0 Hz: a free structure has no static receptance \(a rigid-body "
+        r"motion of q\d+, .* \(\d+ DOFs\)\); start above 0 Hz",
+    ):
         frf(rayleigh, [0.0, 100.0], method="band")
-

@@ -255,7 +255,7 @@ class _Operators:
             self.K,
             k=count,
             M=self.M,
-            sigma=-self.shift**2,
+            sigma=-(self.shift**2),
             OPinv=inverse,
             v0=start,
             tol=1e-6,
@@ -545,7 +545,9 @@ def band_limited_model(
     ports = structure.selection(tuple(channels) if channels is not None else structure.default_channels())
     if omega_cut == 0.0:  # a static response only
         ops = _Operators.of(structure, None)
-        roots = _Roots(np.zeros(0, complex), np.zeros((structure.n_dof, 0), complex), 0.0, 0, np.zeros((structure.n_dof, 0)))
+        roots = _Roots(
+            np.zeros(0, complex), np.zeros((structure.n_dof, 0), complex), 0.0, 0, np.zeros((structure.n_dof, 0))
+        )
     else:
         ops, roots = _structure_roots(structure, omega_cut, int(n_modes), cutoff)
     lam, phi, omega_cut = roots.lam, roots.vectors[: structure.n_dof], roots.omega_cut
