@@ -129,7 +129,10 @@ class Operators:
         ``y₁ = −(K + s₀D + s₀²M)⁻¹((D + s₀M) x₁ + s M x₂)``, ``y₂ = (x₁ + s₀y₁)/s``; eigenvalues ``1/(λ − s₀)``."""
         x1, x2 = x[: self.n], x[self.n :]
         s0 = self.shift
-        y1 = -self.solve_K(self.D @ x1 + self.M @ (s0 * x1 + scale * x2))
+        rhs = self.D @ x1 + scale * (self.M @ x2)
+        if not s0:  # a supported structure: s = 0 exactly
+            return np.concatenate([-self.solve_K(rhs), x1 / scale])
+        y1 = -self.solve_K(rhs + s0 * (self.M @ x1))
         return np.concatenate([y1, (x1 + s0 * y1) / scale])
 
     def root_scale(self, n_lowest: int) -> float:

@@ -91,6 +91,7 @@ def free_motion(dofs: tuple[str, ...], shapes: np.ndarray) -> str:
     (n_dof, n_motions) move, largest first (a component of at least 1e-6 of the largest)."""
     size = np.max(np.abs(shapes), axis=1) if shapes.size else np.zeros(len(dofs))
     moving = np.flatnonzero(size >= 1e-6 * np.max(size)) if size.size and np.max(size) > 0 else np.zeros(0, int)
-    named = moving[np.argsort(-size[moving], kind="stable")][:_NAMED_DOFS]
+    # equal components (a translation) in DOF order, not in the order of their rounding errors
+    named = moving[np.argsort(-np.round(size[moving] / np.max(size), 6), kind="stable")][:_NAMED_DOFS]
     text = ", ".join(dofs[i] for i in named)
     return text + (f" … ({moving.size} DOFs)" if moving.size > named.size else "")
