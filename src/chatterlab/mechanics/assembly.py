@@ -28,7 +28,7 @@ from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import Point, Structure, modes
 from chatterlab.errors import ModelError
-from chatterlab.mechanics._constraints import eliminate, redundant_rows
+from chatterlab.mechanics._geometry import Geometry, geometry
 from chatterlab.mechanics._kinematics import vector3
 from chatterlab.mechanics.bodies import FRAME, FlexibleBody, Frame, RigidBody
 from chatterlab.mechanics.connectors import Bushing, SpringDamper, TorsionSpring
@@ -337,6 +337,7 @@ class Assembly:
     _all_joints: tuple[Joint, ...] = field(init=False, repr=False)
     _offsets: Mapping[str, int] = field(init=False, repr=False)
     _labels: tuple[str, ...] = field(init=False, repr=False)
+    _geometry_found: list = field(init=False, repr=False)  # [Geometry] once asked for (:meth:`_geometry`)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "bodies", tuple(self.bodies))
@@ -393,6 +394,7 @@ class Assembly:
         if unknown:
             raise ModelError(f"keep: unknown coordinate(s) {unknown}; coordinates are '<body>.<coordinate>'")
         object.__setattr__(self, "keep", tuple(keep))
+        object.__setattr__(self, "_geometry_found", [])
 
     # ------------------------------------------------------------------ assembly
     @property
@@ -407,6 +409,12 @@ class Assembly:
         start = self._offsets[body]
         out[:, start : start + local.shape[1]] = local
         return out
+
+    def _geometry(self) -> Geometry:
+        """``J``, the connector maps ``W``, the point maps and ``N`` of this geometry (:mod:`._geometry`)."""
+        if not self._geometry_found:
+            self._geometry_found.append(geometry(self, self._attach))
+        return self._geometry_found[0]
 
     def _marker_matrix(self, marker: Marker) -> np.ndarray:
         return marker.axes @ self._attach(marker.body, marker.position, (0, 1, 2), f"marker on {marker.body!r}")[:3]
@@ -438,31 +446,23 @@ class Assembly:
                 M[s, s] += Mb
                 D[s, s] += Db
                 K[s, s] += Kb
-        if self._all_connectors:
-            # One sparse product for all connectors: W stacks their deformation maps.
-            terms = [connector.terms(self._attach) for connector in self._all_connectors]
-            W = sp.csr_array(np.vstack([t[0] for t in terms]))
-            K_c = W.T @ sp.block_diag([t[1] for t in terms], format="csr") @ W
-            D_c = W.T @ sp.block_diag([t[2] for t in terms], format="csr") @ W
+        geo = self._geometry()
+        if geo.W is not None:
+            # One sparse product for all connectors: W stacks their deformation maps (kept per geometry).
+            values = [connector.values() for connector in self._all_connectors]
+            K_c = geo.connector_sum([k for k, _ in values])
+            D_c = geo.connector_sum([d for _, d in values])
             K, D = (K + K_c, D + D_c) if sparse else (K + K_c.toarray(), D + D_c.toarray())
-        rows: list[np.ndarray] = []
-        labels: list[str] = []
-        for joint in self._all_joints:
-            Jj, lab = joint.rows(self._attach)
-            rows.append(Jj)
-            labels += lab
-        J = np.vstack(rows) if rows else np.zeros((0, r))
-        redundant, _ = redundant_rows(J)
-        points = {name: self._marker_matrix(m) for name, m in self.points.items()}
+        labels = geo.constraints
         eq = Equations(
             0.5 * (M + M.T),
             0.5 * (D + D.T),
             0.5 * (K + K.T),
-            J,
+            geo.J,
             self._labels,
-            tuple(labels),
-            tuple(labels[k] for k in redundant),
-            MappingProxyType(points),
+            labels,
+            tuple(labels[k] for k in geo.redundant),
+            MappingProxyType(dict(geo.points)),
             MappingProxyType({n: m.directions for n, m in self.points.items()}),
         )
         return eq
@@ -487,20 +487,15 @@ class Assembly:
     def connector_terms(self) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]:
         """``(W, k, d)`` of every connector of :meth:`parts` in the coordinates ``q``: it adds
         ``Wᵀ k W`` to K and ``Wᵀ d W`` to D (``W`` of shape (n_rows, r))."""
-        return tuple(connector.terms(self._attach) for connector in self._all_connectors)
+        maps = self._geometry().connector_maps
+        return tuple((W, *connector.values()) for W, connector in zip(maps, self._all_connectors))
 
-    def basis(self, equations: Equations | None = None) -> tuple[np.ndarray, tuple[str, ...]]:
+    def basis(self) -> tuple[np.ndarray, tuple[str, ...]]:
         """The null-space basis ``N`` (r × i) of the joints, ``q = N q_r``, and the DOF labels of ``q_r``,
-        as :meth:`linearize` uses them (``N`` has an identity row for each of those coordinates).
-
-        Parameters
-        ----------
-        equations : Equations, optional
-            :meth:`equations` of this assembly, if at hand.
-        """
-        eq = self.equations() if equations is None else equations
+        as :meth:`linearize` uses them (``N`` has an identity row for each of those coordinates;
+        computed once per geometry, read-only)."""
         with small_blas(len(self._labels)):
-            elim = eliminate(eq.J, self._dependency_preference())
+            elim = self._geometry().elimination(self._dependency_preference(), sparse=False)
         return elim.N, tuple(self._labels[k] for k in elim.independent)
 
     def joint_rows(self, joint: Joint) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -536,7 +531,7 @@ class Assembly:
 
     def _reduce(self, eq: Equations) -> Structure:
         sparse = sp.issparse(eq.M)
-        elim = eliminate(eq.J, self._dependency_preference(), sparse=sparse)
+        elim = self._geometry().elimination(self._dependency_preference(), sparse=sparse)
         N = sp.csr_array(elim.N)  # identity rows for the kept coordinates: very sparse
         dofs = tuple(self._labels[k] for k in elim.independent)
         lost = [k for k in self.keep if k not in dofs]
@@ -568,8 +563,7 @@ class Assembly:
         such as ``¼ q̂ᴴ K_e q̂`` per element (:mod:`chatterlab.why`).
         """
         with small_blas(len(self._labels)):
-            eq = self.equations()
-            elim = eliminate(eq.J, self._dependency_preference())
+            elim = self._geometry().elimination(self._dependency_preference(), sparse=False)
         N, dofs = sp.csr_array(elim.N), tuple(self._labels[k] for k in elim.independent)
         r = len(self._labels)
         owner = {part.name: e.name for e in self.elements for group in e.parts() for part in group}
@@ -584,8 +578,7 @@ class Assembly:
                 target[s, s] = 0.5 * (local + local.T)
             kind = "flexible body" if isinstance(body, FlexibleBody) else "rigid body"
             out.append(ElementMatrices(body.name, kind, owner.get(body.name), dofs, *(_congruence(N, A) for A in full)))
-        for connector in self._all_connectors:
-            W, k, d = connector.terms(self._attach)
+        for connector, (W, k, d) in zip(self._all_connectors, self.connector_terms()):
             K_e, D_e = W.T @ k @ W, W.T @ d @ W
             reduced = [_congruence(N, A) for A in (np.zeros((r, r)), 0.5 * (D_e + D_e.T), 0.5 * (K_e + K_e.T))]
             out.append(

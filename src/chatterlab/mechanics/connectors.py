@@ -120,8 +120,12 @@ class _ScalarLink(_TwoPointLink):
         object.__setattr__(self, "d", _damping(k, self.d, self.d_per_k, what))
         object.__setattr__(self, "d_per_k", None)
 
+    def values(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(k, d)`` as 1×1 matrices: stiffness (N/m or N·m/rad) and damping (N·s/m or N·m·s/rad)."""
+        return np.array([[self.k]]), np.array([[self.d]])
+
     def _scalar_terms(self, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return W[None, :], np.array([[self.k]]), np.array([[self.d]])
+        return (W[None, :], *self.values())
 
 
 @dataclass(frozen=True, eq=False)
@@ -276,4 +280,8 @@ class Bushing(_TwoPointLink):
         rel = self._relative(attach, tuple(int(i) for i in np.flatnonzero(np.any(self.K + self.D, axis=0))))
         S = np.zeros((6, 6))
         S[:3, :3] = S[3:, 3:] = self.axes
-        return S @ rel, np.asarray(self.K), np.asarray(self.D)
+        return (S @ rel, *self.values())
+
+    def values(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(K, D)``, 6×6 each, in the bushing axes (N/m, N/rad, N·m/rad; and ·s for D)."""
+        return np.asarray(self.K), np.asarray(self.D)

@@ -129,7 +129,7 @@ class ModelContext:
         self.equations = None
         if self.assembly is not None:
             self.equations = self.assembly.equations()
-            N, labels = self.assembly.basis(self.equations)
+            N, labels = self.assembly.basis()
             self.N_full = np.asarray(N)
             coordinates = {c: k for k, c in enumerate(self.assembly.coordinates)}
             kept = {coordinates[label] for label in labels}
