@@ -40,7 +40,15 @@ def _heavy_after(code: str) -> list[str]:
 
 @pytest.mark.parametrize(
     "module",
-    ["chatterlab.cli", "chatterlab.simulation", "chatterlab.process", "chatterlab.studies", "chatterlab.web"],
+    [
+        "chatterlab.cli",
+        "chatterlab.simulation",
+        "chatterlab.process",
+        "chatterlab.studies",
+        "chatterlab.web",
+        "chatterlab.why",
+        "chatterlab.models",
+    ],
 )
 def test_import_loads_no_heavy_library(module):
     assert _heavy_after(f"import {module}") == []

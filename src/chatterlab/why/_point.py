@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg
-from scipy.optimize import brentq
 
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
@@ -193,6 +192,8 @@ def _minima(oss: OrientedStateSpace, f: np.ndarray, g: np.ndarray) -> list[float
 
 def _envelope_roots(oss: OrientedStateSpace, f: np.ndarray, g: np.ndarray, n: float) -> list[tuple[float, int]]:
     """Every root (ω rad/s, lobe N) of the phase condition at speed n rev/s where Re G_y < 0."""
+    from scipy.optimize import brentq  # ~0.3 s with scipy.special: where it is used (issue 17)
+
     valid = (g.real < 0) & (f > 0)
     h = f / n - phase_shift(g) / (2 * math.pi)  # = N on lobe N; ε is continuous where Re G_y < 0
     out = []

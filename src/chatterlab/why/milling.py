@@ -46,7 +46,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 import numpy as np
-from scipy import linalg, optimize
+from scipy import linalg
 
 from chatterlab.dynamics import StateSpace, Structure
 from chatterlab.errors import ModelError
@@ -211,6 +211,8 @@ def _critical(tip: _Tip, omega: float, near: complex | None = None) -> tuple[com
 
 def _minimum(tip: _Tip, f0: float) -> float:
     """ω_c of the largest Re μ near the ZOA minimum's frequency f0 (Hz), to rounding of Brent's method."""
+    from scipy import optimize  # ~0.3 s with scipy.special and scipy.fft: where it is used (issue 17)
+
     fit = optimize.minimize_scalar(
         lambda f: -tip.critical_re(2 * math.pi * f),
         bounds=(f0 * (1 - 2e-3), f0 * (1 + 2e-3)),
@@ -228,6 +230,8 @@ def _phase(mu: complex, f: float, speed_rpm: float, teeth: int, lobe: int) -> fl
 
 def _on_lobe(tip: _Tip, f0: float, mu0: complex, speed_rpm: float, teeth: int, lobe: int) -> float:
     """ω_c where lobe k of the branch of μ0 passes exactly through ``speed_rpm`` (near f0 Hz)."""
+    from scipy import optimize  # ~0.3 s with scipy.special and scipy.fft: where it is used (issue 17)
+
 
     def residual(f: float) -> float:
         return _phase(_critical(tip, 2 * math.pi * f, mu0)[0], f, speed_rpm, teeth, lobe)
@@ -414,6 +418,8 @@ def _branch_maxima(tip: _Tip, cut: MillingCut, below_m: float = math.inf) -> lis
     The branches are tracked by continuity on :func:`_grid_hz` (:func:`chatterlab.process.milling.zoa_eigenvalues`)
     and each maximum refined between its grid neighbours on the eigenvalue nearest the branch's.
     """
+    from scipy import optimize  # ~0.3 s with scipy.special and scipy.fft: where it is used (issue 17)
+
     f = _grid_hz(tip, cut)
     mu = zoa_eigenvalues(tip.g_many(2 * math.pi * f), cut)
     out = []
@@ -439,6 +445,8 @@ def _lobe_roots(tip: _Tip, cut: MillingCut, speed_rpm: float, below_m: float) ->
     """``(ω, μ, k)`` of every lobe k of each branch that passes through ``speed_rpm`` with a_lim below
     :data:`_GRID_MARGIN` × ``below_m``: the roots of Φ (:func:`_phase`) between grid neighbours where Re μ > 0
     (ε = π + 2 arg μ is continuous there), solved on the eigenvalue nearest the branch's."""
+    from scipy import optimize  # ~0.3 s with scipy.special and scipy.fft: where it is used (issue 17)
+
     f = _grid_hz(tip, cut)
     mu = zoa_eigenvalues(tip.g_many(2 * math.pi * f), cut)
     teeth = cut.tool.teeth
