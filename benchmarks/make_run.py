@@ -11,8 +11,9 @@
    alongside, it prints the whole command's time before and after, and the ratios.
 3. In the same run, the analyses (``paper_results`` and the report's exact sensitivities of the
    assumptions that matter most) now against the same without what they now keep or skip (every
-   eigendecomposition of A, FE body and model-data rebuild computed afresh, the envelope over every
-   lobe, the report's sensitivities of every element parameter), and checks that both give the same numbers.
+   eigendecomposition of A, FE body, assembly geometry (J, connector maps, constraint basis) and
+   model-data rebuild computed afresh, the envelope over every lobe, the report's sensitivities of
+   every element parameter), and checks that both give the same numbers.
 
     .venv/bin/python benchmarks/make_run.py [--skip-command] [--quick] [--repeat N]
 
@@ -94,11 +95,12 @@ def _figure_path(results, folder: Path) -> None:
 
 @contextmanager
 def _nothing_kept():
-    """The analyses as before: every eigendecomposition of A, FE body and model-data rebuild afresh,
-    the envelope over every lobe, and the report's sensitivities of every element parameter too."""
+    """The analyses as before: every eigendecomposition of A, FE body, assembly geometry and model-data
+    rebuild afresh, the envelope over every lobe, and the report's sensitivities of every element parameter too."""
     import importlib
 
     import chatterlab.why
+    from chatterlab.mechanics import _geometry
     from chatterlab.models import paper
     from chatterlab.paths import set_path
     from chatterlab.process import _envelope, _oriented
@@ -112,6 +114,7 @@ def _nothing_kept():
         paper._with,
         _envelope._row_floors,
         chatterlab.why.sensitivities,
+        _geometry.CACHE_SIZE,
     )
     every_parameter = chatterlab.why.sensitivities
     chatterlab.why.sensitivities = lambda *args, only_paths=False, **kwargs: every_parameter(*args, **kwargs)
@@ -119,6 +122,8 @@ def _nothing_kept():
     _oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE = -1, 0
     _oriented._EIGEN.clear()
     cs._FE_BODIES.clear()
+    _geometry.CACHE_SIZE = 0  # each assembly computes its own J, W, P and N
+    _geometry._CACHE.clear()
     _parameters.rebuilt = lambda machine, path, value: machine.with_value(path, value)
     paper._with = lambda model, changes: cs.cross_slide(data=set_path(model.data, changes))
     try:
@@ -131,6 +136,7 @@ def _nothing_kept():
             paper._with,
             _envelope._row_floors,
             chatterlab.why.sensitivities,
+            _geometry.CACHE_SIZE,
         ) = saved
 
 

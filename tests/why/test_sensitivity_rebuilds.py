@@ -4,7 +4,7 @@ shared between cuts, and give exactly what fresh rebuilds give."""
 import gc
 
 import numpy as np
-from numpy.testing import assert_array_equal
+from numpy.testing import assert_allclose, assert_array_equal
 
 from chatterlab.machine import Machine
 from chatterlab.process import OrthogonalCut
@@ -65,3 +65,35 @@ def test_rebuilt_is_with_value_kept_while_the_machine_lives(two_mass):
     del machine, first, other
     gc.collect()
     assert len(_parameters._REBUILT) == n - 1  # the entries went with their machine
+
+
+def test_the_cross_slides_model_data_sensitivities_are_those_of_geometries_computed_afresh(
+    cross_slide_machine, monkeypatch
+):
+    """The rebuilds share the base machine's assembly geometry (J, W, N; a lead's its own): the paper's
+    exact sensitivities are the same as with every geometry computed again."""
+    from chatterlab.mechanics import _geometry
+
+    paths = ("tool_holder.bolt_stiffness.value", "drive.rotor_inertia.value", "ball_screw.U.lead.value")
+    monkeypatch.setattr(_parameters, "rebuilt", lambda m, path, x: m.with_value(path, x))
+    cut = cross_slide_machine.cuts["grooving"]
+    misses = []
+    computed = _geometry.Geometry.__init__
+
+    def counting(self, *args):
+        misses.append(1)
+        computed(self, *args)
+
+    monkeypatch.setattr(_geometry.Geometry, "__init__", counting)
+    monkeypatch.setattr(_geometry, "_CACHE", type(_geometry._CACHE)())
+    shared = sensitivities(cross_slide_machine, cut=cut, paths=paths, only_paths=True)
+    assert len(misses) == 3  # the first rebuild's and the lead's ± steps: four rebuilds reuse the first's
+    monkeypatch.setattr(_geometry, "CACHE_SIZE", 0)
+    monkeypatch.setattr(_geometry, "_CACHE", type(_geometry._CACHE)())
+    misses.clear()
+    afresh = sensitivities(cross_slide_machine, cut=cut, paths=paths, only_paths=True)
+    assert len(misses) == 2 * len(paths)
+    for path in paths:
+        a, b = shared.get(path), afresh.get(path)
+        assert_allclose(a.d_b_dp, b.d_b_dp, rtol=1e-12, atol=0)
+        assert_allclose(a.d_ln_b_d_ln_p, b.d_ln_b_d_ln_p, rtol=1e-12, atol=0)
