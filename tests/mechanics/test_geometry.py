@@ -101,3 +101,14 @@ def test_the_cross_slide_rebuilt_with_other_values_equals_a_dense_assembly_and_a
     # A value that moves things (the nut's position) is a geometry of its own.
     moved = build_assembly(set_path(data, {"ball_screw.U.nut_distance.value": 0.1}))[0]
     assert moved._geometry() is not base._geometry()
+
+
+def test_the_kept_geometries_are_bounded_in_number_and_bytes(empty_cache, monkeypatch):
+    monkeypatch.setattr(_geometry, "CACHE_SIZE", 2)
+    chains = [_chain(2.0, 1.0, 1e6, 5e5, 0.0, x2=x) for x in (1.0, 1.5, 2.0)]
+    for chain in chains:
+        chain.linearize()
+    assert len(_geometry._CACHE) == 2 and chains[0]._geometry() not in _geometry._CACHE.values()
+    monkeypatch.setattr(_geometry, "CACHE_BYTES", 1)  # every geometry is larger: only the newest stays
+    _chain(2.0, 1.0, 1e6, 5e5, 0.0, x2=2.5).linearize()
+    assert len(_geometry._CACHE) == 1

@@ -48,6 +48,8 @@ _CONNECTOR_VALUE_FIELDS = frozenset({"k", "d", "d_per_k", "K", "D"})
 
 #: Geometries kept (least recently used dropped): a sensitivity run or a study reuses a few.
 CACHE_SIZE = 16
+#: At most this many bytes of arrays kept over all of them (an FE-sized model's dense J and maps are large).
+CACHE_BYTES = 256 * 2**20
 _CACHE: OrderedDict[tuple, Geometry] = OrderedDict()
 _LOCK = threading.Lock()
 
@@ -59,8 +61,8 @@ class Geometry:
     ----------
     connector_maps : tuple of ndarray
         Each connector's deformation map ``W`` (n_rows, r), in the order of ``Assembly.parts()``.
-    W, WT : scipy.sparse.csr_array or None
-        The maps stacked (Σ n_rows, r) and transposed (None without connectors).
+    W, WT : scipy.sparse.csr_array, scipy.sparse.csc_array, or None
+        The maps stacked (Σ n_rows, r) and their transpose (None without connectors).
     J : ndarray, shape (s, r)
         Constraint Jacobian (eq. 13), dimensionless per m or rad.
     constraints : tuple of str
@@ -69,6 +71,8 @@ class Geometry:
         Redundant rows of ``J``.
     points : mapping of str to ndarray (n_directions, r)
         Each marker's displacement per coordinate.
+    nbytes : int
+        Bytes of its dense arrays (the bases of :meth:`elimination` added as they are formed).
     """
 
     def __init__(self, assembly: Assembly, attach: Callable) -> None:
@@ -84,7 +88,8 @@ class Geometry:
         self._block_rows = np.concatenate([s + np.repeat(np.arange(n), n) for s, n in zip(starts, sizes)] or [[]])
         self._block_cols = np.concatenate([s + np.tile(np.arange(n), n) for s, n in zip(starts, sizes)] or [[]])
         self._n_rows = int(sum(sizes))
-        rows, labels = [], []
+        rows: list[np.ndarray] = []
+        labels: list[str] = []
         for joint in joints:
             Jj, lab = joint.rows(attach)
             rows.append(Jj)
@@ -95,8 +100,9 @@ class Geometry:
         self.points = {name: as_readonly(assembly._marker_matrix(m)) for name, m in assembly.points.items()}
         self._eliminations: dict[bool, Elimination] = {}
         self._lock = threading.Lock()
+        self.nbytes = int(self.J.nbytes + sum(W.nbytes for W in self.connector_maps))
 
-    def connector_sum(self, blocks: list[np.ndarray]) -> sp.csc_array:
+    def connector_sum(self, blocks: list[np.ndarray]) -> sp.sparray:
         """``Wᵀ diag(blocks) W`` (r × r, sparse): the connectors' stiffness (or damping) in ``q``.
 
         Parameters
@@ -119,6 +125,7 @@ class Geometry:
                 found = eliminate(self.J, preference, sparse=sparse)
                 if not sparse:  # shared by every assembly of this geometry
                     found = dataclasses.replace(found, N=as_readonly(found.N))
+                    self.nbytes += found.N.nbytes
                 self._eliminations[sparse] = found
             return self._eliminations[sparse]
 
@@ -135,7 +142,7 @@ def geometry(assembly: Assembly, attach: Callable) -> Geometry:
     with _LOCK:
         found = _CACHE.setdefault(key, computed)
         _CACHE.move_to_end(key)
-        while len(_CACHE) > CACHE_SIZE:
+        while len(_CACHE) > CACHE_SIZE or (len(_CACHE) > 1 and sum(g.nbytes for g in _CACHE.values()) > CACHE_BYTES):
             _CACHE.popitem(last=False)
         return found
 
@@ -154,16 +161,27 @@ def geometry_key(assembly: Assembly) -> tuple:
 
 
 def _part_key(part, values: frozenset) -> tuple:
-    fields = tuple((f.name, _frozen(getattr(part, f.name))) for f in dataclasses.fields(part) if f.name not in values)
+    cls = type(part)
+    names = _KEY_FIELDS.get((cls, values))
+    if names is None:  # the geometric fields of this kind of part, once
+        names = _KEY_FIELDS.setdefault(
+            (cls, values), tuple(f.name for f in dataclasses.fields(part) if f.name not in values)
+        )
+    fields = tuple(_frozen(getattr(part, name)) for name in names)
     if isinstance(part, Bushing):  # its W has the rows of the components its K and D use
-        fields += (("components", tuple(np.flatnonzero(np.any(np.asarray(part.K) + np.asarray(part.D), axis=0)))),)
-    return (type(part).__name__, fields)
+        fields += (tuple(np.flatnonzero(np.any(np.asarray(part.K) + np.asarray(part.D), axis=0))),)
+    return (cls.__name__, fields)
+
+
+_KEY_FIELDS: dict[tuple[type, frozenset], tuple[str, ...]] = {}
 
 
 def _frozen(value) -> object:
     """``value`` as exact hashable data: arrays and floats by their bits, containers element-wise."""
+    if value is None or isinstance(value, (str, int)):
+        return value
     if isinstance(value, np.ndarray):
-        return (value.shape, np.ascontiguousarray(value, dtype=float).tobytes())
+        return (value.dtype.str, value.shape, value.tobytes())
     if isinstance(value, float):
         return value.hex()
     if isinstance(value, Mapping):
@@ -171,5 +189,5 @@ def _frozen(value) -> object:
     if isinstance(value, (tuple, list)):
         return tuple(_frozen(x) for x in value)
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return (type(value).__name__, tuple((f.name, _frozen(getattr(value, f.name))) for f in dataclasses.fields(value)))
+        return (type(value).__name__, tuple(_frozen(getattr(value, f.name)) for f in dataclasses.fields(value)))
     return value

@@ -232,7 +232,6 @@ def _on_lobe(tip: _Tip, f0: float, mu0: complex, speed_rpm: float, teeth: int, l
     """ω_c where lobe k of the branch of μ0 passes exactly through ``speed_rpm`` (near f0 Hz)."""
     from scipy import optimize  # ~0.3 s with scipy.special and scipy.fft: where it is used (issue 17)
 
-
     def residual(f: float) -> float:
         return _phase(_critical(tip, 2 * math.pi * f, mu0)[0], f, speed_rpm, teeth, lobe)
 
