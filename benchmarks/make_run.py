@@ -205,10 +205,14 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_command:
+            load = os.getloadavg()[0]
             wall, cpu = _command_on_one_core(Path(tmp) / "results", max(1, args.repeat))
+            # Pinned to one core, wall = CPU + the time the core served other jobs: on a shared machine
+            # the CPU time is what the command costs.
             print(
                 f"chatterlab paper on one core: {wall:.1f} s wall, {cpu:.1f} s CPU "
-                f"(target {TARGET_ONE_CORE_S:.0f} s: {'met' if wall <= TARGET_ONE_CORE_S else 'missed'})"
+                f"(target {TARGET_ONE_CORE_S:.0f} s: {'met' if cpu <= TARGET_ONE_CORE_S else 'missed'} in CPU time, "
+                f"{'met' if wall <= TARGET_ONE_CORE_S else 'missed'} in wall time at load average {load:.1f})"
             )
 
         import matplotlib

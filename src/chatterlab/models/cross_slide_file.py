@@ -70,8 +70,14 @@ def load_data(path: str | Path | None = None) -> dict:
 def unit_scale(unit: str, where: str) -> float:
     """Factor from ``unit`` (one of :data:`FILE_UNITS`) to SI by :mod:`chatterlab.units` (mm, mH → 1e-3,
     % → 1e-2); ``"deg"`` → 1 (angles stay in degrees); ConfigError naming ``where`` for any other unit."""
+    if unit in _SCALES:  # a build reads ~100 values in a handful of units: each parsed once
+        return _SCALES[unit]
     factor = unit_factor(unit, where, units=FILE_UNITS)
-    return 1.0 if unit in _KEPT_AS_WRITTEN else factor
+    return _SCALES.setdefault(unit, 1.0 if unit in _KEPT_AS_WRITTEN else factor)
+
+
+#: Factors of the units of :data:`FILE_UNITS` met so far (:func:`unit_scale`; unknown units raise, never kept).
+_SCALES: dict[str, float] = {}
 
 
 def value(entry, where: str):
