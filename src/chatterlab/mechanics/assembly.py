@@ -85,7 +85,8 @@ class Equations:
         N/m for translations; kg·m², N·m·s/rad, N·m/rad for rotations); sparse for a large assembly
         (:meth:`Assembly.equations`).
     J : ndarray, shape (s, r)
-        Constraint Jacobian (eq. 13), all rows including redundant ones.
+        Constraint Jacobian (eq. 13), all rows including redundant ones; read-only, as the point maps
+        (shared by the assemblies of one geometry, :mod:`chatterlab.mechanics._geometry`).
     coordinates : tuple of str
         Labels of ``q``.
     constraints : tuple of str
