@@ -31,7 +31,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from chatterlab.fe import Material, Section, beam_mesh, craig_bampton
-from chatterlab.mechanics import Assembly, Bushing, FlexibleBody, Marker, Prismatic, Rigid, RigidBody
+from chatterlab.mechanics import Assembly, Bushing, FlexibleBody, Marker, Prismatic, Rigid, RigidBody, _geometry
 
 
 def build(n_rigid: int, n_flexible: int, n_modes: int) -> Assembly:
@@ -75,7 +75,15 @@ def main() -> None:
 
     t_reduce, assembly = timed(lambda: build(args.rigid, args.flexible, args.modes))
     t_equations, equations = timed(assembly.equations)
-    t_assemble, structure = timed(assembly.linearize)
+
+    # From scratch: an assembly keeps the geometry (J, connector maps, N) that equations() computed.
+    def again() -> Assembly:  # a new assembly of the same parts
+        a = assembly
+        return Assembly(a.bodies, a.connectors, a.joints, a.points, a.elements, a.keep)
+
+    _geometry._CACHE.clear()
+    t_assemble, structure = timed(again().linearize)
+    t_values, _ = timed(again().linearize)  # its geometry found by its key
     summary_rows = equations.J.shape[0]
     n = structure.n_dof
     print(
@@ -85,8 +93,10 @@ def main() -> None:
     print(f"FE meshing + Craig–Bampton reduction: {t_reduce:8.3f} s")
     print(f"equations (M, D, K, J of eq. 12):     {t_equations:8.3f} s")
     print(f"linearize (+ elimination, Structure): {t_assemble:8.3f} s")
+    print(f"linearize again, its geometry kept:    {t_values:8.3f} s (a rebuild with other values)")
 
-    K, M = np.asarray(structure.K), np.asarray(structure.M)
+    # Above SPARSE_MIN_COORDINATES the Structure is sparse: dense copies for the dense solvers.
+    K, M = (A.toarray() if sp.issparse(A) else np.asarray(A) for A in (structure.K, structure.M))
     Ks, Ms = sp.csc_array(K), sp.csc_array(M)
     print(f"reduced K: {Ks.nnz / n**2:.1%} non-zero")
     k = args.count
