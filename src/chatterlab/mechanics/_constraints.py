@@ -76,7 +76,7 @@ def eliminate(
     preference: Sequence[int],
     *,
     sparse: bool = False,
-    rows: tuple[tuple[int, ...], int] | None = None,
+    redundancy: tuple[tuple[int, ...], int] | None = None,
 ) -> Elimination:
     """Null-space basis ``N`` (r, r − rank) of ``J`` keeping a subset of coordinates.
 
@@ -84,10 +84,10 @@ def eliminate(
     (typically the coordinates of the second body of each joint first); all indices appear once.
     ``sparse``: ``N`` as ``scipy.sparse.csr_array`` — identity rows for the kept coordinates and the
     dense rows ``−J_d⁻¹ J_i`` of the few dependent ones, never an r × i dense array.
-    ``rows``: :func:`redundant_rows` of ``J`` if already at hand.
+    ``redundancy``: :func:`redundant_rows` of ``J``, if already at hand.
     """
     n = J.shape[1]
-    redundant, rank = redundant_rows(J) if rows is None else rows
+    redundant, rank = redundant_rows(J) if redundancy is None else redundancy
     keep_rows = [k for k in range(J.shape[0]) if k not in set(redundant)]
     A = np.array(J[keep_rows], dtype=float)
     if A.shape[0] == 0:

@@ -96,8 +96,8 @@ class Geometry:
             labels += lab
         self.J = as_readonly(np.vstack(rows) if rows else np.zeros((0, r)))
         self.constraints = tuple(labels)
-        self._rows = redundant_rows(self.J)
-        self.redundant = self._rows[0]
+        self._redundancy = redundant_rows(self.J)
+        self.redundant = self._redundancy[0]
         self.points = {name: as_readonly(assembly._marker_matrix(m)) for name, m in assembly.points.items()}
         self._eliminations: dict[bool, Elimination] = {}
         self._lock = threading.Lock()
@@ -123,7 +123,7 @@ class Geometry:
         """
         with self._lock:
             if sparse not in self._eliminations:
-                found = eliminate(self.J, preference, sparse=sparse, rows=self._rows)
+                found = eliminate(self.J, preference, sparse=sparse, redundancy=self._redundancy)
                 if not sparse:  # shared by every assembly of this geometry
                     found = dataclasses.replace(found, N=as_readonly(found.N))
                     self.nbytes += found.N.nbytes
