@@ -11,8 +11,9 @@
    alongside, it prints the whole command's time before and after, and the ratios.
 3. In the same run, the analyses (``paper_results`` and the report's exact sensitivities of the
    assumptions that matter most) now against the same without what they now keep or skip (every
-   eigendecomposition of A, FE body and model-data rebuild computed afresh, the envelope over every
-   lobe, the report's sensitivities of every element parameter), and checks that both give the same numbers.
+   eigendecomposition of A, FE body, assembly geometry (J, connector maps, constraint basis) and
+   model-data rebuild computed afresh, the envelope over every lobe, the report's sensitivities of
+   every element parameter), and checks that both give the same numbers.
 
     .venv/bin/python benchmarks/make_run.py [--skip-command] [--quick] [--repeat N]
 
@@ -94,11 +95,12 @@ def _figure_path(results, folder: Path) -> None:
 
 @contextmanager
 def _nothing_kept():
-    """The analyses as before: every eigendecomposition of A, FE body and model-data rebuild afresh,
-    the envelope over every lobe, and the report's sensitivities of every element parameter too."""
+    """The analyses as before: every eigendecomposition of A, FE body, assembly geometry and model-data
+    rebuild afresh, the envelope over every lobe, and the report's sensitivities of every element parameter too."""
     import importlib
 
     import chatterlab.why
+    from chatterlab.mechanics import _geometry
     from chatterlab.models import paper
     from chatterlab.paths import set_path
     from chatterlab.process import _envelope, _oriented
@@ -112,6 +114,7 @@ def _nothing_kept():
         paper._with,
         _envelope._row_floors,
         chatterlab.why.sensitivities,
+        _geometry.CACHE_SIZE,
     )
     every_parameter = chatterlab.why.sensitivities
     chatterlab.why.sensitivities = lambda *args, only_paths=False, **kwargs: every_parameter(*args, **kwargs)
@@ -119,6 +122,8 @@ def _nothing_kept():
     _oriented._EIGEN_CACHE_MAX_STATES, cs._FE_CACHE_SIZE = -1, 0
     _oriented._EIGEN.clear()
     cs._FE_BODIES.clear()
+    _geometry.CACHE_SIZE = 0  # each assembly computes its own J, W, P and N
+    _geometry._CACHE.clear()
     _parameters.rebuilt = lambda machine, path, value: machine.with_value(path, value)
     paper._with = lambda model, changes: cs.cross_slide(data=set_path(model.data, changes))
     try:
@@ -131,6 +136,7 @@ def _nothing_kept():
             paper._with,
             _envelope._row_floors,
             chatterlab.why.sensitivities,
+            _geometry.CACHE_SIZE,
         ) = saved
 
 
@@ -199,10 +205,14 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_command:
+            load = os.getloadavg()[0]
             wall, cpu = _command_on_one_core(Path(tmp) / "results", max(1, args.repeat))
+            # Pinned to one core, wall = CPU + the time the core served other jobs: on a shared machine
+            # the CPU time is what the command costs.
             print(
                 f"chatterlab paper on one core: {wall:.1f} s wall, {cpu:.1f} s CPU "
-                f"(target {TARGET_ONE_CORE_S:.0f} s: {'met' if wall <= TARGET_ONE_CORE_S else 'missed'})"
+                f"(target {TARGET_ONE_CORE_S:.0f} s: {'met' if cpu <= TARGET_ONE_CORE_S else 'missed'} in CPU time, "
+                f"{'met' if wall <= TARGET_ONE_CORE_S else 'missed'} in wall time at load average {load:.1f})"
             )
 
         import matplotlib
