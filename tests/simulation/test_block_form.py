@@ -256,3 +256,47 @@ def test_the_linear_part_is_reused_only_for_the_same_matrices():
     assert len(calls) == 3
     with pytest.raises(ValueError, match="read-only"):
         first[0] = 0.0  # what the next caller receives cannot be changed
+
+
+def test_a_memoryless_state_reaches_the_probes_across_the_chunks_of_a_run():
+    """A state whose propagator is zero to rounding is not stepped (``_compiled.coordinates``).
+
+    Ten modes with friction, plus a first-order lag of the force with a 1 ns time constant:
+    ``e^{−h/τ}`` is 0, so after each step the lag is the step's force alone, and it reaches the
+    output ``lag`` only through the inputs' columns.  Read through the hundred chunks of a run
+    with progress (each chunk starts from the state the last one left), it agrees with the dense
+    reference to 1e-12 of its peak.
+    """
+    from chatterlab.dynamics import StateSpace, Structure
+
+    freq_hz = np.array([80.0, 130.0, 210.0, 340.0, 520.0, 700.0, 930.0, 1200.0, 1500.0, 1900.0])
+    modal = Structure.from_modal(freq_hz, [0.02] * 10, k=2e9 * np.linspace(1.0, 3.0, 10), directions=("u",))
+    base = modal.to_state_space(inputs=["tool.u"], outputs=["tool.u"])
+    n, rate = base.A.shape[0], 1e9  # the lag's 1/τ, 1/s
+    A = np.zeros((n + 1, n + 1))
+    A[:n, :n], A[n, n] = base.A, -rate
+    B = np.vstack([base.B, [[rate]]])
+    C = np.zeros((2, n + 1))
+    C[0, :n], C[1, n] = base.C[0], 1e-8  # the lag in m per N: of the order of the displacement
+    lagged = StateSpace(A, B, C, np.zeros((2, 1)), inputs=("tool.u",), outputs=("tool.u", "lag"))
+    friction = GuidewayFriction(
+        "tool.u",
+        normal_load_n=1000.0,
+        mu=0.1,
+        mu_static=0.15,
+        stribeck_velocity_m_s=1e-3,
+        regularization_velocity_m_s=1e-3,
+    )
+    kwargs = dict(
+        duration_s=0.02,
+        dt_s=2e-5,
+        inputs={"tool.u": lambda t: 300.0 * np.sin(2 * np.pi * 60.0 * t)},
+        forces=[friction],
+        progress=lambda *_: None,
+    )
+    compiled, reference = (simulate(lagged, engine=engine, **kwargs) for engine in ("compiled", "numpy"))
+    assert compiled.info["coordinates"] == "block-diagonal"
+    for name in ("tool.u", "lag", "friction[tool.u].force_n"):
+        expected = reference[name]
+        assert_allclose(compiled[name], expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)
+    assert np.max(np.abs(reference["lag"])) > 1e-7  # the lag carries the force (~300 N · 1e-8 m/N)

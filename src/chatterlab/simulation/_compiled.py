@@ -33,7 +33,7 @@ _CHUNKS = 100  # calls of the kernel per run when progress is reported (one per 
 _MIN_STATES = 16  # below, the dense product is as cheap as the block form's bookkeeping
 _MAX_CONDITION = 1e6  # of the balanced S: its rounding, ~1e-16·cond of the state, must stay far below 1e-12
 _OFF_BLOCK = 1e-8  # largest part of S⁻¹ Φ S outside the blocks, relative to its largest entry
-_ZERO_EXPONENT = -690.0  # Re λ·h below it: e^{λh} < 1e-300, a block that keeps nothing of its state
+_MEMORYLESS = 2.0**-53  # largest entry of a block's propagator that keeps nothing of its state: below rounding
 
 
 @functools.cache
@@ -54,6 +54,7 @@ class Coordinates(NamedTuple):
     G_now: np.ndarray  # (n_in, n): S⁻¹ G_now, transposed
     G_next: np.ndarray  # (n_in, n)
     G_held: np.ndarray  # (n_h, n)
+    n_memoryless: int  # the last states: blocks whose propagator is zero to rounding (not stepped)
     dense: bool
 
 
@@ -82,6 +83,7 @@ def _dense(propagator: _Propagator) -> Coordinates:
         np.ascontiguousarray(propagator.G_now_ext.T),
         np.ascontiguousarray(propagator.G_next_ext.T),
         np.ascontiguousarray(propagator.G_held.T),
+        0,
         True,
     )
 
@@ -93,18 +95,23 @@ def coordinates(A, Phi, G_now, G_next, G_held, h) -> Coordinates:
     form = _block_form_or_none(A)
     if form is None:
         return _dense(propagator)
-    # the states reordered: the 2 × 2 blocks, then the 1 × 1, then the larger ones
+    Phi_z = form.S_inv @ Phi @ form.S
     sizes = form.blocks[:, 1]
-    roots = np.split(form.eigenvalues, np.cumsum(sizes)[:-1])
-    order = sorted(range(sizes.size), key=lambda b: (0 if sizes[b] == 2 else 1 if sizes[b] == 1 else 2, b))
+    diagonal = [Phi_z[start : start + size, start : start + size] for start, size in form.blocks]
+    # A block whose propagator is zero to rounding keeps nothing of its state over a step: its
+    # states (last) are the step's inputs alone, which the kernel adds to the probes directly.
+    memoryless = [np.max(np.abs(block)) <= _MEMORYLESS for block in diagonal]
+    # the states reordered: the 2 × 2 blocks, then the 1 × 1, then the larger ones, then the memoryless
+    kinds = [3 if memoryless[b] else 0 if size == 2 else 1 if size == 1 else 2 for b, size in enumerate(sizes)]
+    order = sorted(range(sizes.size), key=lambda b: (kinds[b], b))
     starts = form.blocks[order, 0]
-    n_pairs = int(np.sum(sizes == 2))
+    n_pairs = kinds.count(0)
     perm = np.concatenate(  # the pairs' first states, their second states, then the others block by block
         [starts[:n_pairs], starts[:n_pairs] + 1]
         + [np.arange(start, start + sizes[b]) for b, start in zip(order[n_pairs:], starts[n_pairs:])]
     )
     S, S_inv = form.S[:, perm], form.S_inv[perm]
-    Phi_z = S_inv @ Phi @ S
+    Phi_z = Phi_z[np.ix_(perm, perm)]
     inside = np.zeros(Phi_z.shape, dtype=bool)
     pairs = np.zeros((4, n_pairs))
     singles: list[float] = []
@@ -113,19 +120,17 @@ def coordinates(A, Phi, G_now, G_next, G_held, h) -> Coordinates:
     start = 2 * n_pairs
     for position, b in enumerate(order):
         size = int(sizes[b])
-        if size == 2:  # the states position and n_pairs + position
+        if kinds[b] == 0:  # the states position and n_pairs + position
             rows = np.array([position, n_pairs + position])
         else:
             rows, start = np.arange(start, start + size), start + size
         inside[np.ix_(rows, rows)] = True
         block = Phi_z[np.ix_(rows, rows)].ravel()
-        if np.max(roots[b].real) * h < _ZERO_EXPONENT:  # nothing of the state is left after a step
-            block = np.zeros_like(block)
-        if size == 2:
+        if kinds[b] == 0:
             pairs[:, position] = block
-        elif size == 1:
+        elif kinds[b] == 1:
             singles.append(block[0])
-        else:
+        elif kinds[b] == 2:
             larger.append((rows[0], size, sum(e.size for e in entries)))
             entries.append(block)
     if np.max(np.abs(Phi_z[~inside]), initial=0.0) > _OFF_BLOCK * np.max(np.abs(Phi_z)):
@@ -140,6 +145,7 @@ def coordinates(A, Phi, G_now, G_next, G_held, h) -> Coordinates:
         np.ascontiguousarray((S_inv @ G_now).T),
         np.ascontiguousarray((S_inv @ G_next).T),
         np.ascontiguousarray((S_inv @ G_held).T),
+        int(sum(sizes[b] for b in range(sizes.size) if memoryless[b])),
         False,
     )
 
@@ -160,6 +166,20 @@ def _stack(pair, name: str) -> np.ndarray:
     out = np.zeros((2, *shape), dtype=arrays[0].dtype)
     for p, a in enumerate(arrays):
         out[p][tuple(slice(0, s) for s in a.shape)] = a
+    return out
+
+
+def _times_blocks(rows: np.ndarray, c: Coordinates) -> np.ndarray:
+    """``rows · blockdiag(Φ)`` of the block form ``c`` (its memoryless states' columns zero), shape of ``rows``."""
+    m, n_1 = c.Phi_2.shape[1], c.Phi_1.size
+    out = np.zeros_like(rows)
+    first, second = rows[:, :m], rows[:, m : 2 * m]
+    out[:, :m] = first * c.Phi_2[0] + second * c.Phi_2[2]
+    out[:, m : 2 * m] = first * c.Phi_2[1] + second * c.Phi_2[3]
+    out[:, 2 * m : 2 * m + n_1] = rows[:, 2 * m : 2 * m + n_1] * c.Phi_1
+    for start, size, at in c.blocks:
+        block = c.Phi[at : at + size * size].reshape(size, size)
+        out[:, start : start + size] = rows[:, start : start + size] @ block
     return out
 
 
@@ -227,8 +247,9 @@ def _saturation_arrays(held: _HeldInputs, first_probe: int, n_in: int):
 
 def pack(
     x, U, Y, probes, free_matrix, free, cutting, held: _HeldInputs, cutter: _CutStepper | None, foh: bool, hs: float
-) -> dict:
-    """The keyword arguments of :func:`._kernel.run` (its module doc gives the layout).
+) -> tuple[str, dict]:
+    """The kernel of a run and its keyword arguments: :func:`._kernel.run` when every form is dense, else
+    :func:`._kernel.run_blocks` (the module doc of :mod:`._kernel` gives the layout).
 
     ``free_matrix`` is the continuous ``A`` of ``free`` (the cut's comes with ``cutter``), ``hs``
     the step (s).  The kernel writes straight into ``Y`` and the logs of ``held`` and ``cutter``.
@@ -276,30 +297,13 @@ def pack(
         lag, n_hist = cutter.lag, cutter.n_hist
     else:
         cut_par, taps, surface, s_read, lag, n_hist = np.zeros(6), np.zeros(1), np.zeros(1), np.zeros(3), 0, 0
-    return dict(
-        z_io=pair[0].S_inv @ np.asarray(x, dtype=float),  # a new array: the kernel advances it in place
-        form=np.zeros(1, dtype=np.int64),
+    n_p = max(probe_rows.shape[0], 2)  # a block form sums two probe rows in its step: one of zeros at least
+    probe_rows = np.vstack([probe_rows, np.zeros((n_p - probe_rows.shape[0], n_s))])
+    common = dict(
         U=np.ascontiguousarray(U, dtype=float),
         foh=bool(foh),
         probes=np.stack([probe_rows @ c.S for c in pair]),
         n_out=int(n_out),
-        dense=np.array([c.dense for c in pair]),
-        n_pairs=np.array([c.Phi_2.shape[1] for c in pair], dtype=np.int64),
-        n_singles=np.array([c.Phi_1.size for c in pair], dtype=np.int64),
-        Phi_2=_stack(pair, "Phi_2"),
-        Phi_1=_stack(pair, "Phi_1"),
-        blocks=_stack(pair, "blocks"),
-        n_blocks=np.array([c.blocks.shape[0] for c in pair], dtype=np.int64),
-        Phi=_stack(pair, "Phi"),
-        ext_cols=used,
-        channels=np.union1d(used, fr_idx.reshape(-1, 2)[:, 1]).astype(np.int64),
-        G_now=_stack(pair, "G_now"),
-        G_next=_stack(pair, "G_next"),
-        G_held=_stack(pair, "G_held"),
-        columns=_input_columns(pair, W_surface, n_in),
-        switching=switching,
-        switch=np.ascontiguousarray(switch),
-        W_surface=W_surface,
         u_held=np.zeros(held.u_held.size),
         n_in=int(n_in),
         fr_par=np.ascontiguousarray(fr_par, dtype=float),
@@ -322,6 +326,41 @@ def pack(
         cut_force=cutter.cut_force if cutter is not None else np.zeros(0),
         in_cut=cutter.in_cut if cutter is not None else np.zeros(0, dtype=bool),
         overflow=_OVERFLOW,
+    )
+    z_io = pair[0].S_inv @ np.asarray(x, dtype=float)  # a new array: the kernel advances it in place
+    if all(c.dense for c in pair):
+        return "run", dict(
+            z_io=z_io,
+            Phi=_stack(pair, "Phi"),
+            ext_cols=used,
+            G_now=_stack(pair, "G_now"),
+            G_next=_stack(pair, "G_next"),
+            G_held=_stack(pair, "G_held"),
+            W_surface=W_surface,
+            **common,
+        )
+    columns = _input_columns(pair, W_surface, n_in)
+    Q = np.stack([_times_blocks(rows, c) for rows, c in zip(common["probes"], pair)])
+    through = np.einsum("prs,pcs->prc", common["probes"], columns)  # each column's part of the probes
+    return "run_blocks", dict(
+        z_io=z_io,
+        form=np.zeros(1, dtype=np.int64),
+        n_pairs=np.array([c.Phi_2.shape[1] for c in pair], dtype=np.int64),
+        n_singles=np.array([c.Phi_1.size for c in pair], dtype=np.int64),
+        Phi_2=_stack(pair, "Phi_2"),
+        Phi_1=_stack(pair, "Phi_1"),
+        blocks=_stack(pair, "blocks"),
+        n_blocks=np.array([c.blocks.shape[0] for c in pair], dtype=np.int64),
+        Phi=_stack(pair, "Phi"),
+        n_memoryless=np.array([c.n_memoryless for c in pair], dtype=np.int64),
+        channels=np.union1d(used, fr_idx.reshape(-1, 2)[:, 1]).astype(np.int64),
+        columns=columns,
+        Q=Q,
+        through=through,
+        through_Q=np.einsum("prs,pcs->prc", Q, columns),
+        switching=switching,
+        switch=np.ascontiguousarray(switch),
+        **(common | dict(sat_idx=None) if sat_idx.shape[0] == 0 else common),  # no limits: their code left out
     )
 
 
@@ -352,16 +391,18 @@ def compiled_loop(
     from chatterlab.simulation import _kernel
 
     n = U.shape[1]
-    args = pack(x, U, Y, probes, free_matrix, free, cutting, held, cutter, foh, hs)
+    kernel, args = pack(x, U, Y, probes, free_matrix, free, cutting, held, cutter, foh, hs)
+    step = getattr(_kernel, kernel)
     bounds = np.linspace(0, n, _CHUNKS + 1).astype(int) if progress is not None else np.array([0, n])
     for k_start, k_end in zip(bounds[:-1], bounds[1:]):
         if progress is not None:
             progress("time steps", int(k_start), n)
-        stopped = _kernel.run(int(k_start), int(k_end), **args)
+        stopped = step(int(k_start), int(k_end), **args)
         if stopped >= 0:
             assert cutter is not None  # only the cut stops the loop
-            y_n = float(args["probes"][args["form"][0], Y.shape[0]] @ args["z_io"])
+            form = int(args["form"][0]) if "form" in args else 0
+            y_n = float(args["probes"][form, Y.shape[0]] @ args["z_io"])
             _raise_breakdown(
                 stopped * cutter.hs, "the tool's displacement along the cut normal", y_n, cutter.hs, cutter.cut
             )
-    return "dense" if args["dense"].all() else "block-diagonal"
+    return "dense" if kernel == "run" else "block-diagonal"

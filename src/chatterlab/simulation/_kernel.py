@@ -1,39 +1,33 @@
-"""The compiled step loop (numba): the scheme of :mod:`._stepping`, one machine-code loop per run.
+"""The compiled step loops (numba): the scheme of :mod:`._stepping`, one machine-code loop per run.
 
 Imported only by :mod:`._compiled` when a run with force elements uses ``engine="compiled"``
 (numba's import costs about a second; ``cache=True`` keeps the compiled code on disk).  Every
 argument is a float64/int64 array or a scalar of fixed type, so one signature serves every
-model and every combination of force elements (an absent element is an array with zero rows):
-one compilation, whatever is simulated.
+model and every combination of force elements (an absent element is an array with zero rows;
+:func:`run_blocks` takes ``sat_idx=None`` without drive limits, which leaves their code out of
+its loop: a second compilation, some 10 % faster steps).
 
-The loop is **coordinate-free**: it advances ``z`` with ``x = S_p z`` in the coordinates of a
-*form* ``p`` (0 out of the cut, 1 in it; :mod:`._compiled` builds them), reads the state only
-through probe rows ``P S_p`` and writes into it only through input columns ``S_p⁻¹ G``.  For a
-large model ``S_p⁻¹ Φ_p S_p`` is block diagonal (:mod:`._block_form`): a step costs a few
-products per state, not ``n``.  A small model keeps its dense form (``S = I``, one block).
-When the cut's contact changes the form, ``z ← S_q⁻¹ S_p z`` (``switch[q]``, dense, only then).
+Two loops, one per kind of coordinates (:mod:`._compiled` chooses):
+
+* :func:`run` — every form dense (``S = I``: a small model, or one whose block form does not
+  pay): ``x`` stepped by the dense propagators, its sums in the numpy loop's order, so the two
+  loops agree nearly bit for bit (friction that sticks amplifies any rounding);
+* :func:`run_blocks` — a large model in the block-diagonal coordinates of :mod:`._block_form`,
+  ``x = S_p z`` in the form ``p`` (0 out of the cut, 1 in it): the state is read only through
+  probe rows ``P S_p`` and written only through input columns ``S_p⁻¹ G``, so a step costs a
+  few products per state, not ``n``.  When the cut's contact changes the form,
+  ``z ← S_q⁻¹ S_p z`` (``switch[q]``, dense, only then).  Its sums are reassociated (fastmath,
+  :func:`_advance`: they vectorise); the loops agree to rounding times the condition of ``S`` —
+  on the cross slide within a few times the dense reference's own spread
+  (``tests/simulation/test_block_form.py``).
 
 Layout of the arrays (built by :func:`._compiled.pack`), ``n_s`` states, ``n_in`` external
-inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
+inputs, ``n_h = n_in + n_corrections`` held inputs, ``n_p ≥ 2`` probe rows; index ``p`` is the form.
+Both loops:
 
-* ``dense (2,)`` bool: the form is the dense one (``S = I``);
-* the blocks of ``S_p⁻¹ Φ_p S_p`` in the order of the states: ``m = n_pairs[p]`` 2 × 2 blocks
-  on the states ``q, m + q`` (``Phi_2 (2, 4, n_2)``, row by row), then ``n_singles[p]`` 1 × 1 (``Phi_1 (2, n_1)``), then
-  ``n_blocks[p]`` larger ones, ``blocks (2, n_b, 3)`` = ``start, size, offset`` of its entries in
-  ``Phi (2, n_entries)``, row by row (the dense form: one block).  A block whose ``Φ`` is zero
-  to rounding (roots with ``e^{Re λ h} < 1e-300``: a fast overdamped damper) is stored as zero;
-* ``G_now, G_next (2, n_in, n_s)`` the columns of the external inputs (``ext_cols``: those that
-  carry a signal), ``G_held (2, n_h, n_s)`` those of all held inputs (the dense form's);
-  ``columns (2, n_in + n_h + 6, n_s)`` the block form's: ``G_now``, ``G_next``, ``G_held`` of the
-  drive-limit corrections, ``W_surface`` and a zero column (:func:`._compiled._input_columns`) —
-  a held input on an external channel (``channels``: those with a signal or a friction force)
-  adds to both of that channel's samples (``G_held = G_now + G_next`` there); ``switch (2, n_s, n_s)``
-  (``switching`` false: one form, no switch); ``W_surface (5, n_s)`` (form 1) the columns
-  ``w_prev, w_now, w_next`` of the surface's second-order read
-  (:func:`~.discretize.centred_quadratic_columns`) and ``w_full, w_part`` of the jump of the
-  surface at ``t = 0`` (``_CutStepper.start``);
 * ``probes (2, n_p, n_s)``: rows ``0..n_out−1`` the outputs, then (with a cut) the normal
-  displacement, then one velocity per friction element, then four rows per drive limit;
+  displacement, then one velocity per friction element, then four rows per drive limit (then a
+  row of zeros, for two at least);
 * friction ``fr_par (n_fr, 5)`` = ``F_C, F_S − F_C, v_St, v_reg, c_v``; ``fr_idx (n_fr, 2)`` =
   probe row of its velocity, input column of its force;
 * drive limits, one row each: ``sat_idx (n_sat, 9 + n_max)`` = the probe rows of the current
@@ -49,14 +43,31 @@ inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
   the input ``−C0·b·J·w_full`` (the next one: ``w_part``);
   ``cut_taps (n_w,)`` the stencil of :func:`~.forces.delay_weights` with its ``lag``;
   ``surface`` the stored surface, ``surface[k + n_hist] = s(t_k)``; ``s_read (3,)`` the read
-  ``s(t − T_d)`` at the previous, current and next sample, carried across calls; ``form (1,)``
-  the form ``z`` is in, carried across calls.
+  ``s(t − T_d)`` at the previous, current and next sample, carried across calls.
 
-A dense form (``dense[p]``) sums in the numpy loop's order, so a small model's two loops agree
-nearly bit for bit (friction that sticks amplifies any rounding).  A block form sums in its own
-coordinates, its sums reassociated (fastmath: :func:`_probe`, :func:`_advance`; they vectorise): the loops agree to
-rounding times the condition of ``S`` — on the cross slide within a few times the dense
-reference's own spread (``tests/simulation/test_block_form.py``).
+:func:`run`: ``Phi (2, n_s²)`` the dense propagators, row by row; ``G_now, G_next (2, n_in, n_s)``
+the columns of the external inputs (``ext_cols``: those that carry a signal), ``G_held (2, n_h,
+n_s)`` those of all held inputs; ``W_surface (5, n_s)`` (form 1) the columns ``w_prev, w_now,
+w_next`` of the surface's second-order read (:func:`~.discretize.centred_quadratic_columns`) and
+``w_full, w_part`` of the jump of the surface at ``t = 0`` (``_CutStepper.start``).
+
+:func:`run_blocks`:
+
+* the blocks of ``S_p⁻¹ Φ_p S_p`` in the order of the states: ``m = n_pairs[p]`` 2 × 2 blocks
+  on the states ``q, m + q`` (``Phi_2 (2, 4, n_2)``, row by row), then ``n_singles[p]`` 1 × 1
+  (``Phi_1 (2, n_1)``), then ``n_blocks[p]`` larger ones, ``blocks (2, n_b, 3)`` = ``start,
+  size, offset`` of its entries in ``Phi (2, n_entries)``, row by row (a dense form: one block),
+  then the ``n_memoryless[p]`` states of the blocks whose ``Φ`` is zero to rounding (a fast
+  overdamped damper): not stepped, their value after a step is that step's inputs' alone;
+* ``columns (2, n_in + n_h + 6, n_s)``: ``G_now`` and ``G_next`` of the external channels,
+  ``G_held`` of the drive-limit corrections, the five surface columns ``W_surface`` and a zero
+  column (:func:`._compiled._input_columns`) — a held input on an external channel
+  (``channels``: those with a signal or a friction force) adds to both of that channel's samples;
+* ``Q = P·blockdiag(Φ) (2, n_p, n_s)``, ``through = P·columns`` and ``through_Q = Q·columns``
+  ``(2, n_p, n_cols)``: the probes of the next step are ``Q z + through · u`` (the pipelining
+  of :func:`run_blocks`); ``switch (2, n_s, n_s)`` (``switching`` false: one form, no switch);
+  ``form (1,)`` the form ``z`` is in, carried across calls.
+
 A further force element is one more block of parameter rows, one more ``@njit`` function
 evaluated per step like :func:`_friction_forces`, and its logs — never a Python callback.
 Milling's rotating teeth have their own loop (:mod:`._milling_kernel`): their force is coupled
@@ -70,10 +81,9 @@ import math
 import numpy as np
 from numba import njit
 
-# The small helpers are inlined into the loop (numba's own inlining): a call of a compiled function
-# passes each array with a reference count taken and dropped, which per step costs more than their
-# work.  Not _probe and _advance, the block forms' product: compiled on their own, with fastmath
-# (reassociated sums vectorise; numba's inlining would compile them with the loop's strict flags).
+# The small helpers are inlined into the loops (numba's own inlining).  Not _advance, the block
+# forms' step: compiled on its own, with fastmath — its reassociated sums vectorise, which inlined
+# into the loop (the loop's strict flags, arrays LLVM cannot tell apart) they do not: 1.5-2x slower.
 
 
 @njit(cache=True, inline="always")
@@ -155,37 +165,136 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
     return total
 
 
-@njit(cache=True, fastmath={"reassoc", "contract"})
-def _probe(probes, z, probed):  # pragma: no cover - compiled
-    """``probed = P z`` of a block form, each row's sum reassociated (fastmath: it vectorises)."""
-    for r in range(probes.shape[0]):
-        total = 0.0
-        for i in range(z.size):
-            total += probes[r, i] * z[i]
-        probed[r] = total
+@njit(cache=True, inline="always")
+def _held_forces(
+    k, probed, U, n_in, u_held, u_now, fr_par, fr_idx, fr_force, fr_vel, sat_idx, sat_par, sat_vec, sat_log
+):  # pragma: no cover
+    """The held inputs of step ``k`` into ``u_held``: the friction forces, then the drive limits' corrections."""
+    for i in range(u_held.size):
+        u_held[i] = 0.0
+    if fr_par.shape[0] > 0:
+        _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel)
+    if sat_idx is not None:  # None: no drive limits, and their code is left out of the loop (pruned at compile time)
+        for i in range(n_in):
+            u_now[i] = U[i, k] + u_held[i]
+        _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
 
 
-@njit(cache=True, fastmath={"reassoc", "contract"})
-def _advance(z, m, Phi_2, n_1, Phi_1, blocks, n_blocks, Phi, columns, act, coef, n_act, tmp):  # pragma: no cover
-    """``z ← blockdiag(Φ) z + Σ_j coef[j] columns[act[j]]``, in place: one step of a block form.
+@njit(cache=True, inline="always")
+def _cut_sample(
+    k, n, y_n, overflow, cut_par, cut_taps, lag, n_hist, surface, s_read, chip, cut_force, in_cut
+):  # pragma: no cover
+    """The cut at sample ``k`` from the tool's normal displacement ``y_n`` (m): chip, force, contact, surface.
 
-    The 2 × 2 blocks (``m`` pairs on the states ``q, m + q``, ``Phi_2[:, q]`` row by row), then
-    the ``n_1`` 1 × 1 blocks, then the larger ones (``tmp`` holds a block's new rows).  The first
-    two input columns are added in the same pass over the states (a run's usual inputs: one
-    channel's two FOH samples, or its sample and a held force), further ones in a pass each;
-    ``act`` ends with the zero column, so fewer than two inputs add zeros.  Sums are reassociated
-    (fastmath): they vectorise, and differ from the dense reference by rounding only.
+    Stores ``s(t_k)``, shifts the delayed reads ``s_read`` and reads ``s(t_{k+1} − T_d)``.
+    Returns 1 in contact, 0 out of it, −1 when ``|y_n|`` reached ``overflow`` (the run stops).
     """
-    g0, c0 = columns[act[0]], coef[0]
-    g1, c1 = columns[act[1]], coef[1]
+    if not abs(y_n) < overflow:
+        return -1
+    k_c, feed, jump = cut_par[0], cut_par[1], cut_par[3]
+    s_del = s_read[2]  # of the continuous stored surface
+    s_true = s_del - jump if k < cut_par[4] else s_del
+    y_chip = y_n - s_true - feed
+    contact = cut_par[2] > 0.5 or y_chip < 0.0
+    chip[k] = y_chip
+    cut_force[k] = -k_c * y_chip if contact else 0.0
+    in_cut[k] = contact
+    surface[k + n_hist] = y_n if contact else s_true + feed
+    s_read[0], s_read[1] = s_read[1], s_del
+    if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
+        s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
+    return 1 if contact else 0
+
+
+@njit(cache=True, inline="always")
+def _block_inputs(
+    k, U, foh, u_held, channels, n_in, in_cut, cut_par, s_read, act, coef, b, zero_column
+):  # pragma: no cover
+    """The inputs of step ``k`` of a block form as ``(column, coefficient)`` in the row ``b`` of ``act, coef``.
+
+    A held input on an external channel adds to both of that channel's samples; in the cut
+    (``in_cut``) the delayed surface's input ``C0·b·(s(t − T_d) + h)`` at ``t_{k−1}, t_k, t_{k+1}``
+    and, for the first revolution, the jump of the surface at ``t = 0``.  Two zero columns follow
+    the last.  Returns their number and the first two (column, coefficient) — the pass
+    (:func:`_advance`) takes those as scalars, which keeps them out of memory on the critical path.
+    """
+    n_act = 0
+    for c_i in range(channels.size):  # by index: iterating over an array costs reference counts
+        i = channels[c_i]
+        u_k = U[i, k] + u_held[i]
+        u_next = (U[i, k + 1] if foh else U[i, k]) + u_held[i]
+        if u_k != 0.0:
+            act[b, n_act], coef[b, n_act], n_act = i, u_k, n_act + 1
+        if u_next != 0.0:
+            act[b, n_act], coef[b, n_act], n_act = n_in + i, u_next, n_act + 1
+    n_h = u_held.size
+    for i in range(n_in, n_h):
+        if u_held[i] != 0.0:
+            act[b, n_act], coef[b, n_act], n_act = n_in + i, u_held[i], n_act + 1
+    if in_cut:
+        k_c, feed, jump, n_full = cut_par[0], cut_par[1], cut_par[3], cut_par[5]
+        first_w = n_in + n_h
+        for j in range(3):
+            act[b, n_act], coef[b, n_act], n_act = first_w + j, k_c * (s_read[j] + feed), n_act + 1
+        if k <= n_full:  # the jump of the surface at t = 0, read exactly
+            act[b, n_act], coef[b, n_act] = first_w + (3 if k < n_full else 4), -(k_c * jump)
+            n_act += 1
+    act[b, n_act], coef[b, n_act] = zero_column, 0.0
+    act[b, n_act + 1], coef[b, n_act + 1] = zero_column, 0.0
+    return n_act, act[b, 0], coef[b, 0], act[b, 1], coef[b, 1]
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _advance(
+    z,
+    m,
+    n_1,
+    Phi_2,
+    Phi_1,
+    blocks,
+    n_b,
+    Phi,
+    n_dynamic,
+    columns,
+    i0,
+    c0,
+    i1,
+    c1,
+    act,
+    coef,
+    b,
+    n_act,
+    tmp,
+    Q,
+    through_Q,
+    lagged,
+):  # pragma: no cover
+    """One step of a block form in place, ``z ← blockdiag(Φ) z + Σ_j coef_j columns[act_j]``, and ``lagged = Q z``.
+
+    ``Q = P·blockdiag(Φ)``: ``lagged`` is the part of the *next* step's probes that does not
+    depend on its inputs (:func:`run_blocks`).  One pass over the dynamic states applies the
+    blocks (``m`` pairs on the states ``q, m + q``, ``n_1`` 1 × 1, then the ``n_b`` larger ones
+    through ``tmp``) with the first two input columns ``i0, i1`` and sums the first two rows of
+    ``Q z``; a further column (``act[b, 2:n_act]``) adds in a pass of its own and to those rows
+    through ``through_Q = Q·columns``; further rows are summed after.  The memoryless states
+    (from ``n_dynamic`` on) are not stepped.  Compiled on its own, with fastmath: its sums
+    reassociate and vectorise (inlined into the loop it would not vectorise).
+    """
+    acc0, acc1 = 0.0, 0.0
     for q in range(m):  # independent pairs, their two states m apart: the loop vectorises
         a, c = z[q], z[m + q]
-        z[q] = Phi_2[0, q] * a + Phi_2[1, q] * c + g0[q] * c0 + g1[q] * c1
-        z[m + q] = Phi_2[2, q] * a + Phi_2[3, q] * c + g0[m + q] * c0 + g1[m + q] * c1
+        z_a = Phi_2[0, q] * a + Phi_2[1, q] * c + columns[i0, q] * c0 + columns[i1, q] * c1
+        z_c = Phi_2[2, q] * a + Phi_2[3, q] * c + columns[i0, m + q] * c0 + columns[i1, m + q] * c1
+        z[q], z[m + q] = z_a, z_c
+        acc0 += Q[0, q] * z_a + Q[0, m + q] * z_c
+        acc1 += Q[1, q] * z_a + Q[1, m + q] * z_c
     first = 2 * m
     for q in range(first, first + n_1):
-        z[q] = Phi_1[q - first] * z[q] + g0[q] * c0 + g1[q] * c1
-    for b in range(n_blocks):
+        z_q = Phi_1[q - first] * z[q] + columns[i0, q] * c0 + columns[i1, q] * c1
+        z[q] = z_q
+        acc0 += Q[0, q] * z_q
+        acc1 += Q[1, q] * z_q
+    for b in range(n_b):
         start, size, at = blocks[b, 0], blocks[b, 1], blocks[b, 2]
         for r in range(size):
             total = 0.0
@@ -195,14 +304,46 @@ def _advance(z, m, Phi_2, n_1, Phi_1, blocks, n_blocks, Phi, columns, act, coef,
             tmp[r] = total
         for r in range(size):
             q = start + r
-            z[q] = tmp[r] + g0[q] * c0 + g1[q] * c1
+            z_q = tmp[r] + columns[i0, q] * c0 + columns[i1, q] * c1
+            z[q] = z_q
+            acc0 += Q[0, q] * z_q
+            acc1 += Q[1, q] * z_q
     for j in range(2, n_act):
-        g, c_j = columns[act[j]], coef[j]
-        for q in range(z.size):
-            z[q] += g[q] * c_j
+        column, c_j = act[b, j], coef[b, j]
+        for q in range(n_dynamic):
+            z[q] += columns[column, q] * c_j
+        acc0 += through_Q[0, column] * c_j
+        acc1 += through_Q[1, column] * c_j
+    lagged[0], lagged[1] = acc0, acc1
+    for r in range(2, Q.shape[0]):
+        total = 0.0
+        for q in range(n_dynamic):
+            total += Q[r, q] * z[q]
+        lagged[r] = total
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _memoryless_states(z, n_dynamic, columns, act, coef, b, n_act):  # pragma: no cover - compiled
+    """The memoryless states ``z[n_dynamic:]`` after a step (inputs in the row ``b``): its inputs' part alone."""
+    for q in range(n_dynamic, z.size):
+        z[q] = 0.0
+    for j in range(n_act):
+        column, c_j = act[b, j], coef[b, j]
+        for q in range(n_dynamic, z.size):
+            z[q] += columns[column, q] * c_j
+
+
+@njit(cache=True, inline="always")
+def _rows_times(rows, z, n, out):  # pragma: no cover - compiled
+    """``out = rows[:, :n] · z[:n]``."""
+    for r in range(rows.shape[0]):
+        total = 0.0
+        for i in range(n):
+            total += rows[r, i] * z[i]
+        out[r] = total
+
+
+@njit(cache=True, inline="always")
 def _switch(q, z, z_new, switch):  # pragma: no cover - compiled
     """``z ← S_q⁻¹ S_p z``: the state into the coordinates of the form ``q`` (a contact change)."""
     for r in range(z.size):
@@ -215,7 +356,7 @@ def _switch(q, z, z_new, switch):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def run(  # pragma: no cover - compiled
+def run_blocks(  # pragma: no cover - compiled
     k_start,
     k_end,
     z_io,
@@ -224,7 +365,6 @@ def run(  # pragma: no cover - compiled
     foh,
     probes,
     n_out,
-    dense,
     n_pairs,
     n_singles,
     Phi_2,
@@ -232,14 +372,188 @@ def run(  # pragma: no cover - compiled
     blocks,
     n_blocks,
     Phi,
-    ext_cols,
+    n_memoryless,
     channels,
+    columns,
+    Q,
+    through,
+    through_Q,
+    switching,
+    switch,
+    u_held,
+    n_in,
+    fr_par,
+    fr_idx,
+    sat_idx,
+    sat_par,
+    sat_vec,
+    has_cut,
+    cut_par,
+    lag,
+    cut_taps,
+    n_hist,
+    surface,
+    s_read,
+    Y,
+    fr_force,
+    fr_vel,
+    sat_log,
+    chip,
+    cut_force,
+    in_cut,
+    overflow,
+):
+    """:func:`run` for block forms: advance ``z_io`` (in place, in the form ``form[0]``) over ``k_start ≤ k < k_end``.
+
+    The same outputs and logs as :func:`run`, in a pipelined order: the probes of step ``k + 1``
+    are ``Q z_k + through · u_k`` (``lagged = Q z_k`` from the pass of step ``k − 1``), so the
+    force elements of step ``k + 1`` are evaluated *before* the pass of step ``k`` (:func:`_advance`),
+    which does not need them — the processor overlaps the two.  A form without a block form (a
+    dense one, beside a block one) is one large block.
+    """
+    n_s, n = z_io.size, U.shape[1]
+    n_p = probes.shape[1]
+    probed = np.empty(n_p)
+    lagged = np.empty(n_p)
+    z_new = np.empty(n_s)
+    u_now = np.empty(n_in)
+    zero_column = columns.shape[1] - 1
+    # the inputs of two steps, (column, coefficient): those of step k wait for its pass while step k + 1's are formed
+    act = np.empty((2, columns.shape[1] + 2), dtype=np.int64)
+    coef = np.empty((2, columns.shape[1] + 2))
+    tmp = np.empty(n_s)
+    p = form[0]
+    stopped = -1
+    z = z_io.copy()  # the state ends in z_io
+    # the arrays of the form p, taken once (a view costs a reference count: not per step)
+    P, Q_p, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Q[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
+    columns_p, through_p, through_Qp = columns[p], through[p], through_Q[p]
+    n_dynamic = n_s - n_memoryless[p]
+    _rows_times(P, z, n_s, probed)  # step k_start from the whole state, then from the lag
+    _rows_times(Q_p, z, n_dynamic, lagged)
+    b = 0  # the row of act, coef of the current step
+    n_act = 0
+    advanced = False  # a pass was made: the memoryless states are its inputs
+    k = k_start
+    # step k_start's force elements (the later steps' are evaluated one step ahead, below)
+    for r in range(n_out):
+        Y[r, k] = probed[r]
+    _held_forces(
+        k, probed, U, n_in, u_held, u_now, fr_par, fr_idx, fr_force, fr_vel, sat_idx, sat_par, sat_vec, sat_log
+    )
+    next_form = 0
+    if has_cut:
+        next_form = _cut_sample(
+            k, n, probed[n_out], overflow, cut_par, cut_taps, lag, n_hist, surface, s_read, chip, cut_force, in_cut
+        )
+    while next_form >= 0 and k + 1 < n:
+        # step k's form and inputs
+        if next_form != p:
+            if advanced:
+                _memoryless_states(z, n_dynamic, columns_p, act, coef, 1 - b, n_act)
+            if switching:
+                _switch(next_form, z, z_new, switch)
+            p = next_form
+            P, Q_p, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Q[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
+            columns_p, through_p, through_Qp = columns[p], through[p], through_Q[p]
+            n_dynamic = n_s - n_memoryless[p]
+            _rows_times(Q_p, z, n_dynamic, lagged)
+        n_act, i0, c0, i1, c1 = _block_inputs(
+            k, U, foh, u_held, channels, n_in, p == 1, cut_par, s_read, act, coef, b, zero_column
+        )
+        if k + 1 < k_end:  # step k + 1's probes (z_{k+1} = Φ z_k + Σ u_k columns) and force elements
+            for r in range(n_p):
+                total = lagged[r] + through_p[r, i0] * c0 + through_p[r, i1] * c1
+                for j in range(2, n_act):
+                    total += through_p[r, act[b, j]] * coef[b, j]
+                probed[r] = total
+            for r in range(n_out):
+                Y[r, k + 1] = probed[r]
+            _held_forces(
+                k + 1,
+                probed,
+                U,
+                n_in,
+                u_held,
+                u_now,
+                fr_par,
+                fr_idx,
+                fr_force,
+                fr_vel,
+                sat_idx,
+                sat_par,
+                sat_vec,
+                sat_log,
+            )
+            if has_cut:
+                next_form = _cut_sample(
+                    k + 1,
+                    n,
+                    probed[n_out],
+                    overflow,
+                    cut_par,
+                    cut_taps,
+                    lag,
+                    n_hist,
+                    surface,
+                    s_read,
+                    chip,
+                    cut_force,
+                    in_cut,
+                )
+                if next_form < 0:
+                    stopped = k + 1
+        _advance(
+            z,
+            n_pairs[p],
+            n_singles[p],
+            Phi_2p,
+            Phi_1p,
+            blocks_p,
+            n_blocks[p],
+            Phi_p,
+            n_dynamic,
+            columns_p,
+            i0,
+            c0,
+            i1,
+            c1,
+            act,
+            coef,
+            b,
+            n_act,
+            tmp,
+            Q_p,
+            through_Qp,
+            lagged,
+        )
+        advanced = True
+        b = 1 - b
+        k += 1
+        if k == k_end:
+            break
+    if advanced:
+        _memoryless_states(z, n_dynamic, columns_p, act, coef, 1 - b, n_act)
+    form[0] = p
+    for r in range(n_s):
+        z_io[r] = z[r]
+    return stopped
+
+
+@njit(cache=True)
+def run(  # pragma: no cover - compiled
+    k_start,
+    k_end,
+    z_io,
+    U,
+    foh,
+    probes,
+    n_out,
+    Phi,
+    ext_cols,
     G_now,
     G_next,
     G_held,
-    columns,
-    switching,
-    switch,
     W_surface,
     u_held,
     n_in,
@@ -264,143 +578,69 @@ def run(  # pragma: no cover - compiled
     in_cut,
     overflow,
 ):
-    """Advance the state ``z_io`` (in place, in the form ``form[0]``) over the samples ``k_start ≤ k < k_end`` of ``U`` (n_in, n).
+    """Advance the dense state ``z_io`` (in place) over the samples ``k_start ≤ k < k_end`` of ``U`` (n_in, n).
 
+    ``Phi (2, n_s²)`` the propagators of both forms (out of the cut, in it), row by row.
     Writes the outputs into ``Y`` (n_out, n) and the elements' logs: friction force and velocity
     ``(n_fr, n)``, the drive limits' ``(n_sat, 3, n)`` (limited current command, voltage,
     saturated), the cut's chip thickness, force and contact ``(n,)`` (bool).  Returns −1, or the
     sample at which the tool's normal displacement reached ``overflow`` (the run stops there, as
-    the numpy loop raises there).
+    the numpy loop raises there).  Sums run in the numpy loop's order: a small model's two loops
+    agree nearly bit for bit (friction that sticks amplifies any rounding).
     """
     n_s, n = z_io.size, U.shape[1]
-    n_p, n_h = probes.shape[1], u_held.size
-    has_ext = ext_cols.size > 0  # the external inputs that carry a signal
-    has_friction, has_limits = fr_par.shape[0] > 0, sat_idx.shape[0] > 0
-    has_held = u_held.size > n_in or has_friction or has_limits
+    n_p = probes.shape[1]
     probed = np.empty(n_p)
     z_new = np.empty(n_s)
     u_now = np.empty(n_in)
-    k_c, feed, keep_contact, jump = cut_par[0], cut_par[1], cut_par[2] > 0.5, cut_par[3]
-    n_before, n_full = int(cut_par[4]), int(cut_par[5])
     surface_input = np.zeros(3)
-    zero_column = columns.shape[1] - 1
-    act = np.empty(columns.shape[1] + 2, dtype=np.int64)  # the block form's inputs of a step
-    coef = np.empty(columns.shape[1] + 2)
-    tmp = np.empty(n_s)
-    p = form[0]
+    k_c, feed, jump, n_full = cut_par[0], cut_par[1], cut_par[3], cut_par[5]
     stopped = -1
     z = z_io.copy()  # the state ends in z_io
-    # the arrays of the form p, taken once (a view costs a reference count: not per step)
-    P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
-    G_now_p, G_next_p, G_held_p, columns_p = G_now[p], G_next[p], G_held[p], columns[p]
-    # The loops are written out (a view per step would cost a reference count); the inner loops
-    # over the states are independent, or reassociable sums: they vectorise.
+    P, Phi_p, G_now_p, G_next_p, G_held_p = probes[0], Phi[0], G_now[0], G_next[0], G_held[0]
+    p_now = 0
     for k in range(k_start, k_end):
-        if dense[p]:  # in the numpy loop's order of the sums: the dense reference's rounding exactly
+        for r in range(n_p):
+            probed[r] = 0.0
+        for i in range(n_s):
             for r in range(n_p):
-                probed[r] = 0.0
-            for i in range(n_s):
-                for r in range(n_p):
-                    probed[r] += P[r, i] * z[i]
-        else:
-            _probe(P, z, probed)
+                probed[r] += P[r, i] * z[i]
         for r in range(n_out):
             Y[r, k] = probed[r]
-        if has_held:
-            for i in range(n_h):
-                u_held[i] = 0.0
-            if has_friction:
-                _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel)
-            if has_limits:
-                for i in range(n_in):
-                    u_now[i] = U[i, k] + u_held[i]
-                _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
-        step_form = 0
+        _held_forces(
+            k, probed, U, n_in, u_held, u_now, fr_par, fr_idx, fr_force, fr_vel, sat_idx, sat_par, sat_vec, sat_log
+        )
+        p = 0
         if has_cut:
-            y_n = probed[n_out]
-            if not abs(y_n) < overflow:
+            p = _cut_sample(
+                k, n, probed[n_out], overflow, cut_par, cut_taps, lag, n_hist, surface, s_read, chip, cut_force, in_cut
+            )
+            if p < 0:
                 stopped = k
                 break
-            s_del = s_read[2]  # of the continuous stored surface
-            s_true = s_del - jump if k < n_before else s_del
-            y_chip = y_n - s_true - feed
-            contact = keep_contact or y_chip < 0.0
-            chip[k] = y_chip
-            cut_force[k] = -k_c * y_chip if contact else 0.0
-            in_cut[k] = contact
-            surface[k + n_hist] = y_n if contact else s_true + feed
-            s_read[0], s_read[1] = s_read[1], s_del
-            if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
-                s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
-            if contact:
-                step_form = 1
         if k + 1 == n:
             break
-        if step_form != p:
-            if switching:
-                _switch(step_form, z, z_new, switch)
-            p = step_form
-            P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
-            G_now_p, G_next_p, G_held_p, columns_p = G_now[p], G_next[p], G_held[p], columns[p]
-        if p == 1:  # the delayed surface's input, C0·b·(s(t − T_d) + h) at t_{k−1}, t_k, t_{k+1}
-            for j in range(3):
-                surface_input[j] = k_c * (s_read[j] + feed)
-        if not dense[p]:  # the block form: the inputs that carry a value, as (column, coefficient)
-            n_act = 0
-            for i in channels:  # a held input on an external channel adds to both of its samples
-                u_k = U[i, k] + u_held[i]
-                u_next = (U[i, k + 1] if foh else U[i, k]) + u_held[i]
-                if u_k != 0.0:
-                    act[n_act], coef[n_act], n_act = i, u_k, n_act + 1
-                if u_next != 0.0:
-                    act[n_act], coef[n_act], n_act = n_in + i, u_next, n_act + 1
-            for i in range(n_in, n_h):
-                if u_held[i] != 0.0:
-                    act[n_act], coef[n_act], n_act = n_in + i, u_held[i], n_act + 1
-            if p == 1:
-                first_w = n_in + n_h
-                for j in range(3):
-                    act[n_act], coef[n_act], n_act = first_w + j, surface_input[j], n_act + 1
-                if k <= n_full:  # the jump of the surface at t = 0, read exactly
-                    act[n_act], coef[n_act] = first_w + (3 if k < n_full else 4), -(k_c * jump)
-                    n_act += 1
-            act[n_act], coef[n_act] = zero_column, 0.0  # _advance adds two columns in its first pass
-            act[n_act + 1], coef[n_act + 1] = zero_column, 0.0
-            _advance(
-                z,
-                n_pairs[p],
-                Phi_2p,
-                n_singles[p],
-                Phi_1p,
-                blocks_p,
-                n_blocks[p],
-                Phi_p,
-                columns_p,
-                act,
-                coef,
-                n_act,
-                tmp,
-            )
-            continue
-        # the dense form: Φ z row by row, then the external inputs, then every held one (the numpy loop's order)
-        for r in range(n_s):
+        if p != p_now:  # the arrays of the form p (a view costs a reference count: only when it changes)
+            P, Phi_p, G_now_p, G_next_p, G_held_p = probes[p], Phi[p], G_now[p], G_next[p], G_held[p]
+            p_now = p
+        for r in range(n_s):  # Φ z row by row, then the external inputs, then every held one (the numpy loop's order)
             total = 0.0
             row = r * n_s
             for c in range(n_s):
                 total += Phi_p[row + c] * z[c]
             z_new[r] = total
-        if has_ext:
-            for i in ext_cols:
-                u_k, u_next = U[i, k], U[i, k + 1] if foh else U[i, k]
+        for i in ext_cols:
+            u_k, u_next = U[i, k], U[i, k + 1] if foh else U[i, k]
+            for r in range(n_s):
+                z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
+        for i in range(u_held.size):
+            u_i = u_held[i]
+            if u_i != 0.0:
                 for r in range(n_s):
-                    z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
-        if has_held:
-            for i in range(n_h):
-                u_i = u_held[i]
-                if u_i != 0.0:
-                    for r in range(n_s):
-                        z_new[r] += G_held_p[i, r] * u_i
+                    z_new[r] += G_held_p[i, r] * u_i
         if p == 1:
+            for j in range(3):
+                surface_input[j] = k_c * (s_read[j] + feed)
             for r in range(n_s):
                 z_new[r] += (
                     W_surface[0, r] * surface_input[0]
@@ -413,7 +653,6 @@ def run(  # pragma: no cover - compiled
                     z_new[r] -= W_surface[row, r] * (k_c * jump)
         for r in range(n_s):  # a copy, not a swap of the two arrays: a swap costs reference counts
             z[r] = z_new[r]
-    form[0] = p
     for r in range(n_s):
         z_io[r] = z[r]
     return stopped
