@@ -171,6 +171,43 @@ def engines(name: str, run, duration_s: float, signal: str) -> tuple[float, obje
     return t_compiled, compiled
 
 
+def own_step(ss, friction, run, fine, dt: float) -> None:
+    """The same run at the largest step ``simulate`` itself accepts for this model (its step limits).
+
+    The exponential is exact for any step; what limits it is what must be resolved (module doc
+    of ``simulation.simulate``): here 10 steps per period of the fastest resolved mode.  Prints
+    the step, the compiled run's CPU time and real-time factor, the numpy loop's and the
+    difference of ``tool.u`` from the run at ``dt`` on their common samples (the coarser step's
+    own error: the held friction force).
+    """
+    from chatterlab.simulation.simulate import _friction_port, _step_limits
+
+    port = _friction_port(ss, friction)
+    limits = _step_limits(
+        ss, dt, resolve_hz=2000.0, steps_per_period=10.0, frictions=[(friction, port.inverse_mass)], cut=None
+    )
+    h_max, reason = min(limits)
+    every = int(np.floor(h_max / dt * (1 + 1e-12)))  # a whole multiple of dt: the runs share samples
+    coarse = every * dt
+
+    def at_coarse(engine):
+        return run(engine, step=coarse)
+
+    c_best, c_median, _, ours = timed(7, lambda: at_coarse("compiled"))
+    c_numpy, _, _, reference = timed(1, lambda: at_coarse("numpy"))
+    duration = ours.t[-1]
+    peak = np.max(np.abs(fine["tool.u"]))
+    error = np.max(np.abs(ours["tool.u"] - fine["tool.u"][::every])) / peak
+    agree = np.max(np.abs(ours["tool.u"] - reference["tool.u"])) / peak
+    print(f"at the model's own step: {coarse:g} s ({every} x dt; simulate accepts <= {h_max:.3g} s: {reason})")
+    print(
+        f"  compiled {c_best * 1e3:.1f} ms CPU best, {c_median * 1e3:.1f} ms median ({ours.t.size} steps): "
+        f"real-time factor {duration / c_best:.0f}x best, {duration / c_median:.0f}x median (target >= 50x); "
+        f"numpy {c_numpy * 1e3:.0f} ms: {c_numpy / c_best:.0f}x"
+    )
+    print(f"  tool.u against the run at dt = {dt:g} s: {error:.1e} of its peak; compiled / numpy {agree:.1e}")
+
+
 def reference_spread(run) -> None:
     """The dense reference against itself with the exponential of the balanced matrix (equally exact)."""
     import sys
@@ -263,11 +300,11 @@ def cross_slide_friction(dt: float) -> None:
 
     duration, ivp_duration = 0.5, 0.02
 
-    def run(engine, short=False):
+    def run(engine, short=False, step=dt):
         return simulate(
             ss,
             duration_s=ivp_duration if short else duration,
-            dt_s=dt,
+            dt_s=step,
             inputs={"tool.u": force},
             forces=[friction],
             outputs=["tool.u"],
@@ -278,6 +315,7 @@ def cross_slide_friction(dt: float) -> None:
     name = f"cross slide with drives ({ss.n_states} states), Stribeck friction at tool.u, 400 N at 150 Hz"
     t_compiled, ours = engines(name, run, duration, "tool.u")
     reference_spread(run)
+    own_step(ss, friction, run, ours, dt)
     A = np.asarray(ss.A)
     j = ss.input_index(["tool.u"])[0]
     b = np.asarray(ss.B[:, j])

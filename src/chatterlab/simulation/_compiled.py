@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+from collections import OrderedDict
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -26,10 +27,11 @@ import numpy as np
 
 from chatterlab.errors import ModelError
 from chatterlab.simulation._block_form import block_diagonal_form
-from chatterlab.simulation._memo import memoized
+from chatterlab.simulation._memo import memoized, registered
 from chatterlab.simulation._stepping import _OVERFLOW, _CutStepper, _HeldInputs, _Propagator, _raise_breakdown
 
 _CHUNKS = 100  # calls of the kernel per run when progress is reported (one per percent)
+_KEPT_MODELS = 8  # the arguments of the last few models kept (_model_arrays)
 _MIN_STATES = 16  # below, the dense product is as cheap as the block form's bookkeeping
 _MAX_CONDITION = 1e6  # of the balanced S: its rounding, ~1e-16·cond of the state, must stay far below 1e-12
 _OFF_BLOCK = 1e-8  # largest part of S⁻¹ Φ S outside the blocks, relative to its largest entry
@@ -275,8 +277,6 @@ def pack(
     probe_rows = np.vstack([probes, *sat_rows]) if sat_rows else np.asarray(probes, dtype=float)
     pair = _forms(free_matrix, free, cutter.cutting_matrix if cutter else None, cutting, hs)
     used = np.flatnonzero(np.any(U != 0.0, axis=1)).astype(np.int64)
-    switching = not (pair[0] is pair[1] or (pair[0].dense and pair[1].dense))
-    switch = np.stack([pair[0].S_inv @ pair[1].S, pair[1].S_inv @ pair[0].S]) if switching else np.zeros((2, 1, 1))
     W_surface = np.zeros((5, n_s))
     if cutter is not None:
         columns = np.stack([cutter.w_prev, cutter.w_now, cutter.w_next, cutter.w_full, cutter.w_part])
@@ -297,12 +297,9 @@ def pack(
         lag, n_hist = cutter.lag, cutter.n_hist
     else:
         cut_par, taps, surface, s_read, lag, n_hist = np.zeros(6), np.zeros(1), np.zeros(1), np.zeros(3), 0, 0
-    n_p = max(probe_rows.shape[0], 2)  # a block form sums two probe rows in its step: one of zeros at least
-    probe_rows = np.vstack([probe_rows, np.zeros((n_p - probe_rows.shape[0], n_s))])
     common = dict(
         U=np.ascontiguousarray(U, dtype=float),
         foh=bool(foh),
-        probes=np.stack([probe_rows @ c.S for c in pair]),
         n_out=int(n_out),
         u_held=np.zeros(held.u_held.size),
         n_in=int(n_in),
@@ -327,41 +324,76 @@ def pack(
         in_cut=cutter.in_cut if cutter is not None else np.zeros(0, dtype=bool),
         overflow=_OVERFLOW,
     )
+    kernel, model = _model_arrays(pair, probe_rows, W_surface, n_in)
     z_io = pair[0].S_inv @ np.asarray(x, dtype=float)  # a new array: the kernel advances it in place
+    if kernel == "run":
+        return kernel, dict(z_io=z_io, ext_cols=used, **model, **common)
+    if sat_idx.shape[0] == 0:
+        common["sat_idx"] = None  # no drive limits: their code is left out of the loop
+    channels = np.union1d(used, fr_idx.reshape(-1, 2)[:, 1]).astype(np.int64)
+    return kernel, dict(z_io=z_io, form=np.zeros(1, dtype=np.int64), channels=channels, **model, **common)
+
+
+_MODEL_ARRAYS: OrderedDict[tuple, tuple] = registered(OrderedDict())  # key: (pair, kernel, arrays), the last few
+
+
+def _model_arrays(pair, probe_rows: np.ndarray, W_surface: np.ndarray, n_in: int) -> tuple[str, dict]:
+    """The kernel of a run and the arguments that depend only on its model and probes (the module doc of :mod:`._kernel`).
+
+    Kept for the next run of the same propagators (``coordinates`` returns the same objects),
+    probe rows and surface columns: building them (stacks, ``Q``, ``through``, the switch) costs
+    about as much as 2,000 steps of the 182-state cross slide.  The kernels only read them.
+    """
+    key = (id(pair[0]), id(pair[1]), probe_rows.tobytes(), probe_rows.shape, W_surface.tobytes(), n_in)
+    if key in _MODEL_ARRAYS:
+        _MODEL_ARRAYS.move_to_end(key)
+        return _MODEL_ARRAYS[key][1:]
+    n_s = W_surface.shape[1]
+    n_p = max(probe_rows.shape[0], 2)  # a block form sums two probe rows in its step: one of zeros at least
+    probe_rows = np.vstack([probe_rows, np.zeros((n_p - probe_rows.shape[0], n_s))])
+    probes = np.stack([probe_rows @ c.S for c in pair])
+    arrays: dict[str, object]
     if all(c.dense for c in pair):
-        return "run", dict(
-            z_io=z_io,
-            Phi=_stack(pair, "Phi"),
-            ext_cols=used,
-            G_now=_stack(pair, "G_now"),
-            G_next=_stack(pair, "G_next"),
-            G_held=_stack(pair, "G_held"),
-            W_surface=W_surface,
-            **common,
+        kernel, arrays = (
+            "run",
+            dict(
+                probes=probes,
+                Phi=_stack(pair, "Phi"),
+                G_now=_stack(pair, "G_now"),
+                G_next=_stack(pair, "G_next"),
+                G_held=_stack(pair, "G_held"),
+                W_surface=W_surface,
+            ),
         )
-    columns = _input_columns(pair, W_surface, n_in)
-    Q = np.stack([_times_blocks(rows, c) for rows, c in zip(common["probes"], pair)])
-    through = np.einsum("prs,pcs->prc", common["probes"], columns)  # each column's part of the probes
-    return "run_blocks", dict(
-        z_io=z_io,
-        form=np.zeros(1, dtype=np.int64),
-        n_pairs=np.array([c.Phi_2.shape[1] for c in pair], dtype=np.int64),
-        n_singles=np.array([c.Phi_1.size for c in pair], dtype=np.int64),
-        Phi_2=_stack(pair, "Phi_2"),
-        Phi_1=_stack(pair, "Phi_1"),
-        blocks=_stack(pair, "blocks"),
-        n_blocks=np.array([c.blocks.shape[0] for c in pair], dtype=np.int64),
-        Phi=_stack(pair, "Phi"),
-        n_memoryless=np.array([c.n_memoryless for c in pair], dtype=np.int64),
-        channels=np.union1d(used, fr_idx.reshape(-1, 2)[:, 1]).astype(np.int64),
-        columns=columns,
-        Q=Q,
-        through=through,
-        through_Q=np.einsum("prs,pcs->prc", Q, columns),
-        switching=switching,
-        switch=np.ascontiguousarray(switch),
-        **(common | dict(sat_idx=None) if sat_idx.shape[0] == 0 else common),  # no limits: their code left out
-    )
+    else:
+        switching = pair[0] is not pair[1]
+        switch = np.stack([pair[0].S_inv @ pair[1].S, pair[1].S_inv @ pair[0].S]) if switching else np.zeros((2, 1, 1))
+        columns = _input_columns(pair, W_surface, n_in)
+        Q = np.stack([_times_blocks(rows, c) for rows, c in zip(probes, pair)])
+        kernel, arrays = (
+            "run_blocks",
+            dict(
+                probes=probes,
+                n_pairs=np.array([c.Phi_2.shape[1] for c in pair], dtype=np.int64),
+                n_singles=np.array([c.Phi_1.size for c in pair], dtype=np.int64),
+                Phi_2=_stack(pair, "Phi_2"),
+                Phi_1=_stack(pair, "Phi_1"),
+                blocks=_stack(pair, "blocks"),
+                n_blocks=np.array([c.blocks.shape[0] for c in pair], dtype=np.int64),
+                Phi=_stack(pair, "Phi"),
+                n_memoryless=np.array([c.n_memoryless for c in pair], dtype=np.int64),
+                columns=columns,
+                Q=Q,
+                through=np.einsum("prs,pcs->prc", probes, columns),  # each column's part of the probes
+                through_Q=np.einsum("prs,pcs->prc", Q, columns),
+                switching=switching,
+                switch=np.ascontiguousarray(switch),
+            ),
+        )
+    _MODEL_ARRAYS[key] = (pair, kernel, arrays)  # the pair kept: its ids stay its own
+    if len(_MODEL_ARRAYS) > _KEPT_MODELS:
+        _MODEL_ARRAYS.popitem(last=False)
+    return kernel, arrays
 
 
 def compiled_loop(

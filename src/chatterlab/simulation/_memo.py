@@ -81,6 +81,12 @@ def memoized(function: Callable[..., Any]) -> Callable[..., Any]:
     return cached
 
 
+def registered(cache: OrderedDict) -> OrderedDict:
+    """``cache``, a module's own store of results kept across runs, emptied by :func:`clear` too."""
+    _CACHES.append(cache)
+    return cache
+
+
 def clear() -> None:
     """Forget every kept result (a benchmark's cold start)."""
     for results in _CACHES:
