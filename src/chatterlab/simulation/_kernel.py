@@ -69,7 +69,7 @@ w_next`` of the surface's second-order read (:func:`~.discretize.centred_quadrat
   ``form (1,)`` the form ``z`` is in, carried across calls.
 
 A further force element is one more block of parameter rows, one more ``@njit`` function
-evaluated per step like :func:`_friction_forces`, and its logs — never a Python callback.
+evaluated per step like :func:`_friction_law`, written out in both loops with its logs — never a Python callback.
 Milling's rotating teeth have their own loop (:mod:`._milling_kernel`): their force is coupled
 implicitly through a 2 × 2 solve per step, not folded into two fixed propagators.
 """
@@ -87,15 +87,9 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel):  # pragma: no cover - compiled
-    """Stribeck friction from the probed velocities into ``u_held``; logs force and velocity."""
-    for i in range(fr_par.shape[0]):
-        vel = probed[fr_idx[i, 0]]
-        f_c, dip, v_st, v_reg, c_v = fr_par[i, 0], fr_par[i, 1], fr_par[i, 2], fr_par[i, 3], fr_par[i, 4]
-        force = -(f_c + dip * math.exp(-((vel / v_st) ** 2))) * math.tanh(vel / v_reg) - c_v * vel
-        fr_force[i, k] = force
-        fr_vel[i, k] = vel
-        u_held[fr_idx[i, 1]] += force
+def _friction_law(vel, f_c, dip, v_st, v_reg, c_v):  # pragma: no cover - compiled
+    """The Stribeck friction force (N) at the velocity ``vel`` (m/s): ``GuidewayFriction.force_law``."""
+    return -(f_c + dip * math.exp(-((vel / v_st) ** 2))) * math.tanh(vel / v_reg) - c_v * vel
 
 
 @njit(cache=True, inline="always")
@@ -163,85 +157,6 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
     for j in range(cut_taps.size):
         total += cut_taps[j] * surface[base - j]
     return total
-
-
-@njit(cache=True, inline="always")
-def _held_forces(
-    k, probed, U, n_in, u_held, u_now, fr_par, fr_idx, fr_force, fr_vel, sat_idx, sat_par, sat_vec, sat_log
-):  # pragma: no cover
-    """The held inputs of step ``k`` into ``u_held``: the friction forces, then the drive limits' corrections."""
-    for i in range(u_held.size):
-        u_held[i] = 0.0
-    if fr_par.shape[0] > 0:
-        _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel)
-    if sat_idx is not None:  # None: no drive limits, and their code is left out of the loop (pruned at compile time)
-        for i in range(n_in):
-            u_now[i] = U[i, k] + u_held[i]
-        _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
-
-
-@njit(cache=True, inline="always")
-def _cut_sample(
-    k, n, y_n, overflow, cut_par, cut_taps, lag, n_hist, surface, s_read, chip, cut_force, in_cut
-):  # pragma: no cover
-    """The cut at sample ``k`` from the tool's normal displacement ``y_n`` (m): chip, force, contact, surface.
-
-    Stores ``s(t_k)``, shifts the delayed reads ``s_read`` and reads ``s(t_{k+1} − T_d)``.
-    Returns 1 in contact, 0 out of it, −1 when ``|y_n|`` reached ``overflow`` (the run stops).
-    """
-    if not abs(y_n) < overflow:
-        return -1
-    k_c, feed, jump = cut_par[0], cut_par[1], cut_par[3]
-    s_del = s_read[2]  # of the continuous stored surface
-    s_true = s_del - jump if k < cut_par[4] else s_del
-    y_chip = y_n - s_true - feed
-    contact = cut_par[2] > 0.5 or y_chip < 0.0
-    chip[k] = y_chip
-    cut_force[k] = -k_c * y_chip if contact else 0.0
-    in_cut[k] = contact
-    surface[k + n_hist] = y_n if contact else s_true + feed
-    s_read[0], s_read[1] = s_read[1], s_del
-    if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
-        s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
-    return 1 if contact else 0
-
-
-@njit(cache=True, inline="always")
-def _block_inputs(
-    k, U, foh, u_held, channels, n_in, in_cut, cut_par, s_read, act, coef, b, zero_column
-):  # pragma: no cover
-    """The inputs of step ``k`` of a block form as ``(column, coefficient)`` in the row ``b`` of ``act, coef``.
-
-    A held input on an external channel adds to both of that channel's samples; in the cut
-    (``in_cut``) the delayed surface's input ``C0·b·(s(t − T_d) + h)`` at ``t_{k−1}, t_k, t_{k+1}``
-    and, for the first revolution, the jump of the surface at ``t = 0``.  Two zero columns follow
-    the last.  Returns their number and the first two (column, coefficient) — the pass
-    (:func:`_advance`) takes those as scalars, which keeps them out of memory on the critical path.
-    """
-    n_act = 0
-    for c_i in range(channels.size):  # by index: iterating over an array costs reference counts
-        i = channels[c_i]
-        u_k = U[i, k] + u_held[i]
-        u_next = (U[i, k + 1] if foh else U[i, k]) + u_held[i]
-        if u_k != 0.0:
-            act[b, n_act], coef[b, n_act], n_act = i, u_k, n_act + 1
-        if u_next != 0.0:
-            act[b, n_act], coef[b, n_act], n_act = n_in + i, u_next, n_act + 1
-    n_h = u_held.size
-    for i in range(n_in, n_h):
-        if u_held[i] != 0.0:
-            act[b, n_act], coef[b, n_act], n_act = n_in + i, u_held[i], n_act + 1
-    if in_cut:
-        k_c, feed, jump, n_full = cut_par[0], cut_par[1], cut_par[3], cut_par[5]
-        first_w = n_in + n_h
-        for j in range(3):
-            act[b, n_act], coef[b, n_act], n_act = first_w + j, k_c * (s_read[j] + feed), n_act + 1
-        if k <= n_full:  # the jump of the surface at t = 0, read exactly
-            act[b, n_act], coef[b, n_act] = first_w + (3 if k < n_full else 4), -(k_c * jump)
-            n_act += 1
-    act[b, n_act], coef[b, n_act] = zero_column, 0.0
-    act[b, n_act + 1], coef[b, n_act + 1] = zero_column, 0.0
-    return n_act, act[b, 0], coef[b, 0], act[b, 1], coef[b, 1]
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
@@ -405,23 +320,29 @@ def run_blocks(  # pragma: no cover - compiled
 ):
     """:func:`run` for block forms: advance ``z_io`` (in place, in the form ``form[0]``) over ``k_start ≤ k < k_end``.
 
-    The same outputs and logs as :func:`run`, in a pipelined order: the probes of step ``k + 1``
-    are ``Q z_k + through · u_k`` (``lagged = Q z_k`` from the pass of step ``k − 1``), so the
-    force elements of step ``k + 1`` are evaluated *before* the pass of step ``k`` (:func:`_advance`),
-    which does not need them — the processor overlaps the two.  A form without a block form (a
-    dense one, beside a block one) is one large block.
+    The same outputs and logs as :func:`run`, in a pipelined order: the probes of step ``k`` are
+    ``Q z_{k−1} + through · u_{k−1}`` (``lagged = Q z_{k−1}`` from the pass of step ``k − 2``), so
+    the force elements of step ``k`` are evaluated *before* the pass of step ``k − 1``
+    (:func:`_advance`), which does not need them — the processor overlaps the two.  A form
+    without a block form (a dense one, beside a block one) is one large block.  The force
+    elements are written out in the loop, not in helpers: an inlined helper takes and drops a
+    reference count per array it is passed, which per step costs more than its work.
     """
     n_s, n = z_io.size, U.shape[1]
-    n_p = probes.shape[1]
+    n_p, n_h, n_fr = probes.shape[1], u_held.size, fr_par.shape[0]
+    has_held = n_h > n_in or n_fr > 0 or sat_idx is not None
     probed = np.empty(n_p)
     lagged = np.empty(n_p)
     z_new = np.empty(n_s)
     u_now = np.empty(n_in)
     zero_column = columns.shape[1] - 1
-    # the inputs of two steps, (column, coefficient): those of step k wait for its pass while step k + 1's are formed
+    # the inputs of two steps, (column, coefficient): step k's are formed while step k − 1's wait for its pass
     act = np.empty((2, columns.shape[1] + 2), dtype=np.int64)
     coef = np.empty((2, columns.shape[1] + 2))
     tmp = np.empty(n_s)
+    k_c, feed, jump = cut_par[0], cut_par[1], cut_par[3]
+    keep_contact, n_before, n_full = cut_par[2] > 0.5, int(cut_par[4]), int(cut_par[5])
+    first_w = n_in + n_h
     p = form[0]
     stopped = -1
     z = z_io.copy()  # the state ends in z_io
@@ -429,80 +350,118 @@ def run_blocks(  # pragma: no cover - compiled
     P, Q_p, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Q[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
     columns_p, through_p, through_Qp = columns[p], through[p], through_Q[p]
     n_dynamic = n_s - n_memoryless[p]
-    _rows_times(P, z, n_s, probed)  # step k_start from the whole state, then from the lag
     _rows_times(Q_p, z, n_dynamic, lagged)
-    b = 0  # the row of act, coef of the current step
-    n_act = 0
-    advanced = False  # a pass was made: the memoryless states are its inputs
-    k = k_start
-    # step k_start's force elements (the later steps' are evaluated one step ahead, below)
-    for r in range(n_out):
-        Y[r, k] = probed[r]
-    _held_forces(
-        k, probed, U, n_in, u_held, u_now, fr_par, fr_idx, fr_force, fr_vel, sat_idx, sat_par, sat_vec, sat_log
-    )
-    next_form = 0
-    if has_cut:
-        next_form = _cut_sample(
-            k, n, probed[n_out], overflow, cut_par, cut_taps, lag, n_hist, surface, s_read, chip, cut_force, in_cut
-        )
-    while next_form >= 0 and k + 1 < n:
-        # step k's form and inputs
-        if next_form != p:
-            if advanced:
+    b = 0  # the row of act, coef of the current step; 1 − b: the previous step's
+    n_act, i0, c0, i1, c1 = 0, zero_column, 0.0, zero_column, 0.0
+    pending = False  # the previous step's pass waits
+    passed = False  # a pass was made: the memoryless states are its inputs'
+    for k in range(k_start, k_end):
+        if pending:  # the probes of step k from the lag and the inputs of step k − 1
+            for r in range(n_p):
+                total = lagged[r] + through_p[r, i0] * c0 + through_p[r, i1] * c1
+                for j in range(2, n_act):
+                    total += through_p[r, act[1 - b, j]] * coef[1 - b, j]
+                probed[r] = total
+        else:  # the first step of a call: from the whole state
+            _rows_times(P, z, n_s, probed)
+        for r in range(n_out):
+            Y[r, k] = probed[r]
+        if has_held:  # the held inputs of step k: friction forces, then the drive limits' corrections
+            for i in range(n_h):
+                u_held[i] = 0.0
+            for i in range(n_fr):
+                vel = probed[fr_idx[i, 0]]
+                force = _friction_law(vel, fr_par[i, 0], fr_par[i, 1], fr_par[i, 2], fr_par[i, 3], fr_par[i, 4])
+                fr_force[i, k] = force
+                fr_vel[i, k] = vel
+                u_held[fr_idx[i, 1]] += force
+            if sat_idx is not None:  # None: no drive limits, their code left out (pruned at compile time)
+                for i in range(n_in):
+                    u_now[i] = U[i, k] + u_held[i]
+                _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
+        step_form = 0
+        if has_cut:
+            y_n = probed[n_out]
+            if abs(y_n) < overflow:
+                s_del = s_read[2]  # of the continuous stored surface
+                s_true = s_del - jump if k < n_before else s_del
+                y_chip = y_n - s_true - feed
+                contact = keep_contact or y_chip < 0.0
+                chip[k] = y_chip
+                cut_force[k] = -k_c * y_chip if contact else 0.0
+                in_cut[k] = contact
+                surface[k + n_hist] = y_n if contact else s_true + feed
+                s_read[0], s_read[1] = s_read[1], s_del
+                if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
+                    s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
+                step_form = 1 if contact else 0
+            else:
+                stopped = k
+        if pending:  # the pass of step k − 1, after step k's force elements: the two overlap
+            _advance(
+                z,
+                n_pairs[p],
+                n_singles[p],
+                Phi_2p,
+                Phi_1p,
+                blocks_p,
+                n_blocks[p],
+                Phi_p,
+                n_dynamic,
+                columns_p,
+                i0,
+                c0,
+                i1,
+                c1,
+                act,
+                coef,
+                1 - b,
+                n_act,
+                tmp,
+                Q_p,
+                through_Qp,
+                lagged,
+            )
+            pending, passed = False, True
+        if stopped >= 0 or k + 1 == n:
+            break
+        if step_form != p:
+            if passed:  # the memoryless states: the inputs of the last pass
                 _memoryless_states(z, n_dynamic, columns_p, act, coef, 1 - b, n_act)
             if switching:
-                _switch(next_form, z, z_new, switch)
-            p = next_form
+                _switch(step_form, z, z_new, switch)
+            p = step_form
             P, Q_p, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Q[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
             columns_p, through_p, through_Qp = columns[p], through[p], through_Q[p]
             n_dynamic = n_s - n_memoryless[p]
             _rows_times(Q_p, z, n_dynamic, lagged)
-        n_act, i0, c0, i1, c1 = _block_inputs(
-            k, U, foh, u_held, channels, n_in, p == 1, cut_par, s_read, act, coef, b, zero_column
-        )
-        if k + 1 < k_end:  # step k + 1's probes (z_{k+1} = Φ z_k + Σ u_k columns) and force elements
-            for r in range(n_p):
-                total = lagged[r] + through_p[r, i0] * c0 + through_p[r, i1] * c1
-                for j in range(2, n_act):
-                    total += through_p[r, act[b, j]] * coef[b, j]
-                probed[r] = total
-            for r in range(n_out):
-                Y[r, k + 1] = probed[r]
-            _held_forces(
-                k + 1,
-                probed,
-                U,
-                n_in,
-                u_held,
-                u_now,
-                fr_par,
-                fr_idx,
-                fr_force,
-                fr_vel,
-                sat_idx,
-                sat_par,
-                sat_vec,
-                sat_log,
-            )
-            if has_cut:
-                next_form = _cut_sample(
-                    k + 1,
-                    n,
-                    probed[n_out],
-                    overflow,
-                    cut_par,
-                    cut_taps,
-                    lag,
-                    n_hist,
-                    surface,
-                    s_read,
-                    chip,
-                    cut_force,
-                    in_cut,
-                )
-                if next_form < 0:
-                    stopped = k + 1
+        # the inputs of step k as (column, coefficient): a held input on an external channel adds to
+        # both of its samples; in the cut the delayed surface's C0·b·(s(t − T_d) + h) at t_{k−1}, t_k,
+        # t_{k+1} and, in the first revolution, the jump of the surface at t = 0; two zero columns last
+        n_act = 0
+        for c_i in range(channels.size):  # by index: iterating over an array costs reference counts
+            i = channels[c_i]
+            u_k = U[i, k] + u_held[i]
+            u_next = (U[i, k + 1] if foh else U[i, k]) + u_held[i]
+            if u_k != 0.0:
+                act[b, n_act], coef[b, n_act], n_act = i, u_k, n_act + 1
+            if u_next != 0.0:
+                act[b, n_act], coef[b, n_act], n_act = n_in + i, u_next, n_act + 1
+        for i in range(n_in, n_h):
+            if u_held[i] != 0.0:
+                act[b, n_act], coef[b, n_act], n_act = n_in + i, u_held[i], n_act + 1
+        if p == 1:
+            for j in range(3):
+                act[b, n_act], coef[b, n_act], n_act = first_w + j, k_c * (s_read[j] + feed), n_act + 1
+            if k <= n_full:  # the jump of the surface at t = 0, read exactly
+                act[b, n_act], coef[b, n_act] = first_w + (3 if k < n_full else 4), -(k_c * jump)
+                n_act += 1
+        act[b, n_act], coef[b, n_act] = zero_column, 0.0
+        act[b, n_act + 1], coef[b, n_act + 1] = zero_column, 0.0
+        i0, c0, i1, c1 = act[b, 0], coef[b, 0], act[b, 1], coef[b, 1]
+        pending = True
+        b = 1 - b
+    if pending:  # the pass of the last step: the state ends at step k_end
         _advance(
             z,
             n_pairs[p],
@@ -520,19 +479,15 @@ def run_blocks(  # pragma: no cover - compiled
             c1,
             act,
             coef,
-            b,
+            1 - b,
             n_act,
             tmp,
             Q_p,
             through_Qp,
             lagged,
         )
-        advanced = True
-        b = 1 - b
-        k += 1
-        if k == k_end:
-            break
-    if advanced:
+        passed = True
+    if passed:
         _memoryless_states(z, n_dynamic, columns_p, act, coef, 1 - b, n_act)
     form[0] = p
     for r in range(n_s):
@@ -595,10 +550,13 @@ def run(  # pragma: no cover - compiled
     u_now = np.empty(n_in)
     surface_input = np.zeros(3)
     k_c, feed, jump, n_full = cut_par[0], cut_par[1], cut_par[3], cut_par[5]
+    keep_contact, n_before = cut_par[2] > 0.5, int(cut_par[4])
     stopped = -1
     z = z_io.copy()  # the state ends in z_io
     P, Phi_p, G_now_p, G_next_p, G_held_p = probes[0], Phi[0], G_now[0], G_next[0], G_held[0]
     p_now = 0
+    has_ext = ext_cols.size > 0  # the external inputs that carry a signal
+    has_held = u_held.size > n_in or fr_par.shape[0] > 0 or sat_idx.shape[0] > 0
     for k in range(k_start, k_end):
         for r in range(n_p):
             probed[r] = 0.0
@@ -607,17 +565,38 @@ def run(  # pragma: no cover - compiled
                 probed[r] += P[r, i] * z[i]
         for r in range(n_out):
             Y[r, k] = probed[r]
-        _held_forces(
-            k, probed, U, n_in, u_held, u_now, fr_par, fr_idx, fr_force, fr_vel, sat_idx, sat_par, sat_vec, sat_log
-        )
+        if has_held:  # friction forces, then the drive limits' corrections (written out: see run_blocks)
+            for i in range(u_held.size):
+                u_held[i] = 0.0
+            for i in range(fr_par.shape[0]):
+                vel = probed[fr_idx[i, 0]]
+                force = _friction_law(vel, fr_par[i, 0], fr_par[i, 1], fr_par[i, 2], fr_par[i, 3], fr_par[i, 4])
+                fr_force[i, k] = force
+                fr_vel[i, k] = vel
+                u_held[fr_idx[i, 1]] += force
+            if sat_idx.shape[0] > 0:
+                for i in range(n_in):
+                    u_now[i] = U[i, k] + u_held[i]
+                _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
         p = 0
         if has_cut:
-            p = _cut_sample(
-                k, n, probed[n_out], overflow, cut_par, cut_taps, lag, n_hist, surface, s_read, chip, cut_force, in_cut
-            )
-            if p < 0:
+            y_n = probed[n_out]
+            if not abs(y_n) < overflow:
                 stopped = k
                 break
+            s_del = s_read[2]  # of the continuous stored surface
+            s_true = s_del - jump if k < n_before else s_del
+            y_chip = y_n - s_true - feed
+            contact = keep_contact or y_chip < 0.0
+            chip[k] = y_chip
+            cut_force[k] = -k_c * y_chip if contact else 0.0
+            in_cut[k] = contact
+            surface[k + n_hist] = y_n if contact else s_true + feed
+            s_read[0], s_read[1] = s_read[1], s_del
+            if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
+                s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
+            if contact:
+                p = 1
         if k + 1 == n:
             break
         if p != p_now:  # the arrays of the form p (a view costs a reference count: only when it changes)
@@ -629,15 +608,17 @@ def run(  # pragma: no cover - compiled
             for c in range(n_s):
                 total += Phi_p[row + c] * z[c]
             z_new[r] = total
-        for i in ext_cols:
-            u_k, u_next = U[i, k], U[i, k + 1] if foh else U[i, k]
-            for r in range(n_s):
-                z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
-        for i in range(u_held.size):
-            u_i = u_held[i]
-            if u_i != 0.0:
+        if has_ext:
+            for i in ext_cols:
+                u_k, u_next = U[i, k], U[i, k + 1] if foh else U[i, k]
                 for r in range(n_s):
-                    z_new[r] += G_held_p[i, r] * u_i
+                    z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
+        if has_held:
+            for i in range(u_held.size):
+                u_i = u_held[i]
+                if u_i != 0.0:
+                    for r in range(n_s):
+                        z_new[r] += G_held_p[i, r] * u_i
         if p == 1:
             for j in range(3):
                 surface_input[j] = k_c * (s_read[j] + feed)
