@@ -23,7 +23,9 @@ reference, and solve_ivp, in the same run; targets ≥ 100× the numpy loop, ≥
 * ``--system cross-slide-friction``: the cross slide with both drives (182 states, modes up to
   2 kHz resolved) with Stribeck guideway friction at ``tool.u`` driven by 400 N at 150 Hz, 0.5 s at
   ``dt = 1e-5``; solve_ivp: BDF with the exact Jacobian, rtol 1e-6, over the first 0.02 s only
-  (its times compared per simulated second).
+  (its times compared per simulated second); then the same at the largest step ``simulate`` accepts for the
+  model (its step limits: 10 steps per period of the fastest resolved mode), with its difference
+  from the run at ``dt``.
 
 numba's compile is timed apart, into an empty cache (``NUMBA_CACHE_DIR`` set to a temporary
 folder): the steady-state figures exclude it.  The compiled loop steps a large model in the
