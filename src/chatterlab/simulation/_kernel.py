@@ -1,39 +1,33 @@
-"""The compiled step loop (numba): the scheme of :mod:`._stepping`, one machine-code loop per run.
+"""The compiled step loops (numba): the scheme of :mod:`._stepping`, one machine-code loop per run.
 
 Imported only by :mod:`._compiled` when a run with force elements uses ``engine="compiled"``
 (numba's import costs about a second; ``cache=True`` keeps the compiled code on disk).  Every
 argument is a float64/int64 array or a scalar of fixed type, so one signature serves every
-model and every combination of force elements (an absent element is an array with zero rows):
-one compilation, whatever is simulated.
+model and every combination of force elements (an absent element is an array with zero rows;
+:func:`run_blocks` takes ``sat_idx=None`` without drive limits, which leaves their code out of
+its loop: a second compilation, some 10 % faster steps).
 
-The loop is **coordinate-free**: it advances ``z`` with ``x = S_p z`` in the coordinates of a
-*form* ``p`` (0 out of the cut, 1 in it; :mod:`._compiled` builds them), reads the state only
-through probe rows ``P S_p`` and writes into it only through input columns ``S_p⁻¹ G``.  For a
-large model ``S_p⁻¹ Φ_p S_p`` is block diagonal (:mod:`._block_form`): a step costs a few
-products per state, not ``n``.  A small model keeps its dense form (``S = I``, one block).
-When the cut's contact changes the form, ``z ← S_q⁻¹ S_p z`` (``switch[q]``, dense, only then).
+Two loops, one per kind of coordinates (:mod:`._compiled` chooses):
+
+* :func:`run` — every form dense (``S = I``: a small model, or one whose block form does not
+  pay): ``x`` stepped by the dense propagators, its sums in the numpy loop's order, so the two
+  loops agree nearly bit for bit (friction that sticks amplifies any rounding);
+* :func:`run_blocks` — a large model in the block-diagonal coordinates of :mod:`._block_form`,
+  ``x = S_p z`` in the form ``p`` (0 out of the cut, 1 in it): the state is read only through
+  probe rows ``P S_p`` and written only through input columns ``S_p⁻¹ G``, so a step costs a
+  few products per state, not ``n``.  When the cut's contact changes the form,
+  ``z ← S_q⁻¹ S_p z`` (``switch[q]``, dense, only then).  Its sums are reassociated (fastmath,
+  :func:`_advance`: they vectorise); the loops agree to rounding times the condition of ``S`` —
+  on the cross slide within a few times the dense reference's own spread
+  (``tests/simulation/test_block_form.py``).
 
 Layout of the arrays (built by :func:`._compiled.pack`), ``n_s`` states, ``n_in`` external
-inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
+inputs, ``n_h = n_in + n_corrections`` held inputs, ``n_p ≥ 2`` probe rows; index ``p`` is the form.
+Both loops:
 
-* ``dense (2,)`` bool: the form is the dense one (``S = I``);
-* the blocks of ``S_p⁻¹ Φ_p S_p`` in the order of the states: ``m = n_pairs[p]`` 2 × 2 blocks
-  on the states ``q, m + q`` (``Phi_2 (2, 4, n_2)``, row by row), then ``n_singles[p]`` 1 × 1 (``Phi_1 (2, n_1)``), then
-  ``n_blocks[p]`` larger ones, ``blocks (2, n_b, 3)`` = ``start, size, offset`` of its entries in
-  ``Phi (2, n_entries)``, row by row (the dense form: one block).  A block whose ``Φ`` is zero
-  to rounding (roots with ``e^{Re λ h} < 1e-300``: a fast overdamped damper) is stored as zero;
-* ``G_now, G_next (2, n_in, n_s)`` the columns of the external inputs (``ext_cols``: those that
-  carry a signal), ``G_held (2, n_h, n_s)`` those of all held inputs (the dense form's);
-  ``columns (2, n_in + n_h + 6, n_s)`` the block form's: ``G_now``, ``G_next``, ``G_held`` of the
-  drive-limit corrections, ``W_surface`` and a zero column (:func:`._compiled._input_columns`) —
-  a held input on an external channel (``channels``: those with a signal or a friction force)
-  adds to both of that channel's samples (``G_held = G_now + G_next`` there); ``switch (2, n_s, n_s)``
-  (``switching`` false: one form, no switch); ``W_surface (5, n_s)`` (form 1) the columns
-  ``w_prev, w_now, w_next`` of the surface's second-order read
-  (:func:`~.discretize.centred_quadratic_columns`) and ``w_full, w_part`` of the jump of the
-  surface at ``t = 0`` (``_CutStepper.start``);
 * ``probes (2, n_p, n_s)``: rows ``0..n_out−1`` the outputs, then (with a cut) the normal
-  displacement, then one velocity per friction element, then four rows per drive limit;
+  displacement, then one velocity per friction element, then four rows per drive limit (then a
+  row of zeros, for two at least);
 * friction ``fr_par (n_fr, 5)`` = ``F_C, F_S − F_C, v_St, v_reg, c_v``; ``fr_idx (n_fr, 2)`` =
   probe row of its velocity, input column of its force;
 * drive limits, one row each: ``sat_idx (n_sat, 9 + n_max)`` = the probe rows of the current
@@ -49,16 +43,33 @@ inputs, ``n_h = n_in + n_corrections`` held inputs; index ``p`` is the form:
   the input ``−C0·b·J·w_full`` (the next one: ``w_part``);
   ``cut_taps (n_w,)`` the stencil of :func:`~.forces.delay_weights` with its ``lag``;
   ``surface`` the stored surface, ``surface[k + n_hist] = s(t_k)``; ``s_read (3,)`` the read
-  ``s(t − T_d)`` at the previous, current and next sample, carried across calls; ``form (1,)``
-  the form ``z`` is in, carried across calls.
+  ``s(t − T_d)`` at the previous, current and next sample, carried across calls.
 
-A dense form (``dense[p]``) sums in the numpy loop's order, so a small model's two loops agree
-nearly bit for bit (friction that sticks amplifies any rounding).  A block form sums in its own
-coordinates, its sums reassociated (fastmath: :func:`_probe`, :func:`_advance`; they vectorise): the loops agree to
-rounding times the condition of ``S`` — on the cross slide within a few times the dense
-reference's own spread (``tests/simulation/test_block_form.py``).
+:func:`run`: ``Phi (2, n_s²)`` the dense propagators, row by row; ``G_now, G_next (2, n_in, n_s)``
+the columns of the external inputs (``ext_cols``: those that carry a signal), ``G_held (2, n_h,
+n_s)`` those of all held inputs; ``W_surface (5, n_s)`` (form 1) the columns ``w_prev, w_now,
+w_next`` of the surface's second-order read (:func:`~.discretize.centred_quadratic_columns`) and
+``w_full, w_part`` of the jump of the surface at ``t = 0`` (``_CutStepper.start``).
+
+:func:`run_blocks`:
+
+* the blocks of ``S_p⁻¹ Φ_p S_p`` in the order of the states: ``m = n_pairs[p]`` 2 × 2 blocks
+  on the states ``q, m + q`` (``Phi_2 (2, 4, n_2)``, row by row), then ``n_singles[p]`` 1 × 1
+  (``Phi_1 (2, n_1)``), then ``n_blocks[p]`` larger ones, ``blocks (2, n_b, 3)`` = ``start,
+  size, offset`` of its entries in ``Phi (2, n_entries)``, row by row (a dense form: one block),
+  then the ``n_memoryless[p]`` states of the blocks whose ``Φ`` is zero to rounding (a fast
+  overdamped damper): not stepped, their value after a step is that step's inputs' alone;
+* ``columns (2, n_in + n_h + 6, n_s)``: ``G_now`` and ``G_next`` of the external channels,
+  ``G_held`` of the drive-limit corrections, the five surface columns ``W_surface`` and a zero
+  column (:func:`._compiled._input_columns`) — a held input on an external channel
+  (``channels``: those with a signal or a friction force) adds to both of that channel's samples;
+* ``Q = P·blockdiag(Φ) (2, n_p, n_s)``, ``through = P·columns`` and ``through_Q = Q·columns``
+  ``(2, n_p, n_cols)``: the probes of the next step are ``Q z + through · u`` (the pipelining
+  of :func:`run_blocks`); ``switch (2, n_s, n_s)`` (``switching`` false: one form, no switch);
+  ``form (1,)`` the form ``z`` is in, carried across calls.
+
 A further force element is one more block of parameter rows, one more ``@njit`` function
-evaluated per step like :func:`_friction_forces`, and its logs — never a Python callback.
+evaluated per step like :func:`_friction_law`, written out in both loops with its logs — never a Python callback.
 Milling's rotating teeth have their own loop (:mod:`._milling_kernel`): their force is coupled
 implicitly through a 2 × 2 solve per step, not folded into two fixed propagators.
 """
@@ -70,22 +81,15 @@ import math
 import numpy as np
 from numba import njit
 
-# The small helpers are inlined into the loop (numba's own inlining): a call of a compiled function
-# passes each array with a reference count taken and dropped, which per step costs more than their
-# work.  Not _probe and _advance, the block forms' product: compiled on their own, with fastmath
-# (reassociated sums vectorise; numba's inlining would compile them with the loop's strict flags).
+# The small helpers are inlined into the loops (numba's own inlining).  Not _advance, the block
+# forms' step: compiled on its own, with fastmath — its reassociated sums vectorise, which inlined
+# into the loop (the loop's strict flags, arrays LLVM cannot tell apart) they do not: 1.5-2x slower.
 
 
 @njit(cache=True, inline="always")
-def _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel):  # pragma: no cover - compiled
-    """Stribeck friction from the probed velocities into ``u_held``; logs force and velocity."""
-    for i in range(fr_par.shape[0]):
-        vel = probed[fr_idx[i, 0]]
-        f_c, dip, v_st, v_reg, c_v = fr_par[i, 0], fr_par[i, 1], fr_par[i, 2], fr_par[i, 3], fr_par[i, 4]
-        force = -(f_c + dip * math.exp(-((vel / v_st) ** 2))) * math.tanh(vel / v_reg) - c_v * vel
-        fr_force[i, k] = force
-        fr_vel[i, k] = vel
-        u_held[fr_idx[i, 1]] += force
+def _friction_law(vel, f_c, dip, v_st, v_reg, c_v):  # pragma: no cover - compiled
+    """The Stribeck friction force (N) at the velocity ``vel`` (m/s): ``GuidewayFriction.force_law``."""
+    return -(f_c + dip * math.exp(-((vel / v_st) ** 2))) * math.tanh(vel / v_reg) - c_v * vel
 
 
 @njit(cache=True, inline="always")
@@ -156,36 +160,56 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
-def _probe(probes, z, probed):  # pragma: no cover - compiled
-    """``probed = P z`` of a block form, each row's sum reassociated (fastmath: it vectorises)."""
-    for r in range(probes.shape[0]):
-        total = 0.0
-        for i in range(z.size):
-            total += probes[r, i] * z[i]
-        probed[r] = total
+def _advance(
+    z,
+    m,
+    n_1,
+    Phi_2,
+    Phi_1,
+    blocks,
+    n_b,
+    Phi,
+    n_dynamic,
+    columns,
+    i0,
+    c0,
+    i1,
+    c1,
+    act,
+    coef,
+    b,
+    n_act,
+    tmp,
+    Q,
+    through_Q,
+    lagged,
+):  # pragma: no cover
+    """One step of a block form in place, ``z ← blockdiag(Φ) z + Σ_j coef_j columns[act_j]``, and ``lagged = Q z``.
 
-
-@njit(cache=True, fastmath={"reassoc", "contract"})
-def _advance(z, m, Phi_2, n_1, Phi_1, blocks, n_blocks, Phi, columns, act, coef, n_act, tmp):  # pragma: no cover
-    """``z ← blockdiag(Φ) z + Σ_j coef[j] columns[act[j]]``, in place: one step of a block form.
-
-    The 2 × 2 blocks (``m`` pairs on the states ``q, m + q``, ``Phi_2[:, q]`` row by row), then
-    the ``n_1`` 1 × 1 blocks, then the larger ones (``tmp`` holds a block's new rows).  The first
-    two input columns are added in the same pass over the states (a run's usual inputs: one
-    channel's two FOH samples, or its sample and a held force), further ones in a pass each;
-    ``act`` ends with the zero column, so fewer than two inputs add zeros.  Sums are reassociated
-    (fastmath): they vectorise, and differ from the dense reference by rounding only.
+    ``Q = P·blockdiag(Φ)``: ``lagged`` is the part of the *next* step's probes that does not
+    depend on its inputs (:func:`run_blocks`).  One pass over the dynamic states applies the
+    blocks (``m`` pairs on the states ``q, m + q``, ``n_1`` 1 × 1, then the ``n_b`` larger ones
+    through ``tmp``) with the first two input columns ``i0, i1`` and sums the first two rows of
+    ``Q z``; a further column (``act[b, 2:n_act]``) adds in a pass of its own and to those rows
+    through ``through_Q = Q·columns``; further rows are summed after.  The memoryless states
+    (from ``n_dynamic`` on) are not stepped.  Compiled on its own, with fastmath: its sums
+    reassociate and vectorise (inlined into the loop it would not vectorise).
     """
-    g0, c0 = columns[act[0]], coef[0]
-    g1, c1 = columns[act[1]], coef[1]
+    acc0, acc1 = 0.0, 0.0
     for q in range(m):  # independent pairs, their two states m apart: the loop vectorises
         a, c = z[q], z[m + q]
-        z[q] = Phi_2[0, q] * a + Phi_2[1, q] * c + g0[q] * c0 + g1[q] * c1
-        z[m + q] = Phi_2[2, q] * a + Phi_2[3, q] * c + g0[m + q] * c0 + g1[m + q] * c1
+        z_a = Phi_2[0, q] * a + Phi_2[1, q] * c + columns[i0, q] * c0 + columns[i1, q] * c1
+        z_c = Phi_2[2, q] * a + Phi_2[3, q] * c + columns[i0, m + q] * c0 + columns[i1, m + q] * c1
+        z[q], z[m + q] = z_a, z_c
+        acc0 += Q[0, q] * z_a + Q[0, m + q] * z_c
+        acc1 += Q[1, q] * z_a + Q[1, m + q] * z_c
     first = 2 * m
     for q in range(first, first + n_1):
-        z[q] = Phi_1[q - first] * z[q] + g0[q] * c0 + g1[q] * c1
-    for b in range(n_blocks):
+        z_q = Phi_1[q - first] * z[q] + columns[i0, q] * c0 + columns[i1, q] * c1
+        z[q] = z_q
+        acc0 += Q[0, q] * z_q
+        acc1 += Q[1, q] * z_q
+    for b in range(n_b):
         start, size, at = blocks[b, 0], blocks[b, 1], blocks[b, 2]
         for r in range(size):
             total = 0.0
@@ -195,14 +219,46 @@ def _advance(z, m, Phi_2, n_1, Phi_1, blocks, n_blocks, Phi, columns, act, coef,
             tmp[r] = total
         for r in range(size):
             q = start + r
-            z[q] = tmp[r] + g0[q] * c0 + g1[q] * c1
+            z_q = tmp[r] + columns[i0, q] * c0 + columns[i1, q] * c1
+            z[q] = z_q
+            acc0 += Q[0, q] * z_q
+            acc1 += Q[1, q] * z_q
     for j in range(2, n_act):
-        g, c_j = columns[act[j]], coef[j]
-        for q in range(z.size):
-            z[q] += g[q] * c_j
+        column, c_j = act[b, j], coef[b, j]
+        for q in range(n_dynamic):
+            z[q] += columns[column, q] * c_j
+        acc0 += through_Q[0, column] * c_j
+        acc1 += through_Q[1, column] * c_j
+    lagged[0], lagged[1] = acc0, acc1
+    for r in range(2, Q.shape[0]):
+        total = 0.0
+        for q in range(n_dynamic):
+            total += Q[r, q] * z[q]
+        lagged[r] = total
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _memoryless_states(z, n_dynamic, columns, act, coef, b, n_act):  # pragma: no cover - compiled
+    """The memoryless states ``z[n_dynamic:]`` after a step (inputs in the row ``b``): its inputs' part alone."""
+    for q in range(n_dynamic, z.size):
+        z[q] = 0.0
+    for j in range(n_act):
+        column, c_j = act[b, j], coef[b, j]
+        for q in range(n_dynamic, z.size):
+            z[q] += columns[column, q] * c_j
+
+
+@njit(cache=True, inline="always")
+def _rows_times(rows, z, n, out):  # pragma: no cover - compiled
+    """``out = rows[:, :n] · z[:n]``."""
+    for r in range(rows.shape[0]):
+        total = 0.0
+        for i in range(n):
+            total += rows[r, i] * z[i]
+        out[r] = total
+
+
+@njit(cache=True, inline="always")
 def _switch(q, z, z_new, switch):  # pragma: no cover - compiled
     """``z ← S_q⁻¹ S_p z``: the state into the coordinates of the form ``q`` (a contact change)."""
     for r in range(z.size):
@@ -215,7 +271,7 @@ def _switch(q, z, z_new, switch):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def run(  # pragma: no cover - compiled
+def run_blocks(  # pragma: no cover - compiled
     k_start,
     k_end,
     z_io,
@@ -224,7 +280,6 @@ def run(  # pragma: no cover - compiled
     foh,
     probes,
     n_out,
-    dense,
     n_pairs,
     n_singles,
     Phi_2,
@@ -232,14 +287,228 @@ def run(  # pragma: no cover - compiled
     blocks,
     n_blocks,
     Phi,
-    ext_cols,
+    n_memoryless,
     channels,
+    columns,
+    Q,
+    through,
+    through_Q,
+    switching,
+    switch,
+    u_held,
+    n_in,
+    fr_par,
+    fr_idx,
+    sat_idx,
+    sat_par,
+    sat_vec,
+    has_cut,
+    cut_par,
+    lag,
+    cut_taps,
+    n_hist,
+    surface,
+    s_read,
+    Y,
+    fr_force,
+    fr_vel,
+    sat_log,
+    chip,
+    cut_force,
+    in_cut,
+    overflow,
+):
+    """:func:`run` for block forms: advance ``z_io`` (in place, in the form ``form[0]``) over ``k_start ≤ k < k_end``.
+
+    The same outputs and logs as :func:`run`, in a pipelined order: the probes of step ``k`` are
+    ``Q z_{k−1} + through · u_{k−1}`` (``lagged = Q z_{k−1}`` from the pass of step ``k − 2``), so
+    the force elements of step ``k`` are evaluated *before* the pass of step ``k − 1``
+    (:func:`_advance`), which does not need them — the processor overlaps the two.  A form
+    without a block form (a dense one, beside a block one) is one large block.  The force
+    elements are written out in the loop, not in helpers: an inlined helper takes and drops a
+    reference count per array it is passed, which per step costs more than its work.
+    """
+    n_s, n = z_io.size, U.shape[1]
+    n_p, n_h, n_fr = probes.shape[1], u_held.size, fr_par.shape[0]
+    has_held = n_h > n_in or n_fr > 0 or sat_idx is not None
+    probed = np.empty(n_p)
+    lagged = np.empty(n_p)
+    z_new = np.empty(n_s)
+    u_now = np.empty(n_in)
+    zero_column = columns.shape[1] - 1
+    # the inputs of two steps, (column, coefficient): step k's are formed while step k − 1's wait for its pass
+    act = np.empty((2, columns.shape[1] + 2), dtype=np.int64)
+    coef = np.empty((2, columns.shape[1] + 2))
+    tmp = np.empty(n_s)
+    k_c, feed, jump = cut_par[0], cut_par[1], cut_par[3]
+    keep_contact, n_before, n_full = cut_par[2] > 0.5, int(cut_par[4]), int(cut_par[5])
+    first_w = n_in + n_h
+    p = form[0]
+    stopped = -1
+    z = z_io.copy()  # the state ends in z_io
+    # the arrays of the form p, taken once (a view costs a reference count: not per step)
+    P, Q_p, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Q[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
+    columns_p, through_p, through_Qp = columns[p], through[p], through_Q[p]
+    n_dynamic = n_s - n_memoryless[p]
+    _rows_times(Q_p, z, n_dynamic, lagged)
+    b = 0  # the row of act, coef of the current step; 1 − b: the previous step's
+    n_act, i0, c0, i1, c1 = 0, zero_column, 0.0, zero_column, 0.0
+    pending = False  # the previous step's pass waits
+    passed = False  # a pass was made: the memoryless states are its inputs'
+    for k in range(k_start, k_end):
+        if pending:  # the probes of step k from the lag and the inputs of step k − 1
+            for r in range(n_p):
+                total = lagged[r] + through_p[r, i0] * c0 + through_p[r, i1] * c1
+                for j in range(2, n_act):
+                    total += through_p[r, act[1 - b, j]] * coef[1 - b, j]
+                probed[r] = total
+        else:  # the first step of a call: from the whole state
+            _rows_times(P, z, n_s, probed)
+        for r in range(n_out):
+            Y[r, k] = probed[r]
+        if has_held:  # the held inputs of step k: friction forces, then the drive limits' corrections
+            for i in range(n_h):
+                u_held[i] = 0.0
+            for i in range(n_fr):
+                vel = probed[fr_idx[i, 0]]
+                force = _friction_law(vel, fr_par[i, 0], fr_par[i, 1], fr_par[i, 2], fr_par[i, 3], fr_par[i, 4])
+                fr_force[i, k] = force
+                fr_vel[i, k] = vel
+                u_held[fr_idx[i, 1]] += force
+            if sat_idx is not None:  # None: no drive limits, their code left out (pruned at compile time)
+                for i in range(n_in):
+                    u_now[i] = U[i, k] + u_held[i]
+                _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
+        step_form = 0
+        if has_cut:
+            y_n = probed[n_out]
+            if abs(y_n) < overflow:
+                s_del = s_read[2]  # of the continuous stored surface
+                s_true = s_del - jump if k < n_before else s_del
+                y_chip = y_n - s_true - feed
+                contact = keep_contact or y_chip < 0.0
+                chip[k] = y_chip
+                cut_force[k] = -k_c * y_chip if contact else 0.0
+                in_cut[k] = contact
+                surface[k + n_hist] = y_n if contact else s_true + feed
+                s_read[0], s_read[1] = s_read[1], s_del
+                if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
+                    s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
+                step_form = 1 if contact else 0
+            else:
+                stopped = k
+        if pending:  # the pass of step k − 1, after step k's force elements: the two overlap
+            _advance(
+                z,
+                n_pairs[p],
+                n_singles[p],
+                Phi_2p,
+                Phi_1p,
+                blocks_p,
+                n_blocks[p],
+                Phi_p,
+                n_dynamic,
+                columns_p,
+                i0,
+                c0,
+                i1,
+                c1,
+                act,
+                coef,
+                1 - b,
+                n_act,
+                tmp,
+                Q_p,
+                through_Qp,
+                lagged,
+            )
+            pending, passed = False, True
+        if stopped >= 0 or k + 1 == n:
+            break
+        if step_form != p:
+            if passed:  # the memoryless states: the inputs of the last pass
+                _memoryless_states(z, n_dynamic, columns_p, act, coef, 1 - b, n_act)
+            if switching:
+                _switch(step_form, z, z_new, switch)
+            p = step_form
+            P, Q_p, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Q[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
+            columns_p, through_p, through_Qp = columns[p], through[p], through_Q[p]
+            n_dynamic = n_s - n_memoryless[p]
+            _rows_times(Q_p, z, n_dynamic, lagged)
+        # the inputs of step k as (column, coefficient): a held input on an external channel adds to
+        # both of its samples; in the cut the delayed surface's C0·b·(s(t − T_d) + h) at t_{k−1}, t_k,
+        # t_{k+1} and, in the first revolution, the jump of the surface at t = 0; two zero columns last
+        n_act = 0
+        for c_i in range(channels.size):  # by index: iterating over an array costs reference counts
+            i = channels[c_i]
+            u_k = U[i, k] + u_held[i]
+            u_next = (U[i, k + 1] if foh else U[i, k]) + u_held[i]
+            if u_k != 0.0:
+                act[b, n_act], coef[b, n_act], n_act = i, u_k, n_act + 1
+            if u_next != 0.0:
+                act[b, n_act], coef[b, n_act], n_act = n_in + i, u_next, n_act + 1
+        for i in range(n_in, n_h):
+            if u_held[i] != 0.0:
+                act[b, n_act], coef[b, n_act], n_act = n_in + i, u_held[i], n_act + 1
+        if p == 1:
+            for j in range(3):
+                act[b, n_act], coef[b, n_act], n_act = first_w + j, k_c * (s_read[j] + feed), n_act + 1
+            if k <= n_full:  # the jump of the surface at t = 0, read exactly
+                act[b, n_act], coef[b, n_act] = first_w + (3 if k < n_full else 4), -(k_c * jump)
+                n_act += 1
+        act[b, n_act], coef[b, n_act] = zero_column, 0.0
+        act[b, n_act + 1], coef[b, n_act + 1] = zero_column, 0.0
+        i0, c0, i1, c1 = act[b, 0], coef[b, 0], act[b, 1], coef[b, 1]
+        pending = True
+        b = 1 - b
+    if pending:  # the pass of the last step: the state ends at step k_end
+        _advance(
+            z,
+            n_pairs[p],
+            n_singles[p],
+            Phi_2p,
+            Phi_1p,
+            blocks_p,
+            n_blocks[p],
+            Phi_p,
+            n_dynamic,
+            columns_p,
+            i0,
+            c0,
+            i1,
+            c1,
+            act,
+            coef,
+            1 - b,
+            n_act,
+            tmp,
+            Q_p,
+            through_Qp,
+            lagged,
+        )
+        passed = True
+    if passed:
+        _memoryless_states(z, n_dynamic, columns_p, act, coef, 1 - b, n_act)
+    form[0] = p
+    for r in range(n_s):
+        z_io[r] = z[r]
+    return stopped
+
+
+@njit(cache=True)
+def run(  # pragma: no cover - compiled
+    k_start,
+    k_end,
+    z_io,
+    U,
+    foh,
+    probes,
+    n_out,
+    Phi,
+    ext_cols,
     G_now,
     G_next,
     G_held,
-    columns,
-    switching,
-    switch,
     W_surface,
     u_held,
     n_in,
@@ -264,58 +533,52 @@ def run(  # pragma: no cover - compiled
     in_cut,
     overflow,
 ):
-    """Advance the state ``z_io`` (in place, in the form ``form[0]``) over the samples ``k_start ≤ k < k_end`` of ``U`` (n_in, n).
+    """Advance the dense state ``z_io`` (in place) over the samples ``k_start ≤ k < k_end`` of ``U`` (n_in, n).
 
+    ``Phi (2, n_s²)`` the propagators of both forms (out of the cut, in it), row by row.
     Writes the outputs into ``Y`` (n_out, n) and the elements' logs: friction force and velocity
     ``(n_fr, n)``, the drive limits' ``(n_sat, 3, n)`` (limited current command, voltage,
     saturated), the cut's chip thickness, force and contact ``(n,)`` (bool).  Returns −1, or the
     sample at which the tool's normal displacement reached ``overflow`` (the run stops there, as
-    the numpy loop raises there).
+    the numpy loop raises there).  Sums run in the numpy loop's order: a small model's two loops
+    agree nearly bit for bit (friction that sticks amplifies any rounding).
     """
     n_s, n = z_io.size, U.shape[1]
-    n_p, n_h = probes.shape[1], u_held.size
-    has_ext = ext_cols.size > 0  # the external inputs that carry a signal
-    has_friction, has_limits = fr_par.shape[0] > 0, sat_idx.shape[0] > 0
-    has_held = u_held.size > n_in or has_friction or has_limits
+    n_p = probes.shape[1]
     probed = np.empty(n_p)
     z_new = np.empty(n_s)
     u_now = np.empty(n_in)
-    k_c, feed, keep_contact, jump = cut_par[0], cut_par[1], cut_par[2] > 0.5, cut_par[3]
-    n_before, n_full = int(cut_par[4]), int(cut_par[5])
     surface_input = np.zeros(3)
-    zero_column = columns.shape[1] - 1
-    act = np.empty(columns.shape[1] + 2, dtype=np.int64)  # the block form's inputs of a step
-    coef = np.empty(columns.shape[1] + 2)
-    tmp = np.empty(n_s)
-    p = form[0]
+    k_c, feed, jump, n_full = cut_par[0], cut_par[1], cut_par[3], cut_par[5]
+    keep_contact, n_before = cut_par[2] > 0.5, int(cut_par[4])
     stopped = -1
     z = z_io.copy()  # the state ends in z_io
-    # the arrays of the form p, taken once (a view costs a reference count: not per step)
-    P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
-    G_now_p, G_next_p, G_held_p, columns_p = G_now[p], G_next[p], G_held[p], columns[p]
-    # The loops are written out (a view per step would cost a reference count); the inner loops
-    # over the states are independent, or reassociable sums: they vectorise.
+    P, Phi_p, G_now_p, G_next_p, G_held_p = probes[0], Phi[0], G_now[0], G_next[0], G_held[0]
+    p_now = 0
+    has_ext = ext_cols.size > 0  # the external inputs that carry a signal
+    has_held = u_held.size > n_in or fr_par.shape[0] > 0 or sat_idx.shape[0] > 0
     for k in range(k_start, k_end):
-        if dense[p]:  # in the numpy loop's order of the sums: the dense reference's rounding exactly
+        for r in range(n_p):
+            probed[r] = 0.0
+        for i in range(n_s):
             for r in range(n_p):
-                probed[r] = 0.0
-            for i in range(n_s):
-                for r in range(n_p):
-                    probed[r] += P[r, i] * z[i]
-        else:
-            _probe(P, z, probed)
+                probed[r] += P[r, i] * z[i]
         for r in range(n_out):
             Y[r, k] = probed[r]
-        if has_held:
-            for i in range(n_h):
+        if has_held:  # friction forces, then the drive limits' corrections (written out: see run_blocks)
+            for i in range(u_held.size):
                 u_held[i] = 0.0
-            if has_friction:
-                _friction_forces(k, probed, fr_par, fr_idx, u_held, fr_force, fr_vel)
-            if has_limits:
+            for i in range(fr_par.shape[0]):
+                vel = probed[fr_idx[i, 0]]
+                force = _friction_law(vel, fr_par[i, 0], fr_par[i, 1], fr_par[i, 2], fr_par[i, 3], fr_par[i, 4])
+                fr_force[i, k] = force
+                fr_vel[i, k] = vel
+                u_held[fr_idx[i, 1]] += force
+            if sat_idx.shape[0] > 0:
                 for i in range(n_in):
                     u_now[i] = U[i, k] + u_held[i]
                 _limit_drives(k, probed, u_now, sat_idx, sat_par, sat_vec, u_held, sat_log)
-        step_form = 0
+        p = 0
         if has_cut:
             y_n = probed[n_out]
             if not abs(y_n) < overflow:
@@ -333,57 +596,13 @@ def run(  # pragma: no cover - compiled
             if k + 1 < n:  # s(t_{k+1} − T_d): both ends of the step are stored (T_d ≥ 2h)
                 s_read[2] = _read(surface, k + 1 + n_hist - lag, cut_taps)
             if contact:
-                step_form = 1
+                p = 1
         if k + 1 == n:
             break
-        if step_form != p:
-            if switching:
-                _switch(step_form, z, z_new, switch)
-            p = step_form
-            P, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
-            G_now_p, G_next_p, G_held_p, columns_p = G_now[p], G_next[p], G_held[p], columns[p]
-        if p == 1:  # the delayed surface's input, C0·b·(s(t − T_d) + h) at t_{k−1}, t_k, t_{k+1}
-            for j in range(3):
-                surface_input[j] = k_c * (s_read[j] + feed)
-        if not dense[p]:  # the block form: the inputs that carry a value, as (column, coefficient)
-            n_act = 0
-            for i in channels:  # a held input on an external channel adds to both of its samples
-                u_k = U[i, k] + u_held[i]
-                u_next = (U[i, k + 1] if foh else U[i, k]) + u_held[i]
-                if u_k != 0.0:
-                    act[n_act], coef[n_act], n_act = i, u_k, n_act + 1
-                if u_next != 0.0:
-                    act[n_act], coef[n_act], n_act = n_in + i, u_next, n_act + 1
-            for i in range(n_in, n_h):
-                if u_held[i] != 0.0:
-                    act[n_act], coef[n_act], n_act = n_in + i, u_held[i], n_act + 1
-            if p == 1:
-                first_w = n_in + n_h
-                for j in range(3):
-                    act[n_act], coef[n_act], n_act = first_w + j, surface_input[j], n_act + 1
-                if k <= n_full:  # the jump of the surface at t = 0, read exactly
-                    act[n_act], coef[n_act] = first_w + (3 if k < n_full else 4), -(k_c * jump)
-                    n_act += 1
-            act[n_act], coef[n_act] = zero_column, 0.0  # _advance adds two columns in its first pass
-            act[n_act + 1], coef[n_act + 1] = zero_column, 0.0
-            _advance(
-                z,
-                n_pairs[p],
-                Phi_2p,
-                n_singles[p],
-                Phi_1p,
-                blocks_p,
-                n_blocks[p],
-                Phi_p,
-                columns_p,
-                act,
-                coef,
-                n_act,
-                tmp,
-            )
-            continue
-        # the dense form: Φ z row by row, then the external inputs, then every held one (the numpy loop's order)
-        for r in range(n_s):
+        if p != p_now:  # the arrays of the form p (a view costs a reference count: only when it changes)
+            P, Phi_p, G_now_p, G_next_p, G_held_p = probes[p], Phi[p], G_now[p], G_next[p], G_held[p]
+            p_now = p
+        for r in range(n_s):  # Φ z row by row, then the external inputs, then every held one (the numpy loop's order)
             total = 0.0
             row = r * n_s
             for c in range(n_s):
@@ -395,12 +614,14 @@ def run(  # pragma: no cover - compiled
                 for r in range(n_s):
                     z_new[r] += G_now_p[i, r] * u_k + G_next_p[i, r] * u_next
         if has_held:
-            for i in range(n_h):
+            for i in range(u_held.size):
                 u_i = u_held[i]
                 if u_i != 0.0:
                     for r in range(n_s):
                         z_new[r] += G_held_p[i, r] * u_i
         if p == 1:
+            for j in range(3):
+                surface_input[j] = k_c * (s_read[j] + feed)
             for r in range(n_s):
                 z_new[r] += (
                     W_surface[0, r] * surface_input[0]
@@ -413,7 +634,6 @@ def run(  # pragma: no cover - compiled
                     z_new[r] -= W_surface[row, r] * (k_c * jump)
         for r in range(n_s):  # a copy, not a swap of the two arrays: a swap costs reference counts
             z[r] = z_new[r]
-    form[0] = p
     for r in range(n_s):
         z_io[r] = z[r]
     return stopped
