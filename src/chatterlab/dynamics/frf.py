@@ -301,7 +301,12 @@ def _direct(system, Pin, Pout, omega: np.ndarray) -> np.ndarray:
         M, D, K = (sp.csc_array(mat) for mat in (system.M, system.D, system.K))
         rhs = np.ascontiguousarray(Pin.T, dtype=complex)
         for k, w in enumerate(omega):  # one sparse LU per frequency
-            out[..., k] = Pout @ splu((K - w**2 * M + 1j * w * D).astype(complex).tocsc()).solve(rhs)
+            try:
+                out[..., k] = Pout @ splu((K - w**2 * M + 1j * w * D).astype(complex).tocsc()).solve(rhs)
+            except RuntimeError:  # SuperLU: "Factor is exactly singular"
+                raise _singular_at(w) from None
+            if not np.all(np.isfinite(out[..., k])):
+                raise _singular_at(w)
         return out
     if isinstance(system, Structure):
         M, D, K = system.M, system.D, system.K
@@ -309,7 +314,10 @@ def _direct(system, Pin, Pout, omega: np.ndarray) -> np.ndarray:
         for s in range(0, omega.size, _CHUNK):
             w = omega[s : s + _CHUNK, None, None]
             Z = K[None] - w**2 * M[None] + 1j * w * D[None]
-            X = np.linalg.solve(Z, np.broadcast_to(rhs, (Z.shape[0],) + rhs.shape))
+            try:
+                X = np.linalg.solve(Z, np.broadcast_to(rhs, (Z.shape[0],) + rhs.shape))
+            except np.linalg.LinAlgError:
+                raise _singular_at(_first_singular(Z, omega[s : s + _CHUNK])) from None
             out[..., s : s + _CHUNK] = np.einsum("on,fni->oif", Pout, X)
         return out
     A, B, C, Dd = system.A, system.B[:, Pin], system.C[Pout], system.D[np.ix_(Pout, Pin)]
@@ -319,6 +327,22 @@ def _direct(system, Pin, Pout, omega: np.ndarray) -> np.ndarray:
         X = np.linalg.solve(1j * w * eye[None] - A[None], np.broadcast_to(B.astype(complex), (w.shape[0],) + B.shape))
         out[..., s : s + _CHUNK] = np.einsum("on,fni->oif", C, X) + Dd[..., None]
     return out
+
+
+def _singular_at(omega: float) -> ModelError:
+    """The error for a frequency ω (rad/s) at which the dynamic stiffness ``K − ω²M + jωD`` is singular."""
+    return ModelError(
+        f"freq_hz: {omega / (2 * np.pi):g} Hz: the dynamic stiffness K − ω²M + jωD is singular there "
+        "(a free structure at 0 Hz, or an undamped mode at exactly this frequency); choose frequencies off it"
+    )
+
+
+def _first_singular(Z: np.ndarray, omega: np.ndarray) -> float:
+    """The first ω of ``omega`` (rad/s) whose matrix ``Z[i]`` (n, n) is singular to rounding."""
+    for Z_k, w in zip(Z, omega):
+        if np.linalg.cond(Z_k) > 1.0 / np.finfo(float).eps:
+            return float(w)
+    return float(omega[0])
 
 
 def _pole_sum(residues: np.ndarray, lam: np.ndarray, omega: np.ndarray) -> np.ndarray:
