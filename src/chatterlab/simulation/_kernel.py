@@ -81,9 +81,12 @@ import math
 import numpy as np
 from numba import njit
 
-# The small helpers are inlined into the loops (numba's own inlining).  Not _advance, the block
-# forms' step: compiled on its own, with fastmath — its reassociated sums vectorise, which inlined
-# into the loop (the loop's strict flags, arrays LLVM cannot tell apart) they do not: 1.5-2x slower.
+# The helpers are inlined into the loops (numba's own inlining).  In the per-step path they take
+# scalars: an inlined helper passed arrays takes and drops a reference count per array and call,
+# which per step costs more than its work (the cut's, as a helper: 28 ns a step).  Array helpers
+# serve what runs rarely (a change of contact, the end of a call), the drive limits, and _read.
+# _advance, the block forms' step, is compiled on its own with fastmath: its reassociated sums
+# vectorise, which inlined into the strict loop they do not (1.5-2x slower); its call costs ~35 ns.
 
 
 @njit(cache=True, inline="always")
