@@ -126,6 +126,42 @@ def cpu_seconds() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
+class ProcessTreeCPU:
+    """CPU time of this process and of all its descendants, s, sampled (psutil).
+
+    A forkserver's workers are its children, not this process's, and the forkserver lives on:
+    ``os.times()`` counts neither.  Each :meth:`sample` reads every descendant's own CPU time;
+    :meth:`seconds` adds the last reading of each (a worker's CPU after the last sample — its
+    shutdown — is missed).  Without psutil: :func:`cpu_seconds` (finished children only).
+    """
+
+    def __init__(self) -> None:
+        try:
+            import psutil
+        except ImportError:
+            psutil = None
+        self._psutil = psutil
+        self._seen: dict[tuple[int, float], float] = {}
+        self.sample()
+
+    def sample(self) -> None:
+        if self._psutil is None:
+            return
+        for process in self._psutil.Process().children(recursive=True):
+            try:
+                with process.oneshot():
+                    key, t = (process.pid, process.create_time()), process.cpu_times()
+            except self._psutil.Error:  # ended meanwhile: its last sample stands
+                continue
+            self._seen[key] = t.user + t.system
+
+    def seconds(self) -> float:
+        if self._psutil is None:
+            return cpu_seconds()
+        t = os.times()
+        return t.user + t.system + sum(self._seen.values())
+
+
 def _spin(n: int) -> float:
     """A pure-Python CPU load of ``n`` steps (no memory traffic): the machine's own scaling."""
     total = 0
@@ -197,16 +233,16 @@ def measure(model: str, points: int, out: Path) -> None:
         }
         for workers in WORKERS:
             machine = machine_throughput(max(workers, 1))
-            cpu = cpu_seconds()
+            tree = ProcessTreeCPU()
+            cpu = tree.seconds()
             stored: list[tuple[float, int]] = []  # (time, points done) after each stored batch
             start = time.perf_counter()
             summary = run_sweep(
-                sweep, folder / f"w{workers}", workers=workers, progress=False, on_batch=_recorder(stored)
+                sweep, folder / f"w{workers}", workers=workers, progress=False, on_batch=_recorder(stored, tree)
             )
-            # the pool's processes have ended when run_sweep returns: their CPU time is counted
             times[f"workers={workers}"] = {
                 "wall_s": summary.seconds,
-                "cpu_s": cpu_seconds() - cpu,
+                "cpu_s": tree.seconds() - cpu,
                 "batch": summary.batch_size,
                 "failed": summary.n_failed,
                 "machine": (machine + machine_throughput(max(workers, 1))) / 2,  # before and after the run
@@ -218,9 +254,14 @@ def measure(model: str, points: int, out: Path) -> None:
     np.savez(out.with_suffix(".npz"), **columns)
 
 
-def _recorder(stored: list[tuple[float, int]]):
-    """An ``on_batch`` callback appending (time, points done) to ``stored``."""
-    return lambda done, _total: stored.append((time.perf_counter(), done))
+def _recorder(stored: list[tuple[float, int]], tree: ProcessTreeCPU):
+    """An ``on_batch`` callback appending (time, points done) to ``stored`` and sampling ``tree``."""
+
+    def record(done: int, _total: int) -> None:
+        stored.append((time.perf_counter(), done))
+        tree.sample()
+
+    return record
 
 
 def _second_half_rate(stored: list[tuple[float, int]], start: float) -> float:
@@ -251,7 +292,7 @@ def _scaling(side: str, t: dict) -> str:
     steady = t["workers=2"].get("second_half_pt_s", float("nan")) / t["workers=1"].get("second_half_pt_s", float("nan"))
     return (
         f"{side}: 2 workers / 1 worker = {ratio:.2f}x over the run, {steady:.2f}x over its second half (start-up "
-        f"done), while the machine gave 2 processes of pure CPU load {machine:.2f}x of 1 "
+        f"done); the machine's own ratio (2 processes of pure CPU load / 1, measured around the runs) {machine:.2f}x "
         f"(1 worker / in-process = {t['workers=0']['wall_s'] / t['workers=1']['wall_s']:.2f}x)"
     )
 

@@ -284,12 +284,27 @@ def _alive(process) -> bool:
         return False
 
 
+def _local_workers(runner) -> list:
+    """The local workers of ``runner`` (psutil): spawned children, or forks of its forkserver (its grandchildren)."""
+    import psutil
+
+    workers = []
+    for process in runner.children(recursive=True):
+        try:
+            command = " ".join(process.cmdline())
+            if "spawn_main" in command or ("forkserver" in command and process.ppid() != runner.pid):
+                workers.append(process)
+        except psutil.Error:  # ended meanwhile
+            continue
+    return workers
+
+
 def test_killed_runner_takes_its_local_workers_with_it(write_study, tmp_path):
-    """kill -9 of `chatterlab sweep --workers 2` mid-study: its two workers end within seconds.
+    """kill -9 of `chatterlab sweep --workers 2` mid-study: its two workers, and its forkserver, end within seconds.
 
     (They used to wait for their next task forever: each holds the task pipe's write end itself.)"""
     psutil = pytest.importorskip("psutil")
-    sweep_file = write_study(STUDY.format(n_zeta=400))
+    sweep_file = write_study(STUDY.format(n_zeta=2000))
     out = tmp_path / "out"
     cmd = _sweep_command(sweep_file, out, workers=2, batch_size=5)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -298,7 +313,7 @@ def test_killed_runner_takes_its_local_workers_with_it(write_study, tmp_path):
     deadline = time.monotonic() + 30
     while (len(workers) < 2 or finished < 20) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.1)
-        workers = [c for c in runner.children() if "spawn_main" in " ".join(c.cmdline())]
+        workers = _local_workers(runner)
         if (out / "study.h5").exists():
             try:
                 with h5py.File(out / "study.h5", "r", locking=False) as f:
@@ -306,6 +321,7 @@ def test_killed_runner_takes_its_local_workers_with_it(write_study, tmp_path):
             except OSError:  # the file is being created
                 pass
     assert proc.poll() is None and len(workers) == 2 and finished >= 20, "the study should be running on 2 workers"
+    workers = runner.children(recursive=True)  # the workers, and the forkserver and resource tracker with them
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     killed_at = time.monotonic()
@@ -318,7 +334,7 @@ def test_killed_runner_takes_its_local_workers_with_it(write_study, tmp_path):
         for w in workers:
             if _alive(w):
                 w.kill()
-    assert read_store(out).status.size == 1200  # the store is intact, resumable
+    assert read_store(out).status.size == 6000  # the store is intact, resumable
 
 
 def test_a_store_another_process_holds_is_named_in_one_line(write_study, tmp_path, capsys):

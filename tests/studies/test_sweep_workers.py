@@ -1,9 +1,13 @@
-"""The runner's handling of a pool that is already broken when a batch is submitted."""
+"""The runner's local workers: how they start, and a pool that is already broken when a batch is submitted."""
 
+import importlib.util
+import multiprocessing
+import os
 from concurrent.futures import Executor, Future
 from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
+import pytest
 
 from chatterlab.studies import execute
 from chatterlab.studies.store import PointResult
@@ -46,3 +50,18 @@ def test_a_pool_broken_before_submission_is_replaced_and_every_batch_stored(monk
     )
     assert sorted(stored) == [0, 1, 2, 3, 4]
     assert len(pools) == 1 and counts["retried"] >= 1
+
+
+@pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(), reason="no forkserver here")
+def test_local_workers_are_forks_of_a_forkserver_that_imported_what_they_need():
+    """Each local worker is forked from a server that imported the point's modules once (no spawn, no imports)."""
+    pool = execute._local_pool(2)
+    try:
+        parents = {pool.submit(os.getppid).result() for _ in range(4)}
+        # eval is a builtin: unpickling it in the worker imports nothing of chatterlab
+        loaded = pool.submit(eval, f"[m in __import__('sys').modules for m in {list(execute.WORKER_MODULES)}]").result()
+    finally:
+        pool.shutdown()
+    assert os.getpid() not in parents and len(parents) == 1  # their parent is the forkserver, not this process
+    optional = {"chatterlab.process._envelope_kernel": importlib.util.find_spec("numba") is not None}
+    assert loaded == [optional.get(name, True) for name in execute.WORKER_MODULES]

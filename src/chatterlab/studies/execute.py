@@ -37,6 +37,7 @@ import contextlib
 import math
 import multiprocessing
 import multiprocessing.connection
+import multiprocessing.context
 import os
 import sys
 import threading
@@ -121,11 +122,28 @@ def _single_blas_thread_here() -> Iterator[None]:
         yield
 
 
+def _site_folders() -> set[str]:
+    """The site-packages folders of this interpreter (resolved)."""
+    import site
+
+    folders = [*site.getsitepackages(), site.getusersitepackages()]
+    return {str(Path(folder).resolve()) for folder in folders}
+
+
 @contextlib.contextmanager
-def _single_thread_environment() -> Iterator[None]:
-    """Set the BLAS thread variables to 1 while local workers are spawned; restore them after."""
-    saved = {name: os.environ.get(name) for name in BLAS_THREAD_VARIABLES}
+def _worker_environment() -> Iterator[None]:
+    """The environment local workers start in, while they are started; restored after.
+
+    The BLAS thread variables are 1.  ``PYTHONPATH`` begins with the folder this process imported
+    chatterlab from: the forkserver (:func:`_worker_context`) imports its preload before it learns
+    this process's ``sys.path``, and must import the same chatterlab.
+    """
+    names = (*BLAS_THREAD_VARIABLES, "PYTHONPATH")
+    saved = {name: os.environ.get(name) for name in names}
     os.environ.update({name: "1" for name in BLAS_THREAD_VARIABLES})
+    root = str(Path(__file__).resolve().parents[2])  # the folder holding the chatterlab package
+    if root not in _site_folders():  # an installed chatterlab: the forkserver finds the same one
+        os.environ["PYTHONPATH"] = os.pathsep.join([root, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
     try:
         yield
     finally:
@@ -299,8 +317,39 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 3600:.0f} h {seconds % 3600 // 60:02.0f} min"
 
 
+#: What a local worker imports to evaluate points (the forkserver imports them once, every worker is
+#: a fork of it): the runner and model loaders, lobes, milling, the built-in models, and the compiled
+#: envelope (numba; an ImportError without it is ignored by the forkserver).
+WORKER_MODULES = (
+    "chatterlab.studies.execute",
+    "chatterlab.io",
+    "chatterlab.process",
+    "chatterlab.process.milling",
+    "chatterlab.models",
+    "chatterlab.process._envelope_kernel",
+    "scipy.linalg",
+    "threadpoolctl",
+)
+
+
+def _worker_context() -> multiprocessing.context.BaseContext:
+    """``forkserver`` with :data:`WORKER_MODULES` preloaded where the platform has it (Linux), else ``spawn``.
+
+    A spawned worker starts a fresh interpreter and imports chatterlab, scipy and numba itself,
+    ~1 s of CPU per worker and per fresh pool; a forkserver pays that once, and each worker is a
+    fork of it, ready in milliseconds.  A plain ``fork`` of the runner is not safe: the runner has
+    threads (the pool's own manager thread, BLAS), the forkserver has none.  The preload takes
+    effect when this process first starts its forkserver (a server started earlier keeps its own).
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(list(WORKER_MODULES))
+    return context
+
+
 def _local_pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_local_worker)
+    return ProcessPoolExecutor(workers, mp_context=_worker_context(), initializer=_init_local_worker)
 
 
 @contextlib.contextmanager
@@ -330,7 +379,7 @@ def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[
         with _single_blas_thread_here():
             yield _InlineExecutor(), 1, None
         return
-    with _single_thread_environment():
+    with _worker_environment():
         pool = _local_pool(n)
         holder = {"pool": pool}
 
