@@ -6,7 +6,7 @@ machine, matrices and results (rtol 1e-12), and for a bad swept value the same o
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from chatterlab.dynamics import modes
 from chatterlab.errors import ConfigError
@@ -55,6 +55,11 @@ CASES = {
         [(250.0, -0.5, 30.0), (275.0, -0.9, 15.0)],
     ),
     "modal: the structure alone": (MODAL, ("structure.modes[1].m",), [(18.0,), (30.0,)]),
+    "modal: f and m of a mode given by its mass, f of one given by k, c0": (
+        MODAL,
+        ("structure.modes[1].freq_hz", "structure.modes[1].m", "structure.modes[0].freq_hz", "cut.c0"),
+        [(250.0, 18.0, 121.0, 1.8e9), (275.0, 30.0, 110.0, 2.3e9)],
+    ),
     "matrices (rebuilt whole)": (MATRICES, ("structure.K[0][0]", "cut.c0"), [(3.0e6, 1.2e9), (6.0e6, 0.8e9)]),
 }
 
@@ -78,6 +83,30 @@ def test_the_template_builds_the_machine_the_loader_builds(name):
         assert_allclose([built.cut.c0, built.cut.factor], [reference.cut.c0, reference.cut.factor], rtol=1e-12)
         assert built.data == reference.data and built.point == reference.point
         assert_allclose(modes(built.system()).freq_hz, modes(reference.system()).freq_hz, rtol=1e-12)
+
+
+PATCHED = [name for name in CASES if name.startswith("modal") and "direction" not in name]
+
+
+@pytest.mark.parametrize("name", PATCHED)
+def test_swept_modal_numbers_and_c0_are_patched_in_without_parsing_a_table(name, monkeypatch):
+    """The same matrices and cut as the loader's, bit for bit, with no mode or cut table parsed per point."""
+    from chatterlab.io import model_template
+
+    data, paths, points = CASES[name]
+    template = ModelTemplate(data, paths, source="m.toml")
+    parsed = []
+    for parser in ("_mode", "_cut_section", "_structure_of_modes"):
+        monkeypatch.setattr(model_template, parser, lambda *args, parser=parser: parsed.append(parser))
+    for values in points:
+        built = template.build(values)
+        reference = model_from_dict(set_path(data, dict(zip(paths, values))), source="m.toml")
+        for matrix in ("M", "D", "K"):
+            assert_array_equal(getattr(built.structure, matrix), getattr(reference.structure, matrix), err_msg=matrix)
+        assert_array_equal(built.structure.point("tool").matrix, reference.structure.point("tool").matrix)
+        assert (built.cut.c0, built.structure.dofs) == (reference.cut.c0, reference.structure.dofs)
+        assert_array_equal(np.r_[built.cut.normal, built.cut.force], np.r_[reference.cut.normal, reference.cut.force])
+    assert parsed == []
 
 
 @pytest.mark.parametrize("name", list(CASES))

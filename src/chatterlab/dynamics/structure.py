@@ -294,14 +294,19 @@ class Structure:
         if np.any(norms == 0):
             raise ModelError(f"mode_directions: mode {int(np.argmin(norms)) + 1} has a zero direction vector")
         vec = vec / norms[:, None]
-        c = 2.0 * z * np.sqrt(kk * mm)
-        dofs = tuple(f"mode{r + 1}" for r in range(n_modes))
-        tool = Point(point, dirs, vec.T)
-        if np.all(np.isfinite(mm) & np.isfinite(kk) & np.isfinite(c) & (mm > 0.0)):
-            # Diagonal, with m_r > 0, c_r >= 0 and k_r > 0 checked above: symmetric and definite by
+        return cls._of_valid_modes(kk, mm, z, Point(point, dirs, vec.T))
+
+    @classmethod
+    def _of_valid_modes(cls, k: np.ndarray, m: np.ndarray, zeta: np.ndarray, point: Point) -> Structure:
+        """The end of :meth:`from_modal`: modal stiffnesses k > 0 (N/m), masses m (kg), damping ratios
+        ζ >= 0 (shape (n_modes,)) that the caller checked, and the point of unit mode directions."""
+        c = 2.0 * zeta * np.sqrt(k * m)
+        dofs = tuple(f"mode{r + 1}" for r in range(k.size))
+        if np.all(np.isfinite(m) & np.isfinite(k) & np.isfinite(c) & (m > 0.0)):
+            # Diagonal, with m_r > 0, c_r >= 0 and k_r > 0 checked: symmetric and definite by
             # construction, so the matrix checks of __post_init__ are skipped.
-            return cls._of_valid_matrices(np.diag(mm), np.diag(c), np.diag(kk), dofs, {point: tool})
-        return cls(np.diag(mm), np.diag(c), np.diag(kk), dofs, {point: tool})  # overflow: the checks name it
+            return cls._of_valid_matrices(np.diag(m), np.diag(c), np.diag(k), dofs, {point.name: point})
+        return cls(np.diag(m), np.diag(c), np.diag(k), dofs, {point.name: point})  # overflow: the checks name it
 
     @classmethod
     def _of_valid_matrices(cls, M, D, K, dofs: tuple[str, ...], points: dict[str, Point]) -> Structure:

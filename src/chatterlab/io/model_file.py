@@ -97,7 +97,7 @@ def _mode(mode: Table, directions: tuple[str, ...]) -> tuple[float, float, float
     if "k" in mode:
         stiffness = mode.number("k", minimum=0.0, unit="N/m")
     else:
-        stiffness = mode.number("m", minimum=0.0, unit="kg") * (2.0 * np.pi * f) ** 2
+        stiffness = _stiffness_of_mass(mode.number("m", minimum=0.0, unit="kg"), f)
     if "direction" in mode:
         vector = mode.vector("direction", len(directions), nonzero=True, labels=directions)
     elif len(directions) == 1:
@@ -105,6 +105,11 @@ def _mode(mode: Table, directions: tuple[str, ...]) -> tuple[float, float, float
     else:
         raise ConfigError(f"{mode.where}: missing required key 'direction' (a vector in {list(directions)})")
     return f, zeta, stiffness, vector
+
+
+def _stiffness_of_mass(m: float, freq_hz: float) -> float:
+    """Modal stiffness k = m·(2π f)², N/m, of a mode given by its modal mass m (kg) at f (Hz)."""
+    return m * (2.0 * np.pi * freq_hz) ** 2
 
 
 def _structure_of_modes(modes, directions: tuple[str, ...], point: str) -> Structure:

@@ -11,7 +11,14 @@ parses and checks the base model once, and per point parses again only what a sw
 * the ``[cut]`` table (turning or milling), checked against the tool point;
 * the ``[[drives]]`` tables.
 
-A section no path lies in is the base model's own object.  Any other structure form
+A section no path lies in is the base model's own object.  Where every swept number is a modal
+frequency, damping ratio, stiffness or mass (``structure.modes[r].freq_hz`` / ``zeta`` / ``k`` /
+``m``) or the C0 of a turning cut (``cut.c0``), not even those tables are parsed again: the
+numbers are patched into the parsed modes (``Structure`` built from them as ``from_modal`` does,
+without its checks of the unchanged ones) and into the base cut (:meth:`OrthogonalCut.with_c0
+<chatterlab.process.OrthogonalCut.with_c0>`), after a check that each value lies within the
+loader's bounds; a value outside them (or not a plain number) takes the table path above, whose
+error names it.  Any other structure form
 (``"matrices"``, ``"assembly"``) or a ``[model] format`` is rebuilt whole by
 :func:`~chatterlab.io.model_from_dict` per point (the reference path).  Either way the machine of
 a point equals the one its data would give when loaded — the same constructors on the same
@@ -21,10 +28,14 @@ error naming the file, table and key.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 
+import numpy as np
+
 from chatterlab._config import Table
+from chatterlab.dynamics import Structure
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.io.model_file import (
     _MODAL_KEYS,
@@ -34,13 +45,17 @@ from chatterlab.io.model_file import (
     _drives,
     _modal_structure,
     _mode,
+    _stiffness_of_mass,
     _structure_of_modes,
     model_from_dict,
 )
 from chatterlab.machine import Machine
 from chatterlab.paths import PathTemplate
+from chatterlab.process import OrthogonalCut
 
 __all__ = ["ModelTemplate"]
+
+_PATCHED_MODE_KEYS = ("freq_hz", "zeta", "k", "m")  # the numbers of a mode patched in (module docstring)
 
 
 def _is_modal_file(data: Mapping) -> bool:
@@ -96,6 +111,53 @@ class ModelTemplate:
             self._point = table.string("point", default="tool")
             self._directions = table.names("directions")
             self._modes = [_mode(mode, self._directions) for mode in table.tables("modes", _MODE_KEYS)]
+        self._patches = None if self._whole else self._patchable(data)
+
+    def _patchable(self, data: Mapping) -> tuple[tuple[str, int], ...] | None:
+        """Per path ``(key, mode index)`` when every swept number can be patched in (module docstring), else None."""
+        patches = []
+        for steps in self._paths.steps:
+            if len(steps) == 4 and steps[:2] == ("structure", "modes") and steps[3] in _PATCHED_MODE_KEYS:
+                patches.append((str(steps[3]), int(steps[2])))
+            elif steps == ("cut", "c0") and isinstance(self.base.cut, OrthogonalCut):
+                patches.append(("c0", -1))
+            else:
+                return None
+        modes = Table(data, self.source, "", _ROOT_KEYS).table("structure", _MODAL_KEYS).raw("modes")
+        # The mass each mode was given (NaN for a stiffness): its stiffness follows a swept f or m.
+        self._mass = np.array([float(mode["m"]) if "m" in mode else math.nan for mode in modes])
+        self._freq, self._zeta, self._stiffness = (np.array([mode[j] for mode in self._modes]) for j in range(3))
+        return tuple(patches)
+
+    def _patched(self, values) -> tuple[Structure, OrthogonalCut] | None:
+        """The structure and cut with ``values`` patched in; None if one lies outside the loader's bounds.
+
+        A path exists in the data (:class:`PathTemplate` checked it), so a swept ``k`` or ``m`` is the
+        one its mode gives; a mode given by its mass gets the stiffness of a swept ``freq_hz`` or ``m``.
+        """
+        assert self._patches is not None  # only called with patches
+        freq, zeta, stiffness, mass = self._freq.copy(), self._zeta.copy(), self._stiffness.copy(), self._mass.copy()
+        cut = self.base.cut
+        for (key, r), value in zip(self._patches, values):
+            if type(value) not in (float, int) or not math.isfinite(value) or value < 0 or (value == 0 and key != "zeta"):
+                return None  # the loader's bounds: f, k, m, C0 > 0, ζ >= 0
+            if key == "c0":
+                cut = cut.with_c0(value)
+            elif key == "zeta":
+                zeta[r] = value
+            elif key == "k":
+                stiffness[r] = value
+            elif key == "m":
+                mass[r] = value
+            else:
+                freq[r] = value
+        structure = self.base.structure
+        if any(key != "c0" for key, _ in self._patches):
+            for r in np.flatnonzero(~np.isnan(mass)):
+                stiffness[r] = _stiffness_of_mass(float(mass[r]), float(freq[r]))
+            omega = 2.0 * np.pi * freq
+            structure = Structure._of_valid_modes(stiffness, stiffness / omega**2, zeta, structure.point(self._point))
+        return structure, cut
 
     @property
     def paths(self) -> tuple[str, ...]:
@@ -126,6 +188,10 @@ class ModelTemplate:
         data = self._paths.substitute(values)
         if self._whole:
             return model_from_dict(data, source=source, base_dir=self.base_dir)
+        patched = None if self._patches is None else self._patched(values)
+        if patched is not None:
+            structure, cut = patched
+            return Machine(structure, cut, self._point, self.base.drives, None, data, source, self.base_dir, model_from_dict)
         root = Table(data, source, "", _ROOT_KEYS)
         structure = self.base.structure
         if self._structure_swept:

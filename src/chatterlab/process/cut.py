@@ -16,6 +16,7 @@ Conventions (fixed here, used everywhere):
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -135,6 +136,21 @@ class OrthogonalCut:
             Direction label of the FRF channel.
         """
         return cls(c0, np.array([1.0]), np.array([1.0]), (direction,), factor)
+
+    def with_c0(self, c0: float) -> OrthogonalCut:
+        """The same cut with the force constant ``c0``: only C0 is checked (the directions were).
+
+        ``cut.with_c0(c0)`` equals ``dataclasses.replace(cut, c0=c0)`` without checking the
+        direction vectors again — a parameter study that sweeps C0 builds one cut per point.
+
+        Parameters
+        ----------
+        c0 : float
+            Cutting force constant C0, N/m² (> 0).
+        """
+        out = copy.copy(self)
+        object.__setattr__(out, "c0", v.positive_scalar(c0, "c0", "N/m²"))
+        return out
 
     def channels(self, point: str | None) -> tuple[str, ...]:
         """FRF channel names of the cut's directions at ``point`` (bare directions if None).
