@@ -9,6 +9,8 @@ bandwidth within ±4 bandwidths and a sparser skirt out to ±40 bandwidths.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from chatterlab import _validation as v
@@ -69,16 +71,26 @@ def grid_around(
         top = 2.5 * float(np.max(freq_hz))
     else:
         top = v.positive_scalar(freq_max_hz, "freq_max_hz", "Hz")
-    parts = [np.linspace(top / n_base, top, int(n_base))]
-    for fn, z in zip(freq_hz, zeta):
-        if fn > top:
-            continue
-        bw = max(2.0 * z, _MIN_RELATIVE_BANDWIDTH) * fn
-        n_core = int(np.ceil(2 * _CORE_HALF_WIDTH * points_per_bandwidth))
-        n_skirt = int(np.ceil(2 * _SKIRT_HALF_WIDTH * points_per_bandwidth / 4))
-        parts.append(fn + bw * np.linspace(-_CORE_HALF_WIDTH, _CORE_HALF_WIDTH, n_core + 1))
-        parts.append(fn + bw * np.linspace(-_SKIRT_HALF_WIDTH, _SKIRT_HALF_WIDTH, n_skirt + 1))
-    grid = np.unique(np.concatenate(parts))
+    core, skirt = _offsets(int(points_per_bandwidth))
+    fn = np.asarray(freq_hz, dtype=float)
+    z = np.asarray(zeta, dtype=float)
+    fn, z = fn[fn <= top], z[fn <= top]
+    bw = (np.maximum(2.0 * z, _MIN_RELATIVE_BANDWIDTH) * fn)[:, None]  # half-power bandwidths, Hz
+    around = [(fn[:, None] + bw * offsets).ravel() for offsets in (core, skirt)]
+    grid = np.sort(np.concatenate([np.linspace(top / n_base, top, int(n_base)), *around]))
     grid = grid[(grid > 0) & (grid <= top)]
+    # Points closer than 1e-12 of f to the one before are one point (equal ones too).
     keep = np.concatenate([[True], np.diff(grid) > 1e-12 * grid[1:]])
     return grid[keep]
+
+
+@functools.cache
+def _offsets(points_per_bandwidth: int) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets of the dense core and of the skirt around a mode, in bandwidths (read-only, shared)."""
+    n_core = int(np.ceil(2 * _CORE_HALF_WIDTH * points_per_bandwidth))
+    n_skirt = int(np.ceil(2 * _SKIRT_HALF_WIDTH * points_per_bandwidth / 4))
+    core = np.linspace(-_CORE_HALF_WIDTH, _CORE_HALF_WIDTH, n_core + 1)
+    skirt = np.linspace(-_SKIRT_HALF_WIDTH, _SKIRT_HALF_WIDTH, n_skirt + 1)
+    core.setflags(write=False)
+    skirt.setflags(write=False)
+    return core, skirt

@@ -115,11 +115,12 @@ class OrientedSystem:
             for k, value in enumerate(flat):
                 out[k] = self.direct(value)
             return out.reshape(s.shape)
-        rows = max(512, (1 << 15) // max(self.poles.size, 1))  # bounds the (rows, n_states) temporary
-        for start in range(0, flat.size, rows):
-            block = flat[start : start + rows, None]
-            out[start : start + rows] = (self.residues / (block - self.poles)).sum(axis=1)
-        return out.reshape(s.shape) + self.d
+        # One pass over the values per pole: numpy divides by a whole array fast, but a (values, poles)
+        # table, whose rows are a few poles long, row by row (5-10 times slower for a few modes).
+        out[:] = self.d
+        for pole, residue in zip(self.poles, self.residues):
+            out += residue / (flat - pole)
+        return out.reshape(s.shape)
 
     def derivative(self, s) -> np.ndarray:
         """``dG_y/ds``, m/(N·s⁻¹), at complex ``s`` (scalar or small array)."""
