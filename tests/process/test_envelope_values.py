@@ -58,16 +58,35 @@ def _oriented_sdof(fn, zeta, k):
     return lobes_module._oriented(Structure.from_modal([fn], [zeta], k=[k]), OrthogonalCut.single(1e9), "tool", None)
 
 
+@pytest.mark.parametrize("steps", ["numpy, all minima at once", "python floats, per minimum"])
 @pytest.mark.parametrize(("fn", "zeta"), [(500.0, 0.03), (118.0, 0.005), (2600.0, 0.08)])
-def test_newton_finds_the_sdof_minimum_of_re_g_exactly(fn, zeta):
+def test_newton_finds_the_sdof_minimum_of_re_g_exactly(fn, zeta, steps):
     """min Re G_y of an SDOF lies at f_n·√(1 + 2ζ), where Re G_y = −1/(4kζ(1 + ζ))."""
     k = 2.0e7
     o = _oriented_sdof(fn, zeta, k)
+    assert o.derivatives_at is not None  # two poles: the lobes take the per-minimum steps
     idx = local_minima(o.gy.real, o.gy.real < 0)
-    f, g = refine_minima(o.freq_hz, o.gy, idx, o.exact, derivatives=o.derivatives)
+    at = o.derivatives_at if steps.startswith("python") else None
+    f, g = refine_minima(o.freq_hz, o.gy, idx, o.exact, derivatives=o.derivatives, derivatives_at=at)
     assert_allclose(f, [fn * np.sqrt(1 + 2 * zeta)], rtol=1e-14)
     assert_allclose(g.real, [-1.0 / (4 * k * zeta * (1 + zeta))], rtol=1e-13)
     # The bounded Brent search (the fallback) stops at sqrt(eps) of f: the same minimum to 1e-7.
     f_brent, g_brent = refine_minima(o.freq_hz, o.gy, idx, o.exact)
     assert_allclose(f_brent, f, rtol=1e-7)
     assert_allclose(g_brent.real, g.real, rtol=1e-12)
+
+
+def test_newton_per_minimum_in_floats_finds_the_minima_of_numpys_steps():
+    """Two coupled directions, two modes (four poles): the same minima of Re G_y both ways, to rounding."""
+    structure = Structure.from_modal(
+        [118.0, 262.0], [0.028, 0.026], k=[4e7, 6e7], mode_directions=[[1.0, 0.3], [0.8, -0.6]], directions=("u", "w")
+    )
+    cut = OrthogonalCut.from_beta(2e9, 22.5, normal="u", tangent="w", directions=("u", "w"))
+    o = lobes_module._oriented(structure, cut, "tool", None)
+    idx = local_minima(o.gy.real, o.gy.real < 0)
+    assert idx.size == 2
+    f_numpy, g_numpy = refine_minima(o.freq_hz, o.gy, idx, o.exact, derivatives=o.derivatives)
+    f_floats, g_floats = refine_minima(o.freq_hz, o.gy, idx, o.exact, derivatives_at=o.derivatives_at)
+    assert_allclose(f_floats, f_numpy, rtol=1e-14)
+    assert_allclose(g_floats, g_numpy, rtol=1e-13)
+    assert np.all(np.abs(f_floats - o.freq_hz[idx]) < np.abs(o.freq_hz[idx + 1] - o.freq_hz[idx - 1]))

@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -31,6 +32,8 @@ _SUBSAMPLES = 33  # evaluations of the quadratic across a bracket, to screen the
 _NEWTON_STEPS = 40  # at most (quadratic convergence takes ~5 from a grid point; bisections 1 bit each)
 #: ``f ↦ (G_y, dG_y/df, d²G_y/df²)`` at frequencies f (Hz, shape (n,)) of a system's oriented receptance.
 Derivatives = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+#: The same at one frequency f (Hz, a float), in Python's complex numbers (a system of a few poles).
+DerivativesAt = Callable[[float], tuple[complex, complex, complex]]
 
 
 def local_minima(re: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -126,6 +129,28 @@ def _newton_minima(
     return f, done & (g_end <= h_start) & (f > lo) & (f < hi)
 
 
+def _newton_minimum(derivatives_at: DerivativesAt, start: float, lo: float, hi: float) -> tuple[float, bool]:
+    """:func:`_newton_minima` for one bracket, in Python floats: the same steps, no numpy call per step."""
+    f, a, b = start, lo, hi
+    h_start = math.nan
+    done = False
+    tolerance = 4 * np.finfo(float).eps
+    for step in range(_NEWTON_STEPS):
+        g, d1, d2 = derivatives_at(f)
+        h_start = g.real if step == 0 else h_start
+        slope, curvature = d1.real, d2.real
+        a = f if slope < 0 else a
+        b = f if slope > 0 else b
+        new = f - slope / curvature if curvature > 0 else math.nan
+        if not a <= new <= b:  # also where the curvature is not > 0 (NaN)
+            new = 0.5 * (a + b)
+        done = abs(new - f) <= tolerance * abs(f)
+        f = new
+        if done:
+            break
+    return f, done and derivatives_at(f)[0].real <= h_start and lo < f < hi
+
+
 def refine_minima(
     freq_hz: np.ndarray,
     gy: np.ndarray,
@@ -133,13 +158,15 @@ def refine_minima(
     exact: Callable[[np.ndarray], np.ndarray] | None,
     *,
     derivatives: Derivatives | None = None,
+    derivatives_at: DerivativesAt | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Frequencies (Hz) and G_y of the refined minima of ``Re G_y`` at the grid minima ``idx``.
 
     With ``exact`` (a system's G_y) every minimum is refined exactly: by Newton's method when the
     analytic ``derivatives`` (``f ↦ (G_y, dG_y/df, d²G_y/df²)``) are given — to the last bits of f,
-    a handful of evaluations for all minima together — else, or where Newton does not converge,
-    by a bounded Brent search (``scipy.optimize.minimize_scalar``, f to about 1.5e-8 relative).
+    a handful of evaluations for all minima together, or per minimum with ``derivatives_at`` (the
+    same at one frequency in Python floats, for a system of a few poles) — else, or where Newton
+    does not converge, by a bounded Brent search (``scipy.optimize.minimize_scalar``, f to about 1.5e-8 relative).
     Without ``exact`` (a measured FRF) only the minima the data support are refined (module
     docstring), the others keep their sample.
     """
@@ -149,8 +176,14 @@ def refine_minima(
     f_min = np.empty(idx.size)
     g_min = np.empty(idx.size, dtype=complex)
     brent = np.ones(idx.size, dtype=bool)
-    if exact is not None and derivatives is not None and idx.size:
-        f_newton, converged = _newton_minima(derivatives, f[idx], f[idx - 1], f[idx + 1])
+    if exact is not None and (derivatives_at or derivatives) is not None and idx.size:
+        if derivatives_at is not None:  # a few poles: each minimum in Python floats
+            brackets = zip(f[idx].tolist(), f[idx - 1].tolist(), f[idx + 1].tolist())
+            steps = [_newton_minimum(derivatives_at, *bracket) for bracket in brackets]
+            f_newton, converged = np.array([x for x, _ in steps]), np.array([ok for _, ok in steps])
+        else:
+            assert derivatives is not None  # the condition above
+            f_newton, converged = _newton_minima(derivatives, f[idx], f[idx - 1], f[idx + 1])
         f_min[converged] = f_newton[converged]
         g_min[converged] = exact(f_newton[converged])
         brent = ~converged

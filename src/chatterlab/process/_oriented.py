@@ -24,6 +24,7 @@ b_lim,min and inertances, cost one eigensolution, not one each.
 from __future__ import annotations
 
 import hashlib
+import math
 import threading
 import warnings
 from collections import OrderedDict
@@ -141,6 +142,23 @@ class OrientedSystem:
         d2g_ds2 = 2.0 * (terms * inverse * inverse).sum(axis=1)
         return g, 2j * np.pi * dg_ds, (2j * np.pi) ** 2 * d2g_ds2
 
+    def derivatives_hz_at(self, freq_hz: float) -> tuple[complex, complex, complex]:
+        """:meth:`derivatives_hz` at one frequency ``freq_hz`` (Hz), in Python's complex arithmetic.
+
+        For a system of a few poles, where numpy's cost per call outweighs the sums: Newton's method
+        on the lobes' minima evaluates it a handful of times per minimum.
+        """
+        s = 2j * math.pi * float(freq_hz)
+        g = dg_ds = d2g_ds2 = 0j
+        for pole, residue in zip(self.poles.tolist(), self.residues.tolist()):
+            inverse = 1.0 / (s - pole)
+            term = residue * inverse
+            g += term
+            term *= inverse
+            dg_ds -= term
+            d2g_ds2 += 2.0 * term * inverse
+        return g + self.d, 2j * math.pi * dg_ds, (2j * math.pi) ** 2 * d2g_ds2
+
     def direct(self, s: complex) -> complex:
         """``G_y(s)`` by a linear solve of ``(sI - A) x = b`` — the reference for the residues."""
         try:
@@ -164,7 +182,7 @@ def _modal_system(structure: Structure, cut: OrthogonalCut, channels: tuple[str,
     if structure.is_sparse:
         return None
     matrices = (structure.M, structure.D, structure.K)
-    m, c, k = (np.diag(X) for X in matrices)
+    m, c, k = (X.diagonal() for X in matrices)
     if any(np.count_nonzero(X) != np.count_nonzero(d) for X, d in zip(matrices, (m, c, k))):
         return None  # an off-diagonal entry (D, K >= 0: K_ij != 0 needs K_ii, K_jj != 0): coupled coordinates
     root = 4.0 * m * k - c * c  # > 0: a conjugate pair of poles
@@ -177,15 +195,16 @@ def _modal_system(structure: Structure, cut: OrthogonalCut, channels: tuple[str,
     upper = (-c + 1j * sqrt_root) / (2.0 * m)  # −ζω_n + jω_n√(1−ζ²)
     residue = normal_q * force_q / (1j * sqrt_root)  # a_r / (m_r (λ⁺ − λ⁻))
     n = m.size
-    q, v = np.arange(n), np.arange(n, 2 * n)  # the states q and q̇
-    A = np.zeros((2 * n, 2 * n))
-    A[q, v] = 1.0
-    A[v, q] = -k / m
-    A[v, v] = -c / m
-    poles = np.column_stack([upper, upper.conj()]).ravel()
-    residues = np.column_stack([residue, residue.conj()]).ravel()
-    b = np.concatenate([np.zeros(n), force_q / m])
-    return OrientedSystem(A, b, np.concatenate([normal_q, np.zeros(n)]), 0.0, poles, residues)
+    A = np.zeros((2 * n, 2 * n))  # states [q, q̇]: q̇' = −(k q + c q̇)/m
+    A[:n, n:].flat[:: n + 1] = 1.0
+    A[n:, :n].flat[:: n + 1] = -k / m
+    A[n:, n:].flat[:: n + 1] = -c / m
+    poles, residues = np.empty(2 * n, dtype=complex), np.empty(2 * n, dtype=complex)
+    poles[0::2], poles[1::2] = upper, upper.conj()  # conjugate pairs
+    residues[0::2], residues[1::2] = residue, residue.conj()
+    b, c_out = np.zeros(2 * n), np.zeros(2 * n)
+    b[n:], c_out[:n] = force_q / m, normal_q
+    return OrientedSystem(A, b, c_out, 0.0, poles, residues)
 
 
 def oriented_system(

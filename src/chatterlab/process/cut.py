@@ -16,7 +16,6 @@ Conventions (fixed here, used everywhere):
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -148,8 +147,8 @@ class OrthogonalCut:
         c0 : float
             Cutting force constant C0, N/m² (> 0).
         """
-        out = copy.copy(self)
-        object.__setattr__(out, "c0", v.positive_scalar(c0, "c0", "N/m²"))
+        out = object.__new__(OrthogonalCut)
+        out.__dict__.update(self.__dict__, c0=v.positive_scalar(c0, "c0", "N/m²"))  # frozen: no setattr
         return out
 
     def channels(self, point: str | None) -> tuple[str, ...]:

@@ -30,7 +30,7 @@ from chatterlab.dynamics.band_limited import takes_band
 from chatterlab.errors import ModelError
 from chatterlab.process._envelope import LobeCurves, crossings, envelope, envelope_values
 from chatterlab.process._grid import grid_around
-from chatterlab.process._minima import Derivatives, local_minima, refine_minima
+from chatterlab.process._minima import Derivatives, DerivativesAt, local_minima, refine_minima
 from chatterlab.process._oriented import oriented_system
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.diagram import Lobe, LobeDiagram, LobeEnvelope
@@ -40,6 +40,7 @@ __all__ = ["lobe_envelope", "lobes", "oriented_receptance", "speed_grid"]
 
 _MAX_LOBES = 2000
 _RELEVANT_WIDTH = 100.0  # frequencies where b_lim <= this × b_lim,min decide the default N_max
+_FEW_POLES = 8  # up to this many (4 modes, a few minima), Newton costs less in Python floats than in numpy calls
 
 
 def speed_grid(speed_rpm, n_speeds: int | None = None) -> np.ndarray:
@@ -76,6 +77,7 @@ class _Oriented:
     gy: np.ndarray
     exact: Callable[[np.ndarray], np.ndarray] | None
     derivatives: Derivatives | None = None
+    derivatives_at: DerivativesAt | None = None
 
 
 def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_modes: Modes | None = None) -> _Oriented:
@@ -117,7 +119,10 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
         def exact(freq):
             return osys(2j * np.pi * np.asarray(freq, dtype=float))
 
-        return _Oriented(f, exact(f), exact, None if osys.use_direct else osys.derivatives_hz)
+        if osys.use_direct:
+            return _Oriented(f, exact(f), exact)
+        few = osys.poles.size <= _FEW_POLES  # Newton per minimum in Python floats
+        return _Oriented(f, exact(f), exact, osys.derivatives_hz, osys.derivatives_hz_at if few else None)
     raise ModelError(f"source: expected an FRF, Structure or StateSpace, got {type(source).__name__}")
 
 
@@ -236,7 +241,9 @@ def _lobe_points(source, cut, speed_rpm, n_speeds, n_lobes, point, freq_hz, syst
             "source: Re G_y >= 0 at every frequency, so no width of cut chatters; check the cut's "
             "normal/force directions and the sign convention of the FRF (e^{+jωt}: Im < 0 at resonance)"
         )
-    f_refined, g_refined = refine_minima(o.freq_hz, o.gy, local_minima(re, valid), o.exact, derivatives=o.derivatives)
+    f_refined, g_refined = refine_minima(
+        o.freq_hz, o.gy, local_minima(re, valid), o.exact, derivatives=o.derivatives, derivatives_at=o.derivatives_at
+    )
     f, g = _merge(o.freq_hz, o.gy, f_refined, g_refined)
     valid = (g.real < 0) & (f > 0)
     b_all = b_lim(g, cut.c0)

@@ -53,7 +53,12 @@ def b_lim_min(source: System | FRF, cut: OrthogonalCut, freq_hz=None, *, point: 
     if not valid.any():
         return float("inf")
     f_refined, g_refined = refine_minima(
-        oriented.freq_hz, oriented.gy, local_minima(re, valid), oriented.exact, derivatives=oriented.derivatives
+        oriented.freq_hz,
+        oriented.gy,
+        local_minima(re, valid),
+        oriented.exact,
+        derivatives=oriented.derivatives,
+        derivatives_at=oriented.derivatives_at,
     )
     # The refined minima join the samples, as in lobes(); only positive frequencies count there too.
     min_re = float(min(re[valid].min(), g_refined.real[f_refined > 0].min(initial=np.inf)))
