@@ -10,15 +10,19 @@ at the tool point (``--model modal``, 4 states, the default) or the built-in cro
   twice per point, a deep copy of the model data per point, one envelope pass per lobe;
 * **after** — this tree: ``process.lobe_envelope`` (no lobe branches, no refinement), one modal
   analysis per point, ``paths.PathTemplate``, the envelope in one pass per block of lobes (one
-  compiled loop with ``chatterlab[fast]``), a modal structure's G_y in closed form (no eigensolution).
+  compiled loop with ``chatterlab[fast]``), a modal structure's G_y in closed form (no eigensolution),
+  the swept numbers patched into the compiled model, local workers forked from a forkserver.
 
 Per side it times the point itself (``evaluate_model`` in a plain loop: CPU ms per point) and
-``run_sweep`` with 0, 1 and 2 local workers (store, batching, progress off): wall seconds, points
-per second, CPU ms per point (the process and its workers).  It checks that every run of both
+``run_sweep`` with 0, 1 and 2 local workers (store, batching, progress off; each run starts its
+workers afresh, its forkserver too): wall seconds, points per second, CPU ms per point (the process
+and all its descendants, sampled with psutil after each batch).  Around each run it measures the
+machine's own ratio: what two processes of pure CPU load get together against one — the ceiling
+of 2 workers / 1 worker on a machine shared with other jobs.  It checks that every run of both
 sides stored the same numbers (rtol 1e-12) and prints the speed-ups.  On a machine shared with
 other jobs the wall-clock rates follow the load; the CPU times much less.
 
-    .venv/bin/python benchmarks/sweep.py [--points 3000] [--model modal|cross_slide] [--baseline COMMIT]
+    .venv/bin/python benchmarks/sweep.py [--points 3000] [--model modal|cross_slide] [--baseline COMMIT] [--after-only]
 """
 
 from __future__ import annotations
@@ -233,6 +237,7 @@ def measure(model: str, points: int, out: Path) -> None:
         }
         for workers in WORKERS:
             machine = machine_throughput(max(workers, 1))
+            _stop_forkserver()  # each run starts its workers from scratch, as a `chatterlab sweep` does
             tree = ProcessTreeCPU()
             cpu = tree.seconds()
             stored: list[tuple[float, int]] = []  # (time, points done) after each stored batch
@@ -252,6 +257,15 @@ def measure(model: str, points: int, out: Path) -> None:
             columns.update({f"w{workers}:{name}": np.asarray(values) for name, values in stored.items()})
     out.write_text(json.dumps(times))
     np.savez(out.with_suffix(".npz"), **columns)
+
+
+def _stop_forkserver() -> None:
+    """Stop this process's forkserver, if one runs (``run_sweep``'s local workers are forked from it)."""
+    import multiprocessing.forkserver
+
+    server = getattr(multiprocessing.forkserver, "_forkserver", None)
+    if server is not None and hasattr(server, "_stop"):
+        server._stop()  # multiprocessing's own stop (used by its tests); the next pool starts a new one
 
 
 def _recorder(stored: list[tuple[float, int]], tree: ProcessTreeCPU):

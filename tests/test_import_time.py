@@ -57,14 +57,19 @@ def test_help_parser_imports_no_numpy():
 
 
 def test_sweep_worker_starts_without_heavy_libraries():
-    """A spawned study worker, after its initialiser, has loaded none of the heavy libraries."""
+    """A study worker, after its initialiser, has loaded none of the heavy libraries — but numba where its
+    forkserver preloaded the compiled envelope: imported once for every worker, which is a fork of it."""
+    import importlib.util
+    import multiprocessing
+
     loaded = f"sorted(m for m in {HEAVY!r} if m in __import__('sys').modules)"  # evaluated in the worker
     done = _python(
         "import json\nfrom chatterlab.studies.execute import _local_pool\npool = _local_pool(1)\n"
         f"print(json.dumps(pool.submit(eval, {loaded!r}).result()))\npool.shutdown()"
     )
     assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout) == []
+    forked = "forkserver" in multiprocessing.get_all_start_methods()
+    assert json.loads(done.stdout) == (["numba"] if forked and importlib.util.find_spec("numba") else [])
 
 
 def test_help_costs_well_under_a_second_of_cpu():

@@ -3,14 +3,16 @@
 ``run_sweep`` evaluates every unfinished point of a :class:`~chatterlab.studies.Sweep` and writes
 each batch to the study's store as soon as it returns (see :mod:`chatterlab.studies.store`):
 
-* **executor** — ``ProcessPoolExecutor`` (spawned workers) by default; ``workers=0`` evaluates in
+* **executor** — ``ProcessPoolExecutor`` by default, its workers forked from a forkserver that
+  imported what a point needs (:data:`WORKER_MODULES`; spawned where the platform has no
+  forkserver); ``workers=0`` evaluates in
   the calling process; ``scheduler="tcp://HOST:PORT"`` (or the environment variable
   ``DASK_SCHEDULER_ADDRESS`` when ``workers`` is not given) runs on an existing Dask cluster through
   ``distributed.Client(address).get_executor()``; or pass any ``executor=``.
 * **batching** — the first pending points are evaluated in the calling process to measure the
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
   most a quarter of each worker's share, so that the load stays balanced.  Local workers get one
-  point each before that measurement, so that their start-up (spawn, imports, first point)
+  point each before that measurement, so that their start-up (the forkserver's imports, first point)
   overlaps it instead of following it, and the calling process goes on evaluating points in
   chunks of ~50 ms until the first of them has answered.
 * **compiled model** — each process compiles the study's base model once
@@ -19,8 +21,8 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
 * **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
   already imported numpy when its initialiser runs (unpickling the initialiser imports
   chatterlab), and OpenBLAS/MKL read their thread count only when they load; therefore the
-  runner sets ``OMP_NUM_THREADS=1`` etc. in the environment the local workers are *spawned*
-  with, and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes the
+  runner sets ``OMP_NUM_THREADS=1`` etc. in the environment the local workers (and their
+  forkserver) start with, and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes the
   loaded library) when threadpoolctl is installed.  Dask's nanny spawns its workers with these
   variables set to 1 already (config ``distributed.nanny.pre-spawn-environ``).  Points
   evaluated in the calling process run inside ``threadpool_limits(1)``, restored afterwards.
