@@ -6,7 +6,8 @@ with the same formula, ``b_t + (s − s_t)/(s_{t+1} − s_t) · (b_{t+1} − b_t
 length), in the same IEEE operations (no fastmath), so the minimum per grid point is the same
 number, bit for bit (``tests/process/test_envelope_kernel.py``).  The numpy path's row skip only
 leaves out rows that cannot lower the envelope, so running every row changes no value.  numba is
-imported only when this module is (``cache=True`` keeps the compiled code on disk).
+imported only when this module is (``cache=True`` keeps the compiled code on disk), and the
+kernel is loaded at import (:func:`_load`).
 """
 
 from __future__ import annotations
@@ -65,3 +66,15 @@ def compiled_envelope_values(speed_rpm: np.ndarray, b_lim_m: np.ndarray, joined:
         env,
     )
     return env
+
+
+def _load() -> None:
+    """Load the compiled kernel now (from numba's cache, else compile it): its first call costs ~0.3 s of CPU.
+
+    A process imports this module only to call the kernel, so loading it at import costs nothing more;
+    a study's forkserver (``studies.execute.WORKER_MODULES``) loads it once for all its workers.
+    """
+    compiled_envelope_values(np.array([[0.0, 1.0]]), np.zeros(2), np.ones(1, dtype=bool), np.array([0.5]))
+
+
+_load()

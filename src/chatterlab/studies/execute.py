@@ -319,15 +319,15 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 3600:.0f} h {seconds % 3600 // 60:02.0f} min"
 
 
-#: What a local worker imports to evaluate points (the forkserver imports them once, every worker is
-#: a fork of it): the runner and model loaders, lobes, milling, the built-in models, and the compiled
-#: envelope (numba; an ImportError without it is ignored by the forkserver).
+#: What a local worker imports to evaluate points of a model file (the forkserver imports them once,
+#: every worker is a fork of it): the runner, the model loader, lobes and milling, and the compiled
+#: envelope, loaded (numba; an ImportError without it is ignored by the forkserver).  A built-in model
+#: (``chatterlab.models``, ~0.1 s) is imported by the worker that needs it: its points cost far more.
 WORKER_MODULES = (
     "chatterlab.studies.execute",
     "chatterlab.io",
     "chatterlab.process",
     "chatterlab.process.milling",
-    "chatterlab.models",
     "chatterlab.process._envelope_kernel",
     "scipy.linalg",
     "threadpoolctl",
