@@ -67,6 +67,13 @@ def _is_modal_file(data: Mapping) -> bool:
     )
 
 
+def _within_bounds(key: str, value) -> bool:
+    """``value`` is a plain finite number within the loader's bounds for ``key``: ζ >= 0; f, k, m, C0 > 0."""
+    if type(value) not in (float, int) or not math.isfinite(value):
+        return False
+    return value >= 0 if key == "zeta" else value > 0
+
+
 class ModelTemplate:
     """A model file's data parsed once; :meth:`build` makes the machine of one set of swept values.
 
@@ -139,8 +146,8 @@ class ModelTemplate:
         freq, zeta, stiffness, mass = self._freq.copy(), self._zeta.copy(), self._stiffness.copy(), self._mass.copy()
         cut = self.base.cut
         for (key, r), value in zip(self._patches, values):
-            if type(value) not in (float, int) or not math.isfinite(value) or value < 0 or (value == 0 and key != "zeta"):
-                return None  # the loader's bounds: f, k, m, C0 > 0, ζ >= 0
+            if not _within_bounds(key, value):
+                return None
             if key == "c0":
                 cut = cut.with_c0(value)
             elif key == "zeta":
@@ -191,7 +198,9 @@ class ModelTemplate:
         patched = None if self._patches is None else self._patched(values)
         if patched is not None:
             structure, cut = patched
-            return Machine(structure, cut, self._point, self.base.drives, None, data, source, self.base_dir, model_from_dict)
+            return Machine(
+                structure, cut, self._point, self.base.drives, None, data, source, self.base_dir, model_from_dict
+            )
         root = Table(data, source, "", _ROOT_KEYS)
         structure = self.base.structure
         if self._structure_swept:
