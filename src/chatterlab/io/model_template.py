@@ -51,7 +51,7 @@ from chatterlab.io.model_file import (
 )
 from chatterlab.machine import Machine
 from chatterlab.paths import PathTemplate
-from chatterlab.process import OrthogonalCut
+from chatterlab.process import MillingCut, OrthogonalCut
 
 __all__ = ["ModelTemplate"]
 
@@ -136,7 +136,7 @@ class ModelTemplate:
         self._freq, self._zeta, self._stiffness = (np.array([mode[j] for mode in self._modes]) for j in range(3))
         return tuple(patches)
 
-    def _patched(self, values) -> tuple[Structure, OrthogonalCut] | None:
+    def _patched(self, values) -> tuple[Structure, OrthogonalCut | MillingCut | None] | None:
         """The structure and cut with ``values`` patched in; None if one lies outside the loader's bounds.
 
         A path exists in the data (:class:`PathTemplate` checked it), so a swept ``k`` or ``m`` is the
@@ -149,6 +149,7 @@ class ModelTemplate:
             if not _within_bounds(key, value):
                 return None
             if key == "c0":
+                assert isinstance(cut, OrthogonalCut)  # _patchable patches the C0 of a turning cut only
                 cut = cut.with_c0(value)
             elif key == "zeta":
                 zeta[r] = value
@@ -160,7 +161,7 @@ class ModelTemplate:
                 freq[r] = value
         structure = self.base.structure
         if any(key != "c0" for key, _ in self._patches):
-            for r in np.flatnonzero(~np.isnan(mass)):
+            for r in np.flatnonzero(~np.isnan(mass)).tolist():
                 stiffness[r] = _stiffness_of_mass(float(mass[r]), float(freq[r]))
             omega = 2.0 * np.pi * freq
             structure = Structure._of_valid_modes(stiffness, stiffness / omega**2, zeta, structure.point(self._point))
@@ -197,10 +198,7 @@ class ModelTemplate:
             return model_from_dict(data, source=source, base_dir=self.base_dir)
         patched = None if self._patches is None else self._patched(values)
         if patched is not None:
-            structure, cut = patched
-            return Machine(
-                structure, cut, self._point, self.base.drives, None, data, source, self.base_dir, model_from_dict
-            )
+            return Machine(*patched, self._point, self.base.drives, None, data, source, self.base_dir, model_from_dict)
         root = Table(data, source, "", _ROOT_KEYS)
         structure = self.base.structure
         if self._structure_swept:

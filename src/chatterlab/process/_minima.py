@@ -134,7 +134,7 @@ def _newton_minimum(derivatives_at: DerivativesAt, start: float, lo: float, hi: 
     f, a, b = start, lo, hi
     h_start = math.nan
     done = False
-    tolerance = 4 * np.finfo(float).eps
+    tolerance = 4 * float(np.finfo(float).eps)
     for step in range(_NEWTON_STEPS):
         g, d1, d2 = derivatives_at(f)
         h_start = g.real if step == 0 else h_start
