@@ -60,8 +60,12 @@ def test_local_workers_are_forks_of_a_forkserver_that_imported_what_they_need():
         parents = {pool.submit(os.getppid).result() for _ in range(4)}
         # eval is a builtin: unpickling it in the worker imports nothing of chatterlab
         loaded = pool.submit(eval, f"[m in __import__('sys').modules for m in {list(execute.WORKER_MODULES)}]").result()
+        # numba's envelope kernel comes loaded, compiled (its first call cost each spawned worker ~0.3 s)
+        kernel = "__import__('sys').modules.get('chatterlab.process._envelope_kernel')"
+        compiled = pool.submit(eval, f"{kernel} is not None and len({kernel}.envelope_kernel.signatures)").result()
     finally:
         pool.shutdown()
     assert os.getpid() not in parents and len(parents) == 1  # their parent is the forkserver, not this process
     optional = {"chatterlab.process._envelope_kernel": importlib.util.find_spec("numba") is not None}
     assert loaded == [optional.get(name, True) for name in execute.WORKER_MODULES]
+    assert compiled == (1 if optional["chatterlab.process._envelope_kernel"] else False)
