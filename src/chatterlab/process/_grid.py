@@ -74,13 +74,16 @@ def grid_around(
     core, skirt = _offsets(int(points_per_bandwidth))
     fn = np.asarray(freq_hz, dtype=float)
     z = np.asarray(zeta, dtype=float)
-    fn, z = fn[fn <= top], z[fn <= top]
-    bw = (np.maximum(2.0 * z, _MIN_RELATIVE_BANDWIDTH) * fn)[:, None]  # half-power bandwidths, Hz
-    around = [(fn[:, None] + bw * offsets).ravel() for offsets in (core, skirt)]
-    grid = np.sort(np.concatenate([np.linspace(top / n_base, top, int(n_base)), *around]))
+    below = fn <= top
+    fn, z = fn[below, None], z[below, None]
+    bw = np.maximum(2.0 * z, _MIN_RELATIVE_BANDWIDTH) * fn  # half-power bandwidths, Hz
+    around = [(fn + bw * offsets).ravel() for offsets in (core, skirt)]
+    # Sorted runs (the base grid, each mode's core and skirt): the stable sort merges them.
+    grid = np.sort(np.concatenate([np.linspace(top / n_base, top, int(n_base)), *around]), kind="stable")
     grid = grid[(grid > 0) & (grid <= top)]
     # Points closer than 1e-12 of f to the one before are one point (equal ones too).
-    keep = np.concatenate([[True], np.diff(grid) > 1e-12 * grid[1:]])
+    keep = np.ones(grid.size, dtype=bool)
+    keep[1:] = grid[1:] - grid[:-1] > 1e-12 * grid[1:]
     return grid[keep]
 
 

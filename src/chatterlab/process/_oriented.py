@@ -119,8 +119,11 @@ class OrientedSystem:
         # One pass over the values per pole: numpy divides by a whole array fast, but a (values, poles)
         # table, whose rows are a few poles long, row by row (5-10 times slower for a few modes).
         out[:] = self.d
-        for pole, residue in zip(self.poles, self.residues):
-            out += residue / (flat - pole)
+        term = np.empty_like(out)
+        for pole, residue in zip(self.poles.tolist(), self.residues.tolist()):
+            np.subtract(flat, pole, out=term)
+            np.divide(residue, term, out=term)
+            out += term
         return out.reshape(s.shape)
 
     def derivative(self, s) -> np.ndarray:
