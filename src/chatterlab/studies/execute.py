@@ -3,14 +3,16 @@
 ``run_sweep`` evaluates every unfinished point of a :class:`~chatterlab.studies.Sweep` and writes
 each batch to the study's store as soon as it returns (see :mod:`chatterlab.studies.store`):
 
-* **executor** — ``ProcessPoolExecutor`` (spawned workers) by default; ``workers=0`` evaluates in
+* **executor** — ``ProcessPoolExecutor`` by default, its workers forked from a forkserver that
+  imported what a point needs (:data:`WORKER_MODULES`; spawned where the platform has no
+  forkserver); ``workers=0`` evaluates in
   the calling process; ``scheduler="tcp://HOST:PORT"`` (or the environment variable
   ``DASK_SCHEDULER_ADDRESS`` when ``workers`` is not given) runs on an existing Dask cluster through
   ``distributed.Client(address).get_executor()``; or pass any ``executor=``.
 * **batching** — the first pending points are evaluated in the calling process to measure the
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
   most a quarter of each worker's share, so that the load stays balanced.  Local workers get one
-  point each before that measurement, so that their start-up (spawn, imports, first point)
+  point each before that measurement, so that their start-up (the forkserver's imports, first point)
   overlaps it instead of following it, and the calling process goes on evaluating points in
   chunks of ~50 ms until the first of them has answered.
 * **compiled model** — each process compiles the study's base model once
@@ -19,8 +21,8 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
 * **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
   already imported numpy when its initialiser runs (unpickling the initialiser imports
   chatterlab), and OpenBLAS/MKL read their thread count only when they load; therefore the
-  runner sets ``OMP_NUM_THREADS=1`` etc. in the environment the local workers are *spawned*
-  with, and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes the
+  runner sets ``OMP_NUM_THREADS=1`` etc. in the environment the local workers (and their
+  forkserver) start with, and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes the
   loaded library) when threadpoolctl is installed.  Dask's nanny spawns its workers with these
   variables set to 1 already (config ``distributed.nanny.pre-spawn-environ``).  Points
   evaluated in the calling process run inside ``threadpool_limits(1)``, restored afterwards.
@@ -37,6 +39,7 @@ import contextlib
 import math
 import multiprocessing
 import multiprocessing.connection
+import multiprocessing.context
 import os
 import sys
 import threading
@@ -121,11 +124,28 @@ def _single_blas_thread_here() -> Iterator[None]:
         yield
 
 
+def _site_folders() -> set[str]:
+    """The site-packages folders of this interpreter (resolved)."""
+    import site
+
+    folders = [*site.getsitepackages(), site.getusersitepackages()]
+    return {str(Path(folder).resolve()) for folder in folders}
+
+
 @contextlib.contextmanager
-def _single_thread_environment() -> Iterator[None]:
-    """Set the BLAS thread variables to 1 while local workers are spawned; restore them after."""
-    saved = {name: os.environ.get(name) for name in BLAS_THREAD_VARIABLES}
+def _worker_environment() -> Iterator[None]:
+    """The environment local workers start in, while they are started; restored after.
+
+    The BLAS thread variables are 1.  ``PYTHONPATH`` begins with the folder this process imported
+    chatterlab from: the forkserver (:func:`_worker_context`) imports its preload before it learns
+    this process's ``sys.path``, and must import the same chatterlab.
+    """
+    names = (*BLAS_THREAD_VARIABLES, "PYTHONPATH")
+    saved = {name: os.environ.get(name) for name in names}
     os.environ.update({name: "1" for name in BLAS_THREAD_VARIABLES})
+    root = str(Path(__file__).resolve().parents[2])  # the folder holding the chatterlab package
+    if root not in _site_folders():  # an installed chatterlab: the forkserver finds the same one
+        os.environ["PYTHONPATH"] = os.pathsep.join([root, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
     try:
         yield
     finally:
@@ -299,8 +319,39 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 3600:.0f} h {seconds % 3600 // 60:02.0f} min"
 
 
+#: What a local worker imports to evaluate points of a model file (the forkserver imports them once,
+#: every worker is a fork of it): the runner, the model loader, lobes and milling, and the compiled
+#: envelope, loaded (numba; an ImportError without it is ignored by the forkserver).  A built-in model
+#: (``chatterlab.models``, ~0.1 s) is imported by the worker that needs it: its points cost far more.
+WORKER_MODULES = (
+    "chatterlab.studies.execute",
+    "chatterlab.io",
+    "chatterlab.process",
+    "chatterlab.process.milling",
+    "chatterlab.process._envelope_kernel",
+    "scipy.linalg",
+    "threadpoolctl",
+)
+
+
+def _worker_context() -> multiprocessing.context.BaseContext:
+    """``forkserver`` with :data:`WORKER_MODULES` preloaded where the platform has it (Linux), else ``spawn``.
+
+    A spawned worker starts a fresh interpreter and imports chatterlab, scipy and numba itself,
+    ~1 s of CPU per worker and per fresh pool; a forkserver pays that once, and each worker is a
+    fork of it, ready in milliseconds.  A plain ``fork`` of the runner is not safe: the runner has
+    threads (the pool's own manager thread, BLAS), the forkserver has none.  The preload takes
+    effect when this process first starts its forkserver (a server started earlier keeps its own).
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(list(WORKER_MODULES))
+    return context
+
+
 def _local_pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_local_worker)
+    return ProcessPoolExecutor(workers, mp_context=_worker_context(), initializer=_init_local_worker)
 
 
 @contextlib.contextmanager
@@ -330,7 +381,7 @@ def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[
         with _single_blas_thread_here():
             yield _InlineExecutor(), 1, None
         return
-    with _single_thread_environment():
+    with _worker_environment():
         pool = _local_pool(n)
         holder = {"pool": pool}
 
