@@ -464,7 +464,8 @@ def run_blocks(  # pragma: no cover - compiled
         i0, c0, i1, c1 = act[b, 0], coef[b, 0], act[b, 1], coef[b, 1]
         pending = True
         b = 1 - b
-    if pending:  # the pass of the last step: the state ends at step k_end
+    if pending:  # the pass of the last step: the state ends at step k_end (a second call site: folding it into
+        # the loop, whose last turn would then only pass, costs 3 % of the step)
         _advance(
             z,
             n_pairs[p],
