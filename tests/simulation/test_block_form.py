@@ -120,6 +120,18 @@ def spread(run, monkeypatch):
     return compiled, dict(zip(reference.names, zip(ours, floor)))
 
 
+def stribeck_at_the_tool(normal_load_n: float) -> GuidewayFriction:
+    """Guideway friction at ``tool.u``, μ = 0.1 sliding and 0.15 static, Stribeck and regularisation at 1 mm/s."""
+    return GuidewayFriction(
+        "tool.u",
+        normal_load_n=normal_load_n,
+        mu=0.1,
+        mu_static=0.15,
+        stribeck_velocity_m_s=1e-3,
+        regularization_velocity_m_s=1e-3,
+    )
+
+
 def within_the_reference(differences):
     for name, (ours, floor) in differences.items():
         assert ours <= 4 * floor + 1e-12, f"{name}: {ours:.2g} of its peak, the reference's own spread {floor:.2g}"
@@ -131,14 +143,7 @@ def limited(drive, **limits):
 
 def test_friction_on_the_cross_slide_agrees_with_the_dense_reference(machine, monkeypatch):
     ss = machine[1]
-    friction = GuidewayFriction(
-        "tool.u",
-        normal_load_n=2000.0,
-        mu=0.1,
-        mu_static=0.15,
-        stribeck_velocity_m_s=1e-3,
-        regularization_velocity_m_s=1e-3,
-    )
+    friction = stribeck_at_the_tool(2000.0)
 
     def run(engine):
         return simulate(
@@ -217,14 +222,7 @@ def test_a_well_conditioned_model_in_the_block_form_agrees_to_1e_12():
 
     freq_hz = np.array([80.0, 130.0, 210.0, 340.0, 520.0, 700.0, 930.0, 1200.0, 1500.0, 1900.0])
     structure = Structure.from_modal(freq_hz, [0.02] * 10, k=2e9 * np.linspace(1.0, 3.0, 10), directions=("u",))
-    friction = GuidewayFriction(
-        "tool.u",
-        normal_load_n=1000.0,
-        mu=0.1,
-        mu_static=0.15,
-        stribeck_velocity_m_s=1e-3,
-        regularization_velocity_m_s=1e-3,
-    )
+    friction = stribeck_at_the_tool(1000.0)
     kwargs = dict(
         duration_s=0.05, dt_s=2e-5, inputs={"tool.u": lambda t: 300.0 * np.sin(2 * np.pi * 60.0 * t)}, forces=[friction]
     )
@@ -279,14 +277,7 @@ def test_a_memoryless_state_reaches_the_probes_across_the_chunks_of_a_run():
     C = np.zeros((2, n + 1))
     C[0, :n], C[1, n] = base.C[0], 1e-8  # the lag in m per N: of the order of the displacement
     lagged = StateSpace(A, B, C, np.zeros((2, 1)), inputs=("tool.u",), outputs=("tool.u", "lag"))
-    friction = GuidewayFriction(
-        "tool.u",
-        normal_load_n=1000.0,
-        mu=0.1,
-        mu_static=0.15,
-        stribeck_velocity_m_s=1e-3,
-        regularization_velocity_m_s=1e-3,
-    )
+    friction = stribeck_at_the_tool(1000.0)
     kwargs = dict(
         duration_s=0.02,
         dt_s=2e-5,
