@@ -17,6 +17,7 @@ small too, but its shape strains the structure.
 from __future__ import annotations
 
 import numpy as np
+from scipy import linalg
 
 from chatterlab.errors import ModelError
 
@@ -95,3 +96,37 @@ def free_motion(dofs: tuple[str, ...], shapes: np.ndarray) -> str:
     named = moving[np.argsort(-np.round(size[moving] / np.max(size), 6), kind="stable")][:_NAMED_DOFS]
     text = ", ".join(dofs[i] for i in named)
     return text + (f" … ({moving.size} DOFs)" if moving.size > named.size else "")
+
+
+def rigid_motions_seen(structure, force: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """The rigid-body motions of ``structure`` that a cut sees, shape (n_dof, n_seen); none: (n_dof, 0).
+
+    ``force`` and ``normal`` (n_dof,) are the cut's force direction and normal as generalized rows
+    (``selection(channels)ᵀ · direction``).  Along a rigid motion ``r`` (``K r = 0``, M-orthonormal)
+    the receptance ``nᵀ G f`` has the term ``(nᵀr)(rᵀf)/(−ω²)``: unbounded towards 0 Hz.  It counts
+    when at the lowest elastic frequency ``ω₁`` it exceeds 1e-6 of the elastic static compliance
+    ``Σ_e |nᵀφ_e||φ_eᵀf|/ω_e²`` — a structure whose free motions (a rotor, a free slide) the cut
+    does not see passes.  A positive definite ``K`` is found by its Cholesky factor alone; the
+    rest by the dense eigenproblem of ``K, M`` (the rigid roots as in :func:`rigid_mask`).
+    """
+    dense = structure.dense() if structure.is_sparse else structure
+    K, M = np.asarray(dense.K, dtype=float), np.asarray(dense.M, dtype=float)
+    none = np.zeros((K.shape[0], 0))
+    try:
+        linalg.cholesky(K)
+        return none
+    except linalg.LinAlgError:
+        pass
+    omega_sq, shapes = linalg.eigh(K, M)
+    rigid = np.abs(omega_sq) <= RIGID_TOL**2 * float(np.max(np.abs(omega_sq)))
+    along_normal, along_force = normal @ shapes, force @ shapes
+    coupling = abs(float(np.sum(along_normal[rigid] * along_force[rigid])))
+    magnitude = float(np.sum(np.abs(along_normal[rigid] * along_force[rigid])))
+    if not coupling > 1e-12 * magnitude:  # no free motion, none the cut sees, or a cancellation to rounding
+        return none
+    elastic = ~rigid
+    if np.any(elastic):
+        compliance = float(np.sum(np.abs(along_normal[elastic] * along_force[elastic]) / omega_sq[elastic]))
+        if coupling / float(np.min(omega_sq[elastic])) <= 1e-6 * compliance:
+            return none
+    return shapes[:, rigid]

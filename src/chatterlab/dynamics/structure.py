@@ -20,6 +20,7 @@ import numpy as np
 
 from chatterlab import _repr
 from chatterlab import _validation as v
+from chatterlab.dynamics._rigid import free_motion, rigid_motions_seen
 from chatterlab.errors import ModelError
 
 __all__ = ["Point", "Structure"]
@@ -378,6 +379,30 @@ class Structure:
                 )
             rows.append(row)
         return np.array(rows, dtype=float).reshape(len(channels), self.n_dof)
+
+    def rigid_motions_seen(self, force: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """The rigid-body motions that a cut sees, shape (n_dof, n_seen) (none: n_seen = 0).
+
+        A cut sees a free motion when its receptance ``nᵀ G f`` grows without bound towards 0 Hz
+        through it (:func:`chatterlab.dynamics._rigid.rigid_motions_seen`; dense matrices).
+
+        Parameters
+        ----------
+        force, normal : ndarray, shape (n_dof,)
+            The cut's force direction and normal as generalized rows (dimensionless), e.g.
+            ``selection(channels).T @ cut.force``.
+        """
+        return rigid_motions_seen(self, force, normal)
+
+    def motion_dofs(self, shapes: np.ndarray) -> str:
+        """The DOFs that the motions ``shapes`` move, largest first: ``"U_rotor.rz, U_slide.x … (20 DOFs)"``.
+
+        Parameters
+        ----------
+        shapes : ndarray, shape (n_dof, n_motions)
+            Displacement shapes in this structure's DOFs (dimensionless).
+        """
+        return free_motion(self.dofs, shapes)
 
     def default_channels(self) -> tuple[str, ...]:
         """The point channels, or all DOFs if the structure has no points."""

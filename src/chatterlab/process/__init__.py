@@ -2,6 +2,7 @@
 the minimum limit width b_lim,min, milling (cutter, cut, directional coefficients), and the exact characteristic roots of the regenerative delay equation."""
 
 from chatterlab.process._grid import frequency_grid
+from chatterlab.process._oriented import require_held_along_the_cut
 from chatterlab.process.cut import OrthogonalCut
 from chatterlab.process.delay import (
     CharacteristicRoots,
@@ -31,6 +32,7 @@ __all__ = [
     "characteristic_roots_along",
     "chebyshev_generator",
     "regenerative_loop",
+    "require_held_along_the_cut",
     "frequency_grid",
     "is_stable",
     "lobe_envelope",

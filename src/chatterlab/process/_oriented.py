@@ -210,6 +210,37 @@ def _modal_system(structure: Structure, cut: OrthogonalCut, channels: tuple[str,
     return OrientedSystem(A, b, c_out, 0.0, poles, residues)
 
 
+def require_held_along_the_cut(structure: Structure, cut: OrthogonalCut, point: str | None, named_in=None) -> None:
+    """Refuse (``ModelError``) a structure that a rigid-body motion leaves free along the cut.
+
+    Its receptance then grows as 1/ω² towards 0 Hz and the limit width of eq. 7 falls to zero at
+    the lowest frequencies: a number that only says nothing holds the tool (eq. 7 needs a machine
+    held along the cut; :meth:`Structure.rigid_motions_seen` decides which free motions the cut sees).
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure cut (dense or sparse; a band-limited model's reduced one).
+    cut : OrthogonalCut
+        The cut: its force direction and normal (dimensionless).
+    point : str or None
+        The point cut (``None``: the cut's channels as they are).
+    named_in : (Structure, ndarray (n_dof, n_reduced)), optional
+        A reduced structure's full structure and basis ``Q`` (dimensionless), whose DOFs name the motion.
+    """
+    rows = structure.selection(cut.channels(point))
+    seen = structure.rigid_motions_seen(rows.T @ cut.force, rows.T @ cut.normal)
+    if not seen.shape[1]:
+        return
+    full, basis = named_in if named_in is not None else (structure, None)
+    motion = full.motion_dofs(seen if basis is None else basis @ seen)
+    raise ModelError(
+        f"system: free along the cut: a rigid-body motion of {motion} moves the tool along the cut's force and "
+        "normal, so its receptance grows without bound towards 0 Hz and the limit width of eq. 7 falls to 0 "
+        "there; hold the motion (a support, a locked DOF, or its feed drive)"
+    )
+
+
 def oriented_system(
     system: Structure | StateSpace | BorderedStructure,
     cut: OrthogonalCut,
@@ -228,9 +259,10 @@ def oriented_system(
     the band of its lowest modes), which :attr:`OrientedSystem.freq_max_hz` then records.
     """
     channels = cut.channels(point)
-    band_hz = None
+    band_hz, named_in = None, None
     if takes_band(system):
         band = band_limited_model(system, freq_max_hz=freq_max_hz, channels=channels)
+        named_in = (system, band.basis) if isinstance(system, Structure) else None
         system, band_hz = band.reduced, band.freq_max_hz
     if isinstance(system, Structure) and band_hz is None:
         modal = _modal_system(system, cut, channels)
@@ -239,6 +271,8 @@ def oriented_system(
                 check_poles(modal.poles)
             return modal
     if isinstance(system, Structure):
+        # a band-limited model's basis keeps the free motions; its full structure names them
+        require_held_along_the_cut(system, cut, point, named_in)
         ss = system.to_state_space(inputs=channels, outputs=channels)
     elif isinstance(system, StateSpace):
         missing = [ch for ch in channels if ch not in system.inputs or ch not in system.outputs]

@@ -26,7 +26,7 @@ from chatterlab.errors import ModelError
 from chatterlab.machine import Machine
 from chatterlab.mechanics import Assembly
 from chatterlab.mechanics import assembly as assembly_module
-from chatterlab.process import MillingCut, OrthogonalCut
+from chatterlab.process import MillingCut, OrthogonalCut, require_held_along_the_cut
 from chatterlab.why.energy import TOOL_AMPLITUDE_M, EnergySplit, Vibration, drive_forces, energy_split, velocity_rows
 from chatterlab.why.limiting_mode import _Decomposition, analyse
 from chatterlab.why.milling import milling_why
@@ -203,6 +203,7 @@ def why(
     if prefers_band(system):  # a large FE model: its band-limited model, the same as lobes() takes
         full = system
         band = band_limited_model(full, channels=cut.channels(point))
+        require_held_along_the_cut(band.reduced, cut, point, named_in=(full, band.basis))  # named in the full DOFs
         system = structure = band.reduced
         described += (
             f" (band-limited: {band.eigenvalues.size} roots up to {band.cutoff_hz:.4g} Hz of {full.n_dof} DOFs)"
