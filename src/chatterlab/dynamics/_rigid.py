@@ -106,17 +106,14 @@ def rigid_motions_seen(structure, force: np.ndarray, normal: np.ndarray) -> np.n
     the receptance ``nᵀ G f`` has the term ``(nᵀr)(rᵀf)/(−ω²)``: unbounded towards 0 Hz.  It counts
     when at the lowest elastic frequency ``ω₁`` it exceeds 1e-6 of the elastic static compliance
     ``Σ_e |nᵀφ_e||φ_eᵀf|/ω_e²`` — a structure whose free motions (a rotor, a free slide) the cut
-    does not see passes.  A positive definite ``K`` is found by its Cholesky factor alone; the
-    rest by the dense eigenproblem of ``K, M`` (the rigid roots as in :func:`rigid_mask`).
+    does not see passes.  From the dense eigenproblem of ``K, M``: a root below ``RIGID_TOL`` of the
+    highest is rigid, as on the dense path of :func:`chatterlab.dynamics.modes`.
     """
     dense = structure.dense() if structure.is_sparse else structure
     K, M = np.asarray(dense.K, dtype=float), np.asarray(dense.M, dtype=float)
     none = np.zeros((K.shape[0], 0))
-    try:
-        linalg.cholesky(K)
-        return none
-    except linalg.LinAlgError:
-        pass
+    # Not a Cholesky factor as the test of a free motion: a reduced model's rigid root is rounding of
+    # either sign, so K factorises or not by chance (BLAS threads decide); the roots decide.
     omega_sq, shapes = linalg.eigh(K, M)
     rigid = np.abs(omega_sq) <= RIGID_TOL**2 * float(np.max(np.abs(omega_sq)))
     along_normal, along_force = normal @ shapes, force @ shapes
