@@ -36,6 +36,12 @@ _MIN_STATES = 16  # below, the dense product is as cheap as the block form's boo
 _MAX_CONDITION = 1e6  # of the balanced S: its rounding, ~1e-16·cond of the state, must stay far below 1e-12
 _OFF_BLOCK = 1e-8  # largest part of S⁻¹ Φ S outside the blocks, relative to its largest entry
 _MEMORYLESS = 2.0**-53  # largest entry of a block's propagator that keeps nothing of its state: below rounding
+# The probes' coordinates (_in_probe_coordinates).  A pair's two rows, each scaled to unit length,
+# of condition up to 30 are taken as its coordinates: its rounding is amplified at most as much,
+# which keeps friction that sticks within the dense reference's own spread (at 1e3: 5 times it).
+_MAX_PROBE_CONDITION = 30.0
+_MIN_PROBE_SHARE = 1e-100  # a 1 × 1 block's first probe row, relative to the largest, taken as its scale
+_MAX_OTHERS = 1 / 8  # share of the pairs and singles that may not take them (they join the larger blocks)
 
 
 @functools.cache
@@ -58,6 +64,7 @@ class Coordinates(NamedTuple):
     G_held: np.ndarray  # (n_h, n)
     n_memoryless: int  # the last states: blocks whose propagator is zero to rounding (not stepped)
     dense: bool
+    in_probe_coordinates: bool = False  # its pairs and singles: the rows (1, 0), (0, 1) and 1 of Q
 
 
 @memoized
@@ -149,6 +156,95 @@ def coordinates(A, Phi, G_now, G_next, G_held, h) -> Coordinates:
         np.ascontiguousarray((S_inv @ G_held).T),
         int(sum(sizes[b] for b in range(sizes.size) if memoryless[b])),
         False,
+    )
+
+
+def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates:
+    """``c`` with the coordinates of its pairs and singles changed to what each adds to the first two probes a step on.
+
+    The block loop sums the probes of the next step as ``Q z + …``, ``Q = P·blockdiag(Φ)``
+    (:func:`._kernel.run_blocks`).  In the coordinates ``z̃_b = Q_b z_b`` of a pair whose two
+    rows ``Q_b = Q[0:2, b]`` are independent, those rows are ``(1, 0), (0, 1)``: the loop adds the
+    two states and loads four coefficients fewer per pair, the largest share of its loads; a
+    single is scaled so that its first row is 1 (one load fewer).  A pair whose rows are nearly
+    parallel (condition of the row-scaled ``Q_b`` above ``_MAX_PROBE_CONDITION``: its new
+    coordinates would amplify rounding), or a single the first probe does not see, joins the
+    larger blocks, which the loop steps with their rows of ``Q``.  Where the second probe row is
+    the padding of zeros (one probe), ``Q``'s second row is taken as the first one a step later,
+    ``Q[0]·blockdiag(Φ)``, which the pairs see independently: that row's sum is never read.
+    ``probe_rows`` (``n_p ≥ 2``, ``n``) act on ``x``.  Returns ``c`` itself when it is dense or
+    when more than ``_MAX_OTHERS`` of its pairs and singles would join the larger blocks (which the
+    loop steps one by one: then the loop over every pair with its rows of ``Q`` is faster).
+    """
+    if c.dense:
+        return c
+    m, n_1, n = c.Phi_2.shape[1], c.Phi_1.size, c.S.shape[0]
+    Q = _times_blocks(probe_rows[:2] @ c.S, c)
+    if not np.any(probe_rows[1]):
+        Q[1] = _times_blocks(Q[:1], c)[0]
+    # the pairs: z̃ = Q_b z, Φ̃ = Q_b Φ_b Q_b⁻¹ (the 2 × 2 blocks as an array of shape (m, 2, 2))
+    Q_b = np.stack([Q[:, :m], Q[:, m : 2 * m]], axis=-1).transpose(1, 0, 2)
+    row_norms = np.linalg.norm(Q_b, axis=2, keepdims=True)
+    unit = np.all(row_norms[:, :, 0] > 0.0, axis=1)
+    if m:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            unit &= np.linalg.cond(Q_b / np.where(row_norms > 0.0, row_norms, 1.0)) <= _MAX_PROBE_CONDITION
+    T_inv = np.where(unit[:, None, None], Q_b, np.eye(2))
+    T = np.linalg.inv(T_inv)
+    Phi_b = T_inv @ c.Phi_2.T.reshape(m, 2, 2) @ T
+    # the singles: z̃ = Q[0, q] z
+    q_1 = Q[0, 2 * m : 2 * m + n_1]
+    unit_1 = np.abs(q_1) > _MIN_PROBE_SHARE * np.max(np.abs(Q[0]), initial=0.0)
+    scale = np.where(unit_1, q_1, 1.0)
+    if np.count_nonzero(~unit) + np.count_nonzero(~unit_1) > _MAX_OTHERS * (m + n_1):
+        return c
+    # the new order: unit pairs (first states, second states), unit singles, then the larger blocks —
+    # the other pairs and singles, then c's own — then the memoryless states
+    pairs, others = np.flatnonzero(unit), np.flatnonzero(~unit)
+    singles, other_singles = np.flatnonzero(unit_1), np.flatnonzero(~unit_1)
+    n_memoryless_start = n - c.n_memoryless
+    larger_states = np.arange(2 * m + n_1, n_memoryless_start)
+    perm = np.concatenate(
+        [pairs, m + pairs, 2 * m + singles]
+        + [np.array([q, m + q]) for q in others]
+        + [2 * m + other_singles, larger_states, np.arange(n_memoryless_start, n)]
+    ).astype(np.int64)
+    start = 2 * pairs.size + singles.size
+    blocks, entries = [], []
+    for q in others:
+        blocks.append((start, 2, sum(e.size for e in entries)))
+        entries.append(Phi_b[q].ravel())
+        start += 2
+    for q in other_singles:
+        blocks.append((start, 1, sum(e.size for e in entries)))
+        entries.append(c.Phi_1[q : q + 1])
+        start += 1
+    shift = start - (2 * m + n_1)  # 0: the states before c's own larger blocks are as many as before
+    for block_start, size, at in c.blocks:
+        blocks.append((block_start + shift, size, sum(e.size for e in entries)))
+        entries.append(c.Phi[at : at + size * size])
+
+    def states(matrix: np.ndarray, M: np.ndarray, single: np.ndarray) -> np.ndarray:
+        """``matrix`` (the states along its last axis) in the new coordinates and order: a pair's state
+        ``i`` is ``M[q, i, 0]·first + M[q, i, 1]·second``, a single's ``single[q]·state``."""
+        out = np.array(matrix, dtype=float)
+        first, second = out[..., :m].copy(), out[..., m : 2 * m].copy()
+        out[..., :m] = first * M[:, 0, 0] + second * M[:, 0, 1]
+        out[..., m : 2 * m] = first * M[:, 1, 0] + second * M[:, 1, 1]
+        out[..., 2 * m : 2 * m + n_1] *= single
+        return np.ascontiguousarray(out[..., perm])
+
+    return c._replace(
+        S=states(c.S, T.transpose(0, 2, 1), 1.0 / scale),  # x = S T z̃: S's columns times T
+        S_inv=states(c.S_inv.T, T_inv, scale).T.copy(),  # z̃ = T⁻¹ S⁻¹ x: its rows
+        Phi_2=np.ascontiguousarray(Phi_b[pairs].reshape(-1, 4).T),
+        Phi_1=np.ascontiguousarray(c.Phi_1[singles]),
+        blocks=np.array(blocks, dtype=np.int64).reshape(-1, 3),
+        Phi=np.concatenate(entries) if entries else np.zeros(1),
+        G_now=states(c.G_now, T_inv, scale),  # (n_in, n): the columns' states along the last axis
+        G_next=states(c.G_next, T_inv, scale),
+        G_held=states(c.G_held, T_inv, scale),
+        in_probe_coordinates=True,
     )
 
 
@@ -280,7 +376,7 @@ def pack(
     W_surface = np.zeros((5, n_s))
     if cutter is not None:
         columns = np.stack([cutter.w_prev, cutter.w_now, cutter.w_next, cutter.w_full, cutter.w_part])
-        W_surface[:] = columns @ pair[1].S_inv.T
+        W_surface[:] = columns  # of x; _model_arrays takes them into the coordinates of the form in the cut
         cut = cutter.cut
         keep = 0.0 if cut.loss_of_contact else 1.0
         cut_par = np.array([cut.stiffness_n_m, cut.feed_m, keep, cutter.jump, cutter.n_before, cutter.n_full])
@@ -324,8 +420,8 @@ def pack(
         in_cut=cutter.in_cut if cutter is not None else np.zeros(0, dtype=bool),
         overflow=_OVERFLOW,
     )
-    kernel, model = _model_arrays(pair, probe_rows, W_surface, n_in)
-    z_io = pair[0].S_inv @ np.asarray(x, dtype=float)  # a new array: the kernel advances it in place
+    kernel, model, S_inv = _model_arrays(pair, probe_rows, W_surface, n_in)
+    z_io = S_inv @ np.asarray(x, dtype=float)  # a new array: the kernel advances it in place
     if kernel == "run":
         return kernel, dict(z_io=z_io, ext_cols=used, **model, **common)
     if sat_idx.shape[0] == 0:
@@ -337,9 +433,11 @@ def pack(
 _MODEL_ARRAYS: OrderedDict[tuple, tuple] = registered(OrderedDict())  # key: (pair, kernel, arrays), the last few
 
 
-def _model_arrays(pair, probe_rows: np.ndarray, W_surface: np.ndarray, n_in: int) -> tuple[str, dict]:
-    """The kernel of a run and the arguments that depend only on its model and probes (the module doc of :mod:`._kernel`).
+def _model_arrays(pair, probe_rows: np.ndarray, W_surface: np.ndarray, n_in: int) -> tuple[str, dict, np.ndarray]:
+    """The kernel of a run, the arguments that depend only on its model and probes (the module doc of
+    :mod:`._kernel`) and the ``S⁻¹`` of its first form (the coordinates it starts in).
 
+    The block forms are taken in the coordinates of the probes (:func:`_in_probe_coordinates`).
     Kept for the next run of the same propagators (``coordinates`` returns the same objects),
     probe rows and surface columns: building them (stacks, ``Q``, ``through``, the switch) costs
     about as much as 2,000 steps of the 182-state cross slide.  The kernels only read them.
@@ -347,10 +445,15 @@ def _model_arrays(pair, probe_rows: np.ndarray, W_surface: np.ndarray, n_in: int
     key = (id(pair[0]), id(pair[1]), probe_rows.tobytes(), probe_rows.shape, W_surface.tobytes(), n_in)
     if key in _MODEL_ARRAYS:
         _MODEL_ARRAYS.move_to_end(key)
-        return _MODEL_ARRAYS[key][1:]
+        return _MODEL_ARRAYS[key][1:]  # type: ignore[return-value]
     n_s = W_surface.shape[1]
     n_p = max(probe_rows.shape[0], 2)  # a block form sums two probe rows in its step: one of zeros at least
     probe_rows = np.vstack([probe_rows, np.zeros((n_p - probe_rows.shape[0], n_s))])
+    key_pair, first = pair, _in_probe_coordinates(pair[0], probe_rows)
+    new = (first, first) if pair[1] is pair[0] else (first, _in_probe_coordinates(pair[1], probe_rows))
+    if new[0].in_probe_coordinates and new[1].in_probe_coordinates:  # both forms or neither: one loop
+        pair = new
+    W_surface = W_surface @ pair[1].S_inv.T  # the surface's columns, of x, in the coordinates of the cut
     probes = np.stack([probe_rows @ c.S for c in pair])
     arrays: dict[str, object]
     if all(c.dense for c in pair):
@@ -375,6 +478,7 @@ def _model_arrays(pair, probe_rows: np.ndarray, W_surface: np.ndarray, n_in: int
             dict(
                 probes=probes,
                 n_pairs=np.array([c.Phi_2.shape[1] for c in pair], dtype=np.int64),
+                pair_rows=None if pair[0].in_probe_coordinates else Q,  # None: no rows of Q read for them
                 n_singles=np.array([c.Phi_1.size for c in pair], dtype=np.int64),
                 Phi_2=_stack(pair, "Phi_2"),
                 Phi_1=_stack(pair, "Phi_1"),
@@ -390,10 +494,10 @@ def _model_arrays(pair, probe_rows: np.ndarray, W_surface: np.ndarray, n_in: int
                 switch=np.ascontiguousarray(switch),
             ),
         )
-    _MODEL_ARRAYS[key] = (pair, kernel, arrays)  # the pair kept: its ids stay its own
+    _MODEL_ARRAYS[key] = (key_pair, kernel, arrays, pair[0].S_inv)  # the pair kept: its ids stay its own
     if len(_MODEL_ARRAYS) > _KEPT_MODELS:
         _MODEL_ARRAYS.popitem(last=False)
-    return kernel, arrays
+    return kernel, arrays, pair[0].S_inv
 
 
 def compiled_loop(

@@ -165,6 +165,8 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
 @njit(cache=True, fastmath={"reassoc", "contract"})
 def _advance(
     z,
+    pair_rows,
+    p,
     m,
     n_1,
     Phi_2,
@@ -199,21 +201,40 @@ def _advance(
     reassociate and vectorise (inlined into the loop it would not vectorise).
     """
     acc0, acc1 = 0.0, 0.0
-    for q in range(m):  # independent pairs, their two states m apart: the loop vectorises
-        a, c = z[q], z[m + q]
-        z_a = Phi_2[0, q] * a + Phi_2[1, q] * c + columns[i0, q] * c0 + columns[i1, q] * c1
-        z_c = Phi_2[2, q] * a + Phi_2[3, q] * c + columns[i0, m + q] * c0 + columns[i1, m + q] * c1
-        z[q], z[m + q] = z_a, z_c
-        acc0 += Q[0, q] * z_a + Q[0, m + q] * z_c
-        acc1 += Q[1, q] * z_a + Q[1, m + q] * z_c
     first = 2 * m
-    for q in range(first, first + n_1):
-        z_q = Phi_1[q - first] * z[q] + columns[i0, q] * c0 + columns[i1, q] * c1
-        z[q] = z_q
-        acc0 += Q[0, q] * z_q
-        acc1 += Q[1, q] * z_q
-    for b in range(n_b):
-        start, size, at = blocks[b, 0], blocks[b, 1], blocks[b, 2]
+    # Independent pairs, their two states m apart: the loops vectorise (for that, their bound must be
+    # m, the distance of the states).  The loop is bound by its loads: in the probes' coordinates
+    # (``pair_rows`` None, :func:`._compiled._in_probe_coordinates`: the rows of Q of a pair are
+    # (1, 0), (0, 1), of a single 1) a state is its part of the first two probes, four loads fewer
+    # per pair.  None is a type of its own: the branch not taken is left out at compile time.
+    if pair_rows is None:
+        for q in range(m):
+            a, c = z[q], z[m + q]
+            z_a = Phi_2[0, q] * a + Phi_2[1, q] * c + columns[i0, q] * c0 + columns[i1, q] * c1
+            z_c = Phi_2[2, q] * a + Phi_2[3, q] * c + columns[i0, m + q] * c0 + columns[i1, m + q] * c1
+            z[q], z[m + q] = z_a, z_c
+            acc0 += z_a
+            acc1 += z_c
+        for q in range(first, first + n_1):
+            z_q = Phi_1[q - first] * z[q] + columns[i0, q] * c0 + columns[i1, q] * c1
+            z[q] = z_q
+            acc0 += z_q
+            acc1 += Q[1, q] * z_q
+    else:
+        for q in range(m):
+            a, c = z[q], z[m + q]
+            z_a = Phi_2[0, q] * a + Phi_2[1, q] * c + columns[i0, q] * c0 + columns[i1, q] * c1
+            z_c = Phi_2[2, q] * a + Phi_2[3, q] * c + columns[i0, m + q] * c0 + columns[i1, m + q] * c1
+            z[q], z[m + q] = z_a, z_c
+            acc0 += pair_rows[p, 0, q] * z_a + pair_rows[p, 0, m + q] * z_c
+            acc1 += pair_rows[p, 1, q] * z_a + pair_rows[p, 1, m + q] * z_c
+        for q in range(first, first + n_1):
+            z_q = Phi_1[q - first] * z[q] + columns[i0, q] * c0 + columns[i1, q] * c1
+            z[q] = z_q
+            acc0 += Q[0, q] * z_q
+            acc1 += Q[1, q] * z_q
+    for block in range(n_b):  # not b: the row of act, coef of this step's inputs, read below
+        start, size, at = blocks[block, 0], blocks[block, 1], blocks[block, 2]
         for r in range(size):
             total = 0.0
             row = at + r * size
@@ -284,6 +305,7 @@ def run_blocks(  # pragma: no cover - compiled
     probes,
     n_out,
     n_pairs,
+    pair_rows,
     n_singles,
     Phi_2,
     Phi_1,
@@ -403,6 +425,8 @@ def run_blocks(  # pragma: no cover - compiled
         if pending:  # the pass of step k − 1, after step k's force elements: the two overlap
             _advance(
                 z,
+                pair_rows,
+                p,
                 n_pairs[p],
                 n_singles[p],
                 Phi_2p,
@@ -468,6 +492,8 @@ def run_blocks(  # pragma: no cover - compiled
         # the loop, whose last turn would then only pass, costs 3 % of the step)
         _advance(
             z,
+            pair_rows,
+            p,
             n_pairs[p],
             n_singles[p],
             Phi_2p,
