@@ -281,6 +281,34 @@ def _times_blocks(rows: np.ndarray, c: Coordinates) -> np.ndarray:
     return out
 
 
+def _block_models(pair, columns: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The model of each block form as one array ``F (2, n_rows, L)`` and its larger blocks ``(2, n_b, 3)``.
+
+    Rows of ``F[p]`` (:func:`._kernel._advance` reads them; one array: each array passed costs the
+    step's call ~5 ns): ``0–3`` the pairs' ``Φ`` (``Phi_2``), ``4`` the singles' (``Phi_1``), then
+    the ``n_cols`` input ``columns``, the ``n_p`` rows of ``Q``, the ``n_p`` rows of ``Q·columns``,
+    then each larger block's rows of ``Φ``; a larger block is ``start, size`` and its first row in
+    ``F``.  ``L = max(n_s, n_cols)``, the rest zeros.
+    """
+    n_cols, (n_p, n_s) = columns.shape[1], Q.shape[1:]
+    first_block_row = 5 + n_cols + 2 * n_p
+    n_rows = first_block_row + max(int(np.sum(c.blocks[:, 1])) for c in pair)
+    F = np.zeros((2, n_rows, max(n_s, n_cols)))
+    blocks = np.zeros((2, max(c.blocks.shape[0] for c in pair), 3), dtype=np.int64)
+    for p, c in enumerate(pair):
+        m, n_1 = c.Phi_2.shape[1], c.Phi_1.size
+        F[p, 0:4, :m], F[p, 4, :n_1] = c.Phi_2, c.Phi_1
+        F[p, 5 : 5 + n_cols, :n_s] = columns[p]
+        F[p, 5 + n_cols : 5 + n_cols + n_p, :n_s] = Q[p]
+        F[p, 5 + n_cols + n_p : first_block_row, :n_cols] = Q[p] @ columns[p].T
+        row = first_block_row
+        for b, (start, size, at) in enumerate(c.blocks):
+            F[p, row : row + size, :size] = c.Phi[at : at + size * size].reshape(size, size)
+            blocks[p, b] = start, size, row
+            row += size
+    return F, blocks
+
+
 def _input_columns(pair, W_surface: np.ndarray, n_in: int) -> np.ndarray:
     """Every input column of both forms, one (2, n_in + n_h + 6, n_s) array: the block form's inputs.
 
@@ -473,23 +501,20 @@ def _model_arrays(pair, probe_rows: np.ndarray, W_surface: np.ndarray, n_in: int
         switch = np.stack([pair[0].S_inv @ pair[1].S, pair[1].S_inv @ pair[0].S]) if switching else np.zeros((2, 1, 1))
         columns = _input_columns(pair, W_surface, n_in)
         Q = np.stack([_times_blocks(rows, c) for rows, c in zip(probes, pair)])
+        F, blocks = _block_models(pair, columns, Q)
         kernel, arrays = (
             "run_blocks",
             dict(
                 probes=probes,
                 n_pairs=np.array([c.Phi_2.shape[1] for c in pair], dtype=np.int64),
-                pair_rows=None if pair[0].in_probe_coordinates else Q,  # None: no rows of Q read for them
+                rows_of_pairs=None if pair[0].in_probe_coordinates else F,  # None: no rows of Q read for them
                 n_singles=np.array([c.Phi_1.size for c in pair], dtype=np.int64),
-                Phi_2=_stack(pair, "Phi_2"),
-                Phi_1=_stack(pair, "Phi_1"),
-                blocks=_stack(pair, "blocks"),
+                blocks=blocks,
                 n_blocks=np.array([c.blocks.shape[0] for c in pair], dtype=np.int64),
-                Phi=_stack(pair, "Phi"),
                 n_memoryless=np.array([c.n_memoryless for c in pair], dtype=np.int64),
-                columns=columns,
-                Q=Q,
+                F=F,
+                n_cols=columns.shape[1],
                 through=np.einsum("prs,pcs->prc", probes, columns),  # each column's part of the probes
-                through_Q=np.einsum("prs,pcs->prc", Q, columns),
                 switching=switching,
                 switch=np.ascontiguousarray(switch),
             ),

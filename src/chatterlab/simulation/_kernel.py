@@ -164,101 +164,81 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
 def _advance(
-    z,
-    pair_rows,
-    p,
-    m,
-    n_1,
-    Phi_2,
-    Phi_1,
-    blocks,
-    n_b,
-    Phi,
-    n_dynamic,
-    columns,
-    i0,
-    c0,
-    i1,
-    c1,
-    act,
-    coef,
-    b,
-    n_act,
-    tmp,
-    Q,
-    through_Q,
-    lagged,
+    z, F, rows_of_pairs, p, blocks, act, coef, work, m, n_1, n_b, n_dynamic, n_cols, n_p, i0, c0, i1, c1, b, n_act
 ):  # pragma: no cover
-    """One step of a block form in place, ``z ← blockdiag(Φ) z + Σ_j coef_j columns[act_j]``, and ``lagged = Q z``.
+    """One step of a block form in place, ``z ← blockdiag(Φ) z + Σ_j coef_j columns[act_j]``, and ``work[:n_p] = Q z``.
 
-    ``Q = P·blockdiag(Φ)``: ``lagged`` is the part of the *next* step's probes that does not
-    depend on its inputs (:func:`run_blocks`).  One pass over the dynamic states applies the
-    blocks (``m`` pairs on the states ``q, m + q``, ``n_1`` 1 × 1, then the ``n_b`` larger ones
-    through ``tmp``) with the first two input columns ``i0, i1`` and sums the first two rows of
-    ``Q z``; a further column (``act[b, 2:n_act]``) adds in a pass of its own and to those rows
-    through ``through_Q = Q·columns``; further rows are summed after.  The memoryless states
-    (from ``n_dynamic`` on) are not stepped.  Compiled on its own, with fastmath: its sums
-    reassociate and vectorise (inlined into the loop it would not vectorise).
+    ``F`` is the form's model (:func:`run_blocks` gives its rows), ``Q = P·blockdiag(Φ)``: the
+    part of the *next* step's probes that does not depend on its inputs.  One pass over the
+    dynamic states applies the blocks (``m`` pairs on the states ``q, m + q``, ``n_1`` 1 × 1,
+    then the ``n_b`` larger ones through ``work[n_p:]``) with the first two input columns
+    ``i0, i1`` and sums the first two rows of ``Q z``; a further column (``act[b, 2:n_act]``)
+    adds in a pass of its own and to those rows through ``Q·columns``; further rows are summed
+    after.  The memoryless states (from ``n_dynamic`` on) are not stepped.  Compiled on its own,
+    with fastmath: its sums reassociate and vectorise (inlined into the loop it would not).  Its
+    arrays are few because each costs its call ~5 ns: the model is one array.
     """
+    at_columns, at_Q = 5, 5 + n_cols
+    at_through = at_Q + n_p
+    c_0, c_1 = at_columns + i0, at_columns + i1
     acc0, acc1 = 0.0, 0.0
     first = 2 * m
     # Independent pairs, their two states m apart: the loops vectorise (for that, their bound must be
     # m, the distance of the states).  The loop is bound by its loads: in the probes' coordinates
-    # (``pair_rows`` None, :func:`._compiled._in_probe_coordinates`: the rows of Q of a pair are
+    # (``rows_of_pairs`` None, :func:`._compiled._in_probe_coordinates`: the rows of Q of a pair are
     # (1, 0), (0, 1), of a single 1) a state is its part of the first two probes, four loads fewer
     # per pair.  None is a type of its own: the branch not taken is left out at compile time.
-    if pair_rows is None:
+    if rows_of_pairs is None:
         for q in range(m):
             a, c = z[q], z[m + q]
-            z_a = Phi_2[0, q] * a + Phi_2[1, q] * c + columns[i0, q] * c0 + columns[i1, q] * c1
-            z_c = Phi_2[2, q] * a + Phi_2[3, q] * c + columns[i0, m + q] * c0 + columns[i1, m + q] * c1
+            z_a = F[0, q] * a + F[1, q] * c + F[c_0, q] * c0 + F[c_1, q] * c1
+            z_c = F[2, q] * a + F[3, q] * c + F[c_0, m + q] * c0 + F[c_1, m + q] * c1
             z[q], z[m + q] = z_a, z_c
             acc0 += z_a
             acc1 += z_c
         for q in range(first, first + n_1):
-            z_q = Phi_1[q - first] * z[q] + columns[i0, q] * c0 + columns[i1, q] * c1
+            z_q = F[4, q - first] * z[q] + F[c_0, q] * c0 + F[c_1, q] * c1
             z[q] = z_q
             acc0 += z_q
-            acc1 += Q[1, q] * z_q
+            acc1 += F[at_Q + 1, q] * z_q
     else:
         for q in range(m):
             a, c = z[q], z[m + q]
-            z_a = Phi_2[0, q] * a + Phi_2[1, q] * c + columns[i0, q] * c0 + columns[i1, q] * c1
-            z_c = Phi_2[2, q] * a + Phi_2[3, q] * c + columns[i0, m + q] * c0 + columns[i1, m + q] * c1
+            z_a = F[0, q] * a + F[1, q] * c + F[c_0, q] * c0 + F[c_1, q] * c1
+            z_c = F[2, q] * a + F[3, q] * c + F[c_0, m + q] * c0 + F[c_1, m + q] * c1
             z[q], z[m + q] = z_a, z_c
-            acc0 += pair_rows[p, 0, q] * z_a + pair_rows[p, 0, m + q] * z_c
-            acc1 += pair_rows[p, 1, q] * z_a + pair_rows[p, 1, m + q] * z_c
+            acc0 += rows_of_pairs[p, at_Q, q] * z_a + rows_of_pairs[p, at_Q, m + q] * z_c
+            acc1 += rows_of_pairs[p, at_Q + 1, q] * z_a + rows_of_pairs[p, at_Q + 1, m + q] * z_c
         for q in range(first, first + n_1):
-            z_q = Phi_1[q - first] * z[q] + columns[i0, q] * c0 + columns[i1, q] * c1
+            z_q = F[4, q - first] * z[q] + F[c_0, q] * c0 + F[c_1, q] * c1
             z[q] = z_q
-            acc0 += Q[0, q] * z_q
-            acc1 += Q[1, q] * z_q
+            acc0 += F[at_Q, q] * z_q
+            acc1 += F[at_Q + 1, q] * z_q
     for block in range(n_b):  # not b: the row of act, coef of this step's inputs, read below
-        start, size, at = blocks[block, 0], blocks[block, 1], blocks[block, 2]
+        start, size, row = blocks[block, 0], blocks[block, 1], blocks[block, 2]  # its rows in F from row
         for r in range(size):
             total = 0.0
-            row = at + r * size
             for c in range(size):
-                total += Phi[row + c] * z[start + c]
-            tmp[r] = total
+                total += F[row + r, c] * z[start + c]
+            work[n_p + r] = total
         for r in range(size):
             q = start + r
-            z_q = tmp[r] + columns[i0, q] * c0 + columns[i1, q] * c1
+            z_q = work[n_p + r] + F[c_0, q] * c0 + F[c_1, q] * c1
             z[q] = z_q
-            acc0 += Q[0, q] * z_q
-            acc1 += Q[1, q] * z_q
+            acc0 += F[at_Q, q] * z_q
+            acc1 += F[at_Q + 1, q] * z_q
     for j in range(2, n_act):
-        column, c_j = act[b, j], coef[b, j]
+        column, c_j = at_columns + act[b, j], coef[b, j]
         for q in range(n_dynamic):
-            z[q] += columns[column, q] * c_j
-        acc0 += through_Q[0, column] * c_j
-        acc1 += through_Q[1, column] * c_j
-    lagged[0], lagged[1] = acc0, acc1
-    for r in range(2, Q.shape[0]):
+            z[q] += F[column, q] * c_j
+        acc0 += F[at_through, column - at_columns] * c_j
+        acc1 += F[at_through + 1, column - at_columns] * c_j
+    work[0], work[1] = acc0, acc1
+    for r in range(2, n_p):
         total = 0.0
         for q in range(n_dynamic):
-            total += Q[r, q] * z[q]
-        lagged[r] = total
+            total += F[at_Q + r, q] * z[q]
+        work[r] = total
 
 
 @njit(cache=True, inline="always")
@@ -305,19 +285,15 @@ def run_blocks(  # pragma: no cover - compiled
     probes,
     n_out,
     n_pairs,
-    pair_rows,
+    rows_of_pairs,
     n_singles,
-    Phi_2,
-    Phi_1,
     blocks,
     n_blocks,
-    Phi,
     n_memoryless,
     channels,
-    columns,
-    Q,
+    F,
+    n_cols,
     through,
-    through_Q,
     switching,
     switch,
     u_held,
@@ -357,14 +333,14 @@ def run_blocks(  # pragma: no cover - compiled
     n_p, n_h, n_fr = probes.shape[1], u_held.size, fr_par.shape[0]
     has_held = n_h > n_in or n_fr > 0 or sat_idx is not None
     probed = np.empty(n_p)
-    lagged = np.empty(n_p)
+    work = np.empty(n_p + n_s)  # the next step's lag (Q z), then room for a larger block's new states
+    lagged = work[:n_p]
     z_new = np.empty(n_s)
     u_now = np.empty(n_in)
-    zero_column = columns.shape[1] - 1
+    zero_column = n_cols - 1
     # the inputs of two steps, (column, coefficient): step k's are formed while step k − 1's wait for its pass
-    act = np.empty((2, columns.shape[1] + 2), dtype=np.int64)
-    coef = np.empty((2, columns.shape[1] + 2))
-    tmp = np.empty(n_s)
+    act = np.empty((2, n_cols + 2), dtype=np.int64)
+    coef = np.empty((2, n_cols + 2))
     k_c, feed, jump = cut_par[0], cut_par[1], cut_par[3]
     keep_contact, n_before, n_full = cut_par[2] > 0.5, int(cut_par[4]), int(cut_par[5])
     first_w = n_in + n_h
@@ -372,8 +348,8 @@ def run_blocks(  # pragma: no cover - compiled
     stopped = -1
     z = z_io.copy()  # the state ends in z_io
     # the arrays of the form p, taken once (a view costs a reference count: not per step)
-    P, Q_p, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Q[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
-    columns_p, through_p, through_Qp = columns[p], through[p], through_Q[p]
+    P, F_p, blocks_p, through_p = probes[p], F[p], blocks[p], through[p]
+    columns_p, Q_p = F_p[5 : 5 + n_cols], F_p[5 + n_cols : 5 + n_cols + n_p]
     n_dynamic = n_s - n_memoryless[p]
     _rows_times(Q_p, z, n_dynamic, lagged)
     b = 0  # the row of act, coef of the current step; 1 − b: the previous step's
@@ -425,29 +401,25 @@ def run_blocks(  # pragma: no cover - compiled
         if pending:  # the pass of step k − 1, after step k's force elements: the two overlap
             _advance(
                 z,
-                pair_rows,
+                F_p,
+                rows_of_pairs,
                 p,
+                blocks_p,
+                act,
+                coef,
+                work,
                 n_pairs[p],
                 n_singles[p],
-                Phi_2p,
-                Phi_1p,
-                blocks_p,
                 n_blocks[p],
-                Phi_p,
                 n_dynamic,
-                columns_p,
+                n_cols,
+                n_p,
                 i0,
                 c0,
                 i1,
                 c1,
-                act,
-                coef,
                 1 - b,
                 n_act,
-                tmp,
-                Q_p,
-                through_Qp,
-                lagged,
             )
             pending, passed = False, True
         if stopped >= 0 or k + 1 == n:
@@ -458,8 +430,8 @@ def run_blocks(  # pragma: no cover - compiled
             if switching:
                 _switch(step_form, z, z_new, switch)
             p = step_form
-            P, Q_p, Phi_2p, Phi_1p, blocks_p, Phi_p = probes[p], Q[p], Phi_2[p], Phi_1[p], blocks[p], Phi[p]
-            columns_p, through_p, through_Qp = columns[p], through[p], through_Q[p]
+            P, F_p, blocks_p, through_p = probes[p], F[p], blocks[p], through[p]
+            columns_p, Q_p = F_p[5 : 5 + n_cols], F_p[5 + n_cols : 5 + n_cols + n_p]
             n_dynamic = n_s - n_memoryless[p]
             _rows_times(Q_p, z, n_dynamic, lagged)
         # the inputs of step k as (column, coefficient): a held input on an external channel adds to
@@ -492,29 +464,25 @@ def run_blocks(  # pragma: no cover - compiled
         # the loop, whose last turn would then only pass, costs 3 % of the step)
         _advance(
             z,
-            pair_rows,
+            F_p,
+            rows_of_pairs,
             p,
+            blocks_p,
+            act,
+            coef,
+            work,
             n_pairs[p],
             n_singles[p],
-            Phi_2p,
-            Phi_1p,
-            blocks_p,
             n_blocks[p],
-            Phi_p,
             n_dynamic,
-            columns_p,
+            n_cols,
+            n_p,
             i0,
             c0,
             i1,
             c1,
-            act,
-            coef,
             1 - b,
             n_act,
-            tmp,
-            Q_p,
-            through_Qp,
-            lagged,
         )
         passed = True
     if passed:
