@@ -210,7 +210,8 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
         + [2 * m + other_singles, larger_states, np.arange(n_memoryless_start, n)]
     ).astype(np.int64)
     start = 2 * pairs.size + singles.size
-    blocks, entries = [], []
+    blocks: list[tuple[int, int, int]] = []
+    entries: list[np.ndarray] = []
     for q in others:
         blocks.append((start, 2, sum(e.size for e in entries)))
         entries.append(Phi_b[q].ravel())
