@@ -291,3 +291,35 @@ def test_a_memoryless_state_reaches_the_probes_across_the_chunks_of_a_run():
         expected = reference[name]
         assert_allclose(compiled[name], expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)
     assert np.max(np.abs(reference["lag"])) > 1e-7  # the lag carries the force (~300 N · 1e-8 m/N)
+
+
+def test_a_larger_block_steps_with_the_inputs_of_its_own_step(monkeypatch):
+    """Ten modes at one point, two of them identical: their repeated roots share a 4 × 4 block (not
+    two pairs), stepped beside the pairs with more than two inputs a step (forces along u and v,
+    each with its two samples).  The block loop once reused the larger blocks' loop counter as
+    the row of the step's inputs: with a larger block every other step took wrong inputs."""
+    from chatterlab.dynamics import Structure
+    from chatterlab.simulation import _compiled
+
+    freq_hz = np.array([80.0, 130.0, 210.0, 210.0, 520.0, 700.0, 930.0, 1200.0, 1500.0, 1900.0])
+    across = np.array([[0.0, 1.0] if f == 210.0 else [1.0, 0.2] for f in freq_hz])  # the pair along v only
+    structure = Structure.from_modal(
+        freq_hz, [0.02] * 10, k=2e9 * np.linspace(1.0, 3.0, 10), mode_directions=across, directions=("u", "v")
+    )
+    inputs = {
+        "tool.u": lambda t: 300.0 * np.sin(2 * np.pi * 60.0 * t),
+        "tool.v": lambda t: 200.0 * np.sin(2 * np.pi * 205.0 * t),
+    }
+    packed = []
+    pack = _compiled.pack
+    monkeypatch.setattr(_compiled, "pack", lambda *a, **k: packed.append(pack(*a, **k)) or packed[-1])
+    compiled, reference = (
+        simulate(
+            structure, duration_s=0.03, dt_s=2e-5, inputs=inputs, forces=[stribeck_at_the_tool(1000.0)], engine=engine
+        )
+        for engine in ("compiled", "numpy")
+    )
+    kernel, args = packed[0]
+    assert kernel == "run_blocks" and np.any(args["blocks"][0, : args["n_blocks"][0], 1] == 4)
+    for name, actual, expected in zip(reference.names, compiled.values, reference.values):
+        assert_allclose(actual, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)
