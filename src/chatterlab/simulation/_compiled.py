@@ -199,17 +199,20 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
     if np.count_nonzero(~unit) + np.count_nonzero(~unit_1) > _MAX_OTHERS * (m + n_1):
         return c
     # the new order: unit pairs (first states, second states), unit singles, then the larger blocks —
-    # the other pairs and singles, then c's own — then the memoryless states
+    # the other pairs and singles, then c's own — then the memoryless states.  The pairs are padded
+    # with pairs of zero states (index n: a zero) to a multiple of four, so that the second states
+    # start on a 32-byte boundary like the first: the loop's 256-bit loads then never straddle it
     pairs, others = np.flatnonzero(unit), np.flatnonzero(~unit)
     singles, other_singles = np.flatnonzero(unit_1), np.flatnonzero(~unit_1)
+    padding = np.full(-pairs.size % 4, n)
     n_memoryless_start = n - c.n_memoryless
     larger_states = np.arange(2 * m + n_1, n_memoryless_start)
     perm = np.concatenate(
-        [pairs, m + pairs, 2 * m + singles]
+        [pairs, padding, m + pairs, padding, 2 * m + singles]
         + [np.array([q, m + q]) for q in others]
         + [2 * m + other_singles, larger_states, np.arange(n_memoryless_start, n)]
     ).astype(np.int64)
-    start = 2 * pairs.size + singles.size
+    start = 2 * (pairs.size + padding.size) + singles.size
     blocks: list[tuple[int, int, int]] = []
     entries: list[np.ndarray] = []
     for q in others:
@@ -233,12 +236,13 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
         out[..., :m] = first * M[:, 0, 0] + second * M[:, 0, 1]
         out[..., m : 2 * m] = first * M[:, 1, 0] + second * M[:, 1, 1]
         out[..., 2 * m : 2 * m + n_1] *= single
+        out = np.concatenate([out, np.zeros((*out.shape[:-1], 1))], axis=-1)  # the padding's zero
         return np.ascontiguousarray(out[..., perm])
 
     return c._replace(
-        S=states(c.S, T.transpose(0, 2, 1), 1.0 / scale),  # x = S T z̃: S's columns times T
+        S=states(c.S, T.transpose(0, 2, 1), 1.0 / scale),  # x = S T z̃: S's columns times T, (n, n + padding)
         S_inv=states(c.S_inv.T, T_inv, scale).T.copy(),  # z̃ = T⁻¹ S⁻¹ x: its rows
-        Phi_2=np.ascontiguousarray(Phi_b[pairs].reshape(-1, 4).T),
+        Phi_2=np.ascontiguousarray(np.vstack([Phi_b[pairs].reshape(-1, 4), np.zeros((padding.size, 4))]).T),
         Phi_1=np.ascontiguousarray(c.Phi_1[singles]),
         blocks=np.array(blocks, dtype=np.int64).reshape(-1, 3),
         Phi=np.concatenate(entries) if entries else np.zeros(1),
@@ -282,6 +286,14 @@ def _times_blocks(rows: np.ndarray, c: Coordinates) -> np.ndarray:
     return out
 
 
+def _aligned_zeros(shape: tuple[int, ...]) -> np.ndarray:
+    """``np.zeros(shape)`` whose data starts on a 64-byte boundary (a cache line)."""
+    size = int(np.prod(shape))
+    buffer = np.zeros(size + 8)
+    first = (-buffer.ctypes.data % 64) // 8
+    return buffer[first : first + size].reshape(shape)
+
+
 def _block_models(pair, columns: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The model of each block form as one array ``F (2, n_rows, L)`` and its larger blocks ``(2, n_b, 3)``.
 
@@ -294,7 +306,7 @@ def _block_models(pair, columns: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray,
     n_cols, (n_p, n_s) = columns.shape[1], Q.shape[1:]
     first_block_row = 5 + n_cols + 2 * n_p
     n_rows = first_block_row + max(int(np.sum(c.blocks[:, 1])) for c in pair)
-    F = np.zeros((2, n_rows, max(n_s, n_cols)))
+    F = _aligned_zeros((2, n_rows, -(-max(n_s, n_cols) // 8) * 8))  # rows on 64-byte boundaries
     blocks = np.zeros((2, max(c.blocks.shape[0] for c in pair), 3), dtype=np.int64)
     for p, c in enumerate(pair):
         m, n_1 = c.Phi_2.shape[1], c.Phi_1.size

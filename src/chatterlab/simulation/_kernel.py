@@ -346,7 +346,9 @@ def run_blocks(  # pragma: no cover - compiled
     first_w = n_in + n_h
     p = form[0]
     stopped = -1
-    z = z_io.copy()  # the state ends in z_io
+    buffer = np.empty(n_s + 8)  # the state on a 64-byte boundary, as the model's rows (_compiled._block_models)
+    z = buffer[(-buffer.ctypes.data % 64) // 8 :][:n_s]
+    z[:] = z_io  # the state ends in z_io
     # the arrays of the form p, taken once (a view costs a reference count: not per step)
     P, F_p, blocks_p, through_p = probes[p], F[p], blocks[p], through[p]
     columns_p, Q_p = F_p[5 : 5 + n_cols], F_p[5 + n_cols : 5 + n_cols + n_p]
