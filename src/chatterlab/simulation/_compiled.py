@@ -11,8 +11,10 @@ at least ``_MIN_STATES`` states the block-diagonal form of its continuous matrix
 (:mod:`._block_form`), taken when it is well conditioned (``_MAX_CONDITION``) and pays
 (its blocks hold at most a quarter of the dense entries); the dense propagator is transformed,
 ``S⁻¹ Φ S``, and the part outside the blocks must be rounding (``_OFF_BLOCK``), else — and for a
-small model — the dense form (``S = I``) is kept.  The numpy loop stays dense, in the original
-coordinates: the reference the compiled loop is tested against.
+small model — the dense form (``S = I``) is kept.  For a run, the pairs and singles of a block
+form are then taken in the coordinates of its probes (:func:`_in_probe_coordinates`), where the
+loop, bound by its loads, reads four coefficients fewer per pair.  The numpy loop stays dense, in
+the original coordinates: the reference the compiled loop is tested against.
 """
 
 from __future__ import annotations

@@ -54,19 +54,25 @@ w_next`` of the surface's second-order read (:func:`~.discretize.centred_quadrat
 :func:`run_blocks`:
 
 * the blocks of ``S_p⁻¹ Φ_p S_p`` in the order of the states: ``m = n_pairs[p]`` 2 × 2 blocks
-  on the states ``q, m + q`` (``Phi_2 (2, 4, n_2)``, row by row), then ``n_singles[p]`` 1 × 1
-  (``Phi_1 (2, n_1)``), then ``n_blocks[p]`` larger ones, ``blocks (2, n_b, 3)`` = ``start,
-  size, offset`` of its entries in ``Phi (2, n_entries)``, row by row (a dense form: one block),
-  then the ``n_memoryless[p]`` states of the blocks whose ``Φ`` is zero to rounding (a fast
-  overdamped damper): not stepped, their value after a step is that step's inputs' alone;
-* ``columns (2, n_in + n_h + 6, n_s)``: ``G_now`` and ``G_next`` of the external channels,
+  on the states ``q, m + q``, then ``n_singles[p]`` 1 × 1, then ``n_blocks[p]`` larger ones
+  (``blocks (2, n_b, 3)`` = ``start, size`` and the row of ``F`` of its first row; a dense form:
+  one block), then the ``n_memoryless[p]`` states of the blocks whose ``Φ`` is zero to rounding
+  (a fast overdamped damper): not stepped, their value after a step is that step's inputs' alone;
+* ``columns (n_in + n_h + 6 = n_cols, n_s)``: ``G_now`` and ``G_next`` of the external channels,
   ``G_held`` of the drive-limit corrections, the five surface columns ``W_surface`` and a zero
   column (:func:`._compiled._input_columns`) — a held input on an external channel
   (``channels``: those with a signal or a friction force) adds to both of that channel's samples;
-* ``Q = P·blockdiag(Φ) (2, n_p, n_s)``, ``through = P·columns`` and ``through_Q = Q·columns``
-  ``(2, n_p, n_cols)``: the probes of the next step are ``Q z + through · u`` (the pipelining
-  of :func:`run_blocks`); ``switch (2, n_s, n_s)`` (``switching`` false: one form, no switch);
-  ``form (1,)`` the form ``z`` is in, carried across calls.
+* ``Q = P·blockdiag(Φ) (n_p, n_s)`` and ``through = P·columns (2, n_p, n_cols)``: the probes of
+  the next step are ``Q z + through · u`` (the pipelining of :func:`run_blocks`);
+* the model of each form in one array ``F (2, n_rows, L)`` (:func:`._compiled._block_models`):
+  the pairs' ``Φ`` (4 rows, row by row), the singles' (1), ``columns``, ``Q``, ``Q·columns``,
+  the larger blocks' rows; rows and the state on 64-byte boundaries, the pairs padded with
+  zero pairs to a multiple of four;
+* the pairs and singles in the probes' coordinates (``rows_of_pairs`` None,
+  :func:`._compiled._in_probe_coordinates`: their rows of ``Q`` are ``(1, 0), (0, 1)`` and
+  ``1``, not read), else ``rows_of_pairs`` is ``F`` (both forms alike);
+* ``switch (2, n_s, n_s)`` (``switching`` false: one form, no switch); ``form (1,)`` the form
+  ``z`` is in, carried across calls.
 
 A further force element is one more block of parameter rows, one more ``@njit`` function
 evaluated per step like :func:`_friction_law`, written out in both loops with its logs — never a Python callback.
@@ -86,7 +92,8 @@ from numba import njit
 # which per step costs more than its work (the cut's, as a helper: 28 ns a step).  Array helpers
 # serve what runs rarely (a change of contact, the end of a call), the drive limits, and _read.
 # _advance, the block forms' step, is compiled on its own with fastmath: its reassociated sums
-# vectorise, which inlined into the strict loop they do not (1.5-2x slower); its call costs ~35 ns.
+# vectorise, which inlined into the strict loop they do not (1.5-2x slower); its call costs ~20 ns (each array
+# it is passed ~3-5 ns: the model comes in one array).
 
 
 @njit(cache=True, inline="always")
