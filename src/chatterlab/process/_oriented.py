@@ -89,6 +89,10 @@ class OrientedSystem:
         Eigenvalues λ_k of A, 1/s.
     residues : ndarray, shape (n_states,), complex
         Residues r_k of G_y at λ_k, m/(N·s).
+    n_rigid_body : int
+        Rigid-body (zero) roots among the poles, as counted by a band-limited model of a free structure
+        (:attr:`BandLimitedModel.n_rigid_body <chatterlab.dynamics.band_limited.BandLimitedModel>`): the
+        ``n_rigid_body`` poles of least ``|λ|``, whose real parts are rounding of either sign.
     """
 
     A: np.ndarray
@@ -99,10 +103,18 @@ class OrientedSystem:
     residues: np.ndarray
     use_direct: bool = False  # the pole–residue sum was found inaccurate: evaluate by linear solves
     freq_max_hz: float | None = None  # a band-limited model of a large structure: valid up to here, Hz
+    n_rigid_body: int = 0
 
     @property
     def n_states(self) -> int:
         return self.A.shape[0]
+
+    @property
+    def max_elastic_real_part(self) -> float:
+        """Largest ``Re λ`` of the poles less the rigid-body ones (1/s; −inf without any), as
+        :attr:`Modes.max_real_part <chatterlab.dynamics.Modes>` of the dense path: only these decide stability."""
+        elastic = np.argsort(np.abs(self.poles), kind="stable")[self.n_rigid_body :]
+        return float(np.max(self.poles.real[elastic], initial=-np.inf))
 
     def __call__(self, s) -> np.ndarray:
         """``G_y(s)``, m/N, for complex ``s`` (any shape), from the pole–residue sum.
@@ -259,11 +271,11 @@ def oriented_system(
     the band of its lowest modes), which :attr:`OrientedSystem.freq_max_hz` then records.
     """
     channels = cut.channels(point)
-    band_hz, named_in = None, None
+    band_hz, named_in, n_rigid = None, None, 0
     if takes_band(system):
         band = band_limited_model(system, freq_max_hz=freq_max_hz, channels=channels)
         named_in = (system, band.basis) if isinstance(system, Structure) else None
-        system, band_hz = band.reduced, band.freq_max_hz
+        system, band_hz, n_rigid = band.reduced, band.freq_max_hz, band.n_rigid_body
     if isinstance(system, Structure) and band_hz is None:
         modal = _modal_system(system, cut, channels)
         if modal is not None:
@@ -293,7 +305,7 @@ def oriented_system(
     with small_blas(ss.n_states):
         left = np.linalg.solve(V, b.astype(complex))
     residues = (c @ V) * left
-    out = OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues, freq_max_hz=band_hz)
+    out = OrientedSystem(np.asarray(ss.A), b, c, d, lam, residues, freq_max_hz=band_hz, n_rigid_body=n_rigid)
     # The residues lose accuracy as cond(V) grows (nearly defective systems): measure it at the
     # natural frequencies of a few oscillating modes — where lobes form — against a direct solve.
     # Near-zero (rigid-body) roots are left out: the sum is inaccurate only right next to them.

@@ -108,7 +108,8 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
             check_poles=check_poles if dense and system_modes is None else None,
         )
         if osys.freq_max_hz is not None:  # a band-limited model keeps the roots in band: check those
-            _require_stable(float(np.max(osys.poles.real)))
+            # less its rigid-body roots (a free motion the cut does not see), whose sign is rounding
+            _require_stable(osys.max_elastic_real_part)
         if f is None:
             # The modes that G_y sees, from the poles already at hand (no second eigensolution);
             # a band-limited model is valid in its band only: the grid ends a quarter above it.
