@@ -1,4 +1,4 @@
-"""The envelope's values in the compiled loop (numba) equal the numpy path's, bit for bit."""
+"""The envelope's values in the compiled loop (numba) equal the numpy path's, bit for bit, and its lobes are the numpy path's."""
 
 import importlib
 import sys
@@ -10,7 +10,7 @@ from numpy.testing import assert_array_equal
 from chatterlab.dynamics import Structure
 from chatterlab.process import OrthogonalCut
 from chatterlab.process import _envelope as envelope_module
-from chatterlab.process._envelope import LobeCurves, envelope_values, numpy_envelope_values
+from chatterlab.process._envelope import LobeCurves, envelope, envelope_values, numpy_envelope, numpy_envelope_values
 
 pytest.importorskip("numba")
 from chatterlab.process._envelope_kernel import compiled_envelope_values  # noqa: E402
@@ -42,6 +42,21 @@ def test_compiled_equals_numpy_bit_for_bit(per_row, nan):
                 reference = numpy_envelope_values(curves, grid)
             assert_array_equal(compiled, reference)
             assert_array_equal(envelope_values(curves, grid), compiled)
+
+
+@pytest.mark.parametrize("per_row", [False, True])
+@pytest.mark.parametrize("nan", [False, True])
+def test_the_compiled_envelope_picks_the_numpy_envelopes_segments(per_row, nan, monkeypatch):
+    """Lobe points on grid points and tied (the speeds rounded to 0.1 rpm): the same tie rule."""
+    monkeypatch.setattr(envelope_module, "_BLOCK_POINTS", 101)  # several blocks of rows in numpy
+    grid = np.linspace(0.0, 100.0, 201)
+    for seed in range(5):
+        curves = _curves(seed, per_row, nan)
+        with np.errstate(invalid="ignore"):  # NaN in np.minimum.at
+            reference = numpy_envelope(curves, grid)
+        compiled = envelope(curves, grid)  # numba is loaded: the compiled loops
+        for name in ("b_lim_m", "row", "seg", "piece_first", "piece_last"):
+            assert_array_equal(getattr(compiled, name), getattr(reference, name), err_msg=f"{name}, seed {seed}")
 
 
 def test_compiled_equals_numpy_on_real_lobes():

@@ -21,6 +21,12 @@ A *piece* is a maximal run of segments of one lobe, joined and monotonic in spee
 belong to both pieces they separate); on a piece ``b_lim`` is a function of speed.  Where the piece
 forming the envelope changes between two grid points, the crossing of the two pieces (the
 envelope's peak) is located exactly on their polylines.
+
+The envelope's value at a speed is the exact minimum; the lobe reported with it is the lowest lobe
+(then the lowest frequency) whose value lies within :data:`TIE_RTOL` of that minimum.  At a crossing
+inserted into the grid two lobes meet to rounding, so the exact minimum alone would pick the lobe,
+and its chatter frequency, by the last bit of b_lim — which any rounding change (BLAS threads, the
+order of a sum) flips.
 """
 
 from __future__ import annotations
@@ -35,7 +41,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LobeCurves", "Envelope", "envelope", "envelope_values", "numpy_envelope_values", "crossings"]
+__all__ = [
+    "TIE_RTOL",
+    "LobeCurves",
+    "Envelope",
+    "envelope",
+    "numpy_envelope",
+    "envelope_values",
+    "numpy_envelope_values",
+    "crossings",
+]
+
+#: Lobes within this fraction of the envelope's minimum at a speed are tied there (the lowest lobe is
+#: reported).  At a crossing inserted into the grid the two lobes' values differ by their difference in
+#: relative slope ``d ln b / d ln s`` (up to ~100 for steep lobes) times the rounding of the crossing
+#: speed and of the interpolation (a few ε): up to a few hundred ulp of b; 1e-12 (≈ 4500 ε) covers
+#: that with margin.  Two lobes that differ in slope by δ tie only within 1e-12/δ (relative) of their
+#: crossing speed — 1e-9 rpm at 1000 rpm for δ = 1 — so away from crossings the lowest lobe is the
+#: exact minimum's, and the value reported is the exact minimum always.
+TIE_RTOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -137,19 +161,39 @@ def _row_floors(curves: LobeCurves, lo: float, hi: float) -> np.ndarray:
 
 
 def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
-    """Minimum over all lobes on the speed grid ``grid`` (rpm, increasing); ties go to the
-    lower lobe row, then to the lower frequency.
+    """Minimum over all lobes on the speed grid ``grid`` (rpm, increasing), with the segment forming it:
+    of the segments within :data:`TIE_RTOL` of the minimum, the lowest lobe row, then the lowest frequency.
+
+    By :func:`numpy_envelope`, or in compiled loops (:mod:`._envelope_kernel`, the same rule on the
+    same values) in a process that has numba loaded already: a diagram does not pay its import.
+    """
+    if grid.size == 0 or curves.freq_hz.size < 2 or "numba" not in sys.modules or not _numba_available():
+        return numpy_envelope(curves, grid)
+    from chatterlab.process._envelope_kernel import compiled_envelope_values, compiled_envelope_winners
+
+    values = compiled_envelope_values(curves.speed_rpm, curves.b_lim_m, curves.joined, grid)
+    row_of, seg_of = compiled_envelope_winners(
+        curves.speed_rpm, curves.b_lim_m, curves.joined, grid, _tie_limit(values)
+    )
+    return Envelope(values, row_of, seg_of, *_pieces_of(curves, row_of, seg_of))
+
+
+def _tie_limit(values: np.ndarray) -> np.ndarray:
+    """The largest value, m, that ties with the envelope's minimum ``values`` (m) at each speed."""
+    return values + TIE_RTOL * np.abs(values)
+
+
+def numpy_envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
+    """:func:`envelope` in numpy (the reference of the compiled loops, and their fallback).
 
     The lobes are handled in blocks of rows, each block in one vectorised pass (its (row, segment)
     pairs enumerated in row-major order), so that a model with a few thousand points per lobe
     costs a handful of numpy calls, not a few per lobe, while a huge noisy FRF stays bounded in memory.
+    The running minimum only falls, so a pair above its tie limit never ties the final one: each
+    block keeps the few pairs within it, and the first of those still tied at the end wins.
     """
     n = grid.size
     env = np.full(n, np.inf)
-    row_of = np.full(n, -1)
-    seg_of = np.zeros(n, dtype=int)
-    first_of = np.zeros(n, dtype=int)
-    last_of = np.zeros(n, dtype=int)
     n_rows, n_points = curves.numbers.size, curves.freq_hz.size
     # Lobes of one shared depth row and join mask go in blocks of rows; per-lobe depths (the
     # multi-frequency method) have their own segments per row, so each row is a block of its own.
@@ -157,10 +201,11 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
     rows_per_block = 1 if per_row else max(1, _BLOCK_POINTS // max(n_points, 1))
     shared_seg = None if per_row else np.flatnonzero(curves.joined)
     floors = _row_floors(curves, grid[0], grid[-1]) if n else np.full(n_rows, -np.inf)
+    tied: list[tuple[np.ndarray, ...]] = []  # (grid point, value, row, segment, piece first, piece last)
     for start in range(0, n_rows, rows_per_block):
         rows = np.arange(start, min(start + rows_per_block, n_rows))
-        # Ties keep the earlier row, so a row that cannot go below the envelope changes nothing; the
-        # margin covers the rounding of the interpolation within a segment.
+        # A row that cannot come within the ties of the envelope changes nothing; the margin covers the
+        # rounding of the interpolation within a segment.
         rows = rows[~(floors[rows] > env.max() * (1.0 + 1e-9))] if n else rows
         if rows.size == 0:
             continue
@@ -187,18 +232,30 @@ def envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
         pair_grid = i0[pair] + offset
         t = seg[pair % n_seg]
         vals = b[t] + _fraction(grid[pair_grid], s0.ravel()[pair], s1.ravel()[pair]) * (b[t + 1] - b[t])
-        block_min = np.full(n, np.inf)
-        np.minimum.at(block_min, pair_grid, vals)
-        winner = np.flatnonzero(vals == block_min[pair_grid])
-        g_win, first_pair = np.unique(pair_grid[winner], return_index=True)  # the lowest (row, segment)
-        k = pair[winner[first_pair]]
-        lower = block_min[g_win] < env[g_win]  # an earlier block keeps its ties
-        g_win, k = g_win[lower], k[lower]
-        env[g_win] = block_min[g_win]
-        row_of[g_win] = rows[k // n_seg]
-        seg_of[g_win] = seg[k % n_seg]
-        first_of[g_win], last_of[g_win] = _piece_bounds(seg, rising, k)
+        np.minimum.at(env, pair_grid, vals)
+        keep = np.flatnonzero(vals <= _tie_limit(env[pair_grid]))
+        k = pair[keep]
+        tied.append((pair_grid[keep], vals[keep], rows[k // n_seg], seg[k % n_seg], *_piece_bounds(seg, rising, k)))
+    row_of, seg_of, first_of, last_of = np.full(n, -1), *(np.zeros(n, dtype=int) for _ in range(3))
+    if tied:
+        g, vals, row, segment, first, last = (np.concatenate(column) for column in zip(*tied))
+        final = np.flatnonzero(vals <= _tie_limit(env[g]))  # row-major order per grid point
+        g_win, first_pair = np.unique(g[final], return_index=True)
+        win = final[first_pair]
+        row_of[g_win], seg_of[g_win], first_of[g_win], last_of[g_win] = row[win], segment[win], first[win], last[win]
     return Envelope(env, row_of, seg_of, first_of, last_of)
+
+
+def _pieces_of(curves: LobeCurves, row_of: np.ndarray, seg_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First and last points of the pieces of the segments ``seg_of`` of lobe rows ``row_of`` (-1: none, 0)."""
+    first_of, last_of = np.zeros(row_of.size, dtype=int), np.zeros(row_of.size, dtype=int)
+    for row in np.unique(row_of[row_of >= 0]).tolist():  # the few lobes that form the envelope
+        at = np.flatnonzero(row_of == row)
+        seg = np.flatnonzero(curves.joined_row(row))
+        speed = curves.speed_rpm[row]
+        rising = (speed[seg + 1] >= speed[seg])[None, :]
+        first_of[at], last_of[at] = _piece_bounds(seg, rising, np.searchsorted(seg, seg_of[at]))
+    return first_of, last_of
 
 
 @functools.cache

@@ -157,7 +157,9 @@ class LobeDiagram:
     chatter_freq_hz_envelope : ndarray, shape (n_speeds,)
         Chatter frequency of the lobe that forms the envelope, Hz (NaN where the envelope is inf).
     lobe_envelope : ndarray of int, shape (n_speeds,)
-        Lobe number N forming the envelope (-1 where the envelope is inf).
+        Lobe number N forming the envelope (-1 where the envelope is inf); of lobes within
+        ``TIE_RTOL`` = 1e-12 of the envelope at a speed (a crossing), the lowest, whose
+        ``chatter_freq_hz_envelope`` is reported (:mod:`chatterlab.process._envelope`).
     lobes : tuple of Lobe
         The lobe branches inside the speed range, by N.
     b_lim_min_m : float
