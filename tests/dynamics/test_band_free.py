@@ -1,7 +1,8 @@
 """The band-limited path of a free structure (``K`` singular): shift-invert just off its zero roots.
 
 Reference: a free-free steel bar (Timoshenko elements, sparse), its six rigid-body motions in closed
-form, its elastic modes by the dense generalised eigenproblem and the dense first-order path.
+form, its elastic modes by the dense generalised eigenproblem and the dense first-order path; a
+cantilever beside a free bar that its tip does not see: its static compliance at 0 Hz.
 """
 
 import numpy as np
@@ -13,6 +14,7 @@ from scipy import linalg
 from chatterlab import fe
 from chatterlab.dynamics import Point, Structure, band_limited_model, frf, modes
 from chatterlab.errors import ModelError
+from free_parts import cantilever_beside_a_free_bar
 
 N_ELEMENTS = 50  # 306 DOFs
 
@@ -101,3 +103,34 @@ def test_free_structure_has_no_static_receptance(rayleigh):
         r"motion of q\d+, .* \(\d+ DOFs\)\); start above 0 Hz",
     ):
         frf(rayleigh, [0.0, 100.0], method="band")
+
+
+@pytest.fixture(scope="module", params=[False, True], ids=["undamped bar", "damped bar"])
+def beside(request):
+    return cantilever_beside_a_free_bar(free_damper=request.param)
+
+
+def test_a_band_frf_from_0_hz_whose_channels_do_not_see_the_free_motion_is_the_held_parts(beside):
+    """A cantilever and a free bar coupled to nothing: from the tip, the tip's static compliance at
+    0 Hz, nothing from the bar; above 0 Hz the direct solve."""
+    structure, compliance = beside
+    freq = np.array([0.0, 5.0, 40.0, 200.0])
+    band = frf(structure, freq, outputs=["tool.y"], inputs=["tool.y", "bar.y"], method="band")
+    assert_allclose(band.values[0, :, 0].real, [compliance, 0.0], rtol=1e-8, atol=1e-10 * compliance)
+    assert_allclose(band.values[0, :, 0].imag, 0.0, atol=1e-10 * compliance)
+    direct = frf(structure, freq[1:], outputs=["tool.y"], inputs=["tool.y", "bar.y"], method="direct").values
+    assert_allclose(band.values[..., 1:], direct, rtol=1e-6, atol=1e-8 * np.max(np.abs(direct)))
+
+
+def test_a_force_on_the_free_bar_drags_the_tip_through_a_damper_to_its_static_deflection():
+    """The bar linked to the tip by a damper only: a steady force on the bar drifts it at the speed where
+    the damper passes the whole force to the tip, so the 0 Hz receptance tip/bar is the tip's compliance."""
+    structure, compliance = cantilever_beside_a_free_bar(link_n_s_per_m=2e3)
+    band = frf(structure, [0.0, 5.0], outputs=["tool.y"], inputs=["bar.y"], method="band")
+    assert_allclose(band.values[0, 0, 0], compliance, rtol=1e-7)
+
+
+def test_a_band_frf_from_0_hz_whose_channels_see_the_free_motion_is_refused(beside):
+    structure, _ = beside
+    with pytest.raises(ModelError, match=r"freq_hz: 0 Hz: a free structure has no static receptance \(a rigid-body"):
+        frf(structure, [0.0, 100.0], outputs=["tool.y", "bar.y"], inputs=["bar.y"], method="band")

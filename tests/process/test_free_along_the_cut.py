@@ -9,7 +9,6 @@ band-limited limit width is the dense path's with one BLAS thread or two.
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 from numpy.testing import assert_allclose
 from threadpoolctl import threadpool_limits
 
@@ -17,6 +16,7 @@ from chatterlab import fe
 from chatterlab.dynamics import Point, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process import OrthogonalCut, lobes
+from free_parts import cantilever_beside_a_free_bar
 
 MASS_KG, STIFFNESS_N_M, ZETA, C0 = 2.0, 8e6, 0.03, 2e9
 CUT = OrthogonalCut.single(C0)
@@ -73,16 +73,7 @@ def test_a_free_free_bar_is_refused_on_both_paths(free_bar, band, monkeypatch):
 def test_a_free_part_the_cut_does_not_see_leaves_the_band_path_the_dense_limit_width(monkeypatch):
     """The free bar's undamped rigid motions are double zero roots of the reduced model, found as
     ~1e-3 1/s of either sign (BLAS threads decide): only the elastic roots may decide stability."""
-    section, steel = fe.Section.rectangle(0.05, 0.08, nu=0.3), fe.Material.steel()
-    held = fe.beam_mesh([0, 0, 0], [1.5, 0, 0], 30, section, steel, sparse=True)
-    free = fe.beam_mesh([0, 1, 0], [1.0, 1, 0], 10, section, steel, sparse=True, first_node=100)
-    clamped = np.arange(6, held.n_dof)  # node 1 clamped
-    M_held, K_held = held.M.tocsr()[clamped][:, clamped], held.K.tocsr()[clamped][:, clamped]
-    M, K = sp.block_diag([M_held, free.M], format="csr"), sp.block_diag([K_held, free.K], format="csr")
-    D = sp.block_diag([5.0 * M_held + 1e-5 * K_held, 1e-5 * free.K], format="csr")  # no damper on the free motions
-    tip = np.zeros((1, M.shape[0]))
-    tip[0, M_held.shape[0] - 5] = 1.0  # uy of the cantilever's tip
-    structure = Structure(M, D, K, points={"tool": Point("tool", ("y",), tip)})
+    structure, _ = cantilever_beside_a_free_bar(free_damper=False)
     dense = lobes(structure, CUT, speed_rpm=SPEEDS_RPM)  # 246 DOFs: the dense path
     monkeypatch.setattr("chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF", 100)
     for threads in (1, 2):

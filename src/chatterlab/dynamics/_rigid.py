@@ -98,32 +98,72 @@ def free_motion(dofs: tuple[str, ...], shapes: np.ndarray) -> str:
     return text + (f" … ({moving.size} DOFs)" if moving.size > named.size else "")
 
 
+def _undamped_modes(structure) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``ω²`` (rad²/s²) and M-orthonormal shapes of the dense eigenproblem of ``K, M``, and the rigid mask:
+    a root below ``RIGID_TOL`` of the highest is rigid, as on the dense path of :func:`chatterlab.dynamics.modes`.
+
+    Not a Cholesky factor as the test of a free motion: a reduced model's rigid root is rounding of
+    either sign, so K factorises or not by chance (BLAS threads decide); the roots decide.
+    """
+    dense = structure.dense() if structure.is_sparse else structure
+    K, M = np.asarray(dense.K, dtype=float), np.asarray(dense.M, dtype=float)
+    omega_sq, shapes = linalg.eigh(K, M)
+    rigid = np.abs(omega_sq) <= RIGID_TOL**2 * float(np.max(np.abs(omega_sq)))
+    return omega_sq, shapes, rigid
+
+
 def rigid_motions_seen(structure, force: np.ndarray, normal: np.ndarray) -> np.ndarray:
     """The rigid-body motions of ``structure`` that a cut sees, shape (n_dof, n_seen); none: (n_dof, 0).
 
     ``force`` and ``normal`` (n_dof,) are the cut's force direction and normal as generalized rows
-    (``selection(channels)ᵀ · direction``).  Along a rigid motion ``r`` (``K r = 0``, M-orthonormal)
-    the receptance ``nᵀ G f`` has the term ``(nᵀr)(rᵀf)/(−ω²)``: unbounded towards 0 Hz.  It counts
-    when at the lowest elastic frequency ``ω₁`` it exceeds 1e-6 of the elastic static compliance
-    ``Σ_e |nᵀφ_e||φ_eᵀf|/ω_e²`` — a structure whose free motions (a rotor, a free slide) the cut
-    does not see passes.  From the dense eigenproblem of ``K, M``: a root below ``RIGID_TOL`` of the
-    highest is rigid, as on the dense path of :func:`chatterlab.dynamics.modes`.
+    (``selection(channels)ᵀ · direction``) — or (n_dof, n_inputs) and (n_dof, n_outputs), the input and
+    output channels of an FRF, seen when any (output, input) pair sees them.  Along a rigid motion ``r``
+    (``K r = 0``, M-orthonormal) the receptance ``nᵀ G f`` has the term ``(nᵀr)(rᵀf)/(−ω²)``: unbounded
+    towards 0 Hz.  It counts when at the lowest elastic frequency ``ω₁`` it exceeds 1e-6 of the
+    elastic static compliances along n and f, ``sqrt(Σ_e (nᵀφ_e)²/ω_e² · Σ_e (fᵀφ_e)²/ω_e²)`` (the bound
+    of the cross compliance ``Σ_e (nᵀφ_e)(φ_eᵀf)/ω_e²``, which may vanish: an FRF between two parts) —
+    a structure whose free motions (a rotor, a free slide) the cut does not see passes
+    (:func:`_undamped_modes` tells the rigid roots).
     """
-    dense = structure.dense() if structure.is_sparse else structure
-    K, M = np.asarray(dense.K, dtype=float), np.asarray(dense.M, dtype=float)
-    none = np.zeros((K.shape[0], 0))
-    # Not a Cholesky factor as the test of a free motion: a reduced model's rigid root is rounding of
-    # either sign, so K factorises or not by chance (BLAS threads decide); the roots decide.
-    omega_sq, shapes = linalg.eigh(K, M)
-    rigid = np.abs(omega_sq) <= RIGID_TOL**2 * float(np.max(np.abs(omega_sq)))
-    along_normal, along_force = normal @ shapes, force @ shapes
-    coupling = abs(float(np.sum(along_normal[rigid] * along_force[rigid])))
-    magnitude = float(np.sum(np.abs(along_normal[rigid] * along_force[rigid])))
-    if not coupling > 1e-12 * magnitude:  # no free motion, none the cut sees, or a cancellation to rounding
-        return none
+    omega_sq, shapes, rigid = _undamped_modes(structure)
+    none = np.zeros((shapes.shape[0], 0))
+    n_dof = shapes.shape[0]
+    along_normal = np.reshape(normal, (n_dof, -1)).T @ shapes  # (n_outputs, n_dof)
+    along_force = np.reshape(force, (n_dof, -1)).T @ shapes  # (n_inputs, n_dof)
+    coupling = np.abs(along_normal[:, rigid] @ along_force[:, rigid].T)  # (n_outputs, n_inputs)
+    magnitude = np.abs(along_normal[:, rigid]) @ np.abs(along_force[:, rigid]).T
+    seen = coupling > 1e-12 * magnitude  # not: no free motion, none seen, or a cancellation to rounding
     elastic = ~rigid
     if np.any(elastic):
-        compliance = float(np.sum(np.abs(along_normal[elastic] * along_force[elastic]) / omega_sq[elastic]))
-        if coupling / float(np.min(omega_sq[elastic])) <= 1e-6 * compliance:
-            return none
-    return shapes[:, rigid]
+        along_normal_sq, along_force_sq = along_normal[:, elastic] ** 2, along_force[:, elastic] ** 2
+        compliance = np.sqrt(
+            np.outer(along_normal_sq @ (1.0 / omega_sq[elastic]), along_force_sq @ (1.0 / omega_sq[elastic]))
+        )
+        seen &= coupling / float(np.min(omega_sq[elastic])) > 1e-6 * compliance
+    return shapes[:, rigid] if np.any(seen) else none
+
+
+def elastic_static_receptance(structure, inputs: np.ndarray, outputs: np.ndarray) -> np.ndarray:
+    """The 0 Hz receptance of a free structure less its rigid-body term, m/N, shape (n_outputs, n_inputs).
+
+    ``inputs`` (n_dof, n_inputs) and ``outputs`` (n_dof, n_outputs) are generalized rows
+    (``selection(channels)ᵀ``) that see no rigid motion (:func:`rigid_motions_seen`), dense matrices.  With
+    ``Φ`` the M-orthonormal shapes of ``K, M`` split into rigid (r) and elastic (e) ones, ``Λ_e`` the
+    elastic ``ω²`` and ``D̃ = ΦᵀDΦ``, the receptance ``(s²M + sD + K)⁻¹`` less its rigid term
+    ``Φ_r (s(sI + D̃_rr))⁻¹ Φ_rᵀ`` tends as s → 0 to ``Ûᵀ Λ_e⁻¹ V̂``, ``V̂ = Φ_eᵀ i − D̃_er D̃_rr⁺ Φ_rᵀ i``
+    (``Û`` likewise of the outputs): the elastic static compliance, and the strain of a free motion's
+    drift through its damper (none without one; ``D̃_rr⁺`` drops the rounding of an undamped motion).
+    """
+    omega_sq, shapes, rigid = _undamped_modes(structure)
+    dense = structure.dense() if structure.is_sparse else structure
+    D = shapes.T @ np.asarray(dense.D, dtype=float) @ shapes
+    elastic = ~rigid
+    D_rr = D[np.ix_(rigid, rigid)]
+    D_rr_plus = linalg.pinv(D_rr, atol=1e-10 * float(np.max(np.abs(D)))) if np.any(D_rr) else D_rr.T
+    drift = D[np.ix_(elastic, rigid)] @ D_rr_plus
+    static = []
+    for rows in (inputs, outputs):
+        modal = shapes.T @ rows  # (n_roots, n_channels)
+        static.append(modal[elastic] - drift @ modal[rigid])
+    v_hat, u_hat = static
+    return u_hat.T @ (v_hat / omega_sq[elastic][:, None])

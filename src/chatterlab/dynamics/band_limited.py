@@ -332,7 +332,9 @@ def check_accuracy(
 ) -> BandAccuracy:
     """Direct sparse solves at the ends of ``freq_hz`` and at up to four resonances in band.
 
-    ``values`` (n_out, n_in, n_freq) is the band-limited receptance at ``freq_hz`` (Hz);
+    ``values`` (n_out, n_in, n_freq) is the band-limited receptance at ``freq_hz`` (Hz) — of a free
+    structure, checked above 0 Hz only (its 0 Hz value, where its channels see no free motion, is
+    :func:`~chatterlab.dynamics._rigid.elastic_static_receptance`'s);
     ``Pin``/``Pout`` the port selections of a structure, the input/output indices of a bordered one.
     """
     from scipy.sparse.linalg import splu
@@ -342,6 +344,8 @@ def check_accuracy(
     if peaks.size > _MAX_CHECK_RESONANCES:  # the highest in band, where the roots converged last, and spread
         peaks = peaks[np.unique(np.linspace(peaks.size - 1, 0, _MAX_CHECK_RESONANCES).round().astype(int))]
     idx = np.unique(np.concatenate([[0, freq_hz.size - 1], np.searchsorted(freq_hz, peaks).clip(0, freq_hz.size - 1)]))
+    if model.n_rigid_body:  # a free structure's dynamic stiffness is singular at 0 Hz: checked above it
+        idx = idx[freq_hz[idx] > 0.0]
     errors = []
     if isinstance(structure, BorderedStructure):
         for i in idx:

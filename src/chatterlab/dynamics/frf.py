@@ -41,7 +41,7 @@ from chatterlab import _repr
 from chatterlab import _validation as v
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
-from chatterlab.dynamics._rigid import free_motion
+from chatterlab.dynamics._rigid import elastic_static_receptance, free_motion
 from chatterlab.dynamics.band_limited import (
     DEFAULT_MODE_CUTOFF,
     BandAccuracy,
@@ -500,17 +500,26 @@ def frf(
             model = band_limited_model(
                 system, freq_max_hz=f[-1], channels=tuple(dict.fromkeys(outs + ins)), mode_cutoff=mode_cutoff
             )
-            if model.n_rigid_body and f[0] == 0.0:
-                raise ModelError(
-                    "freq_hz: 0 Hz: a free structure has no static receptance (a rigid-body motion of "
-                    f"{free_motion(system.dofs, model.rigid_shapes)}); start above 0 Hz, or support it"
-                )
             basis = model.basis
+            static = None
+            if model.n_rigid_body and f[0] == 0.0:
+                # 0 Hz: refused where the channels see a free motion (its term grows as 1/ω²), else the
+                # static receptance less the rigid term they do not see
+                inputs_r, outputs_r = (Pin @ basis).T, (Pout @ basis).T
+                if model.reduced.rigid_motions_seen(inputs_r, outputs_r).shape[1]:
+                    raise ModelError(
+                        "freq_hz: 0 Hz: a free structure has no static receptance (a rigid-body motion of "
+                        f"{free_motion(system.dofs, model.rigid_shapes)}); start above 0 Hz, or support it"
+                    )
+                static = elastic_static_receptance(model.reduced, inputs_r, outputs_r)
             # the near-zero roots of a free structure spoil the modal sum of its reduced model (cond(V)
             # ~1e6): solve the small reduced structure at each frequency instead (100 DOFs: cheap)
             reduced_method = "direct" if model.n_rigid_body else "modal"
+            dynamic = omega if static is None else omega[1:]
             with small_blas(state_count(model.reduced)):
-                vals = _values(model.reduced, Pin @ basis, Pout @ basis, omega, reduced_method)
+                vals = _values(model.reduced, Pin @ basis, Pout @ basis, dynamic, reduced_method)
+            if static is not None:
+                vals = np.concatenate([static[..., None].astype(complex), vals], axis=-1)
             accuracy = check_accuracy(system, model, Pin, Pout, f, vals)
         else:
             raise ModelError(f"method='band': applies to a Structure, got a {type(system).__name__}")

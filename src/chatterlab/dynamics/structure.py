@@ -381,16 +381,17 @@ class Structure:
         return np.array(rows, dtype=float).reshape(len(channels), self.n_dof)
 
     def rigid_motions_seen(self, force: np.ndarray, normal: np.ndarray) -> np.ndarray:
-        """The rigid-body motions that a cut sees, shape (n_dof, n_seen) (none: n_seen = 0).
+        """The rigid-body motions that a cut (or an FRF's channels) sees, shape (n_dof, n_seen) (none: n_seen = 0).
 
         A cut sees a free motion when its receptance ``nᵀ G f`` grows without bound towards 0 Hz
         through it (:func:`chatterlab.dynamics._rigid.rigid_motions_seen`; dense matrices).
 
         Parameters
         ----------
-        force, normal : ndarray, shape (n_dof,)
+        force, normal : ndarray, shape (n_dof,) or (n_dof, n_channels)
             The cut's force direction and normal as generalized rows (dimensionless), e.g.
-            ``selection(channels).T @ cut.force``.
+            ``selection(channels).T @ cut.force`` — or an FRF's input and output rows,
+            ``selection(inputs).T`` and ``selection(outputs).T``: seen when any pair sees them.
         """
         return rigid_motions_seen(self, force, normal)
 
