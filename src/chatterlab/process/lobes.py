@@ -8,7 +8,8 @@
 2. ``b_lim(f)`` from eq. 7 where ``Re G_y < 0`` and, for N = 0…N_max, the speed ``n_N(f)``
    from eq. 8 (:mod:`chatterlab.process.limit`).
 3. The envelope on the speed grid is the minimum over the segments of all lobes
-   (:mod:`chatterlab.process._envelope`, O(n log n) in the data, noisy or not).
+   (:mod:`chatterlab.process._envelope`, O(n log n) in the data, noisy or not); where lobes tie
+   to rounding (a crossing), the lowest lobe is reported.
 4. The grid is refined: the exact lobe-minimum speeds are inserted, and where the lobe forming
    the envelope changes between two grid points the crossing (the envelope's peak) is located
    on the pieces and inserted too.
