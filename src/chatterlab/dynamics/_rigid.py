@@ -128,8 +128,8 @@ def rigid_motions_seen(structure, force: np.ndarray, normal: np.ndarray) -> np.n
     omega_sq, shapes, rigid = _undamped_modes(structure)
     none = np.zeros((shapes.shape[0], 0))
     n_dof = shapes.shape[0]
-    along_normal = np.reshape(normal, (n_dof, -1)).T @ shapes  # (n_outputs, n_dof)
-    along_force = np.reshape(force, (n_dof, -1)).T @ shapes  # (n_inputs, n_dof)
+    along_normal = np.reshape(normal, (n_dof, -1)).T @ shapes  # (n_outputs, n_roots)
+    along_force = np.reshape(force, (n_dof, -1)).T @ shapes  # (n_inputs, n_roots)
     coupling = np.abs(along_normal[:, rigid] @ along_force[:, rigid].T)  # (n_outputs, n_inputs)
     magnitude = np.abs(along_normal[:, rigid]) @ np.abs(along_force[:, rigid]).T
     seen = coupling > 1e-12 * magnitude  # not: no free motion, none seen, or a cancellation to rounding

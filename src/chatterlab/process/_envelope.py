@@ -247,7 +247,7 @@ def numpy_envelope(curves: LobeCurves, grid: np.ndarray) -> Envelope:
 
 
 def _pieces_of(curves: LobeCurves, row_of: np.ndarray, seg_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """First and last points of the pieces of the segments ``seg_of`` of lobe rows ``row_of`` (-1: none, 0)."""
+    """First and last points of the pieces of the segments ``seg_of`` of lobe rows ``row_of`` (0 where a row is -1)."""
     first_of, last_of = np.zeros(row_of.size, dtype=int), np.zeros(row_of.size, dtype=int)
     for row in np.unique(row_of[row_of >= 0]).tolist():  # the few lobes that form the envelope
         at = np.flatnonzero(row_of == row)
