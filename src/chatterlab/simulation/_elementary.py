@@ -1,0 +1,261 @@
+"""libm-free ``exp``, ``expm1`` and ``tanh`` for the compiled step loops (numba).
+
+The Stribeck friction law of the step loop, ``F(v) = −(F_C + (F_S − F_C)·exp(−(v/v_St)²))·
+tanh(v/v_reg) − c_v·v``, is evaluated once per step.  ``math.exp`` and ``math.tanh`` compile to
+calls into libm, and a call makes the loop around it spill its registers: measured, the law costs
+the loop ~23 ns a step, inline arithmetic of the same size ~5 ns.  The functions here are that
+inline arithmetic — additions, multiplications, one division (``tanh``), comparisons and a
+constant table of powers of two; ``@njit(inline="always")`` pastes them into the caller, and
+``tests/simulation/test_elementary.py`` checks that the caller's LLVM IR calls no ``exp``,
+``expm1`` or ``tanh``.
+
+Method (Cody & Waite 1980, *Software Manual for the Elementary Functions*, ch. 6; the
+double-double bookkeeping after Dekker 1971 and Tang 1989, ACM TOMS 15(2)):
+
+* reduction: ``x = n·ln 2 + r``, ``n = round(x/ln 2)``, ``|r| ≤ ln 2/2`` (to rounding), with
+  ``ln 2 = LN2_HI + LN2_LO``: ``LN2_HI`` has 32 significant bits, so ``n·LN2_HI`` and
+  ``x − n·LN2_HI`` are exact for ``|n| < 2²¹``; ``r`` is carried as ``r_hi + r_lo``;
+* ``e^r − 1 = r + r²·q(r)``, ``q`` the Taylor series of ``(e^r − 1 − r)/r²`` to ``r¹¹`` (degree
+  13 in all; truncation ``r¹⁴/14! ≤ 4.2e-18`` at ``|r| = ln 2/2``, < 0.04 ulp of the results),
+  evaluated by Estrin's scheme (pairs in ``r``, Horner in ``r²``: half the latency of Horner);
+* reconstruction: ``2ⁿ·(1 + (e^r − 1))`` and ``2ⁿ·(1 + (e^r − 1)) − 1`` with the leading sums
+  split exactly (Fast2Sum, 2Sum), so the result is rounded once, to nearly correct rounding;
+  ``2ⁿ`` from :data:`_POW2` (in two exact factors where ``2ⁿ`` is no normal float);
+* ``tanh`` follows the branches of glibc's ``sysdeps/ieee754/dbl-64/s_tanh.c`` (from fdlibm),
+  so it agrees with ``math.tanh`` bit for bit as often as the ``expm1`` inside agrees with glibc's.
+
+Accuracy against glibc 2.x's ``math.*`` (``tests/simulation/test_elementary.py``: 10⁶ random
+arguments each and the special values; measured maxima, the tests assert ≤ 1, 1, 2 ulp):
+``exp`` ≤ 1 ulp (bit-equal ~99.9 %), ``expm1`` ≤ 1 ulp (bit-equal ~99.7 %), ``tanh`` ≤ 2 ulp
+(bit-equal ~97 %) — see the functions for the measured figures.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# ln 2 = _LN2_HI + _LN2_LO: _LN2_HI is ln 2 rounded to 32 significant bits (21 trailing zeros),
+# so n·_LN2_HI is exact for |n| < 2**21; _LN2_LO = ln 2 − _LN2_HI rounded (error ~2e-27).
+_LN2_HI = float.fromhex("0x1.62e42ff000000p-1")
+_LN2_LO = float.fromhex("-0x1.718432a1b0e26p-35")
+_INV_LN2 = 1.4426950408889634
+# Adding and subtracting 1.5·2⁵² rounds a float of magnitude < 2⁵¹ to the nearest integer
+# (ties to even): the float-unit's own rounding, no call.
+_ROUND_SHIFT = 1.5 * 2.0**52
+# The largest x with a finite e^x: ln(DBL_MAX) = 709.78271289338399673… rounded down.
+_EXP_OVERFLOW = float.fromhex("0x1.62e42fefa39efp+9")
+# Below this e^x < 2^-1076, below half the smallest subnormal: 0.0 (the scaling is exact above).
+_EXP_ZERO_BELOW = -746.0
+# Below −38, e^x < 2^-54.8 and e^x − 1 rounds to −1 (its spacing just above −1 is 2^-53).
+_EXPM1_MINUS_ONE_BELOW = -38.0
+# |x| < 2^-54: e^x − 1 = x (x²/2 is below half an ulp of x); also keeps the sign of −0.0.
+_EXPM1_TINY = 2.0**-54
+# |x| ≥ 22: 1 − tanh|x| = 2/(e^{2|x|} + 1) < 2e^-44 ≈ 1.6e-19, far below the half-ulp 2^-54
+# of 1 (already above 19.1 it rounds to ±1); glibc uses the same bound.
+_TANH_ONE_ABOVE = 22.0
+# |x| < 2^-55: tanh x = x − x³/3 + … rounds to x (relative term x²/3 < 2^-110).
+_TANH_TINY = 2.0**-55
+
+# 2**k for k = −1022 … 1023, the normal powers of two; numba freezes the global as a constant.
+_POW2_MIN_EXP = -1022
+_POW2 = np.array([math.ldexp(1.0, k) for k in range(_POW2_MIN_EXP, 1024)])
+# Where 2ⁿ is subnormal (n < −1022) it is applied as 2^(n+64) and then 2^-64: one rounding only.
+_SUBNORMAL_SHIFT = 64
+_TWO_M64 = 2.0**-64
+# Veltkamp's split of a float into two 26-bit halves: 2²⁷ + 1.
+_SPLIT = 134217729.0
+
+# Taylor coefficients of q(r) = (e^r − 1 − r)/r² = Σ r^j/(j + 2)!, j = 0 … 11 (1/k! correctly rounded).
+_Q = tuple(1.0 / math.factorial(j + 2) for j in range(12))
+_Q0, _Q1, _Q2, _Q3, _Q4, _Q5, _Q6, _Q7, _Q8, _Q9, _Q10, _Q11 = _Q
+
+
+@njit(cache=True, inline="always")
+def _reduce(x):
+    """``x = n·ln 2 + r_hi + r_lo``: ``(n as float, r_hi, r_lo)``, ``|r_hi| ≤ ln 2/2 + ε``."""
+    n = (x * _INV_LN2 + _ROUND_SHIFT) - _ROUND_SHIFT
+    t = x - n * _LN2_HI  # exact (Cody–Waite: Sterbenz for n ≠ 0)
+    r_hi = t - n * _LN2_LO
+    r_lo = (t - r_hi) - n * _LN2_LO
+    return n, r_hi, r_lo
+
+
+@njit(cache=True, inline="always")
+def _expm1_tail(r_hi, r_lo):
+    """``e^(r_hi + r_lo) − 1 − r_hi`` (small next to ``r_hi``, to a few 1e-18 of ``e^r``)."""
+    r2 = r_hi * r_hi
+    # Estrin: pairs c_2k + c_2k+1·r, then Horner in r².
+    a0 = _Q0 + _Q1 * r_hi
+    a1 = _Q2 + _Q3 * r_hi
+    a2 = _Q4 + _Q5 * r_hi
+    a3 = _Q6 + _Q7 * r_hi
+    a4 = _Q8 + _Q9 * r_hi
+    a5 = _Q10 + _Q11 * r_hi
+    q = a0 + r2 * (a1 + r2 * (a2 + r2 * (a3 + r2 * (a4 + r2 * a5))))
+    tail = r2 * q
+    # r_lo moves e^r by r_lo·e^r_hi, e^r_hi ≈ 1 + r_hi + tail.
+    return tail + r_lo * ((1.0 + r_hi) + tail)
+
+
+@njit(cache=True, inline="always")
+def _times_pow2(y, n):
+    """``y·2ⁿ`` for ``0.5 < y < 2.5`` and an integer ``n ∈ [−1076, 1024]`` (float), rounded once."""
+    k = int(n)
+    if k > 1023:
+        return (y * 2.0) * _POW2[1023 - _POW2_MIN_EXP]
+    if k < _POW2_MIN_EXP:
+        return (y * _POW2[k + _SUBNORMAL_SHIFT - _POW2_MIN_EXP]) * _TWO_M64
+    return y * _POW2[k - _POW2_MIN_EXP]
+
+
+@njit(cache=True, inline="always")
+def exp(x):
+    """``e^x`` of a float64, without libm (inline in the compiled step loop).
+
+    Parameters
+    ----------
+    x : float
+        The exponent, dimensionless; any float64.
+
+    Returns
+    -------
+    float
+        ``e^x``: ``inf`` for ``x > 709.782712893384`` (``ln DBL_MAX`` rounded down) and for
+        ``+inf``; ``0.0`` for ``x < −746`` and ``−inf``; NaN for NaN.  Between ``−745.13`` and
+        ``−708.4`` the result is subnormal and correctly scaled (one rounding, at the subnormal's
+        spacing: ≤ 1 ulp of the subnormal, i.e. an absolute error ≤ 5e-324).
+
+    Notes
+    -----
+    Cody–Waite reduction, a degree-13 Taylor polynomial on ``|r| ≤ ln 2/2`` and an exact
+    ``1 + r`` split (module docstring).  Measured against glibc's ``exp`` over 10⁶ random
+    ``x ∈ [−745, 709.7]``: max 1 ulp, bit-equal in > 99.9 % (``test_elementary.py``).
+    """
+    if not x <= _EXP_OVERFLOW:  # also NaN: the comparison is false
+        return x + math.inf if x == x else x
+    if x < _EXP_ZERO_BELOW:
+        return 0.0
+    n, r_hi, r_lo = _reduce(x)
+    s = 1.0 + r_hi
+    s_err = (1.0 - s) + r_hi  # Fast2Sum: 1 + r_hi = s + s_err exactly (|r_hi| < 1)
+    y = s + (s_err + _expm1_tail(r_hi, r_lo))
+    return _times_pow2(y, n)
+
+
+@njit(cache=True, inline="always")
+def expm1(x):
+    """``e^x − 1`` of a float64, accurate near 0, without libm (inline in the compiled step loop).
+
+    Parameters
+    ----------
+    x : float
+        The exponent, dimensionless; any float64.
+
+    Returns
+    -------
+    float
+        ``e^x − 1``: ``x`` itself for ``|x| < 2⁻⁵⁴`` (signs of zero kept), ``−1.0`` for
+        ``x < −38`` and ``−inf``, ``inf`` above ``709.782712893384`` and for ``+inf``, NaN for NaN.
+
+    Notes
+    -----
+    The reduction of :func:`exp`; for ``n = 0`` the result is ``r_hi + tail`` (no cancellation:
+    relative error ~0.5 ulp however small ``x``), else ``2ⁿ·(1 + r_hi + tail) − 1`` with the
+    sums ``1 + r_hi`` and ``2ⁿ·s − 1`` split exactly (Fast2Sum, Knuth's 2Sum), so the result is
+    rounded once.  Measured against glibc's ``expm1`` over 10⁶ random ``x ∈ [−40, 40]`` and
+    ``±[1e-300, 1e-5]`` (log-uniform): max 1 ulp, bit-equal in > 99 % (``test_elementary.py``).
+    """
+    if not x <= _EXP_OVERFLOW:
+        return x + math.inf if x == x else x
+    if x < _EXPM1_MINUS_ONE_BELOW:
+        return -1.0
+    if abs(x) < _EXPM1_TINY:
+        return x
+    if x > 700.0:  # the −1 is far below an ulp; 2ⁿ may need two factors
+        return exp(x)
+    return _expm1_parts(x)[0]
+
+
+@njit(cache=True, inline="always")
+def _expm1_parts(x):
+    """``e^x − 1 = hi + lo`` for ``2⁻⁵⁴ ≤ |x| ≤ 700``: ``hi`` rounded once, ``lo`` its remainder."""
+    n, r_hi, r_lo = _reduce(x)
+    tail = _expm1_tail(r_hi, r_lo)
+    if n == 0.0:
+        hi = r_hi + tail
+        return hi, tail - (hi - r_hi)  # Fast2Sum (|tail| < |r_hi|)
+    pow2 = _POW2[int(n) - _POW2_MIN_EXP]
+    s = 1.0 + r_hi
+    s_err = (1.0 - s) + r_hi  # Fast2Sum
+    y_hi = s * pow2  # exact
+    y_lo = (s_err + tail) * pow2
+    d = y_hi - 1.0
+    # 2Sum (Knuth): y_hi − 1 = d + d_err exactly, whichever is larger.
+    y_virtual = d + 1.0
+    d_err = (y_hi - y_virtual) + (-1.0 - (d - y_virtual))
+    w = d_err + y_lo
+    hi = d + w
+    return hi, w - (hi - d)  # Fast2Sum (|w| ≲ 0.3 |d|)
+
+
+@njit(cache=True, inline="always")
+def _two_product(a, b):
+    """``a·b = p + p_err`` exactly (Dekker 1971, Veltkamp's split; no FMA needed)."""
+    p = a * b
+    a_big = _SPLIT * a
+    a_hi = a_big - (a_big - a)
+    a_lo = a - a_hi
+    b_big = _SPLIT * b
+    b_hi = b_big - (b_big - b)
+    b_lo = b - b_hi
+    return p, ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+
+
+@njit(cache=True, inline="always")
+def tanh(x):
+    """``tanh x`` of a float64, without libm (inline in the compiled step loop).
+
+    Parameters
+    ----------
+    x : float
+        The argument, dimensionless; any float64.
+
+    Returns
+    -------
+    float
+        ``tanh x``: ``±1`` for ``|x| ≥ 22`` and ``±inf``, ``x`` for ``|x| < 2⁻⁵⁵`` (signs of zero
+        kept), NaN for NaN.
+
+    Notes
+    -----
+    The branches of glibc's ``s_tanh.c`` (fdlibm): with ``a = |x|``, ``t = expm1(2a)`` and
+    ``1 − 2/(t + 2)`` for ``1 ≤ a < 22``; ``t = expm1(−2a)`` and ``−t/(t + 2)`` for ``a < 1``;
+    the sign restored.  :func:`expm1` is nearly correctly rounded, glibc's is within 1 ulp, so the
+    two ``tanh`` differ where their ``expm1`` do.  Measured against glibc's ``tanh`` over 10⁶
+    random ``x ∈ [−25, 25]`` and ``±[1e-300, 1e-5]``: max 2 ulp, bit-equal in > 95 %
+    (``test_elementary.py``).
+    """
+    if x != x:
+        return x
+    a = abs(x)
+    if a >= _TANH_ONE_ABOVE:
+        z = 1.0
+    elif a < _TANH_TINY:
+        return x
+    elif a >= 1.0:
+        z = 1.0 - 2.0 / (expm1(a + a) + 2.0)
+    else:
+        # −t/(t + 2) magnifies the errors of t and of t + 2 (up to 1.8 ulp if both are rounded):
+        # t is carried in two parts and the quotient corrected by its exact residual.
+        t_hi, t_lo = _expm1_parts(-(a + a))
+        den = t_hi + 2.0
+        den_lo = ((2.0 - den) + t_hi) + t_lo  # Fast2Sum (|t| < 1 < 2)
+        inv = 1.0 / den
+        q = -t_hi * inv
+        p, p_err = _two_product(q, den)
+        residual = ((-t_hi - p) - p_err) - t_lo - q * den_lo  # −t − q·(den + den_lo)
+        z = q + residual * inv
+    return -z if x < 0.0 else z

@@ -1,0 +1,183 @@
+"""simulation._elementary: libm-free exp, expm1, tanh against libm (math.*), in ulps.
+
+The reference is libm itself: ``math.exp`` etc. inside a numba loop compile to calls of the C
+library, the same functions Python's ``math`` calls (numpy's ``np.tanh`` differs from glibc's in
+~15 % of the arguments on this machine, so numpy is not used as the reference).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+numba = pytest.importorskip("numba")
+
+from chatterlab.simulation import _elementary  # noqa: E402
+
+# Arguments per random sample (the brief of issue 17: 10⁶ over the useful range of each).
+N_RANDOM = 1_000_000
+# Ulps allowed against libm, and the least fraction of arguments that must agree bit for bit
+# (measured: exp 98.7 %, expm1 95.2 % / 100 % tiny, tanh 98.1 % / 99.1 % tiny).
+MAX_ULP = {"exp": 1, "expm1": 1, "tanh": 2}
+MIN_BIT_EQUAL = {"exp": 0.98, "expm1": 0.94, "tanh": 0.97}
+MIN_BIT_EQUAL_TINY = 0.98
+FUNCTIONS = ("exp", "expm1", "tanh")
+
+
+@numba.njit(cache=True)
+def _ours(x, out):
+    for i in range(x.size):
+        out[0, i] = _elementary.exp(x[i])
+        out[1, i] = _elementary.expm1(x[i])
+        out[2, i] = _elementary.tanh(x[i])
+
+
+@numba.njit(cache=True)
+def _libm(x, out):
+    for i in range(x.size):
+        out[0, i] = math.exp(x[i])
+        out[1, i] = math.expm1(x[i])
+        out[2, i] = math.tanh(x[i])
+
+
+def _evaluate(x):
+    ours, libm = np.empty((3, x.size)), np.empty((3, x.size))
+    _ours(x, ours)
+    _libm(x, libm)
+    return ours, libm
+
+
+def _ulp_distance(a, b):
+    """Number of floats between ``a`` and ``b`` (0: bit-equal; ±0 are one apart), int64 array."""
+
+    def ordered(v):
+        bits = v.view(np.int64)
+        return np.where(bits < 0, np.int64(-(2**63)) - bits, bits)
+
+    return np.abs(ordered(a) - ordered(b))
+
+
+def _log_uniform_tiny(rng):
+    """Arguments of both signs, log-uniform over [1e-300, 1e-5]."""
+    return 10.0 ** rng.uniform(-300.0, -5.0, N_RANDOM) * rng.choice([-1.0, 1.0], N_RANDOM)
+
+
+SAMPLES = {
+    "exp": lambda rng: rng.uniform(-745.0, 709.7, N_RANDOM),
+    "expm1": lambda rng: rng.uniform(-40.0, 40.0, N_RANDOM),
+    "tanh": lambda rng: rng.uniform(-25.0, 25.0, N_RANDOM),
+}
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_random_arguments_within_ulps_of_libm(name):
+    x = SAMPLES[name](np.random.default_rng(17))
+    ours, libm = _evaluate(x)
+    row = FUNCTIONS.index(name)
+    ulps = _ulp_distance(ours[row], libm[row])
+    worst = int(np.argmax(ulps))
+    assert ulps[worst] <= MAX_ULP[name], f"{name}({x[worst]!r}): {ulps[worst]} ulp from libm"
+    assert np.mean(ulps == 0) >= MIN_BIT_EQUAL[name]
+
+
+@pytest.mark.parametrize("name", ["expm1", "tanh"])
+def test_tiny_arguments_keep_full_relative_accuracy(name):
+    x = _log_uniform_tiny(np.random.default_rng(18))
+    ours, libm = _evaluate(x)
+    row = FUNCTIONS.index(name)
+    ulps = _ulp_distance(ours[row], libm[row])
+    assert ulps.max() <= 1
+    assert np.mean(ulps == 0) >= MIN_BIT_EQUAL_TINY
+    # No cancellation: e^x − 1 and tanh x are x·(1 + O(x)) to 1e-5 relative here.
+    np.testing.assert_allclose(ours[row], x, rtol=1e-5, atol=0.0)
+
+
+def _special_arguments():
+    half_ln2 = 0.5 * math.log(2.0)
+    edges = [
+        0.0,
+        5e-324,
+        2.0**-1022,
+        2.0**-55,
+        2.0**-54,
+        1.0,
+        half_ln2,
+        np.nextafter(half_ln2, 0.0),
+        np.nextafter(half_ln2, 1.0),
+        3.0 * half_ln2,
+        19.0,
+        22.0,
+        np.nextafter(22.0, 0.0),
+        37.4,
+        38.0,
+        700.0,
+        708.39,
+        709.78,
+        709.782712893384,  # ln(DBL_MAX) rounded down: the largest finite e^x
+        np.nextafter(709.782712893384, 800.0),  # overflows
+        745.13,
+        745.1332191019411,
+        745.1332191019412,  # e^−x ≈ 2^-1075: rounds to 0 or the least subnormal
+        746.0,
+        1e300,
+        math.inf,
+    ]
+    edges += [np.nextafter(e, 0.0) for e in edges if 0.0 < e < math.inf]
+    edges += [k * math.log(2.0) for k in range(-1074, 1025, 7)]
+    values = np.array(edges, dtype=float)
+    return np.concatenate([values, -values, [math.nan]])
+
+
+def test_special_values_match_libm():
+    x = _special_arguments()
+    ours, libm = _evaluate(x)
+    for row, name in enumerate(FUNCTIONS):
+        nan = np.isnan(libm[row])
+        np.testing.assert_array_equal(np.isnan(ours[row]), nan, err_msg=name)
+        ulps = _ulp_distance(ours[row][~nan], libm[row][~nan])
+        worst = int(np.argmax(ulps))
+        assert ulps[worst] <= MAX_ULP[name], f"{name}({x[~nan][worst]!r}): {ulps[worst]} ulp"
+        # Infinities, ±1, 0 and the sign of zero exactly (one ulp apart would pass the count).
+        exact = np.isinf(libm[row]) | (libm[row] == 0.0) | (np.abs(libm[row]) == 1.0)
+        np.testing.assert_array_equal(ours[row][exact].view(np.int64), libm[row][exact].view(np.int64))
+
+
+def test_subnormal_results_of_exp_are_scaled():
+    x = np.linspace(-745.13, -708.4, 10_001)
+    ours, libm = _evaluate(x)
+    assert np.all(ours[0] > 0.0)
+    np.testing.assert_allclose(ours[0], libm[0], rtol=1e-12, atol=5e-324)
+
+
+_LIBM_CALL = re.compile(r"call [^\n]*@(?:llvm\.)?(exp|expm1|tanh)(?:\.f64)?\(")
+
+
+@numba.njit(cache=True)
+def _stribeck_ours(v, out):
+    for i in range(v.size):
+        out[i] = -(100.0 + 20.0 * _elementary.exp(-((v[i] / 1e-3) ** 2))) * _elementary.tanh(v[i] / 1e-3)
+        out[i] += _elementary.expm1(v[i])
+
+
+@numba.njit(cache=True)
+def _stribeck_libm(v, out):
+    for i in range(v.size):
+        out[i] = -(100.0 + 20.0 * math.exp(-((v[i] / 1e-3) ** 2))) * math.tanh(v[i] / 1e-3)
+        out[i] += math.expm1(v[i])
+
+
+def _called_functions(func):
+    v = np.linspace(-0.02, 0.02, 5)
+    func(v, np.empty_like(v))
+    (ir,) = func.inspect_llvm().values()
+    return set(_LIBM_CALL.findall(ir))
+
+
+def test_compiled_loop_calls_no_libm():
+    # The detector sees the calls where math.* is used ...
+    assert _called_functions(_stribeck_libm) == {"exp", "expm1", "tanh"}
+    # ... and none in the same loop with the inline functions.
+    assert _called_functions(_stribeck_ours) == set()
