@@ -27,7 +27,9 @@ MIN_BIT_EQUAL_TINY = 0.98
 FUNCTIONS = ("exp", "expm1", "tanh")
 
 
-@numba.njit(cache=True)
+# Not cached: numba neither re-validates a cache when an inlined callee changes, nor inspects
+# the IR of cached code.
+@numba.njit(cache=False)
 def _ours(x, out):
     for i in range(x.size):
         out[0, i] = _elementary.exp(x[i])
@@ -35,7 +37,7 @@ def _ours(x, out):
         out[2, i] = _elementary.tanh(x[i])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=False)
 def _libm(x, out):
     for i in range(x.size):
         out[0, i] = math.exp(x[i])
@@ -155,29 +157,14 @@ def test_subnormal_results_of_exp_are_scaled():
 _LIBM_CALL = re.compile(r"call [^\n]*@(?:llvm\.)?(exp|expm1|tanh)(?:\.f64)?\(")
 
 
-@numba.njit(cache=True)
-def _stribeck_ours(v, out):
-    for i in range(v.size):
-        out[i] = -(100.0 + 20.0 * _elementary.exp(-((v[i] / 1e-3) ** 2))) * _elementary.tanh(v[i] / 1e-3)
-        out[i] += _elementary.expm1(v[i])
-
-
-@numba.njit(cache=True)
-def _stribeck_libm(v, out):
-    for i in range(v.size):
-        out[i] = -(100.0 + 20.0 * math.exp(-((v[i] / 1e-3) ** 2))) * math.tanh(v[i] / 1e-3)
-        out[i] += math.expm1(v[i])
-
-
 def _called_functions(func):
-    v = np.linspace(-0.02, 0.02, 5)
-    func(v, np.empty_like(v))
     (ir,) = func.inspect_llvm().values()
     return set(_LIBM_CALL.findall(ir))
 
 
 def test_compiled_loop_calls_no_libm():
+    _evaluate(np.zeros(1))
     # The detector sees the calls where math.* is used ...
-    assert _called_functions(_stribeck_libm) == {"exp", "expm1", "tanh"}
+    assert _called_functions(_libm) == {"exp", "expm1", "tanh"}
     # ... and none in the same loop with the inline functions.
-    assert _called_functions(_stribeck_ours) == set()
+    assert _called_functions(_ours) == set()

@@ -138,6 +138,12 @@ def exp(x):
         return x + math.inf if x == x else x
     if x < _EXP_ZERO_BELOW:
         return 0.0
+    return _exp_finite(x)
+
+
+@njit(cache=True, inline="always")
+def _exp_finite(x):
+    """``e^x`` for ``−746 ≤ x ≤ 709.782712893384``."""
     n, r_hi, r_lo = _reduce(x)
     s = 1.0 + r_hi
     s_err = (1.0 - s) + r_hi  # Fast2Sum: 1 + r_hi = s + s_err exactly (|r_hi| < 1)
@@ -175,7 +181,7 @@ def expm1(x):
     if abs(x) < _EXPM1_TINY:
         return x
     if x > 700.0:  # the −1 is far below an ulp; 2ⁿ may need two factors
-        return exp(x)
+        return _exp_finite(x)
     return _expm1_parts(x)[0]
 
 
@@ -246,7 +252,7 @@ def tanh(x):
     elif a < _TANH_TINY:
         return x
     elif a >= 1.0:
-        z = 1.0 - 2.0 / (expm1(a + a) + 2.0)
+        z = 1.0 - 2.0 / (_exp_finite(a + a) + 1.0)
     else:
         # −t/(t + 2) magnifies the errors of t and of t + 2 (up to 1.8 ulp if both are rounded):
         # t is carried in two parts and the quotient corrected by its exact residual.
