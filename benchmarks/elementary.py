@@ -26,7 +26,7 @@ N_VELOCITIES = 50_001
 AMPLITUDE_M_S = 0.024
 
 
-@njit(cache=True)
+@njit(cache=False)
 def friction_libm(v, force, passes):
     total = 0.0
     for _ in range(passes):
@@ -37,14 +37,15 @@ def friction_libm(v, force, passes):
     return total
 
 
-@njit(cache=True)
+@njit(cache=False)  # a cache would not see a change of _elementary (inlined)
 def friction_inline(v, force, passes):
     total = 0.0
     for _ in range(passes):
         for i in range(v.size):
-            f = -(F_C + (F_S - F_C) * _elementary.exp(-((v[i] / V_ST) ** 2))) * _elementary.tanh(
-                v[i] / V_REG
-            ) - C_V * v[i]
+            f = (
+                -(F_C + (F_S - F_C) * _elementary.exp(-((v[i] / V_ST) ** 2))) * _elementary.tanh(v[i] / V_REG)
+                - C_V * v[i]
+            )
             force[i] = f
             total += f
     return total

@@ -22,12 +22,27 @@ double-double bookkeeping after Dekker 1971 and Tang 1989, ACM TOMS 15(2)):
   split exactly (Fast2Sum, 2Sum), so the result is rounded once, to nearly correct rounding;
   ``2ⁿ`` from :data:`_POW2` (in two exact factors where ``2ⁿ`` is no normal float);
 * ``tanh`` follows the branches of glibc's ``sysdeps/ieee754/dbl-64/s_tanh.c`` (from fdlibm),
-  so it agrees with ``math.tanh`` bit for bit as often as the ``expm1`` inside agrees with glibc's.
+  its quotient below 1 corrected by the exact residual (Dekker's product), so it is nearly
+  correctly rounded where glibc's is off by up to ~2 ulp.
 
-Accuracy against glibc 2.x's ``math.*`` (``tests/simulation/test_elementary.py``: 10⁶ random
-arguments each and the special values; measured maxima, the tests assert ≤ 1, 1, 2 ulp):
-``exp`` ≤ 1 ulp (bit-equal ~99.9 %), ``expm1`` ≤ 1 ulp (bit-equal ~99.7 %), ``tanh`` ≤ 2 ulp
-(bit-equal ~97 %) — see the functions for the measured figures.
+Accuracy against glibc's ``math.*`` (``tests/simulation/test_elementary.py``: 10⁶ random
+arguments each, and the special values): ``exp`` max 1 ulp, 98.7 % bit-equal (glibc's ``exp`` is
+correctly rounded nearly always); ``expm1`` max 1 ulp, 95.2 % bit-equal
+over ``[−40, 40]`` (glibc's is fdlibm's, within 1 ulp), 100 % over ``±[1e-300, 1e-5]``; ``tanh``
+max 2 ulp, 98.1 % bit-equal over ``[−25, 25]``, 99.1 % over ``±[1e-300, 1e-5]``.
+Against the exact values (40-digit ``decimal``, 2·10⁴ random points; not in the tests):
+``exp`` ≤ 0.59 ulp on ``[−700, 700]``, ``expm1`` ≤ 0.79 ulp on ``[−3, 3]``, ``tanh`` ≤ 0.91 ulp
+on ``[−2, 2]``.
+
+Speed: a loop over the Stribeck law takes 22.4 ns an evaluation with these, 21.3 ns with libm's
+(``benchmarks/elementary.py``; such a loop spills nothing, so libm's table-driven ``exp`` wins
+there).  The gain is in the step loop, whose registers a libm call makes it spill.
+
+Callers must be compiled **without fastmath**: ``inline="always"`` pastes this code into the
+caller, which then compiles it under its own flags, and the rounding shift, the exact sums and
+the two-factor scaling rely on IEEE order (under ``fastmath=True`` the results are wrong; under
+``{"reassoc", "contract"}`` ``exp`` overflows above 709.09).  Inlining also hides a change here
+from numba's on-disk cache of the caller (it checks only the caller's own file).
 """
 
 from __future__ import annotations
@@ -132,7 +147,7 @@ def exp(x):
     -----
     Cody–Waite reduction, a degree-13 Taylor polynomial on ``|r| ≤ ln 2/2`` and an exact
     ``1 + r`` split (module docstring).  Measured against glibc's ``exp`` over 10⁶ random
-    ``x ∈ [−745, 709.7]``: max 1 ulp, bit-equal in > 99.9 % (``test_elementary.py``).
+    ``x ∈ [−745, 709.7]``: max 1 ulp, bit-equal in 98.7 % (``test_elementary.py``).
     """
     if not x <= _EXP_OVERFLOW:  # also NaN: the comparison is false
         return x + math.inf if x == x else x
@@ -169,10 +184,11 @@ def expm1(x):
     Notes
     -----
     The reduction of :func:`exp`; for ``n = 0`` the result is ``r_hi + tail`` (no cancellation:
-    relative error ~0.5 ulp however small ``x``), else ``2ⁿ·(1 + r_hi + tail) − 1`` with the
+    relative error < 0.8 ulp however small ``x``), else ``2ⁿ·(1 + r_hi + tail) − 1`` with the
     sums ``1 + r_hi`` and ``2ⁿ·s − 1`` split exactly (Fast2Sum, Knuth's 2Sum), so the result is
     rounded once.  Measured against glibc's ``expm1`` over 10⁶ random ``x ∈ [−40, 40]`` and
-    ``±[1e-300, 1e-5]`` (log-uniform): max 1 ulp, bit-equal in > 99 % (``test_elementary.py``).
+    ``±[1e-300, 1e-5]`` (log-uniform): max 1 ulp, bit-equal in 95.2 % and 100 %
+    (``test_elementary.py``).
     """
     if not x <= _EXP_OVERFLOW:
         return x + math.inf if x == x else x
@@ -237,12 +253,14 @@ def tanh(x):
 
     Notes
     -----
-    The branches of glibc's ``s_tanh.c`` (fdlibm): with ``a = |x|``, ``t = expm1(2a)`` and
-    ``1 − 2/(t + 2)`` for ``1 ≤ a < 22``; ``t = expm1(−2a)`` and ``−t/(t + 2)`` for ``a < 1``;
-    the sign restored.  :func:`expm1` is nearly correctly rounded, glibc's is within 1 ulp, so the
-    two ``tanh`` differ where their ``expm1`` do.  Measured against glibc's ``tanh`` over 10⁶
-    random ``x ∈ [−25, 25]`` and ``±[1e-300, 1e-5]``: max 2 ulp, bit-equal in > 95 %
-    (``test_elementary.py``).
+    The branches of glibc's ``s_tanh.c`` (fdlibm): with ``a = |x|``, ``1 − 2/(t + 2)``,
+    ``t = expm1(2a)``, for ``1 ≤ a < 22`` — here as ``1 − 2/(e^{2a} + 1)``, the same number with
+    :func:`exp`'s cheaper reconstruction (an error of ``e^{2a}`` enters ×0.24 at most);
+    ``−t/(t + 2)``, ``t = expm1(−2a)``, for ``a < 1``, with ``t`` in two parts and the quotient
+    corrected by its exact residual (plain, the rounding of ``t`` and ``t + 2`` is magnified to
+    1.8 ulp); the sign restored.  Measured against glibc's ``tanh`` over 10⁶ random
+    ``x ∈ [−25, 25]`` and ``±[1e-300, 1e-5]``: max 2 ulp, bit-equal in 98.1 % and 99.1 %
+    (``test_elementary.py``); glibc's own error reaches 2 ulp.
     """
     if x != x:
         return x
