@@ -3,17 +3,20 @@
 References: a mass on a spring (eq. 7's closed form b_lim,min = 2kζ(1 + ζ)/C0 of one mode) with and
 without a second, free mass beside it that the cut does not see; the same mass made free by its
 spring to a free mass instead of to the ground; a free-free FE bar on the dense and on the
-band-limited path.
+band-limited path; a cantilever cut at its tip beside a free-free bar it does not see, whose
+band-limited limit width is the dense path's with one BLAS thread or two.
 """
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from threadpoolctl import threadpool_limits
 
 from chatterlab import fe
 from chatterlab.dynamics import Point, Structure
 from chatterlab.errors import ModelError
 from chatterlab.process import OrthogonalCut, lobes
+from free_parts import cantilever_beside_a_free_bar
 
 MASS_KG, STIFFNESS_N_M, ZETA, C0 = 2.0, 8e6, 0.03, 2e9
 CUT = OrthogonalCut.single(C0)
@@ -65,3 +68,16 @@ def test_a_free_free_bar_is_refused_on_both_paths(free_bar, band, monkeypatch):
         monkeypatch.setattr("chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF", 100)
     with pytest.raises(ModelError, match=r"free along the cut: a rigid-body motion of .* \(\d+ DOFs\)"):
         lobes(free_bar, CUT, speed_rpm=SPEEDS_RPM)
+
+
+def test_a_free_part_the_cut_does_not_see_leaves_the_band_path_the_dense_limit_width(monkeypatch):
+    """The free bar's undamped rigid motions are double zero roots of the reduced model, found as
+    ~1e-3 1/s of either sign (BLAS threads decide): only the elastic roots may decide stability."""
+    structure, _ = cantilever_beside_a_free_bar(free_damper=False)
+    dense = lobes(structure, CUT, speed_rpm=SPEEDS_RPM)  # 246 DOFs: the dense path
+    monkeypatch.setattr("chatterlab.dynamics.band_limited.BAND_LIMITED_MIN_DOF", 100)
+    for threads in (1, 2):
+        with threadpool_limits(threads):
+            band = lobes(structure, CUT, speed_rpm=SPEEDS_RPM)
+        assert_allclose(band.b_lim_min_m, dense.b_lim_min_m, rtol=1e-8, err_msg=f"{threads} BLAS threads")
+        assert_allclose(band.chatter_freq_hz_at_min, dense.chatter_freq_hz_at_min, rtol=1e-8)

@@ -8,7 +8,8 @@
 2. ``b_lim(f)`` from eq. 7 where ``Re G_y < 0`` and, for N = 0…N_max, the speed ``n_N(f)``
    from eq. 8 (:mod:`chatterlab.process.limit`).
 3. The envelope on the speed grid is the minimum over the segments of all lobes
-   (:mod:`chatterlab.process._envelope`, O(n log n) in the data, noisy or not).
+   (:mod:`chatterlab.process._envelope`, O(n log n) in the data, noisy or not); where lobes tie
+   to rounding (a crossing), the lowest lobe is reported.
 4. The grid is refined: the exact lobe-minimum speeds are inserted, and where the lobe forming
    the envelope changes between two grid points the crossing (the envelope's peak) is located
    on the pieces and inserted too.
@@ -108,7 +109,8 @@ def _oriented(source, cut: OrthogonalCut, point: str | None, freq_hz, system_mod
             check_poles=check_poles if dense and system_modes is None else None,
         )
         if osys.freq_max_hz is not None:  # a band-limited model keeps the roots in band: check those
-            _require_stable(float(np.max(osys.poles.real)))
+            # less its rigid-body roots (a free motion the cut does not see), whose sign is rounding
+            _require_stable(osys.max_elastic_real_part)
         if f is None:
             # The modes that G_y sees, from the poles already at hand (no second eigensolution);
             # a band-limited model is valid in its band only: the grid ends a quarter above it.
