@@ -82,10 +82,10 @@ implicitly through a 2 × 2 solve per step, not folded into two fixed propagator
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
+
+from chatterlab.simulation import _elementary
 
 # The helpers are inlined into the loops (numba's own inlining).  In the per-step path they take
 # scalars: an inlined helper passed arrays takes and drops a reference count per array and call,
@@ -98,8 +98,12 @@ from numba import njit
 
 @njit(cache=True, inline="always")
 def _friction_law(vel, f_c, dip, v_st, v_reg, c_v):  # pragma: no cover - compiled
-    """The Stribeck friction force (N) at the velocity ``vel`` (m/s): ``GuidewayFriction.force_law``."""
-    return -(f_c + dip * math.exp(-((vel / v_st) ** 2))) * math.tanh(vel / v_reg) - c_v * vel
+    """The Stribeck friction force (N) at the velocity ``vel`` (m/s): ``GuidewayFriction.force_law``.
+
+    Its exp and tanh are :mod:`._elementary`'s, libm's to 1–2 ulp without a call: a call into libm
+    makes the loop around it spill its registers (16 ns a step of the cross slide's 175).
+    """
+    return -(f_c + dip * _elementary.exp(-((vel / v_st) ** 2))) * _elementary.tanh(vel / v_reg) - c_v * vel
 
 
 @njit(cache=True, inline="always")
