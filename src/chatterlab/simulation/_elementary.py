@@ -36,13 +36,15 @@ on ``[−2, 2]``.
 
 Speed: a loop over the Stribeck law takes 22.4 ns an evaluation with these, 21.3 ns with libm's
 (``benchmarks/elementary.py``; such a loop spills nothing, so libm's table-driven ``exp`` wins
-there).  The gain is in the step loop, whose registers a libm call makes it spill.
+there).  The gain is in the step loop, whose registers a libm call makes it spill: the cross
+slide's block loop with friction, 189 → 173 ns a step (the kernel alone, both timed in one run).
 
 Callers must be compiled **without fastmath**: ``inline="always"`` pastes this code into the
 caller, which then compiles it under its own flags, and the rounding shift, the exact sums and
 the two-factor scaling rely on IEEE order (under ``fastmath=True`` the results are wrong; under
 ``{"reassoc", "contract"}`` ``exp`` overflows above 709.09).  Inlining also hides a change here
-from numba's on-disk cache of the caller (it checks only the caller's own file).
+from numba's on-disk cache of the caller (it checks only the caller's own file): after an edit
+here, touch ``_kernel.py`` (or clear its cache).
 """
 
 from __future__ import annotations
