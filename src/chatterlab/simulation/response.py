@@ -62,6 +62,19 @@ class TimeResponse:
         object.__setattr__(self, "units", tuple(self.units))
         object.__setattr__(self, "info", MappingProxyType(dict(self.info)))
 
+    @classmethod
+    def _of_checked(cls, t, names: tuple[str, ...], values, units: tuple[str, ...], info) -> TimeResponse:
+        """A response whose caller built it valid: ``t`` increasing, ``values (len(names), t.size)``
+        finite (a simulation's breakdown check has scanned them), one unit per name — made read-only,
+        not scanned again (a scan of a long run's values costs more than its bookkeeping)."""
+        out = object.__new__(cls)
+        object.__setattr__(out, "t", v.as_readonly(np.asarray(t, dtype=float)))
+        object.__setattr__(out, "values", v.as_readonly(np.asarray(values, dtype=float)))
+        object.__setattr__(out, "names", tuple(names))
+        object.__setattr__(out, "units", tuple(units))
+        object.__setattr__(out, "info", MappingProxyType(dict(info)))
+        return out
+
     @property
     def dt_s(self) -> float:
         """Sample step, s."""

@@ -369,6 +369,7 @@ def simulate(
     _limits.check(what, memory_bytes=memory, steps=loop_steps)
     hs = h / n_sub
     t_out = np.arange(n_t) * h
+    t_out.setflags(write=False)  # handed to the response uncopied
     t_int = t_out if n_sub == 1 else np.arange((n_t - 1) * n_sub + 1) * hs
     U = _samples(dict(inputs or {}), ss, t_out, t_int)
 
@@ -381,7 +382,7 @@ def simulate(
             Y, used = _linear(ss, out_idx, x_init, U, hs, hold, method)
         _breakdown(Y, out_names, hs, None)
         info["method"] = used
-        return TimeResponse(t_out, out_names, _handed_over(Y, n_sub), out_units, info)
+        return TimeResponse._of_checked(t_out, out_names, _handed_over(Y, n_sub), out_units, info)
 
     info["method"] = "dense"
     info["engine"] = used_engine = (
@@ -391,8 +392,8 @@ def simulate(
         names, units, values, info["coordinates"] = _nonlinear(
             ss, out_idx, x0, U, hs, hold, friction_ports, cut, saturations, progress, used_engine
         )
-    _breakdown(values, out_names + names, hs, cut)
-    return TimeResponse(t_out, out_names + names, _handed_over(values, n_sub), out_units + units, info)
+    _breakdown(values, out_names + names, hs, cut)  # every value finite: the response need not scan them again
+    return TimeResponse._of_checked(t_out, out_names + names, _handed_over(values, n_sub), out_units + units, info)
 
 
 def _handed_over(values: np.ndarray, n_sub: int) -> np.ndarray:
