@@ -323,3 +323,28 @@ def test_a_larger_block_steps_with_the_inputs_of_its_own_step(monkeypatch):
     assert kernel == "run_blocks" and np.any(args["blocks"][0, : args["n_blocks"][0], 1] == 4)
     for name, actual, expected in zip(reference.names, compiled.values, reference.values):
         assert_allclose(actual, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)
+
+
+def test_a_cut_with_one_probe_steps_in_the_probes_coordinates(monkeypatch):
+    """A cut that probes only its normal displacement (no outputs): the padding row of the probes is
+    taken as that displacement's change over a step, so every pair takes the probes' coordinates
+    (``rows_of_pairs`` None); the run agrees with the dense numpy loop to 1e-12 of each peak."""
+    from chatterlab.dynamics import Structure
+    from chatterlab.process import OrthogonalCut
+    from chatterlab.simulation import _compiled
+
+    freq_hz = np.array([80.0, 130.0, 210.0, 340.0, 520.0, 700.0, 930.0, 1200.0, 1500.0, 1900.0])
+    structure = Structure.from_modal(freq_hz, [0.02] * 10, k=2e8 * np.linspace(1.0, 3.0, 10), directions=("u",))
+    cut = RegenerativeCut(OrthogonalCut.single(2e9, direction="u"), 2e-4, 3000.0, 1e-5, loss_of_contact=True)
+    x0 = np.full(structure.to_state_space().n_states, 1e-7)
+    packed = []
+    pack = _compiled.pack
+    monkeypatch.setattr(_compiled, "pack", lambda *a, **k: packed.append(pack(*a, **k)) or packed[-1])
+    compiled, reference = (
+        simulate(structure, duration_s=0.05, dt_s=2e-5, forces=[cut], x0=x0, outputs=[], engine=engine)
+        for engine in ("compiled", "numpy")
+    )
+    kernel, args = packed[0]
+    assert kernel == "run_blocks" and args["rows_of_pairs"] is None and args["probes"].shape[1] == 2
+    for name, actual, expected in zip(reference.names, compiled.values, reference.values):
+        assert_allclose(actual, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)

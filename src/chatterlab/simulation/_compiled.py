@@ -172,8 +172,9 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
     parallel (condition of the row-scaled ``Q_b`` above ``_MAX_PROBE_CONDITION``: its new
     coordinates would amplify rounding), or a single the first probe does not see, joins the
     larger blocks, which the loop steps with their rows of ``Q``.  Where the second probe row is
-    the padding of zeros (one probe), ``Q``'s second row is taken as the first one a step later,
-    ``Q[0]·blockdiag(Φ)``, which the pairs see independently: that row's sum is never read.
+    the padding of zeros (one probe), ``Q``'s second row is taken as the first one's change over a
+    step, ``Q[0]·(blockdiag(Φ) − I)`` (~ ``h`` times its rate, in quadrature with it for a lightly
+    damped pair): that row's sum is never read.
     ``probe_rows`` (``n_p ≥ 2``, ``n``) act on ``x``.  Returns ``c`` itself when it is dense or
     when more than ``_MAX_OTHERS`` of its pairs and singles would join the larger blocks (which the
     loop steps one by one: then the loop over every pair with its rows of ``Q`` is faster).
@@ -183,7 +184,7 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
     m, n_1, n = c.Phi_2.shape[1], c.Phi_1.size, c.S.shape[0]
     Q = _times_blocks(probe_rows[:2] @ c.S, c)
     if not np.any(probe_rows[1]):
-        Q[1] = _times_blocks(Q[:1], c)[0]
+        Q[1] = _times_blocks(Q[:1], c)[0] - Q[0]  # ~ h·(its rate): across the first row, for every pair
     # the pairs: z̃ = Q_b z, Φ̃ = Q_b Φ_b Q_b⁻¹ (the 2 × 2 blocks as an array of shape (m, 2, 2))
     Q_b = np.stack([Q[:, :m], Q[:, m : 2 * m]], axis=-1).transpose(1, 0, 2)
     row_norms = np.linalg.norm(Q_b, axis=2, keepdims=True)
