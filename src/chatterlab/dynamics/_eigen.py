@@ -14,11 +14,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
 
+from chatterlab._lazy import lazy_module
 from chatterlab._threads import small_blas
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,9 +17,11 @@ small too, but its shape strains the structure.
 from __future__ import annotations
 
 import numpy as np
-from scipy import linalg
 
+from chatterlab._lazy import lazy_module
 from chatterlab.errors import ModelError
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 #: A root is zero (rigid-body) below this fraction of the highest undamped frequency: the rounding
 #: bound on |λ| of a double zero root grows with the highest frequency of the mesh.

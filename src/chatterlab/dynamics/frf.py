@@ -35,10 +35,10 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
-from scipy import linalg
 
 from chatterlab import _repr
 from chatterlab import _validation as v
+from chatterlab._lazy import lazy_module
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
 from chatterlab.dynamics._rigid import free_motion
@@ -53,6 +53,8 @@ from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 __all__ = ["FRF", "Form", "frf", "FORM_UNITS"]
 

@@ -25,9 +25,9 @@ from types import MappingProxyType
 from typing import Literal
 
 import numpy as np
-from scipy import linalg
 
 from chatterlab import _repr
+from chatterlab._lazy import lazy_module
 from chatterlab._threads import small_blas
 from chatterlab.dynamics._eigen import eig, first_order, state_count
 from chatterlab.dynamics._rigid import RIGID_TOL
@@ -36,6 +36,8 @@ from chatterlab.dynamics.bordered import BorderedStructure
 from chatterlab.dynamics.statespace import StateSpace
 from chatterlab.dynamics.structure import Structure
 from chatterlab.errors import ModelError
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 __all__ = ["Modes", "modes"]
 

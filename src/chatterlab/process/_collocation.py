@@ -13,10 +13,12 @@ import math
 import warnings
 
 import numpy as np
-from scipy import linalg
 
+from chatterlab._lazy import lazy_module
 from chatterlab._threads import small_blas
 from chatterlab.process._oriented import OrientedSystem
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 _MAX_REDUCED_MODES = 40  # complex-conjugate pairs kept by the reduction
 _DOMINANCE = 1e-3  # keep modes whose peak is at least this fraction of the largest

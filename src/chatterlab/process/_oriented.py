@@ -32,13 +32,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import linalg
 
+from chatterlab._lazy import lazy_module
 from chatterlab._threads import small_blas
 from chatterlab.dynamics import BorderedStructure, StateSpace, Structure
 from chatterlab.dynamics.band_limited import band_limited_model, takes_band
 from chatterlab.errors import ModelError
 from chatterlab.process.cut import OrthogonalCut
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 #: Eigendecompositions kept (the matrices A of the last few systems): ``digest of A → (λ, V)``;
 #: only up to ``_EIGEN_CACHE_MAX_STATES`` states (V of 600 states is 5.8 MB), so the cache stays small.

@@ -328,8 +328,6 @@ WORKER_MODULES = (
     "chatterlab.io",
     "chatterlab.process",
     "chatterlab.process.milling",
-    "chatterlab.process._envelope_kernel",
-    "scipy.linalg",
     "threadpoolctl",
 )
 

@@ -32,7 +32,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
+
+from chatterlab._lazy import lazy_module
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 _EDGE_RTOL = 1e-9  # breakpoints closer than this fraction of the period are one edge
 _INSIDE = 1e-9  # coefficients at an element's end nodes are taken this fraction inside it (one-sided)

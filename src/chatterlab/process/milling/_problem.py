@@ -18,11 +18,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
 
+from chatterlab._lazy import lazy_module
 from chatterlab.errors import ModelError
 from chatterlab.process.milling._floquet import Mesh
 from chatterlab.process.milling.cut import MillingCut
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 _RANK_RTOL = 1e-10
 _SEEN = 1e-3  # a mode sets the resolution when its peak receptance at the tool is this fraction of the largest

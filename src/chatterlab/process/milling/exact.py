@@ -44,15 +44,17 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import linalg
 
 from chatterlab import _validation as v
+from chatterlab._lazy import lazy_module
 from chatterlab._threads import small_blas
 from chatterlab.errors import ModelError
 from chatterlab.process.milling._floquet import sdm_monodromy, spectral_monodromy
 from chatterlab.process.milling._problem import MillingProblem, tool_system
 from chatterlab.process.milling.cut import MillingCut
 from chatterlab.process.milling.results import FloquetMultipliers, MillingStability, StabilityMap, bifurcation
+
+linalg = lazy_module("scipy.linalg")  # imported at first use (chatterlab._lazy)
 
 __all__ = [
     "SemiDiscretisation",
