@@ -52,20 +52,34 @@ def test_a_pool_broken_before_submission_is_replaced_and_every_batch_stored(monk
     assert len(pools) == 1 and counts["retried"] >= 1
 
 
+def _stop_forkserver() -> None:
+    """Stop this process's forkserver, if one runs: the next pool starts one with its own preload."""
+    import multiprocessing.forkserver
+
+    server = multiprocessing.forkserver._forkserver
+    if server._forkserver_pid is not None:
+        server._stop()  # multiprocessing's own stop (used by its tests)
+
+
 @pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(), reason="no forkserver here")
-def test_local_workers_are_forks_of_a_forkserver_that_imported_what_they_need():
-    """Each local worker is forked from a server that imported the point's modules once (no spawn, no imports)."""
-    pool = execute._local_pool(2)
+@pytest.mark.parametrize("n_points", [10, execute.COMPILED_PRELOAD_POINTS])
+def test_local_workers_are_forks_of_a_forkserver_that_imported_what_they_need(n_points):
+    """Each local worker is forked from a server that imported the point's modules once (no spawn, no imports);
+    numba's envelope kernel comes loaded and compiled for a run long enough to pay its ~0.6 s, else not."""
+    _stop_forkserver()
+    pool = execute._local_pool(2, n_points)
     try:
         parents = {pool.submit(os.getppid).result() for _ in range(4)}
         # eval is a builtin: unpickling it in the worker imports nothing of chatterlab
         loaded = pool.submit(eval, f"[m in __import__('sys').modules for m in {list(execute.WORKER_MODULES)}]").result()
-        # numba's envelope kernel comes loaded, compiled (its first call cost each spawned worker ~0.3 s)
-        kernel = "__import__('sys').modules.get('chatterlab.process._envelope_kernel')"
+        kernel = f"__import__('sys').modules.get({execute.COMPILED_ENVELOPE!r})"
         compiled = pool.submit(eval, f"{kernel} is not None and len({kernel}.envelope_kernel.signatures)").result()
+        numba = pool.submit(eval, "'numba' in __import__('sys').modules").result()
     finally:
         pool.shutdown()
+        _stop_forkserver()
     assert os.getpid() not in parents and len(parents) == 1  # their parent is the forkserver, not this process
-    optional = {"chatterlab.process._envelope_kernel": importlib.util.find_spec("numba") is not None}
-    assert loaded == [optional.get(name, True) for name in execute.WORKER_MODULES]
-    assert compiled == (1 if optional["chatterlab.process._envelope_kernel"] else False)
+    assert loaded == [True] * len(execute.WORKER_MODULES)
+    wanted = n_points >= execute.COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
+    assert compiled == (1 if wanted else False)
+    assert numba == wanted

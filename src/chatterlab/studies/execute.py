@@ -11,7 +11,8 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   ``distributed.Client(address).get_executor()``; or pass any ``executor=``.
 * **batching** — the first pending points are evaluated in the calling process to measure the
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
-  most a quarter of each worker's share, so that the load stays balanced.  Local workers get one
+  most an eighth of each worker's share of the points left, down to ~50 ms of work at the end, so
+  that no worker idles long while another finishes a large last batch.  Local workers get one
   point each before that measurement, so that their start-up (the forkserver's imports, first point)
   overlaps it instead of following it, and the calling process goes on evaluating points in
   chunks of ~50 ms until the first of them has answered.
@@ -21,9 +22,10 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
 * **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
   already imported numpy when its initialiser runs (unpickling the initialiser imports
   chatterlab), and OpenBLAS/MKL read their thread count only when they load; therefore the
-  runner sets ``OMP_NUM_THREADS=1`` etc. in the environment the local workers (and their
-  forkserver) start with, and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes the
-  loaded library) when threadpoolctl is installed.  Dask's nanny spawns its workers with these
+  forkserver, which loads numpy for all local workers, starts with ``OMP_NUM_THREADS=1`` etc. (set
+  in ``os.environ`` only while it starts, so that other threads of the caller's process do not
+  inherit them), and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes
+  the loaded library) when threadpoolctl is installed.  Dask's nanny spawns its workers with these
   variables set to 1 already (config ``distributed.nanny.pre-spawn-environ``).  Points
   evaluated in the calling process run inside ``threadpool_limits(1)``, restored afterwards.
 * **failures** — an exception of a point is stored as that point's error, the warnings of a
@@ -40,6 +42,7 @@ import math
 import multiprocessing
 import multiprocessing.connection
 import multiprocessing.context
+import multiprocessing.forkserver
 import os
 import sys
 import threading
@@ -69,6 +72,7 @@ BLAS_THREAD_VARIABLES = (
 )
 Evaluator = Callable[..., dict]
 _WHILE_STARTING_S = 0.05  # CPU time of a chunk this process evaluates while its local workers start, s
+_LEAST_TASK_S = 0.05  # CPU time of the smallest batch at a run's end (its pickling and storing ~1 ms), s
 
 
 def pin_blas_threads() -> None:
@@ -319,10 +323,11 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 3600:.0f} h {seconds % 3600 // 60:02.0f} min"
 
 
-#: What a local worker imports to evaluate points of a model file (the forkserver imports them once,
-#: every worker is a fork of it): the runner, the model loader, lobes and milling, and the compiled
-#: envelope, loaded (numba; an ImportError without it is ignored by the forkserver).  A built-in model
-#: (``chatterlab.models``, ~0.1 s) is imported by the worker that needs it: its points cost far more.
+#: What every point imports (the forkserver imports them once, every local worker is a fork of it):
+#: the runner, the model loader, lobes and milling.  ``tests/test_import_time.py`` checks that a point of
+#: each study kind imports nothing else and that the forkserver's start-up stays cheap (~0.3 s of CPU).
+#: Heavier libraries are imported by the points that use them: scipy.linalg (~0.1 s) by milling and
+#: by eigensolutions, a built-in model (``chatterlab.models``, ~0.1 s) by its points, which cost far more.
 WORKER_MODULES = (
     "chatterlab.studies.execute",
     "chatterlab.io",
@@ -330,31 +335,55 @@ WORKER_MODULES = (
     "chatterlab.process.milling",
     "threadpoolctl",
 )
+#: The compiled envelope (numba; its import and first call from numba's cache ~0.6 s of CPU, three times
+#: the rest of the preload), preloaded for runs of at least :data:`COMPILED_PRELOAD_POINTS` points: it
+#: saves ~0.9 ms of the 1.8 ms of the cheapest recorded point (a 2-mode model, 60 speeds), so from about
+#: 700 points on its load has paid for itself.  Smaller runs start without it (and switch to it by
+#: ``process``'s own rule once a worker has enveloped ~10 million lobe points in numpy).
+COMPILED_ENVELOPE = "chatterlab.process._envelope_kernel"
+COMPILED_PRELOAD_POINTS = 1000
 
 
-def _worker_context() -> multiprocessing.context.BaseContext:
-    """``forkserver`` with :data:`WORKER_MODULES` preloaded where the platform has it (Linux), else ``spawn``.
+def _preload(n_points: int) -> list[str]:
+    """What the forkserver of a run of ``n_points`` points imports: :data:`WORKER_MODULES`, and the
+    compiled envelope when numba is installed and the run is long enough for it."""
+    import importlib.util
 
-    A spawned worker starts a fresh interpreter and imports chatterlab, scipy and numba itself,
-    ~1 s of CPU per worker and per fresh pool; a forkserver pays that once, and each worker is a
+    compiled = n_points >= COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
+    return [*WORKER_MODULES, *([COMPILED_ENVELOPE] if compiled else [])]
+
+
+def _worker_context(n_points: int = 0) -> multiprocessing.context.BaseContext:
+    """``forkserver``, started now with :func:`_preload` (Linux), else ``spawn``.
+
+    A spawned worker starts a fresh interpreter and imports chatterlab, numpy and more itself,
+    ~0.5 s of CPU per worker and per fresh pool; a forkserver pays that once, and each worker is a
     fork of it, ready in milliseconds.  A plain ``fork`` of the runner is not safe: the runner has
-    threads (the pool's own manager thread, BLAS), the forkserver has none.  The preload takes
-    effect when this process first starts its forkserver (a server started earlier keeps its own).
+    threads (the pool's own manager thread, BLAS), the forkserver has none.  The forkserver is
+    started here, in :func:`_worker_environment`, so that only it (and its forks) see that
+    environment; a server started earlier keeps its own preload and environment.  Spawned workers get
+    their BLAS limit from their initialiser (:func:`pin_blas_threads`) and their path from the runner.
     """
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(list(WORKER_MODULES))
+    context.set_forkserver_preload(_preload(n_points))
+    with _worker_environment():
+        multiprocessing.forkserver.ensure_running()
     return context
 
 
-def _local_pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(workers, mp_context=_worker_context(), initializer=_init_local_worker)
+def _local_pool(workers: int, n_points: int = 0) -> ProcessPoolExecutor:
+    """``workers`` local processes for a run of ``n_points`` points (:func:`_worker_context`)."""
+    return ProcessPoolExecutor(workers, mp_context=_worker_context(n_points), initializer=_init_local_worker)
 
 
 @contextlib.contextmanager
-def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[Executor, int, Callable | None]]:
-    """(executor, number of workers, factory of a fresh executor or None) for the options."""
+def _executor_for(
+    workers: int | None, scheduler: str | None, n_points: int = 0
+) -> Iterator[tuple[Executor, int, Callable | None]]:
+    """(executor, number of workers, factory of a fresh executor or None) for the options and a run of
+    ``n_points`` points."""
     if scheduler and workers is not None:
         raise ConfigError("--workers and --scheduler: give one (the cluster has its own workers)")
     # An explicit number of local workers wins over the environment's scheduler.
@@ -379,19 +408,18 @@ def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[
         with _single_blas_thread_here():
             yield _InlineExecutor(), 1, None
         return
-    with _worker_environment():
-        pool = _local_pool(n)
-        holder = {"pool": pool}
+    pool = _local_pool(n, n_points)
+    holder = {"pool": pool}
 
-        def fresh() -> Executor:
-            holder["pool"].shutdown(wait=False, cancel_futures=True)
-            holder["pool"] = _local_pool(n)
-            return holder["pool"]
+    def fresh() -> Executor:
+        holder["pool"].shutdown(wait=False, cancel_futures=True)
+        holder["pool"] = _local_pool(n, n_points)
+        return holder["pool"]
 
-        try:
-            yield pool, n, fresh
-        finally:
-            holder["pool"].shutdown(wait=True, cancel_futures=True)
+    try:
+        yield pool, n, fresh
+    finally:
+        holder["pool"].shutdown(wait=True, cancel_futures=True)
 
 
 def _lost_worker(exc: BaseException) -> bool:
@@ -440,7 +468,7 @@ def run_sweep(
     with contextlib.ExitStack() as stack:
         # The workers first: an unreachable scheduler or a bad --workers leaves no folder and no store.
         if executor is None:
-            pool, n_workers, fresh = stack.enter_context(_executor_for(workers, scheduler))
+            pool, n_workers, fresh = stack.enter_context(_executor_for(workers, scheduler, sweep.n_points))
         else:
             pool, n_workers, fresh = executor, max(1, workers or 1), None
         folder.mkdir(parents=True, exist_ok=True)
@@ -504,7 +532,10 @@ def run_sweep(
                 if batch_size is None and pending.size:
                     by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
                     size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
-                batches = [pending[k : k + size] for k in range(0, pending.size, size)]
+                    least = max(1, round(_LEAST_TASK_S / max(cost, 1e-6)))
+                    batches = _guided_batches(pending, size, min(least, size), n_workers)
+                else:
+                    batches = [pending[k : k + size] for k in range(0, pending.size, size)]
                 _drive(pool, fresh, batches, make_task, store_batch, counts, 2 * n_workers + 1, max_retries, started)
         finally:
             bar.close()
@@ -519,6 +550,23 @@ def run_sweep(
         int(size),
         time.perf_counter() - start,
     )
+
+
+def _guided_batches(pending: np.ndarray, size: int, least: int, n_workers: int) -> list[np.ndarray]:
+    """``pending`` in batches of ``size`` points that shrink, towards the end, to ``least``.
+
+    A batch holds at most an eighth of each worker's share of the points still after it (guided
+    self-scheduling), so that the last batches are small: when the first worker runs out of work,
+    the others have at most about ``least`` points left each, instead of up to a whole batch (a
+    quarter of a worker's share) while it idles.
+    """
+    batches, k = [], 0
+    while k < pending.size:
+        left = pending.size - k
+        n = max(least, min(size, math.ceil(left / (8 * n_workers))))
+        batches.append(pending[k : k + n])
+        k += n
+    return batches
 
 
 def _drive(
