@@ -213,6 +213,36 @@ def test_one_blas_thread_per_worker_and_the_caller_untouched(write_study, tmp_pa
     assert [i["num_threads"] for i in threadpoolctl.threadpool_info()] == before
 
 
+def test_the_callers_environment_stays_its_own_while_local_workers_run(write_study, tmp_path, monkeypatch):
+    """The workers' BLAS thread variables and PYTHONPATH are set only while their forkserver starts: the
+    caller's process (a thread of it starting a subprocess, here the on_batch callback) keeps its own
+    environment throughout the run, while the workers still run one BLAS thread each."""
+    from chatterlab.studies.execute import BLAS_THREAD_VARIABLES
+
+    import multiprocessing.forkserver
+
+    names = (*BLAS_THREAD_VARIABLES, "PYTHONPATH")
+    for name in BLAS_THREAD_VARIABLES:
+        monkeypatch.setenv(name, "3")
+    monkeypatch.setenv("PYTHONPATH", os.environ.get("PYTHONPATH", ""))
+    own = {name: os.environ[name] for name in names}
+    seen: list[dict] = []
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=4)))
+    if multiprocessing.forkserver._forkserver._forkserver_pid is not None:  # let this run start its own
+        multiprocessing.forkserver._forkserver._stop()
+    run_sweep(
+        sweep,
+        tmp_path / "out",
+        workers=2,
+        batch_size=2,
+        progress=False,
+        evaluate=blas_threads,
+        on_batch=lambda done, total: seen.append({name: os.environ.get(name) for name in names}),
+    )
+    assert len(seen) >= 2 and all(environment == own for environment in seen)
+    assert_array_equal(read_store(tmp_path / "out").outputs["b_lim_min"], 1.0)  # the workers' one thread
+
+
 def test_an_output_of_the_wrong_shape_fails_that_point_only(write_study, tmp_path):
     sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=2)))
     run_sweep(sweep, tmp_path / "out", workers=0, progress=False, evaluate=scalar_envelope)
