@@ -23,6 +23,7 @@ sides stored the same numbers (rtol 1e-12) and prints the speed-ups.  On a machi
 other jobs the wall-clock rates follow the load; the CPU times much less.
 
     .venv/bin/python benchmarks/sweep.py [--points 3000] [--model modal|cross_slide] [--baseline COMMIT] [--after-only]
+        [--repeats R]
 """
 
 from __future__ import annotations
@@ -211,8 +212,9 @@ def point_evaluator(sweep):
     return lambda point: evaluate_machine(models.build(point.tolist()), sweep.record)
 
 
-def measure(model: str, points: int, out: Path) -> None:
-    """One side: the point loop and run_sweep with 0, 1, 2 workers; times to ``out`` (JSON), columns to .npz."""
+def measure(model: str, points: int, out: Path, repeats: int = 1) -> None:
+    """One side: the point loop and run_sweep with 0 workers, then 1 and 2 alternately ``repeats`` times;
+    times to ``out`` (JSON: the fastest run of each, and every run), columns to .npz."""
     from chatterlab.studies import pin_blas_threads, read_store, run_sweep
 
     pin_blas_threads()  # the loop does the single-thread work of a worker
@@ -235,17 +237,19 @@ def measure(model: str, points: int, out: Path) -> None:
             "cpu_s": cpu_runs[0],
             "cpu_median_s": cpu_runs[len(cpu_runs) // 2],
         }
-        for workers in WORKERS:
+        # 0 workers once, then 1 and 2 workers alternately ``repeats`` times: the machine is shared, and its
+        # load changes between runs; each pair of runs is compared with the machine's ratio around it.
+        order = [0] + [w for _ in range(repeats) for w in (1, 2)]
+        for k, workers in enumerate(order):
             machine = machine_throughput(max(workers, 1))
             _stop_forkserver()  # each run starts its workers from scratch, as a `chatterlab sweep` does
             tree = ProcessTreeCPU()
             cpu = tree.seconds()
             stored: list[tuple[float, int]] = []  # (time, points done) after each stored batch
             start = time.perf_counter()
-            summary = run_sweep(
-                sweep, folder / f"w{workers}", workers=workers, progress=False, on_batch=_recorder(stored, tree)
-            )
-            times[f"workers={workers}"] = {
+            folder_k = folder / f"w{workers}.{k}"
+            summary = run_sweep(sweep, folder_k, workers=workers, progress=False, on_batch=_recorder(stored, tree))
+            run = {
                 "wall_s": summary.seconds,
                 "cpu_s": tree.seconds() - cpu,
                 "batch": summary.batch_size,
@@ -253,8 +257,13 @@ def measure(model: str, points: int, out: Path) -> None:
                 "machine": (machine + machine_throughput(max(workers, 1))) / 2,  # before and after the run
                 "second_half_pt_s": _second_half_rate(stored, start),
             }
-            stored = read_store(folder / f"w{workers}").outputs
-            columns.update({f"w{workers}:{name}": np.asarray(values) for name, values in stored.items()})
+            times.setdefault(f"runs={workers}", []).append(run)
+            best = times.get(f"workers={workers}")
+            if best is None or run["wall_s"] < best["wall_s"]:
+                times[f"workers={workers}"] = run
+            if f"w{workers}:b_lim_min" not in columns:
+                stored_columns = read_store(folder_k).outputs
+                columns.update({f"w{workers}:{name}": np.asarray(values) for name, values in stored_columns.items()})
     out.write_text(json.dumps(times))
     np.savez(out.with_suffix(".npz"), **columns)
 
@@ -301,13 +310,23 @@ def _start_up(side: str, t: dict, n: int) -> str:
 
 
 def _scaling(side: str, t: dict) -> str:
-    ratio = t["workers=1"]["wall_s"] / t["workers=2"]["wall_s"]
-    machine = t["workers=2"]["machine"] / t["workers=1"]["machine"]
-    steady = t["workers=2"].get("second_half_pt_s", float("nan")) / t["workers=1"].get("second_half_pt_s", float("nan"))
+    """2 workers / 1 worker over the whole run and its second half, per pair of runs (best and median of the
+    pairs when repeated), against the machine's own ratio around the same runs."""
+    pairs = list(zip(t.get("runs=1", [t["workers=1"]]), t.get("runs=2", [t["workers=2"]])))
+    whole = sorted(one["wall_s"] / two["wall_s"] for one, two in pairs)
+    steady = sorted(two["second_half_pt_s"] / one["second_half_pt_s"] for one, two in pairs)
+    machine = sorted(two["machine"] / one["machine"] for one, two in pairs)
+
+    def spread(values: list[float]) -> str:
+        if len(values) == 1:
+            return f"{values[0]:.2f}x"
+        return f"{values[-1]:.2f}x best, {values[len(values) // 2]:.2f}x median of {len(values)}"
+
+    in_process = t["workers=0"]["wall_s"] / t["workers=1"]["wall_s"]
     return (
-        f"{side}: 2 workers / 1 worker = {ratio:.2f}x over the run, {steady:.2f}x over its second half (start-up "
-        f"done); the machine's own ratio (2 processes of pure CPU load / 1, measured around the runs) {machine:.2f}x "
-        f"(1 worker / in-process = {t['workers=0']['wall_s'] / t['workers=1']['wall_s']:.2f}x)"
+        f"{side}: 2 workers / 1 worker = {spread(whole)} over the run, {spread(steady)} over its second half "
+        f"(start-up done); the machine's own ratio (2 processes of pure CPU load / 1, measured around the runs) "
+        f"{spread(machine)} (fastest 1 worker / in-process = {in_process:.2f}x)"
     )
 
 
@@ -317,6 +336,7 @@ def run_side(label: str, src: Path, args, folder: Path) -> tuple[dict, dict]:
 
     out = folder / f"{label}.json"
     cmd = [sys.executable, __file__, "--child", str(out), "--points", str(args.points), "--model", args.model]
+    cmd += ["--repeats", str(args.repeats)]
     subprocess.run(cmd, env=python_env(src), check=True)
     with np.load(out.with_suffix(".npz")) as data:
         return json.loads(out.read_text()), dict(data)
@@ -330,10 +350,13 @@ def main() -> None:
         "--baseline", default=None, help="commit of the 'before' side (default: _bench.BASELINE_COMMIT)"
     )
     parser.add_argument("--after-only", action="store_true", help="measure this tree only (no baseline)")
+    parser.add_argument(
+        "--repeats", type=int, default=1, help="runs with 1 and 2 workers, alternately (default 1 each)"
+    )
     parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)  # one side, run by main()
     args = parser.parse_args()
     if args.child:
-        measure(args.model, args.points, args.child)
+        measure(args.model, args.points, args.child, args.repeats)
         return
     from _bench import BASELINE_COMMIT, REPO, baseline_sources
 

@@ -502,13 +502,13 @@ def run_sweep(
             if on_batch is not None:
                 on_batch(n_already + counts["computed"], sweep.n_points)
 
-        # Local workers start (spawn, imports, first point) while this process measures the cost of
-        # a point: one single-point batch each, submitted before the probe.
+        # Local workers start (forkserver's imports, fork, first point) while this process measures the
+        # cost of a point: one single-point batch each, submitted from a thread before the probe.
         probe = pending[: min(2, pending.size)]
-        started: dict[Future, tuple[np.ndarray, int]] = {}
-        if fresh is not None:
-            for i in pending[probe.size : probe.size + n_workers]:
-                started[pool.submit(_evaluate_batch, make_task([i]))] = (np.array([i]), 0)
+        first = [pending[k : k + 1] for k in range(probe.size, min(probe.size + n_workers, pending.size))]
+        starter, started = _submit_in_background(pool, first, make_task) if fresh is not None else (None, {})
+        if starter is None:
+            first = []
         # Measure a point's cost in this process (the second point: the first pays for imports), in
         # CPU time: the workers starting meanwhile, or other jobs, must not make it look dearer.
         for i in probe:
@@ -517,15 +517,17 @@ def run_sweep(
                 results = _evaluate_batch(make_task([i]))
             cost = time.process_time() - t0
             store_batch(results)
-        pending = pending[probe.size + len(started) :]
-        if started and pending.size:
-            # A worker's start (spawn, imports, its first point) takes about a second of CPU: this
+        pending = pending[probe.size + len(first) :]
+        if starter is not None and pending.size:
+            # A worker's start (the forkserver's imports, its first point) takes ~0.3-1 s of CPU: this
             # process evaluates points meanwhile, in chunks of ~50 ms, until a worker is ready.
             with _single_blas_thread_here():
                 chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6)))
-                while pending.size > n_workers and not any(future.done() for future in started):
+                while pending.size > n_workers and not any(future.done() for future in list(started)):
                     store_batch(_evaluate_batch(make_task(pending[:chunk].tolist())))
                     pending = pending[chunk:]
+        if starter is not None:
+            starter.join()
         size = batch_size or 1
         try:
             if pending.size or started:
@@ -550,6 +552,34 @@ def run_sweep(
         int(size),
         time.perf_counter() - start,
     )
+
+
+def _submit_in_background(
+    pool: Executor, batches: list[np.ndarray], make_task: Callable[[Sequence[int]], _Task]
+) -> tuple[threading.Thread, dict[Future, tuple[np.ndarray, int]]]:
+    """Submit ``batches`` from a thread: (the thread, ``{future: (batch, tries)}`` filled once all are out).
+
+    A pool's first submission starts its worker, and with a forkserver that waits until the server has
+    imported its preload (~0.3 s, ~0.9 s with the compiled envelope): the calling process evaluates
+    points meanwhile instead of waiting.  A submission that fails gives a future holding the exception
+    (:func:`_drive` repairs a broken pool, and raises anything else).
+    """
+    started: dict[Future, tuple[np.ndarray, int]] = {}
+
+    def submit_all() -> None:
+        submitted: dict[Future, tuple[np.ndarray, int]] = {}
+        for batch in batches:
+            try:
+                future = pool.submit(_evaluate_batch, make_task(batch))
+            except Exception as exc:  # noqa: BLE001 - delivered through the future
+                future = Future()
+                future.set_exception(exc)
+            submitted[future] = (batch, 0)
+        started.update(submitted)  # at once: the caller sees all of them or none
+
+    thread = threading.Thread(target=submit_all, name="chatterlab-start-workers", daemon=True)
+    thread.start()
+    return thread, started
 
 
 def _guided_batches(pending: np.ndarray, size: int, least: int, n_workers: int) -> list[np.ndarray]:
