@@ -71,7 +71,7 @@ _STUDY_TASK = """
 import sys, tempfile
 from pathlib import Path
 from chatterlab.studies import Sweep
-from chatterlab.studies import execute
+from chatterlab.studies import _workers, execute
 folder = Path(tempfile.mkdtemp())
 (folder / "model.toml").write_text(MODEL)
 (folder / "study.toml").write_text(
@@ -118,13 +118,18 @@ def _study_code(model: str, record: str) -> str:
 
 
 def _preload_code(n_points: int = 10) -> str:
-    return f"from chatterlab.studies import execute\nfor name in execute._preload({n_points}):\n    __import__(name)\n"
+    return (
+        f"from chatterlab.studies import _workers\nfor name in _workers._preload({n_points}):\n    __import__(name)\n"
+    )
 
 
 def _imported_after_preload(code: str) -> set[str]:
     """The modules ``code`` imports in a fresh interpreter that imported the worker preload (and a study)."""
     done = _python(
-        "import json, sys\n" + _preload_code() + "before = set(sys.modules)\n" + code
+        "import json, sys\n"
+        + _preload_code()
+        + "before = set(sys.modules)\n"
+        + code
         + "\nprint(json.dumps(sorted(set(sys.modules) - before)))\n"
     )
     assert done.returncode == 0, done.stderr
@@ -162,10 +167,10 @@ def test_a_point_imports_nothing_beyond_the_worker_preload(model, record, allowe
 def test_sweep_worker_starts_without_heavy_libraries():
     """A study worker of a short run, after its initialiser, has loaded none of the heavy libraries, nor
     scipy.linalg (no point of a modal turning model uses it) — nor numba, which runs of 1000 points or more
-    preload (``execute.COMPILED_PRELOAD_POINTS``: its ~0.6 s of CPU pays for itself over that many points)."""
+    preload (``_workers.COMPILED_PRELOAD_POINTS``: its ~0.6 s of CPU pays for itself over that many points)."""
     loaded = f"sorted(m for m in {(*HEAVY, 'scipy.linalg', 'scipy')!r} if m in __import__('sys').modules)"
     done = _python(
-        "import json\nfrom chatterlab.studies.execute import _local_pool\npool = _local_pool(1, 10)\n"
+        "import json\nfrom chatterlab.studies._workers import _local_pool\npool = _local_pool(1, 10)\n"
         f"print(json.dumps(pool.submit(eval, {loaded!r}).result()))\npool.shutdown()"
     )
     assert done.returncode == 0, done.stderr
@@ -177,7 +182,7 @@ def test_sweep_worker_starts_without_heavy_libraries():
 _START_UP = """
 import psutil
 me = psutil.Process()
-pool = execute._local_pool(1, 10)
+pool = _workers._local_pool(1, 10)
 results = pool.submit(execute._evaluate_batch, task([0])).result()
 assert not results[0].error, results[0].error
 cpu = 0.0

@@ -217,9 +217,9 @@ def test_the_callers_environment_stays_its_own_while_local_workers_run(write_stu
     """The workers' BLAS thread variables and PYTHONPATH are set only while their forkserver starts: the
     caller's process (a thread of it starting a subprocess, here the on_batch callback) keeps its own
     environment throughout the run, while the workers still run one BLAS thread each."""
-    from chatterlab.studies.execute import BLAS_THREAD_VARIABLES
-
     import multiprocessing.forkserver
+
+    from chatterlab.studies.execute import BLAS_THREAD_VARIABLES
 
     names = (*BLAS_THREAD_VARIABLES, "PYTHONPATH")
     for name in BLAS_THREAD_VARIABLES:

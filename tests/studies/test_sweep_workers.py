@@ -9,7 +9,7 @@ from concurrent.futures.process import BrokenProcessPool
 import numpy as np
 import pytest
 
-from chatterlab.studies import execute
+from chatterlab.studies import _workers, execute
 from chatterlab.studies.store import PointResult
 
 
@@ -62,24 +62,26 @@ def _stop_forkserver() -> None:
 
 
 @pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(), reason="no forkserver here")
-@pytest.mark.parametrize("n_points", [10, execute.COMPILED_PRELOAD_POINTS])
+@pytest.mark.parametrize("n_points", [10, _workers.COMPILED_PRELOAD_POINTS])
 def test_local_workers_are_forks_of_a_forkserver_that_imported_what_they_need(n_points):
     """Each local worker is forked from a server that imported the point's modules once (no spawn, no imports);
     numba's envelope kernel comes loaded and compiled for a run long enough to pay its ~0.6 s, else not."""
     _stop_forkserver()
-    pool = execute._local_pool(2, n_points)
+    pool = _workers._local_pool(2, n_points)
     try:
         parents = {pool.submit(os.getppid).result() for _ in range(4)}
         # eval is a builtin: unpickling it in the worker imports nothing of chatterlab
-        loaded = pool.submit(eval, f"[m in __import__('sys').modules for m in {list(execute.WORKER_MODULES)}]").result()
-        kernel = f"__import__('sys').modules.get({execute.COMPILED_ENVELOPE!r})"
+        loaded = pool.submit(
+            eval, f"[m in __import__('sys').modules for m in {list(_workers.WORKER_MODULES)}]"
+        ).result()
+        kernel = f"__import__('sys').modules.get({_workers.COMPILED_ENVELOPE!r})"
         compiled = pool.submit(eval, f"{kernel} is not None and len({kernel}.envelope_kernel.signatures)").result()
         numba = pool.submit(eval, "'numba' in __import__('sys').modules").result()
     finally:
         pool.shutdown()
         _stop_forkserver()
     assert os.getpid() not in parents and len(parents) == 1  # their parent is the forkserver, not this process
-    assert loaded == [True] * len(execute.WORKER_MODULES)
-    wanted = n_points >= execute.COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
+    assert loaded == [True] * len(_workers.WORKER_MODULES)
+    wanted = n_points >= _workers.COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
     assert compiled == (1 if wanted else False)
     assert numba == wanted

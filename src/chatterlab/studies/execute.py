@@ -4,7 +4,7 @@
 each batch to the study's store as soon as it returns (see :mod:`chatterlab.studies.store`):
 
 * **executor** — ``ProcessPoolExecutor`` by default, its workers forked from a forkserver that
-  imported what a point needs (:data:`WORKER_MODULES`; spawned where the platform has no
+  imported what a point needs (:data:`chatterlab.studies._workers.WORKER_MODULES`; spawned where the platform has no
   forkserver); ``workers=0`` evaluates in
   the calling process; ``scheduler="tcp://HOST:PORT"`` (or the environment variable
   ``DASK_SCHEDULER_ADDRESS`` when ``workers`` is not given) runs on an existing Dask cluster through
@@ -39,17 +39,13 @@ from __future__ import annotations
 
 import contextlib
 import math
-import multiprocessing
-import multiprocessing.connection
-import multiprocessing.context
-import multiprocessing.forkserver
 import os
 import sys
 import threading
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,107 +53,20 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
+from chatterlab.studies._workers import (
+    BLAS_THREAD_VARIABLES,
+    _local_pool,
+    _single_blas_thread_here,
+    pin_blas_threads,
+)
 from chatterlab.studies.evaluate import PointModels, Record, evaluate_machine, evaluate_model
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
 
 __all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES"]
 
-BLAS_THREAD_VARIABLES = (
-    "OMP_NUM_THREADS",
-    "OPENBLAS_NUM_THREADS",
-    "MKL_NUM_THREADS",
-    "BLIS_NUM_THREADS",
-    "VECLIB_MAXIMUM_THREADS",
-    "NUMEXPR_NUM_THREADS",
-)
 Evaluator = Callable[..., dict]
 _WHILE_STARTING_S = 0.05  # CPU time of a chunk this process evaluates while its local workers start, s
 _LEAST_TASK_S = 0.05  # CPU time of the smallest batch at a run's end (its pickling and storing ~1 ms), s
-
-
-def pin_blas_threads() -> None:
-    """Limit this process's BLAS/OpenMP to one thread for good (the local workers' initialiser).
-
-    The environment variables reach libraries loaded later and child processes; threadpoolctl,
-    if installed, also limits the libraries already loaded.
-    """
-    for name in BLAS_THREAD_VARIABLES:
-        os.environ[name] = "1"
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
-    threadpool_limits(1)
-
-
-def _exit_with_parent() -> None:
-    """End this worker process as soon as the process that spawned it has died.
-
-    A ``ProcessPoolExecutor`` worker waits for its next task on a pipe whose write end it holds
-    itself, so a runner killed with ``kill -9`` (no chance to shut its pool down) would leave
-    its workers waiting forever.  A daemon thread waits on the parent's sentinel, which becomes
-    ready when the parent is gone, and exits at once (a task in progress is lost with its runner
-    anyway; the store keeps only what the runner wrote).
-    """
-    parent = multiprocessing.parent_process()
-    if parent is None:  # not a spawned child: nothing to watch
-        return
-
-    def watch() -> None:
-        multiprocessing.connection.wait([parent.sentinel])
-        os._exit(1)
-
-    threading.Thread(target=watch, name="chatterlab-exit-with-parent", daemon=True).start()
-
-
-def _init_local_worker() -> None:
-    """Initialiser of the local workers: one BLAS thread, and no life beyond the runner's."""
-    pin_blas_threads()
-    _exit_with_parent()
-
-
-@contextlib.contextmanager
-def _single_blas_thread_here() -> Iterator[None]:
-    """One BLAS thread in the calling process while the block runs (when threadpoolctl is installed)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        yield
-        return
-    with threadpool_limits(1):
-        yield
-
-
-def _site_folders() -> set[str]:
-    """The site-packages folders of this interpreter (resolved)."""
-    import site
-
-    folders = [*site.getsitepackages(), site.getusersitepackages()]
-    return {str(Path(folder).resolve()) for folder in folders}
-
-
-@contextlib.contextmanager
-def _worker_environment() -> Iterator[None]:
-    """The environment local workers start in, while they are started; restored after.
-
-    The BLAS thread variables are 1.  ``PYTHONPATH`` begins with the folder this process imported
-    chatterlab from: the forkserver (:func:`_worker_context`) imports its preload before it learns
-    this process's ``sys.path``, and must import the same chatterlab.
-    """
-    names = (*BLAS_THREAD_VARIABLES, "PYTHONPATH")
-    saved = {name: os.environ.get(name) for name in names}
-    os.environ.update({name: "1" for name in BLAS_THREAD_VARIABLES})
-    root = str(Path(__file__).resolve().parents[2])  # the folder holding the chatterlab package
-    if root not in _site_folders():  # an installed chatterlab: the forkserver finds the same one
-        os.environ["PYTHONPATH"] = os.pathsep.join([root, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
-    try:
-        yield
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
 
 
 @dataclass(frozen=True, eq=False)
@@ -321,61 +230,6 @@ def _duration(seconds: float) -> str:
     if seconds < 3600:
         return f"{seconds // 60:.0f} min {seconds % 60:02.0f} s"
     return f"{seconds // 3600:.0f} h {seconds % 3600 // 60:02.0f} min"
-
-
-#: What every point imports (the forkserver imports them once, every local worker is a fork of it):
-#: the runner, the model loader, lobes and milling.  ``tests/test_import_time.py`` checks that a point of
-#: each study kind imports nothing else and that the forkserver's start-up stays cheap (~0.3 s of CPU).
-#: Heavier libraries are imported by the points that use them: scipy.linalg (~0.1 s) by milling and
-#: by eigensolutions, a built-in model (``chatterlab.models``, ~0.1 s) by its points, which cost far more.
-WORKER_MODULES = (
-    "chatterlab.studies.execute",
-    "chatterlab.io",
-    "chatterlab.process",
-    "chatterlab.process.milling",
-    "threadpoolctl",
-)
-#: The compiled envelope (numba; its import and first call from numba's cache ~0.6 s of CPU, three times
-#: the rest of the preload), preloaded for runs of at least :data:`COMPILED_PRELOAD_POINTS` points: it
-#: saves ~0.9 ms of the 1.8 ms of the cheapest recorded point (a 2-mode model, 60 speeds), so from about
-#: 700 points on its load has paid for itself.  Smaller runs start without it (and switch to it by
-#: ``process``'s own rule once a worker has enveloped ~10 million lobe points in numpy).
-COMPILED_ENVELOPE = "chatterlab.process._envelope_kernel"
-COMPILED_PRELOAD_POINTS = 1000
-
-
-def _preload(n_points: int) -> list[str]:
-    """What the forkserver of a run of ``n_points`` points imports: :data:`WORKER_MODULES`, and the
-    compiled envelope when numba is installed and the run is long enough for it."""
-    import importlib.util
-
-    compiled = n_points >= COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
-    return [*WORKER_MODULES, *([COMPILED_ENVELOPE] if compiled else [])]
-
-
-def _worker_context(n_points: int = 0) -> multiprocessing.context.BaseContext:
-    """``forkserver``, started now with :func:`_preload` (Linux), else ``spawn``.
-
-    A spawned worker starts a fresh interpreter and imports chatterlab, numpy and more itself,
-    ~0.5 s of CPU per worker and per fresh pool; a forkserver pays that once, and each worker is a
-    fork of it, ready in milliseconds.  A plain ``fork`` of the runner is not safe: the runner has
-    threads (the pool's own manager thread, BLAS), the forkserver has none.  The forkserver is
-    started here, in :func:`_worker_environment`, so that only it (and its forks) see that
-    environment; a server started earlier keeps its own preload and environment.  Spawned workers get
-    their BLAS limit from their initialiser (:func:`pin_blas_threads`) and their path from the runner.
-    """
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("spawn")
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(_preload(n_points))
-    with _worker_environment():
-        multiprocessing.forkserver.ensure_running()
-    return context
-
-
-def _local_pool(workers: int, n_points: int = 0) -> ProcessPoolExecutor:
-    """``workers`` local processes for a run of ``n_points`` points (:func:`_worker_context`)."""
-    return ProcessPoolExecutor(workers, mp_context=_worker_context(n_points), initializer=_init_local_worker)
 
 
 @contextlib.contextmanager
@@ -570,7 +424,7 @@ def _submit_in_background(
         submitted: dict[Future, tuple[np.ndarray, int]] = {}
         for batch in batches:
             try:
-                future = pool.submit(_evaluate_batch, make_task(batch))
+                future = pool.submit(_evaluate_batch, make_task(batch.tolist()))
             except Exception as exc:  # noqa: BLE001 - delivered through the future
                 future = Future()
                 future.set_exception(exc)
