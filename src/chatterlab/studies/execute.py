@@ -11,7 +11,7 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   ``distributed.Client(address).get_executor()``; or pass any ``executor=``.
 * **batching** — the first pending points are evaluated in the calling process to measure the
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
-  most an eighth of each worker's share of the points left, down to ~50 ms of work at the end, so
+  most a quarter of each worker's share of the points left, down to ~50 ms of work at the end, so
   that no worker idles long while another finishes a large last batch.  Local workers get one
   point each before that measurement, so that their start-up (the forkserver's imports, first point)
   overlaps it instead of following it, and the calling process goes on evaluating points in
@@ -40,6 +40,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import queue
 import sys
 import threading
 import time
@@ -356,44 +357,55 @@ def run_sweep(
             if on_batch is not None:
                 on_batch(n_already + counts["computed"], sweep.n_points)
 
+        max_in_flight = 2 * n_workers + 1
+        size = batch_size or 1
         # Local workers start (forkserver's imports, fork, first point) while this process measures the
         # cost of a point: one single-point batch each, submitted from a thread before the probe.
         probe = pending[: min(2, pending.size)]
         first = [pending[k : k + 1] for k in range(probe.size, min(probe.size + n_workers, pending.size))]
-        starter, started = _submit_in_background(pool, first, make_task) if fresh is not None else (None, {})
-        if starter is None:
+        submitter = _Submitter(pool, make_task, first) if fresh is not None else None
+        if submitter is None:
             first = []
-        # Measure a point's cost in this process (the second point: the first pays for imports), in
-        # CPU time: the workers starting meanwhile, or other jobs, must not make it look dearer.
-        for i in probe:
-            t0 = time.process_time()
-            with _single_blas_thread_here():
-                results = _evaluate_batch(make_task([i]))
-            cost = time.process_time() - t0
-            store_batch(results)
-        pending = pending[probe.size + len(first) :]
-        if starter is not None and pending.size:
-            # A worker's start (the forkserver's imports, its first point) takes ~0.3-1 s of CPU: this
-            # process evaluates points meanwhile, in chunks of ~50 ms, until a worker is ready.
-            with _single_blas_thread_here():
-                chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6)))
-                while pending.size > n_workers and not any(future.done() for future in list(started)):
-                    store_batch(_evaluate_batch(make_task(pending[:chunk].tolist())))
-                    pending = pending[chunk:]
-        if starter is not None:
-            starter.join()
-        size = batch_size or 1
         try:
-            if pending.size or started:
-                if batch_size is None and pending.size:
-                    by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
-                    size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
-                    least = max(1, round(_LEAST_TASK_S / max(cost, 1e-6)))
-                    batches = _guided_batches(pending, size, min(least, size), n_workers)
-                else:
-                    batches = [pending[k : k + size] for k in range(0, pending.size, size)]
-                _drive(pool, fresh, batches, make_task, store_batch, counts, 2 * n_workers + 1, max_retries, started)
+            # Measure a point's cost in this process (the second point: the first pays for imports), in
+            # CPU time: the workers starting meanwhile, or other jobs, must not make it look dearer.
+            for i in probe:
+                t0 = time.process_time()
+                with _single_blas_thread_here():
+                    results = _evaluate_batch(make_task([i]))
+                cost = time.process_time() - t0
+                store_batch(results)
+            pending = pending[probe.size + len(first) :]
+            if batch_size is None and pending.size:
+                by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
+                size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
+                least = max(1, round(_LEAST_TASK_S / max(cost, 1e-6)))
+                batches = _guided_batches(pending, size, min(least, size), n_workers)
+            else:
+                batches = [pending[k : k + size] for k in range(0, pending.size, size)]
+            started: dict[Future, tuple[np.ndarray, int]] = {}
+            if submitter is not None:
+                # The workers' next batches are queued now (as many as _drive keeps in flight), so that
+                # they never wait on this process, whose next point may take long (e.g. its first one on
+                # the compiled envelope, ~0.6 s); it evaluates points from the end of the study, in
+                # chunks of ~50 ms, until a worker answers (its start: the forkserver's imports, ~0.3-1 s
+                # of CPU, and its first point).
+                submitter.submit(batches[:max_in_flight])
+                batches = batches[max_in_flight:]
+                chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6))) if batches else 1
+                with _single_blas_thread_here():
+                    while batches and not submitter.any_done():
+                        last = batches.pop()
+                        if last.size > chunk:
+                            batches.append(last[:-chunk])
+                            last = last[-chunk:]
+                        store_batch(_evaluate_batch(make_task(last.tolist())))
+                started = submitter.close()
+            if batches or started:
+                _drive(pool, fresh, batches, make_task, store_batch, counts, max_in_flight, max_retries, started)
         finally:
+            if submitter is not None:
+                submitter.close()
             bar.close()
     return RunSummary(
         folder / STORE_NAME,
@@ -408,46 +420,62 @@ def run_sweep(
     )
 
 
-def _submit_in_background(
-    pool: Executor, batches: list[np.ndarray], make_task: Callable[[Sequence[int]], _Task]
-) -> tuple[threading.Thread, dict[Future, tuple[np.ndarray, int]]]:
-    """Submit ``batches`` from a thread: (the thread, ``{future: (batch, tries)}`` filled once all are out).
+class _Submitter:
+    """Submits batches to a pool from a thread, in order: the first submission to a forkserver pool starts
+    its worker and waits until the server has imported its preload (~0.3 s, ~0.9 s with the compiled
+    envelope), which the calling process spends evaluating points instead.
 
-    A pool's first submission starts its worker, and with a forkserver that waits until the server has
-    imported its preload (~0.3 s, ~0.9 s with the compiled envelope): the calling process evaluates
-    points meanwhile instead of waiting.  A submission that fails gives a future holding the exception
-    (:func:`_drive` repairs a broken pool, and raises anything else).
+    A submission that fails gives a future holding the exception (:func:`_drive` repairs a broken
+    pool, and raises anything else).
     """
-    started: dict[Future, tuple[np.ndarray, int]] = {}
 
-    def submit_all() -> None:
-        submitted: dict[Future, tuple[np.ndarray, int]] = {}
+    def __init__(self, pool: Executor, make_task: Callable[[Sequence[int]], _Task], batches: list[np.ndarray]) -> None:
+        self._pool, self._make_task = pool, make_task
+        self._queue: queue.SimpleQueue[np.ndarray | None] = queue.SimpleQueue()
+        self._started: dict[Future, tuple[np.ndarray, int]] = {}
+        self._thread = threading.Thread(target=self._run, name="chatterlab-submit", daemon=True)
+        self.submit(batches)
+        self._thread.start()
+
+    def submit(self, batches: list[np.ndarray]) -> None:
+        """Submit ``batches`` after those given before."""
         for batch in batches:
+            self._queue.put(batch)
+
+    def any_done(self) -> bool:
+        """Whether a submitted batch has finished (its worker has started)."""
+        return any(future.done() for future in list(self._started))
+
+    def close(self) -> dict[Future, tuple[np.ndarray, int]]:
+        """Wait until every batch is submitted: ``{future: (batch, tries)}`` of all of them."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+        return self._started
+
+    def _run(self) -> None:
+        while (batch := self._queue.get()) is not None:
             try:
-                future = pool.submit(_evaluate_batch, make_task(batch.tolist()))
+                future = self._pool.submit(_evaluate_batch, self._make_task(batch.tolist()))
             except Exception as exc:  # noqa: BLE001 - delivered through the future
                 future = Future()
                 future.set_exception(exc)
-            submitted[future] = (batch, 0)
-        started.update(submitted)  # at once: the caller sees all of them or none
-
-    thread = threading.Thread(target=submit_all, name="chatterlab-start-workers", daemon=True)
-    thread.start()
-    return thread, started
+            self._started[future] = (batch, 0)
 
 
 def _guided_batches(pending: np.ndarray, size: int, least: int, n_workers: int) -> list[np.ndarray]:
     """``pending`` in batches of ``size`` points that shrink, towards the end, to ``least``.
 
-    A batch holds at most an eighth of each worker's share of the points still after it (guided
+    A batch holds at most a quarter of each worker's share of the points left (guided
     self-scheduling), so that the last batches are small: when the first worker runs out of work,
-    the others have at most about ``least`` points left each, instead of up to a whole batch (a
-    quarter of a worker's share) while it idles.
+    the others have about ``least`` points left each, instead of up to a whole batch (a quarter of
+    a worker's share of the run) while it idles.  Each batch costs the calling process ~1–3 ms
+    (pickling, the store's write), taken from the workers' cores: ~25 batches for 2 workers.
     """
     batches, k = [], 0
     while k < pending.size:
         left = pending.size - k
-        n = max(least, min(size, math.ceil(left / (8 * n_workers))))
+        n = max(least, min(size, math.ceil(left / (4 * n_workers))))
         batches.append(pending[k : k + n])
         k += n
     return batches
