@@ -243,6 +243,41 @@ def test_the_callers_environment_stays_its_own_while_local_workers_run(write_stu
     assert_array_equal(read_store(tmp_path / "out").outputs["b_lim_min"], 1.0)  # the workers' one thread
 
 
+def test_the_runner_evaluates_points_while_its_workers_start(write_study, tmp_path):
+    """The first submission to a forkserver pool waits until the server has imported its preload (~0.3 s):
+    the runner submits from a thread and evaluates points meanwhile (before: it waited, then evaluated its
+    2 probe points and at most a chunk or two of ~50 ms before its worker answered)."""
+    import multiprocessing.forkserver
+
+    from _worker_pid import pid_of_evaluator
+
+    if multiprocessing.forkserver._forkserver._forkserver_pid is not None:  # this run starts its own server
+        multiprocessing.forkserver._forkserver._stop()
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=100)))
+    run_sweep(sweep, tmp_path / "out", workers=1, progress=False, evaluate=pid_of_evaluator)
+    pids = read_store(tmp_path / "out").outputs["b_lim_min"]
+    by_runner = int(np.sum(pids == os.getpid()))
+    point_s = 2e-3  # about: the chunk is ~50 ms of the probe's CPU time
+    assert by_runner > 2 + 3 * 0.05 / point_s, f"the runner evaluated {by_runner} of {pids.size} points"
+    assert by_runner < pids.size  # and the worker the rest
+
+
+def test_batches_shrink_towards_the_end_of_a_run():
+    """Guided batches: every point once, in order, sizes falling from ``size`` to ``least``, each at most a
+    quarter of each worker's share of the points left (before: equal batches, the last one a worker's
+    quarter share, while the other worker idled)."""
+    from chatterlab.studies.execute import _guided_batches
+
+    pending = np.arange(5, 2605)
+    batches = _guided_batches(pending, 325, 28, 2)
+    assert_array_equal(np.concatenate(batches), pending)
+    sizes = np.array([b.size for b in batches])
+    assert sizes[0] == 325 and np.all(np.diff(sizes[:-1]) <= 0) and sizes[-1] <= 28
+    left = pending.size - np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    assert np.all(sizes[:-1] <= np.maximum(28, np.ceil(left[:-1] / 8)))
+    assert np.all(sizes[-4:] <= 28) and len(batches) < 40
+
+
 def test_an_output_of_the_wrong_shape_fails_that_point_only(write_study, tmp_path):
     sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=2)))
     run_sweep(sweep, tmp_path / "out", workers=0, progress=False, evaluate=scalar_envelope)
