@@ -23,7 +23,7 @@ sides stored the same numbers (rtol 1e-12) and prints the speed-ups.  On a machi
 other jobs the wall-clock rates follow the load; the CPU times much less.
 
     .venv/bin/python benchmarks/sweep.py [--points 3000] [--model modal|cross_slide] [--baseline COMMIT] [--after-only]
-        [--repeats R]
+        [--repeats R] [--cli]
 """
 
 from __future__ import annotations
@@ -342,6 +342,50 @@ def run_side(label: str, src: Path, args, folder: Path) -> tuple[dict, dict]:
         return json.loads(out.read_text()), dict(data)
 
 
+def cli_runs(sides: dict[str, Path], args) -> None:
+    """``chatterlab sweep STUDY --workers N`` in a fresh interpreter per run, as a user runs it: its runner
+    has imported nothing of the points yet (no numba: :func:`measure`'s runner has, from its point loop).
+    1 and 2 workers alternately, ``--repeats`` times, each side in turn; wall seconds (the forkserver and
+    its workers are not all reaped by the runner, so their CPU is not counted), with the machine's ratio."""
+    from _bench import python_env
+
+    n, walls = args.points, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        sweep = study(folder, args.model, n)  # writes study.toml (and the model) into folder
+        for k in range(args.repeats):
+            for label, src in sides.items():
+                for workers in (1, 2):
+                    machine = machine_throughput(workers)
+                    out = folder / f"{label}.{workers}.{k}"
+                    cmd = [
+                        sys.executable,
+                        "-m",
+                        "chatterlab.cli",
+                        "sweep",
+                        str(sweep.source),
+                        "--workers",
+                        str(workers),
+                    ]
+                    start = time.perf_counter()
+                    subprocess.run(
+                        [*cmd, "--out", str(out), "-q"], env=python_env(src), check=True, capture_output=True
+                    )
+                    wall = time.perf_counter() - start
+                    walls.setdefault(label, []).append((workers, wall, (machine + machine_throughput(workers)) / 2))
+    for label, runs in walls.items():
+        one = [(w, m) for k, w, m in runs if k == 1]
+        two = [(w, m) for k, w, m in runs if k == 2]
+        ratios = sorted(a[0] / b[0] for a, b in zip(one, two))
+        machines = sorted(b[1] / a[1] for a, b in zip(one, two))
+        best = {1: min(w for w, _ in one), 2: min(w for w, _ in two)}
+        print(
+            f"{label} (chatterlab sweep, fresh interpreter): 1 worker {n / best[1]:.0f} pt/s, 2 workers "
+            f"{n / best[2]:.0f} pt/s (fastest of {len(one)}); 2 workers / 1 worker per pair: "
+            f"{', '.join(f'{r:.2f}x' for r in ratios)}; the machine's own ratio {', '.join(f'{m:.2f}x' for m in machines)}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=3000, help="points of the study (default 3000)")
@@ -353,6 +397,7 @@ def main() -> None:
     parser.add_argument(
         "--repeats", type=int, default=1, help="runs with 1 and 2 workers, alternately (default 1 each)"
     )
+    parser.add_argument("--cli", action="store_true", help="time `chatterlab sweep` runs in fresh interpreters")
     parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)  # one side, run by main()
     args = parser.parse_args()
     if args.child:
@@ -362,6 +407,14 @@ def main() -> None:
 
     commit = args.baseline or BASELINE_COMMIT
     n = args.points
+    if args.cli:
+        print(f"study: {n} points of the {args.model} model")
+        if args.after_only:
+            cli_runs({"after": REPO / "src"}, args)
+            return
+        with baseline_sources(commit) as old_src:
+            cli_runs({f"before ({commit})": old_src, "after": REPO / "src"}, args)
+        return
     if args.after_only:
         print(f"study: {n} points of the {args.model} model; this tree only")
         with tempfile.TemporaryDirectory() as tmp:

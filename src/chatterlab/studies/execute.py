@@ -67,6 +67,10 @@ __all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES
 
 Evaluator = Callable[..., dict]
 _WHILE_STARTING_S = 0.05  # CPU time of a chunk this process evaluates while its local workers start, s
+# At most this much CPU time in those chunks, s: a process that has enveloped ~10 million lobe points in
+# numpy (0.5-0.8 s of points) loads the compiled envelope (process's rule, ~0.6 s), which this one no longer
+# needs once its workers run; on a core they need.
+_WHILE_STARTING_MAX_S = 0.4
 _LEAST_TASK_S = 0.05  # CPU time of the smallest batch at a run's end (its pickling and storing ~1 ms), s
 
 
@@ -393,8 +397,9 @@ def run_sweep(
                 submitter.submit(batches[:max_in_flight])
                 batches = batches[max_in_flight:]
                 chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6))) if batches else 1
+                until = time.process_time() + _WHILE_STARTING_MAX_S
                 with _single_blas_thread_here():
-                    while batches and not submitter.any_done():
+                    while batches and not submitter.any_done() and time.process_time() < until:
                         last = batches.pop()
                         if last.size > chunk:
                             batches.append(last[:-chunk])
