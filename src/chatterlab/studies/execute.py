@@ -13,9 +13,11 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
   most a quarter of each worker's share of the points left, down to ~50 ms of work at the end, so
   that no worker idles long while another finishes a large last batch.  Local workers get one
-  point each before that measurement, so that their start-up (the forkserver's imports, first point)
-  overlaps it instead of following it, and the calling process goes on evaluating points in
-  chunks of ~50 ms until the first of them has answered.
+  point each before that measurement, submitted from a thread (the first submission to a forkserver
+  waits until the server has imported its preload), so that their start-up (the forkserver's
+  imports, first point) overlaps it instead of following it; their next batches are queued at once
+  after it, and the calling process evaluates points from the study's end, in chunks of ~50 ms,
+  until the first worker has answered (at most 0.4 s of CPU: see ``_WHILE_STARTING_MAX_S``).
 * **compiled model** — each process compiles the study's base model once
   (:class:`~chatterlab.studies.evaluate.PointModels`, kept per study hash) and builds each point's
   model from it; a task carries only its points' values besides the small study data.
