@@ -221,3 +221,19 @@ def test_help_costs_well_under_a_second_of_cpu():
         assert done.returncode == 0 and "sweep" in done.stdout, done.stderr
         times.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
     assert min(times) <= 0.6, f"chatterlab --help took {min(times):.2f} s of CPU (best of 3)"
+
+
+def test_a_lazy_module_is_imported_at_the_first_use_of_a_name():
+    """``chatterlab._lazy.lazy_module``: nothing imported until a name is read; then the real module's
+    names, patches of the real module included."""
+    done = _python(
+        "import sys\nfrom chatterlab._lazy import lazy_module\nlinalg = lazy_module('scipy.linalg')\n"
+        "print('scipy.linalg' in sys.modules, repr(linalg))\n"
+        "import scipy.linalg\nscipy.linalg.eig = 'patched'\n"
+        "print('scipy.linalg' in sys.modules, linalg.eig, linalg.solve is sys.modules['scipy.linalg'].solve)"
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == [
+        "False <lazy module 'scipy.linalg' (not imported yet)>",
+        "True patched True",
+    ]
