@@ -145,8 +145,9 @@ def _preload(n_points: int) -> list[str]:
     return [*WORKER_MODULES, *([COMPILED_ENVELOPE] if compiled else [])]
 
 
-def _worker_context(n_points: int = 0) -> multiprocessing.context.BaseContext:
-    """``forkserver``, started now with :func:`_preload` (Linux), else ``spawn``.
+def _worker_context(n_points: int = 0, *, start: bool = True) -> multiprocessing.context.BaseContext:
+    """``forkserver`` with :func:`_preload` (Linux), started now unless ``start`` is false (then
+    :func:`start_forkserver` or the pool's first submission starts it); else ``spawn``.
 
     A spawned worker starts a fresh interpreter and imports chatterlab, numpy and more itself,
     ~0.5 s of CPU per worker and per fresh pool; a forkserver pays that once, and each worker is a
@@ -160,11 +161,20 @@ def _worker_context(n_points: int = 0) -> multiprocessing.context.BaseContext:
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(_preload(n_points))
-    with _worker_environment():
-        multiprocessing.forkserver.ensure_running()
+    if start:
+        start_forkserver()
     return context
 
 
-def _local_pool(workers: int, n_points: int = 0) -> ProcessPoolExecutor:
+def start_forkserver() -> None:
+    """Start this process's forkserver, in :func:`_worker_environment`, unless it runs (or the platform has
+    none).  It does not wait for the server's preload: the pool's first submission does."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        with _worker_environment():
+            multiprocessing.forkserver.ensure_running()
+
+
+def _local_pool(workers: int, n_points: int = 0, *, start: bool = True) -> ProcessPoolExecutor:
     """``workers`` local processes for a run of ``n_points`` points (:func:`_worker_context`)."""
-    return ProcessPoolExecutor(workers, mp_context=_worker_context(n_points), initializer=_init_local_worker)
+    context = _worker_context(n_points, start=start)
+    return ProcessPoolExecutor(workers, mp_context=context, initializer=_init_local_worker)

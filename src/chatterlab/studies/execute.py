@@ -61,6 +61,7 @@ from chatterlab.studies._workers import (
     _local_pool,
     _single_blas_thread_here,
     pin_blas_threads,
+    start_forkserver,
 )
 from chatterlab.studies.evaluate import PointModels, Record, evaluate_machine, evaluate_model
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
@@ -269,7 +270,7 @@ def _executor_for(
         with _single_blas_thread_here():
             yield _InlineExecutor(), 1, None
         return
-    pool = _local_pool(n, n_points)
+    pool = _local_pool(n, n_points, start=False)  # run_sweep starts its forkserver when there is work
     holder = {"pool": pool}
 
     def fresh() -> Executor:
@@ -369,6 +370,8 @@ def run_sweep(
         # cost of a point: one single-point batch each, submitted from a thread before the probe.
         probe = pending[: min(2, pending.size)]
         first = [pending[k : k + 1] for k in range(probe.size, min(probe.size + n_workers, pending.size))]
+        if fresh is not None and pending.size:
+            start_forkserver()  # in the workers' environment (not the first submission, in the runner's)
         submitter = _Submitter(pool, make_task, first) if fresh is not None else None
         if submitter is None:
             first = []
