@@ -262,6 +262,20 @@ def test_the_runner_evaluates_points_while_its_workers_start(write_study, tmp_pa
     assert by_runner < pids.size  # and the worker the rest
 
 
+def test_a_finished_study_starts_no_worker(write_study, tmp_path):
+    """Resuming a finished study with local workers starts neither a worker nor their forkserver."""
+    import multiprocessing.forkserver
+
+    server = multiprocessing.forkserver._forkserver
+    if server._forkserver_pid is not None:
+        server._stop()
+    sweep = Sweep.from_toml(write_study(STUDY.format(n_zeta=2)))
+    run_sweep(sweep, tmp_path / "out", workers=0, progress=False)
+    again = run_sweep(sweep, tmp_path / "out", workers=2, progress=False)
+    assert (again.n_computed, again.n_already) == (0, 6)
+    assert server._forkserver_pid is None and multiprocessing.active_children() == []
+
+
 def test_batches_shrink_towards_the_end_of_a_run():
     """Guided batches: every point once, in order, sizes falling from ``size`` to ``least``, each at most a
     quarter of each worker's share of the points left (before: equal batches, the last one a worker's
