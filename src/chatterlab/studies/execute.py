@@ -4,26 +4,30 @@
 each batch to the study's store as soon as it returns (see :mod:`chatterlab.studies.store`):
 
 * **executor** — ``ProcessPoolExecutor`` by default, its workers forked from a forkserver that
-  imported what a point needs (:data:`WORKER_MODULES`; spawned where the platform has no
+  imported what a point needs (:data:`chatterlab.studies._workers.WORKER_MODULES`; spawned where the platform has no
   forkserver); ``workers=0`` evaluates in
   the calling process; ``scheduler="tcp://HOST:PORT"`` (or the environment variable
   ``DASK_SCHEDULER_ADDRESS`` when ``workers`` is not given) runs on an existing Dask cluster through
   ``distributed.Client(address).get_executor()``; or pass any ``executor=``.
 * **batching** — the first pending points are evaluated in the calling process to measure the
   cost of a point; tasks then hold enough points for about ``target_task_s`` (1 s) each, but at
-  most a quarter of each worker's share, so that the load stays balanced.  Local workers get one
-  point each before that measurement, so that their start-up (the forkserver's imports, first point)
-  overlaps it instead of following it, and the calling process goes on evaluating points in
-  chunks of ~50 ms until the first of them has answered.
+  most a quarter of each worker's share of the points left, down to ~50 ms of work at the end, so
+  that no worker idles long while another finishes a large last batch.  Local workers get one
+  point each before that measurement, submitted from a thread (the first submission to a forkserver
+  waits until the server has imported its preload), so that their start-up (the forkserver's
+  imports, first point) overlaps it instead of following it; their next batches are queued at once
+  after it, and the calling process evaluates points from the study's end, in chunks of ~50 ms,
+  until the first worker has answered (at most 0.4 s of CPU: see ``_WHILE_STARTING_MAX_S``).
 * **compiled model** — each process compiles the study's base model once
   (:class:`~chatterlab.studies.evaluate.PointModels`, kept per study hash) and builds each point's
   model from it; a task carries only its points' values besides the small study data.
 * **BLAS threads** — one per worker, so that N workers use N cores.  A worker process has
   already imported numpy when its initialiser runs (unpickling the initialiser imports
   chatterlab), and OpenBLAS/MKL read their thread count only when they load; therefore the
-  runner sets ``OMP_NUM_THREADS=1`` etc. in the environment the local workers (and their
-  forkserver) start with, and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes the
-  loaded library) when threadpoolctl is installed.  Dask's nanny spawns its workers with these
+  forkserver, which loads numpy for all local workers, starts with ``OMP_NUM_THREADS=1`` etc. (set
+  in ``os.environ`` only while it starts, so that other threads of the caller's process do not
+  inherit them), and the initialiser also calls ``threadpoolctl.threadpool_limits(1)`` (which changes
+  the loaded library) when threadpoolctl is installed.  Dask's nanny spawns its workers with these
   variables set to 1 already (config ``distributed.nanny.pre-spawn-environ``).  Points
   evaluated in the calling process run inside ``threadpool_limits(1)``, restored afterwards.
 * **failures** — an exception of a point is stored as that point's error, the warnings of a
@@ -37,16 +41,14 @@ from __future__ import annotations
 
 import contextlib
 import math
-import multiprocessing
-import multiprocessing.connection
-import multiprocessing.context
 import os
+import queue
 import sys
 import threading
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Executor, Future, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,106 +56,25 @@ from pathlib import Path
 import numpy as np
 
 from chatterlab.errors import ConfigError, ModelError
+from chatterlab.studies._workers import (
+    BLAS_THREAD_VARIABLES,
+    _local_pool,
+    _single_blas_thread_here,
+    pin_blas_threads,
+    start_forkserver,
+)
 from chatterlab.studies.evaluate import PointModels, Record, evaluate_machine, evaluate_model
 from chatterlab.studies.store import STORE_NAME, PointResult, SweepStore
 
 __all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES"]
 
-BLAS_THREAD_VARIABLES = (
-    "OMP_NUM_THREADS",
-    "OPENBLAS_NUM_THREADS",
-    "MKL_NUM_THREADS",
-    "BLIS_NUM_THREADS",
-    "VECLIB_MAXIMUM_THREADS",
-    "NUMEXPR_NUM_THREADS",
-)
 Evaluator = Callable[..., dict]
 _WHILE_STARTING_S = 0.05  # CPU time of a chunk this process evaluates while its local workers start, s
-
-
-def pin_blas_threads() -> None:
-    """Limit this process's BLAS/OpenMP to one thread for good (the local workers' initialiser).
-
-    The environment variables reach libraries loaded later and child processes; threadpoolctl,
-    if installed, also limits the libraries already loaded.
-    """
-    for name in BLAS_THREAD_VARIABLES:
-        os.environ[name] = "1"
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
-    threadpool_limits(1)
-
-
-def _exit_with_parent() -> None:
-    """End this worker process as soon as the process that spawned it has died.
-
-    A ``ProcessPoolExecutor`` worker waits for its next task on a pipe whose write end it holds
-    itself, so a runner killed with ``kill -9`` (no chance to shut its pool down) would leave
-    its workers waiting forever.  A daemon thread waits on the parent's sentinel, which becomes
-    ready when the parent is gone, and exits at once (a task in progress is lost with its runner
-    anyway; the store keeps only what the runner wrote).
-    """
-    parent = multiprocessing.parent_process()
-    if parent is None:  # not a spawned child: nothing to watch
-        return
-
-    def watch() -> None:
-        multiprocessing.connection.wait([parent.sentinel])
-        os._exit(1)
-
-    threading.Thread(target=watch, name="chatterlab-exit-with-parent", daemon=True).start()
-
-
-def _init_local_worker() -> None:
-    """Initialiser of the local workers: one BLAS thread, and no life beyond the runner's."""
-    pin_blas_threads()
-    _exit_with_parent()
-
-
-@contextlib.contextmanager
-def _single_blas_thread_here() -> Iterator[None]:
-    """One BLAS thread in the calling process while the block runs (when threadpoolctl is installed)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        yield
-        return
-    with threadpool_limits(1):
-        yield
-
-
-def _site_folders() -> set[str]:
-    """The site-packages folders of this interpreter (resolved)."""
-    import site
-
-    folders = [*site.getsitepackages(), site.getusersitepackages()]
-    return {str(Path(folder).resolve()) for folder in folders}
-
-
-@contextlib.contextmanager
-def _worker_environment() -> Iterator[None]:
-    """The environment local workers start in, while they are started; restored after.
-
-    The BLAS thread variables are 1.  ``PYTHONPATH`` begins with the folder this process imported
-    chatterlab from: the forkserver (:func:`_worker_context`) imports its preload before it learns
-    this process's ``sys.path``, and must import the same chatterlab.
-    """
-    names = (*BLAS_THREAD_VARIABLES, "PYTHONPATH")
-    saved = {name: os.environ.get(name) for name in names}
-    os.environ.update({name: "1" for name in BLAS_THREAD_VARIABLES})
-    root = str(Path(__file__).resolve().parents[2])  # the folder holding the chatterlab package
-    if root not in _site_folders():  # an installed chatterlab: the forkserver finds the same one
-        os.environ["PYTHONPATH"] = os.pathsep.join([root, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
-    try:
-        yield
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
+# At most this much CPU time in those chunks, s: a process that has enveloped ~10 million lobe points in
+# numpy (0.5-0.8 s of points) loads the compiled envelope (process's rule, ~0.6 s), which this one no longer
+# needs once its workers run; on a core they need.
+_WHILE_STARTING_MAX_S = 0.4
+_LEAST_TASK_S = 0.05  # CPU time of the smallest batch at a run's end (its pickling and storing ~1 ms), s
 
 
 @dataclass(frozen=True, eq=False)
@@ -319,44 +240,12 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 3600:.0f} h {seconds % 3600 // 60:02.0f} min"
 
 
-#: What a local worker imports to evaluate points of a model file (the forkserver imports them once,
-#: every worker is a fork of it): the runner, the model loader, lobes and milling, and the compiled
-#: envelope, loaded (numba; an ImportError without it is ignored by the forkserver).  A built-in model
-#: (``chatterlab.models``, ~0.1 s) is imported by the worker that needs it: its points cost far more.
-WORKER_MODULES = (
-    "chatterlab.studies.execute",
-    "chatterlab.io",
-    "chatterlab.process",
-    "chatterlab.process.milling",
-    "chatterlab.process._envelope_kernel",
-    "scipy.linalg",
-    "threadpoolctl",
-)
-
-
-def _worker_context() -> multiprocessing.context.BaseContext:
-    """``forkserver`` with :data:`WORKER_MODULES` preloaded where the platform has it (Linux), else ``spawn``.
-
-    A spawned worker starts a fresh interpreter and imports chatterlab, scipy and numba itself,
-    ~1 s of CPU per worker and per fresh pool; a forkserver pays that once, and each worker is a
-    fork of it, ready in milliseconds.  A plain ``fork`` of the runner is not safe: the runner has
-    threads (the pool's own manager thread, BLAS), the forkserver has none.  The preload takes
-    effect when this process first starts its forkserver (a server started earlier keeps its own).
-    """
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("spawn")
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(list(WORKER_MODULES))
-    return context
-
-
-def _local_pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(workers, mp_context=_worker_context(), initializer=_init_local_worker)
-
-
 @contextlib.contextmanager
-def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[Executor, int, Callable | None]]:
-    """(executor, number of workers, factory of a fresh executor or None) for the options."""
+def _executor_for(
+    workers: int | None, scheduler: str | None, n_points: int = 0
+) -> Iterator[tuple[Executor, int, Callable | None]]:
+    """(executor, number of workers, factory of a fresh executor or None) for the options and a run of
+    ``n_points`` points."""
     if scheduler and workers is not None:
         raise ConfigError("--workers and --scheduler: give one (the cluster has its own workers)")
     # An explicit number of local workers wins over the environment's scheduler.
@@ -381,19 +270,18 @@ def _executor_for(workers: int | None, scheduler: str | None) -> Iterator[tuple[
         with _single_blas_thread_here():
             yield _InlineExecutor(), 1, None
         return
-    with _worker_environment():
-        pool = _local_pool(n)
-        holder = {"pool": pool}
+    pool = _local_pool(n, n_points, start=False)  # run_sweep starts its forkserver when there is work
+    holder = {"pool": pool}
 
-        def fresh() -> Executor:
-            holder["pool"].shutdown(wait=False, cancel_futures=True)
-            holder["pool"] = _local_pool(n)
-            return holder["pool"]
+    def fresh() -> Executor:
+        holder["pool"].shutdown(wait=False, cancel_futures=True)
+        holder["pool"] = _local_pool(n, n_points)
+        return holder["pool"]
 
-        try:
-            yield pool, n, fresh
-        finally:
-            holder["pool"].shutdown(wait=True, cancel_futures=True)
+    try:
+        yield pool, n, fresh
+    finally:
+        holder["pool"].shutdown(wait=True, cancel_futures=True)
 
 
 def _lost_worker(exc: BaseException) -> bool:
@@ -442,7 +330,7 @@ def run_sweep(
     with contextlib.ExitStack() as stack:
         # The workers first: an unreachable scheduler or a bad --workers leaves no folder and no store.
         if executor is None:
-            pool, n_workers, fresh = stack.enter_context(_executor_for(workers, scheduler))
+            pool, n_workers, fresh = stack.enter_context(_executor_for(workers, scheduler, sweep.n_points))
         else:
             pool, n_workers, fresh = executor, max(1, workers or 1), None
         folder.mkdir(parents=True, exist_ok=True)
@@ -476,39 +364,58 @@ def run_sweep(
             if on_batch is not None:
                 on_batch(n_already + counts["computed"], sweep.n_points)
 
-        # Local workers start (spawn, imports, first point) while this process measures the cost of
-        # a point: one single-point batch each, submitted before the probe.
-        probe = pending[: min(2, pending.size)]
-        started: dict[Future, tuple[np.ndarray, int]] = {}
-        if fresh is not None:
-            for i in pending[probe.size : probe.size + n_workers]:
-                started[pool.submit(_evaluate_batch, make_task([i]))] = (np.array([i]), 0)
-        # Measure a point's cost in this process (the second point: the first pays for imports), in
-        # CPU time: the workers starting meanwhile, or other jobs, must not make it look dearer.
-        for i in probe:
-            t0 = time.process_time()
-            with _single_blas_thread_here():
-                results = _evaluate_batch(make_task([i]))
-            cost = time.process_time() - t0
-            store_batch(results)
-        pending = pending[probe.size + len(started) :]
-        if started and pending.size:
-            # A worker's start (spawn, imports, its first point) takes about a second of CPU: this
-            # process evaluates points meanwhile, in chunks of ~50 ms, until a worker is ready.
-            with _single_blas_thread_here():
-                chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6)))
-                while pending.size > n_workers and not any(future.done() for future in started):
-                    store_batch(_evaluate_batch(make_task(pending[:chunk].tolist())))
-                    pending = pending[chunk:]
+        max_in_flight = 2 * n_workers + 1
         size = batch_size or 1
+        # Local workers start (forkserver's imports, fork, first point) while this process measures the
+        # cost of a point: one single-point batch each, submitted from a thread before the probe.
+        probe = pending[: min(2, pending.size)]
+        first = [pending[k : k + 1] for k in range(probe.size, min(probe.size + n_workers, pending.size))]
+        if fresh is not None and pending.size:
+            start_forkserver()  # in the workers' environment (not the first submission, in the runner's)
+        submitter = _Submitter(pool, make_task, first) if fresh is not None else None
+        if submitter is None:
+            first = []
         try:
-            if pending.size or started:
-                if batch_size is None and pending.size:
-                    by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
-                    size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
+            # Measure a point's cost in this process (the second point: the first pays for imports), in
+            # CPU time: the workers starting meanwhile, or other jobs, must not make it look dearer.
+            for i in probe:
+                t0 = time.process_time()
+                with _single_blas_thread_here():
+                    results = _evaluate_batch(make_task([i]))
+                cost = time.process_time() - t0
+                store_batch(results)
+            pending = pending[probe.size + len(first) :]
+            if batch_size is None and pending.size:
+                by_cost = max(1, round(target_task_s / max(cost, 1e-6)))
+                size = max(1, min(by_cost, math.ceil(pending.size / (4 * n_workers))))
+                least = max(1, round(_LEAST_TASK_S / max(cost, 1e-6)))
+                batches = _guided_batches(pending, size, min(least, size), n_workers)
+            else:
                 batches = [pending[k : k + size] for k in range(0, pending.size, size)]
-                _drive(pool, fresh, batches, make_task, store_batch, counts, 2 * n_workers + 1, max_retries, started)
+            started: dict[Future, tuple[np.ndarray, int]] = {}
+            if submitter is not None:
+                # The workers' next batches are queued now (as many as _drive keeps in flight), so that
+                # they never wait on this process, whose next point may take long (e.g. its first one on
+                # the compiled envelope, ~0.6 s); it evaluates points from the end of the study, in
+                # chunks of ~50 ms, until a worker answers (its start: the forkserver's imports, ~0.3-1 s
+                # of CPU, and its first point).
+                submitter.submit(batches[:max_in_flight])
+                batches = batches[max_in_flight:]
+                chunk = max(1, round(_WHILE_STARTING_S / max(cost, 1e-6))) if batches else 1
+                until = time.process_time() + _WHILE_STARTING_MAX_S
+                with _single_blas_thread_here():
+                    while batches and not submitter.any_done() and time.process_time() < until:
+                        last = batches.pop()
+                        if last.size > chunk:
+                            batches.append(last[:-chunk])
+                            last = last[-chunk:]
+                        store_batch(_evaluate_batch(make_task(last.tolist())))
+                started = submitter.close()
+            if batches or started:
+                _drive(pool, fresh, batches, make_task, store_batch, counts, max_in_flight, max_retries, started)
         finally:
+            if submitter is not None:
+                submitter.close()
             bar.close()
     return RunSummary(
         folder / STORE_NAME,
@@ -521,6 +428,67 @@ def run_sweep(
         int(size),
         time.perf_counter() - start,
     )
+
+
+class _Submitter:
+    """Submits batches to a pool from a thread, in order: the first submission to a forkserver pool starts
+    its worker and waits until the server has imported its preload (~0.3 s, ~0.9 s with the compiled
+    envelope), which the calling process spends evaluating points instead.
+
+    A submission that fails gives a future holding the exception (:func:`_drive` repairs a broken
+    pool, and raises anything else).
+    """
+
+    def __init__(self, pool: Executor, make_task: Callable[[Sequence[int]], _Task], batches: list[np.ndarray]) -> None:
+        self._pool, self._make_task = pool, make_task
+        self._queue: queue.SimpleQueue[np.ndarray | None] = queue.SimpleQueue()
+        self._started: dict[Future, tuple[np.ndarray, int]] = {}
+        self._thread = threading.Thread(target=self._run, name="chatterlab-submit", daemon=True)
+        self.submit(batches)
+        self._thread.start()
+
+    def submit(self, batches: list[np.ndarray]) -> None:
+        """Submit ``batches`` after those given before."""
+        for batch in batches:
+            self._queue.put(batch)
+
+    def any_done(self) -> bool:
+        """Whether a submitted batch has finished (its worker has started)."""
+        return any(future.done() for future in list(self._started))
+
+    def close(self) -> dict[Future, tuple[np.ndarray, int]]:
+        """Wait until every batch is submitted: ``{future: (batch, tries)}`` of all of them."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+        return self._started
+
+    def _run(self) -> None:
+        while (batch := self._queue.get()) is not None:
+            try:
+                future = self._pool.submit(_evaluate_batch, self._make_task(batch.tolist()))
+            except Exception as exc:  # noqa: BLE001 - delivered through the future
+                future = Future()
+                future.set_exception(exc)
+            self._started[future] = (batch, 0)
+
+
+def _guided_batches(pending: np.ndarray, size: int, least: int, n_workers: int) -> list[np.ndarray]:
+    """``pending`` in batches of ``size`` points that shrink, towards the end, to ``least``.
+
+    A batch holds at most a quarter of each worker's share of the points left (guided
+    self-scheduling), so that the last batches are small: when the first worker runs out of work,
+    the others have about ``least`` points left each, instead of up to a whole batch (a quarter of
+    a worker's share of the run) while it idles.  Each batch costs the calling process ~1–3 ms
+    (pickling, the store's write), taken from the workers' cores: ~25 batches for 2 workers.
+    """
+    batches, k = [], 0
+    while k < pending.size:
+        left = pending.size - k
+        n = max(least, min(size, math.ceil(left / (4 * n_workers))))
+        batches.append(pending[k : k + n])
+        k += n
+    return batches
 
 
 def _drive(
