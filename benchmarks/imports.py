@@ -7,8 +7,10 @@ time (user + system of the child), and the heavy libraries the import left loade
 
 * ``import M`` for the main modules (``python -c "import M"``, interpreter start included);
 * ``chatterlab --help`` (``python -m chatterlab.cli --help``: every command registers its options);
-* a worker's start-up: from creating ``run_sweep``'s local pool of one spawned worker to the result
-  of its first (empty) task, measured inside the child; and with a first point (a model file's
+* a worker's start-up: from creating ``run_sweep``'s local pool of one worker (a fork of its
+  forkserver where the platform has one, else spawned) to the result of its first (empty) task,
+  measured inside the child — the forkserver's own start-up, paid once per pool, is not in it
+  (``tests/test_import_time.py`` bounds the two together); and with a first point (a model file's
   model and its lobes: the imports of every study point).
 
     .venv/bin/python benchmarks/imports.py [--repeat 5] [--baseline COMMIT]

@@ -129,7 +129,8 @@ def _load() -> None:
     """Load the compiled kernel now (from numba's cache, else compile it): its first call costs ~0.3 s of CPU.
 
     A process imports this module only to call the kernel, so loading it at import costs nothing more;
-    a study's forkserver (``studies.execute.WORKER_MODULES``) loads it once for all its workers.
+    a study's forkserver of a long run (``studies._workers``, from ``COMPILED_PRELOAD_POINTS`` points)
+    loads it once for all its workers.
     """
     one_lobe = (np.array([[0.0, 1.0]]), np.zeros(2), np.ones(1, dtype=bool), np.array([0.5]))
     compiled_envelope_values(*one_lobe)
