@@ -49,6 +49,7 @@ here, touch ``_kernel.py`` (or clear its cache).
 
 from __future__ import annotations
 
+import decimal
 import math
 
 import numpy as np
@@ -85,6 +86,35 @@ _TWO_M64 = 2.0**-64
 # Veltkamp's split of a float into two 26-bit halves: 2²⁷ + 1.
 _SPLIT = 134217729.0
 
+# Table-driven reduction (Tang 1989): x = (64·m + j)·ln 2/64 + r, |r| ≤ ln 2/128 (to rounding).
+_TABLE_BITS = 6
+_TABLE_SIZE = 1 << _TABLE_BITS
+_TABLE_MASK = _TABLE_SIZE - 1
+_INV_LN2_64 = _TABLE_SIZE / math.log(2.0)  # 64/ln 2 rounded: only picks N, any rounding is fine
+_LN2_64_HI = _LN2_HI / _TABLE_SIZE  # exact (a power of two); 32 bits: N·_LN2_64_HI exact, |N| < 2²¹
+_LN2_64_LO = _LN2_LO / _TABLE_SIZE
+
+
+def _pow2_fraction_table():
+    """``2^(j/64) = hi + lo``, ``j = 0 … 63``, from 40-digit ``decimal``: ``hi`` rounded to nearest,
+    ``lo`` the remainder rounded (``|lo| ≤ ulp(hi)/2``); shape (64, 2), interleaved so that one
+    lookup touches one cache line."""
+    with decimal.localcontext() as context:
+        context.prec = 40
+        ln2 = decimal.Decimal(2).ln()
+        table = np.empty((_TABLE_SIZE, 2))
+        for j in range(_TABLE_SIZE):
+            exact = (j * ln2 / _TABLE_SIZE).exp()
+            hi = float(exact)  # correctly rounded (via the decimal string)
+            table[j] = hi, float(exact - decimal.Decimal(hi))
+    return table
+
+
+_POW2_FRACTION = _pow2_fraction_table()
+# Taylor coefficients of (e^r − 1 − r)/r² to r⁴ (degree 6 in all): truncation r⁷/7! ≤ 2.7e-20 at
+# |r| = ln 2/128, 1.2e-4 ulp of the result.
+_P2, _P3, _P4, _P5, _P6 = (1.0 / math.factorial(k) for k in range(2, 7))
+
 # Taylor coefficients of q(r) = (e^r − 1 − r)/r² = Σ r^j/(j + 2)!, j = 0 … 11 (1/k! correctly rounded).
 _Q = tuple(1.0 / math.factorial(j + 2) for j in range(12))
 _Q0, _Q1, _Q2, _Q3, _Q4, _Q5, _Q6, _Q7, _Q8, _Q9, _Q10, _Q11 = _Q
@@ -118,9 +148,8 @@ def _expm1_tail(r_hi, r_lo):
 
 
 @njit(cache=True, inline="always")
-def _times_pow2(y, n):
-    """``y·2ⁿ`` for ``0.5 < y < 2.5`` and an integer ``n ∈ [−1076, 1024]`` (float), rounded once."""
-    k = int(n)
+def _times_pow2(y, k):
+    """``y·2ᵏ`` for ``0.5 < y < 2.5`` and an integer ``k ∈ [−1086, 1024]``, rounded once."""
     if k > 1023:
         return (y * 2.0) * _POW2[1023 - _POW2_MIN_EXP]
     if k < _POW2_MIN_EXP:
@@ -159,13 +188,28 @@ def exp(x):
 
 
 @njit(cache=True, inline="always")
+def _table_reduce(x):
+    """``x = (64·m + j)·ln 2/64 + r``: ``(m, j, r)``, ``|r| ≤ ln 2/128 + ε``, for ``|x| < 2¹⁴``."""
+    big_n = (x * _INV_LN2_64 + _ROUND_SHIFT) - _ROUND_SHIFT
+    r = (x - big_n * _LN2_64_HI) - big_n * _LN2_64_LO  # the first difference is exact (Cody–Waite)
+    n = int(big_n)
+    return n >> _TABLE_BITS, n & _TABLE_MASK, r
+
+
+@njit(cache=True, inline="always")
+def _expm1_small(r):
+    """``e^r − 1`` for ``|r| ≤ ln 2/128`` (relative error < 2⁻⁶⁰ before the roundings)."""
+    r2 = r * r
+    return r + r2 * ((_P2 + _P3 * r) + r2 * ((_P4 + _P5 * r) + r2 * _P6))
+
+
+@njit(cache=True, inline="always")
 def _exp_finite(x):
-    """``e^x`` for ``−746 ≤ x ≤ 709.782712893384``."""
-    n, r_hi, r_lo = _reduce(x)
-    s = 1.0 + r_hi
-    s_err = (1.0 - s) + r_hi  # Fast2Sum: 1 + r_hi = s + s_err exactly (|r_hi| < 1)
-    y = s + (s_err + _expm1_tail(r_hi, r_lo))
-    return _times_pow2(y, n)
+    """``e^x`` for ``−746 ≤ x ≤ 709.782712893384``: ``2ᵐ·(T_hi + (T_lo + T_hi·(e^r − 1)))``."""
+    m, j, r = _table_reduce(x)
+    t_hi = _POW2_FRACTION[j, 0]
+    y = t_hi + (_POW2_FRACTION[j, 1] + t_hi * _expm1_small(r))
+    return _times_pow2(y, m)
 
 
 @njit(cache=True, inline="always")
