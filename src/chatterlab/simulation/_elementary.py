@@ -66,6 +66,9 @@ _ROUND_SHIFT = 1.5 * 2.0**52
 _EXP_OVERFLOW = float.fromhex("0x1.62e42fefa39efp+9")
 # Below this e^x < 2^-1076, below half the smallest subnormal: 0.0 (the scaling is exact above).
 _EXP_ZERO_BELOW = -746.0
+# Below |x| = 690, 2ᵐ (m ∈ [−996, 995]) scales the table's pair exactly and leaves the result
+# normal with ~1000 binades to spare: it is folded in before the sums, off the critical path.
+_EXP_FOLDED_BELOW = 690.0
 # Below −38, e^x < 2^-54.8 and e^x − 1 rounds to −1 (its spacing just above −1 is 2^-53).
 _EXPM1_MINUS_ONE_BELOW = -38.0
 # |x| ≥ 22: 1 − tanh|x| = 2/(e^{2|x|} + 1) < 2e^-44 ≈ 1.6e-19, far below the half-ulp 2^-54
@@ -136,10 +139,15 @@ def _table_reduce(x):
 
 
 @njit(cache=True, inline="always")
-def _expm1_reduced(r):
-    """``e^r − 1`` for ``|r| ≤ ln 2/128`` (truncation < 2⁻⁶⁵ of ``e^r``; Estrin's pairs)."""
+def _exp_tail(s_hi, s_lo, r):
+    """``s·e^r − s_hi`` for ``s = s_hi + s_lo`` and ``|r| ≤ ln 2/128``: ``s_lo + s_hi·(e^r − 1)``.
+
+    ``e^r − 1 = r + r²·p(r)`` (truncation < 2⁻⁶⁵ of ``e^r``), summed so that ``s_hi·r`` and the
+    polynomial (Estrin's pairs) are computed side by side: the step loop waits on this latency.
+    """
     r2 = r * r
-    return r + r2 * ((_P2 + _P3 * r) + r2 * ((_P4 + _P5 * r) + r2 * _P6))
+    p = (_P2 + _P3 * r) + r2 * ((_P4 + _P5 * r) + r2 * _P6)
+    return (s_lo + s_hi * r) + (s_hi * r2) * p
 
 
 @njit(cache=True, inline="always")
@@ -175,20 +183,31 @@ def exp(x):
     a degree-6 polynomial for ``e^r − 1`` (module docstring).  Measured against glibc's ``exp``
     over 10⁶ random ``x ∈ [−745, 709.7]``: max 1 ulp, bit-equal in 99.8 % (``test_elementary.py``).
     """
+    if abs(x) < _EXP_FOLDED_BELOW:  # false for NaN
+        return _exp_folded(x)
+    return _exp_edge(x)
+
+
+@njit(cache=True, inline="always")
+def _exp_folded(x):
+    """``e^x`` for ``|x| < 690``: ``2ᵐ`` folded into the table's pair, ``s_hi + (s_lo + s_hi·(e^r − 1))``."""
+    m, j, r = _table_reduce(x)
+    scale = _POW2[m - _POW2_MIN_EXP]
+    s_hi = _POW2_FRACTION[j, 0] * scale  # exact, as is s_lo (2ᵐ ≥ 2^-996)
+    s_lo = _POW2_FRACTION[j, 1] * scale
+    return s_hi + _exp_tail(s_hi, s_lo, r)
+
+
+@njit(cache=True, inline="always")
+def _exp_edge(x):
+    """``e^x`` for ``|x| ≥ 690`` and NaN: ``inf``, ``0`` or ``2ᵐ·y`` with ``y = T·e^r`` scaled last."""
     if not x <= _EXP_OVERFLOW:  # also NaN: the comparison is false
         return x + math.inf if x == x else x
     if x < _EXP_ZERO_BELOW:
         return 0.0
-    return _exp_finite(x)
-
-
-@njit(cache=True, inline="always")
-def _exp_finite(x):
-    """``e^x`` for ``−746 ≤ x ≤ 709.782712893384``: ``2ᵐ·(T_hi + (T_lo + T_hi·(e^r − 1)))``."""
     m, j, r = _table_reduce(x)
     t_hi = _POW2_FRACTION[j, 0]
-    y = t_hi + (_POW2_FRACTION[j, 1] + t_hi * _expm1_reduced(r))  # in (0.99, 2.02)
-    return _times_pow2(y, m)
+    return _times_pow2(t_hi + _exp_tail(t_hi, _POW2_FRACTION[j, 1], r), m)  # y in (0.99, 2.02)
 
 
 @njit(cache=True, inline="always")
@@ -221,7 +240,7 @@ def expm1(x):
     if abs(x) < _SERIES_BELOW:
         return x if abs(x) < _TINY else _expm1_series(x)
     if x > 700.0:  # the −1 is far below an ulp; 2ᵐ may need two factors
-        return _exp_finite(x)
+        return _exp_edge(x)
     return _expm1_parts(x)[0]
 
 
@@ -239,9 +258,8 @@ def _expm1_parts(x):
     """``e^x − 1 = hi + lo`` for ``1/16 ≤ |x| ≤ 700``: ``hi`` rounded once, ``lo`` its remainder."""
     m, j, r = _table_reduce(x)
     scale = _POW2[m - _POW2_MIN_EXP]
-    t_hi = _POW2_FRACTION[j, 0]
-    y_hi = t_hi * scale  # exact
-    y_lo = (_POW2_FRACTION[j, 1] + t_hi * _expm1_reduced(r)) * scale
+    y_hi = _POW2_FRACTION[j, 0] * scale  # exact, as is the scaled lo
+    y_lo = _exp_tail(y_hi, _POW2_FRACTION[j, 1] * scale, r)
     d = y_hi - 1.0
     # 2Sum (Knuth): y_hi − 1 = d + d_err exactly, whichever is larger.
     y_virtual = d + 1.0
@@ -296,7 +314,7 @@ def tanh(x):
     if a >= _TANH_ONE_ABOVE:
         z = 1.0
     elif a >= 1.0:
-        z = 1.0 - 2.0 / (_exp_finite(a + a) + 1.0)
+        z = 1.0 - 2.0 / (_exp_folded(a + a) + 1.0)
     elif a >= _SERIES_BELOW:
         # −t/(t + 2) magnifies the errors of t and of t + 2 (up to 1.8 ulp if both are rounded):
         # t is carried in two parts and the quotient corrected by its exact residual.
