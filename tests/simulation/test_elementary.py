@@ -7,6 +7,7 @@ library, the same functions Python's ``math`` calls (numpy's ``np.tanh`` differs
 
 from __future__ import annotations
 
+import decimal
 import math
 import re
 
@@ -20,9 +21,10 @@ from chatterlab.simulation import _elementary  # noqa: E402
 # Arguments per random sample (the brief of issue 17: 10⁶ over the useful range of each).
 N_RANDOM = 1_000_000
 # Ulps allowed against libm, and the least fraction of arguments that must agree bit for bit
-# (measured: exp 98.7 %, expm1 95.2 % / 100 % tiny, tanh 98.1 % / 99.1 % tiny).
+# (measured: exp 99.8 %, expm1 94.7 % / 100 % tiny, tanh 98.1 % / 99.2 % tiny; exp's floor is
+# the table-driven reduction's: the Cody–Waite one before it reached 98.7 %).
 MAX_ULP = {"exp": 1, "expm1": 1, "tanh": 2}
-MIN_BIT_EQUAL = {"exp": 0.98, "expm1": 0.94, "tanh": 0.97}
+MIN_BIT_EQUAL = {"exp": 0.995, "expm1": 0.94, "tanh": 0.97}
 MIN_BIT_EQUAL_TINY = 0.98
 FUNCTIONS = ("exp", "expm1", "tanh")
 
@@ -120,6 +122,8 @@ def _special_arguments():
         709.78,
         709.782712893384,  # ln(DBL_MAX) rounded down: the largest finite e^x
         np.nextafter(709.782712893384, 800.0),  # overflows
+        690.0,  # exp: the end of the folded scaling
+        1.0 / 16.0,  # expm1 and tanh: the end of the series
         745.13,
         745.1332191019411,
         745.1332191019412,  # e^−x ≈ 2^-1075: rounds to 0 or the least subnormal
@@ -129,6 +133,8 @@ def _special_arguments():
     ]
     edges += [np.nextafter(e, 0.0) for e in edges if 0.0 < e < math.inf]
     edges += [k * math.log(2.0) for k in range(-1074, 1025, 7)]
+    # Either side of the table's steps ln 2/64 and of the midpoints between them (j and m change).
+    edges += [k * math.log(2.0) / 128.0 for k in range(-300, 301)]
     values = np.array(edges, dtype=float)
     return np.concatenate([values, -values, [math.nan]])
 
@@ -152,6 +158,49 @@ def test_subnormal_results_of_exp_are_scaled():
     ours, libm = _evaluate(x)
     assert np.all(ours[0] > 0.0)
     np.testing.assert_allclose(ours[0], libm[0], rtol=1e-12, atol=5e-324)
+
+
+def test_table_of_two_to_the_j_64ths_is_correctly_rounded():
+    # Reference: 2^(j/64) as Decimal's power at 50 digits (the module uses exp(j·ln 2/64) at 40).
+    table = _elementary._POW2_FRACTION
+    assert table.shape == (64, 2)
+    with decimal.localcontext() as context:
+        context.prec = 50
+        for j, (hi, lo) in enumerate(table):
+            exact = decimal.Decimal(2) ** (decimal.Decimal(j) / 64)
+            assert hi == float(exact), f"2^({j}/64): hi is not the rounded value"
+            assert abs(lo) <= 0.5 * math.ulp(hi)
+            # hi + lo carries ~106 bits: within 2^-104 of 2^(j/64), relative.
+            error = abs(decimal.Decimal(hi) + decimal.Decimal(lo) - exact) / exact
+            assert error < decimal.Decimal(2) ** -104, f"2^({j}/64): hi + lo off by {error:.1e}"
+
+
+def _tanh_exact(x):
+    e2x = (2 * x).exp()
+    return (e2x - 1) / (e2x + 1)
+
+
+# Ulps against the exact values (40-digit decimal), measured on the samples below: exp 0.51,
+# expm1 0.59, tanh 0.89 (glibc's own: 0.50, 0.81, 1.97).
+EXACT = {
+    "exp": (-700.0, 700.0, decimal.Decimal.exp, 0.52),
+    "expm1": (-0.5, 0.5, lambda x: x.exp() - 1, 0.62),
+    "tanh": (-2.0, 2.0, _tanh_exact, 0.92),
+}
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_nearly_correctly_rounded_against_exact_values(name):
+    low, high, exact_of, max_ulp = EXACT[name]
+    x = np.random.default_rng(19).uniform(low, high, 4000)
+    ours = _evaluate(x)[0][FUNCTIONS.index(name)]
+    with decimal.localcontext() as context:
+        context.prec = 40
+        errors = [
+            abs(decimal.Decimal(value) - exact) / decimal.Decimal(math.ulp(float(exact)))
+            for value, exact in ((v, exact_of(decimal.Decimal(float(a)))) for v, a in zip(ours, x))
+        ]
+    assert float(max(errors)) <= max_ulp
 
 
 _LIBM_CALL = re.compile(r"call [^\n]*@(?:llvm\.)?(exp|expm1|tanh)(?:\.f64)?\(")
