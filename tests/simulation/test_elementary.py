@@ -113,6 +113,7 @@ def _special_arguments():
         np.nextafter(half_ln2, 1.0),
         3.0 * half_ln2,
         19.0,
+        19.1,  # tanh: ±1 from here on
         22.0,
         np.nextafter(22.0, 0.0),
         37.4,

@@ -71,9 +71,10 @@ _EXP_ZERO_BELOW = -746.0
 _EXP_FOLDED_BELOW = 690.0
 # Below −38, e^x < 2^-54.8 and e^x − 1 rounds to −1 (its spacing just above −1 is 2^-53).
 _EXPM1_MINUS_ONE_BELOW = -38.0
-# |x| ≥ 22: 1 − tanh|x| = 2/(e^{2|x|} + 1) < 2e^-44 ≈ 1.6e-19, far below the half-ulp 2^-54
-# of 1 (already above 19.1 it rounds to ±1); glibc uses the same bound.
-_TANH_ONE_ABOVE = 22.0
+# |x| ≥ 19.1: 1 − tanh|x| = 2/(e^{2|x|} + 1) < 5.1e-17, below 2^-54 ≈ 5.55e-17, half the spacing
+# of the floats just below 1: 1 − 2/(e^{2|x|} + 1) rounds to 1 (from 19.06 on; glibc's bound is 22,
+# the same results), and ±1 is returned without the exp and the division.
+_TANH_ONE_ABOVE = 19.1
 # |x| < 2^-54: e^x − 1 = x (x²/2 is below half an ulp of x), and tanh x = x (x³/3 even more so):
 # returned as x, which keeps the sign of −0.0 (the series would turn it into +0.0).
 _TINY = 2.0**-54
@@ -294,12 +295,12 @@ def tanh(x):
     Returns
     -------
     float
-        ``tanh x``: ``±1`` for ``|x| ≥ 22`` and ``±inf``, ``x`` for ``|x| < 2⁻⁵⁵`` (signs of zero
+        ``tanh x``: ``±1`` for ``|x| ≥ 19.1`` and ``±inf``, ``x`` for ``|x| < 2⁻⁵⁴`` (signs of zero
         kept), NaN for NaN.
 
     Notes
     -----
-    With ``a = |x|``: ``1 − 2/(e^{2a} + 1)`` for ``1 ≤ a < 22`` (glibc's ``s_tanh.c``, from
+    With ``a = |x|``: ``1 − 2/(e^{2a} + 1)`` for ``1 ≤ a < 19.1`` (glibc's ``s_tanh.c``, from
     fdlibm, has ``1 − 2/(expm1(2a) + 2)``, the same number; an error of ``e^{2a}`` enters ×0.24
     at most); ``−t/(t + 2)``, ``t = expm1(−2a)`` for ``1/16 ≤ a < 1``, with ``t`` in two parts
     and the quotient corrected by its exact residual (plain, the rounding of ``t`` and ``t + 2``
