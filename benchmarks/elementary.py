@@ -69,10 +69,7 @@ def chained_inline(v, passes):
     for _ in range(passes):
         for i in range(v.size):
             vel = v[i] + 1e-30 * f
-            f = (
-                -(F_C + (F_S - F_C) * _elementary.exp(-((vel / V_ST) ** 2))) * _elementary.tanh(vel / V_REG)
-                - C_V * vel
-            )
+            f = -(F_C + (F_S - F_C) * _elementary.exp(-((vel / V_ST) ** 2))) * _elementary.tanh(vel / V_REG) - C_V * vel
     return f
 
 

@@ -4,45 +4,51 @@ The Stribeck friction law of the step loop, ``F(v) = −(F_C + (F_S − F_C)·ex
 tanh(v/v_reg) − c_v·v``, is evaluated once per step.  ``math.exp`` and ``math.tanh`` compile to
 calls into libm, and a call makes the loop around it spill its registers: measured, the law costs
 the loop ~23 ns a step, inline arithmetic of the same size ~5 ns.  The functions here are that
-inline arithmetic — additions, multiplications, one division (``tanh``), comparisons and a
-constant table of powers of two; ``@njit(inline="always")`` pastes them into the caller, and
-``tests/simulation/test_elementary.py`` checks that the caller's LLVM IR calls no ``exp``,
+inline arithmetic — additions, multiplications, one division (``tanh``), comparisons and
+constant tables (powers of two, ``2^(j/64)``); ``@njit(inline="always")`` pastes them into the
+caller, and ``tests/simulation/test_elementary.py`` checks that the caller's LLVM IR calls no ``exp``,
 ``expm1`` or ``tanh``.
 
-Method (Cody & Waite 1980, *Software Manual for the Elementary Functions*, ch. 6; the
-double-double bookkeeping after Dekker 1971 and Tang 1989, ACM TOMS 15(2)):
+Method (Tang 1989, ACM TOMS 15(2), "Table-driven implementation of the exponential function";
+the double-double bookkeeping after Dekker 1971):
 
-* reduction: ``x = n·ln 2 + r``, ``n = round(x/ln 2)``, ``|r| ≤ ln 2/2`` (to rounding), with
-  ``ln 2 = LN2_HI + LN2_LO``: ``LN2_HI`` has 32 significant bits, so ``n·LN2_HI`` and
-  ``x − n·LN2_HI`` are exact for ``|n| < 2²¹``; ``r`` is carried as ``r_hi + r_lo``;
-* ``e^r − 1 = r + r²·q(r)``, ``q`` the Taylor series of ``(e^r − 1 − r)/r²`` to ``r¹¹`` (degree
-  13 in all; truncation ``r¹⁴/14! ≤ 4.2e-18`` at ``|r| = ln 2/2``, < 0.04 ulp of the results),
-  evaluated by Estrin's scheme (pairs in ``r``, Horner in ``r²``: half the latency of Horner);
-* reconstruction: ``2ⁿ·(1 + (e^r − 1))`` and ``2ⁿ·(1 + (e^r − 1)) − 1`` with the leading sums
-  split exactly (Fast2Sum, 2Sum), so the result is rounded once, to nearly correct rounding;
-  ``2ⁿ`` from :data:`_POW2` (in two exact factors where ``2ⁿ`` is no normal float);
-* ``tanh`` follows the branches of glibc's ``sysdeps/ieee754/dbl-64/s_tanh.c`` (from fdlibm),
-  its quotient below 1 corrected by the exact residual (Dekker's product), so it is nearly
-  correctly rounded where glibc's is off by up to ~2 ulp.
+* reduction: ``x = (64·m + j)·ln 2/64 + r``, ``N = 64·m + j = round(64·x/ln 2)``,
+  ``|r| ≤ ln 2/128`` (to rounding), with ``ln 2/64`` in two parts, the first of 32 significant
+  bits, so ``x − N·LN2_64_HI`` is exact (Cody & Waite 1980);
+* ``2^(j/64) = T_hi + T_lo`` from a 64-entry table computed once at import (40-digit ``decimal``;
+  ``T_hi`` correctly rounded, the pair good to ~2⁻¹⁰⁶);
+* ``e^r − 1 = r + r²·p(r)``, ``p`` the Taylor series to ``r⁴`` (degree 6 in all; truncation
+  ``r⁷/7! ≤ 2.7e-20``, 1e-4 ulp), in Estrin's pairs;
+* reconstruction: ``e^x = S_hi + (S_lo + S_hi·r + S_hi·r²·p)``, ``S = 2ᵐ·T`` (``2ᵐ`` from
+  :data:`_POW2` folded into the pair, exact, for ``|x| < 690``; near overflow and for subnormal
+  results applied last, in two exact factors), so the result is rounded once; ``e^x − 1`` as
+  ``(S_hi − 1) + tail`` with the difference split exactly (Knuth's 2Sum) for ``|x| ≥ 1/16``,
+  its Taylor series to ``x¹⁰`` below;
+* ``tanh`` follows the branches of glibc's ``sysdeps/ieee754/dbl-64/s_tanh.c`` (from fdlibm)
+  down to ``|x| = 1/16``, its quotient below 1 corrected by the exact residual (Dekker's
+  product), so it is nearly correctly rounded where glibc's is off by up to ~2 ulp; below 1/16
+  its odd Taylor series to ``x¹³``.
 
 Accuracy against glibc's ``math.*`` (``tests/simulation/test_elementary.py``: 10⁶ random
-arguments each, and the special values): ``exp`` max 1 ulp, 98.7 % bit-equal (glibc's ``exp`` is
-correctly rounded nearly always); ``expm1`` max 1 ulp, 95.2 % bit-equal
-over ``[−40, 40]`` (glibc's is fdlibm's, within 1 ulp), 100 % over ``±[1e-300, 1e-5]``; ``tanh``
-max 2 ulp, 98.1 % bit-equal over ``[−25, 25]``, 99.1 % over ``±[1e-300, 1e-5]``.
-Against the exact values (40-digit ``decimal``, 2·10⁴ random points; not in the tests):
-``exp`` ≤ 0.59 ulp on ``[−700, 700]``, ``expm1`` ≤ 0.79 ulp on ``[−3, 3]``, ``tanh`` ≤ 0.91 ulp
-on ``[−2, 2]``.
+arguments each, and the special values): ``exp`` max 1 ulp, 99.8 % bit-equal (glibc's is
+nearly correctly rounded, by the same method); ``expm1`` max 1 ulp, 94.7 % bit-equal over
+``[−40, 40]`` (glibc's is fdlibm's, within 1 ulp: correctly rounded in only ~90 %), 100 % over
+``±[1e-300, 1e-5]``; ``tanh`` max 2 ulp, 98.1 % bit-equal over ``[−25, 25]``, 99.2 % over
+``±[1e-300, 1e-5]``.  Against the exact values (40-digit ``decimal``, 2·10⁴ random points; 4000
+in the tests): ``exp`` ≤ 0.51 ulp on ``[−700, 700]``, ``expm1`` ≤ 0.59 ulp on ``[−3, 3]``,
+``tanh`` ≤ 0.89 ulp on ``[−2, 2]`` (its branch ``1 ≤ |x| < 19.1``; ≤ 0.54 below 1).
 
-Speed: a loop over the Stribeck law takes 22.4 ns an evaluation with these, 21.3 ns with libm's
-(``benchmarks/elementary.py``; such a loop spills nothing, so libm's table-driven ``exp`` wins
-there).  The gain is in the step loop, whose registers a libm call makes it spill: the cross
-slide's block loop with friction, 189 → 173 ns a step (the kernel alone, both timed in one run).
+Speed (``benchmarks/elementary.py``, the Stribeck law over a sine of velocities, ns an
+evaluation, these / libm's): 12.3 / 21.3 with independent evaluations, 29.1 / 43.9 chained (each
+velocity waiting on the previous force, as in the step loop: latency); the Cody–Waite version
+before, with a degree-13 polynomial, took 23.5 and 40.6.  In the step loop, whose registers a
+libm call makes it spill: the cross slide's block loop with friction, 185 → 173 ns a step
+(a stand-in law of a few flops and two divisions: 157; the kernels timed alternately in one run).
 
 Callers must be compiled **without fastmath**: ``inline="always"`` pastes this code into the
 caller, which then compiles it under its own flags, and the rounding shift, the exact sums and
-the two-factor scaling rely on IEEE order (under ``fastmath=True`` the results are wrong; under
-``{"reassoc", "contract"}`` ``exp`` overflows above 709.09).  Inlining also hides a change here
+the two-factor scaling rely on IEEE order (under ``fastmath=True`` ``exp`` is off by up to 1 %;
+no weaker set of flags is checked).  Inlining also hides a change here
 from numba's on-disk cache of the caller (it checks only the caller's own file): after an edit
 here, touch ``_kernel.py`` (or clear its cache).
 """
@@ -232,7 +238,7 @@ def expm1(x):
     however small ``x``); above, :func:`exp`'s table-driven reduction with the sum
     ``2ᵐ·T_hi − 1`` split exactly (Knuth's 2Sum), so the result is rounded once.  Measured
     against glibc's ``expm1`` over 10⁶ random ``x ∈ [−40, 40]`` and ``±[1e-300, 1e-5]``
-    (log-uniform): max 1 ulp, bit-equal in 95.2 % and 100 % (``test_elementary.py``).
+    (log-uniform): max 1 ulp, bit-equal in 94.7 % and 100 % (``test_elementary.py``).
     """
     if not x <= _EXP_OVERFLOW:
         return x + math.inf if x == x else x
@@ -306,7 +312,7 @@ def tanh(x):
     and the quotient corrected by its exact residual (plain, the rounding of ``t`` and ``t + 2``
     is magnified to 1.8 ulp); the sign restored; below ``1/16`` the odd Taylor series to ``x¹³``.
     Measured against glibc's ``tanh`` over 10⁶ random ``x ∈ [−25, 25]`` and
-    ``±[1e-300, 1e-5]``: max 2 ulp, bit-equal in 98.1 % and 99.1 % (``test_elementary.py``);
+    ``±[1e-300, 1e-5]``: max 2 ulp, bit-equal in 98.1 % and 99.2 % (``test_elementary.py``);
     glibc's own error reaches 2 ulp.
     """
     if x != x:
