@@ -39,11 +39,14 @@ in the tests): ``exp`` ≤ 0.51 ulp on ``[−700, 700]``, ``expm1`` ≤ 0.59 ulp
 ``tanh`` ≤ 0.89 ulp on ``[−2, 2]`` (its branch ``1 ≤ |x| < 19.1``; ≤ 0.54 below 1).
 
 Speed (``benchmarks/elementary.py``, the Stribeck law over a sine of velocities, ns an
-evaluation, these / libm's): 12.3 / 21.3 with independent evaluations, 29.1 / 43.9 chained (each
+evaluation, these / libm's): 11.5 / 21.3 with independent evaluations, 28.3 / 43.8 chained (each
 velocity waiting on the previous force, as in the step loop: latency); the Cody–Waite version
-before, with a degree-13 polynomial, took 23.5 and 40.6.  In the step loop, whose registers a
-libm call makes it spill: the cross slide's block loop with friction, 185 → 173 ns a step
-(a stand-in law of a few flops and two divisions: 157; the kernels timed alternately in one run).
+before, with a degree-13 polynomial, took 23.5 and 40.5.  ``exp`` alone, summed over random
+``x ∈ [−700, 700]``: 4.3 ns, libm's 9.0 (the Cody–Waite one 8.0).  In the step loop, whose
+registers a libm call makes it spill: the cross slide's block loop with friction, 181 → 169 ns a
+step (a stand-in law of a few flops and two divisions: 149; the three kernels timed alternately,
+the middle of three runs' bests).  What is left is mostly latency: ``tanh`` on ``1 ≤ |x| < 19.1``
+waits on an ``exp`` and then a division.
 
 Callers must be compiled **without fastmath**: ``inline="always"`` pastes this code into the
 caller, which then compiles it under its own flags, and the rounding shift, the exact sums and
