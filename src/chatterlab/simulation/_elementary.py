@@ -75,8 +75,8 @@ _ROUND_SHIFT = 1.5 * 2.0**52
 _EXP_OVERFLOW = float.fromhex("0x1.62e42fefa39efp+9")
 # Below this e^x < 2^-1076, below half the smallest subnormal: 0.0 (the scaling is exact above).
 _EXP_ZERO_BELOW = -746.0
-# Below |x| = 690, 2ᵐ (m ∈ [−996, 995]) scales the table's pair exactly and leaves the result
-# normal with ~1000 binades to spare: it is folded in before the sums, off the critical path.
+# Below |x| = 690, 2ᵐ (m ∈ [−996, 995]) scales the table's pair before the sums, off the critical
+# path: T_hi·2ᵐ exactly, T_lo·2ᵐ (≥ 2^-1050 or so) exactly or to < 2^-1075, 2^-27 ulp of the result.
 _EXP_FOLDED_BELOW = 690.0
 # Below −38, e^x < 2^-54.8 and e^x − 1 rounds to −1 (its spacing just above −1 is 2^-53).
 _EXPM1_MINUS_ONE_BELOW = -38.0
@@ -203,7 +203,7 @@ def _exp_folded(x):
     """``e^x`` for ``|x| < 690``: ``2ᵐ`` folded into the table's pair, ``s_hi + (s_lo + s_hi·(e^r − 1))``."""
     m, j, r = _table_reduce(x)
     scale = _POW2[m - _POW2_MIN_EXP]
-    s_hi = _POW2_FRACTION[j, 0] * scale  # exact, as is s_lo (2ᵐ ≥ 2^-996)
+    s_hi = _POW2_FRACTION[j, 0] * scale  # exact (2ᵐ ≥ 2^-996); s_lo too, or off by < 2^-1075
     s_lo = _POW2_FRACTION[j, 1] * scale
     return s_hi + _exp_tail(s_hi, s_lo, r)
 
