@@ -164,6 +164,38 @@ def test_friction_on_the_cross_slide_agrees_with_the_dense_reference(machine, mo
     assert np.min(np.abs(velocity)) < 1e-4 < np.max(np.abs(velocity))  # the guideway sticks and slips
 
 
+def test_friction_at_one_output_steps_in_the_probes_coordinates_and_rests_the_unseen(machine, monkeypatch):
+    """The benchmark's run (``benchmarks/simulate.py --system cross-slide-friction``), shortened: probes
+    tool.u and its velocity, in which every pair takes the probes' coordinates, and the singles the
+    probes do not see (fast dampers, at ~1e-35) are not stepped; within the reference's spread."""
+    from chatterlab.simulation import _compiled
+
+    ss = machine[1]
+    forms = []
+    transform = _compiled._in_probe_coordinates
+    monkeypatch.setattr(
+        _compiled, "_in_probe_coordinates", lambda c, *a, **k: forms.append((c, transform(c, *a, **k))) or forms[-1][1]
+    )
+
+    def run(engine):
+        return simulate(
+            ss,
+            duration_s=0.015,
+            dt_s=1e-5,
+            inputs={"tool.u": lambda t: 400.0 * np.sin(2 * np.pi * 150.0 * t)},
+            forces=[stribeck_at_the_tool(2000.0)],
+            outputs=["tool.u"],
+            resolve_hz=2000.0,
+            engine=engine,
+        )
+
+    compiled, differences = spread(run, monkeypatch)
+    within_the_reference(differences)
+    before, after = forms[0]
+    assert after.in_probe_coordinates and after.blocks.shape[0] == 0  # every pair and single in them
+    assert after.n_memoryless > before.n_memoryless  # the unseen singles rest
+
+
 def test_a_current_limit_on_the_cross_slide_agrees_with_the_dense_reference(machine, monkeypatch):
     """A 1 mm position step against a 4 A limit (4.6 A unlimited): the limit acts, then lets go.
 

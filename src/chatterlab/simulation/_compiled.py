@@ -44,6 +44,7 @@ _MEMORYLESS = 2.0**-53  # largest entry of a block's propagator that keeps nothi
 _MAX_PROBE_CONDITION = 30.0
 _MIN_PROBE_SHARE = 1e-100  # a 1 × 1 block's first probe row, relative to the largest, taken as its scale
 _MAX_OTHERS = 1 / 8  # share of the pairs and singles that may not take them (they join the larger blocks)
+_UNSEEN = 1e-30  # a single's reach to the probes, relative to the largest state's, below which it is not stepped
 
 
 @functools.cache
@@ -161,7 +162,7 @@ def coordinates(A, Phi, G_now, G_next, G_held, h) -> Coordinates:
     )
 
 
-def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates:
+def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray, *, unseen_rest: bool = False) -> Coordinates:
     """``c`` with the coordinates of its pairs and singles changed to what each adds to the first two probes a step on.
 
     The block loop sums the probes of the next step as ``Q z + …``, ``Q = P·blockdiag(Φ)``
@@ -175,6 +176,10 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
     the padding of zeros (one probe), ``Q``'s second row is taken as the first one's change over a
     step, ``Q[0]·(blockdiag(Φ) − I)`` (~ ``h`` times its rate, in quadrature with it for a lightly
     damped pair): that row's sum is never read.
+    With ``unseen_rest`` (a run of one form: no change of coordinates ever reads them), a single
+    whose reach to every probe, ``max |Q[:, q]|·max |G[:, q]|/(1 − |Φ_q|)`` over its input columns
+    ``G``, is below ``_UNSEEN`` of the largest state's ``max |Q|·max |G|`` is not stepped: it joins
+    the memoryless states (on the cross slide 7 of its 41, fast dampers the probes see at ~1e-35).
     ``probe_rows`` (``n_p ≥ 2``, ``n``) act on ``x``.  Returns ``c`` itself when it is dense or
     when more than ``_MAX_OTHERS`` of its pairs and singles would join the larger blocks (which the
     loop steps one by one: then the loop over every pair with its rows of ``Q`` is faster).
@@ -201,19 +206,27 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
     scale = np.where(unit_1, q_1, 1.0)
     if np.count_nonzero(~unit) + np.count_nonzero(~unit_1) > _MAX_OTHERS * (m + n_1):
         return c
+    unseen = np.zeros(n_1, dtype=bool)
+    if unseen_rest and n_1:
+        seen = np.max(np.abs(_times_blocks(probe_rows @ c.S, c)), axis=0)  # every probe row
+        fed = np.max(np.abs(np.vstack([c.G_now, c.G_next, c.G_held, np.zeros((1, n))])), axis=0)
+        single = slice(2 * m, 2 * m + n_1)
+        reach = seen[single] * fed[single] / np.maximum(1.0 - np.abs(c.Phi_1), 2.0**-52)
+        unseen = reach < _UNSEEN * np.max((seen * fed)[: 2 * m + n_1])
+        unit_1 &= ~unseen
     # the new order: unit pairs (first states, second states), unit singles, then the larger blocks —
     # the other pairs and singles, then c's own — then the memoryless states.  The pairs are padded
     # with pairs of zero states (index n: a zero) to a multiple of four, so that the second states
     # start on a 32-byte boundary like the first: the loop's 256-bit loads then never straddle it
     pairs, others = np.flatnonzero(unit), np.flatnonzero(~unit)
-    singles, other_singles = np.flatnonzero(unit_1), np.flatnonzero(~unit_1)
+    singles, other_singles = np.flatnonzero(unit_1), np.flatnonzero(~unit_1 & ~unseen)
     padding = np.full(-pairs.size % 4, n)
     n_memoryless_start = n - c.n_memoryless
     larger_states = np.arange(2 * m + n_1, n_memoryless_start)
     perm = np.concatenate(
         [pairs, padding, m + pairs, padding, 2 * m + singles]
         + [np.array([q, m + q]) for q in others]
-        + [2 * m + other_singles, larger_states, np.arange(n_memoryless_start, n)]
+        + [2 * m + other_singles, larger_states, 2 * m + np.flatnonzero(unseen), np.arange(n_memoryless_start, n)]
     ).astype(np.int64)
     start = 2 * (pairs.size + padding.size) + singles.size
     blocks: list[tuple[int, int, int]] = []
@@ -226,7 +239,7 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
         blocks.append((start, 1, sum(e.size for e in entries)))
         entries.append(c.Phi_1[q : q + 1])
         start += 1
-    shift = start - (2 * m + n_1)  # 0: the states before c's own larger blocks are as many as before
+    shift = start - (2 * m + n_1)  # the padding, less the unseen singles (moved after the larger blocks)
     for block_start, size, at in c.blocks:
         blocks.append((block_start + shift, size, sum(e.size for e in entries)))
         entries.append(c.Phi[at : at + size * size])
@@ -252,6 +265,7 @@ def _in_probe_coordinates(c: Coordinates, probe_rows: np.ndarray) -> Coordinates
         G_now=states(c.G_now, T_inv, scale),  # (n_in, n): the columns' states along the last axis
         G_next=states(c.G_next, T_inv, scale),
         G_held=states(c.G_held, T_inv, scale),
+        n_memoryless=c.n_memoryless + int(np.count_nonzero(unseen)),
         in_probe_coordinates=True,
     )
 
@@ -493,8 +507,9 @@ def _model_arrays(pair, probe_rows: np.ndarray, W_surface: np.ndarray, n_in: int
     n_s = W_surface.shape[1]
     n_p = max(probe_rows.shape[0], 2)  # a block form sums two probe rows in its step: one of zeros at least
     probe_rows = np.vstack([probe_rows, np.zeros((n_p - probe_rows.shape[0], n_s))])
-    key_pair, first = pair, _in_probe_coordinates(pair[0], probe_rows)
-    new = (first, first) if pair[1] is pair[0] else (first, _in_probe_coordinates(pair[1], probe_rows))
+    one_form = pair[1] is pair[0]  # no change of coordinates: the unseen singles may rest
+    key_pair, first = pair, _in_probe_coordinates(pair[0], probe_rows, unseen_rest=one_form)
+    new = (first, first) if one_form else (first, _in_probe_coordinates(pair[1], probe_rows))
     if new[0].in_probe_coordinates and new[1].in_probe_coordinates:  # both forms or neither: one loop
         pair = new
     W_surface = W_surface @ pair[1].S_inv.T  # the surface's columns, of x, in the coordinates of the cut
