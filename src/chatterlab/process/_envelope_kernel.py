@@ -16,31 +16,37 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def _grid_bounds(speed, r, grid, first, past):  # pragma: no cover - compiled
+    """``first[t]``, ``past[t]`` = ``searchsorted(grid, speed[r, t], side="left" / "right")``, found by
+    walking from the last point's (a lobe is smooth: a step or two; the grid strictly increasing)."""
+    n = grid.size
+    i = 0
+    for t in range(speed.shape[1]):
+        s = speed[r, t]
+        while i > 0 and grid[i - 1] >= s:
+            i -= 1
+        while i < n and grid[i] < s:
+            i += 1
+        first[t] = i
+        past[t] = i + 1 if i < n and grid[i] == s else i
+
+
 @njit(cache=True)
 def envelope_kernel(speed, b_lim, joined, grid, env):  # pragma: no cover - compiled
     """Lower ``env`` (n_grid,) to the lobes' values on ``grid``: every row of ``speed`` (n_rows, n_points);
     ``b_lim`` and ``joined`` have one row per lobe row or one row shared by all (shape (1, ...)).
 
-    ``first[t]``, ``past[t]``: ``searchsorted(grid, speed[r, t], side="left" / "right")``, found by
-    walking from the last point's (a lobe is smooth: a step or two), one function so that loading
-    it from numba's cache is one load.
+    ``first[t]``, ``past[t]``: where each point's speed falls on ``grid`` (:func:`_grid_bounds`,
+    inlined: loading the kernel from numba's cache stays one load).
     """
     n_rows, n_points = speed.shape
-    n = grid.size
     first = np.empty(n_points, dtype=np.int64)
     past = np.empty(n_points, dtype=np.int64)
     for r in range(n_rows):
         rb = r if b_lim.shape[0] > 1 else 0
         rj = r if joined.shape[0] > 1 else 0
-        i = 0
-        for t in range(n_points):
-            s = speed[r, t]
-            while i > 0 and grid[i - 1] >= s:
-                i -= 1
-            while i < n and grid[i] < s:
-                i += 1
-            first[t] = i
-            past[t] = i + 1 if i < n and grid[i] == s else i  # the grid is strictly increasing
+        _grid_bounds(speed, r, grid, first, past)
         for t in range(n_points - 1):
             if not joined[rj, t]:
                 continue
@@ -63,21 +69,12 @@ def winners_kernel(speed, b_lim, joined, grid, limit, row_of, seg_of):  # pragma
     ties), with the value of :func:`envelope_kernel`, and the grid searches of it.
     """
     n_rows, n_points = speed.shape
-    n = grid.size
     first = np.empty(n_points, dtype=np.int64)
     past = np.empty(n_points, dtype=np.int64)
     for r in range(n_rows):
         rb = r if b_lim.shape[0] > 1 else 0
         rj = r if joined.shape[0] > 1 else 0
-        i = 0
-        for t in range(n_points):
-            s = speed[r, t]
-            while i > 0 and grid[i - 1] >= s:
-                i -= 1
-            while i < n and grid[i] < s:
-                i += 1
-            first[t] = i
-            past[t] = i + 1 if i < n and grid[i] == s else i
+        _grid_bounds(speed, r, grid, first, past)
         for t in range(n_points - 1):
             if not joined[rj, t]:
                 continue
