@@ -92,8 +92,8 @@ from chatterlab.simulation import _elementary
 # which per step costs more than its work (the cut's, as a helper: 28 ns a step).  Array helpers
 # serve what runs rarely (a change of contact, the end of a call), the drive limits, and _read.
 # _advance, the block forms' step, is compiled on its own with fastmath: its reassociated sums
-# vectorise, which inlined into the strict loop they do not (1.5-2x slower); its call costs ~20 ns (each array
-# it is passed ~3-5 ns: the model comes in one array).
+# vectorise, which inlined into the strict loop they do not (1.5-2x slower).  Its call costs ~20 ns; with the
+# model in one array it takes 7 arrays (13 before, when the call cost ~35 ns).
 
 
 @njit(cache=True, inline="always")
@@ -101,7 +101,7 @@ def _friction_law(vel, f_c, dip, v_st, v_reg, c_v):  # pragma: no cover - compil
     """The Stribeck friction force (N) at the velocity ``vel`` (m/s): ``GuidewayFriction.force_law``.
 
     Its exp and tanh are :mod:`._elementary`'s, libm's to 1–2 ulp without a call: a call into libm
-    makes the loop around it spill its registers (16 ns a step of the cross slide's 175).
+    makes the loop around it spill its registers (15–25 ns a step of the cross slide's ~170 with libm).
     """
     return -(f_c + dip * _elementary.exp(-((vel / v_st) ** 2))) * _elementary.tanh(vel / v_reg) - c_v * vel
 
@@ -186,8 +186,8 @@ def _advance(
     ``i0, i1`` and sums the first two rows of ``Q z``; a further column (``act[b, 2:n_act]``)
     adds in a pass of its own and to those rows through ``Q·columns``; further rows are summed
     after.  The memoryless states (from ``n_dynamic`` on) are not stepped.  Compiled on its own,
-    with fastmath: its sums reassociate and vectorise (inlined into the loop it would not).  Its
-    arrays are few because each costs its call ~5 ns: the model is one array.
+    with fastmath: its sums reassociate and vectorise (inlined into the loop it would not).  The
+    model comes in one array: with the 13 arrays of its former arguments the call cost ~35 ns, ~20 now.
     """
     at_columns, at_Q = 5, 5 + n_cols
     at_through = at_Q + n_p
