@@ -218,3 +218,46 @@ def test_compiled_loop_calls_no_libm():
     assert _called_functions(_libm) == {"exp", "expm1", "tanh"}
     # ... and none in the same loop with the inline functions.
     assert _called_functions(_ours) == set()
+
+
+@numba.njit(cache=False)
+def _stribeck(vel, f_c, dip, v_st, v_reg, c_v):
+    out = np.empty(vel.size)
+    for i in range(vel.size):
+        out[i] = (
+            -(f_c + dip * _elementary.exp(-((vel[i] / v_st) ** 2))) * _elementary.tanh(vel[i] / v_reg) - c_v * vel[i]
+        )
+    return out
+
+
+def test_the_step_loop_uses_these_functions_as_they_are():
+    """The friction force the compiled loop logs is the Stribeck law of these functions, bit for bit.
+
+    numba's on-disk cache of the loop does not notice a change of this module (inlined into it):
+    a cache compiled with an earlier version fails here — clear it (touch ``_kernel.py``)."""
+    from chatterlab.dynamics import Structure
+    from chatterlab.simulation import GuidewayFriction, simulate
+
+    structure = Structure.from_modal([60.0, 140.0], [0.03, 0.03], k=[2e6, 5e6], directions=("u",))
+    friction = GuidewayFriction(
+        "tool.u",
+        normal_load_n=500.0,
+        mu=0.1,
+        mu_static=0.15,
+        stribeck_velocity_m_s=1e-3,
+        regularization_velocity_m_s=1e-3,
+    )
+    run = simulate(
+        structure,
+        duration_s=0.05,
+        dt_s=2e-5,
+        inputs={"tool.u": lambda t: 120.0 * np.sin(2 * np.pi * 40.0 * t)},
+        forces=[friction],
+        engine="compiled",
+    )
+    vel, force = run["friction[tool.u].velocity_m_s"], run["friction[tool.u].force_n"]
+    f_c, f_s = friction.coulomb_force_n, friction.static_force_n
+    v_st, v_reg = friction.stribeck_velocity_m_s, friction.regularization_velocity_m_s
+    law = _stribeck(vel, f_c, f_s - f_c, v_st, v_reg, friction.viscous_n_s_m)
+    assert np.min(np.abs(vel)) < friction.regularization_velocity_m_s < np.max(np.abs(vel))  # every branch of tanh
+    np.testing.assert_array_equal(force, law)

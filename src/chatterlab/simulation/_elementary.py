@@ -53,7 +53,8 @@ caller, which then compiles it under its own flags, and the rounding shift, the 
 the two-factor scaling rely on IEEE order (under ``fastmath=True`` ``exp`` is off by up to 1 %;
 no weaker set of flags is checked).  Inlining also hides a change here
 from numba's on-disk cache of the caller (it checks only the caller's own file): after an edit
-here, touch ``_kernel.py`` (or clear its cache).
+here, touch ``_kernel.py`` (or clear its cache); ``test_the_step_loop_uses_these_functions_as_they_are``
+fails on a stale one.
 """
 
 from __future__ import annotations
