@@ -175,22 +175,22 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
 def _advance(
-    z, F, rows_of_pairs, p, blocks, act, coef, work, m, n_1, n_b, n_dynamic, n_cols, n_p, i0, c0, i1, c1, b, n_act
+    z, F, rows_of_pairs, p, work, m, n_1, n_dynamic, n_cols, n_p, i0, c0, i1, c1, complete
 ):  # pragma: no cover
-    """One step of a block form in place, ``z ← blockdiag(Φ) z + Σ_j coef_j columns[act_j]``, and ``work[:n_p] = Q z``.
+    """One step of the pairs and singles of a block form in place, ``z ← blockdiag(Φ) z + c0 col_i0 + c1 col_i1``,
+    with ``work[:2]`` the first two rows of ``Q z``; with ``complete``, ``work[:n_p] = Q z``.
 
     ``F`` is the form's model (:func:`run_blocks` gives its rows), ``Q = P·blockdiag(Φ)``: the
     part of the *next* step's probes that does not depend on its inputs.  One pass over the
-    dynamic states applies the blocks (``m`` pairs on the states ``q, m + q``, ``n_1`` 1 × 1,
-    then the ``n_b`` larger ones through ``work[n_p:]``) with the first two input columns
-    ``i0, i1`` and sums the first two rows of ``Q z``; a further column (``act[b, 2:n_act]``)
-    adds in a pass of its own and to those rows through ``Q·columns``; further rows are summed
-    after.  The memoryless states (from ``n_dynamic`` on) are not stepped.  Compiled on its own,
-    with fastmath: its sums reassociate and vectorise (inlined into the loop it would not).  The
-    model comes in one array: with the 13 arrays of its former arguments the call cost ~35 ns, ~20 now.
+    ``m`` pairs (on the states ``q, m + q``) and the ``n_1`` 1 × 1 blocks applies them with the
+    step's first two input columns ``i0, i1`` and sums the first two rows of ``Q z``.  A form
+    with larger blocks or a step with further inputs is not ``complete``: :func:`_advance_rest`
+    does the rest.  Compiled on its own, with fastmath: its sums reassociate and vectorise
+    (inlined into the strict loop they do not).  Its call costs a step of the cross slide some
+    50 ns, most of it passing the arguments and the caller's registers: hence the few arrays, and
+    the rest of a step's work in :func:`_advance_rest`, called only where there is some.
     """
     at_columns, at_Q = 5, 5 + n_cols
-    at_through = at_Q + n_p
     c_0, c_1 = at_columns + i0, at_columns + i1
     acc0, acc1 = 0.0, 0.0
     first = 2 * m
@@ -225,6 +225,26 @@ def _advance(
             z[q] = z_q
             acc0 += F[at_Q, q] * z_q
             acc1 += F[at_Q + 1, q] * z_q
+    work[0], work[1] = acc0, acc1
+    if complete:
+        _further_rows(z, F, work, n_dynamic, at_Q, n_p)
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _advance_rest(
+    z, F, blocks, act, coef, work, m, n_1, n_b, n_dynamic, n_cols, n_p, i0, c0, i1, c1, b, n_act
+):  # pragma: no cover
+    """The rest of a step after :func:`_advance` (not ``complete``): the ``n_b`` larger blocks, the further
+    input columns ``act[b, 2:n_act]`` and ``work[:n_p] = Q z``.
+
+    A larger block steps its states ``start, …`` from their values before the step (through
+    ``work[n_p:]``); a further column adds in a pass of its own and to the first two probes
+    through ``Q·columns``.
+    """
+    at_columns, at_Q = 5, 5 + n_cols
+    at_through = at_Q + n_p
+    c_0, c_1 = at_columns + i0, at_columns + i1
+    acc0, acc1 = work[0], work[1]
     for block in range(n_b):  # not b: the row of act, coef of this step's inputs, read below
         start, size, row = blocks[block, 0], blocks[block, 1], blocks[block, 2]  # its rows in F from row
         for r in range(size):
@@ -245,6 +265,12 @@ def _advance(
         acc0 += F[at_through, column - at_columns] * c_j
         acc1 += F[at_through + 1, column - at_columns] * c_j
     work[0], work[1] = acc0, acc1
+    _further_rows(z, F, work, n_dynamic, at_Q, n_p)
+
+
+@njit(cache=True, inline="always")
+def _further_rows(z, F, work, n_dynamic, at_Q, n_p):  # pragma: no cover - compiled
+    """``work[r] = Q[r] · z`` for the probe rows ``r ≥ 2`` (the first two come with the pass)."""
     for r in range(2, n_p):
         total = 0.0
         for q in range(n_dynamic):
@@ -412,18 +438,15 @@ def run_blocks(  # pragma: no cover - compiled
             else:
                 stopped = k
         if pending:  # the pass of step k − 1, after step k's force elements: the two overlap
+            complete = n_blocks[p] == 0 and n_act <= 2
             _advance(
                 z,
                 F_p,
                 rows_of_pairs,
                 p,
-                blocks_p,
-                act,
-                coef,
                 work,
                 n_pairs[p],
                 n_singles[p],
-                n_blocks[p],
                 n_dynamic,
                 n_cols,
                 n_p,
@@ -431,9 +454,29 @@ def run_blocks(  # pragma: no cover - compiled
                 c0,
                 i1,
                 c1,
-                1 - b,
-                n_act,
+                complete,
             )
+            if not complete:  # larger blocks, further inputs
+                _advance_rest(
+                    z,
+                    F_p,
+                    blocks_p,
+                    act,
+                    coef,
+                    work,
+                    n_pairs[p],
+                    n_singles[p],
+                    n_blocks[p],
+                    n_dynamic,
+                    n_cols,
+                    n_p,
+                    i0,
+                    c0,
+                    i1,
+                    c1,
+                    1 - b,
+                    n_act,
+                )
             pending, passed = False, True
         if stopped >= 0 or k + 1 == n:
             break
@@ -475,28 +518,31 @@ def run_blocks(  # pragma: no cover - compiled
         b = 1 - b
     if pending:  # the pass of the last step: the state ends at step k_end (a second call site: folding it into
         # the loop, whose last turn would then only pass, costs 3 % of the step)
+        complete = n_blocks[p] == 0 and n_act <= 2
         _advance(
-            z,
-            F_p,
-            rows_of_pairs,
-            p,
-            blocks_p,
-            act,
-            coef,
-            work,
-            n_pairs[p],
-            n_singles[p],
-            n_blocks[p],
-            n_dynamic,
-            n_cols,
-            n_p,
-            i0,
-            c0,
-            i1,
-            c1,
-            1 - b,
-            n_act,
+            z, F_p, rows_of_pairs, p, work, n_pairs[p], n_singles[p], n_dynamic, n_cols, n_p, i0, c0, i1, c1, complete
         )
+        if not complete:  # larger blocks, further inputs
+            _advance_rest(
+                z,
+                F_p,
+                blocks_p,
+                act,
+                coef,
+                work,
+                n_pairs[p],
+                n_singles[p],
+                n_blocks[p],
+                n_dynamic,
+                n_cols,
+                n_p,
+                i0,
+                c0,
+                i1,
+                c1,
+                1 - b,
+                n_act,
+            )
         passed = True
     if passed:
         _memoryless_states(z, n_dynamic, columns_p, act, coef, 1 - b, n_act)
