@@ -380,3 +380,35 @@ def test_a_cut_with_one_probe_steps_in_the_probes_coordinates(monkeypatch):
     assert kernel == "run_blocks" and args["rows_of_pairs"] is None and args["probes"].shape[1] == 2
     for name, actual, expected in zip(reference.names, compiled.values, reference.values):
         assert_allclose(actual, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)
+
+
+def test_two_steps_in_one_call_agree_where_steps_with_further_inputs_interrupt_them():
+    """The block loop makes the passes of two steps in one call where it can (the form stays, no
+    larger blocks, at most two inputs a step) and one where it cannot.  A force along v on a random
+    third of the steps gives four inputs on those steps: runs of one and two passes alternate
+    irregularly, across the chunks of a run with progress.  1e-12 of each peak from the dense loop."""
+    from chatterlab.dynamics import Structure
+
+    freq_hz = np.array([80.0, 130.0, 210.0, 340.0, 520.0, 700.0, 930.0, 1200.0, 1500.0, 1900.0])
+    across = np.array([[1.0, 0.3 + 0.05 * i] for i in range(10)])
+    structure = Structure.from_modal(
+        freq_hz, [0.02] * 10, k=2e9 * np.linspace(1.0, 3.0, 10), mode_directions=across, directions=("u", "v")
+    )
+    n = 1501
+    pulses = np.where(np.random.default_rng(7).random(n) < 1 / 3, 150.0, 0.0)
+    inputs = {"tool.u": lambda t: 300.0 * np.sin(2 * np.pi * 60.0 * t), "tool.v": pulses}
+    compiled, reference = (
+        simulate(
+            structure,
+            duration_s=(n - 1) * 2e-5,
+            dt_s=2e-5,
+            inputs=inputs,
+            forces=[stribeck_at_the_tool(1000.0)],
+            progress=lambda *_: None,
+            engine=engine,
+        )
+        for engine in ("compiled", "numpy")
+    )
+    assert compiled.info["coordinates"] == "block-diagonal"
+    for name, actual, expected in zip(reference.names, compiled.values, reference.values):
+        assert_allclose(actual, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)), err_msg=name)

@@ -175,7 +175,7 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
 def _advance(
-    z, F, rows_of_pairs, p, work, m, n_1, n_dynamic, n_cols, n_p, i0, c0, i1, c1, complete
+    z, F, rows_of_pairs, p, work, m, n_1, n_dynamic, n_cols, n_p, i0, c0, i1, c1, complete, n_steps, j0, d0, j1, d1
 ):  # pragma: no cover
     """One step of the pairs and singles of a block form in place, ``z ← blockdiag(Φ) z + c0 col_i0 + c1 col_i1``,
     with ``work[:2]`` the first two rows of ``Q z``; with ``complete``, ``work[:n_p] = Q z``.
@@ -191,9 +191,21 @@ def _advance(
     the rest of a step's work in :func:`_advance_rest`, called only where there is some.
     """
     at_columns, at_Q = 5, 5 + n_cols
-    c_0, c_1 = at_columns + i0, at_columns + i1
-    acc0, acc1 = 0.0, 0.0
     first = 2 * m
+    if first < 0:  # never: it tells LLVM that the singles' indices first + i are not negative, so their loop vectorises
+        return
+    for step in range(n_steps):
+        if step == 1:  # the second step's columns
+            i0, c0, i1, c1 = j0, d0, j1, d1
+        _pass(z, F, rows_of_pairs, p, work, step * n_p, m, n_1, at_columns + i0, c0, at_columns + i1, c1, at_Q, first)
+        if complete:
+            _further_rows(z, F, work, step * n_p, n_dynamic, at_Q, n_p)
+
+
+@njit(cache=True, inline="always")
+def _pass(z, F, rows_of_pairs, p, work, at, m, n_1, c_0, c0, c_1, c1, at_Q, first):  # pragma: no cover - compiled
+    """:func:`_advance`'s pass of one step: pairs and singles, ``work[at : at + 2]`` the first two rows of ``Q z``."""
+    acc0, acc1 = 0.0, 0.0
     # Independent pairs, their two states m apart: the loops vectorise (for that, their bound must be
     # m, the distance of the states).  The loop is bound by its loads: in the probes' coordinates
     # (``rows_of_pairs`` None, :func:`._compiled._in_probe_coordinates`: the rows of Q of a pair are
@@ -207,8 +219,9 @@ def _advance(
             z[q], z[m + q] = z_a, z_c
             acc0 += z_a
             acc1 += z_c
-        for q in range(first, first + n_1):
-            z_q = F[4, q - first] * z[q] + F[c_0, q] * c0 + F[c_1, q] * c1
+        for i in range(n_1):
+            q = first + i
+            z_q = F[4, i] * z[q] + F[c_0, q] * c0 + F[c_1, q] * c1
             z[q] = z_q
             acc0 += z_q
             acc1 += F[at_Q + 1, q] * z_q
@@ -220,14 +233,13 @@ def _advance(
             z[q], z[m + q] = z_a, z_c
             acc0 += rows_of_pairs[p, at_Q, q] * z_a + rows_of_pairs[p, at_Q, m + q] * z_c
             acc1 += rows_of_pairs[p, at_Q + 1, q] * z_a + rows_of_pairs[p, at_Q + 1, m + q] * z_c
-        for q in range(first, first + n_1):
-            z_q = F[4, q - first] * z[q] + F[c_0, q] * c0 + F[c_1, q] * c1
+        for i in range(n_1):
+            q = first + i
+            z_q = F[4, i] * z[q] + F[c_0, q] * c0 + F[c_1, q] * c1
             z[q] = z_q
             acc0 += F[at_Q, q] * z_q
             acc1 += F[at_Q + 1, q] * z_q
-    work[0], work[1] = acc0, acc1
-    if complete:
-        _further_rows(z, F, work, n_dynamic, at_Q, n_p)
+    work[at], work[at + 1] = acc0, acc1
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
@@ -265,17 +277,17 @@ def _advance_rest(
         acc0 += F[at_through, column - at_columns] * c_j
         acc1 += F[at_through + 1, column - at_columns] * c_j
     work[0], work[1] = acc0, acc1
-    _further_rows(z, F, work, n_dynamic, at_Q, n_p)
+    _further_rows(z, F, work, 0, n_dynamic, at_Q, n_p)
 
 
 @njit(cache=True, inline="always")
-def _further_rows(z, F, work, n_dynamic, at_Q, n_p):  # pragma: no cover - compiled
-    """``work[r] = Q[r] · z`` for the probe rows ``r ≥ 2`` (the first two come with the pass)."""
+def _further_rows(z, F, work, at, n_dynamic, at_Q, n_p):  # pragma: no cover - compiled
+    """``work[at + r] = Q[r] · z`` for the probe rows ``r ≥ 2`` (the first two come with the pass)."""
     for r in range(2, n_p):
         total = 0.0
         for q in range(n_dynamic):
             total += F[at_Q + r, q] * z[q]
-        work[r] = total
+        work[at + r] = total
 
 
 @njit(cache=True, inline="always")
@@ -394,9 +406,10 @@ def run_blocks(  # pragma: no cover - compiled
     b = 0  # the row of act, coef of the current step; 1 − b: the previous step's
     n_act, i0, c0, i1, c1 = 0, zero_column, 0.0, zero_column, 0.0
     pending = False  # the previous step's pass waits
+    ahead = False  # the previous step's pass was made with the one before: the state is at step k
     passed = False  # a pass was made: the memoryless states are its inputs'
     for k in range(k_start, k_end):
-        if pending:  # the probes of step k from the lag and the inputs of step k − 1
+        if pending or ahead:  # the probes of step k from the lag and the inputs of step k − 1
             for r in range(n_p):
                 total = lagged[r] + through_p[r, i0] * c0 + through_p[r, i1] * c1
                 for j in range(2, n_act):
@@ -437,7 +450,10 @@ def run_blocks(  # pragma: no cover - compiled
                 step_form = 1 if contact else 0
             else:
                 stopped = k
-        if pending:  # the pass of step k − 1, after step k's force elements: the two overlap
+        # The pass of step k − 1 waits to be made with step k's, in one call of _advance (a call costs
+        # more than a pass), where it can: the form stays, it has no larger blocks, step k − 1 no further inputs.
+        deferred = pending and step_form == p and stopped < 0 and k + 1 < n and n_blocks[p] == 0 and n_act <= 2
+        if pending and not deferred:  # the pass of step k − 1, after step k's force elements: the two overlap
             complete = n_blocks[p] == 0 and n_act <= 2
             _advance(
                 z,
@@ -455,6 +471,11 @@ def run_blocks(  # pragma: no cover - compiled
                 i1,
                 c1,
                 complete,
+                1,
+                i0,
+                c0,
+                i1,
+                c1,
             )
             if not complete:  # larger blocks, further inputs
                 _advance_rest(
@@ -480,6 +501,10 @@ def run_blocks(  # pragma: no cover - compiled
             pending, passed = False, True
         if stopped >= 0 or k + 1 == n:
             break
+        if ahead:  # the lag of step k + 1: the second of the last call's
+            for r in range(n_p):
+                lagged[r] = work[n_p + r]
+            ahead = False
         if step_form != p:
             if passed:  # the memoryless states: the inputs of the last pass
                 _memoryless_states(z, n_dynamic, columns_p, act, coef, 1 - b, n_act)
@@ -493,6 +518,7 @@ def run_blocks(  # pragma: no cover - compiled
         # the inputs of step k as (column, coefficient): a held input on an external channel adds to
         # both of its samples; in the cut the delayed surface's C0·b·(s(t − T_d) + h) at t_{k−1}, t_k,
         # t_{k+1} and, in the first revolution, the jump of the surface at t = 0; two zero columns last
+        i0_before, c0_before, i1_before, c1_before = i0, c0, i1, c1  # step k − 1's first two inputs
         n_act = 0
         for c_i in range(channels.size):  # by index: iterating over an array costs reference counts
             i = channels[c_i]
@@ -515,12 +541,56 @@ def run_blocks(  # pragma: no cover - compiled
         act[b, n_act + 1], coef[b, n_act + 1] = zero_column, 0.0
         i0, c0, i1, c1 = act[b, 0], coef[b, 0], act[b, 1], coef[b, 1]
         pending = True
+        if deferred:  # steps k − 1 and k in one call (k alone has further inputs: k − 1 alone, k waits)
+            both = n_act <= 2
+            _advance(
+                z,
+                F_p,
+                rows_of_pairs,
+                p,
+                work,
+                n_pairs[p],
+                n_singles[p],
+                n_dynamic,
+                n_cols,
+                n_p,
+                i0_before,
+                c0_before,
+                i1_before,
+                c1_before,
+                True,
+                2 if both else 1,
+                i0,
+                c0,
+                i1,
+                c1,
+            )
+            pending, ahead, passed = not both, both, True
         b = 1 - b
     if pending:  # the pass of the last step: the state ends at step k_end (a second call site: folding it into
         # the loop, whose last turn would then only pass, costs 3 % of the step)
         complete = n_blocks[p] == 0 and n_act <= 2
         _advance(
-            z, F_p, rows_of_pairs, p, work, n_pairs[p], n_singles[p], n_dynamic, n_cols, n_p, i0, c0, i1, c1, complete
+            z,
+            F_p,
+            rows_of_pairs,
+            p,
+            work,
+            n_pairs[p],
+            n_singles[p],
+            n_dynamic,
+            n_cols,
+            n_p,
+            i0,
+            c0,
+            i1,
+            c1,
+            complete,
+            1,
+            i0,
+            c0,
+            i1,
+            c1,
         )
         if not complete:  # larger blocks, further inputs
             _advance_rest(
