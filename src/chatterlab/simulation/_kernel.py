@@ -92,8 +92,10 @@ from chatterlab.simulation import _elementary
 # which per step costs more than its work (the cut's, as a helper: 28 ns a step).  Array helpers
 # serve what runs rarely (a change of contact, the end of a call), the drive limits, and _read.
 # _advance, the block forms' step, is compiled on its own with fastmath: its reassociated sums
-# vectorise, which inlined into the strict loop they do not (1.5-2x slower).  Its call costs ~20 ns; with the
-# model in one array it takes 7 arrays (13 before, when the call cost ~35 ns).
+# vectorise, which inlined into the strict loop they do not (1.5-2x slower).  Its call is dear: numba
+# passes an array as its whole descriptor (7-9 words on the stack) and the loop's live values are
+# spilled around it.  Hence few arrays (3: the state, the model in one array, the lag) and, where it
+# can, one call for the passes of two steps (run_blocks).
 
 
 @njit(cache=True, inline="always")
@@ -177,18 +179,19 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
 def _advance(
     z, F, rows_of_pairs, p, work, m, n_1, n_dynamic, n_cols, n_p, i0, c0, i1, c1, complete, n_steps, j0, d0, j1, d1
 ):  # pragma: no cover
-    """One step of the pairs and singles of a block form in place, ``z ← blockdiag(Φ) z + c0 col_i0 + c1 col_i1``,
-    with ``work[:2]`` the first two rows of ``Q z``; with ``complete``, ``work[:n_p] = Q z``.
+    """``n_steps`` (1 or 2) steps of the pairs and singles of a block form in place: ``z ← blockdiag(Φ) z +
+    c0 col_i0 + c1 col_i1``, then (the second) with ``d0 col_j0 + d1 col_j1``; ``work[s n_p : s n_p + 2]``
+    the first two rows of ``Q z`` after step ``s``, with ``complete`` all ``n_p`` of them.
 
     ``F`` is the form's model (:func:`run_blocks` gives its rows), ``Q = P·blockdiag(Φ)``: the
-    part of the *next* step's probes that does not depend on its inputs.  One pass over the
-    ``m`` pairs (on the states ``q, m + q``) and the ``n_1`` 1 × 1 blocks applies them with the
-    step's first two input columns ``i0, i1`` and sums the first two rows of ``Q z``.  A form
-    with larger blocks or a step with further inputs is not ``complete``: :func:`_advance_rest`
-    does the rest.  Compiled on its own, with fastmath: its sums reassociate and vectorise
-    (inlined into the strict loop they do not).  Its call costs a step of the cross slide some
-    50 ns, most of it passing the arguments and the caller's registers: hence the few arrays, and
-    the rest of a step's work in :func:`_advance_rest`, called only where there is some.
+    part of the *next* step's probes that does not depend on its inputs.  One pass a step over
+    the ``m`` pairs (on the states ``q, m + q``) and the ``n_1`` 1 × 1 blocks applies them with
+    the step's first two input columns and sums the first two rows of ``Q z``.  A form with
+    larger blocks or a step with further inputs is not ``complete`` (then one step):
+    :func:`_advance_rest` does the rest.  Compiled on its own, with fastmath: its sums reassociate
+    and vectorise (inlined into the strict loop they do not).  On the cross slide a pass costs
+    ~40 ns, its call about as much (the comment above the loops): hence two steps a call, and the
+    rarer work in :func:`_advance_rest`, called only where there is some.
     """
     at_columns, at_Q = 5, 5 + n_cols
     first = 2 * m
@@ -373,7 +376,10 @@ def run_blocks(  # pragma: no cover - compiled
     The same outputs and logs as :func:`run`, in a pipelined order: the probes of step ``k`` are
     ``Q z_{k−1} + through · u_{k−1}`` (``lagged = Q z_{k−1}`` from the pass of step ``k − 2``), so
     the force elements of step ``k`` are evaluated *before* the pass of step ``k − 1``
-    (:func:`_advance`), which does not need them — the processor overlaps the two.  A form
+    (:func:`_advance`), which does not need them — the processor overlaps the two.  Where the
+    form stays, it has no larger blocks and neither step has further inputs, the pass of step
+    ``k − 1`` waits for step ``k``'s inputs and both are made in one call (``ahead``: the state is
+    then at step ``k + 1`` and the lag of step ``k + 1``'s probes is the call's second).  A form
     without a block form (a dense one, beside a block one) is one large block.  The force
     elements are written out in the loop, not in helpers: an inlined helper takes and drops a
     reference count per array it is passed, which per step costs more than its work.
@@ -382,7 +388,8 @@ def run_blocks(  # pragma: no cover - compiled
     n_p, n_h, n_fr = probes.shape[1], u_held.size, fr_par.shape[0]
     has_held = n_h > n_in or n_fr > 0 or sat_idx is not None
     probed = np.empty(n_p)
-    work = np.empty(n_p + n_s)  # the next step's lag (Q z), then room for a larger block's new states
+    # the next step's lag (Q z) and the one after, or room for a larger block's new states
+    work = np.empty(n_p + max(n_p, n_s))
     lagged = work[:n_p]
     z_new = np.empty(n_s)
     u_now = np.empty(n_in)
