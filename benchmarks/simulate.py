@@ -131,7 +131,9 @@ def engines(name: str, run, duration_s: float, signal: str) -> tuple[float, obje
     CPU time first: on a loaded machine the long numpy run is preempted more often than the short
     compiled ones, which inflates its wall time.  "Cold" is the first run of the model: the
     compiled loop then also pays the linear part (roots, exponential, block-diagonal form), which
-    later runs of the same model reuse (``simulation._memo``); "steady" is best / median of 7.
+    later runs of the same model reuse (``simulation._memo``); "steady" is best / median of 8.
+    The steady compiled runs and two numpy runs alternate (4, numpy, 4, numpy), so that both see
+    the machine alike; the ratio is of the best of each.
     """
     from chatterlab.simulation import _memo
 
@@ -140,8 +142,17 @@ def engines(name: str, run, duration_s: float, signal: str) -> tuple[float, obje
     first = time.perf_counter() - t0
     _memo.clear()
     c_cold, _, _, _ = timed(1, lambda: run(engine="compiled"))
-    c_compiled, c_median, t_compiled, compiled = timed(7, lambda: run(engine="compiled"))
-    c_numpy, _, t_numpy, reference = timed(1, lambda: run(engine="numpy"))
+    compiled_cpu, numpy_cpu, compiled_wall, numpy_wall = [], [], [], []
+    for _ in range(2):
+        for _ in range(4):
+            cpu, _, wall, compiled = timed(1, lambda: run(engine="compiled"))
+            compiled_cpu.append(cpu)
+            compiled_wall.append(wall)
+        cpu, _, wall, reference = timed(1, lambda: run(engine="numpy"))
+        numpy_cpu.append(cpu)
+        numpy_wall.append(wall)
+    c_compiled, c_median, t_compiled = min(compiled_cpu), float(np.median(compiled_cpu)), min(compiled_wall)
+    c_numpy, t_numpy = min(numpy_cpu), min(numpy_wall)
     peak = np.max(np.abs(reference[signal]))
     n = compiled.t.size
     print(
@@ -154,7 +165,7 @@ def engines(name: str, run, duration_s: float, signal: str) -> tuple[float, obje
         f"({c_compiled / n * 1e9:.0f} / {c_median / n * 1e9:.0f} ns/step), {t_compiled * 1e3:.1f} ms wall"
     )
     print(
-        f"chatterlab simulate, engine='numpy':     {c_numpy * 1e3:8.1f} ms CPU ({c_numpy / n * 1e6:.1f} µs/step), "
+        f"chatterlab simulate, engine='numpy':     {c_numpy * 1e3:8.1f} ms CPU best of 2 ({c_numpy / n * 1e6:.1f} µs/step), "
         f"{t_numpy * 1e3:.1f} ms wall"
     )
     print(
