@@ -177,20 +177,21 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
 def _advance(
-    z, F, rows_of_pairs, p, work, m, n_1, n_dynamic, n_cols, n_p, i0, c0, i1, c1, n_steps, j0, d0, j1, d1
+    z, F, rows_of_pairs, p, work, m, n_1, n_dynamic, n_cols, n_p, i0, c0, i1, c1, complete, n_steps, j0, d0, j1, d1
 ):  # pragma: no cover
-    """``n_steps`` (1 or 2) steps of a block form of pairs and singles in place: ``z ← blockdiag(Φ) z +
-    c0 col_i0 + c1 col_i1``, then (the second) with ``d0 col_j0 + d1 col_j1``; ``work[s n_p : (s + 1) n_p]``
-    is ``Q z`` after step ``s``.
+    """``n_steps`` (1 or 2) steps of the pairs and singles of a block form in place: ``z ← blockdiag(Φ) z +
+    c0 col_i0 + c1 col_i1``, then (the second) with ``d0 col_j0 + d1 col_j1``; ``work[s n_p : s n_p + 2]``
+    the first two rows of ``Q z`` after step ``s``, with ``complete`` all ``n_p`` of them.
 
     ``F`` is the form's model (:func:`run_blocks` gives its rows), ``Q = P·blockdiag(Φ)``: the
     part of the *next* step's probes that does not depend on its inputs.  One pass a step over
     the ``m`` pairs (on the states ``q, m + q``) and the ``n_1`` 1 × 1 blocks applies them with
-    the step's two input columns and sums the first two rows of ``Q z``.  A form with larger
-    blocks, or a step with further inputs, is stepped by :func:`_advance_general`.  Compiled on
-    its own, with fastmath: its sums reassociate and vectorise (inlined into the strict loop they
-    do not).  On the cross slide a pass costs ~40 ns and its call about as much (the comment
-    above the loops): hence two steps a call where the loop can.
+    the step's first two input columns and sums the first two rows of ``Q z``.  A form with
+    larger blocks or a step with further inputs is not ``complete`` (then one step):
+    :func:`_advance_rest` does the rest.  Compiled on its own, with fastmath: its sums reassociate
+    and vectorise (inlined into the strict loop they do not).  On the cross slide a pass costs
+    ~40 ns, its call about as much (the comment above the loops): hence two steps a call, and the
+    rarer work in :func:`_advance_rest`, called only where there is some.
     """
     at_columns, at_Q = 5, 5 + n_cols
     first = 2 * m
@@ -200,7 +201,8 @@ def _advance(
         if step == 1:  # the second step's columns
             i0, c0, i1, c1 = j0, d0, j1, d1
         _pass(z, F, rows_of_pairs, p, work, step * n_p, m, n_1, at_columns + i0, c0, at_columns + i1, c1, at_Q, first)
-        _further_rows(z, F, work, step * n_p, n_dynamic, at_Q, n_p)
+        if complete:
+            _further_rows(z, F, work, step * n_p, n_dynamic, at_Q, n_p)
 
 
 @njit(cache=True, inline="always")
@@ -244,24 +246,19 @@ def _pass(z, F, rows_of_pairs, p, work, at, m, n_1, c_0, c0, c_1, c1, at_Q, firs
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
-def _advance_general(
-    z, F, rows_of_pairs, p, blocks, act, coef, work, m, n_1, n_b, n_dynamic, n_cols, n_p, i0, c0, i1, c1, b, n_act
+def _advance_rest(
+    z, F, blocks, act, coef, work, m, n_1, n_b, n_dynamic, n_cols, n_p, i0, c0, i1, c1, b, n_act
 ):  # pragma: no cover
-    """:func:`_advance`'s step where it is not ``complete``: also the ``n_b`` larger blocks and the further
-    input columns ``act[b, 2:n_act]``; ``work[:n_p] = Q z``.
+    """The rest of a step after :func:`_advance` (not ``complete``): the ``n_b`` larger blocks, the further
+    input columns ``act[b, 2:n_act]`` and ``work[:n_p] = Q z``.
 
     A larger block steps its states ``start, …`` from their values before the step (through
     ``work[n_p:]``); a further column adds in a pass of its own and to the first two probes
-    through ``Q·columns``.  (One call a step, not :func:`_advance` and then the rest: a call costs
-    about a pass.)
+    through ``Q·columns``.
     """
     at_columns, at_Q = 5, 5 + n_cols
     at_through = at_Q + n_p
     c_0, c_1 = at_columns + i0, at_columns + i1
-    first = 2 * m
-    if first < 0:  # never: as in _advance
-        return
-    _pass(z, F, rows_of_pairs, p, work, 0, m, n_1, c_0, c0, c_1, c1, at_Q, first)
     acc0, acc1 = work[0], work[1]
     for block in range(n_b):  # not b: the row of act, coef of this step's inputs, read below
         start, size, row = blocks[block, 0], blocks[block, 1], blocks[block, 2]  # its rows in F from row
@@ -464,34 +461,33 @@ def run_blocks(  # pragma: no cover - compiled
         # more than a pass), where it can: the form stays, it has no larger blocks, step k − 1 no further inputs.
         deferred = pending and step_form == p and stopped < 0 and k + 1 < n and n_blocks[p] == 0 and n_act <= 2
         if pending and not deferred:  # the pass of step k − 1, after step k's force elements: the two overlap
-            if n_blocks[p] == 0 and n_act <= 2:
-                _advance(
+            complete = n_blocks[p] == 0 and n_act <= 2
+            _advance(
+                z,
+                F_p,
+                rows_of_pairs,
+                p,
+                work,
+                n_pairs[p],
+                n_singles[p],
+                n_dynamic,
+                n_cols,
+                n_p,
+                i0,
+                c0,
+                i1,
+                c1,
+                complete,
+                1,
+                i0,
+                c0,
+                i1,
+                c1,
+            )
+            if not complete:  # larger blocks, further inputs
+                _advance_rest(
                     z,
                     F_p,
-                    rows_of_pairs,
-                    p,
-                    work,
-                    n_pairs[p],
-                    n_singles[p],
-                    n_dynamic,
-                    n_cols,
-                    n_p,
-                    i0,
-                    c0,
-                    i1,
-                    c1,
-                    1,
-                    i0,
-                    c0,
-                    i1,
-                    c1,
-                )
-            else:  # larger blocks, further inputs
-                _advance_general(
-                    z,
-                    F_p,
-                    rows_of_pairs,
-                    p,
                     blocks_p,
                     act,
                     coef,
@@ -569,6 +565,7 @@ def run_blocks(  # pragma: no cover - compiled
                 c0_before,
                 i1_before,
                 c1_before,
+                True,
                 2 if both else 1,
                 i0,
                 c0,
@@ -579,34 +576,33 @@ def run_blocks(  # pragma: no cover - compiled
         b = 1 - b
     if pending:  # the pass of the last step: the state ends at step k_end (a second call site: folding it into
         # the loop, whose last turn would then only pass, costs 3 % of the step)
-        if n_blocks[p] == 0 and n_act <= 2:
-            _advance(
+        complete = n_blocks[p] == 0 and n_act <= 2
+        _advance(
+            z,
+            F_p,
+            rows_of_pairs,
+            p,
+            work,
+            n_pairs[p],
+            n_singles[p],
+            n_dynamic,
+            n_cols,
+            n_p,
+            i0,
+            c0,
+            i1,
+            c1,
+            complete,
+            1,
+            i0,
+            c0,
+            i1,
+            c1,
+        )
+        if not complete:  # larger blocks, further inputs
+            _advance_rest(
                 z,
                 F_p,
-                rows_of_pairs,
-                p,
-                work,
-                n_pairs[p],
-                n_singles[p],
-                n_dynamic,
-                n_cols,
-                n_p,
-                i0,
-                c0,
-                i1,
-                c1,
-                1,
-                i0,
-                c0,
-                i1,
-                c1,
-            )
-        else:  # larger blocks, further inputs
-            _advance_general(
-                z,
-                F_p,
-                rows_of_pairs,
-                p,
                 blocks_p,
                 act,
                 coef,
