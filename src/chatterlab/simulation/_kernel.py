@@ -177,17 +177,39 @@ def _read(surface, base, cut_taps):  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
 def _advance(
-    z, F, rows_of_pairs, p, work, m, n_1, n_dynamic, n_cols, n_p, i0, c0, i1, c1, complete, n_steps, j0, d0, j1, d1
+    z,
+    F,
+    rows_of_pairs,
+    p,
+    work,
+    m,
+    n_1,
+    n_dynamic,
+    n_cols,
+    n_p,
+    i0,
+    c0,
+    i1,
+    c1,
+    i2,
+    c2,
+    complete,
+    n_steps,
+    j0,
+    d0,
+    j1,
+    d1,
 ):  # pragma: no cover
     """``n_steps`` (1 or 2) steps of the pairs and singles of a block form in place: ``z ← blockdiag(Φ) z +
-    c0 col_i0 + c1 col_i1``, then (the second) with ``d0 col_j0 + d1 col_j1``; ``work[s n_p : s n_p + 2]``
-    the first two rows of ``Q z`` after step ``s``, with ``complete`` all ``n_p`` of them.
+    c0 col_i0 + c1 col_i1 (+ c2 col_i2)``, then (the second) with ``d0 col_j0 + d1 col_j1``;
+    ``work[s n_p : s n_p + 2]`` the first two rows of ``Q z`` after step ``s``, with ``complete`` all
+    ``n_p`` of them.  ``c2`` is None, or (one step: a cut's three surface columns) a number.
 
     ``F`` is the form's model (:func:`run_blocks` gives its rows), ``Q = P·blockdiag(Φ)``: the
     part of the *next* step's probes that does not depend on its inputs.  One pass a step over
     the ``m`` pairs (on the states ``q, m + q``) and the ``n_1`` 1 × 1 blocks applies them with
-    the step's first two input columns and sums the first two rows of ``Q z``.  A form with
-    larger blocks or a step with further inputs is not ``complete`` (then one step):
+    the step's first two or three input columns and sums the first two rows of ``Q z``.  A form
+    with larger blocks or a step with further inputs is not ``complete`` (then one step):
     :func:`_advance_rest` does the rest.  Compiled on its own, with fastmath: its sums reassociate
     and vectorise (inlined into the strict loop they do not).  On the cross slide a pass costs
     ~40 ns, its call about as much (the comment above the loops): hence two steps a call, and the
@@ -200,14 +222,35 @@ def _advance(
     for step in range(n_steps):
         if step == 1:  # the second step's columns
             i0, c0, i1, c1 = j0, d0, j1, d1
-        _pass(z, F, rows_of_pairs, p, work, step * n_p, m, n_1, at_columns + i0, c0, at_columns + i1, c1, at_Q, first)
+        _pass(
+            z,
+            F,
+            rows_of_pairs,
+            p,
+            work,
+            step * n_p,
+            m,
+            n_1,
+            at_columns + i0,
+            c0,
+            at_columns + i1,
+            c1,
+            at_columns + i2,
+            c2,
+            at_Q,
+            first,
+        )
         if complete:
             _further_rows(z, F, work, step * n_p, n_dynamic, at_Q, n_p)
 
 
 @njit(cache=True, inline="always")
-def _pass(z, F, rows_of_pairs, p, work, at, m, n_1, c_0, c0, c_1, c1, at_Q, first):  # pragma: no cover - compiled
-    """:func:`_advance`'s pass of one step: pairs and singles, ``work[at : at + 2]`` the first two rows of ``Q z``."""
+def _pass(z, F, rows_of_pairs, p, work, at, m, n_1, c_0, c0, c_1, c1, c_2, c2, at_Q, first):  # pragma: no cover
+    """:func:`_advance`'s pass of one step: pairs and singles, ``work[at : at + 2]`` the first two rows of ``Q z``.
+
+    ``c2`` None: two input columns (``c_0``, ``c_1``); a number: a third, ``c_2`` (a cut's three surface
+    columns).  None is a type of its own: the third column's terms are left out at compile time.
+    """
     acc0, acc1 = 0.0, 0.0
     # Independent pairs, their two states m apart: the loops vectorise (for that, their bound must be
     # m, the distance of the states).  The loop is bound by its loads: in the probes' coordinates
@@ -219,12 +262,17 @@ def _pass(z, F, rows_of_pairs, p, work, at, m, n_1, c_0, c0, c_1, c1, at_Q, firs
             a, c = z[q], z[m + q]
             z_a = F[0, q] * a + F[1, q] * c + F[c_0, q] * c0 + F[c_1, q] * c1
             z_c = F[2, q] * a + F[3, q] * c + F[c_0, m + q] * c0 + F[c_1, m + q] * c1
+            if c2 is not None:
+                z_a += F[c_2, q] * c2
+                z_c += F[c_2, m + q] * c2
             z[q], z[m + q] = z_a, z_c
             acc0 += z_a
             acc1 += z_c
         for i in range(n_1):
             q = first + i
             z_q = F[4, i] * z[q] + F[c_0, q] * c0 + F[c_1, q] * c1
+            if c2 is not None:
+                z_q += F[c_2, q] * c2
             z[q] = z_q
             acc0 += z_q
             acc1 += F[at_Q + 1, q] * z_q
@@ -233,12 +281,17 @@ def _pass(z, F, rows_of_pairs, p, work, at, m, n_1, c_0, c0, c_1, c1, at_Q, firs
             a, c = z[q], z[m + q]
             z_a = F[0, q] * a + F[1, q] * c + F[c_0, q] * c0 + F[c_1, q] * c1
             z_c = F[2, q] * a + F[3, q] * c + F[c_0, m + q] * c0 + F[c_1, m + q] * c1
+            if c2 is not None:
+                z_a += F[c_2, q] * c2
+                z_c += F[c_2, m + q] * c2
             z[q], z[m + q] = z_a, z_c
             acc0 += rows_of_pairs[p, at_Q, q] * z_a + rows_of_pairs[p, at_Q, m + q] * z_c
             acc1 += rows_of_pairs[p, at_Q + 1, q] * z_a + rows_of_pairs[p, at_Q + 1, m + q] * z_c
         for i in range(n_1):
             q = first + i
             z_q = F[4, i] * z[q] + F[c_0, q] * c0 + F[c_1, q] * c1
+            if c2 is not None:
+                z_q += F[c_2, q] * c2
             z[q] = z_q
             acc0 += F[at_Q, q] * z_q
             acc1 += F[at_Q + 1, q] * z_q
@@ -461,29 +514,59 @@ def run_blocks(  # pragma: no cover - compiled
         # more than a pass), where it can: the form stays, it has no larger blocks, step k − 1 no further inputs.
         deferred = pending and step_form == p and stopped < 0 and k + 1 < n and n_blocks[p] == 0 and n_act <= 2
         if pending and not deferred:  # the pass of step k − 1, after step k's force elements: the two overlap
-            complete = n_blocks[p] == 0 and n_act <= 2
-            _advance(
-                z,
-                F_p,
-                rows_of_pairs,
-                p,
-                work,
-                n_pairs[p],
-                n_singles[p],
-                n_dynamic,
-                n_cols,
-                n_p,
-                i0,
-                c0,
-                i1,
-                c1,
-                complete,
-                1,
-                i0,
-                c0,
-                i1,
-                c1,
-            )
+            # a cut's step (three surface columns) is one pass; more inputs, or larger blocks: a pass and the rest
+            three = n_blocks[p] == 0 and n_act == 3
+            complete = three or (n_blocks[p] == 0 and n_act <= 2)
+            if three:
+                _advance(
+                    z,
+                    F_p,
+                    rows_of_pairs,
+                    p,
+                    work,
+                    n_pairs[p],
+                    n_singles[p],
+                    n_dynamic,
+                    n_cols,
+                    n_p,
+                    i0,
+                    c0,
+                    i1,
+                    c1,
+                    act[1 - b, 2],
+                    coef[1 - b, 2],
+                    True,
+                    1,
+                    i0,
+                    c0,
+                    i1,
+                    c1,
+                )
+            else:
+                _advance(
+                    z,
+                    F_p,
+                    rows_of_pairs,
+                    p,
+                    work,
+                    n_pairs[p],
+                    n_singles[p],
+                    n_dynamic,
+                    n_cols,
+                    n_p,
+                    i0,
+                    c0,
+                    i1,
+                    c1,
+                    i0,
+                    None,
+                    complete,
+                    1,
+                    i0,
+                    c0,
+                    i1,
+                    c1,
+                )
             if not complete:  # larger blocks, further inputs
                 _advance_rest(
                     z,
@@ -565,6 +648,8 @@ def run_blocks(  # pragma: no cover - compiled
                 c0_before,
                 i1_before,
                 c1_before,
+                i0_before,
+                None,
                 True,
                 2 if both else 1,
                 i0,
@@ -576,29 +661,59 @@ def run_blocks(  # pragma: no cover - compiled
         b = 1 - b
     if pending:  # the pass of the last step: the state ends at step k_end (a second call site: folding it into
         # the loop, whose last turn would then only pass, costs 3 % of the step)
-        complete = n_blocks[p] == 0 and n_act <= 2
-        _advance(
-            z,
-            F_p,
-            rows_of_pairs,
-            p,
-            work,
-            n_pairs[p],
-            n_singles[p],
-            n_dynamic,
-            n_cols,
-            n_p,
-            i0,
-            c0,
-            i1,
-            c1,
-            complete,
-            1,
-            i0,
-            c0,
-            i1,
-            c1,
-        )
+        # a cut's step (three surface columns) is one pass; more inputs, or larger blocks: a pass and the rest
+        three = n_blocks[p] == 0 and n_act == 3
+        complete = three or (n_blocks[p] == 0 and n_act <= 2)
+        if three:
+            _advance(
+                z,
+                F_p,
+                rows_of_pairs,
+                p,
+                work,
+                n_pairs[p],
+                n_singles[p],
+                n_dynamic,
+                n_cols,
+                n_p,
+                i0,
+                c0,
+                i1,
+                c1,
+                act[1 - b, 2],
+                coef[1 - b, 2],
+                True,
+                1,
+                i0,
+                c0,
+                i1,
+                c1,
+            )
+        else:
+            _advance(
+                z,
+                F_p,
+                rows_of_pairs,
+                p,
+                work,
+                n_pairs[p],
+                n_singles[p],
+                n_dynamic,
+                n_cols,
+                n_p,
+                i0,
+                c0,
+                i1,
+                c1,
+                i0,
+                None,
+                complete,
+                1,
+                i0,
+                c0,
+                i1,
+                c1,
+            )
         if not complete:  # larger blocks, further inputs
             _advance_rest(
                 z,
