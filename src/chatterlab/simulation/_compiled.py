@@ -314,8 +314,8 @@ def _aligned_zeros(shape: tuple[int, ...]) -> np.ndarray:
 def _block_models(pair, columns: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The model of each block form as one array ``F (2, n_rows, L)`` and its larger blocks ``(2, n_b, 3)``.
 
-    Rows of ``F[p]`` (:func:`._kernel._advance` reads them; in one array its call costs a step ~20
-    ns, in six ~35 ns): ``0–3`` the pairs' ``Φ`` (``Phi_2``), ``4`` the singles' (``Phi_1``), then
+    Rows of ``F[p]`` (:func:`._kernel._advance` reads them; one array, not six: numba passes each
+    array's whole descriptor to a call): ``0–3`` the pairs' ``Φ`` (``Phi_2``), ``4`` the singles' (``Phi_1``), then
     the ``n_cols`` input ``columns``, the ``n_p`` rows of ``Q``, the ``n_p`` rows of ``Q·columns``,
     then each larger block's rows of ``Φ``; a larger block is ``start, size`` and its first row in
     ``F``.  ``L = max(n_s, n_cols)`` rounded up to 8, the rest zeros; rows on 64-byte boundaries.
