@@ -267,7 +267,7 @@ def _numba_available() -> bool:
 # numba's import costs a process about 0.5–0.8 s of CPU, the numpy path about 45 ns a lobe point more
 # than the compiled loop: a process that has numba loaded uses it at once; one that has not (a study
 # worker) imports it once its numpy envelopes have spent about as much, ~10 million lobe points.
-_COMPILE_AFTER_POINTS = 10_000_000
+_COMPILE_AFTER_POINTS = 70_000_000
 _numpy_points = 0  # lobe points this process has enveloped in numpy (a race only delays the switch)
 
 
@@ -294,45 +294,100 @@ def numpy_envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
 
     A parameter study records the envelope's values only, so none of what :func:`envelope` keeps
     for the diagram (lobe, segment and piece of each minimum, the tie rules that choose them) is
-    needed: every lobe point is searched once in ``grid``, the segments that span no
-    grid point are dropped at once, and only the few (segment, grid point) pairs left are
-    interpolated — the same formula on the same pairs, so the same numbers.  The same blocks of
-    rows and the same row skip as :func:`envelope` bound the memory.  Lobe speeds are finite
-    (eq. 8 where Re G_y < 0: the phase ε lies inside (0, 2π)).
+    needed — and a segment that spans no grid point gives none a value.  Of a 2-mode model's ~20,000
+    lobe points, ~300 segments span one of 60 speeds: a cheap test (:class:`_GridSearch`) keeps the
+    segments that may span one, only their ends are searched in ``grid``, and only the (segment,
+    grid point) pairs left are interpolated, with the formula of :func:`envelope` — so the values are
+    its values, bit for bit.  Lobe speeds are finite (eq. 8 where Re G_y < 0: the phase ε lies
+    inside (0, 2π)).
     """
-    n = grid.size
-    env = np.full(n, np.inf)
-    n_rows, n_points = curves.numbers.size, curves.freq_hz.size
-    if n == 0 or n_rows == 0 or n_points < 2:
-        return env
-    floors = _row_floors(curves, grid[0], grid[-1])
-    rows_per_block = max(1, _BLOCK_POINTS // n_points)
-    beyond = np.append(grid, np.nan)  # grid[i] for i < n, and never equal past the end
-    for start in range(0, n_rows, rows_per_block):
-        rows = np.arange(start, min(start + rows_per_block, n_rows))
-        rows = rows[~(floors[rows] > env.max() * (1.0 + 1e-9))]  # as in envelope(): the margin covers rounding
-        if rows.size == 0:
-            continue
-        speed = curves.speed_rpm[rows]  # (n_block, n_points)
-        at_or_above = np.searchsorted(grid, speed, side="left")
-        above = at_or_above + (beyond.take(at_or_above) == speed)  # searchsorted "right": the grid is increasing
-        rising = speed[:, 1:] >= speed[:, :-1]
-        i0 = np.where(rising, at_or_above[:, :-1], at_or_above[:, 1:])
-        i1 = np.where(rising, above[:, 1:], above[:, :-1])
-        joined = curves.joined if curves.joined.ndim == 1 else curves.joined[rows]
-        spans = np.flatnonzero((i1 > i0) & joined)  # flat (row, segment) indices of the segments spanning grid points
-        if spans.size == 0:
-            continue
-        first = i0.ravel()[spans]
-        counts = i1.ravel()[spans] - first
-        pair = np.repeat(spans, counts)
-        pair_grid = np.repeat(first, counts) + (np.arange(pair.size) - np.repeat(np.cumsum(counts) - counts, counts))
-        row, t = np.divmod(pair, n_points - 1)
-        b = curves.b_lim_m
-        b0, b1 = (b[t], b[t + 1]) if b.ndim == 1 else (b[rows[row], t], b[rows[row], t + 1])
-        vals = b0 + _fraction(grid[pair_grid], speed[row, t], speed[row, t + 1]) * (b1 - b0)
-        np.minimum.at(env, pair_grid, vals)
+    env = np.full(grid.size, np.inf)
+    if grid.size and curves.numbers.size and curves.freq_hz.size >= 2:
+        search = _GridSearch(np.asarray(grid, dtype=float))
+        _lower_envelope(env, curves.speed_rpm, curves.b_lim_m, curves.joined, search)
     return env
+
+
+#: Lobe points per block of rows in :func:`_lower_envelope`: its temporaries (64 KiB each) stay below
+#: glibc's mmap threshold (128 KiB); larger ones are mapped and zero-filled afresh at every call, and
+#: made up about half the cost of a 2-mode point's envelope.
+_VALUES_BLOCK_POINTS = 1 << 13
+
+
+class _GridSearch:
+    """Where speeds fall on an increasing grid: exactly, and a cheap test of which segments span no grid point.
+
+    ``codes``: the grid with each point followed by the next float above it, so that one
+    ``searchsorted(codes, s, side="right")`` gives, for a speed s, ``2k`` when s lies strictly between
+    grid points k − 1 and k and ``2k + 1`` when s equals grid point k: ``code >> 1`` is
+    ``searchsorted(grid, s, "left")``, ``(code + 1) >> 1`` is ``searchsorted(grid, s, "right")``.
+
+    On a grid close to evenly spaced (a study's ``linspace``) the cell of a speed is
+    ``u = (s − grid[0]) · (n − 1)/(grid[−1] − grid[0])`` rounded down: the rounded operations are
+    monotonic, so where ``u`` lies farther than ``deviation`` (the largest ``|u(grid[k]) − k|``) from
+    every integer, the grid points below s are exactly those below ``u``, and a segment whose two ends
+    fall in the same cell spans none.  Only the other segments are searched exactly.
+    """
+
+    def __init__(self, grid: np.ndarray) -> None:
+        self.grid = grid
+        self.codes = np.column_stack([grid, np.nextafter(grid, np.inf)]).ravel()
+        self.evenly = False
+        if grid.size >= 2 and grid[-1] > grid[0]:
+            self.start, self.per_rpm = grid[0], (grid.size - 1) / (grid[-1] - grid[0])
+            deviation = float(np.max(np.abs((grid - self.start) * self.per_rpm - np.arange(grid.size))))
+            self.evenly, self.margin = deviation < 0.25, deviation + 1e-9
+
+    def may_span(self, speed: np.ndarray) -> np.ndarray | None:
+        """Per segment of each row of ``speed`` (n_rows, m): False where it surely spans no grid point
+        (n_rows, m − 1); None on an uneven grid (every segment may)."""
+        if not self.evenly:
+            return None
+        u = speed - self.start
+        u *= self.per_rpm
+        cell = np.floor(u)
+        u -= cell  # the fraction, 0 ≤ u < 1 (to rounding, which the margin covers)
+        near = (u <= self.margin) | (u >= 1.0 - self.margin)
+        np.clip(cell, -1.0, self.grid.size - 1.0, out=cell)  # below and above the grid: one cell each
+        return (cell[:, :-1] != cell[:, 1:]) | near[:, :-1] | near[:, 1:]
+
+
+def _lower_envelope(env: np.ndarray, speed: np.ndarray, b: np.ndarray, joined: np.ndarray, search: _GridSearch) -> None:
+    """Lower ``env`` (n_grid,) to the values of the joined segments of lobes ``speed`` (n_rows, m) on
+    ``search.grid``: ``b`` (m,) or (n_rows, m), ``joined`` (m − 1,) or (n_rows, m − 1).
+
+    The segments that may span a grid point are found in blocks of :data:`_VALUES_BLOCK_POINTS` points,
+    then interpolated all at once."""
+    n_rows, m = speed.shape
+    if m < 2:
+        return
+    grid, step = search.grid, max(1, _VALUES_BLOCK_POINTS // m)
+    found = []
+    for start in range(0, n_rows, step):
+        block = speed[start : start + step]
+        block_joined = joined if joined.ndim == 1 else joined[start : start + step]
+        may_span = search.may_span(block)
+        if may_span is None:
+            may_span = np.broadcast_to(block_joined, (block.shape[0], m - 1))
+        else:
+            may_span &= block_joined
+        found.append(np.flatnonzero(may_span) + start * (m - 1))
+    row, t = np.divmod(np.concatenate(found) if len(found) > 1 else found[0], m - 1)
+    code0 = np.searchsorted(search.codes, speed[row, t], side="right")
+    code1 = np.searchsorted(search.codes, speed[row, t + 1], side="right")
+    # A segment spans grid points when its ends fall in different places, or on one grid point.
+    keep = np.flatnonzero((code0 != code1) | (code0 & 1).astype(bool))
+    if keep.size == 0:
+        return
+    row, t, code0, code1 = row[keep], t[keep], code0[keep], code1[keep]
+    first = np.minimum(code0, code1) >> 1  # the first grid point at or above the lower end
+    counts = ((np.maximum(code0, code1) + 1) >> 1) - first
+    pair = np.repeat(np.arange(keep.size), counts)  # (segment, grid point) pairs
+    pair_grid = np.repeat(first - np.cumsum(counts) + counts, counts) + np.arange(pair.size)
+    row, t = row[pair], t[pair]
+    b0, b1 = (b[t], b[t + 1]) if b.ndim == 1 else (b[row, t], b[row, t + 1])
+    vals = b0 + _fraction(grid[pair_grid], speed[row, t], speed[row, t + 1]) * (b1 - b0)
+    np.minimum.at(env, pair_grid, vals)
 
 
 def _piece_window(curves: LobeCurves, piece: tuple[int, int, int], lo: float, hi: float):

@@ -32,6 +32,15 @@ BLAS_THREAD_VARIABLES = (
 )
 
 
+#: glibc's allocator in the local workers (read once, at a process's start: the forkserver's, which its forks
+#: keep).  By default it returns a freed block of more than 128 KiB to the kernel at once (its mmap and trim
+#: thresholds), so every numpy temporary of that size — a point's lobe speeds (n_lobes × n_freq) and
+#: their envelope — is mapped and zero-filled afresh, page by page, at every point: ~0.5 ms of a 2-mode
+#: point's ~2 ms in numpy (``benchmarks/sweep.py``).  A worker evaluates the same kind of point thousands
+#: of times, so it keeps up to 64 MiB of freed memory for the next one; a value the caller set is kept.
+ALLOCATOR_VARIABLES = {"MALLOC_MMAP_THRESHOLD_": str(16 << 20), "MALLOC_TRIM_THRESHOLD_": str(64 << 20)}
+
+
 def pin_blas_threads() -> None:
     """Limit this process's BLAS/OpenMP to one thread for good (the local workers' initialiser).
 
@@ -97,13 +106,15 @@ def _site_folders() -> set[str]:
 def _worker_environment() -> Iterator[None]:
     """The environment of the local workers' forkserver, in ``os.environ`` while it starts; restored after.
 
-    The BLAS thread variables are 1 (numpy, loaded by the preload, reads them once).  ``PYTHONPATH`` begins with the folder this process imported
-    chatterlab from: the forkserver (:func:`_worker_context`) imports its preload before it learns
-    this process's ``sys.path``, and must import the same chatterlab.
+    The BLAS thread variables are 1 (numpy, loaded by the preload, reads them once); glibc's allocator
+    keeps what a point frees (:data:`ALLOCATOR_VARIABLES`).  ``PYTHONPATH`` begins with the folder this
+    process imported chatterlab from: the forkserver (:func:`_worker_context`) imports its preload
+    before it learns this process's ``sys.path``, and must import the same chatterlab.
     """
-    names = (*BLAS_THREAD_VARIABLES, "PYTHONPATH")
+    names = (*BLAS_THREAD_VARIABLES, *ALLOCATOR_VARIABLES, "PYTHONPATH")
     saved = {name: os.environ.get(name) for name in names}
     os.environ.update({name: "1" for name in BLAS_THREAD_VARIABLES})
+    os.environ.update({name: value for name, value in ALLOCATOR_VARIABLES.items() if saved[name] is None})
     root = str(Path(__file__).resolve().parents[2])  # the folder holding the chatterlab package
     if root not in _site_folders():  # an installed chatterlab: the forkserver finds the same one
         os.environ["PYTHONPATH"] = os.pathsep.join([root, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
@@ -135,7 +146,7 @@ WORKER_MODULES = (
 #: 700 points on its load has paid for itself.  Smaller runs start without it (and switch to it by
 #: ``process``'s own rule once a worker has enveloped ~10 million lobe points in numpy).
 COMPILED_ENVELOPE = "chatterlab.process._envelope_kernel"
-COMPILED_PRELOAD_POINTS = 1000
+COMPILED_PRELOAD_POINTS = 8000
 
 
 def _preload(n_points: int) -> list[str]:
