@@ -104,7 +104,7 @@ def test_random_lobes_on_even_uneven_and_nearly_even_grids():
     nearly = linspace * (1 + 1e-9 * rng.standard_normal(linspace.size))  # even to 1e-7 of a cell
     grids = (linspace, nearly, np.geomspace(1.0, 100.0, 50), np.array([42.5]), np.linspace(20.0, 30.0, 7))
     for per_row in (False, True):
-        for seed in range(6):
+        for _ in range(6):
             speed = np.round(rng.uniform(0.0, 100.0, (12, 40)), 1)
             speed[:, 9] = speed[:, 8]
             b = rng.uniform(0.1, 1.0, (12, 40) if per_row else 40)

@@ -3,6 +3,7 @@
 import importlib.util
 import multiprocessing
 import os
+import platform
 from concurrent.futures import Executor, Future
 from concurrent.futures.process import BrokenProcessPool
 
@@ -62,10 +63,11 @@ def _stop_forkserver() -> None:
 
 
 @pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(), reason="no forkserver here")
-@pytest.mark.parametrize("n_points", [10, _workers.COMPILED_PRELOAD_POINTS])
+@pytest.mark.parametrize("n_points", [10, _workers.COMPILED_PRELOAD_POINTS, 2 * _workers.COMPILED_PRELOAD_POINTS])
 def test_local_workers_are_forks_of_a_forkserver_that_imported_what_they_need(n_points):
     """Each local worker is forked from a server that imported the point's modules once (no spawn, no imports);
-    numba's envelope kernel comes loaded and compiled for a run long enough to pay its ~0.6 s, else not."""
+    numba's envelope kernel comes loaded and compiled where each worker's share of the run is long enough to pay
+    its ~0.6 s, else not (two workers here: from twice ``COMPILED_PRELOAD_POINTS`` points)."""
     _stop_forkserver()
     pool = _workers._local_pool(2, n_points)
     try:
@@ -82,6 +84,34 @@ def test_local_workers_are_forks_of_a_forkserver_that_imported_what_they_need(n_
         _stop_forkserver()
     assert os.getpid() not in parents and len(parents) == 1  # their parent is the forkserver, not this process
     assert loaded == [True] * len(_workers.WORKER_MODULES)
-    wanted = n_points >= _workers.COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
+    wanted = n_points >= 2 * _workers.COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
     assert compiled == (1 if wanted else False)
     assert numba == wanted
+
+
+_PAGE_FAULTS_OF_TEMPORARIES = """(lambda resource, np: (lambda before: [(np.ones(1 << 17) + np.ones(1 << 17) * np.ones(1 << 17)).sum() for _ in range(50)]
+and resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)(resource.getrusage(resource.RUSAGE_SELF).ru_minflt))(
+__import__("resource"), __import__("numpy"))"""
+
+
+@pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(), reason="no forkserver here")
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's allocator variables")
+def test_local_workers_keep_the_memory_a_point_frees(monkeypatch):
+    """A worker computes with three 1 MiB temporaries at once, 50 times: glibc's defaults give them back to the
+    kernel each time and fault them in afresh (~24,500 page faults in all); with the workers' allocator
+    variables only the first time (~700).  The caller's own environment is left as it was."""
+    for name in _workers.ALLOCATOR_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    _stop_forkserver()
+    pool = _workers._local_pool(1, 10)
+    try:
+        environment = pool.submit(
+            eval, f"{{n: __import__('os').environ.get(n) for n in {list(_workers.ALLOCATOR_VARIABLES)}}}"
+        ).result()
+        faults = pool.submit(eval, _PAGE_FAULTS_OF_TEMPORARIES).result()
+    finally:
+        pool.shutdown()
+        _stop_forkserver()
+    assert environment == _workers.ALLOCATOR_VARIABLES
+    assert faults < 3000
+    assert not any(name in os.environ for name in _workers.ALLOCATOR_VARIABLES)

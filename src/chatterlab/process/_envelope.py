@@ -264,9 +264,10 @@ def _numba_available() -> bool:
     return importlib.util.find_spec("numba") is not None
 
 
-# numba's import costs a process about 0.5–0.8 s of CPU, the numpy path about 45 ns a lobe point more
-# than the compiled loop: a process that has numba loaded uses it at once; one that has not (a study
-# worker) imports it once its numpy envelopes have spent about as much, ~10 million lobe points.
+# numba's import costs a process about 0.5–0.8 s of CPU, the numpy path about 9 ns a lobe point more
+# than the compiled loop (~0.2 ms of a 2-mode point's ~22,000): a process that has numba loaded uses it at
+# once; one that has not (a study worker) imports it once its numpy envelopes have spent about as much,
+# ~70 million lobe points (~3,000 such points).
 _COMPILE_AFTER_POINTS = 70_000_000
 _numpy_points = 0  # lobe points this process has enveloped in numpy (a race only delays the switch)
 
@@ -309,8 +310,8 @@ def numpy_envelope_values(curves: LobeCurves, grid: np.ndarray) -> np.ndarray:
 
 
 #: Lobe points per block of rows in :func:`_lower_envelope`: its temporaries (64 KiB each) stay below
-#: glibc's mmap threshold (128 KiB); larger ones are mapped and zero-filled afresh at every call, and
-#: made up about half the cost of a 2-mode point's envelope.
+#: glibc's default mmap threshold (128 KiB); larger ones are mapped and zero-filled afresh at every call
+#: (blocks of 2¹⁵ points: ~110 page faults a 2-mode point, ~0.4 ms).
 _VALUES_BLOCK_POINTS = 1 << 13
 
 

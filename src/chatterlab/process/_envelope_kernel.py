@@ -4,8 +4,9 @@ The numpy path enumerates every (segment, grid point) pair in arrays; here each 
 each lobe row finds the grid points its speed span holds (walking from the last point's) and interpolates each one
 with the same formula, ``b_t + (s − s_t)/(s_{t+1} − s_t) · (b_{t+1} − b_t)`` (0 on a segment of zero
 length), in the same IEEE operations (no fastmath), so the minimum per grid point is the same
-number, bit for bit (``tests/process/test_envelope_kernel.py``).  The numpy path's row skip only
-leaves out rows that cannot lower the envelope, so running every row changes no value.  numba is
+number, bit for bit (``tests/process/test_envelope_kernel.py``).  The numpy paths leave out only
+segments that cannot give a grid point a lower value (rows above the envelope, segments spanning no
+grid point), so running every segment changes no value.  numba is
 imported only when this module is (``cache=True`` keeps the compiled code on disk), and the
 kernels are loaded at import (:func:`_load`).
 """

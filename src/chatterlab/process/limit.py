@@ -74,4 +74,4 @@ def lobe_speed_rpm(freq_hz, gy, lobe) -> np.ndarray:
     f = np.asarray(freq_hz, dtype=float)
     waves = np.asarray(lobe, dtype=float) + phase_shift(gy) / (2.0 * np.pi)
     with np.errstate(divide="ignore"):
-        return 60.0 * f / waves
+        return np.divide(60.0 * f, waves, out=waves)  # in place: one (n_lobes, n_freq) array, not two

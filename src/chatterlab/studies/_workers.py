@@ -140,23 +140,25 @@ WORKER_MODULES = (
     "chatterlab.process.milling",
     "threadpoolctl",
 )
-#: The compiled envelope (numba; its import and first call from numba's cache ~0.6 s of CPU, three times
-#: the rest of the preload), preloaded for runs of at least :data:`COMPILED_PRELOAD_POINTS` points: it
-#: saves ~0.9 ms of the 1.8 ms of the cheapest recorded point (a 2-mode model, 60 speeds), so from about
-#: 700 points on its load has paid for itself.  Smaller runs start without it (and switch to it by
-#: ``process``'s own rule once a worker has enveloped ~10 million lobe points in numpy).
+#: The compiled envelope (numba; its import and first call from numba's cache ~0.6 s of CPU, twice the
+#: rest of the preload, on the path to the first worker's answer), preloaded where each worker's share of
+#: the run is at least :data:`COMPILED_PRELOAD_POINTS` points: the numpy envelope costs the cheapest
+#: recorded point (a 2-mode model, ~22,000 lobe points on 60 speeds) ~0.2 ms more (1.11 against 0.92 ms
+#: a point, best of 12 loops), so the load pays for itself from ~3,000 points a worker — as
+#: ``process``'s own rule, by which a process takes it once it has enveloped ~70 million lobe points in
+#: numpy.  Smaller shares start without it.
 COMPILED_ENVELOPE = "chatterlab.process._envelope_kernel"
-COMPILED_PRELOAD_POINTS = 8000
+COMPILED_PRELOAD_POINTS = 3000
 
 
-def _preload(n_points: int) -> list[str]:
-    """What the forkserver of a run of ``n_points`` points imports: :data:`WORKER_MODULES`, and the
-    compiled envelope when numba is installed and the run is long enough for it."""
-    compiled = n_points >= COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
+def _preload(points_per_worker: int) -> list[str]:
+    """What the forkserver imports when each worker evaluates ``points_per_worker`` points: :data:`WORKER_MODULES`,
+    and the compiled envelope when numba is installed and the share is large enough for it."""
+    compiled = points_per_worker >= COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
     return [*WORKER_MODULES, *([COMPILED_ENVELOPE] if compiled else [])]
 
 
-def _worker_context(n_points: int = 0, *, start: bool = True) -> multiprocessing.context.BaseContext:
+def _worker_context(points_per_worker: int = 0, *, start: bool = True) -> multiprocessing.context.BaseContext:
     """``forkserver`` with :func:`_preload` (Linux), started now unless ``start`` is false (then
     :func:`start_forkserver` or the pool's first submission starts it); else ``spawn``.
 
@@ -171,7 +173,7 @@ def _worker_context(n_points: int = 0, *, start: bool = True) -> multiprocessing
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(_preload(n_points))
+    context.set_forkserver_preload(_preload(points_per_worker))
     if start:
         start_forkserver()
     return context
@@ -187,5 +189,5 @@ def start_forkserver() -> None:
 
 def _local_pool(workers: int, n_points: int = 0, *, start: bool = True) -> ProcessPoolExecutor:
     """``workers`` local processes for a run of ``n_points`` points (:func:`_worker_context`)."""
-    context = _worker_context(n_points, start=start)
+    context = _worker_context(-(-n_points // max(workers, 1)), start=start)
     return ProcessPoolExecutor(workers, mp_context=context, initializer=_init_local_worker)

@@ -17,7 +17,7 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
   waits until the server has imported its preload), so that their start-up (the forkserver's
   imports, first point) overlaps it instead of following it; their next batches are queued at once
   after it, and the calling process evaluates points from the study's end, in chunks of ~50 ms,
-  until the first worker has answered (at most 0.4 s of CPU: see ``_WHILE_STARTING_MAX_S``).
+  until the first worker has answered (at most 1 s of CPU: see ``_WHILE_STARTING_MAX_S``).
 * **compiled model** — each process compiles the study's base model once
   (:class:`~chatterlab.studies.evaluate.PointModels`, kept per study hash) and builds each point's
   model from it; a task carries only its points' values besides the small study data.
@@ -70,10 +70,11 @@ __all__ = ["RunSummary", "run_sweep", "pin_blas_threads", "BLAS_THREAD_VARIABLES
 
 Evaluator = Callable[..., dict]
 _WHILE_STARTING_S = 0.05  # CPU time of a chunk this process evaluates while its local workers start, s
-# At most this much CPU time in those chunks, s: a process that has enveloped ~10 million lobe points in
-# numpy (0.5-0.8 s of points) loads the compiled envelope (process's rule, ~0.6 s), which this one no longer
-# needs once its workers run; on a core they need.
-_WHILE_STARTING_MAX_S = 0.4
+# At most this much CPU time in those chunks, s: only a slow start (a loaded machine) reaches it — the
+# forkserver and its first worker answer after ~0.35 s of CPU.  It stays below what would make this process
+# load the compiled envelope (process's rule: ~70 million lobe points in numpy, ~3 s of 2-mode points),
+# which this one no longer needs once its workers run; on a core they need.
+_WHILE_STARTING_MAX_S = 1.0
 _LEAST_TASK_S = 0.05  # CPU time of the smallest batch at a run's end (its pickling and storing ~1 ms), s
 
 
