@@ -144,11 +144,11 @@ WORKER_MODULES = (
 #: rest of the preload, on the path to the first worker's answer), preloaded where each worker's share of
 #: the run is at least :data:`COMPILED_PRELOAD_POINTS` points: the numpy envelope costs the cheapest
 #: recorded point (a 2-mode model, ~22,000 lobe points on 60 speeds) ~0.2 ms more (1.11 against 0.92 ms
-#: a point, best of 12 loops), so the load pays for itself from ~3,000 points a worker — as
-#: ``process``'s own rule, by which a process takes it once it has enveloped ~70 million lobe points in
-#: numpy.  Smaller shares start without it.
+#: a point, best of 12 loops), so the load pays for itself from ~3,000 points a worker (~4,500 where a
+#: loaded machine makes it ~0.9 s) — ``process``'s own rule takes it in a process that has enveloped
+#: ~70 million lobe points in numpy.  Smaller shares start without it: a 3,000-point run, with one worker too.
 COMPILED_ENVELOPE = "chatterlab.process._envelope_kernel"
-COMPILED_PRELOAD_POINTS = 3000
+COMPILED_PRELOAD_POINTS = 4000
 
 
 def _preload(points_per_worker: int) -> list[str]:
