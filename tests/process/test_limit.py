@@ -92,3 +92,13 @@ def test_bad_c0_refused():
         b_lim([-1e-8 + 0j], 0.0)
     with pytest.raises(ModelError, match="c0"):
         b_lim([-1e-8 + 0j], -2e9)
+
+
+def test_lobe_speed_of_scalars_rows_and_a_lobe_table():
+    """eq. 8, 60·f/(N + ε/2π), for a scalar, a row of frequencies with one G_y, and an (n_lobes, n_freq) table
+    (divided in place): ε = 2·atan2(Im, Re) − π mod 2π; G_y = −1 − 1j gives ε = 3π/2 (N + 3/4), −1 + 1j π/2."""
+    assert_allclose(lobe_speed_rpm(500.0, -1.0 - 1.0j, 1), 60.0 * 500.0 / 1.75, rtol=1e-15)
+    f = np.array([500.0, 600.0])
+    assert_allclose(lobe_speed_rpm(f, -1.0 - 1.0j, 2), 60.0 * f / 2.75, rtol=1e-15)
+    table = lobe_speed_rpm(f, np.array([-1.0 - 1.0j, -1.0 + 1.0j]), np.arange(3)[:, None])
+    assert_allclose(table, 60.0 * f / (np.arange(3)[:, None] + np.array([0.75, 0.25])), rtol=1e-15)

@@ -73,5 +73,7 @@ def lobe_speed_rpm(freq_hz, gy, lobe) -> np.ndarray:
     """
     f = np.asarray(freq_hz, dtype=float)
     waves = np.asarray(lobe, dtype=float) + phase_shift(gy) / (2.0 * np.pi)
+    # In place where the shapes allow: a lobe table is then one (n_lobes, n_freq) array, not two.
+    in_place = isinstance(waves, np.ndarray) and waves.shape == np.broadcast_shapes(f.shape, waves.shape)
     with np.errstate(divide="ignore"):
-        return np.divide(60.0 * f, waves, out=waves)  # in place: one (n_lobes, n_freq) array, not two
+        return np.divide(60.0 * f, waves, out=waves if in_place else None)
