@@ -212,6 +212,39 @@ def point_evaluator(sweep):
     return lambda point: evaluate_machine(models.build(point.tolist()), sweep.record)
 
 
+def point_loops(evaluate, points, repeats: int = LOOP_REPEATS) -> dict:
+    """CPU and wall time per point of ``repeats`` loops over ``points`` (the machine is shared: best and median)."""
+    runs = []
+    for _ in range(repeats):
+        start, cpu = time.perf_counter(), cpu_seconds()
+        for point in points:
+            evaluate(point)
+        runs.append(((time.perf_counter() - start) / len(points), (cpu_seconds() - cpu) / len(points)))
+    cpu_runs = sorted(c for _, c in runs)
+    return {"wall_s": min(w for w, _ in runs), "cpu_s": cpu_runs[0], "cpu_median_s": cpu_runs[len(cpu_runs) // 2]}
+
+
+def envelope_loops(evaluate, points) -> dict:
+    """:func:`point_loops` with the numpy envelope (numba hidden from ``process._envelope``) and with the compiled
+    one (numba loaded), where the side has both; a side without the switch (``_numba_available``) gets neither."""
+    import importlib.util
+
+    envelope = importlib.import_module("chatterlab.process._envelope")
+    available = getattr(envelope, "_numba_available", None)
+    if available is None:
+        return {}
+    envelope._numba_available = lambda: False
+    try:
+        out = {"point_numpy": point_loops(evaluate, points)}
+    finally:
+        envelope._numba_available = available
+    if available() and importlib.util.find_spec("chatterlab.process._envelope_kernel") is not None:
+        importlib.import_module("chatterlab.process._envelope_kernel")  # numba loaded: the compiled loop
+        evaluate(points[0])
+        out["point_compiled"] = point_loops(evaluate, points)
+    return out
+
+
 def measure(model: str, points: int, out: Path, repeats: int = 1) -> None:
     """One side: the point loop and run_sweep with 0 workers, then 1 and 2 alternately ``repeats`` times;
     times to ``out`` (JSON: the fastest run of each, and every run), columns to .npz."""
@@ -225,18 +258,7 @@ def measure(model: str, points: int, out: Path, repeats: int = 1) -> None:
         n_loop = min(points, 500)
         evaluate = point_evaluator(sweep)
         evaluate(sweep.points()[0])
-        runs = []
-        for _ in range(LOOP_REPEATS):  # the machine is shared: best and median of a few loops
-            start, cpu = time.perf_counter(), cpu_seconds()
-            for point in sweep.points()[:n_loop]:
-                evaluate(point)
-            runs.append(((time.perf_counter() - start) / n_loop, (cpu_seconds() - cpu) / n_loop))
-        cpu_runs = sorted(c for _, c in runs)
-        times["point"] = {
-            "wall_s": min(w for w, _ in runs),
-            "cpu_s": cpu_runs[0],
-            "cpu_median_s": cpu_runs[len(cpu_runs) // 2],
-        }
+        times["point"] = point_loops(evaluate, sweep.points()[:n_loop])
         # 0 workers once, then 1 and 2 workers alternately ``repeats`` times: the machine is shared, and its
         # load changes between runs; each pair of runs is compared with the machine's ratio around it.
         order = [0] + [w for _ in range(repeats) for w in (1, 2)]
@@ -264,6 +286,8 @@ def measure(model: str, points: int, out: Path, repeats: int = 1) -> None:
             if f"w{workers}:b_lim_min" not in columns:
                 stored_columns = read_store(folder_k).outputs
                 columns.update({f"w{workers}:{name}": np.asarray(values) for name, values in stored_columns.items()})
+        # Last (it may load numba into this process): the point with each envelope, numpy and compiled.
+        times.update(envelope_loops(evaluate, sweep.points()[:n_loop]))
     out.write_text(json.dumps(times))
     np.savez(out.with_suffix(".npz"), **columns)
 
@@ -297,6 +321,18 @@ def _second_half_rate(stored: list[tuple[float, int]], start: float) -> float:
     k = int(np.searchsorted(times, half))  # the first batch stored after half time
     k = min(max(k, 1), len(times) - 1)
     return float((done[-1] - done[k - 1]) / (times[-1] - times[k - 1]))
+
+
+def _envelopes(side: str, t: dict) -> str:
+    """One point with the numpy and with the compiled envelope, CPU ms best (median) of the loops."""
+    cells = [
+        f"{label} {1e3 * t[key]['cpu_s']:.2f} ({1e3 * t[key]['cpu_median_s']:.2f}) ms"
+        for key, label in (("point_numpy", "numpy envelope"), ("point_compiled", "compiled envelope"))
+        if key in t
+    ]
+    return f"{side}: one point, CPU best (median) of {LOOP_REPEATS} loops: " + (
+        ", ".join(cells) or "no envelope switch"
+    )
 
 
 def _start_up(side: str, t: dict, n: int) -> str:
@@ -420,6 +456,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             after, _ = run_side("after", REPO / "src", args, Path(tmp))
         print(f"one point: {1e3 * after['point']['cpu_s']:.2f} ms CPU ({1e3 * after['point']['wall_s']:.2f} ms wall)")
+        print(_envelopes("after", after))
         for workers in WORKERS:
             a = after[f"workers={workers}"]
             print(
@@ -460,6 +497,8 @@ def main() -> None:
             f"{workers} workers    {n / b['wall_s']:12.1f} {n / a['wall_s']:11.1f} {b['wall_s'] / a['wall_s']:8.2f}x "
             f"{1e3 * b['cpu_s'] / n:17.2f} {1e3 * a['cpu_s'] / n:16.2f} {a['batch']:>6}"
         )
+    for side, t in (("before", before), ("after", after)):
+        print(_envelopes(side, t))
     for side, t in (("before", before), ("after", after)):
         print(_scaling(side, t))
     for side, t in (("before", before), ("after", after)):
