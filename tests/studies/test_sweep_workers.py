@@ -4,8 +4,11 @@ import importlib.util
 import multiprocessing
 import os
 import platform
+import subprocess
+import sys
 from concurrent.futures import Executor, Future
 from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -115,3 +118,32 @@ def test_local_workers_keep_the_memory_a_point_frees(monkeypatch):
     assert environment == _workers.ALLOCATOR_VARIABLES
     assert faults < 3000
     assert not any(name in os.environ for name in _workers.ALLOCATOR_VARIABLES)
+
+
+_IN_PROCESS_LOADS = """
+import sys
+from chatterlab.studies import _workers
+from chatterlab.studies.execute import _executor_for
+_workers.COMPILED_PRELOAD_POINTS = 20
+with _executor_for(0, None, {n_points}):
+    print("numba" in sys.modules)
+"""
+
+
+@pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="numba not installed")
+@pytest.mark.parametrize("n_points", [19, 20])
+def test_an_in_process_run_loads_the_compiled_envelope_first_where_it_pays(n_points):
+    """With ``workers=0`` the calling process is the one worker: a run of at least ``COMPILED_PRELOAD_POINTS``
+    points loads numba's envelope before its first point (lowered to 20 here, in a fresh interpreter);
+    a shorter one does not (it would pay the import for points it no longer has)."""
+    out = subprocess.run(
+        [sys.executable, "-c", _IN_PROCESS_LOADS.format(n_points=n_points)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join([str(Path(_workers.__file__).parents[2]), os.environ.get("PYTHONPATH", "")]),
+        },
+    )
+    assert out.stdout.split() == [str(n_points >= 20)]

@@ -151,11 +151,16 @@ COMPILED_ENVELOPE = "chatterlab.process._envelope_kernel"
 COMPILED_PRELOAD_POINTS = 4000
 
 
+def compiled_envelope_pays(points_per_worker: int) -> bool:
+    """Whether a process that evaluates ``points_per_worker`` points should load the compiled envelope first
+    (numba installed, and the share at least :data:`COMPILED_PRELOAD_POINTS`)."""
+    return points_per_worker >= COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
+
+
 def _preload(points_per_worker: int) -> list[str]:
     """What the forkserver imports when each worker evaluates ``points_per_worker`` points: :data:`WORKER_MODULES`,
-    and the compiled envelope when numba is installed and the share is large enough for it."""
-    compiled = points_per_worker >= COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
-    return [*WORKER_MODULES, *([COMPILED_ENVELOPE] if compiled else [])]
+    and the compiled envelope where it pays (:func:`compiled_envelope_pays`)."""
+    return [*WORKER_MODULES, *([COMPILED_ENVELOPE] if compiled_envelope_pays(points_per_worker) else [])]
 
 
 def _worker_context(points_per_worker: int = 0, *, start: bool = True) -> multiprocessing.context.BaseContext:

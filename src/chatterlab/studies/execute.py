@@ -40,6 +40,7 @@ each batch to the study's store as soon as it returns (see :mod:`chatterlab.stud
 from __future__ import annotations
 
 import contextlib
+import importlib
 import math
 import os
 import queue
@@ -58,8 +59,10 @@ import numpy as np
 from chatterlab.errors import ConfigError, ModelError
 from chatterlab.studies._workers import (
     BLAS_THREAD_VARIABLES,
+    COMPILED_ENVELOPE,
     _local_pool,
     _single_blas_thread_here,
+    compiled_envelope_pays,
     pin_blas_threads,
     start_forkserver,
 )
@@ -268,6 +271,10 @@ def _executor_for(
     if isinstance(n, bool) or not isinstance(n, int) or n < 0:
         raise ConfigError(f"--workers: expected an integer >= 0 (0: in this process), got {workers!r}")
     if n == 0:
+        # this process is the only worker: it loads the compiled envelope first where the whole run pays for it,
+        # as a forkserver would (else process's own rule could load it near the run's end, when it no longer pays)
+        if compiled_envelope_pays(n_points):
+            importlib.import_module(COMPILED_ENVELOPE)
         with _single_blas_thread_here():
             yield _InlineExecutor(), 1, None
         return
