@@ -381,7 +381,7 @@ def run_side(label: str, src: Path, args, folder: Path) -> tuple[dict, dict]:
 def cli_runs(sides: dict[str, Path], args) -> None:
     """``chatterlab sweep STUDY --workers N`` in a fresh interpreter per run, as a user runs it: its runner
     has imported nothing of the points yet (no numba: :func:`measure`'s runner has, from its point loop).
-    1 and 2 workers alternately, ``--repeats`` times, each side in turn; wall seconds (the forkserver and
+    0 (in the runner), 1 and 2 workers alternately, ``--repeats`` times, each side in turn; wall seconds (the forkserver and
     its workers are not all reaped by the runner, so their CPU is not counted), with the machine's ratio."""
     from _bench import python_env
 
@@ -391,8 +391,8 @@ def cli_runs(sides: dict[str, Path], args) -> None:
         sweep = study(folder, args.model, n)  # writes study.toml (and the model) into folder
         for k in range(args.repeats):
             for label, src in sides.items():
-                for workers in (1, 2):
-                    machine = machine_throughput(workers)
+                for workers in (0, 1, 2):
+                    machine = machine_throughput(max(workers, 1))
                     out = folder / f"{label}.{workers}.{k}"
                     cmd = [
                         sys.executable,
@@ -408,15 +408,18 @@ def cli_runs(sides: dict[str, Path], args) -> None:
                         [*cmd, "--out", str(out), "-q"], env=python_env(src), check=True, capture_output=True
                     )
                     wall = time.perf_counter() - start
-                    walls.setdefault(label, []).append((workers, wall, (machine + machine_throughput(workers)) / 2))
+                    walls.setdefault(label, []).append(
+                        (workers, wall, (machine + machine_throughput(max(workers, 1))) / 2)
+                    )
     for label, runs in walls.items():
         one = [(w, m) for k, w, m in runs if k == 1]
         two = [(w, m) for k, w, m in runs if k == 2]
         ratios = sorted(a[0] / b[0] for a, b in zip(one, two))
         machines = sorted(b[1] / a[1] for a, b in zip(one, two))
-        best = {1: min(w for w, _ in one), 2: min(w for w, _ in two)}
+        best = {workers: min(w for k, w, _ in runs if k == workers) for workers in (0, 1, 2)}
         print(
-            f"{label} (chatterlab sweep, fresh interpreter): 1 worker {n / best[1]:.0f} pt/s, 2 workers "
+            f"{label} (chatterlab sweep, fresh interpreter): in the runner {n / best[0]:.0f} pt/s, 1 worker "
+            f"{n / best[1]:.0f} pt/s, 2 workers "
             f"{n / best[2]:.0f} pt/s (fastest of {len(one)}); 2 workers / 1 worker per pair: "
             f"{', '.join(f'{r:.2f}x' for r in ratios)}; the machine's own ratio {', '.join(f'{m:.2f}x' for m in machines)}"
         )
