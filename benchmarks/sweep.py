@@ -212,6 +212,39 @@ def point_evaluator(sweep):
     return lambda point: evaluate_machine(models.build(point.tolist()), sweep.record)
 
 
+def point_loops(evaluate, points, repeats: int = LOOP_REPEATS) -> dict:
+    """CPU and wall time per point of ``repeats`` loops over ``points`` (the machine is shared: best and median)."""
+    runs = []
+    for _ in range(repeats):
+        start, cpu = time.perf_counter(), cpu_seconds()
+        for point in points:
+            evaluate(point)
+        runs.append(((time.perf_counter() - start) / len(points), (cpu_seconds() - cpu) / len(points)))
+    cpu_runs = sorted(c for _, c in runs)
+    return {"wall_s": min(w for w, _ in runs), "cpu_s": cpu_runs[0], "cpu_median_s": cpu_runs[len(cpu_runs) // 2]}
+
+
+def envelope_loops(evaluate, points) -> dict:
+    """:func:`point_loops` with the numpy envelope (numba hidden from ``process._envelope``) and with the compiled
+    one (numba loaded), where the side has both; a side without the switch (``_numba_available``) gets neither."""
+    import importlib.util
+
+    envelope = importlib.import_module("chatterlab.process._envelope")
+    available = getattr(envelope, "_numba_available", None)
+    if available is None:
+        return {}
+    envelope._numba_available = lambda: False
+    try:
+        out = {"point_numpy": point_loops(evaluate, points)}
+    finally:
+        envelope._numba_available = available
+    if available() and importlib.util.find_spec("chatterlab.process._envelope_kernel") is not None:
+        importlib.import_module("chatterlab.process._envelope_kernel")  # numba loaded: the compiled loop
+        evaluate(points[0])
+        out["point_compiled"] = point_loops(evaluate, points)
+    return out
+
+
 def measure(model: str, points: int, out: Path, repeats: int = 1) -> None:
     """One side: the point loop and run_sweep with 0 workers, then 1 and 2 alternately ``repeats`` times;
     times to ``out`` (JSON: the fastest run of each, and every run), columns to .npz."""
@@ -225,18 +258,7 @@ def measure(model: str, points: int, out: Path, repeats: int = 1) -> None:
         n_loop = min(points, 500)
         evaluate = point_evaluator(sweep)
         evaluate(sweep.points()[0])
-        runs = []
-        for _ in range(LOOP_REPEATS):  # the machine is shared: best and median of a few loops
-            start, cpu = time.perf_counter(), cpu_seconds()
-            for point in sweep.points()[:n_loop]:
-                evaluate(point)
-            runs.append(((time.perf_counter() - start) / n_loop, (cpu_seconds() - cpu) / n_loop))
-        cpu_runs = sorted(c for _, c in runs)
-        times["point"] = {
-            "wall_s": min(w for w, _ in runs),
-            "cpu_s": cpu_runs[0],
-            "cpu_median_s": cpu_runs[len(cpu_runs) // 2],
-        }
+        times["point"] = point_loops(evaluate, sweep.points()[:n_loop])
         # 0 workers once, then 1 and 2 workers alternately ``repeats`` times: the machine is shared, and its
         # load changes between runs; each pair of runs is compared with the machine's ratio around it.
         order = [0] + [w for _ in range(repeats) for w in (1, 2)]
@@ -264,6 +286,8 @@ def measure(model: str, points: int, out: Path, repeats: int = 1) -> None:
             if f"w{workers}:b_lim_min" not in columns:
                 stored_columns = read_store(folder_k).outputs
                 columns.update({f"w{workers}:{name}": np.asarray(values) for name, values in stored_columns.items()})
+        # Last (it may load numba into this process): the point with each envelope, numpy and compiled.
+        times.update(envelope_loops(evaluate, sweep.points()[:n_loop]))
     out.write_text(json.dumps(times))
     np.savez(out.with_suffix(".npz"), **columns)
 
@@ -297,6 +321,18 @@ def _second_half_rate(stored: list[tuple[float, int]], start: float) -> float:
     k = int(np.searchsorted(times, half))  # the first batch stored after half time
     k = min(max(k, 1), len(times) - 1)
     return float((done[-1] - done[k - 1]) / (times[-1] - times[k - 1]))
+
+
+def _envelopes(side: str, t: dict) -> str:
+    """One point with the numpy and with the compiled envelope, CPU ms best (median) of the loops."""
+    cells = [
+        f"{label} {1e3 * t[key]['cpu_s']:.2f} ({1e3 * t[key]['cpu_median_s']:.2f}) ms"
+        for key, label in (("point_numpy", "numpy envelope"), ("point_compiled", "compiled envelope"))
+        if key in t
+    ]
+    return f"{side}: one point, CPU best (median) of {LOOP_REPEATS} loops: " + (
+        ", ".join(cells) or "no envelope switch"
+    )
 
 
 def _start_up(side: str, t: dict, n: int) -> str:
@@ -345,7 +381,7 @@ def run_side(label: str, src: Path, args, folder: Path) -> tuple[dict, dict]:
 def cli_runs(sides: dict[str, Path], args) -> None:
     """``chatterlab sweep STUDY --workers N`` in a fresh interpreter per run, as a user runs it: its runner
     has imported nothing of the points yet (no numba: :func:`measure`'s runner has, from its point loop).
-    1 and 2 workers alternately, ``--repeats`` times, each side in turn; wall seconds (the forkserver and
+    0 (in the runner), 1 and 2 workers alternately, ``--repeats`` times, each side in turn; wall seconds (the forkserver and
     its workers are not all reaped by the runner, so their CPU is not counted), with the machine's ratio."""
     from _bench import python_env
 
@@ -355,8 +391,8 @@ def cli_runs(sides: dict[str, Path], args) -> None:
         sweep = study(folder, args.model, n)  # writes study.toml (and the model) into folder
         for k in range(args.repeats):
             for label, src in sides.items():
-                for workers in (1, 2):
-                    machine = machine_throughput(workers)
+                for workers in (0, 1, 2):
+                    machine = machine_throughput(max(workers, 1))
                     out = folder / f"{label}.{workers}.{k}"
                     cmd = [
                         sys.executable,
@@ -372,15 +408,18 @@ def cli_runs(sides: dict[str, Path], args) -> None:
                         [*cmd, "--out", str(out), "-q"], env=python_env(src), check=True, capture_output=True
                     )
                     wall = time.perf_counter() - start
-                    walls.setdefault(label, []).append((workers, wall, (machine + machine_throughput(workers)) / 2))
+                    walls.setdefault(label, []).append(
+                        (workers, wall, (machine + machine_throughput(max(workers, 1))) / 2)
+                    )
     for label, runs in walls.items():
         one = [(w, m) for k, w, m in runs if k == 1]
         two = [(w, m) for k, w, m in runs if k == 2]
         ratios = sorted(a[0] / b[0] for a, b in zip(one, two))
         machines = sorted(b[1] / a[1] for a, b in zip(one, two))
-        best = {1: min(w for w, _ in one), 2: min(w for w, _ in two)}
+        best = {workers: min(w for k, w, _ in runs if k == workers) for workers in (0, 1, 2)}
         print(
-            f"{label} (chatterlab sweep, fresh interpreter): 1 worker {n / best[1]:.0f} pt/s, 2 workers "
+            f"{label} (chatterlab sweep, fresh interpreter): in the runner {n / best[0]:.0f} pt/s, 1 worker "
+            f"{n / best[1]:.0f} pt/s, 2 workers "
             f"{n / best[2]:.0f} pt/s (fastest of {len(one)}); 2 workers / 1 worker per pair: "
             f"{', '.join(f'{r:.2f}x' for r in ratios)}; the machine's own ratio {', '.join(f'{m:.2f}x' for m in machines)}"
         )
@@ -420,6 +459,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             after, _ = run_side("after", REPO / "src", args, Path(tmp))
         print(f"one point: {1e3 * after['point']['cpu_s']:.2f} ms CPU ({1e3 * after['point']['wall_s']:.2f} ms wall)")
+        print(_envelopes("after", after))
         for workers in WORKERS:
             a = after[f"workers={workers}"]
             print(
@@ -460,6 +500,8 @@ def main() -> None:
             f"{workers} workers    {n / b['wall_s']:12.1f} {n / a['wall_s']:11.1f} {b['wall_s'] / a['wall_s']:8.2f}x "
             f"{1e3 * b['cpu_s'] / n:17.2f} {1e3 * a['cpu_s'] / n:16.2f} {a['batch']:>6}"
         )
+    for side, t in (("before", before), ("after", after)):
+        print(_envelopes(side, t))
     for side, t in (("before", before), ("after", after)):
         print(_scaling(side, t))
     for side, t in (("before", before), ("after", after)):

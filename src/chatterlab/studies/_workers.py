@@ -32,6 +32,15 @@ BLAS_THREAD_VARIABLES = (
 )
 
 
+#: glibc's allocator in the local workers (read once, at a process's start: the forkserver's, which its forks
+#: keep).  By default it returns a freed block of more than 128 KiB to the kernel at once (its mmap and trim
+#: thresholds), so every numpy temporary of that size — a point's lobe speeds (n_lobes × n_freq) and
+#: their envelope — is mapped and zero-filled afresh, page by page, at every point: ~0.5 ms of a 2-mode
+#: point's ~2 ms in numpy (``benchmarks/sweep.py``).  A worker evaluates the same kind of point thousands
+#: of times, so it keeps up to 64 MiB of freed memory for the next one; a value the caller set is kept.
+ALLOCATOR_VARIABLES = {"MALLOC_MMAP_THRESHOLD_": str(16 << 20), "MALLOC_TRIM_THRESHOLD_": str(64 << 20)}
+
+
 def pin_blas_threads() -> None:
     """Limit this process's BLAS/OpenMP to one thread for good (the local workers' initialiser).
 
@@ -97,13 +106,15 @@ def _site_folders() -> set[str]:
 def _worker_environment() -> Iterator[None]:
     """The environment of the local workers' forkserver, in ``os.environ`` while it starts; restored after.
 
-    The BLAS thread variables are 1 (numpy, loaded by the preload, reads them once).  ``PYTHONPATH`` begins with the folder this process imported
-    chatterlab from: the forkserver (:func:`_worker_context`) imports its preload before it learns
-    this process's ``sys.path``, and must import the same chatterlab.
+    The BLAS thread variables are 1 (numpy, loaded by the preload, reads them once); glibc's allocator
+    keeps what a point frees (:data:`ALLOCATOR_VARIABLES`).  ``PYTHONPATH`` begins with the folder this
+    process imported chatterlab from: the forkserver (:func:`_worker_context`) imports its preload
+    before it learns this process's ``sys.path``, and must import the same chatterlab.
     """
-    names = (*BLAS_THREAD_VARIABLES, "PYTHONPATH")
+    names = (*BLAS_THREAD_VARIABLES, *ALLOCATOR_VARIABLES, "PYTHONPATH")
     saved = {name: os.environ.get(name) for name in names}
     os.environ.update({name: "1" for name in BLAS_THREAD_VARIABLES})
+    os.environ.update({name: value for name, value in ALLOCATOR_VARIABLES.items() if saved[name] is None})
     root = str(Path(__file__).resolve().parents[2])  # the folder holding the chatterlab package
     if root not in _site_folders():  # an installed chatterlab: the forkserver finds the same one
         os.environ["PYTHONPATH"] = os.pathsep.join([root, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
@@ -129,23 +140,30 @@ WORKER_MODULES = (
     "chatterlab.process.milling",
     "threadpoolctl",
 )
-#: The compiled envelope (numba; its import and first call from numba's cache ~0.6 s of CPU, three times
-#: the rest of the preload), preloaded for runs of at least :data:`COMPILED_PRELOAD_POINTS` points: it
-#: saves ~0.9 ms of the 1.8 ms of the cheapest recorded point (a 2-mode model, 60 speeds), so from about
-#: 700 points on its load has paid for itself.  Smaller runs start without it (and switch to it by
-#: ``process``'s own rule once a worker has enveloped ~10 million lobe points in numpy).
+#: The compiled envelope (numba; its import and first call from numba's cache ~0.6 s of CPU, twice the
+#: rest of the preload, on the path to the first worker's answer), preloaded where each worker's share of
+#: the run is at least :data:`COMPILED_PRELOAD_POINTS` points: the numpy envelope costs the cheapest
+#: recorded point (a 2-mode model, ~22,000 lobe points on 60 speeds) ~0.2 ms more (1.11 against 0.92 ms
+#: a point, best of 12 loops), so the load pays for itself from ~3,000 points a worker (~4,500 where a
+#: loaded machine makes it ~0.9 s) — ``process``'s own rule takes it in a process that has enveloped
+#: ~70 million lobe points in numpy.  Smaller shares start without it: a 3,000-point run, with one worker too.
 COMPILED_ENVELOPE = "chatterlab.process._envelope_kernel"
-COMPILED_PRELOAD_POINTS = 1000
+COMPILED_PRELOAD_POINTS = 4000
 
 
-def _preload(n_points: int) -> list[str]:
-    """What the forkserver of a run of ``n_points`` points imports: :data:`WORKER_MODULES`, and the
-    compiled envelope when numba is installed and the run is long enough for it."""
-    compiled = n_points >= COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
-    return [*WORKER_MODULES, *([COMPILED_ENVELOPE] if compiled else [])]
+def compiled_envelope_pays(points_per_worker: int) -> bool:
+    """Whether a process that evaluates ``points_per_worker`` points should load the compiled envelope first
+    (numba installed, and the share at least :data:`COMPILED_PRELOAD_POINTS`)."""
+    return points_per_worker >= COMPILED_PRELOAD_POINTS and importlib.util.find_spec("numba") is not None
 
 
-def _worker_context(n_points: int = 0, *, start: bool = True) -> multiprocessing.context.BaseContext:
+def _preload(points_per_worker: int) -> list[str]:
+    """What the forkserver imports when each worker evaluates ``points_per_worker`` points: :data:`WORKER_MODULES`,
+    and the compiled envelope where it pays (:func:`compiled_envelope_pays`)."""
+    return [*WORKER_MODULES, *([COMPILED_ENVELOPE] if compiled_envelope_pays(points_per_worker) else [])]
+
+
+def _worker_context(points_per_worker: int = 0, *, start: bool = True) -> multiprocessing.context.BaseContext:
     """``forkserver`` with :func:`_preload` (Linux), started now unless ``start`` is false (then
     :func:`start_forkserver` or the pool's first submission starts it); else ``spawn``.
 
@@ -160,7 +178,7 @@ def _worker_context(n_points: int = 0, *, start: bool = True) -> multiprocessing
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(_preload(n_points))
+    context.set_forkserver_preload(_preload(points_per_worker))
     if start:
         start_forkserver()
     return context
@@ -176,5 +194,5 @@ def start_forkserver() -> None:
 
 def _local_pool(workers: int, n_points: int = 0, *, start: bool = True) -> ProcessPoolExecutor:
     """``workers`` local processes for a run of ``n_points`` points (:func:`_worker_context`)."""
-    context = _worker_context(n_points, start=start)
+    context = _worker_context(-(-n_points // max(workers, 1)), start=start)
     return ProcessPoolExecutor(workers, mp_context=context, initializer=_init_local_worker)
