@@ -660,7 +660,8 @@ def run_blocks(  # pragma: no cover - compiled
             pending, ahead, passed = not both, both, True
         b = 1 - b
     if pending:  # the pass of the last step: the state ends at step k_end (a second call site: folding it into
-        # the loop, whose last turn would then only pass, costs 3 % of the step)
+        # the loop, whose last turn would then only pass, costs 3 % of the step; one inlined helper for both
+        # sites takes a reference count per array and step: cuts 8-16 % slower, measured)
         # a cut's step (three surface columns) is one pass; more inputs, or larger blocks: a pass and the rest
         three = n_blocks[p] == 0 and n_act == 3
         complete = three or (n_blocks[p] == 0 and n_act <= 2)
